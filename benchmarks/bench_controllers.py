@@ -37,6 +37,7 @@ import bench_kernels as bk
 
 import chasles
 from chasles import control, fast, ik, models, paths
+from chasles.laws import LAWS
 from chasles.plants import RigidBodyPlant
 
 
@@ -103,20 +104,10 @@ def controller_costs(robot, q, number, repeat):
     """Cost of one torque() call of each controller, and the IK share of the baselines."""
     path = helix_for(robot, q)
     qd = np.linalg.solve(robot.jacobian(q), path.twist(0.0))
+    # Every law of the registry, with its default gains.
     laws = [
-        ("GeodesicController", control.GeodesicController(robot)),
-        ("StabilizedGeodesicController", control.StabilizedGeodesicController(robot, path.screw, gain=10.0)),
-        (
-            "AcceleratingGeodesicController",
-            control.AcceleratingGeodesicController(robot, path.screw, acceleration=1.0, gain=10.0),
-        ),
-        ("ScrewTrackingController", control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0)),
-        ("ComputedTorqueController", control.ComputedTorqueController(robot, path)),
-        ("InverseDynamicsController", control.InverseDynamicsController(robot, path, kp=100.0, kv=20.0)),
-        (
-            "TaskSpaceInverseDynamicsController",
-            control.TaskSpaceInverseDynamicsController(robot, path, kp=100.0, kv=20.0),
-        ),
+        (law.controller.split(":")[1], law.build(robot, law.path_for(path, law.defaults), law.defaults))
+        for law in LAWS.values()
     ]
     print("\n| controller | torque() us | of which inverse kinematics us |")
     print("|---|---:|---:|")

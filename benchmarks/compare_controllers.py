@@ -41,14 +41,16 @@ from chasles.control import (
     StabilizedGeodesicController,
     TaskSpaceInverseDynamicsController,
 )
+from chasles.laws import LAWS
 from chasles.models import puma560, with_payload
 from chasles.plants import RigidBodyPlant
 from chasles.simulate import simulate
 
 #: Start configuration, far from singularities (sigma_min(J) ~ 0.13) and limits.
 Q0 = np.array([0.2, 0.7, -2.5, 0.3, 0.9, 0.2])
-#: Feedback gains shared by every law: twist/velocity gain 1/s, pose/position gain 1/s^2 (critical damping).
-KV, KP = 20.0, 100.0
+#: Feedback gains shared by every law: the registry's screw-tracking defaults, twist/velocity gain 1/s and
+#: pose/position gain 1/s^2 (critical damping); the stabilised laws get the same twist gain KV.
+KV, KP = (LAWS["tracking"].defaults[k] for k in ("kv", "kp"))
 #: The payload the model ignores: kg, centre of mass in the tool frame (m).
 PAYLOAD_MASS, PAYLOAD_COM = 2.0, [0.0, 0.0, 0.1]
 

@@ -23,7 +23,9 @@ import sys
 import time
 from pathlib import Path
 
-from chasles.sweep import plot_sweep, run_sweep, sweep_from_dict
+from chasles.laws import LAWS as REGISTRY
+from chasles.plot import plot_sweep
+from chasles.sweep import run_sweep, sweep_from_dict
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "robustness"
@@ -36,15 +38,11 @@ PAYLOAD_COM = [0.0, 0.0, 0.05]  # m, tool frame: 5 cm out along the tool's appro
 HELIX_RATE = 0.5  # rad/s: 1.5 rad of turn in 3 s
 ACCELERATION = 2 * HELIX_RATE * DURATION / DURATION**2  # 1/s^2: the same 1.5 rad, from rest
 
-#: Every law, with the gains of ``chasles compare``. label -> controller table.
+#: Every law of the registry with its default gains (those of ``chasles compare``): label -> controller table.
+#: The accelerating law runs on its own motion, from rest, with ACCELERATION.
 LAWS = {
-    "geodesic": {"law": "geodesic"},
-    "stabilized": {"law": "stabilized", "gain": 10.0},
-    "accelerating": {"law": "accelerating", "gain": 10.0, "acceleration": ACCELERATION},
-    "screw tracking": {"law": "tracking", "kp": 100.0, "kv": 20.0},
-    "computed torque": {"law": "computed_torque"},
-    "joint-space ID+PD": {"law": "inverse_dynamics", "kp": 100.0, "kv": 20.0},
-    "task-space ID": {"law": "task_space", "kp": 100.0, "kv": 20.0},
+    law.title: {"law": law.name, **({"acceleration": ACCELERATION} if law.own_path else {})}
+    for law in REGISTRY.values()
 }
 
 
@@ -228,17 +226,17 @@ def check_paths(duration=DURATION) -> str:
     import numpy as np
 
     from chasles import paths
+    from chasles.build import build_path, build_robot
     from chasles.ik import joint_state
-    from chasles.scenario import build_path, build_robot
 
     lines = []
     for name, data in studies(duration=duration).items():
         if name == "puma560_dry":  # the same motion as puma560
             continue
         sweep = sweep_from_dict(data, source=f"robustness:{name}")
-        robot = build_robot(sweep.robot)
-        q0 = np.asarray(sweep.robot["q0"])
-        helix = build_path(sweep.path, robot, q0)
+        robot = build_robot(sweep.scenario.robot)
+        q0 = np.asarray(sweep.scenario.robot.q0)
+        helix = build_path(sweep.scenario.path, robot, q0)
         accelerating = paths.accelerating(helix.start_pose, helix.screw, ACCELERATION)
         for label, path in [("helix", helix), ("accelerating", accelerating)]:
             q, sigma, margin = q0, np.inf, np.inf

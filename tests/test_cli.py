@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -57,7 +58,10 @@ def test_demo_writes_every_file(demo_dir):
     }
     for run in data["runs"]:
         assert keys <= set(run), run
-        assert run["status"] == "ok", run
+        # The unknown 1 kg payload puts every law centimetres or more off the helix: not ok, and said so.
+        expected = "ok" if run["plant"] == "exact model" else "off_path"
+        assert run["status"] == expected, run
+        assert ("peak position error" in run["message"]) == (expected == "off_path")
     html = (out / "report.html").read_text()
     assert "helix" in html and "[[controller]]" in html  # the scenario is in the page
     assert "stabilized geodesic" in html
@@ -110,18 +114,16 @@ SCENARIOS = sorted(p.name for p in EXAMPLES.glob("*.toml") if "[sweep]" not in p
 
 
 @pytest.mark.parametrize("example", SCENARIOS)
-def test_every_example_runs(example):
+def test_every_example_passes_the_precheck(example):
+    from chasles.precheck import precheck_runs
+
     scenario = load_scenario(EXAMPLES / example)
-    runs = run_scenario(scenario)
-    assert runs
-    for run in runs:
-        assert run.result.status == "ok", (run.label, run.result.message)
-        assert np.isfinite(run.summary["position_rms_mm"])
+    precheck_runs(scenario.runs(), scenario.source)
 
 
 def test_run_json_matches_library(tmp_path):
     proc = _chasles("run", str(EXAMPLES / "line.toml"), "--out", str(tmp_path / "o"), "--json", "--quiet")
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 1, proc.stderr  # the friction-mismatch runs are off the path
     printed = json.loads(proc.stdout)["runs"]
     runs = run_scenario(load_scenario(EXAMPLES / "line.toml"))
     for row, run in zip(printed, runs, strict=True):
@@ -189,10 +191,19 @@ def test_failed_run_exits_1_and_says_where(tmp_path, capsys):
         'kind = "circle"\ncentre = [0.0, 0.0, 0.0]\naxis = [0.0, 1.0, 0.0]\nrate = 1.0',
     )
     body = body.replace("duration = 0.05", "duration = 1.5")
-    code = main(["run", str(_scenario(tmp_path, body)), "--out", str(tmp_path / "o"), "--quiet"])
+    path = _scenario(tmp_path, body)
+    code = main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet", "--no-precheck"])
     err = capsys.readouterr().err
     assert code == 1, err
     assert "singular" in err and "t = " in err
+    # Without --no-precheck the path is refused before any simulation, naming the time, with exit 2.
+    code = main(["run", str(path), "--out", str(tmp_path / "p"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    # q5 starts at pi/4 and turns at 1 rad/s: sigma_min(J) ~ |q5| falls below 1e-3 just before t = pi/4 s.
+    m = re.search(r"precheck of the circle path .*t = (\d\.\d+) s: .*singular", err)
+    assert m and np.pi / 4 - 0.01 < float(m.group(1)) < np.pi / 4, err
+    assert "--no-precheck" in err and not (tmp_path / "p").exists()
 
 
 def test_models_and_inspect(capsys):
@@ -248,3 +259,102 @@ def test_progress_is_off_when_not_a_terminal(tmp_path):
     proc = _chasles("run", str(path), "--out", str(tmp_path / "o"))
     assert proc.returncode == 0, proc.stderr
     assert "[#" not in proc.stderr
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        (
+            GOOD.replace("duration = 0.05", "duration = 4.0\ncontrol_rate = 1e9"),
+            r"simulation\.control_rate = 1000000000\.0: expected at most simulation\.max_steps",
+        ),
+        (
+            GOOD.replace('law = "stabilized"', 'law = "computed_torque"\nik_tol = -1.0'),
+            r"controller\[0\]\.ik_tol = -1\.0: expected a positive number",
+        ),
+        (
+            GOOD + "tolerance = {position_mm = -1.0}\n",
+            r"simulation\.tolerance\.position_mm = -1\.0: expected a positive number",
+        ),
+        (GOOD + "tolerance = {speed = 1.0}\n", r"unknown key simulation\.tolerance\.speed"),
+        (GOOD + "seed = -1\n", r"simulation\.seed = -1: expected a non-negative integer"),
+        (GOOD + "max_steps = 0\n", r"simulation\.max_steps = 0: expected an integer >= 1"),
+        (
+            GOOD.replace("direction = [0.0, 1.0, 0.0]", "direction = [1e-300, 0.0, 0.0]"),
+            r"path\.direction = \[1e-300, 0\.0, 0\.0\]: expected a non-zero vector",
+        ),
+        (GOOD + "noise = [[[[[[[[1.0]]]]]]]]\n", r"simulation\.noise = \[\[\[\["),
+        ("x = " + "[" * 3000 + "]" * 3000 + "\n" + GOOD, r"nested too deeply"),
+    ],
+)
+def test_more_bad_input_is_refused_naming_the_value(tmp_path, capsys, body, message):
+    out = tmp_path / "out"
+    code = main(["run", str(_scenario(tmp_path, body)), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert re.search(message, err), err
+    assert err.count("\n") == 1 and not out.exists()
+
+
+def test_out_that_is_a_file_is_refused_before_any_work(tmp_path, capsys):
+    target = tmp_path / "taken"
+    target.write_text("mine")
+    assert main(["run", str(_scenario(tmp_path, GOOD)), "--out", str(target), "--quiet"]) == 2
+    assert "exists and is not a directory" in capsys.readouterr().err
+    assert target.read_text() == "mine"
+
+
+def test_an_off_path_run_exits_1_and_is_marked(tmp_path, capsys):
+    body = GOOD.replace("duration = 0.05", "duration = 0.3") + "tolerance = {position_mm = 1e-6}\n"
+    code = main(["run", str(_scenario(tmp_path, body)), "--out", str(tmp_path / "o"), "--quiet"])
+    captured = capsys.readouterr()
+    assert code == 1
+    assert "!off_path" in captured.out
+    assert "peak position error" in captured.err and "> 1e-06 mm" in captured.err
+    stored = json.loads((tmp_path / "o" / "metrics.json").read_text())["runs"][0]
+    assert stored["status"] == "off_path" and stored["engine_status"] == "ok"
+
+
+def test_json_is_strict(tmp_path, capsys):
+    from chasles.cli import strict_json
+
+    data = {"a": float("nan"), "b": [np.inf, -np.inf, np.float32(1.5)], "c": np.int64(3), "d": np.array([1.0, np.nan])}
+    assert (
+        json.dumps(strict_json(data), allow_nan=False)
+        == '{"a": null, "b": [null, null, 1.5], "c": 3, "d": [1.0, null]}'
+    )
+    body = GOOD.replace("duration = 0.05", "duration = 0.05\ncontrol_rate = 100.0")
+    main(["run", str(_scenario(tmp_path, body)), "--out", str(tmp_path / "o"), "--json", "--quiet"])
+    printed = capsys.readouterr().out
+
+    def refuse(constant):
+        raise AssertionError(f"non-strict JSON constant {constant}")
+
+    assert json.loads(printed, parse_constant=refuse)["runs"]
+    assert json.loads((tmp_path / "o" / "metrics.json").read_text(), parse_constant=refuse)["runs"]
+
+
+def test_an_internal_error_says_it_is_a_bug(tmp_path, capsys, monkeypatch):
+    import chasles.build
+
+    def broken(spec):
+        raise KeyError("boom")
+
+    monkeypatch.setattr(chasles.build, "execute", broken)
+    code = main(["run", str(_scenario(tmp_path, GOOD)), "--out", str(tmp_path / "o"), "--quiet", "--no-precheck"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "internal error (a bug in chasles" in err and "--debug" in err and "KeyError" in err
+    with pytest.raises(KeyError):
+        main(["run", str(_scenario(tmp_path, GOOD)), "--out", str(tmp_path / "o"), "--debug", "--no-precheck"])
+
+
+def test_json_into_a_closed_pipe_exits_quietly(tmp_path):
+    exe = Path(sys.executable).with_name("chasles")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "chasles"]
+    cmd += ["inspect", "puma560", "--json"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader goes away at once, as `| head -0` would
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) in (0, 141)
+    assert "Traceback" not in err and "BrokenPipe" not in err

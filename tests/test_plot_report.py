@@ -294,7 +294,8 @@ def test_html_holds_the_scenario_title_and_metrics(report_page, runs):
         assert d["summary"]["position_rms_mm"] == pytest.approx(run["summary"]["position_rms_mm"], rel=1e-15)
         assert d["summary"]["status"] == run["result"].status
     table = re.search(r'<table id="chasles-metrics-table">.*?</table>', page, re.S).group(0)
-    assert table.count("<tr>") == 1 + 1 + len(report.METRIC_LABELS) + 1  # head, controller, metrics, message
+    shown = set(report.METRIC_LABELS) & set(runs[0]["summary"])  # labelled rows the summaries have
+    assert table.count("<tr>") == 1 + 1 + len(shown) + 1  # head, controller, metrics, message
     assert "stopped for the test" in table
 
 

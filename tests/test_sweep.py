@@ -21,18 +21,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from chasles.cli import main
+from chasles.errors import MissingExtraError
+from chasles.plot import plot_sweep
 from chasles.scenario import ScenarioError, parse_scenario, run_scenario
-from chasles.sweep import (
-    COLUMNS,
-    METRICS,
-    load_sweep,
-    main_sweep,
-    parse_sweep,
-    plot_sweep,
-    read_table,
-    run_spec,
-    run_sweep,
-)
+from chasles.sweep import COLUMNS, METRICS, load_sweep, parse_sweep, read_table, run_row, run_sweep
+
+
+def main_sweep(path, out, workers=None, quiet=False):
+    args = ["sweep", str(path), "--out", str(out)] + (["--quiet"] if quiet else [])
+    return main(args + ([] if workers is None else ["--workers", str(workers)]))
+
+
+def _ids(sweep):
+    return [i for i, _ in sweep.plan()]
+
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 UR5_URDF = next(
@@ -96,21 +99,21 @@ def _csv_rows(path):
 # ------------------------------------------------------------ the grid
 def test_grid_expands_to_distinct_stable_run_ids():
     sweep = parse_sweep(GRID)
-    specs = sweep.specs()
+    specs = [s for _, s in sweep.plan()]
     assert len(specs) == len(sweep) == 4
-    ids = [s["run_id"] for s in specs]
+    ids = _ids(sweep)
     assert len(set(ids)) == 4
-    assert [s["run_id"] for s in parse_sweep(GRID).specs()] == ids  # same parameters, same ids
+    assert _ids(parse_sweep(GRID)) == ids  # same parameters, same ids
     # Grid order: controllers outermost, then payload.
-    assert [(s["controller"]["law"], s["plant"]["payload_mass"]) for s in specs] == [
+    assert [(s.controller.law, s.plant.payload_mass) for s in specs] == [
         ("stabilized", 0.0),
         ("stabilized", 2.0),
         ("computed_torque", 0.0),
         ("computed_torque", 2.0),
     ]
     # A parameter that changes changes the id.
-    other = parse_sweep(GRID.replace("payload_mass = [0.0, 2.0]", "payload_mass = [0.0, 2.5]")).specs()
-    assert other[0]["run_id"] == ids[0] and other[1]["run_id"] != ids[1]
+    other = _ids(parse_sweep(GRID.replace("payload_mass = [0.0, 2.0]", "payload_mass = [0.0, 2.5]")))
+    assert other[0] == ids[0] and other[1] != ids[1]
 
 
 def test_run_id_of_a_urdf_robot_does_not_depend_on_where_the_file_is(tmp_path):
@@ -123,19 +126,19 @@ def test_run_id_of_a_urdf_robot_does_not_depend_on_where_the_file_is(tmp_path):
         robot = 'urdf = "ur5.urdf"\ntip_link = "tool0"\nstart = [0.0, -1.9, 1.6, -1.3, -1.5708, 0.0]'
         text = BASE.replace('model = "puma560"\nstart = "qn"', robot)
         sweep = parse_sweep(text + "\n[sweep]\ncontrollers = [{law = 'stabilized'}]\n", base_dir=tmp_path / sub)
-        ids.append([s["run_id"] for s in sweep.specs()])
-        assert sweep.specs()[0]["robot_label"] == "ur5"
+        ids.append(_ids(sweep))
+        assert sweep.plan()[0][1].robot.label == "ur5"
     assert ids[0] == ids[1]
     # The file's content is part of the id.
     (tmp_path / "b" / "ur5.urdf").write_text(UR5_URDF.read_text().replace('name="tool0"', 'name="tool0" '))
     sweep = parse_sweep(text + "\n[sweep]\ncontrollers = [{law = 'stabilized'}]\n", base_dir=tmp_path / "b")
-    assert [s["run_id"] for s in sweep.specs()] != ids[0]
+    assert _ids(sweep) != ids[0]
 
 
 def test_a_row_is_the_run_that_run_scenario_makes():
     sweep = parse_sweep(GRID.replace("control_rate = [500.0]", "control_rate = [1000.0]"))
-    spec = sweep.specs()[1]  # stabilized, 2 kg payload, 1 kHz: the plant takes one step per period
-    row = run_spec(spec)
+    spec = sweep.plan()[1]  # stabilized, 2 kg payload, 1 kHz: the plant takes one step per period
+    row = run_row(spec)
     scenario = parse_scenario(
         BASE.replace("duration = 0.2", "duration = 0.2\ncontrol_rate = 1000.0")
         + """
@@ -148,10 +151,10 @@ payload_com = [0.0, 0.0, 0.05]
 """
     )
     (run,) = run_scenario(scenario)
-    assert row["status"] == run.summary["status"] == "ok"
+    assert row["status"] == run.summary["status"] == "off_path"  # 2 kg unknown: centimetres off the helix
     for key in METRICS:
         if key != "cost_per_step_us":
-            assert row[key] == pytest.approx(run.summary[key], rel=1e-12, abs=1e-15), key
+            assert row[key] == run.summary[key] or (np.isnan(row[key]) and np.isnan(run.summary[key])), key
     assert row["position_rms_mm"] > 1.0  # the unknown payload does show
 
 
@@ -162,23 +165,23 @@ def test_local_processes_in_process_and_dask_give_the_same_table(tmp_path):
     single = run_sweep(sweep, tmp_path / "single.csv", workers=1)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         on_dask = run_sweep(sweep, tmp_path / "dask.csv", scheduler=cluster.scheduler_address)
-    assert [r["status"] for r in local] == ["ok"] * 4
+    assert [r["status"] for r in local] == ["ok", "off_path", "ok", "off_path"]
     _same_tables(local, single)
     _same_tables(local, on_dask)
     # The files hold the same rows, in grid order.
     _same_tables(read_table(tmp_path / "local.csv"), read_table(tmp_path / "dask.csv"))
-    assert [r["run_id"] for r in read_table(tmp_path / "dask.csv")] == [s["run_id"] for s in sweep.specs()]
+    assert [r["run_id"] for r in read_table(tmp_path / "dask.csv")] == _ids(sweep)
 
 
 def test_scheduler_without_dask_names_the_extra(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)
-    with pytest.raises(ImportError, match=r"chasles\[sweep\]"):
+    with pytest.raises(MissingExtraError, match=r"chasles\[sweep\]"):
         run_sweep(parse_sweep(GRID), tmp_path / "t.csv", scheduler="tcp://127.0.0.1:8786")
 
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, True])
 def test_bad_workers(tmp_path, workers):
-    with pytest.raises(ValueError, match="workers must be a positive integer"):
+    with pytest.raises(ScenarioError, match="workers must be a positive integer"):
         run_sweep(parse_sweep(GRID), tmp_path / "t.csv", workers=workers)
 
 
@@ -186,10 +189,11 @@ def test_bad_workers(tmp_path, workers):
 _BOOM_LAW = "computed_torque"
 
 
-def _runner_that_fails_once(spec):
-    if spec["controller"]["law"] == _BOOM_LAW and spec["plant"]["payload_mass"] == 2.0:
+def _runner_that_fails_once(job):
+    spec = job[1]
+    if spec.controller.law == _BOOM_LAW and spec.plant.payload_mass == 2.0:
         raise RuntimeError("injected failure: the plant caught fire")
-    return run_spec(spec)
+    return run_row(job)
 
 
 def test_a_run_that_raises_is_a_row_and_the_rest_complete(tmp_path):
@@ -197,13 +201,13 @@ def test_a_run_that_raises_is_a_row_and_the_rest_complete(tmp_path):
     statuses = [(r["law"], r["payload_mass"], r["status"]) for r in rows]
     assert statuses == [
         ("stabilized", 0.0, "ok"),
-        ("stabilized", 2.0, "ok"),
+        ("stabilized", 2.0, "off_path"),
         ("computed_torque", 0.0, "ok"),
         ("computed_torque", 2.0, "error"),
     ]
     bad = rows[3]
     assert bad["message"] == "RuntimeError: injected failure: the plant caught fire"
-    assert all(math.isnan(bad[k]) for k in METRICS)
+    assert all(math.isnan(bad[k]) for k in METRICS if k not in ("saturated_samples", "damped_steps"))
     assert all(np.isfinite(r["position_rms_mm"]) for r in rows[:3])
 
 
@@ -211,7 +215,21 @@ def test_a_run_that_leaves_its_joint_limits_is_recorded(tmp_path):
     # Joint 6 starts 0.04 rad below its upper limit (4.643 rad) and the helix turns it upwards.
     near_limit = GRID.replace('start = "qn"', "start = [0.0, 0.785398, -3.141593, 0.0, 0.785398, 4.6]")
     (tmp_path / "near.toml").write_text(near_limit)
-    assert main_sweep(tmp_path / "near.toml", tmp_path / "out", workers=1, quiet=True) == 1
+    assert (
+        main(
+            [
+                "sweep",
+                str(tmp_path / "near.toml"),
+                "--out",
+                str(tmp_path / "out"),
+                "--workers",
+                "1",
+                "--quiet",
+                "--no-precheck",
+            ]
+        )
+        == 1
+    )
     rows = read_table(tmp_path / "out" / "sweep.csv")
     assert len(rows) == 4
     assert {r["status"] for r in rows} == {"joint_limit"}
@@ -237,16 +255,16 @@ def test_an_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_sweep(sweep, out, workers=1, progress=_Interrupt(after=2))
     kept = [r["run_id"] for r in _csv_rows(out)]
-    ids = [s["run_id"] for s in sweep.specs()]
+    ids = _ids(sweep)
     assert kept == ids[:2]
     # A crash mid-write leaves a short last line: it is not a done row.
     with open(out, "a") as f:
         f.write(ids[2] + ",puma560,computed_torque")
     ran = []
 
-    def counting(spec):
-        ran.append(spec["run_id"])
-        return run_spec(spec)
+    def counting(job):
+        ran.append(job[0])
+        return run_row(job)
 
     progress = []
     rows = run_sweep(sweep, out, workers=1, runner=counting, progress=lambda d, t, r: progress.append((d, t)))
@@ -281,15 +299,16 @@ def test_a_table_of_other_columns_is_refused(tmp_path):
         ("payload_mass = [0.0, -1.0]", r"sweep\.payload_mass\[1\] = -1\.0: expected a number >= 0"),
         ("payload_mass = [1.0, 1.0]", r"sweep\.payload_mass lists 1\.0 more than once"),
         ("payload_com = [[0.0, 0.0]]", r"sweep\.payload_com\[0\] = \[0\.0, 0\.0\]: expected a list of 3"),
-        ("parameters = ['model', 'nope']", r"sweep\.parameters\[1\] = 'nope': expected 'model' or one of"),
-        ("parameters = [3]", r"sweep\.parameters\[0\] = 3: expected 'model' or one of"),
+        ("parameters = ['model', 'nope']", r"sweep\.parameters\[1\] = 'nope': expected one of 'model', "),
+        ("parameters = [3]", r"sweep\.parameters\[0\] = 3: expected one of 'model', "),
+        ("control_rate = [1e9]", r"sweep\.control_rate\[0\] = 1000000000\.0: expected at most simulation\.max_steps"),
         ("friction_scale = [-1.0]", r"sweep\.friction_scale\[0\] = -1\.0: expected a number >= 0"),
         ("engine = ['bullet']", r"sweep\.engine\[0\] = 'bullet': expected one of 'chasles', 'mujoco'"),
         ("control_rate = [1000.0, 0.0]", r"sweep\.control_rate\[1\] = 0\.0: expected a positive number"),
         ("control_rate = [2.0]", r"sweep\.control_rate\[0\] = 2\.0: expected a rate whose period"),
         ("noise = [[-1.0, 0.0]]", r"sweep\.noise\[0\] = \[-1\.0, 0\.0\]: expected two standard deviations"),
         ("noise = [0.1]", r"sweep\.noise\[0\] = 0\.1: expected a list of 2"),
-        ("torque_limits = ['robot', [1.0, 2.0]]", r"sweep\.torque_limits\[1\] = \[1\.0, 2\.0\]: expected a list of 6"),
+        ("torque_limits = ['robot', [1.0, 2.0]]", r"sweep\.torque_limits\[1\] = \[1\.0, 2\.0\]: expected 'robot', 'none' or a list of 6 positive"),
         ("torque_limits = ['lots']", r"sweep\.torque_limits\[0\] = 'lots': expected 'robot', 'none'"),
         ("seed = [0, -1]", r"sweep\.seed\[1\] = -1: expected a non-negative integer"),
         ("controllers = [{law = 'nope'}]", r"sweep\.controllers\[0\]\.law = 'nope': expected one of"),
@@ -309,6 +328,7 @@ def test_a_bad_sweep_table_names_the_key(sweep_table, match):
     [
         (BASE, r"the \[sweep\] table is missing"),
         (BASE + "\n[sweep]\npayload_mass = [0.0]\n", r"no \[\[controller\]\] given"),
+        (BASE + "\n[sweep]\ncontrollers = []\n", r"sweep\.controllers = \[\]: expected a non-empty list"),
         ("sweep = 3\n" + BASE, r"sweep = 3: expected a table"),
         (
             BASE + "\n[[controller]]\nlaw = 'stabilized'\n[sweep]\ncontrollers = [{law = 'geodesic'}]\n",
@@ -332,7 +352,7 @@ def test_a_bad_sweep_file_names_the_key(text, match):
 
 def test_a_base_controller_list_is_a_one_axis_sweep():
     sweep = parse_sweep(BASE + "\n[[controller]]\nlaw = 'stabilized'\n[sweep]\npayload_mass = [0.0, 1.0]\n")
-    assert [s["controller"]["law"] for s in sweep.specs()] == ["stabilized", "stabilized"]
+    assert [s.controller.law for _, s in sweep.plan()] == ["stabilized", "stabilized"]
 
 
 def test_main_sweep_exit_codes_and_outputs(tmp_path, capsys):
@@ -344,7 +364,7 @@ def test_main_sweep_exit_codes_and_outputs(tmp_path, capsys):
     (tmp_path / "good.toml").write_text(GRID.replace("payload_mass = [0.0, 2.0]", "payload_mass = [0.0]"))
     assert main_sweep(tmp_path / "good.toml", tmp_path / "out", workers=2) == 0
     out = capsys.readouterr().out
-    assert "2 runs, 0 failed" in out
+    assert "2 runs, 0 not ok" in out
     assert len(read_table(tmp_path / "out" / "sweep.csv")) == 2
     assert (tmp_path / "out" / "puma560_model.png").stat().st_size > 0
 
@@ -370,18 +390,18 @@ def test_plot_sweep_one_png_per_robot_and_parameter_set(tmp_path):
 def test_the_example_sweep_file_is_valid():
     sweep = load_sweep(EXAMPLES / "sweep_small.toml")
     assert len(sweep) == 24
-    assert {s["plant"]["engine"] for s in sweep.specs()} == {"chasles", "mujoco"}
+    assert {s.plant.engine for _, s in sweep.plan()} == {"chasles", "mujoco"}
 
 
 def test_the_robot_friction_option_reaches_model_and_plant():
-    from chasles.scenario import build_robot
-    from chasles.sweep import _plant
+    from chasles.build import build_plant, build_robot
 
     text = GRID.replace('start = "qn"', 'start = "qn"\nfriction = "none"')
     text = text.replace("control_rate = [500.0]", "control_rate = [500.0]\nparameters = ['model', 'puma560_akb']")
-    for spec in parse_sweep(text).specs():
-        model = build_robot(spec["robot"])
-        plant = _plant(spec["plant"], model, 1.0 / spec["simulation"]["control_rate"], spec["robot"]["friction"])
+    for _, spec in parse_sweep(text).plan():
+        model = build_robot(spec.robot)
+        plant, description = build_plant(spec.plant, model, spec.simulation.control_period, spec.robot.friction)
         assert not np.any(model.viscous) and not np.any(model.coulomb)
         assert not np.any(plant.robot.viscous) and not np.any(plant.robot.coulomb)
         assert plant.substeps == 2  # 500 Hz: two plant steps of 1 ms
+        assert description == "chasles RK4, 2 steps of 1 ms per control period"

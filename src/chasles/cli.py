@@ -1,24 +1,47 @@
 """The ``chasles`` command: a thin layer over the library.
 
-Exit codes: 0 success, 2 bad input (one line, no traceback), 1 a run that
-failed (a singular configuration, a joint limit, ...: the message says where
-and when). ``--debug`` shows tracebacks.
+Exit codes, decided in one place (:func:`main`):
+
+==== ==========================================================================
+code meaning
+==== ==========================================================================
+0    every run's verdict is ``ok`` (``chasles demo``: the demo ran; its table
+     marks the runs that are not ok)
+1    a run's verdict is not ``ok`` (the table marks it; stderr says why);
+     a sweep that lost its workers or its Dask scheduler (rows kept: rerun to
+     resume); or an internal error — a bug: the message says so, and
+     ``--debug`` shows the traceback
+2    bad input, refused before any work and with nothing written: a bad
+     scenario or sweep file, a path that fails the precheck, an ``--out``
+     that cannot be written, a table locked by another sweep, a missing extra
+     (every :class:`~chasles.errors.ChaslesError`)
+130  interrupted (Ctrl-C)
+141  stdout closed early (``chasles run ... --json | head``)
+==== ==========================================================================
+
+``--json`` prints strict JSON (``null`` for a non-finite number) on stdout;
+``metrics.json`` is the same. Warnings are printed as one line each,
+``chasles: warning: ...``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
+import os
 import sys
-import time
+import warnings
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
+from .errors import ChaslesError, InterruptedSweepError, MissingExtraError
 
-__all__ = ["main"]
+__all__ = ["format_table", "main", "strict_json"]
 
 EXAMPLES = {
     "demo": "chasles demo --out chasles-out",
@@ -30,16 +53,6 @@ EXAMPLES = {
     "sweep": "chasles sweep examples/sweep_small.toml --out out/sweep",
 }
 
-# Gains of every law when `compare` runs them all on a scenario.
-_COMPARE_LAWS = [
-    {"law": "geodesic", "label": "geodesic"},
-    {"law": "stabilized", "label": "stabilized", "gain": 10.0},
-    {"law": "tracking", "label": "screw tracking", "kp": 100.0, "kv": 20.0},
-    {"law": "computed_torque", "label": "computed torque"},
-    {"law": "inverse_dynamics", "label": "joint-space ID+PD", "kp": 100.0, "kv": 20.0},
-    {"law": "task_space", "label": "task-space ID", "kp": 100.0, "kv": 20.0},
-]
-
 _TABLE = [
     ("run", "label", "{}"),
     ("status", "status", "{}"),
@@ -49,42 +62,72 @@ _TABLE = [
     ("twist rms", "twist_rms", "{:.3g}"),
     ("tau rms N m", "torque_rms", "{:.3g}"),
     ("tau peak N m", "torque_peak", "{:.3g}"),
+    ("sat", "saturated_samples", "{:d}"),
+    ("damped", "damped_steps", "{:d}"),
     ("us/step", "cost_per_step_us", "{:.0f}"),
 ]
 
 
-class BadInput(Exception):
-    """Bad command-line input: exit 2 with this message."""
-
-
-class _Progress:
-    """A one-line progress bar on stderr, only on a terminal."""
-
-    def __init__(self, enabled: bool):
-        self.enabled = enabled and sys.stderr.isatty()
-        self.start = time.perf_counter()
-
-    def __call__(self, done: int, total: int, label: str):
-        if not self.enabled:
-            return
-        width = 30
-        filled = int(width * done / max(total, 1))
-        elapsed = time.perf_counter() - self.start
-        sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {elapsed:5.1f}s {label[:40]:<40}")
-        if done == total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
 # ------------------------------------------------------------------ output
+def strict_json(obj):
+    """``obj`` with numpy values as Python ones and every non-finite float as ``None`` (JSON ``null``).
+
+    Parameters
+    ----------
+    obj : object
+        Dicts, lists, tuples, numbers, numpy scalars and arrays, strings.
+
+    Returns
+    -------
+    object
+        Data ``json.dumps(..., allow_nan=False)`` accepts.
+    """
+    if isinstance(obj, dict):
+        return {str(k): strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple | np.ndarray):
+        return [strict_json(v) for v in obj]
+    if isinstance(obj, bool | np.bool_):
+        return bool(obj)
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def _dumps(obj) -> str:
+    return json.dumps(strict_json(obj), indent=2, allow_nan=False)
+
+
+def _cell(fmt: str, value) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return fmt.format(value)
+
+
 def format_table(runs) -> str:
-    """The metrics table of a list of runs, as aligned text."""
+    """The metrics table of a list of runs, as aligned text; a run that is not ok has its status marked ``!``.
+
+    Parameters
+    ----------
+    runs : sequence of Run
+        Runs with a ``summary``.
+
+    Returns
+    -------
+    str
+        Header, rule and one line per run.
+    """
     rows = [[h for h, _, _ in _TABLE]]
     for run in runs:
         row = []
         for _, key, fmt in _TABLE:
-            value = run.label if key == "label" else run.summary[key]
-            row.append(fmt.format(value))
+            if key == "label":
+                row.append(run.label)
+            elif key == "status":
+                row.append(run.status if run.ok else f"!{run.status}")
+            else:
+                row.append(_cell(fmt, run.summary.get(key)))
         rows.append(row)
     widths = [max(len(r[i]) for r in rows) for i in range(len(_TABLE))]
     lines = [
@@ -100,26 +143,69 @@ def _metrics_json(scenario, runs) -> dict:
         "title": scenario.title,
         "chasles_version": __version__,
         "runs": [
-            {"label": r.label, "controller": r.controller, "plant": r.plant, "message": r.result.message, **r.summary}
+            {
+                "label": r.label,
+                "controller": r.controller,
+                "plant": r.plant,
+                "plant_model": r.plant_description,
+                "message": r.message,
+                "engine_status": r.result.status,
+                **r.summary,
+            }
             for r in runs
         ],
     }
 
 
+def _check_out(out: Path) -> Path:
+    """Refuse an ``--out`` that is not (and cannot become) a writable directory, before any work."""
+    if out.exists() and not out.is_dir():
+        raise ChaslesError(f"--out {out}: exists and is not a directory: give a directory")
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise ChaslesError(f"--out {out}: {probe} is not a writable directory")
+    return out
+
+
+def _need_pictures() -> None:
+    import importlib.util
+
+    missing = [m for m in ("matplotlib", "plotly") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise MissingExtraError(f"the pictures and report need {' and '.join(missing)}: pip install 'chasles[plot]'")
+
+
 def write_outputs(out: Path, scenario, runs, pictures: bool = True) -> list[Path]:
-    """Write metrics.json, trajectory.npz and (with ``pictures``) the PNGs and report.html."""
+    """Write metrics.json, trajectory.npz and (with ``pictures``) the PNGs and report.html.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Output directory (created).
+    scenario : Scenario
+        The scenario the runs came from.
+    runs : list of Run
+        The runs.
+    pictures : bool
+        Also draw path.png, errors.png, torques.png and report.html.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
     out.mkdir(parents=True, exist_ok=True)
-    written = []
-    (out / "metrics.json").write_text(json.dumps(_metrics_json(scenario, runs), indent=2))
-    written.append(out / "metrics.json")
+    written = [out / "metrics.json", out / "trajectory.npz"]
+    (out / "metrics.json").write_text(_dumps(_metrics_json(scenario, runs)))
     arrays = {}
     for i, r in enumerate(runs):
-        res = r.result
         for key in ("t", "q", "qd", "tau", "poses", "twists", "sigma_min"):
-            arrays[f"run{i}_{key}"] = getattr(res, key)
+            arrays[f"run{i}_{key}"] = getattr(r.result, key)
     arrays["labels"] = np.array([r.label for r in runs])
+    arrays["statuses"] = np.array([r.status for r in runs])
     np.savez_compressed(out / "trajectory.npz", **arrays)
-    written.append(out / "trajectory.npz")
     if pictures:
         from . import plot, report
 
@@ -132,36 +218,53 @@ def write_outputs(out: Path, scenario, runs, pictures: bool = True) -> list[Path
     return written
 
 
-def _demo_text() -> str:
-    return resources.files("chasles").joinpath("scenarios/demo.toml").read_text()
+def _bar(total: int, enabled: bool, initial: int = 0):
+    """The one progress bar (tqdm) on stderr, drawn only on a terminal and without ``--quiet``."""
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        disable=not (enabled and sys.stderr.isatty()),
+        file=sys.stderr,
+        dynamic_ncols=True,
+        leave=False,
+    )
 
 
-def _run_and_report(args, scenario, pictures=True) -> int:
+def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -> int:
     from .scenario import run_scenario
 
-    out = Path(args.out)
-    progress = _Progress(not args.quiet)
-    runs = run_scenario(scenario, progress=progress)
+    out = _check_out(Path(args.out))
+    if pictures:
+        _need_pictures()
+    with _bar(len(scenario.controllers) * len(scenario.plants), not args.quiet) as bar:
+
+        def progress(run):
+            bar.set_postfix_str(run.label[:40])
+            bar.update(1)
+
+        runs = run_scenario(scenario, progress=progress, precheck=not args.no_precheck)
     written = write_outputs(out, scenario, runs, pictures=pictures)
     if args.json:
-        print(json.dumps(_metrics_json(scenario, runs), indent=2))
+        print(_dumps(_metrics_json(scenario, runs)))
     else:
         print(scenario.title)
         print(format_table(runs))
         if not args.quiet:
             print(f"\nwrote {', '.join(p.name for p in written)} to {out}/")
-    failed = [r for r in runs if not r.result.ok]
+    failed = [r for r in runs if not r.ok]
     for r in failed:
-        print(f"chasles: run '{r.label}' failed ({r.result.status}): {r.result.message}", file=sys.stderr)
-    return 1 if failed else 0
+        print(f"chasles: run '{r.label}' is not ok ({r.status}): {r.message}", file=sys.stderr)
+    return 0 if demo or not failed else 1
 
 
 # ---------------------------------------------------------------- commands
 def cmd_demo(args) -> int:
     from .scenario import parse_scenario
 
-    scenario = parse_scenario(_demo_text(), source="<built-in demo>")
-    return _run_and_report(args, scenario)
+    text = resources.files("chasles").joinpath("scenarios/demo.toml").read_text()
+    return _run_and_report(args, parse_scenario(text, source="<built-in demo>"), demo=True)
 
 
 def cmd_run(args) -> int:
@@ -171,15 +274,16 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .scenario import load_scenario
+    from . import laws
+    from .scenario import PATH_KINDS, load_scenario, parse_controller
 
     scenario = load_scenario(args.scenario)
-    kind = scenario.path["kind"]
-    # The geodesic laws follow constant-twist screws; a timed pose-to-pose path is for the trackers.
-    scenario.controllers = [
-        dict(c) for c in _COMPARE_LAWS if not (kind == "pose_to_pose" and c["law"] in ("geodesic", "stabilized"))
-    ]
-    return _run_and_report(args, scenario)
+    timed = PATH_KINDS[scenario.path.kind].timed
+    controllers = tuple(
+        parse_controller({"law": law.name, "label": law.title}, f"compare[{law.name}]", "<compare>", scenario.path.kind)
+        for law in laws.compare_laws(timed)
+    )
+    return _run_and_report(args, dataclasses.replace(scenario, controllers=controllers))
 
 
 def cmd_animate(args) -> int:
@@ -187,15 +291,18 @@ def cmd_animate(args) -> int:
     from .scenario import load_scenario, run_scenario
 
     scenario = load_scenario(args.scenario)
-    scenario.controllers = scenario.controllers[:1]
-    scenario.plants = scenario.plants[:1]
-    runs = run_scenario(scenario, progress=_Progress(not args.quiet))
-    out = Path(args.out)
+    scenario = dataclasses.replace(scenario, controllers=scenario.controllers[:1], plants=scenario.plants[:1])
+    out = _check_out(Path(args.out))
+    _need_pictures()
+    (run,) = run_scenario(scenario, precheck=not args.no_precheck)
     out.mkdir(parents=True, exist_ok=True)
     target = out / "animation.gif"
-    plot.animate(runs[0], target)
-    print(f"wrote {target}")
-    return 0 if runs[0].result.ok else 1
+    plot.animate(run, target)
+    if args.json:
+        print(_dumps({"animation": str(target), "status": run.status, "message": run.message}))
+    else:
+        print(f"wrote {target}" + ("" if run.ok else f" (run is not ok: {run.status}: {run.message})"))
+    return 0 if run.ok else 1
 
 
 def cmd_models(args) -> int:
@@ -203,7 +310,7 @@ def cmd_models(args) -> int:
 
     rows = models.available()
     if args.json:
-        print(json.dumps([{"name": n, "source": s} for n, s in rows], indent=2))
+        print(_dumps([{"name": n, "source": s} for n, s in rows]))
         return 0
     width = max(len(n) for n, _ in rows)
     for name, source in rows:
@@ -222,7 +329,7 @@ def cmd_inspect(args) -> int:
         try:
             robot = models.by_name(args.robot)
         except ValueError as exc:
-            raise BadInput(str(exc)) from None
+            raise ChaslesError(str(exc)) from None
     sigma = float(robot.smallest_singular_value(np.zeros(robot.n)))
     masses = [] if robot.inertias is None else [float(N[3, 3]) for N in robot.inertias]
     info = {
@@ -235,16 +342,18 @@ def cmd_inspect(args) -> int:
                 "screw": s.round(6).tolist(),
                 "lower": lo,
                 "upper": up,
+                "velocity": ve,
                 "effort": ef,
                 "mass": masses[i] if masses else None,
             }
-            for i, (nm, k, s, lo, up, ef) in enumerate(
+            for i, (nm, k, s, lo, up, ve, ef) in enumerate(
                 zip(
                     robot.joint_names,
                     robot.joint_types,
                     robot.screws,
                     robot.lower.tolist(),
                     robot.upper.tolist(),
+                    robot.velocity_limits.tolist(),
                     robot.effort_limits.tolist(),
                     strict=True,
                 )
@@ -255,7 +364,7 @@ def cmd_inspect(args) -> int:
         "configurations": {k: v.tolist() for k, v in robot.configurations.items()},
     }
     if args.json:
-        print(json.dumps(info, indent=2))
+        print(_dumps(info))
         return 0
     print(f"{robot.name}: {robot.n} joints  ({robot.source})")
     w = max(5, *(len(n) for n in robot.joint_names))
@@ -277,13 +386,66 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import main_sweep
+    from . import plot
+    from .precheck import precheck_runs
+    from .sweep import load_sweep, run_sweep
 
-    return main_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, quiet=args.quiet)
+    sweep = load_sweep(args.sweep)
+    out = _check_out(Path(args.out))
+    if args.workers is not None and args.workers < 1:
+        raise ChaslesError(f"--workers {args.workers}: expected a positive number of processes")
+    if not args.no_precheck:
+        precheck_runs([spec for _, spec in sweep.plan()], sweep.scenario.source)
+    with _bar(len(sweep), not args.quiet) as bar:
+
+        def progress(done, total, row):
+            bar.n = done
+            bar.set_postfix_str(f"{row['controller']} {row['payload_mass']:g} kg {row['control_rate']:g} Hz"[:44])
+            bar.refresh()
+
+        rows = run_sweep(sweep, out / "sweep.csv", workers=args.workers, scheduler=args.scheduler, progress=progress)
+    try:
+        pictures = plot.plot_sweep(rows, out)
+    except ImportError:
+        pictures = []
+        warnings.warn("matplotlib is not installed: no plots (pip install 'chasles[plot]')", stacklevel=1)
+    failed = [r for r in rows if r["status"] != "ok"]
+    if args.json:
+        print(
+            _dumps(
+                {
+                    "title": sweep.title,
+                    "table": str(out / "sweep.csv"),
+                    "runs": len(rows),
+                    "not_ok": len(failed),
+                    "statuses": {
+                        s: sum(r["status"] == s for r in rows) for s in dict.fromkeys(r["status"] for r in rows)
+                    },
+                    "plots": [str(p) for p in pictures],
+                    "failed": [
+                        {k: r[k] for k in ("run_id", "controller", "payload_mass", "status", "message")} for r in failed
+                    ],
+                }
+            )
+        )
+    elif not args.quiet:
+        print(f"{sweep.title}: {len(rows)} runs, {len(failed)} not ok; table {out / 'sweep.csv'}")
+        for p in pictures:
+            print(f"  {p}")
+        for r in failed[:10]:
+            print(f"  !{r['status']} {r['run_id']} {r['controller']} {r['payload_mass']:g} kg: {r['message']}")
+    return 1 if failed else 0
 
 
 # ------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``chasles``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        With one subcommand per command.
+    """
     parser = argparse.ArgumentParser(
         prog="chasles",
         description="Drive a robot's gripper along lines, circles and helices by geodesic feedback on SE(3).",
@@ -293,15 +455,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"chasles {__version__}")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--quiet", action="store_true", help="no progress bar or chatter")
-    common.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    common.add_argument("--json", action="store_true", help="machine-readable output on stdout (strict JSON)")
     common.add_argument("--debug", action="store_true", help="show tracebacks")
+    prechecked = argparse.ArgumentParser(add_help=False)
+    prechecked.add_argument(
+        "--no-precheck", action="store_true", help="run even if the path fails the inverse-kinematics precheck"
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def add(name, help_, func):
+    def add(name, help_, func, *parents):
         p = sub.add_parser(
             name,
             help=help_,
-            parents=[common],
+            parents=[common, *parents],
             description=help_,
             epilog=f"example:\n  {EXAMPLES[name]}",
             formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -310,7 +476,10 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     p = add(
-        "demo", "PUMA 560 on a helix: geodesic laws vs computed torque, with and without an unknown payload", cmd_demo
+        "demo",
+        "PUMA 560 on a helix: geodesic laws vs computed torque, with and without an unknown payload",
+        cmd_demo,
+        prechecked,
     )
     p.add_argument("--out", default="chasles-out", help="output directory (default: ./chasles-out)")
     for name, help_, func in [
@@ -318,23 +487,32 @@ def build_parser() -> argparse.ArgumentParser:
         ("compare", "run every controller on a scenario and compare", cmd_compare),
         ("animate", "write an animation (GIF) of the arm following the path", cmd_animate),
     ]:
-        p = add(name, help_, func)
+        p = add(name, help_, func, prechecked)
         p.add_argument("scenario", help="scenario TOML file")
         p.add_argument("--out", default="chasles-out", help="output directory (default: ./chasles-out)")
     add("models", "list the built-in robots and their sources", cmd_models)
     p = add("inspect", "print a robot's joint screws, home pose, masses and limits", cmd_inspect)
     p.add_argument("robot", help="a built-in model name or a .urdf file")
     p.add_argument("--tip-link", default=None, help="tip link of a URDF robot")
-    p = add("sweep", "run every combination of a sweep file: controllers, payloads, model errors, rates", cmd_sweep)
+    p = add(
+        "sweep",
+        "run every combination of a sweep file: controllers, payloads, model errors, rates",
+        cmd_sweep,
+        prechecked,
+    )
     p.add_argument("sweep", help="sweep TOML file (a scenario plus a [sweep] table of lists)")
-    p.add_argument("--out", default="chasles-out", help="output directory: sweep.csv (resumed) and plots")
+    p.add_argument("--out", default="chasles-out", help="output directory: sweep.csv (resumed, locked) and plots")
     p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    return f"chasles: warning: {category.__name__}: {' '.join(str(message).split())}\n"
+
+
 def main(argv=None) -> int:
-    """Entry point of the ``chasles`` command; returns the exit code.
+    """Entry point of the ``chasles`` command; returns the exit code (see the module docstring).
 
     Parameters
     ----------
@@ -345,25 +523,41 @@ def main(argv=None) -> int:
     Returns
     -------
     int
-        0 on success, 1 when a run did not finish ``ok``, 2 on bad input or a
-        missing extra, 130 on interrupt.
+        0, 1, 2, 130 or 141, as the module docstring's table says.
     """
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
+    previous = warnings.formatwarning
+    warnings.formatwarning = _one_line_warning
     try:
         return args.func(args)
-    except (BadInput, ValueError, FileNotFoundError) as exc:
+    except ChaslesError as exc:
         if args.debug:
             raise
-        print(f"chasles: error: {exc}", file=sys.stderr)
+        print(f"chasles: error: {' '.join(str(exc).splitlines())}", file=sys.stderr)
         return 2
-    except ImportError as exc:
+    except InterruptedSweepError as exc:
         if args.debug:
             raise
-        print(f"chasles: error: {exc} (install the extras: pip install 'chasles[all]')", file=sys.stderr)
-        return 2
+        print(f"chasles: sweep interrupted: {exc}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:
+        # The reader went away (`| head`): point stdout at /dev/null so the exit flush does not fail again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except KeyboardInterrupt:
         return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        print(
+            f"chasles: internal error (a bug in chasles; please report it): {type(exc).__name__}: {exc}; "
+            f"run again with --debug to see the traceback",
+            file=sys.stderr,
+        )
+        return 1
+    finally:
+        warnings.formatwarning = previous
 
 
 if __name__ == "__main__":  # pragma: no cover

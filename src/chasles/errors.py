@@ -1,13 +1,26 @@
 """Exceptions raised by chasles.
 
-Every error chasles raises on bad input is a :class:`ValueError` (or a
-subclass of one), so ``except ValueError`` catches them all; the subclasses
-carry the numbers a caller may want to act on.
+Every error chasles raises on bad input is a :class:`ChaslesError`, a
+:class:`ValueError`, so ``except ValueError`` catches them all; the subclasses
+carry the numbers a caller may want to act on. The command line maps them to
+its exit codes in one place (:func:`chasles.cli.main`): a ``ChaslesError`` is
+bad input (exit 2); :class:`InterruptedSweepError` (a ``RuntimeError``) is a
+sweep that lost its workers (exit 1, rows kept); anything else is a bug
+(exit 1, with the way to see the traceback).
 """
 
 from __future__ import annotations
 
-__all__ = ["ChaslesError", "SingularConfigurationError", "URDFError"]
+__all__ = [
+    "ChaslesError",
+    "InterruptedSweepError",
+    "MissingExtraError",
+    "PrecheckError",
+    "ScenarioError",
+    "SingularConfigurationError",
+    "SweepLockedError",
+    "URDFError",
+]
 
 
 class ChaslesError(ValueError):
@@ -41,3 +54,29 @@ class SingularConfigurationError(ChaslesError):
 
 class URDFError(ChaslesError):
     """A URDF file cannot be turned into a serial robot."""
+
+
+class ScenarioError(ChaslesError):
+    """A scenario or sweep file is malformed or asks for something that cannot run."""
+
+
+class PrecheckError(ChaslesError):
+    """The path of a scenario cannot be followed: unreachable, singular or outside a joint's limits.
+
+    Raised before any simulation (``chasles run --no-precheck`` skips the check).
+    """
+
+
+class SweepLockedError(ChaslesError):
+    """Another sweep is writing the same table (its lock file is held)."""
+
+
+class MissingExtraError(ChaslesError):
+    """An optional dependency a feature needs is not installed; the message names the extra."""
+
+
+class InterruptedSweepError(RuntimeError):
+    """A sweep stopped before every run was done: a worker process or the Dask scheduler was lost.
+
+    The rows already finished are in the table; running the sweep again resumes.
+    """

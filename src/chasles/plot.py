@@ -30,12 +30,13 @@ Examples
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+import re
 from pathlib import Path
 
 import numpy as np
 
 from . import metrics
+from .scenario import Run
 
 __all__ = [
     "DPI",
@@ -47,6 +48,7 @@ __all__ = [
     "commanded_positions",
     "errors_figure",
     "path_figure",
+    "plot_sweep",
     "screw_axis_segment",
     "torques_figure",
 ]
@@ -61,31 +63,6 @@ _COMMANDED = "#222222"
 _AXIS = "#8a8a8a"
 _ARM = "#4d4d4d"
 _LIMIT = "#c0392b"
-
-
-@dataclass(frozen=True)
-class Run:
-    """One run to draw: what :func:`as_runs` makes of each entry of ``runs``.
-
-    Attributes
-    ----------
-    label : str
-        Legend entry of the run.
-    result : SimulationResult
-        The closed-loop run, with at least one sample.
-    robot : SerialRobot
-        The robot that ran (drawn in the arm snapshots).
-    path : chasles.paths.ScrewPath
-        The desired motion.
-    summary : dict or None
-        :func:`chasles.metrics.summary` of the run, if known.
-    """
-
-    label: str
-    result: object
-    robot: object
-    path: object
-    summary: dict | None = None
 
 
 def as_runs(runs) -> list[Run]:
@@ -113,6 +90,9 @@ def as_runs(runs) -> list[Run]:
     out = []
     for k, run in enumerate(runs):
         values = {}
+        if isinstance(run, Run):
+            out.append(run)
+            continue
         for name in ("label", "result", "robot", "path", "summary"):
             if isinstance(run, dict):
                 value = run.get(name)
@@ -267,10 +247,15 @@ def _describe_path(path) -> str:
     return str(kind).replace("_", " ")
 
 
-def _stop_note(result) -> str:
-    if getattr(result, "status", "ok") == "ok":
+def _stop_note(run) -> str:
+    """The legend's mark of a run whose verdict is not "ok": the status, and where the engine stopped it."""
+    result = run.result
+    status = run.status if isinstance(run, Run) else getattr(result, "status", "ok")
+    if status == "ok":
         return ""
-    return f" (stopped: {result.status} at t = {result.t[-1]:.3f} s)"
+    if getattr(result, "status", "ok") != "ok":
+        return f" [{status}: stopped at t = {result.t[-1]:.3f} s]"
+    return f" [{status}]"
 
 
 def _colours(k: int) -> list:
@@ -335,7 +320,7 @@ def _draw_tool_paths(ax, runs, colours) -> list[np.ndarray]:
     drawn = []
     for run, colour in zip(runs, colours, strict=True):
         p = run.result.poses[:, :3, 3]
-        ax.plot(*p.T, color=colour, lw=2.0, label=run.label + _stop_note(run.result), zorder=4)
+        ax.plot(*p.T, color=colour, lw=2.0, label=run.label + _stop_note(run), zorder=4)
         ax.scatter(*p[0], color=colour, s=18, marker="o", depthshade=False)
         ax.scatter(*p[-1], color=colour, s=26, marker="X", depthshade=False)
         drawn.append(p)
@@ -450,8 +435,8 @@ def errors_figure(runs, out_path):
         for run, colour in zip(runs, colours, strict=True):
             y = _positive_or_nan(value(run))
             t = run.result.t
-            ax.plot(t, y, color=colour, lw=1.6, label=run.label + _stop_note(run.result))
-            if run.result.status != "ok" and np.isfinite(y[-1]):
+            ax.plot(t, y, color=colour, lw=1.6, label=run.label + _stop_note(run))
+            if run.result.status != "ok" and len(y) and np.isfinite(y[-1]):
                 ax.plot(t[-1], y[-1], color=colour, marker="X", ms=8)
             values.append(y[np.isfinite(y)])
         values = np.concatenate(values)
@@ -605,3 +590,89 @@ def animate(run, out_path, fps: int = 25, frames: int = 60, dpi: int = 80):
     writer = PillowWriter(fps=int(fps)) if suffix == ".gif" else FFMpegWriter(fps=int(fps))
     anim.save(str(out), writer=writer, dpi=int(dpi))
     return out
+
+
+# ------------------------------------------------------------------ sweeps
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(text)).strip("_")
+
+
+def plot_sweep(rows, out_dir, metric: str = "position_rms_mm") -> list[Path]:
+    """Error against payload per controller: one PNG per robot, parameter set (and engine).
+
+    One panel per control rate; one line per controller through the median of
+    ``metric`` over the other swept keys (payload position, friction, noise,
+    torque limits, seeds) of the runs whose verdict is ``ok``; the others
+    are drawn as crosses, runs that raised are left out. Needs matplotlib.
+
+    Parameters
+    ----------
+    rows : list of dict
+        A sweep table (:func:`run_sweep`, :func:`read_table`).
+    out_dir : str or pathlib.Path
+        Directory the PNG files are written to (created if missing).
+    metric : str
+        One of :data:`METRICS`; default the position RMS, mm (log scale).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG files written.
+    """
+    from matplotlib.figure import Figure
+
+    from .sweep import METRICS
+
+    if metric not in METRICS:
+        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    engines = sorted({r["engine"] for r in rows})
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["robot"], r["parameters"], r["engine"]), []).append(r)
+    written = []
+    for (robot, params, engine), group in sorted(groups.items()):
+        rates = sorted({r["control_rate"] for r in group})
+        controllers = list(dict.fromkeys(r["controller"] for r in group))
+        fig = Figure(figsize=(4.2 * len(rates) + 1.8, 4.0), layout="constrained")
+        axes = fig.subplots(1, len(rates), squeeze=False, sharey=True)[0]
+        colours = [f"C{i % 10}" for i in range(len(controllers))]
+        # Laws that give the same numbers overlap: tell them apart by marker and dash too.
+        markers = ["o", "s", "^", "D", "v", "P", "*", "h"]
+        dashes = ["-", "--", "-.", ":"]
+        for ax, rate in zip(axes, rates, strict=True):
+            for i, (ctrl, colour) in enumerate(zip(controllers, colours, strict=True)):
+                mine = [r for r in group if r["controller"] == ctrl and r["control_rate"] == rate]
+                masses = sorted({r["payload_mass"] for r in mine})
+                good, bad = [], []
+                for m in masses:
+                    at = [r for r in mine if r["payload_mass"] == m and np.isfinite(r[metric])]
+                    ok = [r[metric] for r in at if r["status"] == "ok"]
+                    if ok:
+                        good.append((m, float(np.median(ok))))
+                    bad += [(m, r[metric]) for r in at if r["status"] != "ok"]
+                if good:
+                    style = dict(marker=markers[i % len(markers)], linestyle=dashes[i % len(dashes)])
+                    ax.plot(*zip(*good, strict=True), color=colour, label=ctrl, ms=5, mfc="none", **style)
+                if bad:  # labelled here when the law has no finished run to draw a line through
+                    label = "_nolegend_" if good else f"{ctrl} (verdict not ok)"
+                    ax.plot(*zip(*bad, strict=True), "x", color=colour, ms=8, mew=2, label=label)
+            ax.set_yscale("log")
+            ax.set_xlabel("payload mass, kg (unknown to the model)")
+            ax.set_title(f"{rate:g} Hz")
+            ax.grid(True, which="both", alpha=0.3)
+        axes[0].set_ylabel(metric.replace("_", " "))
+        handles, labels = axes[0].get_legend_handles_labels()
+        for ax in axes[1:]:
+            for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+                if lab not in labels:
+                    handles.append(h)
+                    labels.append(lab)
+        fig.legend(handles, labels, loc="outside right center", fontsize="small")
+        plant = "model's own parameters" if params == "model" else f"{params} plant"
+        fig.suptitle(f"{robot}: {plant}" + (f", {engine}" if len(engines) > 1 else "") + " (x: verdict not ok)")
+        name = "_".join(_slug(x) for x in (robot, params) + ((engine,) if len(engines) > 1 else ())) + ".png"
+        fig.savefig(out_dir / name, dpi=110)
+        written.append(out_dir / name)
+    return written

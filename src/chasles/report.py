@@ -48,11 +48,15 @@ METRIC_LABELS = {
     "torque_peak": ("Torque, peak", "N m", True),
     "sigma_min": ("Smallest singular value of J along the run", "", False),
     "saturated_fraction": ("Samples at a torque limit", "fraction", True),
+    "saturated_samples": ("Samples at a torque limit", "count", True),
+    "damped_steps": ("Damped-singularity steps", "count", True),
+    "velocity_ratio": ("Peak joint speed / velocity limit", "", True),
     "cost_per_step_us": ("Controller cost per control step", "\u00b5s", True),
     "final_position_mm": ("Final position error", "mm", True),
     "final_orientation_deg": ("Final orientation error", "deg", True),
     "duration": ("Duration reached", "s", False),
-    "status": ("Status", "", False),
+    "status": ("Verdict", "", False),
+    "wall_time_s": ("Wall time of the run", "s", True),
 }
 
 _CSS = """
@@ -214,10 +218,10 @@ def _metrics_table(runs, summaries) -> str:
             f'<tr><td title="{html.escape(key)}">{html.escape(label)}</td>'
             f'<td class="unit">{html.escape(unit)}</td>{"".join(cells)}</tr>'
         )
-    messages = [getattr(r.result, "message", "") for r in runs]
+    messages = [r.message or getattr(r.result, "message", "") for r in runs]
     if any(messages):
         rows.append(
-            "<tr><td>What ended the run</td><td></td>"
+            "<tr><td>Why the verdict is not ok</td><td></td>"
             + "".join(f"<td>{html.escape(m or '')}</td>" for m in messages)
             + "</tr>"
         )
@@ -296,7 +300,7 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800):
                 **_coords(run.result.poses[keep, :3, 3]),
                 customdata=np.round(run.result.t[keep], 6).tolist(),
                 mode="lines",
-                name=run.label + plot._stop_note(run.result),
+                name=run.label + plot._stop_note(run),
                 line={"color": colour, "width": 6},
                 hovertemplate="t = %{customdata:.3f} s<br>x = %{x:.4f} m<br>y = %{y:.4f} m<br>z = %{z:.4f} m"
                 f"<extra>{html.escape(run.label)}</extra>",

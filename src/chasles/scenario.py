@@ -1,10 +1,14 @@
-"""Scenario files: a robot, a screw motion, controllers and plants, as TOML.
+"""Scenario files: a robot, a screw motion, controllers and plants, as TOML, parsed into typed specs.
 
-A scenario is validated as a whole before anything runs; every error names
-the key, the bad value and what is allowed (:class:`ScenarioError`, a
-``ValueError``). :func:`run_scenario` then runs each controller on each plant
-and returns :class:`Run` records, whose ``summary`` comes from
-:func:`chasles.metrics.summary`.
+A scenario is validated as a whole before anything runs, one check per key
+(:mod:`chasles.fields`); every error is one line naming the key, the bad
+value and what is allowed (:class:`~chasles.errors.ScenarioError`, a
+``ValueError``). The result is a frozen :class:`Scenario` of frozen specs
+(:class:`RobotSpec`, :class:`PathSpec`, :class:`ControllerSpec`,
+:class:`PlantSpec`, :class:`SimulationSpec`); :meth:`Scenario.runs` lists its
+runs (controllers x plants) as :class:`RunSpec`, which
+:func:`chasles.build.execute` turns into a :class:`Run` — the same code a
+sweep uses.
 
 The format (every key, with its default)::
 
@@ -18,7 +22,7 @@ The format (every key, with its default)::
     friction = "full"                   # full | viscous | none: which of the model's friction to keep
 
     [path]
-    kind = "helix"                      # line | circle | helix | pose_to_pose
+    kind = "helix"                      # line | circle | helix | pose_to_pose  (PATH_KINDS)
     # Positions are relative to the tool's start position (base-frame axes):
     point = [0.0, -0.1, 0.0]            # helix: a point on the axis
     axis = [0.0, 0.0, 1.0]              # helix, circle
@@ -29,17 +33,13 @@ The format (every key, with its default)::
     # translation = [...], rotation = [...], duration = 2.0, timing = "quintic"   # pose_to_pose
 
     [[controller]]                      # one or more
-    law = "stabilized"                  # geodesic | stabilized | accelerating | tracking |
-                                        # computed_torque | inverse_dynamics | task_space
-    gain = 10.0                         # stabilized, accelerating (1/s)
-    # kp = 100.0, kv = 20.0             # tracking, inverse_dynamics, task_space
-    # acceleration = 1.0                # accelerating (1/s^2)
-    # singularity = "raise"             # or "damped" (twist laws)
+    law = "stabilized"                  # a key of chasles.laws.LAWS
+    gain = 10.0                         # the law's options (chasles.laws), defaults there
     # label = "..."
 
     [[plant]]                           # zero or more; default: the model itself
     label = "exact model"
-    # parameters = "puma560_akb"        # a built-in model for the plant's parameters
+    # parameters = "model"              # or a built-in model for the plant's parameters
     # payload_mass = 2.0                # kg, unknown to the controllers
     # payload_com = [0.0, 0.0, 0.05]    # m, tool frame
     # friction_scale = 1.0              # plant friction = model friction * scale
@@ -51,75 +51,294 @@ The format (every key, with its default)::
     torque_limits = "robot"             # "robot", "none" or a list of n values (N m)
     noise = [0.0, 0.0]                  # sensor noise std: rad, rad/s
     seed = 0
+    max_steps = 1000000                 # cap on duration * control_rate (memory: ~0.4 kB a step)
+    tolerance = {position_mm = 10.0, orientation_deg = 5.0, saturation_fraction = 0.01, sigma_min = 1e-3}
+
+The tolerances decide a run's verdict (:mod:`chasles.verdict`).
+
+Extending: a new path kind is one :class:`PathKind` in :data:`PATH_KINDS`
+(its fields and its builder); a new law one entry of
+:data:`chasles.laws.LAWS`; a new robot, plant or simulation key one
+:class:`~chasles.fields.Field` in :func:`robot_fields`, :func:`plant_fields`
+or :func:`simulation_fields` and the line of :mod:`chasles.build` that uses
+it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .errors import ChaslesError
+from . import laws
+from .errors import ScenarioError
+from .fields import REQUIRED, Field, Invalid, check_table, choice, fail, integer, number, string, vector
+from .verdict import TOLERANCE_FIELDS, Tolerance
 
-__all__ = ["LAWS", "Run", "Scenario", "ScenarioError", "load_scenario", "parse_scenario", "run_scenario"]
+__all__ = [
+    "FRICTION",
+    "MAX_STEPS",
+    "PATH_KINDS",
+    "ControllerSpec",
+    "PathKind",
+    "PathSpec",
+    "PlantSpec",
+    "RobotSpec",
+    "Run",
+    "RunSpec",
+    "Scenario",
+    "ScenarioError",
+    "SimulationSpec",
+    "load_scenario",
+    "load_toml",
+    "parse_scenario",
+    "run_scenario",
+    "scenario_from_dict",
+]
 
-
-class ScenarioError(ChaslesError):
-    """A scenario file is malformed or asks for something that cannot run."""
-
-
-#: Controller laws a scenario may name, with the keys each accepts.
-LAWS = {
-    "geodesic": {"singularity"},
-    "stabilized": {"gain", "singularity"},
-    "accelerating": {"gain", "acceleration", "singularity"},
-    "tracking": {"kp", "kv", "singularity"},
-    "computed_torque": set(),
-    "inverse_dynamics": {"kp", "kv"},
-    "task_space": {"kp", "kv", "singularity"},
-}
-_LAW_DEFAULTS = {"gain": 10.0, "kp": 100.0, "kv": 20.0, "acceleration": 1.0, "singularity": "raise"}
-_PATH_KEYS = {
-    "line": {"direction", "speed"},
-    "circle": {"centre", "axis", "rate"},
-    "helix": {"point", "axis", "pitch", "rate"},
-    "pose_to_pose": {"translation", "rotation", "duration", "timing"},
-}
-_TOP_KEYS = {"title", "robot", "path", "controller", "plant", "simulation"}
-_ROBOT_KEYS = {"model", "urdf", "tip_link", "base_link", "start", "friction"}
 #: Values of ``robot.friction``: what friction the model (and the plant built from it) keeps.
 FRICTION = ("full", "viscous", "none")
-_PLANT_KEYS = {"label", "parameters", "payload_mass", "payload_com", "friction_scale", "engine"}
-_SIM_KEYS = {"duration", "control_rate", "torque_limits", "noise", "seed"}
+#: Default cap on the control steps of one run (``duration * control_rate``), overridable with
+#: ``[simulation] max_steps``: a run holds about 0.4 kB per step, so 10^6 steps are ~0.4 GB.
+MAX_STEPS = 1_000_000
+_TOP_KEYS = ("title", "robot", "path", "controller", "plant", "simulation")
 
 
-@dataclass
+# ------------------------------------------------------------------ specs
+@dataclass(frozen=True)
+class RobotSpec:
+    """The validated ``[robot]`` table.
+
+    Attributes
+    ----------
+    model : str or None
+        A built-in model (:data:`chasles.models.MODELS`), or ``None`` for a URDF robot.
+    urdf : str or None
+        Absolute path of the URDF file.
+    tip_link, base_link : str or None
+        URDF links.
+    friction : str
+        One of :data:`FRICTION`.
+    start : str or tuple of float
+        As written: a named configuration or joint values.
+    q0 : tuple of float
+        The start configuration, rad (m).
+    urdf_sha1 : str or None
+        SHA-1 of the URDF file's bytes (what identifies the robot in a sweep).
+    """
+
+    model: str | None
+    urdf: str | None
+    tip_link: str | None
+    base_link: str | None
+    friction: str
+    start: object
+    q0: tuple
+    urdf_sha1: str | None = None
+
+    @property
+    def label(self) -> str:
+        """The robot's short name: the model, or the URDF file's stem."""
+        return self.model or Path(self.urdf).stem
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """The validated ``[path]`` table: a kind of :data:`PATH_KINDS` and its checked values.
+
+    Attributes
+    ----------
+    kind : str
+    values : tuple of (str, object)
+        Key -> checked value (SI units), in the kind's field order.
+    """
+
+    kind: str
+    values: tuple
+
+    def __getitem__(self, key: str):
+        return dict(self.values)[key]
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One validated ``[[controller]]`` table.
+
+    Attributes
+    ----------
+    law : str
+        A key of :data:`chasles.laws.LAWS`.
+    label : str
+    options : tuple of (str, object)
+        The law's options, checked, defaults filled in (``None``: the
+        constructor's default).
+    """
+
+    law: str
+    label: str
+    options: tuple
+
+    @property
+    def kwargs(self) -> dict:
+        """The options as a dict."""
+        return dict(self.options)
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """One validated ``[[plant]]`` table (or one point of a sweep's plant axes).
+
+    Attributes
+    ----------
+    label : str
+    parameters : str
+        ``"model"`` (the controllers' model) or a built-in model's name.
+    payload_mass : float
+        kg, unknown to the controllers.
+    payload_com : tuple of float
+        m, tool frame.
+    friction_scale : float
+        Plant friction = model friction * scale.
+    engine : str
+        ``"chasles"`` or ``"mujoco"``.
+    """
+
+    label: str = "exact model"
+    parameters: str = "model"
+    payload_mass: float = 0.0
+    payload_com: tuple = (0.0, 0.0, 0.0)
+    friction_scale: float = 1.0
+    engine: str = "chasles"
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """The validated ``[simulation]`` table.
+
+    Attributes
+    ----------
+    duration : float
+        s.
+    control_rate : float
+        Hz.
+    torque_limits : str or tuple of float
+        ``"robot"``, ``"none"`` or one limit per joint, N m.
+    noise : tuple of float
+        Sensor noise standard deviations, rad and rad/s.
+    seed : int
+    max_steps : int
+        Cap on ``duration * control_rate``.
+    tolerance : Tolerance
+        What the verdict demands.
+    """
+
+    duration: float = 4.0
+    control_rate: float = 1000.0
+    torque_limits: object = "robot"
+    noise: tuple = (0.0, 0.0)
+    seed: int = 0
+    max_steps: int = MAX_STEPS
+    tolerance: Tolerance = field(default_factory=Tolerance)
+
+    @property
+    def control_period(self) -> float:
+        """``1 / control_rate``, s."""
+        return 1.0 / self.control_rate
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: everything :func:`chasles.build.execute` needs, as plain frozen data (picklable).
+
+    Attributes
+    ----------
+    label : str
+    robot : RobotSpec
+    path : PathSpec
+    controller : ControllerSpec
+    plant : PlantSpec
+    simulation : SimulationSpec
+    """
+
+    label: str
+    robot: RobotSpec
+    path: PathSpec
+    controller: ControllerSpec
+    plant: PlantSpec
+    simulation: SimulationSpec
+
+
+@dataclass(frozen=True)
+class Run:
+    """One finished run: the result, what it was measured against, and its verdict.
+
+    The one run type of chasles: :func:`chasles.build.execute` makes it, the
+    command line, :mod:`chasles.plot` and :mod:`chasles.report` draw it
+    (:func:`chasles.plot.as_runs` makes one from a dict or any object with
+    these attributes).
+
+    Attributes
+    ----------
+    label : str
+        Legend entry: the controller's label, with ``" / plant"`` when the
+        scenario has several plants.
+    result : SimulationResult
+        The closed-loop run.
+    robot : SerialRobot
+        The plant's (true) robot.
+    path : chasles.paths.ScrewPath
+        The desired motion the controller followed.
+    summary : dict or None
+        :func:`chasles.metrics.summary` of the run, with the verdict's
+        ``status`` and the columns ``damped_steps``, ``saturated_samples`` and
+        ``velocity_ratio``.
+    controller : str
+        The controller's label.
+    plant : str
+        The plant's label.
+    message : str
+        The verdict's message (empty when ``ok``).
+    plant_description : str
+        The plant as built, with its integrator step.
+    """
+
+    label: str
+    result: object
+    robot: object
+    path: object
+    summary: dict | None = None
+    controller: str = ""
+    plant: str = ""
+    message: str = ""
+    plant_description: str = ""
+
+    @property
+    def status(self) -> str:
+        """The verdict's status (the engine's when there is no summary)."""
+        return self.summary["status"] if self.summary else getattr(self.result, "status", "ok")
+
+    @property
+    def ok(self) -> bool:
+        """Whether the verdict is ``"ok"``."""
+        return self.status == "ok"
+
+
+@dataclass(frozen=True)
 class Scenario:
-    """A validated scenario: plain data, ready for :func:`run_scenario`.
-
-    Made by :func:`load_scenario` or :func:`parse_scenario`.
+    """A validated scenario: frozen specs, ready for :func:`run_scenario`.
 
     Attributes
     ----------
     title : str
-        Title of the scenario, for reports.
-    robot : dict
-        The validated ``[robot]`` table: ``model`` or ``urdf`` (absolute path),
-        ``friction``, ``start`` and the start configuration ``q0`` (list of 6
-        joint values, rad or m).
-    path : dict
-        The validated ``[path]`` table: ``kind`` and its parameters (SI units).
-    controllers : list of dict
-        One validated ``[[controller]]`` table per controller: ``law``,
-        ``label`` and the law's gains (1/s, 1/s^2).
-    plants : list of dict
-        One validated ``[[plant]]`` table per plant: ``label``, payload (kg, m),
-        ``friction_scale``, ``engine``.
-    simulation : dict
-        ``duration`` (s), ``control_rate`` (Hz), ``noise`` (rad, rad/s),
-        ``seed`` and ``torque_limits`` (``"robot"``, ``"none"`` or N m).
+    robot : RobotSpec
+    path : PathSpec
+    controllers : tuple of ControllerSpec
+    plants : tuple of PlantSpec
+    simulation : SimulationSpec
     source : str
         Where the scenario came from (a file name), for messages.
     base_dir : pathlib.Path
@@ -129,97 +348,313 @@ class Scenario:
     """
 
     title: str
-    robot: dict
-    path: dict
-    controllers: list
-    plants: list
-    simulation: dict
-    source: str = ""
-    base_dir: Path = field(default_factory=Path.cwd)
+    robot: RobotSpec
+    path: PathSpec
+    controllers: tuple
+    plants: tuple
+    simulation: SimulationSpec
+    source: str = "<scenario>"
+    base_dir: Path = Path(".")
     text: str = ""
 
+    def runs(self) -> list[RunSpec]:
+        """Every run of the scenario, controllers outermost.
 
-@dataclass
-class Run:
-    """One controller on one plant: the result and its metrics.
+        Returns
+        -------
+        list of RunSpec
+            ``len(controllers) * len(plants)`` runs.
+        """
+        several = len(self.plants) > 1
+        return [
+            RunSpec(f"{c.label} / {p.label}" if several else c.label, self.robot, self.path, c, p, self.simulation)
+            for c in self.controllers
+            for p in self.plants
+        ]
+
+
+# ------------------------------------------------------------------ path kinds
+@dataclass(frozen=True)
+class PathKind:
+    """One kind of ``[path]``: its keys and how to build it.
 
     Attributes
     ----------
-    label : str
-        ``controller`` label, with ``" / plant"`` when the scenario has several
-        plants.
-    controller : str
-        The controller's label.
-    plant : str
-        The plant's label.
-    result : SimulationResult
-        The closed-loop run.
-    robot : SerialRobot
-        The plant's (true) robot.
-    path : chasles.paths.ScrewPath
-        The desired motion the controller followed.
-    summary : dict
-        :func:`chasles.metrics.summary` of the run.
+    fields : dict of str to Field
+        The keys of the table besides ``kind``.
+    build : callable
+        ``build(values, g0) -> ScrewPath``: ``values`` the checked fields,
+        ``g0`` the tool's start pose (4, 4).
+    timed : bool
+        A timed motion (rest to rest), which the constant-twist laws do not follow.
+    check : callable, optional
+        ``check(values) -> (key, message) or None``: a check across fields.
     """
 
-    label: str
-    controller: str
-    plant: str
-    result: object
-    robot: object
-    path: object
-    summary: dict
+    fields: dict
+    build: Callable
+    timed: bool = False
+    check: Callable | None = None
 
 
-# ------------------------------------------------------------------ checks
-class _Checker:
-    def __init__(self, source: str):
-        self.source = source
+def _build_line(v, g0):
+    from . import paths
 
-    def fail(self, where: str, value, expected: str):
-        raise ScenarioError(f"{self.source}: {where} = {value!r}: expected {expected}")
+    return paths.line(g0, v["direction"], v["speed"])
 
-    def keys(self, table: dict, allowed: set, where: str):
-        if not isinstance(table, dict):
-            self.fail(where, table, "a table")
-        for key in table:
-            if key not in allowed:
-                name = f"{where}.{key}" if where else key
-                raise ScenarioError(f"{self.source}: unknown key {name}; allowed: {', '.join(sorted(allowed))}")
 
-    def number(self, table, key, where, default=None, positive=False, nonnegative=False):
-        if key not in table:
-            if default is None:
-                raise ScenarioError(f"{self.source}: {where}.{key} is missing: expected a number")
-            return float(default)
-        v = table[key]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-            self.fail(f"{where}.{key}", v, "a finite number")
-        if positive and v <= 0:
-            self.fail(f"{where}.{key}", v, "a positive number")
-        if nonnegative and v < 0:
-            self.fail(f"{where}.{key}", v, "a number >= 0")
-        return float(v)
+def _build_circle(v, g0):
+    from . import paths
 
-    def vector(self, table, key, where, length, default=None):
-        if key not in table:
-            if default is None:
-                raise ScenarioError(f"{self.source}: {where}.{key} is missing: expected a list of {length} numbers")
-            return [float(x) for x in default]
-        v = table[key]
-        if (
-            not isinstance(v, list)
-            or len(v) != length
-            or not all(isinstance(x, int | float) and not isinstance(x, bool) and np.isfinite(x) for x in v)
-        ):
-            self.fail(f"{where}.{key}", v, f"a list of {length} finite numbers")
-        return [float(x) for x in v]
+    return paths.circle(g0, g0[:3, 3] + v["centre"], v["axis"], v["rate"])
 
-    def choice(self, table, key, where, allowed, default=None):
-        v = table.get(key, default)
-        if v not in allowed:
-            self.fail(f"{where}.{key}", v, "one of " + ", ".join(repr(a) for a in allowed))
-        return v
+
+def _build_helix(v, g0):
+    from . import paths
+
+    return paths.helix(g0, g0[:3, 3] + v["point"], v["axis"], v["pitch"], v["rate"])
+
+
+def _build_pose_to_pose(v, g0):
+    from . import paths, se3
+
+    # Rotate about the tool origin and translate, in base-frame axes.
+    rot = se3.exp(np.concatenate([v["rotation"], np.zeros(3)]))[:3, :3]
+    g1 = np.eye(4)
+    g1[:3, :3] = rot @ g0[:3, :3]
+    g1[:3, 3] = g0[:3, 3] + v["translation"]
+    return paths.pose_to_pose(g0, g1, v["duration"], timing=v["timing"])
+
+
+def _rotation_below_pi(v):
+    if np.linalg.norm(v["rotation"]) >= np.pi:
+        return "rotation", "a rotation vector of angle < pi rad"
+    return None
+
+
+def _timings():
+    from .paths import TIMINGS
+
+    return TIMINGS
+
+
+_POINT = Field(vector(3), doc="m, relative to the tool's start position")
+_AXIS = Field(vector(3, nonzero=True), doc="direction of the screw axis")
+_RATE = Field(number(positive=True), doc="rad/s")
+
+#: Every path kind a scenario may name.
+PATH_KINDS = {
+    "line": PathKind(
+        {"direction": Field(vector(3, nonzero=True)), "speed": Field(number(positive=True), doc="m/s")}, _build_line
+    ),
+    "circle": PathKind({"centre": _POINT, "axis": _AXIS, "rate": _RATE}, _build_circle),
+    "helix": PathKind(
+        {"point": _POINT, "axis": _AXIS, "pitch": Field(number(), doc="m/rad"), "rate": _RATE}, _build_helix
+    ),
+    "pose_to_pose": PathKind(
+        {
+            "translation": Field(vector(3), default=(0.0, 0.0, 0.0), doc="m, base-frame axes"),
+            "rotation": Field(vector(3), default=(0.0, 0.0, 0.0), doc="rotation vector, rad"),
+            "duration": Field(number(positive=True), doc="s"),
+            "timing": Field(choice(_timings()), default="quintic"),
+        },
+        _build_pose_to_pose,
+        timed=True,
+        check=_rotation_below_pi,
+    ),
+}
+
+
+# ------------------------------------------------------------------ fields
+def robot_fields() -> dict:
+    """The keys of ``[robot]`` (``start`` is checked against the robot, once it is built).
+
+    Returns
+    -------
+    dict of str to Field
+    """
+    return {
+        "model": Field(choice(_model_names()), default=None),
+        "urdf": Field(string("a file path"), default=None),
+        "tip_link": Field(string("a link name"), default=None),
+        "base_link": Field(string("a link name"), default=None),
+        "friction": Field(choice(FRICTION), default="full"),
+    }
+
+
+def _model_names() -> list:
+    from . import models
+
+    return sorted(models.MODELS)
+
+
+def _torque_limits(n: int) -> Callable:
+    text = f"'robot', 'none' or a list of {n} positive numbers (N m)"
+    as_vector = vector(n)
+
+    def convert(v):
+        if isinstance(v, str):
+            if v not in ("robot", "none"):
+                raise Invalid(text)
+            return v
+        try:
+            lim = as_vector(v)
+        except Invalid:
+            raise Invalid(text) from None
+        if any(x <= 0 for x in lim):
+            raise Invalid(text)
+        return lim
+
+    convert.expected = text
+    return convert
+
+
+def _noise(v):
+    out = vector(2)(v)
+    if any(x < 0 for x in out):
+        raise Invalid("two standard deviations >= 0 (rad, rad/s)")
+    return out
+
+
+_noise.expected = "a list of 2 finite numbers: standard deviations >= 0 (rad, rad/s)"
+
+
+def plant_fields(n: int) -> dict:
+    """The keys of a ``[[plant]]`` table (and of a sweep's plant axes), for an ``n``-joint robot.
+
+    Parameters
+    ----------
+    n : int
+        The robot's joint count (a parameter set must have as many).
+
+    Returns
+    -------
+    dict of str to Field
+    """
+    from . import models
+
+    same_n = ["model"] + [k for k in sorted(models.MODELS) if models.by_name(k).n == n]
+    return {
+        "label": Field(string(), default=None),
+        "parameters": Field(choice(same_n), default="model"),
+        "payload_mass": Field(number(nonnegative=True), default=0.0, doc="kg"),
+        "payload_com": Field(vector(3), default=(0.0, 0.0, 0.0), doc="m, tool frame"),
+        "friction_scale": Field(number(nonnegative=True), default=1.0),
+        "engine": Field(choice(("chasles", "mujoco")), default="chasles"),
+    }
+
+
+def simulation_fields(n: int) -> dict:
+    """The keys of ``[simulation]`` (and of a sweep's simulation axes), for an ``n``-joint robot.
+
+    Parameters
+    ----------
+    n : int
+        The robot's joint count (for ``torque_limits``).
+
+    Returns
+    -------
+    dict of str to Field
+    """
+    return {
+        "duration": Field(number(positive=True), default=4.0, doc="s"),
+        "control_rate": Field(number(positive=True), default=1000.0, doc="Hz"),
+        "torque_limits": Field(_torque_limits(n), default="robot"),
+        "noise": Field(_noise, default=(0.0, 0.0)),
+        "seed": Field(integer(0), default=0),
+        "max_steps": Field(integer(1), default=MAX_STEPS),
+    }
+
+
+def check_simulation(sim: SimulationSpec, source: str, where: str = "simulation.control_rate") -> None:
+    """The checks across ``[simulation]`` keys: a period within the duration, at most ``max_steps`` steps.
+
+    Parameters
+    ----------
+    sim : SimulationSpec
+        The values to check together.
+    source : str
+        The file, for the message.
+    where : str
+        The key the message names (a sweep names its axis entry).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the control rate.
+    """
+    if sim.control_period > sim.duration:
+        fail(source, where, sim.control_rate, "a rate whose period is shorter than the duration")
+    steps = sim.duration * sim.control_rate
+    if steps > sim.max_steps:
+        fail(
+            source,
+            where,
+            sim.control_rate,
+            f"at most simulation.max_steps = {sim.max_steps} control steps in {sim.duration:g} s "
+            f"(this rate gives {steps:.3g}); raise max_steps to run it",
+        )
+
+
+# ------------------------------------------------------------------ parsing
+def load_toml(path, what: str = "scenario") -> tuple[dict, str]:
+    """The parsed tables and the text of a TOML file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+    what : str
+        What the file is, for the message when it is missing.
+
+    Returns
+    -------
+    data : dict
+        The parsed file.
+    text : str
+        Its text.
+
+    Raises
+    ------
+    ScenarioError
+        If the file is missing, not UTF-8, not TOML or nested too deeply.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such {what} file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+    return parse_toml(text, str(path)), text
+
+
+def parse_toml(text: str, source: str) -> dict:
+    """``tomllib.loads`` with its failures as one-line :class:`ScenarioError`.
+
+    Parameters
+    ----------
+    text : str
+        TOML text.
+    source : str
+        Where it came from, for the message.
+
+    Returns
+    -------
+    dict
+        The parsed tables.
+
+    Raises
+    ------
+    ScenarioError
+        If the text is not TOML or nests arrays or tables too deeply to parse.
+    """
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: not a scenario: arrays or tables nested too deeply to parse") from None
 
 
 def load_scenario(path) -> Scenario:
@@ -241,11 +676,8 @@ def load_scenario(path) -> Scenario:
     ScenarioError
         If the file is missing, not TOML, or any key is unknown or invalid.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"{path}: no such scenario file")
-    text = path.read_text()
-    return parse_scenario(text, source=str(path), base_dir=path.parent)
+    data, text = load_toml(path)
+    return scenario_from_dict(data, source=str(path), base_dir=Path(path).parent, text=text)
 
 
 def parse_scenario(text: str, source: str = "<scenario>", base_dir=None) -> Scenario:
@@ -271,307 +703,299 @@ def parse_scenario(text: str, source: str = "<scenario>", base_dir=None) -> Scen
     ScenarioError
         If the text is not TOML, or any key is unknown or invalid.
     """
-    from . import models
+    return scenario_from_dict(parse_toml(text, source), source=source, base_dir=base_dir, text=text)
 
-    chk = _Checker(source)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
-    chk.keys(data, _TOP_KEYS, "")
-    base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
 
-    # robot
-    rt = data.get("robot")
-    if rt is None:
+def parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]:
+    """The ``[robot]`` table as a :class:`RobotSpec`, and the model robot it names.
+
+    Parameters
+    ----------
+    table : dict or None
+        The parsed ``[robot]`` table.
+    source : str
+        The file, for messages.
+    base_dir : pathlib.Path
+        Directory a relative ``urdf`` is resolved against.
+
+    Returns
+    -------
+    spec : RobotSpec
+    robot : SerialRobot
+        The controllers' model (friction as ``friction`` says).
+
+    Raises
+    ------
+    ScenarioError
+        On a missing table, a bad key, a robot that cannot be loaded, or a
+        start configuration outside the limits or at a singularity.
+    """
+    from .build import build_robot
+    from .control import SINGULAR_THRESHOLD
+
+    if table is None:
         raise ScenarioError(f"{source}: the [robot] table is missing")
-    chk.keys(rt, _ROBOT_KEYS, "robot")
-    if ("model" in rt) == ("urdf" in rt):
+    v = check_table(table, robot_fields(), "robot", source, extra=("start",))
+    if (v["model"] is None) == (v["urdf"] is None):
         raise ScenarioError(f"{source}: [robot] needs exactly one of model = '...' or urdf = '...'")
-    robot_spec = {"start": rt.get("start"), "friction": chk.choice(rt, "friction", "robot", FRICTION, "full")}
-    if "model" in rt:
-        names = sorted(models.MODELS)
-        chk.choice(rt, "model", "robot", names)
-        robot_spec["model"] = rt["model"]
+    digest = None
+    if v["model"] is not None:
         for key in ("tip_link", "base_link"):
-            if key in rt:
+            if v[key] is not None:
                 raise ScenarioError(f"{source}: robot.{key} applies only to a URDF robot")
     else:
-        urdf = Path(rt["urdf"]) if isinstance(rt["urdf"], str) else None
-        if urdf is None:
-            chk.fail("robot.urdf", rt["urdf"], "a file path")
-        urdf = urdf if urdf.is_absolute() else base_dir / urdf
+        urdf = Path(v["urdf"])
+        urdf = urdf if urdf.is_absolute() else Path(base_dir) / urdf
         if not urdf.is_file():
-            chk.fail("robot.urdf", rt["urdf"], f"an existing URDF file (looked for {urdf})")
-        robot_spec["urdf"] = str(urdf)
-        for key in ("tip_link", "base_link"):
-            if key in rt:
-                if not isinstance(rt[key], str):
-                    chk.fail(f"robot.{key}", rt[key], "a link name")
-                robot_spec[key] = rt[key]
-    robot = build_robot(robot_spec, chk)
-    start = rt.get("start", "qn" if "qn" in robot.configurations else None)
+            fail(source, "robot.urdf", v["urdf"], f"an existing URDF file (looked for {urdf})")
+        v["urdf"] = str(urdf.resolve())
+        digest = hashlib.sha1(urdf.read_bytes()).hexdigest()
+    spec = RobotSpec(v["model"], v["urdf"], v["tip_link"], v["base_link"], v["friction"], None, (), digest)
+    try:
+        robot = build_robot(spec)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+    if robot.n != 6:
+        raise ScenarioError(f"{source}: the robot has {robot.n} joints; the controllers need 6")
+    start = table.get("start", "qn" if "qn" in robot.configurations else None)
     if start is None:
         raise ScenarioError(f"{source}: robot.start is missing: expected a named configuration or {robot.n} values")
     if isinstance(start, str):
         if start not in robot.configurations:
-            chk.fail("robot.start", start, f"one of {sorted(robot.configurations)} or a list of {robot.n} numbers")
-        q0 = np.array(robot.configurations[start])
+            fail(source, "robot.start", start, f"one of {sorted(robot.configurations)} or a list of {robot.n} numbers")
+        q0 = np.array(robot.configurations[start], dtype=float)
     else:
-        q0 = np.array(chk.vector(rt, "start", "robot", robot.n))
-    if robot.n != 6:
-        raise ScenarioError(f"{source}: the robot has {robot.n} joints; the controllers need 6")
+        q0 = np.array(Field(vector(robot.n)).check(start, "robot.start", source))
     if not robot.within_limits(q0):
-        chk.fail(
-            "robot.start", q0.round(6).tolist(), f"joint values within [{robot.lower.tolist()}, {robot.upper.tolist()}]"
+        fail(
+            source,
+            "robot.start",
+            q0.round(6).tolist(),
+            f"joint values within [{robot.lower.tolist()}, {robot.upper.tolist()}]",
         )
-    from .control import SINGULAR_THRESHOLD
-
     sigma = float(robot.smallest_singular_value(q0))
     if sigma < SINGULAR_THRESHOLD:
-        chk.fail(
+        fail(
+            source,
             "robot.start",
             q0.round(6).tolist(),
             f"a non-singular configuration (smallest singular value of J is {sigma:.3g} < {SINGULAR_THRESHOLD})",
         )
-    robot_spec["q0"] = q0.tolist()
+    start = start if isinstance(start, str) else tuple(q0.tolist())
+    return RobotSpec(
+        spec.model, spec.urdf, spec.tip_link, spec.base_link, spec.friction, start, tuple(q0.tolist()), digest
+    ), robot
 
-    # path
-    pt = data.get("path")
-    if pt is None:
+
+def parse_path(table, source: str) -> PathSpec:
+    """The ``[path]`` table as a :class:`PathSpec`.
+
+    Parameters
+    ----------
+    table : dict or None
+        The parsed ``[path]`` table.
+    source : str
+        The file, for messages.
+
+    Returns
+    -------
+    PathSpec
+
+    Raises
+    ------
+    ScenarioError
+        On a missing table, an unknown kind or a bad key.
+    """
+    if table is None:
         raise ScenarioError(f"{source}: the [path] table is missing")
-    if not isinstance(pt, dict):
-        chk.fail("path", pt, "a table")
-    kind = chk.choice(pt, "kind", "path", sorted(_PATH_KEYS))
-    chk.keys(pt, _PATH_KEYS[kind] | {"kind"}, "path")
-    path_spec = {"kind": kind}
-    if kind == "line":
-        path_spec["direction"] = chk.vector(pt, "direction", "path", 3)
-        path_spec["speed"] = chk.number(pt, "speed", "path", positive=True)
-        if not np.any(path_spec["direction"]):
-            chk.fail("path.direction", pt["direction"], "a non-zero vector")
-    elif kind in ("circle", "helix"):
-        key = "centre" if kind == "circle" else "point"
-        path_spec[key] = chk.vector(pt, key, "path", 3)
-        path_spec["axis"] = chk.vector(pt, "axis", "path", 3)
-        if not np.any(path_spec["axis"]):
-            chk.fail("path.axis", pt["axis"], "a non-zero vector")
-        path_spec["rate"] = chk.number(pt, "rate", "path", positive=True)
-        if kind == "helix":
-            path_spec["pitch"] = chk.number(pt, "pitch", "path")
-    else:
-        path_spec["translation"] = chk.vector(pt, "translation", "path", 3, default=[0, 0, 0])
-        path_spec["rotation"] = chk.vector(pt, "rotation", "path", 3, default=[0, 0, 0])
-        path_spec["duration"] = chk.number(pt, "duration", "path", positive=True)
-        from .paths import TIMINGS
+    if not isinstance(table, dict):
+        fail(source, "path", table, "a table")
+    kind = Field(choice(sorted(PATH_KINDS))).check(table.get("kind"), "path.kind", source)
+    pk = PATH_KINDS[kind]
+    values = check_table({k: x for k, x in table.items() if k != "kind"}, pk.fields, "path", source)
+    problem = pk.check(values) if pk.check else None
+    if problem:
+        fail(source, f"path.{problem[0]}", table.get(problem[0]), problem[1])
+    return PathSpec(kind, tuple(values.items()))
 
-        path_spec["timing"] = chk.choice(pt, "timing", "path", TIMINGS, default="quintic")
-        if np.linalg.norm(path_spec["rotation"]) >= np.pi:
-            chk.fail("path.rotation", pt["rotation"], "a rotation vector of angle < pi rad")
 
-    # controllers
-    cts = data.get("controller")
-    if cts is None:
-        raise ScenarioError(f"{source}: no [[controller]] given")
-    if not isinstance(cts, list) or not cts:
-        chk.fail("controller", cts, "one or more [[controller]] tables")
-    controllers = []
-    for i, ct in enumerate(cts):
-        where = f"controller[{i}]"
-        if not isinstance(ct, dict):
-            chk.fail(where, ct, "a table")
-        law = chk.choice(ct, "law", where, sorted(LAWS))
-        chk.keys(ct, LAWS[law] | {"law", "label"}, where)
-        if law in ("geodesic", "stabilized", "accelerating") and kind == "pose_to_pose":
-            chk.fail(
-                f"{where}.law",
-                law,
-                "a law that tracks a timed path (tracking, computed_torque, "
-                "inverse_dynamics, task_space): the geodesic laws follow constant-twist screws",
-            )
-        spec = {"law": law, "label": str(ct.get("label", law))}
-        for key in sorted(LAWS[law]):
-            if key == "singularity":
-                spec[key] = chk.choice(ct, key, where, ("raise", "damped"), default="raise")
-            elif key == "acceleration":
-                spec[key] = chk.number(ct, key, where, default=_LAW_DEFAULTS[key], positive=True)
-            else:
-                spec[key] = chk.number(
-                    ct, key, where, default=_LAW_DEFAULTS[key], positive=key in ("gain", "kv"), nonnegative=True
-                )
-        controllers.append(spec)
-    labels = [c["label"] for c in controllers]
+def parse_controller(table, where: str, source: str, path_kind: str) -> ControllerSpec:
+    """One ``[[controller]]`` table (or one entry of ``sweep.controllers``) as a :class:`ControllerSpec`.
+
+    Parameters
+    ----------
+    table : dict
+        The parsed table.
+    where : str
+        Its name in messages: ``"controller[0]"``, ``"sweep.controllers[0]"``.
+    source : str
+        The file, for messages.
+    path_kind : str
+        The scenario's path kind (a constant-twist law refuses a timed path).
+
+    Returns
+    -------
+    ControllerSpec
+
+    Raises
+    ------
+    ScenarioError
+        On an unknown law, an option the law does not take or a bad value.
+    """
+    if not isinstance(table, dict):
+        fail(source, where, table, "a table")
+    name = Field(choice(list(laws.LAWS))).check(table.get("law", REQUIRED), f"{where}.law", source)
+    law = laws.LAWS[name]
+    if law.constant_twist and PATH_KINDS[path_kind].timed:
+        timed = ", ".join(k for k, x in laws.LAWS.items() if not x.constant_twist)
+        fail(
+            source,
+            f"{where}.law",
+            name,
+            f"a law that tracks a timed path ({timed}): the geodesic laws follow constant-twist screws",
+        )
+    fields = {"label": Field(string(), default=name), **law.options}
+    values = check_table({k: x for k, x in table.items() if k != "law"}, fields, where, source)
+    label = values.pop("label")
+    return ControllerSpec(name, label, tuple(values.items()))
+
+
+def parse_controllers(tables, where: str, source: str, path_kind: str) -> tuple:
+    """A list of controller tables, labels distinct.
+
+    Parameters
+    ----------
+    tables : list of dict
+        The parsed tables.
+    where : str
+        Their key in messages: ``"controller"`` or ``"sweep.controllers"``.
+    source : str
+        The file, for messages.
+    path_kind : str
+        The scenario's path kind.
+
+    Returns
+    -------
+    tuple of ControllerSpec
+
+    Raises
+    ------
+    ScenarioError
+        On an empty list, a bad table or two equal labels.
+    """
+    if not isinstance(tables, list) or not tables:
+        fail(source, where, tables, f"one or more controller tables ([[controller]] or {where} = [{{law = ...}}])")
+    out = tuple(parse_controller(t, f"{where}[{i}]", source, path_kind) for i, t in enumerate(tables))
+    labels = [c.label for c in out]
     if len(set(labels)) != len(labels):
-        chk.fail("controller[].label", labels, "distinct labels (add label = '...' to tell them apart)")
+        fail(source, f"{where}[].label", labels, "distinct labels (add label = '...' to tell them apart)")
+    return out
 
-    # plants
-    pls = data.get("plant", [{"label": "exact model"}])
-    if isinstance(pls, dict):
-        pls = [pls]
-    if not isinstance(pls, list) or not pls:
-        chk.fail("plant", pls, "one or more [[plant]] tables")
-    plants = []
-    for i, pl in enumerate(pls):
-        where = f"plant[{i}]"
-        chk.keys(pl, _PLANT_KEYS, where)
-        spec = {"label": str(pl.get("label", f"plant {i}"))}
-        if "parameters" in pl:
-            spec["parameters"] = chk.choice(pl, "parameters", where, sorted(models.MODELS))
-            other = models.by_name(spec["parameters"])
-            if other.n != robot.n:
-                chk.fail(f"{where}.parameters", spec["parameters"], f"a model with {robot.n} joints")
-        spec["payload_mass"] = chk.number(pl, "payload_mass", where, default=0.0, nonnegative=True)
-        spec["payload_com"] = chk.vector(pl, "payload_com", where, 3, default=[0.0, 0.0, 0.0])
-        spec["friction_scale"] = chk.number(pl, "friction_scale", where, default=1.0, nonnegative=True)
-        spec["engine"] = chk.choice(pl, "engine", where, ("chasles", "mujoco"), default="chasles")
-        plants.append(spec)
 
-    # simulation
-    st = data.get("simulation", {})
-    chk.keys(st, _SIM_KEYS, "simulation")
-    sim = {
-        "duration": chk.number(st, "duration", "simulation", default=4.0, positive=True),
-        "control_rate": chk.number(st, "control_rate", "simulation", default=1000.0, positive=True),
-        "noise": chk.vector(st, "noise", "simulation", 2, default=[0.0, 0.0]),
-    }
-    if any(x < 0 for x in sim["noise"]):
-        chk.fail("simulation.noise", st["noise"], "two standard deviations >= 0 (rad, rad/s)")
-    seed = st.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        chk.fail("simulation.seed", seed, "a non-negative integer")
-    sim["seed"] = seed
-    lim = st.get("torque_limits", "robot")
-    if isinstance(lim, str):
-        if lim not in ("robot", "none"):
-            chk.fail("simulation.torque_limits", lim, f"'robot', 'none' or a list of {robot.n} positive numbers")
-    else:
-        lim = chk.vector(st, "torque_limits", "simulation", robot.n)
-        if any(x <= 0 for x in lim):
-            chk.fail("simulation.torque_limits", lim, f"{robot.n} positive numbers (N m)")
-    sim["torque_limits"] = lim
-    if 1.0 / sim["control_rate"] > sim["duration"]:
-        chk.fail("simulation.control_rate", sim["control_rate"], "a rate whose period is shorter than the duration")
+def parse_plant(table, where: str, source: str, n: int) -> PlantSpec:
+    """One ``[[plant]]`` table as a :class:`PlantSpec`.
 
-    title = data.get("title", f"{robot.name}: {kind}")
+    Parameters
+    ----------
+    table : dict
+        The parsed table.
+    where : str
+        Its name in messages, ``"plant[0]"``.
+    source : str
+        The file, for messages.
+    n : int
+        The robot's joint count.
+
+    Returns
+    -------
+    PlantSpec
+
+    Raises
+    ------
+    ScenarioError
+        On a bad key.
+    """
+    v = check_table(table, plant_fields(n), where, source)
+    if v["label"] is None:
+        v["label"] = f"plant {where[where.index('[') + 1 : -1]}"
+    return PlantSpec(**v)
+
+
+def parse_simulation(table, source: str, n: int) -> SimulationSpec:
+    """The ``[simulation]`` table as a :class:`SimulationSpec`.
+
+    Parameters
+    ----------
+    table : dict
+        The parsed table (``{}`` when absent).
+    source : str
+        The file, for messages.
+    n : int
+        The robot's joint count.
+
+    Returns
+    -------
+    SimulationSpec
+
+    Raises
+    ------
+    ScenarioError
+        On a bad key, a period longer than the duration or more than
+        ``max_steps`` steps.
+    """
+    v = check_table(table, simulation_fields(n), "simulation", source, extra=("tolerance",))
+    tol = check_table(v.pop("tolerance", {}), TOLERANCE_FIELDS, "simulation.tolerance", source)
+    sim = SimulationSpec(**v, tolerance=Tolerance(**tol))
+    check_simulation(sim, source)
+    return sim
+
+
+def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, text: str = "") -> Scenario:
+    """Validate a scenario given as plain data (the tables of a scenario file as dicts).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed tables.
+    source : str
+        Where it came from, for messages.
+    base_dir : str or pathlib.Path, optional
+        Directory relative file names are resolved against; default the
+        current directory.
+    text : str
+        The file's text, kept for reports.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        On any unknown key or bad value.
+    """
+    base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
+    check_table(data, {}, "", source, extra=_TOP_KEYS)
+    robot, model = parse_robot(data.get("robot"), source, base_dir)
+    path = parse_path(data.get("path"), source)
+    if "controller" not in data:
+        raise ScenarioError(f"{source}: no [[controller]] given")
+    controllers = parse_controllers(data["controller"], "controller", source, path.kind)
+    plants_raw = data.get("plant", [{"label": "exact model"}])
+    if isinstance(plants_raw, dict):
+        plants_raw = [plants_raw]
+    if not isinstance(plants_raw, list) or not plants_raw:
+        fail(source, "plant", plants_raw, "one or more [[plant]] tables")
+    plants = tuple(parse_plant(p, f"plant[{i}]", source, model.n) for i, p in enumerate(plants_raw))
+    simulation = parse_simulation(data.get("simulation", {}), source, model.n)
+    title = data.get("title", f"{model.name}: {path.kind}")
     if not isinstance(title, str):
-        chk.fail("title", title, "a string")
-    return Scenario(
-        title=title,
-        robot=robot_spec,
-        path=path_spec,
-        controllers=controllers,
-        plants=plants,
-        simulation=sim,
-        source=source,
-        base_dir=base_dir,
-        text=text,
-    )
+        fail(source, "title", title, "a string")
+    return Scenario(title, robot, path, controllers, plants, simulation, source, base_dir, text)
 
 
-# ------------------------------------------------------------------ building
-def with_friction(robot, friction: str):
-    """``robot`` keeping its full friction, only the viscous part, or none (see :data:`FRICTION`)."""
-    if friction == "full":
-        return robot
-    zero = np.zeros(robot.n)
-    if friction == "viscous":
-        return robot.replace(coulomb=zero)
-    return robot.replace(viscous=zero, coulomb=zero)
-
-
-def build_robot(spec: dict, chk: _Checker | None = None):
-    """The controllers' model robot of a scenario's ``[robot]`` table."""
-    from . import models
-
-    if "model" in spec:
-        return with_friction(models.by_name(spec["model"]), spec.get("friction", "full"))
-    from .urdf import load_urdf
-
-    try:
-        robot = load_urdf(spec["urdf"], base_link=spec.get("base_link"), tip_link=spec.get("tip_link"))
-    except ValueError as exc:
-        source = chk.source if chk else "<scenario>"
-        raise ScenarioError(f"{source}: robot.urdf: {exc}") from None
-    return with_friction(robot, spec.get("friction", "full"))
-
-
-def build_path(spec: dict, robot, q0):
-    """The :class:`~chasles.paths.ScrewPath` of a scenario's ``[path]`` table."""
-    from . import paths, se3
-
-    g0 = robot.fk(np.asarray(q0, float))
-    p0 = g0[:3, 3]
-    kind = spec["kind"]
-    if kind == "line":
-        return paths.line(g0, spec["direction"], spec["speed"])
-    if kind == "circle":
-        return paths.circle(g0, p0 + spec["centre"], spec["axis"], spec["rate"])
-    if kind == "helix":
-        return paths.helix(g0, p0 + spec["point"], spec["axis"], spec["pitch"], spec["rate"])
-    # pose_to_pose: rotate about the tool origin and translate, in base-frame axes.
-    rot = se3.exp(np.concatenate([spec["rotation"], np.zeros(3)]))[:3, :3]
-    g1 = np.eye(4)
-    g1[:3, :3] = rot @ g0[:3, :3]
-    g1[:3, 3] = p0 + spec["translation"]
-    return paths.pose_to_pose(g0, g1, spec["duration"], timing=spec["timing"])
-
-
-def build_controller(spec: dict, model, path):
-    """A controller of a scenario's ``[[controller]]`` table."""
-    from . import control
-
-    law = spec["law"]
-    opts = {"singularity": spec["singularity"]} if "singularity" in spec else {}
-    if law == "geodesic":
-        return control.GeodesicController(model, **opts)
-    if law == "stabilized":
-        return control.StabilizedGeodesicController(
-            model, path.twist(0.0) if path.is_constant_twist else path.screw, gain=spec["gain"], **opts
-        )
-    if law == "accelerating":
-        return control.AcceleratingGeodesicController(
-            model, path.screw, acceleration=spec["acceleration"], gain=spec["gain"], **opts
-        )
-    if law == "tracking":
-        return control.ScrewTrackingController(model, path, kp=spec["kp"], kv=spec["kv"], **opts)
-    if law == "computed_torque":
-        return control.ComputedTorqueController(model, path)
-    if law == "inverse_dynamics":
-        return control.InverseDynamicsController(model, path, kp=spec["kp"], kv=spec["kv"])
-    return control.TaskSpaceInverseDynamicsController(model, path, kp=spec["kp"], kv=spec["kv"], **opts)
-
-
-def build_plant(spec: dict, model, control_period: float, friction: str = "full"):
-    """The plant of a scenario's ``[[plant]]`` table and its robot."""
-    from . import models
-    from .plants import RigidBodyPlant
-
-    robot = with_friction(models.by_name(spec["parameters"]), friction) if "parameters" in spec else model
-    if spec["friction_scale"] != 1.0:
-        s = spec["friction_scale"]
-        robot = robot.replace(viscous=robot.viscous * s, coulomb=robot.coulomb * s)
-    if spec["payload_mass"] > 0:
-        robot = models.with_payload(robot, spec["payload_mass"], spec["payload_com"])
-    if spec["engine"] == "mujoco":
-        from .plants import MujocoPlant
-
-        # MuJoCo steps of at most 0.25 ms: RK4 is then exact to ~1e-14 rad over 1 s, and a regularised
-        # Coulomb friction (applied once per MuJoCo step) is resolved.
-        substeps = max(1, int(np.ceil(control_period / 2.5e-4 - 1e-9)))
-        return MujocoPlant(robot, timestep=control_period, substeps=substeps)
-    return RigidBodyPlant(robot)
-
-
-def _path_for_law(spec, path):
-    """The motion a law is judged against: the accelerating law has its own."""
-    from . import paths
-
-    if spec["law"] == "accelerating":
-        return paths.accelerating(path.start_pose, path.screw, spec["acceleration"])
-    return path
-
-
-def run_scenario(scenario: Scenario, progress=None) -> list[Run]:
+# ------------------------------------------------------------------ running
+def run_scenario(scenario: Scenario, progress=None, precheck: bool = False) -> list[Run]:
     """Run every controller of a scenario on every plant.
 
     Parameters
@@ -579,58 +1003,27 @@ def run_scenario(scenario: Scenario, progress=None) -> list[Run]:
     scenario : Scenario
         A validated scenario (:func:`load_scenario`).
     progress : callable, optional
-        Called as ``progress(done, total, label)`` after each run.
+        Called as ``progress(run)`` after each run.
+    precheck : bool
+        First check the path through inverse kinematics
+        (:func:`chasles.precheck.precheck`; raises
+        :class:`~chasles.errors.PrecheckError` before any simulation).
 
     Returns
     -------
     list of Run
         In the order controllers x plants.
     """
-    from . import metrics
-    from .simulate import simulate
+    from .build import execute
 
-    model = build_robot(scenario.robot)
-    q0 = np.asarray(scenario.robot["q0"])
-    path = build_path(scenario.path, model, q0)
-    sim = scenario.simulation
-    dt = 1.0 / sim["control_rate"]
-    limits = None if sim["torque_limits"] == "none" else sim["torque_limits"]
-    noise = tuple(sim["noise"]) if any(sim["noise"]) else None
+    specs = scenario.runs()
+    if precheck:
+        from .precheck import precheck_runs
+
+        precheck_runs(specs, scenario.source)
     runs = []
-    total = len(scenario.controllers) * len(scenario.plants)
-    for cspec in scenario.controllers:
-        law_path = _path_for_law(cspec, path)
-        qd0 = (
-            np.zeros(6)
-            if law_path.kind in ("accelerating", "pose_to_pose")
-            else np.linalg.solve(model.jacobian(q0), law_path.twist(0.0))
-        )
-        for pspec in scenario.plants:
-            plant = build_plant(pspec, model, dt, scenario.robot.get("friction", "full"))
-            controller = build_controller(cspec, model, law_path)
-            result = simulate(
-                plant,
-                controller,
-                q0,
-                qd0,
-                duration=sim["duration"],
-                control_period=dt,
-                torque_limits=limits,
-                noise=noise,
-                rng=sim["seed"],
-            )
-            label = cspec["label"] if len(scenario.plants) == 1 else f"{cspec['label']} / {pspec['label']}"
-            runs.append(
-                Run(
-                    label=label,
-                    controller=cspec["label"],
-                    plant=pspec["label"],
-                    result=result,
-                    robot=plant.robot,
-                    path=law_path,
-                    summary=metrics.summary(result, law_path),
-                )
-            )
-            if progress is not None:
-                progress(len(runs), total, label)
+    for spec in specs:
+        runs.append(execute(spec))
+        if progress is not None:
+            progress(runs[-1])
     return runs

@@ -1,0 +1,264 @@
+"""The registry of control laws: the one place a law's name, class, default gains and options are written.
+
+Scenario and sweep files (``law = "..."``), ``chasles compare``, the
+benchmarks and the README's list of laws all read :data:`LAWS`. An entry is a
+:class:`Law`:
+
+- ``name``: the key of ``[[controller]] law = ...``;
+- ``title``: its label in ``chasles compare`` and the benchmark tables;
+- ``controller``: ``"module:Class"`` under :mod:`chasles.control`, imported when built;
+- ``follows``: what the constructor is given, ``"twist"`` (the path's constant
+  twist, or its screw), ``"screw"`` (the path's screw), ``"path"`` (the whole
+  timed path) or ``"none"`` (the initial joint velocity sets the motion);
+- ``constant_twist``: the law only follows constant-twist screw motions (line,
+  circle, helix), not a timed path such as ``pose_to_pose``;
+- ``options``: key -> :class:`~chasles.fields.Field`, the keys a controller
+  table may set, with their defaults (``None``: the constructor's own);
+- ``own_path``: the law runs on a motion of its own derived from the path
+  (the accelerating law: from rest along the same screw), which it is judged
+  against.
+
+Adding a law is one entry here (its class takes ``model`` first, then what
+``follows`` names, then the option keywords).
+
+Examples
+--------
+>>> from chasles.laws import LAWS
+>>> LAWS["tracking"].defaults
+{'kp': 100.0, 'kv': 20.0, 'singularity': 'raise'}
+>>> [law.name for law in LAWS.values() if not law.constant_twist]
+['tracking', 'computed_torque', 'inverse_dynamics', 'task_space']
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+from .fields import Field, choice, number
+
+__all__ = ["LAWS", "Law", "compare_laws", "law"]
+
+_SINGULARITY = Field(choice(("raise", "damped")), default="raise", doc="near a singular J: raise, or damp")
+_IK_TOL = Field(number(positive=True, maximum=1e-3), default=None, doc="inverse kinematics tolerance (log norm)")
+
+
+def _gain(default: float, doc: str, positive: bool = True) -> Field:
+    return Field(number(positive=positive, nonnegative=True), default=default, doc=doc)
+
+
+@dataclass(frozen=True)
+class Law:
+    """One control law of the registry (see the module docstring).
+
+    Attributes
+    ----------
+    name, title, controller, follows : str
+    constant_twist : bool
+    options : dict of str to Field
+    own_path : bool
+    """
+
+    name: str
+    title: str
+    controller: str
+    follows: str
+    constant_twist: bool
+    options: dict = field(default_factory=dict)
+    own_path: bool = False
+
+    @property
+    def defaults(self) -> dict:
+        """Option -> default, for the options that have one.
+
+        Returns
+        -------
+        dict
+            E.g. ``{"gain": 10.0, "singularity": "raise"}``.
+        """
+        return {k: f.default for k, f in self.options.items() if f.default is not None}
+
+    def controller_class(self):
+        """The controller class, imported on first use.
+
+        Returns
+        -------
+        type
+            A class of :mod:`chasles.control`.
+        """
+        module, name = self.controller.split(":")
+        return getattr(importlib.import_module(f"chasles.control.{module}"), name)
+
+    def path_for(self, path, options: dict):
+        """The motion this law is driven along and judged against.
+
+        Parameters
+        ----------
+        path : chasles.paths.ScrewPath
+            The scenario's path.
+        options : dict
+            The controller's checked options.
+
+        Returns
+        -------
+        chasles.paths.ScrewPath
+            ``path`` itself, or the law's own motion (``own_path``).
+        """
+        if not self.own_path:
+            return path
+        from . import paths
+
+        return paths.accelerating(path.start_pose, path.screw, options["acceleration"])
+
+    def build(self, model, path, options: dict):
+        """The controller of this law on ``model`` following ``path``.
+
+        Parameters
+        ----------
+        model : SerialRobot
+            The controllers' model.
+        path : chasles.paths.ScrewPath
+            The motion from :meth:`path_for`.
+        options : dict
+            Option -> value; ``None`` values are left to the constructor.
+
+        Returns
+        -------
+        Controller
+            A new controller.
+        """
+        kwargs = {k: v for k, v in options.items() if v is not None}
+        cls = self.controller_class()
+        if self.follows == "none":
+            return cls(model, **kwargs)
+        if self.follows == "twist":
+            return cls(model, path.twist(0.0) if path.is_constant_twist else path.screw, **kwargs)
+        if self.follows == "screw":
+            return cls(model, path.screw, **kwargs)
+        return cls(model, path, **kwargs)
+
+
+#: Every law, by name, in the order the README and ``chasles compare`` list them.
+LAWS = MappingProxyType(
+    {
+        law.name: law
+        for law in (
+            Law(
+                "geodesic",
+                "geodesic",
+                "geodesic:GeodesicController",
+                "none",
+                True,
+                {"singularity": _SINGULARITY},
+            ),
+            Law(
+                "stabilized",
+                "stabilized",
+                "geodesic:StabilizedGeodesicController",
+                "twist",
+                True,
+                {"gain": _gain(10.0, "twist feedback gain, 1/s"), "singularity": _SINGULARITY},
+            ),
+            Law(
+                "accelerating",
+                "accelerating",
+                "geodesic:AcceleratingGeodesicController",
+                "screw",
+                True,
+                {
+                    "acceleration": Field(
+                        number(positive=True), default=1.0, doc="acceleration along the screw, 1/s^2"
+                    ),
+                    "gain": _gain(10.0, "twist feedback gain, 1/s"),
+                    "singularity": _SINGULARITY,
+                },
+                own_path=True,
+            ),
+            Law(
+                "tracking",
+                "screw tracking",
+                "tracking:ScrewTrackingController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "pose gain, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "twist gain, 1/s"),
+                    "singularity": _SINGULARITY,
+                },
+            ),
+            Law(
+                "computed_torque",
+                "computed torque",
+                "baselines:ComputedTorqueController",
+                "path",
+                False,
+                {"ik_tol": _IK_TOL},
+            ),
+            Law(
+                "inverse_dynamics",
+                "joint-space ID+PD",
+                "baselines:InverseDynamicsController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "joint position gain, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "joint velocity gain, 1/s"),
+                    "ik_tol": _IK_TOL,
+                },
+            ),
+            Law(
+                "task_space",
+                "task-space ID",
+                "baselines:TaskSpaceInverseDynamicsController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "position and orientation gain, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "velocity gain, 1/s"),
+                    "singularity": _SINGULARITY,
+                },
+            ),
+        )
+    }
+)
+
+
+def law(name: str) -> Law:
+    """The registry entry of ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`LAWS`.
+
+    Returns
+    -------
+    Law
+        The entry.
+
+    Raises
+    ------
+    ValueError
+        If there is no such law; the message lists the laws.
+    """
+    if name not in LAWS:
+        raise ValueError(f"law = {name!r}: expected one of {', '.join(repr(k) for k in LAWS)}")
+    return LAWS[name]
+
+
+def compare_laws(timed_path: bool) -> list[Law]:
+    """The laws ``chasles compare`` runs: every law on the scenario's own path, with default gains.
+
+    Parameters
+    ----------
+    timed_path : bool
+        The path is a timed motion (``pose_to_pose``), which the
+        constant-twist laws do not follow.
+
+    Returns
+    -------
+    list of Law
+        In registry order; laws with a motion of their own are left out.
+    """
+    return [x for x in LAWS.values() if not x.own_path and not (timed_path and x.constant_twist)]

@@ -1,0 +1,109 @@
+"""`chasles run` on every example equals the same runs built by hand from the public API.
+
+The expected numbers are not a copy of an earlier run: each example's TOML is
+read here with ``tomllib`` and turned into library calls written out in this
+file (models / URDF, ``paths.*``, the controller classes, ``RigidBodyPlant``
+with 1 ms sub-steps, ``simulate``, ``metrics.summary``), independently of
+``chasles.scenario``/``chasles.build``/``chasles.laws``. The command's
+``--json`` must agree to round-off, and its statuses must be the verdicts
+computed here from the tolerances' documented defaults.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chasles import control, metrics, models, paths, se3
+from chasles.cli import main
+from chasles.plants import RigidBodyPlant
+from chasles.simulate import simulate
+from chasles.urdf import load_urdf
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SCENARIOS = sorted(p.name for p in EXAMPLES.glob("*.toml") if "[sweep]" not in p.read_text())
+KEYS = ("position_rms_mm", "position_peak_mm", "orientation_rms_deg", "twist_rms", "torque_rms", "torque_peak")
+
+
+def _by_hand(path: Path) -> list[dict]:
+    data = tomllib.loads(path.read_text())
+    rt = data["robot"]
+    if "model" in rt:
+        model = models.by_name(rt["model"])
+    else:
+        model = load_urdf(path.parent / rt["urdf"], tip_link=rt.get("tip_link"))
+    start = rt.get("start", "qn")
+    q0 = np.array(model.configurations[start] if isinstance(start, str) else start, dtype=float)
+    g0 = model.fk(q0)
+    p0 = g0[:3, 3]
+    pt = data["path"]
+    if pt["kind"] == "line":
+        path_ = paths.line(g0, pt["direction"], pt["speed"])
+    elif pt["kind"] == "circle":
+        path_ = paths.circle(g0, p0 + pt["centre"], pt["axis"], pt["rate"])
+    elif pt["kind"] == "helix":
+        path_ = paths.helix(g0, p0 + pt["point"], pt["axis"], pt["pitch"], pt["rate"])
+    else:
+        g1 = np.eye(4)
+        g1[:3, :3] = se3.exp(np.r_[pt["rotation"], 0, 0, 0])[:3, :3] @ g0[:3, :3]
+        g1[:3, 3] = p0 + pt["translation"]
+        path_ = paths.pose_to_pose(g0, g1, pt["duration"], timing=pt.get("timing", "quintic"))
+    sim = data.get("simulation", {})
+    rate, duration = sim.get("control_rate", 1000.0), sim.get("duration", 4.0)
+    period = 1.0 / rate
+    plants = data.get("plant", [{"label": "exact model"}])
+    out = []
+    for ct in data["controller"]:
+        law = ct["law"]
+        make = {  # noqa: B023 (called at once, in this iteration)
+            "stabilized": lambda: control.StabilizedGeodesicController(model, path_.twist(0.0), gain=ct["gain"]),
+            "tracking": lambda: control.ScrewTrackingController(model, path_, kp=ct["kp"], kv=ct["kv"]),
+            "inverse_dynamics": lambda: control.InverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"]),
+            "computed_torque": lambda: control.ComputedTorqueController(model, path_),
+            "task_space": lambda: control.TaskSpaceInverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"]),
+        }[law]
+        qd0 = np.zeros(6) if pt["kind"] == "pose_to_pose" else np.linalg.solve(model.jacobian(q0), path_.twist(0.0))
+        for pl in plants:
+            robot = model
+            if pl.get("friction_scale", 1.0) != 1.0:
+                s = pl["friction_scale"]
+                robot = robot.replace(viscous=robot.viscous * s, coulomb=robot.coulomb * s)
+            if pl.get("payload_mass", 0.0) > 0:
+                robot = models.with_payload(robot, pl["payload_mass"], pl.get("payload_com", [0.0, 0.0, 0.0]))
+            plant = RigidBodyPlant(robot, substeps=max(1, math.ceil(period / 1e-3 - 1e-9)))
+            result = simulate(
+                plant,
+                make(),
+                q0,
+                qd0,
+                duration=duration,
+                control_period=period,
+                torque_limits="robot",
+                noise=tuple(sim["noise"]) if "noise" in sim else None,
+                rng=sim.get("seed", 0),
+            )
+            s = metrics.summary(result, path_)
+            # The documented default tolerances: 10 mm, 5 deg, 1 % saturated, sigma_min 1e-3, velocity limits.
+            bad = result.status != "ok"
+            bad |= s["position_peak_mm"] > 10 or s["orientation_peak_deg"] > 5 or s["saturated_fraction"] > 0.01
+            bad |= s["sigma_min"] < 1e-3 or bool(np.any(np.abs(result.qd) > robot.velocity_limits))
+            out.append({**s, "ok": not bad})
+    return out
+
+
+@pytest.mark.parametrize("example", SCENARIOS)
+def test_chasles_run_equals_the_runs_built_by_hand(example, tmp_path, capsys):
+    code = main(["run", str(EXAMPLES / example), "--out", str(tmp_path / "o"), "--json", "--quiet", "--no-precheck"])
+    printed = json.loads(capsys.readouterr().out)["runs"]
+    expected = _by_hand(EXAMPLES / example)
+    assert len(printed) == len(expected)
+    for row, ref in zip(printed, expected, strict=True):
+        for key in KEYS:
+            assert row[key] == pytest.approx(ref[key], rel=1e-12, abs=1e-12), (row["label"], key)
+        assert (row["status"] == "ok") == ref["ok"], (row["label"], row["status"], row["message"])
+    assert code == (0 if all(r["ok"] for r in expected) else 1)
