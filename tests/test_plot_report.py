@@ -311,7 +311,7 @@ def test_html_plot_data_is_the_runs(report_page, runs):
     _, page = report_page
     fig = _script_json(page, "chasles-path3d-data")
     traces = {t["name"]: t for t in fig["data"]}
-    assert {"commanded", "screw axis", "lagging", "wobbly (stopped: joint_limit at t = 0.400 s)"} <= set(traces)
+    assert {"commanded", "screw axis", "lagging", "wobbly [joint_limit: stopped at t = 0.400 s]"} <= set(traces)
     assert fig["layout"]["scene"]["aspectmode"] == "data"
     tool = traces["lagging"]
     xyz = np.stack([tool["x"], tool["y"], tool["z"]], axis=1)

@@ -60,13 +60,16 @@ def _by_hand(path: Path) -> list[dict]:
     out = []
     for ct in data["controller"]:
         law = ct["law"]
-        make = {  # noqa: B023 (called at once, in this iteration)
-            "stabilized": lambda: control.StabilizedGeodesicController(model, path_.twist(0.0), gain=ct["gain"]),
-            "tracking": lambda: control.ScrewTrackingController(model, path_, kp=ct["kp"], kv=ct["kv"]),
-            "inverse_dynamics": lambda: control.InverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"]),
-            "computed_torque": lambda: control.ComputedTorqueController(model, path_),
-            "task_space": lambda: control.TaskSpaceInverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"]),
-        }[law]
+        if law == "stabilized":
+            make = lambda ct=ct: control.StabilizedGeodesicController(model, path_.twist(0.0), gain=ct["gain"])  # noqa: E731
+        elif law == "tracking":
+            make = lambda ct=ct: control.ScrewTrackingController(model, path_, kp=ct["kp"], kv=ct["kv"])  # noqa: E731
+        elif law == "inverse_dynamics":
+            make = lambda ct=ct: control.InverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"])  # noqa: E731
+        elif law == "computed_torque":
+            make = lambda: control.ComputedTorqueController(model, path_)  # noqa: E731
+        else:
+            make = lambda ct=ct: control.TaskSpaceInverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"])  # noqa: E731
         qd0 = np.zeros(6) if pt["kind"] == "pose_to_pose" else np.linalg.solve(model.jacobian(q0), path_.twist(0.0))
         for pl in plants:
             robot = model

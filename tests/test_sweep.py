@@ -308,7 +308,10 @@ def test_a_table_of_other_columns_is_refused(tmp_path):
         ("control_rate = [2.0]", r"sweep\.control_rate\[0\] = 2\.0: expected a rate whose period"),
         ("noise = [[-1.0, 0.0]]", r"sweep\.noise\[0\] = \[-1\.0, 0\.0\]: expected two standard deviations"),
         ("noise = [0.1]", r"sweep\.noise\[0\] = 0\.1: expected a list of 2"),
-        ("torque_limits = ['robot', [1.0, 2.0]]", r"sweep\.torque_limits\[1\] = \[1\.0, 2\.0\]: expected 'robot', 'none' or a list of 6 positive"),
+        (
+            "torque_limits = ['robot', [1.0, 2.0]]",
+            r"sweep\.torque_limits\[1\] = \[1\.0, 2\.0\]: expected 'robot', 'none' or a list of 6 positive",
+        ),
         ("torque_limits = ['lots']", r"sweep\.torque_limits\[0\] = 'lots': expected 'robot', 'none'"),
         ("seed = [0, -1]", r"sweep\.seed\[1\] = -1: expected a non-negative integer"),
         ("controllers = [{law = 'nope'}]", r"sweep\.controllers\[0\]\.law = 'nope': expected one of"),
