@@ -135,23 +135,32 @@ def test_run_id_of_a_urdf_robot_does_not_depend_on_where_the_file_is(tmp_path):
     assert _ids(sweep) != ids[0]
 
 
-def test_a_row_is_the_run_that_run_scenario_makes():
-    sweep = parse_sweep(GRID.replace("control_rate = [500.0]", "control_rate = [1000.0]"))
-    spec = sweep.plan()[1]  # stabilized, 2 kg payload, 1 kHz: the plant takes one step per period
-    row = run_row(spec)
+@pytest.mark.parametrize(
+    ("rate", "engine", "steps"),
+    [(1000.0, "chasles", "chasles RK4, 1 step of 1 ms"), (250.0, "mujoco", "MuJoCo RK4, 16 steps of 0.25 ms")],
+)
+def test_a_row_is_the_run_that_chasles_run_makes_to_the_last_digit(rate, engine, steps):
+    """One spec, two commands, the same numbers: `chasles sweep` and `chasles run` share one builder."""
+    if engine == "mujoco":
+        pytest.importorskip("mujoco")
+    text = GRID.replace("control_rate = [500.0]", f"control_rate = [{rate}]\nengine = ['{engine}']")
+    job = parse_sweep(text).plan()[1]  # stabilized, 2 kg payload
+    row = run_row(job)
     scenario = parse_scenario(
-        BASE.replace("duration = 0.2", "duration = 0.2\ncontrol_rate = 1000.0")
-        + """
+        BASE.replace("duration = 0.2", f"duration = 0.2\ncontrol_rate = {rate}")
+        + f"""
 [[controller]]
 law = "stabilized"
 gain = 10.0
 [[plant]]
 payload_mass = 2.0
 payload_com = [0.0, 0.0, 0.05]
+engine = "{engine}"
 """
     )
     (run,) = run_scenario(scenario)
     assert row["status"] == run.summary["status"] == "off_path"  # 2 kg unknown: centimetres off the helix
+    assert row["plant"] == run.plant_description and row["plant"].startswith(steps)
     for key in METRICS:
         if key != "cost_per_step_us":
             assert row[key] == run.summary[key] or (np.isnan(row[key]) and np.isnan(run.summary[key])), key
