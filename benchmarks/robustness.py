@@ -23,6 +23,8 @@ import sys
 import time
 from pathlib import Path
 
+from tqdm import tqdm
+
 from chasles.laws import LAWS as REGISTRY
 from chasles.plot import plot_sweep
 from chasles.sweep import run_sweep, sweep_from_dict
@@ -499,14 +501,21 @@ def main(argv=None) -> int:
         sweep = sweep_from_dict(data, source=f"robustness:{name}")
         csv_path = OUT / f"{name}.csv"
         count = []
-        tables[name] = run_sweep(
-            sweep,
-            csv_path,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            resume=not args.fresh,
-            progress=lambda d, t, r, count=count: count.append(d) or (not args.quiet and _bar(d, t, r)),
-        )
+        with tqdm(total=len(sweep), disable=args.quiet or not sys.stderr.isatty(), leave=False, desc=name) as bar:
+
+            def progress(done, total, row, count=count, bar=bar):
+                count.append(done)
+                bar.n = done
+                bar.refresh()
+
+            tables[name] = run_sweep(
+                sweep,
+                csv_path,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                resume=not args.fresh,
+                progress=progress,
+            )
         ran += len(count)
         if name != "puma560_dry":  # one payload, one rate: nothing to plot
             plot_sweep(tables[name], OUT)
@@ -528,13 +537,6 @@ def main(argv=None) -> int:
     REPORT.write_text(render(tables, timing, FINDINGS, check_paths()))
     print(f"{ran} runs in {elapsed / 60:.1f} min; wrote {REPORT} and {OUT}/", file=sys.stderr)
     return 0
-
-
-def _bar(done, total, row):
-    if sys.stderr.isatty():
-        sys.stderr.write(f"\r{done}/{total} {row['robot']} {row['controller']:<18} {row['payload_mass']:g} kg ")
-        sys.stderr.flush()
-    return None
 
 
 if __name__ == "__main__":
