@@ -129,3 +129,16 @@ def test_compare_uses_the_registry(tmp_path, capsys):
     labels = [r["label"] for r in json.loads(capsys.readouterr().out)["runs"]]
     assert labels == [x.title for x in laws.compare_laws(timed_path=False)]
     assert "accelerating" not in labels and len(labels) == len(laws.LAWS) - 1
+
+
+def test_the_readme_law_table_is_the_registry():
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    rows = re.findall(r"^\| `(\w+)` \| `(\w+)` \| (\w+) \| (.*) \|$", readme, re.M)
+    assert [r[0] for r in rows] == list(laws.LAWS)
+    for name, cls, follows, options in rows:
+        law = laws.LAWS[name]
+        assert cls == law.controller.split(":")[1] and follows == law.follows
+        written = ", ".join(
+            f"`{k} = {f.default!r}`" if f.default is not None else f"`{k}`" for k, f in law.options.items()
+        )
+        assert options == written, name

@@ -1,6 +1,6 @@
 """Screw algebra on SE(3): the group of proper rigid motions and its Lie algebra.
 
-Conventions (see ``DESIGN.md``):
+Conventions (see ``docs/architecture.md``):
 
 - a screw, or twist, is a float array of shape ``(6,)`` ordered
   ``(omega, v)``, the angular part first;

@@ -10,7 +10,7 @@ a URDF is a small XML document with no includes (xacro must be expanded
 first), and the URDF parser packages pull in trimesh or lxml for the meshes
 that chasles does not use.
 
-Conventions of the import (see ``DESIGN.md``):
+Conventions of the import (see ``docs/architecture.md``):
 
 - the base frame is the frame of ``base_link``; joint screws are spatial,
   ``(omega, v)``, at ``q = 0``: a revolute axis ``w`` through ``r`` gives
