@@ -275,15 +275,11 @@ def cmd_run(args) -> int:
 
 def cmd_compare(args) -> int:
     from . import laws
-    from .scenario import PATH_KINDS, load_scenario, parse_controller
+    from .scenario import PATH_KINDS, load_scenario
 
     scenario = load_scenario(args.scenario)
-    timed = PATH_KINDS[scenario.path.kind].timed
-    controllers = tuple(
-        parse_controller({"law": law.name, "label": law.title}, f"compare[{law.name}]", "<compare>", scenario.path.kind)
-        for law in laws.compare_laws(timed)
-    )
-    return _run_and_report(args, dataclasses.replace(scenario, controllers=controllers))
+    chosen = laws.compare_laws(timed_path=PATH_KINDS[scenario.path.kind].timed)
+    return _run_and_report(args, scenario.with_controllers([{"law": x.name, "label": x.title} for x in chosen]))
 
 
 def cmd_animate(args) -> int:

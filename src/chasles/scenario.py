@@ -59,8 +59,8 @@ The tolerances decide a run's verdict (:mod:`chasles.verdict`).
 Extending: a new path kind is one :class:`PathKind` in :data:`PATH_KINDS`
 (its fields and its builder); a new law one entry of
 :data:`chasles.laws.LAWS`; a new robot, plant or simulation key one
-:class:`~chasles.fields.Field` in :func:`robot_fields`, :func:`plant_fields`
-or :func:`simulation_fields` and the line of :mod:`chasles.build` that uses
+:class:`~chasles.fields.Field` in :func:`_robot_fields`, :func:`_plant_fields`
+or :func:`_simulation_fields` and the line of :mod:`chasles.build` that uses
 it.
 """
 
@@ -69,7 +69,7 @@ from __future__ import annotations
 import hashlib
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -94,7 +94,6 @@ __all__ = [
     "ScenarioError",
     "SimulationSpec",
     "load_scenario",
-    "load_toml",
     "parse_scenario",
     "run_scenario",
     "scenario_from_dict",
@@ -357,6 +356,21 @@ class Scenario:
     base_dir: Path = Path(".")
     text: str = ""
 
+    def with_controllers(self, tables: list) -> Scenario:
+        """This scenario with other controllers, checked as ``[[controller]]`` tables would be.
+
+        Parameters
+        ----------
+        tables : list of dict
+            Controller tables, e.g. ``[{"law": "tracking", "label": "screw tracking"}]``.
+
+        Returns
+        -------
+        Scenario
+            A new scenario; this one is unchanged.
+        """
+        return replace(self, controllers=_parse_controllers(tables, "controller", self.source, self.path.kind))
+
     def runs(self) -> list[RunSpec]:
         """Every run of the scenario, controllers outermost.
 
@@ -466,13 +480,8 @@ PATH_KINDS = {
 
 
 # ------------------------------------------------------------------ fields
-def robot_fields() -> dict:
-    """The keys of ``[robot]`` (``start`` is checked against the robot, once it is built).
-
-    Returns
-    -------
-    dict of str to Field
-    """
+def _robot_fields() -> dict:
+    """The keys of ``[robot]`` (``start`` is checked against the robot, once it is built)."""
     return {
         "model": Field(choice(_model_names()), default=None),
         "urdf": Field(string("a file path"), default=None),
@@ -519,18 +528,8 @@ def _noise(v):
 _noise.expected = "a list of 2 finite numbers: standard deviations >= 0 (rad, rad/s)"
 
 
-def plant_fields(n: int) -> dict:
-    """The keys of a ``[[plant]]`` table (and of a sweep's plant axes), for an ``n``-joint robot.
-
-    Parameters
-    ----------
-    n : int
-        The robot's joint count (a parameter set must have as many).
-
-    Returns
-    -------
-    dict of str to Field
-    """
+def _plant_fields(n: int) -> dict:
+    """The keys of a ``[[plant]]`` table (and of a sweep's plant axes), for an ``n``-joint robot."""
     from . import models
 
     same_n = ["model"] + [k for k in sorted(models.MODELS) if models.by_name(k).n == n]
@@ -544,18 +543,8 @@ def plant_fields(n: int) -> dict:
     }
 
 
-def simulation_fields(n: int) -> dict:
-    """The keys of ``[simulation]`` (and of a sweep's simulation axes), for an ``n``-joint robot.
-
-    Parameters
-    ----------
-    n : int
-        The robot's joint count (for ``torque_limits``).
-
-    Returns
-    -------
-    dict of str to Field
-    """
+def _simulation_fields(n: int) -> dict:
+    """The keys of ``[simulation]`` (and of a sweep's simulation axes), for an ``n``-joint robot."""
     return {
         "duration": Field(number(positive=True), default=4.0, doc="s"),
         "control_rate": Field(number(positive=True), default=1000.0, doc="Hz"),
@@ -566,23 +555,8 @@ def simulation_fields(n: int) -> dict:
     }
 
 
-def check_simulation(sim: SimulationSpec, source: str, where: str = "simulation.control_rate") -> None:
-    """The checks across ``[simulation]`` keys: a period within the duration, at most ``max_steps`` steps.
-
-    Parameters
-    ----------
-    sim : SimulationSpec
-        The values to check together.
-    source : str
-        The file, for the message.
-    where : str
-        The key the message names (a sweep names its axis entry).
-
-    Raises
-    ------
-    ScenarioError
-        Naming the control rate.
-    """
+def _check_simulation(sim: SimulationSpec, source: str, where: str = "simulation.control_rate") -> None:
+    """The checks across ``[simulation]`` keys: a period within the duration, at most ``max_steps`` steps."""
     if sim.control_period > sim.duration:
         fail(source, where, sim.control_rate, "a rate whose period is shorter than the duration")
     steps = sim.duration * sim.control_rate
@@ -597,28 +571,8 @@ def check_simulation(sim: SimulationSpec, source: str, where: str = "simulation.
 
 
 # ------------------------------------------------------------------ parsing
-def load_toml(path, what: str = "scenario") -> tuple[dict, str]:
-    """The parsed tables and the text of a TOML file.
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        The file.
-    what : str
-        What the file is, for the message when it is missing.
-
-    Returns
-    -------
-    data : dict
-        The parsed file.
-    text : str
-        Its text.
-
-    Raises
-    ------
-    ScenarioError
-        If the file is missing, not UTF-8, not TOML or nested too deeply.
-    """
+def _load_toml(path, what: str = "scenario") -> tuple[dict, str]:
+    """The parsed tables and the text of a TOML file."""
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: no such {what} file")
@@ -626,29 +580,11 @@ def load_toml(path, what: str = "scenario") -> tuple[dict, str]:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
-    return parse_toml(text, str(path)), text
+    return _parse_toml(text, str(path)), text
 
 
-def parse_toml(text: str, source: str) -> dict:
-    """``tomllib.loads`` with its failures as one-line :class:`ScenarioError`.
-
-    Parameters
-    ----------
-    text : str
-        TOML text.
-    source : str
-        Where it came from, for the message.
-
-    Returns
-    -------
-    dict
-        The parsed tables.
-
-    Raises
-    ------
-    ScenarioError
-        If the text is not TOML or nests arrays or tables too deeply to parse.
-    """
+def _parse_toml(text: str, source: str) -> dict:
+    """``tomllib.loads`` with its failures as one-line :class:`ScenarioError`."""
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -676,7 +612,7 @@ def load_scenario(path) -> Scenario:
     ScenarioError
         If the file is missing, not TOML, or any key is unknown or invalid.
     """
-    data, text = load_toml(path)
+    data, text = _load_toml(path)
     return scenario_from_dict(data, source=str(path), base_dir=Path(path).parent, text=text)
 
 
@@ -703,39 +639,17 @@ def parse_scenario(text: str, source: str = "<scenario>", base_dir=None) -> Scen
     ScenarioError
         If the text is not TOML, or any key is unknown or invalid.
     """
-    return scenario_from_dict(parse_toml(text, source), source=source, base_dir=base_dir, text=text)
+    return scenario_from_dict(_parse_toml(text, source), source=source, base_dir=base_dir, text=text)
 
 
-def parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]:
-    """The ``[robot]`` table as a :class:`RobotSpec`, and the model robot it names.
-
-    Parameters
-    ----------
-    table : dict or None
-        The parsed ``[robot]`` table.
-    source : str
-        The file, for messages.
-    base_dir : pathlib.Path
-        Directory a relative ``urdf`` is resolved against.
-
-    Returns
-    -------
-    spec : RobotSpec
-    robot : SerialRobot
-        The controllers' model (friction as ``friction`` says).
-
-    Raises
-    ------
-    ScenarioError
-        On a missing table, a bad key, a robot that cannot be loaded, or a
-        start configuration outside the limits or at a singularity.
-    """
+def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]:
+    """The ``[robot]`` table as a :class:`RobotSpec`, and the model robot it names."""
     from .build import build_robot
     from .control import SINGULAR_THRESHOLD
 
     if table is None:
         raise ScenarioError(f"{source}: the [robot] table is missing")
-    v = check_table(table, robot_fields(), "robot", source, extra=("start",))
+    v = check_table(table, _robot_fields(), "robot", source, extra=("start",))
     if (v["model"] is None) == (v["urdf"] is None):
         raise ScenarioError(f"{source}: [robot] needs exactly one of model = '...' or urdf = '...'")
     digest = None
@@ -787,25 +701,8 @@ def parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]:
     ), robot
 
 
-def parse_path(table, source: str) -> PathSpec:
-    """The ``[path]`` table as a :class:`PathSpec`.
-
-    Parameters
-    ----------
-    table : dict or None
-        The parsed ``[path]`` table.
-    source : str
-        The file, for messages.
-
-    Returns
-    -------
-    PathSpec
-
-    Raises
-    ------
-    ScenarioError
-        On a missing table, an unknown kind or a bad key.
-    """
+def _parse_path(table, source: str) -> PathSpec:
+    """The ``[path]`` table as a :class:`PathSpec`."""
     if table is None:
         raise ScenarioError(f"{source}: the [path] table is missing")
     if not isinstance(table, dict):
@@ -819,29 +716,8 @@ def parse_path(table, source: str) -> PathSpec:
     return PathSpec(kind, tuple(values.items()))
 
 
-def parse_controller(table, where: str, source: str, path_kind: str) -> ControllerSpec:
-    """One ``[[controller]]`` table (or one entry of ``sweep.controllers``) as a :class:`ControllerSpec`.
-
-    Parameters
-    ----------
-    table : dict
-        The parsed table.
-    where : str
-        Its name in messages: ``"controller[0]"``, ``"sweep.controllers[0]"``.
-    source : str
-        The file, for messages.
-    path_kind : str
-        The scenario's path kind (a constant-twist law refuses a timed path).
-
-    Returns
-    -------
-    ControllerSpec
-
-    Raises
-    ------
-    ScenarioError
-        On an unknown law, an option the law does not take or a bad value.
-    """
+def _parse_controller(table, where: str, source: str, path_kind: str) -> ControllerSpec:
+    """One ``[[controller]]`` table (or one entry of ``sweep.controllers``) as a :class:`ControllerSpec`."""
     if not isinstance(table, dict):
         fail(source, where, table, "a table")
     name = Field(choice(list(laws.LAWS))).check(table.get("law", REQUIRED), f"{where}.law", source)
@@ -860,93 +736,31 @@ def parse_controller(table, where: str, source: str, path_kind: str) -> Controll
     return ControllerSpec(name, label, tuple(values.items()))
 
 
-def parse_controllers(tables, where: str, source: str, path_kind: str) -> tuple:
-    """A list of controller tables, labels distinct.
-
-    Parameters
-    ----------
-    tables : list of dict
-        The parsed tables.
-    where : str
-        Their key in messages: ``"controller"`` or ``"sweep.controllers"``.
-    source : str
-        The file, for messages.
-    path_kind : str
-        The scenario's path kind.
-
-    Returns
-    -------
-    tuple of ControllerSpec
-
-    Raises
-    ------
-    ScenarioError
-        On an empty list, a bad table or two equal labels.
-    """
+def _parse_controllers(tables, where: str, source: str, path_kind: str) -> tuple:
+    """A list of controller tables, labels distinct."""
     if not isinstance(tables, list) or not tables:
         fail(source, where, tables, f"one or more controller tables ([[controller]] or {where} = [{{law = ...}}])")
-    out = tuple(parse_controller(t, f"{where}[{i}]", source, path_kind) for i, t in enumerate(tables))
+    out = tuple(_parse_controller(t, f"{where}[{i}]", source, path_kind) for i, t in enumerate(tables))
     labels = [c.label for c in out]
     if len(set(labels)) != len(labels):
         fail(source, f"{where}[].label", labels, "distinct labels (add label = '...' to tell them apart)")
     return out
 
 
-def parse_plant(table, where: str, source: str, n: int) -> PlantSpec:
-    """One ``[[plant]]`` table as a :class:`PlantSpec`.
-
-    Parameters
-    ----------
-    table : dict
-        The parsed table.
-    where : str
-        Its name in messages, ``"plant[0]"``.
-    source : str
-        The file, for messages.
-    n : int
-        The robot's joint count.
-
-    Returns
-    -------
-    PlantSpec
-
-    Raises
-    ------
-    ScenarioError
-        On a bad key.
-    """
-    v = check_table(table, plant_fields(n), where, source)
+def _parse_plant(table, where: str, source: str, n: int) -> PlantSpec:
+    """One ``[[plant]]`` table as a :class:`PlantSpec`."""
+    v = check_table(table, _plant_fields(n), where, source)
     if v["label"] is None:
         v["label"] = f"plant {where[where.index('[') + 1 : -1]}"
     return PlantSpec(**v)
 
 
-def parse_simulation(table, source: str, n: int) -> SimulationSpec:
-    """The ``[simulation]`` table as a :class:`SimulationSpec`.
-
-    Parameters
-    ----------
-    table : dict
-        The parsed table (``{}`` when absent).
-    source : str
-        The file, for messages.
-    n : int
-        The robot's joint count.
-
-    Returns
-    -------
-    SimulationSpec
-
-    Raises
-    ------
-    ScenarioError
-        On a bad key, a period longer than the duration or more than
-        ``max_steps`` steps.
-    """
-    v = check_table(table, simulation_fields(n), "simulation", source, extra=("tolerance",))
+def _parse_simulation(table, source: str, n: int) -> SimulationSpec:
+    """The ``[simulation]`` table as a :class:`SimulationSpec`."""
+    v = check_table(table, _simulation_fields(n), "simulation", source, extra=("tolerance",))
     tol = check_table(v.pop("tolerance", {}), TOLERANCE_FIELDS, "simulation.tolerance", source)
     sim = SimulationSpec(**v, tolerance=Tolerance(**tol))
-    check_simulation(sim, source)
+    _check_simulation(sim, source)
     return sim
 
 
@@ -976,18 +790,18 @@ def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, te
     """
     base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
     check_table(data, {}, "", source, extra=_TOP_KEYS)
-    robot, model = parse_robot(data.get("robot"), source, base_dir)
-    path = parse_path(data.get("path"), source)
+    robot, model = _parse_robot(data.get("robot"), source, base_dir)
+    path = _parse_path(data.get("path"), source)
     if "controller" not in data:
         raise ScenarioError(f"{source}: no [[controller]] given")
-    controllers = parse_controllers(data["controller"], "controller", source, path.kind)
+    controllers = _parse_controllers(data["controller"], "controller", source, path.kind)
     plants_raw = data.get("plant", [{"label": "exact model"}])
     if isinstance(plants_raw, dict):
         plants_raw = [plants_raw]
     if not isinstance(plants_raw, list) or not plants_raw:
         fail(source, "plant", plants_raw, "one or more [[plant]] tables")
-    plants = tuple(parse_plant(p, f"plant[{i}]", source, model.n) for i, p in enumerate(plants_raw))
-    simulation = parse_simulation(data.get("simulation", {}), source, model.n)
+    plants = tuple(_parse_plant(p, f"plant[{i}]", source, model.n) for i, p in enumerate(plants_raw))
+    simulation = _parse_simulation(data.get("simulation", {}), source, model.n)
     title = data.get("title", f"{model.name}: {path.kind}")
     if not isinstance(title, str):
         fail(source, "title", title, "a string")

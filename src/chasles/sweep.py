@@ -89,15 +89,15 @@ from .scenario import (
     PlantSpec,
     RunSpec,
     Scenario,
-    check_simulation,
-    load_toml,
-    parse_controllers,
-    parse_path,
-    parse_robot,
-    parse_simulation,
-    parse_toml,
-    plant_fields,
-    simulation_fields,
+    _check_simulation,
+    _load_toml,
+    _parse_controllers,
+    _parse_path,
+    _parse_robot,
+    _parse_simulation,
+    _parse_toml,
+    _plant_fields,
+    _simulation_fields,
 )
 
 __all__ = [
@@ -242,7 +242,7 @@ def load_sweep(path) -> Sweep:
         If the file is missing, not TOML, or any key or value is invalid;
         the message names the key.
     """
-    data, text = load_toml(path, "sweep")
+    data, text = _load_toml(path, "sweep")
     return sweep_from_dict(data, source=str(path), base_dir=Path(path).parent, text=text)
 
 
@@ -269,7 +269,7 @@ def parse_sweep(text: str, source: str = "<sweep>", base_dir=None) -> Sweep:
     ScenarioError
         If the text is not TOML, or any key or value is invalid.
     """
-    return sweep_from_dict(parse_toml(text, source), source=source, base_dir=base_dir, text=text)
+    return sweep_from_dict(_parse_toml(text, source), source=source, base_dir=base_dir, text=text)
 
 
 def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: str = "") -> Sweep:
@@ -322,18 +322,18 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
             raise ScenarioError(
                 f"{source}: unknown key {key}; allowed: controller, path, robot, simulation, sweep, title"
             )
-    robot, model = parse_robot(data.get("robot"), source, base_dir)
-    path = parse_path(data.get("path"), source)
+    robot, model = _parse_robot(data.get("robot"), source, base_dir)
+    path = _parse_path(data.get("path"), source)
     if "controllers" in sw and "controller" in data:
         raise ScenarioError(f"{source}: give the controllers as [[controller]] or as sweep.controllers, not both")
     if "controllers" in sw:
-        controllers = parse_controllers(sw["controllers"], "sweep.controllers", source, path.kind)
+        controllers = _parse_controllers(sw["controllers"], "sweep.controllers", source, path.kind)
     elif "controller" in data:
-        controllers = parse_controllers(data["controller"], "controller", source, path.kind)
+        controllers = _parse_controllers(data["controller"], "controller", source, path.kind)
     else:
         raise ScenarioError(f"{source}: no [[controller]] given (or sweep.controllers)")
-    sim = parse_simulation(data.get("simulation", {}), source, model.n)
-    fields = {**plant_fields(model.n), **simulation_fields(model.n)}
+    sim = _parse_simulation(data.get("simulation", {}), source, model.n)
+    fields = {**_plant_fields(model.n), **_simulation_fields(model.n)}
     defaults = PlantSpec()
     axes = [("controllers", controllers)]
     for key in SWEEP_KEYS[1:]:
@@ -343,7 +343,7 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
         values = tuple(fields[key].check(v, f"sweep.{key}[{i}]", source) for i, v in enumerate(sw[key]))
         if key == "control_rate":
             for i, v in enumerate(values):
-                check_simulation(dataclasses.replace(sim, control_rate=v), source, f"sweep.control_rate[{i}]")
+                _check_simulation(dataclasses.replace(sim, control_rate=v), source, f"sweep.control_rate[{i}]")
         if len(set(values)) != len(values):
             dup = next(v for v in values if values.count(v) > 1)
             raise ScenarioError(f"{source}: sweep.{key} lists {dup!r} more than once: expected distinct values")
