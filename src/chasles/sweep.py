@@ -650,12 +650,17 @@ def run_sweep(sweep, out_path, workers=None, scheduler=None, progress=None, resu
         raise ScenarioError(f"workers must be a positive integer (number of processes), got {workers!r}")
     runner = run_row if runner is None else runner
     out_path = Path(out_path)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    with _Lock(out_path):
-        return _run_locked(sweep, out_path, workers, scheduler, progress, resume, runner)
+    dask = _dask_executor(scheduler) if scheduler is not None else None  # reach the cluster before writing
+    try:
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        with _Lock(out_path):
+            return _run_locked(sweep, out_path, workers, dask, progress, resume, runner)
+    finally:
+        if dask is not None and dask[1]:
+            dask[0].close()
 
 
-def _run_locked(sweep, out_path, workers, scheduler, progress, resume, runner):
+def _run_locked(sweep, out_path, workers, dask, progress, resume, runner):
     jobs = sweep.plan()
     done_raw = {}
     if resume and out_path.is_file():
@@ -665,8 +670,8 @@ def _run_locked(sweep, out_path, workers, scheduler, progress, resume, runner):
     total, done = len(jobs), len(jobs) - len(todo)
 
     client = None
-    if scheduler is not None:
-        client, own, n = _dask_executor(scheduler)
+    if dask is not None:
+        client, _, n = dask
         executor, window = client.get_executor(pure=False), 8 * n
     elif (workers or _default_workers()) == 1 or len(todo) <= 1:
         executor, window = _InProcess(), 1
@@ -717,8 +722,6 @@ def _run_locked(sweep, out_path, workers, scheduler, progress, resume, runner):
         else:
             for fut in pending:
                 fut.cancel()
-        if client is not None and own:
-            client.close()
     if lost:
         raise InterruptedSweepError(
             f"{len(lost)} run(s) lost with their worker process (first: {lost[0]}); "
