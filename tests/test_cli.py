@@ -358,3 +358,19 @@ def test_json_into_a_closed_pipe_exits_quietly(tmp_path):
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) in (0, 141)
     assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+def test_warnings_are_one_line_each():
+    # In a fresh interpreter: pytest records warnings itself. A command that warns prints one line.
+    script = (
+        "import sys, warnings\n"
+        "import chasles.cli as cli\n"
+        "def noisy(args):\n"
+        "    warnings.warn('a warning\\nover   two lines', UserWarning, stacklevel=1)\n"
+        "    return 0\n"
+        "cli.cmd_models = noisy\n"
+        "sys.exit(cli.main(['models']))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == "chasles: warning: UserWarning: a warning over two lines\n"

@@ -417,3 +417,13 @@ def test_the_robot_friction_option_reaches_model_and_plant():
         assert not np.any(plant.robot.viscous) and not np.any(plant.robot.coulomb)
         assert plant.substeps == 2  # 500 Hz: two plant steps of 1 ms
         assert description == "chasles RK4, 2 steps of 1 ms per control period"
+
+
+def test_an_unreachable_scheduler_writes_nothing(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    (tmp_path / "g.toml").write_text(GRID)
+    out = tmp_path / "out"
+    args = ["sweep", str(tmp_path / "g.toml"), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9", "--no-precheck"]
+    assert main(args + ["--quiet"]) == 1
+    assert "cannot reach the Dask scheduler 'tcp://127.0.0.1:9'" in capsys.readouterr().err
+    assert not out.exists()
