@@ -39,8 +39,10 @@ __all__ = [
     "check_table",
     "choice",
     "fail",
+    "file_path",
     "integer",
     "number",
+    "resolve_files",
     "show",
     "string",
     "vector",
@@ -311,6 +313,70 @@ def string(text: str = "a string") -> Callable:
         return v
 
     return convert
+
+
+def file_path(what: str = "file") -> Callable:
+    """A file name (a string); :func:`resolve_files` later makes it absolute and checks that it exists.
+
+    Parameters
+    ----------
+    what : str
+        What the file is, for the message (``"URDF file"``).
+
+    Returns
+    -------
+    callable
+        A converter for :class:`Field`, marked ``is_file``.
+    """
+    text = f"the name of an existing {what}"
+
+    @_expects(text)
+    def convert(v):
+        if not isinstance(v, str) or not v:
+            raise Invalid(text)
+        return v
+
+    convert.is_file = True
+    return convert
+
+
+def resolve_files(values: dict, fields: dict, where: str, source: str, base_dir) -> dict:
+    """``values`` with every :func:`file_path` field made absolute (against ``base_dir``), each checked to exist.
+
+    Parameters
+    ----------
+    values : dict
+        Checked values of a table (:func:`check_table`).
+    fields : dict
+        The table's fields.
+    where : str
+        The table's name in messages.
+    source : str
+        The file, as the messages name it.
+    base_dir : str or pathlib.Path
+        Directory relative names are resolved against (the scenario file's).
+
+    Returns
+    -------
+    dict
+        A copy with absolute paths.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key, the name as written and where it was looked for.
+    """
+    from pathlib import Path
+
+    out = dict(values)
+    for key, f in fields.items():
+        if getattr(f.convert, "is_file", False) and out.get(key) is not None:
+            name = Path(out[key])
+            full = name if name.is_absolute() else Path(base_dir) / name
+            if not full.is_file():
+                fail(source, f"{where}.{key}", out[key], f"{f.expected} (looked for {full})")
+            out[key] = str(full.resolve())
+    return out
 
 
 def check_table(table, fields: dict, where: str, source: str, extra: tuple = ()) -> dict:

@@ -76,7 +76,20 @@ import numpy as np
 
 from . import laws
 from .errors import ScenarioError
-from .fields import REQUIRED, Field, Invalid, check_table, choice, fail, integer, number, string, vector
+from .fields import (
+    REQUIRED,
+    Field,
+    Invalid,
+    check_table,
+    choice,
+    fail,
+    file_path,
+    integer,
+    number,
+    resolve_files,
+    string,
+    vector,
+)
 from .verdict import TOLERANCE_FIELDS, Tolerance
 
 __all__ = [
@@ -397,8 +410,9 @@ class PathKind:
     fields : dict of str to Field
         The keys of the table besides ``kind``.
     build : callable
-        ``build(values, g0) -> ScrewPath``: ``values`` the checked fields,
-        ``g0`` the tool's start pose (4, 4).
+        ``build(values, g0) -> ScrewPath``: ``values`` the checked fields
+        (a :func:`~chasles.fields.file_path` field already absolute and
+        existing), ``g0`` the tool's start pose (4, 4).
     timed : bool
         A timed motion (rest to rest), which the constant-twist laws do not follow.
     check : callable, optional
@@ -484,7 +498,7 @@ def _robot_fields() -> dict:
     """The keys of ``[robot]`` (``start`` is checked against the robot, once it is built)."""
     return {
         "model": Field(choice(_model_names()), default=None),
-        "urdf": Field(string("a file path"), default=None),
+        "urdf": Field(file_path("URDF file"), default=None),
         "tip_link": Field(string("a link name"), default=None),
         "base_link": Field(string("a link name"), default=None),
         "friction": Field(choice(FRICTION), default="full"),
@@ -649,7 +663,8 @@ def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]
 
     if table is None:
         raise ScenarioError(f"{source}: the [robot] table is missing")
-    v = check_table(table, _robot_fields(), "robot", source, extra=("start",))
+    fields = _robot_fields()
+    v = resolve_files(check_table(table, fields, "robot", source, extra=("start",)), fields, "robot", source, base_dir)
     if (v["model"] is None) == (v["urdf"] is None):
         raise ScenarioError(f"{source}: [robot] needs exactly one of model = '...' or urdf = '...'")
     digest = None
@@ -658,12 +673,7 @@ def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]
             if v[key] is not None:
                 raise ScenarioError(f"{source}: robot.{key} applies only to a URDF robot")
     else:
-        urdf = Path(v["urdf"])
-        urdf = urdf if urdf.is_absolute() else Path(base_dir) / urdf
-        if not urdf.is_file():
-            fail(source, "robot.urdf", v["urdf"], f"an existing URDF file (looked for {urdf})")
-        v["urdf"] = str(urdf.resolve())
-        digest = hashlib.sha1(urdf.read_bytes()).hexdigest()
+        digest = hashlib.sha1(Path(v["urdf"]).read_bytes()).hexdigest()
     spec = RobotSpec(v["model"], v["urdf"], v["tip_link"], v["base_link"], v["friction"], None, (), digest)
     try:
         robot = build_robot(spec)
@@ -701,7 +711,7 @@ def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]
     ), robot
 
 
-def _parse_path(table, source: str) -> PathSpec:
+def _parse_path(table, source: str, base_dir: Path) -> PathSpec:
     """The ``[path]`` table as a :class:`PathSpec`."""
     if table is None:
         raise ScenarioError(f"{source}: the [path] table is missing")
@@ -710,6 +720,7 @@ def _parse_path(table, source: str) -> PathSpec:
     kind = Field(choice(sorted(PATH_KINDS))).check(table.get("kind"), "path.kind", source)
     pk = PATH_KINDS[kind]
     values = check_table({k: x for k, x in table.items() if k != "kind"}, pk.fields, "path", source)
+    values = resolve_files(values, pk.fields, "path", source, base_dir)
     problem = pk.check(values) if pk.check else None
     if problem:
         fail(source, f"path.{problem[0]}", table.get(problem[0]), problem[1])
@@ -791,7 +802,7 @@ def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, te
     base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
     check_table(data, {}, "", source, extra=_TOP_KEYS)
     robot, model = _parse_robot(data.get("robot"), source, base_dir)
-    path = _parse_path(data.get("path"), source)
+    path = _parse_path(data.get("path"), source, base_dir)
     if "controller" not in data:
         raise ScenarioError(f"{source}: no [[controller]] given")
     controllers = _parse_controllers(data["controller"], "controller", source, path.kind)

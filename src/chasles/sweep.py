@@ -323,7 +323,7 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
                 f"{source}: unknown key {key}; allowed: controller, path, robot, simulation, sweep, title"
             )
     robot, model = _parse_robot(data.get("robot"), source, base_dir)
-    path = _parse_path(data.get("path"), source)
+    path = _parse_path(data.get("path"), source, base_dir)
     if "controllers" in sw and "controller" in data:
         raise ScenarioError(f"{source}: give the controllers as [[controller]] or as sweep.controllers, not both")
     if "controllers" in sw:

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .control.base import SINGULAR_THRESHOLD
 from .fields import Field, number
 
 __all__ = ["STATUSES", "TOLERANCE_FIELDS", "Tolerance", "Verdict", "judge"]
@@ -72,8 +73,8 @@ TOLERANCE_FIELDS = {
     ),
     "sigma_min": Field(
         number(nonnegative=True),
-        default=1e-3,
-        doc="smallest allowed singular value of J along the run (the twist laws' SINGULAR_THRESHOLD)",
+        default=SINGULAR_THRESHOLD,
+        doc="smallest allowed singular value of J along the run (default the twist laws' threshold)",
     ),
 }
 
