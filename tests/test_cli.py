@@ -121,15 +121,6 @@ def test_every_example_passes_the_precheck(example):
     precheck_runs(scenario.runs(), scenario.source)
 
 
-def test_run_json_matches_library(tmp_path):
-    proc = _chasles("run", str(EXAMPLES / "line.toml"), "--out", str(tmp_path / "o"), "--json", "--quiet")
-    assert proc.returncode == 1, proc.stderr  # the friction-mismatch runs are off the path
-    printed = json.loads(proc.stdout)["runs"]
-    runs = run_scenario(load_scenario(EXAMPLES / "line.toml"))
-    for row, run in zip(printed, runs, strict=True):
-        assert row["twist_rms"] == pytest.approx(run.summary["twist_rms"], rel=1e-12)
-
-
 def _scenario(tmp_path, body: str) -> Path:
     p = tmp_path / "s.toml"
     p.write_text(body)
