@@ -428,3 +428,30 @@ def pose_to_pose(g0, g1, duration: float, timing: str = "quintic") -> ScrewPath:
     return ScrewPath(
         g0, s, "pose_to_pose", timing=timing, duration=T, params={"goal": g1.tolist(), "duration": T, "timing": timing}
     )
+
+
+# Sequences of screw motions (robot programs) live in their own module and are
+# part of this one's API: paths.sequence(...), paths.Line(...), paths.Arc(...).
+from .sequence import (  # noqa: E402
+    Arc,
+    ArcTranslation,
+    Line,
+    Pose,
+    Screw,
+    SegmentSpan,
+    SequencePath,
+    segment_from_dict,
+    sequence,
+)
+
+__all__ += [  # noqa: PLE0605
+    "Arc",
+    "ArcTranslation",
+    "Line",
+    "Pose",
+    "Screw",
+    "SegmentSpan",
+    "SequencePath",
+    "segment_from_dict",
+    "sequence",
+]

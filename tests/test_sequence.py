@@ -1,0 +1,212 @@
+"""Sequences of screw motions: continuity at the joins, exactness on each segment, derivatives, errors.
+
+Oracles: central finite differences of the pose and twist; ``exp(sigma s_k) g_k`` written out with
+``se3.exp``; the hand-computed geometry of lines, arcs and helices.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from chasles import paths, se3
+
+G0 = np.eye(4)
+G0[:3, 3] = [0.4, 0.1, 0.3]
+R_GOAL = se3.exp(np.array([0.3, -0.2, 0.5, 0.0, 0.0, 0.0]))
+
+
+def _segments():
+    return [
+        paths.Line(by=[0.05, 0.0, 0.0], speed=0.05, label="line"),
+        paths.Arc(axis=[0, 0, 1], point=[0.45, 0.12, 0.3], angle=2.5 * np.pi, pitch=0.001, speed=0.04),
+        paths.ArcTranslation(axis=[0, 1, 1], point=[0.4, 0.1, 0.2], angle=-1.0, pitch=0.002, speed=0.03),
+        paths.Pose(goal=R_GOAL @ G0, duration=1.0),
+        paths.Screw(twist=[0.1, 0.2, -0.1, 0.01, 0.02, 0.0], duration=0.7),
+        {"kind": "line", "to": [0.4, 0.1, 0.3], "speed": 0.05},
+    ]
+
+
+@pytest.fixture(scope="module", params=["stop_and_go", "blended"])
+def path(request):
+    return paths.sequence(_segments(), start_pose=G0, mode=request.param)
+
+
+def _joins(path):
+    return [s.t0 for s in path.segments[1:]] + [tj + e * h for _, tj, h in path.blends for e in (-1.0, 1.0)]
+
+
+def test_twist_and_rate_are_the_derivatives_of_pose_and_twist(path):
+    h = 1e-6
+    for t in np.linspace(0.0, path.duration, 1501)[1:-1]:
+        Vfd = se3.vee((path.pose(t + h) - path.pose(t - h)) / (2 * h) @ se3.inverse(path.pose(t)))
+        np.testing.assert_allclose(path.twist(t), Vfd, atol=5e-9)
+        dVfd = (path.twist(t + h) - path.twist(t - h)) / (2 * h)
+        np.testing.assert_allclose(path.twist_rate(t), dVfd, atol=5e-8)
+
+
+@pytest.mark.parametrize("eps", [1e-7, 1e-9])
+def test_pose_twist_and_twist_rate_are_continuous_at_every_join(path, eps):
+    # A jump would be O(1); a continuous function changes by at most 2 eps times its slope.
+    for t in _joins(path):
+        (g1, V1, A1), (g2, V2, A2) = path.state(t - eps), path.state(t + eps)
+        slope_V = max(np.abs(path.twist_rate(t + s)).max() for s in (-eps, eps))
+        assert np.abs(g1 - g2).max() < 2.1 * eps * np.abs(se3.hat(V1) @ g1).max() + 1e-15
+        assert np.abs(V1 - V2).max() < 2.2 * eps * slope_V + 2e-15 * max(1.0, np.abs(V1).max())
+        dA = (path.twist_rate(t + 2 * eps) - path.twist_rate(t - 2 * eps)) / 4
+        assert np.abs(A1 - A2).max() < 3 * np.abs(dA).max() + 1e-14 * max(1.0, np.abs(A1).max())
+
+
+def test_stop_and_go_is_at_rest_at_every_join_and_the_ends():
+    path = paths.sequence(_segments(), start_pose=G0, mode="stop_and_go")
+    for seg in path.segments:
+        for t in (seg.t0, seg.t1):
+            assert np.abs(path.twist(t)).max() < 1e-15
+            assert np.abs(path.twist_rate(t)).max() < 1e-12  # smooth ramps: no acceleration either
+        np.testing.assert_allclose(path.pose(seg.t0), seg.start_pose, atol=1e-15)
+        np.testing.assert_allclose(path.pose(seg.t1), seg.end_pose, atol=1e-14)
+
+
+def test_stop_and_go_stays_on_each_segment_screw():
+    path = paths.sequence(_segments(), start_pose=G0, mode="stop_and_go")
+    for seg in path.segments:
+        if not seg.is_screw:
+            continue
+        for t in np.linspace(seg.t0, seg.t1, 41):
+            k, sigma, dsigma, _ = path.segment_progress(min(t, np.nextafter(seg.t1, 0)))
+            assert k == seg.index
+            np.testing.assert_allclose(path.pose(t), se3.exp(sigma * seg.screw) @ seg.start_pose, atol=1e-14)
+            np.testing.assert_allclose(path.twist(t), dsigma * seg.screw, atol=1e-15)
+
+
+def test_blended_path_passes_through_every_corner_and_keeps_the_time_spans():
+    stop = paths.sequence(_segments(), start_pose=G0, mode="stop_and_go")
+    blend = paths.sequence(_segments(), start_pose=G0, mode="blended")
+    assert len(blend.blends) == len(blend.segments) - 1
+    for seg in blend.segments[1:]:
+        np.testing.assert_allclose(blend.pose(seg.t0), seg.start_pose, atol=1e-14)
+    # The same programmed corners in both modes.
+    for a, b in zip(stop.segments, blend.segments, strict=True):
+        np.testing.assert_allclose(a.end_pose, b.end_pose, atol=1e-14)
+    # Outside the blends, the blended path is the programmed one.
+    for seg in blend.segments:
+        t = 0.5 * (seg.t0 + seg.t1)
+        if blend.blend_at(t) is None:
+            np.testing.assert_allclose(blend.pose(t), blend.programmed_pose(t), atol=1e-15)
+    devs = blend.blend_deviations()
+    assert all(d["position_m"] > 0 for d in devs)
+
+
+def test_blend_of_two_lines_is_the_closed_form_corner_rounding():
+    # Two perpendicular lines at 0.1 m/s: translations commute, so the blended point is
+    # c + u (beta v2 + (1 - beta) v1), whose largest distance from the programmed one is
+    # max_u |u beta (v2 - v1)| over u in [-h, 0] (by symmetry, [0, h] too).
+    g0 = np.eye(4)
+    segs = [paths.Line(to=[0.1, 0, 0], speed=0.1), paths.Line(to=[0.1, 0.1, 0], speed=0.1)]
+    path = paths.sequence(segs, start_pose=g0, mode="blended", blend=0.05, acceleration=10.0)
+    (j, tj, h) = path.blends[0]
+    assert h == 0.05
+    u = np.linspace(-h, 0, 20001)
+    x = (u + h) / (2 * h)
+    beta = x**3 * (10 - 15 * x + 6 * x * x)
+    expected = np.max(np.abs(u * beta)) * np.sqrt(2) * 0.1
+    assert path.blend_deviations(samples=2001)[0]["position_m"] == pytest.approx(expected, rel=1e-6)
+    p = path.pose(tj - 0.02)[:3, 3]
+    xx = 0.03 / 0.1
+    b = xx**3 * (10 - 15 * xx + 6 * xx * xx)
+    np.testing.assert_allclose(p, [0.1, 0, 0] + (-0.02) * (b * np.array([0, 0.1, 0]) + (1 - b) * np.array([0.1, 0, 0])))
+
+
+def test_segment_geometry_by_hand():
+    g0 = np.eye(4)
+    g0[:3, 3] = [0.2, 0.0, 0.0]
+    helix = paths.Arc(axis=[0, 0, 1], point=[0.1, 0.0, 0.0], angle=4 * np.pi, pitch=0.003, speed=0.02)
+    path = paths.sequence([helix], start_pose=g0)
+    seg = path.segments[0]
+    # Two turns of radius 0.1 about z through (0.1, 0, 0), 0.003 m/rad: back over the start, 12 pi mm up.
+    np.testing.assert_allclose(seg.end_pose[:3, 3], [0.2, 0.0, 0.012 * np.pi], atol=1e-15)
+    np.testing.assert_allclose(seg.end_pose[:3, :3], np.eye(3), atol=1e-14)  # 4 pi: the tool turned twice
+    assert seg.length == pytest.approx(4 * np.pi * np.hypot(0.1, 0.003))
+    assert seg.angle == pytest.approx(4 * np.pi)
+    # Half way (the timing is symmetric): one turn, back over the start 6 pi mm up.
+    k, sigma, _, _ = path.segment_progress(path.duration / 2)
+    assert sigma == pytest.approx(0.5)
+    np.testing.assert_allclose(path.pose(path.duration / 2)[:3, 3], [0.2, 0.0, 0.006 * np.pi], atol=1e-12)
+    # A quarter turn on: the point at (0.1, 0.1), the tool turned by pi / 2 about z.
+    t = next(t for t in np.linspace(0, path.duration, 200001) if path.segment_progress(t)[1] >= 0.5625)
+    k, sigma, _, _ = path.segment_progress(t)
+    phi = 4 * np.pi * sigma
+    g = path.pose(t)
+    np.testing.assert_allclose(g[:3, 3], [0.1 + 0.1 * np.cos(phi), 0.1 * np.sin(phi), 0.003 * phi], atol=1e-14)
+    np.testing.assert_allclose(g[:3, :3], se3.exp([0, 0, phi, 0, 0, 0])[:3, :3], atol=1e-14)
+    trans = paths.ArcTranslation(axis=[0, 0, 1], point=[0.1, 0.0, 0.0], angle=np.pi / 2, speed=0.02)
+    p2 = paths.sequence([trans], start_pose=g0)
+    np.testing.assert_allclose(p2.end_pose[:3, 3], [0.1, 0.1, 0.0], atol=1e-15)
+    np.testing.assert_allclose(p2.end_pose[:3, :3], np.eye(3), atol=0)
+
+
+def test_speeds_and_limits_set_the_durations():
+    g0 = np.eye(4)
+    line = paths.Line(by=[0.3, 0.4, 0.0], speed=0.1)  # 0.5 m at 0.1 m/s: 5 s nominal
+    path = paths.sequence([line], start_pose=g0, mode="blended", acceleration=1e6)
+    assert path.segments[0].rate == pytest.approx(0.2)
+    capped = paths.sequence([line], start_pose=g0, max_speed=0.05, acceleration=1e6)
+    assert capped.segments[0].rate == pytest.approx(0.1)
+    # Stop and go with smooth ramps: ramp time 1.5 v / a; the path covers 0.5 m by the end.
+    sg = paths.sequence([line], start_pose=g0, acceleration=0.2)
+    seg = sg.segments[0]
+    Ta = 1.5 * 0.1 / 0.2
+    assert seg.t1 == pytest.approx(5.0 + Ta)
+    assert np.linalg.norm(sg.twist(Ta + 0.1)[3:]) == pytest.approx(0.1)
+    peak = max(np.linalg.norm(sg.twist_rate(t)[3:]) for t in np.linspace(0, Ta, 201))
+    assert peak == pytest.approx(0.2, rel=1e-4)
+    # The paper's constant-acceleration ramp: V = a t s on the first phase.
+    const = paths.sequence([line], start_pose=g0, ramp="constant", acceleration=0.2)
+    for t in (0.1, 0.3):
+        np.testing.assert_allclose(const.twist(t)[3:], 0.2 * t * np.array([0.6, 0.8, 0.0]), atol=1e-15)
+
+
+def test_short_segments_lower_their_peak_speed_to_fit_the_ramps():
+    g0 = np.eye(4)
+    path = paths.sequence([paths.Line(by=[0.001, 0, 0], speed=1.0)], start_pose=g0, acceleration=0.5)
+    seg = path.segments[0]
+    np.testing.assert_allclose(path.pose(seg.t1)[:3, 3], [0.001, 0, 0], atol=1e-15)
+    peak = max(np.linalg.norm(path.twist_rate(t)) for t in np.linspace(0, seg.t1, 401))
+    assert peak <= 0.5 * (1 + 1e-9)
+
+
+def test_roll_range_counts_turns_about_the_tool_axis():
+    g0 = np.diag([1.0, -1.0, -1.0, 1.0])  # tool z along -z of the base
+    segs = [
+        paths.Arc(axis=[0, 0, 1], point=[0.01, 0, 0], angle=6 * np.pi, pitch=0.0, speed=0.01),
+        paths.Arc(axis=[0, 0, 1], point=[0.01, 0, 0], angle=-2 * np.pi, pitch=0.0, speed=0.01),
+    ]
+    path = paths.sequence(segs, start_pose=g0)
+    # About +z of the base is about -z of the tool.
+    assert path.roll_range() == pytest.approx((-6 * np.pi, 0.0))
+
+
+def test_zero_moves_are_dropped_and_bad_segments_are_named():
+    g0 = np.eye(4)
+    path = paths.sequence([paths.Line(by=[0, 0, 0], speed=0.1), paths.Line(by=[0.1, 0, 0], speed=0.1)], start_pose=g0)
+    assert len(path.segments) == 1
+    with pytest.raises(ValueError, match="at least one segment that moves"):
+        paths.sequence([paths.Line(by=[0, 0, 0], speed=0.1)], start_pose=g0)
+    with pytest.raises(ValueError, match=r"segment 1 \(N20\): give speed="):
+        paths.sequence([paths.Line(by=[0.1, 0, 0], speed=0.1), paths.Line(by=[0.1, 0, 0], label="N20")], start_pose=g0)
+    with pytest.raises(ValueError, match="segment 0: axis must be a non-zero vector"):
+        paths.sequence([paths.Arc(axis=[0, 0, 0], point=[0, 0, 0], angle=1.0, rate=1.0)], start_pose=g0)
+    with pytest.raises(ValueError, match="exactly one of to="):
+        paths.sequence([paths.Line(speed=0.1)], start_pose=g0)
+    with pytest.raises(ValueError, match="speed must be positive"):
+        paths.sequence([paths.Line(by=[0.1, 0, 0], speed=-1.0)], start_pose=g0)
+    with pytest.raises(ValueError, match="mode must be one of"):
+        paths.sequence([paths.Line(by=[0.1, 0, 0], speed=0.1)], start_pose=g0, mode="smooth")
+    with pytest.raises(ValueError, match="segment kind must be one of"):
+        paths.sequence([{"kind": "spline"}], start_pose=g0)
+    with pytest.raises(ValueError, match=r"unknown argument\(s\) \['centre'\]"):
+        paths.segment_from_dict({"kind": "arc", "centre": [0, 0, 0]})
+    with pytest.raises(TypeError, match="must be a Line, Arc"):
+        paths.sequence([np.eye(4)], start_pose=g0)
+    with pytest.raises(ValueError, match="t must be finite"):
+        path.pose(np.nan)
