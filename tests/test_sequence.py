@@ -104,7 +104,7 @@ def test_blend_of_two_lines_is_the_closed_form_corner_rounding():
     g0 = np.eye(4)
     segs = [paths.Line(to=[0.1, 0, 0], speed=0.1), paths.Line(to=[0.1, 0.1, 0], speed=0.1)]
     path = paths.sequence(segs, start_pose=g0, mode="blended", blend=0.05, acceleration=10.0)
-    (j, tj, h) = path.blends[0]
+    (_j, tj, h) = path.blends[0]
     assert h == 0.05
     u = np.linspace(-h, 0, 20001)
     x = (u + h) / (2 * h)
@@ -129,12 +129,12 @@ def test_segment_geometry_by_hand():
     assert seg.length == pytest.approx(4 * np.pi * np.hypot(0.1, 0.003))
     assert seg.angle == pytest.approx(4 * np.pi)
     # Half way (the timing is symmetric): one turn, back over the start 6 pi mm up.
-    k, sigma, _, _ = path.segment_progress(path.duration / 2)
+    _k, sigma, _, _ = path.segment_progress(path.duration / 2)
     assert sigma == pytest.approx(0.5)
     np.testing.assert_allclose(path.pose(path.duration / 2)[:3, 3], [0.2, 0.0, 0.006 * np.pi], atol=1e-12)
     # A quarter turn on: the point at (0.1, 0.1), the tool turned by pi / 2 about z.
     t = next(t for t in np.linspace(0, path.duration, 200001) if path.segment_progress(t)[1] >= 0.5625)
-    k, sigma, _, _ = path.segment_progress(t)
+    _k, sigma, _, _ = path.segment_progress(t)
     phi = 4 * np.pi * sigma
     g = path.pose(t)
     np.testing.assert_allclose(g[:3, 3], [0.1 + 0.1 * np.cos(phi), 0.1 * np.sin(phi), 0.003 * phi], atol=1e-14)

@@ -444,7 +444,7 @@ from .sequence import (  # noqa: E402
     sequence,
 )
 
-__all__ += [  # noqa: PLE0605
+__all__ += [
     "Arc",
     "ArcTranslation",
     "Line",
