@@ -210,3 +210,143 @@ def test_zero_moves_are_dropped_and_bad_segments_are_named():
         paths.sequence([np.eye(4)], start_pose=g0)
     with pytest.raises(ValueError, match="t must be finite"):
         path.pose(np.nan)
+
+
+# ------------------------------------------------------------ the controller
+def _puma_program(mode="stop_and_go", ramp="smooth"):
+    from chasles import models
+
+    robot = models.puma560().replace(coulomb=np.zeros(6))  # sign(qd) at the stops is not smooth
+    q0 = robot.configurations["qn"]
+    g0 = robot.fk(q0)
+    p0 = g0[:3, 3]
+    roll = paths.Arc(axis=[1, 0, 0], point=p0 + [0.03, 0.02, -0.02], angle=-0.6 * np.pi, pitch=0.005, speed=0.04)
+    after_line = g0.copy()
+    after_line[:3, 3] += [0.03, 0, -0.02]
+    after_roll = se3.exp(-0.6 * np.pi * se3.screw([1, 0, 0], p0 + [0.03, 0.02, -0.02], 0.005)) @ after_line
+    goal = se3.exp(np.array([0, 0.2, 0, 0, 0, 0])) @ after_roll
+    goal[:3, 3] = after_roll[:3, 3] + [0.0, 0.02, 0.01]
+    segs = [
+        paths.Line(by=[0.03, 0, -0.02], speed=0.05),
+        roll,
+        paths.Pose(goal=goal, duration=1.5),
+        paths.Screw(twist=[0.1, -0.2, 0.1, 0.01, 0.0, 0.02], duration=0.8),
+    ]
+    path = paths.sequence(segs, start_pose=g0, mode=mode, ramp=ramp, acceleration=0.3, angular_acceleration=2.0)
+    return robot, q0, path
+
+
+@pytest.mark.parametrize("law", ["geodesic", "stabilised"])
+def test_geodesic_claim_on_each_segment(law):
+    # Perfect model, continuous control: on segment k the tool is on exp(sigma_k(t) s_k) g_k.
+    from chasles import simulate
+    from chasles.control import SequenceController
+
+    robot, q0, path = _puma_program()
+    ctrl = SequenceController(robot, path, law=law, gain=5.0)
+    res = simulate(robot, ctrl, q0, None, duration=path.duration, control_period=None, sample_period=0.01)
+    assert res.status == "ok", res.message
+    seen = set()
+    worst = 0.0
+    for t, g in zip(res.t, res.poses, strict=True):
+        k, sigma, _, _ = path.segment_progress(t)
+        seg = path.segments[k]
+        seen.add(k)
+        worst = max(worst, np.abs(g - se3.exp(sigma * seg.screw) @ seg.start_pose).max())
+    assert seen == set(range(len(path.segments)))
+    assert worst < 1e-8, worst
+    # At rest at every join.
+    for seg in path.segments[1:]:
+        i = int(np.argmin(np.abs(res.t - seg.t0)))
+        if abs(res.t[i] - seg.t0) < 1e-12:
+            assert np.abs(res.twists[i]).max() < 1e-8
+
+
+def test_constant_ramp_is_the_papers_accelerating_law():
+    from chasles.control import AcceleratingGeodesicController, SequenceController
+
+    robot, q0, path = _puma_program(ramp="constant")
+    seq = SequenceController(robot, path, law="stabilised", gain=4.0)
+    rng = np.random.default_rng(3)
+    for seg in path.segments:
+        timing = seg._timing
+        a = seg.rate / timing.Ta  # the constant acceleration of sigma
+        paper = AcceleratingGeodesicController(robot, seg.screw, acceleration=a, gain=4.0)
+        for tau in rng.uniform(0, timing.Ta, 3):
+            q = q0 + rng.normal(0, 0.05, 6)
+            qd = rng.normal(0, 0.2, 6)
+            np.testing.assert_allclose(seq.torque(seg.t0 + tau, q, qd), paper.torque(tau, q, qd), rtol=1e-12, atol=1e-9)
+
+
+def _increments(res):
+    return np.abs(np.diff(res.tau, axis=0)).max(axis=1)
+
+
+@pytest.mark.parametrize("mode", ["stop_and_go", "blended"])
+def test_no_torque_jump_at_the_joins_with_smooth_timing(mode):
+    # 1 kHz zero-order hold: the torque step across a join (or a blend's edge) is as small as
+    # the steps next to it; a jump in the commanded twist rate would stand out by orders.
+    from chasles import simulate
+    from chasles.control import SequenceController
+
+    robot, q0, path = _puma_program(mode=mode)
+    ctrl = SequenceController(robot, path, law="stabilised", gain=5.0)
+    res = simulate(robot, ctrl, q0, None, duration=path.duration, control_period=1e-3)
+    assert res.status == "ok", res.message
+    inc = _increments(res)
+    edges = [s.t0 for s in path.segments[1:]] + [tj + e * h for _, tj, h in path.blends for e in (-1, 1)]
+    assert edges
+    for te in edges:
+        k = int(np.floor(te / 1e-3))
+        around = np.concatenate([inc[k - 6 : k - 1], inc[k + 2 : k + 7]])
+        assert inc[k] <= 2.0 * around.max() + 1e-9, (te, inc[k], around.max())
+
+
+def test_constant_ramp_torque_jumps_by_what_the_timing_implies():
+    # With constant-acceleration ramps dV*/dt jumps by Delta(sigma'') s_k where the phases
+    # change; the torque jumps by A(q) J(q)^-1 times that (qd and V are continuous).
+    from chasles import dynamics, simulate
+    from chasles.control import SequenceController
+
+    robot, q0, path = _puma_program(ramp="constant")
+    ctrl = SequenceController(robot, path, law="stabilised", gain=5.0)
+    dt = 1e-3
+    res = simulate(robot, ctrl, q0, None, duration=path.duration, control_period=dt)
+    assert res.status == "ok", res.message
+    seg = path.segments[1]
+    T_phase = seg.t0 + seg._timing.Ta  # end of the first ramp of segment 1: sigma'' from a to 0
+    k = int(np.floor(T_phase / dt)) + 1  # first sample after the change
+    q = res.q[k]
+    jump_rate = -(seg.rate / seg._timing.Ta) * seg.screw
+    predicted = dynamics.mass_matrix(robot, q) @ np.linalg.solve(robot.jacobian(q), jump_rate)
+    observed = res.tau[k] - res.tau[k - 1]
+    smooth_step = _increments(res)[k - 5 : k - 1].max()
+    np.testing.assert_allclose(observed, predicted, atol=3 * smooth_step + 1e-9)
+    assert np.abs(predicted).max() > 20 * smooth_step  # a real jump, well above the smooth steps
+
+
+def test_sequence_controller_refuses_what_it_cannot_follow():
+    from chasles import models
+    from chasles.control import SequenceController
+
+    robot = models.puma560()
+    g0 = robot.fk(robot.configurations["qn"])
+    fixed = paths.sequence(
+        [
+            paths.Line(by=[0.01, 0, 0], speed=0.1),
+            paths.ArcTranslation(
+                axis=[0, 0, 1], point=g0[:3, 3] + [0.02, 0.01, 0], angle=1.0, speed=0.01, label="N30 G2"
+            ),
+        ],
+        start_pose=g0,
+    )
+    with pytest.raises(ValueError, match=r"segment 1 \(arc_translation, N30 G2\) is not one"):
+        SequenceController(robot, fixed, law="stabilised")
+    SequenceController(robot, fixed, law="tracking")  # tracking follows any path
+    with pytest.raises(ValueError, match="law must be one of"):
+        SequenceController(robot, fixed, law="accelerating")
+    with pytest.raises(TypeError, match=r"must be a chasles\.paths\.SequencePath"):
+        SequenceController(robot, paths.line(g0, [1, 0, 0], 0.1))
+    free = paths.sequence([paths.Line(by=[0.01, 0, 0], speed=0.1)], start_pose=g0, task="position+axis")
+    with pytest.raises(ValueError, match="task='position\\+axis' option"):
+        SequenceController(robot, free, law="tracking")

@@ -38,3 +38,8 @@ __all__ = [
     "StabilizedGeodesicController",
     "TaskSpaceInverseDynamicsController",
 ]
+
+# Programs: the twist laws switched segment by segment along a sequence.
+from .sequence import SEQUENCE_LAWS, SequenceController
+
+__all__ += ["SEQUENCE_LAWS", "SequenceController"]
