@@ -41,6 +41,8 @@ _SUBMODULES = {
     "plants",
     "ik",
     "fast",
+    "sequence",
+    "gcode",
 }
 _LAZY = {
     "load_urdf": ("urdf", "load_urdf"),
