@@ -82,7 +82,11 @@ def test_stop_and_go_stays_on_each_segment_screw():
 def test_blended_path_passes_through_every_corner_and_keeps_the_time_spans():
     stop = paths.sequence(_segments(), start_pose=G0, mode="stop_and_go")
     blend = paths.sequence(_segments(), start_pose=G0, mode="blended")
-    assert len(blend.blends) == len(blend.segments) - 1
+    # Every join is blended, or (too little cruise to blend within the limits) a stop.
+    assert sorted([j for j, _, _ in blend.blends] + blend.stops) == list(range(1, len(blend.segments)))
+    assert len(blend.blends) >= 3
+    for j in blend.stops:
+        assert np.abs(blend.twist(blend.segments[j].t0)).max() < 1e-15
     for seg in blend.segments[1:]:
         np.testing.assert_allclose(blend.pose(seg.t0), seg.start_pose, atol=1e-14)
     # The same programmed corners in both modes.
@@ -184,6 +188,24 @@ def test_roll_range_counts_turns_about_the_tool_axis():
     path = paths.sequence(segs, start_pose=g0)
     # About +z of the base is about -z of the tool.
     assert path.roll_range() == pytest.approx((-6 * np.pi, 0.0))
+
+
+def test_a_join_without_room_to_blend_stops():
+    # 5 mm at 0.2 m/s leaves 12.5 ms of cruise; turning 90 deg at 0.5 m/s^2 needs a blend of
+    # 0.2 * sqrt(2) / 0.5 = 0.57 s: the join stops instead (and the acceleration stays within 0.5).
+    g0 = np.eye(4)
+    segs = [paths.Line(by=[0.1, 0, 0], speed=0.2), paths.Line(by=[0, 0.005, 0], speed=0.2)]
+    path = paths.sequence(segs, start_pose=g0, mode="blended", acceleration=0.5)
+    assert path.stops == [1] and path.blends == []
+    assert np.abs(path.twist(path.segments[1].t0)).max() < 1e-15
+    peak = max(np.linalg.norm(path.twist_rate(t)) for t in np.linspace(0, path.duration, 4001))
+    assert peak <= 0.5 * (1 + 1e-9)
+    # With room, the same corner is blended over 0.57 s.
+    long_ = paths.sequence(
+        [paths.Line(by=[0.4, 0, 0], speed=0.2), paths.Line(by=[0, 0.4, 0], speed=0.2)], start_pose=g0, mode="blended"
+    )
+    assert long_.stops == []
+    assert long_.blends[0][2] == pytest.approx(0.2 * np.sqrt(2) / 0.5)
 
 
 def test_zero_moves_are_dropped_and_bad_segments_are_named():

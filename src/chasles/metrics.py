@@ -203,6 +203,8 @@ def axis_distance(result, path) -> np.ndarray:
     numpy.ndarray, shape (m,)
         Distance of each tool origin from the screw's axis, m.
     """
+    if callable(getattr(path, "axis_distances", None)):  # a sequence: each segment's own axis
+        return path.axis_distances(result.t, result.poses[:, :3, 3])
     s = np.asarray(path.screw, dtype=float)
     p = result.poses[:, :3, 3]
     w, v = s[:3], s[3:]
@@ -349,3 +351,79 @@ def summary(result, path, settle: float = 0.0) -> dict:
         "duration": float(result.t[-1]) if len(result.t) else 0.0,
         "status": result.status,
     }
+
+
+# ----------------------------------------------------------- programs (sequences)
+__all__ += ["segment_errors"]
+
+
+def segment_errors(result, path, join_window: float = 0.01) -> dict:
+    """Tracking errors per segment of a sequence, and the largest deviation at each join.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run, ``m`` samples at times ``result.t`` (s).
+    path : chasles.paths.SequencePath
+        The program the run followed (``segments``, ``blends``, ``pose(t)``).
+    join_window : float
+        Half-width, s, of the window about a join without a blend (a stop, or
+        two segments with the same twist) over which its deviation is taken; a
+        blended join uses its blend window.
+
+    Returns
+    -------
+    dict
+        ``"segments"``: one dict per segment with ``index``, ``label``, ``kind``,
+        ``t0``, ``t1`` (s), ``samples``, ``position_rms_mm``,
+        ``position_peak_mm``, ``orientation_peak_deg`` (against the desired
+        pose ``path.pose(t)``, blends included), ``twist_peak``;
+        ``"joins"``: one dict per join with ``index`` (the segment it enters),
+        ``t`` (s), ``window`` (s), ``position_peak_mm`` and
+        ``orientation_peak_deg`` of the run over the window against
+        ``path.pose``, ``programmed_position_peak_mm`` (against the segments
+        themselves, without the blend: what the blend plus the tracking cost)
+        and ``blend_deviation_mm`` (the blend's own largest deviation from the
+        programmed segments, 0 without a blend);
+        ``"position_peak_mm"``: the largest over the run.
+    """
+    pos, ori = pose_error(result, path)
+    tw = twist_error(result, path)
+    t = np.asarray(result.t, dtype=float)
+    segs = []
+    for seg in path.segments:
+        last = seg.index == len(path.segments) - 1
+        mask = (t >= seg.t0) & ((t <= seg.t1) if last else (t < seg.t1))
+        segs.append(
+            {
+                "index": seg.index,
+                "label": seg.label,
+                "kind": seg.kind,
+                "t0": seg.t0,
+                "t1": seg.t1,
+                "samples": int(np.count_nonzero(mask)),
+                "position_rms_mm": _rms(pos[mask]),
+                "position_peak_mm": _peak(pos[mask]),
+                "orientation_peak_deg": _peak(ori[mask]),
+                "twist_peak": _peak(tw[mask]),
+            }
+        )
+    blends = {j: h for j, _, h in path.blends}
+    deviations = {d["join"]: d["position_m"] for d in path.blend_deviations()} if path.blends else {}
+    joins = []
+    for seg in path.segments[1:]:
+        h = blends.get(seg.index, float(join_window))
+        mask = np.abs(t - seg.t0) <= h
+        prog = np.array([path.programmed_pose(x)[:3, 3] for x in t[mask]]).reshape(-1, 3)
+        joins.append(
+            {
+                "index": seg.index,
+                "t": seg.t0,
+                "window": h,
+                "position_peak_mm": _peak(pos[mask]),
+                "orientation_peak_deg": _peak(ori[mask]),
+                "programmed_position_peak_mm": _peak(1e3 * np.linalg.norm(result.poses[mask, :3, 3] - prog, axis=-1)),
+                "blend_deviation_mm": 1e3 * deviations.get(seg.index, 0.0),
+            }
+        )
+    return {"segments": segs, "joins": joins, "position_peak_mm": _peak(pos)}

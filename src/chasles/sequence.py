@@ -30,7 +30,9 @@ to join segments:
     segment ``k`` and joins ``k + 1`` with equal pose, twist and twist rate),
     passes through the corner at ``t_j`` and keeps each segment's time span;
     :meth:`SequencePath.blend_deviations` reports the largest distance and
-    angle between the blended and the programmed pose.
+    angle between the blended and the programmed pose. A join with too little
+    cruise on either side to blend within the acceleration limits stops
+    instead (listed in :attr:`SequencePath.stops`).
 
 Segments (keyword-only arguments; geometric arguments in the order of
 :func:`chasles.se3.screw`, ``axis`` then ``point``):
@@ -178,6 +180,10 @@ class _ScrewMotion:
     def displacement(self, sigma):
         return fast.exp(sigma * self.screw)
 
+    def state(self, sigma):
+        """``(D, dD/dsigma D^-1, its sigma-derivative)`` at ``sigma``."""
+        return fast.exp(sigma * self.screw), self.screw, self._zero
+
     def velocity(self, sigma):
         return self.screw
 
@@ -218,6 +224,18 @@ class _ArcTranslation:
         g = np.eye(4)
         g[:3, 3] = d
         return g
+
+    def state(self, sigma):
+        d, rr = self._offset(sigma)
+        g = np.eye(4)
+        g[:3, 3] = d
+        a = self.axis_dir
+        arr = _cross(a, rr)
+        W = np.zeros(6)
+        W[3:] = self.theta * arr + self.advance * a
+        dW = np.zeros(6)
+        dW[3:] = self.theta**2 * _cross(a, arr)
+        return g, W, dW
 
     def velocity(self, sigma):
         _, rr = self._offset(sigma)
@@ -541,6 +559,10 @@ class SequencePath:
         First and last poses.
     blends : list of tuple
         ``(join index j, t_j, half-width h_j)``: segment ``j - 1`` joins ``j`` at ``t_j``.
+    stops : list of int
+        Joins ``j`` where the tool stops (every join in stop-and-go; in blended
+        mode those with too little cruise on either side to blend within the
+        acceleration limits).
     task : str
         ``"pose"``, or ``"position+axis"`` when the roll about the tool axis
         is not controlled (see :mod:`chasles.gcode`, ``orientation="free-roll"``).
@@ -560,10 +582,13 @@ class SequencePath:
     kind = "sequence"
     is_constant_twist = False
 
-    def __init__(self, spans, mode, ramp, blends, *, task="pose", tool_axis=(0.0, 0.0, 1.0), meta=None, params=None):
+    def __init__(
+        self, spans, mode, ramp, blends, *, stops=(), task="pose", tool_axis=(0.0, 0.0, 1.0), meta=None, params=None
+    ):
         self.segments = tuple(spans)
         self.mode, self.ramp = mode, ramp
         self.blends = list(blends)
+        self.stops = list(stops)
         self.start_pose = self.segments[0].start_pose
         self.end_pose = self.segments[-1].end_pose
         self.duration = self.segments[-1].t1
@@ -659,10 +684,8 @@ class SequencePath:
     # ------------------------------------------------------------ evaluation
     def _segment_state(self, seg, tau):
         s, ds, dds = seg._timing.at(tau)
-        m = seg._motion
-        W = m.velocity(s)
-        g = m.displacement(s) @ seg.start_pose
-        return g, ds * W, dds * W + ds * ds * m.acceleration(s)
+        D, W, dW = seg._motion.state(s)
+        return D @ seg.start_pose, ds * W, dds * W + ds * ds * dW
 
     def _blend_state(self, j, tj, h, t):
         left, right = self.segments[j - 1], self.segments[j]
@@ -676,10 +699,11 @@ class SequencePath:
         cl, cr = left.rate, right.rate
         sl = 1.0 + cl * B  # segment k's cruise, B seconds from the corner
         sr = cr * A
-        E = mr.displacement(sr)
-        g = E @ (ml.displacement(sl) @ left.start_pose)
-        Ur, dUr = cr * mr.velocity(sr), cr * cr * mr.acceleration(sr)
-        Ul, dUl = cl * ml.velocity(sl), cl * cl * ml.acceleration(sl)
+        E, Wr, dWr = mr.state(sr)
+        Dl, Wl, dWl = ml.state(sl)
+        g = E @ (Dl @ left.start_pose)
+        Ur, dUr = cr * Wr, cr * cr * dWr
+        Ul, dUl = cl * Wl, cl * cl * dWl
         X = _Ad_apply(E, dB * Ul)
         V = dA * Ur + X
         dV = ddA * Ur + dA * dA * dUr + dA * _bracket(Ur, X) + _Ad_apply(E, ddB * Ul + dB * dB * dUl)
@@ -921,6 +945,58 @@ def _point_velocity(V, p):
     return V[3:] + _cross(V[:3], p)
 
 
+# Shortest blend (s) of a join whose twist rate changes though its twist does not
+# (e.g. a line entering an arc tangentially): spreads the change of acceleration.
+_MIN_BLEND = 0.005
+
+
+def _timings(motions, stops, ramp, acc, aacc):
+    """One timing per segment: ramps at the program's ends and at the stops, cruise elsewhere."""
+    n = len(motions)
+    factor = _RAMP_FACTOR[ramp]
+    out = []
+    for i, (_, m, c, _, _) in enumerate(motions):
+        up = i == 0 or i in stops
+        down = i == n - 1 or (i + 1) in stops
+        ramps = int(up) + int(down)
+        alpha = _accel_limit(m, acc, aacc)
+        # A ramp next to a blend takes at most half the segment, leaving cruise for the blend.
+        room = 1.0 if ramps == 2 else 0.5
+        if ramps and factor * c * c * ramps / (2.0 * alpha) > room:
+            c = math.sqrt(2.0 * alpha * room / (factor * ramps))
+        Tr = factor * c / alpha if math.isfinite(alpha) else 0.0
+        out.append(_Timing(c, Tr if up else 0.0, Tr if down else 0.0, ramp))
+    return out
+
+
+def _blends(motions, timings, stops, blend, acc, aacc):
+    """``[(j, h_j)]`` for the joins to blend, and the joins that must stop instead."""
+    blends, new = [], set()
+    for j in range(1, len(motions)):
+        if j in stops:
+            continue
+        ml, mr = motions[j - 1][1], motions[j][1]
+        cl, cr = timings[j - 1].c, timings[j].c
+        corner = motions[j][3][:3, 3]
+        V1, V2 = cl * ml.velocity(1.0), cr * mr.velocity(0.0)
+        A1, A2 = cl * cl * ml.acceleration(1.0), cr * cr * mr.acceleration(0.0)
+        dv = float(np.linalg.norm(_point_velocity(V2, corner) - _point_velocity(V1, corner)))
+        dw = float(np.linalg.norm(V2[:3] - V1[:3]))
+        if np.abs(V2 - V1).max() < 1e-12 and np.abs(A2 - A1).max() < 1e-12:
+            continue  # same twist and twist rate: already C2
+        room = 0.5 * min(timings[j - 1].Tc, timings[j].Tc)
+        if blend == "auto":
+            h = max(dv / acc, dw / aacc, _MIN_BLEND)
+            if h > room:
+                new.add(j)
+                continue
+        else:
+            h = min(blend, room)
+        if h > 0.0:
+            blends.append((j, h))
+    return blends, new
+
+
 def sequence(
     segments,
     *,
@@ -961,10 +1037,13 @@ def sequence(
     max_angular_speed : float
         Cap on every segment's turning rate, rad/s.
     blend : "auto" or float
-        Half-width of the blends of ``mode="blended"``, s; ``"auto"`` sizes
+        Half-width of the blends of ``mode="blended"``, s. ``"auto"`` sizes
         each from the change of the tool point's velocity (and of the angular
-        velocity) at the join over ``acceleration`` (``angular_acceleration``).
-        Always limited to half the cruise of the two segments it joins.
+        velocity) at the join over ``acceleration`` (``angular_acceleration``),
+        at least 5 ms where only the acceleration changes (a tangent join); a
+        join whose blend does not fit in half the cruise of the two segments
+        becomes a stop (both ramp, as in stop and go). A number is used as
+        given, limited to half the cruise of the two segments.
     task : {"pose", "position+axis"}
         What a controller should hold: the whole pose, or the tool point and
         the tool axis with the roll about ``tool_axis`` free.
@@ -1018,21 +1097,18 @@ def sequence(
     if not motions:
         raise ValueError("a sequence needs at least one segment that moves")
     n = len(motions)
-    factor = _RAMP_FACTOR[ramp]
+    # Blended joins that cannot be blended within the acceleration limits (too
+    # little cruise on either side) become stops; each pass only adds stops.
+    stops = set(range(1, n)) if mode == "stop_and_go" else set()
+    for _ in range(n + 1):
+        timings = _timings(motions, stops, ramp, acc, aacc)
+        blends, new = _blends(motions, timings, stops, blend, acc, aacc)
+        if not new:
+            break
+        stops |= new
     spans = []
     t = 0.0
-    for i, (spec, m, c, g0, g1) in enumerate(motions):
-        up = mode == "stop_and_go" or i == 0
-        down = mode == "stop_and_go" or i == n - 1
-        ramps = int(up) + int(down)
-        alpha = _accel_limit(m, acc, aacc)
-        # In blended mode a ramp may take at most half the segment, leaving
-        # cruise for the blend at its other end.
-        room = 1.0 if (mode == "stop_and_go" or n == 1) else 0.5
-        if ramps and factor * c * c * ramps / (2.0 * alpha) > room:
-            c = math.sqrt(2.0 * alpha * room / (factor * ramps))
-        Tr = factor * c / alpha if math.isfinite(alpha) else 0.0
-        timing = _Timing(c, Tr if up else 0.0, Tr if down else 0.0, ramp)
+    for i, ((spec, m, _, g0, g1), timing) in enumerate(zip(motions, timings, strict=True)):
         kind = type(spec).__name__.lower() if not isinstance(spec, ArcTranslation) else "arc_translation"
         spans.append(
             SegmentSpan(
@@ -1047,33 +1123,19 @@ def sequence(
                 is_screw=m.is_screw,
                 length=m.length,
                 angle=m.angle,
-                rate=c,
+                rate=timing.c,
                 _motion=m,
                 _timing=timing,
             )
         )
         t += timing.T
-    blends = []
-    if mode == "blended":
-        for j in range(1, n):
-            left, right = spans[j - 1], spans[j]
-            corner = right.start_pose[:3, 3]
-            V1 = left.rate * left._motion.velocity(1.0)
-            V2 = right.rate * right._motion.velocity(0.0)
-            dv = float(np.linalg.norm(_point_velocity(V2, corner) - _point_velocity(V1, corner)))
-            dw = float(np.linalg.norm(V2[:3] - V1[:3]))
-            if dv < 1e-12 and dw < 1e-12 and left.is_screw and right.is_screw:
-                continue  # same twist: already C1 (and C2)
-            room = 0.5 * min(left._timing.Tc, right._timing.Tc)
-            h = max(dv / acc, dw / aacc) if blend == "auto" else blend
-            h = min(h, room)
-            if h > 0.0:
-                blends.append((j, right.t0, h))
+    blends = [(j, spans[j].t0, h) for j, h in blends]
     return SequencePath(
         spans,
         mode,
         ramp,
         blends,
+        stops=sorted(stops),
         task=task,
         tool_axis=_unit(tool_axis, "tool_axis"),
         meta=meta,

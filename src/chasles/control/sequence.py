@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import fast, se3
+from .. import fast
 from .base import TwistLaw, check_gain
 
 __all__ = ["SEQUENCE_LAWS", "SequenceController"]
@@ -154,7 +154,11 @@ class SequenceController(TwistLaw):
         Vd, dVd = self.desired(t)
         dV = dVd + (self.kv if self.law == "tracking" else self.gain) * (Vd - V)
         if self.law == "tracking" and self.kp:
-            dV = dV + self.kp * fast.log(self.path.pose(t) @ se3.inverse(g))
+            gd = self.path.state(t)[0]
+            Rt = g[:3, :3].T
+            ginv = np.eye(4)
+            ginv[:3, :3], ginv[:3, 3] = Rt, -Rt @ g[:3, 3]
+            dV = dV + self.kp * fast.log(gd @ ginv)
         return dV
 
     def torque(self, t: float, q, qd) -> np.ndarray:
