@@ -16,6 +16,9 @@ G0[:3, 3] = [0.4, 0.1, 0.3]
 R_GOAL = se3.exp(np.array([0.3, -0.2, 0.5, 0.0, 0.0, 0.0]))
 
 
+LIMITS = {"acceleration": 2.0, "angular_acceleration": 20.0}
+
+
 def _segments():
     return [
         paths.Line(by=[0.05, 0.0, 0.0], speed=0.05, label="line"),
@@ -29,7 +32,7 @@ def _segments():
 
 @pytest.fixture(scope="module", params=["stop_and_go", "blended"])
 def path(request):
-    return paths.sequence(_segments(), start_pose=G0, mode=request.param)
+    return paths.sequence(_segments(), start_pose=G0, mode=request.param, **LIMITS)
 
 
 def _joins(path):
@@ -80,8 +83,8 @@ def test_stop_and_go_stays_on_each_segment_screw():
 
 
 def test_blended_path_passes_through_every_corner_and_keeps_the_time_spans():
-    stop = paths.sequence(_segments(), start_pose=G0, mode="stop_and_go")
-    blend = paths.sequence(_segments(), start_pose=G0, mode="blended")
+    stop = paths.sequence(_segments(), start_pose=G0, mode="stop_and_go", **LIMITS)
+    blend = paths.sequence(_segments(), start_pose=G0, mode="blended", **LIMITS)
     # Every join is blended, or (too little cruise to blend within the limits) a stop.
     assert sorted([j for j, _, _ in blend.blends] + blend.stops) == list(range(1, len(blend.segments)))
     assert len(blend.blends) >= 3
@@ -192,7 +195,7 @@ def test_roll_range_counts_turns_about_the_tool_axis():
 
 def test_a_join_without_room_to_blend_stops():
     # 5 mm at 0.2 m/s leaves 12.5 ms of cruise; turning 90 deg at 0.5 m/s^2 needs a blend of
-    # 0.2 * sqrt(2) / 0.5 = 0.57 s: the join stops instead (and the acceleration stays within 0.5).
+    # 1.875 * 0.2 * sqrt(2) / 0.5 = 1.06 s: the join stops instead (and the acceleration stays within 0.5).
     g0 = np.eye(4)
     segs = [paths.Line(by=[0.1, 0, 0], speed=0.2), paths.Line(by=[0, 0.005, 0], speed=0.2)]
     path = paths.sequence(segs, start_pose=g0, mode="blended", acceleration=0.5)
@@ -200,12 +203,16 @@ def test_a_join_without_room_to_blend_stops():
     assert np.abs(path.twist(path.segments[1].t0)).max() < 1e-15
     peak = max(np.linalg.norm(path.twist_rate(t)) for t in np.linspace(0, path.duration, 4001))
     assert peak <= 0.5 * (1 + 1e-9)
-    # With room, the same corner is blended over 0.57 s.
+    # With room, the same corner is blended over 1.06 s, its peak acceleration 0.5 m/s^2 at the corner.
     long_ = paths.sequence(
-        [paths.Line(by=[0.4, 0, 0], speed=0.2), paths.Line(by=[0, 0.4, 0], speed=0.2)], start_pose=g0, mode="blended"
+        [paths.Line(by=[0.8, 0, 0], speed=0.2), paths.Line(by=[0, 0.8, 0], speed=0.2)], start_pose=g0, mode="blended"
     )
     assert long_.stops == []
-    assert long_.blends[0][2] == pytest.approx(0.2 * np.sqrt(2) / 0.5)
+    (_, tj, h) = long_.blends[0]
+    assert h == pytest.approx(1.875 * 0.2 * np.sqrt(2) / 0.5)
+    acc = [np.linalg.norm(long_.twist_rate(t)) for t in np.linspace(tj - h, tj + h, 2001)]
+    assert max(acc) == pytest.approx(0.5, rel=1e-9)
+    assert np.linalg.norm(long_.twist_rate(tj)) == pytest.approx(0.5, rel=1e-12)
 
 
 def test_zero_moves_are_dropped_and_bad_segments_are_named():

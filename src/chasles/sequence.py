@@ -948,6 +948,9 @@ def _point_velocity(V, p):
 # Shortest blend (s) of a join whose twist rate changes though its twist does not
 # (e.g. a line entering an arc tangentially): spreads the change of acceleration.
 _MIN_BLEND = 0.005
+# Peak of the blend's acceleration per (change of velocity / half-width): for two
+# translations it is exactly 1.875 |v2 - v1| / h, at the corner.
+_BLEND_PEAK = 1.875
 
 
 def _timings(motions, stops, ramp, acc, aacc):
@@ -986,7 +989,7 @@ def _blends(motions, timings, stops, blend, acc, aacc):
             continue  # same twist and twist rate: already C2
         room = 0.5 * min(timings[j - 1].Tc, timings[j].Tc)
         if blend == "auto":
-            h = max(dv / acc, dw / aacc, _MIN_BLEND)
+            h = max(_BLEND_PEAK * dv / acc, _BLEND_PEAK * dw / aacc, _MIN_BLEND)
             if h > room:
                 new.add(j)
                 continue
@@ -1038,8 +1041,9 @@ def sequence(
         Cap on every segment's turning rate, rad/s.
     blend : "auto" or float
         Half-width of the blends of ``mode="blended"``, s. ``"auto"`` sizes
-        each from the change of the tool point's velocity (and of the angular
-        velocity) at the join over ``acceleration`` (``angular_acceleration``),
+        each as ``1.875 |Delta v| / acceleration`` (and the same for the
+        angular velocity), which keeps the blend of two lines exactly at the
+        acceleration limit (its peak, at the corner, is ``1.875 |Delta v| / h``),
         at least 5 ms where only the acceleration changes (a tangent join); a
         join whose blend does not fit in half the cruise of the two segments
         becomes a stop (both ramp, as in stop and go). A number is used as
