@@ -268,3 +268,59 @@ def test_load_names_the_file(tmp_path):
         gcode.load(f)
     f.write_text("G0 X1 Y2\n")
     assert gcode.load(f).meta["source"] == "part.nc"
+
+
+# ------------------------------------------------------- end to end on MuJoCo
+def _mujoco_tool_position(plant, q):
+    import mujoco
+
+    site = mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_SITE, "tool")
+    plant.data.qpos[:] = q
+    mujoco.mj_kinematics(plant.model, plant.data)
+    return plant.data.site_xpos[site].copy()
+
+
+@pytest.mark.parametrize("arm", ["ur5", "puma560"])
+def test_thread_milling_program_runs_on_mujoco_within_0_05_mm(arm):
+    # examples/thread_mill.nc: 66 moves, four 3-turn helices and a 2-turn helical ramp, run at 1 kHz
+    # on MuJoCo (RK4, 0.25 ms steps) by screw tracking along the whole sequence, perfect model
+    # (dry friction zero in both: MuJoCo's frictionloss is not chasles' model of it).
+    pytest.importorskip("mujoco")
+    import chasles
+    from chasles import metrics, simulate
+    from chasles.control import SequenceController
+    from chasles.plants import MujocoPlant
+
+    if arm == "ur5":
+        robot = chasles.load_urdf("examples/urdf/ur5_robot.urdf", tip_link="tool0")
+        q0 = np.array([0.0, -1.2, 1.5, -1.9, -1.5708, 0.7])
+    else:
+        robot = models.puma560().replace(coulomb=np.zeros(6))
+        q0 = robot.configurations["qn"]
+    g0 = robot.fk(q0)
+    path = gcode.load(
+        "examples/thread_mill.nc",
+        frame=gcode.work_frame(g0),
+        start_pose=g0,
+        speed_override=4.0,
+        max_speed=0.15,
+        max_acceleration=2.0,
+    )
+    assert path.meta["moves"] >= 50
+    turns = [np.linalg.norm(s.screw[:3]) / (2 * np.pi) for s in path.segments if s.kind == "arc_translation"]
+    advance = [abs(s.screw[:3] @ s.screw[3:]) for s in path.segments if s.kind == "arc_translation"]
+    assert sum(1 for n, a in zip(turns, advance, strict=True) if n >= 1 - 1e-9 and a > 0) >= 3  # full helical turns
+    plant = MujocoPlant(robot, timestep=1e-3, integrator="RK4", substeps=4, joint_limits=False)
+    ctrl = SequenceController(robot, path, law="tracking", kp=400.0, kv=40.0)
+    res = simulate(plant, ctrl, q0, None, duration=path.duration, control_period=1e-3)
+    assert res.status == "ok", res.message
+    assert res.t[-1] == pytest.approx(path.duration, abs=1e-3)
+    errors = metrics.segment_errors(res, path)
+    assert errors["position_peak_mm"] < 0.05, errors["position_peak_mm"]
+    assert all(s["samples"] > 0 for s in errors["segments"])
+    assert len(errors["joins"]) == len(path.segments) - 1
+    # The blends' own deviation from the programmed corners is reported apart from the tracking error.
+    assert max(j["blend_deviation_mm"] for j in errors["joins"]) > 0.0
+    # The positions are MuJoCo's own (its site), not only chasles' kinematics of MuJoCo's q.
+    for k in np.linspace(0, len(res.t) - 1, 7).astype(int):
+        np.testing.assert_allclose(_mujoco_tool_position(plant, res.q[k]), res.poses[k, :3, 3], atol=1e-9)
