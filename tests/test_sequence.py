@@ -379,3 +379,32 @@ def test_sequence_controller_refuses_what_it_cannot_follow():
     free = paths.sequence([paths.Line(by=[0.01, 0, 0], speed=0.1)], start_pose=g0, task="position+axis")
     with pytest.raises(ValueError, match="task='position\\+axis' option"):
         SequenceController(robot, free, law="tracking")
+
+
+def test_roll_limits_refuse_a_sequence_up_front():
+    g0 = np.diag([1.0, -1.0, -1.0, 1.0])
+    three_turns = paths.Arc(axis=[0, 0, -1], point=[0, 0, 0], angle=6 * np.pi, pitch=0.0015 / (2 * np.pi), rate=2.0)
+    with pytest.raises(
+        ValueError, match=r"from 0 to 18\.85 rad \(0 to 3 turns\), beyond the wrist's \[-6\.283, 12\.57\]"
+    ):
+        paths.sequence([three_turns], start_pose=g0, roll_limits=(-2 * np.pi, 4 * np.pi))
+    paths.sequence([three_turns], start_pose=g0, roll_limits=(-2 * np.pi, 6 * np.pi))
+
+
+def test_new_modules_are_documented():
+    # The docstring lint of tests/test_docstrings.py, run over the modules of this feature.
+    import importlib.util
+    import inspect
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("_lint", Path(__file__).with_name("test_docstrings.py"))
+    lint = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(lint)
+    lint.MODULES = ["chasles.sequence", "chasles.gcode", "chasles.control.sequence"]
+    cases = [(q, fn, doc) for q, fn, doc in lint._public_callables() if lint._arguments(fn)]
+    assert len(cases) >= 20
+    for qual, fn, doc in cases:
+        lint.test_every_argument_is_documented(qual, fn, doc)
+        lint.test_every_parameter_entry_has_a_description(qual, fn, doc)
+        if fn.__name__ != "__init__" and lint._returns_value(fn):
+            assert "Returns" in lint._sections(inspect.cleandoc(doc)), qual

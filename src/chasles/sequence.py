@@ -289,7 +289,7 @@ class Line(_Spec):
     to: object = None
     by: object = None
 
-    def motion(self, g):
+    def _build(self, g):
         if (self.to is None) == (self.by is None):
             raise ValueError("Line needs exactly one of to= (a position) or by= (a displacement)")
         d = _vec3(self.by, "by") if self.by is not None else _vec3(self.to, "to") - g[:3, 3]
@@ -321,7 +321,7 @@ class Arc(_Spec):
     angle: float = 0.0
     pitch: float = 0.0
 
-    def motion(self, g):
+    def _build(self, g):
         a = _unit(self.axis, "axis")
         r = _vec3(self.point, "point")
         theta = _finite(self.angle, "angle")
@@ -358,7 +358,7 @@ class ArcTranslation(_Spec):
     angle: float = 0.0
     pitch: float = 0.0
 
-    def motion(self, g):
+    def _build(self, g):
         a = _unit(self.axis, "axis")
         r = _vec3(self.point, "point")
         theta = _finite(self.angle, "angle")
@@ -384,7 +384,7 @@ class Screw(_Spec):
 
     twist: object = None
 
-    def motion(self, g):
+    def _build(self, g):
         s = np.asarray(se3.check_screw(self.twist, "twist"), dtype=float)
         if s.shape != (6,):
             raise ValueError(f"twist must have shape (6,), got {s.shape}")
@@ -408,7 +408,7 @@ class Pose(_Spec):
 
     goal: object = None
 
-    def motion(self, g):
+    def _build(self, g):
         goal = _pose(self.goal, "goal")
         return _ScrewMotion(g, fast.log(goal @ se3.inverse(g)))
 
@@ -544,6 +544,30 @@ class SegmentSpan:
 # ------------------------------------------------------------------ the path
 class SequencePath:
     """Screw motions one after another: the path that :func:`sequence` builds.
+
+    Build it with :func:`sequence` (or :mod:`chasles.gcode`), which times the
+    segments and chooses the blends; the constructor only stores them.
+
+    Parameters
+    ----------
+    spans : sequence of SegmentSpan
+        The timed segments, in order, each starting where the previous ends.
+    mode : str
+        ``"stop_and_go"`` or ``"blended"``.
+    ramp : str
+        ``"smooth"`` or ``"constant"``.
+    blends : sequence of tuple
+        ``(j, t_j, h_j)``: the blended joins.
+    stops : sequence of int
+        The joins where the tool stops.
+    task : str
+        ``"pose"`` or ``"position+axis"``.
+    tool_axis : array_like, shape (3,)
+        The tool's axis in the tool frame.
+    meta : dict, optional
+        Where the program came from.
+    params : dict, optional
+        The options it was built with (for reports).
 
     Attributes
     ----------
@@ -1013,6 +1037,7 @@ def sequence(
     blend="auto",
     task: str = "pose",
     tool_axis=(0.0, 0.0, 1.0),
+    roll_limits=None,
     meta: dict | None = None,
 ) -> SequencePath:
     """Screw motions one after another, pose and twist continuous at every join.
@@ -1053,6 +1078,11 @@ def sequence(
         the tool axis with the roll about ``tool_axis`` free.
     tool_axis : array_like, shape (3,)
         The tool's axis in the tool frame (default z, the approach axis).
+    roll_limits : (float, float), optional
+        Lowest and highest roll of the tool about ``tool_axis`` the wrist
+        allows, rad from the start (e.g. :func:`chasles.gcode.wrist_roll_limits`);
+        a sequence whose accumulated roll (:meth:`SequencePath.roll_range`)
+        leaves them is refused before anything runs.
     meta : dict, optional
         Stored as :attr:`SequencePath.meta` (e.g. the program's source).
 
@@ -1089,7 +1119,7 @@ def sequence(
             raise TypeError(f"segment {i} must be a Line, Arc, ArcTranslation, Screw, Pose or dict, got {spec!r}")
         what = f"segment {i}" + (f" ({spec.label})" if spec.label else "")
         try:
-            m = spec.motion(g)
+            m = spec._build(g)
         except (ValueError, TypeError) as exc:
             raise type(exc)(f"{what}: {exc}") from None
         if m.length <= _TINY_LENGTH and m.angle <= _TINY_ANGLE:
@@ -1134,7 +1164,7 @@ def sequence(
         )
         t += timing.T
     blends = [(j, spans[j].t0, h) for j, h in blends]
-    return SequencePath(
+    out = SequencePath(
         spans,
         mode,
         ramp,
@@ -1145,3 +1175,13 @@ def sequence(
         meta=meta,
         params={"mode": mode, "ramp": ramp, "segments": n, "acceleration": acc, "blend": blend},
     )
+    if roll_limits is not None:
+        lo, hi = (float(x) for x in roll_limits)
+        low, high = out.roll_range()
+        if low < lo - 1e-9 or high > hi + 1e-9:
+            raise ValueError(
+                f"the sequence rolls the tool about its axis from {low:.4g} to {high:.4g} rad "
+                f"({low / (2 * math.pi):.3g} to {high / (2 * math.pi):.3g} turns), beyond the wrist's "
+                f"[{lo:.4g}, {hi:.4g}] rad"
+            )
+    return out
