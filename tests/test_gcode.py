@@ -43,7 +43,7 @@ def test_lines_absolute_incremental_and_units():
     np.testing.assert_allclose(ends[2], [0.020, 0.015, 0.005], atol=1e-15)
     np.testing.assert_allclose(ends[3], [0.0254, 0.0254, 0.0], atol=1e-15)
     assert path.meta["lines"] == [2, 3, 4, 5]
-    assert [s.label for s in path.segments] == ["line 2: G0", "line 3: G1", "line 4: G1", "line 5: G1"]
+    assert [s.label for s in path.segments] == ["line 2: N10 G0", "line 3: N20 G1", "line 4: N30 G1", "line 5: N40 G1"]
     # Feeds: G0 at rapid_speed (0.1 m/s), F600 mm/min = 0.01 m/s.
     assert path.segments[0].rate * path.segments[0].length == pytest.approx(0.1)
     assert path.segments[1].rate * path.segments[1].length == pytest.approx(0.01)

@@ -287,6 +287,7 @@ def _read(text, source, start):
             st.feed = vals["F"] * st.unit / 60.0
         if motion is not None:
             st.motion = motion
+        tag = f"N{vals['N']:g} " if "N" in vals else ""
         axes = {k: vals[k] for k in "XYZ" if k in vals}
         centre = {k: vals[k] for k in "IJK" if k in vals}
         has_arc_words = bool(centre) or "R" in vals
@@ -302,19 +303,19 @@ def _read(text, source, start):
                 i = _AXIS[k]
                 target[i] = v * st.unit if st.absolute else target[i] + v * st.unit
             if st.motion == 0:
-                moves.append(("rapid", lineno, "G0", st.pos.copy(), target, None))
+                moves.append(("rapid", lineno, tag + "G0", st.pos.copy(), target, None))
             else:
                 if st.feed is None:
                     raise GCodeError(f"no feed rate: give F before the first G{st.motion}", source, lineno, "F")
                 if st.motion == 1:
-                    moves.append(("feed", lineno, "G1", st.pos.copy(), target, st.feed))
+                    moves.append(("feed", lineno, tag + "G1", st.pos.copy(), target, st.feed))
                 else:
                     arc = _arc(st, target, centre, vals, source, lineno)
                     turns = vals.get("P", 1.0)
                     if turns != int(turns) or turns < 1:
                         raise GCodeError(f"P{turns:g} must be a whole number of turns >= 1", source, lineno, "P")
                     moves.append(
-                        ("arc", lineno, f"G{st.motion}", st.pos.copy(), target, st.feed, arc, st.plane, int(turns))
+                        ("arc", lineno, f"{tag}G{st.motion}", st.pos.copy(), target, st.feed, arc, st.plane, int(turns))
                     )
             st.pos = target
         if end:
@@ -506,7 +507,8 @@ def parse(
     Returns
     -------
     SequencePath
-        One segment per move, labelled ``"line N: G2"``; ``meta`` holds
+        One segment per move, labelled ``"line 14: N140 G3"`` (source line, block
+        number if any, motion word); ``meta`` holds
         ``source``, ``records`` (``(line, word)`` of M, S, T words),
         ``orientation``, ``lines`` (source line of each segment), ``frame``.
 
