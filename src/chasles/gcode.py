@@ -167,6 +167,8 @@ class GCodeError(ChaslesError):
 
 
 def _strip_comments(text, source, lineno):
+    if "(" not in text and ")" not in text:  # the common case
+        return text.split(";", 1)[0]
     out, depth = [], 0
     for ch in text:
         if ch == "(":
@@ -187,16 +189,17 @@ def _strip_comments(text, source, lineno):
 
 
 def _words(text, source, lineno):
-    words, pos = [], 0
-    text = text.rstrip()
-    while pos < len(text):
-        m = _WORD.match(text, pos)
-        if m is None:
-            bad = text[pos:].strip()
-            raise GCodeError(f"cannot read {bad[:20]!r} (expected a letter and a number)", source, lineno)
-        words.append((m.group(1).upper(), m.group(2)))
-        pos = m.end()
-    return words
+    words = _WORD.findall(text)
+    if sum(len(a) + len(b) for a, b in words) != len(text) - text.count(" ") - text.count("\t"):
+        # Something is not a word: find it.
+        pos, text = 0, text.rstrip()
+        while pos < len(text):
+            m = _WORD.match(text, pos)
+            if m is None:
+                bad = text[pos:].strip()
+                raise GCodeError(f"cannot read {bad[:20]!r} (expected a letter and a number)", source, lineno)
+            pos = m.end()
+    return [(a.upper(), b) for a, b in words]
 
 
 def _gcode_number(value):

@@ -117,20 +117,19 @@ def _bracket(a, b):
     return np.concatenate([_cross(a[:3], b[:3]), _cross(a[:3], b[3:]) + _cross(a[3:], b[:3])])
 
 
-def _rotate(axis, angle, x):
-    """Rodrigues: ``x`` turned by ``angle`` about the unit ``axis``."""
-    c, s = math.cos(angle), math.sin(angle)
-    return x * c + _cross(axis, x) * s + axis * (axis @ x) * (1.0 - c)
-
-
 def _vec3(x, name):
-    v = se3.check_vector3(x, name)
-    return np.asarray(v, dtype=float).reshape(3).copy()
+    try:
+        v = np.array(x, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be 3 numbers, got {x!r}") from None
+    if v.shape != (3,) or not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
+        raise ValueError(f"{name} must be 3 finite numbers (shape (3,)), got {v.tolist()}")
+    return v
 
 
 def _unit(x, name):
     v = _vec3(x, name)
-    n = float(np.linalg.norm(v))
+    n = math.sqrt(float(v @ v))
     if n == 0.0:
         raise ValueError(f"{name} must be a non-zero vector, got {v.tolist()}")
     return v / n
@@ -172,9 +171,10 @@ class _ScrewMotion:
         self.start_pose = start_pose
         self.screw = s
         w, v = s[:3], s[3:]
-        self.angle = float(np.linalg.norm(w))
+        self.angle = math.sqrt(float(w @ w))
         # The tool point's speed is the same all along a screw motion.
-        self.length = float(np.linalg.norm(v + _cross(w, start_pose[:3, 3])))
+        u = v + _cross(w, start_pose[:3, 3])
+        self.length = math.sqrt(float(u @ u))
         self._zero = np.zeros(6)
 
     def displacement(self, sigma):
@@ -207,44 +207,38 @@ class _ArcTranslation:
         self.start_pose = start_pose
         self.axis_dir, self.centre = axis, point
         self.theta, self.advance = float(angle), float(advance)
-        p0 = start_pose[:3, 3]
-        r = p0 - point
+        r = start_pose[:3, 3] - point
         self.radial = r - axis * (axis @ r)  # from the axis to the start point, perpendicular
+        self.binormal = _cross(axis, self.radial)
+        radius = float(np.linalg.norm(self.radial))
         self.angle = 0.0  # the orientation does not turn
-        self.length = math.hypot(abs(self.theta) * float(np.linalg.norm(self.radial)), self.advance)
-        # The screw the tool point follows (for axis distances and reports).
-        self.screw = self.theta * se3.screw(axis, point, self.advance / self.theta if self.theta else 0.0)
-
-    def _offset(self, sigma):
-        rr = _rotate(self.axis_dir, sigma * self.theta, self.radial)
-        return rr - self.radial + sigma * self.advance * self.axis_dir, rr
-
-    def displacement(self, sigma):
-        d, _ = self._offset(sigma)
-        g = np.eye(4)
-        g[:3, 3] = d
-        return g
+        self.length = math.hypot(abs(self.theta) * radius, self.advance)
+        # The screw the tool point follows (for axis distances and reports): theta (a, c x a + pitch a).
+        pitch = self.advance / self.theta if self.theta else 0.0
+        self.screw = self.theta * np.concatenate([axis, _cross(point, axis) + pitch * axis])
 
     def state(self, sigma):
-        d, rr = self._offset(sigma)
+        # With the radial vector r perpendicular to the unit axis a, Rodrigues is r cos + (a x r) sin.
+        phi = sigma * self.theta
+        c, s = math.cos(phi), math.sin(phi)
+        rr = c * self.radial + s * self.binormal
+        arr = c * self.binormal - s * self.radial  # a x rr
         g = np.eye(4)
-        g[:3, 3] = d
-        a = self.axis_dir
-        arr = _cross(a, rr)
+        g[:3, 3] = rr - self.radial + sigma * self.advance * self.axis_dir
         W = np.zeros(6)
-        W[3:] = self.theta * arr + self.advance * a
+        W[3:] = self.theta * arr + self.advance * self.axis_dir
         dW = np.zeros(6)
-        dW[3:] = self.theta**2 * _cross(a, arr)
+        dW[3:] = -(self.theta**2) * rr
         return g, W, dW
 
+    def displacement(self, sigma):
+        return self.state(sigma)[0]
+
     def velocity(self, sigma):
-        _, rr = self._offset(sigma)
-        return np.concatenate([np.zeros(3), self.theta * _cross(self.axis_dir, rr) + self.advance * self.axis_dir])
+        return self.state(sigma)[1]
 
     def acceleration(self, sigma):
-        _, rr = self._offset(sigma)
-        a = self.axis_dir
-        return np.concatenate([np.zeros(3), self.theta**2 * _cross(a, _cross(a, rr))])
+        return self.state(sigma)[2]
 
     def axis(self):
         return self.centre.copy(), self.axis_dir.copy(), False
@@ -977,51 +971,55 @@ _MIN_BLEND = 0.005
 _BLEND_PEAK = 1.875
 
 
-def _timings(motions, stops, ramp, acc, aacc):
-    """One timing per segment: ramps at the program's ends and at the stops, cruise elsewhere."""
-    n = len(motions)
+def _timings(c0, alpha, stops, ramp):
+    """Arrays ``(c, Ta, Td)`` per segment: ramps at the program's ends and at the stops, cruise elsewhere."""
+    n = len(c0)
     factor = _RAMP_FACTOR[ramp]
-    out = []
-    for i, (_, m, c, _, _) in enumerate(motions):
-        up = i == 0 or i in stops
-        down = i == n - 1 or (i + 1) in stops
-        ramps = int(up) + int(down)
-        alpha = _accel_limit(m, acc, aacc)
-        # A ramp next to a blend takes at most half the segment, leaving cruise for the blend.
-        room = 1.0 if ramps == 2 else 0.5
-        if ramps and factor * c * c * ramps / (2.0 * alpha) > room:
-            c = math.sqrt(2.0 * alpha * room / (factor * ramps))
-        Tr = factor * c / alpha if math.isfinite(alpha) else 0.0
-        out.append(_Timing(c, Tr if up else 0.0, Tr if down else 0.0, ramp))
-    return out
+    up = np.zeros(n, bool)
+    down = np.zeros(n, bool)
+    up[0] = down[-1] = True
+    if len(stops):
+        j = np.asarray(sorted(stops))
+        up[j] = True
+        down[j - 1] = True
+    ramps = up.astype(float) + down
+    # A ramp next to a blend takes at most half the segment, leaving cruise for the blend.
+    room = np.where(ramps == 2, 1.0, 0.5)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = factor * c0 * c0 * ramps / (2.0 * alpha)
+        c = np.where(need > room, np.sqrt(2.0 * alpha * room / (factor * np.maximum(ramps, 1))), c0)
+        Tr = np.where(np.isfinite(alpha), factor * c / alpha, 0.0)
+    Ta, Td = np.where(up, Tr, 0.0), np.where(down, Tr, 0.0)
+    Tc = np.maximum(0.0, (1.0 - 0.5 * c * (Ta + Td)) / c)
+    return c, Ta, Td, Tc
 
 
-def _blends(motions, timings, stops, blend, acc, aacc):
-    """``[(j, h_j)]`` for the joins to blend, and the joins that must stop instead."""
-    blends, new = [], set()
-    for j in range(1, len(motions)):
-        if j in stops:
-            continue
-        ml, mr = motions[j - 1][1], motions[j][1]
-        cl, cr = timings[j - 1].c, timings[j].c
-        corner = motions[j][3][:3, 3]
-        V1, V2 = cl * ml.velocity(1.0), cr * mr.velocity(0.0)
-        A1, A2 = cl * cl * ml.acceleration(1.0), cr * cr * mr.acceleration(0.0)
-        dv = float(np.linalg.norm(_point_velocity(V2, corner) - _point_velocity(V1, corner)))
-        dw = float(np.linalg.norm(V2[:3] - V1[:3]))
-        if np.abs(V2 - V1).max() < 1e-12 and np.abs(A2 - A1).max() < 1e-12:
-            continue  # same twist and twist rate: already C2
-        room = 0.5 * min(timings[j - 1].Tc, timings[j].Tc)
-        if blend == "auto":
-            h = max(_BLEND_PEAK * dv / acc, _BLEND_PEAK * dw / aacc, _MIN_BLEND)
-            if h > room:
-                new.add(j)
-                continue
-        else:
-            h = min(blend, room)
-        if h > 0.0:
-            blends.append((j, h))
-    return blends, new
+def _blends(ends, c, Tc, stops, blend, acc, aacc):
+    """``(joins, half-widths)`` to blend, and the joins that must stop instead."""
+    W1, dW1, W0, dW0, corner = ends
+    cl, cr = c[:-1, None], c[1:, None]
+    V1, V2 = cl * W1, cr * W0
+    dV = V2 - V1
+    dA = cr * cr * dW0 - cl * cl * dW1
+    # Change of the tool point's velocity at the corner, and of the angular velocity.
+    dv = np.linalg.norm(dV[:, 3:] + np.cross(dV[:, :3], corner), axis=1)
+    dw = np.linalg.norm(dV[:, :3], axis=1)
+    same = (np.abs(dV).max(axis=1) < 1e-12) & (np.abs(dA).max(axis=1) < 1e-12)  # already C2
+    room = 0.5 * np.minimum(Tc[:-1], Tc[1:])
+    joins = np.arange(1, len(c))
+    stopped = np.zeros(len(joins), bool)
+    if len(stops):
+        stopped[np.asarray(sorted(stops)) - 1] = True
+    todo = ~stopped & ~same
+    if blend == "auto":
+        h = np.maximum(np.maximum(_BLEND_PEAK * dv / acc, _BLEND_PEAK * dw / aacc), _MIN_BLEND)
+        new = todo & (h > room)
+        keep = todo & ~new & (h > 0)
+    else:
+        h = np.minimum(blend, room)
+        new = np.zeros(len(joins), bool)
+        keep = todo & (h > 0)
+    return joins[keep], h[keep], set(joins[new].tolist())
 
 
 def sequence(
@@ -1125,24 +1123,40 @@ def sequence(
         if m.length <= _TINY_LENGTH and m.angle <= _TINY_ANGLE:
             continue  # no motion
         T = _segment_duration(spec, m, vmax, wmax, what)
-        g_end = m.displacement(1.0) @ g
-        motions.append((spec, m, 1.0 / T, g, g_end))
+        D1, W1, dW1 = m.state(1.0)
+        g_end = D1 @ g
+        _, W0, dW0 = m.state(0.0)
+        motions.append((spec, m, 1.0 / T, g, g_end, (W0, dW0, W1, dW1)))
         g = g_end
     if not motions:
         raise ValueError("a sequence needs at least one segment that moves")
     n = len(motions)
+    c0 = np.array([mv[2] for mv in motions])
+    alpha = np.array([_accel_limit(mv[1], acc, aacc) for mv in motions])
+    if n > 1:
+        ends = (
+            np.array([mv[5][2] for mv in motions[:-1]]),
+            np.array([mv[5][3] for mv in motions[:-1]]),
+            np.array([mv[5][0] for mv in motions[1:]]),
+            np.array([mv[5][1] for mv in motions[1:]]),
+            np.array([mv[3][:3, 3] for mv in motions[1:]]),
+        )
     # Blended joins that cannot be blended within the acceleration limits (too
     # little cruise on either side) become stops; each pass only adds stops.
     stops = set(range(1, n)) if mode == "stop_and_go" else set()
-    for _ in range(n + 1):
-        timings = _timings(motions, stops, ramp, acc, aacc)
-        blends, new = _blends(motions, timings, stops, blend, acc, aacc)
+    joins, widths = np.zeros(0, int), np.zeros(0)
+    while True:
+        c, Ta, Td, Tc = _timings(c0, alpha, stops, ramp)
+        if n == 1 or mode == "stop_and_go":
+            break
+        joins, widths, new = _blends(ends, c, Tc, stops, blend, acc, aacc)
         if not new:
             break
         stops |= new
     spans = []
     t = 0.0
-    for i, ((spec, m, _, g0, g1), timing) in enumerate(zip(motions, timings, strict=True)):
+    for i, (spec, m, _, g0, g1, _) in enumerate(motions):
+        timing = _Timing(float(c[i]), float(Ta[i]), float(Td[i]), ramp)
         kind = type(spec).__name__.lower() if not isinstance(spec, ArcTranslation) else "arc_translation"
         spans.append(
             SegmentSpan(
@@ -1153,7 +1167,7 @@ def sequence(
                 t1=t + timing.T,
                 start_pose=g0,
                 end_pose=g1,
-                screw=np.asarray(m.screw, dtype=float),
+                screw=m.screw,
                 is_screw=m.is_screw,
                 length=m.length,
                 angle=m.angle,
@@ -1163,6 +1177,7 @@ def sequence(
             )
         )
         t += timing.T
+    blends = list(zip(joins.tolist(), widths.tolist(), strict=True))
     blends = [(j, spans[j].t0, h) for j, h in blends]
     out = SequencePath(
         spans,
