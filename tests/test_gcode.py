@@ -250,6 +250,25 @@ def test_arc_radius_tolerance_is_the_documented_rule():
     gcode.parse("G0 X100\nG2 X0 Y100.05 I-100 F600")
 
 
+def test_frame_as_tool_or_dict():
+    tool = se3.exp(np.array([0.3, -0.2, 0.1, 0.4, 0.5, 0.6]))
+    a = gcode.parse("G1 X5 Z-2 F100", frame="tool", start_pose=tool)
+    b = gcode.parse("G1 X5 Z-2 F100", frame=gcode.work_frame(tool), start_pose=tool)
+    np.testing.assert_allclose(a.end_pose, b.end_pose, atol=0)
+    # rpy = (0, 0, pi/2): program X along base y; origin shifted.
+    d = gcode.parse("G0 X10", frame={"origin": [0.1, 0.2, 0.3], "rpy": [0, 0, np.pi / 2]})
+    np.testing.assert_allclose(d.end_pose[:3, 3], [0.1, 0.21, 0.3], atol=1e-15)
+    # roll pi about x: program Z along base -z (a frame for a tool pointing down from above).
+    e = gcode.parse("G0 Z10", frame={"rpy": [np.pi, 0, 0]})
+    np.testing.assert_allclose(e.end_pose[:3, 3], [0, 0, -0.01], atol=1e-15)
+    with pytest.raises(ValueError, match="give start_pose"):
+        gcode.parse("G0 X1", frame="tool")
+    with pytest.raises(ValueError, match=r"unknown frame key\(s\) \['xyz'\]"):
+        gcode.parse("G0 X1", frame={"xyz": [0, 0, 0]})
+    with pytest.raises(ValueError, match="frame must be a"):
+        gcode.parse("G0 X1", frame="world")
+
+
 def test_bad_options():
     with pytest.raises(ValueError, match="orientation must be one of"):
         gcode.parse("G0 X1", orientation="rolling")

@@ -368,6 +368,34 @@ def _arc(st, target, centre, vals, source, lineno):
     return c, r0, r1, ccw
 
 
+def _frame(frame, start_pose):
+    if frame is None:
+        return np.eye(4)
+    if isinstance(frame, str):
+        if frame != "tool":
+            raise ValueError(f"frame must be a (4, 4) pose, 'tool' or a dict with origin/rpy, got {frame!r}")
+        if start_pose is None:
+            raise ValueError("frame='tool' places the program at start_pose: give start_pose (e.g. robot.fk(q0))")
+        return work_frame(start_pose)
+    if isinstance(frame, dict):
+        bad = sorted(set(frame) - {"origin", "rpy"})
+        if bad:
+            raise ValueError(f"unknown frame key(s) {bad}; a frame dict has 'origin' (m) and 'rpy' (rad)")
+        F = np.eye(4)
+        r, p, y = se3.check_vector3(frame.get("rpy", (0.0, 0.0, 0.0)), "frame rpy")
+        F[:3, :3] = (
+            se3.exp(np.array([0, 0, y, 0, 0, 0.0]))[:3, :3]
+            @ se3.exp(np.array([0, p, 0, 0, 0, 0.0]))[:3, :3]
+            @ se3.exp(np.array([r, 0, 0, 0, 0, 0.0]))[:3, :3]
+        )
+        F[:3, 3] = se3.check_vector3(frame.get("origin", (0.0, 0.0, 0.0)), "frame origin")
+        return F
+    F = np.array(se3.check_pose(frame, "frame"), dtype=float)
+    if F.shape != (4, 4):
+        raise ValueError(f"frame must have shape (4, 4), got {F.shape}")
+    return F
+
+
 def work_frame(tool_pose, origin=None) -> np.ndarray:
     """The work frame that puts the program's origin at the tool and its ``-Z`` along the tool's approach axis.
 
@@ -460,9 +488,13 @@ def parse(
     ----------
     text : str
         The program.
-    frame : array_like, shape (4, 4), optional
+    frame : array_like, shape (4, 4), "tool" or dict, optional
         Work frame: pose of the program's origin and axes in the robot's base
-        frame, m (default identity). :func:`work_frame` builds one at a tool pose.
+        frame, m (default identity). ``"tool"``: :func:`work_frame` at
+        ``start_pose`` (the program starts at its origin with the tool as it
+        is). A dict ``{"origin": [x, y, z], "rpy": [roll, pitch, yaw]}`` (m; rad,
+        fixed axes: ``R = Rz(yaw) Ry(pitch) Rx(roll)``), either key optional, as
+        a scenario file writes it.
     start_pose : array_like, shape (4, 4), optional
         Tool pose at ``t = 0``, base frame (e.g. ``robot.fk(q0)``). Default: the
         program origin with the tool orientation. Its point is the program's
@@ -526,9 +558,7 @@ def parse(
         raise TypeError(f"text must be a str (the program), got {type(text).__name__}")
     if orientation not in ORIENTATIONS:
         raise ValueError(f"orientation must be one of {ORIENTATIONS}, got {orientation!r}")
-    F = np.eye(4) if frame is None else np.array(se3.check_pose(frame, "frame"), dtype=float)
-    if F.shape != (4, 4):
-        raise ValueError(f"frame must have shape (4, 4), got {F.shape}")
+    F = _frame(frame, start_pose)
     Rt = np.diag([1.0, -1.0, -1.0]) if tool_orientation is None else np.asarray(tool_orientation, dtype=float)
     if Rt.shape != (3, 3) or not np.allclose(Rt.T @ Rt, np.eye(3), atol=1e-9) or np.linalg.det(Rt) < 0:
         raise ValueError(f"tool_orientation must be a rotation matrix (3, 3), got {Rt.tolist()}")
