@@ -343,3 +343,61 @@ def test_thread_milling_program_runs_on_mujoco_within_0_05_mm(arm):
     # The positions are MuJoCo's own (its site), not only chasles' kinematics of MuJoCo's q.
     for k in np.linspace(0, len(res.t) - 1, 7).astype(int):
         np.testing.assert_allclose(_mujoco_tool_position(plant, res.q[k]), res.poses[k, :3, 3], atol=1e-9)
+
+
+def test_g18_and_g19_helices_advance_along_the_normal():
+    # G18: the normal is Y; a full counter-clockwise turn of radius 5 mm about (X0, Z0) moving Y by 2 mm:
+    # pitch dY / angle = 2e-3 / (2 pi) m/rad about +Y.
+    p = gcode.parse("G18 G0 X5 Y0 Z0\nG3 X5 Z0 I-5 K0 Y2 F600", orientation="screw")
+    s = p.segments[-1].screw
+    np.testing.assert_allclose(s[:3], [0, 2 * np.pi, 0], atol=1e-15)
+    assert float(se3.pitch(s)) == pytest.approx(2e-3 / (2 * np.pi))
+    np.testing.assert_allclose(p.end_pose[:3, 3], [0.005, 0.002, 0.0], atol=1e-15)
+    # G19: the normal is X; clockwise half turn from Y5 to Y-5 about (Y0, Z0), X from 0 to -1 mm.
+    q = gcode.parse("G19 G0 X0 Y5 Z0\nG2 Y-5 Z0 J-5 K0 X-1 F600", orientation="screw")
+    s = q.segments[-1].screw
+    np.testing.assert_allclose(s[:3], [-np.pi, 0, 0], atol=1e-15)
+    assert float(se3.pitch(s)) == pytest.approx(-1e-3 / -np.pi)
+    # Half way round a clockwise turn about +X from +Y: at -Z (rotation by -pi/2 takes y to -z).
+    mid = q.pose(0.5 * (q.segments[-1].t0 + q.segments[-1].t1))[:3, 3]
+    np.testing.assert_allclose(mid, [-0.0005, 0.0, -0.005], atol=1e-12)
+
+
+def test_accepted_modal_words_change_nothing():
+    plain = gcode.parse("G0 X1 Y2\nG1 X3 F100")
+    noisy = gcode.parse("G17 G21 G40 G49 G54 G80 G94 G90\nG0 X1 Y2\nG1 X3 F100")
+    np.testing.assert_allclose(plain.end_pose, noisy.end_pose, atol=0)
+    assert plain.duration == noisy.duration
+
+
+def test_geodesic_claim_on_a_gcode_program_in_screw_mode():
+    # orientation="screw", stop and go: every move is a screw motion and the stabilised law, switched
+    # segment by segment with a perfect model and continuous control, keeps the tool on
+    # exp(sigma_k(t) s_k) g_k on every move.
+    from chasles import simulate
+    from chasles.control import SequenceController
+
+    robot = models.puma560().replace(coulomb=np.zeros(6))
+    q0 = robot.configurations["qn"]
+    g0 = robot.fk(q0)
+    limits = gcode.wrist_roll_limits(robot, q0)
+    full_turn = "G21 G90 G17\nG1 X5 Y0 Z-2 F1200\nG3 X5 Y0 I-5 J0 Z-4 (a helical turn)\nG0 X0 Y0 Z0"
+    # A full turn rolls the tool by 2 pi, beyond the PUMA's last joint from qn (+-4.64 rad): refused up front
+    # (run anyway, the arm leaves its joint limit at the end of the turn).
+    with pytest.raises(ValueError, match="beyond the wrist's"):
+        gcode.parse(full_turn, frame="tool", start_pose=g0, orientation="screw", roll_limits=limits)
+    prog = "G21 G90 G17\nG1 X5 Y0 Z-2 F1200\nG3 X-5 Y0 I-5 J0 Z-4 (half a helical turn)\nG2 X0 Y5 R5\nG0 X0 Y0 Z0"
+    path = gcode.parse(prog, frame="tool", start_pose=g0, orientation="screw", mode="stop_and_go", roll_limits=limits)
+    assert path.is_screw_sequence and len(path.segments) == 4
+    # About +Z of the program, which is -z of the tool: the G3 half turn rolls the tool by -pi, the G2
+    # quarter turn back by +pi/2.
+    assert path.roll_range() == pytest.approx((-np.pi, 0.0), abs=1e-12)
+    ctrl = SequenceController(robot, path, law="stabilised", gain=5.0)
+    res = simulate(robot, ctrl, q0, None, duration=path.duration, control_period=None, sample_period=0.01)
+    assert res.status == "ok", res.message
+    worst = 0.0
+    for t, g in zip(res.t, res.poses, strict=True):
+        k, sigma, _, _ = path.segment_progress(t)
+        seg = path.segments[k]
+        worst = max(worst, np.abs(g - se3.exp(sigma * seg.screw) @ seg.start_pose).max())
+    assert worst < 1e-8, worst
