@@ -408,3 +408,45 @@ def test_new_modules_are_documented():
         lint.test_every_parameter_entry_has_a_description(qual, fn, doc)
         if fn.__name__ != "__init__" and lint._returns_value(fn):
             assert "Returns" in lint._sections(inspect.cleandoc(doc)), qual
+
+
+def test_segment_errors_against_a_known_offset():
+    # A synthetic run: the desired poses themselves, shifted by 1 mm along z on segment 1 only.
+    from chasles import metrics
+    from chasles.simulate import SimulationResult
+
+    g0 = np.eye(4)
+    segs = [
+        paths.Line(by=[0.1, 0, 0], speed=0.1),
+        paths.Line(by=[0, 0.1, 0], speed=0.1),
+        paths.Line(by=[0, 0, 0.1], speed=0.1),
+    ]
+    path = paths.sequence(segs, start_pose=g0, mode="stop_and_go", acceleration=1.0)
+    t = np.arange(0.0, path.duration, 1e-3)
+    poses = path.poses(t)
+    s1 = path.segments[1]
+    on1 = (t >= s1.t0) & (t < s1.t1)
+    poses[on1, 2, 3] += 1e-3
+    twists = np.array([path.twist(x) for x in t])
+    m = len(t)
+    res = SimulationResult(
+        t=t,
+        q=np.zeros((m, 6)),
+        qd=np.zeros((m, 6)),
+        tau=np.zeros((m, 6)),
+        poses=poses,
+        twists=twists,
+        sigma_min=np.ones(m),
+    )
+    out = metrics.segment_errors(res, path)
+    peaks = [s["position_peak_mm"] for s in out["segments"]]
+    assert peaks[0] == 0.0 and peaks[2] == 0.0
+    assert peaks[1] == pytest.approx(1.0, rel=1e-9)
+    assert out["segments"][1]["position_rms_mm"] == pytest.approx(1.0, rel=1e-9)
+    assert [s["samples"] for s in out["segments"]] == [
+        int(np.count_nonzero((t >= s.t0) & (t < s.t1))) for s in path.segments
+    ]
+    # Both joins touch segment 1 within their 10 ms windows; no blends, so no blend deviation.
+    assert [j["position_peak_mm"] for j in out["joins"]] == pytest.approx([1.0, 1.0], rel=1e-9)
+    assert [j["blend_deviation_mm"] for j in out["joins"]] == [0.0, 0.0]
+    assert out["position_peak_mm"] == pytest.approx(1.0, rel=1e-9)

@@ -384,7 +384,7 @@ def segment_errors(result, path, join_window: float = 0.01) -> dict:
         ``path.pose``, ``programmed_position_peak_mm`` (against the segments
         themselves, without the blend: what the blend plus the tracking cost)
         and ``blend_deviation_mm`` (the blend's own largest deviation from the
-        programmed segments, 0 without a blend);
+        programmed segments, sampled at 17 points, 0 without a blend);
         ``"position_peak_mm"``: the largest over the run.
     """
     pos, ori = pose_error(result, path)
@@ -409,7 +409,7 @@ def segment_errors(result, path, join_window: float = 0.01) -> dict:
             }
         )
     blends = {j: h for j, _, h in path.blends}
-    deviations = {d["join"]: d["position_m"] for d in path.blend_deviations()} if path.blends else {}
+    deviations = {d["join"]: d["position_m"] for d in path.blend_deviations(samples=17)} if path.blends else {}
     joins = []
     for seg in path.segments[1:]:
         h = blends.get(seg.index, float(join_window))
