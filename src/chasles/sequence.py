@@ -182,6 +182,8 @@ class _ScrewMotion:
 
     def state(self, sigma):
         """``(D, dD/dsigma D^-1, its sigma-derivative)`` at ``sigma``."""
+        if sigma == 0.0:
+            return np.eye(4), self.screw, self._zero
         return fast.exp(sigma * self.screw), self.screw, self._zero
 
     def velocity(self, sigma):
@@ -485,7 +487,7 @@ def _quintic(u):
     return u**3 * (10 - 15 * u + 6 * u * u), 30 * u * u * (1 - u) ** 2, 60 * u * (1 - u) * (1 - 2 * u)
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False)
 class SegmentSpan:
     """One segment of a :class:`SequencePath`: its motion, screw and time span.
 
