@@ -450,3 +450,21 @@ def test_segment_errors_against_a_known_offset():
     assert [j["position_peak_mm"] for j in out["joins"]] == pytest.approx([1.0, 1.0], rel=1e-9)
     assert [j["blend_deviation_mm"] for j in out["joins"]] == [0.0, 0.0]
     assert out["position_peak_mm"] == pytest.approx(1.0, rel=1e-9)
+
+
+def test_builders_take_geometry_by_keyword_and_positional_calls_still_work_with_a_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # keywords: no warning
+        kw = paths.helix(G0, axis=[0, 0, 1], point=[0.5, 0, 0], pitch=0.02, rate=1.0)
+        paths.circle(G0, axis=[0, 0, 1], centre=[0.5, 0, 0], rate=1.0)
+        paths.line(G0, direction=[1, 0, 0], speed=0.1)
+    with pytest.warns(DeprecationWarning, match=r"paths\.helix: pass point=, axis=, pitch=, rate= by keyword"):
+        pos = paths.helix(G0, [0.5, 0, 0], [0, 0, 1], 0.02, 1.0)  # the old order keeps its meaning
+    np.testing.assert_array_equal(pos.screw, kw.screw)
+    np.testing.assert_array_equal(kw.screw, 1.0 * se3.screw([0, 0, 1], [0.5, 0, 0], 0.02))
+    with pytest.raises(TypeError, match=r"got \['point'\] both by position and by keyword"):
+        paths.helix(G0, [0.5, 0, 0], point=[0, 0, 0], axis=[0, 0, 1], pitch=0.0, rate=1.0)
+    with pytest.raises(TypeError, match="takes at most 2 arguments after start_pose"):
+        paths.line(G0, [1, 0, 0], 0.1, 3)

@@ -455,3 +455,45 @@ __all__ += [
     "segment_from_dict",
     "sequence",
 ]
+
+
+# Keyword-only geometry (issue 17): se3.screw takes (axis, point) while circle
+# and helix were written (centre/point, axis). After start_pose the builders'
+# arguments are keyword-only; a positional call keeps its old meaning and warns
+# (DeprecationWarning), so existing callers keep working while they move over.
+def _keyword_geometry(builder, names):
+    import functools
+    import inspect
+    import warnings
+
+    sig = inspect.signature(builder)
+    params = list(sig.parameters.values())
+    keyword_sig = sig.replace(
+        parameters=[params[0]] + [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in params[1:]]
+    )
+
+    @functools.wraps(builder)
+    def wrapper(start_pose, *args, **kwargs):
+        if args:
+            if len(args) > len(names):
+                raise TypeError(f"{builder.__name__}() takes at most {len(names)} arguments after start_pose")
+            given = names[: len(args)]
+            clash = [n for n in given if n in kwargs]
+            if clash:
+                raise TypeError(f"{builder.__name__}() got {clash} both by position and by keyword")
+            warnings.warn(
+                f"paths.{builder.__name__}: pass {', '.join(n + '=' for n in given)} by keyword "
+                "(positional use is deprecated: se3.screw takes axis before point, these builders did not)",
+                DeprecationWarning,
+                stacklevel=2,
+            )
+            kwargs.update(zip(given, args, strict=True))
+        return builder(start_pose, **kwargs)
+
+    wrapper.__signature__ = keyword_sig
+    return wrapper
+
+
+line = _keyword_geometry(line, ("direction", "speed"))
+circle = _keyword_geometry(circle, ("centre", "axis", "rate"))
+helix = _keyword_geometry(helix, ("point", "axis", "pitch", "rate"))
