@@ -363,6 +363,13 @@ def test_g18_and_g19_helices_advance_along_the_normal():
     np.testing.assert_allclose(mid, [-0.0005, 0.0, -0.005], atol=1e-12)
 
 
+def test_lower_case_leading_zeros_and_spaces():
+    a = gcode.parse("G0 X1 Y2\nG1 X3 F100")
+    b = gcode.parse("g00 x1 y2\ng01\tX 3  f100")
+    np.testing.assert_allclose(a.end_pose, b.end_pose, atol=0)
+    assert a.duration == b.duration
+
+
 def test_accepted_modal_words_change_nothing():
     plain = gcode.parse("G0 X1 Y2\nG1 X3 F100")
     noisy = gcode.parse("G17 G21 G40 G49 G54 G80 G94 G90\nG0 X1 Y2\nG1 X3 F100")

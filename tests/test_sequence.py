@@ -237,6 +237,8 @@ def test_zero_moves_are_dropped_and_bad_segments_are_named():
         paths.segment_from_dict({"kind": "arc", "centre": [0, 0, 0]})
     with pytest.raises(TypeError, match="must be a Line, Arc"):
         paths.sequence([np.eye(4)], start_pose=g0)
+    with pytest.raises(TypeError, match="segments must be a list of segments"):
+        paths.sequence(paths.Line(by=[0.1, 0, 0], speed=0.1), start_pose=g0)
     with pytest.raises(ValueError, match="t must be finite"):
         path.pose(np.nan)
 
@@ -375,7 +377,7 @@ def test_sequence_controller_refuses_what_it_cannot_follow():
     with pytest.raises(ValueError, match="law must be one of"):
         SequenceController(robot, fixed, law="accelerating")
     with pytest.raises(TypeError, match=r"must be a chasles\.paths\.SequencePath"):
-        SequenceController(robot, paths.line(g0, [1, 0, 0], 0.1))
+        SequenceController(robot, paths.line(g0, direction=[1, 0, 0], speed=0.1))
     free = paths.sequence([paths.Line(by=[0.01, 0, 0], speed=0.1)], start_pose=g0, task="position+axis")
     with pytest.raises(ValueError, match="task='position\\+axis' option"):
         SequenceController(robot, free, law="tracking")

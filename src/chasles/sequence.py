@@ -1111,6 +1111,8 @@ def sequence(
     if not (isinstance(blend, str) and blend == "auto"):
         blend = _optional_positive(blend, "blend")
     g = _pose(start_pose, "start_pose")
+    if isinstance(segments, (str, bytes, dict, _Spec)) or not hasattr(segments, "__iter__"):
+        raise TypeError(f"segments must be a list of segments (Line, Arc, ... or dicts), got {type(segments).__name__}")
     motions = []
     for i, spec in enumerate(segments):
         if isinstance(spec, dict):
