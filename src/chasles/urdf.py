@@ -643,3 +643,118 @@ def to_urdf(robot: SerialRobot, path=None) -> str:
     if path is not None:
         Path(os.fspath(path)).write_text(text)
     return text
+
+
+# ------------------------------------------------------------ visual elements
+@dataclass(frozen=True)
+class VisualElement:
+    """One ``<visual>`` of a URDF link, placed on the chain of :func:`load_urdf`.
+
+    Attributes
+    ----------
+    link_name : str
+        The URDF link the visual belongs to.
+    link : int
+        Index of the chasles link that carries it: ``-1`` for the fixed base,
+        ``i`` for the link moved by joint ``i`` (links joined by fixed or
+        locked joints count in the link they hang from, as in :func:`load_urdf`).
+    home : numpy.ndarray, shape (4, 4)
+        Pose of the visual's frame in the base frame at ``q = 0`` (m).
+    geometry : str
+        ``"mesh"``, ``"box"``, ``"cylinder"`` or ``"sphere"``.
+    filename : str or None
+        The mesh file name as written in the URDF (``package://...``,
+        relative or absolute).
+    scale : numpy.ndarray, shape (3,)
+        Mesh scale factors.
+    size : numpy.ndarray, shape (3,)
+        Box size (m), or ``(radius, radius, length)`` of a cylinder, or
+        ``(radius, radius, radius)`` of a sphere.
+    rgba : tuple of 4 float or None
+        The ``<material>`` colour, if the file gives one.
+    """
+
+    link_name: str
+    link: int
+    home: np.ndarray
+    geometry: str
+    filename: str | None
+    scale: np.ndarray
+    size: np.ndarray
+    rgba: tuple | None
+
+
+def visual_elements(path, base_link: str | None = None, tip_link: str | None = None) -> list[VisualElement]:
+    """The ``<visual>`` elements of the links below ``base_link``, attached to the chain of :func:`load_urdf`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A URDF file.
+    base_link, tip_link : str, optional
+        As in :func:`load_urdf` (the same chain, the same defaults).
+
+    Returns
+    -------
+    list of VisualElement
+        In file order of the links below ``base_link``; a visual whose
+        geometry is none of mesh, box, cylinder, sphere is left out.
+
+    Raises
+    ------
+    chasles.errors.URDFError
+        As :func:`load_urdf`, and on a malformed ``<visual>``.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # the locked joints were reported when the robot was loaded
+        robot = load_urdf(path, base_link, tip_link, dynamics=False)
+    reader = _Reader(Path(os.fspath(path)))
+    tree = _read_tree(reader)
+    base = tree.root if base_link is None else base_link
+    index = {name: i for i, name in enumerate(robot.joint_names)}
+    frame, owner = {base: np.eye(4)}, {base: -1}
+    below = _subtree(base, tree.children)
+    for name in below:
+        for j in tree.children[name]:
+            frame[j.child] = frame[name] @ j.origin
+            owner[j.child] = index.get(j.name, owner[name])
+    colours = {}
+    for m in reader.read().findall("material"):
+        c = m.find("color")
+        if m.get("name") and c is not None:
+            colours[m.get("name")] = tuple(reader.floats(c, "rgba", 4, [0.6] * 4, f"material {m.get('name')!r}"))
+    out = []
+    for name in below:
+        for k, vis in enumerate(tree.links[name].findall("visual")):
+            where = f"link {name!r} <visual> {k}"
+            geom = vis.find("geometry")
+            shape = next((e for e in (geom if geom is not None else []) if e.tag in _VISUAL_SHAPES), None)
+            if shape is None:
+                continue
+            scale, size, filename = np.ones(3), np.zeros(3), None
+            if shape.tag == "mesh":
+                filename = shape.get("filename")
+                if not filename:
+                    raise reader.error(f"{where}: <mesh> has no filename")
+                scale = reader.floats(shape, "scale", 3, [1.0, 1.0, 1.0], f"{where} <mesh>")
+            elif shape.tag == "box":
+                size = reader.floats(shape, "size", 3, [0.0, 0.0, 0.0], f"{where} <box>")
+            else:
+                r = reader.number(shape, "radius", 0.0, f"{where} <{shape.tag}>")
+                length = reader.number(shape, "length", 2 * r, f"{where} <{shape.tag}>")
+                size = np.array([r, r, length if shape.tag == "cylinder" else r])
+            rgba = None
+            mat = vis.find("material")
+            if mat is not None:
+                c = mat.find("color")
+                rgba = tuple(reader.floats(c, "rgba", 4, [0.6] * 4, where)) if c is not None else None
+                rgba = rgba or colours.get(mat.get("name"))
+            out.append(
+                VisualElement(
+                    name, owner[name], frame[name] @ reader.origin(vis, where), shape.tag, filename, scale, size, rgba
+                )
+            )
+    return out
+
+
+_VISUAL_SHAPES = ("mesh", "box", "cylinder", "sphere")

@@ -1,0 +1,577 @@
+"""What the robot looks like: triangle meshes attached to its links, placed at any configuration.
+
+A robot loaded from a URDF file (:func:`chasles.urdf.load_urdf`) gets the
+meshes of its ``<visual>`` elements (STL, DAE, OBJ and whatever else
+`trimesh <https://trimesh.org>`_ reads; DAE needs ``pycollada``), and the
+boxes, cylinders and spheres it names. Mesh file names are resolved so:
+
+- ``package://NAME/rest``: ``package_map[NAME]/rest`` when given, else
+  ``DIR/NAME/rest`` for each ``DIR`` of the ``ROS_PACKAGE_PATH`` environment
+  variable, else the nearest folder above the URDF file that is called
+  ``NAME`` (or holds a folder ``NAME``);
+- ``file:///abs`` and absolute names as they are; relative names against the
+  URDF file's folder.
+
+Each mesh is decimated (quadric decimation, ``fast-simplification``) so that
+the whole robot has at most ``budget`` triangles, shared among the meshes in
+proportion to their size (:data:`TRIANGLE_BUDGET` by default).
+
+Robots without meshes (the built-in models, a URDF with no ``<visual>``)
+get link solids made from the kinematics: a cylinder along each joint axis
+and a rod from each joint to the next (a box along a prismatic joint). A
+mesh that cannot be found or read, or trimesh missing, degrades the links
+concerned to those solids, with one :class:`UserWarning` naming the files.
+
+Placement: a part of link ``i`` is stored in the base frame at ``q = 0``;
+at ``q`` it is carried by ``robot.link_poses(q)[i]`` (the base part, ``i =
+-1``, stays put). Vertices are in m.
+
+Examples
+--------
+>>> import numpy as np
+>>> from chasles import models
+>>> from chasles.meshes import link_solids
+>>> robot = models.by_name("puma560")
+>>> parts = link_solids(robot)
+>>> placed = parts.placed(robot, np.zeros(6))
+>>> len(placed) == len(parts.parts) and all(v.shape[1] == 3 for v, _, _ in placed)
+True
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "TRIANGLE_BUDGET",
+    "MeshPart",
+    "RobotMeshes",
+    "link_solids",
+    "load_urdf_meshes",
+    "resolve_mesh_path",
+    "robot_meshes",
+]
+
+#: Default largest number of triangles of a whole robot's meshes.
+TRIANGLE_BUDGET = 12000
+#: Smallest number of triangles a decimated mesh keeps.
+_MIN_TRIANGLES = 60
+_GREY = (0.62, 0.64, 0.67, 1.0)
+_SOLID = (0.55, 0.6, 0.68, 1.0)
+
+
+@dataclass(frozen=True)
+class MeshPart:
+    """One triangle mesh rigidly attached to a link.
+
+    Attributes
+    ----------
+    link : int
+        ``-1`` for the fixed base, ``i`` for the link moved by joint ``i``.
+    name : str
+        What the part is (URDF link name and file, or ``"solid ..."``).
+    vertices : numpy.ndarray, shape (v, 3)
+        In the base frame at ``q = 0``, m.
+    faces : numpy.ndarray, shape (f, 3)
+        Vertex indices of each triangle (int).
+    rgba : tuple of 4 float
+        Colour, each in ``[0, 1]``.
+    """
+
+    link: int
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    rgba: tuple
+
+
+@dataclass(frozen=True)
+class RobotMeshes:
+    """The parts a robot is drawn with.
+
+    Attributes
+    ----------
+    parts : tuple of MeshPart
+        Every part.
+    kind : str
+        ``"urdf"`` (meshes of the URDF), ``"solids"`` (from the kinematics)
+        or ``"mixed"`` (some meshes missing, replaced by solids).
+    """
+
+    parts: tuple
+    kind: str
+
+    @property
+    def triangles(self) -> int:
+        """Number of triangles of all parts together."""
+        return int(sum(len(p.faces) for p in self.parts))
+
+    def placed(self, robot, q) -> list[tuple[np.ndarray, np.ndarray, tuple]]:
+        """Every part at configuration ``q``.
+
+        Parameters
+        ----------
+        robot : SerialRobot
+            The robot the parts belong to (its ``link_poses``).
+        q : array_like, shape (n,)
+            Joint coordinates, rad or m.
+
+        Returns
+        -------
+        list of (vertices, faces, rgba)
+            ``vertices`` (v, 3) in the base frame, m; ``faces`` (f, 3).
+        """
+        P = link_transforms(robot, q)
+        out = []
+        for part in self.parts:
+            g = P[part.link + 1]
+            out.append((part.vertices @ g[:3, :3].T + g[:3, 3], part.faces, part.rgba))
+        return out
+
+
+def link_transforms(robot, q) -> np.ndarray:
+    """Rigid motions of the base and of each link from their home placement.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    q : array_like, shape (..., n)
+        Joint coordinates, rad or m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n + 1, 4, 4)
+        The identity (the base) followed by ``robot.link_poses(q)``.
+    """
+    P = robot.link_poses(q)
+    eye = np.broadcast_to(np.eye(4), P.shape[:-3] + (1, 4, 4))
+    return np.concatenate([eye, P], axis=-3)
+
+
+# ------------------------------------------------------------------ solids
+def _cylinder(p0, p1, radius: float, sections: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """Closed cylinder from ``p0`` to ``p1``: vertices (2 sections + 2, 3), faces (4 sections, 3)."""
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    d = p1 - p0
+    u = d / np.linalg.norm(d)
+    a = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(u, a)
+    phi = np.linspace(0.0, 2 * np.pi, sections, endpoint=False)
+    ring = radius * (np.cos(phi)[:, None] * a + np.sin(phi)[:, None] * b)
+    V = np.concatenate([p0 + ring, p1 + ring, [p0, p1]])
+    k = np.arange(sections)
+    k1 = (k + 1) % sections
+    c0, c1 = 2 * sections, 2 * sections + 1
+    F = np.concatenate(
+        [
+            np.stack([k, k1, sections + k1], 1),
+            np.stack([k, sections + k1, sections + k], 1),
+            np.stack([np.full(sections, c0), k1, k], 1),
+            np.stack([np.full(sections, c1), sections + k, sections + k1], 1),
+        ]
+    )
+    return V, F
+
+
+def _box(g, size) -> tuple[np.ndarray, np.ndarray]:
+    """Box of ``size`` (3,) centred on the frame ``g`` (4, 4): vertices (8, 3), faces (12, 3)."""
+    corners = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)]) * size
+    F = np.array(
+        [
+            [0, 1, 3],
+            [0, 3, 2],
+            [4, 6, 7],
+            [4, 7, 5],
+            [0, 4, 5],
+            [0, 5, 1],
+            [2, 3, 7],
+            [2, 7, 6],
+            [0, 2, 6],
+            [0, 6, 4],
+            [1, 5, 7],
+            [1, 7, 3],
+        ]
+    )
+    g = np.asarray(g, float)
+    return corners @ g[:3, :3].T + g[:3, 3], F
+
+
+def _sphere(g, radius: float, rings: int = 8, sections: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    theta = np.linspace(0, np.pi, rings + 1)[1:-1]
+    phi = np.linspace(0, 2 * np.pi, sections, endpoint=False)
+    ring = np.stack(
+        [
+            np.outer(np.sin(theta), np.cos(phi)),
+            np.outer(np.sin(theta), np.sin(phi)),
+            np.outer(np.cos(theta), np.ones(sections)),
+        ],
+        -1,
+    ).reshape(-1, 3)
+    V = np.concatenate([[[0, 0, 1.0]], ring, [[0, 0, -1.0]]]) * radius
+    F = []
+    for s in range(sections):
+        s1 = (s + 1) % sections
+        F.append([0, 1 + s, 1 + s1])
+        for r in range(rings - 2):
+            a, b = 1 + r * sections, 1 + (r + 1) * sections
+            F += [[a + s, b + s, b + s1], [a + s, b + s1, a + s1]]
+        last = 1 + (rings - 2) * sections
+        F.append([len(V) - 1, last + s1, last + s])
+    g = np.asarray(g, float)
+    return V @ g[:3, :3].T + g[:3, 3], np.array(F)
+
+
+def home_joint_points(robot) -> np.ndarray:
+    """A point on each home joint axis, each the one nearest the previous point (base origin first).
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 3)
+        m, base frame; a prismatic joint repeats the previous point.
+    """
+    points = []
+    previous = np.zeros(3)
+    for s in np.asarray(robot.screws, dtype=float):
+        w, v = s[:3], s[3:]
+        nw = float(np.linalg.norm(w))
+        if nw == 0.0:  # prismatic: the sliding link starts where the previous one ended
+            point = previous
+        else:
+            u = w / nw
+            r = np.cross(u, v / nw)  # the point of the axis nearest the origin (any pitch)
+            point = r + ((previous - r) @ u) * u
+        points.append(point)
+        previous = point
+    return np.array(points).reshape(-1, 3)
+
+
+def _solid_size(robot) -> float:
+    pts = np.concatenate([[np.zeros(3)], home_joint_points(robot), [robot.home_pose[:3, 3]]])
+    reach = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    return float(np.clip(0.035 * reach, 0.008, 0.06))
+
+
+def _solids_of(robot, links, radius: float) -> list[MeshPart]:
+    """Solids of the given links (-1: the base) from the kinematics at ``q = 0``."""
+    pts = home_joint_points(robot)
+    ends = np.concatenate([pts[1:], [robot.home_pose[:3, 3]]])
+    out = []
+    links = set(links)
+    if -1 in links:
+        s0 = robot.screws[0]
+        up = s0[:3] / np.linalg.norm(s0[:3]) if np.linalg.norm(s0[:3]) > 0 else np.array([0, 0, 1.0])
+        V, F = _cylinder(-1.5 * radius * up, np.zeros(3), 2.0 * radius, 24)
+        out.append(MeshPart(-1, "solid base", V, F, _SOLID))
+    for i in range(robot.n):
+        w, v = robot.screws[i, :3], robot.screws[i, 3:]
+        if i - 1 in links and np.linalg.norm(w) > 0:  # the joint housing rides on the link before
+            u = w / np.linalg.norm(w)
+            V, F = _cylinder(pts[i] - 1.3 * radius * u, pts[i] + 1.3 * radius * u, 1.25 * radius, 20)
+            out.append(MeshPart(i - 1, f"solid joint {i + 1}", V, F, _SOLID))
+        if i not in links:
+            continue
+        start = pts[i]
+        if np.linalg.norm(w) == 0:  # prismatic: a box along the slide
+            u = v / np.linalg.norm(v)
+            g = np.eye(4)
+            a = np.cross(u, [1.0, 0, 0] if abs(u[0]) < 0.9 else [0, 1.0, 0])
+            a /= np.linalg.norm(a)
+            g[:3, :3] = np.stack([a, np.cross(u, a), u], 1)
+            g[:3, 3] = start + 2 * radius * u
+            V, F = _box(g, [1.6 * radius, 1.6 * radius, 4 * radius])
+            out.append(MeshPart(i, f"solid slide {i + 1}", V, F, _SOLID))
+        if np.linalg.norm(ends[i] - start) > 1e-6:
+            V, F = _cylinder(start, ends[i], 0.8 * radius)
+            out.append(MeshPart(i, f"solid link {i + 1}", V, F, _SOLID))
+    if robot.n - 1 in links:  # a flange under the tool frame
+        M = robot.home_pose
+        V, F = _cylinder(M[:3, 3] - 0.7 * radius * M[:3, 2], M[:3, 3], 1.1 * radius, 20)
+        out.append(MeshPart(robot.n - 1, "solid flange", V, F, _SOLID))
+    return out
+
+
+def link_solids(robot, radius: float | None = None) -> RobotMeshes:
+    """Simple solids for a robot without meshes: cylinders along the joint axes, rods between the joints.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    radius : float, optional
+        Rod radius, m. Default: 3.5 % of the length of the home stick figure,
+        clipped to [8 mm, 60 mm].
+
+    Returns
+    -------
+    RobotMeshes
+        ``kind == "solids"``.
+    """
+    r = _solid_size(robot) if radius is None else float(radius)
+    if not (r > 0 and math.isfinite(r)):
+        raise ValueError(f"radius must be a positive length in m, got {radius!r}")
+    return RobotMeshes(tuple(_solids_of(robot, range(-1, robot.n), r)), "solids")
+
+
+# ------------------------------------------------------------------ meshes
+def resolve_mesh_path(filename: str, urdf_path, package_map=None) -> Path:
+    """The file a URDF mesh name refers to (see the module docstring for the rules).
+
+    Parameters
+    ----------
+    filename : str
+        As written in ``<mesh filename=...>``.
+    urdf_path : str or os.PathLike
+        The URDF file, whose folder relative names are resolved against.
+    package_map : dict, optional
+        ``{package name: folder}`` for ``package://`` names.
+
+    Returns
+    -------
+    pathlib.Path
+        The resolved path (it may not exist when nothing matched: then the
+        path under the URDF's folder).
+    """
+    urdf_dir = Path(os.fspath(urdf_path)).resolve().parent
+    if filename.startswith("file://"):
+        return Path(filename[len("file://") :])
+    m = re.match(r"package://([^/]+)/(.*)", filename)
+    if m is None:
+        p = Path(filename)
+        return p if p.is_absolute() else urdf_dir / p
+    name, rest = m.groups()
+    if package_map and name in package_map:
+        return Path(os.fspath(package_map[name])) / rest
+    for d in filter(None, os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep)):
+        if (Path(d) / name / rest).exists():
+            return Path(d) / name / rest
+    for up in (urdf_dir, *urdf_dir.parents):
+        if up.name == name and (up / rest).exists():
+            return up / rest
+        if (up / name / rest).exists():
+            return up / name / rest
+    return urdf_dir / rest
+
+
+def _read_mesh(path: Path):
+    """One trimesh of the whole file, scene transforms applied, duplicate vertices merged."""
+    import trimesh
+
+    loaded = trimesh.load(str(path), force="scene")
+    mesh = loaded.to_geometry() if hasattr(loaded, "to_geometry") else loaded.dump(concatenate=True)
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise ValueError(f"{path} holds no triangles")
+    colour = None
+    try:
+        c = np.asarray(mesh.visual.main_color, dtype=float) / 255.0
+        if c.shape == (4,) and not np.allclose(c[:3], 1.0):
+            colour = tuple(c)
+    except (AttributeError, ValueError):  # a texture without a main colour
+        pass
+    mesh.merge_vertices()
+    return mesh, colour
+
+
+def _cluster(V, F, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex clustering: vertices snapped to a grid of ``cell`` (m) merged, collapsed triangles dropped."""
+    keys = np.floor(V / cell).astype(np.int64)
+    _, first, label = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    label = label.reshape(-1)
+    sums = np.zeros((len(first), 3))
+    np.add.at(sums, label, V)
+    centres = sums / np.bincount(label, minlength=len(first))[:, None]
+    G = label[F]
+    keep = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 0] != G[:, 2])
+    G = np.unique(np.sort(G[keep], axis=1), axis=0, return_index=True)[1]
+    faces = label[F][keep][np.sort(G)]
+    used, faces = np.unique(faces, return_inverse=True)
+    return centres[used], faces.reshape(-1, 3)
+
+
+def _decimate(V, F, target: int) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh with at most ``target`` triangles (unchanged when already below).
+
+    Quadric decimation first (``fast-simplification``, through trimesh);
+    CAD meshes with many open seams stall above the target, so what is
+    still too large is then vertex-clustered on the coarsest grid that
+    keeps at most ``target`` triangles.
+    """
+    if len(F) <= target:
+        return V, F
+    try:
+        import trimesh
+
+        simple = trimesh.Trimesh(V, F, process=False).simplify_quadric_decimation(face_count=int(target))
+        if len(simple.faces) > 0:
+            V, F = np.asarray(simple.vertices, dtype=float), np.asarray(simple.faces, dtype=np.int64)
+    except ImportError:  # fast-simplification missing: clustering alone
+        pass
+    if len(F) <= target:
+        return V, F
+    size = float(np.max(np.ptp(V, axis=0)))
+    lo, hi = size * 1e-5, size  # a cell of the whole size leaves nothing; one of 1e-5 keeps everything
+    best = None
+    for _ in range(24):
+        mid = math.sqrt(lo * hi)
+        Vc, Fc = _cluster(V, F, mid)
+        if len(Fc) <= target:
+            hi, best = mid, (Vc, Fc)
+        else:
+            lo = mid
+    return best if best is not None and len(best[1]) > 0 else (V, F)
+
+
+def load_urdf_meshes(
+    path,
+    base_link: str | None = None,
+    tip_link: str | None = None,
+    *,
+    package_map=None,
+    budget: int | None = TRIANGLE_BUDGET,
+    robot=None,
+) -> RobotMeshes:
+    """The visual meshes of a URDF file on the chain of :func:`chasles.urdf.load_urdf`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The URDF file.
+    base_link, tip_link : str, optional
+        The chain, as in :func:`chasles.urdf.load_urdf`.
+    package_map : dict, optional
+        ``{package name: folder}`` for ``package://`` mesh names.
+    budget : int or None
+        Largest number of triangles of all meshes together (each mesh gets
+        a share in proportion to its triangles, at least 60); ``None`` keeps
+        the meshes as they are.
+    robot : SerialRobot, optional
+        The robot loaded from the file, for the solids that replace missing
+        meshes (default: loaded here without dynamics).
+
+    Returns
+    -------
+    RobotMeshes
+        ``kind`` ``"urdf"``, ``"mixed"`` when some meshes were replaced by
+        solids, ``"solids"`` when none could be read or there are no visuals.
+
+    Warns
+    -----
+    UserWarning
+        Once, naming the mesh files that could not be found or read.
+    """
+    from .urdf import load_urdf, visual_elements
+
+    if budget is not None and (int(budget) != budget or budget < 1):
+        raise ValueError(f"budget must be a positive number of triangles or None, got {budget!r}")
+    elements = visual_elements(path, base_link, tip_link)
+    if robot is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            robot = load_urdf(path, base_link, tip_link, dynamics=False)
+    try:
+        import trimesh
+    except ImportError:
+        trimesh = None
+    loaded, missing = [], []
+    for e in elements:
+        if e.geometry == "mesh":
+            file = resolve_mesh_path(e.filename, path, package_map)
+            if trimesh is None:
+                missing.append(f"{e.filename} (trimesh is not installed: pip install 'chasles[plot]')")
+                continue
+            try:
+                mesh, colour = _read_mesh(file)
+            except Exception as exc:  # a missing or unreadable file degrades to solids
+                missing.append(
+                    f"{e.filename} ({type(exc).__name__}: {exc})"
+                    if file.exists()
+                    else f"{e.filename} (not found: {file})"
+                )
+                continue
+            loaded.append((e, mesh, e.rgba or colour or _GREY))
+        else:
+            if e.geometry == "box":
+                V, F = _box(np.eye(4), e.size)
+            elif e.geometry == "cylinder":
+                V, F = _cylinder([0, 0, -e.size[2] / 2], [0, 0, e.size[2] / 2], e.size[0], 24)
+            else:
+                V, F = _sphere(np.eye(4), e.size[0])
+            loaded.append((e, (V, F), e.rgba or _GREY))
+    total = sum(len(m.faces) if not isinstance(m, tuple) else len(m[1]) for _, m, _ in loaded)
+    parts = []
+    for e, mesh, rgba in loaded:
+        if isinstance(mesh, tuple):
+            V, F = mesh
+        else:
+            V = np.asarray(mesh.vertices, dtype=float) * e.scale
+            F = np.asarray(mesh.faces, dtype=np.int64)
+            if budget is not None and total > budget:
+                V, F = _decimate(V, F, max(_MIN_TRIANGLES, int(budget * len(F) / total)))
+        V = V @ e.home[:3, :3].T + e.home[:3, 3]
+        parts.append(
+            MeshPart(e.link, f"{e.link_name}: {e.filename or e.geometry}", V, F, tuple(float(c) for c in rgba))
+        )
+    kind = "urdf"
+    if missing:
+        warnings.warn(
+            f"{path}: {len(missing)} mesh(es) could not be read and are drawn as simple solids: " + "; ".join(missing),
+            UserWarning,
+            stacklevel=2,
+        )
+    covered = {p.link for p in parts}
+    bare = [k for k in range(-1, robot.n) if k not in covered]
+    if bare:
+        parts += _solids_of(robot, bare, _solid_size(robot))
+        kind = "solids" if len(covered) == 0 else "mixed"
+    return RobotMeshes(tuple(parts), kind)
+
+
+_URDF_SOURCE = re.compile(r"^URDF (?P<path>.*), base_link '(?P<base>[^']*)', tip_link '(?P<tip>[^']*)'$")
+
+
+@lru_cache(maxsize=16)
+def _cached_urdf_meshes(path: str, base: str, tip: str, package_items: tuple, budget, mtime: float) -> RobotMeshes:
+    return load_urdf_meshes(path, base, tip, package_map=dict(package_items) or None, budget=budget)
+
+
+def robot_meshes(robot, *, package_map=None, budget: int | None = TRIANGLE_BUDGET) -> RobotMeshes:
+    """The parts to draw ``robot`` with: its URDF meshes when it came from a URDF file, else link solids.
+
+    A robot made by :func:`chasles.urdf.load_urdf` names its file and chain
+    in ``robot.source``; the meshes are read once per file, chain and budget
+    and cached.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    package_map : dict, optional
+        ``{package name: folder}`` for ``package://`` mesh names.
+    budget : int or None
+        Triangle budget of the meshes (:func:`load_urdf_meshes`).
+
+    Returns
+    -------
+    RobotMeshes
+    """
+    m = _URDF_SOURCE.match(str(getattr(robot, "source", "")))
+    if m is not None and Path(m["path"]).is_file():
+        items = tuple(sorted((str(k), os.fspath(v)) for k, v in (package_map or {}).items()))
+        meshes = _cached_urdf_meshes(m["path"], m["base"], m["tip"], items, budget, Path(m["path"]).stat().st_mtime)
+        if all(p.link < robot.n for p in meshes.parts):
+            return meshes
+    return link_solids(robot)
