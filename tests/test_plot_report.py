@@ -351,8 +351,12 @@ def test_html_from_a_closed_loop_run(tmp_path, puma_run):
         metrics.summary(puma_run["result"], puma_run["path"])["twist_rms"]
     )
     fig = _script_json(page, "chasles-path3d-data")
-    arm = [t for t in fig["data"] if t.get("legendgroup") == "arm"]
-    assert len(arm) == 4 and all(len(t["x"]) == 8 for t in arm)  # base, 6 joints, tool at 4 instants
+    # The robot (no URDF: link solids) at the first sample; the flange's last vertex is the tool origin.
+    robot_traces = [t for t in fig["data"] if t["type"] == "mesh3d"]
+    assert {t["meta"]["chasles_link"] for t in robot_traces} == set(range(-1, 6))
+    flange = robot_traces[-1]
+    tool0 = puma_run["robot"].fk(puma_run["result"].q[0])[:3, 3]
+    np.testing.assert_allclose([flange["x"][-1], flange["y"][-1], flange["z"][-1]], tool0, atol=1e-5)
 
 
 # ----------------------------------------------------------------- headless browser

@@ -132,22 +132,11 @@ def as_runs(runs) -> list[Run]:
 
 
 # ------------------------------------------------------------------ geometry
-def _home_joint_points(robot) -> list[np.ndarray]:
+def _home_joint_points(robot) -> np.ndarray:
     """A point on each home joint axis, each the one nearest the previous point (base origin first)."""
-    points = []
-    previous = np.zeros(3)
-    for s in np.asarray(robot.screws, dtype=float):
-        w, v = s[:3], s[3:]
-        nw = float(np.linalg.norm(w))
-        if nw == 0.0:  # prismatic: the sliding link starts where the previous one ended
-            point = previous
-        else:
-            u = w / nw
-            r = np.cross(u, v / nw)  # the point of the axis nearest the origin (any pitch)
-            point = r + ((previous - r) @ u) * u
-        points.append(point)
-        previous = point
-    return points
+    from .meshes import home_joint_points
+
+    return home_joint_points(robot)
 
 
 def arm_points(robot, q) -> np.ndarray:
@@ -317,28 +306,114 @@ def _label_3d(ax, title: str) -> None:
     ax.view_init(elev=24, azim=-58)
 
 
-def _draw_reference(ax, runs, with_labels: bool = True) -> list[np.ndarray]:
-    """Commanded curves and screw axes of every path; returns the points drawn."""
-    drawn = []
-    for k, path in enumerate(_unique_paths(runs)):
+def _pitch_label(path) -> str:
+    s = np.asarray(path.screw, dtype=float)
+    nw = float(np.linalg.norm(s[:3]))
+    if nw == 0.0:
+        return "screw axis (pure translation)"
+    pitch = float(s[:3] @ s[3:]) / nw**2
+    return f"screw axis, pitch {pitch:.3g} m/rad" if abs(pitch) > 1e-12 else "screw axis, pitch 0 (rotation)"
+
+
+def _triad_length(points) -> float:
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    return 0.07 * max(float(np.max(np.ptp(pts, axis=0))), 0.05)
+
+
+def triad_segments(poses, length: float) -> np.ndarray:
+    """The three axes of each frame as line segments: shape (3, k, 2, 3), axis x, y, z first, m.
+
+    Parameters
+    ----------
+    poses : array_like, shape (k, 4, 4)
+        Frames in the base frame.
+    length : float
+        Length of each drawn axis, m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, k, 2, 3)
+        ``[a, i]``: the origin of frame ``i`` and the tip of its axis ``a``.
+    """
+    g = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
+    origin = g[:, :3, 3]
+    out = np.empty((3, len(g), 2, 3))
+    for a in range(3):
+        out[a, :, 0] = origin
+        out[a, :, 1] = origin + length * g[:, :3, a]
+    return out
+
+
+#: Colours of the tool frame's x, y and z axes.
+TRIAD_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")
+
+
+def _triad_indices(m: int, every) -> np.ndarray:
+    """Samples that get a tool-frame triad: every ``every`` samples (default: eight along the run), last included."""
+    step = max(1, (m - 1) // 8) if every is None else int(every)
+    if step < 1:
+        raise ValueError(f"triad_every must be a positive number of samples, got {every!r}")
+    return np.unique(np.r_[np.arange(0, m, step), m - 1])
+
+
+def _draw_triads(ax, poses, length, alpha=1.0, lw=1.3, label=None):
+    for a, seg in enumerate(triad_segments(poses, length)):
+        for k, (p0, p1) in enumerate(seg):
+            ax.plot(
+                *np.stack([p0, p1]).T, color=TRIAD_COLOURS[a], lw=lw, alpha=alpha, label=label if a == k == 0 else None
+            )
+
+
+def _commanded(runs):
+    """(path, times, poses) of each commanded path, at 400 times over its runs' span."""
+    out = []
+    for path in _unique_paths(runs):
         t0, t1 = _time_span(runs, path)
-        curve = commanded_positions(path, t0, t1)
+        times = np.linspace(t0, t1, 400)
+        out.append((path, times, path.poses(times)))
+    return out
+
+
+def _draw_reference(ax, runs, with_labels: bool = True, triad_every=None, length=None) -> list[np.ndarray]:
+    """Commanded curves (dashed, drawn after everything else), screw axes, start/end marks and triads."""
+    drawn = []
+    for k, (path, _, poses) in enumerate(_commanded(runs)):
+        curve = poses[:, :3, 3]
         axis = screw_axis_segment(path, curve)
         first = with_labels and k == 0
-        ax.plot(*curve.T, color=_COMMANDED, ls="--", lw=1.4, label="commanded" if first else None, zorder=3)
-        ax.plot(*axis.T, color=_AXIS, ls="-.", lw=1.2, label="screw axis" if first else None)
+        ax.plot(*axis.T, color=_AXIS, ls="-.", lw=1.2, label=_pitch_label(path) if with_labels else None, zorder=5)
+        L = _triad_length(curve) if length is None else length
+        if triad_every is not False:
+            run = next(r for r in runs if r.path is path)
+            idx = _triad_indices(len(run.result.t), triad_every)
+            _draw_triads(ax, path.poses(run.result.t[idx]), L, alpha=0.45, lw=1.0)
+        ax.plot(*curve.T, color="white", lw=3.4, zorder=8)  # a halo keeps the dashes readable over the runs
+        ax.plot(*curve.T, color=_COMMANDED, ls=(0, (5, 3)), lw=1.8, label="commanded" if first else None, zorder=9)
+        ax.scatter(*curve[0], color=_COMMANDED, s=34, marker="o", zorder=10, label="start" if first else None)
+        ax.scatter(*curve[-1], color=_COMMANDED, s=40, marker="s", zorder=10, label="end" if first else None)
         drawn += [curve, axis]
     return drawn
 
 
-def _draw_tool_paths(ax, runs, colours) -> list[np.ndarray]:
+def _draw_tool_paths(ax, runs, colours, clip=None, triad_every=None, length=None, notes=None) -> list[np.ndarray]:
     drawn = []
     for run, colour in zip(runs, colours, strict=True):
-        p = run.result.poses[:, :3, 3]
-        ax.plot(*p.T, color=colour, lw=2.0, label=run.label + _stop_note(run.result), zorder=4)
-        ax.scatter(*p[0], color=colour, s=18, marker="o", depthshade=False)
-        ax.scatter(*p[-1], color=colour, s=26, marker="X", depthshade=False)
-        drawn.append(p)
+        p = run.result.poses[:, :3, 3].copy()
+        if clip is not None:  # points outside the box are not drawn
+            lo, hi = clip
+            p[np.any((p < lo) | (p > hi), axis=1)] = np.nan
+        note = "" if notes is None else notes.get(run.label, "")
+        ax.plot(*p.T, color=colour, lw=2.0, label=run.label + _stop_note(run.result) + note, zorder=6)
+        if np.all(np.isfinite(p[0])):
+            ax.scatter(*p[0], color=colour, s=18, marker="o", depthshade=False, zorder=7)
+        if np.all(np.isfinite(p[-1])):
+            ax.scatter(*p[-1], color=colour, s=26, marker="X", depthshade=False, zorder=7)
+        if triad_every is not False and length is not None:
+            idx = _triad_indices(len(p), triad_every)
+            idx = idx[np.all(np.isfinite(p[idx]), axis=1)]
+            _draw_triads(ax, run.result.poses[idx], length, alpha=0.95, lw=1.4)
+        drawn.append(run.result.poses[:, :3, 3])
     return drawn
 
 
@@ -346,13 +421,82 @@ def _snapshot_indices(m: int, instants: int) -> np.ndarray:
     return np.unique(np.linspace(0, m - 1, max(int(instants), 1)).round().astype(int))
 
 
-def path_figure(runs, out_path, instants: int = 4):
-    """Write ``path.png``: the tool path of each run against the commanded curve and its screw axis.
+#: Triangle budget of the robot's meshes in ``path.png`` and in the animation.
+PICTURE_BUDGET = 6000
+ANIMATION_BUDGET = 2500
 
-    Left: the whole scene with the arm (of the first run) drawn at
-    ``instants`` times, darker as time goes on; right: a close-up of the
-    paths. Both panels have equal scales on x, y and z. Each run starts at a
-    dot and ends at a cross.
+
+def _robot_parts(robot, meshes, budget):
+    """The parts to draw ``robot`` with (``meshes``: None for automatic, False for none, or a RobotMeshes)."""
+    from . import meshes as meshes_module
+
+    if meshes is False:
+        return None
+    if meshes is None:
+        return meshes_module.robot_meshes(robot, budget=budget)
+    if not isinstance(meshes, meshes_module.RobotMeshes):
+        raise TypeError(f"meshes must be None, False or a chasles.meshes.RobotMeshes, got {type(meshes).__name__}")
+    return meshes
+
+
+def _shaded_triangles(parts, robot, q, light, alpha: float):
+    """Triangles (f, 3, 3) of the robot at ``q`` and their shaded RGBA face colours (f, 4)."""
+    tris, cols = [], []
+    for V, F, rgba in parts.placed(robot, q):
+        tri = V[F]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-300
+        shade = 0.4 + 0.6 * np.abs(n @ light)
+        c = np.clip(np.asarray(rgba[:3])[None, :] * shade[:, None], 0.0, 1.0)
+        tris.append(tri)
+        cols.append(np.c_[c, np.full(len(c), alpha * float(rgba[3]))])
+    return np.concatenate(tris), np.concatenate(cols)
+
+
+def _camera_light(elev: float = 24.0, azim: float = -58.0) -> np.ndarray:
+    e, a = np.radians(elev + 20.0), np.radians(azim + 25.0)
+    return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+
+
+def _draw_robot(ax, parts, robot, q, alpha: float = 1.0, label=None):
+    """The robot's meshes at ``q`` as one Poly3DCollection (depth-sorted within); returns its vertices."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    tris, cols = _shaded_triangles(parts, robot, q, _camera_light(), alpha)
+    coll = Poly3DCollection(tris, facecolors=cols, edgecolors="none", linewidths=0.0, label=label, zorder=1)
+    ax.add_collection3d(coll)
+    return tris.reshape(-1, 3)
+
+
+def _near_and_far(runs, commanded) -> tuple[tuple[np.ndarray, np.ndarray], dict]:
+    """The close-up box around the commanded paths and the runs that left it (label -> note)."""
+    ref = np.concatenate([poses[:, :3, 3] for _, _, poses in commanded])
+    lo, hi = ref.min(axis=0), ref.max(axis=0)
+    pad = 0.35 * max(float(np.max(hi - lo)), 0.02)
+    box = (lo - pad, hi + pad)
+    notes = {}
+    for run in runs:
+        p = run.result.poses[:, :3, 3]
+        if not np.all((p >= box[0]) & (p <= box[1])):
+            peak = float(np.nanmax(metrics.position_error(run.result, run.path)))
+            notes[run.label] = f" \u2014 diverged (peak {peak:.0f} mm), clipped in the close-up"
+    return box, notes
+
+
+def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=None):
+    """Write ``path.png``: the robot, the tool path of each run, the commanded screw motion.
+
+    Left: the whole scene with the robot of the first run (its URDF meshes,
+    or link solids; :mod:`chasles.meshes`) drawn at ``instants`` times, the
+    first faint and the last solid. Right: a close-up framed on the
+    commanded path and the runs that stayed near it; runs that left it are
+    clipped there and labelled as diverged. In both, the commanded path is
+    drawn last, dashed over a white halo, with its start (circle) and end
+    (square) and its screw axis (dash-dot, the pitch in the legend); each
+    run starts at a dot and ends at a cross; tool-frame triads (x red, y
+    green, z blue) every ``triad_every`` samples along the executed paths
+    (solid) and the commanded path (faint). Equal scales on x, y and z; the
+    legend is below the panels.
 
     Parameters
     ----------
@@ -361,7 +505,14 @@ def path_figure(runs, out_path, instants: int = 4):
     out_path : str, os.PathLike or binary file
         Where the PNG goes (:data:`FIGURE_SIZES` ``["path"]`` at :data:`DPI`).
     instants : int
-        How many arm poses to draw.
+        How many robot poses to draw (at least 1).
+    meshes : None, False or chasles.meshes.RobotMeshes
+        ``None``: the robot's URDF meshes or link solids
+        (:func:`chasles.meshes.robot_meshes`, :data:`PICTURE_BUDGET`
+        triangles); ``False``: the stick figure of :func:`arm_points`.
+    triad_every : int, False or None
+        Samples between two tool-frame triads (default: eight along each
+        run); ``False`` draws none.
 
     Returns
     -------
@@ -372,31 +523,85 @@ def path_figure(runs, out_path, instants: int = 4):
     fig = _figure("path")
     whole = fig.add_subplot(1, 2, 1, projection="3d")
     close = fig.add_subplot(1, 2, 2, projection="3d")
+    for ax in (whole, close):
+        ax.computed_zorder = False  # draw in the order given: robot, runs, then the commanded path on top
 
     first = runs[0]
     idx = _snapshot_indices(len(first.result.t), instants)
-    sticks = arm_points(first.robot, first.result.q[idx])
-    shades = np.linspace(0.35, 1.0, len(idx))
+    parts = _robot_parts(first.robot, meshes, PICTURE_BUDGET)
     times = ", ".join(f"{first.result.t[i]:.2f}" for i in idx)
-    for k, (stick, shade) in enumerate(zip(sticks, shades, strict=True)):
-        label = f"arm at t = {times} s" if k == len(idx) - 1 else None
-        whole.plot(*stick.T, color=_ARM, alpha=float(shade), lw=2.4, marker="o", ms=3.5, label=label, zorder=2)
-    drawn = _draw_reference(whole, runs) + _draw_tool_paths(whole, runs, colours) + [sticks.reshape(-1, 3)]
-    _equal_limits(whole, np.concatenate(drawn))
-    _label_3d(whole, "Arm and tool path")
+    robot_pts = []
+    for k, i in enumerate(idx):
+        last = k == len(idx) - 1
+        label = f"robot at t = {times} s" if last else None
+        if parts is None:
+            stick = arm_points(first.robot, first.result.q[i])
+            shade = 0.35 + 0.65 * (k + 1) / len(idx)
+            whole.plot(*stick.T, color=_ARM, alpha=shade, lw=2.4, marker="o", ms=3.5, label=label, zorder=2)
+            robot_pts.append(stick)
+        else:
+            robot_pts.append(_draw_robot(whole, parts, first.robot, first.result.q[i], 1.0 if last else 0.22, label))
+    commanded = _commanded(runs)
+    _, notes = _near_and_far(runs, commanded)
+    tool_pts = np.concatenate([r.result.poses[:, :3, 3] for r in runs])
+    length = _triad_length(np.concatenate([poses[:, :3, 3] for _, _, poses in commanded]))
+    drawn = _draw_tool_paths(whole, runs, colours, triad_every=triad_every, length=length, notes=notes)
+    drawn += _draw_reference(whole, runs, triad_every=False)
+    _equal_limits(whole, np.concatenate([*drawn, *robot_pts, tool_pts]))
+    _label_3d(whole, "Robot and tool path")
 
-    near = _draw_reference(close, runs, with_labels=False)
-    near_tool = _draw_tool_paths(close, runs, colours)
-    curves = np.concatenate([near[i] for i in range(0, len(near), 2)] + near_tool)
-    _equal_limits(close, curves, pad=0.15)
-    _label_3d(close, "Close-up of the tool path")
+    near = [r.result.poses[:, :3, 3] for r in runs if r.label not in notes]
+    ref = [poses[:, :3, 3] for _, _, poses in commanded]
+    frame = np.concatenate(ref + near)
+    _equal_limits(close, frame, pad=0.15)
+    lims = np.array([close.get_xlim(), close.get_ylim(), close.get_zlim()])
+    _draw_tool_paths(close, runs, colours, clip=(lims[:, 0], lims[:, 1]), triad_every=triad_every, length=length)
+    _draw_reference(close, runs, with_labels=False, triad_every=triad_every, length=length)
+    _label_3d(close, "Close-up: commanded path and the runs near it")
 
     handles, labels = whole.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 3), fontsize=9, frameon=False)
+    from matplotlib.lines import Line2D
+
+    handles += [Line2D([], [], color=c, lw=1.6) for c in TRIAD_COLOURS]
+    labels += ["tool x", "tool y", "tool z"]
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8.5, frameon=False)
     described = "; ".join(_describe_path(p) for p in _unique_paths(runs))
     fig.suptitle(f"Tool path: {described}", fontsize=13)
-    fig.subplots_adjust(left=0.01, right=0.97, bottom=0.13, top=0.9, wspace=0.08)
+    rows = int(np.ceil(len(labels) / 4))
+    fig.subplots_adjust(left=0.01, right=0.97, bottom=0.06 + 0.035 * rows, top=0.9, wspace=0.08)
     return _save(fig, out_path)
+
+
+def identical_to(series, labels, rtol: float = 1e-9) -> dict:
+    """Which series coincide with an earlier one: ``{label: earlier label}``.
+
+    Parameters
+    ----------
+    series : sequence of (t, y)
+        Sample times (m,) and values (m,) of each line.
+    labels : sequence of str
+        The name of each line.
+    rtol : float
+        Lines coincide when their times are equal and their values agree to
+        ``rtol`` of the larger magnitude (exactly equal lines included).
+
+    Returns
+    -------
+    dict
+        Each later line that coincides with an earlier one, mapped to the
+        first such earlier line.
+    """
+    out = {}
+    for k, (tk, yk) in enumerate(series):
+        for j in range(k):
+            tj, yj = series[j]
+            if labels[j] in out or len(tj) != len(tk) or not np.array_equal(tj, tk):
+                continue
+            scale = max(float(np.nanmax(np.abs(yj))) if len(yj) else 0.0, 1e-300)
+            if np.allclose(yk, yj, rtol=0.0, atol=rtol * scale, equal_nan=True):
+                out[labels[k]] = labels[j]
+                break
+    return out
 
 
 def _positive_or_nan(x) -> np.ndarray:
@@ -446,14 +651,29 @@ def errors_figure(runs, out_path):
         ("Orientation error", "rotation angle (deg)", lambda r: metrics.orientation_error(r.result, r.path)),
     ]
     for ax, (title, ylabel, value) in zip(axes, rows, strict=True):
-        values = []
-        for run, colour in zip(runs, colours, strict=True):
-            y = _positive_or_nan(value(run))
-            t = run.result.t
-            ax.plot(t, y, color=colour, lw=1.6, label=run.label + _stop_note(run.result))
+        values, series = [], []
+        for run in runs:
+            series.append((run.result.t, _positive_or_nan(value(run))))
+        same = identical_to(series, [r.label for r in runs])
+        for run, colour, (t, y) in zip(runs, colours, series, strict=True):
+            dashed = run.label in same  # drawn dashed over the line it coincides with
+            ax.plot(
+                t, y, color=colour, lw=1.6, ls=(0, (4, 3)) if dashed else "-", label=run.label + _stop_note(run.result)
+            )
             if run.result.status != "ok" and np.isfinite(y[-1]):
                 ax.plot(t[-1], y[-1], color=colour, marker="X", ms=8)
             values.append(y[np.isfinite(y)])
+        if same:
+            ax.text(
+                1.0,
+                1.02,
+                "; ".join(f"{a} identical to {b}" for a, b in same.items()),
+                transform=ax.transAxes,
+                ha="right",
+                va="bottom",
+                fontsize=8,
+                color="0.3",
+            )
         values = np.concatenate(values)
         if len(values):
             ax.set_yscale("log")
@@ -465,9 +685,11 @@ def errors_figure(runs, out_path):
         ax.grid(True, which="major", alpha=0.35)
         ax.grid(True, which="minor", alpha=0.12)
     axes[-1].set_xlabel("time (s)")
-    axes[0].legend(loc="best", fontsize=9, framealpha=0.85)
+    handles, labels = axes[0].get_legend_handles_labels()
+    ncol = min(len(labels), 3)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
     fig.suptitle("Tracking errors against the commanded screw motion", fontsize=13)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.025 + 0.03 * int(np.ceil(len(labels) / ncol)), 1, 0.97))
     return _save(fig, out_path)
 
 
@@ -511,8 +733,21 @@ def torques_figure(runs, out_path, limits=None):
     axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True, squeeze=False)).ravel()
     for j in range(n):
         ax = axes[j]
+        series = [(run.result.t, run.result.tau[:, j]) for run in runs]
+        same = identical_to(series, [r.label for r in runs])
         for run, colour in zip(runs, colours, strict=True):
-            ax.plot(run.result.t, run.result.tau[:, j], color=colour, lw=1.3, label=run.label)
+            ls = (0, (4, 3)) if run.label in same else "-"
+            ax.plot(run.result.t, run.result.tau[:, j], color=colour, lw=1.3, ls=ls, label=run.label)
+        if same:
+            ax.text(
+                0.01,
+                0.02,
+                "\n".join(f"{a} identical to {b}" for a, b in same.items()),
+                transform=ax.transAxes,
+                fontsize=7,
+                color="0.25",
+                va="bottom",
+            )
         if np.isfinite(lim[j]) and lim[j] > 0:
             for sign in (1.0, -1.0):
                 ax.axhline(sign * lim[j], color=_LIMIT, ls="--", lw=1.3)

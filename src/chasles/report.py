@@ -59,18 +59,26 @@ _CSS = """
 :root { --ink: #1f2328; --muted: #59636e; --line: #d0d7de; --head: #f6f8fa; --best: #e6f4ea; }
 * { box-sizing: border-box; }
 body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; color: var(--ink);
-       margin: 0 auto; max-width: 1320px; padding: 24px 28px 48px; line-height: 1.45; }
+       margin: 0 auto; max-width: 1860px; padding: 24px 28px 48px; line-height: 1.45; }
 h1 { font-size: 1.7em; margin: 0 0 4px; }
 h2 { font-size: 1.25em; margin: 32px 0 10px; padding-bottom: 4px; border-bottom: 1px solid var(--line); }
 p.meta { color: var(--muted); margin: 0 0 8px; }
-table { border-collapse: collapse; font-size: 0.92em; }
-th, td { border: 1px solid var(--line); padding: 5px 10px; }
-thead th { background: var(--head); text-align: center; }
+table { border-collapse: separate; border-spacing: 0; font-size: 0.92em; }
+th, td { border-right: 1px solid var(--line); border-bottom: 1px solid var(--line); padding: 5px 10px; }
+tr > :first-child { border-left: 1px solid var(--line); }
+thead th { background: var(--head); text-align: center; border-top: 1px solid var(--line); }
+#chasles-metrics-table th { max-width: 14em; white-space: normal; overflow-wrap: anywhere; vertical-align: bottom; }
+#chasles-metrics-table tr > :first-child { position: sticky; left: 0; z-index: 1; background: #fff;
+       min-width: 13em; box-shadow: 1px 0 0 var(--line); }
+#chasles-metrics-table thead tr > :first-child { background: var(--head); z-index: 2; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; font-family: ui-monospace, Menlo, Consolas, monospace; }
 td.unit { color: var(--muted); }
 td.best { background: var(--best); font-weight: 600; }
 td.bad { color: #b3261e; font-weight: 600; }
-.scroll { overflow-x: auto; }
+.scroll { overflow-x: auto; max-width: 100%; }
+.slider { display: flex; align-items: center; gap: 12px; margin: 8px 0 0; }
+.slider input { flex: 1; }
+.slider output { font-family: ui-monospace, Menlo, Consolas, monospace; min-width: 16em; }
 #chasles-path3d { width: 100%; height: 680px; border: 1px solid var(--line); border-radius: 6px; }
 figure { margin: 18px 0; }
 figure img { max-width: 100%; height: auto; border: 1px solid var(--line); border-radius: 6px; }
@@ -180,7 +188,25 @@ def _summaries(runs) -> list[dict]:
     return [dict(r.summary) if r.summary is not None else metrics.summary(r.result, r.path) for r in runs]
 
 
+def run_is_ok(run, summary) -> bool:
+    """Whether a run competes for the table's best values: its verdict (or status) is ``"ok"``.
+
+    Parameters
+    ----------
+    run : chasles.plot.Run
+        The run.
+    summary : dict
+        Its metrics summary.
+
+    Returns
+    -------
+    bool
+    """
+    return (summary.get("verdict") or summary.get("status") or getattr(run.result, "status", "ok")) == "ok"
+
+
 def _metrics_table(runs, summaries) -> str:
+    oks = [run_is_ok(r, s) for r, s in zip(runs, summaries, strict=True)]
     keys = []
     for s in summaries:
         keys += [k for k in s if k not in keys]
@@ -198,17 +224,18 @@ def _metrics_table(runs, summaries) -> str:
             float(v) if isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool) else None
             for v in values
         ]
-        finite = [v for v in numeric if v is not None and math.isfinite(v)]
+        # Only runs that did what was asked compete for the best value.
+        finite = [v for v, ok in zip(numeric, oks, strict=True) if ok and v is not None and math.isfinite(v)]
         best = min(finite) if lower_better and len(finite) > 1 and len(set(finite)) > 1 else None
         cells = []
-        for v, x in zip(values, numeric, strict=True):
+        for v, x, ok in zip(values, numeric, oks, strict=True):
             if key == "status":
                 cls = "" if v == "ok" else ' class="bad"'
                 cells.append(f"<td{cls}>{html.escape(str(v))}</td>")
             elif x is None:
                 cells.append(f"<td>{html.escape(_format(v))}</td>")
             else:
-                cls = "num best" if best is not None and x == best else "num"
+                cls = "num best" if best is not None and x == best and ok else "num"
                 cells.append(f'<td class="{cls}">{html.escape(_format(x))}</td>')
         rows.append(
             f'<tr><td title="{html.escape(key)}">{html.escape(label)}</td>'
@@ -229,24 +256,59 @@ def _metrics_table(runs, summaries) -> str:
 
 
 # ----------------------------------------------------------------- 3D view
-def path3d_figure(runs, instants: int = 4, max_points: int = 800):
+def _add_triads(fig, go, poses, length, name, opacity=1.0, width=5):
+    """One Scatter3d per axis (x red, y green, z blue) of the frames ``poses``, segments split by gaps."""
+    for a, seg in enumerate(plot.triad_segments(poses, length)):
+        pts = np.concatenate([np.r_[s, [[np.nan] * 3]] for s in seg])
+        fig.add_trace(
+            go.Scatter3d(
+                **_coords(pts),
+                mode="lines",
+                name=name,
+                legendgroup=name,
+                showlegend=a == 0,
+                opacity=opacity,
+                line={"color": plot.TRIAD_COLOURS[a], "width": width},
+                hoverinfo="skip",
+                connectgaps=False,
+            )
+        )
+
+
+#: Triangle budget of the robot's meshes in the report's 3D view.
+REPORT_BUDGET = 12000
+
+
+def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None, triad_every=None):
     """The interactive 3D scene of :func:`write_html` as a ``plotly.graph_objects.Figure``.
 
-    Traces: the commanded curve and screw axis of each path, the tool path of
-    each run (hover shows the time) and the arm of the first run at
-    ``instants`` times. Every trace holds at most ``max_points`` points;
-    coordinates are rounded to the micrometre. Equal scales (``aspectmode
-    "data"``).
+    Traces, in order: the tool path of each run (hover shows the time),
+    then each commanded path (dashed, with start and end markers) and its
+    screw axis (its pitch written at its upper end), the robot of the first run at its
+    first sample (one ``Mesh3d`` per part, :mod:`chasles.meshes`, at most
+    :data:`REPORT_BUDGET` triangles; ``meta.chasles_link`` names the link
+    that carries it), tool-frame triads (x red, y green, z blue) every
+    ``triad_every`` samples along each run and the commanded path, and the
+    tool frame "tool now" that the page's time slider moves with the robot.
+    Every curve holds at most ``max_points`` points; coordinates are
+    rounded to the micrometre (meshes to 10 micrometres). Equal scales
+    (``aspectmode "data"``).
 
     Parameters
     ----------
     runs : sequence of object or dict
         The runs to draw, as accepted by :func:`chasles.plot.as_runs`.
     instants : int
-        Number of times at which the first run's arm is drawn.
+        With ``meshes=False``: number of times at which the first run's
+        stick figure is drawn.
     max_points : int
         Largest number of points of one trace (the samples are thinned,
         keeping the first and the last).
+    meshes : None, False or chasles.meshes.RobotMeshes
+        ``None``: URDF meshes or link solids
+        (:func:`chasles.meshes.robot_meshes`); ``False``: the stick figure.
+    triad_every : int, False or None
+        Samples between two triads (default: eight along each run).
 
     Returns
     -------
@@ -263,32 +325,6 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800):
     runs = plot.as_runs(runs)
     colours = [_hex(c) for c in plot._colours(len(runs))]
     fig = go.Figure()
-    for k, path in enumerate(plot._unique_paths(runs)):
-        t0, t1 = plot._time_span(runs, path)
-        curve = plot.commanded_positions(path, t0, t1, num=min(400, max_points))
-        axis = plot.screw_axis_segment(path, curve)
-        fig.add_trace(
-            go.Scatter3d(
-                **_coords(curve),
-                mode="lines",
-                name="commanded",
-                legendgroup="commanded",
-                showlegend=k == 0,
-                line={"color": plot._COMMANDED, "width": 4},
-                hoverinfo="skip",
-            )
-        )
-        fig.add_trace(
-            go.Scatter3d(
-                **_coords(axis),
-                mode="lines",
-                name="screw axis",
-                legendgroup="axis",
-                showlegend=k == 0,
-                line={"color": plot._AXIS, "width": 4, "dash": "dash"},
-                hoverinfo="skip",
-            )
-        )
     for run, colour in zip(runs, colours, strict=True):
         keep = _thin(len(run.result.t), max_points)
         fig.add_trace(
@@ -302,24 +338,97 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800):
                 f"<extra>{html.escape(run.label)}</extra>",
             )
         )
-    first = runs[0]
-    idx = plot._snapshot_indices(len(first.result.t), instants)
-    sticks = plot.arm_points(first.robot, first.result.q[idx])
-    for k, (i, stick) in enumerate(zip(idx, sticks, strict=True)):
-        shade = 0.35 + 0.65 * (k + 1) / len(idx)
+    for k, path in enumerate(plot._unique_paths(runs)):
+        t0, t1 = plot._time_span(runs, path)
+        curve = plot.commanded_positions(path, t0, t1, num=min(400, max_points))
+        axis = plot.screw_axis_segment(path, curve)
         fig.add_trace(
             go.Scatter3d(
-                **_coords(stick),
-                mode="lines+markers",
-                name=f"arm ({first.label})",
-                legendgroup="arm",
+                **_coords(curve),
+                mode="lines",
+                name="commanded",
+                legendgroup="commanded",
                 showlegend=k == 0,
-                opacity=shade,
-                line={"color": plot._ARM, "width": 7},
-                marker={"size": 3.5, "color": plot._ARM},
-                hovertemplate=f"arm at t = {first.result.t[i]:.3f} s<extra></extra>",
+                line={"color": plot._COMMANDED, "width": 5, "dash": "dash"},
+                hoverinfo="skip",
             )
         )
+        fig.add_trace(
+            go.Scatter3d(
+                **_coords(curve[[0, -1]]),
+                mode="markers+text",
+                text=["start", "end"],
+                textposition="top center",
+                name="start / end",
+                legendgroup="commanded",
+                showlegend=False,
+                marker={"size": [6, 6], "symbol": ["circle", "square"], "color": plot._COMMANDED},
+                hoverinfo="skip",
+            )
+        )
+        fig.add_trace(
+            go.Scatter3d(
+                **_coords(axis),
+                mode="lines+text",
+                text=["", plot._pitch_label(path).replace("screw axis, ", "")],
+                textposition="top center",
+                textfont={"color": plot._AXIS},
+                name="screw axis",
+                legendgroup="axis",
+                showlegend=k == 0,
+                line={"color": plot._AXIS, "width": 4, "dash": "dashdot"},
+                hoverinfo="skip",
+            )
+        )
+    first = runs[0]
+    parts = plot._robot_parts(first.robot, meshes, REPORT_BUDGET)
+    if parts is None:
+        idx = plot._snapshot_indices(len(first.result.t), instants)
+        sticks = plot.arm_points(first.robot, first.result.q[idx])
+        for k, (i, stick) in enumerate(zip(idx, sticks, strict=True)):
+            shade = 0.35 + 0.65 * (k + 1) / len(idx)
+            fig.add_trace(
+                go.Scatter3d(
+                    **_coords(stick),
+                    mode="lines+markers",
+                    name=f"arm ({first.label})",
+                    legendgroup="arm",
+                    showlegend=k == 0,
+                    opacity=shade,
+                    line={"color": plot._ARM, "width": 7},
+                    marker={"size": 3.5, "color": plot._ARM},
+                    hovertemplate=f"arm at t = {first.result.t[i]:.3f} s<extra></extra>",
+                )
+            )
+    else:
+        for k, (V, F, rgba) in enumerate(parts.placed(first.robot, first.result.q[0])):
+            fig.add_trace(
+                go.Mesh3d(
+                    **_coords(V, 5),
+                    i=F[:, 0].tolist(),
+                    j=F[:, 1].tolist(),
+                    k=F[:, 2].tolist(),
+                    color=_hex(rgba),
+                    opacity=1.0,
+                    flatshading=True,
+                    lighting={"ambient": 0.45, "diffuse": 0.75, "specular": 0.15, "roughness": 0.6},
+                    name=f"robot ({first.robot.name})",
+                    legendgroup="robot",
+                    showlegend=k == 0,
+                    hoverinfo="skip",
+                    meta={"chasles_link": int(parts.parts[k].link)},
+                )
+            )
+    # Tool-frame triads along each run and the commanded path, and the moving tool frame of the slider.
+    length = plot._triad_length(np.concatenate([r.result.poses[:, :3, 3] for r in runs]))
+    for run in runs:
+        idx = plot._triad_indices(len(run.result.t), triad_every)
+        _add_triads(fig, go, run.result.poses[idx], length, f"tool frame ({run.label})", opacity=0.9)
+    for path in plot._unique_paths(runs):
+        run = next(r for r in runs if r.path is path)
+        idx = plot._triad_indices(len(run.result.t), triad_every)
+        _add_triads(fig, go, path.poses(run.result.t[idx]), length, "commanded frame", opacity=0.35)
+    _add_triads(fig, go, first.result.poses[:1], 1.6 * length, "tool now", opacity=1.0, width=8)
     axis_style = {"showbackground": True, "backgroundcolor": "#f7f7f7", "gridcolor": "#dddddd"}
     fig.update_layout(
         scene={
@@ -327,7 +436,7 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800):
             "yaxis": {"title": {"text": "y (m)"}, **axis_style},
             "zaxis": {"title": {"text": "z (m)"}, **axis_style},
             "aspectmode": "data",
-            "camera": {"eye": {"x": 1.9, "y": -2.1, "z": 1.1}},
+            "camera": {"eye": {"x": 1.35, "y": -1.5, "z": 0.8}},
         },
         legend={"orientation": "h", "y": -0.02, "x": 0.5, "xanchor": "center"},
         margin={"l": 0, "r": 0, "t": 10, "b": 0},
@@ -335,6 +444,98 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800):
         font={"family": "Helvetica, Arial, sans-serif", "size": 13},
     )
     return fig
+
+
+def robot_motion(run, max_frames: int = 150) -> dict:
+    """What the page's time slider plays: the first run's link motions and tool frames at thinned samples.
+
+    Parameters
+    ----------
+    run : run
+        One run (see :mod:`chasles.plot`).
+    max_frames : int
+        Largest number of frames (the samples are thinned, first and last kept).
+
+    Returns
+    -------
+    dict
+        ``label``; ``times`` (frames,), s; ``links`` (frames, n + 1, 12):
+        the rigid motion ``T = P(t) P(t_0)^-1`` of the base and of each link
+        from where the 3D view draws it (the first sample), as the rotation's
+        nine entries row by row then the translation (m); ``tool`` (frames,
+        3, 2, 3): the tool frame's axes as segments (m), for the "tool now"
+        traces.
+    """
+    from .meshes import link_transforms
+
+    run = plot.as_runs(run)[0]
+    keep = _thin(len(run.result.t), int(max_frames))
+    P = link_transforms(run.robot, run.result.q[keep])  # (frames, n + 1, 4, 4)
+    T = P @ np.linalg.inv(P[0])[None]
+    links = np.concatenate([T[..., :3, :3].reshape(T.shape[:2] + (9,)), T[..., :3, 3]], axis=-1)
+    length = 1.6 * plot._triad_length(run.result.poses[:, :3, 3])
+    tool = plot.triad_segments(run.result.poses[keep], length).transpose(1, 0, 2, 3)  # (frames, 3, 2, 3)
+    return {
+        "label": run.label,
+        "times": np.round(run.result.t[keep], 6).tolist(),
+        "links": np.round(links, 9).tolist(),
+        "tool": np.round(tool, 6).tolist(),
+    }
+
+
+# Moves the robot's Mesh3d traces and the "tool now" triad along the first run (the slider and Play).
+_SLIDER = """
+(function () {
+  var motion = JSON.parse(document.getElementById("chasles-motion").textContent);
+  var gd = document.getElementById("chasles-path3d");
+  var slider = document.getElementById("chasles-time"), label = document.getElementById("chasles-time-label");
+  var play = document.getElementById("chasles-play");
+  var frames = motion.times.length, home = null, timer = null;
+  slider.max = String(frames - 1);
+  function show(f) {
+    if (!gd.data) { return; }
+    if (home === null) {
+      home = gd.data.map(function (tr) { return tr.type === "mesh3d" ? {x: tr.x.slice(), y: tr.y.slice(), z: tr.z.slice()} : null; });
+    }
+    var xs = [], ys = [], zs = [], which = [], axis = 0;
+    gd.data.forEach(function (tr, k) {
+      if (tr.type === "mesh3d" && tr.meta && tr.meta.chasles_link !== undefined) {
+        var T = motion.links[f][tr.meta.chasles_link + 1], h = home[k], n = h.x.length;
+        var X = new Array(n), Y = new Array(n), Z = new Array(n);
+        for (var i = 0; i < n; i++) {
+          var x = h.x[i], y = h.y[i], z = h.z[i];
+          X[i] = T[0] * x + T[1] * y + T[2] * z + T[9];
+          Y[i] = T[3] * x + T[4] * y + T[5] * z + T[10];
+          Z[i] = T[6] * x + T[7] * y + T[8] * z + T[11];
+        }
+        xs.push(X); ys.push(Y); zs.push(Z); which.push(k);
+      } else if (tr.name === "tool now" && axis < 3) {
+        var s = motion.tool[f][axis];
+        xs.push([s[0][0], s[1][0]]); ys.push([s[0][1], s[1][1]]); zs.push([s[0][2], s[1][2]]); which.push(k);
+        axis += 1;
+      }
+    });
+    label.textContent = "t = " + motion.times[f].toFixed(3) + " s (" + motion.label + ")";
+    if (which.length) { return Plotly.restyle(gd, {x: xs, y: ys, z: zs}, which); }
+  }
+  slider.addEventListener("input", function () { show(Number(slider.value)); });
+  play.addEventListener("click", function () {
+    if (timer !== null) { clearInterval(timer); timer = null; play.textContent = "Play"; return; }
+    var t0 = performance.now() / 1000 - motion.times[Number(slider.value)] + motion.times[0];
+    if (Number(slider.value) >= frames - 1) { t0 = performance.now() / 1000; }
+    play.textContent = "Pause";
+    timer = setInterval(function () {
+      var t = motion.times[0] + performance.now() / 1000 - t0, f = Number(slider.value);
+      while (f < frames - 1 && motion.times[f + 1] <= t) { f += 1; }
+      slider.value = String(f);
+      show(f);
+      if (f >= frames - 1) { clearInterval(timer); timer = null; play.textContent = "Play"; }
+    }, 40);
+  });
+  label.textContent = "t = " + motion.times[0].toFixed(3) + " s (" + motion.label + ")";
+  document.body.setAttribute("data-slider-frames", String(frames));
+})();
+"""
 
 
 # ----------------------------------------------------------------- images
@@ -368,7 +569,9 @@ def _render_images(runs, images, torque_limits) -> dict[str, bytes]:
 
 
 # ----------------------------------------------------------------- the page
-def write_html(out_path, runs, scenario_text: str, title: str, images=None, torque_limits=None) -> Path:
+def write_html(
+    out_path, runs, scenario_text: str, title: str, images=None, torque_limits=None, *, meshes=None, triad_every=None
+) -> Path:
     """Write ``report.html``: one self-contained page for ``runs``.
 
     Parameters
@@ -388,6 +591,10 @@ def write_html(out_path, runs, scenario_text: str, title: str, images=None, torq
         in memory.
     torque_limits : array_like, shape (n,), optional
         Passed to :func:`chasles.plot.torques_figure` when it draws.
+    meshes : None, False or chasles.meshes.RobotMeshes
+        How the robot is drawn (:func:`path3d_figure`).
+    triad_every : int, False or None
+        Samples between two tool-frame triads (:func:`path3d_figure`).
 
     Returns
     -------
@@ -411,7 +618,8 @@ def write_html(out_path, runs, scenario_text: str, title: str, images=None, torq
     runs = plot.as_runs(runs)
     summaries = _summaries(runs)
     pngs = _render_images(runs, images, torque_limits)
-    fig_json = _json_for_script(path3d_figure(runs).to_json())
+    fig_json = _json_for_script(path3d_figure(runs, meshes=meshes, triad_every=triad_every).to_json())
+    motion_json = _json_for_script(json.dumps(robot_motion(runs[0]), allow_nan=False))
     metrics_json = _json_for_script(
         json.dumps(
             [{"label": r.label, "summary": _finite_or_none(s)} for r, s in zip(runs, summaries, strict=True)],
@@ -445,12 +653,16 @@ def write_html(out_path, runs, scenario_text: str, title: str, images=None, torq
 <h2 id="metrics">Metrics</h2>
 {_metrics_table(runs, summaries)}
 <p class="note">Errors are measured against the commanded pose <i>g<sub>d</sub>(t)</i> and twist
-<i>V<sub>d</sub>(t)</i> at each sample; the best value of each error row is shaded.</p>
+<i>V<sub>d</sub>(t)</i> at each sample; the best value of each row where lower is better is shaded, among
+the runs whose status is ok only.</p>
 
 <h2 id="path3d">Tool path in 3D</h2>
 <p class="note">Drag to rotate, scroll to zoom, click a legend entry to hide it. (Needs WebGL; the same
 scene is drawn as a picture below.)</p>
 <div id="chasles-path3d"></div>
+<div class="slider"><button type="button" id="chasles-play">Play</button>
+<input type="range" id="chasles-time" min="0" max="0" value="0" step="1" aria-label="time">
+<output id="chasles-time-label">t = 0 s</output></div>
 
 <h2 id="figures">Figures</h2>
 {figures}
@@ -460,8 +672,10 @@ scene is drawn as a picture below.)</p>
 
 <script type="application/json" id="chasles-metrics">{metrics_json}</script>
 <script type="application/json" id="chasles-path3d-data">{fig_json}</script>
+<script type="application/json" id="chasles-motion">{motion_json}</script>
 <script type="text/javascript">{get_plotlyjs()}</script>
 <script type="text/javascript">{_BOOT}</script>
+<script type="text/javascript">{_SLIDER}</script>
 </body>
 </html>
 """
