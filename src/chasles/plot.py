@@ -564,16 +564,24 @@ def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=N
 
     handles += [Line2D([], [], color=c, lw=1.6) for c in TRIAD_COLOURS]
     labels += ["tool x", "tool y", "tool z"]
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8.5, frameon=False)
+    ncol = _legend_columns(labels, "path", 4)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8.5, frameon=False)
     described = "; ".join(_describe_path(p) for p in _unique_paths(runs))
     fig.suptitle(f"Tool path: {described}", fontsize=13)
-    rows = int(np.ceil(len(labels) / 4))
+    rows = int(np.ceil(len(labels) / ncol))
     fig.subplots_adjust(left=0.01, right=0.97, bottom=0.06 + 0.035 * rows, top=0.9, wspace=0.08)
     return _save(fig, out_path)
 
 
-def identical_to(series, labels, rtol: float = 1e-9) -> dict:
-    """Which series coincide with an earlier one: ``{label: earlier label}``.
+def _legend_columns(labels, figure: str, most: int) -> int:
+    """Legend columns that fit the figure's width (about 15 characters per inch at 9 pt)."""
+    chars = 15.0 * FIGURE_SIZES[figure][0]
+    widest = max((len(str(lab)) for lab in labels), default=1) + 6
+    return int(max(1, min(len(labels), most, chars // widest)))
+
+
+def identical_to(series, labels, rtol: float = 0.0, atol: float = 0.0) -> dict:
+    """Which lines would be drawn on top of an earlier one: ``{label: (earlier label, exactly)}``.
 
     Parameters
     ----------
@@ -582,14 +590,18 @@ def identical_to(series, labels, rtol: float = 1e-9) -> dict:
     labels : sequence of str
         The name of each line.
     rtol : float
-        Lines coincide when their times are equal and their values agree to
-        ``rtol`` of the larger magnitude (exactly equal lines included).
+        Relative tolerance per sample (for log axes).
+    atol : float
+        Absolute tolerance, in the units of ``y`` (for linear axes: a small
+        fraction of the axis span).
 
     Returns
     -------
     dict
-        Each later line that coincides with an earlier one, mapped to the
-        first such earlier line.
+        Each later line whose times equal an earlier line's and whose values
+        agree with it within ``atol + rtol * |y|`` at every sample (NaN
+        matching NaN), mapped to ``(the first such earlier label, whether
+        the values are exactly equal)``.
     """
     out = {}
     for k, (tk, yk) in enumerate(series):
@@ -597,11 +609,29 @@ def identical_to(series, labels, rtol: float = 1e-9) -> dict:
             tj, yj = series[j]
             if labels[j] in out or len(tj) != len(tk) or not np.array_equal(tj, tk):
                 continue
-            scale = max(float(np.nanmax(np.abs(yj))) if len(yj) else 0.0, 1e-300)
-            if np.allclose(yk, yj, rtol=0.0, atol=rtol * scale, equal_nan=True):
-                out[labels[k]] = labels[j]
+            if np.allclose(yk, yj, rtol=rtol, atol=atol, equal_nan=True):
+                out[labels[k]] = (labels[j], bool(np.array_equal(yk, yj, equal_nan=True)))
                 break
     return out
+
+
+def _identical_note(ax, same: dict, most: int = 4) -> None:
+    """Say inside the panel which lines are drawn over others (dashed): "B identical to A"."""
+    lines = [f"{a} {'identical to' if exact else 'on top of'} {b}" for a, (b, exact) in same.items()]
+    if len(lines) > most:
+        lines = [*lines[: most - 1], f"... and {len(lines) - most + 1} more"]
+    text = ax.text(
+        0.01,
+        0.96,
+        "\n".join(lines),
+        transform=ax.transAxes,
+        fontsize=7,
+        color="0.2",
+        va="top",
+        zorder=20,
+        bbox={"facecolor": "white", "edgecolor": "0.8", "alpha": 0.9, "pad": 2},
+    )
+    text.set_in_layout(False)
 
 
 def _positive_or_nan(x) -> np.ndarray:
@@ -654,7 +684,7 @@ def errors_figure(runs, out_path):
         values, series = [], []
         for run in runs:
             series.append((run.result.t, _positive_or_nan(value(run))))
-        same = identical_to(series, [r.label for r in runs])
+        same = identical_to(series, [r.label for r in runs], rtol=0.02)  # 2 % is invisible on a log axis
         for run, colour, (t, y) in zip(runs, colours, series, strict=True):
             dashed = run.label in same  # drawn dashed over the line it coincides with
             ax.plot(
@@ -664,16 +694,7 @@ def errors_figure(runs, out_path):
                 ax.plot(t[-1], y[-1], color=colour, marker="X", ms=8)
             values.append(y[np.isfinite(y)])
         if same:
-            ax.text(
-                1.0,
-                1.02,
-                "; ".join(f"{a} identical to {b}" for a, b in same.items()),
-                transform=ax.transAxes,
-                ha="right",
-                va="bottom",
-                fontsize=8,
-                color="0.3",
-            )
+            _identical_note(ax, same)
         values = np.concatenate(values)
         if len(values):
             ax.set_yscale("log")
@@ -686,7 +707,7 @@ def errors_figure(runs, out_path):
         ax.grid(True, which="minor", alpha=0.12)
     axes[-1].set_xlabel("time (s)")
     handles, labels = axes[0].get_legend_handles_labels()
-    ncol = min(len(labels), 3)
+    ncol = _legend_columns(labels, "errors", 3)
     fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
     fig.suptitle("Tracking errors against the commanded screw motion", fontsize=13)
     fig.tight_layout(rect=(0, 0.025 + 0.03 * int(np.ceil(len(labels) / ncol)), 1, 0.97))
@@ -734,20 +755,13 @@ def torques_figure(runs, out_path, limits=None):
     for j in range(n):
         ax = axes[j]
         series = [(run.result.t, run.result.tau[:, j]) for run in runs]
-        same = identical_to(series, [r.label for r in runs])
+        span = np.ptp(np.concatenate([y for _, y in series] + [[-lim[j], lim[j]] if np.isfinite(lim[j]) else []]))
+        same = identical_to(series, [r.label for r in runs], atol=0.004 * span)  # closer is one line on screen
         for run, colour in zip(runs, colours, strict=True):
             ls = (0, (4, 3)) if run.label in same else "-"
             ax.plot(run.result.t, run.result.tau[:, j], color=colour, lw=1.3, ls=ls, label=run.label)
         if same:
-            ax.text(
-                0.01,
-                0.02,
-                "\n".join(f"{a} identical to {b}" for a, b in same.items()),
-                transform=ax.transAxes,
-                fontsize=7,
-                color="0.25",
-                va="bottom",
-            )
+            _identical_note(ax, same)
         if np.isfinite(lim[j]) and lim[j] > 0:
             for sign in (1.0, -1.0):
                 ax.axhline(sign * lim[j], color=_LIMIT, ls="--", lw=1.3)
@@ -766,9 +780,10 @@ def torques_figure(runs, out_path, limits=None):
 
         handles.append(Line2D([], [], color=_LIMIT, ls="--", lw=1.3))
         labels.append("torque limit")
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=9, frameon=False)
+    ncol = _legend_columns(labels, "torques", 4)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
     fig.suptitle("Joint torques", fontsize=13)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
+    fig.tight_layout(rect=(0, 0.02 + 0.035 * int(np.ceil(len(labels) / ncol)), 1, 0.97))
     return _save(fig, out_path)
 
 
