@@ -234,3 +234,68 @@ def test_page_in_headless_chromium_shows_the_whole_table_and_the_robot(tmp_path,
     tool = runs[0]["robot"].fk(last.q[-1])[:3, 3]
     np.testing.assert_allclose(probe["flange"], tool, atol=2e-5)
     np.testing.assert_allclose(probe["tool"], last.poses[-1, :3, 3], atol=2e-6)
+
+
+# ----------------------------------------------------------------- animation
+def _gif_seconds(path):
+    from PIL import Image
+
+    with Image.open(path) as im:
+        total = 0
+        for k in range(im.n_frames):
+            im.seek(k)
+            total += im.info["duration"]
+        return im.n_frames, total / 1000.0
+
+
+@pytest.mark.parametrize(("fps", "speed"), [(20, 1.0), (30, 1.0), (25, 2.0)])
+def test_animation_lasts_the_run_divided_by_speed(tmp_path, puma_runs, fps, speed):
+    run = puma_runs[0]
+    duration = float(run["result"].t[-1] - run["result"].t[0])  # 0.599 s
+    out = plot.animate(run, tmp_path / "a.gif", fps=fps, speed=speed, dpi=30, meshes=False)
+    frames, seconds = _gif_seconds(out)
+    assert frames >= 2
+    # N frames of 1/fps: the run's duration plus less than a frame (GIF rounds to the centisecond)
+    assert -0.005 <= seconds - duration / speed <= 1.0 / fps, (seconds, duration / speed)
+
+
+@pytest.mark.skipif(shutil.which("ffprobe") is None, reason="ffmpeg is not installed")
+def test_mp4_lasts_the_run(tmp_path, puma_runs):
+    out = plot.animate(puma_runs[0], tmp_path / "a.mp4", fps=25, dpi=30, meshes=False)
+    probe = subprocess.run(
+        ["ffprobe", "-v", "error", "-show_entries", "format=duration", "-of", "csv=p=0", str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    duration = float(puma_runs[0]["result"].t[-1])
+    assert abs(float(probe.stdout) - duration) <= 1.0 / 25
+
+
+def test_animation_of_chosen_runs_side_by_side_and_overlaid(tmp_path, puma_runs):
+    from PIL import Image
+
+    side = plot.animate(puma_runs, tmp_path / "side.gif", fps=5, dpi=30, select=["exact", "drifting"])
+    over = plot.animate(puma_runs, tmp_path / "over.gif", fps=5, dpi=30, select=1, layout="overlay", size=(320, 240))
+    w, h = plot.FIGURE_SIZES["animation"]
+    with Image.open(side) as im:
+        assert im.size == (round(2 * w * 30), round(h * 30))
+    with Image.open(over) as im:
+        assert im.size == (320, 240)
+    with pytest.raises(ValueError, match=r"no run 'nobody'; the runs are \['exact', 'off', 'drifting'\]"):
+        plot.animate(puma_runs, tmp_path / "x.gif", select="nobody")
+    with pytest.raises(ValueError, match="speed must be a positive number"):
+        plot.animate(puma_runs, tmp_path / "x.gif", speed=0)
+    with pytest.raises(ValueError, match="layout must be 'side' or 'overlay'"):
+        plot.animate(puma_runs, tmp_path / "x.gif", layout="grid")
+
+
+def test_gif_frame_durations_do_not_drift():
+    d = plot.gif_durations(90, 30)  # 33.3 ms frames, stored in centiseconds
+    assert all(x % 10 == 0 for x in d)
+    assert np.max(np.abs(np.cumsum(d) / 1000.0 - np.arange(1, 91) / 30)) <= 0.005
+    times = plot.frame_times(0.0, 1.0, 30, 1.0)
+    assert len(times) == 31 and times[-1] == 1.0
+    np.testing.assert_allclose(np.diff(times), 1 / 30, rtol=1e-12)
+    times = plot.frame_times(0.0, 0.599, 20, 1.0)  # 12 frames, the last one shows 0.599 s
+    np.testing.assert_allclose(times, np.r_[np.arange(11) * 0.05, 0.599], rtol=1e-12)

@@ -787,71 +787,255 @@ def torques_figure(runs, out_path, limits=None):
     return _save(fig, out_path)
 
 
-def animate(run, out_path, fps: int = 25, frames: int = 60, dpi: int = 80):
-    """Write an animation of the arm following the path: GIF (Pillow) or MP4 (needs ffmpeg).
+def _select_runs(runs, select) -> list[Run]:
+    """The runs named by ``select``: None (all), a label, an index, or a sequence of those."""
+    if select is None:
+        return runs
+    items = [select] if isinstance(select, (str, int, np.integer)) else list(select)
+    out = []
+    labels = [r.label for r in runs]
+    for item in items:
+        if isinstance(item, (int, np.integer)) and not isinstance(item, bool):
+            if not -len(runs) <= int(item) < len(runs):
+                raise ValueError(f"run index {item} is out of range: there are {len(runs)} runs")
+            out.append(runs[int(item)])
+        elif isinstance(item, str) and item in labels:
+            out.append(runs[labels.index(item)])
+        else:
+            raise ValueError(f"no run {item!r}; the runs are {labels}")
+    return out
 
-    The arm, the trail of its tool and the commanded curve with its screw
-    axis; ``frames`` frames evenly spread over the run, played at ``fps``
-    (default 60 frames at 25 fps: 2.4 s).
+
+def frame_times(t0: float, t1: float, fps: float, speed: float = 1.0) -> np.ndarray:
+    """Run times shown by the frames of an animation: one every ``speed / fps`` seconds from ``t0``.
 
     Parameters
     ----------
-    run : run
-        One run (see the module docstring), or a sequence whose first is drawn.
+    t0, t1 : float
+        First and last run time, s.
+    fps : float
+        Frames per second of the animation, > 0.
+    speed : float
+        Run seconds per second of animation (1: real time).
+
+    Returns
+    -------
+    numpy.ndarray, shape (frames,)
+        ``t0 + k * speed / fps`` for ``k = 0 ... floor((t1 - t0) fps /
+        speed)`` (at least two), the last replaced by ``t1``: the frames
+        last ``(t1 - t0) / speed`` plus less than one frame.
+    """
+    step = float(speed) / float(fps)
+    times = t0 + step * np.arange(max(int(np.floor((t1 - t0) / step + 1e-9)) + 1, 2))
+    times[-1] = t1  # the last frame shows the end (less than a frame early)
+    return times
+
+
+def gif_durations(frames: int, fps: float) -> list[int]:
+    """Per-frame GIF durations in ms (multiples of 10: GIF counts centiseconds) whose sums keep to ``k / fps``.
+
+    Parameters
+    ----------
+    frames : int
+        Number of frames.
+    fps : float
+        Frames per second.
+
+    Returns
+    -------
+    list of int
+        ``frames`` durations, ms; the first ``k`` add up to ``k / fps`` s
+        rounded to the centisecond.
+    """
+    ends = np.round(100.0 * np.arange(frames + 1) / float(fps)).astype(int)
+    return [int(10 * d) for d in np.maximum(np.diff(ends), 1)]
+
+
+def animate(
+    runs,
+    out_path,
+    fps: int = 25,
+    frames: int | None = None,
+    dpi: int = 80,
+    *,
+    speed: float = 1.0,
+    select=None,
+    layout: str = "side",
+    size=None,
+    meshes=None,
+    triads: bool = True,
+):
+    """Write an animation of the robot following the path: GIF (Pillow) or MP4 (needs ffmpeg).
+
+    Each frame shows the robot (its URDF meshes or link solids,
+    :data:`ANIMATION_BUDGET` triangles), the commanded path (dashed) with
+    its screw axis, the tool's trail so far and the tool frame (x red, y
+    green, z blue). By default the animation plays in real time: frame
+    ``k`` shows the runs at ``t0 + k * speed / fps`` (:func:`frame_times`),
+    so it lasts the runs' duration divided by ``speed``. GIF frame
+    durations are whole centiseconds chosen so that the clock never drifts
+    (:func:`gif_durations`). A run that stopped early stays at its last
+    sample.
+
+    Parameters
+    ----------
+    runs : run or sequence of run
+        See the module docstring.
     out_path : str or os.PathLike
         Ends in ``.gif`` or ``.mp4``.
     fps : int
         Frames per second, positive.
-    frames : int
-        Number of frames, at least 2 (fewer if the run has fewer samples).
+    frames : int, optional
+        A fixed number of frames (at least 2) spread evenly over the run,
+        instead of real time at ``speed``.
     dpi : int
-        Resolution: the frame is ``FIGURE_SIZES["animation"] * dpi`` pixels.
+        Dots per inch; the frame is ``FIGURE_SIZES["animation"] * dpi``
+        pixels per panel unless ``size`` is given.
+    speed : float
+        Run seconds per second of animation (2: twice as fast), positive.
+    select : None, str, int or sequence
+        Which runs: ``None`` for all, or labels / indices.
+    layout : str
+        ``"side"``: one panel per run, side by side; ``"overlay"``: all in
+        one panel (robots translucent in their run's colour).
+    size : (int, int), optional
+        Width and height of the whole frame in pixels.
+    meshes : None, False or chasles.meshes.RobotMeshes
+        ``None``: URDF meshes or link solids; ``False``: stick figures.
+    triads : bool
+        Draw the moving tool frame.
 
     Returns
     -------
     pathlib.Path
     """
-    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+    from matplotlib.animation import FFMpegWriter
+    from matplotlib.figure import Figure
 
-    run = as_runs(run)[0]
+    runs = _select_runs(as_runs(runs), select)
     out = Path(out_path)
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"out_path must end in .gif or .mp4, got {str(out_path)!r}")
-    if int(fps) <= 0:
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps <= 0:
         raise ValueError(f"fps must be a positive integer, got {fps!r}")
-    if int(frames) < 2:
+    if frames is not None and int(frames) < 2:
         raise ValueError(f"frames must be at least 2, got {frames!r}")
+    if not (isinstance(speed, (int, float, np.floating)) and np.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed must be a positive number (run seconds per second), got {speed!r}")
+    if layout not in ("side", "overlay"):
+        raise ValueError(f"layout must be 'side' or 'overlay', got {layout!r}")
     if suffix == ".mp4" and not FFMpegWriter.isAvailable():
         raise ValueError("writing .mp4 needs ffmpeg on the PATH; write a .gif instead")
-    result = run.result
-    idx = _snapshot_indices(len(result.t), int(frames))
-    sticks = arm_points(run.robot, result.q[idx])
-    tool = result.poses[:, :3, 3]
+    t0 = min(float(r.result.t[0]) for r in runs)
+    t1 = max(float(r.result.t[-1]) for r in runs)
+    times = np.linspace(t0, t1, int(frames)) if frames is not None else frame_times(t0, t1, fps, speed)
+    colours = _colours(len(runs))
 
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=FIGURE_SIZES["animation"], dpi=int(dpi))
-    ax = fig.add_subplot(projection="3d")
-    drawn = _draw_reference(ax, [run])
-    _equal_limits(ax, np.concatenate(drawn + [sticks.reshape(-1, 3), tool]))
-    _label_3d(ax, f"{run.label}: {_describe_path(run.path)}")
-    (arm,) = ax.plot([], [], [], color=_ARM, lw=2.6, marker="o", ms=4, label="arm")
-    (trail,) = ax.plot([], [], [], color=_colours(1)[0], lw=2.0, label="tool")
-    clock = ax.text2D(0.02, 0.95, "", transform=ax.transAxes, fontsize=10)
-    ax.legend(loc="upper right", fontsize=8)
-    fig.subplots_adjust(left=0.0, right=0.95, bottom=0.03, top=0.93)
+    panels = [[r] for r in runs] if layout == "side" else [runs]
+    cols = min(len(panels), 3)
+    rows = int(np.ceil(len(panels) / cols))
+    w, h = FIGURE_SIZES["animation"]
+    figsize = (w * cols, h * rows) if size is None else (size[0] / dpi, size[1] / dpi)
+    fig = Figure(figsize=figsize, dpi=int(dpi))
+    drawers = []
+    for k, group in enumerate(panels):
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        ax.computed_zorder = False
+        group_colours = [colours[runs.index(r)] for r in group]
+        drawers.append(_AnimatedPanel(ax, group, group_colours, meshes, triads, overlay=layout == "overlay"))
+    clock = fig.text(0.01, 0.985, "", fontsize=10, va="top")
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.92, wspace=0.02)
 
     def draw(k):
-        stick = sticks[k]
-        arm.set_data_3d(stick[:, 0], stick[:, 1], stick[:, 2])
-        upto = tool[: idx[k] + 1]
-        trail.set_data_3d(upto[:, 0], upto[:, 1], upto[:, 2])
-        clock.set_text(f"t = {result.t[idx[k]]:.2f} s")
-        return arm, trail, clock
+        for d in drawers:
+            d.update(times[k])
+        clock.set_text(f"t = {times[k]:.2f} s" + (f"  ({speed:g}x)" if frames is None and speed != 1 else ""))
 
-    anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
     out.parent.mkdir(parents=True, exist_ok=True)
-    writer = PillowWriter(fps=int(fps)) if suffix == ".gif" else FFMpegWriter(fps=int(fps))
-    anim.save(str(out), writer=writer, dpi=int(dpi))
+    if suffix == ".mp4":
+        writer = FFMpegWriter(fps=int(fps))
+        with writer.saving(fig, str(out), int(dpi)):
+            for k in range(len(times)):
+                draw(k)
+                writer.grab_frame()
+        return out
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
+
+    canvas = FigureCanvasAgg(fig)
+    images = []
+    for k in range(len(times)):
+        draw(k)
+        canvas.draw()
+        images.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]).quantize(colors=255, dither=0))
+    images[0].save(
+        out, save_all=True, append_images=images[1:], duration=gif_durations(len(images), fps), loop=0, optimize=False
+    )
     return out
+
+
+class _AnimatedPanel:
+    """One 3D panel of :func:`animate`: reference drawn once, robot, trail and tool frame updated per frame."""
+
+    def __init__(self, ax, runs, colours, meshes, triads, overlay):
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+        self.ax, self.runs, self.colours = ax, runs, colours
+        self.parts = [_robot_parts(r.robot, meshes, ANIMATION_BUDGET) for r in runs]
+        drawn = _draw_reference(ax, runs, with_labels=False, triad_every=False)
+        pts = [r.result.poses[:, :3, 3] for r in runs]
+        for r, parts in zip(runs, self.parts, strict=True):
+            for i in _snapshot_indices(len(r.result.t), 5):
+                if parts is None:
+                    pts.append(arm_points(r.robot, r.result.q[i]))
+                else:
+                    pts += [V for V, _, _ in parts.placed(r.robot, r.result.q[i])]
+        _equal_limits(ax, np.concatenate([*drawn, *pts]))
+        title = runs[0].label if len(runs) == 1 else ", ".join(r.label for r in runs)
+        _label_3d(ax, title if len(runs) > 1 else f"{title}: {_describe_path(runs[0].path)}")
+        self.length = _triad_length(np.concatenate(drawn[::2]))
+        self.overlay = overlay
+        self.robots, self.trails, self.frames = [], [], []
+        for r, parts, colour in zip(runs, self.parts, colours, strict=True):
+            if parts is None:
+                (arm,) = ax.plot([], [], [], color=_ARM, lw=2.6, marker="o", ms=4, zorder=2)
+                self.robots.append(arm)
+            else:
+                coll = Poly3DCollection(np.zeros((0, 3, 3)), edgecolors="none", linewidths=0.0, zorder=1)
+                ax.add_collection3d(coll)
+                self.robots.append(coll)
+            (trail,) = ax.plot([], [], [], color=colour, lw=2.0, label=f"{r.label} (tool)", zorder=6)
+            self.trails.append(trail)
+            axes = [ax.plot([], [], [], color=c, lw=2.0, zorder=11)[0] for c in TRIAD_COLOURS] if triads else []
+            self.frames.append(axes)
+        from matplotlib.lines import Line2D
+
+        handles = [*self.trails, Line2D([], [], color=_COMMANDED, ls=(0, (5, 3)), lw=1.8)]
+        ax.legend(handles, [*(t.get_label() for t in self.trails), "commanded"], loc="upper right", fontsize=7)
+
+    def update(self, t):
+        for r, parts, colour, robot, trail, axes in zip(
+            self.runs, self.parts, self.colours, self.robots, self.trails, self.frames, strict=True
+        ):
+            i = int(np.clip(np.searchsorted(r.result.t, t, side="right") - 1, 0, len(r.result.t) - 1))
+            q = r.result.q[i]
+            if parts is None:
+                stick = arm_points(r.robot, q)
+                robot.set_data_3d(stick[:, 0], stick[:, 1], stick[:, 2])
+            else:
+                tris, cols = _shaded_triangles(parts, r.robot, q, _camera_light(), 0.55 if self.overlay else 1.0)
+                if self.overlay and len(self.runs) > 1:  # tint each run's robot with its colour
+                    cols[:, :3] = (
+                        0.5 * cols[:, :3]
+                        + 0.5 * np.asarray(colour[:3])[None, :] * cols[:, :3].mean(1, keepdims=True) * 1.6
+                    )
+                    cols[:, :3] = np.clip(cols[:, :3], 0.0, 1.0)
+                robot.set_verts(tris)
+                robot.set_facecolor(cols)
+            upto = r.result.poses[: i + 1, :3, 3]
+            trail.set_data_3d(upto[:, 0], upto[:, 1], upto[:, 2])
+            for a, line in enumerate(axes):
+                g = r.result.poses[i]
+                seg = np.stack([g[:3, 3], g[:3, 3] + 1.6 * self.length * g[:3, a]])
+                line.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
