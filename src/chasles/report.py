@@ -256,7 +256,7 @@ def _metrics_table(runs, summaries) -> str:
 
 
 # ----------------------------------------------------------------- 3D view
-def _add_triads(fig, go, poses, length, name, opacity=1.0, width=5):
+def _add_triads(fig, go, poses, length, name, opacity=1.0, width=5, group=None, legend=True):
     """One Scatter3d per axis (x red, y green, z blue) of the frames ``poses``, segments split by gaps."""
     for a, seg in enumerate(plot.triad_segments(poses, length)):
         pts = np.concatenate([np.r_[s, [[np.nan] * 3]] for s in seg])
@@ -265,8 +265,8 @@ def _add_triads(fig, go, poses, length, name, opacity=1.0, width=5):
                 **_coords(pts),
                 mode="lines",
                 name=name,
-                legendgroup=name,
-                showlegend=a == 0,
+                legendgroup=group or name,
+                showlegend=legend and a == 0,
                 opacity=opacity,
                 line={"color": plot.TRIAD_COLOURS[a], "width": width},
                 hoverinfo="skip",
@@ -411,7 +411,7 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None
                     color=_hex(rgba),
                     opacity=1.0,
                     flatshading=True,
-                    lighting={"ambient": 0.45, "diffuse": 0.75, "specular": 0.15, "roughness": 0.6},
+                    lighting={"ambient": 0.7, "diffuse": 0.6, "specular": 0.1, "roughness": 0.7},
                     name=f"robot ({first.robot.name})",
                     legendgroup="robot",
                     showlegend=k == 0,
@@ -421,9 +421,10 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None
             )
     # Tool-frame triads along each run and the commanded path, and the moving tool frame of the slider.
     length = plot._triad_length(np.concatenate([r.result.poses[:, :3, 3] for r in runs]))
-    for run in runs:
+    for k, run in enumerate(runs):
         idx = plot._triad_indices(len(run.result.t), triad_every)
-        _add_triads(fig, go, run.result.poses[idx], length, f"tool frame ({run.label})", opacity=0.9)
+        name = "tool frames (x red, y green, z blue)"
+        _add_triads(fig, go, run.result.poses[idx], length, name, opacity=0.9, group="tool frames", legend=k == 0)
     for path in plot._unique_paths(runs):
         run = next(r for r in runs if r.path is path)
         idx = plot._triad_indices(len(run.result.t), triad_every)
