@@ -207,7 +207,7 @@ def test_torque_limits_are_drawn_where_finite(runs):
     reddish = []
     for limits in (None, [np.inf, np.inf]):
         buf = io.BytesIO()
-        plot.torques_figure(runs[:1], buf, limits=limits)  # one (blue) run: the only red is the limit line
+        plot.torques_figure(runs[:1], buf, limits=limits)  # one (orange) run: the only red is the limit line
         rgb = np.asarray(PIL_Image.open(buf).convert("RGB"), dtype=int)
         reddish.append(int(np.sum((rgb[..., 0] > 150) & (rgb[..., 1] < 120) & (rgb[..., 2] < 120))))
     # The robot's finite 20 N m limit on joint 1 is drawn (two dashed lines and the legend entry); no limits, no red.

@@ -262,11 +262,15 @@ def _stop_note(result) -> str:
     return f" (stopped: {result.status} at t = {result.t[-1]:.3f} s)"
 
 
+# tab10 with its blue, green and red last: those are the tool frame's z, y and x axes.
+_RUN_ORDER = (1, 4, 9, 5, 6, 8, 7, 0, 2, 3)
+
+
 def _colours(k: int) -> list:
     from matplotlib import colormaps
 
     cmap = colormaps["tab10"]
-    return [cmap(i % 10) for i in range(k)]
+    return [cmap(_RUN_ORDER[i % 10]) for i in range(k)]
 
 
 # ------------------------------------------------------------------ figures
