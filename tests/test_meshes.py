@@ -162,3 +162,5 @@ def test_robot_meshes_picks_urdf_meshes_or_solids():
     assert meshes.robot_meshes(models.by_name("ur5")).kind == "solids"
     with pytest.raises(ValueError, match="budget must be a positive"):
         meshes.load_urdf_meshes(path, tip_link="tool0", budget=0)
+    with pytest.raises(TypeError, match="package_map must be a dict"):
+        meshes.load_urdf_meshes(path, tip_link="tool0", package_map=["example-robot-data"])

@@ -286,6 +286,8 @@ def test_animation_of_chosen_runs_side_by_side_and_overlaid(tmp_path, puma_runs)
         plot.animate(puma_runs, tmp_path / "x.gif", select="nobody")
     with pytest.raises(ValueError, match="speed must be a positive number"):
         plot.animate(puma_runs, tmp_path / "x.gif", speed=0)
+    with pytest.raises(ValueError, match=r"size must be \(width, height\) in pixels"):
+        plot.animate(puma_runs, tmp_path / "x.gif", size=(320,))
     with pytest.raises(ValueError, match="layout must be 'side' or 'overlay'"):
         plot.animate(puma_runs, tmp_path / "x.gif", layout="grid")
 

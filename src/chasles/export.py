@@ -228,6 +228,8 @@ def joint_trajectory(result, robot, frame_id: str = "base_link", every: int = 1)
     """
     if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
         raise ValueError(f"every must be a positive integer, got {every!r}")
+    if np.shape(result.q)[-1] != robot.n:
+        raise ValueError(f"the result has joint arrays of shape {np.shape(result.q)}; the robot has {robot.n} joints")
     t = np.asarray(result.t, dtype=float)
     keep = np.unique(np.r_[np.arange(0, len(t), int(every)), len(t) - 1]) if len(t) else np.arange(0)
     points = []

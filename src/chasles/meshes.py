@@ -346,6 +346,9 @@ def resolve_mesh_path(filename: str, urdf_path, package_map=None) -> Path:
         The resolved path (it may not exist when nothing matched: then the
         path under the URDF's folder).
     """
+    if not isinstance(filename, str):
+        raise TypeError(f"filename must be a str, got {type(filename).__name__}")
+    _check_package_map(package_map)
     urdf_dir = Path(os.fspath(urdf_path)).resolve().parent
     if filename.startswith("file://"):
         return Path(filename[len("file://") :])
@@ -365,6 +368,13 @@ def resolve_mesh_path(filename: str, urdf_path, package_map=None) -> Path:
         if (up / name / rest).exists():
             return up / name / rest
     return urdf_dir / rest
+
+
+def _check_package_map(package_map) -> None:
+    from collections.abc import Mapping
+
+    if package_map is not None and not isinstance(package_map, Mapping):
+        raise TypeError(f"package_map must be a dict of package name -> folder, got {type(package_map).__name__}")
 
 
 def _read_mesh(path: Path):
@@ -475,8 +485,9 @@ def load_urdf_meshes(
     """
     from .urdf import load_urdf, visual_elements
 
-    if budget is not None and (int(budget) != budget or budget < 1):
+    if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1):
         raise ValueError(f"budget must be a positive number of triangles or None, got {budget!r}")
+    _check_package_map(package_map)
     elements = visual_elements(path, base_link, tip_link)
     if robot is None:
         with warnings.catch_warnings():
@@ -568,6 +579,7 @@ def robot_meshes(robot, *, package_map=None, budget: int | None = TRIANGLE_BUDGE
     -------
     RobotMeshes
     """
+    _check_package_map(package_map)
     m = _URDF_SOURCE.match(str(getattr(robot, "source", "")))
     if m is not None and Path(m["path"]).is_file():
         items = tuple(sorted((str(k), os.fspath(v)) for k, v in (package_map or {}).items()))

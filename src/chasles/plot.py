@@ -927,6 +927,10 @@ def animate(
         raise ValueError(f"frames must be at least 2, got {frames!r}")
     if not (isinstance(speed, (int, float, np.floating)) and np.isfinite(speed) and speed > 0):
         raise ValueError(f"speed must be a positive number (run seconds per second), got {speed!r}")
+    if size is not None and not (
+        len(size) == 2 and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 16 for v in size)
+    ):
+        raise ValueError(f"size must be (width, height) in pixels, each an integer >= 16, got {size!r}")
     if layout not in ("side", "overlay"):
         raise ValueError(f"layout must be 'side' or 'overlay', got {layout!r}")
     if suffix == ".mp4" and not FFMpegWriter.isAvailable():

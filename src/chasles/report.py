@@ -658,8 +658,9 @@ def write_html(
 the runs whose status is ok only.</p>
 
 <h2 id="path3d">Tool path in 3D</h2>
-<p class="note">Drag to rotate, scroll to zoom, click a legend entry to hide it. (Needs WebGL; the same
-scene is drawn as a picture below.)</p>
+<p class="note">Drag to rotate, scroll to zoom, click a legend entry to hide it; the slider and Play move the
+robot and its tool frame along the first run in real time. (Needs WebGL; the same scene is drawn as a picture
+below.)</p>
 <div id="chasles-path3d"></div>
 <div class="slider"><button type="button" id="chasles-play">Play</button>
 <input type="range" id="chasles-time" min="0" max="0" value="0" step="1" aria-label="time">
