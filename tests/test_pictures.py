@@ -7,6 +7,7 @@ frame must be), and a headless Chromium measuring the page's layout.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import re
@@ -83,12 +84,28 @@ def test_triads_are_the_tool_axes():
 def test_close_up_clips_the_run_that_left_the_commanded_path(puma_runs):
     runs = plot.as_runs(puma_runs)
     box, notes = plot._near_and_far(runs, plot._commanded(runs))
-    assert set(notes) == {"drifting"}
+    assert "diverged" in notes["drifting"] and "diverged" not in notes.get("off", "")
     peak = float(np.max(metrics.position_error(runs[2].result, runs[2].path)))
     assert peak > 100 and f"peak {peak:.0f} mm" in notes["drifting"]
     for r in runs[:2]:
         p = r.result.poses[:, :3, 3]
         assert np.all((p >= box[0]) & (p <= box[1]))
+
+
+def test_tool_paths_on_top_of_each_other_are_called_out(puma_runs):
+    twin = dict(puma_runs[0], label="twin")
+    runs = plot.as_runs([puma_runs[0], twin, *puma_runs[1:]])
+    _, notes = plot._near_and_far(runs, plot._commanded(runs))
+    assert notes["twin"] == " \u2014 identical to exact" and "diverged" in notes["drifting"]
+    # "off" (1 mrad on every joint) is 1.5 mm from "exact", more than 0.4 % of the close-up's size: apart
+    gap = np.max(np.linalg.norm(runs[2].result.poses[:, :3, 3] - runs[0].result.poses[:, :3, 3], axis=1))
+    box, _ = plot._near_and_far(runs, plot._commanded(runs))
+    assert gap > 0.004 * np.max(box[1] - box[0]) and "off" not in notes
+    shifted = dict(puma_runs[1], label="close")
+    shifted["result"] = dataclasses.replace(puma_runs[0]["result"], poses=puma_runs[0]["result"].poses.copy())
+    shifted["result"].poses[:, 2, 3] += 0.001  # 1 mm up: within 0.4 % of the 0.29 m close-up
+    runs = plot.as_runs([puma_runs[0], shifted])
+    assert plot._near_and_far(runs, plot._commanded(runs))[1] == {"close": " \u2014 on top of exact"}
 
 
 def test_identical_lines_are_found():

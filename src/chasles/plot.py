@@ -484,6 +484,18 @@ def _near_and_far(runs, commanded) -> tuple[tuple[np.ndarray, np.ndarray], dict]
         if not np.all((p >= box[0]) & (p <= box[1])):
             peak = float(np.nanmax(metrics.position_error(run.result, run.path)))
             notes[run.label] = f" \u2014 diverged (peak {peak:.0f} mm), clipped in the close-up"
+    # Tool paths closer than about a line width in the close-up are drawn on top of each other: say so.
+    near = [r for r in runs if r.label not in notes]
+    span = float(np.max(box[1] - box[0]))
+    for k, run in enumerate(near):
+        p = run.result.poses[:, :3, 3]
+        for other in near[:k]:
+            if other.label in notes or not np.array_equal(other.result.t, run.result.t):
+                continue
+            gap = np.linalg.norm(p - other.result.poses[:, :3, 3], axis=1)
+            if np.all(gap <= 0.004 * span):
+                notes[run.label] = f" \u2014 {'identical to' if np.all(gap == 0) else 'on top of'} {other.label}"
+                break
     return box, notes
 
 
@@ -554,7 +566,7 @@ def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=N
     _equal_limits(whole, np.concatenate([*drawn, *robot_pts, tool_pts]))
     _label_3d(whole, "Robot and tool path")
 
-    near = [r.result.poses[:, :3, 3] for r in runs if r.label not in notes]
+    near = [r.result.poses[:, :3, 3] for r in runs if "diverged" not in notes.get(r.label, "")]
     ref = [poses[:, :3, 3] for _, _, poses in commanded]
     frame = np.concatenate(ref + near)
     _equal_limits(close, frame, pad=0.15)
