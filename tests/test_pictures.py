@@ -190,6 +190,9 @@ window.addEventListener("load", function () {
     if (document.body.getAttribute("data-plot-status") !== "ok" && tries < 200) { return; }
     clearInterval(wait);
     var gd = document.getElementById("chasles-path3d"), slider = document.getElementById("chasles-time");
+    var choose = document.getElementById("chasles-run");
+    choose.value = "1";  // the second run, then its last frame
+    choose.dispatchEvent(new Event("change"));
     slider.value = slider.max;
     slider.dispatchEvent(new Event("input"));
     var meshes = gd.data.filter(function (t) { return t.type === "mesh3d"; });
@@ -197,7 +200,7 @@ window.addEventListener("load", function () {
     document.body.setAttribute("data-probe-plot", JSON.stringify({
       meshes: meshes.length, canvases: gd.querySelectorAll("canvas").length,
       flange: [flange.x[flange.x.length - 1], flange.y[flange.y.length - 1], flange.z[flange.z.length - 1]],
-      tool: [tool.x[0], tool.y[0], tool.z[0]], slider: Number(slider.value)}));
+      tool: [tool.x[0], tool.y[0], tool.z[0]], slider: Number(slider.value), runs: choose.options.length}));
   }, 50);
 });
 </script></body>"""
@@ -246,9 +249,10 @@ def test_page_in_headless_chromium_shows_the_whole_table_and_the_robot(tmp_path,
     assert abs(table["stickyLeft"]) < 1.0, table  # the first column stays put when scrolled
     probe = json.loads(re.search(r"data-probe-plot=\"([^\"]*)\"", dom).group(1).replace("&quot;", '"'))
     assert probe["meshes"] >= 7 and probe["canvases"] >= 1
-    # the slider at its end: the robot's flange and the tool frame are at the last sample's tool origin
-    last = runs[0]["result"]
-    tool = runs[0]["robot"].fk(last.q[-1])[:3, 3]
+    # the second run at the slider's end: the robot's flange and the tool frame are at its last tool origin
+    assert probe["runs"] == len(runs)
+    last = runs[1]["result"]
+    tool = runs[1]["robot"].fk(last.q[-1])[:3, 3]
     np.testing.assert_allclose(probe["flange"], tool, atol=2e-5)
     np.testing.assert_allclose(probe["tool"], last.poses[-1, :3, 3], atol=2e-6)
 

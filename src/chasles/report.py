@@ -447,8 +447,8 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None
     return fig
 
 
-def robot_motion(run, max_frames: int = 150) -> dict:
-    """What the page's time slider plays: the first run's link motions and tool frames at thinned samples.
+def robot_motion(run, max_frames: int = 150, reference_q=None) -> dict:
+    """What the page's time slider plays for one run: its link motions and tool frames at thinned samples.
 
     Parameters
     ----------
@@ -456,23 +456,26 @@ def robot_motion(run, max_frames: int = 150) -> dict:
         One run (see :mod:`chasles.plot`).
     max_frames : int
         Largest number of frames (the samples are thinned, first and last kept).
+    reference_q : array_like, shape (n,), optional
+        The configuration the 3D view draws the robot at (default: the
+        run's first sample).
 
     Returns
     -------
     dict
         ``label``; ``times`` (frames,), s; ``links`` (frames, n + 1, 12):
-        the rigid motion ``T = P(t) P(t_0)^-1`` of the base and of each link
-        from where the 3D view draws it (the first sample), as the rotation's
-        nine entries row by row then the translation (m); ``tool`` (frames,
-        3, 2, 3): the tool frame's axes as segments (m), for the "tool now"
-        traces.
+        the rigid motion ``T = P(q(t)) P(reference_q)^-1`` of the base and of
+        each link from where the 3D view draws it, as the rotation's nine
+        entries row by row then the translation (m); ``tool`` (frames, 3, 2,
+        3): the tool frame's axes as segments (m), for the "tool now" traces.
     """
     from .meshes import link_transforms
 
     run = plot.as_runs(run)[0]
     keep = _thin(len(run.result.t), int(max_frames))
     P = link_transforms(run.robot, run.result.q[keep])  # (frames, n + 1, 4, 4)
-    T = P @ np.linalg.inv(P[0])[None]
+    P0 = link_transforms(run.robot, run.result.q[0] if reference_q is None else reference_q)
+    T = P @ np.linalg.inv(P0)[None]
     links = np.concatenate([T[..., :3, :3].reshape(T.shape[:2] + (9,)), T[..., :3, 3]], axis=-1)
     length = 1.6 * plot._triad_length(run.result.poses[:, :3, 3])
     tool = plot.triad_segments(run.result.poses[keep], length).transpose(1, 0, 2, 3)  # (frames, 3, 2, 3)
@@ -484,10 +487,26 @@ def robot_motion(run, max_frames: int = 150) -> dict:
     }
 
 
-# Moves the robot's Mesh3d traces and the "tool now" triad along the first run (the slider and Play).
+def _motions(runs, max_frames: int = 120) -> list[dict]:
+    """The slider's motion of every run whose robot moves like the first run's (same screws and home pose)."""
+    first = runs[0]
+    out = []
+    for r in runs:
+        same = r.robot is first.robot or (
+            r.robot.n == first.robot.n
+            and np.array_equal(r.robot.screws, first.robot.screws)
+            and np.array_equal(r.robot.home_pose, first.robot.home_pose)
+        )
+        if same:
+            out.append(robot_motion(r, max_frames, reference_q=first.result.q[0]))
+    return out
+
+
+# Moves the robot's Mesh3d traces and the "tool now" triad along the chosen run (the run menu, slider and Play).
 _SLIDER = """
 (function () {
-  var motion = JSON.parse(document.getElementById("chasles-motion").textContent);
+  var motions = JSON.parse(document.getElementById("chasles-motion").textContent), motion = motions[0];
+  var choose = document.getElementById("chasles-run");
   var gd = document.getElementById("chasles-path3d");
   var slider = document.getElementById("chasles-time"), label = document.getElementById("chasles-time-label");
   var play = document.getElementById("chasles-play");
@@ -520,6 +539,21 @@ _SLIDER = """
     if (which.length) { return Plotly.restyle(gd, {x: xs, y: ys, z: zs}, which); }
   }
   slider.addEventListener("input", function () { show(Number(slider.value)); });
+  motions.forEach(function (m, k) {
+    var option = document.createElement("option");
+    option.value = String(k);
+    option.textContent = m.label;
+    choose.appendChild(option);
+  });
+  choose.hidden = motions.length < 2;
+  choose.addEventListener("change", function () {
+    if (timer !== null) { clearInterval(timer); timer = null; play.textContent = "Play"; }
+    motion = motions[Number(choose.value)];
+    frames = motion.times.length;
+    slider.max = String(frames - 1);
+    slider.value = "0";
+    show(0);
+  });
   play.addEventListener("click", function () {
     if (timer !== null) { clearInterval(timer); timer = null; play.textContent = "Play"; return; }
     var t0 = performance.now() / 1000 - motion.times[Number(slider.value)] + motion.times[0];
@@ -620,7 +654,7 @@ def write_html(
     summaries = _summaries(runs)
     pngs = _render_images(runs, images, torque_limits)
     fig_json = _json_for_script(path3d_figure(runs, meshes=meshes, triad_every=triad_every).to_json())
-    motion_json = _json_for_script(json.dumps(robot_motion(runs[0]), allow_nan=False))
+    motion_json = _json_for_script(json.dumps(_motions(runs), allow_nan=False))
     metrics_json = _json_for_script(
         json.dumps(
             [{"label": r.label, "summary": _finite_or_none(s)} for r, s in zip(runs, summaries, strict=True)],
@@ -659,10 +693,10 @@ the runs whose status is ok only.</p>
 
 <h2 id="path3d">Tool path in 3D</h2>
 <p class="note">Drag to rotate, scroll to zoom, click a legend entry to hide it; the slider and Play move the
-robot and its tool frame along the first run in real time. (Needs WebGL; the same scene is drawn as a picture
+robot and its tool frame along the chosen run in real time. (Needs WebGL; the same scene is drawn as a picture
 below.)</p>
 <div id="chasles-path3d"></div>
-<div class="slider"><button type="button" id="chasles-play">Play</button>
+<div class="slider"><select id="chasles-run" aria-label="run"></select><button type="button" id="chasles-play">Play</button>
 <input type="range" id="chasles-time" min="0" max="0" value="0" step="1" aria-label="time">
 <output id="chasles-time-label">t = 0 s</output></div>
 
