@@ -80,7 +80,8 @@ def test_mesh_vertices_coincide_with_pinocchio_geometry_placements(urdf, tip):
         for k, (obj, (V, F, _), part) in enumerate(zip(geom.geometryObjects, placed, parts.parts, strict=True)):
             assert part.name.split(":")[0] == obj.name.rsplit("_", 1)[0]
             g = gdata.oMg[k].homogeneous
-            W = (np.asarray(obj.geometry.vertices()) * obj.meshScale) @ g[:3, :3].T + g[:3, 3]
+            np.testing.assert_array_equal(obj.meshScale, 1.0)  # scaled meshes are checked below
+            W = np.asarray(obj.geometry.vertices()) @ g[:3, :3].T + g[:3, 3]
             assert len(V) == len(W) and F.max() < len(V)
             assert cKDTree(W).query(V)[0].max() < VERTEX_TOL, obj.name
             assert cKDTree(V).query(W)[0].max() < VERTEX_TOL, obj.name
@@ -164,3 +165,49 @@ def test_robot_meshes_picks_urdf_meshes_or_solids():
         meshes.load_urdf_meshes(path, tip_link="tool0", budget=0)
     with pytest.raises(TypeError, match="package_map must be a dict"):
         meshes.load_urdf_meshes(path, tip_link="tool0", package_map=["example-robot-data"])
+
+
+def test_stl_and_obj_with_relative_paths_scale_and_origins_match_pinocchio(tmp_path):
+    pin = pytest.importorskip("pinocchio")
+    trimesh = pytest.importorskip("trimesh")
+    import shutil
+
+    from scipy.spatial import cKDTree
+
+    (tmp_path / "meshes").mkdir()
+    shutil.copy(robots_dir() / "ur_description/meshes/ur5/collision/forearm.stl", tmp_path / "meshes/forearm.stl")
+    trimesh.creation.box(extents=[0.1, 0.04, 0.02]).export(tmp_path / "meshes/block.obj")
+    urdf = tmp_path / "arm.urdf"
+    inertial = (
+        '<inertial><mass value="1"/><inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
+    urdf.write_text(
+        f"""<robot name="meshy">
+  <link name="base"/>
+  <link name="l1">{inertial}
+    <visual><origin xyz="0.1 0.02 -0.05" rpy="0.3 -0.7 1.1"/>
+      <geometry><mesh filename="meshes/forearm.stl" scale="0.5 1.0 2.0"/></geometry></visual></link>
+  <link name="l2">{inertial}
+    <visual><origin xyz="0 0 0.2" rpy="1.2 0 0.4"/><geometry><mesh filename="meshes/block.obj"/></geometry></visual></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.3" rpy="0.2 0 0"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="continuous"><parent link="l1"/><child link="l2"/><origin xyz="0.4 0 0" rpy="0 0.5 0"/>
+    <axis xyz="0 0 1"/></joint>
+</robot>"""
+    )
+    robot = load_urdf(urdf)
+    parts = meshes.load_urdf_meshes(urdf, budget=None, robot=robot)
+    assert parts.kind == "urdf" and [p.link for p in parts.parts] == [0, 1]
+    model = pin.buildModelFromUrdf(str(urdf))
+    geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=[str(tmp_path)])
+    data, gdata = model.createData(), pin.GeometryData(geom)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q = rng.uniform(-np.pi, np.pi, 2)
+        pin.forwardKinematics(model, data, pin_q(model, robot, q))
+        pin.updateGeometryPlacements(model, data, geom, gdata)
+        for k, (V, _, _) in enumerate(parts.placed(robot, q)):
+            obj = geom.geometryObjects[k]
+            g = gdata.oMg[k].homogeneous
+            W = np.asarray(obj.geometry.vertices()) @ g[:3, :3].T + g[:3, 3]  # the loader applied meshScale
+            assert cKDTree(W).query(V)[0].max() < VERTEX_TOL and cKDTree(V).query(W)[0].max() < VERTEX_TOL

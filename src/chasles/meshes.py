@@ -475,8 +475,10 @@ def load_urdf_meshes(
     Returns
     -------
     RobotMeshes
-        ``kind`` ``"urdf"``, ``"mixed"`` when some meshes were replaced by
-        solids, ``"solids"`` when none could be read or there are no visuals.
+        ``kind`` ``"urdf"``, ``"mixed"`` when the visuals of some links could
+        not be read and those links are drawn as solids, ``"solids"`` when
+        none could be read or the file has no visuals. Links without a
+        ``<visual>`` are not drawn when others have one.
 
     Warns
     -----
@@ -544,7 +546,9 @@ def load_urdf_meshes(
             stacklevel=2,
         )
     covered = {p.link for p in parts}
-    bare = [k for k in range(-1, robot.n) if k not in covered]
+    failed = {e.link for e in elements} - covered  # links that had visuals, none of which could be read
+    # Links that had visuals, none readable, get solids; a file with no visual at all gets solids throughout.
+    bare = [k for k in range(-1, robot.n) if k in failed or not covered]
     if bare:
         parts += _solids_of(robot, bare, _solid_size(robot))
         kind = "solids" if len(covered) == 0 else "mixed"
