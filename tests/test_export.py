@@ -145,3 +145,15 @@ def test_metrics_json_validates_against_its_schema(tmp_path, run):
     schema = export.metrics_schema()
     jsonschema.Draft202012Validator.check_schema(schema)
     assert set(run.summary) <= set(schema["$defs"]["run"]["properties"])  # every summary key is documented
+
+
+def test_several_runs_in_one_csv(tmp_path, run):
+    other = SimpleNamespace(**{**vars(run), "label": "second, with a comma"})
+    out = export.write_runs_csv(tmp_path / "trajectory.csv", [run, other])
+    back = export.read_trajectory_csv(out)
+    m = len(run.result.t)
+    assert list(back["run"]) == ["stabilised"] * m + ["second, with a comma"] * m
+    np.testing.assert_array_equal(back["q"], np.concatenate([run.result.q, run.result.q]))
+    np.testing.assert_array_equal(back["position_error"][:m], metrics.position_error(run.result, run.path))
+    with pytest.raises(ValueError, match="at least one run"):
+        export.write_runs_csv(tmp_path / "x.csv", [])

@@ -1,6 +1,7 @@
 """Data others can read: a run as CSV, as a ROS ``JointTrajectory``-shaped JSON, and metrics as validated JSON.
 
-- :func:`write_trajectory_csv` writes ``trajectory.csv``: one row per
+- :func:`write_trajectory_csv` writes ``trajectory.csv`` of one run
+  (:func:`write_runs_csv` of several, with a first column ``run``): one row per
   sample; columns time, ``q``, ``qd`` and ``tau`` of each joint (named as
   ``robot.joint_names``), the tool pose as position and unit quaternion, and
   the tracking errors when the commanded path is given. Every column name
@@ -42,6 +43,7 @@ __all__ = [
     "validate_metrics",
     "write_joint_trajectory_json",
     "write_metrics_json",
+    "write_runs_csv",
     "write_trajectory_csv",
 ]
 
@@ -165,6 +167,49 @@ def write_trajectory_csv(out_path, result, robot, path=None) -> Path:
     return out
 
 
+def write_runs_csv(out_path, runs) -> Path:
+    """Write several runs into one ``trajectory.csv``: a first column ``run`` (the label), then
+    :func:`trajectory_columns` of each run, its rows one after the other.
+
+    Parameters
+    ----------
+    out_path : str or os.PathLike
+        The CSV file; its folder is created.
+    runs : sequence
+        Objects or dicts with ``label``, ``result``, ``robot`` and optionally
+        ``path`` (the error columns need it on every run), all with the same
+        joint names.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_path``.
+
+    Raises
+    ------
+    ValueError
+        If ``runs`` is empty or the runs' columns differ (other joints).
+    """
+    items = [r if isinstance(r, dict) else vars(r) if hasattr(r, "__dict__") else r._asdict() for r in runs]
+    if not items:
+        raise ValueError("runs must hold at least one run")
+    with_path = all(it.get("path") is not None for it in items)
+    tables = [trajectory_columns(it["result"], it["robot"], it["path"] if with_path else None) for it in items]
+    columns = tables[0][0]
+    for it, (cols, _) in zip(items, tables, strict=True):
+        if cols != columns:
+            raise ValueError(f"run {it['label']!r} has columns {cols}, the first run {columns}: other joints")
+    out = Path(os.fspath(out_path))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with out.open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(["run", *columns])
+        for it, (_, values) in zip(items, tables, strict=True):
+            for row in values:
+                w.writerow([str(it["label"]), *(repr(float(x)) for x in row)])
+    return out
+
+
 def read_trajectory_csv(path) -> dict:
     """Read a ``trajectory.csv`` back.
 
@@ -180,15 +225,19 @@ def read_trajectory_csv(path) -> dict:
         without unit -> unit), and for each column name without its unit
         its values, numpy.ndarray (m,); plus ``"t"`` (m,), ``"q"``,
         ``"qd"``, ``"tau"`` (m, n), ``"joint_names"``, ``"position"``
-        (m, 3) and ``"quaternion"`` (m, 4), ``(x, y, z, w)``.
+        (m, 3) and ``"quaternion"`` (m, 4), ``(x, y, z, w)``; for a file of
+        :func:`write_runs_csv` also ``"run"`` (m,), the label of each row.
     """
     with Path(os.fspath(path)).open(newline="", encoding="utf-8") as f:
         rows = list(csv.reader(f))
     if not rows:
         raise ValueError(f"{path} is empty; expected a trajectory.csv header")
     columns = rows[0]
-    values = np.array([[float(x) for x in row] for row in rows[1:]], dtype=float).reshape(-1, len(columns))
     out: dict = {"columns": columns, "units": {}}
+    if columns and columns[0] == "run":  # several runs (write_runs_csv): the labels, then the numbers
+        out["run"] = np.array([row[0] for row in rows[1:]], dtype=str)
+        columns, rows = columns[1:], [columns[1:]] + [row[1:] for row in rows[1:]]
+    values = np.array([[float(x) for x in row] for row in rows[1:]], dtype=float).reshape(-1, len(columns))
     for name, col in zip(columns, values.T, strict=True):
         key, _, unit = name.partition(" [")
         out[key] = col
