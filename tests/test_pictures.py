@@ -124,6 +124,9 @@ def test_path_figure_draws_meshes_and_rejects_bad_options(puma_runs, tmp_path):
     buf = io.BytesIO()
     plot.path_figure(puma_runs, buf, triad_every=100)
     assert buf.getvalue().startswith(b"\x89PNG")
+    sticks = io.BytesIO()
+    plot.path_figure(puma_runs, sticks, meshes=False, triad_every=False)
+    assert sticks.getvalue().startswith(b"\x89PNG") and sticks.getvalue() != buf.getvalue()
     with pytest.raises(TypeError, match=r"meshes must be None, False or a chasles\.meshes\.RobotMeshes"):
         plot.path_figure(puma_runs, tmp_path / "x.png", meshes="yes")
     with pytest.raises(ValueError, match="triad_every must be a positive number of samples"):
