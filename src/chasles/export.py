@@ -38,6 +38,7 @@ __all__ = [
     "METRICS_SCHEMA",
     "joint_trajectory",
     "metrics_document",
+    "metrics_schema",
     "read_trajectory_csv",
     "trajectory_columns",
     "validate_metrics",

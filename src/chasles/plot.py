@@ -14,6 +14,11 @@ canvas, so nothing needs a display and the user's pyplot state is left alone.
 matplotlib is imported only when a picture is drawn. ``out_path`` may be a
 file name or a binary file object (PNG is written to it).
 
+The robot is drawn with its URDF meshes, or solids made from its kinematics
+(:mod:`chasles.meshes`), the tool frame as triads (x red, y green, z blue),
+the commanded path dashed and on top with its start, end and screw axis
+(with its pitch); lines that would hide one another are called out.
+
 Examples
 --------
 >>> import numpy as np
@@ -38,17 +43,24 @@ import numpy as np
 from . import metrics
 
 __all__ = [
+    "ANIMATION_BUDGET",
     "DPI",
     "FIGURE_SIZES",
+    "PICTURE_BUDGET",
+    "TRIAD_COLOURS",
     "Run",
     "animate",
     "arm_points",
     "as_runs",
     "commanded_positions",
     "errors_figure",
+    "frame_times",
+    "gif_durations",
+    "identical_to",
     "path_figure",
     "screw_axis_segment",
     "torques_figure",
+    "triad_segments",
 ]
 
 #: Dots per inch of every PNG; pixel size = ``FIGURE_SIZES[name] * DPI``.

@@ -7,6 +7,13 @@ the styles are inline. The plot data is kept once, as the JSON of a plotly
 figure in ``<script type="application/json" id="chasles-path3d-data">``, and
 the metrics as JSON in ``<script type="application/json"
 id="chasles-metrics">``, so other tools (and tests) can read them back.
+The robot is drawn with its meshes (:mod:`chasles.meshes`) as ``mesh3d``
+traces; a run menu, a time slider and a Play button move it and its tool
+frame along any run whose robot moves like the first, from the link motions
+in ``<script type="application/json" id="chasles-motion">``
+(:func:`robot_motion`). The metrics table shades the best value of a row
+only among the runs that are ok (:func:`run_is_ok`) and scrolls sideways in
+its own box with a sticky first column.
 
 When the page has drawn the 3D view it sets ``data-plot-status="ok"`` on
 ``<body>`` (``"error: ..."`` if drawing failed), and it counts script errors
@@ -33,7 +40,7 @@ import numpy as np
 
 from . import metrics, plot
 
-__all__ = ["METRIC_LABELS", "path3d_figure", "write_html"]
+__all__ = ["METRIC_LABELS", "REPORT_BUDGET", "path3d_figure", "robot_motion", "run_is_ok", "write_html"]
 
 #: ``summary`` key -> (row label, unit, whether lower is better). Keys not listed are shown as they are.
 METRIC_LABELS = {
