@@ -87,6 +87,21 @@ def test_mesh_vertices_coincide_with_pinocchio_geometry_placements(urdf, tip):
             assert cKDTree(V).query(W)[0].max() < VERTEX_TOL, obj.name
 
 
+@pytest.mark.parametrize(
+    ("urdf", "tip"),
+    [
+        ("panda_description/urdf/panda.urdf", "panda_hand"),
+        ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+    ],
+)
+def test_every_robot_keeps_to_the_budget(urdf, tip):
+    pytest.importorskip("trimesh")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        parts = meshes.load_urdf_meshes(robots_dir() / urdf, tip_link=tip, budget=5000)
+    assert 0.9 * 5000 <= parts.triangles <= 5000
+
+
 def test_decimation_keeps_to_the_budget_and_the_outline():
     pytest.importorskip("trimesh")
     path = robots_dir() / "ur_description/urdf/ur5_robot.urdf"

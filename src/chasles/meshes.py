@@ -447,6 +447,30 @@ def _decimate(V, F, target: int) -> tuple[np.ndarray, np.ndarray]:
     return best if best is not None and len(best[1]) > 0 else (V, F)
 
 
+def _shares(counts, decimated, budget: int) -> list[int]:
+    """Triangles each mesh may keep so that all together keep to ``budget``.
+
+    Shares are in proportion to the meshes' sizes, at least
+    ``_MIN_TRIANGLES`` (or the whole mesh if smaller); primitives (not
+    ``decimated``) keep theirs and come off the budget first. Only when
+    every mesh is at its floor can the total exceed ``budget``.
+    """
+    counts = np.asarray(counts, dtype=float)
+    free = np.asarray(decimated, dtype=bool)
+    room = budget - counts[~free].sum()
+    if counts[free].sum() <= room:
+        return [int(c) for c in counts]
+    floor = np.minimum(counts, _MIN_TRIANGLES)
+    share = np.where(free, np.maximum(floor, np.floor(room * counts / counts[free].sum())), counts)
+    share = np.minimum(share, counts)
+    excess = share[free].sum() - room
+    above = free & (share > floor)
+    if excess > 0 and above.any():
+        slack = (share - floor)[above]
+        share[above] = floor[above] + np.floor(slack * max(0.0, 1.0 - excess / slack.sum()))
+    return [int(x) for x in share]
+
+
 def load_urdf_meshes(
     path,
     base_link: str | None = None,
@@ -468,8 +492,9 @@ def load_urdf_meshes(
         ``{package name: folder}`` for ``package://`` mesh names.
     budget : int or None
         Largest number of triangles of all meshes together (each mesh gets
-        a share in proportion to its triangles, at least 60); ``None`` keeps
-        the meshes as they are.
+        a share in proportion to its triangles, at least 60, so a robot of
+        many small meshes may keep more); ``None`` keeps the meshes as they
+        are.
     robot : SerialRobot, optional
         The robot loaded from the file, for the solids that replace missing
         meshes (default: loaded here without dynamics).
@@ -526,16 +551,17 @@ def load_urdf_meshes(
             else:
                 V, F = _sphere(np.eye(4), e.size[0])
             loaded.append((e, (V, F), e.rgba or _GREY))
-    total = sum(len(m.faces) if not isinstance(m, tuple) else len(m[1]) for _, m, _ in loaded)
+    counts = [len(m[1]) if isinstance(m, tuple) else len(m.faces) for _, m, _ in loaded]
+    decimated = [not isinstance(m, tuple) for _, m, _ in loaded]
+    targets = counts if budget is None else _shares(counts, decimated, int(budget))
     parts = []
-    for e, mesh, rgba in loaded:
+    for (e, mesh, rgba), target in zip(loaded, targets, strict=True):
         if isinstance(mesh, tuple):
             V, F = mesh
         else:
             V = np.asarray(mesh.vertices, dtype=float) * e.scale
             F = np.asarray(mesh.faces, dtype=np.int64)
-            if budget is not None and total > budget:
-                V, F = _decimate(V, F, max(_MIN_TRIANGLES, int(budget * len(F) / total)))
+            V, F = _decimate(V, F, target)
         V = V @ e.home[:3, :3].T + e.home[:3, 3]
         parts.append(
             MeshPart(e.link, f"{e.link_name}: {e.filename or e.geometry}", V, F, tuple(float(c) for c in rgba))
