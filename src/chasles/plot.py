@@ -14,6 +14,11 @@ canvas, so nothing needs a display and the user's pyplot state is left alone.
 matplotlib is imported only when a picture is drawn. ``out_path`` may be a
 file name or a binary file object (PNG is written to it).
 
+The robot is drawn with its URDF meshes, or solids made from its kinematics
+(:mod:`chasles.meshes`), the tool frame as triads (x red, y green, z blue),
+the commanded path dashed and on top with its start, end and screw axis
+(with its pitch); lines that would hide one another are called out.
+
 Examples
 --------
 >>> import numpy as np
@@ -39,18 +44,25 @@ from . import metrics
 from .scenario import Run
 
 __all__ = [
+    "ANIMATION_BUDGET",
     "DPI",
     "FIGURE_SIZES",
+    "PICTURE_BUDGET",
+    "TRIAD_COLOURS",
     "Run",
     "animate",
     "arm_points",
     "as_runs",
     "commanded_positions",
     "errors_figure",
+    "frame_times",
+    "gif_durations",
+    "identical_to",
     "path_figure",
     "plot_sweep",
     "screw_axis_segment",
     "torques_figure",
+    "triad_segments",
 ]
 
 #: Dots per inch of every PNG; pixel size = ``FIGURE_SIZES[name] * DPI``.
@@ -112,22 +124,11 @@ def as_runs(runs) -> list[Run]:
 
 
 # ------------------------------------------------------------------ geometry
-def _home_joint_points(robot) -> list[np.ndarray]:
+def _home_joint_points(robot) -> np.ndarray:
     """A point on each home joint axis, each the one nearest the previous point (base origin first)."""
-    points = []
-    previous = np.zeros(3)
-    for s in np.asarray(robot.screws, dtype=float):
-        w, v = s[:3], s[3:]
-        nw = float(np.linalg.norm(w))
-        if nw == 0.0:  # prismatic: the sliding link starts where the previous one ended
-            point = previous
-        else:
-            u = w / nw
-            r = np.cross(u, v / nw)  # the point of the axis nearest the origin (any pitch)
-            point = r + ((previous - r) @ u) * u
-        points.append(point)
-        previous = point
-    return points
+    from .meshes import home_joint_points
+
+    return home_joint_points(robot)
 
 
 def arm_points(robot, q) -> np.ndarray:
@@ -258,11 +259,15 @@ def _stop_note(run) -> str:
     return f" [{status}]"
 
 
+# tab10 with its blue, green and red last: those are the tool frame's z, y and x axes.
+_RUN_ORDER = (1, 4, 9, 5, 6, 8, 7, 0, 2, 3)
+
+
 def _colours(k: int) -> list:
     from matplotlib import colormaps
 
     cmap = colormaps["tab10"]
-    return [cmap(i % 10) for i in range(k)]
+    return [cmap(_RUN_ORDER[i % 10]) for i in range(k)]
 
 
 # ------------------------------------------------------------------ figures
@@ -302,28 +307,114 @@ def _label_3d(ax, title: str) -> None:
     ax.view_init(elev=24, azim=-58)
 
 
-def _draw_reference(ax, runs, with_labels: bool = True) -> list[np.ndarray]:
-    """Commanded curves and screw axes of every path; returns the points drawn."""
-    drawn = []
-    for k, path in enumerate(_unique_paths(runs)):
+def _pitch_label(path) -> str:
+    s = np.asarray(path.screw, dtype=float)
+    nw = float(np.linalg.norm(s[:3]))
+    if nw == 0.0:
+        return "screw axis (pure translation)"
+    pitch = float(s[:3] @ s[3:]) / nw**2
+    return f"screw axis, pitch {pitch:.3g} m/rad" if abs(pitch) > 1e-12 else "screw axis, pitch 0 (rotation)"
+
+
+def _triad_length(points) -> float:
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    return 0.07 * max(float(np.max(np.ptp(pts, axis=0))), 0.05)
+
+
+def triad_segments(poses, length: float) -> np.ndarray:
+    """The three axes of each frame as line segments: shape (3, k, 2, 3), axis x, y, z first, m.
+
+    Parameters
+    ----------
+    poses : array_like, shape (k, 4, 4)
+        Frames in the base frame.
+    length : float
+        Length of each drawn axis, m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, k, 2, 3)
+        ``[a, i]``: the origin of frame ``i`` and the tip of its axis ``a``.
+    """
+    g = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
+    origin = g[:, :3, 3]
+    out = np.empty((3, len(g), 2, 3))
+    for a in range(3):
+        out[a, :, 0] = origin
+        out[a, :, 1] = origin + length * g[:, :3, a]
+    return out
+
+
+#: Colours of the tool frame's x, y and z axes.
+TRIAD_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")
+
+
+def _triad_indices(m: int, every) -> np.ndarray:
+    """Samples that get a tool-frame triad: every ``every`` samples (default: eight along the run), last included."""
+    step = max(1, (m - 1) // 8) if every is None else int(every)
+    if step < 1:
+        raise ValueError(f"triad_every must be a positive number of samples, got {every!r}")
+    return np.unique(np.r_[np.arange(0, m, step), m - 1])
+
+
+def _draw_triads(ax, poses, length, alpha=1.0, lw=1.3, label=None):
+    for a, seg in enumerate(triad_segments(poses, length)):
+        for k, (p0, p1) in enumerate(seg):
+            ax.plot(
+                *np.stack([p0, p1]).T, color=TRIAD_COLOURS[a], lw=lw, alpha=alpha, label=label if a == k == 0 else None
+            )
+
+
+def _commanded(runs):
+    """(path, times, poses) of each commanded path, at 400 times over its runs' span."""
+    out = []
+    for path in _unique_paths(runs):
         t0, t1 = _time_span(runs, path)
-        curve = commanded_positions(path, t0, t1)
+        times = np.linspace(t0, t1, 400)
+        out.append((path, times, path.poses(times)))
+    return out
+
+
+def _draw_reference(ax, runs, with_labels: bool = True, triad_every=None, length=None) -> list[np.ndarray]:
+    """Commanded curves (dashed, drawn after everything else), screw axes, start/end marks and triads."""
+    drawn = []
+    for k, (path, _, poses) in enumerate(_commanded(runs)):
+        curve = poses[:, :3, 3]
         axis = screw_axis_segment(path, curve)
         first = with_labels and k == 0
-        ax.plot(*curve.T, color=_COMMANDED, ls="--", lw=1.4, label="commanded" if first else None, zorder=3)
-        ax.plot(*axis.T, color=_AXIS, ls="-.", lw=1.2, label="screw axis" if first else None)
+        ax.plot(*axis.T, color=_AXIS, ls="-.", lw=1.2, label=_pitch_label(path) if with_labels else None, zorder=5)
+        L = _triad_length(curve) if length is None else length
+        if triad_every is not False:
+            run = next(r for r in runs if r.path is path)
+            idx = _triad_indices(len(run.result.t), triad_every)
+            _draw_triads(ax, path.poses(run.result.t[idx]), L, alpha=0.45, lw=1.0)
+        ax.plot(*curve.T, color="white", lw=3.4, zorder=8)  # a halo keeps the dashes readable over the runs
+        ax.plot(*curve.T, color=_COMMANDED, ls=(0, (5, 3)), lw=1.8, label="commanded" if first else None, zorder=9)
+        ax.scatter(*curve[0], color=_COMMANDED, s=34, marker="o", zorder=10, label="start" if first else None)
+        ax.scatter(*curve[-1], color=_COMMANDED, s=40, marker="s", zorder=10, label="end" if first else None)
         drawn += [curve, axis]
     return drawn
 
 
-def _draw_tool_paths(ax, runs, colours) -> list[np.ndarray]:
+def _draw_tool_paths(ax, runs, colours, clip=None, triad_every=None, length=None, notes=None) -> list[np.ndarray]:
     drawn = []
     for run, colour in zip(runs, colours, strict=True):
-        p = run.result.poses[:, :3, 3]
-        ax.plot(*p.T, color=colour, lw=2.0, label=run.label + _stop_note(run), zorder=4)
-        ax.scatter(*p[0], color=colour, s=18, marker="o", depthshade=False)
-        ax.scatter(*p[-1], color=colour, s=26, marker="X", depthshade=False)
-        drawn.append(p)
+        p = run.result.poses[:, :3, 3].copy()
+        if clip is not None:  # points outside the box are not drawn
+            lo, hi = clip
+            p[np.any((p < lo) | (p > hi), axis=1)] = np.nan
+        note = "" if notes is None else notes.get(run.label, "")
+        ax.plot(*p.T, color=colour, lw=2.0, label=run.label + _stop_note(run) + note, zorder=6)
+        if np.all(np.isfinite(p[0])):
+            ax.scatter(*p[0], color=colour, s=18, marker="o", depthshade=False, zorder=7)
+        if np.all(np.isfinite(p[-1])):
+            ax.scatter(*p[-1], color=colour, s=26, marker="X", depthshade=False, zorder=7)
+        if triad_every is not False and length is not None:
+            idx = _triad_indices(len(p), triad_every)
+            idx = idx[np.all(np.isfinite(p[idx]), axis=1)]
+            _draw_triads(ax, run.result.poses[idx], length, alpha=0.95, lw=1.4)
+        drawn.append(run.result.poses[:, :3, 3])
     return drawn
 
 
@@ -331,13 +422,94 @@ def _snapshot_indices(m: int, instants: int) -> np.ndarray:
     return np.unique(np.linspace(0, m - 1, max(int(instants), 1)).round().astype(int))
 
 
-def path_figure(runs, out_path, instants: int = 4):
-    """Write ``path.png``: the tool path of each run against the commanded curve and its screw axis.
+#: Triangle budget of the robot's meshes in ``path.png`` and in the animation.
+PICTURE_BUDGET = 6000
+ANIMATION_BUDGET = 2500
 
-    Left: the whole scene with the arm (of the first run) drawn at
-    ``instants`` times, darker as time goes on; right: a close-up of the
-    paths. Both panels have equal scales on x, y and z. Each run starts at a
-    dot and ends at a cross.
+
+def _robot_parts(robot, meshes, budget):
+    """The parts to draw ``robot`` with (``meshes``: None for automatic, False for none, or a RobotMeshes)."""
+    from . import meshes as meshes_module
+
+    if meshes is False:
+        return None
+    if meshes is None:
+        return meshes_module.robot_meshes(robot, budget=budget)
+    if not isinstance(meshes, meshes_module.RobotMeshes):
+        raise TypeError(f"meshes must be None, False or a chasles.meshes.RobotMeshes, got {type(meshes).__name__}")
+    return meshes
+
+
+def _shaded_triangles(parts, robot, q, light, alpha: float):
+    """Triangles (f, 3, 3) of the robot at ``q`` and their shaded RGBA face colours (f, 4)."""
+    tris, cols = [], []
+    for V, F, rgba in parts.placed(robot, q):
+        tri = V[F]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-300
+        shade = 0.4 + 0.6 * np.abs(n @ light)
+        c = np.clip(np.asarray(rgba[:3])[None, :] * shade[:, None], 0.0, 1.0)
+        tris.append(tri)
+        cols.append(np.c_[c, np.full(len(c), alpha * float(rgba[3]))])
+    return np.concatenate(tris), np.concatenate(cols)
+
+
+def _camera_light(elev: float = 24.0, azim: float = -58.0) -> np.ndarray:
+    e, a = np.radians(elev + 20.0), np.radians(azim + 25.0)
+    return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+
+
+def _draw_robot(ax, parts, robot, q, alpha: float = 1.0, label=None):
+    """The robot's meshes at ``q`` as one Poly3DCollection (depth-sorted within); returns its vertices."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    tris, cols = _shaded_triangles(parts, robot, q, _camera_light(), alpha)
+    coll = Poly3DCollection(tris, facecolors=cols, edgecolors="none", linewidths=0.0, label=label, zorder=1)
+    ax.add_collection3d(coll)
+    return tris.reshape(-1, 3)
+
+
+def _near_and_far(runs, commanded) -> tuple[tuple[np.ndarray, np.ndarray], dict]:
+    """The close-up box around the commanded paths and the runs that left it (label -> note)."""
+    ref = np.concatenate([poses[:, :3, 3] for _, _, poses in commanded])
+    lo, hi = ref.min(axis=0), ref.max(axis=0)
+    pad = 0.35 * max(float(np.max(hi - lo)), 0.02)
+    box = (lo - pad, hi + pad)
+    notes = {}
+    for run in runs:
+        p = run.result.poses[:, :3, 3]
+        if not np.all((p >= box[0]) & (p <= box[1])):
+            peak = float(np.nanmax(metrics.position_error(run.result, run.path)))
+            notes[run.label] = f" \u2014 diverged (peak {peak:.0f} mm), clipped in the close-up"
+    # Tool paths closer than about a line width in the close-up are drawn on top of each other: say so.
+    near = [r for r in runs if r.label not in notes]
+    span = float(np.max(box[1] - box[0]))
+    for k, run in enumerate(near):
+        p = run.result.poses[:, :3, 3]
+        for other in near[:k]:
+            if other.label in notes or not np.array_equal(other.result.t, run.result.t):
+                continue
+            gap = np.linalg.norm(p - other.result.poses[:, :3, 3], axis=1)
+            if np.all(gap <= 0.004 * span):
+                notes[run.label] = f" \u2014 {'identical to' if np.all(gap == 0) else 'on top of'} {other.label}"
+                break
+    return box, notes
+
+
+def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=None):
+    """Write ``path.png``: the robot, the tool path of each run, the commanded screw motion.
+
+    Left: the whole scene with the robot of the first run (its URDF meshes,
+    or link solids; :mod:`chasles.meshes`) drawn at ``instants`` times, the
+    first faint and the last solid. Right: a close-up framed on the
+    commanded path and the runs that stayed near it; runs that left it are
+    clipped there and labelled as diverged. In both, the commanded path is
+    drawn last, dashed over a white halo, with its start (circle) and end
+    (square) and its screw axis (dash-dot, the pitch in the legend); each
+    run starts at a dot and ends at a cross; tool-frame triads (x red, y
+    green, z blue) every ``triad_every`` samples along the executed paths
+    (solid) and the commanded path (faint). Equal scales on x, y and z; the
+    legend is below the panels.
 
     Parameters
     ----------
@@ -346,7 +518,14 @@ def path_figure(runs, out_path, instants: int = 4):
     out_path : str, os.PathLike or binary file
         Where the PNG goes (:data:`FIGURE_SIZES` ``["path"]`` at :data:`DPI`).
     instants : int
-        How many arm poses to draw.
+        How many robot poses to draw (at least 1).
+    meshes : None, False or chasles.meshes.RobotMeshes
+        ``None``: the robot's URDF meshes or link solids
+        (:func:`chasles.meshes.robot_meshes`, :data:`PICTURE_BUDGET`
+        triangles); ``False``: the stick figure of :func:`arm_points`.
+    triad_every : int, False or None
+        Samples between two tool-frame triads (default: eight along each
+        run); ``False`` draws none.
 
     Returns
     -------
@@ -357,31 +536,115 @@ def path_figure(runs, out_path, instants: int = 4):
     fig = _figure("path")
     whole = fig.add_subplot(1, 2, 1, projection="3d")
     close = fig.add_subplot(1, 2, 2, projection="3d")
+    for ax in (whole, close):
+        ax.computed_zorder = False  # draw in the order given: robot, runs, then the commanded path on top
 
     first = runs[0]
     idx = _snapshot_indices(len(first.result.t), instants)
-    sticks = arm_points(first.robot, first.result.q[idx])
-    shades = np.linspace(0.35, 1.0, len(idx))
+    parts = _robot_parts(first.robot, meshes, PICTURE_BUDGET)
     times = ", ".join(f"{first.result.t[i]:.2f}" for i in idx)
-    for k, (stick, shade) in enumerate(zip(sticks, shades, strict=True)):
-        label = f"arm at t = {times} s" if k == len(idx) - 1 else None
-        whole.plot(*stick.T, color=_ARM, alpha=float(shade), lw=2.4, marker="o", ms=3.5, label=label, zorder=2)
-    drawn = _draw_reference(whole, runs) + _draw_tool_paths(whole, runs, colours) + [sticks.reshape(-1, 3)]
-    _equal_limits(whole, np.concatenate(drawn))
-    _label_3d(whole, "Arm and tool path")
+    robot_pts = []
+    for k, i in enumerate(idx):
+        last = k == len(idx) - 1
+        label = f"robot at t = {times} s" if last else None
+        if parts is None:
+            stick = arm_points(first.robot, first.result.q[i])
+            shade = 0.35 + 0.65 * (k + 1) / len(idx)
+            whole.plot(*stick.T, color=_ARM, alpha=shade, lw=2.4, marker="o", ms=3.5, label=label, zorder=2)
+            robot_pts.append(stick)
+        else:
+            robot_pts.append(_draw_robot(whole, parts, first.robot, first.result.q[i], 1.0 if last else 0.22, label))
+    commanded = _commanded(runs)
+    _, notes = _near_and_far(runs, commanded)
+    tool_pts = np.concatenate([r.result.poses[:, :3, 3] for r in runs])
+    length = _triad_length(np.concatenate([poses[:, :3, 3] for _, _, poses in commanded]))
+    drawn = _draw_tool_paths(whole, runs, colours, triad_every=triad_every, length=length, notes=notes)
+    drawn += _draw_reference(whole, runs, triad_every=False)
+    _equal_limits(whole, np.concatenate([*drawn, *robot_pts, tool_pts]))
+    _label_3d(whole, "Robot and tool path")
 
-    near = _draw_reference(close, runs, with_labels=False)
-    near_tool = _draw_tool_paths(close, runs, colours)
-    curves = np.concatenate([near[i] for i in range(0, len(near), 2)] + near_tool)
-    _equal_limits(close, curves, pad=0.15)
-    _label_3d(close, "Close-up of the tool path")
+    near = [r.result.poses[:, :3, 3] for r in runs if "diverged" not in notes.get(r.label, "")]
+    ref = [poses[:, :3, 3] for _, _, poses in commanded]
+    frame = np.concatenate(ref + near)
+    _equal_limits(close, frame, pad=0.15)
+    lims = np.array([close.get_xlim(), close.get_ylim(), close.get_zlim()])
+    _draw_tool_paths(close, runs, colours, clip=(lims[:, 0], lims[:, 1]), triad_every=triad_every, length=length)
+    _draw_reference(close, runs, with_labels=False, triad_every=triad_every, length=length)
+    _label_3d(close, "Close-up: commanded path and the runs near it")
 
     handles, labels = whole.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 3), fontsize=9, frameon=False)
+    from matplotlib.lines import Line2D
+
+    handles += [Line2D([], [], color=c, lw=1.6) for c in TRIAD_COLOURS]
+    labels += ["tool x", "tool y", "tool z"]
+    ncol = _legend_columns(labels, "path", 4)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8.5, frameon=False)
     described = "; ".join(_describe_path(p) for p in _unique_paths(runs))
     fig.suptitle(f"Tool path: {described}", fontsize=13)
-    fig.subplots_adjust(left=0.01, right=0.97, bottom=0.13, top=0.9, wspace=0.08)
+    rows = int(np.ceil(len(labels) / ncol))
+    fig.subplots_adjust(left=0.01, right=0.97, bottom=0.06 + 0.035 * rows, top=0.9, wspace=0.08)
     return _save(fig, out_path)
+
+
+def _legend_columns(labels, figure: str, most: int) -> int:
+    """Legend columns that fit the figure's width (about 15 characters per inch at 9 pt)."""
+    chars = 15.0 * FIGURE_SIZES[figure][0]
+    widest = max((len(str(lab)) for lab in labels), default=1) + 6
+    return int(max(1, min(len(labels), most, chars // widest)))
+
+
+def identical_to(series, labels, rtol: float = 0.0, atol: float = 0.0) -> dict:
+    """Which lines would be drawn on top of an earlier one: ``{label: (earlier label, exactly)}``.
+
+    Parameters
+    ----------
+    series : sequence of (t, y)
+        Sample times (m,) and values (m,) of each line.
+    labels : sequence of str
+        The name of each line.
+    rtol : float
+        Relative tolerance per sample (for log axes).
+    atol : float
+        Absolute tolerance, in the units of ``y`` (for linear axes: a small
+        fraction of the axis span).
+
+    Returns
+    -------
+    dict
+        Each later line whose times equal an earlier line's and whose values
+        agree with it within ``atol + rtol * |y|`` at every sample (NaN
+        matching NaN), mapped to ``(the first such earlier label, whether
+        the values are exactly equal)``.
+    """
+    out = {}
+    for k, (tk, yk) in enumerate(series):
+        for j in range(k):
+            tj, yj = series[j]
+            if labels[j] in out or len(tj) != len(tk) or not np.array_equal(tj, tk):
+                continue
+            if np.allclose(yk, yj, rtol=rtol, atol=atol, equal_nan=True):
+                out[labels[k]] = (labels[j], bool(np.array_equal(yk, yj, equal_nan=True)))
+                break
+    return out
+
+
+def _identical_note(ax, same: dict, most: int = 4) -> None:
+    """Say inside the panel which lines are drawn over others (dashed): "B identical to A"."""
+    lines = [f"{a} {'identical to' if exact else 'on top of'} {b}" for a, (b, exact) in same.items()]
+    if len(lines) > most:
+        lines = [*lines[: most - 1], f"... and {len(lines) - most + 1} more"]
+    text = ax.text(
+        0.01,
+        0.96,
+        "\n".join(lines),
+        transform=ax.transAxes,
+        fontsize=7,
+        color="0.2",
+        va="top",
+        zorder=20,
+        bbox={"facecolor": "white", "edgecolor": "0.8", "alpha": 0.9, "pad": 2},
+    )
+    text.set_in_layout(False)
 
 
 def _positive_or_nan(x) -> np.ndarray:
@@ -431,14 +694,18 @@ def errors_figure(runs, out_path):
         ("Orientation error", "rotation angle (deg)", lambda r: metrics.orientation_error(r.result, r.path)),
     ]
     for ax, (title, ylabel, value) in zip(axes, rows, strict=True):
-        values = []
-        for run, colour in zip(runs, colours, strict=True):
-            y = _positive_or_nan(value(run))
-            t = run.result.t
-            ax.plot(t, y, color=colour, lw=1.6, label=run.label + _stop_note(run))
+        values, series = [], []
+        for run in runs:
+            series.append((run.result.t, _positive_or_nan(value(run))))
+        same = identical_to(series, [r.label for r in runs], rtol=0.02)  # 2 % is invisible on a log axis
+        for run, colour, (t, y) in zip(runs, colours, series, strict=True):
+            dashed = run.label in same  # drawn dashed over the line it coincides with
+            ax.plot(t, y, color=colour, lw=1.6, ls=(0, (4, 3)) if dashed else "-", label=run.label + _stop_note(run))
             if run.result.status != "ok" and len(y) and np.isfinite(y[-1]):
                 ax.plot(t[-1], y[-1], color=colour, marker="X", ms=8)
             values.append(y[np.isfinite(y)])
+        if same:
+            _identical_note(ax, same)
         values = np.concatenate(values)
         if len(values):
             ax.set_yscale("log")
@@ -450,9 +717,11 @@ def errors_figure(runs, out_path):
         ax.grid(True, which="major", alpha=0.35)
         ax.grid(True, which="minor", alpha=0.12)
     axes[-1].set_xlabel("time (s)")
-    axes[0].legend(loc="best", fontsize=9, framealpha=0.85)
+    handles, labels = axes[0].get_legend_handles_labels()
+    ncol = _legend_columns(labels, "errors", 3)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
     fig.suptitle("Tracking errors against the commanded screw motion", fontsize=13)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.025 + 0.03 * int(np.ceil(len(labels) / ncol)), 1, 0.97))
     return _save(fig, out_path)
 
 
@@ -496,8 +765,14 @@ def torques_figure(runs, out_path, limits=None):
     axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True, squeeze=False)).ravel()
     for j in range(n):
         ax = axes[j]
+        series = [(run.result.t, run.result.tau[:, j]) for run in runs]
+        span = np.ptp(np.concatenate([y for _, y in series] + [[-lim[j], lim[j]] if np.isfinite(lim[j]) else []]))
+        same = identical_to(series, [r.label for r in runs], atol=0.004 * span)  # closer is one line on screen
         for run, colour in zip(runs, colours, strict=True):
-            ax.plot(run.result.t, run.result.tau[:, j], color=colour, lw=1.3, label=run.label)
+            ls = (0, (4, 3)) if run.label in same else "-"
+            ax.plot(run.result.t, run.result.tau[:, j], color=colour, lw=1.3, ls=ls, label=run.label)
+        if same:
+            _identical_note(ax, same)
         if np.isfinite(lim[j]) and lim[j] > 0:
             for sign in (1.0, -1.0):
                 ax.axhline(sign * lim[j], color=_LIMIT, ls="--", lw=1.3)
@@ -516,79 +791,202 @@ def torques_figure(runs, out_path, limits=None):
 
         handles.append(Line2D([], [], color=_LIMIT, ls="--", lw=1.3))
         labels.append("torque limit")
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=9, frameon=False)
+    ncol = _legend_columns(labels, "torques", 4)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
     fig.suptitle("Joint torques", fontsize=13)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.97))
+    fig.tight_layout(rect=(0, 0.02 + 0.035 * int(np.ceil(len(labels) / ncol)), 1, 0.97))
     return _save(fig, out_path)
 
 
-def animate(run, out_path, fps: int = 25, frames: int = 60, dpi: int = 80):
-    """Write an animation of the arm following the path: GIF (Pillow) or MP4 (needs ffmpeg).
+def _select_runs(runs, select) -> list[Run]:
+    """The runs named by ``select``: None (all), a label, an index, or a sequence of those."""
+    if select is None:
+        return runs
+    items = [select] if isinstance(select, (str, int, np.integer)) else list(select)
+    out = []
+    labels = [r.label for r in runs]
+    for item in items:
+        if isinstance(item, (int, np.integer)) and not isinstance(item, bool):
+            if not -len(runs) <= int(item) < len(runs):
+                raise ValueError(f"run index {item} is out of range: there are {len(runs)} runs")
+            out.append(runs[int(item)])
+        elif isinstance(item, str) and item in labels:
+            out.append(runs[labels.index(item)])
+        else:
+            raise ValueError(f"no run {item!r}; the runs are {labels}")
+    return out
 
-    The arm, the trail of its tool and the commanded curve with its screw
-    axis; ``frames`` frames evenly spread over the run, played at ``fps``
-    (default 60 frames at 25 fps: 2.4 s).
+
+def frame_times(t0: float, t1: float, fps: float, speed: float = 1.0) -> np.ndarray:
+    """Run times shown by the frames of an animation: one every ``speed / fps`` seconds from ``t0``.
 
     Parameters
     ----------
-    run : run
-        One run (see the module docstring), or a sequence whose first is drawn.
+    t0, t1 : float
+        First and last run time, s.
+    fps : float
+        Frames per second of the animation, > 0.
+    speed : float
+        Run seconds per second of animation (1: real time).
+
+    Returns
+    -------
+    numpy.ndarray, shape (frames,)
+        ``t0 + k * speed / fps`` for ``k = 0 ... floor((t1 - t0) fps /
+        speed)`` (at least two), the last replaced by ``t1``: the frames
+        last ``(t1 - t0) / speed`` plus less than one frame.
+    """
+    step = float(speed) / float(fps)
+    times = t0 + step * np.arange(max(int(np.floor((t1 - t0) / step + 1e-9)) + 1, 2))
+    times[-1] = t1  # the last frame shows the end (less than a frame early)
+    return times
+
+
+def gif_durations(frames: int, fps: float) -> list[int]:
+    """Per-frame GIF durations in ms (multiples of 10: GIF counts centiseconds) whose sums keep to ``k / fps``.
+
+    Parameters
+    ----------
+    frames : int
+        Number of frames.
+    fps : float
+        Frames per second.
+
+    Returns
+    -------
+    list of int
+        ``frames`` durations, ms; the first ``k`` add up to ``k / fps`` s
+        rounded to the centisecond.
+    """
+    ends = np.round(100.0 * np.arange(frames + 1) / float(fps)).astype(int)
+    return [int(10 * d) for d in np.maximum(np.diff(ends), 1)]
+
+
+def animate(
+    runs,
+    out_path,
+    fps: int = 25,
+    frames: int | None = None,
+    dpi: int = 80,
+    *,
+    speed: float = 1.0,
+    select=None,
+    layout: str = "side",
+    size=None,
+    meshes=None,
+    triads: bool = True,
+):
+    """Write an animation of the robot following the path: GIF (Pillow) or MP4 (needs ffmpeg).
+
+    Each frame shows the robot (its URDF meshes or link solids,
+    :data:`ANIMATION_BUDGET` triangles), the commanded path (dashed) with
+    its screw axis, the tool's trail so far and the tool frame (x red, y
+    green, z blue). By default the animation plays in real time: frame
+    ``k`` shows the runs at ``t0 + k * speed / fps`` (:func:`frame_times`),
+    so it lasts the runs' duration divided by ``speed``. GIF frame
+    durations are whole centiseconds chosen so that the clock never drifts
+    (:func:`gif_durations`). A run that stopped early stays at its last
+    sample.
+
+    Parameters
+    ----------
+    runs : run or sequence of run
+        See the module docstring.
     out_path : str or os.PathLike
         Ends in ``.gif`` or ``.mp4``.
     fps : int
         Frames per second, positive.
-    frames : int
-        Number of frames, at least 2 (fewer if the run has fewer samples).
+    frames : int, optional
+        A fixed number of frames (at least 2) spread evenly over the run,
+        instead of real time at ``speed``.
     dpi : int
-        Resolution: the frame is ``FIGURE_SIZES["animation"] * dpi`` pixels.
+        Dots per inch; the frame is ``FIGURE_SIZES["animation"] * dpi``
+        pixels per panel unless ``size`` is given.
+    speed : float
+        Run seconds per second of animation (2: twice as fast), positive.
+    select : None, str, int or sequence
+        Which runs: ``None`` for all, or labels / indices.
+    layout : str
+        ``"side"``: one panel per run, side by side; ``"overlay"``: all in
+        one panel (robots translucent in their run's colour).
+    size : (int, int), optional
+        Width and height of the whole frame in pixels.
+    meshes : None, False or chasles.meshes.RobotMeshes
+        ``None``: URDF meshes or link solids; ``False``: stick figures.
+    triads : bool
+        Draw the moving tool frame.
 
     Returns
     -------
     pathlib.Path
     """
-    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+    from matplotlib.animation import FFMpegWriter
+    from matplotlib.figure import Figure
 
-    run = as_runs(run)[0]
+    runs = _select_runs(as_runs(runs), select)
     out = Path(out_path)
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"out_path must end in .gif or .mp4, got {str(out_path)!r}")
-    if int(fps) <= 0:
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps <= 0:
         raise ValueError(f"fps must be a positive integer, got {fps!r}")
-    if int(frames) < 2:
+    if frames is not None and int(frames) < 2:
         raise ValueError(f"frames must be at least 2, got {frames!r}")
+    if not (isinstance(speed, (int, float, np.floating)) and np.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed must be a positive number (run seconds per second), got {speed!r}")
+    if size is not None and not (
+        len(size) == 2 and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 16 for v in size)
+    ):
+        raise ValueError(f"size must be (width, height) in pixels, each an integer >= 16, got {size!r}")
+    if layout not in ("side", "overlay"):
+        raise ValueError(f"layout must be 'side' or 'overlay', got {layout!r}")
     if suffix == ".mp4" and not FFMpegWriter.isAvailable():
         raise ValueError("writing .mp4 needs ffmpeg on the PATH; write a .gif instead")
-    result = run.result
-    idx = _snapshot_indices(len(result.t), int(frames))
-    sticks = arm_points(run.robot, result.q[idx])
-    tool = result.poses[:, :3, 3]
+    t0 = min(float(r.result.t[0]) for r in runs)
+    t1 = max(float(r.result.t[-1]) for r in runs)
+    times = np.linspace(t0, t1, int(frames)) if frames is not None else frame_times(t0, t1, fps, speed)
+    colours = _colours(len(runs))
 
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=FIGURE_SIZES["animation"], dpi=int(dpi))
-    ax = fig.add_subplot(projection="3d")
-    drawn = _draw_reference(ax, [run])
-    _equal_limits(ax, np.concatenate(drawn + [sticks.reshape(-1, 3), tool]))
-    _label_3d(ax, f"{run.label}: {_describe_path(run.path)}")
-    (arm,) = ax.plot([], [], [], color=_ARM, lw=2.6, marker="o", ms=4, label="arm")
-    (trail,) = ax.plot([], [], [], color=_colours(1)[0], lw=2.0, label="tool")
-    clock = ax.text2D(0.02, 0.95, "", transform=ax.transAxes, fontsize=10)
-    ax.legend(loc="upper right", fontsize=8)
-    fig.subplots_adjust(left=0.0, right=0.95, bottom=0.03, top=0.93)
+    panels = [[r] for r in runs] if layout == "side" else [runs]
+    cols = min(len(panels), 3)
+    rows = int(np.ceil(len(panels) / cols))
+    w, h = FIGURE_SIZES["animation"]
+    figsize = (w * cols, h * rows) if size is None else (size[0] / dpi, size[1] / dpi)
+    fig = Figure(figsize=figsize, dpi=int(dpi))
+    drawers = []
+    for k, group in enumerate(panels):
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        ax.computed_zorder = False
+        group_colours = [colours[runs.index(r)] for r in group]
+        drawers.append(_AnimatedPanel(ax, group, group_colours, meshes, triads, overlay=layout == "overlay"))
+    clock = fig.text(0.01, 0.985, "", fontsize=10, va="top")
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.92, wspace=0.02)
 
     def draw(k):
-        stick = sticks[k]
-        arm.set_data_3d(stick[:, 0], stick[:, 1], stick[:, 2])
-        upto = tool[: idx[k] + 1]
-        trail.set_data_3d(upto[:, 0], upto[:, 1], upto[:, 2])
-        clock.set_text(f"t = {result.t[idx[k]]:.2f} s")
-        return arm, trail, clock
+        for d in drawers:
+            d.update(times[k])
+        clock.set_text(f"t = {times[k]:.2f} s" + (f"  ({speed:g}x)" if frames is None and speed != 1 else ""))
 
-    anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
     out.parent.mkdir(parents=True, exist_ok=True)
-    writer = PillowWriter(fps=int(fps)) if suffix == ".gif" else FFMpegWriter(fps=int(fps))
-    anim.save(str(out), writer=writer, dpi=int(dpi))
+    if suffix == ".mp4":
+        writer = FFMpegWriter(fps=int(fps))
+        with writer.saving(fig, str(out), int(dpi)):
+            for k in range(len(times)):
+                draw(k)
+                writer.grab_frame()
+        return out
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
+
+    canvas = FigureCanvasAgg(fig)
+    images = []
+    for k in range(len(times)):
+        draw(k)
+        canvas.draw()
+        images.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]).quantize(colors=255, dither=0))
+    images[0].save(
+        out, save_all=True, append_images=images[1:], duration=gif_durations(len(images), fps), loop=0, optimize=False
+    )
     return out
 
 
@@ -676,3 +1074,69 @@ def plot_sweep(rows, out_dir, metric: str = "position_rms_mm") -> list[Path]:
         fig.savefig(out_dir / name, dpi=110)
         written.append(out_dir / name)
     return written
+
+
+class _AnimatedPanel:
+    """One 3D panel of :func:`animate`: reference drawn once, robot, trail and tool frame updated per frame."""
+
+    def __init__(self, ax, runs, colours, meshes, triads, overlay):
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+        self.ax, self.runs, self.colours = ax, runs, colours
+        self.parts = [_robot_parts(r.robot, meshes, ANIMATION_BUDGET) for r in runs]
+        drawn = _draw_reference(ax, runs, with_labels=False, triad_every=False)
+        pts = [r.result.poses[:, :3, 3] for r in runs]
+        for r, parts in zip(runs, self.parts, strict=True):
+            for i in _snapshot_indices(len(r.result.t), 5):
+                if parts is None:
+                    pts.append(arm_points(r.robot, r.result.q[i]))
+                else:
+                    pts += [V for V, _, _ in parts.placed(r.robot, r.result.q[i])]
+        _equal_limits(ax, np.concatenate([*drawn, *pts]))
+        title = runs[0].label if len(runs) == 1 else ", ".join(r.label for r in runs)
+        _label_3d(ax, title if len(runs) > 1 else f"{title}: {_describe_path(runs[0].path)}")
+        self.length = _triad_length(np.concatenate(drawn[::2]))
+        self.overlay = overlay
+        self.robots, self.trails, self.frames = [], [], []
+        for r, parts, colour in zip(runs, self.parts, colours, strict=True):
+            if parts is None:
+                (arm,) = ax.plot([], [], [], color=_ARM, lw=2.6, marker="o", ms=4, zorder=2)
+                self.robots.append(arm)
+            else:
+                coll = Poly3DCollection(np.zeros((0, 3, 3)), edgecolors="none", linewidths=0.0, zorder=1)
+                ax.add_collection3d(coll)
+                self.robots.append(coll)
+            (trail,) = ax.plot([], [], [], color=colour, lw=2.0, label=f"{r.label} (tool)", zorder=6)
+            self.trails.append(trail)
+            axes = [ax.plot([], [], [], color=c, lw=2.0, zorder=11)[0] for c in TRIAD_COLOURS] if triads else []
+            self.frames.append(axes)
+        from matplotlib.lines import Line2D
+
+        handles = [*self.trails, Line2D([], [], color=_COMMANDED, ls=(0, (5, 3)), lw=1.8)]
+        ax.legend(handles, [*(t.get_label() for t in self.trails), "commanded"], loc="upper right", fontsize=7)
+
+    def update(self, t):
+        for r, parts, colour, robot, trail, axes in zip(
+            self.runs, self.parts, self.colours, self.robots, self.trails, self.frames, strict=True
+        ):
+            i = int(np.clip(np.searchsorted(r.result.t, t, side="right") - 1, 0, len(r.result.t) - 1))
+            q = r.result.q[i]
+            if parts is None:
+                stick = arm_points(r.robot, q)
+                robot.set_data_3d(stick[:, 0], stick[:, 1], stick[:, 2])
+            else:
+                tris, cols = _shaded_triangles(parts, r.robot, q, _camera_light(), 0.55 if self.overlay else 1.0)
+                if self.overlay and len(self.runs) > 1:  # tint each run's robot with its colour
+                    cols[:, :3] = (
+                        0.5 * cols[:, :3]
+                        + 0.5 * np.asarray(colour[:3])[None, :] * cols[:, :3].mean(1, keepdims=True) * 1.6
+                    )
+                    cols[:, :3] = np.clip(cols[:, :3], 0.0, 1.0)
+                robot.set_verts(tris)
+                robot.set_facecolor(cols)
+            upto = r.result.poses[: i + 1, :3, 3]
+            trail.set_data_3d(upto[:, 0], upto[:, 1], upto[:, 2])
+            for a, line in enumerate(axes):
+                g = r.result.poses[i]
+                seg = np.stack([g[:3, 3], g[:3, 3] + 1.6 * self.length * g[:3, a]])
+                line.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
