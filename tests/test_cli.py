@@ -365,3 +365,40 @@ def test_warnings_are_one_line_each():
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == "chasles: warning: UserWarning: a warning over two lines\n"
+
+
+def test_run_writes_schema_valid_metrics_csv_and_ros_json(tmp_path):
+    jsonschema = pytest.importorskip("jsonschema")
+    from chasles import export
+
+    path = _scenario(tmp_path, GOOD)
+    out = tmp_path / "o"
+    proc = _chasles("run", str(path), "--out", str(out), "--quiet", "--ros")
+    assert proc.returncode == 0, proc.stderr
+    document = json.loads((out / "metrics.json").read_text())
+    jsonschema.Draft202012Validator(export.metrics_schema()).validate(document)
+    (run,) = document["runs"]
+    assert run["status"] == "ok" and run["engine_status"] == "ok" and run["plant_model"]
+    # The CSV holds the same samples as the .npz, joint names in the header.
+    table = export.read_trajectory_csv(out / "trajectory.csv")
+    npz = np.load(out / "trajectory.npz")
+    np.testing.assert_array_equal(table["t"], npz["run0_t"])
+    np.testing.assert_array_equal(table["q"], npz["run0_q"])
+    ros = json.loads((out / "ros_trajectory_0.json").read_text())
+    assert len(ros["joint_names"]) == 6 and len(ros["points"]) == len(npz["run0_t"])
+    np.testing.assert_allclose(ros["points"][-1]["positions"], npz["run0_q"][-1], rtol=0, atol=0)
+
+
+def test_animate_chooses_runs_and_refuses_an_unknown_one(tmp_path):
+    pytest.importorskip("matplotlib")
+    from PIL import Image
+
+    body = GOOD.replace("duration = 0.05", "duration = 0.2") + '[[controller]]\nlaw = "tracking"\n'
+    body = body.replace('[[controller]]\nlaw = "stabilized"', '[[controller]]\nlaw = "stabilized"\nlabel = "A"')
+    path = _scenario(tmp_path, body.replace('law = "tracking"', 'law = "tracking"\nlabel = "B"'))
+    bad = _chasles("animate", str(path), "--out", str(tmp_path / "x"), "--quiet", "--run", "C")
+    assert bad.returncode == 2 and "--run 'C'" in bad.stderr and not (tmp_path / "x" / "animation.gif").exists()
+    proc = _chasles("animate", str(path), "--out", str(tmp_path / "a"), "--quiet", "--run", "B", "--fps", "10")
+    assert proc.returncode == 0, proc.stderr
+    gif = Image.open(tmp_path / "a" / "animation.gif")
+    assert gif.n_frames == pytest.approx(0.2 * 10 + 1, abs=1)  # real time at 10 fps

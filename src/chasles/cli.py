@@ -139,22 +139,9 @@ def format_table(runs) -> str:
 
 
 def _metrics_json(scenario, runs) -> dict:
-    return {
-        "title": scenario.title,
-        "chasles_version": __version__,
-        "runs": [
-            {
-                "label": r.label,
-                "controller": r.controller,
-                "plant": r.plant,
-                "plant_model": r.plant_description,
-                "message": r.message,
-                "engine_status": r.result.status,
-                **r.summary,
-            }
-            for r in runs
-        ],
-    }
+    from .export import metrics_document
+
+    return metrics_document(runs, scenario.title)
 
 
 def _check_out(out: Path) -> Path:
@@ -177,8 +164,8 @@ def _need_pictures() -> None:
         raise MissingExtraError(f"the pictures and report need {' and '.join(missing)}: pip install 'chasles[plot]'")
 
 
-def write_outputs(out: Path, scenario, runs, pictures: bool = True) -> list[Path]:
-    """Write metrics.json, trajectory.npz and (with ``pictures``) the PNGs and report.html.
+def write_outputs(out: Path, scenario, runs, pictures: bool = True, ros: bool = False) -> list[Path]:
+    """Write metrics.json, trajectory.npz, trajectory.csv and (with ``pictures``) the PNGs and report.html.
 
     Parameters
     ----------
@@ -190,6 +177,10 @@ def write_outputs(out: Path, scenario, runs, pictures: bool = True) -> list[Path
         The runs.
     pictures : bool
         Also draw path.png, errors.png, torques.png and report.html.
+    ros : bool
+        Also write each run's executed joint trajectory as ROS
+        ``JointTrajectory``-shaped JSON, ``ros_trajectory_<k>.json`` (k: the
+        run's position in the table).
 
     Returns
     -------
@@ -197,8 +188,16 @@ def write_outputs(out: Path, scenario, runs, pictures: bool = True) -> list[Path
         The files written.
     """
     out.mkdir(parents=True, exist_ok=True)
-    written = [out / "metrics.json", out / "trajectory.npz"]
+    from .export import write_runs_csv
+
+    written = [out / "metrics.json", out / "trajectory.npz", out / "trajectory.csv"]
     (out / "metrics.json").write_text(_dumps(_metrics_json(scenario, runs)))
+    write_runs_csv(out / "trajectory.csv", runs)
+    if ros:
+        from .export import write_joint_trajectory_json
+
+        for k, r in enumerate(runs):
+            written.append(write_joint_trajectory_json(out / f"ros_trajectory_{k}.json", r.result, r.robot))
     arrays = {}
     for i, r in enumerate(runs):
         for key in ("t", "q", "qd", "tau", "poses", "twists", "sigma_min"):
@@ -245,7 +244,7 @@ def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -
             bar.update(1)
 
         runs = run_scenario(scenario, progress=progress, precheck=not args.no_precheck)
-    written = write_outputs(out, scenario, runs, pictures=pictures)
+    written = write_outputs(out, scenario, runs, pictures=pictures, ros=args.ros)
     if args.json:
         print(_dumps(_metrics_json(scenario, runs)))
     else:
@@ -287,18 +286,41 @@ def cmd_animate(args) -> int:
     from .scenario import load_scenario, run_scenario
 
     scenario = load_scenario(args.scenario)
-    scenario = dataclasses.replace(scenario, controllers=scenario.controllers[:1], plants=scenario.plants[:1])
+    if not args.run:  # the first controller on the first plant, unless runs are named
+        scenario = dataclasses.replace(scenario, controllers=scenario.controllers[:1], plants=scenario.plants[:1])
+    size = _size(args.size)
+    if args.fps <= 0 or not math.isfinite(args.speed) or args.speed <= 0:
+        raise ChaslesError(f"--fps {args.fps} and --speed {args.speed}: expected positive numbers")
     out = _check_out(Path(args.out))
     _need_pictures()
-    (run,) = run_scenario(scenario, precheck=not args.no_precheck)
+    runs = run_scenario(scenario, precheck=not args.no_precheck)
+    labels = [r.label for r in runs]
+    select = None if not args.run or args.run == ["all"] else args.run
+    unknown = [x for x in select or [] if x not in labels]
+    if unknown:
+        raise ChaslesError(f"--run {unknown[0]!r}: no such run; the scenario's runs are {labels}")
     out.mkdir(parents=True, exist_ok=True)
-    target = out / "animation.gif"
-    plot.animate(run, target)
+    target = out / ("animation.mp4" if args.mp4 else "animation.gif")
+    plot.animate(runs, target, fps=args.fps, speed=args.speed, select=select, layout=args.layout, size=size)
+    chosen = [r for r in runs if select is None or r.label in select]
     if args.json:
-        print(_dumps({"animation": str(target), "status": run.status, "message": run.message}))
+        print(_dumps({"animation": str(target), "runs": [{"label": r.label, "status": r.status} for r in chosen]}))
     else:
-        print(f"wrote {target}" + ("" if run.ok else f" (run is not ok: {run.status}: {run.message})"))
-    return 0 if run.ok else 1
+        bad = [f"{r.label}: {r.status}" for r in chosen if not r.ok]
+        print(f"wrote {target}" + (f" (not ok: {'; '.join(bad)})" if bad else ""))
+    return 0 if all(r.ok for r in chosen) else 1
+
+
+def _size(text):
+    if text is None:
+        return None
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise ChaslesError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 1280x720") from None
+    if w <= 0 or h <= 0:
+        raise ChaslesError(f"--size {text!r}: expected positive pixel counts")
+    return (w, h)
 
 
 def cmd_models(args) -> int:
@@ -478,6 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
         prechecked,
     )
     p.add_argument("--out", default="chasles-out", help="output directory (default: ./chasles-out)")
+    p.add_argument("--ros", action="store_true", help="also write ROS JointTrajectory-shaped JSON per run")
     for name, help_, func in [
         ("run", "run the controllers of a scenario file", cmd_run),
         ("compare", "run every controller on a scenario and compare", cmd_compare),
@@ -486,6 +509,19 @@ def build_parser() -> argparse.ArgumentParser:
         p = add(name, help_, func, prechecked)
         p.add_argument("scenario", help="scenario TOML file")
         p.add_argument("--out", default="chasles-out", help="output directory (default: ./chasles-out)")
+        if name != "animate":
+            p.add_argument("--ros", action="store_true", help="also write ROS JointTrajectory-shaped JSON per run")
+        if name == "animate":
+            p.add_argument("--run", action="append", help="a run's label to draw (repeat; 'all': every run)")
+            p.add_argument(
+                "--speed", type=float, default=1.0, help="run seconds per second of animation (1: real time)"
+            )
+            p.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
+            p.add_argument("--size", default=None, help="frame size WIDTHxHEIGHT in pixels")
+            p.add_argument(
+                "--layout", choices=("side", "overlay"), default="side", help="runs side by side or overlaid"
+            )
+            p.add_argument("--mp4", action="store_true", help="write animation.mp4 (needs ffmpeg) instead of a GIF")
     add("models", "list the built-in robots and their sources", cmd_models)
     p = add("inspect", "print a robot's joint screws, home pose, masses and limits", cmd_inspect)
     p.add_argument("robot", help="a built-in model name or a .urdf file")

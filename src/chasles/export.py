@@ -356,7 +356,7 @@ def metrics_document(runs, title: str) -> dict:
     -------
     dict
         ``{"title", "chasles_version", "runs": [{"label", "controller",
-        "plant", "message", **summary}]}``, non-finite numbers as ``None``;
+        "plant", "plant_model", "message", "engine_status", **summary}]}``, non-finite numbers as ``None``;
         it validates against :data:`METRICS_SCHEMA`.
     """
     from . import __version__
@@ -364,10 +364,13 @@ def metrics_document(runs, title: str) -> dict:
     out = []
     for r in runs:
         entry = {"label": str(r.label)}
-        for key in ("controller", "plant"):
+        for key, name in (("controller", "controller"), ("plant", "plant"), ("plant_description", "plant_model")):
             if getattr(r, key, None) is not None:
-                entry[key] = str(getattr(r, key))
-        entry["message"] = str(getattr(r.result, "message", "") or "")
+                entry[name] = str(getattr(r, key))
+        # The verdict's message when the run has one (chasles.scenario.Run), else the engine's.
+        message = getattr(r, "message", None)
+        entry["message"] = str(message if message is not None else getattr(r.result, "message", "") or "")
+        entry["engine_status"] = str(getattr(r.result, "status", "ok"))
         entry.update(_finite_or_null(dict(r.summary)))
         out.append(entry)
     return {"title": str(title), "chasles_version": __version__, "runs": out}
