@@ -113,9 +113,9 @@ def main():
     rows.append(("path.state(t): inside a blend", eval_blend, "helix pose, twist, rate", eval_helix))
     rows.append(("path.state(t): screw segment (screw)", eval_screw, "helix pose, twist, rate", eval_helix))
 
-    seq_track = SequenceController(robot, fixed, law="tracking", kp=400.0, kv=40.0)
+    seq_track = SequenceController(robot, fixed, segment_law="tracking", kp=400.0, kv=40.0)
     one_track = ScrewTrackingController(robot, helix, kp=400.0, kv=40.0)
-    seq_stab = SequenceController(robot, screw, law="stabilised", gain=10.0)
+    seq_stab = SequenceController(robot, screw, segment_law="stabilized", gain=10.0)
     one_stab = StabilizedGeodesicController(robot, helix.screw, gain=10.0)
     track = _per_call(lambda t: seq_track.torque(t, q, qd), t_fixed)
     track_blend = _per_call(lambda t: seq_track.torque(t, q, qd), t_blend)

@@ -53,7 +53,7 @@ def main(argv=None):
         f"{len(path.blends)} blends, {len(path.stops)} stops"
     )
     plant = MujocoPlant(robot, timestep=1e-3, integrator="RK4", substeps=4, joint_limits=False)
-    ctrl = SequenceController(robot, path, law="tracking", kp=400.0, kv=40.0)
+    ctrl = SequenceController(robot, path, segment_law="tracking", kp=400.0, kv=40.0)
     res = simulate(plant, ctrl, q0, None, duration=path.duration, control_period=1e-3)
     errors = metrics.segment_errors(res, path)
     print(

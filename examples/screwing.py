@@ -8,7 +8,7 @@ Three turns in one stroke need 6 pi rad of roll; the UR5's last joint has 4 pi i
 ``roll_limits`` refuses that program before anything runs. The program below does it as a screwdriver does:
 1.5 turns, release, turn back 1.5 turns, grip, 1.5 turns more, release, retract. Every move is a screw motion
 (the tool point on the axis), joined at rest, so the geodesic laws run segment by segment
-(``SequenceController(law="stabilised")``): no inverse kinematics anywhere.
+(``SequenceController(segment_law="stabilized")``): no inverse kinematics anywhere.
 
 Run: ``python examples/screwing.py`` (needs the ``mujoco`` extra). It prints the per-segment errors.
 """
@@ -58,9 +58,9 @@ def main():
 
     path = paths.sequence(program(g0), start_pose=g0, mode="stop_and_go", roll_limits=limits, angular_acceleration=4.0)
     print(path, "roll range", np.round(path.roll_range(), 3))
-    for law in ("stabilised", "tracking"):
+    for law in ("stabilized", "tracking"):
         plant = MujocoPlant(robot, timestep=1e-3, integrator="RK4", substeps=4, joint_limits=False)
-        ctrl = SequenceController(robot, path, law=law, gain=20.0, kp=400.0, kv=40.0)
+        ctrl = SequenceController(robot, path, segment_law=law, gain=20.0, kp=400.0, kv=40.0)
         res = simulate(plant, ctrl, q0, None, duration=path.duration, control_period=1e-3)
         errors = metrics.segment_errors(res, path)
         print(

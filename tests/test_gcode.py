@@ -330,7 +330,7 @@ def test_thread_milling_program_runs_on_mujoco_within_0_05_mm(arm):
     advance = [abs(s.screw[:3] @ s.screw[3:]) for s in path.segments if s.kind == "arc_translation"]
     assert sum(1 for n, a in zip(turns, advance, strict=True) if n >= 1 - 1e-9 and a > 0) >= 3  # full helical turns
     plant = MujocoPlant(robot, timestep=1e-3, integrator="RK4", substeps=4, joint_limits=False)
-    ctrl = SequenceController(robot, path, law="tracking", kp=400.0, kv=40.0)
+    ctrl = SequenceController(robot, path, segment_law="tracking", kp=400.0, kv=40.0)
     res = simulate(plant, ctrl, q0, None, duration=path.duration, control_period=1e-3)
     assert res.status == "ok", res.message
     assert res.t[-1] == pytest.approx(path.duration, abs=1e-3)
@@ -399,7 +399,7 @@ def test_geodesic_claim_on_a_gcode_program_in_screw_mode():
     # About +Z of the program, which is -z of the tool: the G3 half turn rolls the tool by -pi, the G2
     # quarter turn back by +pi/2.
     assert path.roll_range() == pytest.approx((-np.pi, 0.0), abs=1e-12)
-    ctrl = SequenceController(robot, path, law="stabilised", gain=5.0)
+    ctrl = SequenceController(robot, path, segment_law="stabilized", gain=5.0)
     res = simulate(robot, ctrl, q0, None, duration=path.duration, control_period=None, sample_period=0.01)
     assert res.status == "ok", res.message
     worst = 0.0

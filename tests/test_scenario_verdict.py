@@ -114,6 +114,12 @@ def test_every_law_of_the_registry_builds_and_runs_with_its_defaults():
                 'kind = "line"\ndirection = [0.0, 1.0, 0.0]\nspeed = 0.1',
                 'kind = "helix"\npoint = [0.0, 0.0, -0.1]\naxis = [1.0, 0.0, 0.0]\npitch = 0.02\nrate = 1.0',
             )
+        if law.path_kinds == ("program",):  # inline screw motions, positions relative to the tool
+            text = text.replace(
+                'kind = "line"\ndirection = [0.0, 1.0, 0.0]\nspeed = 0.1',
+                'kind = "program"\nsegments = [{kind = "line", by = [0.0, 0.01, 0.0], speed = 0.1}, '
+                '{kind = "arc", axis = [1.0, 0.0, 0.0], point = [0.0, 0.0, -0.1], angle = 0.1, rate = 1.0}]',
+            )
         scenario = parse_scenario(text)
         assert scenario.controllers[0].kwargs == {k: f.default for k, f in law.options.items()}
         (run,) = run_scenario(scenario)
@@ -127,8 +133,9 @@ def test_compare_uses_the_registry(tmp_path, capsys):
     import json
 
     labels = [r["label"] for r in json.loads(capsys.readouterr().out)["runs"]]
-    assert labels == [x.title for x in laws.compare_laws(timed_path=False)]
-    assert "accelerating" not in labels and len(labels) == len(laws.LAWS) - 1
+    assert labels == [x.title for x in laws.compare_laws("helix", timed=False)]
+    anywhere = [x for x in laws.LAWS.values() if not x.path_kinds]  # not the program-only laws
+    assert "accelerating" not in labels and len(labels) == len(anywhere) - 1
 
 
 def test_the_readme_law_table_is_the_registry():

@@ -267,14 +267,14 @@ def _puma_program(mode="stop_and_go", ramp="smooth"):
     return robot, q0, path
 
 
-@pytest.mark.parametrize("law", ["geodesic", "stabilised"])
+@pytest.mark.parametrize("law", ["geodesic", "stabilized"])
 def test_geodesic_claim_on_each_segment(law):
     # Perfect model, continuous control: on segment k the tool is on exp(sigma_k(t) s_k) g_k.
     from chasles import simulate
     from chasles.control import SequenceController
 
     robot, q0, path = _puma_program()
-    ctrl = SequenceController(robot, path, law=law, gain=5.0)
+    ctrl = SequenceController(robot, path, segment_law=law, gain=5.0)
     res = simulate(robot, ctrl, q0, None, duration=path.duration, control_period=None, sample_period=0.01)
     assert res.status == "ok", res.message
     seen = set()
@@ -297,7 +297,7 @@ def test_constant_ramp_is_the_papers_accelerating_law():
     from chasles.control import AcceleratingGeodesicController, SequenceController
 
     robot, q0, path = _puma_program(ramp="constant")
-    seq = SequenceController(robot, path, law="stabilised", gain=4.0)
+    seq = SequenceController(robot, path, segment_law="stabilized", gain=4.0)
     rng = np.random.default_rng(3)
     for seg in path.segments:
         timing = seg._timing
@@ -321,7 +321,7 @@ def test_no_torque_jump_at_the_joins_with_smooth_timing(mode):
     from chasles.control import SequenceController
 
     robot, q0, path = _puma_program(mode=mode)
-    ctrl = SequenceController(robot, path, law="stabilised", gain=5.0)
+    ctrl = SequenceController(robot, path, segment_law="stabilized", gain=5.0)
     res = simulate(robot, ctrl, q0, None, duration=path.duration, control_period=1e-3)
     assert res.status == "ok", res.message
     inc = _increments(res)
@@ -340,7 +340,7 @@ def test_constant_ramp_torque_jumps_by_what_the_timing_implies():
     from chasles.control import SequenceController
 
     robot, q0, path = _puma_program(ramp="constant")
-    ctrl = SequenceController(robot, path, law="stabilised", gain=5.0)
+    ctrl = SequenceController(robot, path, segment_law="stabilized", gain=5.0)
     dt = 1e-3
     res = simulate(robot, ctrl, q0, None, duration=path.duration, control_period=dt)
     assert res.status == "ok", res.message
@@ -372,15 +372,15 @@ def test_sequence_controller_refuses_what_it_cannot_follow():
         start_pose=g0,
     )
     with pytest.raises(ValueError, match=r"segment 1 \(arc_translation, N30 G2\) is not one"):
-        SequenceController(robot, fixed, law="stabilised")
-    SequenceController(robot, fixed, law="tracking")  # tracking follows any path
+        SequenceController(robot, fixed, segment_law="stabilized")
+    SequenceController(robot, fixed, segment_law="tracking")  # tracking follows any path
     with pytest.raises(ValueError, match="law must be one of"):
-        SequenceController(robot, fixed, law="accelerating")
+        SequenceController(robot, fixed, segment_law="accelerating")
     with pytest.raises(TypeError, match=r"must be a chasles\.paths\.SequencePath"):
         SequenceController(robot, paths.line(g0, direction=[1, 0, 0], speed=0.1))
     free = paths.sequence([paths.Line(by=[0.01, 0, 0], speed=0.1)], start_pose=g0, task="position+axis")
     with pytest.raises(ValueError, match="task='position\\+axis' option"):
-        SequenceController(robot, free, law="tracking")
+        SequenceController(robot, free, segment_law="tracking")
 
 
 def test_roll_limits_refuse_a_sequence_up_front():

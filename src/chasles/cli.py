@@ -277,7 +277,7 @@ def cmd_compare(args) -> int:
     from .scenario import PATH_KINDS, load_scenario
 
     scenario = load_scenario(args.scenario)
-    chosen = laws.compare_laws(timed_path=PATH_KINDS[scenario.path.kind].timed)
+    chosen = laws.compare_laws(scenario.path.kind, PATH_KINDS[scenario.path.kind].timed)
     return _run_and_report(args, scenario.with_controllers([{"law": x.name, "label": x.title} for x in chosen]))
 
 

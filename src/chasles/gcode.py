@@ -41,7 +41,7 @@ How the tool turns on arcs (``orientation``)
     helix: a circular translation, what a milling machine does (its spindle
     does not turn with the arc) and possible for any number of turns. It is
     not a one-parameter subgroup of SE(3): screw tracking
-    (``SequenceController(law="tracking")``,
+    (``SequenceController(segment_law="tracking")``,
     :class:`~chasles.control.ScrewTrackingController`) and the baselines follow
     it; the geodesic laws refuse it.
 ``"screw"``

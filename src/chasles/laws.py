@@ -16,7 +16,9 @@ benchmarks and the README's list of laws all read :data:`LAWS`. An entry is a
   table may set, with their defaults (``None``: the constructor's own);
 - ``own_path``: the law runs on a motion of its own derived from the path
   (the accelerating law: from rest along the same screw), which it is judged
-  against.
+  against;
+- ``path_kinds``: the ``[path]`` kinds the law can follow (empty: any the
+  other rules allow), e.g. the segment-wise laws follow only programs.
 
 Adding a law is one entry here (its class takes ``model`` first, then what
 ``follows`` names, then the option keywords).
@@ -58,6 +60,7 @@ class Law:
     constant_twist : bool
     options : dict of str to Field
     own_path : bool
+    path_kinds : tuple of str
     """
 
     name: str
@@ -67,6 +70,25 @@ class Law:
     constant_twist: bool
     options: dict = field(default_factory=dict)
     own_path: bool = False
+    path_kinds: tuple = ()
+
+    def follows_kind(self, path_kind: str, timed: bool) -> bool:
+        """Whether this law can follow a ``[path]`` of kind ``path_kind``.
+
+        Parameters
+        ----------
+        path_kind : str
+            A key of :data:`chasles.scenario.PATH_KINDS`.
+        timed : bool
+            Whether that kind is a timed motion (not a constant twist).
+
+        Returns
+        -------
+        bool
+        """
+        if self.path_kinds:
+            return path_kind in self.path_kinds
+        return not (timed and self.constant_twist)
 
     @property
     def defaults(self) -> dict:
@@ -188,6 +210,25 @@ LAWS = MappingProxyType(
                 },
             ),
             Law(
+                "segmented",
+                "segment-wise stabilized",
+                "sequence:SequenceController",
+                "path",
+                False,
+                {
+                    "segment_law": Field(
+                        choice(("stabilized", "geodesic", "tracking")),
+                        default="stabilized",
+                        doc="the law run on each segment's screw",
+                    ),
+                    "gain": _gain(10.0, "twist feedback gain, 1/s"),
+                    "kp": _gain(100.0, "pose gain of law = tracking, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "twist gain of law = tracking, 1/s"),
+                    "singularity": _SINGULARITY,
+                },
+                path_kinds=("program",),
+            ),
+            Law(
                 "computed_torque",
                 "computed torque",
                 "baselines:ComputedTorqueController",
@@ -247,18 +288,20 @@ def law(name: str) -> Law:
     return LAWS[name]
 
 
-def compare_laws(timed_path: bool) -> list[Law]:
-    """The laws ``chasles compare`` runs: every law on the scenario's own path, with default gains.
+def compare_laws(path_kind: str, timed: bool) -> list[Law]:
+    """The laws ``chasles compare`` runs: every law that follows the scenario's own path, with default gains.
 
     Parameters
     ----------
-    timed_path : bool
-        The path is a timed motion (``pose_to_pose``), which the
-        constant-twist laws do not follow.
+    path_kind : str
+        The scenario's ``[path]`` kind.
+    timed : bool
+        Whether it is a timed motion (``pose_to_pose``, ``program``), which
+        the constant-twist laws do not follow.
 
     Returns
     -------
     list of Law
         In registry order; laws with a motion of their own are left out.
     """
-    return [x for x in LAWS.values() if not x.own_path and not (timed_path and x.constant_twist)]
+    return [x for x in LAWS.values() if not x.own_path and x.follows_kind(path_kind, timed)]

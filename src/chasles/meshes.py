@@ -569,7 +569,9 @@ def load_urdf_meshes(
     kind = "urdf"
     if missing:
         warnings.warn(
-            f"{path}: {len(missing)} mesh(es) could not be read and are drawn as simple solids: " + "; ".join(missing),
+            f"{path}: {len(missing)} mesh(es) could not be read and are drawn as simple solids: "
+            + ", ".join(m.split(" (", 1)[0].rsplit("/", 1)[-1] for m in missing)
+            + f" (the first: {missing[0]}; pass package_map= or set ROS_PACKAGE_PATH)",
             UserWarning,
             stacklevel=2,
         )

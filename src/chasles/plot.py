@@ -381,9 +381,11 @@ def _draw_reference(ax, runs, with_labels: bool = True, triad_every=None, length
     drawn = []
     for k, (path, _, poses) in enumerate(_commanded(runs)):
         curve = poses[:, :3, 3]
-        axis = screw_axis_segment(path, curve)
         first = with_labels and k == 0
-        ax.plot(*axis.T, color=_AXIS, ls="-.", lw=1.2, label=_pitch_label(path) if with_labels else None, zorder=5)
+        if getattr(path, "screw", None) is not None:  # a sequence of screws has no one axis to draw
+            axis = screw_axis_segment(path, curve)
+            label = _pitch_label(path) if with_labels else None
+            ax.plot(*axis.T, color=_AXIS, ls="-.", lw=1.2, label=label, zorder=5)
         L = _triad_length(curve) if length is None else length
         if triad_every is not False:
             run = next(r for r in runs if r.path is path)
@@ -393,7 +395,7 @@ def _draw_reference(ax, runs, with_labels: bool = True, triad_every=None, length
         ax.plot(*curve.T, color=_COMMANDED, ls=(0, (5, 3)), lw=1.8, label="commanded" if first else None, zorder=9)
         ax.scatter(*curve[0], color=_COMMANDED, s=34, marker="o", zorder=10, label="start" if first else None)
         ax.scatter(*curve[-1], color=_COMMANDED, s=40, marker="s", zorder=10, label="end" if first else None)
-        drawn += [curve, axis]
+        drawn += [curve, axis] if getattr(path, "screw", None) is not None else [curve]
     return drawn
 
 

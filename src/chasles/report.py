@@ -352,7 +352,6 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None
     for k, path in enumerate(plot._unique_paths(runs)):
         t0, t1 = plot._time_span(runs, path)
         curve = plot.commanded_positions(path, t0, t1, num=min(400, max_points))
-        axis = plot.screw_axis_segment(path, curve)
         fig.add_trace(
             go.Scatter3d(
                 **_coords(curve),
@@ -377,6 +376,9 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None
                 hoverinfo="skip",
             )
         )
+        if getattr(path, "screw", None) is None:  # a sequence of screws has no one axis to draw
+            continue
+        axis = plot.screw_axis_segment(path, curve)
         fig.add_trace(
             go.Scatter3d(
                 **_coords(axis),

@@ -14,7 +14,7 @@ first phase of each segment is exactly the paper's accelerating law
 (``sigma'' = a``: ``dV/dt = a s_k + gain (a t s_k - V)``), the cruise the
 stabilised law (``dV/dt = gain (c s_k - V)``), and ``gain = 0`` the geodesic
 law ``dV/dt = 0`` on the cruise. Inside a blend the desired twist is the
-blend's (not on one screw). ``law="tracking"`` adds pose feedback along the
+blend's (not on one screw). ``segment_law="tracking"`` adds pose feedback along the
 whole sequence (the :class:`~chasles.control.ScrewTrackingController` law).
 
 The commanded twist rate is continuous wherever the path's is (smooth ramps,
@@ -33,7 +33,7 @@ from .base import TwistLaw, check_gain
 __all__ = ["SEQUENCE_LAWS", "SequenceController"]
 
 #: Laws of :class:`SequenceController`.
-SEQUENCE_LAWS = ("geodesic", "stabilised", "tracking")
+SEQUENCE_LAWS = ("geodesic", "stabilized", "tracking")
 
 
 class SequenceController(TwistLaw):
@@ -45,8 +45,8 @@ class SequenceController(TwistLaw):
         The controller's model, 6 joints, with inertias.
     path : chasles.paths.SequencePath
         The program (from :func:`chasles.paths.sequence` or :mod:`chasles.gcode`).
-    law : {"stabilised", "geodesic", "tracking"}
-        ``"stabilised"``: ``dV*/dt = dV_d/dt + gain (V_d - V)`` with
+    segment_law : {"stabilized", "geodesic", "tracking"}
+        ``"stabilized"``: ``dV*/dt = dV_d/dt + gain (V_d - V)`` with
         ``V_d = sigma_k' s_k`` on segment ``k``; ``"geodesic"``: the same with
         ``gain = 0`` (pure feed-forward; ``dV/dt = 0`` on the cruise);
         ``"tracking"``: ``dV*/dt = dV_d/dt + kv (V_d - V) + kp log(g_d g^-1)``.
@@ -71,7 +71,7 @@ class SequenceController(TwistLaw):
     ------
     ValueError
         For a law other than :data:`SEQUENCE_LAWS`; for ``"geodesic"`` or
-        ``"stabilised"`` on a sequence with a segment that is not a screw motion
+        ``"stabilized"`` on a sequence with a segment that is not a screw motion
         (e.g. an arc translation, ``orientation="fixed"`` in G-code), naming it;
         for a path that leaves the roll free (``task == "position+axis"``),
         which this controller, holding all six directions, cannot honour.
@@ -79,12 +79,13 @@ class SequenceController(TwistLaw):
         If ``path`` is not a :class:`~chasles.paths.SequencePath`.
     """
 
-    def __init__(self, model, path, law: str = "stabilised", gain: float = 10.0, kp=100.0, kv=20.0, **options):
+    def __init__(self, model, path, segment_law: str = "stabilized", gain: float = 10.0, kp=100.0, kv=20.0, **options):
         super().__init__(model, **options)
         if not callable(getattr(path, "segment_progress", None)) or not hasattr(path, "segments"):
             raise TypeError(f"path must be a chasles.paths.SequencePath, got {type(path).__name__}")
-        if law not in SEQUENCE_LAWS:
-            raise ValueError(f"law must be one of {SEQUENCE_LAWS}, got {law!r}")
+        if segment_law not in SEQUENCE_LAWS:
+            raise ValueError(f"segment_law must be one of {SEQUENCE_LAWS}, got {segment_law!r}")
+        law = segment_law
         if getattr(path, "task", "pose") != "pose":
             raise ValueError(
                 f"the path leaves the roll about the tool axis free (task={path.task!r}); this controller holds all "
@@ -98,7 +99,7 @@ class SequenceController(TwistLaw):
                 raise ValueError(
                     f"the {law} law follows screw motions only; segment {s.index} ({s.kind}"
                     f"{', ' + s.label if s.label else ''}) is not one (a circular translation keeps the "
-                    "orientation fixed): use law='tracking', or orientation='screw' for G-code"
+                    "orientation fixed): use segment_law='tracking', or orientation='screw' for G-code"
                 )
         self.path = path
         self.law = law
