@@ -370,3 +370,318 @@ def kinetic_energy(robot: SerialRobot, q, qd) -> np.ndarray:
     """
     qd = robot.check_configuration(qd, "qd")
     return 0.5 * np.einsum("...i,...ij,...j->...", qd, mass_matrix(robot, q), qd)
+
+
+# ------------------------------------------------------------------ regressor
+#: Names of the 10 inertial parameters of one body, in the order of
+#: :func:`regressor`: mass, first moments ``m c``, and the rotational inertia
+#: about the frame's origin (not the centre of mass), lower triangle row by
+#: row, as Pinocchio orders them.
+PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+# Entries (row, column) of the 3x3 inertia for parameters 4..9.
+_INERTIA_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
+
+
+def parameters_from_inertia(matrix) -> np.ndarray:
+    """The 10 inertial parameters of a spatial inertia, in its own frame.
+
+    Parameters
+    ----------
+    matrix : array_like, shape (..., 6, 6)
+        Spatial inertia ``[[Io, m C], [-m C, m I]]`` (``(omega, v)`` order), kg,
+        kg m, kg m^2.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 10)
+        ``(m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)`` with ``Io`` the
+        rotational inertia about the frame's origin (see
+        :data:`PARAMETER_NAMES`).
+    """
+    N = np.asarray(matrix, dtype=float)
+    if N.shape[-2:] != (6, 6):
+        raise ValueError(f"a spatial inertia must have shape (..., 6, 6), got {N.shape}")
+    mC = N[..., :3, 3:]
+    h = 0.5 * np.stack(
+        [mC[..., 2, 1] - mC[..., 1, 2], mC[..., 0, 2] - mC[..., 2, 0], mC[..., 1, 0] - mC[..., 0, 1]], -1
+    )
+    Io = 0.5 * (N[..., :3, :3] + np.swapaxes(N[..., :3, :3], -1, -2))
+    rows, cols = zip(*_INERTIA_ENTRIES, strict=True)
+    return np.concatenate([N[..., 3:4, 3], h, Io[..., rows, cols]], axis=-1)
+
+
+def inertia_from_parameters(theta) -> np.ndarray:
+    """The spatial inertia of 10 inertial parameters (inverse of :func:`parameters_from_inertia`).
+
+    Parameters
+    ----------
+    theta : array_like, shape (..., 10)
+        ``(m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)``, inertia about the origin.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 6, 6)
+        ``[[Io, m C], [-m C, m I]]``; not checked for physical consistency.
+    """
+    p = np.asarray(theta, dtype=float)
+    if p.shape[-1:] != (10,):
+        raise ValueError(f"inertial parameters must have shape (..., 10), got {p.shape}")
+    N = np.zeros(p.shape[:-1] + (6, 6))
+    for k, (i, j) in enumerate(_INERTIA_ENTRIES):
+        N[..., i, j] = N[..., j, i] = p[..., 4 + k]
+    H = se3.skew(p[..., 1:4])
+    N[..., :3, 3:] = H
+    N[..., 3:, :3] = -H
+    for i in range(3, 6):
+        N[..., i, i] = p[..., 0]
+    return N
+
+
+def _momentum_regressor(V: np.ndarray) -> np.ndarray:
+    """``K(V)`` with ``N V = K(V) theta``; (..., 6) -> (..., 6, 10)."""
+    w, v = V[..., :3], V[..., 3:]
+    K = np.zeros(V.shape[:-1] + (6, 10))
+    K[..., 3:, 0] = v
+    K[..., :3, 1:4] = -se3.skew(v)  # h x v
+    K[..., 3:, 1:4] = se3.skew(w)  # w x h
+    wx, wy, wz = w[..., 0], w[..., 1], w[..., 2]
+    K[..., 0, 4] = wx  # Ixx
+    K[..., 0, 5], K[..., 1, 5] = wy, wx  # Ixy
+    K[..., 1, 6] = wy  # Iyy
+    K[..., 0, 7], K[..., 2, 7] = wz, wx  # Ixz
+    K[..., 1, 8], K[..., 2, 8] = wz, wy  # Iyz
+    K[..., 2, 9] = wz  # Izz
+    return K
+
+
+def _body_force_regressor(x, y, a) -> np.ndarray:
+    """Regressor of ``N a - (ad(x)' N y + ad(y)' N x) / 2`` in the body's frame; (6,)*3 -> (6, 10)."""
+    Kx, Ky = _momentum_regressor(x), _momentum_regressor(y)
+    return _momentum_regressor(a) - 0.5 * (se3._ad(x).T @ Ky + se3._ad(y).T @ Kx)
+
+
+def _regressor_blocks(robot: SerialRobot, q, qd, qr, qdr, gravity) -> tuple[np.ndarray, np.ndarray]:
+    """``(Y, Yp)`` of ``A qdr + C(q, qd) qr + gravity`` for the links and a tool-fixed payload.
+
+    One Newton-Euler pass with the bias terms polarised: with ``x = qd`` and
+    ``y = qr`` the velocity products ``[V_{i-1}, s_i] qd_i`` and
+    ``ad(V)' N V`` of the recursion are replaced by their symmetric bilinear
+    forms in ``(x, y)``, which is ``B[qd, qr] = C(q, qd) qr`` for the
+    Christoffel ``C`` (``B`` symmetric). The forces are written in each
+    link's frame (the base frame at ``q = 0`` carried by the link), where its
+    inertia is constant, and projected on the joint screws expressed there.
+    """
+    n = robot.n
+    P = robot.link_poses(q)  # (n, 4, 4)
+    S = robot.joint_screws(q).T  # (n, 6), s_i(q)
+    Vx = np.zeros(6)
+    Vy = np.zeros(6)
+    dV = np.zeros(6)
+    dV[3:] = -gravity
+    Y = np.zeros((n, 10 * n))
+    for i in range(n):
+        s = S[i]
+        dV = dV + s * qdr[i] + 0.5 * (se3._bracket(Vx, s) * qr[i] + se3._bracket(Vy, s) * qd[i])
+        Vx = Vx + s * qd[i]
+        Vy = Vy + s * qr[i]
+        Ai = se3._Ad(se3.inverse(P[i]))  # base -> link i
+        F = _body_force_regressor(Ai @ Vx, Ai @ Vy, Ai @ dV)
+        Y[: i + 1, 10 * i : 10 * i + 10] = (S[: i + 1] @ Ai.T) @ F
+    At = se3._Ad(se3.inverse(P[-1] @ robot.home_pose))  # base -> tool
+    Yp = (S @ At.T) @ _body_force_regressor(At @ Vx, At @ Vy, At @ dV)
+    return Y, Yp
+
+
+def _friction_columns(robot: SerialRobot, qd, coulomb_velocity) -> np.ndarray:
+    v = (
+        robot.coulomb_velocity
+        if coulomb_velocity is None
+        else np.broadcast_to(np.asarray(coulomb_velocity, float), (robot.n,))
+    )
+    smooth = v > 0
+    shape = np.where(smooth, np.tanh(qd / np.where(smooth, v, 1.0)), np.sign(qd))
+    return np.concatenate([np.diag(qd), np.diag(shape)], axis=1)
+
+
+def _regressor_call(robot, q, qd, qr, qdr, gravity, friction, armature, coulomb_velocity, payload, method, names):
+    _require_dynamics(robot)
+    arrays = [robot.check_configuration(x, name) for x, name in zip((q, qd, qr, qdr), names, strict=True)]
+    gravity = _check_gravity(gravity)
+    if method not in ("numpy", "fast"):
+        raise ValueError(f"method must be 'numpy' or 'fast', got {method!r}")
+    if coulomb_velocity is not None:
+        cv = np.asarray(coulomb_velocity, dtype=float)
+        if cv.shape not in ((), (robot.n,)) or not np.all(np.isfinite(cv)) or np.any(cv < 0):
+            raise ValueError(
+                f"coulomb_velocity must be >= 0 (rad/s), a number or one per joint, got {coulomb_velocity!r}"
+            )
+    batch = np.broadcast_shapes(*(a.shape for a in arrays))[:-1]
+    arrays = [np.broadcast_to(a, batch + (robot.n,)).reshape(-1, robot.n) for a in arrays]
+    if method == "fast":
+        from . import _regressor_kernels as rk
+
+        Y, Yp = rk.regressor_stack(robot, *arrays, gravity)
+    else:
+        blocks = [_regressor_blocks(robot, *state, gravity) for state in zip(*arrays, strict=True)]
+        Y = np.stack([b[0] for b in blocks])
+        Yp = np.stack([b[1] for b in blocks])
+    if payload:
+        return Yp.reshape(batch + Yp.shape[1:])
+    parts = [Y]
+    if armature:
+        parts.append(np.einsum("kj,ij->kij", arrays[3], np.eye(robot.n)))
+    if friction:
+        parts.append(np.stack([_friction_columns(robot, x, coulomb_velocity) for x in arrays[1]]))
+    out = np.concatenate(parts, axis=-1)
+    return out.reshape(batch + out.shape[1:])
+
+
+_ID_NAMES = ("q", "qd", "qd", "qdd")
+
+
+def regressor(
+    robot: SerialRobot,
+    q,
+    qd,
+    qdd,
+    gravity=GRAVITY,
+    friction: bool = False,
+    armature: bool = False,
+    coulomb_velocity=None,
+    method: str = "numpy",
+) -> np.ndarray:
+    """Joint-torque regressor ``Y`` with ``inverse_dynamics = Y @ robot.inertial_parameters()``.
+
+    The rigid-body dynamics are linear in the inertial parameters: for every
+    robot, ``inverse_dynamics(robot, q, qd, qdd, friction=False) ==
+    Y @ robot.inertial_parameters() + robot.armature * qdd``, and with
+    ``armature=True, friction=True`` the identity includes every term of
+    :func:`inverse_dynamics`.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        With link inertias (their values are not used, only the kinematics).
+    q, qd, qdd : array_like, shape (..., n)
+        Joint positions (rad, m), velocities and accelerations.
+    gravity : array_like, shape (3,)
+        m/s^2, base frame.
+    friction : bool
+        Append ``2 n`` friction columns: ``qd_i`` (viscous ``mu_i``) and the
+        Coulomb shape (``coulomb_i``), see ``coulomb_velocity``.
+    armature : bool
+        Append ``n`` armature columns, ``qdd_i``.
+    coulomb_velocity : float or array_like, shape (n,), optional
+        Regularisation of the Coulomb columns, rad/s: ``tanh(qd / v)``, ``v = 0``
+        for ``sign(qd)``; default the robot's ``coulomb_velocity``, as in
+        :func:`friction_torque`.
+    method : {"numpy", "fast"}
+        The readable numpy pass, or the compiled kernel (same numbers to
+        round-off).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n, 10 n [+ n] [+ 2 n])
+        Columns ``10 i .. 10 i + 9`` belong to link ``i``'s parameters
+        ``(m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)``
+        (:data:`PARAMETER_NAMES`), expressed in the link's frame: the base
+        frame at ``q = 0`` carried along by the link (the frame in which
+        ``robot.inertias[i]`` is given), inertia about that frame's origin.
+        Then the armature columns, then viscous, then Coulomb, when asked for.
+        Units: N m per unit of parameter.
+
+    Notes
+    -----
+    Equals Pinocchio's ``computeJointTorqueRegressor`` after each link's 10
+    columns are moved to its joint frame by the linear map of
+    ``Ad(T)^-T N Ad(T)^-1`` (tests/test_regressor.py).
+    """
+    return _regressor_call(
+        robot, q, qd, qd, qdd, gravity, friction, armature, coulomb_velocity, False, method, _ID_NAMES
+    )
+
+
+def payload_regressor(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, method: str = "numpy") -> np.ndarray:
+    """The 10 columns of a rigid body fixed to the tool, its parameters in the TOOL frame.
+
+    ``inverse_dynamics(with_payload(robot, m, c, Ic), ...) ==
+    inverse_dynamics(robot, ...) + payload_regressor(robot, ...) @ theta_p``
+    with ``theta_p = parameters_from_inertia(SpatialInertia.from_mass_com_inertia(m, c, Ic).matrix)``.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        With link inertias.
+    q, qd, qdd : array_like, shape (..., n)
+        Joint positions, velocities and accelerations.
+    gravity : array_like, shape (3,)
+        m/s^2, base frame.
+    method : {"numpy", "fast"}
+        As in :func:`regressor`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n, 10)
+        Columns for ``(m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)`` of the payload:
+        ``c`` and the inertia (about the tool-frame origin) in the tool frame.
+    """
+    return _regressor_call(robot, q, qd, qd, qdd, gravity, False, False, None, True, method, _ID_NAMES)
+
+
+def slotine_li_regressor(
+    robot: SerialRobot,
+    q,
+    qd,
+    qr,
+    qdr,
+    gravity=GRAVITY,
+    friction: bool = False,
+    armature: bool = False,
+    coulomb_velocity=None,
+    payload: bool = False,
+    method: str = "numpy",
+) -> np.ndarray:
+    """Regressor of ``A(q) qdr + C(q, qd) qr + gravity`` for reference rates ``qr``, ``qdr``.
+
+    ``C`` is :func:`coriolis_matrix`'s (Christoffel symbols: ``dA/dt - 2 C``
+    is skew, which the Slotine-Li Lyapunov argument needs); with ``qr = qd``
+    and ``qdr = qdd`` this is :func:`regressor`.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        With link inertias.
+    q, qd : array_like, shape (..., n)
+        Joint positions and (measured) velocities.
+    qr, qdr : array_like, shape (..., n)
+        Reference velocities and accelerations.
+    gravity : array_like, shape (3,)
+        m/s^2, base frame.
+    friction, armature, coulomb_velocity
+        As in :func:`regressor`; friction columns at the measured ``qd``,
+        armature columns ``qdr_i``.
+    payload : bool
+        Return the 10 tool-frame payload columns (as :func:`payload_regressor`)
+        instead.
+    method : {"numpy", "fast"}
+        As in :func:`regressor`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n, 10 n [+ n] [+ 2 n]) or (..., n, 10)
+        Column layout as in :func:`regressor` (or :func:`payload_regressor`).
+    """
+    return _regressor_call(
+        robot, q, qd, qr, qdr, gravity, friction, armature, coulomb_velocity, payload, method, ("q", "qd", "qr", "qdr")
+    )
+
+
+__all__ += [  # the regressor, appended here to keep edits at the end of the module
+    "PARAMETER_NAMES",
+    "inertia_from_parameters",
+    "parameters_from_inertia",
+    "payload_regressor",
+    "regressor",
+    "slotine_li_regressor",
+]

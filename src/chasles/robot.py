@@ -464,3 +464,38 @@ class SerialRobot:
             linear rows are not scaled.
         """
         return np.linalg.svd(self.joint_screws(q), compute_uv=False)[..., -1]
+
+    # ------------------------------------------------- inertial parameters
+    def inertial_parameters(self, armature: bool = False, friction: bool = False) -> np.ndarray:
+        """The dynamic parameters ``theta`` that the regressor multiplies.
+
+        Parameters
+        ----------
+        armature : bool
+            Append the ``n`` armatures.
+        friction : bool
+            Append the ``n`` viscous then the ``n`` Coulomb coefficients.
+
+        Returns
+        -------
+        numpy.ndarray, shape (10 n [+ n] [+ 2 n],)
+            Per link ``(m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)``: kg,
+            kg m, kg m^2, in the link's frame (the base frame at ``q = 0``, in
+            which :attr:`inertias` are given), rotational inertia about that
+            frame's origin; the layout of :func:`chasles.dynamics.regressor`.
+
+        Raises
+        ------
+        ValueError
+            If the robot has no inertias.
+        """
+        if self.inertias is None:
+            raise ValueError(f"{self.name!r} has no link inertias, so no inertial parameters")
+        from .dynamics import parameters_from_inertia
+
+        parts = [parameters_from_inertia(self.inertias).reshape(-1)]
+        if armature:
+            parts.append(np.array(self.armature))
+        if friction:
+            parts += [np.array(self.viscous), np.array(self.coulomb)]
+        return np.concatenate(parts)

@@ -1,0 +1,239 @@
+"""Numba-compiled kernel of the Slotine-Li joint-torque regressor (private).
+
+The same pass as :func:`chasles.dynamics._regressor_blocks`, the readable
+reference, written out with loops: one recursion over the links with the
+velocity products polarised in ``(qd, qr)``; each link's force regressor in
+its own frame (the base frame at ``q = 0`` carried by the link); joint screws
+projected into that frame. Call it through :func:`chasles.dynamics.regressor`
+(``method="fast"``) or :func:`regressor_stack`; importing this module imports
+numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_OPTS = {"cache": True, "nogil": True, "fastmath": False}
+
+
+@njit(**_OPTS)
+def _exp_into(s, t, out):
+    # exp(t s) for a unit-omega (revolute/helical) or omega = 0 (prismatic) screw.
+    w0, w1, w2 = s[0], s[1], s[2]
+    v0, v1, v2 = s[3], s[4], s[5]
+    nw = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    for i in range(4):
+        for j in range(4):
+            out[i, j] = 1.0 if i == j else 0.0
+    if nw == 0.0:
+        out[0, 3], out[1, 3], out[2, 3] = v0 * t, v1 * t, v2 * t
+        return
+    th = t * nw
+    k0, k1, k2 = w0 / nw, w1 / nw, w2 / nw
+    v0, v1, v2 = v0 / nw, v1 / nw, v2 / nw  # per unit angle
+    c, sn = math.cos(th), math.sin(th)
+    C = 1.0 - c
+    out[0, 0] = c + k0 * k0 * C
+    out[0, 1] = k0 * k1 * C - k2 * sn
+    out[0, 2] = k0 * k2 * C + k1 * sn
+    out[1, 0] = k1 * k0 * C + k2 * sn
+    out[1, 1] = c + k1 * k1 * C
+    out[1, 2] = k1 * k2 * C - k0 * sn
+    out[2, 0] = k2 * k0 * C - k1 * sn
+    out[2, 1] = k2 * k1 * C + k0 * sn
+    out[2, 2] = c + k2 * k2 * C
+    # p = (th I + (1 - cos) K + (th - sin) K^2) v, K = skew(k)
+    kv0 = k1 * v2 - k2 * v1
+    kv1 = k2 * v0 - k0 * v2
+    kv2 = k0 * v1 - k1 * v0
+    kkv0 = k1 * kv2 - k2 * kv1
+    kkv1 = k2 * kv0 - k0 * kv2
+    kkv2 = k0 * kv1 - k1 * kv0
+    out[0, 3] = th * v0 + C * kv0 + (th - sn) * kkv0
+    out[1, 3] = th * v1 + C * kv1 + (th - sn) * kkv1
+    out[2, 3] = th * v2 + C * kv2 + (th - sn) * kkv2
+
+
+@njit(**_OPTS)
+def _matmul4(a, b, out):
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for k in range(4):
+                acc += a[i, k] * b[k, j]
+            out[i, j] = acc
+
+
+@njit(**_OPTS)
+def _to_frame(P, V, out):
+    # Ad(P)^-1 V: w' = R' w, v' = R' (v - p x w).
+    w0, w1, w2 = V[0], V[1], V[2]
+    p0, p1, p2 = P[0, 3], P[1, 3], P[2, 3]
+    u0 = V[3] - (p1 * w2 - p2 * w1)
+    u1 = V[4] - (p2 * w0 - p0 * w2)
+    u2 = V[5] - (p0 * w1 - p1 * w0)
+    for i in range(3):
+        out[i] = P[0, i] * w0 + P[1, i] * w1 + P[2, i] * w2
+        out[3 + i] = P[0, i] * u0 + P[1, i] * u1 + P[2, i] * u2
+
+
+@njit(**_OPTS)
+def _bracket_add(a, b, scale, out):
+    # out += scale [a, b],  [a, b] = (wa x wb, wa x vb + va x wb)
+    out[0] += scale * (a[1] * b[2] - a[2] * b[1])
+    out[1] += scale * (a[2] * b[0] - a[0] * b[2])
+    out[2] += scale * (a[0] * b[1] - a[1] * b[0])
+    out[3] += scale * (a[1] * b[5] - a[2] * b[4] + a[4] * b[2] - a[5] * b[1])
+    out[4] += scale * (a[2] * b[3] - a[0] * b[5] + a[5] * b[0] - a[3] * b[2])
+    out[5] += scale * (a[0] * b[4] - a[1] * b[3] + a[3] * b[1] - a[4] * b[0])
+
+
+@njit(**_OPTS)
+def _momentum(V, K):
+    # K(V) with N V = K(V) theta, theta = (m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz).
+    for i in range(6):
+        for j in range(10):
+            K[i, j] = 0.0
+    w0, w1, w2, v0, v1, v2 = V[0], V[1], V[2], V[3], V[4], V[5]
+    K[3, 0], K[4, 0], K[5, 0] = v0, v1, v2
+    # h x v = -skew(v) h ; w x h = skew(w) h
+    K[0, 2], K[0, 3] = v2, -v1
+    K[1, 1], K[1, 3] = -v2, v0
+    K[2, 1], K[2, 2] = v1, -v0
+    K[3, 2], K[3, 3] = -w2, w1
+    K[4, 1], K[4, 3] = w2, -w0
+    K[5, 1], K[5, 2] = -w1, w0
+    K[0, 4] = w0
+    K[0, 5], K[1, 5] = w1, w0
+    K[1, 6] = w1
+    K[0, 7], K[2, 7] = w2, w0
+    K[1, 8], K[2, 8] = w2, w1
+    K[2, 9] = w2
+
+
+@njit(**_OPTS)
+def _ad_T_sub(x, K, c, scale, F):
+    # F[:, c] -= scale ad(x)' K[:, c];  ad(x)' h = (-w x ha - v x hl, -w x hl)
+    w0, w1, w2, v0, v1, v2 = x[0], x[1], x[2], x[3], x[4], x[5]
+    a0, a1, a2, l0, l1, l2 = K[0, c], K[1, c], K[2, c], K[3, c], K[4, c], K[5, c]
+    F[0, c] += scale * ((w1 * a2 - w2 * a1) + (v1 * l2 - v2 * l1))
+    F[1, c] += scale * ((w2 * a0 - w0 * a2) + (v2 * l0 - v0 * l2))
+    F[2, c] += scale * ((w0 * a1 - w1 * a0) + (v0 * l1 - v1 * l0))
+    F[3, c] += scale * (w1 * l2 - w2 * l1)
+    F[4, c] += scale * (w2 * l0 - w0 * l2)
+    F[5, c] += scale * (w0 * l1 - w1 * l0)
+
+
+@njit(**_OPTS)
+def _force_regressor(x, y, a, Kx, Ky, F):
+    # F = K(a) - (ad(x)' K(y) + ad(y)' K(x)) / 2
+    _momentum(a, F)
+    _momentum(x, Kx)
+    _momentum(y, Ky)
+    for c in range(10):
+        _ad_T_sub(x, Ky, c, 0.5, F)
+        _ad_T_sub(y, Kx, c, 0.5, F)
+
+
+@njit(**_OPTS)
+def regressor_one(screws, home, q, qd, qr, qdr, gravity, Y, Yp):
+    """Fill ``Y`` (n, 10 n) and ``Yp`` (n, 10) at one state; returns 0."""
+    n = q.shape[0]
+    P = np.eye(4)
+    step = np.empty((4, 4))
+    nxt = np.empty((4, 4))
+    S = np.empty((n, 6))
+    Vx = np.zeros(6)
+    Vy = np.zeros(6)
+    dV = np.zeros(6)
+    dV[3], dV[4], dV[5] = -gravity[0], -gravity[1], -gravity[2]
+    x = np.empty(6)
+    y = np.empty(6)
+    a = np.empty(6)
+    sl = np.empty(6)
+    Kx = np.empty((6, 10))
+    Ky = np.empty((6, 10))
+    F = np.empty((6, 10))
+    for j in range(n):
+        for c in range(10 * n):
+            Y[j, c] = 0.0
+    for i in range(n):
+        # s_i(q) = Ad(P_{i-1}) s_i(0)
+        s0 = screws[i]
+        w0 = P[0, 0] * s0[0] + P[0, 1] * s0[1] + P[0, 2] * s0[2]
+        w1 = P[1, 0] * s0[0] + P[1, 1] * s0[1] + P[1, 2] * s0[2]
+        w2 = P[2, 0] * s0[0] + P[2, 1] * s0[1] + P[2, 2] * s0[2]
+        r0 = P[0, 0] * s0[3] + P[0, 1] * s0[4] + P[0, 2] * s0[5]
+        r1 = P[1, 0] * s0[3] + P[1, 1] * s0[4] + P[1, 2] * s0[5]
+        r2 = P[2, 0] * s0[3] + P[2, 1] * s0[4] + P[2, 2] * s0[5]
+        p0, p1, p2 = P[0, 3], P[1, 3], P[2, 3]
+        S[i, 0], S[i, 1], S[i, 2] = w0, w1, w2
+        S[i, 3] = p1 * w2 - p2 * w1 + r0
+        S[i, 4] = p2 * w0 - p0 * w2 + r1
+        S[i, 5] = p0 * w1 - p1 * w0 + r2
+        s = S[i]
+        _exp_into(s0, q[i], step)
+        _matmul4(P, step, nxt)
+        P[:, :] = nxt
+        for k in range(6):
+            dV[k] += s[k] * qdr[i]
+        _bracket_add(Vx, s, 0.5 * qr[i], dV)
+        _bracket_add(Vy, s, 0.5 * qd[i], dV)
+        for k in range(6):
+            Vx[k] += s[k] * qd[i]
+            Vy[k] += s[k] * qr[i]
+        _to_frame(P, Vx, x)
+        _to_frame(P, Vy, y)
+        _to_frame(P, dV, a)
+        _force_regressor(x, y, a, Kx, Ky, F)
+        for j in range(i + 1):
+            _to_frame(P, S[j], sl)
+            for c in range(10):
+                acc = 0.0
+                for k in range(6):
+                    acc += sl[k] * F[k, c]
+                Y[j, 10 * i + c] = acc
+    _matmul4(P, home, nxt)  # the tool frame
+    _to_frame(nxt, Vx, x)
+    _to_frame(nxt, Vy, y)
+    _to_frame(nxt, dV, a)
+    _force_regressor(x, y, a, Kx, Ky, F)
+    for j in range(n):
+        _to_frame(nxt, S[j], sl)
+        for c in range(10):
+            acc = 0.0
+            for k in range(6):
+                acc += sl[k] * F[k, c]
+            Yp[j, c] = acc
+    return 0
+
+
+@njit(**_OPTS)
+def regressor_batch(screws, home, q, qd, qr, qdr, gravity, Y, Yp):
+    """:func:`regressor_one` over a stack: ``q`` etc. (m, n), ``Y`` (m, n, 10 n), ``Yp`` (m, n, 10)."""
+    for k in range(q.shape[0]):
+        regressor_one(screws, home, q[k], qd[k], qr[k], qdr[k], gravity, Y[k], Yp[k])
+    return 0
+
+
+def regressor_stack(robot, q, qd, qr, qdr, gravity):
+    """``(Y, Yp)`` for a stack of checked states of shape (m, n); see :func:`regressor_one`."""
+    m, n = q.shape
+    Y = np.empty((m, n, 10 * n))
+    Yp = np.empty((m, n, 10))
+    c = np.ascontiguousarray
+    regressor_batch(
+        c(robot.screws, dtype=float),
+        c(robot.home_pose, dtype=float),
+        c(q, dtype=float),
+        c(qd, dtype=float),
+        c(qr, dtype=float),
+        c(qdr, dtype=float),
+        c(gravity, dtype=float),
+        Y,
+        Yp,
+    )
+    return Y, Yp
