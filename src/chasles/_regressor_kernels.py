@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ._se3_kernels import log_one
+
 _OPTS = {"cache": True, "nogil": True, "fastmath": False}
 
 
@@ -237,3 +239,192 @@ def regressor_stack(robot, q, qd, qr, qdr, gravity):
         Yp,
     )
     return Y, Yp
+
+
+# ------------------------------------------------- the adaptive law's step
+_SERIES_ANGLE = 0.1  # as chasles.control.adaptive
+
+
+@njit(**_OPTS)
+def _mm3(A, B):
+    # 3x3 product by loops: numba's @ calls BLAS, slow at this size.
+    C = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+    return C
+
+
+@njit(**_OPTS)
+def _mv3(A, x):
+    return np.array(
+        [
+            A[0, 0] * x[0] + A[0, 1] * x[1] + A[0, 2] * x[2],
+            A[1, 0] * x[0] + A[1, 1] * x[1] + A[1, 2] * x[2],
+            A[2, 0] * x[0] + A[2, 1] * x[1] + A[2, 2] * x[2],
+        ]
+    )
+
+
+@njit(**_OPTS)
+def _left_jacobian_solve(e, r, out):
+    # out = Jl(e)^-1 r, Jl = [[Jw, 0], [Q, Jw]] (chasles.control.adaptive.se3_left_jacobian).
+    W = np.zeros((3, 3))
+    P = np.zeros((3, 3))
+    W[0, 1], W[0, 2], W[1, 2] = -e[2], e[1], -e[0]
+    W[1, 0], W[2, 0], W[2, 1] = e[2], -e[1], e[0]
+    P[0, 1], P[0, 2], P[1, 2] = -e[5], e[4], -e[3]
+    P[1, 0], P[2, 0], P[2, 1] = e[5], -e[4], e[3]
+    th2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+    th = math.sqrt(th2)
+    if th < _SERIES_ANGLE:
+        b = 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0 - th2**3 / 362880.0
+        c = 1.0 / 24.0 - th2 / 720.0 + th2 * th2 / 40320.0 - th2**3 / 3628800.0
+        d = -1.0 / 120.0 + th2 / 5040.0 - th2 * th2 / 362880.0 + th2**3 / 39916800.0
+        dinv = 1.0 / 12.0 + th2 / 720.0 + th2 * th2 / 30240.0 + th2**3 / 1209600.0
+    else:
+        sn, co = math.sin(th), math.cos(th)
+        b = (th - sn) / th**3
+        c = (0.5 * th2 + co - 1.0) / th2**2
+        d = (th - sn - th**3 / 6.0) / th**5
+        dinv = (1.0 - th * sn / (2.0 * (1.0 - co))) / th2
+    d = 0.5 * (c + 3.0 * d)
+    WP = _mm3(W, P)
+    PW = _mm3(P, W)
+    WW = _mm3(W, W)
+    WPW = _mm3(WP, W)
+    Q = 0.5 * P + b * (WP + PW + WPW) + c * (_mm3(WW, P) + _mm3(PW, W) - 3.0 * WPW) + d * (_mm3(WPW, W) + _mm3(W, WPW))
+    Jinv = np.eye(3) - 0.5 * W + dinv * WW
+    ew = _mv3(Jinv, r[:3])
+    ev = _mv3(Jinv, r[3:] - _mv3(Q, ew))
+    out[:3] = ew
+    out[3:] = ev
+
+
+@njit(**_OPTS)
+def _Ad_apply(R, p, V, out):
+    # Ad(g) V = (R w, p x R w + R v)
+    w = _mv3(R, V[:3])
+    v = _mv3(R, V[3:])
+    out[0], out[1], out[2] = w[0], w[1], w[2]
+    out[3] = p[1] * w[2] - p[2] * w[1] + v[0]
+    out[4] = p[2] * w[0] - p[0] * w[2] + v[1]
+    out[5] = p[0] * w[1] - p[1] * w[0] + v[2]
+
+
+@njit(**_OPTS)
+def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, s, a, qr, Y, Yp):
+    """The adaptive law's step (see chasles.control.adaptive): fills s, a, qr, Y, Yp; returns sigma_min."""
+    n = q.shape[0]
+    P = np.eye(4)
+    step = np.empty((4, 4))
+    nxt = np.empty((4, 4))
+    J = np.empty((6, n))
+    for i in range(n):
+        s0 = screws[i]
+        _Ad_apply(P[:3, :3], P[:3, 3], s0, J[:, i])
+        _exp_into(s0, q[i], step)
+        _matmul4(P, step, nxt)
+        P[:, :] = nxt
+    _matmul4(P, home, nxt)  # tool pose g
+    V = np.zeros(6)
+    for i in range(n):
+        for c in range(6):
+            V[c] += J[c, i] * qd[i]
+    # E = gd g^-1
+    RE = _mm3(gd[:3, :3], nxt[:3, :3].T)
+    pE = gd[:3, 3] - _mv3(RE, nxt[:3, 3])
+    E = np.eye(4)
+    E[:3, :3] = RE
+    E[:3, 3] = pE
+    e = np.empty(6)
+    log_one(E, e)
+    # back = Ad(E^-1): R', -R' p
+    RT = np.ascontiguousarray(RE.T)
+    pinv = -_mv3(RT, pE)
+    Wd = np.empty(6)
+    _Ad_apply(RT, pinv, Vd, Wd)
+    AdV = np.empty(6)
+    _Ad_apply(RE, pE, V, AdV)
+    edot = np.empty(6)
+    _left_jacobian_solve(e, Vd - AdV, edot)
+    G = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            acc = 0.0
+            for c in range(n):
+                acc += J[i, c] * J[j, c]
+            G[i, j] = acc
+    sigma = math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0))
+    Vr = Wd + lam * e
+    qr[:] = np.linalg.solve(J, Vr)
+    dVr = np.empty(6)
+    _Ad_apply(RT, pinv, dVd, dVr)
+    dVr += lam * edot
+    _bracket_add(V, Wd, 1.0, dVr)
+    # Jdot(qd) qr = sum_i qr_i [V_{i-1}, s_i], V_{i-1} the twist of link i - 1
+    Vb = np.zeros(6)
+    for i in range(n):
+        _bracket_add(Vb, J[:, i], -qr[i], dVr)
+        for c in range(6):
+            Vb[c] += J[c, i] * qd[i]
+    qdr = np.linalg.solve(J, dVr)
+    for i in range(n):
+        s[i] = qd[i] - qr[i]
+        a[i] = qdr[i] - k * s[i]
+    regressor_one(screws, home, q, qd, qr, a, gravity, Y, Yp)
+    return sigma
+
+
+@njit(**_OPTS)
+def project_body(theta, start, length, low, total):
+    """Project the body ``theta[start:start+10]`` onto ``{J_l >= low, tr J_l <= total}`` in place.
+
+    ``J_l`` is the scaled pseudo-inertia of chasles.control.adaptive; returns
+    whether the parameters moved.
+    """
+    m = theta[start]
+    h0, h1, h2 = theta[start + 1], theta[start + 2], theta[start + 3]
+    ixx, ixy, iyy, ixz, iyz, izz = theta[start + 4 : start + 10]
+    half = 0.5 * (ixx + iyy + izz)
+    l2 = length * length
+    J = np.empty((4, 4))
+    J[0, 0], J[1, 1], J[2, 2] = (half - ixx) / l2, (half - iyy) / l2, (half - izz) / l2
+    J[0, 1] = J[1, 0] = -ixy / l2
+    J[0, 2] = J[2, 0] = -ixz / l2
+    J[1, 2] = J[2, 1] = -iyz / l2
+    J[0, 3] = J[3, 0] = h0 / length
+    J[1, 3] = J[3, 1] = h1 / length
+    J[2, 3] = J[3, 2] = h2 / length
+    J[3, 3] = m
+    lam, U = np.linalg.eigh(J)
+    if lam[0] >= low and lam.sum() <= total:
+        return False
+    x = np.maximum(lam, low)
+    if x.sum() > total:
+        u = np.sort(lam)[::-1]
+        nu = 0.0
+        for k in range(1, 5):
+            nu = (u[:k].sum() + (4 - k) * low - total) / k
+            if k == 4 or u[k] - nu <= low:
+                break
+        x = np.maximum(lam - nu, low)
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for c in range(4):
+                acc += U[i, c] * x[c] * U[j, c]
+            J[i, j] = acc
+    S00, S11, S22 = J[0, 0] * l2, J[1, 1] * l2, J[2, 2] * l2
+    tr = S00 + S11 + S22
+    theta[start] = J[3, 3]
+    theta[start + 1] = J[0, 3] * length
+    theta[start + 2] = J[1, 3] * length
+    theta[start + 3] = J[2, 3] * length
+    theta[start + 4] = tr - S00
+    theta[start + 5] = -J[0, 1] * l2
+    theta[start + 6] = tr - S11
+    theta[start + 7] = -J[0, 2] * l2
+    theta[start + 8] = -J[1, 2] * l2
+    theta[start + 9] = tr - S22
+    return True

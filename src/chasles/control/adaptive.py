@@ -1,0 +1,842 @@
+"""Adaptive screw tracking: Slotine-Li adaptation on the SE(3) pose error, and integral action.
+
+:class:`AdaptiveScrewTrackingController` tracks a screw motion ``g_d(t)``
+while it estimates the inertial parameters its model does not know (a
+payload, or every link), so that the offset a wrong model leaves under
+:class:`~chasles.control.ScrewTrackingController` is integrated away.
+:class:`IntegralScrewTrackingController` is the cheap alternative: integral
+action on the pose error, identifying nothing.
+
+Both are stateful (the estimate, the integral): ``torque(t, q, qd)`` must be
+called once per control step with non-decreasing ``t`` (as
+:func:`chasles.simulate` does under a control period), and ``reset()`` before
+a new run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import dynamics, se3
+from ..errors import SingularConfigurationError
+from ..inertia import SpatialInertia
+from .base import SINGULAR_THRESHOLD, Diagnostics, check_gain, check_model, check_path
+from .tracking import ScrewTrackingController
+
+__all__ = [
+    "ADAPT_MODES",
+    "AdaptiveScrewTrackingController",
+    "IntegralScrewTrackingController",
+    "PayloadEstimate",
+    "se3_left_jacobian",
+]
+
+#: What :class:`AdaptiveScrewTrackingController` estimates.
+ADAPT_MODES = ("payload", "all")
+
+# Below this rotation angle (rad) the left Jacobian's coefficients use their
+# series (the closed forms cancel catastrophically); truncation error < 1e-16.
+_SERIES_ANGLE = 0.1
+
+
+# ------------------------------------------------------------ SE(3) calculus
+def _left_jacobian_coefficients(th: float):
+    if th < _SERIES_ANGLE:
+        t2 = th * th
+        a = 0.5 - t2 / 24.0 + t2 * t2 / 720.0 - t2**3 / 40320.0  # (1 - cos) / th^2
+        b = 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0 - t2**3 / 362880.0  # (th - sin) / th^3
+        c = 1.0 / 24.0 - t2 / 720.0 + t2 * t2 / 40320.0 - t2**3 / 3628800.0  # (th^2/2 + cos - 1) / th^4
+        d = -1.0 / 120.0 + t2 / 5040.0 - t2 * t2 / 362880.0 + t2**3 / 39916800.0  # (th - sin - th^3/6) / th^5
+    else:
+        s, co = np.sin(th), np.cos(th)
+        a = (1.0 - co) / th**2
+        b = (th - s) / th**3
+        c = (0.5 * th**2 + co - 1.0) / th**4
+        d = (th - s - th**3 / 6.0) / th**5
+    return a, b, c, 0.5 * (c + 3.0 * d)
+
+
+def se3_left_jacobian(e) -> np.ndarray:
+    """The left Jacobian of SE(3) at ``e``: ``(d/dt exp(e)) exp(e)^-1 = J(e) de/dt``.
+
+    Parameters
+    ----------
+    e : array_like, shape (6,)
+        Screw ``(omega, v)``, rad and m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (6, 6)
+        ``[[Jw, 0], [Q, Jw]]`` with ``Jw = I + a W + b W^2`` the rotation
+        group's left Jacobian (``W = skew(omega)``) and ``Q`` Barfoot's
+        coupling block (State Estimation for Robotics, 2017, eq. 7.86 with his
+        ``(v, omega)`` order swapped); equal to ``sum_k ad(e)^k / (k + 1)!``.
+        Invertible for rotation angles below ``2 pi``.
+    """
+    e = np.asarray(e, dtype=float)
+    w, v = e[:3], e[3:]
+    th = float(np.linalg.norm(w))
+    a, b, c, d = _left_jacobian_coefficients(th)
+    W, P = se3.skew(w), se3.skew(v)
+    WP, PW, WW = W @ P, P @ W, W @ W
+    WPW = WP @ W
+    Jw = np.eye(3) + a * W + b * WW
+    Q = 0.5 * P + b * (WP + PW + WPW) + c * (WW @ P + PW @ W - 3.0 * WPW) + d * (WPW @ W + W @ WPW)
+    out = np.zeros((6, 6))
+    out[:3, :3] = out[3:, 3:] = Jw
+    out[3:, :3] = Q
+    return out
+
+
+# ------------------------------------------------------- consistent bodies
+def _pseudo_inertia_map(length: float) -> np.ndarray:
+    """``L`` (10, 10): ``x = L theta`` has ``|x|^2 = |J_l|_F^2`` for the scaled pseudo-inertia.
+
+    ``J = [[S, h], [h', m]]`` with ``S = tr(Io)/2 I - Io`` (the second moment
+    of the mass distribution), scaled to ``J_l = D J D``, ``D = diag(1/l, 1/l,
+    1/l, 1)``: every entry in kg.
+    """
+    cols = [_pseudo_inertia(theta, length) for theta in np.eye(10)]
+    r2 = np.sqrt(2.0)
+    idx = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2), (0, 3), (1, 3), (2, 3), (3, 3)]
+    w = [1, 1, 1, r2, r2, r2, r2, r2, r2, 1]
+    return np.array([[wk * Jc[i, j] for Jc in cols] for (i, j), wk in zip(idx, w, strict=True)])
+
+
+def _pseudo_inertia(theta: np.ndarray, length: float) -> np.ndarray:
+    m, h = theta[0], theta[1:4]
+    Io = dynamics.inertia_from_parameters(theta)[:3, :3]
+    S = 0.5 * np.trace(Io) * np.eye(3) - Io
+    J = np.empty((4, 4))
+    J[:3, :3] = S / length**2
+    J[:3, 3] = J[3, :3] = h / length
+    J[3, 3] = m
+    return J
+
+
+def _parameters_of_pseudo_inertia(J: np.ndarray, length: float) -> np.ndarray:
+    S = J[:3, :3] * length**2
+    Io = np.trace(S) * np.eye(3) - S
+    theta = np.empty(10)
+    theta[0] = J[3, 3]
+    theta[1:4] = J[:3, 3] * length
+    theta[4:] = Io[[0, 0, 1, 0, 1, 2], [0, 1, 1, 2, 2, 2]]
+    return theta
+
+
+def _project_eigenvalues(lam: np.ndarray, low: float, total: float) -> np.ndarray:
+    """Euclidean projection of ``lam`` onto ``{x >= low, sum(x) <= total}``."""
+    x = np.maximum(lam, low)
+    if x.sum() <= total:
+        return x
+    # x_i = max(lam_i - nu, low) with sum = total: water-filling on the sorted values.
+    u = np.sort(lam)[::-1]
+    for k in range(1, len(u) + 1):
+        nu = (u[:k].sum() + (len(u) - k) * low - total) / k
+        if k == len(u) or u[k] - nu <= low:
+            break
+    return np.maximum(lam - nu, low)
+
+
+@dataclass(frozen=True)
+class _Body:
+    """One adapted rigid body: its slice of the estimate and its consistent set."""
+
+    start: int
+    length: float  # m: the length scale of its pseudo-inertia
+    low: float  # kg: smallest eigenvalue of J_l allowed
+    total: float  # kg: largest trace of J_l allowed
+    L: np.ndarray  # (10, 10)
+    gamma: np.ndarray  # (10, 10): gamma (L' L)^-1
+
+    def project(self, theta: np.ndarray, method: str = "numpy") -> bool:
+        """Project ``theta[start:start+10]`` in place onto the consistent set; whether it moved."""
+        if method == "fast":
+            from .. import _regressor_kernels as rk
+
+            return bool(rk.project_body(theta, self.start, self.length, self.low, self.total))
+        sl = slice(self.start, self.start + 10)
+        J = _pseudo_inertia(theta[sl], self.length)
+        lam, U = np.linalg.eigh(J)
+        if lam[0] >= self.low and lam.sum() <= self.total:
+            return False
+        lam = _project_eigenvalues(lam, self.low, self.total)
+        theta[sl] = _parameters_of_pseudo_inertia((U * lam) @ U.T, self.length)
+        return True
+
+
+@dataclass(frozen=True)
+class PayloadEstimate:
+    """The current estimate of the body held by the tool (tool frame).
+
+    Attributes
+    ----------
+    mass : float
+        kg.
+    com : numpy.ndarray, shape (3,)
+        Centre of mass in the tool frame, m (zeros while the mass is zero).
+    inertia : numpy.ndarray, shape (3, 3)
+        Rotational inertia about the centre of mass, tool axes, kg m^2.
+    parameters : numpy.ndarray, shape (10,)
+        ``(m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)`` in the tool frame, inertia
+        about the tool origin (:data:`chasles.dynamics.PARAMETER_NAMES`).
+    viscous, coulomb : numpy.ndarray, shape (n,), or None
+        The friction estimate when it is adapted, N m s/rad and N m.
+    """
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    parameters: np.ndarray
+    viscous: np.ndarray | None = None
+    coulomb: np.ndarray | None = None
+
+
+def _payload_parameters(value) -> np.ndarray:
+    if value is None:
+        return np.zeros(10)
+    if isinstance(value, SpatialInertia):
+        return dynamics.parameters_from_inertia(value.matrix)
+    if isinstance(value, tuple | list) and len(value) in (2, 3) and np.ndim(value[0]) == 0:
+        body = SpatialInertia.from_mass_com_inertia(*value, name="payload_estimate")
+        return dynamics.parameters_from_inertia(body.matrix)
+    theta = np.asarray(value, dtype=float)
+    if theta.shape != (10,) or not np.all(np.isfinite(theta)):
+        raise ValueError(
+            f"payload_estimate must be None, a SpatialInertia, (mass, com[, inertia]) or 10 parameters, got {value!r}"
+        )
+    return theta.copy()
+
+
+# ------------------------------------------------------------ the adaptive law
+class AdaptiveScrewTrackingController:
+    r"""Screw tracking whose model parameters are estimated online (Slotine & Li, on SE(3)).
+
+    Reference twist, sliding variable and reference joint rates, from the
+    desired motion ``g_d(t)``, ``V_d(t)`` and the pose error
+    ``e = log(E)``, ``E = g_d g^-1`` (the spatial screw carrying the tool onto
+    ``g_d``); ``W_d = Ad(E^-1) V_d`` is the desired twist carried to the tool's
+    pose::
+
+        V_r   = W_d + lam e
+        dV_r/dt = Ad(E^-1) dV_d/dt + [V, W_d] + lam de/dt
+        de/dt = Jl(e)^-1 (V_d - Ad(E) V)       (exact; Jl: se3_left_jacobian)
+        q_r   = J^-1 V_r                       qd_r = J^-1 (dV_r/dt - Jdot q_r)   (= d q_r/dt)
+        s     = qd - q_r = J^-1 (V - V_r)
+
+    (``dE/dt E^-1 = V_d - Ad(E) V``, and ``d/dt Ad(E^-1) = ad(V - W_d) Ad(E^-1)``.)
+
+    Torque and adaptation, with ``Y(q, qd, x, y) theta = A(theta) y + C(q, qd;
+    theta) x + gravity(theta)`` (:func:`chasles.dynamics.slotine_li_regressor`,
+    the Christoffel ``C`` with ``dA/dt - 2 C`` skew)::
+
+        Ya = Y(q, qd, q_r, qd_r - k s)
+        tau = Ya theta_hat (+ armature (qd_r - k s) + friction)
+        d theta_hat/dt = -Gamma Ya' s      (then projected, see below)
+
+    Proof (``theta~ = theta_hat - theta``, ``Gamma`` symmetric positive-definite)::
+
+        W = 1/2 s' A(q) s + 1/2 theta~' Gamma^-1 theta~
+        A ds/dt = tau - C(q, qd) qd - g - A qd_r       (the plant)
+                = tau - C s - Y(q, qd, q_r, qd_r) theta
+        s' A ds/dt + 1/2 s' (dA/dt) s = s' (tau - Y theta)        (dA/dt - 2 C skew)
+        Ya theta = Y theta - k A(theta) s     (Ya is Y with qd_r - k s: linear in it)
+        s' (tau - Y theta) = s' Ya theta~ - k s' A s
+        dW/dt = s' Ya theta~ - k s' A s + theta~' Gamma^-1 d theta_hat/dt = -k s' A s <= 0
+
+    (the gain on ``s`` is ``k`` times the TRUE mass matrix, through the
+    regressor: no knowledge of it is needed). ``W`` is bounded and decreasing,
+    so ``s`` is square-integrable and bounded; ``ds/dt`` is bounded along a
+    bounded path away from singularities, so ``s -> 0`` (Barbalat). On
+    ``s = 0``, ``V = V_r`` and ``dE/dt E^-1 = V_d - Ad(E) V_r = -lam Ad(E) e =
+    -lam e`` (``Ad(exp e) e = e``), so ``de/dt = -lam Jl(e)^-1 e = -lam e``:
+    the pose error decays exactly as ``exp(-lam t)``. The estimate
+    converges to the true parameters only along a persistently exciting
+    motion; otherwise to a set that produces the same torques along it.
+
+    Physical consistency: each adapted body is kept in ``{J_l >= low I,
+    trace J_l <= total}``, a convex, compact set of pseudo-inertias ``J``
+    (``J >= 0`` is positive mass, positive semi-definite inertia and the
+    triangle inequality; Wensing, Kim & Slotine 2017). ``Gamma = gamma (L' L)^-1``
+    makes ``theta' Gamma^-1 theta`` the Frobenius norm of ``J_l`` over
+    ``gamma``, so the projection in that metric is an eigenvalue clip:
+    exact, and it never increases ``theta~' Gamma^-1 theta~`` (the true
+    parameters lie in the set), so ``dW/dt <= -k s' A s`` still holds.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        The controller's model, 6 joints, with inertias (the payload unknown).
+    path : chasles.paths.ScrewPath
+        ``pose(t)``, ``twist(t)``, ``twist_rate(t)`` of the desired motion.
+    kp, kv : float
+        The gains of :class:`~chasles.control.ScrewTrackingController`, 1/s^2 and
+        1/s, with ``kv^2 >= 4 kp``: ``lam`` and ``k`` are the roots of
+        ``x^2 - kv x + kp`` (``lam <= k``), so that, ignoring the Coriolis
+        coupling ``C s``, the linearised loop ``e'' + kv e' + kp e = 0`` is
+        screw tracking's. ``kp = 100, kv = 20``: ``lam = k = 10``.
+    adapt : {"payload", "all"}
+        ``"payload"``: the 10 parameters of a rigid body fixed to the tool
+        (tool frame), the links as the model says; ``"all"``: the ``10 n``
+        parameters of every link (the payload is then part of the last link).
+    gamma : float
+        Adaptation gain, kg^2/J: ``Gamma = gamma (L' L)^-1`` (see above).
+    payload_estimate : None, SpatialInertia, (mass, com[, inertia]) or array_like (10,)
+        Initial payload estimate, tool frame; default none (zero mass).
+    max_payload : float
+        kg: the estimate's mass bound (with ``payload_radius``, the set holds
+        every body of at most this mass within that radius of the tool origin).
+    payload_radius : float
+        m: the payload pseudo-inertia's length scale.
+    mass_factor : float
+        ``adapt="all"``: each link's estimate is bounded by ``mass_factor``
+        times its model mass (its length scale is its model radius of gyration
+        about its frame origin); the last link also by ``max_payload``.
+    adapt_friction : bool
+        Also estimate each joint's viscous and Coulomb friction (``2 n``
+        parameters, kept in ``[0, friction_bound]``), starting from the model's.
+    gamma_friction : float
+        Their adaptation gain, (N m)^2/J.
+    friction_bound : float
+        N m s/rad and N m.
+    coulomb_velocity : float
+        rad/s: regularisation ``tanh(qd / v)`` of the adapted Coulomb term
+        where the model gives none.
+    max_rate : float or None
+        Bound on ``|L d theta_hat/dt|``, kg/s (the adaptation rate); steps that
+        hit it are counted in :attr:`rate_limited_steps` (there the decrease of
+        ``W`` is not guaranteed). Default ``10 max_payload``.
+    deadzone : float
+        rad/s: no adaptation while ``|s| < deadzone`` (robustness to sensor
+        noise; 0 disables).
+    gravity : array_like, shape (3,)
+        m/s^2, base frame.
+    friction : bool
+        Cancel the model's friction (when not adapted).
+    method : {"fast", "numpy"}
+        Compiled kernels (:mod:`chasles._regressor_kernels`) or the readable
+        numpy reference; they agree to round-off.
+    singularity : {"raise", "damped"}
+        As in :class:`~chasles.control.base.TwistLaw` (damped least squares
+        for ``q_r``, ``qd_r``; the proof then no longer holds exactly).
+    threshold, damping : float
+        As in :class:`~chasles.control.base.TwistLaw`.
+    record : bool
+        Keep the estimate after every step in :attr:`history`.
+
+    Notes
+    -----
+    ``n != 6``: the reference rates are the only place ``J^-1`` appears
+    (:meth:`_solve`); a right inverse there (``J# = A^-1 J' (J A^-1 J')^-1``)
+    gives the law for redundant arms with the proof holding for the task
+    part, once :func:`~chasles.control.base.check_model` admits them.
+
+    With a perfect estimate and zero initial error (``e = 0``, ``V = V_d``)
+    the torque is screw tracking's at every step (``s = 0``, ``qd_r = qdd*``);
+    off the path the two differ by the ``C s`` term the proof needs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from chasles import models, paths
+    >>> from chasles.control.adaptive import AdaptiveScrewTrackingController
+    >>> robot = models.puma560()
+    >>> q0 = robot.configurations["qn"]
+    >>> g0 = robot.fk(q0)
+    >>> path = paths.helix(g0, point=g0[:3, 3] + [0, 0, -0.1], axis=[1, 0, 0], pitch=0.02, rate=0.5)
+    >>> ctrl = AdaptiveScrewTrackingController(robot, path, kp=100.0, kv=20.0, gamma=2.0)
+    >>> ctrl.torque(0.0, q0, np.linalg.solve(robot.jacobian(q0), path.twist(0.0))).shape
+    (6,)
+    >>> ctrl.estimate.mass
+    0.0
+    """
+
+    needs_pose = True
+
+    def __init__(
+        self,
+        model,
+        path,
+        kp: float,
+        kv: float,
+        adapt: str = "payload",
+        gamma: float = 2.0,
+        *,
+        payload_estimate=None,
+        max_payload: float = 10.0,
+        payload_radius: float = 0.3,
+        mass_factor: float = 3.0,
+        adapt_friction: bool = False,
+        gamma_friction: float = 50.0,
+        friction_bound: float = 100.0,
+        coulomb_velocity: float = 0.01,
+        max_rate: float | None = None,
+        deadzone: float = 0.0,
+        gravity=dynamics.GRAVITY,
+        friction: bool = True,
+        method: str = "fast",
+        singularity: str = "raise",
+        threshold: float = SINGULAR_THRESHOLD,
+        damping: float = 0.05,
+        record: bool = False,
+    ):
+        self.model = check_model(model)
+        self.path = check_path(path)
+        self.kp = check_gain(kp, "kp")
+        self.kv = check_gain(kv, "kv", allow_zero=False)
+        disc = self.kv**2 - 4.0 * self.kp
+        if disc < -1e-12 * self.kv**2:
+            raise ValueError(
+                f"the adaptive law needs real poles, kv^2 >= 4 kp; got kp = {kp!r}, kv = {kv!r} "
+                f"(e.g. kv = {2 * np.sqrt(self.kp):.6g} for critical damping)"
+            )
+        root = np.sqrt(max(disc, 0.0))
+        #: Slope of the sliding surface, 1/s, and the gain on ``s``, 1/s.
+        self.lam, self.k = 0.5 * (self.kv - root), 0.5 * (self.kv + root)
+        if adapt not in ADAPT_MODES:
+            raise ValueError(f"adapt must be one of {ADAPT_MODES}, got {adapt!r}")
+        self.adapt = adapt
+        self.gamma = check_gain(gamma, "gamma")
+        self.max_payload = check_gain(max_payload, "max_payload", allow_zero=False)
+        self.payload_radius = check_gain(payload_radius, "payload_radius", allow_zero=False)
+        self.mass_factor = check_gain(mass_factor, "mass_factor", allow_zero=False)
+        if self.mass_factor < 1.0:
+            raise ValueError(f"mass_factor must be >= 1 (the model's own links must fit), got {mass_factor!r}")
+        self.adapt_friction = bool(adapt_friction)
+        self.gamma_friction = check_gain(gamma_friction, "gamma_friction")
+        self.friction_bound = check_gain(friction_bound, "friction_bound", allow_zero=False)
+        self.coulomb_velocity = check_gain(coulomb_velocity, "coulomb_velocity", allow_zero=False)
+        self.max_rate = 10.0 * self.max_payload if max_rate is None else check_gain(max_rate, "max_rate", False)
+        self.deadzone = check_gain(deadzone, "deadzone")
+        self.gravity = dynamics._check_gravity(gravity)
+        self.friction = bool(friction)
+        if method not in ("fast", "numpy"):
+            raise ValueError(f"method must be 'fast' or 'numpy', got {method!r}")
+        self.method = method
+        if singularity not in ("raise", "damped"):
+            raise ValueError(f"singularity must be 'raise' or 'damped', got {singularity!r}")
+        self.singularity = singularity
+        self.threshold = check_gain(threshold, "threshold", allow_zero=False)
+        self.damping = check_gain(damping, "damping", allow_zero=False)
+        self.record = bool(record)
+        self._setup(_payload_parameters(payload_estimate))
+        self.reset()
+
+    # ------------------------------------------------------------- set-up
+    def _setup(self, payload0: np.ndarray) -> None:
+        model, n = self.model, self.model.n
+        self._links = model.inertial_parameters()
+        # Writable contiguous copies: what the compiled kernels take.
+        self._screws = np.array(model.screws, dtype=float)
+        self._home = np.array(model.home_pose, dtype=float)
+        self._gravity = np.array(self.gravity, dtype=float)
+        self._armature = np.array(model.armature)
+        v = np.array(model.coulomb_velocity)
+        self._smooth = v > 0
+        self._cvel = np.where(self._smooth, v, self.coulomb_velocity)
+        self._viscous, self._coulomb = np.array(model.viscous), np.array(model.coulomb)
+        tool = model.home_pose
+        if self.adapt == "payload":
+            L = _pseudo_inertia_map(self.payload_radius)
+            body = _Body(0, self.payload_radius, 0.0, 2.0 * self.max_payload, L, self.gamma * np.linalg.inv(L.T @ L))
+            self._bodies = [body]
+            theta0 = payload0
+        else:
+            self._bodies = []
+            theta0 = self._links.copy()
+            # The payload estimate joins the last link, moved from the tool frame to the link frame.
+            A = se3.Ad_inv(tool)
+            theta0[-10:] += dynamics.parameters_from_inertia(A.T @ dynamics.inertia_from_parameters(payload0) @ A)
+            for i in range(n):
+                th = self._links[10 * i : 10 * i + 10]
+                m = th[0]
+                second = float(np.trace(_pseudo_inertia(th, 1.0)[:3, :3]))  # int |r|^2 dm about the origin
+                length = max(np.sqrt(second / m), 0.05)
+                total = 2.0 * self.mass_factor * m
+                if i == n - 1:
+                    reach = np.linalg.norm(tool[:3, 3]) + self.payload_radius
+                    total += self.max_payload * (1.0 + (reach / length) ** 2)
+                L = _pseudo_inertia_map(length)
+                gamma = self.gamma * np.linalg.inv(L.T @ L)
+                self._bodies.append(_Body(10 * i, length, 1e-6 * m, total, L, gamma))
+        self._n_inertial = len(theta0)
+        if self.adapt_friction:
+            f0 = np.concatenate([model.viscous, model.coulomb]) if self.friction else np.zeros(2 * n)
+            theta0 = np.concatenate([theta0, np.minimum(f0, self.friction_bound)])
+        theta0 = np.array(theta0, dtype=float)
+        for body in self._bodies:
+            body.project(theta0)
+        self._theta0 = theta0
+        G = np.zeros((len(theta0), len(theta0)))
+        for body in self._bodies:
+            sl = slice(body.start, body.start + 10)
+            G[sl, sl] = body.gamma
+        if self.adapt_friction:
+            G[self._n_inertial :, self._n_inertial :] = self.gamma_friction * np.eye(2 * n)
+        self._Gamma = G
+        Lall = np.zeros((len(theta0), len(theta0)))  # theta -> the bodies' scaled pseudo-inertias (kg)
+        for body in self._bodies:
+            sl = slice(body.start, body.start + 10)
+            Lall[sl, sl] = body.L
+        self._Lall = Lall
+        # Gamma^-1 for the Lyapunov function (zero gains: that block is not adapted).
+        self._Gamma_inv = np.linalg.pinv(G) if self.gamma else np.zeros_like(G)
+
+    def reset(self) -> None:
+        """Return to the initial estimate and forget the time of the last call and the diagnostics."""
+        self.theta = self._theta0.copy()
+        self._t_prev = None
+        self._pending = None
+        self.diagnostics = Diagnostics()
+        #: Steps whose adaptation was scaled down to ``max_rate``.
+        self.rate_limited_steps = 0
+        #: Steps whose estimate was projected back into the consistent set.
+        self.projected_steps = 0
+        #: With ``record=True``: ``(t, theta)`` after each step's update.
+        self.history: list[tuple[float, np.ndarray]] = []
+
+    # ------------------------------------------------------------- estimate
+    @property
+    def estimate(self) -> PayloadEstimate:
+        """The current payload estimate (tool frame); for ``adapt="all"`` the last link's change."""
+        theta = self.theta
+        if self.adapt == "payload":
+            p = theta[:10].copy()
+        else:
+            A = se3.Ad(self.model.home_pose)  # link frame -> tool frame
+            delta = dynamics.inertia_from_parameters(
+                theta[self._n_inertial - 10 : self._n_inertial] - self._links[-10:]
+            )
+            p = dynamics.parameters_from_inertia(A.T @ delta @ A)
+        m = float(p[0])
+        com = p[1:4] / m if m > 1e-12 else np.zeros(3)
+        Io = dynamics.inertia_from_parameters(p)[:3, :3]
+        Ic = Io - m * (com @ com * np.eye(3) - np.outer(com, com))
+        visc = coul = None
+        if self.adapt_friction:
+            n = self.model.n
+            visc, coul = theta[self._n_inertial : self._n_inertial + n].copy(), theta[self._n_inertial + n :].copy()
+        return PayloadEstimate(m, com, Ic, p, visc, coul)
+
+    def lyapunov(self, t: float, q, qd, true_model, true_theta) -> float:
+        """``W = s' A s / 2 + theta~' Gamma^-1 theta~ / 2`` against the true robot, J.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        q, qd : array_like, shape (n,)
+            The true state.
+        true_model : SerialRobot
+            The plant's robot (for the true mass matrix).
+        true_theta : array_like
+            The true value of the adapted parameters (the layout of :attr:`theta`).
+
+        Returns
+        -------
+        float
+            J.
+        """
+        s = self.sliding_variable(t, q, qd)
+        err = self.theta - np.asarray(true_theta, dtype=float)
+        A = dynamics.mass_matrix(true_model, np.asarray(q, dtype=float))
+        return float(0.5 * s @ A @ s + 0.5 * err @ self._Gamma_inv @ err)
+
+    def sliding_variable(self, t: float, q, qd) -> np.ndarray:
+        """``s = qd - q_r`` at time ``t``, shape (n,), rad/s (m/s).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        q, qd : array_like, shape (n,)
+            Joint positions and rates.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            The sliding variable (no state is changed).
+        """
+        q, qd = self._state(q, qd)
+        return self._terms_numpy(float(t), q, qd)[0]
+
+    # ----------------------------------------------------------- the step
+    def _state(self, q, qd):
+        q, qd = np.array(q, dtype=float), np.array(qd, dtype=float)
+        n = self.model.n
+        if q.shape != (n,) or qd.shape != (n,) or not np.isfinite(q @ q + qd @ qd):
+            # the full checks, for their messages (a finite sum is a cheap test of finiteness)
+            q = self.model.check_configuration(q)
+            qd = self.model.check_configuration(qd, "qd")
+            if q.shape != (n,) or qd.shape != (n,):
+                raise ValueError(f"q and qd must have shape ({n},), got {q.shape} and {qd.shape}")
+        return q, qd
+
+    def _solve(self, J, b, lam2):
+        # The one place J^-1 is needed (a right inverse for n != 6).
+        if lam2 == 0.0:
+            return np.linalg.solve(J, b)
+        return J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), b)
+
+    def _damping2(self, q, sigma: float) -> float:
+        damped = sigma < self.threshold
+        if damped and self.singularity == "raise":
+            raise SingularConfigurationError(
+                f"the Jacobian of {self.model.name!r} is near-singular at q = {np.round(q, 6).tolist()}: "
+                f"smallest singular value {sigma:.3g} < threshold {self.threshold:.3g} "
+                "(pass singularity='damped' to continue with damped least squares)",
+                sigma_min=sigma,
+                q=q,
+            )
+        return self.damping**2 * (1.0 - (sigma / self.threshold) ** 2) if damped else 0.0
+
+    def _terms_numpy(self, t, q, qd):
+        """``(s, a, qr, Y_links, Y_payload, sigma)`` by the readable numpy functions."""
+        model = self.model
+        g = model.fk(q)
+        J = model.jacobian(q)
+        V = J @ qd
+        E = self.path.pose(t) @ se3.inverse(g)
+        e = se3.log(E)
+        Vd = self.path.twist(t)
+        back = se3.Ad_inv(E)
+        Wd = back @ Vd
+        edot = np.linalg.solve(se3_left_jacobian(e), Vd - se3.Ad(E) @ V)
+        sigma = float(np.linalg.svd(J, compute_uv=False)[-1])
+        lam2 = self._damping2(q, sigma)
+        qr = self._solve(J, Wd + self.lam * e, lam2)
+        dVr = back @ self.path.twist_rate(t) + se3.bracket(V, Wd) + self.lam * edot
+        qdr = self._solve(J, dVr - model.jacobian_rate(q, qd) @ qr, lam2)
+        s = qd - qr
+        a = qdr - self.k * s
+        Y = dynamics.slotine_li_regressor(model, q, qd, qr, a, gravity=self.gravity)
+        Yp = dynamics.slotine_li_regressor(model, q, qd, qr, a, gravity=self.gravity, payload=True)
+        return s, a, qr, Y, Yp, sigma
+
+    def _terms_fast(self, t, q, qd):
+        """The same as :meth:`_terms_numpy` by one compiled call (numpy again near a singularity)."""
+        from .. import _regressor_kernels as rk
+
+        n = self.model.n
+        p = self.path
+        s, a, qr = np.empty(n), np.empty(n), np.empty(n)
+        Y, Yp = np.empty((n, 10 * n)), np.empty((n, 10))
+        sigma = rk.adaptive_terms_one(
+            self._screws,
+            self._home,
+            q,
+            qd,
+            np.ascontiguousarray(p.pose(t), dtype=float),
+            np.ascontiguousarray(p.twist(t), dtype=float),
+            np.ascontiguousarray(p.twist_rate(t), dtype=float),
+            self.lam,
+            self.k,
+            self._gravity,
+            s,
+            a,
+            qr,
+            Y,
+            Yp,
+        )
+        if sigma < self.threshold:
+            return self._terms_numpy(t, q, qd)  # raises, or damps
+        return s, a, qr, Y, Yp, sigma
+
+    def _update(self, t: float) -> None:
+        """Integrate the estimate from the last call to ``t`` (explicit Euler, projected)."""
+        if self._t_prev is not None and t < self._t_prev:
+            raise ValueError(
+                f"{type(self).__name__}.torque called at t = {t!r} s after t = {self._t_prev!r} s: the law "
+                "integrates its estimate between calls, so t must not decrease (call reset() before a new run; "
+                "it needs sampled control, not control inside an adaptive integrator)"
+            )
+        if self._pending is None:
+            return
+        dt = t - self._t_prev
+        if dt == 0.0:
+            return
+        step = -dt * (self._Gamma @ self._pending)
+        x = self._Lall @ step
+        rate = np.sqrt(x @ x) / dt
+        if rate > self.max_rate:
+            step *= self.max_rate / rate
+            self.rate_limited_steps += 1
+        theta = self.theta + step
+        projected = False
+        for body in self._bodies:
+            projected |= body.project(theta, self.method)
+        if self.adapt_friction:
+            f = theta[self._n_inertial :]
+            projected |= bool(np.any((f < 0) | (f > self.friction_bound)))
+            theta[self._n_inertial :] = np.clip(f, 0.0, self.friction_bound)
+        self.projected_steps += projected
+        self.theta = theta
+
+    def torque(self, t: float, q, qd) -> np.ndarray:
+        """Joint torques for the measured state; advances the estimate to ``t`` first.
+
+        Parameters
+        ----------
+        t : float
+            Time, s; not smaller than at the previous call since :meth:`reset`.
+        q : array_like, shape (n,)
+            Measured joint coordinates, rad or m.
+        qd : array_like, shape (n,)
+            Measured joint rates, rad/s or m/s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            ``Ya theta_hat`` plus the known terms, N m (N).
+
+        Raises
+        ------
+        ValueError
+            If ``t`` is earlier than at the previous call, or ``q``/``qd`` are bad.
+        SingularConfigurationError
+            With ``singularity="raise"``, near a singular Jacobian.
+        """
+        t = float(t)
+        if not np.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
+        q, qd = self._state(q, qd)
+        self._update(t)
+        terms = self._terms_fast if self.method == "fast" else self._terms_numpy
+        s, a, _qr, Y, Yp, sigma = terms(t, q, qd)
+        n, ni = self.model.n, self._n_inertial
+        theta = self.theta
+        if self.adapt == "payload":
+            tau = Y @ self._links + Yp @ theta[:10]
+            grad = Yp.T @ s
+        else:
+            tau = Y @ theta[:ni]
+            grad = Y.T @ s
+        tau = tau + self._armature * a
+        if self.adapt_friction:
+            shape = np.tanh(qd / self._cvel)
+            tau = tau + theta[ni : ni + n] * qd + theta[ni + n :] * shape
+            grad = np.concatenate([grad, qd * s, shape * s])
+        elif self.friction:  # the model's, as dynamics.friction_torque (inlined: it is 1/3 of a step)
+            tau = (
+                tau + self._viscous * qd + self._coulomb * np.where(self._smooth, np.tanh(qd / self._cvel), np.sign(qd))
+            )
+        adapt = self.gamma > 0 and not (self.deadzone and np.linalg.norm(s) < self.deadzone)
+        self._pending = grad if adapt else None
+        self._t_prev = t
+        self.diagnostics.record(sigma, sigma < self.threshold)
+        if self.record:
+            self.history.append((t, self.theta.copy()))
+        return tau
+
+
+# ------------------------------------------------------------ integral action
+class IntegralScrewTrackingController(ScrewTrackingController):
+    """Screw tracking with integral action on the pose error, with anti-windup.
+
+    ``dV/dt = dV_d/dt + kv (V_d - V) + kp e + ki z``, ``dz/dt = e``, ``e =
+    log(g_d g^-1)``: a constant disturbance (the weight of an unknown payload
+    at a slowly changing configuration) is integrated away instead of held as
+    an offset ``kp e``. Linearised, ``e''' + kv e'' + kp e' + ki e = 0``, stable
+    for ``0 <= ki < kp kv`` (Routh).
+
+    Anti-windup: each component of ``ki z`` is clamped to ``integral_limit``
+    (rad/s^2 for the angular, m/s^2 for the linear part), and with
+    ``torque_limits`` the integral is frozen on a step whose torque exceeds
+    them (conditional integration). ``z`` is integrated between calls with the
+    actual time step (explicit Euler), so ``torque`` must be called with
+    non-decreasing ``t``; ``reset()`` clears it.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        The controller's model, 6 joints, with inertias.
+    path : chasles.paths.ScrewPath
+        The desired motion.
+    kp, kv : float
+        As in :class:`~chasles.control.ScrewTrackingController`.
+    ki : float
+        Integral gain, 1/s^3, ``0 <= ki < kp kv``.
+    integral_limit : float or array_like, shape (6,)
+        Largest ``|ki z_j|``, rad/s^2 and m/s^2, positive.
+    torque_limits : None or array_like, shape (n,)
+        N m: freeze the integral when ``|tau_i|`` would exceed them.
+    **options
+        ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
+        ``damping`` of :class:`~chasles.control.base.TwistLaw`.
+    """
+
+    def __init__(
+        self, model, path, kp: float, kv: float, ki: float = 200.0, integral_limit=50.0, torque_limits=None, **options
+    ):
+        super().__init__(model, path, kp, kv, **options)
+        self.ki = check_gain(ki, "ki")
+        if self.ki >= self.kp * self.kv and self.ki > 0:
+            raise ValueError(f"ki must be below kp kv = {self.kp * self.kv:g} for a stable loop, got {ki!r}")
+        lim = np.broadcast_to(np.asarray(integral_limit, dtype=float), (6,)).copy()
+        if not np.all(np.isfinite(lim)) or np.any(lim <= 0):
+            raise ValueError(f"integral_limit must be positive and finite (one value or six), got {integral_limit!r}")
+        self.integral_limit = lim
+        if torque_limits is not None:
+            tl = np.broadcast_to(np.asarray(torque_limits, dtype=float), (self.model.n,)).copy()
+            if np.any(~(tl > 0)):
+                raise ValueError(f"torque_limits must be positive (N m), got {torque_limits!r}")
+            torque_limits = tl
+        self.torque_limits = torque_limits
+        self.reset()
+
+    def reset(self) -> None:
+        """Clear the integral, the time of the last call and the diagnostics."""
+        super().reset()
+        #: The integral of the pose error, rad s and m s.
+        self.integral = np.zeros(6)
+        self._t_prev = None
+        self._e_prev = None
+        self._frozen = False
+        #: Steps on which the integral was frozen or clamped.
+        self.windup_steps = 0
+
+    def twist_rate(self, t, g, V):
+        e = self.pose_error(t, g)
+        self._e_prev = e
+        dV = self.path.twist_rate(t) + self.kv * (self.path.twist(t) - V) + self.kp * e
+        return dV + self.ki * self.integral
+
+    def torque(self, t: float, q, qd) -> np.ndarray:
+        """Joint torques; the integral is advanced to ``t`` first.
+
+        Parameters
+        ----------
+        t : float
+            Time, s; not smaller than at the previous call since :meth:`reset`.
+        q : array_like, shape (6,)
+            Measured joint coordinates, rad or m.
+        qd : array_like, shape (6,)
+            Measured joint rates, rad/s or m/s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            N m (N for prismatic joints).
+        """
+        t = float(t)
+        if self._t_prev is not None:
+            if t < self._t_prev:
+                raise ValueError(
+                    f"IntegralScrewTrackingController.torque called at t = {t!r} s after t = {self._t_prev!r} s: "
+                    "the integral needs non-decreasing t (call reset() before a new run; use sampled control)"
+                )
+            if self._e_prev is not None and not self._frozen:
+                z = self.integral + (t - self._t_prev) * self._e_prev
+                if self.ki > 0:
+                    bound = self.integral_limit / self.ki
+                    clamped = np.clip(z, -bound, bound)
+                    self.windup_steps += bool(np.any(clamped != z))
+                    z = clamped
+                self.integral = z
+        tau = super().torque(t, q, qd)
+        self._t_prev = t
+        self._frozen = self.torque_limits is not None and bool(np.any(np.abs(tau) > self.torque_limits))
+        self.windup_steps += self._frozen
+        return tau
