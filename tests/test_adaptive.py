@@ -1,0 +1,344 @@
+"""Adaptive and integral screw tracking: the Lyapunov argument, consistency, and the payload offset removed.
+
+Oracles: finite differences (the left Jacobian, ``qd_r = d q_r/dt``), the
+series ``sum ad(e)^k / (k+1)!``, screw tracking (equal torques on the path
+with a perfect estimate), the Lyapunov function evaluated from the simulated
+plant's true state and true parameters, brute-force nearest points (the
+projection), and MuJoCo as the plant for the tracking figures.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chasles import control, dynamics, ik, models, paths, se3, simulate
+from chasles.control.adaptive import (
+    AdaptiveScrewTrackingController,
+    IntegralScrewTrackingController,
+    _Body,
+    _pseudo_inertia,
+    _pseudo_inertia_map,
+    se3_left_jacobian,
+)
+from chasles.inertia import SpatialInertia
+from chasles.plants import RigidBodyPlant
+
+COM = np.array([0.0, 0.0, 0.05])  # payload centre of mass, tool frame, m
+
+
+def puma():
+    return models.puma560().replace(coulomb=np.zeros(6))  # viscous friction only, as the robustness study
+
+
+def ur5():
+    dist = importlib.metadata.distribution("example-robot-data")
+    path = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"))
+    from chasles.urdf import load_urdf
+
+    return load_urdf(path, tip_link="tool0")
+
+
+def helix_case(robot, q0, axis):
+    g0 = robot.fk(q0)
+    path = paths.helix(g0, point=g0[:3, 3] + [0.0, 0.0, -0.1], axis=axis, pitch=0.02, rate=0.5)
+    return path, np.linalg.solve(robot.jacobian(q0), path.twist(0.0))
+
+
+PUMA_Q0 = np.array(models.puma560().configurations["qn"])
+UR5_Q0 = np.array([0.0, -1.9, 1.6, -1.3, -1.5708, 0.0])
+
+
+def tracking_errors(result, path, after=2.0):
+    """Largest position (mm) and orientation (deg) error after ``after`` seconds."""
+    keep = result.t > after
+    gd, g = path.poses(result.t[keep]), result.poses[keep]
+    dp = np.linalg.norm(gd[:, :3, 3] - g[:, :3, 3], axis=1)
+    R = np.einsum("nji,njk->nik", gd[:, :3, :3], g[:, :3, :3])
+    angle = np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    return 1e3 * float(dp.max()), float(np.degrees(angle.max()))
+
+
+def payload_theta(mass, com=COM, inertia=None):
+    return dynamics.parameters_from_inertia(SpatialInertia.from_mass_com_inertia(mass, com, inertia).matrix)
+
+
+# ------------------------------------------------------------- SE(3) calculus
+@pytest.mark.parametrize("angle", [0.0, 1e-5, 0.05, 0.0999, 0.1001, 0.7, 2.0, 3.1])
+def test_left_jacobian_is_the_series_and_the_derivative_of_exp(angle):
+    rng = np.random.default_rng(int(angle * 1000))
+    e = rng.normal(size=6)
+    e[:3] *= angle / np.linalg.norm(e[:3])
+    Jl = se3_left_jacobian(e)
+    series = sum(np.linalg.matrix_power(se3.ad(e), k) / math.factorial(k + 1) for k in range(40))
+    np.testing.assert_allclose(Jl, series, rtol=0, atol=2e-14)
+    de, h = rng.normal(size=6), 1e-6
+    fd = se3.log(se3.exp(e + h * de) @ se3.inverse(se3.exp(e - h * de))) / (2 * h)
+    np.testing.assert_allclose(Jl @ de, fd, rtol=0, atol=2e-9)
+
+
+@pytest.mark.parametrize("adapt", ["payload", "all"])
+@pytest.mark.parametrize("method", ["numpy", "fast"])
+def test_reference_acceleration_is_the_derivative_of_the_reference_rate(adapt, method):
+    robot = puma()
+    path, _ = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, adapt=adapt, method=method)
+    rng = np.random.default_rng(3)
+    terms = ctrl._terms_fast if method == "fast" else ctrl._terms_numpy
+    for _ in range(3):
+        q = PUMA_Q0 + rng.normal(size=6) * 0.1
+        qd, t, h = rng.normal(size=6) * 0.5, rng.uniform(0.0, 3.0), 1e-5
+        s, a, qr, *_ = terms(t, q, qd)
+        qdr = a + ctrl.k * s
+        fd = (terms(t + h, q + h * qd, qd)[2] - terms(t - h, q - h * qd, qd)[2]) / (2 * h)
+        np.testing.assert_allclose(qdr, fd, rtol=0, atol=1e-8 * max(1.0, np.abs(qdr).max()))
+        np.testing.assert_allclose(s, qd - qr, rtol=0, atol=1e-15)
+
+
+def test_compiled_step_equals_numpy_along_a_run():
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    plant = RigidBodyPlant(models.with_payload(robot, 3.0, COM))
+    runs = {}
+    for method in ("numpy", "fast"):
+        for adapt in ("payload", "all"):
+            ctrl = AdaptiveScrewTrackingController(
+                robot, path, 100.0, 20.0, adapt=adapt, gamma=10.0, method=method, adapt_friction=True
+            )
+            res = simulate(plant, ctrl, PUMA_Q0 - 0.01, qd0, duration=0.05, control_period=1e-3)
+            runs[method, adapt] = (res.tau, ctrl.theta)
+    for adapt in ("payload", "all"):
+        (tau_n, th_n), (tau_f, th_f) = runs["numpy", adapt], runs["fast", adapt]
+        np.testing.assert_allclose(tau_f, tau_n, rtol=0, atol=1e-9 * np.abs(tau_n).max())
+        np.testing.assert_allclose(th_f, th_n, rtol=0, atol=1e-10 * max(1.0, np.abs(th_n).max()))
+
+
+# --------------------------------------------------------- perfect estimate
+@pytest.mark.parametrize("gamma", [0.0, 5.0])
+def test_perfect_estimate_on_the_path_is_screw_tracking(gamma):
+    robot = puma()
+    path, _ = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    adaptive = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, adapt="all", gamma=gamma)
+    tracking = control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0)
+    theta0 = adaptive.theta.copy()
+    np.testing.assert_array_equal(theta0, robot.inertial_parameters())
+    q = PUMA_Q0
+    for t in np.linspace(0.0, 2.0, 9):
+        q, qd, _ = ik.joint_state(robot, path, t, q)
+        tau_a, tau_s = adaptive.torque(t, q, qd), tracking.torque(t, q, qd)
+        np.testing.assert_allclose(tau_a, tau_s, rtol=0, atol=1e-9 * np.abs(tau_s).max())
+    # on the path s = 0 (to the inverse kinematics' 1e-12): nothing to adapt
+    np.testing.assert_allclose(adaptive.theta, theta0, rtol=0, atol=5e-8)
+
+
+def test_gains_are_the_screw_tracking_poles():
+    robot = puma()
+    path, _ = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    ctrl = AdaptiveScrewTrackingController(robot, path, kp=64.0, kv=20.0)
+    assert (ctrl.lam, ctrl.k) == (4.0, 16.0)  # roots of x^2 - 20 x + 64
+    ctrl = AdaptiveScrewTrackingController(robot, path, kp=100.0, kv=20.0)
+    assert ctrl.lam == ctrl.k == 10.0
+
+
+# ------------------------------------------------------------------ Lyapunov
+PAYLOAD_INERTIA = np.diag([0.004, 0.005, 0.003])  # kg m^2: a body, not a point (inside the consistent set)
+
+
+def lyapunov_run(dt, duration=0.6):
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    truth = models.with_payload(robot, 3.0, COM, PAYLOAD_INERTIA)
+    start = (1.0, [0.01, -0.01, 0.02], np.diag([0.002, 0.002, 0.002]))
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=10.0, payload_estimate=start, record=True)
+    q0 = PUMA_Q0 + np.array([0.02, 0.02, -0.03, 0.0, 0.02, -0.01])  # off the path: s(0), e(0) != 0
+    res = simulate(RigidBodyPlant(truth), ctrl, q0, qd0, duration=duration, control_period=dt)
+    assert res.ok
+    true_theta = payload_theta(3.0, COM, PAYLOAD_INERTIA)
+    W = np.array(
+        [
+            ctrl.lyapunov(t, q, qd, truth, true_theta, theta=theta)
+            for (t, theta), q, qd in zip(ctrl.history, res.q, res.qd, strict=True)
+        ]
+    )
+    s = np.array([ctrl.sliding_variable(t, q, qd) for t, q, qd in zip(res.t, res.q, res.qd, strict=True)])
+    A = dynamics.mass_matrix(truth, res.q)
+    dissipation = ctrl.k * np.einsum("ni,nij,nj->n", s, A, s)  # k s' A s, W/s
+    return ctrl, res, W, dissipation
+
+
+def test_lyapunov_function_does_not_increase_along_a_run():
+    mismatches = {}
+    for dt in (1e-3, 2.5e-4):
+        ctrl, _, W, D = lyapunov_run(dt)
+        assert ctrl.rate_limited_steps == 0
+        assert np.max(np.diff(W)) <= 0.0  # at every control step
+        assert W[-1] < 0.05 * W[0]
+        # dW/dt = -k s' A s: W(t) + int_0^t k s'As = W(0), to the sampled loop's error (the
+        # projection, when active, only lowers W further)
+        integral = np.concatenate([[0.0], np.cumsum(0.5 * (D[1:] + D[:-1]) * dt)])
+        mismatches[dt] = np.max(np.abs(W + integral - W[0])) / W[0]
+    assert mismatches[1e-3] < 0.02, mismatches
+    assert mismatches[2.5e-4] < 0.5 * mismatches[1e-3], mismatches  # shrinks with the step
+
+
+def test_estimates_stay_physically_consistent():
+    ctrl, _, _, _ = lyapunov_run(1e-3, duration=0.5)
+    for _, theta in ctrl.history:
+        J = _pseudo_inertia(theta[:10], ctrl.payload_radius)
+        lam = np.linalg.eigvalsh(J)
+        assert lam[0] >= -1e-12 and lam.sum() <= 2 * ctrl.max_payload + 1e-9
+        est_mass = theta[0]
+        assert est_mass >= -1e-12
+
+
+# ----------------------------------------------------------------- projection
+def test_projection_is_the_nearest_consistent_body():
+    rng = np.random.default_rng(8)
+    length = 0.3
+    body = _Body(0, length, 0.0, 4.0, _pseudo_inertia_map(length), np.eye(10))
+    for _ in range(20):
+        theta = rng.normal(size=10) * [2, 0.3, 0.3, 0.3, 0.1, 0.05, 0.1, 0.05, 0.05, 0.1]
+        projected, compiled = theta.copy(), theta.copy()
+        body.project(projected)
+        body.project(compiled, "fast")
+        np.testing.assert_allclose(compiled, projected, rtol=0, atol=1e-13)
+        J, Jp = _pseudo_inertia(theta, length), _pseudo_inertia(projected, length)
+        lam = np.linalg.eigvalsh(Jp)
+        assert lam[0] >= -1e-12 and lam.sum() <= 4.0 + 1e-12
+        # no feasible body (random samples) is nearer, in the Frobenius norm the gain metric uses
+        for _ in range(200):
+            B = rng.normal(size=(4, 4))
+            F = B @ B.T
+            F *= min(1.0, 4.0 / np.trace(F)) * rng.uniform(0.1, 1.0)
+            assert np.linalg.norm(Jp - J) <= np.linalg.norm(F - J) + 1e-12
+        x = body.L @ (projected - theta)
+        np.testing.assert_allclose(x @ x, np.linalg.norm(Jp - J) ** 2, rtol=1e-10)
+
+
+# ------------------------------------------------------------- input checks
+def test_bad_input_raises_naming_it():
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"kv\^2 >= 4 kp"):
+        AdaptiveScrewTrackingController(robot, path, kp=200.0, kv=20.0)
+    with pytest.raises(ValueError, match="adapt must be one of"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, adapt="links")
+    with pytest.raises(ValueError, match="gamma must be a finite non-negative"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=-1.0)
+    with pytest.raises(ValueError, match="payload_estimate must be"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, payload_estimate=[1.0, 2.0, 3.0, 4.0])
+    with pytest.raises(ValueError, match="mass of payload_estimate must be positive"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, payload_estimate=(-1.0, [0, 0, 0]))
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0)
+    with pytest.raises(ValueError, match="qd must be finite"):
+        ctrl.torque(0.0, PUMA_Q0, np.full(6, np.nan))
+    with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 6\)"):
+        ctrl.torque(0.0, np.zeros(5), qd0)
+    ctrl.torque(0.5, PUMA_Q0, qd0)
+    with pytest.raises(ValueError, match="t must not decrease"):
+        ctrl.torque(0.4, PUMA_Q0, qd0)
+    ctrl.reset()
+    ctrl.torque(0.0, PUMA_Q0, qd0)  # fine after reset
+    with pytest.raises(ValueError, match="ki must be below kp kv"):
+        IntegralScrewTrackingController(robot, path, 100.0, 20.0, ki=2000.0)
+    with pytest.raises(ValueError, match="integral_limit must be positive"):
+        IntegralScrewTrackingController(robot, path, 100.0, 20.0, integral_limit=0.0)
+
+
+def test_reset_returns_to_the_initial_estimate_and_clears_the_integral():
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    plant = RigidBodyPlant(models.with_payload(robot, 2.0, COM))
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, payload_estimate=(0.5, [0, 0, 0.02]))
+    initial = ctrl.theta.copy()
+    np.testing.assert_allclose(initial, payload_theta(0.5, [0, 0, 0.02]), rtol=1e-15)
+    simulate(plant, ctrl, PUMA_Q0, qd0, duration=0.2)
+    assert ctrl.estimate.mass > 0.6
+    ctrl.reset()
+    np.testing.assert_array_equal(ctrl.theta, initial)
+    integral = IntegralScrewTrackingController(robot, path, 100.0, 20.0)
+    simulate(plant, integral, PUMA_Q0, qd0, duration=0.2)
+    assert np.any(integral.integral != 0)
+    integral.reset()
+    np.testing.assert_array_equal(integral.integral, np.zeros(6))
+
+
+def test_integral_is_clamped_against_windup():
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    plant = RigidBodyPlant(models.with_payload(robot, 5.0, COM))
+    ctrl = IntegralScrewTrackingController(robot, path, 100.0, 20.0, ki=400.0, integral_limit=0.5)
+    simulate(plant, ctrl, PUMA_Q0, qd0, duration=1.0)
+    assert ctrl.windup_steps > 0
+    assert np.all(np.abs(ctrl.ki * ctrl.integral) <= 0.5 + 1e-12)
+
+
+# ------------------------------------------------------------ on MuJoCo
+@pytest.mark.parametrize(
+    ("name", "mass"),
+    [("puma560", 5.0), ("ur5", 2.0)],
+)
+def test_mujoco_payload_offset_removed(name, mass):
+    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    if name == "puma560":
+        robot, q0, axis = puma(), PUMA_Q0, [1.0, 0.0, 0.0]
+    else:
+        robot, q0, axis = ur5(), UR5_Q0, [0.0, 1.0, 0.0]
+    path, qd0 = helix_case(robot, q0, axis)
+    plant = mujoco_plants.MujocoPlant(models.with_payload(robot, mass, COM), timestep=1e-3, substeps=4)
+    laws = {
+        "tracking": control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0),
+        "adaptive": AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=10.0),
+        "integral": IntegralScrewTrackingController(robot, path, 100.0, 20.0),
+    }
+    errors = {}
+    for label, ctrl in laws.items():
+        res = simulate(plant, ctrl, q0, qd0, duration=6.0, control_period=1e-3)
+        assert res.ok, res.message
+        errors[label] = tracking_errors(res, path)
+    assert 14.0 <= errors["tracking"][0] / mass <= 35.0, errors  # the offset: largest error, mm per kg
+    assert errors["adaptive"][0] < 0.5 and errors["adaptive"][1] < 0.1, errors
+    assert errors["integral"][0] < errors["tracking"][0] / 3, errors
+    mass_estimate = laws["adaptive"].estimate.mass
+    assert abs(mass_estimate - mass) < 0.05 * mass, mass_estimate
+
+
+# -------------------------------------------------------- identification
+def test_rocking_path_twists_are_the_derivatives_of_its_poses():
+    from chasles.control.adaptive import RockingPath
+
+    g0 = se3.exp(np.array([0.1, -0.2, 0.3, 0.4, 0.1, 0.5]))
+    path = RockingPath(g0, se3.screw([1, 0, 0], g0[:3, 3]), se3.screw([0, 1, 0], g0[:3, 3]), (0.8, 0.6), (0.3, 0.47))
+    np.testing.assert_allclose(path.pose(0.0), g0, atol=1e-15)
+    h = 1e-6
+    for t in (0.0, 0.7, 2.3):
+        dg = (path.pose(t + h) - path.pose(t - h)) / (2 * h)
+        np.testing.assert_allclose(path.twist(t), se3.vee(dg @ se3.inverse(path.pose(t))), atol=1e-8)
+        np.testing.assert_allclose(path.twist_rate(t), (path.twist(t + h) - path.twist(t - h)) / (2 * h), atol=1e-7)
+    with pytest.raises(ValueError, match="frequency must be two positive numbers"):
+        RockingPath(g0, np.zeros(6), np.zeros(6), (0.1, 0.1), (0.0, 1.0))
+
+
+def test_payload_identified_on_a_persistently_exciting_path():
+    """UR5 on MuJoCo rocking +-0.8 rad about two horizontal axes through the tool (0.3 and 0.47 Hz), 2 kg."""
+    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    from chasles.control.adaptive import RockingPath
+
+    robot = ur5()
+    g0 = robot.fk(UR5_Q0)
+    point = g0[:3, 3]
+    path = RockingPath(g0, se3.screw([1, 0, 0], point), se3.screw([0, 1, 0], point), (0.8, 0.8), (0.3, 0.47))
+    mass, com = 2.0, np.array([0.02, -0.01, 0.05])
+    plant = mujoco_plants.MujocoPlant(models.with_payload(robot, mass, com), timestep=1e-3, substeps=4)
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=20.0)
+    qd0 = np.linalg.solve(robot.jacobian(UR5_Q0), path.twist(0.0))
+    res = simulate(plant, ctrl, UR5_Q0, qd0, duration=12.0, control_period=1e-3)
+    assert res.ok, res.message
+    est = ctrl.estimate
+    assert abs(est.mass - mass) < 0.05 * mass, est.mass
+    assert np.linalg.norm(est.com - com) < 5e-3, est.com - com
+    assert tracking_errors(res, path)[0] < 0.5
