@@ -23,6 +23,7 @@ Nothing is asserted: the figures are printed (and recorded in RESULTS.md).
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import sys
 import time
@@ -37,6 +38,7 @@ import bench_kernels as bk
 
 import chasles
 from chasles import control, fast, ik, models, paths
+from chasles.control.adaptive import AdaptiveScrewTrackingController, IntegralScrewTrackingController
 from chasles.plants import RigidBodyPlant
 
 
@@ -117,15 +119,28 @@ def controller_costs(robot, q, number, repeat):
             "TaskSpaceInverseDynamicsController",
             control.TaskSpaceInverseDynamicsController(robot, path, kp=100.0, kv=20.0),
         ),
+        # stateful laws: timed on an advancing clock, so that every call also integrates the estimate/integral
+        ("AdaptiveScrewTrackingController (payload)", AdaptiveScrewTrackingController(robot, path, 100.0, 20.0)),
+        (
+            "AdaptiveScrewTrackingController (all links)",
+            AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, adapt="all"),
+        ),
+        ("IntegralScrewTrackingController", IntegralScrewTrackingController(robot, path, 100.0, 20.0)),
     ]
     print("\n| controller | torque() us | of which inverse kinematics us |")
     print("|---|---:|---:|")
     t, dt = 0.4, 1e-3
     q_prev = ik.inverse_kinematics(robot, path.pose(t - dt), q)  # the previous tick's solution: the warm start
     q_t = ik.inverse_kinematics(robot, path.pose(t), q_prev)
+    costs = {}
     for name, ctrl in laws:
         ctrl.torque(0.0, q, qd)
         us = median_us(lambda ctrl=ctrl: ctrl.torque(t, q_t, qd), number, repeat)
+        if "Adaptive" in name or "Integral" in name:
+            clock = itertools.count(1)
+            ctrl.torque(t, q_t, qd)
+            us = median_us(lambda ctrl=ctrl, clock=clock: ctrl.torque(t + 1e-6 * next(clock), q_t, qd), number, repeat)
+        costs[name] = us
         ik_us = ""
         if name in ("ComputedTorqueController", "InverseDynamicsController"):
             ctrl._trajectory._last = q_prev.copy()
@@ -134,6 +149,10 @@ def controller_costs(robot, q, number, repeat):
             )
             ik_us = f"{median_us(lambda: ik.joint_state(robot, path, t, q_prev), number, repeat):.1f}"
         print(f"| {name} | {us:.1f} | {ik_us} |", flush=True)
+    base = costs["ScrewTrackingController"]
+    for name in costs:
+        if "Adaptive" in name or "Integral" in name:
+            print(f"{name} / ScrewTrackingController: {costs[name] / base:.2f}x")
 
 
 def batched(robot, batch, repeat):

@@ -11,6 +11,14 @@ The grid is the cross product of the seven laws, payload 0 to 5 kg (unknown to
 the controllers), the parameter set of the plant (PUMA 560 only: the
 ``puma560()`` model on a ``puma560()`` or a ``puma560_akb()`` plant) and the
 control rate (250 Hz, 500 Hz, 1 kHz): 378 runs of 3 s, all in MuJoCo.
+
+Then the adaptive and integral screw-tracking laws (``chasles.control.adaptive``),
+run at the library level: their payload offset beside screw tracking's, what
+the adaptive law identifies on a helix and on a persistently exciting motion,
+unmodelled Coulomb friction, and a 60 s run at 250 Hz with noise and torque
+limits (``robustness/adaptive.csv``; ``--fresh-adaptive`` runs only these again)::
+
+    python benchmarks/robustness.py --fresh-adaptive
 """
 
 from __future__ import annotations
@@ -105,6 +113,264 @@ def studies(duration=DURATION, payloads=PAYLOADS, rates=RATES) -> dict:
             "sweep": sweep,
         },
     }
+
+
+# ------------------------------------------------- adaptive and integral laws
+# Run at the library level (chasles.control.adaptive), one MuJoCo run per row,
+# in ADAPTIVE_CSV; the sweep layer's law names for these two laws come later.
+ADAPTIVE_CSV = OUT / "adaptive.csv"
+ADAPTIVE_HISTORY = OUT / "adaptive_history.npz"
+ADAPTIVE_DURATION = 6.0  # s: the error is read after SETTLE
+SETTLE = 2.0  # s
+ADAPTIVE_PAYLOADS = [0.5, 1.0, 2.0, 5.0]  # kg (reduced grid: 2 shared cores)
+ID_COM = [0.02, -0.01, 0.05]  # m, tool frame: off the axis, for identification
+GAINS = {"kp": 100.0, "kv": 20.0}
+ADAPTIVE_GAMMA = 10.0
+ID_GAMMA = 20.0
+ADAPTIVE_LAWS = ("screw tracking", "integral", "adaptive")
+
+
+def _arm(name):
+    import numpy as np
+
+    from chasles import models
+    from chasles.urdf import load_urdf
+
+    if name == "puma560":
+        robot = models.puma560()
+        return robot.replace(coulomb=np.zeros(6)), np.array(robot.configurations["qn"]), [1.0, 0.0, 0.0]
+    return load_urdf(ur5_urdf(), tip_link="tool0"), np.array([0.0, -1.9, 1.6, -1.3, -1.5708, 0.0]), [0.0, 1.0, 0.0]
+
+
+def _motion(robot, q0, axis, kind):
+    from chasles import paths, se3
+    from chasles.control.adaptive import RockingPath
+
+    g0 = robot.fk(q0)
+    if kind == "helix":
+        return paths.helix(g0, point=g0[:3, 3] + [0.0, 0.0, -0.1], axis=axis, pitch=0.02, rate=HELIX_RATE)
+    c = g0[:3, 3]
+    amplitude = 0.8 if robot.name != "Puma 560" else 0.6  # the PUMA's wrist limit
+    return RockingPath(g0, se3.screw([1, 0, 0], c), se3.screw([0, 1, 0], c), (amplitude, amplitude), (0.3, 0.47))
+
+
+def adaptive_run(spec: dict) -> dict:
+    """One row of the adaptive study: ``spec`` names the robot, motion, law, payload, rate, extras."""
+    import numpy as np
+
+    from chasles import control, models, simulate
+    from chasles.control.adaptive import AdaptiveScrewTrackingController, IntegralScrewTrackingController
+    from chasles.plants import MujocoPlant
+
+    robot, q0, axis = _arm(spec["robot"])
+    path = _motion(robot, q0, axis, spec["motion"])
+    com = np.array(spec["com"])
+    truth = models.with_payload(robot, spec["payload"], com)
+    if spec.get("plant_coulomb"):  # the published Coulomb friction in the plant only
+        truth = truth.replace(coulomb=models.puma560().coulomb)
+    dt = 1.0 / spec["rate"]
+    plant = MujocoPlant(truth, timestep=dt, substeps=max(1, round(dt / 2.5e-4)))
+    law = spec["law"]
+    if law == "screw tracking":
+        ctrl = control.ScrewTrackingController(robot, path, **GAINS)
+    elif law == "integral":
+        ctrl = IntegralScrewTrackingController(robot, path, **GAINS)
+    else:
+        ctrl = AdaptiveScrewTrackingController(
+            robot,
+            path,
+            **GAINS,
+            gamma=spec.get("gamma", ADAPTIVE_GAMMA),
+            adapt_friction=spec.get("adapt_friction", False),
+            deadzone=spec.get("deadzone", 0.0),
+            record=True,
+        )
+    qd0 = np.linalg.solve(robot.jacobian(q0), path.twist(0.0))
+    limits = "robot" if spec.get("torque_limits") else None
+    rng = np.random.default_rng(0)
+    res = simulate(
+        plant,
+        ctrl,
+        q0,
+        qd0,
+        duration=spec["duration"],
+        control_period=dt,
+        torque_limits=limits,
+        noise=spec.get("noise"),
+        rng=rng,
+    )
+    keep = res.t > SETTLE
+    gd = path.poses(res.t[keep])
+    dp = np.linalg.norm(gd[:, :3, 3] - res.poses[keep, :3, 3], axis=1) * 1e3
+    R = np.einsum("nji,njk->nik", gd[:, :3, :3], res.poses[keep, :3, :3])
+    ang = np.degrees(np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))
+    row = {
+        **{k: v for k, v in spec.items() if k not in ("com", "noise")},
+        "noise": "" if spec.get("noise") is None else str(list(spec["noise"])),
+        "status": res.status,
+        "message": res.message,
+        "max_position_mm": float(dp.max()) if len(dp) else float("nan"),
+        "rms_position_mm": float(np.sqrt(np.mean(dp**2))) if len(dp) else float("nan"),
+        "max_orientation_deg": float(ang.max()) if len(ang) else float("nan"),
+        "saturated_steps": int(np.sum(res.saturated)),
+        "cost_per_step_us": res.cost_per_step * 1e6,
+    }
+    if law == "adaptive":
+        hist_t = np.array([t for t, _ in ctrl.history])
+        masses = np.array([th[0] for _, th in ctrl.history])
+        coms = np.array([th[1:4] / th[0] if th[0] > 1e-9 else np.zeros(3) for _, th in ctrl.history])
+        late = hist_t > SETTLE
+        est = ctrl.estimate
+        row.update(
+            mass_estimate=est.mass,
+            mass_error_pct=100.0 * (est.mass - spec["payload"]) / spec["payload"],
+            com_error_mm=float(np.linalg.norm(est.com - com) * 1e3),
+            com_error_xyz_mm=str(np.round((est.com - com) * 1e3, 1).tolist()),
+            worst_mass_error_pct=float(100 * np.max(np.abs(masses[late] - spec["payload"])) / spec["payload"]),
+            worst_com_error_mm=float(1e3 * np.max(np.linalg.norm(coms[late] - com, axis=1))),
+            projected_steps=ctrl.projected_steps,
+            rate_limited_steps=ctrl.rate_limited_steps,
+        )
+        if est.viscous is not None:
+            row["friction_estimate"] = str(np.round(est.coulomb, 2).tolist())
+        step = max(1, len(hist_t) // 600)
+        row["_history"] = (hist_t[::step], masses[::step], coms[::step])
+    return row
+
+
+def adaptive_specs() -> list[dict]:
+    specs = []
+    for robot in ("puma560", "ur5"):
+        for m in ADAPTIVE_PAYLOADS:
+            for law in ADAPTIVE_LAWS:
+                specs.append(
+                    {
+                        "study": "offset",
+                        "robot": robot,
+                        "motion": "helix",
+                        "law": law,
+                        "payload": m,
+                        "com": PAYLOAD_COM,
+                        "rate": 1000.0,
+                        "duration": ADAPTIVE_DURATION,
+                    }
+                )
+        for motion in ("helix", "rocking"):
+            specs.append(
+                {
+                    "study": "identification",
+                    "robot": robot,
+                    "motion": motion,
+                    "law": "adaptive",
+                    "payload": 2.0,
+                    "com": ID_COM,
+                    "rate": 1000.0,
+                    "duration": 12.0 if motion == "rocking" else ADAPTIVE_DURATION,
+                    "gamma": ID_GAMMA,
+                }
+            )
+        # the adaptation's own robustness: 60 s, 250 Hz, sensor noise, the robot's torque limits
+        specs.append(
+            {
+                "study": "long",
+                "robot": robot,
+                "motion": "rocking",
+                "law": "adaptive",
+                "payload": 2.0,
+                "com": ID_COM,
+                "rate": 250.0,
+                "duration": 60.0,
+                "gamma": ID_GAMMA,
+                "noise": (1e-4, 1e-3),
+                "torque_limits": True,
+            }
+        )
+    for law, extra in (("screw tracking", {}), ("adaptive", {}), ("adaptive", {"adapt_friction": True})):
+        specs.append(
+            {
+                "study": "friction",
+                "robot": "puma560",
+                "motion": "helix",
+                "law": law,
+                "payload": 1.0,
+                "com": PAYLOAD_COM,
+                "rate": 1000.0,
+                "duration": ADAPTIVE_DURATION,
+                "plant_coulomb": True,
+                **extra,
+            }
+        )
+    return specs
+
+
+def run_adaptive_study(workers: int | None, fresh: bool, quick: bool = False) -> list[dict]:
+    """Run (or load) the adaptive study's rows; also writes the payload-estimate history and its plot."""
+    import csv
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    import numpy as np
+
+    if ADAPTIVE_CSV.is_file() and not fresh:
+        with ADAPTIVE_CSV.open() as f:
+            rows = list(csv.DictReader(f))
+        for r in rows:
+            for k, v in r.items():
+                try:
+                    r[k] = float(v)
+                except (TypeError, ValueError):
+                    pass
+        return rows
+    specs = adaptive_specs()
+    if quick:  # a smoke run: short, few rows
+        specs = [dict(s, duration=min(s["duration"], 2.5)) for s in specs[:: max(1, len(specs) // 6)]]
+    started = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=workers or len(os.sched_getaffinity(0))) as pool:
+        rows = list(pool.map(adaptive_run, specs))
+    wall = time.perf_counter() - started
+    histories = {}
+    for i, r in enumerate(rows):
+        h = r.pop("_history", None)
+        if h is not None:
+            histories[f"{i}"] = np.concatenate([h[0][:, None], h[1][:, None], h[2]], axis=1)
+            r["history"] = i
+    keys = sorted({k for r in rows for k in r})
+    with ADAPTIVE_CSV.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    np.savez(ADAPTIVE_HISTORY, **histories)
+    (OUT / "adaptive_timing.json").write_text(json.dumps({"wall_s": wall, "runs": len(rows)}) + "\n")
+    plot_estimates(rows)
+    return rows
+
+
+def plot_estimates(rows) -> None:
+    """The payload mass and centre-of-mass error against time: helix vs rocking, both robots."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    hist = np.load(ADAPTIVE_HISTORY)
+    fig, (ax_m, ax_c) = plt.subplots(1, 2, figsize=(11, 4))
+    for r in rows:
+        if r.get("study") != "identification" or r.get("history") in (None, ""):
+            continue
+        h = hist[str(int(r["history"]))]
+        label = f"{r['robot']}, {r['motion']}"
+        ax_m.plot(h[:, 0], h[:, 1], label=label)
+        ax_c.plot(h[:, 0], 1e3 * np.linalg.norm(h[:, 2:5] - np.array(ID_COM), axis=1), label=label)
+    ax_m.axhline(2.0, color="k", lw=0.8, ls="--")
+    ax_m.set(xlabel="t, s", ylabel="payload mass estimate, kg (true 2 kg)")
+    ax_c.set(xlabel="t, s", ylabel="centre-of-mass error, mm", yscale="log")
+    ax_m.legend()
+    ax_c.legend()
+    fig.suptitle("Adaptive screw tracking on MuJoCo: the payload estimate against time")
+    fig.tight_layout()
+    fig.savefig(OUT / "adaptive_estimate.png", dpi=110)
+    plt.close(fig)
 
 
 # ------------------------------------------------------------------ report
@@ -275,7 +541,7 @@ def dry_friction(viscous, full, rate=1000.0) -> str:
     )
 
 
-def render(tables: dict, timing: dict, findings: str, path_check: str) -> str:
+def render(tables: dict, timing: dict, findings: str, path_check: str, adaptive_rows=()) -> str:
     p, u, dry = tables["puma560"], tables["ur5"], tables["puma560_dry"]
     n = len(p) + len(u) + len(dry)
     failed = sum(r["status"] != "ok" for r in p + u + dry)
@@ -325,6 +591,8 @@ def render(tables: dict, timing: dict, findings: str, path_check: str) -> str:
         path_check,
         "",
         "## Findings",
+        "",
+        adaptive_headline(adaptive_rows) if adaptive_rows else "",
         "",
         findings.strip(),
         "",
@@ -399,6 +667,7 @@ def render(tables: dict, timing: dict, findings: str, path_check: str) -> str:
         "",
         pose_feedback(u),
         "",
+        adaptive_section(adaptive_rows) if adaptive_rows else "",
         "## Runs that ended early",
         "",
         "### PUMA 560",
@@ -418,9 +687,224 @@ def render(tables: dict, timing: dict, findings: str, path_check: str) -> str:
         "- `robustness/puma560.csv`, `robustness/puma560_dry.csv`, `robustness/ur5.csv`: one row per run (`chasles.sweep.COLUMNS`: run id, "
         "every swept parameter, status, message, every metric of `chasles.metrics.summary`, wall time).",
         "- `robustness/*.png`: error against payload per law, one panel per control rate (`chasles.sweep.plot_sweep`).",
+        "- `robustness/adaptive.csv`: one row per run of the adaptive study (`adaptive_run`), "
+        "`robustness/adaptive_history.npz` the payload estimates against time (`t, m, c`) of its runs, "
+        "`robustness/adaptive_estimate.png` their plot.",
         "",
     ]
     return "\n".join(parts)
+
+
+# ------------------------------------------------- adaptive study: report
+def _num(x, fmt=".3g"):
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return "-"
+    return format(x, fmt) if math.isfinite(x) else "nan"
+
+
+def _adaptive_cell(r) -> str:
+    if r is None:
+        return "-"
+    text = f"{_num(r['max_position_mm'])} / {_num(r['max_orientation_deg'])}"
+    if r["status"] != "ok":
+        text += f" ({r['status']})"
+    return text
+
+
+def adaptive_offset_table(rows, robot) -> str:
+    lines = []
+    for law in ADAPTIVE_LAWS:
+        cells = [law]
+        for m in ADAPTIVE_PAYLOADS:
+            cells.append(_adaptive_cell(_find(rows, study="offset", robot=robot, law=law, payload=m)))
+        lines.append(cells)
+    st = [_find(rows, study="offset", robot=robot, law="screw tracking", payload=m) for m in ADAPTIVE_PAYLOADS]
+    lines.append(["screw tracking, mm per kg"] + [_num(r["max_position_mm"] / r["payload"]) if r else "-" for r in st])
+    return _table(["law (largest error after 2 s: mm / deg)"] + [f"{m:g} kg" for m in ADAPTIVE_PAYLOADS], lines)
+
+
+def adaptive_estimate_table(rows, study) -> str:
+    lines = []
+    for r in rows:
+        if r.get("study") != study:
+            continue
+        lines.append(
+            [
+                r["robot"],
+                r["motion"],
+                f"{_num(r['duration'], 'g')} s",
+                _num(r["mass_error_pct"], ".2f"),
+                _num(r["com_error_mm"], ".2f"),
+                str(r["com_error_xyz_mm"]),
+                _num(r["worst_mass_error_pct"], ".2f"),
+                _num(r["worst_com_error_mm"], ".2f"),
+                _adaptive_cell(r),
+            ]
+        )
+    return _table(
+        [
+            "robot",
+            "motion",
+            "run",
+            "mass error at the end, %",
+            "CoM error at the end, mm",
+            "CoM error (x, y, z) tool frame, mm",
+            "worst mass error after 2 s, %",
+            "worst CoM error after 2 s, mm",
+            "largest tracking error after 2 s, mm / deg",
+        ],
+        lines,
+    )
+
+
+def adaptive_long_table(rows) -> str:
+    lines = []
+    for r in rows:
+        if r.get("study") != "long":
+            continue
+        lines.append(
+            [
+                r["robot"],
+                r["status"],
+                _adaptive_cell(r),
+                _num(r["worst_mass_error_pct"], ".2f"),
+                _num(r["worst_com_error_mm"], ".2f"),
+                _num(r["mass_error_pct"], ".2f"),
+                _num(r["com_error_mm"], ".2f"),
+                f"{int(r['saturated_steps'])}",
+            ]
+        )
+    return _table(
+        [
+            "robot",
+            "status",
+            "largest tracking error after 2 s, mm / deg",
+            "worst mass error, %",
+            "worst CoM error, mm",
+            "mass error at 60 s, %",
+            "CoM error at 60 s, mm",
+            "saturated ticks",
+        ],
+        lines,
+    )
+
+
+def adaptive_friction_table(rows) -> str:
+    lines = []
+    for r in rows:
+        if r.get("study") != "friction":
+            continue
+        label = r["law"] + (" + friction columns" if r.get("adapt_friction") in (True, "True", 1.0) else "")
+        lines.append([label, _adaptive_cell(r), _num(r.get("rms_position_mm")), str(r.get("friction_estimate", "-"))])
+    return _table(
+        ["law", "largest error after 2 s, mm / deg", "RMS position error after 2 s, mm", "Coulomb estimate, N m"],
+        lines,
+    )
+
+
+def adaptive_cost(rows) -> str:
+    import numpy as np
+
+    lines = []
+    for law in ADAPTIVE_LAWS:
+        cells = [law]
+        for robot in ("puma560", "ur5"):
+            us = [
+                r["cost_per_step_us"]
+                for r in rows
+                if r.get("study") == "offset" and r["law"] == law and r["robot"] == robot
+            ]
+            cells.append(f"{np.median(us):.0f}" if us else "-")
+        lines.append(cells)
+    return _table(["law", "puma560, us per tick", "ur5, us per tick"], lines)
+
+
+def adaptive_headline(rows) -> str:
+    """The study's headline, its numbers read from the rows."""
+    worst = {}
+    for law in ADAPTIVE_LAWS:
+        rs = [r for r in rows if r.get("study") == "offset" and r["law"] == law]
+        worst[law] = (
+            (max(r["max_position_mm"] for r in rs), max(r["max_orientation_deg"] for r in rs))
+            if rs
+            else (
+                float("nan"),
+                float("nan"),
+            )
+        )
+    per_kg = [
+        r["max_position_mm"] / r["payload"] for r in rows if r.get("study") == "offset" and r["law"] == "screw tracking"
+    ]
+    return (
+        "**The payload offset is removed.** With payloads of "
+        f"{', '.join(f'{m:g}' for m in ADAPTIVE_PAYLOADS)} kg unknown to the model, on MuJoCo at 1 kHz along the "
+        "helix, after the first 2 s of a 6 s run: adaptive screw tracking (`AdaptiveScrewTrackingController`, "
+        f"estimating the payload) holds both arms' tools within {_num(worst['adaptive'][0])} mm and "
+        f"{_num(worst['adaptive'][1])} deg of g_d(t) at every payload; integral screw tracking "
+        f"(`IntegralScrewTrackingController`) within {_num(worst['integral'][0])} mm and "
+        f"{_num(worst['integral'][1])} deg; screw tracking holds the offset of "
+        f"{_num(min(per_kg), '.0f')}-{_num(max(per_kg), '.0f')} mm per kg (largest error; up to "
+        f"{_num(worst['screw tracking'][0])} mm and {_num(worst['screw tracking'][1])} deg). Tables, the "
+        "identification figures and the friction and long-run checks are in "
+        "[Adaptive and integral screw tracking](#adaptive-and-integral-screw-tracking); regenerate them with "
+        "`python benchmarks/robustness.py --fresh-adaptive`."
+    )
+
+
+def adaptive_section(rows) -> str:
+    timing_file = OUT / "adaptive_timing.json"
+    timing = json.loads(timing_file.read_text()) if timing_file.is_file() else {}
+    return "\n".join(
+        [
+            "## Adaptive and integral screw tracking",
+            "",
+            f"{int(timing.get('runs', len(rows)))} MuJoCo runs (RK4, 0.25 ms steps) took "
+            f"{timing.get('wall_s', float('nan')) / 60:.1f} min on 2 worker processes; a reduced grid (payloads "
+            f"{', '.join(f'{m:g}' for m in ADAPTIVE_PAYLOADS)} kg, 1 kHz) because the machine is shared. The laws "
+            "are built at the library level (`chasles.control.adaptive`) with the screw-tracking gains kp = 100, "
+            f"kv = 20 (the adaptive law's lam = k = 10 /s), gamma = {ADAPTIVE_GAMMA:g} "
+            f"(identification runs {ID_GAMMA:g}), the integral law's ki = 200 /s^3, integral limit 50. The "
+            "adaptive law starts from no payload (zero mass) and estimates the 10 parameters of a body fixed to "
+            "the tool; the model's links are as given.",
+            "",
+            "### Largest error after 2 s (mm / deg), helix, 1 kHz: PUMA 560",
+            "",
+            adaptive_offset_table(rows, "puma560"),
+            "",
+            "### The same, UR5",
+            "",
+            adaptive_offset_table(rows, "ur5"),
+            "",
+            "### What is identified: a helix against a persistently exciting motion (2 kg)",
+            "",
+            "The payload is a 2 kg point mass at (20, -10, 50) mm in the tool frame. *Helix*: the study's helix "
+            "(constant twist: the tool turns about one fixed axis at a constant rate). *Rocking*: "
+            "`chasles.control.adaptive.RockingPath`, the tool rocking about the base x and y axes through the "
+            "tool point, +-0.8 rad (UR5; +-0.6 rad on the PUMA, its wrist's range) at 0.3 and 0.47 Hz.",
+            "",
+            adaptive_estimate_table(rows, "identification"),
+            "",
+            "![payload estimate against time](robustness/adaptive_estimate.png)",
+            "",
+            "### Unmodelled Coulomb friction (PUMA, 1 kg, plant with the published Coulomb friction, model without)",
+            "",
+            adaptive_friction_table(rows),
+            "",
+            "### The adaptation's own robustness: 60 s at 250 Hz, sensor noise, torque limits",
+            "",
+            "Rocking motion, 2 kg, noise of 1e-4 rad and 1e-3 rad/s (standard deviations) on every joint, the "
+            "robot's torque limits (none for the PUMA model, 150/28 N m for the UR5); worst = over t > 2 s.",
+            "",
+            adaptive_long_table(rows),
+            "",
+            "### Cost of one control tick (median over the offset runs)",
+            "",
+            adaptive_cost(rows),
+            "",
+        ]
+    )
 
 
 FINDINGS = """
@@ -444,7 +928,8 @@ joint limit within 0.5-0.8 s (PUMA) or a singularity (UR5) at any payload; compu
 within 1-2.3 s. The pose-feedback laws stay on the path with a bounded offset proportional to the payload:
 about 16-18 mm and 3.5 deg per kg on the PUMA, 25 mm and 1.1 deg per kg on the UR5, at every rate, with no
 failed run anywhere in the grid. The offset is the payload's weight over the feedback stiffness (kp = 100
-s^-2 times the arm's inertia): nothing in any of these laws integrates it away.
+s^-2 times the arm's inertia): nothing in any of these seven laws integrates it away; the adaptive and
+integral laws (headline above, section below) do.
 
 **The three pose-feedback laws are equally robust; the screw-tracking law is the cheap one.** Screw tracking,
 joint-space ID+PD and task-space ID agree to about 2 % in every cell: the same gains on the same
@@ -468,7 +953,7 @@ tool 19 mm from g_d instead of 301 mm (16x) and 3.9 deg instead of 69 deg; the U
 (22x); at 5 kg still 8x (PUMA) and 7x (UR5) closer, and the UR5 no longer runs into a singular configuration.
 It even holds the commanded twist better (twist RMS 3-6x smaller) although the twist is all the stabilised law
 regulates: a pose held near the path keeps the arm where the model's twist is right. It does not remove the
-offset; integral action on `log(g_d g^-1)`, or identifying the payload, is what would.
+offset; integral action on `log(g_d g^-1)` and identifying the payload do (see the adaptive study).
 
 **Dry friction costs little when it is modelled.** With the PUMA's published Coulomb friction (regularised
 below 0.01 rad/s) in both model and plant, no payload, 1 kHz, the errors grow from those of viscous friction
@@ -491,6 +976,9 @@ def main(argv=None) -> int:
     parser.add_argument("--scheduler", default=None, help="a Dask scheduler address")
     parser.add_argument("--fresh", action="store_true", help="run every run again (default: resume)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--fresh-adaptive", action="store_true", help="run the adaptive/integral study again (default: reuse its CSV)"
+    )
     args = parser.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     timing_file = OUT / "timing.json"
@@ -527,7 +1015,8 @@ def main(argv=None) -> int:
         if ran == sum(len(t) for t in tables.values()):
             timing_file.write_text(json.dumps(timing, indent=2) + "\n")
     timing = json.loads(timing_file.read_text()) if timing_file.is_file() else {}
-    REPORT.write_text(render(tables, timing, FINDINGS, check_paths()))
+    adaptive_rows = run_adaptive_study(args.workers, args.fresh or args.fresh_adaptive)
+    REPORT.write_text(render(tables, timing, FINDINGS, check_paths(), adaptive_rows))
     print(f"{ran} runs in {elapsed / 60:.1f} min; wrote {REPORT} and {OUT}/", file=sys.stderr)
     return 0
 

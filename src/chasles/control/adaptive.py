@@ -255,25 +255,69 @@ class RockingPath:
         return a * sn, a * w * co, -a * w * w * sn
 
     def pose(self, t) -> np.ndarray:
-        """Desired pose at ``t`` (s); shape (4, 4)."""
+        """Desired pose at ``t`` (s); shape (4, 4).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (4, 4)
+            ``g_d(t)``, translation in m.
+        """
         from .. import fast
 
         x, _, _ = self._x(float(t))
         return fast.exp(x[0] * self.screws[0]) @ fast.exp(x[1] * self.screws[1]) @ self.start_pose
 
     def poses(self, times) -> np.ndarray:
-        """Desired poses at ``times`` (s); shape (m, 4, 4)."""
+        """Desired poses at ``times`` (s); shape (m, 4, 4).
+
+        Parameters
+        ----------
+        times : array_like, shape (m,)
+            Times, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, 4, 4)
+            ``g_d`` at each time.
+        """
         return np.array([self.pose(t) for t in np.asarray(times, dtype=float)])
 
     def twist(self, t) -> np.ndarray:
-        """Desired spatial twist ``dg_d/dt g_d^-1`` at ``t``; shape (6,)."""
+        """Desired spatial twist ``dg_d/dt g_d^-1`` at ``t``; shape (6,).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            ``(omega, v)``, rad/s and m/s.
+        """
         from .. import fast
 
         x, xd, _ = self._x(float(t))
         return xd[0] * self.screws[0] + xd[1] * (se3._Ad(fast.exp(x[0] * self.screws[0])) @ self.screws[1])
 
     def twist_rate(self, t) -> np.ndarray:
-        """Its time derivative at ``t``; shape (6,)."""
+        """Its time derivative at ``t``; shape (6,).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            rad/s^2 and m/s^2.
+        """
         from .. import fast
 
         x, xd, xdd = self._x(float(t))
