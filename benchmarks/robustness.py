@@ -125,9 +125,15 @@ SETTLE = 2.0  # s
 ADAPTIVE_PAYLOADS = [0.5, 1.0, 2.0, 5.0]  # kg (reduced grid: 2 shared cores)
 ID_COM = [0.02, -0.01, 0.05]  # m, tool frame: off the axis, for identification
 GAINS = {"kp": 100.0, "kv": 20.0}
-ADAPTIVE_GAMMA = 10.0
+ADAPTIVE_GAMMA = 20.0
 ID_GAMMA = 20.0
 ADAPTIVE_LAWS = ("screw tracking", "integral", "adaptive")
+# N m: just below the peaks the rocking motion asks for on the shoulder and elbow (PUMA 51 and 16 N m, UR5
+# 25 and 29 N m), so that the limits bite; the UR5's own limits elsewhere, the PUMA model has none.
+LONG_RUN_LIMITS = {
+    "puma560": [100.0, 48.0, 15.0, 20.0, 20.0, 20.0],
+    "ur5": [150.0, 24.0, 28.0, 28.0, 28.0, 28.0],
+}
 
 
 def _arm(name):
@@ -183,10 +189,11 @@ def adaptive_run(spec: dict) -> dict:
             gamma=spec.get("gamma", ADAPTIVE_GAMMA),
             adapt_friction=spec.get("adapt_friction", False),
             deadzone=spec.get("deadzone", 0.0),
+            torque_limits=spec.get("torque_limits"),
             record=True,
         )
     qd0 = np.linalg.solve(robot.jacobian(q0), path.twist(0.0))
-    limits = "robot" if spec.get("torque_limits") else None
+    limits = spec.get("torque_limits")
     rng = np.random.default_rng(0)
     res = simulate(
         plant,
@@ -205,14 +212,14 @@ def adaptive_run(spec: dict) -> dict:
     R = np.einsum("nji,njk->nik", gd[:, :3, :3], res.poses[keep, :3, :3])
     ang = np.degrees(np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))
     row = {
-        **{k: v for k, v in spec.items() if k not in ("com", "noise")},
+        **{k: v for k, v in spec.items() if k not in ("com", "noise", "torque_limits")},
         "noise": "" if spec.get("noise") is None else str(list(spec["noise"])),
         "status": res.status,
         "message": res.message,
         "max_position_mm": float(dp.max()) if len(dp) else float("nan"),
         "rms_position_mm": float(np.sqrt(np.mean(dp**2))) if len(dp) else float("nan"),
         "max_orientation_deg": float(ang.max()) if len(ang) else float("nan"),
-        "saturated_steps": int(np.sum(res.saturated)),
+        "saturated_steps": int(np.sum(res.saturated)) + int(getattr(ctrl, "saturated_steps", 0)),
         "cost_per_step_us": res.cost_per_step * 1e6,
     }
     if law == "adaptive":
@@ -282,7 +289,7 @@ def adaptive_specs() -> list[dict]:
                 "duration": 60.0,
                 "gamma": ID_GAMMA,
                 "noise": (1e-4, 1e-3),
-                "torque_limits": True,
+                "torque_limits": LONG_RUN_LIMITS[robot],
             }
         )
     for law, extra in (("screw tracking", {}), ("adaptive", {}), ("adaptive", {"adapt_friction": True})):
@@ -894,8 +901,9 @@ def adaptive_section(rows) -> str:
             "",
             "### The adaptation's own robustness: 60 s at 250 Hz, sensor noise, torque limits",
             "",
-            "Rocking motion, 2 kg, noise of 1e-4 rad and 1e-3 rad/s (standard deviations) on every joint, the "
-            "robot's torque limits (none for the PUMA model, 150/28 N m for the UR5); worst = over t > 2 s.",
+            "Rocking motion, 2 kg, noise of 1e-4 rad and 1e-3 rad/s (standard deviations) on every joint, "
+            "torque limits below the motion's peak torques on the shoulder and elbow "
+            f"(PUMA {LONG_RUN_LIMITS['puma560']} N m, UR5 {LONG_RUN_LIMITS['ur5']} N m); worst = over t > 2 s.",
             "",
             adaptive_long_table(rows),
             "",

@@ -292,7 +292,7 @@ def test_mujoco_payload_offset_removed(name, mass):
     plant = mujoco_plants.MujocoPlant(models.with_payload(robot, mass, COM), timestep=1e-3, substeps=4)
     laws = {
         "tracking": control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0),
-        "adaptive": AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=10.0),
+        "adaptive": AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=20.0),
         "integral": IntegralScrewTrackingController(robot, path, 100.0, 20.0),
     }
     errors = {}
@@ -342,3 +342,50 @@ def test_payload_identified_on_a_persistently_exciting_path():
     assert abs(est.mass - mass) < 0.05 * mass, est.mass
     assert np.linalg.norm(est.com - com) < 5e-3, est.com - com
     assert tracking_errors(res, path)[0] < 0.5
+
+
+def test_friction_columns_reduce_the_error_of_unmodelled_coulomb_friction():
+    """PUMA on MuJoCo with its published Coulomb friction in the plant only, 1 kg payload, helix."""
+    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    truth = models.with_payload(robot, 1.0, COM).replace(coulomb=models.puma560().coulomb)
+    plant = mujoco_plants.MujocoPlant(truth, timestep=1e-3, substeps=4)
+    errors = {}
+    for adapt_friction in (False, True):
+        ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=10.0, adapt_friction=adapt_friction)
+        res = simulate(plant, ctrl, PUMA_Q0, qd0, duration=4.0, control_period=1e-3)
+        assert res.ok, res.message
+        errors[adapt_friction] = tracking_errors(res, path)
+        assert np.all(ctrl.theta[10:] >= 0.0)  # friction estimates stay non-negative
+    assert errors[True][0] < 0.3 * errors[False][0], errors
+
+
+@pytest.mark.parametrize("limited", [False, True])
+def test_adaptation_stays_bounded_under_noise_torque_limits_and_250_hz(limited):
+    """UR5 on the rigid-body plant, rocking, 2 kg, 250 Hz, sensor noise, 20 s; with torque limits that bite.
+
+    The limits are the UR5's on joints 1, 4-6 and 24 and 28 N m on joints 2 and 3, just below the peaks
+    (25 and 29 N m) that this motion asks for: the law clips to them and does not adapt on a clipped step.
+    """
+    robot = ur5()
+    g0 = robot.fk(UR5_Q0)
+    from chasles.control.adaptive import RockingPath
+
+    path = RockingPath(g0, se3.screw([1, 0, 0], g0[:3, 3]), se3.screw([0, 1, 0], g0[:3, 3]), (0.8, 0.8), (0.3, 0.47))
+    qd0 = np.linalg.solve(robot.jacobian(UR5_Q0), path.twist(0.0))
+    limits = [150.0, 24.0, 28.0, 28.0, 28.0, 28.0] if limited else None
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=20.0, torque_limits=limits, record=True)
+    plant = RigidBodyPlant(models.with_payload(robot, 2.0, COM))
+    res = simulate(plant, ctrl, UR5_Q0, qd0, duration=20.0, control_period=4e-3, noise=(1e-4, 1e-3), rng=1)
+    assert res.ok, res.message
+    masses = np.array([theta[0] for t, theta in ctrl.history if t > 2.0])
+    coms = np.array([theta[1:4] / theta[0] for t, theta in ctrl.history if t > 2.0])
+    if limited:  # saturation perturbs the estimate, but it stays bounded and near the truth
+        assert ctrl.saturated_steps > 10
+        assert np.max(np.abs(masses - 2.0)) < 0.4
+        assert np.max(np.linalg.norm(coms - COM, axis=1)) < 0.05
+    else:
+        assert np.max(np.abs(masses - 2.0)) < 0.1  # 5 %
+        assert np.max(np.linalg.norm(coms - COM, axis=1)) < 0.02
+        assert tracking_errors(res, path)[0] < 1.0  # mm

@@ -427,6 +427,11 @@ class AdaptiveScrewTrackingController:
     deadzone : float
         rad/s: no adaptation while ``|s| < deadzone`` (robustness to sensor
         noise; 0 disables).
+    torque_limits : None or array_like, shape (n,)
+        N m: the actuators' limits. The torque is clipped to them and a
+        clipped step does not adapt (the plant did not get ``Ya theta_hat``,
+        so ``s`` then says nothing about ``theta~``); counted in
+        :attr:`saturated_steps`.
     gravity : array_like, shape (3,)
         m/s^2, base frame.
     friction : bool
@@ -462,7 +467,7 @@ class AdaptiveScrewTrackingController:
     >>> q0 = robot.configurations["qn"]
     >>> g0 = robot.fk(q0)
     >>> path = paths.helix(g0, point=g0[:3, 3] + [0, 0, -0.1], axis=[1, 0, 0], pitch=0.02, rate=0.5)
-    >>> ctrl = AdaptiveScrewTrackingController(robot, path, kp=100.0, kv=20.0, gamma=2.0)
+    >>> ctrl = AdaptiveScrewTrackingController(robot, path, kp=100.0, kv=20.0, gamma=20.0)
     >>> ctrl.torque(0.0, q0, np.linalg.solve(robot.jacobian(q0), path.twist(0.0))).shape
     (6,)
     >>> ctrl.estimate.mass
@@ -478,7 +483,7 @@ class AdaptiveScrewTrackingController:
         kp: float,
         kv: float,
         adapt: str = "payload",
-        gamma: float = 2.0,
+        gamma: float = 20.0,
         *,
         payload_estimate=None,
         max_payload: float = 10.0,
@@ -490,6 +495,7 @@ class AdaptiveScrewTrackingController:
         coulomb_velocity: float = 0.01,
         max_rate: float | None = None,
         deadzone: float = 0.0,
+        torque_limits=None,
         gravity=dynamics.GRAVITY,
         friction: bool = True,
         method: str = "fast",
@@ -526,6 +532,14 @@ class AdaptiveScrewTrackingController:
         self.coulomb_velocity = check_gain(coulomb_velocity, "coulomb_velocity", allow_zero=False)
         self.max_rate = 10.0 * self.max_payload if max_rate is None else check_gain(max_rate, "max_rate", False)
         self.deadzone = check_gain(deadzone, "deadzone")
+        if torque_limits is not None:
+            lim = np.broadcast_to(np.asarray(torque_limits, dtype=float), (self.model.n,)).copy()
+            if np.any(~(lim > 0)):
+                raise ValueError(
+                    f"torque_limits must be positive (N m), one value or one per joint, got {torque_limits!r}"
+                )
+            torque_limits = lim
+        self.torque_limits = torque_limits
         self.gravity = dynamics._check_gravity(gravity)
         self.friction = bool(friction)
         if method not in ("fast", "numpy"):
@@ -610,6 +624,8 @@ class AdaptiveScrewTrackingController:
         self.rate_limited_steps = 0
         #: Steps whose estimate was projected back into the consistent set.
         self.projected_steps = 0
+        #: Steps whose torque was clipped to ``torque_limits`` (and did not adapt).
+        self.saturated_steps = 0
         #: With ``record=True``: ``(t, theta)`` after each step's update.
         self.history: list[tuple[float, np.ndarray]] = []
 
@@ -842,6 +858,12 @@ class AdaptiveScrewTrackingController:
                 tau + self._viscous * qd + self._coulomb * np.where(self._smooth, np.tanh(qd / self._cvel), np.sign(qd))
             )
         adapt = self.gamma > 0 and not (self.deadzone and np.linalg.norm(s) < self.deadzone)
+        if self.torque_limits is not None:
+            clipped = np.clip(tau, -self.torque_limits, self.torque_limits)
+            if np.any(clipped != tau):
+                self.saturated_steps += 1
+                adapt = False
+                tau = clipped
         self._pending = grad if adapt else None
         self._t_prev = t
         self.diagnostics.record(sigma, sigma < self.threshold)
