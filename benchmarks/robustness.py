@@ -860,6 +860,41 @@ def adaptive_headline(rows) -> str:
     )
 
 
+ADAPTIVE_FINDINGS = """
+**The offset goes, and it goes for every payload.** Screw tracking holds 17-19 mm per kg (PUMA) and 28-32 mm
+per kg (UR5) as its largest error after 2 s (the RMS figures of the tables above are lower), growing linearly
+with the payload. The adaptive law estimates the payload's mass to within 0.2 % within the first second and
+from then on tracks to 0.002 mm / 0.013 deg (PUMA, 5 kg) and 0.13 mm / 0.074 deg (UR5, 5 kg). The integral law
+removes 90-91 % of the offset on the PUMA (8.4 mm at 5 kg) and 83-85 % on the UR5 (24 mm at 5 kg): the
+payload's torque changes along the helix, and integral action cancels only its slowly varying part.
+
+**What the helix identifies and what it does not.** Along the constant-twist helix the mass converges (0.03 %
+PUMA, 0.18 % UR5) and so do the centre of mass's components that the tool's rotation carries through the
+horizontal, but one combination is never excited: the PUMA's estimate stays 11 mm off along tool x and the
+UR5's 41 mm off along tool z (its approach axis), with zero tracking error: along this motion the offset
+body and the true one exert the same torques (the rotation about one fixed axis at a constant rate leaves
+a first-moment direction and the inertia terms that could tell them apart unexcited). The rocking motion
+(two axes, two frequencies, accelerations) identifies the centre of mass to 3.5 mm (PUMA) and 2.3 mm (UR5)
+in 12 s, the mass to 0.13 %. The rotational inertia of a point-mass payload is not resolved by either
+motion at these speeds (its torques are below 0.01 N m).
+
+**Unmodelled Coulomb friction** (the PUMA's published friction in the plant, none in the model, 1 kg): screw
+tracking 55 mm; the adaptive law with payload columns only 40 mm, its payload estimate absorbing the friction
+(mass 94 % high); with the friction columns (`adapt_friction=True`) 6.6 mm, the waist's Coulomb level
+estimated at 25.8 N m (published 26.0); the wrist joints' levels, which this motion barely exercises, are
+not identified, and the payload and friction estimates share what the helix cannot separate.
+
+**The adaptation itself stays bounded**: 60 s at 250 Hz with sensor noise on the rocking motion, estimates
+within 2 % (mass) and 8 mm (centre of mass) of the truth throughout on the PUMA; on the UR5, whose torque
+limits the motion exceeds on 633 ticks, the estimate is pushed to 17 % and 34 mm while the torque is clipped
+(the law does not adapt on a clipped tick, but the tracking error the saturation leaves, up to 21 mm,
+biases the following ones) and returns to 0.35 % and 9 mm at 60 s. No drift in either run.
+
+**Cost.** The adaptive law's tick is 1.6-1.8x screw tracking's in this study (a loaded machine; the
+side-by-side figure is in `benchmarks/RESULTS.md`), the integral law's 1.3-1.4x.
+"""
+
+
 def adaptive_section(rows) -> str:
     timing_file = OUT / "adaptive_timing.json"
     timing = json.loads(timing_file.read_text()) if timing_file.is_file() else {}
@@ -875,6 +910,8 @@ def adaptive_section(rows) -> str:
             f"(identification runs {ID_GAMMA:g}), the integral law's ki = 200 /s^3, integral limit 50. The "
             "adaptive law starts from no payload (zero mass) and estimates the 10 parameters of a body fixed to "
             "the tool; the model's links are as given.",
+            "",
+            ADAPTIVE_FINDINGS.strip(),
             "",
             "### Largest error after 2 s (mm / deg), helix, 1 kHz: PUMA 560",
             "",
