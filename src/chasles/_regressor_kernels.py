@@ -428,3 +428,116 @@ def project_body(theta, start, length, low, total):
     theta[start + 8] = -J[1, 2] * l2
     theta[start + 9] = tr - S22
     return True
+
+
+@njit(**_OPTS)
+def adaptive_step_one(
+    screws,
+    home,
+    q,
+    qd,
+    gd,
+    Vd,
+    dVd,
+    lam,
+    k,
+    gravity,
+    links,
+    armature,
+    friction_mode,
+    viscous,
+    coulomb,
+    cvel,
+    smooth,
+    theta,
+    all_links,
+    n_inertial,
+    s,
+    a,
+    qr,
+    Y,
+    Yp,
+    tau,
+    grad,
+):
+    """One tick of the adaptive law: the terms, ``tau`` and the gradient ``Ya' s``; returns sigma_min.
+
+    ``friction_mode``: 0 none, 1 the model's (``viscous``, ``coulomb``), 2 adapted (``theta[n_inertial:]``,
+    with its gradient).
+    """
+    sigma = adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, s, a, qr, Y, Yp)
+    n = q.shape[0]
+    for j in range(n):
+        acc = armature[j] * a[j]
+        if all_links:
+            for c in range(10 * n):
+                acc += Y[j, c] * theta[c]
+        else:
+            for c in range(10 * n):
+                acc += Y[j, c] * links[c]
+            for c in range(10):
+                acc += Yp[j, c] * theta[c]
+        tau[j] = acc
+    m = 10 * n if all_links else 10
+    for c in range(m):
+        acc = 0.0
+        for j in range(n):
+            acc += (Y[j, c] if all_links else Yp[j, c]) * s[j]
+        grad[c] = acc
+    if friction_mode > 0:
+        for j in range(n):
+            x = qd[j]
+            # the adapted Coulomb term is always regularised (cvel: the model's or the law's)
+            if smooth[j] or friction_mode == 2:
+                shape = math.tanh(x / cvel[j])
+            else:
+                shape = 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+            if friction_mode == 1:
+                tau[j] += viscous[j] * x + coulomb[j] * shape
+            else:
+                tau[j] += theta[n_inertial + j] * x + theta[n_inertial + n + j] * shape
+                grad[n_inertial + j] = x * s[j]
+                grad[n_inertial + n + j] = shape * s[j]
+    return sigma
+
+
+@njit(**_OPTS)
+def update_estimate(theta, pending, dt, Gamma, Lall, max_rate, starts, lengths, lows, totals, n_inertial, bound):
+    """``theta -= dt Gamma pending``, rate-limited, then projected (bodies, friction box); returns flags.
+
+    Bit 0: the rate was limited; bit 1: the estimate was projected.
+    """
+    m = theta.shape[0]
+    step = np.empty(m)
+    for i in range(m):
+        acc = 0.0
+        for j in range(m):
+            acc += Gamma[i, j] * pending[j]
+        step[i] = -dt * acc
+    r2 = 0.0
+    for i in range(n_inertial):
+        acc = 0.0
+        for j in range(n_inertial):
+            acc += Lall[i, j] * step[j]
+        r2 += acc * acc
+    flags = 0
+    rate = math.sqrt(r2) / dt
+    scale = 1.0
+    if rate > max_rate:
+        scale = max_rate / rate
+        flags |= 1
+    for i in range(m):
+        theta[i] += scale * step[i]
+    projected = False
+    for b in range(starts.shape[0]):
+        projected |= project_body(theta, starts[b], lengths[b], lows[b], totals[b])
+    for i in range(n_inertial, m):
+        if theta[i] < 0.0:
+            theta[i] = 0.0
+            projected = True
+        elif theta[i] > bound:
+            theta[i] = bound
+            projected = True
+    if projected:
+        flags |= 2
+    return flags

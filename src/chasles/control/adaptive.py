@@ -611,6 +611,13 @@ class AdaptiveScrewTrackingController:
             sl = slice(body.start, body.start + 10)
             Lall[sl, sl] = body.L
         self._Lall = Lall
+        # The compiled path's view of the bodies and the friction handling.
+        self._starts = np.array([b.start for b in self._bodies], dtype=np.int64)
+        self._lengths = np.array([b.length for b in self._bodies])
+        self._lows = np.array([b.low for b in self._bodies])
+        self._totals = np.array([b.total for b in self._bodies])
+        self._friction_mode = 2 if self.adapt_friction else (1 if self.friction else 0)
+        self._kernels = None
         # Gamma^-1 for the Lyapunov function (zero gains: that block is not adapted).
         self._Gamma_inv = np.linalg.pinv(G) if self.gamma else np.zeros_like(G)
 
@@ -779,6 +786,13 @@ class AdaptiveScrewTrackingController:
             return self._terms_numpy(t, q, qd)  # raises, or damps
         return s, a, qr, Y, Yp, sigma
 
+    def _k(self):
+        if self._kernels is None:
+            from .. import _regressor_kernels
+
+            self._kernels = _regressor_kernels
+        return self._kernels
+
     def _update(self, t: float) -> None:
         """Integrate the estimate from the last call to ``t`` (explicit Euler, projected)."""
         if self._t_prev is not None and t < self._t_prev:
@@ -791,6 +805,24 @@ class AdaptiveScrewTrackingController:
             return
         dt = t - self._t_prev
         if dt == 0.0:
+            return
+        if self.method == "fast":
+            flags = self._k().update_estimate(
+                self.theta,
+                self._pending,
+                dt,
+                self._Gamma,
+                self._Lall,
+                self.max_rate,
+                self._starts,
+                self._lengths,
+                self._lows,
+                self._totals,
+                self._n_inertial,
+                self.friction_bound,
+            )
+            self.rate_limited_steps += flags & 1
+            self.projected_steps += (flags >> 1) & 1
             return
         step = -dt * (self._Gamma @ self._pending)
         x = self._Lall @ step
@@ -838,8 +870,12 @@ class AdaptiveScrewTrackingController:
             raise ValueError(f"t must be finite, got {t!r}")
         q, qd = self._state(q, qd)
         self._update(t)
-        terms = self._terms_fast if self.method == "fast" else self._terms_numpy
-        s, a, _qr, Y, Yp, sigma = terms(t, q, qd)
+        if self.method == "fast":
+            out = self._torque_fast(t, q, qd)
+            if out is not None:
+                tau, grad, s, sigma = out
+                return self._finish(t, tau, grad, s, sigma)
+        s, a, _qr, Y, Yp, sigma = self._terms_numpy(t, q, qd)
         n, ni = self.model.n, self._n_inertial
         theta = self.theta
         if self.adapt == "payload":
@@ -857,6 +893,47 @@ class AdaptiveScrewTrackingController:
             tau = (
                 tau + self._viscous * qd + self._coulomb * np.where(self._smooth, np.tanh(qd / self._cvel), np.sign(qd))
             )
+        return self._finish(t, tau, grad, s, sigma)
+
+    def _torque_fast(self, t, q, qd):
+        """``(tau, grad, s, sigma)`` by one compiled call; ``None`` near a singularity (numpy then raises or damps)."""
+        n, p = self.model.n, self.path
+        s, a, qr, tau = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        Y, Yp = np.empty((n, 10 * n)), np.empty((n, 10))
+        grad = np.zeros(len(self.theta))
+        sigma = self._k().adaptive_step_one(
+            self._screws,
+            self._home,
+            q,
+            qd,
+            np.ascontiguousarray(p.pose(t), dtype=float),
+            np.ascontiguousarray(p.twist(t), dtype=float),
+            np.ascontiguousarray(p.twist_rate(t), dtype=float),
+            self.lam,
+            self.k,
+            self._gravity,
+            self._links,
+            self._armature,
+            self._friction_mode,
+            self._viscous,
+            self._coulomb,
+            self._cvel,
+            self._smooth,
+            self.theta,
+            self.adapt == "all",
+            self._n_inertial,
+            s,
+            a,
+            qr,
+            Y,
+            Yp,
+            tau,
+            grad,
+        )
+        return None if sigma < self.threshold else (tau, grad, s, sigma)
+
+    def _finish(self, t, tau, grad, s, sigma):
+        """Torque limits, the pending gradient, the clock and the diagnostics of one tick."""
         adapt = self.gamma > 0 and not (self.deadzone and np.linalg.norm(s) < self.deadzone)
         if self.torque_limits is not None:
             clipped = np.clip(tau, -self.torque_limits, self.torque_limits)
