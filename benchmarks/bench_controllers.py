@@ -149,10 +149,23 @@ def controller_costs(robot, q, number, repeat):
             )
             ik_us = f"{median_us(lambda: ik.joint_state(robot, path, t, q_prev), number, repeat):.1f}"
         print(f"| {name} | {us:.1f} | {ik_us} |", flush=True)
-    base = costs["ScrewTrackingController"]
-    for name in costs:
-        if "Adaptive" in name or "Integral" in name:
-            print(f"{name} / ScrewTrackingController: {costs[name] / base:.2f}x")
+    # The stateful laws against screw tracking, timed in alternating runs so that load drift does not bias
+    # the ratio (median of the per-run ratios).
+    tracking = dict(laws)["ScrewTrackingController"]
+    for name, ctrl in laws:
+        if "Adaptive" not in name and "Integral" not in name:
+            continue
+        clock = itertools.count(1)
+        ctrl.reset()
+        ctrl.torque(t, q_t, qd)
+        ratios = []
+        for _ in range(repeat):
+            base = timeit.timeit(lambda: tracking.torque(t, q_t, qd), number=number)
+            law = timeit.timeit(
+                lambda ctrl=ctrl, clock=clock: ctrl.torque(t + 1e-6 * next(clock), q_t, qd), number=number
+            )
+            ratios.append(law / base)
+        print(f"{name} / ScrewTrackingController (alternating runs): {statistics.median(ratios):.2f}x", flush=True)
 
 
 def batched(robot, batch, repeat):
