@@ -372,10 +372,16 @@ class AdaptiveScrewTrackingController:
     converges to the true parameters only along a persistently exciting
     motion; otherwise to a set that produces the same torques along it.
 
+    Friction columns (``adapt_friction``) add ``Yf(qd) phi_hat`` to the torque
+    (viscous ``qd_i``, Coulomb ``tanh(qd_i / v_i)``) and ``-Gamma_f Yf' s`` to
+    the adaptation: the same argument, with ``theta`` extended by ``phi``.
+
     Physical consistency: each adapted body is kept in ``{J_l >= low I,
     trace J_l <= total}``, a convex, compact set of pseudo-inertias ``J``
-    (``J >= 0`` is positive mass, positive semi-definite inertia and the
-    triangle inequality; Wensing, Kim & Slotine 2017). ``Gamma = gamma (L' L)^-1``
+    (``J >= 0`` is non-negative mass, positive semi-definite inertia and the
+    triangle inequality; Wensing, Kim & Slotine 2017): ``low = 0`` for the
+    payload (no payload is an admissible estimate), ``1e-6`` of its model
+    mass for a link (positive mass, positive-definite inertia). ``Gamma = gamma (L' L)^-1``
     makes ``theta' Gamma^-1 theta`` the Frobenius norm of ``J_l`` over
     ``gamma``, so the projection in that metric is an eigenvalue clip:
     exact, and it never increases ``theta~' Gamma^-1 theta~`` (the true
@@ -457,6 +463,12 @@ class AdaptiveScrewTrackingController:
     With a perfect estimate and zero initial error (``e = 0``, ``V = V_d``)
     the torque is screw tracking's at every step (``s = 0``, ``qd_r = qdd*``);
     off the path the two differ by the ``C s`` term the proof needs.
+
+    The estimate is integrated between calls by explicit Euler with the
+    actual time since the previous call (the gradient of that call), then
+    projected; under sampled control the proof holds to the sampling error
+    (tests/test_adaptive.py checks ``W`` along simulated runs). Not
+    implemented: the composite (prediction-error) term of Slotine & Li 1989.
 
     Examples
     --------
