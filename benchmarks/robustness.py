@@ -863,7 +863,7 @@ def adaptive_headline(rows) -> str:
 ADAPTIVE_FINDINGS = """
 **The offset goes, and it goes for every payload.** Screw tracking holds 17-19 mm per kg (PUMA) and 28-32 mm
 per kg (UR5) as its largest error after 2 s (the RMS figures of the tables above are lower), growing linearly
-with the payload. The adaptive law estimates the payload's mass to within 0.2 % within the first second and
+with the payload. The adaptive law settles on the payload's mass within about a second (see the plot) and
 from then on tracks to 0.002 mm / 0.013 deg (PUMA, 5 kg) and 0.13 mm / 0.074 deg (UR5, 5 kg). The integral law
 removes 90-91 % of the offset on the PUMA (8.4 mm at 5 kg) and 83-85 % on the UR5 (24 mm at 5 kg): the
 payload's torque changes along the helix, and integral action cancels only its slowly varying part.
@@ -871,12 +871,11 @@ payload's torque changes along the helix, and integral action cancels only its s
 **What the helix identifies and what it does not.** Along the constant-twist helix the mass converges (0.03 %
 PUMA, 0.18 % UR5) and so do the centre of mass's components that the tool's rotation carries through the
 horizontal, but one combination is never excited: the PUMA's estimate stays 11 mm off along tool x and the
-UR5's 41 mm off along tool z (its approach axis), with zero tracking error: along this motion the offset
-body and the true one exert the same torques (the rotation about one fixed axis at a constant rate leaves
-a first-moment direction and the inertia terms that could tell them apart unexcited). The rocking motion
+UR5's 41 mm off along tool z (its approach axis), while the tool tracks to 0.002 mm and 0.065 mm: along
+this motion the estimated body and the true one exert nearly the same torques, so nothing drives the
+difference away (a rotation about one fixed axis at a constant rate does not excite it). The rocking motion
 (two axes, two frequencies, accelerations) identifies the centre of mass to 3.5 mm (PUMA) and 2.3 mm (UR5)
-in 12 s, the mass to 0.13 %. The rotational inertia of a point-mass payload is not resolved by either
-motion at these speeds (its torques are below 0.01 N m).
+in 12 s, the mass to 0.13 %.
 
 **Unmodelled Coulomb friction** (the PUMA's published friction in the plant, none in the model, 1 kg): screw
 tracking 55 mm; the adaptive law with payload columns only 40 mm, its payload estimate absorbing the friction
