@@ -389,3 +389,23 @@ def test_adaptation_stays_bounded_under_noise_torque_limits_and_250_hz(limited):
         assert np.max(np.abs(masses - 2.0)) < 0.1  # 5 %
         assert np.max(np.linalg.norm(coms - COM, axis=1)) < 0.02
         assert tracking_errors(res, path)[0] < 1.0  # mm
+
+
+def test_adapting_every_link_also_removes_the_offset():
+    """adapt="all" (60 parameters), PUMA on MuJoCo, helix, 2 kg unknown: the offset goes, estimates stay consistent.
+
+    Along the helix the payload's effect is shared among the links' parameters (the last link's change is not
+    the payload): tracking, not identification.
+    """
+    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    plant = mujoco_plants.MujocoPlant(models.with_payload(robot, 2.0, COM), timestep=1e-3, substeps=4)
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, adapt="all", gamma=20.0)
+    res = simulate(plant, ctrl, PUMA_Q0, qd0, duration=6.0, control_period=1e-3)
+    assert res.ok, res.message
+    position, orientation = tracking_errors(res, path)
+    assert position < 0.2 and orientation < 0.02, (position, orientation)
+    for body in ctrl._bodies:
+        lam = np.linalg.eigvalsh(_pseudo_inertia(ctrl.theta[body.start : body.start + 10], body.length))
+        assert lam[0] >= body.low * (1 - 1e-9) and lam.sum() <= body.total * (1 + 1e-12)
