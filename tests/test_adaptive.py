@@ -409,3 +409,27 @@ def test_adapting_every_link_also_removes_the_offset():
     for body in ctrl._bodies:
         lam = np.linalg.eigvalsh(_pseudo_inertia(ctrl.theta[body.start : body.start + 10], body.length))
         assert lam[0] >= body.low * (1 - 1e-9) and lam.sum() <= body.total * (1 + 1e-12)
+
+
+def test_singular_jacobian_raises_or_damps():
+    from chasles.errors import SingularConfigurationError
+
+    robot = puma()
+    path, _ = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    q = np.array(PUMA_Q0)
+    q[4] = 0.0  # the wrist singularity: joints 4 and 6 aligned
+    for method in ("fast", "numpy"):
+        ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method=method)
+        with pytest.raises(SingularConfigurationError, match="near-singular"):
+            ctrl.torque(0.0, q, np.zeros(6))
+        damped = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method=method, singularity="damped")
+        assert np.all(np.isfinite(damped.torque(0.0, q, np.zeros(6))))
+        assert damped.diagnostics.damped_steps == 1
+
+
+def test_continuous_control_is_refused_with_a_clear_error():
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0)
+    with pytest.raises(ValueError, match="t must not decrease"):
+        simulate(RigidBodyPlant(robot), ctrl, PUMA_Q0, qd0, duration=0.05, control_period=None)

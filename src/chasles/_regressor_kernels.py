@@ -313,8 +313,11 @@ def _Ad_apply(R, p, V, out):
 
 
 @njit(**_OPTS)
-def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, s, a, qr, Y, Yp):
-    """The adaptive law's step (see chasles.control.adaptive): fills s, a, qr, Y, Yp; returns sigma_min."""
+def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, threshold, s, a, qr, Y, Yp):
+    """The adaptive law's step (see chasles.control.adaptive): fills s, a, qr, Y, Yp; returns sigma_min.
+
+    Below ``threshold`` it returns sigma_min at once, filling nothing (the caller raises or damps).
+    """
     n = q.shape[0]
     P = np.eye(4)
     step = np.empty((4, 4))
@@ -356,6 +359,8 @@ def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, s, a, 
                 acc += J[i, c] * J[j, c]
             G[i, j] = acc
     sigma = math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0))
+    if sigma < threshold:
+        return sigma
     Vr = Wd + lam * e
     qr[:] = np.linalg.solve(J, Vr)
     dVr = np.empty(6)
@@ -442,6 +447,7 @@ def adaptive_step_one(
     lam,
     k,
     gravity,
+    threshold,
     links,
     armature,
     friction_mode,
@@ -465,7 +471,9 @@ def adaptive_step_one(
     ``friction_mode``: 0 none, 1 the model's (``viscous``, ``coulomb``), 2 adapted (``theta[n_inertial:]``,
     with its gradient).
     """
-    sigma = adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, s, a, qr, Y, Yp)
+    sigma = adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, threshold, s, a, qr, Y, Yp)
+    if sigma < threshold:
+        return sigma
     n = q.shape[0]
     for j in range(n):
         acc = armature[j] * a[j]
