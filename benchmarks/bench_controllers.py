@@ -23,6 +23,7 @@ Nothing is asserted: the figures are printed (and recorded in RESULTS.md).
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import sys
 import time
@@ -37,6 +38,7 @@ import bench_kernels as bk
 
 import chasles
 from chasles import control, fast, ik, models, paths
+from chasles.control.adaptive import AdaptiveScrewTrackingController
 from chasles.laws import LAWS
 from chasles.plants import RigidBodyPlant
 
@@ -108,15 +110,29 @@ def controller_costs(robot, q, number, repeat):
     laws = [
         (law.controller.split(":")[1], law.build(robot, law.path_for(path, law.defaults), law.defaults))
         for law in LAWS.values()
+        if not law.path_kinds  # the program-only laws need a sequence (benchmarks/bench_gcode.py)
     ]
+    # The adaptive law of the registry estimates the payload; this row estimates every link's parameters.
+    laws.append(
+        (
+            "AdaptiveScrewTrackingController (all links)",
+            AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, adapt="all"),
+        )
+    )
     print("\n| controller | torque() us | of which inverse kinematics us |")
     print("|---|---:|---:|")
     t, dt = 0.4, 1e-3
     q_prev = ik.inverse_kinematics(robot, path.pose(t - dt), q)  # the previous tick's solution: the warm start
     q_t = ik.inverse_kinematics(robot, path.pose(t), q_prev)
+    costs = {}
     for name, ctrl in laws:
         ctrl.torque(0.0, q, qd)
         us = median_us(lambda ctrl=ctrl: ctrl.torque(t, q_t, qd), number, repeat)
+        if "Adaptive" in name or "Integral" in name:
+            clock = itertools.count(1)
+            ctrl.torque(t, q_t, qd)
+            us = median_us(lambda ctrl=ctrl, clock=clock: ctrl.torque(t + 1e-6 * next(clock), q_t, qd), number, repeat)
+        costs[name] = us
         ik_us = ""
         if name in ("ComputedTorqueController", "InverseDynamicsController"):
             ctrl._trajectory._last = q_prev.copy()
@@ -125,6 +141,23 @@ def controller_costs(robot, q, number, repeat):
             )
             ik_us = f"{median_us(lambda: ik.joint_state(robot, path, t, q_prev), number, repeat):.1f}"
         print(f"| {name} | {us:.1f} | {ik_us} |", flush=True)
+    # The stateful laws against screw tracking, timed in alternating runs so that load drift does not bias
+    # the ratio (median of the per-run ratios).
+    tracking = dict(laws)["ScrewTrackingController"]
+    for name, ctrl in laws:
+        if "Adaptive" not in name and "Integral" not in name:
+            continue
+        clock = itertools.count(1)
+        ctrl.reset()
+        ctrl.torque(t, q_t, qd)
+        ratios = []
+        for _ in range(repeat):
+            base = timeit.timeit(lambda: tracking.torque(t, q_t, qd), number=number)
+            law = timeit.timeit(
+                lambda ctrl=ctrl, clock=clock: ctrl.torque(t + 1e-6 * next(clock), q_t, qd), number=number
+            )
+            ratios.append(law / base)
+        print(f"{name} / ScrewTrackingController (alternating runs): {statistics.median(ratios):.2f}x", flush=True)
 
 
 def batched(robot, batch, repeat):

@@ -142,7 +142,7 @@ def law_path(spec, path):
     return laws.LAWS[spec.law].path_for(path, spec.kwargs)
 
 
-def build_controller(spec, model, path):
+def build_controller(spec, model, path, torque_limits=None):
     """The controller of a :class:`~chasles.scenario.ControllerSpec`.
 
     Parameters
@@ -153,13 +153,16 @@ def build_controller(spec, model, path):
         The controllers' model.
     path : chasles.paths.ScrewPath
         The law's motion (:func:`law_path`).
+    torque_limits : array_like, shape (n,), optional
+        The limits the simulator enforces, N m, passed to a law that takes
+        them (:attr:`chasles.laws.Law.torque_limits`).
 
     Returns
     -------
     Controller
         A new controller.
     """
-    return laws.LAWS[spec.law].build(model, path, spec.kwargs)
+    return laws.LAWS[spec.law].build(model, path, spec.kwargs, torque_limits=torque_limits)
 
 
 def substeps(period: float, step: float) -> int:
@@ -270,7 +273,10 @@ def execute(spec):
     q0 = np.asarray(spec.robot.q0, dtype=float)
     path = law_path(spec.controller, build_path(spec.path, model, q0))
     plant, description = build_plant(spec.plant, model, sim.control_period, spec.robot.friction)
-    controller = build_controller(spec.controller, model, path)
+    limits = None if sim.torque_limits == "none" else sim.torque_limits
+    if isinstance(limits, str):  # "robot": the plant's effort limits, as the simulator applies them
+        limits = plant.robot.effort_limits
+    controller = build_controller(spec.controller, model, path, torque_limits=limits)
     result = simulate(
         plant,
         controller,

@@ -315,6 +315,25 @@ def string(text: str = "a string") -> Callable:
     return convert
 
 
+def boolean() -> Callable:
+    """``true`` or ``false`` (a TOML boolean, not a number or a string).
+
+    Returns
+    -------
+    callable
+        A converter for :class:`Field`.
+    """
+    text = "true or false"
+
+    @_expects(text)
+    def convert(v):
+        if not isinstance(v, bool):
+            raise Invalid(text)
+        return v
+
+    return convert
+
+
 def file_path(what: str = "file") -> Callable:
     """A file name (a string); :func:`resolve_files` later makes it absolute and checks that it exists.
 

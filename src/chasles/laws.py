@@ -17,6 +17,9 @@ benchmarks and the README's list of laws all read :data:`LAWS`. An entry is a
 - ``own_path``: the law runs on a motion of its own derived from the path
   (the accelerating law: from rest along the same screw), which it is judged
   against;
+- ``torque_limits``: the constructor takes the run's torque limits
+  (``torque_limits=``), so that the law stops adapting or integrating on
+  a clipped step;
 - ``path_kinds``: the ``[path]`` kinds the law can follow (empty: any the
   other rules allow), e.g. the segment-wise laws follow only programs.
 
@@ -38,7 +41,7 @@ import importlib
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-from .fields import Field, choice, number
+from .fields import Field, boolean, choice, number
 
 __all__ = ["LAWS", "Law", "compare_laws", "law"]
 
@@ -61,6 +64,7 @@ class Law:
     options : dict of str to Field
     own_path : bool
     path_kinds : tuple of str
+    torque_limits : bool
     """
 
     name: str
@@ -71,6 +75,7 @@ class Law:
     options: dict = field(default_factory=dict)
     own_path: bool = False
     path_kinds: tuple = ()
+    torque_limits: bool = False
 
     def follows_kind(self, path_kind: str, timed: bool) -> bool:
         """Whether this law can follow a ``[path]`` of kind ``path_kind``.
@@ -133,7 +138,7 @@ class Law:
 
         return paths.accelerating(path.start_pose, path.screw, options["acceleration"])
 
-    def build(self, model, path, options: dict):
+    def build(self, model, path, options: dict, torque_limits=None):
         """The controller of this law on ``model`` following ``path``.
 
         Parameters
@@ -144,6 +149,8 @@ class Law:
             The motion from :meth:`path_for`.
         options : dict
             Option -> value; ``None`` values are left to the constructor.
+        torque_limits : array_like, shape (n,), optional
+            The run's torque limits, N m, for a law that takes them.
 
         Returns
         -------
@@ -151,6 +158,8 @@ class Law:
             A new controller.
         """
         kwargs = {k: v for k, v in options.items() if v is not None}
+        if self.torque_limits and torque_limits is not None:
+            kwargs["torque_limits"] = torque_limits
         cls = self.controller_class()
         if self.follows == "none":
             return cls(model, **kwargs)
@@ -208,6 +217,40 @@ LAWS = MappingProxyType(
                     "kv": _gain(20.0, "twist gain, 1/s"),
                     "singularity": _SINGULARITY,
                 },
+            ),
+            Law(
+                "adaptive",
+                "adaptive screw tracking",
+                "adaptive:AdaptiveScrewTrackingController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "pose gain, 1/s^2 (kv^2 >= 4 kp)"),
+                    "kv": _gain(20.0, "twist gain, 1/s"),
+                    "adapt": Field(
+                        choice(("payload", "all")), default="payload", doc="estimate the payload or every link"
+                    ),
+                    "gamma": _gain(20.0, "adaptation gain"),
+                    "max_payload": Field(number(positive=True), default=None, doc="largest payload mass, kg"),
+                    "adapt_friction": Field(boolean(), default=None, doc="also estimate viscous and Coulomb friction"),
+                    "singularity": _SINGULARITY,
+                },
+                torque_limits=True,
+            ),
+            Law(
+                "integral",
+                "integral screw tracking",
+                "adaptive:IntegralScrewTrackingController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "pose gain, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "twist gain, 1/s"),
+                    "ki": _gain(200.0, "integral gain, 1/s^3 (ki < kp kv)", positive=False),
+                    "integral_limit": _gain(50.0, "anti-windup bound on ki times the integral, 1/s^2"),
+                    "singularity": _SINGULARITY,
+                },
+                torque_limits=True,
             ),
             Law(
                 "segmented",

@@ -21,12 +21,18 @@ Baselines of the paper's section 4 (Spong & Vidyasagar):
 
 from __future__ import annotations
 
+from .adaptive import AdaptiveScrewTrackingController, IntegralScrewTrackingController
 from .base import SINGULAR_THRESHOLD, Controller, Diagnostics
 from .baselines import ComputedTorqueController, InverseDynamicsController, TaskSpaceInverseDynamicsController
 from .geodesic import AcceleratingGeodesicController, GeodesicController, StabilizedGeodesicController
+from .sequence import SEQUENCE_LAWS, SequenceController
 from .tracking import ScrewTrackingController
 
 __all__ = [
+    "SEQUENCE_LAWS",
+    "AdaptiveScrewTrackingController",
+    "IntegralScrewTrackingController",
+    "SequenceController",
     "SINGULAR_THRESHOLD",
     "AcceleratingGeodesicController",
     "ComputedTorqueController",
@@ -38,8 +44,3 @@ __all__ = [
     "StabilizedGeodesicController",
     "TaskSpaceInverseDynamicsController",
 ]
-
-# Programs: the twist laws switched segment by segment along a sequence.
-from .sequence import SEQUENCE_LAWS, SequenceController
-
-__all__ += ["SEQUENCE_LAWS", "SequenceController"]
