@@ -45,7 +45,7 @@ def test_demo_writes_every_file(demo_dir):
         assert img.ndim == 3 and img.shape[0] >= 400 and img.shape[1] >= 600, (name, img.shape)
         assert float(np.std(img[..., :3])) > 0.01, f"{name} looks blank"
     data = json.loads((out / "metrics.json").read_text())
-    assert len(data["runs"]) == 6  # 3 controllers x (exact model, 1 kg payload)
+    assert len(data["runs"]) == 8  # 4 controllers x (exact model, 1 kg payload)
     keys = {
         "position_rms_mm",
         "position_peak_mm",
@@ -108,6 +108,10 @@ def test_demo_shows_what_the_payload_costs(demo_dir):
         runs["screw tracking / 1 kg payload"]["position_rms_mm"]
         < runs["stabilized geodesic / 1 kg payload"]["position_rms_mm"]
     )
+    # and the adaptive law removes most of the offset screw tracking keeps (0.61 mm RMS, with the start transient)
+    adaptive = runs["adaptive tracking / 1 kg payload"]
+    assert adaptive["status"] == "ok" and adaptive["position_rms_mm"] < 2.0
+    assert adaptive["position_rms_mm"] < runs["screw tracking / 1 kg payload"]["position_rms_mm"] / 10
 
 
 SCENARIOS = sorted(p.name for p in EXAMPLES.glob("*.toml") if "[sweep]" not in p.read_text())
