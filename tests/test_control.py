@@ -557,7 +557,7 @@ def test_unreachable_path_ends_the_run_with_ik_failed(robot):
     far[:3, 3] = [5.0, 0.0, 0.0]
     res = simulate(robot, ComputedTorqueController(robot, paths.line(far, [1, 0, 0], 0.1)), Q0, None, 0.1)
     assert res.status == "ik_failed" and res.message.startswith("t = 0.0000 s")
-    assert len(res.t) == 0
+    assert len(res.t) == 1 and np.all(np.isnan(res.tau[0]))  # the start state is kept, no torque from it
 
 
 # -------------------------------------------------------------- bad arguments

@@ -177,5 +177,5 @@ def test_bad_inputs_name_the_value():
         dynamics.gravity_torque(robot, np.zeros(6), gravity=np.zeros((2, 3)))
     with pytest.raises(ValueError, match="no link inertias"):
         dynamics.mass_matrix(robot.replace(inertias=None), np.zeros(6))
-    with pytest.raises(ValueError, match="coulomb_velocity must be non-negative"):
+    with pytest.raises(ValueError, match="coulomb_velocity must be finite and non-negative"):
         robot.replace(coulomb_velocity=np.full(6, -1.0))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import gc
 import subprocess
 import sys
+import weakref
 
 import numpy as np
 import pytest
@@ -294,7 +295,7 @@ def test_bad_input_raises_value_error_naming_it(rng, random_robot):
         fast.inverse_dynamics(robot, np.zeros((2, 3)), np.zeros((3, 3)), z)
     with pytest.raises(ValueError, match="qdd must be an array of numbers"):
         fast.inverse_dynamics(robot, z, z, "fast")
-    with pytest.raises(ValueError, match=r"robot must be a chasles\.SerialRobot"):
+    with pytest.raises(TypeError, match=r"robot must be a chasles\.SerialRobot"):
         fast.fk("puma", z)
     with pytest.raises(ValueError, match="has no link inertias"):
         fast.mass_matrix(random_robot(rng, "RR", inertias=False), np.zeros(2))
@@ -309,18 +310,21 @@ def test_bad_input_raises_value_error_naming_it(rng, random_robot):
         fast.twist_control_torque(six, np.zeros(6), np.zeros(6), [np.nan] * 6)
 
 
-def test_packing_is_cached_per_robot_and_released(rng, random_robot):
+def test_packing_is_cached_on_the_robot_and_released(rng, random_robot):
     robot = random_robot(rng, "RR")
     q = np.array([0.2, -0.1])
     fast.fk(robot, q)
-    key = id(robot)
-    assert fast._PACKED[key][0]() is robot
+    assert not hasattr(fast, "_PACKED")  # no module-level state (#17)
+    packed = robot._fast_packed
     moved = robot.replace(home_pose=np.eye(4))
+    assert not hasattr(moved, "_fast_packed")  # a changed robot is packed afresh
     _close(fast.fk(moved, q), moved.fk(q))
     _close(fast.fk(robot, q), robot.fk(q))
-    del robot, moved
+    assert robot._fast_packed is packed
+    ref = weakref.ref(robot)
+    del robot, moved, packed
     gc.collect()
-    assert key not in fast._PACKED
+    assert ref() is None  # the cache does not keep the robot alive
 
 
 def test_import_chasles_does_not_import_numba():

@@ -196,7 +196,7 @@ def test_replace_checks_like_a_new_robot(puma_like):
     renamed = puma_like.replace(name="other", lower=-np.ones(6), upper=np.ones(6))
     assert renamed.name == "other" and puma_like.name == "puma_like"
     assert not renamed.within_limits(np.full(6, 2.0))
-    with pytest.raises(ValueError, match="lower limits must not exceed upper"):
+    with pytest.raises(ValueError, match="lower limits must be below upper"):
         puma_like.replace(lower=np.ones(6), upper=np.zeros(6))
 
 
@@ -232,7 +232,7 @@ def test_bad_screws_raise_naming_the_joint():
         _two_joint([good, good], joint_names=["a", "b", "c"])
     with pytest.raises(ValueError, match=r"viscous must have shape \(2,\), one value per joint, got shape \(3,\)"):
         _two_joint([good, good], viscous=[1, 2, 3])
-    with pytest.raises(ValueError, match=r"armature must be non-negative, got \[-1.0, 0.0\]"):
+    with pytest.raises(ValueError, match=r"armature must be finite and non-negative; joint 0 .*-1.0"):
         _two_joint([good, good], armature=[-1, 0])
 
 

@@ -113,8 +113,10 @@ def test_joint_limit_ends_the_run(robot, period):
     res = simulate(robot, GeodesicController(robot), q, qd, 0.3, control_period=period, sample_period=0.005)
     assert res.status == "joint_limit"
     assert "joint 5 ('wrist_3')" in res.message and "left its limits" in res.message
-    assert 0.03 < res.t[-1] < 0.045
-    assert np.all(robot.within_limits(res.q))
+    assert 0.0426 < res.t[-1] <= 0.045 and res.t[-2] < 0.0426  # the first sample past 4.6426 rad
+    # The samples before the failure are inside; the last is the state that left (no torque from it).
+    assert np.all(robot.within_limits(res.q[:-1])) and res.q[-1, 5] > robot.upper[5]
+    assert np.all(np.isnan(res.tau[-1])) and np.all(np.isfinite(res.tau[:-1]))
     # The same run without the check goes on.
     res = simulate(robot, GeodesicController(robot), q, qd, 0.1, control_period=period, stop_at_joint_limits=False)
     assert res.ok and res.q[-1, 5] > robot.upper[5]
@@ -132,14 +134,17 @@ def test_singular_configuration_ends_the_run(robot, period):
     # control it is detected at the first right-hand-side evaluation past that.
     detected = float(res.message.split()[2])
     assert 0.0972 <= detected <= 0.1001
-    assert 0.08 <= res.t[-1] < 0.0973 and len(res.t) == len(res.tau)
+    assert 0.08 <= res.t[-2] < 0.0973 and len(res.t) == len(res.tau)
+    # The last sample is the state at the failure, its torque NaN (none was applied from it).
+    assert abs(res.t[-1] - detected) < 1e-4 and np.all(np.isnan(res.tau[-1])) and np.all(np.isfinite(res.tau[:-1]))
 
 
 @pytest.mark.parametrize("period", [1e-3, None])
 def test_nonfinite_torque_ends_the_run(robot, period):
     res = simulate(robot, ConstantTorque(np.full(6, np.nan)), Q0, None, 0.1, control_period=period)
     assert res.status == "nonfinite" and "non-finite torque" in res.message
-    assert len(res.t) == 0
+    # The state at the failure is kept (#12: a run failing at t = 0 shows its real error, not none).
+    assert len(res.t) == 1 and res.t[0] == 0.0 and np.array_equal(res.q[0], Q0) and np.all(np.isnan(res.tau[0]))
 
 
 def test_blow_up_ends_the_run(robot):

@@ -263,8 +263,15 @@ def test_urdf_error_is_a_value_error():
         ('<joint name="j" type="revolute"><axis xyz="0 0 0"/>', r"joint 'j' has a zero axis"),
         ('<joint name="j" type="revolute"><axis xyz="0 1"/>', r"joint 'j' <axis>: xyz='0 1' must be 3"),
         ('<joint name="j" type="revolute"><limit lower="1" upper="-1"/>', r"joint 'j' has lower limit 1.0 above"),
-        ('<joint name="j" type="revolute"><dynamics damping="-1"/>', r"joint 'j' has negative damping"),
+        (
+            '<joint name="j" type="revolute"><dynamics damping="-1"/>',
+            r"joint 'j' <dynamics> must have finite, non-negative damping",
+        ),
         ('<joint name="j" type="revolute"><origin xyz="0 0 x"/>', r"joint 'j' <origin>: xyz='0 0 x' is not 3"),
+        # #12: accepted before
+        ('<joint name="j" type="revolute"><limit lower="0.5" upper="0.5"/>', r"joint 'j' has lower limit = upper"),
+        ('<joint name="j" type="revolute"><dynamics damping="inf"/>', r"joint 'j' <dynamics> must have finite"),
+        ('<joint name="j" type="revolute"><dynamics friction="1e400"/>', r"joint 'j' <dynamics> must have finite"),
     ],
 )
 def test_malformed_joint_is_named(tmp_path, joint_xml, match):

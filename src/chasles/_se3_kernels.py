@@ -14,12 +14,17 @@ from numba import float64, int64, njit
 _SMALL = 1e-3
 _LOG_SERIES = 0.1  # see chasles.se3._LOG_SERIES_ANGLE
 _NEAR_PI = 2.5
+_POSE_TOL = 1e-6  # as chasles.se3.check_pose's atol
 _OPTS = {"cache": True, "error_model": "numpy"}
 
 
 @njit(int64(float64[::1], float64[:, ::1]), **_OPTS)
 def exp_one(s, out):  # pragma: no cover - compiled
-    """``out = exp(s)`` for a (6,) screw; returns 1 if ``s`` is not finite."""
+    """``out = exp(s)`` for a (6,) screw; returns 1 if ``s`` is not finite, -1 on a wrong shape."""
+    # The shapes are checked here, at the boundary: the loops below index
+    # s[0..5] and out[0..3, 0..3] without bounds checks.
+    if s.shape[0] != 6 or out.shape[0] != 4 or out.shape[1] != 4:
+        return -1
     for k in range(6):
         if not math.isfinite(s[k]):
             return 1
@@ -50,16 +55,43 @@ def exp_one(s, out):  # pragma: no cover - compiled
     out[3, 1] = 0.0
     out[3, 2] = 0.0
     out[3, 3] = 1.0
+    for i in range(3):
+        for j in range(4):
+            if not math.isfinite(out[i, j]):
+                return 2  # overflow: se3.exp raises the error
     return 0
 
 
 @njit(int64(float64[:, ::1], float64[::1]), **_OPTS)
 def log_one(g, out):  # pragma: no cover - compiled
-    """``out = log(g)`` for a (4, 4) pose, rotation angle in [0, pi]; returns 1 if not finite."""
+    """``out = log(g)`` for a (4, 4) pose, rotation angle in [0, pi]; 1 if not finite, -1 on a wrong shape."""
+    if g.shape[0] != 4 or g.shape[1] != 4 or out.shape[0] != 6:
+        return -1
     for i in range(4):
         for j in range(4):
             if not math.isfinite(g[i, j]):
                 return 1
+    # A rigid motion (as se3.check_pose, tolerance 1e-6): last row (0, 0, 0, 1),
+    # R'R = I, det R > 0. Otherwise se3.log raises the error that says why.
+    if (
+        abs(g[3, 0]) > _POSE_TOL
+        or abs(g[3, 1]) > _POSE_TOL
+        or abs(g[3, 2]) > _POSE_TOL
+        or abs(g[3, 3] - 1.0) > _POSE_TOL
+    ):
+        return 3
+    for i in range(3):
+        for j in range(3):
+            d = g[0, i] * g[0, j] + g[1, i] * g[1, j] + g[2, i] * g[2, j] - (1.0 if i == j else 0.0)
+            if abs(d) > _POSE_TOL:
+                return 3
+    det = (
+        g[0, 0] * (g[1, 1] * g[2, 2] - g[1, 2] * g[2, 1])
+        - g[0, 1] * (g[1, 0] * g[2, 2] - g[1, 2] * g[2, 0])
+        + g[0, 2] * (g[1, 0] * g[2, 1] - g[1, 1] * g[2, 0])
+    )
+    if det < 0.0:
+        return 3
     a0 = g[2, 1] - g[1, 2]
     a1 = g[0, 2] - g[2, 0]
     a2 = g[1, 0] - g[0, 1]
@@ -103,4 +135,7 @@ def log_one(g, out):  # pragma: no cover - compiled
     out[3] = p0 - 0.5 * (w1 * p2 - w2 * p1) + d * (w0 * wp - th2 * p0)
     out[4] = p1 - 0.5 * (w2 * p0 - w0 * p2) + d * (w1 * wp - th2 * p1)
     out[5] = p2 - 0.5 * (w0 * p1 - w1 * p0) + d * (w2 * wp - th2 * p2)
+    for k in range(6):
+        if not math.isfinite(out[k]):
+            return 2  # overflow: se3.log raises the error
     return 0

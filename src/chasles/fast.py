@@ -14,8 +14,9 @@ numba is imported on the first call of a function of this module, not by
 ``import chasles``. Kernels are compiled once and cached on disk
 (``cache=True``), so a new process pays only the cache load on its first call.
 
-The robot is packed into flat arrays once and cached per robot (a
-:class:`~chasles.robot.SerialRobot` is immutable). Inputs are checked here
+The robot is packed into flat arrays once and cached on the robot object (a
+:class:`~chasles.robot.SerialRobot` is immutable, so the cache never goes
+stale and dies with the robot). Inputs are checked here
 (types, shapes; finiteness inside the compiled driver, before any arithmetic,
 because ``np.isfinite(x).all()`` alone costs about 1 us per array); a bad value
 raises a ``ValueError`` that names the argument.
@@ -35,7 +36,6 @@ Examples
 from __future__ import annotations
 
 import math
-import weakref
 from typing import NamedTuple
 
 import numpy as np
@@ -82,25 +82,25 @@ class _Packed(NamedTuple):
     name: str
 
 
-_PACKED: dict[int, tuple[weakref.ref, _Packed]] = {}
+# The packed arrays are cached on the robot itself, under this attribute (a
+# SerialRobot is immutable, so they never go stale; they die with the robot).
+_CACHE = "_fast_packed"
 
 
-def _forget(ref, key):
-    entry = _PACKED.get(key)
-    if entry is not None and entry[0] is ref:
-        del _PACKED[key]
+def _cached(robot) -> _Packed | None:
+    """The robot's packed arrays if already packed (cheap: one attribute read)."""
+    p = getattr(robot, _CACHE, None)
+    return p if type(p) is _Packed else None
 
 
 def _packed(robot) -> _Packed:
-    entry = _PACKED.get(id(robot))
-    if entry is not None and entry[0]() is robot:
-        return entry[1]
-    return _pack(robot)
+    p = _cached(robot)
+    return p if p is not None and isinstance(robot, SerialRobot) else _pack(robot)
 
 
 def _pack(robot) -> _Packed:
     if not isinstance(robot, SerialRobot):
-        raise ValueError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
+        raise TypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
     k = _k()
     n = robot.n
     links = np.zeros((n, k.LINK_WIDTH))
@@ -122,8 +122,7 @@ def _pack(robot) -> _Packed:
     links[:, k.L_COUL] = robot.coulomb
     links[:, k.L_CVEL] = robot.coulomb_velocity
     packed = _Packed(links, np.array(robot.home_pose), n, robot.has_dynamics, robot.name)
-    key = id(robot)
-    _PACKED[key] = (weakref.ref(robot, lambda ref, key=key: _forget(ref, key)), packed)
+    object.__setattr__(robot, _CACHE, packed)  # the dataclass is frozen; the cache is not a field
     return packed
 
 
@@ -139,10 +138,16 @@ def _array(x, name: str) -> np.ndarray:
         flags = x.flags
         if flags.c_contiguous and flags.writeable:
             return x
-    try:
-        return np.array(x, dtype=np.float64, order="C")
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be an array of numbers, got {x!r}") from exc
+    # se3.as_real_array refuses complex (np.array(x, float) would silently
+    # drop the imaginary part), boolean and non-numeric input, naming it.
+    return np.array(se3.as_real_array(x, name), dtype=np.float64, order="C")
+
+
+def _flag(value, name: str = "friction") -> bool:
+    # bool("no") is True: only a real boolean is a flag.
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
 
 
 def _gravity(gravity) -> np.ndarray:
@@ -314,7 +319,7 @@ def _dynamics_call(robot, q, qd, x, x_name, gravity, wrench, friction, one, many
     names = ("q", "qd", x_name, "gravity", "wrench")
     if has_wrench is not None and q.shape == (n,) and qd.shape == (n,) and x.shape == (n,):
         out = np.empty(n)
-        code = one(p.links, q, qd, x, g, w, has_wrench, bool(friction), out)
+        code = one(p.links, q, qd, x, g, w, has_wrench, _flag(friction), out)
     else:
         _check_n(p, q, "q")
         _check_n(p, qd, "qd")
@@ -325,7 +330,7 @@ def _dynamics_call(robot, q, qd, x, x_name, gravity, wrench, friction, one, many
         batch, arrays = _stack(items)
         W = arrays[3] if wrench is not None else _NO_WRENCH_STACK
         out = np.empty((arrays[0].shape[0], n))
-        code = many(p.links, *arrays[:3], g, W, wrench is not None, bool(friction), out)
+        code = many(p.links, *arrays[:3], g, W, wrench is not None, _flag(friction), out)
         out = out.reshape(batch + (n,))
     if code:
         _raise_nonfinite(code, names, (q, qd, x, g, w))
@@ -519,13 +524,13 @@ def _twist_control_torque_checked(
     if q.shape == (6,) and qd.shape == (6,) and rate.shape == (6,):
         tau = np.empty(6)
         sigma = np.empty(1)
-        code = k.twist_control_one(p.links, q, qd, rate, twist_gain, g, bool(friction), damping, tau, sigma)
+        code = k.twist_control_one(p.links, q, qd, rate, twist_gain, g, _flag(friction), damping, tau, sigma)
         sigma = sigma[0]
     else:
         batch, (Q, QD, RATE) = _stack([(q, "q", 6), (qd, "qd", 6), (rate, "twist_rate", 6)])
         tau = np.empty((Q.shape[0], 6))
         sigma = np.empty(Q.shape[0])
-        code = k.twist_control_batch(p.links, Q, QD, RATE, twist_gain, g, bool(friction), damping, tau, sigma)
+        code = k.twist_control_batch(p.links, Q, QD, RATE, twist_gain, g, _flag(friction), damping, tau, sigma)
         tau = tau.reshape(batch + (6,))
         sigma = sigma.reshape(batch)
     if code:
@@ -572,7 +577,7 @@ def _rk4_step_checked(robot: SerialRobot, q, qd, tau, dt, substeps: int = 1, gra
     if q.shape == (n,) and qd.shape == (n,) and tau.shape == (n,):
         q_new = np.empty(n)
         qd_new = np.empty(n)
-        code = k.rk4_one(p.links, q, qd, tau, g, dt, substeps, bool(friction), q_new, qd_new)
+        code = k.rk4_one(p.links, q, qd, tau, g, dt, substeps, _flag(friction), q_new, qd_new)
     else:
         _check_n(p, q, "q")
         _check_n(p, qd, "qd")
@@ -580,7 +585,7 @@ def _rk4_step_checked(robot: SerialRobot, q, qd, tau, dt, substeps: int = 1, gra
         batch, (Q, QD, T) = _stack([(q, "q", n), (qd, "qd", n), (tau, "tau", n)])
         q_new = np.empty_like(Q)
         qd_new = np.empty_like(QD)
-        code = k.rk4_batch(p.links, Q, QD, T, g, dt, substeps, bool(friction), q_new, qd_new)
+        code = k.rk4_batch(p.links, Q, QD, T, g, dt, substeps, _flag(friction), q_new, qd_new)
         q_new = q_new.reshape(batch + (n,))
         qd_new = qd_new.reshape(batch + (n,))
     if code:
@@ -598,11 +603,11 @@ def _rk4_step_checked(robot: SerialRobot, q, qd, tau, dt, substeps: int = 1, gra
 
 
 def fk(robot: SerialRobot, q) -> np.ndarray:
-    entry = _PACKED.get(id(robot))
-    if entry is not None and entry[0]() is robot:
+    p = _cached(robot)
+    if p is not None:
         out = np.empty((4, 4))
         try:
-            if _kernels.fk_one(entry[1].links, entry[1].home, q, out) == 0:
+            if _kernels.fk_one(p.links, p.home, q, out) == 0:
                 return out
         except TypeError:
             pass
@@ -610,9 +615,9 @@ def fk(robot: SerialRobot, q) -> np.ndarray:
 
 
 def jacobian(robot: SerialRobot, q) -> np.ndarray:
-    entry = _PACKED.get(id(robot))
-    if entry is not None and entry[0]() is robot:
-        links = entry[1].links
+    p = _cached(robot)
+    if p is not None:
+        links = p.links
         out = np.empty((6, links.shape[0]))
         try:
             if _kernels.jacobian_one(links, q, out) == 0:
@@ -623,11 +628,11 @@ def jacobian(robot: SerialRobot, q) -> np.ndarray:
 
 
 def jacobian_rate_qd(robot: SerialRobot, q, qd) -> np.ndarray:
-    entry = _PACKED.get(id(robot))
-    if entry is not None and entry[0]() is robot:
+    p = _cached(robot)
+    if p is not None:
         out = np.empty(6)
         try:
-            if _kernels.jdot_qd_one(entry[1].links, q, qd, out) == 0:
+            if _kernels.jdot_qd_one(p.links, q, qd, out) == 0:
                 return out
         except TypeError:
             pass
@@ -635,9 +640,9 @@ def jacobian_rate_qd(robot: SerialRobot, q, qd) -> np.ndarray:
 
 
 def inverse_dynamics(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
-    entry = _PACKED.get(id(robot))
-    if entry is not None and wrench is None and entry[0]() is robot and entry[1].has_dynamics:
-        links = entry[1].links
+    p = _cached(robot)
+    if p is not None and wrench is None and p.has_dynamics and type(friction) is bool:
+        links = p.links
         out = np.empty(links.shape[0])
         try:
             g = _GRAVITY if gravity is GRAVITY else gravity
@@ -649,9 +654,9 @@ def inverse_dynamics(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=Non
 
 
 def forward_dynamics(robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
-    entry = _PACKED.get(id(robot))
-    if entry is not None and wrench is None and entry[0]() is robot and entry[1].has_dynamics:
-        links = entry[1].links
+    p = _cached(robot)
+    if p is not None and wrench is None and p.has_dynamics and type(friction) is bool:
+        links = p.links
         out = np.empty(links.shape[0])
         try:
             g = _GRAVITY if gravity is GRAVITY else gravity
@@ -663,9 +668,9 @@ def forward_dynamics(robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=Non
 
 
 def mass_matrix(robot: SerialRobot, q) -> np.ndarray:
-    entry = _PACKED.get(id(robot))
-    if entry is not None and entry[0]() is robot and entry[1].has_dynamics:
-        links = entry[1].links
+    p = _cached(robot)
+    if p is not None and p.has_dynamics:
+        links = p.links
         n = links.shape[0]
         out = np.empty((n, n))
         try:
@@ -686,13 +691,13 @@ def twist_control_torque(
     damping: float = 0.0,
     twist_gain: float = 0.0,
 ):
-    entry = _PACKED.get(id(robot))
-    if entry is not None and entry[0]() is robot and entry[1].has_dynamics:
+    p = _cached(robot)
+    if p is not None and p.has_dynamics and type(friction) is bool and damping != math.inf:
         tau = np.empty(6)
         sigma = np.empty(1)
         try:
             g = _GRAVITY if gravity is GRAVITY else gravity
-            links = entry[1].links
+            links = p.links
             if _kernels.twist_control_one(links, q, qd, twist_rate, twist_gain, g, friction, damping, tau, sigma) == 0:
                 return tau, sigma[0]
         except TypeError:
@@ -701,14 +706,14 @@ def twist_control_torque(
 
 
 def rk4_step(robot: SerialRobot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY, friction: bool = True):
-    entry = _PACKED.get(id(robot))
-    if entry is not None and entry[0]() is robot and entry[1].has_dynamics:
-        n = entry[1].n
+    p = _cached(robot)
+    if p is not None and p.has_dynamics and type(friction) is bool and type(substeps) is int:
+        n = p.n
         q_new = np.empty(n)
         qd_new = np.empty(n)
         try:
             g = _GRAVITY if gravity is GRAVITY else gravity
-            if _kernels.rk4_one(entry[1].links, q, qd, tau, g, dt, substeps, friction, q_new, qd_new) == 0:
+            if _kernels.rk4_one(p.links, q, qd, tau, g, dt, substeps, friction, q_new, qd_new) == 0:
                 return q_new, qd_new
         except TypeError:
             pass
@@ -749,20 +754,26 @@ def exp(s) -> np.ndarray:
     """
     from . import _se3_kernels
 
-    out = np.empty((4, 4))
-    try:
-        if _se3_kernels.exp_one(s, out) == 0:
-            return out
-    except TypeError:
-        pass
+    # Only an exact float64 (6,) array goes to the kernel (which checks the
+    # shape again); anything else, complex and int included, is converted
+    # and checked by se3.exp.
+    if type(s) is np.ndarray and s.shape == (6,):
+        out = np.empty((4, 4))
+        try:
+            if _se3_kernels.exp_one(s, out) == 0:
+                return out
+        except TypeError:
+            pass
     return se3.exp(s)
 
 
 def log(g) -> np.ndarray:
     """``chasles.se3.log`` of one pose, compiled: shape (4, 4) -> (6,).
 
-    The pose is not checked for being a rigid motion (that costs more than the
-    log); other shapes and non-finite values go to :func:`chasles.se3.log`.
+    The kernel checks the shape and that ``g`` is a rigid motion (as
+    :func:`chasles.se3.check_pose`); other shapes, non-finite values and
+    matrices that are not poses go to :func:`chasles.se3.log`, which raises a
+    ``ValueError`` that says what is wrong.
 
     Parameters
     ----------
@@ -777,10 +788,11 @@ def log(g) -> np.ndarray:
     """
     from . import _se3_kernels
 
-    out = np.empty(6)
-    try:
-        if _se3_kernels.log_one(g, out) == 0:
-            return out
-    except TypeError:
-        pass
+    if type(g) is np.ndarray and g.shape == (4, 4):
+        out = np.empty(6)
+        try:
+            if _se3_kernels.log_one(g, out) == 0:
+                return out
+        except TypeError:
+            pass
     return se3.log(g)

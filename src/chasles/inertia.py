@@ -40,7 +40,7 @@ def _label(name) -> str:
     return f" of {name}" if name else ""
 
 
-def check_rotational_inertia(inertia, name=None) -> np.ndarray:
+def check_rotational_inertia(inertia, name=None, _scale: float = 0.0) -> np.ndarray:
     """Check a 3x3 rotational inertia about the centre of mass and return it.
 
     Parameters
@@ -60,10 +60,12 @@ def check_rotational_inertia(inertia, name=None) -> np.ndarray:
         If the matrix is not symmetric, not positive semi-definite, or its
         principal moments break the triangle inequality ``I1 + I2 >= I3``.
     """
-    Ic = np.asarray(inertia, dtype=float)
+    Ic = se3.as_real_array(inertia, f"rotational inertia{_label(name)}")
     if Ic.shape != (3, 3) or not np.all(np.isfinite(Ic)):
         raise ValueError(f"rotational inertia{_label(name)} must be a finite 3x3 matrix, got {Ic.tolist()}")
-    scale = max(float(np.max(np.abs(Ic))), 1e-300)
+    # _scale: the size of the spatial inertia this block came from, whose
+    # rounding (m |c|^2 - m |c|^2 for a point mass) sets the tolerance.
+    scale = max(float(np.max(np.abs(Ic))), _scale, 1e-300)
     if np.max(np.abs(Ic - Ic.T)) > _RTOL * scale:
         raise ValueError(f"rotational inertia{_label(name)} must be symmetric, got {Ic.tolist()}")
     Ic = 0.5 * (Ic + Ic.T)
@@ -100,7 +102,7 @@ def check_inertia_matrix(matrix, name=None) -> np.ndarray:
         If it is not of the form of a rigid body's spatial inertia with
         positive mass and a consistent rotational inertia.
     """
-    N = np.asarray(matrix, dtype=float)
+    N = se3.as_real_array(matrix, f"spatial inertia{_label(name)}")
     if N.shape != (6, 6) or not np.all(np.isfinite(N)):
         raise ValueError(f"spatial inertia{_label(name)} must be a finite 6x6 matrix, got shape {N.shape}")
     m = N[3, 3]
@@ -116,7 +118,7 @@ def check_inertia_matrix(matrix, name=None) -> np.ndarray:
         raise ValueError(f"spatial inertia{_label(name)} has a non-antisymmetric mC block: {mC.tolist()}")
     c = se3.unskew(mC) / m
     C = se3.skew(c)
-    check_rotational_inertia(N[:3, :3] + m * C @ C, name)
+    check_rotational_inertia(N[:3, :3] + m * C @ C, name, _scale=scale)
     return N
 
 
@@ -136,7 +138,8 @@ class SpatialInertia:
     matrix: np.ndarray
 
     def __post_init__(self):
-        N = np.array(self.matrix, dtype=float)
+        # Checked like from_matrix: SpatialInertia(matrix) is public too.
+        N = np.array(check_inertia_matrix(self.matrix), dtype=float)
         N.setflags(write=False)
         object.__setattr__(self, "matrix", N)
 
@@ -167,7 +170,7 @@ class SpatialInertia:
             Non-positive mass, or an inconsistent rotational inertia; the
             message names the link.
         """
-        m = float(mass)
+        m = se3.as_real(mass, f"mass{_label(name)}")
         if not np.isfinite(m) or m <= 0:
             raise ValueError(f"mass{_label(name)} must be positive and finite, got {mass!r}")
         c = se3.check_vector3(com, f"com{_label(name)}")

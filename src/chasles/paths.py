@@ -45,7 +45,7 @@ TIMINGS = ("quintic", "cubic", "trapezoid")
 
 
 def _check_time(t) -> float:
-    t = float(t)
+    t = se3.as_real(t, "t")
     if not np.isfinite(t):
         raise ValueError(f"t must be a finite time in s, got {t!r}")
     return t
@@ -236,11 +236,32 @@ def _pose(g, name="start_pose"):
     return g
 
 
-def _positive(x, name):
-    x = float(x)
+#: Largest path rate (rad/s), speed (m/s) and acceleration (1/s^2) accepted.
+#: Why a bound: the paths are followed by sampled laws; at 1e3 rad/s the
+#: tool turns a full radian per 1 ms control period (a 1 kHz law cannot
+#: follow it, and at 10 kHz it turns 0.1 rad per step), two orders of
+#: magnitude beyond any manipulator; larger values are typing errors.
+MAX_RATE = 1e3
+MAX_SPEED = 1e3
+MAX_ACCELERATION = 1e6
+
+
+def _positive(x, name, limit=None, unit=""):
+    x = se3.as_real(x, name)
     if not np.isfinite(x) or x == 0.0:
         raise ValueError(f"{name} must be finite and non-zero, got {x!r}")
+    if limit is not None and abs(x) > limit:
+        raise ValueError(f"{name} = {x!r} {unit} is beyond the bound {limit:g} {unit} (chasles.paths.MAX_*)")
     return x
+
+
+def _bounded_twist(s, name):
+    w, v = float(np.linalg.norm(s[:3])), float(np.linalg.norm(s[3:]))
+    if w > MAX_RATE or v > MAX_SPEED:
+        raise ValueError(
+            f"{name} turns at {w:.6g} rad/s and moves at {v:.6g} m/s, beyond the bounds "
+            f"{MAX_RATE:g} rad/s and {MAX_SPEED:g} m/s (chasles.paths.MAX_RATE, MAX_SPEED)"
+        )
 
 
 def screw_motion(start_pose, twist) -> ScrewPath:
@@ -261,6 +282,7 @@ def screw_motion(start_pose, twist) -> ScrewPath:
     s = se3.check_screw(twist, "twist")
     if s.shape != (6,) or not np.any(s):
         raise ValueError(f"twist must be a non-zero (6,) screw, got {s.tolist()}")
+    _bounded_twist(s, "twist")
     return ScrewPath(_pose(start_pose), s, "screw", params={"twist": s.tolist()})
 
 
@@ -281,7 +303,7 @@ def line(start_pose, direction, speed: float) -> ScrewPath:
     ScrewPath
         The line, ``kind == "line"``, timing ``"constant"``.
     """
-    s = _positive(speed, "speed") * se3.translation(direction)
+    s = _positive(speed, "speed", MAX_SPEED, "m/s") * se3.translation(direction)
     return ScrewPath(
         _pose(start_pose), s, "line", params={"direction": np.asarray(direction, float).tolist(), "speed": float(speed)}
     )
@@ -306,7 +328,8 @@ def circle(start_pose, centre, axis, rate: float) -> ScrewPath:
     ScrewPath
         The circle, ``kind == "circle"``, timing ``"constant"``.
     """
-    s = _positive(rate, "rate") * se3.screw(axis, centre, 0.0)
+    s = _positive(rate, "rate", MAX_RATE, "rad/s") * se3.screw(axis, centre, 0.0)
+    _bounded_twist(s, "the circle")
     return ScrewPath(
         _pose(start_pose),
         s,
@@ -340,10 +363,11 @@ def helix(start_pose, point, axis, pitch: float, rate: float) -> ScrewPath:
     ScrewPath
         The helix, ``kind == "helix"``, timing ``"constant"``.
     """
-    p = float(pitch)
+    p = se3.as_real(pitch, "pitch")
     if not np.isfinite(p):
         raise ValueError(f"pitch must be finite (use line() for a translation), got {pitch!r}")
-    s = _positive(rate, "rate") * se3.screw(axis, point, p)
+    s = _positive(rate, "rate", MAX_RATE, "rad/s") * se3.screw(axis, point, p)
+    _bounded_twist(s, "the helix")
     return ScrewPath(
         _pose(start_pose),
         s,
@@ -381,7 +405,7 @@ def accelerating(start_pose, twist, acceleration: float) -> ScrewPath:
     s = se3.check_screw(twist, "twist")
     if s.shape != (6,) or not np.any(s):
         raise ValueError(f"twist must be a non-zero (6,) screw, got {s.tolist()}")
-    a = _positive(acceleration, "acceleration")
+    a = _positive(acceleration, "acceleration", MAX_ACCELERATION, "1/s^2")
     return ScrewPath(
         _pose(start_pose),
         s,
@@ -419,7 +443,7 @@ def pose_to_pose(g0, g1, duration: float, timing: str = "quintic") -> ScrewPath:
     """
     g0 = _pose(g0, "g0")
     g1 = _pose(g1, "g1")
-    T = float(duration)
+    T = se3.as_real(duration, "duration")
     if not np.isfinite(T) or T <= 0:
         raise ValueError(f"duration must be positive and finite, got {duration!r}")
     if timing not in TIMINGS:

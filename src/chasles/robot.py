@@ -60,7 +60,7 @@ def _readonly(a) -> np.ndarray:
 def _per_joint(values, n: int, name: str, default: float) -> np.ndarray:
     if values is None:
         return _readonly(np.full(n, default))
-    a = np.asarray(values, dtype=float)
+    a = se3.as_real_array(values, name)
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.shape != (n,):
@@ -68,6 +68,37 @@ def _per_joint(values, n: int, name: str, default: float) -> np.ndarray:
     if np.any(np.isnan(a)):
         raise ValueError(f"{name} must not contain NaN, got {a.tolist()}")
     return _readonly(a)
+
+
+def _check_per_joint(robot, key: str, rule: str) -> None:
+    """Check one per-joint attribute against ``rule``; the message names the joint and value."""
+    a = getattr(robot, key)
+    if rule == "finite >= 0":
+        bad = ~(np.isfinite(a) & (a >= 0))
+        expected = "finite and non-negative"
+    else:  # "> 0": a limit, inf meaning none
+        bad = ~(a > 0)
+        expected = "positive (inf for no limit)"
+    if np.any(bad):
+        j = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"{key} must be {expected}; joint {j} ({robot.joint_names[j]!r}) has {float(a[j])!r} in {a.tolist()}"
+        )
+
+
+def _check_names(names, n: int) -> tuple:
+    names = tuple(names)
+    if len(names) != n:
+        raise ValueError(f"joint_names must name {n} joints, got {len(names)}: {names}")
+    for i, name in enumerate(names):
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"joint_names[{i}] must be a non-empty string, got {name!r}")
+    seen = {}
+    for i, name in enumerate(names):
+        if name in seen:
+            raise ValueError(f"joint_names must be unique: {name!r} names joints {seen[name]} and {i}")
+        seen[name] = i
+    return names
 
 
 def _infer_joint_type(s: np.ndarray) -> str:
@@ -175,9 +206,14 @@ class SerialRobot:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("screws", _readonly(S))
         set_("home_pose", _readonly(se3.check_pose(self.home_pose, "home_pose")))
-        names = tuple(f"joint{i + 1}" for i in range(n)) if self.joint_names is None else tuple(self.joint_names)
-        if len(names) != n:
-            raise ValueError(f"joint_names must name {n} joints, got {len(names)}: {names}")
+        if not isinstance(self.name, str):
+            raise TypeError(f"name must be a string, got {self.name!r}")
+        if not isinstance(self.source, str):
+            raise TypeError(f"source must be a string, got {self.source!r}")
+        if isinstance(self.joint_names, str):
+            raise TypeError(f"joint_names must be a sequence of {n} strings, got the string {self.joint_names!r}")
+        names = tuple(f"joint{i + 1}" for i in range(n)) if self.joint_names is None else self.joint_names
+        names = _check_names(names, n)
         set_("joint_names", names)
         kinds = tuple(_infer_joint_type(s) for s in S) if self.joint_types is None else tuple(self.joint_types)
         if len(kinds) != n:
@@ -188,6 +224,8 @@ class SerialRobot:
             _check_joint(i, names[i], s, kind)
         set_("joint_types", kinds)
         if self.inertias is not None:
+            if isinstance(self.inertias, str) or not hasattr(self.inertias, "__len__"):
+                raise TypeError(f"inertias must be a sequence of {n} spatial inertias, got {self.inertias!r}")
             items = list(self.inertias)
             if len(items) != n:
                 raise ValueError(f"inertias must have one entry per link ({n}), got {len(items)}")
@@ -200,17 +238,22 @@ class SerialRobot:
         set_("viscous", _per_joint(self.viscous, n, "viscous", 0.0))
         set_("coulomb", _per_joint(self.coulomb, n, "coulomb", 0.0))
         set_("coulomb_velocity", _per_joint(self.coulomb_velocity, n, "coulomb_velocity", 0.0))
+        # An infinite friction or armature would make every torque NaN.
         for key in ("armature", "viscous", "coulomb", "coulomb_velocity"):
-            if np.any(getattr(self, key) < 0):
-                raise ValueError(f"{key} must be non-negative, got {getattr(self, key).tolist()}")
+            _check_per_joint(self, key, "finite >= 0")
         set_("lower", _per_joint(self.lower, n, "lower", -np.inf))
         set_("upper", _per_joint(self.upper, n, "upper", np.inf))
-        if np.any(self.lower > self.upper):
+        inverted = ~(self.lower < self.upper) | (self.lower == np.inf) | (self.upper == -np.inf)
+        if np.any(inverted):
+            j = int(np.flatnonzero(inverted)[0])
             raise ValueError(
-                f"lower limits must not exceed upper: lower {self.lower.tolist()}, upper {self.upper.tolist()}"
+                f"joint {j} ({names[j]!r}) has limits [{float(self.lower[j])!r}, {float(self.upper[j])!r}]: "
+                f"lower limits must be below upper (-inf/inf for none); lower {self.lower.tolist()}, upper {self.upper.tolist()}"
             )
         set_("velocity_limits", _per_joint(self.velocity_limits, n, "velocity_limits", np.inf))
         set_("effort_limits", _per_joint(self.effort_limits, n, "effort_limits", np.inf))
+        for key in ("velocity_limits", "effort_limits"):
+            _check_per_joint(self, key, "> 0")
         confs = {}
         for key, value in dict(self.configurations).items():
             confs[str(key)] = _readonly(self.check_configuration(value, f"configurations[{key!r}]"))
@@ -320,10 +363,12 @@ class SerialRobot:
 
         Raises
         ------
+        TypeError
+            If ``q`` is complex or boolean.
         ValueError
             If the last axis is not of length ``n`` or a value is not finite.
         """
-        a = np.asarray(q, dtype=float) if not isinstance(q, np.ndarray) or q.dtype != float else q
+        a = se3.as_real_array(q, name)
         if a.ndim == 0 or a.shape[-1] != self.n:
             raise ValueError(
                 f"{name} must have shape (..., {self.n}) for this {self.n}-joint robot, got shape {a.shape}"

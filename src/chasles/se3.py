@@ -36,6 +36,8 @@ __all__ = [
     "Qp",
     "ad",
     "bracket",
+    "as_real",
+    "as_real_array",
     "check_pose",
     "check_screw",
     "exp",
@@ -71,11 +73,93 @@ _NEAR_PI = 2.5
 
 # ----------------------------------------------------------------- validation
 def _as_array(x, name: str) -> np.ndarray:
+    """``x`` as a float64 array, refusing what is not an array of real numbers.
+
+    ``np.asarray(x, float)`` alone would drop the imaginary part of a complex
+    array (with only a warning) and read booleans as 0 and 1: both are refused
+    here with a ``TypeError`` naming the argument. Integers are converted.
+    """
+    if type(x) is np.ndarray and x.dtype == np.float64:
+        return x
     try:
-        a = np.asarray(x, dtype=float)
+        a = np.asarray(x)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be an array of numbers, got {x!r}") from exc
-    return a
+    kind = a.dtype.kind
+    if kind == "c":
+        raise TypeError(f"{name} must be real, got a complex array {a.tolist()!r}")
+    if kind == "b":
+        raise TypeError(f"{name} must be an array of numbers, got booleans {a.tolist()!r}")
+    if kind == "O" and any(isinstance(v, complex | np.complexfloating) for v in a.flat):
+        raise TypeError(f"{name} must be real, got {x!r}")
+    if kind == "O" and any(isinstance(v, bool | np.bool_) for v in a.flat):
+        raise TypeError(f"{name} must be an array of numbers, got booleans in {x!r}")
+    if kind not in "iuf":
+        try:
+            a = a.astype(float)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise ValueError(f"{name} must be an array of numbers, got {x!r}") from exc
+    return np.asarray(a, dtype=float)
+
+
+def as_real_array(x, name: str) -> np.ndarray:
+    """Return ``x`` as a float64 array of real numbers or raise.
+
+    Parameters
+    ----------
+    x : array_like
+        Numbers (ints and floats); complex, boolean, string and object arrays
+        are refused.
+    name : str
+        The argument's name, used in the error message.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``x`` as float64 (``x`` itself when it already is); any shape.
+
+    Raises
+    ------
+    TypeError
+        If ``x`` is complex or boolean.
+    ValueError
+        If ``x`` is not an array of numbers (strings, ragged lists).
+    """
+    return _as_array(x, name)
+
+
+def as_real(x, name: str) -> float:
+    """Return a real scalar ``x`` as a float or raise naming ``name``.
+
+    Parameters
+    ----------
+    x : float or int
+        A real number (a numpy scalar or 0-d array is accepted; a bool,
+        complex number or string is not). Not checked for finiteness.
+    name : str
+        The argument's name, used in the error message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    TypeError
+        If ``x`` is a bool, a complex number or not a number.
+    ValueError
+        If ``x`` is an array with more than one element.
+    """
+    if isinstance(x, bool | np.bool_) or isinstance(x, complex | np.complexfloating):
+        raise TypeError(f"{name} must be a real number, got {x!r}")
+    if isinstance(x, int | float | np.integer | np.floating):
+        return float(x)
+    a = _as_array(x, name) if not isinstance(x, str) else None
+    if a is None:
+        raise TypeError(f"{name} must be a real number, got {x!r}")
+    if a.shape != ():
+        raise ValueError(f"{name} must be a single number, got shape {a.shape}")
+    return float(a)
 
 
 def check_screw(s, name: str = "s") -> np.ndarray:
@@ -167,7 +251,9 @@ def skew(w) -> np.ndarray:
     numpy.ndarray, shape (..., 3, 3)
         The antisymmetric matrix ``[[0, -w3, w2], [w3, 0, -w1], [-w2, w1, 0]]``.
     """
-    w = np.asarray(w, dtype=float)
+    w = _as_array(w, "w")
+    if w.ndim == 0 or w.shape[-1] != 3:
+        raise ValueError(f"w must have shape (..., 3), got shape {w.shape}")
     out = np.zeros(w.shape[:-1] + (3, 3))
     out[..., 0, 1] = -w[..., 2]
     out[..., 0, 2] = w[..., 1]
@@ -191,7 +277,9 @@ def unskew(W) -> np.ndarray:
     numpy.ndarray, shape (..., 3)
         The vector ``w`` with ``skew(w) == (W - W') / 2``.
     """
-    W = np.asarray(W, dtype=float)
+    W = _as_array(W, "W")
+    if W.ndim < 2 or W.shape[-2:] != (3, 3):
+        raise ValueError(f"W must have shape (..., 3, 3), got shape {W.shape}")
     return 0.5 * np.stack(
         [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]],
         axis=-1,
@@ -280,7 +368,12 @@ def exp(s) -> np.ndarray:
     series, so a pure translation (``omega = 0``) gives exactly ``R = I``,
     ``p = v``.
     """
-    return _exp(check_screw(s, "s"))
+    s = check_screw(s, "s")
+    with np.errstate(all="ignore"):  # an overflow is reported below, once
+        out = _exp(s)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"exp overflows for s = {s.tolist()}: the screw is too large to exponentiate")
+    return out
 
 
 def _exp(s: np.ndarray) -> np.ndarray:
@@ -352,7 +445,12 @@ def log(g) -> np.ndarray:
     ValueError
         If ``g`` is not a pose (see :func:`check_pose`).
     """
-    return _log(check_pose(g, "g"))
+    g = check_pose(g, "g")
+    with np.errstate(all="ignore"):
+        out = _log(g)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"log overflows for g = {g.tolist()}: the translation is too large")
+    return out
 
 
 def _log(g: np.ndarray) -> np.ndarray:
@@ -388,7 +486,9 @@ def inverse(g) -> np.ndarray:
     numpy.ndarray, shape (..., 4, 4)
         ``g^-1 = [[R', -R' p], [0, 1]]``.
     """
-    g = np.asarray(g, dtype=float)
+    g = _as_array(g, "g")
+    if g.ndim < 2 or g.shape[-2:] != (4, 4):
+        raise ValueError(f"g must have shape (..., 4, 4), got shape {g.shape}")
     Rt = np.swapaxes(g[..., :3, :3], -1, -2)
     out = np.zeros(g.shape)
     out[..., :3, :3] = Rt
@@ -537,7 +637,7 @@ def Qp(p: float) -> np.ndarray:
     -------
     numpy.ndarray, shape (6, 6)
     """
-    p = float(p)
+    p = as_real(p, "p")
     if np.isnan(p):
         raise ValueError(f"p must be a pitch (a number or inf), got {p!r}")
     if np.isinf(p):
@@ -592,18 +692,36 @@ def screw(axis, point, pitch: float = 0.0) -> np.ndarray:
     numpy.ndarray, shape (6,)
         ``(w, r x w + p w)`` with ``|w| = 1``.
     """
-    w = check_vector3(axis, "axis")
+    w = _unit(axis, "axis")
     r = check_vector3(point, "point")
-    n = float(np.linalg.norm(w))
-    if n == 0.0:
-        raise ValueError(f"axis must be a non-zero vector, got {w.tolist()}")
-    w = w / n
-    p = float(pitch)
+    if r.shape != (3,):
+        raise ValueError(f"point must have shape (3,), got shape {r.shape}")
+    p = as_real(pitch, "pitch")
     if np.isnan(p):
         raise ValueError(f"pitch must be a number or inf, got {pitch!r}")
     if np.isinf(p):
         return translation(w)
-    return np.concatenate([w, _cross(r, w) + p * w])
+    with np.errstate(over="ignore", invalid="ignore"):  # reported below
+        s = np.concatenate([w, _cross(r, w) + p * w])
+    if not np.all(np.isfinite(s)):
+        raise ValueError(
+            f"the screw of axis {w.tolist()} through {r.tolist()} with pitch {p!r} overflows: {s.tolist()}"
+        )
+    return s
+
+
+def _unit(x, name: str) -> np.ndarray:
+    """``x / |x|`` for a non-zero finite 3-vector, without overflow or underflow."""
+    d = check_vector3(x, name)
+    if d.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got shape {d.shape}")
+    # Divide by the largest component first: |d| of (1e200, 0, 0) overflows to
+    # inf and of (1e-200, 0, 0) underflows to 0, which would give a zero screw.
+    scale = float(np.max(np.abs(d)))
+    if scale == 0.0:
+        raise ValueError(f"{name} must be a non-zero vector, got {d.tolist()}")
+    d = d / scale
+    return d / float(np.linalg.norm(d))
 
 
 def translation(direction) -> np.ndarray:
@@ -618,8 +736,4 @@ def translation(direction) -> np.ndarray:
     -------
     numpy.ndarray, shape (6,)
     """
-    d = check_vector3(direction, "direction")
-    n = float(np.linalg.norm(d))
-    if n == 0.0:
-        raise ValueError(f"direction must be a non-zero vector, got {d.tolist()}")
-    return np.concatenate([np.zeros(3), d / n])
+    return np.concatenate([np.zeros(3), _unit(direction, "direction")])

@@ -8,27 +8,82 @@ state, its torque is saturated and held while the plant advances. With
 ``control_period=None`` the controller is evaluated inside the integrator
 (continuous control), which is how closed-loop equations are checked exactly.
 
-A run that meets a singular configuration, a joint limit, a failed inverse
-kinematics or a non-finite state ends early with a ``status`` and a
-``message``; it does not raise.
+A run does not raise when it fails: it ends early with a ``status`` and a
+``message`` that says what happened, where and when, and keeps every sample
+up to the failure, plus the state at the failure as its last sample (the
+torque there is NaN: none was applied from it). Every status:
+
+===================  ==========================================================
+status               meaning
+===================  ==========================================================
+``ok``               the run reached its full duration
+``singular``         the controller met a near-singular Jacobian
+                     (:class:`~chasles.errors.SingularConfigurationError`)
+``ik_failed``        the controller's inverse kinematics did not converge
+``joint_limit``      a joint left its position limits ``[lower, upper]``
+                     (``stop_at_joint_limits``)
+``velocity_limit``   a joint's speed exceeded its ``velocity_limits``
+                     (``stop_at_velocity_limits``)
+``nonfinite``        the controller returned a non-finite torque, or the
+                     plant's state became non-finite
+``integrator_failed``  the plant's integrator (a ``solve_ivp`` method,
+                     MuJoCo) or the continuous-control integrator failed,
+                     or needed more than ``max_steps`` evaluations
+===================  ==========================================================
+
+Bad options (a negative period, a duration longer than ``max_samples``
+allow, ...) raise a ``ValueError``/``TypeError`` before any work.
+
+Memory: the result arrays are allocated once at their final size (``m``
+samples of ``t``, ``q``, ``qd``, ``tau``, ``poses``, ``twists``,
+``sigma_min``, ``saturated``, about ``(3 n + 32) * 8`` bytes a sample) and
+the poses, twists and singular values are computed in chunks of
+:data:`CHUNK` samples, so a run needs little more than its result. The
+number of samples is capped by ``max_samples`` (default
+:data:`MAX_SAMPLES`) and of control steps by ``max_steps`` (default
+:data:`MAX_STEPS`), checked before the run.
 """
 
 from __future__ import annotations
 
+import array
+import math
 import time
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
+from . import fast, se3
 from .errors import ChaslesError, SingularConfigurationError
 from .ik import InverseKinematicsError
 from .plants import RigidBodyPlant
 from .robot import SerialRobot
 
-__all__ = ["STATUSES", "SimulationResult", "simulate"]
+__all__ = ["CHUNK", "MAX_SAMPLES", "MAX_STEPS", "STATUSES", "SimulationResult", "simulate"]
 
-#: Every ``SimulationResult.status``.
-STATUSES = ("ok", "singular", "joint_limit", "ik_failed", "nonfinite", "integrator_failed")
+#: Every ``SimulationResult.status`` and what it means (the table of the
+#: module docstring).
+STATUSES = MappingProxyType(
+    {
+        "ok": "the run reached its full duration",
+        "singular": "the controller met a near-singular Jacobian",
+        "ik_failed": "the controller's inverse kinematics did not converge",
+        "joint_limit": "a joint left its position limits",
+        "velocity_limit": "a joint's speed exceeded its velocity limit",
+        "nonfinite": "the controller's torque or the plant's state became non-finite",
+        "integrator_failed": "the plant's or the continuous-control integrator failed or ran out of steps",
+    }
+)
+
+#: Default cap on the number of result samples (1000 s at 1 kHz; about
+#: 0.34 GB for a 6-joint arm). Override with ``simulate(..., max_samples=)``.
+MAX_SAMPLES = 1_000_000
+#: Default cap on the number of control steps (zero-order hold) or of
+#: right-hand-side evaluations (continuous control). ``max_steps=``.
+MAX_STEPS = 10_000_000
+#: Samples post-processed at a time (poses, twists, singular values).
+CHUNK = 4096
 
 
 @dataclass
@@ -42,7 +97,8 @@ class SimulationResult:
     q, qd : numpy.ndarray, shape (m, n)
         Plant state (true, without sensor noise).
     tau : numpy.ndarray, shape (m, n)
-        Torque applied from each sample on (after saturation), N m.
+        Torque applied from each sample on (after saturation), N m. NaN at
+        the last sample of a run that failed (no torque was applied from it).
     poses : numpy.ndarray, shape (m, 4, 4)
         Tool poses of the plant.
     twists : numpy.ndarray, shape (m, 6)
@@ -104,6 +160,7 @@ class SimulationResult:
         return float(np.median(self.step_times)) if len(self.step_times) else float("nan")
 
 
+# ------------------------------------------------------------------ options
 def _torque_limits(value, robot: SerialRobot):
     if value is None:
         return None
@@ -112,7 +169,7 @@ def _torque_limits(value, robot: SerialRobot):
             raise ValueError(f"torque_limits must be None, 'robot' or an array of {robot.n} limits, got {value!r}")
         lim = robot.effort_limits
     else:
-        lim = np.asarray(value, dtype=float)
+        lim = se3.as_real_array(value, "torque_limits")
         if lim.ndim == 0:
             lim = np.full(robot.n, float(lim))
     if lim.shape != (robot.n,) or np.any(np.isnan(lim)) or np.any(lim <= 0):
@@ -123,7 +180,7 @@ def _torque_limits(value, robot: SerialRobot):
 def _noise(value):
     if value is None:
         return 0.0, 0.0
-    a = np.asarray(value, dtype=float)
+    a = se3.as_real_array(value, "noise")
     if a.shape == ():
         a = np.array([float(a), 0.0])
     if a.shape != (2,) or np.any(~np.isfinite(a)) or np.any(a < 0):
@@ -131,6 +188,55 @@ def _noise(value):
             f"noise must be (sigma_q, sigma_qd): standard deviations in rad and rad/s, >= 0; got {value!r}"
         )
     return float(a[0]), float(a[1])
+
+
+def _period(value, name: str, duration: float) -> float:
+    x = se3.as_real(value, name)
+    if not (math.isfinite(x) and 0 < x <= duration):
+        raise ValueError(f"{name} must be positive and at most the duration ({duration!r} s), got {value!r}")
+    return x
+
+
+def _tolerance(value, name: str) -> float:
+    x = se3.as_real(value, name)
+    if not (math.isfinite(x) and x > 0):
+        raise ValueError(f"{name} must be a positive finite tolerance, got {value!r}")
+    return x
+
+
+def _flag(value, name: str) -> bool:
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def _cap(value, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _rng(value):
+    if isinstance(value, np.random.Generator):
+        return value
+    if value is None or (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0):
+        return np.random.default_rng(value)
+    raise TypeError(f"rng must be a numpy.random.Generator, a non-negative int seed or None, got {value!r}")
+
+
+def _whole_periods(T: float, dt: float) -> int:
+    """Whole periods ``dt`` in ``T``; a ratio within rounding of an integer counts as that integer."""
+    ratio = T / dt
+    nearest = round(ratio)
+    return int(nearest) if abs(ratio - nearest) <= 1e-9 * max(1.0, ratio) else math.floor(ratio)
+
+
+def _check_count(count: int, cap: int, what: str, keyword: str, detail: str) -> None:
+    if count > cap:
+        raise ValueError(
+            f"the run needs {count} {what} ({detail}), more than {keyword}={cap}; "
+            f"shorten the run, lengthen the period, or pass a larger {keyword}"
+        )
 
 
 class _NonfiniteTorque(ChaslesError):
@@ -149,20 +255,102 @@ def _failure(exc: Exception, t: float) -> tuple[str, str]:
     return "integrator_failed", f"t = {t:.4f} s: {exc}"
 
 
+class _Limits:
+    """The position and velocity checks of a run, with messages naming joint, value, limit and time."""
+
+    def __init__(self, robot: SerialRobot, positions: bool, velocities: bool):
+        self.robot = robot
+        self.positions = positions and bool(np.any(np.isfinite(robot.lower) | np.isfinite(robot.upper)))
+        self.velocities = velocities and bool(np.any(np.isfinite(robot.velocity_limits)))
+
+    def violation(self, q, qd, t) -> tuple[str, str] | None:
+        robot = self.robot
+        if self.positions:
+            bad = np.flatnonzero((q < robot.lower) | (q > robot.upper))
+            if len(bad):
+                j = int(bad[0])
+                return "joint_limit", (
+                    f"t = {t:.4f} s: joint {j} ({robot.joint_names[j]!r}) at {q[j]:.6g} left its limits "
+                    f"[{robot.lower[j]:.6g}, {robot.upper[j]:.6g}]"
+                )
+        if self.velocities:
+            bad = np.flatnonzero(np.abs(qd) > robot.velocity_limits)
+            if len(bad):
+                j = int(bad[0])
+                return "velocity_limit", (
+                    f"t = {t:.4f} s: joint {j} ({robot.joint_names[j]!r}) moves at {qd[j]:.6g} rad/s (m/s), "
+                    f"beyond its velocity limit {robot.velocity_limits[j]:.6g}"
+                )
+        return None
+
+
+class _Samples:
+    """The result arrays, allocated once at their final size and filled in order."""
+
+    def __init__(self, m: int, n: int):
+        self.t = np.empty(m)
+        self.q = np.empty((m, n))
+        self.qd = np.empty((m, n))
+        self.tau = np.empty((m, n))
+        self.saturated = np.zeros(m, bool)
+        self.count = 0
+
+    def add(self, t, q, qd, tau, clipped=False) -> None:
+        k = self.count
+        self.t[k] = t
+        self.q[k] = q
+        self.qd[k] = qd
+        self.tau[k] = tau
+        self.saturated[k] = clipped
+        self.count = k + 1
+
+    def trimmed(self):
+        k = self.count
+        if k < len(self.t):  # copies, so the unused tail is freed
+            return (
+                self.t[:k].copy(),
+                self.q[:k].copy(),
+                self.qd[:k].copy(),
+                self.tau[:k].copy(),
+                self.saturated[:k].copy(),
+            )
+        return self.t, self.q, self.qd, self.tau, self.saturated
+
+
+def _tool_quantities(robot: SerialRobot, q: np.ndarray, qd: np.ndarray):
+    """Poses, twists and smallest singular values of the tool, ``CHUNK`` samples at a time."""
+    m = len(q)
+    poses = np.empty((m, 4, 4))
+    twists = np.empty((m, 6))
+    sigma = np.empty(m)
+    for a in range(0, m, CHUNK):
+        b = min(a + CHUNK, m)
+        poses[a:b] = fast.fk(robot, q[a:b])
+        J = fast.jacobian(robot, q[a:b])
+        np.einsum("mij,mj->mi", J, qd[a:b], out=twists[a:b])
+        sigma[a:b] = np.linalg.svd(J, compute_uv=False)[:, -1]
+    return poses, twists, sigma
+
+
+# ------------------------------------------------------------------ simulate
 def simulate(
     plant,
     controller,
     q0,
     qd0=None,
     duration: float = 1.0,
+    *,
     control_period: float | None = 1e-3,
     torque_limits=None,
     noise=None,
     rng=None,
     sample_period: float | None = None,
     stop_at_joint_limits: bool = True,
+    stop_at_velocity_limits: bool = True,
     rtol: float = 1e-12,
     atol: float = 1e-12,
+    max_samples: int = MAX_SAMPLES,
+    max_steps: int = MAX_STEPS,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` from ``(q0, qd0)`` for ``duration`` seconds.
 
@@ -181,8 +369,9 @@ def simulate(
     duration : float
         s, positive.
     control_period : float or None
-        Zero-order-hold period, s (default 1 kHz). ``None``: continuous
-        control inside the integrator (the plant must offer
+        Keyword only (as every option below). Zero-order-hold period, s
+        (default 1 kHz), at most ``duration``. ``None``: continuous control
+        inside the integrator (the plant must offer
         ``acceleration(q, qd, tau)``; no noise).
     torque_limits : None, "robot" or array_like, shape (n,)
         Symmetric saturation ``|tau_i| <= limit_i``; ``"robot"`` uses the
@@ -193,16 +382,33 @@ def simulate(
     rng : numpy.random.Generator or int, optional
         Source of the noise (seeded for repeatable runs).
     sample_period : float, optional
-        Sampling of the result under continuous control, s (default 1 ms).
+        Sampling of the result under continuous control, s (default 1 ms),
+        positive and at most ``duration``.
     stop_at_joint_limits : bool
         End the run with status ``"joint_limit"`` when a joint leaves its
-        limits.
+        limits (the plant robot's ``lower``, ``upper``).
+    stop_at_velocity_limits : bool
+        End the run with status ``"velocity_limit"`` when a joint's speed
+        exceeds the plant robot's ``velocity_limits``.
     rtol, atol : float
-        Integrator tolerances under continuous control.
+        Integrator tolerances under continuous control, positive.
+    max_samples : int
+        Refuse, before any work, a run that would store more samples
+        (default :data:`MAX_SAMPLES`).
+    max_steps : int
+        Refuse a zero-order-hold run of more control steps; end a continuous
+        run with ``"integrator_failed"`` after this many right-hand-side
+        evaluations (default :data:`MAX_STEPS`).
 
     Returns
     -------
     SimulationResult
+        Its ``status`` is one of :data:`STATUSES`.
+
+    Raises
+    ------
+    ValueError, TypeError
+        On a bad option or initial state, naming it, before the run starts.
     """
     if isinstance(plant, SerialRobot):
         plant = RigidBodyPlant(plant)
@@ -216,28 +422,52 @@ def simulate(
     qd0 = np.zeros(robot.n) if qd0 is None else robot.check_configuration(qd0, "qd0")
     if q0.shape != (robot.n,) or qd0.shape != (robot.n,):
         raise ValueError(f"q0 and qd0 must have shape ({robot.n},), got {q0.shape} and {qd0.shape}")
-    T = float(duration)
+    T = se3.as_real(duration, "duration")
     if not np.isfinite(T) or T <= 0:
         raise ValueError(f"duration must be positive and finite (s), got {duration!r}")
+    stop_at_joint_limits = _flag(stop_at_joint_limits, "stop_at_joint_limits")
+    stop_at_velocity_limits = _flag(stop_at_velocity_limits, "stop_at_velocity_limits")
     if stop_at_joint_limits and not robot.within_limits(q0):
         raise ValueError(
             f"q0 = {np.round(q0, 6).tolist()} is outside the joint limits of {robot.name!r} "
             f"(lower {robot.lower.tolist()}, upper {robot.upper.tolist()})"
         )
+    if stop_at_velocity_limits and np.any(np.abs(qd0) > robot.velocity_limits):
+        raise ValueError(
+            f"qd0 = {np.round(qd0, 6).tolist()} exceeds the velocity limits of {robot.name!r} "
+            f"({robot.velocity_limits.tolist()}); pass stop_at_velocity_limits=False to run anyway"
+        )
     limits = _torque_limits(torque_limits, robot)
     sigma_q, sigma_qd = _noise(noise)
-    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    rng = _rng(rng)
+    rtol, atol = _tolerance(rtol, "rtol"), _tolerance(atol, "atol")
+    max_samples, max_steps = _cap(max_samples, "max_samples"), _cap(max_steps, "max_steps")
+    checks = _Limits(robot, stop_at_joint_limits, stop_at_velocity_limits)
+    if control_period is None:
+        if sigma_q or sigma_qd:
+            raise ValueError("sensor noise needs a control period; continuous control has no samples to corrupt")
+        if not callable(getattr(plant, "acceleration", None)):
+            raise ValueError(f"continuous control needs a plant with acceleration(q, qd, tau); {plant!r} has none")
+        h = 1e-3 if sample_period is None else _period(sample_period, "sample_period", T)
+        samples = _whole_periods(T, h) + 1
+        _check_count(samples, max_samples, "samples", "max_samples", f"{T!r} s every {h!r} s")
+    else:
+        dt = _period(control_period, "control_period", T)
+        steps = _whole_periods(T, dt)
+        _check_count(steps, max_steps, "control steps", "max_steps", f"{T!r} s at {dt!r} s")
+        _check_count(steps + 1, max_samples, "samples", "max_samples", f"{T!r} s at {dt!r} s")
     if callable(getattr(controller, "reset", None)):
         controller.reset()
 
-    step_times = []
+    step_times = array.array("d")
+    n = robot.n
 
     def command(t, q, qd):
         start = time.perf_counter()
         tau = np.asarray(controller.torque(t, q, qd), dtype=float)
         step_times.append(time.perf_counter() - start)
-        if tau.shape != (robot.n,):
-            raise ValueError(f"controller returned torque of shape {tau.shape}, expected ({robot.n},)")
+        if tau.shape != (n,):
+            raise ValueError(f"controller returned torque of shape {tau.shape}, expected ({n},)")
         if not np.all(np.isfinite(tau)):
             raise _NonfiniteTorque(f"the controller returned a non-finite torque {tau.tolist()}")
         if limits is None:
@@ -247,52 +477,43 @@ def simulate(
 
     started = time.perf_counter()
     if control_period is None:
-        if sigma_q or sigma_qd:
-            raise ValueError("sensor noise needs a control period; continuous control has no samples to corrupt")
-        out = _run_continuous(plant, command, q0, qd0, T, sample_period or 1e-3, rtol, atol, stop_at_joint_limits)
+        out = _run_continuous(plant, command, q0, qd0, T, h, samples, rtol, atol, checks, max_steps)
     else:
-        dt = float(control_period)
-        if not np.isfinite(dt) or dt <= 0 or dt > T:
-            raise ValueError(f"control_period must be positive and at most the duration, got {control_period!r}")
-        out = _run_sampled(plant, command, q0, qd0, T, dt, sigma_q, sigma_qd, rng, stop_at_joint_limits)
-    ts, qs, qds, taus, sat, status, message = out
-    q_arr, qd_arr = np.array(qs).reshape(-1, robot.n), np.array(qds).reshape(-1, robot.n)
-    J = robot.jacobian(q_arr)
+        out = _run_sampled(plant, command, q0, qd0, T, dt, steps, sigma_q, sigma_qd, rng, checks)
+    buffer, status, message = out
+    ts, q_arr, qd_arr, taus, sat = buffer.trimmed()
+    del buffer
+    poses, twists, sigma = _tool_quantities(robot, q_arr, qd_arr)
+    step_array = np.frombuffer(step_times, dtype=float).copy()
     return SimulationResult(
-        t=np.array(ts),
+        t=ts,
         q=q_arr,
         qd=qd_arr,
-        tau=np.array(taus).reshape(-1, robot.n),
-        poses=robot.fk(q_arr),
-        twists=np.einsum("mij,mj->mi", J, qd_arr),
-        sigma_min=np.linalg.svd(J, compute_uv=False)[:, -1],
+        tau=taus,
+        poses=poses,
+        twists=twists,
+        sigma_min=sigma,
         status=status,
         message=message,
         control_period=control_period,
-        saturated=np.array(sat, dtype=bool),
-        control_time=float(np.sum(step_times)),
-        control_steps=len(step_times),
-        step_times=np.array(step_times),
+        saturated=sat,
+        control_time=float(np.sum(step_array)),
+        control_steps=len(step_array),
+        step_times=step_array,
         wall_time=time.perf_counter() - started,
         controller=type(controller).__name__,
         plant=repr(plant),
     )
 
 
-def _limit_message(robot, q, t):
-    bad = np.flatnonzero((q < robot.lower) | (q > robot.upper))
-    j = int(bad[0])
-    return (
-        f"t = {t:.4f} s: joint {j} ({robot.joint_names[j]!r}) at {q[j]:.6g} left its limits "
-        f"[{robot.lower[j]:.6g}, {robot.upper[j]:.6g}]"
-    )
+_NAN = float("nan")
 
 
-def _run_sampled(plant, command, q0, qd0, T, dt, sigma_q, sigma_qd, rng, stop_at_limits):
+def _run_sampled(plant, command, q0, qd0, T, dt, steps, sigma_q, sigma_qd, rng, checks):
     robot = plant.robot
+    n = robot.n
     plant.reset(q0, qd0)
-    steps = int(np.floor(T / dt + 1e-9))
-    ts, qs, qds, taus, sat = [], [], [], [], []
+    buf = _Samples(steps + 1, n)
     status, message = "ok", ""
     for k in range(steps + 1):
         t = k * dt
@@ -300,21 +521,20 @@ def _run_sampled(plant, command, q0, qd0, T, dt, sigma_q, sigma_qd, rng, stop_at
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             status, message = "nonfinite", f"t = {t:.4f} s: the plant state is not finite"
             break
-        if stop_at_limits and not robot.within_limits(q):
-            status, message = "joint_limit", _limit_message(robot, q, t)
+        stop = checks.violation(q, qd, t)
+        if stop is not None:
+            status, message = stop
+            buf.add(t, q, qd, _NAN)  # the state at the failure, no torque from it
             break
-        q_meas = q + sigma_q * rng.standard_normal(robot.n) if sigma_q else q
-        qd_meas = qd + sigma_qd * rng.standard_normal(robot.n) if sigma_qd else qd
+        q_meas = q + sigma_q * rng.standard_normal(n) if sigma_q else q
+        qd_meas = qd + sigma_qd * rng.standard_normal(n) if sigma_qd else qd
         try:
             tau, clipped = command(t, q_meas, qd_meas)
         except (ChaslesError, np.linalg.LinAlgError) as exc:
             status, message = _failure(exc, t)
+            buf.add(t, q, qd, _NAN)
             break
-        ts.append(t)
-        qs.append(q)
-        qds.append(qd)
-        taus.append(tau)
-        sat.append(clipped)
+        buf.add(t, q, qd, tau, clipped)
         if k == steps:
             break
         try:
@@ -322,66 +542,70 @@ def _run_sampled(plant, command, q0, qd0, T, dt, sigma_q, sigma_qd, rng, stop_at
         except (RuntimeError, np.linalg.LinAlgError, FloatingPointError) as exc:
             status, message = "integrator_failed", f"t = {t:.4f} s: {exc}"
             break
-    return ts, qs, qds, taus, sat, status, message
+    return buf, status, message
 
 
 class _Stop(Exception):
     """Raised inside the integrator's right-hand side to end a continuous run."""
 
-    def __init__(self, status, message, t):
+    def __init__(self, status, message, t, x=None):
         super().__init__(message)
-        self.status, self.message, self.t = status, message, float(t)
+        self.status, self.message, self.t, self.x = status, message, float(t), x
 
 
-def _run_continuous(plant, command, q0, qd0, T, sample_period, rtol, atol, stop_at_limits):
+def _run_continuous(plant, command, q0, qd0, T, h, samples, rtol, atol, checks, max_steps):
     from scipy.integrate import solve_ivp
 
-    if not callable(getattr(plant, "acceleration", None)):
-        raise ValueError(f"continuous control needs a plant with acceleration(q, qd, tau); {plant!r} has none")
     robot = plant.robot
     n = robot.n
+    calls = [0]
 
     def rhs(t, x):
         q, qd = x[:n], x[n:]
         if not np.all(np.isfinite(x)):
             raise _Stop("nonfinite", f"t = {t:.4f} s: the plant state is not finite", t)
+        calls[0] += 1
+        if calls[0] > max_steps:
+            raise _Stop("integrator_failed", f"t = {t:.4f} s: more than max_steps={max_steps} evaluations", t)
         try:
             tau, _ = command(t, q, qd)
         except (ChaslesError, np.linalg.LinAlgError) as exc:
-            raise _Stop(*_failure(exc, t), t) from exc
+            raise _Stop(*_failure(exc, t), t, x.copy()) from exc
         return np.concatenate([qd, plant.acceleration(q, qd, tau)])
 
-    t_eval = np.arange(0.0, T + 0.5 * sample_period, sample_period)
-    t_eval = t_eval[t_eval <= T]
-    status, message = "ok", ""
+    t_eval = np.arange(samples) * h
+    x0 = np.concatenate([q0, qd0])
+    status, message, last = "ok", "", None
     try:
-        sol = solve_ivp(rhs, (0.0, T), np.concatenate([q0, qd0]), method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol)
+        sol = solve_ivp(rhs, (0.0, t_eval[-1]), x0, method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol)
         ts, xs = sol.t, np.asarray(sol.y).T
         if not sol.success:
             status, message = "integrator_failed", sol.message
             # A solver that fails before its first output sample returns
             # ``y = []`` (a list); keep the start state instead.
             if len(ts) == 0:
-                ts, xs = np.array([0.0]), np.concatenate([q0, qd0])[None]
+                ts, xs = np.array([0.0]), x0[None]
     except _Stop as stop:
         # Re-run to just before the failure to keep the samples up to it.
         status, message = stop.status, stop.message
+        if stop.x is not None:
+            last = (stop.t, stop.x)
         keep = t_eval[t_eval < stop.t]
-        ts, xs = np.array([0.0]), np.concatenate([q0, qd0])[None]
+        ts, xs = np.array([0.0]), x0[None]
         if len(keep) > 1:
+            calls[0] = 0
             try:
-                sol = solve_ivp(rhs, (0.0, keep[-1]), xs[0], method="DOP853", t_eval=keep, rtol=rtol, atol=atol)
-                ts, xs = sol.t, sol.y.T
+                sol = solve_ivp(rhs, (0.0, keep[-1]), x0, method="DOP853", t_eval=keep, rtol=rtol, atol=atol)
+                ts, xs = sol.t, np.asarray(sol.y).T
             except _Stop:  # failed earlier on the second pass: keep the start only
                 pass
-    if stop_at_limits:
-        inside = robot.within_limits(xs[:, :n])
-        if not np.all(inside):
-            k = int(np.argmin(inside))
-            status, message = "joint_limit", _limit_message(robot, xs[k, :n], ts[k])
-            ts, xs = ts[:k], xs[:k]
-    taus, sat = [], []
-    for k, (t, x) in enumerate(zip(ts, xs, strict=True)):
+    buf = _Samples(len(ts) + 1, n)
+    for t, x in zip(ts, xs, strict=True):
+        stop = checks.violation(x[:n], x[n:], t)
+        if stop is not None:
+            status, message = stop
+            buf.add(t, x[:n], x[n:], _NAN)
+            return buf, status, message
         # The torque at a kept sample can fail too (the run failed at t = 0,
         # or the controller is stateful): end the samples there instead of
         # raising out of simulate().
@@ -390,8 +614,9 @@ def _run_continuous(plant, command, q0, qd0, T, sample_period, rtol, atol, stop_
         except (ChaslesError, np.linalg.LinAlgError) as exc:
             if status == "ok":
                 status, message = _failure(exc, t)
-            ts, xs = ts[:k], xs[:k]
-            break
-        taus.append(tau)
-        sat.append(clipped)
-    return list(ts), list(xs[:, :n]), list(xs[:, n:]), taus, sat, status, message
+            buf.add(t, x[:n], x[n:], _NAN)
+            return buf, status, message
+        buf.add(t, x[:n], x[n:], tau, clipped)
+    if last is not None and (buf.count == 0 or last[0] > buf.t[buf.count - 1]):
+        buf.add(last[0], last[1][:n], last[1][n:], _NAN)  # the state where the controller failed
+    return buf, status, message

@@ -226,6 +226,11 @@ class _Reader:
                 upper = _unlimited(self.number(limit, "upper", 0.0, f"{where} <limit>"))
             if lower > upper:
                 raise self.error(f"{where} has lower limit {lower} above its upper limit {upper}")
+            if lower == upper:
+                raise self.error(
+                    f"{where} has lower limit = upper limit = {lower}: it cannot move; declare it fixed, "
+                    "or omit both bounds for an unlimited joint"
+                )
         rates = []
         for attr in ("velocity", "effort"):
             value = _unlimited(self.number(limit, attr, np.inf, f"{where} <limit>"))
@@ -235,8 +240,10 @@ class _Reader:
         dyn = elem.find("dynamics")
         damping = self.number(dyn, "damping", 0.0, f"{where} <dynamics>")
         friction = self.number(dyn, "friction", 0.0, f"{where} <dynamics>")
-        if damping < 0 or friction < 0:
-            raise self.error(f"{where} has negative damping {damping} or friction {friction}")
+        if not (0 <= damping < math.inf and 0 <= friction < math.inf):
+            raise self.error(
+                f"{where} <dynamics> must have finite, non-negative damping and friction, got {damping} and {friction}"
+            )
         mimic = elem.find("mimic")
         return _Joint(
             name=name,

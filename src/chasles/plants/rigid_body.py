@@ -25,7 +25,8 @@ class RigidBodyPlant:
     gravity : array_like, shape (3,)
         m/s^2, base frame.
     integrator : str
-        One of :data:`INTEGRATORS`. ``"rk4"`` (default) is fast and, at a
+        One of :data:`INTEGRATORS`, matched case-insensitively (as
+        :class:`~chasles.plants.MujocoPlant`'s names: ``"RK4"`` works for both). ``"rk4"`` (default) is fast and, at a
         1 ms step, accurate to about 1e-10 rad over seconds on a PUMA-sized
         arm; ``"DOP853"`` with tight tolerances is the reference.
     substeps : int
@@ -47,8 +48,11 @@ class RigidBodyPlant:
             raise ValueError(f"robot must be a SerialRobot, got {type(robot).__name__}")
         if not robot.has_dynamics:
             raise ValueError(f"the plant needs a robot with inertias; {robot.name!r} has none")
-        if integrator not in INTEGRATORS:
-            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+        # Names match case-insensitively, as MujocoPlant's ("RK4" is "rk4").
+        names = {name.lower(): name for name in INTEGRATORS}
+        if not isinstance(integrator, str) or integrator.lower() not in names:
+            raise ValueError(f"integrator must be one of {INTEGRATORS} (any case), got {integrator!r}")
+        integrator = names[integrator.lower()]
         if int(substeps) != substeps or substeps < 1:
             raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
         if not (rtol > 0 and atol > 0):
