@@ -115,7 +115,10 @@ def test_every_example_runs(example):
     runs = run_scenario(scenario)
     assert runs
     for run in runs:
-        assert run.result.status == "ok", (run.label, run.result.message)
+        # #12: this baseline drives the UR5's shoulder past its 3.15 rad/s URDF limit
+        # (it used to be reported "ok"); the run now ends with that status.
+        expected = "velocity_limit" if (example, run.label) == ("ur5_urdf.toml", "computed_torque") else "ok"
+        assert run.result.status == expected, (run.label, run.result.message)
         assert np.isfinite(run.summary["position_rms_mm"])
 
 

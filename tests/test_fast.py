@@ -48,19 +48,19 @@ def _states(rng, n, batch=()):
 def test_kinematics_equal_reference(robot, rng):
     q, qd, _ = _states(rng, robot.n, (7,))
     for k in range(q.shape[0]):
-        _close(fast.fk(robot, q[k]), robot.fk(q[k]))
-        _close(fast.jacobian(robot, q[k]), robot.jacobian(q[k]))
+        _close(fast.fk(robot, q[k]), robot.fk(q[k], method="numpy"))
+        _close(fast.jacobian(robot, q[k]), robot.jacobian(q[k], method="numpy"))
         _close(fast.jacobian_rate_qd(robot, q[k], qd[k]), robot.jacobian_rate(q[k], qd[k]) @ qd[k])
-    _close(fast.fk(robot, q), robot.fk(q))
-    _close(fast.jacobian(robot, q), robot.jacobian(q))
+    _close(fast.fk(robot, q), robot.fk(q, method="numpy"))
+    _close(fast.jacobian(robot, q), robot.jacobian(q, method="numpy"))
     _close(fast.jacobian_rate_qd(robot, q, qd), np.einsum("bij,bj->bi", robot.jacobian_rate(q, qd), qd))
 
 
 def test_small_angles_use_the_series_like_the_reference(rng, random_robot):
     robot = random_robot(rng, "RHRH")
     q = np.array([0.0, 1e-5, -3e-4, 9.99e-4])
-    _close(fast.fk(robot, q), robot.fk(q))
-    _close(fast.jacobian(robot, q), robot.jacobian(q))
+    _close(fast.fk(robot, q), robot.fk(q, method="numpy"))
+    _close(fast.jacobian(robot, q), robot.jacobian(q, method="numpy"))
 
 
 # --------------------------------------------------------------- dynamics
@@ -71,16 +71,19 @@ def test_inverse_dynamics_equals_reference(robot, rng):
     for k in range(q.shape[0]):
         for friction in (True, False):
             expected = dynamics.inverse_dynamics(
-                robot, q[k], qd[k], qdd[k], gravity=gravity, wrench=wrench[k], friction=friction
+                robot, q[k], qd[k], qdd[k], gravity=gravity, wrench=wrench[k], friction=friction, method="numpy"
             )
             _close(
                 fast.inverse_dynamics(robot, q[k], qd[k], qdd[k], gravity=gravity, wrench=wrench[k], friction=friction),
                 expected,
             )
-        _close(fast.inverse_dynamics(robot, q[k], qd[k], qdd[k]), dynamics.inverse_dynamics(robot, q[k], qd[k], qdd[k]))
+        _close(
+            fast.inverse_dynamics(robot, q[k], qd[k], qdd[k]),
+            dynamics.inverse_dynamics(robot, q[k], qd[k], qdd[k], method="numpy"),
+        )
     _close(
         fast.inverse_dynamics(robot, q, qd, qdd, gravity=gravity, wrench=wrench),
-        dynamics.inverse_dynamics(robot, q, qd, qdd, gravity=gravity, wrench=wrench),
+        dynamics.inverse_dynamics(robot, q, qd, qdd, gravity=gravity, wrench=wrench, method="numpy"),
     )
 
 
@@ -88,18 +91,18 @@ def test_coulomb_friction_sign_at_rest(rng, random_robot):
     robot = _with_friction(random_robot(rng, "RRP"), rng)
     q = rng.normal(size=3)
     qd = np.array([0.0, -0.5, 0.5])
-    expected = dynamics.inverse_dynamics(robot, q, qd, np.zeros(3))
+    expected = dynamics.inverse_dynamics(robot, q, qd, np.zeros(3), method="numpy")
     _close(fast.inverse_dynamics(robot, q, qd, np.zeros(3)), expected)
-    gravity_only = dynamics.inverse_dynamics(robot, q, qd, np.zeros(3), friction=False)
+    gravity_only = dynamics.inverse_dynamics(robot, q, qd, np.zeros(3), friction=False, method="numpy")
     assert fast.inverse_dynamics(robot, q, qd, np.zeros(3))[0] == pytest.approx(gravity_only[0], rel=1e-12)
 
 
 def test_mass_matrix_equals_reference(robot, rng):
     q = rng.normal(size=(5, robot.n))
     for k in range(q.shape[0]):
-        _close(fast.mass_matrix(robot, q[k]), dynamics.mass_matrix(robot, q[k]))
+        _close(fast.mass_matrix(robot, q[k]), dynamics.mass_matrix(robot, q[k], method="numpy"))
     A = fast.mass_matrix(robot, q)
-    _close(A, dynamics.mass_matrix(robot, q))
+    _close(A, dynamics.mass_matrix(robot, q, method="numpy"))
     np.testing.assert_array_equal(A, np.swapaxes(A, -1, -2))
 
 
@@ -108,11 +111,11 @@ def test_forward_dynamics_equals_reference(robot, rng):
     wrench = rng.normal(size=6)
     gravity = np.array([0.3, -1.0, -9.0])
     for k in range(q.shape[0]):
-        expected = dynamics.forward_dynamics(robot, q[k], qd[k], tau[k], gravity=gravity, wrench=wrench)
+        expected = dynamics.forward_dynamics(robot, q[k], qd[k], tau[k], gravity=gravity, wrench=wrench, method="numpy")
         _close(fast.forward_dynamics(robot, q[k], qd[k], tau[k], gravity=gravity, wrench=wrench), expected, 1e-11)
     _close(
         fast.forward_dynamics(robot, q, qd, tau, friction=False),
-        dynamics.forward_dynamics(robot, q, qd, tau, friction=False),
+        dynamics.forward_dynamics(robot, q, qd, tau, friction=False, method="numpy"),
         1e-11,
     )
 
@@ -168,22 +171,24 @@ def test_broadcasting_and_shapes(robot, rng):
     assert fast.jacobian(robot, q.tolist()).shape == (4, 6, n)
     # non-contiguous, read-only and integer inputs are accepted
     view = np.asarray(np.broadcast_to(q[:, ::-1], (4, n)))
-    _close(fast.fk(robot, view), robot.fk(view))
+    _close(fast.fk(robot, view), robot.fk(view, method="numpy"))
     readonly = q[0].copy()
     readonly.setflags(write=False)
-    _close(fast.fk(robot, readonly), robot.fk(readonly))
-    _close(fast.fk(robot, np.ones(n, dtype=int)), robot.fk(np.ones(n)))
+    _close(fast.fk(robot, readonly), robot.fk(readonly, method="numpy"))
+    _close(fast.fk(robot, np.ones(n, dtype=int)), robot.fk(np.ones(n), method="numpy"))
 
 
 # --------------------------------------------------------- twist control
 def _reference_twist_control(robot, q, qd, rate, damping=0.0, friction=True):
-    J = robot.jacobian(q)
+    J = robot.jacobian(q, method="numpy")
     rhs = rate - robot.jacobian_rate(q, qd) @ qd
     if damping == 0.0:
         qdd = np.linalg.solve(J, rhs)
     else:
         qdd = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(6), rhs)
-    return dynamics.inverse_dynamics(robot, q, qd, qdd, friction=friction), np.linalg.svd(J, compute_uv=False)[-1]
+    return dynamics.inverse_dynamics(robot, q, qd, qdd, friction=friction, method="numpy"), np.linalg.svd(
+        J, compute_uv=False
+    )[-1]
 
 
 @pytest.mark.parametrize("kinds", ["RRRRRR", "RPHRHR"])
@@ -195,7 +200,7 @@ def test_twist_control_equals_reference(kinds, rng, random_robot):
     assert tau.shape == (20, 6) and sigma.shape == (20,)
     for k in range(20):
         expected, sigma_expected = _reference_twist_control(robot, q[k], qd[k], rate[k])
-        cond = np.linalg.cond(robot.jacobian(q[k]))
+        cond = np.linalg.cond(robot.jacobian(q[k], method="numpy"))
         _close(tau[k], expected, RTOL * cond)
         # sigma_min from the eigenvalues of J'J while well conditioned: relative error ~ eps * cond^2
         assert sigma[k] == pytest.approx(sigma_expected, rel=1e-10)
@@ -220,8 +225,8 @@ def test_twist_control_gives_the_commanded_twist_rate(rng, random_robot):
     q, qd, _ = _states(rng, 6)
     rate = rng.normal(size=6)
     tau, _ = fast.twist_control_torque(robot, q, qd, rate)
-    qdd = dynamics.forward_dynamics(robot, q, qd, tau)
-    _close(robot.jacobian(q) @ qdd + robot.jacobian_rate(q, qd) @ qd, rate, 1e-10)
+    qdd = dynamics.forward_dynamics(robot, q, qd, tau, method="numpy")
+    _close(robot.jacobian(q, method="numpy") @ qdd + robot.jacobian_rate(q, qd) @ qd, rate, 1e-10)
 
 
 def test_sigma_min_near_and_at_a_singularity(puma_like_with_inertias, puma_q0):
@@ -230,7 +235,7 @@ def test_sigma_min_near_and_at_a_singularity(puma_like_with_inertias, puma_q0):
         q = puma_q0.copy()
         q[4] = q5
         _, sigma = fast.twist_control_torque(robot, q, np.zeros(6), np.zeros(6))
-        expected = np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1]
+        expected = np.linalg.svd(robot.jacobian(q, method="numpy"), compute_uv=False)[-1]
         assert float(sigma) == pytest.approx(expected, rel=1e-8)
     q = puma_q0.copy()
     q[4] = 0.0
@@ -250,7 +255,7 @@ def _reference_rk4(robot, q, qd, tau, dt, substeps):
     h = dt / substeps
 
     def f(x, v):
-        return v, dynamics.forward_dynamics(robot, x, v, tau)
+        return v, dynamics.forward_dynamics(robot, x, v, tau, method="numpy")
 
     for _ in range(substeps):
         k1 = f(q, qd)
@@ -318,8 +323,8 @@ def test_packing_is_cached_on_the_robot_and_released(rng, random_robot):
     packed = robot._fast_packed
     moved = robot.replace(home_pose=np.eye(4))
     assert not hasattr(moved, "_fast_packed")  # a changed robot is packed afresh
-    _close(fast.fk(moved, q), moved.fk(q))
-    _close(fast.fk(robot, q), robot.fk(q))
+    _close(fast.fk(moved, q), moved.fk(q, method="numpy"))
+    _close(fast.fk(robot, q), robot.fk(q, method="numpy"))
     assert robot._fast_packed is packed
     ref = weakref.ref(robot)
     del robot, moved, packed

@@ -39,6 +39,8 @@ import pytest
 
 from chasles import SerialRobot, SpatialInertia, se3
 from chasles import dynamics as dyn
+from chasles.models import MODELS
+from chasles.robot import METHODS
 from chasles.urdf import load_urdf, to_urdf
 
 pin = pytest.importorskip("pinocchio")
@@ -96,17 +98,26 @@ def compare_with_pinocchio(robot: SerialRobot, model, frame: str, rng, n_states:
         q, qd, qdd, tau = random_state(robot, rng)
         qp = pin_configuration(model, q)
         pin.framesForwardKinematics(model, data, qp)
-        assert_close(robot.fk(q), data.oMf[fid].homogeneous, "tool pose")
         J = pin.computeFrameJacobian(model, data, qp, fid, pin.WORLD)
-        assert_close(robot.jacobian(q), np.vstack([J[3:], J[:3]]), "spatial Jacobian")
         M = pin.crba(model, data, qp)
         M = np.triu(M) + np.triu(M, 1).T
-        assert_close(dyn.mass_matrix(robot, q), M, "mass matrix")
-        assert_close(
-            dyn.inverse_dynamics(robot, q, qd, qdd, friction=False), pin.rnea(model, data, qp, qd, qdd), "rnea"
-        )
+        # Both the compiled kernels (the default) and the numpy reference
+        # against Pinocchio: neither is checked only against the other.
+        for method in METHODS:
+            assert_close(robot.fk(q, method=method), data.oMf[fid].homogeneous, f"tool pose ({method})")
+            assert_close(robot.jacobian(q, method=method), np.vstack([J[3:], J[:3]]), f"spatial Jacobian ({method})")
+            assert_close(dyn.mass_matrix(robot, q, method=method), M, f"mass matrix ({method})")
+            assert_close(
+                dyn.inverse_dynamics(robot, q, qd, qdd, friction=False, method=method),
+                pin.rnea(model, data, qp, qd, qdd),
+                f"rnea ({method})",
+            )
+            assert_close(
+                dyn.forward_dynamics(robot, q, qd, tau, friction=False, method=method),
+                pin.aba(model, data, qp, qd, tau),
+                f"aba ({method})",
+            )
         assert_close(dyn.gravity_torque(robot, q), pin.computeGeneralizedGravity(model, data, qp), "gravity")
-        assert_close(dyn.forward_dynamics(robot, q, qd, tau, friction=False), pin.aba(model, data, qp, qd, tau), "aba")
 
 
 # --------------------------------------------------------- example-robot-data
@@ -227,24 +238,14 @@ def test_random_robot_written_by_to_urdf_matches_pinocchio(seed, tmp_path):
 
 
 # ---------------------------------------------------------- built-in models
-try:
-    import chasles.models as _models
-except ModuleNotFoundError as exc:  # no registry (yet); any other import error is a real failure
-    if exc.name != "chasles.models":
-        raise
-    _models = None
-MODELS = getattr(_models, "MODELS", None)
-
-if MODELS is not None:
-
-    @pytest.mark.parametrize("name", sorted(MODELS))
-    def test_builtin_model_written_by_to_urdf_matches_pinocchio(name, tmp_path):
-        entry = MODELS[name]
-        robot = entry() if callable(entry) else entry
-        if "helical" in robot.joint_types:
-            pytest.skip(f"{name} has a helical joint, which URDF cannot describe")
-        if not robot.has_dynamics:
-            pytest.skip(f"{name} is a kinematic model (no link inertias)")
-        path = tmp_path / f"{name}.urdf"
-        to_urdf(robot, path)
-        compare_with_pinocchio(robot, pin.buildModelFromUrdf(str(path)), "tool", np.random.default_rng(11))
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_builtin_model_written_by_to_urdf_matches_pinocchio(name, tmp_path):
+    entry = MODELS[name]
+    robot = entry() if callable(entry) else entry
+    if "helical" in robot.joint_types:
+        pytest.skip(f"{name} has a helical joint, which URDF cannot describe")
+    if not robot.has_dynamics:
+        pytest.skip(f"{name} is a kinematic model (no link inertias)")
+    path = tmp_path / f"{name}.urdf"
+    to_urdf(robot, path)
+    compare_with_pinocchio(robot, pin.buildModelFromUrdf(str(path)), "tool", np.random.default_rng(11))

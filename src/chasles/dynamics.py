@@ -19,8 +19,13 @@ spatial inertia ``N_i(q) = Ad(P_i)^-T N_i(0) Ad(P_i)^-1`` with ``P_i`` the
 product of exponentials up to joint ``i``. Gravity enters as an acceleration
 ``(0, -gravity)`` of the base.
 
-These numpy functions are the readable reference; they accept stacks of
-states with leading axes where noted.
+:func:`inverse_dynamics`, :func:`mass_matrix` and :func:`forward_dynamics`
+(like :meth:`SerialRobot.fk <chasles.robot.SerialRobot.fk>` and
+:meth:`~chasles.robot.SerialRobot.jacobian`) run the compiled O(n) kernels
+of :mod:`chasles.fast` by default; ``method="numpy"`` runs the readable
+numpy code of this module, which is the reference the kernels are tested
+against. Both accept stacks of states with leading axes and give the same
+numbers to round-off. The other functions here are numpy only.
 """
 
 from __future__ import annotations
@@ -28,10 +33,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import se3
-from .robot import SerialRobot
+from .robot import METHODS, SerialRobot, check_method
 
 __all__ = [
     "GRAVITY",
+    "METHODS",
     "coriolis_matrix",
     "coriolis_tensor",
     "forward_dynamics",
@@ -47,6 +53,11 @@ __all__ = [
 #: Default gravity, m/s^2, base frame.
 GRAVITY = np.array([0.0, 0.0, -9.81])
 GRAVITY.setflags(write=False)
+
+
+def _check_robot(robot) -> None:
+    if not isinstance(robot, SerialRobot):
+        raise TypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
 
 
 def _require_dynamics(robot: SerialRobot) -> None:
@@ -112,28 +123,11 @@ def _composite(N: np.ndarray) -> np.ndarray:
     return np.flip(np.cumsum(np.flip(N, axis=-3), axis=-3), axis=-3)
 
 
-def inverse_dynamics(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
-    """Joint torques that produce ``qdd`` at ``(q, qd)``: recursive Newton-Euler.
-
-    Parameters
-    ----------
-    robot : SerialRobot
-        With link inertias.
-    q, qd, qdd : array_like, shape (..., n)
-        Joint positions (rad, m), velocities and accelerations.
-    gravity : array_like, shape (3,)
-        m/s^2, base frame.
-    wrench : array_like, shape (6,) or (..., 6), optional
-        Wrench the environment applies to the tool, ``(moment about the base
-        origin, force)``, N m and N, base frame.
-    friction : bool
-        Include the robot's viscous and Coulomb friction.
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., n)
-        N m (N for prismatic joints).
-    """
+def _inverse_dynamics_numpy(
+    robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: bool = True
+) -> np.ndarray:
+    """The numpy reference of :func:`inverse_dynamics`."""
+    _check_robot(robot)
     _require_dynamics(robot)
     q = robot.check_configuration(q)
     qd = robot.check_configuration(qd, "qd")
@@ -165,21 +159,9 @@ def inverse_dynamics(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=Non
     return tau
 
 
-def mass_matrix(robot: SerialRobot, q) -> np.ndarray:
-    """Mass matrix ``A(q)`` by composite rigid bodies, armature on the diagonal.
-
-    Parameters
-    ----------
-    robot : SerialRobot
-        The robot, with link inertias.
-    q : array_like, shape (..., n)
-        Joint coordinates, rad or m.
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., n, n)
-        Symmetric positive-definite; ``A_ij = s_i' Nc_max(i,j) s_j``.
-    """
+def _mass_matrix_numpy(robot: SerialRobot, q) -> np.ndarray:
+    """The numpy reference of :func:`mass_matrix`."""
+    _check_robot(robot)
     _require_dynamics(robot)
     J = robot.joint_screws(q)  # (..., 6, n)
     Nc = _composite(link_inertias(robot, q))
@@ -322,7 +304,84 @@ def friction_torque(robot: SerialRobot, qd) -> np.ndarray:
     return robot.viscous * qd + robot.coulomb * shape
 
 
-def forward_dynamics(robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
+def _forward_dynamics_numpy(
+    robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: bool = True
+) -> np.ndarray:
+    """The numpy reference of :func:`forward_dynamics`."""
+    _check_robot(robot)
+    q = robot.check_configuration(q)
+    tau = robot.check_configuration(tau, "tau")
+    bias = _inverse_dynamics_numpy(robot, q, qd, np.zeros_like(q), gravity=gravity, wrench=wrench, friction=friction)
+    A = _mass_matrix_numpy(robot, q)
+    rhs = np.broadcast_to(tau - bias, A.shape[:-1])
+    return np.linalg.solve(A, rhs[..., None])[..., 0]
+
+
+# ------------------------------------------------ the public API: one per computation
+def inverse_dynamics(
+    robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: bool = True, *, method: str = "compiled"
+) -> np.ndarray:
+    """Joint torques that produce ``qdd`` at ``(q, qd)``: recursive Newton-Euler.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        With link inertias.
+    q, qd, qdd : array_like, shape (..., n)
+        Joint positions (rad, m), velocities and accelerations.
+    gravity : array_like, shape (3,)
+        m/s^2, base frame.
+    wrench : array_like, shape (6,) or (..., 6), optional
+        Wrench the environment applies to the tool, ``(moment about the base
+        origin, force)``, N m and N, base frame.
+    friction : bool
+        Include the robot's viscous and Coulomb friction.
+    method : str
+        ``"compiled"`` (default): the compiled kernels of :mod:`chasles.fast`;
+        ``"numpy"``: the readable numpy reference (see :data:`METHODS`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n)
+        N m (N for prismatic joints).
+    """
+    if method == "compiled":
+        from . import fast  # imports numba on first use, not with chasles
+
+        return fast.inverse_dynamics(robot, q, qd, qdd, gravity=gravity, wrench=wrench, friction=friction)
+    check_method(method)
+    return _inverse_dynamics_numpy(robot, q, qd, qdd, gravity=gravity, wrench=wrench, friction=friction)
+
+
+def mass_matrix(robot: SerialRobot, q, *, method: str = "compiled") -> np.ndarray:
+    """Mass matrix ``A(q)`` by composite rigid bodies, armature on the diagonal.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot, with link inertias.
+    q : array_like, shape (..., n)
+        Joint coordinates, rad or m.
+    method : str
+        ``"compiled"`` (default): the compiled kernels of :mod:`chasles.fast`;
+        ``"numpy"``: the readable numpy reference (see :data:`METHODS`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., n, n)
+        Symmetric positive-definite; ``A_ij = s_i' Nc_max(i,j) s_j``.
+    """
+    if method == "compiled":
+        from . import fast  # imports numba on first use, not with chasles
+
+        return fast.mass_matrix(robot, q)
+    check_method(method)
+    return _mass_matrix_numpy(robot, q)
+
+
+def forward_dynamics(
+    robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: bool = True, *, method: str = "compiled"
+) -> np.ndarray:
     """Joint accelerations under torques ``tau``: ``A^-1 (tau - ID(q, qd, 0))``.
 
     Parameters
@@ -337,18 +396,21 @@ def forward_dynamics(robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=Non
         As in :func:`inverse_dynamics`.
     friction : bool
         Include the robot's friction.
+    method : str
+        ``"compiled"`` (default): the compiled kernels of :mod:`chasles.fast`;
+        ``"numpy"``: the readable numpy reference (see :data:`METHODS`).
 
     Returns
     -------
     numpy.ndarray, shape (..., n)
         rad/s^2 (m/s^2).
     """
-    q = robot.check_configuration(q)
-    tau = robot.check_configuration(tau, "tau")
-    bias = inverse_dynamics(robot, q, qd, np.zeros_like(q), gravity=gravity, wrench=wrench, friction=friction)
-    A = mass_matrix(robot, q)
-    rhs = np.broadcast_to(tau - bias, A.shape[:-1])
-    return np.linalg.solve(A, rhs[..., None])[..., 0]
+    if method == "compiled":
+        from . import fast  # imports numba on first use, not with chasles
+
+        return fast.forward_dynamics(robot, q, qd, tau, gravity=gravity, wrench=wrench, friction=friction)
+    check_method(method)
+    return _forward_dynamics_numpy(robot, q, qd, tau, gravity=gravity, wrench=wrench, friction=friction)
 
 
 def kinetic_energy(robot: SerialRobot, q, qd) -> np.ndarray:

@@ -41,10 +41,39 @@ import numpy as np
 from . import se3
 from .inertia import SpatialInertia, check_inertia_matrix
 
-__all__ = ["JOINT_TYPES", "SerialRobot"]
+__all__ = ["JOINT_TYPES", "METHODS", "SerialRobot", "check_method"]
 
 #: The joint types a serial robot may have.
 JOINT_TYPES = ("revolute", "prismatic", "helical")
+
+#: How :meth:`SerialRobot.fk`, :meth:`SerialRobot.jacobian` and the dynamics
+#: compute: ``"compiled"`` (the default: the numba kernels of
+#: :mod:`chasles.fast`) or ``"numpy"`` (the readable reference they are
+#: tested against).
+METHODS = ("compiled", "numpy")
+
+
+def check_method(method) -> str:
+    """Return ``method`` if it is one of :data:`METHODS`, else raise.
+
+    Parameters
+    ----------
+    method : str
+        ``"compiled"`` or ``"numpy"``.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        If ``method`` is not one of :data:`METHODS`.
+    """
+    if not isinstance(method, str) or method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    return method
+
 
 # Tolerance on |omega| = 1 (revolute, helical), |v| = 1 (prismatic) and on
 # the zero pitch of a revolute joint.
@@ -417,23 +446,54 @@ class SerialRobot:
             out[..., i, :, :] = P
         return out
 
-    def fk(self, q) -> np.ndarray:
+    def fk(self, q, method: str = "compiled") -> np.ndarray:
         """Tool pose ``e^{q1 s1} ... e^{qn sn} M``; shape (..., n) -> (..., 4, 4).
 
         Parameters
         ----------
         q : array_like, shape (..., n)
             Joint coordinates, rad or m.
+        method : str
+            ``"compiled"`` (default, :func:`chasles.fast.fk`) or ``"numpy"``
+            (the reference, from :meth:`link_poses`); see :data:`METHODS`.
 
         Returns
         -------
         numpy.ndarray, shape (..., 4, 4)
             Pose of the tool frame in the base frame, translation in m.
         """
+        if method == "compiled":
+            from . import fast  # numba is imported on first use, not with chasles
+
+            return fast.fk(self, q)
+        check_method(method)
         return self.link_poses(q)[..., -1, :, :] @ self.home_pose
 
+    def jacobian(self, q, method: str = "compiled") -> np.ndarray:
+        """The spatial Jacobian: the current joint screws ``s_i(q)`` as columns.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Joint coordinates, rad or m.
+        method : str
+            ``"compiled"`` (default, :func:`chasles.fast.jacobian`) or
+            ``"numpy"`` (the reference, :meth:`joint_screws`); see :data:`METHODS`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 6, n)
+            Column ``i`` is the screw ``s_i(q)``, ``(omega, v)``, base frame.
+        """
+        if method == "compiled":
+            from . import fast
+
+            return fast.jacobian(self, q)
+        check_method(method)
+        return self.joint_screws(q)
+
     def joint_screws(self, q) -> np.ndarray:
-        """Current joint screws ``s_i(q)`` as columns: the spatial Jacobian.
+        """Current joint screws ``s_i(q)`` as columns: ``jacobian(q, method="numpy")``.
 
         Parameters
         ----------
@@ -453,8 +513,6 @@ class SerialRobot:
             A = se3._Ad(P[..., :-1, :, :])  # (..., n-1, 6, 6)
             cols[..., 1:, :] = np.einsum("...ij,...j->...i", A, self.screws[1:])
         return np.swapaxes(cols, -1, -2)
-
-    jacobian = joint_screws
 
     def tool_twist(self, q, qd) -> np.ndarray:
         """Spatial twist of the tool ``V = J(q) qd = dg/dt g^-1``; shape (..., 6).
