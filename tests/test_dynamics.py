@@ -70,10 +70,17 @@ def test_dA_dt_minus_2C_is_skew(random_robot):
     rng = np.random.default_rng(14)
     robot = random_robot(rng, kinds="RPHRHR")
     q, qd = rng.uniform(-1, 1, (2, robot.n))
-    Adot = np.einsum("kij,k->ij", dynamics.mass_matrix_derivatives(robot, q), qd)
+    # dA/dt along qd by a central difference of the mass matrix (not from
+    # mass_matrix_derivatives, whose symmetric dA would make N skew for any C
+    # with a matching symmetric part): the test fails if C is wrong.
+    h = 1e-5
+    Adot = (dynamics.mass_matrix(robot, q + h * qd) - dynamics.mass_matrix(robot, q - h * qd)) / (2 * h)
     N = Adot - 2 * dynamics.coriolis_matrix(robot, q, qd)
-    np.testing.assert_allclose(N, -N.T, atol=1e-10 * np.max(np.abs(Adot)))
+    np.testing.assert_allclose(N, -N.T, atol=1e-9 * np.max(np.abs(Adot)))  # achieved ~1e-10
     assert np.max(np.abs(N)) > 1e-3  # not trivially zero
+    # And the central difference agrees with the analytic derivative used elsewhere.
+    analytic = np.einsum("kij,k->ij", dynamics.mass_matrix_derivatives(robot, q), qd)
+    np.testing.assert_allclose(analytic, Adot, atol=1e-9 * np.max(np.abs(Adot)))
 
 
 def test_inverse_and_forward_dynamics_are_inverse(random_robot):

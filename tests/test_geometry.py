@@ -47,13 +47,24 @@ def integrate_geodesic(robot, q0, qd0, T, n_eval=31):
 
 # ------------------------------------------------------------------ Christoffel symbols
 @pytest.mark.parametrize("kinds", SIX_JOINT_KINDS)
-def test_christoffel_is_symmetric_with_zero_diagonal(kinds, rng, random_robot):
+def test_christoffel_gives_the_finite_difference_geodesic_acceleration(kinds, rng, random_robot):
+    # The geodesic keeps V = J(q) qd constant: J qdd + (dJ/dt) qd = 0, so
+    # qdd = -J^-1 (dJ/dt) qd must equal -Gamma[qd, qd]. dJ/dt along qd by a
+    # central difference of the Jacobian, without any bracket or Gamma.
+    # (Replaces a check of the symmetry that christoffel() builds in.)
     robot = random_robot(rng, kinds)
     q = well_conditioned(robot, rng)
     G = christoffel(robot, q)
     assert G.shape == (6, 6, 6)
-    np.testing.assert_array_equal(G, np.swapaxes(G, 1, 2))
-    np.testing.assert_array_equal(G[:, np.arange(6), np.arange(6)], 0.0)
+    for _ in range(3):
+        qd = rng.uniform(-1, 1, 6)
+        J = robot.jacobian(q, method="numpy")
+        dJ = (robot.jacobian(q + H * qd, method="numpy") - robot.jacobian(q - H * qd, method="numpy")) / (2 * H)
+        expected = -np.linalg.solve(J, dJ @ qd)
+        np.testing.assert_allclose(
+            -np.einsum("ijk,j,k->i", G, qd, qd), expected, atol=1e-9 * max(1, np.max(np.abs(expected)))
+        )  # achieved ~1e-10
+        assert np.max(np.abs(expected)) > 1e-2  # not trivially zero
 
 
 @pytest.mark.parametrize("kinds", SIX_JOINT_KINDS)

@@ -10,10 +10,10 @@ kinematics (its ``tool`` site), not from chasles' forward kinematics.
 
 - :class:`~chasles.control.StabilizedGeodesicController`, started at rest:
   after convergence (``t >= 1 s``, ten time constants) the tool's spatial twist
-  stays within 1e-3 (relative) of the commanded one;
+  stays within 3e-4 (relative) of the commanded one;
 - :class:`~chasles.control.ScrewTrackingController`, started off the path
   (every joint 0.01 rad away) and at rest: after convergence (``t >= 1.5 s``)
-  the tool stays within 0.1 mm and 0.05 deg of ``g_d(t)``.
+  the tool stays within 5 um and 5e-4 deg of ``g_d(t)``.
 """
 
 from __future__ import annotations
@@ -71,7 +71,9 @@ def test_stabilized_geodesic_law_holds_the_commanded_twist_in_mujoco():
     settled = np.flatnonzero(res.t >= 1.0)
     twists = np.array([_mujoco_tool(plant, res.q[k], res.qd[k])[1] for k in settled])
     relative = np.linalg.norm(twists - s_d, axis=1) / np.linalg.norm(s_d)
-    assert relative.max() < 1e-3, relative.max()
+    # e^-10 = 4.5e-5 of the initial 100 % error is left after ten time constants,
+    # plus the 1 kHz sampling: 6.0e-5 achieved; the bound is 5x that.
+    assert relative.max() < 3e-4, relative.max()
     # MuJoCo's twist is chasles' J qd: the reading is of the same tool.
     np.testing.assert_allclose(twists, res.twists[settled], rtol=0, atol=1e-12)
     # And the law did work: it started at rest, 100 % away from s_d.
@@ -94,8 +96,10 @@ def test_screw_tracking_law_holds_the_tool_on_the_path_in_mujoco():
         gd = path.pose(res.t[k])
         position_mm.append(1e3 * np.linalg.norm(g[:3, 3] - gd[:3, 3]))
         angle_deg.append(np.degrees(metrics.rotation_angle(g[:3, :3] @ gd[:3, :3].T)))
-    assert max(position_mm) < 0.1, max(position_mm)
-    assert max(angle_deg) < 0.05, max(angle_deg)
+    # Achieved 1.2e-3 mm and 8.8e-5 deg (the 1 kHz zero-order hold on a moving
+    # target); the bounds are about 4x and 6x that.
+    assert max(position_mm) < 5e-3, max(position_mm)
+    assert max(angle_deg) < 5e-4, max(angle_deg)
     # It started well away: the feedback brought it there.
     start_error = 1e3 * np.linalg.norm(robot.fk(q0)[:3, 3] - path.pose(0.0)[:3, 3])
     assert start_error > 5.0

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chasles import SerialRobot, SpatialInertia, dynamics, se3
+from chasles import SerialRobot, SpatialInertia, dynamics, models, se3, urdf
 from chasles.plants import RigidBodyPlant
 from chasles.plants.mjcf import INTEGRATORS, mjcf_from_robot
 
@@ -117,7 +117,6 @@ def test_point_mass_links_compile_with_a_negligible_inertia():
 
 
 def test_every_built_in_model_matches_chasles():
-    models = pytest.importorskip("chasles.models")
     rng = np.random.default_rng(9)
     for name in models.MODELS:
         robot = models.by_name(name)
@@ -134,7 +133,6 @@ def test_every_built_in_model_matches_chasles():
 @pytest.mark.skipif(UR5_URDF is None, reason="example-robot-data's UR5 URDF is not installed")
 def test_mujoco_urdf_compiler_agrees_with_load_urdf():
     """MuJoCo reading the UR5 URDF itself gives the dynamics of ``MujocoPlant.from_urdf``."""
-    pytest.importorskip("chasles.urdf")
     plant = MujocoPlant.from_urdf(UR5_URDF, tip_link="tool0")
     text = UR5_URDF.read_text()
     text = re.sub(r"<(visual|collision)>.*?</\1>", "", text, flags=re.S)  # meshes are not needed
@@ -193,9 +191,6 @@ def test_open_loop_random_robot_agrees_with_rigid_body_plant(random_robot):
 
 
 def test_open_loop_puma560_agrees_with_rigid_body_plant():
-    models = pytest.importorskip("chasles.models")
-    if not hasattr(models, "puma560"):
-        pytest.skip("chasles.models.puma560 does not exist yet")
     robot = models.puma560()
     # MuJoCo's dry friction is a constraint, not coulomb * sign(qd): compare without it.
     robot = robot.replace(coulomb=np.zeros(robot.n))
@@ -206,7 +201,6 @@ def test_open_loop_puma560_agrees_with_rigid_body_plant():
 
 @pytest.mark.skipif(UR5_URDF is None, reason="example-robot-data's UR5 URDF is not installed")
 def test_open_loop_ur5_urdf_agrees_with_rigid_body_plant():
-    urdf = pytest.importorskip("chasles.urdf")
     robot = urdf.load_urdf(UR5_URDF, tip_link="tool0")
     dq, dqd, motion = _open_loop_gap(robot, np.random.default_rng(5))
     assert motion > 0.2
@@ -243,7 +237,6 @@ class _GravityPD:
 def test_simulate_drives_it_like_the_rigid_body_plant():
     from chasles.simulate import simulate
 
-    models = pytest.importorskip("chasles.models")
     robot = models.puma560().replace(coulomb=np.zeros(6))
     q0, q_d = robot.configurations["qn"], robot.configurations["qn"] + 0.2
     runs = [
@@ -279,10 +272,6 @@ def test_every_integrator_is_written(integrator):
 def test_plant_pickles_with_its_state(random_robot):
     rng = np.random.default_rng(4)
     robot = random_robot(rng, "RPR")
-    try:
-        pickle.dumps(robot)
-    except TypeError as exc:
-        pytest.skip(f"SerialRobot itself does not pickle yet: {exc}")
     plant = MujocoPlant(robot, timestep=1e-3, substeps=2)
     plant.reset([0.1, 0.2, 0.3], [0.0, -0.1, 0.2])
     plant.advance(np.ones(3), 2e-3)

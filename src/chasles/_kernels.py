@@ -33,7 +33,8 @@ each is contiguous; see the ``V_*`` offsets).
 allocation); all products are written out by hand. Every driver first checks
 that its inputs are finite and returns the 1-based position of the first
 offending argument (0 when all are finite), so :mod:`chasles.fast` can raise
-a ``ValueError`` that names it.
+a ``ValueError`` that names it; the kinematics and dynamics drivers also
+return :data:`OVERFLOW` when finite inputs overflow to a non-finite result.
 
 Conventions as in :mod:`chasles.dynamics`: spatial twists ``(omega, v)`` in
 the base frame, wrenches ``(moment about the origin, force)``, gravity enters
@@ -108,6 +109,12 @@ _SQUARING_LIMIT = 1e-3
 _ROUND_ROBIN = (0, 1, 2, 3, 4, 5, 0, 2, 1, 4, 3, 5, 0, 3, 1, 5, 2, 4, 0, 4, 1, 3, 2, 5, 0, 5, 1, 2, 3, 4)
 
 _OPTS = {"cache": True, "error_model": "numpy"}
+
+# Returned by a driver whose finite inputs gave a non-finite result (e.g.
+# q = 1e308 rad: theta^2 overflows), so chasles.fast can raise instead of
+# returning NaN. (rk4 is not checked: a state that blows up within a step is
+# a result, which chasles.simulate reports as "nonfinite".)
+OVERFLOW = 100
 
 
 # ------------------------------------------------------- 3-vector helpers
@@ -720,6 +727,8 @@ def fk_one(links, home, q, out):
     pose = np.empty((3, 4))
     _kinematics(links, q, work, False, pose)
     _compose_home(pose, home, out)
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -732,6 +741,8 @@ def fk_batch(links, home, q, out):
     for b in range(q.shape[0]):
         _kinematics(links, q[b], work, False, pose)
         _compose_home(pose, home, out[b])
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -753,6 +764,8 @@ def jacobian_one(links, q, out):
     pose = np.empty((3, 4))
     _kinematics(links, q, work, False, pose)
     _copy_jacobian(work, out)
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -765,6 +778,8 @@ def jacobian_batch(links, q, out):
     for b in range(q.shape[0]):
         _kinematics(links, q[b], work, False, pose)
         _copy_jacobian(work, out[b])
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -781,6 +796,8 @@ def jdot_qd_one(links, q, qd, out):
     pose = np.empty((3, 4))
     _kinematics(links, q, work, False, pose)
     _jdot_qd(work, qd, out)
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -795,6 +812,8 @@ def jdot_qd_batch(links, q, qd, out):
     for b in range(q.shape[0]):
         _kinematics(links, q[b], work, False, pose)
         _jdot_qd(work, qd[b], out[b])
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -829,6 +848,8 @@ def inverse_dynamics_one(links, q, qd, qdd, gravity, wrench, has_wrench, frictio
     pose = np.empty((3, 4))
     _kinematics(links, q, work, True, pose)
     _rnea(links, work, qd, qdd, gravity, wrench, has_wrench, friction, out)
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -845,6 +866,8 @@ def inverse_dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, frict
     for b in range(q.shape[0]):
         _kinematics(links, q[b], work, True, pose)
         _rnea(links, work, qd[b], qdd[b], gravity, wrench[b if has_wrench else 0], has_wrench, friction, out[b])
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -858,6 +881,8 @@ def mass_matrix_one(links, q, out):
     pose = np.empty((3, 4))
     _kinematics(links, q, work, True, pose)
     _mass_matrix(links, work, out)
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -870,6 +895,8 @@ def mass_matrix_batch(links, q, out):
     for b in range(q.shape[0]):
         _kinematics(links, q[b], work, True, pose)
         _mass_matrix(links, work, out[b])
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -885,6 +912,8 @@ def forward_dynamics_one(links, q, qd, tau, gravity, wrench, has_wrench, frictio
     work, square, vecs = new_work(links.shape[0])
     pose = np.empty((3, 4))
     _forward_dynamics(links, q, qd, tau, gravity, wrench, has_wrench, friction, work, square, vecs, pose, out)
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 
@@ -913,6 +942,8 @@ def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, frict
             pose,
             out[b],
         )
+    if not _all_finite(out):
+        return OVERFLOW
     return 0
 
 

@@ -55,12 +55,22 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 GRAVITY.setflags(write=False)
 
 
+def _broadcast(**arrays) -> tuple:
+    """The broadcast shape of the named arrays; the error names them and their shapes."""
+    try:
+        return np.broadcast_shapes(*(a.shape for a in arrays.values()))
+    except ValueError:
+        shapes = ", ".join(f"{k} {a.shape}" for k, a in arrays.items())
+        raise ValueError(f"the leading (batch) axes of the inputs do not broadcast: {shapes}") from None
+
+
 def _check_robot(robot) -> None:
     if not isinstance(robot, SerialRobot):
         raise TypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
 
 
 def _require_dynamics(robot: SerialRobot) -> None:
+    _check_robot(robot)
     if not robot.has_dynamics:
         raise ValueError(f"{robot.name!r} has no link inertias; dynamics need a robot built with inertias=")
 
@@ -132,7 +142,7 @@ def _inverse_dynamics_numpy(
     q = robot.check_configuration(q)
     qd = robot.check_configuration(qd, "qd")
     qdd = robot.check_configuration(qdd, "qdd")
-    batch = np.broadcast_shapes(q.shape, qd.shape, qdd.shape)[:-1]
+    batch = _broadcast(q=q, qd=qd, qdd=qdd)[:-1]
     q, qd, qdd = (np.broadcast_to(x, batch + (robot.n,)) for x in (q, qd, qdd))
     gravity = _check_gravity(gravity)
     wrench = _check_wrench(wrench, batch)
@@ -250,7 +260,10 @@ def coriolis_matrix(robot: SerialRobot, q, qd) -> np.ndarray:
     numpy.ndarray, shape (n, n)
         ``C @ qd == B[qd, qd]``.
     """
+    _check_robot(robot)
     qd = robot.check_configuration(qd, "qd")
+    if qd.shape != (robot.n,):
+        raise ValueError(f"qd must have shape ({robot.n},), got {qd.shape}")
     return coriolis_tensor(robot, q) @ qd
 
 
@@ -295,6 +308,7 @@ def friction_torque(robot: SerialRobot, qd) -> np.ndarray:
         Friction torque opposing the motion (it enters ``tau = ... + friction``),
         N m (N).
     """
+    _check_robot(robot)
     qd = robot.check_configuration(qd, "qd")
     v = robot.coulomb_velocity
     smooth = v > 0
@@ -311,6 +325,8 @@ def _forward_dynamics_numpy(
     _check_robot(robot)
     q = robot.check_configuration(q)
     tau = robot.check_configuration(tau, "tau")
+    shape = _broadcast(q=q, qd=robot.check_configuration(qd, "qd"), tau=tau)
+    q, tau = np.broadcast_to(q, shape), np.broadcast_to(tau, shape)
     bias = _inverse_dynamics_numpy(robot, q, qd, np.zeros_like(q), gravity=gravity, wrench=wrench, friction=friction)
     A = _mass_matrix_numpy(robot, q)
     rhs = np.broadcast_to(tau - bias, A.shape[:-1])
@@ -345,7 +361,7 @@ def inverse_dynamics(
     numpy.ndarray, shape (..., n)
         N m (N for prismatic joints).
     """
-    if method == "compiled":
+    if check_method(method) == "compiled":
         from . import fast  # imports numba on first use, not with chasles
 
         return fast.inverse_dynamics(robot, q, qd, qdd, gravity=gravity, wrench=wrench, friction=friction)
@@ -371,7 +387,7 @@ def mass_matrix(robot: SerialRobot, q, *, method: str = "compiled") -> np.ndarra
     numpy.ndarray, shape (..., n, n)
         Symmetric positive-definite; ``A_ij = s_i' Nc_max(i,j) s_j``.
     """
-    if method == "compiled":
+    if check_method(method) == "compiled":
         from . import fast  # imports numba on first use, not with chasles
 
         return fast.mass_matrix(robot, q)
@@ -405,7 +421,7 @@ def forward_dynamics(
     numpy.ndarray, shape (..., n)
         rad/s^2 (m/s^2).
     """
-    if method == "compiled":
+    if check_method(method) == "compiled":
         from . import fast  # imports numba on first use, not with chasles
 
         return fast.forward_dynamics(robot, q, qd, tau, gravity=gravity, wrench=wrench, friction=friction)
@@ -430,5 +446,6 @@ def kinetic_energy(robot: SerialRobot, q, qd) -> np.ndarray:
     numpy.ndarray, shape (...)
         Kinetic energy of the links and rotor armature, J.
     """
-    qd = robot.check_configuration(qd, "qd")
+    _check_robot(robot)
+    q, qd = robot._check_pair(q, qd)
     return 0.5 * np.einsum("...i,...ij,...j->...", qd, mass_matrix(robot, q), qd)

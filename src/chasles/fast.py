@@ -187,6 +187,9 @@ def _stack(items):
 def _raise_nonfinite(code: int, names, values) -> None:
     if code < 0:  # the checks above should have caught it
         raise ValueError(f"invalid input to a chasles.fast kernel: {', '.join(names)}")
+    if code == _kernels.OVERFLOW:
+        described = ", ".join(f"{n} = {np.asarray(v).tolist()}" for n, v in zip(names, values, strict=False))
+        raise ValueError(f"the result overflows: the inputs are too large ({described})")
     name = names[code - 2]
     value = values[code - 2]
     raise ValueError(f"{name} must be finite, got {np.asarray(value).tolist()}")
@@ -514,10 +517,10 @@ def _twist_control_torque_checked(
     qd = _array(qd, "qd")
     rate = _array(twist_rate, "twist_rate")
     g = _gravity(gravity)
-    damping = float(damping)
+    damping = se3.as_real(damping, "damping")
     if not damping >= 0.0 or damping == math.inf:
         raise ValueError(f"damping must be finite and non-negative, got {damping!r}")
-    twist_gain = float(twist_gain)
+    twist_gain = se3.as_real(twist_gain, "twist_gain")
     if not math.isfinite(twist_gain):
         raise ValueError(f"twist_gain must be finite, got {twist_gain!r}")
     k = _kernels
@@ -567,7 +570,7 @@ def _rk4_step_checked(robot: SerialRobot, q, qd, tau, dt, substeps: int = 1, gra
     qd = _array(qd, "qd")
     tau = _array(tau, "tau")
     g = _gravity(gravity)
-    dt = float(dt)
+    dt = se3.as_real(dt, "dt")
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt must be a positive finite time step in s, got {dt!r}")
     if isinstance(substeps, bool) or not isinstance(substeps, int | np.integer) or substeps < 1:
@@ -609,7 +612,7 @@ def fk(robot: SerialRobot, q) -> np.ndarray:
         try:
             if _kernels.fk_one(p.links, p.home, q, out) == 0:
                 return out
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return _fk_checked(robot, q)
 
@@ -622,7 +625,7 @@ def jacobian(robot: SerialRobot, q) -> np.ndarray:
         try:
             if _kernels.jacobian_one(links, q, out) == 0:
                 return out
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return _jacobian_checked(robot, q)
 
@@ -634,7 +637,7 @@ def jacobian_rate_qd(robot: SerialRobot, q, qd) -> np.ndarray:
         try:
             if _kernels.jdot_qd_one(p.links, q, qd, out) == 0:
                 return out
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return _jacobian_rate_qd_checked(robot, q, qd)
 
@@ -648,7 +651,7 @@ def inverse_dynamics(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=Non
             g = _GRAVITY if gravity is GRAVITY else gravity
             if _kernels.inverse_dynamics_one(links, q, qd, qdd, g, _NO_WRENCH, False, friction, out) == 0:
                 return out
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return _inverse_dynamics_checked(robot, q, qd, qdd, gravity, wrench, friction)
 
@@ -662,7 +665,7 @@ def forward_dynamics(robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=Non
             g = _GRAVITY if gravity is GRAVITY else gravity
             if _kernels.forward_dynamics_one(links, q, qd, tau, g, _NO_WRENCH, False, friction, out) == 0:
                 return out
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return _forward_dynamics_checked(robot, q, qd, tau, gravity, wrench, friction)
 
@@ -676,7 +679,7 @@ def mass_matrix(robot: SerialRobot, q) -> np.ndarray:
         try:
             if _kernels.mass_matrix_one(links, q, out) == 0:
                 return out
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return _mass_matrix_checked(robot, q)
 
@@ -692,7 +695,13 @@ def twist_control_torque(
     twist_gain: float = 0.0,
 ):
     p = _cached(robot)
-    if p is not None and p.has_dynamics and type(friction) is bool and damping != math.inf:
+    if (
+        p is not None
+        and p.has_dynamics
+        and type(friction) is bool
+        and isinstance(damping, float)
+        and damping != math.inf
+    ):
         tau = np.empty(6)
         sigma = np.empty(1)
         try:
@@ -700,7 +709,7 @@ def twist_control_torque(
             links = p.links
             if _kernels.twist_control_one(links, q, qd, twist_rate, twist_gain, g, friction, damping, tau, sigma) == 0:
                 return tau, sigma[0]
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return _twist_control_torque_checked(robot, q, qd, twist_rate, gravity, friction, damping, twist_gain)
 
@@ -715,7 +724,7 @@ def rk4_step(robot: SerialRobot, q, qd, tau, dt, substeps: int = 1, gravity=GRAV
             g = _GRAVITY if gravity is GRAVITY else gravity
             if _kernels.rk4_one(p.links, q, qd, tau, g, dt, substeps, friction, q_new, qd_new) == 0:
                 return q_new, qd_new
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return _rk4_step_checked(robot, q, qd, tau, dt, substeps, gravity, friction)
 
@@ -762,7 +771,7 @@ def exp(s) -> np.ndarray:
         try:
             if _se3_kernels.exp_one(s, out) == 0:
                 return out
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return se3.exp(s)
 
@@ -793,6 +802,6 @@ def log(g) -> np.ndarray:
         try:
             if _se3_kernels.log_one(g, out) == 0:
                 return out
-        except TypeError:
+        except (TypeError, ValueError):  # numba's dispatch refuses these types: convert and check
             pass
     return se3.log(g)

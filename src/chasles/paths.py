@@ -328,6 +328,8 @@ def circle(start_pose, centre, axis, rate: float) -> ScrewPath:
     ScrewPath
         The circle, ``kind == "circle"``, timing ``"constant"``.
     """
+    if se3.check_vector3(centre, "centre").shape != (3,):
+        raise ValueError(f"centre must have shape (3,), got {np.shape(centre)}")
     s = _positive(rate, "rate", MAX_RATE, "rad/s") * se3.screw(axis, centre, 0.0)
     _bounded_twist(s, "the circle")
     return ScrewPath(
@@ -446,7 +448,7 @@ def pose_to_pose(g0, g1, duration: float, timing: str = "quintic") -> ScrewPath:
     T = se3.as_real(duration, "duration")
     if not np.isfinite(T) or T <= 0:
         raise ValueError(f"duration must be positive and finite, got {duration!r}")
-    if timing not in TIMINGS:
+    if not isinstance(timing, str) or timing not in TIMINGS:
         raise ValueError(f"timing must be one of {TIMINGS}, got {timing!r}")
     s = se3.log(g1 @ se3.inverse(g0))
     return ScrewPath(

@@ -406,6 +406,16 @@ class SerialRobot:
             raise ValueError(f"{name} must be finite, got {a.tolist()}")
         return a
 
+    def _check_pair(self, q, qd):
+        """``q`` and ``qd`` checked and broadcast over their leading axes (an error names both)."""
+        q = self.check_configuration(q)
+        qd = self.check_configuration(qd, "qd")
+        try:
+            shape = np.broadcast_shapes(q.shape, qd.shape)
+        except ValueError:
+            raise ValueError(f"q and qd must broadcast, got shapes {q.shape} and {qd.shape}") from None
+        return np.broadcast_to(q, shape), np.broadcast_to(qd, shape)
+
     def within_limits(self, q) -> np.ndarray:
         """Whether each configuration lies within the joint limits; shape (...).
 
@@ -437,7 +447,10 @@ class SerialRobot:
             The rigid motion of link ``i`` from its home placement.
         """
         q = self.check_configuration(q)
-        steps = se3._exp(q[..., :, None] * self.screws)  # (..., n, 4, 4)
+        with np.errstate(all="ignore"):  # an overflow is reported below, naming q
+            steps = se3._exp(q[..., :, None] * self.screws)  # (..., n, 4, 4)
+        if not np.all(np.isfinite(steps)):
+            raise ValueError(f"q is too large: the joint motions overflow, got q = {q.tolist()}")
         out = np.empty_like(steps)
         P = steps[..., 0, :, :]
         out[..., 0, :, :] = P
@@ -462,7 +475,7 @@ class SerialRobot:
         numpy.ndarray, shape (..., 4, 4)
             Pose of the tool frame in the base frame, translation in m.
         """
-        if method == "compiled":
+        if check_method(method) == "compiled":
             from . import fast  # numba is imported on first use, not with chasles
 
             return fast.fk(self, q)
@@ -485,7 +498,7 @@ class SerialRobot:
         numpy.ndarray, shape (..., 6, n)
             Column ``i`` is the screw ``s_i(q)``, ``(omega, v)``, base frame.
         """
-        if method == "compiled":
+        if check_method(method) == "compiled":
             from . import fast
 
             return fast.jacobian(self, q)
@@ -529,7 +542,7 @@ class SerialRobot:
         numpy.ndarray, shape (..., 6)
             ``(omega, v)`` in the base frame, rad/s and m/s.
         """
-        qd = self.check_configuration(qd, "qd")
+        q, qd = self._check_pair(q, qd)
         return np.einsum("...ij,...j->...i", self.joint_screws(q), qd)
 
     def jacobian_rate(self, q, qd) -> np.ndarray:
@@ -546,7 +559,7 @@ class SerialRobot:
             Column ``i`` is ``sum_{j<i} qd_j [s_j, s_i]``; ``V_{i-1}`` is the
             twist of link ``i - 1``.
         """
-        qd = self.check_configuration(qd, "qd")
+        q, qd = self._check_pair(q, qd)
         J = np.swapaxes(self.joint_screws(q), -1, -2)  # (..., n, 6)
         V_before = np.cumsum(J * qd[..., :, None], axis=-2) - J * qd[..., :, None]
         return np.swapaxes(se3._bracket(V_before, J), -1, -2)

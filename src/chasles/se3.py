@@ -90,6 +90,9 @@ def _as_array(x, name: str) -> np.ndarray:
         raise TypeError(f"{name} must be real, got a complex array {a.tolist()!r}")
     if kind == "b":
         raise TypeError(f"{name} must be an array of numbers, got booleans {a.tolist()!r}")
+    if kind in "USV" or (kind == "O" and any(isinstance(v, str | bytes) for v in a.flat)):
+        # astype(float) would read "1" as 1.0: text is not a number here.
+        raise ValueError(f"{name} must be an array of numbers, got {x!r}")
     if kind == "O" and any(isinstance(v, complex | np.complexfloating) for v in a.flat):
         raise TypeError(f"{name} must be real, got {x!r}")
     if kind == "O" and any(isinstance(v, bool | np.bool_) for v in a.flat):
@@ -153,7 +156,10 @@ def as_real(x, name: str) -> float:
     if isinstance(x, bool | np.bool_) or isinstance(x, complex | np.complexfloating):
         raise TypeError(f"{name} must be a real number, got {x!r}")
     if isinstance(x, int | float | np.integer | np.floating):
-        return float(x)
+        try:
+            return float(x)
+        except OverflowError:
+            raise ValueError(f"{name} = {x!r} is too large for a float") from None
     a = _as_array(x, name) if not isinstance(x, str) else None
     if a is None:
         raise TypeError(f"{name} must be a real number, got {x!r}")
@@ -251,9 +257,10 @@ def skew(w) -> np.ndarray:
     numpy.ndarray, shape (..., 3, 3)
         The antisymmetric matrix ``[[0, -w3, w2], [w3, 0, -w1], [-w2, w1, 0]]``.
     """
-    w = _as_array(w, "w")
-    if w.ndim == 0 or w.shape[-1] != 3:
-        raise ValueError(f"w must have shape (..., 3), got shape {w.shape}")
+    return _skew(check_vector3(w, "w"))
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
     out = np.zeros(w.shape[:-1] + (3, 3))
     out[..., 0, 1] = -w[..., 2]
     out[..., 0, 2] = w[..., 1]
@@ -280,6 +287,12 @@ def unskew(W) -> np.ndarray:
     W = _as_array(W, "W")
     if W.ndim < 2 or W.shape[-2:] != (3, 3):
         raise ValueError(f"W must have shape (..., 3, 3), got shape {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise ValueError(f"W must be finite, got {W.tolist()}")
+    return _unskew(W)
+
+
+def _unskew(W: np.ndarray) -> np.ndarray:
     return 0.5 * np.stack(
         [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]],
         axis=-1,
@@ -308,7 +321,7 @@ def hat(s) -> np.ndarray:
     """
     s = check_screw(s, "s")
     out = np.zeros(s.shape[:-1] + (4, 4))
-    out[..., :3, :3] = skew(s[..., :3])
+    out[..., :3, :3] = _skew(s[..., :3])
     out[..., :3, 3] = s[..., 3:]
     return out
 
@@ -340,7 +353,7 @@ def vee(S) -> np.ndarray:
     scale = max(1.0, float(np.max(np.abs(S))))
     if np.max(np.abs(W + np.swapaxes(W, -1, -2))) > 1e-9 * scale or np.max(np.abs(S[..., 3, :])) > 1e-9 * scale:
         raise ValueError(f"S must be [[W, v], [0, 0]] with W antisymmetric, got {S.tolist()}")
-    return np.concatenate([unskew(W), S[..., :3, 3]], axis=-1)
+    return np.concatenate([_unskew(W), S[..., :3, 3]], axis=-1)
 
 
 # ----------------------------------------------------------------- exp / log
@@ -385,7 +398,7 @@ def _exp(s: np.ndarray) -> np.ndarray:
     a = np.where(small, 1.0 - th2 / 6.0 + th2 * th2 / 120.0, np.sin(ths) / ths)
     b = np.where(small, 0.5 - th2 / 24.0 + th2 * th2 / 720.0, (1.0 - np.cos(ths)) / ths**2)
     c = np.where(small, 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0, (ths - np.sin(ths)) / ths**3)
-    W = skew(w)
+    W = _skew(w)
     W2 = W @ W
     eye = np.eye(3)
     R = eye + a[..., None, None] * W + b[..., None, None] * W2
@@ -399,7 +412,7 @@ def _exp(s: np.ndarray) -> np.ndarray:
 
 def _log_rotation(R: np.ndarray) -> np.ndarray:
     """Rotation vector of a stack of rotations, angle in [0, pi]; (..., 3, 3) -> (..., 3)."""
-    a = 2.0 * unskew(R)  # = 2 sin(theta) n
+    a = 2.0 * _unskew(R)  # = 2 sin(theta) n
     sin_th = 0.5 * np.linalg.norm(a, axis=-1)
     cos_th = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
     th = np.arctan2(sin_th, cos_th)
@@ -466,7 +479,7 @@ def _log(g: np.ndarray) -> np.ndarray:
         1.0 / 12.0 + th2 / 720.0 + th2 * th2 / 30240.0 + th2**3 / 1209600.0,
         (1.0 - ths * np.sin(ths) / (2.0 * (1.0 - np.cos(ths)))) / ths**2,
     )
-    W = skew(w)
+    W = _skew(w)
     Ginv = np.eye(3) - 0.5 * W + d[..., None, None] * (W @ W)
     v = np.einsum("...ij,...j->...i", Ginv, p)
     return np.concatenate([w, v], axis=-1)
@@ -489,6 +502,8 @@ def inverse(g) -> np.ndarray:
     g = _as_array(g, "g")
     if g.ndim < 2 or g.shape[-2:] != (4, 4):
         raise ValueError(f"g must have shape (..., 4, 4), got shape {g.shape}")
+    if not np.all(np.isfinite(g)):
+        raise ValueError(f"g must be finite, got {g.tolist()}")
     Rt = np.swapaxes(g[..., :3, :3], -1, -2)
     out = np.zeros(g.shape)
     out[..., :3, :3] = Rt
@@ -526,7 +541,7 @@ def _Ad(g: np.ndarray) -> np.ndarray:
     out = np.zeros(g.shape[:-2] + (6, 6))
     out[..., :3, :3] = R
     out[..., 3:, 3:] = R
-    out[..., 3:, :3] = skew(p) @ R
+    out[..., 3:, :3] = _skew(p) @ R
     return out
 
 
@@ -548,7 +563,7 @@ def Ad_inv(g) -> np.ndarray:
     out = np.zeros(g.shape[:-2] + (6, 6))
     out[..., :3, :3] = Rt
     out[..., 3:, 3:] = Rt
-    out[..., 3:, :3] = -Rt @ skew(g[..., :3, 3])
+    out[..., 3:, :3] = -Rt @ _skew(g[..., :3, 3])
     return out
 
 
@@ -593,10 +608,10 @@ def ad(s) -> np.ndarray:
 
 def _ad(s: np.ndarray) -> np.ndarray:
     out = np.zeros(s.shape[:-1] + (6, 6))
-    W = skew(s[..., :3])
+    W = _skew(s[..., :3])
     out[..., :3, :3] = W
     out[..., 3:, 3:] = W
-    out[..., 3:, :3] = skew(s[..., 3:])
+    out[..., 3:, :3] = _skew(s[..., 3:])
     return out
 
 

@@ -23,7 +23,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .. import dynamics, geometry
+from .. import dynamics, geometry, se3
 from ..errors import SingularConfigurationError
 from ..robot import SerialRobot
 
@@ -130,7 +130,7 @@ def check_path(path):
 
 def check_gain(value, name: str, allow_zero: bool = True) -> float:
     """A finite, non-negative (or positive) gain as a float."""
-    x = float(value)
+    x = se3.as_real(value, name)  # refuses None, strings, complex and bools, naming the gain
     if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
         expected = "non-negative" if allow_zero else "positive"
         raise ValueError(f"{name} must be a finite {expected} number, got {value!r}")
@@ -234,8 +234,9 @@ class TwistLaw:
     def _state(self, q, qd):
         # Copies: writable float64 arrays are what the compiled kernels take
         # directly (a read-only one, e.g. a named configuration, is slow there).
-        q = np.array(q, dtype=float)
-        qd = np.array(qd, dtype=float)
+        # se3.as_real_array refuses complex (np.array(q, float) would drop the imaginary part).
+        q = np.array(se3.as_real_array(q, "q"), dtype=float)
+        qd = np.array(se3.as_real_array(qd, "qd"), dtype=float)
         if self.method != "fast":  # the compiled kernels check finiteness themselves
             q = self.model.check_configuration(q)  # raises, naming the bad value
             qd = self.model.check_configuration(qd, "qd")

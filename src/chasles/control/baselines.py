@@ -27,7 +27,10 @@ class _JointTrajectory:
     """``q_d(t), qd_d(t), qdd_d(t)`` of a path by warm-started inverse kinematics."""
 
     def __init__(self, model, path, q_guess, ik_tol):
-        self.model, self.path, self.ik_tol = model, path, float(ik_tol)
+        ik_tol = se3.as_real(ik_tol, "ik_tol")
+        if not (np.isfinite(ik_tol) and ik_tol > 0):
+            raise ValueError(f"ik_tol must be a positive finite tolerance (rad and m), got {ik_tol!r}")
+        self.model, self.path, self.ik_tol = model, path, ik_tol
         self.q_guess0 = None if q_guess is None else model.check_configuration(q_guess, "q_guess").copy()
         self.reset()
 
