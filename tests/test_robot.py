@@ -266,13 +266,13 @@ def test_bad_inertias_raise_naming_the_link(puma_like):
         SerialRobot.from_screws(screws, M, inertias=[ok] * 5)
     negative_mass = ok.copy()
     negative_mass[3:, 3:] *= -1
-    with pytest.raises(ValueError, match=r"mass of link 2 \('joint3'\) must be positive, got -1\.0"):
+    with pytest.raises(ValueError, match=r"mass of link 2 \('joint3'\) in inertias must be positive, got -1\.0"):
         SerialRobot.from_screws(screws, M, inertias=[ok, ok, negative_mass, ok, ok, ok])
     triangle = ok.copy()
     triangle[:3, :3] = np.diag([0.01, 0.01, 0.05])
-    with pytest.raises(ValueError, match=r"of link 4 \('joint5'\) breaks the triangle inequality"):
+    with pytest.raises(ValueError, match=r"of link 4 \('joint5'\) in inertias breaks the triangle inequality"):
         SerialRobot.from_screws(screws, M, inertias=[ok, ok, ok, ok, triangle, ok])
     asym = ok.copy()
     asym[0, 1] = 0.5
-    with pytest.raises(ValueError, match=r"of link 0 \('joint1'\) is not of the form"):
+    with pytest.raises(ValueError, match=r"of link 0 \('joint1'\) in inertias is not of the form"):
         SerialRobot.from_screws(screws, M, inertias=[asym, ok, ok, ok, ok, ok])

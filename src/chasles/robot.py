@@ -116,7 +116,10 @@ def _check_per_joint(robot, key: str, rule: str) -> None:
 
 
 def _check_names(names, n: int) -> tuple:
-    names = tuple(names)
+    try:
+        names = tuple(names)
+    except TypeError:
+        raise TypeError(f"joint_names must be a sequence of {n} strings, got {names!r}") from None
     if len(names) != n:
         raise ValueError(f"joint_names must name {n} joints, got {len(names)}: {names}")
     for i, name in enumerate(names):
@@ -259,7 +262,9 @@ class SerialRobot:
             if len(items) != n:
                 raise ValueError(f"inertias must have one entry per link ({n}), got {len(items)}")
             mats = [
-                x.matrix if isinstance(x, SpatialInertia) else check_inertia_matrix(x, f"link {i} ({names[i]!r})")
+                x.matrix
+                if isinstance(x, SpatialInertia)
+                else check_inertia_matrix(x, f"link {i} ({names[i]!r}) in inertias")
                 for i, x in enumerate(items)
             ]
             set_("inertias", _readonly(np.stack(mats)))

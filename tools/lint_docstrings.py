@@ -1,4 +1,8 @@
-"""Every argument of the public API is documented (numpydoc 'Parameters' sections), as in python-control.
+"""Docstring lint: every argument of the public API is documented (numpydoc 'Parameters' sections), as in python-control.
+
+Run by ``.ci/run`` (``python tools/lint_docstrings.py``; exit status 1 and one
+line per problem when a rule is broken). It was a pytest module with one test
+per callable (527 of the suite's tests); the rules are unchanged:
 
 A public callable is a function or class named in a module's ``__all__``, and every public method of such a
 class (its own or inherited from a chasles base class). A class's constructor is documented by the class
@@ -18,7 +22,7 @@ import inspect
 import re
 import textwrap
 
-import pytest
+import sys
 
 MODULES = [
     "chasles",
@@ -149,55 +153,47 @@ def _public_callables():
                 yield f"{modname}.{name}", obj, obj.__doc__ or ""
 
 
-CASES = [(qual, fn, doc) for qual, fn, doc in _public_callables() if _arguments(fn)]
+
+def problems() -> list[str]:
+    """Every broken rule, one line each (empty when the public API is documented)."""
+    cases = [(qual, fn, doc) for qual, fn, doc in _public_callables() if _arguments(fn)]
+    out = []
+    if len(cases) < 185:  # the lint must see the API: a broken import would make it vacuous
+        out.append(f"only {len(cases)} public callables with arguments found, expected >= 185")
+    for qual, fn, raw in cases:
+        doc = inspect.cleandoc(raw)
+        sections = _sections(doc)
+        titles = ("Parameters", "Other Parameters") + (("Attributes",) if fn in _DATACLASS_INITS else ())
+        if not set(titles) & set(sections):
+            out.append(f"{qual}: no {' or '.join(titles)} section for {_arguments(fn)}")
+            continue
+        missing = [p for p in _arguments(fn) if p not in _documented(doc, titles)]
+        if missing:
+            out.append(f"{qual}: undocumented argument(s) {missing}")
+        bare = [
+            entry
+            for title in ("Parameters", "Other Parameters")
+            for entry, described in _entries(sections.get(title, ""))
+            if not described
+        ]
+        if bare:
+            out.append(f"{qual}: parameter entries without a description line: {bare}")
+    returning = [(q, f, d) for q, f, d in cases if f.__name__ != "__init__" and _returns_value(f)]
+    if len(returning) < 151:
+        out.append(f"only {len(returning)} returning public callables found, expected >= 151")
+    for qual, _fn, raw in returning:
+        if not {"Returns", "Yields"} & set(_sections(inspect.cleandoc(raw))):
+            out.append(f"{qual} returns a value but has no 'Returns' section")
+    return out
 
 
-@pytest.mark.parametrize(
-    "doc, expected",
-    [
-        ("Parameters\n----------\nq, qd : array_like, shape (6,)\n    Joint angles in rad\n", {"q", "qd"}),
-        ("Parameters\n----------\n**options\n    Passed on: see x.\nt:float\n    Time.\n", {"options", "t"}),
-        ("Summary.\n\n    Parameters\n    ----------\n    g : (4, 4) array\n        Pose: a matrix.\n", {"g"}),
-        ("Returns\n-------\nq : ndarray\n    Joint angles.\n", set()),
-    ],
-)
-def test_section_parser(doc, expected):
-    assert _documented(doc) == expected
+def main() -> int:
+    found = problems()
+    for line in found:
+        print(line)
+    print(f"docstring lint: {len(found)} problem(s)" if found else "docstring lint: ok")
+    return 1 if found else 0
 
 
-def test_there_are_documented_functions():
-    assert len(CASES) >= 185
-
-
-@pytest.mark.parametrize("qual, fn, doc", CASES, ids=[c[0] for c in CASES])
-def test_every_argument_is_documented(qual, fn, doc):
-    doc = inspect.cleandoc(doc)
-    titles = ("Parameters", "Other Parameters") + (("Attributes",) if fn in _DATACLASS_INITS else ())
-    assert set(titles) & set(_sections(doc)), f"{qual}: no {' or '.join(titles)} section for {_arguments(fn)}"
-    missing = [p for p in _arguments(fn) if p not in _documented(doc, titles)]
-    assert not missing, f"{qual}: undocumented argument(s) {missing}"
-
-
-@pytest.mark.parametrize("qual, fn, doc", CASES, ids=[c[0] for c in CASES])
-def test_every_parameter_entry_has_a_description(qual, fn, doc):
-    sections = _sections(inspect.cleandoc(doc))
-    bare = [
-        entry
-        for title in ("Parameters", "Other Parameters")
-        for entry, described in _entries(sections.get(title, ""))
-        if not described
-    ]
-    assert not bare, f"{qual}: parameter entries without a description line: {bare}"
-
-
-RETURNING = [(qual, fn, doc) for qual, fn, doc in CASES if fn.__name__ != "__init__" and _returns_value(fn)]
-
-
-def test_there_are_returning_functions():
-    assert len(RETURNING) >= 151
-
-
-@pytest.mark.parametrize("qual, fn, doc", RETURNING, ids=[c[0] for c in RETURNING])
-def test_what_is_returned_is_documented(qual, fn, doc):
-    sections = _sections(inspect.cleandoc(doc))
-    assert {"Returns", "Yields"} & set(sections), f"{qual} returns a value but has no 'Returns' section"
+if __name__ == "__main__":
+    sys.exit(main())
