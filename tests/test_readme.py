@@ -1,35 +1,67 @@
-"""The README's Python examples run, in order, in one namespace (blocks with '...' placeholders are skipped)."""
+"""Every Python block of the README runs on its own, in a fresh interpreter, and prints what the README says.
+
+Each block runs in a subprocess in an empty temporary directory (with the
+repository's ``examples`` linked in, as the blocks read its URDF and TOML
+files), so a block that needs a name from an earlier one fails. Where the
+README says what a block prints (```` prints `...` ```` right after it), the
+printed text must match; timings (a number before ``us``) vary by machine
+and match any number. No block may leave a ``MUJOCO_LOG.TXT`` behind.
+"""
 
 from __future__ import annotations
 
 import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+_BLOCK = re.compile(r"```python\n(.*?)```\n(?:\n(?:prints `([^`]*)`)?)?", re.S)
 
 
 def _blocks():
     text = (ROOT / "README.md").read_text()
-    return [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S) if "..." not in b]
+    out = []
+    for m in _BLOCK.finditer(text):
+        line = text[: m.start()].count("\n") + 1
+        out.append((line, m.group(1), m.group(2)))
+    return out
 
 
-def test_readme_has_examples():
-    assert len(_blocks()) >= 6
+BLOCKS = _blocks()
 
 
-def test_readme_examples_run(tmp_path, monkeypatch):
-    pytest.importorskip("matplotlib")
-    pytest.importorskip("mujoco")
+def _pattern(printed: str) -> str:
+    """The README's printed text as a regex: exact, except timings ('6 us') match any number."""
+    parts = re.split(r"\d+(?:\.\d+)? us\b", printed)
+    return r"\d+(?:\.\d+)? us".join(re.escape(p) for p in parts)
+
+
+def test_readme_has_examples_and_states_outputs():
+    assert len(BLOCKS) >= 10
+    assert sum(printed is not None for _, _, printed in BLOCKS) >= 2
+    assert not any("..." in code for _, code, _ in BLOCKS), "a block with a '...' placeholder cannot run"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("line", "code", "printed"), BLOCKS, ids=[f"line{b[0]}" for b in BLOCKS])
+def test_readme_block_runs_alone(tmp_path, line, code, printed):
     os.symlink(ROOT / "examples", tmp_path / "examples")
-    monkeypatch.chdir(tmp_path)  # the examples write files (URDF, PNGs, HTML)
-    namespace: dict = {}
-    for i, block in enumerate(_blocks()):
-        try:
-            exec(compile(block, f"README block {i}", "exec"), namespace)
-        except Exception as exc:  # pragma: no cover - the message says which block
-            raise AssertionError(f"README python block {i} failed: {exc!r}\n{block}") from exc
-    for name in ("path.png", "report.html", "arm.gif", "ur5_chasles.urdf"):
-        assert (tmp_path / name).stat().st_size > 0, name
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600, check=False
+    )
+    assert proc.returncode == 0, f"README block at line {line} failed on its own:\n{proc.stderr[-3000:]}"
+    if printed is not None:
+        assert re.fullmatch(_pattern(printed), proc.stdout.strip()), (
+            f"README block at line {line} printed {proc.stdout.strip()!r}; the README says {printed!r}"
+        )
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists(), "MuJoCo wrote its log into the working directory"
+
+
+def test_the_output_pattern_is_exact_but_for_timings():
+    pattern = _pattern("twist error 5.8e-02 -> 1.0e-04, 6 us per control step")
+    assert re.fullmatch(pattern, "twist error 5.8e-02 -> 1.0e-04, 13 us per control step")
+    assert not re.fullmatch(pattern, "twist error 5.8e-02 -> 1.1e-04, 6 us per control step")

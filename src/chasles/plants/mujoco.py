@@ -31,6 +31,8 @@ Examples
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .. import dynamics
@@ -52,7 +54,21 @@ def _import_mujoco():
             "MujocoPlant needs the MuJoCo simulator, which is not installed: "
             "install the extra with `pip install chasles[mujoco]` (or `pip install mujoco`)"
         ) from exc
+    _route_mujoco_warnings(mujoco)
     return mujoco
+
+
+def _mujoco_warning(message: str) -> None:
+    warnings.warn(f"MuJoCo: {message}", RuntimeWarning, stacklevel=2)
+
+
+def _route_mujoco_warnings(mujoco) -> None:
+    """MuJoCo's warnings as Python ``RuntimeWarning``s, not a MUJOCO_LOG.TXT in the working directory (#12).
+
+    Only when no handler is installed already (an application's own is kept).
+    """
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_mujoco_warning)
 
 
 def _is_number(x) -> bool:
