@@ -22,6 +22,7 @@ CASES = Path(__file__).with_name("fuzz_cases.py")
 TARGETS = ("se3", "fast", "robot", "dynamics", "paths", "control", "simulate")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("target", TARGETS)
 def test_fuzz(target):
     env = dict(os.environ)

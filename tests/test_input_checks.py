@@ -18,7 +18,8 @@ import chasles
 from chasles import SerialRobot, SpatialInertia, dynamics, fast, paths, se3, simulate
 from chasles.models import puma560
 from chasles.plants import RigidBodyPlant
-from chasles.simulate import MAX_SAMPLES, STATUSES
+
+SIMULATE = importlib.import_module("chasles.simulate")  # the module (chasles.simulate is the function)
 
 Q0 = np.array([0.2, 0.7, -2.5, 0.3, 0.9, 0.2])
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -214,7 +215,7 @@ def test_simulate_caps_samples_before_any_work(robot):
         simulate(robot, Never(), Q0, duration=1.0, control_period=1e-9)
     with pytest.raises(ValueError, match=r"needs 100000001 samples"):
         simulate(robot, Never(), Q0, duration=100.0, control_period=None, sample_period=1e-6)
-    assert MAX_SAMPLES == 1_000_000
+    assert SIMULATE.MAX_SAMPLES == 1_000_000
 
 
 def test_simulate_options_are_keyword_only(robot):
@@ -259,10 +260,10 @@ def test_urdf_velocity_limits_are_checked(tmp_path):
 def test_every_status_is_documented_in_one_table():
     doc = importlib.import_module("chasles.simulate").__doc__
     readme = README.read_text()
-    for status in STATUSES:
+    for status in SIMULATE.STATUSES:
         assert re.search(rf"^``{status}``\s", doc, re.M), status
         assert re.search(rf"^\| `{status}` \|", readme, re.M), status
-    assert {"velocity_limit", "integrator_failed"} <= set(STATUSES)
+    assert {"velocity_limit", "integrator_failed"} <= set(SIMULATE.STATUSES)
 
 
 class _NullPlant:
@@ -303,3 +304,18 @@ def test_rigid_body_plant_takes_the_same_integrator_spelling_as_mujoco(robot):
     assert RigidBodyPlant(robot, integrator="dop853").integrator == "DOP853"
     with pytest.raises(ValueError, match="integrator must be one of"):
         RigidBodyPlant(robot, integrator="euler")
+
+
+def test_mujoco_warnings_do_not_write_a_log_file(tmp_path, monkeypatch):
+    pytest.importorskip("mujoco")
+    from chasles.plants import MujocoPlant
+
+    monkeypatch.chdir(tmp_path)
+    plant = MujocoPlant(puma560(), timestep=1e-3)
+    plant.reset(Q0, np.zeros(6))
+    with (
+        pytest.warns(RuntimeWarning, match="MuJoCo: Nan, Inf or huge value in QACC"),
+        pytest.raises(RuntimeError, match="diverged"),
+    ):
+        plant.advance(np.full(6, 1e300), 1e-3)  # MuJoCo finds the simulation unstable and says so
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
