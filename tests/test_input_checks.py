@@ -173,6 +173,7 @@ def test_spatial_inertia_constructor_checks_its_matrix():
         (lambda: paths.screw_motion(np.eye(4), [0, 0, 1e4, 0, 0, 0]), "twist turns at 10000 rad/s"),
         (lambda: paths.helix(np.eye(4), [1e4, 0, 0], [0, 0, 1], 0.0, 1.0), "the helix .* moves at 10000 m/s"),
         (lambda: paths.accelerating(np.eye(4), np.eye(6)[0], 1e9), "acceleration = 1000000000.0 1/s.2 is beyond"),
+        (lambda: paths.pose_to_pose(np.eye(4), np.diag([-1.0, -1, 1, 1]), 1e-6), "pose-to-pose motion .* turns at"),
     ],
 )
 def test_path_rates_are_bounded(build, match):

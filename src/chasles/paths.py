@@ -451,6 +451,7 @@ def pose_to_pose(g0, g1, duration: float, timing: str = "quintic") -> ScrewPath:
     if not isinstance(timing, str) or timing not in TIMINGS:
         raise ValueError(f"timing must be one of {TIMINGS}, got {timing!r}")
     s = se3.log(g1 @ se3.inverse(g0))
+    _bounded_twist(s / T, "the pose-to-pose motion (on average)")
     return ScrewPath(
         g0, s, "pose_to_pose", timing=timing, duration=T, params={"goal": g1.tolist(), "duration": T, "timing": timing}
     )
