@@ -41,10 +41,39 @@ import numpy as np
 from . import se3
 from .inertia import SpatialInertia, check_inertia_matrix
 
-__all__ = ["JOINT_TYPES", "SerialRobot"]
+__all__ = ["JOINT_TYPES", "METHODS", "SerialRobot", "check_method"]
 
 #: The joint types a serial robot may have.
 JOINT_TYPES = ("revolute", "prismatic", "helical")
+
+#: How :meth:`SerialRobot.fk`, :meth:`SerialRobot.jacobian` and the dynamics
+#: compute: ``"compiled"`` (the default: the numba kernels of
+#: :mod:`chasles.fast`) or ``"numpy"`` (the readable reference they are
+#: tested against).
+METHODS = ("compiled", "numpy")
+
+
+def check_method(method) -> str:
+    """Return ``method`` if it is one of :data:`METHODS`, else raise.
+
+    Parameters
+    ----------
+    method : str
+        ``"compiled"`` or ``"numpy"``.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        If ``method`` is not one of :data:`METHODS`.
+    """
+    if not isinstance(method, str) or method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    return method
+
 
 # Tolerance on |omega| = 1 (revolute, helical), |v| = 1 (prismatic) and on
 # the zero pitch of a revolute joint.
@@ -60,7 +89,7 @@ def _readonly(a) -> np.ndarray:
 def _per_joint(values, n: int, name: str, default: float) -> np.ndarray:
     if values is None:
         return _readonly(np.full(n, default))
-    a = np.asarray(values, dtype=float)
+    a = se3.as_real_array(values, name)
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.shape != (n,):
@@ -68,6 +97,40 @@ def _per_joint(values, n: int, name: str, default: float) -> np.ndarray:
     if np.any(np.isnan(a)):
         raise ValueError(f"{name} must not contain NaN, got {a.tolist()}")
     return _readonly(a)
+
+
+def _check_per_joint(robot, key: str, rule: str) -> None:
+    """Check one per-joint attribute against ``rule``; the message names the joint and value."""
+    a = getattr(robot, key)
+    if rule == "finite >= 0":
+        bad = ~(np.isfinite(a) & (a >= 0))
+        expected = "finite and non-negative"
+    else:  # "> 0": a limit, inf meaning none
+        bad = ~(a > 0)
+        expected = "positive (inf for no limit)"
+    if np.any(bad):
+        j = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"{key} must be {expected}; joint {j} ({robot.joint_names[j]!r}) has {float(a[j])!r} in {a.tolist()}"
+        )
+
+
+def _check_names(names, n: int) -> tuple:
+    try:
+        names = tuple(names)
+    except TypeError:
+        raise TypeError(f"joint_names must be a sequence of {n} strings, got {names!r}") from None
+    if len(names) != n:
+        raise ValueError(f"joint_names must name {n} joints, got {len(names)}: {names}")
+    for i, name in enumerate(names):
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"joint_names[{i}] must be a non-empty string, got {name!r}")
+    seen = {}
+    for i, name in enumerate(names):
+        if name in seen:
+            raise ValueError(f"joint_names must be unique: {name!r} names joints {seen[name]} and {i}")
+        seen[name] = i
+    return names
 
 
 def _infer_joint_type(s: np.ndarray) -> str:
@@ -175,9 +238,14 @@ class SerialRobot:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("screws", _readonly(S))
         set_("home_pose", _readonly(se3.check_pose(self.home_pose, "home_pose")))
-        names = tuple(f"joint{i + 1}" for i in range(n)) if self.joint_names is None else tuple(self.joint_names)
-        if len(names) != n:
-            raise ValueError(f"joint_names must name {n} joints, got {len(names)}: {names}")
+        if not isinstance(self.name, str):
+            raise TypeError(f"name must be a string, got {self.name!r}")
+        if not isinstance(self.source, str):
+            raise TypeError(f"source must be a string, got {self.source!r}")
+        if isinstance(self.joint_names, str):
+            raise TypeError(f"joint_names must be a sequence of {n} strings, got the string {self.joint_names!r}")
+        names = tuple(f"joint{i + 1}" for i in range(n)) if self.joint_names is None else self.joint_names
+        names = _check_names(names, n)
         set_("joint_names", names)
         kinds = tuple(_infer_joint_type(s) for s in S) if self.joint_types is None else tuple(self.joint_types)
         if len(kinds) != n:
@@ -188,11 +256,15 @@ class SerialRobot:
             _check_joint(i, names[i], s, kind)
         set_("joint_types", kinds)
         if self.inertias is not None:
+            if isinstance(self.inertias, str) or not hasattr(self.inertias, "__len__"):
+                raise TypeError(f"inertias must be a sequence of {n} spatial inertias, got {self.inertias!r}")
             items = list(self.inertias)
             if len(items) != n:
                 raise ValueError(f"inertias must have one entry per link ({n}), got {len(items)}")
             mats = [
-                x.matrix if isinstance(x, SpatialInertia) else check_inertia_matrix(x, f"link {i} ({names[i]!r})")
+                x.matrix
+                if isinstance(x, SpatialInertia)
+                else check_inertia_matrix(x, f"link {i} ({names[i]!r}) in inertias")
                 for i, x in enumerate(items)
             ]
             set_("inertias", _readonly(np.stack(mats)))
@@ -200,17 +272,22 @@ class SerialRobot:
         set_("viscous", _per_joint(self.viscous, n, "viscous", 0.0))
         set_("coulomb", _per_joint(self.coulomb, n, "coulomb", 0.0))
         set_("coulomb_velocity", _per_joint(self.coulomb_velocity, n, "coulomb_velocity", 0.0))
+        # An infinite friction or armature would make every torque NaN.
         for key in ("armature", "viscous", "coulomb", "coulomb_velocity"):
-            if np.any(getattr(self, key) < 0):
-                raise ValueError(f"{key} must be non-negative, got {getattr(self, key).tolist()}")
+            _check_per_joint(self, key, "finite >= 0")
         set_("lower", _per_joint(self.lower, n, "lower", -np.inf))
         set_("upper", _per_joint(self.upper, n, "upper", np.inf))
-        if np.any(self.lower > self.upper):
+        inverted = ~(self.lower < self.upper) | (self.lower == np.inf) | (self.upper == -np.inf)
+        if np.any(inverted):
+            j = int(np.flatnonzero(inverted)[0])
             raise ValueError(
-                f"lower limits must not exceed upper: lower {self.lower.tolist()}, upper {self.upper.tolist()}"
+                f"joint {j} ({names[j]!r}) has limits [{float(self.lower[j])!r}, {float(self.upper[j])!r}]: "
+                f"lower limits must be below upper (-inf/inf for none); lower {self.lower.tolist()}, upper {self.upper.tolist()}"
             )
         set_("velocity_limits", _per_joint(self.velocity_limits, n, "velocity_limits", np.inf))
         set_("effort_limits", _per_joint(self.effort_limits, n, "effort_limits", np.inf))
+        for key in ("velocity_limits", "effort_limits"):
+            _check_per_joint(self, key, "> 0")
         confs = {}
         for key, value in dict(self.configurations).items():
             confs[str(key)] = _readonly(self.check_configuration(value, f"configurations[{key!r}]"))
@@ -320,10 +397,12 @@ class SerialRobot:
 
         Raises
         ------
+        TypeError
+            If ``q`` is complex or boolean.
         ValueError
             If the last axis is not of length ``n`` or a value is not finite.
         """
-        a = np.asarray(q, dtype=float) if not isinstance(q, np.ndarray) or q.dtype != float else q
+        a = se3.as_real_array(q, name)
         if a.ndim == 0 or a.shape[-1] != self.n:
             raise ValueError(
                 f"{name} must have shape (..., {self.n}) for this {self.n}-joint robot, got shape {a.shape}"
@@ -331,6 +410,16 @@ class SerialRobot:
         if not np.all(np.isfinite(a)):
             raise ValueError(f"{name} must be finite, got {a.tolist()}")
         return a
+
+    def _check_pair(self, q, qd):
+        """``q`` and ``qd`` checked and broadcast over their leading axes (an error names both)."""
+        q = self.check_configuration(q)
+        qd = self.check_configuration(qd, "qd")
+        try:
+            shape = np.broadcast_shapes(q.shape, qd.shape)
+        except ValueError:
+            raise ValueError(f"q and qd must broadcast, got shapes {q.shape} and {qd.shape}") from None
+        return np.broadcast_to(q, shape), np.broadcast_to(qd, shape)
 
     def within_limits(self, q) -> np.ndarray:
         """Whether each configuration lies within the joint limits; shape (...).
@@ -363,7 +452,10 @@ class SerialRobot:
             The rigid motion of link ``i`` from its home placement.
         """
         q = self.check_configuration(q)
-        steps = se3._exp(q[..., :, None] * self.screws)  # (..., n, 4, 4)
+        with np.errstate(all="ignore"):  # an overflow is reported below, naming q
+            steps = se3._exp(q[..., :, None] * self.screws)  # (..., n, 4, 4)
+        if not np.all(np.isfinite(steps)):
+            raise ValueError(f"q is too large: the joint motions overflow, got q = {q.tolist()}")
         out = np.empty_like(steps)
         P = steps[..., 0, :, :]
         out[..., 0, :, :] = P
@@ -372,23 +464,54 @@ class SerialRobot:
             out[..., i, :, :] = P
         return out
 
-    def fk(self, q) -> np.ndarray:
+    def fk(self, q, method: str = "compiled") -> np.ndarray:
         """Tool pose ``e^{q1 s1} ... e^{qn sn} M``; shape (..., n) -> (..., 4, 4).
 
         Parameters
         ----------
         q : array_like, shape (..., n)
             Joint coordinates, rad or m.
+        method : str
+            ``"compiled"`` (default, :func:`chasles.fast.fk`) or ``"numpy"``
+            (the reference, from :meth:`link_poses`); see :data:`METHODS`.
 
         Returns
         -------
         numpy.ndarray, shape (..., 4, 4)
             Pose of the tool frame in the base frame, translation in m.
         """
+        if check_method(method) == "compiled":
+            from . import fast  # numba is imported on first use, not with chasles
+
+            return fast.fk(self, q)
+        check_method(method)
         return self.link_poses(q)[..., -1, :, :] @ self.home_pose
 
+    def jacobian(self, q, method: str = "compiled") -> np.ndarray:
+        """The spatial Jacobian: the current joint screws ``s_i(q)`` as columns.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Joint coordinates, rad or m.
+        method : str
+            ``"compiled"`` (default, :func:`chasles.fast.jacobian`) or
+            ``"numpy"`` (the reference, :meth:`joint_screws`); see :data:`METHODS`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 6, n)
+            Column ``i`` is the screw ``s_i(q)``, ``(omega, v)``, base frame.
+        """
+        if check_method(method) == "compiled":
+            from . import fast
+
+            return fast.jacobian(self, q)
+        check_method(method)
+        return self.joint_screws(q)
+
     def joint_screws(self, q) -> np.ndarray:
-        """Current joint screws ``s_i(q)`` as columns: the spatial Jacobian.
+        """Current joint screws ``s_i(q)`` as columns: ``jacobian(q, method="numpy")``.
 
         Parameters
         ----------
@@ -409,8 +532,6 @@ class SerialRobot:
             cols[..., 1:, :] = np.einsum("...ij,...j->...i", A, self.screws[1:])
         return np.swapaxes(cols, -1, -2)
 
-    jacobian = joint_screws
-
     def tool_twist(self, q, qd) -> np.ndarray:
         """Spatial twist of the tool ``V = J(q) qd = dg/dt g^-1``; shape (..., 6).
 
@@ -426,7 +547,7 @@ class SerialRobot:
         numpy.ndarray, shape (..., 6)
             ``(omega, v)`` in the base frame, rad/s and m/s.
         """
-        qd = self.check_configuration(qd, "qd")
+        q, qd = self._check_pair(q, qd)
         return np.einsum("...ij,...j->...i", self.joint_screws(q), qd)
 
     def jacobian_rate(self, q, qd) -> np.ndarray:
@@ -443,7 +564,7 @@ class SerialRobot:
             Column ``i`` is ``sum_{j<i} qd_j [s_j, s_i]``; ``V_{i-1}`` is the
             twist of link ``i - 1``.
         """
-        qd = self.check_configuration(qd, "qd")
+        q, qd = self._check_pair(q, qd)
         J = np.swapaxes(self.joint_screws(q), -1, -2)  # (..., n, 6)
         V_before = np.cumsum(J * qd[..., :, None], axis=-2) - J * qd[..., :, None]
         return np.swapaxes(se3._bracket(V_before, J), -1, -2)

@@ -36,6 +36,8 @@ __all__ = [
     "Qp",
     "ad",
     "bracket",
+    "as_real",
+    "as_real_array",
     "check_pose",
     "check_screw",
     "exp",
@@ -71,11 +73,99 @@ _NEAR_PI = 2.5
 
 # ----------------------------------------------------------------- validation
 def _as_array(x, name: str) -> np.ndarray:
+    """``x`` as a float64 array, refusing what is not an array of real numbers.
+
+    ``np.asarray(x, float)`` alone would drop the imaginary part of a complex
+    array (with only a warning) and read booleans as 0 and 1: both are refused
+    here with a ``TypeError`` naming the argument. Integers are converted.
+    """
+    if type(x) is np.ndarray and x.dtype == np.float64:
+        return x
     try:
-        a = np.asarray(x, dtype=float)
+        a = np.asarray(x)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be an array of numbers, got {x!r}") from exc
-    return a
+    kind = a.dtype.kind
+    if kind == "c":
+        raise TypeError(f"{name} must be real, got a complex array {a.tolist()!r}")
+    if kind == "b":
+        raise TypeError(f"{name} must be an array of numbers, got booleans {a.tolist()!r}")
+    if kind in "USV" or (kind == "O" and any(isinstance(v, str | bytes) for v in a.flat)):
+        # astype(float) would read "1" as 1.0: text is not a number here.
+        raise ValueError(f"{name} must be an array of numbers, got {x!r}")
+    if kind == "O" and any(isinstance(v, complex | np.complexfloating) for v in a.flat):
+        raise TypeError(f"{name} must be real, got {x!r}")
+    if kind == "O" and any(isinstance(v, bool | np.bool_) for v in a.flat):
+        raise TypeError(f"{name} must be an array of numbers, got booleans in {x!r}")
+    if kind not in "iuf":
+        try:
+            a = a.astype(float)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise ValueError(f"{name} must be an array of numbers, got {x!r}") from exc
+    return np.asarray(a, dtype=float)
+
+
+def as_real_array(x, name: str) -> np.ndarray:
+    """Return ``x`` as a float64 array of real numbers or raise.
+
+    Parameters
+    ----------
+    x : array_like
+        Numbers (ints and floats); complex, boolean, string and object arrays
+        are refused.
+    name : str
+        The argument's name, used in the error message.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``x`` as float64 (``x`` itself when it already is); any shape.
+
+    Raises
+    ------
+    TypeError
+        If ``x`` is complex or boolean.
+    ValueError
+        If ``x`` is not an array of numbers (strings, ragged lists).
+    """
+    return _as_array(x, name)
+
+
+def as_real(x, name: str) -> float:
+    """Return a real scalar ``x`` as a float or raise naming ``name``.
+
+    Parameters
+    ----------
+    x : float or int
+        A real number (a numpy scalar or 0-d array is accepted; a bool,
+        complex number or string is not). Not checked for finiteness.
+    name : str
+        The argument's name, used in the error message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    TypeError
+        If ``x`` is a bool, a complex number or not a number.
+    ValueError
+        If ``x`` is an array with more than one element.
+    """
+    if isinstance(x, bool | np.bool_) or isinstance(x, complex | np.complexfloating):
+        raise TypeError(f"{name} must be a real number, got {x!r}")
+    if isinstance(x, int | float | np.integer | np.floating):
+        try:
+            return float(x)
+        except OverflowError:
+            raise ValueError(f"{name} = {x!r} is too large for a float") from None
+    a = _as_array(x, name) if not isinstance(x, str) else None
+    if a is None:
+        raise TypeError(f"{name} must be a real number, got {x!r}")
+    if a.shape != ():
+        raise ValueError(f"{name} must be a single number, got shape {a.shape}")
+    return float(a)
 
 
 def check_screw(s, name: str = "s") -> np.ndarray:
@@ -167,7 +257,10 @@ def skew(w) -> np.ndarray:
     numpy.ndarray, shape (..., 3, 3)
         The antisymmetric matrix ``[[0, -w3, w2], [w3, 0, -w1], [-w2, w1, 0]]``.
     """
-    w = np.asarray(w, dtype=float)
+    return _skew(check_vector3(w, "w"))
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
     out = np.zeros(w.shape[:-1] + (3, 3))
     out[..., 0, 1] = -w[..., 2]
     out[..., 0, 2] = w[..., 1]
@@ -191,7 +284,15 @@ def unskew(W) -> np.ndarray:
     numpy.ndarray, shape (..., 3)
         The vector ``w`` with ``skew(w) == (W - W') / 2``.
     """
-    W = np.asarray(W, dtype=float)
+    W = _as_array(W, "W")
+    if W.ndim < 2 or W.shape[-2:] != (3, 3):
+        raise ValueError(f"W must have shape (..., 3, 3), got shape {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise ValueError(f"W must be finite, got {W.tolist()}")
+    return _unskew(W)
+
+
+def _unskew(W: np.ndarray) -> np.ndarray:
     return 0.5 * np.stack(
         [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]],
         axis=-1,
@@ -220,7 +321,7 @@ def hat(s) -> np.ndarray:
     """
     s = check_screw(s, "s")
     out = np.zeros(s.shape[:-1] + (4, 4))
-    out[..., :3, :3] = skew(s[..., :3])
+    out[..., :3, :3] = _skew(s[..., :3])
     out[..., :3, 3] = s[..., 3:]
     return out
 
@@ -252,7 +353,7 @@ def vee(S) -> np.ndarray:
     scale = max(1.0, float(np.max(np.abs(S))))
     if np.max(np.abs(W + np.swapaxes(W, -1, -2))) > 1e-9 * scale or np.max(np.abs(S[..., 3, :])) > 1e-9 * scale:
         raise ValueError(f"S must be [[W, v], [0, 0]] with W antisymmetric, got {S.tolist()}")
-    return np.concatenate([unskew(W), S[..., :3, 3]], axis=-1)
+    return np.concatenate([_unskew(W), S[..., :3, 3]], axis=-1)
 
 
 # ----------------------------------------------------------------- exp / log
@@ -280,7 +381,12 @@ def exp(s) -> np.ndarray:
     series, so a pure translation (``omega = 0``) gives exactly ``R = I``,
     ``p = v``.
     """
-    return _exp(check_screw(s, "s"))
+    s = check_screw(s, "s")
+    with np.errstate(all="ignore"):  # an overflow is reported below, once
+        out = _exp(s)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"exp overflows for s = {s.tolist()}: the screw is too large to exponentiate")
+    return out
 
 
 def _exp(s: np.ndarray) -> np.ndarray:
@@ -292,7 +398,7 @@ def _exp(s: np.ndarray) -> np.ndarray:
     a = np.where(small, 1.0 - th2 / 6.0 + th2 * th2 / 120.0, np.sin(ths) / ths)
     b = np.where(small, 0.5 - th2 / 24.0 + th2 * th2 / 720.0, (1.0 - np.cos(ths)) / ths**2)
     c = np.where(small, 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0, (ths - np.sin(ths)) / ths**3)
-    W = skew(w)
+    W = _skew(w)
     W2 = W @ W
     eye = np.eye(3)
     R = eye + a[..., None, None] * W + b[..., None, None] * W2
@@ -306,7 +412,7 @@ def _exp(s: np.ndarray) -> np.ndarray:
 
 def _log_rotation(R: np.ndarray) -> np.ndarray:
     """Rotation vector of a stack of rotations, angle in [0, pi]; (..., 3, 3) -> (..., 3)."""
-    a = 2.0 * unskew(R)  # = 2 sin(theta) n
+    a = 2.0 * _unskew(R)  # = 2 sin(theta) n
     sin_th = 0.5 * np.linalg.norm(a, axis=-1)
     cos_th = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
     th = np.arctan2(sin_th, cos_th)
@@ -352,7 +458,12 @@ def log(g) -> np.ndarray:
     ValueError
         If ``g`` is not a pose (see :func:`check_pose`).
     """
-    return _log(check_pose(g, "g"))
+    g = check_pose(g, "g")
+    with np.errstate(all="ignore"):
+        out = _log(g)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"log overflows for g = {g.tolist()}: the translation is too large")
+    return out
 
 
 def _log(g: np.ndarray) -> np.ndarray:
@@ -368,7 +479,7 @@ def _log(g: np.ndarray) -> np.ndarray:
         1.0 / 12.0 + th2 / 720.0 + th2 * th2 / 30240.0 + th2**3 / 1209600.0,
         (1.0 - ths * np.sin(ths) / (2.0 * (1.0 - np.cos(ths)))) / ths**2,
     )
-    W = skew(w)
+    W = _skew(w)
     Ginv = np.eye(3) - 0.5 * W + d[..., None, None] * (W @ W)
     v = np.einsum("...ij,...j->...i", Ginv, p)
     return np.concatenate([w, v], axis=-1)
@@ -388,7 +499,11 @@ def inverse(g) -> np.ndarray:
     numpy.ndarray, shape (..., 4, 4)
         ``g^-1 = [[R', -R' p], [0, 1]]``.
     """
-    g = np.asarray(g, dtype=float)
+    g = _as_array(g, "g")
+    if g.ndim < 2 or g.shape[-2:] != (4, 4):
+        raise ValueError(f"g must have shape (..., 4, 4), got shape {g.shape}")
+    if not np.all(np.isfinite(g)):
+        raise ValueError(f"g must be finite, got {g.tolist()}")
     Rt = np.swapaxes(g[..., :3, :3], -1, -2)
     out = np.zeros(g.shape)
     out[..., :3, :3] = Rt
@@ -426,7 +541,7 @@ def _Ad(g: np.ndarray) -> np.ndarray:
     out = np.zeros(g.shape[:-2] + (6, 6))
     out[..., :3, :3] = R
     out[..., 3:, 3:] = R
-    out[..., 3:, :3] = skew(p) @ R
+    out[..., 3:, :3] = _skew(p) @ R
     return out
 
 
@@ -448,7 +563,7 @@ def Ad_inv(g) -> np.ndarray:
     out = np.zeros(g.shape[:-2] + (6, 6))
     out[..., :3, :3] = Rt
     out[..., 3:, 3:] = Rt
-    out[..., 3:, :3] = -Rt @ skew(g[..., :3, 3])
+    out[..., 3:, :3] = -Rt @ _skew(g[..., :3, 3])
     return out
 
 
@@ -493,10 +608,10 @@ def ad(s) -> np.ndarray:
 
 def _ad(s: np.ndarray) -> np.ndarray:
     out = np.zeros(s.shape[:-1] + (6, 6))
-    W = skew(s[..., :3])
+    W = _skew(s[..., :3])
     out[..., :3, :3] = W
     out[..., 3:, 3:] = W
-    out[..., 3:, :3] = skew(s[..., 3:])
+    out[..., 3:, :3] = _skew(s[..., 3:])
     return out
 
 
@@ -537,7 +652,7 @@ def Qp(p: float) -> np.ndarray:
     -------
     numpy.ndarray, shape (6, 6)
     """
-    p = float(p)
+    p = as_real(p, "p")
     if np.isnan(p):
         raise ValueError(f"p must be a pitch (a number or inf), got {p!r}")
     if np.isinf(p):
@@ -592,18 +707,36 @@ def screw(axis, point, pitch: float = 0.0) -> np.ndarray:
     numpy.ndarray, shape (6,)
         ``(w, r x w + p w)`` with ``|w| = 1``.
     """
-    w = check_vector3(axis, "axis")
+    w = _unit(axis, "axis")
     r = check_vector3(point, "point")
-    n = float(np.linalg.norm(w))
-    if n == 0.0:
-        raise ValueError(f"axis must be a non-zero vector, got {w.tolist()}")
-    w = w / n
-    p = float(pitch)
+    if r.shape != (3,):
+        raise ValueError(f"point must have shape (3,), got shape {r.shape}")
+    p = as_real(pitch, "pitch")
     if np.isnan(p):
         raise ValueError(f"pitch must be a number or inf, got {pitch!r}")
     if np.isinf(p):
         return translation(w)
-    return np.concatenate([w, _cross(r, w) + p * w])
+    with np.errstate(over="ignore", invalid="ignore"):  # reported below
+        s = np.concatenate([w, _cross(r, w) + p * w])
+    if not np.all(np.isfinite(s)):
+        raise ValueError(
+            f"the screw of axis {w.tolist()} through {r.tolist()} with pitch {p!r} overflows: {s.tolist()}"
+        )
+    return s
+
+
+def _unit(x, name: str) -> np.ndarray:
+    """``x / |x|`` for a non-zero finite 3-vector, without overflow or underflow."""
+    d = check_vector3(x, name)
+    if d.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got shape {d.shape}")
+    # Divide by the largest component first: |d| of (1e200, 0, 0) overflows to
+    # inf and of (1e-200, 0, 0) underflows to 0, which would give a zero screw.
+    scale = float(np.max(np.abs(d)))
+    if scale == 0.0:
+        raise ValueError(f"{name} must be a non-zero vector, got {d.tolist()}")
+    d = d / scale
+    return d / float(np.linalg.norm(d))
 
 
 def translation(direction) -> np.ndarray:
@@ -618,8 +751,4 @@ def translation(direction) -> np.ndarray:
     -------
     numpy.ndarray, shape (6,)
     """
-    d = check_vector3(direction, "direction")
-    n = float(np.linalg.norm(d))
-    if n == 0.0:
-        raise ValueError(f"direction must be a non-zero vector, got {d.tolist()}")
-    return np.concatenate([np.zeros(3), d / n])
+    return np.concatenate([np.zeros(3), _unit(direction, "direction")])
