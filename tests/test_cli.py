@@ -58,8 +58,9 @@ def test_demo_writes_every_file(demo_dir):
     }
     for run in data["runs"]:
         assert keys <= set(run), run
-        # The unknown 1 kg payload puts every law centimetres or more off the helix: not ok, and said so.
-        expected = "ok" if run["plant"] == "exact model" else "off_path"
+        # The unknown 1 kg payload puts every law but the adaptive one centimetres or more off the helix:
+        # not ok, and said so.
+        expected = "ok" if run["plant"] == "exact model" or run["controller"] == "adaptive tracking" else "off_path"
         assert run["status"] == expected, run
         assert ("peak position error" in run["message"]) == (expected == "off_path")
     html = (out / "report.html").read_text()
@@ -235,7 +236,7 @@ def test_compare_runs_every_law(tmp_path):
     proc = _chasles("compare", str(path), "--out", str(out), "--json", "--quiet")
     assert proc.returncode == 0, proc.stderr
     labels = [r["label"] for r in json.loads(proc.stdout)["runs"]]
-    assert len(labels) == 6 and "computed torque" in labels and "screw tracking" in labels
+    assert len(labels) == 8 and "computed torque" in labels and "adaptive screw tracking" in labels
 
 
 def test_animate_writes_a_gif(tmp_path):

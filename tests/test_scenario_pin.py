@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chasles import control, metrics, models, paths, se3
+from chasles import control, gcode, metrics, models, paths, se3
 from chasles.cli import main
 from chasles.plants import RigidBodyPlant
 from chasles.simulate import simulate
@@ -37,6 +37,8 @@ def _by_hand(path: Path) -> list[dict]:
         model = models.by_name(rt["model"])
     else:
         model = load_urdf(path.parent / rt["urdf"], tip_link=rt.get("tip_link"))
+    if rt.get("friction") == "none":
+        model = model.replace(viscous=np.zeros(model.n), coulomb=np.zeros(model.n))
     start = rt.get("start", "qn")
     q0 = np.array(model.configurations[start] if isinstance(start, str) else start, dtype=float)
     g0 = model.fk(q0)
@@ -48,6 +50,11 @@ def _by_hand(path: Path) -> list[dict]:
         path_ = paths.circle(g0, p0 + pt["centre"], pt["axis"], pt["rate"])
     elif pt["kind"] == "helix":
         path_ = paths.helix(g0, p0 + pt["point"], pt["axis"], pt["pitch"], pt["rate"])
+    elif pt["kind"] == "program":
+        options = ("speed_override", "max_speed", "max_acceleration", "orientation")
+        path_ = gcode.load(
+            path.parent / pt["file"], frame=pt["frame"], start_pose=g0, **{k: pt[k] for k in options if k in pt}
+        )
     else:
         g1 = np.eye(4)
         g1[:3, :3] = se3.exp(np.r_[pt["rotation"], 0, 0, 0])[:3, :3] @ g0[:3, :3]
@@ -70,7 +77,7 @@ def _by_hand(path: Path) -> list[dict]:
             make = lambda: control.ComputedTorqueController(model, path_)  # noqa: E731
         else:
             make = lambda ct=ct: control.TaskSpaceInverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"])  # noqa: E731
-        qd0 = np.zeros(6) if pt["kind"] == "pose_to_pose" else np.linalg.solve(model.jacobian(q0), path_.twist(0.0))
+        qd0 = np.zeros(6) if pt["kind"] in ("pose_to_pose", "program") else np.linalg.solve(model.jacobian(q0), path_.twist(0.0))
         for pl in plants:
             robot = model
             if pl.get("friction_scale", 1.0) != 1.0:
@@ -99,6 +106,7 @@ def _by_hand(path: Path) -> list[dict]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", SCENARIOS)
 def test_chasles_run_equals_the_runs_built_by_hand(example, tmp_path, capsys):
     code = main(["run", str(EXAMPLES / example), "--out", str(tmp_path / "o"), "--json", "--quiet", "--no-precheck"])
