@@ -238,9 +238,9 @@ def test_sigma_min_near_and_at_a_singularity(puma_like_with_inertias, puma_q0):
     assert np.all(np.isfinite(tau))
 
 
-def test_twist_control_needs_six_joints(rng, random_robot):
+def test_twist_control_full_task_needs_six_joints_or_more(rng, random_robot):
     robot = random_robot(rng, "RRRRR")
-    with pytest.raises(ValueError, match="has 5 joints; twist_control_torque needs exactly 6"):
+    with pytest.raises(ValueError, match="has 5 joints, fewer than the 6 rows"):
         fast.twist_control_torque(robot, np.zeros(5), np.zeros(5), np.zeros(6))
 
 

@@ -67,6 +67,9 @@ _SIG = {
     "mass_matrix_batch": int64(_A2, _A2, _A3),
     "twist_control_one": int64(_A2, _A1, _A1, _A1, float64, _A1, boolean, float64, _A1, _A1),
     "twist_control_batch": int64(_A2, _A2, _A2, _A2, float64, _A1, boolean, float64, _A2, _A1),
+    "twist_control_task_one": int64(
+        _A2, _A2, _A1, _A1, _A1, float64, _A1, boolean, float64, _A2, boolean, boolean, _A1, _A1, _A1
+    ),
     "rk4_one": int64(_A2, _A1, _A1, _A1, _A1, float64, int64, boolean, _A1, _A1),
     "rk4_batch": int64(_A2, _A2, _A2, _A2, _A1, float64, int64, boolean, _A2, _A2),
 }
@@ -690,6 +693,196 @@ def _twist_control(links, q, qd, twist_rate, twist_gain, gravity, friction, damp
     return sigma_min
 
 
+@njit(**_OPTS)
+def _jacobi_sigma_min_rows(B, tol):
+    """Smallest singular value of a k x n ``B`` with ``k <= n`` by one-sided Jacobi on its rows (overwritten).
+
+    Row pairs are rotated until orthogonal to ``tol``; the singular values are
+    then the row norms (relative error of order ``tol^2``).
+    """
+    k, n = B.shape
+    tol2 = tol * tol
+    for _ in range(_JACOBI_SWEEPS):
+        rotated = False
+        for p in range(k - 1):
+            for q in range(p + 1, k):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for j in range(n):
+                    x = B[p, j]
+                    y = B[q, j]
+                    alpha += x * x
+                    beta += y * y
+                    gamma += x * y
+                if gamma * gamma <= tol2 * alpha * beta:
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for j in range(n):
+                    x = B[p, j]
+                    y = B[q, j]
+                    B[p, j] = c * x - s * y
+                    B[q, j] = s * x + c * y
+        if not rotated:
+            break
+    smallest = math.inf
+    for p in range(k):
+        s2 = 0.0
+        for j in range(n):
+            s2 += B[p, j] * B[p, j]
+        if s2 < smallest:
+            smallest = s2
+    return math.sqrt(smallest)
+
+
+@njit(**_OPTS)
+def _cholesky_factor(A):
+    """Lower Cholesky factor of a symmetric positive-definite ``A``, in place (lower triangle)."""
+    n = A.shape[0]
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= A[j, k] * A[j, k]
+        d = math.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+
+
+@njit(**_OPTS)
+def _cholesky_apply(L, b):
+    """Solve ``L L' x = b`` in place for a factor from :func:`_cholesky_factor`."""
+    n = L.shape[0]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * b[k]
+        b[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * b[k]
+        b[i] = s / L[i, i]
+
+
+@njit(**_OPTS)
+def _twist_control_task(
+    links, home, q, qd, twist_rate, twist_gain, gravity, friction, damping, rows, tool_frame, weighted, qdd0,
+    work, square, vecs, pose, tau,
+):  # fmt: skip
+    """The twist law's step for any number of joints and any task rows; returns ``sigma_min``.
+
+    With ``T`` the k x 6 task map (``rows`` itself, or ``rows Ad(g^-1)`` in
+    the tool frame when ``tool_frame``), ``J_t = T J`` and
+    ``r = T (twist_rate - twist_gain V - Jdot qd)``::
+
+        X    = W^-1 J_t'                    (W = A if weighted, else I)
+        qdd* = qdd0 + X (J_t X + damping^2 I)^-1 (r - J_t qdd0)
+             = J# r + (I - J# J_t) qdd0,    J# = X (J_t X)^-1
+
+    then ``tau = ID(q, qd, qdd*)``. ``sigma_min`` is the smallest singular
+    value of ``J_t`` (k <= n).
+    """
+    n = links.shape[0]
+    k = rows.shape[0]
+    _kinematics(links, q, work, True, pose)
+    full = np.empty(6)
+    _jdot_qd(work, qd, full)
+    for c in range(6):
+        V = 0.0
+        if twist_gain != 0.0:
+            for i in range(n):
+                V += work[i, c] * qd[i]
+        full[c] = twist_rate[c] - twist_gain * V - full[c]
+    T = np.empty((k, 6))
+    if tool_frame:
+        # g = pose home; Ad(g^-1) = [[R', 0], [-R' [p], R']]
+        R = np.empty((3, 3))
+        p = np.empty(3)
+        for r in range(3):
+            for c in range(3):
+                R[r, c] = pose[r, 0] * home[0, c] + pose[r, 1] * home[1, c] + pose[r, 2] * home[2, c]
+            p[r] = pose[r, 0] * home[0, 3] + pose[r, 1] * home[1, 3] + pose[r, 2] * home[2, 3] + pose[r, 3]
+        Ad = np.zeros((6, 6))
+        for r in range(3):
+            for c in range(3):
+                Ad[r, c] = R[c, r]
+                Ad[r + 3, c + 3] = R[c, r]
+        # -R' [p]: row r is -(R' col r) x ... : (-R'[p])[r, c] = -sum_m R[m, r] [p]_{m c}
+        for r in range(3):
+            a0, a1, a2 = R[0, r], R[1, r], R[2, r]
+            # [p] = [[0, -p2, p1], [p2, 0, -p0], [-p1, p0, 0]]
+            Ad[r + 3, 0] = -(a1 * p[2] - a2 * p[1])
+            Ad[r + 3, 1] = -(-a0 * p[2] + a2 * p[0])
+            Ad[r + 3, 2] = -(a0 * p[1] - a1 * p[0])
+        for r in range(k):
+            for c in range(6):
+                x = 0.0
+                for m in range(6):
+                    x += rows[r, m] * Ad[m, c]
+                T[r, c] = x
+    else:
+        for r in range(k):
+            for c in range(6):
+                T[r, c] = rows[r, c]
+    Jt = np.empty((k, n))
+    rhs = np.empty(k)
+    for r in range(k):
+        for i in range(n):
+            x = 0.0
+            for c in range(6):
+                x += T[r, c] * work[i, c]
+            Jt[r, i] = x
+        x = 0.0
+        for c in range(6):
+            x += T[r, c] * full[c]
+        rhs[r] = x
+    # X = W^-1 J_t' (n x k), column by column
+    X = np.empty((n, k))
+    col = np.empty(n)
+    if weighted:
+        _mass_matrix(links, work, square)
+        _cholesky_factor(square)
+    for r in range(k):
+        for i in range(n):
+            col[i] = Jt[r, i]
+        if weighted:
+            _cholesky_apply(square, col)
+        for i in range(n):
+            X[i, r] = col[i]
+    M = np.empty((k, k))
+    for r in range(k):
+        for c in range(r + 1):
+            x = 0.0
+            for i in range(n):
+                x += Jt[r, i] * X[i, c]
+            M[r, c] = x
+            M[c, r] = x
+        M[r, r] += damping * damping
+        x = 0.0
+        for i in range(n):
+            x += Jt[r, i] * qdd0[i]
+        rhs[r] -= x
+    _cholesky_factor(M)
+    _cholesky_apply(M, rhs)
+    qdd = vecs[V_QDD]
+    for i in range(n):
+        x = qdd0[i]
+        for r in range(k):
+            x += X[i, r] * rhs[r]
+        qdd[i] = x
+    sigma_min = _jacobi_sigma_min_rows(Jt, _JACOBI_TOL)
+    _rnea(links, work, qd, qdd, gravity, full, False, friction, tau)
+    return sigma_min
+
+
 # ------------------------------------------------------------------ drivers
 # Each driver returns 0, or the 1-based position of the first non-finite
 # input; the single-state drivers return -1 on a wrong shape or parameter
@@ -974,4 +1167,36 @@ def rk4_batch(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out)
     pose = np.empty((3, 4))
     for b in range(q.shape[0]):
         _rk4(links, q[b], qd[b], tau[b], dt, substeps, gravity, friction, work, square, vecs, pose, q_out[b], qd_out[b])
+    return 0
+
+
+@njit(_SIG["twist_control_task_one"], **_OPTS)
+def twist_control_task_one(
+    links, home, q, qd, twist_rate, twist_gain, gravity, friction, damping, rows, tool_frame, weighted, qdd0, tau,
+    sigma,
+):  # fmt: skip
+    n = links.shape[0]
+    k = rows.shape[0]
+    if (
+        not _shapes_ok(n, q, qd, qdd0, gravity)
+        or twist_rate.shape[0] != 6
+        or rows.shape[1] != 6
+        or k < 1
+        or k > n
+        or tau.shape[0] != n
+        or not damping >= 0.0
+        or not math.isfinite(twist_gain)
+    ):
+        return -1
+    bad = _check4(q, qd, twist_rate, gravity)
+    if bad:
+        return bad
+    if not _all_finite(qdd0):
+        return 6
+    work, square, vecs = new_work(n)
+    pose = np.empty((3, 4))
+    sigma[0] = _twist_control_task(
+        links, home, q, qd, twist_rate, twist_gain, gravity, friction, damping, rows, tool_frame, weighted, qdd0,
+        work, square, vecs, pose, tau,
+    )  # fmt: skip
     return 0

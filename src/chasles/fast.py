@@ -54,6 +54,7 @@ __all__ = [
     "jacobian_rate_qd",
     "mass_matrix",
     "rk4_step",
+    "twist_control_task_torque",
     "twist_control_torque",
 ]
 
@@ -465,7 +466,7 @@ def _twist_control_torque_checked(
     Parameters
     ----------
     robot : SerialRobot
-        With 6 joints and link inertias.
+        With link inertias; 6 joints (more: see Returns).
     q, qd : array_like, shape (..., 6)
         Joint coordinates and rates: rad, rad/s (m, m/s).
     twist_rate : array_like, shape (..., 6)
@@ -487,6 +488,9 @@ def _twist_control_torque_checked(
     -------
     tau : numpy.ndarray, shape (..., 6)
         N m (N). Not finite where ``J`` is exactly singular and ``damping == 0``.
+        For a robot of ``n > 6`` joints (one state only): shape ``(n,)``, the
+        dynamically consistent solution of :func:`twist_control_task_torque`
+        with the full task and no null-space acceleration.
     sigma_min : numpy.ndarray, shape (...)
         Smallest singular value of ``J(q)`` (a float array of shape () for
         one state); compare it with a threshold such as
@@ -495,15 +499,25 @@ def _twist_control_torque_checked(
     Raises
     ------
     ValueError
-        If the robot does not have 6 joints, on bad shapes, non-finite input
+        If the robot has fewer than 6 joints, on bad shapes, non-finite input
         or a negative damping.
     """
     p = _packed(robot)
     _require_dynamics(p)
     if p.n != 6:
-        raise ValueError(
-            f"{p.name!r} has {p.n} joints; twist_control_torque needs exactly 6 "
-            "(J must be square to be inverted; see chasles.geometry, 'Robots with fewer than 6 joints')"
+        q, qd, rate = _array(q, "q"), _array(qd, "qd"), _array(twist_rate, "twist_rate")
+        if q.shape != (p.n,) or qd.shape != (p.n,) or rate.shape != (6,):
+            raise ValueError(
+                f"twist_control_torque of the {p.n}-joint {p.name!r} takes one state: q, qd of shape ({p.n},) "
+                f"and twist_rate of shape (6,), got {q.shape}, {qd.shape}, {rate.shape}"
+            )
+        if p.n < 6:
+            raise ValueError(
+                f"{p.name!r} has {p.n} joints, fewer than the 6 rows of a full twist rate; "
+                "use twist_control_task_torque with at most that many task rows"
+            )
+        return twist_control_task_torque(
+            robot, q, qd, rate, np.eye(6), gravity=gravity, friction=friction, damping=damping, twist_gain=twist_gain
         )
     q = _array(q, "q")
     qd = _array(qd, "qd")
@@ -698,6 +712,109 @@ def twist_control_torque(
         except TypeError:
             pass
     return _twist_control_torque_checked(robot, q, qd, twist_rate, gravity, friction, damping, twist_gain)
+
+
+def twist_control_task_torque(
+    robot: SerialRobot,
+    q,
+    qd,
+    twist_rate,
+    rows,
+    *,
+    tool_frame: bool = False,
+    weighted: bool = True,
+    qdd0=None,
+    gravity=GRAVITY,
+    friction: bool = True,
+    damping: float = 0.0,
+    twist_gain: float = 0.0,
+):
+    """Torque that holds chosen rows of the tool's twist rate, for any number of joints.
+
+    With ``T`` the task map (``rows``, k x 6, applied to the spatial twist, or
+    ``rows Ad(g^-1)``: rows of the tool-frame twist at the tool point, when
+    ``tool_frame``), ``J_t = T J`` (k x n, ``k <= n``) and
+    ``r = T (twist_rate - twist_gain V - Jdot qd)``, the commanded joint
+    acceleration is::
+
+        qdd* = J# r + (I - J# J_t) qdd0,   J# = W^-1 J_t' (J_t W^-1 J_t' + damping^2 I)^-1
+
+    with ``W = A(q)`` (the mass matrix: dynamically consistent) when
+    ``weighted``, else ``W = I`` (the pseudo-inverse), and
+    ``tau = ID(q, qd, qdd*)``. Undamped, ``J_t J# = I`` and ``J_t (I - J# J_t) = 0``,
+    so ``T dV/dt = T (twist_rate - twist_gain V)`` exactly whatever ``qdd0``.
+    One compiled kernel (mass matrix by composite rigid bodies, Cholesky,
+    one-sided Jacobi for the singular value, recursive Newton-Euler) serves
+    every ``n`` and ``k``.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        With link inertias, ``n >= k`` joints.
+    q, qd : array_like, shape (n,)
+        Joint coordinates and rates: rad, rad/s (m, m/s).
+    twist_rate : array_like, shape (6,)
+        Commanded spatial ``dV/dt``, ``(omega, v)``, 1/s^2 and m/s^2.
+    rows : array_like, shape (k, 6)
+        Task rows (e.g. rows of the identity), ``1 <= k <= n``.
+    tool_frame : bool
+        Apply ``rows`` to the tool-frame twist ``Ad(g^-1) V`` instead of ``V``.
+    weighted : bool
+        Inertia-weighted (``True``) or plain pseudo-inverse.
+    qdd0 : array_like, shape (n,), optional
+        Null-space joint acceleration, rad/s^2; default zero.
+    gravity : array_like, shape (3,)
+        m/s^2, base frame.
+    friction : bool
+        Add the robot's friction at ``qd``.
+    damping : float
+        Damped least squares ``lambda >= 0`` (0: exact).
+    twist_gain : float
+        ``k``, 1/s: the commanded rate is ``twist_rate - k V``.
+
+    Returns
+    -------
+    tau : numpy.ndarray, shape (n,)
+        N m (N).
+    sigma_min : float
+        Smallest singular value of ``J_t``.
+
+    Raises
+    ------
+    ValueError
+        On bad shapes, ``k > n``, non-finite input or a negative damping.
+    """
+    entry = _PACKED.get(id(robot))
+    if entry is None or entry[0]() is not robot:
+        _packed(robot)
+        entry = _PACKED[id(robot)]
+    p = entry[1]
+    _require_dynamics(p)
+    n = p.n
+    q, qd, rate = _array(q, "q"), _array(qd, "qd"), _array(twist_rate, "twist_rate")
+    R = _array(rows, "rows")
+    x0 = np.zeros(n) if qdd0 is None else _array(qdd0, "qdd0")
+    g = _gravity(gravity)
+    for a, name, shape in ((q, "q", (n,)), (qd, "qd", (n,)), (x0, "qdd0", (n,)), (rate, "twist_rate", (6,))):
+        if a.shape != shape:
+            raise ValueError(f"{name} must have shape {shape} for this {n}-joint robot, got shape {a.shape}")
+    if R.ndim != 2 or R.shape[1] != 6 or not 1 <= R.shape[0] <= n or not np.all(np.isfinite(R)):
+        raise ValueError(f"rows must be a finite (k, 6) array with 1 <= k <= {n}, got shape {R.shape}")
+    damping = float(damping)
+    if not damping >= 0.0 or damping == math.inf:
+        raise ValueError(f"damping must be finite and non-negative, got {damping!r}")
+    twist_gain = float(twist_gain)
+    if not math.isfinite(twist_gain):
+        raise ValueError(f"twist_gain must be finite, got {twist_gain!r}")
+    tau = np.empty(n)
+    sigma = np.empty(1)
+    code = _kernels.twist_control_task_one(
+        p.links, p.home, q, qd, rate, twist_gain, g, bool(friction), damping, R, bool(tool_frame), bool(weighted), x0,
+        tau, sigma,
+    )  # fmt: skip
+    if code:
+        _raise_nonfinite(code, ("q", "qd", "twist_rate", "gravity", "qdd0"), (q, qd, rate, g, x0))
+    return tau, float(sigma[0])
 
 
 def rk4_step(robot: SerialRobot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY, friction: bool = True):

@@ -36,6 +36,7 @@ from .errors import SingularConfigurationError
 from .robot import SerialRobot
 
 __all__ = [
+    "SINGULAR_THRESHOLD",
     "SINGULAR_TOL",
     "DeviationSpectrum",
     "check_invertible",
@@ -45,8 +46,31 @@ __all__ = [
     "pullback_metric",
 ]
 
-#: Default threshold on the smallest singular value of ``J`` below which it
-#: is treated as singular (units: those of ``J``'s entries, 1 and m).
+# Singular-value thresholds: the one place where they are set.
+#
+# Both compare the smallest singular value ``sigma_min`` of the Jacobian rows
+# in use (the 6 x n spatial ``J`` for a full task, the controlled tool-frame
+# rows for a reduced one; units of ``J``'s entries, 1 and m) with a constant:
+#
+# - SINGULAR_THRESHOLD (1e-3) is the *control* policy, used by every twist
+#   law, the task-space baseline and the inverse kinematics' rates
+#   (``J^-1 V``, ``J^-1 (dV/dt - Jdot qd)``): below it, ``J^-1`` (or ``J#``)
+#   amplifies a commanded 1 m/s^2 into more than 1e3 rad/s^2, i.e. torques
+#   no arm can give. Those callers raise SingularConfigurationError (or damp).
+# - SINGULAR_TOL (1e-8) is the *numerical rank* floor of the pure geometry
+#   functions (Christoffel symbols, geodesic acceleration), which are
+#   mathematics and not a command: they refuse only where ``J^-1`` has lost
+#   about half of the float64 digits (sqrt(eps) ~ 1.5e-8).
+#
+# SINGULAR_TOL < SINGULAR_THRESHOLD always: a configuration a controller
+# accepts is one the geometry can differentiate.
+
+#: Smallest singular value of ``J`` (units of J: 1 and m) below which the
+#: controllers and the inverse kinematics' rates treat a configuration as
+#: singular (raise, or damp).
+SINGULAR_THRESHOLD = 1e-3
+#: Numerical-rank floor of the geometry functions (Christoffel symbols,
+#: geodesic acceleration): below it ``J^-1`` is not computed at all.
 SINGULAR_TOL = 1e-8
 
 

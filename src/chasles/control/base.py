@@ -1,10 +1,12 @@
 """The controller protocol and the one torque computation every twist law shares.
 
 A twist law commands a rate of change ``dV*/dt`` of the tool's spatial twist.
-Its torque is the model's inverse dynamics at the joint acceleration that
-realises it::
+Its torque is the model's inverse dynamics at a joint acceleration that
+realises it, ``tau = ID(q, qd, qdd*)``.
 
-    qdd* = J^-1 (dV*/dt - Jdot qd),      tau = ID(q, qd, qdd*)
+Six joints, full task (the paper's case)::
+
+    qdd* = J^-1 (dV*/dt - Jdot qd)
 
 (O(n) recursive Newton-Euler plus one solve: the ``"fast"`` method with the
 compiled kernels of :mod:`chasles.fast`, the ``"numpy"`` method with the
@@ -13,7 +15,29 @@ method)::
 
     tau = B[qd, qd] + C + friction + A (J^-1 dV*/dt - Gamma[qd, qd])
 
-With a perfect model the closed loop is then exactly ``dV/dt = dV*/dt``.
+Any number of joints, any task (:mod:`chasles.control.task`): with ``T`` the
+k x 6 map to the controlled rows (``T = I`` for the full task, else the
+selected rows of ``Ad(g^-1)``: the tool-frame twist at the tool point),
+``J_t = T J`` (k x n, k <= n)::
+
+    qdd* = J# T (dV*/dt - Jdot qd) + N qdd0,    N = I - J# J_t
+    J#   = A^-1 J_t' (J_t A^-1 J_t')^-1          (inverse="dynamic", default)
+    J#   = J_t' (J_t J_t')^-1                    (inverse="pseudo")
+
+Why the task loop is unaffected by the null-space term: ``J_t J# = I`` and
+hence ``J_t N = J_t - J_t J# J_t = 0``, so ``T (J qdd* + Jdot qd) =
+T dV*/dt`` whatever ``qdd0`` is; with a perfect model the closed loop is
+``T dV/dt = T dV*/dt`` exactly (``dV/dt = dV*/dt`` for the full task). With
+the inertia-weighted ``J#`` the null-space motion is moreover *dynamically*
+consistent: the torque it needs, ``A N qdd0``, lies in the null space of
+``J#'`` (``J#' A N = 0``), so it exerts no force on the tool. For ``n = 6``
+with the full task ``J#`` is ``J^-1`` and ``N = 0``, and the six-joint
+kernel above is used unchanged. ``"tensor"`` for any other case evaluates
+``B[qd, qd] + C + friction + A qdd*`` (the Christoffel form needs ``J^-1``).
+
+Singularities: ``sigma_min`` is the smallest singular value of ``J_t`` (the
+6 x n ``J`` for the full task), compared with
+:data:`chasles.geometry.SINGULAR_THRESHOLD`.
 """
 
 from __future__ import annotations
@@ -23,15 +47,14 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .. import dynamics, geometry
+from .. import dynamics, geometry, se3
 from ..errors import SingularConfigurationError
+from ..geometry import SINGULAR_THRESHOLD
 from ..robot import SerialRobot
+from .task import INVERSES, TASK_COMPONENTS, TASKS, Posture, check_null_space, task_rows
 
 __all__ = ["METHODS", "SINGULARITY_MODES", "SINGULAR_THRESHOLD", "Controller", "Diagnostics", "TwistLaw"]
 
-#: Smallest singular value of ``J`` (units of J: 1 and m) below which the
-#: twist laws treat the configuration as singular: raise, or damp.
-SINGULAR_THRESHOLD = 1e-3
 #: How a twist law computes its torque: ``"fast"`` (compiled kernels of
 #: :mod:`chasles.fast`), ``"numpy"`` (the same steps with the readable numpy
 #: functions) or ``"tensor"`` (the paper's ``A``, ``B``, ``C``, ``Gamma`` form).
@@ -53,14 +76,14 @@ class Controller(Protocol):
         ----------
         t : float
             Time, s.
-        q : array_like, shape (6,)
+        q : array_like, shape (n,)
             Measured joint coordinates, rad or m.
-        qd : array_like, shape (6,)
+        qd : array_like, shape (n,)
             Measured joint rates, rad/s or m/s.
 
         Returns
         -------
-        numpy.ndarray, shape (6,)
+        numpy.ndarray, shape (n,)
             Joint torques, N m (N for prismatic joints).
         """
         ...
@@ -79,7 +102,8 @@ class Diagnostics:
     steps : int
         Calls of ``torque`` since the last ``reset``.
     sigma_min : float
-        Smallest singular value of ``J`` at the last call.
+        Smallest singular value of the controlled rows ``J_t`` (``J`` for the
+        full task) at the last call.
     lowest_sigma_min : float
         The lowest seen since ``reset``.
     damped_steps : int
@@ -108,15 +132,11 @@ class Diagnostics:
 
 
 def check_model(model) -> SerialRobot:
-    """The model a controller needs: a 6-joint robot with inertias."""
+    """The model a controller needs: a robot (any number of joints) with inertias."""
     if not isinstance(model, SerialRobot):
         raise ValueError(f"model must be a SerialRobot, got {type(model).__name__}")
     if not model.has_dynamics:
         raise ValueError(f"model {model.name!r} has no link inertias; a controller needs its dynamics")
-    if model.n != 6:
-        raise ValueError(
-            f"model {model.name!r} has {model.n} joints; the twist laws need J^-1, which exists only for 6 joints"
-        )
     return model
 
 
@@ -143,7 +163,7 @@ class TwistLaw:
     Parameters
     ----------
     model : SerialRobot
-        The controller's model of the robot, 6 joints, with inertias.
+        The controller's model of the robot, any number of joints, with inertias.
     gravity : array_like, shape (3,)
         The gravity the model assumes, m/s^2, base frame.
     friction : bool
@@ -152,18 +172,51 @@ class TwistLaw:
         How the torque is computed (see :data:`METHODS`; they agree to round-off).
     singularity : {"raise", "damped"}
         Below ``threshold``: raise :class:`~chasles.SingularConfigurationError`,
-        or solve ``J qdd = ...`` by damped least squares with damping
+        or solve for ``qdd*`` by damped least squares with damping
         ``damping * sqrt(1 - (sigma_min / threshold)^2)`` (zero at the
         threshold, so the law is continuous) and count it in
         :attr:`diagnostics`.
     threshold : float
-        Singular-value threshold, default :data:`SINGULAR_THRESHOLD`.
+        Singular-value threshold, default
+        :data:`chasles.geometry.SINGULAR_THRESHOLD`.
     damping : float
         Largest damping of the damped mode.
+    task : str or sequence, optional
+        The tool directions controlled (:mod:`chasles.control.task`):
+        ``"full"`` (default for ``n >= 6``), ``"position"``,
+        ``"position+axis"`` (default for ``n = 5``; ``"position"`` for 3 or 4
+        joints), or a sequence of names of
+        :data:`~chasles.control.task.TASK_COMPONENTS`. At most ``n`` rows.
+    inverse : {"dynamic", "pseudo"}
+        Generalised inverse of the controlled rows when joints are left over:
+        inertia-weighted ``A^-1 J' (J A^-1 J')^-1`` (default) or the plain
+        pseudo-inverse ``J' (J J')^-1``.
+    null_space : "posture", "none", Posture or callable
+        The secondary task ``qdd0`` (rad/s^2) projected by ``N = I - J# J_t``
+        when ``n`` exceeds the number of controlled rows:
+        ``"posture"`` (default) a :class:`~chasles.control.task.Posture`
+        spring (``kp = 25 1/s^2``, ``kd = 10 1/s``) toward ``q_rest``;
+        ``"none"``: zero; or a callable ``qdd0(t, q, qd) -> (n,)``. Not called
+        when nothing is left over.
+    q_rest : array_like, shape (n,), optional
+        The posture of ``null_space="posture"`` (default: the configuration
+        at the first ``torque`` call after ``reset``).
+
+    Attributes
+    ----------
+    task_rows : tuple of int
+        The controlled rows, indices into
+        :data:`~chasles.control.task.TASK_COMPONENTS`.
+    controlled_directions, free_directions : tuple of str
+        Names of the controlled and of the uncontrolled tool-frame directions.
+    redundancy : int
+        ``n - k``: joint directions left to the null-space task.
     """
 
     #: Whether :meth:`twist_rate` needs the tool pose ``g``.
     needs_pose = False
+    #: Named in the singularity error message.
+    law_name = "twist law"
 
     def __init__(
         self,
@@ -175,6 +228,10 @@ class TwistLaw:
         singularity: str = "raise",
         threshold: float = SINGULAR_THRESHOLD,
         damping: float = 0.05,
+        task=None,
+        inverse: str = "dynamic",
+        null_space="posture",
+        q_rest=None,
     ):
         self.model = check_model(model)
         self.gravity = dynamics._check_gravity(gravity)
@@ -183,15 +240,37 @@ class TwistLaw:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         if singularity not in SINGULARITY_MODES:
             raise ValueError(f"singularity must be one of {SINGULARITY_MODES}, got {singularity!r}")
+        if inverse not in INVERSES:
+            raise ValueError(f"inverse must be one of {INVERSES}, got {inverse!r}")
         self.method = method
         self.singularity = singularity
         self.threshold = check_gain(threshold, "threshold", allow_zero=False)
         self.damping = check_gain(damping, "damping", allow_zero=False)
+        n = self.model.n
+        self.task_rows = task_rows(task, n)
+        self.task = next((name for name, r in TASKS.items() if r == self.task_rows), self.task_rows)
+        self.controlled_directions = tuple(TASK_COMPONENTS[i] for i in self.task_rows)
+        self.free_directions = tuple(c for i, c in enumerate(TASK_COMPONENTS) if i not in self.task_rows)
+        self.redundancy = n - len(self.task_rows)
+        self.inverse = inverse
+        if q_rest is not None:
+            if not (isinstance(null_space, str) and null_space == "posture"):
+                raise ValueError("q_rest applies to null_space='posture' only; give a Posture(q_rest=...) instead")
+            null_space = Posture(q_rest=q_rest)
+        self.null_space = check_null_space(null_space, self.model)
+        # The paper's case: six joints, six rows; the six-joint kernel, unchanged.
+        self._square = n == 6 and len(self.task_rows) == 6
+        self._full = len(self.task_rows) == 6
+        self._rows = np.eye(6)[list(self.task_rows)].copy()
+        self._zero_qdd0 = np.zeros(n)
         self.diagnostics = Diagnostics()
 
     def reset(self) -> None:
-        """Forget the diagnostics (the twist laws keep no other state)."""
+        """Forget the diagnostics and a measured rest posture."""
         self.diagnostics = Diagnostics()
+        reset = getattr(self.null_space, "reset", None)
+        if callable(reset):
+            reset()
 
     def twist_rate(self, t: float, g, V: np.ndarray) -> np.ndarray:
         """The commanded ``dV*/dt`` (6,) at time ``t``, tool pose ``g``, twist ``V``.
@@ -231,127 +310,193 @@ class TwistLaw:
         """
         return None
 
+    def task_map(self, g) -> np.ndarray:
+        """``T``, shape (k, 6): the controlled rows of the tool-frame twist as rows on the spatial twist.
+
+        Parameters
+        ----------
+        g : array_like, shape (4, 4)
+            Tool pose of the model.
+
+        Returns
+        -------
+        numpy.ndarray, shape (k, 6)
+            The identity for the full task, else the selected rows of
+            ``Ad(g^-1)`` (angular rows in tool axes; linear rows the tool
+            point's velocity in tool axes).
+        """
+        if self._full:
+            return np.eye(6)
+        return se3.Ad(se3.inverse(np.asarray(g, dtype=float)))[list(self.task_rows)]
+
     def _state(self, q, qd):
         # Copies: writable float64 arrays are what the compiled kernels take
         # directly (a read-only one, e.g. a named configuration, is slow there).
         q = np.array(q, dtype=float)
         qd = np.array(qd, dtype=float)
-        if self.method != "fast":  # the compiled kernels check finiteness themselves
+        if self.method != "fast" or not self._square:  # the compiled six-joint kernel checks finiteness itself
             q = self.model.check_configuration(q)  # raises, naming the bad value
             qd = self.model.check_configuration(qd, "qd")
-        if q.shape != (6,) or qd.shape != (6,):
-            raise ValueError(f"q and qd must have shape (6,), got {q.shape} and {qd.shape}")
+        n = self.model.n
+        if q.shape != (n,) or qd.shape != (n,):
+            raise ValueError(f"q and qd must have shape ({n},) for this {n}-joint model, got {q.shape} and {qd.shape}")
         return q, qd
 
+    def _qdd0(self, t, q, qd) -> np.ndarray:
+        if self.redundancy == 0 or self.null_space is None:
+            return self._zero_qdd0
+        x = np.array(self.null_space(t, q, qd), dtype=float)
+        if x.shape != (self.model.n,) or not np.all(np.isfinite(x)):
+            raise ValueError(
+                f"the null-space task must return {self.model.n} finite joint accelerations, got {x.tolist()}"
+            )
+        return x
+
     def torque(self, t: float, q, qd) -> np.ndarray:
-        """Joint torques, shape (6,), N m, at time ``t`` (s) for the measured ``q``, ``qd``.
+        """Joint torques, shape (n,), N m, at time ``t`` (s) for the measured ``q``, ``qd``.
 
         Parameters
         ----------
         t : float
             Time, s.
-        q : array_like, shape (6,)
+        q : array_like, shape (n,)
             Measured joint coordinates, rad or m.
-        qd : array_like, shape (6,)
+        qd : array_like, shape (n,)
             Measured joint rates, rad/s or m/s.
 
         Returns
         -------
-        numpy.ndarray, shape (6,)
+        numpy.ndarray, shape (n,)
             ``ID(q, qd, qdd*)`` of the model, N m (N for prismatic joints).
 
         Raises
         ------
         SingularConfigurationError
             With ``singularity="raise"``, when the smallest singular value of
-            ``J(q)`` is below ``threshold``.
+            the controlled rows of ``J(q)`` is below ``threshold``.
         """
         q, qd = self._state(q, qd)
+        t = float(t)
         if self.method != "fast":
             J = self.model.jacobian(q)
-            g = self.model.fk(q) if self.needs_pose else None
-            dV = self.twist_rate(float(t), g, J @ qd)
-            return self.torque_for_twist_rate(q, qd, J, dV)
+            g = self.model.fk(q) if (self.needs_pose or not self._full) else None
+            dV = self.twist_rate(t, g, J @ qd)
+            qdd0 = None if self._square else self._qdd0(t, q, qd)
+            return self.torque_for_twist_rate(q, qd, J, dV, qdd0=qdd0, g=g)
         from .. import fast
 
         model = self.model
-        affine = self.affine_twist_rate(float(t))
+        affine = self.affine_twist_rate(t)
         if affine is None:
             g = fast.fk(model, q) if self.needs_pose else None
-            rate, gain = self.twist_rate(float(t), g, fast.jacobian(model, q) @ qd), 0.0
+            rate, gain = self.twist_rate(t, g, fast.jacobian(model, q) @ qd), 0.0
         else:
             rate, gain = affine
-        tau, sigma = fast.twist_control_torque(
-            model, q, qd, rate, gravity=self.gravity, friction=self.friction, twist_gain=gain
-        )
+        if self._square:
+            tau, sigma = fast.twist_control_torque(
+                model, q, qd, rate, gravity=self.gravity, friction=self.friction, twist_gain=gain
+            )
+        else:
+            qdd0 = self._qdd0(t, q, qd)
+            options = dict(
+                tool_frame=not self._full,
+                weighted=self.inverse == "dynamic",
+                qdd0=qdd0,
+                gravity=self.gravity,
+                friction=self.friction,
+                twist_gain=gain,
+            )
+            tau, sigma = fast.twist_control_task_torque(model, q, qd, rate, self._rows, **options)
         sigma = float(sigma)
         damped = sigma < self.threshold
         if damped:
             self._check_singular(q, sigma)
             lam = self.damping * np.sqrt(1.0 - (sigma / self.threshold) ** 2)
-            tau, _ = fast.twist_control_torque(
-                model, q, qd, rate, gravity=self.gravity, friction=self.friction, damping=lam, twist_gain=gain
-            )
+            if self._square:
+                tau, _ = fast.twist_control_torque(
+                    model, q, qd, rate, gravity=self.gravity, friction=self.friction, damping=lam, twist_gain=gain
+                )
+            else:
+                tau, _ = fast.twist_control_task_torque(model, q, qd, rate, self._rows, damping=lam, **options)
         self.diagnostics.record(sigma, damped)
         return tau
 
     def _check_singular(self, q, sigma):
         if self.singularity == "raise":
+            rows = "" if self._full else f" (rows {self.controlled_directions} of the tool-frame twist)"
             raise SingularConfigurationError(
-                f"the Jacobian of {self.model.name!r} is near-singular at q = {np.round(q, 6).tolist()}: "
-                f"smallest singular value {sigma:.3g} < threshold {self.threshold:.3g} "
-                "(pass singularity='damped' to continue with damped least squares)",
+                f"{self.law_name}: the Jacobian{rows} of {self.model.name!r} is near-singular at "
+                f"q = {np.round(q, 6).tolist()}: smallest singular value {sigma:.3g} < threshold "
+                f"{self.threshold:.3g} (pass singularity='damped' to continue with damped least squares)",
                 sigma_min=sigma,
                 q=q,
             )
 
-    def torque_for_twist_rate(self, q, qd, J, dV) -> np.ndarray:
-        """The torque that makes ``dV/dt = dV`` for the model at ``(q, qd)``, by numpy.
+    def torque_for_twist_rate(self, q, qd, J, dV, qdd0=None, g=None) -> np.ndarray:
+        """The torque that makes ``T dV/dt = T dV`` for the model at ``(q, qd)``, by numpy.
 
         The readable reference of the ``"numpy"`` and ``"tensor"`` methods.
 
         Parameters
         ----------
-        q : numpy.ndarray, shape (6,)
+        q : numpy.ndarray, shape (n,)
             Joint coordinates, rad or m.
-        qd : numpy.ndarray, shape (6,)
+        qd : numpy.ndarray, shape (n,)
             Joint rates, rad/s or m/s.
-        J : numpy.ndarray, shape (6, 6)
+        J : numpy.ndarray, shape (6, n)
             Spatial Jacobian of the model at ``q``.
         dV : numpy.ndarray, shape (6,)
             Commanded rate of the tool's spatial twist, rad/s^2 and m/s^2.
+        qdd0 : numpy.ndarray, shape (n,), optional
+            Null-space joint acceleration (default zero); unused when no
+            joint is left over.
+        g : numpy.ndarray, shape (4, 4), optional
+            Tool pose at ``q``, for a reduced task (computed when omitted).
 
         Returns
         -------
-        numpy.ndarray, shape (6,)
+        numpy.ndarray, shape (n,)
             Joint torques, N m (N for prismatic joints).
 
         Raises
         ------
         SingularConfigurationError
             With ``singularity="raise"``, when the smallest singular value of
-            ``J`` is below ``threshold``.
+            the controlled rows ``J_t`` is below ``threshold``.
         """
         model = self.model
-        sigma = float(np.linalg.svd(J, compute_uv=False)[-1])
+        jdqd = model.jacobian_rate(q, qd) @ qd
+        if self._square:
+            Jt, rhs = J, dV - jdqd
+        else:
+            T = self.task_map(model.fk(q) if g is None else g)
+            Jt, rhs = T @ J, T @ (dV - jdqd)
+        k = Jt.shape[0]
+        sigma = float(np.linalg.svd(Jt, compute_uv=False)[-1])
         damped = sigma < self.threshold
         if damped:
             self._check_singular(q, sigma)
         self.diagnostics.record(sigma, damped)
-        jdqd = model.jacobian_rate(q, qd) @ qd
-        if damped:
-            lam2 = self.damping**2 * (1.0 - (sigma / self.threshold) ** 2)
-            qdd = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), dV - jdqd)
+        lam2 = self.damping**2 * (1.0 - (sigma / self.threshold) ** 2) if damped else 0.0
+        A = dynamics.mass_matrix(model, q) if (self.method == "tensor" or not self._square) else None
+        if self._square:
+            if damped:
+                qdd = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), rhs)
+            else:
+                qdd = np.linalg.solve(J, rhs)
         else:
-            qdd = np.linalg.solve(J, dV - jdqd)
+            X = np.linalg.solve(A, Jt.T) if self.inverse == "dynamic" else Jt.T
+            x0 = np.zeros(model.n) if qdd0 is None else np.asarray(qdd0, dtype=float)
+            # qdd = J# rhs + (I - J# J_t) qdd0 = qdd0 + J# (rhs - J_t qdd0)
+            qdd = x0 + X @ np.linalg.solve(Jt @ X + lam2 * np.eye(k), rhs - Jt @ x0)
         if self.method == "numpy":
             return dynamics.inverse_dynamics(model, q, qd, qdd, gravity=self.gravity, friction=self.friction)
         # The paper's form: B[qd, qd] + C + A (J^-1 dV - Gamma[qd, qd]). Damped,
-        # there is no J^-1 and no Gamma; A qdd* is the same term by definition.
-        A = dynamics.mass_matrix(model, q)
+        # or without a square J, there is no J^-1 and no Gamma; A qdd* is the
+        # same term by definition.
         B = dynamics.coriolis_tensor(model, q)
         C = dynamics.gravity_torque(model, q, gravity=self.gravity)
-        if damped:
+        if damped or not self._square:
             inertial = A @ qdd
         else:
             Gamma = geometry.christoffel(model, q, tol=0.0)
