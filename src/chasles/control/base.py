@@ -329,6 +329,33 @@ class TwistLaw:
             return np.eye(6)
         return se3.Ad(se3.inverse(np.asarray(g, dtype=float)))[list(self.task_rows)]
 
+    def joint_velocity(self, q, V) -> np.ndarray:
+        """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = J# T V``.
+
+        A start state matched to a path (``V = path.twist(0)``) begins a run
+        without the transient of a start from rest.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint coordinates, rad or m.
+        V : array_like, shape (6,)
+            Spatial twist ``(omega, v)``, rad/s and m/s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            The solution with the smallest ``qd' W qd`` (``W`` the mass matrix
+            for ``inverse="dynamic"``, else ``I``), rad/s (m/s).
+        """
+        q = self.model.check_configuration(q)
+        V = np.asarray(V, dtype=float)
+        J = self.model.jacobian(q)
+        T = self.task_map(self.model.fk(q))
+        Jt = T @ J
+        X = np.linalg.solve(dynamics.mass_matrix(self.model, q), Jt.T) if self.inverse == "dynamic" else Jt.T
+        return X @ np.linalg.solve(Jt @ X, T @ V)
+
     def _state(self, q, qd):
         # Copies: writable float64 arrays are what the compiled kernels take
         # directly (a read-only one, e.g. a named configuration, is slow there).

@@ -23,7 +23,7 @@ class ScrewTrackingController(TwistLaw):
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, 6 joints, with inertias.
+        The controller's model, any number of joints, with inertias.
     path : chasles.paths.ScrewPath
         ``pose(t)``, ``twist(t)``, ``twist_rate(t)`` of the desired motion.
     kp : float
@@ -32,10 +32,29 @@ class ScrewTrackingController(TwistLaw):
         Twist gain, 1/s, positive.
     **options
         ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
-        ``damping`` of :class:`~chasles.control.base.TwistLaw`.
+        ``damping``, ``task``, ``inverse``, ``null_space``, ``q_rest`` of
+        :class:`~chasles.control.base.TwistLaw`.
 
     Notes
     -----
+    *Reduced tasks* (fewer than six controlled rows). The free directions do
+    not follow ``g_d``, so the pose error ``log(g_d g^-1)`` (which mixes
+    them in) and the feedforward ``dV_d/dt`` (which assumes the whole twist
+    follows ``V_d``) would disturb the controlled ones. The law then tracks
+    the controlled quantities themselves, with the same gains:
+
+    - the tool point ``p``: ``pdd* = pdd_d + kv (pd_d - pd) + kp (p_d - p)``,
+      commanded exactly through ``pdd = v' + omega' x p + omega x pd`` with
+      the *measured* ``omega`` (``pd = v + omega x p``), so the point's error
+      obeys ``e'' + kv e' + kp e = 0`` whatever the free rotation does;
+    - the approach axis ``a = R e_k`` (``k`` the tool axis whose angular row is
+      the one left free, ``z`` for ``"position+axis"``): ``add* = add_d +
+      kv (ad_d - ad) + kp (a_d - a)``, commanded through
+      ``omega'_perp = a x (add* - omega x ad)`` (from ``ad = omega x a``);
+    - other selections: the rows of the full law above.
+
+    Full task:
+
     Linearised about the path, with ``u = V_d - V``: ``de/dt = u + ad(V_d) e``,
     ``du/dt = -kv u - kp e``. The eigenvalues of ``ad(V_d)`` are ``0`` and
     ``+-i |omega_d|``, and the closed loop is exponentially stable for every
@@ -70,7 +89,36 @@ class ScrewTrackingController(TwistLaw):
         return fast.log(self.path.pose(t) @ se3.inverse(g))
 
     def twist_rate(self, t, g, V):
-        dV = self.path.twist_rate(t) + self.kv * (self.path.twist(t) - V)
-        if self.kp:
-            dV = dV + self.kp * self.pose_error(t, g)
-        return dV
+        if self._full:
+            dV = self.path.twist_rate(t) + self.kv * (self.path.twist(t) - V)
+            if self.kp:
+                dV = dV + self.kp * self.pose_error(t, g)
+            return dV
+        return self._reduced_twist_rate(t, g, V)
+
+    def _reduced_twist_rate(self, t, g, V):
+        gd, Vd, dVd = self.path.pose(t), self.path.twist(t), self.path.twist_rate(t)
+        kp, kv = self.kp, self.kv
+        angular = [i for i in self.task_rows if i < 3]
+        if len(angular) == 3 or len(angular) == 1:
+            dV = dVd + kv * (Vd - V)
+            if kp:
+                dV = dV + kp * self.pose_error(t, g)
+            dw = dV[:3]
+        else:
+            dw = np.zeros(3)
+        w, v, p, R = V[:3], V[3:], g[:3, 3], g[:3, :3]
+        wd, vd, dwd, dvd, pd = Vd[:3], Vd[3:], dVd[:3], dVd[3:], gd[:3, 3]
+        if len(angular) == 2:
+            k = next(i for i in range(3) if i not in angular)  # the free tool axis
+            a, ad = R[:, k], gd[:3, k]
+            da, dad = np.cross(w, a), np.cross(wd, ad)
+            ddad = np.cross(dwd, ad) + np.cross(wd, dad)
+            dda = ddad + kv * (dad - da) + kp * (ad - a)
+            dw = np.cross(a, dda - np.cross(w, da))
+        # tool point: pd = v + w x p, pdd = dv + dw x p + w x pd
+        dp, dpd = v + np.cross(w, p), vd + np.cross(wd, pd)
+        ddpd = dvd + np.cross(dwd, pd) + np.cross(wd, dpd)
+        ddp = ddpd + kv * (dpd - dp) + kp * (pd - p)
+        dv = ddp - np.cross(w, dp) - np.cross(dw, p)
+        return np.concatenate([dw, dv])
