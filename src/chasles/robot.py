@@ -464,3 +464,102 @@ class SerialRobot:
             linear rows are not scaled.
         """
         return np.linalg.svd(self.joint_screws(q), compute_uv=False)[..., -1]
+
+    # ---------------------------------------------------------------- locking
+    def locked(self, values: Mapping) -> SerialRobot:
+        """The smaller robot with some joints fixed at given values: links merged, dynamics exact.
+
+        Locking joint ``j`` at ``theta`` turns ``e^{theta s_j}`` into a constant
+        factor of the product of exponentials. Moved to the right past the
+        later joints, ``e^{theta s_j} e^{q_k s_k} = e^{q_k s_k'} e^{theta s_j}``
+        with ``s_k' = Ad(e^{theta s_j}) s_k``, so the later home screws become
+        ``s_k'``, the home pose ``e^{theta s_j} M``, and the later links'
+        inertias (given at ``q = 0``) are moved by ``e^{theta s_j}``
+        (``Ad(E)^-T N Ad(E)^-1``). The locked joint's own link, moved the same
+        way, is added to the link it now hangs from rigidly (to none if that
+        is the base: it no longer moves). Locked joints lose their armature,
+        friction and limits. The kinematics and the dynamics of the remaining
+        joints are those of the full robot with the locked coordinates held
+        at their values (and their rates zero).
+
+        Parameters
+        ----------
+        values : Mapping[str or int, float]
+            Joint name (or 0-based index) -> locked value, rad or m. Each
+            value must lie within that joint's limits.
+
+        Returns
+        -------
+        SerialRobot
+            ``n - len(values)`` joints (at least one), named as before; named
+            configurations keep the coordinates of the joints that remain.
+
+        Raises
+        ------
+        ValueError
+            On an unknown joint, a joint given twice, a non-finite or
+            out-of-limit value, or every joint locked.
+        """
+        if not isinstance(values, Mapping):
+            raise ValueError(f"locked() takes a mapping of joint name or index -> value, got {values!r}")
+        fixed: dict[int, float] = {}
+        for key, value in values.items():
+            if isinstance(key, str):
+                if key not in self.joint_names:
+                    raise ValueError(f"no joint {key!r} in {self.name!r}; its joints are {self.joint_names}")
+                i = self.joint_names.index(key)
+            elif isinstance(key, int | np.integer) and not isinstance(key, bool) and 0 <= key < self.n:
+                i = int(key)
+            else:
+                raise ValueError(
+                    f"a locked joint is a name of {self.joint_names} or an index 0-{self.n - 1}, got {key!r}"
+                )
+            if i in fixed:
+                raise ValueError(f"joint {self.joint_names[i]!r} is locked twice")
+            x = float(value)
+            if not np.isfinite(x) or not (self.lower[i] <= x <= self.upper[i]):
+                raise ValueError(
+                    f"joint {self.joint_names[i]!r} must be locked at a finite value within its limits "
+                    f"[{self.lower[i]}, {self.upper[i]}], got {value!r}"
+                )
+            fixed[i] = x
+        if len(fixed) == self.n:
+            raise ValueError(f"locking all {self.n} joints of {self.name!r} leaves no robot; keep at least one free")
+        screws = np.array(self.screws)
+        home = np.array(self.home_pose)
+        inertias = None if self.inertias is None else [SpatialInertia(N) for N in self.inertias]
+        for j in sorted(fixed):
+            E = se3.exp(fixed[j] * screws[j])
+            Ad = se3.Ad(E)
+            screws[j + 1 :] = screws[j + 1 :] @ Ad.T
+            home = E @ home
+            if inertias is not None:
+                for k in range(j, self.n):
+                    inertias[k] = inertias[k].transformed(E)
+        keep = [i for i in range(self.n) if i not in fixed]
+        merged = None
+        if inertias is not None:
+            merged = []
+            for i in range(self.n):
+                if i not in fixed:
+                    merged.append(inertias[i])
+                elif merged:  # rigidly on the last kept link; before any, on the base: it no longer moves
+                    merged[-1] = merged[-1] + inertias[i]
+            merged = [N.matrix for N in merged]
+        per_joint = {
+            key: np.asarray(getattr(self, key))[keep]
+            for key in ("armature", "viscous", "coulomb", "coulomb_velocity", "lower", "upper")
+            + ("velocity_limits", "effort_limits")
+        }
+        label = ", ".join(f"{self.joint_names[j]}={fixed[j]:g}" for j in sorted(fixed))
+        return SerialRobot(
+            screws=screws[keep],
+            home_pose=home,
+            joint_types=tuple(self.joint_types[i] for i in keep),
+            inertias=merged,
+            joint_names=tuple(self.joint_names[i] for i in keep),
+            name=f"{self.name} ({label} locked)",
+            source=self.source,
+            configurations={k: np.asarray(v)[keep] for k, v in self.configurations.items()},
+            **per_joint,
+        )
