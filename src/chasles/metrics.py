@@ -15,6 +15,8 @@ Examples
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from . import se3
@@ -29,6 +31,8 @@ __all__ = [
     "position_error",
     "rotation_angle",
     "summary",
+    "task_error",
+    "TaskError",
     "torque_peak",
     "torque_rms",
     "twist_error",
@@ -349,3 +353,84 @@ def summary(result, path, settle: float = 0.0) -> dict:
         "duration": float(result.t[-1]) if len(result.t) else 0.0,
         "status": result.status,
     }
+
+
+# ------------------------------------------------- errors per task direction
+class TaskError(NamedTuple):
+    """Pose error split into the directions a reduced task controls and the rest.
+
+    Attributes
+    ----------
+    position_controlled, position_free : numpy.ndarray, shape (m,)
+        Norm of the components of ``p - p_d`` along the controlled (free)
+        linear rows, in the tool's axes, mm.
+    angle_controlled, angle_free : numpy.ndarray, shape (m,)
+        Orientation error in the controlled (free) angular directions, deg:
+        all three rows controlled: the rotation angle of ``R R_d'`` (free 0);
+        none: that angle is free; two (an axis ``a = R e_k`` controlled, ``k``
+        the free row): the angle between ``a`` and ``a_d`` is controlled, the
+        rotation about the axis left after aligning them is free; one row
+        ``k``: ``|phi_k|`` and the norm of the other two components of the tool-
+        frame rotation vector ``phi = log(R' R_d)``.
+    """
+
+    position_controlled: np.ndarray
+    position_free: np.ndarray
+    angle_controlled: np.ndarray
+    angle_free: np.ndarray
+
+
+def task_error(result, path, task) -> TaskError:
+    """The tracking error in the controlled tool directions, reported apart from the free ones.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run, ``m`` samples of tool poses ``result.poses``.
+    path : chasles.paths.ScrewPath
+        The desired motion (anything with ``pose(t)``).
+    task : str, sequence, or controller
+        A task of :func:`chasles.control.task.task_rows` (``"full"``,
+        ``"position"``, ``"position+axis"``, component names), or a twist law
+        (its ``task_rows``).
+
+    Returns
+    -------
+    TaskError
+        Per-sample arrays, mm and deg.
+    """
+    from .control.task import task_rows
+
+    rows = getattr(task, "task_rows", None)
+    rows = tuple(rows) if rows is not None else task_rows(task, 6)
+    g = np.asarray(result.poses, dtype=float).reshape(-1, 4, 4)
+    gd = desired_poses(result, path)
+    R, Rd = g[:, :3, :3], gd[:, :3, :3]
+    dp = np.einsum("mji,mj->mi", R, g[:, :3, 3] - gd[:, :3, 3])  # tool axes
+    lin = [i - 3 for i in rows if i >= 3]
+    free_lin = [i for i in range(3) if i not in lin]
+    pos_c = 1e3 * np.linalg.norm(dp[:, lin], axis=-1)
+    pos_f = 1e3 * np.linalg.norm(dp[:, free_lin], axis=-1)
+    ang = [i for i in rows if i < 3]
+    total = rotation_angle(R @ np.swapaxes(Rd, -1, -2))
+    zero = np.zeros(len(g))
+    if len(ang) == 3:
+        ang_c, ang_f = total, zero
+    elif len(ang) == 0:
+        ang_c, ang_f = zero, total
+    elif len(ang) == 2:
+        k = next(i for i in range(3) if i not in ang)
+        a, ad = R[:, :, k], Rd[:, :, k]
+        cross = np.cross(a, ad)
+        s, c = np.linalg.norm(cross, axis=-1), np.einsum("mi,mi->m", a, ad)
+        ang_c = np.arctan2(s, c)
+        # the shortest rotation taking a onto a_d, then what is left is about a_d
+        axis = cross / np.where(s > 0, s, 1.0)[:, None]
+        align = se3._exp(np.concatenate([axis * ang_c[:, None], np.zeros_like(axis)], axis=-1))[:, :3, :3]
+        ang_f = rotation_angle(np.swapaxes(align @ R, -1, -2) @ Rd)
+    else:
+        k = ang[0]
+        phi = np.array([se3._log_rotation(Ri.T @ Rdi) for Ri, Rdi in zip(R, Rd, strict=True)]).reshape(-1, 3)
+        ang_c = np.abs(phi[:, k])
+        ang_f = np.linalg.norm(np.delete(phi, k, axis=-1), axis=-1)
+    return TaskError(pos_c, pos_f, np.degrees(ang_c), np.degrees(ang_f))

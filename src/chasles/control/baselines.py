@@ -194,6 +194,7 @@ class TaskSpaceInverseDynamicsController(TwistLaw):
     """
 
     needs_pose = True
+    law_name = "task-space inverse dynamics (TaskSpaceInverseDynamicsController)"
 
     def __init__(self, model, path, kp: float, kv: float, **options):
         super().__init__(model, **options)
