@@ -30,6 +30,7 @@ from chasles.control import (
 )
 from chasles.control.task import Posture, task_rows
 from chasles.errors import SingularConfigurationError
+from chasles.ik import inverse_kinematics, joint_state
 
 pin = pytest.importorskip("pinocchio")
 
@@ -534,3 +535,64 @@ def test_kinematic_only_robot_is_refused_before_any_work():
     robot = SerialRobot.from_screws(panda().screws, panda().home_pose)
     with pytest.raises(ValueError, match="no link inertias"):
         GeodesicController(robot)
+
+
+# ----------------------------------------- inverse kinematics and baselines
+def test_redundant_inverse_kinematics_is_the_solution_nearest_the_rest_posture(rng):
+    robot = panda()
+    for _ in range(3):
+        q_rest = Q_PANDA + rng.uniform(-0.2, 0.2, 7)
+        target = robot.fk(Q_PANDA + rng.uniform(-0.1, 0.1, 7))
+        q = inverse_kinematics(robot, target, Q_PANDA, q_rest=q_rest)
+        np.testing.assert_allclose(robot.fk(q), target, atol=1e-12)
+        # nearest: q - q_rest is orthogonal to the null space of J (first-order optimality), by SVD
+        z = np.linalg.svd(robot.jacobian(q))[2][-1]
+        assert abs(z @ (q - q_rest)) < 1e-10
+
+
+@pytest.mark.parametrize("arm", ["panda", "so100"])
+def test_joint_state_rates_are_the_derivatives_of_the_ik_trajectory(arm):
+    """qd_d and qdd_d against central differences of q_d(t) and qd_d(t) (h = 1 ms: error ~h^2)."""
+    if arm == "panda":
+        robot, q0 = panda(), Q_PANDA
+        path, options = _helix(robot.fk(q0)), {"q_rest": Q_PANDA}
+    else:
+        robot, q0 = so100(), Q_SO100
+        g0 = robot.fk(q0)
+        path, options = paths.helix(g0, g0[:3, 3] + [0.02, 0, 0], [0, 0, 1], 0.003, 1.0), {"task": "position+axis"}
+    t, h = 0.3, 1e-3
+    q, qd, qdd = joint_state(robot, path, t, q0, **options)
+    qp, qdp, _ = joint_state(robot, path, t + h, q, **options)
+    qm, qdm, _ = joint_state(robot, path, t - h, q, **options)
+    np.testing.assert_allclose((qp - qm) / (2 * h), qd, atol=1e-7)
+    np.testing.assert_allclose((qdp - qdm) / (2 * h), qdd, atol=1e-7)
+    assert np.abs(qdd).max() > 1e-3  # not trivially zero
+
+
+def test_joint_state_refuses_a_singular_configuration_with_the_twist_laws_threshold():
+    robot = panda()
+    q = np.zeros(7)  # stretched up: the Jacobian is singular
+    path = paths.line(robot.fk(q), [1.0, 0.0, 0.0], 1e-3)
+    with pytest.raises(SingularConfigurationError, match=r"inverse kinematics rates .* threshold 0.001"):
+        joint_state(robot, path, 0.0, q, q_rest=q)
+
+
+@pytest.mark.parametrize("arm", ["panda", "so100"])
+def test_joint_space_inverse_dynamics_baseline_tracks_on_any_n(arm):
+    from chasles.control import InverseDynamicsController
+
+    if arm == "panda":
+        robot, q0 = panda(), Q_PANDA
+        path = _helix(robot.fk(q0))
+    else:
+        robot, q0 = so100(), Q_SO100
+        g0 = robot.fk(q0)
+        path = paths.helix(g0, g0[:3, 3] + [0.02, 0, 0], [0, 0, 1], 0.003, 1.0)
+    ctrl = InverseDynamicsController(robot, path, kp=400.0, kv=40.0)
+    _, qd0, _ = joint_state(robot, path, 0.0, q0, task=None, q_rest=q0 if robot.n > 6 else None)
+    res = simulate(robot, ctrl, q0, qd0, duration=0.3, control_period=1e-3)
+    assert res.status == "ok", res.message
+    err = metrics.task_error(res, path, ctrl)
+    print(f"{arm}: {err.position_controlled.max():.2g} mm, {err.angle_controlled.max():.2g} deg")
+    assert err.position_controlled.max() < 5e-3  # mm (measured 4e-4 to 6e-4)
+    assert err.angle_controlled.max() < 8e-3  # deg (measured 1e-4 to 8e-4)

@@ -19,6 +19,7 @@ import numpy as np
 from .. import dynamics, fast, se3
 from ..ik import joint_state
 from .base import TwistLaw, check_gain, check_model, check_path
+from .task import task_rows
 
 __all__ = ["ComputedTorqueController", "InverseDynamicsController", "TaskSpaceInverseDynamicsController"]
 
@@ -26,17 +27,24 @@ __all__ = ["ComputedTorqueController", "InverseDynamicsController", "TaskSpaceIn
 class _JointTrajectory:
     """``q_d(t), qd_d(t), qdd_d(t)`` of a path by warm-started inverse kinematics."""
 
-    def __init__(self, model, path, q_guess, ik_tol):
+    def __init__(self, model, path, q_guess, ik_tol, task, q_rest):
         self.model, self.path, self.ik_tol = model, path, float(ik_tol)
         self.q_guess0 = None if q_guess is None else model.check_configuration(q_guess, "q_guess").copy()
+        self.rows = task_rows(task, model.n)
+        self.redundant = len(self.rows) < model.n
+        self.q_rest0 = None if q_rest is None else model.check_configuration(q_rest, "q_rest").copy()
         self.reset()
 
     def reset(self):
         self._last = None if self.q_guess0 is None else self.q_guess0.copy()
+        self.q_rest = self.q_rest0
 
     def __call__(self, t, q_measured):
         guess = q_measured if self._last is None else self._last
-        q, qd, qdd = joint_state(self.model, self.path, t, guess, tol=self.ik_tol)
+        if self.redundant and self.q_rest is None:
+            self.q_rest = np.array(q_measured, dtype=float)
+        rest = self.q_rest if self.redundant else None
+        q, qd, qdd = joint_state(self.model, self.path, t, guess, tol=self.ik_tol, task=self.rows, q_rest=rest)
         self._last = q
         return q, qd, qdd
 
@@ -49,10 +57,10 @@ class ComputedTorqueController:
     Parameters
     ----------
     model : SerialRobot
-        6 joints, with inertias.
+        Any number of joints, with inertias.
     path : chasles.paths.ScrewPath
         The desired motion: ``pose(t)``, ``twist(t)``, ``twist_rate(t)``.
-    q_guess : array_like, shape (6,), optional
+    q_guess : array_like, shape (n,), optional
         Seed of the first inverse kinematics (default: the first measured ``q``).
     ik_tol : float
         Inverse-kinematics tolerance on ``|log(g_d g^-1)|``.
@@ -60,36 +68,53 @@ class ComputedTorqueController:
         The gravity the model assumes, m/s^2, base frame.
     friction : bool
         Add the model's friction at ``qd_d``.
+    task : str or sequence, optional
+        The tool rows the joint trajectory matches
+        (:func:`chasles.control.task.task_rows`; default ``"full"`` for
+        ``n >= 6``).
+    q_rest : array_like, shape (n,), optional
+        With more joints than rows: the posture the inverse kinematics keeps
+        nearest to (default: the first measured ``q`` after ``reset``).
     """
 
     def __init__(
-        self, model, path, q_guess=None, ik_tol: float = 1e-12, gravity=dynamics.GRAVITY, friction: bool = True
+        self,
+        model,
+        path,
+        q_guess=None,
+        ik_tol: float = 1e-12,
+        gravity=dynamics.GRAVITY,
+        friction: bool = True,
+        *,
+        task=None,
+        q_rest=None,
     ):
         self.model = check_model(model)
         self.path = check_path(path)
         self.gravity = dynamics._check_gravity(gravity)
         self.friction = bool(friction)
-        self._trajectory = _JointTrajectory(self.model, path, q_guess, ik_tol)
+        self._trajectory = _JointTrajectory(self.model, path, q_guess, ik_tol, task, q_rest)
+        self.task_rows = self._trajectory.rows
 
     def reset(self) -> None:
         """Forget the inverse-kinematics warm start."""
         self._trajectory.reset()
 
     def torque(self, t, q, qd) -> np.ndarray:
-        """Joint torques (6,), N m; ``q``, ``qd`` only seed the first IK.
+        """Joint torques (n,), N m; ``q``, ``qd`` only seed the first IK.
 
         Parameters
         ----------
         t : float
             Time, s.
-        q : array_like, shape (6,)
+        q : array_like, shape (n,)
             Measured joint coordinates, rad or m.
-        qd : array_like, shape (6,)
+        qd : array_like, shape (n,)
             Measured joint rates, rad/s or m/s.
 
         Returns
         -------
-        numpy.ndarray, shape (6,)
+        numpy.ndarray, shape (n,)
             ``ID(q_d(t), qd_d(t), qdd_d(t))`` of the model, N m.
         """
         q = np.array(self.model.check_configuration(q), dtype=float)
@@ -104,7 +129,7 @@ class InverseDynamicsController(ComputedTorqueController):
     Parameters
     ----------
     model : SerialRobot
-        6 joints, with inertias.
+        Any number of joints, with inertias.
     path : chasles.paths.ScrewPath
         The desired motion: ``pose(t)``, ``twist(t)``, ``twist_rate(t)``.
     kp : float
@@ -112,8 +137,8 @@ class InverseDynamicsController(ComputedTorqueController):
     kv : float
         1/s.
     **options
-        ``q_guess``, ``ik_tol``, ``gravity``, ``friction`` of
-        :class:`ComputedTorqueController`.
+        ``q_guess``, ``ik_tol``, ``gravity``, ``friction``, ``task``,
+        ``q_rest`` of :class:`ComputedTorqueController`.
     """
 
     def __init__(self, model, path, kp: float, kv: float, **options):
@@ -122,20 +147,20 @@ class InverseDynamicsController(ComputedTorqueController):
         self.kv = check_gain(kv, "kv")
 
     def torque(self, t, q, qd) -> np.ndarray:
-        """Joint torques (6,), N m, for the measured ``q``, ``qd``.
+        """Joint torques (n,), N m, for the measured ``q``, ``qd``.
 
         Parameters
         ----------
         t : float
             Time, s.
-        q : array_like, shape (6,)
+        q : array_like, shape (n,)
             Measured joint coordinates, rad or m.
-        qd : array_like, shape (6,)
+        qd : array_like, shape (n,)
             Measured joint rates, rad/s or m/s.
 
         Returns
         -------
-        numpy.ndarray, shape (6,)
+        numpy.ndarray, shape (n,)
             ``ID(q, qd, qdd*)`` of the model with the PD-corrected ``qdd*``, N m.
         """
         q = np.array(self.model.check_configuration(q), dtype=float)
@@ -181,7 +206,7 @@ class TaskSpaceInverseDynamicsController(TwistLaw):
     Parameters
     ----------
     model : SerialRobot
-        6 joints, with inertias.
+        Any number of joints, with inertias.
     path : chasles.paths.ScrewPath
         The desired motion: ``pose(t)``, ``twist(t)``, ``twist_rate(t)``.
     kp : float
@@ -190,7 +215,11 @@ class TaskSpaceInverseDynamicsController(TwistLaw):
         1/s.
     **options
         ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
-        ``damping`` of :class:`~chasles.control.base.TwistLaw`.
+        ``damping``, ``task``, ``inverse``, ``null_space``, ``q_rest`` of
+        :class:`~chasles.control.base.TwistLaw`. With a reduced task the
+        position rows are exact (the chart law commands the tool point's
+        acceleration with the measured ``omega``); the angular rows are the
+        rows of the chart law.
     """
 
     needs_pose = True
