@@ -380,8 +380,8 @@ def test_physically_consistent(name):
     assert robot.has_dynamics and robot.source
     for i, N in enumerate(robot.inertias):
         check_inertia_matrix(N, f"{name} link {i}")  # symmetric, positive mass, triangle inequality
-    spec = CASES[name][1]
-    published = sum(spec["mass"])
+    # the Panda has no DH case here (see tests/test_redundant.py): its URDF link masses, hand and fingers
+    published = sum(CASES[name][1]["mass"]) if name in CASES else {"panda": 16.062132 + 0.73 + 0.03}[name]
     assert sum(N[3, 3] for N in robot.inertias) == pytest.approx(published, abs=2e-3)
     rng = np.random.default_rng(13)
     for q in _random_q(robot, rng, 5):
@@ -392,11 +392,11 @@ def test_physically_consistent(name):
 # ------------------------------------------------------------------- registry
 def test_registry():
     names = [name for name, _ in available()]
-    assert names == sorted(MODELS) == ["puma560", "puma560_akb", "stanford_arm", "ur5"]
+    assert names == sorted(MODELS) == ["panda", "puma560", "puma560_akb", "stanford_arm", "ur5"]
     assert all(isinstance(source, str) and source for _, source in available())
     assert isinstance(by_name("UR5"), SerialRobot)
     assert by_name("puma560-akb").name == "Puma 560 (AKB)"
-    with pytest.raises(ValueError, match=r"unknown model 'kuka'.*puma560, puma560_akb, stanford_arm, ur5"):
+    with pytest.raises(ValueError, match=r"unknown model 'kuka'.*panda, puma560, puma560_akb, stanford_arm, ur5"):
         by_name("kuka")
 
 

@@ -194,11 +194,10 @@ def test_generalised_inverse_matches_pinocchio_crba_and_jacobians(inverse, rng):
 @pytest.mark.parametrize("task", ["full", "position", "position+axis", ("omega_y", "v_z")])
 def test_compiled_kernel_matches_numpy_for_any_n_and_task(kinds, task, rng, random_robot):
     robot = random_robot(rng, kinds)
-    try:
-        rows = task_rows(task, robot.n)
-    except ValueError:
-        pytest.skip("more rows than joints")
-    assert rows
+    if len(task_rows(task, 6)) > robot.n:
+        with pytest.raises(ValueError, match=f"but the robot has only {robot.n} joints"):
+            StabilizedGeodesicController(robot, np.ones(6), gain=1.0, task=task)
+        return
     q, qd, s = rng.normal(size=robot.n), rng.normal(size=robot.n), rng.normal(size=6)
     for inverse in ("dynamic", "pseudo"):
         make = lambda m, inverse=inverse: StabilizedGeodesicController(  # noqa: E731
@@ -596,3 +595,35 @@ def test_joint_space_inverse_dynamics_baseline_tracks_on_any_n(arm):
     print(f"{arm}: {err.position_controlled.max():.2g} mm, {err.angle_controlled.max():.2g} deg")
     assert err.position_controlled.max() < 5e-3  # mm (measured 4e-4 to 6e-4)
     assert err.angle_controlled.max() < 8e-3  # deg (measured 1e-4 to 8e-4)
+
+
+# ------------------------------------------------------------ the model
+def test_builtin_panda_is_the_urdf_and_franka_published_dh_table(rng):
+    from chasles import models
+
+    robot = models.panda()
+    assert robot.n == 7 and "franka" in robot.source.lower()
+    urdf = _load("panda_description/urdf/panda.urdf", tip_link="panda_hand_tcp")
+    np.testing.assert_allclose(robot.inertias, urdf.inertias, atol=1e-15)
+    np.testing.assert_allclose(robot.screws, urdf.screws, atol=1e-15)
+    np.testing.assert_allclose(robot.home_pose, urdf.home_pose, atol=1e-15)
+    for key in ("lower", "upper", "velocity_limits", "effort_limits", "viscous"):
+        np.testing.assert_array_equal(getattr(robot, key), getattr(urdf, key))
+
+    # Franka's published (Craig, modified) DH table: a, d, alpha; flange d = 0.107; hand -45 deg; TCP 0.1034
+    table = [(0, 0.333, 0), (0, 0, -np.pi / 2), (0, 0.316, np.pi / 2), (0.0825, 0, np.pi / 2)]
+    table += [(-0.0825, 0.384, -np.pi / 2), (0, 0, np.pi / 2), (0.088, 0, np.pi / 2)]
+
+    def mdh(a, d, alpha, theta):
+        ca, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+        return np.array(
+            [[ct, -st, 0, a], [st * ca, ct * ca, -sa, -d * sa], [st * sa, ct * sa, ca, d * ca], [0, 0, 0, 1.0]]
+        )
+
+    for _ in range(5):
+        q = rng.uniform(robot.lower, robot.upper)
+        g = np.eye(4)
+        for (a, d, alpha), theta in zip(table, q, strict=True):
+            g = g @ mdh(a, d, alpha, theta)
+        g = g @ mdh(0, 0.107, 0, -np.pi / 4) @ mdh(0, 0.1034, 0, 0)
+        np.testing.assert_allclose(robot.fk(q), g, atol=1e-12)

@@ -12,17 +12,21 @@ so, with ``S^i`` the rows of ``J^-1``, the geodesic equations in joint space are
 Christoffel symbols ``Gamma^i_jk = Gamma^i_kj = 1/2 S^i[s_j, s_k]`` for
 ``j < k`` and zero on the diagonal.
 
-Robots with fewer than 6 joints
+Robots with other than 6 joints
 -------------------------------
 ``pullback_metric`` is defined for any number of joints, and ``V = J qd``,
-``dV/dt = J qdd + Jdot qd`` still hold. But ``J`` has no inverse: a tool
-twist ``s`` can be held constant only if ``s`` and every ``dV/dt`` needed lie
-in the column space of ``J``, which is not true in general, so joint-space
-geodesics of the pulled-back metric are not screw motions of the tool (the
-paper's "slight modifications" do not rescue that). :func:`christoffel` and
-:func:`geodesic_acceleration` therefore require exactly 6 joints and raise a
-``ValueError`` saying so otherwise (a redundant robot has no unique inverse
-either).
+``dV/dt = J qdd + Jdot qd`` still hold. But ``J`` has no inverse, so the
+Christoffel symbols above (which need ``J^-1``) are not defined:
+:func:`christoffel` and :func:`geodesic_acceleration` require exactly 6
+joints and raise a ``ValueError`` saying so otherwise. The control laws do
+not need them: for a redundant arm they use a generalised inverse of ``J``
+and keep ``dV/dt = dV*/dt`` exactly (the geodesic claim then holds for the
+tool), and for fewer joints they hold chosen rows of the twist
+(:mod:`chasles.control.task`).
+
+Singular-value thresholds: see :data:`SINGULAR_THRESHOLD` (control and
+inverse-kinematics rates, 1e-3) and :data:`SINGULAR_TOL` (the numerical-rank
+floor of the functions here, 1e-8), both set in this module.
 """
 
 from __future__ import annotations
@@ -98,7 +102,7 @@ def check_invertible(robot: SerialRobot, J: np.ndarray, q, tol: float = SINGULAR
     if robot.n != 6:
         raise ValueError(
             f"{robot.name!r} has {robot.n} joints; the inverse Jacobian J^-1 that this needs "
-            "exists only for 6 joints (see chasles.geometry, 'Robots with fewer than 6 joints')"
+            "exists only for 6 joints (see chasles.geometry, 'Robots with other than 6 joints')"
         )
     sigma = np.linalg.svd(J, compute_uv=False)
     if sigma[-1] < tol:

@@ -47,15 +47,18 @@ class GeodesicController(TwistLaw):
     equations. The tool moves along ``exp(t V(0)) g(0)``, a line, circle or
     helix fixed by the initial conditions. It is only marginally stable (the
     paper's section 3): deviations along the screws that commute with
-    ``V`` drift.
+    ``V`` drift. On a redundant arm the claim is about the tool: with
+    ``null_space="none"`` the tool still moves on ``exp(t V(0)) g(0)``, and a
+    posture task changes only the self-motion.
 
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, 6 joints, with inertias.
+        The controller's model, any number of joints, with inertias.
     **options
         ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
-        ``damping`` of :class:`~chasles.control.base.TwistLaw`.
+        ``damping``, ``task``, ``inverse``, ``null_space``, ``q_rest`` of
+        :class:`~chasles.control.base.TwistLaw` (arms that are not six-joint).
 
     Examples
     --------
@@ -84,14 +87,15 @@ class StabilizedGeodesicController(TwistLaw):
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, 6 joints, with inertias.
+        The controller's model, any number of joints, with inertias.
     twist : array_like, shape (6,)
         Commanded spatial twist ``s_d``, ``(omega, v)``, rad/s and m/s.
     gain : float
         ``lambda``, 1/s, positive.
     **options
         ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
-        ``damping`` of :class:`~chasles.control.base.TwistLaw`.
+        ``damping``, ``task``, ``inverse``, ``null_space``, ``q_rest`` of
+        :class:`~chasles.control.base.TwistLaw` (arms that are not six-joint).
 
     Notes
     -----
@@ -122,7 +126,7 @@ class AcceleratingGeodesicController(TwistLaw):
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, 6 joints, with inertias.
+        The controller's model, any number of joints, with inertias.
     twist : array_like, shape (6,)
         The screw ``s_d``, spatial.
     acceleration : float
@@ -131,7 +135,8 @@ class AcceleratingGeodesicController(TwistLaw):
         ``lambda``, 1/s, positive.
     **options
         ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
-        ``damping`` of :class:`~chasles.control.base.TwistLaw`.
+        ``damping``, ``task``, ``inverse``, ``null_space``, ``q_rest`` of
+        :class:`~chasles.control.base.TwistLaw` (arms that are not six-joint).
     """
 
     def __init__(self, model, twist, acceleration: float, gain: float, **options):

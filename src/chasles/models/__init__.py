@@ -14,6 +14,8 @@ name               model
 ``ur5``            Universal Robots UR5 (CB3): UR's DH and mass table,
                    cylinder inertias of ur_description
 ``stanford_arm``   Stanford arm (R R P R R R), Paul 1981 dynamics
+``panda``          Franka Emika Panda (7 R), franka_ros URDF kinematics and
+                   inertials, hand as the tool
 =================  ===========================================================
 
 Examples
@@ -23,7 +25,7 @@ Examples
 >>> robot.n, sorted(robot.configurations)
 (6, ['qn', 'qr', 'qs', 'qz'])
 >>> [name for name, _ in models.available()]
-['puma560', 'puma560_akb', 'stanford_arm', 'ur5']
+['panda', 'puma560', 'puma560_akb', 'stanford_arm', 'ur5']
 """
 
 from __future__ import annotations
@@ -32,16 +34,18 @@ from collections.abc import Callable
 from types import MappingProxyType
 
 from ..robot import SerialRobot
+from .panda import panda
 from .payload import with_payload
 from .puma560 import puma560, puma560_akb
 from .stanford import stanford_arm
 from .ur5 import ur5
 
-__all__ = ["MODELS", "available", "by_name", "puma560", "puma560_akb", "stanford_arm", "ur5", "with_payload"]
+__all__ = ["MODELS", "available", "by_name", "panda", "puma560", "puma560_akb", "stanford_arm", "ur5", "with_payload"]
 
 #: Model name -> function returning the robot.
 MODELS: MappingProxyType[str, Callable[[], SerialRobot]] = MappingProxyType(
     {
+        "panda": panda,
         "puma560": puma560,
         "puma560_akb": puma560_akb,
         "stanford_arm": stanford_arm,
