@@ -1193,6 +1193,8 @@ def twist_control_task_one(
         return bad
     if not _all_finite(qdd0):
         return 6
+    if not _all_finite(rows):
+        return 7
     work, square, vecs = new_work(n)
     pose = np.empty((3, 4))
     sigma[0] = _twist_control_task(

@@ -785,10 +785,32 @@ def twist_control_task_torque(
         On bad shapes, ``k > n``, non-finite input or a negative damping.
     """
     entry = _PACKED.get(id(robot))
-    if entry is None or entry[0]() is not robot:
-        _packed(robot)
-        entry = _PACKED[id(robot)]
-    p = entry[1]
+    if entry is not None and entry[0]() is robot and entry[1].has_dynamics:
+        # straight to the kernel, which checks shapes and finiteness (see "the fast path" above)
+        n = entry[1].n
+        tau = np.empty(n)
+        sigma = np.empty(1)
+        try:
+            g = _GRAVITY if gravity is GRAVITY else gravity
+            x0 = np.zeros(n) if qdd0 is None else qdd0
+            code = _kernels.twist_control_task_one(
+                entry[1].links, entry[1].home, q, qd, twist_rate, twist_gain, g, friction, damping, rows,
+                tool_frame, weighted, x0, tau, sigma,
+            )  # fmt: skip
+            if code == 0:
+                return tau, float(sigma[0])
+        except TypeError:
+            pass
+    return _twist_control_task_torque_checked(
+        robot, q, qd, twist_rate, rows, tool_frame, weighted, qdd0, gravity, friction, damping, twist_gain
+    )
+
+
+def _twist_control_task_torque_checked(
+    robot, q, qd, twist_rate, rows, tool_frame, weighted, qdd0, gravity, friction, damping, twist_gain
+):
+    """twist_control_task_torque with full input conversion and checks."""
+    p = _packed(robot)
     _require_dynamics(p)
     n = p.n
     q, qd, rate = _array(q, "q"), _array(qd, "qd"), _array(twist_rate, "twist_rate")
@@ -813,7 +835,7 @@ def twist_control_task_torque(
         tau, sigma,
     )  # fmt: skip
     if code:
-        _raise_nonfinite(code, ("q", "qd", "twist_rate", "gravity", "qdd0"), (q, qd, rate, g, x0))
+        _raise_nonfinite(code, ("q", "qd", "twist_rate", "gravity", "qdd0", "rows"), (q, qd, rate, g, x0, R))
     return tau, float(sigma[0])
 
 

@@ -372,8 +372,10 @@ class TwistLaw:
     def _qdd0(self, t, q, qd) -> np.ndarray:
         if self.redundancy == 0 or self.null_space is None:
             return self._zero_qdd0
-        x = np.array(self.null_space(t, q, qd), dtype=float)
-        if x.shape != (self.model.n,) or not np.all(np.isfinite(x)):
+        x = self.null_space(t, q, qd)
+        if type(x) is not np.ndarray or x.dtype != np.float64:
+            x = np.array(x, dtype=float)
+        if x.shape != (self.model.n,) or not np.isfinite(x).all():
             raise ValueError(
                 f"the null-space task must return {self.model.n} finite joint accelerations, got {x.tolist()}"
             )
@@ -425,15 +427,11 @@ class TwistLaw:
             )
         else:
             qdd0 = self._qdd0(t, q, qd)
-            options = dict(
-                tool_frame=not self._full,
-                weighted=self.inverse == "dynamic",
-                qdd0=qdd0,
-                gravity=self.gravity,
-                friction=self.friction,
-                twist_gain=gain,
-            )
-            tau, sigma = fast.twist_control_task_torque(model, q, qd, rate, self._rows, **options)
+            tool, weighted = not self._full, self.inverse == "dynamic"
+            tau, sigma = fast.twist_control_task_torque(
+                model, q, qd, rate, self._rows, tool_frame=tool, weighted=weighted, qdd0=qdd0,
+                gravity=self.gravity, friction=self.friction, twist_gain=gain,
+            )  # fmt: skip
         sigma = float(sigma)
         damped = sigma < self.threshold
         if damped:
@@ -444,7 +442,10 @@ class TwistLaw:
                     model, q, qd, rate, gravity=self.gravity, friction=self.friction, damping=lam, twist_gain=gain
                 )
             else:
-                tau, _ = fast.twist_control_task_torque(model, q, qd, rate, self._rows, damping=lam, **options)
+                tau, _ = fast.twist_control_task_torque(
+                    model, q, qd, rate, self._rows, tool_frame=tool, weighted=weighted, qdd0=qdd0,
+                    gravity=self.gravity, friction=self.friction, twist_gain=gain, damping=lam,
+                )  # fmt: skip
         self.diagnostics.record(sigma, damped)
         return tau
 
