@@ -19,6 +19,7 @@ in Python: ``forwardKinematics`` + ``updateFramePlacements``,
 ``forwardKinematics`` with zero acceleration and ``getFrameAcceleration``,
 ``crba``, ``Lambda = (J A^-1 J')^-1``, ``nonLinearEffects``, the null-space
 projector ``N = I - J# J`` and ``tau = A (J# (dV* - Jdot qd) + N qdd0) + h``.
+All rows are timed in alternating rounds (medians of 7 x 2000 calls).
 Nothing is asserted; the figures are printed.
 """
 
@@ -36,8 +37,13 @@ import numpy as np
 from chasles import SerialRobot, SpatialInertia, control, load_urdf, models, se3
 
 
-def median_us(fn, number, repeat):
-    return statistics.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+def interleaved_us(fns, number, repeat):
+    """Median us per call of each function, timed in alternating rounds (load drift hits all alike)."""
+    times = [[] for _ in fns]
+    for _ in range(repeat):
+        for k, fn in enumerate(fns):
+            times[k].append(timeit.timeit(fn, number=number) / number * 1e6)
+    return [statistics.median(t) for t in times]
 
 
 def random_arm(n, seed=8):
@@ -96,7 +102,7 @@ def main():
         ctrl = control.StabilizedGeodesicController(robot, s, gain=10.0, **options)
         qd = rng.normal(size=robot.n) * 0.1
         ctrl.torque(0.0, q, qd)  # compile / load the kernels
-        rows.append((label, robot.n, median_us(lambda: ctrl.torque(0.0, q, qd), number, repeat)))
+        rows.append((label, robot.n, lambda: ctrl.torque(0.0, q, qd)))
 
     puma = models.puma560()
     law(puma, np.array(puma.configurations["qn"]), "PUMA 560, full task (six-joint kernel)")
@@ -118,8 +124,7 @@ def main():
         law(so100, np.array([-1.114, 1.556, -0.844, -1.053, 1.571]), "SO-100, task position+axis")
     except importlib.metadata.PackageNotFoundError:
         base = None
-    six = rows[0][2]
-    osc = None
+    osc_fn = None
     if base is not None:
         try:
             step = pinocchio_osc(base / "panda_description/urdf/panda.urdf")
@@ -129,7 +134,12 @@ def main():
             qd = rng.normal(size=7) * 0.1
             dV, qdd0 = rng.normal(size=6), rng.normal(size=7)
             step(qp, qd, dV, qdd0)
-            osc = median_us(lambda: step(qp, qd, dV, qdd0), number, repeat)
+            osc_fn = lambda: step(qp, qd, dV, qdd0)  # noqa: E731
+    fns = [fn for _, _, fn in rows] + ([osc_fn] if osc_fn else [])
+    times = interleaved_us(fns, number, repeat)
+    rows = [(label, n, us) for (label, n, _), us in zip(rows, times, strict=False)]
+    osc = times[-1] if osc_fn else None
+    six = rows[0][2]
     print(f"{'law':58s} {'n':>2s} {'us/call':>8s} {'/ 6-joint':>9s} {'/ Pinocchio OSC':>15s}")
     for label, n, us in rows:
         ratio = f"{us / osc:15.2f}" if osc else f"{'-':>15s}"
