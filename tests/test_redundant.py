@@ -492,24 +492,35 @@ def test_locked_refuses_bad_joints_and_values():
 
 
 # ------------------------------------------ every arm of example-robot-data
-ARMS = [
-    ("panda_description/urdf/panda.urdf", "panda_link8"),
-    ("panda_description/urdf/panda.urdf", "panda_hand"),
-    ("xarm_description/urdf/xarm7.urdf", None),
-    ("z1_description/urdf/z1.urdf", None),
-    ("z1_description/urdf/z1.urdf", "link06"),
-    ("so_arm_description/urdf/so100.urdf", None),
-    ("so_arm_description/urdf/so100.urdf", "gripper"),
-    ("ur_description/urdf/ur5_robot.urdf", "tool0"),
-    ("ur_description/urdf/ur3_robot.urdf", "tool0"),
-    ("ur_description/urdf/ur10_robot.urdf", "tool0"),
-    ("hextilt_description/urdf/hextilt_flying_arm_5.urdf", None),
+ARMS = [  # (file, base link, tip link); None: the loader's default
+    ("panda_description/urdf/panda.urdf", None, "panda_link8"),
+    ("panda_description/urdf/panda.urdf", None, "panda_hand"),
+    ("xarm_description/urdf/xarm7.urdf", None, None),
+    ("z1_description/urdf/z1.urdf", None, None),
+    ("z1_description/urdf/z1.urdf", None, "link06"),
+    ("b1_description/urdf/b1-z1.urdf", "trunk", "link06"),
+    ("so_arm_description/urdf/so100.urdf", None, None),
+    ("so_arm_description/urdf/so100.urdf", None, "gripper"),
+    ("so_arm_description/urdf/so101.urdf", None, "gripper_link"),
+    ("ur_description/urdf/ur5_robot.urdf", None, "tool0"),
+    ("ur_description/urdf/ur3_robot.urdf", None, "tool0"),
+    ("ur_description/urdf/ur10_robot.urdf", None, "tool0"),
+    ("ur_description/urdf/ur5_gripper.urdf", None, "tool0"),
+    ("kinova_description/robots/kinova.urdf", None, "j2s6s200_end_effector"),
+    ("tiago_description/robots/tiago.urdf", "torso_lift_link", "arm_tool_link"),
+    ("tiago_pro_description/robots/tiago_pro.urdf", "torso_lift_link", "arm_left_tool_link"),
+    ("pr2_description/urdf/pr2.urdf", "torso_lift_link", "l_gripper_palm_link"),
+    ("baxter_description/urdf/baxter.urdf", "torso", "left_gripper"),
+    ("talos_data/robots/talos_left_arm.urdf", None, "gripper_left_base_link"),
+    ("finger_edu_description/robots/finger_edu.urdf", None, None),
+    ("hextilt_description/urdf/hextilt_flying_arm_5.urdf", None, None),
 ]
 
 
-@pytest.mark.parametrize(("urdf", "tip"), ARMS)
-def test_every_serial_arm_gets_a_twist_law(urdf, tip, rng):
-    robot = _load(urdf, **({"tip_link": tip} if tip else {}))
+@pytest.mark.parametrize(("urdf", "base", "tip"), ARMS)
+def test_every_serial_arm_gets_a_twist_law(urdf, base, tip, rng):
+    options = {key: value for key, value in (("base_link", base), ("tip_link", tip)) if value}
+    robot = _load(urdf, **options)
     ctrl = GeodesicController(robot)
     assert len(ctrl.task_rows) == min(robot.n, 6) or (robot.n == 4 and ctrl.task == "position")
     q = rng.uniform(np.maximum(robot.lower, -1.0), np.minimum(robot.upper, 1.0))

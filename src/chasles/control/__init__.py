@@ -14,6 +14,12 @@ Geodesic laws (closed loops in terms of the tool's spatial twist ``V``):
 - :class:`ScrewTrackingController` (beyond the paper): pose and twist
   feedback, ``dV/dt = dV_d/dt + kv (V_d - V) + kp log(g_d g^-1)``.
 
+Any number of joints: ``task=`` (the tool rows controlled, see
+:mod:`chasles.control.task`), ``inverse=`` (``"dynamic"``, the
+inertia-weighted generalised inverse, or ``"pseudo"``), ``null_space=``
+(:class:`Posture` by default, ``"none"``, or a callable ``qdd0(t, q, qd)``)
+on every twist law; ``task=`` and ``q_rest=`` on the joint-space baselines.
+
 Baselines of the paper's section 4 (Spong & Vidyasagar):
 :class:`ComputedTorqueController`, :class:`InverseDynamicsController`,
 :class:`TaskSpaceInverseDynamicsController`.
@@ -24,10 +30,14 @@ from __future__ import annotations
 from .base import SINGULAR_THRESHOLD, Controller, Diagnostics
 from .baselines import ComputedTorqueController, InverseDynamicsController, TaskSpaceInverseDynamicsController
 from .geodesic import AcceleratingGeodesicController, GeodesicController, StabilizedGeodesicController
+from .task import TASK_COMPONENTS, TASKS, Posture
 from .tracking import ScrewTrackingController
 
 __all__ = [
     "SINGULAR_THRESHOLD",
+    "TASKS",
+    "TASK_COMPONENTS",
+    "Posture",
     "AcceleratingGeodesicController",
     "ComputedTorqueController",
     "Controller",
