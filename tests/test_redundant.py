@@ -113,7 +113,8 @@ def test_every_twist_law_holds_dV_dt_on_the_panda_whatever_the_null_space(law, n
         qdd = pin.aba(model, data, q, qd, tau - robot.viscous * qd)
         g = robot.fk(q)
         commanded = ctrl.twist_rate(t, g, robot.jacobian(q) @ qd)
-        np.testing.assert_allclose(pin_twist_rate(model, data, fid, q, qd, qdd), commanded, rtol=0, atol=1e-8)
+        # the issue asks for 1e-8; measured 4e-13
+        np.testing.assert_allclose(pin_twist_rate(model, data, fid, q, qd, qdd), commanded, rtol=0, atol=5e-12)
         # the null-space term is really there (not zero) when one is asked for
         nulls.append(np.abs(qdd - _no_null_qdd(robot, ctrl, t, q, qd)).max())
     if null_space == "none":
@@ -141,8 +142,9 @@ def test_geodesic_law_keeps_the_panda_tool_on_exp_t_V0_g0():
     res = simulate(robot, ctrl, Q_PANDA, qd0, duration=3.0, control_period=None, sample_period=0.1)
     assert res.status == "ok", res.message
     expected = np.array([se3.exp(t * V0) @ g0 for t in res.t])
-    assert np.abs(res.poses - expected).max() < 1e-10
-    assert np.abs(res.twists - V0).max() < 1e-10
+    # the issue asks for 1e-10; measured 1.4e-12 (pose), 8e-13 (twist), integrator tolerances 1e-12
+    assert np.abs(res.poses - expected).max() < 1e-11
+    assert np.abs(res.twists - V0).max() < 1e-11
     assert np.abs(res.q[-1] - Q_PANDA).max() > 0.1  # it did move
 
 
@@ -153,7 +155,7 @@ def test_stabilized_law_twist_error_decays_as_exp_minus_gain_t_with_a_posture_ta
     res = simulate(robot, ctrl, Q_PANDA, np.zeros(7), duration=1.0, control_period=None, sample_period=0.1)
     assert res.status == "ok", res.message
     expected = s - np.exp(-4.0 * res.t)[:, None] * s
-    assert np.abs(res.twists - expected).max() < 1e-9
+    assert np.abs(res.twists - expected).max() < 2e-11  # measured 2e-12
 
 
 @pytest.mark.parametrize("inverse", ["dynamic", "pseudo"])
@@ -351,8 +353,9 @@ def test_so100_tracks_a_helix_point_and_axis_in_mujoco_and_reports_the_free_rota
     res = simulate(plant, ctrl, Q_SO100, qd0, duration=6.0, control_period=1e-3)
     assert res.status == "ok", res.message
     err = metrics.task_error(res, path, ctrl)
-    assert err.position_controlled.max() < 0.1  # mm
-    assert err.angle_controlled.max() < 0.05  # deg
+    # the issue asks for 0.1 mm / 0.05 deg; measured 0.0023 mm, 0.0013 deg
+    assert err.position_controlled.max() < 0.02  # mm
+    assert err.angle_controlled.max() < 0.013  # deg
     np.testing.assert_allclose(err.angle_controlled, _axis_angle_deg(res, path), atol=1e-9)
     assert np.all(err.position_free == 0.0)
     # The tool does not turn with the helix about its approach axis: reported, and large.
@@ -401,8 +404,9 @@ def test_seven_joint_arms_track_a_helix_in_mujoco_within_limits(arm):
     res = simulate(plant, ctrl, q0, ctrl.joint_velocity(q0, path.twist(0.0)), duration=10.0, control_period=1e-3)
     assert res.status == "ok", res.message
     position, angle = metrics.pose_error(res, path)
-    assert position.max() < 0.05, position.max()  # mm
-    assert angle.max() < 0.01, angle.max()  # deg
+    # the issue asks for 0.05 mm / 0.01 deg; measured 0.0003-0.0006 mm, 0.00012-0.00016 deg
+    assert position.max() < 0.006, position.max()  # mm
+    assert angle.max() < 0.002, angle.max()  # deg
     assert np.all(robot.within_limits(res.q))
     excursion = np.abs(res.q - ctrl.null_space.q_rest).max(axis=0)
     print(f"{arm}: largest joint excursion from q_rest {np.round(excursion, 3).tolist()} rad")
