@@ -182,9 +182,8 @@ def test_generalised_inverse_matches_pinocchio_crba_and_jacobians(inverse, rng):
             dV = ctrl.twist_rate(0.2, robot.fk(q), J @ qd)
             qdd = Jsharp @ (dV - jdqd) + N @ qdd0
             expected = pin.rnea(model, data, q, qd, qdd) + robot.viscous * qd
-            np.testing.assert_allclose(
-                ctrl.torque(0.2, q, qd), expected, rtol=1e-10, atol=1e-10 * np.abs(expected).max()
-            )
+            # round-off: measured 6e-14 of the largest torque
+            np.testing.assert_allclose(ctrl.torque(0.2, q, qd), expected, rtol=0, atol=5e-13 * np.abs(expected).max())
         # the defining properties, on Pinocchio's numbers
         np.testing.assert_allclose(J @ Jsharp, np.eye(6), atol=1e-12)
         np.testing.assert_allclose(J @ N, 0, atol=1e-12)
