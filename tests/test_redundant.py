@@ -641,3 +641,39 @@ def test_builtin_panda_is_the_urdf_and_franka_published_dh_table(rng):
             g = g @ mdh(a, d, alpha, theta)
         g = g @ mdh(0, 0.107, 0, -np.pi / 4) @ mdh(0, 0.1034, 0, 0)
         np.testing.assert_allclose(robot.fk(q), g, atol=1e-12)
+
+
+def test_redundant_law_at_a_singularity_raises_or_damps():
+    robot = panda()
+    q = np.zeros(7)  # stretched up
+    with pytest.raises(SingularConfigurationError, match=r"twist law: the Jacobian of 'panda' is near-singular"):
+        GeodesicController(robot).torque(0.0, q, np.zeros(7))
+    ctrl = GeodesicController(robot, singularity="damped")
+    tau = ctrl.torque(0.0, q, np.full(7, 0.1))
+    assert np.all(np.isfinite(tau)) and ctrl.diagnostics.damped_steps == 1
+    assert ctrl.diagnostics.sigma_min == pytest.approx(robot.smallest_singular_value(q), abs=1e-12)
+
+
+def test_task_error_splits_a_known_pose_error():
+    """A tool 2 mm off along its own x and 3 mm along z, its z axis tilted 4 deg, then turned 30 deg about it."""
+    from types import SimpleNamespace
+
+    gd = np.eye(4)
+    gd[:3, 3] = [0.1, 0.2, 0.3]
+    tilt = se3.exp(np.radians(4.0) * np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]))[:3, :3]
+    twist = se3.exp(np.radians(30.0) * np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))[:3, :3]
+    g = np.eye(4)
+    g[:3, :3] = tilt @ twist  # axis a = tilt e_z, 4 deg from a_d = e_z
+    g[:3, 3] = gd[:3, 3] - g[:3, :3] @ [0.002, 0.0, 0.003]  # p_d - p = R (2, 0, 3) mm in tool axes
+    result = SimpleNamespace(t=np.array([0.0]), poses=g[None])
+    path = SimpleNamespace(pose=lambda t: gd)
+    err = metrics.task_error(result, path, "position+axis")
+    assert err.position_controlled[0] == pytest.approx(np.hypot(2.0, 3.0), rel=1e-12)
+    assert err.position_free[0] == 0.0
+    assert err.angle_controlled[0] == pytest.approx(4.0, rel=1e-12)
+    assert err.angle_free[0] == pytest.approx(30.0, rel=1e-9)
+    err = metrics.task_error(result, path, ("v_x", "omega_x", "omega_y", "omega_z"))
+    assert err.position_controlled[0] == pytest.approx(2.0, rel=1e-12)
+    assert err.position_free[0] == pytest.approx(3.0, rel=1e-12)
+    assert err.angle_controlled[0] == pytest.approx(np.degrees(metrics.rotation_angle(g[:3, :3])), rel=1e-12)
+    assert err.angle_free[0] == 0.0
