@@ -677,3 +677,20 @@ def test_task_error_splits_a_known_pose_error():
     assert err.position_free[0] == pytest.approx(3.0, rel=1e-12)
     assert err.angle_controlled[0] == pytest.approx(np.degrees(metrics.rotation_angle(g[:3, :3])), rel=1e-12)
     assert err.angle_free[0] == 0.0
+
+
+@pytest.mark.parametrize("arm", ["panda", "so100"])
+def test_pictures_draw_arms_of_any_joint_count(arm, tmp_path):
+    pytest.importorskip("matplotlib")
+    from chasles import plot
+
+    robot, q0 = (panda(), Q_PANDA) if arm == "panda" else (so100(), Q_SO100)
+    path = paths.helix(robot.fk(q0), robot.fk(q0)[:3, 3] + [0.02, 0, 0], [0, 0, 1], 0.003, 1.0)
+    ctrl = ScrewTrackingController(robot, path, kp=100.0, kv=20.0)
+    res = simulate(robot, ctrl, q0, ctrl.joint_velocity(q0, path.twist(0.0)), duration=0.05)
+    run = plot.Run(label="tracking", result=res, robot=robot, path=path)
+    for make in (plot.torques_figure, plot.path_figure, plot.errors_figure):
+        out = tmp_path / f"{make.__name__}.png"
+        make([run], out)
+        assert out.stat().st_size > 10_000, make.__name__
+    assert plot._grid(robot.n)[0] * plot._grid(robot.n)[1] >= robot.n  # one torque panel per joint
