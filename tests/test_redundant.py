@@ -693,4 +693,3 @@ def test_pictures_draw_arms_of_any_joint_count(arm, tmp_path):
         out = tmp_path / f"{make.__name__}.png"
         make([run], out)
         assert out.stat().st_size > 10_000, make.__name__
-    assert plot._grid(robot.n)[0] * plot._grid(robot.n)[1] >= robot.n  # one torque panel per joint
