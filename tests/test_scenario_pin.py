@@ -77,7 +77,11 @@ def _by_hand(path: Path) -> list[dict]:
             make = lambda: control.ComputedTorqueController(model, path_)  # noqa: E731
         else:
             make = lambda ct=ct: control.TaskSpaceInverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"])  # noqa: E731
-        qd0 = np.zeros(6) if pt["kind"] in ("pose_to_pose", "program") else np.linalg.solve(model.jacobian(q0), path_.twist(0.0))
+        qd0 = (
+            np.zeros(6)
+            if pt["kind"] in ("pose_to_pose", "program")
+            else np.linalg.solve(model.jacobian(q0), path_.twist(0.0))
+        )
         for pl in plants:
             robot = model
             if pl.get("friction_scale", 1.0) != 1.0:

@@ -12,17 +12,21 @@ so, with ``S^i`` the rows of ``J^-1``, the geodesic equations in joint space are
 Christoffel symbols ``Gamma^i_jk = Gamma^i_kj = 1/2 S^i[s_j, s_k]`` for
 ``j < k`` and zero on the diagonal.
 
-Robots with fewer than 6 joints
+Robots with other than 6 joints
 -------------------------------
 ``pullback_metric`` is defined for any number of joints, and ``V = J qd``,
-``dV/dt = J qdd + Jdot qd`` still hold. But ``J`` has no inverse: a tool
-twist ``s`` can be held constant only if ``s`` and every ``dV/dt`` needed lie
-in the column space of ``J``, which is not true in general, so joint-space
-geodesics of the pulled-back metric are not screw motions of the tool (the
-paper's "slight modifications" do not rescue that). :func:`christoffel` and
-:func:`geodesic_acceleration` therefore require exactly 6 joints and raise a
-``ValueError`` saying so otherwise (a redundant robot has no unique inverse
-either).
+``dV/dt = J qdd + Jdot qd`` still hold. But ``J`` has no inverse, so the
+Christoffel symbols above (which need ``J^-1``) are not defined:
+:func:`christoffel` and :func:`geodesic_acceleration` require exactly 6
+joints and raise a ``ValueError`` saying so otherwise. The control laws do
+not need them: for a redundant arm they use a generalised inverse of ``J``
+and keep ``dV/dt = dV*/dt`` exactly (the geodesic claim then holds for the
+tool), and for fewer joints they hold chosen rows of the twist
+(:mod:`chasles.control.task`).
+
+Singular-value thresholds: see :data:`SINGULAR_THRESHOLD` (control and
+inverse-kinematics rates, 1e-3) and :data:`SINGULAR_TOL` (the numerical-rank
+floor of the functions here, 1e-8), both set in this module.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from .errors import SingularConfigurationError
 from .robot import SerialRobot
 
 __all__ = [
+    "SINGULAR_THRESHOLD",
     "SINGULAR_TOL",
     "DeviationSpectrum",
     "check_invertible",
@@ -45,8 +50,31 @@ __all__ = [
     "pullback_metric",
 ]
 
-#: Default threshold on the smallest singular value of ``J`` below which it
-#: is treated as singular (units: those of ``J``'s entries, 1 and m).
+# Singular-value thresholds: the one place where they are set.
+#
+# Both compare the smallest singular value ``sigma_min`` of the Jacobian rows
+# in use (the 6 x n spatial ``J`` for a full task, the controlled tool-frame
+# rows for a reduced one; units of ``J``'s entries, 1 and m) with a constant:
+#
+# - SINGULAR_THRESHOLD (1e-3) is the *control* policy, used by every twist
+#   law, the task-space baseline and the inverse kinematics' rates
+#   (``J^-1 V``, ``J^-1 (dV/dt - Jdot qd)``): below it, ``J^-1`` (or ``J#``)
+#   amplifies a commanded 1 m/s^2 into more than 1e3 rad/s^2, i.e. torques
+#   no arm can give. Those callers raise SingularConfigurationError (or damp).
+# - SINGULAR_TOL (1e-8) is the *numerical rank* floor of the pure geometry
+#   functions (Christoffel symbols, geodesic acceleration), which are
+#   mathematics and not a command: they refuse only where ``J^-1`` has lost
+#   about half of the float64 digits (sqrt(eps) ~ 1.5e-8).
+#
+# SINGULAR_TOL < SINGULAR_THRESHOLD always: a configuration a controller
+# accepts is one the geometry can differentiate.
+
+#: Smallest singular value of ``J`` (units of J: 1 and m) below which the
+#: controllers and the inverse kinematics' rates treat a configuration as
+#: singular (raise, or damp).
+SINGULAR_THRESHOLD = 1e-3
+#: Numerical-rank floor of the geometry functions (Christoffel symbols,
+#: geodesic acceleration): below it ``J^-1`` is not computed at all.
 SINGULAR_TOL = 1e-8
 
 
@@ -74,7 +102,7 @@ def check_invertible(robot: SerialRobot, J: np.ndarray, q, tol: float = SINGULAR
     if robot.n != 6:
         raise ValueError(
             f"{robot.name!r} has {robot.n} joints; the inverse Jacobian J^-1 that this needs "
-            "exists only for 6 joints (see chasles.geometry, 'Robots with fewer than 6 joints')"
+            "exists only for 6 joints (see chasles.geometry, 'Robots with other than 6 joints')"
         )
     sigma = np.linalg.svd(J, compute_uv=False)
     if sigma[-1] < tol:
