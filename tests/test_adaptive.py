@@ -324,14 +324,17 @@ def test_rocking_path_twists_are_the_derivatives_of_its_poses():
 
 
 def test_payload_identified_on_a_persistently_exciting_path():
-    """UR5 on MuJoCo rocking +-0.8 rad about two horizontal axes through the tool (0.3 and 0.47 Hz), 2 kg."""
+    """UR5 on MuJoCo rocking +-0.7 rad about two horizontal axes through the tool (0.3 and 0.47 Hz), 2 kg.
+
+    (+-0.8 rad drives wrist 1 past its 3.2 rad/s limit.)
+    """
     mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
     from chasles.control.adaptive import RockingPath
 
     robot = ur5()
     g0 = robot.fk(UR5_Q0)
     point = g0[:3, 3]
-    path = RockingPath(g0, se3.screw([1, 0, 0], point), se3.screw([0, 1, 0], point), (0.8, 0.8), (0.3, 0.47))
+    path = RockingPath(g0, se3.screw([1, 0, 0], point), se3.screw([0, 1, 0], point), (0.7, 0.7), (0.3, 0.47))
     mass, com = 2.0, np.array([0.02, -0.01, 0.05])
     plant = mujoco_plants.MujocoPlant(models.with_payload(robot, mass, com), timestep=1e-3, substeps=4)
     ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=20.0)

@@ -90,7 +90,7 @@ def build_robot(spec):
     from . import models
 
     if spec.model is not None:
-        return with_friction(models.by_name(spec.model), spec.friction)
+        return locked(with_friction(models.by_name(spec.model), spec.friction), spec.locked_joints)
     from .errors import URDFError
     from .urdf import load_urdf
 
@@ -98,7 +98,25 @@ def build_robot(spec):
         robot = load_urdf(spec.urdf, base_link=spec.base_link, tip_link=spec.tip_link)
     except URDFError as exc:
         raise ScenarioError(f"robot.urdf: {exc}") from None
-    return with_friction(robot, spec.friction)
+    return locked(with_friction(robot, spec.friction), spec.locked_joints)
+
+
+def locked(robot, joints):
+    """``robot`` with the ``[robot] locked_joints`` held fixed (itself when there are none).
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    joints : tuple of (str, float)
+        Joint name and value, rad (m).
+
+    Returns
+    -------
+    SerialRobot
+        :meth:`~chasles.SerialRobot.locked`, with the others.
+    """
+    return robot.locked(dict(joints)) if joints else robot
 
 
 def build_path(spec, robot, q0):
@@ -183,7 +201,7 @@ def substeps(period: float, step: float) -> int:
     return max(1, math.ceil(period / step - 1e-9))
 
 
-def build_plant(spec, model, period: float, friction: str = "full"):
+def build_plant(spec, model, period: float, friction: str = "full", locked_joints=()):
     """The plant of a :class:`~chasles.scenario.PlantSpec` and a description that names its step.
 
     Parameters
@@ -196,6 +214,8 @@ def build_plant(spec, model, period: float, friction: str = "full"):
         Control period, s.
     friction : str
         The scenario's ``robot.friction`` (applied to another parameter set too).
+    locked_joints : tuple of (str, float)
+        The scenario's ``robot.locked_joints`` (applied to another parameter set too).
 
     Returns
     -------
@@ -206,7 +226,10 @@ def build_plant(spec, model, period: float, friction: str = "full"):
     from . import models
     from .plants import RigidBodyPlant
 
-    robot = model if spec.parameters == "model" else with_friction(models.by_name(spec.parameters), friction)
+    if spec.parameters == "model":
+        robot = model
+    else:
+        robot = locked(with_friction(models.by_name(spec.parameters), friction), locked_joints)
     if spec.friction_scale != 1.0:
         s = spec.friction_scale
         robot = robot.replace(viscous=robot.viscous * s, coulomb=robot.coulomb * s)
@@ -225,7 +248,7 @@ def build_plant(spec, model, period: float, friction: str = "full"):
     return plant, f"{engine}, {k} step{'s' if k > 1 else ''} of {1e3 * period / k:.4g} ms per control period"
 
 
-def initial_velocity(model, q0, path) -> np.ndarray:
+def initial_velocity(model, q0, path, controller=None) -> np.ndarray:
     """Joint velocity at which a run starts: on the path's twist, or at rest for a motion from rest.
 
     Parameters
@@ -236,15 +259,74 @@ def initial_velocity(model, q0, path) -> np.ndarray:
         Start configuration.
     path : chasles.paths.ScrewPath
         The law's motion.
+    controller : Controller, optional
+        The run's controller: on an arm that is not six-joint (or a reduced
+        task) its own rates for the twist (a twist law's ``joint_velocity``,
+        a baseline's inverse-kinematics trajectory).
 
     Returns
     -------
     numpy.ndarray, shape (n,)
-        ``J(q0)^-1 V_d(0)``, rad/s.
+        ``J(q0)^-1 V_d(0)`` on a six-joint arm, rad/s.
     """
-    if path.kind in ("accelerating", "pose_to_pose"):
+    V0 = path.twist(0.0)
+    if path.kind in ("accelerating", "pose_to_pose") or not np.any(V0):
         return np.zeros(model.n)
-    return np.linalg.solve(model.jacobian(q0), path.twist(0.0))
+    rows = getattr(controller, "task_rows", None)
+    trajectory = getattr(controller, "_trajectory", None)
+    if trajectory is not None:
+        rows = trajectory.rows
+    if model.n == 6 and (rows is None or len(rows) == 6):
+        return np.linalg.solve(model.jacobian(q0), V0)
+    if callable(getattr(controller, "joint_velocity", None)):
+        return controller.joint_velocity(q0, V0)
+    from .ik import joint_state
+
+    q_rest = q0 if trajectory is not None and trajectory.redundant else None
+    return joint_state(model, path, 0.0, q0, task=rows, q_rest=q_rest)[1]
+
+
+def task_summary(result, path, controller) -> dict:
+    """The errors in the directions a reduced task controls and in the free ones (empty for a full task).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    path : chasles.paths.ScrewPath
+        The law's motion.
+    controller : Controller
+        The run's controller (its ``free_directions``, or a baseline's task rows).
+
+    Returns
+    -------
+    dict
+        ``task`` (the controlled directions) and the peaks
+        ``controlled_position_peak_mm``, ``controlled_orientation_peak_deg``,
+        ``free_position_peak_mm``, ``free_orientation_peak_deg``; ``{}`` when
+        every direction is controlled.
+    """
+    from . import metrics
+    from .control.task import TASK_COMPONENTS
+
+    trajectory = getattr(controller, "_trajectory", None)
+    rows = trajectory.rows if trajectory is not None else getattr(controller, "task_rows", None)
+    if rows is None or len(rows) == 6:
+        return {}
+    e = metrics.task_error(result, path, tuple(TASK_COMPONENTS[i] for i in rows))
+
+    def peak(x):
+        x = np.asarray(x, dtype=float)
+        x = x[np.isfinite(x)]
+        return float(np.max(x)) if len(x) else math.nan
+
+    return {
+        "task": ", ".join(TASK_COMPONENTS[i] for i in rows),
+        "controlled_position_peak_mm": peak(e.position_controlled),
+        "controlled_orientation_peak_deg": peak(e.angle_controlled),
+        "free_position_peak_mm": peak(e.position_free),
+        "free_orientation_peak_deg": peak(e.angle_free),
+    }
 
 
 def execute(spec):
@@ -272,7 +354,9 @@ def execute(spec):
     model = build_robot(spec.robot)
     q0 = np.asarray(spec.robot.q0, dtype=float)
     path = law_path(spec.controller, build_path(spec.path, model, q0))
-    plant, description = build_plant(spec.plant, model, sim.control_period, spec.robot.friction)
+    plant, description = build_plant(
+        spec.plant, model, sim.control_period, spec.robot.friction, spec.robot.locked_joints
+    )
     limits = None if sim.torque_limits == "none" else sim.torque_limits
     if isinstance(limits, str):  # "robot": the plant's effort limits, as the simulator applies them
         limits = plant.robot.effort_limits
@@ -281,7 +365,7 @@ def execute(spec):
         plant,
         controller,
         q0,
-        initial_velocity(model, q0, path),
+        initial_velocity(model, q0, path, controller),
         duration=sim.duration,
         control_period=sim.control_period,
         torque_limits=None if sim.torque_limits == "none" else sim.torque_limits,
@@ -289,6 +373,7 @@ def execute(spec):
         rng=sim.seed,
     )
     summary = metrics.summary(result, path)
+    summary.update(task_summary(result, path, controller))
     verdict = judge(result, summary, plant.robot, sim.tolerance)
     diagnostics = getattr(controller, "diagnostics", None)
     summary.update(

@@ -59,6 +59,10 @@ _TABLE = [
     ("pos rms mm", "position_rms_mm", "{:.3g}"),
     ("pos peak mm", "position_peak_mm", "{:.3g}"),
     ("ori rms deg", "orientation_rms_deg", "{:.3g}"),
+    # Reduced tasks (arms of fewer joints): the peaks in the controlled and in the free directions.
+    ("task pos peak mm", "controlled_position_peak_mm", "{:.3g}"),
+    ("task ori peak deg", "controlled_orientation_peak_deg", "{:.3g}"),
+    ("free ori peak deg", "free_orientation_peak_deg", "{:.3g}"),
     ("twist rms", "twist_rms", "{:.3g}"),
     ("tau rms N m", "torque_rms", "{:.3g}"),
     ("tau peak N m", "torque_peak", "{:.3g}"),
@@ -66,6 +70,8 @@ _TABLE = [
     ("damped", "damped_steps", "{:d}"),
     ("us/step", "cost_per_step_us", "{:.0f}"),
 ]
+
+_TASK_KEYS = ("controlled_", "free_")
 
 
 # ------------------------------------------------------------------ output
@@ -118,10 +124,12 @@ def format_table(runs) -> str:
     str
         Header, rule and one line per run.
     """
-    rows = [[h for h, _, _ in _TABLE]]
+    # The reduced-task columns only when some run has a reduced task.
+    table = [c for c in _TABLE if not c[1].startswith(_TASK_KEYS) or any(c[1] in r.summary for r in runs)]
+    rows = [[h for h, _, _ in table]]
     for run in runs:
         row = []
-        for _, key, fmt in _TABLE:
+        for _, key, fmt in table:
             if key == "label":
                 row.append(run.label)
             elif key == "status":
@@ -129,7 +137,7 @@ def format_table(runs) -> str:
             else:
                 row.append(_cell(fmt, run.summary.get(key)))
         rows.append(row)
-    widths = [max(len(r[i]) for r in rows) for i in range(len(_TABLE))]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(table))]
     lines = [
         "  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
         for r in rows

@@ -20,6 +20,7 @@ benchmarks and the README's list of laws all read :data:`LAWS`. An entry is a
 - ``torque_limits``: the constructor takes the run's torque limits
   (``torque_limits=``), so that the law stops adapting or integrating on
   a clipped step;
+- ``six_joints``: the law runs only six-joint arms (it needs ``J^-1``);
 - ``path_kinds``: the ``[path]`` kinds the law can follow (empty: any the
   other rules allow), e.g. the segment-wise laws follow only programs.
 
@@ -41,12 +42,39 @@ import importlib
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-from .fields import Field, boolean, choice, number
+from .fields import Field, Invalid, boolean, choice, number
 
 __all__ = ["LAWS", "Law", "compare_laws", "law"]
 
 _SINGULARITY = Field(choice(("raise", "damped")), default="raise", doc="near a singular J: raise, or damp")
 _IK_TOL = Field(number(positive=True, maximum=1e-3), default=None, doc="inverse kinematics tolerance (log norm)")
+
+
+def _task(v):
+    """``task``: a named task or a list of tool-frame twist components (:mod:`chasles.control.task`)."""
+    from .control.task import TASK_COMPONENTS, TASKS
+
+    if isinstance(v, str) and v in TASKS:
+        return v
+    if isinstance(v, list) and v and all(isinstance(c, str) and c in TASK_COMPONENTS for c in v):
+        if len(set(v)) == len(v):
+            return tuple(v)
+    raise Invalid(_task.expected)
+
+
+_task.expected = (
+    "'full', 'position', 'position+axis' or a list of distinct components of "
+    "omega_x, omega_y, omega_z, v_x, v_y, v_z (tool frame)"
+)
+#: The tool directions a law controls, for arms that are not six-joint (default by joint count:
+#: "full" for n >= 6, "position+axis" for 5 joints, "position" for 3-4).
+_TASK = Field(_task, default=None, doc="controlled tool directions (default by joint count)")
+#: Arms that are not six-joint: the task, and for n > 6 the generalised inverse and the null-space task.
+_REDUNDANT = {
+    "task": _TASK,
+    "inverse": Field(choice(("dynamic", "pseudo")), default=None, doc="n > 6: inertia-weighted or plain inverse"),
+    "null_space": Field(choice(("posture", "none")), default=None, doc="n > 6: hold the start posture, or nothing"),
+}
 
 
 def _gain(default: float, doc: str, positive: bool = True) -> Field:
@@ -65,6 +93,7 @@ class Law:
     own_path : bool
     path_kinds : tuple of str
     torque_limits : bool
+    six_joints : bool
     """
 
     name: str
@@ -76,6 +105,7 @@ class Law:
     own_path: bool = False
     path_kinds: tuple = ()
     torque_limits: bool = False
+    six_joints: bool = False
 
     def follows_kind(self, path_kind: str, timed: bool) -> bool:
         """Whether this law can follow a ``[path]`` of kind ``path_kind``.
@@ -181,7 +211,7 @@ LAWS = MappingProxyType(
                 "geodesic:GeodesicController",
                 "none",
                 True,
-                {"singularity": _SINGULARITY},
+                {"singularity": _SINGULARITY, **_REDUNDANT},
             ),
             Law(
                 "stabilized",
@@ -189,7 +219,7 @@ LAWS = MappingProxyType(
                 "geodesic:StabilizedGeodesicController",
                 "twist",
                 True,
-                {"gain": _gain(10.0, "twist feedback gain, 1/s"), "singularity": _SINGULARITY},
+                {"gain": _gain(10.0, "twist feedback gain, 1/s"), "singularity": _SINGULARITY, **_REDUNDANT},
             ),
             Law(
                 "accelerating",
@@ -203,6 +233,7 @@ LAWS = MappingProxyType(
                     ),
                     "gain": _gain(10.0, "twist feedback gain, 1/s"),
                     "singularity": _SINGULARITY,
+                    **_REDUNDANT,
                 },
                 own_path=True,
             ),
@@ -216,6 +247,7 @@ LAWS = MappingProxyType(
                     "kp": _gain(100.0, "pose gain, 1/s^2", positive=False),
                     "kv": _gain(20.0, "twist gain, 1/s"),
                     "singularity": _SINGULARITY,
+                    **_REDUNDANT,
                 },
             ),
             Law(
@@ -236,6 +268,7 @@ LAWS = MappingProxyType(
                     "singularity": _SINGULARITY,
                 },
                 torque_limits=True,
+                six_joints=True,
             ),
             Law(
                 "integral",
@@ -249,6 +282,7 @@ LAWS = MappingProxyType(
                     "ki": _gain(200.0, "integral gain, 1/s^3 (ki < kp kv)", positive=False),
                     "integral_limit": _gain(50.0, "anti-windup bound on ki times the integral, 1/s^2"),
                     "singularity": _SINGULARITY,
+                    **_REDUNDANT,
                 },
                 torque_limits=True,
             ),
@@ -268,6 +302,7 @@ LAWS = MappingProxyType(
                     "kp": _gain(100.0, "pose gain of law = tracking, 1/s^2", positive=False),
                     "kv": _gain(20.0, "twist gain of law = tracking, 1/s"),
                     "singularity": _SINGULARITY,
+                    **_REDUNDANT,
                 },
                 path_kinds=("program",),
             ),
@@ -277,7 +312,7 @@ LAWS = MappingProxyType(
                 "baselines:ComputedTorqueController",
                 "path",
                 False,
-                {"ik_tol": _IK_TOL},
+                {"ik_tol": _IK_TOL, "task": _TASK},
             ),
             Law(
                 "inverse_dynamics",
@@ -289,6 +324,7 @@ LAWS = MappingProxyType(
                     "kp": _gain(100.0, "joint position gain, 1/s^2", positive=False),
                     "kv": _gain(20.0, "joint velocity gain, 1/s"),
                     "ik_tol": _IK_TOL,
+                    "task": _TASK,
                 },
             ),
             Law(
@@ -301,6 +337,7 @@ LAWS = MappingProxyType(
                     "kp": _gain(100.0, "position and orientation gain, 1/s^2", positive=False),
                     "kv": _gain(20.0, "velocity gain, 1/s"),
                     "singularity": _SINGULARITY,
+                    **_REDUNDANT,
                 },
             ),
         )

@@ -141,6 +141,9 @@ class RobotSpec:
         The start configuration, rad (m).
     urdf_sha1 : str or None
         SHA-1 of the URDF file's bytes (what identifies the robot in a sweep).
+    locked_joints : tuple of (str, float)
+        Joints held fixed (:meth:`chasles.SerialRobot.locked`): name and value,
+        rad (m); the robot the controllers and plants see has the others.
     """
 
     model: str | None
@@ -151,6 +154,7 @@ class RobotSpec:
     start: object
     q0: tuple
     urdf_sha1: str | None = None
+    locked_joints: tuple = ()
 
     @property
     def label(self) -> str:
@@ -382,7 +386,8 @@ class Scenario:
         Scenario
             A new scenario; this one is unchanged.
         """
-        return replace(self, controllers=_parse_controllers(tables, "controller", self.source, self.path.kind))
+        n = len(self.robot.q0)
+        return replace(self, controllers=_parse_controllers(tables, "controller", self.source, self.path.kind, n))
 
     def runs(self) -> list[RunSpec]:
         """Every run of the scenario, controllers outermost.
@@ -600,7 +605,18 @@ def _robot_fields() -> dict:
         "tip_link": Field(string("a link name"), default=None),
         "base_link": Field(string("a link name"), default=None),
         "friction": Field(choice(FRICTION), default="full"),
+        "locked_joints": Field(_locked_joints, default=()),
     }
+
+
+def _locked_joints(v):
+    """``[robot] locked_joints``: a table joint name -> value (rad or m), as sorted plain pairs."""
+    if not isinstance(v, dict) or not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v.values()):
+        raise Invalid("a table of joint name = value (rad or m), e.g. { panda_joint3 = 0.0 }")
+    return tuple(sorted((str(k), float(x)) for k, x in v.items()))
+
+
+_locked_joints.expected = "a table of joint name = value (rad or m)"
 
 
 def _model_names() -> list:
@@ -772,13 +788,14 @@ def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]
                 raise ScenarioError(f"{source}: robot.{key} applies only to a URDF robot")
     else:
         digest = hashlib.sha1(Path(v["urdf"]).read_bytes()).hexdigest()
-    spec = RobotSpec(v["model"], v["urdf"], v["tip_link"], v["base_link"], v["friction"], None, (), digest)
+    locked = v["locked_joints"]
+    spec = RobotSpec(v["model"], v["urdf"], v["tip_link"], v["base_link"], v["friction"], None, (), digest, locked)
     try:
         robot = build_robot(spec)
     except ScenarioError as exc:
         raise ScenarioError(f"{source}: {exc}") from None
-    if robot.n != 6:
-        raise ScenarioError(f"{source}: the robot has {robot.n} joints; the controllers need 6")
+    except ValueError as exc:  # robot.locked(): an unknown joint, a value outside its limits
+        fail(source, "robot.locked_joints", dict(locked), str(exc))
     start = table.get("start", "qn" if "qn" in robot.configurations else None)
     if start is None:
         raise ScenarioError(f"{source}: robot.start is missing: expected a named configuration or {robot.n} values")
@@ -805,7 +822,7 @@ def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]
         )
     start = start if isinstance(start, str) else tuple(q0.tolist())
     return RobotSpec(
-        spec.model, spec.urdf, spec.tip_link, spec.base_link, spec.friction, start, tuple(q0.tolist()), digest
+        spec.model, spec.urdf, spec.tip_link, spec.base_link, spec.friction, start, tuple(q0.tolist()), digest, locked
     ), robot
 
 
@@ -846,11 +863,15 @@ def _parse_controller(table, where: str, source: str, path_kind: str) -> Control
     return ControllerSpec(name, label, tuple(values.items()))
 
 
-def _parse_controllers(tables, where: str, source: str, path_kind: str) -> tuple:
-    """A list of controller tables, labels distinct."""
+def _parse_controllers(tables, where: str, source: str, path_kind: str, n: int = 6) -> tuple:
+    """A list of controller tables, labels distinct, each law able to run an ``n``-joint arm."""
     if not isinstance(tables, list) or not tables:
         fail(source, where, tables, f"one or more controller tables ([[controller]] or {where} = [{{law = ...}}])")
     out = tuple(_parse_controller(t, f"{where}[{i}]", source, path_kind) for i, t in enumerate(tables))
+    for i, c in enumerate(out):
+        if laws.LAWS[c.law].six_joints and n != 6:
+            able = ", ".join(k for k, x in laws.LAWS.items() if not x.six_joints)
+            fail(source, f"{where}[{i}].law", c.law, f"a law for a {n}-joint arm ({able}): {c.law} needs six joints")
     labels = [c.label for c in out]
     if len(set(labels)) != len(labels):
         fail(source, f"{where}[].label", labels, "distinct labels (add label = '...' to tell them apart)")
@@ -904,7 +925,7 @@ def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, te
     path = _parse_path(data.get("path"), source, base_dir)
     if "controller" not in data:
         raise ScenarioError(f"{source}: no [[controller]] given")
-    controllers = _parse_controllers(data["controller"], "controller", source, path.kind)
+    controllers = _parse_controllers(data["controller"], "controller", source, path.kind, model.n)
     plants_raw = data.get("plant", [{"label": "exact model"}])
     if isinstance(plants_raw, dict):
         plants_raw = [plants_raw]

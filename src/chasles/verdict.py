@@ -182,7 +182,9 @@ def judge(result, summary: dict, robot, tolerance: Tolerance | None = None) -> V
     if sat > tol.saturation_fraction:
         found["saturated"] = f"{100 * sat:.3g} % of samples saturated > {100 * tol.saturation_fraction:g} %"
     off = []
-    pos, ori = summary.get("position_peak_mm", math.nan), summary.get("orientation_peak_deg", math.nan)
+    # A reduced task (an arm of fewer joints) is judged on the directions it controls; the free ones are reported.
+    pos = summary.get("controlled_position_peak_mm", summary.get("position_peak_mm", math.nan))
+    ori = summary.get("controlled_orientation_peak_deg", summary.get("orientation_peak_deg", math.nan))
     if math.isfinite(pos) and pos > tol.position_mm:
         off.append(f"peak position error {pos:.4g} mm > {tol.position_mm:g} mm")
     if math.isfinite(ori) and ori > tol.orientation_deg:
