@@ -58,7 +58,7 @@ PAYLOAD_MASS, PAYLOAD_COM = 2.0, [0.0, 0.0, 0.1]
 def make_paths(robot):
     g0 = robot.fk(Q0)
     p0 = g0[:3, 3]
-    helix = paths.helix(g0, p0 + [-0.1, 0.05, 0.0], [0.0, 0.0, 1.0], pitch=0.05, rate=0.5)
+    helix = paths.helix(g0, point=p0 + [-0.1, 0.05, 0.0], axis=[0.0, 0.0, 1.0], pitch=0.05, rate=0.5)
     accel = paths.accelerating(g0, helix.screw / 0.5, acceleration=0.5)  # 0 -> 1 rad/s in 2 s
     return {"helix": helix, "accel": accel}
 

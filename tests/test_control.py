@@ -97,9 +97,9 @@ def demo_paths(robot):
     g0 = start_pose(robot)
     p0 = g0[:3, 3]
     return {
-        "line": paths.line(g0, [0.3, -1.0, 0.5], 0.1),
-        "circle": paths.circle(g0, p0 + [-0.1, 0.05, 0.0], [0.0, 0.0, 1.0], 0.5),
-        "helix": paths.helix(g0, p0 + [-0.1, 0.05, 0.0], [0.0, 0.0, 1.0], 0.05, 0.5),
+        "line": paths.line(g0, direction=[0.3, -1.0, 0.5], speed=0.1),
+        "circle": paths.circle(g0, centre=p0 + [-0.1, 0.05, 0.0], axis=[0.0, 0.0, 1.0], rate=0.5),
+        "helix": paths.helix(g0, point=p0 + [-0.1, 0.05, 0.0], axis=[0.0, 0.0, 1.0], pitch=0.05, rate=0.5),
     }
 
 
@@ -438,7 +438,9 @@ def test_closed_loop_equations_of_joint_space_baselines(robot, plant, kind):
         g = robot.fk(q_star)
         s = se3.screw(rng.normal(size=3), g[:3, 3] + rng.normal(scale=0.1, size=3), 0.03) * 0.5
         path = (
-            paths.helix(g, g[:3, 3] - 0.1, [0, 0, 1], 0.04, 0.5) if kind == "helix" else paths.accelerating(g, s, 0.9)
+            paths.helix(g, point=g[:3, 3] - 0.1, axis=[0, 0, 1], pitch=0.04, rate=0.5)
+            if kind == "helix"
+            else paths.accelerating(g, s, 0.9)
         )
         qd_d, qdd_d = on_path_state(robot, path, q_star)
         # Computed torque, on the path.
@@ -546,7 +548,7 @@ def test_baselines_track_a_helix_with_a_perfect_model(robot, make):
 
 def test_unreachable_path_ends_the_run_with_ik_failed(robot):
     """A line outwards at 1 m/s leaves the workspace after about 0.1 s."""
-    path = paths.line(start_pose(robot), [1.0, 0.0, 0.0], 1.0)
+    path = paths.line(start_pose(robot), direction=[1.0, 0.0, 0.0], speed=1.0)
     for ctrl in (ComputedTorqueController(robot, path), InverseDynamicsController(robot, path, 100.0, 20.0)):
         res = simulate(robot, ctrl, Q0, qd_for(robot, Q0, path.screw), 1.0, control_period=1e-3)
         assert res.status == "ik_failed"
@@ -555,7 +557,9 @@ def test_unreachable_path_ends_the_run_with_ik_failed(robot):
     # A path that starts out of reach fails on the first tick.
     far = np.eye(4)
     far[:3, 3] = [5.0, 0.0, 0.0]
-    res = simulate(robot, ComputedTorqueController(robot, paths.line(far, [1, 0, 0], 0.1)), Q0, None, 0.1)
+    res = simulate(
+        robot, ComputedTorqueController(robot, paths.line(far, direction=[1, 0, 0], speed=0.1)), Q0, None, 0.1
+    )
     assert res.status == "ik_failed" and res.message.startswith("t = 0.0000 s")
     assert len(res.t) == 1 and np.all(np.isnan(res.tau[0]))  # the start state is kept, no torque from it
 

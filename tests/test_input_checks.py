@@ -89,7 +89,7 @@ def _complex_calls(robot):
         ("screws", lambda: SerialRobot.from_screws(robot.screws + 0j, robot.home_pose)),
         ("viscous", lambda: robot.replace(viscous=robot.viscous + 1j)),
         ("spatial inertia", lambda: SpatialInertia(np.eye(6) + 0j)),
-        ("speed", lambda: paths.line(np.eye(4), [1, 0, 0], 0.1 + 1j)),
+        ("speed", lambda: paths.line(np.eye(4), direction=[1, 0, 0], speed=0.1 + 1j)),
         ("q0", lambda: simulate(robot, ConstantTorque(z), Q0 + 0j, duration=0.01)),
     ]
 
@@ -165,13 +165,19 @@ def test_spatial_inertia_constructor_checks_its_matrix():
     ("build", "match"),
     [
         (
-            lambda: paths.circle(np.eye(4), [0, 0, 0], [0, 0, 1], 1e6),
+            lambda: paths.circle(np.eye(4), centre=[0, 0, 0], axis=[0, 0, 1], rate=1e6),
             r"rate = 1000000.0 rad/s is beyond the bound 1000",
         ),
-        (lambda: paths.helix(np.eye(4), [0, 0, 0], [0, 0, 1], 0.01, -1e4), "rate = -10000.0 rad/s is beyond"),
-        (lambda: paths.line(np.eye(4), [1, 0, 0], 1e5), "speed = 100000.0 m/s is beyond"),
+        (
+            lambda: paths.helix(np.eye(4), point=[0, 0, 0], axis=[0, 0, 1], pitch=0.01, rate=-1e4),
+            "rate = -10000.0 rad/s is beyond",
+        ),
+        (lambda: paths.line(np.eye(4), direction=[1, 0, 0], speed=1e5), "speed = 100000.0 m/s is beyond"),
         (lambda: paths.screw_motion(np.eye(4), [0, 0, 1e4, 0, 0, 0]), "twist turns at 10000 rad/s"),
-        (lambda: paths.helix(np.eye(4), [1e4, 0, 0], [0, 0, 1], 0.0, 1.0), "the helix .* moves at 10000 m/s"),
+        (
+            lambda: paths.helix(np.eye(4), point=[1e4, 0, 0], axis=[0, 0, 1], pitch=0.0, rate=1.0),
+            "the helix .* moves at 10000 m/s",
+        ),
         (lambda: paths.accelerating(np.eye(4), np.eye(6)[0], 1e9), "acceleration = 1000000000.0 1/s.2 is beyond"),
         (lambda: paths.pose_to_pose(np.eye(4), np.diag([-1.0, -1, 1, 1]), 1e-6), "pose-to-pose motion .* turns at"),
     ],

@@ -38,7 +38,7 @@ def result(poses, twists=None, tau=None, t=T, sigma=None, saturated=None, step_t
 
 
 def helix():
-    return paths.helix(G0, G0[:3, 3] + [0.1, 0.05, 0.0], [0.0, 0.0, 1.0], 0.03, 1.2)
+    return paths.helix(G0, point=G0[:3, 3] + [0.1, 0.05, 0.0], axis=[0.0, 0.0, 1.0], pitch=0.03, rate=1.2)
 
 
 def test_rotation_angle():
@@ -83,7 +83,7 @@ def test_twist_error_absolute_and_relative():
 
 def test_axis_distance_of_a_circle_is_its_radius():
     centre = G0[:3, 3] + [0.25, 0.0, 0.0]
-    circle = paths.circle(G0, centre, [0.0, 0.0, 1.0], 0.8)
+    circle = paths.circle(G0, centre=centre, axis=[0.0, 0.0, 1.0], rate=0.8)
     res = result(circle.poses(T))
     np.testing.assert_allclose(metrics.axis_distance(res, circle), 0.25, atol=1e-12)
     # A helix too: the tool origin keeps its distance from the axis.
@@ -91,7 +91,7 @@ def test_axis_distance_of_a_circle_is_its_radius():
     r = np.linalg.norm((G0[:3, 3] - (G0[:3, 3] + [0.1, 0.05, 0.0]))[:2])
     np.testing.assert_allclose(metrics.axis_distance(result(hx.poses(T)), hx), r, atol=1e-12)
     # A line: distance from the line the tool should travel.
-    line = paths.line(G0, [1.0, 0.0, 0.0], 0.2)
+    line = paths.line(G0, direction=[1.0, 0.0, 0.0], speed=0.2)
     off = line.poses(T)
     off[:, :3, 3] += [0.0, 0.003, -0.004]
     np.testing.assert_allclose(metrics.axis_distance(result(off), line), 0.005, atol=1e-12)

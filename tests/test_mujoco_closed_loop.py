@@ -37,7 +37,7 @@ def _robot():
 def _helix(robot, q0):
     """The study's helix: about the base x axis, 10 cm below the tool, 2 cm/rad, 0.5 rad/s."""
     g0 = robot.fk(q0)
-    return paths.helix(g0, g0[:3, 3] + [0.0, 0.0, -0.1], [1.0, 0.0, 0.0], 0.02, 0.5)
+    return paths.helix(g0, point=g0[:3, 3] + [0.0, 0.0, -0.1], axis=[1.0, 0.0, 0.0], pitch=0.02, rate=0.5)
 
 
 def _plant(robot):

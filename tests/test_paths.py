@@ -46,9 +46,9 @@ G1 = a_pose(1)
 def all_paths():
     p0 = G0[:3, 3]
     return {
-        "line": paths.line(G0, [1.0, 2.0, -0.5], 0.3),
-        "circle": paths.circle(G0, p0 + [0.2, -0.1, 0.0], [0.0, 1.0, 1.0], 0.7),
-        "helix": paths.helix(G0, p0 + [0.1, 0.1, 0.0], [0.0, 0.0, 1.0], 0.04, 1.3),
+        "line": paths.line(G0, direction=[1.0, 2.0, -0.5], speed=0.3),
+        "circle": paths.circle(G0, centre=p0 + [0.2, -0.1, 0.0], axis=[0.0, 1.0, 1.0], rate=0.7),
+        "helix": paths.helix(G0, point=p0 + [0.1, 0.1, 0.0], axis=[0.0, 0.0, 1.0], pitch=0.04, rate=1.3),
         "screw": paths.screw_motion(G0, [0.2, -0.4, 0.5, 0.1, 0.3, -0.2]),
         "accelerating": paths.accelerating(G0, [0.2, -0.4, 0.5, 0.1, 0.3, -0.2], 0.6),
         "quintic": paths.pose_to_pose(G0, G1, 2.0, "quintic"),
@@ -95,13 +95,13 @@ def test_constant_twist_paths(kind):
 
 def test_line_circle_helix_geometry():
     p0 = G0[:3, 3]
-    line = paths.line(G0, [0.0, 3.0, 4.0], 0.5)
+    line = paths.line(G0, direction=[0.0, 3.0, 4.0], speed=0.5)
     np.testing.assert_allclose(line.pose(2.0)[:3, 3], p0 + 1.0 * np.array([0, 0.6, 0.8]), atol=1e-14)
     np.testing.assert_allclose(line.pose(2.0)[:3, :3], G0[:3, :3], atol=1e-14)
     assert line.pitch == np.inf
     # Circle: radius and height constant, quarter turn at t = pi / (2 rate), right-handed about z.
     centre = p0 + [0.3, 0.0, 0.0]
-    circle = paths.circle(G0, centre, [0.0, 0.0, 2.0], 0.5)
+    circle = paths.circle(G0, centre=centre, axis=[0.0, 0.0, 2.0], rate=0.5)
     assert circle.pitch == pytest.approx(0.0, abs=1e-15)
     for t in np.linspace(0, 10, 7):
         r = circle.pose(t)[:3, 3] - centre
@@ -110,7 +110,7 @@ def test_line_circle_helix_geometry():
     np.testing.assert_allclose(circle.pose(np.pi)[:3, 3] - centre, [0.0, -0.3, 0.0], atol=1e-13)
     # Helix: pitch in m per radian.
     point, pitch, rate = p0 + [0.1, -0.2, 0.0], 0.05, 2.0
-    hx = paths.helix(G0, point, [0.0, 0.0, 1.0], pitch, rate)
+    hx = paths.helix(G0, point=point, axis=[0.0, 0.0, 1.0], pitch=pitch, rate=rate)
     assert hx.pitch == pytest.approx(pitch, abs=1e-15)
     for angle in (0.3, np.pi, 2 * np.pi, 7.0):
         g = hx.pose(angle / rate)
@@ -181,15 +181,15 @@ def test_trapezoid_timing_is_accelerate_cruise_decelerate():
 
 def test_bad_path_arguments_raise():
     with pytest.raises(ValueError, match="speed must be finite and non-zero"):
-        paths.line(G0, [1, 0, 0], 0.0)
+        paths.line(G0, direction=[1, 0, 0], speed=0.0)
     with pytest.raises(ValueError, match="speed must be finite and non-zero"):
-        paths.line(G0, [1, 0, 0], np.nan)
+        paths.line(G0, direction=[1, 0, 0], speed=np.nan)
     with pytest.raises(ValueError, match="rate must be finite and non-zero"):
-        paths.circle(G0, [0, 0, 0], [0, 0, 1], 0.0)
+        paths.circle(G0, centre=[0, 0, 0], axis=[0, 0, 1], rate=0.0)
     with pytest.raises(ValueError, match="pitch must be finite"):
-        paths.helix(G0, [0, 0, 0], [0, 0, 1], np.inf, 1.0)
+        paths.helix(G0, point=[0, 0, 0], axis=[0, 0, 1], pitch=np.inf, rate=1.0)
     with pytest.raises(ValueError, match="rate must be finite and non-zero"):
-        paths.helix(G0, [0, 0, 0], [0, 0, 1], 0.1, np.inf)
+        paths.helix(G0, point=[0, 0, 0], axis=[0, 0, 1], pitch=0.1, rate=np.inf)
     with pytest.raises(ValueError, match="twist must be a non-zero"):
         paths.screw_motion(G0, np.zeros(6))
     with pytest.raises(ValueError, match="acceleration must be finite and non-zero"):
@@ -201,14 +201,14 @@ def test_bad_path_arguments_raise():
     with pytest.raises(ValueError, match="timing must be one of"):
         paths.pose_to_pose(G0, G1, 1.0, timing="linear")
     with pytest.raises(ValueError, match="start_pose"):
-        paths.line(np.eye(3), [1, 0, 0], 0.1)
+        paths.line(np.eye(3), direction=[1, 0, 0], speed=0.1)
     bad = G0.copy()
     bad[:3, :3] *= 1.1  # not a rotation
     with pytest.raises(ValueError, match="start_pose"):
-        paths.circle(bad, [0, 0, 0], [0, 0, 1], 1.0)
+        paths.circle(bad, centre=[0, 0, 0], axis=[0, 0, 1], rate=1.0)
     with pytest.raises(ValueError, match="g1"):
         paths.pose_to_pose(G0, np.zeros((4, 4)), 1.0)
     with pytest.raises(ValueError, match="t must be a finite time"):
-        paths.line(G0, [1, 0, 0], 0.1).pose(np.nan)
+        paths.line(G0, direction=[1, 0, 0], speed=0.1).pose(np.nan)
     with pytest.raises(ValueError):
-        paths.line(G0, [0, 0, 0], 0.1)
+        paths.line(G0, direction=[0, 0, 0], speed=0.1)

@@ -170,7 +170,7 @@ def test_screw_axis_segment_for_a_helix_and_a_line():
     assert seg[0, 2] < curve[:, 2].min() and seg[1, 2] > curve[:, 2].max()
     start = np.eye(4)
     start[:3, 3] = [1.0, 2.0, 3.0]
-    line = paths.line(start, [0, 1, 0], speed=0.5)
+    line = paths.line(start, direction=[0, 1, 0], speed=0.5)
     seg = plot.screw_axis_segment(line, plot.commanded_positions(line, 0.0, 1.0, num=5))
     np.testing.assert_allclose(seg[:, [0, 2]], [[1.0, 3.0], [1.0, 3.0]], atol=1e-12)
     assert seg[0, 1] < 2.0 and seg[1, 1] > 2.5

@@ -89,7 +89,7 @@ def laws(robot, path, **options):
 
 
 def _helix(g0, rate=0.3):
-    return paths.helix(g0, g0[:3, 3] + [0.05, 0.0, 0.0], [0.0, 0.0, 1.0], 0.005, rate)
+    return paths.helix(g0, point=g0[:3, 3] + [0.05, 0.0, 0.0], axis=[0.0, 0.0, 1.0], pitch=0.005, rate=rate)
 
 
 # ------------------------------------------------ the task loop, n = 7
@@ -306,7 +306,9 @@ def test_five_joint_so100_reports_free_directions_and_holds_the_controlled_rows(
     assert ctrl.task == "position+axis"
     assert ctrl.free_directions == ("omega_z",)
     assert ctrl.controlled_directions == ("omega_x", "omega_y", "v_x", "v_y", "v_z")
-    path = paths.helix(robot.fk(Q_SO100), robot.fk(Q_SO100)[:3, 3] + [0.02, 0, 0], [0, 0, 1], 0.003, 1.0)
+    path = paths.helix(
+        robot.fk(Q_SO100), point=robot.fk(Q_SO100)[:3, 3] + [0.02, 0, 0], axis=[0, 0, 1], pitch=0.003, rate=1.0
+    )
     for name, law in laws(robot, path).items():
         q, qd = Q_SO100, law.joint_velocity(Q_SO100, path.twist(0.0))
         qdd = dynamics.forward_dynamics(robot, q, qd, law.torque(0.3, q, qd))
@@ -345,7 +347,7 @@ def test_so100_tracks_a_helix_point_and_axis_in_mujoco_and_reports_the_free_rota
 
     robot = so100()
     g0 = robot.fk(Q_SO100)
-    path = paths.helix(g0, g0[:3, 3] + [0.02, 0.0, 0.0], [0.0, 0.0, 1.0], 0.003, 1.0)
+    path = paths.helix(g0, point=g0[:3, 3] + [0.02, 0.0, 0.0], axis=[0.0, 0.0, 1.0], pitch=0.003, rate=1.0)
     ctrl = ScrewTrackingController(robot, path, kp=400.0, kv=40.0, task="position+axis")
     qd0 = ctrl.joint_velocity(Q_SO100, path.twist(0.0))
     plant = MujocoPlant(robot, timestep=1e-3, substeps=4)
@@ -369,7 +371,7 @@ def test_three_joint_arm_tracks_a_helix_point_with_the_position_task():
     assert robot.n == 3
     q0 = Q_SO100[:3]
     g0 = robot.fk(q0)
-    path = paths.helix(g0, g0[:3, 3] + [0.02, 0.0, 0.0], [0.0, 0.0, 1.0], 0.003, 1.0)
+    path = paths.helix(g0, point=g0[:3, 3] + [0.02, 0.0, 0.0], axis=[0.0, 0.0, 1.0], pitch=0.003, rate=1.0)
     ctrl = ScrewTrackingController(robot, path, kp=400.0, kv=40.0)
     assert ctrl.task == "position"
     assert ctrl.free_directions == ("omega_x", "omega_y", "omega_z")
@@ -572,7 +574,10 @@ def test_joint_state_rates_are_the_derivatives_of_the_ik_trajectory(arm):
     else:
         robot, q0 = so100(), Q_SO100
         g0 = robot.fk(q0)
-        path, options = paths.helix(g0, g0[:3, 3] + [0.02, 0, 0], [0, 0, 1], 0.003, 1.0), {"task": "position+axis"}
+        path, options = (
+            paths.helix(g0, point=g0[:3, 3] + [0.02, 0, 0], axis=[0, 0, 1], pitch=0.003, rate=1.0),
+            {"task": "position+axis"},
+        )
     t, h = 0.3, 1e-3
     q, qd, qdd = joint_state(robot, path, t, q0, **options)
     qp, qdp, _ = joint_state(robot, path, t + h, q, **options)
@@ -585,7 +590,7 @@ def test_joint_state_rates_are_the_derivatives_of_the_ik_trajectory(arm):
 def test_joint_state_refuses_a_singular_configuration_with_the_twist_laws_threshold():
     robot = panda()
     q = np.zeros(7)  # stretched up: the Jacobian is singular
-    path = paths.line(robot.fk(q), [1.0, 0.0, 0.0], 1e-3)
+    path = paths.line(robot.fk(q), direction=[1.0, 0.0, 0.0], speed=1e-3)
     with pytest.raises(SingularConfigurationError, match=r"inverse kinematics rates .* threshold 0.001"):
         joint_state(robot, path, 0.0, q, q_rest=q)
 
@@ -600,7 +605,7 @@ def test_joint_space_inverse_dynamics_baseline_tracks_on_any_n(arm):
     else:
         robot, q0 = so100(), Q_SO100
         g0 = robot.fk(q0)
-        path = paths.helix(g0, g0[:3, 3] + [0.02, 0, 0], [0, 0, 1], 0.003, 1.0)
+        path = paths.helix(g0, point=g0[:3, 3] + [0.02, 0, 0], axis=[0, 0, 1], pitch=0.003, rate=1.0)
     ctrl = InverseDynamicsController(robot, path, kp=400.0, kv=40.0)
     _, qd0, _ = joint_state(robot, path, 0.0, q0, task=None, q_rest=q0 if robot.n > 6 else None)
     res = simulate(robot, ctrl, q0, qd0, duration=0.3, control_period=1e-3)
@@ -685,7 +690,7 @@ def test_pictures_draw_arms_of_any_joint_count(arm, tmp_path):
     from chasles import plot
 
     robot, q0 = (panda(), Q_PANDA) if arm == "panda" else (so100(), Q_SO100)
-    path = paths.helix(robot.fk(q0), robot.fk(q0)[:3, 3] + [0.02, 0, 0], [0, 0, 1], 0.003, 1.0)
+    path = paths.helix(robot.fk(q0), point=robot.fk(q0)[:3, 3] + [0.02, 0, 0], axis=[0, 0, 1], pitch=0.003, rate=1.0)
     ctrl = ScrewTrackingController(robot, path, kp=100.0, kv=20.0)
     res = simulate(robot, ctrl, q0, ctrl.joint_velocity(q0, path.twist(0.0)), duration=0.05)
     run = plot.Run(label="tracking", result=res, robot=robot, path=path)

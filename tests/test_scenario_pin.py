@@ -45,11 +45,11 @@ def _by_hand(path: Path) -> list[dict]:
     p0 = g0[:3, 3]
     pt = data["path"]
     if pt["kind"] == "line":
-        path_ = paths.line(g0, pt["direction"], pt["speed"])
+        path_ = paths.line(g0, direction=pt["direction"], speed=pt["speed"])
     elif pt["kind"] == "circle":
-        path_ = paths.circle(g0, p0 + pt["centre"], pt["axis"], pt["rate"])
+        path_ = paths.circle(g0, centre=p0 + pt["centre"], axis=pt["axis"], rate=pt["rate"])
     elif pt["kind"] == "helix":
-        path_ = paths.helix(g0, p0 + pt["point"], pt["axis"], pt["pitch"], pt["rate"])
+        path_ = paths.helix(g0, point=p0 + pt["point"], axis=pt["axis"], pitch=pt["pitch"], rate=pt["rate"])
     elif pt["kind"] == "program":
         options = ("speed_override", "max_speed", "max_acceleration", "orientation")
         path_ = gcode.load(

@@ -393,25 +393,6 @@ def test_roll_limits_refuse_a_sequence_up_front():
     paths.sequence([three_turns], start_pose=g0, roll_limits=(-2 * np.pi, 6 * np.pi))
 
 
-def test_new_modules_are_documented():
-    # The docstring lint of tests/test_docstrings.py, run over the modules of this feature.
-    import importlib.util
-    import inspect
-    from pathlib import Path
-
-    spec = importlib.util.spec_from_file_location("_lint", Path(__file__).with_name("test_docstrings.py"))
-    lint = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(lint)
-    lint.MODULES = ["chasles.sequence", "chasles.gcode", "chasles.control.sequence"]
-    cases = [(q, fn, doc) for q, fn, doc in lint._public_callables() if lint._arguments(fn)]
-    assert len(cases) >= 20
-    for qual, fn, doc in cases:
-        lint.test_every_argument_is_documented(qual, fn, doc)
-        lint.test_every_parameter_entry_has_a_description(qual, fn, doc)
-        if fn.__name__ != "__init__" and lint._returns_value(fn):
-            assert "Returns" in lint._sections(inspect.cleandoc(doc)), qual
-
-
 def test_segment_errors_against_a_known_offset():
     # A synthetic run: the desired poses themselves, shifted by 1 mm along z on segment 1 only.
     from chasles import metrics
@@ -454,19 +435,13 @@ def test_segment_errors_against_a_known_offset():
     assert out["position_peak_mm"] == pytest.approx(1.0, rel=1e-9)
 
 
-def test_builders_take_geometry_by_keyword_and_positional_calls_still_work_with_a_warning():
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # keywords: no warning
-        kw = paths.helix(G0, axis=[0, 0, 1], point=[0.5, 0, 0], pitch=0.02, rate=1.0)
-        paths.circle(G0, axis=[0, 0, 1], centre=[0.5, 0, 0], rate=1.0)
-        paths.line(G0, direction=[1, 0, 0], speed=0.1)
-    with pytest.warns(DeprecationWarning, match=r"paths\.helix: pass point=, axis=, pitch=, rate= by keyword"):
-        pos = paths.helix(G0, [0.5, 0, 0], [0, 0, 1], 0.02, 1.0)  # the old order keeps its meaning
-    np.testing.assert_array_equal(pos.screw, kw.screw)
+def test_builders_take_their_geometry_by_keyword_only():
+    kw = paths.helix(G0, axis=[0, 0, 1], point=[0.5, 0, 0], pitch=0.02, rate=1.0)
     np.testing.assert_array_equal(kw.screw, 1.0 * se3.screw([0, 0, 1], [0.5, 0, 0], 0.02))
-    with pytest.raises(TypeError, match=r"got \['point'\] both by position and by keyword"):
-        paths.helix(G0, [0.5, 0, 0], point=[0, 0, 0], axis=[0, 0, 1], pitch=0.0, rate=1.0)
-    with pytest.raises(TypeError, match="takes at most 2 arguments after start_pose"):
-        paths.line(G0, [1, 0, 0], 0.1, 3)
+    # se3.screw takes (axis, point); the builders take both by name, so neither order can be confused
+    with pytest.raises(TypeError, match="positional argument"):
+        paths.helix(G0, [0.5, 0, 0], [0, 0, 1], 0.02, 1.0)
+    with pytest.raises(TypeError, match="positional argument"):
+        paths.circle(G0, [0.5, 0, 0], [0, 0, 1], 1.0)
+    with pytest.raises(TypeError, match="positional argument"):
+        paths.line(G0, [1, 0, 0], 0.1)

@@ -46,6 +46,18 @@ MODULES = [
     "chasles.plot",
     "chasles.report",
     "chasles.cli",
+    "chasles.fields",
+    "chasles.laws",
+    "chasles.build",
+    "chasles.verdict",
+    "chasles.precheck",
+    "chasles.sequence",
+    "chasles.gcode",
+    "chasles.control.sequence",
+    "chasles.control.adaptive",
+    "chasles.control.task",
+    "chasles.meshes",
+    "chasles.export",
 ]
 
 _SECTION = re.compile(r"\n[ \t]*([A-Z][A-Za-z ]+?)[ \t]*\n[ \t]*-{3,}[ \t]*\n")

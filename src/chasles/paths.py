@@ -286,7 +286,7 @@ def screw_motion(start_pose, twist) -> ScrewPath:
     return ScrewPath(_pose(start_pose), s, "screw", params={"twist": s.tolist()})
 
 
-def line(start_pose, direction, speed: float) -> ScrewPath:
+def line(start_pose, *, direction, speed: float) -> ScrewPath:
     """A straight line at constant speed, orientation fixed.
 
     Parameters
@@ -309,17 +309,17 @@ def line(start_pose, direction, speed: float) -> ScrewPath:
     )
 
 
-def circle(start_pose, centre, axis, rate: float) -> ScrewPath:
+def circle(start_pose, *, axis, centre, rate: float) -> ScrewPath:
     """A turn about a fixed axis (pitch 0): the tool point moves on a circle.
 
     Parameters
     ----------
     start_pose : array_like, shape (4, 4)
         Tool pose at ``t = 0``, base frame, translation in m.
-    centre : array_like, shape (3,)
-        A point on the axis, m, base frame.
     axis : array_like, shape (3,)
         Axis direction; normalised. The turn is right-handed about it.
+    centre : array_like, shape (3,)
+        A point on the axis, m, base frame.
     rate : float
         rad/s.
 
@@ -344,17 +344,17 @@ def circle(start_pose, centre, axis, rate: float) -> ScrewPath:
     )
 
 
-def helix(start_pose, point, axis, pitch: float, rate: float) -> ScrewPath:
+def helix(start_pose, *, axis, point, pitch: float, rate: float) -> ScrewPath:
     """A helix: turning at ``rate`` about the axis through ``point``, advancing ``pitch`` m/rad.
 
     Parameters
     ----------
     start_pose : array_like, shape (4, 4)
         Tool pose at ``t = 0``, base frame, translation in m.
-    point : array_like, shape (3,)
-        A point on the helix axis, m, base frame.
     axis : array_like, shape (3,)
         Axis direction; normalised.
+    point : array_like, shape (3,)
+        A point on the helix axis, m, base frame.
     pitch : float
         m/rad (one turn advances ``2 pi pitch``).
     rate : float
@@ -482,45 +482,3 @@ __all__ += [
     "segment_from_dict",
     "sequence",
 ]
-
-
-# Keyword-only geometry (issue 17): se3.screw takes (axis, point) while circle
-# and helix were written (centre/point, axis). After start_pose the builders'
-# arguments are keyword-only; a positional call keeps its old meaning and warns
-# (DeprecationWarning), so existing callers keep working while they move over.
-def _keyword_geometry(builder, names):
-    import functools
-    import inspect
-    import warnings
-
-    sig = inspect.signature(builder)
-    params = list(sig.parameters.values())
-    keyword_sig = sig.replace(
-        parameters=[params[0]] + [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in params[1:]]
-    )
-
-    @functools.wraps(builder)
-    def wrapper(start_pose, *args, **kwargs):
-        if args:
-            if len(args) > len(names):
-                raise TypeError(f"{builder.__name__}() takes at most {len(names)} arguments after start_pose")
-            given = names[: len(args)]
-            clash = [n for n in given if n in kwargs]
-            if clash:
-                raise TypeError(f"{builder.__name__}() got {clash} both by position and by keyword")
-            warnings.warn(
-                f"paths.{builder.__name__}: pass {', '.join(n + '=' for n in given)} by keyword "
-                "(positional use is deprecated: se3.screw takes axis before point, these builders did not)",
-                DeprecationWarning,
-                stacklevel=2,
-            )
-            kwargs.update(zip(given, args, strict=True))
-        return builder(start_pose, **kwargs)
-
-    wrapper.__signature__ = keyword_sig
-    return wrapper
-
-
-line = _keyword_geometry(line, ("direction", "speed"))
-circle = _keyword_geometry(circle, ("centre", "axis", "rate"))
-helix = _keyword_geometry(helix, ("point", "axis", "pitch", "rate"))

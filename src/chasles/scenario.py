@@ -433,19 +433,19 @@ class PathKind:
 def _build_line(v, g0):
     from . import paths
 
-    return paths.line(g0, v["direction"], v["speed"])
+    return paths.line(g0, direction=v["direction"], speed=v["speed"])
 
 
 def _build_circle(v, g0):
     from . import paths
 
-    return paths.circle(g0, g0[:3, 3] + v["centre"], v["axis"], v["rate"])
+    return paths.circle(g0, centre=g0[:3, 3] + v["centre"], axis=v["axis"], rate=v["rate"])
 
 
 def _build_helix(v, g0):
     from . import paths
 
-    return paths.helix(g0, g0[:3, 3] + v["point"], v["axis"], v["pitch"], v["rate"])
+    return paths.helix(g0, point=g0[:3, 3] + v["point"], axis=v["axis"], pitch=v["pitch"], rate=v["rate"])
 
 
 def _build_pose_to_pose(v, g0):
