@@ -392,7 +392,7 @@ def test_physically_consistent(name):
 # ------------------------------------------------------------------- registry
 def test_registry():
     names = [name for name, _ in available()]
-    assert names == sorted(MODELS) == ["puma560", "puma560_akb", "stanford_arm", "ur5"]
+    assert names == sorted(MODELS) == ["fr3", "puma560", "puma560_akb", "stanford_arm", "ur5"]
     assert all(isinstance(source, str) and source for _, source in available())
     assert isinstance(by_name("UR5"), SerialRobot)
     assert by_name("puma560-akb").name == "Puma 560 (AKB)"

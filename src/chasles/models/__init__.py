@@ -7,6 +7,8 @@ give the full references and every departure from the source.
 =================  ===========================================================
 name               model
 =================  ===========================================================
+``fr3``            Franka Research 3, Franka's franka_description URDF (7 R,
+                   tool = flange)
 ``puma560``        Puma 560, Corke & Armstrong-Helouvry consensus parameters,
                    as the Robotics Toolbox standard-DH ``Puma560``
 ``puma560_akb``    Puma 560, Armstrong, Khatib & Burdick 1986, with the joint
@@ -23,7 +25,7 @@ Examples
 >>> robot.n, sorted(robot.configurations)
 (6, ['qn', 'qr', 'qs', 'qz'])
 >>> [name for name, _ in models.available()]
-['puma560', 'puma560_akb', 'stanford_arm', 'ur5']
+['fr3', 'puma560', 'puma560_akb', 'stanford_arm', 'ur5']
 """
 
 from __future__ import annotations
@@ -32,16 +34,18 @@ from collections.abc import Callable
 from types import MappingProxyType
 
 from ..robot import SerialRobot
+from .fr3 import fr3
 from .payload import with_payload
 from .puma560 import puma560, puma560_akb
 from .stanford import stanford_arm
 from .ur5 import ur5
 
-__all__ = ["MODELS", "available", "by_name", "puma560", "puma560_akb", "stanford_arm", "ur5", "with_payload"]
+__all__ = ["MODELS", "available", "by_name", "fr3", "puma560", "puma560_akb", "stanford_arm", "ur5", "with_payload"]
 
 #: Model name -> function returning the robot.
 MODELS: MappingProxyType[str, Callable[[], SerialRobot]] = MappingProxyType(
     {
+        "fr3": fr3,
         "puma560": puma560,
         "puma560_akb": puma560_akb,
         "stanford_arm": stanford_arm,
