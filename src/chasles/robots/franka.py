@@ -435,11 +435,26 @@ class _RampedPath:
         return float(getattr(self.path, "duration", np.inf)) + 0.5 * self.ramp
 
     @property
-    def start_pose(self):
-        return self.path.pose(0.0)
+    def is_constant_twist(self) -> bool:
+        return False
+
+    def __getattr__(self, name):
+        # screw, start_pose, kind, pitch, params: the geometric motion is the
+        # original's (metrics read them)
+        if name in ("path", "ramp"):
+            raise AttributeError(name)
+        return getattr(self.path, name)
+
+    def progress(self, t):
+        s, ds, dds = self._timing(float(t))
+        sig, dsig, ddsig = self.path.progress(s)
+        return sig, dsig * ds, ddsig * ds * ds + dsig * dds
 
     def pose(self, t):
         return self.path.pose(self._timing(float(t))[0])
+
+    def poses(self, times):
+        return np.array([self.pose(t) for t in np.atleast_1d(times)])
 
     def twist(self, t):
         s, ds, _ = self._timing(float(t))
@@ -919,13 +934,16 @@ def drive(
                 "give the configuration at which the path starts"
             )
     lo, hi = model.lower + limits.position_margin, model.upper - limits.position_margin
-    for name, q in (("q_start", q_start), ("the arm's configuration", q_now)):
-        bad = np.flatnonzero((q < lo) | (q > hi))
+    # The start must be inside the margins; the arm itself may be in one (the
+    # start-up move, which checks only the hard limits, takes it out).
+    for name, q, a, b in (("q_start", q_start, lo, hi), ("the arm's configuration", q_now, model.lower, model.upper)):
+        bad = np.flatnonzero((q < a) | (q > b))
         if len(bad):
             j = int(bad[0])
             raise StartupError(
-                f"{name} has joint {j + 1} at {q[j]:.4f} rad, within {limits.position_margin} rad of its limits "
-                f"[{model.lower[j]:.4f}, {model.upper[j]:.4f}]"
+                f"{name} has joint {j + 1} at {q[j]:.4f} rad, outside [{a[j]:.4f}, {b[j]:.4f}] "
+                f"(the joint limits [{model.lower[j]:.4f}, {model.upper[j]:.4f}] less {limits.position_margin} rad "
+                "for the start)"
             )
     far = float(np.max(np.abs(q_start - q_now)))
     move = None
@@ -942,6 +960,7 @@ def drive(
             raise ValueError("a controller without a path needs an explicit SafetyLimits(workspace=...)")
         box = _default_workspace(model, path, move, duration, limits.workspace_margin)
     vmax = limits.velocity_fraction * model.velocity_limits
+    hard_lo, hard_hi = model.lower, model.upper
 
     # ---- the session
     n = model.n
@@ -998,7 +1017,7 @@ def drive(
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
                 status, message = stop("nonfinite", "the arm reported a non-finite state")
                 break
-            out = np.flatnonzero((q < lo) | (q > hi))
+            out = np.flatnonzero((q < lo) | (q > hi)) if phase_law else np.flatnonzero((q < hard_lo) | (q > hard_hi))
             if len(out):
                 j = int(out[0])
                 status, message = stop(
