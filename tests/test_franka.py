@@ -60,3 +60,157 @@ def test_arm_sits_still_when_idle(franka_sim):
     drift = float(np.max(np.abs(np.array(state.q) - q0)))
     assert drift < 1e-9, f"idle arm drifted {drift:.3g} rad"
     assert peak_speed < 1e-9, f"idle arm moved at {peak_speed:.3g} rad/s"
+
+
+# ----------------------------------------------------------------- driving
+from chasles import metrics, models, paths  # noqa: E402
+from chasles.control import ScrewTrackingController  # noqa: E402
+from chasles.robots import franka  # noqa: E402
+
+#: franka-sim's MuJoCo model carries this motor armature (tools/franka_sim_mjcf.py).
+SIM_ARMATURE = 0.195
+QR = np.array(models.fr3().configurations["qr"])
+BOX = [[-1.0, -1.0, -0.2], [1.0, 1.0, 1.5]]
+#: franka-sim warns below this real-time factor (RTF_WARN_THRESHOLD); a run below
+#: it lost physics steps to the machine's load, not to the controller.
+REAL_TIME = 0.95
+
+
+def _read_state():
+    """``(q, dq)`` read from the arm by a connection that is closed on return (the arm serves one client)."""
+    robot = pylibfranka.Robot(HOST, pylibfranka.RealtimeConfig.kIgnore)
+    state = robot.read_once()
+    return np.array(state.q), np.array(state.dq)
+
+
+def _log_since(log: Path, offset: int) -> str:
+    with open(log, encoding="utf-8", errors="replace") as f:
+        f.seek(offset)
+        return f.read()
+
+
+def _violations(text: str) -> list[str]:
+    return [line for line in text.splitlines() if "motion limit violated" in line or "reflex" in line.lower()]
+
+
+def _helix_controller():
+    model = models.fr3(armature=SIM_ARMATURE)
+    g0 = model.fk(QR)
+    helix = paths.helix(g0, point=g0[:3, 3] + [0.0, 0.05, 0.0], axis=[0, 0, 1], pitch=0.02, rate=0.5)
+    path = franka.ramp_in(helix, 0.3)
+    return ScrewTrackingController(model, path, kp=1600.0, kv=80.0, friction=False), path
+
+
+def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
+    runs = []
+    for _ in range(3):
+        offset = franka_sim.stat().st_size
+        law, path = _helix_controller()
+        res = franka.drive(law, HOST, duration=3.0, q_start=QR, realtime=False)
+        log = _log_since(franka_sim, offset)
+        stats = res.cycle_stats()
+        keep = res.t >= 0.5
+        position, orientation = metrics.pose_error(res, path)
+        stats["tracking"] = (
+            float(np.max(position[keep], initial=np.nan)),
+            float(np.max(orientation[keep], initial=np.nan)),
+        )
+        runs.append(stats)
+        print("franka-sim helix:", res.status, stats)
+        if stats["realtime_factor"] >= REAL_TIME:
+            break
+    else:
+        pytest.skip(
+            f"this machine could not keep franka-sim at real time (factors {[r['realtime_factor'] for r in runs]})"
+        )
+    assert res.status == "ok", res.message
+    assert res.t[-1] == pytest.approx(3.0, abs=2e-3)
+    assert not _violations(log), _violations(log)
+    # the tool from the arm's reported joint angles ...
+    assert np.max(position[keep]) < 1.0, f"{np.max(position[keep]):.3f} mm"
+    assert np.max(orientation[keep]) < 0.5, f"{np.max(orientation[keep]):.3f} deg"
+    # ... and the pose the arm itself reports (O_T_EE, link7, moved to the flange)
+    desired = path.poses(res.t)
+    reported = np.linalg.norm(res.reported_poses[:, :3, 3] - desired[:, :3, 3], axis=1)
+    assert np.max(reported[keep]) < 1e-3
+    assert res.model_check.frame == "link7" and not res.model_check.gravity_reported
+
+
+def test_model_check_refuses_a_wrong_model_and_the_arm_stays_still(franka_sim):
+    wrong = models.with_payload(models.fr3(armature=SIM_ARMATURE), 1.0, [0.0, 0.0, 0.05])
+    before, _ = _read_state()
+    law = franka.JointMove(wrong, before, before, 1.0)
+    with pytest.raises(franka.ModelMismatchError, match=r"gravity .* N m \(\d+\.\d+%\)") as info:
+        franka.drive(law, HOST, duration=1.0, realtime=False, limits=franka.SafetyLimits(workspace=BOX))
+    assert info.value.check.gravity_error > 0.3  # 1 kg 5 cm past the flange
+    np.testing.assert_allclose(_read_state()[0], before, atol=1e-9)
+
+
+class _Step:
+    """Holds, then adds a torque step on one joint (the torque-rate test)."""
+
+    def __init__(self, model, q, joint, size, at=0.2):
+        self.model, self.base = model, franka.JointMove(model, q, q, 10.0)
+        self.joint, self.size, self.at = joint, size, at
+
+    def torque(self, t, q, qd):
+        tau = self.base.torque(t, q, qd)
+        if t >= self.at:
+            tau[self.joint] += self.size
+        return tau
+
+
+class _Slow:
+    """Holds, but takes 1.5 ms per call from ``at`` on (the deadline test)."""
+
+    def __init__(self, model, q, at=0.2):
+        self.model, self.base, self.at = model, franka.JointMove(model, q, q, 10.0), at
+
+    def torque(self, t, q, qd):
+        if t >= self.at:
+            end = time.perf_counter() + 1.5e-3
+            while time.perf_counter() < end:
+                pass
+        return self.base.torque(t, q, qd)
+
+
+@pytest.mark.parametrize(
+    ("make", "limits", "status"),
+    [
+        (lambda m: _Step(m, QR, 0, 10.0), {}, "torque_rate"),
+        (
+            lambda m: franka.JointMove(m, QR, QR + [0.4, 0, 0, 0, 0, 0, 0], 1.0),
+            {"velocity_fraction": 0.1},
+            "joint_velocity",
+        ),
+        (
+            lambda m: franka.JointMove(m, QR, QR + [0.4, 0, 0, 0, 0, 0, 0], 1.0),
+            {"workspace": [[0.25, -0.05, 0.4], [0.4, 0.05, 0.6]]},
+            "workspace",
+        ),
+        (lambda m: _Slow(m, QR), {}, "deadline"),
+    ],
+    ids=["torque_rate", "joint_velocity", "workspace", "deadline"],
+)
+def test_each_limit_stops_the_arm_cleanly(franka_sim, make, limits, status):
+    model = models.fr3(armature=SIM_ARMATURE)
+    offset = franka_sim.stat().st_size
+    res = franka.drive(
+        make(model),
+        HOST,
+        duration=2.0,
+        q_start=QR,
+        realtime=False,
+        limits=franka.SafetyLimits(**{"workspace": BOX, **limits}),
+    )
+    assert res.status == status, res.message
+    assert res.t[-1] < 2.0
+    # clean: the simulator saw the motion end normally and logged no violation;
+    # afterwards the arm is held still
+    time.sleep(1.0)
+    log = _log_since(franka_sim, offset)
+    assert not _violations(log), _violations(log)
+    assert "Motion finished" in log
+    # the simulator's hold servo brings a moving arm to rest (a few 1e-4 rad/s
+    # left after 0.5 s, from 0.26 rad/s)
+    assert np.max(np.abs(_read_state()[1])) < 1e-3

@@ -713,7 +713,8 @@ class _PylibfrankaArm:
         return (self._pf.ControlException, self._pf.NetworkException, self._pf.CommandException)
 
     def close(self):
-        self.control = None
+        # Dropping the last reference to the Robot disconnects it.
+        self.control = self.model = self.robot = None
 
 
 class _PlantState:
@@ -915,52 +916,63 @@ def drive(
             arm = _PylibfrankaArm(host, realtime)
 
     # ---- before anything moves: the model, the start, the limits
-    state = arm.read_state()
-    q_now = np.array(state.q, dtype=float)
-    if q_now.shape != (model.n,):
-        raise ValueError(f"the arm has {q_now.shape[0]} joints; the model {model.name!r} has {model.n}")
-    check = check_model(model, state, arm.model, gravity=gravity, rtol=model_rtol)
-    if not check.ok:
-        raise ModelMismatchError(f"the model {model.name!r} disagrees with the arm's: {check.summary()}", check)
-    offset = _reported_offsets(state)[check.frame]
-    q_start = q_now.copy() if q_start is None else model.check_configuration(np.array(q_start, dtype=float), "q_start")
-    if path is not None:
-        gs, gd = fast.fk(model, np.ascontiguousarray(q_start)), path.pose(0.0)
-        dist = float(np.linalg.norm(gs[:3, 3] - gd[:3, 3]))
-        angle = float(np.arccos(np.clip((np.trace(gs[:3, :3].T @ gd[:3, :3]) - 1) / 2, -1, 1)))
-        if dist > 1e-3 or angle > np.radians(0.1):
-            raise StartupError(
-                f"the tool at q_start is {dist * 1e3:.2f} mm / {np.degrees(angle):.2f} deg from the path's start pose; "
-                "give the configuration at which the path starts"
+    try:
+        state = arm.read_state()
+        q_now = np.array(state.q, dtype=float)
+        if q_now.shape != (model.n,):
+            raise ValueError(f"the arm has {q_now.shape[0]} joints; the model {model.name!r} has {model.n}")
+        check = check_model(model, state, arm.model, gravity=gravity, rtol=model_rtol)
+        if not check.ok:
+            raise ModelMismatchError(f"the model {model.name!r} disagrees with the arm's: {check.summary()}", check)
+        offset = _reported_offsets(state)[check.frame]
+        q_start = (
+            q_now.copy() if q_start is None else model.check_configuration(np.array(q_start, dtype=float), "q_start")
+        )
+        if path is not None:
+            gs, gd = fast.fk(model, np.ascontiguousarray(q_start)), path.pose(0.0)
+            dist = float(np.linalg.norm(gs[:3, 3] - gd[:3, 3]))
+            angle = float(np.arccos(np.clip((np.trace(gs[:3, :3].T @ gd[:3, :3]) - 1) / 2, -1, 1)))
+            if dist > 1e-3 or angle > np.radians(0.1):
+                raise StartupError(
+                    f"the tool at q_start is {dist * 1e3:.2f} mm / {np.degrees(angle):.2f} deg from the path's start pose; "
+                    "give the configuration at which the path starts"
+                )
+        lo, hi = model.lower + limits.position_margin, model.upper - limits.position_margin
+        # The start must be inside the margins; the arm itself may be in one (the
+        # start-up move, which checks only the hard limits, takes it out).
+        for name, q, a, b in (
+            ("q_start", q_start, lo, hi),
+            ("the arm's configuration", q_now, model.lower, model.upper),
+        ):
+            bad = np.flatnonzero((q < a) | (q > b))
+            if len(bad):
+                j = int(bad[0])
+                raise StartupError(
+                    f"{name} has joint {j + 1} at {q[j]:.4f} rad, outside [{a[j]:.4f}, {b[j]:.4f}] "
+                    f"(the joint limits [{model.lower[j]:.4f}, {model.upper[j]:.4f}] less {limits.position_margin} rad "
+                    "for the start)"
+                )
+        far = float(np.max(np.abs(q_start - q_now)))
+        move = None
+        if far > start_tolerance:
+            if startup == "refuse":
+                raise StartupError(
+                    f"the arm is {far:.4f} rad from the start configuration (tolerance {start_tolerance} rad) "
+                    "and startup='refuse'"
+                )
+            move = JointMove(
+                model, q_now, q_start, JointMove.duration_for(q_now, q_start, startup_speed), gravity=gravity
             )
-    lo, hi = model.lower + limits.position_margin, model.upper - limits.position_margin
-    # The start must be inside the margins; the arm itself may be in one (the
-    # start-up move, which checks only the hard limits, takes it out).
-    for name, q, a, b in (("q_start", q_start, lo, hi), ("the arm's configuration", q_now, model.lower, model.upper)):
-        bad = np.flatnonzero((q < a) | (q > b))
-        if len(bad):
-            j = int(bad[0])
-            raise StartupError(
-                f"{name} has joint {j + 1} at {q[j]:.4f} rad, outside [{a[j]:.4f}, {b[j]:.4f}] "
-                f"(the joint limits [{model.lower[j]:.4f}, {model.upper[j]:.4f}] less {limits.position_margin} rad "
-                "for the start)"
-            )
-    far = float(np.max(np.abs(q_start - q_now)))
-    move = None
-    if far > start_tolerance:
-        if startup == "refuse":
-            raise StartupError(
-                f"the arm is {far:.4f} rad from the start configuration (tolerance {start_tolerance} rad) "
-                "and startup='refuse'"
-            )
-        move = JointMove(model, q_now, q_start, JointMove.duration_for(q_now, q_start, startup_speed), gravity=gravity)
-    box = limits.workspace
-    if box is None:
-        if path is None:
-            raise ValueError("a controller without a path needs an explicit SafetyLimits(workspace=...)")
-        box = _default_workspace(model, path, move, duration, limits.workspace_margin)
-    vmax = limits.velocity_fraction * model.velocity_limits
-    hard_lo, hard_hi = model.lower, model.upper
+        box = limits.workspace
+        if box is None:
+            if path is None:
+                raise ValueError("a controller without a path needs an explicit SafetyLimits(workspace=...)")
+            box = _default_workspace(model, path, move, duration, limits.workspace_margin)
+        vmax = limits.velocity_fraction * model.velocity_limits
+        hard_lo, hard_hi = model.lower, model.upper
+    except BaseException:
+        arm.close()  # a refusal releases the arm (it serves one client)
+        raise
 
     # ---- the session
     n = model.n
