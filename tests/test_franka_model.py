@@ -285,3 +285,42 @@ def test_bad_arguments_are_refused_before_anything_moves():
 
     with pytest.raises(franka.StartupError, match=r"100\.00 mm .* from the path's start pose"):
         franka.drive(ScrewTrackingController(model, far, kp=100, kv=20), dry_run=True, q_start=QR, duration=1.0)
+
+
+# -------------------------------------------------------------------- CLI
+def test_cli_drive_dry_run_writes_the_run_outputs(tmp_path, capsys):
+    import json
+    from pathlib import Path
+
+    from chasles.cli import main
+
+    text = (Path(__file__).resolve().parents[1] / "examples" / "fr3_helix_sim.toml").read_text()
+    text = text.replace("duration = 3.0 ", "duration = 0.5 ")
+    # the shared 2-core machine misses 1 ms deadlines; this checks the plumbing
+    text += "deadline = 0.05\nmax_consecutive_misses = 1000\n"
+    scenario = tmp_path / "fr3.toml"
+    scenario.write_text(text)
+    out = tmp_path / "out"
+    code = main(["drive", "franka", str(scenario), "--dry-run", "--out", str(out), "--no-pictures"])
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    assert "real time: 501 cycles, compute p50" in printed and "model check: mass matrix max error 0" in printed
+    run = json.loads((out / "metrics.json").read_text())["runs"][0]
+    assert run["status"] == "ok" and run["cycle_cycles"] == 501 and run["duration"] == pytest.approx(0.5)
+    # friction = false: the plant's 0.2 N m Coulomb friction is not cancelled (0.14 mm)
+    assert run["position_peak_mm"] < 0.5
+    assert np.load(out / "trajectory.npz")["run0_q"].shape == (501, 7)
+
+
+def test_cli_drive_refuses_bad_input(tmp_path, capsys):
+    from chasles.cli import main
+
+    scenario = tmp_path / "bad.toml"
+    scenario.write_text(
+        '[robot]\nmodel = "fr3"\n[path]\nkind = "line"\ndirection = [1, 0, 0]\nspeed = 0.01\n'
+        '[[controller]]\nlaw = "tracking"\nkp = 100.0\nkv = 20.0\n[drive]\nspeed_limit = 1\n'
+    )
+    assert main(["drive", "franka", str(scenario), "--out", str(tmp_path)]) == 2
+    assert "give the arm's address with --host" in capsys.readouterr().err
+    assert main(["drive", "franka", str(scenario), "--dry-run", "--out", str(tmp_path)]) == 2
+    assert "unknown [drive] keys ['speed_limit']" in capsys.readouterr().err

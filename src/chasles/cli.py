@@ -282,6 +282,132 @@ def cmd_sweep(args) -> int:
     return main_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler, quiet=args.quiet)
 
 
+# ------------------------------------------------------- drive (real robots)
+#: [drive] keys of a scenario that go to chasles.robots.franka.SafetyLimits.
+_DRIVE_LIMITS = (
+    "torque_rate",
+    "rate_lag",
+    "velocity_fraction",
+    "position_margin",
+    "workspace",
+    "workspace_margin",
+    "tool_speed",
+    "deadline",
+    "max_consecutive_misses",
+)
+#: Other [drive] keys: options of chasles.robots.franka.drive, and of the model and path.
+_DRIVE_OPTIONS = ("startup", "start_tolerance", "startup_speed", "model_rtol", "realtime")
+
+
+def cmd_drive(args) -> int:
+    """``chasles drive franka --host HOST SCENARIO.toml``: the scenario's first controller on the arm."""
+    import tomllib
+    from types import SimpleNamespace
+
+    from . import metrics
+    from .robots import franka
+    from .scenario import Run, build_controller, build_path, build_robot
+
+    if not args.dry_run and not args.host:
+        raise BadInput("give the arm's address with --host HOST (or rehearse with --dry-run)")
+    source = Path(args.scenario)
+    text = source.read_text()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise BadInput(f"{source}: {exc}") from None
+    try:
+        robot_spec, path_spec = dict(data["robot"]), dict(data["path"])
+        cspec = dict(data["controller"][0])
+    except (KeyError, IndexError, TypeError):
+        raise BadInput(f"{source}: a drive scenario needs [robot], [path] and one [[controller]]") from None
+    options = dict(data.get("drive", {}))
+    unknown = sorted(set(options) - {*_DRIVE_LIMITS, *_DRIVE_OPTIONS, "armature", "ramp", "friction"})
+    if unknown:
+        raise BadInput(f"{source}: unknown [drive] keys {unknown}")
+    model = build_robot(robot_spec)
+    if model.name != "FR3" and not args.dry_run:
+        raise BadInput(
+            f"{source}: chasles drive franka needs the Franka model (robot.model = 'fr3'), got {model.name!r}"
+        )
+    model = model.replace(armature=np.broadcast_to(np.asarray(options.get("armature", 0.0), float), (model.n,)).copy())
+    if "q0" in robot_spec:
+        q0 = np.asarray(robot_spec["q0"], dtype=float)
+    else:
+        start = robot_spec.get("start", "qr")
+        if start not in model.configurations:
+            raise BadInput(f"{source}: robot.start {start!r} is not one of {sorted(model.configurations)}")
+        q0 = np.asarray(model.configurations[start], dtype=float)
+    try:
+        path = build_path(path_spec, model, q0)
+        ramp = float(options.get("ramp", 0.3))
+        if ramp > 0 and path.is_constant_twist:
+            path = franka.ramp_in(path, ramp)
+        controller = build_controller(cspec, model, path)
+    except KeyError as exc:
+        raise BadInput(f"{source}: missing key {exc}") from None
+    if "friction" in options:
+        controller.friction = bool(options["friction"])
+    duration = float(data.get("simulation", {}).get("duration", getattr(path, "duration", np.inf)))
+    limits = franka.SafetyLimits(**{k: options[k] for k in _DRIVE_LIMITS if k in options})
+    try:
+        result = franka.drive(
+            controller,
+            args.host,
+            duration=duration,
+            q_start=q0,
+            limits=limits,
+            dry_run=args.dry_run,
+            **{k: options[k] for k in _DRIVE_OPTIONS if k in options},
+        )
+    except (franka.ModelMismatchError, franka.StartupError) as exc:
+        print(f"chasles: drive refused: {exc}", file=sys.stderr)
+        return 1
+    stats = result.cycle_stats()
+    label = cspec.get("label", cspec.get("law", "controller"))
+    summary = {**metrics.summary(result, path), **{f"cycle_{k}": v for k, v in stats.items()}}
+    run = Run(label, label, result.plant, result, model, path, summary)
+    scenario = SimpleNamespace(title=data.get("title", source.stem), text=text)
+    out = Path(args.out)
+    written = write_outputs(out, scenario, [run], pictures=not args.no_pictures)
+    line = (
+        f"real time: {stats['cycles']} cycles, compute p50 {stats['p50_us']:.0f} us, p99 {stats['p99_us']:.0f} us, "
+        f"worst {stats['worst_us']:.0f} us; {stats['deadline_misses']} over the {stats['deadline_us']:.0f} us "
+        f"deadline; {stats['lost_cycles']} lost cycles; real-time factor {stats['realtime_factor']:.2f}"
+    )
+    if args.json:
+        print(json.dumps(_metrics_json(scenario, [run]), indent=2))
+    else:
+        print(f"{scenario.title} ({result.plant})")
+        print(format_table([run]))
+        print(line)
+        print(f"model check: {result.model_check.summary()}")
+        if not args.quiet:
+            print(f"\nwrote {', '.join(p.name for p in written)} to {out}/")
+    if not result.ok:
+        print(f"chasles: drive stopped ({result.status}): {result.message}", file=sys.stderr)
+    return 0 if result.ok else 1
+
+
+def _add_drive_parser(sub, common) -> None:
+    p = sub.add_parser(
+        "drive",
+        help="run a scenario's controller on a real arm (Franka, through pylibfranka)",
+        parents=[common],
+        description="Run the first controller of a scenario on a Franka arm at 1 kHz, with the safety limits of its "
+        "[drive] table; --dry-run rehearses the same loop against chasles' own plant at real-time pace.",
+        epilog="example:\n  chasles drive franka --host 172.16.0.2 fr3_helix.toml --out out/arm",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("robot", choices=["franka"], help="the kind of arm")
+    p.add_argument("scenario", help="scenario TOML file (robot.model = 'fr3')")
+    p.add_argument("--host", default=None, help="the arm's (or franka-sim's) address")
+    p.add_argument("--out", default="chasles-out", help="output directory (default: ./chasles-out)")
+    p.add_argument("--dry-run", action="store_true", help="rehearse against chasles' RigidBodyPlant, no arm")
+    p.add_argument("--no-pictures", action="store_true", help="write metrics.json and trajectory.npz only")
+    p.set_defaults(func=cmd_drive)
+
+
 # ------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -330,6 +456,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="chasles-out", help="output directory: sweep.csv (resumed) and plots")
     p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
+    _add_drive_parser(sub, common)
     return parser
 
 

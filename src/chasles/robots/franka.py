@@ -993,6 +993,17 @@ def drive(
     phase_law = move is None
     law_start_arm, law_start_wall = 0.0, None
     errors = arm.errors()
+    # Warm-up before the session: the first calls of a law load and compile
+    # its kernels, milliseconds that must not land in a 1 ms cycle.
+    for i in range(20):
+        try:
+            controller.torque(i * CYCLE, q_start.copy(), zeros.copy())
+        except ChaslesError:  # the loop reports it, with the arm stopped cleanly
+            break
+        if move is not None:
+            move.torque(0.0, q_now.copy(), zeros.copy())
+        fast.inverse_dynamics(model, q_start.copy(), zeros, zeros, gravity=gravity, friction=False)
+        np.cross(fast.jacobian(model, q_start.copy())[:3, 0], zeros[:3])
     if callable(getattr(controller, "reset", None)):
         controller.reset()
     startup_info = {"duration": 0.0}
