@@ -112,8 +112,9 @@ def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
         keep = res.t >= 0.5
         position, orientation = metrics.pose_error(res, path)
         stats["tracking"] = (
-            float(np.max(position[keep], initial=np.nan)),
-            float(np.max(orientation[keep], initial=np.nan)),
+            (round(float(np.max(position[keep])), 3), round(float(np.max(orientation[keep])), 3))
+            if keep.any()
+            else None
         )
         runs.append(stats)
         print("franka-sim helix:", res.status, stats)
