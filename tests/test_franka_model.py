@@ -294,7 +294,7 @@ def test_cli_drive_dry_run_writes_the_run_outputs(tmp_path, capsys):
 
     from chasles.cli import main
 
-    text = (Path(__file__).resolve().parents[1] / "examples" / "fr3_helix_sim.toml").read_text()
+    text = (Path(__file__).resolve().parents[1] / "examples" / "drive" / "fr3_helix_sim.toml").read_text()
     text = text.replace("duration = 3.0 ", "duration = 0.5 ")
     # the shared 2-core machine misses 1 ms deadlines; this checks the plumbing
     text += "deadline = 0.05\nmax_consecutive_misses = 1000\n"

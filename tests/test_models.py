@@ -374,14 +374,20 @@ def test_puma560_akb_gravity_matches_robotics_toolbox():
     assert not np.any(robot.viscous) and not np.any(robot.coulomb)
 
 
+#: Moving-link masses of the models without a DH oracle in CASES, kg: fr3, franka_description's
+#: fr3/inertials.yaml links 1-7 (as in its URDF).
+PUBLISHED_MASSES = {
+    "fr3": [2.9274653454, 2.9355370338, 2.2449013699, 2.6155955791, 2.3271207594, 1.8170376524, 0.6271432862]
+}
+
+
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_physically_consistent(name):
     robot = by_name(name)
     assert robot.has_dynamics and robot.source
     for i, N in enumerate(robot.inertias):
         check_inertia_matrix(N, f"{name} link {i}")  # symmetric, positive mass, triangle inequality
-    spec = CASES[name][1]
-    published = sum(spec["mass"])
+    published = sum(CASES[name][1]["mass"]) if name in CASES else sum(PUBLISHED_MASSES[name])
     assert sum(N[3, 3] for N in robot.inertias) == pytest.approx(published, abs=2e-3)
     rng = np.random.default_rng(13)
     for q in _random_q(robot, rng, 5):

@@ -396,7 +396,7 @@ def _add_drive_parser(sub, common) -> None:
         parents=[common],
         description="Run the first controller of a scenario on a Franka arm at 1 kHz, with the safety limits of its "
         "[drive] table; --dry-run rehearses the same loop against chasles' own plant at real-time pace.",
-        epilog="example:\n  chasles drive franka --host 172.16.0.2 fr3_helix.toml --out out/arm",
+        epilog="example:\n  chasles drive franka --host 172.16.0.2 examples/drive/fr3_helix.toml --out out/arm",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("robot", choices=["franka"], help="the kind of arm")
