@@ -83,6 +83,16 @@ def _read_state():
     return np.array(state.q), np.array(state.dq)
 
 
+def _settled_state(timeout: float = 10.0):
+    """``(q, dq)`` once the simulator's hold servo has brought the arm to rest (after an earlier test)."""
+    end = time.monotonic() + timeout
+    q, dq = _read_state()
+    while np.max(np.abs(dq)) > 1e-6 and time.monotonic() < end:
+        time.sleep(0.2)
+        q, dq = _read_state()
+    return q, dq
+
+
 def _log_since(log: Path, offset: int) -> str:
     with open(log, encoding="utf-8", errors="replace") as f:
         f.seek(offset)
@@ -139,7 +149,7 @@ def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
 
 def test_model_check_refuses_a_wrong_model_and_the_arm_stays_still(franka_sim):
     wrong = models.with_payload(models.fr3(armature=SIM_ARMATURE), 1.0, [0.0, 0.0, 0.05])
-    before, _ = _read_state()
+    before, _ = _settled_state()
     law = franka.JointMove(wrong, before, before, 1.0)
     with pytest.raises(franka.ModelMismatchError, match=r"gravity .* N m \(\d+\.\d+%\)") as info:
         franka.drive(law, HOST, duration=1.0, realtime=False, limits=franka.SafetyLimits(workspace=BOX))

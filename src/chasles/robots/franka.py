@@ -1131,7 +1131,11 @@ def drive(
         wall_end = time.perf_counter()
         try:
             if status != "robot_error":
-                _finish(arm, prev, step)
+                try:
+                    _finish(arm, prev, step)
+                except errors as exc:
+                    if status == "ok":
+                        status, message = stop("robot_error", f"while stopping: {type(exc).__name__}: {exc}")
         finally:
             arm.close()
             if gc_was_enabled:
