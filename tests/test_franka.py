@@ -132,7 +132,9 @@ def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
             break
     else:
         pytest.skip(
-            f"this machine could not keep franka-sim at real time (factors {[r['realtime_factor'] for r in runs]})"
+            "this machine could not keep franka-sim at real time: factors "
+            f"{[round(r['realtime_factor'], 2) for r in runs]}, peak errors after 0.5 s (mm, deg) "
+            f"{[r['tracking'] for r in runs]}"
         )
     assert res.status == "ok", res.message
     assert res.t[-1] == pytest.approx(3.0, abs=2e-3)
@@ -225,3 +227,23 @@ def test_each_limit_stops_the_arm_cleanly(franka_sim, make, limits, status):
     # the simulator's hold servo brings a moving arm to rest (a few 1e-4 rad/s
     # left after 0.5 s, from 0.26 rad/s)
     assert np.max(np.abs(_read_state()[1])) < 1e-3
+
+
+def test_cli_drive_franka_on_the_simulator(franka_sim, tmp_path, capsys):
+    import json
+
+    from chasles.cli import main
+
+    offset = franka_sim.stat().st_size
+    scenario = ROOT / "examples" / "drive" / "fr3_helix_sim.toml"
+    code = main(["drive", "franka", "--host", HOST, str(scenario), "--out", str(tmp_path), "--no-pictures"])
+    printed = capsys.readouterr()
+    assert "real time: " in printed.out and "model check: mass matrix max error" in printed.out
+    run = json.loads((tmp_path / "metrics.json").read_text())["runs"][0]
+    assert {"cycle_p50_us", "cycle_p99_us", "cycle_worst_us", "cycle_deadline_misses"} <= set(run)
+    assert not _violations(_log_since(franka_sim, offset))
+    if run["cycle_realtime_factor"] >= REAL_TIME:  # else the library test above says what the machine did
+        assert code == 0, printed.err
+        assert run["status"] == "ok" and run["duration"] == pytest.approx(3.0, abs=2e-3)
+    else:
+        assert code in (0, 1) and (code == 0) == (run["status"] == "ok"), printed.err

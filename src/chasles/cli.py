@@ -326,10 +326,8 @@ def cmd_drive(args) -> int:
     if unknown:
         raise BadInput(f"{source}: unknown [drive] keys {unknown}")
     model = build_robot(robot_spec)
-    if model.name != "FR3" and not args.dry_run:
-        raise BadInput(
-            f"{source}: chasles drive franka needs the Franka model (robot.model = 'fr3'), got {model.name!r}"
-        )
+    if not model.name.lower().startswith(("fr3", "panda")) and not args.dry_run:
+        raise BadInput(f"{source}: chasles drive franka needs a Franka model (robot.model = 'fr3'), got {model.name!r}")
     model = model.replace(armature=np.broadcast_to(np.asarray(options.get("armature", 0.0), float), (model.n,)).copy())
     if "q0" in robot_spec:
         q0 = np.asarray(robot_spec["q0"], dtype=float)
