@@ -108,7 +108,7 @@ def _helix_controller():
     g0 = model.fk(QR)
     helix = paths.helix(g0, point=g0[:3, 3] + [0.0, 0.05, 0.0], axis=[0, 0, 1], pitch=0.02, rate=0.5)
     path = franka.ramp_in(helix, 0.3)
-    return ScrewTrackingController(model, path, kp=1600.0, kv=80.0, friction=False), path
+    return ScrewTrackingController(model, path, kp=3600.0, kv=120.0, friction=False), path
 
 
 def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
