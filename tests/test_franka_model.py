@@ -249,7 +249,7 @@ def test_each_limit_stops_the_run_cleanly(make, limits, status, match):
     # clean stop: the extra torque ramps to zero within the rate limit, and the
     # last command is zero with motion_finished
     sent = np.array([c for c, _ in writes])
-    assert np.max(np.abs(np.diff(sent, axis=0))) <= 1000.0 * 1e-3 + 1e-12
+    assert np.max(np.abs(np.diff(sent, axis=0))) <= franka.RATE_MARGIN * 1000.0 * 1e-3 + 1e-12
     assert writes[-1][1] is True and not any(f for _, f in writes[:-1])
     np.testing.assert_array_equal(writes[-1][0], 0.0)
 

@@ -61,6 +61,7 @@ from ..simulate import SimulationResult
 __all__ = [
     "FRANKA_STATUSES",
     "FrankaResult",
+    "RATE_MARGIN",
     "JointMove",
     "ModelCheck",
     "ModelMismatchError",
@@ -89,6 +90,8 @@ FRANKA_STATUSES = (
 
 #: The arm's control period, s.
 CYCLE = 1e-3
+#: The command is rate-limited to this fraction of ``SafetyLimits.torque_rate``.
+RATE_MARGIN = 0.9
 #: franka-sim reports ``link7`` as ``O_T_EE``; the flange is 0.107 m along its z.
 _FLANGE_FROM_LINK7 = 0.107
 #: Velocity of each joint at which the Coriolis term is compared, rad/s.
@@ -125,9 +128,9 @@ class SafetyLimits:
         joint torque the arm must produce). Default: the model's
         ``effort_limits``.
     torque_rate : float
-        Largest change of the sent torque per second, N m/s (Franka: 1000). The
-        command is rate-limited to it, which also ramps the torque in at the
-        start.
+        The arm's limit on the rate of change of the commanded torque, N m/s
+        (Franka: 1000). The command is rate-limited to 90 % of it
+        (:data:`RATE_MARGIN`), which also ramps the torque in at the start.
     rate_lag : float
         Stop with status ``"torque_rate"`` when the rate-limited command lags
         the law's by more than this, N m: the arm is no longer doing what the
@@ -983,7 +986,8 @@ def drive(
     STEP = np.zeros(rows)
     LIMITED = np.zeros(rows, dtype=bool)
     zeros = np.zeros(n)
-    step = limits.torque_rate * CYCLE
+    # 90 % of the limit: the arm judges its own cycle, and a command at the limit itself is a violation
+    step = RATE_MARGIN * limits.torque_rate * CYCLE
     prev = np.zeros(n)
     status, message = "ok", ""
     k = 0
