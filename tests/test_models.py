@@ -374,6 +374,14 @@ def test_puma560_akb_gravity_matches_robotics_toolbox():
     assert not np.any(robot.viscous) and not np.any(robot.coulomb)
 
 
+#: Moving-link masses of the models without a DH oracle in CASES, kg: fr3, franka_description's
+#: fr3/inertials.yaml links 1-7 (as in its URDF).
+PUBLISHED_MASSES = {
+    "panda": [16.062132 + 0.73 + 0.03],  # franka_ros URDF links 1-7, hand, fingers
+    "fr3": [2.9274653454, 2.9355370338, 2.2449013699, 2.6155955791, 2.3271207594, 1.8170376524, 0.6271432862]
+}
+
+
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_physically_consistent(name):
     robot = by_name(name)
@@ -381,7 +389,7 @@ def test_physically_consistent(name):
     for i, N in enumerate(robot.inertias):
         check_inertia_matrix(N, f"{name} link {i}")  # symmetric, positive mass, triangle inequality
     # the Panda has no DH case here (see tests/test_redundant.py): its URDF link masses, hand and fingers
-    published = sum(CASES[name][1]["mass"]) if name in CASES else {"panda": 16.062132 + 0.73 + 0.03}[name]
+    published = sum(CASES[name][1]["mass"]) if name in CASES else sum(PUBLISHED_MASSES[name])
     assert sum(N[3, 3] for N in robot.inertias) == pytest.approx(published, abs=2e-3)
     rng = np.random.default_rng(13)
     for q in _random_q(robot, rng, 5):
@@ -392,7 +400,7 @@ def test_physically_consistent(name):
 # ------------------------------------------------------------------- registry
 def test_registry():
     names = [name for name, _ in available()]
-    assert names == sorted(MODELS) == ["panda", "puma560", "puma560_akb", "stanford_arm", "ur5"]
+    assert names == sorted(MODELS) == ["fr3", "panda", "puma560", "puma560_akb", "stanford_arm", "ur5"]
     assert all(isinstance(source, str) and source for _, source in available())
     assert isinstance(by_name("UR5"), SerialRobot)
     assert by_name("puma560-akb").name == "Puma 560 (AKB)"
