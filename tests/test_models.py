@@ -378,7 +378,7 @@ def test_puma560_akb_gravity_matches_robotics_toolbox():
 #: fr3/inertials.yaml links 1-7 (as in its URDF).
 PUBLISHED_MASSES = {
     "panda": [16.062132 + 0.73 + 0.03],  # franka_ros URDF links 1-7, hand, fingers
-    "fr3": [2.9274653454, 2.9355370338, 2.2449013699, 2.6155955791, 2.3271207594, 1.8170376524, 0.6271432862]
+    "fr3": [2.9274653454, 2.9355370338, 2.2449013699, 2.6155955791, 2.3271207594, 1.8170376524, 0.6271432862],
 }
 
 

@@ -165,7 +165,6 @@ def _public_callables():
                 yield f"{modname}.{name}", obj, obj.__doc__ or ""
 
 
-
 def problems() -> list[str]:
     """Every broken rule, one line each (empty when the public API is documented)."""
     cases = [(qual, fn, doc) for qual, fn, doc in _public_callables() if _arguments(fn)]

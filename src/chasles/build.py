@@ -361,16 +361,20 @@ def execute(spec):
     if isinstance(limits, str):  # "robot": the plant's effort limits, as the simulator applies them
         limits = plant.robot.effort_limits
     controller = build_controller(spec.controller, model, path, torque_limits=limits)
+    qd0 = initial_velocity(model, q0, path, controller)
     result = simulate(
         plant,
         controller,
         q0,
-        initial_velocity(model, q0, path, controller),
+        qd0,
         duration=sim.duration,
         control_period=sim.control_period,
         torque_limits=None if sim.torque_limits == "none" else sim.torque_limits,
         noise=sim.noise if any(sim.noise) else None,
         rng=sim.seed,
+        # A path that starts beyond the velocity limits is refused by the precheck; run anyway
+        # (--no-precheck), it is not stopped at t = 0 and its verdict says velocity_limit.
+        stop_at_velocity_limits=bool(np.all(np.abs(qd0) <= plant.robot.velocity_limits)),
     )
     summary = metrics.summary(result, path)
     summary.update(task_summary(result, path, controller))

@@ -33,7 +33,7 @@ Examples
 >>> LAWS["tracking"].defaults
 {'kp': 100.0, 'kv': 20.0, 'singularity': 'raise'}
 >>> [law.name for law in LAWS.values() if not law.constant_twist]
-['tracking', 'computed_torque', 'inverse_dynamics', 'task_space']
+['tracking', 'adaptive', 'integral', 'segmented', 'computed_torque', 'inverse_dynamics', 'task_space']
 """
 
 from __future__ import annotations

@@ -282,9 +282,12 @@ def torque_rms(result) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (n,)
-        ``sqrt(mean(tau_i^2))`` over the samples, N m (N for prismatic joints).
+        ``sqrt(mean(tau_i^2))`` over the samples with a torque, N m (N for
+        prismatic joints); a failed run's last sample, the state at the
+        failure, has none (NaN) and is left out.
     """
-    return np.sqrt(np.mean(result.tau**2, axis=0))
+    tau = _commanded(result)
+    return np.sqrt(np.mean(tau**2, axis=0)) if len(tau) else np.full(result.tau.shape[1], np.nan)
 
 
 def torque_peak(result) -> np.ndarray:
@@ -298,9 +301,17 @@ def torque_peak(result) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (n,)
-        ``max |tau_i|`` over the samples, N m (N for prismatic joints).
+        ``max |tau_i|`` over the samples with a torque, N m (N for prismatic
+        joints).
     """
-    return np.max(np.abs(result.tau), axis=0)
+    tau = _commanded(result)
+    return np.max(np.abs(tau), axis=0) if len(tau) else np.full(result.tau.shape[1], np.nan)
+
+
+def _commanded(result, keep=None) -> np.ndarray:
+    """The torque samples that were commanded (a failed run ends on a state with no torque, NaN)."""
+    tau = result.tau if keep is None else result.tau[keep]
+    return tau[np.all(np.isfinite(tau), axis=1)]
 
 
 def _rms(x):
@@ -345,8 +356,8 @@ def summary(result, path, settle: float = 0.0) -> dict:
         "twist_rms": _rms(tw[keep]),
         "twist_peak": _peak(tw[keep]),
         "axis_distance_rms_mm": _rms(ax[keep]),
-        "torque_rms": _rms(result.tau[keep].ravel()),
-        "torque_peak": _peak(np.abs(result.tau[keep]).ravel()),
+        "torque_rms": _rms(_commanded(result, keep).ravel()),
+        "torque_peak": _peak(np.abs(_commanded(result, keep)).ravel()),
         "sigma_min": float(np.min(result.sigma_min)) if len(result.sigma_min) else float("nan"),
         "saturated_fraction": float(np.mean(result.saturated)) if len(result.saturated) else 0.0,
         "cost_per_step_us": 1e6 * result.cost_per_step,
