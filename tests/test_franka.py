@@ -159,7 +159,9 @@ def test_model_check_refuses_a_wrong_model_and_the_arm_stays_still(franka_sim):
     with pytest.raises(franka.ModelMismatchError, match=r"gravity .* N m \(\d+\.\d+%\)") as info:
         franka.drive(law, HOST, duration=1.0, realtime=False, limits=franka.SafetyLimits(workspace=BOX))
     assert info.value.check.gravity_error > 0.3  # 1 kg 5 cm past the flange
-    np.testing.assert_allclose(_read_state()[0], before, atol=1e-9)
+    # no torque was sent: the arm sits as the simulator's idle hold keeps it (1e-10 rad idle, 4e-9 rad seen
+    # with the other core busy; a commanded motion moves it by orders of magnitude more)
+    np.testing.assert_allclose(_read_state()[0], before, rtol=0, atol=1e-8)
 
 
 class _Step:
@@ -190,6 +192,9 @@ class _Slow:
         return self.base.torque(t, q, qd)
 
 
+_LOOSE_DEADLINE = {"deadline": 0.05, "max_consecutive_misses": 100}
+
+
 @pytest.mark.parametrize(
     ("make", "limits", "status"),
     [
@@ -204,7 +209,7 @@ class _Slow:
             {"workspace": [[0.25, -0.05, 0.4], [0.4, 0.05, 0.6]]},
             "workspace",
         ),
-        (lambda m: _Slow(m, QR), {}, "deadline"),
+        (lambda m: _Slow(m, QR), {"deadline": 0.8e-3, "max_consecutive_misses": 3}, "deadline"),
     ],
     ids=["torque_rate", "joint_velocity", "workspace", "deadline"],
 )
@@ -217,7 +222,9 @@ def test_each_limit_stops_the_arm_cleanly(franka_sim, make, limits, status):
         duration=2.0,
         q_start=QR,
         realtime=False,
-        limits=franka.SafetyLimits(**{"workspace": BOX, **limits}),
+        # Each limit alone: the others' compute deadline is generous so that a loaded machine cannot trip it
+        # first (the deadline case keeps the default 0.8 ms, 3 in a row).
+        limits=franka.SafetyLimits(**{"workspace": BOX, **_LOOSE_DEADLINE, **limits}),
     )
     assert res.status == status, res.message
     assert res.t[-1] < 2.0

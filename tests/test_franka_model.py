@@ -278,8 +278,8 @@ def test_bad_arguments_are_refused_before_anything_moves():
     g0 = model.fk(QR)
     far = paths.line(
         g0 @ np.diag([1, 1, 1, 1.0]) + np.array([[0, 0, 0, 0.1], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]]),
-        [1, 0, 0],
-        0.01,
+        direction=[1, 0, 0],
+        speed=0.01,
     )
     from chasles.control import ScrewTrackingController
 
@@ -323,4 +323,4 @@ def test_cli_drive_refuses_bad_input(tmp_path, capsys):
     assert main(["drive", "franka", str(scenario), "--out", str(tmp_path)]) == 2
     assert "give the arm's address with --host" in capsys.readouterr().err
     assert main(["drive", "franka", str(scenario), "--dry-run", "--out", str(tmp_path)]) == 2
-    assert "unknown [drive] keys ['speed_limit']" in capsys.readouterr().err
+    assert "unknown key drive.speed_limit" in capsys.readouterr().err

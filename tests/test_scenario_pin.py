@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chasles import control, gcode, metrics, models, paths, se3
+from chasles import control, gcode, ik, metrics, models, paths, se3
 from chasles.cli import main
+from chasles.control.task import task_rows
 from chasles.plants import RigidBodyPlant
 from chasles.simulate import simulate
 from chasles.urdf import load_urdf
@@ -37,6 +38,8 @@ def _by_hand(path: Path) -> list[dict]:
         model = models.by_name(rt["model"])
     else:
         model = load_urdf(path.parent / rt["urdf"], tip_link=rt.get("tip_link"))
+    if "locked_joints" in rt:
+        model = model.locked(rt["locked_joints"])
     if rt.get("friction") == "none":
         model = model.replace(viscous=np.zeros(model.n), coulomb=np.zeros(model.n))
     start = rt.get("start", "qn")
@@ -67,21 +70,33 @@ def _by_hand(path: Path) -> list[dict]:
     out = []
     for ct in data["controller"]:
         law = ct["law"]
+        task = {"task": ct["task"]} if "task" in ct else {}
         if law == "stabilized":
-            make = lambda ct=ct: control.StabilizedGeodesicController(model, path_.twist(0.0), gain=ct["gain"])  # noqa: E731
+            make = lambda ct=ct, task=task: control.StabilizedGeodesicController(  # noqa: E731
+                model, path_.twist(0.0), gain=ct["gain"], **task
+            )
         elif law == "tracking":
-            make = lambda ct=ct: control.ScrewTrackingController(model, path_, kp=ct["kp"], kv=ct["kv"])  # noqa: E731
+            make = lambda ct=ct, task=task: control.ScrewTrackingController(  # noqa: E731
+                model, path_, kp=ct["kp"], kv=ct["kv"], **task
+            )
         elif law == "inverse_dynamics":
-            make = lambda ct=ct: control.InverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"])  # noqa: E731
+            make = lambda ct=ct, task=task: control.InverseDynamicsController(  # noqa: E731
+                model, path_, kp=ct["kp"], kv=ct["kv"], **task
+            )
         elif law == "computed_torque":
-            make = lambda: control.ComputedTorqueController(model, path_)  # noqa: E731
+            make = lambda task=task: control.ComputedTorqueController(model, path_, **task)  # noqa: E731
         else:
             make = lambda ct=ct: control.TaskSpaceInverseDynamicsController(model, path_, kp=ct["kp"], kv=ct["kv"])  # noqa: E731
-        qd0 = (
-            np.zeros(6)
-            if pt["kind"] in ("pose_to_pose", "program")
-            else np.linalg.solve(model.jacobian(q0), path_.twist(0.0))
-        )
+        V0 = path_.twist(0.0)
+        if pt["kind"] in ("pose_to_pose", "program"):
+            qd0 = np.zeros(model.n)
+        elif model.n == 6 and not task:
+            qd0 = np.linalg.solve(model.jacobian(q0), V0)
+        elif law in ("inverse_dynamics", "computed_torque"):  # the rates of the IK trajectory
+            redundant = len(task_rows(task.get("task"), model.n)) < model.n
+            qd0 = ik.joint_state(model, path_, 0.0, q0, task=task.get("task"), q_rest=q0 if redundant else None)[1]
+        else:  # the twist law's own inverse: J# T V0
+            qd0 = make().joint_velocity(q0, V0)
         for pl in plants:
             robot = model
             if pl.get("friction_scale", 1.0) != 1.0:
@@ -102,9 +117,13 @@ def _by_hand(path: Path) -> list[dict]:
                 rng=sim.get("seed", 0),
             )
             s = metrics.summary(result, path_)
+            pos, ori = s["position_peak_mm"], s["orientation_peak_deg"]
+            if task:  # a reduced task is judged on its controlled directions
+                e = metrics.task_error(result, path_, task["task"])
+                pos, ori = float(np.max(e.position_controlled)), float(np.max(e.angle_controlled))
             # The documented default tolerances: 10 mm, 5 deg, 1 % saturated, sigma_min 1e-3, velocity limits.
             bad = result.status != "ok"
-            bad |= s["position_peak_mm"] > 10 or s["orientation_peak_deg"] > 5 or s["saturated_fraction"] > 0.01
+            bad |= pos > 10 or ori > 5 or s["saturated_fraction"] > 0.01
             bad |= s["sigma_min"] < 1e-3 or bool(np.any(np.abs(result.qd) > robot.velocity_limits))
             out.append({**s, "ok": not bad})
     return out

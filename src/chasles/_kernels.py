@@ -1186,6 +1186,8 @@ def rk4_one(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out):
     work, square, vecs = new_work(links.shape[0])
     pose = np.empty((3, 4))
     _rk4(links, q, qd, tau, dt, substeps, gravity, friction, work, square, vecs, pose, q_out, qd_out)
+    if not (_all_finite(q_out) and _all_finite(qd_out)):
+        return OVERFLOW
     return 0
 
 
@@ -1198,6 +1200,8 @@ def rk4_batch(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out)
     pose = np.empty((3, 4))
     for b in range(q.shape[0]):
         _rk4(links, q[b], qd[b], tau[b], dt, substeps, gravity, friction, work, square, vecs, pose, q_out[b], qd_out[b])
+    if not (_all_finite(q_out) and _all_finite(qd_out)):
+        return OVERFLOW
     return 0
 
 

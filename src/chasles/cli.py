@@ -465,6 +465,48 @@ def cmd_sweep(args) -> int:
 
 # ------------------------------------------------------- drive (real robots)
 #: [drive] keys of a scenario that go to chasles.robots.franka.SafetyLimits.
+def _workspace(v):
+    """``[drive] workspace``: the box ``[[xmin, ymin, zmin], [xmax, ymax, zmax]]``, m, base frame."""
+    from .fields import Invalid, vector
+
+    if not isinstance(v, list) or len(v) != 2:
+        raise Invalid(_workspace.expected)
+    lo, hi = vector(3)(v[0]), vector(3)(v[1])
+    if not all(a < b for a, b in zip(lo, hi, strict=True)):
+        raise Invalid(_workspace.expected)
+    return (lo, hi)
+
+
+_workspace.expected = "[[xmin, ymin, zmin], [xmax, ymax, zmax]] with each min below its max, m"
+
+
+def _drive_fields() -> dict:
+    """The keys of a drive scenario's ``[drive]`` table: start-up, model and the safety limits."""
+    from .fields import Field, boolean, choice, integer, number
+
+    positive = Field(number(positive=True), default=None)
+    return {
+        "ramp": Field(number(nonnegative=True), default=0.3, doc="s: a constant-twist path starts from rest"),
+        "friction": Field(boolean(), default=None, doc="the law cancels the model's friction"),
+        "armature": Field(number(nonnegative=True), default=0.0, doc="kg m^2 on every joint of the model"),
+        "startup": Field(choice(("move", "refuse")), default=None, doc="move to the start, or refuse"),
+        "start_tolerance": positive,
+        "startup_speed": positive,
+        "model_rtol": positive,
+        "realtime": Field(boolean(), default=None),
+        # franka.SafetyLimits
+        "torque_rate": positive,
+        "rate_lag": positive,
+        "velocity_fraction": Field(number(positive=True, maximum=1.0), default=None),
+        "position_margin": Field(number(nonnegative=True), default=None),
+        "workspace": Field(_workspace, default=None),
+        "workspace_margin": Field(number(nonnegative=True), default=None),
+        "tool_speed": positive,
+        "deadline": positive,
+        "max_consecutive_misses": Field(integer(minimum=1), default=None),
+    }
+
+
 _DRIVE_LIMITS = (
     "torque_rate",
     "rate_lag",
@@ -476,78 +518,63 @@ _DRIVE_LIMITS = (
     "deadline",
     "max_consecutive_misses",
 )
-#: Other [drive] keys: options of chasles.robots.franka.drive, and of the model and path.
 _DRIVE_OPTIONS = ("startup", "start_tolerance", "startup_speed", "model_rtol", "realtime")
 
 
 def cmd_drive(args) -> int:
     """``chasles drive franka --host HOST SCENARIO.toml``: the scenario's first controller on the arm."""
-    import tomllib
-    from types import SimpleNamespace
-
-    from . import metrics
+    from . import build, metrics
+    from .fields import check_table
     from .robots import franka
-    from .scenario import Run, build_controller, build_path, build_robot
+    from .scenario import Run, _load_toml, scenario_from_dict
+    from .verdict import judge
 
     if not args.dry_run and not args.host:
-        raise BadInput("give the arm's address with --host HOST (or rehearse with --dry-run)")
+        raise ChaslesError("give the arm's address with --host HOST (or rehearse with --dry-run)")
     source = Path(args.scenario)
-    text = source.read_text()
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise BadInput(f"{source}: {exc}") from None
-    try:
-        robot_spec, path_spec = dict(data["robot"]), dict(data["path"])
-        cspec = dict(data["controller"][0])
-    except (KeyError, IndexError, TypeError):
-        raise BadInput(f"{source}: a drive scenario needs [robot], [path] and one [[controller]]") from None
-    options = dict(data.get("drive", {}))
-    unknown = sorted(set(options) - {*_DRIVE_LIMITS, *_DRIVE_OPTIONS, "armature", "ramp", "friction"})
-    if unknown:
-        raise BadInput(f"{source}: unknown [drive] keys {unknown}")
-    model = build_robot(robot_spec)
+    data, text = _load_toml(source)
+    # A drive scenario is a scenario (checked as one) plus a [drive] table.
+    options = check_table(data.pop("drive", {}), _drive_fields(), "drive", str(source))
+    scenario = scenario_from_dict(data, str(source), source.parent, text)
+    spec = scenario.runs()[0]
+    model = build.build_robot(spec.robot)
     if not model.name.lower().startswith(("fr3", "panda")) and not args.dry_run:
-        raise BadInput(f"{source}: chasles drive franka needs a Franka model (robot.model = 'fr3'), got {model.name!r}")
-    model = model.replace(armature=np.broadcast_to(np.asarray(options.get("armature", 0.0), float), (model.n,)).copy())
-    if "q0" in robot_spec:
-        q0 = np.asarray(robot_spec["q0"], dtype=float)
-    else:
-        start = robot_spec.get("start", "qr")
-        if start not in model.configurations:
-            raise BadInput(f"{source}: robot.start {start!r} is not one of {sorted(model.configurations)}")
-        q0 = np.asarray(model.configurations[start], dtype=float)
-    try:
-        path = build_path(path_spec, model, q0)
-        ramp = float(options.get("ramp", 0.3))
-        if ramp > 0 and path.is_constant_twist:
-            path = franka.ramp_in(path, ramp)
-        controller = build_controller(cspec, model, path)
-    except KeyError as exc:
-        raise BadInput(f"{source}: missing key {exc}") from None
-    if "friction" in options:
-        controller.friction = bool(options["friction"])
-    duration = float(data.get("simulation", {}).get("duration", getattr(path, "duration", np.inf)))
-    limits = franka.SafetyLimits(**{k: options[k] for k in _DRIVE_LIMITS if k in options})
+        raise ChaslesError(
+            f"{source}: chasles drive franka needs a Franka model (robot.model = 'fr3'), got {model.name!r}"
+        )
+    model = model.replace(armature=np.full(model.n, options["armature"]))
+    q0 = np.asarray(spec.robot.q0, dtype=float)
+    path = build.law_path(spec.controller, build.build_path(spec.path, model, q0))
+    if options["ramp"] > 0 and path.is_constant_twist:
+        path = franka.ramp_in(path, options["ramp"])
+    controller = build.build_controller(spec.controller, model, path)
+    if options["friction"] is not None:
+        controller.friction = options["friction"]
+    limits = {k: options[k] for k in _DRIVE_LIMITS if options[k] is not None}
+    if "workspace" in limits:
+        limits["workspace"] = np.array(limits["workspace"])
+    out = _check_out(Path(args.out))
+    if not args.no_pictures:
+        _need_pictures()
     try:
         result = franka.drive(
             controller,
             args.host,
-            duration=duration,
+            duration=spec.simulation.duration,
             q_start=q0,
-            limits=limits,
+            limits=franka.SafetyLimits(**limits),
             dry_run=args.dry_run,
-            **{k: options[k] for k in _DRIVE_OPTIONS if k in options},
+            **{k: options[k] for k in _DRIVE_OPTIONS if options[k] is not None},
         )
     except (franka.ModelMismatchError, franka.StartupError) as exc:
         print(f"chasles: drive refused: {exc}", file=sys.stderr)
         return 1
     stats = result.cycle_stats()
-    label = cspec.get("label", cspec.get("law", "controller"))
-    summary = {**metrics.summary(result, path), **{f"cycle_{k}": v for k, v in stats.items()}}
-    run = Run(label, label, result.plant, result, model, path, summary)
-    scenario = SimpleNamespace(title=data.get("title", source.stem), text=text)
-    out = Path(args.out)
+    summary = metrics.summary(result, path)
+    verdict = judge(result, summary, model, spec.simulation.tolerance)
+    summary.update(status=verdict.status, **{f"cycle_{k}": v for k, v in stats.items()})
+    label = spec.controller.label
+    run = Run(label, result, model, path, summary, label, result.plant, verdict.message, result.plant)
     written = write_outputs(out, scenario, [run], pictures=not args.no_pictures)
     line = (
         f"real time: {stats['cycles']} cycles, compute p50 {stats['p50_us']:.0f} us, p99 {stats['p99_us']:.0f} us, "
@@ -555,7 +582,7 @@ def cmd_drive(args) -> int:
         f"deadline; {stats['lost_cycles']} lost cycles; real-time factor {stats['realtime_factor']:.2f}"
     )
     if args.json:
-        print(json.dumps(_metrics_json(scenario, [run]), indent=2))
+        print(_dumps(_metrics_json(scenario, [run])))
     else:
         print(f"{scenario.title} ({result.plant})")
         print(format_table([run]))
@@ -563,9 +590,9 @@ def cmd_drive(args) -> int:
         print(f"model check: {result.model_check.summary()}")
         if not args.quiet:
             print(f"\nwrote {', '.join(p.name for p in written)} to {out}/")
-    if not result.ok:
-        print(f"chasles: drive stopped ({result.status}): {result.message}", file=sys.stderr)
-    return 0 if result.ok else 1
+    if not run.ok:
+        print(f"chasles: drive run is not ok ({run.status}): {run.message}", file=sys.stderr)
+    return 0 if run.ok else 1
 
 
 def _add_drive_parser(sub, common) -> None:

@@ -15,6 +15,7 @@ __all__ = [
     "ChaslesError",
     "InterruptedSweepError",
     "MissingExtraError",
+    "NonfiniteResultError",
     "PrecheckError",
     "ScenarioError",
     "SingularConfigurationError",
@@ -50,6 +51,10 @@ class SingularConfigurationError(ChaslesError):
         super().__init__(message)
         self.sigma_min = float(sigma_min)
         self.q = None if q is None else tuple(float(x) for x in q)
+
+
+class NonfiniteResultError(ChaslesError):
+    """Finite inputs gave a non-finite result: a computation overflowed (e.g. a huge torque or state)."""
 
 
 class URDFError(ChaslesError):

@@ -42,6 +42,7 @@ import numpy as np
 
 from . import se3
 from .dynamics import GRAVITY
+from .errors import NonfiniteResultError
 from .robot import SerialRobot
 
 __all__ = [
@@ -190,7 +191,7 @@ def _raise_nonfinite(code: int, names, values) -> None:
         raise ValueError(f"invalid input to a chasles.fast kernel: {', '.join(names)}")
     if code == _kernels.OVERFLOW:
         described = ", ".join(f"{n} = {np.asarray(v).tolist()}" for n, v in zip(names, values, strict=False))
-        raise ValueError(f"the result overflows: the inputs are too large ({described})")
+        raise NonfiniteResultError(f"the result overflows: the inputs are too large ({described})")
     name = names[code - 2]
     value = values[code - 2]
     raise ValueError(f"{name} must be finite, got {np.asarray(value).tolist()}")

@@ -55,7 +55,7 @@ from types import MappingProxyType
 import numpy as np
 
 from . import fast, se3
-from .errors import ChaslesError, SingularConfigurationError
+from .errors import ChaslesError, NonfiniteResultError, SingularConfigurationError
 from .ik import InverseKinematicsError
 from .plants import RigidBodyPlant
 from .robot import SerialRobot
@@ -246,7 +246,7 @@ class _NonfiniteTorque(ChaslesError):
 def _failure(exc: Exception, t: float) -> tuple[str, str]:
     # A NaN/inf torque ends the run with status "nonfinite" rather than
     # escaping as a ValueError from the plant's input check.
-    if isinstance(exc, _NonfiniteTorque):
+    if isinstance(exc, _NonfiniteTorque | NonfiniteResultError):
         return "nonfinite", f"t = {t:.4f} s: {exc}"
     if isinstance(exc, SingularConfigurationError):
         return "singular", f"t = {t:.4f} s: {exc}"
