@@ -407,3 +407,38 @@ def test_animate_chooses_runs_and_refuses_an_unknown_one(tmp_path):
     assert proc.returncode == 0, proc.stderr
     gif = Image.open(tmp_path / "a" / "animation.gif")
     assert gif.n_frames == pytest.approx(0.2 * 10 + 1, abs=1)  # real time at 10 fps
+
+
+def test_a_program_scenario_reports_each_segment(tmp_path):
+    """An inline program: the table, a line on its worst segment and joins, and segments.csv (one row a segment)."""
+    import csv
+
+    body = """
+[robot]
+model = "puma560"
+start = "qn"
+friction = "viscous"
+[path]
+kind = "program"
+segments = [{kind = "line", by = [0.0, 0.02, 0.0], speed = 0.05},
+            {kind = "arc", axis = [1.0, 0.0, 0.0], point = [0.0, 0.0, -0.1], angle = 0.3, rate = 0.5},
+            {kind = "line", by = [0.0, 0.0, 0.02], speed = 0.05}]
+[[controller]]
+law = "tracking"
+kp = 400.0
+kv = 40.0
+[[controller]]
+law = "segmented"
+[simulation]
+duration = 3.0
+"""
+    path = _scenario(tmp_path, body)
+    proc = _chasles("run", str(path), "--out", str(tmp_path / "o"), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert re.search(r"tracking: 3 segments; worst '.*' [\d.e-]+ mm; joins [\d.e-]+ mm", proc.stdout)
+    rows = list(csv.DictReader((tmp_path / "o" / "segments.csv").open()))
+    assert [r["run"] for r in rows] == ["tracking"] * 3 + ["segmented"] * 3
+    assert [r["kind"] for r in rows[:3]] == ["line", "arc", "line"]
+    # stop and go: the segments tile the program's time, each starting where the last ended
+    assert float(rows[0]["t0"]) == 0.0 and rows[1]["t0"] == rows[0]["t1"] and rows[2]["t0"] == rows[1]["t1"]
+    assert max(float(r["position_peak_mm"]) for r in rows) < 0.05

@@ -329,6 +329,42 @@ def task_summary(result, path, controller) -> dict:
     }
 
 
+def program_summary(result, path) -> dict:
+    """A program's per-segment headline: the worst segment and the largest deviations at its joins.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    path : chasles.paths.ScrewPath
+        The law's motion; a :class:`~chasles.paths.SequencePath` has segments.
+
+    Returns
+    -------
+    dict
+        ``segments`` (how many), ``worst_segment`` (its label), ``worst_segment_peak_mm``,
+        ``join_peak_mm`` (the run's largest error over the joins' windows) and
+        ``blend_deviation_peak_mm`` (the blends' own largest deviation from the programmed
+        corners); ``{}`` for a path without segments. Each segment's figures:
+        :func:`chasles.metrics.segment_errors` (``segments.csv`` of the command line).
+    """
+    from . import metrics
+
+    if not hasattr(path, "segments") or len(result.t) == 0:
+        return {}
+    e = metrics.segment_errors(result, path)
+    ran = [seg for seg in e["segments"] if seg["samples"]]
+    worst = max(ran, key=lambda seg: seg["position_peak_mm"]) if ran else None
+    joins = e["joins"]
+    return {
+        "segments": len(e["segments"]),
+        "worst_segment": worst["label"] if worst else "",
+        "worst_segment_peak_mm": worst["position_peak_mm"] if worst else math.nan,
+        "join_peak_mm": max((j["position_peak_mm"] for j in joins), default=math.nan),
+        "blend_deviation_peak_mm": max((j["blend_deviation_mm"] for j in joins), default=0.0),
+    }
+
+
 def execute(spec):
     """Build, simulate, measure and judge one run.
 
@@ -378,6 +414,7 @@ def execute(spec):
     )
     summary = metrics.summary(result, path)
     summary.update(task_summary(result, path, controller))
+    summary.update(program_summary(result, path))
     verdict = judge(result, summary, plant.robot, sim.tolerance)
     diagnostics = getattr(controller, "diagnostics", None)
     summary.update(

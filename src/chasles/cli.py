@@ -201,6 +201,8 @@ def write_outputs(out: Path, scenario, runs, pictures: bool = True, ros: bool = 
     written = [out / "metrics.json", out / "trajectory.npz", out / "trajectory.csv"]
     (out / "metrics.json").write_text(_dumps(_metrics_json(scenario, runs)))
     write_runs_csv(out / "trajectory.csv", runs)
+    if any(hasattr(r.path, "segments") for r in runs):
+        written.append(_write_segments_csv(out / "segments.csv", runs))
     if ros:
         from .export import write_joint_trajectory_json
 
@@ -223,6 +225,24 @@ def write_outputs(out: Path, scenario, runs, pictures: bool = True, ros: bool = 
         report.write_html(out / "report.html", runs, scenario.text, scenario.title)
         written += [out / n for n in ("path.png", "errors.png", "torques.png", "report.html")]
     return written
+
+
+def _write_segments_csv(path: Path, runs) -> Path:
+    """Each program run's error on each segment (:func:`chasles.metrics.segment_errors`), one row a segment."""
+    import csv
+
+    from . import metrics
+
+    keys = ("index", "label", "kind", "t0", "t1", "samples", "position_rms_mm", "position_peak_mm")
+    with path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(["run", *keys, "orientation_peak_deg"])
+        for r in runs:
+            if not hasattr(r.path, "segments") or len(r.result.t) == 0:
+                continue
+            for seg in metrics.segment_errors(r.result, r.path)["segments"]:
+                w.writerow([r.label, *(seg[k] for k in keys), seg["orientation_peak_deg"]])
+    return path
 
 
 def _bar(total: int, enabled: bool, initial: int = 0):
@@ -258,6 +278,14 @@ def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -
     else:
         print(scenario.title)
         print(format_table(runs))
+        for r in runs:
+            if r.summary.get("segments"):
+                print(
+                    f"{r.label}: {r.summary['segments']} segments; worst {r.summary['worst_segment']!r} "
+                    f"{r.summary['worst_segment_peak_mm']:.3g} mm; joins {r.summary['join_peak_mm']:.3g} mm "
+                    f"(blends deviate {r.summary['blend_deviation_peak_mm']:.3g} mm from the corners); "
+                    "per segment: segments.csv"
+                )
         if not args.quiet:
             print(f"\nwrote {', '.join(p.name for p in written)} to {out}/")
     failed = [r for r in runs if not r.ok]
