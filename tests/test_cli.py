@@ -442,3 +442,34 @@ duration = 3.0
     # stop and go: the segments tile the program's time, each starting where the last ended
     assert float(rows[0]["t0"]) == 0.0 and rows[1]["t0"] == rows[0]["t1"] and rows[2]["t0"] == rows[1]["t1"]
     assert max(float(r["position_peak_mm"]) for r in rows) < 0.05
+
+
+def test_a_free_roll_program_leaves_the_roll_free_and_refuses_laws_that_hold_it(tmp_path):
+    """G-code with orientation = "free-roll": tracking runs with the task position+axis; segmented is refused."""
+    (tmp_path / "part.nc").write_text("G21 G90 G17\nG1 X3 F600\nG3 X3 Y0 I-3 J0 Z-1.5 P1\nG1 X0 Y0\n")
+    body = """
+[robot]
+urdf = "{urdf}"
+tip_link = "tool0"
+start = [0.0, -1.2, 1.5, -1.9, -1.5708, 0.7]
+friction = "none"
+[path]
+kind = "program"
+file = "part.nc"
+orientation = "free-roll"
+[[controller]]
+law = "tracking"
+kp = 400.0
+kv = 40.0
+[simulation]
+duration = 1.5
+""".replace("{urdf}", str(EXAMPLES / "urdf" / "ur5_robot.urdf"))
+    path = _scenario(tmp_path, body)
+    proc = _chasles("run", str(path), "--out", str(tmp_path / "o"), "--json", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    (run,) = json.loads(proc.stdout)["runs"]
+    assert run["task"] == "omega_x, omega_y, v_x, v_y, v_z"  # the roll about the tool axis is free
+    assert run["controlled_position_peak_mm"] < 0.05
+    bad = _scenario(tmp_path, body.replace('law = "tracking"', 'law = "segmented"'))
+    proc = _chasles("run", str(bad), "--out", str(tmp_path / "x"), "--quiet")
+    assert proc.returncode == 2 and "controller[0].law = 'segmented'" in proc.stderr

@@ -188,6 +188,11 @@ class Law:
             A new controller.
         """
         kwargs = {k: v for k, v in options.items() if v is not None}
+        # A path that leaves directions free (a G-code program with orientation = "free-roll") sets the
+        # task of a law that takes one, unless the controller table names its own.
+        path_task = getattr(path, "task", None)
+        if "task" in self.options and "task" not in kwargs and path_task not in (None, "pose", "full"):
+            kwargs["task"] = path_task
         if self.torque_limits and torque_limits is not None:
             kwargs["torque_limits"] = torque_limits
         cls = self.controller_class()

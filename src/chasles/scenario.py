@@ -510,7 +510,7 @@ def _build_program(v, g0):
 
     options = {k: v[k] for k in _PROGRAM_OPTIONS if v.get(k) is not None}
     if v.get("file") is not None:
-        frame = v.get("frame", "tool")
+        frame = v.get("frame") or "tool"
         frame = frame if frame == "tool" else dict(frame)
         return gcode.load(v["file"], frame=frame, start_pose=g0, orientation=v["orientation"], **options)
     segments = []
@@ -863,6 +863,17 @@ def _parse_controller(table, where: str, source: str, path_kind: str) -> Control
     return ControllerSpec(name, label, tuple(values.items()))
 
 
+def _check_free_roll(path: PathSpec, controllers, source: str, where: str = "controller") -> None:
+    """A program with ``orientation = "free-roll"`` leaves the roll free: only laws with a ``task`` follow it."""
+    if path.kind != "program" or dict(path.values).get("orientation") != "free-roll":
+        return
+    for i, c in enumerate(controllers):
+        law = laws.LAWS[c.law]
+        if "task" not in law.options or c.law == "segmented":
+            able = ", ".join(k for k, x in laws.LAWS.items() if "task" in x.options and k != "segmented")
+            fail(source, f"{where}[{i}].law", c.law, f"a law that leaves the roll free ({able}) for free-roll")
+
+
 def _parse_controllers(tables, where: str, source: str, path_kind: str, n: int = 6) -> tuple:
     """A list of controller tables, labels distinct, each law able to run an ``n``-joint arm."""
     if not isinstance(tables, list) or not tables:
@@ -926,6 +937,7 @@ def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, te
     if "controller" not in data:
         raise ScenarioError(f"{source}: no [[controller]] given")
     controllers = _parse_controllers(data["controller"], "controller", source, path.kind, model.n)
+    _check_free_roll(path, controllers, source)
     plants_raw = data.get("plant", [{"label": "exact model"}])
     if isinstance(plants_raw, dict):
         plants_raw = [plants_raw]

@@ -89,6 +89,7 @@ from .scenario import (
     PlantSpec,
     RunSpec,
     Scenario,
+    _check_free_roll,
     _check_simulation,
     _load_toml,
     _parse_controllers,
@@ -328,8 +329,10 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
         raise ScenarioError(f"{source}: give the controllers as [[controller]] or as sweep.controllers, not both")
     if "controllers" in sw:
         controllers = _parse_controllers(sw["controllers"], "sweep.controllers", source, path.kind, model.n)
+        _check_free_roll(path, controllers, source, "sweep.controllers")
     elif "controller" in data:
         controllers = _parse_controllers(data["controller"], "controller", source, path.kind, model.n)
+        _check_free_roll(path, controllers, source)
     else:
         raise ScenarioError(f"{source}: no [[controller]] given (or sweep.controllers)")
     sim = _parse_simulation(data.get("simulation", {}), source, model.n)
