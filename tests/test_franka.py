@@ -251,8 +251,10 @@ def test_cli_drive_franka_on_the_simulator(franka_sim, tmp_path, capsys):
     assert "real time: " in printed.out and "model check: mass matrix max error" in printed.out
     run = json.loads((tmp_path / "metrics.json").read_text())["runs"][0]
     assert {"cycle_p50_us", "cycle_p99_us", "cycle_worst_us", "cycle_deadline_misses"} <= set(run)
-    assert not _violations(_log_since(franka_sim, offset))
     if run["cycle_realtime_factor"] >= REAL_TIME and run["status"] != "deadline":  # else: see the helix test
+        # Below real time franka-sim applies late commands in bursts, two in one of its steps, and then
+        # logs twice the (limited) rate of each: the simulator's log is judged at real time only.
+        assert not _violations(_log_since(franka_sim, offset))
         assert code == 0, printed.err
         assert run["status"] == "ok" and run["duration"] == pytest.approx(3.0, abs=2e-3)
     else:

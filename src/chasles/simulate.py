@@ -539,6 +539,9 @@ def _run_sampled(plant, command, q0, qd0, T, dt, steps, sigma_q, sigma_qd, rng, 
             break
         try:
             plant.advance(tau, dt)
+        except NonfiniteResultError as exc:  # the compiled integrator overflowed from a finite state
+            status, message = "nonfinite", f"t = {t:.4f} s: the plant state is not finite ({exc})"
+            break
         except (RuntimeError, np.linalg.LinAlgError, FloatingPointError) as exc:
             status, message = "integrator_failed", f"t = {t:.4f} s: {exc}"
             break
