@@ -507,8 +507,16 @@ def inverse(g) -> np.ndarray:
     Rt = np.swapaxes(g[..., :3, :3], -1, -2)
     out = np.zeros(g.shape)
     out[..., :3, :3] = Rt
-    out[..., :3, 3] = -(Rt @ g[..., :3, 3:4])[..., 0]
+    with np.errstate(all="ignore"):  # an overflow is reported below, once
+        out[..., :3, 3] = -(Rt @ g[..., :3, 3:4])[..., 0]
     out[..., 3, 3] = 1.0
+    return _no_overflow(out, "inverse", g)
+
+
+def _no_overflow(out: np.ndarray, what: str, g: np.ndarray) -> np.ndarray:
+    """``out``, or a ValueError if the finite pose ``g`` gave a non-finite result (a translation near 1e308)."""
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"{what} overflows for g = {g.tolist()}: the translation is too large")
     return out
 
 
@@ -541,8 +549,9 @@ def _Ad(g: np.ndarray) -> np.ndarray:
     out = np.zeros(g.shape[:-2] + (6, 6))
     out[..., :3, :3] = R
     out[..., 3:, 3:] = R
-    out[..., 3:, :3] = _skew(p) @ R
-    return out
+    with np.errstate(all="ignore"):  # an overflow is reported below, once
+        out[..., 3:, :3] = _skew(p) @ R
+    return _no_overflow(out, "Ad", g)
 
 
 def Ad_inv(g) -> np.ndarray:
@@ -563,8 +572,9 @@ def Ad_inv(g) -> np.ndarray:
     out = np.zeros(g.shape[:-2] + (6, 6))
     out[..., :3, :3] = Rt
     out[..., 3:, 3:] = Rt
-    out[..., 3:, :3] = -Rt @ _skew(g[..., :3, 3])
-    return out
+    with np.errstate(all="ignore"):  # an overflow is reported below, once
+        out[..., 3:, :3] = -Rt @ _skew(g[..., :3, 3])
+    return _no_overflow(out, "Ad_inv", g)
 
 
 def Ad_inv_T(g) -> np.ndarray:
@@ -626,8 +636,18 @@ def bracket(a, b) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (..., 6)
+
+    Raises
+    ------
+    ValueError
+        If a screw is not finite, or finite screws give a bracket that overflows.
     """
-    return _bracket(check_screw(a, "a"), check_screw(b, "b"))
+    a, b = check_screw(a, "a"), check_screw(b, "b")
+    with np.errstate(all="ignore"):  # an overflow is reported below, once
+        out = _bracket(a, b)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"bracket overflows for a = {a.tolist()}, b = {b.tolist()}: the screws are too large")
+    return out
 
 
 def _bracket(a: np.ndarray, b: np.ndarray) -> np.ndarray:
