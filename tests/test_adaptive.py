@@ -282,6 +282,7 @@ def test_integral_is_clamped_against_windup():
     ("name", "mass"),
     [("puma560", 5.0), ("ur5", 2.0)],
 )
+@pytest.mark.slow
 def test_mujoco_payload_offset_removed(name, mass):
     mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
     if name == "puma560":
@@ -323,6 +324,7 @@ def test_rocking_path_twists_are_the_derivatives_of_its_poses():
         RockingPath(g0, np.zeros(6), np.zeros(6), (0.1, 0.1), (0.0, 1.0))
 
 
+@pytest.mark.slow
 def test_payload_identified_on_a_persistently_exciting_path():
     """UR5 on MuJoCo rocking +-0.7 rad about two horizontal axes through the tool (0.3 and 0.47 Hz), 2 kg.
 

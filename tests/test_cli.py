@@ -33,6 +33,7 @@ def demo_dir(tmp_path_factory):
     return out, proc
 
 
+@pytest.mark.slow
 def test_demo_writes_every_file(demo_dir):
     pytest.importorskip("matplotlib")
     import matplotlib.image as mpimg
@@ -73,6 +74,7 @@ def test_demo_writes_every_file(demo_dir):
         assert run["label"] in proc.stdout
 
 
+@pytest.mark.slow
 def test_demo_numbers_are_the_library_metrics(demo_dir):
     """What the demo prints and stores equals a direct library call on the same scenario."""
     out, _ = demo_dir
@@ -96,6 +98,7 @@ def test_demo_numbers_are_the_library_metrics(demo_dir):
             assert row[key] == pytest.approx(direct[key], rel=1e-12, abs=1e-15), key
 
 
+@pytest.mark.slow
 def test_demo_shows_what_the_payload_costs(demo_dir):
     """The exact model tracks to well under a millimetre; the unknown 1 kg payload does not."""
     out, _ = demo_dir
@@ -179,6 +182,7 @@ def test_missing_scenario_file_exit_2(tmp_path, capsys):
     assert "no such scenario file" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_failed_run_exits_1_and_says_where(tmp_path, capsys):
     """A run that reaches the wrist singularity fails with exit code 1 and the time it happened."""
     # From qn, turning the tool about its approach axis's normal drives q5 to 0 (the wrist singularity).
@@ -230,6 +234,7 @@ def test_version_and_help():
     assert "example:" in proc.stdout
 
 
+@pytest.mark.slow
 def test_compare_runs_every_law(tmp_path):
     out = tmp_path / "cmp"
     path = _scenario(tmp_path, GOOD.replace("duration = 0.05", "duration = 0.2"))
@@ -239,6 +244,7 @@ def test_compare_runs_every_law(tmp_path):
     assert len(labels) == 8 and "computed torque" in labels and "adaptive screw tracking" in labels
 
 
+@pytest.mark.slow
 def test_animate_writes_a_gif(tmp_path):
     pytest.importorskip("matplotlib")
     from PIL import Image
@@ -250,6 +256,7 @@ def test_animate_writes_a_gif(tmp_path):
     assert gif.n_frames > 1
 
 
+@pytest.mark.slow
 def test_progress_is_off_when_not_a_terminal(tmp_path):
     path = _scenario(tmp_path, GOOD)
     proc = _chasles("run", str(path), "--out", str(tmp_path / "o"))
@@ -300,6 +307,7 @@ def test_out_that_is_a_file_is_refused_before_any_work(tmp_path, capsys):
     assert target.read_text() == "mine"
 
 
+@pytest.mark.slow
 def test_an_off_path_run_exits_1_and_is_marked(tmp_path, capsys):
     body = GOOD.replace("duration = 0.05", "duration = 0.3") + "tolerance = {position_mm = 1e-6}\n"
     code = main(["run", str(_scenario(tmp_path, body)), "--out", str(tmp_path / "o"), "--quiet"])
@@ -311,6 +319,7 @@ def test_an_off_path_run_exits_1_and_is_marked(tmp_path, capsys):
     assert stored["status"] == "off_path" and stored["engine_status"] == "ok"
 
 
+@pytest.mark.slow
 def test_json_is_strict(tmp_path, capsys):
     from chasles.cli import strict_json
 
@@ -372,6 +381,7 @@ def test_warnings_are_one_line_each():
     assert proc.stderr == "chasles: warning: UserWarning: a warning over two lines\n"
 
 
+@pytest.mark.slow
 def test_run_writes_schema_valid_metrics_csv_and_ros_json(tmp_path):
     jsonschema = pytest.importorskip("jsonschema")
     from chasles import export
@@ -394,6 +404,7 @@ def test_run_writes_schema_valid_metrics_csv_and_ros_json(tmp_path):
     np.testing.assert_allclose(ros["points"][-1]["positions"], npz["run0_q"][-1], rtol=0, atol=0)
 
 
+@pytest.mark.slow
 def test_animate_chooses_runs_and_refuses_an_unknown_one(tmp_path):
     pytest.importorskip("matplotlib")
     from PIL import Image
@@ -409,6 +420,7 @@ def test_animate_chooses_runs_and_refuses_an_unknown_one(tmp_path):
     assert gif.n_frames == pytest.approx(0.2 * 10 + 1, abs=1)  # real time at 10 fps
 
 
+@pytest.mark.slow
 def test_a_program_scenario_reports_each_segment(tmp_path):
     """An inline program: the table, a line on its worst segment and joins, and segments.csv (one row a segment)."""
     import csv
@@ -444,6 +456,7 @@ duration = 3.0
     assert max(float(r["position_peak_mm"]) for r in rows) < 0.05
 
 
+@pytest.mark.slow
 def test_a_free_roll_program_leaves_the_roll_free_and_refuses_laws_that_hold_it(tmp_path):
     """G-code with orientation = "free-roll": tracking runs with the task position+axis; segmented is refused."""
     (tmp_path / "part.nc").write_text("G21 G90 G17\nG1 X3 F600\nG3 X3 Y0 I-3 J0 Z-1.5 P1\nG1 X0 Y0\n")

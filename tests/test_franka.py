@@ -14,6 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# End to end with real processes and a simulator: slow (run by CI; skip with -m 'not slow').
+pytestmark = pytest.mark.slow
+
 pylibfranka = pytest.importorskip("pylibfranka", reason='pylibfranka is missing: pip install "chasles[franka]"')
 
 ROOT = Path(__file__).resolve().parents[1]

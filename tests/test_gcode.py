@@ -299,6 +299,7 @@ def _mujoco_tool_position(plant, q):
     return plant.data.site_xpos[site].copy()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["ur5", "puma560"])
 def test_thread_milling_program_runs_on_mujoco_within_0_05_mm(arm):
     # examples/thread_mill.nc: 66 moves, four 3-turn helices and a 2-turn helical ramp, run at 1 kHz

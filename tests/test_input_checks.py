@@ -290,6 +290,7 @@ class _NullPlant:
         pass
 
 
+@pytest.mark.slow
 def test_simulate_memory_is_within_twice_its_result(robot):
     plant = _NullPlant(robot)
     ctrl = ConstantTorque(np.zeros(6))

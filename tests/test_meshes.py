@@ -102,6 +102,7 @@ def test_every_robot_keeps_to_the_budget(urdf, tip):
     assert 0.9 * 5000 <= parts.triangles <= 5000
 
 
+@pytest.mark.slow
 def test_decimation_keeps_to_the_budget_and_the_outline():
     pytest.importorskip("trimesh")
     path = robots_dir() / "ur_description/urdf/ur5_robot.urdf"

@@ -140,6 +140,7 @@ def _table_cells(page):
     return [re.findall(r"<t[dh]([^>]*)>(.*?)</t[dh]>", row, re.S) for row in rows]
 
 
+@pytest.mark.slow
 def test_best_value_is_shaded_among_ok_runs_only(tmp_path, puma_runs):
     drifting = puma_runs[2]["summary"]
     # make the run that failed the best on torque: it must still not be shaded
@@ -223,6 +224,7 @@ def wide_page(tmp_path_factory, puma_runs):
     return out, many
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install -y chromium)")
 @pytest.mark.parametrize("width", [1280, 1920])
 def test_page_in_headless_chromium_shows_the_whole_table_and_the_robot(tmp_path, wide_page, width):

@@ -325,6 +325,7 @@ def test_html_plot_data_is_the_runs(report_page, runs):
     np.testing.assert_allclose(radius, np.linalg.norm(planar_points(0.0, 0.6)[2]), atol=2e-6)
 
 
+@pytest.mark.slow
 def test_html_uses_given_images_and_rejects_bad_ones(tmp_path, runs):
     files = {}
     for name, draw in (("path", plot.path_figure), ("errors", plot.errors_figure), ("torques", plot.torques_figure)):
@@ -343,6 +344,7 @@ def test_html_uses_given_images_and_rejects_bad_ones(tmp_path, runs):
     assert not (tmp_path / "bad.html").exists()
 
 
+@pytest.mark.slow
 def test_html_from_a_closed_loop_run(tmp_path, puma_run):
     out = report.write_html(tmp_path / "puma.html", [puma_run], "[robot]\nname = 'puma_like'\n", "PUMA-like")
     page = out.read_text(encoding="utf-8")
@@ -385,6 +387,7 @@ def _chromium(tmp_path, *args):
     CHROMIUM is None,
     reason="chromium is not installed (as root: apt-get update && apt-get install -y chromium)",
 )
+@pytest.mark.slow
 def test_report_renders_in_headless_chromium(tmp_path, report_page):
     out, _ = report_page
     url = out.resolve().as_uri()

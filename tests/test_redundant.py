@@ -341,6 +341,7 @@ def _axis_angle_deg(res, path):
     return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, ad), axis=1), np.einsum("mi,mi->m", a, ad)))
 
 
+@pytest.mark.slow
 def test_so100_tracks_a_helix_point_and_axis_in_mujoco_and_reports_the_free_rotation():
     pytest.importorskip("mujoco")
     from chasles.plants import MujocoPlant
@@ -364,6 +365,7 @@ def test_so100_tracks_a_helix_point_and_axis_in_mujoco_and_reports_the_free_rota
     assert metrics.orientation_error(res, path).max() > 30.0
 
 
+@pytest.mark.slow
 def test_three_joint_arm_tracks_a_helix_point_with_the_position_task():
     robot = _load("so_arm_description/urdf/so100.urdf").locked(
         {"wrist_flex": -1.053, "wrist_roll": 1.571, "gripper": 0}
@@ -384,6 +386,7 @@ def test_three_joint_arm_tracks_a_helix_point_with_the_position_task():
 
 
 # --------------------------------------------------- MuJoCo at 1 kHz, n = 7
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["panda", "xarm7"])
 def test_seven_joint_arms_track_a_helix_in_mujoco_within_limits(arm):
     pytest.importorskip("mujoco")
@@ -684,6 +687,7 @@ def test_task_error_splits_a_known_pose_error():
     assert err.angle_free[0] == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["panda", "so100"])
 def test_pictures_draw_arms_of_any_joint_count(arm, tmp_path):
     pytest.importorskip("matplotlib")

@@ -126,6 +126,7 @@ def test_every_law_of_the_registry_builds_and_runs_with_its_defaults():
         assert run.result.controller == law.controller.split(":")[1]
 
 
+@pytest.mark.slow
 def test_compare_uses_the_registry(tmp_path, capsys):
     path = tmp_path / "s.toml"
     path.write_text(PUMA.replace("duration = 0.3", "duration = 0.1"))

@@ -167,6 +167,7 @@ engine = "{engine}"
     assert row["position_rms_mm"] > 1.0  # the unknown payload does show
 
 
+@pytest.mark.slow
 def test_local_processes_in_process_and_dask_give_the_same_table(tmp_path):
     distributed = pytest.importorskip("distributed")
     sweep = parse_sweep(GRID)
@@ -258,6 +259,7 @@ class _Interrupt:
             raise KeyboardInterrupt
 
 
+@pytest.mark.slow
 def test_an_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path):
     sweep = parse_sweep(GRID)
     out = tmp_path / "t.csv"
@@ -419,6 +421,7 @@ def test_the_robot_friction_option_reaches_model_and_plant():
         assert description == "chasles RK4, 2 steps of 1 ms per control period"
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_writes_nothing(tmp_path, capsys):
     pytest.importorskip("distributed")
     (tmp_path / "g.toml").write_text(GRID)

@@ -21,6 +21,9 @@ from chasles.cli import main
 from chasles.errors import InterruptedSweepError
 from chasles.sweep import parse_sweep, read_table, run_sweep
 
+# End to end with real processes: slow (run by CI; skip with -m "not slow").
+pytestmark = pytest.mark.slow
+
 GRID = """
 [robot]
 model = "puma560"
