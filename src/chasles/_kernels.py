@@ -400,8 +400,8 @@ def _mass_matrix(links, work, A):
 
 
 @njit(**_OPTS)
-def _cholesky_solve(A, b):
-    """Solve ``A x = b`` in place (``b`` becomes ``x``) for symmetric positive-definite ``A``; ``A`` is overwritten."""
+def _cholesky_factor(A):
+    """Lower Cholesky factor of a symmetric positive-definite ``A``, in place (lower triangle)."""
     n = A.shape[0]
     for j in range(n):
         d = A[j, j]
@@ -414,16 +414,29 @@ def _cholesky_solve(A, b):
             for k in range(j):
                 s -= A[i, k] * A[j, k]
             A[i, j] = s / d
+
+
+@njit(**_OPTS)
+def _cholesky_apply(L, b):
+    """Solve ``L L' x = b`` in place for a factor from :func:`_cholesky_factor`."""
+    n = L.shape[0]
     for i in range(n):
         s = b[i]
         for k in range(i):
-            s -= A[i, k] * b[k]
-        b[i] = s / A[i, i]
+            s -= L[i, k] * b[k]
+        b[i] = s / L[i, i]
     for i in range(n - 1, -1, -1):
         s = b[i]
         for k in range(i + 1, n):
-            s -= A[k, i] * b[k]
-        b[i] = s / A[i, i]
+            s -= L[k, i] * b[k]
+        b[i] = s / L[i, i]
+
+
+@njit(**_OPTS)
+def _cholesky_solve(A, b):
+    """Solve ``A x = b`` in place (``b`` becomes ``x``) for symmetric positive-definite ``A``; ``A`` is overwritten."""
+    _cholesky_factor(A)
+    _cholesky_apply(A, b)
 
 
 @njit(**_OPTS)
@@ -744,39 +757,6 @@ def _jacobi_sigma_min_rows(B, tol):
         if s2 < smallest:
             smallest = s2
     return math.sqrt(smallest)
-
-
-@njit(**_OPTS)
-def _cholesky_factor(A):
-    """Lower Cholesky factor of a symmetric positive-definite ``A``, in place (lower triangle)."""
-    n = A.shape[0]
-    for j in range(n):
-        d = A[j, j]
-        for k in range(j):
-            d -= A[j, k] * A[j, k]
-        d = math.sqrt(d)
-        A[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= A[i, k] * A[j, k]
-            A[i, j] = s / d
-
-
-@njit(**_OPTS)
-def _cholesky_apply(L, b):
-    """Solve ``L L' x = b`` in place for a factor from :func:`_cholesky_factor`."""
-    n = L.shape[0]
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * b[k]
-        b[i] = s / L[i, i]
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * b[k]
-        b[i] = s / L[i, i]
 
 
 @njit(**_OPTS)
