@@ -248,6 +248,12 @@ def build_plant(spec, model, period: float, friction: str = "full", locked_joint
     return plant, f"{engine}, {k} step{'s' if k > 1 else ''} of {1e3 * period / k:.4g} ms per control period"
 
 
+def _task_rows(controller):
+    """The tool-frame twist rows a controller holds: a twist law's, a baseline's IK trajectory's, else None."""
+    trajectory = getattr(controller, "_trajectory", None)
+    return trajectory.rows if trajectory is not None else getattr(controller, "task_rows", None)
+
+
 def initial_velocity(model, q0, path, controller=None) -> np.ndarray:
     """Joint velocity at which a run starts: on the path's twist, or at rest for a motion from rest.
 
@@ -272,10 +278,8 @@ def initial_velocity(model, q0, path, controller=None) -> np.ndarray:
     V0 = path.twist(0.0)
     if path.kind in ("accelerating", "pose_to_pose") or not np.any(V0):
         return np.zeros(model.n)
-    rows = getattr(controller, "task_rows", None)
+    rows = _task_rows(controller)
     trajectory = getattr(controller, "_trajectory", None)
-    if trajectory is not None:
-        rows = trajectory.rows
     if model.n == 6 and (rows is None or len(rows) == 6):
         return np.linalg.solve(model.jacobian(q0), V0)
     if callable(getattr(controller, "joint_velocity", None)):
@@ -309,8 +313,7 @@ def task_summary(result, path, controller) -> dict:
     from . import metrics
     from .control.task import TASK_COMPONENTS
 
-    trajectory = getattr(controller, "_trajectory", None)
-    rows = trajectory.rows if trajectory is not None else getattr(controller, "task_rows", None)
+    rows = _task_rows(controller)
     if rows is None or len(rows) == 6:
         return {}
     e = metrics.task_error(result, path, tuple(TASK_COMPONENTS[i] for i in rows))
