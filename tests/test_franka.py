@@ -162,9 +162,10 @@ def test_model_check_refuses_a_wrong_model_and_the_arm_stays_still(franka_sim):
     with pytest.raises(franka.ModelMismatchError, match=r"gravity .* N m \(\d+\.\d+%\)") as info:
         franka.drive(law, HOST, duration=1.0, realtime=False, limits=franka.SafetyLimits(workspace=BOX))
     assert info.value.check.gravity_error > 0.3  # 1 kg 5 cm past the flange
-    # no torque was sent: the arm sits as the simulator's idle hold keeps it (1e-10 rad idle, 4e-9 rad seen
-    # with the other core busy; a commanded motion moves it by orders of magnitude more)
-    np.testing.assert_allclose(_read_state()[0], before, rtol=0, atol=1e-8)
+    # No torque was sent: the arm sits as the simulator's idle hold keeps it. The state arrives in float32,
+    # so "still" is within two float32 steps of each angle (3e-8 rad at 0.47 rad); any motion is far more.
+    after = _read_state()[0]
+    assert np.all(np.abs(after - before) <= 2 * np.spacing(np.abs(before).astype(np.float32))), after - before
 
 
 class _Step:
