@@ -106,9 +106,20 @@ class _Slow:
 QR = np.array(models.fr3().configurations["qr"])
 
 
+def _exact_fr3():
+    """The FR3 with the rehearsal arm's regularised Coulomb friction: a model the plant matches exactly.
+
+    The published model's ideal ``0.2 sign(qd)`` is set-valued at rest; the
+    rehearsal plant integrates ``0.2 tanh(qd / 1e-3)``
+    (``franka.PLANT_COULOMB_VELOCITY``), and a law that cancels the ideal
+    sign leaves a small stiction mismatch near rest.
+    """
+    return models.fr3(armature=0.195).replace(coulomb_velocity=franka.PLANT_COULOMB_VELOCITY)
+
+
 # ------------------------------------------------------------------ tests
 def test_dry_run_joint_move_follows_its_closed_loop():
-    model = models.fr3(armature=0.195)
+    model = _exact_fr3()
     q1 = QR + np.array([0.2, -0.1, 0.1, 0.2, -0.2, 0.1, 0.3])
     move = franka.JointMove(model, QR, q1, 1.0)
     res = _dry(move, QR, duration=1.2)
@@ -126,7 +137,7 @@ def test_dry_run_joint_move_follows_its_closed_loop():
 def test_dry_run_screw_tracking_on_the_fr3_and_metrics_work():
     from chasles.control import ScrewTrackingController
 
-    model = models.fr3(armature=0.195)
+    model = _exact_fr3()
     g0 = model.fk(QR)
     helix = paths.helix(g0, point=g0[:3, 3] + [0.0, 0.05, 0.0], axis=[0, 0, 1], pitch=0.02, rate=0.5)
     path = franka.ramp_in(helix, 0.3)
@@ -162,7 +173,7 @@ def test_ramp_in_starts_at_rest_and_matches_finite_differences():
 
 
 def test_start_up_move_then_the_law():
-    model = models.fr3(armature=0.195)
+    model = _exact_fr3()
     start = QR + np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     law = _hold(model, start, 0.5)
     arm = franka._PlantArm(model, QR, pace=False)

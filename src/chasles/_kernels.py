@@ -544,18 +544,18 @@ def _jacobi_sigma_min6(Bt, tol):
 
 
 @njit(**_OPTS)
-def _smallest_eigenvalue_spd6(G, v, p):
-    """Smallest eigenvalue of a 6x6 symmetric positive semi-definite ``G`` (overwritten).
+def _smallest_eigenvalue_spd(G, v, p):
+    """Smallest eigenvalue of an m x m symmetric positive semi-definite ``G`` (overwritten).
 
-    ``v`` and ``p`` are (6,) scratch vectors.
+    ``v`` and ``p`` are (m,) scratch vectors.
 
     Householder reduction to tridiagonal form, then Laguerre's iteration on
     the characteristic polynomial from ``x = 0``: for a polynomial with real
     roots it converges monotonically (cubically) to the smallest one. The
-    matrix is scaled by ``trace(G) / 6`` first. Returns
-    ``(lambda_min, trace(G) / 6)``.
+    matrix is scaled by ``trace(G) / m`` first. Returns
+    ``(lambda_min, trace(G) / m)``.
     """
-    n = 6
+    n = G.shape[0]
     scale = 0.0
     for i in range(n):
         scale += G[i, i]
@@ -659,6 +659,12 @@ def _twist_control(links, q, qd, twist_rate, twist_gain, gravity, friction, damp
     ``qdd = J' y``. Returns the smallest singular value of ``J``.
     """
     _kinematics(links, q, work, True, pose)
+    return _square_step(links, qd, twist_rate, twist_gain, gravity, friction, damping, work, vecs, svd, tau)
+
+
+@njit(**_OPTS)
+def _square_step(links, qd, twist_rate, twist_gain, gravity, friction, damping, work, vecs, svd, tau):
+    """:func:`_twist_control` after ``_kinematics(links, q, work, True, pose)``: the solve and Newton-Euler."""
     rhs = svd[12]
     _jdot_qd(work, qd, rhs)
     for k in range(6):
@@ -704,7 +710,7 @@ def _twist_control(links, q, qd, twist_rate, twist_gain, gravity, friction, damp
                 x += Bt[r, k] * Bt[c, k]
             G[r, c] = x
             G[c, r] = x
-    lam, mean = _smallest_eigenvalue_spd6(G, svd[13], svd[14])
+    lam, mean = _smallest_eigenvalue_spd(G, svd[13], svd[14])
     if lam > _SQUARING_LIMIT * mean:
         sigma_min = math.sqrt(lam)
     else:
@@ -777,9 +783,21 @@ def _twist_control_task(
     then ``tau = ID(q, qd, qdd*)``. ``sigma_min`` is the smallest singular
     value of ``J_t`` (k <= n).
     """
+    _kinematics(links, q, work, True, pose)
+    return _task_step(
+        links, home, qd, twist_rate, twist_gain, gravity, friction, damping, rows, tool_frame, weighted, qdd0,
+        work, square, vecs, pose, tau,
+    )  # fmt: skip
+
+
+@njit(**_OPTS)
+def _task_step(
+    links, home, qd, twist_rate, twist_gain, gravity, friction, damping, rows, tool_frame, weighted, qdd0,
+    work, square, vecs, pose, tau,
+):  # fmt: skip
+    """:func:`_twist_control_task` after ``_kinematics(links, q, work, True, pose)``."""
     n = links.shape[0]
     k = rows.shape[0]
-    _kinematics(links, q, work, True, pose)
     full = np.empty(6)
     _jdot_qd(work, qd, full)
     for c in range(6):
@@ -865,7 +883,21 @@ def _twist_control_task(
         for r in range(k):
             x += X[i, r] * rhs[r]
         qdd[i] = x
-    sigma_min = _jacobi_sigma_min_rows(Jt, _JACOBI_TOL)
+    # sigma_min^2 = lambda_min(J_t J_t'), as in the six-joint step; one-sided
+    # Jacobi on the rows below _SQUARING_LIMIT of the mean eigenvalue.
+    G = np.empty((k, k))
+    for r in range(k):
+        for c in range(r + 1):
+            x = 0.0
+            for i in range(n):
+                x += Jt[r, i] * Jt[c, i]
+            G[r, c] = x
+            G[c, r] = x
+    lam, mean = _smallest_eigenvalue_spd(G, np.empty(k), np.empty(k))
+    if lam > _SQUARING_LIMIT * mean:
+        sigma_min = math.sqrt(lam)
+    else:
+        sigma_min = _jacobi_sigma_min_rows(Jt, _JACOBI_TOL)
     _rnea(links, work, qd, qdd, gravity, full, False, friction, tau)
     return sigma_min
 

@@ -18,16 +18,9 @@ _POSE_TOL = 1e-6  # as chasles.se3.check_pose's atol
 _OPTS = {"cache": True, "error_model": "numpy"}
 
 
-@njit(int64(float64[::1], float64[:, ::1]), **_OPTS)
-def exp_one(s, out):  # pragma: no cover - compiled
-    """``out = exp(s)`` for a (6,) screw; returns 1 if ``s`` is not finite, -1 on a wrong shape."""
-    # The shapes are checked here, at the boundary: the loops below index
-    # s[0..5] and out[0..3, 0..3] without bounds checks.
-    if s.shape[0] != 6 or out.shape[0] != 4 or out.shape[1] != 4:
-        return -1
-    for k in range(6):
-        if not math.isfinite(s[k]):
-            return 1
+@njit(**_OPTS)
+def _exp_into(s, out):  # pragma: no cover - compiled
+    """``out = exp(s)``, no checks: the core of :func:`exp_one` (``out`` may be (3, 4) or (4, 4))."""
     w0, w1, w2, v0, v1, v2 = s[0], s[1], s[2], s[3], s[4], s[5]
     th2 = w0 * w0 + w1 * w1 + w2 * w2
     if th2 < _SMALL * _SMALL:
@@ -51,47 +44,16 @@ def exp_one(s, out):  # pragma: no cover - compiled
             out[i, j] = e + a * W[i][j] + b * W2
             p += (e + b * W[i][j] + c * W2) * v[j]
         out[i, 3] = p
-    out[3, 0] = 0.0
-    out[3, 1] = 0.0
-    out[3, 2] = 0.0
-    out[3, 3] = 1.0
-    for i in range(3):
-        for j in range(4):
-            if not math.isfinite(out[i, j]):
-                return 2  # overflow: se3.exp raises the error
-    return 0
+    if out.shape[0] == 4:
+        out[3, 0] = 0.0
+        out[3, 1] = 0.0
+        out[3, 2] = 0.0
+        out[3, 3] = 1.0
 
 
-@njit(int64(float64[:, ::1], float64[::1]), **_OPTS)
-def log_one(g, out):  # pragma: no cover - compiled
-    """``out = log(g)`` for a (4, 4) pose, rotation angle in [0, pi]; 1 if not finite, -1 on a wrong shape."""
-    if g.shape[0] != 4 or g.shape[1] != 4 or out.shape[0] != 6:
-        return -1
-    for i in range(4):
-        for j in range(4):
-            if not math.isfinite(g[i, j]):
-                return 1
-    # A rigid motion (as se3.check_pose, tolerance 1e-6): last row (0, 0, 0, 1),
-    # R'R = I, det R > 0. Otherwise se3.log raises the error that says why.
-    if (
-        abs(g[3, 0]) > _POSE_TOL
-        or abs(g[3, 1]) > _POSE_TOL
-        or abs(g[3, 2]) > _POSE_TOL
-        or abs(g[3, 3] - 1.0) > _POSE_TOL
-    ):
-        return 3
-    for i in range(3):
-        for j in range(3):
-            d = g[0, i] * g[0, j] + g[1, i] * g[1, j] + g[2, i] * g[2, j] - (1.0 if i == j else 0.0)
-            if abs(d) > _POSE_TOL:
-                return 3
-    det = (
-        g[0, 0] * (g[1, 1] * g[2, 2] - g[1, 2] * g[2, 1])
-        - g[0, 1] * (g[1, 0] * g[2, 2] - g[1, 2] * g[2, 0])
-        + g[0, 2] * (g[1, 0] * g[2, 1] - g[1, 1] * g[2, 0])
-    )
-    if det < 0.0:
-        return 3
+@njit(**_OPTS)
+def _log_into(g, out):  # pragma: no cover - compiled
+    """``out = log(g)`` of a rigid motion, no checks: the core of :func:`log_one` (``g`` (3, 4) or (4, 4))."""
     a0 = g[2, 1] - g[1, 2]
     a1 = g[0, 2] - g[2, 0]
     a2 = g[1, 0] - g[0, 1]
@@ -135,6 +97,57 @@ def log_one(g, out):  # pragma: no cover - compiled
     out[3] = p0 - 0.5 * (w1 * p2 - w2 * p1) + d * (w0 * wp - th2 * p0)
     out[4] = p1 - 0.5 * (w2 * p0 - w0 * p2) + d * (w1 * wp - th2 * p1)
     out[5] = p2 - 0.5 * (w0 * p1 - w1 * p0) + d * (w2 * wp - th2 * p2)
+
+
+@njit(int64(float64[::1], float64[:, ::1]), **_OPTS)
+def exp_one(s, out):  # pragma: no cover - compiled
+    """``out = exp(s)`` for a (6,) screw; returns 1 if ``s`` is not finite, -1 on a wrong shape."""
+    # The shapes are checked here, at the boundary: the loops below index
+    # s[0..5] and out[0..3, 0..3] without bounds checks.
+    if s.shape[0] != 6 or out.shape[0] != 4 or out.shape[1] != 4:
+        return -1
+    for k in range(6):
+        if not math.isfinite(s[k]):
+            return 1
+    _exp_into(s, out)
+    for i in range(3):
+        for j in range(4):
+            if not math.isfinite(out[i, j]):
+                return 2  # overflow: se3.exp raises the error
+    return 0
+
+
+@njit(int64(float64[:, ::1], float64[::1]), **_OPTS)
+def log_one(g, out):  # pragma: no cover - compiled
+    """``out = log(g)`` for a (4, 4) pose, rotation angle in [0, pi]; 1 if not finite, -1 on a wrong shape."""
+    if g.shape[0] != 4 or g.shape[1] != 4 or out.shape[0] != 6:
+        return -1
+    for i in range(4):
+        for j in range(4):
+            if not math.isfinite(g[i, j]):
+                return 1
+    # A rigid motion (as se3.check_pose, tolerance 1e-6): last row (0, 0, 0, 1),
+    # R'R = I, det R > 0. Otherwise se3.log raises the error that says why.
+    if (
+        abs(g[3, 0]) > _POSE_TOL
+        or abs(g[3, 1]) > _POSE_TOL
+        or abs(g[3, 2]) > _POSE_TOL
+        or abs(g[3, 3] - 1.0) > _POSE_TOL
+    ):
+        return 3
+    for i in range(3):
+        for j in range(3):
+            d = g[0, i] * g[0, j] + g[1, i] * g[1, j] + g[2, i] * g[2, j] - (1.0 if i == j else 0.0)
+            if abs(d) > _POSE_TOL:
+                return 3
+    det = (
+        g[0, 0] * (g[1, 1] * g[2, 2] - g[1, 2] * g[2, 1])
+        - g[0, 1] * (g[1, 0] * g[2, 2] - g[1, 2] * g[2, 0])
+        + g[0, 2] * (g[1, 0] * g[2, 1] - g[1, 1] * g[2, 0])
+    )
+    if det < 0.0:
+        return 3
+    _log_into(g, out)
     for k in range(6):
         if not math.isfinite(out[k]):
             return 2  # overflow: se3.log raises the error

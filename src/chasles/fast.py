@@ -75,6 +75,13 @@ def _k():
     return _kernels
 
 
+def _k_law():
+    """chasles._law_kernels (the compiled control step of a twist law), imported on first use."""
+    from . import _law_kernels
+
+    return _law_kernels
+
+
 # ------------------------------------------------------------------ packing
 class _Packed(NamedTuple):
     links: np.ndarray  # (n, LINK_WIDTH), see chasles._kernels

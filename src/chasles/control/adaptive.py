@@ -1035,6 +1035,16 @@ class IntegralScrewTrackingController(ScrewTrackingController):
         dV = self.path.twist_rate(t) + self.kv * (self.path.twist(t) - V) + self.kp * e
         return dV + self.ki * self.integral
 
+    def compiled_law(self, law):
+        update = super().compiled_law(law)
+        # The full-task step adds law[BIAS] = ki z and reports e in law[ERROR];
+        # a reduced task's rate comes from twist_rate above.
+        from .. import _law_kernels as lk
+
+        self._in_step = self._full
+        self._bias, self._error = slice(lk.BIAS, lk.BIAS + 6), slice(lk.ERROR, lk.ERROR + 6)
+        return update
+
     def torque(self, t: float, q, qd) -> np.ndarray:
         """Joint torques; the integral is advanced to ``t`` first.
 
@@ -1067,7 +1077,12 @@ class IntegralScrewTrackingController(ScrewTrackingController):
                     self.windup_steps += bool(np.any(clamped != z))
                     z = clamped
                 self.integral = z
+        law = self._law
+        if law is not None and self._in_step:
+            law[self._bias] = self.ki * self.integral
         tau = super().torque(t, q, qd)
+        if self._law is not None and self._in_step:
+            self._e_prev = self._law[self._error].copy()
         self._t_prev = t
         self._frozen = self.torque_limits is not None and bool(np.any(np.abs(tau) > self.torque_limits))
         self.windup_steps += self._frozen

@@ -42,12 +42,11 @@ Singularities: ``sigma_min`` is the smallest singular value of ``J_t`` (the
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .. import dynamics, geometry, se3
+from .. import dynamics, fast, geometry, se3
 from ..errors import SingularConfigurationError
 from ..geometry import SINGULAR_THRESHOLD
 from ..robot import SerialRobot
@@ -93,9 +92,11 @@ class Controller(Protocol):
         ...
 
 
-@dataclass
 class Diagnostics:
     """What a controller saw, updated on every ``torque`` call.
+
+    The counts live in a small float array that the compiled control step
+    updates in place (no Python work per step).
 
     Attributes
     ----------
@@ -110,10 +111,31 @@ class Diagnostics:
         Calls that used damped least squares (``singularity="damped"``).
     """
 
-    steps: int = 0
-    sigma_min: float = np.nan
-    lowest_sigma_min: float = np.inf
-    damped_steps: int = 0
+    def __init__(self):
+        # (steps, sigma_min, lowest, damped steps, last sigma seen): chasles._law_kernels' D_* slots
+        self.counts = np.array([0.0, np.nan, np.inf, 0.0, np.nan])
+
+    @property
+    def steps(self) -> int:
+        return int(self.counts[0])
+
+    @property
+    def sigma_min(self) -> float:
+        return float(self.counts[1])
+
+    @property
+    def lowest_sigma_min(self) -> float:
+        return float(self.counts[2])
+
+    @property
+    def damped_steps(self) -> int:
+        return int(self.counts[3])
+
+    def __repr__(self):
+        return (
+            f"Diagnostics(steps={self.steps}, sigma_min={self.sigma_min}, "
+            f"lowest_sigma_min={self.lowest_sigma_min}, damped_steps={self.damped_steps})"
+        )
 
     def record(self, sigma: float, damped: bool) -> None:
         """Count one ``torque`` call.
@@ -125,10 +147,12 @@ class Diagnostics:
         damped : bool
             Whether the call used damped least squares.
         """
-        self.steps += 1
-        self.sigma_min = float(sigma)
-        self.lowest_sigma_min = min(self.lowest_sigma_min, float(sigma))
-        self.damped_steps += bool(damped)
+        c = self.counts
+        sigma = float(sigma)
+        c[0] += 1
+        c[1] = c[4] = sigma
+        c[2] = min(c[2], sigma)
+        c[3] += bool(damped)
 
 
 def check_model(model) -> SerialRobot:
@@ -263,11 +287,14 @@ class TwistLaw:
         self._full = len(self.task_rows) == 6
         self._rows = np.eye(6)[list(self.task_rows)].copy()
         self._zero_qdd0 = np.zeros(n)
+        self._n = n
+        self._law = None  # the compiled step's packed law, made at the first torque call
         self.diagnostics = Diagnostics()
 
     def reset(self) -> None:
-        """Forget the diagnostics and a measured rest posture."""
+        """Forget the diagnostics and a measured rest posture; repack the law at the next call."""
         self.diagnostics = Diagnostics()
+        self._law = None
         reset = getattr(self.null_space, "reset", None)
         if callable(reset):
             reset()
@@ -362,9 +389,8 @@ class TwistLaw:
         # se3.as_real_array refuses complex (np.array(q, float) would drop the imaginary part).
         q = np.array(se3.as_real_array(q, "q"), dtype=float)
         qd = np.array(se3.as_real_array(qd, "qd"), dtype=float)
-        if self.method != "fast" or not self._square:  # the compiled six-joint kernel checks finiteness itself
-            q = self.model.check_configuration(q)  # raises, naming the bad value
-            qd = self.model.check_configuration(qd, "qd")
+        q = self.model.check_configuration(q)  # raises, naming the bad value
+        qd = self.model.check_configuration(qd, "qd")
         n = self.model.n
         if q.shape != (n,) or qd.shape != (n,):
             raise ValueError(f"q and qd must have shape ({n},) for this {n}-joint model, got {q.shape} and {qd.shape}")
@@ -382,8 +408,103 @@ class TwistLaw:
             )
         return x
 
+    # ------------------------------------------------------------ compiled step
+    def compiled_law(self, law: np.ndarray):
+        """Write the law's own block of the compiled step's ``law`` array; return its per-call update.
+
+        Subclasses with a closed form override this (see
+        :mod:`chasles._law_kernels` for the layout). The default evaluates
+        :meth:`affine_twist_rate` or :meth:`twist_rate` in Python on every
+        call and hands the rate to the compiled step.
+
+        Parameters
+        ----------
+        law : numpy.ndarray
+            The array being packed, header already written.
+
+        Returns
+        -------
+        callable or None
+            ``update(t, q, qd)``, run before each compiled step to write what
+            changes with time (``None`` when nothing does).
+        """
+        from .. import _law_kernels as lk
+
+        law[lk.KIND] = lk.AFFINE
+
+        def update(t, q, qd):
+            affine = self.affine_twist_rate(t)
+            if affine is None:
+                q, qd = self._state(q, qd)
+                g = fast.fk(self.model, q) if (self.needs_pose or not self._full) else None
+                law[lk.R0 : lk.R0 + 6] = self.twist_rate(t, g, fast.jacobian(self.model, q) @ qd)
+                law[lk.GAIN] = 0.0
+            else:
+                law[lk.R0 : lk.R0 + 6], law[lk.GAIN] = affine
+
+        return update
+
+    def _compile(self) -> None:
+        """Pack the law for :func:`chasles._law_kernels.law_step_one` (at the first ``torque`` call)."""
+        from .. import _law_kernels as lk
+
+        model = self.model
+        n = model.n
+        p = fast._packed(model)
+        law = np.zeros(lk.law_width(n))
+        law[lk.GRAVITY : lk.GRAVITY + 3] = self.gravity
+        law[lk.FRICTION] = float(self.friction)
+        law[lk.THRESHOLD] = self.threshold
+        law[lk.DAMPING] = self.damping
+        law[lk.DAMPED_MODE] = float(self.singularity == "damped")
+        law[lk.SQUARE] = float(self._square)
+        law[lk.TOOL_FRAME] = float(not self._full)
+        law[lk.WEIGHTED] = float(self.inverse == "dynamic")
+        law[lk.N_ROWS] = len(self.task_rows)
+        law[lk.ROWS : lk.ROWS + len(self.task_rows)] = self.task_rows
+        ns = self.null_space
+        null_update = None
+        self._posture = None
+        if self.redundancy == 0 or ns is None:
+            law[lk.NULL] = lk.NULL_NONE
+        elif isinstance(ns, Posture) and ns.limit_gain == 0.0:
+            law[lk.NULL] = lk.NULL_POSTURE
+            law[lk.POSTURE_KP], law[lk.POSTURE_KD] = ns.kp, ns.kd
+            if ns.q_rest is not None:
+                law[lk.JOINTS : lk.JOINTS + n] = ns.q_rest
+                law[lk.REST_SET] = 1.0
+            else:
+                self._posture = ns  # given the q_rest the step takes from the first q
+        else:
+            law[lk.NULL] = lk.NULL_GIVEN
+
+            def null_update(t, q, qd):
+                q, qd = self._state(q, qd)
+                law[lk.JOINTS + n : lk.JOINTS + 2 * n] = self._qdd0(t, q, qd)
+
+        update = self.compiled_law(law)
+        if null_update is not None:
+            if update is None:
+                update = null_update
+            else:
+                rate_update = update
+
+                def update(t, q, qd):
+                    rate_update(t, q, qd)
+                    null_update(t, q, qd)
+
+        self._law, self._law_update = law, update
+        self._links, self._home = p.links, p.home
+        self._rest_slice = slice(lk.JOINTS, lk.JOINTS + n)
+        self._step = fast._k_law().law_step_one
+
     def torque(self, t: float, q, qd) -> np.ndarray:
         """Joint torques, shape (n,), N m, at time ``t`` (s) for the measured ``q``, ``qd``.
+
+        With ``method="fast"`` the whole step (kinematics, the law's
+        ``dV*/dt``, the solve, Newton-Euler, the singular-value check and
+        :attr:`diagnostics`) is one compiled call; the law's parameters are
+        packed at the first call after construction or :meth:`reset`.
 
         Parameters
         ----------
@@ -404,51 +525,52 @@ class TwistLaw:
         SingularConfigurationError
             With ``singularity="raise"``, when the smallest singular value of
             the controlled rows of ``J(q)`` is below ``threshold``.
+        ValueError
+            If ``t``, ``q`` or ``qd`` is not finite or has the wrong shape.
         """
-        q, qd = self._state(q, qd)
-        t = float(t)
-        if self.method != "fast":
-            J = self.model.jacobian(q)
-            g = self.model.fk(q) if (self.needs_pose or not self._full) else None
-            dV = self.twist_rate(t, g, J @ qd)
-            qdd0 = None if self._square else self._qdd0(t, q, qd)
-            return self.torque_for_twist_rate(q, qd, J, dV, qdd0=qdd0, g=g)
-        from .. import fast
-
-        model = self.model
-        affine = self.affine_twist_rate(t)
-        if affine is None:
-            g = fast.fk(model, q) if self.needs_pose else None
-            rate, gain = self.twist_rate(t, g, fast.jacobian(model, q) @ qd), 0.0
-        else:
-            rate, gain = affine
-        if self._square:
-            tau, sigma = fast.twist_control_torque(
-                model, q, qd, rate, gravity=self.gravity, friction=self.friction, twist_gain=gain
-            )
-        else:
-            qdd0 = self._qdd0(t, q, qd)
-            tool, weighted = not self._full, self.inverse == "dynamic"
-            tau, sigma = fast.twist_control_task_torque(
-                model, q, qd, rate, self._rows, tool_frame=tool, weighted=weighted, qdd0=qdd0,
-                gravity=self.gravity, friction=self.friction, twist_gain=gain,
-            )  # fmt: skip
-        sigma = float(sigma)
-        damped = sigma < self.threshold
-        if damped:
-            self._check_singular(q, sigma)
-            lam = self.damping * np.sqrt(1.0 - (sigma / self.threshold) ** 2)
-            if self._square:
-                tau, _ = fast.twist_control_torque(
-                    model, q, qd, rate, gravity=self.gravity, friction=self.friction, damping=lam, twist_gain=gain
-                )
-            else:
-                tau, _ = fast.twist_control_task_torque(
-                    model, q, qd, rate, self._rows, tool_frame=tool, weighted=weighted, qdd0=qdd0,
-                    gravity=self.gravity, friction=self.friction, twist_gain=gain, damping=lam,
-                )  # fmt: skip
-        self.diagnostics.record(sigma, damped)
+        law = self._law
+        if law is None:
+            if self.method != "fast":
+                return self._torque_numpy(t, q, qd)
+            self._compile()
+            law = self._law
+        if self._law_update is not None:
+            self._law_update(t, q, qd)
+        tau = np.empty(self._n)
+        try:
+            code = self._step(self._links, self._home, law, t, q, qd, tau, self.diagnostics.counts)
+        except TypeError:  # not float64 arrays (or read-only ones): convert, check, and call again
+            t = se3.as_real(t, "t")
+            q, qd = self._state(q, qd)
+            code = self._step(self._links, self._home, law, t, q, qd, tau, self.diagnostics.counts)
+        if code:
+            self._compiled_failure(code, t, q, qd)
+        if self._posture is not None:  # the posture taken from the first q, for the user to see
+            self._posture.q_rest = law[self._rest_slice].copy()
+            self._posture = None
         return tau
+
+    def _compiled_failure(self, code, t, q, qd):
+        """Raise the error that says why the compiled step returned ``code``."""
+        from .. import _law_kernels as lk
+
+        t = se3.as_real(t, "t")
+        if not np.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
+        q, qd = self._state(q, qd)  # raises, naming a bad q or qd
+        if code == lk.SINGULAR:
+            self._check_singular(q, float(self.diagnostics.counts[lk.D_LAST]))
+        raise RuntimeError(f"the compiled step of {self.law_name} failed with code {code} at t = {t}")
+
+    def _torque_numpy(self, t, q, qd):
+        """The ``"numpy"`` and ``"tensor"`` methods: the readable reference of the compiled step."""
+        q, qd = self._state(q, qd)
+        t = se3.as_real(t, "t")
+        J = self.model.jacobian(q)
+        g = self.model.fk(q) if (self.needs_pose or not self._full) else None
+        dV = self.twist_rate(t, g, J @ qd)
+        qdd0 = None if self._square else self._qdd0(t, q, qd)
+        return self.torque_for_twist_rate(q, qd, J, dV, qdd0=qdd0, g=g)
 
     def _check_singular(self, q, sigma):
         if self.singularity == "raise":

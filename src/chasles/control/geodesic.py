@@ -33,6 +33,16 @@ __all__ = ["AcceleratingGeodesicController", "GeodesicController", "StabilizedGe
 _ZERO = np.zeros(6)  # writable: the compiled kernels take only writable arrays (they never write it)
 
 
+def _affine_law(law, r0, r1, gain):
+    """Pack ``dV*/dt = r0 + t r1 - gain V`` for the compiled step; nothing changes per call."""
+    from .. import _law_kernels as lk
+
+    law[lk.KIND] = lk.AFFINE
+    law[lk.R0 : lk.R0 + 6] = r0
+    law[lk.R1 : lk.R1 + 6] = r1
+    law[lk.GAIN] = gain
+
+
 def _check_twist(twist) -> np.ndarray:
     s = se3.check_screw(twist, "twist")
     if s.shape != (6,):
@@ -80,6 +90,9 @@ class GeodesicController(TwistLaw):
     def affine_twist_rate(self, t):
         return _ZERO, 0.0
 
+    def compiled_law(self, law):
+        return _affine_law(law, _ZERO, _ZERO, 0.0)
+
 
 class StabilizedGeodesicController(TwistLaw):
     """Closed loop ``dV/dt = gain (twist - V)``: the twist error decays as ``exp(-gain t)``.
@@ -114,6 +127,9 @@ class StabilizedGeodesicController(TwistLaw):
 
     def affine_twist_rate(self, t):
         return self.gain * self.twist, self.gain
+
+    def compiled_law(self, law):
+        return _affine_law(law, self.gain * self.twist, _ZERO, self.gain)
 
 
 class AcceleratingGeodesicController(TwistLaw):
@@ -155,3 +171,7 @@ class AcceleratingGeodesicController(TwistLaw):
     def affine_twist_rate(self, t):
         a, lam = self.acceleration, self.gain
         return (a * (1.0 + lam * t)) * self.twist, lam
+
+    def compiled_law(self, law):
+        a, lam = self.acceleration, self.gain
+        return _affine_law(law, a * self.twist, (a * lam) * self.twist, lam)

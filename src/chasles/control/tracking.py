@@ -10,6 +10,34 @@ from .base import TwistLaw, check_gain, check_path
 __all__ = ["ScrewTrackingController"]
 
 
+def _tracking_law(law, path, kp, kv):
+    """Pack ``dV* = dV_d + kv (V_d - V) + kp log(g_d g^-1)`` for the compiled step.
+
+    A :class:`~chasles.paths.ScrewPath` is evaluated inside the step;
+    any other path writes ``g_d``, ``V_d``, ``dV_d`` before each call.
+    """
+    from .. import _law_kernels as lk
+    from ..paths import ScrewPath
+
+    law[lk.KP], law[lk.KV] = kp, kv
+    if type(path) is ScrewPath and path.timing in lk.TIMING_CODES:
+        law[lk.KIND] = lk.SCREW_PATH
+        law[lk.TIMING] = lk.TIMING_CODES[path.timing]
+        law[lk.DURATION] = path.duration if np.isfinite(path.duration) else 0.0
+        law[lk.ACCELERATION] = path.acceleration
+        law[lk.SCREW : lk.SCREW + 6] = path.screw
+        law[lk.START : lk.START + 12] = path.start_pose[:3].ravel()
+        return None
+    law[lk.KIND] = lk.REFERENCE
+
+    def update(t, q, qd):
+        law[lk.GD : lk.GD + 12] = path.pose(t)[:3].ravel()
+        law[lk.VD : lk.VD + 6] = path.twist(t)
+        law[lk.DVD : lk.DVD + 6] = path.twist_rate(t)
+
+    return update
+
+
 class ScrewTrackingController(TwistLaw):
     """Track the screw motion itself: ``dV/dt = dV_d/dt + kv (V_d - V) + kp log(g_d g^-1)``.
 
@@ -87,6 +115,11 @@ class ScrewTrackingController(TwistLaw):
             Spatial screw ``(omega, v)`` with ``exp(e) g = g_d(t)``: rad, and m.
         """
         return fast.log(self.path.pose(t) @ se3.inverse(g))
+
+    def compiled_law(self, law):
+        if not self._full:  # the reduced law's rate is evaluated in Python (see Notes)
+            return super().compiled_law(law)
+        return _tracking_law(law, self.path, self.kp, self.kv)
 
     def twist_rate(self, t, g, V):
         if self._full:

@@ -758,18 +758,26 @@ class _PlantModel:
         )
 
 
+#: Regularisation of ideal Coulomb friction in the rehearsal arm, rad/s.
+PLANT_COULOMB_VELOCITY = 1e-3
+
+
 class _PlantArm:
     """A rehearsal arm: chasles' RigidBodyPlant stepped 1 ms per command, paced to real time.
 
     The plant has no gravity: a Franka arm compensates its own, and the torque
-    it is sent excludes it.
+    it is sent excludes it. Ideal Coulomb friction (``coulomb_velocity`` 0)
+    is regularised in the plant as ``coulomb tanh(qd / 1e-3 rad/s)``: the
+    ideal ``sign(qd)`` at rest makes a fixed-step integrator's result depend
+    on the sign of round-off in the torque.
     """
 
     def __init__(self, robot: SerialRobot, q0, pace: bool = True):
         from ..plants import RigidBodyPlant
 
         self.robot = robot
-        self.plant = RigidBodyPlant(robot, gravity=np.zeros(3))
+        cv = np.where(robot.coulomb_velocity > 0, robot.coulomb_velocity, PLANT_COULOMB_VELOCITY)
+        self.plant = RigidBodyPlant(robot.replace(coulomb_velocity=cv), gravity=np.zeros(3))
         self.plant.reset(np.array(q0, dtype=float), np.zeros(robot.n))
         self.model = _PlantModel(robot)
         self.pace = pace
