@@ -786,19 +786,23 @@ def _twist_control_task(
     _kinematics(links, q, work, True, pose)
     return _task_step(
         links, home, qd, twist_rate, twist_gain, gravity, friction, damping, rows, tool_frame, weighted, qdd0,
-        work, square, vecs, pose, tau,
+        work, square, vecs, pose, new_task_scratch(links.shape[0]), tau,
     )  # fmt: skip
 
 
 @njit(**_OPTS)
 def _task_step(
     links, home, qd, twist_rate, twist_gain, gravity, friction, damping, rows, tool_frame, weighted, qdd0,
-    work, square, vecs, pose, tau,
+    work, square, vecs, pose, tw, tau,
 ):  # fmt: skip
-    """:func:`_twist_control_task` after ``_kinematics(links, q, work, True, pose)``."""
+    """:func:`_twist_control_task` after ``_kinematics(links, q, work, True, pose)``.
+
+    ``tw`` is the scratch of :func:`new_task_scratch` (views into it, no
+    allocation per step).
+    """
     n = links.shape[0]
     k = rows.shape[0]
-    full = np.empty(6)
+    full = tw[0, 0:6]
     _jdot_qd(work, qd, full)
     for c in range(6):
         V = 0.0
@@ -806,16 +810,17 @@ def _task_step(
             for i in range(n):
                 V += work[i, c] * qd[i]
         full[c] = twist_rate[c] - twist_gain * V - full[c]
-    T = np.empty((k, 6))
+    T = tw[1 : 1 + k, 0:6]
     if tool_frame:
         # g = pose home; Ad(g^-1) = [[R', 0], [-R' [p], R']]
-        R = np.empty((3, 3))
-        p = np.empty(3)
+        R = tw[7:10, 0:3]
+        p = tw[10, 0:3]
         for r in range(3):
             for c in range(3):
                 R[r, c] = pose[r, 0] * home[0, c] + pose[r, 1] * home[1, c] + pose[r, 2] * home[2, c]
             p[r] = pose[r, 0] * home[0, 3] + pose[r, 1] * home[1, 3] + pose[r, 2] * home[2, 3] + pose[r, 3]
-        Ad = np.zeros((6, 6))
+        Ad = tw[11:17, 0:6]
+        Ad[:, :] = 0.0
         for r in range(3):
             for c in range(3):
                 Ad[r, c] = R[c, r]
@@ -837,8 +842,8 @@ def _task_step(
         for r in range(k):
             for c in range(6):
                 T[r, c] = rows[r, c]
-    Jt = np.empty((k, n))
-    rhs = np.empty(k)
+    Jt = tw[17 : 17 + k, 0:n]
+    rhs = tw[23, 0:k]
     for r in range(k):
         for i in range(n):
             x = 0.0
@@ -850,8 +855,8 @@ def _task_step(
             x += T[r, c] * full[c]
         rhs[r] = x
     # X = W^-1 J_t' (n x k), column by column
-    X = np.empty((n, k))
-    col = np.empty(n)
+    X = tw[24 : 24 + n, 0:k]
+    col = tw[24 + n, 0:n]
     if weighted:
         _mass_matrix(links, work, square)
         _cholesky_factor(square)
@@ -862,7 +867,7 @@ def _task_step(
             _cholesky_apply(square, col)
         for i in range(n):
             X[i, r] = col[i]
-    M = np.empty((k, k))
+    M = tw[25 + n : 25 + n + k, 0:k]
     for r in range(k):
         for c in range(r + 1):
             x = 0.0
@@ -885,7 +890,7 @@ def _task_step(
         qdd[i] = x
     # sigma_min^2 = lambda_min(J_t J_t'), as in the six-joint step; one-sided
     # Jacobi on the rows below _SQUARING_LIMIT of the mean eigenvalue.
-    G = np.empty((k, k))
+    G = tw[31 + n : 31 + n + k, 0:k]
     for r in range(k):
         for c in range(r + 1):
             x = 0.0
@@ -893,13 +898,19 @@ def _task_step(
                 x += Jt[r, i] * Jt[c, i]
             G[r, c] = x
             G[c, r] = x
-    lam, mean = _smallest_eigenvalue_spd(G, np.empty(k), np.empty(k))
+    lam, mean = _smallest_eigenvalue_spd(G, tw[37 + n, 0:k], tw[38 + n, 0:k])
     if lam > _SQUARING_LIMIT * mean:
         sigma_min = math.sqrt(lam)
     else:
         sigma_min = _jacobi_sigma_min_rows(Jt, _JACOBI_TOL)
     _rnea(links, work, qd, qdd, gravity, full, False, friction, tau)
     return sigma_min
+
+
+@njit(**_OPTS)
+def new_task_scratch(n):
+    """Scratch of :func:`_task_step`: ``(39 + n, max(n, 6))``."""
+    return np.zeros((39 + n, max(n, 6)))
 
 
 # ------------------------------------------------------------------ drivers

@@ -16,9 +16,11 @@ The commanded rate, by ``law[KIND]``:
   call with ``r1 = gain = 0``);
 - ``SCREW_PATH``: screw tracking of ``g_d(t) = exp(sigma(t) s) g_d(0)``, the
   timing ``sigma`` by code (:data:`TIMING_CODES`), then
-  ``dV* = dV_d + kv (V_d - V) + kp log(g_d g^-1) + b``, with ``b`` the
-  ``law[BIAS]`` slots (the integral law's ``ki z``) and the pose error
-  written back to ``law[ERROR]``;
+  ``dV* = dV_d + kv (V_d - V) + kp e + ki z``, ``e = log(g_d g^-1)`` (written
+  back to ``law[ERROR]``); with ``law[KI] > 0`` the integral law's ``z`` is
+  first advanced by ``(t - t_prev) e_prev`` (explicit Euler, as
+  :class:`~chasles.control.IntegralScrewTrackingController`), clamped to
+  ``law[Z_BOUND]`` and frozen after a step whose torque exceeded the limits;
 - ``REFERENCE``: the same law with ``g_d``, ``V_d``, ``dV_d`` written into
   ``law`` by Python before the call (paths without a compiled form).
 
@@ -69,8 +71,15 @@ GD = 47  # 47:59, g_d(t) (written by the step for SCREW_PATH)
 VD = 59  # 59:65
 DVD = 65  # 65:71
 ERROR = 71  # 71:77, log(g_d g^-1) of the last step (written by the step)
-BIAS = 77  # 77:83, added to the tracking rate (the integral law's ki z)
-JOINTS = 84  # q_rest at JOINTS:JOINTS+n, given qdd0 at JOINTS+n:JOINTS+2n
+INTEGRAL = 77  # 77:83, z of the integral law (its rate gains ki z)
+KI = 83  # integral gain, 1/s^3; 0: no integral action
+Z_BOUND = 84  # 84:90, integral_limit / ki: the anti-windup clamp of z
+T_PREV = 90  # time of the previous step (integral law)
+HAS_PREV = 91  # 1.0 once a step was taken since the last reset
+FROZEN = 92  # 1.0: the previous torque exceeded the torque limits (conditional integration)
+WINDUP = 93  # steps on which the integral was frozen or clamped
+LIMIT_TORQUE = 94  # 1.0: freeze the integral when |tau_i| > the limits at JOINTS+2n..
+JOINTS = 96  # q_rest at JOINTS:JOINTS+n, given qdd0 at JOINTS+n:JOINTS+2n, torque limits at JOINTS+2n:JOINTS+3n
 
 AFFINE, SCREW_PATH, REFERENCE = 0, 1, 2
 NULL_NONE, NULL_POSTURE, NULL_GIVEN = 0, 1, 2
@@ -81,11 +90,13 @@ D_STEPS, D_SIGMA, D_LOWEST, D_DAMPED, D_LAST = 0, 1, 2, 3, 4
 DIAG_WIDTH = 5
 #: Returned (and nothing counted) below the threshold when the law raises there.
 SINGULAR = 300
+#: Returned by the integral law for a ``t`` before the previous step's.
+NOT_MONOTONIC = 301
 
 
 def law_width(n: int) -> int:
     """Length of the ``law`` array of an ``n``-joint model."""
-    return JOINTS + 2 * n
+    return JOINTS + 3 * n
 
 
 @njit(**_OPTS)
@@ -142,7 +153,7 @@ def _desired_pose(law, t, scratch):
 
 @njit(**_OPTS)
 def _tracking_rate(law, links, home, pose, V, scratch, rate):
-    """``dV_d + kv (V_d - V) + kp log(g_d g^-1) + bias`` with ``g = pose home``; the log into ``law[ERROR]``."""
+    """``dV_d + kv (V_d - V) + kp e + ki z``, ``e = log(g_d g^-1)``, ``g = pose home``; ``e`` into ``law[ERROR]``."""
     # g = pose home (3 x 4)
     g = scratch[4:7, 0:4]
     for r in range(3):
@@ -160,10 +171,36 @@ def _tracking_rate(law, links, home, pose, V, scratch, rate):
         E[r, 3] = law[GD + 4 * r + 3] - (E[r, 0] * g[0, 3] + E[r, 1] * g[1, 3] + E[r, 2] * g[2, 3])
     e = scratch[0]
     _log_into(E, e)
-    kp, kv = law[KP], law[KV]
+    kp, kv, ki = law[KP], law[KV], law[KI]
     for c in range(6):
         law[ERROR + c] = e[c]
-        rate[c] = law[DVD + c] + kv * (law[VD + c] - V[c]) + kp * e[c] + law[BIAS + c]
+        rate[c] = law[DVD + c] + kv * (law[VD + c] - V[c]) + kp * e[c] + ki * law[INTEGRAL + c]
+
+
+@njit(**_OPTS)
+def _advance_integral(law, t):
+    """``z += (t - t_prev) e_prev``, clamped (anti-windup), unless frozen; False if ``t < t_prev``."""
+    if law[HAS_PREV] == 0.0:
+        return True
+    dt = t - law[T_PREV]
+    if dt < 0.0:
+        return False
+    if law[FROZEN] != 0.0:
+        return True
+    clamped = False
+    for c in range(6):
+        z = law[INTEGRAL + c] + dt * law[ERROR + c]
+        bound = law[Z_BOUND + c]
+        if z > bound:
+            z = bound
+            clamped = True
+        elif z < -bound:
+            z = -bound
+            clamped = True
+        law[INTEGRAL + c] = z
+    if clamped:
+        law[WINDUP] += 1.0
+    return True
 
 
 @njit(**_OPTS)
@@ -191,6 +228,8 @@ def law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch,
         for c in range(6):
             rate[c] = law[R0 + c] + t * law[R1 + c] - gain * V[c]
     else:
+        if law[KI] > 0.0 and not _advance_integral(law, t):
+            return NOT_MONOTONIC
         if kind == SCREW_PATH:
             _desired_pose(law, t, scratch)
         _tracking_rate(law, links, home, pose, V, scratch, rate)
@@ -226,7 +265,7 @@ def law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch,
     else:
         sigma = _task_step(
             links, home, qd, rate, 0.0, gravity, friction, 0.0, rows, tool_frame, weighted, qdd0,
-            work, square, vecs, pose, tau,
+            work, square, vecs, pose, scratch[16:], tau,
         )  # fmt: skip
     threshold = law[THRESHOLD]
     damped = sigma < threshold
@@ -240,8 +279,19 @@ def law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch,
         else:
             _task_step(
                 links, home, qd, rate, 0.0, gravity, friction, lam, rows, tool_frame, weighted, qdd0,
-                work, square, vecs, pose, tau,
+                work, square, vecs, pose, scratch[16:], tau,
             )  # fmt: skip
+    if law[KI] > 0.0:
+        law[T_PREV] = t
+        law[HAS_PREV] = 1.0
+        frozen = False
+        if law[LIMIT_TORQUE] != 0.0:
+            for i in range(n):
+                if abs(tau[i]) > law[JOINTS + 2 * n + i]:
+                    frozen = True
+        law[FROZEN] = 1.0 if frozen else 0.0
+        if frozen:
+            law[WINDUP] += 1.0
     diag[D_STEPS] += 1.0
     diag[D_SIGMA] = sigma
     diag[D_LAST] = sigma
@@ -254,8 +304,12 @@ def law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch,
 
 @njit(**_OPTS)
 def new_law_scratch(n):
-    """Scratch of :func:`law_step`: ``(16, max(n, 6))`` (rows 10..15 hold the task rows)."""
-    return np.zeros((16, max(n, 6)))
+    """Scratch of :func:`law_step`: ``(55 + n, max(n, 6))``.
+
+    Rows 10..15 hold the task rows, rows 16.. the scratch of
+    :func:`chasles._kernels.new_task_scratch`.
+    """
+    return np.zeros((55 + n, max(n, 6)))
 
 
 _A1 = float64[::1]
@@ -271,7 +325,7 @@ def law_step_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - c
         q.shape[0] != n
         or qd.shape[0] != n
         or tau.shape[0] != n
-        or law.shape[0] < JOINTS + 2 * n
+        or law.shape[0] < JOINTS + 3 * n
         or diag.shape[0] < DIAG_WIDTH
         or home.shape[0] != 4
         or home.shape[1] != 4

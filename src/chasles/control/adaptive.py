@@ -1021,29 +1021,67 @@ class IntegralScrewTrackingController(ScrewTrackingController):
     def reset(self) -> None:
         """Clear the integral, the time of the last call and the diagnostics."""
         super().reset()
-        #: The integral of the pose error, rad s and m s.
-        self.integral = np.zeros(6)
+        self._z = np.zeros(6)
         self._t_prev = None
         self._e_prev = None
         self._frozen = False
-        #: Steps on which the integral was frozen or clamped.
-        self.windup_steps = 0
+        self._windup = 0
+
+    @property
+    def integral(self) -> np.ndarray:
+        """The integral ``z`` of the pose error, shape (6,): rad s and m s."""
+        if self._law is not None and self._in_step:
+            return self._law[self._z_slot].copy()
+        return self._z.copy()
+
+    @property
+    def windup_steps(self) -> int:
+        """Steps on which the integral was frozen or clamped since :meth:`reset`."""
+        if self._law is not None and self._in_step:
+            return int(self._law[self._windup_slot])
+        return self._windup
 
     def twist_rate(self, t, g, V):
         e = self.pose_error(t, g)
         self._e_prev = e
         dV = self.path.twist_rate(t) + self.kv * (self.path.twist(t) - V) + self.kp * e
-        return dV + self.ki * self.integral
+        return dV + self.ki * self._z
 
     def compiled_law(self, law):
-        update = super().compiled_law(law)
-        # The full-task step adds law[BIAS] = ki z and reports e in law[ERROR];
-        # a reduced task's rate comes from twist_rate above.
         from .. import _law_kernels as lk
 
-        self._in_step = self._full
-        self._bias, self._error = slice(lk.BIAS, lk.BIAS + 6), slice(lk.ERROR, lk.ERROR + 6)
+        update = super().compiled_law(law)
+        # The full-task step integrates z itself (same explicit Euler, clamp and
+        # freeze as _advance below); a reduced task's rate comes from twist_rate.
+        self._in_step = self._full and self.ki > 0
+        if self._in_step:
+            n = self.model.n
+            law[lk.KI] = self.ki
+            law[lk.Z_BOUND : lk.Z_BOUND + 6] = self.integral_limit / self.ki
+            if self.torque_limits is not None:
+                law[lk.LIMIT_TORQUE] = 1.0
+                law[lk.JOINTS + 2 * n : lk.JOINTS + 3 * n] = self.torque_limits
+        self._z_slot = slice(lk.INTEGRAL, lk.INTEGRAL + 6)
+        self._windup_slot = lk.WINDUP
         return update
+
+    def _advance(self, t):
+        """Advance ``z`` to ``t`` (the numpy methods and reduced tasks)."""
+        if self._t_prev is not None:
+            if t < self._t_prev:
+                self._refuse(t, self._t_prev)
+            if self._e_prev is not None and not self._frozen and self.ki > 0:
+                z = self._z + (t - self._t_prev) * self._e_prev
+                bound = self.integral_limit / self.ki
+                clamped = np.clip(z, -bound, bound)
+                self._windup += bool(np.any(clamped != z))
+                self._z = clamped
+
+    def _refuse(self, t, t_prev):
+        raise ValueError(
+            f"IntegralScrewTrackingController.torque called at t = {t!r} s after t = {t_prev!r} s: "
+            "the integral needs non-decreasing t (call reset() before a new run; use sampled control)"
+        )
 
     def torque(self, t: float, q, qd) -> np.ndarray:
         """Joint torques; the integral is advanced to ``t`` first.
@@ -1062,28 +1100,22 @@ class IntegralScrewTrackingController(ScrewTrackingController):
         numpy.ndarray, shape (6,)
             N m (N for prismatic joints).
         """
+        if self._law is not None and self._in_step:
+            return super().torque(t, q, qd)  # the compiled step integrates
         t = float(t)
-        if self._t_prev is not None:
-            if t < self._t_prev:
-                raise ValueError(
-                    f"IntegralScrewTrackingController.torque called at t = {t!r} s after t = {self._t_prev!r} s: "
-                    "the integral needs non-decreasing t (call reset() before a new run; use sampled control)"
-                )
-            if self._e_prev is not None and not self._frozen:
-                z = self.integral + (t - self._t_prev) * self._e_prev
-                if self.ki > 0:
-                    bound = self.integral_limit / self.ki
-                    clamped = np.clip(z, -bound, bound)
-                    self.windup_steps += bool(np.any(clamped != z))
-                    z = clamped
-                self.integral = z
-        law = self._law
-        if law is not None and self._in_step:
-            law[self._bias] = self.ki * self.integral
+        self._advance(t)
         tau = super().torque(t, q, qd)
         if self._law is not None and self._in_step:
-            self._e_prev = self._law[self._error].copy()
+            return tau  # compiled at this (first) call: the step took it from here
         self._t_prev = t
-        self._frozen = self.torque_limits is not None and bool(np.any(np.abs(tau) > self.torque_limits))
-        self.windup_steps += self._frozen
+        if self.ki > 0:  # conditional integration: freeze z after a torque beyond the limits
+            self._frozen = self.torque_limits is not None and bool(np.any(np.abs(tau) > self.torque_limits))
+            self._windup += self._frozen
         return tau
+
+    def _compiled_failure(self, code, t, q, qd):
+        from .. import _law_kernels as lk
+
+        if code == lk.NOT_MONOTONIC:
+            self._refuse(float(t), float(self._law[lk.T_PREV]))
+        super()._compiled_failure(code, t, q, qd)
