@@ -80,12 +80,15 @@ def _compare(make, q0, rng, times, scale=0.15):
     return worst
 
 
+KINDS = ["line", "circle", "helix", "accelerating", "quintic", "cubic", "trapezoid"]
+
+
 @pytest.mark.parametrize("arm", sorted(ARMS))
-@pytest.mark.parametrize("kind", ["line", "circle", "helix", "accelerating", "quintic", "cubic", "trapezoid"])
+@pytest.mark.parametrize("kind", KINDS)
 def test_every_law_and_timing_equals_the_numpy_path(arm, kind):
     robot, q0 = ARMS[arm]
     path = _paths(robot.fk(q0))[kind]
-    rng = np.random.default_rng(abs(hash((arm, kind))) % 2**32)
+    rng = np.random.default_rng([sorted(ARMS).index(arm), KINDS.index(kind)])
     times = [0.0, 0.2, 0.37, 0.75, 1.2, 1.5, 2.3]  # before, inside and after a timed motion
     for name, make in _laws(robot, path).items():
         if name != "tracking" and not path.is_constant_twist and kind != "accelerating":
