@@ -13,6 +13,12 @@ qd)``, input checks included:
 - every controller of chasles.control, and for the baselines the share of
   the step that their inverse kinematics takes (the work the geodesic laws
   avoid);
+- the speed targets of the second round (issue 16), each printed with its
+  measured ratio and "met" or "missed": ``torque()`` of every twist law
+  against its compiled step called directly (at most 1.25x), screw tracking
+  and its integral and adaptive variants against the stabilised law (at most
+  1.3x), the 7-joint Panda's law against the six-joint arms' (at most 1.5x)
+  and against a quoted C++ operational-space step (7.2 us);
 - the law over a stack of 10^4 states in one call;
 - a whole closed loop: ``chasles.simulate`` of 10 s at 1 kHz with chasles'
   own plant.
@@ -160,6 +166,114 @@ def controller_costs(robot, q, number, repeat):
         print(f"{name} / ScrewTrackingController (alternating runs): {statistics.median(ratios):.2f}x", flush=True)
 
 
+def _alternating(a, b, number, repeat):
+    """Medians of ``a`` and ``b`` (us per call) and of their per-run ratio, timed in alternating runs."""
+    ta, tb, ratios = [], [], []
+    for _ in range(repeat):
+        x = timeit.timeit(a, number=number) / number * 1e6
+        y = timeit.timeit(b, number=number) / number * 1e6
+        ta.append(x)
+        tb.append(y)
+        ratios.append(x / y)
+    return statistics.median(ta), statistics.median(tb), statistics.median(ratios)
+
+
+def _verdict(ratio, target):
+    return "met" if ratio <= target else "missed"
+
+
+def _target_laws(robot, q):
+    """The twist laws of the targets on one arm, built on a helix through the tool at ``q``."""
+    path = helix_for(robot, q, rate=0.5)
+    laws = {
+        "GeodesicController": control.GeodesicController(robot),
+        "StabilizedGeodesicController": control.StabilizedGeodesicController(robot, path.screw, gain=10.0),
+        "AcceleratingGeodesicController": control.AcceleratingGeodesicController(robot, path.screw, 0.5, 10.0),
+        "ScrewTrackingController": control.ScrewTrackingController(robot, path, 100.0, 20.0),
+        "IntegralScrewTrackingController": control.IntegralScrewTrackingController(robot, path, 100.0, 20.0),
+    }
+    try:
+        adaptive = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0)
+        adaptive.torque(0.0, q, np.zeros(robot.n))
+        adaptive.reset()
+        laws["AdaptiveScrewTrackingController"] = adaptive
+    except Exception as exc:  # a law that does not support this arm says so
+        print(f"({robot.name}: no adaptive row: {type(exc).__name__}: {exc})")
+    return laws
+
+
+def speed_targets(arms, number, repeat):
+    """Targets 1-3 of the second speed round, each with its ratio and met / missed."""
+    print("\n### Speed targets (issue 16), alternating runs, medians of per-run ratios\n")
+    print("Target 1: `torque()` at most 1.25x the compiled step called directly on the same state.\n")
+    print("| arm | controller | torque() us | compiled step us | ratio | target | |")
+    print("|---|---|---:|---:|---:|---:|---|")
+    torque_us = {}
+    for arm, robot, q in arms:
+        qd = np.linspace(-0.3, 0.3, robot.n)
+        for name, ctrl in _target_laws(robot, q).items():
+            clock = itertools.count(1)
+            ctrl.torque(0.0, q, qd)
+            call = lambda ctrl=ctrl, clock=clock: ctrl.torque(1e-6 * next(clock), q, qd)  # noqa: E731
+            torque_us[arm, name] = None
+            if getattr(ctrl, "_law", None) is None:  # a law with its own step (the adaptive one)
+                torque_us[arm, name] = median_us(call, number, repeat)
+                print(f"| {arm} | {name} | {torque_us[arm, name]:.2f} | (own step) | | | |")
+                continue
+            step, links, home, law, counts = ctrl._step, ctrl._links, ctrl._home, ctrl._law, ctrl.diagnostics.counts
+            tau = np.empty(robot.n)
+            kernel = lambda step=step, links=links, home=home, law=law, c=counts, clock=clock, tau=tau: step(  # noqa: E731
+                links, home, law, 1e-6 * next(clock), q, qd, tau, c
+            )
+            t_us, k_us, ratio = _alternating(call, kernel, number, repeat)
+            torque_us[arm, name] = t_us
+            print(f"| {arm} | {name} | {t_us:.2f} | {k_us:.2f} | {ratio:.2f} | 1.25 | {_verdict(ratio, 1.25)} |")
+    print("\nTarget 2: screw tracking and its variants at most 1.3x the stabilised law's `torque()`.\n")
+    print("| arm | controller | ratio to StabilizedGeodesicController.torque | target | |")
+    print("|---|---|---:|---:|---|")
+    for arm, robot, q in arms:
+        qd = np.linspace(-0.3, 0.3, robot.n)
+        laws = _target_laws(robot, q)
+        base = laws["StabilizedGeodesicController"]
+        base.torque(0.0, q, qd)
+        for name in ("ScrewTrackingController", "IntegralScrewTrackingController", "AdaptiveScrewTrackingController"):
+            if name not in laws:
+                continue
+            ctrl, clock = laws[name], itertools.count(1)
+            ctrl.torque(0.0, q, qd)
+            _, _, ratio = _alternating(
+                lambda ctrl=ctrl, clock=clock: ctrl.torque(1e-6 * next(clock), q, qd),
+                lambda: base.torque(0.0, q, qd),
+                number,
+                repeat,
+            )
+            print(f"| {arm} | {name} | {ratio:.2f} | 1.3 | {_verdict(ratio, 1.3)} |")
+    print("\nTarget 3: the 7-joint Panda's law (full task, posture null space) at most 1.5x the six-joint law.\n")
+    print("| controller | Panda / six-joint arm | ratio | target | |")
+    print("|---|---|---:|---:|---|")
+    panda = [a for a in arms if a[1].n == 7]
+    for arm7, robot7, q7 in panda:
+        qd7 = np.linspace(-0.3, 0.3, 7)
+        laws7 = _target_laws(robot7, q7)
+        for arm6, robot6, q6 in (a for a in arms if a[1].n == 6):
+            qd6 = np.linspace(-0.3, 0.3, 6)
+            laws6 = _target_laws(robot6, q6)
+            for name in ("StabilizedGeodesicController", "ScrewTrackingController"):
+                c7, c6 = laws7[name], laws6[name]
+                c7.torque(0.0, q7, qd7)
+                c6.torque(0.0, q6, qd6)
+                _, _, ratio = _alternating(
+                    lambda c7=c7: c7.torque(0.0, q7, qd7), lambda c6=c6: c6.torque(0.0, q6, qd6), number, repeat
+                )
+                print(f"| {name} | {arm7} / {arm6} | {ratio:.2f} | 1.5 | {_verdict(ratio, 1.5)} |")
+        for name in ("StabilizedGeodesicController", "ScrewTrackingController"):
+            us = torque_us[arm7, name]
+            print(
+                f"\n{arm7} {name}.torque {us:.2f} us from Python against 7.2 us quoted for a C++ Pinocchio "
+                f"operational-space step with null space (issue 16): {_verdict(us, 7.2)}"
+            )
+
+
 def batched(robot, batch, repeat):
     rng = np.random.default_rng(3)
     Q = np.array(robot.configurations["qn"]) + rng.uniform(-0.3, 0.3, (batch, 6))
@@ -225,6 +339,8 @@ def main(argv=None):
     for arm, robot, q_arm in arms:
         print(f"\n{arm}:")
         controller_costs(robot, q_arm, number // 5, repeat)
+    panda = models.panda()
+    speed_targets(arms + [("Panda", panda, np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]))], number, repeat)
     batched(puma, batch, repeat)
     closed_loop(puma, duration)
 

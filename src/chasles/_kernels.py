@@ -845,6 +845,19 @@ def _task_step(
     Jt = tw[17 : 17 + k, 0:n]
     rhs = tw[23, 0:k]
     for r in range(k):
+        # a row of the identity (the usual task rows) selects; any other row multiplies
+        pick = -1
+        if not tool_frame:
+            for c in range(6):
+                if T[r, c] == 1.0 and pick == -1:
+                    pick = c
+                elif T[r, c] != 0.0:
+                    pick = -2
+        if pick >= 0:
+            for i in range(n):
+                Jt[r, i] = work[i, pick]
+            rhs[r] = full[pick]
+            continue
         for i in range(n):
             x = 0.0
             for c in range(6):

@@ -497,6 +497,9 @@ class TwistLaw:
         self._links, self._home = p.links, p.home
         self._rest_slice = slice(lk.JOINTS, lk.JOINTS + n)
         self._step = fast._k_law().law_step_one
+        # What the common case needs, in one tuple (attribute reads cost ~40 ns each here).
+        self._fast = (self._step, p.links, p.home, law, self.diagnostics.counts, n)
+        self._hooks = update is not None or self._posture is not None
 
     def torque(self, t: float, q, qd) -> np.ndarray:
         """Joint torques, shape (n,), N m, at time ``t`` (s) for the measured ``q``, ``qd``.
@@ -528,26 +531,40 @@ class TwistLaw:
         ValueError
             If ``t``, ``q`` or ``qd`` is not finite or has the wrong shape.
         """
-        law = self._law
-        if law is None:
+        if self._law is not None and not self._hooks:  # the common case: one compiled call
+            step, links, home, law, counts, n = self._fast
+            tau = np.empty(n)
+            try:
+                code = step(links, home, law, t, q, qd, tau, counts)
+            except TypeError:
+                return self._torque_general(t, q, qd)
+            if code:
+                self._compiled_failure(code, t, q, qd)
+            return tau
+        return self._torque_general(t, q, qd)
+
+    def _torque_general(self, t, q, qd):
+        """:meth:`torque` with the per-call hooks, input conversion and the other methods."""
+        if self._law is None:
             if self.method != "fast":
                 return self._torque_numpy(t, q, qd)
             self._compile()
-            law = self._law
+        step, links, home, law, counts, n = self._fast
         if self._law_update is not None:
             self._law_update(t, q, qd)
-        tau = np.empty(self._n)
+        tau = np.empty(n)
         try:
-            code = self._step(self._links, self._home, law, t, q, qd, tau, self.diagnostics.counts)
+            code = step(links, home, law, t, q, qd, tau, counts)
         except TypeError:  # not float64 arrays (or read-only ones): convert, check, and call again
             t = se3.as_real(t, "t")
             q, qd = self._state(q, qd)
-            code = self._step(self._links, self._home, law, t, q, qd, tau, self.diagnostics.counts)
+            code = step(links, home, law, t, q, qd, tau, counts)
         if code:
             self._compiled_failure(code, t, q, qd)
         if self._posture is not None:  # the posture taken from the first q, for the user to see
             self._posture.q_rest = law[self._rest_slice].copy()
             self._posture = None
+            self._hooks = self._law_update is not None
         return tau
 
     def _compiled_failure(self, code, t, q, qd):
