@@ -44,9 +44,12 @@ as the base acceleration ``(0, -gravity)``.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
-from numba import boolean, float64, int64, njit
+from numba import boolean, float64, get_num_threads, int64, njit, prange, set_num_threads
+
+from . import _jit_cache
 
 # Driver signatures: C-contiguous, writable float64 arrays only. Given
 # explicitly, they compile (or load from the cache) when this module is
@@ -57,22 +60,22 @@ _A2 = float64[:, ::1]
 _A3 = float64[:, :, ::1]
 _SIG = {
     "fk_one": int64(_A2, _A2, _A1, _A2),
-    "fk_batch": int64(_A2, _A2, _A2, _A3),
+    "fk_batch": int64(_A2, _A2, _A2, _A3, int64),
     "jacobian_one": int64(_A2, _A1, _A2),
-    "jacobian_batch": int64(_A2, _A2, _A3),
+    "jacobian_batch": int64(_A2, _A2, _A3, int64),
     "jdot_qd_one": int64(_A2, _A1, _A1, _A1),
-    "jdot_qd_batch": int64(_A2, _A2, _A2, _A2),
+    "jdot_qd_batch": int64(_A2, _A2, _A2, _A2, int64),
     "dynamics_one": int64(_A2, _A1, _A1, _A1, _A1, _A1, boolean, boolean, _A1),
-    "dynamics_batch": int64(_A2, _A2, _A2, _A2, _A1, _A2, boolean, boolean, _A2),
+    "dynamics_batch": int64(_A2, _A2, _A2, _A2, _A1, _A2, boolean, boolean, _A2, int64),
     "mass_matrix_one": int64(_A2, _A1, _A2),
-    "mass_matrix_batch": int64(_A2, _A2, _A3),
+    "mass_matrix_batch": int64(_A2, _A2, _A3, int64),
     "twist_control_one": int64(_A2, _A1, _A1, _A1, float64, _A1, boolean, float64, _A1, _A1),
-    "twist_control_batch": int64(_A2, _A2, _A2, _A2, float64, _A1, boolean, float64, _A2, _A1),
+    "twist_control_batch": int64(_A2, _A2, _A2, _A2, float64, _A1, boolean, float64, _A2, _A1, int64),
     "twist_control_task_one": int64(
         _A2, _A2, _A1, _A1, _A1, float64, _A1, boolean, float64, _A2, boolean, boolean, _A1, _A1, _A1
     ),
     "rk4_one": int64(_A2, _A1, _A1, _A1, _A1, float64, int64, boolean, _A1, _A1),
-    "rk4_batch": int64(_A2, _A2, _A2, _A2, _A1, float64, int64, boolean, _A2, _A2),
+    "rk4_batch": int64(_A2, _A2, _A2, _A2, _A1, float64, int64, boolean, _A2, _A2, int64),
 }
 
 # ----------------------------------------------------------------- layouts
@@ -870,10 +873,76 @@ def _twist_control_task(
     return sigma_min
 
 
-# ------------------------------------------------------------------ drivers
-# Each driver returns 0, or the 1-based position of the first non-finite
-# input; the single-state drivers return -1 on a wrong shape or parameter
-# (chasles.fast then checks the input in Python and says what is wrong).
+# ---------------------------------------------------------- batches on cores
+# Every *_batch driver cuts its stack into one contiguous chunk per thread and
+# runs the chunks under prange, each with its own workspace; the per-state
+# arithmetic is the serial one, so the results equal the single-state
+# drivers' bit for bit. The thread count is numba's, read by the Python
+# stand-in below at each call (NUMBA_NUM_THREADS, or numba.set_num_threads in
+# the calling thread) and passed in, because numba cannot cache a kernel that
+# reads it itself. With one thread, or a stack too small to pay for waking
+# the pool, the same loop runs serially and no parallel region is entered.
+# The *_one drivers are serial.
+_PAR = dict(_OPTS, parallel=True)
+# A thread's chunk should hold at least this many states: a parallel launch
+# costs a few us, and a chunk several times that (kinematics take about 0.3
+# us a state, dynamics and the law 0.5-2 us). Measured in benchmarks/RESULTS.md.
+_MIN_KINEMATICS = 256
+_MIN_DYNAMICS = 64
+
+
+@njit(**_OPTS)
+def _chunks(size, per_chunk, threads):
+    """Chunks of a stack of ``size`` states on ``threads`` threads: 1 (serial) unless each gets ``per_chunk``."""
+    if threads < 2 or size < 2 * per_chunk:
+        return 1
+    return min(threads, size // per_chunk)
+
+
+def _batch_driver(sig_name):
+    """Bind a parallel driver's name to a Python stand-in that compiles it on first use.
+
+    A parfor compiles several times slower than a serial loop and a program
+    uses few of the drivers, so each compiles (with its explicit signature,
+    or loads from the disk cache) on its first call, announced when the
+    cache is cold; every call then passes ``numba.get_num_threads()``.
+    """
+
+    def lazy(py_func):
+        compiled = None
+
+        def driver(*args):
+            nonlocal compiled
+            if compiled is None:
+                what = f"the multi-core {py_func.__name__.removesuffix('_batch')} kernel for stacks of states"
+                with _jit_cache.announcement(py_func, what, _jit_cache.BATCH_SECONDS):
+                    compiled = njit(_SIG[sig_name], **_PAR)(py_func)
+            return compiled(*args, get_num_threads())
+
+        driver.__name__ = driver.__qualname__ = py_func.__name__
+        driver.__doc__ = py_func.__doc__
+        driver.py_func = py_func
+        return driver
+
+    return lazy
+
+
+def _serial_after_fork():
+    # GNU OpenMP (numba's "omp" layer) kills a forked child that enters a
+    # parallel region its parent had used: forked children (process pools)
+    # run the batches serially, which never enters one.
+    from numba.np.ufunc import parallel
+
+    if getattr(parallel, "_is_initialized", True):
+        set_num_threads(1)
+
+
+os.register_at_fork(after_in_child=_serial_after_fork)
+
+
+# The drivers below have explicit signatures: they compile (or load from the
+# disk cache) as this module is imported. Say so first when the cache is cold.
+_jit_cache.announce_if_cold(_cross.py_func, "the numerical kernels", _jit_cache.IMPORT_SECONDS, whole_module=True)
 
 
 @njit(**_OPTS)
@@ -905,15 +974,26 @@ def fk_one(links, home, q, out):
     return 0
 
 
-@njit(_SIG["fk_batch"], **_OPTS)
-def fk_batch(links, home, q, out):
-    if not _all_finite(q):
-        return 2
+@njit(**_OPTS)
+def _fk_rows(links, home, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))
-    for b in range(q.shape[0]):
+    for b in range(lo, hi):
         _kinematics(links, q[b], work, False, pose)
         _compose_home(pose, home, out[b])
+
+
+@_batch_driver("fk_batch")
+def fk_batch(links, home, q, out, threads):
+    if not _all_finite(q):
+        return 2
+    size = q.shape[0]
+    chunks = _chunks(size, _MIN_KINEMATICS, threads)
+    if chunks == 1:
+        _fk_rows(links, home, q, out, 0, size)
+    else:
+        for c in prange(chunks):
+            _fk_rows(links, home, q, out, c * size // chunks, (c + 1) * size // chunks)
     if not _all_finite(out):
         return OVERFLOW
     return 0
@@ -942,15 +1022,26 @@ def jacobian_one(links, q, out):
     return 0
 
 
-@njit(_SIG["jacobian_batch"], **_OPTS)
-def jacobian_batch(links, q, out):
-    if not _all_finite(q):
-        return 2
+@njit(**_OPTS)
+def _jacobian_rows(links, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))
-    for b in range(q.shape[0]):
+    for b in range(lo, hi):
         _kinematics(links, q[b], work, False, pose)
         _copy_jacobian(work, out[b])
+
+
+@_batch_driver("jacobian_batch")
+def jacobian_batch(links, q, out, threads):
+    if not _all_finite(q):
+        return 2
+    size = q.shape[0]
+    chunks = _chunks(size, _MIN_KINEMATICS, threads)
+    if chunks == 1:
+        _jacobian_rows(links, q, out, 0, size)
+    else:
+        for c in prange(chunks):
+            _jacobian_rows(links, q, out, c * size // chunks, (c + 1) * size // chunks)
     if not _all_finite(out):
         return OVERFLOW
     return 0
@@ -974,17 +1065,28 @@ def jdot_qd_one(links, q, qd, out):
     return 0
 
 
-@njit(_SIG["jdot_qd_batch"], **_OPTS)
-def jdot_qd_batch(links, q, qd, out):
+@njit(**_OPTS)
+def _jdot_qd_rows(links, q, qd, out, lo, hi):
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        _kinematics(links, q[b], work, False, pose)
+        _jdot_qd(work, qd[b], out[b])
+
+
+@_batch_driver("jdot_qd_batch")
+def jdot_qd_batch(links, q, qd, out, threads):
     if not _all_finite(q):
         return 2
     if not _all_finite(qd):
         return 3
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    for b in range(q.shape[0]):
-        _kinematics(links, q[b], work, False, pose)
-        _jdot_qd(work, qd[b], out[b])
+    size = q.shape[0]
+    chunks = _chunks(size, _MIN_KINEMATICS, threads)
+    if chunks == 1:
+        _jdot_qd_rows(links, q, qd, out, 0, size)
+    else:
+        for c in prange(chunks):
+            _jdot_qd_rows(links, q, qd, out, c * size // chunks, (c + 1) * size // chunks)
     if not _all_finite(out):
         return OVERFLOW
     return 0
@@ -1026,19 +1128,33 @@ def inverse_dynamics_one(links, q, qd, qdd, gravity, wrench, has_wrench, frictio
     return 0
 
 
-@njit(_SIG["dynamics_batch"], **_OPTS)
-def inverse_dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out):
+@njit(**_OPTS)
+def _inverse_dynamics_rows(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, lo, hi):
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        _kinematics(links, q[b], work, True, pose)
+        _rnea(links, work, qd[b], qdd[b], gravity, wrench[b if has_wrench else 0], has_wrench, friction, out[b])
+
+
+@_batch_driver("dynamics_batch")
+def inverse_dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, threads):
     """``wrench`` has shape (B, 6) (broadcast by the caller) or is ignored."""
     bad = _check4(q, qd, qdd, gravity)
     if bad:
         return bad
     if has_wrench and not _all_finite(wrench):
         return 6
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    for b in range(q.shape[0]):
-        _kinematics(links, q[b], work, True, pose)
-        _rnea(links, work, qd[b], qdd[b], gravity, wrench[b if has_wrench else 0], has_wrench, friction, out[b])
+    size = q.shape[0]
+    chunks = _chunks(size, _MIN_DYNAMICS, threads)
+    if chunks == 1:
+        _inverse_dynamics_rows(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, 0, size)
+    else:
+        for c in prange(chunks):
+            _inverse_dynamics_rows(
+                links, q, qd, qdd, gravity, wrench, has_wrench, friction, out,
+                c * size // chunks, (c + 1) * size // chunks,
+            )  # fmt: skip
     if not _all_finite(out):
         return OVERFLOW
     return 0
@@ -1059,15 +1175,26 @@ def mass_matrix_one(links, q, out):
     return 0
 
 
-@njit(_SIG["mass_matrix_batch"], **_OPTS)
-def mass_matrix_batch(links, q, out):
-    if not _all_finite(q):
-        return 2
+@njit(**_OPTS)
+def _mass_matrix_rows(links, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))
-    for b in range(q.shape[0]):
+    for b in range(lo, hi):
         _kinematics(links, q[b], work, True, pose)
         _mass_matrix(links, work, out[b])
+
+
+@_batch_driver("mass_matrix_batch")
+def mass_matrix_batch(links, q, out, threads):
+    if not _all_finite(q):
+        return 2
+    size = q.shape[0]
+    chunks = _chunks(size, _MIN_DYNAMICS, threads)
+    if chunks == 1:
+        _mass_matrix_rows(links, q, out, 0, size)
+    else:
+        for c in prange(chunks):
+            _mass_matrix_rows(links, q, out, c * size // chunks, (c + 1) * size // chunks)
     if not _all_finite(out):
         return OVERFLOW
     return 0
@@ -1090,16 +1217,11 @@ def forward_dynamics_one(links, q, qd, tau, gravity, wrench, has_wrench, frictio
     return 0
 
 
-@njit(_SIG["dynamics_batch"], **_OPTS)
-def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, friction, out):
-    bad = _check4(q, qd, tau, gravity)
-    if bad:
-        return bad
-    if has_wrench and not _all_finite(wrench):
-        return 6
+@njit(**_OPTS)
+def _forward_dynamics_rows(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, lo, hi):
     work, square, vecs = new_work(links.shape[0])
     pose = np.empty((3, 4))
-    for b in range(q.shape[0]):
+    for b in range(lo, hi):
         _forward_dynamics(
             links,
             q[b],
@@ -1115,6 +1237,25 @@ def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, frict
             pose,
             out[b],
         )
+
+
+@_batch_driver("dynamics_batch")
+def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, threads):
+    bad = _check4(q, qd, tau, gravity)
+    if bad:
+        return bad
+    if has_wrench and not _all_finite(wrench):
+        return 6
+    size = q.shape[0]
+    chunks = _chunks(size, _MIN_DYNAMICS, threads)
+    if chunks == 1:
+        _forward_dynamics_rows(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, 0, size)
+    else:
+        for c in prange(chunks):
+            _forward_dynamics_rows(
+                links, q, qd, tau, gravity, wrench, has_wrench, friction, out,
+                c * size // chunks, (c + 1) * size // chunks,
+            )  # fmt: skip
     if not _all_finite(out):
         return OVERFLOW
     return 0
@@ -1141,18 +1282,32 @@ def twist_control_one(links, q, qd, twist_rate, twist_gain, gravity, friction, d
     return 0
 
 
-@njit(_SIG["twist_control_batch"], **_OPTS)
-def twist_control_batch(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma):
-    bad = _check4(q, qd, twist_rate, gravity)
-    if bad:
-        return bad
+@njit(**_OPTS)
+def _twist_control_rows(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma, lo, hi):
     work, _, vecs = new_work(links.shape[0])
     pose = np.empty((3, 4))
     svd = np.empty((15, 6))
-    for b in range(q.shape[0]):
+    for b in range(lo, hi):
         sigma[b] = _twist_control(
             links, q[b], qd[b], twist_rate[b], twist_gain, gravity, friction, damping, work, vecs, pose, svd, tau[b]
         )
+
+
+@_batch_driver("twist_control_batch")
+def twist_control_batch(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma, threads):
+    bad = _check4(q, qd, twist_rate, gravity)
+    if bad:
+        return bad
+    size = q.shape[0]
+    chunks = _chunks(size, _MIN_DYNAMICS, threads)
+    if chunks == 1:
+        _twist_control_rows(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma, 0, size)
+    else:
+        for c in prange(chunks):
+            _twist_control_rows(
+                links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma,
+                c * size // chunks, (c + 1) * size // chunks,
+            )  # fmt: skip
     return 0
 
 
@@ -1171,15 +1326,31 @@ def rk4_one(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out):
     return 0
 
 
-@njit(_SIG["rk4_batch"], **_OPTS)
-def rk4_batch(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out):
+@njit(**_OPTS)
+def _rk4_rows(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out, lo, hi):
+    work, square, vecs = new_work(links.shape[0])
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        _rk4(links, q[b], qd[b], tau[b], dt, substeps, gravity, friction, work, square, vecs, pose, q_out[b], qd_out[b])
+
+
+@_batch_driver("rk4_batch")
+def rk4_batch(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out, threads):
     bad = _check4(q, qd, tau, gravity)
     if bad:
         return bad
-    work, square, vecs = new_work(links.shape[0])
-    pose = np.empty((3, 4))
-    for b in range(q.shape[0]):
-        _rk4(links, q[b], qd[b], tau[b], dt, substeps, gravity, friction, work, square, vecs, pose, q_out[b], qd_out[b])
+    size = q.shape[0]
+    # one RK4 substep is four forward dynamics
+    chunks = _chunks(size * 4 * substeps, _MIN_DYNAMICS, threads)
+    if chunks == 1:
+        _rk4_rows(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out, 0, size)
+    else:
+        chunks = min(chunks, size)
+        for c in prange(chunks):
+            _rk4_rows(
+                links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out,
+                c * size // chunks, (c + 1) * size // chunks,
+            )  # fmt: skip
     if not (_all_finite(q_out) and _all_finite(qd_out)):
         return OVERFLOW
     return 0

@@ -746,6 +746,8 @@ def main(argv=None) -> int:
         0, 1, 2, 130 or 141, as the module docstring's table says.
     """
     args = build_parser().parse_args(argv)
+    if getattr(args, "quiet", False):
+        os.environ["CHASLES_QUIET"] = "1"  # no "compiling the kernels" line either (chasles._jit_cache)
     previous = warnings.formatwarning
     warnings.formatwarning = _one_line_warning
     try:

@@ -1,0 +1,100 @@
+"""One line on stderr when numba is about to compile chasles' kernels (its disk cache is cold).
+
+numba compiles the kernels of :mod:`chasles._kernels` the first time they
+are imported in a new environment (or after the source changed) and caches
+them on disk (``__pycache__`` next to the source, or ``NUMBA_CACHE_DIR``);
+later processes load them in well under a second. The compile takes tens of
+seconds, which looks like a hang, so it is announced, once per compile, by
+one line on stderr, *before* it starts.
+
+Why a plain stderr line, not :mod:`warnings` or :mod:`logging`: nothing is
+wrong (a warning would be filtered once per location and read as a fault),
+and a record at INFO is invisible unless the program configures logging,
+which scripts and notebooks rarely do, so the wait would go unexplained.
+``chasles``' command line writes its chatter to stderr too. A library user
+silences the line with the environment variable ``CHASLES_QUIET=1``; the
+command line's ``--quiet`` sets it.
+
+The check is cheap (a directory listing and two small reads): the cache is
+warm when an index file of the module (``<module>.*.nbi``) in numba's cache
+directory was written by this numba version for this exact source file
+(numba's own freshness stamp: the source's sha256 in numba 0.68, its
+modification time and size in older versions).
+Anything unexpected (another numba's cache layout) counts as warm: the
+line is a courtesy and must never break an import.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+
+# Cold compile times on the 2-core development machine (benchmarks/RESULTS.md).
+IMPORT_SECONDS = 16
+BATCH_SECONDS = 3
+
+
+def quiet() -> bool:
+    """True when ``CHASLES_QUIET`` is set to anything but ``""`` or ``"0"``."""
+    return os.environ.get("CHASLES_QUIET", "") not in ("", "0")
+
+
+def _index_is_fresh(path: str, version: str, stamp) -> bool:
+    import pickle
+
+    try:
+        with open(path, "rb") as f:
+            if pickle.load(f) != version:
+                return False
+            fresh, _overloads = pickle.loads(f.read())
+    except Exception:
+        return False
+    return fresh == stamp
+
+
+def is_cold(py_func, whole_module: bool = False) -> bool:
+    """Will numba compile ``py_func`` (or, with ``whole_module``, its module) rather than load it?"""
+    try:
+        import numba
+        from numba.core import config
+        from numba.core.caching import FunctionCache
+
+        if config.DISABLE_JIT:
+            return False
+        cache = FunctionCache(py_func)
+        stamp = cache._impl.locator.get_source_stamp()
+        if not whole_module:
+            return not _index_is_fresh(cache._cache_file._index_path, numba.__version__, stamp)
+        directory = cache.cache_path
+        module = os.path.splitext(os.path.basename(py_func.__code__.co_filename))[0]
+        names = [n for n in os.listdir(directory) if n.startswith(module + ".") and n.endswith(".nbi")]
+        return not any(_index_is_fresh(os.path.join(directory, n), numba.__version__, stamp) for n in names)
+    except FileNotFoundError:
+        return True  # no cache directory yet
+    except Exception:
+        return False
+
+
+def announce(what: str, seconds: float) -> None:
+    """Write the one line, unless ``CHASLES_QUIET``."""
+    if quiet():
+        return
+    sys.stderr.write(
+        f"chasles: compiling {what} for this machine (once, about {seconds:g} s; "
+        "later runs load them from the cache; CHASLES_QUIET=1 silences this line)\n"
+    )
+    sys.stderr.flush()
+
+
+def announce_if_cold(py_func, what: str, seconds: float, whole_module: bool = False) -> None:
+    """Announce ``what`` if compiling ``py_func`` (or its module) will miss the cache."""
+    if not quiet() and is_cold(py_func, whole_module):
+        announce(what, seconds)
+
+
+@contextlib.contextmanager
+def announcement(py_func, what: str, seconds: float):
+    """:func:`announce_if_cold`, then run the block (the compile)."""
+    announce_if_cold(py_func, what, seconds)
+    yield
