@@ -5,6 +5,7 @@ Run::
 
     python benchmarks/bench_kernels.py            # full run (about 2 minutes)
     python benchmarks/bench_kernels.py --quick    # a few repetitions, for CI
+    python benchmarks/bench_kernels.py --threads-only   # only "batches on all cores"
 
 Arms: chasles' ``puma560()`` and the UR5 URDF of example-robot-data (loaded by
 ``chasles.load_urdf`` and by Pinocchio from the same file). Pinocchio and
@@ -336,6 +337,94 @@ def bench_batch(table, arm, robot, pin_setup, rng, batch):
     table.add(arm, f"inverse_dynamics, {label}", c_id, "pin.rneaInParallel, 2 threads", t_par2, per_call=B)
 
 
+def _thread_rows(arm, robot, pin_setup, rng, states, repeat, targets):
+    """One arm's rows of :func:`bench_threads`; appends its target lines to ``targets``."""
+    import numba
+
+    before = numba.get_num_threads()
+    n = robot.n
+    Q, QD, X = (rng.uniform(-1.0, 1.0, (states, n)) for _ in range(3))
+    calls = {
+        "fk": lambda: fast.fk(robot, Q),
+        "jacobian": lambda: fast.jacobian(robot, Q),
+        "jacobian_rate_qd": lambda: fast.jacobian_rate_qd(robot, Q, QD),
+        "inverse_dynamics": lambda: fast.inverse_dynamics(robot, Q, QD, X),
+        "inverse_dynamics (no friction)": lambda: fast.inverse_dynamics(robot, Q, QD, X, friction=False),
+        "mass_matrix": lambda: fast.mass_matrix(robot, Q),
+        "forward_dynamics": lambda: fast.forward_dynamics(robot, Q, QD, X),
+        "rk4_step (1 ms)": lambda: fast.rk4_step(robot, Q, QD, X, 1e-3),
+        "twist_control_torque (the batched law)": lambda: fast.twist_control_torque(robot, Q, QD, X),
+    }
+    if pin_setup is not None:
+        import pinocchio as pin
+
+        model = pin_setup[0]
+        pool = pin.ModelPool(model, 2)
+        qT, vT, aT = (np.asfortranarray(x.T) for x in (Q, QD, X))
+        tau = np.zeros((n, states), order="F")
+        for t in (1, 2):
+            calls[f"pin.rneaInParallel, {t} thread(s)"] = lambda t=t: pin.rneaInParallel(t, pool, qT, vT, aT, tau)
+    per_state = {}
+    for name, fn in calls.items():
+        fn()  # compiles the batch kernel if the cache is cold
+        runs = {1: [], 2: []}
+        for _ in range(repeat):
+            for t in (1, 2):
+                numba.set_num_threads(t)
+                number = 3
+                runs[t].append(timeit.timeit(fn, number=number) / number / states * 1e6)
+        numba.set_num_threads(before)
+        one, two = statistics.median(runs[1]), statistics.median(runs[2])
+        per_state[name] = (one, two)
+        if name.startswith("pin."):
+            continue
+        print(f"| {arm} | {name} | {one:.3f} | {two:.3f} | {one / two:.2f} |", flush=True)
+        if name != "inverse_dynamics (no friction)":
+            targets.append((f"{arm}: `fast.{name.split(' ')[0]}` stack scales >= 1.7x on 2 threads", one / two))
+    for t in (1, 2):
+        key = f"pin.rneaInParallel, {t} thread(s)"
+        if key in per_state:
+            us = per_state[key][0]
+            print(f"| {arm} | {key} | {us:.3f} (its own threads; numba's setting ignored) | | |")
+    key = "pin.rneaInParallel, 2 thread(s)"
+    if key in per_state:
+        ours = per_state["inverse_dynamics (no friction)"][1]
+        theirs = per_state[key][0]
+        targets.append(
+            (
+                f"{arm}: batched inverse_dynamics (no friction) with 2 threads no slower than "
+                f"pin.rneaInParallel(2, ...) ({ours:.3f} vs {theirs:.3f} us/state)",
+                ours / theirs,
+            )
+        )
+
+
+def bench_threads(arms, pin_setups, rng, states: int, repeat: int):
+    """Batches on all cores: per-state time of each ``fast.*`` stack with 1 and 2 numba threads.
+
+    Runs alternate between the thread counts (a change in machine load biases
+    neither); each figure is the median of ``repeat`` runs. Returns the target
+    lines: (target, measured, met).
+    """
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        print(f"\nbatches on all cores: skipped, numba has {numba.config.NUMBA_NUM_THREADS} thread")
+        return []
+    print(f"\nbatches on all cores: {states} states a call")
+    targets = []
+    print("| arm | function | 1 thread (us/state) | 2 threads (us/state) | scaling (1 / 2) |")
+    print("|---|---|---:|---:|---:|")
+    for (arm, robot), pin_setup in zip(arms, pin_setups, strict=True):
+        _thread_rows(arm, robot, pin_setup, rng, states, repeat, targets)
+    print(f"\nthreading layer: {numba.threading_layer()}")
+    print("\n| target | measured | |\n|---|---:|---|")
+    for target, measured in targets:
+        ok = measured <= 1.0 if "no slower" in target else measured >= 1.7
+        print(f"| {target} | {measured:.2f} | {'met' if ok else 'missed'} |")
+    return targets
+
+
 def closed_loop(robot, ticks: int, friction: bool = True, dt: float = 1e-3):
     """Wall time of ``ticks`` steps of the stabilised geodesic law on the fast path, plant = fast.rk4_step.
 
@@ -359,6 +448,7 @@ def closed_loop(robot, ticks: int, friction: bool = True, dt: float = 1e-3):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="a few repetitions, to check the script runs (CI)")
+    parser.add_argument("--threads-only", action="store_true", help="only the section 'batches on all cores'")
     args = parser.parse_args(argv)
     number, repeat, mr_number, batch = (20, 3, 1, 200) if args.quick else (5000, 7, 5, 10_000)
     rng = np.random.default_rng(6)
@@ -394,16 +484,30 @@ def main(argv=None):
     else:
         print("example-robot-data's UR5 URDF not found: UR5 rows skipped")
 
+    if args.threads_only:
+        pin_setups = []
+        for _name, _robot, pin_factory, _rtb in arms:
+            try:
+                pin_setups.append(pin_factory())
+            except Exception:
+                pin_setups.append(None)
+        bench_threads([(a[0], a[1]) for a in arms], pin_setups, rng, 2000 if args.quick else 10_000, repeat)
+        return
+
     table = Table(number, repeat, mr_number)
     header()
+    pin_setups = []
     for name, robot, pin_factory, rtb_robot in arms:
         try:
             pin_setup = pin_factory()
         except Exception as exc:
             print(f"| {name} | Pinocchio | skipped: {exc} |")
             pin_setup = None
+        pin_setups.append(pin_setup)
         bench_arm(table, name, robot, pin_setup, rtb_robot, rng)
         bench_batch(table, name, robot, pin_setup, rng, batch)
+
+    bench_threads([(a[0], a[1]) for a in arms], pin_setups, rng, 2000 if args.quick else 10_000, repeat)
 
     ticks = 200 if args.quick else 10_000
     wall, err = closed_loop(puma, ticks)
