@@ -214,7 +214,7 @@ def speed_targets(arms, number, repeat):
         for name, ctrl in _target_laws(robot, q).items():
             clock = itertools.count(1)
             ctrl.torque(0.0, q, qd)
-            call = lambda ctrl=ctrl, clock=clock: ctrl.torque(1e-6 * next(clock), q, qd)  # noqa: E731
+            call = lambda ctrl=ctrl, clock=clock, q=q, qd=qd: ctrl.torque(1e-6 * next(clock), q, qd)  # noqa: E731
             torque_us[arm, name] = None
             if getattr(ctrl, "_law", None) is None:  # a law with its own step (the adaptive one)
                 torque_us[arm, name] = median_us(call, number, repeat)
@@ -222,9 +222,10 @@ def speed_targets(arms, number, repeat):
                 continue
             step, links, home, law, counts = ctrl._step, ctrl._links, ctrl._home, ctrl._law, ctrl.diagnostics.counts
             tau = np.empty(robot.n)
-            kernel = lambda step=step, links=links, home=home, law=law, c=counts, clock=clock, tau=tau: step(  # noqa: E731
-                links, home, law, 1e-6 * next(clock), q, qd, tau, c
-            )
+
+            def kernel(step=step, links=links, home=home, law=law, c=counts, clock=clock, tau=tau, q=q, qd=qd):
+                return step(links, home, law, 1e-6 * next(clock), q, qd, tau, c)
+
             t_us, k_us, ratio = _alternating(call, kernel, number, repeat)
             torque_us[arm, name] = t_us
             print(f"| {arm} | {name} | {t_us:.2f} | {k_us:.2f} | {ratio:.2f} | 1.25 | {_verdict(ratio, 1.25)} |")
@@ -242,8 +243,8 @@ def speed_targets(arms, number, repeat):
             ctrl, clock = laws[name], itertools.count(1)
             ctrl.torque(0.0, q, qd)
             _, _, ratio = _alternating(
-                lambda ctrl=ctrl, clock=clock: ctrl.torque(1e-6 * next(clock), q, qd),
-                lambda: base.torque(0.0, q, qd),
+                lambda ctrl=ctrl, clock=clock, q=q, qd=qd: ctrl.torque(1e-6 * next(clock), q, qd),
+                lambda base=base, q=q, qd=qd: base.torque(0.0, q, qd),
                 number,
                 repeat,
             )
@@ -263,7 +264,10 @@ def speed_targets(arms, number, repeat):
                 c7.torque(0.0, q7, qd7)
                 c6.torque(0.0, q6, qd6)
                 _, _, ratio = _alternating(
-                    lambda c7=c7: c7.torque(0.0, q7, qd7), lambda c6=c6: c6.torque(0.0, q6, qd6), number, repeat
+                    lambda c7=c7, q7=q7, qd7=qd7: c7.torque(0.0, q7, qd7),
+                    lambda c6=c6, q6=q6, qd6=qd6: c6.torque(0.0, q6, qd6),
+                    number,
+                    repeat,
                 )
                 print(f"| {name} | {arm7} / {arm6} | {ratio:.2f} | 1.5 | {_verdict(ratio, 1.5)} |")
         for name in ("StabilizedGeodesicController", "ScrewTrackingController"):

@@ -32,7 +32,7 @@ from chasles import control, models, paths
 
 @njit(cache=True)
 def _loop_kinematics(links, q, reps):
-    work, square, vecs = K.new_work(links.shape[0])
+    work, _, _ = K.new_work(links.shape[0])
     pose = np.empty((3, 4))
     for _ in range(reps):
         K._kinematics(links, q, work, True, pose)
@@ -42,7 +42,7 @@ def _loop_kinematics(links, q, reps):
 @njit(cache=True)
 def _loop_rate(links, home, law, q, qd, reps):
     n = links.shape[0]
-    work, square, vecs = K.new_work(n)
+    work, _, _ = K.new_work(n)
     pose = np.empty((3, 4))
     scratch = LK.new_law_scratch(n)
     K._kinematics(links, q, work, True, pose)
@@ -60,7 +60,7 @@ def _loop_rate(links, home, law, q, qd, reps):
 
 @njit(cache=True)
 def _loop_jdot(links, q, qd, reps):
-    work, square, vecs = K.new_work(links.shape[0])
+    work, _, _ = K.new_work(links.shape[0])
     pose = np.empty((3, 4))
     out = np.empty(6)
     K._kinematics(links, q, work, True, pose)
@@ -72,7 +72,7 @@ def _loop_jdot(links, q, qd, reps):
 @njit(cache=True)
 def _loop_rnea(links, q, qd, gravity, reps):
     n = links.shape[0]
-    work, square, vecs = K.new_work(n)
+    work, _, _ = K.new_work(n)
     pose = np.empty((3, 4))
     tau = np.empty(n)
     K._kinematics(links, q, work, True, pose)
@@ -84,7 +84,7 @@ def _loop_rnea(links, q, qd, gravity, reps):
 @njit(cache=True)
 def _loop_mass_matrix(links, q, reps):
     n = links.shape[0]
-    work, square, vecs = K.new_work(n)
+    work, square, _ = K.new_work(n)
     pose = np.empty((3, 4))
     K._kinematics(links, q, work, True, pose)
     for _ in range(reps):

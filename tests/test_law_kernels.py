@@ -158,7 +158,7 @@ def test_singular_configurations_raise_or_damp_as_the_numpy_path():
     path = _paths(robot.fk(q0))["helix"]
     for method in ("fast", "numpy"):
         ctrl = ScrewTrackingController(robot, path, 90.0, 19.0, method=method)
-        with pytest.raises(SingularConfigurationError, match="near-singular at q = .* smallest singular value"):
+        with pytest.raises(SingularConfigurationError, match=r"near-singular at q = .* smallest singular value"):
             ctrl.torque(0.0, q, np.zeros(6))
         assert ctrl.diagnostics.steps == 0
     make = lambda m: ScrewTrackingController(robot, path, 90.0, 19.0, method=m, singularity="damped")  # noqa: E731

@@ -38,6 +38,7 @@ import math
 import numpy as np
 from numba import float64, int64, njit
 
+from . import _jit_cache
 from ._kernels import _OPTS, _all_finite, _kinematics, _square_step, _task_step, new_work
 from ._se3_kernels import _exp_into, _log_into
 
@@ -92,6 +93,8 @@ DIAG_WIDTH = 5
 SINGULAR = 300
 #: Returned by the integral law for a ``t`` before the previous step's.
 NOT_MONOTONIC = 301
+# Cold compile of law_step_one on the 2-core development machine, s (benchmarks/RESULTS.md).
+LAW_SECONDS = 8
 
 
 def law_width(n: int) -> int:
@@ -314,6 +317,9 @@ def new_law_scratch(n):
 
 _A1 = float64[::1]
 _A2 = float64[:, ::1]
+
+# law_step_one compiles (or loads from the disk cache) as this module is imported: say so when the cache is cold.
+_jit_cache.announce_if_cold(_progress.py_func, "the control step of the twist laws", LAW_SECONDS, whole_module=True)
 
 
 @njit(int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1), **_OPTS)
