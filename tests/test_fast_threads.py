@@ -19,7 +19,7 @@ from chasles import _jit_cache, fast, models
 
 SRC = str(Path(fast.__file__).resolve().parents[1])
 THREADS = [t for t in (1, 2) if t <= numba.config.NUMBA_NUM_THREADS]
-B = 1100  # above the thresholds of every driver: parallel chunks with 2 threads
+B = 4200  # above the thresholds of every driver (2 x 2048 states): parallel chunks with 2 threads
 
 
 @pytest.fixture(scope="module")
@@ -61,13 +61,13 @@ def test_stack_equals_per_state_calls(puma, rng, threads, case):
     stacked, single = CASES[case]
     Q, QD, X = _states(rng, puma.n)
     got = stacked(puma, Q, QD, X)
-    for b in range(0, B, 37):  # every 37th state: chunk edges and interiors
+    for b in range(0, B, 149):  # every 149th state: chunk edges and interiors
         want = single(puma, Q[b], QD[b], X[b])
         for g, w in zip(got, want, strict=True):
             np.testing.assert_array_equal(g[b], w)
 
 
-@pytest.mark.parametrize("size", [1, 2, 63, 130, 511, 513, 1100])
+@pytest.mark.parametrize("size", [1, 2, 63, 1023, 1025, 4095, 4200])
 def test_one_and_two_threads_agree_at_every_size(puma, rng, size):
     """Serial below the threshold, parallel above: the same numbers."""
     Q, QD, X = _states(rng, puma.n, size)

@@ -940,11 +940,14 @@ def new_task_scratch(n):
 # the pool, the same loop runs serially and no parallel region is entered.
 # The *_one drivers are serial.
 _PAR = dict(_OPTS, parallel=True)
-# A thread's chunk should hold at least this many states: a parallel launch
-# costs a few us, and a chunk several times that (kinematics take about 0.3
-# us a state, dynamics and the law 0.5-2 us). Measured in benchmarks/RESULTS.md.
-_MIN_KINEMATICS = 256
-_MIN_DYNAMICS = 64
+# A thread's chunk should hold at least this many states: about 0.5-1 ms of
+# work (kinematics take about 0.3 us a state, dynamics and the law 0.5-2 us).
+# A parallel launch itself costs a few us, but on a machine whose other core
+# is busy a worker can wait for a scheduler time slice (several ms: a
+# 200-state law batch measured 10 ms against 0.5 ms serial at load 3.8), so
+# a chunk must be long enough that this is not worse than the serial loop.
+_MIN_KINEMATICS = 2048
+_MIN_DYNAMICS = 512
 
 
 @njit(**_OPTS)
