@@ -23,6 +23,7 @@ from .. import dynamics, se3
 from ..errors import SingularConfigurationError
 from ..inertia import SpatialInertia
 from .base import SINGULAR_THRESHOLD, Diagnostics, check_gain, check_model, check_path
+from .task import TASK_COMPONENTS, TASKS, Posture, check_null_space, task_rows
 from .tracking import ScrewTrackingController
 
 __all__ = [
@@ -326,6 +327,73 @@ class RockingPath:
         return xdd[0] * s1 + xdd[1] * moved + xd[1] * xd[0] * se3.bracket(s1, moved)
 
 
+# ------------------------------------------- the null-space reference rate
+class _PostureRate:
+    """A :class:`~chasles.control.task.Posture` at the velocity level: ``z(q)`` and ``dz/dt``.
+
+    ``z = (kp (q_rest - q) + push(q)) / kd``, the joint rate at which the
+    posture spring's acceleration ``kp (q_rest - q) - kd qd + push(q)``
+    vanishes (its overdamped limit: a first-order pull toward ``q_rest`` at
+    ``kp / kd`` 1/s), and ``dz/dt = (-kp qd + dpush/dt) / kd``, exact
+    (``push`` is piecewise linear in ``q``).
+    """
+
+    def __init__(self, posture: Posture):
+        if not posture.kd > 0:
+            raise ValueError(
+                f"the adaptive law's posture reference z = (kp (q_rest - q) + push) / kd needs kd > 0, "
+                f"got kd = {posture.kd!r}"
+            )
+        self.posture = posture
+
+    def reset(self) -> None:
+        """Forget a rest posture taken from a measured ``q``."""
+        self.posture.reset()
+
+    def __call__(self, t: float, q: np.ndarray, qd: np.ndarray):
+        """``(z, dz/dt)``, each shape (n,), rad/s and rad/s^2.
+
+        Parameters
+        ----------
+        t : float
+            Time, s (unused).
+        q, qd : numpy.ndarray, shape (n,)
+            Measured joint coordinates and rates.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            The reference rate and its time derivative along ``qd``.
+        """
+        p = self.posture
+        if p.q_rest is None:
+            p.q_rest = np.array(q, dtype=float)
+        z = p.kp * (p.q_rest - q)
+        dz = -p.kp * qd
+        if p.limit_gain:
+            below, above = q < p._lo, q > p._hi
+            z = z + p.limit_gain * (np.maximum(p._lo - q, 0.0) - np.maximum(q - p._hi, 0.0))
+            dz = dz - p.limit_gain * np.where(below | above, qd, 0.0)
+        return z / p.kd, dz / p.kd
+
+
+def _null_reference(null_space, robot):
+    """The null-space reference rate as a callable ``(t, q, qd) -> (z, dz/dt)``, or ``None`` for zero."""
+    if isinstance(null_space, str) and null_space not in ("posture", "none"):
+        raise ValueError(
+            f"null_space must be 'posture', 'none', a Posture or a callable (t, q, qd) -> (z, dz/dt), "
+            f"got {null_space!r}"
+        )
+    if null_space is None or isinstance(null_space, str | Posture):
+        task = check_null_space(null_space, robot)  # binds a Posture to the robot's limits
+        return None if task is None else _PostureRate(task)
+    if callable(null_space):
+        return null_space
+    raise ValueError(
+        f"null_space must be 'posture', 'none', a Posture or a callable (t, q, qd) -> (z, dz/dt), got {null_space!r}"
+    )
+
+
 # ------------------------------------------------------------ the adaptive law
 class AdaptiveScrewTrackingController:
     r"""Screw tracking whose model parameters are estimated online (Slotine & Li, on SE(3)).
@@ -515,6 +583,10 @@ class AdaptiveScrewTrackingController:
         threshold: float = SINGULAR_THRESHOLD,
         damping: float = 0.05,
         record: bool = False,
+        task=None,
+        inverse: str = "pseudo",
+        null_space="posture",
+        q_rest=None,
     ):
         self.model = check_model(model)
         self.path = check_path(path)
@@ -563,8 +635,39 @@ class AdaptiveScrewTrackingController:
         self.threshold = check_gain(threshold, "threshold", allow_zero=False)
         self.damping = check_gain(damping, "damping", allow_zero=False)
         self.record = bool(record)
+        self._setup_task(task, inverse, null_space, q_rest)
         self._setup(_payload_parameters(payload_estimate))
         self.reset()
+
+    def _setup_task(self, task, inverse, null_space, q_rest) -> None:
+        """The controlled rows, the inverse and the null-space reference (see Notes)."""
+        n = self.model.n
+        if inverse != "pseudo":
+            raise ValueError(
+                f"inverse must be 'pseudo' for the adaptive law, got {inverse!r}: its reference rates q_r use "
+                "J_t' (J_t J_t')^-1, whose derivative needs no mass-matrix derivative (see the Notes of "
+                "AdaptiveScrewTrackingController)"
+            )
+        self.inverse = inverse
+        self.task_rows = task_rows(task, n)
+        self.task = next((name for name, r in TASKS.items() if r == self.task_rows), self.task_rows)
+        self.controlled_directions = tuple(TASK_COMPONENTS[i] for i in self.task_rows)
+        self.free_directions = tuple(c for i, c in enumerate(TASK_COMPONENTS) if i not in self.task_rows)
+        self.redundancy = n - len(self.task_rows)
+        if q_rest is not None:
+            if not (isinstance(null_space, str) and null_space == "posture"):
+                raise ValueError("q_rest applies to null_space='posture' only; give a Posture(q_rest=...) instead")
+            null_space = Posture(q_rest=q_rest)
+        self.null_space = _null_reference(null_space, self.model)
+        # Six joints, six rows: the six-joint path (J^-1), unchanged.
+        self._square = n == 6 and len(self.task_rows) == 6
+        self._full = len(self.task_rows) == 6
+        self._rows = np.array(self.task_rows, dtype=np.int64)
+        angular = [i for i in self.task_rows if i < 3]
+        # The angular reference: 0 none, 1 the SE(3) law's rows, 2 the approach axis (free_axis).
+        self._angular_mode = 2 if len(angular) == 2 else (1 if angular else 0)
+        self._free_axis = next((i for i in range(3) if i not in angular), -1) if len(angular) == 2 else -1
+        self._zero = np.zeros(n)
 
     # ------------------------------------------------------------- set-up
     def _setup(self, payload0: np.ndarray) -> None:
@@ -647,6 +750,55 @@ class AdaptiveScrewTrackingController:
         self.saturated_steps = 0
         #: With ``record=True``: ``(t, theta)`` after each step's update.
         self.history: list[tuple[float, np.ndarray]] = []
+        reset = getattr(self.null_space, "reset", None)
+        if callable(reset):
+            reset()
+
+    def task_map(self, g) -> np.ndarray:
+        """``T``, shape (k, 6): the controlled rows of the tool-frame twist as rows on the spatial twist.
+
+        Parameters
+        ----------
+        g : array_like, shape (4, 4)
+            Tool pose of the model.
+
+        Returns
+        -------
+        numpy.ndarray, shape (k, 6)
+            The identity for the full task, else the selected rows of
+            ``Ad(g^-1)`` (as :meth:`chasles.control.base.TwistLaw.task_map`).
+        """
+        if self._full:
+            return np.eye(6)
+        return se3.Ad(se3.inverse(np.asarray(g, dtype=float)))[list(self.task_rows)]
+
+    def joint_velocity(self, q, V) -> np.ndarray:
+        """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = J_t# T V``.
+
+        With ``V = path.twist(0)`` at a start on the path, ``s = 0`` at the
+        first call (the posture reference is zero at the start posture).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint coordinates, rad or m.
+        V : array_like, shape (6,)
+            Spatial twist ``(omega, v)``, rad/s and m/s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            ``J^-1 V`` on six joints with the full task, else the smallest
+            ``|qd|`` solution (``J_t# = J_t' (J_t J_t')^-1``), rad/s (m/s).
+        """
+        q = self.model.check_configuration(q)
+        V = se3.check_screw(V, "V")
+        J = self.model.jacobian(q)
+        if self._square:
+            return np.linalg.solve(J, V)
+        T = self.task_map(self.model.fk(q))
+        B = T @ J
+        return B.T @ np.linalg.solve(B @ B.T, T @ V)
 
     # ------------------------------------------------------------- estimate
     @property
@@ -729,7 +881,7 @@ class AdaptiveScrewTrackingController:
         return q, qd
 
     def _solve(self, J, b, lam2):
-        # The one place J^-1 is needed (a right inverse for n != 6).
+        # J^-1 of the six-joint full task (damped least squares near a singularity).
         if lam2 == 0.0:
             return np.linalg.solve(J, b)
         return J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), b)
@@ -746,8 +898,62 @@ class AdaptiveScrewTrackingController:
             )
         return self.damping**2 * (1.0 - (sigma / self.threshold) ** 2) if damped else 0.0
 
+    def _null_rate(self, t, q, qd):
+        """``(z, dz/dt)``: the null-space reference rate and its derivative (zero when none or no joint is free)."""
+        if self.redundancy == 0 or self.null_space is None:
+            return self._zero, self._zero
+        out = self.null_space(t, q, qd)
+        try:
+            z, dz = (np.asarray(x, dtype=float) for x in out)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"the null-space reference must return (z, dz/dt), two arrays of shape ({self.model.n},), got {out!r}"
+            ) from None
+        n = self.model.n
+        if z.shape != (n,) or dz.shape != (n,) or not (np.isfinite(z).all() and np.isfinite(dz).all()):
+            raise ValueError(
+                f"the null-space reference must return (z, dz/dt), {n} finite joint rates each, "
+                f"got {z.tolist()} and {dz.tolist()}"
+            )
+        return z, dz
+
+    def _task_reference(self, t, g, V):
+        """``(y_r, dy_r/dt, B, dB/dt)`` of a reduced task: the controlled rows' reference and ``B = T J`` rows."""
+        p = self.path
+        gd, Vd, dVd = p.pose(t), p.twist(t), p.twist_rate(t)
+        lam = self.lam
+        R, pt = g[:3, :3], g[:3, 3]
+        w, v = V[:3], V[3:]
+        wd, vd, dwd, dvd, pd = Vd[:3], Vd[3:], dVd[:3], dVd[3:], gd[:3, 3]
+        y, dy = np.zeros(6), np.zeros(6)
+        # the tool point: u = pd_d + lam (p_d - p), rows R' u
+        dp, dpd = v + np.cross(w, pt), vd + np.cross(wd, pd)
+        ddpd = dvd + np.cross(dwd, pd) + np.cross(wd, dpd)
+        u, du = dpd + lam * (pd - pt), ddpd + lam * (dpd - dp)
+        y[3:], dy[3:] = R.T @ u, R.T @ (du - np.cross(w, u))
+        if self._angular_mode == 2:  # the approach axis a = R e_k: omega_r = a x (ad_d + lam (a_d - a))
+            kx = self._free_axis
+            a, ad = R[:, kx], gd[:3, kx]
+            da, dad = np.cross(w, a), np.cross(wd, ad)
+            ddad = np.cross(dwd, ad) + np.cross(wd, dad)
+            ar, dar = dad + lam * (ad - a), ddad + lam * (dad - da)
+            wr, dwr = np.cross(a, ar), np.cross(da, ar) + np.cross(a, dar)
+        elif self._angular_mode == 1:  # the rotation rows of the SE(3) law (they involve rotations only)
+            E = gd @ se3.inverse(g)
+            e = se3.log(E)
+            RE = E[:3, :3]
+            Wd = RE.T @ wd
+            edot = np.linalg.solve(se3_left_jacobian(e), Vd - se3.Ad(E) @ V)[:3]
+            wr, dwr = Wd + lam * e[:3], RE.T @ dwd + np.cross(w, Wd) + lam * edot
+        else:
+            wr = dwr = np.zeros(3)
+        y[:3], dy[:3] = R.T @ wr, R.T @ (dwr - np.cross(w, wr))
+        return y, dy
+
     def _terms_numpy(self, t, q, qd):
         """``(s, a, qr, Y_links, Y_payload, sigma)`` by the readable numpy functions."""
+        if not self._square:
+            return self._terms_task_numpy(t, q, qd)
         model = self.model
         g = model.fk(q)
         J = model.jacobian(q)
@@ -769,8 +975,46 @@ class AdaptiveScrewTrackingController:
         Yp = dynamics.slotine_li_regressor(model, q, qd, qr, a, gravity=self.gravity, payload=True)
         return s, a, qr, Y, Yp, sigma
 
+    def _terms_task_numpy(self, t, q, qd):
+        """:meth:`_terms_numpy` for any joint count and task: ``q_r = z + B' mu`` (see Notes)."""
+        model = self.model
+        g = model.fk(q)
+        J = model.jacobian(q)
+        V = J @ qd
+        Jdot = model.jacobian_rate(q, qd)
+        if self._full:
+            E = self.path.pose(t) @ se3.inverse(g)
+            e = se3.log(E)
+            Vd = self.path.twist(t)
+            back = se3.Ad_inv(E)
+            Wd = back @ Vd
+            edot = np.linalg.solve(se3_left_jacobian(e), Vd - se3.Ad(E) @ V)
+            y = Wd + self.lam * e
+            dy = back @ self.path.twist_rate(t) + se3.bracket(V, Wd) + self.lam * edot
+            B, dB = J, Jdot
+        else:
+            y, dy = self._task_reference(t, g, V)
+            T = se3.Ad(se3.inverse(g))[self._rows]
+            y, dy = y[self._rows], dy[self._rows]
+            B, dB = T @ J, T @ (Jdot - se3.ad(V) @ J)
+        sigma = float(np.linalg.svd(B, compute_uv=False)[-1])
+        lam2 = self._damping2(q, sigma)
+        z, dz = self._null_rate(t, q, qd)
+        M = B @ B.T + lam2 * np.eye(len(y))
+        mu = np.linalg.solve(M, y - B @ z)
+        qr = z + B.T @ mu
+        x = dz + dB.T @ mu
+        qdr = x + B.T @ np.linalg.solve(M, dy - dB @ qr - B @ x)
+        s = qd - qr
+        a = qdr - self.k * s
+        Y = dynamics.slotine_li_regressor(model, q, qd, qr, a, gravity=self.gravity)
+        Yp = dynamics.slotine_li_regressor(model, q, qd, qr, a, gravity=self.gravity, payload=True)
+        return s, a, qr, Y, Yp, sigma
+
     def _terms_fast(self, t, q, qd):
         """The same as :meth:`_terms_numpy` by one compiled call (numpy again near a singularity)."""
+        if not self._square:
+            return self._terms_task_numpy(t, q, qd)  # TEMP
         from .. import _regressor_kernels as rk
 
         n = self.model.n
@@ -883,7 +1127,7 @@ class AdaptiveScrewTrackingController:
             raise ValueError(f"t must be finite, got {t!r}")
         q, qd = self._state(q, qd)
         self._update(t)
-        if self.method == "fast":
+        if self.method == "fast" and self._square:
             out = self._torque_fast(t, q, qd)
             if out is not None:
                 tau, grad, s, sigma = out
