@@ -382,6 +382,173 @@ def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, thresh
 
 
 @njit(**_OPTS)
+def _cross_into(a, b, out):
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@njit(**_OPTS)
+def _cross3(a, b):
+    out = np.empty(3)
+    _cross_into(a, b, out)
+    return out
+
+
+@njit(**_OPTS)
+def _tool_rows(R, w, wr, dwr, out, dout):
+    # out = R' wr, dout = R' (dwr - w x wr): a base-frame vector in tool axes and its rate.
+    c = dwr - _cross3(w, wr)
+    for i in range(3):
+        out[i] = R[0, i] * wr[0] + R[1, i] * wr[1] + R[2, i] * wr[2]
+        dout[i] = R[0, i] * c[0] + R[1, i] * c[1] + R[2, i] * c[2]
+
+
+@njit(**_OPTS)
+def adaptive_terms_task_one(
+    screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, threshold, rows, angular_mode, free_axis, z, dz, s, a, qr, Y, Yp
+):
+    """:func:`adaptive_terms_one` for any joint count and task; returns sigma_min of ``B = T J``.
+
+    ``rows``: the controlled tool-frame rows (all six: the spatial twist, ``T = I``); ``angular_mode``
+    0 (no angular row), 1 (the SE(3) law's rotation rows), 2 (the approach axis ``free_axis``); ``z``,
+    ``dz``: the null-space reference rate and its derivative. ``q_r = z + B' mu``, ``(B B') mu = y_r - B z``
+    and ``qd_r = x + B' (B B')^-1 (dy_r - dB q_r - B x)``, ``x = dz + dB' mu`` (chasles.control.adaptive).
+    Below ``threshold`` it returns sigma_min at once, filling nothing (the caller raises or damps).
+    """
+    n = q.shape[0]
+    m = rows.shape[0]
+    P = np.eye(4)
+    step = np.empty((4, 4))
+    g = np.empty((4, 4))
+    J = np.empty((6, n))
+    Jd = np.zeros((6, n))  # column i: [V_{i-1}, s_i]
+    V = np.zeros(6)
+    for i in range(n):
+        s0 = screws[i]
+        _Ad_apply(P[:3, :3], P[:3, 3], s0, J[:, i])
+        _bracket_add(V, J[:, i], 1.0, Jd[:, i])
+        for c in range(6):
+            V[c] += J[c, i] * qd[i]
+        _exp_into(s0, q[i], step)
+        _matmul4(P, step, g)
+        P[:, :] = g
+    _matmul4(P, home, g)  # tool pose
+    R = np.ascontiguousarray(g[:3, :3])
+    pt = g[:3, 3].copy()
+    w = V[:3].copy()
+    yf = np.zeros(6)
+    dyf = np.zeros(6)
+    Vr = np.zeros(6)
+    dVr = np.zeros(6)
+    if m == 6 or angular_mode == 1:
+        RE = _mm3(gd[:3, :3], R.T)
+        pE = gd[:3, 3] - _mv3(RE, pt)
+        E = np.eye(4)
+        E[:3, :3] = RE
+        E[:3, 3] = pE
+        e = np.empty(6)
+        log_one(E, e)
+        RT = np.ascontiguousarray(RE.T)
+        pinv = -_mv3(RT, pE)
+        Wd = np.empty(6)
+        _Ad_apply(RT, pinv, Vd, Wd)
+        AdV = np.empty(6)
+        _Ad_apply(RE, pE, V, AdV)
+        edot = np.empty(6)
+        _left_jacobian_solve(e, Vd - AdV, edot)
+        _Ad_apply(RT, pinv, dVd, dVr)
+        for c in range(6):
+            dVr[c] += lam * edot[c]
+            Vr[c] = Wd[c] + lam * e[c]
+        _bracket_add(V, Wd, 1.0, dVr)
+    B = np.empty((m, n))
+    dB = np.empty((m, n))
+    y = np.empty(m)
+    dy = np.empty(m)
+    if m == 6:  # the full task: the spatial twist, as the six-joint law
+        for r in range(6):
+            y[r] = Vr[r]
+            dy[r] = dVr[r]
+            for i in range(n):
+                B[r, i] = J[r, i]
+                dB[r, i] = Jd[r, i]
+    else:
+        # the tool point: u = pd_d + lam (p_d - p), rows R' u
+        wd, vd, dwd, dvd = Vd[:3].copy(), Vd[3:].copy(), dVd[:3].copy(), dVd[3:].copy()
+        pd = gd[:3, 3].copy()
+        dp = V[3:] + _cross3(w, pt)
+        dpd = vd + _cross3(wd, pd)
+        ddpd = dvd + _cross3(dwd, pd) + _cross3(wd, dpd)
+        u = dpd + lam * (pd - pt)
+        du = ddpd + lam * (dpd - dp)
+        _tool_rows(R, w, u, du, yf[3:], dyf[3:])
+        if angular_mode == 2:  # the approach axis a = R e_k: omega_r = a x (ad_d + lam (a_d - a))
+            ax = R[:, free_axis].copy()
+            axd = gd[:3, free_axis].copy()
+            da = _cross3(w, ax)
+            dad = _cross3(wd, axd)
+            ddad = _cross3(dwd, axd) + _cross3(wd, dad)
+            ar = dad + lam * (axd - ax)
+            dar = ddad + lam * (dad - da)
+            _tool_rows(R, w, _cross3(ax, ar), _cross3(da, ar) + _cross3(ax, dar), yf[:3], dyf[:3])
+        elif angular_mode == 1:  # the rotation rows of the SE(3) law
+            _tool_rows(R, w, Vr[:3].copy(), dVr[:3].copy(), yf[:3], dyf[:3])
+        # B = rows of Ad(g^-1) J, dB = rows of Ad(g^-1) (Jdot - ad(V) J)
+        col = np.empty(6)
+        dcol = np.empty(6)
+        tmp = np.empty(6)
+        for i in range(n):
+            _to_frame(g, J[:, i], col)
+            for c in range(6):
+                tmp[c] = Jd[c, i]
+            _bracket_add(V, J[:, i], -1.0, tmp)
+            _to_frame(g, tmp, dcol)
+            for r in range(m):
+                B[r, i] = col[rows[r]]
+                dB[r, i] = dcol[rows[r]]
+        for r in range(m):
+            y[r] = yf[rows[r]]
+            dy[r] = dyf[rows[r]]
+    G = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            acc = 0.0
+            for c in range(n):
+                acc += B[i, c] * B[j, c]
+            G[i, j] = acc
+    sigma = math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0))
+    if sigma < threshold:
+        return sigma
+    rhs = y.copy()
+    for r in range(m):
+        for c in range(n):
+            rhs[r] -= B[r, c] * z[c]
+    mu = np.linalg.solve(G, rhs)
+    x = dz.copy()
+    for c in range(n):
+        acc = z[c]
+        for r in range(m):
+            acc += B[r, c] * mu[r]
+            x[c] += dB[r, c] * mu[r]
+        qr[c] = acc
+    for r in range(m):
+        acc = dy[r]
+        for c in range(n):
+            acc -= dB[r, c] * qr[c] + B[r, c] * x[c]
+        rhs[r] = acc
+    nu = np.linalg.solve(G, rhs)
+    for c in range(n):
+        acc = x[c]
+        for r in range(m):
+            acc += B[r, c] * nu[r]
+        s[c] = qd[c] - qr[c]
+        a[c] = acc - k * s[c]
+    regressor_one(screws, home, q, qd, qr, a, gravity, Y, Yp)
+    return sigma
+
+
+@njit(**_OPTS)
 def project_body(theta, start, length, low, total):
     """Project the body ``theta[start:start+10]`` onto ``{J_l >= low, tr J_l <= total}`` in place.
 
@@ -436,6 +603,46 @@ def project_body(theta, start, length, low, total):
 
 
 @njit(**_OPTS)
+def _tau_and_gradient(
+    qd, links, armature, friction_mode, viscous, coulomb, cvel, smooth, theta, all_links, n_inertial, s, a, Y, Yp, tau, grad
+):
+    """``tau = Ya theta_hat`` plus armature and friction, and ``grad = Ya' s`` (see :func:`adaptive_step_one`)."""
+    n = qd.shape[0]
+    for j in range(n):
+        acc = armature[j] * a[j]
+        if all_links:
+            for c in range(10 * n):
+                acc += Y[j, c] * theta[c]
+        else:
+            for c in range(10 * n):
+                acc += Y[j, c] * links[c]
+            for c in range(10):
+                acc += Yp[j, c] * theta[c]
+        tau[j] = acc
+    m = 10 * n if all_links else 10
+    for c in range(m):
+        acc = 0.0
+        for j in range(n):
+            acc += (Y[j, c] if all_links else Yp[j, c]) * s[j]
+        grad[c] = acc
+    if friction_mode > 0:
+        for j in range(n):
+            x = qd[j]
+            # the adapted Coulomb term is always regularised (cvel: the model's or the law's)
+            if smooth[j] or friction_mode == 2:
+                shape = math.tanh(x / cvel[j])
+            else:
+                shape = 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+            if friction_mode == 1:
+                tau[j] += viscous[j] * x + coulomb[j] * shape
+            else:
+                tau[j] += theta[n_inertial + j] * x + theta[n_inertial + n + j] * shape
+                grad[n_inertial + j] = x * s[j]
+                grad[n_inertial + n + j] = shape * s[j]
+    return 0
+
+
+@njit(**_OPTS)
 def adaptive_step_one(
     screws,
     home,
@@ -474,38 +681,57 @@ def adaptive_step_one(
     sigma = adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, threshold, s, a, qr, Y, Yp)
     if sigma < threshold:
         return sigma
-    n = q.shape[0]
-    for j in range(n):
-        acc = armature[j] * a[j]
-        if all_links:
-            for c in range(10 * n):
-                acc += Y[j, c] * theta[c]
-        else:
-            for c in range(10 * n):
-                acc += Y[j, c] * links[c]
-            for c in range(10):
-                acc += Yp[j, c] * theta[c]
-        tau[j] = acc
-    m = 10 * n if all_links else 10
-    for c in range(m):
-        acc = 0.0
-        for j in range(n):
-            acc += (Y[j, c] if all_links else Yp[j, c]) * s[j]
-        grad[c] = acc
-    if friction_mode > 0:
-        for j in range(n):
-            x = qd[j]
-            # the adapted Coulomb term is always regularised (cvel: the model's or the law's)
-            if smooth[j] or friction_mode == 2:
-                shape = math.tanh(x / cvel[j])
-            else:
-                shape = 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
-            if friction_mode == 1:
-                tau[j] += viscous[j] * x + coulomb[j] * shape
-            else:
-                tau[j] += theta[n_inertial + j] * x + theta[n_inertial + n + j] * shape
-                grad[n_inertial + j] = x * s[j]
-                grad[n_inertial + n + j] = shape * s[j]
+    _tau_and_gradient(
+        qd, links, armature, friction_mode, viscous, coulomb, cvel, smooth, theta, all_links, n_inertial, s, a, Y, Yp, tau, grad
+    )
+    return sigma
+
+
+@njit(**_OPTS)
+def adaptive_step_task_one(
+    screws,
+    home,
+    q,
+    qd,
+    gd,
+    Vd,
+    dVd,
+    lam,
+    k,
+    gravity,
+    threshold,
+    rows,
+    angular_mode,
+    free_axis,
+    z,
+    dz,
+    links,
+    armature,
+    friction_mode,
+    viscous,
+    coulomb,
+    cvel,
+    smooth,
+    theta,
+    all_links,
+    n_inertial,
+    s,
+    a,
+    qr,
+    Y,
+    Yp,
+    tau,
+    grad,
+):
+    """:func:`adaptive_step_one` for any joint count and task (:func:`adaptive_terms_task_one`)."""
+    sigma = adaptive_terms_task_one(
+        screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, threshold, rows, angular_mode, free_axis, z, dz, s, a, qr, Y, Yp
+    )
+    if sigma < threshold:
+        return sigma
+    _tau_and_gradient(
+        qd, links, armature, friction_mode, viscous, coulomb, cvel, smooth, theta, all_links, n_inertial, s, a, Y, Yp, tau, grad
+    )
     return sigma
 
 

@@ -1013,19 +1013,13 @@ class AdaptiveScrewTrackingController:
 
     def _terms_fast(self, t, q, qd):
         """The same as :meth:`_terms_numpy` by one compiled call (numpy again near a singularity)."""
-        if not self._square:
-            return self._terms_task_numpy(t, q, qd)  # TEMP
         from .. import _regressor_kernels as rk
 
         n = self.model.n
         p = self.path
         s, a, qr = np.empty(n), np.empty(n), np.empty(n)
         Y, Yp = np.empty((n, 10 * n)), np.empty((n, 10))
-        sigma = rk.adaptive_terms_one(
-            self._screws,
-            self._home,
-            q,
-            qd,
+        path_terms = (
             np.ascontiguousarray(p.pose(t), dtype=float),
             np.ascontiguousarray(p.twist(t), dtype=float),
             np.ascontiguousarray(p.twist_rate(t), dtype=float),
@@ -1033,15 +1027,21 @@ class AdaptiveScrewTrackingController:
             self.k,
             self._gravity,
             self.threshold,
-            s,
-            a,
-            qr,
-            Y,
-            Yp,
         )
+        if self._square:
+            sigma = rk.adaptive_terms_one(self._screws, self._home, q, qd, *path_terms, s, a, qr, Y, Yp)
+        else:
+            sigma = rk.adaptive_terms_task_one(
+                self._screws, self._home, q, qd, *path_terms, *self._task_terms(t, q, qd), s, a, qr, Y, Yp
+            )
         if sigma < self.threshold:
             return self._terms_numpy(t, q, qd)  # raises, or damps
         return s, a, qr, Y, Yp, sigma
+
+    def _task_terms(self, t, q, qd):
+        """The compiled task kernel's task arguments: rows, angular mode, free axis, ``z``, ``dz/dt``."""
+        z, dz = self._null_rate(t, q, qd)
+        return self._rows, self._angular_mode, self._free_axis, np.ascontiguousarray(z), np.ascontiguousarray(dz)
 
     def _k(self):
         if self._kernels is None:
@@ -1127,7 +1127,7 @@ class AdaptiveScrewTrackingController:
             raise ValueError(f"t must be finite, got {t!r}")
         q, qd = self._state(q, qd)
         self._update(t)
-        if self.method == "fast" and self._square:
+        if self.method == "fast":
             out = self._torque_fast(t, q, qd)
             if out is not None:
                 tau, grad, s, sigma = out
@@ -1158,11 +1158,7 @@ class AdaptiveScrewTrackingController:
         s, a, qr, tau = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         Y, Yp = np.empty((n, 10 * n)), np.empty((n, 10))
         grad = np.zeros(len(self.theta))
-        sigma = self._k().adaptive_step_one(
-            self._screws,
-            self._home,
-            q,
-            qd,
+        path_terms = (
             np.ascontiguousarray(p.pose(t), dtype=float),
             np.ascontiguousarray(p.twist(t), dtype=float),
             np.ascontiguousarray(p.twist_rate(t), dtype=float),
@@ -1170,6 +1166,18 @@ class AdaptiveScrewTrackingController:
             self.k,
             self._gravity,
             self.threshold,
+        )
+        if self._square:
+            kernel, task_terms = self._k().adaptive_step_one, ()
+        else:
+            kernel, task_terms = self._k().adaptive_step_task_one, self._task_terms(t, q, qd)
+        sigma = kernel(
+            self._screws,
+            self._home,
+            q,
+            qd,
+            *path_terms,
+            *task_terms,
             self._links,
             self._armature,
             self._friction_mode,
