@@ -20,7 +20,6 @@ benchmarks and the README's list of laws all read :data:`LAWS`. An entry is a
 - ``torque_limits``: the constructor takes the run's torque limits
   (``torque_limits=``), so that the law stops adapting or integrating on
   a clipped step;
-- ``six_joints``: the law runs only six-joint arms (it needs ``J^-1``);
 - ``path_kinds``: the ``[path]`` kinds the law can follow (empty: any the
   other rules allow), e.g. the segment-wise laws follow only programs.
 
@@ -93,7 +92,6 @@ class Law:
     own_path : bool
     path_kinds : tuple of str
     torque_limits : bool
-    six_joints : bool
     """
 
     name: str
@@ -105,7 +103,6 @@ class Law:
     own_path: bool = False
     path_kinds: tuple = ()
     torque_limits: bool = False
-    six_joints: bool = False
 
     def follows_kind(self, path_kind: str, timed: bool) -> bool:
         """Whether this law can follow a ``[path]`` of kind ``path_kind``.
@@ -271,9 +268,10 @@ LAWS = MappingProxyType(
                     "max_payload": Field(number(positive=True), default=None, doc="largest payload mass, kg"),
                     "adapt_friction": Field(boolean(), default=None, doc="also estimate viscous and Coulomb friction"),
                     "singularity": _SINGULARITY,
+                    "task": _TASK,
+                    "null_space": _REDUNDANT["null_space"],
                 },
                 torque_limits=True,
-                six_joints=True,
             ),
             Law(
                 "integral",

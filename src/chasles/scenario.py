@@ -386,8 +386,7 @@ class Scenario:
         Scenario
             A new scenario; this one is unchanged.
         """
-        n = len(self.robot.q0)
-        return replace(self, controllers=_parse_controllers(tables, "controller", self.source, self.path.kind, n))
+        return replace(self, controllers=_parse_controllers(tables, "controller", self.source, self.path.kind))
 
     def runs(self) -> list[RunSpec]:
         """Every run of the scenario, controllers outermost.
@@ -874,15 +873,11 @@ def _check_free_roll(path: PathSpec, controllers, source: str, where: str = "con
             fail(source, f"{where}[{i}].law", c.law, f"a law that leaves the roll free ({able}) for free-roll")
 
 
-def _parse_controllers(tables, where: str, source: str, path_kind: str, n: int = 6) -> tuple:
-    """A list of controller tables, labels distinct, each law able to run an ``n``-joint arm."""
+def _parse_controllers(tables, where: str, source: str, path_kind: str) -> tuple:
+    """A list of controller tables, labels distinct (every law runs an arm of any joint count)."""
     if not isinstance(tables, list) or not tables:
         fail(source, where, tables, f"one or more controller tables ([[controller]] or {where} = [{{law = ...}}])")
     out = tuple(_parse_controller(t, f"{where}[{i}]", source, path_kind) for i, t in enumerate(tables))
-    for i, c in enumerate(out):
-        if laws.LAWS[c.law].six_joints and n != 6:
-            able = ", ".join(k for k, x in laws.LAWS.items() if not x.six_joints)
-            fail(source, f"{where}[{i}].law", c.law, f"a law for a {n}-joint arm ({able}): {c.law} needs six joints")
     labels = [c.label for c in out]
     if len(set(labels)) != len(labels):
         fail(source, f"{where}[].label", labels, "distinct labels (add label = '...' to tell them apart)")
@@ -936,7 +931,7 @@ def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, te
     path = _parse_path(data.get("path"), source, base_dir)
     if "controller" not in data:
         raise ScenarioError(f"{source}: no [[controller]] given")
-    controllers = _parse_controllers(data["controller"], "controller", source, path.kind, model.n)
+    controllers = _parse_controllers(data["controller"], "controller", source, path.kind)
     _check_free_roll(path, controllers, source)
     plants_raw = data.get("plant", [{"label": "exact model"}])
     if isinstance(plants_raw, dict):

@@ -328,10 +328,10 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
     if "controllers" in sw and "controller" in data:
         raise ScenarioError(f"{source}: give the controllers as [[controller]] or as sweep.controllers, not both")
     if "controllers" in sw:
-        controllers = _parse_controllers(sw["controllers"], "sweep.controllers", source, path.kind, model.n)
+        controllers = _parse_controllers(sw["controllers"], "sweep.controllers", source, path.kind)
         _check_free_roll(path, controllers, source, "sweep.controllers")
     elif "controller" in data:
-        controllers = _parse_controllers(data["controller"], "controller", source, path.kind, model.n)
+        controllers = _parse_controllers(data["controller"], "controller", source, path.kind)
         _check_free_roll(path, controllers, source)
     else:
         raise ScenarioError(f"{source}: no [[controller]] given (or sweep.controllers)")

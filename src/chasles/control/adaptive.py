@@ -440,6 +440,48 @@ class AdaptiveScrewTrackingController:
     converges to the true parameters only along a persistently exciting
     motion; otherwise to a set that produces the same torques along it.
 
+    Any number of joints, any task (``n != 6``, or a reduced ``task``): the
+    controlled rows ``B = T J`` (k x n, ``T`` of
+    :meth:`~chasles.control.base.TwistLaw.task_map`: ``I`` for the full task,
+    else rows of ``Ad(g^-1)``) and a reference ``y_r(t, q)`` for them (below)
+    give the reference rates by the pseudo-inverse, plus a null-space
+    reference rate ``z(t, q)`` (the posture task)::
+
+        q_r   = z + B' mu,   (B B') mu = y_r - B z      (= B# y_r + N z; B# = B' (B B')^-1, N = I - B# B)
+        qd_r  = x + B' (B B')^-1 (dy_r/dt - dB/dt q_r - B x),   x = dz/dt + dB/dt' mu   (= d q_r/dt)
+        dB/dt = T (Jdot - ad(V) J)                      (d/dt Ad(g^-1) = -Ad(g^-1) ad(V))
+
+    (differentiate ``(B B') mu = y_r - B z`` and ``q_r = z + B' mu``). The
+    proof above used nothing of ``q_r`` but that it is a known function of
+    ``(t, q)`` whose derivative along the motion is ``qd_r``: it holds
+    unchanged for every ``n`` and task, so ``s -> 0``. On ``s = 0``, ``B qd =
+    B q_r = y_r``: the controlled rows follow their reference, and ``N (qd -
+    z) = 0``: the self-motion follows the posture reference. Full task: ``y_r
+    = V_r`` of the six-joint law, so the pose error decays as ``exp(-lam
+    t)`` as above. Reduced task (as
+    :class:`~chasles.control.ScrewTrackingController`): the tool point's
+    rows are ``R' u``, ``u = pd_d + lam (p_d - p)``, so on ``s = 0`` the point
+    error decays as ``exp(-lam t)``; two angular rows (the approach axis ``a
+    = R e_k``) are ``R' (a x (ad_d + lam (a_d - a)))``, so ``da/dt`` is ``ad_d
+    + lam (a_d - a)`` less its component along ``a`` and ``1 - a . a_d``
+    decays at ``2 lam`` near the path; one or three angular rows are those of
+    the six-joint ``V_r`` (``R' omega_r``); each row's rate is ``R' (d(.)/dt
+    - omega x (.))``.
+
+    Why the plain pseudo-inverse, not the inertia-weighted ``A^-1 B' (B A^-1
+    B')^-1`` of the other laws: ``qd_r`` must be the exact derivative of
+    ``q_r``, and the weighted inverse's derivative needs ``dA/dt`` (the
+    ``n^3`` mass-matrix derivatives at every step; with the *estimated* ``A``
+    also ``d theta_hat/dt``). The nominal model's ``A`` would serve the proof
+    too, but its dynamic consistency is that of the payload-free model, and
+    it is not needed: on ``s = 0`` the self-motion is fixed at the velocity
+    level, not by an acceleration whose reaction the tool could feel. The
+    pseudo-inverse is exact, cheap (kinematics only) and compiled. ``z``:
+    ``null_space="posture"`` is a :class:`~chasles.control.task.Posture` at
+    the velocity level, ``z = (kp (q_rest - q) + push(q)) / kd`` (the rate at
+    which its acceleration vanishes: a first-order pull toward ``q_rest`` at
+    ``kp / kd = 2.5 1/s`` with the defaults), ``dz/dt`` exact.
+
     Friction columns (``adapt_friction``) add ``Yf(qd) phi_hat`` to the torque
     (viscous ``qd_i``, Coulomb ``tanh(qd_i / v_i)``) and ``-Gamma_f Yf' s`` to
     the adaptation: the same argument, with ``theta`` extended by ``phi``.
@@ -458,7 +500,7 @@ class AdaptiveScrewTrackingController:
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, 6 joints, with inertias (the payload unknown).
+        The controller's model, any number of joints, with inertias (the payload unknown).
     path : chasles.paths.ScrewPath
         ``pose(t)``, ``twist(t)``, ``twist_rate(t)`` of the desired motion.
     kp, kv : float
@@ -520,17 +562,38 @@ class AdaptiveScrewTrackingController:
         As in :class:`~chasles.control.base.TwistLaw`.
     record : bool
         Keep the estimate after every step in :attr:`history`.
+    task : str or sequence, optional
+        The controlled tool directions, as for
+        :class:`~chasles.control.base.TwistLaw` (default by joint count:
+        ``"full"`` for ``n >= 6``, ``"position+axis"`` for 5 joints,
+        ``"position"`` for 3-4).
+    inverse : {"pseudo"}
+        The generalised inverse of the reference rates: the plain
+        pseudo-inverse only (see above why); ``"dynamic"`` is refused.
+    null_space : "posture", "none", Posture or callable
+        The null-space reference rate ``z`` when joints are left over:
+        ``"posture"`` (default: a :class:`~chasles.control.task.Posture` with
+        its defaults, at the velocity level as above), ``"none"`` (``z = 0``:
+        the smallest ``q_r``), a ``Posture``, or a callable ``(t, q, qd) ->
+        (z, dz/dt)`` (rad/s, rad/s^2; ``z`` a function of ``t`` and ``q``
+        only and ``dz/dt`` its derivative along ``qd``, else the proof fails).
+    q_rest : array_like, shape (n,), optional
+        The posture of ``null_space="posture"`` (default: the configuration at
+        the first ``torque`` call after ``reset``).
 
     Notes
     -----
-    ``n != 6``: the reference rates are the only place ``J^-1`` appears
-    (:meth:`_solve`); a right inverse there (``J# = A^-1 J' (J A^-1 J')^-1``)
-    gives the law for redundant arms with the proof holding for the task
-    part, once :func:`~chasles.control.base.check_model` admits them.
-
     With a perfect estimate and zero initial error (``e = 0``, ``V = V_d``)
-    the torque is screw tracking's at every step (``s = 0``, ``qd_r = qdd*``);
-    off the path the two differ by the ``C s`` term the proof needs.
+    the six-joint torque is screw tracking's at every step (``s = 0``,
+    ``qd_r = qdd*``); off the path the two differ by the ``C s`` term the
+    proof needs. With joints left over, on ``s = 0`` the controlled rows of
+    the two laws' accelerations agree (``B qd_r = B qdd*``, the same
+    reference), but their null-space parts differ: screw tracking's is its
+    posture acceleration ``N qdd0``, the adaptive law's the derivative of its
+    velocity-level reference. The torques then differ by ``A (qd_r -
+    qdd*)``, with ``qd_r - qdd*`` in the null space of ``B``, and are equal
+    when screw tracking is given ``qd_r`` as its null-space acceleration
+    (tests/test_adaptive_n.py).
 
     The estimate is integrated between calls by explicit Euler with the
     actual time since the previous call (the gradient of that call), then
