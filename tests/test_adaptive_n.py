@@ -1,0 +1,358 @@
+"""Adaptive screw tracking on arms that are not six-joint: the Panda (7 joints) and the SO-100 (5).
+
+Oracles: finite differences (``qd_r = d q_r/dt``), the path's own twist (the
+reference rates reproduce it on the path), screw tracking's independent
+computation of the commanded task rows (equal torques where the laws must
+agree), the Lyapunov function from the simulated plant's true state and
+parameters, and MuJoCo as the plant for the tracking figures.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chasles import control, dynamics, ik, models, paths, simulate
+from chasles.control.adaptive import AdaptiveScrewTrackingController
+from chasles.control.task import Posture
+from chasles.errors import SingularConfigurationError
+from chasles.inertia import SpatialInertia
+from chasles.plants import RigidBodyPlant
+from chasles.scenario import parse_scenario, run_scenario
+from chasles.urdf import load_urdf
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+COM = np.array([0.0, 0.0, 0.05])  # payload centre of mass, tool frame, m
+PAYLOAD_INERTIA = np.diag([0.004, 0.005, 0.003])  # kg m^2
+Q_SO100 = np.array([-1.114, 1.556, -0.844, -1.053, 1.571])  # examples/so100_helix.toml
+
+
+def panda():
+    return models.panda()
+
+
+def panda_q0():
+    return np.array(models.panda().configurations["qr"])
+
+
+def so100():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return load_urdf(EXAMPLES / "urdf" / "so100.urdf").locked({"gripper": 0.0})
+
+
+def helix(robot, q0, radius=0.05, rate=0.3, pitch=0.005):
+    g0 = robot.fk(q0)
+    return paths.helix(g0, point=g0[:3, 3] + [radius, 0.0, 0.0], axis=[0.0, 0.0, 1.0], pitch=pitch, rate=rate)
+
+
+def payload_theta(mass, com=COM, inertia=None):
+    return dynamics.parameters_from_inertia(SpatialInertia.from_mass_com_inertia(mass, com, inertia).matrix)
+
+
+def tracking_errors(result, path, after=2.0):
+    """Largest position (mm) and orientation (deg) error after ``after`` seconds."""
+    keep = result.t > after
+    gd, g = path.poses(result.t[keep]), result.poses[keep]
+    dp = np.linalg.norm(gd[:, :3, 3] - g[:, :3, 3], axis=1)
+    R = np.einsum("nji,njk->nik", gd[:, :3, :3], g[:, :3, :3])
+    angle = np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    return 1e3 * float(dp.max()), float(np.degrees(angle.max()))
+
+
+CASES = [
+    ("panda", "full"),
+    ("panda", "position"),
+    ("panda", "position+axis"),
+    ("panda", ("omega_y", "v_z")),
+    ("panda", ("omega_x", "omega_y", "omega_z", "v_x")),
+    ("so100", "position+axis"),
+    ("so100", "position"),
+]
+
+
+def case(arm):
+    return (panda(), panda_q0()) if arm == "panda" else (so100(), Q_SO100)
+
+
+# --------------------------------------------------- the reference rates
+@pytest.mark.parametrize("method", ["numpy", "fast"])
+@pytest.mark.parametrize(("arm", "task"), CASES)
+def test_reference_acceleration_is_the_derivative_of_the_reference_rate(arm, task, method):
+    robot, q0 = case(arm)
+    path = helix(robot, q0)
+    posture = Posture(q_rest=q0 + 0.1, limit_gain=5.0, limit_margin=0.5)  # the joint-limit push acts too
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, task=task, null_space=posture, method=method)
+    terms = ctrl._terms_fast if method == "fast" else ctrl._terms_numpy
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        q = q0 + rng.normal(size=robot.n) * 0.05
+        qd, t, h = rng.normal(size=robot.n) * 0.3, rng.uniform(0.0, 3.0), 1e-5
+        s, a, qr, *_ = terms(t, q, qd)
+        qdr = a + ctrl.k * s
+        fd = (terms(t + h, q + h * qd, qd)[2] - terms(t - h, q - h * qd, qd)[2]) / (2 * h)
+        # central differences at h = 1e-5: truncation ~1e-10 of |qd_r| here (measured 1e-10 - 1e-9)
+        np.testing.assert_allclose(qdr, fd, rtol=0, atol=5e-9 * max(1.0, np.abs(qdr).max()))
+        np.testing.assert_allclose(s, qd - qr, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize(("arm", "task"), CASES)
+def test_compiled_terms_equal_numpy(arm, task):
+    robot, q0 = case(arm)
+    path = helix(robot, q0)
+    kw = {"task": task, "q_rest": q0 + 0.1}
+    fast = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method="fast", **kw)
+    slow = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method="numpy", **kw)
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q, qd, t = q0 + rng.normal(size=robot.n) * 0.1, rng.normal(size=robot.n) * 0.5, rng.uniform(0, 3)
+        for x, y in zip(fast._terms_fast(t, q, qd), slow._terms_numpy(t, q, qd), strict=True):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * max(1.0, np.abs(y).max()))
+
+
+@pytest.mark.parametrize("arm", ["panda", "so100"])
+def test_compiled_step_equals_numpy_along_a_run(arm):
+    robot, q0 = case(arm)
+    path = helix(robot, q0)
+    plant = RigidBodyPlant(models.with_payload(robot, 1.0, COM))
+    for adapt in ("payload", "all"):
+        runs = {}
+        for method in ("numpy", "fast"):
+            ctrl = AdaptiveScrewTrackingController(
+                robot, path, 100.0, 20.0, adapt=adapt, gamma=10.0, method=method, adapt_friction=True
+            )
+            qd0 = ctrl.joint_velocity(q0, path.twist(0.0))
+            res = simulate(plant, ctrl, q0 - 0.01, qd0, duration=0.05, control_period=1e-3)
+            assert res.ok, res.message
+            runs[method] = (res.tau, ctrl.theta)
+        (tau_n, th_n), (tau_f, th_f) = runs["numpy"], runs["fast"]
+        np.testing.assert_allclose(tau_f, tau_n, rtol=0, atol=1e-10 * np.abs(tau_n).max())
+        np.testing.assert_allclose(th_f, th_n, rtol=0, atol=1e-10 * max(1.0, np.abs(th_n).max()))
+
+
+# --------------------------------------------------------- perfect estimate
+def _on_path_states(robot, path, q0, rows, times):
+    """``(t, q)`` with the tool exactly on the path (``e = 0``), by inverse kinematics."""
+    q = q0
+    for t in times:
+        q = ik.joint_state(robot, path, t, q, task=rows, q_rest=q0 if robot.n > len(rows) else None)[0]
+        yield t, q
+
+
+@pytest.mark.parametrize("inverse", ["pseudo", "dynamic"])
+@pytest.mark.parametrize("task", ["full", "position+axis"])
+def test_panda_perfect_estimate_on_the_path_is_screw_tracking_with_its_null_space_acceleration(task, inverse):
+    """On the path (``e = 0``) with ``s = 0`` and a perfect estimate (no payload in model or plant).
+
+    The controlled rows: the reference rates give the tool the path's twist, and screw tracking's own
+    commanded task rows, ``B qdd* = T (dV*/dt - Jdot qd)``, are the adaptive law's, so the torques are
+    equal once screw tracking is given the adaptive law's ``qd_r`` as its null-space acceleration
+    (whatever its inverse: ``qdd* = qd_r + J# (c - B qd_r) = qd_r``). With its own posture spring the two
+    torques differ, but only by a torque that gives no acceleration in the controlled rows.
+    """
+    robot, q0 = panda(), panda_q0()
+    path = helix(robot, q0)
+    adaptive = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, task=task, gamma=5.0, q_rest=q0)
+    qdr = lambda t, q, qd: (lambda s, a, *_: a + adaptive.k * s)(*adaptive._terms_numpy(t, q, qd))  # noqa: E731
+    given = control.ScrewTrackingController(robot, path, 100.0, 20.0, task=task, inverse=inverse, null_space=qdr)
+    posture = control.ScrewTrackingController(robot, path, 100.0, 20.0, task=task, inverse=inverse, q_rest=q0)
+    theta0 = adaptive.theta.copy()
+    differs = 0.0
+    for t, q in _on_path_states(robot, path, q0, adaptive.task_rows, np.linspace(0.0, 2.0, 6)):
+        qd = adaptive._terms_numpy(t, q, np.zeros(robot.n))[2]  # s = 0: qd = q_r(t, q)
+        T = adaptive.task_map(robot.fk(q))
+        np.testing.assert_allclose(T @ robot.jacobian(q) @ qd, T @ path.twist(t), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(adaptive.sliding_variable(t, q, qd), 0.0, atol=1e-15)
+        tau_a, tau_g, tau_p = adaptive.torque(t, q, qd), given.torque(t, q, qd), posture.torque(t, q, qd)
+        np.testing.assert_allclose(tau_a, tau_g, rtol=0, atol=1e-10 * np.abs(tau_g).max())
+        A = dynamics.mass_matrix(robot, q)
+        B = T @ robot.jacobian(q)
+        np.testing.assert_allclose(B @ np.linalg.solve(A, tau_a - tau_p), 0.0, atol=1e-10)
+        differs = max(differs, float(np.abs(tau_a - tau_p).max()))
+    assert differs > 1e-3  # the null-space accelerations do differ: the equality above is not vacuous
+    np.testing.assert_allclose(adaptive.theta, theta0, rtol=0, atol=1e-14)  # s = 0: nothing adapted
+
+
+@pytest.mark.parametrize("arm", ["so100", "panda-locked"])
+def test_no_joint_left_over_perfect_estimate_on_the_path_is_screw_tracking(arm):
+    """Five joints with five rows (SO-100), and the Panda locked to six joints: equal torques on the path."""
+    if arm == "so100":
+        robot, q0, task = so100(), Q_SO100, "position+axis"
+    else:
+        q0 = panda_q0()
+        robot, task = panda().locked({2: q0[2]}), "full"
+        q0 = np.delete(q0, 2)
+    path = helix(robot, q0, radius=0.02, rate=0.5, pitch=0.003)
+    adaptive = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, task=task, gamma=5.0)
+    tracking = control.ScrewTrackingController(robot, path, 100.0, 20.0, task=task)
+    for t, q in _on_path_states(robot, path, q0, adaptive.task_rows, np.linspace(0.0, 2.0, 6)):
+        qd = tracking.joint_velocity(q, path.twist(t))  # the controlled rows on the path's twist
+        np.testing.assert_allclose(adaptive.sliding_variable(t, q, qd), 0.0, atol=1e-12)
+        tau_a, tau_s = adaptive.torque(t, q, qd), tracking.torque(t, q, qd)
+        np.testing.assert_allclose(tau_a, tau_s, rtol=0, atol=1e-10 * np.abs(tau_s).max())
+
+
+# ------------------------------------------------------------------ Lyapunov
+def lyapunov_run(robot, q0, dq0, dt, duration=0.6, task=None):
+    path = helix(robot, q0)
+    truth = models.with_payload(robot, 2.0, COM, PAYLOAD_INERTIA)
+    start = (0.5, [0.01, -0.01, 0.02], np.diag([0.002, 0.002, 0.002]))
+    ctrl = AdaptiveScrewTrackingController(
+        robot, path, 100.0, 20.0, gamma=10.0, payload_estimate=start, record=True, task=task
+    )
+    qd0 = ctrl.joint_velocity(q0, path.twist(0.0))
+    res = simulate(RigidBodyPlant(truth), ctrl, q0 + dq0, qd0, duration=duration, control_period=dt)
+    assert res.ok, res.message
+    true_theta = payload_theta(2.0, COM, PAYLOAD_INERTIA)
+    W = np.array(
+        [
+            ctrl.lyapunov(t, q, qd, truth, true_theta, theta=theta)
+            for (t, theta), q, qd in zip(ctrl.history, res.q, res.qd, strict=True)
+        ]
+    )
+    s = np.array([ctrl.sliding_variable(t, q, qd) for t, q, qd in zip(res.t, res.q, res.qd, strict=True)])
+    A = dynamics.mass_matrix(truth, res.q)
+    dissipation = ctrl.k * np.einsum("ni,nij,nj->n", s, A, s)  # k s' A s, W/s
+    return ctrl, W, dissipation
+
+
+@pytest.mark.parametrize("arm", ["panda", "so100"])
+def test_lyapunov_function_does_not_increase_along_a_run_with_an_unknown_payload(arm):
+    robot, q0 = case(arm)
+    dq0 = np.resize([0.02, 0.02, -0.03, 0.0, 0.02, -0.01, 0.015], robot.n)  # off the path: s(0), e(0) != 0
+    mismatches = {}
+    for dt in (1e-3, 2.5e-4):
+        ctrl, W, D = lyapunov_run(robot, q0, dq0, dt)
+        assert ctrl.rate_limited_steps == 0
+        assert np.max(np.diff(W)) <= 0.0, np.max(np.diff(W))  # at every control step
+        assert W[-1] < 0.1 * W[0]
+        # dW/dt = -k s' A s: W(t) + int_0^t k s'As = W(0), to the sampled loop's error
+        integral = np.concatenate([[0.0], np.cumsum(0.5 * (D[1:] + D[:-1]) * dt)])
+        mismatches[dt] = np.max(np.abs(W + integral - W[0])) / W[0]
+    assert mismatches[1e-3] < 0.02, mismatches
+    assert mismatches[2.5e-4] < 0.5 * mismatches[1e-3], mismatches  # shrinks with the step
+
+
+# ------------------------------------------------------------ closed loop
+@pytest.mark.slow
+def test_panda_on_mujoco_unknown_payload_offset_removed():
+    """Panda, 2 kg the model does not know, helix of examples/panda_helix.toml, 6 s at 1 kHz on MuJoCo."""
+    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    robot, q0, mass = panda(), panda_q0(), 2.0
+    path = helix(robot, q0)
+    plant = mujoco_plants.MujocoPlant(models.with_payload(robot, mass, COM), timestep=1e-3, substeps=4)
+    laws = {
+        "tracking": control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0),
+        "adaptive": AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=20.0),
+    }
+    errors = {}
+    for label, ctrl in laws.items():
+        res = simulate(plant, ctrl, q0, ctrl.joint_velocity(q0, path.twist(0.0)), duration=6.0, control_period=1e-3)
+        assert res.ok, res.message
+        errors[label] = tracking_errors(res, path)
+    # the offset of the wrong model: kp e ~ the payload's weight through the arm; 23 mm per kg measured
+    assert 10.0 <= errors["tracking"][0] / mass <= 40.0, errors
+    assert errors["adaptive"][0] < 0.5 and errors["adaptive"][1] < 0.1, errors  # measured 0.002 mm, 4e-5 deg
+    assert abs(laws["adaptive"].estimate.mass - mass) < 0.05 * mass, laws["adaptive"].estimate.mass
+
+
+@pytest.mark.slow
+def test_so100_reduced_task_unknown_payload_removed_in_the_controlled_directions():
+    """SO-100, point and approach axis controlled, 0.2 kg unknown, 4 s at 1 kHz on chasles' plant."""
+    from chasles import metrics
+
+    robot, q0, mass = so100(), Q_SO100, 0.2
+    path = helix(robot, q0, radius=0.02, rate=0.5, pitch=0.003)
+    plant = RigidBodyPlant(models.with_payload(robot, mass, [0.0, 0.0, 0.02]))
+    laws = {
+        "tracking": control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0),
+        "adaptive": AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=20.0, max_payload=1.0),
+    }
+    peaks = {}
+    for label, ctrl in laws.items():
+        res = simulate(plant, ctrl, q0, ctrl.joint_velocity(q0, path.twist(0.0)), duration=4.0, control_period=1e-3)
+        assert res.ok, res.message
+        e = metrics.task_error(res, path, ctrl.controlled_directions)
+        keep = res.t > 2.0
+        peaks[label] = (1e3 * np.max(e.position_controlled[keep]), np.max(e.angle_controlled[keep]))
+    assert peaks["tracking"][0] > 1.0, peaks
+    assert peaks["adaptive"][0] < 0.5 and peaks["adaptive"][1] < 0.1, peaks
+
+
+# --------------------------------------------------------------- scenario
+@pytest.mark.slow
+def test_scenario_with_the_adaptive_law_on_the_panda():
+    text = (EXAMPLES / "panda_helix.toml").read_text()
+    head = text[: text.index("[[controller]]")]
+    tail = text[text.index("[simulation]") :].replace("duration = 3.0", "duration = 1.0")
+    text = head + '[[controller]]\nlaw = "adaptive"\n\n[[controller]]\nlaw = "tracking"\n\n'
+    text += "[[plant]]\npayload_mass = 1.0\n\n" + tail
+    runs = run_scenario(parse_scenario(text, base_dir=EXAMPLES))
+    by_law = {run.result.controller: run for run in runs}
+    adaptive, tracking = by_law["AdaptiveScrewTrackingController"], by_law["ScrewTrackingController"]
+    assert adaptive.status == "ok", adaptive.message
+    assert adaptive.summary["position_peak_mm"] < tracking.summary["position_peak_mm"]
+
+
+def test_scenario_accepts_the_adaptive_law_for_any_joint_count():
+    text = (EXAMPLES / "so100_helix.toml").read_text()
+    head = text[: text.index("[[controller]]")]
+    scenario = parse_scenario(head + '[[controller]]\nlaw = "adaptive"\ntask = "position"\n', base_dir=EXAMPLES)
+    assert scenario.controllers[0].law == "adaptive"
+    assert dict(scenario.controllers[0].kwargs)["task"] == "position"
+
+
+# ------------------------------------------------------------- input checks
+def test_bad_input_raises_naming_it():
+    robot, q0 = panda(), panda_q0()
+    path = helix(robot, q0)
+    with pytest.raises(ValueError, match="inverse must be 'pseudo' for the adaptive law, got 'dynamic'"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, inverse="dynamic")
+    with pytest.raises(ValueError, match="null_space must be 'posture', 'none'.*got 'spring'"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space="spring")
+    with pytest.raises(ValueError, match=r"needs kd > 0, got kd = 0.0"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space=Posture(kd=0.0))
+    with pytest.raises(ValueError, match="q_rest applies to null_space='posture' only"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space="none", q_rest=q0)
+    with pytest.raises(ValueError, match=r"q_rest must have shape \(7,\)"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, q_rest=np.zeros(6))
+    with pytest.raises(ValueError, match="controls 6 directions .* only 5 joints"):
+        AdaptiveScrewTrackingController(so100(), helix(so100(), Q_SO100), 100.0, 20.0, task="full")
+    bad = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space=lambda t, q, qd: np.zeros(7))
+    with pytest.raises(ValueError, match=r"null-space reference must return \(z, dz/dt\)"):
+        bad.torque(0.0, q0, np.zeros(7))
+    nan = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space=lambda t, q, qd: (q * np.nan, q))
+    with pytest.raises(ValueError, match="7 finite joint rates each"):
+        nan.torque(0.0, q0, np.zeros(7))
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0)
+    with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 7\)"):
+        ctrl.torque(0.0, np.zeros(6), np.zeros(6))
+
+
+def test_null_space_none_gives_the_smallest_reference_rate():
+    robot, q0 = panda(), panda_q0()
+    path = helix(robot, q0)
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space="none")
+    rng = np.random.default_rng(2)
+    q = q0 + rng.normal(size=7) * 0.05
+    qr = ctrl._terms_numpy(0.7, q, np.zeros(7))[2]
+    J = robot.jacobian(q)
+    # the minimum-norm solution of J q_r = V_r: orthogonal to the null space of J
+    null = np.linalg.svd(J)[2][-1]
+    assert abs(null @ qr) < 1e-12 * np.linalg.norm(qr)
+
+
+def test_panda_singular_jacobian_raises_or_damps():
+    robot = panda()
+    q = np.zeros(7)  # the Panda stretched upright: J loses rank
+    path = helix(robot, panda_q0())
+    for method in ("fast", "numpy"):
+        ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method=method)
+        with pytest.raises(SingularConfigurationError, match="near-singular"):
+            ctrl.torque(0.0, q, np.zeros(7))
+        damped = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method=method, singularity="damped")
+        assert np.all(np.isfinite(damped.torque(0.0, q, np.zeros(7))))
+        assert damped.diagnostics.damped_steps == 1
