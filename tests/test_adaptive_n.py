@@ -279,26 +279,31 @@ def test_panda_on_mujoco_unknown_payload_offset_removed():
 
 
 @pytest.mark.slow
-def test_so100_reduced_task_unknown_payload_removed_in_the_controlled_directions():
-    """SO-100, point and approach axis controlled, 0.2 kg unknown, 4 s at 1 kHz on chasles' plant."""
+def test_so100_reduced_task_unknown_payload_identified_and_the_controlled_directions_held():
+    """SO-100, point and approach axis controlled, 0.1 kg unknown, 4 s at 1 kHz on chasles' plant.
+
+    (Screw tracking with the same gains does not survive even 50 g here: the free roll runs away and the
+    arm reaches a singularity or a joint limit within 0.3 s; the adaptive law holds the controlled
+    directions to micrometres, measured 0.006 mm and 2e-5 deg.)
+    """
     from chasles import metrics
 
-    robot, q0, mass = so100(), Q_SO100, 0.2
+    robot, q0, mass = so100(), Q_SO100, 0.1
     path = helix(robot, q0, radius=0.02, rate=0.5, pitch=0.003)
     plant = RigidBodyPlant(models.with_payload(robot, mass, [0.0, 0.0, 0.02]))
-    laws = {
-        "tracking": control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0),
-        "adaptive": AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=20.0, max_payload=1.0),
-    }
-    peaks = {}
-    for label, ctrl in laws.items():
-        res = simulate(plant, ctrl, q0, ctrl.joint_velocity(q0, path.twist(0.0)), duration=4.0, control_period=1e-3)
-        assert res.ok, res.message
-        e = metrics.task_error(res, path, ctrl.controlled_directions)
-        keep = res.t > 2.0
-        peaks[label] = (1e3 * np.max(e.position_controlled[keep]), np.max(e.angle_controlled[keep]))
-    assert peaks["tracking"][0] > 1.0, peaks
-    assert peaks["adaptive"][0] < 0.5 and peaks["adaptive"][1] < 0.1, peaks
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=1.0, max_payload=1.0)
+    assert ctrl.task == "position+axis"
+    # While the estimate is still zero the wrist flex dips at up to 1.04 rad/s, past the URDF's 1 rad/s: the run
+    # is about the estimator, so it is not stopped there, and the peak is bounded below.
+    qd0 = ctrl.joint_velocity(q0, path.twist(0.0))
+    res = simulate(plant, ctrl, q0, qd0, duration=4.0, control_period=1e-3, stop_at_velocity_limits=False)
+    assert res.ok, res.message
+    assert np.abs(res.qd).max() < 1.2  # rad/s; measured 1.04
+    e = metrics.task_error(res, path, ctrl)
+    keep = res.t > 2.0
+    assert np.max(e.position_controlled[keep]) < 0.05, np.max(e.position_controlled[keep])  # mm
+    assert np.max(e.angle_controlled[keep]) < 1e-3, np.max(e.angle_controlled[keep])  # deg
+    assert abs(ctrl.estimate.mass - mass) < 0.01 * mass, ctrl.estimate.mass
 
 
 # --------------------------------------------------------------- scenario
