@@ -335,7 +335,7 @@ def test_bad_input_raises_naming_it():
     path = helix(robot, q0)
     with pytest.raises(ValueError, match="inverse must be 'pseudo' for the adaptive law, got 'dynamic'"):
         AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, inverse="dynamic")
-    with pytest.raises(ValueError, match="null_space must be 'posture', 'none'.*got 'spring'"):
+    with pytest.raises(ValueError, match=r"null_space must be 'posture', 'none'.*got 'spring'"):
         AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space="spring")
     with pytest.raises(ValueError, match=r"needs kd > 0, got kd = 0.0"):
         AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space=Posture(kd=0.0))
@@ -343,7 +343,7 @@ def test_bad_input_raises_naming_it():
         AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space="none", q_rest=q0)
     with pytest.raises(ValueError, match=r"q_rest must have shape \(7,\)"):
         AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, q_rest=np.zeros(6))
-    with pytest.raises(ValueError, match="controls 6 directions .* only 5 joints"):
+    with pytest.raises(ValueError, match=r"controls 6 directions .* only 5 joints"):
         AdaptiveScrewTrackingController(so100(), helix(so100(), Q_SO100), 100.0, 20.0, task="full")
     bad = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, null_space=lambda t, q, qd: np.zeros(7))
     with pytest.raises(ValueError, match=r"null-space reference must return \(z, dz/dt\)"):

@@ -604,7 +604,23 @@ def project_body(theta, start, length, low, total):
 
 @njit(**_OPTS)
 def _tau_and_gradient(
-    qd, links, armature, friction_mode, viscous, coulomb, cvel, smooth, theta, all_links, n_inertial, s, a, Y, Yp, tau, grad
+    qd,
+    links,
+    armature,
+    friction_mode,
+    viscous,
+    coulomb,
+    cvel,
+    smooth,
+    theta,
+    all_links,
+    n_inertial,
+    s,
+    a,
+    Y,
+    Yp,
+    tau,
+    grad,
 ):
     """``tau = Ya theta_hat`` plus armature and friction, and ``grad = Ya' s`` (see :func:`adaptive_step_one`)."""
     n = qd.shape[0]
@@ -682,7 +698,23 @@ def adaptive_step_one(
     if sigma < threshold:
         return sigma
     _tau_and_gradient(
-        qd, links, armature, friction_mode, viscous, coulomb, cvel, smooth, theta, all_links, n_inertial, s, a, Y, Yp, tau, grad
+        qd,
+        links,
+        armature,
+        friction_mode,
+        viscous,
+        coulomb,
+        cvel,
+        smooth,
+        theta,
+        all_links,
+        n_inertial,
+        s,
+        a,
+        Y,
+        Yp,
+        tau,
+        grad,
     )
     return sigma
 
@@ -725,12 +757,48 @@ def adaptive_step_task_one(
 ):
     """:func:`adaptive_step_one` for any joint count and task (:func:`adaptive_terms_task_one`)."""
     sigma = adaptive_terms_task_one(
-        screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, threshold, rows, angular_mode, free_axis, z, dz, s, a, qr, Y, Yp
+        screws,
+        home,
+        q,
+        qd,
+        gd,
+        Vd,
+        dVd,
+        lam,
+        k,
+        gravity,
+        threshold,
+        rows,
+        angular_mode,
+        free_axis,
+        z,
+        dz,
+        s,
+        a,
+        qr,
+        Y,
+        Yp,
     )
     if sigma < threshold:
         return sigma
     _tau_and_gradient(
-        qd, links, armature, friction_mode, viscous, coulomb, cvel, smooth, theta, all_links, n_inertial, s, a, Y, Yp, tau, grad
+        qd,
+        links,
+        armature,
+        friction_mode,
+        viscous,
+        coulomb,
+        cvel,
+        smooth,
+        theta,
+        all_links,
+        n_inertial,
+        s,
+        a,
+        Y,
+        Yp,
+        tau,
+        grad,
     )
     return sigma
 
