@@ -615,6 +615,18 @@ class AdaptiveScrewTrackingController:
     (6,)
     >>> ctrl.estimate.mass
     0.0
+
+    Seven joints (the Panda): the full task, the spare joint to the posture.
+
+    >>> panda = models.panda()
+    >>> qp = panda.configurations["qr"]
+    >>> gp = panda.fk(qp)
+    >>> path7 = paths.helix(gp, point=gp[:3, 3] + [0.05, 0, 0], axis=[0, 0, 1], pitch=0.005, rate=0.3)
+    >>> ctrl7 = AdaptiveScrewTrackingController(panda, path7, kp=100.0, kv=20.0)
+    >>> ctrl7.task, ctrl7.redundancy
+    ('full', 1)
+    >>> ctrl7.torque(0.0, qp, ctrl7.joint_velocity(qp, path7.twist(0.0))).shape
+    (7,)
     """
 
     needs_pose = True
