@@ -255,6 +255,39 @@ def test_lyapunov_function_does_not_increase_along_a_run_with_an_unknown_payload
     assert mismatches[2.5e-4] < 0.5 * mismatches[1e-3], mismatches  # shrinks with the step
 
 
+# ------------------------------------------------------- the sliding surface
+@pytest.mark.parametrize(("arm", "task"), [("panda", "full"), ("panda", "position"), ("so100", "position+axis")])
+def test_on_the_sliding_surface_the_task_error_decays_as_exp_minus_lam_t(arm, task):
+    """Started off the path on ``s = 0`` (``qd = q_r``), exact model: ``e(t) = e(0) exp(-lam t)``.
+
+    The closed loop is ``A ds/dt + C s + k A s = 0``, so ``s`` stays zero and the controlled rows follow
+    their reference: the pose error ``log(g_d g^-1)`` (full task) or the tool point's error (reduced)
+    decays as ``exp(-lam t)``, judged from the plant's poses. Under 1 kHz sampled control, to 0.16 % of
+    ``|e(0)|`` (measured), and 4x closer at 4 kHz.
+    """
+    from chasles import se3
+
+    robot, q0 = case(arm)
+    path = helix(robot, q0)
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=0.0, task=task)
+    q1 = q0 + np.resize([0.01, -0.01, 0.015, 0.005, -0.01, 0.005, 0.01], robot.n)
+    qd1 = ctrl._terms_numpy(0.0, q1, np.zeros(robot.n))[2]  # q_r(0, q1): s(0) = 0
+    errors = {}
+    for dt in (1e-3, 2.5e-4):
+        ctrl.reset()
+        res = simulate(RigidBodyPlant(robot), ctrl, q1, qd1, duration=0.4, control_period=dt)
+        assert res.ok, res.message
+        if task == "full":
+            e = np.array([se3.log(path.pose(t) @ se3.inverse(g)) for t, g in zip(res.t, res.poses, strict=True)])
+        else:
+            e = np.array([path.pose(t)[:3, 3] - g[:3, 3] for t, g in zip(res.t, res.poses, strict=True)])
+        assert np.abs(e[0]).max() > 1e-3  # off the path
+        predicted = e[0] * np.exp(-ctrl.lam * res.t)[:, None]
+        errors[dt] = np.abs(e - predicted).max() / np.abs(e[0]).max()
+    assert errors[1e-3] < 5e-3, errors
+    assert errors[2.5e-4] < 0.35 * errors[1e-3], errors  # first order in the control period
+
+
 # ------------------------------------------------------------ closed loop
 @pytest.mark.slow
 def test_panda_on_mujoco_unknown_payload_offset_removed():
