@@ -217,3 +217,12 @@ def test_the_integral_law_in_the_step_equals_the_numpy_path_over_a_run(options):
     ctrl.torque(0.2, q0, np.zeros(6))
     with pytest.raises(ValueError, match="non-decreasing t"):
         ctrl.torque(0.1, q0, np.zeros(6))
+
+
+def test_the_integral_law_on_a_redundant_arm_and_its_refusal_of_a_reduced_task():
+    robot, q0 = ARMS["panda"]
+    path = _paths(robot.fk(q0))["helix"]
+    make = lambda m: IntegralScrewTrackingController(robot, path, 100.0, 20.0, ki=200.0, method=m)  # noqa: E731
+    assert _compare(make, q0, np.random.default_rng(5), [0.0, 0.1, 0.25, 0.5]) < 5e-14
+    with pytest.raises(ValueError, match=r"needs the full task; got task='position'"):
+        IntegralScrewTrackingController(robot, path, 100.0, 20.0, task="position")

@@ -1310,7 +1310,9 @@ class IntegralScrewTrackingController(ScrewTrackingController):
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, 6 joints, with inertias.
+        The controller's model, any number of joints (at least six: the
+        integral acts on the whole pose error, so the task is the full one),
+        with inertias.
     path : chasles.paths.ScrewPath
         The desired motion.
     kp, kv : float
@@ -1323,13 +1325,19 @@ class IntegralScrewTrackingController(ScrewTrackingController):
         N m: freeze the integral when ``|tau_i|`` would exceed them.
     **options
         ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
-        ``damping`` of :class:`~chasles.control.base.TwistLaw`.
+        ``damping``, ``inverse``, ``null_space``, ``q_rest`` of
+        :class:`~chasles.control.base.TwistLaw`.
     """
 
     def __init__(
         self, model, path, kp: float, kv: float, ki: float = 200.0, integral_limit=50.0, torque_limits=None, **options
     ):
         super().__init__(model, path, kp, kv, **options)
+        if not self._full:
+            raise ValueError(
+                f"the integral law integrates the whole pose error log(g_d g^-1) and needs the full task; got "
+                f"task={self.task!r} (free directions {self.free_directions}): use screw tracking for a reduced task"
+            )
         self.ki = check_gain(ki, "ki")
         if self.ki >= self.kp * self.kv and self.ki > 0:
             raise ValueError(f"ki must be below kp kv = {self.kp * self.kv:g} for a stable loop, got {ki!r}")
