@@ -179,6 +179,7 @@ def test_bad_input_is_refused_with_the_name_of_the_bad_value():
     frozen = q0.copy()
     frozen.setflags(write=False)
     np.testing.assert_array_equal(ctrl.torque(0, frozen, np.zeros(6, dtype=np.float32)), ref)
+    np.testing.assert_array_equal(ctrl.torque(0.0, q0, np.zeros(6)), ref)  # and float64 again, converted from now on
     bad = q0.copy()
     bad[2] = np.nan
     with pytest.raises(ValueError, match="q"):
@@ -191,7 +192,7 @@ def test_bad_input_is_refused_with_the_name_of_the_bad_value():
         ctrl.torque(np.nan, q0, np.zeros(6))
     with pytest.raises(TypeError, match="q must be real, got a complex array"):
         ctrl.torque(0.0, q0 + 0j, np.zeros(6))
-    assert ctrl.diagnostics.steps == 3
+    assert ctrl.diagnostics.steps == 4
 
 
 @pytest.mark.parametrize(

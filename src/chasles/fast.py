@@ -624,12 +624,14 @@ def _rk4_step_checked(robot: SerialRobot, q, qd, tau, dt, substeps: int = 1, gra
 # (returning a non-zero code) and accepts no other argument types (numba
 # raises TypeError). On either, the checked path above converts, validates
 # and raises a ValueError that says what is wrong, or runs the batch driver.
-# This keeps a 6-joint call within about 1 us of the kernel's own time.
+# This keeps a 6-joint call within about 1 us of the kernel's own time. Only a
+# 1-D ndarray is tried on the single-state driver: numba's refusal of other
+# types costs 0.1-0.5 ms, so a stack or a list goes straight to the checks.
 
 
 def fk(robot: SerialRobot, q) -> np.ndarray:
     p = _cached(robot)
-    if p is not None:
+    if p is not None and type(q) is np.ndarray and q.ndim == 1:
         out = np.empty((4, 4))
         try:
             if _kernels.fk_one(p.links, p.home, q, out) == 0:
@@ -641,7 +643,7 @@ def fk(robot: SerialRobot, q) -> np.ndarray:
 
 def jacobian(robot: SerialRobot, q) -> np.ndarray:
     p = _cached(robot)
-    if p is not None:
+    if p is not None and type(q) is np.ndarray and q.ndim == 1:
         links = p.links
         out = np.empty((6, links.shape[0]))
         try:
@@ -654,7 +656,7 @@ def jacobian(robot: SerialRobot, q) -> np.ndarray:
 
 def jacobian_rate_qd(robot: SerialRobot, q, qd) -> np.ndarray:
     p = _cached(robot)
-    if p is not None:
+    if p is not None and type(q) is np.ndarray and q.ndim == 1:
         out = np.empty(6)
         try:
             if _kernels.jdot_qd_one(p.links, q, qd, out) == 0:
@@ -666,7 +668,14 @@ def jacobian_rate_qd(robot: SerialRobot, q, qd) -> np.ndarray:
 
 def inverse_dynamics(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
     p = _cached(robot)
-    if p is not None and wrench is None and p.has_dynamics and type(friction) is bool:
+    if (
+        p is not None
+        and wrench is None
+        and p.has_dynamics
+        and type(friction) is bool
+        and type(q) is np.ndarray
+        and q.ndim == 1
+    ):
         links = p.links
         out = np.empty(links.shape[0])
         try:
@@ -680,7 +689,14 @@ def inverse_dynamics(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=Non
 
 def forward_dynamics(robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
     p = _cached(robot)
-    if p is not None and wrench is None and p.has_dynamics and type(friction) is bool:
+    if (
+        p is not None
+        and wrench is None
+        and p.has_dynamics
+        and type(friction) is bool
+        and type(q) is np.ndarray
+        and q.ndim == 1
+    ):
         links = p.links
         out = np.empty(links.shape[0])
         try:
@@ -694,7 +710,7 @@ def forward_dynamics(robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=Non
 
 def mass_matrix(robot: SerialRobot, q) -> np.ndarray:
     p = _cached(robot)
-    if p is not None and p.has_dynamics:
+    if p is not None and p.has_dynamics and type(q) is np.ndarray and q.ndim == 1:
         links = p.links
         n = links.shape[0]
         out = np.empty((n, n))
@@ -721,6 +737,8 @@ def twist_control_torque(
         p is not None
         and p.has_dynamics
         and type(friction) is bool
+        and type(q) is np.ndarray
+        and q.ndim == 1
         and isinstance(damping, float)
         and damping != math.inf
     ):
@@ -863,7 +881,14 @@ def _twist_control_task_torque_checked(
 
 def rk4_step(robot: SerialRobot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY, friction: bool = True):
     p = _cached(robot)
-    if p is not None and p.has_dynamics and type(friction) is bool and type(substeps) is int:
+    if (
+        p is not None
+        and p.has_dynamics
+        and type(friction) is bool
+        and type(substeps) is int
+        and type(q) is np.ndarray
+        and q.ndim == 1
+    ):
         n = p.n
         q_new = np.empty(n)
         qd_new = np.empty(n)

@@ -289,6 +289,7 @@ class TwistLaw:
         self._zero_qdd0 = np.zeros(n)
         self._n = n
         self._law = None  # the compiled step's packed law, made at the first torque call
+        self._convert = False  # convert q, qd before the compiled call (set when numba refused their types)
         self.diagnostics = Diagnostics()
 
     def reset(self) -> None:
@@ -537,6 +538,9 @@ class TwistLaw:
             try:
                 code = step(links, home, law, t, q, qd, tau, counts)
             except TypeError:
+                # numba refused the types (a list, float32, a read-only array): its refusal costs
+                # 0.1-0.5 ms, so from now on convert first, as the general path does
+                self._convert = self._hooks = True
                 return self._torque_general(t, q, qd)
             if code:
                 self._compiled_failure(code, t, q, qd)
@@ -550,6 +554,9 @@ class TwistLaw:
                 return self._torque_numpy(t, q, qd)
             self._compile()
         step, links, home, law, counts, n = self._fast
+        if self._convert:
+            q = np.array(se3.as_real_array(q, "q"), dtype=float)
+            qd = np.array(se3.as_real_array(qd, "qd"), dtype=float)
         if self._law_update is not None:
             self._law_update(t, q, qd)
         tau = np.empty(n)
@@ -564,7 +571,7 @@ class TwistLaw:
         if self._posture is not None:  # the posture taken from the first q, for the user to see
             self._posture.q_rest = law[self._rest_slice].copy()
             self._posture = None
-            self._hooks = self._law_update is not None
+            self._hooks = self._law_update is not None or self._convert
         return tau
 
     def _compiled_failure(self, code, t, q, qd):
