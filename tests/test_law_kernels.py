@@ -188,8 +188,10 @@ def test_bad_input_is_refused_with_the_name_of_the_bad_value():
         ctrl.torque(0.0, q0, [0, 0, np.inf, 0, 0, 0])
     with pytest.raises(ValueError, match=r"q must have shape .*got shape \(5,\)"):
         ctrl.torque(0.0, q0[:5], np.zeros(5))
-    with pytest.raises(ValueError, match="t must be finite"):
-        ctrl.torque(np.nan, q0, np.zeros(6))
+    for method in ("fast", "numpy"):
+        law = StabilizedGeodesicController(robot, np.array([0, 0, 0.3, 0.1, 0, 0]), 5.0, method=method)
+        with pytest.raises(ValueError, match="t must be finite, got nan"):
+            law.torque(np.nan, q0, np.zeros(6))
     with pytest.raises(TypeError, match="q must be real, got a complex array"):
         ctrl.torque(0.0, q0 + 0j, np.zeros(6))
     assert ctrl.diagnostics.steps == 4

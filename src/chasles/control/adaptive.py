@@ -1386,9 +1386,8 @@ class IntegralScrewTrackingController(ScrewTrackingController):
         from .. import _law_kernels as lk
 
         update = super().compiled_law(law)
-        # The full-task step integrates z itself (same explicit Euler, clamp and
-        # freeze as _advance below); a reduced task's rate comes from twist_rate.
-        self._in_step = self._full and self.ki > 0
+        # The step integrates z itself (the explicit Euler, clamp and freeze of _advance below).
+        self._in_step = self.ki > 0
         if self._in_step:
             n = self.model.n
             law[lk.KI] = self.ki
@@ -1401,7 +1400,7 @@ class IntegralScrewTrackingController(ScrewTrackingController):
         return update
 
     def _advance(self, t):
-        """Advance ``z`` to ``t`` (the numpy methods and reduced tasks)."""
+        """Advance ``z`` to ``t`` (the numpy methods)."""
         if self._t_prev is not None:
             if t < self._t_prev:
                 self._refuse(t, self._t_prev)
@@ -1418,30 +1417,13 @@ class IntegralScrewTrackingController(ScrewTrackingController):
             "the integral needs non-decreasing t (call reset() before a new run; use sampled control)"
         )
 
-    def torque(self, t: float, q, qd) -> np.ndarray:
-        """Joint torques; the integral is advanced to ``t`` first.
-
-        Parameters
-        ----------
-        t : float
-            Time, s; not smaller than at the previous call since :meth:`reset`.
-        q : array_like, shape (6,)
-            Measured joint coordinates, rad or m.
-        qd : array_like, shape (6,)
-            Measured joint rates, rad/s or m/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            N m (N for prismatic joints).
-        """
-        if self._law is not None and self._in_step:
-            return super().torque(t, q, qd)  # the compiled step integrates
-        t = float(t)
+    def _torque_numpy(self, t, q, qd):
+        """The numpy methods: advance ``z`` to ``t``, then the law (the compiled step does both itself)."""
+        t = se3.as_real(t, "t")
+        if not np.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
         self._advance(t)
-        tau = super().torque(t, q, qd)
-        if self._law is not None and self._in_step:
-            return tau  # compiled at this (first) call: the step took it from here
+        tau = super()._torque_numpy(t, q, qd)
         self._t_prev = t
         if self.ki > 0:  # conditional integration: freeze z after a torque beyond the limits
             self._frozen = self.torque_limits is not None and bool(np.any(np.abs(tau) > self.torque_limits))

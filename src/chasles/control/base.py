@@ -590,6 +590,8 @@ class TwistLaw:
         """The ``"numpy"`` and ``"tensor"`` methods: the readable reference of the compiled step."""
         q, qd = self._state(q, qd)
         t = se3.as_real(t, "t")
+        if not np.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
         J = self.model.jacobian(q)
         g = self.model.fk(q) if (self.needs_pose or not self._full) else None
         dV = self.twist_rate(t, g, J @ qd)
