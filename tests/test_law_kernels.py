@@ -22,6 +22,7 @@ from chasles.control import (
     StabilizedGeodesicController,
 )
 from chasles.control.adaptive import IntegralScrewTrackingController
+from chasles.control.task import Posture
 from chasles.errors import SingularConfigurationError
 from chasles.plants import RigidBodyPlant
 
@@ -229,3 +230,28 @@ def test_the_integral_law_on_a_redundant_arm_and_its_refusal_of_a_reduced_task()
     assert _compare(make, q0, np.random.default_rng(5), [0.0, 0.1, 0.25, 0.5]) < 5e-14
     with pytest.raises(ValueError, match=r"needs the full task; got task='position'"):
         IntegralScrewTrackingController(robot, path, 100.0, 20.0, task="position")
+
+
+def test_a_copied_or_unpickled_controller_keeps_its_own_state():
+    import copy
+    import pickle
+
+    robot, q0 = ARMS["panda"]
+    g0 = robot.fk(q0)
+    helix = _paths(g0)["helix"]
+    seq = paths.sequence([paths.Line(by=[0.04, 0.0, 0.0], speed=0.05)], start_pose=g0, mode="stop_and_go")
+    for make in (
+        lambda: IntegralScrewTrackingController(robot, helix, 100.0, 20.0, ki=200.0),
+        # a joint-limit push makes the posture a Python-side task (NULL_GIVEN); the sequence a Python-side path
+        lambda: ScrewTrackingController(robot, seq, 90.0, 19.0, null_space=Posture(limit_gain=5.0)),
+    ):
+        ctrl = make()
+        for k in range(3):
+            ctrl.torque(0.01 * k, q0, np.full(7, 0.1))
+        twins = [copy.deepcopy(ctrl), pickle.loads(pickle.dumps(ctrl))]
+        want = ctrl.torque(0.05, q0 + 0.01, np.full(7, 0.2))
+        for twin in twins:
+            assert twin.diagnostics.steps == 3
+            np.testing.assert_array_equal(twin.torque(0.05, q0 + 0.01, np.full(7, 0.2)), want)
+            assert twin._law is not ctrl._law and twin.diagnostics.steps == 4
+        assert ctrl.diagnostics.steps == 4  # the twins' calls did not count here

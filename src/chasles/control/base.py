@@ -427,23 +427,53 @@ class TwistLaw:
         -------
         callable or None
             ``update(t, q, qd)``, run before each compiled step to write what
-            changes with time (``None`` when nothing does).
+            changes with time into ``self._law`` (``None`` when nothing does).
+            A bound method, not a closure: a copied or unpickled controller
+            then updates its own array.
         """
         from .. import _law_kernels as lk
 
         law[lk.KIND] = lk.AFFINE
+        return self._update_rate
 
-        def update(t, q, qd):
-            affine = self.affine_twist_rate(t)
-            if affine is None:
-                q, qd = self._state(q, qd)
-                g = fast.fk(self.model, q) if (self.needs_pose or not self._full) else None
-                law[lk.R0 : lk.R0 + 6] = self.twist_rate(t, g, fast.jacobian(self.model, q) @ qd)
-                law[lk.GAIN] = 0.0
-            else:
-                law[lk.R0 : lk.R0 + 6], law[lk.GAIN] = affine
+    def _update_rate(self, t, q, qd) -> None:
+        """Write the law's ``dV*/dt`` evaluated in Python (``r0``; gain 0 unless affine)."""
+        from .. import _law_kernels as lk
 
-        return update
+        law = self._law
+        affine = self.affine_twist_rate(t)
+        if affine is None:
+            q, qd = self._state(q, qd)
+            g = fast.fk(self.model, q) if (self.needs_pose or not self._full) else None
+            law[lk.R0 : lk.R0 + 6] = self.twist_rate(t, g, fast.jacobian(self.model, q) @ qd)
+            law[lk.GAIN] = 0.0
+        else:
+            law[lk.R0 : lk.R0 + 6], law[lk.GAIN] = affine
+
+    def _update_null(self, t, q, qd) -> None:
+        """Write the null-space acceleration of a task the step does not compute."""
+        from .. import _law_kernels as lk
+
+        n = self._n
+        q, qd = self._state(q, qd)
+        self._law[lk.JOINTS + n : lk.JOINTS + 2 * n] = self._qdd0(t, q, qd)
+
+    def _update_rate_and_null(self, t, q, qd) -> None:
+        self._rate_update(t, q, qd)
+        self._update_null(t, q, qd)
+
+    def __getstate__(self):
+        # The compiled entry point is found again on unpickling or copying (see __setstate__).
+        state = self.__dict__.copy()
+        state.pop("_fast", None)
+        state.pop("_step", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if self.__dict__.get("_law") is not None:
+            self._step = fast._k_law().law_step_one
+            self._fast = (self._step, self._links, self._home, self._law, self.diagnostics.counts, self._n)
 
     def _compile(self) -> None:
         """Pack the law for :func:`chasles._law_kernels.law_step_one` (at the first ``torque`` call)."""
@@ -464,7 +494,7 @@ class TwistLaw:
         law[lk.N_ROWS] = len(self.task_rows)
         law[lk.ROWS : lk.ROWS + len(self.task_rows)] = self.task_rows
         ns = self.null_space
-        null_update = None
+        null_given = False
         self._posture = None
         if self.redundancy == 0 or ns is None:
             law[lk.NULL] = lk.NULL_NONE
@@ -478,22 +508,11 @@ class TwistLaw:
                 self._posture = ns  # given the q_rest the step takes from the first q
         else:
             law[lk.NULL] = lk.NULL_GIVEN
-
-            def null_update(t, q, qd):
-                q, qd = self._state(q, qd)
-                law[lk.JOINTS + n : lk.JOINTS + 2 * n] = self._qdd0(t, q, qd)
-
+            null_given = True
         update = self.compiled_law(law)
-        if null_update is not None:
-            if update is None:
-                update = null_update
-            else:
-                rate_update = update
-
-                def update(t, q, qd):
-                    rate_update(t, q, qd)
-                    null_update(t, q, qd)
-
+        if null_given:
+            self._rate_update = update
+            update = self._update_null if update is None else self._update_rate_and_null
         self._law, self._law_update = law, update
         self._links, self._home = p.links, p.home
         self._rest_slice = slice(lk.JOINTS, lk.JOINTS + n)

@@ -10,11 +10,12 @@ from .base import TwistLaw, check_gain, check_path
 __all__ = ["ScrewTrackingController"]
 
 
-def _tracking_law(law, path, kp, kv):
+def _tracking_law(law, path, kp, kv) -> bool:
     """Pack ``dV* = dV_d + kv (V_d - V) + kp log(g_d g^-1)`` for the compiled step.
 
-    A :class:`~chasles.paths.ScrewPath` is evaluated inside the step;
-    any other path writes ``g_d``, ``V_d``, ``dV_d`` before each call.
+    A :class:`~chasles.paths.ScrewPath` is evaluated inside the step (returns
+    False); any other path needs ``g_d``, ``V_d``, ``dV_d`` written before each
+    call (returns True).
     """
     from .. import _law_kernels as lk
     from ..paths import ScrewPath
@@ -27,15 +28,9 @@ def _tracking_law(law, path, kp, kv):
         law[lk.ACCELERATION] = path.acceleration
         law[lk.SCREW : lk.SCREW + 6] = path.screw
         law[lk.START : lk.START + 12] = path.start_pose[:3].ravel()
-        return None
+        return False
     law[lk.KIND] = lk.REFERENCE
-
-    def update(t, q, qd):
-        law[lk.GD : lk.GD + 12] = path.pose(t)[:3].ravel()
-        law[lk.VD : lk.VD + 6] = path.twist(t)
-        law[lk.DVD : lk.DVD + 6] = path.twist_rate(t)
-
-    return update
+    return True
 
 
 class ScrewTrackingController(TwistLaw):
@@ -119,7 +114,16 @@ class ScrewTrackingController(TwistLaw):
     def compiled_law(self, law):
         if not self._full:  # the reduced law's rate is evaluated in Python (see Notes)
             return super().compiled_law(law)
-        return _tracking_law(law, self.path, self.kp, self.kv)
+        return self._update_reference if _tracking_law(law, self.path, self.kp, self.kv) else None
+
+    def _update_reference(self, t, q, qd) -> None:
+        """Write ``g_d(t)``, ``V_d``, ``dV_d`` of a path without a compiled form."""
+        from .. import _law_kernels as lk
+
+        law, path = self._law, self.path
+        law[lk.GD : lk.GD + 12] = path.pose(t)[:3].ravel()
+        law[lk.VD : lk.VD + 6] = path.twist(t)
+        law[lk.DVD : lk.DVD + 6] = path.twist_rate(t)
 
     def twist_rate(self, t, g, V):
         if self._full:
