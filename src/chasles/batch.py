@@ -1,0 +1,690 @@
+"""Many closed loops at once: :func:`simulate_batch`.
+
+``simulate_batch(plants, controller, q0, ...)`` runs ``N`` closed loops of a
+twist law on chasles' own rigid-body plant (:class:`~chasles.plants.RigidBodyPlant`
+with its ``"rk4"`` integrator) in one compiled loop, spread over the cores
+(``numba.prange``, one workspace per run). Each run is the zero-order-hold
+loop of :func:`chasles.simulate.simulate` written with the same compiled
+cores, so its states, torques, status and stop time are those of
+``simulate(plant_i, controller_i, q0_i, qd0_i, duration, ...)`` to round-off.
+
+What varies per run: the plant (its robot, e.g. a payload or parameter
+errors, of the same number of joints; its gravity and RK4 substeps), the
+initial state, the torque limits, and optionally the controller (``N``
+controllers of any twist law, e.g. different gains or models). One
+controller is shared: each run gets its own copy of its packed law.
+
+Which laws: those whose whole step compiles, i.e. ``controller._law_update``
+is ``None`` after packing: the geodesic, stabilised and accelerating laws,
+and :class:`~chasles.control.ScrewTrackingController` on a
+:class:`~chasles.paths.ScrewPath` with the full task (any number of joints,
+with the posture null space). Any other law (a reduced task, a null-space
+callable, a path without a closed form, adaptive or baseline controllers)
+needs Python on every step; :func:`simulate_batch` refuses it with a
+``ValueError`` naming the law (run :func:`chasles.simulate` in a loop
+instead; :func:`batchable` says which case applies).
+
+What is kept: by default only the summary of each run (computed on the fly:
+peak and RMS position and orientation errors against the path's ``g_d(t)``
+after ``settle``, final errors, torque RMS and peak, the plant Jacobian's
+lowest singular value, saturated samples, status, stop time), about 250
+bytes a run; with ``keep="trajectories"`` also ``q``, ``qd``, ``tau`` and the
+saturation flag of every sample (``(3 n + 1) * 8`` bytes a sample and run),
+refused before any work beyond ``max_samples`` samples in all.
+
+Statuses are those of :data:`chasles.simulate.STATUSES` (``ok``,
+``singular``, ``joint_limit``, ``velocity_limit``, ``nonfinite``), with the
+same messages; :meth:`BatchResult.verdicts` judges every run as
+:func:`chasles.verdict.judge` does.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import se3
+from .plants import RigidBodyPlant
+from .robot import SerialRobot
+from .simulate import MAX_SAMPLES, MAX_STEPS, SimulationResult, _Limits, _period, _whole_periods
+
+__all__ = ["KEEP", "BatchResult", "batchable", "simulate_batch"]
+
+#: What :func:`simulate_batch` keeps of each run.
+KEEP = ("summary", "trajectories")
+
+_STATUS_NAMES = ("ok", "singular", "joint_limit", "velocity_limit", "nonfinite", "nonfinite")
+
+
+def batchable(controller) -> str | None:
+    """Why ``controller`` cannot run in :func:`simulate_batch`, or ``None`` if it can.
+
+    Parameters
+    ----------
+    controller : Controller
+        Any controller.
+
+    Returns
+    -------
+    str or None
+        ``None`` when the law's whole step compiles; else a sentence naming
+        the law and what needs Python on every step.
+
+    Notes
+    -----
+    Packing the law resets the controller (as :func:`chasles.simulate` does
+    before a run).
+    """
+    from .control.base import TwistLaw
+
+    name = type(controller).__name__
+    if not isinstance(controller, TwistLaw):
+        return f"{name} is not a twist law (chasles.control.base.TwistLaw); only twist laws run in a compiled batch"
+    controller.reset()
+    controller._compile()
+    if controller._law_update is not None:
+        what = []
+        if not controller._full:
+            what.append(f"its reduced task {controller.controlled_directions}")
+        path = getattr(controller, "path", None)
+        if path is not None:
+            from .paths import ScrewPath
+
+            if type(path) is not ScrewPath:
+                what.append(f"its path ({type(path).__name__}, no compiled form)")
+        if controller.redundancy and controller.null_space is not None:
+            from .control.task import Posture
+
+            ns = controller.null_space
+            if not (isinstance(ns, Posture) and ns.limit_gain == 0.0):
+                what.append("its null-space task (evaluated in Python)")
+        reason = ", ".join(what) if what else "its twist rate (evaluated in Python)"
+        controller.reset()
+        return (
+            f"{name} ({controller.law_name}) needs Python on every step: {reason}; "
+            "run chasles.simulate in a loop for it"
+        )
+    controller.reset()
+    return None
+
+
+# ------------------------------------------------------------------ result
+@dataclass
+class BatchResult:
+    """The runs of :func:`simulate_batch`: arrays with one entry per run (leading axis ``N``).
+
+    Attributes
+    ----------
+    status : numpy.ndarray, shape (N,) of str
+        Each run's :data:`chasles.simulate.STATUSES` entry.
+    messages : list of str
+        What ended each run early, with the time (as ``simulate``'s
+        ``message``); empty for ``ok``.
+    samples : numpy.ndarray, shape (N,) of int
+        Samples of each run (``steps + 1`` for a run that reached the
+        duration; a failed run ends on the state at the failure).
+    t_stop : numpy.ndarray, shape (N,)
+        Time of each run's last sample, s.
+    position_rms_mm, position_peak_mm : numpy.ndarray, shape (N,)
+        Tool position error against ``g_d(t)`` from ``t >= settle`` on, mm
+        (NaN without a path or without samples after ``settle``).
+    orientation_rms_deg, orientation_peak_deg : numpy.ndarray, shape (N,)
+        Tool orientation error, deg, likewise.
+    final_position_mm, final_orientation_deg : numpy.ndarray, shape (N,)
+        The errors at the last sample.
+    torque_rms, torque_peak : numpy.ndarray, shape (N,)
+        Over joints and the commanded samples from ``settle`` on, N m.
+    sigma_min : numpy.ndarray, shape (N,)
+        Lowest smallest singular value of the plant's Jacobian over the samples.
+    saturated_fraction : numpy.ndarray, shape (N,)
+        Fraction of samples with some torque clipped.
+    speed_ratio : numpy.ndarray, shape (N,)
+        Largest ``|qd_i| / velocity_limit_i`` over the samples (0 without finite limits).
+    controller_sigma_min, damped_steps : numpy.ndarray, shape (N,)
+        The law's diagnostics: lowest ``sigma_min`` of its controlled rows
+        and the damped-least-squares steps.
+    t : numpy.ndarray, shape (steps + 1,)
+        The sample times, s.
+    q, qd, tau : numpy.ndarray, shape (N, steps + 1, n), or None
+        With ``keep="trajectories"``: the samples (rad, rad/s, N m); past
+        ``samples[i]`` unused (NaN); ``tau`` NaN at a failed run's last sample.
+    saturated : numpy.ndarray, shape (N, steps + 1) of bool, or None
+        Whether some torque was clipped at each sample.
+    settle : float
+        s.
+    control_period : float
+        s.
+    wall_time : float
+        Wall time of the compiled loop, s.
+    threads : int
+        Threads the loop ran on.
+    """
+
+    status: np.ndarray
+    messages: list
+    samples: np.ndarray
+    t_stop: np.ndarray
+    position_rms_mm: np.ndarray
+    position_peak_mm: np.ndarray
+    orientation_rms_deg: np.ndarray
+    orientation_peak_deg: np.ndarray
+    final_position_mm: np.ndarray
+    final_orientation_deg: np.ndarray
+    torque_rms: np.ndarray
+    torque_peak: np.ndarray
+    sigma_min: np.ndarray
+    saturated_fraction: np.ndarray
+    speed_ratio: np.ndarray
+    controller_sigma_min: np.ndarray
+    damped_steps: np.ndarray
+    t: np.ndarray
+    q: np.ndarray | None = None
+    qd: np.ndarray | None = None
+    tau: np.ndarray | None = None
+    saturated: np.ndarray | None = None
+    settle: float = 0.0
+    control_period: float = 1e-3
+    wall_time: float = 0.0
+    threads: int = 1
+    _robots: list = field(default_factory=list, repr=False)
+    _controller_names: list = field(default_factory=list, repr=False)
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Whether each run reached its duration, shape (N,) of bool."""
+        return self.status == "ok"
+
+    def summary(self, i: int) -> dict:
+        """Run ``i``'s figures with the keys of :func:`chasles.metrics.summary` that a batch computes.
+
+        Parameters
+        ----------
+        i : int
+            Run index, ``0 <= i < N``.
+
+        Returns
+        -------
+        dict
+            ``position_rms_mm``, ``position_peak_mm``, ``orientation_rms_deg``,
+            ``orientation_peak_deg``, ``torque_rms``, ``torque_peak``,
+            ``sigma_min``, ``saturated_fraction``, ``final_position_mm``,
+            ``final_orientation_deg``, ``duration`` (s reached), ``status``.
+        """
+        i = self._index(i)
+        keys = (
+            "position_rms_mm",
+            "position_peak_mm",
+            "orientation_rms_deg",
+            "orientation_peak_deg",
+            "torque_rms",
+            "torque_peak",
+            "sigma_min",
+            "saturated_fraction",
+            "final_position_mm",
+            "final_orientation_deg",
+        )
+        out = {k: float(getattr(self, k)[i]) for k in keys}
+        out["duration"] = float(self.t_stop[i])
+        out["status"] = str(self.status[i])
+        return out
+
+    def result(self, i: int) -> SimulationResult:
+        """Run ``i`` as the :class:`~chasles.simulate.SimulationResult` ``simulate`` returns.
+
+        Parameters
+        ----------
+        i : int
+            Run index, ``0 <= i < N``.
+
+        Returns
+        -------
+        SimulationResult
+            Its samples, with the plant's tool poses, twists and singular
+            values computed here; ``step_times`` empty (the batch does not
+            time single steps).
+
+        Raises
+        ------
+        ValueError
+            If the batch kept no trajectories (``keep="summary"``).
+        """
+        if self.q is None:
+            raise ValueError('this batch kept only summaries; run simulate_batch(..., keep="trajectories")')
+        from .simulate import _tool_quantities
+
+        i = self._index(i)
+        m = int(self.samples[i])
+        robot = self._robots[i]
+        q, qd = self.q[i, :m].copy(), self.qd[i, :m].copy()
+        poses, twists, sigma = _tool_quantities(robot, q, qd)
+        return SimulationResult(
+            t=self.t[:m].copy(),
+            q=q,
+            qd=qd,
+            tau=self.tau[i, :m].copy(),
+            poses=poses,
+            twists=twists,
+            sigma_min=sigma,
+            status=str(self.status[i]),
+            message=self.messages[i],
+            control_period=self.control_period,
+            saturated=self.saturated[i, :m].copy(),
+            control_steps=m if self.status[i] == "ok" else m - 1,
+            controller=self._controller_names[i],
+            plant=f"RigidBodyPlant({robot!r}, integrator='rk4')",
+        )
+
+    def verdicts(self, tolerance=None) -> np.ndarray:
+        """Each run's :func:`chasles.verdict.judge` status, shape (N,) of str.
+
+        Parameters
+        ----------
+        tolerance : chasles.verdict.Tolerance, optional
+            Default ``Tolerance()``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N,) of str
+            By the precedence of :data:`chasles.verdict.STATUSES`: the
+            engine's status, then ``velocity_limit`` (``speed_ratio > 1``),
+            ``singular`` (``sigma_min`` below ``tolerance.sigma_min``),
+            ``saturated`` and ``off_path`` (peak errors beyond the tolerances).
+        """
+        from .verdict import Tolerance
+
+        tol = Tolerance() if tolerance is None else tolerance
+        out = np.array(self.status, dtype=object)
+        with np.errstate(invalid="ignore"):
+            singular = np.isfinite(self.sigma_min) & (self.sigma_min < tol.sigma_min)
+            speed = self.speed_ratio > 1.0
+            saturated = self.saturated_fraction > tol.saturation_fraction
+            off = (np.isfinite(self.position_peak_mm) & (self.position_peak_mm > tol.position_mm)) | (
+                np.isfinite(self.orientation_peak_deg) & (self.orientation_peak_deg > tol.orientation_deg)
+            )
+        ok = out == "ok"
+        # engine statuses first (singular before velocity_limit), then saturated, off_path
+        engine_rank = {s: r for r, s in enumerate(("singular", "joint_limit", "velocity_limit", "nonfinite"))}
+        for i in range(len(out)):
+            found = [] if ok[i] else [out[i]]
+            if speed[i]:
+                found.append("velocity_limit")
+            if singular[i]:
+                found.append("singular")
+            engine = sorted({s for s in found}, key=lambda s: engine_rank.get(s, 99))
+            if engine:
+                out[i] = engine[0]
+            elif saturated[i]:
+                out[i] = "saturated"
+            elif off[i]:
+                out[i] = "off_path"
+            else:
+                out[i] = "ok"
+        return out.astype(str)
+
+    def _index(self, i) -> int:
+        if isinstance(i, bool) or not isinstance(i, int | np.integer) or not -len(self) <= i < len(self):
+            raise ValueError(f"run index must be an integer in [0, {len(self)}), got {i!r}")
+        return int(i) % len(self)
+
+
+# ------------------------------------------------------------------ inputs
+def _plants(plants) -> list:
+    items = list(plants) if isinstance(plants, Sequence) and not isinstance(plants, str) else [plants]
+    if not items:
+        raise ValueError("plants must be a plant, a robot, or a non-empty sequence of them, got an empty sequence")
+    out = []
+    for k, p in enumerate(items):
+        if isinstance(p, SerialRobot):
+            p = RigidBodyPlant(p)
+        if not isinstance(p, RigidBodyPlant):
+            raise ValueError(
+                f"plants[{k}] must be a chasles.plants.RigidBodyPlant or a SerialRobot, got {type(p).__name__} "
+                "(other plants, e.g. MuJoCo, run through chasles.simulate)"
+            )
+        if p.integrator != "rk4":
+            raise ValueError(
+                f"plants[{k}] uses the integrator {p.integrator!r}; the compiled batch integrates by 'rk4' only"
+            )
+        out.append(p)
+    return out
+
+
+def _controllers(controller) -> list:
+    items = list(controller) if isinstance(controller, Sequence) else [controller]
+    if not items:
+        raise ValueError("controller must be a twist law or a non-empty sequence of them, got an empty sequence")
+    for k, c in enumerate(items):
+        why = batchable(c)
+        if why is not None:
+            raise ValueError(f"controller[{k}]: {why}")
+    for c in items:  # packed afresh (a shared controller once), as simulate's reset and first call do
+        c.reset()
+        c._compile()
+    return items
+
+
+def _states(value, name: str, n: int, default_zero: bool) -> np.ndarray:
+    if value is None and default_zero:
+        return np.zeros((1, n))
+    a = se3.as_real_array(value, name)
+    if a.ndim == 1:
+        a = a[None]
+    if a.ndim != 2 or a.shape[1] != n or a.shape[0] < 1:
+        raise ValueError(f"{name} must have shape ({n},) or (N, {n}) (rad, rad/s), got {np.shape(value)}")
+    if not np.all(np.isfinite(a)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(a), axis=1))[0])
+        raise ValueError(f"{name}[{bad}] must be finite, got {a[bad].tolist()}")
+    return np.ascontiguousarray(a, dtype=float)
+
+
+def _broadcast(counts: dict) -> int:
+    sizes = {k: v for k, v in counts.items() if v != 1}
+    if len(set(sizes.values())) > 1:
+        raise ValueError(
+            "the number of runs must agree (or be 1, shared): "
+            + ", ".join(f"{k} gives {v}" for k, v in counts.items())
+        )
+    return next(iter(sizes.values()), 1)
+
+
+def _torque_max(value, robots, N: int, n: int) -> np.ndarray:
+    if value is None:
+        return np.full((N, n), np.inf)
+    if isinstance(value, str):
+        if value != "robot":
+            raise ValueError(f"torque_limits must be None, 'robot', a number or (n,) or (N, n) limits, got {value!r}")
+        return np.array([r.effort_limits for r in robots], dtype=float)
+    lim = se3.as_real_array(value, "torque_limits")
+    try:
+        lim = np.broadcast_to(lim, (N, n)).astype(float)
+    except ValueError:
+        raise ValueError(
+            f"torque_limits must be a number, {n} limits or ({N}, {n}) limits (N m), got shape {np.shape(value)}"
+        ) from None
+    if np.any(np.isnan(lim)) or np.any(lim <= 0):
+        raise ValueError(f"torque_limits must be positive (N m), got {np.unique(lim).tolist()[:8]}")
+    return np.ascontiguousarray(lim)
+
+
+def _pick(items: list, i: int):
+    return items[0] if len(items) == 1 else items[i]
+
+
+def _same_kinematics(a, b) -> bool:
+    return a.links.shape == b.links.shape and np.array_equal(a.links[:, :6], b.links[:, :6]) and (
+        np.array_equal(a.home, b.home)
+    )
+
+
+# --------------------------------------------------------------- simulate
+def simulate_batch(
+    plants,
+    controller,
+    q0,
+    qd0=None,
+    duration: float = 1.0,
+    *,
+    control_period: float = 1e-3,
+    torque_limits=None,
+    path=None,
+    settle: float = 0.0,
+    keep: str = "summary",
+    stop_at_joint_limits: bool = True,
+    stop_at_velocity_limits: bool = True,
+    threads: int | None = None,
+    max_samples: int = MAX_SAMPLES,
+    max_steps: int = MAX_STEPS,
+) -> BatchResult:
+    """Run ``N`` closed loops of a twist law on chasles' rigid-body plant in one compiled, parallel loop.
+
+    Run ``i`` is ``simulate(plants[i], controller[i], q0[i], qd0[i], duration,
+    control_period=..., torque_limits=...)`` (a single plant, controller or
+    state is shared by every run).
+
+    Parameters
+    ----------
+    plants : RigidBodyPlant, SerialRobot, or sequence of them (length N)
+        The true robots (a robot means ``RigidBodyPlant(robot)``), all with
+        the controller's number of joints ``n``, integrated by ``"rk4"``.
+    controller : TwistLaw or sequence of TwistLaw (length N)
+        A law whose whole step compiles (see :func:`batchable`); reset and
+        packed here (each run gets its own copy of the packed law; the
+        controllers' own ``diagnostics`` are not updated).
+    q0 : array_like, shape (n,) or (N, n)
+        Initial joint positions, rad (m).
+    qd0 : array_like, shape (n,) or (N, n), optional
+        Initial joint velocities, rad/s; default zero.
+    duration : float
+        s, positive.
+    control_period : float
+        Keyword only (as every option below). Zero-order-hold period, s
+        (default 1 kHz), at most ``duration``.
+    torque_limits : None, "robot", float or array_like, shape (n,) or (N, n)
+        Symmetric saturation ``|tau_i| <= limit_i``, N m; ``"robot"``: each
+        plant robot's ``effort_limits``.
+    path : optional
+        The desired motion (``pose(t)``) the errors are measured against;
+        default the controllers' ``path`` (one object shared by all), else
+        no pose errors (NaN).
+    settle : float
+        Ignore samples before this time in the RMS and peak figures, s (as
+        :func:`chasles.metrics.summary`).
+    keep : {"summary", "trajectories"}
+        Keep the summary of each run only (default), or also every sample.
+    stop_at_joint_limits, stop_at_velocity_limits : bool
+        End a run as ``simulate`` does (statuses ``"joint_limit"``,
+        ``"velocity_limit"``).
+    threads : int, optional
+        Threads of the compiled loop (default numba's, the number of cores).
+    max_samples : int
+        With ``keep="trajectories"``, refuse before any work a batch of more
+        samples in all (runs times samples a run; default
+        :data:`chasles.simulate.MAX_SAMPLES`, about 0.2 GB for 6 joints).
+    max_steps : int
+        Refuse runs of more control steps each.
+
+    Returns
+    -------
+    BatchResult
+        Per-run arrays; :meth:`BatchResult.result` gives run ``i`` as a
+        :class:`~chasles.simulate.SimulationResult` when trajectories are kept.
+
+    Raises
+    ------
+    ValueError
+        Before any work: a law that cannot run compiled (naming it), plants
+        or states of the wrong number of joints, counts of runs that
+        disagree, a bad option, a start outside the limits, or too many
+        samples to keep.
+    """
+    plant_list = _plants(plants)
+    ctrl_list = _controllers(controller)
+    n = ctrl_list[0].model.n
+    for k, c in enumerate(ctrl_list):
+        if c.model.n != n:
+            raise ValueError(f"controller[{k}] has {c.model.n} joints; controller[0] has {n}")
+    for k, p in enumerate(plant_list):
+        if p.robot.n != n:
+            raise ValueError(f"plants[{k}] ({p.robot.name!r}) has {p.robot.n} joints; the controller's model has {n}")
+    Q0 = _states(q0, "q0", n, False)
+    QD0 = _states(qd0, "qd0", n, True)
+    N = _broadcast({"plants": len(plant_list), "controller": len(ctrl_list), "q0": len(Q0), "qd0": len(QD0)})
+    T = se3.as_real(duration, "duration")
+    if not (math.isfinite(T) and T > 0):
+        raise ValueError(f"duration must be positive and finite (s), got {duration!r}")
+    if control_period is None:
+        raise ValueError("control_period must be a period in s; continuous control runs through chasles.simulate")
+    dt = _period(control_period, "control_period", T)
+    steps = _whole_periods(T, dt)
+    if steps > max_steps:
+        raise ValueError(f"each run needs {steps} control steps ({T!r} s at {dt!r} s), more than max_steps={max_steps}")
+    settle = se3.as_real(settle, "settle")
+    if not (math.isfinite(settle) and settle >= 0):
+        raise ValueError(f"settle must be a finite time >= 0 (s), got {settle!r}")
+    if keep not in KEEP:
+        raise ValueError(f"keep must be one of {KEEP}, got {keep!r}")
+    for name, flag in (("stop_at_joint_limits", stop_at_joint_limits), ("stop_at_velocity_limits", stop_at_velocity_limits)):
+        if not isinstance(flag, bool | np.bool_):
+            raise ValueError(f"{name} must be True or False, got {flag!r}")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1):
+        raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
+    keep_all = keep == "trajectories"
+    S = steps + 1
+    if keep_all and N * S > max_samples:
+        raise ValueError(
+            f"keeping trajectories needs {N} runs x {S} samples = {N * S} samples "
+            f"(about {N * S * (3 * n + 1) * 8 / 1e9:.2g} GB), more than max_samples={max_samples}; "
+            'keep="summary", fewer or shorter runs, or pass a larger max_samples'
+        )
+    robots = [p.robot for p in plant_list]
+    torque_max = _torque_max(torque_limits, robots, N, n)
+    for i in range(N):
+        robot, q_i, qd_i = _pick(robots, i), _pick(Q0, i), _pick(QD0, i)
+        if stop_at_joint_limits and not robot.within_limits(q_i):
+            raise ValueError(
+                f"q0[{i}] = {np.round(q_i, 6).tolist()} is outside the joint limits of {robot.name!r} "
+                f"(lower {robot.lower.tolist()}, upper {robot.upper.tolist()})"
+            )
+        if stop_at_velocity_limits and np.any(np.abs(qd_i) > robot.velocity_limits):
+            raise ValueError(
+                f"qd0[{i}] = {np.round(qd_i, 6).tolist()} exceeds the velocity limits of {robot.name!r} "
+                f"({robot.velocity_limits.tolist()}); pass stop_at_velocity_limits=False to run anyway"
+            )
+    if path is None:
+        paths = {id(getattr(c, "path", None)): getattr(c, "path", None) for c in ctrl_list}
+        path = next(iter(paths.values())) if len(paths) == 1 else None
+    t = np.arange(S) * dt
+    if path is not None:
+        if not callable(getattr(path, "pose", None)):
+            raise ValueError(f"path must have pose(t), got {type(path).__name__}")
+        gd = np.ascontiguousarray(np.array([path.pose(tk)[:3] for tk in t], dtype=float))
+    else:
+        gd = np.zeros((1, 3, 4))
+
+    from . import _batch_kernels as bk
+    from . import _law_kernels as lk
+    from . import fast
+
+    packed_plants = [fast._packed(p.robot) for p in plant_list]
+    model_packs = [fast._packed(c.model) for c in ctrl_list]
+    plant_links = np.ascontiguousarray(np.stack([_pick(packed_plants, i).links for i in range(N)]))
+    plant_home = np.ascontiguousarray(np.stack([_pick(packed_plants, i).home for i in range(N)]))
+    links = np.ascontiguousarray(np.stack([m.links for m in model_packs]))
+    home = np.ascontiguousarray(np.stack([m.home for m in model_packs]))
+    model_index = np.zeros(N, np.int64) if len(ctrl_list) == 1 else np.arange(N, dtype=np.int64)
+    laws = np.ascontiguousarray(np.stack([_pick(ctrl_list, i)._law for i in range(N)]))
+    diags = np.tile(np.array([0.0, np.nan, np.inf, 0.0, np.nan]), (N, 1))
+    gravity = np.ascontiguousarray(np.stack([_pick(plant_list, i).gravity for i in range(N)]).astype(float))
+    substeps = np.array([_pick(plant_list, i).substeps for i in range(N)], dtype=np.int64)
+    per_run = [_pick(robots, i) for i in range(N)]
+    inf = np.full(n, np.inf)
+    lower = np.stack([r.lower if stop_at_joint_limits else -inf for r in per_run]).astype(float)
+    upper = np.stack([r.upper if stop_at_joint_limits else inf for r in per_run]).astype(float)
+    speed_limit = np.stack([r.velocity_limits for r in per_run]).astype(float)
+    speed_stop = speed_limit.copy() if stop_at_velocity_limits else np.full((N, n), np.inf)
+    reuse = np.array(
+        [
+            _same_kinematics(_pick(packed_plants, i), _pick(model_packs, i)) and _pick(ctrl_list, i)._full
+            for i in range(N)
+        ],
+        dtype=np.bool_,
+    )
+    Q0 = np.ascontiguousarray(np.broadcast_to(Q0, (N, n)))
+    QD0 = np.ascontiguousarray(np.broadcast_to(QD0, (N, n)))
+    if keep_all:
+        q_out = np.full((N, S, n), np.nan)
+        qd_out = np.full((N, S, n), np.nan)
+        tau_out = np.full((N, S, n), np.nan)
+        sat_out = np.zeros((N, S), np.bool_)
+    else:
+        q_out = qd_out = tau_out = np.zeros((1, 1, n))
+        sat_out = np.zeros((1, 1), np.bool_)
+    status = np.zeros(N, np.int64)
+    samples = np.zeros(N, np.int64)
+    summ = np.zeros((N, bk.SUMMARY_WIDTH))
+    last = np.zeros((N, 2 * n))
+
+    import numba
+
+    previous = numba.get_num_threads()
+    used = previous if threads is None else min(int(threads), numba.config.NUMBA_NUM_THREADS)
+    numba.set_num_threads(used)
+    started = time.perf_counter()
+    try:
+        bk.run_batch(
+            plant_links, plant_home, links, home, model_index, laws, diags, gravity, substeps, Q0, QD0,
+            np.ascontiguousarray(lower), np.ascontiguousarray(upper), speed_stop, speed_limit, torque_max,
+            dt, steps, settle, gd, path is not None, reuse, keep_all, q_out, qd_out, tau_out, sat_out,
+            status, samples, summ, last,
+        )  # fmt: skip
+    finally:
+        wall = time.perf_counter() - started
+        numba.set_num_threads(previous)
+
+    names = np.array(_STATUS_NAMES, dtype=object)[status].astype(str)
+    t_stop = (samples - 1) * dt
+    messages = []
+    for i in range(N):
+        code = int(status[i])
+        tk = float(t_stop[i])
+        q_i, qd_i = last[i, :n], last[i, n:]
+        if code == bk.OK:
+            messages.append("")
+        elif code in (bk.JOINT_LIMIT, bk.VELOCITY_LIMIT):
+            hit = _Limits(per_run[i], stop_at_joint_limits, stop_at_velocity_limits).violation(q_i, qd_i, tk)
+            messages.append(hit[1] if hit else f"t = {tk:.4f} s: {names[i]}")
+        elif code == bk.SINGULAR:
+            ctrl = _pick(ctrl_list, i)
+            try:
+                ctrl._check_singular(q_i.copy(), float(diags[i, lk.D_LAST]))
+                messages.append(f"t = {tk:.4f} s: singular")
+            except Exception as exc:  # the law's own SingularConfigurationError, for its message
+                messages.append(f"t = {tk:.4f} s: {exc}")
+        elif code == bk.NONFINITE_TORQUE:
+            messages.append(f"t = {tk:.4f} s: the controller returned a non-finite torque")
+        else:
+            messages.append(f"t = {tk:.4f} s: the plant state is not finite")
+    kept = summ[:, bk.S_KEPT]
+    commanded = summ[:, bk.S_TAU_COUNT]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        pos_rms = np.where(kept > 0, np.sqrt(summ[:, bk.S_POS_SQ] / kept), np.nan)
+        ori_rms = np.where(kept > 0, np.sqrt(summ[:, bk.S_ORI_SQ] / kept), np.nan)
+        tau_rms = np.where(commanded > 0, np.sqrt(summ[:, bk.S_TAU_SQ] / (commanded * n)), np.nan)
+    no_path = path is None
+    return BatchResult(
+        status=names,
+        messages=messages,
+        samples=samples,
+        t_stop=t_stop,
+        position_rms_mm=np.full(N, np.nan) if no_path else pos_rms,
+        position_peak_mm=np.where((kept > 0) & (not no_path), summ[:, bk.S_POS_PEAK], np.nan),
+        orientation_rms_deg=np.full(N, np.nan) if no_path else ori_rms,
+        orientation_peak_deg=np.where((kept > 0) & (not no_path), summ[:, bk.S_ORI_PEAK], np.nan),
+        final_position_mm=summ[:, bk.S_POS_FINAL].copy(),
+        final_orientation_deg=summ[:, bk.S_ORI_FINAL].copy(),
+        torque_rms=tau_rms,
+        torque_peak=np.where(commanded > 0, summ[:, bk.S_TAU_PEAK], np.nan),
+        sigma_min=summ[:, bk.S_SIGMA].copy(),
+        saturated_fraction=summ[:, bk.S_SATURATED] / samples,
+        speed_ratio=summ[:, bk.S_SPEED_RATIO].copy(),
+        controller_sigma_min=diags[:, lk.D_LOWEST].copy(),
+        damped_steps=diags[:, lk.D_DAMPED].astype(int),
+        t=t,
+        q=q_out if keep_all else None,
+        qd=qd_out if keep_all else None,
+        tau=tau_out if keep_all else None,
+        saturated=sat_out if keep_all else None,
+        settle=settle,
+        control_period=dt,
+        wall_time=wall,
+        threads=used,
+        _robots=per_run,
+        _controller_names=[type(_pick(ctrl_list, i)).__name__ for i in range(N)],
+    )
