@@ -147,6 +147,8 @@ class BatchResult:
     controller_sigma_min, damped_steps : numpy.ndarray, shape (N,)
         The law's diagnostics: lowest ``sigma_min`` of its controlled rows
         and the damped-least-squares steps.
+    q_last, qd_last : numpy.ndarray, shape (N, n)
+        The state at each run's last sample, rad and rad/s.
     t : numpy.ndarray, shape (steps + 1,)
         The sample times, s.
     q, qd, tau : numpy.ndarray, shape (N, steps + 1, n), or None
@@ -181,6 +183,8 @@ class BatchResult:
     speed_ratio: np.ndarray
     controller_sigma_min: np.ndarray
     damped_steps: np.ndarray
+    q_last: np.ndarray
+    qd_last: np.ndarray
     t: np.ndarray
     q: np.ndarray | None = None
     qd: np.ndarray | None = None
@@ -676,6 +680,8 @@ def simulate_batch(
         speed_ratio=summ[:, bk.S_SPEED_RATIO].copy(),
         controller_sigma_min=diags[:, lk.D_LOWEST].copy(),
         damped_steps=diags[:, lk.D_DAMPED].astype(int),
+        q_last=last[:, :n].copy(),
+        qd_last=last[:, n:].copy(),
         t=t,
         q=q_out if keep_all else None,
         qd=qd_out if keep_all else None,
