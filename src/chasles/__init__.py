@@ -43,11 +43,13 @@ _SUBMODULES = {
     "fast",
     "sequence",
     "gcode",
+    "batch",
 }
 _LAZY = {
     "load_urdf": ("urdf", "load_urdf"),
     "to_urdf": ("urdf", "to_urdf"),
     "with_payload": ("models", "with_payload"),
+    "simulate_batch": ("batch", "simulate_batch"),
 }
 
 
