@@ -30,19 +30,20 @@ Nothing is asserted.
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
 
 import numpy as np
 
 from chasles import control, models, paths, simulate
-from chasles.batch import simulate_batch
+from chasles.batch import PlantStack, simulate_batch
 from chasles.plants import RigidBodyPlant
 
 TARGET_S = 120.0
 
 
 def study(n_runs: int, seed: int):
-    """The nominal model, the controller, the start state and ``n_runs`` true robots with their draws."""
+    """The nominal model, path, controller, start state, ``n_runs`` true robots and their draws."""
     model = models.puma560()
     q0 = model.configurations["qn"]
     g0 = model.fk(q0)
@@ -53,16 +54,14 @@ def study(n_runs: int, seed: int):
     mass = rng.uniform(0.0, 2.0, n_runs)
     com = rng.uniform(-0.03, 0.03, (n_runs, 3))
     scale = 1.0 + rng.uniform(-0.1, 0.1, (n_runs, model.n))
-    robots = [
-        models.with_payload(model.replace(inertias=model.inertias * scale[i][:, None, None]), mass[i], com[i])
-        for i in range(n_runs)
-    ]
-    return model, path, ctrl, q0, qd0, robots, mass, scale
+    # the true robots, packed directly (PlantStack.true_robot(i) builds run i's SerialRobot)
+    robots = PlantStack(model, payload_mass=mass, payload_com=com, mass_scale=scale)
+    return model, path, ctrl, q0, qd0, robots, mass, com, scale
 
 
 def percentiles_by_bin(mass, err, edges):
     rows = []
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
+    for a, b in itertools.pairwise(edges):
         sel = (mass >= a) & (mass < b) if b < edges[-1] else (mass >= a) & (mass <= b)
         e = err[sel]
         e = e[np.isfinite(e)]
@@ -83,7 +82,7 @@ def plot(path, mass, err, scale, title):
     edges = np.linspace(0.0, 2.0, 11)
     mid = 0.5 * (edges[:-1] + edges[1:])
     for q, style in ((50, "-"), (95, "--")):
-        curve = [np.nanpercentile(err[(mass >= a) & (mass < b)], q) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+        curve = [np.nanpercentile(err[(mass >= a) & (mass < b)], q) for a, b in itertools.pairwise(edges)]
         ax.plot(mid, curve, "k" + style, label=f"{q}th percentile")
     ax.set_xlabel("payload mass, kg")
     ax.set_ylabel("peak position error, mm")
@@ -112,13 +111,13 @@ def main(argv=None):
 
     # compile (or load the cached kernels) first: not part of the study's figure
     started = time.perf_counter()
-    model, path, ctrl, q0, qd0, robots, _, _ = study(2, args.seed)
+    _, _, ctrl, q0, qd0, robots, _, _, _ = study(2, args.seed)
     simulate_batch(robots, ctrl, q0, qd0, 0.01)
-    simulate(RigidBodyPlant(robots[0]), ctrl, q0, qd0, 0.01)
+    simulate(RigidBodyPlant(robots.true_robot(0)), ctrl, q0, qd0, 0.01)
     print(f"kernels compiled or loaded in {time.perf_counter() - started:.1f} s (not counted below)")
 
     started = time.perf_counter()
-    model, path, ctrl, q0, qd0, robots, mass, scale = study(n_runs, args.seed)
+    model, _, ctrl, q0, qd0, robots, mass, com, scale = study(n_runs, args.seed)
     built = time.perf_counter() - started
     batch = simulate_batch(robots, ctrl, q0, qd0, duration)
     total = time.perf_counter() - started
@@ -128,7 +127,7 @@ def main(argv=None):
         f"payload U(0, 2) kg, CoM within 3 cm of the flange, link masses +-10 %)"
     )
     print(
-        f"  wall time {total:.1f} s (robots {built:.1f} s, batch {batch.wall_time:.1f} s on {batch.threads} threads; "
+        f"  wall time {total:.1f} s (drawing and packing the robots {built:.2f} s, batch {batch.wall_time:.1f} s on {batch.threads} threads; "
         f"{1e6 * batch.wall_time / (n_runs * steps):.2f} us a control step over all runs)"
     )
     if n_runs >= 10_000 and duration >= 3.0:
@@ -150,10 +149,11 @@ def main(argv=None):
 
     # per-run cost: the batch against a Python loop over simulate, on the same runs
     sub = list(range(n_compare))
+    true = [robots.true_robot(i) for i in sub]
     t0 = time.perf_counter()
-    loop = [simulate(RigidBodyPlant(robots[i]), ctrl, q0, qd0, duration) for i in sub]
+    loop = [simulate(RigidBodyPlant(true[i]), ctrl, q0, qd0, duration) for i in sub]
     loop_s = (time.perf_counter() - t0) / n_compare
-    small = simulate_batch([robots[i] for i in sub], ctrl, q0, qd0, duration, threads=1)
+    small = simulate_batch(true, ctrl, q0, qd0, duration, threads=1)
     batch_s = small.wall_time / n_compare
     worst = max(abs(loop[k].q[-1] - small.q_last[k]).max() for k in range(n_compare))
     print(
@@ -164,7 +164,8 @@ def main(argv=None):
     )
 
     # thread scaling on a subset
-    part = robots[:n_scaling]
+    k = slice(0, n_scaling)
+    part = PlantStack(model, payload_mass=mass[k], payload_com=com[k], mass_scale=scale[k])
     times = {}
     for th in (1, 2):
         times[th] = simulate_batch(part, ctrl, q0, qd0, duration, threads=th).wall_time

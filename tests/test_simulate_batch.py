@@ -196,3 +196,42 @@ def test_summary_only_equals_trajectories_and_threads():
     assert summary.position_peak_mm[0] == pytest.approx(ref["position_peak_mm"], rel=1e-12)
     with pytest.raises(ValueError, match="kept only summaries"):
         summary.result(0)
+
+
+def test_plant_stack_packs_the_robots_with_payload_would_build():
+    from chasles import fast
+    from chasles.batch import PlantStack
+
+    rng = np.random.default_rng(165)
+    robot = models.puma560()
+    mass, com, scale = rng.uniform(0, 2, 4), rng.uniform(-0.03, 0.03, (4, 3)), 1 + rng.uniform(-0.1, 0.1, (4, 6))
+    mass[1] = 0.0
+    stack = PlantStack(robot, payload_mass=mass, payload_com=com, mass_scale=scale)
+    assert len(stack) == 4
+    for i in range(4):
+        true = models.with_payload(robot.replace(inertias=robot.inertias * scale[i][:, None, None]), mass[i], com[i])
+        np.testing.assert_allclose(stack.links[i], fast._packed(true).links, rtol=1e-13, atol=1e-15)
+        assert fast._packed(stack.true_robot(i)).links.tolist() == fast._packed(true).links.tolist()
+    with pytest.raises(ValueError, match="payload_mass must be N finite masses >= 0"):
+        PlantStack(robot, payload_mass=[-1.0])
+    with pytest.raises(ValueError, match="the number of runs must agree"):
+        PlantStack(robot, payload_mass=[1.0, 2.0], mass_scale=np.ones((3, 6)))
+
+
+@pytest.mark.slow
+def test_plant_stack_runs_equal_simulate():
+    from chasles.batch import PlantStack
+
+    rng = np.random.default_rng(166)
+    robot = models.puma560()
+    q0 = robot.configurations["qn"]
+    path = helix(robot, q0)
+    ctrl = control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0)
+    stack = PlantStack(
+        robot, payload_mass=rng.uniform(0, 2, 3), payload_com=rng.uniform(-0.03, 0.03, (3, 3)),
+        mass_scale=1 + rng.uniform(-0.1, 0.1, (3, 6)),
+    )  # fmt: skip
+    qd0 = ctrl.joint_velocity(q0, path.twist(0.0))
+    batch = simulate_batch(stack, ctrl, q0, qd0, 0.3, keep="trajectories")
+    plants = [stack.true_robot(i) for i in range(3)]
+    assert_runs_match(batch, plants, ctrl, [q0] * 3, [qd0] * 3, 0.3, path)

@@ -38,6 +38,7 @@ MODULES = [
     "chasles.control",
     "chasles.plants",
     "chasles.simulate",
+    "chasles.batch",
     "chasles.metrics",
     "chasles.scenario",
     "chasles.sweep",

@@ -52,7 +52,7 @@ from .plants import RigidBodyPlant
 from .robot import SerialRobot
 from .simulate import MAX_SAMPLES, MAX_STEPS, SimulationResult, _Limits, _period, _whole_periods
 
-__all__ = ["KEEP", "BatchResult", "batchable", "simulate_batch"]
+__all__ = ["KEEP", "BatchResult", "PlantStack", "batchable", "simulate_batch"]
 
 #: What :func:`simulate_batch` keeps of each run.
 KEEP = ("summary", "trajectories")
@@ -110,6 +110,126 @@ def batchable(controller) -> str | None:
         )
     controller.reset()
     return None
+
+
+# ------------------------------------------------------------------ plants
+class PlantStack:
+    """``N`` variants of one robot's rigid-body plant, packed for :func:`simulate_batch` without ``N`` robots.
+
+    Run ``i``'s true robot is ``with_payload(robot.replace(inertias=robot.inertias * mass_scale[i][:, None,
+    None]), payload_mass[i], payload_com[i])`` (:func:`chasles.models.with_payload`, a point mass), integrated
+    as ``RigidBodyPlant(that robot, gravity=gravity, substeps=substeps)``; the stack computes its packed
+    links directly (10^4 variants in milliseconds, where building 10^4 validated robots takes seconds).
+    Kinematics, friction and limits are the robot's.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The nominal robot, with inertias.
+    payload_mass : array_like, shape (N,), optional
+        Payload masses, kg, finite and >= 0 (default none).
+    payload_com : array_like, shape (N, 3) or (3,), optional
+        Payload centres of mass in the tool frame, m (default the tool origin).
+    mass_scale : array_like, shape (N, n) or (N,), optional
+        Factor on each link's spatial inertia (mass and rotational inertia
+        together, centre of mass kept), positive (default 1).
+    gravity : array_like, shape (3,)
+        m/s^2, base frame.
+    substeps : int
+        RK4 steps per control period.
+
+    Attributes
+    ----------
+    robot : SerialRobot
+        The nominal robot.
+    links : numpy.ndarray, shape (N, n, LINK_WIDTH)
+        The packed true robots (layout of :mod:`chasles._kernels`).
+    """
+
+    def __init__(self, robot, *, payload_mass=None, payload_com=None, mass_scale=None, gravity=None, substeps=1):
+        from . import dynamics, fast
+
+        if not isinstance(robot, SerialRobot) or not robot.has_dynamics:
+            raise ValueError(f"robot must be a SerialRobot with inertias, got {robot!r}")
+        n = robot.n
+        sizes = {}
+        mass = None if payload_mass is None else se3.as_real_array(payload_mass, "payload_mass")
+        if mass is not None:
+            if mass.ndim != 1 or not np.all(np.isfinite(mass)) or np.any(mass < 0):
+                raise ValueError(f"payload_mass must be N finite masses >= 0 (kg), got shape {mass.shape}")
+            sizes["payload_mass"] = len(mass)
+        com = np.zeros(3) if payload_com is None else se3.as_real_array(payload_com, "payload_com")
+        if com.shape[-1:] != (3,) or com.ndim > 2 or not np.all(np.isfinite(com)):
+            raise ValueError(f"payload_com must be (3,) or (N, 3) finite positions (m, tool frame), got {com.shape}")
+        if com.ndim == 2:
+            sizes["payload_com"] = len(com)
+        scale = np.ones(n) if mass_scale is None else se3.as_real_array(mass_scale, "mass_scale")
+        if scale.ndim == 1 and mass_scale is not None:
+            scale = scale[:, None] * np.ones(n)
+        if scale.ndim == 2 and mass_scale is not None:
+            sizes["mass_scale"] = len(scale)
+        if scale.shape[-1] != n or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+            raise ValueError(f"mass_scale must be (N,) or (N, {n}) positive factors, got shape {scale.shape}")
+        N = _broadcast(sizes) if sizes else 1
+        base = fast._packed(robot)
+        k = fast._k()
+        links = np.repeat(base.links[None], N, axis=0)
+        factor = np.broadcast_to(scale, (N, n))
+        links[:, :, k.L_MASS] *= factor
+        links[:, :, k.L_IC : k.L_IC + 6] *= factor[:, :, None]
+        if mass is not None:
+            mp = np.broadcast_to(mass, (N,))
+            com_t = np.broadcast_to(com, (N, 3))
+            H = np.asarray(robot.home_pose, dtype=float)
+            p = com_t @ H[:3, :3].T + H[:3, 3]  # base frame at q = 0
+            last = links[:, -1]
+            m = last[:, k.L_MASS].copy()
+            c = last[:, k.L_COM : k.L_COM + 3].copy()
+            total = m + mp
+            new_c = (m[:, None] * c + mp[:, None] * p) / total[:, None]
+            Ic = last[:, k.L_IC : k.L_IC + 6].copy()
+            for w, d in ((m, c - new_c), (mp, p - new_c)):  # parallel axes: w (|d|^2 I - d d')
+                d2 = np.einsum("ni,ni->n", d, d)
+                Ic[:, 0] += w * (d2 - d[:, 0] ** 2)
+                Ic[:, 1] += w * (d2 - d[:, 1] ** 2)
+                Ic[:, 2] += w * (d2 - d[:, 2] ** 2)
+                Ic[:, 3] -= w * d[:, 0] * d[:, 1]
+                Ic[:, 4] -= w * d[:, 0] * d[:, 2]
+                Ic[:, 5] -= w * d[:, 1] * d[:, 2]
+            last[:, k.L_MASS] = total
+            last[:, k.L_COM : k.L_COM + 3] = new_c
+            last[:, k.L_IC : k.L_IC + 6] = Ic
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+        self.robot = robot
+        self.links = np.ascontiguousarray(links)
+        self.gravity = dynamics._check_gravity(dynamics.GRAVITY if gravity is None else gravity)
+        self.substeps = int(substeps)
+        self._mass = None if mass is None else np.broadcast_to(mass, (N,)).copy()
+        self._com = np.broadcast_to(com, (N, 3)).copy()
+        self._scale = np.broadcast_to(scale, (N, n)).copy()
+
+    def __len__(self) -> int:
+        return len(self.links)
+
+    def true_robot(self, i: int) -> SerialRobot:
+        """Run ``i``'s true robot as a :class:`~chasles.SerialRobot` (built on demand).
+
+        Parameters
+        ----------
+        i : int
+            Run index, ``0 <= i < N``.
+
+        Returns
+        -------
+        SerialRobot
+            ``with_payload(robot.replace(inertias=...), mass, com)``.
+        """
+        from .models import with_payload
+
+        r = self.robot
+        scaled = r.replace(inertias=r.inertias * self._scale[i][:, None, None])
+        return scaled if self._mass is None else with_payload(scaled, self._mass[i], self._com[i])
 
 
 # ------------------------------------------------------------------ result
@@ -339,7 +459,20 @@ class BatchResult:
 
 
 # ------------------------------------------------------------------ inputs
-def _plants(plants) -> list:
+def _plants(plants):
+    """``(robots, links (P, n, W), home (P, 4, 4), gravity (P, 3), substeps (P,))`` of the plants given."""
+    from . import fast
+
+    if isinstance(plants, PlantStack):
+        P = len(plants)
+        home = np.repeat(np.asarray(fast._packed(plants.robot).home)[None], P, axis=0)
+        return (
+            [plants.robot],
+            plants.links,
+            home,
+            np.tile(plants.gravity, (P, 1)),
+            np.full(P, plants.substeps, np.int64),
+        )
     items = list(plants) if isinstance(plants, Sequence) and not isinstance(plants, str) else [plants]
     if not items:
         raise ValueError("plants must be a plant, a robot, or a non-empty sequence of them, got an empty sequence")
@@ -349,15 +482,22 @@ def _plants(plants) -> list:
             p = RigidBodyPlant(p)
         if not isinstance(p, RigidBodyPlant):
             raise ValueError(
-                f"plants[{k}] must be a chasles.plants.RigidBodyPlant or a SerialRobot, got {type(p).__name__} "
-                "(other plants, e.g. MuJoCo, run through chasles.simulate)"
+                f"plants[{k}] must be a chasles.plants.RigidBodyPlant, a SerialRobot or a PlantStack, got "
+                f"{type(p).__name__} (other plants, e.g. MuJoCo, run through chasles.simulate)"
             )
         if p.integrator != "rk4":
             raise ValueError(
                 f"plants[{k}] uses the integrator {p.integrator!r}; the compiled batch integrates by 'rk4' only"
             )
         out.append(p)
-    return out
+    packs = [fast._packed(p.robot) for p in out]
+    return (
+        [p.robot for p in out],
+        np.stack([pk.links for pk in packs]),
+        np.stack([pk.home for pk in packs]),
+        np.stack([np.asarray(p.gravity, dtype=float) for p in out]),
+        np.array([p.substeps for p in out], dtype=np.int64),
+    )
 
 
 def _controllers(controller) -> list:
@@ -392,8 +532,7 @@ def _broadcast(counts: dict) -> int:
     sizes = {k: v for k, v in counts.items() if v != 1}
     if len(set(sizes.values())) > 1:
         raise ValueError(
-            "the number of runs must agree (or be 1, shared): "
-            + ", ".join(f"{k} gives {v}" for k, v in counts.items())
+            "the number of runs must agree (or be 1, shared): " + ", ".join(f"{k} gives {v}" for k, v in counts.items())
         )
     return next(iter(sizes.values()), 1)
 
@@ -421,10 +560,8 @@ def _pick(items: list, i: int):
     return items[0] if len(items) == 1 else items[i]
 
 
-def _same_kinematics(a, b) -> bool:
-    return a.links.shape == b.links.shape and np.array_equal(a.links[:, :6], b.links[:, :6]) and (
-        np.array_equal(a.home, b.home)
-    )
+def _same_kinematics(links, home, model) -> bool:
+    return np.array_equal(links[:, :6], model.links[:, :6]) and np.array_equal(home, model.home)
 
 
 # --------------------------------------------------------------- simulate
@@ -508,18 +645,18 @@ def simulate_batch(
         disagree, a bad option, a start outside the limits, or too many
         samples to keep.
     """
-    plant_list = _plants(plants)
+    robots, p_links, p_home, p_gravity, p_substeps = _plants(plants)
     ctrl_list = _controllers(controller)
     n = ctrl_list[0].model.n
     for k, c in enumerate(ctrl_list):
         if c.model.n != n:
             raise ValueError(f"controller[{k}] has {c.model.n} joints; controller[0] has {n}")
-    for k, p in enumerate(plant_list):
-        if p.robot.n != n:
-            raise ValueError(f"plants[{k}] ({p.robot.name!r}) has {p.robot.n} joints; the controller's model has {n}")
+    for k, r in enumerate(robots):
+        if r.n != n:
+            raise ValueError(f"plants[{k}] ({r.name!r}) has {r.n} joints; the controller's model has {n}")
     Q0 = _states(q0, "q0", n, False)
     QD0 = _states(qd0, "qd0", n, True)
-    N = _broadcast({"plants": len(plant_list), "controller": len(ctrl_list), "q0": len(Q0), "qd0": len(QD0)})
+    N = _broadcast({"plants": len(p_links), "controller": len(ctrl_list), "q0": len(Q0), "qd0": len(QD0)})
     T = se3.as_real(duration, "duration")
     if not (math.isfinite(T) and T > 0):
         raise ValueError(f"duration must be positive and finite (s), got {duration!r}")
@@ -534,7 +671,10 @@ def simulate_batch(
         raise ValueError(f"settle must be a finite time >= 0 (s), got {settle!r}")
     if keep not in KEEP:
         raise ValueError(f"keep must be one of {KEEP}, got {keep!r}")
-    for name, flag in (("stop_at_joint_limits", stop_at_joint_limits), ("stop_at_velocity_limits", stop_at_velocity_limits)):
+    for name, flag in (
+        ("stop_at_joint_limits", stop_at_joint_limits),
+        ("stop_at_velocity_limits", stop_at_velocity_limits),
+    ):
         if not isinstance(flag, bool | np.bool_):
             raise ValueError(f"{name} must be True or False, got {flag!r}")
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1):
@@ -547,10 +687,10 @@ def simulate_batch(
             f"(about {N * S * (3 * n + 1) * 8 / 1e9:.2g} GB), more than max_samples={max_samples}; "
             'keep="summary", fewer or shorter runs, or pass a larger max_samples'
         )
-    robots = [p.robot for p in plant_list]
-    torque_max = _torque_max(torque_limits, robots, N, n)
+    per_run = [_pick(robots, i) for i in range(N)]
+    torque_max = _torque_max(torque_limits, per_run, N, n)
     for i in range(N):
-        robot, q_i, qd_i = _pick(robots, i), _pick(Q0, i), _pick(QD0, i)
+        robot, q_i, qd_i = per_run[i], _pick(Q0, i), _pick(QD0, i)
         if stop_at_joint_limits and not robot.within_limits(q_i):
             raise ValueError(
                 f"q0[{i}] = {np.round(q_i, 6).tolist()} is outside the joint limits of {robot.name!r} "
@@ -576,18 +716,18 @@ def simulate_batch(
     from . import _law_kernels as lk
     from . import fast
 
-    packed_plants = [fast._packed(p.robot) for p in plant_list]
     model_packs = [fast._packed(c.model) for c in ctrl_list]
-    plant_links = np.ascontiguousarray(np.stack([_pick(packed_plants, i).links for i in range(N)]))
-    plant_home = np.ascontiguousarray(np.stack([_pick(packed_plants, i).home for i in range(N)]))
+
+    def per_run_array(a, dtype=float):
+        return np.ascontiguousarray(np.broadcast_to(a, (N, *a.shape[1:])), dtype=dtype)
+
+    plant_links, plant_home = per_run_array(p_links), per_run_array(p_home)
     links = np.ascontiguousarray(np.stack([m.links for m in model_packs]))
     home = np.ascontiguousarray(np.stack([m.home for m in model_packs]))
     model_index = np.zeros(N, np.int64) if len(ctrl_list) == 1 else np.arange(N, dtype=np.int64)
     laws = np.ascontiguousarray(np.stack([_pick(ctrl_list, i)._law for i in range(N)]))
     diags = np.tile(np.array([0.0, np.nan, np.inf, 0.0, np.nan]), (N, 1))
-    gravity = np.ascontiguousarray(np.stack([_pick(plant_list, i).gravity for i in range(N)]).astype(float))
-    substeps = np.array([_pick(plant_list, i).substeps for i in range(N)], dtype=np.int64)
-    per_run = [_pick(robots, i) for i in range(N)]
+    gravity, substeps = per_run_array(p_gravity), per_run_array(p_substeps, np.int64)
     inf = np.full(n, np.inf)
     lower = np.stack([r.lower if stop_at_joint_limits else -inf for r in per_run]).astype(float)
     upper = np.stack([r.upper if stop_at_joint_limits else inf for r in per_run]).astype(float)
@@ -595,7 +735,7 @@ def simulate_batch(
     speed_stop = speed_limit.copy() if stop_at_velocity_limits else np.full((N, n), np.inf)
     reuse = np.array(
         [
-            _same_kinematics(_pick(packed_plants, i), _pick(model_packs, i)) and _pick(ctrl_list, i)._full
+            _same_kinematics(plant_links[i], plant_home[i], _pick(model_packs, i)) and _pick(ctrl_list, i)._full
             for i in range(N)
         ],
         dtype=np.bool_,
