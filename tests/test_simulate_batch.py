@@ -235,3 +235,24 @@ def test_plant_stack_runs_equal_simulate():
     batch = simulate_batch(stack, ctrl, q0, qd0, 0.3, keep="trajectories")
     plants = [stack.true_robot(i) for i in range(3)]
     assert_runs_match(batch, plants, ctrl, [q0] * 3, [qd0] * 3, 0.3, path)
+
+
+@pytest.mark.slow
+def test_equals_the_readable_numpy_law():
+    """The batch (compiled law) against simulate() with the law's "numpy" method (numpy dynamics)."""
+    rng = np.random.default_rng(167)
+    robot = models.puma560()
+    q0 = robot.configurations["qn"]
+    path = helix(robot, q0)
+    plants = payloads(robot, rng, 2)
+    batch = simulate_batch(
+        plants, control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0), q0, None, 0.25, keep="trajectories"
+    )
+    readable = control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0, method="numpy")
+    for i, plant in enumerate(plants):
+        ref = simulate(RigidBodyPlant(plant), readable, q0, None, 0.25)
+        run = batch.result(i)
+        assert run.status == ref.status == "ok"
+        assert np.abs(run.q - ref.q).max() < 1e-10
+        assert np.abs(run.qd - ref.qd).max() < 1e-9
+        np.testing.assert_allclose(run.tau, ref.tau, rtol=1e-9, atol=1e-9)

@@ -32,6 +32,9 @@ bytes a run; with ``keep="trajectories"`` also ``q``, ``qd``, ``tau`` and the
 saturation flag of every sample (``(3 n + 1) * 8`` bytes a sample and run),
 refused before any work beyond ``max_samples`` samples in all.
 
+Sensor noise and continuous control (``control_period=None``) are
+:func:`chasles.simulate`'s only.
+
 Statuses are those of :data:`chasles.simulate.STATUSES` (``ok``,
 ``singular``, ``joint_limit``, ``velocity_limit``, ``nonfinite``), with the
 same messages; :meth:`BatchResult.verdicts` judges every run as
@@ -371,8 +374,8 @@ class BatchResult:
         -------
         SimulationResult
             Its samples, with the plant's tool poses, twists and singular
-            values computed here; ``step_times`` empty (the batch does not
-            time single steps).
+            values computed here; ``control_steps`` the commanded samples;
+            ``step_times`` empty (the batch does not time single steps).
 
         Raises
         ------
@@ -400,7 +403,7 @@ class BatchResult:
             message=self.messages[i],
             control_period=self.control_period,
             saturated=self.saturated[i, :m].copy(),
-            control_steps=m if self.status[i] == "ok" else m - 1,
+            control_steps=int(np.all(np.isfinite(self.tau[i, :m]), axis=1).sum()),
             controller=self._controller_names[i],
             plant=f"RigidBodyPlant({robot!r}, integrator='rk4')",
         )
