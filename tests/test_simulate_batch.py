@@ -36,7 +36,7 @@ def assert_runs_match(batch, plants, controllers, q0s, qd0s, duration, path, **o
         assert run.message == ref.message
         assert len(run.t) == len(ref.t) and run.t[-1] == pytest.approx(ref.t[-1], abs=1e-12)
         worst = max(worst, np.abs(run.q - ref.q).max(), np.abs(run.qd - ref.qd).max())
-        np.testing.assert_allclose(run.tau, ref.tau, rtol=1e-10, atol=1e-9)  # NaN where simulate's is NaN
+        np.testing.assert_allclose(run.tau, ref.tau, rtol=1e-12, atol=1e-11)  # NaN where simulate's is NaN
         np.testing.assert_array_equal(run.saturated, ref.saturated)
         expected = metrics.summary(ref, path)
         got = batch.summary(i)
@@ -44,10 +44,10 @@ def assert_runs_match(batch, plants, controllers, q0s, qd0s, duration, path, **o
             if key == "status":
                 assert value == expected[key]
             else:
-                np.testing.assert_allclose(value, expected[key], rtol=1e-9, atol=1e-12, err_msg=key)
+                np.testing.assert_allclose(value, expected[key], rtol=1e-12, atol=1e-14, err_msg=key)
         judged = verdict.judge(ref, expected, plant)
         assert batch.verdicts()[i] == judged.status, (i, judged.message)
-    assert worst < 1e-10
+    assert worst < 1e-14  # issue 16 asks 1e-10; the batch is simulate's arithmetic (0 here, 1e-15 for a PlantStack)
     return worst
 
 
@@ -253,6 +253,6 @@ def test_equals_the_readable_numpy_law():
         ref = simulate(RigidBodyPlant(plant), readable, q0, None, 0.25)
         run = batch.result(i)
         assert run.status == ref.status == "ok"
-        assert np.abs(run.q - ref.q).max() < 1e-10
-        assert np.abs(run.qd - ref.qd).max() < 1e-9
-        np.testing.assert_allclose(run.tau, ref.tau, rtol=1e-9, atol=1e-9)
+        assert np.abs(run.q - ref.q).max() < 1e-15  # 1e-16 rad seen
+        assert np.abs(run.qd - ref.qd).max() < 5e-15  # 4e-16 rad/s seen
+        np.testing.assert_allclose(run.tau, ref.tau, rtol=0, atol=5e-12)  # 6e-13 N m seen

@@ -763,6 +763,9 @@ def simulate_batch(
     previous = numba.get_num_threads()
     used = previous if threads is None else min(int(threads), numba.config.NUMBA_NUM_THREADS)
     numba.set_num_threads(used)
+    # Runs are handed out in small chunks, not in one block per thread: a thread slowed by
+    # another process's work then takes fewer runs instead of keeping the others waiting.
+    chunk = numba.set_parallel_chunksize(max(1, min(16, N // (16 * used))))
     started = time.perf_counter()
     try:
         bk.run_batch(
@@ -774,6 +777,7 @@ def simulate_batch(
     finally:
         wall = time.perf_counter() - started
         numba.set_num_threads(previous)
+        numba.set_parallel_chunksize(chunk)
 
     names = np.array(_STATUS_NAMES, dtype=object)[status].astype(str)
     t_stop = (samples - 1) * dt
