@@ -323,6 +323,15 @@ class BatchResult:
     def __len__(self) -> int:
         return len(self.status)
 
+    def __repr__(self) -> str:
+        names, counts = np.unique(self.status, return_counts=True)
+        statuses = ", ".join(f"{s}: {c}" for s, c in zip(names, counts, strict=True))
+        kept = "trajectories" if self.q is not None else "summaries"
+        return (
+            f"BatchResult({len(self)} runs of {len(self.t)} samples, {statuses}; {kept} kept; "
+            f"{self.wall_time:.3g} s on {self.threads} threads)"
+        )
+
     @property
     def ok(self) -> np.ndarray:
         """Whether each run reached its duration, shape (N,) of bool."""
@@ -594,9 +603,10 @@ def simulate_batch(
 
     Parameters
     ----------
-    plants : RigidBodyPlant, SerialRobot, or sequence of them (length N)
+    plants : RigidBodyPlant, SerialRobot, sequence of them (length N), or PlantStack
         The true robots (a robot means ``RigidBodyPlant(robot)``), all with
-        the controller's number of joints ``n``, integrated by ``"rk4"``.
+        the controller's number of joints ``n``, integrated by ``"rk4"``; a
+        :class:`PlantStack` gives ``N`` variants of one robot already packed.
     controller : TwistLaw or sequence of TwistLaw (length N)
         A law whose whole step compiles (see :func:`batchable`); reset and
         packed here (each run gets its own copy of the packed law; the
