@@ -119,7 +119,9 @@ def main(argv=None):
     started = time.perf_counter()
     model, _, ctrl, q0, qd0, robots, mass, com, scale = study(n_runs, args.seed)
     built = time.perf_counter() - started
+    cpu = time.process_time()  # all threads of this process
     batch = simulate_batch(robots, ctrl, q0, qd0, duration)
+    cpu = time.process_time() - cpu
     total = time.perf_counter() - started
     steps = round(duration / 1e-3)
     print(
@@ -129,6 +131,10 @@ def main(argv=None):
     print(
         f"  wall time {total:.1f} s (drawing and packing the robots {built:.2f} s, batch {batch.wall_time:.1f} s on {batch.threads} threads; "
         f"{1e6 * batch.wall_time / (n_runs * steps):.2f} us a control step over all runs)"
+    )
+    print(
+        f"  the batch used {cpu:.1f} CPU s, {cpu / batch.wall_time:.2f} of the {batch.threads} threads' cores on "
+        "average (other jobs on the machine take the rest)"
     )
     if n_runs >= 10_000 and duration >= 3.0:
         print(f"  target: 10^4 runs of 3 s in at most {TARGET_S:.0f} s: {'met' if total <= TARGET_S else 'missed'}")
