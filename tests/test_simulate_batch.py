@@ -133,7 +133,11 @@ def test_puma_stabilised_and_accelerating_laws_per_run_controllers():
     plants = payloads(robot, rng, 3)
     duration = 0.25
     batch = simulate_batch(plants, controllers, q0, None, duration, path=path, keep="trajectories")
+    counts = [c.diagnostics.counts.copy() for c in controllers]
+    assert [int(c[0]) for c in counts] == batch.samples.tolist()
     assert_runs_match(batch, plants, controllers, [q0] * 3, [None] * 3, duration, path)
+    for c, before in zip(controllers, counts, strict=True):  # simulate() leaves the same diagnostics
+        np.testing.assert_allclose(c.diagnostics.counts, before, rtol=1e-12)
 
 
 @pytest.mark.slow

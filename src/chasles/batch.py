@@ -609,8 +609,10 @@ def simulate_batch(
         :class:`PlantStack` gives ``N`` variants of one robot already packed.
     controller : TwistLaw or sequence of TwistLaw (length N)
         A law whose whole step compiles (see :func:`batchable`); reset and
-        packed here (each run gets its own copy of the packed law; the
-        controllers' own ``diagnostics`` are not updated).
+        packed here (each run gets its own copy of the packed law). With one
+        controller a run, each controller's ``diagnostics`` end as after
+        ``simulate``; a shared controller's are left as packed (the per-run
+        counts are in the result).
     q0 : array_like, shape (n,) or (N, n)
         Initial joint positions, rad (m).
     qd0 : array_like, shape (n,) or (N, n), optional
@@ -789,6 +791,9 @@ def simulate_batch(
         numba.set_num_threads(previous)
         numba.set_parallel_chunksize(chunk)
 
+    if len(ctrl_list) == N and len({id(c) for c in ctrl_list}) == N:  # one controller a run: its diagnostics
+        for c, d in zip(ctrl_list, diags, strict=True):
+            c.diagnostics.counts[:] = d
     names = np.array(_STATUS_NAMES, dtype=object)[status].astype(str)
     t_stop = (samples - 1) * dt
     messages = []
