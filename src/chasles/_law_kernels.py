@@ -2,7 +2,7 @@
 
 Private: :class:`chasles.control.base.TwistLaw` packs a law into a flat
 ``law`` array once (the layout below) and calls :func:`law_step_one` on every
-``torque``; :mod:`chasles.simulate_batch` calls the core :func:`law_step` in
+``torque``; :func:`chasles.simulate_batch` (:mod:`chasles.batch`) calls the core :func:`law_step` in
 its compiled closed loop. The steps after ``dV*/dt`` are the cores of
 :mod:`chasles._kernels` (``_square_step`` for six joints and the full task,
 ``_task_step`` otherwise), so the numbers are those of
