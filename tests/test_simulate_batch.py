@@ -260,3 +260,20 @@ def test_equals_the_readable_numpy_law():
         assert np.abs(run.q - ref.q).max() < 1e-15  # 1e-16 rad seen
         assert np.abs(run.qd - ref.qd).max() < 5e-15  # 4e-16 rad/s seen
         np.testing.assert_allclose(run.tau, ref.tau, rtol=0, atol=5e-12)  # 6e-13 N m seen
+
+
+@pytest.mark.slow
+def test_the_integral_law_runs_in_a_batch_with_its_clamp_and_freeze():
+    rng = np.random.default_rng(11)
+    robot = models.puma560()
+    q0 = robot.configurations["qn"]
+    path = helix(robot, q0)
+    plants = payloads(robot, rng, 3)
+    limits = np.array([60.0, 60.0, 30.0, 8.0, 8.0, 8.0])
+    ctrl = control.IntegralScrewTrackingController(
+        robot, path, 100.0, 20.0, ki=200.0, integral_limit=0.5, torque_limits=limits
+    )
+    q0s, qd0s = [q0] * 3, [np.zeros(6)] * 3
+    batch = simulate_batch(plants, ctrl, q0s, qd0s, 0.4, keep="trajectories")
+    assert_runs_match(batch, plants, ctrl, q0s, qd0s, 0.4, path)
+    assert ctrl.windup_steps > 0  # simulate's last run clamped or froze the integral
