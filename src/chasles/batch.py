@@ -728,6 +728,7 @@ def simulate_batch(
         gd = np.zeros((1, 3, 4))
 
     from . import _batch_kernels as bk
+    from . import _jit_cache
     from . import _law_kernels as lk
     from . import fast
 
@@ -778,6 +779,8 @@ def simulate_batch(
     # Runs are handed out in small chunks, not in one block per thread: a thread slowed by
     # another process's work then takes fewer runs instead of keeping the others waiting.
     chunk = numba.set_parallel_chunksize(max(1, min(16, N // (16 * used))))
+    # compiled on its first call in a new environment (about 20 s on 2 cores), then loaded from the cache
+    _jit_cache.announce_if_cold(bk.run_batch.py_func, "the batched closed loop of simulate_batch", 20)
     started = time.perf_counter()
     try:
         bk.run_batch(
