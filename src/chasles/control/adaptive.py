@@ -813,21 +813,202 @@ class AdaptiveScrewTrackingController:
 
     def reset(self) -> None:
         """Return to the initial estimate and forget the time of the last call and the diagnostics."""
-        self.theta = self._theta0.copy()
-        self._t_prev = None
-        self._pending = None
-        self.diagnostics = Diagnostics()
-        #: Steps whose adaptation was scaled down to ``max_rate``.
-        self.rate_limited_steps = 0
-        #: Steps whose estimate was projected back into the consistent set.
-        self.projected_steps = 0
-        #: Steps whose torque was clipped to ``torque_limits`` (and did not adapt).
-        self.saturated_steps = 0
-        #: With ``record=True``: ``(t, theta)`` after each step's update.
-        self.history: list[tuple[float, np.ndarray]] = []
         reset = getattr(self.null_space, "reset", None)
         if callable(reset):
             reset()
+        self.diagnostics = Diagnostics()
+        #: With ``record=True``: ``(t, theta)`` after each step's update.
+        self.history: list[tuple[float, np.ndarray]] = []
+        self._pack()
+
+    # ------------------------------------------------------ the packed law
+    def _pack(self) -> None:
+        """Pack the law and its state into one array (:mod:`chasles._adaptive_kernels`' layout).
+
+        Both methods keep the estimate, the pending gradient, the clock and the
+        counters there; ``"fast"`` hands the array to one compiled call per
+        :meth:`torque`.
+        """
+        from .. import _adaptive_kernels as ak
+        from .. import _law_kernels as lk
+        from ..paths import ScrewPath
+
+        model, n = self.model, self.model.n
+        m, nb = len(self._theta0), len(self._bodies)
+        o = ak.offsets.py_func(n, m, nb)
+        (o_scr, o_home, o_links, o_arm, o_visc, o_coul, o_cvel, o_smooth, o_lim, o_rest, o_plo, o_phi, o_z, o_dz,
+         o_theta, o_grad, _o_step, o_bodies, width) = o  # fmt: skip
+        law = np.zeros(width)
+        law[ak.A_N], law[ak.A_M], law[ak.A_NI], law[ak.A_NB] = n, m, self._n_inertial, nb
+        law[ak.A_ALL] = float(self.adapt == "all")
+        law[ak.A_FMODE] = self._friction_mode
+        law[ak.A_SQUARE] = float(self._square)
+        law[ak.A_LAM], law[ak.A_K] = self.lam, self.k
+        law[ak.A_GRAVITY : ak.A_GRAVITY + 3] = self._gravity
+        law[ak.A_THRESHOLD] = self.threshold
+        law[ak.A_ADAPT] = float(self.gamma > 0)
+        law[ak.A_DEADZONE] = self.deadzone
+        law[ak.A_MAX_RATE] = self.max_rate
+        law[ak.A_FBOUND] = self.friction_bound
+        law[ak.A_GAMMA_F] = self.gamma_friction
+        law[ak.A_NROWS] = len(self.task_rows)
+        law[ak.A_ANGULAR] = self._angular_mode
+        law[ak.A_FREE] = self._free_axis
+        law[ak.A_ROWS : ak.A_ROWS + len(self.task_rows)] = self.task_rows
+        law[o_scr : o_scr + 6 * n] = self._screws.ravel()
+        law[o_home : o_home + 16] = self._home.ravel()
+        law[o_links : o_links + 10 * n] = self._links
+        law[o_arm : o_arm + n] = self._armature
+        law[o_visc : o_visc + n] = self._viscous
+        law[o_coul : o_coul + n] = self._coulomb
+        law[o_cvel : o_cvel + n] = self._cvel
+        law[o_smooth : o_smooth + n] = self._smooth
+        if self.torque_limits is not None:
+            law[ak.A_LIMITS] = 1.0
+            law[o_lim : o_lim + n] = self.torque_limits
+        for b, body in enumerate(self._bodies):
+            ob = o_bodies + ak.BODY_WIDTH * b
+            law[ob : ob + 4] = body.start, body.length, body.low, body.total
+            law[ob + 4 : ob + 104] = body.gamma.ravel()
+            law[ob + 104 : ob + 204] = body.L.ravel()
+        law[o_theta : o_theta + m] = self._theta0
+        path = self.path
+        self._path_update = None
+        if type(path) is ScrewPath and path.timing in lk.TIMING_CODES:
+            law[ak.A_PATH] = 1.0
+            law[lk.TIMING] = lk.TIMING_CODES[path.timing]
+            law[lk.DURATION] = path.duration if np.isfinite(path.duration) else 0.0
+            law[lk.ACCELERATION] = path.acceleration
+            law[lk.SCREW : lk.SCREW + 6] = path.screw
+            law[lk.START : lk.START + 12] = path.start_pose[:3].ravel()
+        else:
+
+            def path_update(t):
+                law[lk.GD : lk.GD + 12] = np.asarray(path.pose(t), dtype=float)[:3].ravel()
+                law[lk.VD : lk.VD + 6] = path.twist(t)
+                law[lk.DVD : lk.DVD + 6] = path.twist_rate(t)
+
+            self._path_update = path_update
+        ns = self.null_space
+        self._posture = None
+        self._null_given = False
+        if self.redundancy == 0 or ns is None:
+            law[ak.A_NULL] = ak.NULL_ZERO
+        elif isinstance(ns, _PostureRate):
+            p = ns.posture
+            law[ak.A_NULL] = ak.NULL_POSTURE
+            law[ak.A_PKP], law[ak.A_PKD], law[ak.A_PLG] = p.kp, p.kd, p.limit_gain
+            if p.limit_gain:
+                law[o_plo : o_plo + n], law[o_phi : o_phi + n] = p._lo, p._hi
+            if p.q_rest is not None:
+                law[o_rest : o_rest + n] = p.q_rest
+                law[ak.S_REST_SET] = 1.0
+            else:
+                self._posture = p  # given the q_rest the step takes from the first q
+        else:
+            law[ak.A_NULL] = ak.NULL_GIVEN
+            self._null_given = True
+        self._law = law
+        self._slots = {
+            "theta": slice(o_theta, o_theta + m),
+            "grad": slice(o_grad, o_grad + m),
+            "rest": slice(o_rest, o_rest + n),
+            "z": slice(o_z, o_z + n),
+            "dz": slice(o_dz, o_dz + n),
+        }
+        self._theta_view = law[o_theta : o_theta + m]
+        self._set_fast()
+
+    def _set_fast(self) -> None:
+        """What the common case of :meth:`torque` needs, in one tuple (``None``: per-call Python hooks)."""
+        self._fast = None
+        if self.method != "fast":
+            return
+        from .. import _adaptive_kernels as ak
+
+        self._step = ak.adaptive_law_one
+        hooks = self._path_update is not None or self._null_given or self._posture is not None or self.record
+        if not hooks:
+            self._fast = (self._step, self._law, self.diagnostics.counts, self.model.n)
+
+    # ----------------------------------------------------- the state
+    @property
+    def theta(self) -> np.ndarray:
+        """The estimate, shape (len,): the adapted parameters, then the friction ones when adapted."""
+        return self._theta_view
+
+    @theta.setter
+    def theta(self, value) -> None:
+        self._theta_view[:] = value
+
+    def _count(self, slot) -> int:
+        return int(self._law[slot])
+
+    @property
+    def rate_limited_steps(self) -> int:
+        """Steps whose adaptation was scaled down to ``max_rate``."""
+        from .. import _adaptive_kernels as ak
+
+        return self._count(ak.S_RATE)
+
+    @rate_limited_steps.setter
+    def rate_limited_steps(self, value) -> None:
+        from .. import _adaptive_kernels as ak
+
+        self._law[ak.S_RATE] = value
+
+    @property
+    def projected_steps(self) -> int:
+        """Steps whose estimate was projected back into the consistent set."""
+        from .. import _adaptive_kernels as ak
+
+        return self._count(ak.S_PROJ)
+
+    @projected_steps.setter
+    def projected_steps(self, value) -> None:
+        from .. import _adaptive_kernels as ak
+
+        self._law[ak.S_PROJ] = value
+
+    @property
+    def saturated_steps(self) -> int:
+        """Steps whose torque was clipped to ``torque_limits`` (and did not adapt)."""
+        from .. import _adaptive_kernels as ak
+
+        return self._count(ak.S_SAT)
+
+    @saturated_steps.setter
+    def saturated_steps(self, value) -> None:
+        from .. import _adaptive_kernels as ak
+
+        self._law[ak.S_SAT] = value
+
+    @property
+    def _t_prev(self):
+        from .. import _adaptive_kernels as ak
+
+        return float(self._law[ak.S_T_PREV]) if self._law[ak.S_HAS_PREV] else None
+
+    @_t_prev.setter
+    def _t_prev(self, t) -> None:
+        from .. import _adaptive_kernels as ak
+
+        self._law[ak.S_HAS_PREV] = t is not None
+        self._law[ak.S_T_PREV] = 0.0 if t is None else t
+
+    @property
+    def _pending(self):
+        from .. import _adaptive_kernels as ak
+
+        return self._law[self._slots["grad"]] if self._law[ak.S_PENDING] else None
+
+    @_pending.setter
+    def _pending(self, grad) -> None:
+        from .. import _adaptive_kernels as ak
+
+        self._law[ak.S_PENDING] = grad is not None
+        if grad is not None:
+            self._law[self._slots["grad"]] = grad
 
     def task_map(self, g) -> np.ndarray:
         """``T``, shape (k, 6): the controlled rows of the tool-frame twist as rows on the spatial twist.
@@ -1125,38 +1306,25 @@ class AdaptiveScrewTrackingController:
             self._kernels = _regressor_kernels
         return self._kernels
 
+    def _refuse(self, t, t_prev):
+        raise ValueError(
+            f"{type(self).__name__}.torque called at t = {t!r} s after t = {t_prev!r} s: the law "
+            "integrates its estimate between calls, so t must not decrease (call reset() before a new run; "
+            "it needs sampled control, not control inside an adaptive integrator)"
+        )
+
     def _update(self, t: float) -> None:
-        """Integrate the estimate from the last call to ``t`` (explicit Euler, projected)."""
-        if self._t_prev is not None and t < self._t_prev:
-            raise ValueError(
-                f"{type(self).__name__}.torque called at t = {t!r} s after t = {self._t_prev!r} s: the law "
-                "integrates its estimate between calls, so t must not decrease (call reset() before a new run; "
-                "it needs sampled control, not control inside an adaptive integrator)"
-            )
-        if self._pending is None:
+        """Integrate the estimate from the last call to ``t`` (explicit Euler, projected): the numpy method."""
+        t_prev = self._t_prev
+        if t_prev is not None and t < t_prev:
+            self._refuse(t, t_prev)
+        pending = self._pending
+        if pending is None:
             return
-        dt = t - self._t_prev
+        dt = t - t_prev
         if dt == 0.0:
             return
-        if self.method == "fast":
-            flags = self._k().update_estimate(
-                self.theta,
-                self._pending,
-                dt,
-                self._Gamma,
-                self._Lall,
-                self.max_rate,
-                self._starts,
-                self._lengths,
-                self._lows,
-                self._totals,
-                self._n_inertial,
-                self.friction_bound,
-            )
-            self.rate_limited_steps += flags & 1
-            self.projected_steps += (flags >> 1) & 1
-            return
-        step = -dt * (self._Gamma @ self._pending)
+        step = -dt * (self._Gamma @ pending)
         x = self._Lall @ step
         rate = np.sqrt(x @ x) / dt
         if rate > self.max_rate:
@@ -1176,6 +1344,11 @@ class AdaptiveScrewTrackingController:
     def torque(self, t: float, q, qd) -> np.ndarray:
         """Joint torques for the measured state; advances the estimate to ``t`` first.
 
+        With ``method="fast"`` the whole tick (the estimate's update, the
+        desired motion of a :class:`~chasles.paths.ScrewPath`, the law, the
+        torque limits and :attr:`diagnostics`) is one compiled call
+        (:mod:`chasles._adaptive_kernels`).
+
         Parameters
         ----------
         t : float
@@ -1193,20 +1366,67 @@ class AdaptiveScrewTrackingController:
         Raises
         ------
         ValueError
-            If ``t`` is earlier than at the previous call, or ``q``/``qd`` are bad.
+            If ``t`` is earlier than at the previous call, or ``t``, ``q``, ``qd`` are bad.
         SingularConfigurationError
             With ``singularity="raise"``, near a singular Jacobian.
         """
-        t = float(t)
+        fast = self._fast
+        if fast is not None:  # the common case: one compiled call
+            step, law, counts, n = fast
+            tau = np.empty(n)
+            try:
+                code = step(law, t, q, qd, tau, counts)
+            except TypeError:
+                return self._torque_general(t, q, qd)
+            if code:
+                return self._compiled_failure(code, t, q, qd)
+            return tau
+        return self._torque_general(t, q, qd)
+
+    def _torque_general(self, t, q, qd):
+        """:meth:`torque` with input conversion, the per-call hooks, ``record`` and the numpy method."""
+        t = se3.as_real(t, "t")
         if not np.isfinite(t):
             raise ValueError(f"t must be finite, got {t!r}")
         q, qd = self._state(q, qd)
-        self._update(t)
         if self.method == "fast":
-            out = self._torque_fast(t, q, qd)
-            if out is not None:
-                tau, grad, s, sigma = out
-                return self._finish(t, tau, grad, s, sigma)
+            law = self._law
+            if self._path_update is not None:
+                self._path_update(t)
+            if self._null_given:
+                z, dz = self._null_rate(t, q, qd)
+                law[self._slots["z"]], law[self._slots["dz"]] = z, dz
+            tau = np.empty(self.model.n)
+            code = self._step(law, t, q, qd, tau, self.diagnostics.counts)
+            if code:
+                tau = self._compiled_failure(code, t, q, qd)
+            if self._posture is not None:  # the posture taken from the first q, for the user to see
+                self._posture.q_rest = law[self._slots["rest"]].copy()
+                self._posture = None
+                self._set_fast()
+        else:
+            self._update(t)
+            tau = self._finish(t, *self._law_numpy(t, q, qd))
+        if self.record:
+            self.history.append((t, self.theta.copy()))
+        return tau
+
+    def _compiled_failure(self, code, t, q, qd):
+        """Raise the error that says why the compiled step returned ``code``; below the threshold, the numpy law."""
+        from .. import _adaptive_kernels as ak
+
+        t = se3.as_real(t, "t")
+        if not np.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
+        q, qd = self._state(q, qd)  # raises, naming a bad q or qd
+        if code == ak.NOT_MONOTONIC:
+            self._refuse(t, self._t_prev)
+        if code == ak.SINGULAR:  # the estimate is updated: the numpy law raises, or damps
+            return self._finish(t, *self._law_numpy(t, q, qd))
+        raise RuntimeError(f"the compiled step of the adaptive law failed with code {code} at t = {t}")
+
+    def _law_numpy(self, t, q, qd):
+        """``(tau, grad, s, sigma)`` of the law by the numpy terms (before limits)."""
         s, a, _qr, Y, Yp, sigma = self._terms_numpy(t, q, qd)
         n, ni = self.model.n, self._n_inertial
         theta = self.theta
@@ -1225,53 +1445,7 @@ class AdaptiveScrewTrackingController:
             tau = (
                 tau + self._viscous * qd + self._coulomb * np.where(self._smooth, np.tanh(qd / self._cvel), np.sign(qd))
             )
-        return self._finish(t, tau, grad, s, sigma)
-
-    def _torque_fast(self, t, q, qd):
-        """``(tau, grad, s, sigma)`` by one compiled call; ``None`` near a singularity (numpy then raises or damps)."""
-        n, p = self.model.n, self.path
-        s, a, qr, tau = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-        Y, Yp = np.empty((n, 10 * n)), np.empty((n, 10))
-        grad = np.zeros(len(self.theta))
-        path_terms = (
-            np.ascontiguousarray(p.pose(t), dtype=float),
-            np.ascontiguousarray(p.twist(t), dtype=float),
-            np.ascontiguousarray(p.twist_rate(t), dtype=float),
-            self.lam,
-            self.k,
-            self._gravity,
-            self.threshold,
-        )
-        if self._square:
-            kernel, task_terms = self._k().adaptive_step_one, ()
-        else:
-            kernel, task_terms = self._k().adaptive_step_task_one, self._task_terms(t, q, qd)
-        sigma = kernel(
-            self._screws,
-            self._home,
-            q,
-            qd,
-            *path_terms,
-            *task_terms,
-            self._links,
-            self._armature,
-            self._friction_mode,
-            self._viscous,
-            self._coulomb,
-            self._cvel,
-            self._smooth,
-            self.theta,
-            self.adapt == "all",
-            self._n_inertial,
-            s,
-            a,
-            qr,
-            Y,
-            Yp,
-            tau,
-            grad,
-        )
-        return None if sigma < self.threshold else (tau, grad, s, sigma)
+        return tau, grad, s, sigma
 
     def _finish(self, t, tau, grad, s, sigma):
         """Torque limits, the pending gradient, the clock and the diagnostics of one tick."""
@@ -1285,8 +1459,6 @@ class AdaptiveScrewTrackingController:
         self._pending = grad if adapt else None
         self._t_prev = t
         self.diagnostics.record(sigma, sigma < self.threshold)
-        if self.record:
-            self.history.append((t, self.theta.copy()))
         return tau
 
 
