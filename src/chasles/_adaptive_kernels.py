@@ -44,7 +44,7 @@ from ._kernels import (
     _lu_solve,
     _smallest_eigenvalue_spd,
 )
-from ._regressor_kernels import _exp_into, project_body
+from ._regressor_kernels import _exp_into
 from ._se3_kernels import _log_into
 
 _OPTS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
@@ -355,7 +355,7 @@ def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step):
         ob = o_bodies + BODY_WIDTH * b
         start, length, low, total = int(law[ob]), law[ob + 1], law[ob + 2], law[ob + 3]
         if not _inside(law, o_theta + start, length, low, total):
-            projected |= project_body(law, o_theta + start, length, low, total)
+            projected |= _project_body(law, o_theta + start, length, low, total)
     bound = law[A_FBOUND]
     for i in range(ni, m):
         x = law[o_theta + i]
@@ -406,6 +406,122 @@ def _inside(th, o, length, low, total):
     l32 = (a32 - l30 * l20 - l31 * l21) / l22
     d3 = a33 - l30 * l30 - l31 * l31 - l32 * l32
     return d3 > tol
+
+
+@njit(**_OPTS)
+def _eigh4(A, U):
+    """Eigen-decomposition of a symmetric 4x4 ``A`` (overwritten: its diagonal becomes the eigenvalues) by
+    cyclic Jacobi rotations, ``U`` the eigenvectors (columns); accurate to round-off, no allocation."""
+    for i in range(4):
+        for j in range(4):
+            U[i, j] = 1.0 if i == j else 0.0
+    for _ in range(60):
+        off = 0.0
+        diag = 0.0
+        for p in range(4):
+            diag += A[p, p] * A[p, p]
+            for q in range(p + 1, 4):
+                off += A[p, q] * A[p, q]
+        if off <= 1e-36 * diag or off == 0.0:
+            break
+        for p in range(3):
+            for q in range(p + 1, 4):
+                apq = A[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (A[q, q] - A[p, p]) / (2.0 * apq)
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(4):
+                    akp, akq = A[k, p], A[k, q]
+                    A[k, p] = c * akp - s * akq
+                    A[k, q] = s * akp + c * akq
+                for k in range(4):
+                    apk, aqk = A[p, k], A[q, k]
+                    A[p, k] = c * apk - s * aqk
+                    A[q, k] = s * apk + c * aqk
+                A[p, q] = 0.0
+                A[q, p] = 0.0
+                for k in range(4):
+                    ukp, ukq = U[k, p], U[k, q]
+                    U[k, p] = c * ukp - s * ukq
+                    U[k, q] = s * ukp + c * ukq
+
+
+@njit(**_OPTS)
+def _project_body(theta, start, length, low, total):
+    """:func:`chasles._regressor_kernels.project_body` with the 4x4 eigen-decomposition by Jacobi rotations."""
+    m = theta[start]
+    h0, h1, h2 = theta[start + 1], theta[start + 2], theta[start + 3]
+    ixx, ixy, iyy, ixz, iyz, izz = theta[start + 4 : start + 10]
+    half = 0.5 * (ixx + iyy + izz)
+    l2 = length * length
+    work = np.empty((10, 4))
+    J = work[0:4]
+    U = work[4:8]
+    lam = work[8]
+    u = work[9]
+    J[0, 0], J[1, 1], J[2, 2] = (half - ixx) / l2, (half - iyy) / l2, (half - izz) / l2
+    J[0, 1] = J[1, 0] = -ixy / l2
+    J[0, 2] = J[2, 0] = -ixz / l2
+    J[1, 2] = J[2, 1] = -iyz / l2
+    J[0, 3] = J[3, 0] = h0 / length
+    J[1, 3] = J[3, 1] = h1 / length
+    J[2, 3] = J[3, 2] = h2 / length
+    J[3, 3] = m
+    _eigh4(J, U)
+    lo = math.inf
+    tot = 0.0
+    for i in range(4):
+        lam[i] = J[i, i]
+        lo = min(lo, lam[i])
+        tot += lam[i]
+    if lo >= low and tot <= total:
+        return False
+    tot = 0.0
+    for i in range(4):
+        tot += max(lam[i], low)
+    nu = 0.0
+    if tot > total:
+        # water-filling on the values sorted in decreasing order
+        for i in range(4):
+            u[i] = lam[i]
+        for i in range(1, 4):
+            x = u[i]
+            j = i - 1
+            while j >= 0 and u[j] < x:
+                u[j + 1] = u[j]
+                j -= 1
+            u[j + 1] = x
+        for k in range(1, 5):
+            head = 0.0
+            for i in range(k):
+                head += u[i]
+            nu = (head + (4 - k) * low - total) / k
+            if k == 4 or u[k] - nu <= low:
+                break
+    for i in range(4):
+        lam[i] = max(lam[i] - nu, low)
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for c in range(4):
+                acc += U[i, c] * lam[c] * U[j, c]
+            J[i, j] = acc
+    S00, S11, S22 = J[0, 0] * l2, J[1, 1] * l2, J[2, 2] * l2
+    tr = S00 + S11 + S22
+    theta[start] = J[3, 3]
+    theta[start + 1] = J[0, 3] * length
+    theta[start + 2] = J[1, 3] * length
+    theta[start + 3] = J[2, 3] * length
+    theta[start + 4] = tr - S00
+    theta[start + 5] = -J[0, 1] * l2
+    theta[start + 6] = tr - S11
+    theta[start + 7] = -J[0, 2] * l2
+    theta[start + 8] = -J[1, 2] * l2
+    theta[start + 9] = tr - S22
+    return True
 
 
 # ------------------------------------------------------------ the step
