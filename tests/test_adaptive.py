@@ -450,3 +450,102 @@ def test_continuous_control_is_refused_with_a_clear_error():
     ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0)
     with pytest.raises(ValueError, match="t must not decrease"):
         simulate(RigidBodyPlant(robot), ctrl, PUMA_Q0, qd0, duration=0.05, control_period=None)
+
+
+# ------------------------------------- the compiled step with every rule active
+GUARDED_LIMITS = [12.4, 56.0, 18.5, 5.0, 5.0, 5.0]  # N m: joints 1-3 saturate on some steps of the run below
+
+
+def guarded_run(method, adapt, friction, duration=0.25):
+    """A closed loop with a 3 kg payload error, saturating torque limits, the deadzone, max_rate and projection."""
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    plant = RigidBodyPlant(models.with_payload(robot, 3.0, COM))
+    ctrl = AdaptiveScrewTrackingController(
+        robot, path, 100.0, 20.0, adapt=adapt, gamma=30.0, method=method, max_rate=8.0, deadzone=0.38,
+        torque_limits=GUARDED_LIMITS, adapt_friction=friction, record=True,
+    )  # fmt: skip
+    q0 = PUMA_Q0 + np.array([0.03, -0.02, 0.02, 0.0, 0.02, 0.0])  # off the path: |s| ~ 0.3-0.45 rad/s
+    res = simulate(plant, ctrl, q0, qd0, duration=duration, control_period=1e-3)
+    assert res.ok
+    return ctrl, res
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("adapt", "friction"), [("payload", False), ("all", True)])
+def test_compiled_step_equals_numpy_with_limits_deadzone_rate_limit_and_projection(adapt, friction):
+    (slow, res_n), (fast, res_f) = (guarded_run(method, adapt, friction) for method in ("numpy", "fast"))
+    np.testing.assert_allclose(res_f.tau, res_n.tau, rtol=0, atol=1e-10 * np.abs(res_n.tau).max())
+    assert len(fast.history) == len(slow.history) == slow.diagnostics.steps
+    for (tf, th_f), (tn, th_n) in zip(fast.history, slow.history, strict=True):
+        assert tf == tn
+        np.testing.assert_allclose(th_f, th_n, rtol=0, atol=1e-10 * max(1.0, np.abs(th_n).max()))
+    # every rule acted on some steps, and not on all
+    steps = slow.diagnostics.steps
+    assert 0 < slow.saturated_steps < steps
+    assert 0 < slow.rate_limited_steps < steps
+    assert 0 < slow.projected_steps < steps
+    held = sum(np.array_equal(a, b) for (_, a), (_, b) in zip(slow.history[:-1], slow.history[1:], strict=True))
+    assert held > slow.saturated_steps  # the deadzone held the estimate on further steps
+    assert np.all(np.abs(res_f.tau) <= np.array(GUARDED_LIMITS))
+
+
+@pytest.mark.parametrize(("adapt", "friction"), [("payload", False), ("all", True)])
+def test_compiled_step_counts_as_numpy(adapt, friction):
+    (slow, res_n), (fast, res_f) = (guarded_run(method, adapt, friction, duration=0.15) for method in ("numpy", "fast"))
+    np.testing.assert_allclose(res_f.tau, res_n.tau, rtol=0, atol=1e-10 * np.abs(res_n.tau).max())
+    np.testing.assert_allclose(fast.theta, slow.theta, rtol=0, atol=1e-10 * max(1.0, np.abs(slow.theta).max()))
+    assert slow.saturated_steps > 0 and slow.rate_limited_steps > 0 and slow.projected_steps > 0
+    for name in ("saturated_steps", "rate_limited_steps", "projected_steps"):
+        assert getattr(fast, name) == getattr(slow, name), name
+        assert isinstance(getattr(fast, name), int)
+    d_f, d_n = fast.diagnostics, slow.diagnostics
+    assert (d_f.steps, d_f.damped_steps) == (d_n.steps, d_n.damped_steps)
+    np.testing.assert_allclose([d_f.sigma_min, d_f.lowest_sigma_min], [d_n.sigma_min, d_n.lowest_sigma_min], rtol=1e-9)
+    assert fast._t_prev == slow._t_prev
+    fast.reset()
+    assert (fast.saturated_steps, fast.rate_limited_steps, fast.projected_steps, fast.diagnostics.steps) == (0, 0, 0, 0)
+    np.testing.assert_array_equal(fast.theta, fast._theta0)
+
+
+def test_compiled_step_with_a_path_written_from_python_and_a_posture_from_the_first_q():
+    from chasles.control.adaptive import RockingPath
+
+    robot = models.panda()
+    q0 = np.array(robot.configurations["qr"])
+    g0 = robot.fk(q0)
+    path = RockingPath(g0, se3.screw([1, 0, 0], g0[:3, 3]), se3.screw([0, 1, 0], g0[:3, 3]), (0.3, 0.3), (0.3, 0.47))
+    plant = RigidBodyPlant(models.with_payload(robot, 1.5, COM))
+    runs = {}
+    for method in ("numpy", "fast"):
+        ctrl = AdaptiveScrewTrackingController(
+            robot, path, 100.0, 20.0, gamma=30.0, method=method, deadzone=0.05, torque_limits=40.0, record=True
+        )
+        res = simulate(plant, ctrl, q0 + 0.01, np.zeros(7), duration=0.1, control_period=1e-3)
+        assert res.ok
+        runs[method] = (res.tau, np.array([th for _, th in ctrl.history]), ctrl)
+    (tau_n, th_n, c_n), (tau_f, th_f, c_f) = runs["numpy"], runs["fast"]
+    np.testing.assert_allclose(tau_f, tau_n, rtol=0, atol=1e-10 * np.abs(tau_n).max())
+    np.testing.assert_allclose(th_f, th_n, rtol=0, atol=1e-10 * max(1.0, np.abs(th_n).max()))
+    np.testing.assert_array_equal(c_f.null_space.posture.q_rest, q0 + 0.01)  # taken from the first q, as numpy
+    np.testing.assert_array_equal(c_n.null_space.posture.q_rest, q0 + 0.01)
+    assert c_f.saturated_steps == c_n.saturated_steps
+
+
+def test_compiled_step_refuses_bad_input_after_a_good_call():
+    robot = puma()
+    path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0)
+    ctrl.torque(0.1, PUMA_Q0, qd0)
+    with pytest.raises(ValueError, match="t must be finite"):
+        ctrl.torque(np.nan, PUMA_Q0, qd0)
+    with pytest.raises(ValueError, match="q must be finite"):
+        ctrl.torque(0.2, np.full(6, np.inf), qd0)
+    with pytest.raises(ValueError, match="t must not decrease"):
+        ctrl.torque(0.05, PUMA_Q0, qd0)
+    assert ctrl.diagnostics.steps == 1 and ctrl._t_prev == 0.1
+    twin = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0)
+    twin.torque(0.1, PUMA_Q0, qd0)
+    tau = ctrl.torque(0.2, list(PUMA_Q0), tuple(qd0))  # sequences are converted
+    np.testing.assert_array_equal(tau, twin.torque(0.2, PUMA_Q0, qd0))
+    np.testing.assert_array_equal(ctrl.theta, twin.theta)
