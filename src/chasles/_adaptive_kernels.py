@@ -121,7 +121,27 @@ def offsets(n, m, nb):
     step = grad + m
     bodies = step + m
     width = bodies + BODY_WIDTH * nb
-    return screws, home, links, arm, visc, coul, cvel, smooth, lim, rest, plo, phi, z, dz, theta, grad, step, bodies, width
+    return (
+        screws,
+        home,
+        links,
+        arm,
+        visc,
+        coul,
+        cvel,
+        smooth,
+        lim,
+        rest,
+        plo,
+        phi,
+        z,
+        dz,
+        theta,
+        grad,
+        step,
+        bodies,
+        width,
+    )
 
 
 # ------------------------------------------------------------ small helpers
@@ -291,13 +311,22 @@ def _left_jacobian_solve(e, r, out):
     WPWWu = _cr(w0, w1, w2, *_cr(p0, p1, p2, *WWu))
     WWPWu = _cr(w0, w1, w2, *WPWu)
     v0 = r[3] - (
-        0.5 * Pu[0] + b * (WPu[0] + PWu[0] + WPWu[0]) + c * (WWPu[0] + PWWu[0] - 3.0 * WPWu[0]) + d * (WPWWu[0] + WWPWu[0])
+        0.5 * Pu[0]
+        + b * (WPu[0] + PWu[0] + WPWu[0])
+        + c * (WWPu[0] + PWWu[0] - 3.0 * WPWu[0])
+        + d * (WPWWu[0] + WWPWu[0])
     )
     v1 = r[4] - (
-        0.5 * Pu[1] + b * (WPu[1] + PWu[1] + WPWu[1]) + c * (WWPu[1] + PWWu[1] - 3.0 * WPWu[1]) + d * (WPWWu[1] + WWPWu[1])
+        0.5 * Pu[1]
+        + b * (WPu[1] + PWu[1] + WPWu[1])
+        + c * (WWPu[1] + PWWu[1] - 3.0 * WPWu[1])
+        + d * (WPWWu[1] + WWPWu[1])
     )
     v2 = r[5] - (
-        0.5 * Pu[2] + b * (WPu[2] + PWu[2] + WPWu[2]) + c * (WWPu[2] + PWWu[2] - 3.0 * WPWu[2]) + d * (WPWWu[2] + WWPWu[2])
+        0.5 * Pu[2]
+        + b * (WPu[2] + PWu[2] + WPWu[2])
+        + c * (WWPu[2] + PWWu[2] - 3.0 * WPWu[2])
+        + d * (WPWWu[2] + WWPWu[2])
     )
     q = _cr(w0, w1, w2, v0, v1, v2)
     qq = _cr(w0, w1, w2, *q)
@@ -372,7 +401,7 @@ def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step):
 @njit(**_OPTS)
 def _inside(th, o, length, low, total):
     """Whether the body ``th[o:o+10]`` is clearly inside ``{J_l >= low, tr J_l <= total}`` (Cholesky of
-    ``J_l - low I``); ``False`` sends it to :func:`chasles._regressor_kernels.project_body`, which decides exactly."""
+    ``J_l - low I``); ``False`` sends it to :func:`_project_body`, which decides by the eigenvalues."""
     m = th[o]
     h0, h1, h2 = th[o + 1], th[o + 2], th[o + 3]
     ixx, ixy, iyy, ixz, iyz, izz = th[o + 4], th[o + 5], th[o + 6], th[o + 7], th[o + 8], th[o + 9]
@@ -624,7 +653,9 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         E = w[rB + 12 : rB + 15, 0:4]
         for a_ in range(3):
             for b_ in range(3):
-                E[a_, b_] = law[GD + 4 * a_] * g[b_, 0] + law[GD + 4 * a_ + 1] * g[b_, 1] + law[GD + 4 * a_ + 2] * g[b_, 2]
+                E[a_, b_] = (
+                    law[GD + 4 * a_] * g[b_, 0] + law[GD + 4 * a_ + 1] * g[b_, 1] + law[GD + 4 * a_ + 2] * g[b_, 2]
+                )
         for a_ in range(3):
             E[a_, 3] = law[GD + 4 * a_ + 3] - (E[a_, 0] * g[0, 3] + E[a_, 1] * g[1, 3] + E[a_, 2] * g[2, 3])
         _log_into(E, e)

@@ -801,13 +801,7 @@ class AdaptiveScrewTrackingController:
             sl = slice(body.start, body.start + 10)
             Lall[sl, sl] = body.L
         self._Lall = Lall
-        # The compiled path's view of the bodies and the friction handling.
-        self._starts = np.array([b.start for b in self._bodies], dtype=np.int64)
-        self._lengths = np.array([b.length for b in self._bodies])
-        self._lows = np.array([b.low for b in self._bodies])
-        self._totals = np.array([b.total for b in self._bodies])
         self._friction_mode = 2 if self.adapt_friction else (1 if self.friction else 0)
-        self._kernels = None
         # Gamma^-1 for the Lyapunov function (zero gains: that block is not adapted).
         self._Gamma_inv = np.linalg.pinv(G) if self.gamma else np.zeros_like(G)
 
@@ -833,7 +827,7 @@ class AdaptiveScrewTrackingController:
         from .. import _law_kernels as lk
         from ..paths import ScrewPath
 
-        model, n = self.model, self.model.n
+        n = self.model.n
         m, nb = len(self._theta0), len(self._bodies)
         o = ak.offsets.py_func(n, m, nb)
         (o_scr, o_home, o_links, o_arm, o_visc, o_coul, o_cvel, o_smooth, o_lim, o_rest, o_plo, o_phi, o_z, o_dz,
@@ -1298,13 +1292,6 @@ class AdaptiveScrewTrackingController:
         """The compiled task kernel's task arguments: rows, angular mode, free axis, ``z``, ``dz/dt``."""
         z, dz = self._null_rate(t, q, qd)
         return self._rows, self._angular_mode, self._free_axis, np.ascontiguousarray(z), np.ascontiguousarray(dz)
-
-    def _k(self):
-        if self._kernels is None:
-            from .. import _regressor_kernels
-
-            self._kernels = _regressor_kernels
-        return self._kernels
 
     def _refuse(self, t, t_prev):
         raise ValueError(
