@@ -17,7 +17,8 @@ qd)``, input checks included:
   measured ratio and "met" or "missed": ``torque()`` of every twist law
   against its compiled step called directly (at most 1.25x), screw tracking
   and its integral and adaptive variants against the stabilised law (at most
-  1.3x), the 7-joint Panda's law against the six-joint arms' (at most 1.5x)
+  1.3x), the adaptive law against screw tracking (at most 2x, issue 11; estimating
+  the payload, every link's parameters reported), the 7-joint Panda's law against the six-joint arms' (at most 1.5x)
   and against a quoted C++ operational-space step (7.2 us);
 - the law over a stack of 10^4 states in one call;
 - a whole closed loop: ``chasles.simulate`` of 10 s at 1 kHz with chasles'
@@ -249,6 +250,28 @@ def speed_targets(arms, number, repeat):
                 repeat,
             )
             print(f"| {arm} | {name} | {ratio:.2f} | 1.3 | {_verdict(ratio, 1.3)} |")
+        if "AdaptiveScrewTrackingController" in laws:
+            # issue 11: the adaptive law's torque() against screw tracking's, same arm and state
+            tracking = laws["ScrewTrackingController"]
+            for adapt in ("payload", "all"):
+                path = tracking.path
+                ctrl = laws["AdaptiveScrewTrackingController"]
+                if adapt != ctrl.adapt:
+                    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, adapt=adapt)
+                clock = itertools.count(1)
+                ctrl.reset()
+                ctrl.torque(0.0, q, qd)
+                a_us, s_us, ratio = _alternating(
+                    lambda ctrl=ctrl, clock=clock, q=q, qd=qd: ctrl.torque(1e-6 * next(clock), q, qd),
+                    lambda tracking=tracking, q=q, qd=qd: tracking.torque(1e-6, q, qd),
+                    number,
+                    repeat,
+                )
+                verdict = _verdict(ratio, 2.0) if adapt == "payload" else "(reported)"
+                print(
+                    f"| {arm} | adaptive ({adapt}) / screw tracking <= 2 (issue 11): {a_us:.2f} / {s_us:.2f} us "
+                    f"| {ratio:.2f} | 2 | {verdict} |"
+                )
     print("\nTarget 3: the 7-joint Panda's law (full task, posture null space) at most 1.5x the six-joint law.\n")
     print("| controller | Panda / six-joint arm | ratio | target | |")
     print("|---|---|---:|---:|---|")

@@ -867,7 +867,7 @@ class AdaptiveScrewTrackingController:
             law[ob + 104 : ob + 204] = body.L.ravel()
         law[o_theta : o_theta + m] = self._theta0
         path = self.path
-        self._path_update = None
+        self._path_python = False
         if type(path) is ScrewPath and path.timing in lk.TIMING_CODES:
             law[ak.A_PATH] = 1.0
             law[lk.TIMING] = lk.TIMING_CODES[path.timing]
@@ -876,13 +876,7 @@ class AdaptiveScrewTrackingController:
             law[lk.SCREW : lk.SCREW + 6] = path.screw
             law[lk.START : lk.START + 12] = path.start_pose[:3].ravel()
         else:
-
-            def path_update(t):
-                law[lk.GD : lk.GD + 12] = np.asarray(path.pose(t), dtype=float)[:3].ravel()
-                law[lk.VD : lk.VD + 6] = path.twist(t)
-                law[lk.DVD : lk.DVD + 6] = path.twist_rate(t)
-
-            self._path_update = path_update
+            self._path_python = True  # g_d, V_d, dV_d written before each call (_write_path)
         ns = self.null_space
         self._posture = None
         self._null_given = False
@@ -910,7 +904,6 @@ class AdaptiveScrewTrackingController:
             "z": slice(o_z, o_z + n),
             "dz": slice(o_dz, o_dz + n),
         }
-        self._theta_view = law[o_theta : o_theta + m]
         self._set_fast()
 
     def _set_fast(self) -> None:
@@ -921,7 +914,7 @@ class AdaptiveScrewTrackingController:
         from .. import _adaptive_kernels as ak
 
         self._step = ak.adaptive_law_one
-        hooks = self._path_update is not None or self._null_given or self._posture is not None or self.record
+        hooks = self._path_python or self._null_given or self._posture is not None or self.record
         if not hooks:
             self._fast = (self._step, self._law, self.diagnostics.counts, self.model.n)
 
@@ -929,11 +922,11 @@ class AdaptiveScrewTrackingController:
     @property
     def theta(self) -> np.ndarray:
         """The estimate, shape (len,): the adapted parameters, then the friction ones when adapted."""
-        return self._theta_view
+        return self._law[self._slots["theta"]]  # a view: the compiled step updates it in place
 
     @theta.setter
     def theta(self, value) -> None:
-        self._theta_view[:] = value
+        self._law[self._slots["theta"]] = value
 
     def _count(self, slot) -> int:
         return int(self._law[slot])
@@ -1378,8 +1371,8 @@ class AdaptiveScrewTrackingController:
         q, qd = self._state(q, qd)
         if self.method == "fast":
             law = self._law
-            if self._path_update is not None:
-                self._path_update(t)
+            if self._path_python:
+                self._write_path(t)
             if self._null_given:
                 z, dz = self._null_rate(t, q, qd)
                 law[self._slots["z"]], law[self._slots["dz"]] = z, dz
@@ -1397,6 +1390,15 @@ class AdaptiveScrewTrackingController:
         if self.record:
             self.history.append((t, self.theta.copy()))
         return tau
+
+    def _write_path(self, t) -> None:
+        """``g_d(t)``, ``V_d``, ``dV_d`` of a path without a compiled form into the law's path slots."""
+        from .. import _law_kernels as lk
+
+        law, p = self._law, self.path
+        law[lk.GD : lk.GD + 12] = np.asarray(p.pose(t), dtype=float)[:3].ravel()
+        law[lk.VD : lk.VD + 6] = p.twist(t)
+        law[lk.DVD : lk.DVD + 6] = p.twist_rate(t)
 
     def _compiled_failure(self, code, t, q, qd):
         """Raise the error that says why the compiled step returned ``code``; below the threshold, the numpy law."""
