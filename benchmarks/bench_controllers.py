@@ -217,15 +217,19 @@ def speed_targets(arms, number, repeat):
             ctrl.torque(0.0, q, qd)
             call = lambda ctrl=ctrl, clock=clock, q=q, qd=qd: ctrl.torque(1e-6 * next(clock), q, qd)  # noqa: E731
             torque_us[arm, name] = None
-            if getattr(ctrl, "_law", None) is None:  # a law with its own step (the adaptive one)
-                torque_us[arm, name] = median_us(call, number, repeat)
-                print(f"| {arm} | {name} | {torque_us[arm, name]:.2f} | (own step) | | | |")
-                continue
-            step, links, home, law, counts = ctrl._step, ctrl._links, ctrl._home, ctrl._law, ctrl.diagnostics.counts
             tau = np.empty(robot.n)
+            if isinstance(ctrl, AdaptiveScrewTrackingController):  # its own step: law, t, q, qd, tau, counts
+                step, law, counts = ctrl._step, ctrl._law, ctrl.diagnostics.counts
 
-            def kernel(step=step, links=links, home=home, law=law, c=counts, clock=clock, tau=tau, q=q, qd=qd):
-                return step(links, home, law, 1e-6 * next(clock), q, qd, tau, c)
+                def kernel(step=step, law=law, c=counts, clock=clock, tau=tau, q=q, qd=qd):
+                    return step(law, 1e-6 * next(clock), q, qd, tau, c)
+
+            else:
+                step, links, home, law = ctrl._step, ctrl._links, ctrl._home, ctrl._law
+                counts = ctrl.diagnostics.counts
+
+                def kernel(step=step, links=links, home=home, law=law, c=counts, clock=clock, tau=tau, q=q, qd=qd):
+                    return step(links, home, law, 1e-6 * next(clock), q, qd, tau, c)
 
             t_us, k_us, ratio = _alternating(call, kernel, number, repeat)
             torque_us[arm, name] = t_us

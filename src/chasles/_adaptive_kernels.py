@@ -348,7 +348,7 @@ def _tool_rows(R, w, wr, dwr, out, dout):
 
 # ------------------------------------------------------------ the estimate
 @njit(**_OPTS)
-def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step):
+def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step, work):
     """``theta -= dt Gamma grad``, rate-limited, projected (bodies, friction box); counts into law."""
     for b in range(nb):
         ob = o_bodies + BODY_WIDTH * b
@@ -384,7 +384,7 @@ def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step):
         ob = o_bodies + BODY_WIDTH * b
         start, length, low, total = int(law[ob]), law[ob + 1], law[ob + 2], law[ob + 3]
         if not _inside(law, o_theta + start, length, low, total):
-            projected |= _project_body(law, o_theta + start, length, low, total)
+            projected |= _project_body(law, o_theta + start, length, low, total, work)
     bound = law[A_FBOUND]
     for i in range(ni, m):
         x = law[o_theta + i]
@@ -451,7 +451,7 @@ def _eigh4(A, U):
             diag += A[p, p] * A[p, p]
             for q in range(p + 1, 4):
                 off += A[p, q] * A[p, q]
-        if off <= 1e-36 * diag or off == 0.0:
+        if off <= 1e-33 * diag or off == 0.0:
             break
         for p in range(3):
             for q in range(p + 1, 4):
@@ -479,14 +479,14 @@ def _eigh4(A, U):
 
 
 @njit(**_OPTS)
-def _project_body(theta, start, length, low, total):
-    """:func:`chasles._regressor_kernels.project_body` with the 4x4 eigen-decomposition by Jacobi rotations."""
+def _project_body(theta, start, length, low, total, work):
+    """:func:`chasles._regressor_kernels.project_body` with the 4x4 eigen-decomposition by Jacobi rotations;
+    ``work`` is (10, 4) scratch."""
     m = theta[start]
     h0, h1, h2 = theta[start + 1], theta[start + 2], theta[start + 3]
     ixx, ixy, iyy, ixz, iyz, izz = theta[start + 4 : start + 10]
     half = 0.5 * (ixx + iyy + izz)
     l2 = length * length
-    work = np.empty((10, 4))
     J = work[0:4]
     U = work[4:8]
     lam = work[8]
@@ -571,7 +571,7 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
     if law[S_PENDING] != 0.0 and law[S_HAS_PREV] != 0.0:
         dt = t - law[S_T_PREV]
         if dt != 0.0:
-            _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, law[o_step : o_step + m])
+            _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, law[o_step : o_step + m], w[1:11, 0:4])
     # 3. the desired motion
     if law[A_PATH] != 0.0:
         lk._desired_pose(law, t, w[1:5, 0:6])
