@@ -85,7 +85,7 @@ A_PKD = 137
 A_PLG = 138  # posture limit gain
 S_REST_SET = 139
 BASE = 140
-BODY_WIDTH = 204  # start, length, low, total, Gamma (10 x 10), L (10 x 10)
+BODY_WIDTH = 221  # start, length, low, total, Gamma (10 x 10), L (10 x 10), last eigenvectors (4 x 4), their flag
 
 NULL_ZERO, NULL_POSTURE, NULL_GIVEN = 0, 1, 2
 SINGULAR = lk.SINGULAR
@@ -384,7 +384,7 @@ def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step, work):
         ob = o_bodies + BODY_WIDTH * b
         start, length, low, total = int(law[ob]), law[ob + 1], law[ob + 2], law[ob + 3]
         if not _inside(law, o_theta + start, length, low, total):
-            projected |= _project_body(law, o_theta + start, length, low, total, work)
+            projected |= _project_body(law, o_theta + start, length, low, total, work, law[ob + 204 : ob + 221])
     bound = law[A_FBOUND]
     for i in range(ni, m):
         x = law[o_theta + i]
@@ -444,44 +444,50 @@ def _eigh4(A, U):
     for i in range(4):
         for j in range(4):
             U[i, j] = 1.0 if i == j else 0.0
-    for _ in range(60):
-        off = 0.0
-        diag = 0.0
-        for p in range(4):
-            diag += A[p, p] * A[p, p]
-            for q in range(p + 1, 4):
-                off += A[p, q] * A[p, q]
-        if off <= 1e-33 * diag or off == 0.0:
-            break
+    norm2 = 0.0
+    for p in range(4):
+        for q in range(4):
+            norm2 += A[p, q] * A[p, q]
+    tiny = 1e-15 * math.sqrt(norm2)  # an entry at round-off of |A| is zero
+    for _ in range(30):
+        rotated = False
         for p in range(3):
             for q in range(p + 1, 4):
                 apq = A[p, q]
-                if apq == 0.0:
+                if abs(apq) <= tiny:
                     continue
+                rotated = True
                 theta = (A[q, q] - A[p, p]) / (2.0 * apq)
                 t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
                 c = 1.0 / math.sqrt(t * t + 1.0)
                 s = t * c
-                for k in range(4):
-                    akp, akq = A[k, p], A[k, q]
-                    A[k, p] = c * akp - s * akq
-                    A[k, q] = s * akp + c * akq
-                for k in range(4):
-                    apk, aqk = A[p, k], A[q, k]
-                    A[p, k] = c * apk - s * aqk
-                    A[q, k] = s * apk + c * aqk
+                tau = s / (1.0 + c)
+                # A <- R' A R, R the rotation in (p, q) that zeroes A[p, q] (Numerical Recipes' update)
+                A[p, p] -= t * apq
+                A[q, q] += t * apq
                 A[p, q] = 0.0
                 A[q, p] = 0.0
                 for k in range(4):
-                    ukp, ukq = U[k, p], U[k, q]
-                    U[k, p] = c * ukp - s * ukq
-                    U[k, q] = s * ukp + c * ukq
+                    if k != p and k != q:
+                        g, h = A[k, p], A[k, q]
+                        A[k, p] = A[p, k] = g - s * (h + g * tau)
+                        A[k, q] = A[q, k] = h + s * (g - h * tau)
+                    g, h = U[k, p], U[k, q]
+                    U[k, p] = g - s * (h + g * tau)
+                    U[k, q] = h + s * (g - h * tau)
+        if not rotated:
+            break
 
 
 @njit(**_OPTS)
-def _project_body(theta, start, length, low, total, work):
-    """:func:`chasles._regressor_kernels.project_body` with the 4x4 eigen-decomposition by Jacobi rotations;
-    ``work`` is (10, 4) scratch."""
+def _project_body(theta, start, length, low, total, work, last):
+    """:func:`chasles._regressor_kernels.project_body` with the 4x4 eigen-decomposition by Jacobi rotations.
+
+    ``work`` is (14, 4) scratch; ``last`` (17,) keeps the eigenvectors of the previous call (``last[16]``
+    1.0 once set): the rotations start from them, so that a body that stays on the boundary of its set
+    (a payload estimate near a point mass) needs one or two sweeps instead of five. The eigenvectors are
+    re-orthonormalised (Gram-Schmidt) before they are kept.
+    """
     m = theta[start]
     h0, h1, h2 = theta[start + 1], theta[start + 2], theta[start + 3]
     ixx, ixy, iyy, ixz, iyz, izz = theta[start + 4 : start + 10]
@@ -499,7 +505,46 @@ def _project_body(theta, start, length, low, total, work):
     J[1, 3] = J[3, 1] = h1 / length
     J[2, 3] = J[3, 2] = h2 / length
     J[3, 3] = m
-    _eigh4(J, U)
+    if last[16] != 0.0:
+        # A = V' J V, V the previous eigenvectors: nearly diagonal when the body moved little
+        B = work[10:14]
+        for i in range(4):
+            for j in range(4):
+                x = 0.0
+                for k in range(4):
+                    x += J[i, k] * last[4 * k + j]
+                B[i, j] = x
+        for i in range(4):
+            for j in range(4):
+                x = 0.0
+                for k in range(4):
+                    x += last[4 * k + i] * B[k, j]
+                J[i, j] = x
+        for i in range(4):
+            for j in range(i):
+                x = 0.5 * (J[i, j] + J[j, i])
+                J[i, j] = x
+                J[j, i] = x
+        _eigh4(J, B)
+        for i in range(4):
+            for j in range(4):
+                x = 0.0
+                for k in range(4):
+                    x += last[4 * i + k] * B[k, j]
+                U[i, j] = x
+    else:
+        _eigh4(J, U)
+    # keep U, orthonormalised, for the next call
+    for j in range(4):
+        for k in range(j):
+            d = U[0, j] * U[0, k] + U[1, j] * U[1, k] + U[2, j] * U[2, k] + U[3, j] * U[3, k]
+            for i in range(4):
+                U[i, j] -= d * U[i, k]
+        nrm = math.sqrt(U[0, j] * U[0, j] + U[1, j] * U[1, j] + U[2, j] * U[2, j] + U[3, j] * U[3, j])
+        for i in range(4):
+            U[i, j] /= nrm
+            last[4 * i + j] = U[i, j]
+    last[16] = 1.0
     lo = math.inf
     tot = 0.0
     for i in range(4):
@@ -571,7 +616,7 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
     if law[S_PENDING] != 0.0 and law[S_HAS_PREV] != 0.0:
         dt = t - law[S_T_PREV]
         if dt != 0.0:
-            _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, law[o_step : o_step + m], w[1:11, 0:4])
+            _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, law[o_step : o_step + m], w[1:15, 0:4])
     # 3. the desired motion
     if law[A_PATH] != 0.0:
         lk._desired_pose(law, t, w[1:5, 0:6])
