@@ -549,3 +549,22 @@ def test_compiled_step_refuses_bad_input_after_a_good_call():
     tau = ctrl.torque(0.2, list(PUMA_Q0), tuple(qd0))  # sequences are converted
     np.testing.assert_array_equal(tau, twin.torque(0.2, PUMA_Q0, qd0))
     np.testing.assert_array_equal(ctrl.theta, twin.theta)
+
+
+def test_compiled_step_projection_equals_the_reference_also_warm_started():
+    from chasles import _adaptive_kernels as ak
+    from chasles import _regressor_kernels as rk
+
+    rng = np.random.default_rng(11)
+    last, work = np.zeros(17), np.empty((14, 4))
+    # unrelated bodies one after another (a poor warm start), then one drifting along its boundary (a good one)
+    drift = payload_theta(2.0, COM)
+    bodies = [rng.normal(size=10) * rng.choice([0.01, 1.0, 5.0]) for _ in range(300)]
+    bodies += [drift + 1e-3 * k * rng.normal(size=10) for k in range(100)]
+    for theta in bodies:
+        length, low, total = 0.3, 0.0, 8.0
+        ref, got = theta.copy(), theta.copy()
+        moved = rk.project_body(ref, 0, length, low, total)
+        if ak._project_body(got, 0, length, low, total, work, last) != moved:  # on the boundary to round-off
+            np.testing.assert_allclose(got, theta, rtol=0, atol=1e-13 * max(1.0, np.abs(theta).max()))
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-13 * max(1.0, np.abs(ref).max()))
