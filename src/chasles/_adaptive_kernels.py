@@ -33,8 +33,51 @@ import math
 import numpy as np
 from numba import float64, int64, njit
 
+from . import _adaptive_layout as _layout
 from . import _jit_cache
 from . import _law_kernels as lk
+from ._adaptive_layout import (
+    A_ADAPT,
+    A_ALL,
+    A_ANGULAR,
+    A_DEADZONE,
+    A_FBOUND,
+    A_FMODE,
+    A_FREE,
+    A_GAMMA_F,
+    A_GRAVITY,
+    A_K,
+    A_LAM,
+    A_LIMITS,
+    A_M,
+    A_MAX_RATE,
+    A_N,
+    A_NB,
+    A_NI,
+    A_NROWS,
+    A_NULL,
+    A_PATH,
+    A_PKD,
+    A_PKP,
+    A_PLG,
+    A_ROWS,
+    A_SQUARE,
+    A_THRESHOLD,
+    BODY_WIDTH,
+    LAW_SECONDS,
+    NULL_POSTURE,
+    NULL_ZERO,
+    P_NOT_MONOTONIC,
+    P_SINGULAR,
+    S_HAS_PREV,
+    S_PENDING,
+    S_PROJ,
+    S_RATE,
+    S_REST_SET,
+    S_SAT,
+    S_T_PREV,
+)
+from ._adaptive_layout import offsets as _offsets
 from ._kernels import (
     _all_finite,
     _cholesky_apply,
@@ -50,98 +93,16 @@ from ._se3_kernels import _log_into
 _OPTS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 # ------------------------------------------------------------ law layout
-# 0 .. lk.JOINTS: the path slots of chasles._law_kernels (TIMING, DURATION, ACCELERATION, SCREW, START, GD, VD, DVD).
-A_N = 100  # joints
-A_M = 101  # length of theta
-A_NI = 102  # inertial parameters in theta
-A_ALL = 103  # 1.0: adapt every link (else the payload)
-A_FMODE = 104  # friction: 0 none, 1 the model's, 2 adapted
-A_SQUARE = 105  # six joints, full task
-A_PATH = 106  # 1.0: a ScrewPath evaluated here; 0.0: g_d, V_d, dV_d written by Python
-A_LAM = 107
-A_K = 108
-A_GRAVITY = 109  # 109:112
-A_THRESHOLD = 112
-A_ADAPT = 113  # 1.0: gamma > 0
-A_DEADZONE = 114
-A_LIMITS = 115  # 1.0: torque limits
-A_MAX_RATE = 116
-A_FBOUND = 117
-A_NB = 118  # adapted bodies
-A_GAMMA_F = 119  # friction adaptation gain
-S_T_PREV = 120
-S_HAS_PREV = 121
-S_PENDING = 122  # 1.0: the gradient slot holds the previous call's gradient
-S_RATE = 123  # rate_limited_steps
-S_PROJ = 124  # projected_steps
-S_SAT = 125  # saturated_steps
-A_NROWS = 126
-A_ANGULAR = 127  # 0 none, 1 the SE(3) law's rows, 2 the approach axis
-A_FREE = 128
-A_ROWS = 129  # 129:135
-A_NULL = 135  # NULL_ZERO, NULL_POSTURE, NULL_GIVEN
-A_PKP = 136
-A_PKD = 137
-A_PLG = 138  # posture limit gain
-S_REST_SET = 139
-BASE = 140
-BODY_WIDTH = 221  # start, length, low, total, Gamma (10 x 10), L (10 x 10), last eigenvectors (4 x 4), their flag
+# The layout (pure Python, so that the law packs without numba) is chasles._adaptive_layout's; its path
+# slots must be _law_kernels'.
 
-NULL_ZERO, NULL_POSTURE, NULL_GIVEN = 0, 1, 2
-SINGULAR = lk.SINGULAR
-NOT_MONOTONIC = lk.NOT_MONOTONIC
-# Cold compile of adaptive_law_one on the 2-core development machine, s.
-LAW_SECONDS = 20
-
-
-@njit(**_OPTS)
-def offsets(n, m, nb):
-    """Offsets in ``law`` of ``(screws, home, links, armature, viscous, coulomb, cvel, smooth, limits, q_rest,
-    posture low, posture high, z, dz, theta, gradient, step, bodies, width)``."""
-    o = BASE
-    screws = o
-    o += 6 * n
-    home = o
-    o += 16
-    links = o
-    o += 10 * n
-    arm = o
-    visc = arm + n
-    coul = visc + n
-    cvel = coul + n
-    smooth = cvel + n
-    lim = smooth + n
-    rest = lim + n
-    plo = rest + n
-    phi = plo + n
-    z = phi + n
-    dz = z + n
-    theta = dz + n
-    grad = theta + m
-    step = grad + m
-    bodies = step + m
-    width = bodies + BODY_WIDTH * nb
-    return (
-        screws,
-        home,
-        links,
-        arm,
-        visc,
-        coul,
-        cvel,
-        smooth,
-        lim,
-        rest,
-        plo,
-        phi,
-        z,
-        dz,
-        theta,
-        grad,
-        step,
-        bodies,
-        width,
-    )
+for _name in ("TIMING", "DURATION", "ACCELERATION", "SCREW", "START", "GD", "VD", "DVD", "SINGULAR", "NOT_MONOTONIC"):
+    assert getattr(lk, _name) == getattr(_layout, "P_" + _name), _name  # the path slots are _law_kernels'
+assert lk.JOINTS <= A_N
+assert lk.TIMING_CODES == _layout.TIMING_CODES
+offsets = njit(**_OPTS)(_offsets)
+SINGULAR = P_SINGULAR
+NOT_MONOTONIC = P_NOT_MONOTONIC
 
 
 # ------------------------------------------------------------ small helpers

@@ -817,19 +817,18 @@ class AdaptiveScrewTrackingController:
 
     # ------------------------------------------------------ the packed law
     def _pack(self) -> None:
-        """Pack the law and its state into one array (:mod:`chasles._adaptive_kernels`' layout).
+        """Pack the law and its state into one array (the layout of :mod:`chasles._adaptive_layout`).
 
         Both methods keep the estimate, the pending gradient, the clock and the
         counters there; ``"fast"`` hands the array to one compiled call per
         :meth:`torque`.
         """
-        from .. import _adaptive_kernels as ak
-        from .. import _law_kernels as lk
+        from .. import _adaptive_layout as ak
         from ..paths import ScrewPath
 
         n = self.model.n
         m, nb = len(self._theta0), len(self._bodies)
-        o = ak.offsets.py_func(n, m, nb)
+        o = ak.offsets(n, m, nb)
         (o_scr, o_home, o_links, o_arm, o_visc, o_coul, o_cvel, o_smooth, o_lim, o_rest, o_plo, o_phi, o_z, o_dz,
          o_theta, o_grad, _o_step, o_bodies, width) = o  # fmt: skip
         law = np.zeros(width)
@@ -868,13 +867,13 @@ class AdaptiveScrewTrackingController:
         law[o_theta : o_theta + m] = self._theta0
         path = self.path
         self._path_python = False
-        if type(path) is ScrewPath and path.timing in lk.TIMING_CODES:
+        if type(path) is ScrewPath and path.timing in ak.TIMING_CODES:
             law[ak.A_PATH] = 1.0
-            law[lk.TIMING] = lk.TIMING_CODES[path.timing]
-            law[lk.DURATION] = path.duration if np.isfinite(path.duration) else 0.0
-            law[lk.ACCELERATION] = path.acceleration
-            law[lk.SCREW : lk.SCREW + 6] = path.screw
-            law[lk.START : lk.START + 12] = path.start_pose[:3].ravel()
+            law[ak.P_TIMING] = ak.TIMING_CODES[path.timing]
+            law[ak.P_DURATION] = path.duration if np.isfinite(path.duration) else 0.0
+            law[ak.P_ACCELERATION] = path.acceleration
+            law[ak.P_SCREW : ak.P_SCREW + 6] = path.screw
+            law[ak.P_START : ak.P_START + 12] = path.start_pose[:3].ravel()
         else:
             self._path_python = True  # g_d, V_d, dV_d written before each call (_write_path)
         ns = self.null_space
@@ -897,6 +896,8 @@ class AdaptiveScrewTrackingController:
             law[ak.A_NULL] = ak.NULL_GIVEN
             self._null_given = True
         self._law = law
+        self._step = None  # the compiled step, imported at the first fast call
+        self._fast = None
         self._slots = {
             "theta": slice(o_theta, o_theta + m),
             "grad": slice(o_grad, o_grad + m),
@@ -904,7 +905,6 @@ class AdaptiveScrewTrackingController:
             "z": slice(o_z, o_z + n),
             "dz": slice(o_dz, o_dz + n),
         }
-        self._set_fast()
 
     def _set_fast(self) -> None:
         """What the common case of :meth:`torque` needs, in one tuple (``None``: per-call Python hooks)."""
@@ -934,64 +934,64 @@ class AdaptiveScrewTrackingController:
     @property
     def rate_limited_steps(self) -> int:
         """Steps whose adaptation was scaled down to ``max_rate``."""
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         return self._count(ak.S_RATE)
 
     @rate_limited_steps.setter
     def rate_limited_steps(self, value) -> None:
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         self._law[ak.S_RATE] = value
 
     @property
     def projected_steps(self) -> int:
         """Steps whose estimate was projected back into the consistent set."""
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         return self._count(ak.S_PROJ)
 
     @projected_steps.setter
     def projected_steps(self, value) -> None:
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         self._law[ak.S_PROJ] = value
 
     @property
     def saturated_steps(self) -> int:
         """Steps whose torque was clipped to ``torque_limits`` (and did not adapt)."""
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         return self._count(ak.S_SAT)
 
     @saturated_steps.setter
     def saturated_steps(self, value) -> None:
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         self._law[ak.S_SAT] = value
 
     @property
     def _t_prev(self):
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         return float(self._law[ak.S_T_PREV]) if self._law[ak.S_HAS_PREV] else None
 
     @_t_prev.setter
     def _t_prev(self, t) -> None:
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         self._law[ak.S_HAS_PREV] = t is not None
         self._law[ak.S_T_PREV] = 0.0 if t is None else t
 
     @property
     def _pending(self):
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         return self._law[self._slots["grad"]] if self._law[ak.S_PENDING] else None
 
     @_pending.setter
     def _pending(self, grad) -> None:
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         self._law[ak.S_PENDING] = grad is not None
         if grad is not None:
@@ -1371,6 +1371,8 @@ class AdaptiveScrewTrackingController:
         q, qd = self._state(q, qd)
         if self.method == "fast":
             law = self._law
+            if self._step is None:  # the first call after construction or reset()
+                self._set_fast()
             if self._path_python:
                 self._write_path(t)
             if self._null_given:
@@ -1393,24 +1395,24 @@ class AdaptiveScrewTrackingController:
 
     def _write_path(self, t) -> None:
         """``g_d(t)``, ``V_d``, ``dV_d`` of a path without a compiled form into the law's path slots."""
-        from .. import _law_kernels as lk
+        from .. import _adaptive_layout as ak
 
         law, p = self._law, self.path
-        law[lk.GD : lk.GD + 12] = np.asarray(p.pose(t), dtype=float)[:3].ravel()
-        law[lk.VD : lk.VD + 6] = p.twist(t)
-        law[lk.DVD : lk.DVD + 6] = p.twist_rate(t)
+        law[ak.P_GD : ak.P_GD + 12] = np.asarray(p.pose(t), dtype=float)[:3].ravel()
+        law[ak.P_VD : ak.P_VD + 6] = p.twist(t)
+        law[ak.P_DVD : ak.P_DVD + 6] = p.twist_rate(t)
 
     def _compiled_failure(self, code, t, q, qd):
         """Raise the error that says why the compiled step returned ``code``; below the threshold, the numpy law."""
-        from .. import _adaptive_kernels as ak
+        from .. import _adaptive_layout as ak
 
         t = se3.as_real(t, "t")
         if not np.isfinite(t):
             raise ValueError(f"t must be finite, got {t!r}")
         q, qd = self._state(q, qd)  # raises, naming a bad q or qd
-        if code == ak.NOT_MONOTONIC:
+        if code == ak.P_NOT_MONOTONIC:
             self._refuse(t, self._t_prev)
-        if code == ak.SINGULAR:  # the estimate is updated: the numpy law raises, or damps
+        if code == ak.P_SINGULAR:  # the estimate is updated: the numpy law raises, or damps
             return self._finish(t, *self._law_numpy(t, q, qd))
         raise RuntimeError(f"the compiled step of the adaptive law failed with code {code} at t = {t}")
 
