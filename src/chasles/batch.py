@@ -728,9 +728,8 @@ def simulate_batch(
         gd = np.zeros((1, 3, 4))
 
     from . import _batch_kernels as bk
-    from . import _jit_cache
+    from . import _jit_cache, fast
     from . import _law_kernels as lk
-    from . import fast
 
     model_packs = [fast._packed(c.model) for c in ctrl_list]
 
