@@ -2,7 +2,11 @@
 
 ``chasles run``, ``chasles compare`` and ``chasles sweep`` all go through
 :func:`execute`, so one spec gives the same numbers to the last digit
-whichever command runs it.
+whichever command runs it. :func:`execute` is :func:`prepare` (build the
+plant, controller, path and initial state), :func:`chasles.simulate`, then
+:func:`finish` (metrics and verdict); a sweep runs the middle step of many
+runs at once with :func:`chasles.simulate_batch` where it can
+(:mod:`chasles.sweep`) and finishes each row the same way.
 
 Plants are sub-stepped so that their own integration step is at most
 :data:`PLANT_STEP` (MuJoCo: :data:`MUJOCO_STEP`) whatever the control rate:
@@ -17,6 +21,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -26,13 +31,16 @@ from .errors import ScenarioError
 __all__ = [
     "MUJOCO_STEP",
     "PLANT_STEP",
+    "Prepared",
     "build_controller",
     "build_path",
     "build_plant",
     "build_robot",
     "execute",
+    "finish",
     "initial_velocity",
     "law_path",
+    "prepare",
     "substeps",
     "with_friction",
 ]
@@ -368,8 +376,48 @@ def program_summary(result, path) -> dict:
     }
 
 
-def execute(spec):
-    """Build, simulate, measure and judge one run.
+@dataclass
+class Prepared:
+    """A run built and ready to simulate: what :func:`prepare` makes and :func:`finish` judges.
+
+    Attributes
+    ----------
+    spec : RunSpec
+        The run.
+    model : SerialRobot
+        The controllers' model.
+    path : chasles.paths.ScrewPath
+        The law's motion.
+    plant : RigidBodyPlant or MujocoPlant
+        The plant.
+    description : str
+        The plant as built, with its step (:func:`build_plant`).
+    controller : Controller
+        A new controller.
+    q0, qd0 : numpy.ndarray, shape (n,)
+        The initial state, rad (m) and rad/s.
+    options : dict
+        The keyword arguments of :func:`chasles.simulate` for this run
+        (``duration``, ``control_period``, ``torque_limits``, ``noise``, ``rng``,
+        ``stop_at_velocity_limits``).
+    started : float
+        ``time.perf_counter()`` when preparing began (the row's wall time counts from it).
+    """
+
+    spec: object
+    model: object
+    path: object
+    plant: object
+    description: str
+    controller: object
+    q0: np.ndarray
+    qd0: np.ndarray
+    options: dict
+    started: float
+
+
+def prepare(spec) -> Prepared:
+    """Build the robot, path, plant, controller and initial state of one run (no simulation).
 
     Parameters
     ----------
@@ -378,16 +426,10 @@ def execute(spec):
 
     Returns
     -------
-    Run
-        With ``summary`` = :func:`chasles.metrics.summary` plus the verdict's
-        ``status``, ``damped_steps``, ``saturated_samples`` and
-        ``velocity_ratio``; ``message`` the verdict's.
+    Prepared
+        ``simulate(p.plant, p.controller, p.q0, p.qd0, **p.options)`` is the run
+        :func:`execute` makes; :func:`finish` turns its result into the judged run.
     """
-    from . import metrics
-    from .scenario import Run
-    from .simulate import simulate
-    from .verdict import judge
-
     started = time.perf_counter()
     sim = spec.simulation
     model = build_robot(spec.robot)
@@ -401,11 +443,7 @@ def execute(spec):
         limits = plant.robot.effort_limits
     controller = build_controller(spec.controller, model, path, torque_limits=limits)
     qd0 = initial_velocity(model, q0, path, controller)
-    result = simulate(
-        plant,
-        controller,
-        q0,
-        qd0,
+    options = dict(
         duration=sim.duration,
         control_period=sim.control_period,
         torque_limits=None if sim.torque_limits == "none" else sim.torque_limits,
@@ -415,17 +453,44 @@ def execute(spec):
         # (--no-precheck), it is not stopped at t = 0 and its verdict says velocity_limit.
         stop_at_velocity_limits=bool(np.all(np.abs(qd0) <= plant.robot.velocity_limits)),
     )
+    return Prepared(spec, model, path, plant, description, controller, q0, qd0, options, started)
+
+
+def finish(prepared: Prepared, result, wall_time: float | None = None):
+    """Measure and judge a prepared run's :class:`~chasles.simulate.SimulationResult`.
+
+    Parameters
+    ----------
+    prepared : Prepared
+        The run (:func:`prepare`), its controller as the simulation left it
+        (its ``diagnostics`` give ``damped_steps``).
+    result : SimulationResult
+        ``simulate(...)`` of it, or the same run of a batch
+        (:meth:`chasles.batch.BatchResult.result`).
+    wall_time : float, optional
+        The run's wall time, s; default the time since :func:`prepare` began.
+
+    Returns
+    -------
+    Run
+        As :func:`execute` returns.
+    """
+    from . import metrics
+    from .scenario import Run
+    from .verdict import judge
+
+    spec, path, plant, controller = prepared.spec, prepared.path, prepared.plant, prepared.controller
     summary = metrics.summary(result, path)
     summary.update(task_summary(result, path, controller))
     summary.update(program_summary(result, path))
-    verdict = judge(result, summary, plant.robot, sim.tolerance)
+    verdict = judge(result, summary, plant.robot, spec.simulation.tolerance)
     diagnostics = getattr(controller, "diagnostics", None)
     summary.update(
         status=verdict.status,
         damped_steps=int(getattr(diagnostics, "damped_steps", 0)),
         saturated_samples=int(np.sum(result.saturated)),
         velocity_ratio=verdict.velocity_ratio,
-        wall_time_s=time.perf_counter() - started,
+        wall_time_s=time.perf_counter() - prepared.started if wall_time is None else wall_time,
     )
     return Run(
         label=spec.label,
@@ -436,5 +501,27 @@ def execute(spec):
         controller=spec.controller.label,
         plant=spec.plant.label,
         message=verdict.message,
-        plant_description=description,
+        plant_description=prepared.description,
     )
+
+
+def execute(spec):
+    """Build, simulate, measure and judge one run: :func:`finish` of ``simulate`` of :func:`prepare`.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run (:meth:`chasles.scenario.Scenario.runs`, :meth:`chasles.sweep.Sweep.plan`).
+
+    Returns
+    -------
+    Run
+        With ``summary`` = :func:`chasles.metrics.summary` plus the verdict's
+        ``status``, ``damped_steps``, ``saturated_samples`` and
+        ``velocity_ratio``; ``message`` the verdict's.
+    """
+    from .simulate import simulate
+
+    p = prepare(spec)
+    result = simulate(p.plant, p.controller, p.q0, p.qd0, **p.options)
+    return finish(p, result)
