@@ -457,7 +457,14 @@ def cmd_sweep(args) -> int:
             bar.set_postfix_str(f"{row['controller']} {row['payload_mass']:g} kg {row['control_rate']:g} Hz"[:44])
             bar.refresh()
 
-        rows = run_sweep(sweep, out / "sweep.csv", workers=args.workers, scheduler=args.scheduler, progress=progress)
+        rows = run_sweep(
+            sweep,
+            out / "sweep.csv",
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=progress,
+            batch=False if args.no_batch else None,
+        )
     try:
         pictures = plot.plot_sweep(rows, out)
     except ImportError:
@@ -723,6 +730,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="chasles-out", help="output directory: sweep.csv (resumed, locked) and plots")
     p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument(
+        "--no-batch",
+        action="store_true",
+        help="run every run alone (as [sweep] batch = false): no compiled batches of chasles-plant runs",
+    )
     _add_drive_parser(sub, common)
     return parser
 

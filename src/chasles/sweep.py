@@ -17,7 +17,8 @@ keys are lists; the sweep runs every combination of their values::
     engine = ["chasles", "mujoco"]                 # the plant: chasles' own dynamics or MuJoCo
 
 Every key is optional (an absent key keeps the scenario's value, or its
-default); ``controllers`` replaces the ``[[controller]]`` tables (give one or
+default); besides the lists, ``batch = false`` (a boolean, not an axis) turns
+off the batched runs described below; ``controllers`` replaces the ``[[controller]]`` tables (give one or
 the other); ``[[plant]]`` tables are not used (sweep the plant keys instead).
 Each value is checked by the same field as the scenario key it stands for
 (:mod:`chasles.scenario`), and named as ``sweep.<key>[<i>]``.
@@ -30,6 +31,28 @@ content); :func:`run_sweep` runs them through :func:`chasles.build.execute`
 Dask cluster (``Client.get_executor()``), and appends each finished run to a
 CSV table. A run that raises is a row with status ``"error"``; re-running a
 sweep on the same table runs only the missing rows.
+
+Batched runs: the runs on chasles' own plant (``engine = "chasles"``) without
+sensor noise whose law compiles whole (:func:`chasles.batch.batchable`: the
+geodesic, stabilised, accelerating and full-task screw-tracking laws) are run
+many at a time by :func:`chasles.simulate_batch` (``keep="trajectories"``):
+grouped by robot, duration and control period, in chunks (one chunk a job of
+the executor, on one thread; in this process with ``workers=1``), each row
+then measured and judged from :meth:`~chasles.batch.BatchResult.result` by
+:func:`chasles.build.finish`, as :func:`~chasles.build.execute` does. A
+batched row equals the row of the run alone to round-off (the batch's runs
+are ``simulate``'s); only its timing columns differ in meaning:
+``cost_per_step_us`` is empty (the compiled loop does not time single
+controller calls) and ``wall_time_s`` is the run's own building and judging
+plus its share (by samples) of its chunk's compiled loop. A chunk keeps
+every sample of its runs (``(3 n + 1) * 8`` bytes a sample and run) until
+they are judged: it holds at most :data:`BATCH_MEMORY` bytes divided by the
+number of workers (and :data:`chasles.simulate.MAX_SAMPLES` samples), so the
+chunks in flight hold at most that together. Anything else (MuJoCo, noise,
+adaptive, baseline or reduced-task laws, a custom ``runner``), and any run of
+a chunk that raises, runs alone through :func:`~chasles.build.execute`.
+``batch = false`` in ``[sweep]``, or ``run_sweep(..., batch=False)``, runs
+every run alone.
 
 Safety of the table:
 
@@ -102,10 +125,12 @@ from .scenario import (
 )
 
 __all__ = [
+    "BATCH_MEMORY",
     "COLUMNS",
     "METRICS",
     "SWEEP_KEYS",
     "Sweep",
+    "batch_rows",
     "load_sweep",
     "parse_sweep",
     "read_table",
@@ -113,6 +138,9 @@ __all__ = [
     "run_sweep",
     "sweep_from_dict",
 ]
+
+#: Bytes of kept trajectories that the batched chunks in flight hold together, at most (about; see above).
+BATCH_MEMORY = 400_000_000
 
 _PLANT_AXES = ("payload_mass", "payload_com", "parameters", "friction_scale", "engine")
 _SIM_AXES = ("control_rate", "noise", "torque_limits", "seed")
@@ -177,10 +205,14 @@ class Sweep:
     axes : tuple of (str, tuple)
         Every key of :data:`SWEEP_KEYS` -> its checked values (a key the file
         does not sweep holds the one base value).
+    batch : bool
+        Run the runs that can run compiled many at a time
+        (:func:`chasles.simulate_batch`; ``[sweep] batch``, default true).
     """
 
     scenario: Scenario
     axes: tuple
+    batch: bool = True
 
     @property
     def title(self) -> str:
@@ -308,9 +340,13 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
         )
     if not isinstance(sw, dict):
         fail(source, "sweep", sw, "a table")
+    sw = dict(sw)
+    batch = sw.pop("batch", True)
+    if not isinstance(batch, bool):
+        fail(source, "sweep.batch", batch, "true or false")
     for key, values in sw.items():
         if key not in SWEEP_KEYS:
-            raise ScenarioError(f"{source}: unknown key sweep.{key}; allowed: {', '.join(SWEEP_KEYS)}")
+            raise ScenarioError(f"{source}: unknown key sweep.{key}; allowed: {', '.join(SWEEP_KEYS)}, batch")
         if not isinstance(values, list) or not values:
             fail(source, f"sweep.{key}", values, "a non-empty list of values")
     if "plant" in data:
@@ -355,7 +391,7 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
     if not isinstance(title, str):
         fail(source, "title", title, "a string")
     scenario = Scenario(title, robot, path, controllers, (defaults,), sim, source, base_dir, text)
-    return Sweep(scenario, tuple(axes))
+    return Sweep(scenario, tuple(axes), batch)
 
 
 # ------------------------------------------------------------------ one run
@@ -395,13 +431,165 @@ def run_row(job: tuple[str, RunSpec]) -> dict:
     """
     from .build import execute
 
-    run_id, spec = job
-    run = execute(spec)
-    row = _parameter_row(run_id, spec)
+    return _row(job, execute(job[1]))
+
+
+def _row(job, run) -> dict:
+    row = _parameter_row(*job)
     row.update(status=run.status, message=run.message, plant=run.plant_description)
     row.update({k: run.summary[k] for k in METRICS})
     row["wall_time_s"] = run.summary["wall_time_s"]
     return row
+
+
+# ------------------------------------------------------------------ batched runs
+def _batch_ready(prepared) -> bool:
+    """Whether a prepared run can run in :func:`chasles.simulate_batch`: chasles' RK4 plant, no noise, a compiled law."""
+    from .batch import batchable
+    from .plants import RigidBodyPlant
+
+    o = prepared.options
+    return (
+        isinstance(prepared.plant, RigidBodyPlant)
+        and prepared.plant.integrator == "rk4"
+        and o["noise"] is None
+        and o["control_period"] is not None
+        and batchable(prepared.controller) is None
+    )
+
+
+def _limits(prepared):
+    """The run's torque limits as :func:`chasles.simulate` applies them, shape (n,) (inf: none)."""
+    import numpy as np
+
+    value = prepared.options["torque_limits"]
+    n = prepared.plant.robot.n
+    if value is None:
+        return np.full(n, np.inf)
+    if isinstance(value, str):  # "robot"
+        return np.asarray(prepared.plant.robot.effort_limits, dtype=float)
+    return np.broadcast_to(np.asarray(value, dtype=float), (n,))
+
+
+def batch_rows(jobs, threads: int = 1) -> list[dict]:
+    """The rows of several planned runs, those that can run compiled in one :func:`chasles.simulate_batch`.
+
+    Parameters
+    ----------
+    jobs : list of (str, RunSpec)
+        Entries of :meth:`Sweep.plan` of one robot, duration and control period.
+    threads : int
+        Threads of the compiled loop.
+
+    Returns
+    -------
+    list of dict
+        One row per job, in order, each as :func:`run_row` makes it (to
+        round-off; see the module docstring for the timing columns). A job
+        that cannot run in the batch, and every job of a batch that raises,
+        runs alone through :func:`run_row` (a run that raises there: an
+        ``"error"`` row).
+    """
+    import numpy as np
+
+    from .batch import simulate_batch
+    from .build import finish, prepare
+
+    rows = [None] * len(jobs)
+    own = [0.0] * len(jobs)  # each run's own building (and then judging) time, s
+    groups = {}  # stop_at_velocity_limits -> [(index, prepared)]
+    for i, job in enumerate(jobs):
+        started = time.perf_counter()
+        try:
+            p = prepare(job[1])
+            ready = _batch_ready(p)
+        except Exception:
+            ready = False
+        if not ready:
+            rows[i] = _safe_run(run_row, job)
+            continue
+        own[i] = time.perf_counter() - started
+        groups.setdefault(p.options["stop_at_velocity_limits"], []).append((i, p))
+    for stop_at_speed, group in groups.items():
+        first = group[0][1].options
+        try:
+            out = simulate_batch(
+                [p.plant for _, p in group],
+                [p.controller for _, p in group],
+                np.array([p.q0 for _, p in group]),
+                np.array([p.qd0 for _, p in group]),
+                first["duration"],
+                control_period=first["control_period"],
+                torque_limits=np.array([_limits(p) for _, p in group]),
+                keep="trajectories",
+                stop_at_velocity_limits=stop_at_speed,
+                threads=threads,
+            )
+        except Exception:  # refused or failed as a batch: each run alone
+            for i, _ in group:
+                rows[i] = _safe_run(run_row, jobs[i])
+            continue
+        share = out.wall_time / max(1, int(np.sum(out.samples)))
+        for k, (i, p) in enumerate(group):
+            started = time.perf_counter()
+            try:
+                run = finish(p, out.result(k), wall_time=0.0)
+                run.summary["wall_time_s"] = own[i] + share * int(out.samples[k]) + time.perf_counter() - started
+                rows[i] = _row(jobs[i], run)
+            except Exception:
+                rows[i] = _safe_run(run_row, jobs[i])
+    return rows
+
+
+def _safe_batch(jobs, threads) -> list[dict]:
+    """:func:`batch_rows`, or each job alone if it raises (it should not)."""
+    try:
+        return batch_rows(jobs, threads)
+    except Exception:
+        return [_safe_run(run_row, job) for job in jobs]
+
+
+def _plan_units(todo, batch: bool, concurrency: int) -> list:
+    """The executor's units of work, in grid order: ``("one", job)`` or ``("batch", [jobs])``."""
+    from .simulate import MAX_SAMPLES, _whole_periods
+
+    if not batch:
+        return [("one", job) for job in todo]
+    probed = {}  # (robot, path, controller, torque limits) -> n if the law compiles, else None
+
+    def joints(spec):
+        key = (spec.robot, spec.path, spec.controller, spec.simulation.torque_limits)
+        if key not in probed:
+            from .build import prepare
+
+            try:  # the law and its path decide; the plant (chasles', by the caller) does not
+                p = prepare(spec)
+                probed[key] = p.model.n if _batch_ready(p) else None
+            except Exception:
+                probed[key] = None
+        return probed[key]
+
+    groups, units = {}, []
+    for index, job in enumerate(todo):
+        spec = job[1]
+        sim = spec.simulation
+        n = joints(spec) if spec.plant.engine == "chasles" and not any(sim.noise) else None
+        if n is None:
+            units.append((index, ("one", job)))
+            continue
+        groups.setdefault((spec.robot, sim.duration, sim.control_period, n), []).append((index, job))
+    for (_, duration, period, n), members in groups.items():
+        samples = _whole_periods(duration, period) + 1
+        per_run = samples * ((3 * n + 1) * 8 + 1)  # q, qd, tau, the saturation flag
+        size = max(1, min(BATCH_MEMORY // (concurrency * per_run), MAX_SAMPLES // samples))
+        if concurrency > 1:  # enough chunks to keep every worker busy, of up to 8 runs at least
+            m = len(members)
+            size = min(size, max(math.ceil(m / (2 * concurrency)), min(8, math.ceil(m / concurrency))))
+        for k in range(0, len(members), size):
+            chunk = [job for _, job in members[k : k + size]]
+            units.append((members[k][0], ("batch", chunk) if len(chunk) > 1 else ("one", chunk[0])))
+    units.sort(key=lambda u: u[0])
+    return [u for _, u in units]
 
 
 def _safe_run(runner, job) -> dict:
@@ -594,7 +782,9 @@ def _default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def run_sweep(sweep, out_path, workers=None, scheduler=None, progress=None, resume=True, runner=None) -> list[dict]:
+def run_sweep(
+    sweep, out_path, workers=None, scheduler=None, progress=None, resume=True, runner=None, batch=None
+) -> list[dict]:
     """Run every run of a sweep and write one row per run to a CSV table.
 
     Parameters
@@ -620,7 +810,12 @@ def run_sweep(sweep, out_path, workers=None, scheduler=None, progress=None, resu
     runner : callable, optional
         ``runner((run_id, spec)) -> row``, run for each job instead of
         :func:`run_row` (custom metrics; the tests' failing runs); picklable
-        for worker processes or a cluster.
+        for worker processes or a cluster. Every job then runs alone.
+    batch : bool, optional
+        Run the runs that can run compiled many at a time through
+        :func:`chasles.simulate_batch` (same rows to round-off; see the module
+        docstring); default the sweep's ``[sweep] batch`` (true). ``False``
+        runs every run alone through :func:`chasles.build.execute`.
 
     Returns
     -------
@@ -651,19 +846,22 @@ def run_sweep(sweep, out_path, workers=None, scheduler=None, progress=None, resu
         sweep = load_sweep(sweep)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ScenarioError(f"workers must be a positive integer (number of processes), got {workers!r}")
+    if batch is not None and not isinstance(batch, bool):
+        raise ScenarioError(f"batch must be True, False or None (the sweep's [sweep] batch), got {batch!r}")
+    batch = (sweep.batch if batch is None else batch) and runner is None
     runner = run_row if runner is None else runner
     out_path = Path(out_path)
     dask = _dask_executor(scheduler) if scheduler is not None else None  # reach the cluster before writing
     try:
         out_path.parent.mkdir(parents=True, exist_ok=True)
         with _Lock(out_path):
-            return _run_locked(sweep, out_path, workers, dask, progress, resume, runner)
+            return _run_locked(sweep, out_path, workers, dask, progress, resume, runner, batch)
     finally:
         if dask is not None and dask[1]:
             dask[0].close()
 
 
-def _run_locked(sweep, out_path, workers, dask, progress, resume, runner):
+def _run_locked(sweep, out_path, workers, dask, progress, resume, runner, batch):
     jobs = sweep.plan()
     done_raw = {}
     if resume and out_path.is_file():
@@ -674,47 +872,58 @@ def _run_locked(sweep, out_path, workers, dask, progress, resume, runner):
 
     client = None
     if dask is not None:
+        concurrency = dask[2]
+    elif (workers or _default_workers()) == 1 or len(todo) <= 1:
+        concurrency = 1
+    else:
+        concurrency = min(workers or _default_workers(), len(todo))
+    units = _plan_units(todo, batch, concurrency)
+    if dask is not None:
         client, _, n = dask
         executor, window = client.get_executor(pure=False), 8 * n
-    elif (workers or _default_workers()) == 1 or len(todo) <= 1:
+    elif concurrency == 1 or len(units) <= 1:
         executor, window = _InProcess(), 1
     else:
         import multiprocessing
 
-        n = min(workers or _default_workers(), len(todo))
+        n = min(concurrency, len(units))
         executor = ProcessPoolExecutor(
             n, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init, initargs=(os.getpid(),)
         )
         window = 4 * n
     lost = []
     try:
-        queue = iter(todo)
+        queue = iter(units)
         pending = {}
         with open(out_path, "a", newline="") as table:
             while True:
-                for job in itertools.islice(queue, max(0, window - len(pending))):
-                    pending[executor.submit(_safe_run, runner, job)] = job
+                for kind, work in itertools.islice(queue, max(0, window - len(pending))):
+                    if kind == "batch":  # one thread a chunk: the workers are the parallelism
+                        pending[executor.submit(_safe_batch, work, 1)] = work
+                    else:
+                        pending[executor.submit(_safe_run, runner, work)] = [work]
                 if not pending:
                     break
                 finished, _ = wait(pending, timeout=5.0, return_when=FIRST_COMPLETED)
                 if not finished and client is not None and client.status not in ("running", "connecting"):
                     raise InterruptedSweepError(f"lost the Dask scheduler (client {client.status})")
                 for fut in finished:
-                    job = pending.pop(fut)
+                    lost_with = pending.pop(fut)
                     try:
-                        row = fut.result()
+                        rows = fut.result()
                     except Exception as exc:  # the worker itself died: no row, so a rerun retries it
                         if client is not None and _scheduler_lost(exc):
                             raise InterruptedSweepError(
                                 f"lost the Dask scheduler: {type(exc).__name__}: {exc}"
                             ) from None
-                        lost.append(f"{job[0]}: {type(exc).__name__}: {exc}")
+                        lost.extend(f"{job[0]}: {type(exc).__name__}: {exc}" for job in lost_with)
                         continue
-                    table.write(_line(row))
-                    table.flush()
-                    done += 1
-                    if progress:
-                        progress(done, total, row)
+                    for row in [rows] if isinstance(rows, dict) else rows:
+                        table.write(_line(row))
+                        table.flush()
+                        done += 1
+                        if progress:
+                            progress(done, total, row)
     except InterruptedSweepError as exc:
         raise InterruptedSweepError(
             f"{exc}; the {done} finished rows are in {out_path}: run the sweep again to resume"
