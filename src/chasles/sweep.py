@@ -471,6 +471,31 @@ def _limits(prepared):
     return np.broadcast_to(np.asarray(value, dtype=float), (n,))
 
 
+class _SharedPath:
+    """A path whose ``pose(t)`` and ``twist(t)`` are remembered: a chunk's runs on one motion judge from one copy.
+
+    The same values as the path's own (each is its call, made once); anything else is the path's.
+    """
+
+    def __init__(self, path):
+        self._path, self._poses, self._twists = path, {}, {}
+
+    def pose(self, t):
+        value = self._poses.get(t)
+        if value is None:
+            value = self._poses[t] = self._path.pose(t)
+        return value.copy()
+
+    def twist(self, t):
+        value = self._twists.get(t)
+        if value is None:
+            value = self._twists[t] = self._path.twist(t)
+        return value.copy()
+
+    def __getattr__(self, name):
+        return getattr(self._path, name)
+
+
 def batch_rows(jobs, threads: int = 1) -> list[dict]:
     """The rows of several planned runs, those that can run compiled in one :func:`chasles.simulate_batch`.
 
@@ -530,10 +555,13 @@ def batch_rows(jobs, threads: int = 1) -> list[dict]:
                 rows[i] = _safe_run(run_row, jobs[i])
             continue
         share = out.wall_time / max(1, int(np.sum(out.samples)))
+        shared = {}  # the runs of one law on one path and robot (payloads, plants) share its values
         for k, (i, p) in enumerate(group):
             started = time.perf_counter()
             try:
-                run = finish(p, out.result(k), wall_time=0.0)
+                spec = p.spec
+                path = shared.setdefault((spec.robot, spec.path, spec.controller), _SharedPath(p.path))
+                run = finish(dataclasses.replace(p, path=path), out.result(k), wall_time=0.0)
                 run.summary["wall_time_s"] = own[i] + share * int(out.samples[k]) + time.perf_counter() - started
                 rows[i] = _row(jobs[i], run)
             except Exception:
