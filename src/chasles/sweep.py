@@ -186,7 +186,9 @@ _PARAMETER_COLUMNS = (
 #: The columns of a sweep table, in order. ``payload_com`` and ``torque_limits`` are JSON text (a list,
 #: or ``"robot"``/``"none"``); ``status`` is the verdict (:mod:`chasles.verdict`, or ``"error"`` for a run
 #: that raised); ``duration`` the simulated time reached, s; ``plant`` the plant as built, with its step;
-#: ``wall_time_s`` the wall time of the whole run. An empty cell is a value that does not exist (NaN).
+#: ``wall_time_s`` the wall time of the whole run (a batched run: its building and judging plus its share of
+#: its chunk's compiled loop, whose ``cost_per_step_us`` is empty). An empty cell is a value that does not exist
+#: (NaN).
 COLUMNS = ("run_id", *_PARAMETER_COLUMNS, "status", "message", *METRICS, "plant", "wall_time_s")
 _FLOAT_COLUMNS = {"payload_mass", "friction_scale", "control_rate", "noise_q", "noise_qd", *METRICS, "wall_time_s"}
 _INT_COLUMNS = {"seed", "saturated_samples", "damped_steps"}
