@@ -150,7 +150,7 @@ def test_runs_that_leave_their_joint_limits_stop_in_the_batch_as_alone(tmp_path)
     assert all("joint 5 ('wrist_3')" in r["message"] and 0.0 < r["duration"] < 0.2 for r in batched)
 
 
-def test_the_sweep_file_and_the_command_line_turn_batching_off(tmp_path):
+def test_the_sweep_file_and_run_sweep_turn_batching_off(tmp_path):
     sweep = parse_sweep(GRID.replace("[sweep]", "[sweep]\nbatch = false"))
     assert sweep.batch is False and parse_sweep(GRID).batch is True
     assert len(sweep) == 6 and [i for i, _ in sweep.plan()] == [i for i, _ in parse_sweep(GRID).plan()]
@@ -161,6 +161,10 @@ def test_the_sweep_file_and_the_command_line_turn_batching_off(tmp_path):
         parse_sweep(GRID.replace("[sweep]", "[sweep]\nbatch = 'no'"))
     with pytest.raises(ScenarioError, match="batch must be"):
         run_sweep(parse_sweep(GRID), tmp_path / "bad.csv", workers=1, batch="no")
+
+
+@pytest.mark.slow
+def test_no_batch_on_the_command_line(tmp_path):
     path = tmp_path / "grid.toml"
     path.write_text(GRID)
     args = ["sweep", str(path), "--quiet", "--workers", "1"]
