@@ -321,7 +321,10 @@ def batched(robot, batch, repeat):
         / batch
         * 1e6
     )
-    print(f"\nstabilised law over a stack of {batch} states in one call (one core): {per:.2f} us/state")
+    import numba
+
+    threads = numba.get_num_threads()
+    print(f"\nstabilised law over a stack of {batch} states in one call ({threads} threads): {per:.2f} us/state")
 
 
 def closed_loop(robot, duration):

@@ -368,19 +368,22 @@ def _thread_rows(arm, robot, pin_setup, rng, states, repeat, targets):
     for name, fn in calls.items():
         fn()  # compiles the batch kernel if the cache is cold
         runs = {1: [], 2: []}
-        for _ in range(repeat):
+        ratios = []
+        for _ in range(max(repeat, 15) if states >= 10_000 else repeat):  # alternating runs: the ratio of each pair
             for t in (1, 2):
                 numba.set_num_threads(t)
                 number = 3
                 runs[t].append(timeit.timeit(fn, number=number) / number / states * 1e6)
+            ratios.append(runs[1][-1] / runs[2][-1])
         numba.set_num_threads(before)
         one, two = statistics.median(runs[1]), statistics.median(runs[2])
         per_state[name] = (one, two)
         if name.startswith("pin."):
             continue
-        print(f"| {arm} | {name} | {one:.3f} | {two:.3f} | {one / two:.2f} |", flush=True)
+        scaling = statistics.median(ratios)
+        print(f"| {arm} | {name} | {one:.3f} | {two:.3f} | {scaling:.2f} |", flush=True)
         if name != "inverse_dynamics (no friction)":
-            targets.append((f"{arm}: `fast.{name.split(' ')[0]}` stack scales >= 1.7x on 2 threads", one / two))
+            targets.append((f"{arm}: `fast.{name.split(' ')[0]}` stack scales >= 1.7x on 2 threads", scaling))
     for t in (1, 2):
         key = f"pin.rneaInParallel, {t} thread(s)"
         if key in per_state:
