@@ -177,6 +177,39 @@ def test_is_cold_follows_numba_cache(tmp_path, monkeypatch, capsys):
     sys.modules.pop("chasles_cache_probe", None)
 
 
+def test_a_kernel_module_forgets_its_cache_when_a_module_it_calls_into_changes(tmp_path, monkeypatch):
+    """numba stamps a cache with its own source only; the dependencies' sha256 makes it drop stale code."""
+    from numba.core import config
+
+    monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path / "cache"))
+    core = "from numba import njit\n\n@njit\ndef core(x):\n    return x + {}\n"
+    (tmp_path / "chasles_dep_probe.py").write_text(core.format(1.0))
+    (tmp_path / "chasles_user_probe.py").write_text(
+        "from numba import njit\nfrom chasles_dep_probe import core\n\ndef anchor():\n    pass\n\n"
+        "@njit(cache=True)\ndef step(x):\n    return core(x)\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import chasles_dep_probe as dep
+    import chasles_user_probe as user
+
+    def cached():
+        return sorted(p.name for p in Path(user.step.stats.cache_path).glob("chasles_user_probe.*.nb[ic]"))
+
+    assert user.step(1.0) == 2.0 and cached()  # compiled and cached
+    _jit_cache.drop_if_dependencies_changed(user.anchor, (dep,))  # no record of the dependency yet: dropped
+    assert cached() == [] and _jit_cache.is_cold(user.step.py_func)
+    user.step.recompile()
+    files = cached()
+    assert files
+    _jit_cache.drop_if_dependencies_changed(user.anchor, (dep,))  # the dependency unchanged: kept
+    assert cached() == files
+    (tmp_path / "chasles_dep_probe.py").write_text(core.format(2.0))
+    _jit_cache.drop_if_dependencies_changed(user.anchor, (dep,))  # the core changed: the stale code is gone
+    assert cached() == []
+    for name in ("chasles_dep_probe", "chasles_user_probe"):
+        sys.modules.pop(name, None)
+
+
 def _first_call(cache_dir, quiet=False):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONPATH=SRC)
     env.pop("CHASLES_QUIET", None)

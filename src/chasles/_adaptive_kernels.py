@@ -34,7 +34,7 @@ import numpy as np
 from numba import float64, int64, njit
 
 from . import _adaptive_layout as _layout
-from . import _jit_cache
+from . import _jit_cache, _kernels, _law_kernels, _regressor_kernels, _se3_kernels
 from . import _law_kernels as lk
 from ._adaptive_layout import (
     A_ADAPT,
@@ -89,6 +89,13 @@ from ._kernels import (
 )
 from ._regressor_kernels import _exp_into
 from ._se3_kernels import _log_into
+
+
+def _anchor():
+    """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
+
+
+_jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _law_kernels, _regressor_kernels, _se3_kernels))
 
 _OPTS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 

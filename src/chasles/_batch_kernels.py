@@ -31,6 +31,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import _jit_cache, _kernels, _law_kernels, _se3_kernels
 from ._kernels import (
     _JACOBI_TOL,
     _OPTS,
@@ -43,6 +44,13 @@ from ._kernels import (
     new_work,
 )
 from ._law_kernels import D_SIGMA, law_step, new_law_scratch
+
+
+def _anchor():
+    """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
+
+
+_jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _law_kernels, _se3_kernels))
 
 # ------------------------------------------------------------ status codes
 OK, SINGULAR, JOINT_LIMIT, VELOCITY_LIMIT, NONFINITE, NONFINITE_TORQUE = 0, 1, 2, 3, 4, 5

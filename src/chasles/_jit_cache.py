@@ -98,3 +98,54 @@ def announcement(py_func, what: str, seconds: float):
     """:func:`announce_if_cold`, then run the block (the compile)."""
     announce_if_cold(py_func, what, seconds)
     yield
+
+
+def drop_if_dependencies_changed(anchor, dependencies) -> None:
+    """Delete the numba cache of ``anchor``'s module if a module it compiles code from has changed.
+
+    numba stamps a cached function with its own source file only. A kernel of
+    one module that calls the compiled cores of another (``_law_kernels``
+    calls ``_kernels``' Newton-Euler, for example) would otherwise load its old
+    machine code after those cores changed (a new release, or an edit in a
+    development tree). The sha256 of the dependencies' sources is kept next
+    to the cache (``<module>.deps``); when it differs, the module's cache
+    files are deleted before its kernels are compiled or loaded.
+
+    Parameters
+    ----------
+    anchor : function
+        A plain Python function of the dependent module (defined before its
+        kernels), used to find the module's cache directory.
+    dependencies : sequence of module
+        The modules whose compiled functions it calls.
+    """
+    try:
+        import hashlib
+
+        from numba.core import config
+        from numba.core.caching import FunctionCache
+
+        if config.DISABLE_JIT:
+            return
+        digest = hashlib.sha256()
+        for module in dependencies:
+            with open(module.__file__, "rb") as f:
+                digest.update(f.read())
+        stamp = digest.hexdigest()
+        directory = FunctionCache(anchor).cache_path
+        name = os.path.splitext(os.path.basename(anchor.__code__.co_filename))[0]
+        path = os.path.join(directory, name + ".deps")
+        try:
+            with open(path) as f:
+                if f.read().strip() == stamp:
+                    return
+        except OSError:
+            pass
+        os.makedirs(directory, exist_ok=True)
+        for entry in os.listdir(directory):
+            if entry.startswith(name + ".") and entry.endswith((".nbi", ".nbc")):
+                os.remove(os.path.join(directory, entry))
+        with open(path, "w") as f:
+            f.write(stamp + "\n")
+    except Exception:  # a courtesy like the announcement: never break an import
+        return

@@ -38,9 +38,16 @@ import math
 import numpy as np
 from numba import float64, int64, njit
 
-from . import _jit_cache
+from . import _jit_cache, _kernels, _se3_kernels
 from ._kernels import _OPTS, _all_finite, _kinematics, _square_step, _task_step, new_work
 from ._se3_kernels import _exp_into, _log_into
+
+
+def _anchor():
+    """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
+
+
+_jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _se3_kernels))
 
 # ------------------------------------------------------------- law layout
 KIND = 0

@@ -16,7 +16,15 @@ import math
 import numpy as np
 from numba import njit
 
+from . import _jit_cache, _se3_kernels
 from ._se3_kernels import log_one
+
+
+def _anchor():
+    """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
+
+
+_jit_cache.drop_if_dependencies_changed(_anchor, (_se3_kernels,))
 
 _OPTS = {"cache": True, "nogil": True, "fastmath": False}
 
