@@ -94,7 +94,10 @@ def test_kill_9_leaves_no_worker_and_a_resume_gives_every_row_once(tmp_path):
     sweep_file = _sweep_file(tmp_path)
     out = tmp_path / "out"
     table = out / "sweep.csv"
-    proc = _start(["sweep", str(sweep_file), "--out", str(out), "--workers", "2", "--quiet", "--no-precheck"])
+    # --no-batch: the parent is killed between rows, and a batched sweep writes a chunk's rows together
+    # (this 16-run grid is a single chunk); the batched path's rows are those of this one (test_sweep_batch).
+    args = ["sweep", str(sweep_file), "--out", str(out), "--workers", "2", "--quiet", "--no-precheck", "--no-batch"]
+    proc = _start(args)
     try:
         _wait_for(lambda: _rows_in(table) >= 1, 240, "the first row")
         workers = _children(proc.pid)
@@ -126,7 +129,9 @@ def test_kill_9_leaves_no_worker_and_a_resume_gives_every_row_once(tmp_path):
 def test_a_second_sweep_on_the_same_table_is_refused(tmp_path, capsys):
     sweep_file = _sweep_file(tmp_path, duration=0.6)
     out = tmp_path / "out"
-    proc = _start(["sweep", str(sweep_file), "--out", str(out), "--workers", "1", "--quiet", "--no-precheck"])
+    # --no-batch: rows are written one by one, so the table exists while the first sweep still holds the lock
+    first = ["sweep", str(sweep_file), "--out", str(out), "--workers", "1", "--quiet", "--no-precheck", "--no-batch"]
+    proc = _start(first)
     try:
         _wait_for(lambda: (out / "sweep.csv.lock").exists() and (out / "sweep.csv").exists(), 120, "the first sweep")
         before = (out / "sweep.csv").read_text()
