@@ -87,7 +87,7 @@ from ._kernels import (
     _lu_solve,
     _smallest_eigenvalue_spd,
 )
-from ._regressor_kernels import _exp_into
+from ._regressor_kernels import _exp_into, _theta_from_pseudo_inertia
 from ._se3_kernels import _log_into
 
 
@@ -551,18 +551,7 @@ def _project_body(theta, start, length, low, total, work, last):
             for c in range(4):
                 acc += U[i, c] * lam[c] * U[j, c]
             J[i, j] = acc
-    S00, S11, S22 = J[0, 0] * l2, J[1, 1] * l2, J[2, 2] * l2
-    tr = S00 + S11 + S22
-    theta[start] = J[3, 3]
-    theta[start + 1] = J[0, 3] * length
-    theta[start + 2] = J[1, 3] * length
-    theta[start + 3] = J[2, 3] * length
-    theta[start + 4] = tr - S00
-    theta[start + 5] = -J[0, 1] * l2
-    theta[start + 6] = tr - S11
-    theta[start + 7] = -J[0, 2] * l2
-    theta[start + 8] = -J[1, 2] * l2
-    theta[start + 9] = tr - S22
+    _theta_from_pseudo_inertia(J, l2, length, theta, start)
     return True
 
 

@@ -557,6 +557,28 @@ def adaptive_terms_task_one(
 
 
 @njit(**_OPTS)
+def _theta_from_pseudo_inertia(J, l2, length, theta, start):
+    """Write the 10 parameters of the body at ``theta[start:]`` from its scaled pseudo-inertia ``J`` (4x4).
+
+    The inverse of the scaling the projections apply: lengths in units of
+    ``length`` (``l2 = length^2``); mass ``J[3, 3]``, first moments
+    ``J[:3, 3] length``, rotational inertia ``tr(S) I - S`` with ``S = J[:3, :3] l2``.
+    """
+    S00, S11, S22 = J[0, 0] * l2, J[1, 1] * l2, J[2, 2] * l2
+    tr = S00 + S11 + S22
+    theta[start] = J[3, 3]
+    theta[start + 1] = J[0, 3] * length
+    theta[start + 2] = J[1, 3] * length
+    theta[start + 3] = J[2, 3] * length
+    theta[start + 4] = tr - S00
+    theta[start + 5] = -J[0, 1] * l2
+    theta[start + 6] = tr - S11
+    theta[start + 7] = -J[0, 2] * l2
+    theta[start + 8] = -J[1, 2] * l2
+    theta[start + 9] = tr - S22
+
+
+@njit(**_OPTS)
 def project_body(theta, start, length, low, total):
     """Project the body ``theta[start:start+10]`` onto ``{J_l >= low, tr J_l <= total}`` in place.
 
@@ -595,16 +617,5 @@ def project_body(theta, start, length, low, total):
             for c in range(4):
                 acc += U[i, c] * x[c] * U[j, c]
             J[i, j] = acc
-    S00, S11, S22 = J[0, 0] * l2, J[1, 1] * l2, J[2, 2] * l2
-    tr = S00 + S11 + S22
-    theta[start] = J[3, 3]
-    theta[start + 1] = J[0, 3] * length
-    theta[start + 2] = J[1, 3] * length
-    theta[start + 3] = J[2, 3] * length
-    theta[start + 4] = tr - S00
-    theta[start + 5] = -J[0, 1] * l2
-    theta[start + 6] = tr - S11
-    theta[start + 7] = -J[0, 2] * l2
-    theta[start + 8] = -J[1, 2] * l2
-    theta[start + 9] = tr - S22
+    _theta_from_pseudo_inertia(J, l2, length, theta, start)
     return True
