@@ -87,7 +87,15 @@ from ._kernels import (
     _lu_solve,
     _smallest_eigenvalue_spd,
 )
-from ._regressor_kernels import _exp_into, _theta_from_pseudo_inertia
+from ._regressor_kernels import (
+    _bracket_add,
+    _cr,
+    _exp_into,
+    _left_jacobian_solve,
+    _theta_from_pseudo_inertia,
+    _to_frame,
+    _tool_rows,
+)
 from ._se3_kernels import _log_into
 
 
@@ -114,22 +122,6 @@ NOT_MONOTONIC = P_NOT_MONOTONIC
 
 # ------------------------------------------------------------ small helpers
 @njit(**_OPTS)
-def _cr(a0, a1, a2, b0, b1, b2):
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-
-
-@njit(**_OPTS)
-def _bracket_into(a, b, scale, out):
-    # out += scale [a, b],  [a, b] = (wa x wb, wa x vb + va x wb)
-    out[0] += scale * (a[1] * b[2] - a[2] * b[1])
-    out[1] += scale * (a[2] * b[0] - a[0] * b[2])
-    out[2] += scale * (a[0] * b[1] - a[1] * b[0])
-    out[3] += scale * (a[1] * b[5] - a[2] * b[4] + a[4] * b[2] - a[5] * b[1])
-    out[4] += scale * (a[2] * b[3] - a[0] * b[5] + a[5] * b[0] - a[3] * b[2])
-    out[5] += scale * (a[0] * b[4] - a[1] * b[3] + a[3] * b[1] - a[4] * b[0])
-
-
-@njit(**_OPTS)
 def _ad_apply(P, V, out):
     # Ad(P) V for P a (3, 4) [R | p]: (R w, p x R w + R v)
     w0 = P[0, 0] * V[0] + P[0, 1] * V[1] + P[0, 2] * V[2]
@@ -140,17 +132,6 @@ def _ad_apply(P, V, out):
     out[4] = P[1, 0] * V[3] + P[1, 1] * V[4] + P[1, 2] * V[5] + c1
     out[5] = P[2, 0] * V[3] + P[2, 1] * V[4] + P[2, 2] * V[5] + c2
     out[0], out[1], out[2] = w0, w1, w2
-
-
-@njit(**_OPTS)
-def _to_frame(P, V, out):
-    # Ad(P)^-1 V: w' = R' w, v' = R' (v - p x w)
-    w0, w1, w2 = V[0], V[1], V[2]
-    c0, c1, c2 = _cr(P[0, 3], P[1, 3], P[2, 3], w0, w1, w2)
-    u0, u1, u2 = V[3] - c0, V[4] - c1, V[5] - c2
-    for i in range(3):
-        out[i] = P[0, i] * w0 + P[1, i] * w1 + P[2, i] * w2
-        out[3 + i] = P[0, i] * u0 + P[1, i] * u1 + P[2, i] * u2
 
 
 @njit(**_OPTS)
@@ -236,82 +217,12 @@ def _body_terms(P, Vx, Vy, dV, W, th, o, tmp, F, grad, go, with_grad):
         _momentum_T_add(a, w, 1.0, grad, go)
         for c in range(6):
             h[c] = 0.0
-        _bracket_into(x, w, 1.0, h)
+        _bracket_add(x, w, 1.0, h)
         _momentum_T_add(y, h, -0.5, grad, go)
         for c in range(6):
             h[c] = 0.0
-        _bracket_into(y, w, 1.0, h)
+        _bracket_add(y, w, 1.0, h)
         _momentum_T_add(x, h, -0.5, grad, go)
-
-
-@njit(**_OPTS)
-def _left_jacobian_solve(e, r, out):
-    """``out = Jl(e)^-1 r`` (chasles.control.adaptive.se3_left_jacobian), by cross products."""
-    w0, w1, w2, p0, p1, p2 = e[0], e[1], e[2], e[3], e[4], e[5]
-    th2 = w0 * w0 + w1 * w1 + w2 * w2
-    th = math.sqrt(th2)
-    if th < 0.1:  # chasles.control.adaptive._SERIES_ANGLE
-        b = 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0 - th2**3 / 362880.0
-        c = 1.0 / 24.0 - th2 / 720.0 + th2 * th2 / 40320.0 - th2**3 / 3628800.0
-        d = -1.0 / 120.0 + th2 / 5040.0 - th2 * th2 / 362880.0 + th2**3 / 39916800.0
-        dinv = 1.0 / 12.0 + th2 / 720.0 + th2 * th2 / 30240.0 + th2**3 / 1209600.0
-    else:
-        sn, co = math.sin(th), math.cos(th)
-        b = (th - sn) / th**3
-        c = (0.5 * th2 + co - 1.0) / th2**2
-        d = (th - sn - th**3 / 6.0) / th**5
-        dinv = (1.0 - th * sn / (2.0 * (1.0 - co))) / th2
-    d = 0.5 * (c + 3.0 * d)
-    # Jw^-1 u = u - w x u / 2 + dinv w x (w x u)
-    u0, u1, u2 = r[0], r[1], r[2]
-    k0, k1, k2 = _cr(w0, w1, w2, u0, u1, u2)
-    kk0, kk1, kk2 = _cr(w0, w1, w2, k0, k1, k2)
-    e0, e1, e2 = u0 - 0.5 * k0 + dinv * kk0, u1 - 0.5 * k1 + dinv * kk1, u2 - 0.5 * k2 + dinv * kk2
-    # Q u, W = skew(w), P = skew(rho): 0.5 P + b (WP + PW + WPW) + c (WWP + PWW - 3 WPW) + d (WPWW + WWPW)
-    Pu = _cr(p0, p1, p2, e0, e1, e2)
-    Wu = _cr(w0, w1, w2, e0, e1, e2)
-    WPu = _cr(w0, w1, w2, *Pu)
-    PWu = _cr(p0, p1, p2, *Wu)
-    WPWu = _cr(w0, w1, w2, *PWu)
-    WWPu = _cr(w0, w1, w2, *WPu)
-    WWu = _cr(w0, w1, w2, *Wu)
-    PWWu = _cr(p0, p1, p2, *WWu)
-    WPWWu = _cr(w0, w1, w2, *_cr(p0, p1, p2, *WWu))
-    WWPWu = _cr(w0, w1, w2, *WPWu)
-    v0 = r[3] - (
-        0.5 * Pu[0]
-        + b * (WPu[0] + PWu[0] + WPWu[0])
-        + c * (WWPu[0] + PWWu[0] - 3.0 * WPWu[0])
-        + d * (WPWWu[0] + WWPWu[0])
-    )
-    v1 = r[4] - (
-        0.5 * Pu[1]
-        + b * (WPu[1] + PWu[1] + WPWu[1])
-        + c * (WWPu[1] + PWWu[1] - 3.0 * WPWu[1])
-        + d * (WPWWu[1] + WWPWu[1])
-    )
-    v2 = r[5] - (
-        0.5 * Pu[2]
-        + b * (WPu[2] + PWu[2] + WPWu[2])
-        + c * (WWPu[2] + PWWu[2] - 3.0 * WPWu[2])
-        + d * (WPWWu[2] + WWPWu[2])
-    )
-    q = _cr(w0, w1, w2, v0, v1, v2)
-    qq = _cr(w0, w1, w2, *q)
-    out[0], out[1], out[2] = e0, e1, e2
-    out[3] = v0 - 0.5 * q[0] + dinv * qq[0]
-    out[4] = v1 - 0.5 * q[1] + dinv * qq[1]
-    out[5] = v2 - 0.5 * q[2] + dinv * qq[2]
-
-
-@njit(**_OPTS)
-def _tool_rows(R, w, wr, dwr, out, dout):
-    # out = R' wr, dout = R' (dwr - w x wr): a base-frame vector in tool axes and its rate (tuples in, rows out).
-    c0, c1, c2 = _cr(w[0], w[1], w[2], wr[0], wr[1], wr[2])
-    c0, c1, c2 = dwr[0] - c0, dwr[1] - c1, dwr[2] - c2
-    for i in range(3):
-        out[i] = R[0, i] * wr[0] + R[1, i] * wr[1] + R[2, i] * wr[2]
-        dout[i] = R[0, i] * c0 + R[1, i] * c1 + R[2, i] * c2
 
 
 # ------------------------------------------------------------ the estimate
@@ -623,7 +534,7 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         _ad_apply(P, s0, Si)
         for c in range(6):
             Ji[c] = 0.0
-        _bracket_into(V, Si, 1.0, Ji)
+        _bracket_add(V, Si, 1.0, Ji)
         for c in range(6):
             V[c] += Si[c] * qd[i]
         _exp_into(s0, q[i], E4)
@@ -677,7 +588,7 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         for c in range(6):
             dVr[c] += lam * edot[c]
             Vr[c] = Wd[c] + lam * e[c]
-        _bracket_into(V, Wd, 1.0, dVr)
+        _bracket_add(V, Wd, 1.0, dVr)
     if square:
         # sigma_min(J) as chasles._kernels._square_step
         G = w[rB + 18 : rB + 24, 0:6]
@@ -738,8 +649,8 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         Si = w[rS + i, 0:6]
         for c in range(6):
             dV[c] += Si[c] * acc[i]
-        _bracket_into(Vx, Si, 0.5 * qr[i], dV)
-        _bracket_into(Vy, Si, 0.5 * qd[i], dV)
+        _bracket_add(Vx, Si, 0.5 * qr[i], dV)
+        _bracket_add(Vy, Si, 0.5 * qd[i], dV)
         for c in range(6):
             Vx[c] += Si[c] * qd[i]
             Vy[c] += Si[c] * qr[i]
@@ -875,7 +786,7 @@ def _task_reference(law, w, n, rS, rB, g, V, Vr, dVr, yf, dyf, lam, o_z, o_dz, q
             _to_frame(g, w[rS + i, 0:6], col)
             for r in range(6):
                 dcol[r] = w[rS + i, 6 + r]
-            _bracket_into(V, w[rS + i, 0:6], -1.0, dcol)
+            _bracket_add(V, w[rS + i, 0:6], -1.0, dcol)
             _to_frame(g, dcol, spare)
             for r in range(nrows):
                 row = int(law[A_ROWS + r])

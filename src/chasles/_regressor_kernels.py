@@ -30,6 +30,11 @@ _OPTS = {"cache": True, "nogil": True, "fastmath": False}
 
 
 @njit(**_OPTS)
+def _cr(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(**_OPTS)
 def _exp_into(s, t, out):
     # exp(t s) for a unit-omega (revolute/helical) or omega = 0 (prismatic) screw.
     w0, w1, w2 = s[0], s[1], s[2]
@@ -276,14 +281,9 @@ def _mv3(A, x):
 
 @njit(**_OPTS)
 def _left_jacobian_solve(e, r, out):
-    # out = Jl(e)^-1 r, Jl = [[Jw, 0], [Q, Jw]] (chasles.control.adaptive.se3_left_jacobian).
-    W = np.zeros((3, 3))
-    P = np.zeros((3, 3))
-    W[0, 1], W[0, 2], W[1, 2] = -e[2], e[1], -e[0]
-    W[1, 0], W[2, 0], W[2, 1] = e[2], -e[1], e[0]
-    P[0, 1], P[0, 2], P[1, 2] = -e[5], e[4], -e[3]
-    P[1, 0], P[2, 0], P[2, 1] = e[5], -e[4], e[3]
-    th2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+    """``out = Jl(e)^-1 r`` (chasles.control.adaptive.se3_left_jacobian), by cross products."""
+    w0, w1, w2, p0, p1, p2 = e[0], e[1], e[2], e[3], e[4], e[5]
+    th2 = w0 * w0 + w1 * w1 + w2 * w2
     th = math.sqrt(th2)
     if th < _SERIES_ANGLE:
         b = 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0 - th2**3 / 362880.0
@@ -297,16 +297,46 @@ def _left_jacobian_solve(e, r, out):
         d = (th - sn - th**3 / 6.0) / th**5
         dinv = (1.0 - th * sn / (2.0 * (1.0 - co))) / th2
     d = 0.5 * (c + 3.0 * d)
-    WP = _mm3(W, P)
-    PW = _mm3(P, W)
-    WW = _mm3(W, W)
-    WPW = _mm3(WP, W)
-    Q = 0.5 * P + b * (WP + PW + WPW) + c * (_mm3(WW, P) + _mm3(PW, W) - 3.0 * WPW) + d * (_mm3(WPW, W) + _mm3(W, WPW))
-    Jinv = np.eye(3) - 0.5 * W + dinv * WW
-    ew = _mv3(Jinv, r[:3])
-    ev = _mv3(Jinv, r[3:] - _mv3(Q, ew))
-    out[:3] = ew
-    out[3:] = ev
+    # Jw^-1 u = u - w x u / 2 + dinv w x (w x u)
+    u0, u1, u2 = r[0], r[1], r[2]
+    k0, k1, k2 = _cr(w0, w1, w2, u0, u1, u2)
+    kk0, kk1, kk2 = _cr(w0, w1, w2, k0, k1, k2)
+    e0, e1, e2 = u0 - 0.5 * k0 + dinv * kk0, u1 - 0.5 * k1 + dinv * kk1, u2 - 0.5 * k2 + dinv * kk2
+    # Q u, W = skew(w), P = skew(rho): 0.5 P + b (WP + PW + WPW) + c (WWP + PWW - 3 WPW) + d (WPWW + WWPW)
+    Pu = _cr(p0, p1, p2, e0, e1, e2)
+    Wu = _cr(w0, w1, w2, e0, e1, e2)
+    WPu = _cr(w0, w1, w2, *Pu)
+    PWu = _cr(p0, p1, p2, *Wu)
+    WPWu = _cr(w0, w1, w2, *PWu)
+    WWPu = _cr(w0, w1, w2, *WPu)
+    WWu = _cr(w0, w1, w2, *Wu)
+    PWWu = _cr(p0, p1, p2, *WWu)
+    WPWWu = _cr(w0, w1, w2, *_cr(p0, p1, p2, *WWu))
+    WWPWu = _cr(w0, w1, w2, *WPWu)
+    v0 = r[3] - (
+        0.5 * Pu[0]
+        + b * (WPu[0] + PWu[0] + WPWu[0])
+        + c * (WWPu[0] + PWWu[0] - 3.0 * WPWu[0])
+        + d * (WPWWu[0] + WWPWu[0])
+    )
+    v1 = r[4] - (
+        0.5 * Pu[1]
+        + b * (WPu[1] + PWu[1] + WPWu[1])
+        + c * (WWPu[1] + PWWu[1] - 3.0 * WPWu[1])
+        + d * (WPWWu[1] + WWPWu[1])
+    )
+    v2 = r[5] - (
+        0.5 * Pu[2]
+        + b * (WPu[2] + PWu[2] + WPWu[2])
+        + c * (WWPu[2] + PWWu[2] - 3.0 * WPWu[2])
+        + d * (WPWWu[2] + WWPWu[2])
+    )
+    q = _cr(w0, w1, w2, v0, v1, v2)
+    qq = _cr(w0, w1, w2, *q)
+    out[0], out[1], out[2] = e0, e1, e2
+    out[3] = v0 - 0.5 * q[0] + dinv * qq[0]
+    out[4] = v1 - 0.5 * q[1] + dinv * qq[1]
+    out[5] = v2 - 0.5 * q[2] + dinv * qq[2]
 
 
 @njit(**_OPTS)
@@ -405,11 +435,12 @@ def _cross3(a, b):
 
 @njit(**_OPTS)
 def _tool_rows(R, w, wr, dwr, out, dout):
-    # out = R' wr, dout = R' (dwr - w x wr): a base-frame vector in tool axes and its rate.
-    c = dwr - _cross3(w, wr)
+    # out = R' wr, dout = R' (dwr - w x wr): a base-frame vector in tool axes and its rate (tuples in, rows out).
+    c0, c1, c2 = _cr(w[0], w[1], w[2], wr[0], wr[1], wr[2])
+    c0, c1, c2 = dwr[0] - c0, dwr[1] - c1, dwr[2] - c2
     for i in range(3):
         out[i] = R[0, i] * wr[0] + R[1, i] * wr[1] + R[2, i] * wr[2]
-        dout[i] = R[0, i] * c[0] + R[1, i] * c[1] + R[2, i] * c[2]
+        dout[i] = R[0, i] * c0 + R[1, i] * c1 + R[2, i] * c2
 
 
 @njit(**_OPTS)
