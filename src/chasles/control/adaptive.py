@@ -23,7 +23,7 @@ from .. import dynamics, se3
 from ..errors import SingularConfigurationError
 from ..inertia import SpatialInertia
 from .base import SINGULAR_THRESHOLD, Diagnostics, check_gain, check_model, check_path
-from .task import TASK_COMPONENTS, TASKS, Posture, check_null_space, task_rows
+from .task import TASK_COMPONENTS, TASKS, Posture, check_null_space, task_map, task_rows
 from .tracking import ScrewTrackingController
 
 __all__ = [
@@ -1011,9 +1011,7 @@ class AdaptiveScrewTrackingController:
             The identity for the full task, else the selected rows of
             ``Ad(g^-1)`` (as :meth:`chasles.control.base.TwistLaw.task_map`).
         """
-        if self._full:
-            return np.eye(6)
-        return se3.Ad(se3.inverse(np.asarray(g, dtype=float)))[list(self.task_rows)]
+        return task_map(self.task_rows, g)
 
     def joint_velocity(self, q, V) -> np.ndarray:
         """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = J_t# T V``.

@@ -50,7 +50,7 @@ from .. import dynamics, fast, geometry, se3
 from ..errors import SingularConfigurationError
 from ..geometry import SINGULAR_THRESHOLD
 from ..robot import SerialRobot
-from .task import INVERSES, TASK_COMPONENTS, TASKS, Posture, check_null_space, task_rows
+from .task import INVERSES, TASK_COMPONENTS, TASKS, Posture, check_null_space, task_map, task_rows
 
 __all__ = ["METHODS", "SINGULARITY_MODES", "SINGULAR_THRESHOLD", "Controller", "Diagnostics", "TwistLaw"]
 
@@ -353,9 +353,7 @@ class TwistLaw:
             ``Ad(g^-1)`` (angular rows in tool axes; linear rows the tool
             point's velocity in tool axes).
         """
-        if self._full:
-            return np.eye(6)
-        return se3.Ad(se3.inverse(np.asarray(g, dtype=float)))[list(self.task_rows)]
+        return task_map(self.task_rows, g)
 
     def joint_velocity(self, q, V) -> np.ndarray:
         """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = J# T V``.

@@ -44,7 +44,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["INVERSES", "TASKS", "TASK_COMPONENTS", "Posture", "task_rows"]
+from .. import se3
+
+__all__ = ["INVERSES", "TASKS", "TASK_COMPONENTS", "Posture", "task_map", "task_rows"]
 
 #: The six tool-frame rows a task selects from, in order.
 TASK_COMPONENTS = ("omega_x", "omega_y", "omega_z", "v_x", "v_y", "v_z")
@@ -57,6 +59,29 @@ TASKS = {
 #: Generalised inverses of the controlled rows: ``"dynamic"`` (inertia-weighted,
 #: ``A^-1 J' (J A^-1 J')^-1``) or ``"pseudo"`` (``J' (J J')^-1``).
 INVERSES = ("dynamic", "pseudo")
+
+
+def task_map(rows, g) -> np.ndarray:
+    """``T``, shape (k, 6): the controlled rows of the tool-frame twist as rows on the spatial twist.
+
+    Parameters
+    ----------
+    rows : tuple of int
+        The controlled rows, indices into :data:`TASK_COMPONENTS` (from
+        :func:`task_rows`).
+    g : array_like, shape (4, 4)
+        Tool pose of the model.
+
+    Returns
+    -------
+    numpy.ndarray, shape (k, 6)
+        The identity for the full task, else the selected rows of
+        ``Ad(g^-1)`` (angular rows in tool axes; linear rows the tool
+        point's velocity in tool axes).
+    """
+    if len(rows) == 6:
+        return np.eye(6)
+    return se3.Ad(se3.inverse(np.asarray(g, dtype=float)))[list(rows)]
 
 
 def task_rows(task, n: int) -> tuple[int, ...]:
