@@ -159,13 +159,20 @@ def test_model_check_refuses_a_wrong_model_and_the_arm_stays_still(franka_sim):
     wrong = models.with_payload(models.fr3(armature=SIM_ARMATURE), 1.0, [0.0, 0.0, 0.05])
     before, _ = _settled_state()
     law = franka.JointMove(wrong, before, before, 1.0)
+    offset = franka_sim.stat().st_size
     with pytest.raises(franka.ModelMismatchError, match=r"gravity .* N m \(\d+\.\d+%\)") as info:
         franka.drive(law, HOST, duration=1.0, realtime=False, limits=franka.SafetyLimits(workspace=BOX))
     assert info.value.check.gravity_error > 0.3  # 1 kg 5 cm past the flange
-    # No torque was sent: the arm sits as the simulator's idle hold keeps it. The state arrives in float32,
-    # so "still" is within two float32 steps of each angle (3e-8 rad at 0.47 rad); any motion is far more.
+    # No torque was sent: the simulator never received a Move, so it never left its idle hold ...
+    log = _log_since(franka_sim, offset)
+    assert "Received Move command" not in log, log
+    # ... and the arm is as still as that hold keeps it. The state arrives in float32, so an angle may tick
+    # by a float32 step (3e-8 rad at 0.47 rad) while the hold settles after an earlier run (it moved a joint
+    # at 4e-4 rad by 2e-10 rad, seven steps there): the bound is two steps plus the 1e-9 rad of
+    # test_arm_sits_still_when_idle. A torque from a model 1 kg off moves the arm by far more.
     after = _read_state()[0]
-    assert np.all(np.abs(after - before) <= 2 * np.spacing(np.abs(before).astype(np.float32))), after - before
+    bound = 2 * np.spacing(np.abs(before).astype(np.float32)) + 1e-9
+    assert np.all(np.abs(after - before) <= bound), after - before
 
 
 class _Step:
