@@ -70,8 +70,13 @@ def _hold(model, q, duration=1.0):
     return franka.JointMove(model, q, q, duration)
 
 
+#: Limits for runs that are not about the compute deadline: a generous one, so that a loaded machine
+#: (a CI runner sharing its cores) cannot stop them first; the deadline case sets its own.
+_LOOSE_DEADLINE = {"deadline": 0.05, "max_consecutive_misses": 100}
+
+
 def _dry(controller, q0, **kw):
-    kw.setdefault("limits", franka.SafetyLimits(workspace=BOX))
+    kw.setdefault("limits", franka.SafetyLimits(workspace=BOX, **_LOOSE_DEADLINE))
     return franka.drive(controller, dry_run=True, pace=False, q_start=q0, **kw)
 
 
@@ -142,7 +147,7 @@ def test_dry_run_screw_tracking_on_the_fr3_and_metrics_work():
     helix = paths.helix(g0, point=g0[:3, 3] + [0.0, 0.05, 0.0], axis=[0, 0, 1], pitch=0.02, rate=0.5)
     path = franka.ramp_in(helix, 0.3)
     law = ScrewTrackingController(model, path, kp=1600.0, kv=80.0)
-    res = _dry(law, QR, duration=1.0, limits=None)
+    res = _dry(law, QR, duration=1.0, limits=franka.SafetyLimits(**_LOOSE_DEADLINE))
     assert res.status == "ok", res.message
     summary = metrics.summary(res, path, settle=0.2)
     # a perfect model at 1 kHz: the zero-order hold leaves about 4e-4 mm and 5e-4 deg
@@ -178,7 +183,12 @@ def test_start_up_move_then_the_law():
     law = _hold(model, start, 0.5)
     arm = franka._PlantArm(model, QR, pace=False)
     res = franka.drive(
-        law, arm=arm, duration=0.5, q_start=start, startup_speed=0.5, limits=franka.SafetyLimits(workspace=BOX)
+        law,
+        arm=arm,
+        duration=0.5,
+        q_start=start,
+        startup_speed=0.5,
+        limits=franka.SafetyLimits(workspace=BOX, **_LOOSE_DEADLINE),
     )
     assert res.status == "ok", res.message
     assert res.startup["duration"] >= 1.875 * 0.3 / 0.5
@@ -243,12 +253,17 @@ def test_model_check_refuses_a_wrong_model_with_the_figures():
             "joint_position",
             r"joint 4 at .* within 0\.05 rad of its limits",
         ),
-        (lambda m: _Slow(m, QR, 1.5e-3), {}, "deadline", r"3 cycles in a row took longer than the 800 us deadline"),
+        (
+            lambda m: _Slow(m, QR, 1.5e-3),
+            {"deadline": 0.8e-3, "max_consecutive_misses": 3},  # the defaults
+            "deadline",
+            r"3 cycles in a row took longer than the 800 us deadline",
+        ),
     ],
 )
 def test_each_limit_stops_the_run_cleanly(make, limits, status, match):
     model = models.fr3(armature=0.195)
-    limits = {"workspace": BOX, **limits}
+    limits = {"workspace": BOX, **_LOOSE_DEADLINE, **limits}
     arm = franka._PlantArm(model, QR, pace=False)
     writes = []
     write = arm.write

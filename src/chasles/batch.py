@@ -138,8 +138,10 @@ class PlantStack:
         together, centre of mass kept), positive (default 1).
     gravity : array_like, shape (3,)
         m/s^2, base frame.
-    substeps : int
-        RK4 steps per control period.
+    substeps : int or "auto"
+        RK4 steps per control period; ``"auto"`` (default) chooses them per run
+        as :class:`~chasles.plants.RigidBodyPlant` does, from that run's true
+        robot at its start.
 
     Attributes
     ----------
@@ -149,7 +151,7 @@ class PlantStack:
         The packed true robots (layout of :mod:`chasles._kernels`).
     """
 
-    def __init__(self, robot, *, payload_mass=None, payload_com=None, mass_scale=None, gravity=None, substeps=1):
+    def __init__(self, robot, *, payload_mass=None, payload_com=None, mass_scale=None, gravity=None, substeps="auto"):
         from . import dynamics, fast
 
         if not isinstance(robot, SerialRobot) or not robot.has_dynamics:
@@ -202,12 +204,12 @@ class PlantStack:
             last[:, k.L_MASS] = total
             last[:, k.L_COM : k.L_COM + 3] = new_c
             last[:, k.L_IC : k.L_IC + 6] = Ic
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+        if substeps != "auto" and (isinstance(substeps, bool | str) or int(substeps) != substeps or substeps < 1):
+            raise ValueError(f"substeps must be a positive integer or 'auto', got {substeps!r}")
         self.robot = robot
         self.links = np.ascontiguousarray(links)
         self.gravity = dynamics._check_gravity(dynamics.GRAVITY if gravity is None else gravity)
-        self.substeps = int(substeps)
+        self.substeps = substeps if substeps == "auto" else int(substeps)
         self._mass = None if mass is None else np.broadcast_to(mass, (N,)).copy()
         self._com = np.broadcast_to(com, (N, 3)).copy()
         self._scale = np.broadcast_to(scale, (N, n)).copy()
@@ -483,7 +485,7 @@ def _plants(plants):
             plants.links,
             home,
             np.tile(plants.gravity, (P, 1)),
-            np.full(P, plants.substeps, np.int64),
+            np.full(P, _AUTO if plants.substeps == "auto" else plants.substeps, np.int64),
         )
     items = list(plants) if isinstance(plants, Sequence) and not isinstance(plants, str) else [plants]
     if not items:
@@ -508,8 +510,45 @@ def _plants(plants):
         np.stack([pk.links for pk in packs]),
         np.stack([pk.home for pk in packs]),
         np.stack([np.asarray(p.gravity, dtype=float) for p in out]),
-        np.array([p.substeps for p in out], dtype=np.int64),
+        np.array([_AUTO if p.substeps == "auto" else p.substeps for p in out], dtype=np.int64),
     )
+
+
+#: ``substeps="auto"`` in the per-run array of RK4 steps (resolved by :func:`_resolve_substeps`).
+_AUTO = 0
+
+
+def _resolve_substeps(substeps, links, q0, dt, robots):
+    """Each run's RK4 steps per period, as ``RigidBodyPlant.steps_for`` gives them after ``reset(q0)``.
+
+    ``substeps`` (N,) holds a count or :data:`_AUTO`; ``links`` (N, n, W) the true robots, packed; ``q0`` (N, n);
+    ``robots`` (N,) their descriptions, for the message.
+    A given count whose step is unstable for the friction at the run's start is refused, naming the run.
+    """
+    from . import _kernels, dynamics, fast
+    from .plants.rigid_body import RK4_STABILITY, _unstable_step_message, rk4_substeps
+
+    k = fast._k()
+    cvel = links[..., k.L_CVEL]
+    smooth = cvel > 0
+    slope = links[..., k.L_VISC] + np.where(smooth, links[..., k.L_COUL] / np.where(smooth, cvel, 1.0), 0.0)
+    rates = np.zeros(len(links))
+    rows = np.flatnonzero(np.any(slope > 0, axis=1))
+    if len(rows):
+        n = links.shape[1]
+        A = np.empty((len(rows), n, n))
+        for j, r in enumerate(rows):  # copies: the runs' arrays may be read-only broadcasts
+            _kernels.mass_matrix_one(np.array(links[r]), np.array(q0[r]), A[j])
+        rates[rows] = dynamics._largest_rate(slope[rows], A)
+    out = np.empty(len(links), np.int64)
+    for i, (given, rate) in enumerate(zip(substeps, rates, strict=True)):
+        if given == _AUTO:
+            out[i] = rk4_substeps(rate, dt)
+        elif dt / given * rate > RK4_STABILITY:
+            raise ValueError(_unstable_step_message(f"run {i} ({robots[i].name!r})", rate, dt, int(given)))
+        else:
+            out[i] = given
+    return out
 
 
 def _controllers(controller) -> list:
@@ -757,6 +796,7 @@ def simulate_batch(
     )
     Q0 = np.ascontiguousarray(np.broadcast_to(Q0, (N, n)))
     QD0 = np.ascontiguousarray(np.broadcast_to(QD0, (N, n)))
+    substeps = _resolve_substeps(substeps, plant_links, Q0, dt, per_run)
     if keep_all:
         q_out = np.full((N, S, n), np.nan)
         qd_out = np.full((N, S, n), np.nan)

@@ -10,7 +10,10 @@ runs at once with :func:`chasles.simulate_batch` where it can
 
 Plants are sub-stepped so that their own integration step is at most
 :data:`PLANT_STEP` (MuJoCo: :data:`MUJOCO_STEP`) whatever the control rate:
-the control rate is what a scenario varies, not the plant's accuracy. The
+the control rate is what a scenario varies, not the plant's accuracy. Stiff
+friction (:func:`chasles.dynamics.friction_rate` at the start, e.g. URDF
+``damping`` on a light wrist) shortens the step further, to what
+:func:`chasles.plants.rigid_body.rk4_substeps` asks. The
 plant does not enforce joint limits (MuJoCo's limit constraints are off): a
 run whose joints leave them ends with status ``"joint_limit"``, reported by
 the simulator, instead of being silently held at a stop.
@@ -209,7 +212,7 @@ def substeps(period: float, step: float) -> int:
     return max(1, math.ceil(period / step - 1e-9))
 
 
-def build_plant(spec, model, period: float, friction: str = "full", locked_joints=()):
+def build_plant(spec, model, period: float, friction: str = "full", locked_joints=(), q0=None):
     """The plant of a :class:`~chasles.scenario.PlantSpec` and a description that names its step.
 
     Parameters
@@ -224,6 +227,10 @@ def build_plant(spec, model, period: float, friction: str = "full", locked_joint
         The scenario's ``robot.friction`` (applied to another parameter set too).
     locked_joints : tuple of (str, float)
         The scenario's ``robot.locked_joints`` (applied to another parameter set too).
+    q0 : array_like, shape (n,), optional
+        The run's start: where the plant's friction is stiff there
+        (:func:`chasles.dynamics.friction_rate`), the step is shortened further, as
+        :func:`chasles.plants.rigid_body.rk4_substeps` chooses it.
 
     Returns
     -------
@@ -243,14 +250,20 @@ def build_plant(spec, model, period: float, friction: str = "full", locked_joint
         robot = robot.replace(viscous=robot.viscous * s, coulomb=robot.coulomb * s)
     if spec.payload_mass > 0:
         robot = models.with_payload(robot, spec.payload_mass, spec.payload_com)
+    stiff = 1
+    if q0 is not None:
+        from .dynamics import friction_rate
+        from .plants.rigid_body import rk4_substeps
+
+        stiff = rk4_substeps(float(friction_rate(robot, q0)), period)
     if spec.engine == "mujoco":
         from .plants import MujocoPlant
 
-        k = substeps(period, MUJOCO_STEP)
+        k = max(stiff, substeps(period, MUJOCO_STEP))
         plant = MujocoPlant(robot, timestep=period, integrator="RK4", substeps=k, joint_limits=False)
         engine = "MuJoCo RK4"
     else:
-        k = substeps(period, PLANT_STEP)
+        k = max(stiff, substeps(period, PLANT_STEP))
         plant = RigidBodyPlant(robot, substeps=k)
         engine = "chasles RK4"
     return plant, f"{engine}, {k} step{'s' if k > 1 else ''} of {1e3 * period / k:.4g} ms per control period"
@@ -436,7 +449,7 @@ def prepare(spec) -> Prepared:
     q0 = np.asarray(spec.robot.q0, dtype=float)
     path = law_path(spec.controller, build_path(spec.path, model, q0))
     plant, description = build_plant(
-        spec.plant, model, sim.control_period, spec.robot.friction, spec.robot.locked_joints
+        spec.plant, model, sim.control_period, spec.robot.friction, spec.robot.locked_joints, q0
     )
     limits = None if sim.torque_limits == "none" else sim.torque_limits
     if isinstance(limits, str):  # "robot": the plant's effort limits, as the simulator applies them

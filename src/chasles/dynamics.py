@@ -41,6 +41,8 @@ __all__ = [
     "coriolis_matrix",
     "coriolis_tensor",
     "forward_dynamics",
+    "friction_rate",
+    "friction_slope",
     "friction_torque",
     "gravity_torque",
     "inverse_dynamics",
@@ -316,6 +318,73 @@ def friction_torque(robot: SerialRobot, qd) -> np.ndarray:
     if np.any(smooth):
         shape = np.where(smooth, np.tanh(qd / np.where(smooth, v, 1.0)), shape)
     return robot.viscous * qd + robot.coulomb * shape
+
+
+def friction_slope(robot: SerialRobot) -> np.ndarray:
+    """Slope of each joint's friction torque at rest, ``d friction / d qd`` at ``qd = 0``; shape (n,), N m s/rad.
+
+    ``viscous + coulomb / coulomb_velocity`` where the Coulomb friction is
+    regularised (``coulomb_velocity > 0``), ``viscous`` elsewhere: the ideal
+    ``sign`` has no slope to linearise.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        Supplies ``viscous``, ``coulomb`` and ``coulomb_velocity``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        N m s/rad (N s/m for prismatic joints), >= 0.
+    """
+    _check_robot(robot)
+    v = robot.coulomb_velocity
+    smooth = v > 0
+    return robot.viscous + np.where(smooth, robot.coulomb / np.where(smooth, v, 1.0), 0.0)
+
+
+def friction_rate(robot: SerialRobot, q) -> np.ndarray:
+    """The fastest rate at which the joints' friction damps a motion near rest; shape (...), 1/s.
+
+    Linearised about rest, friction alone gives ``A(q) dqd/dt = -D qd`` with
+    ``D = diag(friction_slope(robot))``; its rates are the eigenvalues
+    ``lambda`` of ``D x = lambda A(q) x`` and this is the largest. An explicit
+    integrator with step ``h`` is unstable on that mode beyond
+    ``h lambda`` = its stability limit (classical RK4: 2.785), and a zero-order
+    hold whose period is long against ``1 / lambda`` cannot cancel the friction
+    the way a continuous law assumes. Light distal links with URDF
+    ``damping`` reach 10^4 /s (the xArm 7's last joint: 2 N m s/rad on
+    1.4e-4 kg m^2).
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot, with inertias.
+    q : array_like, shape (..., n)
+        Joint coordinates, rad or m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+        1/s, >= 0 (0 for a robot without friction; ``inf`` where ``A(q)`` is
+        singular, a joint with friction that moves no inertia).
+    """
+    _require_dynamics(robot)
+    return _largest_rate(friction_slope(robot), mass_matrix(robot, q))
+
+
+def _largest_rate(d, A) -> np.ndarray:
+    """Largest ``lambda`` of ``diag(d) x = lambda A x``; d (..., n) >= 0, A (..., n, n) positive definite."""
+    if not np.any(d > 0):
+        return np.zeros(A.shape[:-2])
+    # The eigenvalues of D^1/2 A^-1 D^1/2 (symmetric) are those of A^-1 D.
+    root = np.sqrt(d)
+    try:
+        inverse = np.linalg.inv(A)
+    except np.linalg.LinAlgError:  # a joint that moves no inertia: friction stops it at once
+        return np.full(A.shape[:-2], np.inf)
+    S = root[..., :, None] * inverse * root[..., None, :]
+    return np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, -1, -2)))[..., -1].clip(min=0.0)
 
 
 def _forward_dynamics_numpy(

@@ -456,6 +456,9 @@ def simulate(
         steps = _whole_periods(T, dt)
         _check_count(steps, max_steps, "control steps", "max_steps", f"{T!r} s at {dt!r} s")
         _check_count(steps + 1, max_samples, "samples", "max_samples", f"{T!r} s at {dt!r} s")
+        if callable(getattr(plant, "steps_for", None)):  # an unstable integration step, before any work
+            plant.reset(q0, qd0)
+            plant.steps_for(dt)
     if callable(getattr(controller, "reset", None)):
         controller.reset()
 

@@ -38,6 +38,7 @@ import numpy as np
 from .. import dynamics
 from ..robot import SerialRobot
 from .mjcf import canonical_integrator, mjcf_from_robot
+from .rigid_body import RK4_STABILITY, _unstable_step_message
 
 __all__ = ["MujocoPlant"]
 
@@ -238,12 +239,20 @@ class MujocoPlant:
         Raises
         ------
         ValueError
-            If a shape is not ``(n,)`` or a value is not finite.
+            If a shape is not ``(n,)`` or a value is not finite, or, under
+            ``"RK4"``, if MuJoCo's step is beyond RK4's stability limit for the
+            robot's friction at ``q`` (:func:`chasles.dynamics.friction_rate`;
+            the message names the substeps needed).
         """
         q = self.robot.check_configuration(q)
         qd = self.robot.check_configuration(qd, "qd")
         if q.shape != (self.robot.n,) or qd.shape != (self.robot.n,):
             raise ValueError(f"q and qd must have shape ({self.robot.n},), got {q.shape} and {qd.shape}")
+        if self.integrator == "RK4":  # MuJoCo's RK4 takes the joint damping explicitly, as chasles' does
+            rate = float(dynamics.friction_rate(self.robot, q))
+            if self.step * rate > RK4_STABILITY:
+                who = f"{self.robot.name!r} in MuJoCo (integrator='implicitfast' takes the damping implicitly)"
+                raise ValueError(_unstable_step_message(who, rate, self.timestep, self.substeps))
         self._mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = q
         self.data.qvel[:] = qd
