@@ -327,3 +327,29 @@ def test_mujoco_warnings_do_not_write_a_log_file(tmp_path, monkeypatch):
     ):
         plant.advance(np.full(6, 1e300), 1e-3)  # MuJoCo finds the simulation unstable and says so
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_start_velocity_at_a_singular_start_says_so_for_every_law():
+    from chasles.build import initial_velocity
+    from chasles.control import AdaptiveScrewTrackingController, ScrewTrackingController
+    from chasles.errors import SingularConfigurationError
+    from chasles.models import stanford_arm
+
+    arm = stanford_arm()
+    q = np.zeros(6)  # the Stanford arm's home: wrist axes 4 and 6 aligned, sigma_min ~ 1e-31
+    g0 = arm.fk(q)
+    path = paths.helix(g0, point=g0[:3, 3] + [0, 0.05, 0], axis=[0, 0, 1], pitch=0.01, rate=0.3)
+    for law in (
+        ScrewTrackingController(arm, path, kp=100.0, kv=20.0),
+        AdaptiveScrewTrackingController(arm, path, kp=100.0, kv=20.0),
+    ):
+        with pytest.raises(SingularConfigurationError, match=r"joint_velocity: the Jacobian of 'Stanford arm' is "):
+            law.joint_velocity(q, path.twist(0.0))
+        with pytest.raises(ValueError, match=r"V shape \(6,\), got \(6,\) and \(2, 6\)"):
+            law.joint_velocity(q, np.zeros((2, 6)))
+    with pytest.raises(SingularConfigurationError, match=r"the run's start on the path: .* smallest singular value"):
+        initial_velocity(arm, q, path, ScrewTrackingController(arm, path, kp=100.0, kv=20.0))
+    # away from the singularity it is J^-1 V, for each
+    q1 = q + np.array([0.3, 0.4, 0.2, 0.5, 0.6, 0.2])
+    law = ScrewTrackingController(arm, path, kp=100.0, kv=20.0)
+    np.testing.assert_allclose(arm.jacobian(q1) @ law.joint_velocity(q1, path.twist(0.0)), path.twist(0.0), atol=1e-12)

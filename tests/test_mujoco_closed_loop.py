@@ -103,3 +103,38 @@ def test_screw_tracking_law_holds_the_tool_on_the_path_in_mujoco():
     # It started well away: the feedback brought it there.
     start_error = 1e3 * np.linalg.norm(robot.fk(q0)[:3, 3] - path.pose(0.0)[:3, 3])
     assert start_error > 5.0
+
+
+@pytest.mark.slow
+def test_dry_friction_of_a_light_arm_in_mujoco_is_the_model_s():
+    # The Unitree Z1 from its URDF carries <dynamics damping friction> on every joint, ideal dry friction
+    # (coulomb_velocity 0) that MuJoCo simulates as frictionloss. Screw tracking with the exact model
+    # compensates coulomb * sign(qd); when MuJoCo's friction constraint was soft (its default impedance)
+    # the light wrist slid at 0.63 of it and the tool ended 69 deg off in MuJoCo, 0.016 deg in chasles.
+    import importlib.metadata
+    import warnings
+
+    from chasles import load_urdf
+
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        pytest.skip("example-robot-data is not installed")
+    urdf = dist.locate_file("cmeel.prefix/share/example-robot-data/robots/z1_description/urdf/z1.urdf")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # the gripper joint beyond link06, locked
+        robot = load_urdf(urdf, tip_link="link06")
+    assert np.all(robot.coulomb > 0) and np.all(robot.coulomb_velocity == 0)
+    q0 = np.array([0.3, 1.2, -1.0, -0.3, 0.4, 0.2])
+    g0 = robot.fk(q0)
+    path = paths.helix(g0, point=g0[:3, 3] + [0, 0.03, 0], axis=[0, 0, 1], pitch=0.01, rate=0.3)
+    peaks = {}
+    for name, plant in (("chasles", robot), ("mujoco", _plant(robot))):
+        ctrl = ScrewTrackingController(robot, path, kp=100.0, kv=20.0)
+        res = simulate(plant, ctrl, q0, ctrl.joint_velocity(q0, path.twist(0.0)), duration=1.0, control_period=1e-3)
+        assert res.status == "ok", res.message
+        position, angle = metrics.pose_error(res, path)
+        peaks[name] = (position.max(), angle.max())
+    # measured: chasles 0.0041 mm and 0.0155 deg, MuJoCo 0.0041 mm and 0.0148 deg
+    for position, angle in peaks.values():
+        assert position < 0.02 and angle < 0.08, peaks

@@ -302,6 +302,33 @@ def test_frictionloss_slips_like_coulomb_and_sticks_at_rest():
     assert abs(plant.state()[1][0]) < 1e-2  # frictionless: 0.5 / 0.27 * 0.5 = 0.93 rad/s
 
 
+def test_frictionloss_slides_at_coulomb_on_a_light_joint_too():
+    # A light wrist: 7.6e-4 kg m^2 about the axis, 1 N m of dry friction and 1 N m s/rad of damping (the
+    # Unitree Z1's last joint). Under 1.5 N m it slides to (1.5 - 1) / 1 = 0.5 rad/s. With MuJoCo's default
+    # friction impedance it reached 0.872 rad/s (friction 0.63 N m); FRICTION_SOLIMP makes it hard.
+    rod = SpatialInertia.from_mass_com_inertia(0.05, [0.0, 0.0, 0.02], np.diag([4e-4, 4e-4, 7.6e-4]))
+    robot = SerialRobot.from_screws(
+        [se3.screw([0, 0, 1], [0, 0, 0])], np.eye(4), inertias=[rod], viscous=[1.0], coulomb=[1.0]
+    )
+    assert 'solimpfriction="0.9999 0.9999 0.001 0.5 2"' in MujocoPlant(robot).xml
+    plant = MujocoPlant(robot, timestep=1e-3, substeps=4, gravity=[0, 0, 0])
+    ref = RigidBodyPlant(robot, gravity=[0, 0, 0])
+    plant.reset([0.0], [0.0])
+    ref.reset([0.0], [1e-9])  # sign(0) = 0: start it sliding
+    for _ in range(300):  # 0.3 s, 400 time constants of the damping (I / b = 0.76 ms)
+        plant.advance([1.5], 1e-3)
+        ref.advance([1.5], 1e-3)
+    assert ref.state()[1][0] == pytest.approx(0.5, rel=1e-9)
+    assert plant.state()[1][0] == pytest.approx(0.5, rel=1e-6)
+    # and at rest under less than the friction it holds
+    plant.reset([0.0], [0.0])
+    for _ in range(300):
+        plant.advance([0.8], 1e-3)
+    # frictionless it would slide at 0.8 rad/s; the constraint creeps at 1.05e-3 rad/s (its reference
+    # time constant, solref's 0.02 s, not the impedance: 0.99999 gives the same)
+    assert abs(plant.state()[1][0]) < 3e-3
+
+
 def test_joint_limits_are_soft_constraints_and_can_be_switched_off():
     robot = _one_link(lower=[-0.1], upper=[0.1])
     limited = MujocoPlant(robot, timestep=1e-3, substeps=10, gravity=[0, 0, 0])

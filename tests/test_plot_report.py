@@ -16,6 +16,7 @@ import json
 import re
 import shutil
 import subprocess
+import warnings
 
 import numpy as np
 import pytest
@@ -404,3 +405,28 @@ def test_report_renders_in_headless_chromium(tmp_path, report_page):
     assert 'data-plot-status="ok"' in dom.stdout, re.findall(r"data-plot-status=\"[^\"]*\"", dom.stdout)
     assert 'data-js-errors="0"' in dom.stdout, re.findall(r"data-js-last-error=\"[^\"]*\"", dom.stdout)
     assert 'class="main-svg"' in dom.stdout  # plotly drew its layers into the 3D view
+
+
+def test_many_long_labelled_runs_of_one_motion_fit_each_figure(tmp_path):
+    # Nine runs, each with its own copy of the path (as a scenario's laws hold them), long labels, and a run
+    # that stopped on a failure (its last torque NaN): the legends once pushed the plots off the figure.
+    robot = two_link()
+    many = []
+    for k in range(9):
+        status = "velocity_limit" if k == 4 else "ok"
+        result = analytic_result(robot, 0.01 * (k + 1), 0.02, status=status)
+        if status != "ok":
+            result.tau[-1] = np.nan
+        label = f"law {k} / a plant whose label is long enough to take a whole legend column by itself [{status}]"
+        many.append({"label": label, "result": result, "robot": robot, "path": circle_path(robot)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "rtol or atol is not valid" from a NaN torque
+        for name, draw in (
+            ("path", plot.path_figure),
+            ("errors", plot.errors_figure),
+            ("torques", plot.torques_figure),
+        ):
+            out = draw(many, tmp_path / f"{name}.png")
+            with PIL_Image.open(out) as im:
+                assert im.size == expected_size(name)
+                assert pixel_std(im) > 10.0

@@ -295,6 +295,12 @@ def initial_velocity(model, q0, path, controller=None) -> np.ndarray:
     -------
     numpy.ndarray, shape (n,)
         ``J(q0)^-1 V_d(0)`` on a six-joint arm, rad/s.
+
+    Raises
+    ------
+    SingularConfigurationError
+        If ``J(q0)`` is near-singular (below the controller's ``threshold``)
+        and the path starts moving: no joint rates start the run on it.
     """
     V0 = path.twist(0.0)
     if path.kind in ("accelerating", "pose_to_pose") or not np.any(V0):
@@ -302,7 +308,11 @@ def initial_velocity(model, q0, path, controller=None) -> np.ndarray:
     rows = _task_rows(controller)
     trajectory = getattr(controller, "_trajectory", None)
     if model.n == 6 and (rows is None or len(rows) == 6):
-        return np.linalg.solve(model.jacobian(q0), V0)
+        from .control.task import start_velocity
+        from .geometry import SINGULAR_THRESHOLD
+
+        threshold = getattr(controller, "threshold", SINGULAR_THRESHOLD)
+        return start_velocity(model, q0, V0, (0, 1, 2, 3, 4, 5), threshold, name="the run's start on the path")
     if callable(getattr(controller, "joint_velocity", None)):
         return controller.joint_velocity(q0, V0)
     from .ik import joint_state

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import os
 import re
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -579,20 +580,39 @@ def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=N
 
     handles += [Line2D([], [], color=c, lw=1.6) for c in TRIAD_COLOURS]
     labels += ["tool x", "tool y", "tool z"]
-    ncol = _legend_columns(labels, "path", 4)
-    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8.5, frameon=False)
-    described = "; ".join(_describe_path(p) for p in _unique_paths(runs))
-    fig.suptitle(f"Tool path: {described}", fontsize=13)
-    rows = int(np.ceil(len(labels) / ncol))
-    fig.subplots_adjust(left=0.01, right=0.97, bottom=0.06 + 0.035 * rows, top=0.9, wspace=0.08)
+    bottom = _figure_legend(fig, handles, labels, "path", 4, 8.5, 0.06, 0.035)
+    # one entry per distinct description: each run may hold its own copy of the same motion
+    described = "; ".join(dict.fromkeys(_describe_path(p) for p in _unique_paths(runs)))
+    fig.suptitle(textwrap.shorten(f"Tool path: {described}", 150, placeholder=" ..."), fontsize=13)
+    fig.subplots_adjust(left=0.01, right=0.97, bottom=bottom, top=0.9, wspace=0.08)
     return _save(fig, out_path)
 
 
-def _legend_columns(labels, figure: str, most: int) -> int:
-    """Legend columns that fit the figure's width (about 15 characters per inch at 9 pt)."""
+#: Labels longer than this many characters are wrapped onto more lines in a figure legend.
+_LEGEND_WRAP = 60
+#: The most of a figure's height a legend below the plots takes; beyond it the legend overlaps them.
+_LEGEND_MOST = 0.45
+
+
+def _figure_legend(fig, handles, labels, figure: str, most: int, fontsize: float, base: float, per_row: float):
+    """A legend under the plots, one entry per distinct label, long labels wrapped; the height it takes.
+
+    Columns fit the figure's width (about 15 characters per inch at 9 pt), at
+    most ``most``. Returns the fraction of the figure's height to keep free
+    below the plots: ``base + per_row * rows``, at most :data:`_LEGEND_MOST`.
+    """
+    unique = {}
+    for handle, label in zip(handles, labels, strict=True):
+        unique.setdefault(str(label), handle)  # the same line drawn for every run (a shared path) is one entry
+    labels, handles = list(unique), list(unique.values())
     chars = 15.0 * FIGURE_SIZES[figure][0]
-    widest = max((len(str(lab)) for lab in labels), default=1) + 6
-    return int(max(1, min(len(labels), most, chars // widest)))
+    widest = min(max((len(lab) for lab in labels), default=1), _LEGEND_WRAP) + 6
+    ncol = int(max(1, min(len(labels), most, chars // widest)))
+    width = max(20, int(chars // ncol) - 6)
+    labels = [textwrap.fill(lab, width) for lab in labels]
+    lines = sum(lab.count("\n") + 1 for lab in labels)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=fontsize, frameon=False)
+    return min(base + per_row * int(np.ceil(lines / ncol)), _LEGEND_MOST)
 
 
 def identical_to(series, labels, rtol: float = 0.0, atol: float = 0.0) -> dict:
@@ -720,10 +740,9 @@ def errors_figure(runs, out_path):
         ax.grid(True, which="minor", alpha=0.12)
     axes[-1].set_xlabel("time (s)")
     handles, labels = axes[0].get_legend_handles_labels()
-    ncol = _legend_columns(labels, "errors", 3)
-    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
+    bottom = _figure_legend(fig, handles, labels, "errors", 3, 9, 0.025, 0.03)
     fig.suptitle("Tracking errors against the commanded screw motion", fontsize=13)
-    fig.tight_layout(rect=(0, 0.025 + 0.03 * int(np.ceil(len(labels) / ncol)), 1, 0.97))
+    fig.tight_layout(rect=(0, bottom, 1, 0.97))
     return _save(fig, out_path)
 
 
@@ -768,7 +787,9 @@ def torques_figure(runs, out_path, limits=None):
     for j in range(n):
         ax = axes[j]
         series = [(run.result.t, run.result.tau[:, j]) for run in runs]
-        span = np.ptp(np.concatenate([y for _, y in series] + [[-lim[j], lim[j]] if np.isfinite(lim[j]) else []]))
+        values = np.concatenate([y for _, y in series] + [[-lim[j], lim[j]] if np.isfinite(lim[j]) else []])
+        values = values[np.isfinite(values)]  # a run stopped by a failure ends on a sample with no torque (NaN)
+        span = float(np.ptp(values)) if values.size else 0.0
         same = identical_to(series, [r.label for r in runs], atol=0.004 * span)  # closer is one line on screen
         for run, colour in zip(runs, colours, strict=True):
             ls = (0, (4, 3)) if run.label in same else "-"
@@ -793,10 +814,9 @@ def torques_figure(runs, out_path, limits=None):
 
         handles.append(Line2D([], [], color=_LIMIT, ls="--", lw=1.3))
         labels.append("torque limit")
-    ncol = _legend_columns(labels, "torques", 4)
-    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=9, frameon=False)
+    bottom = _figure_legend(fig, handles, labels, "torques", 4, 9, 0.02, 0.035)
     fig.suptitle("Joint torques", fontsize=13)
-    fig.tight_layout(rect=(0, 0.02 + 0.035 * int(np.ceil(len(labels) / ncol)), 1, 0.97))
+    fig.tight_layout(rect=(0, bottom, 1, 0.97))
     return _save(fig, out_path)
 
 

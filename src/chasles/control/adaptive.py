@@ -23,7 +23,7 @@ from .. import dynamics, se3
 from ..errors import SingularConfigurationError
 from ..inertia import SpatialInertia
 from .base import SINGULAR_THRESHOLD, Diagnostics, check_gain, check_model, check_path
-from .task import TASK_COMPONENTS, TASKS, Posture, check_null_space, task_map, task_rows
+from .task import TASK_COMPONENTS, TASKS, Posture, check_null_space, start_velocity, task_map, task_rows
 from .tracking import ScrewTrackingController
 
 __all__ = [
@@ -1031,15 +1031,18 @@ class AdaptiveScrewTrackingController:
         numpy.ndarray, shape (n,)
             ``J^-1 V`` on six joints with the full task, else the smallest
             ``|qd|`` solution (``J_t# = J_t' (J_t J_t')^-1``), rad/s (m/s).
+
+        Raises
+        ------
+        ValueError
+            If ``q`` or ``V`` is malformed.
+        SingularConfigurationError
+            If the controlled rows of the Jacobian are near-singular at ``q``
+            (smallest singular value below ``threshold``).
         """
-        q = self.model.check_configuration(q)
-        V = se3.check_screw(V, "V")
-        J = self.model.jacobian(q)
-        if self._square:
-            return np.linalg.solve(J, V)
-        T = self.task_map(self.model.fk(q))
-        B = T @ J
-        return B.T @ np.linalg.solve(B @ B.T, T @ V)
+        return start_velocity(
+            self.model, q, V, self.task_rows, self.threshold, name=f"{type(self).__name__}.joint_velocity"
+        )
 
     # ------------------------------------------------------------- estimate
     @property

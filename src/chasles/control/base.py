@@ -50,7 +50,7 @@ from .. import dynamics, fast, geometry, se3
 from ..errors import SingularConfigurationError
 from ..geometry import SINGULAR_THRESHOLD
 from ..robot import SerialRobot
-from .task import INVERSES, TASK_COMPONENTS, TASKS, Posture, check_null_space, task_map, task_rows
+from .task import INVERSES, TASK_COMPONENTS, TASKS, Posture, check_null_space, start_velocity, task_map, task_rows
 
 __all__ = ["METHODS", "SINGULARITY_MODES", "SINGULAR_THRESHOLD", "Controller", "Diagnostics", "TwistLaw"]
 
@@ -373,14 +373,20 @@ class TwistLaw:
         numpy.ndarray, shape (n,)
             The solution with the smallest ``qd' W qd`` (``W`` the mass matrix
             for ``inverse="dynamic"``, else ``I``), rad/s (m/s).
+
+        Raises
+        ------
+        ValueError
+            If ``q`` or ``V`` is malformed.
+        SingularConfigurationError
+            If the controlled rows of the Jacobian are near-singular at ``q``
+            (smallest singular value below ``threshold``).
         """
         q = self.model.check_configuration(q)
-        V = np.asarray(V, dtype=float)
-        J = self.model.jacobian(q)
-        T = self.task_map(self.model.fk(q))
-        Jt = T @ J
-        X = np.linalg.solve(dynamics.mass_matrix(self.model, q), Jt.T) if self.inverse == "dynamic" else Jt.T
-        return X @ np.linalg.solve(Jt @ X, T @ V)
+        weight = dynamics.mass_matrix(self.model, q) if self.inverse == "dynamic" and not self._square else None
+        return start_velocity(
+            self.model, q, V, self.task_rows, self.threshold, weight, f"{type(self).__name__}.joint_velocity"
+        )
 
     def _state(self, q, qd):
         # Copies: writable float64 arrays are what the compiled kernels take

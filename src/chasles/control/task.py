@@ -46,7 +46,7 @@ import numpy as np
 
 from .. import se3
 
-__all__ = ["INVERSES", "TASKS", "TASK_COMPONENTS", "Posture", "task_map", "task_rows"]
+__all__ = ["INVERSES", "TASKS", "TASK_COMPONENTS", "Posture", "start_velocity", "task_map", "task_rows"]
 
 #: The six tool-frame rows a task selects from, in order.
 TASK_COMPONENTS = ("omega_x", "omega_y", "omega_z", "v_x", "v_y", "v_z")
@@ -82,6 +82,65 @@ def task_map(rows, g) -> np.ndarray:
     if len(rows) == 6:
         return np.eye(6)
     return se3.Ad(se3.inverse(np.asarray(g, dtype=float)))[list(rows)]
+
+
+def start_velocity(model, q, V, rows, threshold: float, weight=None, name: str = "joint_velocity") -> np.ndarray:
+    """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = X (T J X)^-1 T V``.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        The model.
+    q : array_like, shape (n,)
+        Joint coordinates, rad or m.
+    V : array_like, shape (6,)
+        Spatial twist ``(omega, v)``, rad/s and m/s.
+    rows : tuple of int
+        The controlled rows (:func:`task_rows`).
+    threshold : float
+        Smallest singular value of ``T J`` accepted.
+    weight : array_like, shape (n, n), optional
+        ``W`` of the solution with the smallest ``qd' W qd`` (``X = W^-1 (T J)'``);
+        default the identity (the pseudo-inverse).
+    name : str
+        What is asking, for the message.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        rad/s (m/s); ``J^-1 V`` for six joints and the full task.
+
+    Raises
+    ------
+    ValueError
+        If ``V`` is not six finite numbers.
+    SingularConfigurationError
+        If the smallest singular value of ``T J`` is below ``threshold``: no
+        joint rates give every controlled row of ``V`` (or only huge ones).
+    """
+    from ..errors import SingularConfigurationError
+
+    q = model.check_configuration(q)
+    V = se3.check_screw(V, "V")
+    if V.shape != (6,) or q.shape != (model.n,):
+        raise ValueError(f"q must have shape ({model.n},) and V shape (6,), got {q.shape} and {V.shape}")
+    J = model.jacobian(q)
+    T = task_map(rows, model.fk(q))
+    B = T @ J
+    sigma = float(np.linalg.svd(B, compute_uv=False)[-1])
+    if not sigma >= threshold:
+        what = "Jacobian" if len(rows) == 6 else f"Jacobian (rows {list(rows)} of the tool-frame twist)"
+        raise SingularConfigurationError(
+            f"{name}: the {what} of {model.name!r} is near-singular at q = {np.round(q, 6).tolist()}: "
+            f"smallest singular value {sigma:.3g} < threshold {threshold:.3g}, so no joint rates give the "
+            "twist; start from rest (qd = 0) or away from the singularity",
+            sigma_min=sigma,
+            q=q,
+        )
+    if B.shape[0] == B.shape[1] and weight is None:
+        return np.linalg.solve(B, T @ V)
+    X = B.T if weight is None else np.linalg.solve(weight, B.T)
+    return X @ np.linalg.solve(B @ X, T @ V)
 
 
 def task_rows(task, n: int) -> tuple[int, ...]:

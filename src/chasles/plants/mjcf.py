@@ -27,9 +27,10 @@ Two differences from chasles' model are unavoidable and documented:
 - Coulomb friction with ``coulomb_velocity == 0`` (the ideal ``sign``) becomes
   MuJoCo's ``frictionloss``; a regularised one (``coulomb tanh(qd / v)``) is
   left out of the MJCF and applied by :class:`~chasles.plants.MujocoPlant`.
-- MuJoCo's ``frictionloss`` is dry friction solved as a (soft) constraint,
-  not the torque ``coulomb * sign(qd)``; the two agree only roughly, and not
-  at all near ``qd = 0`` where the constraint sticks;
+- MuJoCo's ``frictionloss`` is dry friction solved as a constraint, not the
+  torque ``coulomb * sign(qd)``. Written with :data:`FRICTION_SOLIMP` (all
+  but hard), it slides at ``coulomb`` as chasles' does, on light joints too;
+  near ``qd = 0`` it sticks, where ``sign(0) = 0`` does not;
 - MuJoCo rejects moving bodies with a principal moment of inertia below
   ``1e-15`` kg m^2 (point masses, thin rods) and inertias that break the
   triangle inequality ``A + B >= C`` of the principal moments; such
@@ -59,7 +60,7 @@ from .. import dynamics
 from ..inertia import SpatialInertia
 from ..robot import SerialRobot
 
-__all__ = ["INTEGRATORS", "MUJOCO_MIN_INERTIA", "mjcf_from_robot"]
+__all__ = ["FRICTION_SOLIMP", "INTEGRATORS", "MUJOCO_MIN_INERTIA", "mjcf_from_robot"]
 
 #: MuJoCo's integrators, as spelled in MJCF (``<option integrator=...>``).
 INTEGRATORS = ("RK4", "implicit", "implicitfast", "Euler")
@@ -67,6 +68,12 @@ INTEGRATORS = ("RK4", "implicit", "implicitfast", "Euler")
 #: The smallest principal moment MuJoCo accepts for a moving body (its
 #: ``mjMINVAL``), kg m^2.
 MUJOCO_MIN_INERTIA = 1e-15
+
+#: ``solimpfriction`` of every joint with a ``frictionloss``: the friction constraint all but hard
+#: (impedance 0.9999 instead of MuJoCo's default 0.9-0.95). With the default, the constraint's
+#: regularisation scales with the joint's inverse inertia, and on a light wrist (7.6e-4 kg m^2, the
+#: Unitree Z1's last joint) sliding friction was 0.63 of ``coulomb``; with this it is ``coulomb``.
+FRICTION_SOLIMP = "0.9999 0.9999 0.001 0.5 2"
 
 # A one-sided joint limit is written with this stand-in for the missing side
 # (rad or m): MuJoCo's ``range`` needs two finite numbers.
@@ -196,7 +203,10 @@ def mjcf_from_robot(
         joint.update(armature=_num(robot.armature[i]), damping=_num(robot.viscous[i]))
         # Ideal dry friction (coulomb_velocity 0) is MuJoCo's frictionloss
         # constraint; a regularised one is a force law, which MujocoPlant applies.
-        joint.update(frictionloss=_num(robot.coulomb[i] if robot.coulomb_velocity[i] == 0 else 0.0))
+        friction = robot.coulomb[i] if robot.coulomb_velocity[i] == 0 else 0.0
+        joint.update(frictionloss=_num(friction))
+        if friction > 0:
+            joint.update(solimpfriction=FRICTION_SOLIMP)
         lo, hi = robot.lower[i], robot.upper[i]
         if joint_limits and (np.isfinite(lo) or np.isfinite(hi)):
             lo, hi = (lo if np.isfinite(lo) else -_FAR), (hi if np.isfinite(hi) else _FAR)
