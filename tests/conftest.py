@@ -16,7 +16,9 @@ joints 4 and 6 coincide, a wrist singularity.
 
 from __future__ import annotations
 
+import importlib.metadata
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -35,6 +37,18 @@ WRIST = np.array([A2 + D4, D2, H + A3])
 
 #: A configuration of the PUMA-like arm well away from its singularities.
 PUMA_Q0 = np.array([0.3, -0.4, 1.1, 0.5, 1.0, -0.3])
+
+
+def robots_dir() -> Path:
+    """The robots directory of the installed example-robot-data package; skips the test without it."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        pytest.skip("example-robot-data is not installed")
+    path = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
+    if not path.is_dir():
+        pytest.skip(f"example-robot-data robots not found at {path}")
+    return path
 
 
 def puma_like_robot(with_inertias: bool = False) -> SerialRobot:

@@ -9,9 +9,7 @@ projection), and MuJoCo as the plant for the tracking figures.
 
 from __future__ import annotations
 
-import importlib.metadata
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,6 +26,8 @@ from chasles.control.adaptive import (
 from chasles.inertia import SpatialInertia
 from chasles.plants import RigidBodyPlant
 
+from .conftest import robots_dir
+
 COM = np.array([0.0, 0.0, 0.05])  # payload centre of mass, tool frame, m
 
 
@@ -36,8 +36,7 @@ def puma():
 
 
 def ur5():
-    dist = importlib.metadata.distribution("example-robot-data")
-    path = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"))
+    path = robots_dir() / "ur_description" / "urdf" / "ur5_robot.urdf"
     from chasles.urdf import load_urdf
 
     return load_urdf(path, tip_link="tool0")

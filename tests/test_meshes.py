@@ -10,7 +10,6 @@ vice versa. The meshes store float32 coordinates, so "coincide" is 1e-7 m
 
 from __future__ import annotations
 
-import importlib.metadata
 import warnings
 from pathlib import Path
 
@@ -20,18 +19,9 @@ import pytest
 from chasles import meshes, models
 from chasles.urdf import load_urdf
 
+from .conftest import robots_dir
+
 VERTEX_TOL = 1e-7  # m
-
-
-def robots_dir() -> Path:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    path = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
-    if not path.is_dir():
-        pytest.skip(f"example-robot-data robots not found at {path}")
-    return path
 
 
 def pin_q(model, robot, q):

@@ -111,16 +111,13 @@ def test_dry_friction_of_a_light_arm_in_mujoco_is_the_model_s():
     # (coulomb_velocity 0) that MuJoCo simulates as frictionloss. Screw tracking with the exact model
     # compensates coulomb * sign(qd); when MuJoCo's friction constraint was soft (its default impedance)
     # the light wrist slid at 0.63 of it and the tool ended 69 deg off in MuJoCo, 0.016 deg in chasles.
-    import importlib.metadata
     import warnings
 
     from chasles import load_urdf
 
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    urdf = dist.locate_file("cmeel.prefix/share/example-robot-data/robots/z1_description/urdf/z1.urdf")
+    from .conftest import robots_dir
+
+    urdf = robots_dir() / "z1_description" / "urdf" / "z1.urdf"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # the gripper joint beyond link06, locked
         robot = load_urdf(urdf, tip_link="link06")

@@ -30,7 +30,6 @@ Every quantity agrees to 1e-9 relative (Frobenius norm).
 
 from __future__ import annotations
 
-import importlib.metadata
 import warnings
 from pathlib import Path
 
@@ -43,22 +42,12 @@ from chasles.models import MODELS
 from chasles.robot import METHODS
 from chasles.urdf import load_urdf, to_urdf
 
+from .conftest import robots_dir
+
 pin = pytest.importorskip("pinocchio")
 
 RTOL = 1e-9
 N_STATES = 20
-
-
-def robots_dir() -> Path:
-    """The robots directory of the installed example-robot-data package."""
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    path = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
-    if not path.is_dir():
-        pytest.skip(f"example-robot-data robots not found at {path}")
-    return path
 
 
 def assert_close(actual, expected, what: str):

@@ -9,7 +9,6 @@ integration.
 
 from __future__ import annotations
 
-import importlib.metadata
 from pathlib import Path
 
 import numpy as np
@@ -23,19 +22,13 @@ from chasles.control import ScrewTrackingController
 from chasles.plants import RigidBodyPlant
 from chasles.plants.rigid_body import AUTO_STEP_RATE, RK4_STABILITY, rk4_substeps
 
+from .conftest import robots_dir
+
 Q_XARM = np.array([0.727, 0.557, -0.073, 0.849, -0.692, 1.663, 0.889])
 
 
-def _robots_dir() -> Path:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
-
-
 def _xarm7_urdf() -> Path:
-    return _robots_dir() / "xarm_description" / "urdf" / "xarm7.urdf"
+    return robots_dir() / "xarm_description" / "urdf" / "xarm7.urdf"
 
 
 def xarm7(coulomb: bool = False):

@@ -13,9 +13,7 @@ locked too).
 
 from __future__ import annotations
 
-import importlib.metadata
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -32,18 +30,12 @@ from chasles.control.task import Posture, task_rows
 from chasles.errors import SingularConfigurationError
 from chasles.ik import inverse_kinematics, joint_state
 
+from .conftest import robots_dir
+
 pin = pytest.importorskip("pinocchio")
 
 Q_PANDA = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 Q_SO100 = np.array([-1.114, 1.556, -0.844, -1.053, 1.571])
-
-
-def robots_dir() -> Path:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
 
 
 def _load(rel, **options):

@@ -9,9 +9,7 @@ inertia about the joint origin, order ``m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz``).
 
 from __future__ import annotations
 
-import importlib.metadata
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,15 +18,9 @@ from chasles import SerialRobot, SpatialInertia, models, se3
 from chasles import dynamics as dyn
 from chasles.urdf import load_urdf
 
+from .conftest import robots_dir
+
 N_STATES = 10
-
-
-def example_robot_data(relative: str) -> Path:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")) / relative
 
 
 URDFS = {
@@ -41,7 +33,7 @@ def urdf_robot(name: str) -> SerialRobot:
     rel, tip = URDFS[name]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # the Panda's locked finger joints
-        return load_urdf(example_robot_data(rel), tip_link=tip)
+        return load_urdf(robots_dir() / rel, tip_link=tip)
 
 
 def all_robots():
@@ -187,7 +179,7 @@ def _to_base_map(T: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("name", list(URDFS))
 def test_regressor_equals_pinocchio_after_reframing(name):
     pin = pytest.importorskip("pinocchio")
-    path = example_robot_data(URDFS[name][0])
+    path = robots_dir() / URDFS[name][0]
     robot = urdf_robot(name)
     model = pin.buildModelFromUrdf(str(path))
     locked = [j for j in range(1, model.njoints) if model.names[j] not in robot.joint_names]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.metadata
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -13,6 +12,8 @@ from scipy.spatial.transform import Rotation
 from chasles import SerialRobot, SpatialInertia, se3
 from chasles.errors import URDFError
 from chasles.urdf import load_urdf, rotation_to_rpy, rpy_to_rotation, to_urdf
+
+from .conftest import robots_dir
 
 DATA = Path(__file__).parent / "data"
 
@@ -77,14 +78,6 @@ def assert_same_robot(a: SerialRobot, b: SerialRobot, atol=1e-12):
     np.testing.assert_allclose(a.inertias, b.inertias, rtol=0, atol=atol * scale)
     for key in ("lower", "upper", "velocity_limits", "effort_limits", "viscous", "coulomb"):
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
-
-
-def robots_dir() -> Path:
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed")
-    return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
 
 
 # ---------------------------------------------------------------- rotations

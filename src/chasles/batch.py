@@ -529,9 +529,7 @@ def _resolve_substeps(substeps, links, q0, dt, robots):
     from .plants.rigid_body import RK4_STABILITY, _unstable_step_message, rk4_substeps
 
     k = fast._k()
-    cvel = links[..., k.L_CVEL]
-    smooth = cvel > 0
-    slope = links[..., k.L_VISC] + np.where(smooth, links[..., k.L_COUL] / np.where(smooth, cvel, 1.0), 0.0)
+    slope = dynamics._friction_slope(links[..., k.L_VISC], links[..., k.L_COUL], links[..., k.L_CVEL])
     rates = np.zeros(len(links))
     rows = np.flatnonzero(np.any(slope > 0, axis=1))
     if len(rows):

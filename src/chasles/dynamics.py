@@ -338,9 +338,13 @@ def friction_slope(robot: SerialRobot) -> np.ndarray:
         N m s/rad (N s/m for prismatic joints), >= 0.
     """
     _check_robot(robot)
-    v = robot.coulomb_velocity
-    smooth = v > 0
-    return robot.viscous + np.where(smooth, robot.coulomb / np.where(smooth, v, 1.0), 0.0)
+    return _friction_slope(robot.viscous, robot.coulomb, robot.coulomb_velocity)
+
+
+def _friction_slope(viscous, coulomb, coulomb_velocity):
+    """:func:`friction_slope` of the per-joint arrays (any shape, e.g. packed links)."""
+    smooth = coulomb_velocity > 0
+    return viscous + np.where(smooth, coulomb / np.where(smooth, coulomb_velocity, 1.0), 0.0)
 
 
 def friction_rate(robot: SerialRobot, q) -> np.ndarray:

@@ -119,6 +119,7 @@ class RigidBodyPlant:
         self._q = np.zeros(robot.n)
         self._qd = np.zeros(robot.n)
         self._rate = float(dynamics.friction_rate(robot, self._q))
+        self._steps = (None, 0)  # (duration, RK4 steps) of the last steps_for
 
     def __repr__(self) -> str:
         return f"RigidBodyPlant({self.robot!r}, integrator={self.integrator!r})"
@@ -144,6 +145,7 @@ class RigidBodyPlant:
             raise ValueError(f"q and qd must have shape ({self.robot.n},), got {q.shape} and {qd.shape}")
         self._q, self._qd = q.astype(float).copy(), qd.astype(float).copy()
         self._rate = float(dynamics.friction_rate(self.robot, self._q))
+        self._steps = (None, 0)
 
     def steps_for(self, duration: float) -> int:
         """RK4 steps :meth:`advance` takes over ``duration`` s (the ``substeps`` given, or the automatic choice).
@@ -166,12 +168,13 @@ class RigidBodyPlant:
         """
         if self.integrator != "rk4":
             return 1
+        if self._steps[0] == duration:  # every control period of a run: one choice per reset
+            return self._steps[1]
         automatic = rk4_substeps(self._rate, duration)
-        if self.substeps == "auto":
-            return automatic
-        if duration / self.substeps * self._rate > RK4_STABILITY:
+        if self.substeps != "auto" and duration / self.substeps * self._rate > RK4_STABILITY:
             raise ValueError(_unstable_step_message(repr(self.robot.name), self._rate, duration, self.substeps))
-        return self.substeps
+        self._steps = (duration, automatic if self.substeps == "auto" else self.substeps)
+        return self._steps[1]
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """``(q, qd)``, copies, shapes ``(n,)``."""
