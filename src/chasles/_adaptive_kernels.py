@@ -92,6 +92,7 @@ from ._regressor_kernels import (
     _cr,
     _exp_into,
     _left_jacobian_solve,
+    _pseudo_inertia_into,
     _theta_from_pseudo_inertia,
     _to_frame,
     _tool_rows,
@@ -367,23 +368,12 @@ def _project_body(theta, start, length, low, total, work, last):
     (a payload estimate near a point mass) needs one or two sweeps instead of five. The eigenvectors are
     re-orthonormalised (Gram-Schmidt) before they are kept.
     """
-    m = theta[start]
-    h0, h1, h2 = theta[start + 1], theta[start + 2], theta[start + 3]
-    ixx, ixy, iyy, ixz, iyz, izz = theta[start + 4 : start + 10]
-    half = 0.5 * (ixx + iyy + izz)
     l2 = length * length
     J = work[0:4]
     U = work[4:8]
     lam = work[8]
     u = work[9]
-    J[0, 0], J[1, 1], J[2, 2] = (half - ixx) / l2, (half - iyy) / l2, (half - izz) / l2
-    J[0, 1] = J[1, 0] = -ixy / l2
-    J[0, 2] = J[2, 0] = -ixz / l2
-    J[1, 2] = J[2, 1] = -iyz / l2
-    J[0, 3] = J[3, 0] = h0 / length
-    J[1, 3] = J[3, 1] = h1 / length
-    J[2, 3] = J[3, 2] = h2 / length
-    J[3, 3] = m
+    _pseudo_inertia_into(theta, start, length, J)
     if last[16] != 0.0:
         # A = V' J V, V the previous eigenvectors: nearly diagonal when the body moved little
         B = work[10:14]

@@ -588,6 +588,29 @@ def adaptive_terms_task_one(
 
 
 @njit(**_OPTS)
+def _pseudo_inertia_into(theta, start, length, J):
+    """Write the scaled pseudo-inertia (4x4) of the body ``theta[start:start+10]`` into ``J``.
+
+    Lengths in units of ``length``: ``J[:3, :3] = (tr(I) / 2 - I) / length^2``,
+    ``J[:3, 3] = h / length``, ``J[3, 3] = m``; the inverse is
+    :func:`_theta_from_pseudo_inertia`.
+    """
+    m = theta[start]
+    h0, h1, h2 = theta[start + 1], theta[start + 2], theta[start + 3]
+    ixx, ixy, iyy, ixz, iyz, izz = theta[start + 4 : start + 10]
+    half = 0.5 * (ixx + iyy + izz)
+    l2 = length * length
+    J[0, 0], J[1, 1], J[2, 2] = (half - ixx) / l2, (half - iyy) / l2, (half - izz) / l2
+    J[0, 1] = J[1, 0] = -ixy / l2
+    J[0, 2] = J[2, 0] = -ixz / l2
+    J[1, 2] = J[2, 1] = -iyz / l2
+    J[0, 3] = J[3, 0] = h0 / length
+    J[1, 3] = J[3, 1] = h1 / length
+    J[2, 3] = J[3, 2] = h2 / length
+    J[3, 3] = m
+
+
+@njit(**_OPTS)
 def _theta_from_pseudo_inertia(J, l2, length, theta, start):
     """Write the 10 parameters of the body at ``theta[start:]`` from its scaled pseudo-inertia ``J`` (4x4).
 
@@ -616,20 +639,9 @@ def project_body(theta, start, length, low, total):
     ``J_l`` is the scaled pseudo-inertia of chasles.control.adaptive; returns
     whether the parameters moved.
     """
-    m = theta[start]
-    h0, h1, h2 = theta[start + 1], theta[start + 2], theta[start + 3]
-    ixx, ixy, iyy, ixz, iyz, izz = theta[start + 4 : start + 10]
-    half = 0.5 * (ixx + iyy + izz)
     l2 = length * length
     J = np.empty((4, 4))
-    J[0, 0], J[1, 1], J[2, 2] = (half - ixx) / l2, (half - iyy) / l2, (half - izz) / l2
-    J[0, 1] = J[1, 0] = -ixy / l2
-    J[0, 2] = J[2, 0] = -ixz / l2
-    J[1, 2] = J[2, 1] = -iyz / l2
-    J[0, 3] = J[3, 0] = h0 / length
-    J[1, 3] = J[3, 1] = h1 / length
-    J[2, 3] = J[3, 2] = h2 / length
-    J[3, 3] = m
+    _pseudo_inertia_into(theta, start, length, J)
     lam, U = np.linalg.eigh(J)
     if lam[0] >= low and lam.sum() <= total:
         return False
