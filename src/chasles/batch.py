@@ -53,7 +53,7 @@ import numpy as np
 from . import se3
 from .plants import RigidBodyPlant
 from .robot import SerialRobot
-from .simulate import MAX_SAMPLES, MAX_STEPS, SimulationResult, _Limits, _period, _whole_periods
+from .simulate import MAX_SAMPLES, MAX_STEPS, SimulationResult, _check_start, _Limits, _period, _whole_periods
 
 __all__ = ["KEEP", "BatchResult", "PlantStack", "batchable", "simulate_batch"]
 
@@ -742,17 +742,7 @@ def simulate_batch(
     per_run = [_pick(robots, i) for i in range(N)]
     torque_max = _torque_max(torque_limits, per_run, N, n)
     for i in range(N):
-        robot, q_i, qd_i = per_run[i], _pick(Q0, i), _pick(QD0, i)
-        if stop_at_joint_limits and not robot.within_limits(q_i):
-            raise ValueError(
-                f"q0[{i}] = {np.round(q_i, 6).tolist()} is outside the joint limits of {robot.name!r} "
-                f"(lower {robot.lower.tolist()}, upper {robot.upper.tolist()})"
-            )
-        if stop_at_velocity_limits and np.any(np.abs(qd_i) > robot.velocity_limits):
-            raise ValueError(
-                f"qd0[{i}] = {np.round(qd_i, 6).tolist()} exceeds the velocity limits of {robot.name!r} "
-                f"({robot.velocity_limits.tolist()}); pass stop_at_velocity_limits=False to run anyway"
-            )
+        _check_start(per_run[i], _pick(Q0, i), _pick(QD0, i), stop_at_joint_limits, stop_at_velocity_limits, f"[{i}]")
     if path is None:
         paths = {id(getattr(c, "path", None)): getattr(c, "path", None) for c in ctrl_list}
         path = next(iter(paths.values())) if len(paths) == 1 else None

@@ -332,6 +332,23 @@ def _tool_quantities(robot: SerialRobot, q: np.ndarray, qd: np.ndarray):
     return poses, twists, sigma
 
 
+def _check_start(robot, q0, qd0, stop_at_joint_limits: bool, stop_at_velocity_limits: bool, run: str = "") -> None:
+    """Refuse a start the run would stop at at once: outside the joint limits, or beyond the velocity limits.
+
+    ``run`` (e.g. ``"[3]"``) follows ``q0`` and ``qd0`` in the message, for a batch.
+    """
+    if stop_at_joint_limits and not robot.within_limits(q0):
+        raise ValueError(
+            f"q0{run} = {np.round(q0, 6).tolist()} is outside the joint limits of {robot.name!r} "
+            f"(lower {robot.lower.tolist()}, upper {robot.upper.tolist()})"
+        )
+    if stop_at_velocity_limits and np.any(np.abs(qd0) > robot.velocity_limits):
+        raise ValueError(
+            f"qd0{run} = {np.round(qd0, 6).tolist()} exceeds the velocity limits of {robot.name!r} "
+            f"({robot.velocity_limits.tolist()}); pass stop_at_velocity_limits=False to run anyway"
+        )
+
+
 # ------------------------------------------------------------------ simulate
 def simulate(
     plant,
@@ -427,16 +444,7 @@ def simulate(
         raise ValueError(f"duration must be positive and finite (s), got {duration!r}")
     stop_at_joint_limits = _flag(stop_at_joint_limits, "stop_at_joint_limits")
     stop_at_velocity_limits = _flag(stop_at_velocity_limits, "stop_at_velocity_limits")
-    if stop_at_joint_limits and not robot.within_limits(q0):
-        raise ValueError(
-            f"q0 = {np.round(q0, 6).tolist()} is outside the joint limits of {robot.name!r} "
-            f"(lower {robot.lower.tolist()}, upper {robot.upper.tolist()})"
-        )
-    if stop_at_velocity_limits and np.any(np.abs(qd0) > robot.velocity_limits):
-        raise ValueError(
-            f"qd0 = {np.round(qd0, 6).tolist()} exceeds the velocity limits of {robot.name!r} "
-            f"({robot.velocity_limits.tolist()}); pass stop_at_velocity_limits=False to run anyway"
-        )
+    _check_start(robot, q0, qd0, stop_at_joint_limits, stop_at_velocity_limits)
     limits = _torque_limits(torque_limits, robot)
     sigma_q, sigma_qd = _noise(noise)
     rng = _rng(rng)
