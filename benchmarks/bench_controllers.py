@@ -44,10 +44,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_kernels as bk
 
 import chasles
-from chasles import control, fast, ik, models, paths
+from chasles import control, ik, models, paths
+from chasles._compiled import api as fast
 from chasles.control.adaptive import AdaptiveScrewTrackingController
-from chasles.laws import LAWS
 from chasles.plants import RigidBodyPlant
+from chasles.scenario.laws import LAWS
 
 
 def median_us(fn, number, repeat):

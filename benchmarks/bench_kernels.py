@@ -10,7 +10,7 @@ Run::
 Arms: chasles' ``puma560()`` and the UR5 URDF of example-robot-data (loaded by
 ``chasles.load_urdf`` and by Pinocchio from the same file). Pinocchio and
 MuJoCo get the *same* arm: the Puma through ``chasles.urdf.to_urdf`` and
-``chasles.plants.mjcf.mjcf_from_robot``, the UR5 from its URDF / through
+``chasles.sim.plants.mjcf.mjcf_from_robot``, the UR5 from its URDF / through
 ``mjcf_from_robot``. Modern Robotics gets the same screws and inertias
 (``Slist``, ``Mlist``, ``Glist`` built from the chasles robot). The Robotics
 Toolbox has its own DH models ``Puma560`` (the same parameter set) and
@@ -38,7 +38,8 @@ from pathlib import Path
 import numpy as np
 
 import chasles
-from chasles import dynamics, fast, models
+from chasles import dynamics, models
+from chasles._compiled import api as fast
 
 UR5_URDF = "robots/ur_description/urdf/ur5_robot.urdf"
 
@@ -153,7 +154,7 @@ def mujoco_model(robot):
     """
     import mujoco
 
-    from chasles.plants.mjcf import mjcf_from_robot
+    from chasles.sim.plants.mjcf import mjcf_from_robot
 
     ideal = robot.replace(coulomb_velocity=np.zeros(robot.n))
     model = mujoco.MjModel.from_xml_string(mjcf_from_robot(ideal, timestep=1e-3, integrator="RK4", joint_limits=False))

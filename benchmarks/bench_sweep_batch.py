@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from chasles.sweep import METRICS, parse_sweep, run_sweep
+from chasles.scenario.sweep import METRICS, parse_sweep, run_sweep
 
 SWEEP = """
 [robot]

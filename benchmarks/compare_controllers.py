@@ -41,9 +41,9 @@ from chasles.control import (
     StabilizedGeodesicController,
     TaskSpaceInverseDynamicsController,
 )
-from chasles.laws import LAWS
 from chasles.models import puma560, with_payload
 from chasles.plants import RigidBodyPlant
+from chasles.scenario.laws import LAWS
 from chasles.simulate import simulate
 
 #: Start configuration, far from singularities (sigma_min(J) ~ 0.13) and limits.

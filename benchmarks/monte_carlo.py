@@ -36,8 +36,8 @@ import time
 import numpy as np
 
 from chasles import control, models, paths, simulate
-from chasles.batch import PlantStack, simulate_batch
 from chasles.plants import RigidBodyPlant
+from chasles.sim.batch import PlantStack, simulate_batch
 
 TARGET_S = 120.0
 

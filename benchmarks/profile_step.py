@@ -25,9 +25,9 @@ import time
 import numpy as np
 from numba import njit
 
-from chasles import _kernels as K
-from chasles import _law_kernels as LK
 from chasles import control, models, paths
+from chasles._compiled import kernels as K
+from chasles._compiled import law_kernels as LK
 
 
 @njit(cache=True)

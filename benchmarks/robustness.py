@@ -33,9 +33,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from chasles.laws import LAWS as REGISTRY
-from chasles.plot import plot_sweep
-from chasles.sweep import run_sweep, sweep_from_dict
+from chasles.output.plot import plot_sweep
+from chasles.scenario.laws import LAWS as REGISTRY
+from chasles.scenario.sweep import run_sweep, sweep_from_dict
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "robustness"
@@ -501,8 +501,8 @@ def check_paths(duration=DURATION) -> str:
     import numpy as np
 
     from chasles import paths
-    from chasles.build import build_path, build_robot
     from chasles.ik import joint_state
+    from chasles.scenario.build import build_path, build_robot
 
     lines = []
     for name, data in studies(duration=duration).items():
@@ -691,9 +691,9 @@ def render(tables: dict, timing: dict, findings: str, path_check: str, adaptive_
         "",
         "## Files",
         "",
-        "- `robustness/puma560.csv`, `robustness/puma560_dry.csv`, `robustness/ur5.csv`: one row per run (`chasles.sweep.COLUMNS`: run id, "
+        "- `robustness/puma560.csv`, `robustness/puma560_dry.csv`, `robustness/ur5.csv`: one row per run (`chasles.scenario.sweep.COLUMNS`: run id, "
         "every swept parameter, status, message, every metric of `chasles.metrics.summary`, wall time).",
-        "- `robustness/*.png`: error against payload per law, one panel per control rate (`chasles.sweep.plot_sweep`).",
+        "- `robustness/*.png`: error against payload per law, one panel per control rate (`chasles.scenario.sweep.plot_sweep`).",
         "- `robustness/adaptive.csv`: one row per run of the adaptive study (`adaptive_run`), "
         "`robustness/adaptive_history.npz` the payload estimates against time (`t, m, c`) of its runs, "
         "`robustness/adaptive_estimate.png` their plot.",

@@ -26,7 +26,7 @@ def main() -> None:
     os.environ["ROS_PACKAGE_PATH"] = str(share)  # resolves package://example-robot-data/... to the meshes
     from PIL import Image
 
-    from chasles import plot, report
+    from chasles.output import plot, report
     from chasles.scenario import load_scenario, run_scenario
 
     scenario = load_scenario(ROOT / "examples" / "ur5_urdf.toml")

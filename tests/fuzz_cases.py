@@ -29,7 +29,8 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import chasles
-from chasles import SerialRobot, SpatialInertia, dynamics, fast, paths, se3
+from chasles import SerialRobot, SpatialInertia, dynamics, paths, se3
+from chasles._compiled import api as fast
 from chasles.control import (
     ComputedTorqueController,
     GeodesicController,
@@ -41,7 +42,7 @@ from chasles.errors import SingularConfigurationError
 from chasles.ik import InverseKinematicsError
 from chasles.models import puma560
 
-STATUSES = importlib.import_module("chasles.simulate").STATUSES
+STATUSES = importlib.import_module("chasles.sim.closed_loop").STATUSES
 
 TARGETS = ("se3", "fast", "robot", "dynamics", "paths", "control", "simulate")
 

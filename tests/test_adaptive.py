@@ -23,7 +23,7 @@ from chasles.control.adaptive import (
     _pseudo_inertia_map,
     se3_left_jacobian,
 )
-from chasles.inertia import SpatialInertia
+from chasles.model.inertia import SpatialInertia, parameters_from_inertia
 from chasles.plants import RigidBodyPlant
 
 from .conftest import robots_dir
@@ -63,7 +63,7 @@ def tracking_errors(result, path, after=2.0):
 
 
 def payload_theta(mass, com=COM, inertia=None):
-    return dynamics.parameters_from_inertia(SpatialInertia.from_mass_com_inertia(mass, com, inertia).matrix)
+    return parameters_from_inertia(SpatialInertia.from_mass_com_inertia(mass, com, inertia).matrix)
 
 
 # ------------------------------------------------------------- SE(3) calculus
@@ -283,7 +283,7 @@ def test_integral_is_clamped_against_windup():
 )
 @pytest.mark.slow
 def test_mujoco_payload_offset_removed(name, mass):
-    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    mujoco_plants = pytest.importorskip("chasles.sim.plants.mujoco")
     if name == "puma560":
         robot, q0, axis = puma(), PUMA_Q0, [1.0, 0.0, 0.0]
     else:
@@ -329,7 +329,7 @@ def test_payload_identified_on_a_persistently_exciting_path():
 
     (+-0.8 rad drives wrist 1 past its 3.2 rad/s limit.)
     """
-    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    mujoco_plants = pytest.importorskip("chasles.sim.plants.mujoco")
     from chasles.control.adaptive import RockingPath
 
     robot = ur5()
@@ -350,7 +350,7 @@ def test_payload_identified_on_a_persistently_exciting_path():
 
 def test_friction_columns_reduce_the_error_of_unmodelled_coulomb_friction():
     """PUMA on MuJoCo with its published Coulomb friction in the plant only, 1 kg payload, helix."""
-    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    mujoco_plants = pytest.importorskip("chasles.sim.plants.mujoco")
     robot = puma()
     path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
     truth = models.with_payload(robot, 1.0, COM).replace(coulomb=models.puma560().coulomb)
@@ -413,7 +413,7 @@ def test_adapting_every_link_also_removes_the_offset():
     Along the helix the payload's effect is shared among the links' parameters (the last link's change is not
     the payload): tracking, not identification.
     """
-    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    mujoco_plants = pytest.importorskip("chasles.sim.plants.mujoco")
     robot = puma()
     path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
     plant = mujoco_plants.MujocoPlant(models.with_payload(robot, 2.0, COM), timestep=1e-3, substeps=4)
@@ -551,8 +551,8 @@ def test_compiled_step_refuses_bad_input_after_a_good_call():
 
 
 def test_compiled_step_projection_equals_the_reference_also_warm_started():
-    from chasles import _adaptive_kernels as ak
-    from chasles import _regressor_kernels as rk
+    from chasles._compiled import adaptive_kernels as ak
+    from chasles._compiled import regressor_kernels as rk
 
     rng = np.random.default_rng(11)
     last, work = np.zeros(17), np.empty((14, 4))

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from chasles import control, dynamics, ik, models, paths, simulate
+from chasles.control import Posture
 from chasles.control.adaptive import AdaptiveScrewTrackingController
-from chasles.control.task import Posture
 from chasles.errors import SingularConfigurationError
-from chasles.inertia import SpatialInertia
+from chasles.model.inertia import SpatialInertia, parameters_from_inertia
 from chasles.plants import RigidBodyPlant
 from chasles.scenario import parse_scenario, run_scenario
 from chasles.urdf import load_urdf
@@ -50,7 +50,7 @@ def helix(robot, q0, radius=0.05, rate=0.3, pitch=0.005):
 
 
 def payload_theta(mass, com=COM, inertia=None):
-    return dynamics.parameters_from_inertia(SpatialInertia.from_mass_com_inertia(mass, com, inertia).matrix)
+    return parameters_from_inertia(SpatialInertia.from_mass_com_inertia(mass, com, inertia).matrix)
 
 
 def tracking_errors(result, path, after=2.0):
@@ -292,7 +292,7 @@ def test_on_the_sliding_surface_the_task_error_decays_as_exp_minus_lam_t(arm, ta
 @pytest.mark.slow
 def test_panda_on_mujoco_unknown_payload_offset_removed():
     """Panda, 2 kg the model does not know, helix of examples/panda_helix.toml, 6 s at 1 kHz on MuJoCo."""
-    mujoco_plants = pytest.importorskip("chasles.plants.mujoco")
+    mujoco_plants = pytest.importorskip("chasles.sim.plants.mujoco")
     robot, q0, mass = panda(), panda_q0(), 2.0
     path = helix(robot, q0)
     plant = mujoco_plants.MujocoPlant(models.with_payload(robot, mass, COM), timestep=1e-3, substeps=4)

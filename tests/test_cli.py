@@ -123,7 +123,7 @@ SCENARIOS = sorted(p.name for p in EXAMPLES.glob("*.toml") if "[sweep]" not in p
 
 @pytest.mark.parametrize("example", SCENARIOS)
 def test_every_example_passes_the_precheck(example):
-    from chasles.precheck import precheck_runs
+    from chasles.scenario.precheck import precheck_runs
 
     scenario = load_scenario(EXAMPLES / example)
     precheck_runs(scenario.runs(), scenario.source)
@@ -340,12 +340,12 @@ def test_json_is_strict(tmp_path, capsys):
 
 
 def test_an_internal_error_says_it_is_a_bug(tmp_path, capsys, monkeypatch):
-    import chasles.build
+    import chasles.scenario.build
 
     def broken(spec):
         raise KeyError("boom")
 
-    monkeypatch.setattr(chasles.build, "execute", broken)
+    monkeypatch.setattr(chasles.scenario.build, "execute", broken)
     code = main(["run", str(_scenario(tmp_path, GOOD)), "--out", str(tmp_path / "o"), "--quiet", "--no-precheck"])
     err = capsys.readouterr().err
     assert code == 1
@@ -384,7 +384,7 @@ def test_warnings_are_one_line_each():
 @pytest.mark.slow
 def test_run_writes_schema_valid_metrics_csv_and_ros_json(tmp_path):
     jsonschema = pytest.importorskip("jsonschema")
-    from chasles import export
+    from chasles.output import export
 
     path = _scenario(tmp_path, GOOD)
     out = tmp_path / "o"

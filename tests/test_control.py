@@ -34,7 +34,7 @@ from chasles.control import (
 from chasles.errors import SingularConfigurationError
 from chasles.models import puma560
 from chasles.plants import RigidBodyPlant
-from chasles.simulate import simulate
+from chasles.sim.closed_loop import simulate
 
 #: Start configuration: sigma_min(J) ~ 0.13, far from the wrist (q5 = 0) and
 #: elbow (q3 = -pi/2) singularities and from every joint limit.

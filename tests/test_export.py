@@ -1,4 +1,4 @@
-"""Exports (chasles.export): trajectory.csv round-trips, the ROS-shaped JSON, metrics.json against its schema."""
+"""Exports (chasles.output.export): trajectory.csv round-trips, the ROS-shaped JSON, metrics.json against its schema."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from chasles import export, metrics, paths
-from chasles.simulate import simulate
+from chasles import metrics, paths
+from chasles.output import export
+from chasles.sim.closed_loop import simulate
 
 from .conftest import PUMA_Q0, puma_like_robot
 
@@ -78,7 +79,7 @@ def test_trajectory_csv_round_trips_to_the_result(tmp_path, run):
 
 def test_prismatic_joints_get_metres_and_newtons(tmp_path):
     from chasles import SerialRobot, se3
-    from chasles.simulate import SimulationResult
+    from chasles.sim.closed_loop import SimulationResult
 
     robot = SerialRobot.from_screws([se3.screw([0, 0, 1], [0, 0, 0]), se3.translation([1, 0, 0])], np.eye(4))
     q = np.array([[0.1, 0.2], [0.2, 0.3]])

@@ -1,6 +1,6 @@
 """The compiled fast path equals the readable numpy reference to round-off.
 
-Oracles: chasles.robot / chasles.dynamics (verified against Pinocchio and
+Oracles: chasles.model.robot / chasles.dynamics (verified against Pinocchio and
 Modern Robotics in their own tests), numpy's SVD and solve, and a numpy RK4
 written here around the reference forward dynamics.
 """
@@ -15,7 +15,8 @@ import weakref
 import numpy as np
 import pytest
 
-from chasles import dynamics, fast
+from chasles import dynamics
+from chasles._compiled import api as fast
 
 KINDS = ["RPHRHR", "R", "PH", "HRPRRPH"]
 RTOL = 1e-12
@@ -333,6 +334,6 @@ def test_packing_is_cached_on_the_robot_and_released(rng, random_robot):
 
 
 def test_import_chasles_does_not_import_numba():
-    code = "import sys, chasles, chasles.fast; print('numba' in sys.modules)"
+    code = "import sys, chasles, chasles._compiled.api; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -1,6 +1,6 @@
 """Batches on all cores: the parallel ``*_batch`` drivers equal the per-state calls, whatever the thread count.
 
-Also the one-line announcement of a cold numba cache (:mod:`chasles._jit_cache`).
+Also the one-line announcement of a cold numba cache (:mod:`chasles._compiled.jit_cache`).
 """
 
 from __future__ import annotations
@@ -15,7 +15,9 @@ import numba
 import numpy as np
 import pytest
 
-from chasles import _jit_cache, fast, models
+from chasles import models
+from chasles._compiled import api as fast
+from chasles._compiled import jit_cache as _jit_cache
 
 SRC = str(Path(fast.__file__).resolve().parents[1])
 THREADS = [t for t in (1, 2) if t <= numba.config.NUMBA_NUM_THREADS]
@@ -92,7 +94,7 @@ def test_one_and_two_threads_agree_at_every_size(puma, rng, size):
 
 
 def test_chunks_threshold():
-    from chasles import _kernels as k
+    from chasles._compiled import kernels as k
 
     per = k._MIN_DYNAMICS
     assert k._chunks(10_000, per, 1) == 1
@@ -218,7 +220,8 @@ def _first_call(cache_dir, quiet=False):
     code = textwrap.dedent(
         """
         import numpy as np
-        from chasles import fast, models
+        from chasles import models
+        from chasles._compiled import api as fast
         r = models.puma560()
         fast.inverse_dynamics(r, [0.0] * 6, [0.0] * 6, [0.0] * 6)
         fast.fk(r, np.zeros((600, 6)))

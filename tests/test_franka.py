@@ -68,7 +68,7 @@ def test_arm_sits_still_when_idle(franka_sim):
 # ----------------------------------------------------------------- driving
 from chasles import metrics, models, paths  # noqa: E402
 from chasles.control import ScrewTrackingController  # noqa: E402
-from chasles.robots import franka  # noqa: E402
+from chasles.hardware.franka import driver as franka  # noqa: E402
 
 #: franka-sim's MuJoCo model carries this motor armature (tools/franka_sim_mjcf.py).
 SIM_ARMATURE = 0.195

@@ -1,4 +1,4 @@
-"""The FR3 model and chasles.robots.franka's loop, safety and checks, without an arm.
+"""The FR3 model and chasles.hardware.franka's loop, safety and checks, without an arm.
 
 The model is checked against Pinocchio loading the same URDF (an independent
 parser and dynamics); the loop runs in its dry-run mode against chasles'
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from chasles import metrics, models, paths
-from chasles.robots import franka
+from chasles.hardware.franka import driver as franka
 
 pin = pytest.importorskip("pinocchio")
 

@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 
 import chasles
-from chasles import SerialRobot, SpatialInertia, dynamics, fast, paths, se3, simulate
+from chasles import SerialRobot, SpatialInertia, dynamics, paths, se3, simulate
+from chasles._compiled import api as fast
 from chasles.models import puma560
 from chasles.plants import RigidBodyPlant
 
-SIMULATE = importlib.import_module("chasles.simulate")  # the module (chasles.simulate is the function)
+SIMULATE = importlib.import_module("chasles.sim.closed_loop")  # the module (chasles.simulate is the function)
 
 Q0 = np.array([0.2, 0.7, -2.5, 0.3, 0.9, 0.2])
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -265,7 +266,7 @@ def test_urdf_velocity_limits_are_checked(tmp_path):
 
 
 def test_every_status_is_documented_in_one_table():
-    doc = importlib.import_module("chasles.simulate").__doc__
+    doc = importlib.import_module("chasles.sim.closed_loop").__doc__
     readme = README.read_text()
     for status in SIMULATE.STATUSES:
         assert re.search(rf"^``{status}``\s", doc, re.M), status
@@ -330,10 +331,10 @@ def test_mujoco_warnings_do_not_write_a_log_file(tmp_path, monkeypatch):
 
 
 def test_start_velocity_at_a_singular_start_says_so_for_every_law():
-    from chasles.build import initial_velocity
     from chasles.control import AdaptiveScrewTrackingController, ScrewTrackingController
     from chasles.errors import SingularConfigurationError
     from chasles.models import stanford_arm
+    from chasles.scenario.build import initial_velocity
 
     arm = stanford_arm()
     q = np.zeros(6)  # the Stanford arm's home: wrist axes 4 and 6 aligned, sigma_min ~ 1e-31

@@ -1,7 +1,7 @@
 """The compiled control step of every twist law against the readable numpy path.
 
-``method="fast"`` runs a whole step in ``chasles._law_kernels``; the
-``"numpy"`` method evaluates the same law with :mod:`chasles.robot`,
+``method="fast"`` runs a whole step in ``chasles._compiled.law_kernels``; the
+``"numpy"`` method evaluates the same law with :mod:`chasles.model.robot`,
 :mod:`chasles.dynamics` and :mod:`chasles.se3`. They must agree to round-off
 on random states of several arms, every path timing, reduced tasks and
 redundant arms, and say the same things (diagnostics, singularities, bad
@@ -17,12 +17,12 @@ from chasles import models, paths, simulate
 from chasles.control import (
     AcceleratingGeodesicController,
     GeodesicController,
+    Posture,
     ScrewTrackingController,
     SequenceController,
     StabilizedGeodesicController,
 )
 from chasles.control.adaptive import IntegralScrewTrackingController
-from chasles.control.task import Posture
 from chasles.errors import SingularConfigurationError
 from chasles.plants import RigidBodyPlant
 

@@ -1,4 +1,4 @@
-"""Robot meshes (chasles.meshes): URDF visuals placed by chasles against Pinocchio's geometry placements.
+"""Robot meshes (chasles.model.meshes): URDF visuals placed by chasles against Pinocchio's geometry placements.
 
 Oracle: Pinocchio reads the same URDF with ``buildGeomFromUrdf`` (meshes
 loaded by assimp, not trimesh), places each visual with
@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chasles import meshes, models
+from chasles import models
+from chasles.model import meshes
 from chasles.urdf import load_urdf
 
 from .conftest import robots_dir

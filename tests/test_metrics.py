@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 
 from chasles import metrics, paths
-from chasles.simulate import SimulationResult
+from chasles.sim.closed_loop import SimulationResult
 
 
 def rot(axis, angle):

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from chasles import SerialRobot, dynamics
-from chasles.inertia import check_inertia_matrix
+from chasles.model.inertia import check_inertia_matrix
 from chasles.models import MODELS, available, by_name, puma560, puma560_akb, stanford_arm, ur5, with_payload
 
 PI = np.pi

@@ -4,7 +4,7 @@ The controllers' model is ``puma560()`` and MuJoCo simulates the same robot
 (RK4, four sub-steps of 0.25 ms per control period, torque held between
 ticks). The model's dry friction is set to zero in both: MuJoCo's
 ``frictionloss`` is a soft constraint, not the ``coulomb * sign(qd)`` torque
-chasles models (see :mod:`chasles.plants.mjcf`), so with it the model would
+chasles models (see :mod:`chasles.sim.plants.mjcf`), so with it the model would
 not be perfect. The tool's twist and pose are read back from MuJoCo's own
 kinematics (its ``tool`` site), not from chasles' forward kinematics.
 

@@ -4,7 +4,7 @@
   force and forward dynamics (``qacc``) against :mod:`chasles.dynamics`, on
   random revolute/prismatic robots and random states;
 - MuJoCo's tool site against ``robot.fk``; MuJoCo's own URDF compiler against
-  ``chasles.load_urdf`` + :func:`~chasles.plants.mjcf.mjcf_from_robot`;
+  ``chasles.load_urdf`` + :func:`~chasles.sim.plants.mjcf.mjcf_from_robot`;
 - open loop: one torque sequence, zero-order held, gives the same motion in
   :class:`~chasles.plants.RigidBodyPlant` (DOP853, tight tolerances) and
   :class:`~chasles.plants.MujocoPlant` (RK4, 0.1 ms steps);
@@ -23,7 +23,7 @@ import pytest
 
 from chasles import SerialRobot, SpatialInertia, dynamics, models, se3, urdf
 from chasles.plants import RigidBodyPlant
-from chasles.plants.mjcf import INTEGRATORS, mjcf_from_robot
+from chasles.sim.plants.mjcf import INTEGRATORS, mjcf_from_robot
 
 mujoco = pytest.importorskip("mujoco")
 from chasles.plants import MujocoPlant  # noqa: E402
@@ -235,7 +235,7 @@ class _GravityPD:
 
 
 def test_simulate_drives_it_like_the_rigid_body_plant():
-    from chasles.simulate import simulate
+    from chasles.sim.closed_loop import simulate
 
     robot = models.puma560().replace(coulomb=np.zeros(6))
     q0, q_d = robot.configurations["qn"], robot.configurations["qn"] + 0.2

@@ -1,4 +1,4 @@
-"""What the pictures show (chasles.plot, chasles.report): the robot, the tool frame, the commanded screw, honest tables.
+"""What the pictures show (chasles.output.plot, chasles.output.report): the robot, the tool frame, the commanded screw, honest tables.
 
 Oracles: trigonometry of a planar two-link arm, the robot's forward
 kinematics (the tool origin is where the drawn flange and the moving tool
@@ -20,8 +20,9 @@ import pytest
 pytest.importorskip("matplotlib")
 pytest.importorskip("plotly")
 
-from chasles import metrics, paths, plot, report
-from chasles.simulate import SimulationResult
+from chasles import metrics, paths
+from chasles.output import plot, report
+from chasles.sim.closed_loop import SimulationResult
 
 from .conftest import PUMA_Q0, puma_like_robot
 

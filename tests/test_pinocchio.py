@@ -4,7 +4,7 @@ Robots: the UR5 and the Franka Panda of the package example-robot-data
 (the Panda to its hand, with the two finger joints locked at zero: by
 chasles with a warning, by Pinocchio with ``buildReducedModel``), and random
 revolute/prismatic robots written by :func:`chasles.urdf.to_urdf`; when
-``chasles.models.MODELS`` exists, every built-in model written the same way.
+``chasles.model.library.MODELS`` exists, every built-in model written the same way.
 
 Conversions between the two libraries, on 20+ seeded random states each:
 
@@ -38,8 +38,8 @@ import pytest
 
 from chasles import SerialRobot, SpatialInertia, se3
 from chasles import dynamics as dyn
+from chasles.model.robot import METHODS
 from chasles.models import MODELS
-from chasles.robot import METHODS
 from chasles.urdf import load_urdf, to_urdf
 
 from .conftest import robots_dir

@@ -17,10 +17,10 @@ import scipy.linalg
 
 import chasles
 from chasles import dynamics, models, paths
-from chasles.batch import PlantStack, simulate_batch
 from chasles.control import ScrewTrackingController
 from chasles.plants import RigidBodyPlant
-from chasles.plants.rigid_body import AUTO_STEP_RATE, RK4_STABILITY, rk4_substeps
+from chasles.sim.batch import PlantStack, simulate_batch
+from chasles.sim.plants.rigid_body import AUTO_STEP_RATE, RK4_STABILITY, rk4_substeps
 
 from .conftest import robots_dir
 
@@ -185,8 +185,8 @@ def test_mujoco_rk4_refuses_a_step_beyond_its_stability_and_scenarios_shorten_it
         MujocoPlant(robot, timestep=1e-3, substeps=1).reset(Q_XARM, np.zeros(7))
     MujocoPlant(robot, timestep=1e-3, integrator="implicitfast").reset(Q_XARM, np.zeros(7))  # damping implicit
 
-    from chasles.build import build_plant
     from chasles.scenario import PlantSpec
+    from chasles.scenario.build import build_plant
 
     rate = float(dynamics.friction_rate(robot, Q_XARM))
     for engine in ("chasles", "mujoco"):

@@ -1,4 +1,4 @@
-"""Pictures (chasles.plot) and the HTML report (chasles.report).
+"""Pictures (chasles.output.plot) and the HTML report (chasles.output.report).
 
 Two kinds of runs: analytic ones on a planar two-link arm (a known joint
 motion turned into a SimulationResult, no controller) for speed and for
@@ -24,8 +24,12 @@ import pytest
 pytest.importorskip("matplotlib")
 PIL_Image = pytest.importorskip("PIL.Image")
 
-from chasles import SerialRobot, metrics, paths, plot, report, se3  # noqa: E402
-from chasles.simulate import SimulationResult, simulate  # noqa: E402
+from chasles import SerialRobot, metrics, paths, se3
+from chasles.output import (
+    plot,
+    report,
+)
+from chasles.sim.closed_loop import SimulationResult, simulate  # noqa: E402
 
 from .conftest import PUMA_Q0, puma_like_robot  # noqa: E402
 

@@ -18,15 +18,17 @@ import warnings
 import numpy as np
 import pytest
 
-from chasles import SerialRobot, dynamics, fast, load_urdf, metrics, paths, se3, simulate
+from chasles import SerialRobot, dynamics, load_urdf, metrics, paths, se3, simulate
+from chasles._compiled import api as fast
+from chasles.algorithms.task import task_rows
 from chasles.control import (
     AcceleratingGeodesicController,
     GeodesicController,
+    Posture,
     ScrewTrackingController,
     StabilizedGeodesicController,
     TaskSpaceInverseDynamicsController,
 )
-from chasles.control.task import Posture, task_rows
 from chasles.errors import SingularConfigurationError
 from chasles.ik import inverse_kinematics, joint_state
 
@@ -683,7 +685,7 @@ def test_task_error_splits_a_known_pose_error():
 @pytest.mark.parametrize("arm", ["panda", "so100"])
 def test_pictures_draw_arms_of_any_joint_count(arm, tmp_path):
     pytest.importorskip("matplotlib")
-    from chasles import plot
+    from chasles.output import plot
 
     robot, q0 = (panda(), Q_PANDA) if arm == "panda" else (so100(), Q_SO100)
     path = paths.helix(robot.fk(q0), point=robot.fk(q0)[:3, 3] + [0.02, 0, 0], axis=[0, 0, 1], pitch=0.003, rate=1.0)

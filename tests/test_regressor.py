@@ -2,7 +2,7 @@
 
 Oracles: chasles' recursive Newton-Euler (itself checked against Pinocchio in
 test_pinocchio.py), the explicit mass matrix and Christoffel Coriolis matrix
-of :mod:`chasles.dynamics`, :func:`chasles.models.with_payload`, and
+of :mod:`chasles.dynamics`, :func:`chasles.model.library.with_payload`, and
 Pinocchio's ``computeJointTorqueRegressor`` (parameters in each joint frame,
 inertia about the joint origin, order ``m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz``).
 """
@@ -16,6 +16,7 @@ import pytest
 
 from chasles import SerialRobot, SpatialInertia, models, se3
 from chasles import dynamics as dyn
+from chasles.model import inertia
 from chasles.urdf import load_urdf
 
 from .conftest import robots_dir
@@ -101,7 +102,7 @@ def test_payload_block_is_the_payload_dynamics_in_the_tool_frame(name, build):
     mass, com = 2.5, np.array([0.02, -0.03, 0.08])
     Ic = np.diag([0.01, 0.02, 0.025])
     loaded = models.with_payload(robot, mass, com, Ic)
-    theta_p = dyn.parameters_from_inertia(SpatialInertia.from_mass_com_inertia(mass, com, Ic).matrix)
+    theta_p = inertia.parameters_from_inertia(SpatialInertia.from_mass_com_inertia(mass, com, Ic).matrix)
     np.testing.assert_allclose(theta_p[:4], [mass, *(mass * com)], rtol=1e-15)
     for q, qd, qdd in states(robot, rng, 5):
         extra = dyn.inverse_dynamics(loaded, q, qd, qdd) - dyn.inverse_dynamics(robot, q, qd, qdd)
@@ -129,13 +130,13 @@ def test_parameters_round_trip_and_order():
     body = SpatialInertia.from_mass_com_inertia(
         3.0, [0.1, 0.2, 0.3], [[0.04, 0.001, 0.002], [0.001, 0.05, 0.003], [0.002, 0.003, 0.06]]
     )
-    theta = dyn.parameters_from_inertia(body.matrix)
+    theta = inertia.parameters_from_inertia(body.matrix)
     c = np.array([0.1, 0.2, 0.3])
     Io = body.rotational_inertia + 3.0 * (c @ c * np.eye(3) - np.outer(c, c))  # parallel axes
     expected = [3.0, 0.3, 0.6, 0.9, Io[0, 0], Io[0, 1], Io[1, 1], Io[0, 2], Io[1, 2], Io[2, 2]]
     np.testing.assert_allclose(theta, expected, rtol=1e-14)
-    np.testing.assert_allclose(dyn.inertia_from_parameters(theta), body.matrix, rtol=0, atol=1e-15)
-    assert dyn.PARAMETER_NAMES[4:] == ("Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+    np.testing.assert_allclose(inertia.inertia_from_parameters(theta), body.matrix, rtol=0, atol=1e-15)
+    assert inertia.PARAMETER_NAMES[4:] == ("Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
 
 def test_coulomb_columns_use_the_requested_regularisation():
@@ -165,14 +166,14 @@ def test_bad_input_raises_naming_it():
     with pytest.raises(ValueError, match="no link inertias"):
         robot.replace(inertias=None).inertial_parameters()
     with pytest.raises(ValueError, match=r"shape \(\.\.\., 10\)"):
-        dyn.inertia_from_parameters(np.zeros(9))
+        inertia.inertia_from_parameters(np.zeros(9))
 
 
 # ------------------------------------------------------------------ Pinocchio
 def _to_base_map(T: np.ndarray) -> np.ndarray:
     """L with theta_base = L theta_frame, for a body frame at pose T (q = 0) in the base."""
     A = se3.Ad_inv(T)
-    cols = [dyn.parameters_from_inertia(A.T @ dyn.inertia_from_parameters(e) @ A) for e in np.eye(10)]
+    cols = [inertia.parameters_from_inertia(A.T @ inertia.inertia_from_parameters(e) @ A) for e in np.eye(10)]
     return np.array(cols).T
 
 

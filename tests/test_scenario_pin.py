@@ -4,7 +4,7 @@ The expected numbers are not a copy of an earlier run: each example's TOML is
 read here with ``tomllib`` and turned into library calls written out in this
 file (models / URDF, ``paths.*``, the controller classes, ``RigidBodyPlant``
 with 1 ms sub-steps, ``simulate``, ``metrics.summary``), independently of
-``chasles.scenario``/``chasles.build``/``chasles.laws``. The command's
+``chasles.scenario``/``chasles.scenario.build``/``chasles.scenario.laws``. The command's
 ``--json`` must agree to round-off, and its statuses must be the verdicts
 computed here from the tolerances' documented defaults.
 """
@@ -23,7 +23,7 @@ from chasles import control, gcode, ik, metrics, models, paths, se3
 from chasles.cli import main
 from chasles.control.task import task_rows
 from chasles.plants import RigidBodyPlant
-from chasles.simulate import simulate
+from chasles.sim.closed_loop import simulate
 from chasles.urdf import load_urdf
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"

@@ -15,10 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chasles import laws
 from chasles.cli import main
 from chasles.errors import PrecheckError
-from chasles.scenario import parse_scenario, run_scenario
+from chasles.scenario import laws, parse_scenario, run_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

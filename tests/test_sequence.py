@@ -396,7 +396,7 @@ def test_roll_limits_refuse_a_sequence_up_front():
 def test_segment_errors_against_a_known_offset():
     # A synthetic run: the desired poses themselves, shifted by 1 mm along z on segment 1 only.
     from chasles import metrics
-    from chasles.simulate import SimulationResult
+    from chasles.sim.closed_loop import SimulationResult
 
     g0 = np.eye(4)
     segs = [

@@ -10,7 +10,7 @@ import pytest
 from chasles.control import GeodesicController, StabilizedGeodesicController
 from chasles.models import puma560, with_payload
 from chasles.plants import RigidBodyPlant
-from chasles.simulate import STATUSES, simulate
+from chasles.sim.closed_loop import STATUSES, simulate
 
 Q0 = np.array([0.2, 0.7, -2.5, 0.3, 0.9, 0.2])
 

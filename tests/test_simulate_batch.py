@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import chasles
-from chasles import control, metrics, models, paths, simulate, verdict
-from chasles.batch import batchable, simulate_batch
+from chasles import control, metrics, models, paths, simulate
 from chasles.plants import RigidBodyPlant
+from chasles.sim import verdict
+from chasles.sim.batch import batchable, simulate_batch
 
 
 def helix(robot, q0, rate=1.0):
@@ -203,8 +204,8 @@ def test_summary_only_equals_trajectories_and_threads():
 
 
 def test_plant_stack_packs_the_robots_with_payload_would_build():
-    from chasles import fast
-    from chasles.batch import PlantStack
+    from chasles._compiled import api as fast
+    from chasles.sim.batch import PlantStack
 
     rng = np.random.default_rng(165)
     robot = models.puma560()
@@ -224,7 +225,7 @@ def test_plant_stack_packs_the_robots_with_payload_would_build():
 
 @pytest.mark.slow
 def test_plant_stack_runs_equal_simulate():
-    from chasles.batch import PlantStack
+    from chasles.sim.batch import PlantStack
 
     rng = np.random.default_rng(166)
     robot = models.puma560()

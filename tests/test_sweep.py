@@ -23,9 +23,9 @@ import pytest
 
 from chasles.cli import main
 from chasles.errors import MissingExtraError
-from chasles.plot import plot_sweep
+from chasles.output.plot import plot_sweep
 from chasles.scenario import ScenarioError, parse_scenario, run_scenario
-from chasles.sweep import COLUMNS, METRICS, load_sweep, parse_sweep, read_table, run_row, run_sweep
+from chasles.scenario.sweep import COLUMNS, METRICS, load_sweep, parse_sweep, read_table, run_row, run_sweep
 
 
 def main_sweep(path, out, workers=None, quiet=False):
@@ -408,7 +408,7 @@ def test_the_example_sweep_file_is_valid():
 
 
 def test_the_robot_friction_option_reaches_model_and_plant():
-    from chasles.build import build_plant, build_robot
+    from chasles.scenario.build import build_plant, build_robot
 
     text = GRID.replace('start = "qn"', 'start = "qn"\nfriction = "none"')
     text = text.replace("control_rate = [500.0]", "control_rate = [500.0]\nparameters = ['model', 'puma560_akb']")

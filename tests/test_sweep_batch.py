@@ -16,11 +16,11 @@ import math
 import numpy as np
 import pytest
 
-import chasles.batch
-from chasles import sweep as sweep_module
+import chasles.sim.batch
 from chasles.cli import main
 from chasles.scenario import ScenarioError
-from chasles.sweep import COLUMNS, METRICS, batch_rows, parse_sweep, read_table, run_row, run_sweep
+from chasles.scenario import sweep as sweep_module
+from chasles.scenario.sweep import COLUMNS, METRICS, batch_rows, parse_sweep, read_table, run_row, run_sweep
 
 BASE = """
 [robot]
@@ -132,7 +132,7 @@ def test_batch_rows_equal_run_row_and_a_failing_batch_falls_back(monkeypatch):
     def refuse(*args, **kwargs):
         raise RuntimeError("no batch today")
 
-    monkeypatch.setattr(chasles.batch, "simulate_batch", refuse)
+    monkeypatch.setattr(chasles.sim.batch, "simulate_batch", refuse)
     rows = batch_rows(jobs)
     _same_rows(rows, alone)
     assert not any(_batched(r) for r in rows)  # every run alone

@@ -19,7 +19,7 @@ import pytest
 
 from chasles.cli import main
 from chasles.errors import InterruptedSweepError
-from chasles.sweep import parse_sweep, read_table, run_sweep
+from chasles.scenario.sweep import parse_sweep, read_table, run_sweep
 
 # End to end with real processes: slow (run by CI; skip with -m "not slow").
 pytestmark = pytest.mark.slow
@@ -114,7 +114,7 @@ def test_kill_9_leaves_no_worker_and_a_resume_gives_every_row_once(tmp_path):
     ran = []
 
     def counting(job):
-        from chasles.sweep import run_row
+        from chasles.scenario.sweep import run_row
 
         ran.append(job[0])
         return run_row(job)
@@ -163,7 +163,7 @@ def test_a_truncated_table_keeps_its_complete_rows_and_resumes(tmp_path):
         ran = []
 
         def counting(job, ran=ran):
-            from chasles.sweep import run_row
+            from chasles.scenario.sweep import run_row
 
             ran.append(job[0])
             return run_row(job)

@@ -20,45 +20,44 @@ import dataclasses
 import importlib
 import inspect
 import re
-import textwrap
-
 import sys
+import textwrap
 
 MODULES = [
     "chasles",
     "chasles.errors",
     "chasles.se3",
-    "chasles.inertia",
-    "chasles.robot",
+    "chasles.model.inertia",
+    "chasles.model.robot",
     "chasles.geometry",
     "chasles.dynamics",
-    "chasles.fast",
+    "chasles._compiled.api",
     "chasles.ik",
     "chasles.paths",
     "chasles.control",
     "chasles.plants",
     "chasles.simulate",
-    "chasles.batch",
+    "chasles.sim.batch",
     "chasles.metrics",
     "chasles.scenario",
-    "chasles.sweep",
+    "chasles.scenario.sweep",
     "chasles.urdf",
     "chasles.models",
-    "chasles.plot",
-    "chasles.report",
+    "chasles.output.plot",
+    "chasles.output.report",
     "chasles.cli",
-    "chasles.fields",
-    "chasles.laws",
-    "chasles.build",
-    "chasles.verdict",
-    "chasles.precheck",
-    "chasles.sequence",
+    "chasles.scenario.fields",
+    "chasles.scenario.laws",
+    "chasles.scenario.build",
+    "chasles.sim.verdict",
+    "chasles.scenario.precheck",
+    "chasles.motion.programs",
     "chasles.gcode",
-    "chasles.control.sequence",
+    "chasles.control.segmented",
     "chasles.control.adaptive",
     "chasles.control.task",
-    "chasles.meshes",
-    "chasles.export",
+    "chasles.model.meshes",
+    "chasles.output.export",
 ]
 
 _SECTION = re.compile(r"\n[ \t]*([A-Z][A-Za-z ]+?)[ \t]*\n[ \t]*-{3,}[ \t]*\n")

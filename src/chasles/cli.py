@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .errors import ChaslesError, InterruptedSweepError, MissingExtraError
 
 __all__ = ["format_table", "main", "strict_json"]
@@ -147,7 +147,7 @@ def format_table(runs) -> str:
 
 
 def _metrics_json(scenario, runs) -> dict:
-    from .export import metrics_document
+    from .output.export import metrics_document
 
     return metrics_document(runs, scenario.title)
 
@@ -196,7 +196,7 @@ def write_outputs(out: Path, scenario, runs, pictures: bool = True, ros: bool = 
         The files written.
     """
     out.mkdir(parents=True, exist_ok=True)
-    from .export import write_runs_csv
+    from .output.export import write_runs_csv
 
     written = [out / "metrics.json", out / "trajectory.npz", out / "trajectory.csv"]
     (out / "metrics.json").write_text(_dumps(_metrics_json(scenario, runs)))
@@ -204,7 +204,7 @@ def write_outputs(out: Path, scenario, runs, pictures: bool = True, ros: bool = 
     if any(hasattr(r.path, "segments") for r in runs):
         written.append(_write_segments_csv(out / "segments.csv", runs))
     if ros:
-        from .export import write_joint_trajectory_json
+        from .output.export import write_joint_trajectory_json
 
         for k, r in enumerate(runs):
             written.append(write_joint_trajectory_json(out / f"ros_trajectory_{k}.json", r.result, r.robot))
@@ -216,7 +216,7 @@ def write_outputs(out: Path, scenario, runs, pictures: bool = True, ros: bool = 
     arrays["statuses"] = np.array([r.status for r in runs])
     np.savez_compressed(out / "trajectory.npz", **arrays)
     if pictures:
-        from . import plot, report
+        from .output import plot, report
 
         limits = runs[0].robot.effort_limits if runs else None
         plot.path_figure(runs, out / "path.png")
@@ -231,7 +231,7 @@ def _write_segments_csv(path: Path, runs) -> Path:
     """Each program run's error on each segment (:func:`chasles.metrics.segment_errors`), one row a segment."""
     import csv
 
-    from . import metrics
+    from .sim import metrics
 
     keys = ("index", "label", "kind", "t0", "t1", "samples", "position_rms_mm", "position_peak_mm")
     with path.open("w", newline="", encoding="utf-8") as f:
@@ -260,7 +260,7 @@ def _bar(total: int, enabled: bool, initial: int = 0):
 
 
 def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -> int:
-    from .scenario import run_scenario
+    from .scenario.run import run_scenario
 
     out = _check_out(Path(args.out))
     if pictures:
@@ -296,21 +296,22 @@ def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -
 
 # ---------------------------------------------------------------- commands
 def cmd_demo(args) -> int:
-    from .scenario import parse_scenario
+    from .scenario.load import parse_scenario
 
-    text = resources.files("chasles").joinpath("scenarios/demo.toml").read_text()
+    text = resources.files("chasles").joinpath("scenario/data/demo.toml").read_text()
     return _run_and_report(args, parse_scenario(text, source="<built-in demo>"), demo=True)
 
 
 def cmd_run(args) -> int:
-    from .scenario import load_scenario
+    from .scenario.load import load_scenario
 
     return _run_and_report(args, load_scenario(args.scenario))
 
 
 def cmd_compare(args) -> int:
-    from . import laws
-    from .scenario import PATH_KINDS, load_scenario
+    from .scenario import laws
+    from .scenario.load import load_scenario
+    from .scenario.path_kinds import PATH_KINDS
 
     scenario = load_scenario(args.scenario)
     chosen = laws.compare_laws(scenario.path.kind, PATH_KINDS[scenario.path.kind].timed)
@@ -318,8 +319,9 @@ def cmd_compare(args) -> int:
 
 
 def cmd_animate(args) -> int:
-    from . import plot
-    from .scenario import load_scenario, run_scenario
+    from .output import plot
+    from .scenario.load import load_scenario
+    from .scenario.run import run_scenario
 
     scenario = load_scenario(args.scenario)
     if not args.run:  # the first controller on the first plant, unless runs are named
@@ -360,7 +362,7 @@ def _size(text):
 
 
 def cmd_models(args) -> int:
-    from . import models
+    from .model import library as models
 
     rows = models.available()
     if args.json:
@@ -373,10 +375,10 @@ def cmd_models(args) -> int:
 
 
 def cmd_inspect(args) -> int:
-    from . import models
+    from .model import library as models
 
     if args.robot.endswith(".urdf"):
-        from .urdf import load_urdf
+        from .model.urdf import load_urdf
 
         robot = load_urdf(args.robot, tip_link=args.tip_link)
     else:
@@ -440,9 +442,9 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from . import plot
-    from .precheck import precheck_runs
-    from .sweep import load_sweep, run_sweep
+    from .output import plot
+    from .scenario.precheck import precheck_runs
+    from .scenario.sweep import load_sweep, run_sweep
 
     sweep = load_sweep(args.sweep)
     out = _check_out(Path(args.out))
@@ -502,7 +504,7 @@ def cmd_sweep(args) -> int:
 #: [drive] keys of a scenario that go to chasles.robots.franka.SafetyLimits.
 def _workspace(v):
     """``[drive] workspace``: the box ``[[xmin, ymin, zmin], [xmax, ymax, zmax]]``, m, base frame."""
-    from .fields import Invalid, vector
+    from .scenario.fields import Invalid, vector
 
     if not isinstance(v, list) or len(v) != 2:
         raise Invalid(_workspace.expected)
@@ -517,7 +519,7 @@ _workspace.expected = "[[xmin, ymin, zmin], [xmax, ymax, zmax]] with each min be
 
 def _drive_fields() -> dict:
     """The keys of a drive scenario's ``[drive]`` table: start-up, model and the safety limits."""
-    from .fields import Field, boolean, choice, integer, number
+    from .scenario.fields import Field, boolean, choice, integer, number
 
     positive = Field(number(positive=True), default=None)
     return {
@@ -558,11 +560,13 @@ _DRIVE_OPTIONS = ("startup", "start_tolerance", "startup_speed", "model_rtol", "
 
 def cmd_drive(args) -> int:
     """``chasles drive franka --host HOST SCENARIO.toml``: the scenario's first controller on the arm."""
-    from . import build, metrics
-    from .fields import check_table
-    from .robots import franka
-    from .scenario import Run, _load_toml, scenario_from_dict
-    from .verdict import judge
+    from .hardware.franka import driver as franka
+    from .scenario import build
+    from .scenario.fields import check_table
+    from .scenario.load import _load_toml, scenario_from_dict
+    from .scenario.spec import Run
+    from .sim import metrics
+    from .sim.verdict import judge
 
     if not args.dry_run and not args.host:
         raise ChaslesError("give the arm's address with --host HOST (or rehearse with --dry-run)")

@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "GRAVITY",
     "Q0",
     "QINF",
     "Ad",
@@ -51,6 +52,10 @@ __all__ = [
     "unskew",
     "vee",
 ]
+
+#: Default gravity, m/s^2, in the base frame: the convention of every dynamics function.
+GRAVITY = np.array([0.0, 0.0, -9.81])
+GRAVITY.setflags(write=False)
 
 #: The reciprocal product ``[[0, I], [I, 0]]``, shape (6, 6).
 Q0 = np.block([[np.zeros((3, 3)), np.eye(3)], [np.eye(3), np.zeros((3, 3))]])

@@ -27,12 +27,13 @@ Baselines of the paper's section 4 (Spong & Vidyasagar):
 
 from __future__ import annotations
 
+from ..algorithms.task import TASK_COMPONENTS, TASKS
 from .adaptive import AdaptiveScrewTrackingController, IntegralScrewTrackingController
 from .base import SINGULAR_THRESHOLD, Controller, Diagnostics
 from .baselines import ComputedTorqueController, InverseDynamicsController, TaskSpaceInverseDynamicsController
 from .geodesic import AcceleratingGeodesicController, GeodesicController, StabilizedGeodesicController
-from .sequence import SEQUENCE_LAWS, SequenceController
-from .task import TASK_COMPONENTS, TASKS, Posture
+from .posture import Posture
+from .segmented import SEQUENCE_LAWS, SequenceController
 from .tracking import ScrewTrackingController
 
 __all__ = [

@@ -19,11 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import dynamics, se3
+from .. import se3
+from ..algorithms import dynamics
+from ..algorithms.task import TASK_COMPONENTS, TASKS, start_velocity, task_map, task_rows
 from ..errors import SingularConfigurationError
-from ..inertia import SpatialInertia
+from ..model.inertia import SpatialInertia, inertia_from_parameters, parameters_from_inertia
 from .base import SINGULAR_THRESHOLD, Diagnostics, check_gain, check_model, check_path
-from .task import TASK_COMPONENTS, TASKS, Posture, check_null_space, start_velocity, task_map, task_rows
+from .posture import Posture, check_null_space
 from .tracking import ScrewTrackingController
 
 __all__ = [
@@ -109,7 +111,7 @@ def _pseudo_inertia_map(length: float) -> np.ndarray:
 
 def _pseudo_inertia(theta: np.ndarray, length: float) -> np.ndarray:
     m, h = theta[0], theta[1:4]
-    Io = dynamics.inertia_from_parameters(theta)[:3, :3]
+    Io = inertia_from_parameters(theta)[:3, :3]
     S = 0.5 * np.trace(Io) * np.eye(3) - Io
     J = np.empty((4, 4))
     J[:3, :3] = S / length**2
@@ -156,7 +158,7 @@ class _Body:
     def project(self, theta: np.ndarray, method: str = "numpy") -> bool:
         """Project ``theta[start:start+10]`` in place onto the consistent set; whether it moved."""
         if method == "fast":
-            from .. import _regressor_kernels as rk
+            from .._compiled import regressor_kernels as rk
 
             return bool(rk.project_body(theta, self.start, self.length, self.low, self.total))
         sl = slice(self.start, self.start + 10)
@@ -183,7 +185,7 @@ class PayloadEstimate:
         Rotational inertia about the centre of mass, tool axes, kg m^2.
     parameters : numpy.ndarray, shape (10,)
         ``(m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)`` in the tool frame, inertia
-        about the tool origin (:data:`chasles.dynamics.PARAMETER_NAMES`).
+        about the tool origin (:data:`chasles.PARAMETER_NAMES`).
     viscous, coulomb : numpy.ndarray, shape (n,), or None
         The friction estimate when it is adapted, N m s/rad and N m.
     """
@@ -200,10 +202,10 @@ def _payload_parameters(value) -> np.ndarray:
     if value is None:
         return np.zeros(10)
     if isinstance(value, SpatialInertia):
-        return dynamics.parameters_from_inertia(value.matrix)
+        return parameters_from_inertia(value.matrix)
     if isinstance(value, tuple | list) and len(value) in (2, 3) and np.ndim(value[0]) == 0:
         body = SpatialInertia.from_mass_com_inertia(*value, name="payload_estimate")
-        return dynamics.parameters_from_inertia(body.matrix)
+        return parameters_from_inertia(body.matrix)
     theta = np.asarray(value, dtype=float)
     if theta.shape != (10,) or not np.all(np.isfinite(theta)):
         raise ValueError(
@@ -268,7 +270,7 @@ class RockingPath:
         numpy.ndarray, shape (4, 4)
             ``g_d(t)``, translation in m.
         """
-        from .. import fast
+        from .._compiled import api as fast
 
         x, _, _ = self._x(float(t))
         return fast.exp(x[0] * self.screws[0]) @ fast.exp(x[1] * self.screws[1]) @ self.start_pose
@@ -301,7 +303,7 @@ class RockingPath:
         numpy.ndarray, shape (6,)
             ``(omega, v)``, rad/s and m/s.
         """
-        from .. import fast
+        from .._compiled import api as fast
 
         x, xd, _ = self._x(float(t))
         return xd[0] * self.screws[0] + xd[1] * (se3._Ad(fast.exp(x[0] * self.screws[0])) @ self.screws[1])
@@ -319,7 +321,7 @@ class RockingPath:
         numpy.ndarray, shape (6,)
             rad/s^2 and m/s^2.
         """
-        from .. import fast
+        from .._compiled import api as fast
 
         x, xd, xdd = self._x(float(t))
         s1, s2 = self.screws
@@ -768,7 +770,7 @@ class AdaptiveScrewTrackingController:
             theta0 = self._links.copy()
             # The payload estimate joins the last link, moved from the tool frame to the link frame.
             A = se3.Ad_inv(tool)
-            theta0[-10:] += dynamics.parameters_from_inertia(A.T @ dynamics.inertia_from_parameters(payload0) @ A)
+            theta0[-10:] += parameters_from_inertia(A.T @ inertia_from_parameters(payload0) @ A)
             for i in range(n):
                 th = self._links[10 * i : 10 * i + 10]
                 m = th[0]
@@ -823,8 +825,8 @@ class AdaptiveScrewTrackingController:
         counters there; ``"fast"`` hands the array to one compiled call per
         :meth:`torque`.
         """
-        from .. import _adaptive_layout as ak
-        from ..paths import ScrewPath
+        from .._compiled import adaptive_layout as ak
+        from ..motion.paths import ScrewPath
 
         n = self.model.n
         m, nb = len(self._theta0), len(self._bodies)
@@ -911,7 +913,7 @@ class AdaptiveScrewTrackingController:
         self._fast = None
         if self.method != "fast":
             return
-        from .. import _adaptive_kernels as ak
+        from .._compiled import adaptive_kernels as ak
 
         self._step = ak.adaptive_law_one
         hooks = self._path_python or self._null_given or self._posture is not None or self.record
@@ -934,64 +936,64 @@ class AdaptiveScrewTrackingController:
     @property
     def rate_limited_steps(self) -> int:
         """Steps whose adaptation was scaled down to ``max_rate``."""
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         return self._count(ak.S_RATE)
 
     @rate_limited_steps.setter
     def rate_limited_steps(self, value) -> None:
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         self._law[ak.S_RATE] = value
 
     @property
     def projected_steps(self) -> int:
         """Steps whose estimate was projected back into the consistent set."""
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         return self._count(ak.S_PROJ)
 
     @projected_steps.setter
     def projected_steps(self, value) -> None:
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         self._law[ak.S_PROJ] = value
 
     @property
     def saturated_steps(self) -> int:
         """Steps whose torque was clipped to ``torque_limits`` (and did not adapt)."""
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         return self._count(ak.S_SAT)
 
     @saturated_steps.setter
     def saturated_steps(self, value) -> None:
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         self._law[ak.S_SAT] = value
 
     @property
     def _t_prev(self):
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         return float(self._law[ak.S_T_PREV]) if self._law[ak.S_HAS_PREV] else None
 
     @_t_prev.setter
     def _t_prev(self, t) -> None:
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         self._law[ak.S_HAS_PREV] = t is not None
         self._law[ak.S_T_PREV] = 0.0 if t is None else t
 
     @property
     def _pending(self):
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         return self._law[self._slots["grad"]] if self._law[ak.S_PENDING] else None
 
     @_pending.setter
     def _pending(self, grad) -> None:
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         self._law[ak.S_PENDING] = grad is not None
         if grad is not None:
@@ -1053,13 +1055,13 @@ class AdaptiveScrewTrackingController:
             p = theta[:10].copy()
         else:
             A = se3.Ad(self.model.home_pose)  # link frame -> tool frame
-            delta = dynamics.inertia_from_parameters(
+            delta = inertia_from_parameters(
                 theta[self._n_inertial - 10 : self._n_inertial] - self._links[-10:]
             )
-            p = dynamics.parameters_from_inertia(A.T @ delta @ A)
+            p = parameters_from_inertia(A.T @ delta @ A)
         m = float(p[0])
         com = p[1:4] / m if m > 1e-12 else np.zeros(3)
-        Io = dynamics.inertia_from_parameters(p)[:3, :3]
+        Io = inertia_from_parameters(p)[:3, :3]
         Ic = Io - m * (com @ com * np.eye(3) - np.outer(com, com))
         visc = coul = None
         if self.adapt_friction:
@@ -1257,7 +1259,7 @@ class AdaptiveScrewTrackingController:
 
     def _terms_fast(self, t, q, qd):
         """The same as :meth:`_terms_numpy` by one compiled call (numpy again near a singularity)."""
-        from .. import _regressor_kernels as rk
+        from .._compiled import regressor_kernels as rk
 
         n = self.model.n
         p = self.path
@@ -1396,7 +1398,7 @@ class AdaptiveScrewTrackingController:
 
     def _write_path(self, t) -> None:
         """``g_d(t)``, ``V_d``, ``dV_d`` of a path without a compiled form into the law's path slots."""
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         law, p = self._law, self.path
         law[ak.P_GD : ak.P_GD + 12] = np.asarray(p.pose(t), dtype=float)[:3].ravel()
@@ -1405,7 +1407,7 @@ class AdaptiveScrewTrackingController:
 
     def _compiled_failure(self, code, t, q, qd):
         """Raise the error that says why the compiled step returned ``code``; below the threshold, the numpy law."""
-        from .. import _adaptive_layout as ak
+        from .._compiled import adaptive_layout as ak
 
         t = se3.as_real(t, "t")
         if not np.isfinite(t):
@@ -1547,7 +1549,7 @@ class IntegralScrewTrackingController(ScrewTrackingController):
         return dV + self.ki * self._z
 
     def compiled_law(self, law):
-        from .. import _law_kernels as lk
+        from .._compiled import law_kernels as lk
 
         update = super().compiled_law(law)
         # The step integrates z itself (the explicit Euler, clamp and freeze of _advance below).
@@ -1595,7 +1597,7 @@ class IntegralScrewTrackingController(ScrewTrackingController):
         return tau
 
     def _compiled_failure(self, code, t, q, qd):
-        from .. import _law_kernels as lk
+        from .._compiled import law_kernels as lk
 
         if code == lk.NOT_MONOTONIC:
             self._refuse(float(t), float(self._law[lk.T_PREV]))

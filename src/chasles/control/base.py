@@ -46,11 +46,14 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .. import dynamics, fast, geometry, se3
+from .. import se3
+from .._compiled import api as fast
+from ..algorithms import dynamics, geometry
+from ..algorithms.geometry import SINGULAR_THRESHOLD
+from ..algorithms.task import INVERSES, TASK_COMPONENTS, TASKS, start_velocity, task_map, task_rows
 from ..errors import SingularConfigurationError
-from ..geometry import SINGULAR_THRESHOLD
-from ..robot import SerialRobot
-from .task import INVERSES, TASK_COMPONENTS, TASKS, Posture, check_null_space, start_velocity, task_map, task_rows
+from ..model.robot import SerialRobot
+from .posture import Posture, check_null_space
 
 __all__ = ["METHODS", "SINGULARITY_MODES", "SINGULAR_THRESHOLD", "Controller", "Diagnostics", "TwistLaw"]
 
@@ -435,14 +438,14 @@ class TwistLaw:
             A bound method, not a closure: a copied or unpickled controller
             then updates its own array.
         """
-        from .. import _law_kernels as lk
+        from .._compiled import law_kernels as lk
 
         law[lk.KIND] = lk.AFFINE
         return self._update_rate
 
     def _update_rate(self, t, q, qd) -> None:
         """Write the law's ``dV*/dt`` evaluated in Python (``r0``; gain 0 unless affine)."""
-        from .. import _law_kernels as lk
+        from .._compiled import law_kernels as lk
 
         law = self._law
         affine = self.affine_twist_rate(t)
@@ -456,7 +459,7 @@ class TwistLaw:
 
     def _update_null(self, t, q, qd) -> None:
         """Write the null-space acceleration of a task the step does not compute."""
-        from .. import _law_kernels as lk
+        from .._compiled import law_kernels as lk
 
         n = self._n
         q, qd = self._state(q, qd)
@@ -481,7 +484,7 @@ class TwistLaw:
 
     def _compile(self) -> None:
         """Pack the law for :func:`chasles._law_kernels.law_step_one` (at the first ``torque`` call)."""
-        from .. import _law_kernels as lk
+        from .._compiled import law_kernels as lk
 
         model = self.model
         n = model.n
@@ -599,7 +602,7 @@ class TwistLaw:
 
     def _compiled_failure(self, code, t, q, qd):
         """Raise the error that says why the compiled step returned ``code``."""
-        from .. import _law_kernels as lk
+        from .._compiled import law_kernels as lk
 
         t = se3.as_real(t, "t")
         if not np.isfinite(t):

@@ -16,10 +16,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import dynamics, fast, se3
-from ..ik import joint_state
+from .. import se3
+from .._compiled import api as fast
+from ..algorithms import dynamics
+from ..algorithms.ik import joint_state
+from ..algorithms.task import task_rows
 from .base import TwistLaw, check_gain, check_model, check_path
-from .task import task_rows
 
 __all__ = ["ComputedTorqueController", "InverseDynamicsController", "TaskSpaceInverseDynamicsController"]
 

@@ -35,7 +35,7 @@ _ZERO = np.zeros(6)  # writable: the compiled kernels take only writable arrays 
 
 def _affine_law(law, r0, r1, gain):
     """Pack ``dV*/dt = r0 + t r1 - gain V`` for the compiled step; nothing changes per call."""
-    from .. import _law_kernels as lk
+    from .._compiled import law_kernels as lk
 
     law[lk.KIND] = lk.AFFINE
     law[lk.R0 : lk.R0 + 6] = r0

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import fast, se3
+from .. import se3
+from .._compiled import api as fast
 from .base import TwistLaw, check_gain, check_path
 
 __all__ = ["ScrewTrackingController"]
@@ -17,8 +18,8 @@ def _tracking_law(law, path, kp, kv) -> bool:
     False); any other path needs ``g_d``, ``V_d``, ``dV_d`` written before each
     call (returns True).
     """
-    from .. import _law_kernels as lk
-    from ..paths import ScrewPath
+    from .._compiled import law_kernels as lk
+    from ..motion.paths import ScrewPath
 
     law[lk.KP], law[lk.KV] = kp, kv
     if type(path) is ScrewPath and path.timing in lk.TIMING_CODES:
@@ -118,7 +119,7 @@ class ScrewTrackingController(TwistLaw):
 
     def _update_reference(self, t, q, qd) -> None:
         """Write ``g_d(t)``, ``V_d``, ``dV_d`` of a path without a compiled form."""
-        from .. import _law_kernels as lk
+        from .._compiled import law_kernels as lk
 
         law, path = self._law, self.path
         law[lk.GD : lk.GD + 12] = path.pose(t)[:3].ravel()

@@ -1,0 +1,904 @@
+"""Numba-compiled control step of the adaptive screw tracking law: one call per ``torque`` (private).
+
+:class:`chasles.control.adaptive.AdaptiveScrewTrackingController` packs its
+law once into a flat ``law`` array (the layout below, offsets by
+:func:`offsets`) and calls :func:`adaptive_law_one` on every ``torque``. The
+call does what the law's ``"numpy"`` method does in Python, in order:
+
+1. refuses a ``t`` before the previous call's (:data:`NOT_MONOTONIC`);
+2. advances the estimate by the previous call's gradient (explicit Euler with
+   ``Gamma``, scaled down to ``max_rate``, projected onto each body's
+   consistent set and the friction box), counting the limited and projected
+   steps;
+3. evaluates ``g_d(t)``, ``V_d``, ``dV_d`` of a :class:`~chasles.paths.ScrewPath`
+   (:func:`chasles._law_kernels._desired_pose`; other paths are written into
+   the same slots by Python), and the posture's null-space reference;
+4. the law: ``q_r``, ``qd_r``, ``s``, ``a = qd_r - k s`` (six joints: ``J^-1``;
+   otherwise the pseudo-inverse of ``B = T J``), then ``tau = Ya theta_hat``
+   and the gradient ``Ya' s`` by one recursion over the bodies, without
+   forming ``Ya`` (each body's force regressor contracted with its parameters
+   for ``tau`` and with the accumulated sliding twist for the gradient);
+5. the torque limits, the deadzone and "no adaptation while saturated", and
+   the diagnostics (``Diagnostics.counts``).
+
+Below the singular-value threshold it returns :data:`SINGULAR` after step 2
+(the caller then raises or damps with the numpy law). The numbers are those
+of the numpy reference to round-off (tests/test_adaptive.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import float64, int64, njit
+
+from . import adaptive_layout as _layout
+from . import jit_cache as _jit_cache
+from . import kernels as _kernels
+from . import law_kernels as _law_kernels
+from . import law_kernels as lk
+from . import regressor_kernels as _regressor_kernels
+from . import se3_kernels as _se3_kernels
+from .adaptive_layout import (
+    A_ADAPT,
+    A_ALL,
+    A_ANGULAR,
+    A_DEADZONE,
+    A_FBOUND,
+    A_FMODE,
+    A_FREE,
+    A_GAMMA_F,
+    A_GRAVITY,
+    A_K,
+    A_LAM,
+    A_LIMITS,
+    A_M,
+    A_MAX_RATE,
+    A_N,
+    A_NB,
+    A_NI,
+    A_NROWS,
+    A_NULL,
+    A_PATH,
+    A_PKD,
+    A_PKP,
+    A_PLG,
+    A_ROWS,
+    A_SQUARE,
+    A_THRESHOLD,
+    BODY_WIDTH,
+    LAW_SECONDS,
+    NULL_POSTURE,
+    NULL_ZERO,
+    P_NOT_MONOTONIC,
+    P_SINGULAR,
+    S_HAS_PREV,
+    S_PENDING,
+    S_PROJ,
+    S_RATE,
+    S_REST_SET,
+    S_SAT,
+    S_T_PREV,
+)
+from .adaptive_layout import offsets as _offsets
+from .kernels import (
+    _all_finite,
+    _cholesky_apply,
+    _cholesky_factor,
+    _jacobi_sigma_min6,
+    _jacobi_sigma_min_rows,
+    _lu_solve,
+    _smallest_eigenvalue_spd,
+)
+from .regressor_kernels import (
+    _bracket_add,
+    _cr,
+    _exp_into,
+    _left_jacobian_solve,
+    _pseudo_inertia_into,
+    _theta_from_pseudo_inertia,
+    _to_frame,
+    _tool_rows,
+)
+from .se3_kernels import _log_into
+
+
+def _anchor():
+    """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
+
+
+_jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _law_kernels, _regressor_kernels, _se3_kernels))
+
+_OPTS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+
+# ------------------------------------------------------------ law layout
+# The layout (pure Python, so that the law packs without numba) is chasles._adaptive_layout's; its path
+# slots must be _law_kernels'.
+
+for _name in ("TIMING", "DURATION", "ACCELERATION", "SCREW", "START", "GD", "VD", "DVD", "SINGULAR", "NOT_MONOTONIC"):
+    assert getattr(lk, _name) == getattr(_layout, "P_" + _name), _name  # the path slots are _law_kernels'
+assert lk.JOINTS <= A_N
+assert lk.TIMING_CODES == _layout.TIMING_CODES
+offsets = njit(**_OPTS)(_offsets)
+SINGULAR = P_SINGULAR
+NOT_MONOTONIC = P_NOT_MONOTONIC
+
+
+# ------------------------------------------------------------ small helpers
+@njit(**_OPTS)
+def _ad_apply(P, V, out):
+    # Ad(P) V for P a (3, 4) [R | p]: (R w, p x R w + R v)
+    w0 = P[0, 0] * V[0] + P[0, 1] * V[1] + P[0, 2] * V[2]
+    w1 = P[1, 0] * V[0] + P[1, 1] * V[1] + P[1, 2] * V[2]
+    w2 = P[2, 0] * V[0] + P[2, 1] * V[1] + P[2, 2] * V[2]
+    c0, c1, c2 = _cr(P[0, 3], P[1, 3], P[2, 3], w0, w1, w2)
+    out[3] = P[0, 0] * V[3] + P[0, 1] * V[4] + P[0, 2] * V[5] + c0
+    out[4] = P[1, 0] * V[3] + P[1, 1] * V[4] + P[1, 2] * V[5] + c1
+    out[5] = P[2, 0] * V[3] + P[2, 1] * V[4] + P[2, 2] * V[5] + c2
+    out[0], out[1], out[2] = w0, w1, w2
+
+
+@njit(**_OPTS)
+def _inertia_apply(th, o, V, out):
+    # N(theta) V = (Io w + h x v, m v + w x h), theta = law[o:o+10] = (m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)
+    m, h0, h1, h2 = th[o], th[o + 1], th[o + 2], th[o + 3]
+    ixx, ixy, iyy, ixz, iyz, izz = th[o + 4], th[o + 5], th[o + 6], th[o + 7], th[o + 8], th[o + 9]
+    w0, w1, w2, v0, v1, v2 = V[0], V[1], V[2], V[3], V[4], V[5]
+    a0, a1, a2 = _cr(h0, h1, h2, v0, v1, v2)
+    b0, b1, b2 = _cr(w0, w1, w2, h0, h1, h2)
+    out[0] = ixx * w0 + ixy * w1 + ixz * w2 + a0
+    out[1] = ixy * w0 + iyy * w1 + iyz * w2 + a1
+    out[2] = ixz * w0 + iyz * w1 + izz * w2 + a2
+    out[3] = m * v0 + b0
+    out[4] = m * v1 + b1
+    out[5] = m * v2 + b2
+
+
+@njit(**_OPTS)
+def _ad_T_add(x, h, scale, out):
+    # out -= scale ad(x)' h,  ad(x)' h = (-w x ha - v x hl, -w x hl)
+    w0, w1, w2, v0, v1, v2 = x[0], x[1], x[2], x[3], x[4], x[5]
+    a0, a1, a2, l0, l1, l2 = h[0], h[1], h[2], h[3], h[4], h[5]
+    out[0] += scale * ((w1 * a2 - w2 * a1) + (v1 * l2 - v2 * l1))
+    out[1] += scale * ((w2 * a0 - w0 * a2) + (v2 * l0 - v0 * l2))
+    out[2] += scale * ((w0 * a1 - w1 * a0) + (v0 * l1 - v1 * l0))
+    out[3] += scale * (w1 * l2 - w2 * l1)
+    out[4] += scale * (w2 * l0 - w0 * l2)
+    out[5] += scale * (w0 * l1 - w1 * l0)
+
+
+@njit(**_OPTS)
+def _momentum_T_add(V, u, scale, out, o):
+    # out[o:o+10] += scale K(V)' u, with N(theta) V = K(V) theta
+    w0, w1, w2, v0, v1, v2 = V[0], V[1], V[2], V[3], V[4], V[5]
+    a0, a1, a2, l0, l1, l2 = u[0], u[1], u[2], u[3], u[4], u[5]
+    out[o] += scale * (l0 * v0 + l1 * v1 + l2 * v2)
+    out[o + 1] += scale * (-a1 * v2 + a2 * v1 + l1 * w2 - l2 * w1)
+    out[o + 2] += scale * (a0 * v2 - a2 * v0 - l0 * w2 + l2 * w0)
+    out[o + 3] += scale * (-a0 * v1 + a1 * v0 + l0 * w1 - l1 * w0)
+    out[o + 4] += scale * (a0 * w0)
+    out[o + 5] += scale * (a0 * w1 + a1 * w0)
+    out[o + 6] += scale * (a1 * w1)
+    out[o + 7] += scale * (a0 * w2 + a2 * w0)
+    out[o + 8] += scale * (a1 * w2 + a2 * w1)
+    out[o + 9] += scale * (a2 * w2)
+
+
+@njit(**_OPTS)
+def _body_terms(P, Vx, Vy, dV, W, th, o, tmp, F, grad, go, with_grad):
+    """One body at frame ``P`` (3, 4): its wrench ``Y_b theta`` in the base frame into ``F``; ``grad[go:] = Y_b' s``.
+
+    ``Y_b`` is its Slotine-Li force regressor ``K(a) - (ad(x)' K(y) + ad(y)' K(x)) / 2`` in its own frame
+    (``x, y, a`` the body-frame ``Vx, Vy, dV``), ``W`` the accumulated ``sum_j s_j S_j`` of its joints.
+    """
+    x = tmp[0]
+    y = tmp[1]
+    a = tmp[2]
+    f = tmp[3]
+    h = tmp[4]
+    _to_frame(P, Vx, x)
+    _to_frame(P, Vy, y)
+    _to_frame(P, dV, a)
+    _inertia_apply(th, o, a, f)
+    _inertia_apply(th, o, y, h)
+    _ad_T_add(x, h, 0.5, f)
+    _inertia_apply(th, o, x, h)
+    _ad_T_add(y, h, 0.5, f)
+    # to the base frame: (R m + p x R f, R f)
+    for i in range(3):
+        F[3 + i] = P[i, 0] * f[3] + P[i, 1] * f[4] + P[i, 2] * f[5]
+        F[i] = P[i, 0] * f[0] + P[i, 1] * f[1] + P[i, 2] * f[2]
+    c0, c1, c2 = _cr(P[0, 3], P[1, 3], P[2, 3], F[3], F[4], F[5])
+    F[0] += c0
+    F[1] += c1
+    F[2] += c2
+    if with_grad:
+        # Y_b' w = K(a)' w - K(y)' [x, w] / 2 - K(x)' [y, w] / 2,  w = W in the body frame
+        w = tmp[3]
+        _to_frame(P, W, w)
+        for c in range(10):
+            grad[go + c] = 0.0
+        _momentum_T_add(a, w, 1.0, grad, go)
+        for c in range(6):
+            h[c] = 0.0
+        _bracket_add(x, w, 1.0, h)
+        _momentum_T_add(y, h, -0.5, grad, go)
+        for c in range(6):
+            h[c] = 0.0
+        _bracket_add(y, w, 1.0, h)
+        _momentum_T_add(x, h, -0.5, grad, go)
+
+
+# ------------------------------------------------------------ the estimate
+@njit(**_OPTS)
+def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step, work):
+    """``theta -= dt Gamma grad``, rate-limited, projected (bodies, friction box); counts into law."""
+    for b in range(nb):
+        ob = o_bodies + BODY_WIDTH * b
+        start = int(law[ob])
+        G = ob + 4
+        for i in range(10):
+            acc = 0.0
+            for j in range(10):
+                acc += law[G + 10 * i + j] * law[o_grad + start + j]
+            step[start + i] = -dt * acc
+    gf = law[A_GAMMA_F]
+    for i in range(ni, m):
+        step[i] = -dt * gf * law[o_grad + i]
+    r2 = 0.0
+    for b in range(nb):
+        ob = o_bodies + BODY_WIDTH * b
+        start = int(law[ob])
+        L = ob + 104
+        for i in range(10):
+            acc = 0.0
+            for j in range(10):
+                acc += law[L + 10 * i + j] * step[start + j]
+            r2 += acc * acc
+    rate = math.sqrt(r2) / dt
+    scale = 1.0
+    if rate > law[A_MAX_RATE]:
+        scale = law[A_MAX_RATE] / rate
+        law[S_RATE] += 1.0
+    for i in range(m):
+        law[o_theta + i] += scale * step[i]
+    projected = False
+    for b in range(nb):
+        ob = o_bodies + BODY_WIDTH * b
+        start, length, low, total = int(law[ob]), law[ob + 1], law[ob + 2], law[ob + 3]
+        if not _inside(law, o_theta + start, length, low, total):
+            projected |= _project_body(law, o_theta + start, length, low, total, work, law[ob + 204 : ob + 221])
+    bound = law[A_FBOUND]
+    for i in range(ni, m):
+        x = law[o_theta + i]
+        if x < 0.0:
+            law[o_theta + i] = 0.0
+            projected = True
+        elif x > bound:
+            law[o_theta + i] = bound
+            projected = True
+    if projected:
+        law[S_PROJ] += 1.0
+
+
+@njit(**_OPTS)
+def _inside(th, o, length, low, total):
+    """Whether the body ``th[o:o+10]`` is clearly inside ``{J_l >= low, tr J_l <= total}`` (Cholesky of
+    ``J_l - low I``); ``False`` sends it to :func:`_project_body`, which decides by the eigenvalues."""
+    m = th[o]
+    h0, h1, h2 = th[o + 1], th[o + 2], th[o + 3]
+    ixx, ixy, iyy, ixz, iyz, izz = th[o + 4], th[o + 5], th[o + 6], th[o + 7], th[o + 8], th[o + 9]
+    half = 0.5 * (ixx + iyy + izz)
+    l2 = length * length
+    a00, a11, a22 = (half - ixx) / l2, (half - iyy) / l2, (half - izz) / l2
+    if a00 + a11 + a22 + m > total:
+        return False
+    a00 -= low
+    a11 -= low
+    a22 -= low
+    a33 = m - low
+    a10, a20, a21 = -ixy / l2, -ixz / l2, -iyz / l2
+    a30, a31, a32 = h0 / length, h1 / length, h2 / length
+    # Cholesky with a margin: every pivot clearly positive
+    tol = 1e-12 * (abs(a00) + abs(a11) + abs(a22) + abs(a33) + 1e-300)
+    if a00 <= tol:
+        return False
+    l00 = math.sqrt(a00)
+    l10, l20, l30 = a10 / l00, a20 / l00, a30 / l00
+    d1 = a11 - l10 * l10
+    if d1 <= tol:
+        return False
+    l11 = math.sqrt(d1)
+    l21 = (a21 - l20 * l10) / l11
+    l31 = (a31 - l30 * l10) / l11
+    d2 = a22 - l20 * l20 - l21 * l21
+    if d2 <= tol:
+        return False
+    l22 = math.sqrt(d2)
+    l32 = (a32 - l30 * l20 - l31 * l21) / l22
+    d3 = a33 - l30 * l30 - l31 * l31 - l32 * l32
+    return d3 > tol
+
+
+@njit(**_OPTS)
+def _eigh4(A, U):
+    """Eigen-decomposition of a symmetric 4x4 ``A`` (overwritten: its diagonal becomes the eigenvalues) by
+    cyclic Jacobi rotations, ``U`` the eigenvectors (columns); accurate to round-off, no allocation."""
+    for i in range(4):
+        for j in range(4):
+            U[i, j] = 1.0 if i == j else 0.0
+    norm2 = 0.0
+    for p in range(4):
+        for q in range(4):
+            norm2 += A[p, q] * A[p, q]
+    tiny = 1e-15 * math.sqrt(norm2)  # an entry at round-off of |A| is zero
+    for _ in range(30):
+        rotated = False
+        for p in range(3):
+            for q in range(p + 1, 4):
+                apq = A[p, q]
+                if abs(apq) <= tiny:
+                    continue
+                rotated = True
+                theta = (A[q, q] - A[p, p]) / (2.0 * apq)
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                tau = s / (1.0 + c)
+                # A <- R' A R, R the rotation in (p, q) that zeroes A[p, q] (Numerical Recipes' update)
+                A[p, p] -= t * apq
+                A[q, q] += t * apq
+                A[p, q] = 0.0
+                A[q, p] = 0.0
+                for k in range(4):
+                    if k != p and k != q:
+                        g, h = A[k, p], A[k, q]
+                        A[k, p] = A[p, k] = g - s * (h + g * tau)
+                        A[k, q] = A[q, k] = h + s * (g - h * tau)
+                    g, h = U[k, p], U[k, q]
+                    U[k, p] = g - s * (h + g * tau)
+                    U[k, q] = h + s * (g - h * tau)
+        if not rotated:
+            break
+
+
+@njit(**_OPTS)
+def _project_body(theta, start, length, low, total, work, last):
+    """:func:`chasles._regressor_kernels.project_body` with the 4x4 eigen-decomposition by Jacobi rotations.
+
+    ``work`` is (14, 4) scratch; ``last`` (17,) keeps the eigenvectors of the previous call (``last[16]``
+    1.0 once set): the rotations start from them, so that a body that stays on the boundary of its set
+    (a payload estimate near a point mass) needs one or two sweeps instead of five. The eigenvectors are
+    re-orthonormalised (Gram-Schmidt) before they are kept.
+    """
+    l2 = length * length
+    J = work[0:4]
+    U = work[4:8]
+    lam = work[8]
+    u = work[9]
+    _pseudo_inertia_into(theta, start, length, J)
+    if last[16] != 0.0:
+        # A = V' J V, V the previous eigenvectors: nearly diagonal when the body moved little
+        B = work[10:14]
+        for i in range(4):
+            for j in range(4):
+                x = 0.0
+                for k in range(4):
+                    x += J[i, k] * last[4 * k + j]
+                B[i, j] = x
+        for i in range(4):
+            for j in range(4):
+                x = 0.0
+                for k in range(4):
+                    x += last[4 * k + i] * B[k, j]
+                J[i, j] = x
+        for i in range(4):
+            for j in range(i):
+                x = 0.5 * (J[i, j] + J[j, i])
+                J[i, j] = x
+                J[j, i] = x
+        _eigh4(J, B)
+        for i in range(4):
+            for j in range(4):
+                x = 0.0
+                for k in range(4):
+                    x += last[4 * i + k] * B[k, j]
+                U[i, j] = x
+    else:
+        _eigh4(J, U)
+    # keep U, orthonormalised, for the next call
+    for j in range(4):
+        for k in range(j):
+            d = U[0, j] * U[0, k] + U[1, j] * U[1, k] + U[2, j] * U[2, k] + U[3, j] * U[3, k]
+            for i in range(4):
+                U[i, j] -= d * U[i, k]
+        nrm = math.sqrt(U[0, j] * U[0, j] + U[1, j] * U[1, j] + U[2, j] * U[2, j] + U[3, j] * U[3, j])
+        for i in range(4):
+            U[i, j] /= nrm
+            last[4 * i + j] = U[i, j]
+    last[16] = 1.0
+    lo = math.inf
+    tot = 0.0
+    for i in range(4):
+        lam[i] = J[i, i]
+        lo = min(lo, lam[i])
+        tot += lam[i]
+    if lo >= low and tot <= total:
+        return False
+    tot = 0.0
+    for i in range(4):
+        tot += max(lam[i], low)
+    nu = 0.0
+    if tot > total:
+        # water-filling on the values sorted in decreasing order
+        for i in range(4):
+            u[i] = lam[i]
+        for i in range(1, 4):
+            x = u[i]
+            j = i - 1
+            while j >= 0 and u[j] < x:
+                u[j + 1] = u[j]
+                j -= 1
+            u[j + 1] = x
+        for k in range(1, 5):
+            head = 0.0
+            for i in range(k):
+                head += u[i]
+            nu = (head + (4 - k) * low - total) / k
+            if k == 4 or u[k] - nu <= low:
+                break
+    for i in range(4):
+        lam[i] = max(lam[i] - nu, low)
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for c in range(4):
+                acc += U[i, c] * lam[c] * U[j, c]
+            J[i, j] = acc
+    _theta_from_pseudo_inertia(J, l2, length, theta, start)
+    return True
+
+
+# ------------------------------------------------------------ the step
+@njit(**_OPTS)
+def adaptive_law(law, t, q, qd, tau, diag, w):
+    """One control step (see the module's docstring); ``w`` is scratch of :func:`new_scratch`. Returns 0,
+    :data:`SINGULAR` or :data:`NOT_MONOTONIC`."""
+    n = q.shape[0]
+    m = int(law[A_M])
+    ni = int(law[A_NI])
+    nb = int(law[A_NB])
+    (o_scr, o_home, o_links, o_arm, o_visc, o_coul, o_cvel, o_smooth, o_lim, o_rest, o_plo, o_phi, o_z, o_dz,
+     o_theta, o_grad, o_step, o_bodies, _) = offsets(n, m, nb)  # fmt: skip
+    # 1. the clock
+    if law[S_HAS_PREV] != 0.0 and t < law[S_T_PREV]:
+        return NOT_MONOTONIC
+    # 2. the estimate, by the previous call's gradient
+    if law[S_PENDING] != 0.0 and law[S_HAS_PREV] != 0.0:
+        dt = t - law[S_T_PREV]
+        if dt != 0.0:
+            _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, law[o_step : o_step + m], w[1:15, 0:4])
+    # 3. the desired motion
+    if law[A_PATH] != 0.0:
+        lk._desired_pose(law, t, w[1:5, 0:6])
+    # rows: 0 scratch; 5..5+n S_i | Jd_i; then P_i (3 rows each, i = 0..n: n the tool)
+    rS = 5
+    rP = rS + n
+    rv = rP + 3 * (n + 1)
+    V = w[rv, 0:6]
+    e = w[rv + 1, 0:6]
+    Wd = w[rv + 2, 0:6]
+    AdV = w[rv + 3, 0:6]
+    edot = w[rv + 4, 0:6]
+    Vr = w[rv + 5, 0:6]
+    dVr = w[rv + 6, 0:6]
+    r = w[rv + 7, 0:6]
+    qr = w[rv + 8, 0:n]
+    acc = w[rv + 9, 0:n]
+    s = w[rv + 10, 0:n]
+    Vx = w[rv + 11, 0:6]
+    Vy = w[rv + 12, 0:6]
+    dV = w[rv + 13, 0:6]
+    Wacc = w[rv + 14, 0:6]
+    Fb = w[rv + 15, 0:6]
+    Fsum = w[rv + 16, 0:6]
+    yf = w[rv + 17, 0:6]
+    dyf = w[rv + 18, 0:6]
+    mu = w[rv + 19, 0:6]
+    nu = w[rv + 20, 0:6]
+    xv = w[rv + 21, 0:n]
+    tmp = w[rv + 22 : rv + 27, 0:6]
+    v1 = w[rv + 27, 0:6]
+    v2 = w[rv + 28, 0:6]
+    rB = rv + 29
+    # kinematics: S_i = Ad(P_{i-1}) s_i(0), Jd_i = [V_{i-1}, S_i], P_i = P_{i-1} exp(q_i s_i(0))
+    P = w[rB : rB + 4, 0:4]
+    E4 = w[rB + 4 : rB + 8, 0:4]
+    nxt = w[rB + 8 : rB + 12, 0:4]
+    for i in range(4):
+        for j in range(4):
+            P[i, j] = 1.0 if i == j else 0.0
+    for c in range(6):
+        V[c] = 0.0
+    for i in range(n):
+        s0 = law[o_scr + 6 * i : o_scr + 6 * i + 6]
+        Si = w[rS + i, 0:6]
+        Ji = w[rS + i, 6:12]
+        _ad_apply(P, s0, Si)
+        for c in range(6):
+            Ji[c] = 0.0
+        _bracket_add(V, Si, 1.0, Ji)
+        for c in range(6):
+            V[c] += Si[c] * qd[i]
+        _exp_into(s0, q[i], E4)
+        for a_ in range(3):
+            for b_ in range(4):
+                x = P[a_, 0] * E4[0, b_] + P[a_, 1] * E4[1, b_] + P[a_, 2] * E4[2, b_]
+                if b_ == 3:
+                    x += P[a_, 3]
+                nxt[a_, b_] = x
+        for a_ in range(3):
+            for b_ in range(4):
+                P[a_, b_] = nxt[a_, b_]
+                w[rP + 3 * i + a_, b_] = nxt[a_, b_]
+    # the tool pose g = P_n home
+    g = w[rP + 3 * n : rP + 3 * n + 3, 0:4]
+    for a_ in range(3):
+        for b_ in range(4):
+            x = P[a_, 0] * law[o_home + b_] + P[a_, 1] * law[o_home + 4 + b_] + P[a_, 2] * law[o_home + 8 + b_]
+            if b_ == 3:
+                x += P[a_, 3]
+            g[a_, b_] = x
+    lam, k = law[A_LAM], law[A_K]
+    square = law[A_SQUARE] != 0.0
+    nrows = int(law[A_NROWS])
+    angular = int(law[A_ANGULAR])
+    GD, VD, DVD = lk.GD, lk.VD, lk.DVD
+    if nrows == 6 or angular == 1:
+        # E = g_d g^-1: R_E = R_d R', p_E = p_d - R_E p
+        E = w[rB + 12 : rB + 15, 0:4]
+        for a_ in range(3):
+            for b_ in range(3):
+                E[a_, b_] = (
+                    law[GD + 4 * a_] * g[b_, 0] + law[GD + 4 * a_ + 1] * g[b_, 1] + law[GD + 4 * a_ + 2] * g[b_, 2]
+                )
+        for a_ in range(3):
+            E[a_, 3] = law[GD + 4 * a_ + 3] - (E[a_, 0] * g[0, 3] + E[a_, 1] * g[1, 3] + E[a_, 2] * g[2, 3])
+        _log_into(E, e)
+        # back = Ad(E^-1) = Ad([R_E' | -R_E' p_E])
+        Einv = w[rB + 15 : rB + 18, 0:4]
+        for a_ in range(3):
+            for b_ in range(3):
+                Einv[a_, b_] = E[b_, a_]
+        for a_ in range(3):
+            Einv[a_, 3] = -(E[0, a_] * E[0, 3] + E[1, a_] * E[1, 3] + E[2, a_] * E[2, 3])
+        _ad_apply(Einv, law[VD : VD + 6], Wd)
+        _ad_apply(E, V, AdV)
+        for c in range(6):
+            r[c] = law[VD + c] - AdV[c]
+        _left_jacobian_solve(e, r, edot)
+        _ad_apply(Einv, law[DVD : DVD + 6], dVr)
+        for c in range(6):
+            dVr[c] += lam * edot[c]
+            Vr[c] = Wd[c] + lam * e[c]
+        _bracket_add(V, Wd, 1.0, dVr)
+    if square:
+        # sigma_min(J) as chasles._kernels._square_step
+        G = w[rB + 18 : rB + 24, 0:6]
+        for a_ in range(6):
+            for b_ in range(a_ + 1):
+                x = 0.0
+                for i in range(6):
+                    x += w[rS + i, a_] * w[rS + i, b_]
+                G[a_, b_] = x
+                G[b_, a_] = x
+        lmin, mean = _smallest_eigenvalue_spd(G, v1, v2)
+        if lmin > 1e-3 * mean:
+            sigma = math.sqrt(lmin)
+        else:
+            Bt = w[rB + 18 : rB + 24, 0:6]
+            for i in range(6):
+                for c in range(6):
+                    Bt[i, c] = w[rS + i, c]
+            sigma, _ = _jacobi_sigma_min6(Bt, 1e-8)
+        if sigma < law[A_THRESHOLD]:
+            diag[lk.D_LAST] = sigma
+            return SINGULAR
+        A = w[rB + 18 : rB + 24, 0:6]
+        for i in range(6):
+            for c in range(6):
+                A[c, i] = w[rS + i, c]
+        for c in range(6):
+            qr[c] = Vr[c]
+        _lu_solve(A, qr)
+        for i in range(6):
+            for c in range(6):
+                dVr[c] -= qr[i] * w[rS + i, 6 + c]
+        for i in range(6):
+            for c in range(6):
+                A[c, i] = w[rS + i, c]
+        for c in range(6):
+            acc[c] = dVr[c]
+        _lu_solve(A, acc)
+    else:
+        sigma = _task_reference(law, w, n, rS, rB, g, V, Vr, dVr, yf, dyf, lam, o_z, o_dz, q, qd, o_rest, o_plo,
+                                o_phi, qr, acc, mu, nu, xv, v1, v2)  # fmt: skip
+        if sigma < law[A_THRESHOLD]:
+            diag[lk.D_LAST] = sigma
+            return SINGULAR
+    for i in range(n):
+        s[i] = qd[i] - qr[i]
+        acc[i] = acc[i] - k * s[i]
+    # 4. tau = Ya theta_hat (+ armature, friction), gradient Ya' s: one pass over the bodies
+    all_links = law[A_ALL] != 0.0
+    for c in range(6):
+        Vx[c] = 0.0
+        Vy[c] = 0.0
+        dV[c] = 0.0
+        Wacc[c] = 0.0
+    dV[3], dV[4], dV[5] = -law[A_GRAVITY], -law[A_GRAVITY + 1], -law[A_GRAVITY + 2]
+    Fl = w[rB + 42 : rB + 42 + n, 0:6]  # each link's wrench, base frame
+    for i in range(n):
+        Si = w[rS + i, 0:6]
+        for c in range(6):
+            dV[c] += Si[c] * acc[i]
+        _bracket_add(Vx, Si, 0.5 * qr[i], dV)
+        _bracket_add(Vy, Si, 0.5 * qd[i], dV)
+        for c in range(6):
+            Vx[c] += Si[c] * qd[i]
+            Vy[c] += Si[c] * qr[i]
+            Wacc[c] += Si[c] * s[i]
+        Pi = w[rP + 3 * i : rP + 3 * i + 3, 0:4]
+        if all_links:
+            _body_terms(Pi, Vx, Vy, dV, Wacc, law, o_theta + 10 * i, tmp, Fl[i], law, o_grad + 10 * i, True)
+        else:
+            _body_terms(Pi, Vx, Vy, dV, Wacc, law, o_links + 10 * i, tmp, Fl[i], law, o_grad, False)
+    for c in range(6):
+        Fsum[c] = 0.0
+    if not all_links:  # the payload, at the tool frame
+        _body_terms(g, Vx, Vy, dV, Wacc, law, o_theta, tmp, Fb, law, o_grad, True)
+        for c in range(6):
+            Fsum[c] = Fb[c]
+    for i in range(n - 1, -1, -1):
+        x = law[o_arm + i] * acc[i]
+        for c in range(6):
+            Fsum[c] += Fl[i, c]
+            x += w[rS + i, c] * Fsum[c]
+        tau[i] = x
+    fmode = int(law[A_FMODE])
+    if fmode > 0:
+        for j in range(n):
+            x = qd[j]
+            if law[o_smooth + j] != 0.0 or fmode == 2:
+                shape = math.tanh(x / law[o_cvel + j])
+            else:
+                shape = 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+            if fmode == 1:
+                tau[j] += law[o_visc + j] * x + law[o_coul + j] * shape
+            else:
+                tau[j] += law[o_theta + ni + j] * x + law[o_theta + ni + n + j] * shape
+                law[o_grad + ni + j] = x * s[j]
+                law[o_grad + ni + n + j] = shape * s[j]
+    # 5. limits, deadzone, diagnostics
+    adapt = law[A_ADAPT] != 0.0
+    dz = law[A_DEADZONE]
+    if adapt and dz > 0.0:
+        s2 = 0.0
+        for i in range(n):
+            s2 += s[i] * s[i]
+        if math.sqrt(s2) < dz:
+            adapt = False
+    if law[A_LIMITS] != 0.0:
+        clipped = False
+        for i in range(n):
+            lim = law[o_lim + i]
+            if tau[i] > lim:
+                tau[i] = lim
+                clipped = True
+            elif tau[i] < -lim:
+                tau[i] = -lim
+                clipped = True
+        if clipped:
+            law[S_SAT] += 1.0
+            adapt = False
+    law[S_PENDING] = 1.0 if adapt else 0.0
+    law[S_T_PREV] = t
+    law[S_HAS_PREV] = 1.0
+    diag[lk.D_STEPS] += 1.0
+    diag[lk.D_SIGMA] = sigma
+    diag[lk.D_LAST] = sigma
+    if sigma < diag[lk.D_LOWEST]:
+        diag[lk.D_LOWEST] = sigma
+    return 0
+
+
+@njit(**_OPTS)
+def _task_reference(law, w, n, rS, rB, g, V, Vr, dVr, yf, dyf, lam, o_z, o_dz, q, qd, o_rest, o_plo, o_phi,
+                    qr, qdr, mu, nu, xv, v1, v2):  # fmt: skip
+    """``q_r``, ``qd_r`` of any joint count and task (``B = T J``, the pseudo-inverse); returns sigma_min of ``B``."""
+    nrows = int(law[A_NROWS])
+    angular = int(law[A_ANGULAR])
+    B = w[rB + 18 : rB + 18 + nrows, 0:n]
+    dB = w[rB + 24 : rB + 24 + nrows, 0:n]
+    G = w[rB + 30 : rB + 30 + nrows, 0:nrows]
+    y = v1
+    dy = v2
+    if nrows == 6:  # the full task: the spatial twist, as the six-joint law
+        for r in range(6):
+            y[r] = Vr[r]
+            dy[r] = dVr[r]
+            for i in range(n):
+                B[r, i] = w[rS + i, r]
+                dB[r, i] = w[rS + i, 6 + r]
+    else:
+        GD, VD, DVD = lk.GD, lk.VD, lk.DVD
+        R = g[:, 0:3]
+        wx, wy, wz = V[0], V[1], V[2]
+        pt0, pt1, pt2 = g[0, 3], g[1, 3], g[2, 3]
+        wd = (law[VD], law[VD + 1], law[VD + 2])
+        vd = (law[VD + 3], law[VD + 4], law[VD + 5])
+        dwd = (law[DVD], law[DVD + 1], law[DVD + 2])
+        dvd = (law[DVD + 3], law[DVD + 4], law[DVD + 5])
+        pd = (law[GD + 3], law[GD + 7], law[GD + 11])
+        c = _cr(wx, wy, wz, pt0, pt1, pt2)
+        dp = (V[3] + c[0], V[4] + c[1], V[5] + c[2])
+        c = _cr(*wd, *pd)
+        dpd = (vd[0] + c[0], vd[1] + c[1], vd[2] + c[2])
+        c = _cr(*dwd, *pd)
+        c2 = _cr(*wd, *dpd)
+        ddpd = (dvd[0] + c[0] + c2[0], dvd[1] + c[1] + c2[1], dvd[2] + c[2] + c2[2])
+        u = (dpd[0] + lam * (pd[0] - pt0), dpd[1] + lam * (pd[1] - pt1), dpd[2] + lam * (pd[2] - pt2))
+        du = (ddpd[0] + lam * (dpd[0] - dp[0]), ddpd[1] + lam * (dpd[1] - dp[1]), ddpd[2] + lam * (dpd[2] - dp[2]))
+        wv = (wx, wy, wz)
+        _tool_rows(R, wv, u, du, yf[3:6], dyf[3:6])
+        if angular == 2:  # the approach axis a = R e_k: omega_r = a x (ad_d + lam (a_d - a))
+            kx = int(law[A_FREE])
+            ax = (g[0, kx], g[1, kx], g[2, kx])
+            axd = (law[GD + kx], law[GD + 4 + kx], law[GD + 8 + kx])
+            da = _cr(*wv, *ax)
+            dad = _cr(*wd, *axd)
+            c = _cr(*dwd, *axd)
+            c2 = _cr(*wd, *dad)
+            ddad = (c[0] + c2[0], c[1] + c2[1], c[2] + c2[2])
+            ar = (dad[0] + lam * (axd[0] - ax[0]), dad[1] + lam * (axd[1] - ax[1]), dad[2] + lam * (axd[2] - ax[2]))
+            dar = (ddad[0] + lam * (dad[0] - da[0]), ddad[1] + lam * (dad[1] - da[1]), ddad[2] + lam * (dad[2] - da[2]))
+            c = _cr(*da, *ar)
+            c2 = _cr(*ax, *dar)
+            _tool_rows(R, wv, _cr(*ax, *ar), (c[0] + c2[0], c[1] + c2[1], c[2] + c2[2]), yf[0:3], dyf[0:3])
+        elif angular == 1:  # the rotation rows of the SE(3) law
+            _tool_rows(R, wv, (Vr[0], Vr[1], Vr[2]), (dVr[0], dVr[1], dVr[2]), yf[0:3], dyf[0:3])
+        else:
+            for r in range(3):
+                yf[r] = 0.0
+                dyf[r] = 0.0
+        # B = rows of Ad(g^-1) J, dB = rows of Ad(g^-1) (Jdot - ad(V) J)
+        col = mu
+        dcol = nu
+        spare = w[rB + 42 + n, 0:6]
+        for i in range(n):
+            _to_frame(g, w[rS + i, 0:6], col)
+            for r in range(6):
+                dcol[r] = w[rS + i, 6 + r]
+            _bracket_add(V, w[rS + i, 0:6], -1.0, dcol)
+            _to_frame(g, dcol, spare)
+            for r in range(nrows):
+                row = int(law[A_ROWS + r])
+                B[r, i] = col[row]
+                dB[r, i] = spare[row]
+        for r in range(nrows):
+            row = int(law[A_ROWS + r])
+            y[r] = yf[row]
+            dy[r] = dyf[row]
+    for a_ in range(nrows):
+        for b_ in range(a_ + 1):
+            x = 0.0
+            for c_ in range(n):
+                x += B[a_, c_] * B[b_, c_]
+            G[a_, b_] = x
+            G[b_, a_] = x
+    lmin, mean = _smallest_eigenvalue_spd(G, mu, nu)
+    if lmin > 1e-3 * mean:
+        sigma = math.sqrt(lmin)
+    else:
+        Bc = w[rB + 36 : rB + 36 + nrows, 0:n]
+        for a_ in range(nrows):
+            for c_ in range(n):
+                Bc[a_, c_] = B[a_, c_]
+        sigma = _jacobi_sigma_min_rows(Bc, 1e-8)
+    if sigma < law[A_THRESHOLD]:
+        return sigma
+    # the null-space reference rate z, dz/dt
+    z = law[o_z : o_z + n]
+    dz = law[o_dz : o_dz + n]
+    null = int(law[A_NULL])
+    if null == NULL_ZERO:
+        for i in range(n):
+            z[i] = 0.0
+            dz[i] = 0.0
+    elif null == NULL_POSTURE:
+        if law[S_REST_SET] == 0.0:
+            for i in range(n):
+                law[o_rest + i] = q[i]
+            law[S_REST_SET] = 1.0
+        kp, kd, lg = law[A_PKP], law[A_PKD], law[A_PLG]
+        for i in range(n):
+            zi = kp * (law[o_rest + i] - q[i])
+            dzi = -kp * qd[i]
+            if lg != 0.0:
+                lo, hi = law[o_plo + i], law[o_phi + i]
+                zi += lg * (max(lo - q[i], 0.0) - max(q[i] - hi, 0.0))
+                if q[i] < lo or q[i] > hi:
+                    dzi -= lg * qd[i]
+            z[i] = zi / kd
+            dz[i] = dzi / kd
+    # q_r = z + B' mu, (B B') mu = y - B z; qd_r = x + B' (B B')^-1 (dy - dB q_r - B x), x = dz + dB' mu
+    for a_ in range(nrows):
+        for b_ in range(a_ + 1):
+            x = 0.0
+            for c_ in range(n):
+                x += B[a_, c_] * B[b_, c_]
+            G[a_, b_] = x
+            G[b_, a_] = x
+    _cholesky_factor(G)
+    for r in range(nrows):
+        x = y[r]
+        for c_ in range(n):
+            x -= B[r, c_] * z[c_]
+        mu[r] = x
+    mu_ = mu[0:nrows]
+    _cholesky_apply(G, mu_)
+    for c_ in range(n):
+        a = z[c_]
+        b = dz[c_]
+        for r in range(nrows):
+            a += B[r, c_] * mu[r]
+            b += dB[r, c_] * mu[r]
+        qr[c_] = a
+        xv[c_] = b
+    for r in range(nrows):
+        x = dy[r]
+        for c_ in range(n):
+            x -= dB[r, c_] * qr[c_] + B[r, c_] * xv[c_]
+        nu[r] = x
+    nu_ = nu[0:nrows]
+    _cholesky_apply(G, nu_)
+    for c_ in range(n):
+        a = xv[c_]
+        for r in range(nrows):
+            a += B[r, c_] * nu[r]
+        qdr[c_] = a
+    return sigma
+
+
+@njit(**_OPTS)
+def scratch_rows(n):
+    """Rows of the step's scratch (its columns: ``max(n, 12)``)."""
+    return 80 + 5 * n
+
+
+_A1 = float64[::1]
+
+# adaptive_law_one compiles (or loads from the disk cache) as this module is imported: say so when the cache is cold.
+_jit_cache.announce_if_cold(offsets.py_func, "the control step of the adaptive law", LAW_SECONDS, whole_module=True)
+
+
+@njit(int64(_A1, float64, _A1, _A1, _A1, _A1), **_OPTS)
+def adaptive_law_one(law, t, q, qd, tau, diag):  # pragma: no cover - compiled
+    """:func:`adaptive_law` with fresh scratch; 0, :data:`SINGULAR`, :data:`NOT_MONOTONIC`, the 1-based
+    position of a non-finite ``q`` (1) or ``qd`` (2), or -1 on a wrong shape or a non-finite ``t``."""
+    n = int(law[A_N])
+    if (
+        q.shape[0] != n
+        or qd.shape[0] != n
+        or tau.shape[0] != n
+        or diag.shape[0] < lk.DIAG_WIDTH
+        or not math.isfinite(t)
+    ):
+        return -1
+    if not _all_finite(q):
+        return 1
+    if not _all_finite(qd):
+        return 2
+    w = np.empty((scratch_rows(n), max(n, 12)))
+    return adaptive_law(law, t, q, qd, tau, diag, w)

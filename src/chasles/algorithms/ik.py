@@ -1,0 +1,290 @@
+"""Numerical inverse kinematics and joint trajectories of a path.
+
+The geodesic laws need none of this: it serves the baselines of the paper's
+section 4 (computed torque, joint-space inverse dynamics), which need the
+joint trajectory ``q_d(t)`` of a tool path.
+
+Any number of joints. The pose is matched in the rows of a task
+(:mod:`chasles.control.task`: all six for ``n >= 6``, e.g. the tool point
+and approach axis for 5 joints). Joints left over (``n`` above the number
+of rows) are fixed by a posture: among the solutions, the one nearest to
+``q_rest`` (least ``|q - q_rest|``). The rates ``qd_d``, ``qdd_d`` are the
+exact time derivatives of that solution, and their computation refuses a
+configuration whose task Jacobian has its smallest singular value below
+:data:`chasles.geometry.SINGULAR_THRESHOLD` (the threshold of the twist
+laws), raising :class:`~chasles.SingularConfigurationError` rather than
+returning the huge rates of an ill-conditioned ``J^-1``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import se3
+from ..errors import ChaslesError, SingularConfigurationError
+from ..model.robot import SerialRobot
+from .geometry import SINGULAR_THRESHOLD
+
+__all__ = ["InverseKinematicsError", "inverse_kinematics", "joint_state"]
+
+
+class InverseKinematicsError(ChaslesError):
+    """Inverse kinematics did not converge.
+
+    Parameters
+    ----------
+    message : str
+        What failed, with the numbers.
+    residual : float
+        Norm of the last pose error ``log(g_d g^-1)`` (rad and m mixed).
+    q : sequence of float, shape (n,)
+        The last iterate, rad or m.
+
+    Attributes
+    ----------
+    residual : float
+        Norm of the last pose error ``log(g_d g^-1)``.
+    q : tuple of float
+        The last iterate.
+    """
+
+    def __init__(self, message, residual, q):
+        super().__init__(message)
+        self.residual = float(residual)
+        self.q = tuple(float(x) for x in q)
+
+
+def _rows(robot, task):
+    from .task import task_rows
+
+    return task_rows(task, robot.n)
+
+
+def _task_map(g, rows):
+    """Rows of ``Ad(g^-1)`` (the tool-frame twist at the tool point); ``None`` for the full task."""
+    if len(rows) == 6:
+        return None
+    return se3.Ad(se3.inverse(g))[list(rows)]
+
+
+def _task_residual(target, g, rows):
+    """The error to drive to zero: ``log(target g^-1)`` (full task), else tool-frame rows.
+
+    Reduced tasks: the linear rows are ``R' (p_target - p)``; the angular rows
+    are the tool-frame components of ``log(R_target R')`` if all three are
+    controlled, of the rotation taking the free tool axis ``a`` onto the
+    target's if two are, and of ``log(R' R_target)`` for one.
+    """
+    if len(rows) == 6:
+        from .._compiled import api as fast
+
+        return fast.log(target @ se3.inverse(g))
+    R, Rt = g[:3, :3], target[:3, :3]
+    lin = R.T @ (target[:3, 3] - g[:3, 3])
+    ang_rows = [i for i in rows if i < 3]
+    if len(ang_rows) == 3:
+        ang = R.T @ se3._log_rotation(Rt @ R.T)
+    elif len(ang_rows) == 2:
+        k = next(i for i in range(3) if i not in ang_rows)
+        a, at = R[:, k], Rt[:, k]
+        c = np.cross(a, at)
+        s = float(np.linalg.norm(c))
+        angle = np.arctan2(s, float(a @ at))
+        ang = R.T @ (c * (angle / s)) if s > 0 else np.zeros(3)
+    else:
+        ang = se3._log_rotation(R.T @ Rt)
+    full = np.concatenate([ang, lin])
+    return full[list(rows)]
+
+
+def _task_jacobian(robot, q, rows):
+    from .._compiled import api as fast
+
+    J = fast.jacobian(robot, q)
+    T = _task_map(fast.fk(robot, q), rows)
+    return (J, None) if T is None else (T @ J, T)
+
+
+def inverse_kinematics(
+    robot: SerialRobot,
+    target,
+    q0,
+    tol: float = 1e-12,
+    max_iter: int = 50,
+    damping: float = 1e-6,
+    *,
+    task=None,
+    q_rest=None,
+) -> np.ndarray:
+    """Joint coordinates that put the tool at ``target``: damped Newton on the task error.
+
+    Iterates ``q += J_t' (J_t J_t' + damping^2 I)^-1 e + N (q_rest - q)``, with
+    ``e`` the task error (``log(target fk(q)^-1)`` for the full task, the
+    tool-frame rows of the error otherwise), ``J_t`` its Jacobian rows and
+    ``N = I - J_t^+ J_t`` the projector on the joint motions that leave the
+    controlled rows unchanged (only with ``q_rest`` and more joints than
+    rows). It converges quadratically near a solution away from
+    singularities; with ``q_rest`` it converges to the solution nearest to
+    ``q_rest``. Joint limits are not enforced.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot (joint screws and home pose), any number of joints.
+    target : array_like, shape (4, 4)
+        Desired tool pose.
+    q0 : array_like, shape (n,)
+        Initial guess (warm start: the previous solution along a path).
+    tol : float
+        Stop when ``|e| < tol`` (mixed rad and m) and, with ``q_rest``, the
+        posture step is below ``tol`` too.
+    max_iter : int
+        Largest number of Newton steps before giving up.
+    damping : float
+        Levenberg-Marquardt damping, same units as ``J``.
+    task : str or sequence, optional
+        The rows matched (:func:`chasles.control.task.task_rows`; default
+        ``"full"`` for ``n >= 6``).
+    q_rest : array_like, shape (n,), optional
+        Posture that fixes the joints left over.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+
+    Raises
+    ------
+    InverseKinematicsError
+        If ``|e|`` is still above ``tol`` after ``max_iter`` iterations; the
+        error carries the residual and the last iterate.
+    """
+    from .._compiled import api as fast
+
+    g = se3.check_pose(target, "target")
+    q = robot.check_configuration(q0, "q0").astype(float).copy()
+    rows = _rows(robot, task)
+    k = len(rows)
+    rest = None if q_rest is None or k == robot.n else robot.check_configuration(q_rest, "q_rest")
+    lam2 = damping * damping
+    err = np.inf
+    for _ in range(max_iter):
+        e = _task_residual(g, fast.fk(robot, q), rows)
+        err = float(np.linalg.norm(e))
+        J, _ = _task_jacobian(robot, q, rows)
+        step = np.zeros(robot.n)
+        if rest is not None:
+            N = np.eye(robot.n) - np.linalg.pinv(J) @ J
+            step = N @ (rest - q)
+        if err < tol and float(np.linalg.norm(step)) < tol:
+            return q
+        q = q + J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(k), e) + step
+    e = _task_residual(g, fast.fk(robot, q), rows)
+    err = float(np.linalg.norm(e))
+    if err < tol and rest is None:
+        return q
+    if err < tol:
+        J, _ = _task_jacobian(robot, q, rows)
+        if np.linalg.norm((np.eye(robot.n) - np.linalg.pinv(J) @ J) @ (rest - q)) < max(tol, 1e-9):
+            return q
+    raise InverseKinematicsError(
+        f"inverse kinematics of {robot.name!r} did not converge in {max_iter} iterations: "
+        f"pose error {err:.3g} > tol {tol:.3g} at q = {np.round(q, 6).tolist()} "
+        "(unreachable pose, or a poor initial guess)",
+        err,
+        q,
+    )
+
+
+def _check_conditioning(robot, Jt, q):
+    sigma = float(np.linalg.svd(Jt, compute_uv=False)[-1])
+    if sigma < SINGULAR_THRESHOLD:
+        raise SingularConfigurationError(
+            f"inverse kinematics rates of {robot.name!r}: the task Jacobian is near-singular at "
+            f"q = {np.round(q, 6).tolist()}: smallest singular value {sigma:.3g} < threshold {SINGULAR_THRESHOLD:.3g}",
+            sigma_min=sigma,
+            q=q,
+        )
+
+
+def joint_state(robot: SerialRobot, path, t: float, q_guess, tol: float = 1e-12, *, task=None, q_rest=None):
+    """Joint position, velocity and acceleration that realise a path at time ``t``.
+
+    ``q_d`` by :func:`inverse_kinematics` from ``q_guess`` (with ``task`` and
+    ``q_rest``); then, exactly, from ``J_t qd_d = T V_d`` and
+    ``J_t qdd_d = T (dV_d/dt - [V, V_d] - Jdot qd_d)`` (``T`` the task rows,
+    ``J_t = T J``, ``V = J qd_d``; ``T = I`` and the bracket zero for the
+    full task: the rate of ``Ad(g^-1) V_d`` is ``Ad(g^-1) (dV_d/dt - [V, V_d])``). With joints left over and a ``q_rest``, the missing
+    equations are the time derivatives of the posture condition
+    ``c(q) = N(q) (q - q_rest) = 0`` that the inverse kinematics satisfies:
+    ``C qd_d = 0`` and ``C qdd_d = -D^2 c[qd_d, qd_d]`` (``C = dc/dq`` and the
+    second derivative by central differences), so the three are the
+    derivatives of one trajectory; without ``q_rest`` the minimum-norm rates.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        Any number of joints.
+    path : chasles.paths.ScrewPath
+        The desired motion: ``pose(t)``, ``twist(t)``, ``twist_rate(t)``.
+    t : float
+        s.
+    q_guess : array_like, shape (n,)
+        Seed of the inverse kinematics, rad or m (e.g. the previous ``q_d``).
+    tol : float
+        Inverse-kinematics tolerance.
+    task : str or sequence, optional
+        The rows matched (default ``"full"`` for ``n >= 6``).
+    q_rest : array_like, shape (n,), optional
+        Posture that fixes the joints left over.
+
+    Returns
+    -------
+    q_d, qd_d, qdd_d : numpy.ndarray, shape (n,) each
+
+    Raises
+    ------
+    SingularConfigurationError
+        If the smallest singular value of ``J_t(q_d)`` is below
+        :data:`chasles.geometry.SINGULAR_THRESHOLD`.
+    InverseKinematicsError
+        As :func:`inverse_kinematics`.
+    """
+    from .._compiled import api as fast
+
+    q = inverse_kinematics(robot, path.pose(t), q_guess, tol=tol, task=task, q_rest=q_rest)
+    rows = _rows(robot, task)
+    Jt, T = _task_jacobian(robot, q, rows)
+    _check_conditioning(robot, Jt, q)
+    Vd, dVd = path.twist(t), path.twist_rate(t)
+    V = Vd if T is None else T @ Vd
+    n, k = robot.n, len(rows)
+
+    def rate_rhs(qd):
+        # d/dt (T V_d) = T (dV_d/dt - [V, V_d]) (d/dt Ad(g^-1) = -Ad(g^-1) ad(V)); zero bracket for the full task
+        jdqd = fast.jacobian_rate_qd(robot, q, qd)
+        if T is None:
+            return dVd - jdqd
+        return T @ (dVd - se3.bracket(fast.jacobian(robot, q) @ qd, Vd) - jdqd)
+
+    if k == n:
+        qd = np.linalg.solve(Jt, V)
+        return q, qd, np.linalg.solve(Jt, rate_rhs(qd))
+    if q_rest is None:
+        pinv = np.linalg.pinv(Jt)
+        qd = pinv @ V
+        return q, qd, pinv @ rate_rhs(qd)
+    rest = robot.check_configuration(q_rest, "q_rest")
+
+    def posture(x):
+        J, _ = _task_jacobian(robot, x, rows)
+        return (np.eye(n) - np.linalg.pinv(J) @ J) @ (x - rest)
+
+    h = 1e-6
+    C = np.column_stack([(posture(q + h * e) - posture(q - h * e)) / (2 * h) for e in np.eye(n)])
+    M = np.vstack([Jt, C])
+    qd = np.linalg.lstsq(M, np.concatenate([V, np.zeros(n)]), rcond=None)[0]
+    H = 1e-4
+    d2c = (posture(q + H * qd) - 2 * posture(q) + posture(q - H * qd)) / (H * H)
+    rhs = np.concatenate([rate_rhs(qd), -d2c])
+    qdd = np.linalg.lstsq(M, rhs, rcond=None)[0]
+    return q, qd, qdd

@@ -1,0 +1,182 @@
+"""The geodesic laws run segment by segment along a sequence of screw motions.
+
+:class:`SequenceController` follows a :class:`chasles.paths.SequencePath`.
+On segment ``k``, with the segment's screw ``s_k`` and time scaling
+``sigma_k(t)``, the twist laws command
+
+    dV*/dt = sigma_k'' s_k + gain (sigma_k' s_k - V)
+
+so with a perfect model and a tool that starts the segment at rest on its
+start pose ``g_k``, the closed loop keeps ``V = sigma_k'(t) s_k`` and the tool
+moves on ``g(t) = exp(sigma_k(t) s_k) g_k``: no inverse kinematics, the screw
+changed at each join. On a stop-and-go sequence with ``ramp="constant"`` the
+first phase of each segment is exactly the paper's accelerating law
+(``sigma'' = a``: ``dV/dt = a s_k + gain (a t s_k - V)``), the cruise the
+stabilised law (``dV/dt = gain (c s_k - V)``), and ``gain = 0`` the geodesic
+law ``dV/dt = 0`` on the cruise. Inside a blend the desired twist is the
+blend's (not on one screw). ``segment_law="tracking"`` adds pose feedback along the
+whole sequence (the :class:`~chasles.control.ScrewTrackingController` law).
+
+The commanded twist rate is continuous wherever the path's is (smooth ramps,
+blends), so the torque has no jump at the joins; with ``ramp="constant"`` it
+jumps by ``A J^-1 (Delta a) s`` where the acceleration does, as the timing
+implies.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._compiled import api as fast
+from .base import TwistLaw, check_gain
+
+__all__ = ["SEQUENCE_LAWS", "SequenceController"]
+
+#: Laws of :class:`SequenceController`.
+SEQUENCE_LAWS = ("geodesic", "stabilized", "tracking")
+
+
+class SequenceController(TwistLaw):
+    """Twist laws switched segment by segment along a sequence of screw motions.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        The controller's model, 6 joints, with inertias.
+    path : chasles.paths.SequencePath
+        The program (from :func:`chasles.paths.sequence` or :mod:`chasles.gcode`).
+    segment_law : {"stabilized", "geodesic", "tracking"}
+        ``"stabilized"``: ``dV*/dt = dV_d/dt + gain (V_d - V)`` with
+        ``V_d = sigma_k' s_k`` on segment ``k``; ``"geodesic"``: the same with
+        ``gain = 0`` (pure feed-forward; ``dV/dt = 0`` on the cruise);
+        ``"tracking"``: ``dV*/dt = dV_d/dt + kv (V_d - V) + kp log(g_d g^-1)``.
+    gain : float
+        ``lambda`` of the stabilised law, 1/s, positive.
+    kp : float
+        Pose gain of the tracking law, 1/s^2, non-negative.
+    kv : float
+        Twist gain of the tracking law, 1/s, positive.
+    **options
+        ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
+        ``damping`` of :class:`~chasles.control.base.TwistLaw`.
+
+    Attributes
+    ----------
+    segment : int
+        Index of the segment of the last ``torque`` call.
+    switches : int
+        How many times the segment changed since ``reset``.
+
+    Raises
+    ------
+    ValueError
+        For a law other than :data:`SEQUENCE_LAWS`; for ``"geodesic"`` or
+        ``"stabilized"`` on a sequence with a segment that is not a screw motion
+        (e.g. an arc translation, ``orientation="fixed"`` in G-code), naming it;
+        for a path that leaves the roll free (``task == "position+axis"``),
+        which this controller, holding all six directions, cannot honour.
+    TypeError
+        If ``path`` is not a :class:`~chasles.paths.SequencePath`.
+    """
+
+    def __init__(self, model, path, segment_law: str = "stabilized", gain: float = 10.0, kp=100.0, kv=20.0, **options):
+        super().__init__(model, **options)
+        if not callable(getattr(path, "segment_progress", None)) or not hasattr(path, "segments"):
+            raise TypeError(f"path must be a chasles.paths.SequencePath, got {type(path).__name__}")
+        if segment_law not in SEQUENCE_LAWS:
+            raise ValueError(f"segment_law must be one of {SEQUENCE_LAWS}, got {segment_law!r}")
+        law = segment_law
+        if getattr(path, "task", "pose") != "pose":
+            raise ValueError(
+                f"the path leaves the roll about the tool axis free (task={path.task!r}); this controller holds all "
+                "six directions: build the program with orientation='screw' or 'fixed', or use a law with the "
+                "task='position+axis' option"
+            )
+        if law != "tracking":
+            bad = [s for s in path.segments if not s.is_screw]
+            if bad:
+                s = bad[0]
+                raise ValueError(
+                    f"the {law} law follows screw motions only; segment {s.index} ({s.kind}"
+                    f"{', ' + s.label if s.label else ''}) is not one (a circular translation keeps the "
+                    "orientation fixed): use segment_law='tracking', or orientation='screw' for G-code"
+                )
+        self.path = path
+        self.law = law
+        self.gain = 0.0 if law == "geodesic" else check_gain(gain, "gain", allow_zero=False)
+        self.kp = check_gain(kp, "kp")
+        self.kv = check_gain(kv, "kv", allow_zero=False)
+        self.needs_pose = law == "tracking"
+        self.segment = 0
+        self.switches = 0
+
+    def reset(self) -> None:
+        """Forget the diagnostics and the segment count."""
+        super().reset()
+        self.segment = 0
+        self.switches = 0
+
+    def _note(self, k: int) -> None:
+        if k != self.segment:
+            self.switches += 1
+            self.segment = k
+
+    def desired(self, t: float):
+        """``(V_d, dV_d/dt)`` at ``t``: on a segment ``sigma' s_k`` and ``sigma'' s_k``, in a blend the blend's.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+
+        Returns
+        -------
+        V_d : numpy.ndarray, shape (6,)
+            Desired spatial twist, rad/s and m/s.
+        dV_d : numpy.ndarray, shape (6,)
+            Its rate, rad/s^2 and m/s^2.
+        """
+        path = self.path
+        k, _, ds, dds = path.segment_progress(t)
+        self._note(k)
+        seg = path.segments[k]
+        if seg.is_screw and path.blend_at(t) is None and 0.0 < t < path.duration:
+            return ds * seg.screw, dds * seg.screw
+        _, V, dV = path.state(t)
+        return V, dV
+
+    def affine_twist_rate(self, t):
+        if self.law == "tracking":
+            return None
+        Vd, dVd = self.desired(t)
+        return dVd + self.gain * Vd, self.gain
+
+    def twist_rate(self, t, g, V):
+        Vd, dVd = self.desired(t)
+        dV = dVd + (self.kv if self.law == "tracking" else self.gain) * (Vd - V)
+        if self.law == "tracking" and self.kp:
+            gd = self.path.state(t)[0]
+            Rt = g[:3, :3].T
+            ginv = np.eye(4)
+            ginv[:3, :3], ginv[:3, 3] = Rt, -Rt @ g[:3, 3]
+            dV = dV + self.kp * fast.log(gd @ ginv)
+        return dV
+
+    def torque(self, t: float, q, qd) -> np.ndarray:
+        """Joint torques, shape (6,), N m, for the measured state at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        q : array_like, shape (6,)
+            Measured joint coordinates, rad or m.
+        qd : array_like, shape (6,)
+            Measured joint rates, rad/s or m/s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            ``ID(q, qd, qdd*)`` of the model for the law's ``dV*/dt``, N m.
+        """
+        return super().torque(t, q, qd)

@@ -1,0 +1,698 @@
+"""G-code programs as sequences of screw motions.
+
+:func:`parse` (text) and :func:`load` (a file) read a milling-style G-code
+program into a :class:`chasles.paths.SequencePath`, placed on the robot by a
+*work frame*: the pose, in the robot's base frame, of the program's origin
+and axes. The tool's orientation is given in program axes; by default its
+approach axis (tool ``z``) points along the program's ``-Z``, tool ``x``
+along ``+X``, as a spindle above the work.
+
+Supported (everything else is a :class:`GCodeError` naming the line and the
+word, never skipped):
+
+- ``G0`` (straight line at ``rapid_speed``), ``G1`` (line at the feed),
+  ``G2``/``G3`` (clockwise / counter-clockwise arcs seen from the positive end
+  of the plane's normal) in ``G17`` (XY), ``G18`` (ZX) and ``G19`` (YZ), with
+  ``I``/``J``/``K`` centre offsets or ``R`` radius (negative ``R``: the arc
+  longer than half a turn), full circles (end = start, ``I``/``J``/``K``
+  only), multi-turn arcs (``P`` = number of turns, as in LinuxCNC: ``P2`` is
+  the arc plus one extra full turn), and a motion of the normal axis during
+  an arc, which makes a helix of pitch ``dN / angle``;
+- ``F`` feed in units per minute; ``G20``/``G21`` inch/mm; ``G90``/``G91``
+  absolute/incremental; ``G90.1``/``G91.1`` absolute/incremental arc centres
+  (incremental by default); ``G94`` (feed per minute, the only feed mode),
+  ``G40``, ``G49``, ``G80`` (cancels: nothing to cancel) and ``G54`` (the work
+  frame itself) are accepted;
+- comments ``( ... )`` and ``;`` to the end of the line, ``%`` lines, line
+  numbers ``N`` and program numbers ``O``; ``M`` words (spindle, coolant, tool
+  change, stops), ``S`` and ``T`` are recorded in ``path.meta["records"]`` and
+  do not move the tool; ``M2``/``M30`` end the program.
+
+An arc whose start and end are at different distances from its centre is an
+error when the difference exceeds ``arc_tolerance`` and also
+``arc_relative_tolerance`` of the radius, or 0.5 mm in any case (LinuxCNC's
+rule); within them the arc keeps the start radius (a screw motion has one
+radius) and the next move starts where it ends.
+
+How the tool turns on arcs (``orientation``)
+---------------------------------------------
+``"fixed"`` (the default)
+    The tool keeps its orientation; on an arc its point moves on the circle or
+    helix: a circular translation, what a milling machine does (its spindle
+    does not turn with the arc) and possible for any number of turns. It is
+    not a one-parameter subgroup of SE(3): screw tracking
+    (``SequenceController(segment_law="tracking")``,
+    :class:`~chasles.control.ScrewTrackingController`) and the baselines follow
+    it; the geodesic laws refuse it.
+``"screw"``
+    The tool turns with the arc about the arc's axis: each arc is a true screw
+    motion (the paper's case; the geodesic laws apply). A G17 arc then rolls
+    the tool about its own axis by the arc's angle; ``roll_limits`` (e.g. from
+    :func:`wrist_roll_limits`) refuses up front a program whose accumulated
+    roll the wrist cannot hold. G18/G19 arcs tilt the tool.
+``"free-roll"``
+    As ``"fixed"``, with the roll about the tool axis declared free
+    (``path.task == "position+axis"``): a controller holds the tool point and
+    the tool axis and leaves the roll to the arm (the twist laws' ``task``
+    option for arms with spare freedom). This module builds the path side; the
+    laws honour it through that option.
+
+``"fixed"`` is the default because it is what a G-code program means on the
+machine it was written for and works for every program; ``"screw"`` is the
+choice for screwing-like programs and short arcs.
+
+Examples
+--------
+>>> import numpy as np
+>>> from chasles import gcode
+>>> program = '''
+... G21 G90 G17 (mm, absolute, XY plane)
+... G0 X10 Y0 Z5
+... G1 Z0 F600
+... G2 X10 Y0 I-10 J0 Z-3 P2 (two turns down 3 mm: a helix)
+... G0 Z5
+... M30'''
+>>> path = gcode.parse(program, frame=np.eye(4))
+>>> [s.kind for s in path.segments]
+['line', 'line', 'arc_translation', 'line']
+>>> round(path.segments[2].length * 1e3, 3)      # two turns of radius 10 mm, 3 mm down
+125.7
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .. import se3
+from ..errors import ChaslesError
+from .programs import Arc, ArcTranslation, Line, Pose, sequence
+
+__all__ = ["ORIENTATIONS", "GCodeError", "load", "parse", "work_frame", "wrist_roll_limits"]
+
+#: How the tool turns on arcs.
+ORIENTATIONS = ("fixed", "screw", "free-roll")
+
+_UNIT = {20: 0.0254, 21: 0.001}  # m per program unit
+_NOOP_G = {40, 49, 54, 80, 94}
+_UNSUPPORTED_G = {
+    4: "dwell",
+    5: "spline",
+    7: "lathe diameter mode",
+    8: "lathe radius mode",
+    9: "exact stop (choose mode='stop_and_go' instead)",
+    10: "data setting",
+    15: "polar coordinates",
+    16: "polar coordinates",
+    28: "return to home",
+    30: "return to secondary home",
+    33: "spindle-synchronised motion",
+    41: "cutter radius compensation",
+    42: "cutter radius compensation",
+    43: "tool length offset",
+    50: "scaling",
+    51: "scaling",
+    52: "local coordinate system",
+    53: "machine coordinates",
+    61: "exact path mode (choose mode='stop_and_go' instead)",
+    64: "path blending mode (choose mode='blended' instead)",
+    68: "coordinate rotation",
+    69: "coordinate rotation",
+    92: "coordinate system offset",
+    93: "inverse time feed",
+    95: "feed per revolution",
+    96: "constant surface speed",
+    97: "spindle speed mode",
+    98: "canned cycle return level",
+    99: "canned cycle return level",
+}
+_UNSUPPORTED_G.update({g: "canned cycle" for g in range(73, 90) if g != 80})
+_UNSUPPORTED_G.update({g: "work offset (place the program with frame=)" for g in range(55, 60)})
+_UNSUPPORTED_M = {97: "subprogram call", 98: "subprogram call", 99: "subprogram return"}
+_AXIS = {"X": 0, "Y": 1, "Z": 2}
+_CENTRE = {"I": 0, "J": 1, "K": 2}
+# Plane -> (first in-plane axis, second, normal): right-handed, first x second = normal.
+_PLANES = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}
+_WORD = re.compile(r"\s*([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+_ALLOWED = set("GMNOFSTXYZIJKRP")
+
+
+class GCodeError(ChaslesError):
+    """A G-code line that cannot be run; the message names the source, the line and the word.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong.
+    source : str
+        The file name, or ``"<string>"``.
+    line : int
+        1-based line number in the source.
+    word : str, optional
+        The offending word (``"G41"``, ``"A"``, ...).
+
+    Attributes
+    ----------
+    source : str
+    line : int
+    word : str or None
+    """
+
+    def __init__(self, message: str, source: str, line: int, word: str | None = None):
+        super().__init__(f"{source}:{line}: {message}")
+        self.source, self.line, self.word = source, int(line), word
+
+
+def _strip_comments(text, source, lineno):
+    if "(" not in text and ")" not in text:  # the common case
+        return text.split(";", 1)[0]
+    out, depth = [], 0
+    for ch in text:
+        if ch == "(":
+            if depth:
+                raise GCodeError("nested comment '(' inside '( ... )'", source, lineno)
+            depth = 1
+        elif ch == ")":
+            if not depth:
+                raise GCodeError("')' without '('", source, lineno)
+            depth = 0
+        elif ch == ";" and not depth:
+            break
+        elif not depth:
+            out.append(ch)
+    if depth:
+        raise GCodeError("comment '(' not closed on its line", source, lineno)
+    return "".join(out)
+
+
+def _words(text, source, lineno):
+    words = _WORD.findall(text)
+    if sum(len(a) + len(b) for a, b in words) != len(text) - text.count(" ") - text.count("\t"):
+        # Something is not a word: find it.
+        pos, text = 0, text.rstrip()
+        while pos < len(text):
+            m = _WORD.match(text, pos)
+            if m is None:
+                bad = text[pos:].strip()
+                raise GCodeError(f"cannot read {bad[:20]!r} (expected a letter and a number)", source, lineno)
+            pos = m.end()
+    return [(a.upper(), b) for a, b in words]
+
+
+def _gcode_number(value):
+    x = float(value)
+    r = round(x * 10) / 10
+    return int(r) if r == int(r) else r
+
+
+class _State:
+    __slots__ = ("absolute", "arc_absolute", "feed", "motion", "plane", "pos", "unit")
+
+    def __init__(self, start):
+        self.motion = None
+        self.plane = 17
+        self.unit = 0.001
+        self.absolute = True
+        self.arc_absolute = False
+        self.feed = None
+        self.pos = np.array(start, dtype=float)
+
+
+def _read(text, source, start):
+    """The program's moves in program coordinates (m), and its records."""
+    st = _State(start)
+    moves, records = [], []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("%"):
+            continue
+        line = _strip_comments(line, source, lineno)
+        if not line.strip():
+            continue
+        words = _words(line, source, lineno)
+        gs, ms, vals, other = [], [], {}, []
+        for letter, value in words:
+            if letter not in _ALLOWED:
+                other.append((letter, value))
+            elif letter == "G":
+                gs.append((_gcode_number(value), f"G{value}"))
+            elif letter == "M":
+                ms.append((_gcode_number(value), f"M{value}"))
+            elif letter in vals:
+                raise GCodeError(f"word {letter} given twice", source, lineno, letter)
+            else:
+                vals[letter] = float(value)
+        motion = None
+        groups = {}
+        for g, word in gs:
+            if g in (0, 1, 2, 3):
+                group = "motion"
+                motion = g
+            elif g in (17, 18, 19):
+                group = "plane"
+                st.plane = g
+            elif g in (20, 21):
+                group = "units"
+                st.unit = _UNIT[g]
+            elif g in (90, 91):
+                group = "distance"
+                st.absolute = g == 90
+            elif g in (90.1, 91.1):
+                group = "arc distance"
+                st.arc_absolute = g == 90.1
+            elif g in _NOOP_G:
+                group = f"G{g}"
+            else:
+                name = _UNSUPPORTED_G.get(int(g) if g == int(g) else g, "unsupported")
+                raise GCodeError(f"unsupported word {word} ({name})", source, lineno, word)
+            if group in groups:
+                raise GCodeError(f"{groups[group]} and {word} on one line (same modal group)", source, lineno, word)
+            groups[group] = word
+        if other:  # after the G words, so that "G41 D1" names G41
+            letter, value = other[0]
+            what = "rotary or extra axis" if letter in "ABCUVW" else "unsupported word"
+            raise GCodeError(f"{what} {letter}{value}", source, lineno, f"{letter}{value}")
+        end = False
+        for m, word in ms:
+            if m in _UNSUPPORTED_M:
+                raise GCodeError(f"unsupported word {word} ({_UNSUPPORTED_M[m]})", source, lineno, word)
+            records.append((lineno, word))
+            end = end or m in (2, 30)
+        for letter in ("S", "T"):
+            if letter in vals:
+                records.append((lineno, f"{letter}{vals[letter]:g}"))
+        if "F" in vals:
+            if vals["F"] <= 0:
+                raise GCodeError(f"feed F{vals['F']:g} must be positive", source, lineno, "F")
+            st.feed = vals["F"] * st.unit / 60.0
+        if motion is not None:
+            st.motion = motion
+        tag = f"N{vals['N']:g} " if "N" in vals else ""
+        axes = {k: vals[k] for k in "XYZ" if k in vals}
+        centre = {k: vals[k] for k in "IJK" if k in vals}
+        has_arc_words = bool(centre) or "R" in vals
+        if (axes or has_arc_words) and st.motion is None:
+            raise GCodeError("axis words with no motion mode (G0, G1, G2 or G3) in effect", source, lineno)
+        if ("P" in vals and not (axes or has_arc_words)) or ("P" in vals and st.motion not in (2, 3)):
+            raise GCodeError("P (number of turns) belongs to a G2/G3 arc", source, lineno, "P")
+        if has_arc_words and st.motion not in (2, 3):
+            raise GCodeError(f"I/J/K/R words on a G{st.motion} line (arcs only)", source, lineno)
+        if axes or (st.motion in (2, 3) and has_arc_words):
+            target = st.pos.copy()
+            for k, v in axes.items():
+                i = _AXIS[k]
+                target[i] = v * st.unit if st.absolute else target[i] + v * st.unit
+            if st.motion == 0:
+                moves.append(("rapid", lineno, tag + "G0", st.pos.copy(), target, None))
+            else:
+                if st.feed is None:
+                    raise GCodeError(f"no feed rate: give F before the first G{st.motion}", source, lineno, "F")
+                if st.motion == 1:
+                    moves.append(("feed", lineno, tag + "G1", st.pos.copy(), target, st.feed))
+                else:
+                    arc = _arc(st, target, centre, vals, source, lineno)
+                    turns = vals.get("P", 1.0)
+                    if turns != int(turns) or turns < 1:
+                        raise GCodeError(f"P{turns:g} must be a whole number of turns >= 1", source, lineno, "P")
+                    moves.append(
+                        ("arc", lineno, f"{tag}G{st.motion}", st.pos.copy(), target, st.feed, arc, st.plane, int(turns))
+                    )
+            st.pos = target
+        if end:
+            break
+    return moves, records, st
+
+
+def _arc(st, target, centre, vals, source, lineno):
+    a1, a2, n = _PLANES[st.plane]
+    word = f"G{st.motion}"
+    letters = "IJK"
+    if any(k == letters[n] for k in centre):
+        raise GCodeError(
+            f"{letters[n]} is not a centre word in the G{st.plane} plane (use {letters[a1]}/{letters[a2]})",
+            source,
+            lineno,
+            letters[n],
+        )
+    s = np.array([st.pos[a1], st.pos[a2]])
+    e = np.array([target[a1], target[a2]])
+    ccw = st.motion == 3
+    if "R" in vals:
+        if centre:
+            raise GCodeError("both R and I/J/K on an arc", source, lineno, "R")
+        R = vals["R"] * st.unit
+        chord = e - s
+        d = float(np.hypot(*chord))
+        if d < 1e-12:
+            raise GCodeError("an R arc cannot be a full circle (end = start): use I/J/K", source, lineno, "R")
+        if R == 0 or abs(R) < 0.5 * d - 1e-9:
+            raise GCodeError(
+                f"radius R{vals['R']:g} is shorter than half the chord ({0.5 * d / st.unit:.6g})", source, lineno, "R"
+            )
+        h = math.sqrt(max(0.0, R * R - 0.25 * d * d))
+        left = np.array([-chord[1], chord[0]]) / d  # the chord turned +90 deg about the normal
+        side = (1.0 if ccw else -1.0) * (1.0 if R > 0 else -1.0)
+        c = 0.5 * (s + e) + side * h * left
+    else:
+        if not centre:
+            raise GCodeError(f"{word} arc without a centre (I/J/K) or radius (R)", source, lineno, word)
+        off = np.array([centre.get(letters[a1], 0.0), centre.get(letters[a2], 0.0)]) * st.unit
+        c = off if st.arc_absolute else s + off
+    r0 = float(np.hypot(*(s - c)))
+    r1 = float(np.hypot(*(e - c)))
+    if r0 < 1e-12:
+        raise GCodeError("arc of zero radius (the start is at the centre)", source, lineno, word)
+    return c, r0, r1, ccw
+
+
+def _frame(frame, start_pose):
+    if frame is None:
+        return np.eye(4)
+    if isinstance(frame, str):
+        if frame != "tool":
+            raise ValueError(f"frame must be a (4, 4) pose, 'tool' or a dict with origin/rpy, got {frame!r}")
+        if start_pose is None:
+            raise ValueError("frame='tool' places the program at start_pose: give start_pose (e.g. robot.fk(q0))")
+        return work_frame(start_pose)
+    if isinstance(frame, dict):
+        bad = sorted(set(frame) - {"origin", "rpy"})
+        if bad:
+            raise ValueError(f"unknown frame key(s) {bad}; a frame dict has 'origin' (m) and 'rpy' (rad)")
+        F = np.eye(4)
+        r, p, y = se3.check_vector3(frame.get("rpy", (0.0, 0.0, 0.0)), "frame rpy")
+        F[:3, :3] = (
+            se3.exp(np.array([0, 0, y, 0, 0, 0.0]))[:3, :3]
+            @ se3.exp(np.array([0, p, 0, 0, 0, 0.0]))[:3, :3]
+            @ se3.exp(np.array([r, 0, 0, 0, 0, 0.0]))[:3, :3]
+        )
+        F[:3, 3] = se3.check_vector3(frame.get("origin", (0.0, 0.0, 0.0)), "frame origin")
+        return F
+    F = np.array(se3.check_pose(frame, "frame"), dtype=float)
+    if F.shape != (4, 4):
+        raise ValueError(f"frame must have shape (4, 4), got {F.shape}")
+    return F
+
+
+def work_frame(tool_pose, origin=None) -> np.ndarray:
+    """The work frame that puts the program's origin at the tool and its ``-Z`` along the tool's approach axis.
+
+    Parameters
+    ----------
+    tool_pose : array_like, shape (4, 4)
+        A tool pose, base frame (e.g. ``robot.fk(q0)``).
+    origin : array_like, shape (3,), optional
+        The program origin, m, base frame (default: the tool point).
+
+    Returns
+    -------
+    numpy.ndarray, shape (4, 4)
+        ``[[R diag(1, -1, -1), origin], [0, 1]]``: program ``X`` along tool ``x``,
+        program ``Z`` against the tool's ``z``; with the default tool
+        orientation of :func:`parse` the program starts with the tool as it is.
+    """
+    g = se3.check_pose(tool_pose, "tool_pose")
+    f = np.eye(4)
+    f[:3, :3] = g[:3, :3] @ np.diag([1.0, -1.0, -1.0])
+    f[:3, 3] = g[:3, 3] if origin is None else se3.check_vector3(origin, "origin")
+    return f
+
+
+def wrist_roll_limits(robot, q0, tool_axis=(0.0, 0.0, 1.0)) -> tuple[float, float]:
+    """How far the tool can roll about its own axis on the last joint, from ``q0``: ``(low, high)`` rad.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The arm; its last joint must be revolute about the tool axis at ``q0``.
+    q0 : array_like, shape (n,)
+        Start configuration, rad.
+    tool_axis : array_like, shape (3,)
+        The tool axis in the tool frame (default ``z``).
+
+    Returns
+    -------
+    low, high : float
+        Roll about the tool axis the last joint's limits allow, rad (``low <= 0 <= high``
+        when ``q0`` is inside them); pass as ``roll_limits`` to :func:`parse`.
+
+    Raises
+    ------
+    ValueError
+        If the last joint does not turn the tool about the tool axis.
+    """
+    q0 = robot.check_configuration(q0, "q0")
+    J = robot.jacobian(q0)
+    g = robot.fk(q0)
+    a = g[:3, :3] @ np.asarray(tool_axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    w = J[:3, -1]
+    nw = float(np.linalg.norm(w))
+    if nw < 1e-9 or abs(abs(float(w @ a)) / nw - 1.0) > 1e-6:
+        raise ValueError(
+            f"the last joint of {robot.name!r} does not turn the tool about its axis at q0 "
+            "(roll limits need a last revolute joint along the tool axis)"
+        )
+    sign = 1.0 if w @ a > 0 else -1.0
+    lo, hi = robot.lower[-1] - q0[-1], robot.upper[-1] - q0[-1]
+    return (float(lo), float(hi)) if sign > 0 else (float(-hi), float(-lo))
+
+
+def parse(
+    text: str,
+    *,
+    frame=None,
+    start_pose=None,
+    tool_orientation=None,
+    orientation: str = "fixed",
+    mode: str = "blended",
+    ramp: str = "smooth",
+    rapid_speed: float = 0.1,
+    reorient_rate: float = 0.5,
+    speed_override: float = 1.0,
+    max_speed: float = math.inf,
+    max_acceleration: float = 0.5,
+    max_angular_speed: float = math.inf,
+    max_angular_acceleration: float = 5.0,
+    blend="auto",
+    arc_tolerance: float = 5e-6,
+    arc_relative_tolerance: float = 1e-3,
+    roll_limits=None,
+    source: str = "<string>",
+):
+    """A G-code program as a :class:`~chasles.paths.SequencePath` (see the module docstring).
+
+    Parameters
+    ----------
+    text : str
+        The program.
+    frame : array_like, shape (4, 4), "tool" or dict, optional
+        Work frame: pose of the program's origin and axes in the robot's base
+        frame, m (default identity). ``"tool"``: :func:`work_frame` at
+        ``start_pose`` (the program starts at its origin with the tool as it
+        is). A dict ``{"origin": [x, y, z], "rpy": [roll, pitch, yaw]}`` (m; rad,
+        fixed axes: ``R = Rz(yaw) Ry(pitch) Rx(roll)``), either key optional, as
+        a scenario file writes it.
+    start_pose : array_like, shape (4, 4), optional
+        Tool pose at ``t = 0``, base frame (e.g. ``robot.fk(q0)``). Default: the
+        program origin with the tool orientation. Its point is the program's
+        current position before the first move; if its orientation differs
+        from the tool orientation, the first move (a ``G0``/``G1``) turns the
+        tool there as well (a pose-to-pose screw at ``reorient_rate``).
+    tool_orientation : array_like, shape (3, 3), optional
+        The tool frame's axes in program axes; default ``diag(1, -1, -1)``
+        (approach axis along ``-Z``).
+    orientation : {"fixed", "screw", "free-roll"}
+        How the tool turns on arcs (see the module docstring).
+    mode : {"blended", "stop_and_go"}
+        How moves are joined (:func:`chasles.paths.sequence`): blended keeps
+        the feed through the corners, stop and go stops at each one.
+    ramp : {"smooth", "constant"}
+        Acceleration ramps (:func:`chasles.paths.sequence`).
+    rapid_speed : float
+        Speed of ``G0`` moves, m/s (before ``speed_override``).
+    reorient_rate : float
+        Turning rate of the first move when it reorients the tool, rad/s.
+    speed_override : float
+        Factor on every feed and rapid speed (e.g. 0.2 to rehearse at 20 %), positive.
+    max_speed : float
+        Cap on the tool point's speed, m/s (after the override).
+    max_acceleration : float
+        Tangential acceleration of the tool point on ramps and blends, m/s^2.
+    max_angular_speed : float
+        Cap on the tool's turning rate, rad/s.
+    max_angular_acceleration : float
+        Angular acceleration on ramps and blends, rad/s^2.
+    blend : "auto" or float
+        Blend half-width, s (:func:`chasles.paths.sequence`).
+    arc_tolerance : float
+        Allowed difference of an arc's start and end radii, m (default 0.005 mm).
+    arc_relative_tolerance : float
+        The same relative to the radius (default 0.1 %); an arc is an error
+        when its radii differ by more than both (or by more than 0.5 mm).
+    roll_limits : (float, float), optional
+        With ``orientation="screw"``: the lowest and highest roll of the tool
+        about its axis the wrist allows, rad from the start (e.g.
+        :func:`wrist_roll_limits`); a program that needs more is refused.
+    source : str
+        Name used in error messages.
+
+    Returns
+    -------
+    SequencePath
+        One segment per move, labelled ``"line 14: N140 G3"`` (source line, block
+        number if any, motion word); ``meta`` holds
+        ``source``, ``records`` (``(line, word)`` of M, S, T words),
+        ``orientation``, ``lines`` (source line of each segment), ``frame``.
+
+    Raises
+    ------
+    GCodeError
+        For an unsupported or inconsistent line, naming it.
+    ValueError
+        For a bad option, or a program whose roll exceeds ``roll_limits``.
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"text must be a str (the program), got {type(text).__name__}")
+    if orientation not in ORIENTATIONS:
+        raise ValueError(f"orientation must be one of {ORIENTATIONS}, got {orientation!r}")
+    F = _frame(frame, start_pose)
+    Rt = np.diag([1.0, -1.0, -1.0]) if tool_orientation is None else np.asarray(tool_orientation, dtype=float)
+    if Rt.shape != (3, 3) or not np.allclose(Rt.T @ Rt, np.eye(3), atol=1e-9) or np.linalg.det(Rt) < 0:
+        raise ValueError(f"tool_orientation must be a rotation matrix (3, 3), got {Rt.tolist()}")
+    override = float(speed_override)
+    if not (math.isfinite(override) and override > 0):
+        raise ValueError(f"speed_override must be a positive factor, got {speed_override!r}")
+    for name, v in (("rapid_speed", rapid_speed), ("reorient_rate", reorient_rate)):
+        if not (math.isfinite(float(v)) and float(v) > 0):
+            raise ValueError(f"{name} must be positive and finite, got {v!r}")
+    tol_abs, tol_rel = float(arc_tolerance), float(arc_relative_tolerance)
+    if not (tol_abs >= 0 and tol_rel >= 0):
+        raise ValueError(f"arc tolerances must be non-negative, got {arc_tolerance!r}, {arc_relative_tolerance!r}")
+    R_tool = F[:3, :3] @ Rt
+    if start_pose is None:
+        g0 = np.eye(4)
+        g0[:3, :3] = R_tool
+        g0[:3, 3] = F[:3, 3]
+    else:
+        g0 = np.array(se3.check_pose(start_pose, "start_pose"), dtype=float)
+    start_prog = F[:3, :3].T @ (g0[:3, 3] - F[:3, 3])
+    moves, records, _ = _read(text, source, start_prog)
+    reorient = float(np.linalg.norm(se3.log(np.block([[g0[:3, :3].T @ R_tool, np.zeros((3, 1))], [0, 0, 0, 1]]))))
+    RF, pF = F[:3, :3], F[:3, 3]
+    segments, lines = [], []
+    for i, mv in enumerate(moves):
+        kind, lineno, word, start, target = mv[:5]
+        label = f"line {lineno}: {word}"
+        speed = (rapid_speed if kind == "rapid" else mv[5]) * override
+        to = RF @ target + pF
+        if i == 0 and reorient > 1e-9:
+            if kind == "arc":
+                raise GCodeError(
+                    "the first move is an arc but the tool is not yet in the tool orientation: start with G0/G1",
+                    source,
+                    lineno,
+                    word,
+                )
+            goal = np.eye(4)
+            goal[:3, :3], goal[:3, 3] = R_tool, to
+            segments.append(Pose(goal=goal, speed=speed, rate=reorient_rate, label=label))
+        elif kind in ("rapid", "feed"):
+            segments.append(Line(to=to, speed=speed, label=label))
+        else:
+            c2, r0, r1, ccw = mv[6]
+            a1, a2, n = _PLANES[mv[7]]
+            if abs(r1 - r0) > 5e-4 or (abs(r1 - r0) > tol_abs and abs(r1 - r0) > tol_rel * r0):
+                raise GCodeError(
+                    f"{word} arc: the start is {r0 * 1e3:.6g} mm from the centre, the end {r1 * 1e3:.6g} mm "
+                    f"(differ by {abs(r1 - r0) * 1e3:.3g} mm, beyond the tolerance)",
+                    source,
+                    lineno,
+                    word,
+                )
+            ang = _arc_angle(start, target, c2, a1, a2, ccw, mv[8])
+            centre = np.array(start, dtype=float)
+            centre[a1], centre[a2] = c2
+            axis = RF[:, n]
+            dN = target[n] - start[n]
+            pitch = dN / ang
+            cls = Arc if orientation == "screw" else ArcTranslation
+            segments.append(cls(axis=axis, point=RF @ centre + pF, angle=ang, pitch=pitch, speed=speed, label=label))
+        lines.append(lineno)
+    last = max(1, len(text.splitlines()))
+    if not segments:
+        raise GCodeError("the program has no motion", source, last)
+    if all(np.allclose(mv[3], mv[4], rtol=0, atol=1e-15) and mv[0] != "arc" for mv in moves) and reorient <= 1e-9:
+        raise GCodeError("the program does not move the tool (every move ends where it starts)", source, last)
+    path = sequence(
+        segments,
+        start_pose=g0,
+        mode=mode,
+        ramp=ramp,
+        acceleration=max_acceleration,
+        angular_acceleration=max_angular_acceleration,
+        max_speed=max_speed,
+        max_angular_speed=max_angular_speed,
+        blend=blend,
+        task="position+axis" if orientation == "free-roll" else "pose",
+        meta={"source": source, "records": records, "orientation": orientation, "frame": F, "moves": len(moves)},
+    )
+    path.meta["lines"] = [int(s.label.split(":")[0].split()[1]) for s in path.segments]
+    if roll_limits is not None and orientation == "screw":
+        lo, hi = (float(x) for x in roll_limits)
+        low, high = path.roll_range()
+        if low < lo - 1e-9 or high > hi + 1e-9:
+            raise ValueError(
+                f"{source}: with orientation='screw' the program rolls the tool about its axis from {low:.4g} to "
+                f"{high:.4g} rad ({low / (2 * np.pi):.3g} to {high / (2 * np.pi):.3g} turns), beyond the wrist's "
+                f"[{lo:.4g}, {hi:.4g}] rad: use orientation='fixed' or 'free-roll'"
+            )
+    return path
+
+
+def _arc_angle(start, target, c2, a1, a2, ccw, turns):
+    """Signed angle about the plane's normal from start to end, plus the extra full turns."""
+    s = (start[a1] - c2[0], start[a2] - c2[1])
+    e = (target[a1] - c2[0], target[a2] - c2[1])
+    d = math.atan2(e[1], e[0]) - math.atan2(s[1], s[0])
+    full = 2.0 * math.pi
+    same = math.hypot(e[0] - s[0], e[1] - s[1]) < 1e-12
+    if ccw:
+        ang = full if same else d % full
+        if ang == 0.0:
+            ang = full
+    else:
+        ang = -(full if same else (-d) % full)
+        if ang == 0.0:
+            ang = -full
+    return ang + math.copysign(full * (turns - 1), ang)
+
+
+def load(path, **options):
+    """Read a G-code file into a :class:`~chasles.paths.SequencePath` (see :func:`parse`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The program file (e.g. ``part.nc``), UTF-8 or ASCII text.
+    **options
+        The keyword options of :func:`parse` (``frame``, ``start_pose``,
+        ``orientation``, ``speed_override``, ...).
+
+    Returns
+    -------
+    SequencePath
+
+    Raises
+    ------
+    GCodeError
+        For an unsupported or inconsistent line, naming the file and line.
+    FileNotFoundError
+        If there is no such file.
+    """
+    p = Path(path)
+    text = p.read_text(encoding="utf-8")
+    options.setdefault("source", p.name)
+    return parse(text, **options)

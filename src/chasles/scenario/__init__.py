@@ -1,0 +1,37 @@
+"""Scenarios: a TOML file to frozen specs, the one builder, the precheck, runs and sweeps.
+
+- :mod:`.fields`: one check per file key; :mod:`.laws`: the registry of control laws;
+- :mod:`.spec`: the frozen specs and the judged :class:`Run`;
+- :mod:`.path_kinds`: the kinds of ``[path]``; :mod:`.load`: parse a file;
+- :mod:`.build`: a :class:`RunSpec` to plant, controller, path and a judged run;
+- :mod:`.precheck`: the path through inverse kinematics before anything runs;
+- :mod:`.run`: :func:`run_scenario`; :mod:`.sweep`: grids of runs.
+"""
+
+from __future__ import annotations
+
+from ..errors import ScenarioError
+from .load import Scenario, load_scenario, parse_scenario, scenario_from_dict
+from .path_kinds import PATH_KINDS, PathKind
+from .run import run_scenario
+from .spec import FRICTION, MAX_STEPS, ControllerSpec, PathSpec, PlantSpec, RobotSpec, Run, RunSpec, SimulationSpec
+
+__all__ = [
+    "FRICTION",
+    "MAX_STEPS",
+    "PATH_KINDS",
+    "ControllerSpec",
+    "PathKind",
+    "PathSpec",
+    "PlantSpec",
+    "RobotSpec",
+    "Run",
+    "RunSpec",
+    "Scenario",
+    "ScenarioError",
+    "SimulationSpec",
+    "load_scenario",
+    "parse_scenario",
+    "run_scenario",
+    "scenario_from_dict",
+]

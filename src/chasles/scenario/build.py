@@ -1,0 +1,550 @@
+"""The one builder: a :class:`~chasles.scenario.RunSpec` -> robot, path, controller, plant -> a judged run.
+
+``chasles run``, ``chasles compare`` and ``chasles sweep`` all go through
+:func:`execute`, so one spec gives the same numbers to the last digit
+whichever command runs it. :func:`execute` is :func:`prepare` (build the
+plant, controller, path and initial state), :func:`chasles.simulate`, then
+:func:`finish` (metrics and verdict); a sweep runs the middle step of many
+runs at once with :func:`chasles.simulate_batch` where it can
+(:mod:`chasles.sweep`) and finishes each row the same way.
+
+Plants are sub-stepped so that their own integration step is at most
+:data:`PLANT_STEP` (MuJoCo: :data:`MUJOCO_STEP`) whatever the control rate:
+the control rate is what a scenario varies, not the plant's accuracy. Stiff
+friction (:func:`chasles.dynamics.friction_rate` at the start, e.g. URDF
+``damping`` on a light wrist) shortens the step further, to what
+:func:`chasles.plants.rigid_body.rk4_substeps` asks. The
+plant does not enforce joint limits (MuJoCo's limit constraints are off): a
+run whose joints leave them ends with status ``"joint_limit"``, reported by
+the simulator, instead of being silently held at a stop.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ScenarioError
+from . import laws
+
+__all__ = [
+    "MUJOCO_STEP",
+    "PLANT_STEP",
+    "Prepared",
+    "build_controller",
+    "build_path",
+    "build_plant",
+    "build_robot",
+    "execute",
+    "finish",
+    "initial_velocity",
+    "law_path",
+    "prepare",
+    "substeps",
+    "with_friction",
+]
+
+#: The chasles plant's largest integration (RK4) step, s.
+PLANT_STEP = 1e-3
+#: MuJoCo's largest step, s: smaller, because a regularised Coulomb friction is applied by
+#: :class:`~chasles.plants.MujocoPlant` once per MuJoCo step (held within it), where chasles' RK4
+#: evaluates it at every stage; at 0.25 ms RK4 is exact to ~1e-14 rad over 1 s.
+MUJOCO_STEP = 2.5e-4
+
+
+def with_friction(robot, friction: str):
+    """``robot`` keeping its full friction, only the viscous part, or none.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    friction : str
+        ``"full"``, ``"viscous"`` or ``"none"``.
+
+    Returns
+    -------
+    SerialRobot
+        The robot with the friction asked for.
+    """
+    if friction == "full":
+        return robot
+    zero = np.zeros(robot.n)
+    if friction == "viscous":
+        return robot.replace(coulomb=zero)
+    return robot.replace(viscous=zero, coulomb=zero)
+
+
+@functools.lru_cache(maxsize=16)
+def build_robot(spec):
+    """The controllers' model robot of a :class:`~chasles.scenario.RobotSpec` (cached per spec).
+
+    Parameters
+    ----------
+    spec : RobotSpec
+        The validated ``[robot]`` table.
+
+    Returns
+    -------
+    SerialRobot
+        The model, with the friction ``spec.friction`` says.
+
+    Raises
+    ------
+    ScenarioError
+        If the URDF cannot be loaded as a serial robot (message prefixed ``robot.urdf:``).
+    """
+    from ..model import library as models
+
+    if spec.model is not None:
+        return locked(with_friction(models.by_name(spec.model), spec.friction), spec.locked_joints)
+    from ..errors import URDFError
+    from ..model.urdf import load_urdf
+
+    try:
+        robot = load_urdf(spec.urdf, base_link=spec.base_link, tip_link=spec.tip_link)
+    except URDFError as exc:
+        raise ScenarioError(f"robot.urdf: {exc}") from None
+    return locked(with_friction(robot, spec.friction), spec.locked_joints)
+
+
+def locked(robot, joints):
+    """``robot`` with the ``[robot] locked_joints`` held fixed (itself when there are none).
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    joints : tuple of (str, float)
+        Joint name and value, rad (m).
+
+    Returns
+    -------
+    SerialRobot
+        :meth:`~chasles.SerialRobot.locked`, with the others.
+    """
+    return robot.locked(dict(joints)) if joints else robot
+
+
+def build_path(spec, robot, q0):
+    """The :class:`~chasles.paths.ScrewPath` of a :class:`~chasles.scenario.PathSpec`, from the tool at ``q0``.
+
+    Parameters
+    ----------
+    spec : PathSpec
+        The validated ``[path]`` table.
+    robot : SerialRobot
+        The model (its forward kinematics gives the start pose).
+    q0 : array_like, shape (n,)
+        Start configuration, rad (m).
+
+    Returns
+    -------
+    chasles.paths.ScrewPath
+        The scenario's path.
+    """
+    from .path_kinds import PATH_KINDS
+
+    g0 = robot.fk(np.asarray(q0, dtype=float))
+    return PATH_KINDS[spec.kind].build(dict(spec.values), g0)
+
+
+def law_path(spec, path):
+    """The motion a controller is driven along and judged against (the accelerating law has its own).
+
+    Parameters
+    ----------
+    spec : ControllerSpec
+        The controller.
+    path : chasles.paths.ScrewPath
+        The scenario's path.
+
+    Returns
+    -------
+    chasles.paths.ScrewPath
+        The law's motion.
+    """
+    return laws.LAWS[spec.law].path_for(path, spec.kwargs)
+
+
+def build_controller(spec, model, path, torque_limits=None):
+    """The controller of a :class:`~chasles.scenario.ControllerSpec`.
+
+    Parameters
+    ----------
+    spec : ControllerSpec
+        The validated controller table.
+    model : SerialRobot
+        The controllers' model.
+    path : chasles.paths.ScrewPath
+        The law's motion (:func:`law_path`).
+    torque_limits : array_like, shape (n,), optional
+        The limits the simulator enforces, N m, passed to a law that takes
+        them (:attr:`chasles.laws.Law.torque_limits`).
+
+    Returns
+    -------
+    Controller
+        A new controller.
+    """
+    return laws.LAWS[spec.law].build(model, path, spec.kwargs, torque_limits=torque_limits)
+
+
+def substeps(period: float, step: float) -> int:
+    """Integration steps per control period so that each is at most ``step``.
+
+    Parameters
+    ----------
+    period : float
+        Control period, s.
+    step : float
+        Largest integration step, s.
+
+    Returns
+    -------
+    int
+        ``ceil(period / step)``, at least 1.
+    """
+    return max(1, math.ceil(period / step - 1e-9))
+
+
+def build_plant(spec, model, period: float, friction: str = "full", locked_joints=(), q0=None):
+    """The plant of a :class:`~chasles.scenario.PlantSpec` and a description that names its step.
+
+    Parameters
+    ----------
+    spec : PlantSpec
+        The validated plant table.
+    model : SerialRobot
+        The controllers' model (the plant's robot unless ``spec.parameters`` names another).
+    period : float
+        Control period, s.
+    friction : str
+        The scenario's ``robot.friction`` (applied to another parameter set too).
+    locked_joints : tuple of (str, float)
+        The scenario's ``robot.locked_joints`` (applied to another parameter set too).
+    q0 : array_like, shape (n,), optional
+        The run's start: where the plant's friction is stiff there
+        (:func:`chasles.dynamics.friction_rate`), the step is shortened further, as
+        :func:`chasles.plants.rigid_body.rk4_substeps` chooses it.
+
+    Returns
+    -------
+    plant : RigidBodyPlant or MujocoPlant
+    description : str
+        E.g. ``"chasles RK4, 2 steps of 0.5 ms per control period"``.
+    """
+    from ..model import library as models
+    from ..sim.plants import RigidBodyPlant
+
+    if spec.parameters == "model":
+        robot = model
+    else:
+        robot = locked(with_friction(models.by_name(spec.parameters), friction), locked_joints)
+    if spec.friction_scale != 1.0:
+        s = spec.friction_scale
+        robot = robot.replace(viscous=robot.viscous * s, coulomb=robot.coulomb * s)
+    if spec.payload_mass > 0:
+        robot = models.with_payload(robot, spec.payload_mass, spec.payload_com)
+    stiff = 1
+    if q0 is not None:
+        from ..algorithms.dynamics import friction_rate
+        from ..sim.plants.rigid_body import rk4_substeps
+
+        stiff = rk4_substeps(float(friction_rate(robot, q0)), period)
+    if spec.engine == "mujoco":
+        from ..sim.plants import MujocoPlant
+
+        k = max(stiff, substeps(period, MUJOCO_STEP))
+        plant = MujocoPlant(robot, timestep=period, integrator="RK4", substeps=k, joint_limits=False)
+        engine = "MuJoCo RK4"
+    else:
+        k = max(stiff, substeps(period, PLANT_STEP))
+        plant = RigidBodyPlant(robot, substeps=k)
+        engine = "chasles RK4"
+    return plant, f"{engine}, {k} step{'s' if k > 1 else ''} of {1e3 * period / k:.4g} ms per control period"
+
+
+def _task_rows(controller):
+    """The tool-frame twist rows a controller holds: a twist law's, a baseline's IK trajectory's, else None."""
+    trajectory = getattr(controller, "_trajectory", None)
+    return trajectory.rows if trajectory is not None else getattr(controller, "task_rows", None)
+
+
+def initial_velocity(model, q0, path, controller=None) -> np.ndarray:
+    """Joint velocity at which a run starts: on the path's twist, or at rest for a motion from rest.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        The model.
+    q0 : numpy.ndarray, shape (n,)
+        Start configuration.
+    path : chasles.paths.ScrewPath
+        The law's motion.
+    controller : Controller, optional
+        The run's controller: on an arm that is not six-joint (or a reduced
+        task) its own rates for the twist (a twist law's ``joint_velocity``,
+        a baseline's inverse-kinematics trajectory).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        ``J(q0)^-1 V_d(0)`` on a six-joint arm, rad/s.
+
+    Raises
+    ------
+    SingularConfigurationError
+        If ``J(q0)`` is near-singular (below the controller's ``threshold``)
+        and the path starts moving: no joint rates start the run on it.
+    """
+    V0 = path.twist(0.0)
+    if path.kind in ("accelerating", "pose_to_pose") or not np.any(V0):
+        return np.zeros(model.n)
+    rows = _task_rows(controller)
+    trajectory = getattr(controller, "_trajectory", None)
+    if model.n == 6 and (rows is None or len(rows) == 6):
+        from ..algorithms.geometry import SINGULAR_THRESHOLD
+        from ..algorithms.task import start_velocity
+
+        threshold = getattr(controller, "threshold", SINGULAR_THRESHOLD)
+        return start_velocity(model, q0, V0, (0, 1, 2, 3, 4, 5), threshold, name="the run's start on the path")
+    if callable(getattr(controller, "joint_velocity", None)):
+        return controller.joint_velocity(q0, V0)
+    from ..algorithms.ik import joint_state
+
+    q_rest = q0 if trajectory is not None and trajectory.redundant else None
+    return joint_state(model, path, 0.0, q0, task=rows, q_rest=q_rest)[1]
+
+
+def task_summary(result, path, controller) -> dict:
+    """The errors in the directions a reduced task controls and in the free ones (empty for a full task).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    path : chasles.paths.ScrewPath
+        The law's motion.
+    controller : Controller
+        The run's controller (its ``free_directions``, or a baseline's task rows).
+
+    Returns
+    -------
+    dict
+        ``task`` (the controlled directions) and the peaks
+        ``controlled_position_peak_mm``, ``controlled_orientation_peak_deg``,
+        ``free_position_peak_mm``, ``free_orientation_peak_deg``; ``{}`` when
+        every direction is controlled.
+    """
+    from ..algorithms.task import TASK_COMPONENTS
+    from ..sim import metrics
+
+    rows = _task_rows(controller)
+    if rows is None or len(rows) == 6:
+        return {}
+    e = metrics.task_error(result, path, tuple(TASK_COMPONENTS[i] for i in rows))
+
+    def peak(x):
+        x = np.asarray(x, dtype=float)
+        x = x[np.isfinite(x)]
+        return float(np.max(x)) if len(x) else math.nan
+
+    return {
+        "task": ", ".join(TASK_COMPONENTS[i] for i in rows),
+        "controlled_position_peak_mm": peak(e.position_controlled),
+        "controlled_orientation_peak_deg": peak(e.angle_controlled),
+        "free_position_peak_mm": peak(e.position_free),
+        "free_orientation_peak_deg": peak(e.angle_free),
+    }
+
+
+def program_summary(result, path) -> dict:
+    """A program's per-segment headline: the worst segment and the largest deviations at its joins.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    path : chasles.paths.ScrewPath
+        The law's motion; a :class:`~chasles.paths.SequencePath` has segments.
+
+    Returns
+    -------
+    dict
+        ``segments`` (how many), ``worst_segment`` (its label), ``worst_segment_peak_mm``,
+        ``join_peak_mm`` (the run's largest error over the joins' windows) and
+        ``blend_deviation_peak_mm`` (the blends' own largest deviation from the programmed
+        corners); ``{}`` for a path without segments. Each segment's figures:
+        :func:`chasles.metrics.segment_errors` (``segments.csv`` of the command line).
+    """
+    from ..sim import metrics
+
+    if not hasattr(path, "segments") or len(result.t) == 0:
+        return {}
+    e = metrics.segment_errors(result, path)
+    ran = [seg for seg in e["segments"] if seg["samples"]]
+    worst = max(ran, key=lambda seg: seg["position_peak_mm"]) if ran else None
+    joins = e["joins"]
+    return {
+        "segments": len(e["segments"]),
+        "worst_segment": worst["label"] if worst else "",
+        "worst_segment_peak_mm": worst["position_peak_mm"] if worst else math.nan,
+        "join_peak_mm": max((j["position_peak_mm"] for j in joins), default=math.nan),
+        "blend_deviation_peak_mm": max((j["blend_deviation_mm"] for j in joins), default=0.0),
+    }
+
+
+@dataclass
+class Prepared:
+    """A run built and ready to simulate: what :func:`prepare` makes and :func:`finish` judges.
+
+    Attributes
+    ----------
+    spec : RunSpec
+        The run.
+    model : SerialRobot
+        The controllers' model.
+    path : chasles.paths.ScrewPath
+        The law's motion.
+    plant : RigidBodyPlant or MujocoPlant
+        The plant.
+    description : str
+        The plant as built, with its step (:func:`build_plant`).
+    controller : Controller
+        A new controller.
+    q0, qd0 : numpy.ndarray, shape (n,)
+        The initial state, rad (m) and rad/s.
+    options : dict
+        The keyword arguments of :func:`chasles.simulate` for this run
+        (``duration``, ``control_period``, ``torque_limits``, ``noise``, ``rng``,
+        ``stop_at_velocity_limits``).
+    started : float
+        ``time.perf_counter()`` when preparing began (the row's wall time counts from it).
+    """
+
+    spec: object
+    model: object
+    path: object
+    plant: object
+    description: str
+    controller: object
+    q0: np.ndarray
+    qd0: np.ndarray
+    options: dict
+    started: float
+
+
+def prepare(spec) -> Prepared:
+    """Build the robot, path, plant, controller and initial state of one run (no simulation).
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run (:meth:`chasles.scenario.Scenario.runs`, :meth:`chasles.sweep.Sweep.plan`).
+
+    Returns
+    -------
+    Prepared
+        ``simulate(p.plant, p.controller, p.q0, p.qd0, **p.options)`` is the run
+        :func:`execute` makes; :func:`finish` turns its result into the judged run.
+    """
+    started = time.perf_counter()
+    sim = spec.simulation
+    model = build_robot(spec.robot)
+    q0 = np.asarray(spec.robot.q0, dtype=float)
+    path = law_path(spec.controller, build_path(spec.path, model, q0))
+    plant, description = build_plant(
+        spec.plant, model, sim.control_period, spec.robot.friction, spec.robot.locked_joints, q0
+    )
+    limits = None if sim.torque_limits == "none" else sim.torque_limits
+    if isinstance(limits, str):  # "robot": the plant's effort limits, as the simulator applies them
+        limits = plant.robot.effort_limits
+    controller = build_controller(spec.controller, model, path, torque_limits=limits)
+    qd0 = initial_velocity(model, q0, path, controller)
+    options = dict(
+        duration=sim.duration,
+        control_period=sim.control_period,
+        torque_limits=None if sim.torque_limits == "none" else sim.torque_limits,
+        noise=sim.noise if any(sim.noise) else None,
+        rng=sim.seed,
+        # A path that starts beyond the velocity limits is refused by the precheck; run anyway
+        # (--no-precheck), it is not stopped at t = 0 and its verdict says velocity_limit.
+        stop_at_velocity_limits=bool(np.all(np.abs(qd0) <= plant.robot.velocity_limits)),
+    )
+    return Prepared(spec, model, path, plant, description, controller, q0, qd0, options, started)
+
+
+def finish(prepared: Prepared, result, wall_time: float | None = None):
+    """Measure and judge a prepared run's :class:`~chasles.simulate.SimulationResult`.
+
+    Parameters
+    ----------
+    prepared : Prepared
+        The run (:func:`prepare`), its controller as the simulation left it
+        (its ``diagnostics`` give ``damped_steps``).
+    result : SimulationResult
+        ``simulate(...)`` of it, or the same run of a batch
+        (:meth:`chasles.batch.BatchResult.result`).
+    wall_time : float, optional
+        The run's wall time, s; default the time since :func:`prepare` began.
+
+    Returns
+    -------
+    Run
+        As :func:`execute` returns.
+    """
+    from ..sim import metrics
+    from ..sim.verdict import judge
+    from .spec import Run
+
+    spec, path, plant, controller = prepared.spec, prepared.path, prepared.plant, prepared.controller
+    summary = metrics.summary(result, path)
+    summary.update(task_summary(result, path, controller))
+    summary.update(program_summary(result, path))
+    verdict = judge(result, summary, plant.robot, spec.simulation.tolerance)
+    diagnostics = getattr(controller, "diagnostics", None)
+    summary.update(
+        status=verdict.status,
+        damped_steps=int(getattr(diagnostics, "damped_steps", 0)),
+        saturated_samples=int(np.sum(result.saturated)),
+        velocity_ratio=verdict.velocity_ratio,
+        wall_time_s=time.perf_counter() - prepared.started if wall_time is None else wall_time,
+    )
+    return Run(
+        label=spec.label,
+        result=result,
+        robot=plant.robot,
+        path=path,
+        summary=summary,
+        controller=spec.controller.label,
+        plant=spec.plant.label,
+        message=verdict.message,
+        plant_description=prepared.description,
+    )
+
+
+def execute(spec):
+    """Build, simulate, measure and judge one run: :func:`finish` of ``simulate`` of :func:`prepare`.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run (:meth:`chasles.scenario.Scenario.runs`, :meth:`chasles.sweep.Sweep.plan`).
+
+    Returns
+    -------
+    Run
+        With ``summary`` = :func:`chasles.metrics.summary` plus the verdict's
+        ``status``, ``damped_steps``, ``saturated_samples`` and
+        ``velocity_ratio``; ``message`` the verdict's.
+    """
+    from ..sim.closed_loop import simulate
+
+    p = prepare(spec)
+    result = simulate(p.plant, p.controller, p.q0, p.qd0, **p.options)
+    return finish(p, result)

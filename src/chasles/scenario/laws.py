@@ -1,0 +1,390 @@
+"""The registry of control laws: the one place a law's name, class, default gains and options are written.
+
+Scenario and sweep files (``law = "..."``), ``chasles compare``, the
+benchmarks and the README's list of laws all read :data:`LAWS`. An entry is a
+:class:`Law`:
+
+- ``name``: the key of ``[[controller]] law = ...``;
+- ``title``: its label in ``chasles compare`` and the benchmark tables;
+- ``controller``: ``"module:Class"`` under :mod:`chasles.control`, imported when built;
+- ``follows``: what the constructor is given, ``"twist"`` (the path's constant
+  twist, or its screw), ``"screw"`` (the path's screw), ``"path"`` (the whole
+  timed path) or ``"none"`` (the initial joint velocity sets the motion);
+- ``constant_twist``: the law only follows constant-twist screw motions (line,
+  circle, helix), not a timed path such as ``pose_to_pose``;
+- ``options``: key -> :class:`~chasles.fields.Field`, the keys a controller
+  table may set, with their defaults (``None``: the constructor's own);
+- ``own_path``: the law runs on a motion of its own derived from the path
+  (the accelerating law: from rest along the same screw), which it is judged
+  against;
+- ``torque_limits``: the constructor takes the run's torque limits
+  (``torque_limits=``), so that the law stops adapting or integrating on
+  a clipped step;
+- ``path_kinds``: the ``[path]`` kinds the law can follow (empty: any the
+  other rules allow), e.g. the segment-wise laws follow only programs.
+
+Adding a law is one entry here (its class takes ``model`` first, then what
+``follows`` names, then the option keywords).
+
+Examples
+--------
+>>> from chasles.laws import LAWS
+>>> LAWS["tracking"].defaults
+{'kp': 100.0, 'kv': 20.0, 'singularity': 'raise'}
+>>> [law.name for law in LAWS.values() if not law.constant_twist]
+['tracking', 'adaptive', 'integral', 'segmented', 'computed_torque', 'inverse_dynamics', 'task_space']
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+from .fields import Field, Invalid, boolean, choice, number
+
+__all__ = ["LAWS", "Law", "compare_laws", "law"]
+
+_SINGULARITY = Field(choice(("raise", "damped")), default="raise", doc="near a singular J: raise, or damp")
+_IK_TOL = Field(number(positive=True, maximum=1e-3), default=None, doc="inverse kinematics tolerance (log norm)")
+
+
+def _task(v):
+    """``task``: a named task or a list of tool-frame twist components (:mod:`chasles.control.task`)."""
+    from ..algorithms.task import TASK_COMPONENTS, TASKS
+
+    if isinstance(v, str) and v in TASKS:
+        return v
+    if isinstance(v, list) and v and all(isinstance(c, str) and c in TASK_COMPONENTS for c in v):
+        if len(set(v)) == len(v):
+            return tuple(v)
+    raise Invalid(_task.expected)
+
+
+_task.expected = (
+    "'full', 'position', 'position+axis' or a list of distinct components of "
+    "omega_x, omega_y, omega_z, v_x, v_y, v_z (tool frame)"
+)
+#: The tool directions a law controls, for arms that are not six-joint (default by joint count:
+#: "full" for n >= 6, "position+axis" for 5 joints, "position" for 3-4).
+_TASK = Field(_task, default=None, doc="controlled tool directions (default by joint count)")
+#: Arms that are not six-joint: the task, and for n > 6 the generalised inverse and the null-space task.
+_REDUNDANT = {
+    "task": _TASK,
+    "inverse": Field(choice(("dynamic", "pseudo")), default=None, doc="n > 6: inertia-weighted or plain inverse"),
+    "null_space": Field(choice(("posture", "none")), default=None, doc="n > 6: hold the start posture, or nothing"),
+}
+
+
+def _gain(default: float, doc: str, positive: bool = True) -> Field:
+    return Field(number(positive=positive, nonnegative=True), default=default, doc=doc)
+
+
+@dataclass(frozen=True)
+class Law:
+    """One control law of the registry (see the module docstring).
+
+    Attributes
+    ----------
+    name, title, controller, follows : str
+    constant_twist : bool
+    options : dict of str to Field
+    own_path : bool
+    path_kinds : tuple of str
+    torque_limits : bool
+    """
+
+    name: str
+    title: str
+    controller: str
+    follows: str
+    constant_twist: bool
+    options: dict = field(default_factory=dict)
+    own_path: bool = False
+    path_kinds: tuple = ()
+    torque_limits: bool = False
+
+    def follows_kind(self, path_kind: str, timed: bool) -> bool:
+        """Whether this law can follow a ``[path]`` of kind ``path_kind``.
+
+        Parameters
+        ----------
+        path_kind : str
+            A key of :data:`chasles.scenario.PATH_KINDS`.
+        timed : bool
+            Whether that kind is a timed motion (not a constant twist).
+
+        Returns
+        -------
+        bool
+        """
+        if self.path_kinds:
+            return path_kind in self.path_kinds
+        return not (timed and self.constant_twist)
+
+    @property
+    def defaults(self) -> dict:
+        """Option -> default, for the options that have one.
+
+        Returns
+        -------
+        dict
+            E.g. ``{"gain": 10.0, "singularity": "raise"}``.
+        """
+        return {k: f.default for k, f in self.options.items() if f.default is not None}
+
+    def controller_class(self):
+        """The controller class, imported on first use.
+
+        Returns
+        -------
+        type
+            A class of :mod:`chasles.control`.
+        """
+        module, name = self.controller.split(":")
+        return getattr(importlib.import_module(f"chasles.control.{module}"), name)
+
+    def path_for(self, path, options: dict):
+        """The motion this law is driven along and judged against.
+
+        Parameters
+        ----------
+        path : chasles.paths.ScrewPath
+            The scenario's path.
+        options : dict
+            The controller's checked options.
+
+        Returns
+        -------
+        chasles.paths.ScrewPath
+            ``path`` itself, or the law's own motion (``own_path``).
+        """
+        if not self.own_path:
+            return path
+        from ..motion import paths
+
+        return paths.accelerating(path.start_pose, path.screw, options["acceleration"])
+
+    def build(self, model, path, options: dict, torque_limits=None):
+        """The controller of this law on ``model`` following ``path``.
+
+        Parameters
+        ----------
+        model : SerialRobot
+            The controllers' model.
+        path : chasles.paths.ScrewPath
+            The motion from :meth:`path_for`.
+        options : dict
+            Option -> value; ``None`` values are left to the constructor.
+        torque_limits : array_like, shape (n,), optional
+            The run's torque limits, N m, for a law that takes them.
+
+        Returns
+        -------
+        Controller
+            A new controller.
+        """
+        kwargs = {k: v for k, v in options.items() if v is not None}
+        # A path that leaves directions free (a G-code program with orientation = "free-roll") sets the
+        # task of a law that takes one, unless the controller table names its own.
+        path_task = getattr(path, "task", None)
+        if "task" in self.options and "task" not in kwargs and path_task not in (None, "pose", "full"):
+            kwargs["task"] = path_task
+        if self.torque_limits and torque_limits is not None:
+            kwargs["torque_limits"] = torque_limits
+        cls = self.controller_class()
+        if self.follows == "none":
+            return cls(model, **kwargs)
+        if self.follows == "twist":
+            return cls(model, path.twist(0.0) if path.is_constant_twist else path.screw, **kwargs)
+        if self.follows == "screw":
+            return cls(model, path.screw, **kwargs)
+        return cls(model, path, **kwargs)
+
+
+#: Every law, by name, in the order the README and ``chasles compare`` list them.
+LAWS = MappingProxyType(
+    {
+        law.name: law
+        for law in (
+            Law(
+                "geodesic",
+                "geodesic",
+                "geodesic:GeodesicController",
+                "none",
+                True,
+                {"singularity": _SINGULARITY, **_REDUNDANT},
+            ),
+            Law(
+                "stabilized",
+                "stabilized",
+                "geodesic:StabilizedGeodesicController",
+                "twist",
+                True,
+                {"gain": _gain(10.0, "twist feedback gain, 1/s"), "singularity": _SINGULARITY, **_REDUNDANT},
+            ),
+            Law(
+                "accelerating",
+                "accelerating",
+                "geodesic:AcceleratingGeodesicController",
+                "screw",
+                True,
+                {
+                    "acceleration": Field(
+                        number(positive=True), default=1.0, doc="acceleration along the screw, 1/s^2"
+                    ),
+                    "gain": _gain(10.0, "twist feedback gain, 1/s"),
+                    "singularity": _SINGULARITY,
+                    **_REDUNDANT,
+                },
+                own_path=True,
+            ),
+            Law(
+                "tracking",
+                "screw tracking",
+                "tracking:ScrewTrackingController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "pose gain, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "twist gain, 1/s"),
+                    "singularity": _SINGULARITY,
+                    **_REDUNDANT,
+                },
+            ),
+            Law(
+                "adaptive",
+                "adaptive screw tracking",
+                "adaptive:AdaptiveScrewTrackingController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "pose gain, 1/s^2 (kv^2 >= 4 kp)"),
+                    "kv": _gain(20.0, "twist gain, 1/s"),
+                    "adapt": Field(
+                        choice(("payload", "all")), default="payload", doc="estimate the payload or every link"
+                    ),
+                    "gamma": _gain(20.0, "adaptation gain"),
+                    "max_payload": Field(number(positive=True), default=None, doc="largest payload mass, kg"),
+                    "adapt_friction": Field(boolean(), default=None, doc="also estimate viscous and Coulomb friction"),
+                    "singularity": _SINGULARITY,
+                    "task": _TASK,
+                    "null_space": _REDUNDANT["null_space"],
+                },
+                torque_limits=True,
+            ),
+            Law(
+                "integral",
+                "integral screw tracking",
+                "adaptive:IntegralScrewTrackingController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "pose gain, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "twist gain, 1/s"),
+                    "ki": _gain(200.0, "integral gain, 1/s^3 (ki < kp kv)", positive=False),
+                    "integral_limit": _gain(50.0, "anti-windup bound on ki times the integral, 1/s^2"),
+                    "singularity": _SINGULARITY,
+                    **_REDUNDANT,
+                },
+                torque_limits=True,
+            ),
+            Law(
+                "segmented",
+                "segment-wise stabilized",
+                "segmented:SequenceController",
+                "path",
+                False,
+                {
+                    "segment_law": Field(
+                        choice(("stabilized", "geodesic", "tracking")),
+                        default="stabilized",
+                        doc="the law run on each segment's screw",
+                    ),
+                    "gain": _gain(10.0, "twist feedback gain, 1/s"),
+                    "kp": _gain(100.0, "pose gain of law = tracking, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "twist gain of law = tracking, 1/s"),
+                    "singularity": _SINGULARITY,
+                    **_REDUNDANT,
+                },
+                path_kinds=("program",),
+            ),
+            Law(
+                "computed_torque",
+                "computed torque",
+                "baselines:ComputedTorqueController",
+                "path",
+                False,
+                {"ik_tol": _IK_TOL, "task": _TASK},
+            ),
+            Law(
+                "inverse_dynamics",
+                "joint-space ID+PD",
+                "baselines:InverseDynamicsController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "joint position gain, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "joint velocity gain, 1/s"),
+                    "ik_tol": _IK_TOL,
+                    "task": _TASK,
+                },
+            ),
+            Law(
+                "task_space",
+                "task-space ID",
+                "baselines:TaskSpaceInverseDynamicsController",
+                "path",
+                False,
+                {
+                    "kp": _gain(100.0, "position and orientation gain, 1/s^2", positive=False),
+                    "kv": _gain(20.0, "velocity gain, 1/s"),
+                    "singularity": _SINGULARITY,
+                    **_REDUNDANT,
+                },
+            ),
+        )
+    }
+)
+
+
+def law(name: str) -> Law:
+    """The registry entry of ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`LAWS`.
+
+    Returns
+    -------
+    Law
+        The entry.
+
+    Raises
+    ------
+    ValueError
+        If there is no such law; the message lists the laws.
+    """
+    if name not in LAWS:
+        raise ValueError(f"law = {name!r}: expected one of {', '.join(repr(k) for k in LAWS)}")
+    return LAWS[name]
+
+
+def compare_laws(path_kind: str, timed: bool) -> list[Law]:
+    """The laws ``chasles compare`` runs: every law that follows the scenario's own path, with default gains.
+
+    Parameters
+    ----------
+    path_kind : str
+        The scenario's ``[path]`` kind.
+    timed : bool
+        Whether it is a timed motion (``pose_to_pose``, ``program``), which
+        the constant-twist laws do not follow.
+
+    Returns
+    -------
+    list of Law
+        In registry order; laws with a motion of their own are left out.
+    """
+    return [x for x in LAWS.values() if not x.own_path and x.follows_kind(path_kind, timed)]

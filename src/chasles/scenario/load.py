@@ -1,0 +1,536 @@
+"""Scenario files: a robot, a screw motion, controllers and plants, as TOML, parsed into typed specs.
+
+A scenario is validated as a whole before anything runs, one check per key
+(:mod:`chasles.fields`); every error is one line naming the key, the bad
+value and what is allowed (:class:`~chasles.errors.ScenarioError`, a
+``ValueError``). The result is a frozen :class:`Scenario` of frozen specs
+(:class:`RobotSpec`, :class:`PathSpec`, :class:`ControllerSpec`,
+:class:`PlantSpec`, :class:`SimulationSpec`); :meth:`Scenario.runs` lists its
+runs (controllers x plants) as :class:`RunSpec`, which
+:func:`chasles.build.execute` turns into a :class:`Run` — the same code a
+sweep uses.
+
+The format (every key, with its default)::
+
+    title = "..."                       # optional
+
+    [robot]
+    model = "puma560"                   # a built-in model (chasles models), or
+    # urdf = "arm.urdf"                 # a URDF file (relative to the scenario file)
+    # tip_link = "tool0"                # with base_link = "..." optional
+    start = "qn"                        # a named configuration or a list of n joint values
+    friction = "full"                   # full | viscous | none: which of the model's friction to keep
+
+    [path]
+    kind = "helix"                      # line | circle | helix | pose_to_pose  (PATH_KINDS)
+    # Positions are relative to the tool's start position (base-frame axes):
+    point = [0.0, -0.1, 0.0]            # helix: a point on the axis
+    axis = [0.0, 0.0, 1.0]              # helix, circle
+    pitch = 0.02                        # helix, m/rad
+    rate = 1.0                          # helix, circle: rad/s
+    # centre = [...]                    # circle: a point on the axis
+    # direction = [...], speed = 0.1    # line
+    # translation = [...], rotation = [...], duration = 2.0, timing = "quintic"   # pose_to_pose
+
+    [[controller]]                      # one or more
+    law = "stabilized"                  # a key of chasles.laws.LAWS
+    gain = 10.0                         # the law's options (chasles.laws), defaults there
+    # label = "..."
+
+    [[plant]]                           # zero or more; default: the model itself
+    label = "exact model"
+    # parameters = "model"              # or a built-in model for the plant's parameters
+    # payload_mass = 2.0                # kg, unknown to the controllers
+    # payload_com = [0.0, 0.0, 0.05]    # m, tool frame
+    # friction_scale = 1.0              # plant friction = model friction * scale
+    # engine = "chasles"                # or "mujoco"
+
+    [simulation]
+    duration = 4.0                      # s
+    control_rate = 1000.0               # Hz
+    torque_limits = "robot"             # "robot", "none" or a list of n values (N m)
+    noise = [0.0, 0.0]                  # sensor noise std: rad, rad/s
+    seed = 0
+    max_steps = 1000000                 # cap on duration * control_rate (memory: ~0.4 kB a step)
+    tolerance = {position_mm = 10.0, orientation_deg = 5.0, saturation_fraction = 0.01, sigma_min = 1e-3}
+
+The tolerances decide a run's verdict (:mod:`chasles.verdict`).
+
+Extending: a new path kind is one :class:`PathKind` in :data:`PATH_KINDS`
+(its fields and its builder); a new law one entry of
+:data:`chasles.laws.LAWS`; a new robot, plant or simulation key one
+:class:`~chasles.fields.Field` in :func:`_robot_fields`, :func:`_plant_fields`
+or :func:`_simulation_fields` and the line of :mod:`chasles.build` that uses
+it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..sim.verdict import Tolerance
+from . import laws
+from .fields import (
+    REQUIRED,
+    Field,
+    Invalid,
+    check_table,
+    choice,
+    fail,
+    file_path,
+    integer,
+    number,
+    resolve_files,
+    string,
+    vector,
+)
+from .path_kinds import PATH_KINDS
+from .spec import FRICTION, MAX_STEPS, ControllerSpec, PathSpec, PlantSpec, RobotSpec, RunSpec, SimulationSpec
+
+__all__ = [
+    "TOLERANCE_FIELDS",
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "parse_scenario",
+    "scenario_from_dict",
+]
+
+#: The keys of ``[simulation] tolerance``, with their defaults (those of :class:`~chasles.sim.verdict.Tolerance`).
+TOLERANCE_FIELDS = {
+    "position_mm": Field(number(positive=True), default=Tolerance.position_mm, doc="largest peak position error, mm"),
+    "orientation_deg": Field(
+        number(positive=True), default=Tolerance.orientation_deg, doc="largest peak orientation error, deg"
+    ),
+    "saturation_fraction": Field(
+        number(nonnegative=True, maximum=1.0),
+        default=Tolerance.saturation_fraction,
+        doc="largest fraction of samples with a clipped torque",
+    ),
+    "sigma_min": Field(
+        number(nonnegative=True),
+        default=Tolerance.sigma_min,
+        doc="smallest allowed singular value of J along the run (default the twist laws' threshold)",
+    ),
+}
+
+_TOP_KEYS = ("title", "robot", "path", "controller", "plant", "simulation")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: frozen specs, ready for :func:`run_scenario`.
+
+    Attributes
+    ----------
+    title : str
+    robot : RobotSpec
+    path : PathSpec
+    controllers : tuple of ControllerSpec
+    plants : tuple of PlantSpec
+    simulation : SimulationSpec
+    source : str
+        Where the scenario came from (a file name), for messages.
+    base_dir : pathlib.Path
+        Directory relative file names were resolved against.
+    text : str
+        The TOML text the scenario was parsed from.
+    """
+
+    title: str
+    robot: RobotSpec
+    path: PathSpec
+    controllers: tuple
+    plants: tuple
+    simulation: SimulationSpec
+    source: str = "<scenario>"
+    base_dir: Path = Path(".")
+    text: str = ""
+
+    def with_controllers(self, tables: list) -> Scenario:
+        """This scenario with other controllers, checked as ``[[controller]]`` tables would be.
+
+        Parameters
+        ----------
+        tables : list of dict
+            Controller tables, e.g. ``[{"law": "tracking", "label": "screw tracking"}]``.
+
+        Returns
+        -------
+        Scenario
+            A new scenario; this one is unchanged.
+        """
+        return replace(self, controllers=_parse_controllers(tables, "controller", self.source, self.path.kind))
+
+    def runs(self) -> list[RunSpec]:
+        """Every run of the scenario, controllers outermost.
+
+        Returns
+        -------
+        list of RunSpec
+            ``len(controllers) * len(plants)`` runs.
+        """
+        several = len(self.plants) > 1
+        return [
+            RunSpec(f"{c.label} / {p.label}" if several else c.label, self.robot, self.path, c, p, self.simulation)
+            for c in self.controllers
+            for p in self.plants
+        ]
+
+
+# ------------------------------------------------------------------ fields
+def _robot_fields() -> dict:
+    """The keys of ``[robot]`` (``start`` is checked against the robot, once it is built)."""
+    return {
+        "model": Field(choice(_model_names()), default=None),
+        "urdf": Field(file_path("URDF file"), default=None),
+        "tip_link": Field(string("a link name"), default=None),
+        "base_link": Field(string("a link name"), default=None),
+        "friction": Field(choice(FRICTION), default="full"),
+        "locked_joints": Field(_locked_joints, default=()),
+    }
+
+
+def _locked_joints(v):
+    """``[robot] locked_joints``: a table joint name -> value (rad or m), as sorted plain pairs."""
+    if not isinstance(v, dict) or not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v.values()):
+        raise Invalid("a table of joint name = value (rad or m), e.g. { panda_joint3 = 0.0 }")
+    return tuple(sorted((str(k), float(x)) for k, x in v.items()))
+
+
+_locked_joints.expected = "a table of joint name = value (rad or m)"
+
+
+def _model_names() -> list:
+    from ..model import library as models
+
+    return sorted(models.MODELS)
+
+
+def _torque_limits(n: int) -> Callable:
+    text = f"'robot', 'none' or a list of {n} positive numbers (N m)"
+    as_vector = vector(n)
+
+    def convert(v):
+        if isinstance(v, str):
+            if v not in ("robot", "none"):
+                raise Invalid(text)
+            return v
+        try:
+            lim = as_vector(v)
+        except Invalid:
+            raise Invalid(text) from None
+        if any(x <= 0 for x in lim):
+            raise Invalid(text)
+        return lim
+
+    convert.expected = text
+    return convert
+
+
+def _noise(v):
+    out = vector(2)(v)
+    if any(x < 0 for x in out):
+        raise Invalid("two standard deviations >= 0 (rad, rad/s)")
+    return out
+
+
+_noise.expected = "a list of 2 finite numbers: standard deviations >= 0 (rad, rad/s)"
+
+
+def _plant_fields(n: int) -> dict:
+    """The keys of a ``[[plant]]`` table (and of a sweep's plant axes), for an ``n``-joint robot."""
+    from ..model import library as models
+
+    same_n = ["model"] + [k for k in sorted(models.MODELS) if models.by_name(k).n == n]
+    return {
+        "label": Field(string(), default=None),
+        "parameters": Field(choice(same_n), default="model"),
+        "payload_mass": Field(number(nonnegative=True), default=0.0, doc="kg"),
+        "payload_com": Field(vector(3), default=(0.0, 0.0, 0.0), doc="m, tool frame"),
+        "friction_scale": Field(number(nonnegative=True), default=1.0),
+        "engine": Field(choice(("chasles", "mujoco")), default="chasles"),
+    }
+
+
+def _simulation_fields(n: int) -> dict:
+    """The keys of ``[simulation]`` (and of a sweep's simulation axes), for an ``n``-joint robot."""
+    return {
+        "duration": Field(number(positive=True), default=4.0, doc="s"),
+        "control_rate": Field(number(positive=True), default=1000.0, doc="Hz"),
+        "torque_limits": Field(_torque_limits(n), default="robot"),
+        "noise": Field(_noise, default=(0.0, 0.0)),
+        "seed": Field(integer(0), default=0),
+        "max_steps": Field(integer(1), default=MAX_STEPS),
+    }
+
+
+def _check_simulation(sim: SimulationSpec, source: str, where: str = "simulation.control_rate") -> None:
+    """The checks across ``[simulation]`` keys: a period within the duration, at most ``max_steps`` steps."""
+    if sim.control_period > sim.duration:
+        fail(source, where, sim.control_rate, "a rate whose period is shorter than the duration")
+    steps = sim.duration * sim.control_rate
+    if steps > sim.max_steps:
+        fail(
+            source,
+            where,
+            sim.control_rate,
+            f"at most simulation.max_steps = {sim.max_steps} control steps in {sim.duration:g} s "
+            f"(this rate gives {steps:.3g}); raise max_steps to run it",
+        )
+
+
+# ------------------------------------------------------------------ parsing
+def _load_toml(path, what: str = "scenario") -> tuple[dict, str]:
+    """The parsed tables and the text of a TOML file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such {what} file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+    return _parse_toml(text, str(path)), text
+
+
+def _parse_toml(text: str, source: str) -> dict:
+    """``tomllib.loads`` with its failures as one-line :class:`ScenarioError`."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: not a scenario: arrays or tables nested too deeply to parse") from None
+
+
+def load_scenario(path) -> Scenario:
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The scenario's TOML file; relative file names in it are resolved
+        against its directory.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ScenarioError
+        If the file is missing, not TOML, or any key is unknown or invalid.
+    """
+    data, text = _load_toml(path)
+    return scenario_from_dict(data, source=str(path), base_dir=Path(path).parent, text=text)
+
+
+def parse_scenario(text: str, source: str = "<scenario>", base_dir=None) -> Scenario:
+    """Validate a scenario given as TOML text; see :func:`load_scenario`.
+
+    Parameters
+    ----------
+    text : str
+        The scenario, in TOML.
+    source : str
+        Where the text came from (a file name), used in error messages.
+    base_dir : str or pathlib.Path, optional
+        Directory that relative file names (``robot.urdf``) are resolved
+        against; default the current directory.
+
+    Returns
+    -------
+    Scenario
+        The validated scenario.
+
+    Raises
+    ------
+    ScenarioError
+        If the text is not TOML, or any key is unknown or invalid.
+    """
+    return scenario_from_dict(_parse_toml(text, source), source=source, base_dir=base_dir, text=text)
+
+
+def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]:
+    """The ``[robot]`` table as a :class:`RobotSpec`, and the model robot it names."""
+    from ..control import SINGULAR_THRESHOLD
+    from .build import build_robot
+
+    if table is None:
+        raise ScenarioError(f"{source}: the [robot] table is missing")
+    fields = _robot_fields()
+    v = resolve_files(check_table(table, fields, "robot", source, extra=("start",)), fields, "robot", source, base_dir)
+    if (v["model"] is None) == (v["urdf"] is None):
+        raise ScenarioError(f"{source}: [robot] needs exactly one of model = '...' or urdf = '...'")
+    digest = None
+    if v["model"] is not None:
+        for key in ("tip_link", "base_link"):
+            if v[key] is not None:
+                raise ScenarioError(f"{source}: robot.{key} applies only to a URDF robot")
+    else:
+        digest = hashlib.sha1(Path(v["urdf"]).read_bytes()).hexdigest()
+    locked = v["locked_joints"]
+    spec = RobotSpec(v["model"], v["urdf"], v["tip_link"], v["base_link"], v["friction"], None, (), digest, locked)
+    try:
+        robot = build_robot(spec)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+    except ValueError as exc:  # robot.locked(): an unknown joint, a value outside its limits
+        fail(source, "robot.locked_joints", dict(locked), str(exc))
+    start = table.get("start", "qn" if "qn" in robot.configurations else None)
+    if start is None:
+        raise ScenarioError(f"{source}: robot.start is missing: expected a named configuration or {robot.n} values")
+    if isinstance(start, str):
+        if start not in robot.configurations:
+            fail(source, "robot.start", start, f"one of {sorted(robot.configurations)} or a list of {robot.n} numbers")
+        q0 = np.array(robot.configurations[start], dtype=float)
+    else:
+        q0 = np.array(Field(vector(robot.n)).check(start, "robot.start", source))
+    if not robot.within_limits(q0):
+        fail(
+            source,
+            "robot.start",
+            q0.round(6).tolist(),
+            f"joint values within [{robot.lower.tolist()}, {robot.upper.tolist()}]",
+        )
+    sigma = float(robot.smallest_singular_value(q0))
+    if sigma < SINGULAR_THRESHOLD:
+        fail(
+            source,
+            "robot.start",
+            q0.round(6).tolist(),
+            f"a non-singular configuration (smallest singular value of J is {sigma:.3g} < {SINGULAR_THRESHOLD})",
+        )
+    start = start if isinstance(start, str) else tuple(q0.tolist())
+    return RobotSpec(
+        spec.model, spec.urdf, spec.tip_link, spec.base_link, spec.friction, start, tuple(q0.tolist()), digest, locked
+    ), robot
+
+
+def _parse_path(table, source: str, base_dir: Path) -> PathSpec:
+    """The ``[path]`` table as a :class:`PathSpec`."""
+    if table is None:
+        raise ScenarioError(f"{source}: the [path] table is missing")
+    if not isinstance(table, dict):
+        fail(source, "path", table, "a table")
+    kind = Field(choice(sorted(PATH_KINDS))).check(table.get("kind"), "path.kind", source)
+    pk = PATH_KINDS[kind]
+    values = check_table({k: x for k, x in table.items() if k != "kind"}, pk.fields, "path", source)
+    values = resolve_files(values, pk.fields, "path", source, base_dir)
+    problem = pk.check(values) if pk.check else None
+    if problem:
+        fail(source, f"path.{problem[0]}", table.get(problem[0]), problem[1])
+    return PathSpec(kind, tuple(values.items()))
+
+
+def _parse_controller(table, where: str, source: str, path_kind: str) -> ControllerSpec:
+    """One ``[[controller]]`` table (or one entry of ``sweep.controllers``) as a :class:`ControllerSpec`."""
+    if not isinstance(table, dict):
+        fail(source, where, table, "a table")
+    name = Field(choice(list(laws.LAWS))).check(table.get("law", REQUIRED), f"{where}.law", source)
+    law = laws.LAWS[name]
+    timed = PATH_KINDS[path_kind].timed
+    if not law.follows_kind(path_kind, timed):
+        able = ", ".join(k for k, x in laws.LAWS.items() if x.follows_kind(path_kind, timed))
+        why = (
+            f"{name} follows only path kinds {list(law.path_kinds)}"
+            if law.path_kinds
+            else "the geodesic laws follow constant-twist screws"
+        )
+        fail(source, f"{where}.law", name, f"a law that follows a {path_kind} path ({able}): {why}")
+    fields = {"label": Field(string(), default=name), **law.options}
+    values = check_table({k: x for k, x in table.items() if k != "law"}, fields, where, source)
+    label = values.pop("label")
+    return ControllerSpec(name, label, tuple(values.items()))
+
+
+def _check_free_roll(path: PathSpec, controllers, source: str, where: str = "controller") -> None:
+    """A program with ``orientation = "free-roll"`` leaves the roll free: only laws with a ``task`` follow it."""
+    if path.kind != "program" or dict(path.values).get("orientation") != "free-roll":
+        return
+    for i, c in enumerate(controllers):
+        law = laws.LAWS[c.law]
+        if "task" not in law.options or c.law == "segmented":
+            able = ", ".join(k for k, x in laws.LAWS.items() if "task" in x.options and k != "segmented")
+            fail(source, f"{where}[{i}].law", c.law, f"a law that leaves the roll free ({able}) for free-roll")
+
+
+def _parse_controllers(tables, where: str, source: str, path_kind: str) -> tuple:
+    """A list of controller tables, labels distinct (every law runs an arm of any joint count)."""
+    if not isinstance(tables, list) or not tables:
+        fail(source, where, tables, f"one or more controller tables ([[controller]] or {where} = [{{law = ...}}])")
+    out = tuple(_parse_controller(t, f"{where}[{i}]", source, path_kind) for i, t in enumerate(tables))
+    labels = [c.label for c in out]
+    if len(set(labels)) != len(labels):
+        fail(source, f"{where}[].label", labels, "distinct labels (add label = '...' to tell them apart)")
+    return out
+
+
+def _parse_plant(table, where: str, source: str, n: int) -> PlantSpec:
+    """One ``[[plant]]`` table as a :class:`PlantSpec`."""
+    v = check_table(table, _plant_fields(n), where, source)
+    if v["label"] is None:
+        v["label"] = f"plant {where[where.index('[') + 1 : -1]}"
+    return PlantSpec(**v)
+
+
+def _parse_simulation(table, source: str, n: int) -> SimulationSpec:
+    """The ``[simulation]`` table as a :class:`SimulationSpec`."""
+    v = check_table(table, _simulation_fields(n), "simulation", source, extra=("tolerance",))
+    tol = check_table(v.pop("tolerance", {}), TOLERANCE_FIELDS, "simulation.tolerance", source)
+    sim = SimulationSpec(**v, tolerance=Tolerance(**tol))
+    _check_simulation(sim, source)
+    return sim
+
+
+def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, text: str = "") -> Scenario:
+    """Validate a scenario given as plain data (the tables of a scenario file as dicts).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed tables.
+    source : str
+        Where it came from, for messages.
+    base_dir : str or pathlib.Path, optional
+        Directory relative file names are resolved against; default the
+        current directory.
+    text : str
+        The file's text, kept for reports.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        On any unknown key or bad value.
+    """
+    base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
+    check_table(data, {}, "", source, extra=_TOP_KEYS)
+    robot, model = _parse_robot(data.get("robot"), source, base_dir)
+    path = _parse_path(data.get("path"), source, base_dir)
+    if "controller" not in data:
+        raise ScenarioError(f"{source}: no [[controller]] given")
+    controllers = _parse_controllers(data["controller"], "controller", source, path.kind)
+    _check_free_roll(path, controllers, source)
+    plants_raw = data.get("plant", [{"label": "exact model"}])
+    if isinstance(plants_raw, dict):
+        plants_raw = [plants_raw]
+    if not isinstance(plants_raw, list) or not plants_raw:
+        fail(source, "plant", plants_raw, "one or more [[plant]] tables")
+    plants = tuple(_parse_plant(p, f"plant[{i}]", source, model.n) for i, p in enumerate(plants_raw))
+    simulation = _parse_simulation(data.get("simulation", {}), source, model.n)
+    title = data.get("title", f"{model.name}: {path.kind}")
+    if not isinstance(title, str):
+        fail(source, "title", title, "a string")
+    return Scenario(title, robot, path, controllers, plants, simulation, source, base_dir, text)

@@ -1,0 +1,360 @@
+"""A plant simulated by MuJoCo, an engine independent of chasles' dynamics.
+
+:class:`MujocoPlant` follows the plant protocol of :mod:`chasles.plants`
+(``robot``, ``reset``, ``state``, ``advance``), so ``chasles.simulate``
+drives it like :class:`~chasles.plants.RigidBodyPlant`. The MuJoCo model is
+written by :func:`~chasles.plants.mjcf.mjcf_from_robot` from the same
+:class:`~chasles.SerialRobot` (see there for the exact construction and the
+two documented differences: dry friction and degenerate inertias).
+
+Torques go to ``MjData.qfrc_applied``, MuJoCo's applied generalised force,
+rather than through ``<motor>`` actuators: it is added to the equations of
+motion unchanged, with no actuator model, gear or control clamping between
+the controller's torque and the joint, and it leaves ``ctrl`` free.
+
+Needs the ``mujoco`` extra: ``pip install chasles[mujoco]``.
+
+Examples
+--------
+>>> import numpy as np
+>>> from chasles import SerialRobot, SpatialInertia, se3
+>>> from chasles.plants import MujocoPlant
+>>> link = SpatialInertia.from_mass_com_inertia(1.0, [0.5, 0, 0], np.diag([0.01, 0.02, 0.02]))
+>>> robot = SerialRobot.from_screws([se3.screw([0, 0, 1], [0, 0, 0])], np.eye(4), inertias=[link])
+>>> plant = MujocoPlant(robot, timestep=1e-3, substeps=4)
+>>> plant.reset([0.0], [0.0])
+>>> plant.advance([0.27], 0.01)  # 0.27 N m on 0.02 + 1 * 0.5**2 kg m^2: 1 rad/s^2, 10 ms
+>>> q, qd = plant.state()
+>>> bool(np.isclose(qd[0], 0.01)), bool(np.isclose(q[0], 0.5 * 0.01**2))
+(True, True)
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ...algorithms import dynamics
+from ...model.robot import SerialRobot
+from .mjcf import canonical_integrator, mjcf_from_robot
+from .rigid_body import RK4_STABILITY, _unstable_step_message
+
+__all__ = ["MujocoPlant"]
+
+# |duration / h - round(duration / h)| above this is not a whole number of
+# MuJoCo steps h.
+_STEP_TOL = 1e-6
+
+
+def _import_mujoco():
+    try:
+        import mujoco
+    except ImportError as exc:
+        raise ImportError(
+            "MujocoPlant needs the MuJoCo simulator, which is not installed: "
+            "install the extra with `pip install chasles[mujoco]` (or `pip install mujoco`)"
+        ) from exc
+    _route_mujoco_warnings(mujoco)
+    return mujoco
+
+
+def _mujoco_warning(message: str) -> None:
+    warnings.warn(f"MuJoCo: {message}", RuntimeWarning, stacklevel=2)
+
+
+def _route_mujoco_warnings(mujoco) -> None:
+    """MuJoCo's warnings as Python ``RuntimeWarning``s, not a MUJOCO_LOG.TXT in the working directory (#12).
+
+    Only when no handler is installed already (an application's own is kept).
+    """
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_mujoco_warning)
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, int | float | np.integer | np.floating) and not isinstance(x, bool)
+
+
+class MujocoPlant:
+    """The robot simulated by MuJoCo, torque in, ``(q, qd)`` out.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The true robot, with inertias; revolute and prismatic joints only
+        (MuJoCo has no helical joint).
+    timestep : float
+        The step the plant is advanced by, s; usually the control period.
+    integrator : str
+        MuJoCo's integrator: ``"RK4"`` (default; explicit 4th order, the one
+        to compare against chasles' own plant), ``"implicit"``,
+        ``"implicitfast"`` or ``"Euler"`` (semi-implicit, damping implicit).
+        Case-insensitive.
+    substeps : int
+        MuJoCo steps per ``timestep``: MuJoCo's own step
+        (``model.opt.timestep``) is ``h = timestep / substeps``.
+    gravity : array_like, shape (3,)
+        m/s^2, base frame.
+    joint_limits : bool
+        Let MuJoCo enforce the robot's finite joint limits (as soft
+        constraints). ``False`` leaves every joint free, as chasles' own
+        plant does.
+
+    Attributes
+    ----------
+    robot : SerialRobot
+    model : mujoco.MjModel
+    data : mujoco.MjData
+    xml : str
+        The MJCF document the model was compiled from.
+    step : float
+        MuJoCo's step ``h``, s.
+
+    Raises
+    ------
+    ImportError
+        If ``mujoco`` is not installed (the message names the extra).
+    ValueError
+        On a robot MuJoCo cannot represent or an out-of-range argument.
+
+    Notes
+    -----
+    ``advance(tau, duration)`` takes ``round(duration / h)`` MuJoCo steps
+    with ``tau`` held in ``qfrc_applied``; ``duration`` must be a whole
+    number of steps ``h`` (to 1e-6 of a step), so that the torque switches
+    exactly on a step boundary. A regularised Coulomb friction
+    (``robot.coulomb_velocity > 0``) is applied there too, re-evaluated at
+    every MuJoCo step (first order in ``h``: use a few ``substeps``); an ideal
+    one is MuJoCo's ``frictionloss`` constraint.
+    """
+
+    def __init__(
+        self,
+        robot: SerialRobot,
+        timestep: float = 1e-3,
+        integrator: str = "RK4",
+        substeps: int = 1,
+        gravity=dynamics.GRAVITY,
+        joint_limits: bool = True,
+    ):
+        mujoco = _import_mujoco()
+        if not isinstance(robot, SerialRobot):
+            raise ValueError(f"robot must be a SerialRobot, got {type(robot).__name__}")
+        if not (_is_number(timestep) and np.isfinite(timestep) and timestep > 0):
+            raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
+        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+        self.robot = robot
+        self.timestep = float(timestep)
+        self.substeps = int(substeps)
+        self.integrator = canonical_integrator(integrator)
+        self.gravity = dynamics._check_gravity(gravity)
+        self.joint_limits = bool(joint_limits)
+        self.step = self.timestep / self.substeps
+        self.xml = mjcf_from_robot(
+            robot, self.step, integrator=self.integrator, gravity=self.gravity, joint_limits=self.joint_limits
+        )
+        self._mujoco = mujoco
+        smooth = (robot.coulomb > 0) & (robot.coulomb_velocity > 0)
+        self._smooth = None
+        if np.any(smooth):
+            v = np.where(smooth, robot.coulomb_velocity, 1.0)
+            self._smooth = (np.where(smooth, robot.coulomb, 0.0), v)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        if self.model.nv != robot.n:  # a guard on the writer, not on user input
+            raise RuntimeError(f"the MuJoCo model has {self.model.nv} degrees of freedom, the robot {robot.n}")
+        self.reset(np.zeros(robot.n), np.zeros(robot.n))
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path,
+        timestep: float = 1e-3,
+        integrator: str = "RK4",
+        substeps: int = 1,
+        gravity=dynamics.GRAVITY,
+        joint_limits: bool = True,
+        **load_options,
+    ) -> MujocoPlant:
+        """The robot of a URDF file, read by :func:`chasles.load_urdf`.
+
+        The file is read by chasles' loader and written back by
+        :func:`~chasles.plants.mjcf.mjcf_from_robot`, rather than compiled by
+        MuJoCo's own URDF importer, so that the plant simulates exactly
+        the :class:`~chasles.SerialRobot` that a controller built from the
+        same file models (same joints, same merging of fixed links, same
+        inertias, ``q = 0`` at the URDF zero).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The URDF file.
+        timestep, integrator, substeps, gravity, joint_limits
+            As for :class:`MujocoPlant`.
+        **load_options
+            Passed to :func:`chasles.load_urdf` (e.g. the base and tip links).
+
+        Returns
+        -------
+        MujocoPlant
+            The plant of the file's robot.
+        """
+        from ...model.urdf import load_urdf
+
+        robot = load_urdf(path, **load_options)
+        return cls(robot, timestep, integrator, substeps, gravity, joint_limits)
+
+    def __repr__(self) -> str:
+        return (
+            f"MujocoPlant({self.robot!r}, timestep={self.timestep!r}, integrator={self.integrator!r}, "
+            f"substeps={self.substeps})"
+        )
+
+    # ------------------------------------------------------------ pickling
+    def __getstate__(self):
+        # MjModel/MjData are rebuilt from the robot: the plant can be sent to
+        # another process (a sweep's worker) with its state.
+        q, qd = self.state()
+        args = (self.robot, self.timestep, self.integrator, self.substeps, self.gravity, self.joint_limits)
+        return {"args": args, "q": q, "qd": qd, "time": float(self.data.time)}
+
+    def __setstate__(self, state):
+        self.__init__(*state["args"])
+        self.reset(state["q"], state["qd"])
+        self.data.time = state["time"]
+
+    # ------------------------------------------------------------ protocol
+    def reset(self, q, qd) -> None:
+        """Set the joint positions and velocities, shapes ``(n,)``; time and forces to zero.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions, rad or m.
+        qd : array_like, shape (n,)
+            Joint velocities, rad/s or m/s.
+
+        Raises
+        ------
+        ValueError
+            If a shape is not ``(n,)`` or a value is not finite, or, under
+            ``"RK4"``, if MuJoCo's step is beyond RK4's stability limit for the
+            robot's friction at ``q`` (:func:`chasles.dynamics.friction_rate`;
+            the message names the substeps needed).
+        """
+        q = self.robot.check_configuration(q)
+        qd = self.robot.check_configuration(qd, "qd")
+        if q.shape != (self.robot.n,) or qd.shape != (self.robot.n,):
+            raise ValueError(f"q and qd must have shape ({self.robot.n},), got {q.shape} and {qd.shape}")
+        if self.integrator == "RK4":  # MuJoCo's RK4 takes the joint damping explicitly, as chasles' does
+            rate = float(dynamics.friction_rate(self.robot, q))
+            if self.step * rate > RK4_STABILITY:
+                who = f"{self.robot.name!r} in MuJoCo (integrator='implicitfast' takes the damping implicitly)"
+                raise ValueError(_unstable_step_message(who, rate, self.timestep, self.substeps))
+        self._mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = q
+        self.data.qvel[:] = qd
+        self._mujoco.mj_forward(self.model, self.data)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, qd)``, copies, shapes ``(n,)``."""
+        return self.data.qpos.copy(), self.data.qvel.copy()
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last :meth:`reset`, s."""
+        return float(self.data.time)
+
+    def steps_in(self, duration: float) -> int:
+        """The number of MuJoCo steps ``h`` in ``duration`` s.
+
+        Parameters
+        ----------
+        duration : float
+            A time span, s, positive: a whole number of steps ``h`` (to 1e-6 of
+            a step).
+
+        Returns
+        -------
+        int
+            ``round(duration / h)``, at least 1.
+
+        Raises
+        ------
+        ValueError
+            If ``duration`` is not positive or not a whole number of steps.
+        """
+        if not (_is_number(duration) and np.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration must be positive, got {duration!r}")
+        steps = duration / self.step
+        n = round(steps)
+        if n < 1 or abs(steps - n) > _STEP_TOL:
+            raise ValueError(
+                f"duration {duration!r} s is not a whole number of MuJoCo steps h = timestep / substeps = "
+                f"{self.step!r} s ({steps:.9g} steps); use a multiple of h"
+            )
+        return n
+
+    def advance(self, tau, duration: float) -> None:
+        """Simulate ``duration`` s with ``tau`` held constant (zero-order hold).
+
+        Parameters
+        ----------
+        tau : array_like, shape (n,)
+            Joint torques, N m (N for prismatic joints).
+        duration : float
+            s, positive, a whole number of MuJoCo steps ``h``.
+
+        Raises
+        ------
+        ValueError
+            On a wrong shape of ``tau`` or a bad ``duration``.
+        RuntimeError
+            If the simulation diverged (non-finite state).
+        """
+        tau = self.robot.check_configuration(tau, "tau")
+        if tau.shape != (self.robot.n,):
+            raise ValueError(f"tau must have shape ({self.robot.n},), got shape {tau.shape}")
+        n = self.steps_in(duration)
+        if self._smooth is None:
+            self.data.qfrc_applied[:] = tau
+            self._mujoco.mj_step(self.model, self.data, n)
+        else:
+            # Regularised Coulomb friction: a force law, updated every MuJoCo step
+            # (held within the step, so first order in h: use a few substeps).
+            coulomb, v = self._smooth
+            for _ in range(n):
+                self.data.qfrc_applied[:] = tau - coulomb * np.tanh(self.data.qvel / v)
+                self._mujoco.mj_step(self.model, self.data)
+        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
+            raise RuntimeError(
+                f"MuJoCo's simulation diverged at t = {self.data.time:.6g} s (non-finite state); "
+                f"a smaller step than h = {self.step:g} s or a smaller torque may help"
+            )
+
+    # ---------------------------------------------- dynamics at the state
+    def mass_matrix(self) -> np.ndarray:
+        """MuJoCo's mass matrix at the current state (armature included), shape ``(n, n)``."""
+        self._mujoco.mj_forward(self.model, self.data)
+        M = np.zeros((self.model.nv, self.model.nv))
+        self._mujoco.mj_fullM(self.model, self.data, M)
+        return M
+
+    def bias_torque(self) -> np.ndarray:
+        """MuJoCo's ``qfrc_bias`` at the current state: Coriolis, centrifugal and gravity torques, shape ``(n,)``.
+
+        Equals ``chasles.dynamics.inverse_dynamics(robot, q, qd, 0, friction=False)``.
+        """
+        self._mujoco.mj_forward(self.model, self.data)
+        return self.data.qfrc_bias.copy()
+
+    def passive_torque(self) -> np.ndarray:
+        """MuJoCo's ``qfrc_passive`` at the current state: ``-viscous * qd``, shape ``(n,)``.
+
+        MuJoCo's dry friction (``frictionloss``) is a constraint force and
+        is not part of it.
+        """
+        self._mujoco.mj_forward(self.model, self.data)
+        return self.data.qfrc_passive.copy()

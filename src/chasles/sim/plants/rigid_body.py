@@ -1,0 +1,247 @@
+"""A plant that integrates chasles' own rigid-body dynamics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..._compiled import api as fast
+from ...algorithms import dynamics
+from ...model.robot import SerialRobot
+
+__all__ = ["AUTO_STEP_RATE", "INTEGRATORS", "RK4_STABILITY", "RigidBodyPlant", "rk4_substeps"]
+
+#: ``"rk4"``: classical fixed-step Runge-Kutta with ``substeps`` steps per
+#: ``advance``; the others are :func:`scipy.integrate.solve_ivp` methods with
+#: ``rtol``/``atol``.
+INTEGRATORS = ("rk4", "RK45", "DOP853", "Radau")
+
+#: Classical RK4 is stable on a decaying mode ``exp(-lambda t)`` for steps up to ``h lambda = 2.785``
+#: (the real root of ``|1 + z + z^2/2 + z^3/6 + z^4/24| = 1``); beyond, the mode grows every step.
+RK4_STABILITY = 2.785293563405282
+#: ``substeps="auto"`` keeps ``h * dynamics.friction_rate(robot, q)`` at or below this, half of
+#: :data:`RK4_STABILITY`: room for the rate to grow as ``A(q)`` changes along the run, and RK4 then
+#: damps that fast mode within 15 % of ``exp(-h lambda)``.
+AUTO_STEP_RATE = RK4_STABILITY / 2
+
+
+def rk4_substeps(rate: float, duration: float) -> int:
+    """The fewest RK4 steps over ``duration`` whose step keeps ``h * rate <= AUTO_STEP_RATE``.
+
+    Parameters
+    ----------
+    rate : float
+        The fastest friction rate, 1/s (:func:`chasles.dynamics.friction_rate`).
+    duration : float
+        The interval to integrate, s, positive.
+
+    Returns
+    -------
+    int
+        At least 1.
+
+    Raises
+    ------
+    ValueError
+        If ``rate`` is not finite (a joint with friction that moves no inertia).
+    """
+    if not math.isfinite(rate):
+        raise ValueError(
+            f"the friction rate is {rate!r} /s: a joint with friction moves no inertia (a singular mass matrix), "
+            "and no explicit step integrates it"
+        )
+    return max(1, math.ceil(duration * rate / AUTO_STEP_RATE - 1e-9))
+
+
+def _unstable_step_message(who: str, rate: float, period: float, steps: int) -> str:
+    h = period / steps
+    stable = max(1, math.ceil(period * rate / RK4_STABILITY))
+    return (
+        f"an RK4 step of {1e3 * h:.4g} ms is unstable for {who}: its friction damps a joint motion at "
+        f"{rate:.4g} /s (dynamics.friction_rate), and RK4 diverges beyond h * rate = {RK4_STABILITY:.3f} "
+        f"(here {h * rate:.3g}); a period of {1e3 * period:.4g} ms needs at least {stable} substeps, "
+        f"substeps='auto' takes {rk4_substeps(rate, period)}"
+    )
+
+
+class RigidBodyPlant:
+    """The robot ``A qdd + B[qd, qd] + C + friction = tau`` integrated in time.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The true robot, with inertias.
+    gravity : array_like, shape (3,)
+        m/s^2, base frame.
+    integrator : str
+        One of :data:`INTEGRATORS`, matched case-insensitively (as
+        :class:`~chasles.plants.MujocoPlant`'s names: ``"RK4"`` works for both). ``"rk4"`` (default) is fast and, at a
+        1 ms step, accurate to about 1e-10 rad over seconds on a PUMA-sized
+        arm; ``"DOP853"`` with tight tolerances is the reference.
+    substeps : int or "auto"
+        RK4 steps per :meth:`advance` call. ``"auto"`` (default): one step per
+        call unless the robot's friction is stiff, then the fewest steps with
+        ``h * dynamics.friction_rate(robot, q) <= AUTO_STEP_RATE`` at the
+        configuration of the last :meth:`reset` (:func:`rk4_substeps`). A
+        number whose step exceeds RK4's stability limit there is refused at
+        :meth:`advance`, naming the number needed.
+    rtol, atol : float
+        Tolerances of the ``solve_ivp`` integrators.
+    """
+
+    def __init__(
+        self,
+        robot: SerialRobot,
+        gravity=dynamics.GRAVITY,
+        integrator: str = "rk4",
+        substeps: int | str = "auto",
+        rtol: float = 1e-10,
+        atol: float = 1e-12,
+    ):
+        if not isinstance(robot, SerialRobot):
+            raise ValueError(f"robot must be a SerialRobot, got {type(robot).__name__}")
+        if not robot.has_dynamics:
+            raise ValueError(f"the plant needs a robot with inertias; {robot.name!r} has none")
+        # Names match case-insensitively, as MujocoPlant's ("RK4" is "rk4").
+        names = {name.lower(): name for name in INTEGRATORS}
+        if not isinstance(integrator, str) or integrator.lower() not in names:
+            raise ValueError(f"integrator must be one of {INTEGRATORS} (any case), got {integrator!r}")
+        integrator = names[integrator.lower()]
+        if substeps != "auto" and (isinstance(substeps, bool | str) or int(substeps) != substeps or substeps < 1):
+            raise ValueError(f"substeps must be a positive integer or 'auto', got {substeps!r}")
+        if not (rtol > 0 and atol > 0):
+            raise ValueError(f"rtol and atol must be positive, got rtol={rtol!r}, atol={atol!r}")
+        self.robot = robot
+        self.gravity = dynamics._check_gravity(gravity)
+        self.integrator = integrator
+        self.substeps = substeps if substeps == "auto" else int(substeps)
+        self.rtol, self.atol = float(rtol), float(atol)
+        self._q = np.zeros(robot.n)
+        self._qd = np.zeros(robot.n)
+        self._rate = float(dynamics.friction_rate(robot, self._q))
+        self._steps = (None, 0)  # (duration, RK4 steps) of the last steps_for
+
+    def __repr__(self) -> str:
+        return f"RigidBodyPlant({self.robot!r}, integrator={self.integrator!r})"
+
+    def reset(self, q, qd) -> None:
+        """Set the joint positions and velocities, shapes ``(n,)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions, rad or m.
+        qd : array_like, shape (n,)
+            Joint velocities, rad/s or m/s.
+
+        Raises
+        ------
+        ValueError
+            If a shape is not ``(n,)`` or a value is not finite.
+        """
+        q = self.robot.check_configuration(q)
+        qd = self.robot.check_configuration(qd, "qd")
+        if q.shape != (self.robot.n,) or qd.shape != (self.robot.n,):
+            raise ValueError(f"q and qd must have shape ({self.robot.n},), got {q.shape} and {qd.shape}")
+        self._q, self._qd = q.astype(float).copy(), qd.astype(float).copy()
+        self._rate = float(dynamics.friction_rate(self.robot, self._q))
+        self._steps = (None, 0)
+
+    def steps_for(self, duration: float) -> int:
+        """RK4 steps :meth:`advance` takes over ``duration`` s (the ``substeps`` given, or the automatic choice).
+
+        Parameters
+        ----------
+        duration : float
+            The interval, s, positive.
+
+        Returns
+        -------
+        int
+            At least 1; 1 for the ``solve_ivp`` integrators, which choose their own steps.
+
+        Raises
+        ------
+        ValueError
+            If a given ``substeps`` makes an RK4 step beyond the stability limit
+            of the robot's friction at the configuration of the last :meth:`reset`.
+        """
+        if self.integrator != "rk4":
+            return 1
+        if self._steps[0] == duration:  # every control period of a run: one choice per reset
+            return self._steps[1]
+        automatic = rk4_substeps(self._rate, duration)
+        if self.substeps != "auto" and duration / self.substeps * self._rate > RK4_STABILITY:
+            raise ValueError(_unstable_step_message(repr(self.robot.name), self._rate, duration, self.substeps))
+        self._steps = (duration, automatic if self.substeps == "auto" else self.substeps)
+        return self._steps[1]
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, qd)``, copies, shapes ``(n,)``."""
+        return self._q.copy(), self._qd.copy()
+
+    def acceleration(self, q, qd, tau) -> np.ndarray:
+        """Forward dynamics ``qdd(q, qd, tau)``, shape ``(n,)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions, rad or m.
+        qd : array_like, shape (n,)
+            Joint velocities, rad/s or m/s.
+        tau : array_like, shape (n,)
+            Joint torques, N m (N for prismatic joints).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            Joint accelerations of the plant's robot, with its friction and the
+            plant's gravity, rad/s^2 (m/s^2).
+        """
+        return fast.forward_dynamics(self.robot, q, qd, tau, gravity=self.gravity)
+
+    def advance(self, tau, duration: float) -> None:
+        """Integrate for ``duration`` s with ``tau`` (shape ``(n,)``, N m) held constant.
+
+        Parameters
+        ----------
+        tau : array_like, shape (n,)
+            Joint torques, N m (N for prismatic joints), held over the interval.
+        duration : float
+            Time to integrate over, s, positive.
+
+        Raises
+        ------
+        ValueError
+            If ``duration`` is not positive, ``tau`` has a wrong shape, or the
+            RK4 step is unstable (:meth:`steps_for`).
+        RuntimeError
+            If a ``solve_ivp`` integrator fails.
+        """
+        tau = self.robot.check_configuration(tau, "tau")
+        if not duration > 0:
+            raise ValueError(f"duration must be positive, got {duration!r}")
+        if self.integrator == "rk4":
+            self._q, self._qd = fast.rk4_step(
+                self.robot, self._q, self._qd, tau, duration, substeps=self.steps_for(duration), gravity=self.gravity
+            )
+            return
+        from scipy.integrate import solve_ivp
+
+        n = self.robot.n
+
+        def rhs(_t, x):
+            return np.concatenate([x[n:], self.acceleration(x[:n], x[n:], tau)])
+
+        sol = solve_ivp(
+            rhs,
+            (0.0, duration),
+            np.concatenate([self._q, self._qd]),
+            method=self.integrator,
+            rtol=self.rtol,
+            atol=self.atol,
+        )
+        if not sol.success:
+            raise RuntimeError(f"the plant's integrator failed: {sol.message}")
+        self._q, self._qd = sol.y[:n, -1].copy(), sol.y[n:, -1].copy()
