@@ -2,7 +2,10 @@
 
 Every error chasles raises on bad input is a :class:`ChaslesError`, a
 :class:`ValueError`, so ``except ValueError`` catches them all; the subclasses
-carry the numbers a caller may want to act on. The command line maps them to
+carry the numbers a caller may want to act on. A bad argument of a function
+is an :class:`ArgumentError` (its value) or an :class:`ArgumentTypeError`
+(its type, also a :class:`TypeError`); a bad file is a :class:`ScenarioError`
+or :class:`URDFError` naming the key or line. The command line maps them to
 its exit codes in one place (:func:`chasles.cli.main`): a ``ChaslesError`` is
 bad input (exit 2); :class:`InterruptedSweepError` (a ``RuntimeError``) is a
 sweep that lost its workers (exit 1, rows kept); anything else is a bug
@@ -12,6 +15,8 @@ sweep that lost its workers (exit 1, rows kept); anything else is a bug
 from __future__ import annotations
 
 __all__ = [
+    "ArgumentError",
+    "ArgumentTypeError",
     "ChaslesError",
     "InterruptedSweepError",
     "MissingExtraError",
@@ -26,6 +31,17 @@ __all__ = [
 
 class ChaslesError(ValueError):
     """Base class of chasles' own errors (a :class:`ValueError`)."""
+
+
+class ArgumentError(ChaslesError):
+    """An argument has a value chasles cannot take: out of range, not finite, wrong shape, unknown name.
+
+    The message names the argument, the value (or its shape) and what was expected.
+    """
+
+
+class ArgumentTypeError(ChaslesError, TypeError):
+    """An argument has the wrong type (also a :class:`TypeError`, so ``except TypeError`` still works)."""
 
 
 class SingularConfigurationError(ChaslesError):

@@ -1055,9 +1055,7 @@ class AdaptiveScrewTrackingController:
             p = theta[:10].copy()
         else:
             A = se3.Ad(self.model.home_pose)  # link frame -> tool frame
-            delta = inertia_from_parameters(
-                theta[self._n_inertial - 10 : self._n_inertial] - self._links[-10:]
-            )
+            delta = inertia_from_parameters(theta[self._n_inertial - 10 : self._n_inertial] - self._links[-10:])
             p = parameters_from_inertia(A.T @ delta @ A)
         m = float(p[0])
         com = p[1:4] / m if m > 1e-12 else np.zeros(3)

@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import se3
 from .._compiled import api as fast
+from ..caps import PATH_MAX_ACCELERATION, PATH_MAX_RATE, PATH_MAX_SPEED
 
 __all__ = [
     "TIMINGS",
@@ -237,14 +238,10 @@ def _pose(g, name="start_pose"):
     return g
 
 
-#: Largest path rate (rad/s), speed (m/s) and acceleration (1/s^2) accepted.
-#: Why a bound: the paths are followed by sampled laws; at 1e3 rad/s the
-#: tool turns a full radian per 1 ms control period (a 1 kHz law cannot
-#: follow it, and at 10 kHz it turns 0.1 rad per step), two orders of
-#: magnitude beyond any manipulator; larger values are typing errors.
-MAX_RATE = 1e3
-MAX_SPEED = 1e3
-MAX_ACCELERATION = 1e6
+# The largest rate, speed and acceleration accepted (see chasles.caps for why).
+MAX_RATE = PATH_MAX_RATE
+MAX_SPEED = PATH_MAX_SPEED
+MAX_ACCELERATION = PATH_MAX_ACCELERATION
 
 
 def _positive(x, name, limit=None, unit=""):

@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..caps import PRECHECK_MAX_SAMPLES
 from ..errors import ChaslesError, PrecheckError
 
 __all__ = ["MAX_SAMPLES", "precheck", "precheck_runs"]
 
-#: Largest number of samples of one path.
-MAX_SAMPLES = 2000
+#: Largest number of samples of one path (:data:`chasles.caps.PRECHECK_MAX_SAMPLES`).
+MAX_SAMPLES = PRECHECK_MAX_SAMPLES
 
 
 def precheck(model, path, q0, duration: float, period: float, sigma_threshold: float | None = None) -> int:

@@ -9,13 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..caps import SCENARIO_MAX_STEPS
 from ..sim.verdict import Tolerance
 
 #: Values of ``robot.friction``: what friction the model (and the plant built from it) keeps.
 FRICTION = ("full", "viscous", "none")
-#: Default cap on the control steps of one run (``duration * control_rate``), overridable with
-#: ``[simulation] max_steps``: a run holds about 0.4 kB per step, so 10^6 steps are ~0.4 GB.
-MAX_STEPS = 1_000_000
+#: Default cap on the control steps of one run (:data:`chasles.caps.SCENARIO_MAX_STEPS`).
+MAX_STEPS = SCENARIO_MAX_STEPS
 
 
 # ------------------------------------------------------------------ specs

@@ -57,6 +57,7 @@ import numpy as np
 from .. import se3
 from .._compiled import api as fast
 from ..algorithms.ik import InverseKinematicsError
+from ..caps import SIMULATION_MAX_SAMPLES, SIMULATION_MAX_STEPS
 from ..errors import ChaslesError, NonfiniteResultError, SingularConfigurationError
 from ..model.robot import SerialRobot
 from .plants import RigidBodyPlant
@@ -77,12 +78,9 @@ STATUSES = MappingProxyType(
     }
 )
 
-#: Default cap on the number of result samples (1000 s at 1 kHz; about
-#: 0.34 GB for a 6-joint arm). Override with ``simulate(..., max_samples=)``.
-MAX_SAMPLES = 1_000_000
-#: Default cap on the number of control steps (zero-order hold) or of
-#: right-hand-side evaluations (continuous control). ``max_steps=``.
-MAX_STEPS = 10_000_000
+#: Default caps on the result samples and control steps (:mod:`chasles.caps`).
+MAX_SAMPLES = SIMULATION_MAX_SAMPLES
+MAX_STEPS = SIMULATION_MAX_STEPS
 #: Samples post-processed at a time (poses, twists, singular values).
 CHUNK = 4096
 
