@@ -23,42 +23,21 @@ import re
 import sys
 import textwrap
 
-MODULES = [
-    "chasles",
-    "chasles.errors",
-    "chasles.se3",
-    "chasles.model.inertia",
-    "chasles.model.robot",
-    "chasles.geometry",
-    "chasles.dynamics",
-    "chasles._compiled.api",
-    "chasles.ik",
-    "chasles.paths",
-    "chasles.control",
-    "chasles.plants",
-    "chasles.simulate",
-    "chasles.sim.batch",
-    "chasles.metrics",
-    "chasles.scenario",
-    "chasles.scenario.sweep",
-    "chasles.urdf",
-    "chasles.models",
-    "chasles.output.plot",
-    "chasles.output.report",
-    "chasles.cli",
-    "chasles.scenario.fields",
-    "chasles.scenario.laws",
-    "chasles.scenario.build",
-    "chasles.sim.verdict",
-    "chasles.scenario.precheck",
-    "chasles.motion.programs",
-    "chasles.gcode",
-    "chasles.control.segmented",
-    "chasles.control.adaptive",
-    "chasles.control.task",
-    "chasles.model.meshes",
-    "chasles.output.export",
-]
+def _modules() -> list[str]:
+    """Every public module of the package, and the compiled API (private modules and kernels aside)."""
+    import pkgutil
+
+    import chasles
+
+    names = ["chasles"]
+    for info in pkgutil.walk_packages(chasles.__path__, "chasles."):
+        private = any(part.startswith("_") for part in info.name.split(".")[1:])
+        if not private or info.name == "chasles._compiled.api":
+            names.append(info.name)
+    return [n for n in names if not n.endswith("__main__")]
+
+
+MODULES = _modules()
 
 _SECTION = re.compile(r"\n[ \t]*([A-Z][A-Za-z ]+?)[ \t]*\n[ \t]*-{3,}[ \t]*\n")
 
