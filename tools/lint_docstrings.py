@@ -23,6 +23,7 @@ import re
 import sys
 import textwrap
 
+
 def _modules() -> list[str]:
     """Every public module of the package, and the compiled API (private modules and kernels aside)."""
     import pkgutil

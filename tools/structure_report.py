@@ -170,15 +170,15 @@ def functions(mods: dict) -> list[tuple[int, str]]:
     for name, f in mods.items():
         tree = ast.parse(f.read_text(encoding="utf-8"))
 
-        def walk(node, prefix):
+        def walk(node, prefix, module):
             for child in ast.iter_child_nodes(node):
                 if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef):
-                    out.append((child.end_lineno - child.lineno + 1, f"{name}:{prefix}{child.name}"))
-                    walk(child, f"{prefix}{child.name}.")
+                    out.append((child.end_lineno - child.lineno + 1, f"{module}:{prefix}{child.name}"))
+                    walk(child, f"{prefix}{child.name}.", module)
                 elif isinstance(child, ast.ClassDef):
-                    walk(child, f"{prefix}{child.name}.")
+                    walk(child, f"{prefix}{child.name}.", module)
 
-        walk(tree, "")
+        walk(tree, "", name)
     return sorted(out, reverse=True)
 
 
