@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
+
 __all__ = [
     "GRAVITY",
     "Q0",
@@ -89,24 +91,24 @@ def _as_array(x, name: str) -> np.ndarray:
     try:
         a = np.asarray(x)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be an array of numbers, got {x!r}") from exc
+        raise ArgumentError(f"{name} must be an array of numbers, got {x!r}") from exc
     kind = a.dtype.kind
     if kind == "c":
-        raise TypeError(f"{name} must be real, got a complex array {a.tolist()!r}")
+        raise ArgumentTypeError(f"{name} must be real, got a complex array {a.tolist()!r}")
     if kind == "b":
-        raise TypeError(f"{name} must be an array of numbers, got booleans {a.tolist()!r}")
+        raise ArgumentTypeError(f"{name} must be an array of numbers, got booleans {a.tolist()!r}")
     if kind in "USV" or (kind == "O" and any(isinstance(v, str | bytes) for v in a.flat)):
         # astype(float) would read "1" as 1.0: text is not a number here.
-        raise ValueError(f"{name} must be an array of numbers, got {x!r}")
+        raise ArgumentError(f"{name} must be an array of numbers, got {x!r}")
     if kind == "O" and any(isinstance(v, complex | np.complexfloating) for v in a.flat):
-        raise TypeError(f"{name} must be real, got {x!r}")
+        raise ArgumentTypeError(f"{name} must be real, got {x!r}")
     if kind == "O" and any(isinstance(v, bool | np.bool_) for v in a.flat):
-        raise TypeError(f"{name} must be an array of numbers, got booleans in {x!r}")
+        raise ArgumentTypeError(f"{name} must be an array of numbers, got booleans in {x!r}")
     if kind not in "iuf":
         try:
             a = a.astype(float)
         except (TypeError, ValueError, OverflowError) as exc:
-            raise ValueError(f"{name} must be an array of numbers, got {x!r}") from exc
+            raise ArgumentError(f"{name} must be an array of numbers, got {x!r}") from exc
     return np.asarray(a, dtype=float)
 
 
@@ -159,17 +161,17 @@ def as_real(x, name: str) -> float:
         If ``x`` is an array with more than one element.
     """
     if isinstance(x, bool | np.bool_) or isinstance(x, complex | np.complexfloating):
-        raise TypeError(f"{name} must be a real number, got {x!r}")
+        raise ArgumentTypeError(f"{name} must be a real number, got {x!r}")
     if isinstance(x, int | float | np.integer | np.floating):
         try:
             return float(x)
         except OverflowError:
-            raise ValueError(f"{name} = {x!r} is too large for a float") from None
+            raise ArgumentError(f"{name} = {x!r} is too large for a float") from None
     a = _as_array(x, name) if not isinstance(x, str) else None
     if a is None:
-        raise TypeError(f"{name} must be a real number, got {x!r}")
+        raise ArgumentTypeError(f"{name} must be a real number, got {x!r}")
     if a.shape != ():
-        raise ValueError(f"{name} must be a single number, got shape {a.shape}")
+        raise ArgumentError(f"{name} must be a single number, got shape {a.shape}")
     return float(a)
 
 
@@ -194,9 +196,9 @@ def check_screw(s, name: str = "s") -> np.ndarray:
     """
     a = _as_array(s, name)
     if a.ndim == 0 or a.shape[-1] != 6:
-        raise ValueError(f"{name} must have shape (..., 6) (omega, v), got shape {a.shape}")
+        raise ArgumentError(f"{name} must have shape (..., 6) (omega, v), got shape {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a.tolist()}")
+        raise ArgumentError(f"{name} must be finite, got {a.tolist()}")
     return a
 
 
@@ -204,9 +206,9 @@ def check_vector3(x, name: str = "x") -> np.ndarray:
     """Return ``x`` as a float array of shape ``(..., 3)`` or raise ``ValueError``."""
     a = _as_array(x, name)
     if a.ndim == 0 or a.shape[-1] != 3:
-        raise ValueError(f"{name} must have shape (..., 3), got shape {a.shape}")
+        raise ArgumentError(f"{name} must have shape (..., 3), got shape {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a.tolist()}")
+        raise ArgumentError(f"{name} must be finite, got {a.tolist()}")
     return a
 
 
@@ -234,15 +236,15 @@ def check_pose(g, name: str = "g", atol: float = 1e-6) -> np.ndarray:
     """
     a = _as_array(g, name)
     if a.ndim < 2 or a.shape[-2:] != (4, 4):
-        raise ValueError(f"{name} must have shape (..., 4, 4), got shape {a.shape}")
+        raise ArgumentError(f"{name} must have shape (..., 4, 4), got shape {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a.tolist()}")
+        raise ArgumentError(f"{name} must be finite, got {a.tolist()}")
     if np.max(np.abs(a[..., 3, :] - [0.0, 0.0, 0.0, 1.0])) > atol:
-        raise ValueError(f"{name} must have last row (0, 0, 0, 1), got {a[..., 3, :].tolist()}")
+        raise ArgumentError(f"{name} must have last row (0, 0, 0, 1), got {a[..., 3, :].tolist()}")
     R = a[..., :3, :3]
     err = np.max(np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)))
     if err > atol or np.min(np.linalg.det(R)) < 0:
-        raise ValueError(
+        raise ArgumentError(
             f"{name}[:3, :3] must be a rotation matrix (R'R = I, det R = 1); |R'R - I| = {err:.3g}, got {R.tolist()}"
         )
     return a
@@ -291,9 +293,9 @@ def unskew(W) -> np.ndarray:
     """
     W = _as_array(W, "W")
     if W.ndim < 2 or W.shape[-2:] != (3, 3):
-        raise ValueError(f"W must have shape (..., 3, 3), got shape {W.shape}")
+        raise ArgumentError(f"W must have shape (..., 3, 3), got shape {W.shape}")
     if not np.all(np.isfinite(W)):
-        raise ValueError(f"W must be finite, got {W.tolist()}")
+        raise ArgumentError(f"W must be finite, got {W.tolist()}")
     return _unskew(W)
 
 
@@ -351,13 +353,13 @@ def vee(S) -> np.ndarray:
     """
     S = _as_array(S, "S")
     if S.ndim < 2 or S.shape[-2:] != (4, 4):
-        raise ValueError(f"S must have shape (..., 4, 4), got shape {S.shape}")
+        raise ArgumentError(f"S must have shape (..., 4, 4), got shape {S.shape}")
     if not np.all(np.isfinite(S)):
-        raise ValueError(f"S must be finite, got {S.tolist()}")
+        raise ArgumentError(f"S must be finite, got {S.tolist()}")
     W = S[..., :3, :3]
     scale = max(1.0, float(np.max(np.abs(S))))
     if np.max(np.abs(W + np.swapaxes(W, -1, -2))) > 1e-9 * scale or np.max(np.abs(S[..., 3, :])) > 1e-9 * scale:
-        raise ValueError(f"S must be [[W, v], [0, 0]] with W antisymmetric, got {S.tolist()}")
+        raise ArgumentError(f"S must be [[W, v], [0, 0]] with W antisymmetric, got {S.tolist()}")
     return np.concatenate([_unskew(W), S[..., :3, 3]], axis=-1)
 
 
@@ -390,7 +392,7 @@ def exp(s) -> np.ndarray:
     with np.errstate(all="ignore"):  # an overflow is reported below, once
         out = _exp(s)
     if not np.all(np.isfinite(out)):
-        raise ValueError(f"exp overflows for s = {s.tolist()}: the screw is too large to exponentiate")
+        raise NonfiniteResultError(f"exp overflows for s = {s.tolist()}: the screw is too large to exponentiate")
     return out
 
 
@@ -467,7 +469,7 @@ def log(g) -> np.ndarray:
     with np.errstate(all="ignore"):
         out = _log(g)
     if not np.all(np.isfinite(out)):
-        raise ValueError(f"log overflows for g = {g.tolist()}: the translation is too large")
+        raise NonfiniteResultError(f"log overflows for g = {g.tolist()}: the translation is too large")
     return out
 
 
@@ -506,9 +508,9 @@ def inverse(g) -> np.ndarray:
     """
     g = _as_array(g, "g")
     if g.ndim < 2 or g.shape[-2:] != (4, 4):
-        raise ValueError(f"g must have shape (..., 4, 4), got shape {g.shape}")
+        raise ArgumentError(f"g must have shape (..., 4, 4), got shape {g.shape}")
     if not np.all(np.isfinite(g)):
-        raise ValueError(f"g must be finite, got {g.tolist()}")
+        raise ArgumentError(f"g must be finite, got {g.tolist()}")
     Rt = np.swapaxes(g[..., :3, :3], -1, -2)
     out = np.zeros(g.shape)
     out[..., :3, :3] = Rt
@@ -519,9 +521,9 @@ def inverse(g) -> np.ndarray:
 
 
 def _no_overflow(out: np.ndarray, what: str, g: np.ndarray) -> np.ndarray:
-    """``out``, or a ValueError if the finite pose ``g`` gave a non-finite result (a translation near 1e308)."""
+    """``out``, or a NonfiniteResultError if the finite pose ``g`` gave a non-finite result (a translation near 1e308)."""
     if not np.all(np.isfinite(out)):
-        raise ValueError(f"{what} overflows for g = {g.tolist()}: the translation is too large")
+        raise NonfiniteResultError(f"{what} overflows for g = {g.tolist()}: the translation is too large")
     return out
 
 
@@ -651,7 +653,9 @@ def bracket(a, b) -> np.ndarray:
     with np.errstate(all="ignore"):  # an overflow is reported below, once
         out = _bracket(a, b)
     if not np.all(np.isfinite(out)):
-        raise ValueError(f"bracket overflows for a = {a.tolist()}, b = {b.tolist()}: the screws are too large")
+        raise NonfiniteResultError(
+            f"bracket overflows for a = {a.tolist()}, b = {b.tolist()}: the screws are too large"
+        )
     return out
 
 
@@ -679,7 +683,7 @@ def Qp(p: float) -> np.ndarray:
     """
     p = as_real(p, "p")
     if np.isnan(p):
-        raise ValueError(f"p must be a pitch (a number or inf), got {p!r}")
+        raise ArgumentError(f"p must be a pitch (a number or inf), got {p!r}")
     if np.isinf(p):
         return QINF.copy()
     return Q0 - 2.0 * p * QINF
@@ -707,7 +711,7 @@ def pitch(s) -> np.ndarray:
     ww = np.sum(w * w, axis=-1)
     wv = np.sum(w * v, axis=-1)
     if np.any((ww == 0.0) & (np.sum(v * v, axis=-1) == 0.0)):
-        raise ValueError(f"the pitch of the zero screw is undefined, got s = {s.tolist()}")
+        raise ArgumentError(f"the pitch of the zero screw is undefined, got s = {s.tolist()}")
     with np.errstate(divide="ignore", invalid="ignore"):
         out = np.where(ww > 0.0, wv / np.where(ww > 0.0, ww, 1.0), np.inf)
     return out[()] if out.ndim == 0 else out
@@ -735,16 +739,16 @@ def screw(axis, point, pitch: float = 0.0) -> np.ndarray:
     w = _unit(axis, "axis")
     r = check_vector3(point, "point")
     if r.shape != (3,):
-        raise ValueError(f"point must have shape (3,), got shape {r.shape}")
+        raise ArgumentError(f"point must have shape (3,), got shape {r.shape}")
     p = as_real(pitch, "pitch")
     if np.isnan(p):
-        raise ValueError(f"pitch must be a number or inf, got {pitch!r}")
+        raise ArgumentError(f"pitch must be a number or inf, got {pitch!r}")
     if np.isinf(p):
         return translation(w)
     with np.errstate(over="ignore", invalid="ignore"):  # reported below
         s = np.concatenate([w, _cross(r, w) + p * w])
     if not np.all(np.isfinite(s)):
-        raise ValueError(
+        raise NonfiniteResultError(
             f"the screw of axis {w.tolist()} through {r.tolist()} with pitch {p!r} overflows: {s.tolist()}"
         )
     return s
@@ -754,12 +758,12 @@ def _unit(x, name: str) -> np.ndarray:
     """``x / |x|`` for a non-zero finite 3-vector, without overflow or underflow."""
     d = check_vector3(x, name)
     if d.shape != (3,):
-        raise ValueError(f"{name} must have shape (3,), got shape {d.shape}")
+        raise ArgumentError(f"{name} must have shape (3,), got shape {d.shape}")
     # Divide by the largest component first: |d| of (1e200, 0, 0) overflows to
     # inf and of (1e-200, 0, 0) underflows to 0, which would give a zero screw.
     scale = float(np.max(np.abs(d)))
     if scale == 0.0:
-        raise ValueError(f"{name} must be a non-zero vector, got {d.tolist()}")
+        raise ArgumentError(f"{name} must be a non-zero vector, got {d.tolist()}")
     d = d / scale
     return d / float(np.linalg.norm(d))
 

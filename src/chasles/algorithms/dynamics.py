@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
+from ..errors import ArgumentError, ArgumentTypeError
 from ..model.robot import METHODS, SerialRobot, check_method
 from ..se3 import GRAVITY
 
@@ -60,24 +61,24 @@ def _broadcast(**arrays) -> tuple:
         return np.broadcast_shapes(*(a.shape for a in arrays.values()))
     except ValueError:
         shapes = ", ".join(f"{k} {a.shape}" for k, a in arrays.items())
-        raise ValueError(f"the leading (batch) axes of the inputs do not broadcast: {shapes}") from None
+        raise ArgumentError(f"the leading (batch) axes of the inputs do not broadcast: {shapes}") from None
 
 
 def _check_robot(robot) -> None:
     if not isinstance(robot, SerialRobot):
-        raise TypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
+        raise ArgumentTypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
 
 
 def _require_dynamics(robot: SerialRobot) -> None:
     _check_robot(robot)
     if not robot.has_dynamics:
-        raise ValueError(f"{robot.name!r} has no link inertias; dynamics need a robot built with inertias=")
+        raise ArgumentError(f"{robot.name!r} has no link inertias; dynamics need a robot built with inertias=")
 
 
 def _check_gravity(gravity) -> np.ndarray:
     g = se3.check_vector3(gravity, "gravity")
     if g.shape != (3,):
-        raise ValueError(f"gravity must have shape (3,), got {g.shape}")
+        raise ArgumentError(f"gravity must have shape (3,), got {g.shape}")
     return g
 
 
@@ -88,7 +89,7 @@ def _check_wrench(wrench, batch: tuple) -> np.ndarray | None:
     try:
         np.broadcast_shapes(w.shape[:-1], batch)
     except ValueError:
-        raise ValueError(f"wrench must have shape (6,) or (..., 6) matching q, got {w.shape}") from None
+        raise ArgumentError(f"wrench must have shape (6,) or (..., 6) matching q, got {w.shape}") from None
     return w
 
 
@@ -204,7 +205,7 @@ def mass_matrix_derivatives(robot: SerialRobot, q) -> np.ndarray:
     _require_dynamics(robot)
     q = robot.check_configuration(q)
     if q.ndim != 1:
-        raise ValueError(f"q must have shape ({robot.n},), got {q.shape}")
+        raise ArgumentError(f"q must have shape ({robot.n},), got {q.shape}")
     n = robot.n
     s = robot.joint_screws(q).T  # (n, 6)
     Nc = _composite(link_inertias(robot, q))
@@ -262,7 +263,7 @@ def coriolis_matrix(robot: SerialRobot, q, qd) -> np.ndarray:
     _check_robot(robot)
     qd = robot.check_configuration(qd, "qd")
     if qd.shape != (robot.n,):
-        raise ValueError(f"qd must have shape ({robot.n},), got {qd.shape}")
+        raise ArgumentError(f"qd must have shape ({robot.n},), got {qd.shape}")
     return coriolis_tensor(robot, q) @ qd
 
 
@@ -593,11 +594,11 @@ def _regressor_call(robot, q, qd, qr, qdr, gravity, friction, armature, coulomb_
     arrays = [robot.check_configuration(x, name) for x, name in zip((q, qd, qr, qdr), names, strict=True)]
     gravity = _check_gravity(gravity)
     if method not in ("numpy", "fast"):
-        raise ValueError(f"method must be 'numpy' or 'fast', got {method!r}")
+        raise ArgumentError(f"method must be 'numpy' or 'fast', got {method!r}")
     if coulomb_velocity is not None:
         cv = np.asarray(coulomb_velocity, dtype=float)
         if cv.shape not in ((), (robot.n,)) or not np.all(np.isfinite(cv)) or np.any(cv < 0):
-            raise ValueError(
+            raise ArgumentError(
                 f"coulomb_velocity must be >= 0 (rad/s), a number or one per joint, got {coulomb_velocity!r}"
             )
     batch = np.broadcast_shapes(*(a.shape for a in arrays))[:-1]

@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import se3
-from ..errors import SingularConfigurationError
+from ..errors import ArgumentError, SingularConfigurationError
 from ..model.robot import SerialRobot
 
 __all__ = [
@@ -100,7 +100,7 @@ def check_invertible(robot: SerialRobot, J: np.ndarray, q, tol: float = SINGULAR
         If the smallest singular value of ``J`` is below ``tol``.
     """
     if robot.n != 6:
-        raise ValueError(
+        raise ArgumentError(
             f"{robot.name!r} has {robot.n} joints; the inverse Jacobian J^-1 that this needs "
             "exists only for 6 joints (see chasles.geometry, 'Robots with other than 6 joints')"
         )
@@ -141,7 +141,7 @@ def christoffel(robot: SerialRobot, q, tol: float = SINGULAR_TOL) -> np.ndarray:
     """
     q = robot.check_configuration(q)
     if q.ndim != 1:
-        raise ValueError(f"q must have shape ({robot.n},), got {q.shape}")
+        raise ArgumentError(f"q must have shape ({robot.n},), got {q.shape}")
     J = robot.joint_screws(q)
     check_invertible(robot, J, q, tol)
     s = J.T  # (n, 6)
@@ -183,7 +183,7 @@ def geodesic_acceleration(robot: SerialRobot, q, qd, tol: float = SINGULAR_TOL) 
     q = robot.check_configuration(q)
     qd = robot.check_configuration(qd, "qd")
     if q.ndim != 1 or qd.ndim != 1:
-        raise ValueError(f"q and qd must have shape ({robot.n},), got {q.shape} and {qd.shape}")
+        raise ArgumentError(f"q and qd must have shape ({robot.n},), got {q.shape} and {qd.shape}")
     J = robot.joint_screws(q)
     check_invertible(robot, J, q, tol)
     return np.linalg.solve(J, -robot.jacobian_rate(q, qd) @ qd)
@@ -254,9 +254,9 @@ def deviation_spectrum(s) -> DeviationSpectrum:
     """
     s = se3.check_screw(s, "s")
     if s.shape != (6,):
-        raise ValueError(f"s must have shape (6,), got {s.shape}")
+        raise ArgumentError(f"s must have shape (6,), got {s.shape}")
     if not np.any(s):
-        raise ValueError("s must be a non-zero screw, got the zero screw")
+        raise ArgumentError("s must be a non-zero screw, got the zero screw")
     ww = float(s[:3] @ s[:3])
     eig = np.array([-ww] * 4 + [0.0, 0.0])
     A = se3._ad(s)

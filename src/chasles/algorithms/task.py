@@ -38,6 +38,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .. import se3
+from ..errors import ArgumentError
 
 __all__ = ["INVERSES", "TASKS", "TASK_COMPONENTS", "start_velocity", "task_map", "task_rows"]
 
@@ -116,7 +117,7 @@ def start_velocity(model, q, V, rows, threshold: float, weight=None, name: str =
     q = model.check_configuration(q)
     V = se3.check_screw(V, "V")
     if V.shape != (6,) or q.shape != (model.n,):
-        raise ValueError(f"q must have shape ({model.n},) and V shape (6,), got {q.shape} and {V.shape}")
+        raise ArgumentError(f"q must have shape ({model.n},) and V shape (6,), got {q.shape} and {V.shape}")
     J = model.jacobian(q)
     T = task_map(rows, model.fk(q))
     B = T @ J
@@ -168,12 +169,12 @@ def task_rows(task, n: int) -> tuple[int, ...]:
         elif n >= 3:
             task = "position"
         else:
-            raise ValueError(
+            raise ArgumentError(
                 f"a {n}-joint robot has no default task; pass task= as a sequence of at most {n} of {TASK_COMPONENTS}"
             )
     if isinstance(task, str):
         if task not in TASKS:
-            raise ValueError(f"task must be one of {tuple(TASKS)} or a sequence of {TASK_COMPONENTS}, got {task!r}")
+            raise ArgumentError(f"task must be one of {tuple(TASKS)} or a sequence of {TASK_COMPONENTS}, got {task!r}")
         rows = TASKS[task]
     elif isinstance(task, Sequence):
         rows = []
@@ -183,15 +184,15 @@ def task_rows(task, n: int) -> tuple[int, ...]:
             elif isinstance(item, int | np.integer) and not isinstance(item, bool) and 0 <= item < 6:
                 rows.append(int(item))
             else:
-                raise ValueError(f"task components must be names of {TASK_COMPONENTS} or indices 0-5, got {item!r}")
+                raise ArgumentError(f"task components must be names of {TASK_COMPONENTS} or indices 0-5, got {item!r}")
         if len(set(rows)) != len(rows) or not rows:
-            raise ValueError(f"task must name distinct components, at least one, got {tuple(task)!r}")
+            raise ArgumentError(f"task must name distinct components, at least one, got {tuple(task)!r}")
         rows = tuple(sorted(rows))
     else:
-        raise ValueError(f"task must be a name of {tuple(TASKS)} or a sequence of {TASK_COMPONENTS}, got {task!r}")
+        raise ArgumentError(f"task must be a name of {tuple(TASKS)} or a sequence of {TASK_COMPONENTS}, got {task!r}")
     if len(rows) > n:
         names = tuple(TASK_COMPONENTS[i] for i in rows)
-        raise ValueError(
+        raise ArgumentError(
             f"task {task!r} controls {len(rows)} directions {names}, but the robot has only {n} joints: "
             f"choose at most {n} (e.g. task='position+axis' for 5 joints, task='position' for 3)"
         )

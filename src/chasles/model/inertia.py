@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import se3
+from ..errors import ArgumentError
 
 __all__ = [
     "PARAMETER_NAMES",
@@ -68,20 +69,20 @@ def check_rotational_inertia(inertia, name=None, _scale: float = 0.0) -> np.ndar
     """
     Ic = se3.as_real_array(inertia, f"rotational inertia{_label(name)}")
     if Ic.shape != (3, 3) or not np.all(np.isfinite(Ic)):
-        raise ValueError(f"rotational inertia{_label(name)} must be a finite 3x3 matrix, got {Ic.tolist()}")
+        raise ArgumentError(f"rotational inertia{_label(name)} must be a finite 3x3 matrix, got {Ic.tolist()}")
     # _scale: the size of the spatial inertia this block came from, whose
     # rounding (m |c|^2 - m |c|^2 for a point mass) sets the tolerance.
     scale = max(float(np.max(np.abs(Ic))), _scale, 1e-300)
     if np.max(np.abs(Ic - Ic.T)) > _RTOL * scale:
-        raise ValueError(f"rotational inertia{_label(name)} must be symmetric, got {Ic.tolist()}")
+        raise ArgumentError(f"rotational inertia{_label(name)} must be symmetric, got {Ic.tolist()}")
     Ic = 0.5 * (Ic + Ic.T)
     moments = np.linalg.eigvalsh(Ic)
     if moments[0] < -_RTOL * scale:
-        raise ValueError(
+        raise ArgumentError(
             f"rotational inertia{_label(name)} must be positive semi-definite; principal moments {moments.tolist()}"
         )
     if moments[0] + moments[1] < moments[2] - _RTOL * scale:
-        raise ValueError(
+        raise ArgumentError(
             f"rotational inertia{_label(name)} breaks the triangle inequality I1 + I2 >= I3; "
             f"principal moments {moments.tolist()}"
         )
@@ -110,18 +111,18 @@ def check_inertia_matrix(matrix, name=None) -> np.ndarray:
     """
     N = se3.as_real_array(matrix, f"spatial inertia{_label(name)}")
     if N.shape != (6, 6) or not np.all(np.isfinite(N)):
-        raise ValueError(f"spatial inertia{_label(name)} must be a finite 6x6 matrix, got shape {N.shape}")
+        raise ArgumentError(f"spatial inertia{_label(name)} must be a finite 6x6 matrix, got shape {N.shape}")
     m = N[3, 3]
     if not m > 0:
         # Bug fix (tests/test_robot.py::test_bad_inertias_raise_naming_the_link):
         # {m!r} of a numpy scalar printed "np.float64(-1.0)"; print the number.
-        raise ValueError(f"mass{_label(name)} must be positive, got {float(m)!r}")
+        raise ArgumentError(f"mass{_label(name)} must be positive, got {float(m)!r}")
     scale = max(float(np.max(np.abs(N))), 1e-300)
     if np.max(np.abs(N - N.T)) > _RTOL * scale or np.max(np.abs(N[3:, 3:] - m * np.eye(3))) > _RTOL * scale:
-        raise ValueError(f"spatial inertia{_label(name)} is not of the form [[I, mC], [-mC, mI]]: {N.tolist()}")
+        raise ArgumentError(f"spatial inertia{_label(name)} is not of the form [[I, mC], [-mC, mI]]: {N.tolist()}")
     mC = N[:3, 3:]
     if np.max(np.abs(mC + mC.T)) > _RTOL * scale:
-        raise ValueError(f"spatial inertia{_label(name)} has a non-antisymmetric mC block: {mC.tolist()}")
+        raise ArgumentError(f"spatial inertia{_label(name)} has a non-antisymmetric mC block: {mC.tolist()}")
     c = se3.unskew(mC) / m
     C = se3.skew(c)
     check_rotational_inertia(N[:3, :3] + m * C @ C, name, _scale=scale)
@@ -178,10 +179,10 @@ class SpatialInertia:
         """
         m = se3.as_real(mass, f"mass{_label(name)}")
         if not np.isfinite(m) or m <= 0:
-            raise ValueError(f"mass{_label(name)} must be positive and finite, got {mass!r}")
+            raise ArgumentError(f"mass{_label(name)} must be positive and finite, got {mass!r}")
         c = se3.check_vector3(com, f"com{_label(name)}")
         if c.shape != (3,):
-            raise ValueError(f"com{_label(name)} must have shape (3,), got {c.shape}")
+            raise ArgumentError(f"com{_label(name)} must have shape (3,), got {c.shape}")
         Ic = np.zeros((3, 3)) if inertia is None else check_rotational_inertia(inertia, name)
         C = se3.skew(c)
         N = np.block([[Ic - m * C @ C, m * C], [-m * C, m * np.eye(3)]])
@@ -281,7 +282,7 @@ def parameters_from_inertia(matrix) -> np.ndarray:
     """
     N = np.asarray(matrix, dtype=float)
     if N.shape[-2:] != (6, 6):
-        raise ValueError(f"a spatial inertia must have shape (..., 6, 6), got {N.shape}")
+        raise ArgumentError(f"a spatial inertia must have shape (..., 6, 6), got {N.shape}")
     mC = N[..., :3, 3:]
     h = 0.5 * np.stack(
         [mC[..., 2, 1] - mC[..., 1, 2], mC[..., 0, 2] - mC[..., 2, 0], mC[..., 1, 0] - mC[..., 0, 1]], -1
@@ -306,7 +307,7 @@ def inertia_from_parameters(theta) -> np.ndarray:
     """
     p = np.asarray(theta, dtype=float)
     if p.shape[-1:] != (10,):
-        raise ValueError(f"inertial parameters must have shape (..., 10), got {p.shape}")
+        raise ArgumentError(f"inertial parameters must have shape (..., 10), got {p.shape}")
     N = np.zeros(p.shape[:-1] + (6, 6))
     for k, (i, j) in enumerate(_INERTIA_ENTRIES):
         N[..., i, j] = N[..., j, i] = p[..., 4 + k]

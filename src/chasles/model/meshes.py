@@ -50,6 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ArgumentError, ArgumentTypeError
+
 __all__ = [
     "TRIANGLE_BUDGET",
     "MeshPart",
@@ -325,7 +327,7 @@ def link_solids(robot, radius: float | None = None) -> RobotMeshes:
     """
     r = _solid_size(robot) if radius is None else float(radius)
     if not (r > 0 and math.isfinite(r)):
-        raise ValueError(f"radius must be a positive length in m, got {radius!r}")
+        raise ArgumentError(f"radius must be a positive length in m, got {radius!r}")
     return RobotMeshes(tuple(_solids_of(robot, range(-1, robot.n), r)), "solids")
 
 
@@ -349,7 +351,7 @@ def resolve_mesh_path(filename: str, urdf_path, package_map=None) -> Path:
         path under the URDF's folder).
     """
     if not isinstance(filename, str):
-        raise TypeError(f"filename must be a str, got {type(filename).__name__}")
+        raise ArgumentTypeError(f"filename must be a str, got {type(filename).__name__}")
     _check_package_map(package_map)
     urdf_dir = Path(os.fspath(urdf_path)).resolve().parent
     if filename.startswith("file://"):
@@ -376,7 +378,9 @@ def _check_package_map(package_map) -> None:
     from collections.abc import Mapping
 
     if package_map is not None and not isinstance(package_map, Mapping):
-        raise TypeError(f"package_map must be a dict of package name -> folder, got {type(package_map).__name__}")
+        raise ArgumentTypeError(
+            f"package_map must be a dict of package name -> folder, got {type(package_map).__name__}"
+        )
 
 
 def _read_mesh(path: Path):
@@ -386,7 +390,7 @@ def _read_mesh(path: Path):
     loaded = trimesh.load(str(path), force="scene")
     mesh = loaded.to_geometry() if hasattr(loaded, "to_geometry") else loaded.dump(concatenate=True)
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise ValueError(f"{path} holds no triangles")
+        raise ArgumentError(f"{path} holds no triangles")
     colour = None
     try:
         c = np.asarray(mesh.visual.main_color, dtype=float) / 255.0
@@ -515,7 +519,7 @@ def load_urdf_meshes(
     from .urdf import load_urdf, visual_elements
 
     if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1):
-        raise ValueError(f"budget must be a positive number of triangles or None, got {budget!r}")
+        raise ArgumentError(f"budget must be a positive number of triangles or None, got {budget!r}")
     _check_package_map(package_map)
     elements = visual_elements(path, base_link, tip_link)
     if robot is None:

@@ -39,6 +39,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import se3
+from ..errors import ArgumentError, ArgumentTypeError
 from .inertia import SpatialInertia, check_inertia_matrix
 
 __all__ = ["JOINT_TYPES", "METHODS", "SerialRobot", "check_method"]
@@ -71,7 +72,7 @@ def check_method(method) -> str:
         If ``method`` is not one of :data:`METHODS`.
     """
     if not isinstance(method, str) or method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        raise ArgumentError(f"method must be one of {METHODS}, got {method!r}")
     return method
 
 
@@ -93,9 +94,9 @@ def _per_joint(values, n: int, name: str, default: float) -> np.ndarray:
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), one value per joint, got shape {a.shape}")
+        raise ArgumentError(f"{name} must have shape ({n},), one value per joint, got shape {a.shape}")
     if np.any(np.isnan(a)):
-        raise ValueError(f"{name} must not contain NaN, got {a.tolist()}")
+        raise ArgumentError(f"{name} must not contain NaN, got {a.tolist()}")
     return _readonly(a)
 
 
@@ -110,7 +111,7 @@ def _check_per_joint(robot, key: str, rule: str) -> None:
         expected = "positive (inf for no limit)"
     if np.any(bad):
         j = int(np.flatnonzero(bad)[0])
-        raise ValueError(
+        raise ArgumentError(
             f"{key} must be {expected}; joint {j} ({robot.joint_names[j]!r}) has {float(a[j])!r} in {a.tolist()}"
         )
 
@@ -119,16 +120,16 @@ def _check_names(names, n: int) -> tuple:
     try:
         names = tuple(names)
     except TypeError:
-        raise TypeError(f"joint_names must be a sequence of {n} strings, got {names!r}") from None
+        raise ArgumentTypeError(f"joint_names must be a sequence of {n} strings, got {names!r}") from None
     if len(names) != n:
-        raise ValueError(f"joint_names must name {n} joints, got {len(names)}: {names}")
+        raise ArgumentError(f"joint_names must name {n} joints, got {len(names)}: {names}")
     for i, name in enumerate(names):
         if not isinstance(name, str) or not name:
-            raise TypeError(f"joint_names[{i}] must be a non-empty string, got {name!r}")
+            raise ArgumentTypeError(f"joint_names[{i}] must be a non-empty string, got {name!r}")
     seen = {}
     for i, name in enumerate(names):
         if name in seen:
-            raise ValueError(f"joint_names must be unique: {name!r} names joints {seen[name]} and {i}")
+            raise ArgumentError(f"joint_names must be unique: {name!r} names joints {seen[name]} and {i}")
         seen[name] = i
     return names
 
@@ -146,19 +147,19 @@ def _check_joint(i: int, name: str, s: np.ndarray, kind: str) -> None:
     label = f"joint {i} ({name!r})"
     if kind == "prismatic":
         if nw != 0.0:
-            raise ValueError(f"{label} is prismatic, so its screw must have omega = 0, got {s.tolist()}")
+            raise ArgumentError(f"{label} is prismatic, so its screw must have omega = 0, got {s.tolist()}")
         if abs(np.linalg.norm(v) - 1.0) > _UNIT_TOL:
-            raise ValueError(
+            raise ArgumentError(
                 f"{label} is prismatic, so its direction v must be a unit vector; "
                 f"|v| = {np.linalg.norm(v):.12g} in {s.tolist()}"
             )
         return
     if abs(nw - 1.0) > _UNIT_TOL:
-        raise ValueError(
+        raise ArgumentError(
             f"{label} is {kind}, so its axis omega must be a unit vector; |omega| = {nw:.12g} in {s.tolist()}"
         )
     if kind == "revolute" and abs(float(w @ v)) > _UNIT_TOL:
-        raise ValueError(
+        raise ArgumentError(
             f"{label} is revolute, so its screw must have pitch 0 (omega . v = 0); "
             f"got omega . v = {float(w @ v):.3g} in {s.tolist()}; declare it 'helical' if that is meant"
         )
@@ -233,34 +234,36 @@ class SerialRobot:
     def __post_init__(self):
         S = se3.check_screw(self.screws, "screws")
         if S.ndim != 2 or S.shape[0] < 1:
-            raise ValueError(f"screws must have shape (n, 6) with n >= 1, got shape {S.shape}")
+            raise ArgumentError(f"screws must have shape (n, 6) with n >= 1, got shape {S.shape}")
         n = S.shape[0]
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("screws", _readonly(S))
         set_("home_pose", _readonly(se3.check_pose(self.home_pose, "home_pose")))
         if not isinstance(self.name, str):
-            raise TypeError(f"name must be a string, got {self.name!r}")
+            raise ArgumentTypeError(f"name must be a string, got {self.name!r}")
         if not isinstance(self.source, str):
-            raise TypeError(f"source must be a string, got {self.source!r}")
+            raise ArgumentTypeError(f"source must be a string, got {self.source!r}")
         if isinstance(self.joint_names, str):
-            raise TypeError(f"joint_names must be a sequence of {n} strings, got the string {self.joint_names!r}")
+            raise ArgumentTypeError(
+                f"joint_names must be a sequence of {n} strings, got the string {self.joint_names!r}"
+            )
         names = tuple(f"joint{i + 1}" for i in range(n)) if self.joint_names is None else self.joint_names
         names = _check_names(names, n)
         set_("joint_names", names)
         kinds = tuple(_infer_joint_type(s) for s in S) if self.joint_types is None else tuple(self.joint_types)
         if len(kinds) != n:
-            raise ValueError(f"joint_types must have {n} entries, got {len(kinds)}: {kinds}")
+            raise ArgumentError(f"joint_types must have {n} entries, got {len(kinds)}: {kinds}")
         for i, (s, kind) in enumerate(zip(S, kinds, strict=True)):
             if kind not in JOINT_TYPES:
-                raise ValueError(f"joint {i} ({names[i]!r}) has type {kind!r}; expected one of {JOINT_TYPES}")
+                raise ArgumentError(f"joint {i} ({names[i]!r}) has type {kind!r}; expected one of {JOINT_TYPES}")
             _check_joint(i, names[i], s, kind)
         set_("joint_types", kinds)
         if self.inertias is not None:
             if isinstance(self.inertias, str) or not hasattr(self.inertias, "__len__"):
-                raise TypeError(f"inertias must be a sequence of {n} spatial inertias, got {self.inertias!r}")
+                raise ArgumentTypeError(f"inertias must be a sequence of {n} spatial inertias, got {self.inertias!r}")
             items = list(self.inertias)
             if len(items) != n:
-                raise ValueError(f"inertias must have one entry per link ({n}), got {len(items)}")
+                raise ArgumentError(f"inertias must have one entry per link ({n}), got {len(items)}")
             mats = [
                 x.matrix
                 if isinstance(x, SpatialInertia)
@@ -280,7 +283,7 @@ class SerialRobot:
         inverted = ~(self.lower < self.upper) | (self.lower == np.inf) | (self.upper == -np.inf)
         if np.any(inverted):
             j = int(np.flatnonzero(inverted)[0])
-            raise ValueError(
+            raise ArgumentError(
                 f"joint {j} ({names[j]!r}) has limits [{float(self.lower[j])!r}, {float(self.upper[j])!r}]: "
                 f"lower limits must be below upper (-inf/inf for none); lower {self.lower.tolist()}, upper {self.upper.tolist()}"
             )
@@ -404,11 +407,11 @@ class SerialRobot:
         """
         a = se3.as_real_array(q, name)
         if a.ndim == 0 or a.shape[-1] != self.n:
-            raise ValueError(
+            raise ArgumentError(
                 f"{name} must have shape (..., {self.n}) for this {self.n}-joint robot, got shape {a.shape}"
             )
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"{name} must be finite, got {a.tolist()}")
+            raise ArgumentError(f"{name} must be finite, got {a.tolist()}")
         return a
 
     def _check_pair(self, q, qd):
@@ -418,7 +421,7 @@ class SerialRobot:
         try:
             shape = np.broadcast_shapes(q.shape, qd.shape)
         except ValueError:
-            raise ValueError(f"q and qd must broadcast, got shapes {q.shape} and {qd.shape}") from None
+            raise ArgumentError(f"q and qd must broadcast, got shapes {q.shape} and {qd.shape}") from None
         return np.broadcast_to(q, shape), np.broadcast_to(qd, shape)
 
     def within_limits(self, q) -> np.ndarray:
@@ -455,7 +458,7 @@ class SerialRobot:
         with np.errstate(all="ignore"):  # an overflow is reported below, naming q
             steps = se3._exp(q[..., :, None] * self.screws)  # (..., n, 4, 4)
         if not np.all(np.isfinite(steps)):
-            raise ValueError(f"q is too large: the joint motions overflow, got q = {q.tolist()}")
+            raise ArgumentError(f"q is too large: the joint motions overflow, got q = {q.tolist()}")
         out = np.empty_like(steps)
         P = steps[..., 0, :, :]
         out[..., 0, :, :] = P
@@ -611,7 +614,7 @@ class SerialRobot:
             If the robot has no inertias.
         """
         if self.inertias is None:
-            raise ValueError(f"{self.name!r} has no link inertias, so no inertial parameters")
+            raise ArgumentError(f"{self.name!r} has no link inertias, so no inertial parameters")
         from .inertia import parameters_from_inertia
 
         parts = [parameters_from_inertia(self.inertias).reshape(-1)]
@@ -657,30 +660,30 @@ class SerialRobot:
             out-of-limit value, or every joint locked.
         """
         if not isinstance(values, Mapping):
-            raise ValueError(f"locked() takes a mapping of joint name or index -> value, got {values!r}")
+            raise ArgumentError(f"locked() takes a mapping of joint name or index -> value, got {values!r}")
         fixed: dict[int, float] = {}
         for key, value in values.items():
             if isinstance(key, str):
                 if key not in self.joint_names:
-                    raise ValueError(f"no joint {key!r} in {self.name!r}; its joints are {self.joint_names}")
+                    raise ArgumentError(f"no joint {key!r} in {self.name!r}; its joints are {self.joint_names}")
                 i = self.joint_names.index(key)
             elif isinstance(key, int | np.integer) and not isinstance(key, bool) and 0 <= key < self.n:
                 i = int(key)
             else:
-                raise ValueError(
+                raise ArgumentError(
                     f"a locked joint is a name of {self.joint_names} or an index 0-{self.n - 1}, got {key!r}"
                 )
             if i in fixed:
-                raise ValueError(f"joint {self.joint_names[i]!r} is locked twice")
+                raise ArgumentError(f"joint {self.joint_names[i]!r} is locked twice")
             x = float(value)
             if not np.isfinite(x) or not (self.lower[i] <= x <= self.upper[i]):
-                raise ValueError(
+                raise ArgumentError(
                     f"joint {self.joint_names[i]!r} must be locked at a finite value within its limits "
                     f"[{self.lower[i]}, {self.upper[i]}], got {value!r}"
                 )
             fixed[i] = x
         if len(fixed) == self.n:
-            raise ValueError(f"locking all {self.n} joints of {self.name!r} leaves no robot; keep at least one free")
+            raise ArgumentError(f"locking all {self.n} joints of {self.name!r} leaves no robot; keep at least one free")
         screws = np.array(self.screws)
         home = np.array(self.home_pose)
         inertias = None if self.inertias is None else [SpatialInertia(N) for N in self.inertias]

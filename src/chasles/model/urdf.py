@@ -55,7 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import se3
-from ..errors import URDFError
+from ..errors import ArgumentError, URDFError
 from .inertia import SpatialInertia
 from .robot import SerialRobot
 
@@ -154,8 +154,9 @@ class _Reader:
     def __init__(self, path: Path):
         self.path = path
 
-    def error(self, message: str) -> URDFError:
-        return URDFError(f"{self.path}: {message}")
+    def in_file(self, message: str) -> str:
+        """``message`` prefixed with the file's path, for a :class:`URDFError`."""
+        return f"{self.path}: {message}"
 
     def floats(self, elem, attr: str, n: int, default, where: str) -> np.ndarray:
         text = elem.get(attr) if elem is not None else None
@@ -164,9 +165,9 @@ class _Reader:
         try:
             values = np.array([float(t) for t in text.split()])
         except ValueError:
-            raise self.error(f"{where}: {attr}={text!r} is not {n} numbers") from None
+            raise URDFError(self.in_file(f"{where}: {attr}={text!r} is not {n} numbers")) from None
         if values.shape != (n,) or not np.all(np.isfinite(values)):
-            raise self.error(f"{where}: {attr}={text!r} must be {n} finite numbers")
+            raise URDFError(self.in_file(f"{where}: {attr}={text!r} must be {n} finite numbers"))
         return values
 
     def number(self, elem, attr: str, default: float, where: str) -> float:
@@ -176,9 +177,9 @@ class _Reader:
         try:
             value = float(text)
         except ValueError:
-            raise self.error(f"{where}: {attr}={text!r} is not a number") from None
+            raise URDFError(self.in_file(f"{where}: {attr}={text!r} is not a number")) from None
         if math.isnan(value):
-            raise self.error(f"{where}: {attr}={text!r} is not a number")
+            raise URDFError(self.in_file(f"{where}: {attr}={text!r} is not a number"))
         return value
 
     def origin(self, elem, where: str) -> np.ndarray:
@@ -190,33 +191,33 @@ class _Reader:
 
     def read(self) -> ET.Element:
         if not self.path.is_file():
-            raise self.error("no such file")
+            raise URDFError(self.in_file("no such file"))
         try:
             root = ET.parse(self.path).getroot()
         except ET.ParseError as exc:
-            raise self.error(f"not an XML file ({exc})") from None
+            raise URDFError(self.in_file(f"not an XML file ({exc})")) from None
         if root.tag != "robot":
-            raise self.error(f"not a URDF file: the root element is <{root.tag}>, expected <robot>")
+            raise URDFError(self.in_file(f"not a URDF file: the root element is <{root.tag}>, expected <robot>"))
         return root
 
     def joint(self, elem) -> _Joint:
         name = elem.get("name")
         if not name:
-            raise self.error("a <joint> has no name")
+            raise URDFError(self.in_file("a <joint> has no name"))
         where = f"joint {name!r}"
         kind = elem.get("type")
         if kind not in _JOINT_TYPES:
-            raise self.error(f"{where} has type {kind!r}; expected one of {_JOINT_TYPES}")
+            raise URDFError(self.in_file(f"{where} has type {kind!r}; expected one of {_JOINT_TYPES}"))
         ends = []
         for tag in ("parent", "child"):
             e = elem.find(tag)
             if e is None or not e.get("link"):
-                raise self.error(f"{where} has no <{tag} link=...>")
+                raise URDFError(self.in_file(f"{where} has no <{tag} link=...>"))
             ends.append(e.get("link"))
         axis = self.floats(elem.find("axis"), "xyz", 3, [1.0, 0.0, 0.0], f"{where} <axis>")
         norm = float(np.linalg.norm(axis))
         if kind in _MOVABLE and norm < 1e-12:
-            raise self.error(f"{where} has a zero axis {axis.tolist()}")
+            raise URDFError(self.in_file(f"{where} has a zero axis {axis.tolist()}"))
         limit = elem.find("limit")
         lower, upper = -np.inf, np.inf
         if kind in ("revolute", "prismatic") and limit is not None:
@@ -225,24 +226,28 @@ class _Reader:
                 lower = _unlimited(self.number(limit, "lower", 0.0, f"{where} <limit>"))
                 upper = _unlimited(self.number(limit, "upper", 0.0, f"{where} <limit>"))
             if lower > upper:
-                raise self.error(f"{where} has lower limit {lower} above its upper limit {upper}")
+                raise URDFError(self.in_file(f"{where} has lower limit {lower} above its upper limit {upper}"))
             if lower == upper:
-                raise self.error(
-                    f"{where} has lower limit = upper limit = {lower}: it cannot move; declare it fixed, "
-                    "or omit both bounds for an unlimited joint"
+                raise URDFError(
+                    self.in_file(
+                        f"{where} has lower limit = upper limit = {lower}: it cannot move; declare it fixed, "
+                        "or omit both bounds for an unlimited joint"
+                    )
                 )
         rates = []
         for attr in ("velocity", "effort"):
             value = _unlimited(self.number(limit, attr, np.inf, f"{where} <limit>"))
             if value < 0:
-                raise self.error(f"{where} has a negative {attr} limit {value}")
+                raise URDFError(self.in_file(f"{where} has a negative {attr} limit {value}"))
             rates.append(np.inf if value == 0 else value)  # 0 is how many exporters write "unknown"
         dyn = elem.find("dynamics")
         damping = self.number(dyn, "damping", 0.0, f"{where} <dynamics>")
         friction = self.number(dyn, "friction", 0.0, f"{where} <dynamics>")
         if not (0 <= damping < math.inf and 0 <= friction < math.inf):
-            raise self.error(
-                f"{where} <dynamics> must have finite, non-negative damping and friction, got {damping} and {friction}"
+            raise URDFError(
+                self.in_file(
+                    f"{where} <dynamics> must have finite, non-negative damping and friction, got {damping} and {friction}"
+                )
             )
         mimic = elem.find("mimic")
         return _Joint(
@@ -269,25 +274,25 @@ class _Reader:
         where = f"link {name!r} <inertial>"
         mass = self.number(inertial.find("mass"), "value", math.nan, where)
         if math.isnan(mass):
-            raise self.error(f"{where} has no <mass value=...>")
+            raise URDFError(self.in_file(f"{where} has no <mass value=...>"))
         tensor = inertial.find("inertia")
         keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
         xx, xy, xz, yy, yz, zz = (self.number(tensor, k, 0.0, f"{where} <inertia>") for k in keys)
         I = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
         if not np.all(np.isfinite(I)) or not math.isfinite(mass):
-            raise self.error(f"{where} must be finite, got mass {mass} and inertia {I.tolist()}")
+            raise URDFError(self.in_file(f"{where} must be finite, got mass {mass} and inertia {I.tolist()}"))
         if mass < 0:
-            raise self.error(f"{where} has negative mass {mass}")
+            raise URDFError(self.in_file(f"{where} has negative mass {mass}"))
         if mass == 0:
             if np.any(I != 0):
-                raise self.error(f"{where} has mass 0 but a non-zero inertia {I.tolist()}")
+                raise URDFError(self.in_file(f"{where} has mass 0 but a non-zero inertia {I.tolist()}"))
             return None
         g = self.origin(inertial, where)
         R = g[:3, :3]
         try:
             return SpatialInertia.from_mass_com_inertia(mass, g[:3, 3], R @ I @ R.T, name=f"link {name!r}")
         except ValueError as exc:
-            raise self.error(str(exc)) from None
+            raise URDFError(self.in_file(str(exc))) from None
 
 
 def _unlimited(value: float) -> float:
@@ -310,35 +315,41 @@ def _read_tree(reader: _Reader) -> _Tree:
     for e in root_elem.findall("link"):
         name = e.get("name")
         if not name:
-            raise reader.error("a <link> has no name")
+            raise URDFError(reader.in_file("a <link> has no name"))
         if name in links:
-            raise reader.error(f"link {name!r} is defined twice")
+            raise URDFError(reader.in_file(f"link {name!r} is defined twice"))
         links[name] = e
     if not links:
-        raise reader.error("has no <link>")
+        raise URDFError(reader.in_file("has no <link>"))
     joints: dict = {}
     parent_joint: dict = {}
     children: dict = {name: [] for name in links}
     for e in root_elem.findall("joint"):
         j = reader.joint(e)
         if j.name in joints:
-            raise reader.error(f"joint {j.name!r} is defined twice")
+            raise URDFError(reader.in_file(f"joint {j.name!r} is defined twice"))
         for end in (j.parent, j.child):
             if end not in links:
-                raise reader.error(f"joint {j.name!r} refers to link {end!r}, which does not exist")
+                raise URDFError(reader.in_file(f"joint {j.name!r} refers to link {end!r}, which does not exist"))
         if j.child in parent_joint:
-            raise reader.error(
-                f"link {j.child!r} is the child of two joints, {parent_joint[j.child].name!r} and {j.name!r}"
+            raise URDFError(
+                reader.in_file(
+                    f"link {j.child!r} is the child of two joints, {parent_joint[j.child].name!r} and {j.name!r}"
+                )
             )
         joints[j.name] = j
         parent_joint[j.child] = j
         children[j.parent].append(j)
     roots = [name for name in links if name not in parent_joint]
     if len(roots) != 1:
-        raise reader.error(f"must have exactly one root link (a link that is no joint's child), found {roots}")
+        raise URDFError(
+            reader.in_file(f"must have exactly one root link (a link that is no joint's child), found {roots}")
+        )
     reached = set(_subtree(roots[0], children))
     if len(reached) != len(links):
-        raise reader.error(f"links {sorted(set(links) - reached)} are not connected to the root {roots[0]!r}")
+        raise URDFError(
+            reader.in_file(f"links {sorted(set(links) - reached)} are not connected to the root {roots[0]!r}")
+        )
     return _Tree(links, joints, parent_joint, children, roots[0], root_elem.get("name") or "robot")
 
 
@@ -412,22 +423,24 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
     tree = _read_tree(reader)
     base = tree.root if base_link is None else base_link
     if base not in tree.links:
-        raise reader.error(f"base_link {base!r} does not exist; links are {sorted(tree.links)}")
+        raise URDFError(reader.in_file(f"base_link {base!r} does not exist; links are {sorted(tree.links)}"))
     below = _subtree(base, tree.children)
     if tip_link is None:
         leaves = [name for name in below if not tree.children[name]]
         if len(leaves) != 1 or leaves[0] == base:
-            raise reader.error(
-                f"the tree below base_link {base!r} is not a chain (leaf links {leaves}); "
-                "say which link is the tool with tip_link="
+            raise URDFError(
+                reader.in_file(
+                    f"the tree below base_link {base!r} is not a chain (leaf links {leaves}); "
+                    "say which link is the tool with tip_link="
+                )
             )
         tip = leaves[0]
     else:
         tip = tip_link
         if tip not in tree.links:
-            raise reader.error(f"tip_link {tip!r} does not exist; links are {sorted(tree.links)}")
+            raise URDFError(reader.in_file(f"tip_link {tip!r} does not exist; links are {sorted(tree.links)}"))
         if tip not in below:
-            raise reader.error(f"tip_link {tip!r} is not below base_link {base!r}")
+            raise URDFError(reader.in_file(f"tip_link {tip!r} is not below base_link {base!r}"))
 
     # The chain: joints from base to tip.
     chain = []
@@ -440,16 +453,20 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
     movable = [j for j in chain if j.kind != "fixed"]
     for j in movable:
         if j.kind in _UNSUPPORTED:
-            raise reader.error(
-                f"joint {j.name!r} on the chain from {base!r} to {tip!r} is {j.kind}; chasles needs 1-dof joints"
+            raise URDFError(
+                reader.in_file(
+                    f"joint {j.name!r} on the chain from {base!r} to {tip!r} is {j.kind}; chasles needs 1-dof joints"
+                )
             )
         if j.mimic is not None:
-            raise reader.error(
-                f"joint {j.name!r} on the chain from {base!r} to {tip!r} mimics joint {j.mimic!r}; "
-                "coupled joints are not supported"
+            raise URDFError(
+                reader.in_file(
+                    f"joint {j.name!r} on the chain from {base!r} to {tip!r} mimics joint {j.mimic!r}; "
+                    "coupled joints are not supported"
+                )
             )
     if not movable:
-        raise reader.error(f"there is no movable joint between base_link {base!r} and tip_link {tip!r}")
+        raise URDFError(reader.in_file(f"there is no movable joint between base_link {base!r} and tip_link {tip!r}"))
     index = {j.name: i for i, j in enumerate(movable)}
 
     # Home frames of every link below the base, and the link that carries it.
@@ -465,8 +482,10 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
             owner[j.child] = owner[name]
             if j.kind != "fixed":
                 if j.mimic in index:
-                    raise reader.error(
-                        f"joint {j.name!r} mimics joint {j.mimic!r} of the chain; coupled joints are not supported"
+                    raise URDFError(
+                        reader.in_file(
+                            f"joint {j.name!r} mimics joint {j.mimic!r} of the chain; coupled joints are not supported"
+                        )
                     )
                 locked.append(j.name)
     if locked:
@@ -501,9 +520,11 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
             bodies[k] = N if bodies[k] is None else bodies[k] + N
         for j, body in zip(movable, bodies, strict=True):
             if body is None:
-                raise reader.error(
-                    f"link {j.child!r}, moved by joint {j.name!r}, has no mass: neither it nor the links rigidly "
-                    "attached to it have an <inertial> with a positive mass; pass dynamics=False for kinematics only"
+                raise URDFError(
+                    reader.in_file(
+                        f"link {j.child!r}, moved by joint {j.name!r}, has no mass: neither it nor the links rigidly "
+                        "attached to it have an <inertial> with a positive mass; pass dynamics=False for kinematics only"
+                    )
                 )
         inertias = bodies
 
@@ -526,7 +547,7 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
     except URDFError:
         raise
     except ValueError as exc:
-        raise reader.error(str(exc)) from None
+        raise URDFError(reader.in_file(str(exc))) from None
 
 
 # ------------------------------------------------------------------- export
@@ -588,7 +609,7 @@ def to_urdf(robot: SerialRobot, path=None) -> str:
     """
     helical = [name for name, kind in zip(robot.joint_names, robot.joint_types, strict=True) if kind == "helical"]
     if helical:
-        raise ValueError(f"{robot.name!r} has helical joints {helical}; URDF cannot describe a helical joint")
+        raise ArgumentError(f"{robot.name!r} has helical joints {helical}; URDF cannot describe a helical joint")
     points = np.zeros((robot.n + 1, 3))  # points[i + 1]: origin of link i + 1 at home, base frame
     for i, (s, kind) in enumerate(zip(robot.screws, robot.joint_types, strict=True)):
         points[i + 1] = points[i] if kind == "prismatic" else np.cross(s[:3], s[3:])  # foot of the axis
@@ -742,7 +763,7 @@ def visual_elements(path, base_link: str | None = None, tip_link: str | None = N
             if shape.tag == "mesh":
                 filename = shape.get("filename")
                 if not filename:
-                    raise reader.error(f"{where}: <mesh> has no filename")
+                    raise URDFError(reader.in_file(f"{where}: <mesh> has no filename"))
                 scale = reader.floats(shape, "scale", 3, [1.0, 1.0, 1.0], f"{where} <mesh>")
             elif shape.tag == "box":
                 size = reader.floats(shape, "size", 3, [0.0, 0.0, 0.0], f"{where} <box>")

@@ -88,7 +88,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import se3
-from ..errors import ChaslesError
+from ..errors import ArgumentError, ArgumentTypeError, ChaslesError
 from .programs import Arc, ArcTranslation, Line, Pose, sequence
 
 __all__ = ["ORIENTATIONS", "GCodeError", "load", "parse", "work_frame", "wrist_roll_limits"]
@@ -373,14 +373,14 @@ def _frame(frame, start_pose):
         return np.eye(4)
     if isinstance(frame, str):
         if frame != "tool":
-            raise ValueError(f"frame must be a (4, 4) pose, 'tool' or a dict with origin/rpy, got {frame!r}")
+            raise ArgumentError(f"frame must be a (4, 4) pose, 'tool' or a dict with origin/rpy, got {frame!r}")
         if start_pose is None:
-            raise ValueError("frame='tool' places the program at start_pose: give start_pose (e.g. robot.fk(q0))")
+            raise ArgumentError("frame='tool' places the program at start_pose: give start_pose (e.g. robot.fk(q0))")
         return work_frame(start_pose)
     if isinstance(frame, dict):
         bad = sorted(set(frame) - {"origin", "rpy"})
         if bad:
-            raise ValueError(f"unknown frame key(s) {bad}; a frame dict has 'origin' (m) and 'rpy' (rad)")
+            raise ArgumentError(f"unknown frame key(s) {bad}; a frame dict has 'origin' (m) and 'rpy' (rad)")
         F = np.eye(4)
         r, p, y = se3.check_vector3(frame.get("rpy", (0.0, 0.0, 0.0)), "frame rpy")
         F[:3, :3] = (
@@ -392,7 +392,7 @@ def _frame(frame, start_pose):
         return F
     F = np.array(se3.check_pose(frame, "frame"), dtype=float)
     if F.shape != (4, 4):
-        raise ValueError(f"frame must have shape (4, 4), got {F.shape}")
+        raise ArgumentError(f"frame must have shape (4, 4), got {F.shape}")
     return F
 
 
@@ -451,7 +451,7 @@ def wrist_roll_limits(robot, q0, tool_axis=(0.0, 0.0, 1.0)) -> tuple[float, floa
     w = J[:3, -1]
     nw = float(np.linalg.norm(w))
     if nw < 1e-9 or abs(abs(float(w @ a)) / nw - 1.0) > 1e-6:
-        raise ValueError(
+        raise ArgumentError(
             f"the last joint of {robot.name!r} does not turn the tool about its axis at q0 "
             "(roll limits need a last revolute joint along the tool axis)"
         )
@@ -555,22 +555,22 @@ def parse(
         For a bad option, or a program whose roll exceeds ``roll_limits``.
     """
     if not isinstance(text, str):
-        raise TypeError(f"text must be a str (the program), got {type(text).__name__}")
+        raise ArgumentTypeError(f"text must be a str (the program), got {type(text).__name__}")
     if orientation not in ORIENTATIONS:
-        raise ValueError(f"orientation must be one of {ORIENTATIONS}, got {orientation!r}")
+        raise ArgumentError(f"orientation must be one of {ORIENTATIONS}, got {orientation!r}")
     F = _frame(frame, start_pose)
     Rt = np.diag([1.0, -1.0, -1.0]) if tool_orientation is None else np.asarray(tool_orientation, dtype=float)
     if Rt.shape != (3, 3) or not np.allclose(Rt.T @ Rt, np.eye(3), atol=1e-9) or np.linalg.det(Rt) < 0:
-        raise ValueError(f"tool_orientation must be a rotation matrix (3, 3), got {Rt.tolist()}")
+        raise ArgumentError(f"tool_orientation must be a rotation matrix (3, 3), got {Rt.tolist()}")
     override = float(speed_override)
     if not (math.isfinite(override) and override > 0):
-        raise ValueError(f"speed_override must be a positive factor, got {speed_override!r}")
+        raise ArgumentError(f"speed_override must be a positive factor, got {speed_override!r}")
     for name, v in (("rapid_speed", rapid_speed), ("reorient_rate", reorient_rate)):
         if not (math.isfinite(float(v)) and float(v) > 0):
-            raise ValueError(f"{name} must be positive and finite, got {v!r}")
+            raise ArgumentError(f"{name} must be positive and finite, got {v!r}")
     tol_abs, tol_rel = float(arc_tolerance), float(arc_relative_tolerance)
     if not (tol_abs >= 0 and tol_rel >= 0):
-        raise ValueError(f"arc tolerances must be non-negative, got {arc_tolerance!r}, {arc_relative_tolerance!r}")
+        raise ArgumentError(f"arc tolerances must be non-negative, got {arc_tolerance!r}, {arc_relative_tolerance!r}")
     R_tool = F[:3, :3] @ Rt
     if start_pose is None:
         g0 = np.eye(4)
@@ -644,7 +644,7 @@ def parse(
         lo, hi = (float(x) for x in roll_limits)
         low, high = path.roll_range()
         if low < lo - 1e-9 or high > hi + 1e-9:
-            raise ValueError(
+            raise ArgumentError(
                 f"{source}: with orientation='screw' the program rolls the tool about its axis from {low:.4g} to "
                 f"{high:.4g} rad ({low / (2 * np.pi):.3g} to {high / (2 * np.pi):.3g} turns), beyond the wrist's "
                 f"[{lo:.4g}, {hi:.4g}] rad: use orientation='fixed' or 'free-roll'"

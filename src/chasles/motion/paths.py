@@ -30,6 +30,7 @@ import numpy as np
 from .. import se3
 from .._compiled import api as fast
 from ..caps import PATH_MAX_ACCELERATION, PATH_MAX_RATE, PATH_MAX_SPEED
+from ..errors import ArgumentError
 
 __all__ = [
     "TIMINGS",
@@ -49,7 +50,7 @@ TIMINGS = ("quintic", "cubic", "trapezoid")
 def _check_time(t) -> float:
     t = se3.as_real(t, "t")
     if not np.isfinite(t):
-        raise ValueError(f"t must be a finite time in s, got {t!r}")
+        raise ArgumentError(f"t must be a finite time in s, got {t!r}")
     return t
 
 
@@ -92,7 +93,7 @@ class ScrewPath:
         g0 = np.array(se3.check_pose(self.start_pose, "start_pose"))
         s = np.array(se3.check_screw(self.screw, "screw"))
         if g0.shape != (4, 4) or s.shape != (6,):
-            raise ValueError(f"start_pose must be (4, 4) and screw (6,), got {g0.shape} and {s.shape}")
+            raise ArgumentError(f"start_pose must be (4, 4) and screw (6,), got {g0.shape} and {s.shape}")
         g0.setflags(write=False)
         s.setflags(write=False)
         object.__setattr__(self, "start_pose", g0)
@@ -234,7 +235,7 @@ class ScrewPath:
 def _pose(g, name="start_pose"):
     g = se3.check_pose(g, name)
     if g.shape != (4, 4):
-        raise ValueError(f"{name} must have shape (4, 4), got {g.shape}")
+        raise ArgumentError(f"{name} must have shape (4, 4), got {g.shape}")
     return g
 
 
@@ -247,16 +248,16 @@ MAX_ACCELERATION = PATH_MAX_ACCELERATION
 def _positive(x, name, limit=None, unit=""):
     x = se3.as_real(x, name)
     if not np.isfinite(x) or x == 0.0:
-        raise ValueError(f"{name} must be finite and non-zero, got {x!r}")
+        raise ArgumentError(f"{name} must be finite and non-zero, got {x!r}")
     if limit is not None and abs(x) > limit:
-        raise ValueError(f"{name} = {x!r} {unit} is beyond the bound {limit:g} {unit} (chasles.paths.MAX_*)")
+        raise ArgumentError(f"{name} = {x!r} {unit} is beyond the bound {limit:g} {unit} (chasles.paths.MAX_*)")
     return x
 
 
 def _bounded_twist(s, name):
     w, v = float(np.linalg.norm(s[:3])), float(np.linalg.norm(s[3:]))
     if w > MAX_RATE or v > MAX_SPEED:
-        raise ValueError(
+        raise ArgumentError(
             f"{name} turns at {w:.6g} rad/s and moves at {v:.6g} m/s, beyond the bounds "
             f"{MAX_RATE:g} rad/s and {MAX_SPEED:g} m/s (chasles.paths.MAX_RATE, MAX_SPEED)"
         )
@@ -279,7 +280,7 @@ def screw_motion(start_pose, twist) -> ScrewPath:
     """
     s = se3.check_screw(twist, "twist")
     if s.shape != (6,) or not np.any(s):
-        raise ValueError(f"twist must be a non-zero (6,) screw, got {s.tolist()}")
+        raise ArgumentError(f"twist must be a non-zero (6,) screw, got {s.tolist()}")
     _bounded_twist(s, "twist")
     return ScrewPath(_pose(start_pose), s, "screw", params={"twist": s.tolist()})
 
@@ -327,7 +328,7 @@ def circle(start_pose, *, axis, centre, rate: float) -> ScrewPath:
         The circle, ``kind == "circle"``, timing ``"constant"``.
     """
     if se3.check_vector3(centre, "centre").shape != (3,):
-        raise ValueError(f"centre must have shape (3,), got {np.shape(centre)}")
+        raise ArgumentError(f"centre must have shape (3,), got {np.shape(centre)}")
     s = _positive(rate, "rate", MAX_RATE, "rad/s") * se3.screw(axis, centre, 0.0)
     _bounded_twist(s, "the circle")
     return ScrewPath(
@@ -365,7 +366,7 @@ def helix(start_pose, *, axis, point, pitch: float, rate: float) -> ScrewPath:
     """
     p = se3.as_real(pitch, "pitch")
     if not np.isfinite(p):
-        raise ValueError(f"pitch must be finite (use line() for a translation), got {pitch!r}")
+        raise ArgumentError(f"pitch must be finite (use line() for a translation), got {pitch!r}")
     s = _positive(rate, "rate", MAX_RATE, "rad/s") * se3.screw(axis, point, p)
     _bounded_twist(s, "the helix")
     return ScrewPath(
@@ -404,7 +405,7 @@ def accelerating(start_pose, twist, acceleration: float) -> ScrewPath:
     """
     s = se3.check_screw(twist, "twist")
     if s.shape != (6,) or not np.any(s):
-        raise ValueError(f"twist must be a non-zero (6,) screw, got {s.tolist()}")
+        raise ArgumentError(f"twist must be a non-zero (6,) screw, got {s.tolist()}")
     a = _positive(acceleration, "acceleration", MAX_ACCELERATION, "1/s^2")
     return ScrewPath(
         _pose(start_pose),
@@ -445,9 +446,9 @@ def pose_to_pose(g0, g1, duration: float, timing: str = "quintic") -> ScrewPath:
     g1 = _pose(g1, "g1")
     T = se3.as_real(duration, "duration")
     if not np.isfinite(T) or T <= 0:
-        raise ValueError(f"duration must be positive and finite, got {duration!r}")
+        raise ArgumentError(f"duration must be positive and finite, got {duration!r}")
     if not isinstance(timing, str) or timing not in TIMINGS:
-        raise ValueError(f"timing must be one of {TIMINGS}, got {timing!r}")
+        raise ArgumentError(f"timing must be one of {TIMINGS}, got {timing!r}")
     s = se3.log(g1 @ se3.inverse(g0))
     _bounded_twist(s / T, "the pose-to-pose motion (on average)")
     return ScrewPath(

@@ -74,6 +74,7 @@ import numpy as np
 
 from .. import se3
 from .._compiled import api as fast
+from ..errors import ArgumentError, ArgumentTypeError
 
 __all__ = [
     "MODES",
@@ -122,9 +123,9 @@ def _vec3(x, name):
     try:
         v = np.array(x, dtype=float)
     except (TypeError, ValueError):
-        raise TypeError(f"{name} must be 3 numbers, got {x!r}") from None
+        raise ArgumentTypeError(f"{name} must be 3 numbers, got {x!r}") from None
     if v.shape != (3,) or not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
-        raise ValueError(f"{name} must be 3 finite numbers (shape (3,)), got {v.tolist()}")
+        raise ArgumentError(f"{name} must be 3 finite numbers (shape (3,)), got {v.tolist()}")
     return v
 
 
@@ -132,7 +133,7 @@ def _unit(x, name):
     v = _vec3(x, name)
     n = math.sqrt(float(v @ v))
     if n == 0.0:
-        raise ValueError(f"{name} must be a non-zero vector, got {v.tolist()}")
+        raise ArgumentError(f"{name} must be a non-zero vector, got {v.tolist()}")
     return v / n
 
 
@@ -140,9 +141,9 @@ def _finite(x, name):
     try:
         v = float(x)
     except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a number, got {x!r}") from None
+        raise ArgumentTypeError(f"{name} must be a number, got {x!r}") from None
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {x!r}")
+        raise ArgumentError(f"{name} must be finite, got {x!r}")
     return v
 
 
@@ -151,14 +152,14 @@ def _optional_positive(x, name):
         return None
     v = _finite(x, name)
     if v <= 0.0:
-        raise ValueError(f"{name} must be positive, got {x!r}")
+        raise ArgumentError(f"{name} must be positive, got {x!r}")
     return v
 
 
 def _pose(g, name):
     g = np.array(se3.check_pose(g, name), dtype=float)
     if g.shape != (4, 4):
-        raise ValueError(f"{name} must have shape (4, 4), got {g.shape}")
+        raise ArgumentError(f"{name} must have shape (4, 4), got {g.shape}")
     return g
 
 
@@ -288,7 +289,7 @@ class Line(_Spec):
 
     def _build(self, g):
         if (self.to is None) == (self.by is None):
-            raise ValueError("Line needs exactly one of to= (a position) or by= (a displacement)")
+            raise ArgumentError("Line needs exactly one of to= (a position) or by= (a displacement)")
         d = _vec3(self.by, "by") if self.by is not None else _vec3(self.to, "to") - g[:3, 3]
         return _ScrewMotion(g, np.concatenate([np.zeros(3), d]))
 
@@ -384,7 +385,7 @@ class Screw(_Spec):
     def _build(self, g):
         s = np.asarray(se3.check_screw(self.twist, "twist"), dtype=float)
         if s.shape != (6,):
-            raise ValueError(f"twist must have shape (6,), got {s.shape}")
+            raise ArgumentError(f"twist must have shape (6,), got {s.shape}")
         T = _optional_positive(self.duration, "duration")
         return _ScrewMotion(g, s * (T if T is not None else 1.0))
 
@@ -433,16 +434,16 @@ def segment_from_dict(spec: dict):
         For an unknown kind or argument (the message lists the valid ones).
     """
     if not isinstance(spec, dict):
-        raise TypeError(f"a segment spec must be a dict, got {type(spec).__name__}")
+        raise ArgumentTypeError(f"a segment spec must be a dict, got {type(spec).__name__}")
     spec = dict(spec)
     kind = spec.pop("kind", None)
     if kind not in _KINDS:
-        raise ValueError(f"segment kind must be one of {sorted(_KINDS)}, got {kind!r}")
+        raise ArgumentError(f"segment kind must be one of {sorted(_KINDS)}, got {kind!r}")
     cls = _KINDS[kind]
     fields = set(cls.__dataclass_fields__)
     bad = sorted(set(spec) - fields)
     if bad:
-        raise ValueError(f"unknown argument(s) {bad} for a {kind!r} segment; expected some of {sorted(fields)}")
+        raise ArgumentError(f"unknown argument(s) {bad} for a {kind!r} segment; expected some of {sorted(fields)}")
     return cls(**spec)
 
 
@@ -891,7 +892,7 @@ class SequencePath:
         """
         n = int(samples)
         if n < 3:
-            raise ValueError(f"samples must be at least 3, got {samples!r}")
+            raise ArgumentError(f"samples must be at least 3, got {samples!r}")
         out = []
         for j, tj, h in self.blends:
             dp, da = 0.0, 0.0
@@ -942,7 +943,7 @@ def _segment_duration(spec, motion, max_speed, max_rate, what):
         if turn > _TINY_ANGLE:
             candidates.append(turn / rate)
     if not candidates:
-        raise ValueError(
+        raise ArgumentError(
             f"{what}: give speed= (m/s of the tool point), rate= (rad/s) or duration= (s) "
             f"that applies to its motion (length {motion.length:.3g} m, angle {motion.angle:.3g} rad)"
         )
@@ -1098,33 +1099,41 @@ def sequence(
         option; the message names the segment (by index and label).
     """
     if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        raise ArgumentError(f"mode must be one of {MODES}, got {mode!r}")
     if ramp not in RAMPS:
-        raise ValueError(f"ramp must be one of {RAMPS}, got {ramp!r}")
+        raise ArgumentError(f"ramp must be one of {RAMPS}, got {ramp!r}")
     if task not in ("pose", "position+axis"):
-        raise ValueError(f"task must be 'pose' or 'position+axis', got {task!r}")
+        raise ArgumentError(f"task must be 'pose' or 'position+axis', got {task!r}")
     acc = _optional_positive(acceleration, "acceleration")
     aacc = _optional_positive(angular_acceleration, "angular_acceleration")
     vmax = float(max_speed)
     wmax = float(max_angular_speed)
     if not (vmax > 0) or not (wmax > 0):
-        raise ValueError(f"max_speed and max_angular_speed must be positive, got {max_speed!r}, {max_angular_speed!r}")
+        raise ArgumentError(
+            f"max_speed and max_angular_speed must be positive, got {max_speed!r}, {max_angular_speed!r}"
+        )
     if not (isinstance(blend, str) and blend == "auto"):
         blend = _optional_positive(blend, "blend")
     g = _pose(start_pose, "start_pose")
     if isinstance(segments, (str, bytes, dict, _Spec)) or not hasattr(segments, "__iter__"):
-        raise TypeError(f"segments must be a list of segments (Line, Arc, ... or dicts), got {type(segments).__name__}")
+        raise ArgumentTypeError(
+            f"segments must be a list of segments (Line, Arc, ... or dicts), got {type(segments).__name__}"
+        )
     motions = []
     for i, spec in enumerate(segments):
         if isinstance(spec, dict):
             spec = segment_from_dict(spec)
         if not isinstance(spec, _Spec):
-            raise TypeError(f"segment {i} must be a Line, Arc, ArcTranslation, Screw, Pose or dict, got {spec!r}")
+            raise ArgumentTypeError(
+                f"segment {i} must be a Line, Arc, ArcTranslation, Screw, Pose or dict, got {spec!r}"
+            )
         what = f"segment {i}" + (f" ({spec.label})" if spec.label else "")
         try:
             m = spec._build(g)
-        except (ValueError, TypeError) as exc:
-            raise type(exc)(f"{what}: {exc}") from None
+        except TypeError as exc:  # an ArgumentTypeError is one too
+            raise ArgumentTypeError(f"{what}: {exc}") from None
+        except ValueError as exc:
+            raise ArgumentError(f"{what}: {exc}") from None
         if m.length <= _TINY_LENGTH and m.angle <= _TINY_ANGLE:
             continue  # no motion
         T = _segment_duration(spec, m, vmax, wmax, what)
@@ -1134,7 +1143,7 @@ def sequence(
         motions.append((spec, m, 1.0 / T, g, g_end, (W0, dW0, W1, dW1)))
         g = g_end
     if not motions:
-        raise ValueError("a sequence needs at least one segment that moves")
+        raise ArgumentError("a sequence needs at least one segment that moves")
     n = len(motions)
     c0 = np.array([mv[2] for mv in motions])
     alpha = np.array([_accel_limit(mv[1], acc, aacc) for mv in motions])
@@ -1199,7 +1208,7 @@ def sequence(
         lo, hi = (float(x) for x in roll_limits)
         low, high = out.roll_range()
         if low < lo - 1e-9 or high > hi + 1e-9:
-            raise ValueError(
+            raise ArgumentError(
                 f"the sequence rolls the tool about its axis from {low:.4g} to {high:.4g} rad "
                 f"({low / (2 * math.pi):.3g} to {high / (2 * math.pi):.3g} turns), beyond the wrist's "
                 f"[{lo:.4g}, {hi:.4g}] rad"

@@ -35,6 +35,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from types import MappingProxyType
 
+from ...errors import ArgumentError
 from ..robot import SerialRobot
 from .fr3 import fr3
 from .panda import panda
@@ -97,5 +98,5 @@ def by_name(name: str) -> SerialRobot:
     """
     key = str(name).strip().lower().replace("-", "_")
     if key not in MODELS:
-        raise ValueError(f"unknown model {name!r}; built-in models are: {', '.join(sorted(MODELS))}")
+        raise ArgumentError(f"unknown model {name!r}; built-in models are: {', '.join(sorted(MODELS))}")
     return MODELS[key]()

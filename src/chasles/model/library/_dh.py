@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ... import se3
+from ...errors import ArgumentError
 from ..inertia import SpatialInertia
 
 __all__ = ["DHLink", "dh_to_poe", "inertia_tensor", "link_inertia", "modified_dh", "standard_dh"]
@@ -126,9 +127,9 @@ def dh_to_poe(
         On an unknown convention or an empty table.
     """
     if convention not in CONVENTIONS:
-        raise ValueError(f"convention must be one of {CONVENTIONS}, got {convention!r}")
+        raise ArgumentError(f"convention must be one of {CONVENTIONS}, got {convention!r}")
     if len(links) == 0:
-        raise ValueError("a DH table needs at least one link")
+        raise ArgumentError("a DH table needs at least one link")
     F = np.eye(4) if base is None else se3.check_pose(base, "base").copy()
     screws, frames, kinds = [], [], []
     for link in links:
@@ -153,7 +154,7 @@ def inertia_tensor(moments) -> np.ndarray:
     """
     m = np.asarray(moments, dtype=float)
     if m.shape != (6,):
-        raise ValueError(f"inertia moments must be (Ixx, Iyy, Izz, Ixy, Iyz, Ixz), got shape {m.shape}")
+        raise ArgumentError(f"inertia moments must be (Ixx, Iyy, Izz, Ixy, Iyz, Ixz), got shape {m.shape}")
     xx, yy, zz, xy, yz, xz = m
     return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
 

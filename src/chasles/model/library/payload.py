@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...errors import ArgumentError
 from ..inertia import SpatialInertia
 from ..robot import SerialRobot
 
@@ -48,19 +49,19 @@ def with_payload(robot: SerialRobot, mass: float, com, inertia=None) -> SerialRo
     'Puma 560 + 2 kg payload'
     """
     if not robot.has_dynamics:
-        raise ValueError(f"{robot.name!r} has no link inertias to add a payload to; build it with inertias=")
+        raise ArgumentError(f"{robot.name!r} has no link inertias to add a payload to; build it with inertias=")
     try:
         m = float(mass)
     except (TypeError, ValueError):
-        raise ValueError(f"payload mass must be a number in kg, got {mass!r}") from None
+        raise ArgumentError(f"payload mass must be a number in kg, got {mass!r}") from None
     if not np.isfinite(m) or m < 0:
-        raise ValueError(f"payload mass must be finite and >= 0 kg, got {mass!r}")
+        raise ArgumentError(f"payload mass must be finite and >= 0 kg, got {mass!r}")
     c = np.asarray(com, dtype=float)
     if c.shape != (3,) or not np.all(np.isfinite(c)):
-        raise ValueError(f"payload com must be 3 finite numbers (m, tool frame), got {np.asarray(com).tolist()!r}")
+        raise ArgumentError(f"payload com must be 3 finite numbers (m, tool frame), got {np.asarray(com).tolist()!r}")
     if m == 0.0:
         if inertia is not None and np.any(np.asarray(inertia, dtype=float) != 0):
-            raise ValueError("a payload of mass 0 cannot have a non-zero rotational inertia")
+            raise ArgumentError("a payload of mass 0 cannot have a non-zero rotational inertia")
         return robot.replace()
     body = SpatialInertia.from_mass_com_inertia(m, c, inertia, name="payload")
     in_base = body.transformed(robot.home_pose).matrix  # tool frame -> base frame at q = 0
