@@ -16,6 +16,7 @@ import pytest
 
 from chasles import SerialRobot, SpatialInertia, models, se3
 from chasles import dynamics as dyn
+from chasles.errors import ArgumentError
 from chasles.model import inertia
 from chasles.urdf import load_urdf
 
@@ -64,7 +65,7 @@ def close(actual, expected, rtol=1e-12):
 
 
 @pytest.mark.parametrize(("name", "build"), all_robots(), ids=[n for n, _ in all_robots()])
-@pytest.mark.parametrize("method", ["numpy", "fast"])
+@pytest.mark.parametrize("method", ["numpy", "compiled"])
 def test_regressor_times_parameters_is_inverse_dynamics(name, build, method):
     rng = np.random.default_rng(11)
     robot = with_friction(build(), rng)
@@ -90,7 +91,7 @@ def test_slotine_li_regressor_is_A_qdr_plus_C_qr_plus_gravity(name, build):
         A = dyn.mass_matrix(robot, q)
         C = dyn.coriolis_matrix(robot, q, qd)
         expected = A @ qdr + C @ qr + dyn.gravity_torque(robot, q)
-        for method in ("numpy", "fast"):
+        for method in ("numpy", "compiled"):
             Y = dyn.slotine_li_regressor(robot, q, qd, qr, qdr, armature=True, method=method)
             close(Y @ theta, expected)
 
@@ -106,7 +107,7 @@ def test_payload_block_is_the_payload_dynamics_in_the_tool_frame(name, build):
     np.testing.assert_allclose(theta_p[:4], [mass, *(mass * com)], rtol=1e-15)
     for q, qd, qdd in states(robot, rng, 5):
         extra = dyn.inverse_dynamics(loaded, q, qd, qdd) - dyn.inverse_dynamics(robot, q, qd, qdd)
-        for method in ("numpy", "fast"):
+        for method in ("numpy", "compiled"):
             close(dyn.payload_regressor(robot, q, qd, qdd, method=method) @ theta_p, extra)
         qr = rng.normal(size=robot.n)
         sl = dyn.slotine_li_regressor(robot, q, qd, qr, qdd, payload=True)
@@ -120,8 +121,8 @@ def test_compiled_equals_numpy_to_round_off_on_stacks():
     robot = models.stanford_arm()  # with a prismatic joint
     q, qd, qr, qdr = rng.normal(size=(4, 7, robot.n))
     for payload in (False, True):
-        a = dyn.slotine_li_regressor(robot, q, qd, qr, qdr, payload=payload)
-        b = dyn.slotine_li_regressor(robot, q, qd, qr, qdr, payload=payload, method="fast")
+        a = dyn.slotine_li_regressor(robot, q, qd, qr, qdr, payload=payload, method="numpy")
+        b = dyn.slotine_li_regressor(robot, q, qd, qr, qdr, payload=payload, method="compiled")
         assert a.shape == b.shape == (7, robot.n, 10 if payload else 10 * robot.n)
         close(b, a, rtol=1e-13)
 
@@ -157,8 +158,10 @@ def test_bad_input_raises_naming_it():
         dyn.regressor(robot, z, z, np.zeros(5))
     with pytest.raises(ValueError, match="qr must be finite"):
         dyn.slotine_li_regressor(robot, z, z, np.full(6, np.nan), z)
-    with pytest.raises(ValueError, match="method must be 'numpy' or 'fast'"):
+    with pytest.raises(ArgumentError, match=r"method must be one of \('compiled', 'numpy'\), got 'pin'"):
         dyn.regressor(robot, z, z, z, method="pin")
+    with pytest.raises(ArgumentError, match="method must be one of"):
+        dyn.payload_regressor(robot, z, z, z, method="fast")  # the old spelling
     with pytest.raises(ValueError, match="coulomb_velocity must be >= 0"):
         dyn.regressor(robot, z, z, z, friction=True, coulomb_velocity=-1.0)
     with pytest.raises(ValueError, match="no link inertias"):

@@ -593,8 +593,7 @@ def _regressor_call(robot, q, qd, qr, qdr, gravity, friction, armature, coulomb_
     _require_dynamics(robot)
     arrays = [robot.check_configuration(x, name) for x, name in zip((q, qd, qr, qdr), names, strict=True)]
     gravity = _check_gravity(gravity)
-    if method not in ("numpy", "fast"):
-        raise ArgumentError(f"method must be 'numpy' or 'fast', got {method!r}")
+    method = check_method(method)
     if coulomb_velocity is not None:
         cv = np.asarray(coulomb_velocity, dtype=float)
         if cv.shape not in ((), (robot.n,)) or not np.all(np.isfinite(cv)) or np.any(cv < 0):
@@ -603,7 +602,7 @@ def _regressor_call(robot, q, qd, qr, qdr, gravity, friction, armature, coulomb_
             )
     batch = np.broadcast_shapes(*(a.shape for a in arrays))[:-1]
     arrays = [np.broadcast_to(a, batch + (robot.n,)).reshape(-1, robot.n) for a in arrays]
-    if method == "fast":
+    if method == "compiled":
         from .._compiled import regressor_kernels as rk
 
         Y, Yp = rk.regressor_stack(robot, *arrays, gravity)
@@ -634,7 +633,7 @@ def regressor(
     friction: bool = False,
     armature: bool = False,
     coulomb_velocity=None,
-    method: str = "numpy",
+    method: str = "compiled",
 ) -> np.ndarray:
     """Joint-torque regressor ``Y`` with ``inverse_dynamics = Y @ robot.inertial_parameters()``.
 
@@ -661,9 +660,9 @@ def regressor(
         Regularisation of the Coulomb columns, rad/s: ``tanh(qd / v)``, ``v = 0``
         for ``sign(qd)``; default the robot's ``coulomb_velocity``, as in
         :func:`friction_torque`.
-    method : {"numpy", "fast"}
-        The readable numpy pass, or the compiled kernel (same numbers to
-        round-off).
+    method : {"compiled", "numpy"}
+        The compiled kernel (the default) or the readable numpy pass it is
+        tested against (same numbers to round-off); see :data:`METHODS`.
 
     Returns
     -------
@@ -687,7 +686,7 @@ def regressor(
     )
 
 
-def payload_regressor(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, method: str = "numpy") -> np.ndarray:
+def payload_regressor(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, method: str = "compiled") -> np.ndarray:
     """The 10 columns of a rigid body fixed to the tool, its parameters in the TOOL frame.
 
     ``inverse_dynamics(with_payload(robot, m, c, Ic), ...) ==
@@ -702,7 +701,7 @@ def payload_regressor(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, method: s
         Joint positions, velocities and accelerations.
     gravity : array_like, shape (3,)
         m/s^2, base frame.
-    method : {"numpy", "fast"}
+    method : {"compiled", "numpy"}
         As in :func:`regressor`.
 
     Returns
@@ -725,7 +724,7 @@ def slotine_li_regressor(
     armature: bool = False,
     coulomb_velocity=None,
     payload: bool = False,
-    method: str = "numpy",
+    method: str = "compiled",
 ) -> np.ndarray:
     """Regressor of ``A(q) qdr + C(q, qd) qr + gravity`` for reference rates ``qr``, ``qdr``.
 
@@ -749,7 +748,7 @@ def slotine_li_regressor(
     payload : bool
         Return the 10 tool-frame payload columns (as :func:`payload_regressor`)
         instead.
-    method : {"numpy", "fast"}
+    method : {"compiled", "numpy"}
         As in :func:`regressor`.
 
     Returns
