@@ -32,7 +32,9 @@ status               meaning
 ===================  ==========================================================
 
 Bad options (a negative period, a duration longer than ``max_samples``
-allow, ...) raise a ``ValueError``/``TypeError`` before any work.
+allow, ...) raise a :class:`~chasles.errors.ArgumentError` (a ``ValueError``)
+or :class:`~chasles.errors.ArgumentTypeError` (also a ``TypeError``) before
+any work.
 
 Memory: the result arrays are allocated once at their final size (``m``
 samples of ``t``, ``q``, ``qd``, ``tau``, ``poses``, ``twists``,
@@ -58,7 +60,13 @@ from .. import se3
 from .._compiled import api as fast
 from ..algorithms.ik import InverseKinematicsError
 from ..caps import SIMULATION_MAX_SAMPLES, SIMULATION_MAX_STEPS
-from ..errors import ChaslesError, NonfiniteResultError, SingularConfigurationError
+from ..errors import (
+    ArgumentError,
+    ArgumentTypeError,
+    ChaslesError,
+    NonfiniteResultError,
+    SingularConfigurationError,
+)
 from ..model.robot import SerialRobot
 from .plants import RigidBodyPlant
 
@@ -165,14 +173,14 @@ def _torque_limits(value, robot: SerialRobot):
         return None
     if isinstance(value, str):
         if value != "robot":
-            raise ValueError(f"torque_limits must be None, 'robot' or an array of {robot.n} limits, got {value!r}")
+            raise ArgumentError(f"torque_limits must be None, 'robot' or an array of {robot.n} limits, got {value!r}")
         lim = robot.effort_limits
     else:
         lim = se3.as_real_array(value, "torque_limits")
         if lim.ndim == 0:
             lim = np.full(robot.n, float(lim))
     if lim.shape != (robot.n,) or np.any(np.isnan(lim)) or np.any(lim <= 0):
-        raise ValueError(f"torque_limits must be {robot.n} positive values (N m), got {np.asarray(lim).tolist()}")
+        raise ArgumentError(f"torque_limits must be {robot.n} positive values (N m), got {np.asarray(lim).tolist()}")
     return lim
 
 
@@ -183,7 +191,7 @@ def _noise(value):
     if a.shape == ():
         a = np.array([float(a), 0.0])
     if a.shape != (2,) or np.any(~np.isfinite(a)) or np.any(a < 0):
-        raise ValueError(
+        raise ArgumentError(
             f"noise must be (sigma_q, sigma_qd): standard deviations in rad and rad/s, >= 0; got {value!r}"
         )
     return float(a[0]), float(a[1])
@@ -192,26 +200,26 @@ def _noise(value):
 def _period(value, name: str, duration: float) -> float:
     x = se3.as_real(value, name)
     if not (math.isfinite(x) and 0 < x <= duration):
-        raise ValueError(f"{name} must be positive and at most the duration ({duration!r} s), got {value!r}")
+        raise ArgumentError(f"{name} must be positive and at most the duration ({duration!r} s), got {value!r}")
     return x
 
 
 def _tolerance(value, name: str) -> float:
     x = se3.as_real(value, name)
     if not (math.isfinite(x) and x > 0):
-        raise ValueError(f"{name} must be a positive finite tolerance, got {value!r}")
+        raise ArgumentError(f"{name} must be a positive finite tolerance, got {value!r}")
     return x
 
 
 def _flag(value, name: str) -> bool:
     if not isinstance(value, bool | np.bool_):
-        raise TypeError(f"{name} must be True or False, got {value!r}")
+        raise ArgumentTypeError(f"{name} must be True or False, got {value!r}")
     return bool(value)
 
 
 def _cap(value, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        raise ArgumentError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
 
 
@@ -220,7 +228,7 @@ def _rng(value):
         return value
     if value is None or (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 0):
         return np.random.default_rng(value)
-    raise TypeError(f"rng must be a numpy.random.Generator, a non-negative int seed or None, got {value!r}")
+    raise ArgumentTypeError(f"rng must be a numpy.random.Generator, a non-negative int seed or None, got {value!r}")
 
 
 def _whole_periods(T: float, dt: float) -> int:
@@ -232,7 +240,7 @@ def _whole_periods(T: float, dt: float) -> int:
 
 def _check_count(count: int, cap: int, what: str, keyword: str, detail: str) -> None:
     if count > cap:
-        raise ValueError(
+        raise ArgumentError(
             f"the run needs {count} {what} ({detail}), more than {keyword}={cap}; "
             f"shorten the run, lengthen the period, or pass a larger {keyword}"
         )
@@ -337,12 +345,12 @@ def _check_start(robot, q0, qd0, stop_at_joint_limits: bool, stop_at_velocity_li
     ``run`` (e.g. ``"[3]"``) follows ``q0`` and ``qd0`` in the message, for a batch.
     """
     if stop_at_joint_limits and not robot.within_limits(q0):
-        raise ValueError(
+        raise ArgumentError(
             f"q0{run} = {np.round(q0, 6).tolist()} is outside the joint limits of {robot.name!r} "
             f"(lower {robot.lower.tolist()}, upper {robot.upper.tolist()})"
         )
     if stop_at_velocity_limits and np.any(np.abs(qd0) > robot.velocity_limits):
-        raise ValueError(
+        raise ArgumentError(
             f"qd0{run} = {np.round(qd0, 6).tolist()} exceeds the velocity limits of {robot.name!r} "
             f"({robot.velocity_limits.tolist()}); pass stop_at_velocity_limits=False to run anyway"
         )
@@ -423,24 +431,14 @@ def simulate(
 
     Raises
     ------
-    ValueError, TypeError
-        On a bad option or initial state, naming it, before the run starts.
+    chasles.errors.ArgumentError, chasles.errors.ArgumentTypeError
+        On a bad option or initial state, naming it, before the run starts
+        (a ``ValueError``; the second also a ``TypeError``); the first also if
+        the controller returns a torque of the wrong shape.
     """
-    if isinstance(plant, SerialRobot):
-        plant = RigidBodyPlant(plant)
-    for attr in ("reset", "state", "advance"):
-        if not callable(getattr(plant, attr, None)):
-            raise ValueError(f"plant must follow the plant protocol (reset, state, advance); it has no {attr}")
-    if not callable(getattr(controller, "torque", None)):
-        raise ValueError(f"controller must have torque(t, q, qd); got {type(controller).__name__}")
+    plant = _check_protocols(plant, controller)
     robot = plant.robot
-    q0 = robot.check_configuration(q0, "q0")
-    qd0 = np.zeros(robot.n) if qd0 is None else robot.check_configuration(qd0, "qd0")
-    if q0.shape != (robot.n,) or qd0.shape != (robot.n,):
-        raise ValueError(f"q0 and qd0 must have shape ({robot.n},), got {q0.shape} and {qd0.shape}")
-    T = se3.as_real(duration, "duration")
-    if not np.isfinite(T) or T <= 0:
-        raise ValueError(f"duration must be positive and finite (s), got {duration!r}")
+    q0, qd0, T = _check_state(robot, q0, qd0, duration)
     stop_at_joint_limits = _flag(stop_at_joint_limits, "stop_at_joint_limits")
     stop_at_velocity_limits = _flag(stop_at_velocity_limits, "stop_at_velocity_limits")
     _check_start(robot, q0, qd0, stop_at_joint_limits, stop_at_velocity_limits)
@@ -450,34 +448,83 @@ def simulate(
     rtol, atol = _tolerance(rtol, "rtol"), _tolerance(atol, "atol")
     max_samples, max_steps = _cap(max_samples, "max_samples"), _cap(max_steps, "max_steps")
     checks = _Limits(robot, stop_at_joint_limits, stop_at_velocity_limits)
+    period, count = _schedule(
+        plant, q0, qd0, T, control_period, sample_period, bool(sigma_q or sigma_qd), max_samples, max_steps
+    )
+    if callable(getattr(controller, "reset", None)):
+        controller.reset()
+    step_times = array.array("d")
+    command = _command(controller, robot.n, limits, step_times)
+    started = time.perf_counter()
     if control_period is None:
-        if sigma_q or sigma_qd:
-            raise ValueError("sensor noise needs a control period; continuous control has no samples to corrupt")
+        out = _run_continuous(plant, command, q0, qd0, T, period, count, rtol, atol, checks, max_steps)
+    else:
+        out = _run_sampled(plant, command, q0, qd0, T, period, count, sigma_q, sigma_qd, rng, checks)
+    return _result(out, plant, controller, control_period, step_times, started)
+
+
+def _check_protocols(plant, controller):
+    """The plant (a bare robot means ``RigidBodyPlant(robot)``), after checking both protocols."""
+    if isinstance(plant, SerialRobot):
+        plant = RigidBodyPlant(plant)
+    for attr in ("reset", "state", "advance"):
+        if not callable(getattr(plant, attr, None)):
+            raise ArgumentTypeError(f"plant must follow the plant protocol (reset, state, advance); it has no {attr}")
+    if not callable(getattr(controller, "torque", None)):
+        raise ArgumentTypeError(f"controller must have torque(t, q, qd); got {type(controller).__name__}")
+    return plant
+
+
+def _check_state(robot: SerialRobot, q0, qd0, duration) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(q0, qd0, duration)`` checked: shapes ``(n,)``, finite; a positive finite duration, s."""
+    q0 = robot.check_configuration(q0, "q0")
+    qd0 = np.zeros(robot.n) if qd0 is None else robot.check_configuration(qd0, "qd0")
+    if q0.shape != (robot.n,) or qd0.shape != (robot.n,):
+        raise ArgumentError(f"q0 and qd0 must have shape ({robot.n},), got {q0.shape} and {qd0.shape}")
+    T = se3.as_real(duration, "duration")
+    if not np.isfinite(T) or T <= 0:
+        raise ArgumentError(f"duration must be positive and finite (s), got {duration!r}")
+    return q0, qd0, T
+
+
+def _schedule(plant, q0, qd0, T, control_period, sample_period, noisy, max_samples, max_steps) -> tuple[float, int]:
+    """The run's time grid, checked against the caps before any work.
+
+    Continuous control: ``(sample period h, samples)``; zero-order hold: ``(control period dt, steps)``,
+    with the plant's integration step checked at the start (``steps_for``) when it has one.
+    """
+    if control_period is None:
+        if noisy:
+            raise ArgumentError("sensor noise needs a control period; continuous control has no samples to corrupt")
         if not callable(getattr(plant, "acceleration", None)):
-            raise ValueError(f"continuous control needs a plant with acceleration(q, qd, tau); {plant!r} has none")
+            raise ArgumentError(f"continuous control needs a plant with acceleration(q, qd, tau); {plant!r} has none")
         h = 1e-3 if sample_period is None else _period(sample_period, "sample_period", T)
         samples = _whole_periods(T, h) + 1
         _check_count(samples, max_samples, "samples", "max_samples", f"{T!r} s every {h!r} s")
-    else:
-        dt = _period(control_period, "control_period", T)
-        steps = _whole_periods(T, dt)
-        _check_count(steps, max_steps, "control steps", "max_steps", f"{T!r} s at {dt!r} s")
-        _check_count(steps + 1, max_samples, "samples", "max_samples", f"{T!r} s at {dt!r} s")
-        if callable(getattr(plant, "steps_for", None)):  # an unstable integration step, before any work
-            plant.reset(q0, qd0)
-            plant.steps_for(dt)
-    if callable(getattr(controller, "reset", None)):
-        controller.reset()
+        return h, samples
+    dt = _period(control_period, "control_period", T)
+    steps = _whole_periods(T, dt)
+    _check_count(steps, max_steps, "control steps", "max_steps", f"{T!r} s at {dt!r} s")
+    _check_count(steps + 1, max_samples, "samples", "max_samples", f"{T!r} s at {dt!r} s")
+    if callable(getattr(plant, "steps_for", None)):  # an unstable integration step, before any work
+        plant.reset(q0, qd0)
+        plant.steps_for(dt)
+    return dt, steps
 
-    step_times = array.array("d")
-    n = robot.n
+
+class _TorqueShapeError(ArgumentError):
+    """The controller returned a torque of the wrong shape: a broken controller, raised out of the run."""
+
+
+def _command(controller, n: int, limits, step_times):
+    """``command(t, q, qd) -> (tau, clipped)``: the controller's torque, timed, checked and saturated."""
 
     def command(t, q, qd):
         start = time.perf_counter()
         tau = np.asarray(controller.torque(t, q, qd), dtype=float)
         step_times.append(time.perf_counter() - start)
         if tau.shape != (n,):
-            raise ValueError(f"controller returned torque of shape {tau.shape}, expected ({n},)")
+            raise _TorqueShapeError(f"controller returned torque of shape {tau.shape}, expected ({n},)")
         if not np.all(np.isfinite(tau)):
             raise _NonfiniteTorque(f"the controller returned a non-finite torque {tau.tolist()}")
         if limits is None:
@@ -485,15 +532,15 @@ def simulate(
         clipped = np.clip(tau, -limits, limits)
         return clipped, bool(np.any(clipped != tau))
 
-    started = time.perf_counter()
-    if control_period is None:
-        out = _run_continuous(plant, command, q0, qd0, T, h, samples, rtol, atol, checks, max_steps)
-    else:
-        out = _run_sampled(plant, command, q0, qd0, T, dt, steps, sigma_q, sigma_qd, rng, checks)
+    return command
+
+
+def _result(out, plant, controller, control_period, step_times, started) -> SimulationResult:
+    """The :class:`SimulationResult` of a finished run: samples trimmed, tool quantities added."""
     buffer, status, message = out
     ts, q_arr, qd_arr, taus, sat = buffer.trimmed()
     del buffer
-    poses, twists, sigma = _tool_quantities(robot, q_arr, qd_arr)
+    poses, twists, sigma = _tool_quantities(plant.robot, q_arr, qd_arr)
     step_array = np.frombuffer(step_times, dtype=float).copy()
     return SimulationResult(
         t=ts,
@@ -540,6 +587,8 @@ def _run_sampled(plant, command, q0, qd0, T, dt, steps, sigma_q, sigma_qd, rng, 
         qd_meas = qd + sigma_qd * rng.standard_normal(n) if sigma_qd else qd
         try:
             tau, clipped = command(t, q_meas, qd_meas)
+        except _TorqueShapeError:
+            raise
         except (ChaslesError, np.linalg.LinAlgError) as exc:
             status, message = _failure(exc, t)
             buf.add(t, q, qd, _NAN)
@@ -582,6 +631,8 @@ def _run_continuous(plant, command, q0, qd0, T, h, samples, rtol, atol, checks, 
             raise _Stop("integrator_failed", f"t = {t:.4f} s: more than max_steps={max_steps} evaluations", t)
         try:
             tau, _ = command(t, q, qd)
+        except _TorqueShapeError:
+            raise
         except (ChaslesError, np.linalg.LinAlgError) as exc:
             raise _Stop(*_failure(exc, t), t, x.copy()) from exc
         return np.concatenate([qd, plant.acceleration(q, qd, tau)])
@@ -624,6 +675,8 @@ def _run_continuous(plant, command, q0, qd0, T, h, samples, rtol, atol, checks, 
         # raising out of simulate().
         try:
             tau, clipped = command(t, x[:n], x[n:])
+        except _TorqueShapeError:
+            raise
         except (ChaslesError, np.linalg.LinAlgError) as exc:
             if status == "ok":
                 status, message = _failure(exc, t)
