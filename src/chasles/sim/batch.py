@@ -21,7 +21,7 @@ and :class:`~chasles.control.ScrewTrackingController` on a
 with the posture null space). Any other law (a reduced task, a null-space
 callable, a path without a closed form, adaptive or baseline controllers)
 needs Python on every step; :func:`simulate_batch` refuses it with a
-``ValueError`` naming the law (run :func:`chasles.simulate` in a loop
+:class:`~chasles.errors.ArgumentError` naming the law (run :func:`chasles.simulate` in a loop
 instead; :func:`batchable` says which case applies).
 
 What is kept: by default only the summary of each run (computed on the fly:
@@ -51,8 +51,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import se3
+from ..caps import SIMULATION_MAX_SAMPLES, SIMULATION_MAX_STEPS
+from ..errors import ArgumentError, ArgumentTypeError
 from ..model.robot import SerialRobot
-from .closed_loop import MAX_SAMPLES, MAX_STEPS, SimulationResult, _check_start, _Limits, _period, _whole_periods
+from .closed_loop import SimulationResult, _cap, _check_start, _Limits, _period, _whole_periods
 from .plants import RigidBodyPlant
 
 __all__ = ["KEEP", "BatchResult", "PlantStack", "batchable", "simulate_batch"]
@@ -155,18 +157,20 @@ class PlantStack:
         from .._compiled import api as fast
         from ..algorithms import dynamics
 
-        if not isinstance(robot, SerialRobot) or not robot.has_dynamics:
-            raise ValueError(f"robot must be a SerialRobot with inertias, got {robot!r}")
+        if not isinstance(robot, SerialRobot):
+            raise ArgumentTypeError(f"robot must be a SerialRobot with inertias, got {robot!r}")
+        if not robot.has_dynamics:
+            raise ArgumentError(f"robot must be a SerialRobot with inertias, got {robot!r}")
         n = robot.n
         sizes = {}
         mass = None if payload_mass is None else se3.as_real_array(payload_mass, "payload_mass")
         if mass is not None:
             if mass.ndim != 1 or not np.all(np.isfinite(mass)) or np.any(mass < 0):
-                raise ValueError(f"payload_mass must be N finite masses >= 0 (kg), got shape {mass.shape}")
+                raise ArgumentError(f"payload_mass must be N finite masses >= 0 (kg), got shape {mass.shape}")
             sizes["payload_mass"] = len(mass)
         com = np.zeros(3) if payload_com is None else se3.as_real_array(payload_com, "payload_com")
         if com.shape[-1:] != (3,) or com.ndim > 2 or not np.all(np.isfinite(com)):
-            raise ValueError(f"payload_com must be (3,) or (N, 3) finite positions (m, tool frame), got {com.shape}")
+            raise ArgumentError(f"payload_com must be (3,) or (N, 3) finite positions (m, tool frame), got {com.shape}")
         if com.ndim == 2:
             sizes["payload_com"] = len(com)
         scale = np.ones(n) if mass_scale is None else se3.as_real_array(mass_scale, "mass_scale")
@@ -175,7 +179,7 @@ class PlantStack:
         if scale.ndim == 2 and mass_scale is not None:
             sizes["mass_scale"] = len(scale)
         if scale.shape[-1] != n or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
-            raise ValueError(f"mass_scale must be (N,) or (N, {n}) positive factors, got shape {scale.shape}")
+            raise ArgumentError(f"mass_scale must be (N,) or (N, {n}) positive factors, got shape {scale.shape}")
         N = _broadcast(sizes) if sizes else 1
         base = fast._packed(robot)
         k = fast._k()
@@ -206,7 +210,7 @@ class PlantStack:
             last[:, k.L_COM : k.L_COM + 3] = new_c
             last[:, k.L_IC : k.L_IC + 6] = Ic
         if substeps != "auto" and (isinstance(substeps, bool | str) or int(substeps) != substeps or substeps < 1):
-            raise ValueError(f"substeps must be a positive integer or 'auto', got {substeps!r}")
+            raise ArgumentError(f"substeps must be a positive integer or 'auto', got {substeps!r}")
         self.robot = robot
         self.links = np.ascontiguousarray(links)
         self.gravity = dynamics._check_gravity(dynamics.GRAVITY if gravity is None else gravity)
@@ -391,11 +395,11 @@ class BatchResult:
 
         Raises
         ------
-        ValueError
+        chasles.errors.ArgumentError
             If the batch kept no trajectories (``keep="summary"``).
         """
         if self.q is None:
-            raise ValueError('this batch kept only summaries; run simulate_batch(..., keep="trajectories")')
+            raise ArgumentError('this batch kept only summaries; run simulate_batch(..., keep="trajectories")')
         from .closed_loop import _tool_quantities
 
         i = self._index(i)
@@ -469,7 +473,7 @@ class BatchResult:
 
     def _index(self, i) -> int:
         if isinstance(i, bool) or not isinstance(i, int | np.integer) or not -len(self) <= i < len(self):
-            raise ValueError(f"run index must be an integer in [0, {len(self)}), got {i!r}")
+            raise ArgumentError(f"run index must be an integer in [0, {len(self)}), got {i!r}")
         return int(i) % len(self)
 
 
@@ -490,18 +494,18 @@ def _plants(plants):
         )
     items = list(plants) if isinstance(plants, Sequence) and not isinstance(plants, str) else [plants]
     if not items:
-        raise ValueError("plants must be a plant, a robot, or a non-empty sequence of them, got an empty sequence")
+        raise ArgumentError("plants must be a plant, a robot, or a non-empty sequence of them, got an empty sequence")
     out = []
     for k, p in enumerate(items):
         if isinstance(p, SerialRobot):
             p = RigidBodyPlant(p)
         if not isinstance(p, RigidBodyPlant):
-            raise ValueError(
+            raise ArgumentTypeError(
                 f"plants[{k}] must be a chasles.plants.RigidBodyPlant, a SerialRobot or a PlantStack, got "
                 f"{type(p).__name__} (other plants, e.g. MuJoCo, run through chasles.simulate)"
             )
         if p.integrator != "rk4":
-            raise ValueError(
+            raise ArgumentError(
                 f"plants[{k}] uses the integrator {p.integrator!r}; the compiled batch integrates by 'rk4' only"
             )
         out.append(p)
@@ -546,7 +550,7 @@ def _resolve_substeps(substeps, links, q0, dt, robots):
         if given == _AUTO:
             out[i] = rk4_substeps(rate, dt)
         elif dt / given * rate > RK4_STABILITY:
-            raise ValueError(_unstable_step_message(f"run {i} ({robots[i].name!r})", rate, dt, int(given)))
+            raise ArgumentError(_unstable_step_message(f"run {i} ({robots[i].name!r})", rate, dt, int(given)))
         else:
             out[i] = given
     return out
@@ -555,11 +559,11 @@ def _resolve_substeps(substeps, links, q0, dt, robots):
 def _controllers(controller) -> list:
     items = list(controller) if isinstance(controller, Sequence) else [controller]
     if not items:
-        raise ValueError("controller must be a twist law or a non-empty sequence of them, got an empty sequence")
+        raise ArgumentError("controller must be a twist law or a non-empty sequence of them, got an empty sequence")
     for k, c in enumerate(items):
         why = batchable(c)
         if why is not None:
-            raise ValueError(f"controller[{k}]: {why}")
+            raise ArgumentError(f"controller[{k}]: {why}")
     for c in items:  # packed afresh (a shared controller once), as simulate's reset and first call do
         c.reset()
         c._compile()
@@ -573,17 +577,17 @@ def _states(value, name: str, n: int, default_zero: bool) -> np.ndarray:
     if a.ndim == 1:
         a = a[None]
     if a.ndim != 2 or a.shape[1] != n or a.shape[0] < 1:
-        raise ValueError(f"{name} must have shape ({n},) or (N, {n}) (rad, rad/s), got {np.shape(value)}")
+        raise ArgumentError(f"{name} must have shape ({n},) or (N, {n}) (rad, rad/s), got {np.shape(value)}")
     if not np.all(np.isfinite(a)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(a), axis=1))[0])
-        raise ValueError(f"{name}[{bad}] must be finite, got {a[bad].tolist()}")
+        raise ArgumentError(f"{name}[{bad}] must be finite, got {a[bad].tolist()}")
     return np.ascontiguousarray(a, dtype=float)
 
 
 def _broadcast(counts: dict) -> int:
     sizes = {k: v for k, v in counts.items() if v != 1}
     if len(set(sizes.values())) > 1:
-        raise ValueError(
+        raise ArgumentError(
             "the number of runs must agree (or be 1, shared): " + ", ".join(f"{k} gives {v}" for k, v in counts.items())
         )
     return next(iter(sizes.values()), 1)
@@ -594,17 +598,19 @@ def _torque_max(value, robots, N: int, n: int) -> np.ndarray:
         return np.full((N, n), np.inf)
     if isinstance(value, str):
         if value != "robot":
-            raise ValueError(f"torque_limits must be None, 'robot', a number or (n,) or (N, n) limits, got {value!r}")
+            raise ArgumentError(
+                f"torque_limits must be None, 'robot', a number or (n,) or (N, n) limits, got {value!r}"
+            )
         return np.array([r.effort_limits for r in robots], dtype=float)
     lim = se3.as_real_array(value, "torque_limits")
     try:
         lim = np.broadcast_to(lim, (N, n)).astype(float)
     except ValueError:
-        raise ValueError(
+        raise ArgumentError(
             f"torque_limits must be a number, {n} limits or ({N}, {n}) limits (N m), got shape {np.shape(value)}"
         ) from None
     if np.any(np.isnan(lim)) or np.any(lim <= 0):
-        raise ValueError(f"torque_limits must be positive (N m), got {np.unique(lim).tolist()[:8]}")
+        raise ArgumentError(f"torque_limits must be positive (N m), got {np.unique(lim).tolist()[:8]}")
     return np.ascontiguousarray(lim)
 
 
@@ -632,8 +638,8 @@ def simulate_batch(
     stop_at_joint_limits: bool = True,
     stop_at_velocity_limits: bool = True,
     threads: int | None = None,
-    max_samples: int = MAX_SAMPLES,
-    max_steps: int = MAX_STEPS,
+    max_samples: int = SIMULATION_MAX_SAMPLES,
+    max_steps: int = SIMULATION_MAX_STEPS,
 ) -> BatchResult:
     """Run ``N`` closed loops of a twist law on chasles' rigid-body plant in one compiled, parallel loop.
 
@@ -682,9 +688,10 @@ def simulate_batch(
     max_samples : int
         With ``keep="trajectories"``, refuse before any work a batch of more
         samples in all (runs times samples a run; default
-        :data:`chasles.simulate.MAX_SAMPLES`, about 0.2 GB for 6 joints).
+        :data:`chasles.caps.SIMULATION_MAX_SAMPLES`, about 0.2 GB for 6 joints).
     max_steps : int
-        Refuse runs of more control steps each.
+        Refuse runs of more control steps each (default
+        :data:`chasles.caps.SIMULATION_MAX_STEPS`).
 
     Returns
     -------
@@ -694,91 +701,172 @@ def simulate_batch(
 
     Raises
     ------
-    ValueError
+    chasles.errors.ArgumentError
         Before any work: a law that cannot run compiled (naming it), plants
         or states of the wrong number of joints, counts of runs that
         disagree, a bad option, a start outside the limits, or too many
-        samples to keep.
+        samples to keep (a ``ValueError``;
+        :class:`~chasles.errors.ArgumentTypeError`, also a ``TypeError``,
+        for an argument of the wrong type).
     """
     robots, p_links, p_home, p_gravity, p_substeps = _plants(plants)
     ctrl_list = _controllers(controller)
-    n = ctrl_list[0].model.n
-    for k, c in enumerate(ctrl_list):
-        if c.model.n != n:
-            raise ValueError(f"controller[{k}] has {c.model.n} joints; controller[0] has {n}")
-    for k, r in enumerate(robots):
-        if r.n != n:
-            raise ValueError(f"plants[{k}] ({r.name!r}) has {r.n} joints; the controller's model has {n}")
+    n = _joint_count(ctrl_list, robots)
     Q0 = _states(q0, "q0", n, False)
     QD0 = _states(qd0, "qd0", n, True)
     N = _broadcast({"plants": len(p_links), "controller": len(ctrl_list), "q0": len(Q0), "qd0": len(QD0)})
+    dt, steps = _timing(duration, control_period, _cap(max_steps, "max_steps"))
+    settle = _settle(settle)
+    _check_options(keep, stop_at_joint_limits, stop_at_velocity_limits, threads)
+    keep_all = keep == "trajectories"
+    _check_kept(keep_all, N, steps + 1, n, _cap(max_samples, "max_samples"))
+    per_run = [_pick(robots, i) for i in range(N)]
+    torque_max = _torque_max(torque_limits, per_run, N, n)
+    for i in range(N):
+        _check_start(per_run[i], _pick(Q0, i), _pick(QD0, i), stop_at_joint_limits, stop_at_velocity_limits, f"[{i}]")
+    t = np.arange(steps + 1) * dt
+    path, gd = _desired(path, ctrl_list, t)
+    stops = (stop_at_joint_limits, stop_at_velocity_limits)
+    runs = _pack(ctrl_list, per_run, (p_links, p_home, p_gravity, p_substeps), Q0, QD0, dt, torque_max, stops)
+    out = _Outputs(N, steps + 1, n, keep_all)
+    wall, used = _run_compiled(runs, out, dt, steps, settle, gd, path is not None, keep_all, threads)
+    if len(ctrl_list) == N and len({id(c) for c in ctrl_list}) == N:  # one controller a run: its diagnostics
+        for c, d in zip(ctrl_list, runs.diags, strict=True):
+            c.diagnostics.counts[:] = d
+    return BatchResult(
+        messages=_messages(out, dt, n, per_run, ctrl_list, runs.diags, stops),
+        **_figures(out, runs.diags, t, dt, n, path is None, keep_all),
+        settle=settle,
+        wall_time=wall,
+        threads=used,
+        _robots=per_run,
+        _controller_names=[type(_pick(ctrl_list, i)).__name__ for i in range(N)],
+    )
+
+
+# ------------------------------------------------- the steps of simulate_batch
+
+
+def _joint_count(ctrl_list, robots) -> int:
+    """The controllers' number of joints ``n``, which every controller and plant must share."""
+    n = ctrl_list[0].model.n
+    for k, c in enumerate(ctrl_list):
+        if c.model.n != n:
+            raise ArgumentError(f"controller[{k}] has {c.model.n} joints; controller[0] has {n}")
+    for k, r in enumerate(robots):
+        if r.n != n:
+            raise ArgumentError(f"plants[{k}] ({r.name!r}) has {r.n} joints; the controller's model has {n}")
+    return n
+
+
+def _timing(duration, control_period, max_steps: int) -> tuple[float, int]:
+    """``(dt, steps)`` of every run: the control period, s, and the whole periods in ``duration``."""
     T = se3.as_real(duration, "duration")
     if not (math.isfinite(T) and T > 0):
-        raise ValueError(f"duration must be positive and finite (s), got {duration!r}")
+        raise ArgumentError(f"duration must be positive and finite (s), got {duration!r}")
     if control_period is None:
-        raise ValueError("control_period must be a period in s; continuous control runs through chasles.simulate")
+        raise ArgumentError("control_period must be a period in s; continuous control runs through chasles.simulate")
     dt = _period(control_period, "control_period", T)
     steps = _whole_periods(T, dt)
     if steps > max_steps:
-        raise ValueError(f"each run needs {steps} control steps ({T!r} s at {dt!r} s), more than max_steps={max_steps}")
+        raise ArgumentError(
+            f"each run needs {steps} control steps ({T!r} s at {dt!r} s), more than max_steps={max_steps}"
+        )
+    return dt, steps
+
+
+def _settle(settle) -> float:
     settle = se3.as_real(settle, "settle")
     if not (math.isfinite(settle) and settle >= 0):
-        raise ValueError(f"settle must be a finite time >= 0 (s), got {settle!r}")
+        raise ArgumentError(f"settle must be a finite time >= 0 (s), got {settle!r}")
+    return settle
+
+
+def _check_options(keep, stop_at_joint_limits, stop_at_velocity_limits, threads) -> None:
     if keep not in KEEP:
-        raise ValueError(f"keep must be one of {KEEP}, got {keep!r}")
+        raise ArgumentError(f"keep must be one of {KEEP}, got {keep!r}")
     for name, flag in (
         ("stop_at_joint_limits", stop_at_joint_limits),
         ("stop_at_velocity_limits", stop_at_velocity_limits),
     ):
         if not isinstance(flag, bool | np.bool_):
-            raise ValueError(f"{name} must be True or False, got {flag!r}")
+            raise ArgumentTypeError(f"{name} must be True or False, got {flag!r}")
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1):
-        raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
-    keep_all = keep == "trajectories"
-    S = steps + 1
+        raise ArgumentError(f"threads must be a positive integer or None, got {threads!r}")
+
+
+def _check_kept(keep_all: bool, N: int, S: int, n: int, max_samples: int) -> None:
+    """Refuse trajectories of more than ``max_samples`` samples in all (``N`` runs of ``S`` samples)."""
     if keep_all and N * S > max_samples:
-        raise ValueError(
+        raise ArgumentError(
             f"keeping trajectories needs {N} runs x {S} samples = {N * S} samples "
             f"(about {N * S * (3 * n + 1) * 8 / 1e9:.2g} GB), more than max_samples={max_samples}; "
             'keep="summary", fewer or shorter runs, or pass a larger max_samples'
         )
-    per_run = [_pick(robots, i) for i in range(N)]
-    torque_max = _torque_max(torque_limits, per_run, N, n)
-    for i in range(N):
-        _check_start(per_run[i], _pick(Q0, i), _pick(QD0, i), stop_at_joint_limits, stop_at_velocity_limits, f"[{i}]")
+
+
+def _desired(path, ctrl_list, t) -> tuple:
+    """The path the errors are measured against (default the controllers' one shared path) and its ``g_d(t)[:3]``."""
     if path is None:
         paths = {id(getattr(c, "path", None)): getattr(c, "path", None) for c in ctrl_list}
         path = next(iter(paths.values())) if len(paths) == 1 else None
-    t = np.arange(S) * dt
-    if path is not None:
-        if not callable(getattr(path, "pose", None)):
-            raise ValueError(f"path must have pose(t), got {type(path).__name__}")
-        gd = np.ascontiguousarray(np.array([path.pose(tk)[:3] for tk in t], dtype=float))
-    else:
-        gd = np.zeros((1, 3, 4))
+    if path is None:
+        return None, np.zeros((1, 3, 4))
+    if not callable(getattr(path, "pose", None)):
+        raise ArgumentTypeError(f"path must have pose(t), got {type(path).__name__}")
+    return path, np.ascontiguousarray(np.array([path.pose(tk)[:3] for tk in t], dtype=float))
 
+
+@dataclass
+class _Packed:
+    """The per-run inputs of the compiled loop (``batch_kernels.run_batch``), each with a leading axis ``N``."""
+
+    plant_links: np.ndarray
+    plant_home: np.ndarray
+    links: np.ndarray
+    home: np.ndarray
+    model_index: np.ndarray
+    laws: np.ndarray
+    diags: np.ndarray
+    gravity: np.ndarray
+    substeps: np.ndarray
+    Q0: np.ndarray
+    QD0: np.ndarray
+    torque_max: np.ndarray
+    reuse: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    speed_stop: np.ndarray
+    speed_limit: np.ndarray
+
+
+def _stop_bounds(per_run, n: int, stop_at_joint_limits: bool, stop_at_velocity_limits: bool) -> dict:
+    """The position and speed bounds each run stops at (infinite where it does not stop), and its speed limits."""
+    inf = np.full(n, np.inf)
+    lower = np.stack([r.lower if stop_at_joint_limits else -inf for r in per_run]).astype(float)
+    upper = np.stack([r.upper if stop_at_joint_limits else inf for r in per_run]).astype(float)
+    speed_limit = np.stack([r.velocity_limits for r in per_run]).astype(float)
+    speed_stop = speed_limit.copy() if stop_at_velocity_limits else np.full((len(per_run), n), np.inf)
+    return {
+        "lower": np.ascontiguousarray(lower),
+        "upper": np.ascontiguousarray(upper),
+        "speed_stop": speed_stop,
+        "speed_limit": speed_limit,
+    }
+
+
+def _pack(ctrl_list, per_run, plant_arrays, Q0, QD0, dt, torque_max, stops) -> _Packed:
+    """The plants, laws and states of the ``N`` runs as the compiled loop takes them; RK4 substeps resolved."""
     from .._compiled import api as fast
-    from .._compiled import batch_kernels as bk
-    from .._compiled import jit_cache as _jit_cache
-    from .._compiled import law_kernels as lk
 
+    N, n = len(per_run), Q0.shape[1]
+    p_links, p_home, p_gravity, p_substeps = plant_arrays
     model_packs = [fast._packed(c.model) for c in ctrl_list]
 
     def per_run_array(a, dtype=float):
         return np.ascontiguousarray(np.broadcast_to(a, (N, *a.shape[1:])), dtype=dtype)
 
     plant_links, plant_home = per_run_array(p_links), per_run_array(p_home)
-    links = np.ascontiguousarray(np.stack([m.links for m in model_packs]))
-    home = np.ascontiguousarray(np.stack([m.home for m in model_packs]))
-    model_index = np.zeros(N, np.int64) if len(ctrl_list) == 1 else np.arange(N, dtype=np.int64)
-    laws = np.ascontiguousarray(np.stack([_pick(ctrl_list, i)._law for i in range(N)]))
-    diags = np.tile(np.array([0.0, np.nan, np.inf, 0.0, np.nan]), (N, 1))
-    gravity, substeps = per_run_array(p_gravity), per_run_array(p_substeps, np.int64)
-    inf = np.full(n, np.inf)
-    lower = np.stack([r.lower if stop_at_joint_limits else -inf for r in per_run]).astype(float)
-    upper = np.stack([r.upper if stop_at_joint_limits else inf for r in per_run]).astype(float)
-    speed_limit = np.stack([r.velocity_limits for r in per_run]).astype(float)
-    speed_stop = speed_limit.copy() if stop_at_velocity_limits else np.full((N, n), np.inf)
     reuse = np.array(
         [
             _same_kinematics(plant_links[i], plant_home[i], _pick(model_packs, i)) and _pick(ctrl_list, i)._full
@@ -788,22 +876,52 @@ def simulate_batch(
     )
     Q0 = np.ascontiguousarray(np.broadcast_to(Q0, (N, n)))
     QD0 = np.ascontiguousarray(np.broadcast_to(QD0, (N, n)))
-    substeps = _resolve_substeps(substeps, plant_links, Q0, dt, per_run)
-    if keep_all:
-        q_out = np.full((N, S, n), np.nan)
-        qd_out = np.full((N, S, n), np.nan)
-        tau_out = np.full((N, S, n), np.nan)
-        sat_out = np.zeros((N, S), np.bool_)
-    else:
-        q_out = qd_out = tau_out = np.zeros((1, 1, n))
-        sat_out = np.zeros((1, 1), np.bool_)
-    status = np.zeros(N, np.int64)
-    samples = np.zeros(N, np.int64)
-    summ = np.zeros((N, bk.SUMMARY_WIDTH))
-    last = np.zeros((N, 2 * n))
+    return _Packed(
+        plant_links=plant_links,
+        plant_home=plant_home,
+        links=np.ascontiguousarray(np.stack([m.links for m in model_packs])),
+        home=np.ascontiguousarray(np.stack([m.home for m in model_packs])),
+        model_index=np.zeros(N, np.int64) if len(ctrl_list) == 1 else np.arange(N, dtype=np.int64),
+        laws=np.ascontiguousarray(np.stack([_pick(ctrl_list, i)._law for i in range(N)])),
+        diags=np.tile(np.array([0.0, np.nan, np.inf, 0.0, np.nan]), (N, 1)),
+        gravity=per_run_array(p_gravity),
+        substeps=_resolve_substeps(per_run_array(p_substeps, np.int64), plant_links, Q0, dt, per_run),
+        Q0=Q0,
+        QD0=QD0,
+        torque_max=torque_max,
+        reuse=reuse,
+        **_stop_bounds(per_run, n, *stops),
+    )
 
+
+class _Outputs:
+    """What the compiled loop writes: samples (with ``keep="trajectories"``), statuses, summaries, last states."""
+
+    def __init__(self, N: int, S: int, n: int, keep_all: bool):
+        from .._compiled import batch_kernels as bk
+
+        if keep_all:
+            self.q = np.full((N, S, n), np.nan)
+            self.qd = np.full((N, S, n), np.nan)
+            self.tau = np.full((N, S, n), np.nan)
+            self.saturated = np.zeros((N, S), np.bool_)
+        else:
+            self.q = self.qd = self.tau = np.zeros((1, 1, n))
+            self.saturated = np.zeros((1, 1), np.bool_)
+        self.status = np.zeros(N, np.int64)
+        self.samples = np.zeros(N, np.int64)
+        self.summary = np.zeros((N, bk.SUMMARY_WIDTH))
+        self.last = np.zeros((N, 2 * n))
+
+
+def _run_compiled(runs: _Packed, out: _Outputs, dt, steps, settle, gd, has_path, keep_all, threads):
+    """Run the compiled loop on ``threads`` threads (numba's setting restored after); ``(wall time s, threads)``."""
     import numba
 
+    from .._compiled import batch_kernels as bk
+    from .._compiled import jit_cache as _jit_cache
+
+    N = len(runs.Q0)
     previous = numba.get_num_threads()
     used = previous if threads is None else min(int(threads), numba.config.NUMBA_NUM_THREADS)
     numba.set_num_threads(used)
@@ -815,30 +933,34 @@ def simulate_batch(
     started = time.perf_counter()
     try:
         bk.run_batch(
-            plant_links, plant_home, links, home, model_index, laws, diags, gravity, substeps, Q0, QD0,
-            np.ascontiguousarray(lower), np.ascontiguousarray(upper), speed_stop, speed_limit, torque_max,
-            dt, steps, settle, gd, path is not None, reuse, keep_all, q_out, qd_out, tau_out, sat_out,
-            status, samples, summ, last,
+            runs.plant_links, runs.plant_home, runs.links, runs.home, runs.model_index, runs.laws, runs.diags,
+            runs.gravity, runs.substeps, runs.Q0, runs.QD0, runs.lower, runs.upper, runs.speed_stop,
+            runs.speed_limit, runs.torque_max, dt, steps, settle, gd, has_path, runs.reuse, keep_all,
+            out.q, out.qd, out.tau, out.saturated, out.status, out.samples, out.summary, out.last,
         )  # fmt: skip
     finally:
         wall = time.perf_counter() - started
         numba.set_num_threads(previous)
         numba.set_parallel_chunksize(chunk)
+    return wall, used
 
-    if len(ctrl_list) == N and len({id(c) for c in ctrl_list}) == N:  # one controller a run: its diagnostics
-        for c, d in zip(ctrl_list, diags, strict=True):
-            c.diagnostics.counts[:] = d
-    names = np.array(_STATUS_NAMES, dtype=object)[status].astype(str)
-    t_stop = (samples - 1) * dt
+
+def _messages(out: _Outputs, dt, n, per_run, ctrl_list, diags, limits) -> list[str]:
+    """What ended each run early, with the time, as ``simulate``'s ``message`` (empty for ``ok``)."""
+    from .._compiled import batch_kernels as bk
+    from .._compiled import law_kernels as lk
+
+    names = np.array(_STATUS_NAMES, dtype=object)[out.status].astype(str)
+    t_stop = (out.samples - 1) * dt
     messages = []
-    for i in range(N):
-        code = int(status[i])
+    for i in range(len(out.status)):
+        code = int(out.status[i])
         tk = float(t_stop[i])
-        q_i, qd_i = last[i, :n], last[i, n:]
+        q_i, qd_i = out.last[i, :n], out.last[i, n:]
         if code == bk.OK:
             messages.append("")
         elif code in (bk.JOINT_LIMIT, bk.VELOCITY_LIMIT):
-            hit = _Limits(per_run[i], stop_at_joint_limits, stop_at_velocity_limits).violation(q_i, qd_i, tk)
+            hit = _Limits(per_run[i], *limits).violation(q_i, qd_i, tk)
             messages.append(hit[1] if hit else f"t = {tk:.4f} s: {names[i]}")
         elif code == bk.SINGULAR:
             ctrl = _pick(ctrl_list, i)
@@ -851,18 +973,25 @@ def simulate_batch(
             messages.append(f"t = {tk:.4f} s: the controller returned a non-finite torque")
         else:
             messages.append(f"t = {tk:.4f} s: the plant state is not finite")
+    return messages
+
+
+def _figures(out: _Outputs, diags, t, dt, n, no_path: bool, keep_all: bool) -> dict:
+    """The per-run arrays of :class:`BatchResult` from the compiled loop's outputs (RMS from the running sums)."""
+    from .._compiled import batch_kernels as bk
+    from .._compiled import law_kernels as lk
+
+    summ, samples, N = out.summary, out.samples, len(out.status)
     kept = summ[:, bk.S_KEPT]
     commanded = summ[:, bk.S_TAU_COUNT]
     with np.errstate(invalid="ignore", divide="ignore"):
         pos_rms = np.where(kept > 0, np.sqrt(summ[:, bk.S_POS_SQ] / kept), np.nan)
         ori_rms = np.where(kept > 0, np.sqrt(summ[:, bk.S_ORI_SQ] / kept), np.nan)
         tau_rms = np.where(commanded > 0, np.sqrt(summ[:, bk.S_TAU_SQ] / (commanded * n)), np.nan)
-    no_path = path is None
-    return BatchResult(
-        status=names,
-        messages=messages,
+    return dict(
+        status=np.array(_STATUS_NAMES, dtype=object)[out.status].astype(str),
         samples=samples,
-        t_stop=t_stop,
+        t_stop=(samples - 1) * dt,
         position_rms_mm=np.full(N, np.nan) if no_path else pos_rms,
         position_peak_mm=np.where((kept > 0) & (not no_path), summ[:, bk.S_POS_PEAK], np.nan),
         orientation_rms_deg=np.full(N, np.nan) if no_path else ori_rms,
@@ -876,17 +1005,12 @@ def simulate_batch(
         speed_ratio=summ[:, bk.S_SPEED_RATIO].copy(),
         controller_sigma_min=diags[:, lk.D_LOWEST].copy(),
         damped_steps=diags[:, lk.D_DAMPED].astype(int),
-        q_last=last[:, :n].copy(),
-        qd_last=last[:, n:].copy(),
+        q_last=out.last[:, :n].copy(),
+        qd_last=out.last[:, n:].copy(),
         t=t,
-        q=q_out if keep_all else None,
-        qd=qd_out if keep_all else None,
-        tau=tau_out if keep_all else None,
-        saturated=sat_out if keep_all else None,
-        settle=settle,
+        q=out.q if keep_all else None,
+        qd=out.qd if keep_all else None,
+        tau=out.tau if keep_all else None,
+        saturated=out.saturated if keep_all else None,
         control_period=dt,
-        wall_time=wall,
-        threads=used,
-        _robots=per_run,
-        _controller_names=[type(_pick(ctrl_list, i)).__name__ for i in range(N)],
     )
