@@ -165,6 +165,20 @@ def _check_joint(i: int, name: str, s: np.ndarray, kind: str) -> None:
         )
 
 
+def _merged_links(inertias: list, fixed: dict) -> list:
+    """The 6x6 inertias of the links that still move: a fixed joint's link is added to the last kept link.
+
+    Before any kept link, a fixed link rides on the base: it no longer moves and is dropped.
+    """
+    merged = []
+    for i, N in enumerate(inertias):
+        if i not in fixed:
+            merged.append(N)
+        elif merged:  # rigidly on the last kept link; before any, on the base: it no longer moves
+            merged[-1] = merged[-1] + N
+    return [N.matrix for N in merged]
+
+
 def _rebuild(fields: dict) -> SerialRobot:
     return SerialRobot(**fields)
 
@@ -659,52 +673,10 @@ class SerialRobot:
             On an unknown joint, a joint given twice, a non-finite or
             out-of-limit value, or every joint locked.
         """
-        if not isinstance(values, Mapping):
-            raise ArgumentError(f"locked() takes a mapping of joint name or index -> value, got {values!r}")
-        fixed: dict[int, float] = {}
-        for key, value in values.items():
-            if isinstance(key, str):
-                if key not in self.joint_names:
-                    raise ArgumentError(f"no joint {key!r} in {self.name!r}; its joints are {self.joint_names}")
-                i = self.joint_names.index(key)
-            elif isinstance(key, int | np.integer) and not isinstance(key, bool) and 0 <= key < self.n:
-                i = int(key)
-            else:
-                raise ArgumentError(
-                    f"a locked joint is a name of {self.joint_names} or an index 0-{self.n - 1}, got {key!r}"
-                )
-            if i in fixed:
-                raise ArgumentError(f"joint {self.joint_names[i]!r} is locked twice")
-            x = float(value)
-            if not np.isfinite(x) or not (self.lower[i] <= x <= self.upper[i]):
-                raise ArgumentError(
-                    f"joint {self.joint_names[i]!r} must be locked at a finite value within its limits "
-                    f"[{self.lower[i]}, {self.upper[i]}], got {value!r}"
-                )
-            fixed[i] = x
-        if len(fixed) == self.n:
-            raise ArgumentError(f"locking all {self.n} joints of {self.name!r} leaves no robot; keep at least one free")
-        screws = np.array(self.screws)
-        home = np.array(self.home_pose)
-        inertias = None if self.inertias is None else [SpatialInertia(N) for N in self.inertias]
-        for j in sorted(fixed):
-            E = se3.exp(fixed[j] * screws[j])
-            Ad = se3.Ad(E)
-            screws[j + 1 :] = screws[j + 1 :] @ Ad.T
-            home = E @ home
-            if inertias is not None:
-                for k in range(j, self.n):
-                    inertias[k] = inertias[k].transformed(E)
+        fixed = self._locked_values(values)
+        screws, home, inertias = self._moved_past(fixed)
         keep = [i for i in range(self.n) if i not in fixed]
-        merged = None
-        if inertias is not None:
-            merged = []
-            for i in range(self.n):
-                if i not in fixed:
-                    merged.append(inertias[i])
-                elif merged:  # rigidly on the last kept link; before any, on the base: it no longer moves
-                    merged[-1] = merged[-1] + inertias[i]
-            merged = [N.matrix for N in merged]
+        merged = None if inertias is None else _merged_links(inertias, fixed)
         per_joint = {
             key: np.asarray(getattr(self, key))[keep]
             for key in ("armature", "viscous", "coulomb", "coulomb_velocity", "lower", "upper")
@@ -722,3 +694,54 @@ class SerialRobot:
             configurations={k: np.asarray(v)[keep] for k, v in self.configurations.items()},
             **per_joint,
         )
+
+    def _locked_values(self, values) -> dict[int, float]:
+        """Joint index -> value of the joints :meth:`locked` fixes, checked (the message names the joint)."""
+        if not isinstance(values, Mapping):
+            raise ArgumentError(f"locked() takes a mapping of joint name or index -> value, got {values!r}")
+        fixed: dict[int, float] = {}
+        for key, value in values.items():
+            i = self._joint_index(key)
+            if i in fixed:
+                raise ArgumentError(f"joint {self.joint_names[i]!r} is locked twice")
+            x = float(value)
+            if not np.isfinite(x) or not (self.lower[i] <= x <= self.upper[i]):
+                raise ArgumentError(
+                    f"joint {self.joint_names[i]!r} must be locked at a finite value within its limits "
+                    f"[{self.lower[i]}, {self.upper[i]}], got {value!r}"
+                )
+            fixed[i] = x
+        if len(fixed) == self.n:
+            raise ArgumentError(f"locking all {self.n} joints of {self.name!r} leaves no robot; keep at least one free")
+        return fixed
+
+    def _joint_index(self, key) -> int:
+        """The 0-based index of a joint given by name or index."""
+        if isinstance(key, str):
+            if key not in self.joint_names:
+                raise ArgumentError(f"no joint {key!r} in {self.name!r}; its joints are {self.joint_names}")
+            return self.joint_names.index(key)
+        if isinstance(key, int | np.integer) and not isinstance(key, bool) and 0 <= key < self.n:
+            return int(key)
+        raise ArgumentError(f"a locked joint is a name of {self.joint_names} or an index 0-{self.n - 1}, got {key!r}")
+
+    def _moved_past(self, fixed: dict[int, float]) -> tuple:
+        """Home screws, home pose and link inertias with each fixed factor ``e^{theta s_j}`` moved to the right.
+
+        Returns ``(screws (n, 6), home_pose (4, 4), inertias)``: the later screws become
+        ``Ad(e^{theta s_j}) s_k``, the home pose ``e^{theta s_j} M``, and link ``j`` and the later
+        links' inertias are moved by ``e^{theta s_j}``; ``inertias`` is a list of
+        :class:`SpatialInertia`, or None for a kinematic model.
+        """
+        screws = np.array(self.screws)
+        home = np.array(self.home_pose)
+        inertias = None if self.inertias is None else [SpatialInertia(N) for N in self.inertias]
+        for j in sorted(fixed):
+            E = se3.exp(fixed[j] * screws[j])
+            Ad = se3.Ad(E)
+            screws[j + 1 :] = screws[j + 1 :] @ Ad.T
+            home = E @ home
+            if inertias is not None:
+                for k in range(j, self.n):
+                    inertias[k] = inertias[k].transformed(E)
+        return screws, home, inertias

@@ -60,6 +60,73 @@ _LINK3_TRIANGLE_FIX = 0.005
 COULOMB_VELOCITY = 0.01
 
 
+# ------------------------------------------------------------ consensus (Corke & Armstrong-Helouvry)
+#: Standard DH table of :func:`puma560` (m, rad).
+_CONSENSUS_DH = (
+    DHLink(d=PEDESTAL, a=0.0, alpha=np.pi / 2),
+    DHLink(d=0.0, a=0.4318, alpha=0.0),
+    DHLink(d=0.15005, a=0.0203, alpha=-np.pi / 2),
+    DHLink(d=0.4318, a=0.0, alpha=np.pi / 2),
+    DHLink(d=0.0, a=0.0, alpha=-np.pi / 2),
+    DHLink(d=0.0, a=0.0, alpha=0.0),
+)
+#: Link masses, kg, the same in both parameter sets (link 1: the token mass).
+_MASSES = (_UNOBSERVED_MASS, 17.4, 4.8, 0.82, 0.34, 0.09)
+#: Centres of mass, m, in the DH link axes.
+_CONSENSUS_COMS = (
+    (0.0, 0.0, 0.0),
+    (-0.3638, 0.006, 0.2275),
+    (-0.0203, -0.0141, 0.070),
+    (0.0, 0.019, 0.0),
+    (0.0, 0.0, 0.0),
+    (0.0, 0.0, 0.032),
+)
+_CONSENSUS_WAIST = 0.35 - _LINK3_TRIANGLE_FIX  # link-1 inertia about the waist axis (its y axis)
+#: (Ixx, Iyy, Izz, Ixy, Iyz, Ixz) about the centre of mass, link axes, kg m^2.
+_CONSENSUS_INERTIAS = (
+    (_CONSENSUS_WAIST, _CONSENSUS_WAIST, _CONSENSUS_WAIST, 0, 0, 0),  # only Iyy (waist axis) is observable
+    (0.13, 0.524, 0.539, 0, 0, 0),
+    (0.066 + _LINK3_TRIANGLE_FIX, 0.086, 0.0125 + _LINK3_TRIANGLE_FIX, 0, 0, 0),
+    (1.8e-3, 1.3e-3, 1.8e-3, 0, 0, 0),
+    (0.3e-3, 0.4e-3, 0.3e-3, 0, 0, 0),
+    (0.15e-3, 0.15e-3, 0.04e-3, 0, 0, 0),
+)
+#: Motor inertias Jm (kg m^2), motor-side viscous B (N m s/rad), Coulomb Tc+ and Tc- (N m).
+_CONSENSUS_MOTOR_INERTIA = (200e-6, 200e-6, 200e-6, 33e-6, 33e-6, 33e-6)
+_CONSENSUS_MOTOR_VISCOUS = (1.48e-3, 0.817e-3, 1.38e-3, 71.2e-6, 82.6e-6, 36.7e-6)
+_CONSENSUS_COULOMB_PLUS = (0.395, 0.126, 0.132, 11.2e-3, 9.26e-3, 3.96e-3)
+_CONSENSUS_COULOMB_MINUS = (-0.435, -0.071, -0.105, -16.9e-3, -14.5e-3, -10.5e-3)
+
+# ------------------------------------------------------------ Armstrong, Khatib & Burdick
+#: Modified DH table of :func:`puma560_akb` (m, rad), offsets making its zeros those of :func:`puma560`.
+_AKB_DH = (
+    DHLink(alpha=0.0, a=0.0, d=0.0, offset=np.pi),
+    DHLink(alpha=-np.pi / 2, a=0.0, d=0.2435, offset=np.pi),
+    DHLink(alpha=0.0, a=0.4318, d=-0.0934, offset=np.pi),
+    DHLink(alpha=np.pi / 2, a=-0.0203, d=0.4331),
+    DHLink(alpha=-np.pi / 2, a=0.0, d=0.0),
+    DHLink(alpha=np.pi / 2, a=0.0, d=0.0),
+)
+_AKB_COMS = (
+    (0.0, 0.0, 0.0),
+    (0.068, 0.006, -0.016),
+    (0.0, -0.070, 0.014),
+    (0.0, 0.0, -0.019),
+    (0.0, 0.0, 0.0),
+    (0.0, 0.0, 0.032),
+)
+_AKB_WAIST = 0.35
+_AKB_INERTIAS = (
+    (_AKB_WAIST, _AKB_WAIST, _AKB_WAIST, 0, 0, 0),  # only Izz (waist axis) is observable
+    (0.13, 0.524, 0.539, 0, 0, 0),
+    (0.066, 0.0125, 0.066, 0, 0, 0),
+    (1.8e-3, 1.8e-3, 1.3e-3, 0, 0, 0),
+    (0.3e-3, 0.3e-3, 0.4e-3, 0, 0, 0),
+    (0.15e-3, 0.15e-3, 0.04e-3, 0, 0, 0),
+)
+_AKB_MOTOR_INERTIA = (291e-6, 409e-6, 299e-6, 35e-6, 35e-6, 35e-6)
+
+
 def _puma_robot(frames_screws, masses, coms, inertias, *, armature, viscous, coulomb, name, source):
     screws, frames, home, kinds = frames_screws
     links = [link_inertia(frames[i], masses[i], coms[i], inertias[i], name=_JOINT_NAMES[i] + " link") for i in range(6)]
@@ -138,47 +205,15 @@ def puma560() -> SerialRobot:
       (roboticstoolbox-python 1.5.0); joint limits from Wang & Chen, IEEE
       Trans. Robotics and Automation 7(4), 1991.
     """
-    table = [
-        DHLink(d=PEDESTAL, a=0.0, alpha=np.pi / 2),
-        DHLink(d=0.0, a=0.4318, alpha=0.0),
-        DHLink(d=0.15005, a=0.0203, alpha=-np.pi / 2),
-        DHLink(d=0.4318, a=0.0, alpha=np.pi / 2),
-        DHLink(d=0.0, a=0.0, alpha=-np.pi / 2),
-        DHLink(d=0.0, a=0.0, alpha=0.0),
-    ]
-    delta = _LINK3_TRIANGLE_FIX
-    waist = 0.35 - delta  # link-1 inertia about the waist axis (its y axis)
-    masses = [_UNOBSERVED_MASS, 17.4, 4.8, 0.82, 0.34, 0.09]
-    coms = [
-        [0.0, 0.0, 0.0],
-        [-0.3638, 0.006, 0.2275],
-        [-0.0203, -0.0141, 0.070],
-        [0.0, 0.019, 0.0],
-        [0.0, 0.0, 0.0],
-        [0.0, 0.0, 0.032],
-    ]
-    # (Ixx, Iyy, Izz, Ixy, Iyz, Ixz) about the centre of mass, link axes, kg m^2.
-    inertias = [
-        [waist, waist, waist, 0, 0, 0],  # only Iyy (waist axis) is observable
-        [0.13, 0.524, 0.539, 0, 0, 0],
-        [0.066 + delta, 0.086, 0.0125 + delta, 0, 0, 0],
-        [1.8e-3, 1.3e-3, 1.8e-3, 0, 0, 0],
-        [0.3e-3, 0.4e-3, 0.3e-3, 0, 0, 0],
-        [0.15e-3, 0.15e-3, 0.04e-3, 0, 0, 0],
-    ]
-    motor_inertia = np.array([200e-6, 200e-6, 200e-6, 33e-6, 33e-6, 33e-6])
-    motor_viscous = np.array([1.48e-3, 0.817e-3, 1.38e-3, 71.2e-6, 82.6e-6, 36.7e-6])
-    coulomb_plus = np.array([0.395, 0.126, 0.132, 11.2e-3, 9.26e-3, 3.96e-3])
-    coulomb_minus = np.array([-0.435, -0.071, -0.105, -16.9e-3, -14.5e-3, -10.5e-3])
     G = _GEAR
     return _puma_robot(
-        dh_to_poe(table, "standard"),
-        masses,
-        coms,
-        inertias,
-        armature=G**2 * motor_inertia,
-        viscous=G**2 * motor_viscous,
-        coulomb=np.abs(G) * (coulomb_plus + np.abs(coulomb_minus)) / 2,
+        dh_to_poe(_CONSENSUS_DH, "standard"),
+        _MASSES,
+        _CONSENSUS_COMS,
+        _CONSENSUS_INERTIAS,
+        armature=G**2 * np.array(_CONSENSUS_MOTOR_INERTIA),
+        viscous=G**2 * np.array(_CONSENSUS_MOTOR_VISCOUS),
+        coulomb=np.abs(G) * (np.array(_CONSENSUS_COULOMB_PLUS) + np.abs(np.array(_CONSENSUS_COULOMB_MINUS))) / 2,
         name="Puma 560",
         source="Corke & Armstrong-Helouvry, ICRA 1994 (consensus); Robotics Toolbox Puma560",
     )
@@ -234,42 +269,15 @@ def puma560_akb() -> SerialRobot:
       pp. 510-518.
     - P. Corke, Robotics Toolbox for MATLAB, ``models/mdl_puma560akb.m``.
     """
-    table = [
-        DHLink(alpha=0.0, a=0.0, d=0.0, offset=np.pi),
-        DHLink(alpha=-np.pi / 2, a=0.0, d=0.2435, offset=np.pi),
-        DHLink(alpha=0.0, a=0.4318, d=-0.0934, offset=np.pi),
-        DHLink(alpha=np.pi / 2, a=-0.0203, d=0.4331),
-        DHLink(alpha=-np.pi / 2, a=0.0, d=0.0),
-        DHLink(alpha=np.pi / 2, a=0.0, d=0.0),
-    ]
     base = np.eye(4)
     base[2, 3] = PEDESTAL
     tool = np.diag([-1.0, -1.0, 1.0, 1.0])  # Rz(pi)
-    waist = 0.35
-    masses = [_UNOBSERVED_MASS, 17.4, 4.8, 0.82, 0.34, 0.09]
-    coms = [
-        [0.0, 0.0, 0.0],
-        [0.068, 0.006, -0.016],
-        [0.0, -0.070, 0.014],
-        [0.0, 0.0, -0.019],
-        [0.0, 0.0, 0.0],
-        [0.0, 0.0, 0.032],
-    ]
-    inertias = [
-        [waist, waist, waist, 0, 0, 0],  # only Izz (waist axis) is observable
-        [0.13, 0.524, 0.539, 0, 0, 0],
-        [0.066, 0.0125, 0.066, 0, 0, 0],
-        [1.8e-3, 1.8e-3, 1.3e-3, 0, 0, 0],
-        [0.3e-3, 0.3e-3, 0.4e-3, 0, 0, 0],
-        [0.15e-3, 0.15e-3, 0.04e-3, 0, 0, 0],
-    ]
-    motor_inertia = np.array([291e-6, 409e-6, 299e-6, 35e-6, 35e-6, 35e-6])
     return _puma_robot(
-        dh_to_poe(table, "modified", base=base, tool=tool),
-        masses,
-        coms,
-        inertias,
-        armature=_GEAR**2 * motor_inertia,
+        dh_to_poe(_AKB_DH, "modified", base=base, tool=tool),
+        _MASSES,
+        _AKB_COMS,
+        _AKB_INERTIAS,
+        armature=_GEAR**2 * np.array(_AKB_MOTOR_INERTIA),
         viscous=None,
         coulomb=None,
         name="Puma 560 (AKB)",

@@ -14,6 +14,46 @@ _INCH = 0.0254
 _JOINT_NAMES = ("waist", "shoulder", "boom", "wrist_1", "wrist_2", "wrist_3")
 
 
+#: Standard DH table (m, rad).
+_DH = (
+    DHLink(d=0.412, alpha=-np.pi / 2),
+    DHLink(d=0.154, alpha=np.pi / 2),
+    DHLink(d=0.0, offset=-np.pi / 2, prismatic=True),
+    DHLink(alpha=-np.pi / 2),
+    DHLink(alpha=np.pi / 2),
+    DHLink(d=0.263),
+)
+#: Link masses, kg.
+_MASSES = (9.29, 5.01, 4.25, 1.08, 0.630, 0.51)
+#: Centres of mass in the DH link axes, m (as published: see the Notes of :func:`stanford_arm`).
+_COMS = (
+    (0.0, 0.0175, -0.1105),
+    (0.0, -1.054, 0.0),
+    (0.0, 0.0, -6.447),
+    (0.0, 0.092, -0.054),
+    (0.0, 0.566, 0.003),
+    (0.0, 0.0, 1.554),
+)
+#: (Ixx, Iyy, Izz, Ixy, Iyz, Ixz) about the centre of mass, link axes, kg m^2.
+_INERTIAS = (
+    (0.276, 0.255, 0.071, 0, 0, 0),
+    (0.108, 0.018, 0.100, 0, 0, 0),
+    (2.51, 2.51, 0.006, 0, 0, 0),
+    (0.002, 0.001, 0.001, 0, 0, 0),
+    (0.003, 0.0004, 0.0026, 0, 0, 0),  # Izz 0 in the source: see the Notes of stanford_arm
+    (0.013, 0.013, 0.0003, 0, 0, 0),
+)
+#: Reflected rotor inertias Jm (gear ratios unknown, taken as 1), kg m^2 (kg for the boom).
+_ARMATURE = (0.953, 2.193, 0.782, 0.106, 0.097, 0.020)
+
+
+def _qlim() -> np.ndarray:
+    """Joint limits, shape (6, 2): rad, and for the boom (joint 3) m, 12 in to 50 in."""
+    qlim = np.array([[-170, 170], [-170, 170], [0, 0], [-170, 170], [-90, 90], [-170, 170]], float) * _DEG
+    qlim[2] = [12 * _INCH, (12 + 38) * _INCH]
+    return qlim
+
+
 def stanford_arm() -> SerialRobot:
     """Paul's Stanford arm with its published dynamic parameters.
 
@@ -63,41 +103,17 @@ def stanford_arm() -> SerialRobot:
       and Control", MIT Press, 1981, tables 6.5 and 6.6, as transcribed in
       P. Corke's Robotics Toolbox (``mdl_stanford.m``, ``models/DH/Stanford.py``).
     """
-    table = [
-        DHLink(d=0.412, alpha=-np.pi / 2),
-        DHLink(d=0.154, alpha=np.pi / 2),
-        DHLink(d=0.0, offset=-np.pi / 2, prismatic=True),
-        DHLink(alpha=-np.pi / 2),
-        DHLink(alpha=np.pi / 2),
-        DHLink(d=0.263),
+    screws, frames, home, kinds = dh_to_poe(_DH, "standard")
+    links = [
+        link_inertia(frames[i], _MASSES[i], _COMS[i], _INERTIAS[i], name=_JOINT_NAMES[i] + " link") for i in range(6)
     ]
-    screws, frames, home, kinds = dh_to_poe(table, "standard")
-    masses = [9.29, 5.01, 4.25, 1.08, 0.630, 0.51]
-    coms = [
-        [0.0, 0.0175, -0.1105],
-        [0.0, -1.054, 0.0],
-        [0.0, 0.0, -6.447],
-        [0.0, 0.092, -0.054],
-        [0.0, 0.566, 0.003],
-        [0.0, 0.0, 1.554],
-    ]
-    inertias = [
-        [0.276, 0.255, 0.071, 0, 0, 0],
-        [0.108, 0.018, 0.100, 0, 0, 0],
-        [2.51, 2.51, 0.006, 0, 0, 0],
-        [0.002, 0.001, 0.001, 0, 0, 0],
-        [0.003, 0.0004, 0.0026, 0, 0, 0],  # Izz 0 in the source: see Notes
-        [0.013, 0.013, 0.0003, 0, 0, 0],
-    ]
-    links = [link_inertia(frames[i], masses[i], coms[i], inertias[i], name=_JOINT_NAMES[i] + " link") for i in range(6)]
-    qlim = np.array([[-170, 170], [-170, 170], [0, 0], [-170, 170], [-90, 90], [-170, 170]], float) * _DEG
-    qlim[2] = [12 * _INCH, (12 + 38) * _INCH]
+    qlim = _qlim()
     return SerialRobot.from_screws(
         screws,
         home,
         kinds,
         inertias=links,
-        armature=[0.953, 2.193, 0.782, 0.106, 0.097, 0.020],
+        armature=list(_ARMATURE),
         lower=qlim[:, 0],
         upper=qlim[:, 1],
         joint_names=_JOINT_NAMES,
