@@ -105,6 +105,18 @@ def _task_jacobian(robot, q, rows):
     return (J, None) if T is None else (T @ J, T)
 
 
+def _posture_step(J, q, rest):
+    """``N (rest - q)``: the step towards ``rest`` that leaves the task rows of ``J`` unchanged (``N = I - J^+ J``)."""
+    N = np.eye(len(q)) - np.linalg.pinv(J) @ J
+    return N @ (rest - q)
+
+
+def _at_rest_posture(robot, q, rows, rest, tol) -> bool:
+    """Whether the posture step left at ``q`` (see :func:`_posture_step`) is below ``max(tol, 1e-9)``."""
+    J, _ = _task_jacobian(robot, q, rows)
+    return bool(np.linalg.norm(_posture_step(J, q, rest)) < max(tol, 1e-9))
+
+
 def inverse_kinematics(
     robot: SerialRobot,
     target,
@@ -171,21 +183,13 @@ def inverse_kinematics(
         e = _task_residual(g, fast.fk(robot, q), rows)
         err = float(np.linalg.norm(e))
         J, _ = _task_jacobian(robot, q, rows)
-        step = np.zeros(robot.n)
-        if rest is not None:
-            N = np.eye(robot.n) - np.linalg.pinv(J) @ J
-            step = N @ (rest - q)
+        step = np.zeros(robot.n) if rest is None else _posture_step(J, q, rest)
         if err < tol and float(np.linalg.norm(step)) < tol:
             return q
         q = q + J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(k), e) + step
-    e = _task_residual(g, fast.fk(robot, q), rows)
-    err = float(np.linalg.norm(e))
-    if err < tol and rest is None:
+    err = float(np.linalg.norm(_task_residual(g, fast.fk(robot, q), rows)))
+    if err < tol and (rest is None or _at_rest_posture(robot, q, rows, rest, tol)):
         return q
-    if err < tol:
-        J, _ = _task_jacobian(robot, q, rows)
-        if np.linalg.norm((np.eye(robot.n) - np.linalg.pinv(J) @ J) @ (rest - q)) < max(tol, 1e-9):
-            return q
     raise InverseKinematicsError(
         f"inverse kinematics of {robot.name!r} did not converge in {max_iter} iterations: "
         f"pose error {err:.3g} > tol {tol:.3g} at q = {np.round(q, 6).tolist()} "
@@ -273,7 +277,18 @@ def joint_state(robot: SerialRobot, path, t: float, q_guess, tol: float = 1e-12,
         pinv = np.linalg.pinv(Jt)
         qd = pinv @ V
         return q, qd, pinv @ rate_rhs(qd)
-    rest = robot.check_configuration(q_rest, "q_rest")
+    qd, qdd = _posture_rates(robot, q, rows, Jt, V, rate_rhs, robot.check_configuration(q_rest, "q_rest"))
+    return q, qd, qdd
+
+
+def _posture_rates(robot, q, rows, Jt, V, rate_rhs, rest):
+    """``qd_d`` and ``qdd_d`` of :func:`joint_state` with joints left over, held by the posture condition.
+
+    ``J_t qd = V`` with ``C qd = 0`` and ``J_t qdd = rate_rhs(qd)`` with ``C qdd = -D^2 c[qd, qd]``, where
+    ``c(q) = N(q) (q - rest)``, ``C = dc/dq`` (central differences, step 1e-6) and the second derivative
+    by central differences along ``qd`` (step 1e-4); both systems by least squares.
+    """
+    n = robot.n
 
     def posture(x):
         J, _ = _task_jacobian(robot, x, rows)
@@ -287,4 +302,4 @@ def joint_state(robot: SerialRobot, path, t: float, q_guess, tol: float = 1e-12,
     d2c = (posture(q + H * qd) - 2 * posture(q) + posture(q - H * qd)) / (H * H)
     rhs = np.concatenate([rate_rhs(qd), -d2c])
     qdd = np.linalg.lstsq(M, rhs, rcond=None)[0]
-    return q, qd, qdd
+    return qd, qdd
