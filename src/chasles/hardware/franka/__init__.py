@@ -2,7 +2,8 @@
 
 The driver is small pieces, each a module with one job: :mod:`.limits`,
 :mod:`.model_check`, :mod:`.startup`, :mod:`.ramp`, :mod:`.arm`,
-:mod:`.rehearsal`, :mod:`.result`; :mod:`.driver` runs the session.
+:mod:`.rehearsal`, :mod:`.monitors`, :mod:`.rate`, :mod:`.loop`,
+:mod:`.recording`, :mod:`.session`, :mod:`.result`; :mod:`.driver` composes them.
 """
 
 from __future__ import annotations

@@ -44,29 +44,35 @@ the real-time statistics (:meth:`FrankaResult.cycle_stats`).
 :class:`~chasles.plants.RigidBodyPlant` of the controller's model (with the
 gravity compensation a Franka arm does), for a rehearsal without an arm.
 
-The pieces it uses are modules of their own: :mod:`.limits`, :mod:`.model_check`,
-:mod:`.startup` (the start-up move or refusal), :mod:`.ramp`, :mod:`.arm` and
-:mod:`.rehearsal` (the connections) and :mod:`.result`.
+:func:`drive` composes the pieces, each a module with one job:
+:mod:`.limits` (the limit values), :mod:`.model_check`, :mod:`.startup` (the
+start-up move or refusal), :mod:`.arm` and :mod:`.rehearsal` (the
+connections), :mod:`.monitors` (one object per limit), :mod:`.rate` (the
+torque-rate limit and the clean stop), :mod:`.loop` (one 1 kHz cycle),
+:mod:`.recording` (the rows of a run), :mod:`.session` (start, cycles, stop,
+release) and :mod:`.result`; :mod:`.ramp` re-times a path to start at rest.
 """
 
 from __future__ import annotations
 
-import gc
-import time
+from contextlib import contextmanager
 
 import numpy as np
 
+# se3, fast, CYCLE, _PlantArm and PLANT_COULOMB_VELOCITY are also read from this module (the tests do).
 from ... import se3  # noqa: F401
-from ..._compiled import api as fast
-from ...errors import ChaslesError
+from ..._compiled import api as fast  # noqa: F401
+from ...errors import ArgumentError, ArgumentTypeError
 from ...model.robot import SerialRobot
 from .arm import _PylibfrankaArm
-from .limits import CYCLE, RATE_MARGIN, SafetyLimits
-from .model_check import ModelCheck, ModelMismatchError, check_model, pose_from_column_major, reported_offsets
+from .limits import CYCLE, RATE_MARGIN, SafetyLimits  # noqa: F401
+from .loop import ControlLoop, Plan
+from .model_check import ModelCheck, ModelMismatchError, check_model, reported_offsets
 from .ramp import ramp_in
 from .rehearsal import PLANT_COULOMB_VELOCITY, _PlantArm  # noqa: F401
 from .result import FRANKA_STATUSES, FrankaResult
-from .startup import JointMove, StartupError
+from .session import run_session
+from .startup import JointMove, StartupError, check_start, plan_move
 
 __all__ = [
     "FRANKA_STATUSES",
@@ -83,7 +89,6 @@ __all__ = [
 ]
 
 
-# ------------------------------------------------------------------ drive
 def drive(
     controller,
     host: str | None = None,
@@ -150,303 +155,91 @@ def drive(
     StartupError
         The arm is not at the start and ``startup="refuse"``, or the start
         configuration is outside the safety limits.
-    ValueError
+    ArgumentError, ArgumentTypeError
         Bad arguments, before anything is sent.
     """
+    limits, duration = _checked(controller, startup, limits, duration)
+    if arm is None:
+        arm = _connect(controller.model, host, q_start, realtime, dry_run, pace)
+    with _released_on_error(arm):
+        plan = _plan(arm, controller, limits, duration, q_start, startup, start_tolerance, startup_speed, model_rtol)
+        loop = ControlLoop(arm, plan)
+        loop.warm_up()
+    return run_session(arm, loop)
+
+
+def _checked(controller, startup, limits, duration):
+    """``(limits, duration)`` of a run of ``controller``, the defaults filled in; a refusal of a bad argument."""
     model = getattr(controller, "model", None)
     if not isinstance(model, SerialRobot) or not callable(getattr(controller, "torque", None)):
-        raise ValueError("controller must have torque(t, q, qd) and a SerialRobot model")
+        raise ArgumentTypeError("controller must have torque(t, q, qd) and a SerialRobot model")
     if startup not in ("move", "refuse"):
-        raise ValueError(f"startup must be 'move' or 'refuse', got {startup!r}")
+        raise ArgumentError(f"startup must be 'move' or 'refuse', got {startup!r}")
     limits = SafetyLimits() if limits is None else limits
     if not isinstance(limits, SafetyLimits):
-        raise ValueError(f"limits must be a SafetyLimits, got {type(limits).__name__}")
-    torque_limits = limits.torque_limits(model)
+        raise ArgumentTypeError(f"limits must be a SafetyLimits, got {type(limits).__name__}")
+    limits.torque_limits(model)
     path = getattr(controller, "path", None)
     if duration is None:
         duration = float(getattr(path, "duration", np.inf)) if path is not None else np.inf
         if not np.isfinite(duration):
-            raise ValueError("give a duration: the controller has no path, or its path never ends")
+            raise ArgumentError("give a duration: the controller has no path, or its path never ends")
     duration = float(duration)
     if not np.isfinite(duration) or duration <= 0:
-        raise ValueError(f"duration must be positive and finite (s), got {duration!r}")
-    gravity = np.array(getattr(controller, "gravity", (0.0, 0.0, -9.81)), dtype=float)
+        raise ArgumentError(f"duration must be positive and finite (s), got {duration!r}")
+    return limits, duration
 
-    if arm is None:
-        if dry_run:
-            q0 = model.configurations.get("qr") if q_start is None else q_start
-            if q0 is None:
-                raise ValueError("a dry run needs q_start")
-            arm = _PlantArm(model, q0, pace=pace)
-        else:
-            if not host:
-                raise ValueError("give the arm's host (or dry_run=True)")
-            arm = _PylibfrankaArm(host, realtime)
 
-    # ---- before anything moves: the model, the start, the limits
+def _connect(model: SerialRobot, host, q_start, realtime: bool, dry_run: bool, pace: bool):
+    """The connection: the rehearsal arm (``dry_run``) or the arm at ``host``."""
+    if dry_run:
+        q0 = model.configurations.get("qr") if q_start is None else q_start
+        if q0 is None:
+            raise ArgumentError("a dry run needs q_start")
+        return _PlantArm(model, q0, pace=pace)
+    if not host:
+        raise ArgumentError("give the arm's host (or dry_run=True)")
+    return _PylibfrankaArm(host, realtime)
+
+
+@contextmanager
+def _released_on_error(arm):
+    """Close ``arm`` if the block raises: a refusal releases the arm (it serves one client)."""
     try:
-        state = arm.read_state()
-        q_now = np.array(state.q, dtype=float)
-        if q_now.shape != (model.n,):
-            raise ValueError(f"the arm has {q_now.shape[0]} joints; the model {model.name!r} has {model.n}")
-        check = check_model(model, state, arm.model, gravity=gravity, rtol=model_rtol)
-        if not check.ok:
-            raise ModelMismatchError(f"the model {model.name!r} disagrees with the arm's: {check.summary()}", check)
-        offset = reported_offsets(state)[check.frame]
-        q_start = (
-            q_now.copy() if q_start is None else model.check_configuration(np.array(q_start, dtype=float), "q_start")
-        )
-        if path is not None:
-            gs, gd = fast.fk(model, np.ascontiguousarray(q_start)), path.pose(0.0)
-            dist = float(np.linalg.norm(gs[:3, 3] - gd[:3, 3]))
-            angle = float(np.arccos(np.clip((np.trace(gs[:3, :3].T @ gd[:3, :3]) - 1) / 2, -1, 1)))
-            if dist > 1e-3 or angle > np.radians(0.1):
-                raise StartupError(
-                    f"the tool at q_start is {dist * 1e3:.2f} mm / {np.degrees(angle):.2f} deg from the path's start pose; "
-                    "give the configuration at which the path starts"
-                )
-        lo, hi = model.lower + limits.position_margin, model.upper - limits.position_margin
-        # The start must be inside the margins; the arm itself may be in one (the
-        # start-up move, which checks only the hard limits, takes it out).
-        for name, q, a, b in (
-            ("q_start", q_start, lo, hi),
-            ("the arm's configuration", q_now, model.lower, model.upper),
-        ):
-            bad = np.flatnonzero((q < a) | (q > b))
-            if len(bad):
-                j = int(bad[0])
-                raise StartupError(
-                    f"{name} has joint {j + 1} at {q[j]:.4f} rad, outside [{a[j]:.4f}, {b[j]:.4f}] "
-                    f"(the joint limits [{model.lower[j]:.4f}, {model.upper[j]:.4f}] less {limits.position_margin} rad "
-                    "for the start)"
-                )
-        far = float(np.max(np.abs(q_start - q_now)))
-        move = None
-        if far > start_tolerance:
-            if startup == "refuse":
-                raise StartupError(
-                    f"the arm is {far:.4f} rad from the start configuration (tolerance {start_tolerance} rad) "
-                    "and startup='refuse'"
-                )
-            move = JointMove(
-                model, q_now, q_start, JointMove.duration_for(q_now, q_start, startup_speed), gravity=gravity
-            )
-        box = limits.workspace_box(model, path, move, duration)
-        vmax = limits.velocity_fraction * model.velocity_limits
-        hard_lo, hard_hi = model.lower, model.upper
+        yield
     except BaseException:
-        arm.close()  # a refusal releases the arm (it serves one client)
+        arm.close()
         raise
 
-    # ---- the session
-    n = model.n
-    rows = int(np.ceil(duration / CYCLE)) + 2
-    T = np.zeros(rows)
-    Q, QD, TAU, SENT = (np.zeros((rows, n)) for _ in range(4))
-    REPORTED = np.zeros((rows, 4, 4))
-    STEP = np.zeros(rows)
-    LIMITED = np.zeros(rows, dtype=bool)
-    zeros = np.zeros(n)
-    # 90 % of the limit: the arm judges its own cycle, and a command at the limit itself is a violation
-    step = RATE_MARGIN * limits.torque_rate * CYCLE
-    prev = np.zeros(n)
-    status, message = "ok", ""
-    k = 0
-    misses = consecutive = lost = 0
-    t_arm = 0.0
-    move_time = move.duration + 0.3 if move is not None else 0.0
-    phase_law = move is None
-    law_start_arm, law_start_wall = 0.0, None
-    errors = arm.errors()
-    # Warm-up before the session: the first calls of a law load and compile
-    # its kernels, milliseconds that must not land in a 1 ms cycle.
-    for i in range(20):
-        try:
-            controller.torque(i * CYCLE, q_start.copy(), zeros.copy())
-        except ChaslesError:  # the loop reports it, with the arm stopped cleanly
-            break
-        if move is not None:
-            move.torque(0.0, q_now.copy(), zeros.copy())
-        fast.inverse_dynamics(model, q_start.copy(), zeros, zeros, gravity=gravity, friction=False)
-        np.cross(fast.jacobian(model, q_start.copy())[:3, 0], zeros[:3])
-    if callable(getattr(controller, "reset", None)):
-        controller.reset()
-    startup_info = {"duration": 0.0}
 
-    def stop(kind, text):
-        return (
-            kind,
-            f"t = {t_arm - law_start_arm if phase_law else t_arm:.4f} s ({'law' if phase_law else 'start-up move'}): {text}",
-        )
-
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    arm.start()
-    try:
-        while True:
-            state, period = arm.read_once()
-            tick = time.perf_counter()
-            t_arm += period
-            if period > 1.5 * CYCLE:
-                lost += round(period / CYCLE) - 1
-            q = np.array(state.q)
-            qd = np.array(state.dq)
-            if not phase_law and t_arm >= move_time:
-                phase_law = True
-                law_start_arm = t_arm
-                startup_info = {"duration": t_arm, "final_error": float(np.max(np.abs(q - q_start)))}
-            if phase_law and law_start_wall is None:
-                law_start_wall = tick
-                law_start_arm = t_arm
-            t = t_arm - law_start_arm
-            if phase_law and t > duration + 0.5 * CYCLE:
-                break
-            # measured-state limits
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-                status, message = stop("nonfinite", "the arm reported a non-finite state")
-                break
-            out = np.flatnonzero((q < lo) | (q > hi)) if phase_law else np.flatnonzero((q < hard_lo) | (q > hard_hi))
-            if len(out):
-                j = int(out[0])
-                status, message = stop(
-                    "joint_position",
-                    f"joint {j + 1} at {q[j]:.4f} rad is within {limits.position_margin} rad of its limits "
-                    f"[{model.lower[j]:.4f}, {model.upper[j]:.4f}]",
-                )
-                break
-            fast_joint = np.flatnonzero(np.abs(qd) > vmax)
-            if len(fast_joint):
-                j = int(fast_joint[0])
-                status, message = stop(
-                    "joint_velocity", f"joint {j + 1} at {qd[j]:.4f} rad/s exceeds {vmax[j]:.4f} rad/s"
-                )
-                break
-            g = fast.fk(model, q)
-            p = g[:3, 3]
-            if np.any(p < box[0]) or np.any(p > box[1]):
-                status, message = stop(
-                    "workspace",
-                    f"the tool at {np.round(p, 4).tolist()} m left the workspace box "
-                    f"{np.round(box[0], 4).tolist()} - {np.round(box[1], 4).tolist()}",
-                )
-                break
-            V = fast.jacobian(model, q) @ qd
-            speed = float(np.linalg.norm(V[3:] + np.cross(V[:3], p)))
-            if speed > limits.tool_speed:
-                status, message = stop("tool_speed", f"tool speed {speed:.4f} m/s exceeds {limits.tool_speed} m/s")
-                break
-            # the command
-            try:
-                law = controller.torque(t, q, qd) if phase_law else move.torque(t_arm, q, qd)
-            except ChaslesError as exc:
-                kind = "singular" if "singular" in type(exc).__name__.lower() else "controller_error"
-                status, message = stop(kind, str(exc))
-                break
-            law = np.asarray(law, dtype=float)
-            if law.shape != (n,) or not np.all(np.isfinite(law)):
-                status, message = stop("nonfinite", f"the controller returned {law.tolist()}")
-                break
-            over = np.flatnonzero(np.abs(law) > torque_limits)
-            if len(over):
-                j = int(over[0])
-                status, message = stop(
-                    "torque_limit", f"joint {j + 1} torque {law[j]:.3f} N m exceeds {torque_limits[j]:.3f} N m"
-                )
-                break
-            grav = fast.inverse_dynamics(model, q, zeros, zeros, gravity=gravity, friction=False)
-            wanted = law - grav
-            sent = prev + np.clip(wanted - prev, -step, step)
-            lag = float(np.max(np.abs(wanted - sent)))
-            if lag > limits.rate_lag:
-                status, message = stop(
-                    "torque_rate",
-                    f"the law's torque changes faster than {limits.torque_rate:g} N m/s allows: the rate-limited "
-                    f"command lags it by {lag:.3f} N m (limit {limits.rate_lag} N m)",
-                )
-                break
-            command = arm.command(sent)
-            elapsed = time.perf_counter() - tick
-            if elapsed > limits.deadline:
-                misses += 1
-                consecutive += 1
-            else:
-                consecutive = 0
-            if consecutive >= limits.max_consecutive_misses:
-                status, message = stop(
-                    "deadline",
-                    f"{consecutive} cycles in a row took longer than the {limits.deadline * 1e6:.0f} us deadline "
-                    f"(last {elapsed * 1e6:.0f} us)",
-                )
-                break
-            arm.write(command)
-            prev = sent
-            if phase_law and k < rows:
-                T[k] = t
-                Q[k] = q
-                QD[k] = qd
-                TAU[k] = sent + grav
-                SENT[k] = sent
-                REPORTED[k] = pose_from_column_major(state.O_T_EE) @ offset
-                STEP[k] = elapsed
-                LIMITED[k] = lag > 0.0
-                k += 1
-    except errors as exc:
-        status, message = stop("robot_error", f"{type(exc).__name__}: {exc}")
-    finally:
-        wall_end = time.perf_counter()
-        try:
-            if status != "robot_error":
-                try:
-                    _finish(arm, prev, step)
-                except errors as exc:
-                    if status == "ok":
-                        status, message = stop("robot_error", f"while stopping: {type(exc).__name__}: {exc}")
-        finally:
-            arm.close()
-            if gc_was_enabled:
-                gc.enable()
-    wall = wall_end - law_start_wall if law_start_wall is not None else 0.0
-    arm_time = T[k - 1] if k else 0.0
-    q_arr, qd_arr = Q[:k].copy(), QD[:k].copy()
-    J = model.jacobian(q_arr) if k else np.zeros((0, 6, n))
-    return FrankaResult(
-        t=T[:k].copy(),
-        q=q_arr,
-        qd=qd_arr,
-        tau=TAU[:k].copy(),
-        poses=model.fk(q_arr) if k else np.zeros((0, 4, 4)),
-        twists=np.einsum("mij,mj->mi", J, qd_arr),
-        sigma_min=np.linalg.svd(J, compute_uv=False)[:, -1] if k else np.zeros(0),
-        status=status,
-        message=message,
-        control_period=CYCLE,
-        saturated=LIMITED[:k].copy(),
-        control_time=float(np.sum(STEP[:k])),
-        control_steps=k,
-        step_times=STEP[:k].copy(),
-        wall_time=wall,
-        controller=type(controller).__name__,
-        plant=f"Franka arm at {arm.host}" if arm.host != "dry-run" else f"dry run: RigidBodyPlant({model.name})",
-        tau_sent=SENT[:k].copy(),
-        reported_poses=REPORTED[:k].copy(),
-        deadline=limits.deadline,
-        deadline_misses=misses,
-        lost_cycles=lost,
-        arm_time=float(arm_time),
-        realtime_factor=float(arm_time / wall) if wall > 0 else float("nan"),
-        model_check=check,
-        startup=startup_info,
+def _plan(arm, controller, limits, duration, q_start, startup, start_tolerance, startup_speed, model_rtol) -> Plan:
+    """Before anything moves: the model check, the start, the start-up move and the workspace box."""
+    model, path = controller.model, getattr(controller, "path", None)
+    gravity = np.array(getattr(controller, "gravity", (0.0, 0.0, -9.81)), dtype=float)
+    state = arm.read_state()
+    q_now = np.array(state.q, dtype=float)
+    if q_now.shape != (model.n,):
+        raise ArgumentError(f"the arm has {q_now.shape[0]} joints; the model {model.name!r} has {model.n}")
+    check = check_model(model, state, arm.model, gravity=gravity, rtol=model_rtol)
+    if not check.ok:
+        raise ModelMismatchError(f"the model {model.name!r} disagrees with the arm's: {check.summary()}", check)
+    offset = reported_offsets(state)[check.frame]
+    q_start = q_now.copy() if q_start is None else model.check_configuration(np.array(q_start, dtype=float), "q_start")
+    check_start(model, path, limits, q_start, q_now)
+    move = plan_move(model, q_now, q_start, startup, start_tolerance, startup_speed, gravity)
+    box = limits.workspace_box(model, path, move, duration)
+    return Plan(
+        controller=controller,
+        model=model,
         path=path,
-        host=arm.host,
+        duration=duration,
+        gravity=gravity,
+        limits=limits,
+        torque_limits=limits.torque_limits(model),
+        box=box,
+        q_now=q_now,
+        q_start=q_start,
+        move=move,
+        check=check,
+        offset=offset,
     )
-
-
-def _finish(arm, prev, step):
-    """Ramp the extra torque to zero at the rate limit, then end the motion with a zero command."""
-    sent = np.array(prev, dtype=float)
-    for _ in range(int(np.ceil(np.max(np.abs(sent), initial=0.0) / step))):
-        arm.read_once()
-        sent = sent - np.clip(sent, -step, step)
-        arm.write(arm.command(sent))
-    arm.read_once()
-    arm.write(arm.command(np.zeros_like(sent)), finished=True)

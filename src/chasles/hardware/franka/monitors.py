@@ -1,0 +1,358 @@
+"""The safety monitors of a run on a Franka arm: one object per limit, each asked every cycle.
+
+Each monitor has one method, ``check(cycle)``, that reads the :class:`Cycle`
+the loop filled in and returns ``None`` or a :class:`Stop` (a status of
+:data:`~chasles.hardware.franka.FRANKA_STATUSES` and what happened). The loop
+asks them in stages, as the cycle's figures become known (:class:`Monitors`):
+
+1. ``joint``: the measured joint state (:class:`FiniteState`,
+   :class:`JointPosition`, :class:`JointVelocity`);
+2. ``tool``: the tool of the model at that state (:class:`Workspace`,
+   :class:`ToolSpeed`);
+3. ``command``: the law's torque (:class:`FiniteCommand`, :class:`TorqueLimit`);
+4. ``rate``: the rate-limited command (:class:`TorqueRate`);
+5. ``timing``: the compute time of the cycle (:class:`Deadline`).
+
+The first stop ends the run (the loop stamps its text with the time and the phase).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import NamedTuple
+
+import numpy as np
+
+from ..._compiled import api as fast
+from ...model.robot import SerialRobot
+from .limits import SafetyLimits
+
+__all__ = [
+    "Cycle",
+    "Deadline",
+    "FiniteCommand",
+    "FiniteState",
+    "JointPosition",
+    "JointVelocity",
+    "Monitor",
+    "Monitors",
+    "Stop",
+    "ToolSpeed",
+    "TorqueLimit",
+    "TorqueRate",
+    "Workspace",
+    "first_stop",
+]
+
+
+class Stop(NamedTuple):
+    """Why a run stops: ``status`` (one of ``FRANKA_STATUSES``) and ``text`` (without the time)."""
+
+    status: str
+    text: str
+
+
+class Cycle:
+    """What the monitors read in one cycle; the loop fills it in, stage by stage.
+
+    Attributes
+    ----------
+    law_phase : bool
+        Whether the law runs (``False`` during the start-up move).
+    q, qd : numpy.ndarray, shape (n,)
+        The measured joint state, rad and rad/s.
+    tool : numpy.ndarray, shape (4, 4)
+        The model's tool pose at ``q``.
+    law : numpy.ndarray
+        The torque the law (or the start-up move) asks for, N m, gravity included.
+    lag : float
+        ``max |wanted - sent|`` of the rate-limited command, N m.
+    elapsed : float
+        Compute time from reading the state to having the command, s.
+    """
+
+    __slots__ = ("elapsed", "lag", "law", "law_phase", "q", "qd", "tool")
+
+    def __init__(self):
+        self.law_phase = False
+        self.q = self.qd = self.tool = self.law = None
+        self.lag = self.elapsed = 0.0
+
+
+def first_stop(monitors, cycle: Cycle) -> Stop | None:
+    """The first stop any of ``monitors`` asks for in ``cycle``, or ``None``.
+
+    Parameters
+    ----------
+    monitors : sequence
+        Objects with ``check(cycle)``.
+    cycle : Cycle
+        This cycle's figures.
+
+    Returns
+    -------
+    Stop or None
+    """
+    for monitor in monitors:
+        stop = monitor.check(cycle)
+        if stop is not None:
+            return stop
+    return None
+
+
+class Monitor(ABC):
+    """One limit, checked every cycle."""
+
+    @abstractmethod
+    def check(self, c: Cycle) -> Stop | None:
+        """Whether this cycle breaks the limit: ``None``, or the stop.
+
+        Parameters
+        ----------
+        c : Cycle
+            This cycle's figures (each monitor reads the few it needs).
+
+        Returns
+        -------
+        Stop or None
+        """
+
+
+class FiniteState(Monitor):
+    """Stops (``"nonfinite"``) when the arm reports a non-finite joint state."""
+
+    def check(self, c: Cycle) -> Stop | None:
+        if not (np.all(np.isfinite(c.q)) and np.all(np.isfinite(c.qd))):
+            return Stop("nonfinite", "the arm reported a non-finite state")
+        return None
+
+
+class JointPosition(Monitor):
+    """Stops (``"joint_position"``) when a joint comes within ``margin`` of its limits; the hard limits in the move.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        Its ``lower`` and ``upper`` limits.
+    margin : float
+        rad.
+    """
+
+    def __init__(self, model: SerialRobot, margin: float):
+        self.lower, self.upper, self.margin = model.lower, model.upper, margin
+        self.lo, self.hi = model.lower + margin, model.upper - margin
+
+    def check(self, c: Cycle) -> Stop | None:
+        q = c.q
+        if c.law_phase:
+            out = np.flatnonzero((q < self.lo) | (q > self.hi))
+        else:  # the start-up move may start inside a margin; it takes the arm out
+            out = np.flatnonzero((q < self.lower) | (q > self.upper))
+        if len(out):
+            j = int(out[0])
+            return Stop(
+                "joint_position",
+                f"joint {j + 1} at {q[j]:.4f} rad is within {self.margin} rad of its limits "
+                f"[{self.lower[j]:.4f}, {self.upper[j]:.4f}]",
+            )
+        return None
+
+
+class JointVelocity(Monitor):
+    """Stops (``"joint_velocity"``) when a joint is faster than ``vmax``.
+
+    Parameters
+    ----------
+    vmax : numpy.ndarray, shape (n,)
+        rad/s.
+    """
+
+    def __init__(self, vmax: np.ndarray):
+        self.vmax = vmax
+
+    def check(self, c: Cycle) -> Stop | None:
+        fast_joint = np.flatnonzero(np.abs(c.qd) > self.vmax)
+        if len(fast_joint):
+            j = int(fast_joint[0])
+            return Stop("joint_velocity", f"joint {j + 1} at {c.qd[j]:.4f} rad/s exceeds {self.vmax[j]:.4f} rad/s")
+        return None
+
+
+class Workspace(Monitor):
+    """Stops (``"workspace"``) when the tool origin leaves the box.
+
+    Parameters
+    ----------
+    box : numpy.ndarray, shape (2, 3)
+        ``[lower corner, upper corner]``, m, base frame.
+    """
+
+    def __init__(self, box: np.ndarray):
+        self.box = box
+
+    def check(self, c: Cycle) -> Stop | None:
+        p, box = c.tool[:3, 3], self.box
+        if np.any(p < box[0]) or np.any(p > box[1]):
+            return Stop(
+                "workspace",
+                f"the tool at {np.round(p, 4).tolist()} m left the workspace box "
+                f"{np.round(box[0], 4).tolist()} - {np.round(box[1], 4).tolist()}",
+            )
+        return None
+
+
+class ToolSpeed(Monitor):
+    """Stops (``"tool_speed"``) when the tool origin is faster than ``limit``.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        The controller's model (its Jacobian).
+    limit : float
+        m/s.
+    """
+
+    def __init__(self, model: SerialRobot, limit: float):
+        self.model, self.limit = model, limit
+
+    def check(self, c: Cycle) -> Stop | None:
+        V = fast.jacobian(self.model, c.q) @ c.qd
+        speed = float(np.linalg.norm(V[3:] + np.cross(V[:3], c.tool[:3, 3])))
+        if speed > self.limit:
+            return Stop("tool_speed", f"tool speed {speed:.4f} m/s exceeds {self.limit} m/s")
+        return None
+
+
+class FiniteCommand(Monitor):
+    """Stops (``"nonfinite"``) when the law's torque is not ``n`` finite numbers.
+
+    Parameters
+    ----------
+    n : int
+        The number of joints.
+    """
+
+    def __init__(self, n: int):
+        self.n = n
+
+    def check(self, c: Cycle) -> Stop | None:
+        if c.law.shape != (self.n,) or not np.all(np.isfinite(c.law)):
+            return Stop("nonfinite", f"the controller returned {c.law.tolist()}")
+        return None
+
+
+class TorqueLimit(Monitor):
+    """Stops (``"torque_limit"``) when the law asks a joint for more than its torque limit.
+
+    Parameters
+    ----------
+    limits : numpy.ndarray, shape (n,)
+        N m.
+    """
+
+    def __init__(self, limits: np.ndarray):
+        self.limits = limits
+
+    def check(self, c: Cycle) -> Stop | None:
+        over = np.flatnonzero(np.abs(c.law) > self.limits)
+        if len(over):
+            j = int(over[0])
+            return Stop("torque_limit", f"joint {j + 1} torque {c.law[j]:.3f} N m exceeds {self.limits[j]:.3f} N m")
+        return None
+
+
+class TorqueRate(Monitor):
+    """Stops (``"torque_rate"``) when the rate-limited command lags the law's by more than ``rate_lag``.
+
+    Parameters
+    ----------
+    torque_rate : float
+        The arm's limit, N m/s (for the message).
+    rate_lag : float
+        N m.
+    """
+
+    def __init__(self, torque_rate: float, rate_lag: float):
+        self.torque_rate, self.rate_lag = torque_rate, rate_lag
+
+    def check(self, c: Cycle) -> Stop | None:
+        if c.lag > self.rate_lag:
+            return Stop(
+                "torque_rate",
+                f"the law's torque changes faster than {self.torque_rate:g} N m/s allows: the rate-limited "
+                f"command lags it by {c.lag:.3f} N m (limit {self.rate_lag} N m)",
+            )
+        return None
+
+
+class Deadline(Monitor):
+    """Counts the cycles over the compute deadline; stops (``"deadline"``) after ``max_consecutive`` in a row.
+
+    Parameters
+    ----------
+    deadline : float
+        s.
+    max_consecutive : int
+        Missed deadlines in a row that stop the run.
+
+    Attributes
+    ----------
+    misses : int
+        Cycles over the deadline so far.
+    """
+
+    def __init__(self, deadline: float, max_consecutive: int):
+        self.deadline, self.max_consecutive = deadline, max_consecutive
+        self.misses = self.consecutive = 0
+
+    def check(self, c: Cycle) -> Stop | None:
+        if c.elapsed > self.deadline:
+            self.misses += 1
+            self.consecutive += 1
+        else:
+            self.consecutive = 0
+        if self.consecutive >= self.max_consecutive:
+            return Stop(
+                "deadline",
+                f"{self.consecutive} cycles in a row took longer than the {self.deadline * 1e6:.0f} us deadline "
+                f"(last {c.elapsed * 1e6:.0f} us)",
+            )
+        return None
+
+
+class Monitors(NamedTuple):
+    """The monitors of a run, by the stage of the cycle at which they are asked."""
+
+    joint: tuple
+    tool: tuple
+    command: tuple
+    rate: tuple
+    timing: tuple
+
+    @classmethod
+    def of(cls, model: SerialRobot, limits: SafetyLimits, torque_limits: np.ndarray, box: np.ndarray) -> Monitors:
+        """Every monitor of a run of ``model`` within ``limits``.
+
+        Parameters
+        ----------
+        model : SerialRobot
+            The controller's model.
+        limits : SafetyLimits
+            The run's limits.
+        torque_limits : numpy.ndarray, shape (n,)
+            ``limits.torque_limits(model)``, N m.
+        box : numpy.ndarray, shape (2, 3)
+            The workspace box, m.
+
+        Returns
+        -------
+        Monitors
+        """
+        vmax = limits.velocity_fraction * model.velocity_limits
+        return cls(
+            joint=(FiniteState(), JointPosition(model, limits.position_margin), JointVelocity(vmax)),
+            tool=(Workspace(box), ToolSpeed(model, limits.tool_speed)),
+            command=(FiniteCommand(model.n), TorqueLimit(torque_limits)),
+            rate=(TorqueRate(limits.torque_rate, limits.rate_lag),),
+            timing=(Deadline(limits.deadline, limits.max_consecutive_misses),),
+        )

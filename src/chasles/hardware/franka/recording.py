@@ -1,0 +1,122 @@
+"""What a run on a Franka arm records each cycle of the law, and the result it makes of it.
+
+The arrays are allocated before the session for the whole duration (nothing
+grows inside the 1 kHz loop); a cycle writes one row. However the run ends
+(its duration, a monitor, the arm's error), :meth:`Recording.result` trims
+them to the cycles recorded and adds the model's tool at the reported states.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...model.robot import SerialRobot
+from .limits import CYCLE
+from .model_check import pose_from_column_major
+from .result import FrankaResult
+
+__all__ = ["Recording"]
+
+
+class Recording:
+    """The rows of a run: time, reported state, torques, reported tool pose, compute time.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        The controller's model.
+    duration : float
+        s, of the law: the rows allocated.
+    offset : numpy.ndarray, shape (4, 4)
+        Reported ``O_T_EE`` @ offset = the model's tool frame.
+
+    Attributes
+    ----------
+    k : int
+        Rows recorded.
+    """
+
+    def __init__(self, model: SerialRobot, duration: float, offset: np.ndarray):
+        n = model.n
+        self.model, self.offset = model, offset
+        self.rows = int(np.ceil(duration / CYCLE)) + 2
+        self.t = np.zeros(self.rows)
+        self.q, self.qd, self.tau, self.sent = (np.zeros((self.rows, n)) for _ in range(4))
+        self.reported = np.zeros((self.rows, 4, 4))
+        self.step = np.zeros(self.rows)
+        self.limited = np.zeros(self.rows, dtype=bool)
+        self.k = 0
+
+    def record(self, t: float, q, qd, sent, grav, O_T_EE, elapsed: float, limited: bool) -> None:
+        """One cycle of the law (ignored past the rows allocated).
+
+        Parameters
+        ----------
+        t : float
+            s since the law started.
+        q, qd : numpy.ndarray, shape (n,)
+            The reported joint state.
+        sent : numpy.ndarray, shape (n,)
+            The torque written (gravity excluded), N m.
+        grav : numpy.ndarray, shape (n,)
+            The model's gravity torque, N m.
+        O_T_EE : sequence of float
+            The reported tool pose, column-major.
+        elapsed : float
+            Compute time of the cycle, s.
+        limited : bool
+            Whether the rate limit changed the command.
+        """
+        k = self.k
+        if k >= self.rows:
+            return
+        self.t[k] = t
+        self.q[k] = q
+        self.qd[k] = qd
+        self.tau[k] = sent + grav
+        self.sent[k] = sent
+        self.reported[k] = pose_from_column_major(O_T_EE) @ self.offset
+        self.step[k] = elapsed
+        self.limited[k] = limited
+        self.k = k + 1
+
+    def result(self, wall: float, **fields) -> FrankaResult:
+        """The run, from the rows recorded.
+
+        Parameters
+        ----------
+        wall : float
+            Wall time of the law, s (0 if it never started).
+        **fields
+            The other fields of :class:`FrankaResult`: ``status``, ``message``,
+            ``controller``, ``plant``, ``deadline``, ``deadline_misses``,
+            ``lost_cycles``, ``model_check``, ``startup``, ``path``, ``host``.
+
+        Returns
+        -------
+        FrankaResult
+        """
+        k, model = self.k, self.model
+        arm_time = self.t[k - 1] if k else 0.0
+        q, qd = self.q[:k].copy(), self.qd[:k].copy()
+        J = model.jacobian(q) if k else np.zeros((0, 6, model.n))
+        return FrankaResult(
+            t=self.t[:k].copy(),
+            q=q,
+            qd=qd,
+            tau=self.tau[:k].copy(),
+            poses=model.fk(q) if k else np.zeros((0, 4, 4)),
+            twists=np.einsum("mij,mj->mi", J, qd),
+            sigma_min=np.linalg.svd(J, compute_uv=False)[:, -1] if k else np.zeros(0),
+            control_period=CYCLE,
+            saturated=self.limited[:k].copy(),
+            control_time=float(np.sum(self.step[:k])),
+            control_steps=k,
+            step_times=self.step[:k].copy(),
+            wall_time=wall,
+            tau_sent=self.sent[:k].copy(),
+            reported_poses=self.reported[:k].copy(),
+            arm_time=float(arm_time),
+            realtime_factor=float(arm_time / wall) if wall > 0 else float("nan"),
+            **fields,
+        )
