@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from chasles import SerialRobot, SpatialInertia, dynamics, models, se3, urdf
+from chasles.errors import MissingExtraError
 from chasles.plants import RigidBodyPlant
 from chasles.sim.plants.mjcf import INTEGRATORS, mjcf_from_robot
 
@@ -379,5 +380,5 @@ def test_bad_construction_is_refused():
 
 def test_missing_mujoco_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)  # `import mujoco` now raises ImportError
-    with pytest.raises(ImportError, match=r"pip install chasles\[mujoco\]"):
+    with pytest.raises(MissingExtraError, match=r"pip install chasles\[mujoco\]"):
         MujocoPlant(_one_link())

@@ -56,6 +56,7 @@ from ..errors import ArgumentError, ArgumentTypeError
 from ..model.robot import SerialRobot
 from .closed_loop import SimulationResult, _cap, _check_start, _Limits, _period, _whole_periods
 from .plants import RigidBodyPlant
+from .plants.rigid_body import check_substeps
 
 __all__ = ["KEEP", "BatchResult", "PlantStack", "batchable", "simulate_batch"]
 
@@ -209,12 +210,11 @@ class PlantStack:
             last[:, k.L_MASS] = total
             last[:, k.L_COM : k.L_COM + 3] = new_c
             last[:, k.L_IC : k.L_IC + 6] = Ic
-        if substeps != "auto" and (isinstance(substeps, bool | str) or int(substeps) != substeps or substeps < 1):
-            raise ArgumentError(f"substeps must be a positive integer or 'auto', got {substeps!r}")
+        substeps = check_substeps(substeps)
         self.robot = robot
         self.links = np.ascontiguousarray(links)
         self.gravity = dynamics._check_gravity(dynamics.GRAVITY if gravity is None else gravity)
-        self.substeps = substeps if substeps == "auto" else int(substeps)
+        self.substeps = substeps
         self._mass = None if mass is None else np.broadcast_to(mass, (N,)).copy()
         self._com = np.broadcast_to(com, (N, 3)).copy()
         self._scale = np.broadcast_to(scale, (N, n)).copy()

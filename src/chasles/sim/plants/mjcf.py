@@ -57,6 +57,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ...algorithms import dynamics
+from ...errors import ArgumentError, ArgumentTypeError
 from ...model.inertia import SpatialInertia
 from ...model.robot import SerialRobot
 
@@ -83,15 +84,25 @@ _FAR = 1e10
 def canonical_integrator(integrator: str) -> str:
     """MuJoCo's spelling of an integrator name, matched case-insensitively.
 
+    Parameters
+    ----------
+    integrator : str
+        One of :data:`INTEGRATORS`, in any case.
+
+    Returns
+    -------
+    str
+        The name as MJCF spells it.
+
     Raises
     ------
-    ValueError
+    chasles.errors.ArgumentError
         If ``integrator`` is not one of :data:`INTEGRATORS`.
     """
     names = {name.lower(): name for name in INTEGRATORS}
     key = integrator.lower() if isinstance(integrator, str) else None
     if key not in names:
-        raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+        raise ArgumentError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
     return names[key]
 
 
@@ -159,31 +170,13 @@ def mjcf_from_robot(
 
     Raises
     ------
-    ValueError
+    chasles.errors.ArgumentError
         If the robot has no inertias or a helical joint, or an argument is
-        out of range; the message names it.
+        out of range; the message names it
+        (:class:`~chasles.errors.ArgumentTypeError` if ``robot`` is not a
+        :class:`~chasles.SerialRobot`).
     """
-    if not isinstance(robot, SerialRobot):
-        raise ValueError(f"robot must be a SerialRobot, got {type(robot).__name__}")
-    if not robot.has_dynamics:
-        raise ValueError(f"a MuJoCo model needs link inertias; robot {robot.name!r} has none")
-    for i, kind in enumerate(robot.joint_types):
-        if kind not in ("revolute", "prismatic"):
-            raise ValueError(
-                f"joint {i} ({robot.joint_names[i]!r}) is {kind}: helical joints are not available in MuJoCo "
-                "(it has hinge and slide joints only); use revolute and prismatic joints"
-            )
-    if not (np.isfinite(timestep) and timestep > 0):
-        raise ValueError(f"timestep must be positive and finite, got {timestep!r}")
-    integrator = canonical_integrator(integrator)
-    gravity = dynamics._check_gravity(gravity)
-    if not min_inertia >= MUJOCO_MIN_INERTIA:
-        raise ValueError(
-            f"min_inertia must be at least {MUJOCO_MIN_INERTIA} kg m^2 (MuJoCo's floor), got {min_inertia!r}"
-        )
-    if len(set(robot.joint_names)) != robot.n:
-        raise ValueError(f"MuJoCo needs distinct joint names, got {robot.joint_names}")
-
+    integrator, gravity = _check_model_options(robot, timestep, integrator, gravity, min_inertia)
     root = ET.Element("mujoco", model=robot.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="false", inertiafromgeom="false")
     option = ET.SubElement(root, "option", timestep=_num(timestep), integrator=integrator, gravity=_nums(gravity))
@@ -193,27 +186,7 @@ def mjcf_from_robot(
     parent = ET.SubElement(root, "worldbody")
     for i in range(robot.n):
         body = ET.SubElement(parent, "body", name=f"link{i + 1}", pos="0 0 0")
-        s = robot.screws[i]
-        w, v = s[:3], s[3:]
-        joint = {"name": robot.joint_names[i]}
-        if robot.joint_types[i] == "revolute":
-            joint.update(type="hinge", axis=_nums(w), pos=_nums(np.cross(w, v)))
-        else:
-            joint.update(type="slide", axis=_nums(v), pos="0 0 0")
-        joint.update(armature=_num(robot.armature[i]), damping=_num(robot.viscous[i]))
-        # Ideal dry friction (coulomb_velocity 0) is MuJoCo's frictionloss
-        # constraint; a regularised one is a force law, which MujocoPlant applies.
-        friction = robot.coulomb[i] if robot.coulomb_velocity[i] == 0 else 0.0
-        joint.update(frictionloss=_num(friction))
-        if friction > 0:
-            joint.update(solimpfriction=FRICTION_SOLIMP)
-        lo, hi = robot.lower[i], robot.upper[i]
-        if joint_limits and (np.isfinite(lo) or np.isfinite(hi)):
-            lo, hi = (lo if np.isfinite(lo) else -_FAR), (hi if np.isfinite(hi) else _FAR)
-            joint.update(limited="true", range=f"{_num(lo)} {_num(hi)}")
-        else:
-            joint.update(limited="false")
-        ET.SubElement(body, "joint", **joint)
+        ET.SubElement(body, "joint", **_joint(robot, i, joint_limits))
         link = SpatialInertia(robot.inertias[i])
         Ic = _mujoco_inertia(link.rotational_inertia, min_inertia)
         full = [Ic[0, 0], Ic[1, 1], Ic[2, 2], Ic[0, 1], Ic[0, 2], Ic[1, 2]]
@@ -224,3 +197,53 @@ def mjcf_from_robot(
     ET.SubElement(parent, "site", name="tool", pos=_nums(M[:3, 3]), xyaxes=_nums(xyaxes))
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _check_model_options(robot, timestep, integrator, gravity, min_inertia) -> tuple[str, np.ndarray]:
+    """Refuse what MuJoCo cannot represent; the integrator's MJCF name and the gravity, checked."""
+    if not isinstance(robot, SerialRobot):
+        raise ArgumentTypeError(f"robot must be a SerialRobot, got {type(robot).__name__}")
+    if not robot.has_dynamics:
+        raise ArgumentError(f"a MuJoCo model needs link inertias; robot {robot.name!r} has none")
+    for i, kind in enumerate(robot.joint_types):
+        if kind not in ("revolute", "prismatic"):
+            raise ArgumentError(
+                f"joint {i} ({robot.joint_names[i]!r}) is {kind}: helical joints are not available in MuJoCo "
+                "(it has hinge and slide joints only); use revolute and prismatic joints"
+            )
+    if not (np.isfinite(timestep) and timestep > 0):
+        raise ArgumentError(f"timestep must be positive and finite, got {timestep!r}")
+    integrator = canonical_integrator(integrator)
+    gravity = dynamics._check_gravity(gravity)
+    if not min_inertia >= MUJOCO_MIN_INERTIA:
+        raise ArgumentError(
+            f"min_inertia must be at least {MUJOCO_MIN_INERTIA} kg m^2 (MuJoCo's floor), got {min_inertia!r}"
+        )
+    if len(set(robot.joint_names)) != robot.n:
+        raise ArgumentError(f"MuJoCo needs distinct joint names, got {robot.joint_names}")
+    return integrator, gravity
+
+
+def _joint(robot, i: int, joint_limits: bool) -> dict:
+    """The attributes of joint ``i``'s ``<joint>``: axis, armature, damping, dry friction and limits."""
+    s = robot.screws[i]
+    w, v = s[:3], s[3:]
+    joint = {"name": robot.joint_names[i]}
+    if robot.joint_types[i] == "revolute":
+        joint.update(type="hinge", axis=_nums(w), pos=_nums(np.cross(w, v)))
+    else:
+        joint.update(type="slide", axis=_nums(v), pos="0 0 0")
+    joint.update(armature=_num(robot.armature[i]), damping=_num(robot.viscous[i]))
+    # Ideal dry friction (coulomb_velocity 0) is MuJoCo's frictionloss
+    # constraint; a regularised one is a force law, which MujocoPlant applies.
+    friction = robot.coulomb[i] if robot.coulomb_velocity[i] == 0 else 0.0
+    joint.update(frictionloss=_num(friction))
+    if friction > 0:
+        joint.update(solimpfriction=FRICTION_SOLIMP)
+    lo, hi = robot.lower[i], robot.upper[i]
+    if joint_limits and (np.isfinite(lo) or np.isfinite(hi)):
+        lo, hi = (lo if np.isfinite(lo) else -_FAR), (hi if np.isfinite(hi) else _FAR)
+        joint.update(limited="true", range=f"{_num(lo)} {_num(hi)}")
+    else:
+        joint.update(limited="false")
+    return joint

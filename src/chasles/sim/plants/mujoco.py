@@ -36,8 +36,10 @@ import warnings
 import numpy as np
 
 from ...algorithms import dynamics
+from ...errors import ArgumentError, ArgumentTypeError, MissingExtraError
 from ...model.robot import SerialRobot
 from .mjcf import canonical_integrator, mjcf_from_robot
+from .protocol import Plant, checked_state
 from .rigid_body import RK4_STABILITY, _unstable_step_message
 
 __all__ = ["MujocoPlant"]
@@ -51,7 +53,7 @@ def _import_mujoco():
     try:
         import mujoco
     except ImportError as exc:
-        raise ImportError(
+        raise MissingExtraError(
             "MujocoPlant needs the MuJoCo simulator, which is not installed: "
             "install the extra with `pip install chasles[mujoco]` (or `pip install mujoco`)"
         ) from exc
@@ -76,7 +78,7 @@ def _is_number(x) -> bool:
     return isinstance(x, int | float | np.integer | np.floating) and not isinstance(x, bool)
 
 
-class MujocoPlant:
+class MujocoPlant(Plant):
     """The robot simulated by MuJoCo, torque in, ``(q, qd)`` out.
 
     Parameters
@@ -113,17 +115,25 @@ class MujocoPlant:
 
     Raises
     ------
-    ImportError
+    chasles.errors.MissingExtraError
         If ``mujoco`` is not installed (the message names the extra).
-    ValueError
-        On a robot MuJoCo cannot represent or an out-of-range argument.
+    chasles.errors.ArgumentError
+        On a robot MuJoCo cannot represent or an out-of-range argument
+        (:class:`~chasles.errors.ArgumentTypeError` for a robot that is not a
+        :class:`~chasles.SerialRobot`).
 
     Notes
     -----
-    ``advance(tau, duration)`` takes ``round(duration / h)`` MuJoCo steps
-    with ``tau`` held in ``qfrc_applied``; ``duration`` must be a whole
-    number of steps ``h`` (to 1e-6 of a step), so that the torque switches
-    exactly on a step boundary. A regularised Coulomb friction
+    :meth:`reset`, :meth:`state` and :meth:`advance` are those of the
+    :class:`~chasles.plants.Plant` protocol. :meth:`reset` also zeroes the
+    time and forces and, under ``"RK4"``, refuses a MuJoCo step beyond RK4's
+    stability limit for the robot's friction at ``q``
+    (:func:`chasles.dynamics.friction_rate`; the message names the substeps
+    needed). ``advance(tau, duration)`` takes ``round(duration / h)`` MuJoCo
+    steps with ``tau`` held in ``qfrc_applied``; ``duration`` must be a whole
+    number of steps ``h`` (to 1e-6 of a step, :meth:`steps_in`), so that the
+    torque switches exactly on a step boundary, and a diverged simulation
+    (non-finite state) raises a ``RuntimeError``. A regularised Coulomb friction
     (``robot.coulomb_velocity > 0``) is applied there too, re-evaluated at
     every MuJoCo step (first order in ``h``: use a few ``substeps``); an ideal
     one is MuJoCo's ``frictionloss`` constraint.
@@ -140,11 +150,11 @@ class MujocoPlant:
     ):
         mujoco = _import_mujoco()
         if not isinstance(robot, SerialRobot):
-            raise ValueError(f"robot must be a SerialRobot, got {type(robot).__name__}")
+            raise ArgumentTypeError(f"robot must be a SerialRobot, got {type(robot).__name__}")
         if not (_is_number(timestep) and np.isfinite(timestep) and timestep > 0):
-            raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
+            raise ArgumentError(f"timestep must be a positive number of seconds, got {timestep!r}")
         if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+            raise ArgumentError(f"substeps must be a positive integer, got {substeps!r}")
         self.robot = robot
         self.timestep = float(timestep)
         self.substeps = int(substeps)
@@ -227,39 +237,18 @@ class MujocoPlant:
 
     # ------------------------------------------------------------ protocol
     def reset(self, q, qd) -> None:
-        """Set the joint positions and velocities, shapes ``(n,)``; time and forces to zero.
-
-        Parameters
-        ----------
-        q : array_like, shape (n,)
-            Joint positions, rad or m.
-        qd : array_like, shape (n,)
-            Joint velocities, rad/s or m/s.
-
-        Raises
-        ------
-        ValueError
-            If a shape is not ``(n,)`` or a value is not finite, or, under
-            ``"RK4"``, if MuJoCo's step is beyond RK4's stability limit for the
-            robot's friction at ``q`` (:func:`chasles.dynamics.friction_rate`;
-            the message names the substeps needed).
-        """
-        q = self.robot.check_configuration(q)
-        qd = self.robot.check_configuration(qd, "qd")
-        if q.shape != (self.robot.n,) or qd.shape != (self.robot.n,):
-            raise ValueError(f"q and qd must have shape ({self.robot.n},), got {q.shape} and {qd.shape}")
+        q, qd = checked_state(self.robot, q, qd)
         if self.integrator == "RK4":  # MuJoCo's RK4 takes the joint damping explicitly, as chasles' does
             rate = float(dynamics.friction_rate(self.robot, q))
             if self.step * rate > RK4_STABILITY:
                 who = f"{self.robot.name!r} in MuJoCo (integrator='implicitfast' takes the damping implicitly)"
-                raise ValueError(_unstable_step_message(who, rate, self.timestep, self.substeps))
+                raise ArgumentError(_unstable_step_message(who, rate, self.timestep, self.substeps))
         self._mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = q
         self.data.qvel[:] = qd
         self._mujoco.mj_forward(self.model, self.data)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(q, qd)``, copies, shapes ``(n,)``."""
         return self.data.qpos.copy(), self.data.qvel.copy()
 
     @property
@@ -283,40 +272,24 @@ class MujocoPlant:
 
         Raises
         ------
-        ValueError
+        chasles.errors.ArgumentError
             If ``duration`` is not positive or not a whole number of steps.
         """
         if not (_is_number(duration) and np.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration must be positive, got {duration!r}")
+            raise ArgumentError(f"duration must be positive, got {duration!r}")
         steps = duration / self.step
         n = round(steps)
         if n < 1 or abs(steps - n) > _STEP_TOL:
-            raise ValueError(
+            raise ArgumentError(
                 f"duration {duration!r} s is not a whole number of MuJoCo steps h = timestep / substeps = "
                 f"{self.step!r} s ({steps:.9g} steps); use a multiple of h"
             )
         return n
 
     def advance(self, tau, duration: float) -> None:
-        """Simulate ``duration`` s with ``tau`` held constant (zero-order hold).
-
-        Parameters
-        ----------
-        tau : array_like, shape (n,)
-            Joint torques, N m (N for prismatic joints).
-        duration : float
-            s, positive, a whole number of MuJoCo steps ``h``.
-
-        Raises
-        ------
-        ValueError
-            On a wrong shape of ``tau`` or a bad ``duration``.
-        RuntimeError
-            If the simulation diverged (non-finite state).
-        """
         tau = self.robot.check_configuration(tau, "tau")
         if tau.shape != (self.robot.n,):
-            raise ValueError(f"tau must have shape ({self.robot.n},), got shape {tau.shape}")
+            raise ArgumentError(f"tau must have shape ({self.robot.n},), got shape {tau.shape}")
         n = self.steps_in(duration)
         if self._smooth is None:
             self.data.qfrc_applied[:] = tau

@@ -8,7 +8,9 @@ import numpy as np
 
 from ..._compiled import api as fast
 from ...algorithms import dynamics
+from ...errors import ArgumentError, ArgumentTypeError
 from ...model.robot import SerialRobot
+from .protocol import Plant, checked_state
 
 __all__ = ["AUTO_STEP_RATE", "INTEGRATORS", "RK4_STABILITY", "RigidBodyPlant", "rk4_substeps"]
 
@@ -43,11 +45,11 @@ def rk4_substeps(rate: float, duration: float) -> int:
 
     Raises
     ------
-    ValueError
+    chasles.errors.ArgumentError
         If ``rate`` is not finite (a joint with friction that moves no inertia).
     """
     if not math.isfinite(rate):
-        raise ValueError(
+        raise ArgumentError(
             f"the friction rate is {rate!r} /s: a joint with friction moves no inertia (a singular mass matrix), "
             "and no explicit step integrates it"
         )
@@ -65,7 +67,14 @@ def _unstable_step_message(who: str, rate: float, period: float, steps: int) -> 
     )
 
 
-class RigidBodyPlant:
+def check_substeps(substeps) -> int | str:
+    """``substeps`` as a positive ``int``, or ``"auto"``; refused otherwise, naming it."""
+    if substeps != "auto" and (isinstance(substeps, bool | str) or int(substeps) != substeps or substeps < 1):
+        raise ArgumentError(f"substeps must be a positive integer or 'auto', got {substeps!r}")
+    return substeps if substeps == "auto" else int(substeps)
+
+
+class RigidBodyPlant(Plant):
     """The robot ``A qdd + B[qd, qd] + C + friction = tau`` integrated in time.
 
     Parameters
@@ -88,6 +97,13 @@ class RigidBodyPlant:
         :meth:`advance`, naming the number needed.
     rtol, atol : float
         Tolerances of the ``solve_ivp`` integrators.
+
+    Notes
+    -----
+    :meth:`reset`, :meth:`state` and :meth:`advance` are those of the
+    :class:`~chasles.plants.Plant` protocol. :meth:`advance` refuses an RK4
+    step beyond the stability limit (:meth:`steps_for`) and raises a
+    ``RuntimeError`` when a ``solve_ivp`` integrator fails.
     """
 
     def __init__(
@@ -100,22 +116,21 @@ class RigidBodyPlant:
         atol: float = 1e-12,
     ):
         if not isinstance(robot, SerialRobot):
-            raise ValueError(f"robot must be a SerialRobot, got {type(robot).__name__}")
+            raise ArgumentTypeError(f"robot must be a SerialRobot, got {type(robot).__name__}")
         if not robot.has_dynamics:
-            raise ValueError(f"the plant needs a robot with inertias; {robot.name!r} has none")
+            raise ArgumentError(f"the plant needs a robot with inertias; {robot.name!r} has none")
         # Names match case-insensitively, as MujocoPlant's ("RK4" is "rk4").
         names = {name.lower(): name for name in INTEGRATORS}
         if not isinstance(integrator, str) or integrator.lower() not in names:
-            raise ValueError(f"integrator must be one of {INTEGRATORS} (any case), got {integrator!r}")
+            raise ArgumentError(f"integrator must be one of {INTEGRATORS} (any case), got {integrator!r}")
         integrator = names[integrator.lower()]
-        if substeps != "auto" and (isinstance(substeps, bool | str) or int(substeps) != substeps or substeps < 1):
-            raise ValueError(f"substeps must be a positive integer or 'auto', got {substeps!r}")
+        substeps = check_substeps(substeps)
         if not (rtol > 0 and atol > 0):
-            raise ValueError(f"rtol and atol must be positive, got rtol={rtol!r}, atol={atol!r}")
+            raise ArgumentError(f"rtol and atol must be positive, got rtol={rtol!r}, atol={atol!r}")
         self.robot = robot
         self.gravity = dynamics._check_gravity(gravity)
         self.integrator = integrator
-        self.substeps = substeps if substeps == "auto" else int(substeps)
+        self.substeps = substeps
         self.rtol, self.atol = float(rtol), float(atol)
         self._q = np.zeros(robot.n)
         self._qd = np.zeros(robot.n)
@@ -126,24 +141,7 @@ class RigidBodyPlant:
         return f"RigidBodyPlant({self.robot!r}, integrator={self.integrator!r})"
 
     def reset(self, q, qd) -> None:
-        """Set the joint positions and velocities, shapes ``(n,)``.
-
-        Parameters
-        ----------
-        q : array_like, shape (n,)
-            Joint positions, rad or m.
-        qd : array_like, shape (n,)
-            Joint velocities, rad/s or m/s.
-
-        Raises
-        ------
-        ValueError
-            If a shape is not ``(n,)`` or a value is not finite.
-        """
-        q = self.robot.check_configuration(q)
-        qd = self.robot.check_configuration(qd, "qd")
-        if q.shape != (self.robot.n,) or qd.shape != (self.robot.n,):
-            raise ValueError(f"q and qd must have shape ({self.robot.n},), got {q.shape} and {qd.shape}")
+        q, qd = checked_state(self.robot, q, qd)
         self._q, self._qd = q.astype(float).copy(), qd.astype(float).copy()
         self._rate = float(dynamics.friction_rate(self.robot, self._q))
         self._steps = (None, 0)
@@ -163,7 +161,7 @@ class RigidBodyPlant:
 
         Raises
         ------
-        ValueError
+        chasles.errors.ArgumentError
             If a given ``substeps`` makes an RK4 step beyond the stability limit
             of the robot's friction at the configuration of the last :meth:`reset`.
         """
@@ -173,12 +171,11 @@ class RigidBodyPlant:
             return self._steps[1]
         automatic = rk4_substeps(self._rate, duration)
         if self.substeps != "auto" and duration / self.substeps * self._rate > RK4_STABILITY:
-            raise ValueError(_unstable_step_message(repr(self.robot.name), self._rate, duration, self.substeps))
+            raise ArgumentError(_unstable_step_message(repr(self.robot.name), self._rate, duration, self.substeps))
         self._steps = (duration, automatic if self.substeps == "auto" else self.substeps)
         return self._steps[1]
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(q, qd)``, copies, shapes ``(n,)``."""
         return self._q.copy(), self._qd.copy()
 
     def acceleration(self, q, qd, tau) -> np.ndarray:
@@ -202,26 +199,9 @@ class RigidBodyPlant:
         return fast.forward_dynamics(self.robot, q, qd, tau, gravity=self.gravity)
 
     def advance(self, tau, duration: float) -> None:
-        """Integrate for ``duration`` s with ``tau`` (shape ``(n,)``, N m) held constant.
-
-        Parameters
-        ----------
-        tau : array_like, shape (n,)
-            Joint torques, N m (N for prismatic joints), held over the interval.
-        duration : float
-            Time to integrate over, s, positive.
-
-        Raises
-        ------
-        ValueError
-            If ``duration`` is not positive, ``tau`` has a wrong shape, or the
-            RK4 step is unstable (:meth:`steps_for`).
-        RuntimeError
-            If a ``solve_ivp`` integrator fails.
-        """
         tau = self.robot.check_configuration(tau, "tau")
         if not duration > 0:
-            raise ValueError(f"duration must be positive, got {duration!r}")
+            raise ArgumentError(f"duration must be positive, got {duration!r}")
         if self.integrator == "rk4":
             self._q, self._qd = fast.rk4_step(
                 self.robot, self._q, self._qd, tau, duration, substeps=self.steps_for(duration), gravity=self.gravity

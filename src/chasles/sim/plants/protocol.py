@@ -1,0 +1,74 @@
+"""The plant protocol (:class:`Plant`), which every plant follows and documents once."""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ...errors import ArgumentError
+
+__all__ = ["Plant"]
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """The protocol every plant follows.
+
+    A plant's own ``reset``, ``state`` and ``advance`` inherit the
+    documentation written here (an override without a docstring shows it).
+    """
+
+    robot: object
+
+    def reset(self, q, qd) -> None:
+        """Set the joint positions and velocities; the simulated time restarts at zero.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions, rad or m.
+        qd : array_like, shape (n,)
+            Joint velocities, rad/s or m/s.
+
+        Raises
+        ------
+        chasles.errors.ArgumentError
+            If a shape is not ``(n,)`` or a value is not finite, or if the
+            plant cannot integrate from that state (see the plant's class).
+        """
+        ...
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, qd)``, copies, shapes ``(n,)``: rad (m) and rad/s (m/s)."""
+        ...
+
+    def advance(self, tau, duration: float) -> None:
+        """Simulate ``duration`` s with ``tau`` held constant (zero-order hold).
+
+        Parameters
+        ----------
+        tau : array_like, shape (n,)
+            Joint torques, N m (N for prismatic joints).
+        duration : float
+            Time to advance by, s, positive.
+
+        Raises
+        ------
+        chasles.errors.ArgumentError
+            On a wrong shape of ``tau``, a ``duration`` that is not positive,
+            or one the plant cannot take (see the plant's class).
+        RuntimeError
+            If the plant's integrator fails or its state diverges
+            (:func:`chasles.simulate` ends the run with ``integrator_failed``).
+        """
+        ...
+
+
+def checked_state(robot, q, qd) -> tuple[np.ndarray, np.ndarray]:
+    """``(q, qd)`` as float arrays of shape ``(n,)``, finite (the check of every plant's ``reset``)."""
+    q = robot.check_configuration(q)
+    qd = robot.check_configuration(qd, "qd")
+    if q.shape != (robot.n,) or qd.shape != (robot.n,):
+        raise ArgumentError(f"q and qd must have shape ({robot.n},), got {q.shape} and {qd.shape}")
+    return q, qd
