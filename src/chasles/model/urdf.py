@@ -421,6 +421,59 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
     """
     reader = _Reader(Path(os.fspath(path)))
     tree = _read_tree(reader)
+    base, tip, below = _base_and_tip(reader, tree, base_link, tip_link)
+    movable = _movable_chain(reader, tree, base, tip)
+    index = {j.name: i for i, j in enumerate(movable)}
+    frame, owner, off_chain = _home_frames(tree, base, below, index)
+    _lock_off_chain(reader, off_chain, index, base, tip)
+    inertias = _link_bodies(reader, tree, below, owner, frame, movable) if dynamics else None
+    return _chain_robot(reader, tree.name, movable, _joint_screws(movable, frame), frame[tip], inertias, base, tip)
+
+
+def _lock_off_chain(reader: _Reader, off_chain: list, index: dict, base: str, tip: str) -> None:
+    """Refuse an off-chain joint that mimics a chain joint; warn (at the caller of :func:`load_urdf`) of the others."""
+    for j in off_chain:
+        if j.mimic in index:
+            raise URDFError(
+                reader.in_file(
+                    f"joint {j.name!r} mimics joint {j.mimic!r} of the chain; coupled joints are not supported"
+                )
+            )
+    if off_chain:
+        warnings.warn(
+            f"{reader.path}: joints {[j.name for j in off_chain]} are not on the chain from {base!r} to {tip!r}; "
+            "they are locked at zero and their links count in the link they hang from",
+            UserWarning,
+            stacklevel=3,
+        )
+
+
+def _chain_robot(reader: _Reader, name: str, movable: list, screws, home, inertias, base: str, tip: str):
+    """The :class:`SerialRobot` of the chain; its refusals (a ValueError) become a URDFError naming the file."""
+    try:
+        return SerialRobot.from_screws(
+            screws,
+            home,
+            joint_types=["prismatic" if j.kind == "prismatic" else "revolute" for j in movable],
+            inertias=inertias,
+            viscous=[j.damping for j in movable],
+            coulomb=[j.friction for j in movable],
+            lower=[j.lower for j in movable],
+            upper=[j.upper for j in movable],
+            velocity_limits=[j.velocity for j in movable],
+            effort_limits=[j.effort for j in movable],
+            joint_names=[j.name for j in movable],
+            name=name,
+            source=f"URDF {reader.path}, base_link {base!r}, tip_link {tip!r}",
+        )
+    except URDFError:
+        raise
+    except ValueError as exc:
+        raise URDFError(reader.in_file(str(exc))) from None
+
+
+def _base_and_tip(reader: _Reader, tree: _Tree, base_link, tip_link) -> tuple[str, str, list]:
+    """The base and tip links of :func:`load_urdf` (defaults: the root, the only leaf) and the links below the base."""
     base = tree.root if base_link is None else base_link
     if base not in tree.links:
         raise URDFError(reader.in_file(f"base_link {base!r} does not exist; links are {sorted(tree.links)}"))
@@ -434,15 +487,16 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
                     "say which link is the tool with tip_link="
                 )
             )
-        tip = leaves[0]
-    else:
-        tip = tip_link
-        if tip not in tree.links:
-            raise URDFError(reader.in_file(f"tip_link {tip!r} does not exist; links are {sorted(tree.links)}"))
-        if tip not in below:
-            raise URDFError(reader.in_file(f"tip_link {tip!r} is not below base_link {base!r}"))
+        return base, leaves[0], below
+    if tip_link not in tree.links:
+        raise URDFError(reader.in_file(f"tip_link {tip_link!r} does not exist; links are {sorted(tree.links)}"))
+    if tip_link not in below:
+        raise URDFError(reader.in_file(f"tip_link {tip_link!r} is not below base_link {base!r}"))
+    return base, tip_link, below
 
-    # The chain: joints from base to tip.
+
+def _movable_chain(reader: _Reader, tree: _Tree, base: str, tip: str) -> list:
+    """The movable joints from ``base`` to ``tip``, in that order; refuses planar, floating and mimic joints."""
     chain = []
     link = tip
     while link != base:
@@ -467,12 +521,20 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
             )
     if not movable:
         raise URDFError(reader.in_file(f"there is no movable joint between base_link {base!r} and tip_link {tip!r}"))
-    index = {j.name: i for i, j in enumerate(movable)}
+    return movable
 
-    # Home frames of every link below the base, and the link that carries it.
+
+def _home_frames(tree: _Tree, base: str, below: list, index: dict) -> tuple[dict, dict, list]:
+    """Home frame of every link below ``base`` (base frame, ``q = 0``) and the chain joint that carries it.
+
+    Parameters: ``below`` the links below ``base`` (:func:`_subtree`), ``index`` the chain's joint
+    names -> joint index. Returns ``(frame, owner, off_chain)``: link name -> (4, 4) pose; link name
+    -> index of the joint that moves it (-1: the fixed base); the movable joints off the chain, in
+    file order (they are locked at zero).
+    """
     frame = {base: np.eye(4)}
     owner = {base: -1}  # -1: the fixed base
-    locked = []
+    off_chain = []
     for name in below:
         for j in tree.children[name]:
             frame[j.child] = frame[name] @ j.origin
@@ -481,21 +543,12 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
                 continue
             owner[j.child] = owner[name]
             if j.kind != "fixed":
-                if j.mimic in index:
-                    raise URDFError(
-                        reader.in_file(
-                            f"joint {j.name!r} mimics joint {j.mimic!r} of the chain; coupled joints are not supported"
-                        )
-                    )
-                locked.append(j.name)
-    if locked:
-        warnings.warn(
-            f"{reader.path}: joints {locked} are not on the chain from {base!r} to {tip!r}; "
-            "they are locked at zero and their links count in the link they hang from",
-            UserWarning,
-            stacklevel=2,
-        )
+                off_chain.append(j)
+    return frame, owner, off_chain
 
+
+def _joint_screws(movable: list, frame: dict) -> np.ndarray:
+    """Home screws ``(omega, v)``, base frame, of the chain's joints, shape (n, 6)."""
     screws = np.zeros((len(movable), 6))
     for i, j in enumerate(movable):
         g = frame[j.child]
@@ -505,49 +558,30 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
         else:
             screws[i, :3] = w
             screws[i, 3:] = np.cross(g[:3, 3], w)
+    return screws
 
-    inertias = None
-    if dynamics:
-        bodies: list = [None] * len(movable)
-        for name in below:
-            k = owner[name]
-            if k < 0:
-                continue
-            N = reader.inertia(tree.links[name], name)
-            if N is None:
-                continue
-            N = N.transformed(frame[name])
-            bodies[k] = N if bodies[k] is None else bodies[k] + N
-        for j, body in zip(movable, bodies, strict=True):
-            if body is None:
-                raise URDFError(
-                    reader.in_file(
-                        f"link {j.child!r}, moved by joint {j.name!r}, has no mass: neither it nor the links rigidly "
-                        "attached to it have an <inertial> with a positive mass; pass dynamics=False for kinematics only"
-                    )
+
+def _link_bodies(reader: _Reader, tree: _Tree, below: list, owner: dict, frame: dict, movable: list) -> list:
+    """Per chain joint, the spatial inertia (base frame, ``q = 0``) of every link it moves rigidly."""
+    bodies: list = [None] * len(movable)
+    for name in below:
+        k = owner[name]
+        if k < 0:
+            continue
+        N = reader.inertia(tree.links[name], name)
+        if N is None:
+            continue
+        N = N.transformed(frame[name])
+        bodies[k] = N if bodies[k] is None else bodies[k] + N
+    for j, body in zip(movable, bodies, strict=True):
+        if body is None:
+            raise URDFError(
+                reader.in_file(
+                    f"link {j.child!r}, moved by joint {j.name!r}, has no mass: neither it nor the links rigidly "
+                    "attached to it have an <inertial> with a positive mass; pass dynamics=False for kinematics only"
                 )
-        inertias = bodies
-
-    try:
-        return SerialRobot.from_screws(
-            screws,
-            frame[tip],
-            joint_types=["prismatic" if j.kind == "prismatic" else "revolute" for j in movable],
-            inertias=inertias,
-            viscous=[j.damping for j in movable],
-            coulomb=[j.friction for j in movable],
-            lower=[j.lower for j in movable],
-            upper=[j.upper for j in movable],
-            velocity_limits=[j.velocity for j in movable],
-            effort_limits=[j.effort for j in movable],
-            joint_names=[j.name for j in movable],
-            name=tree.name,
-            source=f"URDF {reader.path}, base_link {base!r}, tip_link {tip!r}",
-        )
-    except URDFError:
-        raise
-    except ValueError as exc:
-        raise URDFError(reader.in_file(str(exc))) from None
+            )
+    return bodies
 
 
 # ------------------------------------------------------------------- export
@@ -610,55 +644,84 @@ def to_urdf(robot: SerialRobot, path=None) -> str:
     helical = [name for name, kind in zip(robot.joint_names, robot.joint_types, strict=True) if kind == "helical"]
     if helical:
         raise ArgumentError(f"{robot.name!r} has helical joints {helical}; URDF cannot describe a helical joint")
-    points = np.zeros((robot.n + 1, 3))  # points[i + 1]: origin of link i + 1 at home, base frame
-    for i, (s, kind) in enumerate(zip(robot.screws, robot.joint_types, strict=True)):
-        points[i + 1] = points[i] if kind == "prismatic" else np.cross(s[:3], s[3:])  # foot of the axis
+    points = _link_origins(robot)
     link_names = ["base_link"] + [f"link{i + 1}" for i in range(robot.n)]
-
     root = ET.Element("robot", name=robot.name)
     ET.SubElement(root, "link", name="base_link")
     for i in range(robot.n):
-        kind = robot.joint_types[i]
-        lower, upper = robot.lower[i], robot.upper[i]
-        unlimited = math.isinf(lower) and math.isinf(upper)
-        urdf_kind = "prismatic" if kind == "prismatic" else ("continuous" if unlimited else "revolute")
-        joint = ET.SubElement(root, "joint", name=robot.joint_names[i], type=urdf_kind)
-        joint.append(ET.Comment(f" armature {_fmt(robot.armature[i])} (no URDF element; pinocchio: model.armature) "))
-        ET.SubElement(joint, "parent", link=link_names[i])
-        ET.SubElement(joint, "child", link=link_names[i + 1])
-        ET.SubElement(joint, "origin", xyz=_fmt(*(points[i + 1] - points[i])), rpy="0.0 0.0 0.0")
-        axis = robot.screws[i, 3:] if kind == "prismatic" else robot.screws[i, :3]
-        ET.SubElement(joint, "axis", xyz=_fmt(*axis))
-        limit = {"effort": _fmt(robot.effort_limits[i]), "velocity": _fmt(robot.velocity_limits[i])}
-        if urdf_kind != "continuous":
-            limit = {"lower": _fmt(lower), "upper": _fmt(upper), **limit}
-        ET.SubElement(joint, "limit", limit)
-        ET.SubElement(joint, "dynamics", damping=_fmt(robot.viscous[i]), friction=_fmt(robot.coulomb[i]))
+        _write_joint(root, robot, i, points, link_names)
         link = ET.SubElement(root, "link", name=link_names[i + 1])
         if robot.inertias is not None:
-            # The body in the link frame, whose pose in the base frame is a translation to points[i + 1].
-            N = SpatialInertia(robot.inertias[i]).transformed(se3.inverse(_pose(points[i + 1], [0.0, 0.0, 0.0])))
-            I = N.rotational_inertia
-            inertial = ET.SubElement(link, "inertial")
-            ET.SubElement(inertial, "origin", xyz=_fmt(*N.com), rpy="0.0 0.0 0.0")
-            ET.SubElement(inertial, "mass", value=_fmt(N.mass))
-            ET.SubElement(
-                inertial,
-                "inertia",
-                ixx=_fmt(I[0, 0]),
-                ixy=_fmt(I[0, 1]),
-                ixz=_fmt(I[0, 2]),
-                iyy=_fmt(I[1, 1]),
-                iyz=_fmt(I[1, 2]),
-                izz=_fmt(I[2, 2]),
-            )
+            _write_inertial(link, robot.inertias[i], points[i + 1])
+    _write_tool(root, robot, points[-1], link_names[-1])
+    ET.indent(root)
+    text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    if path is not None:
+        Path(os.fspath(path)).write_text(text)
+    return text
+
+
+def _link_origins(robot: SerialRobot) -> np.ndarray:
+    """Origins of the URDF link frames at home, base frame, shape (n + 1, 3): ``points[i + 1]`` is link ``i + 1``'s.
+
+    A revolute joint's link starts at the foot of its axis (``omega x v``); a prismatic joint's at the
+    point of the link before.
+    """
+    points = np.zeros((robot.n + 1, 3))
+    for i, (s, kind) in enumerate(zip(robot.screws, robot.joint_types, strict=True)):
+        points[i + 1] = points[i] if kind == "prismatic" else np.cross(s[:3], s[3:])  # foot of the axis
+    return points
+
+
+def _write_joint(root, robot: SerialRobot, i: int, points: np.ndarray, link_names: list) -> None:
+    """The ``<joint>`` of joint ``i``: type, armature comment, links, origin, axis, limits, dynamics."""
+    kind = robot.joint_types[i]
+    lower, upper = robot.lower[i], robot.upper[i]
+    unlimited = math.isinf(lower) and math.isinf(upper)
+    urdf_kind = "prismatic" if kind == "prismatic" else ("continuous" if unlimited else "revolute")
+    joint = ET.SubElement(root, "joint", name=robot.joint_names[i], type=urdf_kind)
+    joint.append(ET.Comment(f" armature {_fmt(robot.armature[i])} (no URDF element; pinocchio: model.armature) "))
+    ET.SubElement(joint, "parent", link=link_names[i])
+    ET.SubElement(joint, "child", link=link_names[i + 1])
+    ET.SubElement(joint, "origin", xyz=_fmt(*(points[i + 1] - points[i])), rpy="0.0 0.0 0.0")
+    axis = robot.screws[i, 3:] if kind == "prismatic" else robot.screws[i, :3]
+    ET.SubElement(joint, "axis", xyz=_fmt(*axis))
+    limit = {"effort": _fmt(robot.effort_limits[i]), "velocity": _fmt(robot.velocity_limits[i])}
+    if urdf_kind != "continuous":
+        limit = {"lower": _fmt(lower), "upper": _fmt(upper), **limit}
+    ET.SubElement(joint, "limit", limit)
+    ET.SubElement(joint, "dynamics", damping=_fmt(robot.viscous[i]), friction=_fmt(robot.coulomb[i]))
+
+
+def _write_inertial(link, inertia: np.ndarray, origin: np.ndarray) -> None:
+    """The ``<inertial>`` of a link whose frame is the base frame translated to ``origin`` (m)."""
+    # The body in the link frame, whose pose in the base frame is a translation to origin.
+    N = SpatialInertia(inertia).transformed(se3.inverse(_pose(origin, [0.0, 0.0, 0.0])))
+    I = N.rotational_inertia
+    inertial = ET.SubElement(link, "inertial")
+    ET.SubElement(inertial, "origin", xyz=_fmt(*N.com), rpy="0.0 0.0 0.0")
+    ET.SubElement(inertial, "mass", value=_fmt(N.mass))
+    ET.SubElement(
+        inertial,
+        "inertia",
+        ixx=_fmt(I[0, 0]),
+        ixy=_fmt(I[0, 1]),
+        ixz=_fmt(I[0, 2]),
+        iyy=_fmt(I[1, 1]),
+        iyz=_fmt(I[1, 2]),
+        izz=_fmt(I[2, 2]),
+    )
+
+
+def _write_tool(root, robot: SerialRobot, last_origin: np.ndarray, last_link: str) -> None:
+    """The fixed joint to the ``tool`` link (the home pose ``M``), the link, and the ``<mujoco>`` compiler element."""
     tool = np.array(robot.home_pose)  # M in the frame of the last link: a translation away
-    tool[:3, 3] -= points[-1]
+    tool[:3, 3] -= last_origin
     tool_joint = "tool_joint"
     while tool_joint in robot.joint_names:
         tool_joint = "_" + tool_joint
     joint = ET.SubElement(root, "joint", name=tool_joint, type="fixed")
-    ET.SubElement(joint, "parent", link=link_names[-1])
+    ET.SubElement(joint, "parent", link=last_link)
     ET.SubElement(joint, "child", link="tool")
     ET.SubElement(joint, "origin", xyz=_fmt(*tool[:3, 3]), rpy=_fmt(*rotation_to_rpy(tool[:3, :3])))
     ET.SubElement(root, "link", name="tool")
@@ -666,11 +729,6 @@ def to_urdf(robot: SerialRobot, path=None) -> str:
     # massless tool body instead of fusing it away.
     mujoco = ET.SubElement(root, "mujoco")
     ET.SubElement(mujoco, "compiler", fusestatic="false", discardvisual="false")
-    ET.indent(root)
-    text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-    if path is not None:
-        Path(os.fspath(path)).write_text(text)
-    return text
 
 
 # ------------------------------------------------------------ visual elements
@@ -740,12 +798,8 @@ def visual_elements(path, base_link: str | None = None, tip_link: str | None = N
     tree = _read_tree(reader)
     base = tree.root if base_link is None else base_link
     index = {name: i for i, name in enumerate(robot.joint_names)}
-    frame, owner = {base: np.eye(4)}, {base: -1}
     below = _subtree(base, tree.children)
-    for name in below:
-        for j in tree.children[name]:
-            frame[j.child] = frame[name] @ j.origin
-            owner[j.child] = index.get(j.name, owner[name])
+    frame, owner, _ = _home_frames(tree, base, below, index)
     colours = {}
     for m in reader.read().findall("material"):
         c = m.find("color")
