@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from chasles import metrics, models, paths
+from chasles.errors import ChaslesError, SingularConfigurationError
 from chasles.hardware.franka import driver as franka
 
 pin = pytest.importorskip("pinocchio")
@@ -278,6 +279,72 @@ def test_each_limit_stops_the_run_cleanly(make, limits, status, match):
     assert np.max(np.abs(np.diff(sent, axis=0))) <= franka.RATE_MARGIN * 1000.0 * 1e-3 + 1e-12
     assert writes[-1][1] is True and not any(f for _, f in writes[:-1])
     np.testing.assert_array_equal(writes[-1][0], 0.0)
+
+
+class _Failing:
+    """Holds, then from ``at`` on raises ``error`` (or returns it, when it is not an exception)."""
+
+    def __init__(self, model, q, error, at=0.05):
+        self.model, self.base, self.error, self.at = model, _hold(model, q, 10.0), error, at
+
+    def torque(self, t, q, qd):
+        tau = self.base.torque(t, q, qd)
+        if t >= self.at:
+            if isinstance(self.error, BaseException):
+                raise self.error
+            tau[2] = self.error
+        return tau
+
+
+@pytest.mark.parametrize(
+    ("error", "status", "match"),
+    [
+        (
+            SingularConfigurationError("the Jacobian is singular here", 1e-5),
+            "singular",
+            r"\(law\): the Jacobian is singular",
+        ),
+        (ChaslesError("the law gave up"), "controller_error", r"\(law\): the law gave up"),
+        (np.nan, "nonfinite", r"\(law\): the controller returned \[.*nan"),
+    ],
+    ids=["singular", "controller_error", "nonfinite"],
+)
+def test_a_failing_law_stops_the_run_cleanly_with_its_status(error, status, match):
+    # a law's error is classified by its class: SingularConfigurationError is "singular", any other
+    # ChaslesError "controller_error"; a NaN torque is "nonfinite"
+    model = models.fr3(armature=0.195)
+    arm = franka._PlantArm(model, QR, pace=False)
+    writes = []
+    write = arm.write
+    arm.write = lambda command, finished=False: (writes.append(finished), write(command, finished))
+    res = franka.drive(
+        _Failing(model, QR, error), arm=arm, duration=1.0, limits=franka.SafetyLimits(workspace=BOX, **_LOOSE_DEADLINE)
+    )
+    assert res.status == status and re_search(match, res.message), res.message
+    assert res.t[-1] < 0.05 + 1e-9 and writes[-1] is True
+
+
+def test_ctrl_c_stops_the_arm_cleanly_and_propagates():
+    import gc
+
+    model = models.fr3(armature=0.195)
+    arm = franka._PlantArm(model, QR, pace=False)
+    writes, closed = [], []
+    write, close = arm.write, arm.close
+    arm.write = lambda command, finished=False: (writes.append((np.array(command), finished)), write(command, finished))
+    arm.close = lambda: (closed.append(True), close())
+    # a 2 N m step on joint 1 at 0.1 s (ramped in at the rate limit), then Ctrl-C at 0.2 s
+    law = _Step(model, QR, 0, 2.0)
+    law.base = _Failing(model, QR, KeyboardInterrupt(), at=0.2)
+    with pytest.raises(KeyboardInterrupt):
+        franka.drive(law, arm=arm, duration=1.0, limits=franka.SafetyLimits(workspace=BOX, **_LOOSE_DEADLINE))
+    # the stop ramps the step out at the rate limit, the last command is zero
+    # with motion_finished, and the arm is released with the garbage collector running again
+    sent = np.array([c for c, _ in writes])
+    assert np.max(np.abs(sent[-1])) == 0.0 and np.max(np.abs(sent[:, 0])) > 1.9
+    assert np.max(np.abs(np.diff(sent, axis=0))) <= franka.RATE_MARGIN * 1000.0 * 1e-3 + 1e-12
+    assert writes[-1][1] is True and not any(f for _, f in writes[:-1])
+    assert closed == [True] and gc.isenabled()
 
 
 def re_search(pattern, text):

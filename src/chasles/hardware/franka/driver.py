@@ -169,7 +169,7 @@ def drive(
 
 
 def _checked(controller, startup, limits, duration):
-    """``(limits, duration)`` of a run of ``controller``, the defaults filled in; a refusal of a bad argument."""
+    """``(limits, duration)`` of a run of ``controller`` with the defaults filled in; refuses a bad argument."""
     model = getattr(controller, "model", None)
     if not isinstance(model, SerialRobot) or not callable(getattr(controller, "torque", None)):
         raise ArgumentTypeError("controller must have torque(t, q, qd) and a SerialRobot model")
