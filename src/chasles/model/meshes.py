@@ -526,51 +526,11 @@ def load_urdf_meshes(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             robot = load_urdf(path, base_link, tip_link, dynamics=False)
-    try:
-        import trimesh
-    except ImportError:
-        trimesh = None
-    loaded, missing = [], []
-    for e in elements:
-        if e.geometry == "mesh":
-            file = resolve_mesh_path(e.filename, path, package_map)
-            if trimesh is None:
-                missing.append(f"{e.filename} (trimesh is not installed: pip install 'chasles[plot]')")
-                continue
-            try:
-                mesh, colour = _read_mesh(file)
-            except Exception as exc:  # a missing or unreadable file degrades to solids
-                missing.append(
-                    f"{e.filename} ({type(exc).__name__}: {exc})"
-                    if file.exists()
-                    else f"{e.filename} (not found: {file})"
-                )
-                continue
-            loaded.append((e, mesh, e.rgba or colour or _GREY))
-        else:
-            if e.geometry == "box":
-                V, F = _box(np.eye(4), e.size)
-            elif e.geometry == "cylinder":
-                V, F = _cylinder([0, 0, -e.size[2] / 2], [0, 0, e.size[2] / 2], e.size[0], 24)
-            else:
-                V, F = _sphere(np.eye(4), e.size[0])
-            loaded.append((e, (V, F), e.rgba or _GREY))
+    loaded, missing = _read_visuals(elements, path, package_map)
     counts = [len(m[1]) if isinstance(m, tuple) else len(m.faces) for _, m, _ in loaded]
     decimated = [not isinstance(m, tuple) for _, m, _ in loaded]
     targets = counts if budget is None else _shares(counts, decimated, int(budget))
-    parts = []
-    for (e, mesh, rgba), target in zip(loaded, targets, strict=True):
-        if isinstance(mesh, tuple):
-            V, F = mesh
-        else:
-            V = np.asarray(mesh.vertices, dtype=float) * e.scale
-            F = np.asarray(mesh.faces, dtype=np.int64)
-            V, F = _decimate(V, F, target)
-        V = V @ e.home[:3, :3].T + e.home[:3, 3]
-        parts.append(
-            MeshPart(e.link, f"{e.link_name}: {e.filename or e.geometry}", V, F, tuple(float(c) for c in rgba))
-        )
-    kind = "urdf"
+    parts = [_placed_part(e, mesh, rgba, target) for (e, mesh, rgba), target in zip(loaded, targets, strict=True)]
     if missing:
         warnings.warn(
             f"{path}: {len(missing)} mesh(es) could not be read and are drawn as simple solids: "
@@ -583,10 +543,61 @@ def load_urdf_meshes(
     failed = {e.link for e in elements} - covered  # links that had visuals, none of which could be read
     # Links that had visuals, none readable, get solids; a file with no visual at all gets solids throughout.
     bare = [k for k in range(-1, robot.n) if k in failed or not covered]
-    if bare:
-        parts += _solids_of(robot, bare, _solid_size(robot))
-        kind = "solids" if len(covered) == 0 else "mixed"
-    return RobotMeshes(tuple(parts), kind)
+    if not bare:
+        return RobotMeshes(tuple(parts), "urdf")
+    parts += _solids_of(robot, bare, _solid_size(robot))
+    return RobotMeshes(tuple(parts), "solids" if len(covered) == 0 else "mixed")
+
+
+def _read_visuals(elements: list, urdf_path, package_map) -> tuple[list, list]:
+    """The visuals that can be read, as ``(element, mesh, rgba)``, and the mesh files that cannot, described.
+
+    A mesh is a ``trimesh.Trimesh`` (scaled and decimated later); a box, cylinder or sphere is its
+    ``(vertices, faces)`` already.
+    """
+    try:
+        import trimesh
+    except ImportError:
+        trimesh = None
+    loaded, missing = [], []
+    for e in elements:
+        if e.geometry != "mesh":
+            loaded.append((e, _primitive(e), e.rgba or _GREY))
+            continue
+        file = resolve_mesh_path(e.filename, urdf_path, package_map)
+        if trimesh is None:
+            missing.append(f"{e.filename} (trimesh is not installed: pip install 'chasles[plot]')")
+            continue
+        try:
+            mesh, colour = _read_mesh(file)
+        except Exception as exc:  # a missing or unreadable file degrades to solids
+            missing.append(
+                f"{e.filename} ({type(exc).__name__}: {exc})" if file.exists() else f"{e.filename} (not found: {file})"
+            )
+            continue
+        loaded.append((e, mesh, e.rgba or colour or _GREY))
+    return loaded, missing
+
+
+def _primitive(e) -> tuple[np.ndarray, np.ndarray]:
+    """``(vertices, faces)`` of a box, cylinder (24 sides, along z, centred) or sphere visual, in its own frame."""
+    if e.geometry == "box":
+        return _box(np.eye(4), e.size)
+    if e.geometry == "cylinder":
+        return _cylinder([0, 0, -e.size[2] / 2], [0, 0, e.size[2] / 2], e.size[0], 24)
+    return _sphere(np.eye(4), e.size[0])
+
+
+def _placed_part(e, mesh, rgba, target: int) -> MeshPart:
+    """The part of one visual at home, base frame: a mesh scaled and decimated to ``target`` triangles."""
+    if isinstance(mesh, tuple):
+        V, F = mesh
+    else:
+        V = np.asarray(mesh.vertices, dtype=float) * e.scale
+        F = np.asarray(mesh.faces, dtype=np.int64)
+        V, F = _decimate(V, F, target)
+    V = V @ e.home[:3, :3].T + e.home[:3, 3]
+    return MeshPart(e.link, f"{e.link_name}: {e.filename or e.geometry}", V, F, tuple(float(c) for c in rgba))
 
 
 _URDF_SOURCE = re.compile(r"^URDF (?P<path>.*), base_link '(?P<base>[^']*)', tip_link '(?P<tip>[^']*)'$")
