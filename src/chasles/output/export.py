@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ArgumentError
+
 __all__ = [
     "METRICS_SCHEMA",
     "joint_trajectory",
@@ -50,6 +52,13 @@ __all__ = [
 
 #: Where the JSON schema of ``metrics.json`` is kept (inside the package).
 METRICS_SCHEMA = "output/schemas/metrics.schema.json"
+
+
+def _output_file(out_path) -> Path:
+    """``out_path`` (str or os.PathLike) as a :class:`~pathlib.Path`, its folder created: where a writer writes."""
+    out = Path(os.fspath(out_path))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return out
 
 
 def _quaternions(R) -> np.ndarray:
@@ -100,13 +109,13 @@ def trajectory_columns(result, robot, path=None) -> tuple[list[str], np.ndarray]
 
     Raises
     ------
-    ValueError
+    chasles.errors.ArgumentError
         If the result's joint count differs from the robot's.
     """
     n = robot.n
     q = np.asarray(result.q, dtype=float)
     if q.ndim != 2 or q.shape[1] != n:
-        raise ValueError(f"the result has joint arrays of shape {q.shape}; the robot {robot.name!r} has {n} joints")
+        raise ArgumentError(f"the result has joint arrays of shape {q.shape}; the robot {robot.name!r} has {n} joints")
     names = [str(j) for j in robot.joint_names]
     q_units, tau_units = _units(robot)
     rate_units = [u + "/s" for u in q_units]
@@ -158,8 +167,7 @@ def write_trajectory_csv(out_path, result, robot, path=None) -> Path:
         ``out_path``.
     """
     columns, values = trajectory_columns(result, robot, path)
-    out = Path(os.fspath(out_path))
-    out.parent.mkdir(parents=True, exist_ok=True)
+    out = _output_file(out_path)
     with out.open("w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(columns)
@@ -188,20 +196,19 @@ def write_runs_csv(out_path, runs) -> Path:
 
     Raises
     ------
-    ValueError
+    chasles.errors.ArgumentError
         If ``runs`` is empty or the runs' columns differ (other joints).
     """
     items = [r if isinstance(r, dict) else vars(r) if hasattr(r, "__dict__") else r._asdict() for r in runs]
     if not items:
-        raise ValueError("runs must hold at least one run")
+        raise ArgumentError("runs must hold at least one run")
     with_path = all(it.get("path") is not None for it in items)
     tables = [trajectory_columns(it["result"], it["robot"], it["path"] if with_path else None) for it in items]
     columns = tables[0][0]
     for it, (cols, _) in zip(items, tables, strict=True):
         if cols != columns:
-            raise ValueError(f"run {it['label']!r} has columns {cols}, the first run {columns}: other joints")
-    out = Path(os.fspath(out_path))
-    out.parent.mkdir(parents=True, exist_ok=True)
+            raise ArgumentError(f"run {it['label']!r} has columns {cols}, the first run {columns}: other joints")
+    out = _output_file(out_path)
     with out.open("w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(["run", *columns])
@@ -228,11 +235,16 @@ def read_trajectory_csv(path) -> dict:
         ``"qd"``, ``"tau"`` (m, n), ``"joint_names"``, ``"position"``
         (m, 3) and ``"quaternion"`` (m, 4), ``(x, y, z, w)``; for a file of
         :func:`write_runs_csv` also ``"run"`` (m,), the label of each row.
+
+    Raises
+    ------
+    chasles.errors.ArgumentError
+        If the file is empty (no header).
     """
     with Path(os.fspath(path)).open(newline="", encoding="utf-8") as f:
         rows = list(csv.reader(f))
     if not rows:
-        raise ValueError(f"{path} is empty; expected a trajectory.csv header")
+        raise ArgumentError(f"{path} is empty; expected a trajectory.csv header")
     columns = rows[0]
     out: dict = {"columns": columns, "units": {}}
     if columns and columns[0] == "run":  # several runs (write_runs_csv): the labels, then the numbers
@@ -277,9 +289,11 @@ def joint_trajectory(result, robot, frame_id: str = "base_link", every: int = 1)
         SI units (rad, rad/s, N m; m, m/s, N for prismatic joints).
     """
     if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
-        raise ValueError(f"every must be a positive integer, got {every!r}")
+        raise ArgumentError(f"every must be a positive integer, got {every!r}")
     if np.shape(result.q)[-1] != robot.n:
-        raise ValueError(f"the result has joint arrays of shape {np.shape(result.q)}; the robot has {robot.n} joints")
+        raise ArgumentError(
+            f"the result has joint arrays of shape {np.shape(result.q)}; the robot has {robot.n} joints"
+        )
     t = np.asarray(result.t, dtype=float)
     keep = np.unique(np.r_[np.arange(0, len(t), int(every)), len(t) - 1]) if len(t) else np.arange(0)
     points = []
@@ -321,8 +335,7 @@ def write_joint_trajectory_json(out_path, result, robot, **options) -> Path:
         ``out_path``.
     """
     doc = joint_trajectory(result, robot, **options)
-    out = Path(os.fspath(out_path))
-    out.parent.mkdir(parents=True, exist_ok=True)
+    out = _output_file(out_path)
     out.write_text(json.dumps(doc, allow_nan=False) + "\n", encoding="utf-8")
     return out
 
@@ -429,7 +442,6 @@ def write_metrics_json(out_path, runs, title: str) -> Path:
     pathlib.Path
         ``out_path``.
     """
-    out = Path(os.fspath(out_path))
-    out.parent.mkdir(parents=True, exist_ok=True)
+    out = _output_file(out_path)
     out.write_text(json.dumps(metrics_document(runs, title), indent=2, allow_nan=False) + "\n", encoding="utf-8")
     return out

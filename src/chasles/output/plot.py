@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ArgumentError, ArgumentTypeError, MissingExtraError
 from ..scenario.spec import Run
 from ..sim import metrics
 
@@ -94,7 +95,7 @@ def as_runs(runs) -> list[Run]:
 
     Raises
     ------
-    ValueError
+    chasles.errors.ArgumentError
         If ``runs`` is empty, an entry lacks a field, or a result has no
         samples.
     """
@@ -112,15 +113,15 @@ def as_runs(runs) -> list[Run]:
             else:
                 value = getattr(run, name, None)
             if value is None and name != "summary":
-                raise ValueError(f"runs[{k}] has no {name!r}; each run needs label, result, robot and path")
+                raise ArgumentError(f"runs[{k}] has no {name!r}; each run needs label, result, robot and path")
             values[name] = value
         result = values["result"]
         if len(np.atleast_1d(getattr(result, "t", []))) == 0:
-            raise ValueError(f"runs[{k}] ({values['label']!r}) has a result with no samples")
+            raise ArgumentError(f"runs[{k}] ({values['label']!r}) has a result with no samples")
         values["label"] = str(values["label"])
         out.append(Run(**values))
     if not out:
-        raise ValueError("runs must hold at least one run")
+        raise ArgumentError("runs must hold at least one run")
     return out
 
 
@@ -355,7 +356,7 @@ def _triad_indices(m: int, every) -> np.ndarray:
     """Samples that get a tool-frame triad: every ``every`` samples (default: eight along the run), last included."""
     step = max(1, (m - 1) // 8) if every is None else int(every)
     if step < 1:
-        raise ValueError(f"triad_every must be a positive number of samples, got {every!r}")
+        raise ArgumentError(f"triad_every must be a positive number of samples, got {every!r}")
     return np.unique(np.r_[np.arange(0, m, step), m - 1])
 
 
@@ -439,7 +440,9 @@ def _robot_parts(robot, meshes, budget):
     if meshes is None:
         return meshes_module.robot_meshes(robot, budget=budget)
     if not isinstance(meshes, meshes_module.RobotMeshes):
-        raise TypeError(f"meshes must be None, False or a chasles.meshes.RobotMeshes, got {type(meshes).__name__}")
+        raise ArgumentTypeError(
+            f"meshes must be None, False or a chasles.meshes.RobotMeshes, got {type(meshes).__name__}"
+        )
     return meshes
 
 
@@ -542,21 +545,7 @@ def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=N
     for ax in (whole, close):
         ax.computed_zorder = False  # draw in the order given: robot, runs, then the commanded path on top
 
-    first = runs[0]
-    idx = _snapshot_indices(len(first.result.t), instants)
-    parts = _robot_parts(first.robot, meshes, PICTURE_BUDGET)
-    times = ", ".join(f"{first.result.t[i]:.2f}" for i in idx)
-    robot_pts = []
-    for k, i in enumerate(idx):
-        last = k == len(idx) - 1
-        label = f"robot at t = {times} s" if last else None
-        if parts is None:
-            stick = arm_points(first.robot, first.result.q[i])
-            shade = 0.35 + 0.65 * (k + 1) / len(idx)
-            whole.plot(*stick.T, color=_ARM, alpha=shade, lw=2.4, marker="o", ms=3.5, label=label, zorder=2)
-            robot_pts.append(stick)
-        else:
-            robot_pts.append(_draw_robot(whole, parts, first.robot, first.result.q[i], 1.0 if last else 0.22, label))
+    robot_pts = _draw_snapshots(whole, runs[0], meshes, instants)
     commanded = _commanded(runs)
     _, notes = _near_and_far(runs, commanded)
     tool_pts = np.concatenate([r.result.poses[:, :3, 3] for r in runs])
@@ -575,9 +564,34 @@ def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=N
     _draw_reference(close, runs, with_labels=False, triad_every=triad_every, length=length)
     _label_3d(close, "Close-up: commanded path and the runs near it")
 
-    handles, labels = whole.get_legend_handles_labels()
+    _path_legend_and_title(fig, whole, runs)
+    return _save(fig, out_path)
+
+
+def _draw_snapshots(ax, run, meshes, instants: int) -> list[np.ndarray]:
+    """The run's robot at ``instants`` times, the first faint and the last solid; the points drawn."""
+    idx = _snapshot_indices(len(run.result.t), instants)
+    parts = _robot_parts(run.robot, meshes, PICTURE_BUDGET)
+    times = ", ".join(f"{run.result.t[i]:.2f}" for i in idx)
+    robot_pts = []
+    for k, i in enumerate(idx):
+        last = k == len(idx) - 1
+        label = f"robot at t = {times} s" if last else None
+        if parts is None:
+            stick = arm_points(run.robot, run.result.q[i])
+            shade = 0.35 + 0.65 * (k + 1) / len(idx)
+            ax.plot(*stick.T, color=_ARM, alpha=shade, lw=2.4, marker="o", ms=3.5, label=label, zorder=2)
+            robot_pts.append(stick)
+        else:
+            robot_pts.append(_draw_robot(ax, parts, run.robot, run.result.q[i], 1.0 if last else 0.22, label))
+    return robot_pts
+
+
+def _path_legend_and_title(fig, ax, runs) -> None:
+    """The legend of ``path.png`` below the panels (with the tool-frame colours) and its title."""
     from matplotlib.lines import Line2D
 
+    handles, labels = ax.get_legend_handles_labels()
     handles += [Line2D([], [], color=c, lw=1.6) for c in TRIAD_COLOURS]
     labels += ["tool x", "tool y", "tool z"]
     bottom = _figure_legend(fig, handles, labels, "path", 4, 8.5, 0.06, 0.035)
@@ -585,7 +599,6 @@ def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=N
     described = "; ".join(dict.fromkeys(_describe_path(p) for p in _unique_paths(runs)))
     fig.suptitle(textwrap.shorten(f"Tool path: {described}", 150, placeholder=" ..."), fontsize=13)
     fig.subplots_adjust(left=0.01, right=0.97, bottom=bottom, top=0.9, wspace=0.08)
-    return _save(fig, out_path)
 
 
 #: Labels longer than this many characters are wrapped onto more lines in a figure legend.
@@ -774,12 +787,12 @@ def torques_figure(runs, out_path, limits=None):
     n = robot.n
     for run in runs:
         if run.result.tau.shape[1] != n:
-            raise ValueError(f"every run must have {n} joints; {run.label!r} has {run.result.tau.shape[1]}")
+            raise ArgumentError(f"every run must have {n} joints; {run.label!r} has {run.result.tau.shape[1]}")
     lim = np.asarray(robot.effort_limits if limits is None else limits, dtype=float)
     if lim.ndim == 0:
         lim = np.full(n, float(lim))
     if lim.shape != (n,):
-        raise ValueError(f"limits must hold {n} values (one per joint), got shape {lim.shape}")
+        raise ArgumentError(f"limits must hold {n} values (one per joint), got shape {lim.shape}")
     colours = _colours(len(runs))
     fig = _figure("torques")
     rows, cols = _grid(n)
@@ -830,12 +843,12 @@ def _select_runs(runs, select) -> list[Run]:
     for item in items:
         if isinstance(item, (int, np.integer)) and not isinstance(item, bool):
             if not -len(runs) <= int(item) < len(runs):
-                raise ValueError(f"run index {item} is out of range: there are {len(runs)} runs")
+                raise ArgumentError(f"run index {item} is out of range: there are {len(runs)} runs")
             out.append(runs[int(item)])
         elif isinstance(item, str) and item in labels:
             out.append(runs[labels.index(item)])
         else:
-            raise ValueError(f"no run {item!r}; the runs are {labels}")
+            raise ArgumentError(f"no run {item!r}; the runs are {labels}")
     return out
 
 
@@ -942,33 +955,56 @@ def animate(
     -------
     pathlib.Path
     """
-    from matplotlib.animation import FFMpegWriter
-    from matplotlib.figure import Figure
-
     runs = _select_runs(as_runs(runs), select)
-    out = Path(out_path)
-    suffix = out.suffix.lower()
-    if suffix not in (".gif", ".mp4"):
-        raise ValueError(f"out_path must end in .gif or .mp4, got {str(out_path)!r}")
-    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps <= 0:
-        raise ValueError(f"fps must be a positive integer, got {fps!r}")
-    if frames is not None and int(frames) < 2:
-        raise ValueError(f"frames must be at least 2, got {frames!r}")
-    if not (isinstance(speed, (int, float, np.floating)) and np.isfinite(speed) and speed > 0):
-        raise ValueError(f"speed must be a positive number (run seconds per second), got {speed!r}")
-    if size is not None and not (
-        len(size) == 2 and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 16 for v in size)
-    ):
-        raise ValueError(f"size must be (width, height) in pixels, each an integer >= 16, got {size!r}")
-    if layout not in ("side", "overlay"):
-        raise ValueError(f"layout must be 'side' or 'overlay', got {layout!r}")
-    if suffix == ".mp4" and not FFMpegWriter.isAvailable():
-        raise ValueError("writing .mp4 needs ffmpeg on the PATH; write a .gif instead")
+    out = _check_animation(out_path, fps, frames, speed, size, layout)
     t0 = min(float(r.result.t[0]) for r in runs)
     t1 = max(float(r.result.t[-1]) for r in runs)
     times = np.linspace(t0, t1, int(frames)) if frames is not None else frame_times(t0, t1, fps, speed)
-    colours = _colours(len(runs))
+    fig, drawers = _animation_figure(runs, layout, size, dpi, meshes, triads)
+    clock = fig.text(0.01, 0.985, "", fontsize=10, va="top")
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.92, wspace=0.02)
 
+    def draw(k):
+        for d in drawers:
+            d.update(times[k])
+        clock.set_text(f"t = {times[k]:.2f} s" + (f"  ({speed:g}x)" if frames is None and speed != 1 else ""))
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write = _write_mp4 if out.suffix.lower() == ".mp4" else _write_gif
+    write(fig, draw, len(times), out, fps, dpi)
+    return out
+
+
+def _check_animation(out_path, fps, frames, speed, size, layout) -> Path:
+    """The options of :func:`animate`, refused with their values; the output path."""
+    from matplotlib.animation import FFMpegWriter
+
+    out = Path(out_path)
+    suffix = out.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ArgumentError(f"out_path must end in .gif or .mp4, got {str(out_path)!r}")
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or fps <= 0:
+        raise ArgumentError(f"fps must be a positive integer, got {fps!r}")
+    if frames is not None and int(frames) < 2:
+        raise ArgumentError(f"frames must be at least 2, got {frames!r}")
+    if not (isinstance(speed, (int, float, np.floating)) and np.isfinite(speed) and speed > 0):
+        raise ArgumentError(f"speed must be a positive number (run seconds per second), got {speed!r}")
+    if size is not None and not (
+        len(size) == 2 and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 16 for v in size)
+    ):
+        raise ArgumentError(f"size must be (width, height) in pixels, each an integer >= 16, got {size!r}")
+    if layout not in ("side", "overlay"):
+        raise ArgumentError(f"layout must be 'side' or 'overlay', got {layout!r}")
+    if suffix == ".mp4" and not FFMpegWriter.isAvailable():
+        raise MissingExtraError("writing .mp4 needs ffmpeg on the PATH; write a .gif instead")
+    return out
+
+
+def _animation_figure(runs, layout: str, size, dpi, meshes, triads):
+    """The animation's figure (one panel per run, or one for all) and the :class:`_AnimatedPanel` of each panel."""
+    from matplotlib.figure import Figure
+
+    colours = _colours(len(runs))
     panels = [[r] for r in runs] if layout == "side" else [runs]
     cols = min(len(panels), 3)
     rows = int(np.ceil(len(panels) / cols))
@@ -981,35 +1017,33 @@ def animate(
         ax.computed_zorder = False
         group_colours = [colours[runs.index(r)] for r in group]
         drawers.append(_AnimatedPanel(ax, group, group_colours, meshes, triads, overlay=layout == "overlay"))
-    clock = fig.text(0.01, 0.985, "", fontsize=10, va="top")
-    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.92, wspace=0.02)
+    return fig, drawers
 
-    def draw(k):
-        for d in drawers:
-            d.update(times[k])
-        clock.set_text(f"t = {times[k]:.2f} s" + (f"  ({speed:g}x)" if frames is None and speed != 1 else ""))
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".mp4":
-        writer = FFMpegWriter(fps=int(fps))
-        with writer.saving(fig, str(out), int(dpi)):
-            for k in range(len(times)):
-                draw(k)
-                writer.grab_frame()
-        return out
+def _write_mp4(fig, draw, frames: int, out: Path, fps, dpi) -> None:
+    from matplotlib.animation import FFMpegWriter
+
+    writer = FFMpegWriter(fps=int(fps))
+    with writer.saving(fig, str(out), int(dpi)):
+        for k in range(frames):
+            draw(k)
+            writer.grab_frame()
+
+
+def _write_gif(fig, draw, frames: int, out: Path, fps, dpi) -> None:
+    """The frames as a GIF (Pillow; 255 colours, no dithering), durations from :func:`gif_durations`."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from PIL import Image
 
     canvas = FigureCanvasAgg(fig)
     images = []
-    for k in range(len(times)):
+    for k in range(frames):
         draw(k)
         canvas.draw()
         images.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]).quantize(colors=255, dither=0))
     images[0].save(
         out, save_all=True, append_images=images[1:], duration=gif_durations(len(images), fps), loop=0, optimize=False
     )
-    return out
 
 
 # ------------------------------------------------------------------ sweeps
@@ -1044,7 +1078,7 @@ def plot_sweep(rows, out_dir, metric: str = "position_rms_mm") -> list[Path]:
     from ..scenario.sweep import METRICS
 
     if metric not in METRICS:
-        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
+        raise ArgumentError(f"metric must be one of {METRICS}, got {metric!r}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     engines = sorted({r["engine"] for r in rows})

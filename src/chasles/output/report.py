@@ -33,13 +33,14 @@ import html
 import io
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import ArgumentError, ArgumentTypeError
 from ..sim import metrics
 from . import plot
+from .export import _output_file
 
 __all__ = ["METRIC_LABELS", "REPORT_BUDGET", "path3d_figure", "robot_motion", "run_is_ok", "write_html"]
 
@@ -335,8 +336,33 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None
     import plotly.graph_objects as go
 
     runs = plot.as_runs(runs)
-    colours = [_hex(c) for c in plot._colours(len(runs))]
     fig = go.Figure()
+    _add_tool_paths(fig, go, runs, max_points)
+    _add_commanded(fig, go, runs, max_points)
+    first = runs[0]
+    parts = plot._robot_parts(first.robot, meshes, REPORT_BUDGET)
+    if parts is None:
+        _add_sticks(fig, go, first, instants)
+    else:
+        _add_meshes(fig, go, first, parts)
+    # Tool-frame triads along each run and the commanded path, and the moving tool frame of the slider.
+    length = plot._triad_length(np.concatenate([r.result.poses[:, :3, 3] for r in runs]))
+    for k, run in enumerate(runs):
+        idx = plot._triad_indices(len(run.result.t), triad_every)
+        name = "tool frames (x red, y green, z blue)"
+        _add_triads(fig, go, run.result.poses[idx], length, name, opacity=0.9, group="tool frames", legend=k == 0)
+    for path in plot._unique_paths(runs):
+        run = next(r for r in runs if r.path is path)
+        idx = plot._triad_indices(len(run.result.t), triad_every)
+        _add_triads(fig, go, path.poses(run.result.t[idx]), length, "commanded frame", opacity=0.35)
+    _add_triads(fig, go, first.result.poses[:1], 1.6 * length, "tool now", opacity=1.0, width=8)
+    _scene_layout(fig)
+    return fig
+
+
+def _add_tool_paths(fig, go, runs, max_points: int) -> None:
+    """The tool path of each run, thinned to ``max_points``, the time shown on hover."""
+    colours = [_hex(c) for c in plot._colours(len(runs))]
     for run, colour in zip(runs, colours, strict=True):
         keep = _thin(len(run.result.t), max_points)
         fig.add_trace(
@@ -350,6 +376,10 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None
                 f"<extra>{html.escape(run.label)}</extra>",
             )
         )
+
+
+def _add_commanded(fig, go, runs, max_points: int) -> None:
+    """Each commanded path (dashed, with start and end markers) and its screw axis, the pitch at its upper end."""
     for k, path in enumerate(plot._unique_paths(runs)):
         t0, t1 = plot._time_span(runs, path)
         curve = plot.commanded_positions(path, t0, t1, num=min(400, max_points))
@@ -394,56 +424,53 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None
                 hoverinfo="skip",
             )
         )
-    first = runs[0]
-    parts = plot._robot_parts(first.robot, meshes, REPORT_BUDGET)
-    if parts is None:
-        idx = plot._snapshot_indices(len(first.result.t), instants)
-        sticks = plot.arm_points(first.robot, first.result.q[idx])
-        for k, (i, stick) in enumerate(zip(idx, sticks, strict=True)):
-            shade = 0.35 + 0.65 * (k + 1) / len(idx)
-            fig.add_trace(
-                go.Scatter3d(
-                    **_coords(stick),
-                    mode="lines+markers",
-                    name=f"arm ({first.label})",
-                    legendgroup="arm",
-                    showlegend=k == 0,
-                    opacity=shade,
-                    line={"color": plot._ARM, "width": 7},
-                    marker={"size": 3.5, "color": plot._ARM},
-                    hovertemplate=f"arm at t = {first.result.t[i]:.3f} s<extra></extra>",
-                )
+
+
+def _add_sticks(fig, go, run, instants: int) -> None:
+    """The run's stick figure at ``instants`` times, fainter the earlier."""
+    idx = plot._snapshot_indices(len(run.result.t), instants)
+    sticks = plot.arm_points(run.robot, run.result.q[idx])
+    for k, (i, stick) in enumerate(zip(idx, sticks, strict=True)):
+        shade = 0.35 + 0.65 * (k + 1) / len(idx)
+        fig.add_trace(
+            go.Scatter3d(
+                **_coords(stick),
+                mode="lines+markers",
+                name=f"arm ({run.label})",
+                legendgroup="arm",
+                showlegend=k == 0,
+                opacity=shade,
+                line={"color": plot._ARM, "width": 7},
+                marker={"size": 3.5, "color": plot._ARM},
+                hovertemplate=f"arm at t = {run.result.t[i]:.3f} s<extra></extra>",
             )
-    else:
-        for k, (V, F, rgba) in enumerate(parts.placed(first.robot, first.result.q[0])):
-            fig.add_trace(
-                go.Mesh3d(
-                    **_coords(V, 5),
-                    i=F[:, 0].tolist(),
-                    j=F[:, 1].tolist(),
-                    k=F[:, 2].tolist(),
-                    color=_hex(rgba),
-                    opacity=1.0,
-                    flatshading=True,
-                    lighting={"ambient": 0.7, "diffuse": 0.6, "specular": 0.1, "roughness": 0.7},
-                    name=f"robot ({first.robot.name})",
-                    legendgroup="robot",
-                    showlegend=k == 0,
-                    hoverinfo="skip",
-                    meta={"chasles_link": int(parts.parts[k].link)},
-                )
+        )
+
+
+def _add_meshes(fig, go, run, parts) -> None:
+    """The run's robot at its first sample, one ``Mesh3d`` per part (``meta.chasles_link``: the link carrying it)."""
+    for k, (V, F, rgba) in enumerate(parts.placed(run.robot, run.result.q[0])):
+        fig.add_trace(
+            go.Mesh3d(
+                **_coords(V, 5),
+                i=F[:, 0].tolist(),
+                j=F[:, 1].tolist(),
+                k=F[:, 2].tolist(),
+                color=_hex(rgba),
+                opacity=1.0,
+                flatshading=True,
+                lighting={"ambient": 0.7, "diffuse": 0.6, "specular": 0.1, "roughness": 0.7},
+                name=f"robot ({run.robot.name})",
+                legendgroup="robot",
+                showlegend=k == 0,
+                hoverinfo="skip",
+                meta={"chasles_link": int(parts.parts[k].link)},
             )
-    # Tool-frame triads along each run and the commanded path, and the moving tool frame of the slider.
-    length = plot._triad_length(np.concatenate([r.result.poses[:, :3, 3] for r in runs]))
-    for k, run in enumerate(runs):
-        idx = plot._triad_indices(len(run.result.t), triad_every)
-        name = "tool frames (x red, y green, z blue)"
-        _add_triads(fig, go, run.result.poses[idx], length, name, opacity=0.9, group="tool frames", legend=k == 0)
-    for path in plot._unique_paths(runs):
-        run = next(r for r in runs if r.path is path)
-        idx = plot._triad_indices(len(run.result.t), triad_every)
-        _add_triads(fig, go, path.poses(run.result.t[idx]), length, "commanded frame", opacity=0.35)
-    _add_triads(fig, go, first.result.poses[:1], 1.6 * length, "tool now", opacity=1.0, width=8)
+        )
+
+
+def _scene_layout(fig) -> None:
+    """Equal scales (``aspectmode "data"``), labelled axes, the camera, the legend below."""
     axis_style = {"showbackground": True, "backgroundcolor": "#f7f7f7", "gridcolor": "#dddddd"}
     fig.update_layout(
         scene={
@@ -458,7 +485,6 @@ def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None
         paper_bgcolor="white",
         font={"family": "Helvetica, Arial, sans-serif", "size": 13},
     )
-    return fig
 
 
 def robot_motion(run, max_frames: int = 150, reference_q=None) -> dict:
@@ -598,7 +624,7 @@ def _render_images(runs, images, torque_limits) -> dict[str, bytes]:
     images = dict(images or {})
     unknown = set(images) - set(_CAPTIONS)
     if unknown:
-        raise ValueError(f"images may have the keys {sorted(_CAPTIONS)}, got {sorted(unknown)}")
+        raise ArgumentError(f"images may have the keys {sorted(_CAPTIONS)}, got {sorted(unknown)}")
     out = {}
     for name, draw in (
         ("path", plot.path_figure),
@@ -613,7 +639,7 @@ def _render_images(runs, images, torque_limits) -> dict[str, bytes]:
         out[name] = buf.getvalue()
     for name, data in out.items():
         if not data.startswith(b"\x89PNG\r\n\x1a\n"):
-            raise ValueError(f"images[{name!r}] is not a PNG")
+            raise ArgumentError(f"images[{name!r}] is not a PNG")
     return out
 
 
@@ -652,18 +678,17 @@ def write_html(
 
     Raises
     ------
-    ValueError
-        On bad ``runs`` (see :func:`chasles.plot.as_runs`), a non-string
-        scenario or title, or an image that is not a PNG.
+    chasles.errors.ArgumentError
+        On bad ``runs`` (see :func:`chasles.plot.as_runs`) or an image that
+        is not a PNG.
+    chasles.errors.ArgumentTypeError
+        On a scenario or title that is not a ``str`` (also a ``ValueError``
+        and a ``TypeError``).
     """
-    from plotly.offline import get_plotlyjs
-
-    from .._version import __version__
-
     if not isinstance(scenario_text, str):
-        raise ValueError(f"scenario_text must be a str, got {type(scenario_text).__name__}")
+        raise ArgumentTypeError(f"scenario_text must be a str, got {type(scenario_text).__name__}")
     if not isinstance(title, str):
-        raise ValueError(f"title must be a str, got {type(title).__name__}")
+        raise ArgumentTypeError(f"title must be a str, got {type(title).__name__}")
     runs = plot.as_runs(runs)
     summaries = _summaries(runs)
     pngs = _render_images(runs, images, torque_limits)
@@ -681,10 +706,24 @@ def write_html(
         f"<figcaption>{html.escape(_CAPTIONS[name])}</figcaption></figure>"
         for name, data in pngs.items()
     )
+    page = _page(
+        runs, title, _metrics_table(runs, summaries), figures, scenario_text, metrics_json, fig_json, motion_json
+    )
+    out = _output_file(out_path)
+    out.write_text(page, encoding="utf-8")
+    return out
+
+
+def _page(runs, title, table, figures, scenario_text, metrics_json, fig_json, motion_json) -> str:
+    """The HTML of the page: metrics table, 3D view with its slider, figures, scenario, data and scripts."""
+    from plotly.offline import get_plotlyjs
+
+    from .._version import __version__
+
     described = "; ".join(plot._describe_path(p) for p in plot._unique_paths(runs))
     robots = ", ".join(dict.fromkeys(str(getattr(r.robot, "name", "robot")) for r in runs))
     esc = html.escape
-    page = f"""<!DOCTYPE html>
+    return f"""<!DOCTYPE html>
 <html lang="en" data-js-errors="0">
 <head>
 <meta charset="utf-8">
@@ -700,7 +739,7 @@ def write_html(
 &middot; chasles {esc(__version__)}</p>
 
 <h2 id="metrics">Metrics</h2>
-{_metrics_table(runs, summaries)}
+{table}
 <p class="note">Errors are measured against the commanded pose <i>g<sub>d</sub>(t)</i> and twist
 <i>V<sub>d</sub>(t)</i> at each sample; the best value of each row where lower is better is shaded, among
 the runs whose status is ok only.</p>
@@ -729,7 +768,3 @@ below.)</p>
 </body>
 </html>
 """
-    out = Path(os.fspath(out_path))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(page, encoding="utf-8")
-    return out

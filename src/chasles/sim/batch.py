@@ -712,36 +712,27 @@ def simulate_batch(
     robots, p_links, p_home, p_gravity, p_substeps = _plants(plants)
     ctrl_list = _controllers(controller)
     n = _joint_count(ctrl_list, robots)
-    Q0 = _states(q0, "q0", n, False)
-    QD0 = _states(qd0, "qd0", n, True)
+    Q0, QD0 = _states(q0, "q0", n, False), _states(qd0, "qd0", n, True)
     N = _broadcast({"plants": len(p_links), "controller": len(ctrl_list), "q0": len(Q0), "qd0": len(QD0)})
     dt, steps = _timing(duration, control_period, _cap(max_steps, "max_steps"))
     settle = _settle(settle)
-    _check_options(keep, stop_at_joint_limits, stop_at_velocity_limits, threads)
+    stops = (stop_at_joint_limits, stop_at_velocity_limits)
+    _check_options(keep, *stops, threads)
     keep_all = keep == "trajectories"
     _check_kept(keep_all, N, steps + 1, n, _cap(max_samples, "max_samples"))
     per_run = [_pick(robots, i) for i in range(N)]
     torque_max = _torque_max(torque_limits, per_run, N, n)
     for i in range(N):
-        _check_start(per_run[i], _pick(Q0, i), _pick(QD0, i), stop_at_joint_limits, stop_at_velocity_limits, f"[{i}]")
+        _check_start(per_run[i], _pick(Q0, i), _pick(QD0, i), *stops, f"[{i}]")
     t = np.arange(steps + 1) * dt
     path, gd = _desired(path, ctrl_list, t)
-    stops = (stop_at_joint_limits, stop_at_velocity_limits)
     runs = _pack(ctrl_list, per_run, (p_links, p_home, p_gravity, p_substeps), Q0, QD0, dt, torque_max, stops)
     out = _Outputs(N, steps + 1, n, keep_all)
-    wall, used = _run_compiled(runs, out, dt, steps, settle, gd, path is not None, keep_all, threads)
+    timing = _run_compiled(runs, out, dt, steps, settle, gd, path is not None, keep_all, threads)
     if len(ctrl_list) == N and len({id(c) for c in ctrl_list}) == N:  # one controller a run: its diagnostics
         for c, d in zip(ctrl_list, runs.diags, strict=True):
             c.diagnostics.counts[:] = d
-    return BatchResult(
-        messages=_messages(out, dt, n, per_run, ctrl_list, runs.diags, stops),
-        **_figures(out, runs.diags, t, dt, n, path is None, keep_all),
-        settle=settle,
-        wall_time=wall,
-        threads=used,
-        _robots=per_run,
-        _controller_names=[type(_pick(ctrl_list, i)).__name__ for i in range(N)],
-    )
+    return _batch_result(out, runs.diags, t, dt, n, path is None, keep_all, per_run, ctrl_list, stops, settle, timing)
 
 
 # ------------------------------------------------- the steps of simulate_batch
@@ -976,8 +967,11 @@ def _messages(out: _Outputs, dt, n, per_run, ctrl_list, diags, limits) -> list[s
     return messages
 
 
-def _figures(out: _Outputs, diags, t, dt, n, no_path: bool, keep_all: bool) -> dict:
-    """The per-run arrays of :class:`BatchResult` from the compiled loop's outputs (RMS from the running sums)."""
+def _batch_result(out: _Outputs, diags, t, dt, n, no_path, keep_all, per_run, ctrl_list, stops, settle, timing):
+    """The :class:`BatchResult` of the compiled loop's outputs (RMS figures from the running sums).
+
+    ``timing`` is ``(wall time s, threads)`` of the loop; ``stops`` the two ``stop_at_...`` flags.
+    """
     from .._compiled import batch_kernels as bk
     from .._compiled import law_kernels as lk
 
@@ -988,8 +982,9 @@ def _figures(out: _Outputs, diags, t, dt, n, no_path: bool, keep_all: bool) -> d
         pos_rms = np.where(kept > 0, np.sqrt(summ[:, bk.S_POS_SQ] / kept), np.nan)
         ori_rms = np.where(kept > 0, np.sqrt(summ[:, bk.S_ORI_SQ] / kept), np.nan)
         tau_rms = np.where(commanded > 0, np.sqrt(summ[:, bk.S_TAU_SQ] / (commanded * n)), np.nan)
-    return dict(
+    return BatchResult(
         status=np.array(_STATUS_NAMES, dtype=object)[out.status].astype(str),
+        messages=_messages(out, dt, n, per_run, ctrl_list, diags, stops),
         samples=samples,
         t_stop=(samples - 1) * dt,
         position_rms_mm=np.full(N, np.nan) if no_path else pos_rms,
@@ -1012,5 +1007,10 @@ def _figures(out: _Outputs, diags, t, dt, n, no_path: bool, keep_all: bool) -> d
         qd=out.qd if keep_all else None,
         tau=out.tau if keep_all else None,
         saturated=out.saturated if keep_all else None,
+        settle=settle,
         control_period=dt,
+        wall_time=timing[0],
+        threads=timing[1],
+        _robots=per_run,
+        _controller_names=[type(_pick(ctrl_list, i)).__name__ for i in range(N)],
     )
