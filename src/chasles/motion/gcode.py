@@ -232,98 +232,119 @@ def _read(text, source, start):
         line = _strip_comments(line, source, lineno)
         if not line.strip():
             continue
-        words = _words(line, source, lineno)
-        gs, ms, vals, other = [], [], {}, []
-        for letter, value in words:
-            if letter not in _ALLOWED:
-                other.append((letter, value))
-            elif letter == "G":
-                gs.append((_gcode_number(value), f"G{value}"))
-            elif letter == "M":
-                ms.append((_gcode_number(value), f"M{value}"))
-            elif letter in vals:
-                raise GCodeError(f"word {letter} given twice", source, lineno, letter)
-            else:
-                vals[letter] = float(value)
-        motion = None
-        groups = {}
-        for g, word in gs:
-            if g in (0, 1, 2, 3):
-                group = "motion"
-                motion = g
-            elif g in (17, 18, 19):
-                group = "plane"
-                st.plane = g
-            elif g in (20, 21):
-                group = "units"
-                st.unit = _UNIT[g]
-            elif g in (90, 91):
-                group = "distance"
-                st.absolute = g == 90
-            elif g in (90.1, 91.1):
-                group = "arc distance"
-                st.arc_absolute = g == 90.1
-            elif g in _NOOP_G:
-                group = f"G{g}"
-            else:
-                name = _UNSUPPORTED_G.get(int(g) if g == int(g) else g, "unsupported")
-                raise GCodeError(f"unsupported word {word} ({name})", source, lineno, word)
-            if group in groups:
-                raise GCodeError(f"{groups[group]} and {word} on one line (same modal group)", source, lineno, word)
-            groups[group] = word
+        gs, ms, vals, other = _sorted_words(_words(line, source, lineno), source, lineno)
+        motion = _apply_g_words(st, gs, source, lineno)
         if other:  # after the G words, so that "G41 D1" names G41
             letter, value = other[0]
             what = "rotary or extra axis" if letter in "ABCUVW" else "unsupported word"
             raise GCodeError(f"{what} {letter}{value}", source, lineno, f"{letter}{value}")
-        end = False
-        for m, word in ms:
-            if m in _UNSUPPORTED_M:
-                raise GCodeError(f"unsupported word {word} ({_UNSUPPORTED_M[m]})", source, lineno, word)
-            records.append((lineno, word))
-            end = end or m in (2, 30)
-        for letter in ("S", "T"):
-            if letter in vals:
-                records.append((lineno, f"{letter}{vals[letter]:g}"))
+        end = _record_m_s_t(ms, vals, records, source, lineno)
         if "F" in vals:
             if vals["F"] <= 0:
                 raise GCodeError(f"feed F{vals['F']:g} must be positive", source, lineno, "F")
             st.feed = vals["F"] * st.unit / 60.0
         if motion is not None:
             st.motion = motion
-        tag = f"N{vals['N']:g} " if "N" in vals else ""
-        axes = {k: vals[k] for k in "XYZ" if k in vals}
-        centre = {k: vals[k] for k in "IJK" if k in vals}
-        has_arc_words = bool(centre) or "R" in vals
-        if (axes or has_arc_words) and st.motion is None:
-            raise GCodeError("axis words with no motion mode (G0, G1, G2 or G3) in effect", source, lineno)
-        if ("P" in vals and not (axes or has_arc_words)) or ("P" in vals and st.motion not in (2, 3)):
-            raise GCodeError("P (number of turns) belongs to a G2/G3 arc", source, lineno, "P")
-        if has_arc_words and st.motion not in (2, 3):
-            raise GCodeError(f"I/J/K/R words on a G{st.motion} line (arcs only)", source, lineno)
-        if axes or (st.motion in (2, 3) and has_arc_words):
-            target = st.pos.copy()
-            for k, v in axes.items():
-                i = _AXIS[k]
-                target[i] = v * st.unit if st.absolute else target[i] + v * st.unit
-            if st.motion == 0:
-                moves.append(("rapid", lineno, tag + "G0", st.pos.copy(), target, None))
-            else:
-                if st.feed is None:
-                    raise GCodeError(f"no feed rate: give F before the first G{st.motion}", source, lineno, "F")
-                if st.motion == 1:
-                    moves.append(("feed", lineno, tag + "G1", st.pos.copy(), target, st.feed))
-                else:
-                    arc = _arc(st, target, centre, vals, source, lineno)
-                    turns = vals.get("P", 1.0)
-                    if turns != int(turns) or turns < 1:
-                        raise GCodeError(f"P{turns:g} must be a whole number of turns >= 1", source, lineno, "P")
-                    moves.append(
-                        ("arc", lineno, f"{tag}G{st.motion}", st.pos.copy(), target, st.feed, arc, st.plane, int(turns))
-                    )
-            st.pos = target
+        move = _line_move(st, vals, source, lineno)
+        if move is not None:
+            moves.append(move)
+            st.pos = move[4]
         if end:
             break
     return moves, records, st
+
+
+def _sorted_words(words, source, lineno):
+    """A line's words as ``(G words, M words, {letter: value} of the others allowed, the words not allowed)``."""
+    gs, ms, vals, other = [], [], {}, []
+    for letter, value in words:
+        if letter not in _ALLOWED:
+            other.append((letter, value))
+        elif letter == "G":
+            gs.append((_gcode_number(value), f"G{value}"))
+        elif letter == "M":
+            ms.append((_gcode_number(value), f"M{value}"))
+        elif letter in vals:
+            raise GCodeError(f"word {letter} given twice", source, lineno, letter)
+        else:
+            vals[letter] = float(value)
+    return gs, ms, vals, other
+
+
+def _apply_g_words(st, gs, source, lineno):
+    """Set the modal state from a line's G words (one per modal group); return its motion mode or None."""
+    motion = None
+    groups = {}
+    for g, word in gs:
+        if g in (0, 1, 2, 3):
+            group = "motion"
+            motion = g
+        elif g in (17, 18, 19):
+            group = "plane"
+            st.plane = g
+        elif g in (20, 21):
+            group = "units"
+            st.unit = _UNIT[g]
+        elif g in (90, 91):
+            group = "distance"
+            st.absolute = g == 90
+        elif g in (90.1, 91.1):
+            group = "arc distance"
+            st.arc_absolute = g == 90.1
+        elif g in _NOOP_G:
+            group = f"G{g}"
+        else:
+            name = _UNSUPPORTED_G.get(int(g) if g == int(g) else g, "unsupported")
+            raise GCodeError(f"unsupported word {word} ({name})", source, lineno, word)
+        if group in groups:
+            raise GCodeError(f"{groups[group]} and {word} on one line (same modal group)", source, lineno, word)
+        groups[group] = word
+    return motion
+
+
+def _record_m_s_t(ms, vals, records, source, lineno) -> bool:
+    """Append a line's M, S and T words to ``records``; whether it ends the program (M2, M30)."""
+    end = False
+    for m, word in ms:
+        if m in _UNSUPPORTED_M:
+            raise GCodeError(f"unsupported word {word} ({_UNSUPPORTED_M[m]})", source, lineno, word)
+        records.append((lineno, word))
+        end = end or m in (2, 30)
+    for letter in ("S", "T"):
+        if letter in vals:
+            records.append((lineno, f"{letter}{vals[letter]:g}"))
+    return end
+
+
+def _line_move(st, vals, source, lineno):
+    """The move a line commands in the current modal state, or None: a tuple whose item 4 is its end (m)."""
+    tag = f"N{vals['N']:g} " if "N" in vals else ""
+    axes = {k: vals[k] for k in "XYZ" if k in vals}
+    centre = {k: vals[k] for k in "IJK" if k in vals}
+    has_arc_words = bool(centre) or "R" in vals
+    if (axes or has_arc_words) and st.motion is None:
+        raise GCodeError("axis words with no motion mode (G0, G1, G2 or G3) in effect", source, lineno)
+    if ("P" in vals and not (axes or has_arc_words)) or ("P" in vals and st.motion not in (2, 3)):
+        raise GCodeError("P (number of turns) belongs to a G2/G3 arc", source, lineno, "P")
+    if has_arc_words and st.motion not in (2, 3):
+        raise GCodeError(f"I/J/K/R words on a G{st.motion} line (arcs only)", source, lineno)
+    if not (axes or (st.motion in (2, 3) and has_arc_words)):
+        return None
+    target = st.pos.copy()
+    for k, v in axes.items():
+        i = _AXIS[k]
+        target[i] = v * st.unit if st.absolute else target[i] + v * st.unit
+    if st.motion == 0:
+        return ("rapid", lineno, tag + "G0", st.pos.copy(), target, None)
+    if st.feed is None:
+        raise GCodeError(f"no feed rate: give F before the first G{st.motion}", source, lineno, "F")
+    if st.motion == 1:
+        return ("feed", lineno, tag + "G1", st.pos.copy(), target, st.feed)
+    arc = _arc(st, target, centre, vals, source, lineno)
+    turns = vals.get("P", 1.0)
+    if turns != int(turns) or turns < 1:
+        raise GCodeError(f"P{turns:g} must be a whole number of turns >= 1", source, lineno, "P")
+    return ("arc", lineno, f"{tag}G{st.motion}", st.pos.copy(), target, st.feed, arc, st.plane, int(turns))
 
 
 def _arc(st, target, centre, vals, source, lineno):
@@ -554,102 +575,136 @@ def parse(
     ValueError
         For a bad option, or a program whose roll exceeds ``roll_limits``.
     """
+    _check_program(text, orientation)
+    F = _frame(frame, start_pose)
+    R_tool = F[:3, :3] @ _tool_rotation(tool_orientation)
+    override = _check_speeds(speed_override, rapid_speed, reorient_rate)
+    tols = _arc_tolerances(arc_tolerance, arc_relative_tolerance)
+    g0 = _start_pose(start_pose, R_tool, F)
+    moves, records, _ = _read(text, source, F[:3, :3].T @ (g0[:3, 3] - F[:3, 3]))
+    reorient = float(np.linalg.norm(se3.log(np.block([[g0[:3, :3].T @ R_tool, np.zeros((3, 1))], [0, 0, 0, 1]]))))
+    speeds = (rapid_speed * override, override, reorient_rate)
+    segments = [_segment(i, mv, F, R_tool, reorient, speeds, tols, orientation, source) for i, mv in enumerate(moves)]
+    _check_moves(text, source, segments, moves, reorient)
+    meta = {"source": source, "records": records, "orientation": orientation, "frame": F, "moves": len(moves)}
+    limits = {"acceleration": max_acceleration, "angular_acceleration": max_angular_acceleration}
+    limits |= {"max_speed": max_speed, "max_angular_speed": max_angular_speed, "blend": blend}
+    task = "position+axis" if orientation == "free-roll" else "pose"
+    path = sequence(segments, start_pose=g0, mode=mode, ramp=ramp, task=task, meta=meta, **limits)
+    path.meta["lines"] = [int(s.label.split(":")[0].split()[1]) for s in path.segments]
+    if roll_limits is not None and orientation == "screw":
+        _check_roll(path, roll_limits, source)
+    return path
+
+
+def _check_program(text, orientation) -> None:
+    """Refuse a program that is not a str and an unknown orientation."""
     if not isinstance(text, str):
         raise ArgumentTypeError(f"text must be a str (the program), got {type(text).__name__}")
     if orientation not in ORIENTATIONS:
         raise ArgumentError(f"orientation must be one of {ORIENTATIONS}, got {orientation!r}")
-    F = _frame(frame, start_pose)
+
+
+def _tool_rotation(tool_orientation) -> np.ndarray:
+    """The tool frame's axes in program axes, (3, 3): ``diag(1, -1, -1)`` by default, else checked."""
     Rt = np.diag([1.0, -1.0, -1.0]) if tool_orientation is None else np.asarray(tool_orientation, dtype=float)
     if Rt.shape != (3, 3) or not np.allclose(Rt.T @ Rt, np.eye(3), atol=1e-9) or np.linalg.det(Rt) < 0:
         raise ArgumentError(f"tool_orientation must be a rotation matrix (3, 3), got {Rt.tolist()}")
+    return Rt
+
+
+def _check_speeds(speed_override, rapid_speed, reorient_rate) -> float:
+    """The speed override as a float, after checking it and the rapid speed and reorientation rate."""
     override = float(speed_override)
     if not (math.isfinite(override) and override > 0):
         raise ArgumentError(f"speed_override must be a positive factor, got {speed_override!r}")
     for name, v in (("rapid_speed", rapid_speed), ("reorient_rate", reorient_rate)):
         if not (math.isfinite(float(v)) and float(v) > 0):
             raise ArgumentError(f"{name} must be positive and finite, got {v!r}")
+    return override
+
+
+def _arc_tolerances(arc_tolerance, arc_relative_tolerance) -> tuple[float, float]:
+    """``(absolute m, relative)`` tolerance on an arc's radii, checked non-negative."""
     tol_abs, tol_rel = float(arc_tolerance), float(arc_relative_tolerance)
     if not (tol_abs >= 0 and tol_rel >= 0):
         raise ArgumentError(f"arc tolerances must be non-negative, got {arc_tolerance!r}, {arc_relative_tolerance!r}")
-    R_tool = F[:3, :3] @ Rt
-    if start_pose is None:
-        g0 = np.eye(4)
-        g0[:3, :3] = R_tool
-        g0[:3, 3] = F[:3, 3]
-    else:
-        g0 = np.array(se3.check_pose(start_pose, "start_pose"), dtype=float)
-    start_prog = F[:3, :3].T @ (g0[:3, 3] - F[:3, 3])
-    moves, records, _ = _read(text, source, start_prog)
-    reorient = float(np.linalg.norm(se3.log(np.block([[g0[:3, :3].T @ R_tool, np.zeros((3, 1))], [0, 0, 0, 1]]))))
+    return tol_abs, tol_rel
+
+
+def _start_pose(start_pose, R_tool, F) -> np.ndarray:
+    """The tool pose at ``t = 0``: ``start_pose``, or the program origin with the tool orientation."""
+    if start_pose is not None:
+        return np.array(se3.check_pose(start_pose, "start_pose"), dtype=float)
+    g0 = np.eye(4)
+    g0[:3, :3] = R_tool
+    g0[:3, 3] = F[:3, 3]
+    return g0
+
+
+def _segment(i, mv, F, R_tool, reorient, speeds, tols, orientation, source):
+    """The segment spec of move ``i`` in the base frame.
+
+    ``speeds`` is ``(rapid speed with the override, the override, reorientation rate)``; the first
+    move turns the tool to ``R_tool`` when ``reorient`` (rad) is not negligible.
+    """
+    kind, lineno, word, start, target = mv[:5]
+    label = f"line {lineno}: {word}"
+    rapid, override, reorient_rate = speeds
+    speed = rapid if kind == "rapid" else mv[5] * override
     RF, pF = F[:3, :3], F[:3, 3]
-    segments, lines = [], []
-    for i, mv in enumerate(moves):
-        kind, lineno, word, start, target = mv[:5]
-        label = f"line {lineno}: {word}"
-        speed = (rapid_speed if kind == "rapid" else mv[5]) * override
-        to = RF @ target + pF
-        if i == 0 and reorient > 1e-9:
-            if kind == "arc":
-                raise GCodeError(
-                    "the first move is an arc but the tool is not yet in the tool orientation: start with G0/G1",
-                    source,
-                    lineno,
-                    word,
-                )
-            goal = np.eye(4)
-            goal[:3, :3], goal[:3, 3] = R_tool, to
-            segments.append(Pose(goal=goal, speed=speed, rate=reorient_rate, label=label))
-        elif kind in ("rapid", "feed"):
-            segments.append(Line(to=to, speed=speed, label=label))
-        else:
-            c2, r0, r1, ccw = mv[6]
-            a1, a2, n = _PLANES[mv[7]]
-            if abs(r1 - r0) > 5e-4 or (abs(r1 - r0) > tol_abs and abs(r1 - r0) > tol_rel * r0):
-                raise GCodeError(
-                    f"{word} arc: the start is {r0 * 1e3:.6g} mm from the centre, the end {r1 * 1e3:.6g} mm "
-                    f"(differ by {abs(r1 - r0) * 1e3:.3g} mm, beyond the tolerance)",
-                    source,
-                    lineno,
-                    word,
-                )
-            ang = _arc_angle(start, target, c2, a1, a2, ccw, mv[8])
-            centre = np.array(start, dtype=float)
-            centre[a1], centre[a2] = c2
-            axis = RF[:, n]
-            dN = target[n] - start[n]
-            pitch = dN / ang
-            cls = Arc if orientation == "screw" else ArcTranslation
-            segments.append(cls(axis=axis, point=RF @ centre + pF, angle=ang, pitch=pitch, speed=speed, label=label))
-        lines.append(lineno)
+    to = RF @ target + pF
+    if i == 0 and reorient > 1e-9:
+        if kind == "arc":
+            raise GCodeError(
+                "the first move is an arc but the tool is not yet in the tool orientation: start with G0/G1",
+                source,
+                lineno,
+                word,
+            )
+        goal = np.eye(4)
+        goal[:3, :3], goal[:3, 3] = R_tool, to
+        return Pose(goal=goal, speed=speed, rate=reorient_rate, label=label)
+    if kind in ("rapid", "feed"):
+        return Line(to=to, speed=speed, label=label)
+    c2, r0, r1, ccw = mv[6]
+    a1, a2, n = _PLANES[mv[7]]
+    tol_abs, tol_rel = tols
+    if abs(r1 - r0) > 5e-4 or (abs(r1 - r0) > tol_abs and abs(r1 - r0) > tol_rel * r0):
+        raise GCodeError(
+            f"{word} arc: the start is {r0 * 1e3:.6g} mm from the centre, the end {r1 * 1e3:.6g} mm "
+            f"(differ by {abs(r1 - r0) * 1e3:.3g} mm, beyond the tolerance)",
+            source,
+            lineno,
+            word,
+        )
+    ang = _arc_angle(start, target, c2, a1, a2, ccw, mv[8])
+    centre = np.array(start, dtype=float)
+    centre[a1], centre[a2] = c2
+    pitch = (target[n] - start[n]) / ang
+    cls = Arc if orientation == "screw" else ArcTranslation
+    return cls(axis=RF[:, n], point=RF @ centre + pF, angle=ang, pitch=pitch, speed=speed, label=label)
+
+
+def _check_moves(text, source, segments, moves, reorient) -> None:
+    """Refuse a program without motion, or whose every move ends where it starts (naming its last line)."""
     last = max(1, len(text.splitlines()))
     if not segments:
         raise GCodeError("the program has no motion", source, last)
     if all(np.allclose(mv[3], mv[4], rtol=0, atol=1e-15) and mv[0] != "arc" for mv in moves) and reorient <= 1e-9:
         raise GCodeError("the program does not move the tool (every move ends where it starts)", source, last)
-    path = sequence(
-        segments,
-        start_pose=g0,
-        mode=mode,
-        ramp=ramp,
-        acceleration=max_acceleration,
-        angular_acceleration=max_angular_acceleration,
-        max_speed=max_speed,
-        max_angular_speed=max_angular_speed,
-        blend=blend,
-        task="position+axis" if orientation == "free-roll" else "pose",
-        meta={"source": source, "records": records, "orientation": orientation, "frame": F, "moves": len(moves)},
-    )
-    path.meta["lines"] = [int(s.label.split(":")[0].split()[1]) for s in path.segments]
-    if roll_limits is not None and orientation == "screw":
-        lo, hi = (float(x) for x in roll_limits)
-        low, high = path.roll_range()
-        if low < lo - 1e-9 or high > hi + 1e-9:
-            raise ArgumentError(
-                f"{source}: with orientation='screw' the program rolls the tool about its axis from {low:.4g} to "
-                f"{high:.4g} rad ({low / (2 * np.pi):.3g} to {high / (2 * np.pi):.3g} turns), beyond the wrist's "
-                f"[{lo:.4g}, {hi:.4g}] rad: use orientation='fixed' or 'free-roll'"
-            )
-    return path
+
+
+def _check_roll(path, roll_limits, source) -> None:
+    """Refuse a path (``orientation="screw"``) that rolls the tool beyond ``roll_limits`` (rad)."""
+    lo, hi = (float(x) for x in roll_limits)
+    low, high = path.roll_range()
+    if low < lo - 1e-9 or high > hi + 1e-9:
+        raise ArgumentError(
+            f"{source}: with orientation='screw' the program rolls the tool about its axis from {low:.4g} to "
+            f"{high:.4g} rad ({low / (2 * np.pi):.3g} to {high / (2 * np.pi):.3g} turns), beyond the wrist's "
+            f"[{lo:.4g}, {hi:.4g}] rad: use orientation='fixed' or 'free-roll'"
+        )
 
 
 def _arc_angle(start, target, c2, a1, a2, ccw, turns):
