@@ -1091,27 +1091,10 @@ def plot_sweep(rows, out_dir, metric: str = "position_rms_mm") -> list[Path]:
         controllers = list(dict.fromkeys(r["controller"] for r in group))
         fig = Figure(figsize=(4.2 * len(rates) + 1.8, 4.0), layout="constrained")
         axes = fig.subplots(1, len(rates), squeeze=False, sharey=True)[0]
-        colours = [f"C{i % 10}" for i in range(len(controllers))]
-        # Laws that give the same numbers overlap: tell them apart by marker and dash too.
-        markers = ["o", "s", "^", "D", "v", "P", "*", "h"]
-        dashes = ["-", "--", "-.", ":"]
         for ax, rate in zip(axes, rates, strict=True):
-            for i, (ctrl, colour) in enumerate(zip(controllers, colours, strict=True)):
+            for i, ctrl in enumerate(controllers):
                 mine = [r for r in group if r["controller"] == ctrl and r["control_rate"] == rate]
-                masses = sorted({r["payload_mass"] for r in mine})
-                good, bad = [], []
-                for m in masses:
-                    at = [r for r in mine if r["payload_mass"] == m and np.isfinite(r[metric])]
-                    ok = [r[metric] for r in at if r["status"] == "ok"]
-                    if ok:
-                        good.append((m, float(np.median(ok))))
-                    bad += [(m, r[metric]) for r in at if r["status"] != "ok"]
-                if good:
-                    style = dict(marker=markers[i % len(markers)], linestyle=dashes[i % len(dashes)])
-                    ax.plot(*zip(*good, strict=True), color=colour, label=ctrl, ms=5, mfc="none", **style)
-                if bad:  # labelled here when the law has no finished run to draw a line through
-                    label = "_nolegend_" if good else f"{ctrl} (verdict not ok)"
-                    ax.plot(*zip(*bad, strict=True), "x", color=colour, ms=8, mew=2, label=label)
+                _sweep_line(ax, mine, metric, ctrl, i)
             ax.set_yscale("log")
             ax.set_xlabel("payload mass, kg (unknown to the model)")
             ax.set_title(f"{rate:g} Hz")
@@ -1130,6 +1113,29 @@ def plot_sweep(rows, out_dir, metric: str = "position_rms_mm") -> list[Path]:
         fig.savefig(out_dir / name, dpi=110)
         written.append(out_dir / name)
     return written
+
+
+# Laws that give the same numbers overlap: tell them apart by marker and dash too.
+_SWEEP_MARKERS = ("o", "s", "^", "D", "v", "P", "*", "h")
+_SWEEP_DASHES = ("-", "--", "-.", ":")
+
+
+def _sweep_line(ax, rows, metric: str, ctrl: str, i: int) -> None:
+    """Controller ``i``'s line through the median ``metric`` of its ok runs at each payload; crosses for the others."""
+    colour = f"C{i % 10}"
+    good, bad = [], []
+    for m in sorted({r["payload_mass"] for r in rows}):
+        at = [r for r in rows if r["payload_mass"] == m and np.isfinite(r[metric])]
+        ok = [r[metric] for r in at if r["status"] == "ok"]
+        if ok:
+            good.append((m, float(np.median(ok))))
+        bad += [(m, r[metric]) for r in at if r["status"] != "ok"]
+    if good:
+        style = dict(marker=_SWEEP_MARKERS[i % len(_SWEEP_MARKERS)], linestyle=_SWEEP_DASHES[i % len(_SWEEP_DASHES)])
+        ax.plot(*zip(*good, strict=True), color=colour, label=ctrl, ms=5, mfc="none", **style)
+    if bad:  # labelled here when the law has no finished run to draw a line through
+        label = "_nolegend_" if good else f"{ctrl} (verdict not ok)"
+        ax.plot(*zip(*bad, strict=True), "x", color=colour, ms=8, mew=2, label=label)
 
 
 class _AnimatedPanel:

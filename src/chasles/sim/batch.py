@@ -163,25 +163,7 @@ class PlantStack:
         if not robot.has_dynamics:
             raise ArgumentError(f"robot must be a SerialRobot with inertias, got {robot!r}")
         n = robot.n
-        sizes = {}
-        mass = None if payload_mass is None else se3.as_real_array(payload_mass, "payload_mass")
-        if mass is not None:
-            if mass.ndim != 1 or not np.all(np.isfinite(mass)) or np.any(mass < 0):
-                raise ArgumentError(f"payload_mass must be N finite masses >= 0 (kg), got shape {mass.shape}")
-            sizes["payload_mass"] = len(mass)
-        com = np.zeros(3) if payload_com is None else se3.as_real_array(payload_com, "payload_com")
-        if com.shape[-1:] != (3,) or com.ndim > 2 or not np.all(np.isfinite(com)):
-            raise ArgumentError(f"payload_com must be (3,) or (N, 3) finite positions (m, tool frame), got {com.shape}")
-        if com.ndim == 2:
-            sizes["payload_com"] = len(com)
-        scale = np.ones(n) if mass_scale is None else se3.as_real_array(mass_scale, "mass_scale")
-        if scale.ndim == 1 and mass_scale is not None:
-            scale = scale[:, None] * np.ones(n)
-        if scale.ndim == 2 and mass_scale is not None:
-            sizes["mass_scale"] = len(scale)
-        if scale.shape[-1] != n or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
-            raise ArgumentError(f"mass_scale must be (N,) or (N, {n}) positive factors, got shape {scale.shape}")
-        N = _broadcast(sizes) if sizes else 1
+        mass, com, scale, N = _variants(payload_mass, payload_com, mass_scale, n)
         base = fast._packed(robot)
         k = fast._k()
         links = np.repeat(base.links[None], N, axis=0)
@@ -189,27 +171,7 @@ class PlantStack:
         links[:, :, k.L_MASS] *= factor
         links[:, :, k.L_IC : k.L_IC + 6] *= factor[:, :, None]
         if mass is not None:
-            mp = np.broadcast_to(mass, (N,))
-            com_t = np.broadcast_to(com, (N, 3))
-            H = np.asarray(robot.home_pose, dtype=float)
-            p = com_t @ H[:3, :3].T + H[:3, 3]  # base frame at q = 0
-            last = links[:, -1]
-            m = last[:, k.L_MASS].copy()
-            c = last[:, k.L_COM : k.L_COM + 3].copy()
-            total = m + mp
-            new_c = (m[:, None] * c + mp[:, None] * p) / total[:, None]
-            Ic = last[:, k.L_IC : k.L_IC + 6].copy()
-            for w, d in ((m, c - new_c), (mp, p - new_c)):  # parallel axes: w (|d|^2 I - d d')
-                d2 = np.einsum("ni,ni->n", d, d)
-                Ic[:, 0] += w * (d2 - d[:, 0] ** 2)
-                Ic[:, 1] += w * (d2 - d[:, 1] ** 2)
-                Ic[:, 2] += w * (d2 - d[:, 2] ** 2)
-                Ic[:, 3] -= w * d[:, 0] * d[:, 1]
-                Ic[:, 4] -= w * d[:, 0] * d[:, 2]
-                Ic[:, 5] -= w * d[:, 1] * d[:, 2]
-            last[:, k.L_MASS] = total
-            last[:, k.L_COM : k.L_COM + 3] = new_c
-            last[:, k.L_IC : k.L_IC + 6] = Ic
+            _add_payload(links[:, -1], k, robot.home_pose, np.broadcast_to(mass, (N,)), np.broadcast_to(com, (N, 3)))
         substeps = check_substeps(substeps)
         self.robot = robot
         self.links = np.ascontiguousarray(links)
@@ -240,6 +202,51 @@ class PlantStack:
         r = self.robot
         scaled = r.replace(inertias=r.inertias * self._scale[i][:, None, None])
         return scaled if self._mass is None else with_payload(scaled, self._mass[i], self._com[i])
+
+
+def _variants(payload_mass, payload_com, mass_scale, n: int):
+    """``(mass (N,) or None, com (3,) or (N, 3), scale (n,) or (N, n), N)`` of a :class:`PlantStack`, checked."""
+    sizes = {}
+    mass = None if payload_mass is None else se3.as_real_array(payload_mass, "payload_mass")
+    if mass is not None:
+        if mass.ndim != 1 or not np.all(np.isfinite(mass)) or np.any(mass < 0):
+            raise ArgumentError(f"payload_mass must be N finite masses >= 0 (kg), got shape {mass.shape}")
+        sizes["payload_mass"] = len(mass)
+    com = np.zeros(3) if payload_com is None else se3.as_real_array(payload_com, "payload_com")
+    if com.shape[-1:] != (3,) or com.ndim > 2 or not np.all(np.isfinite(com)):
+        raise ArgumentError(f"payload_com must be (3,) or (N, 3) finite positions (m, tool frame), got {com.shape}")
+    if com.ndim == 2:
+        sizes["payload_com"] = len(com)
+    scale = np.ones(n) if mass_scale is None else se3.as_real_array(mass_scale, "mass_scale")
+    if scale.ndim == 1 and mass_scale is not None:
+        scale = scale[:, None] * np.ones(n)
+    if scale.ndim == 2 and mass_scale is not None:
+        sizes["mass_scale"] = len(scale)
+    if scale.shape[-1] != n or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+        raise ArgumentError(f"mass_scale must be (N,) or (N, {n}) positive factors, got shape {scale.shape}")
+    return mass, com, scale, _broadcast(sizes) if sizes else 1
+
+
+def _add_payload(last, k, home_pose, mp, com_t) -> None:
+    """Add point masses ``mp`` (N,) at ``com_t`` (N, 3, tool frame) to the packed last links ``last`` (N, W), in place."""
+    H = np.asarray(home_pose, dtype=float)
+    p = com_t @ H[:3, :3].T + H[:3, 3]  # base frame at q = 0
+    m = last[:, k.L_MASS].copy()
+    c = last[:, k.L_COM : k.L_COM + 3].copy()
+    total = m + mp
+    new_c = (m[:, None] * c + mp[:, None] * p) / total[:, None]
+    Ic = last[:, k.L_IC : k.L_IC + 6].copy()
+    for w, d in ((m, c - new_c), (mp, p - new_c)):  # parallel axes: w (|d|^2 I - d d')
+        d2 = np.einsum("ni,ni->n", d, d)
+        Ic[:, 0] += w * (d2 - d[:, 0] ** 2)
+        Ic[:, 1] += w * (d2 - d[:, 1] ** 2)
+        Ic[:, 2] += w * (d2 - d[:, 2] ** 2)
+        Ic[:, 3] -= w * d[:, 0] * d[:, 1]
+        Ic[:, 4] -= w * d[:, 0] * d[:, 2]
+        Ic[:, 5] -= w * d[:, 1] * d[:, 2]
+    last[:, k.L_MASS] = total
+    last[:, k.L_COM : k.L_COM + 3] = new_c
+    last[:, k.L_IC : k.L_IC + 6] = Ic
 
 
 # ------------------------------------------------------------------ result
