@@ -89,7 +89,7 @@ import numpy as np
 
 from .. import se3
 from ..errors import ArgumentError, ArgumentTypeError, ChaslesError
-from .programs import Arc, ArcTranslation, Line, Pose, sequence
+from .programs import Arc, ArcTranslation, Line, Pose, _roll_excess, sequence
 
 __all__ = ["ORIENTATIONS", "GCodeError", "load", "parse", "work_frame", "wrist_roll_limits"]
 
@@ -697,9 +697,9 @@ def _check_moves(text, source, segments, moves, reorient) -> None:
 
 def _check_roll(path, roll_limits, source) -> None:
     """Refuse a path (``orientation="screw"``) that rolls the tool beyond ``roll_limits`` (rad)."""
-    lo, hi = (float(x) for x in roll_limits)
-    low, high = path.roll_range()
-    if low < lo - 1e-9 or high > hi + 1e-9:
+    excess = _roll_excess(path, roll_limits)
+    if excess is not None:
+        low, high, lo, hi = excess
         raise ArgumentError(
             f"{source}: with orientation='screw' the program rolls the tool about its axis from {low:.4g} to "
             f"{high:.4g} rad ({low / (2 * np.pi):.3g} to {high / (2 * np.pi):.3g} turns), beyond the wrist's "

@@ -1098,6 +1098,47 @@ def sequence(
         For an empty sequence, a segment without a usable speed, or a bad
         option; the message names the segment (by index and label).
     """
+    acc, aacc, vmax, wmax, blend = _sequence_options(
+        mode, ramp, task, acceleration, angular_acceleration, max_speed, max_angular_speed, blend
+    )
+    motions = _motions(segments, _pose(start_pose, "start_pose"), vmax, wmax)
+    c, Ta, Td, stops, joins, widths = _schedule(motions, mode, ramp, blend, acc, aacc)
+    spans = _spans(motions, c, Ta, Td, ramp)
+    blends = list(zip(joins.tolist(), widths.tolist(), strict=True))
+    blends = [(j, spans[j].t0, h) for j, h in blends]
+    out = SequencePath(
+        spans,
+        mode,
+        ramp,
+        blends,
+        stops=sorted(stops),
+        task=task,
+        tool_axis=_unit(tool_axis, "tool_axis"),
+        meta=meta,
+        params={"mode": mode, "ramp": ramp, "segments": len(motions), "acceleration": acc, "blend": blend},
+    )
+    excess = None if roll_limits is None else _roll_excess(out, roll_limits)
+    if excess is not None:
+        low, high, lo, hi = excess
+        raise ArgumentError(
+            f"the sequence rolls the tool about its axis from {low:.4g} to {high:.4g} rad "
+            f"({low / (2 * math.pi):.3g} to {high / (2 * math.pi):.3g} turns), beyond the wrist's "
+            f"[{lo:.4g}, {hi:.4g}] rad"
+        )
+    return out
+
+
+def _roll_excess(path, roll_limits) -> tuple[float, float, float, float] | None:
+    """``(low, high, lo, hi)`` if the path's roll (:meth:`SequencePath.roll_range`, rad) leaves ``roll_limits``, else None."""
+    lo, hi = (float(x) for x in roll_limits)
+    low, high = path.roll_range()
+    if low < lo - 1e-9 or high > hi + 1e-9:
+        return low, high, lo, hi
+    return None
+
+
+def _sequence_options(mode, ramp, task, acceleration, angular_acceleration, max_speed, max_angular_speed, blend):
+    """The options of :func:`sequence` checked: ``(acceleration, angular_acceleration, max_speed, max_rate, blend)``."""
     if mode not in MODES:
         raise ArgumentError(f"mode must be one of {MODES}, got {mode!r}")
     if ramp not in RAMPS:
@@ -1114,7 +1155,15 @@ def sequence(
         )
     if not (isinstance(blend, str) and blend == "auto"):
         blend = _optional_positive(blend, "blend")
-    g = _pose(start_pose, "start_pose")
+    return acc, aacc, vmax, wmax, blend
+
+
+def _motions(segments, g, vmax, wmax) -> list:
+    """The segments that move, built one after the other from pose ``g``.
+
+    Each is ``(spec, motion, rate 1/T, start pose, end pose, (W0, dW0, W1, dW1))``: the normalised
+    twist and its rate at the start and end of the motion. A segment's error names it.
+    """
     if isinstance(segments, (str, bytes, dict, _Spec)) or not hasattr(segments, "__iter__"):
         raise ArgumentTypeError(
             f"segments must be a list of segments (Line, Arc, ... or dicts), got {type(segments).__name__}"
@@ -1144,6 +1193,15 @@ def sequence(
         g = g_end
     if not motions:
         raise ArgumentError("a sequence needs at least one segment that moves")
+    return motions
+
+
+def _schedule(motions, mode, ramp, blend, acc, aacc) -> tuple:
+    """Rates and ramps per segment, the stops, and the blended joins with their half-widths.
+
+    Returns ``(c, Ta, Td, stops, joins, widths)``. Blended joins that cannot be blended within the
+    acceleration limits (too little cruise on either side) become stops; each pass only adds stops.
+    """
     n = len(motions)
     c0 = np.array([mv[2] for mv in motions])
     alpha = np.array([_accel_limit(mv[1], acc, aacc) for mv in motions])
@@ -1155,8 +1213,6 @@ def sequence(
             np.array([mv[5][1] for mv in motions[1:]]),
             np.array([mv[3][:3, 3] for mv in motions[1:]]),
         )
-    # Blended joins that cannot be blended within the acceleration limits (too
-    # little cruise on either side) become stops; each pass only adds stops.
     stops = set(range(1, n)) if mode == "stop_and_go" else set()
     joins, widths = np.zeros(0, int), np.zeros(0)
     while True:
@@ -1167,6 +1223,11 @@ def sequence(
         if not new:
             break
         stops |= new
+    return c, Ta, Td, stops, joins, widths
+
+
+def _spans(motions, c, Ta, Td, ramp) -> list:
+    """One :class:`SegmentSpan` per motion, end to end in time from ``t = 0``."""
     spans = []
     t = 0.0
     for i, (spec, m, _, g0, g1, _) in enumerate(motions):
@@ -1191,26 +1252,4 @@ def sequence(
             )
         )
         t += timing.T
-    blends = list(zip(joins.tolist(), widths.tolist(), strict=True))
-    blends = [(j, spans[j].t0, h) for j, h in blends]
-    out = SequencePath(
-        spans,
-        mode,
-        ramp,
-        blends,
-        stops=sorted(stops),
-        task=task,
-        tool_axis=_unit(tool_axis, "tool_axis"),
-        meta=meta,
-        params={"mode": mode, "ramp": ramp, "segments": n, "acceleration": acc, "blend": blend},
-    )
-    if roll_limits is not None:
-        lo, hi = (float(x) for x in roll_limits)
-        low, high = out.roll_range()
-        if low < lo - 1e-9 or high > hi + 1e-9:
-            raise ArgumentError(
-                f"the sequence rolls the tool about its axis from {low:.4g} to {high:.4g} rad "
-                f"({low / (2 * math.pi):.3g} to {high / (2 * math.pi):.3g} turns), beyond the wrist's "
-                f"[{lo:.4g}, {hi:.4g}] rad"
-            )
-    return out
+    return spans
