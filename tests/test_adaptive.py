@@ -15,12 +15,10 @@ import numpy as np
 import pytest
 
 from chasles import control, dynamics, ik, models, paths, se3, simulate
+from chasles.control._bodies import _Body, _pseudo_inertia, _pseudo_inertia_map
 from chasles.control.adaptive import (
     AdaptiveScrewTrackingController,
     IntegralScrewTrackingController,
-    _Body,
-    _pseudo_inertia,
-    _pseudo_inertia_map,
     se3_left_jacobian,
 )
 from chasles.model.inertia import SpatialInertia, parameters_from_inertia
@@ -81,13 +79,13 @@ def test_left_jacobian_is_the_series_and_the_derivative_of_exp(angle):
 
 
 @pytest.mark.parametrize("adapt", ["payload", "all"])
-@pytest.mark.parametrize("method", ["numpy", "fast"])
+@pytest.mark.parametrize("method", ["numpy", "compiled"])
 def test_reference_acceleration_is_the_derivative_of_the_reference_rate(adapt, method):
     robot = puma()
     path, _ = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
     ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, adapt=adapt, method=method)
     rng = np.random.default_rng(3)
-    terms = ctrl._terms_fast if method == "fast" else ctrl._terms_numpy
+    terms = ctrl._terms_compiled if method == "compiled" else ctrl._terms_numpy
     for _ in range(3):
         q = PUMA_Q0 + rng.normal(size=6) * 0.1
         qd, t, h = rng.normal(size=6) * 0.5, rng.uniform(0.0, 3.0), 1e-5
@@ -103,7 +101,7 @@ def test_compiled_step_equals_numpy_along_a_run():
     path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
     plant = RigidBodyPlant(models.with_payload(robot, 3.0, COM))
     runs = {}
-    for method in ("numpy", "fast"):
+    for method in ("numpy", "compiled"):
         for adapt in ("payload", "all"):
             ctrl = AdaptiveScrewTrackingController(
                 robot, path, 100.0, 20.0, adapt=adapt, gamma=10.0, method=method, adapt_friction=True
@@ -111,7 +109,7 @@ def test_compiled_step_equals_numpy_along_a_run():
             res = simulate(plant, ctrl, PUMA_Q0 - 0.01, qd0, duration=0.05, control_period=1e-3)
             runs[method, adapt] = (res.tau, ctrl.theta)
     for adapt in ("payload", "all"):
-        (tau_n, th_n), (tau_f, th_f) = runs["numpy", adapt], runs["fast", adapt]
+        (tau_n, th_n), (tau_f, th_f) = runs["numpy", adapt], runs["compiled", adapt]
         np.testing.assert_allclose(tau_f, tau_n, rtol=0, atol=1e-9 * np.abs(tau_n).max())
         np.testing.assert_allclose(th_f, th_n, rtol=0, atol=1e-10 * max(1.0, np.abs(th_n).max()))
 
@@ -203,7 +201,7 @@ def test_projection_is_the_nearest_consistent_body():
         theta = rng.normal(size=10) * [2, 0.3, 0.3, 0.3, 0.1, 0.05, 0.1, 0.05, 0.05, 0.1]
         projected, compiled = theta.copy(), theta.copy()
         body.project(projected)
-        body.project(compiled, "fast")
+        body.project(compiled, "compiled")
         np.testing.assert_allclose(compiled, projected, rtol=0, atol=1e-13)
         J, Jp = _pseudo_inertia(theta, length), _pseudo_inertia(projected, length)
         lam = np.linalg.eigvalsh(Jp)
@@ -434,7 +432,7 @@ def test_singular_jacobian_raises_or_damps():
     path, _ = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
     q = np.array(PUMA_Q0)
     q[4] = 0.0  # the wrist singularity: joints 4 and 6 aligned
-    for method in ("fast", "numpy"):
+    for method in ("compiled", "numpy"):
         ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method=method)
         with pytest.raises(SingularConfigurationError, match="near-singular"):
             ctrl.torque(0.0, q, np.zeros(6))
@@ -473,7 +471,7 @@ def guarded_run(method, adapt, friction, duration=0.25):
 @pytest.mark.slow
 @pytest.mark.parametrize(("adapt", "friction"), [("payload", False), ("all", True)])
 def test_compiled_step_equals_numpy_with_limits_deadzone_rate_limit_and_projection(adapt, friction):
-    (slow, res_n), (fast, res_f) = (guarded_run(method, adapt, friction) for method in ("numpy", "fast"))
+    (slow, res_n), (fast, res_f) = (guarded_run(method, adapt, friction) for method in ("numpy", "compiled"))
     np.testing.assert_allclose(res_f.tau, res_n.tau, rtol=0, atol=1e-10 * np.abs(res_n.tau).max())
     assert len(fast.history) == len(slow.history) == slow.diagnostics.steps
     for (tf, th_f), (tn, th_n) in zip(fast.history, slow.history, strict=True):
@@ -491,7 +489,9 @@ def test_compiled_step_equals_numpy_with_limits_deadzone_rate_limit_and_projecti
 
 @pytest.mark.parametrize(("adapt", "friction"), [("payload", False), ("all", True)])
 def test_compiled_step_counts_as_numpy(adapt, friction):
-    (slow, res_n), (fast, res_f) = (guarded_run(method, adapt, friction, duration=0.15) for method in ("numpy", "fast"))
+    (slow, res_n), (fast, res_f) = (
+        guarded_run(method, adapt, friction, duration=0.15) for method in ("numpy", "compiled")
+    )
     np.testing.assert_allclose(res_f.tau, res_n.tau, rtol=0, atol=1e-10 * np.abs(res_n.tau).max())
     np.testing.assert_allclose(fast.theta, slow.theta, rtol=0, atol=1e-10 * max(1.0, np.abs(slow.theta).max()))
     assert slow.saturated_steps > 0 and slow.rate_limited_steps > 0 and slow.projected_steps > 0
@@ -516,14 +516,14 @@ def test_compiled_step_with_a_path_written_from_python_and_a_posture_from_the_fi
     path = RockingPath(g0, se3.screw([1, 0, 0], g0[:3, 3]), se3.screw([0, 1, 0], g0[:3, 3]), (0.3, 0.3), (0.3, 0.47))
     plant = RigidBodyPlant(models.with_payload(robot, 1.5, COM))
     runs = {}
-    for method in ("numpy", "fast"):
+    for method in ("numpy", "compiled"):
         ctrl = AdaptiveScrewTrackingController(
             robot, path, 100.0, 20.0, gamma=30.0, method=method, deadzone=0.05, torque_limits=40.0, record=True
         )
         res = simulate(plant, ctrl, q0 + 0.01, np.zeros(7), duration=0.1, control_period=1e-3)
         assert res.ok
         runs[method] = (res.tau, np.array([th for _, th in ctrl.history]), ctrl)
-    (tau_n, th_n, c_n), (tau_f, th_f, c_f) = runs["numpy"], runs["fast"]
+    (tau_n, th_n, c_n), (tau_f, th_f, c_f) = runs["numpy"], runs["compiled"]
     np.testing.assert_allclose(tau_f, tau_n, rtol=0, atol=1e-10 * np.abs(tau_n).max())
     np.testing.assert_allclose(th_f, th_n, rtol=0, atol=1e-10 * max(1.0, np.abs(th_n).max()))
     np.testing.assert_array_equal(c_f.null_space.posture.q_rest, q0 + 0.01)  # taken from the first q, as numpy

@@ -87,14 +87,14 @@ def case(arm):
 
 
 # --------------------------------------------------- the reference rates
-@pytest.mark.parametrize("method", ["numpy", "fast"])
+@pytest.mark.parametrize("method", ["numpy", "compiled"])
 @pytest.mark.parametrize(("arm", "task"), CASES)
 def test_reference_acceleration_is_the_derivative_of_the_reference_rate(arm, task, method):
     robot, q0 = case(arm)
     path = helix(robot, q0)
     posture = Posture(q_rest=q0 + 0.1, limit_gain=5.0, limit_margin=0.5)  # the joint-limit push acts too
     ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, task=task, null_space=posture, method=method)
-    terms = ctrl._terms_fast if method == "fast" else ctrl._terms_numpy
+    terms = ctrl._terms_compiled if method == "compiled" else ctrl._terms_numpy
     rng = np.random.default_rng(11)
     for _ in range(3):
         q = q0 + rng.normal(size=robot.n) * 0.05
@@ -112,12 +112,12 @@ def test_compiled_terms_equal_numpy(arm, task):
     robot, q0 = case(arm)
     path = helix(robot, q0)
     kw = {"task": task, "q_rest": q0 + 0.1}
-    fast = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method="fast", **kw)
+    fast = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method="compiled", **kw)
     slow = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method="numpy", **kw)
     rng = np.random.default_rng(5)
     for _ in range(4):
         q, qd, t = q0 + rng.normal(size=robot.n) * 0.1, rng.normal(size=robot.n) * 0.5, rng.uniform(0, 3)
-        for x, y in zip(fast._terms_fast(t, q, qd), slow._terms_numpy(t, q, qd), strict=True):
+        for x, y in zip(fast._terms_compiled(t, q, qd), slow._terms_numpy(t, q, qd), strict=True):
             np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * max(1.0, np.abs(y).max()))
 
 
@@ -128,7 +128,7 @@ def test_compiled_step_equals_numpy_along_a_run(arm):
     plant = RigidBodyPlant(models.with_payload(robot, MASS[arm], COM))
     for adapt in ("payload", "all"):
         runs = {}
-        for method in ("numpy", "fast"):
+        for method in ("numpy", "compiled"):
             ctrl = AdaptiveScrewTrackingController(
                 robot, path, 100.0, 20.0, adapt=adapt, gamma=10.0, method=method, adapt_friction=True
             )
@@ -136,7 +136,7 @@ def test_compiled_step_equals_numpy_along_a_run(arm):
             res = simulate(plant, ctrl, q0 - 0.005, qd0, duration=0.05, control_period=1e-3)
             assert res.ok, res.message
             runs[method] = (res.tau, ctrl.theta)
-        (tau_n, th_n), (tau_f, th_f) = runs["numpy"], runs["fast"]
+        (tau_n, th_n), (tau_f, th_f) = runs["numpy"], runs["compiled"]
         np.testing.assert_allclose(tau_f, tau_n, rtol=0, atol=1e-10 * np.abs(tau_n).max())
         np.testing.assert_allclose(th_f, th_n, rtol=0, atol=1e-10 * max(1.0, np.abs(th_n).max()))
 
@@ -406,7 +406,7 @@ def test_panda_singular_jacobian_raises_or_damps():
     robot = panda()
     q = np.zeros(7)  # the Panda stretched upright: J loses rank
     path = helix(robot, panda_q0())
-    for method in ("fast", "numpy"):
+    for method in ("compiled", "numpy"):
         ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, method=method)
         with pytest.raises(SingularConfigurationError, match="near-singular"):
             ctrl.torque(0.0, q, np.zeros(7))

@@ -345,7 +345,7 @@ def twist_laws(robot):
 @pytest.mark.parametrize("law", ["geodesic", "stabilized", "accelerating", "tracking", "task_space"])
 def test_tensor_method_agrees_with_fast_path(robot, law):
     make = twist_laws(robot)[law]
-    fast, tensor = make(method="fast"), make(method="tensor")
+    fast, tensor = make(method="compiled"), make(method="tensor")
     rng = np.random.default_rng(11)
     worst = 0.0
     for q, qd in random_states(robot, rng, 10):

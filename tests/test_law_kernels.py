@@ -1,6 +1,6 @@
 """The compiled control step of every twist law against the readable numpy path.
 
-``method="fast"`` runs a whole step in ``chasles._compiled.law_kernels``; the
+``method="compiled"`` runs a whole step in ``chasles._compiled.law_kernels``; the
 ``"numpy"`` method evaluates the same law with :mod:`chasles.model.robot`,
 :mod:`chasles.dynamics` and :mod:`chasles.se3`. They must agree to round-off
 on random states of several arms, every path timing, reduced tasks and
@@ -68,7 +68,7 @@ def _laws(robot, path, **options):
 
 def _compare(make, q0, rng, times, scale=0.15):
     """Fast and numpy torques on a sequence of random states; the largest relative difference."""
-    fast, ref = make("fast"), make("numpy")
+    fast, ref = make("compiled"), make("numpy")
     worst = 0.0
     for t in times:
         q = q0 + rng.uniform(-scale, scale, q0.shape)
@@ -157,13 +157,13 @@ def test_singular_configurations_raise_or_damp_as_the_numpy_path():
     q = q0.copy()
     q[4] = 0.0  # wrist singularity: joint axes 4 and 6 align
     path = _paths(robot.fk(q0))["helix"]
-    for method in ("fast", "numpy"):
+    for method in ("compiled", "numpy"):
         ctrl = ScrewTrackingController(robot, path, 90.0, 19.0, method=method)
         with pytest.raises(SingularConfigurationError, match=r"near-singular at q = .* smallest singular value"):
             ctrl.torque(0.0, q, np.zeros(6))
         assert ctrl.diagnostics.steps == 0
     make = lambda m: ScrewTrackingController(robot, path, 90.0, 19.0, method=m, singularity="damped")  # noqa: E731
-    fast, ref = make("fast"), make("numpy")
+    fast, ref = make("compiled"), make("numpy")
     for dq in (0.0, 2e-4, 5e-4, 0.1):
         x = q.copy()
         x[4] = dq
@@ -189,7 +189,7 @@ def test_bad_input_is_refused_with_the_name_of_the_bad_value():
         ctrl.torque(0.0, q0, [0, 0, np.inf, 0, 0, 0])
     with pytest.raises(ValueError, match=r"q must have shape .*got shape \(5,\)"):
         ctrl.torque(0.0, q0[:5], np.zeros(5))
-    for method in ("fast", "numpy"):
+    for method in ("compiled", "numpy"):
         law = StabilizedGeodesicController(robot, np.array([0, 0, 0.3, 0.1, 0, 0]), 5.0, method=method)
         with pytest.raises(ValueError, match="t must be finite, got nan"):
             law.torque(np.nan, q0, np.zeros(6))
@@ -207,11 +207,11 @@ def test_the_integral_law_in_the_step_equals_the_numpy_path_over_a_run(options):
     path = _paths(robot.fk(q0))["helix"]
     plant = RigidBodyPlant(models.with_payload(robot, 2.0, [0.0, 0.0, 0.05]))
     runs = {}
-    for method in ("fast", "numpy"):
+    for method in ("compiled", "numpy"):
         ctrl = IntegralScrewTrackingController(robot, path, 100.0, 20.0, ki=200.0, method=method, **options)
         res = simulate(plant, ctrl, q0, duration=0.4)
         runs[method] = (res, ctrl.integral, ctrl.windup_steps)
-    (a, za, wa), (b, zb, wb) = runs["fast"], runs["numpy"]
+    (a, za, wa), (b, zb, wb) = runs["compiled"], runs["numpy"]
     assert a.status == b.status == "ok"
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-13)
     np.testing.assert_allclose(za, zb, rtol=0, atol=1e-14)

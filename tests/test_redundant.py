@@ -169,7 +169,7 @@ def test_generalised_inverse_matches_pinocchio_crba_and_jacobians(inverse, rng):
         W = A if inverse == "dynamic" else np.eye(7)
         Jsharp = np.linalg.solve(W, J.T) @ np.linalg.inv(J @ np.linalg.solve(W, J.T))
         N = np.eye(7) - Jsharp @ J
-        for method in ("fast", "numpy"):
+        for method in ("compiled", "numpy"):
             ctrl = ScrewTrackingController(
                 robot, path, kp=50.0, kv=10.0, inverse=inverse, method=method, null_space=lambda t, q, qd, x=qdd0: x
             )
@@ -199,7 +199,7 @@ def test_compiled_kernel_matches_numpy_for_any_n_and_task(kinds, task, rng, rand
             robot, s, gain=2.0, task=task, inverse=inverse, method=m, singularity="damped",
             null_space=lambda t, q, qd: np.cos(q),
         )  # fmt: skip
-        taus = [make(m).torque(0.1, q, qd) for m in ("fast", "numpy", "tensor")]
+        taus = [make(m).torque(0.1, q, qd) for m in ("compiled", "numpy", "tensor")]
         scale = np.abs(taus[1]).max()
         np.testing.assert_allclose(taus[0], taus[1], rtol=0, atol=1e-11 * scale)
         np.testing.assert_allclose(taus[2], taus[1], rtol=0, atol=1e-10 * scale)

@@ -20,6 +20,9 @@ inertia-weighted generalised inverse, or ``"pseudo"``), ``null_space=``
 (:class:`Posture` by default, ``"none"``, or a callable ``qdd0(t, q, qd)``)
 on every twist law; ``task=`` and ``q_rest=`` on the joint-space baselines.
 
+Default gains, written once for every law and its callers: :mod:`chasles.control.gains`
+(``KP``, ``KV``, ``GAIN``, ``GAMMA``, ``KI``, ...).
+
 Baselines of the paper's section 4 (Spong & Vidyasagar):
 :class:`ComputedTorqueController`, :class:`InverseDynamicsController`,
 :class:`TaskSpaceInverseDynamicsController`.

@@ -20,11 +20,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import se3
+from .._compiled import adaptive_layout as ak
 from ..algorithms import dynamics
-from ..algorithms.task import TASK_COMPONENTS, TASKS, start_velocity, task_map, task_rows
-from ..errors import SingularConfigurationError
+from ..errors import ArgumentError
 from ..model.inertia import SpatialInertia, inertia_from_parameters, parameters_from_inertia
-from .base import SINGULAR_THRESHOLD, Diagnostics, check_gain, check_model, check_path
+from ..model.robot import METHODS as MODEL_METHODS
+from . import gains
+from ._bodies import gain_matrices, link_bodies, payload_body
+from ._checks import check_choice, check_gain, check_path, check_torque_limits
+from .base import SINGULAR_THRESHOLD, TaskLaw
 from .posture import Posture, check_null_space
 from .tracking import ScrewTrackingController
 
@@ -94,83 +98,6 @@ def se3_left_jacobian(e) -> np.ndarray:
     return out
 
 
-# ------------------------------------------------------- consistent bodies
-def _pseudo_inertia_map(length: float) -> np.ndarray:
-    """``L`` (10, 10): ``x = L theta`` has ``|x|^2 = |J_l|_F^2`` for the scaled pseudo-inertia.
-
-    ``J = [[S, h], [h', m]]`` with ``S = tr(Io)/2 I - Io`` (the second moment
-    of the mass distribution), scaled to ``J_l = D J D``, ``D = diag(1/l, 1/l,
-    1/l, 1)``: every entry in kg.
-    """
-    cols = [_pseudo_inertia(theta, length) for theta in np.eye(10)]
-    r2 = np.sqrt(2.0)
-    idx = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2), (0, 3), (1, 3), (2, 3), (3, 3)]
-    w = [1, 1, 1, r2, r2, r2, r2, r2, r2, 1]
-    return np.array([[wk * Jc[i, j] for Jc in cols] for (i, j), wk in zip(idx, w, strict=True)])
-
-
-def _pseudo_inertia(theta: np.ndarray, length: float) -> np.ndarray:
-    m, h = theta[0], theta[1:4]
-    Io = inertia_from_parameters(theta)[:3, :3]
-    S = 0.5 * np.trace(Io) * np.eye(3) - Io
-    J = np.empty((4, 4))
-    J[:3, :3] = S / length**2
-    J[:3, 3] = J[3, :3] = h / length
-    J[3, 3] = m
-    return J
-
-
-def _parameters_of_pseudo_inertia(J: np.ndarray, length: float) -> np.ndarray:
-    S = J[:3, :3] * length**2
-    Io = np.trace(S) * np.eye(3) - S
-    theta = np.empty(10)
-    theta[0] = J[3, 3]
-    theta[1:4] = J[:3, 3] * length
-    theta[4:] = Io[[0, 0, 1, 0, 1, 2], [0, 1, 1, 2, 2, 2]]
-    return theta
-
-
-def _project_eigenvalues(lam: np.ndarray, low: float, total: float) -> np.ndarray:
-    """Euclidean projection of ``lam`` onto ``{x >= low, sum(x) <= total}``."""
-    x = np.maximum(lam, low)
-    if x.sum() <= total:
-        return x
-    # x_i = max(lam_i - nu, low) with sum = total: water-filling on the sorted values.
-    u = np.sort(lam)[::-1]
-    for k in range(1, len(u) + 1):
-        nu = (u[:k].sum() + (len(u) - k) * low - total) / k
-        if k == len(u) or u[k] - nu <= low:
-            break
-    return np.maximum(lam - nu, low)
-
-
-@dataclass(frozen=True)
-class _Body:
-    """One adapted rigid body: its slice of the estimate and its consistent set."""
-
-    start: int
-    length: float  # m: the length scale of its pseudo-inertia
-    low: float  # kg: smallest eigenvalue of J_l allowed
-    total: float  # kg: largest trace of J_l allowed
-    L: np.ndarray  # (10, 10)
-    gamma: np.ndarray  # (10, 10): gamma (L' L)^-1
-
-    def project(self, theta: np.ndarray, method: str = "numpy") -> bool:
-        """Project ``theta[start:start+10]`` in place onto the consistent set; whether it moved."""
-        if method == "fast":
-            from .._compiled import regressor_kernels as rk
-
-            return bool(rk.project_body(theta, self.start, self.length, self.low, self.total))
-        sl = slice(self.start, self.start + 10)
-        J = _pseudo_inertia(theta[sl], self.length)
-        lam, U = np.linalg.eigh(J)
-        if lam[0] >= self.low and lam.sum() <= self.total:
-            return False
-        lam = _project_eigenvalues(lam, self.low, self.total)
-        theta[sl] = _parameters_of_pseudo_inertia((U * lam) @ U.T, self.length)
-        return True
-
-
 @dataclass(frozen=True)
 class PayloadEstimate:
     """The current estimate of the body held by the tool (tool frame).
@@ -208,7 +135,7 @@ def _payload_parameters(value) -> np.ndarray:
         return parameters_from_inertia(body.matrix)
     theta = np.asarray(value, dtype=float)
     if theta.shape != (10,) or not np.all(np.isfinite(theta)):
-        raise ValueError(
+        raise ArgumentError(
             f"payload_estimate must be None, a SpatialInertia, (mass, com[, inertia]) or 10 parameters, got {value!r}"
         )
     return theta.copy()
@@ -242,15 +169,15 @@ class RockingPath:
         self.start_pose = se3.check_pose(start_pose, "start_pose").copy()
         self.screws = np.stack([se3.check_screw(screw1, "screw1"), se3.check_screw(screw2, "screw2")])
         if self.screws.shape != (2, 6):
-            raise ValueError(f"screw1 and screw2 must have shape (6,), got {self.screws.shape}")
+            raise ArgumentError(f"screw1 and screw2 must have shape (6,), got {self.screws.shape}")
         self.amplitude = np.asarray(amplitude, dtype=float)
         self.omega = 2.0 * np.pi * np.asarray(frequency, dtype=float)
         if self.amplitude.shape != (2,) or self.omega.shape != (2,) or not np.all(np.isfinite(self.amplitude)):
-            raise ValueError(
+            raise ArgumentError(
                 f"amplitude and frequency must be two finite numbers each, got {amplitude!r}, {frequency!r}"
             )
         if np.any(self.omega <= 0) or not np.all(np.isfinite(self.omega)):
-            raise ValueError(f"frequency must be two positive numbers (Hz), got {frequency!r}")
+            raise ArgumentError(f"frequency must be two positive numbers (Hz), got {frequency!r}")
 
     def _x(self, t):
         a, w = self.amplitude, self.omega
@@ -342,7 +269,7 @@ class _PostureRate:
 
     def __init__(self, posture: Posture):
         if not posture.kd > 0:
-            raise ValueError(
+            raise ArgumentError(
                 f"the adaptive law's posture reference z = (kp (q_rest - q) + push) / kd needs kd > 0, "
                 f"got kd = {posture.kd!r}"
             )
@@ -353,20 +280,7 @@ class _PostureRate:
         self.posture.reset()
 
     def __call__(self, t: float, q: np.ndarray, qd: np.ndarray):
-        """``(z, dz/dt)``, each shape (n,), rad/s and rad/s^2.
-
-        Parameters
-        ----------
-        t : float
-            Time, s (unused).
-        q, qd : numpy.ndarray, shape (n,)
-            Measured joint coordinates and rates.
-
-        Returns
-        -------
-        tuple of numpy.ndarray
-            The reference rate and its time derivative along ``qd``.
-        """
+        """``(z, dz/dt)``, each shape (n,), rad/s and rad/s^2, at the measured ``q``, ``qd`` (``t`` unused)."""
         p = self.posture
         if p.q_rest is None:
             p.q_rest = np.array(q, dtype=float)
@@ -381,123 +295,63 @@ class _PostureRate:
 
 def _null_reference(null_space, robot):
     """The null-space reference rate as a callable ``(t, q, qd) -> (z, dz/dt)``, or ``None`` for zero."""
-    if isinstance(null_space, str) and null_space not in ("posture", "none"):
-        raise ValueError(
-            f"null_space must be 'posture', 'none', a Posture or a callable (t, q, qd) -> (z, dz/dt), "
-            f"got {null_space!r}"
-        )
-    if null_space is None or isinstance(null_space, str | Posture):
+    named = isinstance(null_space, str) and null_space in ("posture", "none")
+    if null_space is None or named or isinstance(null_space, Posture):
         task = check_null_space(null_space, robot)  # binds a Posture to the robot's limits
         return None if task is None else _PostureRate(task)
-    if callable(null_space):
+    if callable(null_space):  # (a string is not)
         return null_space
-    raise ValueError(
+    raise ArgumentError(
         f"null_space must be 'posture', 'none', a Posture or a callable (t, q, qd) -> (z, dz/dt), got {null_space!r}"
     )
 
 
 # ------------------------------------------------------------ the adaptive law
-class AdaptiveScrewTrackingController:
+class _Count:
+    """A count kept in the packed law array, where the compiled step updates it in place."""
+
+    def __init__(self, slot: int, doc: str):
+        self.slot = slot
+        self.__doc__ = doc
+
+    def __get__(self, ctrl, owner=None):
+        return self if ctrl is None else int(ctrl._law[self.slot])
+
+    def __set__(self, ctrl, value) -> None:
+        ctrl._law[self.slot] = value
+
+
+def _sliding_gains(kp, kv):
+    """``(kp, kv, lam, k)``: the gains checked, and ``lam <= k`` the roots of ``x^2 - kv x + kp``."""
+    kp_, kv_ = check_gain(kp, "kp"), check_gain(kv, "kv", allow_zero=False)
+    disc = kv_**2 - 4.0 * kp_
+    if disc < -1e-12 * kv_**2:
+        raise ArgumentError(
+            f"the adaptive law needs real poles, kv^2 >= 4 kp; got kp = {kp!r}, kv = {kv!r} "
+            f"(e.g. kv = {2 * np.sqrt(kp_):.6g} for critical damping)"
+        )
+    root = np.sqrt(max(disc, 0.0))
+    return kp_, kv_, 0.5 * (kv_ - root), 0.5 * (kv_ + root)
+
+
+class AdaptiveScrewTrackingController(TaskLaw):
     r"""Screw tracking whose model parameters are estimated online (Slotine & Li, on SE(3)).
 
-    Reference twist, sliding variable and reference joint rates, from the
-    desired motion ``g_d(t)``, ``V_d(t)`` and the pose error
-    ``e = log(E)``, ``E = g_d g^-1`` (the spatial screw carrying the tool onto
-    ``g_d``); ``W_d = Ad(E^-1) V_d`` is the desired twist carried to the tool's
-    pose::
+    The reference rates ``q_r`` come from the desired motion ``g_d(t)`` and
+    the pose error ``e = log(g_d g^-1)``: ``V_r = Ad(E^-1) V_d + lam e``
+    (``E = g_d g^-1``) for the full task, the controlled rows' references
+    for a reduced one, and ``N z`` in the null space (the posture at the
+    velocity level). With ``s = qd - q_r`` and the Slotine-Li regressor
+    ``Ya = Y(q, qd, q_r, qd_r - k s)``::
 
-        V_r   = W_d + lam e
-        dV_r/dt = Ad(E^-1) dV_d/dt + [V, W_d] + lam de/dt
-        de/dt = Jl(e)^-1 (V_d - Ad(E) V)       (exact; Jl: se3_left_jacobian)
-        q_r   = J^-1 V_r                       qd_r = J^-1 (dV_r/dt - Jdot q_r)   (= d q_r/dt)
-        s     = qd - q_r = J^-1 (V - V_r)
-
-    (``dE/dt E^-1 = V_d - Ad(E) V``, and ``d/dt Ad(E^-1) = ad(V - W_d) Ad(E^-1)``.)
-
-    Torque and adaptation, with ``Y(q, qd, x, y) theta = A(theta) y + C(q, qd;
-    theta) x + gravity(theta)`` (:func:`chasles.dynamics.slotine_li_regressor`,
-    the Christoffel ``C`` with ``dA/dt - 2 C`` skew)::
-
-        Ya = Y(q, qd, q_r, qd_r - k s)
         tau = Ya theta_hat (+ armature (qd_r - k s) + friction)
-        d theta_hat/dt = -Gamma Ya' s      (then projected, see below)
+        d theta_hat/dt = -Gamma Ya' s      (then projected onto consistent bodies)
 
-    Proof (``theta~ = theta_hat - theta``, ``Gamma`` symmetric positive-definite)::
-
-        W = 1/2 s' A(q) s + 1/2 theta~' Gamma^-1 theta~
-        A ds/dt = tau - C(q, qd) qd - g - A qd_r       (the plant)
-                = tau - C s - Y(q, qd, q_r, qd_r) theta
-        s' A ds/dt + 1/2 s' (dA/dt) s = s' (tau - Y theta)        (dA/dt - 2 C skew)
-        Ya theta = Y theta - k A(theta) s     (Ya is Y with qd_r - k s: linear in it)
-        s' (tau - Y theta) = s' Ya theta~ - k s' A s
-        dW/dt = s' Ya theta~ - k s' A s + theta~' Gamma^-1 d theta_hat/dt = -k s' A s <= 0
-
-    (the gain on ``s`` is ``k`` times the TRUE mass matrix, through the
-    regressor: no knowledge of it is needed). ``W`` is bounded and decreasing,
-    so ``s`` is square-integrable and bounded; ``ds/dt`` is bounded along a
-    bounded path away from singularities, so ``s -> 0`` (Barbalat). On
-    ``s = 0``, ``V = V_r`` and ``dE/dt E^-1 = V_d - Ad(E) V_r = -lam Ad(E) e =
-    -lam e`` (``Ad(exp e) e = e``), so ``de/dt = -lam Jl(e)^-1 e = -lam e``:
-    the pose error decays exactly as ``exp(-lam t)``. The estimate
-    converges to the true parameters only along a persistently exciting
-    motion; otherwise to a set that produces the same torques along it.
-
-    Any number of joints, any task (``n != 6``, or a reduced ``task``): the
-    controlled rows ``B = T J`` (k x n, ``T`` of
-    :meth:`~chasles.control.base.TwistLaw.task_map`: ``I`` for the full task,
-    else rows of ``Ad(g^-1)``) and a reference ``y_r(t, q)`` for them (below)
-    give the reference rates by the pseudo-inverse, plus a null-space
-    reference rate ``z(t, q)`` (the posture task)::
-
-        q_r   = z + B' mu,   (B B') mu = y_r - B z      (= B# y_r + N z; B# = B' (B B')^-1, N = I - B# B)
-        qd_r  = x + B' (B B')^-1 (dy_r/dt - dB/dt q_r - B x),   x = dz/dt + dB/dt' mu   (= d q_r/dt)
-        dB/dt = T (Jdot - ad(V) J)                      (d/dt Ad(g^-1) = -Ad(g^-1) ad(V))
-
-    (differentiate ``(B B') mu = y_r - B z`` and ``q_r = z + B' mu``). The
-    proof above used nothing of ``q_r`` but that it is a known function of
-    ``(t, q)`` whose derivative along the motion is ``qd_r``: it holds
-    unchanged for every ``n`` and task, so ``s -> 0``. On ``s = 0``, ``B qd =
-    B q_r = y_r``: the controlled rows follow their reference, and ``N (qd -
-    z) = 0``: the self-motion follows the posture reference. Full task: ``y_r
-    = V_r`` of the six-joint law, so the pose error decays as ``exp(-lam
-    t)`` as above. Reduced task (as
-    :class:`~chasles.control.ScrewTrackingController`): the tool point's
-    rows are ``R' u``, ``u = pd_d + lam (p_d - p)``, so on ``s = 0`` the point
-    error decays as ``exp(-lam t)``; two angular rows (the approach axis ``a
-    = R e_k``) are ``R' (a x (ad_d + lam (a_d - a)))``, so ``da/dt`` is ``ad_d
-    + lam (a_d - a)`` less its component along ``a`` and ``1 - a . a_d``
-    decays at ``2 lam`` near the path; one or three angular rows are those of
-    the six-joint ``V_r`` (``R' omega_r``); each row's rate is ``R' (d(.)/dt
-    - omega x (.))``.
-
-    Why the plain pseudo-inverse, not the inertia-weighted ``A^-1 B' (B A^-1
-    B')^-1`` of the other laws: ``qd_r`` must be the exact derivative of
-    ``q_r``, and the weighted inverse's derivative needs ``dA/dt`` (the
-    ``n^3`` mass-matrix derivatives at every step; with the *estimated* ``A``
-    also ``d theta_hat/dt``). The nominal model's ``A`` would serve the proof
-    too, but its dynamic consistency is that of the payload-free model, and
-    it is not needed: on ``s = 0`` the self-motion is fixed at the velocity
-    level, not by an acceleration whose reaction the tool could feel. The
-    pseudo-inverse is exact, cheap (kinematics only) and compiled. ``z``:
-    ``null_space="posture"`` is a :class:`~chasles.control.task.Posture` at
-    the velocity level, ``z = (kp (q_rest - q) + push(q)) / kd`` (the rate at
-    which its acceleration vanishes: a first-order pull toward ``q_rest`` at
-    ``kp / kd = 2.5 1/s`` with the defaults), ``dz/dt`` exact.
-
-    Friction columns (``adapt_friction``) add ``Yf(qd) phi_hat`` to the torque
-    (viscous ``qd_i``, Coulomb ``tanh(qd_i / v_i)``) and ``-Gamma_f Yf' s`` to
-    the adaptation: the same argument, with ``theta`` extended by ``phi``.
-
-    Physical consistency: each adapted body is kept in ``{J_l >= low I,
-    trace J_l <= total}``, a convex, compact set of pseudo-inertias ``J``
-    (``J >= 0`` is non-negative mass, positive semi-definite inertia and the
-    triangle inequality; Wensing, Kim & Slotine 2017): ``low = 0`` for the
-    payload (no payload is an admissible estimate), ``1e-6`` of its model
-    mass for a link (positive mass, positive-definite inertia). ``Gamma = gamma (L' L)^-1``
-    makes ``theta' Gamma^-1 theta`` the Frobenius norm of ``J_l`` over
-    ``gamma``, so the projection in that metric is an eigenvalue clip:
-    exact, and it never increases ``theta~' Gamma^-1 theta~`` (the true
-    parameters lie in the set), so ``dW/dt <= -k s' A s`` still holds.
+    ``W = s' A s / 2 + theta~' Gamma^-1 theta~ / 2`` does not increase
+    (``dW/dt = -k s' A s``), so ``s -> 0``, and on ``s = 0`` the pose error
+    decays as ``exp(-lam t)``. The closed loop, the Lyapunov function, the
+    parameter update, the reduced tasks and physical consistency are derived
+    in ``docs/theory/adaptive.md``.
 
     Parameters
     ----------
@@ -510,13 +364,15 @@ class AdaptiveScrewTrackingController:
         1/s, with ``kv^2 >= 4 kp``: ``lam`` and ``k`` are the roots of
         ``x^2 - kv x + kp`` (``lam <= k``), so that, ignoring the Coriolis
         coupling ``C s``, the linearised loop ``e'' + kv e' + kp e = 0`` is
-        screw tracking's. ``kp = 100, kv = 20``: ``lam = k = 10``.
+        screw tracking's. ``kp = 100, kv = 20``
+        (:data:`chasles.control.gains.KP`, ``KV``): ``lam = k = 10``.
     adapt : {"payload", "all"}
         ``"payload"``: the 10 parameters of a rigid body fixed to the tool
         (tool frame), the links as the model says; ``"all"``: the ``10 n``
         parameters of every link (the payload is then part of the last link).
     gamma : float
-        Adaptation gain, kg^2/J: ``Gamma = gamma (L' L)^-1`` (see above).
+        Adaptation gain, kg^2/J: ``Gamma = gamma (L' L)^-1`` (default
+        :data:`chasles.control.gains.GAMMA`).
     payload_estimate : None, SpatialInertia, (mass, com[, inertia]) or array_like (10,)
         Initial payload estimate, tool frame; default none (zero mass).
     max_payload : float
@@ -532,7 +388,8 @@ class AdaptiveScrewTrackingController:
         Also estimate each joint's viscous and Coulomb friction (``2 n``
         parameters, kept in ``[0, friction_bound]``), starting from the model's.
     gamma_friction : float
-        Their adaptation gain, (N m)^2/J.
+        Their adaptation gain, (N m)^2/J (default
+        :data:`chasles.control.gains.GAMMA_FRICTION`).
     friction_bound : float
         N m s/rad and N m.
     coulomb_velocity : float
@@ -554,34 +411,53 @@ class AdaptiveScrewTrackingController:
         m/s^2, base frame.
     friction : bool
         Cancel the model's friction (when not adapted).
-    method : {"fast", "numpy"}
-        Compiled kernels (:mod:`chasles._regressor_kernels`) or the readable
-        numpy reference; they agree to round-off.
+    method : {"compiled", "numpy"}
+        Compiled kernels (:mod:`chasles._compiled.adaptive_kernels`) or the
+        readable numpy reference; they agree to round-off.
     singularity : {"raise", "damped"}
-        As in :class:`~chasles.control.base.TwistLaw` (damped least squares
+        As in :class:`~chasles.control.base.TaskLaw` (damped least squares
         for ``q_r``, ``qd_r``; the proof then no longer holds exactly).
     threshold, damping : float
-        As in :class:`~chasles.control.base.TwistLaw`.
+        As in :class:`~chasles.control.base.TaskLaw`.
     record : bool
         Keep the estimate after every step in :attr:`history`.
     task : str or sequence, optional
         The controlled tool directions, as for
-        :class:`~chasles.control.base.TwistLaw` (default by joint count:
+        :class:`~chasles.control.base.TaskLaw` (default by joint count:
         ``"full"`` for ``n >= 6``, ``"position+axis"`` for 5 joints,
         ``"position"`` for 3-4).
     inverse : {"pseudo"}
         The generalised inverse of the reference rates: the plain
-        pseudo-inverse only (see above why); ``"dynamic"`` is refused.
+        pseudo-inverse only (its derivative needs no mass-matrix
+        derivative; see the theory page); ``"dynamic"`` is refused.
     null_space : "posture", "none", Posture or callable
         The null-space reference rate ``z`` when joints are left over:
         ``"posture"`` (default: a :class:`~chasles.control.task.Posture` with
-        its defaults, at the velocity level as above), ``"none"`` (``z = 0``:
-        the smallest ``q_r``), a ``Posture``, or a callable ``(t, q, qd) ->
-        (z, dz/dt)`` (rad/s, rad/s^2; ``z`` a function of ``t`` and ``q``
-        only and ``dz/dt`` its derivative along ``qd``, else the proof fails).
+        its defaults, at the velocity level, ``z = (kp (q_rest - q) +
+        push(q)) / kd``), ``"none"`` (``z = 0``: the smallest ``q_r``), a
+        ``Posture``, or a callable ``(t, q, qd) -> (z, dz/dt)`` (rad/s,
+        rad/s^2; ``z`` a function of ``t`` and ``q`` only and ``dz/dt`` its
+        derivative along ``qd``, else the proof fails).
     q_rest : array_like, shape (n,), optional
         The posture of ``null_space="posture"`` (default: the configuration at
         the first ``torque`` call after ``reset``).
+
+    Attributes
+    ----------
+    lam, k : float
+        Slope of the sliding surface and gain on ``s``, 1/s.
+    theta : numpy.ndarray
+        The estimate: the adapted inertial parameters, then the friction
+        ones when adapted.
+    estimate : PayloadEstimate
+        The payload that the estimate amounts to.
+    history : list of (float, numpy.ndarray)
+        With ``record=True``: ``(t, theta)`` after each step's update.
+    rate_limited_steps, projected_steps, saturated_steps : int
+        Steps whose adaptation was scaled down to ``max_rate``, whose estimate
+        was projected back into the consistent set, whose torque was clipped.
+    task_rows, controlled_directions, free_directions, redundancy, diagnostics
+        As in :class:`~chasles.control.base.TaskLaw`.
 
     Notes
     -----
@@ -589,12 +465,10 @@ class AdaptiveScrewTrackingController:
     the six-joint torque is screw tracking's at every step (``s = 0``,
     ``qd_r = qdd*``); off the path the two differ by the ``C s`` term the
     proof needs. With joints left over, on ``s = 0`` the controlled rows of
-    the two laws' accelerations agree (``B qd_r = B qdd*``, the same
-    reference), but their null-space parts differ: screw tracking's is its
-    posture acceleration ``N qdd0``, the adaptive law's the derivative of its
-    velocity-level reference. The torques then differ by ``A (qd_r -
-    qdd*)``, with ``qd_r - qdd*`` in the null space of ``B``, and are equal
-    when screw tracking is given ``qd_r`` as its null-space acceleration
+    the two laws' accelerations agree, their null-space parts differ (screw
+    tracking's posture acceleration ``N qdd0`` against the derivative of the
+    velocity-level reference), and the torques are equal when screw tracking
+    is given ``qd_r`` as its null-space acceleration
     (tests/test_adaptive_n.py).
 
     The estimate is integrated between calls by explicit Euler with the
@@ -632,6 +506,12 @@ class AdaptiveScrewTrackingController:
     """
 
     needs_pose = True
+    law_name = "adaptive screw tracking"
+    methods = MODEL_METHODS
+
+    rate_limited_steps = _Count(ak.S_RATE, "Steps whose adaptation was scaled down to ``max_rate``.")
+    projected_steps = _Count(ak.S_PROJ, "Steps whose estimate was projected back into the consistent set.")
+    saturated_steps = _Count(ak.S_SAT, "Steps whose torque was clipped to ``torque_limits`` (and did not adapt).")
 
     def __init__(
         self,
@@ -640,14 +520,14 @@ class AdaptiveScrewTrackingController:
         kp: float,
         kv: float,
         adapt: str = "payload",
-        gamma: float = 20.0,
+        gamma: float = gains.GAMMA,
         *,
         payload_estimate=None,
         max_payload: float = 10.0,
         payload_radius: float = 0.3,
         mass_factor: float = 3.0,
         adapt_friction: bool = False,
-        gamma_friction: float = 50.0,
+        gamma_friction: float = gains.GAMMA_FRICTION,
         friction_bound: float = 100.0,
         coulomb_velocity: float = 0.01,
         max_rate: float | None = None,
@@ -655,99 +535,59 @@ class AdaptiveScrewTrackingController:
         torque_limits=None,
         gravity=dynamics.GRAVITY,
         friction: bool = True,
-        method: str = "fast",
+        method: str = "compiled",
         singularity: str = "raise",
         threshold: float = SINGULAR_THRESHOLD,
-        damping: float = 0.05,
+        damping: float = gains.DAMPING,
         record: bool = False,
         task=None,
         inverse: str = "pseudo",
         null_space="posture",
         q_rest=None,
     ):
-        self.model = check_model(model)
+        super().__init__(
+            model, gravity=gravity, friction=friction, method=method, singularity=singularity,
+            threshold=threshold, damping=damping, task=task, inverse=inverse, null_space=null_space, q_rest=q_rest,
+        )  # fmt: skip
         self.path = check_path(path)
-        self.kp = check_gain(kp, "kp")
-        self.kv = check_gain(kv, "kv", allow_zero=False)
-        disc = self.kv**2 - 4.0 * self.kp
-        if disc < -1e-12 * self.kv**2:
-            raise ValueError(
-                f"the adaptive law needs real poles, kv^2 >= 4 kp; got kp = {kp!r}, kv = {kv!r} "
-                f"(e.g. kv = {2 * np.sqrt(self.kp):.6g} for critical damping)"
-            )
-        root = np.sqrt(max(disc, 0.0))
-        #: Slope of the sliding surface, 1/s, and the gain on ``s``, 1/s.
-        self.lam, self.k = 0.5 * (self.kv - root), 0.5 * (self.kv + root)
-        if adapt not in ADAPT_MODES:
-            raise ValueError(f"adapt must be one of {ADAPT_MODES}, got {adapt!r}")
-        self.adapt = adapt
+        self.kp, self.kv, self.lam, self.k = _sliding_gains(kp, kv)
+        self.adapt = check_choice(adapt, ADAPT_MODES, "adapt")
         self.gamma = check_gain(gamma, "gamma")
         self.max_payload = check_gain(max_payload, "max_payload", allow_zero=False)
         self.payload_radius = check_gain(payload_radius, "payload_radius", allow_zero=False)
         self.mass_factor = check_gain(mass_factor, "mass_factor", allow_zero=False)
         if self.mass_factor < 1.0:
-            raise ValueError(f"mass_factor must be >= 1 (the model's own links must fit), got {mass_factor!r}")
+            raise ArgumentError(f"mass_factor must be >= 1 (the model's own links must fit), got {mass_factor!r}")
         self.adapt_friction = bool(adapt_friction)
         self.gamma_friction = check_gain(gamma_friction, "gamma_friction")
         self.friction_bound = check_gain(friction_bound, "friction_bound", allow_zero=False)
         self.coulomb_velocity = check_gain(coulomb_velocity, "coulomb_velocity", allow_zero=False)
         self.max_rate = 10.0 * self.max_payload if max_rate is None else check_gain(max_rate, "max_rate", False)
         self.deadzone = check_gain(deadzone, "deadzone")
-        if torque_limits is not None:
-            lim = np.broadcast_to(np.asarray(torque_limits, dtype=float), (self.model.n,)).copy()
-            if np.any(~(lim > 0)):
-                raise ValueError(
-                    f"torque_limits must be positive (N m), one value or one per joint, got {torque_limits!r}"
-                )
-            torque_limits = lim
-        self.torque_limits = torque_limits
-        self.gravity = dynamics._check_gravity(gravity)
-        self.friction = bool(friction)
-        if method not in ("fast", "numpy"):
-            raise ValueError(f"method must be 'fast' or 'numpy', got {method!r}")
-        self.method = method
-        if singularity not in ("raise", "damped"):
-            raise ValueError(f"singularity must be 'raise' or 'damped', got {singularity!r}")
-        self.singularity = singularity
-        self.threshold = check_gain(threshold, "threshold", allow_zero=False)
-        self.damping = check_gain(damping, "damping", allow_zero=False)
+        self.torque_limits = check_torque_limits(torque_limits, self.model.n)
         self.record = bool(record)
-        self._setup_task(task, inverse, null_space, q_rest)
-        self._setup(_payload_parameters(payload_estimate))
-        self.reset()
-
-    def _setup_task(self, task, inverse, null_space, q_rest) -> None:
-        """The controlled rows, the inverse and the null-space reference (see Notes)."""
-        n = self.model.n
-        if inverse != "pseudo":
-            raise ValueError(
-                f"inverse must be 'pseudo' for the adaptive law, got {inverse!r}: its reference rates q_r use "
-                "J_t' (J_t J_t')^-1, whose derivative needs no mass-matrix derivative (see the Notes of "
-                "AdaptiveScrewTrackingController)"
-            )
-        self.inverse = inverse
-        self.task_rows = task_rows(task, n)
-        self.task = next((name for name, r in TASKS.items() if r == self.task_rows), self.task_rows)
-        self.controlled_directions = tuple(TASK_COMPONENTS[i] for i in self.task_rows)
-        self.free_directions = tuple(c for i, c in enumerate(TASK_COMPONENTS) if i not in self.task_rows)
-        self.redundancy = n - len(self.task_rows)
-        if q_rest is not None:
-            if not (isinstance(null_space, str) and null_space == "posture"):
-                raise ValueError("q_rest applies to null_space='posture' only; give a Posture(q_rest=...) instead")
-            null_space = Posture(q_rest=q_rest)
-        self.null_space = _null_reference(null_space, self.model)
-        # Six joints, six rows: the six-joint path (J^-1), unchanged.
-        self._square = n == 6 and len(self.task_rows) == 6
-        self._full = len(self.task_rows) == 6
-        self._rows = np.array(self.task_rows, dtype=np.int64)
         angular = [i for i in self.task_rows if i < 3]
         # The angular reference: 0 none, 1 the SE(3) law's rows, 2 the approach axis (free_axis).
         self._angular_mode = 2 if len(angular) == 2 else (1 if angular else 0)
         self._free_axis = next((i for i in range(3) if i not in angular), -1) if len(angular) == 2 else -1
-        self._zero = np.zeros(n)
+        self._setup(_payload_parameters(payload_estimate))
+        self.reset()
+
+    def _check_inverse(self, inverse) -> str:
+        if inverse != "pseudo":
+            raise ArgumentError(
+                f"inverse must be 'pseudo' for the adaptive law, got {inverse!r}: its reference rates q_r use "
+                "J_t' (J_t J_t')^-1, whose derivative needs no mass-matrix derivative (see "
+                "docs/theory/adaptive.md)"
+            )
+        return inverse
+
+    def _null_task(self, null_space):
+        return _null_reference(null_space, self.model)
 
     # ------------------------------------------------------------- set-up
     def _setup(self, payload0: np.ndarray) -> None:
+        """The model's arrays, the adapted bodies, the initial estimate and the gain matrices."""
         model, n = self.model, self.model.n
         self._links = model.inertial_parameters()
         # Writable contiguous copies: what the compiled kernels take.
@@ -759,30 +599,13 @@ class AdaptiveScrewTrackingController:
         self._smooth = v > 0
         self._cvel = np.where(self._smooth, v, self.coulomb_velocity)
         self._viscous, self._coulomb = np.array(model.viscous), np.array(model.coulomb)
-        tool = model.home_pose
         if self.adapt == "payload":
-            L = _pseudo_inertia_map(self.payload_radius)
-            body = _Body(0, self.payload_radius, 0.0, 2.0 * self.max_payload, L, self.gamma * np.linalg.inv(L.T @ L))
-            self._bodies = [body]
-            theta0 = payload0
+            self._bodies, theta0 = payload_body(payload0, self.payload_radius, self.max_payload, self.gamma)
         else:
-            self._bodies = []
-            theta0 = self._links.copy()
-            # The payload estimate joins the last link, moved from the tool frame to the link frame.
-            A = se3.Ad_inv(tool)
-            theta0[-10:] += parameters_from_inertia(A.T @ inertia_from_parameters(payload0) @ A)
-            for i in range(n):
-                th = self._links[10 * i : 10 * i + 10]
-                m = th[0]
-                second = float(np.trace(_pseudo_inertia(th, 1.0)[:3, :3]))  # int |r|^2 dm about the origin
-                length = max(np.sqrt(second / m), 0.05)
-                total = 2.0 * self.mass_factor * m
-                if i == n - 1:
-                    reach = np.linalg.norm(tool[:3, 3]) + self.payload_radius
-                    total += self.max_payload * (1.0 + (reach / length) ** 2)
-                L = _pseudo_inertia_map(length)
-                gamma = self.gamma * np.linalg.inv(L.T @ L)
-                self._bodies.append(_Body(10 * i, length, 1e-6 * m, total, L, gamma))
+            self._bodies, theta0 = link_bodies(
+                self._links, payload0, model.home_pose, self.gamma, self.max_payload, self.payload_radius,
+                self.mass_factor,
+            )  # fmt: skip
         self._n_inertial = len(theta0)
         if self.adapt_friction:
             f0 = np.concatenate([model.viscous, model.coulomb]) if self.friction else np.zeros(2 * n)
@@ -791,43 +614,27 @@ class AdaptiveScrewTrackingController:
         for body in self._bodies:
             body.project(theta0)
         self._theta0 = theta0
-        G = np.zeros((len(theta0), len(theta0)))
-        for body in self._bodies:
-            sl = slice(body.start, body.start + 10)
-            G[sl, sl] = body.gamma
-        if self.adapt_friction:
-            G[self._n_inertial :, self._n_inertial :] = self.gamma_friction * np.eye(2 * n)
-        self._Gamma = G
-        Lall = np.zeros((len(theta0), len(theta0)))  # theta -> the bodies' scaled pseudo-inertias (kg)
-        for body in self._bodies:
-            sl = slice(body.start, body.start + 10)
-            Lall[sl, sl] = body.L
-        self._Lall = Lall
+        friction_gain = self.gamma_friction if self.adapt_friction else None
+        self._Gamma, self._Lall = gain_matrices(self._bodies, len(theta0), self._n_inertial, friction_gain)
         self._friction_mode = 2 if self.adapt_friction else (1 if self.friction else 0)
         # Gamma^-1 for the Lyapunov function (zero gains: that block is not adapted).
-        self._Gamma_inv = np.linalg.pinv(G) if self.gamma else np.zeros_like(G)
+        self._Gamma_inv = np.linalg.pinv(self._Gamma) if self.gamma else np.zeros_like(self._Gamma)
 
     def reset(self) -> None:
         """Return to the initial estimate and forget the time of the last call and the diagnostics."""
-        reset = getattr(self.null_space, "reset", None)
-        if callable(reset):
-            reset()
-        self.diagnostics = Diagnostics()
+        super().reset()
         #: With ``record=True``: ``(t, theta)`` after each step's update.
         self.history: list[tuple[float, np.ndarray]] = []
         self._pack()
 
     # ------------------------------------------------------ the packed law
     def _pack(self) -> None:
-        """Pack the law and its state into one array (the layout of :mod:`chasles._adaptive_layout`).
+        """Pack the law and its state into one array (the layout of :mod:`chasles._compiled.adaptive_layout`).
 
         Both methods keep the estimate, the pending gradient, the clock and the
-        counters there; ``"fast"`` hands the array to one compiled call per
+        counters there; ``"compiled"`` hands the array to one compiled call per
         :meth:`torque`.
         """
-        from .._compiled import adaptive_layout as ak
-        from ..motion.paths import ScrewPath
-
         n = self.model.n
         m, nb = len(self._theta0), len(self._bodies)
         o = ak.offsets(n, m, nb)
@@ -867,8 +674,24 @@ class AdaptiveScrewTrackingController:
             law[ob + 4 : ob + 104] = body.gamma.ravel()
             law[ob + 104 : ob + 204] = body.L.ravel()
         law[o_theta : o_theta + m] = self._theta0
+        self._path_python = self._pack_path(law)
+        self._pack_null(law, slice(o_rest, o_rest + n), slice(o_plo, o_plo + n), slice(o_phi, o_phi + n))
+        self._law = law
+        self._step = None  # the compiled step, imported at the first compiled call
+        self._fast = None
+        self._slots = {
+            "theta": slice(o_theta, o_theta + m),
+            "grad": slice(o_grad, o_grad + m),
+            "rest": slice(o_rest, o_rest + n),
+            "z": slice(o_z, o_z + n),
+            "dz": slice(o_dz, o_dz + n),
+        }
+
+    def _pack_path(self, law) -> bool:
+        """Pack a :class:`~chasles.paths.ScrewPath` for the step; whether the path needs Python at every call."""
+        from ..motion.paths import ScrewPath
+
         path = self.path
-        self._path_python = False
         if type(path) is ScrewPath and path.timing in ak.TIMING_CODES:
             law[ak.A_PATH] = 1.0
             law[ak.P_TIMING] = ak.TIMING_CODES[path.timing]
@@ -876,8 +699,11 @@ class AdaptiveScrewTrackingController:
             law[ak.P_ACCELERATION] = path.acceleration
             law[ak.P_SCREW : ak.P_SCREW + 6] = path.screw
             law[ak.P_START : ak.P_START + 12] = path.start_pose[:3].ravel()
-        else:
-            self._path_python = True  # g_d, V_d, dV_d written before each call (_write_path)
+            return False
+        return True  # g_d, V_d, dV_d written before each call (_write_path)
+
+    def _pack_null(self, law, rest, lower, upper) -> None:
+        """Pack the null-space reference: none, the posture (its gains, limits and rest), or a given one."""
         ns = self.null_space
         self._posture = None
         self._null_given = False
@@ -888,34 +714,24 @@ class AdaptiveScrewTrackingController:
             law[ak.A_NULL] = ak.NULL_POSTURE
             law[ak.A_PKP], law[ak.A_PKD], law[ak.A_PLG] = p.kp, p.kd, p.limit_gain
             if p.limit_gain:
-                law[o_plo : o_plo + n], law[o_phi : o_phi + n] = p._lo, p._hi
+                law[lower], law[upper] = p._lo, p._hi
             if p.q_rest is not None:
-                law[o_rest : o_rest + n] = p.q_rest
+                law[rest] = p.q_rest
                 law[ak.S_REST_SET] = 1.0
             else:
                 self._posture = p  # given the q_rest the step takes from the first q
         else:
             law[ak.A_NULL] = ak.NULL_GIVEN
             self._null_given = True
-        self._law = law
-        self._step = None  # the compiled step, imported at the first fast call
-        self._fast = None
-        self._slots = {
-            "theta": slice(o_theta, o_theta + m),
-            "grad": slice(o_grad, o_grad + m),
-            "rest": slice(o_rest, o_rest + n),
-            "z": slice(o_z, o_z + n),
-            "dz": slice(o_dz, o_dz + n),
-        }
 
     def _set_fast(self) -> None:
         """What the common case of :meth:`torque` needs, in one tuple (``None``: per-call Python hooks)."""
         self._fast = None
-        if self.method != "fast":
+        if self.method != "compiled":
             return
-        from .._compiled import adaptive_kernels as ak
+        from .._compiled import adaptive_kernels
 
-        self._step = ak.adaptive_law_one
+        self._step = adaptive_kernels.adaptive_law_one
         hooks = self._path_python or self._null_given or self._posture is not None or self.record
         if not hooks:
             self._fast = (self._step, self._law, self.diagnostics.counts, self.model.n)
@@ -930,121 +746,24 @@ class AdaptiveScrewTrackingController:
     def theta(self, value) -> None:
         self._law[self._slots["theta"]] = value
 
-    def _count(self, slot) -> int:
-        return int(self._law[slot])
-
-    @property
-    def rate_limited_steps(self) -> int:
-        """Steps whose adaptation was scaled down to ``max_rate``."""
-        from .._compiled import adaptive_layout as ak
-
-        return self._count(ak.S_RATE)
-
-    @rate_limited_steps.setter
-    def rate_limited_steps(self, value) -> None:
-        from .._compiled import adaptive_layout as ak
-
-        self._law[ak.S_RATE] = value
-
-    @property
-    def projected_steps(self) -> int:
-        """Steps whose estimate was projected back into the consistent set."""
-        from .._compiled import adaptive_layout as ak
-
-        return self._count(ak.S_PROJ)
-
-    @projected_steps.setter
-    def projected_steps(self, value) -> None:
-        from .._compiled import adaptive_layout as ak
-
-        self._law[ak.S_PROJ] = value
-
-    @property
-    def saturated_steps(self) -> int:
-        """Steps whose torque was clipped to ``torque_limits`` (and did not adapt)."""
-        from .._compiled import adaptive_layout as ak
-
-        return self._count(ak.S_SAT)
-
-    @saturated_steps.setter
-    def saturated_steps(self, value) -> None:
-        from .._compiled import adaptive_layout as ak
-
-        self._law[ak.S_SAT] = value
-
     @property
     def _t_prev(self):
-        from .._compiled import adaptive_layout as ak
-
         return float(self._law[ak.S_T_PREV]) if self._law[ak.S_HAS_PREV] else None
 
     @_t_prev.setter
     def _t_prev(self, t) -> None:
-        from .._compiled import adaptive_layout as ak
-
         self._law[ak.S_HAS_PREV] = t is not None
         self._law[ak.S_T_PREV] = 0.0 if t is None else t
 
     @property
     def _pending(self):
-        from .._compiled import adaptive_layout as ak
-
         return self._law[self._slots["grad"]] if self._law[ak.S_PENDING] else None
 
     @_pending.setter
     def _pending(self, grad) -> None:
-        from .._compiled import adaptive_layout as ak
-
         self._law[ak.S_PENDING] = grad is not None
         if grad is not None:
             self._law[self._slots["grad"]] = grad
-
-    def task_map(self, g) -> np.ndarray:
-        """``T``, shape (k, 6): the controlled rows of the tool-frame twist as rows on the spatial twist.
-
-        Parameters
-        ----------
-        g : array_like, shape (4, 4)
-            Tool pose of the model.
-
-        Returns
-        -------
-        numpy.ndarray, shape (k, 6)
-            The identity for the full task, else the selected rows of
-            ``Ad(g^-1)`` (as :meth:`chasles.control.base.TwistLaw.task_map`).
-        """
-        return task_map(self.task_rows, g)
-
-    def joint_velocity(self, q, V) -> np.ndarray:
-        """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = J_t# T V``.
-
-        With ``V = path.twist(0)`` at a start on the path, ``s = 0`` at the
-        first call (the posture reference is zero at the start posture).
-
-        Parameters
-        ----------
-        q : array_like, shape (n,)
-            Joint coordinates, rad or m.
-        V : array_like, shape (6,)
-            Spatial twist ``(omega, v)``, rad/s and m/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n,)
-            ``J^-1 V`` on six joints with the full task, else the smallest
-            ``|qd|`` solution (``J_t# = J_t' (J_t J_t')^-1``), rad/s (m/s).
-
-        Raises
-        ------
-        ValueError
-            If ``q`` or ``V`` is malformed.
-        SingularConfigurationError
-            If the controlled rows of the Jacobian are near-singular at ``q``
-            (smallest singular value below ``threshold``).
-        """
-        return start_velocity(
-            self.model, q, V, self.task_rows, self.threshold, name=f"{type(self).__name__}.joint_velocity"
-        )
 
     # ------------------------------------------------------------- estimate
     @property
@@ -1109,38 +828,15 @@ class AdaptiveScrewTrackingController:
             The sliding variable (no state is changed).
         """
         q, qd = self._state(q, qd)
-        terms = self._terms_fast if self.method == "fast" else self._terms_numpy
+        terms = self._terms_compiled if self.method == "compiled" else self._terms_numpy
         return terms(float(t), q, qd)[0]
 
-    # ----------------------------------------------------------- the step
-    def _state(self, q, qd):
-        q, qd = np.array(q, dtype=float), np.array(qd, dtype=float)
-        n = self.model.n
-        if q.shape != (n,) or qd.shape != (n,) or not np.isfinite(q @ q + qd @ qd):
-            # the full checks, for their messages (a finite sum is a cheap test of finiteness)
-            q = self.model.check_configuration(q)
-            qd = self.model.check_configuration(qd, "qd")
-            if q.shape != (n,) or qd.shape != (n,):
-                raise ValueError(f"q and qd must have shape ({n},), got {q.shape} and {qd.shape}")
-        return q, qd
-
+    # ------------------------------------------------- the reference rates
     def _solve(self, J, b, lam2):
         # J^-1 of the six-joint full task (damped least squares near a singularity).
         if lam2 == 0.0:
             return np.linalg.solve(J, b)
         return J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), b)
-
-    def _damping2(self, q, sigma: float) -> float:
-        damped = sigma < self.threshold
-        if damped and self.singularity == "raise":
-            raise SingularConfigurationError(
-                f"the Jacobian of {self.model.name!r} is near-singular at q = {np.round(q, 6).tolist()}: "
-                f"smallest singular value {sigma:.3g} < threshold {self.threshold:.3g} "
-                "(pass singularity='damped' to continue with damped least squares)",
-                sigma_min=sigma,
-                q=q,
-            )
-        return self.damping**2 * (1.0 - (sigma / self.threshold) ** 2) if damped else 0.0
 
     def _null_rate(self, t, q, qd):
         """``(z, dz/dt)``: the null-space reference rate and its derivative (zero when none or no joint is free)."""
@@ -1150,7 +846,7 @@ class AdaptiveScrewTrackingController:
         try:
             z, dz = (np.asarray(x, dtype=float) for x in out)
         except (TypeError, ValueError):
-            raise ValueError(
+            raise ValueError(  # a broken callable, not a refused argument: it must not end a run quietly
                 f"the null-space reference must return (z, dz/dt), two arrays of shape ({self.model.n},), got {out!r}"
             ) from None
         n = self.model.n
@@ -1161,8 +857,19 @@ class AdaptiveScrewTrackingController:
             )
         return z, dz
 
+    def _pose_reference(self, t, g, V):
+        """``(V_r, dV_r/dt)`` of the full task: ``V_r = Ad(E^-1) V_d + lam e``, ``E = g_d g^-1``, ``e = log E``."""
+        p = self.path
+        E = p.pose(t) @ se3.inverse(g)
+        e = se3.log(E)
+        Vd = p.twist(t)
+        back = se3.Ad_inv(E)
+        Wd = back @ Vd
+        edot = np.linalg.solve(se3_left_jacobian(e), Vd - se3.Ad(E) @ V)
+        return Wd + self.lam * e, back @ p.twist_rate(t) + se3.bracket(V, Wd) + self.lam * edot
+
     def _task_reference(self, t, g, V):
-        """``(y_r, dy_r/dt, B, dB/dt)`` of a reduced task: the controlled rows' reference and ``B = T J`` rows."""
+        """``(y_r, dy_r/dt)``, each (6,), of a reduced task: the tool-frame rows' reference (its rows are kept)."""
         p = self.path
         gd, Vd, dVd = p.pose(t), p.twist(t), p.twist_rate(t)
         lam = self.lam
@@ -1194,47 +901,36 @@ class AdaptiveScrewTrackingController:
         y[:3], dy[:3] = R.T @ wr, R.T @ (dwr - np.cross(w, wr))
         return y, dy
 
+    def _regressors(self, q, qd, qr, qdr, sigma):
+        """``(s, a, qr, Y_links, Y_payload, sigma)`` from the reference rates: ``s = qd - q_r``, ``a = qd_r - k s``."""
+        s = qd - qr
+        a = qdr - self.k * s
+        Y = dynamics.slotine_li_regressor(self.model, q, qd, qr, a, gravity=self.gravity)
+        Yp = dynamics.slotine_li_regressor(self.model, q, qd, qr, a, gravity=self.gravity, payload=True)
+        return s, a, qr, Y, Yp, sigma
+
     def _terms_numpy(self, t, q, qd):
         """``(s, a, qr, Y_links, Y_payload, sigma)`` by the readable numpy functions."""
         if not self._square:
             return self._terms_task_numpy(t, q, qd)
         model = self.model
-        g = model.fk(q)
         J = model.jacobian(q)
-        V = J @ qd
-        E = self.path.pose(t) @ se3.inverse(g)
-        e = se3.log(E)
-        Vd = self.path.twist(t)
-        back = se3.Ad_inv(E)
-        Wd = back @ Vd
-        edot = np.linalg.solve(se3_left_jacobian(e), Vd - se3.Ad(E) @ V)
+        Vr, dVr = self._pose_reference(t, model.fk(q), J @ qd)
         sigma = float(np.linalg.svd(J, compute_uv=False)[-1])
         lam2 = self._damping2(q, sigma)
-        qr = self._solve(J, Wd + self.lam * e, lam2)
-        dVr = back @ self.path.twist_rate(t) + se3.bracket(V, Wd) + self.lam * edot
+        qr = self._solve(J, Vr, lam2)
         qdr = self._solve(J, dVr - model.jacobian_rate(q, qd) @ qr, lam2)
-        s = qd - qr
-        a = qdr - self.k * s
-        Y = dynamics.slotine_li_regressor(model, q, qd, qr, a, gravity=self.gravity)
-        Yp = dynamics.slotine_li_regressor(model, q, qd, qr, a, gravity=self.gravity, payload=True)
-        return s, a, qr, Y, Yp, sigma
+        return self._regressors(q, qd, qr, qdr, sigma)
 
     def _terms_task_numpy(self, t, q, qd):
-        """:meth:`_terms_numpy` for any joint count and task: ``q_r = z + B' mu`` (see Notes)."""
+        """:meth:`_terms_numpy` for any joint count and task: ``q_r = z + B' mu`` (docs/theory/adaptive.md)."""
         model = self.model
         g = model.fk(q)
         J = model.jacobian(q)
         V = J @ qd
         Jdot = model.jacobian_rate(q, qd)
         if self._full:
-            E = self.path.pose(t) @ se3.inverse(g)
-            e = se3.log(E)
-            Vd = self.path.twist(t)
-            back = se3.Ad_inv(E)
-            Wd = back @ Vd
-            edot = np.linalg.solve(se3_left_jacobian(e), Vd - se3.Ad(E) @ V)
-            y = Wd + self.lam * e
-            dy = back @ self.path.twist_rate(t) + se3.bracket(V, Wd) + self.lam * edot
+            y, dy = self._pose_reference(t, g, V)
             B, dB = J, Jdot
         else:
             y, dy = self._task_reference(t, g, V)
@@ -1249,13 +945,9 @@ class AdaptiveScrewTrackingController:
         qr = z + B.T @ mu
         x = dz + dB.T @ mu
         qdr = x + B.T @ np.linalg.solve(M, dy - dB @ qr - B @ x)
-        s = qd - qr
-        a = qdr - self.k * s
-        Y = dynamics.slotine_li_regressor(model, q, qd, qr, a, gravity=self.gravity)
-        Yp = dynamics.slotine_li_regressor(model, q, qd, qr, a, gravity=self.gravity, payload=True)
-        return s, a, qr, Y, Yp, sigma
+        return self._regressors(q, qd, qr, qdr, sigma)
 
-    def _terms_fast(self, t, q, qd):
+    def _terms_compiled(self, t, q, qd):
         """The same as :meth:`_terms_numpy` by one compiled call (numpy again near a singularity)."""
         from .._compiled import regressor_kernels as rk
 
@@ -1287,7 +979,11 @@ class AdaptiveScrewTrackingController:
         z, dz = self._null_rate(t, q, qd)
         return self._rows, self._angular_mode, self._free_axis, np.ascontiguousarray(z), np.ascontiguousarray(dz)
 
+    # ----------------------------------------------------------- the step
     def _refuse(self, t, t_prev):
+        # A plain ValueError, not a ChaslesError: chasles.simulate ends a run at a ChaslesError from the
+        # law (a singularity, a state it refuses) and reports it, but a decreasing clock is a misuse of
+        # the law (continuous control) that must reach the caller.
         raise ValueError(
             f"{type(self).__name__}.torque called at t = {t!r} s after t = {t_prev!r} s: the law "
             "integrates its estimate between calls, so t must not decrease (call reset() before a new run; "
@@ -1325,10 +1021,10 @@ class AdaptiveScrewTrackingController:
     def torque(self, t: float, q, qd) -> np.ndarray:
         """Joint torques for the measured state; advances the estimate to ``t`` first.
 
-        With ``method="fast"`` the whole tick (the estimate's update, the
+        With ``method="compiled"`` the whole tick (the estimate's update, the
         desired motion of a :class:`~chasles.paths.ScrewPath`, the law, the
         torque limits and :attr:`diagnostics`) is one compiled call
-        (:mod:`chasles._adaptive_kernels`).
+        (:mod:`chasles._compiled.adaptive_kernels`).
 
         Parameters
         ----------
@@ -1366,27 +1062,10 @@ class AdaptiveScrewTrackingController:
 
     def _torque_general(self, t, q, qd):
         """:meth:`torque` with input conversion, the per-call hooks, ``record`` and the numpy method."""
-        t = se3.as_real(t, "t")
-        if not np.isfinite(t):
-            raise ValueError(f"t must be finite, got {t!r}")
+        t = self._time(t)
         q, qd = self._state(q, qd)
-        if self.method == "fast":
-            law = self._law
-            if self._step is None:  # the first call after construction or reset()
-                self._set_fast()
-            if self._path_python:
-                self._write_path(t)
-            if self._null_given:
-                z, dz = self._null_rate(t, q, qd)
-                law[self._slots["z"]], law[self._slots["dz"]] = z, dz
-            tau = np.empty(self.model.n)
-            code = self._step(law, t, q, qd, tau, self.diagnostics.counts)
-            if code:
-                tau = self._compiled_failure(code, t, q, qd)
-            if self._posture is not None:  # the posture taken from the first q, for the user to see
-                self._posture.q_rest = law[self._slots["rest"]].copy()
-                self._posture = None
-                self._set_fast()
+        if self.method == "compiled":
+            tau = self._tick_compiled(t, q, qd)
         else:
             self._update(t)
             tau = self._finish(t, *self._law_numpy(t, q, qd))
@@ -1394,10 +1073,28 @@ class AdaptiveScrewTrackingController:
             self.history.append((t, self.theta.copy()))
         return tau
 
+    def _tick_compiled(self, t, q, qd):
+        """One compiled tick with the Python hooks: the path, the null-space reference, the posture's first ``q``."""
+        law = self._law
+        if self._step is None:  # the first call after construction or reset()
+            self._set_fast()
+        if self._path_python:
+            self._write_path(t)
+        if self._null_given:
+            z, dz = self._null_rate(t, q, qd)
+            law[self._slots["z"]], law[self._slots["dz"]] = z, dz
+        tau = np.empty(self.model.n)
+        code = self._step(law, t, q, qd, tau, self.diagnostics.counts)
+        if code:
+            tau = self._compiled_failure(code, t, q, qd)
+        if self._posture is not None:  # the posture taken from the first q, for the user to see
+            self._posture.q_rest = law[self._slots["rest"]].copy()
+            self._posture = None
+            self._set_fast()
+        return tau
+
     def _write_path(self, t) -> None:
         """``g_d(t)``, ``V_d``, ``dV_d`` of a path without a compiled form into the law's path slots."""
-        from .._compiled import adaptive_layout as ak
-
         law, p = self._law, self.path
         law[ak.P_GD : ak.P_GD + 12] = np.asarray(p.pose(t), dtype=float)[:3].ravel()
         law[ak.P_VD : ak.P_VD + 6] = p.twist(t)
@@ -1405,11 +1102,7 @@ class AdaptiveScrewTrackingController:
 
     def _compiled_failure(self, code, t, q, qd):
         """Raise the error that says why the compiled step returned ``code``; below the threshold, the numpy law."""
-        from .._compiled import adaptive_layout as ak
-
-        t = se3.as_real(t, "t")
-        if not np.isfinite(t):
-            raise ValueError(f"t must be finite, got {t!r}")
+        t = self._time(t)
         q, qd = self._state(q, qd)  # raises, naming a bad q or qd
         if code == ak.P_NOT_MONOTONIC:
             self._refuse(t, self._t_prev)
@@ -1482,9 +1175,11 @@ class IntegralScrewTrackingController(ScrewTrackingController):
     kp, kv : float
         As in :class:`~chasles.control.ScrewTrackingController`.
     ki : float
-        Integral gain, 1/s^3, ``0 <= ki < kp kv``.
+        Integral gain, 1/s^3, ``0 <= ki < kp kv`` (default
+        :data:`chasles.control.gains.KI`).
     integral_limit : float or array_like, shape (6,)
-        Largest ``|ki z_j|``, rad/s^2 and m/s^2, positive.
+        Largest ``|ki z_j|``, rad/s^2 and m/s^2, positive (default
+        :data:`chasles.control.gains.INTEGRAL_LIMIT`).
     torque_limits : None or array_like, shape (n,)
         N m: freeze the integral when ``|tau_i|`` would exceed them.
     **options
@@ -1494,27 +1189,32 @@ class IntegralScrewTrackingController(ScrewTrackingController):
     """
 
     def __init__(
-        self, model, path, kp: float, kv: float, ki: float = 200.0, integral_limit=50.0, torque_limits=None, **options
+        self,
+        model,
+        path,
+        kp: float,
+        kv: float,
+        ki: float = gains.KI,
+        integral_limit=gains.INTEGRAL_LIMIT,
+        torque_limits=None,
+        **options,
     ):
         super().__init__(model, path, kp, kv, **options)
         if not self._full:
-            raise ValueError(
+            raise ArgumentError(
                 f"the integral law integrates the whole pose error log(g_d g^-1) and needs the full task; got "
                 f"task={self.task!r} (free directions {self.free_directions}): use screw tracking for a reduced task"
             )
         self.ki = check_gain(ki, "ki")
         if self.ki >= self.kp * self.kv and self.ki > 0:
-            raise ValueError(f"ki must be below kp kv = {self.kp * self.kv:g} for a stable loop, got {ki!r}")
+            raise ArgumentError(f"ki must be below kp kv = {self.kp * self.kv:g} for a stable loop, got {ki!r}")
         lim = np.broadcast_to(np.asarray(integral_limit, dtype=float), (6,)).copy()
         if not np.all(np.isfinite(lim)) or np.any(lim <= 0):
-            raise ValueError(f"integral_limit must be positive and finite (one value or six), got {integral_limit!r}")
+            raise ArgumentError(
+                f"integral_limit must be positive and finite (one value or six), got {integral_limit!r}"
+            )
         self.integral_limit = lim
-        if torque_limits is not None:
-            tl = np.broadcast_to(np.asarray(torque_limits, dtype=float), (self.model.n,)).copy()
-            if np.any(~(tl > 0)):
-                raise ValueError(f"torque_limits must be positive (N m), got {torque_limits!r}")
-            torque_limits = tl
-        self.torque_limits = torque_limits
+        self.torque_limits = check_torque_limits(torque_limits, self.model.n)
         self.reset()
 
     def reset(self) -> None:
@@ -1576,16 +1276,14 @@ class IntegralScrewTrackingController(ScrewTrackingController):
                 self._z = clamped
 
     def _refuse(self, t, t_prev):
-        raise ValueError(
+        raise ValueError(  # not a ChaslesError, as the adaptive law's (chasles.simulate must not swallow it)
             f"IntegralScrewTrackingController.torque called at t = {t!r} s after t = {t_prev!r} s: "
             "the integral needs non-decreasing t (call reset() before a new run; use sampled control)"
         )
 
     def _torque_numpy(self, t, q, qd):
         """The numpy methods: advance ``z`` to ``t``, then the law (the compiled step does both itself)."""
-        t = se3.as_real(t, "t")
-        if not np.isfinite(t):
-            raise ValueError(f"t must be finite, got {t!r}")
+        t = self._time(t)
         self._advance(t)
         tau = super()._torque_numpy(t, q, qd)
         self._t_prev = t

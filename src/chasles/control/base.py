@@ -8,8 +8,8 @@ Six joints, full task (the paper's case)::
 
     qdd* = J^-1 (dV*/dt - Jdot qd)
 
-(O(n) recursive Newton-Euler plus one solve: the ``"fast"`` method with the
-compiled kernels of :mod:`chasles.fast`, the ``"numpy"`` method with the
+(O(n) recursive Newton-Euler plus one solve: the ``"compiled"`` method with
+the kernels of :mod:`chasles.fast`, the ``"numpy"`` method with the
 readable ones), or, the same number written as in the paper (the ``"tensor"``
 method)::
 
@@ -51,16 +51,27 @@ from .._compiled import api as fast
 from ..algorithms import dynamics, geometry
 from ..algorithms.geometry import SINGULAR_THRESHOLD
 from ..algorithms.task import INVERSES, TASK_COMPONENTS, TASKS, start_velocity, task_map, task_rows
-from ..errors import SingularConfigurationError
+from ..errors import ArgumentError, SingularConfigurationError
+from ..model.robot import METHODS as MODEL_METHODS
 from ..model.robot import SerialRobot
+from . import gains
+from ._checks import check_choice, check_gain, check_model
 from .posture import Posture, check_null_space
 
-__all__ = ["METHODS", "SINGULARITY_MODES", "SINGULAR_THRESHOLD", "Controller", "Diagnostics", "TwistLaw"]
+__all__ = [
+    "METHODS",
+    "SINGULARITY_MODES",
+    "SINGULAR_THRESHOLD",
+    "Controller",
+    "Diagnostics",
+    "TaskLaw",
+    "TwistLaw",
+]
 
-#: How a twist law computes its torque: ``"fast"`` (compiled kernels of
-#: :mod:`chasles.fast`), ``"numpy"`` (the same steps with the readable numpy
-#: functions) or ``"tensor"`` (the paper's ``A``, ``B``, ``C``, ``Gamma`` form).
-METHODS = ("fast", "numpy", "tensor")
+#: How a twist law computes its torque: the model's methods (:data:`chasles.model.robot.METHODS`),
+#: ``"compiled"`` (the kernels of :mod:`chasles.fast`, the default) and ``"numpy"`` (the same steps
+#: with the readable numpy functions), plus ``"tensor"`` (the paper's ``A``, ``B``, ``C``, ``Gamma`` form).
+METHODS = (*MODEL_METHODS, "tensor")
 #: What a twist law does near a singular Jacobian.
 SINGULARITY_MODES = ("raise", "damped")
 
@@ -158,34 +169,16 @@ class Diagnostics:
         c[3] += bool(damped)
 
 
-def check_model(model) -> SerialRobot:
-    """The model a controller needs: a robot (any number of joints) with inertias."""
-    if not isinstance(model, SerialRobot):
-        raise ValueError(f"model must be a SerialRobot, got {type(model).__name__}")
-    if not model.has_dynamics:
-        raise ValueError(f"model {model.name!r} has no link inertias; a controller needs its dynamics")
-    return model
+class TaskLaw(Controller):
+    """What every law on the tool's task rows shares: model, task, null space, singularities, diagnostics.
 
-
-def check_path(path):
-    """A desired motion: anything with ``pose(t)``, ``twist(t)`` and ``twist_rate(t)``."""
-    for attr in ("pose", "twist", "twist_rate"):
-        if not callable(getattr(path, attr, None)):
-            raise ValueError(f"path must have pose(t), twist(t) and twist_rate(t); {path!r} has no {attr}")
-    return path
-
-
-def check_gain(value, name: str, allow_zero: bool = True) -> float:
-    """A finite, non-negative (or positive) gain as a float."""
-    x = se3.as_real(value, name)  # refuses None, strings, complex and bools, naming the gain
-    if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
-        expected = "non-negative" if allow_zero else "positive"
-        raise ValueError(f"{name} must be a finite {expected} number, got {value!r}")
-    return x
-
-
-class TwistLaw:
-    """Base of every controller that commands ``dV*/dt`` (see the module docstring).
+    The base of :class:`TwistLaw` (the laws that command ``dV*/dt``) and of
+    :class:`~chasles.control.adaptive.AdaptiveScrewTrackingController`: the
+    checks of the model and of the options below, the controlled rows and
+    their task map (:mod:`chasles.algorithms.task`), a start velocity matched
+    to a path (:meth:`joint_velocity`), the null-space secondary task, the
+    singularity test and its damped least squares, :attr:`diagnostics` and
+    :meth:`reset`.
 
     Parameters
     ----------
@@ -195,11 +188,13 @@ class TwistLaw:
         The gravity the model assumes, m/s^2, base frame.
     friction : bool
         Cancel the model's friction.
-    method : {"fast", "numpy", "tensor"}
-        How the torque is computed (see :data:`METHODS`; they agree to round-off).
+    method : str
+        How the torque is computed, one of the class's :attr:`methods`
+        (:data:`METHODS` for a twist law; they agree to round-off):
+        ``"compiled"`` (default), ``"numpy"``, ``"tensor"``.
     singularity : {"raise", "damped"}
         Below ``threshold``: raise :class:`~chasles.SingularConfigurationError`,
-        or solve for ``qdd*`` by damped least squares with damping
+        or solve by damped least squares with damping
         ``damping * sqrt(1 - (sigma_min / threshold)^2)`` (zero at the
         threshold, so the law is continuous) and count it in
         :attr:`diagnostics`.
@@ -207,7 +202,8 @@ class TwistLaw:
         Singular-value threshold, default
         :data:`chasles.geometry.SINGULAR_THRESHOLD`.
     damping : float
-        Largest damping of the damped mode.
+        Largest damping of the damped mode (default
+        :data:`chasles.control.gains.DAMPING`).
     task : str or sequence, optional
         The tool directions controlled (:mod:`chasles.control.task`):
         ``"full"`` (default for ``n >= 6``), ``"position"``,
@@ -238,12 +234,16 @@ class TwistLaw:
         Names of the controlled and of the uncontrolled tool-frame directions.
     redundancy : int
         ``n - k``: joint directions left to the null-space task.
+    diagnostics : Diagnostics
+        What the law saw since the last :meth:`reset`.
     """
 
-    #: Whether :meth:`twist_rate` needs the tool pose ``g``.
+    #: Whether the law needs the tool pose ``g``.
     needs_pose = False
     #: Named in the singularity error message.
     law_name = "twist law"
+    #: The values ``method`` may take.
+    methods = METHODS
 
     def __init__(
         self,
@@ -251,10 +251,10 @@ class TwistLaw:
         *,
         gravity=dynamics.GRAVITY,
         friction: bool = True,
-        method: str = "fast",
+        method: str = "compiled",
         singularity: str = "raise",
         threshold: float = SINGULAR_THRESHOLD,
-        damping: float = 0.05,
+        damping: float = gains.DAMPING,
         task=None,
         inverse: str = "dynamic",
         null_space="posture",
@@ -263,14 +263,9 @@ class TwistLaw:
         self.model = check_model(model)
         self.gravity = dynamics._check_gravity(gravity)
         self.friction = bool(friction)
-        if method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-        if singularity not in SINGULARITY_MODES:
-            raise ValueError(f"singularity must be one of {SINGULARITY_MODES}, got {singularity!r}")
-        if inverse not in INVERSES:
-            raise ValueError(f"inverse must be one of {INVERSES}, got {inverse!r}")
-        self.method = method
-        self.singularity = singularity
+        self.method = check_choice(method, self.methods, "method")
+        self.singularity = check_choice(singularity, SINGULARITY_MODES, "singularity")
+        self.inverse = self._check_inverse(inverse)
         self.threshold = check_gain(threshold, "threshold", allow_zero=False)
         self.damping = check_gain(damping, "damping", allow_zero=False)
         n = self.model.n
@@ -279,29 +274,143 @@ class TwistLaw:
         self.controlled_directions = tuple(TASK_COMPONENTS[i] for i in self.task_rows)
         self.free_directions = tuple(c for i, c in enumerate(TASK_COMPONENTS) if i not in self.task_rows)
         self.redundancy = n - len(self.task_rows)
-        self.inverse = inverse
         if q_rest is not None:
             if not (isinstance(null_space, str) and null_space == "posture"):
-                raise ValueError("q_rest applies to null_space='posture' only; give a Posture(q_rest=...) instead")
+                raise ArgumentError("q_rest applies to null_space='posture' only; give a Posture(q_rest=...) instead")
             null_space = Posture(q_rest=q_rest)
-        self.null_space = check_null_space(null_space, self.model)
+        self.null_space = self._null_task(null_space)
         # The paper's case: six joints, six rows; the six-joint kernel, unchanged.
         self._square = n == 6 and len(self.task_rows) == 6
         self._full = len(self.task_rows) == 6
-        self._rows = np.eye(6)[list(self.task_rows)].copy()
-        self._zero_qdd0 = np.zeros(n)
+        self._rows = np.array(self.task_rows, dtype=np.int64)
+        self._zero = np.zeros(n)
         self._n = n
-        self._law = None  # the compiled step's packed law, made at the first torque call
-        self._convert = False  # convert q, qd before the compiled call (set when numba refused their types)
         self.diagnostics = Diagnostics()
 
+    def _check_inverse(self, inverse) -> str:
+        """The ``inverse`` option, checked (a law that offers fewer inverses overrides this)."""
+        return check_choice(inverse, INVERSES, "inverse")
+
+    def _null_task(self, null_space):
+        """The ``null_space`` option as the law uses it (a law with another kind of secondary task overrides this)."""
+        return check_null_space(null_space, self.model)
+
     def reset(self) -> None:
-        """Forget the diagnostics and a measured rest posture; repack the law at the next call."""
+        """Forget the diagnostics and a measured rest posture, before a new run."""
         self.diagnostics = Diagnostics()
-        self._law = None
         reset = getattr(self.null_space, "reset", None)
         if callable(reset):
             reset()
+
+    def task_map(self, g) -> np.ndarray:
+        """``T``, shape (k, 6): the controlled rows of the tool-frame twist as rows on the spatial twist.
+
+        Parameters
+        ----------
+        g : array_like, shape (4, 4)
+            Tool pose of the model.
+
+        Returns
+        -------
+        numpy.ndarray, shape (k, 6)
+            The identity for the full task, else the selected rows of
+            ``Ad(g^-1)`` (angular rows in tool axes; linear rows the tool
+            point's velocity in tool axes).
+        """
+        return task_map(self.task_rows, g)
+
+    def joint_velocity(self, q, V) -> np.ndarray:
+        """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = J# T V``.
+
+        A start state matched to a path (``V = path.twist(0)``) begins a run
+        without the transient of a start from rest.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint coordinates, rad or m.
+        V : array_like, shape (6,)
+            Spatial twist ``(omega, v)``, rad/s and m/s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            ``J^-1 V`` on six joints with the full task, else the solution
+            with the smallest ``qd' W qd`` (``W`` the mass matrix for
+            ``inverse="dynamic"``, else ``I``), rad/s (m/s).
+
+        Raises
+        ------
+        ValueError
+            If ``q`` or ``V`` is malformed.
+        SingularConfigurationError
+            If the controlled rows of the Jacobian are near-singular at ``q``
+            (smallest singular value below ``threshold``).
+        """
+        q = self.model.check_configuration(q)
+        weight = dynamics.mass_matrix(self.model, q) if self.inverse == "dynamic" and not self._square else None
+        return start_velocity(
+            self.model, q, V, self.task_rows, self.threshold, weight, f"{type(self).__name__}.joint_velocity"
+        )
+
+    def _state(self, q, qd):
+        # Copies: writable float64 arrays are what the compiled kernels take
+        # directly (a read-only one, e.g. a named configuration, is slow there).
+        # se3.as_real_array refuses complex (np.array(q, float) would drop the imaginary part).
+        q = np.array(se3.as_real_array(q, "q"), dtype=float)
+        qd = np.array(se3.as_real_array(qd, "qd"), dtype=float)
+        q = self.model.check_configuration(q)  # raises, naming the bad value
+        qd = self.model.check_configuration(qd, "qd")
+        n = self.model.n
+        if q.shape != (n,) or qd.shape != (n,):
+            raise ArgumentError(
+                f"q and qd must have shape ({n},) for this {n}-joint model, got {q.shape} and {qd.shape}"
+            )
+        return q, qd
+
+    @staticmethod
+    def _time(t) -> float:
+        """``t`` as a finite float, else the error that names it."""
+        t = se3.as_real(t, "t")
+        if not np.isfinite(t):
+            raise ArgumentError(f"t must be finite, got {t!r}")
+        return t
+
+    def _check_singular(self, q, sigma):
+        if self.singularity == "raise":
+            rows = "" if self._full else f" (rows {self.controlled_directions} of the tool-frame twist)"
+            raise SingularConfigurationError(
+                f"{self.law_name}: the Jacobian{rows} of {self.model.name!r} is near-singular at "
+                f"q = {np.round(q, 6).tolist()}: smallest singular value {sigma:.3g} < threshold "
+                f"{self.threshold:.3g} (pass singularity='damped' to continue with damped least squares)",
+                sigma_min=sigma,
+                q=q,
+            )
+
+    def _damping2(self, q, sigma: float) -> float:
+        """The damped least squares' ``lambda^2`` at ``sigma_min`` (0 at or above the threshold); raises there."""
+        if not sigma < self.threshold:
+            return 0.0
+        self._check_singular(q, sigma)
+        return self.damping**2 * (1.0 - (sigma / self.threshold) ** 2)
+
+
+class TwistLaw(TaskLaw):
+    """Base of every controller that commands ``dV*/dt`` (see the module docstring).
+
+    Its parameters and attributes are those of :class:`TaskLaw`, with
+    ``method`` one of :data:`METHODS` (``"compiled"``, the default,
+    ``"numpy"`` or ``"tensor"``). A subclass writes :meth:`twist_rate` (and,
+    for the compiled step, :meth:`affine_twist_rate` or :meth:`compiled_law`).
+    """
+
+    _law = None  # the compiled step's packed law, made at the first torque call
+    _convert = False  # convert q, qd before the compiled call (set when numba refused their types)
+
+    def reset(self) -> None:
+        """Forget the diagnostics and a measured rest posture; repack the law at the next call."""
+        super().reset()
+        self._law = None
 
     def twist_rate(self, t: float, g, V: np.ndarray) -> np.ndarray:
         """The commanded ``dV*/dt`` (6,) at time ``t``, tool pose ``g``, twist ``V``.
@@ -341,76 +450,14 @@ class TwistLaw:
         """
         return None
 
-    def task_map(self, g) -> np.ndarray:
-        """``T``, shape (k, 6): the controlled rows of the tool-frame twist as rows on the spatial twist.
-
-        Parameters
-        ----------
-        g : array_like, shape (4, 4)
-            Tool pose of the model.
-
-        Returns
-        -------
-        numpy.ndarray, shape (k, 6)
-            The identity for the full task, else the selected rows of
-            ``Ad(g^-1)`` (angular rows in tool axes; linear rows the tool
-            point's velocity in tool axes).
-        """
-        return task_map(self.task_rows, g)
-
-    def joint_velocity(self, q, V) -> np.ndarray:
-        """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = J# T V``.
-
-        A start state matched to a path (``V = path.twist(0)``) begins a run
-        without the transient of a start from rest.
-
-        Parameters
-        ----------
-        q : array_like, shape (n,)
-            Joint coordinates, rad or m.
-        V : array_like, shape (6,)
-            Spatial twist ``(omega, v)``, rad/s and m/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n,)
-            The solution with the smallest ``qd' W qd`` (``W`` the mass matrix
-            for ``inverse="dynamic"``, else ``I``), rad/s (m/s).
-
-        Raises
-        ------
-        ValueError
-            If ``q`` or ``V`` is malformed.
-        SingularConfigurationError
-            If the controlled rows of the Jacobian are near-singular at ``q``
-            (smallest singular value below ``threshold``).
-        """
-        q = self.model.check_configuration(q)
-        weight = dynamics.mass_matrix(self.model, q) if self.inverse == "dynamic" and not self._square else None
-        return start_velocity(
-            self.model, q, V, self.task_rows, self.threshold, weight, f"{type(self).__name__}.joint_velocity"
-        )
-
-    def _state(self, q, qd):
-        # Copies: writable float64 arrays are what the compiled kernels take
-        # directly (a read-only one, e.g. a named configuration, is slow there).
-        # se3.as_real_array refuses complex (np.array(q, float) would drop the imaginary part).
-        q = np.array(se3.as_real_array(q, "q"), dtype=float)
-        qd = np.array(se3.as_real_array(qd, "qd"), dtype=float)
-        q = self.model.check_configuration(q)  # raises, naming the bad value
-        qd = self.model.check_configuration(qd, "qd")
-        n = self.model.n
-        if q.shape != (n,) or qd.shape != (n,):
-            raise ValueError(f"q and qd must have shape ({n},) for this {n}-joint model, got {q.shape} and {qd.shape}")
-        return q, qd
-
     def _qdd0(self, t, q, qd) -> np.ndarray:
         if self.redundancy == 0 or self.null_space is None:
-            return self._zero_qdd0
+            return self._zero
         x = self.null_space(t, q, qd)
         if type(x) is not np.ndarray or x.dtype != np.float64:
             x = np.array(x, dtype=float)
         if x.shape != (self.model.n,) or not np.isfinite(x).all():
+            # a ValueError, not a ChaslesError: a broken callable must not end a chasles.simulate run quietly
             raise ValueError(
                 f"the null-space task must return {self.model.n} finite joint accelerations, got {x.tolist()}"
             )
@@ -531,7 +578,7 @@ class TwistLaw:
     def torque(self, t: float, q, qd) -> np.ndarray:
         """Joint torques, shape (n,), N m, at time ``t`` (s) for the measured ``q``, ``qd``.
 
-        With ``method="fast"`` the whole step (kinematics, the law's
+        With ``method="compiled"`` the whole step (kinematics, the law's
         ``dV*/dt``, the solve, Newton-Euler, the singular-value check and
         :attr:`diagnostics`) is one compiled call; the law's parameters are
         packed at the first call after construction or :meth:`reset`.
@@ -576,7 +623,7 @@ class TwistLaw:
     def _torque_general(self, t, q, qd):
         """:meth:`torque` with the per-call hooks, input conversion and the other methods."""
         if self._law is None:
-            if self.method != "fast":
+            if self.method != "compiled":
                 return self._torque_numpy(t, q, qd)
             self._compile()
         step, links, home, law, counts, n = self._fast
@@ -604,9 +651,7 @@ class TwistLaw:
         """Raise the error that says why the compiled step returned ``code``."""
         from .._compiled import law_kernels as lk
 
-        t = se3.as_real(t, "t")
-        if not np.isfinite(t):
-            raise ValueError(f"t must be finite, got {t!r}")
+        t = self._time(t)
         q, qd = self._state(q, qd)  # raises, naming a bad q or qd
         if code == lk.SINGULAR:
             self._check_singular(q, float(self.diagnostics.counts[lk.D_LAST]))
@@ -615,25 +660,12 @@ class TwistLaw:
     def _torque_numpy(self, t, q, qd):
         """The ``"numpy"`` and ``"tensor"`` methods: the readable reference of the compiled step."""
         q, qd = self._state(q, qd)
-        t = se3.as_real(t, "t")
-        if not np.isfinite(t):
-            raise ValueError(f"t must be finite, got {t!r}")
+        t = self._time(t)
         J = self.model.jacobian(q)
         g = self.model.fk(q) if (self.needs_pose or not self._full) else None
         dV = self.twist_rate(t, g, J @ qd)
         qdd0 = None if self._square else self._qdd0(t, q, qd)
         return self.torque_for_twist_rate(q, qd, J, dV, qdd0=qdd0, g=g)
-
-    def _check_singular(self, q, sigma):
-        if self.singularity == "raise":
-            rows = "" if self._full else f" (rows {self.controlled_directions} of the tool-frame twist)"
-            raise SingularConfigurationError(
-                f"{self.law_name}: the Jacobian{rows} of {self.model.name!r} is near-singular at "
-                f"q = {np.round(q, 6).tolist()}: smallest singular value {sigma:.3g} < threshold "
-                f"{self.threshold:.3g} (pass singularity='damped' to continue with damped least squares)",
-                sigma_min=sigma,
-                q=q,
-            )
 
     def torque_for_twist_rate(self, q, qd, J, dV, qdd0=None, g=None) -> np.ndarray:
         """The torque that makes ``T dV/dt = T dV`` for the model at ``(q, qd)``, by numpy.
@@ -676,11 +708,9 @@ class TwistLaw:
             Jt, rhs = T @ J, T @ (dV - jdqd)
         k = Jt.shape[0]
         sigma = float(np.linalg.svd(Jt, compute_uv=False)[-1])
+        lam2 = self._damping2(q, sigma)  # raises below the threshold with singularity="raise"
         damped = sigma < self.threshold
-        if damped:
-            self._check_singular(q, sigma)
         self.diagnostics.record(sigma, damped)
-        lam2 = self.damping**2 * (1.0 - (sigma / self.threshold) ** 2) if damped else 0.0
         A = dynamics.mass_matrix(model, q) if (self.method == "tensor" or not self._square) else None
         if self._square:
             if damped:

@@ -21,7 +21,9 @@ from .._compiled import api as fast
 from ..algorithms import dynamics
 from ..algorithms.ik import joint_state
 from ..algorithms.task import task_rows
-from .base import TwistLaw, check_gain, check_model, check_path
+from ..errors import ArgumentError
+from ._checks import check_gain, check_model, check_path
+from .base import Controller, TwistLaw
 
 __all__ = ["ComputedTorqueController", "InverseDynamicsController", "TaskSpaceInverseDynamicsController"]
 
@@ -32,7 +34,7 @@ class _JointTrajectory:
     def __init__(self, model, path, q_guess, ik_tol, task, q_rest):
         ik_tol = se3.as_real(ik_tol, "ik_tol")
         if not (np.isfinite(ik_tol) and ik_tol > 0):
-            raise ValueError(f"ik_tol must be a positive finite tolerance (rad and m), got {ik_tol!r}")
+            raise ArgumentError(f"ik_tol must be a positive finite tolerance (rad and m), got {ik_tol!r}")
         self.model, self.path, self.ik_tol = model, path, ik_tol
         self.q_guess0 = None if q_guess is None else model.check_configuration(q_guess, "q_guess").copy()
         self.rows = task_rows(task, model.n)
@@ -54,7 +56,7 @@ class _JointTrajectory:
         return q, qd, qdd
 
 
-class ComputedTorqueController:
+class ComputedTorqueController(Controller):
     """Open-loop computed torque: ``tau = ID(q_d(t), qd_d(t), qdd_d(t))``.
 
     The measured state is used only to seed the first inverse kinematics.
@@ -102,26 +104,11 @@ class ComputedTorqueController:
         self.task_rows = self._trajectory.rows
 
     def reset(self) -> None:
-        """Forget the inverse-kinematics warm start."""
+        # forget the inverse kinematics' warm start
         self._trajectory.reset()
 
     def torque(self, t, q, qd) -> np.ndarray:
-        """Joint torques (n,), N m; ``q``, ``qd`` only seed the first IK.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        q : array_like, shape (n,)
-            Measured joint coordinates, rad or m.
-        qd : array_like, shape (n,)
-            Measured joint rates, rad/s or m/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n,)
-            ``ID(q_d(t), qd_d(t), qdd_d(t))`` of the model, N m.
-        """
+        # ID(q_d(t), qd_d(t), qdd_d(t)); q and qd only seed the first inverse kinematics
         q = np.array(self.model.check_configuration(q), dtype=float)
         self.model.check_configuration(qd, "qd")
         q_d, qd_d, qdd_d = self._trajectory(float(t), q)
@@ -152,22 +139,7 @@ class InverseDynamicsController(ComputedTorqueController):
         self.kv = check_gain(kv, "kv")
 
     def torque(self, t, q, qd) -> np.ndarray:
-        """Joint torques (n,), N m, for the measured ``q``, ``qd``.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        q : array_like, shape (n,)
-            Measured joint coordinates, rad or m.
-        qd : array_like, shape (n,)
-            Measured joint rates, rad/s or m/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n,)
-            ``ID(q, qd, qdd*)`` of the model with the PD-corrected ``qdd*``, N m.
-        """
+        # ID(q, qd, qdd*) with the PD-corrected qdd*
         q = np.array(self.model.check_configuration(q), dtype=float)
         qd = np.array(self.model.check_configuration(qd, "qd"), dtype=float)
         q_d, qd_d, qdd_d = self._trajectory(float(t), q)

@@ -26,7 +26,9 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
-from .base import TwistLaw, check_gain
+from ..errors import ArgumentError
+from ._checks import check_gain
+from .base import TwistLaw
 
 __all__ = ["AcceleratingGeodesicController", "GeodesicController", "StabilizedGeodesicController"]
 
@@ -46,7 +48,7 @@ def _affine_law(law, r0, r1, gain):
 def _check_twist(twist) -> np.ndarray:
     s = se3.check_screw(twist, "twist")
     if s.shape != (6,):
-        raise ValueError(f"twist must have shape (6,), got {s.shape}")
+        raise ArgumentError(f"twist must have shape (6,), got {s.shape}")
     return s.astype(float).copy()
 
 
@@ -158,9 +160,9 @@ class AcceleratingGeodesicController(TwistLaw):
     def __init__(self, model, twist, acceleration: float, gain: float, **options):
         super().__init__(model, **options)
         self.twist = _check_twist(twist)
-        a = float(acceleration)
+        a = se3.as_real(acceleration, "acceleration")
         if not np.isfinite(a):
-            raise ValueError(f"acceleration must be finite, got {acceleration!r}")
+            raise ArgumentError(f"acceleration must be finite, got {acceleration!r}")
         self.acceleration = a
         self.gain = check_gain(gain, "gain", allow_zero=False)
 

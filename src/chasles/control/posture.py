@@ -12,6 +12,11 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .. import se3
+from ..errors import ArgumentError
+from . import gains
+from ._checks import check_gain
+
 __all__ = ["Posture", "check_null_space"]
 
 
@@ -37,9 +42,11 @@ class Posture:
         The posture held, rad or m. ``None``: the configuration at the first
         ``torque`` call after each ``reset`` (the start of a run).
     kp : float
-        Stiffness, 1/s^2, non-negative.
+        Stiffness, 1/s^2, non-negative (default
+        :data:`chasles.control.gains.POSTURE_KP`).
     kd : float
-        Damping, 1/s, non-negative.
+        Damping, 1/s, non-negative (default
+        :data:`chasles.control.gains.POSTURE_KD`).
     limit_gain : float
         Joint-limit push, 1/s^2 (0: none).
     limit_margin : float
@@ -47,17 +54,23 @@ class Posture:
         acts; in (0, 0.5].
     """
 
-    def __init__(self, q_rest=None, kp: float = 25.0, kd: float = 10.0, limit_gain: float = 0.0, limit_margin=0.1):
+    def __init__(
+        self,
+        q_rest=None,
+        kp: float = gains.POSTURE_KP,
+        kd: float = gains.POSTURE_KD,
+        limit_gain: float = 0.0,
+        limit_margin=0.1,
+    ):
         self.q_rest0 = None if q_rest is None else np.array(q_rest, dtype=float)
         if self.q_rest0 is not None and not np.all(np.isfinite(self.q_rest0)):
-            raise ValueError(f"q_rest must be finite, got {self.q_rest0.tolist()}")
-        for name, value in (("kp", kp), ("kd", kd), ("limit_gain", limit_gain)):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"posture {name} must be a finite non-negative number, got {value!r}")
-        if not 0.0 < float(limit_margin) <= 0.5:
-            raise ValueError(f"limit_margin must be a fraction in (0, 0.5], got {limit_margin!r}")
-        self.kp, self.kd = float(kp), float(kd)
-        self.limit_gain, self.limit_margin = float(limit_gain), float(limit_margin)
+            raise ArgumentError(f"q_rest must be finite, got {self.q_rest0.tolist()}")
+        self.kp, self.kd = check_gain(kp, "posture kp"), check_gain(kd, "posture kd")
+        self.limit_gain = check_gain(limit_gain, "posture limit_gain")
+        margin = se3.as_real(limit_margin, "limit_margin")
+        if not 0.0 < margin <= 0.5:
+            raise ArgumentError(f"limit_margin must be a fraction in (0, 0.5], got {limit_margin!r}")
+        self.limit_margin = margin
         self.q_rest = None if self.q_rest0 is None else self.q_rest0.copy()
         self._lo = self._hi = self._span = None
 
@@ -75,7 +88,7 @@ class Posture:
             ``self``.
         """
         if self.q_rest0 is not None and self.q_rest0.shape != (robot.n,):
-            raise ValueError(f"q_rest must have shape ({robot.n},), got {self.q_rest0.shape}")
+            raise ArgumentError(f"q_rest must have shape ({robot.n},), got {self.q_rest0.shape}")
         finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
         span = np.where(finite, robot.upper - robot.lower, 0.0)
         self._lo = np.where(finite, robot.lower + self.limit_margin * span, -np.inf)
@@ -129,10 +142,12 @@ def check_null_space(null_space, robot) -> Callable | None:
         return None
     if isinstance(null_space, str):
         if null_space != "posture":
-            raise ValueError(f"null_space must be 'posture', 'none' or a callable qdd0(t, q, qd), got {null_space!r}")
+            raise ArgumentError(
+                f"null_space must be 'posture', 'none' or a callable qdd0(t, q, qd), got {null_space!r}"
+            )
         return Posture().bind(robot)
     if isinstance(null_space, Posture):
         return null_space.bind(robot)
     if callable(null_space):
         return null_space
-    raise ValueError(f"null_space must be 'posture', 'none' or a callable qdd0(t, q, qd), got {null_space!r}")
+    raise ArgumentError(f"null_space must be 'posture', 'none' or a callable qdd0(t, q, qd), got {null_space!r}")

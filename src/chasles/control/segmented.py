@@ -28,7 +28,10 @@ from __future__ import annotations
 import numpy as np
 
 from .._compiled import api as fast
-from .base import TwistLaw, check_gain
+from ..errors import ArgumentError, ArgumentTypeError
+from . import gains
+from ._checks import check_choice, check_gain
+from .base import TwistLaw
 
 __all__ = ["SEQUENCE_LAWS", "SequenceController"]
 
@@ -51,11 +54,14 @@ class SequenceController(TwistLaw):
         ``gain = 0`` (pure feed-forward; ``dV/dt = 0`` on the cruise);
         ``"tracking"``: ``dV*/dt = dV_d/dt + kv (V_d - V) + kp log(g_d g^-1)``.
     gain : float
-        ``lambda`` of the stabilised law, 1/s, positive.
+        ``lambda`` of the stabilised law, 1/s, positive (default
+        :data:`chasles.control.gains.GAIN`).
     kp : float
-        Pose gain of the tracking law, 1/s^2, non-negative.
+        Pose gain of the tracking law, 1/s^2, non-negative (default
+        :data:`chasles.control.gains.KP`).
     kv : float
-        Twist gain of the tracking law, 1/s, positive.
+        Twist gain of the tracking law, 1/s, positive (default
+        :data:`chasles.control.gains.KV`).
     **options
         ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
         ``damping`` of :class:`~chasles.control.base.TwistLaw`.
@@ -79,15 +85,22 @@ class SequenceController(TwistLaw):
         If ``path`` is not a :class:`~chasles.paths.SequencePath`.
     """
 
-    def __init__(self, model, path, segment_law: str = "stabilized", gain: float = 10.0, kp=100.0, kv=20.0, **options):
+    def __init__(
+        self,
+        model,
+        path,
+        segment_law: str = "stabilized",
+        gain: float = gains.GAIN,
+        kp=gains.KP,
+        kv=gains.KV,
+        **options,
+    ):
         super().__init__(model, **options)
         if not callable(getattr(path, "segment_progress", None)) or not hasattr(path, "segments"):
-            raise TypeError(f"path must be a chasles.paths.SequencePath, got {type(path).__name__}")
-        if segment_law not in SEQUENCE_LAWS:
-            raise ValueError(f"segment_law must be one of {SEQUENCE_LAWS}, got {segment_law!r}")
-        law = segment_law
+            raise ArgumentTypeError(f"path must be a chasles.paths.SequencePath, got {type(path).__name__}")
+        law = check_choice(segment_law, SEQUENCE_LAWS, "segment_law")
         if getattr(path, "task", "pose") != "pose":
-            raise ValueError(
+            raise ArgumentError(
                 f"the path leaves the roll about the tool axis free (task={path.task!r}); this controller holds all "
                 "six directions: build the program with orientation='screw' or 'fixed', or use a law with the "
                 "task='position+axis' option"
@@ -96,7 +109,7 @@ class SequenceController(TwistLaw):
             bad = [s for s in path.segments if not s.is_screw]
             if bad:
                 s = bad[0]
-                raise ValueError(
+                raise ArgumentError(
                     f"the {law} law follows screw motions only; segment {s.index} ({s.kind}"
                     f"{', ' + s.label if s.label else ''}) is not one (a circular translation keeps the "
                     "orientation fixed): use segment_law='tracking', or orientation='screw' for G-code"
@@ -161,22 +174,3 @@ class SequenceController(TwistLaw):
             ginv[:3, :3], ginv[:3, 3] = Rt, -Rt @ g[:3, 3]
             dV = dV + self.kp * fast.log(gd @ ginv)
         return dV
-
-    def torque(self, t: float, q, qd) -> np.ndarray:
-        """Joint torques, shape (6,), N m, for the measured state at time ``t``.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        q : array_like, shape (6,)
-            Measured joint coordinates, rad or m.
-        qd : array_like, shape (6,)
-            Measured joint rates, rad/s or m/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            ``ID(q, qd, qdd*)`` of the model for the law's ``dV*/dt``, N m.
-        """
-        return super().torque(t, q, qd)

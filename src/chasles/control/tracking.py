@@ -6,7 +6,8 @@ import numpy as np
 
 from .. import se3
 from .._compiled import api as fast
-from .base import TwistLaw, check_gain, check_path
+from ._checks import check_gain, check_path
+from .base import TwistLaw
 
 __all__ = ["ScrewTrackingController"]
 
