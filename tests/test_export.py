@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from chasles import metrics, paths
+from chasles.errors import ArgumentError
 from chasles.output import export
 from chasles.sim.closed_loop import simulate
 
@@ -98,7 +99,7 @@ def test_prismatic_joints_get_metres_and_newtons(tmp_path):
     columns, _ = export.trajectory_columns(result, robot)
     j = robot.joint_names[1]
     assert {f"q_{j} [m]", f"qd_{j} [m/s]", f"tau_{j} [N]"} <= set(columns)
-    with pytest.raises(ValueError, match="has 2 joints"):
+    with pytest.raises(ArgumentError, match="has 2 joints"):
         export.trajectory_columns(SimpleNamespace(q=np.zeros((2, 3))), robot)
 
 
@@ -116,7 +117,7 @@ def test_joint_trajectory_is_ros_shaped(tmp_path, run):
         assert stamp["sec"] + 1e-9 * stamp["nanosec"] == pytest.approx(res.t[k] - res.t[0], abs=1e-9)
         np.testing.assert_array_equal(p["positions"], res.q[k])
         np.testing.assert_array_equal(p["effort"], res.tau[k])
-    with pytest.raises(ValueError, match="every must be a positive integer"):
+    with pytest.raises(ArgumentError, match="every must be a positive integer"):
         export.joint_trajectory(res, run.robot, every=0)
 
 
@@ -156,5 +157,5 @@ def test_several_runs_in_one_csv(tmp_path, run):
     assert list(back["run"]) == ["stabilised"] * m + ["second, with a comma"] * m
     np.testing.assert_array_equal(back["q"], np.concatenate([run.result.q, run.result.q]))
     np.testing.assert_array_equal(back["position_error"][:m], metrics.position_error(run.result, run.path))
-    with pytest.raises(ValueError, match="at least one run"):
+    with pytest.raises(ArgumentError, match="at least one run"):
         export.write_runs_csv(tmp_path / "x.csv", [])

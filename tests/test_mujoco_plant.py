@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from chasles import SerialRobot, SpatialInertia, dynamics, models, se3, urdf
-from chasles.errors import MissingExtraError
+from chasles.errors import ArgumentError, MissingExtraError
 from chasles.plants import RigidBodyPlant
 from chasles.sim.plants.mjcf import INTEGRATORS, mjcf_from_robot
 
@@ -347,9 +347,9 @@ def test_joint_limits_are_soft_constraints_and_can_be_switched_off():
 # --------------------------------------------------------------- bad input
 def test_helical_joint_is_refused(random_robot):
     robot = random_robot(np.random.default_rng(0), "RHR")
-    with pytest.raises(ValueError, match=r"joint 1 .* helical joints are not available in MuJoCo"):
+    with pytest.raises(ArgumentError, match=r"joint 1 .* helical joints are not available in MuJoCo"):
         mjcf_from_robot(robot, timestep=1e-3)
-    with pytest.raises(ValueError, match="helical joints are not available in MuJoCo"):
+    with pytest.raises(ArgumentError, match="helical joints are not available in MuJoCo"):
         MujocoPlant(robot)
 
 
@@ -357,24 +357,24 @@ def test_bad_torque_and_duration_are_refused():
     plant = MujocoPlant(_one_link(), timestep=1e-3, substeps=10)
     with pytest.raises(ValueError, match=r"tau must have shape \(\.\.\., 1\)"):
         plant.advance([1.0, 2.0], 1e-3)
-    with pytest.raises(ValueError, match=r"tau must have shape \(1,\)"):
+    with pytest.raises(ArgumentError, match=r"tau must have shape \(1,\)"):
         plant.advance([[1.0]], 1e-3)
     for duration in (0.0, -1e-3, float("nan")):
-        with pytest.raises(ValueError, match="duration must be positive"):
+        with pytest.raises(ArgumentError, match="duration must be positive"):
             plant.advance([1.0], duration)
-    with pytest.raises(ValueError, match=r"not a whole number of MuJoCo steps h .* 0\.0001"):
+    with pytest.raises(ArgumentError, match=r"not a whole number of MuJoCo steps h .* 0\.0001"):
         plant.advance([1.0], 1.5e-4)
 
 
 def test_bad_construction_is_refused():
-    with pytest.raises(ValueError, match="integrator must be one of"):
+    with pytest.raises(ArgumentError, match="integrator must be one of"):
         MujocoPlant(_one_link(), integrator="DOP853")
-    with pytest.raises(ValueError, match="substeps must be a positive integer, got 0"):
+    with pytest.raises(ArgumentError, match="substeps must be a positive integer, got 0"):
         MujocoPlant(_one_link(), substeps=0)
-    with pytest.raises(ValueError, match="timestep must be a positive number"):
+    with pytest.raises(ArgumentError, match="timestep must be a positive number"):
         MujocoPlant(_one_link(), timestep=-1e-3)
     kinematic = SerialRobot.from_screws([se3.screw([0, 0, 1], [0, 0, 0])], np.eye(4))
-    with pytest.raises(ValueError, match="needs link inertias"):
+    with pytest.raises(ArgumentError, match="needs link inertias"):
         MujocoPlant(kinematic)
 
 

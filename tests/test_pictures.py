@@ -21,6 +21,7 @@ pytest.importorskip("matplotlib")
 pytest.importorskip("plotly")
 
 from chasles import metrics, paths
+from chasles.errors import ArgumentError, ArgumentTypeError
 from chasles.output import plot, report
 from chasles.sim.closed_loop import SimulationResult
 
@@ -128,9 +129,9 @@ def test_path_figure_draws_meshes_and_rejects_bad_options(puma_runs, tmp_path):
     sticks = io.BytesIO()
     plot.path_figure(puma_runs, sticks, meshes=False, triad_every=False)
     assert sticks.getvalue().startswith(b"\x89PNG") and sticks.getvalue() != buf.getvalue()
-    with pytest.raises(TypeError, match=r"meshes must be None, False or a chasles\.meshes\.RobotMeshes"):
+    with pytest.raises(ArgumentTypeError, match=r"meshes must be None, False or a chasles\.meshes\.RobotMeshes"):
         plot.path_figure(puma_runs, tmp_path / "x.png", meshes="yes")
-    with pytest.raises(ValueError, match="triad_every must be a positive number of samples"):
+    with pytest.raises(ArgumentError, match="triad_every must be a positive number of samples"):
         plot.path_figure(puma_runs, tmp_path / "x.png", triad_every=0)
 
 
@@ -309,13 +310,13 @@ def test_animation_of_chosen_runs_side_by_side_and_overlaid(tmp_path, puma_runs)
         assert im.size == (round(2 * w * 30), round(h * 30))
     with Image.open(over) as im:
         assert im.size == (320, 240)
-    with pytest.raises(ValueError, match=r"no run 'nobody'; the runs are \['exact', 'off', 'drifting'\]"):
+    with pytest.raises(ArgumentError, match=r"no run 'nobody'; the runs are \['exact', 'off', 'drifting'\]"):
         plot.animate(puma_runs, tmp_path / "x.gif", select="nobody")
-    with pytest.raises(ValueError, match="speed must be a positive number"):
+    with pytest.raises(ArgumentError, match="speed must be a positive number"):
         plot.animate(puma_runs, tmp_path / "x.gif", speed=0)
-    with pytest.raises(ValueError, match=r"size must be \(width, height\) in pixels"):
+    with pytest.raises(ArgumentError, match=r"size must be \(width, height\) in pixels"):
         plot.animate(puma_runs, tmp_path / "x.gif", size=(320,))
-    with pytest.raises(ValueError, match="layout must be 'side' or 'overlay'"):
+    with pytest.raises(ArgumentError, match="layout must be 'side' or 'overlay'"):
         plot.animate(puma_runs, tmp_path / "x.gif", layout="grid")
 
 

@@ -18,6 +18,7 @@ import scipy.linalg
 import chasles
 from chasles import dynamics, models, paths
 from chasles.control import ScrewTrackingController
+from chasles.errors import ArgumentError
 from chasles.plants import RigidBodyPlant
 from chasles.sim.batch import PlantStack, simulate_batch
 from chasles.sim.plants.rigid_body import AUTO_STEP_RATE, RK4_STABILITY, rk4_substeps
@@ -122,7 +123,7 @@ def test_auto_substeps_integrate_a_stiff_wrist_as_radau_does():
 def test_one_step_of_1_ms_is_refused_for_a_stiff_wrist():
     # it was the default, and it diverges: h lambda = 15
     robot = xarm7()
-    with pytest.raises(ValueError, match=r"RK4 step of 1 ms is unstable .* needs at least 6 substeps"):
+    with pytest.raises(ArgumentError, match=r"RK4 step of 1 ms is unstable .* needs at least 6 substeps"):
         _open_loop(RigidBodyPlant(robot, substeps=1), Q_XARM, [np.zeros(7)], 1e-3)
 
 
@@ -145,7 +146,7 @@ def test_simulate_refuses_an_unstable_step_before_the_law_runs():
     calls = []
     torque = ctrl.torque
     ctrl.torque = lambda t, q, qd: (calls.append(t), torque(t, q, qd))[1]
-    with pytest.raises(ValueError, match=r"unstable for 'UF_ROBOT'.* at least 3 substeps, substeps='auto' takes 6"):
+    with pytest.raises(ArgumentError, match=r"unstable for 'UF_ROBOT'.* at least 3 substeps, substeps='auto' takes 6"):
         chasles.simulate(RigidBodyPlant(robot, substeps=2), ctrl, Q_XARM, None, duration=0.1, control_period=5e-4)
     assert calls == []
     # a robot as the plant takes the automatic steps and runs
@@ -166,11 +167,11 @@ def test_simulate_batch_takes_the_steps_simulate_takes():
         assert alone.status == runs.status[i] == "ok"
         # the same steps: one more or fewer changes q by about 1e-9 rad (the stiff mode's RK4 error)
         np.testing.assert_allclose(runs.result(i).q, alone.q, rtol=0, atol=1e-13)
-    with pytest.raises(ValueError, match=r"unstable for run 0 \('UF_ROBOT'\)"):
+    with pytest.raises(ArgumentError, match=r"unstable for run 0 \('UF_ROBOT'\)"):
         simulate_batch(PlantStack(robot, payload_mass=[0.0, 0.3], substeps=1), ctrl, Q_XARM, qd0, duration=0.3)
-    with pytest.raises(ValueError, match=r"substeps must be a positive integer or 'auto', got 'fast'"):
+    with pytest.raises(ArgumentError, match=r"substeps must be a positive integer or 'auto', got 'fast'"):
         PlantStack(robot, substeps="fast")
-    with pytest.raises(ValueError, match=r"substeps must be a positive integer or 'auto', got 0"):
+    with pytest.raises(ArgumentError, match=r"substeps must be a positive integer or 'auto', got 0"):
         RigidBodyPlant(robot, substeps=0)
 
 
@@ -180,7 +181,8 @@ def test_mujoco_rk4_refuses_a_step_beyond_its_stability_and_scenarios_shorten_it
 
     robot = xarm7()
     with pytest.raises(
-        ValueError, match=r"RK4 step of 1 ms is unstable for 'UF_ROBOT' in MuJoCo .*implicitfast.* at least 6 substeps"
+        ArgumentError,
+        match=r"RK4 step of 1 ms is unstable for 'UF_ROBOT' in MuJoCo .*implicitfast.* at least 6 substeps",
     ):
         MujocoPlant(robot, timestep=1e-3, substeps=1).reset(Q_XARM, np.zeros(7))
     MujocoPlant(robot, timestep=1e-3, integrator="implicitfast").reset(Q_XARM, np.zeros(7))  # damping implicit
@@ -207,7 +209,7 @@ def test_a_joint_with_friction_and_no_inertia_is_refused_by_name():
     point = chasles.SpatialInertia.from_mass_com_inertia(1.0, [0.0, 0.0, 0.2])
     robot = chasles.SerialRobot.from_screws([[0, 0, 1, 0, 0, 0]], np.eye(4), inertias=[point], viscous=[0.1])
     assert float(dynamics.friction_rate(robot, [0.0])) == np.inf
-    with pytest.raises(ValueError, match=r"friction rate is inf /s: a joint with friction moves no inertia"):
+    with pytest.raises(ArgumentError, match=r"friction rate is inf /s: a joint with friction moves no inertia"):
         chasles.simulate(robot, _Hold(), [0.0], None, duration=0.01)
 
 

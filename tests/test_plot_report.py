@@ -24,11 +24,9 @@ import pytest
 pytest.importorskip("matplotlib")
 PIL_Image = pytest.importorskip("PIL.Image")
 
-from chasles import SerialRobot, metrics, paths, se3
-from chasles.output import (
-    plot,
-    report,
-)
+from chasles import SerialRobot, metrics, paths, se3  # noqa: E402
+from chasles.errors import ArgumentError, ArgumentTypeError, MissingExtraError  # noqa: E402
+from chasles.output import plot, report  # noqa: E402
 from chasles.sim.closed_loop import SimulationResult, simulate  # noqa: E402
 
 from .conftest import PUMA_Q0, puma_like_robot  # noqa: E402
@@ -182,9 +180,9 @@ def test_screw_axis_segment_for_a_helix_and_a_line():
 
 
 def test_as_runs_rejects_bad_input(runs):
-    with pytest.raises(ValueError, match="at least one run"):
+    with pytest.raises(ArgumentError, match="at least one run"):
         plot.as_runs([])
-    with pytest.raises(ValueError, match=r"runs\[0\] has no 'path'"):
+    with pytest.raises(ArgumentError, match=r"runs\[0\] has no 'path'"):
         plot.as_runs([{k: v for k, v in runs[0].items() if k != "path"}])
     assert plot.as_runs(runs[0])[0].label == "lagging"
 
@@ -217,7 +215,7 @@ def test_torque_limits_are_drawn_where_finite(runs):
         reddish.append(int(np.sum((rgb[..., 0] > 150) & (rgb[..., 1] < 120) & (rgb[..., 2] < 120))))
     # The robot's finite 20 N m limit on joint 1 is drawn (two dashed lines and the legend entry); no limits, no red.
     assert reddish[0] > 300 and reddish[1] == 0
-    with pytest.raises(ValueError, match="limits must hold 2 values"):
+    with pytest.raises(ArgumentError, match="limits must hold 2 values"):
         plot.torques_figure(runs, io.BytesIO(), limits=[1.0, 2.0, 3.0])
 
 
@@ -244,9 +242,9 @@ def test_animation_gif_has_frames(tmp_path, runs):
         im.seek(im.n_frames - 1)
         last = np.asarray(im.convert("L"), dtype=float)
     assert np.abs(first - last).sum() > 0  # the arm moved
-    with pytest.raises(ValueError, match=r"\.gif or \.mp4"):
+    with pytest.raises(ArgumentError, match=r"\.gif or \.mp4"):
         plot.animate(runs[0], tmp_path / "arm.avi")
-    with pytest.raises(ValueError, match="frames must be at least 2"):
+    with pytest.raises(ArgumentError, match="frames must be at least 2"):
         plot.animate(runs[0], tmp_path / "arm.gif", frames=1)
 
 
@@ -255,7 +253,7 @@ def test_animation_mp4_without_ffmpeg_says_so(tmp_path, runs):
 
     if FFMpegWriter.isAvailable():
         pytest.skip("ffmpeg is installed: .mp4 can be written")
-    with pytest.raises(ValueError, match=r"\.mp4 needs ffmpeg"):
+    with pytest.raises(MissingExtraError, match=r"\.mp4 needs ffmpeg"):
         plot.animate(runs[0], tmp_path / "arm.mp4")
     assert not (tmp_path / "arm.mp4").exists()
 
@@ -340,11 +338,11 @@ def test_html_uses_given_images_and_rejects_bad_ones(tmp_path, runs):
     for name, f in files.items():
         encoded = base64.b64encode(f.read_bytes()).decode()
         assert f'<figure id="figure-{name}"><img alt="{name}.png" src="data:image/png;base64,{encoded}">' in page
-    with pytest.raises(ValueError, match="is not a PNG"):
+    with pytest.raises(ArgumentError, match="is not a PNG"):
         report.write_html(tmp_path / "bad.html", runs, "x", "t", images={"path": b"GIF89a"})
-    with pytest.raises(ValueError, match="images may have the keys"):
+    with pytest.raises(ArgumentError, match="images may have the keys"):
         report.write_html(tmp_path / "bad.html", runs, "x", "t", images={"movie": files["path"]})
-    with pytest.raises(ValueError, match="scenario_text must be a str"):
+    with pytest.raises(ArgumentTypeError, match="scenario_text must be a str"):
         report.write_html(tmp_path / "bad.html", runs, None, "t")
     assert not (tmp_path / "bad.html").exists()
 

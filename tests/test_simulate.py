@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from chasles.control import GeodesicController, StabilizedGeodesicController
+from chasles.errors import ArgumentError, ArgumentTypeError
 from chasles.models import puma560, with_payload
 from chasles.plants import RigidBodyPlant
 from chasles.sim.closed_loop import STATUSES, simulate
@@ -203,55 +204,65 @@ def test_seeded_sensor_noise_is_reproducible(robot):
 # -------------------------------------------------------------- arguments
 def test_bad_simulate_arguments_raise(robot):
     ctrl = GeodesicController(robot)
-    with pytest.raises(ValueError, match="duration must be positive and finite"):
+    with pytest.raises(ArgumentError, match="duration must be positive and finite"):
         simulate(robot, ctrl, Q0, None, 0.0)
-    with pytest.raises(ValueError, match="duration must be positive and finite"):
+    with pytest.raises(ArgumentError, match="duration must be positive and finite"):
         simulate(robot, ctrl, Q0, None, np.nan)
-    with pytest.raises(ValueError, match="control_period must be positive and at most the duration"):
+    with pytest.raises(ArgumentError, match="control_period must be positive and at most the duration"):
         simulate(robot, ctrl, Q0, None, 0.1, control_period=0.0)
-    with pytest.raises(ValueError, match="control_period must be positive and at most the duration"):
+    with pytest.raises(ArgumentError, match="control_period must be positive and at most the duration"):
         simulate(robot, ctrl, Q0, None, 0.1, control_period=0.5)
-    with pytest.raises(ValueError, match="torque_limits must be None, 'robot'"):
+    with pytest.raises(ArgumentError, match="torque_limits must be None, 'robot'"):
         simulate(robot, ctrl, Q0, None, 0.1, torque_limits="max")
-    with pytest.raises(ValueError, match="torque_limits must be 6 positive values"):
+    with pytest.raises(ArgumentError, match="torque_limits must be 6 positive values"):
         simulate(robot, ctrl, Q0, None, 0.1, torque_limits=[1.0, 2.0])
-    with pytest.raises(ValueError, match="torque_limits must be 6 positive values"):
+    with pytest.raises(ArgumentError, match="torque_limits must be 6 positive values"):
         simulate(robot, ctrl, Q0, None, 0.1, torque_limits=-1.0)
-    with pytest.raises(ValueError, match="noise must be"):
+    with pytest.raises(ArgumentError, match="noise must be"):
         simulate(robot, ctrl, Q0, None, 0.1, noise=-1e-3)
-    with pytest.raises(ValueError, match="noise must be"):
+    with pytest.raises(ArgumentError, match="noise must be"):
         simulate(robot, ctrl, Q0, None, 0.1, noise=(1e-3, 1e-3, 1e-3))
-    with pytest.raises(ValueError, match="sensor noise needs a control period"):
+    with pytest.raises(ArgumentError, match="sensor noise needs a control period"):
         simulate(robot, ctrl, Q0, None, 0.1, control_period=None, noise=1e-3)
     with pytest.raises(ValueError, match=r"q0 must have shape \(\.\.\., 6\)"):
         simulate(robot, ctrl, Q0[:5], None, 0.1)
-    with pytest.raises(ValueError, match=r"q0 and qd0 must have shape \(6,\)"):
+    with pytest.raises(ArgumentError, match=r"q0 and qd0 must have shape \(6,\)"):
         simulate(robot, ctrl, np.tile(Q0, (2, 1)), None, 0.1)
     with pytest.raises(ValueError, match="qd0 must be finite"):
         simulate(robot, ctrl, Q0, np.full(6, np.inf), 0.1)
     outside = Q0.copy()
     outside[1] = 5.0
-    with pytest.raises(ValueError, match="outside the joint limits"):
+    with pytest.raises(ArgumentError, match="outside the joint limits"):
         simulate(robot, ctrl, outside, None, 0.1)
-    with pytest.raises(ValueError, match="plant must follow the plant protocol"):
+    with pytest.raises(ArgumentTypeError, match="plant must follow the plant protocol"):
         simulate(object(), ctrl, Q0, None, 0.1)
-    with pytest.raises(ValueError, match=r"controller must have torque\(t, q, qd\)"):
+    with pytest.raises(ArgumentTypeError, match=r"controller must have torque\(t, q, qd\)"):
         simulate(robot, object(), Q0, None, 0.1)
-    with pytest.raises(ValueError, match="controller returned torque of shape"):
+    with pytest.raises(ArgumentError, match="controller returned torque of shape"):
         simulate(robot, ConstantTorque(np.zeros(5)), Q0, None, 0.1)
+    with pytest.raises(ArgumentError, match="controller returned torque of shape"):  # not a run's status
+        simulate(robot, ConstantTorque(np.zeros(5)), Q0, None, 0.1, control_period=None)
+    with pytest.raises(ArgumentTypeError, match="stop_at_velocity_limits must be True or False"):
+        simulate(robot, ctrl, Q0, None, 0.1, stop_at_velocity_limits="yes")
+    with pytest.raises(ArgumentTypeError, match=r"rng must be a numpy\.random\.Generator"):
+        simulate(robot, ctrl, Q0, None, 0.1, rng=-1)
+    with pytest.raises(ArgumentError, match="max_samples must be a positive integer"):
+        simulate(robot, ctrl, Q0, None, 0.1, max_samples=0)
+    with pytest.raises(ArgumentError, match=r"the run needs 100 control steps .* more than max_steps=10"):
+        simulate(robot, ctrl, Q0, None, 0.1, max_steps=10)
 
 
 def test_bad_plant_arguments_raise(robot):
-    with pytest.raises(ValueError, match="robot must be a SerialRobot"):
+    with pytest.raises(ArgumentTypeError, match="robot must be a SerialRobot"):
         RigidBodyPlant("puma")
-    with pytest.raises(ValueError, match="integrator must be one of"):
+    with pytest.raises(ArgumentError, match="integrator must be one of"):
         RigidBodyPlant(robot, integrator="euler")
-    with pytest.raises(ValueError, match="substeps must be a positive integer"):
+    with pytest.raises(ArgumentError, match="substeps must be a positive integer"):
         RigidBodyPlant(robot, substeps=0)
-    with pytest.raises(ValueError, match="the plant needs a robot with inertias"):
+    with pytest.raises(ArgumentError, match="the plant needs a robot with inertias"):
         RigidBodyPlant(robot.replace(inertias=None))
     plant = RigidBodyPlant(robot)
-    with pytest.raises(ValueError, match="duration must be positive"):
+    with pytest.raises(ArgumentError, match="duration must be positive"):
         plant.advance(np.zeros(6), 0.0)
-    with pytest.raises(ValueError, match=r"q and qd must have shape \(6,\)"):
+    with pytest.raises(ArgumentError, match=r"q and qd must have shape \(6,\)"):
         plant.reset(np.zeros((2, 6)), np.zeros((2, 6)))

@@ -7,6 +7,7 @@ import pytest
 
 import chasles
 from chasles import control, metrics, models, paths, simulate
+from chasles.errors import ArgumentError, ArgumentTypeError
 from chasles.plants import RigidBodyPlant
 from chasles.sim import verdict
 from chasles.sim.batch import batchable, simulate_batch
@@ -58,26 +59,37 @@ def test_refuses_bad_input_before_work():
     q0 = robot.configurations["qn"]
     path = helix(robot, q0)
     ctrl = control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0)
-    with pytest.raises(ValueError, match="keep must be one of"):
+    with pytest.raises(ArgumentError, match="keep must be one of"):
         simulate_batch(robot, ctrl, q0, None, 0.1, keep="all")
-    with pytest.raises(ValueError, match=r"q0 must have shape \(6,\) or \(N, 6\)"):
+    with pytest.raises(ArgumentError, match=r"q0 must have shape \(6,\) or \(N, 6\)"):
         simulate_batch(robot, ctrl, np.zeros(5), None, 0.1)
-    with pytest.raises(ValueError, match="number of runs must agree"):
+    with pytest.raises(ArgumentError, match="number of runs must agree"):
         simulate_batch([robot, robot], ctrl, np.tile(q0, (3, 1)), None, 0.1)
-    with pytest.raises(ValueError, match="integrates by 'rk4' only"):
+    with pytest.raises(ArgumentError, match="integrates by 'rk4' only"):
         simulate_batch(RigidBodyPlant(robot, integrator="DOP853"), ctrl, q0, None, 0.1)
-    with pytest.raises(ValueError, match="max_samples"):
+    with pytest.raises(ArgumentError, match="max_samples"):
         simulate_batch([robot] * 4, ctrl, q0, None, 1.0, keep="trajectories", max_samples=1000)
-    with pytest.raises(ValueError, match="duration must be positive"):
+    with pytest.raises(ArgumentError, match="duration must be positive"):
         simulate_batch(robot, ctrl, q0, None, -1.0)
-    with pytest.raises(ValueError, match=r"q0\[0\] .* outside the joint limits"):
+    with pytest.raises(ArgumentError, match=r"q0\[0\] .* outside the joint limits"):
         simulate_batch(robot, ctrl, robot.upper + 0.1, None, 0.1)
-    with pytest.raises(ValueError, match="torque_limits must be positive"):
+    with pytest.raises(ArgumentError, match="torque_limits must be positive"):
         simulate_batch(robot, ctrl, q0, None, 0.1, torque_limits=-1.0)
-    with pytest.raises(ValueError, match="threads must be a positive integer"):
+    with pytest.raises(ArgumentError, match="threads must be a positive integer"):
         simulate_batch(robot, ctrl, q0, None, 0.1, threads=0)
-    with pytest.raises(ValueError, match="has 7 joints"):
+    with pytest.raises(ArgumentError, match="has 7 joints"):
         simulate_batch(models.panda(), ctrl, q0, None, 0.1)
+    # the caps are checked as simulate's, and a wrong type is also a TypeError
+    with pytest.raises(ArgumentError, match="max_steps must be a positive integer"):
+        simulate_batch(robot, ctrl, q0, None, 0.1, max_steps=0)
+    with pytest.raises(ArgumentError, match="each run needs 100 control steps"):
+        simulate_batch(robot, ctrl, q0, None, 0.1, max_steps=99)
+    with pytest.raises(ArgumentTypeError, match="stop_at_joint_limits must be True or False"):
+        simulate_batch(robot, ctrl, q0, None, 0.1, stop_at_joint_limits=1)
+    with pytest.raises(ArgumentTypeError, match=r"plants\[0\] must be a chasles\.plants\.RigidBodyPlant"):
+        simulate_batch(object(), ctrl, q0, None, 0.1)
+    with pytest.raises(ArgumentTypeError, match="path must have pose"):
+        simulate_batch(robot, ctrl, q0, None, 0.1, path=object())
 
 
 def test_refuses_a_law_that_needs_python_naming_it():
@@ -85,10 +97,10 @@ def test_refuses_a_law_that_needs_python_naming_it():
     q0 = robot.configurations["qn"]
     ctrl = control.ScrewTrackingController(robot, helix(robot, q0), kp=100.0, kv=20.0, task="position")
     assert "ScrewTrackingController" in batchable(ctrl)
-    with pytest.raises(ValueError, match=r"controller\[0\]: ScrewTrackingController .* needs Python on every step"):
+    with pytest.raises(ArgumentError, match=r"controller\[0\]: ScrewTrackingController .* needs Python on every step"):
         simulate_batch(robot, ctrl, q0, None, 0.1)
     baseline = control.InverseDynamicsController(robot, helix(robot, q0), kp=100.0, kv=20.0)
-    with pytest.raises(ValueError, match="InverseDynamicsController is not a twist law"):
+    with pytest.raises(ArgumentError, match="InverseDynamicsController is not a twist law"):
         simulate_batch(robot, baseline, q0, None, 0.1)
     assert batchable(control.ScrewTrackingController(robot, helix(robot, q0), kp=100.0, kv=20.0)) is None
 
@@ -199,7 +211,7 @@ def test_summary_only_equals_trajectories_and_threads():
     np.testing.assert_array_equal(summary.q_last, full.q[:, -1])
     ref = metrics.summary(full.result(0), path, settle=0.05)
     assert summary.position_peak_mm[0] == pytest.approx(ref["position_peak_mm"], rel=1e-12)
-    with pytest.raises(ValueError, match="kept only summaries"):
+    with pytest.raises(ArgumentError, match="kept only summaries"):
         summary.result(0)
 
 
@@ -217,9 +229,13 @@ def test_plant_stack_packs_the_robots_with_payload_would_build():
         true = models.with_payload(robot.replace(inertias=robot.inertias * scale[i][:, None, None]), mass[i], com[i])
         np.testing.assert_allclose(stack.links[i], fast._packed(true).links, rtol=1e-13, atol=1e-15)
         assert fast._packed(stack.true_robot(i)).links.tolist() == fast._packed(true).links.tolist()
-    with pytest.raises(ValueError, match="payload_mass must be N finite masses >= 0"):
+    with pytest.raises(ArgumentError, match="payload_mass must be N finite masses >= 0"):
         PlantStack(robot, payload_mass=[-1.0])
-    with pytest.raises(ValueError, match="the number of runs must agree"):
+    with pytest.raises(ArgumentTypeError, match="robot must be a SerialRobot with inertias"):
+        PlantStack("puma")
+    with pytest.raises(ArgumentError, match="substeps must be a positive integer or 'auto'"):
+        PlantStack(robot, substeps=0)
+    with pytest.raises(ArgumentError, match="the number of runs must agree"):
         PlantStack(robot, payload_mass=[1.0, 2.0], mass_scale=np.ones((3, 6)))
 
 
