@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
-from ..errors import ArgumentError, ArgumentTypeError
+from ..errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
 from ..model.robot import METHODS, SerialRobot, check_method
 from ..se3 import GRAVITY
 
@@ -91,6 +91,14 @@ def _check_wrench(wrench, batch: tuple) -> np.ndarray | None:
     except ValueError:
         raise ArgumentError(f"wrench must have shape (6,) or (..., 6) matching q, got {w.shape}") from None
     return w
+
+
+def _finite(out: np.ndarray, **inputs) -> np.ndarray:
+    """``out``, or a NonfiniteResultError naming the (finite, checked) inputs that made it overflow."""
+    if not np.all(np.isfinite(out)):
+        described = ", ".join(f"{k} = {np.asarray(v).tolist()}" for k, v in inputs.items())
+        raise NonfiniteResultError(f"the result overflows: the inputs are too large ({described})")
+    return out
 
 
 def _matvec(A, x):
@@ -436,8 +444,9 @@ def inverse_dynamics(
         from .._compiled import api as fast  # imports numba on first use, not with chasles
 
         return fast.inverse_dynamics(robot, q, qd, qdd, gravity=gravity, wrench=wrench, friction=friction)
-    check_method(method)
-    return _inverse_dynamics_numpy(robot, q, qd, qdd, gravity=gravity, wrench=wrench, friction=friction)
+    with np.errstate(all="ignore"):  # an overflow is reported below, naming the inputs
+        out = _inverse_dynamics_numpy(robot, q, qd, qdd, gravity=gravity, wrench=wrench, friction=friction)
+    return _finite(out, q=q, qd=qd, qdd=qdd, gravity=gravity)
 
 
 def mass_matrix(robot: SerialRobot, q, *, method: str = "compiled") -> np.ndarray:
@@ -462,8 +471,9 @@ def mass_matrix(robot: SerialRobot, q, *, method: str = "compiled") -> np.ndarra
         from .._compiled import api as fast  # imports numba on first use, not with chasles
 
         return fast.mass_matrix(robot, q)
-    check_method(method)
-    return _mass_matrix_numpy(robot, q)
+    with np.errstate(all="ignore"):  # an overflow is reported below, naming the inputs
+        out = _mass_matrix_numpy(robot, q)
+    return _finite(out, q=q)
 
 
 def forward_dynamics(
@@ -496,8 +506,9 @@ def forward_dynamics(
         from .._compiled import api as fast  # imports numba on first use, not with chasles
 
         return fast.forward_dynamics(robot, q, qd, tau, gravity=gravity, wrench=wrench, friction=friction)
-    check_method(method)
-    return _forward_dynamics_numpy(robot, q, qd, tau, gravity=gravity, wrench=wrench, friction=friction)
+    with np.errstate(all="ignore"):  # an overflow is reported below, naming the inputs
+        out = _forward_dynamics_numpy(robot, q, qd, tau, gravity=gravity, wrench=wrench, friction=friction)
+    return _finite(out, q=q, qd=qd, tau=tau, gravity=gravity)
 
 
 def kinetic_energy(robot: SerialRobot, q, qd) -> np.ndarray:
@@ -528,8 +539,8 @@ def _momentum_regressor(V: np.ndarray) -> np.ndarray:
     w, v = V[..., :3], V[..., 3:]
     K = np.zeros(V.shape[:-1] + (6, 10))
     K[..., 3:, 0] = v
-    K[..., :3, 1:4] = -se3.skew(v)  # h x v
-    K[..., 3:, 1:4] = se3.skew(w)  # w x h
+    K[..., :3, 1:4] = -se3._skew(v)  # h x v
+    K[..., 3:, 1:4] = se3._skew(w)  # w x h
     wx, wy, wz = w[..., 0], w[..., 1], w[..., 2]
     K[..., 0, 4] = wx  # Ixx
     K[..., 0, 5], K[..., 1, 5] = wy, wx  # Ixy
@@ -602,6 +613,13 @@ def _regressor_call(robot, q, qd, qr, qdr, gravity, friction, armature, coulomb_
             )
     batch = np.broadcast_shapes(*(a.shape for a in arrays))[:-1]
     arrays = [np.broadcast_to(a, batch + (robot.n,)).reshape(-1, robot.n) for a in arrays]
+    with np.errstate(all="ignore"):  # an overflow is reported below, naming the inputs
+        out = _regressor_columns(robot, arrays, gravity, friction, armature, coulomb_velocity, payload, method)
+    return _finite(out.reshape(batch + out.shape[1:]), **dict(zip(names, (q, qd, qr, qdr), strict=True)))
+
+
+def _regressor_columns(robot, arrays, gravity, friction, armature, coulomb_velocity, payload, method):
+    """The regressor of the flattened states ``arrays`` (q, qd, qr, qdr, each (k, n)): (k, n, columns)."""
     if method == "compiled":
         from .._compiled import regressor_kernels as rk
 
@@ -611,14 +629,13 @@ def _regressor_call(robot, q, qd, qr, qdr, gravity, friction, armature, coulomb_
         Y = np.stack([b[0] for b in blocks])
         Yp = np.stack([b[1] for b in blocks])
     if payload:
-        return Yp.reshape(batch + Yp.shape[1:])
+        return Yp
     parts = [Y]
     if armature:
         parts.append(np.einsum("kj,ij->kij", arrays[3], np.eye(robot.n)))
     if friction:
         parts.append(np.stack([_friction_columns(robot, x, coulomb_velocity) for x in arrays[1]]))
-    out = np.concatenate(parts, axis=-1)
-    return out.reshape(batch + out.shape[1:])
+    return np.concatenate(parts, axis=-1)
 
 
 _ID_NAMES = ("q", "qd", "qd", "qdd")
