@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import se3
-from ..errors import ArgumentError, SingularConfigurationError
+from ..errors import ArgumentError, NonfiniteResultError, SingularConfigurationError
 from ..model.robot import SerialRobot
 
 __all__ = [
@@ -186,7 +186,11 @@ def geodesic_acceleration(robot: SerialRobot, q, qd, tol: float = SINGULAR_TOL) 
         raise ArgumentError(f"q and qd must have shape ({robot.n},), got {q.shape} and {qd.shape}")
     J = robot.joint_screws(q)
     check_invertible(robot, J, q, tol)
-    return np.linalg.solve(J, -robot.jacobian_rate(q, qd) @ qd)
+    with np.errstate(all="ignore"):  # an overflow is reported below, naming qd
+        out = np.linalg.solve(J, -robot.jacobian_rate(q, qd) @ qd)
+    if not np.all(np.isfinite(out)):
+        raise NonfiniteResultError(f"the geodesic acceleration overflows: qd is too large, got qd = {qd.tolist()}")
+    return out
 
 
 def pullback_metric(robot: SerialRobot, q, p: float) -> np.ndarray:
@@ -257,7 +261,10 @@ def deviation_spectrum(s) -> DeviationSpectrum:
         raise ArgumentError(f"s must have shape (6,), got {s.shape}")
     if not np.any(s):
         raise ArgumentError("s must be a non-zero screw, got the zero screw")
-    ww = float(s[:3] @ s[:3])
+    with np.errstate(all="ignore"):  # an overflow is reported below
+        ww = float(s[:3] @ s[:3])
+    if not np.isfinite(ww):
+        raise NonfiniteResultError(f"the deviation spectrum of s = {s.tolist()} overflows: |omega|^2 is too large")
     eig = np.array([-ww] * 4 + [0.0, 0.0])
     A = se3._ad(s)
     _, sigma, Vt = np.linalg.svd(A)

@@ -117,6 +117,22 @@ def _at_rest_posture(robot, q, rows, rest, tol) -> bool:
     return bool(np.linalg.norm(_posture_step(J, q, rest)) < max(tol, 1e-9))
 
 
+def _norm(e) -> float:
+    """``|e|``, ``inf`` where it overflows (a target far beyond reach), without a RuntimeWarning."""
+    with np.errstate(over="ignore"):
+        return float(np.linalg.norm(e))
+
+
+def _newton_step(J, e, lam2, q, step):
+    """``q + J' (J J' + lam2 I)^-1 e + step``, or None when that is not finite or the system is singular."""
+    with np.errstate(all="ignore"):  # a diverging iterate is reported by the caller
+        try:
+            q_next = q + J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(len(e)), e) + step
+        except np.linalg.LinAlgError:
+            return None
+    return q_next if np.all(np.isfinite(q_next)) else None
+
+
 def inverse_kinematics(
     robot: SerialRobot,
     target,
@@ -181,13 +197,16 @@ def inverse_kinematics(
     err = np.inf
     for _ in range(max_iter):
         e = _task_residual(g, fast.fk(robot, q), rows)
-        err = float(np.linalg.norm(e))
+        err = _norm(e)
         J, _ = _task_jacobian(robot, q, rows)
         step = np.zeros(robot.n) if rest is None else _posture_step(J, q, rest)
         if err < tol and float(np.linalg.norm(step)) < tol:
             return q
-        q = q + J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(k), e) + step
-    err = float(np.linalg.norm(_task_residual(g, fast.fk(robot, q), rows)))
+        q_next = _newton_step(J, e, lam2, q, step)
+        if q_next is None:  # diverged (a target far beyond reach) or an exactly singular system
+            break
+        q = q_next
+    err = _norm(_task_residual(g, fast.fk(robot, q), rows))
     if err < tol and (rest is None or _at_rest_posture(robot, q, rows, rest, tol)):
         return q
     raise InverseKinematicsError(

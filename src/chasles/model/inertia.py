@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import se3
-from ..errors import ArgumentError
+from ..errors import ArgumentError, NonfiniteResultError
 
 __all__ = [
     "PARAMETER_NAMES",
@@ -185,7 +185,12 @@ class SpatialInertia:
             raise ArgumentError(f"com{_label(name)} must have shape (3,), got {c.shape}")
         Ic = np.zeros((3, 3)) if inertia is None else check_rotational_inertia(inertia, name)
         C = se3.skew(c)
-        N = np.block([[Ic - m * C @ C, m * C], [-m * C, m * np.eye(3)]])
+        with np.errstate(all="ignore"):  # an overflow is reported below, naming the body
+            N = np.block([[Ic - m * C @ C, m * C], [-m * C, m * np.eye(3)]])
+        if not np.all(np.isfinite(N)):
+            raise NonfiniteResultError(
+                f"the spatial inertia{_label(name)} overflows: mass {m!r} kg and com {c.tolist()} m are too large"
+            )
         return cls(N)
 
     @classmethod
@@ -241,7 +246,13 @@ class SpatialInertia:
             ``Ad(g)^-T N Ad(g)^-1``.
         """
         A = se3.Ad_inv(g)
-        return SpatialInertia(A.T @ self.matrix @ A)
+        with np.errstate(all="ignore"):  # an overflow is reported below
+            N = A.T @ self.matrix @ A
+        if not np.all(np.isfinite(N)):
+            raise NonfiniteResultError(
+                f"{self!r} moved by g = {np.asarray(g).tolist()} overflows: the translation is too large"
+            )
+        return SpatialInertia(N)
 
     def __add__(self, other: SpatialInertia) -> SpatialInertia:
         """Two bodies rigidly joined, both expressed in the same frame."""
