@@ -41,3 +41,48 @@ SIMULATION_MAX_STEPS = 10_000_000
 SCENARIO_MAX_STEPS = 1_000_000
 #: Largest number of samples of one path in the inverse-kinematics precheck.
 PRECHECK_MAX_SAMPLES = 2000
+
+#: Smallest path rate (rad/s), speed (m/s) and acceleration (1/s^2, m/s^2, rad/s^2) accepted from a
+#: scenario. Why a floor: below about 1e-154 the squares in a norm underflow to 0 (a rate of 1e-320 made
+#: the twist's norm 0 and divided by it); 1e-9 is a nanometre a second, far below any motion that runs.
+PATH_MIN_RATE = 1e-9
+PATH_MIN_SPEED = 1e-9
+PATH_MIN_ACCELERATION = 1e-9
+#: Largest turn of one program segment (``angle``), rad: about 160 turns.
+PATH_MAX_ANGLE = 1e3
+#: Largest G-code feed multiplier (``[path] speed_override``) and smallest.
+PATH_MAX_SPEED_OVERRIDE = 1e3
+PATH_MIN_SPEED_OVERRIDE = 1e-3
+#: Largest distance (m) a scenario may give for a position or a displacement: a path's point, centre,
+#: translation or segment position (from the tool's start) and a payload's centre of mass (tool frame).
+#: A manipulator reaches about a metre; 1e3 m keeps every product of distances and rates finite.
+SCENARIO_MAX_DISTANCE = 1e3
+#: Longest duration (s) of ``[simulation]`` and of a timed path: at the plant's 1 ms step, 1e4 s is
+#: :data:`SIMULATION_MAX_STEPS` integration steps whatever the control rate.
+SCENARIO_MAX_DURATION = 1e4
+#: Fastest control rate of a scenario, Hz (a 1 us period; a torque-controlled arm runs at 1 kHz).
+SCENARIO_MAX_CONTROL_RATE = 1e6
+#: Largest gain of a control law, in its own unit (1/s, 1/s^2, 1/s^3, the adaptation gain):
+#: at 1e9 a feedback already exceeds the stable range of the fastest control rate by orders.
+CONTROL_MAX_GAIN = 1e9
+#: Heaviest payload (kg) and largest friction scale of a scenario's plant.
+SCENARIO_MAX_PAYLOAD = 1e3
+SCENARIO_MAX_FRICTION_SCALE = 1e3
+#: Largest sensor-noise standard deviation of a scenario (rad and rad/s).
+SCENARIO_MAX_NOISE = 1e3
+
+__all__ += [
+    "CONTROL_MAX_GAIN",
+    "PATH_MAX_ANGLE",
+    "PATH_MAX_SPEED_OVERRIDE",
+    "PATH_MIN_ACCELERATION",
+    "PATH_MIN_RATE",
+    "PATH_MIN_SPEED",
+    "PATH_MIN_SPEED_OVERRIDE",
+    "SCENARIO_MAX_CONTROL_RATE",
+    "SCENARIO_MAX_DISTANCE",
+    "SCENARIO_MAX_DURATION",
+    "SCENARIO_MAX_FRICTION_SCALE",
+    "SCENARIO_MAX_NOISE",
+    "SCENARIO_MAX_PAYLOAD",
+]
