@@ -708,11 +708,15 @@ def pitch(s) -> np.ndarray:
     """
     s = check_screw(s, "s")
     w, v = s[..., :3], s[..., 3:]
-    ww = np.sum(w * w, axis=-1)
-    wv = np.sum(w * v, axis=-1)
-    if np.any((ww == 0.0) & (np.sum(v * v, axis=-1) == 0.0)):
+    with np.errstate(all="ignore"):  # an overflow is reported below, once
+        ww = np.sum(w * w, axis=-1)
+        wv = np.sum(w * v, axis=-1)
+        vv = np.sum(v * v, axis=-1)
+    if np.any((ww == 0.0) & (vv == 0.0)):
         raise ArgumentError(f"the pitch of the zero screw is undefined, got s = {s.tolist()}")
-    with np.errstate(divide="ignore", invalid="ignore"):
+    if not (np.all(np.isfinite(ww)) and np.all(np.isfinite(wv))):
+        raise NonfiniteResultError(f"the pitch of s = {s.tolist()} overflows: the screw is too large")
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a pitch beyond 1e308 is inf
         out = np.where(ww > 0.0, wv / np.where(ww > 0.0, ww, 1.0), np.inf)
     return out[()] if out.ndim == 0 else out
 

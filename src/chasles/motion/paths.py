@@ -254,9 +254,21 @@ def _positive(x, name, limit=None, unit=""):
     return x
 
 
+def _scaled_norm(x) -> float:
+    """``|x|`` computed as ``m |x / m|`` (``m`` the largest magnitude), which overflows only beyond 1.8e308."""
+    m = float(np.max(np.abs(x)))
+    if m == 0.0:
+        return 0.0
+    with np.errstate(over="ignore"):
+        return m * float(np.linalg.norm(x / m))
+
+
 def _bounded_twist(s, name):
-    w, v = float(np.linalg.norm(s[:3])), float(np.linalg.norm(s[3:]))
-    if w > MAX_RATE or v > MAX_SPEED:
+    # A component beyond the bound is refused without squaring it (1e300 would overflow).
+    big = np.max(np.abs(s[:3])) > MAX_RATE or np.max(np.abs(s[3:])) > MAX_SPEED
+    norm = _scaled_norm if big else np.linalg.norm
+    w, v = float(norm(s[:3])), float(norm(s[3:]))
+    if big or w > MAX_RATE or v > MAX_SPEED:
         raise ArgumentError(
             f"{name} turns at {w:.6g} rad/s and moves at {v:.6g} m/s, beyond the bounds "
             f"{MAX_RATE:g} rad/s and {MAX_SPEED:g} m/s (chasles.paths.MAX_RATE, MAX_SPEED)"
