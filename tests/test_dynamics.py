@@ -186,3 +186,24 @@ def test_bad_inputs_name_the_value():
         dynamics.mass_matrix(robot.replace(inertias=None), np.zeros(6))
     with pytest.raises(ValueError, match="coulomb_velocity must be finite and non-negative"):
         robot.replace(coulomb_velocity=np.full(6, -1.0))
+
+
+@pytest.mark.parametrize("method", ["numpy", "compiled"])
+def test_overflowing_rates_are_refused_naming_the_inputs(method):
+    import warnings
+
+    from chasles.errors import NonfiniteResultError
+
+    robot = puma560()
+    z, big = np.zeros(robot.n), np.full(robot.n, 1e300)
+    calls = [
+        lambda: dynamics.inverse_dynamics(robot, z, big, z, method=method),
+        lambda: dynamics.forward_dynamics(robot, z, big, z, method=method),
+        lambda: dynamics.regressor(robot, z, big, z, method=method),
+        lambda: dynamics.payload_regressor(robot, z, big, z, method=method),
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        for call in calls:
+            with pytest.raises(NonfiniteResultError, match=r"the result overflows: .*qd = \[1e\+300"):
+                call()

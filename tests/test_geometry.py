@@ -368,3 +368,35 @@ def test_geometry_bad_inputs(puma_like):
         pullback_metric(puma_like, [np.inf, 0, 0, 0, 0, 0], 0.0)
     with pytest.raises(ValueError, match="p must be a pitch"):
         pullback_metric(puma_like, np.zeros(6), np.nan)
+
+
+def test_overflowing_inputs_are_refused_without_warnings():
+    import warnings
+
+    from chasles.errors import NonfiniteResultError
+    from chasles.models import ur5
+
+    robot = ur5()
+    q = np.full(6, 0.3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with pytest.raises(NonfiniteResultError, match=r"qd is too large, got qd = \[1e\+300"):
+            geodesic_acceleration(robot, q, np.full(6, 1e300))
+        with pytest.raises(NonfiniteResultError, match=r"deviation spectrum of s = \[1e\+300"):
+            deviation_spectrum([1e300, 0, 0, 0, 0, 0])
+
+
+def test_inverse_kinematics_of_a_target_far_beyond_reach_does_not_converge():
+    import warnings
+
+    from chasles.algorithms.ik import InverseKinematicsError, inverse_kinematics
+    from chasles.models import ur5
+
+    robot = ur5()
+    for distance in (1e30, 1e100):  # 1e30 made numpy raise LinAlgError('Singular matrix')
+        target = np.eye(4)
+        target[0, 3] = distance
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            with pytest.raises(InverseKinematicsError, match="did not converge"):
+                inverse_kinematics(robot, target, np.full(6, 0.3))

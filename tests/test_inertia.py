@@ -95,3 +95,18 @@ def test_bad_inertias_raise_naming_the_link():
     bad_block[3:, :3] = np.eye(3)
     with pytest.raises(ValueError, match="spatial inertia of link 3 has a non-antisymmetric mC block"):
         SpatialInertia.from_matrix(bad_block, name="link 3")
+
+
+def test_overflowing_bodies_are_refused_naming_them():
+    import warnings
+
+    from chasles.errors import NonfiniteResultError
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with pytest.raises(NonfiniteResultError, match=r"spatial inertia of link 'l' overflows: .*com \[1e\+300"):
+            SpatialInertia.from_mass_com_inertia(1.0, [1e300, 0, 0], name="link 'l'")
+        far = np.eye(4)
+        far[0, 3] = 1e300
+        with pytest.raises(NonfiniteResultError, match="overflows: the translation is too large"):
+            SpatialInertia.from_mass_com_inertia(1.0, [0.1, 0, 0]).transformed(far)

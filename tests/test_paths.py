@@ -212,3 +212,37 @@ def test_bad_path_arguments_raise():
         paths.line(G0, direction=[1, 0, 0], speed=0.1).pose(np.nan)
     with pytest.raises(ValueError):
         paths.line(G0, direction=[0, 0, 0], speed=0.1)
+
+
+def _refused_without_warnings(build, error, match):
+    """``build()`` raises ``error`` matching ``match`` and lets no numpy RuntimeWarning out."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with pytest.raises(error, match=match):
+            build()
+
+
+@pytest.mark.parametrize(
+    ("build", "match"),
+    [
+        (lambda: paths.screw_motion(G0, [0, 0, 1e300, 0, 0, 0]), r"twist turns at 1e\+300 rad/s"),
+        (lambda: paths.helix(G0, axis=[0, 0, 1], point=[0, 0, 0], pitch=1e300, rate=0.1), "the helix .* beyond"),
+        (lambda: paths.circle(G0, axis=[0, 0, 1], centre=[1e300, 0, 0], rate=0.1), "the circle .* beyond"),
+        (
+            lambda: paths.sequence([paths.Line(by=[0.1, 0, 0], speed=1e300)], start_pose=G0),
+            r"segment 0: moves at 1e\+300",
+        ),
+        (lambda: paths.sequence([paths.Line(by=[0.1, 0, 0], duration=1e-300)], start_pose=G0), "PATH_MAX_SPEED"),
+        (lambda: paths.sequence([paths.Line(to=[1e300, 0, 0], speed=0.1)], start_pose=G0), "the motion is too large"),
+        (
+            lambda: paths.sequence([paths.Screw(twist=[0, 0, 1e300, 0, 0, 0], duration=1.0)], start_pose=G0),
+            "segment 0: the motion is too large",
+        ),
+    ],
+)
+def test_overflowing_inputs_are_refused_with_their_bound(build, match):
+    from chasles.errors import ArgumentError
+
+    _refused_without_warnings(build, ArgumentError, match)

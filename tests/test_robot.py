@@ -276,3 +276,21 @@ def test_bad_inertias_raise_naming_the_link(puma_like):
     asym[0, 1] = 0.5
     with pytest.raises(ValueError, match=r"of link 0 \('joint1'\) in inertias is not of the form"):
         SerialRobot.from_screws(screws, M, inertias=[asym, ok, ok, ok, ok, ok])
+
+
+def test_refusals_are_chasles_argument_errors(puma_like):
+    from chasles.errors import ArgumentError, ArgumentTypeError
+    from chasles.model.robot import check_method
+
+    with pytest.raises(ArgumentError, match=r"no joint 'nope' in"):
+        puma_like.locked({"nope": 0.0})
+    with pytest.raises(ArgumentError, match="is locked twice"):
+        puma_like.locked({0: 0.0, puma_like.joint_names[0]: 0.1})
+    with pytest.raises(ArgumentError, match=r"locking all 6 joints .* leaves no robot"):
+        puma_like.locked(dict.fromkeys(range(6), 0.0))
+    with pytest.raises(ArgumentError, match=r"method must be one of \('compiled', 'numpy'\), got 'fast'"):
+        check_method("fast")
+    with pytest.raises(ArgumentTypeError, match="name must be a string"):
+        puma_like.replace(name=5)
+    with pytest.raises(ArgumentError, match=r"q must have shape \(\.\.\., 6\)"):
+        puma_like.fk(np.zeros(5), method="numpy")

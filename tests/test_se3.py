@@ -330,3 +330,19 @@ def test_bad_poses_raise_naming_the_argument():
         se3.Ad(last_row)
     with pytest.raises(ValueError, match=r"S must be .*W antisymmetric"):
         se3.vee(np.eye(4))
+
+
+def test_overflowing_screws_are_refused_without_warnings():
+    from chasles.errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with pytest.raises(NonfiniteResultError, match=r"the pitch of s = \[1e\+300.* overflows"):
+            se3.pitch([1e300, 0, 0, 1e300, 0, 0])
+        assert se3.pitch([1e-155, 0, 0, 1e155, 0, 0]) == np.inf  # beyond 1e308 m/rad
+        with pytest.raises(NonfiniteResultError, match="exp overflows"):
+            se3.exp([0, 0, 1e308, 0, 0, 0])
+    with pytest.raises(ArgumentTypeError, match="s must be real"):
+        se3.check_screw([1j, 0, 0, 0, 0, 0])
+    with pytest.raises(ArgumentError, match=r"s must have shape \(\.\.\., 6\)"):
+        se3.check_screw([1.0, 2.0])

@@ -74,6 +74,7 @@ import numpy as np
 
 from .. import se3
 from .._compiled import api as fast
+from ..caps import PATH_MAX_RATE, PATH_MAX_SPEED
 from ..errors import ArgumentError, ArgumentTypeError
 
 __all__ = [
@@ -952,6 +953,16 @@ def _segment_duration(spec, motion, max_speed, max_rate, what):
     return T
 
 
+def _check_segment_speed(motion, T, what) -> None:
+    """Refuse a segment whose mean speed or turning rate over its duration ``T`` (s) exceeds chasles.caps' bounds."""
+    v, w = motion.length / T, motion.angle / T
+    if v > PATH_MAX_SPEED or w > PATH_MAX_RATE:
+        raise ArgumentError(
+            f"{what}: moves at {v:.6g} m/s and turns at {w:.6g} rad/s, beyond the bounds {PATH_MAX_SPEED:g} m/s "
+            f"and {PATH_MAX_RATE:g} rad/s (chasles.caps.PATH_MAX_SPEED, PATH_MAX_RATE)"
+        )
+
+
 def _accel_limit(motion, acceleration, angular_acceleration):
     # Normalised acceleration limit of sigma: the tool point's tangential
     # acceleration and the angular one within their limits.
@@ -1178,14 +1189,20 @@ def _motions(segments, g, vmax, wmax) -> list:
             )
         what = f"segment {i}" + (f" ({spec.label})" if spec.label else "")
         try:
-            m = spec._build(g)
+            with np.errstate(all="ignore"):  # a motion too large to measure is refused below
+                m = spec._build(g)
         except TypeError as exc:  # an ArgumentTypeError is one too
             raise ArgumentTypeError(f"{what}: {exc}") from None
         except ValueError as exc:
             raise ArgumentError(f"{what}: {exc}") from None
+        if not (math.isfinite(m.length) and math.isfinite(m.angle)):
+            raise ArgumentError(
+                f"{what}: the motion is too large (length {m.length:.3g} m, angle {m.angle:.3g} rad): {spec!r}"
+            )
         if m.length <= _TINY_LENGTH and m.angle <= _TINY_ANGLE:
             continue  # no motion
         T = _segment_duration(spec, m, vmax, wmax, what)
+        _check_segment_speed(m, T, what)
         D1, W1, dW1 = m.state(1.0)
         g_end = D1 @ g
         _, W0, dW0 = m.state(0.0)
