@@ -781,6 +781,12 @@ def torques_figure(runs, out_path, limits=None):
     Returns
     -------
     pathlib.Path or the file object given
+
+    Raises
+    ------
+    chasles.errors.ArgumentError
+        If the runs have different numbers of joints or ``limits`` does not
+        hold one value per joint.
     """
     runs = as_runs(runs)
     robot = runs[0].robot
@@ -954,21 +960,22 @@ def animate(
     Returns
     -------
     pathlib.Path
+
+    Raises
+    ------
+    chasles.errors.ArgumentError
+        On a bad option (suffix, ``fps``, ``frames``, ``speed``, ``size``,
+        ``layout``) or a run ``select`` does not name, before any drawing.
+    chasles.errors.MissingExtraError
+        For an ``.mp4`` without ffmpeg on the PATH.
     """
     runs = _select_runs(as_runs(runs), select)
     out = _check_animation(out_path, fps, frames, speed, size, layout)
     t0 = min(float(r.result.t[0]) for r in runs)
     t1 = max(float(r.result.t[-1]) for r in runs)
     times = np.linspace(t0, t1, int(frames)) if frames is not None else frame_times(t0, t1, fps, speed)
-    fig, drawers = _animation_figure(runs, layout, size, dpi, meshes, triads)
-    clock = fig.text(0.01, 0.985, "", fontsize=10, va="top")
-    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.92, wspace=0.02)
-
-    def draw(k):
-        for d in drawers:
-            d.update(times[k])
-        clock.set_text(f"t = {times[k]:.2f} s" + (f"  ({speed:g}x)" if frames is None and speed != 1 else ""))
-
+    pace = f"  ({speed:g}x)" if frames is None and speed != 1 else ""
+    fig, draw = _animation_figure(runs, layout, size, dpi, meshes, triads, times, pace)
     out.parent.mkdir(parents=True, exist_ok=True)
     write = _write_mp4 if out.suffix.lower() == ".mp4" else _write_gif
     write(fig, draw, len(times), out, fps, dpi)
@@ -1000,8 +1007,11 @@ def _check_animation(out_path, fps, frames, speed, size, layout) -> Path:
     return out
 
 
-def _animation_figure(runs, layout: str, size, dpi, meshes, triads):
-    """The animation's figure (one panel per run, or one for all) and the :class:`_AnimatedPanel` of each panel."""
+def _animation_figure(runs, layout: str, size, dpi, meshes, triads, times, pace: str):
+    """The animation's figure (one panel per run, or one for all, and a clock) and ``draw(k)``, which shows frame ``k``.
+
+    Each panel is an :class:`_AnimatedPanel`; the clock reads ``times[k]`` followed by ``pace``.
+    """
     from matplotlib.figure import Figure
 
     colours = _colours(len(runs))
@@ -1017,7 +1027,15 @@ def _animation_figure(runs, layout: str, size, dpi, meshes, triads):
         ax.computed_zorder = False
         group_colours = [colours[runs.index(r)] for r in group]
         drawers.append(_AnimatedPanel(ax, group, group_colours, meshes, triads, overlay=layout == "overlay"))
-    return fig, drawers
+    clock = fig.text(0.01, 0.985, "", fontsize=10, va="top")
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.02, top=0.92, wspace=0.02)
+
+    def draw(k):
+        for d in drawers:
+            d.update(times[k])
+        clock.set_text(f"t = {times[k]:.2f} s" + pace)
+
+    return fig, draw
 
 
 def _write_mp4(fig, draw, frames: int, out: Path, fps, dpi) -> None:
