@@ -846,12 +846,12 @@ class AdaptiveScrewTrackingController(TaskLaw):
         try:
             z, dz = (np.asarray(x, dtype=float) for x in out)
         except (TypeError, ValueError):
-            raise ValueError(  # a broken callable, not a refused argument: it must not end a run quietly
+            raise ArgumentError(
                 f"the null-space reference must return (z, dz/dt), two arrays of shape ({self.model.n},), got {out!r}"
             ) from None
         n = self.model.n
         if z.shape != (n,) or dz.shape != (n,) or not (np.isfinite(z).all() and np.isfinite(dz).all()):
-            raise ValueError(
+            raise ArgumentError(
                 f"the null-space reference must return (z, dz/dt), {n} finite joint rates each, "
                 f"got {z.tolist()} and {dz.tolist()}"
             )

@@ -98,6 +98,15 @@ class Controller(Protocol):
         -------
         numpy.ndarray, shape (n,)
             Joint torques, N m (N for prismatic joints).
+
+        Raises
+        ------
+        SingularConfigurationError
+            For a law on the tool's twist with ``singularity="raise"``, when
+            the smallest singular value of the controlled rows of ``J(q)`` is
+            below its ``threshold``.
+        ValueError
+            If ``t``, ``q`` or ``qd`` is not finite or has the wrong shape.
         """
         ...
 
@@ -402,6 +411,12 @@ class TwistLaw(TaskLaw):
     ``method`` one of :data:`METHODS` (``"compiled"``, the default,
     ``"numpy"`` or ``"tensor"``). A subclass writes :meth:`twist_rate` (and,
     for the compiled step, :meth:`affine_twist_rate` or :meth:`compiled_law`).
+
+    :meth:`torque` is ``ID(q, qd, qdd*)`` of the model. With
+    ``method="compiled"`` the whole step (kinematics, the law's ``dV*/dt``,
+    the solve, Newton-Euler, the singular-value check and
+    :attr:`diagnostics`) is one compiled call; the law's parameters are
+    packed at the first call after construction or :meth:`reset`.
     """
 
     _law = None  # the compiled step's packed law, made at the first torque call
@@ -457,8 +472,7 @@ class TwistLaw(TaskLaw):
         if type(x) is not np.ndarray or x.dtype != np.float64:
             x = np.array(x, dtype=float)
         if x.shape != (self.model.n,) or not np.isfinite(x).all():
-            # a ValueError, not a ChaslesError: a broken callable must not end a chasles.simulate run quietly
-            raise ValueError(
+            raise ArgumentError(
                 f"the null-space task must return {self.model.n} finite joint accelerations, got {x.tolist()}"
             )
         return x
@@ -576,35 +590,7 @@ class TwistLaw(TaskLaw):
         self._hooks = update is not None or self._posture is not None
 
     def torque(self, t: float, q, qd) -> np.ndarray:
-        """Joint torques, shape (n,), N m, at time ``t`` (s) for the measured ``q``, ``qd``.
-
-        With ``method="compiled"`` the whole step (kinematics, the law's
-        ``dV*/dt``, the solve, Newton-Euler, the singular-value check and
-        :attr:`diagnostics`) is one compiled call; the law's parameters are
-        packed at the first call after construction or :meth:`reset`.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        q : array_like, shape (n,)
-            Measured joint coordinates, rad or m.
-        qd : array_like, shape (n,)
-            Measured joint rates, rad/s or m/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n,)
-            ``ID(q, qd, qdd*)`` of the model, N m (N for prismatic joints).
-
-        Raises
-        ------
-        SingularConfigurationError
-            With ``singularity="raise"``, when the smallest singular value of
-            the controlled rows of ``J(q)`` is below ``threshold``.
-        ValueError
-            If ``t``, ``q`` or ``qd`` is not finite or has the wrong shape.
-        """
+        # ID(q, qd, qdd*) of the model; with method="compiled" one compiled call (see the class docstring)
         if self._law is not None and not self._hooks:  # the common case: one compiled call
             step, links, home, law, counts, n = self._fast
             tau = np.empty(n)
