@@ -43,6 +43,7 @@ __all__ = [
     "as_real_array",
     "check_pose",
     "check_screw",
+    "check_single_pose",
     "exp",
     "hat",
     "inverse",
@@ -247,6 +248,39 @@ def check_pose(g, name: str = "g", atol: float = 1e-6) -> np.ndarray:
         raise ArgumentError(
             f"{name}[:3, :3] must be a rotation matrix (R'R = I, det R = 1); |R'R - I| = {err:.3g}, got {R.tolist()}"
         )
+    return a
+
+
+def check_single_pose(g, name: str = "g") -> np.ndarray:
+    """Return one pose ``g`` as a float array of shape ``(4, 4)`` or raise (a stack is refused).
+
+    Parameters
+    ----------
+    g : array_like, shape (4, 4)
+        Homogeneous transform, translation in m.
+    name : str
+        The argument's name, used in the error message.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4, 4)
+
+    Raises
+    ------
+    ValueError
+        As :func:`check_pose`, or if ``g`` is a stack of poses.
+    """
+    g = check_pose(g, name)
+    if g.shape != (4, 4):
+        raise ArgumentError(f"{name} must have shape (4, 4), got {g.shape}")
+    return g
+
+
+def _check_point(x, name: str) -> np.ndarray:
+    """One finite 3-vector, shape ``(3,)`` (see :func:`check_vector3`)."""
+    a = check_vector3(x, name)
+    if a.shape != (3,):
+        raise ArgumentError(f"{name} must have shape (3,), got shape {a.shape}")
     return a
 
 
@@ -741,9 +775,7 @@ def screw(axis, point, pitch: float = 0.0) -> np.ndarray:
         ``(w, r x w + p w)`` with ``|w| = 1``.
     """
     w = _unit(axis, "axis")
-    r = check_vector3(point, "point")
-    if r.shape != (3,):
-        raise ArgumentError(f"point must have shape (3,), got shape {r.shape}")
+    r = _check_point(point, "point")
     p = as_real(pitch, "pitch")
     if np.isnan(p):
         raise ArgumentError(f"pitch must be a number or inf, got {pitch!r}")
@@ -760,9 +792,7 @@ def screw(axis, point, pitch: float = 0.0) -> np.ndarray:
 
 def _unit(x, name: str) -> np.ndarray:
     """``x / |x|`` for a non-zero finite 3-vector, without overflow or underflow."""
-    d = check_vector3(x, name)
-    if d.shape != (3,):
-        raise ArgumentError(f"{name} must have shape (3,), got shape {d.shape}")
+    d = _check_point(x, name)
     # Divide by the largest component first: |d| of (1e200, 0, 0) overflows to
     # inf and of (1e-200, 0, 0) underflows to 0, which would give a zero screw.
     scale = float(np.max(np.abs(d)))

@@ -411,10 +411,7 @@ def _frame(frame, start_pose):
         )
         F[:3, 3] = se3.check_vector3(frame.get("origin", (0.0, 0.0, 0.0)), "frame origin")
         return F
-    F = np.array(se3.check_pose(frame, "frame"), dtype=float)
-    if F.shape != (4, 4):
-        raise ArgumentError(f"frame must have shape (4, 4), got {F.shape}")
-    return F
+    return np.array(se3.check_single_pose(frame, "frame"), dtype=float)
 
 
 def work_frame(tool_pose, origin=None) -> np.ndarray:

@@ -233,10 +233,7 @@ class ScrewPath:
 
 
 def _pose(g, name="start_pose"):
-    g = se3.check_pose(g, name)
-    if g.shape != (4, 4):
-        raise ArgumentError(f"{name} must have shape (4, 4), got {g.shape}")
-    return g
+    return se3.check_single_pose(g, name)
 
 
 # The largest rate, speed and acceleration accepted (see chasles.caps for why).

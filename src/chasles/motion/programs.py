@@ -158,10 +158,7 @@ def _optional_positive(x, name):
 
 
 def _pose(g, name):
-    g = np.array(se3.check_pose(g, name), dtype=float)
-    if g.shape != (4, 4):
-        raise ArgumentError(f"{name} must have shape (4, 4), got {g.shape}")
-    return g
+    return np.array(se3.check_single_pose(g, name), dtype=float)
 
 
 # ------------------------------------------------------------------ motions
@@ -295,6 +292,16 @@ class Line(_Spec):
         return _ScrewMotion(g, np.concatenate([np.zeros(3), d]))
 
 
+def _arc_geometry(spec):
+    """``(unit axis, point, angle, pitch)`` of an :class:`Arc` or :class:`ArcTranslation`, checked."""
+    return (
+        _unit(spec.axis, "axis"),
+        _vec3(spec.point, "point"),
+        _finite(spec.angle, "angle"),
+        _finite(spec.pitch, "pitch"),
+    )
+
+
 @dataclass(frozen=True)
 class Arc(_Spec):
     """A screw motion about a fixed axis by ``angle``: the tool point on a circle or helix, the tool turning with it.
@@ -321,10 +328,7 @@ class Arc(_Spec):
     pitch: float = 0.0
 
     def _build(self, g):
-        a = _unit(self.axis, "axis")
-        r = _vec3(self.point, "point")
-        theta = _finite(self.angle, "angle")
-        p = _finite(self.pitch, "pitch")
+        a, r, theta, p = _arc_geometry(self)
         return _ScrewMotion(g, theta * se3.screw(a, r, p))
 
 
@@ -358,10 +362,7 @@ class ArcTranslation(_Spec):
     pitch: float = 0.0
 
     def _build(self, g):
-        a = _unit(self.axis, "axis")
-        r = _vec3(self.point, "point")
-        theta = _finite(self.angle, "angle")
-        p = _finite(self.pitch, "pitch")
+        a, r, theta, p = _arc_geometry(self)
         return _ArcTranslation(g, a, r, theta, p * theta)
 
 
