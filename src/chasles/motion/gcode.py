@@ -696,11 +696,8 @@ def _check_roll(path, roll_limits, source) -> None:
     """Refuse a path (``orientation="screw"``) that rolls the tool beyond ``roll_limits`` (rad)."""
     excess = _roll_excess(path, roll_limits)
     if excess is not None:
-        low, high, lo, hi = excess
         raise ArgumentError(
-            f"{source}: with orientation='screw' the program rolls the tool about its axis from {low:.4g} to "
-            f"{high:.4g} rad ({low / (2 * np.pi):.3g} to {high / (2 * np.pi):.3g} turns), beyond the wrist's "
-            f"[{lo:.4g}, {hi:.4g}] rad: use orientation='fixed' or 'free-roll'"
+            f"{source}: with orientation='screw' the program {excess}: use orientation='fixed' or 'free-roll'"
         )
 
 

@@ -1131,21 +1131,20 @@ def sequence(
     )
     excess = None if roll_limits is None else _roll_excess(out, roll_limits)
     if excess is not None:
-        low, high, lo, hi = excess
-        raise ArgumentError(
-            f"the sequence rolls the tool about its axis from {low:.4g} to {high:.4g} rad "
-            f"({low / (2 * math.pi):.3g} to {high / (2 * math.pi):.3g} turns), beyond the wrist's "
-            f"[{lo:.4g}, {hi:.4g}] rad"
-        )
+        raise ArgumentError(f"the sequence {excess}")
     return out
 
 
-def _roll_excess(path, roll_limits) -> tuple[float, float, float, float] | None:
-    """``(low, high, lo, hi)`` if the path's roll (:meth:`SequencePath.roll_range`, rad) leaves ``roll_limits``, else None."""
+def _roll_excess(path, roll_limits) -> str | None:
+    """How a path's roll (:meth:`SequencePath.roll_range`, rad) leaves ``roll_limits``, for a message; None if it does not."""
     lo, hi = (float(x) for x in roll_limits)
     low, high = path.roll_range()
     if low < lo - 1e-9 or high > hi + 1e-9:
-        return low, high, lo, hi
+        return (
+            f"rolls the tool about its axis from {low:.4g} to {high:.4g} rad "
+            f"({low / (2 * math.pi):.3g} to {high / (2 * math.pi):.3g} turns), beyond the wrist's "
+            f"[{lo:.4g}, {hi:.4g}] rad"
+        )
     return None
 
 
