@@ -34,45 +34,52 @@ from numba import njit, prange
 from . import jit_cache as _jit_cache
 from . import kernels as _kernels
 from . import law_kernels as _law_kernels
+from . import law_layout as _law_layout
+from . import layout as _layout
 from . import se3_kernels as _se3_kernels
 from .kernels import (
     _JACOBI_TOL,
     _OPTS,
     _SQUARING_LIMIT,
+    SVD_ROWS,
     _all_finite,
     _jacobi_sigma_min_rows,
     _kinematics,
     _rk4,
     _smallest_eigenvalue_spd,
+    clip_torque,
     new_work,
 )
 from .law_kernels import D_SIGMA, law_step, new_law_scratch
+from .layout import Layout
 
 
 def _anchor():
     """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
 
 
-_jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _law_kernels, _se3_kernels))
+_jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _law_kernels, _se3_kernels, _law_layout, _layout))
 
 # ------------------------------------------------------------ status codes
 OK, SINGULAR, JOINT_LIMIT, VELOCITY_LIMIT, NONFINITE, NONFINITE_TORQUE = 0, 1, 2, 3, 4, 5
 
 # ------------------------------------------------------- summary columns
-S_POS_SQ = 0  # sum of squared position errors, mm^2 (t >= settle)
-S_POS_PEAK = 1  # mm
-S_ORI_SQ = 2  # deg^2
-S_ORI_PEAK = 3  # deg
-S_KEPT = 4  # samples with t >= settle
-S_TAU_SQ = 5  # sum of tau_i^2 over commanded samples with t >= settle, (N m)^2
-S_TAU_PEAK = 6  # N m
-S_TAU_COUNT = 7  # commanded samples with t >= settle
-S_SIGMA = 8  # lowest smallest singular value of the plant's J, all samples
-S_SATURATED = 9  # samples with a clipped torque
-S_POS_FINAL = 10  # mm, last sample
-S_ORI_FINAL = 11  # deg, last sample
-S_SPEED_RATIO = 12  # largest |qd_i| / velocity limit_i over the samples
-SUMMARY_WIDTH = 13
+SUMMARY = Layout("summary row")
+S_POS_SQ = SUMMARY.field("S_POS_SQ")  # sum of squared position errors, mm^2 (t >= settle)
+S_POS_PEAK = SUMMARY.field("S_POS_PEAK")  # mm
+S_ORI_SQ = SUMMARY.field("S_ORI_SQ")  # deg^2
+S_ORI_PEAK = SUMMARY.field("S_ORI_PEAK")  # deg
+S_KEPT = SUMMARY.field("S_KEPT")  # samples with t >= settle
+S_TAU_SQ = SUMMARY.field("S_TAU_SQ")  # sum of tau_i^2 over commanded samples with t >= settle, (N m)^2
+S_TAU_PEAK = SUMMARY.field("S_TAU_PEAK")  # N m
+S_TAU_COUNT = SUMMARY.field("S_TAU_COUNT")  # commanded samples with t >= settle
+S_SIGMA = SUMMARY.field("S_SIGMA")  # lowest smallest singular value of the plant's J, all samples
+S_SATURATED = SUMMARY.field("S_SATURATED")  # samples with a clipped torque
+S_POS_FINAL = SUMMARY.field("S_POS_FINAL")  # mm, last sample
+S_ORI_FINAL = SUMMARY.field("S_ORI_FINAL")  # deg, last sample
+S_SPEED_RATIO = SUMMARY.field("S_SPEED_RATIO")  # largest |qd_i| / velocity limit_i over the samples
+SUMMARY_WIDTH = SUMMARY.close()
+SUMMARY.check(globals())
 
 _DEG = 180.0 / math.pi
 
@@ -182,25 +189,13 @@ def run_one(
     (SUMMARY_WIDTH,) and ``last`` (2 n,: the last sample's q, qd) written.
     """
     n = plant_links.shape[0]
-    work, square, vecs = new_work(n)
-    pose = np.empty((3, 4))
-    svd = np.empty((15, 6))
-    scratch = new_law_scratch(n)
-    G = np.empty((6, 6))
-    ev = np.empty(6)
-    ep = np.empty(6)
-    B = np.empty((6, max(n, 6)))
+    work, square, vecs, pose, svd, scratch, G, ev, ep, B = _loop_scratch(n)
     tau = np.empty(n)
     q = q0.copy()
     qd = qd0.copy()
     q_new = np.empty(n)
     qd_new = np.empty(n)
-    for c in range(SUMMARY_WIDTH):
-        summary[c] = 0.0
-    summary[S_POS_PEAK] = -np.inf
-    summary[S_ORI_PEAK] = -np.inf
-    summary[S_TAU_PEAK] = -np.inf
-    summary[S_SIGMA] = np.inf
+    _reset_summary(summary)
     nan = np.nan
     status = OK
     samples = 0
@@ -209,16 +204,7 @@ def run_one(
         if not (_all_finite(q) and _all_finite(qd)):
             status = NONFINITE
             break
-        stop = OK
-        for i in range(n):
-            if q[i] < lower[i] or q[i] > upper[i]:
-                stop = JOINT_LIMIT
-                break
-        if stop == OK:
-            for i in range(n):
-                if abs(qd[i]) > speed_stop[i]:
-                    stop = VELOCITY_LIMIT
-                    break
+        stop = _stop(q, qd, lower, upper, speed_stop)
         if stop == OK:
             code = law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch, tau, diag)
             if code != 0:
@@ -235,22 +221,11 @@ def run_one(
             pos, ori = _errors(pose, plant_home, gd[k]) if has_path else (nan, nan)
             _record(summary, k, t, settle, pos, ori, _sigma_min(work, n, G, ev, ep, B), qd, speed_limit)
             if keep:
-                for i in range(n):
-                    q_out[k, i] = q[i]
-                    qd_out[k, i] = qd[i]
-                    tau_out[k, i] = nan
-                sat_out[k] = False
+                tau[:] = nan
+                _keep(k, q, qd, tau, False, q_out, qd_out, tau_out, sat_out)
             status = stop
             break
-        clipped = False
-        for i in range(n):
-            lim = torque_max[i]
-            if tau[i] > lim:
-                tau[i] = lim
-                clipped = True
-            elif tau[i] < -lim:
-                tau[i] = -lim
-                clipped = True
+        clipped = clip_torque(tau, torque_max)
         if reuse:
             sigma = diag[D_SIGMA]
         else:
@@ -258,21 +233,9 @@ def run_one(
             sigma = _sigma_min(work, n, G, ev, ep, B)
         pos, ori = _errors(pose, plant_home, gd[k]) if has_path else (nan, nan)
         _record(summary, k, t, settle, pos, ori, sigma, qd, speed_limit)
-        if clipped:
-            summary[S_SATURATED] += 1.0
-        if t >= settle:
-            for i in range(n):
-                a = abs(tau[i])
-                summary[S_TAU_SQ] += a * a
-                if not a <= summary[S_TAU_PEAK]:
-                    summary[S_TAU_PEAK] = a
-            summary[S_TAU_COUNT] += 1.0
+        _record_torque(summary, t, settle, tau, clipped)
         if keep:
-            for i in range(n):
-                q_out[k, i] = q[i]
-                qd_out[k, i] = qd[i]
-                tau_out[k, i] = tau[i]
-            sat_out[k] = clipped
+            _keep(k, q, qd, tau, clipped, q_out, qd_out, tau_out, sat_out)
         if k == steps:
             break
         _rk4(plant_links, q, qd, tau, dt, substeps, gravity, True, work, square, vecs, pose, q_new, qd_new)
@@ -283,6 +246,62 @@ def run_one(
             q[i] = q_new[i]
             qd[i] = qd_new[i]
     return status, samples
+
+
+@njit(**_OPTS)
+def _loop_scratch(n):
+    """The workspaces of one loop: the law step's (``work``, ``square``, ``vecs``, ``pose``, ``svd``,
+    ``scratch``) and the plant's singular value's (``G``, ``ev``, ``ep``, ``B``)."""
+    work, square, vecs = new_work(n)
+    return (
+        work, square, vecs, np.empty((3, 4)), np.empty((SVD_ROWS, 6)), new_law_scratch(n),
+        np.empty((6, 6)), np.empty(6), np.empty(6), np.empty((6, max(n, 6))),
+    )  # fmt: skip
+
+
+@njit(**_OPTS)
+def _reset_summary(summary):
+    for c in range(SUMMARY_WIDTH):
+        summary[c] = 0.0
+    summary[S_POS_PEAK] = -np.inf
+    summary[S_ORI_PEAK] = -np.inf
+    summary[S_TAU_PEAK] = -np.inf
+    summary[S_SIGMA] = np.inf
+
+
+@njit(**_OPTS)
+def _stop(q, qd, lower, upper, speed_stop):
+    """:data:`JOINT_LIMIT`, :data:`VELOCITY_LIMIT` or :data:`OK`."""
+    for i in range(q.shape[0]):
+        if q[i] < lower[i] or q[i] > upper[i]:
+            return JOINT_LIMIT
+    for i in range(q.shape[0]):
+        if abs(qd[i]) > speed_stop[i]:
+            return VELOCITY_LIMIT
+    return OK
+
+
+@njit(**_OPTS)
+def _record_torque(summary, t, settle, tau, clipped):
+    """Add one commanded sample's torques to the running summary."""
+    if clipped:
+        summary[S_SATURATED] += 1.0
+    if t >= settle:
+        for i in range(tau.shape[0]):
+            a = abs(tau[i])
+            summary[S_TAU_SQ] += a * a
+            if not a <= summary[S_TAU_PEAK]:
+                summary[S_TAU_PEAK] = a
+        summary[S_TAU_COUNT] += 1.0
+
+
+@njit(**_OPTS)
+def _keep(k, q, qd, tau, clipped, q_out, qd_out, tau_out, sat_out):
+    for i in range(q.shape[0]):
+        q_out[k, i] = q[i]
+        qd_out[k, i] = qd[i]
+        tau_out[k, i] = tau[i]
+    sat_out[k] = clipped
 
 
 @njit(parallel=True, **_OPTS)

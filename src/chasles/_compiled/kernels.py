@@ -7,27 +7,17 @@ preallocated workspace; thin drivers run a core on one state (``*_one``) or
 on a stack of states (``*_batch``), so single and batched calls share every
 line of arithmetic.
 
-Packed robot (``links``, shape ``(n, LINK_WIDTH)``, one row per joint/link)::
-
-    0:6    home joint screw s_i(0), (omega, v), base frame
-    6      link mass m, kg
-    7:10   centre of mass c at q = 0, base frame, m
-    10:16  rotational inertia about the centre of mass at q = 0, base axes:
-           (xx, yy, zz, xy, xz, yz), kg m^2
-    16     armature, 17 viscous friction, 18 Coulomb friction,
-    19     Coulomb regularisation velocity (0: sign, else tanh(qd / it))
-
-Per-state workspace (``work``, shape ``(n, WORK_WIDTH)``; ``square``,
-shape ``(n, n)``)::
-
-    0:6    current joint screw s_i(q) (column i of the spatial Jacobian)
-    6:16   link i at q: m, h = m c (3), rotational inertia about the base
-           origin (xx, yy, zz, xy, xz, yz)
-    16:26  composite of links i..n-1 (same layout), for the mass matrix
-    26:32  spatial force of link i (Newton-Euler)
-
-plus ``vecs``, shape ``(VEC_ROWS, n)``: per-joint scratch vectors (rows, so
-each is contiguous; see the ``V_*`` offsets).
+Packed robot (``links``, shape ``(n, LINK_WIDTH)``, one row per joint/link):
+the fields of :data:`LINK` (``L_*``: the home joint screw, mass, centre of
+mass and rotational inertia at ``q = 0`` in base axes, armature and
+friction). Per-state workspace (``work``, shape ``(n, WORK_WIDTH)``, the
+fields of :data:`WORK`: the current joint screw, link and composite inertias,
+the Newton-Euler force; ``square``, shape ``(n, n)``), plus ``vecs``, shape
+``(VEC_ROWS, n)``: per-joint scratch vectors (rows, so each is contiguous;
+:data:`VECS`). The scratch of the six-joint and of the task step are
+declared likewise (:data:`SVD`, :data:`TASK`). Every layout is a
+declaration of :mod:`chasles._compiled.layout`: one line a field, its
+offset a module-level int that numba compiles in as a constant.
 
 3-vectors and 3x3 matrices are tuples (values on the stack, no heap
 allocation); all products are written out by hand. Every driver first checks
@@ -47,9 +37,20 @@ import math
 import os
 
 import numpy as np
-from numba import boolean, float64, get_num_threads, int64, njit, prange, set_num_threads
+from numba import boolean, float64, get_num_threads, int64, njit, prange, set_num_threads, types
+from numba.extending import overload
 
 from . import jit_cache as _jit_cache
+from . import layout as _layout
+from .layout import Layout, at
+
+
+def _anchor():
+    """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
+
+
+# the offsets below are computed by chasles._compiled.layout and compiled in as constants
+_jit_cache.drop_if_dependencies_changed(_anchor, (_layout,))
 
 # Driver signatures: C-contiguous, writable float64 arrays only. Given
 # explicitly, they compile (or load from the cache) when this module is
@@ -66,7 +67,7 @@ _SIG = {
     "jdot_qd_one": int64(_A2, _A1, _A1, _A1),
     "jdot_qd_batch": int64(_A2, _A2, _A2, _A2, int64),
     "dynamics_one": int64(_A2, _A1, _A1, _A1, _A1, _A1, boolean, boolean, _A1),
-    "dynamics_batch": int64(_A2, _A2, _A2, _A2, _A1, _A2, boolean, boolean, _A2, int64),
+    "dynamics_batch": int64(_A2, _A2, _A2, _A2, _A1, _A2, boolean, boolean, boolean, _A2, int64),
     "mass_matrix_one": int64(_A2, _A1, _A2),
     "mass_matrix_batch": int64(_A2, _A2, _A3, int64),
     "twist_control_one": int64(_A2, _A1, _A1, _A1, float64, _A1, boolean, float64, _A1, _A1),
@@ -79,24 +80,61 @@ _SIG = {
 }
 
 # ----------------------------------------------------------------- layouts
-LINK_WIDTH = 20
-L_MASS = 6
-L_COM = 7
-L_IC = 10
-L_ARM = 16
-L_VISC = 17
-L_COUL = 18
-L_CVEL = 19
+# Declared in chasles._compiled.layout: each line is one field, in order.
+LINK = Layout("link row")
+L_SCREW = LINK.field("L_SCREW", 6)  # home joint screw s_i(0), (omega, v), base frame
+L_MASS = LINK.field("L_MASS")  # kg
+L_COM = LINK.field("L_COM", 3)  # centre of mass at q = 0, base frame, m
+L_IC = LINK.field("L_IC", 6)  # rotational inertia about the centre of mass: (xx, yy, zz, xy, xz, yz), kg m^2
+L_ARM = LINK.field("L_ARM")  # armature
+L_VISC = LINK.field("L_VISC")  # viscous friction
+L_COUL = LINK.field("L_COUL")  # Coulomb friction
+L_CVEL = LINK.field("L_CVEL")  # Coulomb regularisation velocity (0: sign, else tanh(qd / it))
+LINK_WIDTH = LINK.close()
+LINK.check(globals())
 
-W_S = 0
-W_BODY = 6
-W_COMP = 16
-W_F = 26
-WORK_WIDTH = 32
+WORK = Layout("work row")
+W_S = WORK.field("W_S", 6)  # current joint screw s_i(q)
+W_BODY = WORK.field("W_BODY", 10)  # link i at q: m, h = m c (3), rotational inertia about the base origin (6)
+W_COMP = WORK.field("W_COMP", 10)  # composite of links i..n-1 (same layout)
+W_F = WORK.field("W_F", 6)  # spatial force of link i (Newton-Euler)
+WORK_WIDTH = WORK.close()
+WORK.check(globals())
+
 # rows of the per-joint scratch ``vecs`` (shape (VEC_ROWS, n))
-V_QDD = 0  # commanded or zero acceleration
-V_K = 1  # RK4: stage accelerations 1..4, stage q 5, stage qd 6
-VEC_ROWS = 7
+VECS = Layout("vecs rows")
+V_QDD = VECS.field("V_QDD")  # commanded or zero acceleration
+V_K = VECS.field("V_K", 6)  # RK4: stage accelerations 1..4, stage q 5, stage qd 6
+VEC_ROWS = VECS.close()
+VECS.check(globals())
+
+# rows of the six-joint step's scratch ``svd`` (shape (SVD_ROWS, 6))
+SVD = Layout("svd rows")
+SV_BT = SVD.field("SV_BT", 6)  # J' (one-sided Jacobi)
+SV_A = SVD.field("SV_A", 6)  # the solve's matrix, then J'J
+SV_RHS = SVD.field("SV_RHS")
+SV_V = SVD.field("SV_V")  # eigenvalue scratch vectors
+SV_P = SVD.field("SV_P")
+SVD_ROWS = SVD.close()
+SVD.check(globals())
+
+# rows of the task step's scratch ``tw`` (shape (39 + n, max(n, 6)); :func:`new_task_scratch`)
+TASK = Layout("task scratch rows")
+T_FULL = TASK.field("T_FULL")  # twist_rate - twist_gain V - Jdot qd
+T_MAP = TASK.field("T_MAP", 6)  # the task map T (k rows)
+T_R = TASK.field("T_R", 3)  # tool frame: R of g
+T_P = TASK.field("T_P")  # and its p
+T_AD = TASK.field("T_AD", 6)  # Ad(g^-1)
+T_JT = TASK.field("T_JT", 6)  # J_t = T J (k rows)
+T_RHS = TASK.field("T_RHS")
+T_COL = TASK.field("T_COL")
+T_M = TASK.field("T_M", 6)  # J_t X + damping^2 I (k x k)
+T_G = TASK.field("T_G", 6)  # J_t J_t' (k x k)
+T_V = TASK.field("T_V")  # eigenvalue scratch vectors
+T_W = TASK.field("T_W")
+T_X = TASK.field("T_X", n=1)  # X = W^-1 J_t' (n x k)
+TASK_ROWS = TASK.close()
+TASK.check(globals())
 
 # Below this rotation angle (rad) exp switches to its Taylor series (as
 # chasles.se3._SMALL_ANGLE).
@@ -156,12 +194,108 @@ def _all_finite(a):
 
 
 @njit(**_OPTS)
+def clip_torque(tau, limit):
+    """Clip ``tau`` to ``[-limit, limit]`` in place; whether any was clipped."""
+    clipped = False
+    for i in range(tau.shape[0]):
+        lim = limit[i]
+        if tau[i] > lim:
+            tau[i] = lim
+            clipped = True
+        elif tau[i] < -lim:
+            tau[i] = -lim
+            clipped = True
+    return clipped
+
+
+def _at(offset, n):
+    """An offset of :mod:`chasles._compiled.layout` for ``n`` joints: an int as it is, ``(a, b)`` as ``a + b n``.
+
+    Compiled code gets the form of its argument's type (:func:`_at_compiled`), so either costs nothing.
+    """
+    return at(offset, n)
+
+
+@overload(_at)
+def _at_compiled(offset, n):
+    if isinstance(offset, types.Integer):
+        return lambda offset, n: offset
+    return lambda offset, n: offset[0] + offset[1] * n
+
+
+@njit(**_OPTS)
 def new_work(n):
     """Workspace of one state: ``(n, WORK_WIDTH)``, ``(n, n)`` and ``(VEC_ROWS, n)``."""
     return np.zeros((n, WORK_WIDTH)), np.zeros((n, n)), np.zeros((VEC_ROWS, n))
 
 
 # -------------------------------------------------------------- kinematics
+@njit(**_OPTS)
+def _screw_exp(qi, w0, w1, w2, v0, v1, v2):
+    """``exp(qi s)`` of a screw ``s = (w, v)``: its rotation row by row and its translation (12 values)."""
+    # exp(q_i s_i(0)) = [Re | pe]: R = I + a X + b X^2, p = (I + b X + c X^2) u
+    x0, x1, x2 = qi * w0, qi * w1, qi * w2
+    u0, u1, u2 = qi * v0, qi * v1, qi * v2
+    th2 = x0 * x0 + x1 * x1 + x2 * x2
+    th = math.sqrt(th2)
+    if th < _SMALL_ANGLE:
+        a = 1.0 - th2 / 6.0 + th2 * th2 / 120.0
+        b = 0.5 - th2 / 24.0 + th2 * th2 / 720.0
+        c = 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0
+    else:
+        sn = math.sin(th)
+        a = sn / th
+        b = (1.0 - math.cos(th)) / (th * th)
+        c = (th - sn) / (th * th * th)
+    x00, x11, x22 = -(x1 * x1 + x2 * x2), -(x0 * x0 + x2 * x2), -(x0 * x0 + x1 * x1)
+    x01, x02, x12 = x0 * x1, x0 * x2, x1 * x2
+    e00, e01, e02 = 1.0 + b * x00, -a * x2 + b * x01, a * x1 + b * x02
+    e10, e11, e12 = a * x2 + b * x01, 1.0 + b * x11, -a * x0 + b * x12
+    e20, e21, e22 = -a * x1 + b * x02, a * x0 + b * x12, 1.0 + b * x22
+    k0, k1, k2 = _cross(x0, x1, x2, u0, u1, u2)
+    xu = x0 * u0 + x1 * u1 + x2 * u2
+    xx = th2
+    q0 = u0 + b * k0 + c * (x0 * xu - xx * u0)
+    q1 = u1 + b * k1 + c * (x1 * xu - xx * u1)
+    q2 = u2 + b * k2 + c * (x2 * xu - xx * u2)
+    return e00, e01, e02, e10, e11, e12, e20, e21, e22, q0, q1, q2
+
+
+@njit(**_OPTS)
+def _body_into(links, i, r00, r01, r02, r10, r11, r12, r20, r21, r22, p0, p1, p2, work):
+    """Link ``i`` moved by ``P_i = [R | p]`` into ``work[i, W_BODY:W_BODY + 10]``."""
+    # link i moved by P_i: c = R c0 + p, Ic = R Ic0 R', Io = Ic + m (|c|^2 I - c c')
+    m = links[i, L_MASS]
+    g0, g1, g2 = links[i, L_COM], links[i, L_COM + 1], links[i, L_COM + 2]
+    cc0 = r00 * g0 + r01 * g1 + r02 * g2 + p0
+    cc1 = r10 * g0 + r11 * g1 + r12 * g2 + p1
+    cc2 = r20 * g0 + r21 * g1 + r22 * g2 + p2
+    ixx, iyy, izz = links[i, L_IC], links[i, L_IC + 1], links[i, L_IC + 2]
+    ixy, ixz, iyz = links[i, L_IC + 3], links[i, L_IC + 4], links[i, L_IC + 5]
+    # T = R Ic0
+    t00 = r00 * ixx + r01 * ixy + r02 * ixz
+    t01 = r00 * ixy + r01 * iyy + r02 * iyz
+    t02 = r00 * ixz + r01 * iyz + r02 * izz
+    t10 = r10 * ixx + r11 * ixy + r12 * ixz
+    t11 = r10 * ixy + r11 * iyy + r12 * iyz
+    t12 = r10 * ixz + r11 * iyz + r12 * izz
+    t20 = r20 * ixx + r21 * ixy + r22 * ixz
+    t21 = r20 * ixy + r21 * iyy + r22 * iyz
+    t22 = r20 * ixz + r21 * iyz + r22 * izz
+    cn = cc0 * cc0 + cc1 * cc1 + cc2 * cc2
+    b = W_BODY
+    work[i, b] = m
+    work[i, b + 1] = m * cc0
+    work[i, b + 2] = m * cc1
+    work[i, b + 3] = m * cc2
+    work[i, b + 4] = t00 * r00 + t01 * r01 + t02 * r02 + m * (cn - cc0 * cc0)
+    work[i, b + 5] = t10 * r10 + t11 * r11 + t12 * r12 + m * (cn - cc1 * cc1)
+    work[i, b + 6] = t20 * r20 + t21 * r21 + t22 * r22 + m * (cn - cc2 * cc2)
+    work[i, b + 7] = t00 * r10 + t01 * r11 + t02 * r12 - m * cc0 * cc1
+    work[i, b + 8] = t00 * r20 + t01 * r21 + t02 * r22 - m * cc0 * cc2
+    work[i, b + 9] = t10 * r20 + t11 * r21 + t12 * r22 - m * cc1 * cc2
+
+
 @njit(**_OPTS)
 def _kinematics(links, q, work, bodies, pose):
     """Joint screws ``s_i(q)`` (and link inertias if ``bodies``) into ``work``.
@@ -187,32 +321,7 @@ def _kinematics(links, q, work, bodies, pose):
         work[i, 3] = r00 * v0 + r01 * v1 + r02 * v2 + c0
         work[i, 4] = r10 * v0 + r11 * v1 + r12 * v2 + c1
         work[i, 5] = r20 * v0 + r21 * v1 + r22 * v2 + c2
-        # exp(q_i s_i(0)) = [Re | pe]: R = I + a X + b X^2, p = (I + b X + c X^2) u
-        qi = q[i]
-        x0, x1, x2 = qi * w0, qi * w1, qi * w2
-        u0, u1, u2 = qi * v0, qi * v1, qi * v2
-        th2 = x0 * x0 + x1 * x1 + x2 * x2
-        th = math.sqrt(th2)
-        if th < _SMALL_ANGLE:
-            a = 1.0 - th2 / 6.0 + th2 * th2 / 120.0
-            b = 0.5 - th2 / 24.0 + th2 * th2 / 720.0
-            c = 1.0 / 6.0 - th2 / 120.0 + th2 * th2 / 5040.0
-        else:
-            sn = math.sin(th)
-            a = sn / th
-            b = (1.0 - math.cos(th)) / (th * th)
-            c = (th - sn) / (th * th * th)
-        x00, x11, x22 = -(x1 * x1 + x2 * x2), -(x0 * x0 + x2 * x2), -(x0 * x0 + x1 * x1)
-        x01, x02, x12 = x0 * x1, x0 * x2, x1 * x2
-        e00, e01, e02 = 1.0 + b * x00, -a * x2 + b * x01, a * x1 + b * x02
-        e10, e11, e12 = a * x2 + b * x01, 1.0 + b * x11, -a * x0 + b * x12
-        e20, e21, e22 = -a * x1 + b * x02, a * x0 + b * x12, 1.0 + b * x22
-        k0, k1, k2 = _cross(x0, x1, x2, u0, u1, u2)
-        xu = x0 * u0 + x1 * u1 + x2 * u2
-        xx = th2
-        q0 = u0 + b * k0 + c * (x0 * xu - xx * u0)
-        q1 = u1 + b * k1 + c * (x1 * xu - xx * u1)
-        q2 = u2 + b * k2 + c * (x2 * xu - xx * u2)
+        e00, e01, e02, e10, e11, e12, e20, e21, e22, q0, q1, q2 = _screw_exp(q[i], w0, w1, w2, v0, v1, v2)
         # P_i = P_{i-1} exp(q_i s_i(0))
         p0, p1, p2 = (
             r00 * q0 + r01 * q1 + r02 * q2 + p0,
@@ -235,36 +344,7 @@ def _kinematics(links, q, work, bodies, pose):
             r20 * e02 + r21 * e12 + r22 * e22,
         )
         if bodies:
-            # link i moved by P_i: c = R c0 + p, Ic = R Ic0 R', Io = Ic + m (|c|^2 I - c c')
-            m = links[i, L_MASS]
-            g0, g1, g2 = links[i, L_COM], links[i, L_COM + 1], links[i, L_COM + 2]
-            cc0 = r00 * g0 + r01 * g1 + r02 * g2 + p0
-            cc1 = r10 * g0 + r11 * g1 + r12 * g2 + p1
-            cc2 = r20 * g0 + r21 * g1 + r22 * g2 + p2
-            ixx, iyy, izz = links[i, L_IC], links[i, L_IC + 1], links[i, L_IC + 2]
-            ixy, ixz, iyz = links[i, L_IC + 3], links[i, L_IC + 4], links[i, L_IC + 5]
-            # T = R Ic0
-            t00 = r00 * ixx + r01 * ixy + r02 * ixz
-            t01 = r00 * ixy + r01 * iyy + r02 * iyz
-            t02 = r00 * ixz + r01 * iyz + r02 * izz
-            t10 = r10 * ixx + r11 * ixy + r12 * ixz
-            t11 = r10 * ixy + r11 * iyy + r12 * iyz
-            t12 = r10 * ixz + r11 * iyz + r12 * izz
-            t20 = r20 * ixx + r21 * ixy + r22 * ixz
-            t21 = r20 * ixy + r21 * iyy + r22 * iyz
-            t22 = r20 * ixz + r21 * iyz + r22 * izz
-            cn = cc0 * cc0 + cc1 * cc1 + cc2 * cc2
-            b = W_BODY
-            work[i, b] = m
-            work[i, b + 1] = m * cc0
-            work[i, b + 2] = m * cc1
-            work[i, b + 3] = m * cc2
-            work[i, b + 4] = t00 * r00 + t01 * r01 + t02 * r02 + m * (cn - cc0 * cc0)
-            work[i, b + 5] = t10 * r10 + t11 * r11 + t12 * r12 + m * (cn - cc1 * cc1)
-            work[i, b + 6] = t20 * r20 + t21 * r21 + t22 * r22 + m * (cn - cc2 * cc2)
-            work[i, b + 7] = t00 * r10 + t01 * r11 + t02 * r12 - m * cc0 * cc1
-            work[i, b + 8] = t00 * r20 + t01 * r21 + t02 * r22 - m * cc0 * cc2
-            work[i, b + 9] = t10 * r20 + t11 * r21 + t12 * r22 - m * cc1 * cc2
+            _body_into(links, i, r00, r01, r02, r10, r11, r12, r20, r21, r22, p0, p1, p2, work)
     pose[0, 0], pose[0, 1], pose[0, 2], pose[0, 3] = r00, r01, r02, p0
     pose[1, 0], pose[1, 1], pose[1, 2], pose[1, 3] = r10, r11, r12, p1
     pose[2, 0], pose[2, 1], pose[2, 2], pose[2, 3] = r20, r21, r22, p2
@@ -657,7 +737,7 @@ def _twist_control(links, q, qd, twist_rate, twist_gain, gravity, friction, damp
     (``dV*/dt = twist_rate - twist_gain V``: the geodesic, stabilised and
     accelerating laws) be evaluated in one call.
 
-    ``svd`` is a (15, 6) scratch. ``J`` is solved by LU with partial
+    ``svd`` is a (SVD_ROWS, 6) scratch (rows ``SV_*``). ``J`` is solved by LU with partial
     pivoting; with damping, ``(J J' + damping^2 I) y = rhs`` by Cholesky and
     ``qdd = J' y``. Returns the smallest singular value of ``J``.
     """
@@ -668,7 +748,7 @@ def _twist_control(links, q, qd, twist_rate, twist_gain, gravity, friction, damp
 @njit(**_OPTS)
 def _square_step(links, qd, twist_rate, twist_gain, gravity, friction, damping, work, vecs, svd, tau):
     """:func:`_twist_control` after ``_kinematics(links, q, work, True, pose)``: the solve and Newton-Euler."""
-    rhs = svd[12]
+    rhs = svd[SV_RHS]
     _jdot_qd(work, qd, rhs)
     for k in range(6):
         V = 0.0
@@ -676,8 +756,8 @@ def _square_step(links, qd, twist_rate, twist_gain, gravity, friction, damping, 
             for i in range(6):
                 V += work[i, k] * qd[i]
         rhs[k] = twist_rate[k] - twist_gain * V - rhs[k]
-    Bt = svd[0:6]
-    A = svd[6:12]
+    Bt = svd[SV_BT : SV_BT + 6]
+    A = svd[SV_A : SV_A + 6]
     for i in range(6):
         for k in range(6):
             Bt[i, k] = work[i, k]
@@ -705,7 +785,7 @@ def _square_step(links, qd, twist_rate, twist_gain, gravity, friction, damping, 
             qdd[i] = W[0] * rhs[0] + W[1] * rhs[1] + W[2] * rhs[2] + W[3] * rhs[3] + W[4] * rhs[4] + W[5] * rhs[5]
     # sigma_min^2 = lambda_min(J'J): cheap, and accurate to ~eps / (lambda_min / mean eigenvalue);
     # below _SQUARING_LIMIT of the mean, recompute by one-sided Jacobi on J itself.
-    G = svd[6:12]
+    G = svd[SV_A : SV_A + 6]
     for r in range(6):
         for c in range(r + 1):
             x = 0.0
@@ -713,7 +793,7 @@ def _square_step(links, qd, twist_rate, twist_gain, gravity, friction, damping, 
                 x += Bt[r, k] * Bt[c, k]
             G[r, c] = x
             G[c, r] = x
-    lam, mean = _smallest_eigenvalue_spd(G, svd[13], svd[14])
+    lam, mean = _smallest_eigenvalue_spd(G, svd[SV_V], svd[SV_P])
     if lam > _SQUARING_LIMIT * mean:
         sigma_min = math.sqrt(lam)
     else:
@@ -800,12 +880,12 @@ def _task_step(
 ):  # fmt: skip
     """:func:`_twist_control_task` after ``_kinematics(links, q, work, True, pose)``.
 
-    ``tw`` is the scratch of :func:`new_task_scratch` (views into it, no
+    ``tw`` is the scratch of :func:`new_task_scratch` (rows ``T_*``; views into it, no
     allocation per step).
     """
     n = links.shape[0]
     k = rows.shape[0]
-    full = tw[0, 0:6]
+    full = tw[T_FULL, 0:6]
     _jdot_qd(work, qd, full)
     for c in range(6):
         V = 0.0
@@ -813,41 +893,61 @@ def _task_step(
             for i in range(n):
                 V += work[i, c] * qd[i]
         full[c] = twist_rate[c] - twist_gain * V - full[c]
-    T = tw[1 : 1 + k, 0:6]
+    T = tw[T_MAP : T_MAP + k, 0:6]
     if tool_frame:
-        # g = pose home; Ad(g^-1) = [[R', 0], [-R' [p], R']]
-        R = tw[7:10, 0:3]
-        p = tw[10, 0:3]
-        for r in range(3):
-            for c in range(3):
-                R[r, c] = pose[r, 0] * home[0, c] + pose[r, 1] * home[1, c] + pose[r, 2] * home[2, c]
-            p[r] = pose[r, 0] * home[0, 3] + pose[r, 1] * home[1, 3] + pose[r, 2] * home[2, 3] + pose[r, 3]
-        Ad = tw[11:17, 0:6]
-        Ad[:, :] = 0.0
-        for r in range(3):
-            for c in range(3):
-                Ad[r, c] = R[c, r]
-                Ad[r + 3, c + 3] = R[c, r]
-        # -R' [p]: row r is -(R' col r) x ... : (-R'[p])[r, c] = -sum_m R[m, r] [p]_{m c}
-        for r in range(3):
-            a0, a1, a2 = R[0, r], R[1, r], R[2, r]
-            # [p] = [[0, -p2, p1], [p2, 0, -p0], [-p1, p0, 0]]
-            Ad[r + 3, 0] = -(a1 * p[2] - a2 * p[1])
-            Ad[r + 3, 1] = -(-a0 * p[2] + a2 * p[0])
-            Ad[r + 3, 2] = -(a0 * p[1] - a1 * p[0])
-        for r in range(k):
-            for c in range(6):
-                x = 0.0
-                for m in range(6):
-                    x += rows[r, m] * Ad[m, c]
-                T[r, c] = x
+        _tool_task_map(home, pose, rows, tw, T)
     else:
         for r in range(k):
             for c in range(6):
                 T[r, c] = rows[r, c]
-    Jt = tw[17 : 17 + k, 0:n]
-    rhs = tw[23, 0:k]
-    for r in range(k):
+    Jt = tw[T_JT : T_JT + k, 0:n]
+    rhs = tw[T_RHS, 0:k]
+    _task_jacobian(work, T, full, tool_frame, Jt, rhs)
+    qdd = vecs[V_QDD]
+    _task_solve(links, work, square, Jt, rhs, damping, weighted, qdd0, tw, qdd)
+    # sigma_min^2 = lambda_min(J_t J_t'), as in the six-joint step; one-sided
+    # Jacobi on the rows below _SQUARING_LIMIT of the mean eigenvalue.
+    sigma_min = _sigma_min_rows(Jt, tw[T_G : T_G + k, 0:k], tw[T_V, 0:k], tw[T_W, 0:k])
+    _rnea(links, work, qd, qdd, gravity, full, False, friction, tau)
+    return sigma_min
+
+
+@njit(**_OPTS)
+def _tool_task_map(home, pose, rows, tw, T):
+    """``T = rows Ad(g^-1)``, ``g = pose home``, into ``T`` (k, 6)."""
+    # Ad(g^-1) = [[R', 0], [-R' [p], R']]
+    R = tw[T_R : T_R + 3, 0:3]
+    p = tw[T_P, 0:3]
+    for r in range(3):
+        for c in range(3):
+            R[r, c] = pose[r, 0] * home[0, c] + pose[r, 1] * home[1, c] + pose[r, 2] * home[2, c]
+        p[r] = pose[r, 0] * home[0, 3] + pose[r, 1] * home[1, 3] + pose[r, 2] * home[2, 3] + pose[r, 3]
+    Ad = tw[T_AD : T_AD + 6, 0:6]
+    Ad[:, :] = 0.0
+    for r in range(3):
+        for c in range(3):
+            Ad[r, c] = R[c, r]
+            Ad[r + 3, c + 3] = R[c, r]
+    # -R' [p]: row r is -(R' col r) x ... : (-R'[p])[r, c] = -sum_m R[m, r] [p]_{m c}
+    for r in range(3):
+        a0, a1, a2 = R[0, r], R[1, r], R[2, r]
+        # [p] = [[0, -p2, p1], [p2, 0, -p0], [-p1, p0, 0]]
+        Ad[r + 3, 0] = -(a1 * p[2] - a2 * p[1])
+        Ad[r + 3, 1] = -(-a0 * p[2] + a2 * p[0])
+        Ad[r + 3, 2] = -(a0 * p[1] - a1 * p[0])
+    for r in range(rows.shape[0]):
+        for c in range(6):
+            x = 0.0
+            for m in range(6):
+                x += rows[r, m] * Ad[m, c]
+            T[r, c] = x
+
+
+@njit(**_OPTS)
+def _task_jacobian(work, T, full, tool_frame, Jt, rhs):
+    """``J_t = T J`` and ``rhs = T full``."""
+    n = work.shape[0]
+    for r in range(T.shape[0]):
         # a row of the identity (the usual task rows) selects; any other row multiplies
         pick = -1
         if not tool_frame:
@@ -870,9 +970,15 @@ def _task_step(
         for c in range(6):
             x += T[r, c] * full[c]
         rhs[r] = x
+
+
+@njit(**_OPTS)
+def _task_solve(links, work, square, Jt, rhs, damping, weighted, qdd0, tw, qdd):
+    """``qdd = qdd0 + X (J_t X + damping^2 I)^-1 (rhs - J_t qdd0)``, ``X = W^-1 J_t'``; ``rhs`` is overwritten."""
+    k, n = Jt.shape
     # X = W^-1 J_t' (n x k), column by column
-    X = tw[24 : 24 + n, 0:k]
-    col = tw[24 + n, 0:n]
+    X = tw[T_X : T_X + n, 0:k]
+    col = tw[T_COL, 0:n]
     if weighted:
         _mass_matrix(links, work, square)
         _cholesky_factor(square)
@@ -883,7 +989,7 @@ def _task_step(
             _cholesky_apply(square, col)
         for i in range(n):
             X[i, r] = col[i]
-    M = tw[25 + n : 25 + n + k, 0:k]
+    M = tw[T_M : T_M + k, 0:k]
     for r in range(k):
         for c in range(r + 1):
             x = 0.0
@@ -898,35 +1004,36 @@ def _task_step(
         rhs[r] -= x
     _cholesky_factor(M)
     _cholesky_apply(M, rhs)
-    qdd = vecs[V_QDD]
     for i in range(n):
         x = qdd0[i]
         for r in range(k):
             x += X[i, r] * rhs[r]
         qdd[i] = x
-    # sigma_min^2 = lambda_min(J_t J_t'), as in the six-joint step; one-sided
-    # Jacobi on the rows below _SQUARING_LIMIT of the mean eigenvalue.
-    G = tw[31 + n : 31 + n + k, 0:k]
+
+
+@njit(**_OPTS)
+def _sigma_min_rows(B, G, v, p):
+    """Smallest singular value of a k x n ``B`` (``k <= n``): ``sqrt(lambda_min(B B'))``, or one-sided Jacobi on
+    the rows of ``B`` (overwritten) below ``_SQUARING_LIMIT`` of the mean eigenvalue; ``G`` (k, k), ``v`` and ``p``
+    (k,) are scratch."""
+    k, n = B.shape
     for r in range(k):
         for c in range(r + 1):
             x = 0.0
             for i in range(n):
-                x += Jt[r, i] * Jt[c, i]
+                x += B[r, i] * B[c, i]
             G[r, c] = x
             G[c, r] = x
-    lam, mean = _smallest_eigenvalue_spd(G, tw[37 + n, 0:k], tw[38 + n, 0:k])
+    lam, mean = _smallest_eigenvalue_spd(G, v, p)
     if lam > _SQUARING_LIMIT * mean:
-        sigma_min = math.sqrt(lam)
-    else:
-        sigma_min = _jacobi_sigma_min_rows(Jt, _JACOBI_TOL)
-    _rnea(links, work, qd, qdd, gravity, full, False, friction, tau)
-    return sigma_min
+        return math.sqrt(lam)
+    return _jacobi_sigma_min_rows(B, _JACOBI_TOL)
 
 
 @njit(**_OPTS)
 def new_task_scratch(n):
-    """Scratch of :func:`_task_step`: ``(39 + n, max(n, 6))``."""
-    return np.zeros((39 + n, max(n, 6)))
+    """Scratch of :func:`_task_step`: ``(TASK_ROWS, max(n, 6))``, the rows ``T_*``."""
+    return np.zeros((_at(TASK_ROWS, n), max(n, 6)))
 
 
 # ---------------------------------------------------------- batches on cores
@@ -973,7 +1080,9 @@ def _batch_driver(sig_name):
         def driver(*args):
             nonlocal compiled
             if compiled is None:
-                what = f"the multi-core {py_func.__name__.removesuffix('_batch')} kernel for stacks of states"
+                what = (
+                    f"the multi-core {py_func.__name__.strip('_').removesuffix('_batch')} kernel for stacks of states"
+                )
                 with _jit_cache.announcement(py_func, what, _jit_cache.BATCH_SECONDS):
                     compiled = njit(_SIG[sig_name], **_PAR)(py_func)
             return compiled(*args, get_num_threads())
@@ -1000,12 +1109,20 @@ os.register_at_fork(after_in_child=_serial_after_fork)
 
 
 # ------------------------------------------------------------------ drivers
-# Each driver returns 0, or the 1-based position of the first non-finite
+# Each algorithm has one ``_rows`` loop (states lo..hi of a stack, one
+# workspace); the single-state driver runs it on a stack of one, the batch
+# driver on each thread's chunk. Each driver returns 0, or the 1-based position of the first non-finite
 # input; the single-state drivers return -1 on a wrong shape or parameter
 # (chasles.fast then checks the input in Python and says what is wrong).
 # The drivers below have explicit signatures: they compile (or load from the
 # disk cache) as this module is imported. Say so first when the cache is cold.
 _jit_cache.announce_if_cold(_cross.py_func, "the numerical kernels", _jit_cache.IMPORT_SECONDS, whole_module=True)
+
+
+@njit(**_OPTS)
+def _one_row(a):
+    """A state ``(m,)`` as a stack of one, ``(1, m)`` (a view): the single-state drivers run their ``_rows``."""
+    return a.reshape((1, a.shape[0]))
 
 
 @njit(**_OPTS)
@@ -1022,21 +1139,6 @@ def _compose_home(pose, home, out):
     out[3, 3] = 1.0
 
 
-@njit(_SIG["fk_one"], **_OPTS)
-def fk_one(links, home, q, out):
-    if q.shape[0] != links.shape[0]:
-        return -1
-    if not _all_finite(q):
-        return 2
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    _kinematics(links, q, work, False, pose)
-    _compose_home(pose, home, out)
-    if not _all_finite(out):
-        return OVERFLOW
-    return 0
-
-
 @njit(**_OPTS)
 def _fk_rows(links, home, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
@@ -1044,6 +1146,18 @@ def _fk_rows(links, home, q, out, lo, hi):
     for b in range(lo, hi):
         _kinematics(links, q[b], work, False, pose)
         _compose_home(pose, home, out[b])
+
+
+@njit(_SIG["fk_one"], **_OPTS)
+def fk_one(links, home, q, out):
+    if q.shape[0] != links.shape[0]:
+        return -1
+    if not _all_finite(q):
+        return 2
+    _fk_rows(links, home, _one_row(q), out.reshape((1, 4, 4)), 0, 1)
+    if not _all_finite(out):
+        return OVERFLOW
+    return 0
 
 
 @_batch_driver("fk_batch")
@@ -1070,21 +1184,6 @@ def _copy_jacobian(work, out):
             out[k, i] = work[i, k]
 
 
-@njit(_SIG["jacobian_one"], **_OPTS)
-def jacobian_one(links, q, out):
-    if q.shape[0] != links.shape[0]:
-        return -1
-    if not _all_finite(q):
-        return 2
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    _kinematics(links, q, work, False, pose)
-    _copy_jacobian(work, out)
-    if not _all_finite(out):
-        return OVERFLOW
-    return 0
-
-
 @njit(**_OPTS)
 def _jacobian_rows(links, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
@@ -1092,6 +1191,18 @@ def _jacobian_rows(links, q, out, lo, hi):
     for b in range(lo, hi):
         _kinematics(links, q[b], work, False, pose)
         _copy_jacobian(work, out[b])
+
+
+@njit(_SIG["jacobian_one"], **_OPTS)
+def jacobian_one(links, q, out):
+    if q.shape[0] != links.shape[0]:
+        return -1
+    if not _all_finite(q):
+        return 2
+    _jacobian_rows(links, _one_row(q), out.reshape((1, 6, out.shape[1])), 0, 1)
+    if not _all_finite(out):
+        return OVERFLOW
+    return 0
 
 
 @_batch_driver("jacobian_batch")
@@ -1110,6 +1221,15 @@ def jacobian_batch(links, q, out, threads):
     return 0
 
 
+@njit(**_OPTS)
+def _jdot_qd_rows(links, q, qd, out, lo, hi):
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        _kinematics(links, q[b], work, False, pose)
+        _jdot_qd(work, qd[b], out[b])
+
+
 @njit(_SIG["jdot_qd_one"], **_OPTS)
 def jdot_qd_one(links, q, qd, out):
     n = links.shape[0]
@@ -1119,22 +1239,10 @@ def jdot_qd_one(links, q, qd, out):
         return 2
     if not _all_finite(qd):
         return 3
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    _kinematics(links, q, work, False, pose)
-    _jdot_qd(work, qd, out)
+    _jdot_qd_rows(links, _one_row(q), _one_row(qd), _one_row(out), 0, 1)
     if not _all_finite(out):
         return OVERFLOW
     return 0
-
-
-@njit(**_OPTS)
-def _jdot_qd_rows(links, q, qd, out, lo, hi):
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    for b in range(lo, hi):
-        _kinematics(links, q[b], work, False, pose)
-        _jdot_qd(work, qd[b], out[b])
 
 
 @_batch_driver("jdot_qd_batch")
@@ -1173,54 +1281,13 @@ def _check4(a, b, c, d):
     return 0
 
 
-@njit(_SIG["dynamics_one"], **_OPTS)
-def inverse_dynamics_one(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out):
-    if not _shapes_ok(links.shape[0], q, qd, qdd, gravity) or wrench.shape[0] != 6:
-        return -1
-    bad = _check4(q, qd, qdd, gravity)
-    if bad:
-        return bad
-    if has_wrench and not _all_finite(wrench):
-        return 6
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    _kinematics(links, q, work, True, pose)
-    _rnea(links, work, qd, qdd, gravity, wrench, has_wrench, friction, out)
-    if not _all_finite(out):
-        return OVERFLOW
-    return 0
-
-
 @njit(**_OPTS)
-def _inverse_dynamics_rows(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, lo, hi):
+def _mass_matrix_rows(links, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))
     for b in range(lo, hi):
         _kinematics(links, q[b], work, True, pose)
-        _rnea(links, work, qd[b], qdd[b], gravity, wrench[b if has_wrench else 0], has_wrench, friction, out[b])
-
-
-@_batch_driver("dynamics_batch")
-def inverse_dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, threads):
-    """``wrench`` has shape (B, 6) (broadcast by the caller) or is ignored."""
-    bad = _check4(q, qd, qdd, gravity)
-    if bad:
-        return bad
-    if has_wrench and not _all_finite(wrench):
-        return 6
-    size = q.shape[0]
-    chunks = _chunks(size, _MIN_DYNAMICS, threads)
-    if chunks == 1:
-        _inverse_dynamics_rows(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, 0, size)
-    else:
-        for c in prange(chunks):
-            _inverse_dynamics_rows(
-                links, q, qd, qdd, gravity, wrench, has_wrench, friction, out,
-                c * size // chunks, (c + 1) * size // chunks,
-            )  # fmt: skip
-    if not _all_finite(out):
-        return OVERFLOW
-    return 0
+        _mass_matrix(links, work, out[b])
 
 
 @njit(_SIG["mass_matrix_one"], **_OPTS)
@@ -1229,22 +1296,10 @@ def mass_matrix_one(links, q, out):
         return -1
     if not _all_finite(q):
         return 2
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    _kinematics(links, q, work, True, pose)
-    _mass_matrix(links, work, out)
+    _mass_matrix_rows(links, _one_row(q), out.reshape((1, out.shape[0], out.shape[1])), 0, 1)
     if not _all_finite(out):
         return OVERFLOW
     return 0
-
-
-@njit(**_OPTS)
-def _mass_matrix_rows(links, q, out, lo, hi):
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    for b in range(lo, hi):
-        _kinematics(links, q[b], work, True, pose)
-        _mass_matrix(links, work, out[b])
 
 
 @_batch_driver("mass_matrix_batch")
@@ -1263,48 +1318,58 @@ def mass_matrix_batch(links, q, out, threads):
     return 0
 
 
-@njit(_SIG["dynamics_one"], **_OPTS)
-def forward_dynamics_one(links, q, qd, tau, gravity, wrench, has_wrench, friction, out):
-    if not _shapes_ok(links.shape[0], q, qd, tau, gravity) or wrench.shape[0] != 6:
+@njit(**_OPTS)
+def _dynamics_rows(links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out, lo, hi):
+    """Inverse dynamics (``x = qdd``) or, if ``forward``, forward dynamics (``x = tau``) of states lo..hi."""
+    n = links.shape[0]
+    if forward:
+        work, square, vecs = new_work(n)
+    else:
+        work, square, vecs = np.empty((n, WORK_WIDTH)), np.empty((0, 0)), np.empty((0, 0))
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        w = wrench[b if has_wrench else 0]
+        if forward:
+            _forward_dynamics(
+                links, q[b], qd[b], x[b], gravity, w, has_wrench, friction, work, square, vecs, pose, out[b]
+            )
+        else:
+            _kinematics(links, q[b], work, True, pose)
+            _rnea(links, work, qd[b], x[b], gravity, w, has_wrench, friction, out[b])
+
+
+@njit(**_OPTS)
+def _dynamics_one(links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out):
+    if not _shapes_ok(links.shape[0], q, qd, x, gravity) or wrench.shape[0] != 6:
         return -1
-    bad = _check4(q, qd, tau, gravity)
+    bad = _check4(q, qd, x, gravity)
     if bad:
         return bad
     if has_wrench and not _all_finite(wrench):
         return 6
-    work, square, vecs = new_work(links.shape[0])
-    pose = np.empty((3, 4))
-    _forward_dynamics(links, q, qd, tau, gravity, wrench, has_wrench, friction, work, square, vecs, pose, out)
+    _dynamics_rows(
+        links, _one_row(q), _one_row(qd), _one_row(x), gravity, _one_row(wrench), has_wrench, friction, forward,
+        _one_row(out), 0, 1,
+    )  # fmt: skip
     if not _all_finite(out):
         return OVERFLOW
     return 0
 
 
-@njit(**_OPTS)
-def _forward_dynamics_rows(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, lo, hi):
-    work, square, vecs = new_work(links.shape[0])
-    pose = np.empty((3, 4))
-    for b in range(lo, hi):
-        _forward_dynamics(
-            links,
-            q[b],
-            qd[b],
-            tau[b],
-            gravity,
-            wrench[b if has_wrench else 0],
-            has_wrench,
-            friction,
-            work,
-            square,
-            vecs,
-            pose,
-            out[b],
-        )
+@njit(_SIG["dynamics_one"], **_OPTS)
+def inverse_dynamics_one(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out):
+    return _dynamics_one(links, q, qd, qdd, gravity, wrench, has_wrench, friction, False, out)
+
+
+@njit(_SIG["dynamics_one"], **_OPTS)
+def forward_dynamics_one(links, q, qd, tau, gravity, wrench, has_wrench, friction, out):
+    return _dynamics_one(links, q, qd, tau, gravity, wrench, has_wrench, friction, True, out)
 
 
 @_batch_driver("dynamics_batch")
-def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, threads):
-    bad = _check4(q, qd, tau, gravity)
+def _dynamics_batch(links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out, threads):
+    """``wrench`` has shape (B, 6) (broadcast by the caller) or is ignored."""
+    bad = _check4(q, qd, x, gravity)
     if bad:
         return bad
     if has_wrench and not _all_finite(wrench):
@@ -1312,16 +1377,37 @@ def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, frict
     size = q.shape[0]
     chunks = _chunks(size, _MIN_DYNAMICS, threads)
     if chunks == 1:
-        _forward_dynamics_rows(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, 0, size)
+        _dynamics_rows(links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out, 0, size)
     else:
         for c in prange(chunks):
-            _forward_dynamics_rows(
-                links, q, qd, tau, gravity, wrench, has_wrench, friction, out,
+            _dynamics_rows(
+                links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out,
                 c * size // chunks, (c + 1) * size // chunks,
             )  # fmt: skip
     if not _all_finite(out):
         return OVERFLOW
     return 0
+
+
+def inverse_dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out):
+    """Inverse dynamics of a stack (:func:`_dynamics_batch`); ``wrench`` (B, 6) or ignored."""
+    return _dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, friction, False, out)
+
+
+def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, friction, out):
+    """Forward dynamics of a stack (:func:`_dynamics_batch`); ``wrench`` (B, 6) or ignored."""
+    return _dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, friction, True, out)
+
+
+@njit(**_OPTS)
+def _twist_control_rows(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma, lo, hi):
+    work, _, vecs = new_work(links.shape[0])
+    pose = np.empty((3, 4))
+    svd = np.empty((SVD_ROWS, 6))
+    for b in range(lo, hi):
+        sigma[b] = _twist_control(
+            links, q[b], qd[b], twist_rate[b], twist_gain, gravity, friction, damping, work, vecs, pose, svd, tau[b]
+        )
 
 
 @njit(_SIG["twist_control_one"], **_OPTS)
@@ -1336,24 +1422,11 @@ def twist_control_one(links, q, qd, twist_rate, twist_gain, gravity, friction, d
     bad = _check4(q, qd, twist_rate, gravity)
     if bad:
         return bad
-    work, _, vecs = new_work(links.shape[0])
-    pose = np.empty((3, 4))
-    svd = np.empty((15, 6))
-    sigma[0] = _twist_control(
-        links, q, qd, twist_rate, twist_gain, gravity, friction, damping, work, vecs, pose, svd, tau
-    )
+    _twist_control_rows(
+        links, _one_row(q), _one_row(qd), _one_row(twist_rate), twist_gain, gravity, friction, damping,
+        _one_row(tau), sigma, 0, 1,
+    )  # fmt: skip
     return 0
-
-
-@njit(**_OPTS)
-def _twist_control_rows(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma, lo, hi):
-    work, _, vecs = new_work(links.shape[0])
-    pose = np.empty((3, 4))
-    svd = np.empty((15, 6))
-    for b in range(lo, hi):
-        sigma[b] = _twist_control(
-            links, q[b], qd[b], twist_rate[b], twist_gain, gravity, friction, damping, work, vecs, pose, svd, tau[b]
-        )
 
 
 @_batch_driver("twist_control_batch")
@@ -1374,6 +1447,14 @@ def twist_control_batch(links, q, qd, twist_rate, twist_gain, gravity, friction,
     return 0
 
 
+@njit(**_OPTS)
+def _rk4_rows(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out, lo, hi):
+    work, square, vecs = new_work(links.shape[0])
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        _rk4(links, q[b], qd[b], tau[b], dt, substeps, gravity, friction, work, square, vecs, pose, q_out[b], qd_out[b])
+
+
 @njit(_SIG["rk4_one"], **_OPTS)
 def rk4_one(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out):
     if not _shapes_ok(links.shape[0], q, qd, tau, gravity) or not (dt > 0.0 and math.isfinite(dt)) or substeps < 1:
@@ -1381,20 +1462,13 @@ def rk4_one(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out):
     bad = _check4(q, qd, tau, gravity)
     if bad:
         return bad
-    work, square, vecs = new_work(links.shape[0])
-    pose = np.empty((3, 4))
-    _rk4(links, q, qd, tau, dt, substeps, gravity, friction, work, square, vecs, pose, q_out, qd_out)
+    _rk4_rows(
+        links, _one_row(q), _one_row(qd), _one_row(tau), gravity, dt, substeps, friction, _one_row(q_out),
+        _one_row(qd_out), 0, 1,
+    )  # fmt: skip
     if not (_all_finite(q_out) and _all_finite(qd_out)):
         return OVERFLOW
     return 0
-
-
-@njit(**_OPTS)
-def _rk4_rows(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out, lo, hi):
-    work, square, vecs = new_work(links.shape[0])
-    pose = np.empty((3, 4))
-    for b in range(lo, hi):
-        _rk4(links, q[b], qd[b], tau[b], dt, substeps, gravity, friction, work, square, vecs, pose, q_out[b], qd_out[b])
 
 
 @_batch_driver("rk4_batch")
