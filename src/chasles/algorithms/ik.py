@@ -61,10 +61,10 @@ def _rows(robot, task):
 
 
 def _task_map(g, rows):
-    """Rows of ``Ad(g^-1)`` (the tool-frame twist at the tool point); ``None`` for the full task."""
-    if len(rows) == 6:
-        return None
-    return se3.Ad(se3.inverse(g))[list(rows)]
+    """:func:`chasles.algorithms.task.task_map`, but ``None`` for the full task (no product with the identity)."""
+    from .task import task_map
+
+    return None if len(rows) == 6 else task_map(rows, g)
 
 
 def _task_residual(target, g, rows):
