@@ -337,3 +337,108 @@ def test_import_chasles_does_not_import_numba():
     code = "import sys, chasles, chasles._compiled.api; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+# ------------------------------------------------------------ declared layouts
+def _declared_layouts():
+    from chasles._compiled import adaptive_kernels, adaptive_layout, batch_kernels, kernels, law_kernels, law_layout
+
+    return [
+        law_layout.LAW,
+        adaptive_layout.HEADER,
+        adaptive_layout.BODY,
+        adaptive_layout.TAIL,
+        kernels.LINK,
+        kernels.WORK,
+        kernels.VECS,
+        kernels.SVD,
+        kernels.TASK,
+        law_kernels.SCRATCH,
+        batch_kernels.SUMMARY,
+        adaptive_kernels.SCRATCH,
+    ]
+
+
+@pytest.mark.parametrize("counts", [1, 6, 7, 13])
+def test_declared_layouts_tile_their_arrays(counts):
+    """Every declared field lies in its array, fields overlap only as variants of an overlay, and together they
+    cover the array from its first slot to its width with no slot left out."""
+    from chasles._compiled.layout import at
+
+    for layout in _declared_layouts():
+        c = (counts,) * len(layout.over)
+        spans = [(f.span(*c), f.variant, f.name) for f in layout.fields]
+        first = spans[0][0].start
+        width = at(layout.width, *c)
+        covered = set()
+        for i, (a, va, na) in enumerate(spans):
+            assert first <= a.start <= a.stop <= width, (layout.name, na)
+            covered.update(a)
+            for b, vb, nb in spans[i + 1 :]:
+                if va and vb and va != vb:
+                    continue  # two variants of an overlay share their slots
+                assert a.stop <= b.start or b.stop <= a.start, (layout.name, na, nb)
+        assert covered == set(range(first, width)), layout.name
+
+
+def test_a_line_that_binds_the_wrong_name_fails():
+    from chasles._compiled.layout import Layout
+    from chasles.errors import ArgumentError
+
+    layout = Layout("test")
+    A = layout.field("A", 2)
+    B = layout.field("C")  # noqa: F841 - bound to the wrong name
+    with pytest.raises(ArgumentError, match="C is bound to None, not 2"):
+        layout.check({"A": A, "B": 2})
+
+
+def test_the_twist_law_packs_through_the_declared_names():
+    from chasles import models, paths
+    from chasles._compiled import law_kernels as lk
+    from chasles.control import GeodesicController, ScrewTrackingController
+
+    robot = models.puma560()
+    q = np.array(robot.configurations["qn"], dtype=float)
+    path = paths.line(robot.fk(q), direction=[0.3, 0.2, -0.9], speed=0.1)
+    ctrl = ScrewTrackingController(robot, path, 90.0, 19.0)
+    ctrl.torque(0.0, q, np.zeros(6))
+    law = ctrl._law
+    assert law.shape == (lk.law_width(6),)
+    assert law[lk.KIND] == lk.SCREW_PATH
+    assert (law[lk.KP], law[lk.KV]) == (90.0, 19.0)
+    np.testing.assert_array_equal(law[lk.GRAVITY : lk.GRAVITY + 3], ctrl.gravity)
+    assert law[lk.THRESHOLD] == ctrl.threshold
+    assert law[lk.TIMING] == lk.TIMING_CODES[path.timing]
+    np.testing.assert_array_equal(law[lk.SCREW : lk.SCREW + 6], path.screw)
+    np.testing.assert_array_equal(law[lk.START : lk.START + 12], path.start_pose[:3].ravel())
+    np.testing.assert_array_equal(law[lk.GD : lk.GD + 12], path.pose(0.0)[:3].ravel())  # written by the step
+    assert law[lk.SQUARE] == 1.0
+    geodesic = GeodesicController(robot)
+    geodesic.torque(0.0, q, np.zeros(6))
+    assert geodesic._law[lk.KIND] == lk.AFFINE
+
+
+def test_the_adaptive_law_packs_through_the_declared_names():
+    from chasles import models, paths
+    from chasles._compiled import adaptive_layout as ak
+    from chasles._compiled.layout import at
+    from chasles.control.adaptive import AdaptiveScrewTrackingController
+
+    robot = models.puma560()
+    q = np.array(robot.configurations["qn"], dtype=float)
+    path = paths.line(robot.fk(q), direction=[0.3, 0.2, -0.9], speed=0.1)
+    ctrl = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0)
+    ctrl._pack()
+    law = ctrl._law
+    n, m, nb = 6, int(law[ak.A_M]), int(law[ak.A_NB])
+    assert (law[ak.A_N], law[ak.A_LAM], law[ak.A_K]) == (n, ctrl.lam, ctrl.k)
+    assert law.shape == (at(ak.WIDTH, n, m, nb),)
+    assert law[ak.A_PATH] == 1.0
+    np.testing.assert_array_equal(law[ak.P_SCREW : ak.P_SCREW + 6], path.screw)
+    o_screws, o_theta = at(ak.O_SCREWS, n, m, nb), at(ak.O_THETA, n, m, nb)
+    np.testing.assert_array_equal(law[o_screws : o_screws + 6 * n], ctrl._screws.ravel())
+    np.testing.assert_array_equal(law[o_theta : o_theta + m], ctrl._theta0)
+    ob = at(ak.O_BODIES, n, m, nb)
+    body = ctrl._bodies[0]
+    assert (law[ob + ak.B_START], law[ob + ak.B_LENGTH]) == (body.start, body.length)
+    np.testing.assert_array_equal(law[ob + ak.B_L : ob + ak.B_L + 100], body.L.ravel())

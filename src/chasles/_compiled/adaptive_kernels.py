@@ -1,8 +1,8 @@
 """Numba-compiled control step of the adaptive screw tracking law: one call per ``torque`` (private).
 
 :class:`chasles.control.adaptive.AdaptiveScrewTrackingController` packs its
-law once into a flat ``law`` array (the layout below, offsets by
-:func:`offsets`) and calls :func:`adaptive_law_one` on every ``torque``. The
+law once into a flat ``law`` array (declared in
+:mod:`chasles._compiled.adaptive_layout`) and calls :func:`adaptive_law_one` on every ``torque``. The
 call does what the law's ``"numpy"`` method does in Python, in order:
 
 1. refuses a ``t`` before the previous call's (:data:`NOT_MONOTONIC`);
@@ -38,6 +38,8 @@ from . import jit_cache as _jit_cache
 from . import kernels as _kernels
 from . import law_kernels as _law_kernels
 from . import law_kernels as lk
+from . import law_layout as _law_layout
+from . import layout as _layout_module
 from . import regressor_kernels as _regressor_kernels
 from . import se3_kernels as _se3_kernels
 from .adaptive_layout import (
@@ -67,10 +69,35 @@ from .adaptive_layout import (
     A_ROWS,
     A_SQUARE,
     A_THRESHOLD,
+    B_GAMMA,
+    B_L,
+    B_LAST,
+    B_LENGTH,
+    B_LOW,
+    B_START,
+    B_TOTAL,
     BODY_WIDTH,
     LAW_SECONDS,
     NULL_POSTURE,
     NULL_ZERO,
+    O_ARMATURE,
+    O_BODIES,
+    O_COULOMB,
+    O_CVEL,
+    O_DZ,
+    O_GRAD,
+    O_HOME,
+    O_LIMITS,
+    O_LINKS,
+    O_POSTURE_HIGH,
+    O_POSTURE_LOW,
+    O_REST,
+    O_SCREWS,
+    O_SMOOTH,
+    O_STEP,
+    O_THETA,
+    O_VISCOUS,
+    O_Z,
     P_NOT_MONOTONIC,
     P_SINGULAR,
     S_HAS_PREV,
@@ -81,16 +108,18 @@ from .adaptive_layout import (
     S_SAT,
     S_T_PREV,
 )
-from .adaptive_layout import offsets as _offsets
 from .kernels import (
     _all_finite,
+    _at,
     _cholesky_apply,
     _cholesky_factor,
     _jacobi_sigma_min6,
     _jacobi_sigma_min_rows,
     _lu_solve,
     _smallest_eigenvalue_spd,
+    clip_torque,
 )
+from .layout import Layout
 from .regressor_kernels import (
     _bracket_add,
     _cr,
@@ -108,19 +137,15 @@ def _anchor():
     """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
 
 
-_jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _law_kernels, _regressor_kernels, _se3_kernels))
+_jit_cache.drop_if_dependencies_changed(
+    _anchor, (_kernels, _law_kernels, _regressor_kernels, _se3_kernels, _layout, _law_layout, _layout_module)
+)
 
 _OPTS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 # ------------------------------------------------------------ law layout
-# The layout (pure Python, so that the law packs without numba) is chasles._adaptive_layout's; its path
-# slots must be _law_kernels'.
-
-for _name in ("TIMING", "DURATION", "ACCELERATION", "SCREW", "START", "GD", "VD", "DVD", "SINGULAR", "NOT_MONOTONIC"):
-    assert getattr(lk, _name) == getattr(_layout, "P_" + _name), _name  # the path slots are _law_kernels'
-assert lk.JOINTS <= A_N
-assert lk.TIMING_CODES == _layout.TIMING_CODES
-offsets = njit(**_OPTS)(_offsets)
+# The layout (pure Python, so that the law packs without numba) is chasles._compiled.adaptive_layout's, its
+# path slots chasles._compiled.law_layout's (which _law_kernels reads).
 SINGULAR = P_SINGULAR
 NOT_MONOTONIC = P_NOT_MONOTONIC
 
@@ -236,8 +261,8 @@ def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step, work):
     """``theta -= dt Gamma grad``, rate-limited, projected (bodies, friction box); counts into law."""
     for b in range(nb):
         ob = o_bodies + BODY_WIDTH * b
-        start = int(law[ob])
-        G = ob + 4
+        start = int(law[ob + B_START])
+        G = ob + B_GAMMA
         for i in range(10):
             acc = 0.0
             for j in range(10):
@@ -249,8 +274,8 @@ def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step, work):
     r2 = 0.0
     for b in range(nb):
         ob = o_bodies + BODY_WIDTH * b
-        start = int(law[ob])
-        L = ob + 104
+        start = int(law[ob + B_START])
+        L = ob + B_L
         for i in range(10):
             acc = 0.0
             for j in range(10):
@@ -266,9 +291,11 @@ def _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, step, work):
     projected = False
     for b in range(nb):
         ob = o_bodies + BODY_WIDTH * b
-        start, length, low, total = int(law[ob]), law[ob + 1], law[ob + 2], law[ob + 3]
+        start, length = int(law[ob + B_START]), law[ob + B_LENGTH]
+        low, total = law[ob + B_LOW], law[ob + B_TOTAL]
         if not _inside(law, o_theta + start, length, low, total):
-            projected |= _project_body(law, o_theta + start, length, low, total, work, law[ob + 204 : ob + 221])
+            last = law[ob + B_LAST : ob + B_LAST + 17]
+            projected |= _project_body(law, o_theta + start, length, low, total, work, last)
     bound = law[A_FBOUND]
     for i in range(ni, m):
         x = law[o_theta + i]
@@ -379,35 +406,64 @@ def _project_body(theta, start, length, low, total, work, last):
     u = work[9]
     _pseudo_inertia_into(theta, start, length, J)
     if last[16] != 0.0:
-        # A = V' J V, V the previous eigenvectors: nearly diagonal when the body moved little
-        B = work[10:14]
-        for i in range(4):
-            for j in range(4):
-                x = 0.0
-                for k in range(4):
-                    x += J[i, k] * last[4 * k + j]
-                B[i, j] = x
-        for i in range(4):
-            for j in range(4):
-                x = 0.0
-                for k in range(4):
-                    x += last[4 * k + i] * B[k, j]
-                J[i, j] = x
-        for i in range(4):
-            for j in range(i):
-                x = 0.5 * (J[i, j] + J[j, i])
-                J[i, j] = x
-                J[j, i] = x
-        _eigh4(J, B)
-        for i in range(4):
-            for j in range(4):
-                x = 0.0
-                for k in range(4):
-                    x += last[4 * i + k] * B[k, j]
-                U[i, j] = x
+        _eigh4_from(J, last, work[10:14], U)
     else:
         _eigh4(J, U)
-    # keep U, orthonormalised, for the next call
+    _keep_orthonormal(U, last)
+    lo = math.inf
+    tot = 0.0
+    for i in range(4):
+        lam[i] = J[i, i]
+        lo = min(lo, lam[i])
+        tot += lam[i]
+    if lo >= low and tot <= total:
+        return False
+    nu = _water_level(lam, u, low, total)
+    for i in range(4):
+        lam[i] = max(lam[i] - nu, low)
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for c in range(4):
+                acc += U[i, c] * lam[c] * U[j, c]
+            J[i, j] = acc
+    _theta_from_pseudo_inertia(J, l2, length, theta, start)
+    return True
+
+
+@njit(**_OPTS)
+def _eigh4_from(J, last, B, U):
+    """:func:`_eigh4` of ``J`` started from the eigenvectors ``V`` kept in ``last`` (``A = V' J V``, nearly
+    diagonal when the body moved little); ``B`` (4, 4) scratch."""
+    for i in range(4):
+        for j in range(4):
+            x = 0.0
+            for k in range(4):
+                x += J[i, k] * last[4 * k + j]
+            B[i, j] = x
+    for i in range(4):
+        for j in range(4):
+            x = 0.0
+            for k in range(4):
+                x += last[4 * k + i] * B[k, j]
+            J[i, j] = x
+    for i in range(4):
+        for j in range(i):
+            x = 0.5 * (J[i, j] + J[j, i])
+            J[i, j] = x
+            J[j, i] = x
+    _eigh4(J, B)
+    for i in range(4):
+        for j in range(4):
+            x = 0.0
+            for k in range(4):
+                x += last[4 * i + k] * B[k, j]
+            U[i, j] = x
+
+
+@njit(**_OPTS)
+def _keep_orthonormal(U, last):
+    """Orthonormalise the columns of ``U`` (Gram-Schmidt) and keep them in ``last`` for the next call."""
     for j in range(4):
         for k in range(j):
             d = U[0, j] * U[0, k] + U[1, j] * U[1, k] + U[2, j] * U[2, k] + U[3, j] * U[3, k]
@@ -418,14 +474,12 @@ def _project_body(theta, start, length, low, total, work, last):
             U[i, j] /= nrm
             last[4 * i + j] = U[i, j]
     last[16] = 1.0
-    lo = math.inf
-    tot = 0.0
-    for i in range(4):
-        lam[i] = J[i, i]
-        lo = min(lo, lam[i])
-        tot += lam[i]
-    if lo >= low and tot <= total:
-        return False
+
+
+@njit(**_OPTS)
+def _water_level(lam, u, low, total):
+    """The shift ``nu`` that brings ``sum max(lam_i - nu, low)`` down to ``total`` (0 if already within);
+    ``u`` (4,) scratch."""
     tot = 0.0
     for i in range(4):
         tot += max(lam[i], low)
@@ -448,29 +502,69 @@ def _project_body(theta, start, length, low, total, work, last):
             nu = (head + (4 - k) * low - total) / k
             if k == 4 or u[k] - nu <= low:
                 break
-    for i in range(4):
-        lam[i] = max(lam[i] - nu, low)
-    for i in range(4):
-        for j in range(4):
-            acc = 0.0
-            for c in range(4):
-                acc += U[i, c] * lam[c] * U[j, c]
-            J[i, j] = acc
-    _theta_from_pseudo_inertia(J, l2, length, theta, start)
-    return True
+    return nu
 
 
 # ------------------------------------------------------------ the step
+# rows of the step's scratch ``w`` (:func:`scratch_rows`; its columns: ``max(n, 12)``)
+SCRATCH = Layout("adaptive scratch rows")
+W_UPDATE = SCRATCH.field("W_UPDATE", 14)  # _update_estimate's work (14 x 4)
+W_PATH = SCRATCH.field("W_PATH", 4)  # _desired_pose's scratch
+W_V = SCRATCH.field("W_V")  # the tool twist V = J qd
+W_E = SCRATCH.field("W_E")  # e = log(g_d g^-1)
+W_WD = SCRATCH.field("W_WD")  # Ad(E^-1) V_d
+W_ADV = SCRATCH.field("W_ADV")  # Ad(E) V
+W_EDOT = SCRATCH.field("W_EDOT")  # de/dt
+W_VR = SCRATCH.field("W_VR")  # the reference twist
+W_DVR = SCRATCH.field("W_DVR")  # and its rate
+W_R = SCRATCH.field("W_R")
+W_QR = SCRATCH.field("W_QR")  # qd_r (n)
+W_ACC = SCRATCH.field("W_ACC")  # qdd_r, then a = qdd_r - k s (n)
+W_S = SCRATCH.field("W_S")  # s = qd - qd_r (n)
+W_VX = SCRATCH.field("W_VX")  # the bodies' twists of qd, of qd_r, and the rate
+W_VY = SCRATCH.field("W_VY")
+W_DV = SCRATCH.field("W_DV")
+W_WACC = SCRATCH.field("W_WACC")  # sum_j S_j s_j
+W_FB = SCRATCH.field("W_FB")  # the payload's wrench
+W_FSUM = SCRATCH.field("W_FSUM")
+W_YF = SCRATCH.field("W_YF")  # the task's reference rows (6)
+W_DYF = SCRATCH.field("W_DYF")
+W_MU = SCRATCH.field("W_MU")
+W_NU = SCRATCH.field("W_NU")
+W_XV = SCRATCH.field("W_XV")  # (n)
+W_TMP = SCRATCH.field("W_TMP", 5)  # _body_terms' scratch
+W_V1 = SCRATCH.field("W_V1")
+W_V2 = SCRATCH.field("W_V2")
+W_P = SCRATCH.field("W_P", 4)  # P_i (4 x 4) along the chain
+W_E4 = SCRATCH.field("W_E4", 4)  # exp(q_i s_i(0))
+W_NEXT = SCRATCH.field("W_NEXT", 4)
+W_ERR = SCRATCH.field("W_ERR", 3)  # E = g_d g^-1 (3 x 4)
+W_EINV = SCRATCH.field("W_EINV", 3)  # E^-1 (3 x 4)
+W_B = SCRATCH.field("W_B", 6)  # B = T J (the task), or J'J, J', J (six joints)
+W_DB = SCRATCH.field("W_DB", 6)  # its rate
+W_G = SCRATCH.field("W_G", 6)  # B B'
+W_BC = SCRATCH.field("W_BC", 6)  # a copy of B for one-sided Jacobi
+W_SPARE = SCRATCH.field("W_SPARE")
+W_JOINT = SCRATCH.field("W_JOINT", n=1)  # S_i (columns 0:6) and Jd_i (6:12) of joint i
+W_FRAMES = SCRATCH.field("W_FRAMES", 3, n=3)  # P_i (3 x 4) for i = 0..n-1, then g (the tool)
+W_LINKF = SCRATCH.field("W_LINKF", n=1)  # each link's wrench, base frame
+SCRATCH_ROWS = SCRATCH.close()
+SCRATCH.check(globals())
+
+
+@njit(**_OPTS)
+def _lin(offset, n, m, nb):
+    """An offset of :data:`chasles._compiled.adaptive_layout.TAIL`, ``(a, b, c, d)``: ``a + b n + c m + d nb``."""
+    return offset[0] + offset[1] * n + offset[2] * m + offset[3] * nb
+
+
 @njit(**_OPTS)
 def adaptive_law(law, t, q, qd, tau, diag, w):
-    """One control step (see the module's docstring); ``w`` is scratch of :func:`new_scratch`. Returns 0,
+    """One control step (see the module's docstring); ``w`` is scratch of :func:`scratch_rows`. Returns 0,
     :data:`SINGULAR` or :data:`NOT_MONOTONIC`."""
     n = q.shape[0]
     m = int(law[A_M])
-    ni = int(law[A_NI])
     nb = int(law[A_NB])
-    (o_scr, o_home, o_links, o_arm, o_visc, o_coul, o_cvel, o_smooth, o_lim, o_rest, o_plo, o_phi, o_z, o_dz,
-     o_theta, o_grad, o_step, o_bodies, _) = offsets(n, m, nb)  # fmt: skip
     # 1. the clock
     if law[S_HAS_PREV] != 0.0 and t < law[S_T_PREV]:
         return NOT_MONOTONIC
@@ -478,44 +572,57 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
     if law[S_PENDING] != 0.0 and law[S_HAS_PREV] != 0.0:
         dt = t - law[S_T_PREV]
         if dt != 0.0:
-            _update_estimate(law, dt, o_theta, o_grad, o_bodies, m, ni, nb, law[o_step : o_step + m], w[1:15, 0:4])
+            o_step = _lin(O_STEP, n, m, nb)
+            _update_estimate(
+                law, dt, _lin(O_THETA, n, m, nb), _lin(O_GRAD, n, m, nb), _lin(O_BODIES, n, m, nb), m,
+                int(law[A_NI]), nb, law[o_step : o_step + m], w[W_UPDATE : W_UPDATE + 14, 0:4],
+            )  # fmt: skip
     # 3. the desired motion
     if law[A_PATH] != 0.0:
-        lk._desired_pose(law, t, w[1:5, 0:6])
-    # rows: 0 scratch; 5..5+n S_i | Jd_i; then P_i (3 rows each, i = 0..n: n the tool)
-    rS = 5
-    rP = rS + n
-    rv = rP + 3 * (n + 1)
-    V = w[rv, 0:6]
-    e = w[rv + 1, 0:6]
-    Wd = w[rv + 2, 0:6]
-    AdV = w[rv + 3, 0:6]
-    edot = w[rv + 4, 0:6]
-    Vr = w[rv + 5, 0:6]
-    dVr = w[rv + 6, 0:6]
-    r = w[rv + 7, 0:6]
-    qr = w[rv + 8, 0:n]
-    acc = w[rv + 9, 0:n]
-    s = w[rv + 10, 0:n]
-    Vx = w[rv + 11, 0:6]
-    Vy = w[rv + 12, 0:6]
-    dV = w[rv + 13, 0:6]
-    Wacc = w[rv + 14, 0:6]
-    Fb = w[rv + 15, 0:6]
-    Fsum = w[rv + 16, 0:6]
-    yf = w[rv + 17, 0:6]
-    dyf = w[rv + 18, 0:6]
-    mu = w[rv + 19, 0:6]
-    nu = w[rv + 20, 0:6]
-    xv = w[rv + 21, 0:n]
-    tmp = w[rv + 22 : rv + 27, 0:6]
-    v1 = w[rv + 27, 0:6]
-    v2 = w[rv + 28, 0:6]
-    rB = rv + 29
-    # kinematics: S_i = Ad(P_{i-1}) s_i(0), Jd_i = [V_{i-1}, S_i], P_i = P_{i-1} exp(q_i s_i(0))
-    P = w[rB : rB + 4, 0:4]
-    E4 = w[rB + 4 : rB + 8, 0:4]
-    nxt = w[rB + 8 : rB + 12, 0:4]
+        lk._desired_pose(law, t, w[W_PATH : W_PATH + 4, 0:6])
+    _chain(law, q, qd, w)
+    frames = _at(W_FRAMES, n)
+    g = w[frames + 3 * n : frames + 3 * n + 3, 0:4]
+    qr = w[W_QR, 0:n]
+    acc = w[W_ACC, 0:n]
+    if int(law[A_NROWS]) == 6 or int(law[A_ANGULAR]) == 1:
+        _se3_reference(law, g, w)
+    if law[A_SQUARE] != 0.0:
+        sigma = _square_reference(law, w, qr, acc)
+    else:
+        sigma = _task_reference(law, w, g, q, qd, qr, acc)
+    if sigma < law[A_THRESHOLD]:
+        diag[lk.D_LAST] = sigma
+        return SINGULAR
+    s = w[W_S, 0:n]
+    k = law[A_K]
+    for i in range(n):
+        s[i] = qd[i] - qr[i]
+        acc[i] = acc[i] - k * s[i]
+    # 4. tau = Ya theta_hat (+ armature, friction), gradient Ya' s: one pass over the bodies
+    _torque_and_gradient(law, qd, qr, acc, s, g, w, tau)
+    _friction_terms(law, qd, s, tau)
+    # 5. limits, deadzone, diagnostics
+    _finish(law, t, s, tau)
+    lk._count_step(diag, sigma)
+    return 0
+
+
+@njit(**_OPTS)
+def _chain(law, q, qd, w):
+    """The kinematics: ``S_i = Ad(P_{i-1}) s_i(0)``, ``Jd_i = [V_{i-1}, S_i]``, ``P_i = P_{i-1} exp(q_i s_i(0))``
+    into ``w`` (rows ``W_JOINT``, ``W_FRAMES``), the tool twist ``V`` and pose ``g = P_n home``."""
+    n = q.shape[0]
+    m = int(law[A_M])
+    nb = int(law[A_NB])
+    o_scr = _lin(O_SCREWS, n, m, nb)
+    o_home = _lin(O_HOME, n, m, nb)
+    joint = _at(W_JOINT, n)
+    frames = _at(W_FRAMES, n)
+    V = w[W_V, 0:6]
+    P = w[W_P : W_P + 4, 0:4]
+    E4 = w[W_E4 : W_E4 + 4, 0:4]
+    nxt = w[W_NEXT : W_NEXT + 4, 0:4]
     for i in range(4):
         for j in range(4):
             P[i, j] = 1.0 if i == j else 0.0
@@ -523,8 +630,8 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         V[c] = 0.0
     for i in range(n):
         s0 = law[o_scr + 6 * i : o_scr + 6 * i + 6]
-        Si = w[rS + i, 0:6]
-        Ji = w[rS + i, 6:12]
+        Si = w[joint + i, 0:6]
+        Ji = w[joint + i, 6:12]
         _ad_apply(P, s0, Si)
         for c in range(6):
             Ji[c] = 0.0
@@ -541,96 +648,122 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         for a_ in range(3):
             for b_ in range(4):
                 P[a_, b_] = nxt[a_, b_]
-                w[rP + 3 * i + a_, b_] = nxt[a_, b_]
+                w[frames + 3 * i + a_, b_] = nxt[a_, b_]
     # the tool pose g = P_n home
-    g = w[rP + 3 * n : rP + 3 * n + 3, 0:4]
+    g = w[frames + 3 * n : frames + 3 * n + 3, 0:4]
     for a_ in range(3):
         for b_ in range(4):
             x = P[a_, 0] * law[o_home + b_] + P[a_, 1] * law[o_home + 4 + b_] + P[a_, 2] * law[o_home + 8 + b_]
             if b_ == 3:
                 x += P[a_, 3]
             g[a_, b_] = x
-    lam, k = law[A_LAM], law[A_K]
-    square = law[A_SQUARE] != 0.0
-    nrows = int(law[A_NROWS])
-    angular = int(law[A_ANGULAR])
+
+
+@njit(**_OPTS)
+def _se3_reference(law, g, w):
+    """The SE(3) law's reference twist ``V_r = Ad(E^-1) V_d + lam e`` and its rate, ``E = g_d g^-1``."""
     GD, VD, DVD = lk.GD, lk.VD, lk.DVD
-    if nrows == 6 or angular == 1:
-        # E = g_d g^-1: R_E = R_d R', p_E = p_d - R_E p
-        E = w[rB + 12 : rB + 15, 0:4]
-        for a_ in range(3):
-            for b_ in range(3):
-                E[a_, b_] = (
-                    law[GD + 4 * a_] * g[b_, 0] + law[GD + 4 * a_ + 1] * g[b_, 1] + law[GD + 4 * a_ + 2] * g[b_, 2]
-                )
-        for a_ in range(3):
-            E[a_, 3] = law[GD + 4 * a_ + 3] - (E[a_, 0] * g[0, 3] + E[a_, 1] * g[1, 3] + E[a_, 2] * g[2, 3])
-        _log_into(E, e)
-        # back = Ad(E^-1) = Ad([R_E' | -R_E' p_E])
-        Einv = w[rB + 15 : rB + 18, 0:4]
-        for a_ in range(3):
-            for b_ in range(3):
-                Einv[a_, b_] = E[b_, a_]
-        for a_ in range(3):
-            Einv[a_, 3] = -(E[0, a_] * E[0, 3] + E[1, a_] * E[1, 3] + E[2, a_] * E[2, 3])
-        _ad_apply(Einv, law[VD : VD + 6], Wd)
-        _ad_apply(E, V, AdV)
-        for c in range(6):
-            r[c] = law[VD + c] - AdV[c]
-        _left_jacobian_solve(e, r, edot)
-        _ad_apply(Einv, law[DVD : DVD + 6], dVr)
-        for c in range(6):
-            dVr[c] += lam * edot[c]
-            Vr[c] = Wd[c] + lam * e[c]
-        _bracket_add(V, Wd, 1.0, dVr)
-    if square:
-        # sigma_min(J) as chasles._kernels._square_step
-        G = w[rB + 18 : rB + 24, 0:6]
-        for a_ in range(6):
-            for b_ in range(a_ + 1):
-                x = 0.0
-                for i in range(6):
-                    x += w[rS + i, a_] * w[rS + i, b_]
-                G[a_, b_] = x
-                G[b_, a_] = x
-        lmin, mean = _smallest_eigenvalue_spd(G, v1, v2)
-        if lmin > 1e-3 * mean:
-            sigma = math.sqrt(lmin)
-        else:
-            Bt = w[rB + 18 : rB + 24, 0:6]
+    lam = law[A_LAM]
+    V = w[W_V, 0:6]
+    e = w[W_E, 0:6]
+    Wd = w[W_WD, 0:6]
+    AdV = w[W_ADV, 0:6]
+    edot = w[W_EDOT, 0:6]
+    Vr = w[W_VR, 0:6]
+    dVr = w[W_DVR, 0:6]
+    r = w[W_R, 0:6]
+    # E = g_d g^-1: R_E = R_d R', p_E = p_d - R_E p
+    E = w[W_ERR : W_ERR + 3, 0:4]
+    for a_ in range(3):
+        for b_ in range(3):
+            E[a_, b_] = law[GD + 4 * a_] * g[b_, 0] + law[GD + 4 * a_ + 1] * g[b_, 1] + law[GD + 4 * a_ + 2] * g[b_, 2]
+    for a_ in range(3):
+        E[a_, 3] = law[GD + 4 * a_ + 3] - (E[a_, 0] * g[0, 3] + E[a_, 1] * g[1, 3] + E[a_, 2] * g[2, 3])
+    _log_into(E, e)
+    # back = Ad(E^-1) = Ad([R_E' | -R_E' p_E])
+    Einv = w[W_EINV : W_EINV + 3, 0:4]
+    for a_ in range(3):
+        for b_ in range(3):
+            Einv[a_, b_] = E[b_, a_]
+    for a_ in range(3):
+        Einv[a_, 3] = -(E[0, a_] * E[0, 3] + E[1, a_] * E[1, 3] + E[2, a_] * E[2, 3])
+    _ad_apply(Einv, law[VD : VD + 6], Wd)
+    _ad_apply(E, V, AdV)
+    for c in range(6):
+        r[c] = law[VD + c] - AdV[c]
+    _left_jacobian_solve(e, r, edot)
+    _ad_apply(Einv, law[DVD : DVD + 6], dVr)
+    for c in range(6):
+        dVr[c] += lam * edot[c]
+        Vr[c] = Wd[c] + lam * e[c]
+    _bracket_add(V, Wd, 1.0, dVr)
+
+
+@njit(**_OPTS)
+def _square_reference(law, w, qr, qdr):
+    """Six joints, the full task: ``qd_r = J^-1 V_r``, ``qdd_r = J^-1 (dV_r - Jd qd_r)``; returns sigma_min of
+    ``J`` (as chasles._kernels._square_step), and solves nothing below the threshold."""
+    joint = _at(W_JOINT, qr.shape[0])
+    Vr = w[W_VR, 0:6]
+    dVr = w[W_DVR, 0:6]
+    G = w[W_B : W_B + 6, 0:6]
+    for a_ in range(6):
+        for b_ in range(a_ + 1):
+            x = 0.0
             for i in range(6):
-                for c in range(6):
-                    Bt[i, c] = w[rS + i, c]
-            sigma, _ = _jacobi_sigma_min6(Bt, 1e-8)
-        if sigma < law[A_THRESHOLD]:
-            diag[lk.D_LAST] = sigma
-            return SINGULAR
-        A = w[rB + 18 : rB + 24, 0:6]
-        for i in range(6):
-            for c in range(6):
-                A[c, i] = w[rS + i, c]
-        for c in range(6):
-            qr[c] = Vr[c]
-        _lu_solve(A, qr)
-        for i in range(6):
-            for c in range(6):
-                dVr[c] -= qr[i] * w[rS + i, 6 + c]
-        for i in range(6):
-            for c in range(6):
-                A[c, i] = w[rS + i, c]
-        for c in range(6):
-            acc[c] = dVr[c]
-        _lu_solve(A, acc)
+                x += w[joint + i, a_] * w[joint + i, b_]
+            G[a_, b_] = x
+            G[b_, a_] = x
+    lmin, mean = _smallest_eigenvalue_spd(G, w[W_V1, 0:6], w[W_V2, 0:6])
+    if lmin > 1e-3 * mean:
+        sigma = math.sqrt(lmin)
     else:
-        sigma = _task_reference(law, w, n, rS, rB, g, V, Vr, dVr, yf, dyf, lam, o_z, o_dz, q, qd, o_rest, o_plo,
-                                o_phi, qr, acc, mu, nu, xv, v1, v2)  # fmt: skip
-        if sigma < law[A_THRESHOLD]:
-            diag[lk.D_LAST] = sigma
-            return SINGULAR
-    for i in range(n):
-        s[i] = qd[i] - qr[i]
-        acc[i] = acc[i] - k * s[i]
-    # 4. tau = Ya theta_hat (+ armature, friction), gradient Ya' s: one pass over the bodies
+        Bt = w[W_B : W_B + 6, 0:6]
+        for i in range(6):
+            for c in range(6):
+                Bt[i, c] = w[joint + i, c]
+        sigma, _ = _jacobi_sigma_min6(Bt, 1e-8)
+    if sigma < law[A_THRESHOLD]:
+        return sigma
+    A = w[W_B : W_B + 6, 0:6]
+    for i in range(6):
+        for c in range(6):
+            A[c, i] = w[joint + i, c]
+    for c in range(6):
+        qr[c] = Vr[c]
+    _lu_solve(A, qr)
+    for i in range(6):
+        for c in range(6):
+            dVr[c] -= qr[i] * w[joint + i, 6 + c]
+    for i in range(6):
+        for c in range(6):
+            A[c, i] = w[joint + i, c]
+    for c in range(6):
+        qdr[c] = dVr[c]
+    _lu_solve(A, qdr)
+    return sigma
+
+
+@njit(**_OPTS)
+def _torque_and_gradient(law, qd, qr, acc, s, g, w, tau):
+    """``tau = Ya theta_hat`` plus the armature, and the gradient ``Ya' s`` into ``law``: one pass over the
+    bodies (their twists of ``qd`` and ``qd_r``, the rate of ``acc``)."""
+    n = qd.shape[0]
+    m = int(law[A_M])
+    nb = int(law[A_NB])
+    o_theta = _lin(O_THETA, n, m, nb)
+    o_grad = _lin(O_GRAD, n, m, nb)
+    o_links = _lin(O_LINKS, n, m, nb)
+    o_arm = _lin(O_ARMATURE, n, m, nb)
+    joint = _at(W_JOINT, n)
+    frames = _at(W_FRAMES, n)
+    Vx = w[W_VX, 0:6]
+    Vy = w[W_VY, 0:6]
+    dV = w[W_DV, 0:6]
+    Wacc = w[W_WACC, 0:6]
+    Fb = w[W_FB, 0:6]
+    Fsum = w[W_FSUM, 0:6]
+    tmp = w[W_TMP : W_TMP + 5, 0:6]
     all_links = law[A_ALL] != 0.0
     for c in range(6):
         Vx[c] = 0.0
@@ -638,9 +771,10 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         dV[c] = 0.0
         Wacc[c] = 0.0
     dV[3], dV[4], dV[5] = -law[A_GRAVITY], -law[A_GRAVITY + 1], -law[A_GRAVITY + 2]
-    Fl = w[rB + 42 : rB + 42 + n, 0:6]  # each link's wrench, base frame
+    linkf = _at(W_LINKF, n)
+    Fl = w[linkf : linkf + n, 0:6]  # each link's wrench, base frame
     for i in range(n):
-        Si = w[rS + i, 0:6]
+        Si = w[joint + i, 0:6]
         for c in range(6):
             dV[c] += Si[c] * acc[i]
         _bracket_add(Vx, Si, 0.5 * qr[i], dV)
@@ -649,7 +783,7 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
             Vx[c] += Si[c] * qd[i]
             Vy[c] += Si[c] * qr[i]
             Wacc[c] += Si[c] * s[i]
-        Pi = w[rP + 3 * i : rP + 3 * i + 3, 0:4]
+        Pi = w[frames + 3 * i : frames + 3 * i + 3, 0:4]
         if all_links:
             _body_terms(Pi, Vx, Vy, dV, Wacc, law, o_theta + 10 * i, tmp, Fl[i], law, o_grad + 10 * i, True)
         else:
@@ -664,23 +798,44 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         x = law[o_arm + i] * acc[i]
         for c in range(6):
             Fsum[c] += Fl[i, c]
-            x += w[rS + i, c] * Fsum[c]
+            x += w[joint + i, c] * Fsum[c]
         tau[i] = x
+
+
+@njit(**_OPTS)
+def _friction_terms(law, qd, s, tau):
+    """Add the model's or the adapted friction to ``tau`` (the adapted one's gradient into ``law``)."""
     fmode = int(law[A_FMODE])
-    if fmode > 0:
-        for j in range(n):
-            x = qd[j]
-            if law[o_smooth + j] != 0.0 or fmode == 2:
-                shape = math.tanh(x / law[o_cvel + j])
-            else:
-                shape = 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
-            if fmode == 1:
-                tau[j] += law[o_visc + j] * x + law[o_coul + j] * shape
-            else:
-                tau[j] += law[o_theta + ni + j] * x + law[o_theta + ni + n + j] * shape
-                law[o_grad + ni + j] = x * s[j]
-                law[o_grad + ni + n + j] = shape * s[j]
-    # 5. limits, deadzone, diagnostics
+    if fmode == 0:
+        return
+    n = qd.shape[0]
+    m = int(law[A_M])
+    nb = int(law[A_NB])
+    ni = int(law[A_NI])
+    o_theta = _lin(O_THETA, n, m, nb)
+    o_grad = _lin(O_GRAD, n, m, nb)
+    o_smooth = _lin(O_SMOOTH, n, m, nb)
+    o_cvel = _lin(O_CVEL, n, m, nb)
+    o_visc = _lin(O_VISCOUS, n, m, nb)
+    o_coul = _lin(O_COULOMB, n, m, nb)
+    for j in range(n):
+        x = qd[j]
+        if law[o_smooth + j] != 0.0 or fmode == 2:
+            shape = math.tanh(x / law[o_cvel + j])
+        else:
+            shape = 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+        if fmode == 1:
+            tau[j] += law[o_visc + j] * x + law[o_coul + j] * shape
+        else:
+            tau[j] += law[o_theta + ni + j] * x + law[o_theta + ni + n + j] * shape
+            law[o_grad + ni + j] = x * s[j]
+            law[o_grad + ni + n + j] = shape * s[j]
+
+
+@njit(**_OPTS)
+def _finish(law, t, s, tau):
+    """The torque limits, the deadzone and "no adaptation while saturated"; the clock."""
+    n = s.shape[0]
     adapt = law[A_ADAPT] != 0.0
     dz = law[A_DEADZONE]
     if adapt and dz > 0.0:
@@ -690,102 +845,43 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         if math.sqrt(s2) < dz:
             adapt = False
     if law[A_LIMITS] != 0.0:
-        clipped = False
-        for i in range(n):
-            lim = law[o_lim + i]
-            if tau[i] > lim:
-                tau[i] = lim
-                clipped = True
-            elif tau[i] < -lim:
-                tau[i] = -lim
-                clipped = True
-        if clipped:
+        o_lim = _lin(O_LIMITS, n, int(law[A_M]), int(law[A_NB]))
+        if clip_torque(tau, law[o_lim : o_lim + n]):
             law[S_SAT] += 1.0
             adapt = False
     law[S_PENDING] = 1.0 if adapt else 0.0
     law[S_T_PREV] = t
     law[S_HAS_PREV] = 1.0
-    diag[lk.D_STEPS] += 1.0
-    diag[lk.D_SIGMA] = sigma
-    diag[lk.D_LAST] = sigma
-    if sigma < diag[lk.D_LOWEST]:
-        diag[lk.D_LOWEST] = sigma
-    return 0
 
 
 @njit(**_OPTS)
-def _task_reference(law, w, n, rS, rB, g, V, Vr, dVr, yf, dyf, lam, o_z, o_dz, q, qd, o_rest, o_plo, o_phi,
-                    qr, qdr, mu, nu, xv, v1, v2):  # fmt: skip
-    """``q_r``, ``qd_r`` of any joint count and task (``B = T J``, the pseudo-inverse); returns sigma_min of ``B``."""
+def _task_reference(law, w, g, q, qd, qr, qdr):
+    """``q_r``, ``qd_r`` of any joint count and task (``B = T J``, the pseudo-inverse); returns sigma_min of ``B``
+    (and solves nothing below the threshold)."""
+    n = q.shape[0]
     nrows = int(law[A_NROWS])
-    angular = int(law[A_ANGULAR])
-    B = w[rB + 18 : rB + 18 + nrows, 0:n]
-    dB = w[rB + 24 : rB + 24 + nrows, 0:n]
-    G = w[rB + 30 : rB + 30 + nrows, 0:nrows]
-    y = v1
-    dy = v2
+    B = w[W_B : W_B + nrows, 0:n]
+    dB = w[W_DB : W_DB + nrows, 0:n]
+    G = w[W_G : W_G + nrows, 0:nrows]
+    y = w[W_V1, 0:6]
+    dy = w[W_V2, 0:6]
+    mu = w[W_MU, 0:6]
+    nu = w[W_NU, 0:6]
+    joint = _at(W_JOINT, n)
     if nrows == 6:  # the full task: the spatial twist, as the six-joint law
+        Vr = w[W_VR, 0:6]
+        dVr = w[W_DVR, 0:6]
         for r in range(6):
             y[r] = Vr[r]
             dy[r] = dVr[r]
             for i in range(n):
-                B[r, i] = w[rS + i, r]
-                dB[r, i] = w[rS + i, 6 + r]
+                B[r, i] = w[joint + i, r]
+                dB[r, i] = w[joint + i, 6 + r]
     else:
-        GD, VD, DVD = lk.GD, lk.VD, lk.DVD
-        R = g[:, 0:3]
-        wx, wy, wz = V[0], V[1], V[2]
-        pt0, pt1, pt2 = g[0, 3], g[1, 3], g[2, 3]
-        wd = (law[VD], law[VD + 1], law[VD + 2])
-        vd = (law[VD + 3], law[VD + 4], law[VD + 5])
-        dwd = (law[DVD], law[DVD + 1], law[DVD + 2])
-        dvd = (law[DVD + 3], law[DVD + 4], law[DVD + 5])
-        pd = (law[GD + 3], law[GD + 7], law[GD + 11])
-        c = _cr(wx, wy, wz, pt0, pt1, pt2)
-        dp = (V[3] + c[0], V[4] + c[1], V[5] + c[2])
-        c = _cr(*wd, *pd)
-        dpd = (vd[0] + c[0], vd[1] + c[1], vd[2] + c[2])
-        c = _cr(*dwd, *pd)
-        c2 = _cr(*wd, *dpd)
-        ddpd = (dvd[0] + c[0] + c2[0], dvd[1] + c[1] + c2[1], dvd[2] + c[2] + c2[2])
-        u = (dpd[0] + lam * (pd[0] - pt0), dpd[1] + lam * (pd[1] - pt1), dpd[2] + lam * (pd[2] - pt2))
-        du = (ddpd[0] + lam * (dpd[0] - dp[0]), ddpd[1] + lam * (dpd[1] - dp[1]), ddpd[2] + lam * (dpd[2] - dp[2]))
-        wv = (wx, wy, wz)
-        _tool_rows(R, wv, u, du, yf[3:6], dyf[3:6])
-        if angular == 2:  # the approach axis a = R e_k: omega_r = a x (ad_d + lam (a_d - a))
-            kx = int(law[A_FREE])
-            ax = (g[0, kx], g[1, kx], g[2, kx])
-            axd = (law[GD + kx], law[GD + 4 + kx], law[GD + 8 + kx])
-            da = _cr(*wv, *ax)
-            dad = _cr(*wd, *axd)
-            c = _cr(*dwd, *axd)
-            c2 = _cr(*wd, *dad)
-            ddad = (c[0] + c2[0], c[1] + c2[1], c[2] + c2[2])
-            ar = (dad[0] + lam * (axd[0] - ax[0]), dad[1] + lam * (axd[1] - ax[1]), dad[2] + lam * (axd[2] - ax[2]))
-            dar = (ddad[0] + lam * (dad[0] - da[0]), ddad[1] + lam * (dad[1] - da[1]), ddad[2] + lam * (dad[2] - da[2]))
-            c = _cr(*da, *ar)
-            c2 = _cr(*ax, *dar)
-            _tool_rows(R, wv, _cr(*ax, *ar), (c[0] + c2[0], c[1] + c2[1], c[2] + c2[2]), yf[0:3], dyf[0:3])
-        elif angular == 1:  # the rotation rows of the SE(3) law
-            _tool_rows(R, wv, (Vr[0], Vr[1], Vr[2]), (dVr[0], dVr[1], dVr[2]), yf[0:3], dyf[0:3])
-        else:
-            for r in range(3):
-                yf[r] = 0.0
-                dyf[r] = 0.0
-        # B = rows of Ad(g^-1) J, dB = rows of Ad(g^-1) (Jdot - ad(V) J)
-        col = mu
-        dcol = nu
-        spare = w[rB + 42 + n, 0:6]
-        for i in range(n):
-            _to_frame(g, w[rS + i, 0:6], col)
-            for r in range(6):
-                dcol[r] = w[rS + i, 6 + r]
-            _bracket_add(V, w[rS + i, 0:6], -1.0, dcol)
-            _to_frame(g, dcol, spare)
-            for r in range(nrows):
-                row = int(law[A_ROWS + r])
-                B[r, i] = col[row]
-                dB[r, i] = spare[row]
+        yf = w[W_YF, 0:6]
+        dyf = w[W_DYF, 0:6]
+        _tool_targets(law, g, w, yf, dyf)
+        _tool_task(law, g, w, B, dB)
         for r in range(nrows):
             row = int(law[A_ROWS + r])
             y[r] = yf[row]
@@ -801,22 +897,111 @@ def _task_reference(law, w, n, rS, rB, g, V, Vr, dVr, yf, dyf, lam, o_z, o_dz, q
     if lmin > 1e-3 * mean:
         sigma = math.sqrt(lmin)
     else:
-        Bc = w[rB + 36 : rB + 36 + nrows, 0:n]
+        Bc = w[W_BC : W_BC + nrows, 0:n]
         for a_ in range(nrows):
             for c_ in range(n):
                 Bc[a_, c_] = B[a_, c_]
         sigma = _jacobi_sigma_min_rows(Bc, 1e-8)
     if sigma < law[A_THRESHOLD]:
         return sigma
-    # the null-space reference rate z, dz/dt
+    m = int(law[A_M])
+    nb = int(law[A_NB])
+    o_z = _lin(O_Z, n, m, nb)
+    o_dz = _lin(O_DZ, n, m, nb)
     z = law[o_z : o_z + n]
     dz = law[o_dz : o_dz + n]
+    _null_reference(law, q, qd, z, dz)
+    _reference_solve(B, dB, G, y, dy, z, dz, mu, nu, w[W_XV, 0:n], qr, qdr)
+    return sigma
+
+
+@njit(**_OPTS)
+def _tool_targets(law, g, w, yf, dyf):
+    """The reduced task's reference rows ``yf`` (angular 0:3, linear 3:6) and their rates, in the tool frame."""
+    GD, VD, DVD = lk.GD, lk.VD, lk.DVD
+    lam = law[A_LAM]
+    angular = int(law[A_ANGULAR])
+    V = w[W_V, 0:6]
+    R = g[:, 0:3]
+    wx, wy, wz = V[0], V[1], V[2]
+    pt0, pt1, pt2 = g[0, 3], g[1, 3], g[2, 3]
+    wd = (law[VD], law[VD + 1], law[VD + 2])
+    vd = (law[VD + 3], law[VD + 4], law[VD + 5])
+    dwd = (law[DVD], law[DVD + 1], law[DVD + 2])
+    dvd = (law[DVD + 3], law[DVD + 4], law[DVD + 5])
+    pd = (law[GD + 3], law[GD + 7], law[GD + 11])
+    c = _cr(wx, wy, wz, pt0, pt1, pt2)
+    dp = (V[3] + c[0], V[4] + c[1], V[5] + c[2])
+    c = _cr(*wd, *pd)
+    dpd = (vd[0] + c[0], vd[1] + c[1], vd[2] + c[2])
+    c = _cr(*dwd, *pd)
+    c2 = _cr(*wd, *dpd)
+    ddpd = (dvd[0] + c[0] + c2[0], dvd[1] + c[1] + c2[1], dvd[2] + c[2] + c2[2])
+    u = (dpd[0] + lam * (pd[0] - pt0), dpd[1] + lam * (pd[1] - pt1), dpd[2] + lam * (pd[2] - pt2))
+    du = (ddpd[0] + lam * (dpd[0] - dp[0]), ddpd[1] + lam * (dpd[1] - dp[1]), ddpd[2] + lam * (dpd[2] - dp[2]))
+    wv = (wx, wy, wz)
+    _tool_rows(R, wv, u, du, yf[3:6], dyf[3:6])
+    if angular == 2:  # the approach axis a = R e_k: omega_r = a x (ad_d + lam (a_d - a))
+        kx = int(law[A_FREE])
+        ax = (g[0, kx], g[1, kx], g[2, kx])
+        axd = (law[GD + kx], law[GD + 4 + kx], law[GD + 8 + kx])
+        da = _cr(*wv, *ax)
+        dad = _cr(*wd, *axd)
+        c = _cr(*dwd, *axd)
+        c2 = _cr(*wd, *dad)
+        ddad = (c[0] + c2[0], c[1] + c2[1], c[2] + c2[2])
+        ar = (dad[0] + lam * (axd[0] - ax[0]), dad[1] + lam * (axd[1] - ax[1]), dad[2] + lam * (axd[2] - ax[2]))
+        dar = (ddad[0] + lam * (dad[0] - da[0]), ddad[1] + lam * (dad[1] - da[1]), ddad[2] + lam * (dad[2] - da[2]))
+        c = _cr(*da, *ar)
+        c2 = _cr(*ax, *dar)
+        _tool_rows(R, wv, _cr(*ax, *ar), (c[0] + c2[0], c[1] + c2[1], c[2] + c2[2]), yf[0:3], dyf[0:3])
+    elif angular == 1:  # the rotation rows of the SE(3) law
+        Vr = w[W_VR, 0:6]
+        dVr = w[W_DVR, 0:6]
+        _tool_rows(R, wv, (Vr[0], Vr[1], Vr[2]), (dVr[0], dVr[1], dVr[2]), yf[0:3], dyf[0:3])
+    else:
+        for r in range(3):
+            yf[r] = 0.0
+            dyf[r] = 0.0
+
+
+@njit(**_OPTS)
+def _tool_task(law, g, w, B, dB):
+    """``B`` = the task rows of ``Ad(g^-1) J``, ``dB`` those of ``Ad(g^-1) (Jdot - ad(V) J)``."""
+    n = B.shape[1]
+    nrows = B.shape[0]
+    joint = _at(W_JOINT, n)
+    V = w[W_V, 0:6]
+    col = w[W_MU, 0:6]
+    dcol = w[W_NU, 0:6]
+    spare = w[W_SPARE, 0:6]
+    for i in range(n):
+        _to_frame(g, w[joint + i, 0:6], col)
+        for r in range(6):
+            dcol[r] = w[joint + i, 6 + r]
+        _bracket_add(V, w[joint + i, 0:6], -1.0, dcol)
+        _to_frame(g, dcol, spare)
+        for r in range(nrows):
+            row = int(law[A_ROWS + r])
+            B[r, i] = col[row]
+            dB[r, i] = spare[row]
+
+
+@njit(**_OPTS)
+def _null_reference(law, q, qd, z, dz):
+    """The null-space reference rate ``z`` and ``dz/dt`` (zero, or the posture's; given: left as written)."""
+    n = q.shape[0]
     null = int(law[A_NULL])
     if null == NULL_ZERO:
         for i in range(n):
             z[i] = 0.0
             dz[i] = 0.0
     elif null == NULL_POSTURE:
+        m = int(law[A_M])
+        nb = int(law[A_NB])
+        o_rest = _lin(O_REST, n, m, nb)
+        o_plo = _lin(O_POSTURE_LOW, n, m, nb)
+        o_phi = _lin(O_POSTURE_HIGH, n, m, nb)
         if law[S_REST_SET] == 0.0:
             for i in range(n):
                 law[o_rest + i] = q[i]
@@ -832,7 +1017,13 @@ def _task_reference(law, w, n, rS, rB, g, V, Vr, dVr, yf, dyf, lam, o_z, o_dz, q
                     dzi -= lg * qd[i]
             z[i] = zi / kd
             dz[i] = dzi / kd
-    # q_r = z + B' mu, (B B') mu = y - B z; qd_r = x + B' (B B')^-1 (dy - dB q_r - B x), x = dz + dB' mu
+
+
+@njit(**_OPTS)
+def _reference_solve(B, dB, G, y, dy, z, dz, mu, nu, xv, qr, qdr):
+    """``q_r = z + B' mu``, ``(B B') mu = y - B z``; ``qd_r = x + B' (B B')^-1 (dy - dB q_r - B x)``,
+    ``x = dz + dB' mu``."""
+    nrows, n = B.shape
     for a_ in range(nrows):
         for b_ in range(a_ + 1):
             x = 0.0
@@ -868,19 +1059,18 @@ def _task_reference(law, w, n, rS, rB, g, V, Vr, dVr, yf, dyf, lam, o_z, o_dz, q
         for r in range(nrows):
             a += B[r, c_] * nu[r]
         qdr[c_] = a
-    return sigma
 
 
 @njit(**_OPTS)
 def scratch_rows(n):
     """Rows of the step's scratch (its columns: ``max(n, 12)``)."""
-    return 80 + 5 * n
+    return _at(SCRATCH_ROWS, n)
 
 
 _A1 = float64[::1]
 
 # adaptive_law_one compiles (or loads from the disk cache) as this module is imported: say so when the cache is cold.
-_jit_cache.announce_if_cold(offsets.py_func, "the control step of the adaptive law", LAW_SECONDS, whole_module=True)
+_jit_cache.announce_if_cold(_lin.py_func, "the control step of the adaptive law", LAW_SECONDS, whole_module=True)
 
 
 @njit(int64(_A1, float64, _A1, _A1, _A1, _A1), **_OPTS)

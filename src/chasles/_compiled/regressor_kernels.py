@@ -352,30 +352,34 @@ def _Ad_apply(R, p, V, out):
 
 
 @njit(**_OPTS)
-def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, threshold, s, a, qr, Y, Yp):
-    """The adaptive law's step (see chasles.control.adaptive): fills s, a, qr, Y, Yp; returns sigma_min.
-
-    Below ``threshold`` it returns sigma_min at once, filling nothing (the caller raises or damps).
-    """
+def _chain(screws, home, q, qd):
+    """The tool pose ``g`` (4, 4), the spatial Jacobian ``J`` (6, n), its columns ``[V_{i-1}, s_i]`` and the
+    tool twist ``V`` (allocated)."""
     n = q.shape[0]
     P = np.eye(4)
     step = np.empty((4, 4))
-    nxt = np.empty((4, 4))
+    g = np.empty((4, 4))
     J = np.empty((6, n))
+    Jd = np.zeros((6, n))  # column i: [V_{i-1}, s_i]
+    V = np.zeros(6)
     for i in range(n):
         s0 = screws[i]
         _Ad_apply(P[:3, :3], P[:3, 3], s0, J[:, i])
-        _exp_into(s0, q[i], step)
-        _matmul4(P, step, nxt)
-        P[:, :] = nxt
-    _matmul4(P, home, nxt)  # tool pose g
-    V = np.zeros(6)
-    for i in range(n):
+        _bracket_add(V, J[:, i], 1.0, Jd[:, i])
         for c in range(6):
             V[c] += J[c, i] * qd[i]
-    # E = gd g^-1
-    RE = _mm3(gd[:3, :3], nxt[:3, :3].T)
-    pE = gd[:3, 3] - _mv3(RE, nxt[:3, 3])
+        _exp_into(s0, q[i], step)
+        _matmul4(P, step, g)
+        P[:, :] = g
+    _matmul4(P, home, g)  # tool pose
+    return g, J, Jd, V
+
+
+@njit(**_OPTS)
+def _se3_reference(gd, g, V, Vd, dVd, lam):
+    """The SE(3) law's reference twist ``V_r = Ad(E^-1) V_d + lam e`` and its rate (allocated), ``E = g_d g^-1``."""
+    RE = _mm3(gd[:3, :3], g[:3, :3].T)
+    pE = gd[:3, 3] - _mv3(RE, g[:3, 3])
     E = np.eye(4)
     E[:3, :3] = RE
     E[:3, 3] = pE
@@ -390,22 +394,43 @@ def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, thresh
     _Ad_apply(RE, pE, V, AdV)
     edot = np.empty(6)
     _left_jacobian_solve(e, Vd - AdV, edot)
-    G = np.empty((6, 6))
-    for i in range(6):
-        for j in range(6):
-            acc = 0.0
-            for c in range(n):
-                acc += J[i, c] * J[j, c]
-            G[i, j] = acc
-    sigma = math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0))
-    if sigma < threshold:
-        return sigma
-    Vr = Wd + lam * e
-    qr[:] = np.linalg.solve(J, Vr)
+    Vr = np.empty(6)
     dVr = np.empty(6)
     _Ad_apply(RT, pinv, dVd, dVr)
-    dVr += lam * edot
+    for c in range(6):
+        dVr[c] += lam * edot[c]
+        Vr[c] = Wd[c] + lam * e[c]
     _bracket_add(V, Wd, 1.0, dVr)
+    return Vr, dVr
+
+
+@njit(**_OPTS)
+def _sigma_min_gram(B):
+    """Smallest singular value of ``B`` (k, n), ``k <= n``, from the eigenvalues of ``B B'``."""
+    m, n = B.shape
+    G = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            acc = 0.0
+            for c in range(n):
+                acc += B[i, c] * B[j, c]
+            G[i, j] = acc
+    return math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0)), G
+
+
+@njit(**_OPTS)
+def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, threshold, s, a, qr, Y, Yp):
+    """The adaptive law's step (see chasles.control.adaptive): fills s, a, qr, Y, Yp; returns sigma_min.
+
+    Below ``threshold`` it returns sigma_min at once, filling nothing (the caller raises or damps).
+    """
+    n = q.shape[0]
+    g, J, _, V = _chain(screws, home, q, qd)
+    Vr, dVr = _se3_reference(gd, g, V, Vd, dVd, lam)
+    sigma, _ = _sigma_min_gram(J)
+    if sigma < threshold:
+        return sigma
+    qr[:] = np.linalg.solve(J, Vr)
     # Jdot(qd) qr = sum_i qr_i [V_{i-1}, s_i], V_{i-1} the twist of link i - 1
     Vb = np.zeros(6)
     for i in range(n):
@@ -458,50 +483,11 @@ def adaptive_terms_task_one(
     """
     n = q.shape[0]
     m = rows.shape[0]
-    P = np.eye(4)
-    step = np.empty((4, 4))
-    g = np.empty((4, 4))
-    J = np.empty((6, n))
-    Jd = np.zeros((6, n))  # column i: [V_{i-1}, s_i]
-    V = np.zeros(6)
-    for i in range(n):
-        s0 = screws[i]
-        _Ad_apply(P[:3, :3], P[:3, 3], s0, J[:, i])
-        _bracket_add(V, J[:, i], 1.0, Jd[:, i])
-        for c in range(6):
-            V[c] += J[c, i] * qd[i]
-        _exp_into(s0, q[i], step)
-        _matmul4(P, step, g)
-        P[:, :] = g
-    _matmul4(P, home, g)  # tool pose
-    R = np.ascontiguousarray(g[:3, :3])
-    pt = g[:3, 3].copy()
-    w = V[:3].copy()
-    yf = np.zeros(6)
-    dyf = np.zeros(6)
-    Vr = np.zeros(6)
-    dVr = np.zeros(6)
+    g, J, Jd, V = _chain(screws, home, q, qd)
     if m == 6 or angular_mode == 1:
-        RE = _mm3(gd[:3, :3], R.T)
-        pE = gd[:3, 3] - _mv3(RE, pt)
-        E = np.eye(4)
-        E[:3, :3] = RE
-        E[:3, 3] = pE
-        e = np.empty(6)
-        log_one(E, e)
-        RT = np.ascontiguousarray(RE.T)
-        pinv = -_mv3(RT, pE)
-        Wd = np.empty(6)
-        _Ad_apply(RT, pinv, Vd, Wd)
-        AdV = np.empty(6)
-        _Ad_apply(RE, pE, V, AdV)
-        edot = np.empty(6)
-        _left_jacobian_solve(e, Vd - AdV, edot)
-        _Ad_apply(RT, pinv, dVd, dVr)
-        for c in range(6):
-            dVr[c] += lam * edot[c]
-            Vr[c] = Wd[c] + lam * e[c]
-        _bracket_add(V, Wd, 1.0, dVr)
+        Vr, dVr = _se3_reference(gd, g, V, Vd, dVd, lam)
+    else:
+        Vr, dVr = np.zeros(6), np.zeros(6)
     B = np.empty((m, n))
     dB = np.empty((m, n))
     y = np.empty(m)
@@ -514,52 +500,75 @@ def adaptive_terms_task_one(
                 B[r, i] = J[r, i]
                 dB[r, i] = Jd[r, i]
     else:
-        # the tool point: u = pd_d + lam (p_d - p), rows R' u
-        wd, vd, dwd, dvd = Vd[:3].copy(), Vd[3:].copy(), dVd[:3].copy(), dVd[3:].copy()
-        pd = gd[:3, 3].copy()
-        dp = V[3:] + _cross3(w, pt)
-        dpd = vd + _cross3(wd, pd)
-        ddpd = dvd + _cross3(dwd, pd) + _cross3(wd, dpd)
-        u = dpd + lam * (pd - pt)
-        du = ddpd + lam * (dpd - dp)
-        _tool_rows(R, w, u, du, yf[3:], dyf[3:])
-        if angular_mode == 2:  # the approach axis a = R e_k: omega_r = a x (ad_d + lam (a_d - a))
-            ax = R[:, free_axis].copy()
-            axd = gd[:3, free_axis].copy()
-            da = _cross3(w, ax)
-            dad = _cross3(wd, axd)
-            ddad = _cross3(dwd, axd) + _cross3(wd, dad)
-            ar = dad + lam * (axd - ax)
-            dar = ddad + lam * (dad - da)
-            _tool_rows(R, w, _cross3(ax, ar), _cross3(da, ar) + _cross3(ax, dar), yf[:3], dyf[:3])
-        elif angular_mode == 1:  # the rotation rows of the SE(3) law
-            _tool_rows(R, w, Vr[:3].copy(), dVr[:3].copy(), yf[:3], dyf[:3])
-        # B = rows of Ad(g^-1) J, dB = rows of Ad(g^-1) (Jdot - ad(V) J)
-        col = np.empty(6)
-        dcol = np.empty(6)
-        tmp = np.empty(6)
-        for i in range(n):
-            _to_frame(g, J[:, i], col)
-            for c in range(6):
-                tmp[c] = Jd[c, i]
-            _bracket_add(V, J[:, i], -1.0, tmp)
-            _to_frame(g, tmp, dcol)
-            for r in range(m):
-                B[r, i] = col[rows[r]]
-                dB[r, i] = dcol[rows[r]]
+        yf, dyf = _tool_targets(g, V, gd, Vd, dVd, Vr, dVr, lam, angular_mode, free_axis)
+        _tool_task(g, J, Jd, V, rows, B, dB)
         for r in range(m):
             y[r] = yf[rows[r]]
             dy[r] = dyf[rows[r]]
-    G = np.empty((m, m))
-    for i in range(m):
-        for j in range(m):
-            acc = 0.0
-            for c in range(n):
-                acc += B[i, c] * B[j, c]
-            G[i, j] = acc
-    sigma = math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0))
+    sigma, G = _sigma_min_gram(B)
     if sigma < threshold:
         return sigma
+    qdr = _reference_rates(B, dB, G, y, dy, z, dz, qr)
+    for c in range(n):
+        s[c] = qd[c] - qr[c]
+        a[c] = qdr[c] - k * s[c]
+    regressor_one(screws, home, q, qd, qr, a, gravity, Y, Yp)
+    return sigma
+
+
+@njit(**_OPTS)
+def _tool_targets(g, V, gd, Vd, dVd, Vr, dVr, lam, angular_mode, free_axis):
+    """The reduced task's reference rows (angular 0:3, linear 3:6) and their rates in the tool frame (allocated)."""
+    R = np.ascontiguousarray(g[:3, :3])
+    pt = g[:3, 3].copy()
+    w = V[:3].copy()
+    yf = np.zeros(6)
+    dyf = np.zeros(6)
+    # the tool point: u = pd_d + lam (p_d - p), rows R' u
+    wd, vd, dwd, dvd = Vd[:3].copy(), Vd[3:].copy(), dVd[:3].copy(), dVd[3:].copy()
+    pd = gd[:3, 3].copy()
+    dp = V[3:] + _cross3(w, pt)
+    dpd = vd + _cross3(wd, pd)
+    ddpd = dvd + _cross3(dwd, pd) + _cross3(wd, dpd)
+    u = dpd + lam * (pd - pt)
+    du = ddpd + lam * (dpd - dp)
+    _tool_rows(R, w, u, du, yf[3:], dyf[3:])
+    if angular_mode == 2:  # the approach axis a = R e_k: omega_r = a x (ad_d + lam (a_d - a))
+        ax = R[:, free_axis].copy()
+        axd = gd[:3, free_axis].copy()
+        da = _cross3(w, ax)
+        dad = _cross3(wd, axd)
+        ddad = _cross3(dwd, axd) + _cross3(wd, dad)
+        ar = dad + lam * (axd - ax)
+        dar = ddad + lam * (dad - da)
+        _tool_rows(R, w, _cross3(ax, ar), _cross3(da, ar) + _cross3(ax, dar), yf[:3], dyf[:3])
+    elif angular_mode == 1:  # the rotation rows of the SE(3) law
+        _tool_rows(R, w, Vr[:3].copy(), dVr[:3].copy(), yf[:3], dyf[:3])
+    return yf, dyf
+
+
+@njit(**_OPTS)
+def _tool_task(g, J, Jd, V, rows, B, dB):
+    """``B`` = rows of ``Ad(g^-1) J``, ``dB`` = rows of ``Ad(g^-1) (Jdot - ad(V) J)``."""
+    n = J.shape[1]
+    col = np.empty(6)
+    dcol = np.empty(6)
+    tmp = np.empty(6)
+    for i in range(n):
+        _to_frame(g, J[:, i], col)
+        for c in range(6):
+            tmp[c] = Jd[c, i]
+        _bracket_add(V, J[:, i], -1.0, tmp)
+        _to_frame(g, tmp, dcol)
+        for r in range(rows.shape[0]):
+            B[r, i] = col[rows[r]]
+            dB[r, i] = dcol[rows[r]]
+
+
+@njit(**_OPTS)
+def _reference_rates(B, dB, G, y, dy, z, dz, qr):
+    """``q_r = z + B' mu`` (into ``qr``) and ``qd_r`` (returned), ``G = B B'``; see :func:`adaptive_terms_task_one`."""
+    m, n = B.shape
     rhs = y.copy()
     for r in range(m):
         for c in range(n):
@@ -578,14 +587,13 @@ def adaptive_terms_task_one(
             acc -= dB[r, c] * qr[c] + B[r, c] * x[c]
         rhs[r] = acc
     nu = np.linalg.solve(G, rhs)
+    qdr = np.empty(n)
     for c in range(n):
         acc = x[c]
         for r in range(m):
             acc += B[r, c] * nu[r]
-        s[c] = qd[c] - qr[c]
-        a[c] = acc - k * s[c]
-    regressor_one(screws, home, q, qd, qr, a, gravity, Y, Yp)
-    return sigma
+        qdr[c] = acc
+    return qdr
 
 
 @njit(**_OPTS)
