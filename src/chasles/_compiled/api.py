@@ -19,7 +19,8 @@ The robot is packed into flat arrays once and cached on the robot object (a
 stale and dies with the robot). Inputs are checked here
 (types, shapes; finiteness inside the compiled driver, before any arithmetic,
 because ``np.isfinite(x).all()`` alone costs about 1 us per array); a bad value
-raises a ``ValueError`` that names the argument.
+raises a :class:`~chasles.errors.ArgumentError` (a ``ValueError``) that names
+the argument.
 
 Examples
 --------
@@ -41,7 +42,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import se3
-from ..errors import NonfiniteResultError
+from ..errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
 from ..se3 import GRAVITY
 
 __all__ = [
@@ -120,7 +121,7 @@ def _packed(robot) -> _Packed:
 def _pack(robot) -> _Packed:
     # A SerialRobot by its fields: this layer sits below the model and never imports it.
     if not all(hasattr(robot, key) for key in _ROBOT_FIELDS):
-        raise TypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
+        raise ArgumentTypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
     k = _k()
     n = robot.n
     links = np.zeros((n, k.LINK_WIDTH))
@@ -148,7 +149,7 @@ def _pack(robot) -> _Packed:
 
 def _require_dynamics(p: _Packed) -> None:
     if not p.has_dynamics:
-        raise ValueError(f"{p.name!r} has no link inertias; dynamics need a robot built with inertias=")
+        raise ArgumentError(f"{p.name!r} has no link inertias; dynamics need a robot built with inertias=")
 
 
 # --------------------------------------------------------------- validation
@@ -166,7 +167,7 @@ def _array(x, name: str) -> np.ndarray:
 def _flag(value, name: str = "friction") -> bool:
     # bool("no") is True: only a real boolean is a flag.
     if not isinstance(value, bool | np.bool_):
-        raise TypeError(f"{name} must be True or False, got {value!r}")
+        raise ArgumentTypeError(f"{name} must be True or False, got {value!r}")
     return bool(value)
 
 
@@ -175,7 +176,7 @@ def _gravity(gravity) -> np.ndarray:
         return _GRAVITY
     g = _array(gravity, "gravity")
     if g.shape != (3,):
-        raise ValueError(f"gravity must have shape (3,), m/s^2 in the base frame, got shape {g.shape}")
+        raise ArgumentError(f"gravity must have shape (3,), m/s^2 in the base frame, got shape {g.shape}")
     return g
 
 
@@ -187,13 +188,13 @@ def _stack(items):
     shapes = []
     for a, name, width in items:
         if a.ndim == 0 or a.shape[-1] != width:
-            raise ValueError(f"{name} must have shape (..., {width}), got shape {a.shape}")
+            raise ArgumentError(f"{name} must have shape (..., {width}), got shape {a.shape}")
         shapes.append(a.shape[:-1])
     try:
         batch = np.broadcast_shapes(*shapes)
     except ValueError:
         described = ", ".join(f"{name} {a.shape}" for a, name, _ in items)
-        raise ValueError(f"the leading (batch) axes of the inputs do not broadcast: {described}") from None
+        raise ArgumentError(f"the leading (batch) axes of the inputs do not broadcast: {described}") from None
     size = math.prod(batch)
     out = []
     for a, _, width in items:
@@ -206,18 +207,18 @@ def _stack(items):
 
 def _raise_nonfinite(code: int, names, values) -> None:
     if code < 0:  # the checks above should have caught it
-        raise ValueError(f"invalid input to a chasles.fast kernel: {', '.join(names)}")
+        raise ArgumentError(f"invalid input to a chasles.fast kernel: {', '.join(names)}")
     if code == _kernels.OVERFLOW:
         described = ", ".join(f"{n} = {np.asarray(v).tolist()}" for n, v in zip(names, values, strict=False))
         raise NonfiniteResultError(f"the result overflows: the inputs are too large ({described})")
     name = names[code - 2]
     value = values[code - 2]
-    raise ValueError(f"{name} must be finite, got {np.asarray(value).tolist()}")
+    raise ArgumentError(f"{name} must be finite, got {np.asarray(value).tolist()}")
 
 
 def _check_n(p: _Packed, a: np.ndarray, name: str) -> None:
     if a.ndim == 0 or a.shape[-1] != p.n:
-        raise ValueError(f"{name} must have shape (..., {p.n}) for this {p.n}-joint robot, got shape {a.shape}")
+        raise ArgumentError(f"{name} must have shape (..., {p.n}) for this {p.n}-joint robot, got shape {a.shape}")
 
 
 # --------------------------------------------------------------- kinematics
@@ -467,6 +468,39 @@ def _mass_matrix_checked(robot, q) -> np.ndarray:
     return out
 
 
+def _gains(damping, twist_gain, convert):
+    """``(damping, twist_gain)`` converted by ``convert(value, name)``, each checked after its conversion."""
+    damping = convert(damping, "damping")
+    if not damping >= 0.0 or damping == math.inf:
+        raise ArgumentError(f"damping must be finite and non-negative, got {damping!r}")
+    twist_gain = convert(twist_gain, "twist_gain")
+    if not math.isfinite(twist_gain):
+        raise ArgumentError(f"twist_gain must be finite, got {twist_gain!r}")
+    return damping, twist_gain
+
+
+def _as_float(value, name: str) -> float:
+    return float(value)
+
+
+def _twist_control_not_six(p, robot, q, qd, twist_rate, gravity, friction, damping, twist_gain):
+    """:func:`twist_control_torque` of a robot of ``n != 6`` joints: one state, through the task law (n > 6)."""
+    q, qd, rate = _array(q, "q"), _array(qd, "qd"), _array(twist_rate, "twist_rate")
+    if q.shape != (p.n,) or qd.shape != (p.n,) or rate.shape != (6,):
+        raise ArgumentError(
+            f"twist_control_torque of the {p.n}-joint {p.name!r} takes one state: q, qd of shape ({p.n},) "
+            f"and twist_rate of shape (6,), got {q.shape}, {qd.shape}, {rate.shape}"
+        )
+    if p.n < 6:
+        raise ArgumentError(
+            f"{p.name!r} has {p.n} joints, fewer than the 6 rows of a full twist rate; "
+            "use twist_control_task_torque with at most that many task rows"
+        )
+    return twist_control_task_torque(
+        robot, q, qd, rate, np.eye(6), gravity=gravity, friction=friction, damping=damping, twist_gain=twist_gain
+    )
+
+
 def _twist_control_torque_checked(
     robot,
     q,
@@ -521,53 +555,38 @@ def _twist_control_torque_checked(
 
     Raises
     ------
-    ValueError
+    chasles.errors.ArgumentError
         If the robot has fewer than 6 joints, on bad shapes, non-finite input
         or a negative damping.
     """
     p = _packed(robot)
     _require_dynamics(p)
     if p.n != 6:
-        q, qd, rate = _array(q, "q"), _array(qd, "qd"), _array(twist_rate, "twist_rate")
-        if q.shape != (p.n,) or qd.shape != (p.n,) or rate.shape != (6,):
-            raise ValueError(
-                f"twist_control_torque of the {p.n}-joint {p.name!r} takes one state: q, qd of shape ({p.n},) "
-                f"and twist_rate of shape (6,), got {q.shape}, {qd.shape}, {rate.shape}"
-            )
-        if p.n < 6:
-            raise ValueError(
-                f"{p.name!r} has {p.n} joints, fewer than the 6 rows of a full twist rate; "
-                "use twist_control_task_torque with at most that many task rows"
-            )
-        return twist_control_task_torque(
-            robot, q, qd, rate, np.eye(6), gravity=gravity, friction=friction, damping=damping, twist_gain=twist_gain
-        )
+        return _twist_control_not_six(p, robot, q, qd, twist_rate, gravity, friction, damping, twist_gain)
     q = _array(q, "q")
     qd = _array(qd, "qd")
     rate = _array(twist_rate, "twist_rate")
     g = _gravity(gravity)
-    damping = se3.as_real(damping, "damping")
-    if not damping >= 0.0 or damping == math.inf:
-        raise ValueError(f"damping must be finite and non-negative, got {damping!r}")
-    twist_gain = se3.as_real(twist_gain, "twist_gain")
-    if not math.isfinite(twist_gain):
-        raise ValueError(f"twist_gain must be finite, got {twist_gain!r}")
+    damping, twist_gain = _gains(damping, twist_gain, se3.as_real)
+    tau, sigma, code = _twist_control_call(p, q, qd, rate, g, _flag(friction), damping, twist_gain)
+    if code:
+        _raise_nonfinite(code, ("q", "qd", "twist_rate", "gravity"), (q, qd, rate, g))
+    return tau, sigma
+
+
+def _twist_control_call(p, q, qd, rate, g, friction, damping, twist_gain):
+    """The six-joint twist law's driver on one state or a broadcast stack: ``(tau, sigma_min, code)``."""
     k = _kernels
     if q.shape == (6,) and qd.shape == (6,) and rate.shape == (6,):
         tau = np.empty(6)
         sigma = np.empty(1)
-        code = k.twist_control_one(p.links, q, qd, rate, twist_gain, g, _flag(friction), damping, tau, sigma)
-        sigma = sigma[0]
-    else:
-        batch, (Q, QD, RATE) = _stack([(q, "q", 6), (qd, "qd", 6), (rate, "twist_rate", 6)])
-        tau = np.empty((Q.shape[0], 6))
-        sigma = np.empty(Q.shape[0])
-        code = k.twist_control_batch(p.links, Q, QD, RATE, twist_gain, g, _flag(friction), damping, tau, sigma)
-        tau = tau.reshape(batch + (6,))
-        sigma = sigma.reshape(batch)
-    if code:
-        _raise_nonfinite(code, ("q", "qd", "twist_rate", "gravity"), (q, qd, rate, g))
-    return tau, sigma
+        code = k.twist_control_one(p.links, q, qd, rate, twist_gain, g, friction, damping, tau, sigma)
+        return tau, sigma[0], code
+    batch, (Q, QD, RATE) = _stack([(q, "q", 6), (qd, "qd", 6), (rate, "twist_rate", 6)])
+    tau = np.empty((Q.shape[0], 6))
+    sigma = np.empty(Q.shape[0])
+    code = k.twist_control_batch(p.links, Q, QD, RATE, twist_gain, g, friction, damping, tau, sigma)
+    return tau.reshape(batch + (6,)), sigma.reshape(batch), code
 
 
 def _rk4_step_checked(robot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY, friction: bool = True):
@@ -601,9 +620,9 @@ def _rk4_step_checked(robot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY,
     g = _gravity(gravity)
     dt = se3.as_real(dt, "dt")
     if not (math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f"dt must be a positive finite time step in s, got {dt!r}")
+        raise ArgumentError(f"dt must be a positive finite time step in s, got {dt!r}")
     if isinstance(substeps, bool) or not isinstance(substeps, int | np.integer) or substeps < 1:
-        raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        raise ArgumentError(f"substeps must be an integer >= 1, got {substeps!r}")
     substeps = int(substeps)
     k = _kernels
     if q.shape == (n,) and qd.shape == (n,) and tau.shape == (n,):
@@ -828,29 +847,40 @@ def twist_control_task_torque(
 
     Raises
     ------
-    ValueError
+    chasles.errors.ArgumentError
         On bad shapes, ``k > n``, non-finite input or a negative damping.
     """
     p = _cached(robot)
     if p is not None and p.has_dynamics:
-        # straight to the kernel, which checks shapes and finiteness (see "the fast path" above)
-        n = p.n
-        tau = np.empty(n)
-        sigma = np.empty(1)
-        try:
-            g = _GRAVITY if gravity is GRAVITY else gravity
-            x0 = np.zeros(n) if qdd0 is None else qdd0
-            code = _kernels.twist_control_task_one(
-                p.links, p.home, q, qd, twist_rate, twist_gain, g, friction, damping, rows,
-                tool_frame, weighted, x0, tau, sigma,
-            )  # fmt: skip
-            if code == 0:
-                return tau, float(sigma[0])
-        except TypeError:
-            pass
+        out = _twist_control_task_fast(
+            p, q, qd, twist_rate, rows, tool_frame, weighted, qdd0, gravity, friction, damping, twist_gain
+        )
+        if out is not None:
+            return out
     return _twist_control_task_torque_checked(
         robot, q, qd, twist_rate, rows, tool_frame, weighted, qdd0, gravity, friction, damping, twist_gain
     )
+
+
+def _twist_control_task_fast(p, q, qd, twist_rate, rows, tool_frame, weighted, qdd0, gravity, friction, damping,
+                             twist_gain):  # fmt: skip
+    """Straight to the kernel, which checks shapes and finiteness (see "the fast path" above); ``None`` if it
+    refuses the input."""
+    n = p.n
+    tau = np.empty(n)
+    sigma = np.empty(1)
+    try:
+        g = _GRAVITY if gravity is GRAVITY else gravity
+        x0 = np.zeros(n) if qdd0 is None else qdd0
+        code = _kernels.twist_control_task_one(
+            p.links, p.home, q, qd, twist_rate, twist_gain, g, friction, damping, rows,
+            tool_frame, weighted, x0, tau, sigma,
+        )  # fmt: skip
+        if code == 0:
+            return tau, float(sigma[0])
+    except TypeError:
+        pass
+    return None
 
 
 def _twist_control_task_torque_checked(
@@ -866,15 +896,10 @@ def _twist_control_task_torque_checked(
     g = _gravity(gravity)
     for a, name, shape in ((q, "q", (n,)), (qd, "qd", (n,)), (x0, "qdd0", (n,)), (rate, "twist_rate", (6,))):
         if a.shape != shape:
-            raise ValueError(f"{name} must have shape {shape} for this {n}-joint robot, got shape {a.shape}")
+            raise ArgumentError(f"{name} must have shape {shape} for this {n}-joint robot, got shape {a.shape}")
     if R.ndim != 2 or R.shape[1] != 6 or not 1 <= R.shape[0] <= n or not np.all(np.isfinite(R)):
-        raise ValueError(f"rows must be a finite (k, 6) array with 1 <= k <= {n}, got shape {R.shape}")
-    damping = float(damping)
-    if not damping >= 0.0 or damping == math.inf:
-        raise ValueError(f"damping must be finite and non-negative, got {damping!r}")
-    twist_gain = float(twist_gain)
-    if not math.isfinite(twist_gain):
-        raise ValueError(f"twist_gain must be finite, got {twist_gain!r}")
+        raise ArgumentError(f"rows must be a finite (k, 6) array with 1 <= k <= {n}, got shape {R.shape}")
+    damping, twist_gain = _gains(damping, twist_gain, _as_float)
     tau = np.empty(n)
     sigma = np.empty(1)
     code = _kernels.twist_control_task_one(
