@@ -60,10 +60,11 @@ SCENARIO_MAX_DISTANCE = 1e3
 #: Longest duration (s) of ``[simulation]`` and of a timed path: at the plant's 1 ms step, 1e4 s is
 #: :data:`SIMULATION_MAX_STEPS` integration steps whatever the control rate.
 SCENARIO_MAX_DURATION = 1e4
-#: Fastest control rate of a scenario, Hz (a 1 us period; a torque-controlled arm runs at 1 kHz).
-SCENARIO_MAX_CONTROL_RATE = 1e6
+#: Fastest control rate of a scenario, Hz (a 1 ns period; a torque-controlled arm runs at 1 kHz): with
+#: ``duration >= 1 / control_rate`` and ``duration * control_rate <= max_steps`` it keeps every time finite.
+SCENARIO_MAX_CONTROL_RATE = 1e9
 #: Largest gain of a control law, in its own unit (1/s, 1/s^2, 1/s^3, the adaptation gain):
-#: at 1e9 a feedback already exceeds the stable range of the fastest control rate by orders.
+#: a sampled feedback at 1e9 is stable only at half a gigahertz, far beyond any robot controller.
 CONTROL_MAX_GAIN = 1e9
 #: Heaviest payload (kg) and largest friction scale of a scenario's plant.
 SCENARIO_MAX_PAYLOAD = 1e3
@@ -86,3 +87,8 @@ __all__ += [
     "SCENARIO_MAX_NOISE",
     "SCENARIO_MAX_PAYLOAD",
 ]
+
+#: Smallest positive gain of a control law (a law divides by some, e.g. the adaptation gain: 1/1e-320
+#: overflows).
+CONTROL_MIN_GAIN = 1e-9
+__all__ += ["CONTROL_MIN_GAIN"]
