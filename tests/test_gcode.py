@@ -409,3 +409,22 @@ def test_geodesic_claim_on_a_gcode_program_in_screw_mode():
         seg = path.segments[k]
         worst = max(worst, np.abs(g - se3.exp(sigma * seg.screw) @ seg.start_pose).max())
     assert worst < 1e-8, worst
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"speed_override": "fast"}, "speed_override must be a number, got 'fast'"),
+        ({"rapid_speed": [1, 2]}, r"rapid_speed must be a number, got \[1, 2\]"),
+        ({"arc_tolerance": {}}, "arc_tolerance must be a number"),
+        ({"max_speed": None}, "max_speed must be a number, got None"),
+        ({"orientation": "screw", "roll_limits": 1.0}, r"roll_limits must be a pair \(lowest, highest\)"),
+    ],
+)
+def test_options_of_the_wrong_type_are_refused_naming_them(options, match):
+    from chasles.errors import ArgumentTypeError
+
+    with pytest.raises(ArgumentTypeError, match=match):
+        gcode.parse("G1 X10 F100", **options)
+    with pytest.raises(ArgumentTypeError, match=r"path must be a str or os\.PathLike"):
+        gcode.load(3.0)

@@ -445,3 +445,15 @@ def test_builders_take_their_geometry_by_keyword_only():
         paths.circle(G0, [0.5, 0, 0], [0, 0, 1], 1.0)
     with pytest.raises(TypeError, match="positional argument"):
         paths.line(G0, [1, 0, 0], 0.1)
+
+
+def test_options_of_the_wrong_type_are_refused_naming_them():
+    from chasles.errors import ArgumentTypeError
+
+    line = [paths.Line(by=[0.1, 0, 0], speed=0.1)]
+    with pytest.raises(ArgumentTypeError, match="acceleration and angular_acceleration must be positive numbers"):
+        paths.sequence(line, start_pose=G0, acceleration=None)
+    with pytest.raises(ArgumentTypeError, match="max_angular_speed must be a number, got 'x'"):
+        paths.sequence(line, start_pose=G0, max_angular_speed="x")
+    with pytest.raises(ArgumentTypeError, match="segment 0: angle must be a real number"):
+        paths.sequence([paths.Arc(axis=[0, 0, 1], point=[0, 0, 0], angle=np.complex128(1j), speed=0.1)], start_pose=G0)

@@ -305,3 +305,16 @@ def test_to_urdf_loads_in_mujoco_with_the_same_kinematics_and_mass_matrix(seed, 
         np.testing.assert_allclose(
             data.qfrc_bias, dynamics.gravity_torque(robot, q), rtol=0, atol=1e-9 * np.abs(data.qfrc_bias).max()
         )
+
+
+def test_arguments_of_the_wrong_type_are_refused_naming_them():
+    from chasles import models
+    from chasles.errors import ArgumentTypeError
+
+    with pytest.raises(ArgumentTypeError, match=r"path must be a str or os\.PathLike"):
+        load_urdf(3.0)
+    with pytest.raises(ArgumentTypeError, match=r"tip_link must be a link name \(str\) or None, got \['tcp'\]"):
+        load_urdf(DATA / "hand.urdf", tip_link=["tcp"])
+    with pytest.raises(ArgumentTypeError, match=r"robot must be a chasles\.SerialRobot, got dict"):
+        to_urdf({"name": "x"})
+    assert "<robot" in to_urdf(models.ur5())

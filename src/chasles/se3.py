@@ -39,6 +39,7 @@ __all__ = [
     "Qp",
     "ad",
     "bracket",
+    "as_float",
     "as_real",
     "as_real_array",
     "check_pose",
@@ -176,6 +177,35 @@ def as_real(x, name: str) -> float:
     return float(a)
 
 
+def as_float(x, name: str) -> float:
+    """``float(x)`` as Python converts it (numbers, numeric strings), or raise naming ``name``.
+
+    Parameters
+    ----------
+    x : float, int or str
+        A number; not checked for finiteness.
+    name : str
+        The argument's name, used in the error message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    chasles.errors.ArgumentTypeError
+        If ``float(x)`` fails (a list, a dict, a non-numeric string) or ``x`` is
+        complex (numpy would drop its imaginary part); it is both a TypeError and
+        a ValueError, the two that ``float`` raises.
+    """
+    if isinstance(x, complex | np.complexfloating):
+        raise ArgumentTypeError(f"{name} must be a real number, got {x!r}")
+    try:
+        return float(x)
+    except (TypeError, ValueError, OverflowError):
+        raise ArgumentTypeError(f"{name} must be a number, got {x!r}") from None
+
+
 def check_screw(s, name: str = "s") -> np.ndarray:
     """Return ``s`` as a float array of shape ``(..., 6)`` or raise ``ValueError``.
 
@@ -235,6 +265,7 @@ def check_pose(g, name: str = "g", atol: float = 1e-6) -> np.ndarray:
         If the shape is wrong, a value is not finite, the rotation block is not
         a rotation or the last row is not ``(0, 0, 0, 1)``.
     """
+    atol = as_float(atol, "atol")
     a = _as_array(g, name)
     if a.ndim < 2 or a.shape[-2:] != (4, 4):
         raise ArgumentError(f"{name} must have shape (..., 4, 4), got shape {a.shape}")

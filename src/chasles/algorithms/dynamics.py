@@ -606,7 +606,7 @@ def _regressor_call(robot, q, qd, qr, qdr, gravity, friction, armature, coulomb_
     gravity = _check_gravity(gravity)
     method = check_method(method)
     if coulomb_velocity is not None:
-        cv = np.asarray(coulomb_velocity, dtype=float)
+        cv = se3.as_real_array(coulomb_velocity, "coulomb_velocity")
         if cv.shape not in ((), (robot.n,)) or not np.all(np.isfinite(cv)) or np.any(cv < 0):
             raise ArgumentError(
                 f"coulomb_velocity must be >= 0 (rad/s), a number or one per joint, got {coulomb_velocity!r}"

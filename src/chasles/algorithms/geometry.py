@@ -104,6 +104,7 @@ def check_invertible(robot: SerialRobot, J: np.ndarray, q, tol: float = SINGULAR
             f"{robot.name!r} has {robot.n} joints; the inverse Jacobian J^-1 that this needs "
             "exists only for 6 joints (see chasles.geometry, 'Robots with other than 6 joints')"
         )
+    tol = se3.as_float(tol, "tol")
     sigma = np.linalg.svd(J, compute_uv=False)
     if sigma[-1] < tol:
         raise SingularConfigurationError(

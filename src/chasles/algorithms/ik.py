@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
-from ..errors import ChaslesError, SingularConfigurationError
+from ..errors import ArgumentTypeError, ChaslesError, SingularConfigurationError
 from ..model.robot import SerialRobot
 from .geometry import SINGULAR_THRESHOLD
 
@@ -117,6 +117,13 @@ def _at_rest_posture(robot, q, rows, rest, tol) -> bool:
     return bool(np.linalg.norm(_posture_step(J, q, rest)) < max(tol, 1e-9))
 
 
+def _check_iteration(tol, damping, max_iter) -> tuple[float, float, int]:
+    """``(tol, damping, max_iter)`` of :func:`inverse_kinematics` as numbers, or an ArgumentTypeError."""
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer):
+        raise ArgumentTypeError(f"max_iter must be a whole number of Newton steps, got {max_iter!r}")
+    return se3.as_float(tol, "tol"), se3.as_float(damping, "damping"), int(max_iter)
+
+
 def _norm(e) -> float:
     """``|e|``, ``inf`` where it overflows (a target far beyond reach), without a RuntimeWarning."""
     with np.errstate(over="ignore"):
@@ -193,6 +200,7 @@ def inverse_kinematics(
     rows = _rows(robot, task)
     k = len(rows)
     rest = None if q_rest is None or k == robot.n else robot.check_configuration(q_rest, "q_rest")
+    tol, damping, max_iter = _check_iteration(tol, damping, max_iter)
     lam2 = damping * damping
     err = np.inf
     for _ in range(max_iter):

@@ -134,6 +134,13 @@ def _check_names(names, n: int) -> tuple:
     return names
 
 
+def _as_tuple(joint_types, n: int) -> tuple:
+    """``joint_types`` as a tuple, or an ArgumentTypeError if it is not a sequence (a string is not)."""
+    if isinstance(joint_types, str) or not hasattr(joint_types, "__iter__"):
+        raise ArgumentTypeError(f"joint_types must be a sequence of {n} joint types {JOINT_TYPES}, got {joint_types!r}")
+    return tuple(joint_types)
+
+
 def _infer_joint_type(s: np.ndarray) -> str:
     w, v = s[:3], s[3:]
     if np.linalg.norm(w) == 0.0:
@@ -264,7 +271,7 @@ class SerialRobot:
         names = tuple(f"joint{i + 1}" for i in range(n)) if self.joint_names is None else self.joint_names
         names = _check_names(names, n)
         set_("joint_names", names)
-        kinds = tuple(_infer_joint_type(s) for s in S) if self.joint_types is None else tuple(self.joint_types)
+        kinds = tuple(_infer_joint_type(s) for s in S) if self.joint_types is None else _as_tuple(self.joint_types, n)
         if len(kinds) != n:
             raise ArgumentError(f"joint_types must have {n} entries, got {len(kinds)}: {kinds}")
         for i, (s, kind) in enumerate(zip(S, kinds, strict=True)):
@@ -305,6 +312,10 @@ class SerialRobot:
         set_("effort_limits", _per_joint(self.effort_limits, n, "effort_limits", np.inf))
         for key in ("velocity_limits", "effort_limits"):
             _check_per_joint(self, key, "> 0")
+        if not isinstance(self.configurations, Mapping):
+            raise ArgumentTypeError(
+                f"configurations must be a mapping of name -> (n,) configuration, got {self.configurations!r}"
+            )
         confs = {}
         for key, value in dict(self.configurations).items():
             confs[str(key)] = _readonly(self.check_configuration(value, f"configurations[{key!r}]"))
@@ -704,7 +715,7 @@ class SerialRobot:
             i = self._joint_index(key)
             if i in fixed:
                 raise ArgumentError(f"joint {self.joint_names[i]!r} is locked twice")
-            x = float(value)
+            x = se3.as_float(value, f"the locked value of joint {self.joint_names[i]!r}")
             if not np.isfinite(x) or not (self.lower[i] <= x <= self.upper[i]):
                 raise ArgumentError(
                     f"joint {self.joint_names[i]!r} must be locked at a finite value within its limits "

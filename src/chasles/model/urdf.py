@@ -55,7 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import se3
-from ..errors import ArgumentError, URDFError
+from ..errors import ArgumentError, ArgumentTypeError, URDFError
 from .inertia import SpatialInertia
 from .robot import SerialRobot
 
@@ -146,6 +146,14 @@ class _Joint:
     damping: float
     friction: float
     mimic: str | None
+
+
+def _file_path(path) -> str:
+    """``os.fspath(path)``, or an ArgumentTypeError naming what ``path`` is."""
+    try:
+        return os.fspath(path)
+    except TypeError:
+        raise ArgumentTypeError(f"path must be a str or os.PathLike (a URDF file), got {path!r}") from None
 
 
 class _Reader:
@@ -419,7 +427,7 @@ def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *
     unknown (``inf``), and any magnitude of at least ``1e300`` as infinite
     (:func:`to_urdf` writes unlimited values so).
     """
-    reader = _Reader(Path(os.fspath(path)))
+    reader = _Reader(Path(_file_path(path)))
     tree = _read_tree(reader)
     base, tip, below = _base_and_tip(reader, tree, base_link, tip_link)
     movable = _movable_chain(reader, tree, base, tip)
@@ -474,6 +482,9 @@ def _chain_robot(reader: _Reader, name: str, movable: list, screws, home, inerti
 
 def _base_and_tip(reader: _Reader, tree: _Tree, base_link, tip_link) -> tuple[str, str, list]:
     """The base and tip links of :func:`load_urdf` (defaults: the root, the only leaf) and the links below the base."""
+    for key, link in (("base_link", base_link), ("tip_link", tip_link)):
+        if link is not None and not isinstance(link, str):
+            raise ArgumentTypeError(f"{key} must be a link name (str) or None, got {link!r}")
     base = tree.root if base_link is None else base_link
     if base not in tree.links:
         raise URDFError(reader.in_file(f"base_link {base!r} does not exist; links are {sorted(tree.links)}"))
@@ -641,6 +652,8 @@ def to_urdf(robot: SerialRobot, path=None) -> str:
     outside; its ``balanceinertia`` option would load it but replaces the
     moments by their mean, so it is not set here.
     """
+    if not isinstance(robot, SerialRobot):
+        raise ArgumentTypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
     helical = [name for name, kind in zip(robot.joint_names, robot.joint_types, strict=True) if kind == "helical"]
     if helical:
         raise ArgumentError(f"{robot.name!r} has helical joints {helical}; URDF cannot describe a helical joint")
@@ -657,7 +670,7 @@ def to_urdf(robot: SerialRobot, path=None) -> str:
     ET.indent(root)
     text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
     if path is not None:
-        Path(os.fspath(path)).write_text(text)
+        Path(_file_path(path)).write_text(text)
     return text
 
 
@@ -794,7 +807,7 @@ def visual_elements(path, base_link: str | None = None, tip_link: str | None = N
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # the locked joints were reported when the robot was loaded
         robot = load_urdf(path, base_link, tip_link, dynamics=False)
-    reader = _Reader(Path(os.fspath(path)))
+    reader = _Reader(Path(_file_path(path)))
     tree = _read_tree(reader)
     base = tree.root if base_link is None else base_link
     index = {name: i for i, name in enumerate(robot.joint_names)}

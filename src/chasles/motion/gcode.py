@@ -82,6 +82,7 @@ Examples
 from __future__ import annotations
 
 import math
+import os
 import re
 from pathlib import Path
 
@@ -604,7 +605,11 @@ def _check_program(text, orientation) -> None:
 
 def _tool_rotation(tool_orientation) -> np.ndarray:
     """The tool frame's axes in program axes, (3, 3): ``diag(1, -1, -1)`` by default, else checked."""
-    Rt = np.diag([1.0, -1.0, -1.0]) if tool_orientation is None else np.asarray(tool_orientation, dtype=float)
+    Rt = (
+        np.diag([1.0, -1.0, -1.0])
+        if tool_orientation is None
+        else se3.as_real_array(tool_orientation, "tool_orientation")
+    )
     if Rt.shape != (3, 3) or not np.allclose(Rt.T @ Rt, np.eye(3), atol=1e-9) or np.linalg.det(Rt) < 0:
         raise ArgumentError(f"tool_orientation must be a rotation matrix (3, 3), got {Rt.tolist()}")
     return Rt
@@ -612,18 +617,19 @@ def _tool_rotation(tool_orientation) -> np.ndarray:
 
 def _check_speeds(speed_override, rapid_speed, reorient_rate) -> float:
     """The speed override as a float, after checking it and the rapid speed and reorientation rate."""
-    override = float(speed_override)
+    override = se3.as_float(speed_override, "speed_override")
     if not (math.isfinite(override) and override > 0):
         raise ArgumentError(f"speed_override must be a positive factor, got {speed_override!r}")
     for name, v in (("rapid_speed", rapid_speed), ("reorient_rate", reorient_rate)):
-        if not (math.isfinite(float(v)) and float(v) > 0):
+        if not (math.isfinite(se3.as_float(v, name)) and float(v) > 0):
             raise ArgumentError(f"{name} must be positive and finite, got {v!r}")
     return override
 
 
 def _arc_tolerances(arc_tolerance, arc_relative_tolerance) -> tuple[float, float]:
     """``(absolute m, relative)`` tolerance on an arc's radii, checked non-negative."""
-    tol_abs, tol_rel = float(arc_tolerance), float(arc_relative_tolerance)
+    tol_abs = se3.as_float(arc_tolerance, "arc_tolerance")
+    tol_rel = se3.as_float(arc_relative_tolerance, "arc_relative_tolerance")
     if not (tol_abs >= 0 and tol_rel >= 0):
         raise ArgumentError(f"arc tolerances must be non-negative, got {arc_tolerance!r}, {arc_relative_tolerance!r}")
     return tol_abs, tol_rel
@@ -719,6 +725,14 @@ def _arc_angle(start, target, c2, a1, a2, ccw, turns):
     return ang + math.copysign(full * (turns - 1), ang)
 
 
+def _check_path(path):
+    """``os.fspath(path)``, or an ArgumentTypeError naming what ``path`` is."""
+    try:
+        return os.fspath(path)
+    except TypeError:
+        raise ArgumentTypeError(f"path must be a str or os.PathLike (a G-code file), got {path!r}") from None
+
+
 def load(path, **options):
     """Read a G-code file into a :class:`~chasles.paths.SequencePath` (see :func:`parse`).
 
@@ -741,7 +755,7 @@ def load(path, **options):
     FileNotFoundError
         If there is no such file.
     """
-    p = Path(path)
+    p = Path(_check_path(path))
     text = p.read_text(encoding="utf-8")
     options.setdefault("source", p.name)
     return parse(text, **options)

@@ -139,10 +139,7 @@ def _unit(x, name):
 
 
 def _finite(x, name):
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ArgumentTypeError(f"{name} must be a number, got {x!r}") from None
+    v = se3.as_float(x, name)
     if not math.isfinite(v):
         raise ArgumentError(f"{name} must be finite, got {x!r}")
     return v
@@ -1137,7 +1134,7 @@ def sequence(
 
 def _roll_excess(path, roll_limits) -> str | None:
     """How a path's roll (:meth:`SequencePath.roll_range`, rad) leaves ``roll_limits``, for a message; None if it does not."""
-    lo, hi = (float(x) for x in roll_limits)
+    lo, hi = _roll_bounds(roll_limits)
     low, high = path.roll_range()
     if low < lo - 1e-9 or high > hi + 1e-9:
         return (
@@ -1148,6 +1145,13 @@ def _roll_excess(path, roll_limits) -> str | None:
     return None
 
 
+def _roll_bounds(roll_limits) -> tuple[float, float]:
+    """``(lowest, highest)`` roll (rad) of a ``roll_limits`` pair, or an ArgumentTypeError."""
+    if isinstance(roll_limits, str | bytes | dict) or not hasattr(roll_limits, "__len__") or len(roll_limits) != 2:
+        raise ArgumentTypeError(f"roll_limits must be a pair (lowest, highest) of rolls in rad, got {roll_limits!r}")
+    return se3.as_float(roll_limits[0], "roll_limits[0]"), se3.as_float(roll_limits[1], "roll_limits[1]")
+
+
 def _sequence_options(mode, ramp, task, acceleration, angular_acceleration, max_speed, max_angular_speed, blend):
     """The options of :func:`sequence` checked: ``(acceleration, angular_acceleration, max_speed, max_rate, blend)``."""
     if mode not in MODES:
@@ -1156,10 +1160,15 @@ def _sequence_options(mode, ramp, task, acceleration, angular_acceleration, max_
         raise ArgumentError(f"ramp must be one of {RAMPS}, got {ramp!r}")
     if task not in ("pose", "position+axis"):
         raise ArgumentError(f"task must be 'pose' or 'position+axis', got {task!r}")
+    if acceleration is None or angular_acceleration is None:
+        raise ArgumentTypeError(
+            f"acceleration and angular_acceleration must be positive numbers (m/s^2, rad/s^2), "
+            f"got {acceleration!r} and {angular_acceleration!r}"
+        )
     acc = _optional_positive(acceleration, "acceleration")
     aacc = _optional_positive(angular_acceleration, "angular_acceleration")
-    vmax = float(max_speed)
-    wmax = float(max_angular_speed)
+    vmax = se3.as_float(max_speed, "max_speed")
+    wmax = se3.as_float(max_angular_speed, "max_angular_speed")
     if not (vmax > 0) or not (wmax > 0):
         raise ArgumentError(
             f"max_speed and max_angular_speed must be positive, got {max_speed!r}, {max_angular_speed!r}"

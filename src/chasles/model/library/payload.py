@@ -56,7 +56,10 @@ def with_payload(robot: SerialRobot, mass: float, com, inertia=None) -> SerialRo
         raise ArgumentError(f"payload mass must be a number in kg, got {mass!r}") from None
     if not np.isfinite(m) or m < 0:
         raise ArgumentError(f"payload mass must be finite and >= 0 kg, got {mass!r}")
-    c = np.asarray(com, dtype=float)
+    try:
+        c = np.asarray(com, dtype=float)
+    except (TypeError, ValueError):
+        c = np.full(1, np.nan)  # refused below, naming com
     if c.shape != (3,) or not np.all(np.isfinite(c)):
         raise ArgumentError(f"payload com must be 3 finite numbers (m, tool frame), got {np.asarray(com).tolist()!r}")
     if m == 0.0:
