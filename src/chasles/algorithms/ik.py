@@ -118,10 +118,11 @@ def _at_rest_posture(robot, q, rows, rest, tol) -> bool:
 
 
 def _check_iteration(tol, damping, max_iter) -> tuple[float, float, int]:
-    """``(tol, damping, max_iter)`` of :func:`inverse_kinematics` as numbers, or an ArgumentTypeError."""
+    """``(tol, damping^2, max_iter)`` of :func:`inverse_kinematics` as numbers, or an ArgumentTypeError."""
     if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer):
         raise ArgumentTypeError(f"max_iter must be a whole number of Newton steps, got {max_iter!r}")
-    return se3.as_float(tol, "tol"), se3.as_float(damping, "damping"), int(max_iter)
+    damping = se3.as_float(damping, "damping")
+    return se3.as_float(tol, "tol"), damping * damping, int(max_iter)
 
 
 def _norm(e) -> float:
@@ -198,11 +199,8 @@ def inverse_kinematics(
     g = se3.check_pose(target, "target")
     q = robot.check_configuration(q0, "q0").astype(float).copy()
     rows = _rows(robot, task)
-    k = len(rows)
-    rest = None if q_rest is None or k == robot.n else robot.check_configuration(q_rest, "q_rest")
-    tol, damping, max_iter = _check_iteration(tol, damping, max_iter)
-    lam2 = damping * damping
-    err = np.inf
+    rest = None if q_rest is None or len(rows) == robot.n else robot.check_configuration(q_rest, "q_rest")
+    tol, lam2, max_iter = _check_iteration(tol, damping, max_iter)
     for _ in range(max_iter):
         e = _task_residual(g, fast.fk(robot, q), rows)
         err = _norm(e)
@@ -210,8 +208,7 @@ def inverse_kinematics(
         step = np.zeros(robot.n) if rest is None else _posture_step(J, q, rest)
         if err < tol and float(np.linalg.norm(step)) < tol:
             return q
-        q_next = _newton_step(J, e, lam2, q, step)
-        if q_next is None:  # diverged (a target far beyond reach) or an exactly singular system
+        if (q_next := _newton_step(J, e, lam2, q, step)) is None:  # diverged (far beyond reach) or singular
             break
         q = q_next
     err = _norm(_task_residual(g, fast.fk(robot, q), rows))
