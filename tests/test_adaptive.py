@@ -283,6 +283,7 @@ def test_integral_is_clamped_against_windup():
 def test_mujoco_payload_offset_removed(name, mass):
     pytest.importorskip("mujoco")
     from chasles.sim.plants import mujoco as mujoco_plants
+
     if name == "puma560":
         robot, q0, axis = puma(), PUMA_Q0, [1.0, 0.0, 0.0]
     else:
@@ -329,8 +330,8 @@ def test_payload_identified_on_a_persistently_exciting_path():
     (+-0.8 rad drives wrist 1 past its 3.2 rad/s limit.)
     """
     pytest.importorskip("mujoco")
-    from chasles.sim.plants import mujoco as mujoco_plants
     from chasles.control.adaptive import RockingPath
+    from chasles.sim.plants import mujoco as mujoco_plants
 
     robot = ur5()
     g0 = robot.fk(UR5_Q0)
@@ -352,6 +353,7 @@ def test_friction_columns_reduce_the_error_of_unmodelled_coulomb_friction():
     """PUMA on MuJoCo with its published Coulomb friction in the plant only, 1 kg payload, helix."""
     pytest.importorskip("mujoco")
     from chasles.sim.plants import mujoco as mujoco_plants
+
     robot = puma()
     path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
     truth = models.with_payload(robot, 1.0, COM).replace(coulomb=models.puma560().coulomb)
@@ -416,6 +418,7 @@ def test_adapting_every_link_also_removes_the_offset():
     """
     pytest.importorskip("mujoco")
     from chasles.sim.plants import mujoco as mujoco_plants
+
     robot = puma()
     path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
     plant = mujoco_plants.MujocoPlant(models.with_payload(robot, 2.0, COM), timestep=1e-3, substeps=4)
