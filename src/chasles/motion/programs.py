@@ -1056,17 +1056,15 @@ def sequence(
     Parameters
     ----------
     segments : sequence of Line, Arc, ArcTranslation, Screw, Pose or dict
-        The moves, in order; each starts where the previous one ends. Dicts go
-        through :func:`segment_from_dict`.
+        The moves, in order, each starting where the previous one ends; dicts go through :func:`segment_from_dict`.
     start_pose : array_like, shape (4, 4)
         Tool pose at ``t = 0``, base frame, m.
     mode : {"stop_and_go", "blended"}
         How segments are joined (see the module docstring).
     ramp : {"smooth", "constant"}
-        Shape of the acceleration ramps: ``"smooth"`` (the acceleration rises
-        from zero and falls back, twist rate continuous) or ``"constant"``
-        (the paper's accelerating law: constant acceleration, which jumps at
-        the phase changes).
+        Shape of the acceleration ramps: ``"smooth"`` (the acceleration rises from zero and
+        falls back, twist rate continuous) or ``"constant"`` (the paper's accelerating law:
+        constant acceleration, which jumps at the phase changes).
     acceleration : float
         Largest tangential acceleration of the tool point on the ramps, m/s^2.
     angular_acceleration : float
@@ -1076,24 +1074,20 @@ def sequence(
     max_angular_speed : float
         Cap on every segment's turning rate, rad/s.
     blend : "auto" or float
-        Half-width of the blends of ``mode="blended"``, s. ``"auto"`` sizes
-        each as ``1.875 |Delta v| / acceleration`` (and the same for the
-        angular velocity), which keeps the blend of two lines exactly at the
-        acceleration limit (its peak, at the corner, is ``1.875 |Delta v| / h``),
-        at least 5 ms where only the acceleration changes (a tangent join); a
-        join whose blend does not fit in half the cruise of the two segments
-        becomes a stop (both ramp, as in stop and go). A number is used as
-        given, limited to half the cruise of the two segments.
+        Half-width of the blends of ``mode="blended"``, s. ``"auto"``: ``1.875 |Delta v| /
+        acceleration`` (and the same for the angular velocity), which keeps the blend of two
+        lines exactly at the acceleration limit (its peak, at the corner, is ``1.875 |Delta v| /
+        h``), at least 5 ms where only the acceleration changes (a tangent join); a join whose
+        blend does not fit in half the cruise of the two segments becomes a stop (both ramp, as
+        in stop and go). A number is used as given, limited to half the two segments' cruise.
     task : {"pose", "position+axis"}
-        What a controller should hold: the whole pose, or the tool point and
-        the tool axis with the roll about ``tool_axis`` free.
+        What a controller should hold: the whole pose, or the tool point and axis (the roll about ``tool_axis`` free).
     tool_axis : array_like, shape (3,)
         The tool's axis in the tool frame (default z, the approach axis).
     roll_limits : (float, float), optional
-        Lowest and highest roll of the tool about ``tool_axis`` the wrist
-        allows, rad from the start (e.g. :func:`chasles.gcode.wrist_roll_limits`);
-        a sequence whose accumulated roll (:meth:`SequencePath.roll_range`)
-        leaves them is refused before anything runs.
+        Lowest and highest roll of the tool about ``tool_axis`` the wrist allows, rad from the
+        start (e.g. :func:`chasles.gcode.wrist_roll_limits`); a sequence whose accumulated roll
+        (:meth:`SequencePath.roll_range`) leaves them is refused before anything runs.
     meta : dict, optional
         Stored as :attr:`SequencePath.meta` (e.g. the program's source).
 
@@ -1104,8 +1098,7 @@ def sequence(
     Raises
     ------
     ValueError
-        For an empty sequence, a segment without a usable speed, or a bad
-        option; the message names the segment (by index and label).
+        For an empty sequence, a segment without a usable speed, or a bad option (naming the segment, index and label).
     """
     acc, aacc, vmax, wmax, blend = _sequence_options(
         mode, ramp, task, acceleration, angular_acceleration, max_speed, max_angular_speed, blend
@@ -1113,21 +1106,13 @@ def sequence(
     motions = _motions(segments, _pose(start_pose, "start_pose"), vmax, wmax)
     c, Ta, Td, stops, joins, widths = _schedule(motions, mode, ramp, blend, acc, aacc)
     spans = _spans(motions, c, Ta, Td, ramp)
-    blends = list(zip(joins.tolist(), widths.tolist(), strict=True))
-    blends = [(j, spans[j].t0, h) for j, h in blends]
+    blends = [(j, spans[j].t0, h) for j, h in zip(joins.tolist(), widths.tolist(), strict=True)]
+    axis = _unit(tool_axis, "tool_axis")
+    params = {"mode": mode, "ramp": ramp, "segments": len(motions), "acceleration": acc, "blend": blend}
     out = SequencePath(
-        spans,
-        mode,
-        ramp,
-        blends,
-        stops=sorted(stops),
-        task=task,
-        tool_axis=_unit(tool_axis, "tool_axis"),
-        meta=meta,
-        params={"mode": mode, "ramp": ramp, "segments": len(motions), "acceleration": acc, "blend": blend},
+        spans, mode, ramp, blends, stops=sorted(stops), task=task, tool_axis=axis, meta=meta, params=params
     )
-    excess = None if roll_limits is None else _roll_excess(out, roll_limits)
-    if excess is not None:
+    if roll_limits is not None and (excess := _roll_excess(out, roll_limits)) is not None:
         raise ArgumentError(f"the sequence {excess}")
     return out
 
