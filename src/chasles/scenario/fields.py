@@ -58,8 +58,31 @@ class _Required:
 REQUIRED = _Required()
 
 
-class Invalid(Exception):
-    """Raised by a field's converter: the value is not what ``expected`` says (internal)."""
+_NO_VALUE = object()
+
+
+class Invalid(ScenarioError):
+    """Raised by a field's converter: the value is not what ``expected`` says.
+
+    Its text is only what is expected; :meth:`Field.check` turns it into the one-line
+    ``<source>: <where> = <value>: expected <what>``. A converter of nested data (a list of
+    tables) names the part that is wrong with ``key`` (appended to ``where``, e.g.
+    ``"[2].speed"``) and ``value`` (that part's value).
+
+    Parameters
+    ----------
+    expected : str
+        What is allowed.
+    key : str
+        The part of the value that is wrong, appended to the key's name.
+    value : object, optional
+        That part's value (default: the whole value).
+    """
+
+    def __init__(self, expected: str = "", key: str = "", value=_NO_VALUE):
+        super().__init__(expected)
+        self.key = key
+        self.value = value
 
 
 def show(value, limit: int = 80) -> str:
@@ -156,7 +179,8 @@ class Field:
         try:
             return self.convert(value)
         except Invalid as exc:
-            fail(source, where, value, str(exc) or self.expected)
+            shown = value if exc.value is _NO_VALUE else exc.value
+            fail(source, where + exc.key, shown, str(exc) or self.expected)
 
 
 def _expects(text: str):
@@ -171,17 +195,48 @@ def _is_real(v) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
 
-def number(positive: bool = False, nonnegative: bool = False, maximum: float | None = None) -> Callable:
-    """A finite real number (not a bool), optionally > 0, >= 0 and <= ``maximum``.
+def _finite_real(v) -> bool:
+    """A real number (not a bool) that is a finite float: an int beyond a float's range is not."""
+    if not _is_real(v):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
+def _bound_text(text: str, minimum, maximum) -> str:
+    """``text`` with its bounds: ``"a positive number between 1e-09 and 1000"``, ``"a number >= 0 and <= 1"``."""
+    if minimum is not None and maximum is not None:
+        return f"{text} between {minimum:g} and {maximum:g}"
+    if minimum is not None:
+        return f"{text} >= {minimum:g}"
+    if maximum is None:
+        return text
+    return f"{text} and <= {maximum:g}" if ">=" in text else f"{text} <= {maximum:g}"
+
+
+def number(
+    positive: bool = False,
+    nonnegative: bool = False,
+    maximum: float | None = None,
+    minimum: float | None = None,
+    magnitude: float | None = None,
+) -> Callable:
+    """A finite real number (not a bool), optionally > 0, >= 0, within ``[minimum, maximum]``, ``|v| <= magnitude``.
 
     Parameters
     ----------
     positive : bool
-        Require ``> 0``.
+        Require ``> 0`` (``-0.0`` is not positive).
     nonnegative : bool
         Require ``>= 0``.
     maximum : float, optional
-        Largest allowed value.
+        Largest allowed value (allowed itself).
+    minimum : float, optional
+        Smallest allowed value (allowed itself).
+    magnitude : float, optional
+        Largest allowed ``abs(value)``, for a signed number.
 
     Returns
     -------
@@ -189,16 +244,20 @@ def number(positive: bool = False, nonnegative: bool = False, maximum: float | N
         A converter for :class:`Field`, giving a float.
     """
     text = "a positive number" if positive else "a number >= 0" if nonnegative else "a finite number"
-    if maximum is not None:
-        text += f" <= {maximum:g}"
+    if magnitude is not None:
+        text += f" of magnitude <= {magnitude:g}"
+    text = _bound_text(text, minimum, maximum)
 
     @_expects(text)
     def convert(v):
-        if not _is_real(v) or not math.isfinite(v):
+        if not _finite_real(v):
             raise Invalid(text)
-        if (positive and v <= 0) or (nonnegative and v < 0) or (maximum is not None and v > maximum):
+        v = float(v)
+        if (positive and v <= 0) or (nonnegative and v < 0) or (magnitude is not None and abs(v) > magnitude):
             raise Invalid(text)
-        return float(v)
+        if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+            raise Invalid(text)
+        return v
 
     return convert
 
@@ -231,7 +290,7 @@ def integer(minimum: int = 0, maximum: int | None = None) -> Callable:
     return convert
 
 
-def vector(length: int, nonzero: bool = False, nonnegative: bool = False) -> Callable:
+def vector(length: int, nonzero: bool = False, nonnegative: bool = False, maximum: float | None = None) -> Callable:
     """A list of ``length`` finite numbers, as a tuple of floats.
 
     Parameters
@@ -243,6 +302,8 @@ def vector(length: int, nonzero: bool = False, nonnegative: bool = False) -> Cal
         under- or overflows.
     nonnegative : bool
         Require every entry ``>= 0``.
+    maximum : float, optional
+        Largest allowed norm (allowed itself).
 
     Returns
     -------
@@ -250,18 +311,21 @@ def vector(length: int, nonzero: bool = False, nonnegative: bool = False) -> Cal
         A converter for :class:`Field`, giving a tuple of floats.
     """
     text = f"a list of {length} finite numbers"
+    if maximum is not None:
+        text += f" of norm <= {maximum:g}"
 
     @_expects(text)
     def convert(v):
-        if not isinstance(v, list | tuple) or len(v) != length or not all(_is_real(x) and math.isfinite(x) for x in v):
+        if not isinstance(v, list | tuple) or len(v) != length or not all(_finite_real(x) for x in v):
             raise Invalid(text)
         out = tuple(float(x) for x in v)
         if nonnegative and any(x < 0 for x in out):
             raise Invalid(f"a list of {length} numbers >= 0")
-        if nonzero:
-            norm = math.hypot(*out)
-            if not (1e-12 < norm < 1e12):
-                raise Invalid(f"a non-zero vector of {length} numbers with a norm between 1e-12 and 1e12")
+        norm = math.hypot(*out)  # no overflow: hypot scales
+        if maximum is not None and norm > maximum:
+            raise Invalid(text)
+        if nonzero and not (1e-12 < norm < 1e12):
+            raise Invalid(f"a non-zero vector of {length} numbers with a norm between 1e-12 and 1e12")
         return out
 
     return convert

@@ -41,6 +41,14 @@ import importlib
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+from ..caps import (
+    CONTROL_MAX_GAIN,
+    CONTROL_MIN_GAIN,
+    PATH_MAX_ACCELERATION,
+    PATH_MIN_ACCELERATION,
+    SCENARIO_MAX_PAYLOAD,
+)
+from ..errors import ArgumentError
 from .fields import Field, Invalid, boolean, choice, number
 
 __all__ = ["LAWS", "Law", "compare_laws", "law"]
@@ -77,7 +85,25 @@ _REDUNDANT = {
 
 
 def _gain(default: float, doc: str, positive: bool = True) -> Field:
-    return Field(number(positive=positive, nonnegative=True), default=default, doc=doc)
+    minimum = CONTROL_MIN_GAIN if positive else None
+    bounds = number(positive=positive, nonnegative=True, minimum=minimum, maximum=CONTROL_MAX_GAIN)
+    return Field(bounds, default=default, doc=doc)
+
+
+def _real_poles(v):
+    """The adaptive law's ``kv^2 >= 4 kp`` (its constructor refuses complex poles)."""
+    if v["kv"] ** 2 < 4 * v["kp"]:
+        return "kp", f"a gain with kv^2 >= 4 kp (real poles): kp <= {v['kv'] ** 2 / 4:g} at kv = {v['kv']:g}"
+    return None
+
+
+def _integral_stable(v):
+    """The integral law's ``ki < kp kv`` (a stable loop) and its full task."""
+    if v["ki"] > 0 and v["ki"] >= v["kp"] * v["kv"]:
+        return "ki", f"a gain below kp kv = {v['kp'] * v['kv']:g} (a stable loop)"
+    if v.get("task") not in (None, "full"):
+        return "task", "'full': the integral law integrates the whole pose error (screw tracking for a reduced task)"
+    return None
 
 
 @dataclass(frozen=True)
@@ -92,6 +118,9 @@ class Law:
     own_path : bool
     path_kinds : tuple of str
     torque_limits : bool
+    check : callable, optional
+        ``check(options) -> (key, expected) or None``: a check across the
+        checked options (the constructor's own, made at parse time).
     """
 
     name: str
@@ -103,6 +132,7 @@ class Law:
     own_path: bool = False
     path_kinds: tuple = ()
     torque_limits: bool = False
+    check: object = None
 
     def follows_kind(self, path_kind: str, timed: bool) -> bool:
         """Whether this law can follow a ``[path]`` of kind ``path_kind``.
@@ -231,7 +261,9 @@ LAWS = MappingProxyType(
                 True,
                 {
                     "acceleration": Field(
-                        number(positive=True), default=1.0, doc="acceleration along the screw, 1/s^2"
+                        number(positive=True, minimum=PATH_MIN_ACCELERATION, maximum=PATH_MAX_ACCELERATION),
+                        default=1.0,
+                        doc="acceleration along the screw, 1/s^2",
                     ),
                     "gain": _gain(10.0, "twist feedback gain, 1/s"),
                     "singularity": _SINGULARITY,
@@ -265,13 +297,18 @@ LAWS = MappingProxyType(
                         choice(("payload", "all")), default="payload", doc="estimate the payload or every link"
                     ),
                     "gamma": _gain(20.0, "adaptation gain"),
-                    "max_payload": Field(number(positive=True), default=None, doc="largest payload mass, kg"),
+                    "max_payload": Field(
+                        number(positive=True, maximum=SCENARIO_MAX_PAYLOAD),
+                        default=None,
+                        doc="largest payload mass, kg",
+                    ),
                     "adapt_friction": Field(boolean(), default=None, doc="also estimate viscous and Coulomb friction"),
                     "singularity": _SINGULARITY,
                     "task": _TASK,
                     "null_space": _REDUNDANT["null_space"],
                 },
                 torque_limits=True,
+                check=_real_poles,
             ),
             Law(
                 "integral",
@@ -288,6 +325,7 @@ LAWS = MappingProxyType(
                     **_REDUNDANT,
                 },
                 torque_limits=True,
+                check=_integral_stable,
             ),
             Law(
                 "segmented",
@@ -363,11 +401,11 @@ def law(name: str) -> Law:
 
     Raises
     ------
-    ValueError
+    ArgumentError
         If there is no such law; the message lists the laws.
     """
     if name not in LAWS:
-        raise ValueError(f"law = {name!r}: expected one of {', '.join(repr(k) for k in LAWS)}")
+        raise ArgumentError(f"law = {name!r}: expected one of {', '.join(repr(k) for k in LAWS)}")
     return LAWS[name]
 
 

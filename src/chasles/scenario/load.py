@@ -74,6 +74,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ..caps import (
+    SCENARIO_MAX_CONTROL_RATE,
+    SCENARIO_MAX_DISTANCE,
+    SCENARIO_MAX_DURATION,
+    SCENARIO_MAX_FRICTION_SCALE,
+    SCENARIO_MAX_NOISE,
+    SCENARIO_MAX_PAYLOAD,
+    SIMULATION_MAX_STEPS,
+)
 from ..errors import ScenarioError
 from ..sim.verdict import Tolerance
 from . import laws
@@ -167,7 +176,9 @@ class Scenario:
         Scenario
             A new scenario; this one is unchanged.
         """
-        return replace(self, controllers=_parse_controllers(tables, "controller", self.source, self.path.kind))
+        return replace(
+            self, controllers=_parse_controllers(tables, "controller", self.source, self.path, free_roll=False)
+        )
 
     def runs(self) -> list[RunSpec]:
         """Every run of the scenario, controllers outermost.
@@ -200,8 +211,14 @@ def _robot_fields() -> dict:
 
 def _locked_joints(v):
     """``[robot] locked_joints``: a table joint name -> value (rad or m), as sorted plain pairs."""
-    if not isinstance(v, dict) or not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v.values()):
+    if not isinstance(v, dict):
         raise Invalid("a table of joint name = value (rad or m), e.g. { panda_joint3 = 0.0 }")
+    finite = number()
+    for k, x in v.items():
+        try:
+            finite(x)
+        except Invalid:
+            raise Invalid("a finite joint value (rad or m)", f".{k}", x) from None
     return tuple(sorted((str(k), float(x)) for k, x in v.items()))
 
 
@@ -237,12 +254,12 @@ def _torque_limits(n: int) -> Callable:
 
 def _noise(v):
     out = vector(2)(v)
-    if any(x < 0 for x in out):
-        raise Invalid("two standard deviations >= 0 (rad, rad/s)")
+    if any(x < 0 or x > SCENARIO_MAX_NOISE for x in out):
+        raise Invalid(f"two standard deviations between 0 and {SCENARIO_MAX_NOISE:g} (rad, rad/s)")
     return out
 
 
-_noise.expected = "a list of 2 finite numbers: standard deviations >= 0 (rad, rad/s)"
+_noise.expected = f"a list of 2 finite numbers: standard deviations between 0 and {SCENARIO_MAX_NOISE:g} (rad, rad/s)"
 
 
 def _plant_fields(n: int) -> dict:
@@ -253,9 +270,9 @@ def _plant_fields(n: int) -> dict:
     return {
         "label": Field(string(), default=None),
         "parameters": Field(choice(same_n), default="model"),
-        "payload_mass": Field(number(nonnegative=True), default=0.0, doc="kg"),
-        "payload_com": Field(vector(3), default=(0.0, 0.0, 0.0), doc="m, tool frame"),
-        "friction_scale": Field(number(nonnegative=True), default=1.0),
+        "payload_mass": Field(number(nonnegative=True, maximum=SCENARIO_MAX_PAYLOAD), default=0.0, doc="kg"),
+        "payload_com": Field(vector(3, maximum=SCENARIO_MAX_DISTANCE), default=(0.0, 0.0, 0.0), doc="m, tool frame"),
+        "friction_scale": Field(number(nonnegative=True, maximum=SCENARIO_MAX_FRICTION_SCALE), default=1.0),
         "engine": Field(choice(("chasles", "mujoco")), default="chasles"),
     }
 
@@ -263,12 +280,12 @@ def _plant_fields(n: int) -> dict:
 def _simulation_fields(n: int) -> dict:
     """The keys of ``[simulation]`` (and of a sweep's simulation axes), for an ``n``-joint robot."""
     return {
-        "duration": Field(number(positive=True), default=4.0, doc="s"),
-        "control_rate": Field(number(positive=True), default=1000.0, doc="Hz"),
+        "duration": Field(number(positive=True, maximum=SCENARIO_MAX_DURATION), default=4.0, doc="s"),
+        "control_rate": Field(number(positive=True, maximum=SCENARIO_MAX_CONTROL_RATE), default=1000.0, doc="Hz"),
         "torque_limits": Field(_torque_limits(n), default="robot"),
         "noise": Field(_noise, default=(0.0, 0.0)),
-        "seed": Field(integer(0), default=0),
-        "max_steps": Field(integer(1), default=MAX_STEPS),
+        "seed": Field(integer(0, maximum=2**63 - 1), default=0),
+        "max_steps": Field(integer(1, maximum=SIMULATION_MAX_STEPS), default=MAX_STEPS),
     }
 
 
@@ -415,8 +432,8 @@ def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]
     ), robot
 
 
-def _parse_path(table, source: str, base_dir: Path) -> PathSpec:
-    """The ``[path]`` table as a :class:`PathSpec`."""
+def _parse_path(table, source: str, base_dir: Path, g0) -> PathSpec:
+    """The ``[path]`` table as a :class:`PathSpec`, its motion from the tool's start pose ``g0`` within the caps."""
     if table is None:
         raise ScenarioError(f"{source}: the [path] table is missing")
     if not isinstance(table, dict):
@@ -425,10 +442,26 @@ def _parse_path(table, source: str, base_dir: Path) -> PathSpec:
     pk = PATH_KINDS[kind]
     values = check_table({k: x for k, x in table.items() if k != "kind"}, pk.fields, "path", source)
     values = resolve_files(values, pk.fields, "path", source, base_dir)
-    problem = pk.check(values) if pk.check else None
-    if problem:
-        fail(source, f"path.{problem[0]}", table.get(problem[0]), problem[1])
+    for check in (pk.check, pk.bound and (lambda v: pk.bound(v, g0))):
+        problem = check(values) if check else None
+        if problem:
+            fail(source, f"path.{problem[0]}", table.get(problem[0]), problem[1])
     return PathSpec(kind, tuple(values.items()))
+
+
+def _parse_robot_and_path(data: dict, source: str, base_dir: Path) -> tuple[RobotSpec, object, PathSpec]:
+    """``[robot]`` and ``[path]`` (a scenario's or a sweep's): the robot's spec, its model and the path's spec."""
+    robot, model = _parse_robot(data.get("robot"), source, base_dir)
+    g0 = model.fk(np.asarray(robot.q0, dtype=float))  # the tool's start: what the path's positions are from
+    return robot, model, _parse_path(data.get("path"), source, base_dir, g0)
+
+
+def _parse_title(data: dict, source: str, default: str) -> str:
+    """The optional top-level ``title``."""
+    title = data.get("title", default)
+    if not isinstance(title, str):
+        fail(source, "title", title, "a string")
+    return title
 
 
 def _parse_controller(table, where: str, source: str, path_kind: str) -> ControllerSpec:
@@ -448,6 +481,9 @@ def _parse_controller(table, where: str, source: str, path_kind: str) -> Control
         fail(source, f"{where}.law", name, f"a law that follows a {path_kind} path ({able}): {why}")
     fields = {"label": Field(string(), default=name), **law.options}
     values = check_table({k: x for k, x in table.items() if k != "law"}, fields, where, source)
+    problem = law.check(values) if law.check else None
+    if problem:
+        fail(source, f"{where}.{problem[0]}", values[problem[0]], problem[1])
     label = values.pop("label")
     return ControllerSpec(name, label, tuple(values.items()))
 
@@ -463,14 +499,19 @@ def _check_free_roll(path: PathSpec, controllers, source: str, where: str = "con
             fail(source, f"{where}[{i}].law", c.law, f"a law that leaves the roll free ({able}) for free-roll")
 
 
-def _parse_controllers(tables, where: str, source: str, path_kind: str) -> tuple:
-    """A list of controller tables, labels distinct (every law runs an arm of any joint count)."""
+def _parse_controllers(tables, where: str, source: str, path, free_roll: bool = True) -> tuple:
+    """A list of controller tables, labels distinct, each law able to follow ``path`` (a :class:`PathSpec`).
+
+    ``free_roll``: also refuse laws that hold the roll a free-roll program leaves free (:func:`_check_free_roll`).
+    """
     if not isinstance(tables, list) or not tables:
         fail(source, where, tables, f"one or more controller tables ([[controller]] or {where} = [{{law = ...}}])")
-    out = tuple(_parse_controller(t, f"{where}[{i}]", source, path_kind) for i, t in enumerate(tables))
+    out = tuple(_parse_controller(t, f"{where}[{i}]", source, path.kind) for i, t in enumerate(tables))
     labels = [c.label for c in out]
     if len(set(labels)) != len(labels):
         fail(source, f"{where}[].label", labels, "distinct labels (add label = '...' to tell them apart)")
+    if free_roll:
+        _check_free_roll(path, out, source, where)
     return out
 
 
@@ -517,12 +558,10 @@ def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, te
     """
     base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
     check_table(data, {}, "", source, extra=_TOP_KEYS)
-    robot, model = _parse_robot(data.get("robot"), source, base_dir)
-    path = _parse_path(data.get("path"), source, base_dir)
+    robot, model, path = _parse_robot_and_path(data, source, base_dir)
     if "controller" not in data:
         raise ScenarioError(f"{source}: no [[controller]] given")
-    controllers = _parse_controllers(data["controller"], "controller", source, path.kind)
-    _check_free_roll(path, controllers, source)
+    controllers = _parse_controllers(data["controller"], "controller", source, path)
     plants_raw = data.get("plant", [{"label": "exact model"}])
     if isinstance(plants_raw, dict):
         plants_raw = [plants_raw]
@@ -530,7 +569,5 @@ def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, te
         fail(source, "plant", plants_raw, "one or more [[plant]] tables")
     plants = tuple(_parse_plant(p, f"plant[{i}]", source, model.n) for i, p in enumerate(plants_raw))
     simulation = _parse_simulation(data.get("simulation", {}), source, model.n)
-    title = data.get("title", f"{model.name}: {path.kind}")
-    if not isinstance(title, str):
-        fail(source, "title", title, "a string")
+    title = _parse_title(data, source, f"{model.name}: {path.kind}")
     return Scenario(title, robot, path, controllers, plants, simulation, source, base_dir, text)

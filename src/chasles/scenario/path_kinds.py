@@ -2,12 +2,26 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from .fields import Field, Invalid, choice, file_path, number, vector
+from ..caps import (
+    PATH_MAX_ACCELERATION,
+    PATH_MAX_ANGLE,
+    PATH_MAX_RATE,
+    PATH_MAX_SPEED,
+    PATH_MAX_SPEED_OVERRIDE,
+    PATH_MIN_ACCELERATION,
+    PATH_MIN_RATE,
+    PATH_MIN_SPEED,
+    PATH_MIN_SPEED_OVERRIDE,
+    SCENARIO_MAX_DISTANCE,
+    SCENARIO_MAX_DURATION,
+)
+from .fields import REQUIRED, Field, Invalid, choice, file_path, number, string, vector
 
 
 # ------------------------------------------------------------------ path kinds
@@ -27,12 +41,19 @@ class PathKind:
         A timed motion (rest to rest), which the constant-twist laws do not follow.
     check : callable, optional
         ``check(values) -> (key, message) or None``: a check across fields.
+    bound : callable, optional
+        ``bound(values, g0) -> (key, message) or None``: the caps on the motion as
+        built from the tool's start pose ``g0`` (its twist's rate and speed,
+        :data:`chasles.caps.PATH_MAX_RATE` and :data:`~chasles.caps.PATH_MAX_SPEED`),
+        checked at parse time in plain floats so that the builder never refuses
+        (or overflows on) what the parser accepted.
     """
 
     fields: dict
     build: Callable
     timed: bool = False
     check: Callable | None = None
+    bound: Callable | None = None
 
 
 def _build_line(v, g0):
@@ -53,22 +74,69 @@ def _build_helix(v, g0):
     return paths.helix(g0, point=g0[:3, 3] + v["point"], axis=v["axis"], pitch=v["pitch"], rate=v["rate"])
 
 
-def _build_pose_to_pose(v, g0):
-    from .. import motion as paths
+def _pose_to_pose_goal(v, g0):
+    """The goal pose of ``[path] kind = "pose_to_pose"``: rotated about the tool origin and translated, base axes."""
     from .. import se3
 
-    # Rotate about the tool origin and translate, in base-frame axes.
     rot = se3.exp(np.concatenate([v["rotation"], np.zeros(3)]))[:3, :3]
     g1 = np.eye(4)
     g1[:3, :3] = rot @ g0[:3, :3]
     g1[:3, 3] = g0[:3, 3] + v["translation"]
-    return paths.pose_to_pose(g0, g1, v["duration"], timing=v["timing"])
+    return g1
+
+
+def _build_pose_to_pose(v, g0):
+    from .. import motion as paths
+
+    return paths.pose_to_pose(g0, _pose_to_pose_goal(v, g0), v["duration"], timing=v["timing"])
 
 
 def _rotation_below_pi(v):
-    if np.linalg.norm(v["rotation"]) >= np.pi:
+    if math.hypot(*v["rotation"]) >= math.pi:
         return "rotation", "a rotation vector of angle < pi rad"
     return None
+
+
+def _pose_to_pose_bound(v, g0):
+    """The average twist ``log(g1 g0^-1) / duration`` within the caps (the builder's own check, first)."""
+    from .. import se3
+
+    s = se3.log(_pose_to_pose_goal(v, g0) @ se3.inverse(g0))  # finite: rotation < pi, translation capped
+    T = v["duration"]
+    w, u = math.hypot(*s[:3]), math.hypot(*s[3:])
+    if w > PATH_MAX_RATE * T or u > PATH_MAX_SPEED * T:
+        shortest = max(w / PATH_MAX_RATE, u / PATH_MAX_SPEED)
+        return "duration", (
+            f"a duration >= {shortest:.6g} s: the screw turns {w:.6g} rad and moves {u:.6g} m, "
+            f"at most {PATH_MAX_RATE:g} rad/s and {PATH_MAX_SPEED:g} m/s on average "
+            "(chasles.caps.PATH_MAX_RATE, PATH_MAX_SPEED)"
+        )
+    return None
+
+
+def _screw_bound(point_key: str):
+    """The bound of a circle's or helix's twist ``rate * screw(axis, g0 + point, pitch)`` (as the builder makes it)."""
+
+    def bound(v, g0):
+        rate, pitch = v["rate"], v.get("pitch", 0.0)
+        if rate * abs(pitch) > PATH_MAX_SPEED:
+            return "pitch", (
+                f"|pitch| <= {PATH_MAX_SPEED / rate:.6g} m/rad at rate = {rate:g} rad/s "
+                f"(the advance rate * |pitch| at most chasles.caps.PATH_MAX_SPEED = {PATH_MAX_SPEED:g} m/s)"
+            )
+        norm = math.hypot(*v["axis"])
+        w = [x / norm for x in v["axis"]]
+        q = [float(g0[i, 3]) + v[point_key][i] for i in range(3)]
+        arm = math.hypot(w[1] * q[2] - w[2] * q[1], w[2] * q[0] - w[0] * q[2], w[0] * q[1] - w[1] * q[0])
+        speed = rate * math.hypot(arm, pitch)
+        if speed > PATH_MAX_SPEED:
+            return point_key, (
+                f"an axis whose twist moves at most {PATH_MAX_SPEED:g} m/s (chasles.caps.PATH_MAX_SPEED): "
+                f"rate * hypot(distance of the axis from the base origin, pitch) is {speed:.6g} m/s"
+            )
+        return None
+
+    return bound
 
 
 def _timings():
@@ -83,26 +151,120 @@ def _work_frame(v):
         return v
     if not isinstance(v, dict) or not v or set(v) - {"origin", "rpy"}:
         raise Invalid("'tool' or a table with origin = [x, y, z] (m, base frame) and/or rpy = [roll, pitch, yaw] (rad)")
-    return tuple((k, vector(3)(v[k])) for k in sorted(v))
+    checks = {"origin": _POSITION.convert, "rpy": vector(3, maximum=PATH_MAX_ANGLE)}
+    out = []
+    for k in sorted(v):
+        try:
+            out.append((k, checks[k](v[k])))
+        except Invalid as exc:
+            raise Invalid(str(exc), key=f".{k}", value=v[k]) from None
+    return tuple(out)
 
 
 _work_frame.expected = "'tool' or a table {origin = [x, y, z], rpy = [r, p, y]}"
 
 
-def _segments(v):
-    """``[path] segments``: a non-empty list of segment tables (:func:`chasles.paths.segment_from_dict`)."""
+def _twist(v):
+    """A segment's ``twist``: 6 finite numbers, the rotation within the rate cap and the translation the speed cap."""
+    s = vector(6)(v)
+    if math.hypot(*s[:3]) > PATH_MAX_RATE or math.hypot(*s[3:]) > PATH_MAX_SPEED:
+        raise Invalid(_twist.expected)
+    return s
+
+
+_twist.expected = (
+    f"a list of 6 finite numbers (omega, v) with |omega| <= {PATH_MAX_RATE:g} rad/s and |v| <= {PATH_MAX_SPEED:g} m/s"
+)
+
+
+def _goal(v):
+    """A segment's ``goal``: a pose, 4 rows of 4 numbers, its translation within the distance cap."""
+    from .. import se3
+    from ..errors import ChaslesError
+
+    rows = v if isinstance(v, list) and len(v) == 4 else None
+    if rows is None or not all(isinstance(r, list) for r in rows):
+        raise Invalid(_goal.expected)
+    g = tuple(vector(4)(r) for r in rows)
+    if math.hypot(g[0][3], g[1][3], g[2][3]) > SCENARIO_MAX_DISTANCE:
+        raise Invalid(_goal.expected)
+    try:
+        se3.check_pose(np.array(g), "goal")
+    except ChaslesError:
+        raise Invalid(_goal.expected) from None
+    return g
+
+
+_goal.expected = (
+    f"a pose: 4 rows of 4 finite numbers, a rotation and a translation of norm <= {SCENARIO_MAX_DISTANCE:g} m"
+)
+
+#: The keys of each kind of inline segment (:func:`chasles.paths.segment_from_dict`), checked at parse time.
+_SEGMENT_TIMING = {
+    "speed": Field(number(positive=True, minimum=PATH_MIN_SPEED, maximum=PATH_MAX_SPEED), default=None),
+    "rate": Field(number(positive=True, minimum=PATH_MIN_RATE, maximum=PATH_MAX_RATE), default=None),
+    "duration": Field(number(positive=True, maximum=SCENARIO_MAX_DURATION), default=None),
+    "label": Field(string(), default=None),
+}
+
+
+def _arc_fields() -> dict:
+    return {
+        "axis": Field(vector(3, nonzero=True)),
+        "point": Field(vector(3, maximum=SCENARIO_MAX_DISTANCE)),
+        "angle": Field(number(magnitude=PATH_MAX_ANGLE), default=None),
+        "pitch": Field(number(magnitude=SCENARIO_MAX_DISTANCE), default=None),
+    }
+
+
+SEGMENT_FIELDS = {
+    "line": {
+        "to": Field(vector(3, maximum=SCENARIO_MAX_DISTANCE), default=None),
+        "by": Field(vector(3, maximum=SCENARIO_MAX_DISTANCE), default=None),
+    },
+    "arc": _arc_fields(),
+    "arc_translation": _arc_fields(),
+    "screw": {"twist": Field(_twist)},
+    "pose": {"goal": Field(_goal)},
+}
+
+
+def _segment(seg, k: int) -> tuple:
+    """One inline segment table, every key checked (:data:`SEGMENT_FIELDS`), as sorted plain pairs."""
     from .. import motion as paths
 
+    if not isinstance(seg, dict):
+        raise Invalid("a segment table, e.g. {kind = 'line', by = [0.1, 0, 0], speed = 0.05}", f"[{k}]", seg)
+    kind = seg.get("kind")
+    if kind not in SEGMENT_FIELDS:
+        raise Invalid(f"one of {', '.join(repr(x) for x in SEGMENT_FIELDS)}", f"[{k}].kind", kind)
+    fields = {**SEGMENT_FIELDS[kind], **_SEGMENT_TIMING}
+    for key, value in seg.items():
+        if key == "kind":
+            continue
+        if key not in fields:
+            raise Invalid(f"a key of a {kind!r} segment: {', '.join(sorted(fields))}", f"[{k}].{key}", value)
+        try:
+            fields[key].convert(value)
+        except Invalid as exc:
+            raise Invalid(str(exc), f"[{k}].{key}", value) from None
+    for key, f in fields.items():
+        if f.default is REQUIRED and key not in seg:
+            raise Invalid(f"{key} = {f.expected} (a {kind!r} segment needs it)", f"[{k}]", seg)
+    if kind == "line" and (seg.get("to") is None) == (seg.get("by") is None):
+        raise Invalid("exactly one of to = [x, y, z] (a position) or by = [dx, dy, dz] (a displacement)", f"[{k}]", seg)
+    try:
+        paths.segment_from_dict(seg)
+    except (TypeError, ValueError) as exc:
+        raise Invalid(str(exc), f"[{k}]", seg) from None
+    return tuple((key, tuple(x) if isinstance(x, list) else x) for key, x in sorted(seg.items()))
+
+
+def _segments(v):
+    """``[path] segments``: a non-empty list of segment tables (:func:`chasles.paths.segment_from_dict`)."""
     if not isinstance(v, list) or not v:
         raise Invalid("a non-empty list of segment tables, e.g. [{kind = 'line', by = [0.1, 0, 0], speed = 0.05}]")
-    out = []
-    for k, seg in enumerate(v):
-        try:
-            paths.segment_from_dict(seg)
-        except (TypeError, ValueError) as exc:
-            raise Invalid(f"segment {k}: {exc}") from None
-        out.append(tuple((key, tuple(x) if isinstance(x, list) else x) for key, x in sorted(seg.items())))
-    return tuple(out)
+    return tuple(_segment(seg, k) for k, seg in enumerate(v))
 
 
 _segments.expected = "a non-empty list of segment tables"
@@ -135,6 +297,25 @@ def _build_program(v, g0):
     return paths.sequence(segments, start_pose=g0, **seq_options)
 
 
+def _program_bound(v, g0):
+    """A program of inline lines only must move somewhere (:func:`chasles.paths.sequence` refuses one that does not)."""
+    if v.get("segments") is None:
+        return None
+    at = (0.0, 0.0, 0.0)  # relative to the tool's start, as the segments' positions are
+    for seg in map(dict, v["segments"]):
+        if seg["kind"] != "line":
+            return None
+        goal = seg["to"] if seg.get("to") is not None else tuple(a + b for a, b in zip(at, seg["by"], strict=True))
+        if math.dist(goal, at) > _TINY_MOVE:
+            return None
+        at = goal
+    return "segments", f"at least one segment that moves (further than {_TINY_MOVE:g} m)"
+
+
+#: A displacement below this is no motion, m (:mod:`chasles.motion.programs`).
+_TINY_MOVE = 1e-12
+
+
 def _one_program_source(v):
     if (v.get("file") is None) == (v.get("segments") is None):
         return ("file", "exactly one of file = 'part.nc' (G-code) or segments = [...] (inline screw motions)")
@@ -157,29 +338,35 @@ _PROGRAM_OPTIONS = (
 )
 
 
-_POINT = Field(vector(3), doc="m, relative to the tool's start position")
+_POSITION = Field(vector(3, maximum=SCENARIO_MAX_DISTANCE), doc="m")
+_POINT = Field(vector(3, maximum=SCENARIO_MAX_DISTANCE), doc="m, relative to the tool's start position")
 _AXIS = Field(vector(3, nonzero=True), doc="direction of the screw axis")
-_RATE = Field(number(positive=True), doc="rad/s")
+_RATE = Field(number(positive=True, minimum=PATH_MIN_RATE, maximum=PATH_MAX_RATE), doc="rad/s")
+_SPEED = Field(number(positive=True, minimum=PATH_MIN_SPEED, maximum=PATH_MAX_SPEED), doc="m/s")
+_ACCELERATION = number(positive=True, minimum=PATH_MIN_ACCELERATION, maximum=PATH_MAX_ACCELERATION)
 
 #: Every path kind a scenario may name.
 PATH_KINDS = {
-    "line": PathKind(
-        {"direction": Field(vector(3, nonzero=True)), "speed": Field(number(positive=True), doc="m/s")}, _build_line
-    ),
-    "circle": PathKind({"centre": _POINT, "axis": _AXIS, "rate": _RATE}, _build_circle),
+    "line": PathKind({"direction": Field(vector(3, nonzero=True)), "speed": _SPEED}, _build_line),
+    "circle": PathKind({"centre": _POINT, "axis": _AXIS, "rate": _RATE}, _build_circle, bound=_screw_bound("centre")),
     "helix": PathKind(
-        {"point": _POINT, "axis": _AXIS, "pitch": Field(number(), doc="m/rad"), "rate": _RATE}, _build_helix
+        {"point": _POINT, "axis": _AXIS, "pitch": Field(number(), doc="m/rad"), "rate": _RATE},
+        _build_helix,
+        bound=_screw_bound("point"),
     ),
     "pose_to_pose": PathKind(
         {
-            "translation": Field(vector(3), default=(0.0, 0.0, 0.0), doc="m, base-frame axes"),
+            "translation": Field(
+                vector(3, maximum=SCENARIO_MAX_DISTANCE), default=(0.0, 0.0, 0.0), doc="m, base-frame axes"
+            ),
             "rotation": Field(vector(3), default=(0.0, 0.0, 0.0), doc="rotation vector, rad"),
-            "duration": Field(number(positive=True), doc="s"),
+            "duration": Field(number(positive=True, maximum=SCENARIO_MAX_DURATION), doc="s"),
             "timing": Field(choice(_timings()), default="quintic"),
         },
         _build_pose_to_pose,
         timed=True,
         check=_rotation_below_pi,
+        bound=_pose_to_pose_bound,
     ),
     "program": PathKind(
         {
@@ -189,15 +376,20 @@ PATH_KINDS = {
             "orientation": Field(choice(("fixed", "screw", "free-roll")), default="fixed", doc="tool roll on arcs"),
             "mode": Field(choice(("blended", "stop_and_go")), default=None, doc="joins (default: G-code blended)"),
             "ramp": Field(choice(("smooth", "constant")), default=None, doc="speed ramps"),
-            "speed_override": Field(number(positive=True), default=None, doc="feed multiplier"),
-            "rapid_speed": Field(number(positive=True), default=None, doc="G0 speed, m/s"),
-            "max_speed": Field(number(positive=True), default=None, doc="m/s"),
-            "max_acceleration": Field(number(positive=True), default=None, doc="m/s^2"),
-            "max_angular_speed": Field(number(positive=True), default=None, doc="rad/s"),
-            "max_angular_acceleration": Field(number(positive=True), default=None, doc="rad/s^2"),
+            "speed_override": Field(
+                number(positive=True, minimum=PATH_MIN_SPEED_OVERRIDE, maximum=PATH_MAX_SPEED_OVERRIDE),
+                default=None,
+                doc="feed multiplier",
+            ),
+            "rapid_speed": Field(_SPEED.convert, default=None, doc="G0 speed, m/s"),
+            "max_speed": Field(_SPEED.convert, default=None, doc="m/s"),
+            "max_acceleration": Field(_ACCELERATION, default=None, doc="m/s^2"),
+            "max_angular_speed": Field(_RATE.convert, default=None, doc="rad/s"),
+            "max_angular_acceleration": Field(_ACCELERATION, default=None, doc="rad/s^2"),
         },
         _build_program,
         timed=True,
         check=_one_program_source,
+        bound=_program_bound,
     ),
 }
