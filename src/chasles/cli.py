@@ -654,21 +654,8 @@ def _add_drive_parser(sub, common) -> None:
 
 
 # ------------------------------------------------------------------- parser
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``chasles``.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        With one subcommand per command.
-    """
-    parser = argparse.ArgumentParser(
-        prog="chasles",
-        description="Drive a robot's gripper along lines, circles and helices by geodesic feedback on SE(3).",
-        epilog="examples:\n" + "\n".join(f"  {v}" for v in EXAMPLES.values()),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--version", action="version", version=f"chasles {__version__}")
+def _parents() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
+    """The options every command takes (``--quiet``, ``--json``, ``--debug``), and ``--no-precheck``."""
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--quiet", action="store_true", help="no progress bar or chatter")
     common.add_argument("--json", action="store_true", help="machine-readable output on stdout (strict JSON)")
@@ -677,7 +664,11 @@ def build_parser() -> argparse.ArgumentParser:
     prechecked.add_argument(
         "--no-precheck", action="store_true", help="run even if the path fails the inverse-kinematics precheck"
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    return common, prechecked
+
+
+def _adder(sub, common):
+    """``add(name, help, func, *parents)``: one subcommand with the common options and its example."""
 
     def add(name, help_, func, *parents):
         p = sub.add_parser(
@@ -691,14 +682,33 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(func=func)
         return p
 
+    return add
+
+
+def _add_output(p, ros: bool = True) -> None:
+    p.add_argument("--out", default="chasles-out", help="output directory (default: ./chasles-out)")
+    if ros:
+        p.add_argument("--ros", action="store_true", help="also write ROS JointTrajectory-shaped JSON per run")
+
+
+def _add_animate_options(p) -> None:
+    p.add_argument("--run", action="append", help="a run's label to draw (repeat; 'all': every run)")
+    p.add_argument("--speed", type=float, default=1.0, help="run seconds per second of animation (1: real time)")
+    p.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
+    p.add_argument("--size", default=None, help="frame size WIDTHxHEIGHT in pixels")
+    p.add_argument("--layout", choices=("side", "overlay"), default="side", help="runs side by side or overlaid")
+    p.add_argument("--mp4", action="store_true", help="write animation.mp4 (needs ffmpeg) instead of a GIF")
+
+
+def _add_scenario_commands(add, prechecked) -> None:
+    """``demo``, and ``run``, ``compare`` and ``animate`` of a scenario file."""
     p = add(
         "demo",
         "PUMA 560 on a helix: geodesic laws vs computed torque, with and without an unknown payload",
         cmd_demo,
         prechecked,
     )
-    p.add_argument("--out", default="chasles-out", help="output directory (default: ./chasles-out)")
-    p.add_argument("--ros", action="store_true", help="also write ROS JointTrajectory-shaped JSON per run")
+    _add_output(p)
     for name, help_, func in [
         ("run", "run the controllers of a scenario file", cmd_run),
         ("compare", "run every controller on a scenario and compare", cmd_compare),
@@ -706,24 +716,12 @@ def build_parser() -> argparse.ArgumentParser:
     ]:
         p = add(name, help_, func, prechecked)
         p.add_argument("scenario", help="scenario TOML file")
-        p.add_argument("--out", default="chasles-out", help="output directory (default: ./chasles-out)")
-        if name != "animate":
-            p.add_argument("--ros", action="store_true", help="also write ROS JointTrajectory-shaped JSON per run")
+        _add_output(p, ros=name != "animate")
         if name == "animate":
-            p.add_argument("--run", action="append", help="a run's label to draw (repeat; 'all': every run)")
-            p.add_argument(
-                "--speed", type=float, default=1.0, help="run seconds per second of animation (1: real time)"
-            )
-            p.add_argument("--fps", type=int, default=25, help="frames per second (default 25)")
-            p.add_argument("--size", default=None, help="frame size WIDTHxHEIGHT in pixels")
-            p.add_argument(
-                "--layout", choices=("side", "overlay"), default="side", help="runs side by side or overlaid"
-            )
-            p.add_argument("--mp4", action="store_true", help="write animation.mp4 (needs ffmpeg) instead of a GIF")
-    add("models", "list the built-in robots and their sources", cmd_models)
-    p = add("inspect", "print a robot's joint screws, home pose, masses and limits", cmd_inspect)
-    p.add_argument("robot", help="a built-in model name or a .urdf file")
-    p.add_argument("--tip-link", default=None, help="tip link of a URDF robot")
+            _add_animate_options(p)
+
+
+def _add_sweep_parser(add, prechecked) -> None:
     p = add(
         "sweep",
         "run every combination of a sweep file: controllers, payloads, model errors, rates",
@@ -739,6 +737,32 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="run every run alone (as [sweep] batch = false): no compiled batches of chasles-plant runs",
     )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``chasles``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        With one subcommand per command.
+    """
+    parser = argparse.ArgumentParser(
+        prog="chasles",
+        description="Drive a robot's gripper along lines, circles and helices by geodesic feedback on SE(3).",
+        epilog="examples:\n" + "\n".join(f"  {v}" for v in EXAMPLES.values()),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"chasles {__version__}")
+    common, prechecked = _parents()
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    add = _adder(sub, common)
+    _add_scenario_commands(add, prechecked)
+    add("models", "list the built-in robots and their sources", cmd_models)
+    p = add("inspect", "print a robot's joint screws, home pose, masses and limits", cmd_inspect)
+    p.add_argument("robot", help="a built-in model name or a .urdf file")
+    p.add_argument("--tip-link", default=None, help="tip link of a URDF robot")
+    _add_sweep_parser(add, prechecked)
     _add_drive_parser(sub, common)
     return parser
 

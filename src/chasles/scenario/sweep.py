@@ -107,16 +107,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InterruptedSweepError, MissingExtraError, ScenarioError, SweepLockedError
-from .fields import fail
+from .fields import check_table, fail
 from .load import (
     Scenario,
-    _check_free_roll,
     _check_simulation,
     _load_toml,
     _parse_controllers,
-    _parse_path,
-    _parse_robot,
+    _parse_robot_and_path,
     _parse_simulation,
+    _parse_title,
     _parse_toml,
     _plant_fields,
     _simulation_fields,
@@ -333,8 +332,30 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
         If any key or value is invalid; the message names the key.
     """
     base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
+    _check_top_keys(data, source)
     data = dict(data)
-    sw = data.pop("sweep", None)
+    sw, batch = _sweep_table(data.pop("sweep", None), source)
+    robot, model, path = _parse_robot_and_path(data, source, base_dir)
+    controllers = _sweep_controllers(sw, data, source, path)
+    sim = _parse_simulation(data.get("simulation", {}), source, model.n)
+    axes = _sweep_axes(sw, controllers, sim, model.n, source)
+    title = _parse_title(data, source, f"sweep: {model.name}: {path.kind}")
+    scenario = Scenario(title, robot, path, controllers, (PlantSpec(),), sim, source, base_dir, text)
+    return Sweep(scenario, tuple(axes), batch)
+
+
+def _check_top_keys(data, source: str) -> None:
+    """A sweep file's tables: a scenario's but ``[[plant]]`` (the plant is swept), and ``[sweep]``."""
+    if isinstance(data, dict) and "plant" in data:
+        raise ScenarioError(
+            f"{source}: [[plant]] is not used in a sweep: sweep the plant with "
+            + ", ".join(f"sweep.{k}" for k in _PLANT_AXES)
+        )
+    check_table(data, {}, "", source, extra=("controller", "path", "robot", "simulation", "sweep", "title"))
+
+
+def _sweep_table(sw, source: str) -> tuple[dict, bool]:
+    """The ``[sweep]`` table: its lists (every key known, every value a non-empty list) and ``batch``."""
     if sw is None:
         raise ScenarioError(
             f"{source}: the [sweep] table is missing: expected lists under keys {', '.join(SWEEP_KEYS)}"
@@ -350,30 +371,24 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
             raise ScenarioError(f"{source}: unknown key sweep.{key}; allowed: {', '.join(SWEEP_KEYS)}, batch")
         if not isinstance(values, list) or not values:
             fail(source, f"sweep.{key}", values, "a non-empty list of values")
-    if "plant" in data:
-        raise ScenarioError(
-            f"{source}: [[plant]] is not used in a sweep: sweep the plant with "
-            + ", ".join(f"sweep.{k}" for k in _PLANT_AXES)
-        )
-    for key in data:
-        if key not in ("title", "robot", "path", "controller", "simulation"):
-            raise ScenarioError(
-                f"{source}: unknown key {key}; allowed: controller, path, robot, simulation, sweep, title"
-            )
-    robot, model = _parse_robot(data.get("robot"), source, base_dir)
-    path = _parse_path(data.get("path"), source, base_dir)
+    return sw, batch
+
+
+def _sweep_controllers(sw: dict, data: dict, source: str, path) -> tuple:
+    """The controllers: ``sweep.controllers`` or the ``[[controller]]`` tables (one or the other)."""
     if "controllers" in sw and "controller" in data:
         raise ScenarioError(f"{source}: give the controllers as [[controller]] or as sweep.controllers, not both")
     if "controllers" in sw:
-        controllers = _parse_controllers(sw["controllers"], "sweep.controllers", source, path.kind)
-        _check_free_roll(path, controllers, source, "sweep.controllers")
-    elif "controller" in data:
-        controllers = _parse_controllers(data["controller"], "controller", source, path.kind)
-        _check_free_roll(path, controllers, source)
-    else:
-        raise ScenarioError(f"{source}: no [[controller]] given (or sweep.controllers)")
-    sim = _parse_simulation(data.get("simulation", {}), source, model.n)
-    fields = {**_plant_fields(model.n), **_simulation_fields(model.n)}
+        return _parse_controllers(sw["controllers"], "sweep.controllers", source, path)
+    if "controller" in data:
+        return _parse_controllers(data["controller"], "controller", source, path)
+    raise ScenarioError(f"{source}: no [[controller]] given (or sweep.controllers)")
+
+
+def _sweep_axes(sw: dict, controllers: tuple, sim, n: int, source: str) -> list:
+    """Every axis of :data:`SWEEP_KEYS` -> its values, each checked by its scenario key's field (one base value
+    for a key the file does not sweep)."""
+    fields = {**_plant_fields(n), **_simulation_fields(n)}
     defaults = PlantSpec()
     axes = [("controllers", controllers)]
     for key in SWEEP_KEYS[1:]:
@@ -388,11 +403,7 @@ def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: st
             dup = next(v for v in values if values.count(v) > 1)
             raise ScenarioError(f"{source}: sweep.{key} lists {dup!r} more than once: expected distinct values")
         axes.append((key, values))
-    title = data.get("title", f"sweep: {model.name}: {path.kind}")
-    if not isinstance(title, str):
-        fail(source, "title", title, "a string")
-    scenario = Scenario(title, robot, path, controllers, (defaults,), sim, source, base_dir, text)
-    return Sweep(scenario, tuple(axes), batch)
+    return axes
 
 
 # ------------------------------------------------------------------ one run
@@ -891,15 +902,10 @@ def run_sweep(
 
 
 def _run_locked(sweep, out_path, workers, dask, progress, resume, runner, batch):
+    """The body of :func:`run_sweep`, with the table's lock held."""
     jobs = sweep.plan()
-    done_raw = {}
-    if resume and out_path.is_file():
-        done_raw = {r["run_id"]: r for r in _read_raw(out_path)}
-    _write_atomic(out_path, list(done_raw.values()))  # drops a row cut short, if any
-    todo = [j for j in jobs if j[0] not in done_raw]
-    total, done = len(jobs), len(jobs) - len(todo)
-
-    client = None
+    todo = _resume(jobs, out_path, resume)
+    done = len(jobs) - len(todo)
     if dask is not None:
         concurrency = dask[2]
     elif (workers or _default_workers()) == 1 or len(todo) <= 1:
@@ -907,55 +913,17 @@ def _run_locked(sweep, out_path, workers, dask, progress, resume, runner, batch)
     else:
         concurrency = min(workers or _default_workers(), len(todo))
     units = _plan_units(todo, batch, concurrency)
-    if dask is not None:
-        client, _, n = dask
-        executor, window = client.get_executor(pure=False), 8 * n
-    elif concurrency == 1 or len(units) <= 1:
-        executor, window = _InProcess(), 1
-    else:
-        import multiprocessing
-
-        n = min(concurrency, len(units))
-        executor = ProcessPoolExecutor(
-            n, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init, initargs=(os.getpid(),)
-        )
-        window = 4 * n
-    lost = []
+    client = dask[0] if dask is not None else None
+    executor, window = _executor(dask, concurrency, len(units))
+    pending, lost = {}, []
     try:
-        queue = iter(units)
-        pending = {}
         with open(out_path, "a", newline="") as table:
-            while True:
-                for kind, work in itertools.islice(queue, max(0, window - len(pending))):
-                    if kind == "batch":  # one thread a chunk: the workers are the parallelism
-                        pending[executor.submit(_safe_batch, work, 1)] = work
-                    else:
-                        pending[executor.submit(_safe_run, runner, work)] = [work]
-                if not pending:
-                    break
-                finished, _ = wait(pending, timeout=5.0, return_when=FIRST_COMPLETED)
-                if not finished and client is not None and client.status not in ("running", "connecting"):
-                    raise InterruptedSweepError(f"lost the Dask scheduler (client {client.status})")
-                for fut in finished:
-                    lost_with = pending.pop(fut)
-                    try:
-                        rows = fut.result()
-                    except Exception as exc:  # the worker itself died: no row, so a rerun retries it
-                        if client is not None and _scheduler_lost(exc):
-                            raise InterruptedSweepError(
-                                f"lost the Dask scheduler: {type(exc).__name__}: {exc}"
-                            ) from None
-                        lost.extend(f"{job[0]}: {type(exc).__name__}: {exc}" for job in lost_with)
-                        continue
-                    for row in [rows] if isinstance(rows, dict) else rows:
-                        table.write(_line(row))
-                        table.flush()
-                        done += 1
-                        if progress:
-                            progress(done, total, row)
+            write = _row_writer(table, done, len(jobs), progress)
+            _drain(executor, window, iter(units), pending, runner, client, lost, write)
+            done = write.done
     except InterruptedSweepError as exc:
         raise InterruptedSweepError(
-            f"{exc}; the {done} finished rows are in {out_path}: run the sweep again to resume"
+            f"{exc}; the {write.done} finished rows are in {out_path}: run the sweep again to resume"
         ) from None
     finally:
         if client is None:
@@ -968,7 +936,76 @@ def _run_locked(sweep, out_path, workers, dask, progress, resume, runner, batch)
             f"{len(lost)} run(s) lost with their worker process (first: {lost[0]}); "
             f"the {done} finished rows are in {out_path}: run the sweep again to resume"
         )
-    # Every run is done: rewrite the table in grid order (rows of other grids kept after).
+    return _rewrite_in_grid_order(out_path, jobs)
+
+
+def _resume(jobs, out_path: Path, resume: bool) -> list:
+    """The jobs not yet in the table (all of them without ``resume``); the table rewritten without a cut row."""
+    done_raw = {}
+    if resume and out_path.is_file():
+        done_raw = {r["run_id"]: r for r in _read_raw(out_path)}
+    _write_atomic(out_path, list(done_raw.values()))  # drops a row cut short, if any
+    return [j for j in jobs if j[0] not in done_raw]
+
+
+def _executor(dask, concurrency: int, units: int):
+    """The executor of a sweep's units and how many units it holds at once: Dask, worker processes or this one."""
+    if dask is not None:
+        client, _, n = dask
+        return client.get_executor(pure=False), 8 * n
+    if concurrency == 1 or units <= 1:
+        return _InProcess(), 1
+    import multiprocessing
+
+    n = min(concurrency, units)
+    executor = ProcessPoolExecutor(
+        n, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init, initargs=(os.getpid(),)
+    )
+    return executor, 4 * n
+
+
+def _row_writer(table, done: int, total: int, progress):
+    """``write(row)``: append one row to the open table, flush it, count it (``write.done``), report progress."""
+
+    def write(row):
+        table.write(_line(row))
+        table.flush()
+        write.done += 1
+        if progress:
+            progress(write.done, total, row)
+
+    write.done = done
+    return write
+
+
+def _drain(executor, window: int, queue, pending: dict, runner, client, lost: list, write) -> None:
+    """Submit the units (at most ``window`` at once) and write each finished row; a lost worker's jobs go to ``lost``."""
+    while True:
+        for kind, work in itertools.islice(queue, max(0, window - len(pending))):
+            if kind == "batch":  # one thread a chunk: the workers are the parallelism
+                pending[executor.submit(_safe_batch, work, 1)] = work
+            else:
+                pending[executor.submit(_safe_run, runner, work)] = [work]
+        if not pending:
+            return
+        finished, _ = wait(pending, timeout=5.0, return_when=FIRST_COMPLETED)
+        if not finished and client is not None and client.status not in ("running", "connecting"):
+            raise InterruptedSweepError(f"lost the Dask scheduler (client {client.status})")
+        for fut in finished:
+            lost_with = pending.pop(fut)
+            try:
+                rows = fut.result()
+            except Exception as exc:  # the worker itself died: no row, so a rerun retries it
+                if client is not None and _scheduler_lost(exc):
+                    raise InterruptedSweepError(f"lost the Dask scheduler: {type(exc).__name__}: {exc}") from None
+                lost.extend(f"{job[0]}: {type(exc).__name__}: {exc}" for job in lost_with)
+                continue
+            for row in [rows] if isinstance(rows, dict) else rows:
+                write(row)
+
+
+def _rewrite_in_grid_order(out_path: Path, jobs) -> list[dict]:
+    """Every run is done: the table rewritten in grid order (rows of other grids kept after); the grid's rows."""
     raw = {r["run_id"]: r for r in _read_raw(out_path)}
     order = [j[0] for j in jobs]
     in_grid = set(order)  # once: a study of 10^5 runs must not be quadratic here
