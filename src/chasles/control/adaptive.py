@@ -905,8 +905,8 @@ class AdaptiveScrewTrackingController(TaskLaw):
         """``(s, a, qr, Y_links, Y_payload, sigma)`` from the reference rates: ``s = qd - q_r``, ``a = qd_r - k s``."""
         s = qd - qr
         a = qdr - self.k * s
-        Y = dynamics.slotine_li_regressor(self.model, q, qd, qr, a, gravity=self.gravity)
-        Yp = dynamics.slotine_li_regressor(self.model, q, qd, qr, a, gravity=self.gravity, payload=True)
+        Y = dynamics.slotine_li_regressor(self.model, q, qd, qr, a, gravity=self.gravity, method="numpy")
+        Yp = dynamics.slotine_li_regressor(self.model, q, qd, qr, a, gravity=self.gravity, payload=True, method="numpy")
         return s, a, qr, Y, Yp, sigma
 
     def _terms_numpy(self, t, q, qd):
