@@ -346,8 +346,7 @@ def load_scenario(path) -> Scenario:
     ScenarioError
         If the file is missing, not TOML, or any key is unknown or invalid.
     """
-    data, text = _load_toml(path)
-    return scenario_from_dict(data, source=str(path), base_dir=Path(path).parent, text=text)
+    return _read_file(path, "scenario", scenario_from_dict)
 
 
 def parse_scenario(text: str, source: str = "<scenario>", base_dir=None) -> Scenario:
@@ -374,6 +373,12 @@ def parse_scenario(text: str, source: str = "<scenario>", base_dir=None) -> Scen
         If the text is not TOML, or any key is unknown or invalid.
     """
     return scenario_from_dict(_parse_toml(text, source), source=source, base_dir=base_dir, text=text)
+
+
+def _read_file(path, what: str, from_dict):
+    """``from_dict`` of a TOML file (a scenario's or a sweep's), its relative names against its directory."""
+    data, text = _load_toml(path, what)
+    return from_dict(data, source=str(path), base_dir=Path(path).parent, text=text)
 
 
 def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]:

@@ -111,13 +111,13 @@ from .fields import check_table, fail
 from .load import (
     Scenario,
     _check_simulation,
-    _load_toml,
     _parse_controllers,
     _parse_robot_and_path,
     _parse_simulation,
     _parse_title,
     _parse_toml,
     _plant_fields,
+    _read_file,
     _simulation_fields,
 )
 from .spec import PlantSpec, RunSpec
@@ -256,51 +256,37 @@ def _run_id(spec: RunSpec) -> str:
 
 
 def load_sweep(path) -> Sweep:
-    """Read and validate a sweep file.
+    """Read and validate a sweep file (as :func:`chasles.scenario.load_scenario` reads a scenario).
 
     Parameters
     ----------
     path : str or pathlib.Path
-        The sweep's TOML file; relative file names in it are resolved against
-        its directory.
+        The sweep's TOML file; relative names in it are resolved against its directory.
 
     Returns
     -------
     Sweep
-        The validated sweep.
-
-    Raises
-    ------
-    ScenarioError
-        If the file is missing, not TOML, or any key or value is invalid;
-        the message names the key.
+        The validated sweep; a bad file raises :class:`~chasles.errors.ScenarioError` naming the key.
     """
-    data, text = _load_toml(path, "sweep")
-    return sweep_from_dict(data, source=str(path), base_dir=Path(path).parent, text=text)
+    return _read_file(path, "sweep", sweep_from_dict)
 
 
 def parse_sweep(text: str, source: str = "<sweep>", base_dir=None) -> Sweep:
-    """Validate a sweep given as TOML text; see :func:`load_sweep`.
+    """Validate a sweep given as TOML text (as :func:`chasles.scenario.parse_scenario` does a scenario).
 
     Parameters
     ----------
     text : str
         The sweep, in TOML.
     source : str
-        Where the text came from (a file name), used in error messages.
+        Its name in messages.
     base_dir : str or pathlib.Path, optional
-        Directory that relative file names (``robot.urdf``) are resolved
-        against; default the current directory.
+        What relative names are resolved against (default: the current directory).
 
     Returns
     -------
     Sweep
         The validated sweep.
-
-    Raises
-    ------
-    ScenarioError
-        If the text is not TOML, or any key or value is invalid.
     """
     return sweep_from_dict(_parse_toml(text, source), source=source, base_dir=base_dir, text=text)
 
