@@ -150,7 +150,7 @@ def _arm(name):
 
 def _motion(robot, q0, axis, kind):
     from chasles import paths, se3
-    from chasles.control.adaptive import RockingPath
+    from chasles.motion import RockingPath
 
     g0 = robot.fk(q0)
     if kind == "helix":
@@ -924,7 +924,7 @@ def adaptive_section(rows) -> str:
             "",
             "The payload is a 2 kg point mass at (20, -10, 50) mm in the tool frame. *Helix*: the study's helix "
             "(constant twist: the tool turns about one fixed axis at a constant rate). *Rocking*: "
-            "`chasles.control.adaptive.RockingPath`, the tool rocking about the base x and y axes through the "
+            "`chasles.paths.RockingPath`, the tool rocking about the base x and y axes through the "
             "tool point, +-0.8 rad (UR5; +-0.6 rad on the PUMA, its wrist's range) at 0.3 and 0.47 Hz.",
             "",
             adaptive_estimate_table(rows, "identification"),

@@ -309,7 +309,7 @@ def test_mujoco_payload_offset_removed(name, mass):
 
 # -------------------------------------------------------- identification
 def test_rocking_path_twists_are_the_derivatives_of_its_poses():
-    from chasles.control.adaptive import RockingPath
+    from chasles.motion import RockingPath
 
     g0 = se3.exp(np.array([0.1, -0.2, 0.3, 0.4, 0.1, 0.5]))
     path = RockingPath(g0, se3.screw([1, 0, 0], g0[:3, 3]), se3.screw([0, 1, 0], g0[:3, 3]), (0.8, 0.6), (0.3, 0.47))
@@ -330,7 +330,7 @@ def test_payload_identified_on_a_persistently_exciting_path():
     (+-0.8 rad drives wrist 1 past its 3.2 rad/s limit.)
     """
     pytest.importorskip("mujoco")
-    from chasles.control.adaptive import RockingPath
+    from chasles.motion import RockingPath
     from chasles.sim.plants import mujoco as mujoco_plants
 
     robot = ur5()
@@ -377,7 +377,7 @@ def test_adaptation_stays_bounded_under_noise_torque_limits_and_250_hz(limited):
     """
     robot = ur5()
     g0 = robot.fk(UR5_Q0)
-    from chasles.control.adaptive import RockingPath
+    from chasles.motion import RockingPath
 
     path = RockingPath(g0, se3.screw([1, 0, 0], g0[:3, 3]), se3.screw([0, 1, 0], g0[:3, 3]), (0.8, 0.8), (0.3, 0.47))
     qd0 = np.linalg.solve(robot.jacobian(UR5_Q0), path.twist(0.0))
@@ -515,7 +515,7 @@ def test_compiled_step_counts_as_numpy(adapt, friction):
 
 
 def test_compiled_step_with_a_path_written_from_python_and_a_posture_from_the_first_q():
-    from chasles.control.adaptive import RockingPath
+    from chasles.motion import RockingPath
 
     robot = models.panda()
     q0 = np.array(robot.configurations["qr"])

@@ -37,7 +37,6 @@ __all__ = [
     "AdaptiveScrewTrackingController",
     "IntegralScrewTrackingController",
     "PayloadEstimate",
-    "RockingPath",
     "se3_left_jacobian",
 ]
 
@@ -139,121 +138,6 @@ def _payload_parameters(value) -> np.ndarray:
             f"payload_estimate must be None, a SpatialInertia, (mass, com[, inertia]) or 10 parameters, got {value!r}"
         )
     return theta.copy()
-
-
-# ------------------------------------------------- an exciting reference
-class RockingPath:
-    """A persistently exciting reference for identification: ``exp(x1 s1) exp(x2 s2) g0``.
-
-    ``x_i(t) = amplitude_i sin(2 pi frequency_i t)``: the tool rocks about two
-    screws (e.g. two horizontal axes through the tool point) at two
-    incommensurate frequencies, so that the direction of gravity in the tool
-    frame, the angular velocity and the acceleration all keep changing, which
-    a constant-twist helix does not do. Same interface as
-    :class:`chasles.paths.ScrewPath` (``pose``, ``twist``, ``twist_rate``,
-    ``poses``).
-
-    Parameters
-    ----------
-    start_pose : array_like, shape (4, 4)
-        ``g0``, the pose at ``t = 0``.
-    screw1, screw2 : array_like, shape (6,)
-        ``s1``, ``s2``, spatial screws ``(omega, v)`` at ``g0``.
-    amplitude : (float, float)
-        rad (m for a translation screw).
-    frequency : (float, float)
-        Hz.
-    """
-
-    def __init__(self, start_pose, screw1, screw2, amplitude=(0.5, 0.5), frequency=(0.3, 0.47)):
-        self.start_pose = se3.check_pose(start_pose, "start_pose").copy()
-        self.screws = np.stack([se3.check_screw(screw1, "screw1"), se3.check_screw(screw2, "screw2")])
-        if self.screws.shape != (2, 6):
-            raise ArgumentError(f"screw1 and screw2 must have shape (6,), got {self.screws.shape}")
-        self.amplitude = np.asarray(amplitude, dtype=float)
-        self.omega = 2.0 * np.pi * np.asarray(frequency, dtype=float)
-        if self.amplitude.shape != (2,) or self.omega.shape != (2,) or not np.all(np.isfinite(self.amplitude)):
-            raise ArgumentError(
-                f"amplitude and frequency must be two finite numbers each, got {amplitude!r}, {frequency!r}"
-            )
-        if np.any(self.omega <= 0) or not np.all(np.isfinite(self.omega)):
-            raise ArgumentError(f"frequency must be two positive numbers (Hz), got {frequency!r}")
-
-    def _x(self, t):
-        a, w = self.amplitude, self.omega
-        sn, co = np.sin(w * t), np.cos(w * t)
-        return a * sn, a * w * co, -a * w * w * sn
-
-    def pose(self, t) -> np.ndarray:
-        """Desired pose at ``t`` (s); shape (4, 4).
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (4, 4)
-            ``g_d(t)``, translation in m.
-        """
-        from .._compiled import api as fast
-
-        x, _, _ = self._x(float(t))
-        return fast.exp(x[0] * self.screws[0]) @ fast.exp(x[1] * self.screws[1]) @ self.start_pose
-
-    def poses(self, times) -> np.ndarray:
-        """Desired poses at ``times`` (s); shape (m, 4, 4).
-
-        Parameters
-        ----------
-        times : array_like, shape (m,)
-            Times, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (m, 4, 4)
-            ``g_d`` at each time.
-        """
-        return np.array([self.pose(t) for t in np.asarray(times, dtype=float)])
-
-    def twist(self, t) -> np.ndarray:
-        """Desired spatial twist ``dg_d/dt g_d^-1`` at ``t``; shape (6,).
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            ``(omega, v)``, rad/s and m/s.
-        """
-        from .._compiled import api as fast
-
-        x, xd, _ = self._x(float(t))
-        return xd[0] * self.screws[0] + xd[1] * (se3._Ad(fast.exp(x[0] * self.screws[0])) @ self.screws[1])
-
-    def twist_rate(self, t) -> np.ndarray:
-        """Its time derivative at ``t``; shape (6,).
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            rad/s^2 and m/s^2.
-        """
-        from .._compiled import api as fast
-
-        x, xd, xdd = self._x(float(t))
-        s1, s2 = self.screws
-        moved = se3._Ad(fast.exp(x[0] * s1)) @ s2  # d/dt moved = xd1 [s1, moved]
-        return xdd[0] * s1 + xdd[1] * moved + xd[1] * xd[0] * se3.bracket(s1, moved)
 
 
 # ------------------------------------------- the null-space reference rate
