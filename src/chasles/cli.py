@@ -504,11 +504,13 @@ def cmd_sweep(args) -> int:
 #: [drive] keys of a scenario that go to chasles.robots.franka.SafetyLimits.
 def _workspace(v):
     """``[drive] workspace``: the box ``[[xmin, ymin, zmin], [xmax, ymax, zmax]]``, m, base frame."""
+    from .caps import SCENARIO_MAX_DISTANCE
     from .scenario.fields import Invalid, vector
 
     if not isinstance(v, list) or len(v) != 2:
         raise Invalid(_workspace.expected)
-    lo, hi = vector(3)(v[0]), vector(3)(v[1])
+    corner = vector(3, maximum=SCENARIO_MAX_DISTANCE)
+    lo, hi = corner(v[0]), corner(v[1])
     if not all(a < b for a, b in zip(lo, hi, strict=True)):
         raise Invalid(_workspace.expected)
     return (lo, hi)
@@ -519,11 +521,17 @@ _workspace.expected = "[[xmin, ymin, zmin], [xmax, ymax, zmax]] with each min be
 
 def _drive_fields() -> dict:
     """The keys of a drive scenario's ``[drive]`` table: start-up, model and the safety limits."""
+    from .caps import PATH_MAX_SPEED, SCENARIO_MAX_DURATION
     from .scenario.fields import Field, boolean, choice, integer, number
 
     positive = Field(number(positive=True), default=None)
+    seconds = Field(number(positive=True, maximum=SCENARIO_MAX_DURATION), default=None)
     return {
-        "ramp": Field(number(nonnegative=True), default=0.3, doc="s: a constant-twist path starts from rest"),
+        "ramp": Field(
+            number(nonnegative=True, maximum=SCENARIO_MAX_DURATION),
+            default=0.3,
+            doc="s: a constant-twist path starts from rest",
+        ),
         "friction": Field(boolean(), default=None, doc="the law cancels the model's friction"),
         "armature": Field(number(nonnegative=True), default=0.0, doc="kg m^2 on every joint of the model"),
         "startup": Field(choice(("move", "refuse")), default=None, doc="move to the start, or refuse"),
@@ -538,8 +546,8 @@ def _drive_fields() -> dict:
         "position_margin": Field(number(nonnegative=True), default=None),
         "workspace": Field(_workspace, default=None),
         "workspace_margin": Field(number(nonnegative=True), default=None),
-        "tool_speed": positive,
-        "deadline": positive,
+        "tool_speed": Field(number(positive=True, maximum=PATH_MAX_SPEED), default=None),
+        "deadline": seconds,
         "max_consecutive_misses": Field(integer(minimum=1), default=None),
     }
 
