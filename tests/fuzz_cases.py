@@ -29,6 +29,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import chasles
+import chasles.errors
 from chasles import SerialRobot, SpatialInertia, dynamics, paths, se3
 from chasles._compiled import api as fast
 from chasles.control import (
@@ -44,7 +45,7 @@ from chasles.models import puma560
 
 STATUSES = importlib.import_module("chasles.sim.closed_loop").STATUSES
 
-TARGETS = ("se3", "fast", "robot", "dynamics", "paths", "control", "simulate")
+TARGETS = ("se3", "fast", "robot", "dynamics", "paths", "control", "simulate", "scenario")
 
 SETTINGS = settings(
     max_examples=int(os.environ.get("CHASLES_FUZZ_EXAMPLES", "60")),
@@ -448,6 +449,68 @@ def fuzz_simulate(data):
         assert len(result.t) >= 1 and np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.poses))
 
 
+# ---------------------------------------------------------------- scenario
+_SCENARIO_VALUES = [*_SPECIAL, 1e300, -1e300, 10**400, 2**63, None, "x", "", True, False, [], {"a": 1.0}]
+_SCENARIO_VALUES += [[1.0, 2.0], [0.0, 0.0, 1e300], [1e-300, 0.0, 0.0], [[1.0, 2.0], [3.0]], [1.0, "x", 0.0]]
+_SCENARIO_BASE = {
+    "robot": {"model": "puma560", "start": "qn"},
+    "controller": [{"law": "stabilized"}],
+    "plant": [{"payload_mass": 0.5, "payload_com": [0.0, 0.0, 0.05], "friction_scale": 1.0}],
+    "simulation": {"duration": 0.05, "control_rate": 1000.0, "noise": [0.0, 0.0], "seed": 0},
+}
+_SCENARIO_PATHS = [
+    {"kind": "line", "direction": [0.0, 1.0, 0.0], "speed": 0.1},
+    {"kind": "circle", "centre": [0.0, 0.0, -0.1], "axis": [1.0, 0.0, 0.0], "rate": 1.0},
+    {"kind": "helix", "point": [0.0, 0.0, -0.1], "axis": [1.0, 0.0, 0.0], "pitch": 0.02, "rate": 1.0},
+    {"kind": "pose_to_pose", "translation": [0.0, 0.01, 0.0], "rotation": [0.0, 0.0, 0.1], "duration": 1.0},
+]
+_SCENARIO_LAWS = [
+    {"law": "stabilized", "gain": 10.0},
+    {"law": "accelerating", "acceleration": 1.0},
+    {"law": "tracking", "kp": 100.0, "kv": 20.0},
+    {"law": "adaptive", "kp": 100.0, "kv": 20.0, "gamma": 20.0},
+    {"law": "integral", "ki": 200.0},
+    {"law": "computed_torque", "ik_tol": 1e-10},
+]
+
+
+@given(st.data())
+def fuzz_scenario(data):
+    """A scenario with a few values replaced by nasty ones: refused naming the key, or accepted and built."""
+    from copy import deepcopy
+
+    from chasles.scenario import build
+    from chasles.scenario.load import scenario_from_dict
+
+    d = data.draw
+    scenario = deepcopy(_SCENARIO_BASE)
+    scenario["path"] = deepcopy(d(st.sampled_from(_SCENARIO_PATHS)))
+    law = deepcopy(d(st.sampled_from(_SCENARIO_LAWS)))
+    timed = scenario["path"]["kind"] == "pose_to_pose"
+    scenario["controller"] = [{"law": "tracking", "kp": 100.0} if timed and law["law"] in _TWIST else law]
+    changed = []
+    for _ in range(d(st.integers(1, 3))):
+        table = d(st.sampled_from(["path", "controller", "plant", "simulation"]))
+        node = scenario[table] if table in ("path", "simulation") else scenario[table][0]
+        key = d(st.sampled_from(sorted(k for k in node if k not in ("kind", "law"))))
+        node[key] = d(st.sampled_from(_SCENARIO_VALUES))
+        changed.append(f"{table}{'' if table in ('path', 'simulation') else '[0]'}.{key}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a numpy warning on the way is a failure
+        try:
+            parsed = scenario_from_dict(scenario, source="fuzz.toml")
+        except chasles.errors.ScenarioError as exc:
+            # The key, or a key of its table (a check across keys names one of them: duration and control_rate).
+            tables = {k.split(".")[0] + "." for k in changed}
+            assert str(exc).startswith("fuzz.toml: ") and any(t in str(exc) for t in tables), (changed, str(exc))
+            return
+        for spec in parsed.runs():  # what the parser accepts, the builder accepts
+            model = build.build_robot(spec.robot)
+            build.law_path(spec.controller, build.build_path(spec.path, model, spec.robot.q0))
+
+
+_TWIST = ("stabilized", "accelerating")
+
 FUZZERS = {
     "se3": fuzz_se3,
     "fast": fuzz_fast,
@@ -456,6 +519,7 @@ FUZZERS = {
     "paths": fuzz_paths,
     "control": fuzz_control,
     "simulate": fuzz_simulate,
+    "scenario": fuzz_scenario,
 }
 
 if __name__ == "__main__":

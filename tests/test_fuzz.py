@@ -1,4 +1,4 @@
-"""Fuzzing every public function of se3, fast, robot, dynamics, paths, control and simulate (#12).
+"""Fuzzing every public function of se3, fast, robot, dynamics, paths, control and simulate (#12), and scenarios.
 
 The cases are in tests/fuzz_cases.py (see its docstring for the inputs and
 the property: a finite result or a ValueError/TypeError naming the
@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 CASES = Path(__file__).with_name("fuzz_cases.py")
-TARGETS = ("se3", "fast", "robot", "dynamics", "paths", "control", "simulate")
+TARGETS = ("se3", "fast", "robot", "dynamics", "paths", "control", "simulate", "scenario")
 
 
 @pytest.mark.slow
