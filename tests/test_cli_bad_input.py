@@ -150,6 +150,8 @@ POSITIVE_BAD = [*NOT_A_NUMBER, *OVERFLOWING, 0, 0.0, -0.0, -1.0]
 FLOORED_BAD = [*POSITIVE_BAD, 1e-320, 1e-300]  # keys with a floor (a rate, a speed, an acceleration, a gain)
 NONNEGATIVE_BAD = [*NOT_A_NUMBER, *OVERFLOWING, -1.0, -1e-320]
 
+_LINE = {"kind": "line", "by": [0.0, 0.01, 0.0], "speed": 0.05}
+_ARC = {"kind": "arc", "axis": [1.0, 0.0, 0.0], "point": [0.0, 0.0, -0.1], "angle": 0.3, "rate": 0.5}
 #: (scenario, where in the data, the key as the message names it, bad values).
 SCENARIO_CASES = [
     ("line", ("path", "speed"), "path.speed", FLOORED_BAD),
@@ -173,6 +175,24 @@ SCENARIO_CASES = [
     ("program", ("path", "segments", 0, "colour"), "path.segments[0].colour", [1.0]),
     ("program", ("path", "segments", 0), "path.segments[0]", [1.0, "line", [], True]),
     ("program", ("path", "segments"), "path.segments", [1.0, "x", [], {"kind": "line"}]),
+    ("program", ("path", "segments"), "path.segments", [[_ARC | {"angle": 0.0}], [_LINE | {"by": [1e-300, 0.0, 0.0]}]]),
+    ("program", ("path", "segments"), "path.segments", [[{"kind": "screw", "twist": [0.0] * 6, "duration": 0.1}]]),
+    *(
+        ("program", ("path", "segments", 0), f"path.segments[0].{key}", [segment | {key: v} for v in values])
+        for segment, key, values in [
+            (_ARC, "angle", [1e300, INF, NAN, True, "x", 2e3]),
+            (_ARC, "pitch", [1e300, NAN, 2e3]),
+            (_ARC, "point", [[0.0, 0.0, 1e300], [2e3, 0.0, 0.0], [1.0]]),
+            (_ARC, "axis", [[0.0, 0.0, 0.0], [INF, 0.0, 0.0]]),
+            (_ARC, "rate", FLOORED_BAD[-4:]),
+            ({"kind": "screw", "duration": 0.1}, "twist", [[1e300, 0, 0, 0, 0, 0], [0, 0, 0, 2e3, 0, 0], [0.0] * 5]),
+            (
+                {"kind": "pose", "duration": 1.0},
+                "goal",
+                [[[2.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], 1.0],
+            ),
+        ]
+    ),
     ("program", ("path", "max_speed"), "path.max_speed", FLOORED_BAD),
     ("program", ("path", "max_acceleration"), "path.max_acceleration", FLOORED_BAD),
     ("program", ("path", "max_angular_speed"), "path.max_angular_speed", FLOORED_BAD),

@@ -257,7 +257,12 @@ def _segment(seg, k: int) -> tuple:
         paths.segment_from_dict(seg)
     except (TypeError, ValueError) as exc:
         raise Invalid(str(exc), f"[{k}]", seg) from None
-    return tuple((key, tuple(x) if isinstance(x, list) else x) for key, x in sorted(seg.items()))
+    return tuple((key, _frozen(x)) for key, x in sorted(seg.items()))
+
+
+def _frozen(x):
+    """Lists as tuples, all the way down (a spec is hashed: a pose's rows too)."""
+    return tuple(_frozen(y) for y in x) if isinstance(x, list | tuple) else x
 
 
 def _segments(v):
@@ -303,13 +308,17 @@ def _program_bound(v, g0):
         return None
     at = (0.0, 0.0, 0.0)  # relative to the tool's start, as the segments' positions are
     for seg in map(dict, v["segments"]):
-        if seg["kind"] != "line":
-            return None
-        goal = seg["to"] if seg.get("to") is not None else tuple(a + b for a, b in zip(at, seg["by"], strict=True))
-        if math.dist(goal, at) > _TINY_MOVE:
-            return None
-        at = goal
-    return "segments", f"at least one segment that moves (further than {_TINY_MOVE:g} m)"
+        if seg["kind"] == "line":
+            goal = seg["to"] if seg.get("to") is not None else tuple(a + b for a, b in zip(at, seg["by"], strict=True))
+            if math.dist(goal, at) > _TINY_MOVE:
+                return None
+            at = goal
+        elif seg["kind"] in ("arc", "arc_translation"):
+            if abs(seg.get("angle") or 0.0) > _TINY_MOVE:
+                return None
+        elif seg["kind"] != "screw" or math.hypot(*seg["twist"]) * (seg.get("duration") or 1.0) > _TINY_MOVE:
+            return None  # a screw that turns or moves, or a pose (its goal is absolute)
+    return "segments", f"at least one segment that moves (further than {_TINY_MOVE:g} m or rad)"
 
 
 #: A displacement below this is no motion, m (:mod:`chasles.motion.programs`).
