@@ -497,6 +497,22 @@ def test_the_messages_name_the_value_and_the_bound(tmp_path, capsys):
     assert "plant[0].payload_mass = 1000000" in err and "..." in err  # the huge integer, cut to one line
 
 
+@pytest.mark.parametrize(
+    "program",
+    [
+        "G21 G90\nG1 X1e300 F600\n",
+        "G21 G90\nG1 X3 F1e300\n",
+        "G21 G90\nG1 X3 Q\n",
+        "G21 G90\nG1 X3 F-600\n",
+    ],
+)
+def test_a_bad_gcode_program_is_refused_at_parse_time_naming_path_file(tmp_path, capsys, program):
+    (tmp_path / "part.nc").write_text(program)
+    data = _set(_scenario("program"), ("path",), {"kind": "program", "file": "part.nc"})
+    err = _refused(tmp_path, capsys, data, "path.file = 'part.nc': expected a G-code program")
+    assert "part.nc:2" in err, err
+
+
 def test_a_value_that_slipped_past_the_parser_still_exits_2(tmp_path, capsys, monkeypatch):
     """An ArgumentError from a lower layer (a value no parse check caught) is bad input, exit 2, not a bug."""
     from chasles.errors import ArgumentError, ArgumentTypeError

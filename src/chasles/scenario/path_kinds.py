@@ -303,9 +303,9 @@ def _build_program(v, g0):
 
 
 def _program_bound(v, g0):
-    """A program of inline lines only must move somewhere (:func:`chasles.paths.sequence` refuses one that does not)."""
-    if v.get("segments") is None:
-        return None
+    """A program must move somewhere (:func:`chasles.paths.sequence` refuses one that does not); a G-code file must read."""
+    if v.get("file") is not None:
+        return _gcode_bound(v, g0)
     at = (0.0, 0.0, 0.0)  # relative to the tool's start, as the segments' positions are
     for seg in map(dict, v["segments"]):
         if seg["kind"] == "line":
@@ -319,6 +319,17 @@ def _program_bound(v, g0):
         elif seg["kind"] != "screw" or math.hypot(*seg["twist"]) * (seg.get("duration") or 1.0) > _TINY_MOVE:
             return None  # a screw that turns or moves, or a pose (its goal is absolute)
     return "segments", f"at least one segment that moves (further than {_TINY_MOVE:g} m or rad)"
+
+
+def _gcode_bound(v, g0):
+    """A G-code program is read at parse time (tens of milliseconds): its own errors name the key ``path.file``."""
+    from ..errors import ChaslesError
+
+    try:
+        _build_program(v, g0)
+    except (ChaslesError, ValueError, TypeError) as exc:
+        return "file", f"a G-code program chasles can follow: {' '.join(str(exc).split())}"
+    return None
 
 
 #: A displacement below this is no motion, m (:mod:`chasles.motion.programs`).
