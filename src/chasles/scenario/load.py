@@ -447,10 +447,10 @@ def _parse_path(table, source: str, base_dir: Path, g0) -> PathSpec:
     pk = PATH_KINDS[kind]
     values = check_table({k: x for k, x in table.items() if k != "kind"}, pk.fields, "path", source)
     values = resolve_files(values, pk.fields, "path", source, base_dir)
-    for check in (pk.check, pk.bound and (lambda v: pk.bound(v, g0))):
-        problem = check(values) if check else None
-        if problem:
-            fail(source, f"path.{problem[0]}", table.get(problem[0]), problem[1])
+    problem = pk.check(values) if pk.check else None
+    problem = problem or (pk.bound(values, g0) if pk.bound else None)  # the caps, once the fields are sound
+    if problem:
+        fail(source, f"path.{problem[0]}", table.get(problem[0]), problem[1])
     return PathSpec(kind, tuple(values.items()))
 
 
