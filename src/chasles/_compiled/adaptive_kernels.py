@@ -109,7 +109,6 @@ from .adaptive_layout import (
     S_T_PREV,
 )
 from .kernels import (
-    _all_finite,
     _at,
     _cholesky_apply,
     _cholesky_factor,
@@ -431,7 +430,7 @@ def _project_body(theta, start, length, low, total, work, last):
     return True
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _eigh4_from(J, last, B, U):
     """:func:`_eigh4` of ``J`` started from the eigenvectors ``V`` kept in ``last`` (``A = V' J V``, nearly
     diagonal when the body moved little); ``B`` (4, 4) scratch."""
@@ -461,7 +460,7 @@ def _eigh4_from(J, last, B, U):
             U[i, j] = x
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _keep_orthonormal(U, last):
     """Orthonormalise the columns of ``U`` (Gram-Schmidt) and keep them in ``last`` for the next call."""
     for j in range(4):
@@ -476,7 +475,7 @@ def _keep_orthonormal(U, last):
     last[16] = 1.0
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _water_level(lam, u, low, total):
     """The shift ``nu`` that brings ``sum max(lam_i - nu, low)`` down to ``total`` (0 if already within);
     ``u`` (4,) scratch."""
@@ -552,7 +551,7 @@ SCRATCH_ROWS = SCRATCH.close()
 SCRATCH.check(globals())
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _lin(offset, n, m, nb):
     """An offset of :data:`chasles._compiled.adaptive_layout.TAIL`, ``(a, b, c, d)``: ``a + b n + c m + d nb``."""
     return offset[0] + offset[1] * n + offset[2] * m + offset[3] * nb
@@ -802,7 +801,7 @@ def _torque_and_gradient(law, qd, qr, acc, s, g, w, tau):
         tau[i] = x
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _friction_terms(law, qd, s, tau):
     """Add the model's or the adapted friction to ``tau`` (the adapted one's gradient into ``law``)."""
     fmode = int(law[A_FMODE])
@@ -832,7 +831,7 @@ def _friction_terms(law, qd, s, tau):
             law[o_grad + ni + n + j] = shape * s[j]
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _finish(law, t, s, tau):
     """The torque limits, the deadzone and "no adaptation while saturated"; the clock."""
     n = s.shape[0]
@@ -987,7 +986,7 @@ def _tool_task(law, g, w, B, dB):
             dB[r, i] = spare[row]
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _null_reference(law, q, qd, z, dz):
     """The null-space reference rate ``z`` and ``dz/dt`` (zero, or the posture's; given: left as written)."""
     n = q.shape[0]
@@ -1078,17 +1077,8 @@ def adaptive_law_one(law, t, q, qd, tau, diag):  # pragma: no cover - compiled
     """:func:`adaptive_law` with fresh scratch; 0, :data:`SINGULAR`, :data:`NOT_MONOTONIC`, the 1-based
     position of a non-finite ``q`` (1) or ``qd`` (2), or -1 on a wrong shape or a non-finite ``t``."""
     n = int(law[A_N])
-    if (
-        q.shape[0] != n
-        or qd.shape[0] != n
-        or tau.shape[0] != n
-        or diag.shape[0] < lk.DIAG_WIDTH
-        or not math.isfinite(t)
-    ):
-        return -1
-    if not _all_finite(q):
-        return 1
-    if not _all_finite(qd):
-        return 2
+    bad = lk._check_call(n, t, q, qd, tau, diag)
+    if bad:
+        return bad
     w = np.empty((scratch_rows(n), max(n, 12)))
     return adaptive_law(law, t, q, qd, tau, diag, w)

@@ -248,7 +248,7 @@ def run_one(
     return status, samples
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _loop_scratch(n):
     """The workspaces of one loop: the law step's (``work``, ``square``, ``vecs``, ``pose``, ``svd``,
     ``scratch``) and the plant's singular value's (``G``, ``ev``, ``ep``, ``B``)."""
@@ -259,7 +259,7 @@ def _loop_scratch(n):
     )  # fmt: skip
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _reset_summary(summary):
     for c in range(SUMMARY_WIDTH):
         summary[c] = 0.0
@@ -269,7 +269,7 @@ def _reset_summary(summary):
     summary[S_SIGMA] = np.inf
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _stop(q, qd, lower, upper, speed_stop):
     """:data:`JOINT_LIMIT`, :data:`VELOCITY_LIMIT` or :data:`OK`."""
     for i in range(q.shape[0]):
@@ -281,7 +281,7 @@ def _stop(q, qd, lower, upper, speed_stop):
     return OK
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _record_torque(summary, t, settle, tau, clipped):
     """Add one commanded sample's torques to the running summary."""
     if clipped:
@@ -295,7 +295,7 @@ def _record_torque(summary, t, settle, tau, clipped):
         summary[S_TAU_COUNT] += 1.0
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _keep(k, q, qd, tau, clipped, q_out, qd_out, tau_out, sat_out):
     for i in range(q.shape[0]):
         q_out[k, i] = q[i]

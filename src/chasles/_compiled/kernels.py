@@ -67,7 +67,7 @@ _SIG = {
     "jdot_qd_one": int64(_A2, _A1, _A1, _A1),
     "jdot_qd_batch": int64(_A2, _A2, _A2, _A2, int64),
     "dynamics_one": int64(_A2, _A1, _A1, _A1, _A1, _A1, boolean, boolean, _A1),
-    "dynamics_batch": int64(_A2, _A2, _A2, _A2, _A1, _A2, boolean, boolean, boolean, _A2, int64),
+    "dynamics_batch": int64(_A2, _A2, _A2, _A2, _A1, _A2, boolean, boolean, _A2, int64),
     "mass_matrix_one": int64(_A2, _A1, _A2),
     "mass_matrix_batch": int64(_A2, _A2, _A3, int64),
     "twist_control_one": int64(_A2, _A1, _A1, _A1, float64, _A1, boolean, float64, _A1, _A1),
@@ -161,6 +161,11 @@ _OPTS = {"cache": True, "error_model": "numpy"}
 OVERFLOW = 100
 
 
+# The helpers that were split out of a longer kernel are inlined by numba
+# (inline="always"): the compiled code is that of the one function they
+# were, with no call, reference counting or view passing per step.
+
+
 # ------------------------------------------------------- 3-vector helpers
 @njit(**_OPTS)
 def _cross(a0, a1, a2, b0, b1, b2):
@@ -193,7 +198,7 @@ def _all_finite(a):
     return True
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def clip_torque(tau, limit):
     """Clip ``tau`` to ``[-limit, limit]`` in place; whether any was clipped."""
     clipped = False
@@ -216,7 +221,7 @@ def _at(offset, n):
     return at(offset, n)
 
 
-@overload(_at)
+@overload(_at, inline="always")
 def _at_compiled(offset, n):
     if isinstance(offset, types.Integer):
         return lambda offset, n: offset
@@ -230,7 +235,7 @@ def new_work(n):
 
 
 # -------------------------------------------------------------- kinematics
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _screw_exp(qi, w0, w1, w2, v0, v1, v2):
     """``exp(qi s)`` of a screw ``s = (w, v)``: its rotation row by row and its translation (12 values)."""
     # exp(q_i s_i(0)) = [Re | pe]: R = I + a X + b X^2, p = (I + b X + c X^2) u
@@ -261,7 +266,7 @@ def _screw_exp(qi, w0, w1, w2, v0, v1, v2):
     return e00, e01, e02, e10, e11, e12, e20, e21, e22, q0, q1, q2
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _body_into(links, i, r00, r01, r02, r10, r11, r12, r20, r21, r22, p0, p1, p2, work):
     """Link ``i`` moved by ``P_i = [R | p]`` into ``work[i, W_BODY:W_BODY + 10]``."""
     # link i moved by P_i: c = R c0 + p, Ic = R Ic0 R', Io = Ic + m (|c|^2 I - c c')
@@ -912,7 +917,7 @@ def _task_step(
     return sigma_min
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _tool_task_map(home, pose, rows, tw, T):
     """``T = rows Ad(g^-1)``, ``g = pose home``, into ``T`` (k, 6)."""
     # Ad(g^-1) = [[R', 0], [-R' [p], R']]
@@ -943,7 +948,7 @@ def _tool_task_map(home, pose, rows, tw, T):
             T[r, c] = x
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _task_jacobian(work, T, full, tool_frame, Jt, rhs):
     """``J_t = T J`` and ``rhs = T full``."""
     n = work.shape[0]
@@ -972,7 +977,7 @@ def _task_jacobian(work, T, full, tool_frame, Jt, rhs):
         rhs[r] = x
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _task_solve(links, work, square, Jt, rhs, damping, weighted, qdd0, tw, qdd):
     """``qdd = qdd0 + X (J_t X + damping^2 I)^-1 (rhs - J_t qdd0)``, ``X = W^-1 J_t'``; ``rhs`` is overwritten."""
     k, n = Jt.shape
@@ -1011,7 +1016,7 @@ def _task_solve(links, work, square, Jt, rhs, damping, weighted, qdd0, tw, qdd):
         qdd[i] = x
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _sigma_min_rows(B, G, v, p):
     """Smallest singular value of a k x n ``B`` (``k <= n``): ``sqrt(lambda_min(B B'))``, or one-sided Jacobi on
     the rows of ``B`` (overwritten) below ``_SQUARING_LIMIT`` of the mean eigenvalue; ``G`` (k, k), ``v`` and ``p``
@@ -1109,20 +1114,12 @@ os.register_at_fork(after_in_child=_serial_after_fork)
 
 
 # ------------------------------------------------------------------ drivers
-# Each algorithm has one ``_rows`` loop (states lo..hi of a stack, one
-# workspace); the single-state driver runs it on a stack of one, the batch
-# driver on each thread's chunk. Each driver returns 0, or the 1-based position of the first non-finite
+# Each driver returns 0, or the 1-based position of the first non-finite
 # input; the single-state drivers return -1 on a wrong shape or parameter
 # (chasles.fast then checks the input in Python and says what is wrong).
 # The drivers below have explicit signatures: they compile (or load from the
 # disk cache) as this module is imported. Say so first when the cache is cold.
 _jit_cache.announce_if_cold(_cross.py_func, "the numerical kernels", _jit_cache.IMPORT_SECONDS, whole_module=True)
-
-
-@njit(**_OPTS)
-def _one_row(a):
-    """A state ``(m,)`` as a stack of one, ``(1, m)`` (a view): the single-state drivers run their ``_rows``."""
-    return a.reshape((1, a.shape[0]))
 
 
 @njit(**_OPTS)
@@ -1139,6 +1136,21 @@ def _compose_home(pose, home, out):
     out[3, 3] = 1.0
 
 
+@njit(_SIG["fk_one"], **_OPTS)
+def fk_one(links, home, q, out):
+    if q.shape[0] != links.shape[0]:
+        return -1
+    if not _all_finite(q):
+        return 2
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    _kinematics(links, q, work, False, pose)
+    _compose_home(pose, home, out)
+    if not _all_finite(out):
+        return OVERFLOW
+    return 0
+
+
 @njit(**_OPTS)
 def _fk_rows(links, home, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
@@ -1146,18 +1158,6 @@ def _fk_rows(links, home, q, out, lo, hi):
     for b in range(lo, hi):
         _kinematics(links, q[b], work, False, pose)
         _compose_home(pose, home, out[b])
-
-
-@njit(_SIG["fk_one"], **_OPTS)
-def fk_one(links, home, q, out):
-    if q.shape[0] != links.shape[0]:
-        return -1
-    if not _all_finite(q):
-        return 2
-    _fk_rows(links, home, _one_row(q), out.reshape((1, 4, 4)), 0, 1)
-    if not _all_finite(out):
-        return OVERFLOW
-    return 0
 
 
 @_batch_driver("fk_batch")
@@ -1184,6 +1184,21 @@ def _copy_jacobian(work, out):
             out[k, i] = work[i, k]
 
 
+@njit(_SIG["jacobian_one"], **_OPTS)
+def jacobian_one(links, q, out):
+    if q.shape[0] != links.shape[0]:
+        return -1
+    if not _all_finite(q):
+        return 2
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    _kinematics(links, q, work, False, pose)
+    _copy_jacobian(work, out)
+    if not _all_finite(out):
+        return OVERFLOW
+    return 0
+
+
 @njit(**_OPTS)
 def _jacobian_rows(links, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
@@ -1191,18 +1206,6 @@ def _jacobian_rows(links, q, out, lo, hi):
     for b in range(lo, hi):
         _kinematics(links, q[b], work, False, pose)
         _copy_jacobian(work, out[b])
-
-
-@njit(_SIG["jacobian_one"], **_OPTS)
-def jacobian_one(links, q, out):
-    if q.shape[0] != links.shape[0]:
-        return -1
-    if not _all_finite(q):
-        return 2
-    _jacobian_rows(links, _one_row(q), out.reshape((1, 6, out.shape[1])), 0, 1)
-    if not _all_finite(out):
-        return OVERFLOW
-    return 0
 
 
 @_batch_driver("jacobian_batch")
@@ -1221,15 +1224,6 @@ def jacobian_batch(links, q, out, threads):
     return 0
 
 
-@njit(**_OPTS)
-def _jdot_qd_rows(links, q, qd, out, lo, hi):
-    work = np.empty((links.shape[0], WORK_WIDTH))
-    pose = np.empty((3, 4))
-    for b in range(lo, hi):
-        _kinematics(links, q[b], work, False, pose)
-        _jdot_qd(work, qd[b], out[b])
-
-
 @njit(_SIG["jdot_qd_one"], **_OPTS)
 def jdot_qd_one(links, q, qd, out):
     n = links.shape[0]
@@ -1239,10 +1233,22 @@ def jdot_qd_one(links, q, qd, out):
         return 2
     if not _all_finite(qd):
         return 3
-    _jdot_qd_rows(links, _one_row(q), _one_row(qd), _one_row(out), 0, 1)
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    _kinematics(links, q, work, False, pose)
+    _jdot_qd(work, qd, out)
     if not _all_finite(out):
         return OVERFLOW
     return 0
+
+
+@njit(**_OPTS)
+def _jdot_qd_rows(links, q, qd, out, lo, hi):
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        _kinematics(links, q[b], work, False, pose)
+        _jdot_qd(work, qd[b], out[b])
 
 
 @_batch_driver("jdot_qd_batch")
@@ -1281,13 +1287,54 @@ def _check4(a, b, c, d):
     return 0
 
 
+@njit(_SIG["dynamics_one"], **_OPTS)
+def inverse_dynamics_one(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out):
+    if not _shapes_ok(links.shape[0], q, qd, qdd, gravity) or wrench.shape[0] != 6:
+        return -1
+    bad = _check4(q, qd, qdd, gravity)
+    if bad:
+        return bad
+    if has_wrench and not _all_finite(wrench):
+        return 6
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    _kinematics(links, q, work, True, pose)
+    _rnea(links, work, qd, qdd, gravity, wrench, has_wrench, friction, out)
+    if not _all_finite(out):
+        return OVERFLOW
+    return 0
+
+
 @njit(**_OPTS)
-def _mass_matrix_rows(links, q, out, lo, hi):
+def _inverse_dynamics_rows(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))
     for b in range(lo, hi):
         _kinematics(links, q[b], work, True, pose)
-        _mass_matrix(links, work, out[b])
+        _rnea(links, work, qd[b], qdd[b], gravity, wrench[b if has_wrench else 0], has_wrench, friction, out[b])
+
+
+@_batch_driver("dynamics_batch")
+def inverse_dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, threads):
+    """``wrench`` has shape (B, 6) (broadcast by the caller) or is ignored."""
+    bad = _check4(q, qd, qdd, gravity)
+    if bad:
+        return bad
+    if has_wrench and not _all_finite(wrench):
+        return 6
+    size = q.shape[0]
+    chunks = _chunks(size, _MIN_DYNAMICS, threads)
+    if chunks == 1:
+        _inverse_dynamics_rows(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, 0, size)
+    else:
+        for c in prange(chunks):
+            _inverse_dynamics_rows(
+                links, q, qd, qdd, gravity, wrench, has_wrench, friction, out,
+                c * size // chunks, (c + 1) * size // chunks,
+            )  # fmt: skip
+    if not _all_finite(out):
+        return OVERFLOW
+    return 0
 
 
 @njit(_SIG["mass_matrix_one"], **_OPTS)
@@ -1296,10 +1343,22 @@ def mass_matrix_one(links, q, out):
         return -1
     if not _all_finite(q):
         return 2
-    _mass_matrix_rows(links, _one_row(q), out.reshape((1, out.shape[0], out.shape[1])), 0, 1)
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    _kinematics(links, q, work, True, pose)
+    _mass_matrix(links, work, out)
     if not _all_finite(out):
         return OVERFLOW
     return 0
+
+
+@njit(**_OPTS)
+def _mass_matrix_rows(links, q, out, lo, hi):
+    work = np.empty((links.shape[0], WORK_WIDTH))
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        _kinematics(links, q[b], work, True, pose)
+        _mass_matrix(links, work, out[b])
 
 
 @_batch_driver("mass_matrix_batch")
@@ -1318,58 +1377,48 @@ def mass_matrix_batch(links, q, out, threads):
     return 0
 
 
-@njit(**_OPTS)
-def _dynamics_rows(links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out, lo, hi):
-    """Inverse dynamics (``x = qdd``) or, if ``forward``, forward dynamics (``x = tau``) of states lo..hi."""
-    n = links.shape[0]
-    if forward:
-        work, square, vecs = new_work(n)
-    else:
-        work, square, vecs = np.empty((n, WORK_WIDTH)), np.empty((0, 0)), np.empty((0, 0))
-    pose = np.empty((3, 4))
-    for b in range(lo, hi):
-        w = wrench[b if has_wrench else 0]
-        if forward:
-            _forward_dynamics(
-                links, q[b], qd[b], x[b], gravity, w, has_wrench, friction, work, square, vecs, pose, out[b]
-            )
-        else:
-            _kinematics(links, q[b], work, True, pose)
-            _rnea(links, work, qd[b], x[b], gravity, w, has_wrench, friction, out[b])
-
-
-@njit(**_OPTS)
-def _dynamics_one(links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out):
-    if not _shapes_ok(links.shape[0], q, qd, x, gravity) or wrench.shape[0] != 6:
+@njit(_SIG["dynamics_one"], **_OPTS)
+def forward_dynamics_one(links, q, qd, tau, gravity, wrench, has_wrench, friction, out):
+    if not _shapes_ok(links.shape[0], q, qd, tau, gravity) or wrench.shape[0] != 6:
         return -1
-    bad = _check4(q, qd, x, gravity)
+    bad = _check4(q, qd, tau, gravity)
     if bad:
         return bad
     if has_wrench and not _all_finite(wrench):
         return 6
-    _dynamics_rows(
-        links, _one_row(q), _one_row(qd), _one_row(x), gravity, _one_row(wrench), has_wrench, friction, forward,
-        _one_row(out), 0, 1,
-    )  # fmt: skip
+    work, square, vecs = new_work(links.shape[0])
+    pose = np.empty((3, 4))
+    _forward_dynamics(links, q, qd, tau, gravity, wrench, has_wrench, friction, work, square, vecs, pose, out)
     if not _all_finite(out):
         return OVERFLOW
     return 0
 
 
-@njit(_SIG["dynamics_one"], **_OPTS)
-def inverse_dynamics_one(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out):
-    return _dynamics_one(links, q, qd, qdd, gravity, wrench, has_wrench, friction, False, out)
-
-
-@njit(_SIG["dynamics_one"], **_OPTS)
-def forward_dynamics_one(links, q, qd, tau, gravity, wrench, has_wrench, friction, out):
-    return _dynamics_one(links, q, qd, tau, gravity, wrench, has_wrench, friction, True, out)
+@njit(**_OPTS)
+def _forward_dynamics_rows(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, lo, hi):
+    work, square, vecs = new_work(links.shape[0])
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        _forward_dynamics(
+            links,
+            q[b],
+            qd[b],
+            tau[b],
+            gravity,
+            wrench[b if has_wrench else 0],
+            has_wrench,
+            friction,
+            work,
+            square,
+            vecs,
+            pose,
+            out[b],
+        )
 
 
 @_batch_driver("dynamics_batch")
-def _dynamics_batch(links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out, threads):
-    """``wrench`` has shape (B, 6) (broadcast by the caller) or is ignored."""
-    bad = _check4(q, qd, x, gravity)
+def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, threads):
+    bad = _check4(q, qd, tau, gravity)
     if bad:
         return bad
     if has_wrench and not _all_finite(wrench):
@@ -1377,37 +1426,16 @@ def _dynamics_batch(links, q, qd, x, gravity, wrench, has_wrench, friction, forw
     size = q.shape[0]
     chunks = _chunks(size, _MIN_DYNAMICS, threads)
     if chunks == 1:
-        _dynamics_rows(links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out, 0, size)
+        _forward_dynamics_rows(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, 0, size)
     else:
         for c in prange(chunks):
-            _dynamics_rows(
-                links, q, qd, x, gravity, wrench, has_wrench, friction, forward, out,
+            _forward_dynamics_rows(
+                links, q, qd, tau, gravity, wrench, has_wrench, friction, out,
                 c * size // chunks, (c + 1) * size // chunks,
             )  # fmt: skip
     if not _all_finite(out):
         return OVERFLOW
     return 0
-
-
-def inverse_dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out):
-    """Inverse dynamics of a stack (:func:`_dynamics_batch`); ``wrench`` (B, 6) or ignored."""
-    return _dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, friction, False, out)
-
-
-def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, friction, out):
-    """Forward dynamics of a stack (:func:`_dynamics_batch`); ``wrench`` (B, 6) or ignored."""
-    return _dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, friction, True, out)
-
-
-@njit(**_OPTS)
-def _twist_control_rows(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma, lo, hi):
-    work, _, vecs = new_work(links.shape[0])
-    pose = np.empty((3, 4))
-    svd = np.empty((SVD_ROWS, 6))
-    for b in range(lo, hi):
-        sigma[b] = _twist_control(
-            links, q[b], qd[b], twist_rate[b], twist_gain, gravity, friction, damping, work, vecs, pose, svd, tau[b]
-        )
 
 
 @njit(_SIG["twist_control_one"], **_OPTS)
@@ -1422,11 +1450,24 @@ def twist_control_one(links, q, qd, twist_rate, twist_gain, gravity, friction, d
     bad = _check4(q, qd, twist_rate, gravity)
     if bad:
         return bad
-    _twist_control_rows(
-        links, _one_row(q), _one_row(qd), _one_row(twist_rate), twist_gain, gravity, friction, damping,
-        _one_row(tau), sigma, 0, 1,
-    )  # fmt: skip
+    work, _, vecs = new_work(links.shape[0])
+    pose = np.empty((3, 4))
+    svd = np.empty((SVD_ROWS, 6))
+    sigma[0] = _twist_control(
+        links, q, qd, twist_rate, twist_gain, gravity, friction, damping, work, vecs, pose, svd, tau
+    )
     return 0
+
+
+@njit(**_OPTS)
+def _twist_control_rows(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma, lo, hi):
+    work, _, vecs = new_work(links.shape[0])
+    pose = np.empty((3, 4))
+    svd = np.empty((SVD_ROWS, 6))
+    for b in range(lo, hi):
+        sigma[b] = _twist_control(
+            links, q[b], qd[b], twist_rate[b], twist_gain, gravity, friction, damping, work, vecs, pose, svd, tau[b]
+        )
 
 
 @_batch_driver("twist_control_batch")
@@ -1447,14 +1488,6 @@ def twist_control_batch(links, q, qd, twist_rate, twist_gain, gravity, friction,
     return 0
 
 
-@njit(**_OPTS)
-def _rk4_rows(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out, lo, hi):
-    work, square, vecs = new_work(links.shape[0])
-    pose = np.empty((3, 4))
-    for b in range(lo, hi):
-        _rk4(links, q[b], qd[b], tau[b], dt, substeps, gravity, friction, work, square, vecs, pose, q_out[b], qd_out[b])
-
-
 @njit(_SIG["rk4_one"], **_OPTS)
 def rk4_one(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out):
     if not _shapes_ok(links.shape[0], q, qd, tau, gravity) or not (dt > 0.0 and math.isfinite(dt)) or substeps < 1:
@@ -1462,13 +1495,20 @@ def rk4_one(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out):
     bad = _check4(q, qd, tau, gravity)
     if bad:
         return bad
-    _rk4_rows(
-        links, _one_row(q), _one_row(qd), _one_row(tau), gravity, dt, substeps, friction, _one_row(q_out),
-        _one_row(qd_out), 0, 1,
-    )  # fmt: skip
+    work, square, vecs = new_work(links.shape[0])
+    pose = np.empty((3, 4))
+    _rk4(links, q, qd, tau, dt, substeps, gravity, friction, work, square, vecs, pose, q_out, qd_out)
     if not (_all_finite(q_out) and _all_finite(qd_out)):
         return OVERFLOW
     return 0
+
+
+@njit(**_OPTS)
+def _rk4_rows(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out, lo, hi):
+    work, square, vecs = new_work(links.shape[0])
+    pose = np.empty((3, 4))
+    for b in range(lo, hi):
+        _rk4(links, q[b], qd[b], tau[b], dt, substeps, gravity, friction, work, square, vecs, pose, q_out[b], qd_out[b])
 
 
 @_batch_driver("rk4_batch")

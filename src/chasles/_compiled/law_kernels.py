@@ -290,7 +290,7 @@ def law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch,
     return 0
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _commanded_rate(law, t, links, home, qd, work, pose, scratch, rate):
     """The law's ``dV*/dt`` into ``rate`` (after the kinematics); False if ``t`` is before the previous step's."""
     n = links.shape[0]
@@ -314,7 +314,7 @@ def _commanded_rate(law, t, links, home, qd, work, pose, scratch, rate):
     return True
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _null_and_rows(law, q, qd, qdd0, rows):
     """The null-space acceleration ``qdd0`` and the task ``rows`` (rows of the identity) of a reduced task."""
     n = q.shape[0]
@@ -340,7 +340,7 @@ def _null_and_rows(law, q, qd, qdd0, rows):
         rows[r, int(law[ROWS + r])] = 1.0
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _integral_after_step(law, t, tau):
     """The integral law's state after a step: its time, and frozen if a torque exceeded its limit."""
     n = tau.shape[0]
@@ -357,7 +357,7 @@ def _integral_after_step(law, t, tau):
         law[WINDUP] += 1.0
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)
 def _count_step(diag, sigma):
     """Count a step taken at ``sigma`` (the smallest singular value) into ``diag``."""
     diag[D_STEPS] += 1.0
@@ -383,26 +383,29 @@ _A2 = float64[:, ::1]
 _jit_cache.announce_if_cold(_progress.py_func, "the control step of the twist laws", LAW_SECONDS, whole_module=True)
 
 
-@njit(int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1), **_OPTS)
-def law_step_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - compiled
-    """:func:`law_step` on one state with fresh scratch; 0, :data:`SINGULAR`, the 1-based
-    position of a non-finite ``q`` (1) or ``qd`` (2), or -1 on a wrong shape or a non-finite ``t``."""
-    n = links.shape[0]
-    if (
-        q.shape[0] != n
-        or qd.shape[0] != n
-        or tau.shape[0] != n
-        or law.shape[0] < _at(LAW_WIDTH, n)
-        or diag.shape[0] < DIAG_WIDTH
-        or home.shape[0] != 4
-        or home.shape[1] != 4
-        or not math.isfinite(t)
-    ):
+@njit(inline="always", **_OPTS)
+def _check_call(n, t, q, qd, tau, diag):
+    """A compiled step's checks of its call: -1 on a wrong shape or a non-finite ``t``, the 1-based position of
+    a non-finite ``q`` (1) or ``qd`` (2), else 0."""
+    if q.shape[0] != n or qd.shape[0] != n or tau.shape[0] != n or diag.shape[0] < DIAG_WIDTH or not math.isfinite(t):
         return -1
     if not _all_finite(q):
         return 1
     if not _all_finite(qd):
         return 2
+    return 0
+
+
+@njit(int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1), **_OPTS)
+def law_step_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - compiled
+    """:func:`law_step` on one state with fresh scratch; 0, :data:`SINGULAR`, the 1-based
+    position of a non-finite ``q`` (1) or ``qd`` (2), or -1 on a wrong shape or a non-finite ``t``."""
+    n = links.shape[0]
+    if law.shape[0] < _at(LAW_WIDTH, n) or home.shape[0] != 4 or home.shape[1] != 4:
+        return -1
+    bad = _check_call(n, t, q, qd, tau, diag)
+    if bad:
+        return bad
     work, square, vecs = new_work(n)
     pose = np.empty((3, 4))
     svd = np.empty((SVD_ROWS, 6))
