@@ -56,6 +56,14 @@ The format (every key, with its default)::
 
 The tolerances decide a run's verdict (:mod:`chasles.verdict`).
 
+Every number is checked where it is parsed against its range and its cap
+(:mod:`chasles.caps`: a path's rate, speed and acceleration, distances,
+durations, the control rate, gains, payload, friction scale, noise), and a
+path's motion against the builder's own bounds from the tool's start pose
+(:attr:`PathKind.bound`), so that nothing the parser accepts overflows or is
+refused later: ``rate = 1e300`` is ``path.rate = 1e+300: expected a positive
+number between 1e-09 and 1000``, before any work.
+
 Extending: a new path kind is one :class:`PathKind` in :data:`PATH_KINDS`
 (its fields and its builder); a new law one entry of
 :data:`chasles.laws.LAWS`; a new robot, plant or simulation key one
