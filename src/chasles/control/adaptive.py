@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import se3
 from .._compiled import adaptive_layout as ak
+from .._compiled.layout import at
 from ..algorithms import dynamics
 from ..errors import ArgumentError
 from ..model.inertia import SpatialInertia, inertia_from_parameters, parameters_from_inertia
@@ -554,9 +555,10 @@ class AdaptiveScrewTrackingController(TaskLaw):
             law[o_lim : o_lim + n] = self.torque_limits
         for b, body in enumerate(self._bodies):
             ob = o_bodies + ak.BODY_WIDTH * b
-            law[ob : ob + 4] = body.start, body.length, body.low, body.total
-            law[ob + 4 : ob + 104] = body.gamma.ravel()
-            law[ob + 104 : ob + 204] = body.L.ravel()
+            law[ob + ak.B_START], law[ob + ak.B_LENGTH] = body.start, body.length
+            law[ob + ak.B_LOW], law[ob + ak.B_TOTAL] = body.low, body.total
+            law[ob + ak.B_GAMMA : ob + ak.B_GAMMA + 100] = body.gamma.ravel()
+            law[ob + ak.B_L : ob + ak.B_L + 100] = body.L.ravel()
         law[o_theta : o_theta + m] = self._theta0
         self._path_python = self._pack_path(law)
         self._pack_null(law, slice(o_rest, o_rest + n), slice(o_plo, o_plo + n), slice(o_phi, o_phi + n))
@@ -1142,7 +1144,8 @@ class IntegralScrewTrackingController(ScrewTrackingController):
             law[lk.Z_BOUND : lk.Z_BOUND + 6] = self.integral_limit / self.ki
             if self.torque_limits is not None:
                 law[lk.LIMIT_TORQUE] = 1.0
-                law[lk.JOINTS + 2 * n : lk.JOINTS + 3 * n] = self.torque_limits
+                limits = at(lk.TORQUE_LIMITS, n)
+                law[limits : limits + n] = self.torque_limits
         self._z_slot = slice(lk.INTEGRAL, lk.INTEGRAL + 6)
         self._windup_slot = lk.WINDUP
         return update

@@ -48,6 +48,7 @@ import numpy as np
 
 from .. import se3
 from .._compiled import api as fast
+from .._compiled.layout import at
 from ..algorithms import dynamics, geometry
 from ..algorithms.geometry import SINGULAR_THRESHOLD
 from ..algorithms.task import INVERSES, TASK_COMPONENTS, TASKS, start_velocity, task_map, task_rows
@@ -524,7 +525,8 @@ class TwistLaw(TaskLaw):
 
         n = self._n
         q, qd = self._state(q, qd)
-        self._law[lk.JOINTS + n : lk.JOINTS + 2 * n] = self._qdd0(t, q, qd)
+        qdd0 = at(lk.QDD0, n)
+        self._law[qdd0 : qdd0 + n] = self._qdd0(t, q, qd)
 
     def _update_rate_and_null(self, t, q, qd) -> None:
         self._rate_update(t, q, qd)
