@@ -34,22 +34,23 @@ __all__ = [
     "Q0",
     "QINF",
     "Ad",
+    "ad",
     "Ad_inv",
     "Ad_inv_T",
-    "Qp",
-    "ad",
-    "bracket",
     "as_float",
     "as_real",
     "as_real_array",
+    "bracket",
     "check_pose",
     "check_screw",
     "check_single_pose",
+    "check_vector3",
     "exp",
     "hat",
     "inverse",
     "log",
     "pitch",
+    "Qp",
     "screw",
     "skew",
     "translation",
@@ -234,7 +235,24 @@ def check_screw(s, name: str = "s") -> np.ndarray:
 
 
 def check_vector3(x, name: str = "x") -> np.ndarray:
-    """Return ``x`` as a float array of shape ``(..., 3)`` or raise ``ValueError``."""
+    """Return ``x`` as a float array of shape ``(..., 3)``, finite, or raise.
+
+    Parameters
+    ----------
+    x : array_like, shape (..., 3)
+        A 3-vector or a stack of them.
+    name : str, optional
+        The argument's name, for the message.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+
+    Raises
+    ------
+    ArgumentError
+        For another shape or a non-finite entry.
+    """
     a = _as_array(x, name)
     if a.ndim == 0 or a.shape[-1] != 3:
         raise ArgumentError(f"{name} must have shape (..., 3), got shape {a.shape}")

@@ -31,10 +31,11 @@ from ..errors import ArgumentError, NonfiniteResultError
 
 __all__ = [
     "PARAMETER_NAMES",
-    "SpatialInertia",
     "check_inertia_matrix",
+    "check_rotational_inertia",
     "inertia_from_parameters",
     "parameters_from_inertia",
+    "SpatialInertia",
 ]
 
 # Relative tolerance of the physical-consistency checks (symmetry, positive

@@ -59,7 +59,14 @@ from ..errors import ArgumentError, ArgumentTypeError, URDFError
 from .inertia import SpatialInertia
 from .robot import SerialRobot
 
-__all__ = ["load_urdf", "rotation_to_rpy", "rpy_to_rotation", "to_urdf"]
+__all__ = [
+    "load_urdf",
+    "rotation_to_rpy",
+    "rpy_to_rotation",
+    "to_urdf",
+    "visual_elements",
+    "VisualElement",
+]
 
 #: URDF joint types and how chasles treats them.
 _MOVABLE = ("revolute", "continuous", "prismatic")

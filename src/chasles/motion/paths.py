@@ -236,18 +236,12 @@ def _pose(g, name="start_pose"):
     return se3.check_single_pose(g, name)
 
 
-# The largest rate, speed and acceleration accepted (see chasles.caps for why).
-MAX_RATE = PATH_MAX_RATE
-MAX_SPEED = PATH_MAX_SPEED
-MAX_ACCELERATION = PATH_MAX_ACCELERATION
-
-
 def _positive(x, name, limit=None, unit=""):
     x = se3.as_real(x, name)
     if not np.isfinite(x) or x == 0.0:
         raise ArgumentError(f"{name} must be finite and non-zero, got {x!r}")
     if limit is not None and abs(x) > limit:
-        raise ArgumentError(f"{name} = {x!r} {unit} is beyond the bound {limit:g} {unit} (chasles.paths.MAX_*)")
+        raise ArgumentError(f"{name} = {x!r} {unit} is beyond the bound {limit:g} {unit} (chasles.caps.PATH_MAX_*)")
     return x
 
 
@@ -262,13 +256,13 @@ def _scaled_norm(x) -> float:
 
 def _bounded_twist(s, name):
     # A component beyond the bound is refused without squaring it (1e300 would overflow).
-    big = np.max(np.abs(s[:3])) > MAX_RATE or np.max(np.abs(s[3:])) > MAX_SPEED
+    big = np.max(np.abs(s[:3])) > PATH_MAX_RATE or np.max(np.abs(s[3:])) > PATH_MAX_SPEED
     norm = _scaled_norm if big else np.linalg.norm
     w, v = float(norm(s[:3])), float(norm(s[3:]))
-    if big or w > MAX_RATE or v > MAX_SPEED:
+    if big or w > PATH_MAX_RATE or v > PATH_MAX_SPEED:
         raise ArgumentError(
             f"{name} turns at {w:.6g} rad/s and moves at {v:.6g} m/s, beyond the bounds "
-            f"{MAX_RATE:g} rad/s and {MAX_SPEED:g} m/s (chasles.paths.MAX_RATE, MAX_SPEED)"
+            f"{PATH_MAX_RATE:g} rad/s and {PATH_MAX_SPEED:g} m/s (chasles.caps.PATH_MAX_RATE, PATH_MAX_SPEED)"
         )
 
 
@@ -311,7 +305,7 @@ def line(start_pose, *, direction, speed: float) -> ScrewPath:
     ScrewPath
         The line, ``kind == "line"``, timing ``"constant"``.
     """
-    s = _positive(speed, "speed", MAX_SPEED, "m/s") * se3.translation(direction)
+    s = _positive(speed, "speed", PATH_MAX_SPEED, "m/s") * se3.translation(direction)
     return ScrewPath(
         _pose(start_pose), s, "line", params={"direction": np.asarray(direction, float).tolist(), "speed": float(speed)}
     )
@@ -338,7 +332,7 @@ def circle(start_pose, *, axis, centre, rate: float) -> ScrewPath:
     """
     if se3.check_vector3(centre, "centre").shape != (3,):
         raise ArgumentError(f"centre must have shape (3,), got {np.shape(centre)}")
-    s = _positive(rate, "rate", MAX_RATE, "rad/s") * se3.screw(axis, centre, 0.0)
+    s = _positive(rate, "rate", PATH_MAX_RATE, "rad/s") * se3.screw(axis, centre, 0.0)
     _bounded_twist(s, "the circle")
     return ScrewPath(
         _pose(start_pose),
@@ -376,7 +370,7 @@ def helix(start_pose, *, axis, point, pitch: float, rate: float) -> ScrewPath:
     p = se3.as_real(pitch, "pitch")
     if not np.isfinite(p):
         raise ArgumentError(f"pitch must be finite (use line() for a translation), got {pitch!r}")
-    s = _positive(rate, "rate", MAX_RATE, "rad/s") * se3.screw(axis, point, p)
+    s = _positive(rate, "rate", PATH_MAX_RATE, "rad/s") * se3.screw(axis, point, p)
     _bounded_twist(s, "the helix")
     return ScrewPath(
         _pose(start_pose),
@@ -415,7 +409,7 @@ def accelerating(start_pose, twist, acceleration: float) -> ScrewPath:
     s = se3.check_screw(twist, "twist")
     if s.shape != (6,) or not np.any(s):
         raise ArgumentError(f"twist must be a non-zero (6,) screw, got {s.tolist()}")
-    a = _positive(acceleration, "acceleration", MAX_ACCELERATION, "1/s^2")
+    a = _positive(acceleration, "acceleration", PATH_MAX_ACCELERATION, "1/s^2")
     return ScrewPath(
         _pose(start_pose),
         s,

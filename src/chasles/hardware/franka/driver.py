@@ -65,27 +65,29 @@ from ..._compiled import api as fast  # noqa: F401
 from ...errors import ArgumentError, ArgumentTypeError
 from ...model.robot import SerialRobot
 from .arm import _PylibfrankaArm
-from .limits import CYCLE, RATE_MARGIN, SafetyLimits  # noqa: F401
+from .limits import CYCLE, RATE_MARGIN, SafetyLimits
 from .loop import ControlLoop, Plan
 from .model_check import ModelCheck, ModelMismatchError, check_model, reported_offsets
 from .ramp import ramp_in
-from .rehearsal import PLANT_COULOMB_VELOCITY, _PlantArm  # noqa: F401
+from .rehearsal import PLANT_COULOMB_VELOCITY, _PlantArm
 from .result import FRANKA_STATUSES, FrankaResult
 from .session import run_session
 from .startup import JointMove, StartupError, check_start, plan_move
 
 __all__ = [
+    "CYCLE",
     "FRANKA_STATUSES",
-    "FrankaResult",
+    "PLANT_COULOMB_VELOCITY",
     "RATE_MARGIN",
+    "check_model",
+    "drive",
+    "FrankaResult",
     "JointMove",
     "ModelCheck",
     "ModelMismatchError",
+    "ramp_in",
     "SafetyLimits",
     "StartupError",
-    "check_model",
-    "drive",
-    "ramp_in",
 ]
 
 

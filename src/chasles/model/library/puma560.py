@@ -14,7 +14,12 @@ import numpy as np
 from ..robot import SerialRobot
 from ._dh import DHLink, dh_to_poe, link_inertia
 
-__all__ = ["puma560", "puma560_akb"]
+__all__ = [
+    "COULOMB_VELOCITY",
+    "PEDESTAL",
+    "puma560",
+    "puma560_akb",
+]
 
 _DEG = np.pi / 180.0
 _INCH = 0.0254

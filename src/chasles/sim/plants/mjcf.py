@@ -61,7 +61,13 @@ from ...errors import ArgumentError, ArgumentTypeError
 from ...model.inertia import SpatialInertia
 from ...model.robot import SerialRobot
 
-__all__ = ["FRICTION_SOLIMP", "INTEGRATORS", "MUJOCO_MIN_INERTIA", "mjcf_from_robot"]
+__all__ = [
+    "FRICTION_SOLIMP",
+    "INTEGRATORS",
+    "MUJOCO_MIN_INERTIA",
+    "canonical_integrator",
+    "mjcf_from_robot",
+]
 
 #: MuJoCo's integrators, as spelled in MJCF (``<option integrator=...>``).
 INTEGRATORS = ("RK4", "implicit", "implicitfast", "Euler")
