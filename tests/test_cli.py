@@ -80,7 +80,7 @@ def test_demo_numbers_are_the_library_metrics(demo_dir):
     out, _ = demo_dir
     from importlib import resources
 
-    text = resources.files("chasles").joinpath("scenarios/demo.toml").read_text()
+    text = resources.files("chasles").joinpath("scenario/data/demo.toml").read_text()
     runs = run_scenario(parse_scenario(text))
     stored = json.loads((out / "metrics.json").read_text())["runs"]
     assert [r["label"] for r in stored] == [r.label for r in runs]
