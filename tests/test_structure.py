@@ -7,6 +7,7 @@ repeated code) are checked by running it in CI.
 
 from __future__ import annotations
 
+import ast
 import importlib
 import importlib.util
 import subprocess
@@ -106,3 +107,39 @@ def test_import_chasles_stays_light():
     code = "import sys, chasles; print(sorted(m for m in ('numba', 'scipy', 'matplotlib', 'mujoco') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def _public_definitions(tree):
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef | ast.ClassDef) and not node.name.startswith("_"):
+            yield node.name
+        elif isinstance(node, ast.Assign):
+            for target in node.targets:
+                if isinstance(target, ast.Name) and target.id.isupper() and not target.id.startswith("_"):
+                    yield target.id
+
+
+def _declared_all(tree):
+    names = None
+    for node in tree.body:
+        if isinstance(node, ast.Assign | ast.AnnAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+                names = set(ast.literal_eval(node.value))
+        elif isinstance(node, ast.AugAssign) and isinstance(node.target, ast.Name) and node.target.id == "__all__":
+            names |= set(ast.literal_eval(node.value))
+    return names
+
+
+def test_every_public_module_lists_its_public_names_in_all():
+    missing = {}
+    for name, path in structure.modules().items():
+        if any(part.startswith("_") for part in name.split(".")[1:]) or name in ("chasles.cli",):
+            continue  # private modules; the command line's functions are its subcommands
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        defined = list(_public_definitions(tree))
+        declared = _declared_all(tree)
+        left = [d for d in defined if declared is None or d not in declared]
+        if left:
+            missing[name] = left
+    assert missing == {}

@@ -34,7 +34,6 @@ from . import laws
 __all__ = [
     "MUJOCO_STEP",
     "PLANT_STEP",
-    "Prepared",
     "build_controller",
     "build_path",
     "build_plant",
@@ -43,8 +42,12 @@ __all__ = [
     "finish",
     "initial_velocity",
     "law_path",
+    "locked",
     "prepare",
+    "Prepared",
+    "program_summary",
     "substeps",
+    "task_summary",
     "with_friction",
 ]
 

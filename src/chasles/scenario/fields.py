@@ -34,13 +34,14 @@ from ..errors import ScenarioError
 
 __all__ = [
     "REQUIRED",
-    "Field",
-    "Invalid",
+    "boolean",
     "check_table",
     "choice",
     "fail",
+    "Field",
     "file_path",
     "integer",
+    "Invalid",
     "number",
     "resolve_files",
     "show",

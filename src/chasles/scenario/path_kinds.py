@@ -23,6 +23,12 @@ from ..caps import (
 )
 from .fields import REQUIRED, Field, Invalid, choice, file_path, number, string, vector
 
+__all__ = [
+    "PATH_KINDS",
+    "SEGMENT_FIELDS",
+    "PathKind",
+]
+
 
 # ------------------------------------------------------------------ path kinds
 @dataclass(frozen=True)

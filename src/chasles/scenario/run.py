@@ -5,6 +5,10 @@ from __future__ import annotations
 from .load import Scenario
 from .spec import Run
 
+__all__ = [
+    "run_scenario",
+]
+
 
 # ------------------------------------------------------------------ running
 def run_scenario(scenario: Scenario, progress=None, precheck: bool = False) -> list[Run]:

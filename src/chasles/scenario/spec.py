@@ -12,6 +12,18 @@ from pathlib import Path
 from ..caps import SCENARIO_MAX_STEPS
 from ..sim.verdict import Tolerance
 
+__all__ = [
+    "FRICTION",
+    "MAX_STEPS",
+    "ControllerSpec",
+    "PathSpec",
+    "PlantSpec",
+    "RobotSpec",
+    "Run",
+    "RunSpec",
+    "SimulationSpec",
+]
+
 #: Values of ``robot.friction``: what friction the model (and the plant built from it) keeps.
 FRICTION = ("full", "viscous", "none")
 #: Default cap on the control steps of one run (:data:`chasles.caps.SCENARIO_MAX_STEPS`).

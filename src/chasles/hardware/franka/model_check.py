@@ -18,7 +18,14 @@ from ..._compiled import api as fast
 from ...errors import ArgumentError, ChaslesError
 from ...model.robot import SerialRobot
 
-__all__ = ["ModelCheck", "ModelMismatchError", "check_model", "pose_from_column_major", "reported_offsets"]
+__all__ = [
+    "PROBE_SPEED",
+    "check_model",
+    "ModelCheck",
+    "ModelMismatchError",
+    "pose_from_column_major",
+    "reported_offsets",
+]
 
 #: franka-sim reports ``link7`` as ``O_T_EE``; the flange is 0.107 m along its z.
 _FLANGE_FROM_LINK7 = 0.107

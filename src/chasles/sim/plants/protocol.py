@@ -8,7 +8,10 @@ import numpy as np
 
 from ...errors import ArgumentError
 
-__all__ = ["Plant"]
+__all__ = [
+    "checked_state",
+    "Plant",
+]
 
 
 @runtime_checkable
@@ -66,7 +69,19 @@ class Plant(Protocol):
 
 
 def checked_state(robot, q, qd) -> tuple[np.ndarray, np.ndarray]:
-    """``(q, qd)`` as float arrays of shape ``(n,)``, finite (the check of every plant's ``reset``)."""
+    """``(q, qd)`` as float arrays of shape ``(n,)``, finite (the check of every plant's ``reset``).
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The plant's robot (``n`` joints).
+    q, qd : array_like, shape (n,)
+        Joint positions (rad or m) and velocities (rad/s or m/s).
+
+    Returns
+    -------
+    q, qd : numpy.ndarray, shape (n,)
+    """
     q = robot.check_configuration(q)
     qd = robot.check_configuration(qd, "qd")
     if q.shape != (robot.n,) or qd.shape != (robot.n,):

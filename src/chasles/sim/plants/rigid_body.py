@@ -12,7 +12,14 @@ from ...errors import ArgumentError, ArgumentTypeError
 from ...model.robot import SerialRobot
 from .protocol import Plant, checked_state
 
-__all__ = ["AUTO_STEP_RATE", "INTEGRATORS", "RK4_STABILITY", "RigidBodyPlant", "rk4_substeps"]
+__all__ = [
+    "AUTO_STEP_RATE",
+    "INTEGRATORS",
+    "RK4_STABILITY",
+    "check_substeps",
+    "RigidBodyPlant",
+    "rk4_substeps",
+]
 
 #: ``"rk4"``: classical fixed-step Runge-Kutta with ``substeps`` steps per
 #: ``advance``; the others are :func:`scipy.integrate.solve_ivp` methods with
@@ -68,7 +75,18 @@ def _unstable_step_message(who: str, rate: float, period: float, steps: int) -> 
 
 
 def check_substeps(substeps) -> int | str:
-    """``substeps`` as a positive ``int``, or ``"auto"``; refused otherwise, naming it."""
+    """``substeps`` as a positive ``int``, or ``"auto"``; refused otherwise, naming it.
+
+    Parameters
+    ----------
+    substeps : int or "auto"
+        RK4 steps per ``advance``, or ``"auto"`` (the fewest that are stable for the joint friction).
+
+    Returns
+    -------
+    int or str
+        ``substeps`` as an ``int``, or ``"auto"``.
+    """
     if substeps != "auto" and (isinstance(substeps, bool | str) or int(substeps) != substeps or substeps < 1):
         raise ArgumentError(f"substeps must be a positive integer or 'auto', got {substeps!r}")
     return substeps if substeps == "auto" else int(substeps)
