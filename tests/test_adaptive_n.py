@@ -294,6 +294,7 @@ def test_panda_on_mujoco_unknown_payload_offset_removed():
     """Panda, 2 kg the model does not know, helix of examples/panda_helix.toml, 6 s at 1 kHz on MuJoCo."""
     pytest.importorskip("mujoco")
     from chasles.sim.plants import mujoco as mujoco_plants
+
     robot, q0, mass = panda(), panda_q0(), 2.0
     path = helix(robot, q0)
     plant = mujoco_plants.MujocoPlant(models.with_payload(robot, mass, COM), timestep=1e-3, substeps=4)

@@ -104,7 +104,9 @@ def test_the_simulate_function_is_not_shadowed_by_its_module():
 
 
 def test_import_chasles_stays_light():
-    code = "import sys, chasles; print(sorted(m for m in ('numba', 'scipy', 'matplotlib', 'mujoco') if m in sys.modules))"
+    code = (
+        "import sys, chasles; print(sorted(m for m in ('numba', 'scipy', 'matplotlib', 'mujoco') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
 
