@@ -279,6 +279,12 @@ def _figure(name: str):
     return Figure(figsize=FIGURE_SIZES[name], dpi=DPI)
 
 
+def _runs_figure(runs, name: str):
+    """``runs`` through :func:`as_runs`, a colour per run and the empty figure ``name``."""
+    runs = as_runs(runs)
+    return runs, _colours(len(runs)), _figure(name)
+
+
 def _save(fig, out_path):
     """Save ``fig`` as PNG at :data:`DPI` to a file name or a binary file object; return what was given."""
     target = out_path
@@ -537,9 +543,7 @@ def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=N
     -------
     pathlib.Path or the file object given
     """
-    runs = as_runs(runs)
-    colours = _colours(len(runs))
-    fig = _figure("path")
+    runs, colours, fig = _runs_figure(runs, "path")
     whole = fig.add_subplot(1, 2, 1, projection="3d")
     close = fig.add_subplot(1, 2, 2, projection="3d")
     for ax in (whole, close):
@@ -719,9 +723,7 @@ def errors_figure(runs, out_path):
     -------
     pathlib.Path or the file object given
     """
-    runs = as_runs(runs)
-    colours = _colours(len(runs))
-    fig = _figure("errors")
+    runs, colours, fig = _runs_figure(runs, "errors")
     axes = fig.subplots(3, 1, sharex=True)
     rows = [
         ("Twist error", r"$|V - V_d|$ (rad/s, m/s)", lambda r: metrics.twist_error(r.result, r.path)),
