@@ -100,6 +100,18 @@ def first_stop(monitors, cycle: Cycle) -> Stop | None:
     return None
 
 
+def _first_over(status: str, values: np.ndarray, limits: np.ndarray, text: str) -> Stop | None:
+    """The stop ``status`` at the first joint whose ``|value|`` exceeds its limit, or ``None``.
+
+    ``text`` is formatted with ``j`` (the joint, from 1), ``value`` and ``limit``.
+    """
+    over = np.flatnonzero(np.abs(values) > limits)
+    if len(over):
+        j = int(over[0])
+        return Stop(status, text.format(j=j + 1, value=values[j], limit=limits[j]))
+    return None
+
+
 class Monitor(ABC):
     """One limit, checked every cycle."""
 
@@ -171,11 +183,9 @@ class JointVelocity(Monitor):
         self.vmax = vmax
 
     def check(self, c: Cycle) -> Stop | None:
-        fast_joint = np.flatnonzero(np.abs(c.qd) > self.vmax)
-        if len(fast_joint):
-            j = int(fast_joint[0])
-            return Stop("joint_velocity", f"joint {j + 1} at {c.qd[j]:.4f} rad/s exceeds {self.vmax[j]:.4f} rad/s")
-        return None
+        return _first_over(
+            "joint_velocity", c.qd, self.vmax, "joint {j} at {value:.4f} rad/s exceeds {limit:.4f} rad/s"
+        )
 
 
 class Workspace(Monitor):
@@ -254,11 +264,9 @@ class TorqueLimit(Monitor):
         self.limits = limits
 
     def check(self, c: Cycle) -> Stop | None:
-        over = np.flatnonzero(np.abs(c.law) > self.limits)
-        if len(over):
-            j = int(over[0])
-            return Stop("torque_limit", f"joint {j + 1} torque {c.law[j]:.3f} N m exceeds {self.limits[j]:.3f} N m")
-        return None
+        return _first_over(
+            "torque_limit", c.law, self.limits, "joint {j} torque {value:.3f} N m exceeds {limit:.3f} N m"
+        )
 
 
 class TorqueRate(Monitor):
