@@ -13,11 +13,12 @@ import numpy as np
 from .. import se3
 from .._compiled import api as fast
 from ..errors import ArgumentError
+from .paths import _Path
 
 __all__ = ["RockingPath"]
 
 
-class RockingPath:
+class RockingPath(_Path):
     """A persistently exciting reference for identification: ``exp(x1 s1) exp(x2 s2) g0``.
 
     ``x_i(t) = amplitude_i sin(2 pi frequency_i t)``: the tool rocks about two
@@ -60,65 +61,17 @@ class RockingPath:
         return a * sn, a * w * co, -a * w * w * sn
 
     def pose(self, t) -> np.ndarray:
-        """Desired pose at ``t`` (s); shape (4, 4).
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (4, 4)
-            ``g_d(t)``, translation in m.
-        """
         x, _, _ = self._x(float(t))
         return fast.exp(x[0] * self.screws[0]) @ fast.exp(x[1] * self.screws[1]) @ self.start_pose
 
     def poses(self, times) -> np.ndarray:
-        """Desired poses at ``times`` (s); shape (m, 4, 4).
-
-        Parameters
-        ----------
-        times : array_like, shape (m,)
-            Times, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (m, 4, 4)
-            ``g_d`` at each time.
-        """
         return np.array([self.pose(t) for t in np.asarray(times, dtype=float)])
 
     def twist(self, t) -> np.ndarray:
-        """Desired spatial twist ``dg_d/dt g_d^-1`` at ``t``; shape (6,).
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            ``(omega, v)``, rad/s and m/s.
-        """
         x, xd, _ = self._x(float(t))
         return xd[0] * self.screws[0] + xd[1] * (se3._Ad(fast.exp(x[0] * self.screws[0])) @ self.screws[1])
 
     def twist_rate(self, t) -> np.ndarray:
-        """Its time derivative at ``t``; shape (6,).
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            rad/s^2 and m/s^2.
-        """
         x, xd, xdd = self._x(float(t))
         s1, s2 = self.screws
         moved = se3._Ad(fast.exp(x[0] * s1)) @ s2  # d/dt moved = xd1 [s1, moved]

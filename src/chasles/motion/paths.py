@@ -54,8 +54,78 @@ def _check_time(t) -> float:
     return t
 
 
+class _Path:
+    """What every path answers (:class:`ScrewPath`, :class:`~chasles.motion.programs.SequencePath`,
+    :class:`~chasles.motion.excitation.RockingPath`): the desired tool motion in the base frame."""
+
+    def pose(self, t) -> np.ndarray:
+        """Desired tool pose ``g_d(t)``, shape (4, 4).
+
+        Parameters
+        ----------
+        t : float
+            Time, s (finite; a timed motion rests at its end points before its
+            start and after its end).
+
+        Returns
+        -------
+        numpy.ndarray, shape (4, 4)
+            ``g_d(t)``, base frame, translation in m.
+        """
+        raise NotImplementedError
+
+    def twist(self, t) -> np.ndarray:
+        """Desired spatial twist ``V_d(t) = dg_d/dt g_d^-1``, shape (6,).
+
+        Parameters
+        ----------
+        t : float
+            Time, s, as for :meth:`pose` (the twist is zero where a timed
+            motion rests).
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            ``(omega, v)`` in the base frame, rad/s and m/s.
+        """
+        raise NotImplementedError
+
+    def twist_rate(self, t) -> np.ndarray:
+        """``dV_d/dt``, shape (6,).
+
+        The time derivative of :meth:`twist`, in the base frame.
+
+        Parameters
+        ----------
+        t : float
+            Time, s, as for :meth:`pose`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            Rate of the desired spatial twist, rad/s^2 and m/s^2 (zero where a
+            timed motion rests).
+        """
+        raise NotImplementedError
+
+    def poses(self, times) -> np.ndarray:
+        """``g_d`` at each time, shape (m, 4, 4).
+
+        Parameters
+        ----------
+        times : array_like of float, shape (m,)
+            Times, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, 4, 4)
+            The desired tool poses, base frame, translation in m.
+        """
+        raise NotImplementedError
+
+
 @dataclass(frozen=True, eq=False)
-class ScrewPath:
+class ScrewPath(_Path):
     """``g_d(t) = exp(sigma(t) screw) start_pose``: a re-timed screw motion.
 
     Build with :func:`line`, :func:`circle`, :func:`helix`,
@@ -157,67 +227,16 @@ class ScrewPath:
 
     # ------------------------------------------------------------ the path
     def pose(self, t) -> np.ndarray:
-        """Desired tool pose ``g_d(t)``, shape (4, 4).
-
-        Parameters
-        ----------
-        t : float
-            Time, s (finite; before 0 and after ``duration`` a timed motion rests
-            at its end points).
-
-        Returns
-        -------
-        numpy.ndarray, shape (4, 4)
-            ``exp(sigma(t) screw) start_pose``, base frame, translation in m.
-        """
         sigma, _, _ = self.progress(t)
         return fast.exp(sigma * self.screw) @ self.start_pose
 
-    def twist(self, t) -> np.ndarray:
-        """Desired spatial twist ``V_d(t) = dsigma/dt * screw``, shape (6,).
-
-        Parameters
-        ----------
-        t : float
-            Time, s (finite; before 0 and after ``duration`` a timed motion rests
-            at its end points).
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            ``(omega, v)`` in the base frame, rad/s and m/s.
-        """
+    def twist(self, t) -> np.ndarray:  # dsigma/dt * screw
         return self.progress(t)[1] * self.screw
 
-    def twist_rate(self, t) -> np.ndarray:
-        """``dV_d/dt = d2sigma/dt2 * screw``, shape (6,).
-
-        Parameters
-        ----------
-        t : float
-            Time, s (finite; before 0 and after ``duration`` a timed motion rests
-            at its end points).
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            Rate of the desired spatial twist, rad/s^2 and m/s^2.
-        """
+    def twist_rate(self, t) -> np.ndarray:  # d2sigma/dt2 * screw
         return self.progress(t)[2] * self.screw
 
-    def poses(self, times) -> np.ndarray:
-        """``g_d`` at each time, shape (m, 4, 4).
-
-        Parameters
-        ----------
-        times : array_like of float, shape (m,)
-            Times, s (a scalar counts as ``m = 1``).
-
-        Returns
-        -------
-        numpy.ndarray, shape (m, 4, 4)
-            The desired tool poses, base frame, translation in m.
-        """
+    def poses(self, times) -> np.ndarray:  # a scalar time counts as m = 1
         sig = np.array([self.progress(t)[0] for t in np.atleast_1d(times)])
         return se3._exp(sig[:, None] * self.screw) @ self.start_pose
 

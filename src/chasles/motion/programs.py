@@ -76,6 +76,7 @@ from .. import se3
 from .._compiled import api as fast
 from ..caps import PATH_MAX_RATE, PATH_MAX_SPEED
 from ..errors import ArgumentError, ArgumentTypeError
+from .paths import _Path
 
 __all__ = [
     "MODES",
@@ -539,7 +540,7 @@ class SegmentSpan:
 
 
 # ------------------------------------------------------------------ the path
-class SequencePath:
+class SequencePath(_Path):
     """Screw motions one after another: the path that :func:`sequence` builds.
 
     Build it with :func:`sequence` (or :mod:`chasles.gcode`), which times the
@@ -765,63 +766,15 @@ class SequencePath:
         return out
 
     def pose(self, t) -> np.ndarray:
-        """Desired tool pose ``g_d(t)``, shape (4, 4).
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (4, 4)
-            Base frame, translation in m.
-        """
         return self.state(t)[0].copy()
 
     def twist(self, t) -> np.ndarray:
-        """Desired spatial twist ``V_d(t) = dg_d/dt g_d^-1``, shape (6,).
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            ``(omega, v)``, rad/s and m/s.
-        """
         return self.state(t)[1].copy()
 
     def twist_rate(self, t) -> np.ndarray:
-        """``dV_d/dt``, shape (6,).
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            rad/s^2 and m/s^2.
-        """
         return self.state(t)[2].copy()
 
     def poses(self, times) -> np.ndarray:
-        """``g_d`` at each time, shape (m, 4, 4).
-
-        Parameters
-        ----------
-        times : array_like of float, shape (m,)
-            Times, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (m, 4, 4)
-            Desired tool poses, base frame, m.
-        """
         return np.array([self.state(t)[0] for t in np.atleast_1d(times)]).reshape(-1, 4, 4)
 
     def programmed_pose(self, t) -> np.ndarray:
