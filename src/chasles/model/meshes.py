@@ -190,22 +190,9 @@ def _cylinder(p0, p1, radius: float, sections: int = 16) -> tuple[np.ndarray, np
 def _box(g, size) -> tuple[np.ndarray, np.ndarray]:
     """Box of ``size`` (3,) centred on the frame ``g`` (4, 4): vertices (8, 3), faces (12, 3)."""
     corners = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)]) * size
-    F = np.array(
-        [
-            [0, 1, 3],
-            [0, 3, 2],
-            [4, 6, 7],
-            [4, 7, 5],
-            [0, 4, 5],
-            [0, 5, 1],
-            [2, 3, 7],
-            [2, 7, 6],
-            [0, 2, 6],
-            [0, 6, 4],
-            [1, 5, 7],
-            [1, 7, 3],
-        ]
-    )
+    # each side a quad (a, b, c, d), counter-clockwise seen from outside, cut into (a, b, c) and (a, c, d)
+    quads = ((0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3))
+    F = np.array([tri for a, b, c, d in quads for tri in ((a, b, c), (a, c, d))])
     g = np.asarray(g, float)
     return corners @ g[:3, :3].T + g[:3, 3], F
 
