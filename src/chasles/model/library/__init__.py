@@ -90,6 +90,7 @@ def by_name(name: str) -> SerialRobot:
     Returns
     -------
     SerialRobot
+        A new instance, built by the model's own function in :data:`MODELS`.
 
     Raises
     ------
