@@ -61,6 +61,7 @@ def check_rotational_inertia(inertia, name=None, _scale: float = 0.0) -> np.ndar
     Returns
     -------
     numpy.ndarray, shape (3, 3)
+        The matrix, made exactly symmetric (the mean of it and its transpose).
 
     Raises
     ------
@@ -103,6 +104,7 @@ def check_inertia_matrix(matrix, name=None) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (6, 6)
+        The matrix as read, unchanged.
 
     Raises
     ------
