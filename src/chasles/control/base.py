@@ -313,7 +313,7 @@ class TaskLaw(Controller):
             reset()
 
     def task_map(self, g) -> np.ndarray:
-        """``T``, shape (k, 6): the controlled rows of the tool-frame twist as rows on the spatial twist.
+        """``T`` of this law's :attr:`task_rows` at the tool pose ``g``: :func:`chasles.algorithms.task.task_map`.
 
         Parameters
         ----------
@@ -323,9 +323,8 @@ class TaskLaw(Controller):
         Returns
         -------
         numpy.ndarray, shape (k, 6)
-            The identity for the full task, else the selected rows of
-            ``Ad(g^-1)`` (angular rows in tool axes; linear rows the tool
-            point's velocity in tool axes).
+            ``task_map(self.task_rows, g)``: the identity for the full task,
+            else the controlled rows of ``Ad(g^-1)``.
         """
         return task_map(self.task_rows, g)
 
