@@ -31,7 +31,7 @@ from ._bodies import gain_matrices, link_bodies, payload_body
 from ._checks import check_choice, check_gain, check_path, check_torque_limits
 from .base import SINGULAR_THRESHOLD, TaskLaw
 from .posture import Posture, check_null_space
-from .tracking import ScrewTrackingController
+from .tracking import ScrewTrackingController, _pack_screw_path
 
 __all__ = [
     "ADAPT_MODES",
@@ -575,16 +575,8 @@ class AdaptiveScrewTrackingController(TaskLaw):
 
     def _pack_path(self, law) -> bool:
         """Pack a :class:`~chasles.paths.ScrewPath` for the step; whether the path needs Python at every call."""
-        from ..motion.paths import ScrewPath
-
-        path = self.path
-        if type(path) is ScrewPath and path.timing in ak.TIMING_CODES:
+        if _pack_screw_path(law, self.path, ak.P_TIMING, ak.P_DURATION, ak.P_ACCELERATION, ak.P_SCREW, ak.P_START):
             law[ak.A_PATH] = 1.0
-            law[ak.P_TIMING] = ak.TIMING_CODES[path.timing]
-            law[ak.P_DURATION] = path.duration if np.isfinite(path.duration) else 0.0
-            law[ak.P_ACCELERATION] = path.acceleration
-            law[ak.P_SCREW : ak.P_SCREW + 6] = path.screw
-            law[ak.P_START : ak.P_START + 12] = path.start_pose[:3].ravel()
             return False
         return True  # g_d, V_d, dV_d written before each call (_write_path)
 

@@ -20,18 +20,32 @@ def _tracking_law(law, path, kp, kv) -> bool:
     call (returns True).
     """
     from .._compiled import law_kernels as lk
-    from ..motion.paths import ScrewPath
 
     law[lk.KP], law[lk.KV] = kp, kv
-    if type(path) is ScrewPath and path.timing in lk.TIMING_CODES:
+    if _pack_screw_path(law, path, lk.TIMING, lk.DURATION, lk.ACCELERATION, lk.SCREW, lk.START):
         law[lk.KIND] = lk.SCREW_PATH
-        law[lk.TIMING] = lk.TIMING_CODES[path.timing]
-        law[lk.DURATION] = path.duration if np.isfinite(path.duration) else 0.0
-        law[lk.ACCELERATION] = path.acceleration
-        law[lk.SCREW : lk.SCREW + 6] = path.screw
-        law[lk.START : lk.START + 12] = path.start_pose[:3].ravel()
         return False
     law[lk.KIND] = lk.REFERENCE
+    return True
+
+
+def _pack_screw_path(law, path, timing, duration, acceleration, screw, start) -> bool:
+    """Write a :class:`~chasles.paths.ScrewPath` with a compiled timing into ``law`` at the given slots; whether it was one.
+
+    The slots are those of the law's layout (``law_layout`` or ``adaptive_layout``):
+    the timing's code, the duration (0 for an endless path), the acceleration,
+    the screw (6 slots) and the first three rows of the start pose (12 slots).
+    """
+    from .._compiled.law_layout import TIMING_CODES
+    from ..motion.paths import ScrewPath
+
+    if type(path) is not ScrewPath or path.timing not in TIMING_CODES:
+        return False
+    law[timing] = TIMING_CODES[path.timing]
+    law[duration] = path.duration if np.isfinite(path.duration) else 0.0
+    law[acceleration] = path.acceleration
+    law[screw : screw + 6] = path.screw
+    law[start : start + 12] = path.start_pose[:3].ravel()
     return True
 
 
