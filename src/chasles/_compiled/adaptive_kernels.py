@@ -112,6 +112,7 @@ from .kernels import (
     _at,
     _cholesky_apply,
     _cholesky_factor,
+    _compose34,
     _jacobi_sigma_min6,
     _jacobi_sigma_min_rows,
     _lu_solve,
@@ -638,12 +639,7 @@ def _chain(law, q, qd, w):
         for c in range(6):
             V[c] += Si[c] * qd[i]
         _exp_into(s0, q[i], E4)
-        for a_ in range(3):
-            for b_ in range(4):
-                x = P[a_, 0] * E4[0, b_] + P[a_, 1] * E4[1, b_] + P[a_, 2] * E4[2, b_]
-                if b_ == 3:
-                    x += P[a_, 3]
-                nxt[a_, b_] = x
+        _compose34(P, E4, nxt)
         for a_ in range(3):
             for b_ in range(4):
                 P[a_, b_] = nxt[a_, b_]

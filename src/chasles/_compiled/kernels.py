@@ -1122,14 +1122,20 @@ os.register_at_fork(after_in_child=_serial_after_fork)
 _jit_cache.announce_if_cold(_cross.py_func, "the numerical kernels", _jit_cache.IMPORT_SECONDS, whole_module=True)
 
 
-@njit(**_OPTS)
-def _compose_home(pose, home, out):
+@njit(inline="always", **_OPTS)
+def _compose34(a, b, out):
+    """The top three rows of ``a b`` into ``out[:3]``: rigid transforms, their bottom row ``0 0 0 1`` implied."""
     for r in range(3):
         for c in range(4):
-            x = pose[r, 0] * home[0, c] + pose[r, 1] * home[1, c] + pose[r, 2] * home[2, c]
+            x = a[r, 0] * b[0, c] + a[r, 1] * b[1, c] + a[r, 2] * b[2, c]
             if c == 3:
-                x += pose[r, 3]
+                x += a[r, 3]
             out[r, c] = x
+
+
+@njit(**_OPTS)
+def _compose_home(pose, home, out):
+    _compose34(pose, home, out)
     out[3, 0] = 0.0
     out[3, 1] = 0.0
     out[3, 2] = 0.0

@@ -43,7 +43,7 @@ from . import kernels as _kernels
 from . import law_layout as _law_layout
 from . import layout as _layout
 from . import se3_kernels as _se3_kernels
-from .kernels import _OPTS, SVD_ROWS, _all_finite, _at, _kinematics, _square_step, _task_step, new_work
+from .kernels import _OPTS, SVD_ROWS, _all_finite, _at, _compose34, _kinematics, _square_step, _task_step, new_work
 
 # The law's slots are declared in chasles._compiled.law_layout (pure Python); every name there is also an
 # attribute of this module, as chasles.control packs through them.
@@ -189,12 +189,7 @@ def _tracking_rate(law, links, home, pose, V, scratch, rate):
     """``dV_d + kv (V_d - V) + kp e + ki z``, ``e = log(g_d g^-1)``, ``g = pose home``; ``e`` into ``law[ERROR]``."""
     # g = pose home (3 x 4)
     g = scratch[LS_G : LS_G + 3, 0:4]
-    for r in range(3):
-        for c in range(4):
-            x = pose[r, 0] * home[0, c] + pose[r, 1] * home[1, c] + pose[r, 2] * home[2, c]
-            if c == 3:
-                x += pose[r, 3]
-            g[r, c] = x
+    _compose34(pose, home, g)
     # E = g_d g^-1: R_E = R_d R', p_E = p_d - R_E p
     E = scratch[LS_E : LS_E + 3, 0:4]
     for r in range(3):
