@@ -635,13 +635,18 @@ def Ad(g) -> np.ndarray:
 
 
 def _Ad(g: np.ndarray) -> np.ndarray:
-    R, p = g[..., :3, :3], g[..., :3, 3]
-    out = np.zeros(g.shape[:-2] + (6, 6))
+    R = g[..., :3, :3]
+    return _adjoint_blocks(R, _skew(g[..., :3, 3]), R, "Ad", g)
+
+
+def _adjoint_blocks(R, A, B, what: str, g) -> np.ndarray:
+    """``[[R, 0], [A B, R]]``, shape (..., 6, 6); an overflow in ``A B`` is reported once, as ``what`` of ``g``."""
+    out = np.zeros(R.shape[:-2] + (6, 6))
     out[..., :3, :3] = R
     out[..., 3:, 3:] = R
     with np.errstate(all="ignore"):  # an overflow is reported below, once
-        out[..., 3:, :3] = _skew(p) @ R
-    return _no_overflow(out, "Ad", g)
+        out[..., 3:, :3] = A @ B
+    return _no_overflow(out, what, g)
 
 
 def Ad_inv(g) -> np.ndarray:
@@ -659,12 +664,7 @@ def Ad_inv(g) -> np.ndarray:
     """
     g = check_pose(g, "g")
     Rt = np.swapaxes(g[..., :3, :3], -1, -2)
-    out = np.zeros(g.shape[:-2] + (6, 6))
-    out[..., :3, :3] = Rt
-    out[..., 3:, 3:] = Rt
-    with np.errstate(all="ignore"):  # an overflow is reported below, once
-        out[..., 3:, :3] = -Rt @ _skew(g[..., :3, 3])
-    return _no_overflow(out, "Ad_inv", g)
+    return _adjoint_blocks(Rt, -Rt, _skew(g[..., :3, 3]), "Ad_inv", g)
 
 
 def Ad_inv_T(g) -> np.ndarray:
