@@ -518,10 +518,8 @@ def kinetic_energy(robot: SerialRobot, q, qd) -> np.ndarray:
     ----------
     robot : SerialRobot
         A robot with dynamics (``robot.inertias`` set).
-    q : array_like, shape (..., n)
-        Joint coordinates, rad or m.
-    qd : array_like, shape (..., n)
-        Joint rates, rad/s or m/s.
+    q, qd : array_like, shape (..., n)
+        Joint coordinates (rad or m) and rates (rad/s or m/s).
 
     Returns
     -------
