@@ -356,6 +356,15 @@ class AdaptiveScrewTrackingController(TaskLaw):
     is given ``qd_r`` as its null-space acceleration
     (tests/test_adaptive_n.py).
 
+    :meth:`torque` returns ``Ya theta_hat`` plus the known terms, N m (N),
+    after advancing the estimate to ``t``; ``t`` must not be smaller than at
+    the previous call since :meth:`reset` (a :class:`ValueError` otherwise,
+    as for a bad ``t``, ``q`` or ``qd``). With ``method="compiled"`` the whole
+    tick (the estimate's update, the desired motion of a
+    :class:`~chasles.paths.ScrewPath`, the law, the torque limits and
+    :attr:`diagnostics`) is one compiled call
+    (:mod:`chasles._compiled.adaptive_kernels`).
+
     The estimate is integrated between calls by explicit Euler with the
     actual time since the previous call (the gradient of that call), then
     projected; under sampled control the proof holds to the sampling error
@@ -897,34 +906,7 @@ class AdaptiveScrewTrackingController(TaskLaw):
         self.theta = theta
 
     def torque(self, t: float, q, qd) -> np.ndarray:
-        """Joint torques for the measured state; advances the estimate to ``t`` first.
-
-        With ``method="compiled"`` the whole tick (the estimate's update, the
-        desired motion of a :class:`~chasles.paths.ScrewPath`, the law, the
-        torque limits and :attr:`diagnostics`) is one compiled call
-        (:mod:`chasles._compiled.adaptive_kernels`).
-
-        Parameters
-        ----------
-        t : float
-            Time, s; not smaller than at the previous call since :meth:`reset`.
-        q : array_like, shape (n,)
-            Measured joint coordinates, rad or m.
-        qd : array_like, shape (n,)
-            Measured joint rates, rad/s or m/s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n,)
-            ``Ya theta_hat`` plus the known terms, N m (N).
-
-        Raises
-        ------
-        ValueError
-            If ``t`` is earlier than at the previous call, or ``t``, ``q``, ``qd`` are bad.
-        SingularConfigurationError
-            With ``singularity="raise"``, near a singular Jacobian.
-        """
+        # Controller.torque's contract; advances the estimate to t first (see the class docstring's Notes)
         fast = self._fast
         if fast is not None:  # the common case: one compiled call
             step, law, counts, n = fast
