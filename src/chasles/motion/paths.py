@@ -285,6 +285,18 @@ def _bounded_twist(s, name):
         )
 
 
+def _turn(start_pose, kind, axis, point_name, point, pitch, rate) -> ScrewPath:
+    """The constant-rate turn of :func:`circle` (pitch 0) and :func:`helix` about the axis through ``point``."""
+    s = _positive(rate, "rate", PATH_MAX_RATE, "rad/s") * se3.screw(axis, point, pitch)
+    _bounded_twist(s, f"the {kind}")
+    g0 = _pose(start_pose)
+    params = {point_name: np.asarray(point, float).tolist(), "axis": np.asarray(axis, float).tolist()}
+    if kind == "helix":
+        params["pitch"] = pitch
+    params["rate"] = float(rate)
+    return ScrewPath(g0, s, kind, params=params)
+
+
 def screw_motion(start_pose, twist) -> ScrewPath:
     """The motion with constant spatial twist: ``g_d(t) = exp(t twist) start_pose``.
 
@@ -351,18 +363,7 @@ def circle(start_pose, *, axis, centre, rate: float) -> ScrewPath:
     """
     if se3.check_vector3(centre, "centre").shape != (3,):
         raise ArgumentError(f"centre must have shape (3,), got {np.shape(centre)}")
-    s = _positive(rate, "rate", PATH_MAX_RATE, "rad/s") * se3.screw(axis, centre, 0.0)
-    _bounded_twist(s, "the circle")
-    return ScrewPath(
-        _pose(start_pose),
-        s,
-        "circle",
-        params={
-            "centre": np.asarray(centre, float).tolist(),
-            "axis": np.asarray(axis, float).tolist(),
-            "rate": float(rate),
-        },
-    )
+    return _turn(start_pose, "circle", axis, "centre", centre, 0.0, rate)
 
 
 def helix(start_pose, *, axis, point, pitch: float, rate: float) -> ScrewPath:
@@ -389,19 +390,7 @@ def helix(start_pose, *, axis, point, pitch: float, rate: float) -> ScrewPath:
     p = se3.as_real(pitch, "pitch")
     if not np.isfinite(p):
         raise ArgumentError(f"pitch must be finite (use line() for a translation), got {pitch!r}")
-    s = _positive(rate, "rate", PATH_MAX_RATE, "rad/s") * se3.screw(axis, point, p)
-    _bounded_twist(s, "the helix")
-    return ScrewPath(
-        _pose(start_pose),
-        s,
-        "helix",
-        params={
-            "point": np.asarray(point, float).tolist(),
-            "axis": np.asarray(axis, float).tolist(),
-            "pitch": p,
-            "rate": float(rate),
-        },
-    )
+    return _turn(start_pose, "helix", axis, "point", point, p, rate)
 
 
 def accelerating(start_pose, twist, acceleration: float) -> ScrewPath:
