@@ -192,6 +192,18 @@ def _expects(text: str):
     return mark
 
 
+def _accepting(text: str, ok: Callable) -> Callable:
+    """The converter that passes a value on unchanged where ``ok(value)``, else raises :class:`Invalid` expecting ``text``."""
+
+    @_expects(text)
+    def convert(v):
+        if not ok(v):
+            raise Invalid(text)
+        return v
+
+    return convert
+
+
 def _is_real(v) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
@@ -346,15 +358,7 @@ def choice(allowed) -> Callable:
         A converter for :class:`Field`.
     """
     allowed = tuple(allowed)
-    text = "one of " + ", ".join(repr(a) for a in allowed)
-
-    @_expects(text)
-    def convert(v):
-        if not isinstance(v, str) or v not in allowed:
-            raise Invalid(text)
-        return v
-
-    return convert
+    return _accepting("one of " + ", ".join(repr(a) for a in allowed), lambda v: isinstance(v, str) and v in allowed)
 
 
 def string(text: str = "a string") -> Callable:
@@ -370,14 +374,7 @@ def string(text: str = "a string") -> Callable:
     callable
         A converter for :class:`Field`.
     """
-
-    @_expects(text)
-    def convert(v):
-        if not isinstance(v, str):
-            raise Invalid(text)
-        return v
-
-    return convert
+    return _accepting(text, lambda v: isinstance(v, str))
 
 
 def boolean() -> Callable:
@@ -388,15 +385,7 @@ def boolean() -> Callable:
     callable
         A converter for :class:`Field`.
     """
-    text = "true or false"
-
-    @_expects(text)
-    def convert(v):
-        if not isinstance(v, bool):
-            raise Invalid(text)
-        return v
-
-    return convert
+    return _accepting("true or false", lambda v: isinstance(v, bool))
 
 
 def file_path(what: str = "file") -> Callable:
@@ -412,14 +401,7 @@ def file_path(what: str = "file") -> Callable:
     callable
         A converter for :class:`Field`, marked ``is_file``.
     """
-    text = f"the name of an existing {what}"
-
-    @_expects(text)
-    def convert(v):
-        if not isinstance(v, str) or not v:
-            raise Invalid(text)
-        return v
-
+    convert = _accepting(f"the name of an existing {what}", lambda v: isinstance(v, str) and bool(v))
     convert.is_file = True
     return convert
 
