@@ -407,21 +407,18 @@ class BatchResult:
         """
         if self.q is None:
             raise ArgumentError('this batch kept only summaries; run simulate_batch(..., keep="trajectories")')
-        from .closed_loop import _tool_quantities
+        from .closed_loop import _recorded_result
 
         i = self._index(i)
         m = int(self.samples[i])
         robot = self._robots[i]
-        q, qd = self.q[i, :m].copy(), self.qd[i, :m].copy()
-        poses, twists, sigma = _tool_quantities(robot, q, qd)
-        return SimulationResult(
-            t=self.t[:m].copy(),
-            q=q,
-            qd=qd,
-            tau=self.tau[i, :m].copy(),
-            poses=poses,
-            twists=twists,
-            sigma_min=sigma,
+        return _recorded_result(
+            SimulationResult,
+            robot,
+            self.t[:m].copy(),
+            self.q[i, :m].copy(),
+            self.qd[i, :m].copy(),
+            self.tau[i, :m].copy(),
             status=str(self.status[i]),
             message=self.messages[i],
             control_period=self.control_period,

@@ -339,6 +339,16 @@ def _tool_quantities(robot: SerialRobot, q: np.ndarray, qd: np.ndarray):
     return poses, twists, sigma
 
 
+def _recorded_result(cls, robot: SerialRobot, t, q, qd, tau, **fields):
+    """A ``cls`` (:class:`SimulationResult` or a subclass) of recorded samples, with the tool quantities at them.
+
+    ``poses``, ``twists`` and ``sigma_min`` are :func:`_tool_quantities` of ``robot`` at ``q``, ``qd``;
+    ``fields`` are the other fields of ``cls``.
+    """
+    poses, twists, sigma = _tool_quantities(robot, q, qd)
+    return cls(t=t, q=q, qd=qd, tau=tau, poses=poses, twists=twists, sigma_min=sigma, **fields)
+
+
 def _check_start(robot, q0, qd0, stop_at_joint_limits: bool, stop_at_velocity_limits: bool, run: str = "") -> None:
     """Refuse a start the run would stop at at once: outside the joint limits, or beyond the velocity limits.
 
@@ -540,16 +550,14 @@ def _result(out, plant, controller, control_period, step_times, started) -> Simu
     buffer, status, message = out
     ts, q_arr, qd_arr, taus, sat = buffer.trimmed()
     del buffer
-    poses, twists, sigma = _tool_quantities(plant.robot, q_arr, qd_arr)
     step_array = np.frombuffer(step_times, dtype=float).copy()
-    return SimulationResult(
-        t=ts,
-        q=q_arr,
-        qd=qd_arr,
-        tau=taus,
-        poses=poses,
-        twists=twists,
-        sigma_min=sigma,
+    return _recorded_result(
+        SimulationResult,
+        plant.robot,
+        ts,
+        q_arr,
+        qd_arr,
+        taus,
         status=status,
         message=message,
         control_period=control_period,

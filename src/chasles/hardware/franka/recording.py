@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...model.robot import SerialRobot
+from ...sim.closed_loop import _recorded_result
 from .limits import CYCLE
 from .model_check import pose_from_column_major
 from .result import FrankaResult
@@ -96,18 +97,15 @@ class Recording:
         -------
         FrankaResult
         """
-        k, model = self.k, self.model
+        k = self.k
         arm_time = self.t[k - 1] if k else 0.0
-        q, qd = self.q[:k].copy(), self.qd[:k].copy()
-        J = model.jacobian(q) if k else np.zeros((0, 6, model.n))
-        return FrankaResult(
-            t=self.t[:k].copy(),
-            q=q,
-            qd=qd,
-            tau=self.tau[:k].copy(),
-            poses=model.fk(q) if k else np.zeros((0, 4, 4)),
-            twists=np.einsum("mij,mj->mi", J, qd),
-            sigma_min=np.linalg.svd(J, compute_uv=False)[:, -1] if k else np.zeros(0),
+        return _recorded_result(
+            FrankaResult,
+            self.model,
+            self.t[:k].copy(),
+            self.q[:k].copy(),
+            self.qd[:k].copy(),
+            self.tau[:k].copy(),
             control_period=CYCLE,
             saturated=self.limited[:k].copy(),
             control_time=float(np.sum(self.step[:k])),
