@@ -657,7 +657,7 @@ def _chain(law, q, qd, w):
 @njit(**_OPTS)
 def _se3_reference(law, g, w):
     """The SE(3) law's reference twist ``V_r = Ad(E^-1) V_d + lam e`` and its rate, ``E = g_d g^-1``."""
-    GD, VD, DVD = lk.GD, lk.VD, lk.DVD
+    VD, DVD = lk.VD, lk.DVD
     lam = law[A_LAM]
     V = w[W_V, 0:6]
     e = w[W_E, 0:6]
@@ -669,11 +669,7 @@ def _se3_reference(law, g, w):
     r = w[W_R, 0:6]
     # E = g_d g^-1: R_E = R_d R', p_E = p_d - R_E p
     E = w[W_ERR : W_ERR + 3, 0:4]
-    for a_ in range(3):
-        for b_ in range(3):
-            E[a_, b_] = law[GD + 4 * a_] * g[b_, 0] + law[GD + 4 * a_ + 1] * g[b_, 1] + law[GD + 4 * a_ + 2] * g[b_, 2]
-    for a_ in range(3):
-        E[a_, 3] = law[GD + 4 * a_ + 3] - (E[a_, 0] * g[0, 3] + E[a_, 1] * g[1, 3] + E[a_, 2] * g[2, 3])
+    lk._pose_error(law, g, E)
     _log_into(E, e)
     # back = Ad(E^-1) = Ad([R_E' | -R_E' p_E])
     Einv = w[W_EINV : W_EINV + 3, 0:4]

@@ -184,6 +184,16 @@ def _desired_pose(law, t, scratch):
             law[GD + 4 * r + c] = x
 
 
+@njit(inline="always", **_OPTS)
+def _pose_error(law, g, E):
+    """``E = g_d g^-1`` (3 x 4; ``R_E = R_d R'``, ``p_E = p_d - R_E p``), ``g_d`` the law's ``GD`` slots."""
+    for r in range(3):
+        for c in range(3):
+            E[r, c] = law[GD + 4 * r] * g[c, 0] + law[GD + 4 * r + 1] * g[c, 1] + law[GD + 4 * r + 2] * g[c, 2]
+    for r in range(3):
+        E[r, 3] = law[GD + 4 * r + 3] - (E[r, 0] * g[0, 3] + E[r, 1] * g[1, 3] + E[r, 2] * g[2, 3])
+
+
 @njit(**_OPTS)
 def _tracking_rate(law, links, home, pose, V, scratch, rate):
     """``dV_d + kv (V_d - V) + kp e + ki z``, ``e = log(g_d g^-1)``, ``g = pose home``; ``e`` into ``law[ERROR]``."""
@@ -192,11 +202,7 @@ def _tracking_rate(law, links, home, pose, V, scratch, rate):
     _compose34(pose, home, g)
     # E = g_d g^-1: R_E = R_d R', p_E = p_d - R_E p
     E = scratch[LS_E : LS_E + 3, 0:4]
-    for r in range(3):
-        for c in range(3):
-            E[r, c] = law[GD + 4 * r] * g[c, 0] + law[GD + 4 * r + 1] * g[c, 1] + law[GD + 4 * r + 2] * g[c, 2]
-    for r in range(3):
-        E[r, 3] = law[GD + 4 * r + 3] - (E[r, 0] * g[0, 3] + E[r, 1] * g[1, 3] + E[r, 2] * g[2, 3])
+    _pose_error(law, g, E)
     e = scratch[LS_S]
     _log_into(E, e)
     kp, kv, ki = law[KP], law[KV], law[KI]
