@@ -418,6 +418,15 @@ def _sigma_min_gram(B):
     return math.sqrt(max(np.linalg.eigvalsh(G)[0], 0.0)), G
 
 
+@njit(inline="always", **_OPTS)
+def _sliding_terms(screws, home, q, qd, qr, qdr, k, gravity, s, a, Y, Yp):
+    """``s = qd - qr``, ``a = qdr - k s`` and the regressors ``Y``, ``Yp`` at ``(qr, a)``."""
+    for i in range(q.shape[0]):
+        s[i] = qd[i] - qr[i]
+        a[i] = qdr[i] - k * s[i]
+    regressor_one(screws, home, q, qd, qr, a, gravity, Y, Yp)
+
+
 @njit(**_OPTS)
 def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, threshold, s, a, qr, Y, Yp):
     """The adaptive law's step (see chasles.control.adaptive): fills s, a, qr, Y, Yp; returns sigma_min.
@@ -438,10 +447,7 @@ def adaptive_terms_one(screws, home, q, qd, gd, Vd, dVd, lam, k, gravity, thresh
         for c in range(6):
             Vb[c] += J[c, i] * qd[i]
     qdr = np.linalg.solve(J, dVr)
-    for i in range(n):
-        s[i] = qd[i] - qr[i]
-        a[i] = qdr[i] - k * s[i]
-    regressor_one(screws, home, q, qd, qr, a, gravity, Y, Yp)
+    _sliding_terms(screws, home, q, qd, qr, qdr, k, gravity, s, a, Y, Yp)
     return sigma
 
 
@@ -509,10 +515,7 @@ def adaptive_terms_task_one(
     if sigma < threshold:
         return sigma
     qdr = _reference_rates(B, dB, G, y, dy, z, dz, qr)
-    for c in range(n):
-        s[c] = qd[c] - qr[c]
-        a[c] = qdr[c] - k * s[c]
-    regressor_one(screws, home, q, qd, qr, a, gravity, Y, Yp)
+    _sliding_terms(screws, home, q, qd, qr, qdr, k, gravity, s, a, Y, Yp)
     return sigma
 
 
