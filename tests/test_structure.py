@@ -67,7 +67,7 @@ def test_the_report_finds_a_planted_cycle_and_an_upward_import(tmp_path):
         ("chasles.sequence", "chasles.motion"),
         ("chasles.gcode", "chasles.motion.gcode"),
         ("chasles.models", "chasles.model.library"),
-        ("chasles.models.fr3", "chasles.model.library.fr3"),
+        ("chasles.models.franka_fr3", "chasles.model.library.franka_fr3"),
         ("chasles.urdf", "chasles.model.urdf"),
         ("chasles.dynamics", "chasles.algorithms.dynamics"),
         ("chasles.geometry", "chasles.algorithms.geometry"),
@@ -145,3 +145,15 @@ def test_every_public_module_lists_its_public_names_in_all():
         if left:
             missing[name] = left
     assert missing == {}
+
+
+def test_no_module_is_shadowed_by_a_name_of_its_package():
+    shadowed = []
+    for name in structure.modules():
+        parent, _, leaf = name.rpartition(".")
+        if not parent or leaf == "__main__":
+            continue
+        module = importlib.import_module(name)
+        if getattr(importlib.import_module(parent), leaf) is not module:
+            shadowed.append(name)
+    assert shadowed == []

@@ -37,12 +37,12 @@ from types import MappingProxyType
 
 from ...errors import ArgumentError
 from ..robot import SerialRobot
-from .fr3 import fr3
-from .panda import panda
+from .franka_fr3 import fr3
+from .franka_panda import panda
 from .payload import with_payload
-from .puma560 import puma560, puma560_akb
 from .stanford import stanford_arm
-from .ur5 import ur5
+from .unimation_puma560 import puma560, puma560_akb
+from .universal_robots_ur5 import ur5
 
 __all__ = [
     "MODELS",
