@@ -126,7 +126,7 @@ from .regressor_kernels import (
     _exp_into,
     _left_jacobian_solve,
     _pseudo_inertia_into,
-    _theta_from_pseudo_inertia,
+    _theta_from_eigen,
     _to_frame,
     _tool_rows,
 )
@@ -421,13 +421,7 @@ def _project_body(theta, start, length, low, total, work, last):
     nu = _water_level(lam, u, low, total)
     for i in range(4):
         lam[i] = max(lam[i] - nu, low)
-    for i in range(4):
-        for j in range(4):
-            acc = 0.0
-            for c in range(4):
-                acc += U[i, c] * lam[c] * U[j, c]
-            J[i, j] = acc
-    _theta_from_pseudo_inertia(J, l2, length, theta, start)
+    _theta_from_eigen(U, lam, J, l2, length, theta, start)
     return True
 
 

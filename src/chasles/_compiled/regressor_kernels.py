@@ -644,6 +644,18 @@ def _theta_from_pseudo_inertia(J, l2, length, theta, start):
     theta[start + 9] = tr - S22
 
 
+@njit(inline="always", **_OPTS)
+def _theta_from_eigen(U, lam, J, l2, length, theta, start):
+    """The body ``theta[start:start+10]`` from the pseudo-inertia ``J = U diag(lam) U'`` (``J`` (4, 4) filled)."""
+    for i in range(4):
+        for j in range(4):
+            acc = 0.0
+            for c in range(4):
+                acc += U[i, c] * lam[c] * U[j, c]
+            J[i, j] = acc
+    _theta_from_pseudo_inertia(J, l2, length, theta, start)
+
+
 @njit(**_OPTS)
 def project_body(theta, start, length, low, total):
     """Project the body ``theta[start:start+10]`` onto ``{J_l >= low, tr J_l <= total}`` in place.
@@ -666,11 +678,5 @@ def project_body(theta, start, length, low, total):
             if k == 4 or u[k] - nu <= low:
                 break
         x = np.maximum(lam - nu, low)
-    for i in range(4):
-        for j in range(4):
-            acc = 0.0
-            for c in range(4):
-                acc += U[i, c] * x[c] * U[j, c]
-            J[i, j] = acc
-    _theta_from_pseudo_inertia(J, l2, length, theta, start)
+    _theta_from_eigen(U, x, J, l2, length, theta, start)
     return True
