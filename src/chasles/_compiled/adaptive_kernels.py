@@ -126,9 +126,11 @@ from .regressor_kernels import (
     _exp_into,
     _left_jacobian_solve,
     _pseudo_inertia_into,
+    _rate_rhs,
     _theta_from_eigen,
     _to_frame,
     _tool_rows,
+    _twist_step,
 )
 from .se3_kernels import _log_into
 
@@ -760,13 +762,8 @@ def _torque_and_gradient(law, qd, qr, acc, s, g, w, tau):
     Fl = w[linkf : linkf + n, 0:6]  # each link's wrench, base frame
     for i in range(n):
         Si = w[joint + i, 0:6]
+        _twist_step(Si, qd[i], qr[i], acc[i], Vx, Vy, dV)
         for c in range(6):
-            dV[c] += Si[c] * acc[i]
-        _bracket_add(Vx, Si, 0.5 * qr[i], dV)
-        _bracket_add(Vy, Si, 0.5 * qd[i], dV)
-        for c in range(6):
-            Vx[c] += Si[c] * qd[i]
-            Vy[c] += Si[c] * qr[i]
             Wacc[c] += Si[c] * s[i]
         Pi = w[frames + 3 * i : frames + 3 * i + 3, 0:4]
         if all_links:
@@ -1032,11 +1029,7 @@ def _reference_solve(B, dB, G, y, dy, z, dz, mu, nu, xv, qr, qdr):
             b += dB[r, c_] * mu[r]
         qr[c_] = a
         xv[c_] = b
-    for r in range(nrows):
-        x = dy[r]
-        for c_ in range(n):
-            x -= dB[r, c_] * qr[c_] + B[r, c_] * xv[c_]
-        nu[r] = x
+    _rate_rhs(dy, B, dB, qr, xv, nrows, n, nu)
     nu_ = nu[0:nrows]
     _cholesky_apply(G, nu_)
     for c_ in range(n):

@@ -154,6 +154,18 @@ def _force_regressor(x, y, a, Kx, Ky, F):
         _ad_T_sub(y, Kx, c, 0.5, F)
 
 
+@njit(inline="always", **_OPTS)
+def _twist_step(s, qd_i, qr_i, qdr_i, Vx, Vy, dV):
+    """Add joint ``i`` (screw ``s``) to the twists ``Vx`` (at ``qd``), ``Vy`` (at ``qr``) and the acceleration ``dV``."""
+    for k in range(6):
+        dV[k] += s[k] * qdr_i
+    _bracket_add(Vx, s, 0.5 * qr_i, dV)
+    _bracket_add(Vy, s, 0.5 * qd_i, dV)
+    for k in range(6):
+        Vx[k] += s[k] * qd_i
+        Vy[k] += s[k] * qr_i
+
+
 @njit(**_OPTS)
 def regressor_one(screws, home, q, qd, qr, qdr, gravity, Y, Yp):
     """Fill ``Y`` (n, 10 n) and ``Yp`` (n, 10) at one state; returns 0."""
@@ -194,13 +206,7 @@ def regressor_one(screws, home, q, qd, qr, qdr, gravity, Y, Yp):
         _exp_into(s0, q[i], step)
         _matmul4(P, step, nxt)
         P[:, :] = nxt
-        for k in range(6):
-            dV[k] += s[k] * qdr[i]
-        _bracket_add(Vx, s, 0.5 * qr[i], dV)
-        _bracket_add(Vy, s, 0.5 * qd[i], dV)
-        for k in range(6):
-            Vx[k] += s[k] * qd[i]
-            Vy[k] += s[k] * qr[i]
+        _twist_step(s, qd[i], qr[i], qdr[i], Vx, Vy, dV)
         _to_frame(P, Vx, x)
         _to_frame(P, Vy, y)
         _to_frame(P, dV, a)
@@ -568,6 +574,16 @@ def _tool_task(g, J, Jd, V, rows, B, dB):
             dB[r, i] = dcol[rows[r]]
 
 
+@njit(inline="always", **_OPTS)
+def _rate_rhs(dy, B, dB, qr, x, m, n, out):
+    """``out[:m] = dy - dB qr - B x`` over the first ``m`` rows and ``n`` columns of ``B``, ``dB``."""
+    for r in range(m):
+        acc = dy[r]
+        for c in range(n):
+            acc -= dB[r, c] * qr[c] + B[r, c] * x[c]
+        out[r] = acc
+
+
 @njit(**_OPTS)
 def _reference_rates(B, dB, G, y, dy, z, dz, qr):
     """``q_r = z + B' mu`` (into ``qr``) and ``qd_r`` (returned), ``G = B B'``; see :func:`adaptive_terms_task_one`."""
@@ -584,11 +600,7 @@ def _reference_rates(B, dB, G, y, dy, z, dz, qr):
             acc += B[r, c] * mu[r]
             x[c] += dB[r, c] * mu[r]
         qr[c] = acc
-    for r in range(m):
-        acc = dy[r]
-        for c in range(n):
-            acc -= dB[r, c] * qr[c] + B[r, c] * x[c]
-        rhs[r] = acc
+    _rate_rhs(dy, B, dB, qr, x, m, n, rhs)
     nu = np.linalg.solve(G, rhs)
     qdr = np.empty(n)
     for c in range(n):
