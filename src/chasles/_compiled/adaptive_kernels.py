@@ -113,6 +113,7 @@ from .kernels import (
     _cholesky_apply,
     _cholesky_factor,
     _compose34,
+    _gram_into,
     _jacobi_sigma_min6,
     _jacobi_sigma_min_rows,
     _lu_solve,
@@ -868,13 +869,7 @@ def _task_reference(law, w, g, q, qd, qr, qdr):
             row = int(law[A_ROWS + r])
             y[r] = yf[row]
             dy[r] = dyf[row]
-    for a_ in range(nrows):
-        for b_ in range(a_ + 1):
-            x = 0.0
-            for c_ in range(n):
-                x += B[a_, c_] * B[b_, c_]
-            G[a_, b_] = x
-            G[b_, a_] = x
+    _gram_into(B, nrows, n, G)
     lmin, mean = _smallest_eigenvalue_spd(G, mu, nu)
     if lmin > 1e-3 * mean:
         sigma = math.sqrt(lmin)
@@ -1006,13 +1001,7 @@ def _reference_solve(B, dB, G, y, dy, z, dz, mu, nu, xv, qr, qdr):
     """``q_r = z + B' mu``, ``(B B') mu = y - B z``; ``qd_r = x + B' (B B')^-1 (dy - dB q_r - B x)``,
     ``x = dz + dB' mu``."""
     nrows, n = B.shape
-    for a_ in range(nrows):
-        for b_ in range(a_ + 1):
-            x = 0.0
-            for c_ in range(n):
-                x += B[a_, c_] * B[b_, c_]
-            G[a_, b_] = x
-            G[b_, a_] = x
+    _gram_into(B, nrows, n, G)
     _cholesky_factor(G)
     for r in range(nrows):
         x = y[r]

@@ -1017,18 +1017,24 @@ def _task_solve(links, work, square, Jt, rhs, damping, weighted, qdd0, tw, qdd):
 
 
 @njit(inline="always", **_OPTS)
-def _sigma_min_rows(B, G, v, p):
-    """Smallest singular value of a k x n ``B`` (``k <= n``): ``sqrt(lambda_min(B B'))``, or one-sided Jacobi on
-    the rows of ``B`` (overwritten) below ``_SQUARING_LIMIT`` of the mean eigenvalue; ``G`` (k, k), ``v`` and ``p``
-    (k,) are scratch."""
-    k, n = B.shape
-    for r in range(k):
+def _gram_into(B, m, n, G):
+    """``G[:m, :m] = B B'`` over the first ``m`` rows and ``n`` columns of ``B`` (the lower triangle mirrored)."""
+    for r in range(m):
         for c in range(r + 1):
             x = 0.0
             for i in range(n):
                 x += B[r, i] * B[c, i]
             G[r, c] = x
             G[c, r] = x
+
+
+@njit(inline="always", **_OPTS)
+def _sigma_min_rows(B, G, v, p):
+    """Smallest singular value of a k x n ``B`` (``k <= n``): ``sqrt(lambda_min(B B'))``, or one-sided Jacobi on
+    the rows of ``B`` (overwritten) below ``_SQUARING_LIMIT`` of the mean eigenvalue; ``G`` (k, k), ``v`` and ``p``
+    (k,) are scratch."""
+    k, n = B.shape
+    _gram_into(B, k, n, G)
     lam, mean = _smallest_eigenvalue_spd(G, v, p)
     if lam > _SQUARING_LIMIT * mean:
         return math.sqrt(lam)
