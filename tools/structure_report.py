@@ -59,7 +59,7 @@ BOUNDS = {
     "duplicate_pairs": ("<=", 25),
 }
 #: Figures printed against their bound but not yet failing the report: the work to meet them is open.
-#: Repeated code stands at 37 pairs after the restructuring (from 55), most of them repeated numpydoc
+#: Repeated code stands at 36 pairs after the restructuring (from 55), most of them repeated numpydoc
 #: blocks of sibling functions; it fails the report once it is met.
 NOT_YET_ENFORCED = ("duplicate_pairs",)
 
