@@ -48,6 +48,7 @@ from ..caps import (
     PATH_MIN_ACCELERATION,
     SCENARIO_MAX_PAYLOAD,
 )
+from ..control import gains
 from ..errors import ArgumentError
 from .fields import Field, Invalid, boolean, choice, number
 
@@ -251,7 +252,7 @@ LAWS = MappingProxyType(
                 "geodesic:StabilizedGeodesicController",
                 "twist",
                 True,
-                {"gain": _gain(10.0, "twist feedback gain, 1/s"), "singularity": _SINGULARITY, **_REDUNDANT},
+                {"gain": _gain(gains.GAIN, "twist feedback gain, 1/s"), "singularity": _SINGULARITY, **_REDUNDANT},
             ),
             Law(
                 "accelerating",
@@ -265,7 +266,7 @@ LAWS = MappingProxyType(
                         default=1.0,
                         doc="acceleration along the screw, 1/s^2",
                     ),
-                    "gain": _gain(10.0, "twist feedback gain, 1/s"),
+                    "gain": _gain(gains.GAIN, "twist feedback gain, 1/s"),
                     "singularity": _SINGULARITY,
                     **_REDUNDANT,
                 },
@@ -278,8 +279,8 @@ LAWS = MappingProxyType(
                 "path",
                 False,
                 {
-                    "kp": _gain(100.0, "pose gain, 1/s^2", positive=False),
-                    "kv": _gain(20.0, "twist gain, 1/s"),
+                    "kp": _gain(gains.KP, "pose gain, 1/s^2", positive=False),
+                    "kv": _gain(gains.KV, "twist gain, 1/s"),
                     "singularity": _SINGULARITY,
                     **_REDUNDANT,
                 },
@@ -291,12 +292,12 @@ LAWS = MappingProxyType(
                 "path",
                 False,
                 {
-                    "kp": _gain(100.0, "pose gain, 1/s^2 (kv^2 >= 4 kp)"),
-                    "kv": _gain(20.0, "twist gain, 1/s"),
+                    "kp": _gain(gains.KP, "pose gain, 1/s^2 (kv^2 >= 4 kp)"),
+                    "kv": _gain(gains.KV, "twist gain, 1/s"),
                     "adapt": Field(
                         choice(("payload", "all")), default="payload", doc="estimate the payload or every link"
                     ),
-                    "gamma": _gain(20.0, "adaptation gain"),
+                    "gamma": _gain(gains.GAMMA, "adaptation gain"),
                     "max_payload": Field(
                         number(positive=True, maximum=SCENARIO_MAX_PAYLOAD),
                         default=None,
@@ -317,10 +318,10 @@ LAWS = MappingProxyType(
                 "path",
                 False,
                 {
-                    "kp": _gain(100.0, "pose gain, 1/s^2", positive=False),
-                    "kv": _gain(20.0, "twist gain, 1/s"),
-                    "ki": _gain(200.0, "integral gain, 1/s^3 (ki < kp kv)", positive=False),
-                    "integral_limit": _gain(50.0, "anti-windup bound on ki times the integral, 1/s^2"),
+                    "kp": _gain(gains.KP, "pose gain, 1/s^2", positive=False),
+                    "kv": _gain(gains.KV, "twist gain, 1/s"),
+                    "ki": _gain(gains.KI, "integral gain, 1/s^3 (ki < kp kv)", positive=False),
+                    "integral_limit": _gain(gains.INTEGRAL_LIMIT, "anti-windup bound on ki times the integral, 1/s^2"),
                     "singularity": _SINGULARITY,
                     **_REDUNDANT,
                 },
@@ -339,9 +340,9 @@ LAWS = MappingProxyType(
                         default="stabilized",
                         doc="the law run on each segment's screw",
                     ),
-                    "gain": _gain(10.0, "twist feedback gain, 1/s"),
-                    "kp": _gain(100.0, "pose gain of law = tracking, 1/s^2", positive=False),
-                    "kv": _gain(20.0, "twist gain of law = tracking, 1/s"),
+                    "gain": _gain(gains.GAIN, "twist feedback gain, 1/s"),
+                    "kp": _gain(gains.KP, "pose gain of law = tracking, 1/s^2", positive=False),
+                    "kv": _gain(gains.KV, "twist gain of law = tracking, 1/s"),
                     "singularity": _SINGULARITY,
                     **_REDUNDANT,
                 },
@@ -362,8 +363,8 @@ LAWS = MappingProxyType(
                 "path",
                 False,
                 {
-                    "kp": _gain(100.0, "joint position gain, 1/s^2", positive=False),
-                    "kv": _gain(20.0, "joint velocity gain, 1/s"),
+                    "kp": _gain(gains.KP, "joint position gain, 1/s^2", positive=False),
+                    "kv": _gain(gains.KV, "joint velocity gain, 1/s"),
                     "ik_tol": _IK_TOL,
                     "task": _TASK,
                 },
@@ -375,8 +376,8 @@ LAWS = MappingProxyType(
                 "path",
                 False,
                 {
-                    "kp": _gain(100.0, "position and orientation gain, 1/s^2", positive=False),
-                    "kv": _gain(20.0, "velocity gain, 1/s"),
+                    "kp": _gain(gains.KP, "position and orientation gain, 1/s^2", positive=False),
+                    "kv": _gain(gains.KV, "velocity gain, 1/s"),
                     "singularity": _SINGULARITY,
                     **_REDUNDANT,
                 },
