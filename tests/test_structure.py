@@ -81,7 +81,16 @@ def test_the_report_finds_a_planted_cycle_and_an_upward_import(tmp_path):
     ],
 )
 def test_a_short_name_is_the_module_of_its_layer(short, layered):
-    assert importlib.import_module(short) is importlib.import_module(layered)
+    module = importlib.import_module(short)
+    assert module is importlib.import_module(layered)
+    assert module.__spec__.name == layered == module.__name__  # relative imports and pickling by the real name
+
+
+def test_a_short_name_imports_without_an_import_warning():
+    code = (
+        "import warnings; warnings.simplefilter('error'); from chasles.plants import MujocoPlant; import chasles.gcode"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_short_names_work_as_attributes_and_in_from_imports():

@@ -130,12 +130,17 @@ class _SameModule(importlib.abc.Loader):
 
     def __init__(self, target: str):
         self.target = target
+        self.spec = None
 
     def create_module(self, spec):
-        return importlib.import_module(self.target)
+        module = importlib.import_module(self.target)
+        self.spec = module.__spec__
+        return module
 
     def exec_module(self, module):
-        pass
+        # The import system has just set module.__spec__ to the short name's spec; the module keeps its own
+        # (its relative imports and pickling go by its real name).
+        module.__spec__ = self.spec
 
 
 class _ShortNames(importlib.abc.MetaPathFinder):
