@@ -138,7 +138,6 @@ def cycles(graph: dict) -> list[list[str]]:
             if len(comp) > 1:
                 out.append(sorted(comp))
 
-    sys.setrecursionlimit(10_000)
     for v in sorted(graph):
         if v not in index:
             visit(v)
@@ -286,11 +285,11 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps({**figures, "offenders": offenders} if args.list else figures, indent=2))
     else:
+        unmet_deferred = {line.split(" ")[0] for line in broken(figures, enforced_only=False)} & set(NOT_YET_ENFORCED)
         for key, (op, bound) in BOUNDS.items():
             value = figures[key]
             shown = "not measured (no duplicates command)" if value is None else value
-            missed = value is not None and key in NOT_YET_ENFORCED and broken({**figures}, enforced_only=False)
-            note = "   NOT MET (not yet enforced)" if missed and any(line.startswith(key) for line in missed) else ""
+            note = "   NOT MET (not yet enforced)" if key in unmet_deferred else ""
             print(f"{key:26s} {shown!s:>8}   bound {op} {bound}{note}")
         if args.list:
             for key, rows in offenders.items():
