@@ -105,7 +105,22 @@ _FORMER_MODULES = {
     "report": "output.report",
     "export": "output.export",
 }
-_LAYERS = ("se3", "errors", "model", "algorithms", "motion", "control", "sim", "scenario", "output", "hardware", "cli")
+# Every name the finder resolves, short and former alike.
+_ALIASES = MappingProxyType({**_FORMER_MODULES, **PUBLIC_MODULES})
+_LAYERS = (
+    "se3",
+    "errors",
+    "caps",
+    "model",
+    "algorithms",
+    "motion",
+    "control",
+    "sim",
+    "scenario",
+    "output",
+    "hardware",
+    "cli",
+)
 _LAZY = {
     "load_urdf": ("model.urdf", "load_urdf"),
     "to_urdf": ("model.urdf", "to_urdf"),
@@ -116,12 +131,11 @@ _LAZY = {
 
 def _target(name: str) -> str | None:
     """The layered module behind a short or former name under ``chasles.`` (longest prefix), or None."""
-    table = {**_FORMER_MODULES, **PUBLIC_MODULES}
     parts = name.split(".")
     for k in range(len(parts), 0, -1):
         head = ".".join(parts[:k])
-        if head in table:
-            return ".".join([table[head], *parts[k:]])
+        if head in _ALIASES:
+            return ".".join([_ALIASES[head], *parts[k:]])
     return None
 
 
@@ -163,7 +177,7 @@ def __getattr__(name):
     if name in _LAZY:
         module, attr = _LAZY[name]
         return getattr(importlib.import_module(f".{module}", __name__), attr)
-    if name in _LAYERS or name == "se3" or _target(name) is not None:
+    if name in _LAYERS or _target(name) is not None:
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'chasles' has no attribute {name!r}")
 
