@@ -13,9 +13,11 @@ import time
 import numpy as np
 import pytest
 
-from chasles import metrics, models, paths
+from chasles import metrics, models, paths, se3
+from chasles._compiled import api as fast
 from chasles.errors import ChaslesError, SingularConfigurationError
 from chasles.hardware.franka import driver as franka
+from chasles.hardware.franka.rehearsal import _PlantArm
 
 pin = pytest.importorskip("pinocchio")
 
@@ -48,10 +50,8 @@ def test_fr3_matches_pinocchio_on_the_same_urdf():
         J = pin.computeFrameJacobian(model, data, q, flange, pin.WORLD)
         _close(robot.jacobian(q), np.vstack([J[3:], J[:3]]), "spatial Jacobian")
         M = pin.crba(model, data, q)
-        _close(franka.fast.mass_matrix(robot, q), np.triu(M) + np.triu(M, 1).T, "mass matrix")
-        _close(
-            franka.fast.inverse_dynamics(robot, q, qd, qdd, friction=False), pin.rnea(model, data, q, qd, qdd), "rnea"
-        )
+        _close(fast.mass_matrix(robot, q), np.triu(M) + np.triu(M, 1).T, "mass matrix")
+        _close(fast.inverse_dynamics(robot, q, qd, qdd, friction=False), pin.rnea(model, data, q, qd, qdd), "rnea")
     assert robot.n == 7 and robot.joint_names == tuple(f"joint{i}" for i in range(1, 8))
     np.testing.assert_array_equal(robot.effort_limits, [87, 87, 87, 87, 12, 12, 12])
     np.testing.assert_array_equal(robot.coulomb, np.full(7, 0.2))
@@ -59,8 +59,8 @@ def test_fr3_matches_pinocchio_on_the_same_urdf():
 
 def test_fr3_armature_adds_to_the_diagonal():
     q = np.array(models.fr3().configurations["qr"])
-    plain = franka.fast.mass_matrix(models.fr3(), q.copy())
-    heavy = franka.fast.mass_matrix(models.fr3(armature=0.195), q.copy())
+    plain = fast.mass_matrix(models.fr3(), q.copy())
+    heavy = fast.mass_matrix(models.fr3(armature=0.195), q.copy())
     np.testing.assert_allclose(heavy - plain, 0.195 * np.eye(7), atol=1e-12)
     with pytest.raises(ValueError, match="armature"):
         models.fr3(armature=-1.0)
@@ -167,9 +167,9 @@ def test_ramp_in_starts_at_rest_and_matches_finite_differences():
     h = 1e-6
     for t in (0.1, 0.25, 0.39, 0.7):
         dg = (path.pose(t + h) - path.pose(t - h)) / (2 * h)
-        V = franka.se3.vee(dg @ franka.se3.inverse(path.pose(t))) if hasattr(franka.se3, "vee") else None
+        V = se3.vee(dg @ se3.inverse(path.pose(t))) if hasattr(se3, "vee") else None
         if V is None:
-            hat = dg @ franka.se3.inverse(path.pose(t))
+            hat = dg @ se3.inverse(path.pose(t))
             V = np.array([hat[2, 1], hat[0, 2], hat[1, 0], *hat[:3, 3]])
         np.testing.assert_allclose(path.twist(t), V, atol=1e-7)
         dV = (path.twist(t + h) - path.twist(t - h)) / (2 * h)
@@ -182,7 +182,7 @@ def test_start_up_move_then_the_law():
     model = _exact_fr3()
     start = QR + np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     law = _hold(model, start, 0.5)
-    arm = franka._PlantArm(model, QR, pace=False)
+    arm = _PlantArm(model, QR, pace=False)
     res = franka.drive(
         law,
         arm=arm,
@@ -199,7 +199,7 @@ def test_start_up_move_then_the_law():
 
 def test_start_refused_when_not_near_and_refuse_is_asked():
     model = models.fr3(armature=0.195)
-    arm = franka._PlantArm(model, QR, pace=False)
+    arm = _PlantArm(model, QR, pace=False)
     with pytest.raises(franka.StartupError, match=r"0\.3000 rad from the start configuration"):
         franka.drive(
             _hold(model, QR + 0.3),
@@ -214,7 +214,7 @@ def test_start_refused_when_not_near_and_refuse_is_asked():
 def test_model_check_refuses_a_wrong_model_with_the_figures():
     true = models.fr3(armature=0.195)
     wrong = models.with_payload(true, 1.5, [0.0, 0.0, 0.05])
-    arm = franka._PlantArm(true, QR, pace=False)
+    arm = _PlantArm(true, QR, pace=False)
     q_before = arm.plant.state()[0]
     with pytest.raises(franka.ModelMismatchError, match=r"gravity .* N m \(\d+\.\d+%\)") as info:
         franka.drive(_hold(wrong, QR), arm=arm, duration=0.5, limits=franka.SafetyLimits(workspace=BOX))
@@ -265,7 +265,7 @@ def test_model_check_refuses_a_wrong_model_with_the_figures():
 def test_each_limit_stops_the_run_cleanly(make, limits, status, match):
     model = models.fr3(armature=0.195)
     limits = {"workspace": BOX, **_LOOSE_DEADLINE, **limits}
-    arm = franka._PlantArm(model, QR, pace=False)
+    arm = _PlantArm(model, QR, pace=False)
     writes = []
     write = arm.write
     arm.write = lambda command, finished=False: (writes.append((np.array(command), finished)), write(command, finished))
@@ -313,7 +313,7 @@ def test_a_failing_law_stops_the_run_cleanly_with_its_status(error, status, matc
     # a law's error is classified by its class: SingularConfigurationError is "singular", any other
     # ChaslesError "controller_error"; a NaN torque is "nonfinite"
     model = models.fr3(armature=0.195)
-    arm = franka._PlantArm(model, QR, pace=False)
+    arm = _PlantArm(model, QR, pace=False)
     writes = []
     write = arm.write
     arm.write = lambda command, finished=False: (writes.append(finished), write(command, finished))
@@ -328,7 +328,7 @@ def test_ctrl_c_stops_the_arm_cleanly_and_propagates():
     import gc
 
     model = models.fr3(armature=0.195)
-    arm = franka._PlantArm(model, QR, pace=False)
+    arm = _PlantArm(model, QR, pace=False)
     writes, closed = [], []
     write, close = arm.write, arm.close
     arm.write = lambda command, finished=False: (writes.append((np.array(command), finished)), write(command, finished))

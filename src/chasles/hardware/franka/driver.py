@@ -59,9 +59,6 @@ from contextlib import contextmanager
 
 import numpy as np
 
-# se3, fast, CYCLE, _PlantArm and PLANT_COULOMB_VELOCITY are also read from this module (the tests do).
-from ... import se3  # noqa: F401
-from ..._compiled import api as fast  # noqa: F401
 from ...errors import ArgumentError, ArgumentTypeError
 from ...model.robot import SerialRobot
 from .arm import _PylibfrankaArm
