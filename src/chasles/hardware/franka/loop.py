@@ -7,7 +7,10 @@ One cycle, every millisecond::
     arm.write(rate_limited(clipped(tau_law - G(q))))   # the arm adds its own gravity compensation
 
 with the monitors (:mod:`.monitors`) asked as the figures become known, and
-the row recorded (:mod:`.recording`). A cycle returns ``None`` to go on, or
+the row recorded (:mod:`.recording`). The law's ``t`` advances by the cycles
+the arm's physics advanced (:mod:`.elapsed`: the arm's period on a real arm;
+franka-sim's state stream is not in step with its physics); a state that
+repeats the previous one gets the previous command again, and is not recorded. A cycle returns ``None`` to go on, or
 the :class:`~.monitors.Stop` that ends the run (:data:`FINISHED` when the
 law's duration is over).
 """
@@ -22,6 +25,7 @@ import numpy as np
 from ..._compiled import api as fast
 from ...errors import ChaslesError, SingularConfigurationError
 from ...model.robot import SerialRobot
+from .elapsed import ElapsedCycles
 from .limits import CYCLE, SafetyLimits
 from .model_check import ModelCheck
 from .monitors import Cycle, Monitors, Stop, first_stop
@@ -100,7 +104,8 @@ class Clock:
     Attributes
     ----------
     arm : float
-        Time the arm has advanced since the session started, s.
+        Time the arm's physics has advanced since the session started, s
+        (from its motion, :class:`~.elapsed.ElapsedCycles`).
     law : bool
         Whether the law runs.
     law_start, law_start_wall : float
@@ -124,13 +129,16 @@ class Clock:
         """Time since the law started, s (the arm's time during the start-up move)."""
         return self.arm - self.law_start
 
-    def advance(self, period: float, wall: float, q) -> bool:
-        """Advance by the arm's ``period``; whether the run goes on.
+    def advance(self, elapsed: float, period: float, wall: float, q) -> bool:
+        """Advance by the time the arm's physics advanced; whether the run goes on.
 
         Parameters
         ----------
+        elapsed : float
+            s the arm's physics advanced since its previous state
+            (:class:`~.elapsed.ElapsedCycles`).
         period : float
-            s since the arm's previous state.
+            s since the arm's previous state, as the arm reports it (the lost cycles).
         wall : float
             ``perf_counter`` at the state.
         q : numpy.ndarray, shape (n,)
@@ -141,7 +149,7 @@ class Clock:
         bool
             ``False`` once the law has run its duration.
         """
-        self.arm += period
+        self.arm += elapsed
         if period > 1.5 * CYCLE:
             self.lost += round(period / CYCLE) - 1
         if not self.law and self.arm >= self.move_time:
@@ -198,6 +206,8 @@ class ControlLoop:
     monitors : Monitors
     rate : RateLimiter
     recording : Recording
+    elapsed : ElapsedCycles
+        The cycles of the arm's physics between its states (the law's time).
     """
 
     def __init__(self, arm, plan: Plan):
@@ -208,6 +218,7 @@ class ControlLoop:
         self.rate = RateLimiter(plan.limits.torque_rate, plan.model.n)
         self.recording = Recording(plan.model, plan.duration, plan.offset)
         self.cycle = Cycle()
+        self.elapsed = ElapsedCycles()
         self.zeros = np.zeros(plan.model.n)
 
     def warm_up(self) -> None:
@@ -241,8 +252,14 @@ class ControlLoop:
         state, period = self.arm.read_once()
         tick = time.perf_counter()
         c, m, clock, model = self.cycle, self.monitors, self.clock, self.plan.model
-        c.q, c.qd, c.period = np.array(state.q), np.array(state.dq), period
-        if not clock.advance(period, tick, c.q):
+        c.q, c.qd = np.array(state.q), np.array(state.dq)
+        cycles = self.elapsed.between(c.q, c.qd, period)
+        c.period, c.repeated = period + self.elapsed.since_new, cycles == 0
+        if c.repeated:  # the same state again: the arm's physics has not advanced; hold the command
+            stop = first_stop(m.joint, c)
+            self.arm.write(self.arm.command(self.rate.sent))
+            return stop
+        if not clock.advance(cycles * CYCLE, period, tick, c.q):
             return FINISHED
         c.law_phase, c.t = clock.law, clock.t
         if (stop := first_stop(m.joint, c)) is not None:

@@ -65,7 +65,9 @@ class Cycle:
     t : float
         Time since the law started, s.
     period : float
-        Time since the arm's previous state, s.
+        Time since the arm's previous new state, s (the arm's periods).
+    repeated : bool
+        Whether the state repeats the previous one (the arm's physics did not advance).
     q, qd : numpy.ndarray, shape (n,)
         The measured joint state, rad and rad/s.
     tool : numpy.ndarray, shape (4, 4)
@@ -78,11 +80,12 @@ class Cycle:
         Compute time from reading the state to having the command, s.
     """
 
-    __slots__ = ("elapsed", "lag", "law", "law_phase", "period", "q", "qd", "t", "tool")
+    __slots__ = ("elapsed", "lag", "law", "law_phase", "period", "q", "qd", "repeated", "t", "tool")
 
     def __init__(self):
         self.law_phase = False
         self.t = self.period = 0.0
+        self.repeated = False
         self.q = self.qd = self.tool = self.law = None
         self.lag = self.elapsed = 0.0
 
@@ -141,7 +144,8 @@ class Monitor(ABC):
 class Communication(Monitor):
     """Stops (``"arm_lost"``) when the arm's state comes more than ``max_missing`` cycles late.
 
-    A state that does not come at all ends the session in libfranka (its
+    A state that repeats the previous one is no new state: the time counts on
+    (:mod:`.elapsed`). A state that does not come at all ends the session in libfranka (its
     receive timeout), which the session reports with the same status.
 
     Parameters
@@ -157,10 +161,12 @@ class Communication(Monitor):
 
     def check(self, c: Cycle) -> Stop | None:
         if c.period > (self.max_missing + 0.5) * self.cycle:
+            late = "repeated its previous state for" if c.repeated else "came"
             return Stop(
                 "arm_lost",
-                f"the arm's state came {c.period * 1e3:.1f} ms after the previous one "
-                f"(more than {self.max_missing} cycles without a state): the arm or the link is late",
+                f"the arm's state {late} {c.period * 1e3:.1f} ms after the previous one "
+                f"(more than {self.max_missing} cycles without a {'new ' if c.repeated else ''}state): "
+                "the arm or the link is late",
             )
         return None
 

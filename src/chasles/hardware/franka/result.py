@@ -75,8 +75,15 @@ class FrankaResult(SimulationResult):
         Cycles whose compute time exceeded it.
     lost_cycles : int
         Cycles the arm reported as skipped (a period longer than 1 ms).
+    repeated_states : int
+        States that repeated the previous one while the arm moved: its physics
+        had not advanced (franka-sim when loaded; never a real arm). The
+        previous command was sent again; not recorded.
+    unreported_cycles : int
+        Cycles of the arm's physics that had no state of their own (its
+        joints moved by more cycles than its period said; franka-sim when loaded).
     arm_time : float
-        Time the arm advanced during the law, s.
+        Time the arm's physics advanced during the law (the law's last ``t``), s.
     realtime_factor : float
         ``arm_time`` over the wall time of the law, 1 on a real arm.
     model_check : ModelCheck or None
@@ -96,6 +103,8 @@ class FrankaResult(SimulationResult):
     deadline: float = 0.8e-3
     deadline_misses: int = 0
     lost_cycles: int = 0
+    repeated_states: int = 0
+    unreported_cycles: int = 0
     arm_time: float = 0.0
     realtime_factor: float = float("nan")
     model_check: ModelCheck | None = None
@@ -111,7 +120,7 @@ class FrankaResult(SimulationResult):
         dict
             ``p50_us``, ``p99_us``, ``worst_us``, ``cycles``,
             ``deadline_us``, ``deadline_misses``, ``lost_cycles``,
-            ``realtime_factor``.
+            ``repeated_states``, ``unreported_cycles``, ``realtime_factor``.
         """
         times = self.step_times * 1e6
         has = len(times) > 0
@@ -123,5 +132,7 @@ class FrankaResult(SimulationResult):
             "deadline_us": self.deadline * 1e6,
             "deadline_misses": int(self.deadline_misses),
             "lost_cycles": int(self.lost_cycles),
+            "repeated_states": int(self.repeated_states),
+            "unreported_cycles": int(self.unreported_cycles),
             "realtime_factor": float(self.realtime_factor),
         }

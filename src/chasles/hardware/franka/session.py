@@ -91,6 +91,8 @@ def _result(arm, loop: ControlLoop, end: _End) -> FrankaResult:
         deadline=plan.limits.deadline,
         deadline_misses=loop.monitors.timing[0].misses,
         lost_cycles=clock.lost,
+        repeated_states=loop.elapsed.repeated,
+        unreported_cycles=loop.elapsed.unreported,
         model_check=plan.check,
         startup=clock.startup,
         path=plan.path,
