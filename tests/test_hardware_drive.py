@@ -22,7 +22,8 @@ from chasles import metrics, models, paths
 from chasles.control import ScrewTrackingController
 from chasles.errors import ArmConditionError, PrecheckError
 from chasles.hardware.franka import driver as franka
-from chasles.hardware.franka.rehearsal import ArmFault, _PlantArm
+from chasles.hardware.franka.limits import CYCLE
+from chasles.hardware.franka.rehearsal import ArmFault, _PlantArm, _PlantState
 
 ROOT = Path(__file__).resolve().parents[1]
 QR = np.array(models.fr3().configurations["qr"])
@@ -199,6 +200,85 @@ def test_a_late_arm_is_stopped_by_the_communication_watchdog():
     assert res.status == "arm_lost", res.message
     assert "came 50.0 ms after the previous one (more than 20 cycles without a state)" in res.message
     assert len(res.t) == 199 and arm.writes[-1][1] is True
+
+
+class _OutOfStep(_PlantArm):
+    """An arm whose state stream is not in step with its physics, as franka-sim's when the host is loaded.
+
+    Each state comes a period of 1 ms after the previous one, but the physics has advanced ``steps[k]``
+    cycles under the last command written (0: the same state again), and the state is float32, as on the
+    wire. ``times`` is the physics' own time at each state.
+    """
+
+    def __init__(self, robot, steps, frozen_after=None):
+        super().__init__(robot, QR, pace=False)
+        self.steps, self.k, self.times, self.frozen_after = list(steps), 0, [], frozen_after
+        self._command = np.zeros(robot.n)
+
+    def read_once(self):
+        _, period = super().read_once()
+        frozen = self.frozen_after is not None and self.k >= self.frozen_after
+        for _ in range(0 if frozen else self.steps[self.k % len(self.steps)]):
+            self.plant.advance(self._command, CYCLE)
+            self._t += CYCLE
+        self.k += 1
+        q, dq = (np.asarray(x, dtype=np.float32).astype(float) for x in self.plant.state())
+        self.times.append((self._t, q))
+        return _PlantState(self.robot, q, dq, self._t, self._command), period
+
+    def time_of(self, qs):
+        """The physics' time at the states ``qs`` (in their order), s."""
+        times, i = [], 0
+        for q in qs:
+            while not np.array_equal(self.times[i][1], q):
+                i += 1
+            times.append(self.times[i][0])
+        return np.array(times)
+
+    def write(self, command, finished=False):
+        self._command = np.array(command, dtype=float)
+
+
+def test_a_state_stream_out_of_step_with_the_physics_keeps_the_law_on_the_physics_time():
+    # franka-sim under load: states stamped 1 ms apart while its physics did 0 to 4 steps between them.
+    # The law's time must be the physics' time (the arm's own clock here), and the helix held as in lockstep.
+    model = _fr3(armature=0.195)
+    steps = np.random.default_rng(7).choice([0, 1, 1, 1, 2, 3, 4], size=4000)
+    results = {}
+    for name, stream in (("lockstep", [1]), ("out of step", steps)):
+        arm = _OutOfStep(model, stream)
+        path = _helix(model)
+        law = ScrewTrackingController(model, path, kp=3600.0, kv=120.0, friction=False)
+        res = franka.drive(law, arm=arm, duration=1.5, q_start=QR, limits=franka.SafetyLimits(**_LOOSE_DEADLINE))
+        assert res.status == "ok", res.message
+        position, orientation = _pose_errors(res, path)
+        keep = res.t >= 0.3
+        results[name] = (res, float(np.max(position[keep])), float(np.max(orientation[keep])))
+        # once the arm moves, the law's time advances as the physics' own clock (at rest the joints cannot
+        # tell the time, and the arm's period is taken: the steps that passed unseen there stay an offset, 28 ms here)
+        behind = arm.time_of(res.q) - res.t
+        moving = res.t >= 0.05
+        assert np.ptp(behind[moving]) < 1e-9 and 0.0 <= behind[-1] < 0.05, (name, behind[moving][[0, -1]])
+    print({name: (r[1], r[2], r[0].cycle_stats()) for name, r in results.items()})
+    lockstep, out = results["lockstep"], results["out of step"]
+    assert lockstep[0].repeated_states == 0 and lockstep[0].unreported_cycles == 0
+    # the repeats while moving (not the first few at rest) and the cycles that had no state of their own
+    assert out[0].repeated_states > 100 and out[0].unreported_cycles > 500
+    # measured: lockstep 1.8e-4 mm / 1.7e-4 deg; out of step 4.2e-4 mm / 4.4e-4 deg (the torque is held up
+    # to 4 ms); with the law at the stamped time instead, out of step: 0.56 mm / 0.60 deg
+    assert lockstep[1] < 1e-3 and lockstep[2] < 1e-3
+    assert out[1] < 4e-3 and out[2] < 4e-3
+
+
+def test_an_arm_repeating_its_state_is_stopped_by_the_communication_watchdog():
+    model = _fr3(armature=0.195)
+    arm = _OutOfStep(model, [1], frozen_after=500)
+    law = ScrewTrackingController(model, _helix(model), kp=3600.0, kv=120.0, friction=False)
+    res = franka.drive(law, arm=arm, duration=3.0, q_start=QR, limits=franka.SafetyLimits(**_LOOSE_DEADLINE))
+    assert res.status == "arm_lost", res.message
+    assert "repeated its previous state for 21.0 ms" in res.message, res.message
+    assert "more than 20 cycles without a new state" in res.message
+    assert res.repeated_states == 21 and res.t[-1] == pytest.approx(0.499, abs=1e-9)
 
 
 class _RaisesAt:

@@ -28,8 +28,8 @@ from .limits import CYCLE
 __all__ = ["ElapsedCycles"]
 
 #: rad: the joints' mean motion over one cycle must be at least this for it to tell the time (the
-#: arm's float32 angles resolve 2.4e-7 rad at 2 rad: a hundred times that).
-RESOLVABLE = 2.5e-5
+#: arm's float32 angles resolve 2.4e-7 rad at 2 rad: twenty times that).
+RESOLVABLE = 5e-6
 #: How near a whole number of cycles the motion must say, to be taken over the arm's period.
 WHOLE = 0.25
 
@@ -43,14 +43,15 @@ class ElapsedCycles:
         States that repeated the previous one while the arm moved (zero cycles).
     unreported : int
         Cycles of motion with no state of their own (more cycles than the period said).
-    since_new : float
-        s the arm's period has advanced since its last new state (0 after a new one).
+    gap : float
+        s since the previous new state, by the arm's periods (the repeats in
+        between included): what the communication watchdog judges.
     """
 
     def __init__(self):
         self.q = self.qd = None
         self.repeated = self.unreported = 0
-        self.since_new = 0.0
+        self.gap = self._repeats = 0.0
 
     def between(self, q: np.ndarray, qd: np.ndarray, period: float) -> int:
         """Cycles the arm's physics advanced since the previous state; 0 for a repeat of it.
@@ -72,10 +73,12 @@ class ElapsedCycles:
         cycles = reported if self.q is None else self._from_motion(q, qd, reported)
         if cycles == 0:
             self.repeated += 1
-            self.since_new += period
+            self._repeats += period
+            self.gap = self._repeats
             return 0
         self.unreported += max(cycles - reported, 0)
-        self.q, self.qd, self.since_new = q, qd, 0.0
+        self.gap, self._repeats = self._repeats + period, 0.0
+        self.q, self.qd = q, qd
         return cycles
 
     def _from_motion(self, q: np.ndarray, qd: np.ndarray, reported: int) -> int:

@@ -254,7 +254,7 @@ class ControlLoop:
         c, m, clock, model = self.cycle, self.monitors, self.clock, self.plan.model
         c.q, c.qd = np.array(state.q), np.array(state.dq)
         cycles = self.elapsed.between(c.q, c.qd, period)
-        c.period, c.repeated = period + self.elapsed.since_new, cycles == 0
+        c.period, c.repeated = self.elapsed.gap, cycles == 0
         if c.repeated:  # the same state again: the arm's physics has not advanced; hold the command
             stop = first_stop(m.joint, c)
             self.arm.write(self.arm.command(self.rate.sent))
