@@ -134,25 +134,21 @@ def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
         runs.append(stats)
         print("franka-sim helix:", res.status, stats)
         # a run stopped by missed deadlines was stopped by the machine's scheduling, not by the law
-        if stats["realtime_factor"] >= REAL_TIME and res.status != "deadline":
+        if res.status != "deadline":
             break
     else:
-        pytest.skip(
-            "this machine could not keep franka-sim and the 1 ms loop at real time: factors "
-            f"{[round(r['realtime_factor'], 3) for r in runs]}, statuses {[r['status'] for r in runs]}, "
-            "peak errors after the 0.3 s ramp (mm, deg) "
-            f"{[r['tracking'] for r in runs]}"
-        )
+        pytest.skip(f"this machine missed the 1 ms loop's deadlines in three runs: {runs}")
     assert res.status == "ok", res.message
     assert res.t[-1] == pytest.approx(3.0, abs=2e-3)
+    # the tool from the arm's reported joint angles, issue 28's 0.1 mm / 0.1 deg, at any load: the law's time
+    # is the simulator's physics time (chasles.hardware.franka.elapsed), which its state stream does not
+    # keep when loaded. Measured at 0.57-0.71 x real time (262-598 repeated states, 1,940-3,645 physics steps
+    # without a state of their own): 0.063 mm / 0.028 deg, what the simulator's 0.2 N m joint friction the
+    # law does not cancel leaves (offline in the same MuJoCo model, without it: 8e-4 mm); with the law at
+    # the stamped time before: 0.42-0.64 mm at 0.47-0.49 x, 0.10-0.22 mm at 0.96-0.99 x.
+    assert np.max(position[keep]) < 0.1, f"{np.max(position[keep]):.3f} mm at {stats['realtime_factor']:.3f} x"
+    assert np.max(orientation[keep]) < 0.1, f"{np.max(orientation[keep]):.3f} deg at {stats['realtime_factor']:.3f} x"
     assert not _violations(log), _violations(log)
-    # the tool from the arm's reported joint angles: issue 28's 0.1 mm / 0.1 deg where franka-sim keeps real
-    # time (measured at 0.997 x real time: 0.063 mm / 0.028 deg). The error grows as the simulator falls behind
-    # (measured 0.15-0.22 mm / 0.13-0.22 deg at 0.96-0.985 x real time on the 2-core CI machine, also with the
-    # driver of before the later merges): there the bound is what a lagging simulator gives, not the target.
-    bound = 0.1 if stats["realtime_factor"] >= 0.995 else 0.5
-    assert np.max(position[keep]) < bound, f"{np.max(position[keep]):.3f} mm at {stats['realtime_factor']:.3f} x"
-    assert np.max(orientation[keep]) < bound, f"{np.max(orientation[keep]):.3f} deg at {stats['realtime_factor']:.3f} x"
     # ... and the pose the arm itself reports (O_T_EE, link7, moved to the flange)
     desired = path.poses(res.t)
     reported = np.linalg.norm(res.reported_poses[:, :3, 3] - desired[:, :3, 3], axis=1)
