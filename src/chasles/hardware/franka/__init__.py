@@ -2,7 +2,7 @@
 
 The driver is small pieces, each a module with one job: :mod:`.limits`,
 :mod:`.model_check`, :mod:`.startup`, :mod:`.ramp`, :mod:`.arm`,
-:mod:`.rehearsal`, :mod:`.monitors`, :mod:`.rate`, :mod:`.loop`,
+:mod:`.rehearsal`, :mod:`.monitors`, :mod:`.rate`, :mod:`.loop`, :mod:`.elapsed`,
 :mod:`.recording`, :mod:`.session`, :mod:`.result`; :mod:`.driver` composes them.
 """
 

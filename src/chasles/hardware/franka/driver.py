@@ -59,7 +59,8 @@ gravity compensation a Franka arm does), for a rehearsal without an arm.
 :mod:`.limits` (the limit values), :mod:`.model_check`, :mod:`.startup` (the
 start-up move or refusal), :mod:`.arm` and :mod:`.rehearsal` (the
 connections), :mod:`.monitors` (one object per limit), :mod:`.rate` (the
-torque-rate limit and the clean stop), :mod:`.loop` (one 1 kHz cycle),
+torque-rate limit and the clean stop), :mod:`.loop` (one 1 kHz cycle; the
+law's time from :mod:`.elapsed`, the cycles the arm's physics advanced),
 :mod:`.recording` (the rows of a run), :mod:`.session` (start, cycles, stop,
 release) and :mod:`.result`; :mod:`.ramp` re-times a path to start at rest.
 """
