@@ -139,7 +139,8 @@ def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
     else:
         pytest.skip(f"this machine missed the 1 ms loop's deadlines in three runs: {runs}")
     assert res.status == "ok", res.message
-    assert res.t[-1] == pytest.approx(3.0, abs=2e-3)
+    # the law ran its 3 s of the simulator's physics time, the last state within one gap between states of it
+    assert 3.0 - np.max(np.diff(res.t)) - 1e-9 <= res.t[-1] <= 3.0 + 0.5e-3, (res.t[-1], np.max(np.diff(res.t)))
     # the tool from the arm's reported joint angles, issue 28's 0.1 mm / 0.1 deg, at any load: the law's time
     # is the simulator's physics time (chasles.hardware.franka.elapsed), which its state stream does not
     # keep when loaded. Measured at 0.57-0.71 x real time (262-598 repeated states, 1,940-3,645 physics steps
@@ -268,7 +269,8 @@ def test_cli_drive_franka_on_the_simulator(franka_sim, tmp_path, capsys):
         # logs twice the (limited) rate of each: the simulator's log is judged at real time only.
         assert not _violations(_log_since(franka_sim, offset))
         assert code == 0, printed.err
-        assert run["status"] == "ok" and run["duration"] == pytest.approx(3.0, abs=2e-3)
+        # 3 s of the simulator's physics time, the last state within a gap between states of it (up to 15 ms)
+        assert run["status"] == "ok" and run["duration"] == pytest.approx(3.0, abs=0.02)
     else:
         assert code in (0, 1) and (code == 0) == (run["status"] == "ok"), printed.err
 

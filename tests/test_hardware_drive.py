@@ -254,11 +254,11 @@ def test_a_state_stream_out_of_step_with_the_physics_keeps_the_law_on_the_physic
         position, orientation = _pose_errors(res, path)
         keep = res.t >= 0.3
         results[name] = (res, float(np.max(position[keep])), float(np.max(orientation[keep])))
-        # once the arm moves, the law's time advances as the physics' own clock (at rest the joints cannot
-        # tell the time, and the arm's period is taken: the steps that passed unseen there stay an offset, 28 ms here)
+        # once the arm moves, the law's time advances as the physics' own clock (at rest the joints cannot tell
+        # the time, and the arm's period is taken: the steps that passed unseen there stay an offset, 47 ms here)
         behind = arm.time_of(res.q) - res.t
-        moving = res.t >= 0.05
-        assert np.ptp(behind[moving]) < 1e-9 and 0.0 <= behind[-1] < 0.05, (name, behind[moving][[0, -1]])
+        moving = res.t >= 0.1
+        assert np.ptp(behind[moving]) < 1e-9 and 0.0 <= behind[-1] < 0.1, (name, behind[moving][[0, -1]])
     print({name: (r[1], r[2], r[0].cycle_stats()) for name, r in results.items()})
     lockstep, out = results["lockstep"], results["out of step"]
     assert lockstep[0].repeated_states == 0 and lockstep[0].unreported_cycles == 0
@@ -268,6 +268,23 @@ def test_a_state_stream_out_of_step_with_the_physics_keeps_the_law_on_the_physic
     # to 4 ms); with the law at the stamped time instead, out of step: 0.56 mm / 0.60 deg
     assert lockstep[1] < 1e-3 and lockstep[2] < 1e-3
     assert out[1] < 4e-3 and out[2] < 4e-3
+
+
+def test_an_arm_in_step_gets_its_period_at_rest_and_through_sensor_noise():
+    from chasles.hardware.franka.elapsed import ElapsedCycles
+
+    rng = np.random.default_rng(3)
+    at_rest, noisy = ElapsedCycles(), ElapsedCycles()
+    # at rest the same state again is no repeat: the joints cannot tell the time, the period does
+    assert [at_rest.between(QR, Z7, CYCLE) for _ in range(5)] == [1] * 5
+    assert at_rest.between(QR, Z7, 3 * CYCLE) == 3 and at_rest.repeated == 0
+    # an arm in step, one cycle per state, at 0.03 rad/s per joint, with 1e-6 rad and 1e-4 rad/s of noise
+    speed = 0.03 * rng.choice([-1.0, 1.0], size=7)
+    counts = [
+        noisy.between(QR + speed * k * CYCLE + rng.normal(0, 1e-6, 7), speed + rng.normal(0, 1e-4, 7), CYCLE)
+        for k in range(3000)
+    ]
+    assert set(counts) == {1} and noisy.unreported == 0 and noisy.repeated == 0
 
 
 def test_an_arm_repeating_its_state_is_stopped_by_the_communication_watchdog():

@@ -27,9 +27,10 @@ from .limits import CYCLE
 
 __all__ = ["ElapsedCycles"]
 
-#: rad: the joints' mean motion over one cycle must be at least this for it to tell the time (the
-#: arm's float32 angles resolve 2.4e-7 rad at 2 rad: twenty times that).
-RESOLVABLE = 5e-6
+#: rad: the joints' mean motion over one cycle must be at least this for it to tell the time: eighty
+#: times what the arm's float32 angles resolve at 2 rad (2.4e-7 rad), so that a real arm's sensor noise
+#: (its state in step, one cycle per state) cannot make a cycle of it.
+RESOLVABLE = 2e-5
 #: How near a whole number of cycles the motion must say, to be taken over the arm's period.
 WHOLE = 0.25
 
