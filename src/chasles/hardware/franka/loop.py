@@ -7,12 +7,14 @@ One cycle, every millisecond::
     arm.write(rate_limited(clipped(tau_law - G(q))))   # the arm adds its own gravity compensation
 
 with the monitors (:mod:`.monitors`) asked as the figures become known, and
-the row recorded (:mod:`.recording`). The law's ``t`` advances by the cycles
-the arm's physics advanced (:mod:`.elapsed`: the arm's period on a real arm;
-franka-sim's state stream is not in step with its physics); a state that
-repeats the previous one gets the previous command again, and is not recorded. A cycle returns ``None`` to go on, or
+the row recorded (:mod:`.recording`). A cycle returns ``None`` to go on, or
 the :class:`~.monitors.Stop` that ends the run (:data:`FINISHED` when the
 law's duration is over).
+
+The law's ``t`` advances by the cycles the arm's physics advanced
+(:mod:`.elapsed`: the arm's period on a real arm; franka-sim's state stream
+is not in step with its physics when the host is loaded); a state that
+repeats the previous one gets the previous command again, and is not recorded.
 """
 
 from __future__ import annotations
@@ -256,9 +258,10 @@ class ControlLoop:
         cycles = self.elapsed.between(c.q, c.qd, period)
         c.period, c.repeated = self.elapsed.gap, cycles == 0
         if c.repeated:  # the same state again: the arm's physics has not advanced; hold the command
-            stop = first_stop(m.joint, c)
+            if (stop := first_stop(m.joint, c)) is not None:
+                return stop
             self.arm.write(self.arm.command(self.rate.sent))
-            return stop
+            return None
         if not clock.advance(cycles * CYCLE, period, tick, c.q):
             return FINISHED
         c.law_phase, c.t = clock.law, clock.t
