@@ -165,21 +165,10 @@ def _peak_errors(name, kind, robot=None, duration=3.0):
     return position_mm.max(), angle_deg.max(), reversals
 
 
-_XARM_ADAPTIVE = pytest.param(
-    "xarm7",
-    "adaptive",
-    marks=pytest.mark.xfail(
-        strict=True,
-        reason="the adaptive law keeps the viscous term at the sampled rate (its Lyapunov proof); the xArm7's "
-        "stiff wrist damping (c h / m = 14) then leaves 0.14 mm / 0.26 deg",
-    ),
-)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "kind"),
-    [("xarm7", "tracking"), ("z1", "tracking"), ("b1_z1", "tracking"), _XARM_ADAPTIVE, ("z1", "adaptive"),
+    [("xarm7", "tracking"), ("z1", "tracking"), ("b1_z1", "tracking"), ("xarm7", "adaptive"), ("z1", "adaptive"),
      ("b1_z1", "adaptive")],
 )  # fmt: skip
 def test_pose_feedback_holds_a_helix_with_the_urdf_friction(name, kind):
@@ -187,8 +176,12 @@ def test_pose_feedback_holds_a_helix_with_the_urdf_friction(name, kind):
     # by RK4 (chattering about rest): screw tracking ended 4.9 mm / 27.6 deg off on Z1, 6.7 mm / 5.3 deg on xArm7.
     position, angle, reversals = _peak_errors(name, kind)
     assert reversals > 0  # the joints do reverse (pass through their dry friction)
-    # measured: tracking xArm7 0.042 mm / 0.016 deg, Z1 and B1-Z1 0.0025 mm / 0.0073 deg;
-    # adaptive Z1 0.0022 mm / 0.0044 deg (xArm7: 0.14 mm / 0.26 deg, marked above)
+    # measured: tracking xArm7 0.042 mm / 0.016 deg, Z1 and B1-Z1 0.0025 mm / 0.0073 deg; adaptive xArm7
+    # 0.017 mm / 0.0035 deg (0.14 mm / 0.26 deg with its viscous term at the sampled rate), Z1 and B1-Z1
+    # 0.081 mm / 0.018 deg: their wrist sticks where it is commanded to creep (1e-5 rad/s), the sliding
+    # variable it leaves drives the payload estimate's inertia up (x100 by 2.2 s) and the wrist then
+    # chatters; without adaptation (gamma = 0) 0.0026 mm. The sampled viscous term used to hide this
+    # (0.0022 mm): its error damps the wrist (c h / m = 1.3)
     assert position < 0.1 and angle < 0.05, (position, angle)
 
 
@@ -212,6 +205,51 @@ def test_the_geodesic_law_drifts_no_more_with_friction_than_without(name):
     without, _, _ = _peak_errors(name, "geodesic", frictionless, duration=2.0)
     # measured (2 s): xArm7 5.6 mm with friction, 6.6 mm without; the drift is the law's, not the friction's
     assert with_friction < 1.2 * without + 0.05, (with_friction, without)
+
+
+@pytest.mark.parametrize("method", ["compiled", "numpy"])
+def test_the_adaptive_law_compensates_the_friction_held_over_its_period(method):
+    # The same state reached at t = 2 ms after calls at 0 and 1 ms (a sampled loop: h = 1 ms) and after calls
+    # at 0 and 0.5 ms (irregular: h = 0, the friction at qd). gamma = 0 keeps the estimate, so the torques
+    # differ by the held friction's correction alone, with the inertia of the law's model and payload
+    # estimate, here from the mass matrix of the model carrying that payload (CRBA); none for a frictionless arm.
+    robot = _arm("xarm7")
+    q0 = np.array(STARTS["xarm7"])
+    path = _helix(robot, q0)
+    payload = (0.4, [0.0, 0.01, 0.03], np.diag([2e-3, 3e-3, 1e-3]))
+    rng = np.random.default_rng(32)
+    q, qd = q0 + rng.normal(scale=0.02, size=robot.n), rng.normal(scale=0.3, size=robot.n)
+    for model in (robot, robot.replace(coulomb=np.zeros(robot.n), viscous=np.zeros(robot.n))):
+        torques = []
+        for times in ((0.0, 1e-3), (0.0, 5e-4)):
+            law = AdaptiveScrewTrackingController(
+                model, path, kp=100.0, kv=20.0, gamma=0.0, payload_estimate=payload, method=method
+            )
+            for t in times:
+                law.torque(t, q0, np.zeros(robot.n))
+            torques.append(law.torque(2e-3, q, qd))
+        s, a = law._terms_numpy(2e-3, q, qd)[:2]  # s = qd - q_r and the commanded acceleration a = qd_r - k s
+        assert np.abs(s).max() > 0.1  # off the reference: a is not the path's
+        m = np.diag(dynamics.mass_matrix(chasles.models.with_payload(model, law.estimate), q))
+        held = dynamics.held_friction_torque(model, q, qd, a, 1e-3, joint_inertia=m)
+        expected = held - dynamics.friction_torque(model, qd)
+        np.testing.assert_allclose(torques[0] - torques[1], expected, rtol=0.0, atol=1e-9)
+        if model is robot:
+            assert abs(expected[-1]) > 1e-3  # measured 0.014 N m on the wrist (1e7 times the tolerance)
+        else:
+            assert np.all(expected == 0.0)
+
+
+def test_held_friction_takes_a_given_joint_inertia_and_refuses_a_negative_one():
+    wheel = _wheel(coulomb=0.0, viscous=1.0)
+    given = dynamics.held_friction_torque(wheel, [0.0], [0.4], [-3.0], 1e-3, joint_inertia=[INERTIA])
+    assert given[0] == pytest.approx(dynamics.held_friction_torque(wheel, [0.0], [0.4], [-3.0], 1e-3)[0], rel=1e-12)
+    # m = 0: the joint is all friction, the held torque f(v) with v = qd + h qdd
+    assert dynamics.held_friction_torque(wheel, [0.0], [0.4], [-3.0], 1e-3, joint_inertia=[0.0])[0] == pytest.approx(
+        0.4 - 3e-3, rel=1e-12
+    )
+    with pytest.raises(chasles.ChaslesError, match=r"joint_inertia must be >= 0 kg m\^2 \(kg\), got \[-0\.1\]"):
+        dynamics.held_friction_torque(wheel, [0.0], [0.4], [-3.0], 1e-3, joint_inertia=[-0.1])
 
 
 # ---------------------------------------------------------------- the regularised limit as the oracle

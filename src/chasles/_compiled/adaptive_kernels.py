@@ -601,7 +601,7 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
         acc[i] = acc[i] - k * s[i]
     # 4. tau = Ya theta_hat (+ armature, friction), gradient Ya' s: one pass over the bodies
     _torque_and_gradient(law, qd, qr, acc, s, g, w, tau)
-    _friction_terms(law, t, qd, acc, s, tau)
+    _friction_terms(law, t, qd, acc, s, w, tau)
     # 5. limits, deadzone, diagnostics
     _finish(law, t, s, tau)
     lk._count_step(diag, sigma)
@@ -789,16 +789,26 @@ def _torque_and_gradient(law, qd, qr, acc, s, g, w, tau):
 
 
 @njit(inline="always", **_OPTS)
-def _friction_terms(law, t, qd, acc, s, tau):
+def _friction_terms(law, t, qd, acc, s, w, tau):
     """Add the model's or the adapted friction to ``tau`` (the adapted one's gradient into ``law``).
 
-    The model's ideal dry friction (``coulomb_velocity = 0``) takes the sign of the commanded rate at the end
-    of the period the torque is held, ``qd + h acc`` (``h`` the time since the previous step once it equals
-    the interval before, to ``law_kernels.HOLD_MATCH``; else 0, as the twist laws): a joint that dry friction
-    holds at rest is pushed off the way it is commanded to move (see
-    :func:`chasles.dynamics.held_friction_torque`). The viscous and regularised terms, and the adapted
-    friction, keep the sampled ``qd``: the terms of the continuous-time Lyapunov proof (taken at
-    ``qd + h acc``, the viscous term broke the power balance that tests/test_adaptive.py checks).
+    The model's friction is compensated for the period ``h`` the torque is held, as the twist laws do
+    (:func:`chasles.dynamics.held_friction_torque`; ``h`` the time since the previous step once it equals
+    the interval before, to ``law_kernels.HOLD_MATCH``, else 0). The plant, with the rigid-body terms
+    frozen at the sample, obeys ``A (qdd - a) + C s = u - f(qd(t))`` over the period, ``a = qd_r - k s``
+    the law's commanded acceleration and ``u`` the compensation. Joint ``j`` alone on its inertia
+    ``m = A_jj(q)`` (the estimate's, :func:`_joint_inertia`), with ``f`` linearised at ``v = qd + h a``
+    (slope ``c``: viscous plus the regularised Coulomb term's), reaches ``v`` at the end of the period,
+    as the continuous law's ``qdd = a`` would, exactly when
+
+    ``u = f(v) - m a (1 - psi(c h / m))``, ``psi(x) = x / (e^x - 1)``.
+
+    For ``c h / m -> 0`` this is ``f(qd + h a / 2)``, the mean friction along the commanded ramp (the
+    sampled ``f(qd)`` then errs by ``c h a / 2``); for a stiff joint (``c h / m >> 1``, the xArm 7's
+    wrist: 14) ``f(v) - m a``. ``h = 0`` gives ``f(qd)``, the term of the continuous-time Lyapunov
+    proof; a frictionless model adds nothing. The ideal dry friction is ``coulomb sign(v)``: a joint that
+    dry friction holds at rest is pushed off the way it is commanded to move. The adapted friction keeps
+    the sampled ``qd``: its held form is not linear in the parameters (``psi`` depends on ``c``).
     """
     fmode = int(law[A_FMODE])
     if fmode == 0:
@@ -819,17 +829,58 @@ def _friction_terms(law, t, qd, acc, s, tau):
     o_coul = _lin(O_COULOMB, n, m, nb)
     for j in range(n):
         x = qd[j]
-        v = x + h * acc[j]
-        if law[o_smooth + j] != 0.0 or fmode == 2:
-            shape = math.tanh(x / law[o_cvel + j])
-        else:  # ideal dry friction: the sign of the commanded end-of-period rate
-            shape = 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
-        if fmode == 1:
-            tau[j] += law[o_visc + j] * x + law[o_coul + j] * shape
+        if fmode == 1:  # the model's, held
+            v = x + h * acc[j]
+            coul = law[o_coul + j]
+            c = law[o_visc + j]
+            if law[o_smooth + j] != 0.0:
+                z = v / law[o_cvel + j]
+                f = c * v + coul * math.tanh(z)
+                if abs(z) < 350.0:
+                    c += coul / law[o_cvel + j] / math.cosh(z) ** 2
+            else:  # ideal dry friction: the sign of the commanded end-of-period rate
+                f = c * v + coul * (1.0 if v > 0 else (-1.0 if v < 0 else 0.0))
+            if h > 0.0 and c > 0.0:
+                mj = _joint_inertia(law, w, j)
+                if mj > 0.0:
+                    y = c * h / mj
+                    psi = 1.0 - 0.5 * y if y <= 1e-6 else (y / math.expm1(y) if y < 700.0 else 0.0)
+                    f -= mj * acc[j] * (1.0 - psi)
+            tau[j] += f
         else:
+            shape = math.tanh(x / law[o_cvel + j])
             tau[j] += law[o_theta + ni + j] * x + law[o_theta + ni + n + j] * shape
             law[o_grad + ni + j] = x * s[j]
             law[o_grad + ni + n + j] = shape * s[j]
+
+
+@njit(**_OPTS)
+def _joint_inertia(law, w, j):
+    """``A_jj(q)`` by the estimate, kg m^2 (kg): ``sum_{i >= j} x_i' N_i x_i`` (``x_i`` joint ``j``'s screw in
+    body ``i``'s frame, ``N_i`` its inertia: the links, or the model's links and the payload), plus the
+    armature; after :func:`_chain` (rows ``W_JOINT``, ``W_FRAMES``), rows ``W_V1``, ``W_V2`` as scratch."""
+    n = int(law[A_N])
+    m = int(law[A_M])
+    nb = int(law[A_NB])
+    o_theta = _lin(O_THETA, n, m, nb)
+    o_links = _lin(O_LINKS, n, m, nb)
+    all_links = law[A_ALL] != 0.0
+    joint = _at(W_JOINT, n)
+    frames = _at(W_FRAMES, n)
+    x = w[W_V1, 0:6]
+    y = w[W_V2, 0:6]
+    Sj = w[joint + j, 0:6]
+    total = law[_lin(O_ARMATURE, n, m, nb) + j]
+    for i in range(j, n + (0 if all_links else 1)):
+        _to_frame(w[frames + 3 * i : frames + 3 * i + 3, 0:4], Sj, x)  # i = n: the tool, the payload's frame
+        if i == n:
+            o = o_theta
+        else:
+            o = o_theta + 10 * i if all_links else o_links + 10 * i
+        _inertia_apply(law, o, x, y)
+        for c in range(6):
+            total += x[c] * y[c]
+    return total
 
 
 @njit(inline="always", **_OPTS)

@@ -791,7 +791,7 @@ def _friction_shape_slope(robot: SerialRobot, v):
     return robot.viscous * v + robot.coulomb * shape, slope
 
 
-def held_friction_torque(robot: SerialRobot, q, qd, qdd, period: float) -> np.ndarray:
+def held_friction_torque(robot: SerialRobot, q, qd, qdd, period: float, *, joint_inertia=None) -> np.ndarray:
     """The friction a torque held for ``period`` must carry for the joints to reach ``qd + period qdd``; N m.
 
     A sampled law holds its torque over the control period ``h``. With each
@@ -810,7 +810,9 @@ def held_friction_torque(robot: SerialRobot, q, qd, qdd, period: float) -> np.nd
     balances its friction. The ideal Coulomb term is ``coulomb sign(v)``, so
     a joint at rest (stuck) is pushed off in the direction it is commanded to
     move, not by the sign of a sampled rate that dry friction keeps at zero.
-    ``period = 0`` gives :func:`friction_torque` ``(qd)``.
+    ``period = 0`` gives :func:`friction_torque` ``(qd)``. A law whose
+    inertia is not the model's (the adaptive law: the estimate's) passes its
+    own ``m`` as ``joint_inertia``; ``m = 0`` gives ``f(v)``.
 
     Parameters
     ----------
@@ -824,6 +826,9 @@ def held_friction_torque(robot: SerialRobot, q, qd, qdd, period: float) -> np.nd
         The law's commanded joint acceleration, rad/s^2 or m/s^2.
     period : float
         How long the torque is held, s (>= 0).
+    joint_inertia : array_like, shape (n,), optional
+        Each joint's inertia ``m``, kg m^2 (kg), finite and >= 0; default the
+        diagonal of :func:`mass_matrix` ``(q)``.
 
     Returns
     -------
@@ -837,10 +842,14 @@ def held_friction_torque(robot: SerialRobot, q, qd, qdd, period: float) -> np.nd
         raise ArgumentError(f"period must be a finite number >= 0 s, got {period!r}")
     v = qd + period * qdd
     f, c = _friction_shape_slope(robot, v)
+    if joint_inertia is not None:
+        joint_inertia = robot.check_configuration(joint_inertia, "joint_inertia")
+        if not np.all(joint_inertia >= 0):
+            raise ArgumentError(f"joint_inertia must be >= 0 kg m^2 (kg), got {joint_inertia.tolist()}")
     if period == 0:
         return f
-    m = np.diag(mass_matrix(robot, q))
-    x = c * period / m
+    m = np.diag(mass_matrix(robot, q)) if joint_inertia is None else joint_inertia
+    x = c * period / np.where(m > 0, m, 1.0)  # m = 0: no correction (the term below is m qdd (1 - psi))
     psi = np.where(x > 1e-6, x / np.expm1(np.clip(x, 1e-6, 700.0)), 1.0 - x / 2)
     return f - m * qdd * (1.0 - psi)
 

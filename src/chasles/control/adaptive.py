@@ -987,15 +987,31 @@ class AdaptiveScrewTrackingController(TaskLaw):
             shape = np.tanh(qd / self._cvel)
             tau = tau + theta[ni : ni + n] * qd + theta[ni + n :] * shape
             grad = np.concatenate([grad, qd * s, shape * s])
-        elif self.friction:  # the model's; ideal dry friction at the commanded end-of-period rate
+        elif self.friction:  # the model's, for the period the torque is held (0: the friction at qd)
             previous, last = self._t_prev, float(self._law[ak.S_HOLD_DT])
             dt = t - previous if previous is not None and t > previous else 0.0
             self._law[ak.S_HOLD_DT] = dt
-            v = qd + dt * a if dt > 0 and last > 0 and abs(dt - last) <= 1e-3 * last else qd  # ideal dry friction at v
-            tau = (
-                tau + self._viscous * qd + self._coulomb * np.where(self._smooth, np.tanh(qd / self._cvel), np.sign(v))
-            )
+            h = dt if dt > 0 and last > 0 and abs(dt - last) <= 1e-3 * last else 0.0
+            inertia = self._joint_inertias(q) if h > 0 else None
+            tau = tau + dynamics.held_friction_torque(self.model, q, qd, a, h, joint_inertia=inertia)
         return tau, grad, s, sigma
+
+    def _joint_inertias(self, q):
+        """Each joint's inertia ``A_ii(q)`` by the estimate (links and payload) plus the armature, shape (n,).
+
+        Column ``i`` of ``A`` is ``Ya theta_hat`` at ``qd = q_r = 0``, ``a = e_i``, no gravity.
+        """
+        n, theta = self.model.n, self.theta
+        qs, zero, unit = np.broadcast_to(q, (n, n)), np.zeros((n, n)), np.eye(n)
+        Y = dynamics.slotine_li_regressor(self.model, qs, zero, zero, unit, gravity=np.zeros(3), method="numpy")
+        if self.adapt == "payload":
+            Yp = dynamics.slotine_li_regressor(
+                self.model, qs, zero, zero, unit, gravity=np.zeros(3), payload=True, method="numpy"
+            )
+            columns = Y @ self._links + Yp @ theta[:10]
+        else:
+            columns = Y @ theta[: self._n_inertial]
+        return np.diagonal(columns) + self._armature
 
     def _finish(self, t, tau, grad, s, sigma):
         """Torque limits, the pending gradient, the clock and the diagnostics of one tick."""
