@@ -176,13 +176,24 @@ def test_pose_feedback_holds_a_helix_with_the_urdf_friction(name, kind):
     # by RK4 (chattering about rest): screw tracking ended 4.9 mm / 27.6 deg off on Z1, 6.7 mm / 5.3 deg on xArm7.
     position, angle, reversals = _peak_errors(name, kind)
     assert reversals > 0  # the joints do reverse (pass through their dry friction)
-    # measured: tracking xArm7 0.042 mm / 0.016 deg, Z1 and B1-Z1 0.0025 mm / 0.0073 deg; adaptive xArm7
-    # 0.017 mm / 0.0035 deg (0.14 mm / 0.26 deg with its viscous term at the sampled rate), Z1 and B1-Z1
-    # 0.081 mm / 0.018 deg: their wrist sticks where it is commanded to creep (1e-5 rad/s), the sliding
-    # variable it leaves drives the payload estimate's inertia up (x100 by 2.2 s) and the wrist then
-    # chatters; without adaptation (gamma = 0) 0.0026 mm. The sampled viscous term used to hide this
-    # (0.0022 mm): its error damps the wrist (c h / m = 1.3)
-    assert position < 0.1 and angle < 0.05, (position, angle)
+    measured = _MEASURED[name, kind]
+    assert position < 3.0 * measured[0] and angle < 3.0 * measured[1], (position, angle)
+    assert position < 0.1 and angle < 0.05, (position, angle)  # the issue's bound
+
+
+#: Peak errors (mm, deg) of test_pose_feedback_holds_a_helix_with_the_urdf_friction. The adaptive law on the
+#: xArm7 gave 0.14 mm / 0.26 deg with its viscous term at the sampled rate (wrist c h / m = 14). On Z1 and B1-Z1,
+#: with the friction held but the estimate adapted on a wrist that dry friction held at rest (commanded to creep
+#: at 1e-5 rad/s), 0.081 mm / 0.018 deg: that wrist's s drove the payload inertia estimate up x100 in 2 s, then
+#: the wrist chattered (the sampled viscous term had hidden it by damping the wrist, c h / m = 1.3).
+_MEASURED = {
+    ("xarm7", "tracking"): (0.042, 0.016),
+    ("z1", "tracking"): (0.0025, 0.0073),
+    ("b1_z1", "tracking"): (0.0025, 0.0073),
+    ("xarm7", "adaptive"): (0.017, 0.0035),
+    ("z1", "adaptive"): (0.0022, 0.00072),
+    ("b1_z1", "adaptive"): (0.0022, 0.00072),
+}
 
 
 @pytest.mark.slow
@@ -238,6 +249,30 @@ def test_the_adaptive_law_compensates_the_friction_held_over_its_period(method):
             assert abs(expected[-1]) > 1e-3  # measured 0.014 N m on the wrist (1e7 times the tolerance)
         else:
             assert np.all(expected == 0.0)
+
+
+@pytest.mark.parametrize("method", ["compiled", "numpy"])
+def test_a_joint_held_at_rest_by_dry_friction_does_not_adapt_the_estimate(method):
+    # Z1, off the path, its wrist at rest (qd = 0, ideal dry friction): the estimate's step over 1 ms is
+    # -dt Gamma Yp' s with the wrist's s counted as 0 (Yp the payload regressor of chasles.dynamics).
+    robot = _arm("z1")
+    q0 = np.array(STARTS["z1"])
+    path = _helix(robot, q0)
+    rng = np.random.default_rng(5)
+    q, qd = q0 + rng.normal(scale=0.02, size=robot.n), rng.normal(scale=0.3, size=robot.n)
+    qd[-1] = 0.0
+    start = (0.3, [0.0, 0.0, 0.02], np.diag([1e-3, 1e-3, 1e-3]))
+    law = AdaptiveScrewTrackingController(robot, path, kp=100.0, kv=20.0, payload_estimate=start, method=method)
+    theta0 = law.theta.copy()
+    s, a, qr = law._terms_numpy(0.0, q, qd)[:3]
+    law.torque(0.0, q, qd)
+    law.torque(1e-3, q, qd)
+    assert law.projected_steps == law.rate_limited_steps == 0
+    Yp = dynamics.slotine_li_regressor(robot, q, qd, qr, a, payload=True, method="numpy")
+    counted = np.where(np.arange(robot.n) == robot.n - 1, 0.0, s)
+    expected = -1e-3 * law._Gamma @ (Yp.T @ counted)
+    np.testing.assert_allclose(law.theta - theta0, expected, rtol=0.0, atol=1e-14)
+    assert abs(s[-1]) > 0.01 and np.abs(1e-3 * law._Gamma @ (Yp.T @ s) - expected).max() > 1e-4  # it matters
 
 
 def test_held_friction_takes_a_given_joint_inertia_and_refuses_a_negative_one():

@@ -738,7 +738,13 @@ def _square_reference(law, w, qr, qdr):
 @njit(**_OPTS)
 def _torque_and_gradient(law, qd, qr, acc, s, g, w, tau):
     """``tau = Ya theta_hat`` plus the armature, and the gradient ``Ya' s`` into ``law``: one pass over the
-    bodies (their twists of ``qd`` and ``qd_r``, the rate of ``acc``)."""
+    bodies (their twists of ``qd`` and ``qd_r``, the rate of ``acc``).
+
+    A joint that the model's ideal dry friction holds at rest (``qd_i = 0``, the model's friction
+    compensated) counts ``s_i = 0`` in the gradient: its friction is then any torque that keeps it at rest,
+    so its ``s_i`` (a commanded creep that the held torque cannot resolve against the period's change of the
+    rigid-body terms) says nothing about ``theta~``, and adapting on it drifts the estimate (the Z1's wrist:
+    its payload inertia x100 in 2 s, then chatter)."""
     n = qd.shape[0]
     m = int(law[A_M])
     nb = int(law[A_NB])
@@ -764,11 +770,16 @@ def _torque_and_gradient(law, qd, qr, acc, s, g, w, tau):
     dV[3], dV[4], dV[5] = -law[A_GRAVITY], -law[A_GRAVITY + 1], -law[A_GRAVITY + 2]
     linkf = _at(W_LINKF, n)
     Fl = w[linkf : linkf + n, 0:6]  # each link's wrench, base frame
+    dry = int(law[A_FMODE]) == 1
+    o_coul = _lin(O_COULOMB, n, m, nb)
+    o_smooth = _lin(O_SMOOTH, n, m, nb)
     for i in range(n):
         Si = w[joint + i, 0:6]
         _twist_step(Si, qd[i], qr[i], acc[i], Vx, Vy, dV)
+        stuck = dry and qd[i] == 0.0 and law[o_coul + i] > 0.0 and law[o_smooth + i] == 0.0
+        si = 0.0 if stuck else s[i]
         for c in range(6):
-            Wacc[c] += Si[c] * s[i]
+            Wacc[c] += Si[c] * si
         Pi = w[frames + 3 * i : frames + 3 * i + 3, 0:4]
         if all_links:
             _body_terms(Pi, Vx, Vy, dV, Wacc, law, o_theta + 10 * i, tmp, Fl[i], law, o_grad + 10 * i, True)

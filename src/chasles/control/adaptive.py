@@ -976,12 +976,16 @@ class AdaptiveScrewTrackingController(TaskLaw):
         s, a, _qr, Y, Yp, sigma = self._terms_numpy(t, q, qd)
         n, ni = self.model.n, self._n_inertial
         theta = self.theta
+        # a joint held at rest by the model's ideal dry friction tells nothing about theta~ (the kernel's
+        # _torque_and_gradient says why): it does not adapt the estimate
+        stuck = (self._friction_mode == 1) & (qd == 0.0) & (self._coulomb > 0) & ~self._smooth
+        s_adapt = np.where(stuck, 0.0, s)
         if self.adapt == "payload":
             tau = Y @ self._links + Yp @ theta[:10]
-            grad = Yp.T @ s
+            grad = Yp.T @ s_adapt
         else:
             tau = Y @ theta[:ni]
-            grad = Y.T @ s
+            grad = Y.T @ s_adapt
         tau = tau + self._armature * a
         if self.adapt_friction:
             shape = np.tanh(qd / self._cvel)
