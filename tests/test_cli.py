@@ -115,6 +115,9 @@ def test_demo_shows_what_the_payload_costs(demo_dir):
     # and the adaptive law removes most of the offset screw tracking keeps (0.61 mm RMS, with the start transient)
     adaptive = runs["adaptive tracking / 1 kg payload"]
     assert adaptive["status"] == "ok" and adaptive["position_rms_mm"] < 2.0
+    # on the exact model it holds as screw tracking: 0.0024 mm peak (0.14 mm with the PUMA's regularised
+    # Coulomb friction compensated at the sampled rate instead of for the held period)
+    assert runs["adaptive tracking / exact model"]["position_peak_mm"] < 0.01
     assert adaptive["position_rms_mm"] < runs["screw tracking / 1 kg payload"]["position_rms_mm"] / 10
 
 
