@@ -124,14 +124,33 @@ def test_perfect_estimate_on_the_path_is_screw_tracking(gamma):
     theta0 = adaptive.theta.copy()
     np.testing.assert_array_equal(theta0, robot.inertial_parameters())
     q = PUMA_Q0
-    # irregular call times: no held period is recognised, so both compensate the friction at qd (under a
-    # sampled hold the twist laws also correct a stiff joint's friction for its inertia, the adaptive law not)
+    # irregular call times: no held period is recognised, so both compensate the friction at qd
     for t in (0.0, 0.2, 0.5, 0.6, 0.9, 1.3, 1.4, 1.8, 2.0):
         q, qd, _ = ik.joint_state(robot, path, t, q)
         tau_a, tau_s = adaptive.torque(t, q, qd), tracking.torque(t, q, qd)
         np.testing.assert_allclose(tau_a, tau_s, rtol=0, atol=1e-9 * np.abs(tau_s).max())
     # on the path s = 0 (to the inverse kinematics' 1e-12): nothing to adapt
     np.testing.assert_allclose(adaptive.theta, theta0, rtol=0, atol=5e-8)
+
+
+@pytest.mark.parametrize("method", ["compiled", "numpy"])
+def test_perfect_estimate_on_the_path_is_screw_tracking_under_a_sampled_hold(method):
+    # Calls 1 ms apart: from the third on, both laws compensate the friction held over the period, the
+    # PUMA's regularised Coulomb term with its steep slope included (its own inertia, the estimate's).
+    robot = models.puma560()
+    path, _ = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
+    adaptive = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, adapt="all", gamma=0.0, method=method)
+    tracking = control.ScrewTrackingController(robot, path, kp=100.0, kv=20.0, method=method)
+    q = PUMA_Q0
+    corrections = []
+    for k in range(6):
+        t = 1.0 + 1e-3 * k
+        q, qd, _ = ik.joint_state(robot, path, t, q)
+        tau_a, tau_s = adaptive.torque(t, q, qd), tracking.torque(t, q, qd)
+        np.testing.assert_allclose(tau_a, tau_s, rtol=0, atol=1e-9 * np.abs(tau_s).max())
+        a = adaptive._terms_numpy(t, q, qd)[1]
+        corrections.append(dynamics.held_friction_torque(robot, q, qd, a, 1e-3) - dynamics.friction_torque(robot, qd))
+    assert np.abs(corrections).max() > 1e-4  # the held correction is in both torques, not negligible
 
 
 def test_gains_are_the_screw_tracking_poles():
