@@ -295,7 +295,13 @@ class AdaptiveScrewTrackingController(TaskLaw):
     gravity : array_like, shape (3,)
         m/s^2, base frame.
     friction : bool
-        Cancel the model's friction (when not adapted).
+        Cancel the model's friction (when not adapted), for the period the
+        torque is held as the twist laws do
+        (:func:`chasles.dynamics.held_friction_torque` with the law's
+        commanded acceleration ``qd_r - k s`` and its estimate's joint
+        inertia; at ``qd`` outside a sampled loop). A joint that the model's
+        ideal dry friction holds at rest (``qd = 0``) does not adapt the
+        estimate: its friction is then any torque that keeps it there.
     method : {"compiled", "numpy"}
         Compiled kernels (:mod:`chasles._compiled.adaptive_kernels`) or the
         readable numpy reference; they agree to round-off.
