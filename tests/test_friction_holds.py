@@ -165,21 +165,10 @@ def _peak_errors(name, kind, robot=None, duration=3.0):
     return position_mm.max(), angle_deg.max(), reversals
 
 
-_XARM_ADAPTIVE = pytest.param(
-    "xarm7",
-    "adaptive",
-    marks=pytest.mark.xfail(
-        strict=True,
-        reason="the adaptive law keeps the viscous term at the sampled rate (its Lyapunov proof); the xArm7's "
-        "stiff wrist damping (c h / m = 14) then leaves 0.14 mm / 0.26 deg",
-    ),
-)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "kind"),
-    [("xarm7", "tracking"), ("z1", "tracking"), ("b1_z1", "tracking"), _XARM_ADAPTIVE, ("z1", "adaptive"),
+    [("xarm7", "tracking"), ("z1", "tracking"), ("b1_z1", "tracking"), ("xarm7", "adaptive"), ("z1", "adaptive"),
      ("b1_z1", "adaptive")],
 )  # fmt: skip
 def test_pose_feedback_holds_a_helix_with_the_urdf_friction(name, kind):
@@ -187,9 +176,24 @@ def test_pose_feedback_holds_a_helix_with_the_urdf_friction(name, kind):
     # by RK4 (chattering about rest): screw tracking ended 4.9 mm / 27.6 deg off on Z1, 6.7 mm / 5.3 deg on xArm7.
     position, angle, reversals = _peak_errors(name, kind)
     assert reversals > 0  # the joints do reverse (pass through their dry friction)
-    # measured: tracking xArm7 0.042 mm / 0.016 deg, Z1 and B1-Z1 0.0025 mm / 0.0073 deg;
-    # adaptive Z1 0.0022 mm / 0.0044 deg (xArm7: 0.14 mm / 0.26 deg, marked above)
-    assert position < 0.1 and angle < 0.05, (position, angle)
+    measured = _MEASURED[name, kind]
+    assert position < 3.0 * measured[0] and angle < 3.0 * measured[1], (position, angle)
+    assert position < 0.1 and angle < 0.05, (position, angle)  # the issue's bound
+
+
+#: Peak errors (mm, deg) of test_pose_feedback_holds_a_helix_with_the_urdf_friction. The adaptive law on the
+#: xArm7 gave 0.14 mm / 0.26 deg with its viscous term at the sampled rate (wrist c h / m = 14). On Z1 and B1-Z1,
+#: with the friction held but the estimate adapted on a wrist that dry friction held at rest (commanded to creep
+#: at 1e-5 rad/s), 0.081 mm / 0.018 deg: that wrist's s drove the payload inertia estimate up x100 in 2 s, then
+#: the wrist chattered (the sampled viscous term had hidden it by damping the wrist, c h / m = 1.3).
+_MEASURED = {
+    ("xarm7", "tracking"): (0.042, 0.016),
+    ("z1", "tracking"): (0.0025, 0.0073),
+    ("b1_z1", "tracking"): (0.0025, 0.0073),
+    ("xarm7", "adaptive"): (0.017, 0.0035),
+    ("z1", "adaptive"): (0.0022, 0.00072),
+    ("b1_z1", "adaptive"): (0.0022, 0.00072),
+}
 
 
 @pytest.mark.slow
@@ -212,6 +216,75 @@ def test_the_geodesic_law_drifts_no_more_with_friction_than_without(name):
     without, _, _ = _peak_errors(name, "geodesic", frictionless, duration=2.0)
     # measured (2 s): xArm7 5.6 mm with friction, 6.6 mm without; the drift is the law's, not the friction's
     assert with_friction < 1.2 * without + 0.05, (with_friction, without)
+
+
+@pytest.mark.parametrize("method", ["compiled", "numpy"])
+def test_the_adaptive_law_compensates_the_friction_held_over_its_period(method):
+    # The same state reached at t = 2 ms after calls at 0 and 1 ms (a sampled loop: h = 1 ms) and after calls
+    # at 0 and 0.5 ms (irregular: h = 0, the friction at qd). gamma = 0 keeps the estimate, so the torques
+    # differ by the held friction's correction alone, with the inertia of the law's model and payload
+    # estimate, here from the mass matrix of the model carrying that payload (CRBA); none for a frictionless arm.
+    robot = _arm("xarm7")
+    q0 = np.array(STARTS["xarm7"])
+    path = _helix(robot, q0)
+    payload = (0.4, [0.0, 0.01, 0.03], np.diag([2e-3, 3e-3, 1e-3]))
+    rng = np.random.default_rng(32)
+    q, qd = q0 + rng.normal(scale=0.02, size=robot.n), rng.normal(scale=0.3, size=robot.n)
+    for model in (robot, robot.replace(coulomb=np.zeros(robot.n), viscous=np.zeros(robot.n))):
+        torques = []
+        for times in ((0.0, 1e-3), (0.0, 5e-4)):
+            law = AdaptiveScrewTrackingController(
+                model, path, kp=100.0, kv=20.0, gamma=0.0, payload_estimate=payload, method=method
+            )
+            for t in times:
+                law.torque(t, q0, np.zeros(robot.n))
+            torques.append(law.torque(2e-3, q, qd))
+        s, a = law._terms_numpy(2e-3, q, qd)[:2]  # s = qd - q_r and the commanded acceleration a = qd_r - k s
+        assert np.abs(s).max() > 0.1  # off the reference: a is not the path's
+        m = np.diag(dynamics.mass_matrix(chasles.models.with_payload(model, law.estimate), q))
+        held = dynamics.held_friction_torque(model, q, qd, a, 1e-3, joint_inertia=m)
+        expected = held - dynamics.friction_torque(model, qd)
+        np.testing.assert_allclose(torques[0] - torques[1], expected, rtol=0.0, atol=1e-9)
+        if model is robot:
+            assert abs(expected[-1]) > 1e-3  # measured 0.014 N m on the wrist (1e7 times the tolerance)
+        else:
+            assert np.all(expected == 0.0)
+
+
+@pytest.mark.parametrize("method", ["compiled", "numpy"])
+def test_a_joint_held_at_rest_by_dry_friction_does_not_adapt_the_estimate(method):
+    # Z1, off the path, its wrist at rest (qd = 0, ideal dry friction): the estimate's step over 1 ms is
+    # -dt Gamma Yp' s with the wrist's s counted as 0 (Yp the payload regressor of chasles.dynamics).
+    robot = _arm("z1")
+    q0 = np.array(STARTS["z1"])
+    path = _helix(robot, q0)
+    rng = np.random.default_rng(5)
+    q, qd = q0 + rng.normal(scale=0.02, size=robot.n), rng.normal(scale=0.3, size=robot.n)
+    qd[-1] = 0.0
+    start = (0.3, [0.0, 0.0, 0.02], np.diag([1e-3, 1e-3, 1e-3]))
+    law = AdaptiveScrewTrackingController(robot, path, kp=100.0, kv=20.0, payload_estimate=start, method=method)
+    theta0 = law.theta.copy()
+    s, a, qr = law._terms_numpy(0.0, q, qd)[:3]
+    law.torque(0.0, q, qd)
+    law.torque(1e-3, q, qd)
+    assert law.projected_steps == law.rate_limited_steps == 0
+    Yp = dynamics.slotine_li_regressor(robot, q, qd, qr, a, payload=True, method="numpy")
+    counted = np.where(np.arange(robot.n) == robot.n - 1, 0.0, s)
+    expected = -1e-3 * law._Gamma @ (Yp.T @ counted)
+    np.testing.assert_allclose(law.theta - theta0, expected, rtol=0.0, atol=1e-14)
+    assert abs(s[-1]) > 0.01 and np.abs(1e-3 * law._Gamma @ (Yp.T @ s) - expected).max() > 1e-4  # it matters
+
+
+def test_held_friction_takes_a_given_joint_inertia_and_refuses_a_negative_one():
+    wheel = _wheel(coulomb=0.0, viscous=1.0)
+    given = dynamics.held_friction_torque(wheel, [0.0], [0.4], [-3.0], 1e-3, joint_inertia=[INERTIA])
+    assert given[0] == pytest.approx(dynamics.held_friction_torque(wheel, [0.0], [0.4], [-3.0], 1e-3)[0], rel=1e-12)
+    # m = 0: the joint is all friction, the held torque f(v) with v = qd + h qdd
+    assert dynamics.held_friction_torque(wheel, [0.0], [0.4], [-3.0], 1e-3, joint_inertia=[0.0])[0] == pytest.approx(
+        0.4 - 3e-3, rel=1e-12
+    )
+    with pytest.raises(chasles.ChaslesError, match=r"joint_inertia must be >= 0 kg m\^2 \(kg\), got \[-0\.1\]"):
+        dynamics.held_friction_torque(wheel, [0.0], [0.4], [-3.0], 1e-3, joint_inertia=[-0.1])
 
 
 # ---------------------------------------------------------------- the regularised limit as the oracle

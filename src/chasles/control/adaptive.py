@@ -295,7 +295,13 @@ class AdaptiveScrewTrackingController(TaskLaw):
     gravity : array_like, shape (3,)
         m/s^2, base frame.
     friction : bool
-        Cancel the model's friction (when not adapted).
+        Cancel the model's friction (when not adapted), for the period the
+        torque is held as the twist laws do
+        (:func:`chasles.dynamics.held_friction_torque` with the law's
+        commanded acceleration ``qd_r - k s`` and its estimate's joint
+        inertia; at ``qd`` outside a sampled loop). A joint that the model's
+        ideal dry friction holds at rest (``qd = 0``) does not adapt the
+        estimate: its friction is then any torque that keeps it there.
     method : {"compiled", "numpy"}
         Compiled kernels (:mod:`chasles._compiled.adaptive_kernels`) or the
         readable numpy reference; they agree to round-off.
@@ -976,26 +982,46 @@ class AdaptiveScrewTrackingController(TaskLaw):
         s, a, _qr, Y, Yp, sigma = self._terms_numpy(t, q, qd)
         n, ni = self.model.n, self._n_inertial
         theta = self.theta
+        # a joint held at rest by the model's ideal dry friction tells nothing about theta~ (the kernel's
+        # _torque_and_gradient says why): it does not adapt the estimate
+        stuck = (self._friction_mode == 1) & (qd == 0.0) & (self._coulomb > 0) & ~self._smooth
+        s_adapt = np.where(stuck, 0.0, s)
         if self.adapt == "payload":
             tau = Y @ self._links + Yp @ theta[:10]
-            grad = Yp.T @ s
+            grad = Yp.T @ s_adapt
         else:
             tau = Y @ theta[:ni]
-            grad = Y.T @ s
+            grad = Y.T @ s_adapt
         tau = tau + self._armature * a
         if self.adapt_friction:
             shape = np.tanh(qd / self._cvel)
             tau = tau + theta[ni : ni + n] * qd + theta[ni + n :] * shape
             grad = np.concatenate([grad, qd * s, shape * s])
-        elif self.friction:  # the model's; ideal dry friction at the commanded end-of-period rate
+        elif self.friction:  # the model's, for the period the torque is held (0: the friction at qd)
             previous, last = self._t_prev, float(self._law[ak.S_HOLD_DT])
             dt = t - previous if previous is not None and t > previous else 0.0
             self._law[ak.S_HOLD_DT] = dt
-            v = qd + dt * a if dt > 0 and last > 0 and abs(dt - last) <= 1e-3 * last else qd  # ideal dry friction at v
-            tau = (
-                tau + self._viscous * qd + self._coulomb * np.where(self._smooth, np.tanh(qd / self._cvel), np.sign(v))
-            )
+            h = dt if dt > 0 and last > 0 and abs(dt - last) <= 1e-3 * last else 0.0
+            inertia = self._joint_inertias(q) if h > 0 else None
+            tau = tau + dynamics.held_friction_torque(self.model, q, qd, a, h, joint_inertia=inertia)
         return tau, grad, s, sigma
+
+    def _joint_inertias(self, q):
+        """Each joint's inertia ``A_ii(q)`` by the estimate (links and payload) plus the armature, shape (n,).
+
+        Column ``i`` of ``A`` is ``Ya theta_hat`` at ``qd = q_r = 0``, ``a = e_i``, no gravity.
+        """
+        n, theta = self.model.n, self.theta
+        qs, zero, unit = np.broadcast_to(q, (n, n)), np.zeros((n, n)), np.eye(n)
+        Y = dynamics.slotine_li_regressor(self.model, qs, zero, zero, unit, gravity=np.zeros(3), method="numpy")
+        if self.adapt == "payload":
+            Yp = dynamics.slotine_li_regressor(
+                self.model, qs, zero, zero, unit, gravity=np.zeros(3), payload=True, method="numpy"
+            )
+            columns = Y @ self._links + Yp @ theta[:10]
+        else:
+            columns = Y @ theta[: self._n_inertial]
+        return np.diagonal(columns) + self._armature
 
     def _finish(self, t, tau, grad, s, sigma):
         """Torque limits, the pending gradient, the clock and the diagnostics of one tick."""
