@@ -177,7 +177,7 @@ def _check_own_plant(estimates, viscous, coulomb):
         hits += covered(estimate, *truth)
         assert np.allclose(estimate.friction["viscous"], viscous, atol=0.03)
         assert np.allclose(estimate.friction["coulomb"], coulomb, atol=0.03)
-    assert hits >= 4  # of 5
+    assert hits >= 9  # of 10
 
 
 @pytest.mark.slow
@@ -185,7 +185,7 @@ def test_ur5_with_friction_the_model_lacks():
     robot = models.ur5()  # no friction in the model
     viscous, coulomb = np.array([1.0, 1.0, 0.8, 0.3, 0.3, 0.3]), np.array([3.0, 3.0, 2.0, 0.8, 0.8, 0.8])
     arm = robot.replace(viscous=viscous, coulomb=coulomb)
-    estimates = _own_plant_estimates(robot, arm, robot.configurations["qr"], {"acceleration": 10.0}, range(5))
+    estimates = _own_plant_estimates(robot, arm, robot.configurations["qr"], {"acceleration": 10.0}, range(10))
     _check_own_plant(estimates, viscous, coulomb)
 
 
@@ -193,7 +193,7 @@ def test_ur5_with_friction_the_model_lacks():
 def test_puma560_with_its_own_friction():
     robot = models.puma560()  # viscous and (regularised) Coulomb friction, in the plant too
     limits = {"acceleration": 10.0, "velocity": 2.0, "torque": [97.6, 186.4, 89.4, 24.2, 20.1, 21.3]}
-    estimates = _own_plant_estimates(robot, robot, robot.configurations["qn"], limits, range(5))
+    estimates = _own_plant_estimates(robot, robot, robot.configurations["qn"], limits, range(10))
     _check_own_plant(estimates, robot.viscous, robot.coulomb)
 
 

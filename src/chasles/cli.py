@@ -284,27 +284,22 @@ def cmd_run(args) -> int:
 
 
 def cmd_identify(args) -> int:
+    from .output.writer import write_identification_outputs
+    from .scenario.build import bare_robot
     from .scenario.identification import identify_scenario
     from .scenario.load import load_scenario
-    from .sim import identify
 
     scenario = load_scenario(args.scenario)
     out = _check_out(Path(args.out))
     found = identify_scenario(scenario)
     if not args.no_pictures:
         _need_pictures()
-    out.mkdir(parents=True, exist_ok=True)
-    path = identify.save(found.estimate, out / "payload.json")
-    written = [path]
-    if not args.no_pictures:
-        from .output.identify_plot import identification_figure
-        from .scenario.build import bare_robot
-
-        fit = identify.torque_fit(bare_robot(scenario.robot), found.measured, found.estimate)
-        written.append(identification_figure(found.excitation, found.result, fit, out / "identify.png"))
+    model = bare_robot(scenario.robot)
+    written = write_identification_outputs(out, scenario, found, model, found.limits, pictures=not args.no_pictures)
     e, run = found.estimate, found.result
     if args.json:
-        print(_dumps({"payload": json.loads(path.read_text()), "run": {"status": run.status, "message": run.message}}))
+        record = json.loads((out / "payload.json").read_text())
+        print(_dumps({"payload": record, "run": {"status": run.status, "message": run.message}}))
     elif not args.quiet:
         print(f"{scenario.title}: payload on {found.plant}")
         print(f"mass  {e.mass:.4f} +- {e.mass_std:.4f} kg")
@@ -644,6 +639,7 @@ def _drive_fields() -> dict:
         "tracking_mm": Field(number(positive=True), default=None, doc="mm; default: tolerance.position_mm"),
         "tracking_deg": Field(number(positive=True, maximum=180.0), default=None, doc="deg; tolerance.orientation_deg"),
         "max_missing_states": Field(integer(minimum=1), default=None, doc="cycles without a state: arm lost"),
+        "set_load": Field(boolean(), default=True, doc="set [robot] payload on the arm (setLoad) before moving"),
     }
 
 
@@ -674,6 +670,7 @@ def cmd_drive(args) -> int:
     out = _check_out(Path(args.out))
     if not args.no_pictures:
         _need_pictures()
+    load = _drive_load(spec, options)
     try:
         with _sigterm_interrupts():
             result = franka.drive(
@@ -683,6 +680,7 @@ def cmd_drive(args) -> int:
                 q_start=np.asarray(spec.robot.q0, dtype=float),
                 limits=franka.SafetyLimits(**limits),
                 dry_run=args.dry_run,
+                load=load,
                 **{k: options[k] for k in _DRIVE_OPTIONS if options[k] is not None},
             )
     except (franka.ModelMismatchError, franka.StartupError) as exc:
@@ -692,9 +690,19 @@ def cmd_drive(args) -> int:
         # Ctrl-C, SIGTERM or an error in the loop, the arm stopped: keep the data, then exit as main decides
         result = getattr(exc, "drive_result", None)
         if result is not None:
-            _drive_report(args, out, scenario, spec, model, path, result)
+            _drive_report(args, out, scenario, spec, model, path, result, load)
         raise
-    return _drive_report(args, out, scenario, spec, model, path, result)
+    return _drive_report(args, out, scenario, spec, model, path, result, load)
+
+
+def _drive_load(spec, options) -> dict | None:
+    """``[robot] payload`` as the arguments of the arm's ``setLoad`` (None without one or with ``set_load = false``)."""
+    from .hardware.franka.load import arm_load
+
+    if spec.robot.payload is None or not options["set_load"]:
+        return None
+    p = np.asarray(spec.robot.payload, dtype=float)
+    return arm_load({"mass": p[0], "F_x_Cload": p[1:4], "load_inertia": p[4:].reshape(3, 3).flatten(order="F")})
 
 
 def _drive_setup(source: Path, dry_run: bool):
@@ -757,7 +765,7 @@ def _sigterm_interrupts():
         signal.signal(signal.SIGTERM, previous)
 
 
-def _drive_report(args, out: Path, scenario, spec, model, path, result) -> int:
+def _drive_report(args, out: Path, scenario, spec, model, path, result, load=None) -> int:
     """Judge a drive run, write its files (through the one run writer), print its table; the exit code (0 ok, 1 not)."""
     from .scenario.spec import Run
     from .sim import metrics
@@ -768,6 +776,8 @@ def _drive_report(args, out: Path, scenario, spec, model, path, result) -> int:
     verdict = judge(result, summary, model, spec.simulation.tolerance)
     summary.update(status=verdict.status, **{f"cycle_{k}": v for k, v in stats.items()})
     summary["tau_recorded"] = _DRIVE_TAU
+    if load is not None:
+        summary["arm_load"] = load  # what setLoad was sent before the move
     label = spec.controller.label
     run = Run(label, result, model, path, summary, label, result.plant, verdict.message, result.plant)
     written = write_outputs(out, scenario, [run], pictures=not args.no_pictures)
@@ -783,6 +793,10 @@ def _drive_report(args, out: Path, scenario, spec, model, path, result) -> int:
         print(format_table([run]))
         print(line)
         print(f"model check: {result.model_check.summary()}")
+        if load is not None:
+            print(
+                f"load set on the arm (setLoad): {load['mass']:.4g} kg at {np.round(load['F_x_Cload'], 4).tolist()} m"
+            )
         if not args.quiet:
             print(f"\nwrote {', '.join(p.name for p in written)} to {out}/")
     if not run.ok:
@@ -929,7 +943,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("identify", "identify the payload: an optimised excitation on the first plant, payload.json", cmd_identify)
     p.add_argument("scenario", help="scenario TOML file; its [identify] table sets the excitation and the fit")
     p.add_argument("--out", default="chasles-out", help="output directory for payload.json (default: ./chasles-out)")
-    p.add_argument("--no-pictures", action="store_true", help="write payload.json only (no identify.png)")
+    p.add_argument(
+        "--no-pictures",
+        action="store_true",
+        help="write payload.json and metrics.json only (no identify.png, report.html)",
+    )
     _add_drive_parser(sub, common)
     return parser
 

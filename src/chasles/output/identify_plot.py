@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plot import _figure, _save
+from .plot import _LIMIT, _figure, _save
 
-__all__ = ["identification_figure"]
+__all__ = ["excitation_limits_figure", "identification_figure"]
 
 
 def identification_figure(excitation, result, fit: dict, out_path):
@@ -53,5 +53,61 @@ def identification_figure(excitation, result, fit: dict, out_path):
     ax_res.set_ylabel("residual (N m)")
     ax_res.set_xlabel("t (s)")
     ax_res.set_title("residuals of the rows used (gaps: a joint near rest)", fontsize=8)
+    fig.tight_layout()
+    return _save(fig, out_path)
+
+
+def _normalised(x, lower, upper):
+    """``x`` (m, n) mapped so that ``lower`` is -1 and ``upper`` +1, per joint; NaN where a bound is infinite."""
+    lower, upper = np.broadcast_to(lower, x.shape[1:]), np.broadcast_to(upper, x.shape[1:])
+    finite = np.isfinite(lower) & np.isfinite(upper) & (upper > lower)
+    with np.errstate(all="ignore"):
+        out = (2.0 * x - (upper + lower)) / (upper - lower)
+    return np.where(finite, out, np.nan)
+
+
+def excitation_limits_figure(result, robot, limits: dict, out_path):
+    """The run's joint positions, velocities and torques, each against its limits (scaled so that they are +-1).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run: ``t`` (m,) s, ``q``, ``qd``, ``tau`` (m, n).
+    robot : SerialRobot
+        Its position limits (``lower``, ``upper``, rad).
+    limits : dict
+        ``velocity`` and ``torque``, shape (n,), rad/s and N m: the limits the
+        excitation was designed within (a missing or infinite one is not drawn).
+    out_path : str or pathlib.Path or file object
+        The PNG's file (a name or a binary file object).
+
+    Returns
+    -------
+    pathlib.Path or file object
+        The same ``out_path``, written.
+    """
+    fig = _figure("errors")
+    axes = fig.subplots(3, 1, sharex=True)
+    n = result.q.shape[1]
+    inf = np.full(n, np.inf)
+    velocity = np.asarray(limits.get("velocity", inf), dtype=float)
+    torque = np.asarray(limits.get("torque", inf), dtype=float)
+    rows = (
+        ("position", result.q, robot.lower, robot.upper),
+        ("velocity", result.qd, -velocity, velocity),
+        ("torque", result.tau, -torque, torque),
+    )
+    for ax, (name, x, lo, hi) in zip(axes, rows, strict=True):
+        scaled = _normalised(np.asarray(x, dtype=float), lo, hi)
+        for j in range(n):
+            peak = np.nanmax(np.abs(scaled[:, j])) if np.any(np.isfinite(scaled[:, j])) else np.nan
+            ax.plot(result.t, scaled[:, j], lw=0.8, label=f"joint {j + 1} (peak {peak:.2f})")
+        for bound in (-1.0, 1.0):
+            ax.axhline(bound, color=_LIMIT, lw=1.0, ls="--")
+        ax.set_ylim(-1.15, 1.15)
+        ax.set_ylabel(f"{name} / limit")
+        ax.legend(fontsize=6, ncol=4, loc="lower right")
+    axes[0].set_title("the excitation against the limits (+-1: a limit; the position's range mapped to [-1, 1])")
+    axes[-1].set_xlabel("t (s)")
     fig.tight_layout()
     return _save(fig, out_path)

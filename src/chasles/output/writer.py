@@ -38,8 +38,10 @@ from pathlib import Path
 from ..errors import OutputError
 
 __all__ = [
+    "IDENTIFY_FILES",
     "RUN_FILES",
     "RunOutputs",
+    "write_identification_outputs",
     "write_run_outputs",
 ]
 
@@ -54,6 +56,8 @@ RUN_FILES = (
     "torques.png",
     "report.html",
 )
+#: The files ``chasles identify`` may write into ``--out`` (with ``metrics.json``, ``report.html``).
+IDENTIFY_FILES = ("payload.json", "identify.png")
 _RUN_PATTERN = re.compile(r"ros_trajectory_\d+\.json")
 _PARTIAL = ".chasles-partial-"
 _MARKER = "metrics.json"
@@ -84,6 +88,9 @@ class RunOutputs:
     ----------
     out : str or os.PathLike
         The output folder (created when missing, with the umask's mode).
+    known : tuple of str
+        The names removed when stale besides those the earlier manifest
+        lists: :data:`RUN_FILES`, and :data:`IDENTIFY_FILES` for ``chasles identify``.
 
     Raises
     ------
@@ -91,8 +98,9 @@ class RunOutputs:
         If the folder cannot be created or written.
     """
 
-    def __init__(self, out):
+    def __init__(self, out, known: tuple = RUN_FILES):
         self.out = Path(os.fspath(out))
+        self.known = tuple(known)
         self.stage: Path | None = None
         self.names: list[str] = []
         self.committed = False
@@ -161,7 +169,7 @@ class RunOutputs:
             listed = [f for f in old.get("files", []) if isinstance(f, str)]
         keep = set(self.names) | {_MARKER}
         stale = []
-        for name in dict.fromkeys([*listed, *RUN_FILES]):
+        for name in dict.fromkeys([*listed, *self.known]):
             if name not in keep and "/" not in name and name not in ("", ".", ".."):
                 stale.append(self.out / name)
         stale += [p for p in self.out.glob("ros_trajectory_*.json") if _RUN_PATTERN.fullmatch(p.name)]
@@ -267,6 +275,70 @@ def write_run_outputs(out, scenario, runs, metrics: dict, pictures: bool = True,
             # The page embeds the path and error figures just drawn (not drawn twice); its torque figure is its own.
             drawn = {"path": staged.stage / "path.png", "errors": staged.stage / "errors.png"}
             staged.write("report.html", lambda p: report.write_html(p, runs, scenario.text, scenario.title, drawn))
+        return staged.commit(metrics)
+
+
+def write_identification_outputs(out, scenario, found, model, limits: dict, pictures: bool = True) -> list[Path]:
+    """Write ``chasles identify``'s outputs into ``out`` through :class:`RunOutputs`: whole, or the earlier ones unchanged.
+
+    ``payload.json`` and (with ``pictures``) ``identify.png`` and ``report.html`` are staged, then
+    moved into place with ``metrics.json`` last: ``"command": "identify"``, the run's status, the
+    ``payload`` record, ``"files"`` and ``"complete": true``.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The output folder.
+    scenario : Scenario
+        The scenario (its text and title, for the report).
+    found : chasles.scenario.identification.Identification
+        The identification: ``excitation``, ``result``, ``measured``, ``estimate``, ``plant``.
+    model : SerialRobot
+        The model the estimate was fitted with (without the payload).
+    limits : dict
+        ``velocity`` and ``torque`` (shape (n,)) the excitation was designed within, for the report.
+    pictures : bool
+        Also draw identify.png and report.html.
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``out``'s files of this identification, its marker (``metrics.json``) first.
+
+    Raises
+    ------
+    chasles.errors.OutputError
+        Naming the file that could not be written; the earlier files in ``out`` are left whole.
+    """
+    from ..sim import identify
+
+    record = identify.to_record(found.estimate)
+    text = json.dumps(record, indent=2, allow_nan=False) + "\n"
+    run = found.result
+    with RunOutputs(out, known=RUN_FILES + IDENTIFY_FILES) as staged:
+        staged.write("payload.json", lambda p: p.write_text(text, encoding="utf-8"))
+        if pictures:
+            from .identify_plot import identification_figure
+            from .identify_report import write_identification_html
+
+            gravity = getattr(found, "gravity", None)
+            options = {} if gravity is None else {"gravity": gravity}
+            fit = identify.torque_fit(model, found.measured, found.estimate, **options)
+            staged.write("identify.png", lambda p: identification_figure(found.excitation, run, fit, p))
+            staged.write(
+                "report.html",
+                lambda p: write_identification_html(
+                    p, record, found.excitation, run, fit, model, limits, scenario.text, scenario.title
+                ),
+            )
+        metrics = {
+            "command": "identify",
+            "title": scenario.title,
+            "plant": found.plant,
+            "status": run.status,
+            "message": run.message,
+            "payload": record,
+        }
         return staged.commit(metrics)
 
 

@@ -31,6 +31,9 @@ class Identification:
         The payload the model lacks, tool frame.
     plant : str
         The plant's description.
+    limits : dict
+        The limits the excitation kept inside, before its margins: ``velocity`` rad/s and
+        ``torque`` N m, shape (n,) (``[identify]``'s, else the robot's).
     """
 
     excitation: identify.Excitation
@@ -38,6 +41,7 @@ class Identification:
     measured: object
     estimate: identify.PayloadEstimate
     plant: str
+    limits: dict = dataclasses.field(default_factory=dict)
 
 
 def identify_scenario(scenario: Scenario) -> Identification:
@@ -95,4 +99,8 @@ def identify_scenario(scenario: Scenario) -> Identification:
         rng = np.random.default_rng(scenario.simulation.seed)
         measured = dataclasses.replace(result, tau=result.tau + rng.normal(0.0, spec.torque_noise, result.tau.shape))
     estimate = identify.payload(model, measured, friction=spec.friction, bandwidth=spec.bandwidth)
-    return Identification(motion, result, measured, estimate, description)
+    shown = {
+        "velocity": np.broadcast_to(limits.get("velocity", model.velocity_limits), (model.n,)).astype(float),
+        "torque": np.broadcast_to(limits.get("torque", model.effort_limits), (model.n,)).astype(float),
+    }
+    return Identification(motion, result, measured, estimate, description, shown)

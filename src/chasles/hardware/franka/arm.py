@@ -21,6 +21,8 @@ A connection (this one, or the rehearsal arm of :mod:`.rehearsal`) has:
     ``None``, or why the arm cannot start in ``state`` (its mode) and the remedy.
 ``close()``
     Release the arm (it serves one client).
+``set_load(mass, F_x_Cload, load_inertia)``
+    libfranka's ``setLoad``, before the session (:mod:`.load`).
 ``host``
     Its address, or ``"dry-run"``.
 """
@@ -79,6 +81,12 @@ class _PylibfrankaArm:
 
     def read_state(self):
         return self.robot.read_once()
+
+    def set_load(self, mass, F_x_Cload, load_inertia):
+        try:
+            self.robot.set_load(mass, F_x_Cload, load_inertia)
+        except self.errors() as exc:
+            raise ArmConditionError(f"the arm at {self.host!r} refused its load (setLoad): {_text(exc)}") from None
 
     def start(self):
         try:

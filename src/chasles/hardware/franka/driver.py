@@ -74,6 +74,7 @@ from ...errors import ArgumentError, ArgumentTypeError, ArmConditionError
 from ...model.robot import SerialRobot
 from .arm import _PylibfrankaArm
 from .limits import CYCLE, RATE_MARGIN, SafetyLimits
+from .load import set_load
 from .loop import ControlLoop, Plan
 from .model_check import ModelCheck, ModelMismatchError, check_model, reported_offsets
 from .precheck import precheck_drive
@@ -114,6 +115,7 @@ def drive(
     dry_run: bool = False,
     pace: bool = True,
     arm=None,
+    load=None,
 ) -> FrankaResult:
     """Run ``controller`` on a Franka arm at ``host`` for ``duration`` s, or until its path ends.
 
@@ -147,8 +149,9 @@ def drive(
     dry_run, pace : bool
         Rehearse against chasles' RigidBodyPlant of the controller's model;
         keep real-time pace (1 ms per cycle) in it.
-    arm : object, optional
-        A connection object (for tests); overrides ``host`` and ``dry_run``.
+    arm, load : object, optional
+        A connection (for tests; overrides ``host`` and ``dry_run``); the payload set on the arm before
+        the model check (``setLoad``, :func:`.load.set_load`; the model should carry it too).
 
     Returns
     -------
@@ -174,7 +177,7 @@ def drive(
     limits, duration = _checked(controller, startup, limits, duration)
     if arm is None:
         arm = _connect(controller.model, host, q_start, realtime, dry_run, pace)
-    with _released_on_error(arm):
+    with _released_on_error(arm, load):
         plan = _plan(arm, controller, limits, duration, q_start, startup, start_tolerance, startup_speed, model_rtol)
         loop = ControlLoop(arm, plan)
         loop.warm_up()
@@ -216,9 +219,11 @@ def _connect(model: SerialRobot, host, q_start, realtime: bool, dry_run: bool, p
 
 
 @contextmanager
-def _released_on_error(arm):
-    """Close ``arm`` if the block raises: a refusal releases the arm (it serves one client)."""
+def _released_on_error(arm, load=None):
+    """Set ``load`` on ``arm`` (when given), then close ``arm`` if the block raises: a refusal releases the arm."""
     try:
+        if load is not None:
+            set_load(arm, load)
         yield
     except BaseException:
         arm.close()

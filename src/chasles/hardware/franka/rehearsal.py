@@ -87,6 +87,12 @@ class _PlantArm:
         self._t = 0.0
         self._next = None
         self._last = np.zeros(robot.n)
+        #: The ``(mass, F_x_Cload, load_inertia)`` of the last ``set_load``, as sent (the plant is the model's,
+        #: which carries the payload already).
+        self.load = None
+
+    def set_load(self, mass, F_x_Cload, load_inertia):
+        self.load = (float(mass), list(F_x_Cload), list(load_inertia))
 
     def read_state(self):
         q, dq = self.plant.state()

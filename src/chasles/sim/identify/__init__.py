@@ -17,7 +17,7 @@ from __future__ import annotations
 from .consistent import consistent_least_squares, parameters_from_pseudo_inertia, pseudo_inertia
 from .estimate import FRICTION_OPTIONS, METHODS, PayloadEstimate, payload, payload_from_parameters, torque_fit
 from .fourier import Excitation, excitation
-from .payload_file import FORMAT, Payload, load, save
+from .payload_file import FORMAT, Payload, load, save, to_record
 from .tracking import ExcitationTracker, run_excitation
 
 __all__ = [
@@ -37,5 +37,6 @@ __all__ = [
     "pseudo_inertia",
     "run_excitation",
     "save",
+    "to_record",
     "torque_fit",
 ]

@@ -16,7 +16,7 @@ import numpy as np
 from ...errors import ArgumentError
 from .estimate import PayloadEstimate
 
-__all__ = ["FORMAT", "Payload", "load", "save"]
+__all__ = ["FORMAT", "Payload", "load", "save", "to_record"]
 
 #: The ``format`` key of the file.
 FORMAT = "chasles.payload/1"
@@ -55,7 +55,22 @@ class Payload:
         return f"Payload(mass={self.mass:.6g}, com={np.round(self.com, 6).tolist()})"
 
 
-def _record(estimate: PayloadEstimate) -> dict:
+def to_record(estimate: PayloadEstimate) -> dict:
+    """The keys of ``payload.json`` for ``estimate`` (JSON-ready: lists and floats).
+
+    Parameters
+    ----------
+    estimate : PayloadEstimate
+        From :func:`chasles.identify.payload`.
+
+    Returns
+    -------
+    dict
+        What :func:`save` writes.
+    """
+    if not isinstance(estimate, PayloadEstimate):
+        raise ArgumentError(f"estimate must be a PayloadEstimate, got {type(estimate).__name__}")
+
     def listed(x):
         return np.asarray(x, dtype=float).tolist()
 
@@ -97,10 +112,9 @@ def save(estimate: PayloadEstimate, path) -> Path:
     pathlib.Path
         The file written.
     """
-    if not isinstance(estimate, PayloadEstimate):
-        raise ArgumentError(f"estimate must be a PayloadEstimate, got {type(estimate).__name__}")
+    record = to_record(estimate)
     path = Path(path)
-    path.write_text(json.dumps(_record(estimate), indent=2) + "\n", encoding="utf-8")
+    path.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
     return path
 
 
