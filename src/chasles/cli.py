@@ -289,12 +289,25 @@ def cmd_identify(args) -> int:
     from .scenario.identification import identify_scenario
     from .scenario.load import load_scenario
 
-    scenario = load_scenario(args.scenario)
+    if args.robot == "franka":
+        if not args.dry_run and not args.host:
+            raise ChaslesError("give the arm's address with --host HOST (or rehearse with --dry-run)")
+        scenario, options = _drive_scenario(Path(args.scenario))
+        model = _franka_model(bare_robot(scenario.robot), options, Path(args.scenario), args.dry_run)
+    elif args.host or args.dry_run:
+        raise ChaslesError("--host and --dry-run are for --robot franka (the default identifies on the first plant)")
+    else:
+        scenario, model = load_scenario(args.scenario), None
     out = _check_out(Path(args.out))
-    found = identify_scenario(scenario)
     if not args.no_pictures:
         _need_pictures()
-    model = bare_robot(scenario.robot)
+    if model is not None:
+        found = _identify_on_franka(args, scenario, model, options)
+        if found is None:
+            return 1
+    else:
+        found = identify_scenario(scenario)
+        model = bare_robot(scenario.robot)
     written = write_identification_outputs(out, scenario, found, model, found.limits, pictures=not args.no_pictures)
     e, run = found.estimate, found.result
     if args.json:
@@ -311,6 +324,37 @@ def cmd_identify(args) -> int:
     if not run.ok:
         print(f"chasles: the excitation run is not ok ({run.status}): {run.message}", file=sys.stderr)
     return 0 if run.ok else 1
+
+
+def _identify_on_franka(args, scenario, model, options):
+    """The ``[identify]`` excitation on the arm through the driver, and the fit of its ``tau_J``; None if stopped."""
+    from .hardware.franka import driver as franka
+    from .hardware.franka.identification import excite, measured_run
+    from .scenario.identification import Identification, design_excitation
+    from .sim import identify
+
+    spec = scenario.identify
+    limits = franka.SafetyLimits(**_drive_limits(options, scenario.simulation))
+    # Designed inside the drive's velocity limits (less [identify] margin): the watchdog stops at them.
+    motion, shown = design_excitation(scenario, model, velocity=limits.velocity_fraction * model.velocity_limits)
+    with _sigterm_interrupts():
+        result, tau_j, weighed = excite(
+            model,
+            motion,
+            args.host,
+            friction=bool(options["friction"]),
+            limits=limits,
+            dry_run=args.dry_run,
+            **{k: options[k] for k in ("startup_speed", "model_rtol", "realtime") if options[k] is not None},
+        )
+    if not result.ok:
+        print(f"chasles: the excitation on the arm stopped ({result.status}): {result.message}", file=sys.stderr)
+        return None
+    run = measured_run(result, tau_j)
+    included = weighed if spec.gravity_in_torque == "auto" else spec.gravity_in_torque == "included"
+    gravity = (0.0, 0.0, -9.81) if included else (0.0, 0.0, 0.0)
+    estimate = identify.payload(model, run, friction=spec.friction, bandwidth=spec.bandwidth, gravity=gravity)
+    return Identification(motion, run, run, estimate, result.plant, shown, gravity)
 
 
 def cmd_compare(args) -> int:
@@ -709,20 +753,10 @@ def _drive_setup(source: Path, dry_run: bool):
     """The drive scenario's parts: scenario, first run, model, path, controller, SafetyLimits keywords, options."""
     from .hardware.franka import driver as franka
     from .scenario import build
-    from .scenario.fields import check_table
-    from .scenario.load import _load_toml, scenario_from_dict
 
-    data, text = _load_toml(source)
-    # A drive scenario is a scenario (checked as one) plus a [drive] table.
-    options = check_table(data.pop("drive", {}), _drive_fields(), "drive", str(source))
-    scenario = scenario_from_dict(data, str(source), source.parent, text)
+    scenario, options = _drive_scenario(source)
     spec = scenario.runs()[0]
-    model = build.build_robot(spec.robot)
-    if not model.name.lower().startswith(("fr3", "panda")) and not dry_run:
-        raise ChaslesError(
-            f"{source}: chasles drive franka needs a Franka model (robot.model = 'fr3'), got {model.name!r}"
-        )
-    model = model.replace(armature=np.full(model.n, options["armature"]))
+    model = _franka_model(build.build_robot(spec.robot), options, source, dry_run)
     q0 = np.asarray(spec.robot.q0, dtype=float)
     path = build.law_path(spec.controller, build.build_path(spec.path, model, q0))
     if options["ramp"] > 0 and path.is_constant_twist:
@@ -730,18 +764,40 @@ def _drive_setup(source: Path, dry_run: bool):
     controller = build.build_controller(spec.controller, model, path)
     if options["friction"] is not None:
         controller.friction = options["friction"]
+    return scenario, spec, model, path, controller, _drive_limits(options, spec.simulation), options
+
+
+def _drive_scenario(source: Path):
+    """A drive scenario: a scenario (checked as one) plus a ``[drive]`` table; ``(scenario, options)``."""
+    from .scenario.fields import check_table
+    from .scenario.load import _load_toml, scenario_from_dict
+
+    data, text = _load_toml(source)
+    options = check_table(data.pop("drive", {}), _drive_fields(), "drive", str(source))
+    return scenario_from_dict(data, str(source), source.parent, text), options
+
+
+def _franka_model(model, options, source: Path, dry_run: bool):
+    """``model`` with the ``[drive] armature``; refused unless a Franka's (or a dry run)."""
+    if not model.name.lower().startswith(("fr3", "panda")) and not dry_run:
+        raise ChaslesError(f"{source}: a Franka arm needs a Franka model (robot.model = 'fr3'), got {model.name!r}")
+    return model.replace(armature=np.full(model.n, options["armature"]))
+
+
+def _drive_limits(options, simulation) -> dict:
+    """The SafetyLimits keywords of a ``[drive]`` table and the scenario's ``[simulation]``."""
     limits = {k: options[k] for k in _DRIVE_LIMITS if options[k] is not None}
     if "workspace" in limits:
         limits["workspace"] = np.array(limits["workspace"])
     # The tracking watchdog and the precheck default to the scenario's tolerances; its torque limits clip the
     # torque sent (with "robot" or "none" the arm's own limits do).
-    tol, torque_limits = spec.simulation.tolerance, spec.simulation.torque_limits
+    tol, torque_limits = simulation.tolerance, simulation.torque_limits
     limits.setdefault("tracking_mm", tol.position_mm)
     limits.setdefault("tracking_deg", tol.orientation_deg)
     limits.setdefault("sigma_min", tol.sigma_min)
     if not isinstance(torque_limits, str):
         limits["saturation"] = np.asarray(torque_limits, dtype=float)
-    return scenario, spec, model, path, controller, limits, options
+    return limits
 
 
 @contextmanager
@@ -942,6 +998,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweep_parser(add, prechecked)
     p = add("identify", "identify the payload: an optimised excitation on the first plant, payload.json", cmd_identify)
     p.add_argument("scenario", help="scenario TOML file; its [identify] table sets the excitation and the fit")
+    p.add_argument(
+        "--robot",
+        choices=["plant", "franka"],
+        default="plant",
+        help="plant: the scenario's first [[plant]] (default); franka: a Franka arm through the driver "
+        "(its [drive] table's limits and watchdogs, as chasles drive franka)",
+    )
+    p.add_argument("--host", default=None, help="--robot franka: the arm's (or franka-sim's) address")
+    p.add_argument("--dry-run", action="store_true", help="--robot franka: rehearse against chasles' own plant")
     p.add_argument("--out", default="chasles-out", help="output directory for payload.json (default: ./chasles-out)")
     p.add_argument(
         "--no-pictures",

@@ -934,8 +934,11 @@ def _identify_fields(n: int) -> dict:
         "velocity": Field(vector(n, nonnegative=True), default=None, doc="rad/s per joint (default the robot's)"),
         "torque": Field(vector(n, nonnegative=True), default=None, doc="N m per joint (default the robot's)"),
         "bandwidth": Field(number(positive=True), default=d.bandwidth, doc="Hz"),
-        "friction": Field(choice(("model", "identify")), default=d.friction, doc="the model's, or fitted"),
+        "friction": Field(choice(("model", "identify", "none")), default=d.friction, doc="the model's, fitted, none"),
         "torque_noise": Field(number(nonnegative=True), default=d.torque_noise, doc="N m RMS (simulation)"),
+        "gravity_in_torque": Field(
+            choice(("auto", "included", "excluded")), default=d.gravity_in_torque, doc="in a Franka's tau_J"
+        ),
     }
 
 

@@ -181,9 +181,15 @@ class IdentifySpec:
     bandwidth : float
         Hz, the zero-phase low-pass of the fit.
     friction : str
-        ``"model"`` or ``"identify"`` (:data:`chasles.identify.FRICTION_OPTIONS`).
+        ``"model"``, ``"identify"`` or ``"none"`` (:data:`chasles.identify.FRICTION_OPTIONS`).
     torque_noise : float
         N m RMS added to the simulated joint torques the fit sees (a sensor's noise).
+    gravity_in_torque : str
+        On a Franka arm (``chasles identify --robot franka``): whether the measured joint torque
+        ``tau_J`` includes the weight of the arm and payload: ``"included"`` (a real arm's torque
+        sensors), ``"excluded"`` (franka-sim, which cancels gravity in its physics and reports the
+        torque commanded) or ``"auto"``: included if ``tau_J`` at rest before the motion is nearer
+        the model's gravity torque than zero.
     """
 
     duration: float = 15.0
@@ -198,6 +204,7 @@ class IdentifySpec:
     bandwidth: float = 10.0
     friction: str = "model"
     torque_noise: float = 0.0
+    gravity_in_torque: str = "auto"
 
 
 @dataclass(frozen=True)

@@ -28,10 +28,16 @@ class ArmFault(RuntimeError):
 class _PlantState:
     """The fields of a pylibfranka RobotState that :func:`drive` reads."""
 
-    __slots__ = ("F_T_EE", "O_T_EE", "O_ddP_O", "dq", "q", "tau_J_d", "time")
+    __slots__ = ("F_T_EE", "O_T_EE", "O_ddP_O", "dq", "q", "tau_J", "tau_J_d", "time")
 
     def __init__(self, robot, q, dq, t, tau_J_d):
         self.q, self.dq, self.time, self.tau_J_d = list(q), list(dq), t, list(tau_J_d)
+        # The joint torque sensors of a real arm: the torque sent plus the weight the arm compensates.
+        z = np.zeros(robot.n)
+        weight = fast.inverse_dynamics(
+            robot, np.array(q, dtype=float), z, z, gravity=np.array([0.0, 0.0, -9.81]), friction=False
+        )
+        self.tau_J = list(np.asarray(tau_J_d, dtype=float) + weight)
         self.O_T_EE = list(fast.fk(robot, np.array(q, dtype=float)).T.ravel())
         self.F_T_EE = list(np.eye(4).ravel())
         self.O_ddP_O = [0.0, 0.0, -9.81]

@@ -88,10 +88,22 @@ class Excitation:
         t = np.asarray(t, dtype=float)
         if not np.all(np.isfinite(t)):
             raise ArgumentError(f"t must be finite seconds, got {t.tolist()!r}")
+        if t.ndim == 0:  # one instant (a control law's, every cycle): the sums as products, no masks
+            return self._state_at(float(t))
         inside = (t >= 0.0) & (t <= self.duration)
         q, qd, qdd = _series(self.q0, self.sine, self.cosine, 2 * np.pi / self.period, np.where(inside, t, 0.0))
         rest = ~inside[..., None]
         return np.where(rest, self.q0, q), np.where(rest, 0.0, qd), np.where(rest, 0.0, qdd)
+
+    def _state_at(self, t: float):
+        """:meth:`state` at one instant ``t`` (s), shapes (n,)."""
+        n = self.q0.shape[0]
+        if not 0.0 <= t <= self.duration:
+            return self.q0.copy(), np.zeros(n), np.zeros(n)
+        k = np.arange(1, self.sine.shape[1] + 1) * (2 * np.pi / self.period)
+        s, c = np.sin(k * t), np.cos(k * t)
+        a, b = self.sine, self.cosine
+        return a @ s + b @ (c - 1.0) + self.q0, (a * k) @ c - (b * k) @ s, -((a * k**2) @ s + (b * k**2) @ c)
 
     def times(self, rate: float = 1000.0) -> np.ndarray:
         """Sample instants over :attr:`duration` at ``rate`` Hz, shape (m,), s.

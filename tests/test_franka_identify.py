@@ -1,0 +1,185 @@
+"""Payload identification on a Franka arm through the driver: the rehearsal (always) and franka-sim (when installed).
+
+Oracles: the payload the test draws and puts in the rehearsal arm's physics (chasles' rigid-body plant of the
+FR3 with the payload, under gravity, the arm compensating only the model's weight as a Franka does, its
+``tau_J`` the link-side torque), independently of the estimator; the joint, velocity limits of the model
+for the excitation the arm was sent; on franka-sim, the unloaded arm (its MuJoCo model has no payload: the
+estimate must find none) and the simulator's own log (no reflex, no motion limit violated).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chasles import identify, models
+from chasles._compiled import api as fast
+from chasles.errors import PrecheckError
+from chasles.hardware.franka.identification import excite, measured_run
+from chasles.hardware.franka.limits import CYCLE, SafetyLimits
+from chasles.hardware.franka.rehearsal import _PlantArm
+from chasles.sim.plants import RigidBodyPlant
+
+ROOT = Path(__file__).resolve().parents[1]
+#: franka-sim's motor armature (tools/franka_sim_mjcf.py), also the rehearsal's.
+ARMATURE = 0.195
+FR3_ACCELERATION = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
+TORQUE_NOISE = 0.05  # N m RMS on the measured joint torques
+#: This machine's scheduling is not a real-time kernel's: the deadline watchdog is loosened in the rehearsal.
+LOOSE = {"deadline": 0.05, "max_consecutive_misses": 10**6, "tool_speed": 1.5, "tracking_mm": 20.0}
+
+
+def _model():
+    return models.fr3(armature=ARMATURE).replace(coulomb=np.zeros(7), viscous=np.zeros(7))
+
+
+def _excitation(model, velocity_fraction=0.8):
+    return identify.excitation(
+        model,
+        model.configurations["qr"],
+        duration=6.0,
+        harmonics=4,
+        periods=2,
+        amplitude=0.4,
+        limits={"acceleration": FR3_ACCELERATION, "velocity": velocity_fraction * model.velocity_limits},
+    )
+
+
+class _LoadedArm(_PlantArm):
+    """The rehearsal arm with a payload its model does not know: gravity in the physics, the arm adding the model's.
+
+    A Franka arm adds the weight of the links (and of the load it was told about) to the torque it is sent;
+    the payload's weight is left to the law. ``tau_J`` is what its link-side torque sensors read: the torque
+    sent plus the model's weight (:class:`_PlantState`).
+    """
+
+    def __init__(self, model, payload, q0):
+        super().__init__(model, q0, pace=False)
+        self.plant = RigidBodyPlant(models.with_payload(model, *payload))
+        self.plant.reset(np.array(q0, dtype=float), np.zeros(model.n))
+        self.started = False
+
+    def start(self):
+        self.started = True
+        super().start()
+
+    def write(self, command, finished=False):
+        q = np.array(self.plant.state()[0])
+        z = np.zeros(self.robot.n)
+        weight = fast.inverse_dynamics(self.robot, q, z, z, friction=False)
+        self.plant.advance(np.asarray(command, dtype=float) + weight, CYCLE)
+        self._last = np.array(command, dtype=float)
+        self._t += CYCLE
+
+
+def test_the_rehearsal_arm_identifies_the_payload_from_its_reported_states():
+    model = _model()
+    rng = np.random.default_rng(3)
+    m, c = 1.1, np.array([0.015, -0.02, 0.05])
+    Ic = np.diag([4e-3, 3e-3, 2e-3])
+    arm = _LoadedArm(model, (m, c, Ic), model.configurations["qr"])
+    motion = _excitation(model)
+    result, tau_j, weighed = excite(model, motion, arm=arm, limits=SafetyLimits(**LOOSE))
+    assert result.status == "ok", result.message
+    assert weighed  # tau_J at rest is the arm's weight: the estimate is made with gravity
+    # The arm followed the excitation inside its limits (the drive's watchdogs were on).
+    assert np.all(result.q >= model.lower) and np.all(result.q <= model.upper)
+    assert np.all(np.abs(result.qd) <= 0.8 * model.velocity_limits)
+    run = measured_run(result, tau_j)
+    noisy = dataclasses.replace(run, tau=run.tau + rng.normal(0.0, TORQUE_NOISE, run.tau.shape))
+    estimate = identify.payload(model, noisy, friction="none")
+    assert abs(estimate.mass - m) <= 0.01 * m, estimate.mass
+    assert np.linalg.norm(estimate.com - c) <= 2e-3, estimate.com
+    assert abs(estimate.mass - m) <= 3 * estimate.mass_std
+    assert np.all(estimate.pseudo_inertia_eigenvalues >= -1e-12 * estimate.pseudo_inertia_eigenvalues.max())
+
+
+def test_an_excitation_beyond_the_drive_limits_is_refused_before_the_arm_moves():
+    model = _model()
+    arm = _LoadedArm(model, (0.5, np.zeros(3), np.zeros((3, 3))), model.configurations["qr"])
+    motion = _excitation(model)  # designed inside 0.8 of the velocity limits
+    with pytest.raises(PrecheckError, match=r"identification refused before moving: .* joint \d velocity"):
+        excite(model, motion, arm=arm, limits=SafetyLimits(**{**LOOSE, "velocity_fraction": 0.3}))
+    assert not arm.started
+
+
+def test_cli_identify_on_the_rehearsal_arm_writes_the_payload_of_the_unloaded_arm(tmp_path, capsys):
+    from chasles.cli import main
+
+    text = (ROOT / "examples" / "identify_franka.toml").read_text()
+    text = text.replace("duration = 15.0 ", "duration = 6.0 ").replace("periods = 3", "periods = 2")
+    scenario = tmp_path / "identify.toml"
+    scenario.write_text(text + "deadline = 0.05\nmax_consecutive_misses = 1000000\n")
+    out = tmp_path / "out"
+    code = main(["identify", str(scenario), "--robot", "franka", "--dry-run", "--out", str(out), "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    record = json.loads((out / "payload.json").read_text())
+    # The rehearsal arm is the model itself: no payload; 3 standard deviations and 5 g bound it.
+    assert abs(record["mass"]) <= max(3 * record["mass_std"], 0.005), record["mass"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["complete"] and metrics["plant"].startswith("dry run")
+    assert main(["identify", str(scenario), "--dry-run", "--out", str(out)]) == 2  # --dry-run needs --robot franka
+    assert "--robot franka" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ franka-sim
+HOST = "127.0.0.1"
+
+
+SCRIPT = ROOT / "tools" / "franka_sim.sh"
+
+
+def _sim(command: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["bash", str(SCRIPT), command], capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def franka_sim():
+    """A running franka-sim on 127.0.0.1 (stopped afterwards if started here), as in tests/test_franka.py."""
+    pytest.importorskip("pylibfranka", reason='pylibfranka is missing: pip install "chasles[franka]"')
+    home = Path(os.environ.get("FRANKA_SIM_HOME", ROOT / ".franka-sim"))
+    if not (home / "venv" / "bin" / "python").exists() or not (home / "fr3.xml").exists():
+        out = _sim("install")
+        if out.returncode != 0:
+            pytest.skip(
+                f"franka-sim could not be installed ({out.stderr.strip()[-300:]}): run tools/franka_sim.sh install"
+            )
+    already = _sim("status").returncode == 0
+    if not already:
+        out = _sim("start")
+        if out.returncode != 0:
+            pytest.fail(f"franka-sim did not start: {out.stdout}{out.stderr}")
+    yield home / "server.log"
+    if not already:
+        _sim("stop")
+
+
+@pytest.mark.slow
+def test_identification_on_franka_sim_finds_the_unloaded_arm(franka_sim):
+    """franka-sim has no payload (its MJCF model is the bare FR3; ``setLoad`` changes only the reported state).
+
+    Its ``tau_J`` is the torque commanded and its physics cancel gravity (``gravcomp``): the estimate is made
+    without gravity, from the inertial torques alone, and must find no mass.
+    """
+    model = models.fr3(armature=ARMATURE)
+    motion = _excitation(model)
+    offset = franka_sim.stat().st_size
+    result, tau_j, weighed = excite(model, motion, HOST, realtime=False, limits=SafetyLimits(**LOOSE))
+    with open(franka_sim, encoding="utf-8", errors="replace") as f:
+        f.seek(offset)
+        log = f.read()
+    assert result.status == "ok", result.message
+    assert not weighed  # franka-sim reports tau_J without the arm's weight
+    assert not [line for line in log.splitlines() if "limit violated" in line or "reflex" in line.lower()]
+    assert np.all(result.q >= model.lower) and np.all(result.q <= model.upper)
+    assert np.all(np.abs(result.qd) <= 0.8 * model.velocity_limits)
+    run = measured_run(result, tau_j)
+    estimate = identify.payload(model, run, friction="identify", gravity=np.zeros(3))
+    print("franka-sim unloaded:", estimate.mass, estimate.mass_std, estimate.condition_number, estimate.residual_rms)
+    assert abs(estimate.mass) <= max(3 * estimate.mass_std, 0.02), (estimate.mass, estimate.mass_std)
