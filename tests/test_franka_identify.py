@@ -161,11 +161,14 @@ def franka_sim():
 
 
 @pytest.mark.slow
-def test_identification_on_franka_sim_finds_the_unloaded_arm(franka_sim):
+def test_identification_on_franka_sim_runs_as_a_drive_and_finds_the_unloaded_arm(franka_sim):
     """franka-sim has no payload (its MJCF model is the bare FR3; ``setLoad`` changes only the reported state).
 
     Its ``tau_J`` is the torque commanded and its physics cancel gravity (``gravcomp``): the estimate is made
-    without gravity, from the inertial torques alone, and must find no mass.
+    without gravity, from the inertial torques alone, and must find no mass, where the simulator stepped its
+    physics once per state. A loaded machine makes it repeat states (the arm's clock advances, its physics
+    does not: measured 1443 of 6501 states at 0.38 x real time on the 2-core machine); the estimate is then
+    meaningless and the test skips with the figures, as the helix of tests/test_franka.py does.
     """
     model = models.fr3(armature=ARMATURE)
     motion = _excitation(model)
@@ -174,12 +177,42 @@ def test_identification_on_franka_sim_finds_the_unloaded_arm(franka_sim):
     with open(franka_sim, encoding="utf-8", errors="replace") as f:
         f.seek(offset)
         log = f.read()
-    assert result.status == "ok", result.message
-    assert not weighed  # franka-sim reports tau_J without the arm's weight
+    # The drive's precheck let it through, its watchdogs watched it: the simulator saw no reflex, no violation,
+    # and every reported state is inside the limits.
+    assert result.status in ("ok", "torque_rate", "tracking"), result.message
     assert not [line for line in log.splitlines() if "limit violated" in line or "reflex" in line.lower()]
     assert np.all(result.q >= model.lower) and np.all(result.q <= model.upper)
     assert np.all(np.abs(result.qd) <= 0.8 * model.velocity_limits)
+    assert not weighed  # franka-sim reports tau_J without the arm's weight
+    repeated = int(np.sum(np.all(np.diff(result.q, axis=0) == 0.0, axis=1)))
+    factor = result.cycle_stats()["realtime_factor"]
+    if result.status != "ok" or repeated > 0:
+        pytest.skip(
+            f"franka-sim did not step its physics once per state on this machine: {repeated} repeated states of "
+            f"{len(result.t)}, real-time factor {factor:.2f}, status {result.status} ({result.message})"
+        )
     run = measured_run(result, tau_j)
     estimate = identify.payload(model, run, friction="identify", gravity=np.zeros(3))
-    print("franka-sim unloaded:", estimate.mass, estimate.mass_std, estimate.condition_number, estimate.residual_rms)
-    assert abs(estimate.mass) <= max(3 * estimate.mass_std, 0.02), (estimate.mass, estimate.mass_std)
+    assert abs(estimate.mass) <= 0.02, (estimate.mass, estimate.mass_std)
+    assert abs(estimate.mass) <= 3 * estimate.mass_std + 1e-3
+
+
+@pytest.mark.slow
+def test_franka_sim_accepts_the_load_and_reports_it(franka_sim):
+    from chasles.hardware.franka.arm import _PylibfrankaArm
+    from chasles.hardware.franka.load import set_load
+
+    inertia = np.array([[2.0e-4, 1.0e-5, -2.0e-5], [1.0e-5, 1.5e-4, 3.0e-5], [-2.0e-5, 3.0e-5, 1.0e-4]])
+    arm = _PylibfrankaArm(HOST, realtime=False)
+    try:
+        sent = set_load(arm, {"mass": 0.05, "F_x_Cload": [0.0, 0.01, 0.04], "load_inertia": inertia.flatten(order="F")})
+        for _ in range(200):  # the states streamed after the command carry the load
+            state = arm.read_state()
+            if state.m_load > 0:
+                break
+    finally:
+        arm.close()
+    assert state.m_load == pytest.approx(0.05)
+    assert list(state.F_x_Cload) == pytest.approx([0.0, 0.01, 0.04])
+    assert list(state.I_load) == pytest.approx([inertia[i, j] for j in range(3) for i in range(3)])  # column-major
+    assert sent["load_inertia"] == pytest.approx(list(state.I_load))
