@@ -112,7 +112,7 @@ def test_an_excitation_beyond_the_drive_limits_is_refused_before_the_arm_moves()
 def test_cli_identify_on_the_rehearsal_arm_writes_the_payload_of_the_unloaded_arm(tmp_path, capsys):
     from chasles.cli import main
 
-    text = (ROOT / "examples" / "identify_franka.toml").read_text()
+    text = (ROOT / "examples" / "drive" / "identify_fr3.toml").read_text()
     text = text.replace("duration = 15.0 ", "duration = 6.0 ").replace("periods = 3", "periods = 2")
     scenario = tmp_path / "identify.toml"
     scenario.write_text(text + "deadline = 0.05\nmax_consecutive_misses = 1000000\n")
