@@ -78,6 +78,7 @@ class _LoadedArm(_PlantArm):
         self._t += CYCLE
 
 
+@pytest.mark.slow
 def test_the_rehearsal_arm_identifies_the_payload_from_its_reported_states():
     model = _model()
     rng = np.random.default_rng(3)
@@ -109,6 +110,7 @@ def test_an_excitation_beyond_the_drive_limits_is_refused_before_the_arm_moves()
     assert not arm.started
 
 
+@pytest.mark.slow
 def test_cli_identify_on_the_rehearsal_arm_writes_the_payload_of_the_unloaded_arm(tmp_path, capsys):
     from chasles.cli import main
 

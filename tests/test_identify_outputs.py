@@ -21,6 +21,9 @@ from chasles.scenario.build import bare_robot
 from chasles.scenario.identification import identify_scenario
 from chasles.scenario.load import parse_scenario
 
+# Two whole identifications (about 30 s on the 2-core machine) feed every test here.
+pytestmark = pytest.mark.slow
+
 _SCENARIO = """
 title = "FR3: a short identification"
 

@@ -3,7 +3,8 @@
 The driver is small pieces, each a module with one job: :mod:`.limits`,
 :mod:`.model_check`, :mod:`.startup`, :mod:`.ramp`, :mod:`.arm`,
 :mod:`.rehearsal`, :mod:`.monitors`, :mod:`.rate`, :mod:`.loop`,
-:mod:`.recording`, :mod:`.session`, :mod:`.result`; :mod:`.driver` composes them.
+:mod:`.recording`, :mod:`.session`, :mod:`.result`; :mod:`.driver` composes them; :mod:`.load`
+sets the payload on the arm and :mod:`.identification` runs an identification excitation as a drive.
 """
 
 from __future__ import annotations
