@@ -88,6 +88,7 @@ def test_the_rehearsal_arm_identifies_the_payload_from_its_reported_states():
     motion = _excitation(model)
     result, tau_j, weighed = excite(model, motion, arm=arm, limits=SafetyLimits(**LOOSE))
     assert result.status == "ok", result.message
+    assert arm.load == (0.0, [0.0, 0.0, 0.0], [0.0] * 9)  # told it carries no load before the model check
     assert weighed  # tau_J at rest is the arm's weight: the estimate is made with gravity
     # The arm followed the excitation inside its limits (the drive's watchdogs were on).
     assert np.all(result.q >= model.lower) and np.all(result.q <= model.upper)

@@ -37,8 +37,10 @@ from .recording import Recording
 from .session import run_session
 from .startup import plan_move
 
-__all__ = ["ExcitationPath", "MeasuredRecording", "excite", "measured_run", "precheck_excitation"]
+__all__ = ["NO_LOAD", "ExcitationPath", "MeasuredRecording", "excite", "measured_run", "precheck_excitation"]
 
+#: The load set on the arm before an identification: none (the payload is what is measured).
+NO_LOAD = {"mass": 0.0, "F_x_Cload": [0.0, 0.0, 0.0], "load_inertia": [0.0] * 9}
 #: Samples per second of the precheck of the excitation.
 _CHECK_RATE = 200.0
 
@@ -190,7 +192,7 @@ def excite(model: SerialRobot, excitation: Excitation, host: str | None = None, 
     friction : bool
         The tracker adds the model's friction.
     **drive
-        ``limits`` (a :class:`SafetyLimits`, default ``SafetyLimits()``), ``startup_speed`` (0.3 rad/s),
+        The arm is first told it carries no load (:data:`NO_LOAD`, ``setLoad``). ``limits`` (a :class:`SafetyLimits`, default ``SafetyLimits()``), ``startup_speed`` (0.3 rad/s),
         ``model_rtol`` (0.02), ``realtime`` (True), ``dry_run`` (False), ``pace`` (True) and ``arm``, as
         :func:`~.driver.drive` takes them.
 
@@ -229,7 +231,8 @@ def excite(model: SerialRobot, excitation: Excitation, host: str | None = None, 
             drive.get("dry_run", False),
             drive.get("pace", True),
         )
-    with _released_on_error(arm):
+    # The arm is told it carries no load (a drive may have set one): its model is then the bare model checked.
+    with _released_on_error(arm, NO_LOAD):
         weighed = _weighed(arm.read_state(), model)
         plan = _plan(arm, tracker, limits, duration, drive.get("startup_speed", 0.3), drive.get("model_rtol", 0.02))
         loop = ControlLoop(arm, plan)
