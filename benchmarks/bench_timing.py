@@ -19,13 +19,14 @@ Where chasles refined its grid (a limit exceeded between grid points), toppra is
 grid, and what its timing reaches between the grid points is printed.
 
 Both durations are checked afterwards at 1 kHz with chasles' inverse dynamics: the largest ratio to
-a limit is printed (``peak``), toppra's included. Nothing is asserted.
+a limit is printed (``peak``), toppra's included. Times are CPU times (``time.process_time``: the machine is
+shared, and a wall clock counts the other processes' turns), the fastest of 15 runs (3 with --quick) on
+each side; ``speed`` is chasles' whole call over toppra's constraints and passes. Nothing is asserted.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 from functools import partial
 
@@ -87,7 +88,7 @@ def toppra_run(robot, joint, grid, v, t):
     def inv_dyn(q, qd, qdd):
         return dynamics.inverse_dynamics(robot, q, qd, qdd, friction=False)
 
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     cons = [
         ta.constraint.JointVelocityConstraint(np.vstack([-v, v]).T),
         ta.constraint.JointTorqueConstraint(
@@ -95,9 +96,9 @@ def toppra_run(robot, joint, grid, v, t):
         ),
     ]
     inst = ta.algorithm.TOPPRA(cons, spline, gridpoints=grid, solver_wrapper="seidel")
-    t1 = time.perf_counter()
+    t1 = time.process_time()
     traj = inst.compute_trajectory(0, 0)
-    t2 = time.perf_counter()
+    t2 = time.process_time()
     return traj.duration, t2 - t0, t2 - t1, inst
 
 
@@ -134,13 +135,14 @@ def quintic_duration(robot, joint, span, v, t):
     return hi
 
 
-def median_s(fn, repeat):
+def best_s(fn, repeat):
+    """The least CPU time of ``repeat`` runs, s (toppra's is measured likewise)."""
     out = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out)
+        out.append(time.process_time() - t0)
+    return min(out)
 
 
 def reach_only(robot, path, q0, span, limits, grid):
@@ -157,19 +159,19 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (for CI)")
     args = parser.parse_args(argv)
-    repeat = 1 if args.quick else 7
+    repeat = 3 if args.quick else 15
     ta.setup_logging("WARNING")
     rows, notes = [], []
     for label, robot, path, q0, span, limits in cases():
         timed = paths.time_optimal(path, robot, q0, span=span, grid=GRID, **limits)
-        t_chasles = median_s(lambda: paths.time_optimal(path, robot, q0, span=span, grid=GRID, **limits), repeat)  # noqa: B023
-        t_reach = median_s(reach_only(robot, path, q0, span, limits, timed.knots), repeat)
+        t_chasles = best_s(lambda: paths.time_optimal(path, robot, q0, span=span, grid=GRID, **limits), repeat)  # noqa: B023
+        t_reach = best_s(reach_only(robot, path, q0, span, limits, timed.knots), repeat)
         v, t = resolved(robot, limits)
         joint = ot._JointPath(robot, path.screw, q0, timed.knots[-1])
         runs = [toppra_run(robot, joint, timed.knots, v, t) for _ in range(repeat)]
         d_toppra, inst = runs[0][0], runs[0][3]
-        t_toppra = statistics.median(r[1] for r in runs)
-        t_passes = statistics.median(r[2] for r in runs)
+        t_toppra = min(r[1] for r in runs)
+        t_passes = min(r[2] for r in runs)
         pk_toppra = peak(robot, joint, partial(_toppra_sigma, inst), d_toppra, v, t)
         pk_chasles = peak(robot, joint, partial(_sigma, timed), timed.duration, v, t)
         d_quintic = quintic_duration(robot, joint, timed.knots[-1], v, t)
@@ -198,14 +200,14 @@ def main(argv=None):
         )
     print(
         f"{'path':44s} {'grid':>5s} {'chasles s':>10s} {'toppra s':>10s} {'ratio':>9s} "
-        f"{'chasles ms':>10s} {'reach ms':>9s} {'toppra ms':>10s} {'passes ms':>9s} "
+        f"{'chasles ms':>10s} {'reach ms':>9s} {'toppra ms':>10s} {'passes ms':>9s} {'speed':>6s} "
         f"{'peak v/tau chasles':>19s} {'peak v/tau toppra':>18s} {'quintic s':>9s} {'gain':>5s}"
     )
     for r in rows:
         label, n, dc, dt, tc, tr, tt, tp, pc, pt, dq = r
         print(
             f"{label:44s} {n:5d} {dc:10.4f} {dt:10.4f} {dc / dt:9.6f} {tc * 1e3:10.1f} {tr * 1e3:9.2f} "
-            f"{tt * 1e3:10.1f} {tp * 1e3:9.1f} {pc[0]:9.4f}/{pc[1]:.4f} {pt[0]:8.4f}/{pt[1]:.4f} {dq:9.3f} "
+            f"{tt * 1e3:10.1f} {tp * 1e3:9.1f} {tc / tt:6.3f} {pc[0]:9.4f}/{pc[1]:.4f} {pt[0]:8.4f}/{pt[1]:.4f} {dq:9.3f} "
             f"{dq / dc:5.2f}x"
         )
     for line in notes:

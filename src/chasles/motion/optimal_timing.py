@@ -18,11 +18,21 @@ Between grid points
 -------------------
 Each grid interval has a constant ``sigma_ddot``, and its limits, less 1e-5 of them, are imposed at
 both its ends with that acceleration (TOPP-RA's first-order interpolation). Between them the joint path curves, so the
-timing is then checked at 5 instants of every interval, equally spaced in time. Where a limit is
-exceeded by more than 0.1 % the interval is halved and the timing solved again (at most 4 rounds); where one still is
-exceeded (by more than 1e-9), the limits of that interval's two grid points are tightened by the excess (at most 8 rounds).
+timing is then checked at 5 instants of every interval, equally spaced in time: the joint velocity,
+acceleration and the Newton-Euler torque there. Where a limit is exceeded by more than 0.1 % the
+interval is split (into parts expected to exceed it by at most 0.025 %, the excess falling with the
+square of the spacing; at most 16) and the timing solved again (at most 4 rounds); where one is
+exceeded by less (more than 1e-9), the limits of that interval's two grid points are tightened by
+the excess (at most 8 rounds); a round checks again only the intervals whose timing changed.
 ``peaks`` holds what the final check found: at most 1 when the check passed, and not proven beyond
 the instants checked. The result's ``knots`` are the refined grid.
+
+All of it is compiled (:mod:`chasles._compiled.timing_kernels`): the joint path is integrated once
+by adaptive Dormand-Prince 5(4) steps (at most 1/64 of the path, tolerances 1e-9 relative and 1e-10
+absolute); ``q`` at a grid point is the quintic Hermite interpolant of its step's ends (``q, q', q''``),
+and ``q'``, ``q''``, the smallest singular value of ``J`` and the coefficients ``a, b, c`` are
+computed there; inside a grid interval the check takes ``q, q', q''`` from the quintic Hermite
+interpolant of the grid's (within ``O(h^4)`` of the ODE's rates) and Newton-Euler's torque at it.
 
 Friction
 --------
@@ -72,6 +82,13 @@ _MARGIN = 1e-5
 #: Excess over a limit that the check lets pass (rounding), and the excess that halves an interval.
 _CHECK_TOL = 1e-9
 _REFINE_EXCESS = 1e-3
+#: An interval split for exceeding a limit is split into parts expected to exceed it by at most this
+#: (the excess falls with the square of the spacing), and into at most _MAX_PARTS.
+_SPLIT_EXCESS = 2.5e-4
+_MAX_PARTS = 16
+#: The joint path's integrator takes steps of at most 1/_STEP_COUNT of the path, and at most _MAX_STEPS.
+_STEP_COUNT = 64
+_MAX_STEPS = 20_000
 #: Smallest singular value of ``J`` along the joint path below which the path is refused as singular.
 _SINGULAR_FLOOR = 1e-6
 
@@ -351,31 +368,37 @@ def _knot_times(s, x):
     return r, np.concatenate([[0.0], np.cumsum(2.0 * np.diff(s) / pair)])
 
 
-def _check(joint, robot, lim, s, x, u, gravity, samples):
-    """The largest ratio to its limit on each interval (N,), per kind, and which binds each interval (N,).
+def _check(robot, s, states, lim, x, u, gravity, samples, last=None):
+    """The largest ratio to its limit on each interval (N,), per kind, which binds each interval (N,), and a memo.
 
-    At ``samples + 1`` instants an interval, equally spaced in time.
+    At ``samples + 1`` instants an interval, equally spaced in time (compiled:
+    :func:`chasles._compiled.timing_kernels.check_timing`). ``last``, the memo of a check on the same
+    grid, spares the intervals whose rates and acceleration are unchanged (their result is the same).
     """
+    from .._compiled import timing_kernels as tk
+
     r, t = _knot_times(s, x)
-    frac = np.linspace(0.0, 1.0, samples + 1)
-    tau = np.diff(t)[:, None] * frac  # (N, k)
-    sig = s[:-1, None] + r[:-1, None] * tau + 0.5 * u[:, None] * tau**2
-    sig = np.minimum(sig, s[1:, None])
-    sd = r[:-1, None] + u[:, None] * tau
-    q, qp, qpp = joint.at(sig.ravel())
-    sd, sdd = sd.reshape(-1, 1), np.repeat(u, samples + 1)[:, None]
-    qd, qdd = qp * sd, qp * sdd + qpp * sd**2
-    ratios = {"velocity": np.abs(qd) / lim["velocity"], "acceleration": np.abs(qdd) / lim["acceleration"]}
-    if np.any(np.isfinite(lim["torque"])):
-        tq = dynamics.inverse_dynamics(robot, q, qd, qdd, gravity=gravity, friction=lim["friction"])
-        ratios["torque"] = np.abs(tq) / lim["torque"]
-    kinds = list(ratios)
-    n = qd.shape[1]
-    stack = np.stack([ratios[k] for k in kinds], axis=1).reshape(len(u), (samples + 1) * len(kinds) * n)
-    peaks = {k: float(np.max(v)) for k, v in ratios.items() if np.any(np.isfinite(lim[k]))}
-    which = np.argmax(stack, axis=1) % (len(kinds) * n)  # per interval: kind * n + joint
-    binding = tuple(f"{kinds[w // n]} {w % n + 1}" for w in which)
-    return np.max(stack, axis=1), peaks, binding
+    q, qp, qpp, coef = states
+    has_torque = coef is not None
+    a, b, c = coef if has_torque else (q, q, q)
+    n, N = robot.n, len(u)
+    if last is not None and len(last[0]) == len(x):
+        px, pu, worst, code, peak = (v.copy() for v in last)
+        todo = (x[:-1] != px[:-1]) | (x[1:] != px[1:]) | (u != pu)
+    else:
+        worst, code, peak = np.empty(N), np.empty(N, np.int64), np.empty((N, 3))
+        todo = np.ones(N, bool)
+    inv = [1.0 / lim[k] for k in ("velocity", "acceleration", "torque")]
+    tk.check_timing(
+        fast._packed(robot).links, s, q, qp, qpp, a, b, c, r, t, u, *inv,
+        np.asarray(gravity, float), bool(lim["friction"]), has_torque, samples, todo, worst, code, peak,
+    )  # fmt: skip
+    kinds = ("velocity", "acceleration", "torque")
+    top = peak.max(axis=0)
+    peaks = {k: float(top[j]) for j, k in enumerate(kinds) if np.any(np.isfinite(lim[k]))}
+    names = [f"{kinds[w // n]} {w % n + 1}" for w in range(3 * n)]
+    binding = tuple(names[w] for w in code)
+    return worst, peaks, binding, (x.copy(), u.copy(), worst, code, peak)
 
 
 def _grid(grid, span):
@@ -443,42 +466,101 @@ def _inputs(path, robot, q0, velocity, acceleration, torque, scale, start_rate, 
     return q0, lim, g, x_ends
 
 
-def _check_singular(robot, s, q):
-    sv = np.linalg.svd(robot.jacobian(q), compute_uv=False)[:, -1]
-    if np.min(sv) < _SINGULAR_FLOOR:
-        i = int(np.argmin(sv))
+def _joint_steps(robot, S, q0, end):
+    """The steps of the joint path's integrator from ``q0`` to ``sigma = end``: rows ``sigma, q, q', q''``.
+
+    Compiled (:func:`chasles._compiled.timing_kernels.integrate`); a singular Jacobian on the way
+    raises :class:`~chasles.errors.SingularConfigurationError`.
+    """
+    from .._compiled import timing_kernels as tk
+
+    n = robot.n
+    steps = np.empty((_MAX_STEPS, 1 + 3 * n))
+    q0 = np.ascontiguousarray(q0, float)
+    status, rows = tk.integrate(fast._packed(robot).links, S, q0, end, end / _STEP_COUNT, steps)
+    if status != tk.OK:
+        at = steps[max(rows - 1, 0)]
+        q = at[1 : 1 + n]
+        why = "the Jacobian becomes singular" + (
+            "" if status == tk.SINGULAR else " (the integrator's steps shrink to nothing)"
+        )
+        raise SingularConfigurationError(
+            f"the joint path of J(q) q' = S stops at sigma = {at[0]:.6g} of {end:.6g} "
+            f"(q = {np.round(q, 6).tolist()}): {why}",
+            sigma_min=float(np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1]),
+            q=q,
+        )
+    return steps[:rows]
+
+
+def _states(robot, S, steps, s, gravity, torque):
+    """``[q, q', q'', a, b, c]`` (each (m, n); ``a, b, c`` None without ``torque``) at the parameters ``s``.
+
+    ``q`` interpolates the integrator's ``steps``; the rest is computed at it (compiled:
+    :func:`chasles._compiled.timing_kernels.grid_states`).
+    """
+    from .._compiled import timing_kernels as tk
+
+    m, n = len(s), robot.n
+    q, qp, qpp, sv = np.empty((m, n)), np.empty((m, n)), np.empty((m, n)), np.empty(m)
+    tk.interpolate(steps, len(steps), s, q)
+    a, b, c = (np.empty((m, n)) for _ in range(3)) if torque else (q, q, q)
+    links = fast._packed(robot).links
+    status, i = tk.grid_states(links, S, q, np.asarray(gravity, float), torque, qp, qpp, sv, a, b, c)
+    if status != tk.OK or np.min(sv) < _SINGULAR_FLOOR:
+        i = i if status != tk.OK else int(np.argmin(sv))
         raise SingularConfigurationError(
             f"the joint path is singular at sigma = {s[i]:.6g}: smallest singular value {sv[i]:.3g}", sv[i], q[i]
         )
+    return [q, qp, qpp, *((a, b, c) if torque else (None,) * 3)]
+
+
+def _splits(s, wide, worst):
+    """The points that split each interval ``wide`` into ``k`` equal parts, ``k`` from its excess ``worst - 1``."""
+    k = np.clip(np.ceil(np.sqrt((worst - 1.0) / _SPLIT_EXCESS)), 2, _MAX_PARTS).astype(int)
+    return np.concatenate([s[i] + (s[i + 1] - s[i]) * np.arange(1, m) / m for i, m in zip(wide, k, strict=True)])
+
+
+def _refined(s, states, new, more):
+    """The grid ``s`` with the points ``new`` and their ``more`` states merged in, in order."""
+    order = np.argsort(np.concatenate([s, new]), kind="stable")
+    out = [None if x is None else np.concatenate([x, y])[order] for x, y in zip(states, more, strict=True)]
+    return np.concatenate([s, new])[order], out
 
 
 def _solve(robot, S, q0, s, lim, g, x_ends):
     """Joint path, reachability, check, refinement and tightening: ``s``, ``q`` (N+1, n), ``x``, ``u`` (N,), peaks."""
-    joint = _JointPath(robot, S, q0, s[-1])
-    shrink = None
+    S = np.asarray(S, float)
+    torque_on = bool(np.any(np.isfinite(lim["torque"])))
+    steps = _joint_steps(robot, S, q0, s[-1])
+    states = _states(robot, S, steps, s, g, torque_on)
+    shrink = np.full(len(s), 1.0 - _MARGIN)
+    memo = None
     for round_ in range(TIME_OPTIMAL_REFINE_ROUNDS + TIME_OPTIMAL_REPAIR_ROUNDS + 1):
-        if shrink is None:  # a new grid
-            q, qp, qpp = joint.at(s)
-            _check_singular(robot, s, q)
-            coef = _coefficients(robot, q, qp, qpp, g) if np.any(np.isfinite(lim["torque"])) else None
-            shrink = np.full(len(s), 1.0 - _MARGIN)
+        q, qp, qpp = states[:3]
+        coef = states[3:] if torque_on else None
         fr = lim["friction"] and coef is not None
         torque = None if coef is None else _torque_rows(robot, qp, coef, fr)
         x, u = _reach(s, *_constraints(lim, qp, qpp, torque, shrink), *x_ends)
         if fr and np.any(robot.viscous):  # again, viscous friction bounded about the rates just found
             torque = _torque_rows(robot, qp, coef, fr, x_ref=x)
             x, u = _reach(s, *_constraints(lim, qp, qpp, torque, shrink), *x_ends)
-        worst, peaks, binding = _check(joint, robot, lim, s, x, u, g, _CHECK_SAMPLES)
+        worst, peaks, binding, memo = _check(robot, s, (q, qp, qpp, coef), lim, x, u, g, _CHECK_SAMPLES, memo)
         over = np.flatnonzero(worst > 1.0 + _CHECK_TOL)
         if len(over) == 0:
             break
         wide = np.flatnonzero(worst > 1.0 + _REFINE_EXCESS)
-        if round_ < TIME_OPTIMAL_REFINE_ROUNDS and len(wide):  # halve the intervals where a limit is exceeded
-            s = np.sort(np.concatenate([s, 0.5 * (s[wide] + s[wide + 1])]))
-            shrink = None
-            continue
-        for i in over:
-            shrink[i : i + 2] = np.minimum(shrink[i : i + 2], shrink[i : i + 2] / worst[i])
+        refine = round_ < TIME_OPTIMAL_REFINE_ROUNDS and len(wide)
+        tight = np.setdiff1d(over, wide) if refine else over  # tighten where the excess is small
+        div = np.ones(len(s))
+        div[tight] *= worst[tight]
+        div[tight + 1] *= worst[tight]
+        shrink = shrink / div
+        if refine:  # split the intervals where it is not: the excess falls with the square of the spacing
+            new = _splits(s, wide, worst[wide])
+            more = [*_states(robot, S, steps, new, g, torque_on), np.full(len(new), 1.0 - _MARGIN)]
+            s, merged = _refined(s, [*states, shrink], new, more)
+            states, shrink, memo = merged[:-1], merged[-1], None
     q.setflags(write=False)
     return s, q, x, u, peaks, binding
 
