@@ -6,8 +6,8 @@
   ``solve_ivp``), its second derivative by central differences, and the torque at each 1 kHz sample
   of the timed path by ``pin.rnea``: velocities and torques stay within 100.5 % of their limits and
   one of them reaches 99 %.
-- Closed loop: screw tracking on chasles' own plant with the robot's torque limits follows the timed
-  helix.
+- Closed loop: screw tracking on chasles' own plant and on MuJoCo with the robot's torque limits
+  follows the timed helix within 0.1 mm (planned at 0.9 of the limits).
 
 The PUMA helix passes near the wrist singularity and leaves the model's position limits of joints 5 and 6
 (the timing does not take position limits into account): a numerical case, not a motion the arm can make.
@@ -179,17 +179,18 @@ def test_the_torque_limits_bind_where_they_are_tight(arms):
 
 @pytest.mark.parametrize("engine", ["chasles", "mujoco"])
 def test_time_optimal_helix_is_tracked_in_closed_loop(arms, engine):
-    """Screw tracking on chasles' plant and on MuJoCo, the torques saturated at 40 % of the UR5's limits.
+    """Screw tracking on chasles' plant and on MuJoCo with ``torque_limits = "robot"`` follows the turn within 0.1 mm.
 
-    The timing is planned at ``scale = 0.9`` of those limits (10 % left to the feedback), so the
-    torque binds (90 % of the plant's saturation); no acceleration limit, so the path acceleration
-    jumps where the binding limit changes, which the 1 kHz zero-order hold follows a step late.
+    The timing is planned at ``scale = 0.9`` of the UR5's velocity and torque limits and of a joint
+    acceleration limit of 50 rad/s^2 (the model has none of its own). Without one, nothing but the
+    torques bounds the start and the stop, which are far from binding on this turn (40 %): the
+    timing then jumps to the velocity limit within one grid interval (sigma_ddot = 271 1/s^2 for
+    10 ms) and the 1 kHz loop lags that step by 0.18 mm at the stop (measured on both plants).
     """
     robot, _ = arms["ur5"]
     _, h, q0, span, _ = _case("ur5-helix")
-    limits = robot.effort_limits / 2.5
-    timed = paths.time_optimal(h, robot, q0, span=span, torque=limits, scale=0.9)
-    assert timed.peaks["torque"] >= 0.99
+    timed = paths.time_optimal(h, robot, q0, span=span, acceleration=50.0, scale=0.9)
+    assert timed.peaks["velocity"] >= 0.99 and timed.peaks["acceleration"] >= 0.99
     law = ScrewTrackingController(robot, timed, kp=400.0, kv=40.0)
     if engine == "mujoco":
         pytest.importorskip("mujoco")
@@ -198,13 +199,13 @@ def test_time_optimal_helix_is_tracked_in_closed_loop(arms, engine):
         plant = plants.MujocoPlant(robot, timestep=1e-3, substeps=4)
     else:
         plant = robot
-    run = simulate(plant, law, q0, np.zeros(6), duration=timed.duration + 0.2, torque_limits=limits)
+    run = simulate(plant, law, q0, np.zeros(6), duration=timed.duration + 0.2, torque_limits="robot")
     assert run.status == "ok", run.message
     err = np.array([np.linalg.norm(g[:3, 3] - timed.pose(t)[:3, 3]) for t, g in zip(run.t, run.poses, strict=True)])
-    # Measured on both plants: 0.102 mm at most, no saturated step, the largest torque 90 % of the saturation.
-    assert err.max() < 2e-4
+    # Measured on both plants: 0.030 mm at most, no saturated step, joint speeds at most 91 % of the limits.
+    assert err.max() < 1e-4
     assert np.mean(run.saturated) <= 0.01
-    assert np.max(np.abs(run.tau) / limits) <= 0.91
+    assert np.max(np.abs(run.qd) / robot.velocity_limits) <= 0.95
 
 
 def test_end_rate_and_start_rate_are_met():
