@@ -208,6 +208,35 @@ def test_time_optimal_helix_is_tracked_in_closed_loop(arms, engine):
     assert np.max(np.abs(run.qd) / robot.velocity_limits) <= 0.95
 
 
+def test_simulate_batch_runs_a_time_optimal_path_as_simulate_does():
+    """The batch tabulates the timed path's reference per step: each run equals ``simulate`` of its plant exactly.
+
+    Two payloads on the UR5 (a PlantStack) and a controller shared by both; the run without payload is
+    ``simulate`` on the robot itself (measured: identical states and torques, 0.0 apart) and follows
+    the turn within 0.1 mm. Two controllers on different such paths are refused.
+    """
+    from chasles.sim.batch import PlantStack, batchable, simulate_batch
+
+    robot = models.ur5()
+    _, h, q0, span, _ = _case("ur5-helix")
+    timed = paths.time_optimal(h, robot, q0, span=span, acceleration=50.0, scale=0.9)
+    law = ScrewTrackingController(robot, timed, kp=400.0, kv=40.0)
+    assert batchable(law) is None
+    T = timed.duration + 0.2
+    single = simulate(robot, law, q0, np.zeros(6), duration=T, torque_limits="robot")
+    stack = PlantStack(robot, payload_mass=[0.0, 0.3])
+    runs = simulate_batch(stack, law, q0, duration=T, torque_limits="robot", keep="trajectories")
+    assert list(runs.status) == ["ok", "ok"]
+    first = runs.result(0)
+    assert np.abs(first.q - single.q).max() <= 1e-12
+    assert np.abs(first.tau - single.tau).max() <= 1e-9
+    # Measured: 0.030 mm without payload, 5.0 mm with the 0.3 kg the law's model does not know.
+    assert runs.position_peak_mm[0] < 0.1 and 1.0 < runs.position_peak_mm[1] < 20.0
+    other = paths.time_optimal(h, robot, q0, span=span, acceleration=40.0, scale=0.9)
+    with pytest.raises(ArgumentError, match="must share one path object"):
+        simulate_batch(robot, [law, ScrewTrackingController(robot, other, kp=400.0, kv=40.0)], q0, duration=0.01)
+
+
 def test_end_rate_and_start_rate_are_met():
     _, path, q0, span, limits = _case("ur5-helix")
     robot = models.ur5()

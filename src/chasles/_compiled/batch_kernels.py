@@ -50,7 +50,7 @@ from .kernels import (
     clip_torque,
     new_work,
 )
-from .law_kernels import D_SIGMA, law_step, new_law_scratch
+from .law_kernels import D_SIGMA, GD, KIND, REFERENCE, law_step, new_law_scratch
 from .layout import Layout
 
 
@@ -170,9 +170,16 @@ def _record(summary, k, t, settle, pos, ori, sigma, qd, speed_limit):
 
 
 @njit(**_OPTS)
+def _write_reference(law, row):
+    """``law[GD : GD + 24] = row``: the desired pose's rows, twist and twist rate of one step."""
+    for c in range(24):
+        law[GD + c] = row[c]
+
+
+@njit(**_OPTS)
 def run_one(
     plant_links, plant_home, links, home, law, diag, gravity, substeps, q0, qd0, lower, upper, speed_stop,
-    speed_limit, torque_max, dt, steps, settle, gd, has_path, reuse, keep, q_out, qd_out, tau_out, sat_out,
+    speed_limit, torque_max, dt, steps, settle, gd, has_path, ref, reuse, keep, q_out, qd_out, tau_out, sat_out,
     summary, last,
 ):  # fmt: skip
     """One closed loop; returns ``(status code, samples kept)``.
@@ -182,7 +189,8 @@ def run_one(
     of its own, updated in place) and its counts; ``gravity`` (3,) m/s^2;
     ``q0``, ``qd0``, ``lower``, ``upper``, ``speed_stop``, ``speed_limit``,
     ``torque_max`` (n,); ``gd`` (steps + 1, 3, 4) the desired poses (read
-    when ``has_path``); ``reuse``: the plant's kinematics are the model's and
+    when ``has_path``); ``ref`` (steps + 1, 24) the ``g_d`` rows, ``V_d``, ``dV_d`` written into a
+    ``REFERENCE`` law before each step (one dummy row when no law needs them); ``reuse``: the plant's kinematics are the model's and
     the law controls the full task (its pose and ``sigma_min`` are the
     plant's); ``q_out``, ``qd_out``, ``tau_out`` (steps + 1, n) and
     ``sat_out`` (steps + 1,) written when ``keep``; ``summary``
@@ -206,6 +214,8 @@ def run_one(
             break
         stop = _stop(q, qd, lower, upper, speed_stop)
         if stop == OK:
+            if ref.shape[0] > k and law[KIND] == REFERENCE:  # a path evaluated beforehand, step by step
+                _write_reference(law, ref[k])
             code = law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch, tau, diag)
             if code != 0:
                 stop = SINGULAR
@@ -307,7 +317,7 @@ def _keep(k, q, qd, tau, clipped, q_out, qd_out, tau_out, sat_out):
 @njit(parallel=True, **_OPTS)
 def run_batch(
     plant_links, plant_home, links, home, model_index, laws, diags, gravity, substeps, q0, qd0, lower, upper,
-    speed_stop, speed_limit, torque_max, dt, steps, settle, gd, has_path, reuse, keep, q_out, qd_out, tau_out,
+    speed_stop, speed_limit, torque_max, dt, steps, settle, gd, has_path, ref, reuse, keep, q_out, qd_out, tau_out,
     sat_out, status, samples, summary, last,
 ):  # fmt: skip
     """:func:`run_one` on each of ``N`` runs, in parallel.
@@ -329,7 +339,7 @@ def run_batch(
         code, m = run_one(
             plant_links[r], plant_home[r], links[j], home[j], laws[r], diags[r], gravity[r], substeps[r], q0[r],
             qd0[r], lower[r], upper[r], speed_stop[r], speed_limit[r], torque_max[r], dt, steps, settle, gd,
-            has_path, reuse[r], keep, q_out[s], qd_out[s], tau_out[s], sat_out[s], summary[r], last[r],
+            has_path, ref, reuse[r], keep, q_out[s], qd_out[s], tau_out[s], sat_out[s], summary[r], last[r],
         )  # fmt: skip
         status[r] = code
         samples[r] = m

@@ -16,11 +16,13 @@ controller is shared: each run gets its own copy of its packed law.
 
 Which laws: those whose whole step compiles, i.e. ``controller._law_update``
 is ``None`` after packing: the geodesic, stabilised and accelerating laws,
-and :class:`~chasles.control.ScrewTrackingController` on a
-:class:`~chasles.paths.ScrewPath` with the full task (any number of joints,
-with the posture null space). Any other law (a reduced task, a null-space
-callable, a path without a closed form, adaptive or baseline controllers)
-needs Python on every step; :func:`simulate_batch` refuses it with a
+and :class:`~chasles.control.ScrewTrackingController` with the full task
+(any number of joints, with the posture null space) on a
+:class:`~chasles.paths.ScrewPath`, or on any other path (a time-optimal one,
+a program): its ``g_d``, ``V_d``, ``dV_d`` are then evaluated in Python once
+per control step before the loop (all such controllers of a batch share one
+path) and written into the law at each step. Any other law (a reduced task, a null-space
+callable, adaptive or baseline controllers) needs Python on every step; :func:`simulate_batch` refuses it with a
 :class:`~chasles.errors.ArgumentError` naming the law (run :func:`chasles.simulate` in a loop
 instead; :func:`batchable` says which case applies).
 
@@ -93,7 +95,7 @@ def batchable(controller) -> str | None:
         return f"{name} is not a twist law (chasles.control.base.TwistLaw); only twist laws run in a compiled batch"
     controller.reset()
     controller._compile()
-    if controller._law_update is not None:
+    if controller._law_update is not None and not _tabulated(controller):
         what = []
         if not controller._full:
             what.append(f"its reduced task {controller.controlled_directions}")
@@ -117,6 +119,33 @@ def batchable(controller) -> str | None:
         )
     controller.reset()
     return None
+
+
+def _tabulated(controller) -> bool:
+    """Whether the packed law's only Python step is writing its path's reference (tabulated before the loop)."""
+    return controller._law_update == getattr(controller, "_update_reference", None)
+
+
+def _reference(ctrl_list, t) -> np.ndarray:
+    """``(len(t), 24)``: ``g_d`` rows, ``V_d``, ``dV_d`` of the one path of the tabulated laws (one dummy row if none)."""
+    laws = [c for c in ctrl_list if c._law_update is not None and _tabulated(c)]
+    if not laws:
+        return np.zeros((1, 24))
+    shared = {id(c.path) for c in laws}
+    if len(shared) > 1:
+        raise ArgumentError(
+            f"the controllers whose path is evaluated in Python ({type(laws[0].path).__name__}, ...) must share "
+            f"one path object; got {len(shared)} different paths"
+        )
+    path = laws[0].path
+    ref = np.empty((len(t), 24))
+    for k, tk in enumerate(t):
+        ref[k, :12] = path.pose(tk)[:3].ravel()
+        ref[k, 12:18] = path.twist(tk)
+        ref[k, 18:] = path.twist_rate(tk)
+    if not np.all(np.isfinite(ref)):
+        raise ArgumentError(f"the path {type(path).__name__} is not finite at some control step")
+    return ref
 
 
 # ------------------------------------------------------------------ plants
@@ -772,7 +801,8 @@ def simulate_batch(
     path, gd = _desired(path, ctrl_list, t)
     runs = _pack(ctrl_list, per_run, (p_links, p_home, p_gravity, p_substeps), Q0, QD0, dt, torque_max, stops)
     out = _Outputs(N, steps + 1, n, keep_all)
-    timing = _run_compiled(runs, out, dt, steps, settle, gd, path is not None, keep_all, threads)
+    ref = _reference(ctrl_list, t)
+    timing = _run_compiled(runs, out, dt, steps, settle, (gd, path is not None, ref), keep_all, threads)
     if len(ctrl_list) == N and len({id(c) for c in ctrl_list}) == N:  # one controller a run: its diagnostics
         for c, d in zip(ctrl_list, runs.diags, strict=True):
             c.diagnostics.counts[:] = d
@@ -949,8 +979,13 @@ class _Outputs:
         self.last = np.zeros((N, 2 * n))
 
 
-def _run_compiled(runs: _Packed, out: _Outputs, dt, steps, settle, gd, has_path, keep_all, threads):
-    """Run the compiled loop on ``threads`` threads (numba's setting restored after); ``(wall time s, threads)``."""
+def _run_compiled(runs: _Packed, out: _Outputs, dt, steps, settle, desired, keep_all, threads):
+    """Run the compiled loop on ``threads`` threads (numba's setting restored after); ``(wall time s, threads)``.
+
+    ``desired`` is ``(gd, has_path, ref)``: the poses the errors are measured against, whether there are
+    any, and the reference rows of the tabulated laws (:func:`_reference`).
+    """
+    gd, has_path, ref = desired
     import numba
 
     from .._compiled import batch_kernels as bk
@@ -970,7 +1005,7 @@ def _run_compiled(runs: _Packed, out: _Outputs, dt, steps, settle, gd, has_path,
         bk.run_batch(
             runs.plant_links, runs.plant_home, runs.links, runs.home, runs.model_index, runs.laws, runs.diags,
             runs.gravity, runs.substeps, runs.Q0, runs.QD0, runs.lower, runs.upper, runs.speed_stop,
-            runs.speed_limit, runs.torque_max, dt, steps, settle, gd, has_path, runs.reuse, keep_all,
+            runs.speed_limit, runs.torque_max, dt, steps, settle, gd, has_path, ref, runs.reuse, keep_all,
             out.q, out.qd, out.tau, out.saturated, out.status, out.samples, out.summary, out.last,
         )  # fmt: skip
     finally:
