@@ -237,6 +237,56 @@ def test_simulate_batch_runs_a_time_optimal_path_as_simulate_does():
         simulate_batch(robot, [law, ScrewTrackingController(robot, other, kp=400.0, kv=40.0)], q0, duration=0.01)
 
 
+PROGRAM = """G21 G90 G17
+G1 X40 F6000
+G3 X40 Y0 I-10 J0 Z-10 P2
+G1 X0 Y40 F12000
+G1 X0 Y0
+"""
+
+
+@pytest.mark.parametrize("mode", ["blended", "stop_and_go"])
+def test_a_gcode_program_is_timed_under_its_feeds_and_the_joint_limits(arms, mode):
+    """A program re-timed: within the joint limits by Pinocchio at 1 kHz, never faster than its feeds.
+
+    The oracle integrates the program's joint path ``J(q) q' = V(sigma)`` with Pinocchio's Jacobian
+    (``sigma`` the program's own time, ``q''`` by central differences) and takes the torque from
+    ``pin.rnea``. With 15 % of the UR5's joint speeds the velocity binds on part of the program
+    (measured 2.5953 s against the program's 2.5185 s blended, 2.6704 against 2.5935 stop-and-go);
+    elsewhere the tool moves at the program's own pace (``dsigma/dt = 1``).
+    """
+    from chasles import gcode
+
+    robot, arm = arms["ur5"]
+    q0 = np.array([0.0, -1.2, 1.5, -1.9, -1.5708, 0.7])
+    program = gcode.parse(PROGRAM, frame="tool", start_pose=robot.fk(q0), max_acceleration=2.0, mode=mode)
+    vlim, tlim = 0.15 * robot.velocity_limits, robot.effort_limits / 2
+    timed = paths.time_optimal(program, robot, q0, velocity=vlim, torque=tlim)
+    assert timed.timing == "time-optimal"
+    assert program.duration < timed.duration < 1.05 * program.duration
+    assert np.max(timed.knot_rates) <= 1.0 + 1e-12  # the feeds: never faster than the program
+    np.testing.assert_allclose(timed.pose(timed.duration), program.pose(program.duration), atol=1e-12)
+
+    def rates(s, q):
+        return np.linalg.solve(arm.jacobian(q), program.twist(s))
+
+    sol = solve_ivp(rates, (0, program.duration), q0, method="DOP853", rtol=1e-10, atol=1e-11, dense_output=True).sol
+    h = 1e-5
+    vel, tau = [], []
+    for tk in np.arange(0.0, timed.duration, 1e-3):
+        s, sd, sdd = timed.progress(tk)
+        s = min(max(s, h), program.duration - h)
+        q, qp = sol(s), rates(s, sol(s))
+        qpp = (rates(s + h, sol(s + h)) - rates(s - h, sol(s - h))) / (2 * h)
+        qd, qdd = qp * sd, qp * sdd + qpp * sd**2
+        vel.append(np.max(np.abs(qd) / vlim))
+        tau.append(np.max(np.abs(arm.rnea(q, qd, qdd)) / tlim))
+    # Measured: velocity 1.00002 (blended) and 0.99999 (stop-and-go) of its limit at most, torque 0.5005.
+    assert max(vel) <= 1.005 and max(tau) <= 1.005, (max(vel), max(tau))
+    assert max(vel) >= 0.99
+    print(f"{mode}: {timed.duration:.4f} s (program {program.duration:.4f} s), peaks {max(vel):.5f} {max(tau):.4f}")
+
+
 def test_end_rate_and_start_rate_are_met():
     _, path, q0, span, limits = _case("ur5-helix")
     robot = models.ur5()
@@ -284,7 +334,7 @@ def test_bad_arguments_are_refused(change, match):
 
 
 def test_a_path_that_is_not_a_screw_path_is_refused():
-    with pytest.raises(ArgumentTypeError, match="ScrewPath"):
+    with pytest.raises(ArgumentTypeError, match="ScrewPath or a timed program"):
         paths.time_optimal("helix", models.ur5(), np.zeros(6))
 
 

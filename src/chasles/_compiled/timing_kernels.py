@@ -387,6 +387,20 @@ def _ratios(n, qd, qdd, tau, inv_v, inv_a, inv_t, has_torque, worst, code):  # p
 
 
 @njit(**_OPTS)
+def _at_grid(links, g, qp, qpp, a, bc, c, sd, u, friction, has_torque, qd, qdd, tau):  # pragma: no cover - compiled
+    """``qd, qdd`` and (with ``has_torque``) ``tau`` at grid point ``g`` at rate ``sd`` and acceleration ``u``."""
+    x = sd * sd
+    for j in range(qd.shape[0]):
+        qd[j] = qp[g, j] * sd
+        qdd[j] = qp[g, j] * u + qpp[g, j] * x
+        if has_torque:
+            t = a[g, j] * u + bc[g, j] * x + c[g, j]
+            if friction:
+                t += links[j, L_VISC] * qd[j] + links[j, L_COUL] * _coulomb_shape(qd[j], links[j, L_CVEL])
+            tau[j] = t
+
+
+@njit(**_OPTS)
 def check_timing(  # pragma: no cover - compiled
     links,
     s,
@@ -447,15 +461,7 @@ def check_timing(  # pragma: no cover - compiled
             sd = rates[i] + u[i] * tk
             x = sd * sd
             if k == 0 or k == samples:
-                g = i if k == 0 else i + 1
-                for j in range(n):
-                    qd[j] = qp[g, j] * sd
-                    qdd[j] = qp[g, j] * u[i] + qpp[g, j] * x
-                    if has_torque:
-                        t = a[g, j] * u[i] + bc[g, j] * x + c[g, j]
-                        if friction:
-                            t += links[j, L_VISC] * qd[j] + links[j, L_COUL] * _coulomb_shape(qd[j], links[j, L_CVEL])
-                        tau[j] = t
+                _at_grid(links, i if k == 0 else i + 1, qp, qpp, a, bc, c, sd, u[i], friction, has_torque, qd, qdd, tau)
             else:
                 sig = min(s[i] + rates[i] * tk + 0.5 * u[i] * tk * tk, s[i + 1])
                 _hermite(q[i], qp[i], qpp[i], q[i + 1], qp[i + 1], qpp[i + 1], h, (sig - s[i]) / h, qi)

@@ -68,7 +68,8 @@ from .._compiled import api as fast
 from ..algorithms import dynamics
 from ..caps import TIME_OPTIMAL_REFINE_ROUNDS, TIME_OPTIMAL_REPAIR_ROUNDS
 from ..errors import ArgumentError, ArgumentTypeError, InfeasibleTimingError, SingularConfigurationError
-from .paths import ScrewPath, _check_time
+from .paths import ScrewPath
+from .program_timing import _is_program, _tabulated_progress
 
 __all__ = ["TimeOptimalPath", "time_optimal"]
 
@@ -154,16 +155,7 @@ class TimeOptimalPath(ScrewPath):
         ddsigma : float
             ``d2sigma/dt2``, 1/s^2.
         """
-        t = _check_time(t)
-        if t < 0.0:
-            return 0.0, 0.0, 0.0
-        if t >= self.duration:
-            return float(self.knots[-1]), 0.0, 0.0
-        i = min(int(np.searchsorted(self.knot_times, t, side="right")) - 1, len(self.knots) - 2)
-        tau = t - self.knot_times[i]
-        u = float(self.interval_accelerations[i])
-        v = float(self.knot_rates[i])
-        return float(self.knots[i] + v * tau + 0.5 * u * tau * tau), v + u * tau, u
+        return _tabulated_progress(self, t)
 
 
 # ------------------------------------------------------------------------------- the joint path
@@ -330,11 +322,18 @@ def _constraints(lim, qp, qpp, torque, shrink):
 
 # ------------------------------------------------------------------------------- the algorithm
 def _reach(s, G, F, H, x_start, x_end):
-    """Backward controllable sets, then the greedy forward pass: ``x`` (N+1,) and ``u`` (N,)."""
+    """Backward controllable sets, then the greedy forward pass: ``x`` (N+1,) and ``u`` (N,).
+
+    ``x_start`` or ``x_end`` None: the largest the limits allow there (a program's ends, where the tool
+    rests whatever ``dsigma/dt``).
+    """
     from .._compiled import reachability as ra
 
     N = len(s) - 1
     lower, upper = np.empty(N + 1), np.empty(N + 1)
+    if x_end is None:
+        lo, hi = ra.project(G[N], F[N], H[N], G.shape[1], 0.0, np.inf)
+        x_end = max(hi, 0.0) if lo <= hi else 0.0
     status, i = ra.controllable_sets(G, F, H, s, x_end, lower, upper)
     if status != ra.OK:
         raise InfeasibleTimingError(
@@ -342,6 +341,8 @@ def _reach(s, G, F, H, x_start, x_end):
             "raise the limits or start and end at rest)",
             sigma=float(s[i]),
         )
+    if x_start is None:
+        x_start = upper[0]
     if not lower[0] <= x_start <= upper[0]:
         raise InfeasibleTimingError(
             f"start_rate^2 = {x_start:.6g} is outside the rates [{lower[0]:.6g}, {upper[0]:.6g}] from which "
@@ -438,7 +439,7 @@ def _check_start(robot, path, q0):
         raise ArgumentError(f"q0 must have shape ({robot.n},), got {q0.shape}")
     if robot.n < 6:
         raise ArgumentError(f"{robot.name!r} has {robot.n} joints: the joint path J(q) q' = S needs 6 or more")
-    gap = np.max(np.abs(robot.fk(q0) - path.start_pose))
+    gap = np.max(np.abs(robot.fk(q0) - (path.start_pose if isinstance(path, ScrewPath) else path.pose(0.0))))
     if gap > 1e-6:
         raise ArgumentError(
             f"the tool at q0 = {np.round(q0, 6).tolist()} is not at the path's start pose (largest entry apart: {gap:.3g})"
@@ -448,8 +449,10 @@ def _check_start(robot, path, q0):
 
 def _inputs(path, robot, q0, velocity, acceleration, torque, scale, start_rate, end_rate, gravity, friction):
     """The checked ``q0``, limits, gravity and squared end rates of :func:`time_optimal`."""
-    if not isinstance(path, ScrewPath):
-        raise ArgumentTypeError(f"path must be a chasles.paths.ScrewPath, got {type(path).__name__}")
+    if not isinstance(path, ScrewPath) and not _is_program(path):
+        raise ArgumentTypeError(
+            f"path must be a chasles.paths.ScrewPath or a timed program (SequencePath), got {type(path).__name__}"
+        )
     q0 = _check_start(robot, path, q0)
     if not isinstance(friction, bool | np.bool_):
         raise ArgumentTypeError(f"friction must be True or False, got {friction!r}")
@@ -515,6 +518,13 @@ def _states(robot, S, steps, s, gravity, torque):
     return [q, qp, qpp, *((a, b, c) if torque else (None,) * 3)]
 
 
+def _capped(rows, x_cap):
+    """The rows of :func:`_constraints` with ``sigma_dot^2 <= x_cap`` added to the velocity row (column 0)."""
+    if np.isfinite(x_cap):
+        rows[2][:, 0] = np.minimum(rows[2][:, 0], x_cap)
+    return rows
+
+
 def _splits(s, wide, worst):
     """The points that split each interval ``wide`` into ``k`` equal parts, ``k`` from its excess ``worst - 1``."""
     k = np.clip(np.ceil(np.sqrt((worst - 1.0) / _SPLIT_EXCESS)), 2, _MAX_PARTS).astype(int)
@@ -533,7 +543,16 @@ def _solve(robot, S, q0, s, lim, g, x_ends):
     S = np.asarray(S, float)
     torque_on = bool(np.any(np.isfinite(lim["torque"])))
     steps = _joint_steps(robot, S, q0, s[-1])
-    states = _states(robot, S, steps, s, g, torque_on)
+    return _solve_on(robot, lambda at: _states(robot, S, steps, at, g, torque_on), s, lim, g, x_ends)
+
+
+def _solve_on(robot, states_at, s, lim, g, x_ends, x_cap=np.inf):
+    """:func:`_solve` on any joint path: ``states_at(s)`` gives ``[q, q', q'', a, b, c]`` at the parameters ``s``.
+
+    ``x_cap`` bounds ``sigma_dot^2`` at every stage as well (a program's feeds: 1).
+    """
+    torque_on = bool(np.any(np.isfinite(lim["torque"])))
+    states = states_at(s)
     shrink = np.full(len(s), 1.0 - _MARGIN)
     memo = None
     for round_ in range(TIME_OPTIMAL_REFINE_ROUNDS + TIME_OPTIMAL_REPAIR_ROUNDS + 1):
@@ -541,10 +560,10 @@ def _solve(robot, S, q0, s, lim, g, x_ends):
         coef = states[3:] if torque_on else None
         fr = lim["friction"] and coef is not None
         torque = None if coef is None else _torque_rows(robot, qp, coef, fr)
-        x, u = _reach(s, *_constraints(lim, qp, qpp, torque, shrink), *x_ends)
+        x, u = _reach(s, *_capped(_constraints(lim, qp, qpp, torque, shrink), x_cap), *x_ends)
         if fr and np.any(robot.viscous):  # again, viscous friction bounded about the rates just found
             torque = _torque_rows(robot, qp, coef, fr, x_ref=x)
-            x, u = _reach(s, *_constraints(lim, qp, qpp, torque, shrink), *x_ends)
+            x, u = _reach(s, *_capped(_constraints(lim, qp, qpp, torque, shrink), x_cap), *x_ends)
         worst, peaks, binding, memo = _check(robot, s, (q, qp, qpp, coef), lim, x, u, g, _CHECK_SAMPLES, memo)
         over = np.flatnonzero(worst > 1.0 + _CHECK_TOL)
         if len(over) == 0:
@@ -558,11 +577,35 @@ def _solve(robot, S, q0, s, lim, g, x_ends):
         shrink = shrink / div
         if refine:  # split the intervals where it is not: the excess falls with the square of the spacing
             new = _splits(s, wide, worst[wide])
-            more = [*_states(robot, S, steps, new, g, torque_on), np.full(len(new), 1.0 - _MARGIN)]
+            more = [*states_at(new), np.full(len(new), 1.0 - _MARGIN)]
             s, merged = _refined(s, [*states, shrink], new, more)
             states, shrink, memo = merged[:-1], merged[-1], None
     q.setflags(write=False)
     return s, q, x, u, peaks, binding
+
+
+def _time_program(path, robot, q0, lim, g, x_ends, grid, span):
+    """:func:`time_optimal` of a program (:mod:`chasles.motion.program_timing`), from rest to rest."""
+    from . import program_timing as pt
+
+    if span is not None:
+        raise ArgumentError(f"span is the program's own duration ({path.duration:.6g} s) for a program, got {span!r}")
+    if x_ends != [0.0, 0.0]:
+        raise ArgumentError("a program is timed from rest to rest: start_rate and end_rate must be 0")
+    if grid is not None and not (isinstance(grid, (int, np.integer)) and 3 <= grid <= 100_000):
+        raise ArgumentError(f"grid must be 3..100000 points for a program, got {grid!r}")
+    s = pt._program_grid(path, grid)
+    joint = pt._ProgramJointPath(robot, path, q0, pt._breakpoints(path))
+    torque_on = bool(np.any(np.isfinite(lim["torque"])))
+
+    def states_at(at):
+        q, qp, qpp = joint.at(at)
+        coef = _coefficients(robot, q, qp, qpp, g) if torque_on else (None,) * 3
+        return [np.ascontiguousarray(v) if v is not None else None for v in (q, qp, qpp, *coef)]
+
+    s, q, x, u, peaks, binding = _solve_on(robot, states_at, s, lim, g, [None, None], x_cap=1.0)
+    rates, times = _knot_times(s, x)
+    return pt.RetimedProgram(path, s, times, rates, u, q, peaks, binding)
 
 
 # ---------------------------------------------------------------------------------- the function
@@ -589,8 +632,10 @@ def time_optimal(
 
     Parameters
     ----------
-    path : chasles.paths.ScrewPath
-        A line, circle, helix, screw or pose-to-pose motion (``sigma`` from 0 to 1 for a rest-to-rest one).
+    path : chasles.paths.ScrewPath or SequencePath
+        A line, circle, helix, screw or pose-to-pose motion (``sigma`` from 0 to 1 for a rest-to-rest one),
+        or a program (a :class:`~chasles.paths.SequencePath`, G-code): re-timed no faster than its feeds
+        (:mod:`chasles.motion.program_timing`; from rest to rest, no ``span``, ``grid`` a count).
     robot : SerialRobot
         The arm, 6 or more joints, with link inertias when a torque is limited.
     q0 : array_like, shape (n,)
@@ -613,8 +658,9 @@ def time_optimal(
 
     Returns
     -------
-    TimeOptimalPath
-        The timed path, with its grid, rates, planned joint path and the peaks reached.
+    TimeOptimalPath or RetimedProgram
+        The timed path (a program: a :class:`~chasles.paths.RetimedProgram`), with its grid, rates,
+        planned joint path and the peaks reached.
 
     Raises
     ------
@@ -627,8 +673,14 @@ def time_optimal(
     """
     args = (velocity, acceleration, torque, scale, start_rate, end_rate, gravity, friction)
     q0, lim, g, x_ends = _inputs(path, robot, q0, *args)
+    if not isinstance(path, ScrewPath):
+        return _time_program(path, robot, q0, lim, g, x_ends, grid, span)
     s = _grid(grid, _span(path, span))
-    s, q, x, u, peaks, binding = _solve(robot, path.screw, q0, s, lim, g, x_ends)
+    return _timed(path, *_solve(robot, path.screw, q0, s, lim, g, x_ends))
+
+
+def _timed(path, s, q, x, u, peaks, binding):
+    """The :class:`TimeOptimalPath` of ``path`` with the timing :func:`_solve` found."""
     rates, times = _knot_times(s, x)
     params = dict(path.params or {}, timing="time-optimal", source_timing=path.timing, grid=len(s))
     return TimeOptimalPath(
