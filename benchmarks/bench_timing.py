@@ -212,6 +212,39 @@ def main(argv=None):
         )
     for line in notes:
         print(line)
+    programs(repeat)
+
+
+def programs(repeat):
+    """The thread-mill program (examples/thread_mill.nc, 66 moves) re-timed on the UR5 of its scenario.
+
+    At the UR5's own joint speeds and at 10 % of them (its torques): the program's duration at its feeds,
+    the time-optimal one (never faster than the feeds), the share of grid intervals slowed below the
+    program's pace, the peaks and chasles' CPU time (toppra has no bound on the path speed to compare with).
+    """
+    from pathlib import Path
+
+    from chasles import gcode
+    from chasles.model.urdf import load_urdf
+
+    examples = Path(__file__).resolve().parent.parent / "examples"
+    robot = load_urdf(examples / "urdf" / "ur5_robot.urdf", tip_link="tool0")
+    q0 = np.array([0.0, -1.2, 1.5, -1.9, -1.5708, 0.7])
+    program = gcode.load(
+        examples / "thread_mill.nc", frame="tool", start_pose=robot.fk(q0), orientation="fixed",
+        speed_override=4.0, max_speed=0.15, max_acceleration=2.0,
+    )  # fmt: skip
+    print(f"\nthread mill ({len(program.spans)} segments), program {program.duration:.3f} s at its feeds:")
+    for share in (1.0, 0.1):
+        limits = {"velocity": share * robot.velocity_limits, "torque": robot.effort_limits}
+        timed = paths.time_optimal(program, robot, q0, **limits)
+        cpu = best_s(lambda: paths.time_optimal(program, robot, q0, **limits), repeat)  # noqa: B023
+        slowed = np.mean(timed.knot_rates < 0.999)
+        print(
+            f"  {share:4.0%} of the joint speeds: {timed.duration:.3f} s time-optimal, {len(timed.knots)} grid points, "
+            f"{slowed:.1%} slowed, peak v/tau {timed.peaks['velocity']:.4f}/{timed.peaks['torque']:.4f}, "
+            f"{cpu * 1e3:.0f} ms"
+        )
 
 
 def _sigma(timed, times):
