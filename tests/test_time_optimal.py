@@ -237,6 +237,46 @@ def test_simulate_batch_runs_a_time_optimal_path_as_simulate_does():
         simulate_batch(robot, [law, ScrewTrackingController(robot, other, kp=400.0, kv=40.0)], q0, duration=0.01)
 
 
+def _law_joint_path(plan, run, end):
+    """``(sigma, q)`` of a closed-loop run along a timed path (the samples where sigma rises)."""
+    sig = np.array([plan.progress(t)[0] for t in run.t])
+    keep = np.concatenate([[True], np.diff(sig) > 1e-9])
+    sig, q = sig[keep], run.q[keep]
+    sig[-1] = end
+    return sig, q
+
+
+def test_a_redundant_arm_is_timed_on_its_law_joint_path():
+    """The Panda's screw tracking (inertia-weighted inverse, posture) leaves the least-norm joint path the
+    timing plans: re-timed on the joint path the law took, its closed loop keeps the velocity limits.
+
+    Measured (half a helix turn, planned at 0.9 of the limits): on the least-norm plan (1.207 s) the run
+    reaches 1.266 of a joint velocity limit; timed on that run's joint path, 1.336 s and 0.990; once more
+    on the next run's, 1.336 s and 0.974, the joint path moving by 1e-4 rad between the rounds.
+    """
+    panda = models.panda()
+    q0 = panda.configurations["qr"]
+    g0 = panda.fk(q0)
+    h = paths.helix(g0, axis=[0, 0, 1], point=g0[:3, 3] + [0.05, 0, 0], pitch=0.02, rate=1.0)
+    span = np.pi
+
+    def run(plan):
+        law = ScrewTrackingController(panda, plan, kp=400.0, kv=40.0)
+        out = simulate(panda, law, q0, np.zeros(7), plan.duration, torque_limits="robot", stop_at_velocity_limits=False)
+        return out, np.max(np.abs(out.qd) / panda.velocity_limits)
+
+    plan = paths.time_optimal(h, panda, q0, span=span, scale=0.9)
+    closed, peak = run(plan)
+    assert peak > 1.1
+    for _ in range(2):
+        plan = paths.time_optimal(h, panda, q0, span=span, scale=0.9, joint_path=_law_joint_path(plan, closed, span))
+        closed, peak = run(plan)
+    assert closed.status == "ok" and peak <= 1.0, peak
+    assert plan.peaks["velocity"] >= 0.99
+    with pytest.raises(ArgumentError, match="joint_path must be sigma"):
+        paths.time_optimal(h, panda, q0, span=span, joint_path=(np.array([0.0, 1.0]), np.zeros((2, 7))))
+
+
 PROGRAM = """G21 G90 G17
 G1 X40 F6000
 G3 X40 Y0 I-10 J0 Z-10 P2

@@ -54,7 +54,7 @@ In closed loop
 --------------
 The limits hold along the planned joint path at the planned timing. A feedback law adds its correction torques, and a redundant arm whose law keeps a
 posture in the null space follows another joint path than the least-norm one planned here: leave
-a margin with ``scale``.
+a margin with ``scale``, or time the path along the joint path the law took (``joint_path``).
 """
 
 from __future__ import annotations
@@ -433,11 +433,11 @@ def _span(path, span):
     return out
 
 
-def _check_start(robot, path, q0):
+def _check_start(robot, path, q0, joints_free=False):
     q0 = robot.check_configuration(q0, "q0")
     if q0.shape != (robot.n,):
         raise ArgumentError(f"q0 must have shape ({robot.n},), got {q0.shape}")
-    if robot.n < 6:
+    if robot.n < 6 and not joints_free:
         raise ArgumentError(f"{robot.name!r} has {robot.n} joints: the joint path J(q) q' = S needs 6 or more")
     gap = np.max(np.abs(robot.fk(q0) - (path.start_pose if isinstance(path, ScrewPath) else path.pose(0.0))))
     if gap > 1e-6:
@@ -447,13 +447,15 @@ def _check_start(robot, path, q0):
     return q0
 
 
-def _inputs(path, robot, q0, velocity, acceleration, torque, scale, start_rate, end_rate, gravity, friction):
-    """The checked ``q0``, limits, gravity and squared end rates of :func:`time_optimal`."""
+def _inputs(
+    path, robot, q0, velocity, acceleration, torque, scale, start_rate, end_rate, gravity, friction, joints_free=False
+):
+    """The checked ``q0``, limits, gravity and squared end rates of :func:`time_optimal` (``joints_free``: any ``n``)."""
     if not isinstance(path, ScrewPath) and not _is_program(path):
         raise ArgumentTypeError(
             f"path must be a chasles.paths.ScrewPath or a timed program (SequencePath), got {type(path).__name__}"
         )
-    q0 = _check_start(robot, path, q0)
+    q0 = _check_start(robot, path, q0, joints_free)
     if not isinstance(friction, bool | np.bool_):
         raise ArgumentTypeError(f"friction must be True or False, got {friction!r}")
     lim = _limits(robot, velocity, acceleration, torque, scale, bool(friction))
@@ -584,6 +586,41 @@ def _solve_on(robot, states_at, s, lim, g, x_ends, x_cap=np.inf):
     return s, q, x, u, peaks, binding
 
 
+def _time_on_joint_path(path, robot, q0, joint_path, args, grid, span):
+    """:func:`time_optimal` of a screw path along a given joint path ``(sigma, q)``."""
+    from scipy.interpolate import CubicSpline
+
+    if not isinstance(path, ScrewPath):
+        raise ArgumentTypeError(f"joint_path is for a chasles.paths.ScrewPath, got {type(path).__name__}")
+    try:
+        sig, qs = (np.asarray(a, float) for a in joint_path)
+    except (TypeError, ValueError):
+        raise ArgumentError(f"joint_path must be (sigma, q) arrays, got {type(joint_path).__name__}") from None
+    end = _span(path, span)
+    ok = sig.ndim == 1 and qs.shape == (len(sig), robot.n) and len(sig) >= 4 and np.all(np.isfinite(qs))
+    if not (ok and np.all(np.diff(sig) > 0) and sig[0] == 0.0 and np.isclose(sig[-1], end)):
+        raise ArgumentError(
+            f"joint_path must be sigma (m,) rising strictly from 0 to {end:.6g} and q (m, {robot.n}) finite, "
+            f"m >= 4; got shapes {sig.shape} and {qs.shape}"
+        )
+    q0 = robot.check_configuration(q0, "q0")
+    if np.max(np.abs(qs[0] - q0)) > 1e-9:
+        raise ArgumentError(
+            f"joint_path starts at {np.round(qs[0], 6).tolist()}, not at q0 = {np.round(q0, 6).tolist()}"
+        )
+    _, lim, g, x_ends = _inputs(path, robot, q0, *args, joints_free=True)
+    spline = CubicSpline(sig, qs, axis=0)
+    torque_on = bool(np.any(np.isfinite(lim["torque"])))
+
+    def states_at(at):
+        at = np.minimum(at, sig[-1])
+        q, qp, qpp = spline(at), spline(at, 1), spline(at, 2)
+        coef = _coefficients(robot, q, qp, qpp, g) if torque_on else (None,) * 3
+        return [None if v is None else np.ascontiguousarray(v) for v in (q, qp, qpp, *coef)]
+
+    return _timed(path, *_solve_on(robot, states_at, _grid(grid, end), lim, g, x_ends))
+
+
 def _time_program(path, robot, q0, lim, g, x_ends, grid, span):
     """:func:`time_optimal` of a program (:mod:`chasles.motion.program_timing`), from rest to rest."""
     from . import program_timing as pt
@@ -624,6 +661,7 @@ def time_optimal(
     span=None,
     gravity=se3.GRAVITY,
     friction: bool = False,
+    joint_path=None,
 ) -> TimeOptimalPath:
     """The fastest timing of a screw path under joint velocity, acceleration and torque limits.
 
@@ -655,6 +693,11 @@ def time_optimal(
         Gravity in the base frame, m/s^2.
     friction : bool
         Count the robot's friction in the torque (False: the rigid-body torque, as toppra and Pinocchio).
+    joint_path : tuple of array_like, optional
+        ``(sigma, q)``, shapes (m,) and (m, n): the joint path to time instead of ``J(q) q' = S``'s, e.g.
+        the one a closed loop took (its law's own inverse, posture or reduced task; any number of
+        joints). ``sigma`` rises strictly from 0 to the end of the path; ``q[0]`` is ``q0``; a cubic
+        spline through the points gives ``q, q', q''``. Screw paths only.
 
     Returns
     -------
@@ -672,6 +715,8 @@ def time_optimal(
         If no timing meets the limits (gravity alone exceeds a torque limit, an unreachable end).
     """
     args = (velocity, acceleration, torque, scale, start_rate, end_rate, gravity, friction)
+    if joint_path is not None:
+        return _time_on_joint_path(path, robot, q0, joint_path, args, grid, span)
     q0, lim, g, x_ends = _inputs(path, robot, q0, *args)
     if not isinstance(path, ScrewPath):
         return _time_program(path, robot, q0, lim, g, x_ends, grid, span)
