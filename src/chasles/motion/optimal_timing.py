@@ -479,6 +479,7 @@ def _joint_steps(robot, S, q0, end):
     """
     from .._compiled import timing_kernels as tk
 
+    _announce(tk)  # before the first kernel call compiles them
     n = robot.n
     steps = np.empty((_MAX_STEPS, 1 + 3 * n))
     q0 = np.ascontiguousarray(q0, float)
@@ -540,6 +541,19 @@ def _refined(s, states, new, more):
     return np.concatenate([s, new])[order], out
 
 
+_COLD_CHECKED = []
+
+
+def _announce(tk):
+    """One line on stderr before the timing's kernels compile (checked once a process; about 20 s on 2 cores)."""
+    if _COLD_CHECKED:
+        return
+    from .._compiled import jit_cache
+
+    _COLD_CHECKED.append(True)
+    jit_cache.announce_if_cold(tk.grid_states.py_func, "the time-optimal timing's kernels", 20, whole_module=True)
+
+
 def _solve(robot, S, q0, s, lim, g, x_ends):
     """Joint path, reachability, check, refinement and tightening: ``s``, ``q`` (N+1, n), ``x``, ``u`` (N,), peaks."""
     S = np.asarray(S, float)
@@ -553,6 +567,9 @@ def _solve_on(robot, states_at, s, lim, g, x_ends, x_cap=np.inf):
 
     ``x_cap`` bounds ``sigma_dot^2`` at every stage as well (a program's feeds: 1).
     """
+    from .._compiled import timing_kernels as tk
+
+    _announce(tk)
     torque_on = bool(np.any(np.isfinite(lim["torque"])))
     states = states_at(s)
     shrink = np.full(len(s), 1.0 - _MARGIN)
