@@ -327,6 +327,46 @@ def test_a_gcode_program_is_timed_under_its_feeds_and_the_joint_limits(arms, mod
     print(f"{mode}: {timed.duration:.4f} s (program {program.duration:.4f} s), peaks {max(vel):.5f} {max(tau):.4f}")
 
 
+def test_a_scenario_times_its_program_under_its_limits():
+    """``[path] kind = "program"`` with ``timing = "time-optimal"``: the program re-timed as time_optimal does it,
+    the run's default duration the re-timed one, tracked to a fraction of a mm (inline segments: two lines)."""
+    from chasles.scenario import parse_scenario, run_scenario
+    from chasles.scenario.build import build_path
+
+    text = """
+[robot]
+model = "ur5"
+start = [0.2, -1.0, 1.4, -1.9, -1.6, 0.3]
+[path]
+kind = "program"
+segments = [{ kind = "line", to = [0.1, 0.0, 0.0], speed = 0.5 }, { kind = "line", to = [0.1, 0.1, 0.0], speed = 0.5 }]
+max_acceleration = 5.0
+timing = "time-optimal"
+[limits]
+velocity_scale = 0.2
+[[controller]]
+law = "tracking"
+kp = 400.0
+kv = 40.0
+"""
+    sc = parse_scenario(text)
+    robot = models.ur5()
+    timed = build_path(sc.path, robot, sc.robot.q0)
+    program = build_path(
+        parse_scenario(text.replace('timing = "time-optimal"\n[limits]\nvelocity_scale = 0.2', "")).path,
+        robot,
+        sc.robot.q0,
+    )
+    direct = paths.time_optimal(program, robot, sc.robot.q0, velocity=0.2 * robot.velocity_limits)
+    assert timed.timing == "time-optimal" and timed.duration == pytest.approx(direct.duration, rel=1e-12)
+    assert timed.duration > program.duration  # the joint speeds bind: slower than the feeds somewhere
+    assert sc.simulation.duration == pytest.approx(timed.duration, abs=1e-3)
+    (run,) = run_scenario(sc)
+    # Measured: the program 0.700 s, time-optimal 0.966 s, tracked within 0.047 mm.
+    assert run.summary["status"] == "ok"
+    assert run.summary["position_peak_mm"] < 0.2
+
+
 def test_end_rate_and_start_rate_are_met():
     _, path, q0, span, limits = _case("ur5-helix")
     robot = models.ur5()

@@ -124,8 +124,30 @@ class RetimedProgram(_Path):
         """
         return _tabulated_progress(self, t)
 
+    def axis_distances(self, times, points) -> np.ndarray:
+        """Distance of each point from the axis of the program's segment active at its time, m; shape (m,).
+
+        Parameters
+        ----------
+        times : array_like, shape (m,)
+            Times on the re-timed program, s.
+        points : array_like, shape (m, 3)
+            Tool positions, m, base frame.
+
+        Returns
+        -------
+        numpy.ndarray, shape (m,)
+            m (the program's ``axis_distances`` at the program times ``sigma(t)``).
+        """
+        sigma = [self.progress(t)[0] for t in np.atleast_1d(np.asarray(times, dtype=float))]
+        return self.source.axis_distances(sigma, points)
+
     def pose(self, t) -> np.ndarray:
         return self.source.pose(self.progress(t)[0])
+
+    def poses(self, times) -> np.ndarray:
+        sigma = [self.progress(t)[0] for t in np.atleast_1d(np.asarray(times, dtype=float))]
+        return self.source.poses(np.asarray(sigma))
 
     def twist(self, t) -> np.ndarray:
         s, ds, _ = self.progress(t)

@@ -32,7 +32,8 @@ The format (every key, with its default)::
     # centre = [...]                    # circle: a point on the axis
     # direction = [...], speed = 0.1    # line
     # translation = [...], rotation = [...], duration = 2.0, timing = "quintic"   # pose_to_pose
-    # timing = "time-optimal"           # pose_to_pose: the fastest under [limits] (chasles.paths.time_optimal)
+    # timing = "time-optimal"           # pose_to_pose, program: the fastest under [limits] (chasles.paths.time_optimal;
+    #                                   # a program never faster than its feeds)
     # timing = "time-optimal", span = 6.28   # line, circle, helix: the first span s of the path, fastest
 
     [limits]                            # only with timing = "time-optimal"; the robot's own limits times:
@@ -880,7 +881,12 @@ def _program_of(path: PathSpec, model, robot) -> float | None:
     """A program path's duration, s (the run's default duration); None for the other kinds."""
     if path.kind != "program":
         return None
-    return program_duration(dict(path.values), model.fk(np.asarray(robot.q0, dtype=float)))
+    values = dict(path.values)
+    g0 = model.fk(np.asarray(robot.q0, dtype=float))
+    if values.get("timing") == TIME_OPTIMAL:  # the re-timed program's (checked by _check_time_optimal)
+        q0 = np.asarray(robot.q0, dtype=float)
+        return time_optimal_path(values, model, q0, PATH_KINDS[path.kind].build(values, g0)).duration
+    return program_duration(values, g0)
 
 
 @fill

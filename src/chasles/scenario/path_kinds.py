@@ -590,6 +590,11 @@ PATH_KINDS = {
             "max_acceleration": Field(_ACCELERATION, default=None, doc="m/s^2"),
             "max_angular_speed": Field(_RATE.convert, default=None, doc="rad/s"),
             "max_angular_acceleration": Field(_ACCELERATION, default=None, doc="rad/s^2"),
+            "timing": Field(
+                choice(("program", TIME_OPTIMAL)),
+                default="program",
+                doc="'time-optimal': the fastest within the feeds under [limits]",
+            ),
         },
         _build_program,
         timed=True,
