@@ -6,8 +6,8 @@
   ``solve_ivp``), its second derivative by central differences, and the torque at each 1 kHz sample
   of the timed path by ``pin.rnea``: velocities and torques stay within 100.5 % of their limits and
   one of them reaches 99 %.
-- Closed loop: screw tracking on chasles' own plant with the robot's torque limits follows the timed
-  helix.
+- Closed loop: screw tracking on chasles' own plant and on MuJoCo with the robot's torque limits
+  follows the timed helix within 0.1 mm (planned at 0.9 of the limits).
 
 The PUMA helix passes near the wrist singularity and leaves the model's position limits of joints 5 and 6
 (the timing does not take position limits into account): a numerical case, not a motion the arm can make.
@@ -179,17 +179,18 @@ def test_the_torque_limits_bind_where_they_are_tight(arms):
 
 @pytest.mark.parametrize("engine", ["chasles", "mujoco"])
 def test_time_optimal_helix_is_tracked_in_closed_loop(arms, engine):
-    """Screw tracking on chasles' plant and on MuJoCo, the torques saturated at 40 % of the UR5's limits.
+    """Screw tracking on chasles' plant and on MuJoCo with ``torque_limits = "robot"`` follows the turn within 0.1 mm.
 
-    The timing is planned at ``scale = 0.9`` of those limits (10 % left to the feedback), so the
-    torque binds (90 % of the plant's saturation); no acceleration limit, so the path acceleration
-    jumps where the binding limit changes, which the 1 kHz zero-order hold follows a step late.
+    The timing is planned at ``scale = 0.9`` of the UR5's velocity and torque limits and of a joint
+    acceleration limit of 50 rad/s^2 (the model has none of its own). Without one, nothing but the
+    torques bounds the start and the stop, which are far from binding on this turn (40 %): the
+    timing then jumps to the velocity limit within one grid interval (sigma_ddot = 271 1/s^2 for
+    10 ms) and the 1 kHz loop lags that step by 0.18 mm at the stop (measured on both plants).
     """
     robot, _ = arms["ur5"]
     _, h, q0, span, _ = _case("ur5-helix")
-    limits = robot.effort_limits / 2.5
-    timed = paths.time_optimal(h, robot, q0, span=span, torque=limits, scale=0.9)
-    assert timed.peaks["torque"] >= 0.99
+    timed = paths.time_optimal(h, robot, q0, span=span, acceleration=50.0, scale=0.9)
+    assert timed.peaks["velocity"] >= 0.99 and timed.peaks["acceleration"] >= 0.99
     law = ScrewTrackingController(robot, timed, kp=400.0, kv=40.0)
     if engine == "mujoco":
         pytest.importorskip("mujoco")
@@ -198,13 +199,172 @@ def test_time_optimal_helix_is_tracked_in_closed_loop(arms, engine):
         plant = plants.MujocoPlant(robot, timestep=1e-3, substeps=4)
     else:
         plant = robot
-    run = simulate(plant, law, q0, np.zeros(6), duration=timed.duration + 0.2, torque_limits=limits)
+    run = simulate(plant, law, q0, np.zeros(6), duration=timed.duration + 0.2, torque_limits="robot")
     assert run.status == "ok", run.message
     err = np.array([np.linalg.norm(g[:3, 3] - timed.pose(t)[:3, 3]) for t, g in zip(run.t, run.poses, strict=True)])
-    # Measured on both plants: 0.102 mm at most, no saturated step, the largest torque 90 % of the saturation.
-    assert err.max() < 2e-4
+    # Measured on both plants: 0.030 mm at most, no saturated step, joint speeds at most 91 % of the limits.
+    assert err.max() < 1e-4
     assert np.mean(run.saturated) <= 0.01
-    assert np.max(np.abs(run.tau) / limits) <= 0.91
+    assert np.max(np.abs(run.qd) / robot.velocity_limits) <= 0.95
+
+
+def test_simulate_batch_runs_a_time_optimal_path_as_simulate_does():
+    """The batch tabulates the timed path's reference per step: each run equals ``simulate`` of its plant exactly.
+
+    Two payloads on the UR5 (a PlantStack) and a controller shared by both; the run without payload is
+    ``simulate`` on the robot itself (measured: identical states and torques, 0.0 apart) and follows
+    the turn within 0.1 mm. Two controllers on different such paths are refused.
+    """
+    from chasles.sim.batch import PlantStack, batchable, simulate_batch
+
+    robot = models.ur5()
+    _, h, q0, span, _ = _case("ur5-helix")
+    timed = paths.time_optimal(h, robot, q0, span=span, acceleration=50.0, scale=0.9)
+    law = ScrewTrackingController(robot, timed, kp=400.0, kv=40.0)
+    assert batchable(law) is None
+    T = timed.duration + 0.2
+    single = simulate(robot, law, q0, np.zeros(6), duration=T, torque_limits="robot")
+    stack = PlantStack(robot, payload_mass=[0.0, 0.3])
+    runs = simulate_batch(stack, law, q0, duration=T, torque_limits="robot", keep="trajectories")
+    assert list(runs.status) == ["ok", "ok"]
+    first = runs.result(0)
+    assert np.abs(first.q - single.q).max() <= 1e-12
+    assert np.abs(first.tau - single.tau).max() <= 1e-9
+    # Measured: 0.030 mm without payload, 5.0 mm with the 0.3 kg the law's model does not know.
+    assert runs.position_peak_mm[0] < 0.1 and 1.0 < runs.position_peak_mm[1] < 20.0
+    other = paths.time_optimal(h, robot, q0, span=span, acceleration=40.0, scale=0.9)
+    with pytest.raises(ArgumentError, match="must share one path object"):
+        simulate_batch(robot, [law, ScrewTrackingController(robot, other, kp=400.0, kv=40.0)], q0, duration=0.01)
+
+
+def _law_joint_path(plan, run, end):
+    """``(sigma, q)`` of a closed-loop run along a timed path (the samples where sigma rises)."""
+    sig = np.array([plan.progress(t)[0] for t in run.t])
+    keep = np.concatenate([[True], np.diff(sig) > 1e-9])
+    sig, q = sig[keep], run.q[keep]
+    sig[-1] = end
+    return sig, q
+
+
+def test_a_redundant_arm_is_timed_on_its_law_joint_path():
+    """The Panda's screw tracking (inertia-weighted inverse, posture) leaves the least-norm joint path the
+    timing plans: re-timed on the joint path the law took, its closed loop keeps the velocity limits.
+
+    Measured (half a helix turn, planned at 0.9 of the limits): on the least-norm plan (1.207 s) the run
+    reaches 1.266 of a joint velocity limit; timed on that run's joint path, 1.336 s and 0.990; once more
+    on the next run's, 1.336 s and 0.974, the joint path moving by 1e-4 rad between the rounds.
+    """
+    panda = models.panda()
+    q0 = panda.configurations["qr"]
+    g0 = panda.fk(q0)
+    h = paths.helix(g0, axis=[0, 0, 1], point=g0[:3, 3] + [0.05, 0, 0], pitch=0.02, rate=1.0)
+    span = np.pi
+
+    def run(plan):
+        law = ScrewTrackingController(panda, plan, kp=400.0, kv=40.0)
+        out = simulate(panda, law, q0, np.zeros(7), plan.duration, torque_limits="robot", stop_at_velocity_limits=False)
+        return out, np.max(np.abs(out.qd) / panda.velocity_limits)
+
+    plan = paths.time_optimal(h, panda, q0, span=span, scale=0.9)
+    closed, peak = run(plan)
+    assert peak > 1.1
+    for _ in range(2):
+        plan = paths.time_optimal(h, panda, q0, span=span, scale=0.9, joint_path=_law_joint_path(plan, closed, span))
+        closed, peak = run(plan)
+    assert closed.status == "ok" and peak <= 1.0, peak
+    assert plan.peaks["velocity"] >= 0.99
+    with pytest.raises(ArgumentError, match="joint_path must be sigma"):
+        paths.time_optimal(h, panda, q0, span=span, joint_path=(np.array([0.0, 1.0]), np.zeros((2, 7))))
+
+
+PROGRAM = """G21 G90 G17
+G1 X40 F6000
+G3 X40 Y0 I-10 J0 Z-10 P2
+G1 X0 Y40 F12000
+G1 X0 Y0
+"""
+
+
+@pytest.mark.parametrize("mode", ["blended", "stop_and_go"])
+def test_a_gcode_program_is_timed_under_its_feeds_and_the_joint_limits(arms, mode):
+    """A program re-timed: within the joint limits by Pinocchio at 1 kHz, never faster than its feeds.
+
+    The oracle integrates the program's joint path ``J(q) q' = V(sigma)`` with Pinocchio's Jacobian
+    (``sigma`` the program's own time, ``q''`` by central differences) and takes the torque from
+    ``pin.rnea``. With 15 % of the UR5's joint speeds the velocity binds on part of the program
+    (measured 2.5953 s against the program's 2.5185 s blended, 2.6704 against 2.5935 stop-and-go);
+    elsewhere the tool moves at the program's own pace (``dsigma/dt = 1``).
+    """
+    from chasles import gcode
+
+    robot, arm = arms["ur5"]
+    q0 = np.array([0.0, -1.2, 1.5, -1.9, -1.5708, 0.7])
+    program = gcode.parse(PROGRAM, frame="tool", start_pose=robot.fk(q0), max_acceleration=2.0, mode=mode)
+    vlim, tlim = 0.15 * robot.velocity_limits, robot.effort_limits / 2
+    timed = paths.time_optimal(program, robot, q0, velocity=vlim, torque=tlim)
+    assert timed.timing == "time-optimal"
+    assert program.duration < timed.duration < 1.05 * program.duration
+    assert np.max(timed.knot_rates) <= 1.0 + 1e-12  # the feeds: never faster than the program
+    np.testing.assert_allclose(timed.pose(timed.duration), program.pose(program.duration), atol=1e-12)
+
+    def rates(s, q):
+        return np.linalg.solve(arm.jacobian(q), program.twist(s))
+
+    sol = solve_ivp(rates, (0, program.duration), q0, method="DOP853", rtol=1e-10, atol=1e-11, dense_output=True).sol
+    h = 1e-5
+    vel, tau = [], []
+    for tk in np.arange(0.0, timed.duration, 1e-3):
+        s, sd, sdd = timed.progress(tk)
+        s = min(max(s, h), program.duration - h)
+        q, qp = sol(s), rates(s, sol(s))
+        qpp = (rates(s + h, sol(s + h)) - rates(s - h, sol(s - h))) / (2 * h)
+        qd, qdd = qp * sd, qp * sdd + qpp * sd**2
+        vel.append(np.max(np.abs(qd) / vlim))
+        tau.append(np.max(np.abs(arm.rnea(q, qd, qdd)) / tlim))
+    # Measured: velocity 1.00002 (blended) and 0.99999 (stop-and-go) of its limit at most, torque 0.5005.
+    assert max(vel) <= 1.005 and max(tau) <= 1.005, (max(vel), max(tau))
+    assert max(vel) >= 0.99
+    print(f"{mode}: {timed.duration:.4f} s (program {program.duration:.4f} s), peaks {max(vel):.5f} {max(tau):.4f}")
+
+
+def test_a_scenario_times_its_program_under_its_limits():
+    """``[path] kind = "program"`` with ``timing = "time-optimal"``: the program re-timed as time_optimal does it,
+    the run's default duration the re-timed one, tracked to a fraction of a mm (inline segments: two lines)."""
+    from chasles.scenario import parse_scenario, run_scenario
+    from chasles.scenario.build import build_path
+
+    text = """
+[robot]
+model = "ur5"
+start = [0.2, -1.0, 1.4, -1.9, -1.6, 0.3]
+[path]
+kind = "program"
+segments = [{ kind = "line", to = [0.1, 0.0, 0.0], speed = 0.5 }, { kind = "line", to = [0.1, 0.1, 0.0], speed = 0.5 }]
+max_acceleration = 5.0
+timing = "time-optimal"
+[limits]
+velocity_scale = 0.2
+[[controller]]
+law = "tracking"
+kp = 400.0
+kv = 40.0
+"""
+    sc = parse_scenario(text)
+    robot = models.ur5()
+    timed = build_path(sc.path, robot, sc.robot.q0)
+    program = build_path(
+        parse_scenario(text.replace('timing = "time-optimal"\n[limits]\nvelocity_scale = 0.2', "")).path,
+        robot,
+        sc.robot.q0,
+    )
+    direct = paths.time_optimal(program, robot, sc.robot.q0, velocity=0.2 * robot.velocity_limits)
+    assert timed.timing == "time-optimal" and timed.duration == pytest.approx(direct.duration, rel=1e-12)
+    assert timed.duration > program.duration  # the joint speeds bind: slower than the feeds somewhere
+    assert sc.simulation.duration == pytest.approx(timed.duration, abs=1e-3)
+    (run,) = run_scenario(sc)
+    # Measured: the program 0.700 s, time-optimal 0.966 s, tracked within 0.047 mm.
+    assert run.summary["status"] == "ok"
+    assert run.summary["position_peak_mm"] < 0.2
 
 
 def test_end_rate_and_start_rate_are_met():
@@ -254,7 +414,7 @@ def test_bad_arguments_are_refused(change, match):
 
 
 def test_a_path_that_is_not_a_screw_path_is_refused():
-    with pytest.raises(ArgumentTypeError, match="ScrewPath"):
+    with pytest.raises(ArgumentTypeError, match="ScrewPath or a timed program"):
         paths.time_optimal("helix", models.ur5(), np.zeros(6))
 
 

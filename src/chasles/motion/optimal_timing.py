@@ -18,11 +18,21 @@ Between grid points
 -------------------
 Each grid interval has a constant ``sigma_ddot``, and its limits, less 1e-5 of them, are imposed at
 both its ends with that acceleration (TOPP-RA's first-order interpolation). Between them the joint path curves, so the
-timing is then checked at 5 instants of every interval, equally spaced in time. Where a limit is
-exceeded by more than 0.1 % the interval is halved and the timing solved again (at most 4 rounds); where one still is
-exceeded (by more than 1e-9), the limits of that interval's two grid points are tightened by the excess (at most 8 rounds).
+timing is then checked at 5 instants of every interval, equally spaced in time: the joint velocity,
+acceleration and the Newton-Euler torque there. Where a limit is exceeded by more than 0.1 % the
+interval is split (into parts expected to exceed it by at most 0.025 %, the excess falling with the
+square of the spacing; at most 16) and the timing solved again (at most 4 rounds); where one is
+exceeded by less (more than 1e-9), the limits of that interval's two grid points are tightened by
+the excess (at most 8 rounds); a round checks again only the intervals whose timing changed.
 ``peaks`` holds what the final check found: at most 1 when the check passed, and not proven beyond
 the instants checked. The result's ``knots`` are the refined grid.
+
+All of it is compiled (:mod:`chasles._compiled.timing_kernels`): the joint path is integrated once
+by adaptive Dormand-Prince 5(4) steps (at most 1/64 of the path, tolerances 1e-9 relative and 1e-10
+absolute); ``q`` at a grid point is the quintic Hermite interpolant of its step's ends (``q, q', q''``),
+and ``q'``, ``q''``, the smallest singular value of ``J`` and the coefficients ``a, b, c`` are
+computed there; inside a grid interval the check takes ``q, q', q''`` from the quintic Hermite
+interpolant of the grid's (within ``O(h^4)`` of the ODE's rates) and Newton-Euler's torque at it.
 
 Friction
 --------
@@ -44,7 +54,7 @@ In closed loop
 --------------
 The limits hold along the planned joint path at the planned timing. A feedback law adds its correction torques, and a redundant arm whose law keeps a
 posture in the null space follows another joint path than the least-norm one planned here: leave
-a margin with ``scale``.
+a margin with ``scale``, or time the path along the joint path the law took (``joint_path``).
 """
 
 from __future__ import annotations
@@ -58,7 +68,8 @@ from .._compiled import api as fast
 from ..algorithms import dynamics
 from ..caps import TIME_OPTIMAL_REFINE_ROUNDS, TIME_OPTIMAL_REPAIR_ROUNDS
 from ..errors import ArgumentError, ArgumentTypeError, InfeasibleTimingError, SingularConfigurationError
-from .paths import ScrewPath, _check_time
+from .paths import ScrewPath
+from .program_timing import _is_program, _tabulated_progress
 
 __all__ = ["TimeOptimalPath", "time_optimal"]
 
@@ -72,6 +83,13 @@ _MARGIN = 1e-5
 #: Excess over a limit that the check lets pass (rounding), and the excess that halves an interval.
 _CHECK_TOL = 1e-9
 _REFINE_EXCESS = 1e-3
+#: An interval split for exceeding a limit is split into parts expected to exceed it by at most this
+#: (the excess falls with the square of the spacing), and into at most _MAX_PARTS.
+_SPLIT_EXCESS = 2.5e-4
+_MAX_PARTS = 16
+#: The joint path's integrator takes steps of at most 1/_STEP_COUNT of the path, and at most _MAX_STEPS.
+_STEP_COUNT = 64
+_MAX_STEPS = 20_000
 #: Smallest singular value of ``J`` along the joint path below which the path is refused as singular.
 _SINGULAR_FLOOR = 1e-6
 
@@ -137,16 +155,7 @@ class TimeOptimalPath(ScrewPath):
         ddsigma : float
             ``d2sigma/dt2``, 1/s^2.
         """
-        t = _check_time(t)
-        if t < 0.0:
-            return 0.0, 0.0, 0.0
-        if t >= self.duration:
-            return float(self.knots[-1]), 0.0, 0.0
-        i = min(int(np.searchsorted(self.knot_times, t, side="right")) - 1, len(self.knots) - 2)
-        tau = t - self.knot_times[i]
-        u = float(self.interval_accelerations[i])
-        v = float(self.knot_rates[i])
-        return float(self.knots[i] + v * tau + 0.5 * u * tau * tau), v + u * tau, u
+        return _tabulated_progress(self, t)
 
 
 # ------------------------------------------------------------------------------- the joint path
@@ -313,11 +322,18 @@ def _constraints(lim, qp, qpp, torque, shrink):
 
 # ------------------------------------------------------------------------------- the algorithm
 def _reach(s, G, F, H, x_start, x_end):
-    """Backward controllable sets, then the greedy forward pass: ``x`` (N+1,) and ``u`` (N,)."""
+    """Backward controllable sets, then the greedy forward pass: ``x`` (N+1,) and ``u`` (N,).
+
+    ``x_start`` or ``x_end`` None: the largest the limits allow there (a program's ends, where the tool
+    rests whatever ``dsigma/dt``).
+    """
     from .._compiled import reachability as ra
 
     N = len(s) - 1
     lower, upper = np.empty(N + 1), np.empty(N + 1)
+    if x_end is None:
+        lo, hi = ra.project(G[N], F[N], H[N], G.shape[1], 0.0, np.inf)
+        x_end = max(hi, 0.0) if lo <= hi else 0.0
     status, i = ra.controllable_sets(G, F, H, s, x_end, lower, upper)
     if status != ra.OK:
         raise InfeasibleTimingError(
@@ -325,6 +341,8 @@ def _reach(s, G, F, H, x_start, x_end):
             "raise the limits or start and end at rest)",
             sigma=float(s[i]),
         )
+    if x_start is None:
+        x_start = upper[0]
     if not lower[0] <= x_start <= upper[0]:
         raise InfeasibleTimingError(
             f"start_rate^2 = {x_start:.6g} is outside the rates [{lower[0]:.6g}, {upper[0]:.6g}] from which "
@@ -351,31 +369,37 @@ def _knot_times(s, x):
     return r, np.concatenate([[0.0], np.cumsum(2.0 * np.diff(s) / pair)])
 
 
-def _check(joint, robot, lim, s, x, u, gravity, samples):
-    """The largest ratio to its limit on each interval (N,), per kind, and which binds each interval (N,).
+def _check(robot, s, states, lim, x, u, gravity, samples, last=None):
+    """The largest ratio to its limit on each interval (N,), per kind, which binds each interval (N,), and a memo.
 
-    At ``samples + 1`` instants an interval, equally spaced in time.
+    At ``samples + 1`` instants an interval, equally spaced in time (compiled:
+    :func:`chasles._compiled.timing_kernels.check_timing`). ``last``, the memo of a check on the same
+    grid, spares the intervals whose rates and acceleration are unchanged (their result is the same).
     """
+    from .._compiled import timing_kernels as tk
+
     r, t = _knot_times(s, x)
-    frac = np.linspace(0.0, 1.0, samples + 1)
-    tau = np.diff(t)[:, None] * frac  # (N, k)
-    sig = s[:-1, None] + r[:-1, None] * tau + 0.5 * u[:, None] * tau**2
-    sig = np.minimum(sig, s[1:, None])
-    sd = r[:-1, None] + u[:, None] * tau
-    q, qp, qpp = joint.at(sig.ravel())
-    sd, sdd = sd.reshape(-1, 1), np.repeat(u, samples + 1)[:, None]
-    qd, qdd = qp * sd, qp * sdd + qpp * sd**2
-    ratios = {"velocity": np.abs(qd) / lim["velocity"], "acceleration": np.abs(qdd) / lim["acceleration"]}
-    if np.any(np.isfinite(lim["torque"])):
-        tq = dynamics.inverse_dynamics(robot, q, qd, qdd, gravity=gravity, friction=lim["friction"])
-        ratios["torque"] = np.abs(tq) / lim["torque"]
-    kinds = list(ratios)
-    n = qd.shape[1]
-    stack = np.stack([ratios[k] for k in kinds], axis=1).reshape(len(u), (samples + 1) * len(kinds) * n)
-    peaks = {k: float(np.max(v)) for k, v in ratios.items() if np.any(np.isfinite(lim[k]))}
-    which = np.argmax(stack, axis=1) % (len(kinds) * n)  # per interval: kind * n + joint
-    binding = tuple(f"{kinds[w // n]} {w % n + 1}" for w in which)
-    return np.max(stack, axis=1), peaks, binding
+    q, qp, qpp, coef = states
+    has_torque = coef is not None
+    a, b, c = coef if has_torque else (q, q, q)
+    n, N = robot.n, len(u)
+    if last is not None and len(last[0]) == len(x):
+        px, pu, worst, code, peak = (v.copy() for v in last)
+        todo = (x[:-1] != px[:-1]) | (x[1:] != px[1:]) | (u != pu)
+    else:
+        worst, code, peak = np.empty(N), np.empty(N, np.int64), np.empty((N, 3))
+        todo = np.ones(N, bool)
+    inv = [1.0 / lim[k] for k in ("velocity", "acceleration", "torque")]
+    tk.check_timing(
+        fast._packed(robot).links, s, q, qp, qpp, a, b, c, r, t, u, *inv,
+        np.asarray(gravity, float), bool(lim["friction"]), has_torque, samples, todo, worst, code, peak,
+    )  # fmt: skip
+    kinds = ("velocity", "acceleration", "torque")
+    top = peak.max(axis=0)
+    peaks = {k: float(top[j]) for j, k in enumerate(kinds) if np.any(np.isfinite(lim[k]))}
+    names = [f"{kinds[w // n]} {w % n + 1}" for w in range(3 * n)]
+    binding = tuple(names[w] for w in code)
+    return worst, peaks, binding, (x.copy(), u.copy(), worst, code, peak)
 
 
 def _grid(grid, span):
@@ -409,13 +433,13 @@ def _span(path, span):
     return out
 
 
-def _check_start(robot, path, q0):
+def _check_start(robot, path, q0, joints_free=False):
     q0 = robot.check_configuration(q0, "q0")
     if q0.shape != (robot.n,):
         raise ArgumentError(f"q0 must have shape ({robot.n},), got {q0.shape}")
-    if robot.n < 6:
+    if robot.n < 6 and not joints_free:
         raise ArgumentError(f"{robot.name!r} has {robot.n} joints: the joint path J(q) q' = S needs 6 or more")
-    gap = np.max(np.abs(robot.fk(q0) - path.start_pose))
+    gap = np.max(np.abs(robot.fk(q0) - (path.start_pose if isinstance(path, ScrewPath) else path.pose(0.0))))
     if gap > 1e-6:
         raise ArgumentError(
             f"the tool at q0 = {np.round(q0, 6).tolist()} is not at the path's start pose (largest entry apart: {gap:.3g})"
@@ -423,11 +447,15 @@ def _check_start(robot, path, q0):
     return q0
 
 
-def _inputs(path, robot, q0, velocity, acceleration, torque, scale, start_rate, end_rate, gravity, friction):
-    """The checked ``q0``, limits, gravity and squared end rates of :func:`time_optimal`."""
-    if not isinstance(path, ScrewPath):
-        raise ArgumentTypeError(f"path must be a chasles.paths.ScrewPath, got {type(path).__name__}")
-    q0 = _check_start(robot, path, q0)
+def _inputs(
+    path, robot, q0, velocity, acceleration, torque, scale, start_rate, end_rate, gravity, friction, joints_free=False
+):
+    """The checked ``q0``, limits, gravity and squared end rates of :func:`time_optimal` (``joints_free``: any ``n``)."""
+    if not isinstance(path, ScrewPath) and not _is_program(path):
+        raise ArgumentTypeError(
+            f"path must be a chasles.paths.ScrewPath or a timed program (SequencePath), got {type(path).__name__}"
+        )
+    q0 = _check_start(robot, path, q0, joints_free)
     if not isinstance(friction, bool | np.bool_):
         raise ArgumentTypeError(f"friction must be True or False, got {friction!r}")
     lim = _limits(robot, velocity, acceleration, torque, scale, bool(friction))
@@ -443,44 +471,195 @@ def _inputs(path, robot, q0, velocity, acceleration, torque, scale, start_rate, 
     return q0, lim, g, x_ends
 
 
-def _check_singular(robot, s, q):
-    sv = np.linalg.svd(robot.jacobian(q), compute_uv=False)[:, -1]
-    if np.min(sv) < _SINGULAR_FLOOR:
-        i = int(np.argmin(sv))
+def _joint_steps(robot, S, q0, end):
+    """The steps of the joint path's integrator from ``q0`` to ``sigma = end``: rows ``sigma, q, q', q''``.
+
+    Compiled (:func:`chasles._compiled.timing_kernels.integrate`); a singular Jacobian on the way
+    raises :class:`~chasles.errors.SingularConfigurationError`.
+    """
+    from .._compiled import timing_kernels as tk
+
+    _announce(tk)  # before the first kernel call compiles them
+    n = robot.n
+    steps = np.empty((_MAX_STEPS, 1 + 3 * n))
+    q0 = np.ascontiguousarray(q0, float)
+    status, rows = tk.integrate(fast._packed(robot).links, S, q0, end, end / _STEP_COUNT, steps)
+    if status != tk.OK:
+        at = steps[max(rows - 1, 0)]
+        q = at[1 : 1 + n]
+        why = "the Jacobian becomes singular" + (
+            "" if status == tk.SINGULAR else " (the integrator's steps shrink to nothing)"
+        )
+        raise SingularConfigurationError(
+            f"the joint path of J(q) q' = S stops at sigma = {at[0]:.6g} of {end:.6g} "
+            f"(q = {np.round(q, 6).tolist()}): {why}",
+            sigma_min=float(np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1]),
+            q=q,
+        )
+    return steps[:rows]
+
+
+def _states(robot, S, steps, s, gravity, torque):
+    """``[q, q', q'', a, b, c]`` (each (m, n); ``a, b, c`` None without ``torque``) at the parameters ``s``.
+
+    ``q`` interpolates the integrator's ``steps``; the rest is computed at it (compiled:
+    :func:`chasles._compiled.timing_kernels.grid_states`).
+    """
+    from .._compiled import timing_kernels as tk
+
+    m, n = len(s), robot.n
+    q, qp, qpp, sv = np.empty((m, n)), np.empty((m, n)), np.empty((m, n)), np.empty(m)
+    tk.interpolate(steps, len(steps), s, q)
+    a, b, c = (np.empty((m, n)) for _ in range(3)) if torque else (q, q, q)
+    links = fast._packed(robot).links
+    status, i = tk.grid_states(links, S, q, np.asarray(gravity, float), torque, qp, qpp, sv, a, b, c)
+    if status != tk.OK or np.min(sv) < _SINGULAR_FLOOR:
+        i = i if status != tk.OK else int(np.argmin(sv))
         raise SingularConfigurationError(
             f"the joint path is singular at sigma = {s[i]:.6g}: smallest singular value {sv[i]:.3g}", sv[i], q[i]
         )
+    return [q, qp, qpp, *((a, b, c) if torque else (None,) * 3)]
+
+
+def _capped(rows, x_cap):
+    """The rows of :func:`_constraints` with ``sigma_dot^2 <= x_cap`` added to the velocity row (column 0)."""
+    if np.isfinite(x_cap):
+        rows[2][:, 0] = np.minimum(rows[2][:, 0], x_cap)
+    return rows
+
+
+def _splits(s, wide, worst):
+    """The points that split each interval ``wide`` into ``k`` equal parts, ``k`` from its excess ``worst - 1``."""
+    k = np.clip(np.ceil(np.sqrt((worst - 1.0) / _SPLIT_EXCESS)), 2, _MAX_PARTS).astype(int)
+    return np.concatenate([s[i] + (s[i + 1] - s[i]) * np.arange(1, m) / m for i, m in zip(wide, k, strict=True)])
+
+
+def _refined(s, states, new, more):
+    """The grid ``s`` with the points ``new`` and their ``more`` states merged in, in order."""
+    order = np.argsort(np.concatenate([s, new]), kind="stable")
+    out = [None if x is None else np.concatenate([x, y])[order] for x, y in zip(states, more, strict=True)]
+    return np.concatenate([s, new])[order], out
+
+
+_COLD_CHECKED = []
+
+
+def _announce(tk):
+    """One line on stderr before the timing's kernels compile (checked once a process; about 20 s on 2 cores)."""
+    if _COLD_CHECKED:
+        return
+    from .._compiled import jit_cache
+
+    _COLD_CHECKED.append(True)
+    jit_cache.announce_if_cold(tk.grid_states.py_func, "the time-optimal timing's kernels", 20, whole_module=True)
 
 
 def _solve(robot, S, q0, s, lim, g, x_ends):
     """Joint path, reachability, check, refinement and tightening: ``s``, ``q`` (N+1, n), ``x``, ``u`` (N,), peaks."""
-    joint = _JointPath(robot, S, q0, s[-1])
-    shrink = None
+    S = np.asarray(S, float)
+    torque_on = bool(np.any(np.isfinite(lim["torque"])))
+    steps = _joint_steps(robot, S, q0, s[-1])
+    return _solve_on(robot, lambda at: _states(robot, S, steps, at, g, torque_on), s, lim, g, x_ends)
+
+
+def _solve_on(robot, states_at, s, lim, g, x_ends, x_cap=np.inf):
+    """:func:`_solve` on any joint path: ``states_at(s)`` gives ``[q, q', q'', a, b, c]`` at the parameters ``s``.
+
+    ``x_cap`` bounds ``sigma_dot^2`` at every stage as well (a program's feeds: 1).
+    """
+    from .._compiled import timing_kernels as tk
+
+    _announce(tk)
+    torque_on = bool(np.any(np.isfinite(lim["torque"])))
+    states = states_at(s)
+    shrink = np.full(len(s), 1.0 - _MARGIN)
+    memo = None
     for round_ in range(TIME_OPTIMAL_REFINE_ROUNDS + TIME_OPTIMAL_REPAIR_ROUNDS + 1):
-        if shrink is None:  # a new grid
-            q, qp, qpp = joint.at(s)
-            _check_singular(robot, s, q)
-            coef = _coefficients(robot, q, qp, qpp, g) if np.any(np.isfinite(lim["torque"])) else None
-            shrink = np.full(len(s), 1.0 - _MARGIN)
+        q, qp, qpp = states[:3]
+        coef = states[3:] if torque_on else None
         fr = lim["friction"] and coef is not None
         torque = None if coef is None else _torque_rows(robot, qp, coef, fr)
-        x, u = _reach(s, *_constraints(lim, qp, qpp, torque, shrink), *x_ends)
+        x, u = _reach(s, *_capped(_constraints(lim, qp, qpp, torque, shrink), x_cap), *x_ends)
         if fr and np.any(robot.viscous):  # again, viscous friction bounded about the rates just found
             torque = _torque_rows(robot, qp, coef, fr, x_ref=x)
-            x, u = _reach(s, *_constraints(lim, qp, qpp, torque, shrink), *x_ends)
-        worst, peaks, binding = _check(joint, robot, lim, s, x, u, g, _CHECK_SAMPLES)
+            x, u = _reach(s, *_capped(_constraints(lim, qp, qpp, torque, shrink), x_cap), *x_ends)
+        worst, peaks, binding, memo = _check(robot, s, (q, qp, qpp, coef), lim, x, u, g, _CHECK_SAMPLES, memo)
         over = np.flatnonzero(worst > 1.0 + _CHECK_TOL)
         if len(over) == 0:
             break
         wide = np.flatnonzero(worst > 1.0 + _REFINE_EXCESS)
-        if round_ < TIME_OPTIMAL_REFINE_ROUNDS and len(wide):  # halve the intervals where a limit is exceeded
-            s = np.sort(np.concatenate([s, 0.5 * (s[wide] + s[wide + 1])]))
-            shrink = None
-            continue
-        for i in over:
-            shrink[i : i + 2] = np.minimum(shrink[i : i + 2], shrink[i : i + 2] / worst[i])
+        refine = round_ < TIME_OPTIMAL_REFINE_ROUNDS and len(wide)
+        tight = np.setdiff1d(over, wide) if refine else over  # tighten where the excess is small
+        div = np.ones(len(s))
+        div[tight] *= worst[tight]
+        div[tight + 1] *= worst[tight]
+        shrink = shrink / div
+        if refine:  # split the intervals where it is not: the excess falls with the square of the spacing
+            new = _splits(s, wide, worst[wide])
+            more = [*states_at(new), np.full(len(new), 1.0 - _MARGIN)]
+            s, merged = _refined(s, [*states, shrink], new, more)
+            states, shrink, memo = merged[:-1], merged[-1], None
     q.setflags(write=False)
     return s, q, x, u, peaks, binding
+
+
+def _time_on_joint_path(path, robot, q0, joint_path, args, grid, span):
+    """:func:`time_optimal` of a screw path along a given joint path ``(sigma, q)``."""
+    from scipy.interpolate import CubicSpline
+
+    if not isinstance(path, ScrewPath):
+        raise ArgumentTypeError(f"joint_path is for a chasles.paths.ScrewPath, got {type(path).__name__}")
+    try:
+        sig, qs = (np.asarray(a, float) for a in joint_path)
+    except (TypeError, ValueError):
+        raise ArgumentError(f"joint_path must be (sigma, q) arrays, got {type(joint_path).__name__}") from None
+    end = _span(path, span)
+    ok = sig.ndim == 1 and qs.shape == (len(sig), robot.n) and len(sig) >= 4 and np.all(np.isfinite(qs))
+    if not (ok and np.all(np.diff(sig) > 0) and sig[0] == 0.0 and np.isclose(sig[-1], end)):
+        raise ArgumentError(
+            f"joint_path must be sigma (m,) rising strictly from 0 to {end:.6g} and q (m, {robot.n}) finite, "
+            f"m >= 4; got shapes {sig.shape} and {qs.shape}"
+        )
+    q0 = robot.check_configuration(q0, "q0")
+    if np.max(np.abs(qs[0] - q0)) > 1e-9:
+        raise ArgumentError(
+            f"joint_path starts at {np.round(qs[0], 6).tolist()}, not at q0 = {np.round(q0, 6).tolist()}"
+        )
+    _, lim, g, x_ends = _inputs(path, robot, q0, *args, joints_free=True)
+    spline = CubicSpline(sig, qs, axis=0)
+    torque_on = bool(np.any(np.isfinite(lim["torque"])))
+
+    def states_at(at):
+        at = np.minimum(at, sig[-1])
+        q, qp, qpp = spline(at), spline(at, 1), spline(at, 2)
+        coef = _coefficients(robot, q, qp, qpp, g) if torque_on else (None,) * 3
+        return [None if v is None else np.ascontiguousarray(v) for v in (q, qp, qpp, *coef)]
+
+    return _timed(path, *_solve_on(robot, states_at, _grid(grid, end), lim, g, x_ends))
+
+
+def _time_program(path, robot, q0, lim, g, x_ends, grid, span):
+    """:func:`time_optimal` of a program (:mod:`chasles.motion.program_timing`), from rest to rest."""
+    from . import program_timing as pt
+
+    if span is not None:
+        raise ArgumentError(f"span is the program's own duration ({path.duration:.6g} s) for a program, got {span!r}")
+    if x_ends != [0.0, 0.0]:
+        raise ArgumentError("a program is timed from rest to rest: start_rate and end_rate must be 0")
+    if grid is not None and not (isinstance(grid, (int, np.integer)) and 3 <= grid <= 100_000):
+        raise ArgumentError(f"grid must be 3..100000 points for a program, got {grid!r}")
+    s = pt._program_grid(path, grid)
+    joint = pt._ProgramJointPath(robot, path, q0, pt._breakpoints(path))
+    torque_on = bool(np.any(np.isfinite(lim["torque"])))
+
+    def states_at(at):
+        q, qp, qpp = joint.at(at)
+        coef = _coefficients(robot, q, qp, qpp, g) if torque_on else (None,) * 3
+        return [np.ascontiguousarray(v) if v is not None else None for v in (q, qp, qpp, *coef)]
+
+    s, q, x, u, peaks, binding = _solve_on(robot, states_at, s, lim, g, [None, None], x_cap=1.0)
+    rates, times = _knot_times(s, x)
+    return pt.RetimedProgram(path, s, times, rates, u, q, peaks, binding)
 
 
 # ---------------------------------------------------------------------------------- the function
@@ -499,6 +678,7 @@ def time_optimal(
     span=None,
     gravity=se3.GRAVITY,
     friction: bool = False,
+    joint_path=None,
 ) -> TimeOptimalPath:
     """The fastest timing of a screw path under joint velocity, acceleration and torque limits.
 
@@ -507,8 +687,10 @@ def time_optimal(
 
     Parameters
     ----------
-    path : chasles.paths.ScrewPath
-        A line, circle, helix, screw or pose-to-pose motion (``sigma`` from 0 to 1 for a rest-to-rest one).
+    path : chasles.paths.ScrewPath or SequencePath
+        A line, circle, helix, screw or pose-to-pose motion (``sigma`` from 0 to 1 for a rest-to-rest one),
+        or a program (a :class:`~chasles.paths.SequencePath`, G-code): re-timed no faster than its feeds
+        (:mod:`chasles.motion.program_timing`; from rest to rest, no ``span``, ``grid`` a count).
     robot : SerialRobot
         The arm, 6 or more joints, with link inertias when a torque is limited.
     q0 : array_like, shape (n,)
@@ -528,11 +710,17 @@ def time_optimal(
         Gravity in the base frame, m/s^2.
     friction : bool
         Count the robot's friction in the torque (False: the rigid-body torque, as toppra and Pinocchio).
+    joint_path : tuple of array_like, optional
+        ``(sigma, q)``, shapes (m,) and (m, n): the joint path to time instead of ``J(q) q' = S``'s, e.g.
+        the one a closed loop took (its law's own inverse, posture or reduced task; any number of
+        joints). ``sigma`` rises strictly from 0 to the end of the path; ``q[0]`` is ``q0``; a cubic
+        spline through the points gives ``q, q', q''``. Screw paths only.
 
     Returns
     -------
-    TimeOptimalPath
-        The timed path, with its grid, rates, planned joint path and the peaks reached.
+    TimeOptimalPath or RetimedProgram
+        The timed path (a program: a :class:`~chasles.paths.RetimedProgram`), with its grid, rates,
+        planned joint path and the peaks reached.
 
     Raises
     ------
@@ -544,9 +732,17 @@ def time_optimal(
         If no timing meets the limits (gravity alone exceeds a torque limit, an unreachable end).
     """
     args = (velocity, acceleration, torque, scale, start_rate, end_rate, gravity, friction)
+    if joint_path is not None:
+        return _time_on_joint_path(path, robot, q0, joint_path, args, grid, span)
     q0, lim, g, x_ends = _inputs(path, robot, q0, *args)
+    if not isinstance(path, ScrewPath):
+        return _time_program(path, robot, q0, lim, g, x_ends, grid, span)
     s = _grid(grid, _span(path, span))
-    s, q, x, u, peaks, binding = _solve(robot, path.screw, q0, s, lim, g, x_ends)
+    return _timed(path, *_solve(robot, path.screw, q0, s, lim, g, x_ends))
+
+
+def _timed(path, s, q, x, u, peaks, binding):
+    """The :class:`TimeOptimalPath` of ``path`` with the timing :func:`_solve` found."""
     rates, times = _knot_times(s, x)
     params = dict(path.params or {}, timing="time-optimal", source_timing=path.timing, grid=len(s))
     return TimeOptimalPath(
