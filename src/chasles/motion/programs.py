@@ -68,14 +68,15 @@ Examples
 
 from __future__ import annotations
 
-import bisect
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import se3
 from .._compiled import api as fast
+from .._compiled import program_layout as _pl
 from .._docstrings import fill
 from ..caps import PATH_MAX_RATE, PATH_MAX_SPEED
 from ..errors import ArgumentError, ArgumentTypeError
@@ -86,6 +87,7 @@ __all__ = [
     "RAMPS",
     "Arc",
     "ArcTranslation",
+    "KIND_NAMES",
     "Dwell",
     "Line",
     "Pose",
@@ -536,12 +538,15 @@ def _quintic(u):
 class SegmentSpan:
     """One segment of a :class:`SequencePath`: its motion, screw and time span.
 
+    A view made on access from the path's segment table (:attr:`SequencePath.table`); changing it
+    does not change the path.
+
     Attributes
     ----------
     index : int
         Position in the sequence.
     kind : str
-        ``"line"``, ``"arc"``, ``"arc_translation"``, ``"screw"`` or ``"pose"``.
+        ``"line"``, ``"arc"``, ``"arc_translation"``, ``"screw"``, ``"pose"`` or ``"dwell"``.
     label : str
         The name given (e.g. the G-code line).
     t0, t1 : float
@@ -582,12 +587,156 @@ class SegmentSpan:
         return self.rate * self._motion.velocity(0.0)
 
 
+# ------------------------------------------------------- the segment table
+#: Names of the segment kinds, by their code in :attr:`SequencePath.kinds`.
+KIND_NAMES = ("line", "arc", "arc_translation", "screw", "pose", "dwell")
+_KIND_CODE = {name: i for i, name in enumerate(KIND_NAMES)}
+_DWELL = _KIND_CODE["dwell"]
+
+
+def _pose34(row, at) -> np.ndarray:
+    """The (4, 4) pose whose rows 0..2 are ``row[at : at + 12]``."""
+    g = np.empty((4, 4))
+    g[:3] = np.asarray(row[at : at + 12]).reshape(3, 4)
+    g[3] = (0.0, 0.0, 0.0, 1.0)
+    return g
+
+
+def _motion_row(row, m, kind, g) -> None:
+    """Write motion ``m`` (started at pose ``g``) into the table row ``row`` (its motion columns)."""
+    row[_pl.START : _pl.START + 12] = g[:3].ravel()
+    row[_pl.SCREW : _pl.SCREW + 6] = m.screw
+    row[_pl.LENGTH], row[_pl.ANGLE] = m.length, m.angle
+    if not m.is_screw:
+        row[_pl.MOTION] = _pl.CIRCULAR_TRANSLATION
+        row[_pl.THETA], row[_pl.ADVANCE] = m.theta, m.advance
+        row[_pl.AXIS : _pl.AXIS + 3] = m.axis_dir
+        row[_pl.RADIAL : _pl.RADIAL + 3] = m.radial
+        row[_pl.BINORMAL : _pl.BINORMAL + 3] = m.binormal
+
+
+def _motion_of_row(row, kind: int):
+    """The motion object (``state(sigma)``, ``axis()``, ...) of a table row, as its builder made it."""
+    g = _pose34(row, _pl.START)
+    if row[_pl.MOTION] == _pl.CIRCULAR_TRANSLATION:
+        m = _ArcTranslation.__new__(_ArcTranslation)
+        m.start_pose = g
+        m.axis_dir = np.array(row[_pl.AXIS : _pl.AXIS + 3])
+        m.radial = np.array(row[_pl.RADIAL : _pl.RADIAL + 3])
+        m.binormal = np.array(row[_pl.BINORMAL : _pl.BINORMAL + 3])
+        m.centre = g[:3, 3] - m.radial  # on the axis, in the start point's plane (as the arc's centre)
+        m.theta, m.advance = float(row[_pl.THETA]), float(row[_pl.ADVANCE])
+        m.angle, m.length = 0.0, float(row[_pl.LENGTH])
+        m.screw = np.array(row[_pl.SCREW : _pl.SCREW + 6])
+        return m
+    cls = _Dwell if kind == _DWELL else _ScrewMotion
+    m = cls.__new__(cls)
+    m.start_pose = g
+    m.screw = np.array(row[_pl.SCREW : _pl.SCREW + 6])
+    m.angle, m.length = float(row[_pl.ANGLE]), float(row[_pl.LENGTH])
+    m._zero = np.zeros(6)
+    return m
+
+
+def _ends(rows) -> tuple:
+    """``(W0, dW0, W1, dW1)``, each (n, 6): every segment's normalised twist and its rate at sigma 0 and 1."""
+    W0 = rows[:, _pl.SCREW : _pl.SCREW + 6].copy()
+    dW0 = np.zeros_like(W0)
+    W1, dW1 = W0.copy(), dW0.copy()
+    arcs = rows[:, _pl.MOTION] == _pl.CIRCULAR_TRANSLATION
+    if arcs.any():
+        r = rows[arcs]
+        theta, adv = r[:, _pl.THETA : _pl.THETA + 1], r[:, _pl.ADVANCE : _pl.ADVANCE + 1]
+        axis = r[:, _pl.AXIS : _pl.AXIS + 3]
+        radial, binormal = r[:, _pl.RADIAL : _pl.RADIAL + 3], r[:, _pl.BINORMAL : _pl.BINORMAL + 3]
+        c, s = np.cos(theta), np.sin(theta)
+        rr, arr = c * radial + s * binormal, c * binormal - s * radial
+        W0[arcs, :3] = W1[arcs, :3] = 0.0
+        W0[arcs, 3:] = theta * binormal + adv * axis
+        dW0[arcs, 3:] = -(theta**2) * radial
+        W1[arcs, 3:] = theta * arr + adv * axis
+        dW1[arcs, 3:] = -(theta**2) * rr
+    return W0, dW0, W1, dW1
+
+
+class _Rows(Sequence):
+    """A read-only list view of array columns: ``(a[k], b[k], ...)`` per item, or ``a[k]`` for one column.
+
+    Equal to a list or tuple with the same items (``path.stops == [1, 2]``).
+    """
+
+    def __init__(self, *columns, kinds=(int,)):
+        self._columns = columns
+        self._kinds = kinds
+
+    def __len__(self):
+        return len(self._columns[0])
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        items = tuple(f(c[k]) for f, c in zip(self._kinds, self._columns, strict=True))
+        return items[0] if len(items) == 1 else items
+
+    def __eq__(self, other):
+        if isinstance(other, list | tuple | _Rows):
+            return list(self) == list(other)
+        return NotImplemented
+
+    __hash__ = None
+
+    def __add__(self, other):
+        return list(self) + list(other)
+
+    def __radd__(self, other):
+        return list(other) + list(self)
+
+    def __repr__(self):
+        return repr(list(self))
+
+
+class _Segments(Sequence):
+    """The segments of a :class:`SequencePath` as a read-only sequence of :class:`SegmentSpan`, made on access."""
+
+    def __init__(self, path):
+        self._path = path
+
+    def __len__(self):
+        return len(self._path.table)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return tuple(self[i] for i in range(*k.indices(len(self))))
+        n = len(self)
+        if not -n <= k < n:
+            raise IndexError(f"segment index {k} out of range for {n} segments")
+        return self._path._span(int(k) % n)
+
+
+class _Labels:
+    """Segment labels: a list of strings, or G-code ``"line 14: N140 G3"`` labels kept as numbers."""
+
+    def __init__(self, labels=None, lines=None, blocks=None, words=None):
+        self._labels, self._lines, self._blocks, self._words = labels, lines, blocks, words
+
+    def __getitem__(self, k):
+        if self._labels is not None:
+            return self._labels[k]
+        block = self._blocks[k]
+        tag = "" if math.isnan(block) else f"N{block:g} "
+        return f"line {int(self._lines[k])}: {tag}G{int(self._words[k])}"
+
+
 # ------------------------------------------------------------------ the path
 class SequencePath(_Path):
     """Screw motions one after another: the path that :func:`sequence` builds.
 
     Build it with :func:`sequence` (or :mod:`chasles.gcode`), which times the
     segments and chooses the blends; the constructor only stores them.
+
+    The segments are stored as one table (:attr:`table`, one row a segment, the columns of
+    ``chasles._compiled.program_layout``: about 300 bytes a segment), not as one Python object each;
+    :attr:`segments` makes a :class:`SegmentSpan` when one is read.
 
     Parameters
     ----------
@@ -612,8 +761,12 @@ class SequencePath(_Path):
 
     Attributes
     ----------
-    segments : tuple of SegmentSpan
-        The segments, in order.
+    segments : sequence of SegmentSpan
+        The segments, in order (read-only; indexing, slicing, ``len``, iteration).
+    table : numpy.ndarray, shape (n, row width)
+        The segment table (read-only).
+    kinds : numpy.ndarray of int8, shape (n,)
+        Each segment's kind, an index into :data:`KIND_NAMES`.
     mode : str
         ``"stop_and_go"`` or ``"blended"``.
     ramp : str
@@ -622,9 +775,9 @@ class SequencePath(_Path):
         End of the last segment, s; after it the path rests at ``end_pose``.
     start_pose, end_pose : numpy.ndarray, shape (4, 4)
         First and last poses.
-    blends : list of tuple
+    blends : sequence of tuple
         ``(join index j, t_j, half-width h_j)``: segment ``j - 1`` joins ``j`` at ``t_j``.
-    stops : list of int
+    stops : sequence of int
         Joins ``j`` where the tool stops (every join in stop-and-go; in blended
         mode those with too little cruise on either side to blend within the
         acceleration limits).
@@ -650,41 +803,92 @@ class SequencePath(_Path):
     def __init__(
         self, spans, mode, ramp, blends, *, stops=(), task="pose", tool_axis=(0.0, 0.0, 1.0), meta=None, params=None
     ):
-        self.segments = tuple(spans)
+        if isinstance(spans, _Packed):
+            packed = spans
+        else:
+            packed = _pack_spans(list(spans), blends, stops)
+        self.table = packed.rows
+        self.table.flags.writeable = False
+        self.kinds = packed.kinds
+        self._labels = packed.labels
+        self._stop = packed.stop
         self.mode, self.ramp = mode, ramp
-        self.blends = list(blends)
-        self.stops = list(stops)
-        self.start_pose = self.segments[0].start_pose
-        self.end_pose = self.segments[-1].end_pose
-        self.duration = self.segments[-1].t1
+        self.start_pose = _pose34(self.table[0], _pl.START)
+        self.end_pose = packed.end
+        self._t0 = np.append(self.table[:, _pl.T0], packed.duration)
+        self.duration = float(packed.duration)
         self.timing = mode
         self.task = task
         self.tool_axis = np.asarray(tool_axis, dtype=float)
         self.meta = dict(meta or {})
         self.params = dict(params or {})
-        self._starts = [s.t0 for s in self.segments]
-        self._blend_at = {j: (tj, h) for j, tj, h in self.blends}
+        self.segments = _Segments(self)
+        joins = np.flatnonzero(self.table[:, _pl.BLEND] > 0.0)
+        self.blends = _Rows(joins, self._t0[joins], self.table[joins, _pl.BLEND], kinds=(int, float, float))
+        self.stops = _Rows(np.flatnonzero(self._stop))
+        self._objects = {}
         self._cache_t = None
         self._cache = None
 
     def __repr__(self):
-        return f"SequencePath({len(self.segments)} segments, {self.mode}, {self.duration:.4g} s)"
+        return f"SequencePath({len(self.table)} segments, {self.mode}, {self.duration:.4g} s)"
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_objects"] = {}
+        return state
+
+    def _segment_objects(self, k: int):
+        """``(motion, timing, start pose)`` of segment ``k``, made from its row (the last few kept)."""
+        got = self._objects.get(k)
+        if got is None:
+            row = self.table[k]
+            got = (
+                _motion_of_row(row, int(self.kinds[k])),
+                _Timing(float(row[_pl.RATE]), float(row[_pl.RAMP_UP]), float(row[_pl.RAMP_DOWN]), self.ramp),
+                _pose34(row, _pl.START),
+            )
+            if len(self._objects) >= 4:
+                self._objects.clear()
+            self._objects[k] = got
+        return got
+
+    def _span(self, k: int) -> SegmentSpan:
+        row = self.table[k]
+        motion, timing, g0 = self._segment_objects(k)
+        end = self.end_pose if k == len(self.table) - 1 else _pose34(self.table[k + 1], _pl.START)
+        return SegmentSpan(
+            index=k,
+            kind=KIND_NAMES[self.kinds[k]],
+            label=self._labels[k],
+            t0=float(self._t0[k]),
+            t1=float(self._t0[k + 1]),
+            start_pose=g0.copy(),
+            end_pose=end.copy(),
+            screw=motion.screw.copy(),
+            is_screw=bool(row[_pl.MOTION] == _pl.SCREW_MOTION),
+            length=float(row[_pl.LENGTH]),
+            angle=float(row[_pl.ANGLE]),
+            rate=float(row[_pl.RATE]),
+            _motion=motion,
+            _timing=timing,
+        )
 
     # --------------------------------------------------------------- lookup
     @property
     def is_screw_sequence(self) -> bool:
         """Whether every segment is a one-parameter subgroup (the geodesic laws can follow it)."""
-        return all(s.is_screw for s in self.segments)
+        return bool(np.all(self.table[:, _pl.MOTION] == _pl.SCREW_MOTION))
 
     @property
     def screws(self) -> np.ndarray:
         """The segments' screws ``s_k``, shape (n, 6), spatial, per unit of sigma."""
-        return np.array([s.screw for s in self.segments])
+        return self.table[:, _pl.SCREW : _pl.SCREW + 6].copy()
 
     @property
     def spans(self) -> np.ndarray:
         """The segments' time spans ``(t0, t1)``, shape (n, 2), s."""
-        return np.array([(s.t0, s.t1) for s in self.segments])
+        return np.stack([self._t0[:-1], self._t0[1:]], axis=1)
 
     @fill
     def segment_index(self, t) -> int:
@@ -696,7 +900,15 @@ class SequencePath(_Path):
         -------
         int
         """
-        return max(0, bisect.bisect_right(self._starts, float(t)) - 1)
+        k = int(np.searchsorted(self._t0, float(t), side="right")) - 1
+        return min(max(0, k), len(self.table) - 1)
+
+    def _blend_of_join(self, j: int):
+        if 0 < j < len(self.table):
+            h = float(self.table[j, _pl.BLEND])
+            if h > 0.0:
+                return float(self._t0[j]), h
+        return None
 
     @fill
     def blend_at(self, t):
@@ -712,7 +924,7 @@ class SequencePath(_Path):
         t = float(t)
         k = self.segment_index(t)
         for j in (k, k + 1):
-            b = self._blend_at.get(j)
+            b = self._blend_of_join(j)
             if b is not None and abs(t - b[0]) < b[1]:
                 return j, b[0], b[1]
         return None
@@ -736,33 +948,33 @@ class SequencePath(_Path):
         """
         t = _finite(t, "t")
         k = self.segment_index(t)
-        seg = self.segments[k]
         if t >= self.duration:
             return k, 1.0, 0.0, 0.0
-        s, ds, dds = seg._timing.at(t - seg.t0)
+        s, ds, dds = self._segment_objects(k)[1].at(t - float(self._t0[k]))
         return k, s, ds, dds
 
     # ------------------------------------------------------------ evaluation
-    def _segment_state(self, seg, tau):
-        s, ds, dds = seg._timing.at(tau)
-        D, W, dW = seg._motion.state(s)
-        return D @ seg.start_pose, ds * W, dds * W + ds * ds * dW
+    def _segment_state(self, k, tau):
+        motion, timing, g0 = self._segment_objects(k)
+        s, ds, dds = timing.at(tau)
+        D, W, dW = motion.state(s)
+        return D @ g0, ds * W, dds * W + ds * ds * dW
 
     def _blend_state(self, j, tj, h, t):
-        left, right = self.segments[j - 1], self.segments[j]
+        ml, _, left_start = self._segment_objects(j - 1)
+        mr = self._segment_objects(j)[0]
         u = t - tj
         x = (u + h) / (2.0 * h)
         b0, b1, b2 = _quintic(x)
         b1, b2 = b1 / (2.0 * h), b2 / (4.0 * h * h)
         A, dA, ddA = u * b0, b0 + u * b1, 2.0 * b1 + u * b2
         B, dB, ddB = u * (1.0 - b0), (1.0 - b0) - u * b1, -2.0 * b1 - u * b2
-        ml, mr = left._motion, right._motion
-        cl, cr = left.rate, right.rate
+        cl, cr = float(self.table[j - 1, _pl.RATE]), float(self.table[j, _pl.RATE])
         sl = 1.0 + cl * B  # segment k's cruise, B seconds from the corner
         sr = cr * A
         E, Wr, dWr = mr.state(sr)
         Dl, Wl, dWl = ml.state(sl)
-        g = E @ (Dl @ left.start_pose)
+        g = E @ (Dl @ left_start)
         Ur, dUr = cr * Wr, cr * cr * dWr
         Ul, dUl = cl * Wl, cl * cl * dWl
         X = _Ad_apply(E, dB * Ul)
@@ -799,8 +1011,8 @@ class SequencePath(_Path):
             if b is not None:
                 out = self._blend_state(b[0], b[1], b[2], t)
             else:
-                seg = self.segments[self.segment_index(t)]
-                out = self._segment_state(seg, t - seg.t0)
+                k = self.segment_index(t)
+                out = self._segment_state(k, t - float(self._t0[k]))
         self._cache_t, self._cache = t, out
         return out
 
@@ -832,8 +1044,8 @@ class SequencePath(_Path):
             return self.start_pose.copy()
         if t >= self.duration:
             return self.end_pose.copy()
-        seg = self.segments[self.segment_index(t)]
-        return self._segment_state(seg, t - seg.t0)[0]
+        k = self.segment_index(t)
+        return self._segment_state(k, t - float(self._t0[k]))[0]
 
     def axis_distances(self, times, points) -> np.ndarray:
         """Distance of each point from the axis of the segment active at its time, m; shape (m,).
@@ -856,7 +1068,7 @@ class SequencePath(_Path):
         points = np.asarray(points, dtype=float).reshape(-1, 3)
         out = np.empty(len(times))
         for i, (t, p) in enumerate(zip(times, points, strict=True)):
-            r, d, _ = self.segments[self.segment_index(t)]._motion.axis()
+            r, d, _ = self._segment_objects(self.segment_index(t))[0].axis()
             rel = p - r
             out[i] = np.linalg.norm(rel - (rel @ d) * d)
         return out
@@ -908,15 +1120,17 @@ class SequencePath(_Path):
         low, high : float
             rad; ``(0, 0)`` for a sequence that never turns the tool.
         """
-        total, low, high = 0.0, 0.0, 0.0
-        for seg in self.segments:
-            if seg.angle == 0.0:
-                continue
-            w = seg.screw[:3] / seg.angle
-            a = seg.start_pose[:3, :3] @ self.tool_axis
-            total += seg.angle * float(w @ a)
-            low, high = min(low, total), max(high, total)
-        return low, high
+        rows = self.table
+        angle = rows[:, _pl.ANGLE]
+        turns = angle != 0.0
+        if not turns.any():
+            return 0.0, 0.0
+        r = rows[turns]
+        w = r[:, _pl.SCREW : _pl.SCREW + 3] / angle[turns, None]
+        R = r[:, _pl.START : _pl.START + 12].reshape(-1, 3, 4)[:, :, :3]
+        a = R @ self.tool_axis
+        total = np.cumsum(angle[turns] * np.einsum("ij,ij->i", w, a))
+        return min(0.0, float(total.min())), max(0.0, float(total.max()))
 
 
 # --------------------------------------------------------------- the builder
@@ -1094,14 +1308,16 @@ def sequence(
         mode, ramp, task, acceleration, angular_acceleration, max_speed, max_angular_speed, blend
     )
     motions = _motions(segments, _pose(start_pose, "start_pose"), vmax, wmax)
-    c, Ta, Td, stops, joins, widths = _schedule(motions, mode, ramp, blend, acc, aacc)
-    spans = _spans(motions, c, Ta, Td, ramp)
-    blends = [(j, spans[j].t0, h) for j, h in zip(joins.tolist(), widths.tolist(), strict=True)]
-    axis = _unit(tool_axis, "tool_axis")
-    params = {"mode": mode, "ramp": ramp, "segments": len(motions), "acceleration": acc, "blend": blend}
-    out = SequencePath(
-        spans, mode, ramp, blends, stops=sorted(stops), task=task, tool_axis=axis, meta=meta, params=params
-    )
+    rows = np.zeros((len(motions), _pl.ROW_WIDTH))
+    kinds = np.empty(len(motions), np.int8)
+    for i, (spec, m, _, g, _) in enumerate(motions):
+        kind = type(spec).__name__.lower() if not isinstance(spec, ArcTranslation) else "arc_translation"
+        kinds[i] = _KIND_CODE[kind]
+        _motion_row(rows[i], m, kinds[i], g)
+    c0 = np.array([mv[2] for mv in motions])
+    labels = _Labels([mv[0].label for mv in motions])
+    packed = _assemble(rows, kinds, c0, motions[-1][4], labels, mode, ramp, blend, acc, aacc)
+    out = _path(packed, mode, ramp, blend, acc, task, tool_axis, meta)
     if roll_limits is not None and (excess := _roll_excess(out, roll_limits)) is not None:
         raise ArgumentError(f"the sequence {excess}")
     return out
@@ -1156,8 +1372,7 @@ def _sequence_options(mode, ramp, task, acceleration, angular_acceleration, max_
 def _motions(segments, g, vmax, wmax) -> list:
     """The segments that move, built one after the other from pose ``g``.
 
-    Each is ``(spec, motion, rate 1/T, start pose, end pose, (W0, dW0, W1, dW1))``: the normalised
-    twist and its rate at the start and end of the motion. A segment's error names it.
+    Each is ``(spec, motion, rate 1/T, start pose, end pose)``. A segment's error names it.
     """
     if isinstance(segments, (str, bytes, dict, _Spec)) or not hasattr(segments, "__iter__"):
         raise ArgumentTypeError(
@@ -1187,37 +1402,86 @@ def _motions(segments, g, vmax, wmax) -> list:
             continue  # no motion
         T = _segment_duration(spec, m, vmax, wmax, what)
         _check_segment_speed(m, T, what)
-        D1, W1, dW1 = m.state(1.0)
-        g_end = D1 @ g
-        _, W0, dW0 = m.state(0.0)
-        motions.append((spec, m, 1.0 / T, g, g_end, (W0, dW0, W1, dW1)))
+        g_end = m.state(1.0)[0] @ g
+        motions.append((spec, m, 1.0 / T, g, g_end))
         g = g_end
     if not any(not isinstance(mv[1], _Dwell) for mv in motions):
         raise ArgumentError("a sequence needs at least one segment that moves")
     return motions
 
 
-def _schedule(motions, mode, ramp, blend, acc, aacc) -> tuple:
+def _path(packed, mode, ramp, blend, acc, task, tool_axis, meta) -> SequencePath:
+    """The :class:`SequencePath` of a packed, timed table."""
+    axis = _unit(tool_axis, "tool_axis")
+    params = {"mode": mode, "ramp": ramp, "segments": len(packed.rows), "acceleration": acc, "blend": blend}
+    return SequencePath(packed, mode, ramp, (), task=task, tool_axis=axis, meta=meta, params=params)
+
+
+class _Packed:
+    """A program's segment table with what goes with it: kinds, labels, stops, end pose, duration."""
+
+    __slots__ = ("duration", "end", "kinds", "labels", "rows", "stop")
+
+    def __init__(self, rows, kinds, labels, stop, end, duration):
+        self.rows, self.kinds, self.labels, self.stop = rows, kinds, labels, stop
+        self.end, self.duration = end, duration
+
+
+def _assemble(rows, kinds, c0, end, labels, mode, ramp, blend, acc, aacc) -> _Packed:
+    """Time the segments of a table whose motion columns are filled: rates, ramps, blends, stops, start times.
+
+    ``c0`` (n,) is each segment's nominal ``1 / duration``, 1/s; ``end`` the last segment's end pose (4, 4).
+    """
+    length, angle = rows[:, _pl.LENGTH], rows[:, _pl.ANGLE]
+    with np.errstate(divide="ignore"):
+        alpha = np.minimum(
+            np.where(length > _TINY_LENGTH, acc / np.where(length > 0, length, 1.0), math.inf),
+            np.where(angle > _TINY_ANGLE, aacc / np.where(angle > 0, angle, 1.0), math.inf),
+        )
+    c, Ta, Td, stops, joins, widths = _schedule(rows, kinds, c0, alpha, mode, ramp, blend, acc, aacc)
+    Tc = np.maximum(0.0, (1.0 - 0.5 * c * (Ta + Td)) / c)
+    T = Ta + Tc + Td
+    rows[:, _pl.RATE], rows[:, _pl.RAMP_UP], rows[:, _pl.RAMP_DOWN] = c, Ta, Td
+    rows[0, _pl.T0] = 0.0
+    np.cumsum(T[:-1], out=rows[1:, _pl.T0])
+    rows[joins, _pl.BLEND] = widths
+    stop = np.zeros(len(rows), bool)
+    stop[sorted(stops)] = True
+    duration = float(rows[-1, _pl.T0] + T[-1])
+    return _Packed(rows, kinds, labels, stop, np.array(end, dtype=float), duration)
+
+
+def _pack_spans(spans, blends, stops) -> _Packed:
+    """The table of a list of :class:`SegmentSpan` (the public constructor's form)."""
+    if not spans or not all(isinstance(s, SegmentSpan) and s._motion is not None for s in spans):
+        raise ArgumentTypeError("spans must be a non-empty list of SegmentSpan, as chasles.paths.sequence builds them")
+    rows = np.zeros((len(spans), _pl.ROW_WIDTH))
+    kinds = np.array([_KIND_CODE[s.kind] for s in spans], np.int8)
+    for i, s in enumerate(spans):
+        _motion_row(rows[i], s._motion, kinds[i], s.start_pose)
+        rows[i, _pl.T0], rows[i, _pl.RATE] = s.t0, s._timing.c
+        rows[i, _pl.RAMP_UP], rows[i, _pl.RAMP_DOWN] = s._timing.Ta, s._timing.Td
+    for j, _, h in blends:
+        rows[j, _pl.BLEND] = h
+    stop = np.zeros(len(spans), bool)
+    stop[list(stops)] = True
+    return _Packed(rows, kinds, _Labels([s.label for s in spans]), stop, spans[-1].end_pose, spans[-1].t1)
+
+
+def _schedule(rows, kinds, c0, alpha, mode, ramp, blend, acc, aacc) -> tuple:
     """Rates and ramps per segment, the stops, and the blended joins with their half-widths.
 
     Returns ``(c, Ta, Td, stops, joins, widths)``. Blended joins that cannot be blended within the
     acceleration limits (too little cruise on either side) become stops; each pass only adds stops.
     """
-    n = len(motions)
-    c0 = np.array([mv[2] for mv in motions])
-    alpha = np.array([_accel_limit(mv[1], acc, aacc) for mv in motions])
-    if n > 1:
-        ends = (
-            np.array([mv[5][2] for mv in motions[:-1]]),
-            np.array([mv[5][3] for mv in motions[:-1]]),
-            np.array([mv[5][0] for mv in motions[1:]]),
-            np.array([mv[5][1] for mv in motions[1:]]),
-            np.array([mv[3][:3, 3] for mv in motions[1:]]),
-        )
+    n = len(rows)
+    if n > 1 and mode != "stop_and_go":
+        W0, dW0, W1, dW1 = _ends(rows)
+        corner = rows[1:, [_pl.START + 3, _pl.START + 7, _pl.START + 11]]
+        ends = (W1[:-1], dW1[:-1], W0[1:], dW0[1:], corner)
     stops = set(range(1, n)) if mode == "stop_and_go" else set()
-    for j, mv in enumerate(motions):  # the tool comes to rest before a dwell and starts from rest after it
-        if isinstance(mv[1], _Dwell):
-            stops |= {k for k in (j, j + 1) if 0 < k < n}
+    for j in np.flatnonzero(kinds == _DWELL).tolist():  # the tool comes to rest before a dwell, starts after it
+        stops |= {k for k in (j, j + 1) if 0 < k < n}
     joins, widths = np.zeros(0, int), np.zeros(0)
     while True:
         c, Ta, Td, Tc = _timings(c0, alpha, stops, ramp)
@@ -1228,32 +1492,3 @@ def _schedule(motions, mode, ramp, blend, acc, aacc) -> tuple:
             break
         stops |= new
     return c, Ta, Td, stops, joins, widths
-
-
-def _spans(motions, c, Ta, Td, ramp) -> list:
-    """One :class:`SegmentSpan` per motion, end to end in time from ``t = 0``."""
-    spans = []
-    t = 0.0
-    for i, (spec, m, _, g0, g1, _) in enumerate(motions):
-        timing = _Timing(float(c[i]), float(Ta[i]), float(Td[i]), ramp)
-        kind = type(spec).__name__.lower() if not isinstance(spec, ArcTranslation) else "arc_translation"
-        spans.append(
-            SegmentSpan(
-                index=i,
-                kind=kind,
-                label=spec.label,
-                t0=t,
-                t1=t + timing.T,
-                start_pose=g0,
-                end_pose=g1,
-                screw=m.screw,
-                is_screw=m.is_screw,
-                length=m.length,
-                angle=m.angle,
-                rate=timing.c,
-                _motion=m,
-                _timing=timing,
-            )
-        )
-        t += timing.T
-    return spans
