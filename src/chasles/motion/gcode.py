@@ -84,17 +84,33 @@ from __future__ import annotations
 import math
 import os
 import re
+from array import array
 from pathlib import Path
 
 import numpy as np
 
 from .. import se3
+from .._compiled import program_layout as _pl
 from ..errors import ArgumentError, ArgumentTypeError, ChaslesError
-from .programs import Arc, ArcTranslation, Dwell, Line, Pose, _roll_excess, sequence
+from .programs import (
+    _DWELL,
+    _KIND_CODE,
+    Arc,
+    Dwell,
+    Pose,
+    _check_segment_speed,
+    _Labels,
+    _motion_row,
+    _roll_excess,
+    _sequence_options,
+    _spec_motion,
+    _table_path,
+)
 
 __all__ = [
     "MAX_PROGRAM_BYTES",
     "MAX_PROGRAM_LINES",
+    "MAX_PROGRAM_MEMORY",
     "ORIENTATIONS",
     "WORD_BOUNDS",
     "GCodeError",
@@ -141,7 +157,9 @@ _UNSUPPORTED_G = {
 _UNSUPPORTED_G.update({g: "canned cycle" for g in range(73, 90) if g != 80})
 _UNSUPPORTED_G.update({g: "work offset (place the program with frame=)" for g in range(55, 60)})
 _MAX_TOOL_LENGTH = 10.0  # m
-_BYTES_PER_LINE = 3000  # measured: /usr/bin/time -v on a 1e5-line program (docs/guides/programs.md, G-code)
+# Peak memory of parse per line, bytes: tracemalloc measures about 940 (370 kept by the path) on the generated
+# program of benchmarks/bench_gcode.py; rounded up (docs/guides/programs.md, G-code).
+_BYTES_PER_LINE = 1000
 _UNSUPPORTED_M = {97: "subprogram call", 98: "subprogram call", 99: "subprogram return"}
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 _CENTRE = {"I": 0, "J": 1, "K": 2}
@@ -149,14 +167,19 @@ _CENTRE = {"I": 0, "J": 1, "K": 2}
 _PLANES = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}
 # RS274NGC: a word is a letter and a number; only spaces and tabs separate words, digits are ASCII.
 _WORD = re.compile(r"[ \t]*([A-Za-z])[ \t]*([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+))")
+# A line of words only (the number written so that it matches one way: no backtracking blow-up).
+_WORDS = re.compile(r"(?:[ \t]*[A-Za-z][ \t]*[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+))*[ \t]*")
 _ALLOWED = set("GMNOFSTXYZIJKRPH")
 # Only these end a line (RS274NGC); str.splitlines() would also split at \f, \v, \x1c-\x1e, U+2028, ...
 _LINE_BREAK = re.compile(r"\r\n|\r|\n")
 #: Largest magnitude of a numeric word, in its own unit (program units, units/min, s, turns, ...).
 WORD_BOUNDS = {"F": 1e7, "S": 1e7, "N": 1e9, "O": 1e9, "G": 1e3, "M": 1e3}
 _WORD_BOUND = 1e6  # every other letter: 1 km in mm, 25 km in inches, 1e6 s or turns
-#: Most lines a program may have: about 3 kB of memory a line when built (measured), refused up front beyond.
-MAX_PROGRAM_LINES = 300_000
+#: Memory budget of one program while it is read and built, bytes (about 1 GB).
+MAX_PROGRAM_MEMORY = 1_000_000_000
+#: Most lines a program may have (:data:`MAX_PROGRAM_MEMORY` at about 1 kB a line while it is built, about 370
+#: bytes a line kept by the path); a longer program is refused before it is read.
+MAX_PROGRAM_LINES = MAX_PROGRAM_MEMORY // _BYTES_PER_LINE
 #: Largest G-code file read, bytes (a line of a program is rarely longer than 60 bytes).
 MAX_PROGRAM_BYTES = 64 * MAX_PROGRAM_LINES
 _HOME = (
@@ -215,8 +238,13 @@ def _strip_comments(text, source, lineno):
 
 
 def _split_lines(text):
-    """The program's lines: RS274NGC ends a line at ``\\n``, ``\\r\\n`` or ``\\r`` only; a leading BOM is dropped."""
-    return _LINE_BREAK.split(text[1:] if text.startswith("\ufeff") else text)
+    """The program's lines, one at a time: RS274NGC ends a line at ``\\n``, ``\\r\\n`` or ``\\r`` only; a leading
+    BOM is dropped."""
+    pos = 1 if text.startswith("\ufeff") else 0
+    for m in _LINE_BREAK.finditer(text, pos):
+        yield text[pos : m.start()]
+        pos = m.end()
+    yield text[pos:]
 
 
 def _count_lines(text) -> int:
@@ -226,7 +254,7 @@ def _count_lines(text) -> int:
 
 def _words(text, source, lineno):
     words = _WORD.findall(text)
-    if sum(len(a) + len(b) for a, b in words) != len(text) - text.count(" ") - text.count("\t"):
+    if _WORDS.fullmatch(text) is None:
         # Something is not a word: find it.
         pos, text = 0, text.rstrip()
         while pos < len(text):
@@ -282,17 +310,16 @@ class _State:
         self.feed = None
         # The tool point chasles drives, program frame (m); a program position is the tool tip's,
         # ``offset`` (the tool length along the tool axis, G43) beyond it.
-        self.pos = np.array(start, dtype=float)
-        self.offset = np.zeros(3)
-        self.tool_z = np.asarray(tool_z, dtype=float)
+        self.pos = tuple(float(x) for x in start)
+        self.offset = (0.0, 0.0, 0.0)
+        self.tool_z = tuple(float(x) for x in tool_z)
         self.tool_lengths = dict(tool_lengths or {})
         self.selected = self.tool = None  # the tool a T word selects, and the one M6 loaded
 
 
-def _read(text, source, start, tool_z=(0.0, 0.0, -1.0), tool_lengths=None):
-    """The program's moves in program coordinates (m), and its records."""
+def _read(text, source, start, records, tool_z=(0.0, 0.0, -1.0), tool_lengths=None):
+    """The program's moves in program coordinates (m), one at a time (a generator); its records into ``records``."""
     st = _State(start, tool_z, tool_lengths)
-    moves, records = [], []
     for lineno, raw in enumerate(_split_lines(text), start=1):
         line = raw.strip(" \t")
         if not line or line.startswith("%"):
@@ -317,14 +344,13 @@ def _read(text, source, start, tool_z=(0.0, 0.0, -1.0), tool_lengths=None):
         if motion is not None:
             st.motion = motion
         if dwell:
-            moves.extend(_dwell(st, vals, source, lineno))
+            yield from _dwell(st, vals, source, lineno)
         move = _line_move(st, vals, source, lineno)
         if move is not None:
-            moves.append(move)
             st.pos = move[4]
+            yield move
         if end:
             break
-    return moves, records, st
 
 
 def _sorted_words(words, source, lineno):
@@ -340,7 +366,10 @@ def _sorted_words(words, source, lineno):
         elif letter in vals:
             raise GCodeError(f"word {letter} given twice", source, lineno, letter)
         else:
-            vals[letter] = _number(letter, value, source, lineno)
+            x = float(value)
+            if not abs(x) <= WORD_BOUNDS.get(letter, _WORD_BOUND):
+                _number(letter, value, source, lineno)  # raises, naming the word
+            vals[letter] = x
     return gs, ms, vals, other
 
 
@@ -419,7 +448,7 @@ def _tool_length(st, tlo, vals, source, lineno) -> None:
     if tlo == 49:
         if "H" in vals:
             raise GCodeError("H on a G49 line (G49 cancels the tool length offset)", source, lineno, "H")
-        st.offset = np.zeros(3)
+        st.offset = (0.0, 0.0, 0.0)
         return
     h = vals.get("H", st.tool)
     if h is None:
@@ -428,7 +457,7 @@ def _tool_length(st, tlo, vals, source, lineno) -> None:
         raise GCodeError(f"H{h:g} must be a tool number (a whole number >= 0)", source, lineno, "H")
     h = int(h)
     if h == 0:
-        st.offset = np.zeros(3)
+        st.offset = (0.0, 0.0, 0.0)
         return
     if h not in st.tool_lengths:
         given = ", ".join(str(k) for k in sorted(st.tool_lengths)) or "none"
@@ -439,7 +468,8 @@ def _tool_length(st, tlo, vals, source, lineno) -> None:
             lineno,
             "H",
         )
-    st.offset = st.tool_lengths[h] * st.tool_z
+    length = st.tool_lengths[h]
+    st.offset = (length * st.tool_z[0], length * st.tool_z[1], length * st.tool_z[2])
 
 
 def _dwell(st, vals, source, lineno) -> list:
@@ -452,7 +482,7 @@ def _dwell(st, vals, source, lineno) -> list:
     if st.motion in (2, 3) and any(k in vals for k in "XYZIJKR"):
         raise GCodeError("G4 on an arc line: P would be both the dwell and the turns; split the line", source, lineno)
     tag = f"N{vals['N']:g} " if "N" in vals else ""
-    return [("dwell", lineno, tag + "G4", st.pos.copy(), st.pos.copy(), p)] if p > 0 else []
+    return [("dwell", lineno, tag + "G4", st.pos, st.pos, p)] if p > 0 else []
 
 
 def _record_m_s_t(st, ms, vals, records, source, lineno) -> bool:
@@ -476,8 +506,8 @@ def _record_m_s_t(st, ms, vals, records, source, lineno) -> bool:
 def _line_move(st, vals, source, lineno):
     """The move a line commands in the current modal state, or None: a tuple whose item 4 is its end (m)."""
     tag = f"N{vals['N']:g} " if "N" in vals else ""
-    axes = {k: vals[k] for k in "XYZ" if k in vals}
-    centre = {k: vals[k] for k in "IJK" if k in vals}
+    axes = [(k, vals[k]) for k in "XYZ" if k in vals]
+    centre = {k: vals[k] for k in "IJK" if k in vals} if ("I" in vals or "J" in vals or "K" in vals) else {}
     has_arc_words = bool(centre) or "R" in vals
     if (axes or has_arc_words) and st.motion is None:
         raise GCodeError("axis words with no motion mode (G0, G1, G2 or G3) in effect", source, lineno)
@@ -487,23 +517,24 @@ def _line_move(st, vals, source, lineno):
         raise GCodeError(f"I/J/K/R words on a G{st.motion} line (arcs only)", source, lineno)
     if not (axes or (st.motion in (2, 3) and has_arc_words)):
         return None
-    target = st.pos.copy()
-    for k, v in axes.items():
+    target = list(st.pos)
+    for k, v in axes:
         i = _AXIS[k]
         # An absolute position is the tool tip's: the tool point is the offset short of it.
         target[i] = v * st.unit - st.offset[i] if st.absolute else target[i] + v * st.unit
+    target = tuple(target)
     if st.motion == 0:
-        return ("rapid", lineno, tag + "G0", st.pos.copy(), target, None)
+        return ("rapid", lineno, tag + "G0", st.pos, target, None)
     if st.feed is None:
         raise GCodeError(f"no feed rate: give F before the first G{st.motion}", source, lineno, "F")
     if st.motion == 1:
-        return ("feed", lineno, tag + "G1", st.pos.copy(), target, st.feed)
+        return ("feed", lineno, tag + "G1", st.pos, target, st.feed)
     arc = _arc(st, target, centre, vals, source, lineno)
     turns = vals.get("P", 1.0)
     if turns != int(turns) or turns < 1:
         raise GCodeError(f"P{turns:g} must be a whole number of turns >= 1", source, lineno, "P")
-    move = ("arc", lineno, f"{tag}G{st.motion}", st.pos.copy(), target, st.feed, arc, st.plane, int(turns))
-    return move + (bool(st.offset.any()),)
+    move = ("arc", lineno, f"{tag}G{st.motion}", st.pos, target, st.feed, arc, st.plane, int(turns))
+    return move + (any(st.offset),)
 
 
 def _arc(st, target, centre, vals, source, lineno):
@@ -517,15 +548,15 @@ def _arc(st, target, centre, vals, source, lineno):
             lineno,
             letters[n],
         )
-    s = np.array([st.pos[a1], st.pos[a2]])
-    e = np.array([target[a1], target[a2]])
+    s0, s1 = st.pos[a1], st.pos[a2]
+    e0, e1 = target[a1], target[a2]
     ccw = st.motion == 3
     if "R" in vals:
         if centre:
             raise GCodeError("both R and I/J/K on an arc", source, lineno, "R")
         R = vals["R"] * st.unit
-        chord = e - s
-        d = float(np.hypot(*chord))
+        ch0, ch1 = e0 - s0, e1 - s1
+        d = math.hypot(ch0, ch1)
         if d < 1e-12:
             raise GCodeError("an R arc cannot be a full circle (end = start): use I/J/K", source, lineno, "R")
         if R == 0 or abs(R) < 0.5 * d - 1e-9:
@@ -533,16 +564,16 @@ def _arc(st, target, centre, vals, source, lineno):
                 f"radius R{vals['R']:g} is shorter than half the chord ({0.5 * d / st.unit:.6g})", source, lineno, "R"
             )
         h = math.sqrt(max(0.0, R * R - 0.25 * d * d))
-        left = np.array([-chord[1], chord[0]]) / d  # the chord turned +90 deg about the normal
         side = (1.0 if ccw else -1.0) * (1.0 if R > 0 else -1.0)
-        c = 0.5 * (s + e) + side * h * left
+        # the chord turned +90 deg about the normal, (-ch1, ch0) / d
+        c = (0.5 * (s0 + e0) + side * h * (-ch1 / d), 0.5 * (s1 + e1) + side * h * (ch0 / d))
     else:
         if not centre:
             raise GCodeError(f"{word} arc without a centre (I/J/K) or radius (R)", source, lineno, word)
-        off = np.array([centre.get(letters[a1], 0.0), centre.get(letters[a2], 0.0)]) * st.unit
-        c = off - st.offset[[a1, a2]] if st.arc_absolute else s + off
-    r0 = float(np.hypot(*(s - c)))
-    r1 = float(np.hypot(*(e - c)))
+        o0, o1 = centre.get(letters[a1], 0.0) * st.unit, centre.get(letters[a2], 0.0) * st.unit
+        c = (o0 - st.offset[a1], o1 - st.offset[a2]) if st.arc_absolute else (s0 + o0, s1 + o1)
+    r0 = math.hypot(s0 - c[0], s1 - c[1])
+    r1 = math.hypot(e0 - c[0], e1 - c[1])
     if r0 < 1e-12:
         raise GCodeError("arc of zero radius (the start is at the centre)", source, lineno, word)
     return c, r0, r1, ccw
@@ -739,21 +770,20 @@ def parse(
     override = _check_speeds(speed_override, rapid_speed, reorient_rate)
     tols = _arc_tolerances(arc_tolerance, arc_relative_tolerance)
     g0 = _start_pose(start_pose, R_tool, F)
-    moves, records, _ = _read(text, source, F[:3, :3].T @ (g0[:3, 3] - F[:3, 3]), R_prog[:, 2], lengths)
+    records = []
+    moves = _read(text, source, F[:3, :3].T @ (g0[:3, 3] - F[:3, 3]), records, R_prog[:, 2], lengths)
     reorient = float(np.linalg.norm(se3.log(np.block([[g0[:3, :3].T @ R_tool, np.zeros((3, 1))], [0, 0, 0, 1]]))))
     speeds = (rapid_speed * override, override, reorient_rate)
-    first = next((i for i, mv in enumerate(moves) if mv[0] != "dwell"), -1)
-    segments = [
-        _guarded(_segment, mv, source, i == first, mv, F, R_tool, reorient, speeds, tols, orientation, source)
-        for i, mv in enumerate(moves)
-    ]
-    _check_moves(text, source, segments, moves, reorient)
-    meta = {"source": source, "records": records, "orientation": orientation, "frame": F, "moves": len(moves)}
-    limits = {"acceleration": max_acceleration, "angular_acceleration": max_angular_acceleration}
-    limits |= {"max_speed": max_speed, "max_angular_speed": max_angular_speed, "blend": blend}
     task = "position+axis" if orientation == "free-roll" else "pose"
-    path = sequence(segments, start_pose=g0, mode=mode, ramp=ramp, task=task, meta=meta, **limits)
-    path.meta["lines"] = [int(s.label.split(":")[0].split()[1]) for s in path.segments]
+    options = _sequence_options(
+        mode, ramp, task, max_acceleration, max_angular_acceleration, max_speed, max_angular_speed, blend
+    )
+    build = _Build(F, R_tool, reorient, speeds, tols, orientation, source, options[2], options[3])
+    rows, kinds, c0, end, labels = build.table(moves, g0)
+    _check_moves(text, source, build.moves, build.still, reorient)
+    meta = {"source": source, "records": records, "orientation": orientation, "frame": F, "moves": build.moves}
+    path = _table_path(rows, kinds, c0, end, labels, (*options, mode, ramp), task, (0.0, 0.0, 1.0), meta)
+    path.meta["lines"] = labels._lines.tolist()
     if roll_limits is not None and orientation == "screw":
         _check_roll(path, roll_limits, source)
     return path
@@ -845,8 +875,20 @@ def _start_pose(start_pose, R_tool, F) -> np.ndarray:
     return g0
 
 
+class _Frame:
+    """A work frame (4, 4) with its rotation's rows and its origin as floats (for the per-move arithmetic)."""
+
+    def __init__(self, F):
+        self.matrix = F
+        self.rows = tuple(tuple(r) for r in F[:3, :3].tolist())
+        self.origin = tuple(F[:3, 3].tolist())
+
+
 def _segment(first, mv, F, R_tool, reorient, speeds, tols, orientation, source):
-    """The segment spec of a move in the base frame.
+    """The segment of a move in the base frame: a spec, or a tuple for the lines and circular translations.
+
+    ``F`` is the work frame (a :class:`_Frame`). A line is ``("line", to, speed, label)``, a circular
+    translation ``("arc_translation", axis, point, angle, pitch, speed, label)``.
 
     ``speeds`` is ``(rapid speed with the override, the override, reorientation rate)``; the
     ``first`` move (the first that is not a dwell) turns the tool to ``R_tool`` when ``reorient``
@@ -858,8 +900,13 @@ def _segment(first, mv, F, R_tool, reorient, speeds, tols, orientation, source):
         return Dwell(duration=mv[5], label=label)
     rapid, override, reorient_rate = speeds
     speed = rapid if kind == "rapid" else mv[5] * override
-    RF, pF = F[:3, :3], F[:3, 3]
-    to = RF @ target + pF
+    (r0, r1, r2), (p0, p1, p2) = F.rows, F.origin
+    x, y, z = target
+    to = (
+        r0[0] * x + r0[1] * y + r0[2] * z + p0,
+        r1[0] * x + r1[1] * y + r1[2] * z + p1,
+        r2[0] * x + r2[1] * y + r2[2] * z + p2,
+    )
     if first and reorient > 1e-9:
         if kind == "arc":
             raise GCodeError(
@@ -872,7 +919,7 @@ def _segment(first, mv, F, R_tool, reorient, speeds, tols, orientation, source):
         goal[:3, :3], goal[:3, 3] = R_tool, to
         return Pose(goal=goal, speed=speed, rate=reorient_rate, label=label)
     if kind in ("rapid", "feed"):
-        return Line(to=to, speed=speed, label=label)
+        return ("line", to, speed, label)
     c2, r0, r1, ccw = mv[6]
     a1, a2, n = _PLANES[mv[7]]
     if orientation == "screw" and mv[7] != 17 and mv[9]:
@@ -896,16 +943,159 @@ def _segment(first, mv, F, R_tool, reorient, speeds, tols, orientation, source):
     centre = np.array(start, dtype=float)
     centre[a1], centre[a2] = c2
     pitch = (target[n] - start[n]) / ang
-    cls = Arc if orientation == "screw" else ArcTranslation
-    return cls(axis=RF[:, n], point=RF @ centre + pF, angle=ang, pitch=pitch, speed=speed, label=label)
+    RF, pF = F.matrix[:3, :3], F.matrix[:3, 3]
+    if orientation == "screw":
+        return Arc(axis=RF[:, n], point=RF @ centre + pF, angle=ang, pitch=pitch, speed=speed, label=label)
+    return ("arc_translation", RF[:, n], RF @ centre + pF, ang, pitch, speed, label)
 
 
-def _check_moves(text, source, segments, moves, reorient) -> None:
-    """Refuse a program without motion, or whose every move ends where it starts (naming its last line)."""
+# The row of a segment whose motion columns the builder writes: every column of program_layout in order.
+_ROW_ORDER = ("T0", "RATE", "RAMP_UP", "RAMP_DOWN", "MOTION", "THETA", "ADVANCE", "BLEND", "SCREW", "START")
+_ROW_ORDER += ("AXIS", "RADIAL", "BINORMAL", "LENGTH", "ANGLE")
+if [f.name for f in _pl.ROW.fields] != list(_ROW_ORDER):  # pragma: no cover - a layout change must change _Build
+    raise ImportError("chasles.gcode's segment rows do not follow chasles._compiled.program_layout")
+_NO_TIMING = (0.0, 0.0, 0.0, 0.0)
+
+
+class _Build:
+    """The segment table of a program's moves, built move by move (one row a segment, plain floats).
+
+    After :meth:`table`, ``moves`` counts the moves read and ``still`` says whether every one ended
+    where it started.
+
+    Lines and circular translations are written straight from their floats; the other moves (a dwell,
+    the first move's reorientation, the arcs of ``orientation="screw"``) through their segment specs.
+    """
+
+    def __init__(self, F, R_tool, reorient, speeds, tols, orientation, source, vmax, wmax):
+        self.args = (_Frame(F), R_tool, reorient, speeds, tols, orientation, source)
+        self.source, self.vmax, self.wmax = source, vmax, wmax
+
+    def table(self, moves, g0):
+        """``(rows (n, ROW_WIDTH), kinds (n,), 1/T (n,), end pose (4, 4), labels)`` of the moves from ``g0``."""
+        chunks, chunk, kinds, c0 = [], [], array("b"), array("d")
+        lines, blocks, words = array("i"), array("d"), array("b")
+        R, p = tuple(g0[:3, :3].ravel().tolist()), tuple(g0[:3, 3].tolist())
+        first, mv, self.moves, self.still = True, None, 0, True
+        try:
+            with np.errstate(over="raise", divide="raise"):
+                for i, mv in enumerate(moves):
+                    self.moves += 1
+                    self.still = self.still and _still(mv)
+                    is_first = first and mv[0] != "dwell"
+                    first = first and not is_first
+                    seg = _segment(is_first, mv, *self.args)
+                    out = self._fast(i, seg, R, p) if isinstance(seg, tuple) else self._spec(i, seg, R, p)
+                    if out is None:
+                        continue  # no motion
+                    row, kind, T, R, p = out
+                    chunk.append(row)
+                    if len(chunk) == 1024:  # a few rows at a time into an array: no Python float kept per value
+                        chunks.append(np.array(chunk, dtype=float))
+                        chunk.clear()
+                    kinds.append(kind)
+                    c0.append(1.0 / T)
+                    lines.append(mv[1])
+                    tag, _, word = mv[2].rpartition(" ")
+                    blocks.append(float(tag[1:]) if tag else math.nan)
+                    words.append(int(word[1:]))
+        except (ArithmeticError, FloatingPointError) as exc:
+            raise GCodeError(f"{mv[2]}: cannot compute the move ({exc})", self.source, mv[1], mv[2]) from None
+        end = np.eye(4)
+        end[:3, :3], end[:3, 3] = np.reshape(R, (3, 3)), p
+        chunks.append(np.array(chunk, dtype=float).reshape(-1, _pl.ROW_WIDTH))
+        rows = np.concatenate(chunks) if len(chunks) > 1 else chunks[0]
+        labels = _Labels(lines=np.frombuffer(lines, np.int32).copy(), blocks=np.frombuffer(blocks).copy(),
+                         words=np.frombuffer(words, np.int8).copy())  # fmt: skip
+        return rows, np.frombuffer(kinds, np.int8).copy(), np.frombuffer(c0).copy(), end, labels
+
+    def _spec(self, i, spec, R, p):
+        g = np.eye(4)
+        g[:3, :3], g[:3, 3] = np.reshape(R, (3, 3)), p
+        built = _spec_motion(i, spec, g, self.vmax, self.wmax)
+        if built is None:
+            return None
+        m, T = built
+        kind = _DWELL if isinstance(spec, Dwell) else _KIND_CODE["pose" if isinstance(spec, Pose) else "arc"]
+        row = np.zeros(_pl.ROW_WIDTH)
+        _motion_row(row, m, kind, g)
+        g_end = m.state(1.0)[0] @ g
+        return tuple(row.tolist()), kind, T, tuple(g_end[:3, :3].ravel().tolist()), tuple(g_end[:3, 3].tolist())
+
+    def _duration(self, i, label, length, speed):
+        """The segment's duration at ``speed`` within the caps, its mean speed checked; ``None``: no motion."""
+        if not math.isfinite(length):
+            raise ArgumentError(f"segment {i} ({label}): the motion is too large (length {length:.3g} m, angle 0 rad)")
+        if length <= _TINY:
+            return None
+        T = max(length / speed, length / self.vmax, 0.0 / self.wmax)
+        _check_segment_speed(length, 0.0, T, f"segment {i} ({label})")
+        return T
+
+    def _fast(self, i, seg, R, p):
+        """A line (``("line", to, speed, label)``) or a circular translation at pose ``(R, p)``: row and end."""
+        start = (R[0], R[1], R[2], p[0], R[3], R[4], R[5], p[1], R[6], R[7], R[8], p[2])
+        if seg[0] == "line":
+            _, to, speed, label = seg
+            d0, d1, d2 = to[0] - p[0], to[1] - p[1], to[2] - p[2]
+            T = self._duration(i, label, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2), speed)
+            if T is None:
+                return None
+            length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            row = (*_NO_TIMING, _pl.SCREW_MOTION, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d0, d1, d2, *start)
+            row += (0.0,) * 9 + (length, 0.0)
+            return row, _LINE, T, R, (p[0] + d0, p[1] + d1, p[2] + d2)
+        _, axis, point, theta, pitch, speed, label = seg
+        (x, y, z), (c0, c1, c2) = axis.tolist(), point.tolist()
+        norm = math.sqrt(x * x + y * y + z * z)
+        a0, a1, a2 = x / norm, y / norm, z / norm
+        advance = pitch * theta
+        r0, r1, r2 = p[0] - c0, p[1] - c1, p[2] - c2
+        ar = a0 * r0 + a1 * r1 + a2 * r2
+        q0, q1, q2 = r0 - a0 * ar, r1 - a1 * ar, r2 - a2 * ar  # radial
+        b0, b1, b2 = a1 * q2 - a2 * q1, a2 * q0 - a0 * q2, a0 * q1 - a1 * q0  # binormal
+        length = math.hypot(abs(theta) * math.sqrt(q0 * q0 + q1 * q1 + q2 * q2), advance)
+        T = self._duration(i, label, length, speed)
+        if T is None:
+            return None
+        k = advance / theta if theta else 0.0
+        m0, m1, m2 = c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0  # point x axis
+        screw = (
+            theta * a0,
+            theta * a1,
+            theta * a2,
+            theta * (m0 + k * a0),
+            theta * (m1 + k * a1),
+            theta * (m2 + k * a2),
+        )
+        row = (*_NO_TIMING, _pl.CIRCULAR_TRANSLATION, theta, advance, 0.0, *screw, *start)
+        row += (a0, a1, a2, q0, q1, q2, b0, b1, b2, length, 0.0)
+        cs, sn = math.cos(theta), math.sin(theta)
+        end = (
+            p[0] + (cs * q0 + sn * b0 - q0 + advance * a0),
+            p[1] + (cs * q1 + sn * b1 - q1 + advance * a1),
+            p[2] + (cs * q2 + sn * b2 - q2 + advance * a2),
+        )
+        return row, _KIND_CODE["arc_translation"], T, R, end
+
+
+_LINE = _KIND_CODE["line"]
+_TINY = 1e-12  # m: a move this short does not move (chasles.paths.sequence drops it)
+
+
+def _still(mv) -> bool:
+    """Whether a move ends where it starts (an arc never does)."""
+    a, b = mv[3], mv[4]
+    return mv[0] != "arc" and abs(a[0] - b[0]) <= 1e-15 and abs(a[1] - b[1]) <= 1e-15 and abs(a[2] - b[2]) <= 1e-15
+
+
+def _check_moves(text, source, moves, still, reorient) -> None:
+    """Refuse a program without ``moves`` (a count), or whose every move ends where it starts (``still``),
+    naming its last line."""
     last = _count_lines(text)
-    if not segments:
+    if not moves:
         raise GCodeError("the program has no motion", source, last)
-    if all(np.allclose(mv[3], mv[4], rtol=0, atol=1e-15) and mv[0] != "arc" for mv in moves) and reorient <= 1e-9:
+    if reorient <= 1e-9 and still:
         raise GCodeError("the program does not move the tool (every move ends where it starts)", source, last)
 
 

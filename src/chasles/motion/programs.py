@@ -853,6 +853,15 @@ class SequencePath(_Path):
             self._objects[k] = got
         return got
 
+    def _compiled_form(self) -> np.ndarray:
+        """The program as the compiled law step reads it: the header, then the rows (flat, float64)."""
+        head = np.zeros(_pl.HEAD_WIDTH)
+        head[_pl.COUNT] = len(self.table)
+        head[_pl.RAMP] = _pl.RAMP_CODES[self.ramp]
+        head[_pl.DURATION] = self.duration
+        head[_pl.END : _pl.END + 12] = self.end_pose[:3].ravel()
+        return np.concatenate([head, self.table.ravel()])
+
     def _span(self, k: int) -> SegmentSpan:
         row = self.table[k]
         motion, timing, g0 = self._segment_objects(k)
@@ -1155,9 +1164,12 @@ def _segment_duration(spec, motion, max_speed, max_rate, what):
     return T
 
 
-def _check_segment_speed(motion, T, what) -> None:
-    """Refuse a segment whose mean speed or turning rate over its duration ``T`` (s) exceeds chasles.caps' bounds."""
-    v, w = motion.length / T, motion.angle / T
+def _check_segment_speed(length, angle, T, what) -> None:
+    """Refuse a segment whose mean speed or turning rate over its duration ``T`` (s) exceeds chasles.caps' bounds.
+
+    ``length`` (m) and ``angle`` (rad) are the segment's motion, ``what`` names it.
+    """
+    v, w = length / T, angle / T
     if v > PATH_MAX_SPEED or w > PATH_MAX_RATE:
         raise ArgumentError(
             f"{what}: moves at {v:.6g} m/s and turns at {w:.6g} rad/s, beyond the bounds {PATH_MAX_SPEED:g} m/s "
@@ -1386,28 +1398,49 @@ def _motions(segments, g, vmax, wmax) -> list:
             raise ArgumentTypeError(
                 f"segment {i} must be a Line, Arc, ArcTranslation, Screw, Pose, Dwell or dict, got {spec!r}"
             )
-        what = f"segment {i}" + (f" ({spec.label})" if spec.label else "")
-        try:
-            with np.errstate(all="ignore"):  # a motion too large to measure is refused below
-                m = spec._build(g)
-        except TypeError as exc:  # an ArgumentTypeError is one too
-            raise ArgumentTypeError(f"{what}: {exc}") from None
-        except ValueError as exc:
-            raise ArgumentError(f"{what}: {exc}") from None
-        if not (math.isfinite(m.length) and math.isfinite(m.angle)):
-            raise ArgumentError(
-                f"{what}: the motion is too large (length {m.length:.3g} m, angle {m.angle:.3g} rad): {spec!r}"
-            )
-        if m.length <= _TINY_LENGTH and m.angle <= _TINY_ANGLE and not isinstance(m, _Dwell):
+        built = _spec_motion(i, spec, g, vmax, wmax)
+        if built is None:
             continue  # no motion
-        T = _segment_duration(spec, m, vmax, wmax, what)
-        _check_segment_speed(m, T, what)
+        m, T = built
         g_end = m.state(1.0)[0] @ g
         motions.append((spec, m, 1.0 / T, g, g_end))
         g = g_end
     if not any(not isinstance(mv[1], _Dwell) for mv in motions):
         raise ArgumentError("a sequence needs at least one segment that moves")
     return motions
+
+
+def _spec_motion(i, spec, g, vmax, wmax):
+    """``(motion, duration T)`` of segment ``i`` (a spec) started at pose ``g``, None if it does not move."""
+    what = f"segment {i}" + (f" ({spec.label})" if spec.label else "")
+    try:
+        with np.errstate(all="ignore"):  # a motion too large to measure is refused below
+            m = spec._build(g)
+    except TypeError as exc:  # an ArgumentTypeError is one too
+        raise ArgumentTypeError(f"{what}: {exc}") from None
+    except ValueError as exc:
+        raise ArgumentError(f"{what}: {exc}") from None
+    if not (math.isfinite(m.length) and math.isfinite(m.angle)):
+        raise ArgumentError(
+            f"{what}: the motion is too large (length {m.length:.3g} m, angle {m.angle:.3g} rad): {spec!r}"
+        )
+    if m.length <= _TINY_LENGTH and m.angle <= _TINY_ANGLE and not isinstance(m, _Dwell):
+        return None
+    T = _segment_duration(spec, m, vmax, wmax, what)
+    _check_segment_speed(m.length, m.angle, T, what)
+    return m, T
+
+
+def _table_path(rows, kinds, c0, end, labels, options, task, tool_axis, meta) -> SequencePath:
+    """The :class:`SequencePath` of a table whose motion columns are filled (the G-code reader's way in).
+
+    ``options`` is :func:`_sequence_options`' result followed by ``(mode, ramp)``.
+    """
+    if not np.any(kinds != _DWELL):
+        raise ArgumentError("a sequence needs at least one segment that moves")
+    acc, aacc, _, _, blend, mode, ramp = options
+    packed = _assemble(rows, kinds, c0, end, labels, mode, ramp, blend, acc, aacc)
+    return _path(packed, mode, ramp, blend, acc, task, tool_axis, meta)
 
 
 def _path(packed, mode, ramp, blend, acc, task, tool_axis, meta) -> SequencePath:
