@@ -1,20 +1,29 @@
 """Throughput of G-code programs: parsing a 10,000-line program, and evaluating its path inside a 1 kHz loop.
 
-``python benchmarks/bench_gcode.py`` prints two tables:
+``python benchmarks/bench_gcode.py`` prints three tables:
 
 1. parsing: the wall and CPU time of ``gcode.parse`` on a generated 10,000-line program (rapids, feeds,
-   two-turn helices, R arcs; every move a segment), median of 5 runs after one warm-up, against the 1 s
-   budget;
-2. per control tick, side by side: the cost of evaluating the program's path (``path.state(t)`` at a new
+   two-turn helices, R arcs; every move a segment) and on ``examples/thread_mill.nc`` repeated to about as
+   many lines, median of 5 runs after one warm-up, against the 0.3 s budget (on a loaded machine the wall
+   time grows with the load; the CPU time much less);
+2. memory: tracemalloc's peak during ``gcode.parse`` of a 20,000-line program and what the path keeps,
+   bytes per line;
+3. per control tick, side by side: the cost of evaluating the program's path (``path.state(t)`` at a new
    time each call, on a segment and inside a blend) against a control step (``controller.torque``) of the
-   law that follows it, and the same law on a single helix; ratio = program / single path.
+   law that follows it, and the same law on a single helix; ratio = program / single path. The
+   ``ScrewTrackingController`` rows evaluate the program inside the compiled step (target: at most 1.5x the
+   helix, for a 10-line and a 10,000-line program), at times that advance as in a 1 kHz loop and at random
+   times (the segment looked up by bisection).
 """
 
 from __future__ import annotations
 
+import gc
 import os
 import statistics
 import time
+import tracemalloc
+from pathlib import Path
 
 import numpy as np
 
@@ -71,17 +80,53 @@ def _per_call(fn, times, repeat=7):
     return 1e6 * statistics.median(runs)
 
 
+def thread_mill(n_lines: int) -> str:
+    """``examples/thread_mill.nc`` (threads, a helical pocket, a contour) repeated to about ``n_lines`` lines."""
+    body = Path(__file__).resolve().parent.parent.joinpath("examples", "thread_mill.nc").read_text()
+    lines = [x for x in body.splitlines() if x.strip() and not x.startswith("%") and "M30" not in x]
+    return "\n".join(lines * max(1, n_lines // len(lines)) + ["M30"])
+
+
+def memory_per_line(text: str) -> tuple[float, float]:
+    """``(peak, kept)`` bytes per line that tracemalloc measures while ``gcode.parse(text)`` runs and after."""
+    gc.collect()
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    path = gcode.parse(text)
+    gc.collect()
+    kept, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    n = text.count("\n") + 1
+    del path
+    return (peak - base) / n, (kept - base) / n
+
+
 def main():
     text = program(10_000)
     n_lines = len(text.splitlines())
     parsed = gcode.parse(text)
     wall, cpu = _median_time(lambda: gcode.parse(text))
+    mill = thread_mill(10_000)
+    mill_lines = mill.count("\n") + 1
+    mill_wall, mill_cpu = _median_time(lambda: gcode.parse(mill, mode="stop_and_go"))
     print("command: python benchmarks/bench_gcode.py")
     print(f"load average at start: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (wall times grow with it)")
     print(f"program: {n_lines} lines, {len(parsed.segments)} segments, {parsed.duration:.0f} s of motion\n")
-    print("| operation | wall (s) | CPU (s) | per line (us) | budget (s) | wall / budget |")
+    print("| operation | wall (s) | CPU (s) | per line (us) | budget (s) | CPU / budget |")
     print("|---|---:|---:|---:|---:|---:|")
-    print(f"| gcode.parse, {n_lines} lines | {wall:.3f} | {cpu:.3f} | {1e6 * wall / n_lines:.1f} | 1.0 | {wall:.2f} |")
+    print(
+        f"| gcode.parse, {n_lines} lines | {wall:.3f} | {cpu:.3f} | {1e6 * cpu / n_lines:.1f} | 0.3 | {cpu / 0.3:.2f} |"
+    )
+    print(
+        f"| gcode.parse, thread_mill.nc repeated, {mill_lines} lines, stop and go | {mill_wall:.3f} "
+        f"| {mill_cpu:.3f} | {1e6 * mill_cpu / mill_lines:.1f} | 0.3 | {mill_cpu / 0.3:.2f} |"
+    )
+    print("\nmemory of gcode.parse (tracemalloc), bytes per line:\n")
+    print("| program | peak while parsing | kept by the path |")
+    print("|---|---:|---:|")
+    for name, t in (("generated, 20,000 lines", program(20_000)), ("thread_mill.nc repeated", thread_mill(20_000))):
+        peak, kept = memory_per_line(t)
+        print(f"| {name} | {peak:.0f} | {kept:.0f} |")
 
     robot = models.ur5()
     q = np.array([0.0, -1.2, 1.5, -1.9, -1.5708, 0.7])
@@ -113,6 +158,19 @@ def main():
     rows.append(("path.state(t): inside a blend", eval_blend, "helix pose, twist, rate", eval_helix))
     rows.append(("path.state(t): screw segment (screw)", eval_screw, "helix pose, twist, rate", eval_helix))
 
+    for lines in (10, 10_000):
+        prog = (
+            fixed if lines == 10_000 else gcode.parse(program(lines), frame=frame, start_pose=g0, max_acceleration=2.0)
+        )
+        law = ScrewTrackingController(robot, prog, kp=400.0, kv=40.0)
+        ticks = np.arange(0.0, prog.duration, 1e-3)[:n]
+        ref = ScrewTrackingController(robot, helix, kp=400.0, kv=40.0)
+        helix_ticks = _per_call(lambda t, c=ref: c.torque(t, q, qd), np.arange(n) * 1e-3)
+        in_loop = _per_call(lambda t, c=law: c.torque(t, q, qd), ticks)
+        anywhere = _per_call(lambda t, c=law: c.torque(t, q, qd), rng.uniform(0.0, prog.duration, n))
+        name = f"ScrewTrackingController.torque, {lines}-line program"
+        rows.append((f"{name}, 1 kHz ticks", in_loop, "the same law on one helix, 1 kHz ticks", helix_ticks))
+        rows.append((f"{name}, random times", anywhere, "the same law on one helix, 1 kHz ticks", helix_ticks))
     seq_track = SequenceController(robot, fixed, segment_law="tracking", kp=400.0, kv=40.0)
     one_track = ScrewTrackingController(robot, helix, kp=400.0, kv=40.0)
     seq_stab = SequenceController(robot, screw, segment_law="stabilized", gain=10.0)

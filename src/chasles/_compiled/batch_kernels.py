@@ -36,6 +36,8 @@ from . import kernels as _kernels
 from . import law_kernels as _law_kernels
 from . import law_layout as _law_layout
 from . import layout as _layout
+from . import program_kernels as _program_kernels
+from . import program_layout as _program_layout
 from . import se3_kernels as _se3_kernels
 from .kernels import (
     _JACOBI_TOL,
@@ -58,7 +60,9 @@ def _anchor():
     """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
 
 
-_jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _law_kernels, _se3_kernels, _law_layout, _layout))
+_jit_cache.drop_if_dependencies_changed(
+    _anchor, (_kernels, _law_kernels, _se3_kernels, _law_layout, _layout, _program_kernels, _program_layout)
+)
 
 # ------------------------------------------------------------ status codes
 OK, SINGULAR, JOINT_LIMIT, VELOCITY_LIMIT, NONFINITE, NONFINITE_TORQUE = 0, 1, 2, 3, 4, 5

@@ -22,6 +22,8 @@ The commanded rate, by ``law[KIND]``:
   first advanced by ``(t - t_prev) e_prev`` (explicit Euler, as
   :class:`~chasles.control.IntegralScrewTrackingController`), clamped to
   ``law[Z_BOUND]`` and frozen after a step whose torque exceeded the limits;
+- ``PROGRAM``: the same law along a program (:class:`~chasles.paths.SequencePath`) packed after the
+  law's own slots, evaluated by :func:`chasles._compiled.program_kernels.desired_program`;
 - ``REFERENCE``: the same law with ``g_d``, ``V_d``, ``dV_d`` written into
   ``law`` by Python before the call (paths without a compiled form).
 
@@ -44,6 +46,8 @@ from . import jit_cache as _jit_cache
 from . import kernels as _kernels
 from . import law_layout as _law_layout
 from . import layout as _layout
+from . import program_kernels as _program_kernels
+from . import program_layout as _program_layout
 from . import se3_kernels as _se3_kernels
 from . import timing as _timing
 from .kernels import (
@@ -111,6 +115,7 @@ from .law_layout import (
     OVERFLOW,
     POSTURE_KD,
     POSTURE_KP,
+    PROGRAM,
     QDD0,
     R0,
     R1,
@@ -139,7 +144,9 @@ def _anchor():
     """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
 
 
-_jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _se3_kernels, _law_layout, _layout, _timing))
+_jit_cache.drop_if_dependencies_changed(
+    _anchor, (_kernels, _se3_kernels, _law_layout, _layout, _timing, _program_kernels, _program_layout)
+)
 
 # ------------------------------------------------------------- law layout
 
@@ -152,6 +159,7 @@ LS_V = SCRATCH.field("LS_V")  # V = J qd
 LS_RATE = SCRATCH.field("LS_RATE")  # dV*/dt
 LS_QDD0 = SCRATCH.field("LS_QDD0")  # the null-space acceleration
 LS_ROWS = SCRATCH.field("LS_ROWS", 6)  # the task rows
+LS_PROG = SCRATCH.field("LS_PROG", _program_kernels.SCRATCH_ROWS)  # a program's evaluation
 LS_TASK = SCRATCH.field("LS_TASK", _kernels.TASK_ROWS[0], n=_kernels.TASK_ROWS[1])  # chasles._kernels' task scratch
 SCRATCH_ROWS = SCRATCH.close()
 SCRATCH.check(globals())
@@ -324,6 +332,9 @@ def _commanded_rate(law, t, links, home, qd, work, pose, scratch, rate):
         return False
     if kind == SCREW_PATH:
         _desired_pose(law, t, scratch)
+    elif kind == PROGRAM:
+        P = scratch[LS_PROG : LS_PROG + _program_kernels.SCRATCH_ROWS]
+        _program_kernels.desired_program(law, _at(LAW_WIDTH, n), t, P, GD, VD, DVD)
     _tracking_rate(law, links, home, pose, V, scratch, rate)
     return True
 

@@ -10,7 +10,9 @@ them), so that ``_desired_pose`` evaluates a
 
 The slots from :data:`R0` on hold one of two variants, by ``law[KIND]``:
 the affine rate ``dV* = r0 + t r1 - gain V + [b0 + t b1, V]`` (``AFFINE``) or the tracking
-law's gains, path and state (``SCREW_PATH`` and ``REFERENCE``).
+law's gains, path and state (``SCREW_PATH``, ``REFERENCE`` and ``PROGRAM``). A ``PROGRAM`` law's
+array is longer: after :func:`law_width` slots it carries the program (the header and the segment
+rows of :mod:`chasles._compiled.program_layout`).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from __future__ import annotations
 from .layout import Layout
 
 LAW = Layout("law")
-KIND = LAW.field("KIND")  # AFFINE, SCREW_PATH or REFERENCE
+KIND = LAW.field("KIND")  # AFFINE, SCREW_PATH, REFERENCE or PROGRAM
 GRAVITY = LAW.field("GRAVITY", 3)  # m/s^2
 FRICTION = LAW.field("FRICTION")  # 1.0: cancel the model's friction
 THRESHOLD = LAW.field("THRESHOLD")
@@ -41,7 +43,7 @@ R1 = LAW.field("R1", 6)
 GAIN = LAW.field("GAIN")
 B0 = LAW.field("B0", 6)  # reduced task: dV* += [b0 + t b1, V] (the target's motion seen from the tool)
 B1 = LAW.field("B1", 6)
-LAW.variant("tracking")  # SCREW_PATH and REFERENCE
+LAW.variant("tracking")  # SCREW_PATH, REFERENCE and PROGRAM
 KP = LAW.field("KP")
 KV = LAW.field("KV")
 TIMING = LAW.field("TIMING")  # SCREW_PATH: code of TIMING_CODES
@@ -72,7 +74,7 @@ TORQUE_LIMITS = LAW.field("TORQUE_LIMITS", n=1)  # |tau_i| above which the integ
 LAW_WIDTH = LAW.close()  # (JOINTS, 3): JOINTS + 3 n
 LAW.check(globals())
 
-AFFINE, SCREW_PATH, REFERENCE = 0, 1, 2
+AFFINE, SCREW_PATH, REFERENCE, PROGRAM = 0, 1, 2, 3
 NULL_NONE, NULL_POSTURE, NULL_GIVEN = 0, 1, 2
 #: Codes of :attr:`chasles.paths.ScrewPath.timing`.
 TIMING_CODES = {"constant": 0, "accelerating": 1, "quintic": 2, "cubic": 3, "trapezoid": 4}

@@ -37,3 +37,13 @@ SCREW_MOTION, CIRCULAR_TRANSLATION = 0.0, 1.0
 RAMP_CODES = {"smooth": 0, "constant": 1}
 #: Bytes a segment costs in the table.
 ROW_BYTES = 8 * ROW_WIDTH
+
+# The header of a program packed after a law's own slots (``law[law_width(n):]``), its rows right after it.
+HEAD = Layout("program header")
+COUNT = HEAD.field("COUNT")  # number of segments (rows)
+RAMP = HEAD.field("RAMP")  # a value of RAMP_CODES
+DURATION = HEAD.field("DURATION")  # end of the last segment, s
+END = HEAD.field("END", 12)  # end pose, rows 0..2 of the 4x4, row-major
+HINT = HEAD.field("HINT")  # the segment of the previous evaluation (where the lookup starts)
+HEAD_WIDTH = HEAD.close()
+HEAD.check(globals())

@@ -488,6 +488,18 @@ class TwistLaw(TaskLaw):
         law[lk.KIND] = lk.AFFINE
         return self._update_rate
 
+    def compiled_law_tail(self) -> np.ndarray:
+        """What the compiled step's ``law`` array carries after the law's own slots (default nothing).
+
+        A law that follows a program packs the program there (see :meth:`compiled_law`).
+
+        Returns
+        -------
+        numpy.ndarray, shape (m,)
+            Appended to the ``law`` array before :meth:`compiled_law` writes its block.
+        """
+        return np.zeros(0)
+
     def _update_rate(self, t, q, qd) -> None:
         """Write the law's ``dV*/dt`` evaluated in Python (``r0``; gain 0 unless affine)."""
         from .._compiled import law_kernels as lk
@@ -535,7 +547,9 @@ class TwistLaw(TaskLaw):
         model = self.model
         n = model.n
         p = fast._packed(model)
-        law = np.zeros(lk.law_width(n))
+        tail = self.compiled_law_tail()
+        law = np.zeros(lk.law_width(n) + len(tail))
+        law[lk.law_width(n) :] = tail
         law[lk.GRAVITY : lk.GRAVITY + 3] = self.gravity
         law[lk.FRICTION] = float(self.friction)
         law[lk.THRESHOLD] = self.threshold

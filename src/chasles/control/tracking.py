@@ -12,12 +12,13 @@ from .base import TwistLaw
 __all__ = ["ScrewTrackingController"]
 
 
-def _tracking_law(law, path, kp, kv) -> bool:
+def _tracking_law(law, path, kp, kv, n) -> bool:
     """Pack ``dV* = dV_d + kv (V_d - V) + kp log(g_d g^-1)`` for the compiled step.
 
-    A :class:`~chasles.paths.ScrewPath` is evaluated inside the step (returns
-    False); any other path needs ``g_d``, ``V_d``, ``dV_d`` written before each
-    call (returns True).
+    A :class:`~chasles.paths.ScrewPath` and a program (:class:`~chasles.paths.SequencePath`, packed
+    after the law's slots by :meth:`ScrewTrackingController.compiled_law_tail`) are evaluated inside
+    the step (returns False); any other path needs ``g_d``, ``V_d``, ``dV_d`` written before each call
+    (returns True).
     """
     from .._compiled import law_kernels as lk
 
@@ -25,8 +26,18 @@ def _tracking_law(law, path, kp, kv) -> bool:
     if _pack_screw_path(law, path, lk.TIMING, lk.DURATION, lk.ACCELERATION, lk.SCREW, lk.START):
         law[lk.KIND] = lk.SCREW_PATH
         return False
+    if len(law) > lk.law_width(n):  # a program, packed after the law's slots (compiled_law_tail)
+        law[lk.KIND] = lk.PROGRAM
+        return False
     law[lk.KIND] = lk.REFERENCE
     return True
+
+
+def _program_form(path):
+    """The compiled form of a program (header and segment rows, a flat array), or None for another path."""
+    from ..motion.programs import SequencePath
+
+    return path._compiled_form() if isinstance(path, SequencePath) else None
 
 
 def _pack_screw_path(law, path, timing, duration, acceleration, screw, start) -> bool:
@@ -130,7 +141,12 @@ class ScrewTrackingController(TwistLaw):
     def compiled_law(self, law):
         if not self._full:  # the reduced law's rate is evaluated in Python (see Notes)
             return super().compiled_law(law)
-        return self._update_reference if _tracking_law(law, self.path, self.kp, self.kv) else None
+        return self._update_reference if _tracking_law(law, self.path, self.kp, self.kv, self.model.n) else None
+
+    def compiled_law_tail(self) -> np.ndarray:
+        """A program's header and segment rows (evaluated inside the compiled step), else nothing."""
+        form = _program_form(self.path) if self._full else None
+        return np.zeros(0) if form is None else form
 
     def _update_reference(self, t, q, qd) -> None:
         """Write ``g_d(t)``, ``V_d``, ``dV_d`` of a path without a compiled form."""
