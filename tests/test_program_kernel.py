@@ -16,7 +16,7 @@ import pytest
 
 from chasles import gcode, models, paths
 from chasles._compiled import law_kernels as lk
-from chasles.control import ScrewTrackingController
+from chasles.control import ScrewTrackingController, SequenceController
 from chasles.control.adaptive import IntegralScrewTrackingController
 
 Q = np.array([0.0, -1.2, 1.5, -1.9, -1.5708, 0.7])
@@ -40,7 +40,7 @@ def _robot():
 
 
 def _programs():
-    robot, g0 = _robot()
+    _, g0 = _robot()
     frame = gcode.work_frame(g0)
     base = {"frame": frame, "start_pose": g0, "max_acceleration": 2.0}
     seq = paths.sequence(
@@ -110,9 +110,9 @@ def test_the_compiled_program_follows_hand_computed_tool_points():
     g, V, _ = _compiled_reference(controller, line.t1)
     np.testing.assert_allclose(g[:3, 3], F[:3, :3] @ [0.010, 0, 0] + F[:3, 3], atol=1e-15)
     np.testing.assert_allclose(V, 0.0, atol=1e-15)
-    # Two clockwise turns about (0, 0) of radius 10 mm, 3 mm down: halfway, one whole turn and 1.5 mm down,
-    # at a quarter two quarter turns... at sigma 1/2 back at X10 Y0; the speed there is the feed, 10 mm/s
-    # along the helix (its ramps are over long before), tangent -Y (clockwise) and down.
+    # Two clockwise turns about (0, 0) of radius 10 mm, 3 mm down: at mid-time one whole turn, back at X10 Y0
+    # and 1.5 mm down; the speed there is the feed, 10 mm/s along the helix (the ramps are long over), its
+    # direction -Y (clockwise seen from +Z) and down.
     g, V, _ = _compiled_reference(controller, 0.5 * (helix.t0 + helix.t1))
     np.testing.assert_allclose(g[:3, 3], F[:3, :3] @ [0.010, 0, -0.0015] + F[:3, 3], atol=1e-14)
     np.testing.assert_allclose(g[:3, :3], g0[:3, :3], atol=1e-15)  # orientation fixed
@@ -134,3 +134,34 @@ def test_the_torque_on_a_program_equals_the_numpy_law(cls):
         q, qd = Q + rng.normal(0, 0.05, 6), rng.normal(0, 0.2, 6)
         a, b = compiled.torque(t, q, qd), numpy_law.torque(t, q, qd)
         np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-9)
+
+
+def test_a_batch_runs_programs_of_different_lengths_as_simulate_does():
+    from chasles import simulate
+    from chasles.plants import RigidBodyPlant
+    from chasles.sim.batch import simulate_batch
+
+    robot, g0 = _robot()
+    frame = gcode.work_frame(g0)
+    long_ = gcode.parse(PROGRAM, frame=frame, start_pose=g0, max_acceleration=2.0)
+    short = gcode.parse("G21 G90\nG1 X5 F1200\n", frame=frame, start_pose=g0, max_acceleration=2.0)
+    controllers = [ScrewTrackingController(robot, p, kp=400.0, kv=40.0) for p in (long_, short)]
+    batch = simulate_batch([robot, robot], controllers, np.tile(Q, (2, 1)), None, 0.3, keep="trajectories")
+    for i, c in enumerate(controllers):
+        ref = simulate(RigidBodyPlant(robot), c, Q, None, 0.3)
+        run = batch.result(i)
+        np.testing.assert_allclose(run.q, ref.q, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(run.tau, ref.tau, rtol=1e-12, atol=1e-11)
+
+
+def test_the_sequence_tracking_law_runs_the_program_in_the_step_and_counts_its_segments():
+    robot, _ = _robot()
+    path = _programs()["screw, stop and go"]
+    compiled = SequenceController(robot, path, segment_law="tracking", kp=400.0, kv=40.0)
+    numpy_law = SequenceController(robot, path, segment_law="tracking", kp=400.0, kv=40.0, method="numpy")
+    rng = np.random.default_rng(5)
+    for t in np.sort(rng.uniform(-0.1, path.duration + 0.1, 80)):
+        q, qd = Q + rng.normal(0, 0.05, 6), rng.normal(0, 0.2, 6)
+        np.testing.assert_allclose(compiled.torque(t, q, qd), numpy_law.torque(t, q, qd), rtol=1e-11, atol=1e-9)
+        assert (compiled.segment, compiled.switches) == (numpy_law.segment, numpy_law.switches)
+    assert compiled._law[lk.KIND] == lk.PROGRAM

@@ -890,6 +890,14 @@ def _stop_bounds(per_run, n: int, stop_at_joint_limits: bool, stop_at_velocity_l
     }
 
 
+def _stack_laws(laws) -> np.ndarray:
+    """The laws' arrays as rows of one (N, longest) array, zero-padded (a program's law is longer: its table)."""
+    out = np.zeros((len(laws), max(len(x) for x in laws)))
+    for i, x in enumerate(laws):
+        out[i, : len(x)] = x
+    return out
+
+
 def _pack(ctrl_list, per_run, plant_arrays, Q0, QD0, dt, torque_max, stops) -> _Packed:
     """The plants, laws and states of the ``N`` runs as the compiled loop takes them; RK4 substeps resolved."""
     from .._compiled import api as fast
@@ -917,7 +925,7 @@ def _pack(ctrl_list, per_run, plant_arrays, Q0, QD0, dt, torque_max, stops) -> _
         links=np.ascontiguousarray(np.stack([m.links for m in model_packs])),
         home=np.ascontiguousarray(np.stack([m.home for m in model_packs])),
         model_index=np.zeros(N, np.int64) if len(ctrl_list) == 1 else np.arange(N, dtype=np.int64),
-        laws=np.ascontiguousarray(np.stack([_pick(ctrl_list, i)._law for i in range(N)])),
+        laws=_stack_laws([_pick(ctrl_list, i)._law for i in range(N)]),
         diags=np.tile(np.array([0.0, np.nan, np.inf, 0.0, np.nan]), (N, 1)),
         gravity=per_run_array(p_gravity),
         substeps=_resolve_substeps(per_run_array(p_substeps, np.int64), plant_links, Q0, dt, per_run),
