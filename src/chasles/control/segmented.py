@@ -177,7 +177,10 @@ class SequenceController(TwistLaw):
 
     def _note_segment(self, t, q, qd) -> None:
         """Count the segment of a compiled step (:attr:`segment`, :attr:`switches`)."""
-        self._note(self.path.segment_index(t))
+        starts, k = self.path._t0, self.segment  # the segments' start times, then the duration
+        if not (starts[k] <= t < starts[k + 1]):  # a loop mostly stays on its segment: look up only when not
+            k = self.path.segment_index(t)
+        self._note(k)
 
     def affine_twist_rate(self, t):
         if self.law == "tracking":
