@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._compiled import api as fast
+from .._compiled import program_layout as pl
 from .._docstrings import fill
 from ..errors import ArgumentError, ArgumentTypeError
 from . import gains
@@ -108,9 +109,9 @@ class SequenceController(TwistLaw):
                 "task='position+axis' option"
             )
         if law != "tracking":
-            bad = [s for s in path.segments if not s.is_screw]
-            if bad:
-                s = bad[0]
+            bad = np.flatnonzero(path.table[:, pl.MOTION] != pl.SCREW_MOTION)
+            if len(bad):
+                s = path.segments[int(bad[0])]
                 raise ArgumentError(
                     f"the {law} law follows screw motions only; segment {s.index} ({s.kind}"
                     f"{', ' + s.label if s.label else ''}) is not one (a circular translation keeps the "
@@ -152,9 +153,10 @@ class SequenceController(TwistLaw):
         path = self.path
         k, _, ds, dds = path.segment_progress(t)
         self._note(k)
-        seg = path.segments[k]
-        if seg.is_screw and path.blend_at(t) is None and 0.0 < t < path.duration:
-            return ds * seg.screw, dds * seg.screw
+        row = path.table[k]
+        if row[pl.MOTION] == pl.SCREW_MOTION and 0.0 < t < path.duration and path._blend_near(k, float(t)) is None:
+            screw = row[pl.SCREW : pl.SCREW + 6]
+            return ds * screw, dds * screw
         _, V, dV = path.state(t)
         return V, dV
 

@@ -909,8 +909,9 @@ class SequencePath(_Path):
         -------
         int
         """
-        k = int(np.searchsorted(self._t0, float(t), side="right")) - 1
-        return min(max(0, k), len(self.table) - 1)
+        k = int(self._t0.searchsorted(float(t), "right")) - 1
+        last = len(self._t0) - 2
+        return 0 if k < 0 else (last if k > last else k)
 
     def _blend_of_join(self, j: int):
         if 0 < j < len(self.table):
@@ -931,7 +932,10 @@ class SequencePath(_Path):
             The join index, its time (s) and the blend half-width (s).
         """
         t = float(t)
-        k = self.segment_index(t)
+        return self._blend_near(self.segment_index(t), t)
+
+    def _blend_near(self, k: int, t: float):
+        """:meth:`blend_at` for ``t`` in segment ``k``."""
         for j in (k, k + 1):
             b = self._blend_of_join(j)
             if b is not None and abs(t - b[0]) < b[1]:
@@ -959,7 +963,8 @@ class SequencePath(_Path):
         k = self.segment_index(t)
         if t >= self.duration:
             return k, 1.0, 0.0, 0.0
-        s, ds, dds = self._segment_objects(k)[1].at(t - float(self._t0[k]))
+        rate, up, down = self.table[k, _pl.RATE : _pl.RAMP_DOWN + 1].tolist()
+        s, ds, dds = _Timing(rate, up, down, self.ramp).at(t - float(self._t0[k]))
         return k, s, ds, dds
 
     # ------------------------------------------------------------ evaluation
