@@ -165,3 +165,19 @@ def test_the_sequence_tracking_law_runs_the_program_in_the_step_and_counts_its_s
         np.testing.assert_allclose(compiled.torque(t, q, qd), numpy_law.torque(t, q, qd), rtol=1e-11, atol=1e-9)
         assert (compiled.segment, compiled.switches) == (numpy_law.segment, numpy_law.switches)
     assert compiled._law[lk.KIND] == lk.PROGRAM
+
+
+def test_a_pickled_program_and_its_controller_evaluate_as_the_originals():
+    import pickle
+
+    robot, _ = _robot()
+    path = _programs()["fixed, blended"]
+    copy = pickle.loads(pickle.dumps(path))
+    assert not copy.table.flags.writeable
+    assert copy.blends == path.blends and copy.stops == path.stops and copy.meta["lines"] == path.meta["lines"]
+    controller = ScrewTrackingController(robot, path, kp=400.0, kv=40.0)
+    controller.torque(0.5, Q, QD)
+    twin = pickle.loads(pickle.dumps(controller))
+    for t in np.linspace(0.0, path.duration, 23):
+        np.testing.assert_array_equal(copy.pose(t), path.pose(t))
+        np.testing.assert_array_equal(twin.torque(t, Q, QD), controller.torque(t, Q, QD))

@@ -838,6 +838,10 @@ class SequencePath(_Path):
         state["_objects"] = {}
         return state
 
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.table.flags.writeable = False
+
     def _segment_objects(self, k: int):
         """``(motion, timing, start pose)`` of segment ``k``, made from its row (the last few kept)."""
         got = self._objects.get(k)
