@@ -181,3 +181,15 @@ def test_a_pickled_program_and_its_controller_evaluate_as_the_originals():
     for t in np.linspace(0.0, path.duration, 23):
         np.testing.assert_array_equal(copy.pose(t), path.pose(t))
         np.testing.assert_array_equal(twin.torque(t, Q, QD), controller.torque(t, Q, QD))
+
+
+def test_the_constructor_rebuilds_a_path_from_its_segments():
+    from chasles.paths import SequencePath
+
+    path = _programs()["fixed, blended"]
+    again = SequencePath(list(path.segments), path.mode, path.ramp, path.blends, stops=path.stops, meta=path.meta)
+    assert again.blends == path.blends and again.stops == path.stops and len(again.segments) == len(path.segments)
+    np.testing.assert_array_equal(again.table, path.table)
+    for t in np.linspace(-0.1, path.duration + 0.1, 41):
+        np.testing.assert_array_equal(again.pose(t), path.pose(t))
+        np.testing.assert_array_equal(again.twist_rate(t), path.twist_rate(t))

@@ -1018,7 +1018,7 @@ class _Build:
         m, T = built
         kind = _DWELL if isinstance(spec, Dwell) else _KIND_CODE["pose" if isinstance(spec, Pose) else "arc"]
         row = np.zeros(_pl.ROW_WIDTH)
-        _motion_row(row, m, kind, g)
+        _motion_row(row, m, g)
         g_end = m.state(1.0)[0] @ g
         return tuple(row.tolist()), kind, T, tuple(g_end[:3, :3].ravel().tolist()), tuple(g_end[:3, 3].tolist())
 

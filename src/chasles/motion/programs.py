@@ -602,7 +602,7 @@ def _pose34(row, at) -> np.ndarray:
     return g
 
 
-def _motion_row(row, m, kind, g) -> None:
+def _motion_row(row, m, g) -> None:
     """Write motion ``m`` (started at pose ``g``) into the table row ``row`` (its motion columns)."""
     row[_pl.START : _pl.START + 12] = g[:3].ravel()
     row[_pl.SCREW : _pl.SCREW + 6] = m.screw
@@ -1334,7 +1334,7 @@ def sequence(
     for i, (spec, m, _, g, _) in enumerate(motions):
         kind = type(spec).__name__.lower() if not isinstance(spec, ArcTranslation) else "arc_translation"
         kinds[i] = _KIND_CODE[kind]
-        _motion_row(rows[i], m, kinds[i], g)
+        _motion_row(rows[i], m, g)
     c0 = np.array([mv[2] for mv in motions])
     labels = _Labels([mv[0].label for mv in motions])
     packed = _assemble(rows, kinds, c0, motions[-1][4], labels, mode, ramp, blend, acc, aacc)
@@ -1500,7 +1500,7 @@ def _pack_spans(spans, blends, stops) -> _Packed:
     rows = np.zeros((len(spans), _pl.ROW_WIDTH))
     kinds = np.array([_KIND_CODE[s.kind] for s in spans], np.int8)
     for i, s in enumerate(spans):
-        _motion_row(rows[i], s._motion, kinds[i], s.start_pose)
+        _motion_row(rows[i], s._motion, s.start_pose)
         rows[i, _pl.T0], rows[i, _pl.RATE] = s.t0, s._timing.c
         rows[i, _pl.RAMP_UP], rows[i, _pl.RAMP_DOWN] = s._timing.Ta, s._timing.Td
     for j, _, h in blends:
