@@ -154,11 +154,12 @@ def test_a_batch_runs_programs_of_different_lengths_as_simulate_does():
         np.testing.assert_allclose(run.tau, ref.tau, rtol=1e-12, atol=1e-11)
 
 
-def test_the_sequence_tracking_law_runs_the_program_in_the_step_and_counts_its_segments():
+@pytest.mark.parametrize("law", ["tracking", "stabilized", "geodesic"])
+def test_the_sequence_laws_run_the_program_in_the_step_and_count_its_segments(law):
     robot, _ = _robot()
     path = _programs()["screw, stop and go"]
-    compiled = SequenceController(robot, path, segment_law="tracking", kp=400.0, kv=40.0)
-    numpy_law = SequenceController(robot, path, segment_law="tracking", kp=400.0, kv=40.0, method="numpy")
+    compiled = SequenceController(robot, path, segment_law=law, kp=400.0, kv=40.0, gain=10.0)
+    numpy_law = SequenceController(robot, path, segment_law=law, kp=400.0, kv=40.0, gain=10.0, method="numpy")
     rng = np.random.default_rng(5)
     for t in np.sort(rng.uniform(-0.1, path.duration + 0.1, 80)):
         q, qd = Q + rng.normal(0, 0.05, 6), rng.normal(0, 0.2, 6)

@@ -15,8 +15,8 @@ first phase of each segment is exactly the paper's accelerating law
 stabilised law (``dV/dt = gain (c s_k - V)``), and ``gain = 0`` the geodesic
 law ``dV/dt = 0`` on the cruise. Inside a blend the desired twist is the
 blend's (not on one screw). ``segment_law="tracking"`` adds pose feedback along the
-whole sequence (the :class:`~chasles.control.ScrewTrackingController` law, whose compiled step
-evaluates the program itself).
+whole sequence (the :class:`~chasles.control.ScrewTrackingController` law). The compiled step of
+every law evaluates the program itself (:mod:`chasles._compiled.program_kernels`).
 
 The commanded twist rate is continuous wherever the path's is (smooth ramps,
 blends), so the torque has no jump at the joins; with ``ramp="constant"`` it
@@ -161,19 +161,21 @@ class SequenceController(TwistLaw):
         return V, dV
 
     def compiled_law_tail(self) -> np.ndarray:
-        """The tracking law packs the program (evaluated inside the compiled step); the others nothing."""
-        if self.law == "tracking" and self._full:
+        """The program, evaluated inside the compiled step (the full task); else nothing."""
+        if self._full:
             return self.path._compiled_form()
         return super().compiled_law_tail()
 
     def compiled_law(self, law):
-        if self.law != "tracking" or not self._full:
+        if not self._full:
             return super().compiled_law(law)
         from .._compiled import law_kernels as lk
 
         # On a screw segment outside the blends (sigma' s_k, sigma'' s_k) is the path's own twist and rate,
-        # so the tracking law is screw tracking of the program: evaluated inside the step.
-        law[lk.KP], law[lk.KV] = self.kp, self.kv
+        # so every law here is screw tracking of the program, evaluated inside the step: the tracking law
+        # with its gains, the stabilised law with kp = 0 and kv = gain, the geodesic law with both 0.
+        tracking = self.law == "tracking"
+        law[lk.KP], law[lk.KV] = (self.kp, self.kv) if tracking else (0.0, self.gain)
         law[lk.KIND] = lk.PROGRAM
         return self._note_segment
 
