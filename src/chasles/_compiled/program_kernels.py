@@ -1,8 +1,9 @@
 """Numba-compiled evaluation of a program (a :class:`chasles.paths.SequencePath`) inside the law step.
 
 Private: :func:`chasles._compiled.law_kernels.law_step` calls :func:`desired_program` for a law of kind
-``PROGRAM``, whose packed array carries the program after its own slots: the header and the segment
-table of :mod:`chasles._compiled.program_layout`, one row a segment. The evaluation is that of
+``PROGRAM``, whose packed array carries the program after its own slots: the header of
+:mod:`chasles._compiled.program_layout`, the segments' start times (one each, contiguous, for the
+lookup), then the segment table, one row a segment. The evaluation is that of
 ``SequencePath.state`` (the segment whose span holds ``t``, found from the previous one or by
 bisection; its timing ``sigma(t)`` with smooth or constant ramps; the screw motion ``exp(sigma s)`` or
 the circular translation; inside a blend window the blend of the two segments' cruises), written in
@@ -129,21 +130,25 @@ def _compose_to_law(A, B, law, gd):
 
 @njit(**_OPTS)
 def _lookup(law, base, t, count):
-    """Index of the segment whose span holds ``t`` (the last ``k`` with ``t0[k] <= t``), from the hint."""
-    rows = base + _pl.HEAD_WIDTH
+    """Index of the segment whose span holds ``t`` (the last ``k`` with ``t0[k] <= t``), from the hint.
+
+    The start times are read from their own contiguous copy after the header (a bisection there stays in
+    the cache; the same column of the rows is one cache line a row).
+    """
+    starts = base + _pl.HEAD_WIDTH
     k = int(law[base + _pl.HINT])
     if k < 0 or k >= count:
         k = 0
-    if law[rows + k * _W + _T0] <= t and (k + 1 >= count or t < law[rows + (k + 1) * _W + _T0]):
+    if law[starts + k] <= t and (k + 1 >= count or t < law[starts + k + 1]):
         return k
-    if k + 1 < count and law[rows + (k + 1) * _W + _T0] <= t:  # the next one: a loop stepping forward
+    if k + 1 < count and law[starts + k + 1] <= t:  # the next one: a loop stepping forward
         k += 1
-        if k + 1 >= count or t < law[rows + (k + 1) * _W + _T0]:
+        if k + 1 >= count or t < law[starts + k + 1]:
             return k
     lo, hi = 0, count  # the last k with t0[k] <= t: t0[lo] <= t < t0[hi]
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if law[rows + mid * _W + _T0] <= t:
+        if law[starts + mid] <= t:
             lo = mid
         else:
             hi = mid
@@ -157,7 +162,7 @@ def desired_program(law, base, t, P, gd, vd, dvd):
     ``P`` is scratch of at least (:data:`SCRATCH_ROWS`, 6): three poses (3, 4) and seven twists (6,).
     """
     count = int(law[base + _pl.COUNT])
-    rows = base + _pl.HEAD_WIDTH
+    rows = base + _pl.HEAD_WIDTH + count  # after the header and the start times
     duration = law[base + _pl.DURATION]
     if not (0.0 < t < duration):
         at = rows + _START if t <= 0.0 else base + _pl.END

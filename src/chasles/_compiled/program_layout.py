@@ -38,7 +38,8 @@ RAMP_CODES = {"smooth": 0, "constant": 1}
 #: Bytes a segment costs in the table.
 ROW_BYTES = 8 * ROW_WIDTH
 
-# The header of a program packed after a law's own slots (``law[law_width(n):]``), its rows right after it.
+# The header of a program packed after a law's own slots (``law[law_width(n):]``); after it the segments'
+# start times (COUNT of them, contiguous: the lookup's), then the rows.
 HEAD = Layout("program header")
 COUNT = HEAD.field("COUNT")  # number of segments (rows)
 RAMP = HEAD.field("RAMP")  # a value of RAMP_CODES

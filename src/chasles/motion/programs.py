@@ -858,13 +858,13 @@ class SequencePath(_Path):
         return got
 
     def _compiled_form(self) -> np.ndarray:
-        """The program as the compiled law step reads it: the header, then the rows (flat, float64)."""
+        """The program as the compiled law step reads it: the header, the start times, the rows (flat, float64)."""
         head = np.zeros(_pl.HEAD_WIDTH)
         head[_pl.COUNT] = len(self.table)
         head[_pl.RAMP] = _pl.RAMP_CODES[self.ramp]
         head[_pl.DURATION] = self.duration
         head[_pl.END : _pl.END + 12] = self.end_pose[:3].ravel()
-        return np.concatenate([head, self.table.ravel()])
+        return np.concatenate([head, self.table[:, _pl.T0], self.table.ravel()])
 
     def _span(self, k: int) -> SegmentSpan:
         row = self.table[k]
