@@ -13,7 +13,8 @@
    law that follows it, and the same law on a single helix; ratio = program / single path. The
    ``ScrewTrackingController`` rows evaluate the program inside the compiled step (target: at most 1.5x the
    helix, for a 10-line and a 10,000-line program), at times that advance as in a 1 kHz loop and at random
-   times (the segment looked up by bisection).
+   times (the segment looked up by bisection), in 200 blocks of 50 calls alternating with blocks of the
+   helix's, the ratio the median of adjacent blocks' ratios (robust to the load of a shared machine).
 """
 
 from __future__ import annotations
@@ -101,6 +102,31 @@ def memory_per_line(text: str) -> tuple[float, float]:
     return (peak - base) / n, (kept - base) / n
 
 
+def _pair(fn_a, times_a, fn_b, times_b, blocks=200, size=50):
+    """``(a, b, ratio)``: ``fn_a`` and ``fn_b`` timed in ``blocks`` alternating blocks of ``size`` calls
+    (``times_a``, ``times_b`` cycled), microseconds per call (the median block of each) and the median of
+    the ratios of adjacent blocks: two blocks a fraction of a millisecond apart see the same load, so the
+    ratio holds on a loaded machine where the absolute times do not."""
+    fn_a(times_a[0])
+    fn_b(times_b[0])
+    clock = time.perf_counter
+    per_a, per_b, ratios = [], [], []
+    for k in range(blocks):
+        ta = [times_a[(k * size + i) % len(times_a)] for i in range(size)]
+        tb = [times_b[(k * size + i) % len(times_b)] for i in range(size)]
+        start = clock()
+        for t in ta:
+            fn_a(t)
+        middle = clock()
+        for t in tb:
+            fn_b(t)
+        end = clock()
+        per_a.append((middle - start) / size)
+        per_b.append((end - middle) / size)
+        ratios.append((middle - start) / (end - middle))
+    return 1e6 * statistics.median(per_a), 1e6 * statistics.median(per_b), statistics.median(ratios)
+
+
 def main():
     text = program(10_000)
     n_lines = len(text.splitlines())
@@ -165,12 +191,14 @@ def main():
         law = ScrewTrackingController(robot, prog, kp=400.0, kv=40.0)
         ticks = np.arange(0.0, prog.duration, 1e-3)[:n]
         ref = ScrewTrackingController(robot, helix, kp=400.0, kv=40.0)
-        helix_ticks = _per_call(lambda t, c=ref: c.torque(t, q, qd), np.arange(n) * 1e-3)
-        in_loop = _per_call(lambda t, c=law: c.torque(t, q, qd), ticks)
-        anywhere = _per_call(lambda t, c=law: c.torque(t, q, qd), rng.uniform(0.0, prog.duration, n))
+        helix_ticks = np.arange(n) * 1e-3
         name = f"ScrewTrackingController.torque, {lines}-line program"
-        rows.append((f"{name}, 1 kHz ticks", in_loop, "the same law on one helix, 1 kHz ticks", helix_ticks))
-        rows.append((f"{name}, random times", anywhere, "the same law on one helix, 1 kHz ticks", helix_ticks))
+        for what, times in (("1 kHz ticks", ticks), ("random times", rng.uniform(0.0, prog.duration, n))):
+            a, b, ratio = _pair(
+                lambda t, c=law: c.torque(t, q, qd), times, lambda t, c=ref: c.torque(t, q, qd), helix_ticks
+            )
+            helix_name = "the same law on one helix, 1 kHz ticks (alternating blocks)"
+            rows.append((f"{name}, {what}", a, helix_name, b, ratio))
     seq_track = SequenceController(robot, fixed, segment_law="tracking", kp=400.0, kv=40.0)
     one_track = ScrewTrackingController(robot, helix, kp=400.0, kv=40.0)
     seq_stab = SequenceController(robot, screw, segment_law="stabilized", gain=10.0)
@@ -186,8 +214,9 @@ def main():
     print(f"\nper control tick, UR5 (models.ur5()), the {n_lines}-line program; 1 kHz leaves 1000 us per tick:\n")
     print("| program | us | single path | us | ratio | share of a 1 ms tick |")
     print("|---|---:|---|---:|---:|---:|")
-    for name, a, ref, b in rows:
-        print(f"| {name} | {a:.1f} | {ref} | {b:.1f} | {a / b:.2f} | {a / 1000:.1%} |")
+    for name, a, ref, b, *paired in rows:
+        ratio = paired[0] if paired else a / b
+        print(f"| {name} | {a:.1f} | {ref} | {b:.1f} | {ratio:.2f} | {a / 1000:.1%} |")
 
 
 if __name__ == "__main__":
