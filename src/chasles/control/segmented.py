@@ -15,7 +15,8 @@ first phase of each segment is exactly the paper's accelerating law
 stabilised law (``dV/dt = gain (c s_k - V)``), and ``gain = 0`` the geodesic
 law ``dV/dt = 0`` on the cruise. Inside a blend the desired twist is the
 blend's (not on one screw). ``segment_law="tracking"`` adds pose feedback along the
-whole sequence (the :class:`~chasles.control.ScrewTrackingController` law).
+whole sequence (the :class:`~chasles.control.ScrewTrackingController` law). The compiled step of
+every law evaluates the program itself (:mod:`chasles._compiled.program_kernels`).
 
 The commanded twist rate is continuous wherever the path's is (smooth ramps,
 blends), so the torque has no jump at the joins; with ``ramp="constant"`` it
@@ -28,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._compiled import api as fast
+from .._compiled import program_layout as pl
 from .._docstrings import fill
 from ..errors import ArgumentError, ArgumentTypeError
 from . import gains
@@ -107,9 +109,9 @@ class SequenceController(TwistLaw):
                 "task='position+axis' option"
             )
         if law != "tracking":
-            bad = [s for s in path.segments if not s.is_screw]
-            if bad:
-                s = bad[0]
+            bad = np.flatnonzero(path.table[:, pl.MOTION] != pl.SCREW_MOTION)
+            if len(bad):
+                s = path.segments[int(bad[0])]
                 raise ArgumentError(
                     f"the {law} law follows screw motions only; segment {s.index} ({s.kind}"
                     f"{', ' + s.label if s.label else ''}) is not one (a circular translation keeps the "
@@ -151,11 +153,38 @@ class SequenceController(TwistLaw):
         path = self.path
         k, _, ds, dds = path.segment_progress(t)
         self._note(k)
-        seg = path.segments[k]
-        if seg.is_screw and path.blend_at(t) is None and 0.0 < t < path.duration:
-            return ds * seg.screw, dds * seg.screw
+        row = path.table[k]
+        if row[pl.MOTION] == pl.SCREW_MOTION and 0.0 < t < path.duration and path._blend_near(k, float(t)) is None:
+            screw = row[pl.SCREW : pl.SCREW + 6]
+            return ds * screw, dds * screw
         _, V, dV = path.state(t)
         return V, dV
+
+    def compiled_law_tail(self) -> np.ndarray:
+        """The program, evaluated inside the compiled step (the full task); else nothing."""
+        if self._full:
+            return self.path._compiled_form()
+        return super().compiled_law_tail()
+
+    def compiled_law(self, law):
+        if not self._full:
+            return super().compiled_law(law)
+        from .._compiled import law_kernels as lk
+
+        # On a screw segment outside the blends (sigma' s_k, sigma'' s_k) is the path's own twist and rate,
+        # so every law here is screw tracking of the program, evaluated inside the step: the tracking law
+        # with its gains, the stabilised law with kp = 0 and kv = gain, the geodesic law with both 0.
+        tracking = self.law == "tracking"
+        law[lk.KP], law[lk.KV] = (self.kp, self.kv) if tracking else (0.0, self.gain)
+        law[lk.KIND] = lk.PROGRAM
+        return self._note_segment
+
+    def _note_segment(self, t, q, qd) -> None:
+        """Count the segment of a compiled step (:attr:`segment`, :attr:`switches`)."""
+        starts, k = self.path._t0, self.segment  # the segments' start times, then the duration
+        if not (starts[k] <= t < starts[k + 1]):  # a loop mostly stays on its segment: look up only when not
+            k = self.path.segment_index(t)
+        self._note(k)
 
     def affine_twist_rate(self, t):
         if self.law == "tracking":
