@@ -213,7 +213,7 @@ def test_a_kernel_module_forgets_its_cache_when_a_module_it_calls_into_changes(t
 
 
 def _first_call(cache_dir, quiet=False):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONPATH=SRC)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONPATH=SRC, NUMBA_NUM_THREADS="2")
     env.pop("CHASLES_QUIET", None)
     if quiet:
         env["CHASLES_QUIET"] = "1"
@@ -224,7 +224,8 @@ def _first_call(cache_dir, quiet=False):
         from chasles._compiled import api as fast
         r = models.puma560()
         fast.inverse_dynamics(r, [0.0] * 6, [0.0] * 6, [0.0] * 6)
-        fast.fk(r, np.zeros((600, 6)))
+        fast.fk(r, np.zeros((600, 6)))  # serial: no parfor to compile
+        fast.fk(r, np.zeros((4096, 6)))  # two chunks of 2048 states: the multi-core kernel
         """
     )
     return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
@@ -232,7 +233,7 @@ def _first_call(cache_dir, quiet=False):
 
 @pytest.mark.slow
 def test_cold_cache_is_announced_once(tmp_path):
-    """A fresh NUMBA_CACHE_DIR: one line before the import compile, one before the batch kernel; none when warm."""
+    """A fresh NUMBA_CACHE_DIR: one line before the first compile, one before the multi-core kernel; none when warm."""
     cold = _first_call(tmp_path / "cache")
     assert cold.returncode == 0, cold.stderr
     lines = [ln for ln in cold.stderr.splitlines() if ln.startswith("chasles:")]

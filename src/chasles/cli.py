@@ -36,6 +36,7 @@ import logging
 import math
 import os
 import sys
+import time
 import warnings
 from contextlib import contextmanager
 from importlib import resources
@@ -54,6 +55,7 @@ EXAMPLES = {
     "compare": "chasles compare examples/helix.toml --out out/compare",
     "animate": "chasles animate examples/helix.toml --out out/anim",
     "models": "chasles models",
+    "warmup": "chasles warmup",
     "inspect": "chasles inspect puma560",
     "sweep": "chasles sweep examples/sweep_small.toml --out out/sweep",
     "identify": "chasles identify examples/identify_fr3.toml --out out/payload",
@@ -230,12 +232,26 @@ def _bar(total: float, enabled: bool, initial: int = 0, **options):
 _SECONDS_BAR = "{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}{postfix}]"
 
 
+def _compile_ahead(scenario) -> None:
+    """Start compiling the adaptive law's step in a background process if a run needs it and the cache is cold.
+
+    It is the longest compile and no other kernel module calls into it: on two cores the twist laws' step and
+    the first runs go on meanwhile (:mod:`chasles._compiled.warmup`).
+    """
+    from ._compiled import warmup
+    from .scenario.laws import LAWS
+
+    if any(LAWS[c.law].controller == "adaptive:AdaptiveScrewTrackingController" for c in scenario.controllers):
+        warmup.start_background("adaptive")
+
+
 def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -> int:
     from .scenario.run import run_scenario, scenario_seconds
 
     out = _check_out(Path(args.out))
     if pictures:
         _need_pictures()
+    _compile_ahead(scenario)
     if scenario.robot.start_note and not args.quiet:
         print(f"chasles: {scenario.robot.start_note}", file=sys.stderr)
     with _bar(scenario_seconds(scenario), not args.quiet, bar_format=_SECONDS_BAR) as bar:
@@ -369,6 +385,20 @@ def _size(text):
     if w <= 0 or h <= 0:
         raise ChaslesError(f"--size {text!r}: expected positive pixel counts")
     return (w, h)
+
+
+def cmd_warmup(args) -> int:
+    from ._compiled import warmup
+
+    def report(unit, seconds):
+        if not args.quiet:
+            print(f"chasles: {unit}: {seconds:.1f} s", file=sys.stderr)
+
+    start = time.perf_counter()
+    warmup.warm_all(args.unit or None, jobs=args.jobs, report=report)
+    if not args.quiet:
+        print(f"chasles: numba's cache is warm ({time.perf_counter() - start:.1f} s)", file=sys.stderr)
+    return 0
 
 
 def cmd_models(args) -> int:
@@ -919,6 +949,9 @@ def build_parser() -> argparse.ArgumentParser:
     add = _adder(sub, common)
     _add_scenario_commands(add, prechecked)
     add("models", "list the built-in robots and their sources", cmd_models)
+    p = add("warmup", "compile the numerical kernels into numba's cache now (for an image or a CI cache)", cmd_warmup)
+    p.add_argument("unit", nargs="*", help="kernels, law, adaptive, multicore (default: all)")
+    p.add_argument("--jobs", type=int, default=None, help="processes at once (default: all cores)")
     p = add("inspect", "print a robot's joint screws, home pose, masses and limits", cmd_inspect)
     p.add_argument("robot", help="a built-in model name, a .urdf file or a scenario (.toml)")
     p.add_argument("--tip-link", default=None, help="tip link of a URDF robot")

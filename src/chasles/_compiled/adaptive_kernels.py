@@ -42,6 +42,7 @@ from . import law_layout as _law_layout
 from . import layout as _layout_module
 from . import regressor_kernels as _regressor_kernels
 from . import se3_kernels as _se3_kernels
+from . import warmup as _warmup
 from .adaptive_layout import (
     A_ADAPT,
     A_ALL,
@@ -558,7 +559,7 @@ def _lin(offset, n, m, nb):
     return offset[0] + offset[1] * n + offset[2] * m + offset[3] * nb
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)  # one call site: no level of its own to compile
 def adaptive_law(law, t, q, qd, tau, diag, w):
     """One control step (see the module's docstring); ``w`` is scratch of :func:`scratch_rows`. Returns 0,
     :data:`SINGULAR` or :data:`NOT_MONOTONIC`."""
@@ -1054,6 +1055,8 @@ def scratch_rows(n):
 _A1 = float64[::1]
 
 # adaptive_law_one compiles (or loads from the disk cache) as this module is imported: say so when the cache is cold.
+# A command may have started its compile in a background process (chasles._compiled.warmup): wait for it instead.
+_warmup.wait(__name__)
 _jit_cache.announce_if_cold(_lin.py_func, "the control step of the adaptive law", LAW_SECONDS, whole_module=True)
 
 

@@ -78,8 +78,10 @@ def _k():
 
 def _k_law():
     """chasles._law_kernels (the compiled control step of a twist law), imported on first use."""
+    from . import jit_cache as _jit_cache
     from . import law_kernels as _law_kernels
 
+    _jit_cache.compiled(_law_kernels, "law_step_one")  # before a caller keeps a reference to it
     return _law_kernels
 
 

@@ -149,3 +149,92 @@ def drop_if_dependencies_changed(anchor, dependencies) -> None:
             f.write(stamp + "\n")
     except Exception:  # a courtesy like the announcement: never break an import
         return
+
+
+#: Processes that announced a compile under a given ``group`` (one line per group and process).
+_announced_groups: set[str] = set()
+
+
+def lazy_kernel(signature, options: dict, namespace: dict, what: str, seconds: float, group: str | None = None):
+    """Decorator: compile a kernel with its explicit ``signature`` on its first call, not at import.
+
+    An explicit signature compiles (or loads from the disk cache) as the
+    module is imported, whether the run calls the kernel or not; a run uses
+    few of them. The stand-in returned compiles ``njit(signature,
+    **options)`` on the first call (announced by :func:`announce_if_cold`,
+    once per ``group`` and process when a group is given) and puts the
+    dispatcher in ``namespace`` (the module's ``globals()``) under the
+    function's name, so later calls through the module go straight to it.
+    Other argument types raise ``TypeError`` as with an eager signature.
+    :func:`compiled` returns the dispatcher itself, compiling it if needed.
+
+    Parameters
+    ----------
+    signature : numba signature
+        The one signature compiled.
+    options : dict
+        ``numba.njit``'s options (``cache``, ``parallel``, ...).
+    namespace : dict
+        The defining module's ``globals()``.
+    what : str
+        What the announcement names ("the numerical kernels").
+    seconds : float
+        Its cold compile time on the 2-core development machine, s.
+    group : str, optional
+        Kernels announced together: only the first cold compile of the group says so.
+
+    Returns
+    -------
+    callable
+        The decorator.
+    """
+
+    def wrap(py_func):
+        name = py_func.__name__
+
+        def build():
+            current = namespace[name]
+            if current is not stand_in:
+                return current
+            if group is None or group not in _announced_groups:
+                if not quiet() and is_cold(py_func):
+                    announce(what, seconds)
+                    if group is not None:
+                        _announced_groups.add(group)
+            from numba import njit
+
+            dispatcher = namespace[name] = njit(signature, **options)(py_func)
+            return dispatcher
+
+        def stand_in(*args):
+            return build()(*args)
+
+        stand_in.__name__ = name
+        stand_in.__qualname__ = py_func.__qualname__
+        stand_in.__doc__ = py_func.__doc__
+        stand_in.__module__ = py_func.__module__
+        stand_in.py_func = py_func
+        stand_in.chasles_build = build
+        return stand_in
+
+    return wrap
+
+
+def compiled(module, name: str):
+    """The numba dispatcher of ``module.name``, compiling a :func:`lazy_kernel` stand-in first.
+
+    Parameters
+    ----------
+    module : module
+        A kernel module.
+    name : str
+        The kernel's name in it.
+
+    Returns
+    -------
+    numba dispatcher
+        ``module.name`` once compiled (or loaded from the cache).
+    """
+    kernel = getattr(module, name)
+    build = getattr(kernel, "chasles_build", None)
+    return kernel if build is None else build()

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import os
+from types import FunctionType
 
 import numpy as np
 from numba import boolean, float64, get_num_threads, int64, njit, prange, set_num_threads, types
@@ -1082,31 +1083,58 @@ def _chunks(size, per_chunk, threads):
     return min(threads, size // per_chunk)
 
 
-def _batch_driver(sig_name):
+#: The names of the stacks' drivers (``*_batch``) and of the single-state ones (``*_one``).
+BATCH_DRIVERS: list[str] = []
+SINGLE_DRIVERS: list[str] = []
+
+
+def _batch_driver(sig_name, per_chunk, stack=2, per_state=None):
     """Bind a parallel driver's name to a Python stand-in that compiles it on first use.
 
     A parfor compiles several times slower than a serial loop and a program
     uses few of the drivers, so each compiles (with its explicit signature,
     or loads from the disk cache) on its first call, announced when the
     cache is cold; every call then passes ``numba.get_num_threads()``.
+
+    A stack the driver would run serially anyway (one thread, or fewer than
+    ``2 * per_chunk`` states: see :func:`_chunks`) goes to a serial build of
+    the same function, which compiles in a fraction of the parfor's time:
+    a single simulation's 4000 recorded samples never pay for the parfor.
+    ``stack`` is the position of the argument whose first axis is the
+    stack; ``per_state(args)``, if given, the work units a state counts for.
     """
 
     def lazy(py_func):
-        compiled = None
+        compiled = {}
+        # its own name, so that numba caches the serial build apart from the parallel one
+        serial_func = FunctionType(py_func.__code__, py_func.__globals__, py_func.__name__ + "_serial")
+        serial_func.__qualname__ = py_func.__qualname__ + "_serial"
+        serial_func.__module__ = py_func.__module__
+
+        def build(parallel):
+            if not parallel:
+                return njit(_SIG[sig_name], **_OPTS)(serial_func)
+            what = f"the multi-core {py_func.__name__.strip('_').removesuffix('_batch')} kernel for stacks of states"
+            with _jit_cache.announcement(py_func, what, _jit_cache.BATCH_SECONDS):
+                return njit(_SIG[sig_name], **_PAR)(py_func)
+
+        def kernel(parallel):
+            found = compiled.get(parallel)
+            if found is None:
+                found = compiled[parallel] = build(parallel)
+            return found
 
         def driver(*args):
-            nonlocal compiled
-            if compiled is None:
-                what = (
-                    f"the multi-core {py_func.__name__.strip('_').removesuffix('_batch')} kernel for stacks of states"
-                )
-                with _jit_cache.announcement(py_func, what, _jit_cache.BATCH_SECONDS):
-                    compiled = njit(_SIG[sig_name], **_PAR)(py_func)
-            return compiled(*args, get_num_threads())
+            threads = get_num_threads()
+            units = args[stack].shape[0] * (1 if per_state is None else per_state(args))
+            return kernel(threads >= 2 and units >= 2 * per_chunk)(*args, threads)
 
         driver.__name__ = driver.__qualname__ = py_func.__name__
         driver.__doc__ = py_func.__doc__
         driver.py_func = py_func
+        driver.chasles_build = kernel
+        driver.chasles_builds = compiled  # parallel (bool) -> the dispatcher built
+        BATCH_DRIVERS.append(py_func.__name__)
         return driver
 
     return lazy
@@ -1129,9 +1157,23 @@ os.register_at_fork(after_in_child=_serial_after_fork)
 # Each driver returns 0, or the 1-based position of the first non-finite
 # input; the single-state drivers return -1 on a wrong shape or parameter
 # (chasles.fast then checks the input in Python and says what is wrong).
-# The drivers below have explicit signatures: they compile (or load from the
-# disk cache) as this module is imported. Say so first when the cache is cold.
-_jit_cache.announce_if_cold(_cross.py_func, "the numerical kernels", _jit_cache.IMPORT_SECONDS, whole_module=True)
+# The drivers below have explicit signatures; each compiles (or loads from the
+# disk cache) on its first call, not as this module is imported: a run uses
+# few of them (a simulation of the twist laws none at all but fk and
+# jacobian for its recorded samples), and each compile costs seconds.
+
+
+def _single_driver(sig_name):
+    """A single-state driver: compiled with ``_SIG[sig_name]`` on its first call (:func:`chasles._compiled.jit_cache.lazy_kernel`)."""
+    lazy = _jit_cache.lazy_kernel(
+        _SIG[sig_name], _OPTS, globals(), "the numerical kernels", _jit_cache.IMPORT_SECONDS, group="kernels"
+    )
+
+    def register(py_func):
+        SINGLE_DRIVERS.append(py_func.__name__)
+        return lazy(py_func)
+
+    return register
 
 
 @njit(inline="always", **_OPTS)
@@ -1154,7 +1196,7 @@ def _compose_home(pose, home, out):
     out[3, 3] = 1.0
 
 
-@njit(_SIG["fk_one"], **_OPTS)
+@_single_driver("fk_one")
 def fk_one(links, home, q, out):
     if q.shape[0] != links.shape[0]:
         return -1
@@ -1178,7 +1220,7 @@ def _fk_rows(links, home, q, out, lo, hi):
         _compose_home(pose, home, out[b])
 
 
-@_batch_driver("fk_batch")
+@_batch_driver("fk_batch", _MIN_KINEMATICS)
 def fk_batch(links, home, q, out, threads):
     if not _all_finite(q):
         return 2
@@ -1202,7 +1244,7 @@ def _copy_jacobian(work, out):
             out[k, i] = work[i, k]
 
 
-@njit(_SIG["jacobian_one"], **_OPTS)
+@_single_driver("jacobian_one")
 def jacobian_one(links, q, out):
     if q.shape[0] != links.shape[0]:
         return -1
@@ -1226,7 +1268,7 @@ def _jacobian_rows(links, q, out, lo, hi):
         _copy_jacobian(work, out[b])
 
 
-@_batch_driver("jacobian_batch")
+@_batch_driver("jacobian_batch", _MIN_KINEMATICS, stack=1)
 def jacobian_batch(links, q, out, threads):
     if not _all_finite(q):
         return 2
@@ -1242,7 +1284,7 @@ def jacobian_batch(links, q, out, threads):
     return 0
 
 
-@njit(_SIG["jdot_qd_one"], **_OPTS)
+@_single_driver("jdot_qd_one")
 def jdot_qd_one(links, q, qd, out):
     n = links.shape[0]
     if q.shape[0] != n or qd.shape[0] != n:
@@ -1269,7 +1311,7 @@ def _jdot_qd_rows(links, q, qd, out, lo, hi):
         _jdot_qd(work, qd[b], out[b])
 
 
-@_batch_driver("jdot_qd_batch")
+@_batch_driver("jdot_qd_batch", _MIN_KINEMATICS, stack=1)
 def jdot_qd_batch(links, q, qd, out, threads):
     if not _all_finite(q):
         return 2
@@ -1305,7 +1347,7 @@ def _check4(a, b, c, d):
     return 0
 
 
-@njit(_SIG["dynamics_one"], **_OPTS)
+@_single_driver("dynamics_one")
 def inverse_dynamics_one(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out):
     if not _shapes_ok(links.shape[0], q, qd, qdd, gravity) or wrench.shape[0] != 6:
         return -1
@@ -1332,7 +1374,7 @@ def _inverse_dynamics_rows(links, q, qd, qdd, gravity, wrench, has_wrench, frict
         _rnea(links, work, qd[b], qdd[b], gravity, wrench[b if has_wrench else 0], has_wrench, friction, out[b])
 
 
-@_batch_driver("dynamics_batch")
+@_batch_driver("dynamics_batch", _MIN_DYNAMICS, stack=1)
 def inverse_dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, friction, out, threads):
     """``wrench`` has shape (B, 6) (broadcast by the caller) or is ignored."""
     bad = _check4(q, qd, qdd, gravity)
@@ -1355,7 +1397,7 @@ def inverse_dynamics_batch(links, q, qd, qdd, gravity, wrench, has_wrench, frict
     return 0
 
 
-@njit(_SIG["mass_matrix_one"], **_OPTS)
+@_single_driver("mass_matrix_one")
 def mass_matrix_one(links, q, out):
     if q.shape[0] != links.shape[0]:
         return -1
@@ -1379,7 +1421,7 @@ def _mass_matrix_rows(links, q, out, lo, hi):
         _mass_matrix(links, work, out[b])
 
 
-@_batch_driver("mass_matrix_batch")
+@_batch_driver("mass_matrix_batch", _MIN_DYNAMICS, stack=1)
 def mass_matrix_batch(links, q, out, threads):
     if not _all_finite(q):
         return 2
@@ -1395,7 +1437,7 @@ def mass_matrix_batch(links, q, out, threads):
     return 0
 
 
-@njit(_SIG["dynamics_one"], **_OPTS)
+@_single_driver("dynamics_one")
 def forward_dynamics_one(links, q, qd, tau, gravity, wrench, has_wrench, friction, out):
     if not _shapes_ok(links.shape[0], q, qd, tau, gravity) or wrench.shape[0] != 6:
         return -1
@@ -1434,7 +1476,7 @@ def _forward_dynamics_rows(links, q, qd, tau, gravity, wrench, has_wrench, frict
         )
 
 
-@_batch_driver("dynamics_batch")
+@_batch_driver("dynamics_batch", _MIN_DYNAMICS, stack=1)
 def forward_dynamics_batch(links, q, qd, tau, gravity, wrench, has_wrench, friction, out, threads):
     bad = _check4(q, qd, tau, gravity)
     if bad:
@@ -1471,7 +1513,7 @@ def _twist_control_overflowed(tau, sigma, damping):
     return damping > 0.0 or sigma >= _SINGULAR_TOL
 
 
-@njit(_SIG["twist_control_one"], **_OPTS)
+@_single_driver("twist_control_one")
 def twist_control_one(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma):
     if (
         links.shape[0] != 6
@@ -1505,7 +1547,7 @@ def _twist_control_rows(links, q, qd, twist_rate, twist_gain, gravity, friction,
         )
 
 
-@_batch_driver("twist_control_batch")
+@_batch_driver("twist_control_batch", _MIN_DYNAMICS, stack=1)
 def twist_control_batch(links, q, qd, twist_rate, twist_gain, gravity, friction, damping, tau, sigma, threads):
     bad = _check4(q, qd, twist_rate, gravity)
     if bad:
@@ -1526,7 +1568,7 @@ def twist_control_batch(links, q, qd, twist_rate, twist_gain, gravity, friction,
     return 0
 
 
-@njit(_SIG["rk4_one"], **_OPTS)
+@_single_driver("rk4_one")
 def rk4_one(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out):
     if not _shapes_ok(links.shape[0], q, qd, tau, gravity) or not (dt > 0.0 and math.isfinite(dt)) or substeps < 1:
         return -1
@@ -1549,7 +1591,7 @@ def _rk4_rows(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out,
         _rk4(links, q[b], qd[b], tau[b], dt, substeps, gravity, friction, work, square, vecs, pose, q_out[b], qd_out[b])
 
 
-@_batch_driver("rk4_batch")
+@_batch_driver("rk4_batch", _MIN_DYNAMICS, stack=1, per_state=lambda a: 4 * a[6])
 def rk4_batch(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out, threads):
     bad = _check4(q, qd, tau, gravity)
     if bad:
@@ -1571,7 +1613,7 @@ def rk4_batch(links, q, qd, tau, gravity, dt, substeps, friction, q_out, qd_out,
     return 0
 
 
-@njit(_SIG["twist_control_task_one"], **_OPTS)
+@_single_driver("twist_control_task_one")
 def twist_control_task_one(
     links, home, q, qd, twist_rate, twist_gain, gravity, friction, damping, rows, tool_frame, weighted, qdd0, tau,
     sigma,

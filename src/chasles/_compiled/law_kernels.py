@@ -237,7 +237,7 @@ def _advance_integral(law, t):
     return True
 
 
-@njit(**_OPTS)
+@njit(inline="always", **_OPTS)  # one call site: no level of its own to compile
 def law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch, tau, diag):
     """One control step of the law packed in ``law``: ``tau`` (n,); returns 0 or :data:`SINGULAR`.
 
@@ -440,8 +440,8 @@ def new_law_scratch(n):
 _A1 = float64[::1]
 _A2 = float64[:, ::1]
 
-# law_step_one compiles (or loads from the disk cache) as this module is imported: say so when the cache is cold.
-_jit_cache.announce_if_cold(_anchor, "the control step of the twist laws", LAW_SECONDS, whole_module=True)
+# law_step_one compiles (or loads from the disk cache) on its first call or chasles._compiled.api._k_law(), not
+# as this module is imported (chasles._compiled.adaptive_kernels imports it for its cores), said when the cache is cold.
 
 
 # The bounds of a law's inputs (chasles.caps), frozen into the compiled steps: a finite q or qd of 1e200
@@ -475,7 +475,13 @@ def _check_call(n, t, q, qd, tau, diag):
     return 0
 
 
-@njit(int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1), **_OPTS)
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1),
+    _OPTS,
+    globals(),
+    "the control step of the twist laws",
+    LAW_SECONDS,
+)
 def law_step_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - compiled
     """:func:`law_step` on one state with fresh scratch; 0, :data:`SINGULAR`, :data:`OVERFLOW` (a
     non-finite torque), the 1-based position of a ``q`` (1) or ``qd`` (2) out of bounds (:func:`_check_call`),

@@ -1,0 +1,194 @@
+"""Compile chasles' kernels ahead of use: in a background process during a run, or all at once.
+
+numba compiles a kernel in the process that first calls it, on one core.
+Kernel modules that do not call each other's entry points can compile in
+separate processes at the same time, each filling numba's disk cache; a
+process that then imports the module loads the machine code instead of
+compiling it. Two uses:
+
+- :func:`start_background`: a command that will need, say, the adaptive law's
+  step starts its compile in a child process at the beginning, goes on with
+  its other work (the twist laws' step, the first simulations), and
+  :func:`wait` blocks only if the child is not finished when the module is
+  imported (it never compiles the same module twice at once);
+- :func:`warm_all` (``chasles warmup``): every unit, one process per core, for
+  a container image or a CI cache.
+
+A unit is a name of :data:`UNITS`; ``python -m chasles._compiled.warmup
+UNIT`` compiles it in the current process (what a child runs).
+"""
+
+from __future__ import annotations
+
+import atexit
+import importlib
+import importlib.util
+import os
+import subprocess
+import sys
+import time
+
+from . import jit_cache as _jit_cache
+
+
+def _kernels() -> None:
+    from . import kernels
+
+    for name in kernels.SINGLE_DRIVERS:
+        _jit_cache.compiled(kernels, name)
+
+
+def _law() -> None:
+    from . import law_kernels
+
+    _jit_cache.compiled(law_kernels, "law_step_one")
+
+
+def _adaptive() -> None:
+    # its step compiles as it is imported (by name: it imports this module to wait for a background compile)
+    importlib.import_module("chasles._compiled.adaptive_kernels")
+
+
+def _multicore() -> None:
+    from . import kernels
+
+    for name in kernels.BATCH_DRIVERS:
+        getattr(kernels, name).chasles_build(parallel=True)
+
+
+#: name -> (the module whose compile it is, the function that compiles it in this process).
+UNITS = {
+    "kernels": ("chasles._compiled.kernels", _kernels),
+    "law": ("chasles._compiled.law_kernels", _law),
+    "adaptive": ("chasles._compiled.adaptive_kernels", _adaptive),
+    "multicore": ("chasles._compiled.kernels", _multicore),
+}
+
+_children: dict[str, subprocess.Popen] = {}  # module -> the process compiling it
+
+
+def _command(unit: str) -> list[str]:
+    return [sys.executable, "-m", "chasles._compiled.warmup", unit]
+
+
+def _child_env() -> dict:
+    env = dict(os.environ, CHASLES_QUIET="1")
+    src = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (src, env.get("PYTHONPATH", "")) if p)
+    return env
+
+
+def start_background(unit: str) -> bool:
+    """Start compiling ``unit`` in a child process, if its cache is cold and numba compiles at all.
+
+    Parameters
+    ----------
+    unit : str
+        A key of :data:`UNITS`.
+
+    Returns
+    -------
+    bool
+        Whether a child was started.
+    """
+    module, _ = UNITS[unit]
+    if module in _children or module in sys.modules or (os.cpu_count() or 1) < 2:
+        return False
+    if not _is_cold(unit):
+        return False
+    _children[module] = subprocess.Popen(
+        _command(unit), env=_child_env(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    return True
+
+
+def _is_cold(unit: str) -> bool:
+    """Will compiling ``unit`` miss numba's cache? Read from the index files of its module, without importing
+    it (importing :mod:`chasles._compiled.adaptive_kernels` compiles its step)."""
+    module, _ = UNITS[unit]
+    spec = importlib.util.find_spec(module)
+    if spec is None or not spec.origin:
+        return False
+
+    def probe():
+        """Stands for a function of ``module``: where its cache is."""
+
+    probe.__code__ = probe.__code__.replace(co_filename=spec.origin)
+    probe.__module__ = module
+    return _jit_cache.is_cold(probe, whole_module=True)
+
+
+def wait(module: str) -> None:
+    """Block until the background compile of ``module`` (a module name) ends, if one is running.
+
+    Parameters
+    ----------
+    module : str
+        The kernel module's name, e.g. ``"chasles._compiled.adaptive_kernels"``.
+    """
+    child = _children.pop(module, None)
+    if child is None:
+        return
+    if child.poll() is None and not _jit_cache.quiet():
+        sys.stderr.write(f"chasles: waiting for the background compile of {module.rsplit('.', 1)[-1]}\n")
+        sys.stderr.flush()
+    child.wait()
+
+
+@atexit.register
+def _stop_children() -> None:
+    for child in _children.values():
+        if child.poll() is None:
+            child.terminate()
+            child.wait()
+    _children.clear()
+
+
+def warm_all(units=None, jobs: int | None = None, report=None) -> dict[str, float]:
+    """Compile ``units`` (default: all of :data:`UNITS`) into numba's cache, ``jobs`` processes at a time.
+
+    Parameters
+    ----------
+    units : sequence of str, optional
+        Keys of :data:`UNITS`.
+    jobs : int, optional
+        Processes at once (default: the number of cores).
+    report : callable, optional
+        Called as ``report(unit, seconds)`` when a unit is done.
+
+    Returns
+    -------
+    dict
+        Unit -> the wall seconds its process took.
+    """
+    from ..errors import ArgumentError
+
+    units = list(UNITS) if units is None else list(units)
+    unknown = [u for u in units if u not in UNITS]
+    if unknown:
+        raise ArgumentError(f"unknown warmup unit {unknown[0]!r}: expected one of {', '.join(UNITS)}")
+    jobs = jobs or os.cpu_count() or 1
+    if jobs < 1:
+        raise ArgumentError(f"jobs = {jobs}: expected at least 1")
+    pending = list(units)
+    running: dict[str, tuple[subprocess.Popen, float]] = {}
+    seconds: dict[str, float] = {}
+    while pending or running:
+        while pending and len(running) < jobs:
+            unit = pending.pop(0)
+            running[unit] = (subprocess.Popen(_command(unit), env=_child_env()), time.perf_counter())
+        time.sleep(0.05)
+        for unit, (child, start) in list(running.items()):
+            if child.poll() is not None:
+                del running[unit]
+                if child.returncode != 0:
+                    raise RuntimeError(f"compiling {unit} failed (exit {child.returncode})")
+                seconds[unit] = time.perf_counter() - start
+                if report is not None:
+                    report(unit, seconds[unit])
+    return seconds
+
+
+if __name__ == "__main__":
+    for name in sys.argv[1:]:
+        UNITS[name][1]()

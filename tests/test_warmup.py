@@ -1,0 +1,66 @@
+"""Compiling ahead of use (:mod:`chasles._compiled.warmup`, ``chasles warmup``) and the lazy drivers."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chasles.errors import ArgumentError
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+
+
+def test_warm_all_refuses_an_unknown_unit_and_no_jobs():
+    from chasles._compiled import warmup
+
+    with pytest.raises(ArgumentError, match="unknown warmup unit 'everything'"):
+        warmup.warm_all(["everything"])
+    with pytest.raises(ArgumentError, match="jobs = -1: expected at least 1"):
+        warmup.warm_all(["law"], jobs=-1)
+
+
+def test_a_small_stack_runs_the_serial_build_and_equals_the_single_state_driver():
+    """Below two chunks the stand-in calls the serial build (no parfor compiled); same numbers as one by one."""
+    from chasles import models
+    from chasles._compiled import api as fast
+    from chasles._compiled import kernels
+
+    robot = models.puma560()
+    q = np.random.default_rng(0).uniform(-2.0, 2.0, (50, 6))
+    stacked = fast.fk(robot, q)
+    assert False in kernels.fk_batch.chasles_builds  # the serial build (key: parallel=False)
+    one_by_one = np.array([fast.fk(robot, qi) for qi in q])
+    assert np.array_equal(stacked, one_by_one)
+    # the oracle: the numpy reference of the same forward kinematics
+    assert np.allclose(stacked, robot.fk(q, method="numpy"), atol=1e-12)
+
+
+def _run(code: str, cache: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=SRC)
+    env.pop("CHASLES_QUIET", None)
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True)
+
+
+@pytest.mark.slow
+def test_warmup_fills_the_cache_a_later_process_loads(tmp_path):
+    """``chasles warmup law`` in a fresh cache: a later twist-law step compiles nothing and says nothing."""
+    cache = tmp_path / "cache"
+    warm = _run("from chasles.cli import main; raise SystemExit(main(['warmup', 'law']))", cache)
+    assert warm.returncode == 0, warm.stderr
+    assert "chasles: law:" in warm.stderr and "cache is warm" in warm.stderr
+    later = _run(
+        """
+        from chasles._compiled import jit_cache, law_kernels
+        assert not jit_cache.is_cold(law_kernels.law_step_one.py_func)
+        jit_cache.compiled(law_kernels, "law_step_one")
+        """,
+        cache,
+    )
+    assert later.returncode == 0, later.stderr
+    assert "chasles: compiling" not in later.stderr, later.stderr
