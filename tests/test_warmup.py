@@ -64,3 +64,29 @@ def test_warmup_fills_the_cache_a_later_process_loads(tmp_path):
     )
     assert later.returncode == 0, later.stderr
     assert "chasles: compiling" not in later.stderr, later.stderr
+
+
+def test_the_demo_starts_the_adaptive_compile_ahead_and_a_scenario_without_it_does_not(monkeypatch):
+    from importlib import resources
+
+    from chasles import cli
+    from chasles._compiled import warmup
+    from chasles.scenario.load import parse_scenario
+
+    started = []
+    monkeypatch.setattr(warmup, "start_background", started.append)
+    demo = parse_scenario(resources.files("chasles").joinpath("scenario/data/demo.toml").read_text(), source="demo")
+    assert "adaptive" in [c.law for c in demo.controllers]
+    cli._compile_ahead(demo)
+    assert started == ["adaptive"]
+    started.clear()
+    cli._compile_ahead(demo.with_controllers([{"law": "tracking", "label": "screw tracking"}]))
+    assert started == []
+
+
+def test_no_background_compile_of_a_module_already_imported_and_wait_without_one_returns():
+    import chasles._compiled.kernels  # noqa: F401 - imported: nothing to compile ahead
+    from chasles._compiled import warmup
+
+    assert not warmup.start_background("kernels")
+    warmup.wait("chasles._compiled.adaptive_kernels")  # no child: returns at once
