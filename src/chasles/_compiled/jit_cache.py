@@ -30,8 +30,10 @@ import contextlib
 import os
 import sys
 
-# Cold compile times on the 2-core development machine (benchmarks/RESULTS.md).
-IMPORT_SECONDS = 16
+# Cold compile times on the 2-core development machine (benchmarks/RESULTS.md): the single-state drivers a
+# simulation calls besides the twist laws' step (fk, Jacobian, RK4, dynamics: 10.5 CPU s at load 10, about 0.7 of
+# that on a quiet machine), and a multi-core driver.
+IMPORT_SECONDS = 8
 BATCH_SECONDS = 3
 
 

@@ -156,8 +156,9 @@ LS_TASK = SCRATCH.field("LS_TASK", _kernels.TASK_ROWS[0], n=_kernels.TASK_ROWS[1
 SCRATCH_ROWS = SCRATCH.close()
 SCRATCH.check(globals())
 
-# Cold compile of law_step_one on the 2-core development machine, s (benchmarks/RESULTS.md).
-LAW_SECONDS = 8
+# Cold compile of law_step_one with the cores it calls, on the 2-core development machine, s (benchmarks/RESULTS.md:
+# 16 CPU s at load 10, about 0.7 of that quiet).
+LAW_SECONDS = 11
 
 
 _progress = njit(**_OPTS)(_timing.progress)
