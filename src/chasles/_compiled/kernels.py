@@ -1159,8 +1159,8 @@ os.register_at_fork(after_in_child=_serial_after_fork)
 # (chasles.fast then checks the input in Python and says what is wrong).
 # The drivers below have explicit signatures; each compiles (or loads from the
 # disk cache) on its first call, not as this module is imported: a run uses
-# few of them (a simulation of the twist laws none at all but fk and
-# jacobian for its recorded samples), and each compile costs seconds.
+# some of them (``chasles demo`` six of the nine), and each compile costs
+# seconds.
 
 
 def _single_driver(sig_name):
