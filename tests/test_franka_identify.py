@@ -23,7 +23,7 @@ from chasles._compiled import api as fast
 from chasles.errors import PrecheckError
 from chasles.hardware.franka.identification import excite, measured_run
 from chasles.hardware.franka.limits import CYCLE, SafetyLimits
-from chasles.hardware.franka.rehearsal import _PlantArm
+from chasles.hardware.franka.rehearsal import _PlantArm, _PlantState
 from chasles.sim.plants import RigidBodyPlant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,6 +102,66 @@ def test_the_rehearsal_arm_identifies_the_payload_from_its_reported_states():
     assert np.all(estimate.pseudo_inertia_eigenvalues >= -1e-12 * estimate.pseudo_inertia_eigenvalues.max())
 
 
+class _OutOfStepArm(_PlantArm):
+    """franka-sim under load, with a payload: its state stream not in step with its physics.
+
+    Each state comes a period of 1 ms after the previous one, but the physics (the model with the payload,
+    gravity cancelled as franka-sim's ``gravcomp`` does) has advanced ``steps[k]`` cycles under the last
+    command written (0: the same state again); the state is float32, as on the wire, and its ``tau_J`` is
+    the torque the physics applied (franka-sim's). ``times`` is the physics' own time at each state.
+    """
+
+    def __init__(self, model, payload, q0, steps):
+        super().__init__(model, q0, pace=False)
+        loaded = models.with_payload(model, *payload).replace(coulomb=np.zeros(7), viscous=np.zeros(7))
+        self.plant = RigidBodyPlant(loaded, gravity=np.zeros(3))
+        self.plant.reset(np.array(q0, dtype=float), np.zeros(model.n))
+        self.steps, self.k, self.times = list(steps), 0, []
+        self._command = np.zeros(model.n)
+
+    def read_once(self):
+        _, period = super().read_once()
+        for _ in range(self.steps[self.k % len(self.steps)] if period > 0 else 0):
+            self.plant.advance(self._command, CYCLE)
+            self._t += CYCLE
+        self.k += 1
+        q, dq = (np.asarray(x, dtype=np.float32).astype(float) for x in self.plant.state())
+        self.times.append(self._t)
+        state = _PlantState(self.robot, q, dq, self._t, self._command)
+        state.tau_J = list(self._command)
+        return state, period
+
+    def write(self, command, finished=False):
+        self._command = np.array(command, dtype=float)
+
+
+@pytest.mark.slow
+def test_a_state_stream_out_of_step_with_the_physics_identifies_the_payload_as_in_lockstep():
+    # franka-sim under load: 0 to 4 physics steps between states stamped 1 ms apart. The samples fitted are on
+    # the physics' time (the loop's), none repeated, interpolated onto its 1 ms grid: the estimate is the
+    # lockstep one. Oracle: the payload drawn and put in the arm's physics.
+    model = _model()
+    m, c = 1.1, np.array([0.015, -0.02, 0.05])
+    Ic = np.array([[4e-3, 4e-4, -3e-4], [4e-4, 3e-3, 2e-4], [-3e-4, 2e-4, 2e-3]])
+    motion = _excitation(model)
+    steps = np.random.default_rng(7).choice([0, 1, 1, 1, 2, 3, 4], size=5000)
+    errors = {}
+    for name, stream in (("lockstep", [1]), ("out of step", steps)):
+        arm = _OutOfStepArm(model, (m, c, Ic), model.configurations["qr"], stream)
+        result, tau_j, _ = excite(model, motion, arm=arm, limits=SafetyLimits(**LOOSE))
+        assert result.status == "ok", result.message
+        gaps = np.diff(result.t) / CYCLE
+        assert np.all(np.abs(gaps - np.round(gaps)) < 1e-6) and np.all(gaps >= 1 - 1e-6)  # whole cycles, no repeat
+        run = measured_run(result, tau_j)
+        estimate = identify.payload(model, run, friction="none", gravity=np.zeros(3))
+        errors[name] = (estimate.mass - m, float(np.linalg.norm(estimate.com - c)), estimate.mass_std)
+        if name == "out of step":
+            assert result.repeated_states > 100 and result.unreported_cycles > 500
+    print(errors)
+    for name, (dm, dc, std) in errors.items():
+        assert abs(dm) <= 0.01 * m and dc <= 2e-3 and abs(dm) <= 3 * std, (name, dm, dc, std)
+
+
 def test_an_excitation_beyond_the_drive_limits_is_refused_before_the_arm_moves():
     model = _model()
     arm = _LoadedArm(model, (0.5, np.zeros(3), np.zeros((3, 3))), model.configurations["qr"])
@@ -168,36 +228,43 @@ def test_identification_on_franka_sim_runs_as_a_drive_and_finds_the_unloaded_arm
     """franka-sim has no payload (its MJCF model is the bare FR3; ``setLoad`` changes only the reported state).
 
     Its ``tau_J`` is the torque commanded and its physics cancel gravity (``gravcomp``): the estimate is made
-    without gravity, from the inertial torques alone, and must find no mass, where the simulator stepped its
-    physics once per state. A loaded machine makes it repeat states (the arm's clock advances, its physics
-    does not: measured 1443 of 6501 states at 0.38 x real time on the 2-core machine); the estimate is then
-    meaningless and the test skips with the figures, as the helix of tests/test_franka.py does.
+    without gravity, from the inertial torques alone, and must find no mass. On a loaded machine its state
+    stream is not in step with its physics (states repeated, or several physics steps apart, each stamped
+    1 ms later): the loop keeps the law's time and the recorded samples on the physics' time
+    (:mod:`chasles.hardware.franka.elapsed`), does not record a repeated state, and the estimate is made
+    from the samples interpolated onto the 1 ms grid of that time.
     """
     model = models.fr3(armature=ARMATURE)
     motion = _excitation(model)
     offset = franka_sim.stat().st_size
-    result, tau_j, weighed = excite(model, motion, HOST, realtime=False, limits=SafetyLimits(**LOOSE))
+    # franka-sim's state stream stalls for up to ~20 ms under load while its physics runs on under the last
+    # command: the tracking error the next state shows asks for a torque step the rate limit spreads over a few
+    # cycles (a lag of 6.1 N m measured; the fit uses the torque applied, tau_J, so a lag does not bias it)
+    limits = SafetyLimits(**{**LOOSE, "rate_lag": 30.0})
+    result, tau_j, weighed = excite(model, motion, HOST, realtime=False, limits=limits)
     with open(franka_sim, encoding="utf-8", errors="replace") as f:
         f.seek(offset)
         log = f.read()
-    # The drive's precheck let it through, its watchdogs watched it: the simulator saw no reflex, no violation,
-    # and every reported state is inside the limits.
-    assert result.status in ("ok", "torque_rate", "tracking"), result.message
+    stats = result.cycle_stats()
+    print({k: stats.get(k) for k in ("realtime_factor", "repeated_states", "unreported_cycles")}, len(result.t))
+    # The drive's precheck let it through, its watchdogs watched it to the end: the simulator saw no reflex, no
+    # violation, and every reported state is inside the limits.
+    assert result.status == "ok", result.message
     assert not [line for line in log.splitlines() if "limit violated" in line or "reflex" in line.lower()]
     assert np.all(result.q >= model.lower) and np.all(result.q <= model.upper)
     assert np.all(np.abs(result.qd) <= 0.8 * model.velocity_limits)
     assert not weighed  # franka-sim reports tau_J without the arm's weight
-    repeated = int(np.sum(np.all(np.diff(result.q, axis=0) == 0.0, axis=1)))
-    factor = result.cycle_stats()["realtime_factor"]
-    if result.status != "ok" or repeated > 0:
-        pytest.skip(
-            f"franka-sim did not step its physics once per state on this machine: {repeated} repeated states of "
-            f"{len(result.t)}, real-time factor {factor:.2f}, status {result.status} ({result.message})"
-        )
+    # The recorded samples are on the physics' time: whole cycles apart, none twice, over the whole excitation.
+    gaps = np.diff(result.t) / CYCLE
+    assert np.all(np.abs(gaps - np.round(gaps)) < 1e-6) and np.all(gaps >= 1 - 1e-6)
+    assert result.t[-1] == pytest.approx(motion.duration + 0.5, abs=2 * CYCLE)
     run = measured_run(result, tau_j)
     estimate = identify.payload(model, run, friction="identify", gravity=np.zeros(3))
-    assert abs(estimate.mass) <= 0.02, (estimate.mass, estimate.mass_std)
-    assert abs(estimate.mass) <= 3 * estimate.mass_std + 1e-3
+    print(estimate.mass, estimate.mass_std, estimate.com)
+    # measured under load (real-time factor 0.9, 40 % of the samples 2-4 cycles apart): 0.0020 +- 0.0013 kg
+    assert abs(estimate.mass) <= max(3 * estimate.mass_std, 0.02), (estimate.mass, estimate.mass_std)
+    assert estimate.mass_std <= 0.01
+    assert np.all(estimate.pseudo_inertia_eigenvalues >= -1e-12 * estimate.pseudo_inertia_eigenvalues.max())
 
 
 @pytest.mark.slow

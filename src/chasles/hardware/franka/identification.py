@@ -272,13 +272,16 @@ def _plan(arm, tracker, limits: SafetyLimits, duration: float, startup_speed: fl
 def measured_run(result, measured) -> SimulationResult:
     """The run the estimate is made from: the arm's ``q``, ``dq`` and measured ``tau_J``, every millisecond.
 
-    The cycles the arm skipped (a late state, a lost packet) leave gaps in its time; the states are
-    interpolated linearly onto the 1 ms grid, which the estimate's filter needs.
+    ``result.t`` is the time of the arm's physics (the loop's clock, :mod:`.elapsed`: on franka-sim under load
+    its states come 0 to several physics steps apart, each stamped 1 ms later; a state repeated while the arm
+    moves is not recorded). A state equal to the previous sample in ``q`` and ``dq`` (a repeat at rest, where
+    the joints cannot tell the time) is left out too; the samples left are interpolated linearly onto the 1 ms
+    grid of that time, which the estimate's filter needs.
 
     Parameters
     ----------
     result : FrankaResult
-        The run (:func:`excite`): ``t`` (m,) s of the arm, ``q``, ``qd`` (m, n).
+        The run (:func:`excite`): ``t`` (m,) s of the arm's physics, ``q``, ``qd`` (m, n).
     measured : numpy.ndarray, shape (m, n)
         ``tau_J``, N m.
 
@@ -295,6 +298,9 @@ def measured_run(result, measured) -> SimulationResult:
     t, measured = np.asarray(result.t, dtype=float), np.asarray(measured, dtype=float)
     if measured.shape != np.shape(result.q) or not np.all(np.isfinite(measured)):
         raise ArmConditionError("the arm reported no finite measured joint torques (RobotState.tau_J) to fit")
+    q, qd = np.asarray(result.q, dtype=float), np.asarray(result.qd, dtype=float)
+    new = np.concatenate([[True], np.any(np.diff(q, axis=0) != 0, axis=1) | np.any(np.diff(qd, axis=0) != 0, axis=1)])
+    t, kept = t[new], {"q": q[new], "qd": qd[new], "tau": measured[new]}
     grid = t[0] + CYCLE * np.arange(round((t[-1] - t[0]) / CYCLE) + 1)
     nearest = np.clip(np.searchsorted(t, grid), 0, len(t) - 1)
 
@@ -304,12 +310,12 @@ def measured_run(result, measured) -> SimulationResult:
 
     return SimulationResult(
         t=grid,
-        q=on_grid(result.q),
-        qd=on_grid(result.qd),
-        tau=on_grid(measured),
-        poses=np.asarray(result.poses)[nearest],
-        twists=np.asarray(result.twists)[nearest],
-        sigma_min=np.asarray(result.sigma_min)[nearest],
+        q=on_grid(kept["q"]),
+        qd=on_grid(kept["qd"]),
+        tau=on_grid(kept["tau"]),
+        poses=np.asarray(result.poses)[new][nearest],
+        twists=np.asarray(result.twists)[new][nearest],
+        sigma_min=np.asarray(result.sigma_min)[new][nearest],
         status=result.status,
         message=result.message,
         control_period=CYCLE,
