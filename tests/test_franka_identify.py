@@ -286,3 +286,33 @@ def test_franka_sim_accepts_the_load_and_reports_it(franka_sim):
     assert list(state.F_x_Cload) == pytest.approx([0.0, 0.01, 0.04])
     assert list(state.I_load) == pytest.approx([inertia[i, j] for j in range(3) for i in range(3)])  # column-major
     assert sent["load_inertia"] == pytest.approx(list(state.I_load))
+
+
+@pytest.mark.slow
+def test_cli_identify_on_the_rehearsal_arm_interrupted_writes_the_samples_so_far_and_exits_130(
+    tmp_path, capsys, monkeypatch
+):
+    from chasles.cli import main
+    from chasles.hardware.franka import rehearsal
+
+    text = (ROOT / "examples" / "drive" / "identify_fr3.toml").read_text()
+    scenario = tmp_path / "identify.toml"
+    scenario.write_text(text + "deadline = 0.05\nmax_consecutive_misses = 1000000\n")
+    read_once, calls = rehearsal._PlantArm.read_once, []
+
+    def interrupted(self):  # Ctrl-C 8 s into the session (the start-up move, then the excitation)
+        calls.append(1)
+        if len(calls) == 8000:
+            raise KeyboardInterrupt
+        return read_once(self)
+
+    monkeypatch.setattr(rehearsal._PlantArm, "read_once", interrupted)
+    out = tmp_path / "out"
+    code = main(["identify", str(scenario), "--robot", "franka", "--dry-run", "--out", str(out), "--no-pictures"])
+    assert code == 130, capsys.readouterr().err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["complete"] and metrics["status"] == "interrupted", metrics
+    assert "interrupted by" in metrics["message"]
+    record = json.loads((out / "payload.json").read_text())
+    # the rehearsal arm is the model: no payload in the part of the excitation that ran
+    assert abs(record["mass"]) <= max(3 * record["mass_std"], 0.005), record["mass"]

@@ -284,7 +284,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_identify(args) -> int:
-    from .output.writer import write_identification_outputs
     from .scenario.build import bare_robot
     from .scenario.identification import identify_scenario
     from .scenario.load import load_scenario
@@ -302,12 +301,19 @@ def cmd_identify(args) -> int:
     if not args.no_pictures:
         _need_pictures()
     if model is not None:
-        found = _identify_on_franka(args, scenario, model, options)
+        found = _identify_on_franka(args, scenario, model, options, out)
         if found is None:
             return 1
     else:
         found = identify_scenario(scenario)
         model = bare_robot(scenario.robot)
+    return _identify_report(args, out, scenario, found, model)
+
+
+def _identify_report(args, out: Path, scenario, found, model) -> int:
+    """Write an identification's files (through the writer), print its estimate; the exit code (0 ok, 1 not)."""
+    from .output.writer import write_identification_outputs
+
     written = write_identification_outputs(out, scenario, found, model, found.limits, pictures=not args.no_pictures)
     e, run = found.estimate, found.result
     if args.json:
@@ -326,8 +332,12 @@ def cmd_identify(args) -> int:
     return 0 if run.ok else 1
 
 
-def _identify_on_franka(args, scenario, model, options):
-    """The ``[identify]`` excitation on the arm through the driver, and the fit of its ``tau_J``; None if stopped."""
+def _identify_on_franka(args, scenario, model, options, out: Path):
+    """The ``[identify]`` excitation on the arm through the driver, and the fit of its ``tau_J``; None if stopped.
+
+    Interrupted (Ctrl-C, SIGTERM) or stopped by an error in the loop, the arm stopped, the samples recorded so
+    far are fitted and written (status ``"interrupted"`` or ``"loop_error"``), then the exception goes on.
+    """
     from .hardware.franka import driver as franka
     from .hardware.franka.identification import excite, measured_run
     from .scenario.identification import Identification, design_excitation
@@ -337,24 +347,40 @@ def _identify_on_franka(args, scenario, model, options):
     limits = franka.SafetyLimits(**_drive_limits(options, scenario.simulation))
     # Designed inside the drive's velocity limits (less [identify] margin): the watchdog stops at them.
     motion, shown = design_excitation(scenario, model, velocity=limits.velocity_fraction * model.velocity_limits)
-    with _sigterm_interrupts():
-        result, tau_j, weighed = excite(
-            model,
-            motion,
-            args.host,
-            friction=bool(options["friction"]),
-            limits=limits,
-            dry_run=args.dry_run,
-            **{k: options[k] for k in ("startup_speed", "model_rtol", "realtime") if options[k] is not None},
-        )
+
+    def fitted(result, tau_j, weighed):
+        run = measured_run(result, tau_j)
+        included = weighed if spec.gravity_in_torque == "auto" else spec.gravity_in_torque == "included"
+        gravity = (0.0, 0.0, -9.81) if included else (0.0, 0.0, 0.0)
+        estimate = identify.payload(model, run, friction=spec.friction, bandwidth=spec.bandwidth, gravity=gravity)
+        return Identification(motion, run, run, estimate, result.plant, shown, gravity)
+
+    try:
+        with _sigterm_interrupts():
+            result, tau_j, weighed = excite(
+                model,
+                motion,
+                args.host,
+                friction=bool(options["friction"]),
+                limits=limits,
+                dry_run=args.dry_run,
+                **{k: options[k] for k in ("startup_speed", "model_rtol", "realtime") if options[k] is not None},
+            )
+    except BaseException as exc:
+        if getattr(exc, "measured", None) is not None:
+            try:
+                found = fitted(exc.drive_result, exc.measured, exc.weighed)
+            except ChaslesError as why:  # too few samples to fit: nothing to write
+                print(
+                    f"chasles: the {len(exc.drive_result.t)} samples recorded cannot be fitted: {why}", file=sys.stderr
+                )
+            else:
+                _identify_report(args, out, scenario, found, model)
+        raise
     if not result.ok:
         print(f"chasles: the excitation on the arm stopped ({result.status}): {result.message}", file=sys.stderr)
         return None
-    run = measured_run(result, tau_j)
-    included = weighed if spec.gravity_in_torque == "auto" else spec.gravity_in_torque == "included"
-    gravity = (0.0, 0.0, -9.81) if included else (0.0, 0.0, 0.0)
-    estimate = identify.payload(model, run, friction=spec.friction, bandwidth=spec.bandwidth, gravity=gravity)
-    return Identification(motion, run, run, estimate, result.plant, shown, gravity)
+    return fitted(result, tau_j, weighed)
 
 
 def cmd_compare(args) -> int:

@@ -211,7 +211,8 @@ def excite(model: SerialRobot, excitation: Excitation, host: str | None = None, 
     ModelMismatchError, StartupError, PrecheckError, ArmConditionError
         As :func:`~.driver.drive`, before anything moves.
     KeyboardInterrupt, Exception
-        As :func:`~.driver.drive`, after the arm is stopped (``drive_result`` attached).
+        As :func:`~.driver.drive`, after the arm is stopped (``drive_result`` attached, and ``measured`` and
+        ``weighed`` as returned, for the samples recorded so far).
     """
     if not isinstance(excitation, Excitation):
         raise ArgumentError(f"excitation must be an Excitation, got {type(excitation).__name__}")
@@ -238,7 +239,13 @@ def excite(model: SerialRobot, excitation: Excitation, host: str | None = None, 
         loop = ControlLoop(arm, plan)
         loop.recording = MeasuredRecording(plan.model, plan.duration, plan.offset)
         loop.warm_up()
-    result = run_session(arm, loop)
+    try:
+        result = run_session(arm, loop)
+    except BaseException as exc:  # Ctrl-C, SIGTERM, a loop error: the arm stopped, the samples so far kept
+        recorded = getattr(exc, "drive_result", None)
+        if recorded is not None:
+            exc.measured, exc.weighed = loop.recording.measured[: len(recorded.t)].copy(), weighed
+        raise
     return result, loop.recording.measured[: len(result.t)].copy(), weighed
 
 
