@@ -316,3 +316,37 @@ def test_cli_identify_on_the_rehearsal_arm_interrupted_writes_the_samples_so_far
     record = json.loads((out / "payload.json").read_text())
     # the rehearsal arm is the model: no payload in the part of the excitation that ran
     assert abs(record["mass"]) <= max(3 * record["mass_std"], 0.005), record["mass"]
+
+
+def test_measured_run_puts_the_samples_on_the_grid_of_their_time_and_leaves_repeats_out():
+    # Samples 1 to 4 cycles apart on the physics' time, some repeated with a later stamp (a repeat at rest the
+    # joints could not date): the run on the 1 ms grid is the motion itself (oracle: q = sin, tau = cos) to the
+    # linear interpolation's error, the repeats left out.
+    import types
+
+    rng = np.random.default_rng(5)
+    cycles = np.cumsum(rng.choice([1, 1, 2, 3, 4], size=800))
+    t = np.concatenate([[0.0], CYCLE * cycles])
+    q = np.sin(np.outer(t, np.arange(1, 8)))
+    repeats = np.sort(rng.choice(np.arange(1, len(t) - 1), size=40, replace=False))
+    order = np.sort(np.concatenate([np.arange(len(t)), repeats]))
+    stamped = t[order] + CYCLE * np.isin(np.arange(len(order)), np.searchsorted(order, repeats) + 1)
+    m = len(order)
+    result = types.SimpleNamespace(
+        t=stamped,
+        q=q[order],
+        qd=q[order] + 1.0,
+        poses=np.zeros((m, 4, 4)),
+        twists=np.zeros((m, 6)),
+        sigma_min=np.zeros(m),
+        status="ok",
+        message="",
+        controller="c",
+        plant="p",
+    )
+    run = measured_run(result, np.cos(np.outer(t, np.arange(1, 8)))[order])
+    assert run.t[1] - run.t[0] == pytest.approx(CYCLE) and run.t[-1] == pytest.approx(t[-1])
+    truth = np.sin(np.outer(run.t, np.arange(1, 8)))
+    # linear interpolation over gaps of up to 4 ms of sin(7 t): at most (7 * 0.004)^2 / 8 = 1e-4
+    assert np.max(np.abs(run.q - truth)) <= 1.1e-4
+    assert np.max(np.abs(run.tau - np.cos(np.outer(run.t, np.arange(1, 8))))) <= 1.1e-4
