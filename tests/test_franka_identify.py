@@ -261,8 +261,9 @@ def test_identification_on_franka_sim_runs_as_a_drive_and_finds_the_unloaded_arm
     run = measured_run(result, tau_j)
     estimate = identify.payload(model, run, friction="identify", gravity=np.zeros(3))
     print(estimate.mass, estimate.mass_std, estimate.com)
-    # measured under load (real-time factor 0.9, 40 % of the samples 2-4 cycles apart): 0.0020 +- 0.0013 kg
-    assert abs(estimate.mass) <= max(3 * estimate.mass_std, 0.02), (estimate.mass, estimate.mass_std)
+    # measured under load (0.8-0.99 x real time, 18-463 repeated states, 20-40 % of the samples 2-18 cycles
+    # apart), six runs: 0.0009-0.0020 kg, standard deviation 0.0008-0.0019 kg
+    assert abs(estimate.mass) <= max(3 * estimate.mass_std, 0.01), (estimate.mass, estimate.mass_std)
     assert estimate.mass_std <= 0.01
     assert np.all(estimate.pseudo_inertia_eigenvalues >= -1e-12 * estimate.pseudo_inertia_eigenvalues.max())
 
