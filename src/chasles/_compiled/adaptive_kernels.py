@@ -29,6 +29,7 @@ of the numpy reference to round-off (tests/test_adaptive.py).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import float64, int64, njit
@@ -146,7 +147,7 @@ _jit_cache.drop_if_dependencies_changed(
     _anchor, (_kernels, _law_kernels, _regressor_kernels, _se3_kernels, _layout, _law_layout, _layout_module)
 )
 
-_OPTS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+_OPTS: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 # ------------------------------------------------------------ law layout
 # The layout (pure Python, so that the law packs without numba) is chasles._compiled.adaptive_layout's, its

@@ -37,7 +37,7 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -61,7 +61,8 @@ __all__ = [
 ]
 
 _F64 = np.dtype(np.float64)
-_kernels = None  # chasles._kernels, imported (with numba) on first use
+# chasles._kernels, imported (with numba) on first use; Any: its numba dispatchers carry no static types
+_kernels: Any = None
 _GRAVITY = np.array(GRAVITY)  # writable copy: numba types read-only arrays separately
 _NO_WRENCH = np.zeros(6)
 _NO_WRENCH_STACK = np.zeros((1, 6))

@@ -60,7 +60,7 @@ def is_cold(py_func, whole_module: bool = False) -> bool:
         from numba.core import config
         from numba.core.caching import FunctionCache
 
-        if config.DISABLE_JIT:
+        if config.DISABLE_JIT:  # type: ignore[attr-defined]  # numba.core.config sets its options at import
             return False
         cache = FunctionCache(py_func)
         stamp = cache._impl.locator.get_source_stamp()
@@ -125,7 +125,7 @@ def drop_if_dependencies_changed(anchor, dependencies) -> None:
         from numba.core import config
         from numba.core.caching import FunctionCache
 
-        if config.DISABLE_JIT:
+        if config.DISABLE_JIT:  # type: ignore[attr-defined]  # numba.core.config sets its options at import
             return
         digest = hashlib.sha256()
         for module in dependencies:

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import os
+from typing import Any
 
 import numpy as np
 from numba import boolean, float64, get_num_threads, int64, njit, prange, set_num_threads, types
@@ -152,7 +153,7 @@ _SQUARING_LIMIT = 1e-3
 # disjoint pairs.
 _ROUND_ROBIN = (0, 1, 2, 3, 4, 5, 0, 2, 1, 4, 3, 5, 0, 3, 1, 5, 2, 4, 0, 4, 1, 3, 2, 5, 0, 5, 1, 2, 3, 4)
 
-_OPTS = {"cache": True, "error_model": "numpy"}
+_OPTS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
 
 # Returned by a driver whose finite inputs gave a non-finite result (e.g.
 # q = 1e308 rad: theta^2 overflows), so chasles.fast can raise instead of
@@ -1063,7 +1064,7 @@ def new_task_scratch(n):
 # reads it itself. With one thread, or a stack too small to pay for waking
 # the pool, the same loop runs serially and no parallel region is entered.
 # The *_one drivers are serial.
-_PAR = dict(_OPTS, parallel=True)
+_PAR: dict[str, Any] = dict(_OPTS, parallel=True)
 # A thread's chunk should hold at least this many states: about 0.5-1 ms of
 # work (kinematics take about 0.3 us a state, dynamics and the law 0.5-2 us).
 # A parallel launch itself costs a few us, but on a machine whose other core
@@ -1106,7 +1107,7 @@ def _batch_driver(sig_name):
 
         driver.__name__ = driver.__qualname__ = py_func.__name__
         driver.__doc__ = py_func.__doc__
-        driver.py_func = py_func
+        driver.py_func = py_func  # type: ignore[attr-defined]  # as a numba Dispatcher has it
         return driver
 
     return lazy

@@ -18,11 +18,12 @@ Nothing here depends on the robot: plain arrays in, plain arrays out.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
 
-_OPTS = {"cache": True, "error_model": "numpy"}
+_OPTS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
 
 #: Status codes of :func:`controllable_sets` and :func:`greedy_rates`.
 OK = 0

@@ -12,6 +12,7 @@ numba.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -27,7 +28,7 @@ def _anchor():
 
 _jit_cache.drop_if_dependencies_changed(_anchor, (_se3_kernels,))
 
-_OPTS = {"cache": True, "nogil": True, "fastmath": False}
+_OPTS: dict[str, Any] = {"cache": True, "nogil": True, "fastmath": False}
 
 
 @njit(**_OPTS)

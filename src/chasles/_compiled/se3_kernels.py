@@ -8,6 +8,7 @@ whose tests are the reference.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from numba import float64, int64, njit
 
@@ -15,7 +16,7 @@ _SMALL = 1e-3
 _LOG_SERIES = 0.1  # see chasles.se3._LOG_SERIES_ANGLE
 _NEAR_PI = 2.5
 _POSE_TOL = 1e-6  # as chasles.se3.check_pose's atol
-_OPTS = {"cache": True, "error_model": "numpy"}
+_OPTS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
 
 
 @njit(**_OPTS)
