@@ -147,7 +147,7 @@ class _SameModule(importlib.abc.Loader):
 
     def __init__(self, target: str):
         self.target = target
-        self.spec = None
+        self.spec: importlib.machinery.ModuleSpec | None = None
 
     def create_module(self, spec):
         module = importlib.import_module(self.target)

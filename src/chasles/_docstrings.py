@@ -22,6 +22,9 @@ from __future__ import annotations
 
 import re
 import textwrap
+from typing import TypeVar
+
+_T = TypeVar("_T")
 
 __all__ = ["ENTRIES", "fill"]
 
@@ -232,7 +235,7 @@ def _expand(doc: str) -> str:
     return _PLACEHOLDER.sub(entry, doc)
 
 
-def fill(obj):
+def fill(obj: _T) -> _T:
     """Decorator: put the shared entries into ``obj``'s docstring (a function or a class).
 
     Parameters

@@ -14,6 +14,8 @@ sweep that lost its workers (exit 1, rows kept); anything else is a bug
 
 from __future__ import annotations
 
+import numpy as np
+
 __all__ = [
     "ArgumentError",
     "ArgumentTypeError",
@@ -66,7 +68,7 @@ class SingularConfigurationError(ChaslesError):
     q : numpy.ndarray or None
     """
 
-    def __init__(self, message: str, sigma_min: float, q=None):
+    def __init__(self, message: str, sigma_min: float, q: np.ndarray | None = None) -> None:
         super().__init__(message)
         self.sigma_min = float(sigma_min)
         self.q = None if q is None else tuple(float(x) for x in q)
@@ -90,7 +92,7 @@ class InfeasibleTimingError(ChaslesError):
     sigma : float
     """
 
-    def __init__(self, message: str, sigma: float):
+    def __init__(self, message: str, sigma: float) -> None:
         super().__init__(message)
         self.sigma = float(sigma)
 

@@ -26,6 +26,7 @@ True
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._docstrings import fill
 from .errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
@@ -117,7 +118,7 @@ def _as_array(x, name: str) -> np.ndarray:
 
 
 @fill
-def as_real_array(x, name: str) -> np.ndarray:
+def as_real_array(x: ArrayLike, name: str) -> np.ndarray:
     """Return ``x`` as a float64 array of real numbers or raise.
 
     Parameters
@@ -143,7 +144,7 @@ def as_real_array(x, name: str) -> np.ndarray:
 
 
 @fill
-def as_real(x, name: str) -> float:
+def as_real(x: float | int, name: str) -> float:
     """Return a real scalar ``x`` as a float or raise naming ``name``.
 
     Parameters
@@ -180,7 +181,7 @@ def as_real(x, name: str) -> float:
 
 
 @fill
-def as_float(x, name: str) -> float:
+def as_float(x: float | int | str, name: str) -> float:
     """``float(x)`` as Python converts it (numbers, numeric strings), or raise naming ``name``.
 
     Parameters
@@ -209,7 +210,7 @@ def as_float(x, name: str) -> float:
 
 
 @fill
-def check_screw(s, name: str = "s") -> np.ndarray:
+def check_screw(s: ArrayLike, name: str = "s") -> np.ndarray:
     """Return ``s`` as a float array of shape ``(..., 6)`` or raise ``ValueError``.
 
     Parameters
@@ -235,7 +236,7 @@ def check_screw(s, name: str = "s") -> np.ndarray:
     return a
 
 
-def check_vector3(x, name: str = "x") -> np.ndarray:
+def check_vector3(x: ArrayLike, name: str = "x") -> np.ndarray:
     """Return ``x`` as a float array of shape ``(..., 3)``, finite, or raise.
 
     Parameters
@@ -263,7 +264,7 @@ def check_vector3(x, name: str = "x") -> np.ndarray:
 
 
 @fill
-def check_pose(g, name: str = "g", atol: float = 1e-6) -> np.ndarray:
+def check_pose(g: ArrayLike, name: str = "g", atol: float = 1e-6) -> np.ndarray:
     """Return ``g`` as a float array of shape ``(..., 4, 4)`` or raise ``ValueError``.
 
     Parameters
@@ -302,7 +303,7 @@ def check_pose(g, name: str = "g", atol: float = 1e-6) -> np.ndarray:
 
 
 @fill
-def check_single_pose(g, name: str = "g") -> np.ndarray:
+def check_single_pose(g: ArrayLike, name: str = "g") -> np.ndarray:
     """Return one pose ``g`` as a float array of shape ``(4, 4)`` or raise (a stack is refused).
 
     Parameters
@@ -335,7 +336,7 @@ def _check_point(x, name: str) -> np.ndarray:
 
 
 # ------------------------------------------------------------ 3-vector helpers
-def skew(w) -> np.ndarray:
+def skew(w: ArrayLike) -> np.ndarray:
     """Cross-product matrix: ``skew(w) @ u == cross(w, u)``; shape (..., 3) -> (..., 3, 3).
 
     Parameters
@@ -362,7 +363,7 @@ def _skew(w: np.ndarray) -> np.ndarray:
     return out
 
 
-def unskew(W) -> np.ndarray:
+def unskew(W: ArrayLike) -> np.ndarray:
     """Inverse of :func:`skew` (of the antisymmetric part); shape (..., 3, 3) -> (..., 3).
 
     Parameters
@@ -399,7 +400,7 @@ def _cross(a, b):
 
 # ----------------------------------------------------------------- hat / vee
 @fill
-def hat(s) -> np.ndarray:
+def hat(s: ArrayLike) -> np.ndarray:
     """The 4x4 matrix of a screw: ``[[W, v], [0, 0]]``.
 
     %(params_s)s
@@ -415,7 +416,7 @@ def hat(s) -> np.ndarray:
     return out
 
 
-def vee(S) -> np.ndarray:
+def vee(S: ArrayLike) -> np.ndarray:
     """Inverse of :func:`hat`; shape (..., 4, 4) -> (..., 6).
 
     Parameters
@@ -446,7 +447,7 @@ def vee(S) -> np.ndarray:
 
 
 # ----------------------------------------------------------------- exp / log
-def exp(s) -> np.ndarray:
+def exp(s: ArrayLike) -> np.ndarray:
     """The exponential map, screw -> pose, in closed form (Rodrigues).
 
     Parameters
@@ -528,7 +529,7 @@ def _log_rotation(R: np.ndarray) -> np.ndarray:
     return omega
 
 
-def log(g) -> np.ndarray:
+def log(g: ArrayLike) -> np.ndarray:
     """The principal logarithm, pose -> screw, rotation angle in [0, pi].
 
     Parameters
@@ -574,7 +575,7 @@ def _log(g: np.ndarray) -> np.ndarray:
     return np.concatenate([w, v], axis=-1)
 
 
-def inverse(g) -> np.ndarray:
+def inverse(g: ArrayLike) -> np.ndarray:
     """Inverse of pose(s) without a 4x4 inversion; shape (..., 4, 4).
 
     Parameters
@@ -611,7 +612,7 @@ def _no_overflow(out: np.ndarray, what: str, g: np.ndarray) -> np.ndarray:
 
 # ------------------------------------------------------------------- adjoints
 @fill
-def Ad(g) -> np.ndarray:
+def Ad(g: ArrayLike) -> np.ndarray:
     """Adjoint of pose(s): ``[[R, 0], [X R, R]]``; shape (..., 4, 4) -> (..., 6, 6).
 
     ``Ad(g) @ s`` is the screw ``s`` moved by ``g``: ``exp(Ad(g) s) = g exp(s) g^-1``.
@@ -647,7 +648,7 @@ def _adjoint_blocks(R, A, B, what: str, g) -> np.ndarray:
 
 
 @fill
-def Ad_inv(g) -> np.ndarray:
+def Ad_inv(g: ArrayLike) -> np.ndarray:
     """``Ad(g)^-1 = Ad(g^-1) = [[R', 0], [-R' X, R']]`` without a 6x6 inversion.
 
     %(params_g)s
@@ -663,7 +664,7 @@ def Ad_inv(g) -> np.ndarray:
 
 
 @fill
-def Ad_inv_T(g) -> np.ndarray:
+def Ad_inv_T(g: ArrayLike) -> np.ndarray:
     """``Ad(g)^-T``, which moves wrenches ``(moment, force)`` by ``g``; shape (..., 6, 6).
 
     %(params_g)s
@@ -677,7 +678,7 @@ def Ad_inv_T(g) -> np.ndarray:
     return np.swapaxes(Ad_inv(g), -1, -2)
 
 
-def ad(s) -> np.ndarray:
+def ad(s: ArrayLike) -> np.ndarray:
     """Adjoint of screw(s) on the Lie algebra: ``[[W, 0], [V, W]]``; (..., 6) -> (..., 6, 6).
 
     Parameters
@@ -708,7 +709,7 @@ def _ad(s: np.ndarray) -> np.ndarray:
     return out
 
 
-def bracket(a, b) -> np.ndarray:
+def bracket(a: ArrayLike, b: ArrayLike) -> np.ndarray:
     """Lie bracket ``[a, b] = (wa x wb, wa x vb + va x wb)``; broadcasts over leading axes.
 
     Parameters
@@ -776,7 +777,7 @@ def Qp(p: float) -> np.ndarray:
 
 
 @fill
-def pitch(s) -> np.ndarray:
+def pitch(s: ArrayLike) -> np.ndarray:
     """Pitch ``s' Q0 s / (2 s' QINF s) = w.v / |w|^2`` (m/rad); ``inf`` for translations.
 
     %(params_s)s
@@ -806,7 +807,7 @@ def pitch(s) -> np.ndarray:
 
 
 # ------------------------------------------------------------------- builders
-def screw(axis, point, pitch: float = 0.0) -> np.ndarray:
+def screw(axis: ArrayLike, point: ArrayLike, pitch: float = 0.0) -> np.ndarray:
     """Unit screw about the line through ``point`` along ``axis``, with a pitch.
 
     Parameters
@@ -852,7 +853,7 @@ def _unit(x, name: str) -> np.ndarray:
     return d / float(np.linalg.norm(d))
 
 
-def translation(direction) -> np.ndarray:
+def translation(direction: ArrayLike) -> np.ndarray:
     """Unit pure translation ``(0, d/|d|)`` (infinite pitch).
 
     Parameters

@@ -37,13 +37,17 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from ..errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
 from ..se3 import GRAVITY
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = [
     "exp",
@@ -657,7 +661,7 @@ def _rk4_step_checked(robot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY,
 # types costs 0.1-0.5 ms, so a stack or a list goes straight to the checks.
 
 
-def fk(robot, q) -> np.ndarray:
+def fk(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and type(q) is np.ndarray and q.ndim == 1:
         out = np.empty((4, 4))
@@ -669,7 +673,7 @@ def fk(robot, q) -> np.ndarray:
     return _fk_checked(robot, q)
 
 
-def jacobian(robot, q) -> np.ndarray:
+def jacobian(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and type(q) is np.ndarray and q.ndim == 1:
         links = p.links
@@ -682,7 +686,7 @@ def jacobian(robot, q) -> np.ndarray:
     return _jacobian_checked(robot, q)
 
 
-def geodesic_rates(robot, q, screw) -> np.ndarray | None:
+def geodesic_rates(robot: SerialRobot, q: np.ndarray, screw: np.ndarray) -> np.ndarray | None:
     """``q'`` of the geodesic ODE ``J(q) q' = screw`` at one configuration (least-norm beyond 6 joints).
 
     Parameters
@@ -708,7 +712,7 @@ def geodesic_rates(robot, q, screw) -> np.ndarray | None:
     return out
 
 
-def jacobian_rate_qd(robot, q, qd) -> np.ndarray:
+def jacobian_rate_qd(robot: SerialRobot, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and type(q) is np.ndarray and q.ndim == 1:
         out = np.empty(6)
@@ -720,7 +724,15 @@ def jacobian_rate_qd(robot, q, qd) -> np.ndarray:
     return _jacobian_rate_qd_checked(robot, q, qd)
 
 
-def inverse_dynamics(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
+def inverse_dynamics(
+    robot: SerialRobot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qdd: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    wrench: ArrayLike | None = None,
+    friction: bool = True,
+) -> np.ndarray:
     p = _cached(robot)
     if (
         p is not None
@@ -741,7 +753,15 @@ def inverse_dynamics(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: 
     return _inverse_dynamics_checked(robot, q, qd, qdd, gravity, wrench, friction)
 
 
-def forward_dynamics(robot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
+def forward_dynamics(
+    robot: SerialRobot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    wrench: ArrayLike | None = None,
+    friction: bool = True,
+) -> np.ndarray:
     p = _cached(robot)
     if (
         p is not None
@@ -762,7 +782,7 @@ def forward_dynamics(robot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: 
     return _forward_dynamics_checked(robot, q, qd, tau, gravity, wrench, friction)
 
 
-def mass_matrix(robot, q) -> np.ndarray:
+def mass_matrix(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and p.has_dynamics and type(q) is np.ndarray and q.ndim == 1:
         links = p.links
@@ -777,15 +797,15 @@ def mass_matrix(robot, q) -> np.ndarray:
 
 
 def twist_control_torque(
-    robot,
-    q,
-    qd,
-    twist_rate,
-    gravity=GRAVITY,
+    robot: SerialRobot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    twist_rate: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
     friction: bool = True,
     damping: float = 0.0,
     twist_gain: float = 0.0,
-):
+) -> tuple[np.ndarray, np.ndarray]:
     p = _cached(robot)
     if (
         p is not None
@@ -809,20 +829,20 @@ def twist_control_torque(
 
 
 def twist_control_task_torque(
-    robot,
-    q,
-    qd,
-    twist_rate,
-    rows,
+    robot: SerialRobot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    twist_rate: ArrayLike,
+    rows: ArrayLike,
     *,
     tool_frame: bool = False,
     weighted: bool = True,
-    qdd0=None,
-    gravity=GRAVITY,
+    qdd0: ArrayLike | None = None,
+    gravity: ArrayLike = GRAVITY,
     friction: bool = True,
     damping: float = 0.0,
     twist_gain: float = 0.0,
-):
+) -> tuple[np.ndarray, float]:
     """Torque that holds chosen rows of the tool's twist rate, for any number of joints.
 
     With ``T`` the task map (``rows``, k x 6, applied to the spatial twist, or
@@ -939,7 +959,16 @@ def _twist_control_task_torque_checked(
     return tau, float(sigma[0])
 
 
-def rk4_step(robot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY, friction: bool = True):
+def rk4_step(
+    robot: SerialRobot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    dt: float,
+    substeps: int = 1,
+    gravity: ArrayLike = GRAVITY,
+    friction: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
     p = _cached(robot)
     if (
         p is not None
@@ -976,7 +1005,7 @@ del _public, _checked
 
 
 # ------------------------------------------------------------- SE(3) maps
-def exp(s) -> np.ndarray:
+def exp(s: ArrayLike) -> np.ndarray:
     """``chasles.se3.exp`` of one screw, compiled: shape (6,) -> (4, 4).
 
     Other shapes, and non-finite values, go to :func:`chasles.se3.exp`
@@ -1008,7 +1037,7 @@ def exp(s) -> np.ndarray:
     return se3.exp(s)
 
 
-def log(g) -> np.ndarray:
+def log(g: ArrayLike) -> np.ndarray:
     """``chasles.se3.log`` of one pose, compiled: shape (4, 4) -> (6,).
 
     The kernel checks the shape and that ``g`` is a rigid motion (as

@@ -30,7 +30,10 @@ numbers to round-off. The other functions here are numpy only.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._docstrings import fill
@@ -117,7 +120,7 @@ def _ad_T(V, h):
     return np.concatenate([-_cross(w, ha) - _cross(v, hl), -_cross(w, hl)], axis=-1)
 
 
-def link_inertias(robot: SerialRobot, q) -> np.ndarray:
+def link_inertias(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     """Spatial inertia of each link in the base frame at ``q``.
 
     Parameters
@@ -191,7 +194,7 @@ def _mass_matrix_numpy(robot: SerialRobot, q) -> np.ndarray:
 
 
 @fill
-def mass_matrix_derivatives(robot: SerialRobot, q) -> np.ndarray:
+def mass_matrix_derivatives(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     """Partial derivatives of the mass matrix, ``dA[k] = dA/dq_k``.
 
     %(params_robot_q)s
@@ -230,7 +233,7 @@ def mass_matrix_derivatives(robot: SerialRobot, q) -> np.ndarray:
 
 
 @fill
-def coriolis_tensor(robot: SerialRobot, q) -> np.ndarray:
+def coriolis_tensor(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     """Coriolis and centripetal tensor ``B`` with ``B[qd, qd]`` their torques.
 
     %(params_robot_q)s
@@ -246,7 +249,7 @@ def coriolis_tensor(robot: SerialRobot, q) -> np.ndarray:
     return 0.5 * (np.transpose(dA, (1, 2, 0)) + np.transpose(dA, (1, 0, 2)) - dA)
 
 
-def coriolis_matrix(robot: SerialRobot, q, qd) -> np.ndarray:
+def coriolis_matrix(robot: SerialRobot, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
     """Coriolis matrix ``C(q, qd) = B[:, :, k] qd_k``, with ``dA/dt - 2 C`` skew.
 
     Parameters
@@ -270,7 +273,7 @@ def coriolis_matrix(robot: SerialRobot, q, qd) -> np.ndarray:
     return _finite(out, q=q, qd=qd)
 
 
-def gravity_torque(robot: SerialRobot, q, gravity=GRAVITY) -> np.ndarray:
+def gravity_torque(robot: SerialRobot, q: ArrayLike, gravity: ArrayLike = GRAVITY) -> np.ndarray:
     """Gravity torque ``C(q)`` (the paper's ``C``); shape (..., n), N m.
 
     Parameters
@@ -292,7 +295,7 @@ def gravity_torque(robot: SerialRobot, q, gravity=GRAVITY) -> np.ndarray:
     return inverse_dynamics(robot, q, zero, zero, gravity=gravity, friction=False)
 
 
-def friction_torque(robot: SerialRobot, qd) -> np.ndarray:
+def friction_torque(robot: SerialRobot, qd: ArrayLike) -> np.ndarray:
     """Joint friction ``mu qd + coulomb sign(qd)``; shape (..., n), N m.
 
     Where ``robot.coulomb_velocity`` is positive, ``sign(qd)`` is replaced by
@@ -350,7 +353,7 @@ def _friction_slope(viscous, coulomb, coulomb_velocity):
     return viscous + np.where(smooth, coulomb / np.where(smooth, coulomb_velocity, 1.0), 0.0)
 
 
-def friction_rate(robot: SerialRobot, q) -> np.ndarray:
+def friction_rate(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     """The fastest rate at which the joints' friction damps a motion near rest; shape (...), 1/s.
 
     Linearised about rest, friction alone gives ``A(q) dqd/dt = -D qd`` with
@@ -412,7 +415,15 @@ def _forward_dynamics_numpy(
 # ------------------------------------------------ the public API: one per computation
 @fill
 def inverse_dynamics(
-    robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: bool = True, *, method: str = "compiled"
+    robot: SerialRobot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qdd: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    wrench: ArrayLike | None = None,
+    friction: bool = True,
+    *,
+    method: str = "compiled",
 ) -> np.ndarray:
     """Joint torques that produce ``qdd`` at ``(q, qd)``: recursive Newton-Euler.
 
@@ -443,7 +454,7 @@ def inverse_dynamics(
     return _finite(out, q=q, qd=qd, qdd=qdd, gravity=gravity)
 
 
-def mass_matrix(robot: SerialRobot, q, *, method: str = "compiled") -> np.ndarray:
+def mass_matrix(robot: SerialRobot, q: ArrayLike, *, method: str = "compiled") -> np.ndarray:
     """Mass matrix ``A(q)`` by composite rigid bodies, armature on the diagonal.
 
     Parameters
@@ -471,7 +482,15 @@ def mass_matrix(robot: SerialRobot, q, *, method: str = "compiled") -> np.ndarra
 
 
 def forward_dynamics(
-    robot: SerialRobot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: bool = True, *, method: str = "compiled"
+    robot: SerialRobot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    wrench: ArrayLike | None = None,
+    friction: bool = True,
+    *,
+    method: str = "compiled",
 ) -> np.ndarray:
     """Joint accelerations under torques ``tau``: ``A^-1 (tau - ID(q, qd, 0))``.
 
@@ -505,7 +524,7 @@ def forward_dynamics(
     return _finite(out, q=q, qd=qd, tau=tau, gravity=gravity)
 
 
-def kinetic_energy(robot: SerialRobot, q, qd) -> np.ndarray:
+def kinetic_energy(robot: SerialRobot, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
     """Kinetic energy ``qd' A qd / 2``, J; shape (...).
 
     Parameters
@@ -618,9 +637,10 @@ def _regressor_columns(robot, arrays, gravity, friction, armature, coulomb_veloc
     if method == "compiled":
         from .._compiled import regressor_kernels as rk
 
-        Y, Yp = rk.regressor_stack(robot, *arrays, gravity)
+        Y, Yp = rk.regressor_stack(robot, *arrays, gravity)  # type: ignore[call-arg]  # arrays: q, qd, qr, qdr
     else:
-        blocks = [_regressor_blocks(robot, *state, gravity) for state in zip(*arrays, strict=True)]
+        blocks = [_regressor_blocks(robot, *state, gravity) for state in zip(*arrays, strict=True)]  # type: ignore[call-arg]  # as above
+
         Y = np.stack([b[0] for b in blocks])
         Yp = np.stack([b[1] for b in blocks])
     if payload:
@@ -638,13 +658,13 @@ _ID_NAMES = ("q", "qd", "qd", "qdd")
 
 def regressor(
     robot: SerialRobot,
-    q,
-    qd,
-    qdd,
-    gravity=GRAVITY,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qdd: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
     friction: bool = False,
     armature: bool = False,
-    coulomb_velocity=None,
+    coulomb_velocity: float | ArrayLike | None = None,
     method: str = "compiled",
 ) -> np.ndarray:
     """Joint-torque regressor ``Y`` with ``inverse_dynamics = Y @ robot.inertial_parameters()``.
@@ -698,7 +718,14 @@ def regressor(
     )
 
 
-def payload_regressor(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, method: str = "compiled") -> np.ndarray:
+def payload_regressor(
+    robot: SerialRobot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qdd: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    method: str = "compiled",
+) -> np.ndarray:
     """The 10 columns of a rigid body fixed to the tool, its parameters in the TOOL frame.
 
     ``inverse_dynamics(with_payload(robot, m, c, Ic), ...) ==
@@ -727,14 +754,14 @@ def payload_regressor(robot: SerialRobot, q, qd, qdd, gravity=GRAVITY, method: s
 
 def slotine_li_regressor(
     robot: SerialRobot,
-    q,
-    qd,
-    qr,
-    qdr,
-    gravity=GRAVITY,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qr: ArrayLike,
+    qdr: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
     friction: bool = False,
     armature: bool = False,
-    coulomb_velocity=None,
+    coulomb_velocity: Any = None,
     payload: bool = False,
     method: str = "compiled",
 ) -> np.ndarray:
@@ -791,7 +818,7 @@ def _friction_shape_slope(robot: SerialRobot, v):
     return robot.viscous * v + robot.coulomb * shape, slope
 
 
-def held_friction_torque(robot: SerialRobot, q, qd, qdd, period: float) -> np.ndarray:
+def held_friction_torque(robot: SerialRobot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, period: float) -> np.ndarray:
     """The friction a torque held for ``period`` must carry for the joints to reach ``qd + period qdd``; N m.
 
     A sampled law holds its torque over the control period ``h``. With each

@@ -34,6 +34,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from ..errors import ArgumentError, NonfiniteResultError, SingularConfigurationError
@@ -78,7 +79,7 @@ SINGULAR_THRESHOLD = 1e-3
 SINGULAR_TOL = 1e-8
 
 
-def check_invertible(robot: SerialRobot, J: np.ndarray, q, tol: float = SINGULAR_TOL) -> None:
+def check_invertible(robot: SerialRobot, J: np.ndarray, q: np.ndarray, tol: float = SINGULAR_TOL) -> None:
     """Raise unless ``J`` is a square, well-conditioned 6x6 Jacobian.
 
     Parameters
@@ -115,7 +116,7 @@ def check_invertible(robot: SerialRobot, J: np.ndarray, q, tol: float = SINGULAR
         )
 
 
-def christoffel(robot: SerialRobot, q, tol: float = SINGULAR_TOL) -> np.ndarray:
+def christoffel(robot: SerialRobot, q: ArrayLike, tol: float = SINGULAR_TOL) -> np.ndarray:
     """Christoffel symbols of the bi-invariant connection pulled back to joint space.
 
     Parameters
@@ -156,7 +157,7 @@ def christoffel(robot: SerialRobot, q, tol: float = SINGULAR_TOL) -> np.ndarray:
     return 0.5 * S.reshape(n, n, n)
 
 
-def geodesic_acceleration(robot: SerialRobot, q, qd, tol: float = SINGULAR_TOL) -> np.ndarray:
+def geodesic_acceleration(robot: SerialRobot, q: ArrayLike, qd: ArrayLike, tol: float = SINGULAR_TOL) -> np.ndarray:
     """Joint acceleration of the geodesic through ``(q, qd)``: ``qdd = -J^-1 Jdot qd``.
 
     Equal to ``-Gamma[qd, qd]`` (see :func:`christoffel`), computed without
@@ -194,7 +195,7 @@ def geodesic_acceleration(robot: SerialRobot, q, qd, tol: float = SINGULAR_TOL) 
     return out
 
 
-def pullback_metric(robot: SerialRobot, q, p: float) -> np.ndarray:
+def pullback_metric(robot: SerialRobot, q: ArrayLike, p: float) -> np.ndarray:
     """The pitch-``p`` bi-invariant form pulled back to joint space, ``J' Qp J``.
 
     Parameters
@@ -232,7 +233,7 @@ class DeviationSpectrum(NamedTuple):
     commuting: np.ndarray
 
 
-def deviation_spectrum(s) -> DeviationSpectrum:
+def deviation_spectrum(s: ArrayLike) -> DeviationSpectrum:
     """Eigenvalues of ``ad(s)^2`` and the screws that commute with ``s``.
 
     Geodesic deviation about ``exp(t s)`` obeys ``Z'' - ad(s)^2 Z / 4 = 0``

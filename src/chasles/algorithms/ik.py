@@ -18,12 +18,19 @@ returning the huge rates of an ill-conditioned ``J^-1``.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from ..errors import ArgumentTypeError, ChaslesError, SingularConfigurationError
 from ..model.robot import SerialRobot
 from .geometry import SINGULAR_THRESHOLD
+
+if TYPE_CHECKING:
+    from chasles.motion.paths import ScrewPath
 
 __all__ = ["InverseKinematicsError", "inverse_kinematics", "joint_state"]
 
@@ -48,7 +55,8 @@ class InverseKinematicsError(ChaslesError):
         The last iterate.
     """
 
-    def __init__(self, message, residual, q):
+    def __init__(self, message: str, residual: float, q: Iterable[float]) -> None:
+
         super().__init__(message)
         self.residual = float(residual)
         self.q = tuple(float(x) for x in q)
@@ -143,14 +151,14 @@ def _newton_step(J, e, lam2, q, step):
 
 def inverse_kinematics(
     robot: SerialRobot,
-    target,
-    q0,
+    target: ArrayLike,
+    q0: ArrayLike,
     tol: float = 1e-12,
     max_iter: int = 50,
     damping: float = 1e-6,
     *,
-    task=None,
-    q_rest=None,
+    task: str | Sequence[Any] | None = None,
+    q_rest: ArrayLike | None = None,
 ) -> np.ndarray:
     """Joint coordinates that put the tool at ``target``: damped Newton on the task error.
 
@@ -234,7 +242,16 @@ def _check_conditioning(robot, Jt, q):
         )
 
 
-def joint_state(robot: SerialRobot, path, t: float, q_guess, tol: float = 1e-12, *, task=None, q_rest=None):
+def joint_state(
+    robot: SerialRobot,
+    path: ScrewPath,
+    t: float,
+    q_guess: ArrayLike,
+    tol: float = 1e-12,
+    *,
+    task: str | Sequence[Any] | None = None,
+    q_rest: ArrayLike | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Joint position, velocity and acceleration that realise a path at time ``t``.
 
     ``q_d`` by :func:`inverse_kinematics` from ``q_guess`` (with ``task`` and

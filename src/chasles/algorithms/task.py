@@ -34,11 +34,16 @@ tool's x axis.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from ..errors import ArgumentError
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = ["INVERSES", "TASKS", "TASK_COMPONENTS", "start_velocity", "task_map", "task_rows"]
 
@@ -55,7 +60,7 @@ TASKS = {
 INVERSES = ("dynamic", "pseudo")
 
 
-def task_map(rows, g) -> np.ndarray:
+def task_map(rows: tuple[int, ...], g: ArrayLike) -> np.ndarray:
     """``T``, shape (k, 6): the controlled rows of the tool-frame twist as rows on the spatial twist.
 
     Parameters
@@ -78,7 +83,15 @@ def task_map(rows, g) -> np.ndarray:
     return se3.Ad(se3.inverse(np.asarray(g, dtype=float)))[list(rows)]
 
 
-def start_velocity(model, q, V, rows, threshold: float, weight=None, name: str = "joint_velocity") -> np.ndarray:
+def start_velocity(
+    model: SerialRobot,
+    q: ArrayLike,
+    V: ArrayLike,
+    rows: tuple[int, ...],
+    threshold: float,
+    weight: ArrayLike | None = None,
+    name: str = "joint_velocity",
+) -> np.ndarray:
     """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = X (T J X)^-1 T V``.
 
     Parameters
@@ -133,11 +146,12 @@ def start_velocity(model, q, V, rows, threshold: float, weight=None, name: str =
         )
     if B.shape[0] == B.shape[1] and weight is None:
         return np.linalg.solve(B, T @ V)
-    X = B.T if weight is None else np.linalg.solve(weight, B.T)
+    X = B.T if weight is None else np.linalg.solve(np.asarray(weight), B.T)
+
     return X @ np.linalg.solve(B @ X, T @ V)
 
 
-def task_rows(task, n: int) -> tuple[int, ...]:
+def task_rows(task: str | Sequence[str] | int | None, n: int) -> tuple[int, ...]:
     """The tool-frame rows a task controls, checked against the number of joints.
 
     Parameters
@@ -175,7 +189,8 @@ def task_rows(task, n: int) -> tuple[int, ...]:
     if isinstance(task, str):
         if task not in TASKS:
             raise ArgumentError(f"task must be one of {tuple(TASKS)} or a sequence of {TASK_COMPONENTS}, got {task!r}")
-        rows = TASKS[task]
+        rows: tuple[int, ...] | list[int] = TASKS[task]
+
     elif isinstance(task, Sequence):
         rows = []
         for item in task:
@@ -196,4 +211,4 @@ def task_rows(task, n: int) -> tuple[int, ...]:
             f"task {task!r} controls {len(rows)} directions {names}, but the robot has only {n} joints: "
             f"choose at most {n} (e.g. task='position+axis' for 5 joints, task='position' for 3)"
         )
-    return rows
+    return tuple(rows)  # already a tuple (the identity); tuple() for the type checker

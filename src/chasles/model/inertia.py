@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from ..errors import ArgumentError, NonfiniteResultError
@@ -48,7 +49,7 @@ def _label(name) -> str:
     return f" of {name}" if name else ""
 
 
-def check_rotational_inertia(inertia, name=None, _scale: float = 0.0) -> np.ndarray:
+def check_rotational_inertia(inertia: ArrayLike, name: str | None = None, _scale: float = 0.0) -> np.ndarray:
     """Check a 3x3 rotational inertia about the centre of mass and return it.
 
     Parameters
@@ -91,7 +92,7 @@ def check_rotational_inertia(inertia, name=None, _scale: float = 0.0) -> np.ndar
     return Ic
 
 
-def check_inertia_matrix(matrix, name=None) -> np.ndarray:
+def check_inertia_matrix(matrix: ArrayLike, name: str | None = None) -> np.ndarray:
     """Check that a 6x6 array is a physically consistent spatial inertia.
 
     Parameters
@@ -154,7 +155,9 @@ class SpatialInertia:
         object.__setattr__(self, "matrix", N)
 
     @classmethod
-    def from_mass_com_inertia(cls, mass, com, inertia=None, name=None) -> SpatialInertia:
+    def from_mass_com_inertia(
+        cls, mass: float, com: ArrayLike, inertia: ArrayLike | None = None, name: str | None = None
+    ) -> SpatialInertia:
         """Spatial inertia from mass, centre of mass and rotational inertia.
 
         Parameters
@@ -197,7 +200,7 @@ class SpatialInertia:
         return cls(N)
 
     @classmethod
-    def from_matrix(cls, matrix, name=None) -> SpatialInertia:
+    def from_matrix(cls, matrix: ArrayLike, name: str | None = None) -> SpatialInertia:
         """Spatial inertia from its 6x6 matrix, checked for physical consistency.
 
         Parameters
@@ -235,7 +238,7 @@ class SpatialInertia:
         C = se3.skew(self.com)
         return self.matrix[:3, :3] + self.mass * C @ C
 
-    def transformed(self, g) -> SpatialInertia:
+    def transformed(self, g: ArrayLike) -> SpatialInertia:
         """The same body expressed in a frame where this frame has pose ``g``.
 
         Parameters
@@ -278,7 +281,7 @@ PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", 
 _INERTIA_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
 
 
-def parameters_from_inertia(matrix) -> np.ndarray:
+def parameters_from_inertia(matrix: ArrayLike) -> np.ndarray:
     """The 10 inertial parameters of a spatial inertia, in its own frame.
 
     Parameters
@@ -306,7 +309,7 @@ def parameters_from_inertia(matrix) -> np.ndarray:
     return np.concatenate([N[..., 3:4, 3], h, Io[..., rows, cols]], axis=-1)
 
 
-def inertia_from_parameters(theta) -> np.ndarray:
+def inertia_from_parameters(theta: ArrayLike) -> np.ndarray:
     """The spatial inertia of 10 inertial parameters (inverse of :func:`parameters_from_inertia`).
 
     Parameters

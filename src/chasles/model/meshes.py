@@ -55,11 +55,16 @@ import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._docstrings import fill
 from ..errors import ArgumentError, ArgumentTypeError, URDFError
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = [
     "MESH_SUFFIXES",
@@ -128,7 +133,7 @@ class RobotMeshes:
         """Number of triangles of all parts together."""
         return int(sum(len(p.faces) for p in self.parts))
 
-    def placed(self, robot, q) -> list[tuple[np.ndarray, np.ndarray, tuple]]:
+    def placed(self, robot: SerialRobot, q: ArrayLike) -> list[tuple[np.ndarray, np.ndarray, tuple]]:
         """Every part at configuration ``q``.
 
         Parameters
@@ -151,7 +156,7 @@ class RobotMeshes:
         return out
 
 
-def link_transforms(robot, q) -> np.ndarray:
+def link_transforms(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     """Rigid motions of the base and of each link from their home placement.
 
     Parameters
@@ -233,7 +238,7 @@ def _sphere(g, radius: float, rings: int = 8, sections: int = 16) -> tuple[np.nd
 
 
 @fill
-def home_joint_points(robot) -> np.ndarray:
+def home_joint_points(robot: SerialRobot) -> np.ndarray:
     """A point on each home joint axis, each the one nearest the previous point (base origin first).
 
     %(params_robot)s
@@ -304,7 +309,7 @@ def _solids_of(robot, links, radius: float) -> list[MeshPart]:
     return out
 
 
-def link_solids(robot, radius: float | None = None) -> RobotMeshes:
+def link_solids(robot: SerialRobot, radius: float | None = None) -> RobotMeshes:
     """Simple solids for a robot without meshes: cylinders along the joint axes, rods between the joints.
 
     Parameters
@@ -345,7 +350,13 @@ def _inside(path: Path, root: Path, filename: str) -> Path:
     return path
 
 
-def resolve_mesh_path(filename: str, urdf_path, package_map=None, *, allow_absolute=None) -> Path:
+def resolve_mesh_path(
+    filename: str,
+    urdf_path: str | os.PathLike[str],
+    package_map: dict[str, Any] | None = None,
+    *,
+    allow_absolute: bool | None = None,
+) -> Path:
     """The file a URDF mesh name refers to (see the module docstring for the rules).
 
     Parameters
@@ -417,13 +428,13 @@ def _read_mesh(path: Path):
     """One trimesh of the whole file, scene transforms applied, duplicate vertices merged."""
     import trimesh
 
-    loaded = trimesh.load(str(path), force="scene")
+    loaded: Any = trimesh.load(str(path), force="scene")  # a Scene: to_geometry, or dump in older trimesh
     mesh = loaded.to_geometry() if hasattr(loaded, "to_geometry") else loaded.dump(concatenate=True)
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise ArgumentError(f"{path} holds no triangles")
     colour = None
     try:
-        c = np.asarray(mesh.visual.main_color, dtype=float) / 255.0
+        c = np.asarray(mesh.visual.main_color, dtype=float) / 255.0  # type: ignore[union-attr]  # caught below
         if c.shape == (4,) and not np.allclose(c[:3], 1.0):
             colour = tuple(c)
     except (AttributeError, ValueError):  # a texture without a main colour
@@ -506,14 +517,14 @@ def _shares(counts, decimated, budget: int) -> list[int]:
 
 
 def load_urdf_meshes(
-    path,
+    path: str | os.PathLike[str],
     base_link: str | None = None,
     tip_link: str | None = None,
     *,
-    package_map=None,
+    package_map: dict[str, Any] | None = None,
     budget: int | None = TRIANGLE_BUDGET,
-    robot=None,
-    allow_absolute=None,
+    robot: SerialRobot | None = None,
+    allow_absolute: bool | None = None,
 ) -> RobotMeshes:
     """The visual meshes of a URDF file on the chain of :func:`chasles.urdf.load_urdf`.
 
@@ -593,7 +604,8 @@ def _read_visuals(elements: list, urdf_path, package_map, allow_absolute=None) -
     try:
         import trimesh
     except ImportError:
-        trimesh = None
+        trimesh = None  # type: ignore[assignment]  # the optional dependency is missing
+
     loaded, missing = [], []
     for e in elements:
         if e.geometry != "mesh":
@@ -651,7 +663,13 @@ def _cached_urdf_meshes(
     )
 
 
-def robot_meshes(robot, *, package_map=None, budget: int | None = TRIANGLE_BUDGET, allow_absolute=None) -> RobotMeshes:
+def robot_meshes(
+    robot: SerialRobot,
+    *,
+    package_map: dict[str, Any] | None = None,
+    budget: int | None = TRIANGLE_BUDGET,
+    allow_absolute: bool | None = None,
+) -> RobotMeshes:
     """The parts to draw ``robot`` with: its URDF meshes when it came from a URDF file, else link solids.
 
     A robot made by :func:`chasles.urdf.load_urdf` names its file and chain

@@ -35,8 +35,10 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._docstrings import fill
@@ -55,7 +57,7 @@ JOINT_TYPES = ("revolute", "prismatic", "helical")
 METHODS = ("compiled", "numpy")
 
 
-def check_method(method) -> str:
+def check_method(method: str) -> str:
     """Return ``method`` if it is one of :data:`METHODS`, else raise.
 
     Parameters
@@ -127,7 +129,7 @@ def _check_names(names, n: int) -> tuple:
     for i, name in enumerate(names):
         if not isinstance(name, str) or not name:
             raise ArgumentTypeError(f"joint_names[{i}] must be a non-empty string, got {name!r}")
-    seen = {}
+    seen: dict[str, int] = {}
     for i, name in enumerate(names):
         if name in seen:
             raise ArgumentError(f"joint_names must be unique: {name!r} names joints {seen[name]} and {i}")
@@ -187,6 +189,11 @@ def _merged_links(inertias: list, fixed: dict) -> list:
     return [N.matrix for N in merged]
 
 
+#: The default of the fields ``SerialRobot.__post_init__`` fills in: None, typed Any so that each field
+#: carries the type it has after construction.
+_FILLED_IN: Any = None
+
+
 def _rebuild(fields: dict) -> SerialRobot:
     return SerialRobot(**fields)
 
@@ -235,19 +242,21 @@ class SerialRobot:
         Named configurations, e.g. ``"qz"``, ``"qr"``.
     """
 
+    # The types are those after construction: __post_init__ checks each argument (array_like, or None for
+    # the defaults it fills in) and stores the array.
     screws: np.ndarray
     home_pose: np.ndarray
-    joint_types: tuple
+    joint_types: tuple[str, ...]
     inertias: np.ndarray | None = None
-    armature: np.ndarray | None = None
-    viscous: np.ndarray | None = None
-    coulomb: np.ndarray | None = None
-    coulomb_velocity: np.ndarray | None = None
-    lower: np.ndarray | None = None
-    upper: np.ndarray | None = None
-    velocity_limits: np.ndarray | None = None
-    effort_limits: np.ndarray | None = None
-    joint_names: tuple | None = None
+    armature: np.ndarray = _FILLED_IN
+    viscous: np.ndarray = _FILLED_IN
+    coulomb: np.ndarray = _FILLED_IN
+    coulomb_velocity: np.ndarray = _FILLED_IN
+    lower: np.ndarray = _FILLED_IN
+    upper: np.ndarray = _FILLED_IN
+    velocity_limits: np.ndarray = _FILLED_IN
+    effort_limits: np.ndarray = _FILLED_IN
+    joint_names: tuple[str, ...] = _FILLED_IN
     name: str = "robot"
     source: str = ""
     configurations: Mapping = field(default_factory=dict)
@@ -325,11 +334,11 @@ class SerialRobot:
     @classmethod
     def from_screws(
         cls,
-        screws,
-        home_pose,
+        screws: ArrayLike,
+        home_pose: ArrayLike,
         joint_types: Sequence[str] | None = None,
-        inertias=None,
-        **kwargs,
+        inertias: Any = None,
+        **kwargs: Any,
     ) -> SerialRobot:
         """Build a robot from its home joint screws.
 
@@ -363,7 +372,8 @@ class SerialRobot:
             its joint type, or an inconsistent inertia; the message names the
             joint or link.
         """
-        return cls(screws=screws, home_pose=home_pose, joint_types=joint_types, inertias=inertias, **kwargs)
+        # __post_init__ checks and converts each array_like (and fills in the defaults)
+        return cls(screws=screws, home_pose=home_pose, joint_types=joint_types, inertias=inertias, **kwargs)  # type: ignore[arg-type]
 
     def __reduce__(self):
         # A MappingProxyType does not pickle: rebuild from plain fields (for
@@ -372,7 +382,7 @@ class SerialRobot:
         fields["configurations"] = dict(self.configurations)
         return (_rebuild, (fields,))
 
-    def replace(self, **changes) -> SerialRobot:
+    def replace(self, **changes: Any) -> SerialRobot:
         """A copy with some attributes changed, checked like a new robot.
 
         Parameters
@@ -410,7 +420,7 @@ class SerialRobot:
 
     # ------------------------------------------------------------- validation
     @fill
-    def check_configuration(self, q, name: str = "q") -> np.ndarray:
+    def check_configuration(self, q: ArrayLike, name: str = "q") -> np.ndarray:
         """Return ``q`` as a float array of shape ``(..., n)`` or raise ``ValueError``.
 
         Parameters
@@ -440,7 +450,7 @@ class SerialRobot:
             raise ArgumentError(f"{name} must be finite, got {a.tolist()}")
         return a
 
-    def _check_pair(self, q, qd):
+    def _check_pair(self, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``q`` and ``qd`` checked and broadcast over their leading axes (an error names both)."""
         q = self.check_configuration(q)
         qd = self.check_configuration(qd, "qd")
@@ -451,7 +461,7 @@ class SerialRobot:
         return np.broadcast_to(q, shape), np.broadcast_to(qd, shape)
 
     @fill
-    def within_limits(self, q) -> np.ndarray:
+    def within_limits(self, q: ArrayLike) -> np.ndarray:
         """Whether each configuration lies within the joint limits; shape (...).
 
         %(params_q)s
@@ -466,7 +476,7 @@ class SerialRobot:
 
     # ------------------------------------------------------------- kinematics
     @fill
-    def link_poses(self, q) -> np.ndarray:
+    def link_poses(self, q: ArrayLike) -> np.ndarray:
         """Products of exponentials ``e^{q1 s1} ... e^{qi si}`` for each link ``i``.
 
         %(params_q)s
@@ -490,7 +500,7 @@ class SerialRobot:
         return out
 
     @fill
-    def fk(self, q, method: str = "compiled") -> np.ndarray:
+    def fk(self, q: ArrayLike, method: str = "compiled") -> np.ndarray:
         """Tool pose ``e^{q1 s1} ... e^{qn sn} M``; shape (..., n) -> (..., 4, 4).
 
         %(params_q)s
@@ -511,7 +521,7 @@ class SerialRobot:
         return self.link_poses(q)[..., -1, :, :] @ self.home_pose
 
     @fill
-    def jacobian(self, q, method: str = "compiled") -> np.ndarray:
+    def jacobian(self, q: ArrayLike, method: str = "compiled") -> np.ndarray:
         """The spatial Jacobian: the current joint screws ``s_i(q)`` as columns.
 
         %(params_q)s
@@ -532,7 +542,7 @@ class SerialRobot:
         return self.joint_screws(q)
 
     @fill
-    def joint_screws(self, q) -> np.ndarray:
+    def joint_screws(self, q: ArrayLike) -> np.ndarray:
         """Current joint screws ``s_i(q)`` as columns: ``jacobian(q, method="numpy")``.
 
         %(params_q)s
@@ -552,7 +562,7 @@ class SerialRobot:
         return np.swapaxes(cols, -1, -2)
 
     @fill
-    def tool_twist(self, q, qd) -> np.ndarray:
+    def tool_twist(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Spatial twist of the tool ``V = J(q) qd = dg/dt g^-1``; shape (..., 6).
 
         %(params_q)s
@@ -567,7 +577,7 @@ class SerialRobot:
         q, qd = self._check_pair(q, qd)
         return np.einsum("...ij,...j->...i", self.joint_screws(q), qd)
 
-    def jacobian_rate(self, q, qd) -> np.ndarray:
+    def jacobian_rate(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Time derivative of the spatial Jacobian, ``d/dt s_i = [V_{i-1}, s_i]``.
 
         Parameters
@@ -587,7 +597,7 @@ class SerialRobot:
         return np.swapaxes(se3._bracket(V_before, J), -1, -2)
 
     @fill
-    def smallest_singular_value(self, q) -> np.ndarray:
+    def smallest_singular_value(self, q: ArrayLike) -> np.ndarray:
         """Smallest singular value of ``J(q)`` (0 for a rank-deficient one); shape (...).
 
         %(params_q)s
@@ -685,7 +695,7 @@ class SerialRobot:
             screws=screws[keep],
             home_pose=home,
             joint_types=tuple(self.joint_types[i] for i in keep),
-            inertias=merged,
+            inertias=merged,  # type: ignore[arg-type]  # a list of (6, 6) arrays, stacked by __post_init__
             joint_names=tuple(self.joint_names[i] for i in keep),
             name=f"{self.name} ({label} locked)",
             source=self.source,

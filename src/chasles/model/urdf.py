@@ -53,6 +53,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from ..errors import ArgumentError, ArgumentTypeError, URDFError
@@ -80,7 +81,7 @@ _URDF_INF = 1e300
 
 
 # --------------------------------------------------------------- rotations
-def rpy_to_rotation(rpy) -> np.ndarray:
+def rpy_to_rotation(rpy: ArrayLike) -> np.ndarray:
     """Rotation matrix of URDF roll, pitch, yaw: ``Rz(yaw) Ry(pitch) Rx(roll)``.
 
     Parameters
@@ -103,7 +104,7 @@ def rpy_to_rotation(rpy) -> np.ndarray:
     )
 
 
-def rotation_to_rpy(R) -> np.ndarray:
+def rotation_to_rpy(R: ArrayLike) -> np.ndarray:
     """URDF roll, pitch, yaw of a rotation matrix, inverse of :func:`rpy_to_rotation`.
 
     Parameters
@@ -379,7 +380,9 @@ def _subtree(link: str, children: dict) -> list:
 
 
 # ------------------------------------------------------------------- import
-def load_urdf(path, base_link: str | None = None, tip_link: str | None = None, *, dynamics: bool = True) -> SerialRobot:
+def load_urdf(
+    path: str | os.PathLike[str], base_link: str | None = None, tip_link: str | None = None, *, dynamics: bool = True
+) -> SerialRobot:
     """Load the serial chain of a URDF file from ``base_link`` to ``tip_link``.
 
     Parameters
@@ -615,7 +618,7 @@ def _fmt(*values) -> str:
     return " ".join(out)
 
 
-def to_urdf(robot: SerialRobot, path=None) -> str:
+def to_urdf(robot: SerialRobot, path: str | os.PathLike[str] | None = None) -> str:
     """Write a robot as a URDF document.
 
     Parameters
@@ -791,7 +794,9 @@ class VisualElement:
     rgba: tuple | None
 
 
-def visual_elements(path, base_link: str | None = None, tip_link: str | None = None) -> list[VisualElement]:
+def visual_elements(
+    path: str | os.PathLike[str], base_link: str | None = None, tip_link: str | None = None
+) -> list[VisualElement]:
     """The ``<visual>`` elements of the links below ``base_link``, attached to the chain of :func:`load_urdf`.
 
     Parameters

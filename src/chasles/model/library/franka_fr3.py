@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..robot import SerialRobot
 
@@ -21,7 +22,7 @@ _READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi /
 _SIM_START = np.array([0.0, 0.0, 0.0, -1.57, 0.0, 1.57, 0.785])
 
 
-def fr3(armature=0.0) -> SerialRobot:
+def fr3(armature: float | ArrayLike = 0.0) -> SerialRobot:
     """The FR3 arm with the kinematics, inertias, friction and limits of Franka's URDF.
 
     Parameters

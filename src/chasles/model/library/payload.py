@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...errors import ArgumentError
 from ..inertia import SpatialInertia
@@ -11,7 +14,9 @@ from ..robot import SerialRobot
 __all__ = ["with_payload"]
 
 
-def with_payload(robot: SerialRobot, mass, com=None, inertia=None) -> SerialRobot:
+def with_payload(
+    robot: SerialRobot, mass: Any, com: ArrayLike | None = None, inertia: ArrayLike | None = None
+) -> SerialRobot:
     """The robot carrying a rigid payload fixed to its tool.
 
     Parameters

@@ -9,15 +9,20 @@ of a robot's chain, as a start pose search's seeds.
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = ["srdf_configurations", "srdf_files"]
 
 
-def srdf_files(urdf) -> list[Path]:
+def srdf_files(urdf: str | os.PathLike[str]) -> list[Path]:
     """The SRDF files that may belong to a URDF: same stem first, in ``../srdf/`` or beside it.
 
     Parameters
@@ -39,7 +44,7 @@ def srdf_files(urdf) -> list[Path]:
     return found
 
 
-def srdf_configurations(urdf, robot) -> dict:
+def srdf_configurations(urdf: str | os.PathLike[str], robot: SerialRobot) -> dict:
     """The SRDF ``group_state`` configurations that set every joint of ``robot``, by name.
 
     Parameters
