@@ -8,7 +8,10 @@ frequencies instead.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
@@ -41,7 +44,14 @@ class RockingPath(_Path):
         Hz.
     """
 
-    def __init__(self, start_pose, screw1, screw2, amplitude=(0.5, 0.5), frequency=(0.3, 0.47)):
+    def __init__(
+        self,
+        start_pose: ArrayLike,
+        screw1: ArrayLike,
+        screw2: ArrayLike,
+        amplitude: Any = (0.5, 0.5),
+        frequency: Any = (0.3, 0.47),
+    ) -> None:
         self.start_pose = se3.check_pose(start_pose, "start_pose").copy()
         self.screws = np.stack([se3.check_screw(screw1, "screw1"), se3.check_screw(screw2, "screw2")])
         if self.screws.shape != (2, 6):
@@ -60,18 +70,18 @@ class RockingPath(_Path):
         sn, co = np.sin(w * t), np.cos(w * t)
         return a * sn, a * w * co, -a * w * w * sn
 
-    def pose(self, t) -> np.ndarray:
+    def pose(self, t: float) -> np.ndarray:
         x, _, _ = self._x(float(t))
         return fast.exp(x[0] * self.screws[0]) @ fast.exp(x[1] * self.screws[1]) @ self.start_pose
 
-    def poses(self, times) -> np.ndarray:
+    def poses(self, times: ArrayLike) -> np.ndarray:
         return np.array([self.pose(t) for t in np.asarray(times, dtype=float)])
 
-    def twist(self, t) -> np.ndarray:
+    def twist(self, t: float) -> np.ndarray:
         x, xd, _ = self._x(float(t))
         return xd[0] * self.screws[0] + xd[1] * (se3._Ad(fast.exp(x[0] * self.screws[0])) @ self.screws[1])
 
-    def twist_rate(self, t) -> np.ndarray:
+    def twist_rate(self, t: float) -> np.ndarray:
         x, xd, xdd = self._x(float(t))
         s1, s2 = self.screws
         moved = se3._Ad(fast.exp(x[0] * s1)) @ s2  # d/dt moved = xd1 [s1, moved]

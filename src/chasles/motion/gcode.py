@@ -85,12 +85,18 @@ import math
 import os
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from ..errors import ArgumentError, ArgumentTypeError, ChaslesError
 from .programs import Arc, ArcTranslation, Dwell, Line, Pose, _roll_excess, sequence
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.programs import SequencePath
 
 __all__ = [
     "MAX_PROGRAM_BYTES",
@@ -187,7 +193,7 @@ class GCodeError(ChaslesError):
     word : str or None
     """
 
-    def __init__(self, message: str, source: str, line: int, word: str | None = None):
+    def __init__(self, message: str, source: str, line: int, word: str | None = None) -> None:
         super().__init__(f"{source}:{line}: {message}")
         self.source, self.line, self.word = source, int(line), word
 
@@ -292,7 +298,8 @@ class _State:
 def _read(text, source, start, tool_z=(0.0, 0.0, -1.0), tool_lengths=None):
     """The program's moves in program coordinates (m), and its records."""
     st = _State(start, tool_z, tool_lengths)
-    moves, records = [], []
+    moves: list[tuple] = []
+    records: list[dict] = []
     for lineno, raw in enumerate(_split_lines(text), start=1):
         line = raw.strip(" \t")
         if not line or line.startswith("%"):
@@ -379,7 +386,7 @@ def _apply_g_words(st, gs, source, lineno):
     it has G80, whether it has G4, and its G43/G49 or None.
     """
     motion = tlo = None
-    groups = {}
+    groups: dict[str, str] = {}
     for g, word in gs:
         group = _g_group(st, g, word, source, lineno)
         if group in groups:
@@ -573,7 +580,7 @@ def _frame(frame, start_pose):
     return np.array(se3.check_single_pose(frame, "frame"), dtype=float)
 
 
-def work_frame(tool_pose, origin=None) -> np.ndarray:
+def work_frame(tool_pose: ArrayLike, origin: ArrayLike | None = None) -> np.ndarray:
     """The work frame that puts the program's origin at the tool and its ``-Z`` along the tool's approach axis.
 
     Parameters
@@ -597,7 +604,7 @@ def work_frame(tool_pose, origin=None) -> np.ndarray:
     return f
 
 
-def wrist_roll_limits(robot, q0, tool_axis=(0.0, 0.0, 1.0)) -> tuple[float, float]:
+def wrist_roll_limits(robot: SerialRobot, q0: ArrayLike, tool_axis: ArrayLike = (0.0, 0.0, 1.0)) -> tuple[float, float]:
     """How far the tool can roll about its own axis on the last joint, from ``q0``: ``(low, high)`` rad.
 
     Parameters
@@ -640,9 +647,9 @@ def wrist_roll_limits(robot, q0, tool_axis=(0.0, 0.0, 1.0)) -> tuple[float, floa
 def parse(
     text: str,
     *,
-    frame=None,
-    start_pose=None,
-    tool_orientation=None,
+    frame: ArrayLike | str | dict[str, Any] | None = None,
+    start_pose: ArrayLike | None = None,
+    tool_orientation: ArrayLike | None = None,
     orientation: str = "fixed",
     mode: str = "blended",
     ramp: str = "smooth",
@@ -653,13 +660,13 @@ def parse(
     max_acceleration: float = 0.5,
     max_angular_speed: float = math.inf,
     max_angular_acceleration: float = 5.0,
-    blend="auto",
+    blend: str | float = "auto",
     arc_tolerance: float = 5e-6,
     arc_relative_tolerance: float = 1e-3,
-    roll_limits=None,
-    tool_lengths=None,
+    roll_limits: Any = None,
+    tool_lengths: dict[int, float] | None = None,
     source: str = "<string>",
-):
+) -> SequencePath:
     """A G-code program as a :class:`~chasles.paths.SequencePath` (see the module docstring).
 
     Parameters
@@ -749,7 +756,8 @@ def parse(
     ]
     _check_moves(text, source, segments, moves, reorient)
     meta = {"source": source, "records": records, "orientation": orientation, "frame": F, "moves": len(moves)}
-    limits = {"acceleration": max_acceleration, "angular_acceleration": max_angular_acceleration}
+    limits: dict[str, Any] = {"acceleration": max_acceleration, "angular_acceleration": max_angular_acceleration}
+
     limits |= {"max_speed": max_speed, "max_angular_speed": max_angular_speed, "blend": blend}
     task = "position+axis" if orientation == "free-roll" else "pose"
     path = sequence(segments, start_pose=g0, mode=mode, ramp=ramp, task=task, meta=meta, **limits)
@@ -944,7 +952,7 @@ def _check_path(path):
         raise ArgumentTypeError(f"path must be a str or os.PathLike (a G-code file), got {path!r}") from None
 
 
-def load(path, **options):
+def load(path: str | os.PathLike[str], **options: Any) -> SequencePath:
     """Read a G-code file into a :class:`~chasles.paths.SequencePath` (see :func:`parse`).
 
     Parameters

@@ -50,8 +50,10 @@ a margin with ``scale``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
@@ -59,6 +61,9 @@ from ..algorithms import dynamics
 from ..caps import TIME_OPTIMAL_REFINE_ROUNDS, TIME_OPTIMAL_REPAIR_ROUNDS
 from ..errors import ArgumentError, ArgumentTypeError, InfeasibleTimingError, SingularConfigurationError
 from .paths import ScrewPath, _check_time
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = ["TimeOptimalPath", "time_optimal"]
 
@@ -120,7 +125,7 @@ class TimeOptimalPath(ScrewPath):
     peaks: dict = field(default_factory=dict)
     binding: tuple = ()
 
-    def progress(self, t):
+    def progress(self, t: float) -> tuple[float, float, float]:
         """``(sigma, dsigma/dt, d2sigma/dt2)`` at time ``t``.
 
         Parameters
@@ -485,19 +490,19 @@ def _solve(robot, S, q0, s, lim, g, x_ends):
 
 # ---------------------------------------------------------------------------------- the function
 def time_optimal(
-    path,
-    robot,
-    q0,
+    path: ScrewPath,
+    robot: SerialRobot,
+    q0: ArrayLike,
     *,
-    velocity="robot",
-    acceleration=None,
-    torque="robot",
+    velocity: str | ArrayLike | float | None = "robot",
+    acceleration: str | ArrayLike | float | None = None,
+    torque: str | ArrayLike | float | None = "robot",
     scale: float = 1.0,
-    grid=None,
+    grid: int | ArrayLike | None = None,
     start_rate: float = 0.0,
     end_rate: float = 0.0,
-    span=None,
-    gravity=se3.GRAVITY,
+    span: float | None = None,
+    gravity: ArrayLike = se3.GRAVITY,
     friction: bool = False,
 ) -> TimeOptimalPath:
     """The fastest timing of a screw path under joint velocity, acceleration and torque limits.

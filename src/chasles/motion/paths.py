@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
@@ -175,7 +176,7 @@ class ScrewPath(_Path):
         object.__setattr__(self, "screw", s)
 
     # --------------------------------------------------------------- timing
-    def progress(self, t):
+    def progress(self, t: float) -> tuple[float, float, float]:
         """``(sigma, dsigma/dt, d2sigma/dt2)`` at time ``t``.
 
         Parameters
@@ -203,17 +204,17 @@ class ScrewPath(_Path):
         return timing.progress(TIMING_CODES[self.timing], self.duration, self.acceleration, t)
 
     # ------------------------------------------------------------ the path
-    def pose(self, t) -> np.ndarray:
+    def pose(self, t: float) -> np.ndarray:
         sigma, _, _ = self.progress(t)
         return fast.exp(sigma * self.screw) @ self.start_pose
 
-    def twist(self, t) -> np.ndarray:  # dsigma/dt * screw
+    def twist(self, t: float) -> np.ndarray:  # dsigma/dt * screw
         return self.progress(t)[1] * self.screw
 
-    def twist_rate(self, t) -> np.ndarray:  # d2sigma/dt2 * screw
+    def twist_rate(self, t: float) -> np.ndarray:  # d2sigma/dt2 * screw
         return self.progress(t)[2] * self.screw
 
-    def poses(self, times) -> np.ndarray:  # a scalar time counts as m = 1
+    def poses(self, times: ArrayLike) -> np.ndarray:  # a scalar time counts as m = 1
         sig = np.array([self.progress(t)[0] for t in np.atleast_1d(times)])
         return se3._exp(sig[:, None] * self.screw) @ self.start_pose
 
@@ -228,7 +229,8 @@ class ScrewPath(_Path):
         return float(se3.pitch(self.screw))
 
 
-def _pose(g, name="start_pose"):
+def _pose(g: ArrayLike, name: str = "start_pose") -> np.ndarray:
+
     return se3.check_single_pose(g, name)
 
 
@@ -274,7 +276,7 @@ def _turn(start_pose, kind, axis, point_name, point, pitch, rate) -> ScrewPath:
     return ScrewPath(g0, s, kind, params=params)
 
 
-def screw_motion(start_pose, twist) -> ScrewPath:
+def screw_motion(start_pose: ArrayLike, twist: ArrayLike) -> ScrewPath:
     """The motion with constant spatial twist: ``g_d(t) = exp(t twist) start_pose``.
 
     Parameters
@@ -296,7 +298,7 @@ def screw_motion(start_pose, twist) -> ScrewPath:
     return ScrewPath(_pose(start_pose), s, "screw", params={"twist": s.tolist()})
 
 
-def line(start_pose, *, direction, speed: float) -> ScrewPath:
+def line(start_pose: ArrayLike, *, direction: ArrayLike, speed: float) -> ScrewPath:
     """A straight line at constant speed, orientation fixed.
 
     Parameters
@@ -319,7 +321,7 @@ def line(start_pose, *, direction, speed: float) -> ScrewPath:
     )
 
 
-def circle(start_pose, *, axis, centre, rate: float) -> ScrewPath:
+def circle(start_pose: ArrayLike, *, axis: ArrayLike, centre: ArrayLike, rate: float) -> ScrewPath:
     """A turn about a fixed axis (pitch 0): the tool point moves on a circle.
 
     Parameters
@@ -343,7 +345,7 @@ def circle(start_pose, *, axis, centre, rate: float) -> ScrewPath:
     return _turn(start_pose, "circle", axis, "centre", centre, 0.0, rate)
 
 
-def helix(start_pose, *, axis, point, pitch: float, rate: float) -> ScrewPath:
+def helix(start_pose: ArrayLike, *, axis: ArrayLike, point: ArrayLike, pitch: float, rate: float) -> ScrewPath:
     """A helix: turning at ``rate`` about the axis through ``point``, advancing ``pitch`` m/rad.
 
     Parameters
@@ -370,7 +372,7 @@ def helix(start_pose, *, axis, point, pitch: float, rate: float) -> ScrewPath:
     return _turn(start_pose, "helix", axis, "point", point, p, rate)
 
 
-def accelerating(start_pose, twist, acceleration: float) -> ScrewPath:
+def accelerating(start_pose: ArrayLike, twist: ArrayLike, acceleration: float) -> ScrewPath:
     """Start from rest and speed up along a screw: ``g_d = exp(a t^2/2 twist) start_pose``.
 
     The motion of :class:`~chasles.control.AcceleratingGeodesicController`:
@@ -405,7 +407,7 @@ def accelerating(start_pose, twist, acceleration: float) -> ScrewPath:
     )
 
 
-def pose_to_pose(g0, g1, duration: float, timing: str = "quintic") -> ScrewPath:
+def pose_to_pose(g0: ArrayLike, g1: ArrayLike, duration: float, timing: str = "quintic") -> ScrewPath:
     """The single screw motion from ``g0`` to ``g1`` (Chasles), starting and ending at rest.
 
     Parameters

@@ -70,9 +70,12 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
@@ -135,7 +138,7 @@ def _vec3(x, name):
     return v
 
 
-def _unit(x, name):
+def _unit(x: ArrayLike, name: str) -> np.ndarray:
     v = _vec3(x, name)
     n = math.sqrt(float(v @ v))
     if n == 0.0:
@@ -143,14 +146,14 @@ def _unit(x, name):
     return v / n
 
 
-def _finite(x, name):
+def _finite(x: float, name: str) -> float:
     v = se3.as_float(x, name)
     if not math.isfinite(v):
         raise ArgumentError(f"{name} must be finite, got {x!r}")
     return v
 
 
-def _optional_positive(x, name):
+def _optional_positive(x: float | None, name: str) -> float | None:
     if x is None:
         return None
     v = _finite(x, name)
@@ -159,7 +162,7 @@ def _optional_positive(x, name):
     return v
 
 
-def _pose(g, name):
+def _pose(g: ArrayLike, name: str) -> np.ndarray:
     return np.array(se3.check_single_pose(g, name), dtype=float)
 
 
@@ -395,10 +398,10 @@ class Screw(_Spec):
         A name for reports.
     """
 
-    twist: object = None
+    twist: ArrayLike | None = None
 
     def _build(self, g):
-        s = np.asarray(se3.check_screw(self.twist, "twist"), dtype=float)
+        s = np.asarray(se3.check_screw(self.twist, "twist"), dtype=np.float64)  # type: ignore[arg-type]  # None: refused
         if s.shape != (6,):
             raise ArgumentError(f"twist must have shape (6,), got {s.shape}")
         T = _optional_positive(self.duration, "duration")
@@ -419,10 +422,10 @@ class Pose(_Spec):
         A name for reports.
     """
 
-    goal: object = None
+    goal: ArrayLike | None = None
 
     def _build(self, g):
-        goal = _pose(self.goal, "goal")
+        goal = _pose(self.goal, "goal")  # type: ignore[arg-type]  # None: refused
         return _ScrewMotion(g, fast.log(goal @ se3.inverse(g)))
 
 
@@ -457,7 +460,7 @@ _KINDS = {
 }
 
 
-def segment_from_dict(spec: dict):
+def segment_from_dict(spec: dict) -> Line | Arc | ArcTranslation | Screw | Pose:
     """A segment from a plain dict, e.g. one entry of a scenario file's ``segments`` list.
 
     Parameters
@@ -483,7 +486,7 @@ def segment_from_dict(spec: dict):
     if kind not in _KINDS:
         raise ArgumentError(f"segment kind must be one of {sorted(_KINDS)}, got {kind!r}")
     cls = _KINDS[kind]
-    fields = set(cls.__dataclass_fields__)
+    fields = set(cls.__dataclass_fields__)  # type: ignore[attr-defined]  # each kind is a dataclass
     bad = sorted(set(spec) - fields)
     if bad:
         raise ArgumentError(f"unknown argument(s) {bad} for a {kind!r} segment; expected some of {sorted(fields)}")
@@ -573,8 +576,8 @@ class SegmentSpan:
     length: float
     angle: float
     rate: float
-    _motion: object = field(repr=False, compare=False, default=None)
-    _timing: object = field(repr=False, compare=False, default=None)
+    _motion: Any = field(repr=False, compare=False, default=None)
+    _timing: Any = field(repr=False, compare=False, default=None)
 
     @property
     def cruise_twist(self) -> np.ndarray:
@@ -648,8 +651,18 @@ class SequencePath(_Path):
     is_constant_twist = False
 
     def __init__(
-        self, spans, mode, ramp, blends, *, stops=(), task="pose", tool_axis=(0.0, 0.0, 1.0), meta=None, params=None
-    ):
+        self,
+        spans: Sequence[SegmentSpan],
+        mode: str,
+        ramp: str,
+        blends: Sequence[Sequence[Any]],
+        *,
+        stops: Sequence[int] = (),
+        task: str = "pose",
+        tool_axis: ArrayLike = (0.0, 0.0, 1.0),
+        meta: dict[str, Any] | None = None,
+        params: dict[str, Any] | None = None,
+    ) -> None:
         self.segments = tuple(spans)
         self.mode, self.ramp = mode, ramp
         self.blends = list(blends)
@@ -664,8 +677,8 @@ class SequencePath(_Path):
         self.params = dict(params or {})
         self._starts = [s.t0 for s in self.segments]
         self._blend_at = {j: (tj, h) for j, tj, h in self.blends}
-        self._cache_t = None
-        self._cache = None
+        self._cache_t: float | None = None
+        self._cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def __repr__(self):
         return f"SequencePath({len(self.segments)} segments, {self.mode}, {self.duration:.4g} s)"
@@ -687,7 +700,7 @@ class SequencePath(_Path):
         return np.array([(s.t0, s.t1) for s in self.segments])
 
     @fill
-    def segment_index(self, t) -> int:
+    def segment_index(self, t: float) -> int:
         """Index of the segment whose span holds ``t`` (0 before the start, the last after the end).
 
         %(params_t)s
@@ -699,7 +712,7 @@ class SequencePath(_Path):
         return max(0, bisect.bisect_right(self._starts, float(t)) - 1)
 
     @fill
-    def blend_at(self, t):
+    def blend_at(self, t: float) -> Sequence[Any] | None:
         """``(j, t_j, h_j)`` of the blend active at ``t``, or ``None``.
 
         %(params_t)s
@@ -717,7 +730,7 @@ class SequencePath(_Path):
                 return j, b[0], b[1]
         return None
 
-    def segment_progress(self, t):
+    def segment_progress(self, t: float) -> tuple[int, float, float, float]:
         """``(k, sigma, dsigma/dt, d2sigma/dt2)`` of the segment active at ``t``, ignoring blends.
 
         Parameters
@@ -770,7 +783,7 @@ class SequencePath(_Path):
         dV = ddA * Ur + dA * dA * dUr + dA * _bracket(Ur, X) + _Ad_apply(E, ddB * Ul + dB * dB * dUl)
         return g, V, dV
 
-    def state(self, t):
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(g_d, V_d, dV_d/dt)`` at ``t``: pose (4, 4), spatial twist (6,), its rate (6,).
 
         Parameters
@@ -789,7 +802,8 @@ class SequencePath(_Path):
         """
         t = _finite(t, "t")
         if t == self._cache_t:
-            return self._cache
+            return self._cache  # type: ignore[return-value]  # set with _cache_t
+
         if t <= 0.0:
             out = (self.start_pose.copy(), np.zeros(6), np.zeros(6))
         elif t >= self.duration:
@@ -804,20 +818,20 @@ class SequencePath(_Path):
         self._cache_t, self._cache = t, out
         return out
 
-    def pose(self, t) -> np.ndarray:
+    def pose(self, t: float) -> np.ndarray:
         return self.state(t)[0].copy()
 
-    def twist(self, t) -> np.ndarray:
+    def twist(self, t: float) -> np.ndarray:
         return self.state(t)[1].copy()
 
-    def twist_rate(self, t) -> np.ndarray:
+    def twist_rate(self, t: float) -> np.ndarray:
         return self.state(t)[2].copy()
 
-    def poses(self, times) -> np.ndarray:
+    def poses(self, times: ArrayLike) -> np.ndarray:
         return np.array([self.state(t)[0] for t in np.atleast_1d(times)]).reshape(-1, 4, 4)
 
     @fill
-    def programmed_pose(self, t) -> np.ndarray:
+    def programmed_pose(self, t: float) -> np.ndarray:
         """The pose of the segments themselves at ``t``, without blends, shape (4, 4).
 
         %(params_t)s
@@ -835,7 +849,7 @@ class SequencePath(_Path):
         seg = self.segments[self.segment_index(t)]
         return self._segment_state(seg, t - seg.t0)[0]
 
-    def axis_distances(self, times, points) -> np.ndarray:
+    def axis_distances(self, times: ArrayLike, points: ArrayLike) -> np.ndarray:
         """Distance of each point from the axis of the segment active at its time, m; shape (m,).
 
         For a line the axis is the line the tool point travels.
@@ -1026,19 +1040,19 @@ def _blends(ends, c, Tc, stops, blend, acc, aacc):
 
 
 def sequence(
-    segments,
+    segments: Sequence[Line] | Arc | ArcTranslation | Screw | Pose | Dwell | dict[str, Any],
     *,
-    start_pose,
+    start_pose: ArrayLike,
     mode: str = "stop_and_go",
     ramp: str = "smooth",
     acceleration: float = 0.5,
     angular_acceleration: float = 5.0,
     max_speed: float = math.inf,
     max_angular_speed: float = math.inf,
-    blend="auto",
+    blend: str | float = "auto",
     task: str = "pose",
-    tool_axis=(0.0, 0.0, 1.0),
-    roll_limits=None,
+    tool_axis: ArrayLike = (0.0, 0.0, 1.0),
+    roll_limits: Any = None,
     meta: dict | None = None,
 ) -> SequencePath:
     """Screw motions one after another, pose and twist continuous at every join.
@@ -1174,7 +1188,8 @@ def _motions(segments, g, vmax, wmax) -> list:
         what = f"segment {i}" + (f" ({spec.label})" if spec.label else "")
         try:
             with np.errstate(all="ignore"):  # a motion too large to measure is refused below
-                m = spec._build(g)
+                m = spec._build(g)  # type: ignore[attr-defined]  # every kind of segment defines it
+
         except TypeError as exc:  # an ArgumentTypeError is one too
             raise ArgumentTypeError(f"{what}: {exc}") from None
         except ValueError as exc:
