@@ -15,9 +15,12 @@ a new run.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import adaptive_layout as ak
@@ -33,6 +36,10 @@ from ._checks import check_choice, check_gain, check_path, check_torque_limits
 from .base import SINGULAR_THRESHOLD, TaskLaw
 from .posture import Posture, check_null_space
 from .tracking import ScrewTrackingController, _pack_screw_path
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
 
 __all__ = [
     "ADAPT_MODES",
@@ -67,7 +74,7 @@ def _left_jacobian_coefficients(th: float):
     return a, b, c, 0.5 * (c + 3.0 * d)
 
 
-def se3_left_jacobian(e) -> np.ndarray:
+def se3_left_jacobian(e: ArrayLike) -> np.ndarray:
     """The left Jacobian of SE(3) at ``e``: ``(d/dt exp(e)) exp(e)^-1 = J(e) de/dt``.
 
     Parameters
@@ -129,7 +136,7 @@ def _payload_parameters(value) -> np.ndarray:
         # an identified payload (chasles.identify.load / payload): mass, com and inertia about the com
         value = (value.mass, value.com, getattr(value, "inertia", None))
     if isinstance(value, tuple | list) and len(value) in (2, 3) and np.ndim(value[0]) == 0:
-        body = SpatialInertia.from_mass_com_inertia(*value, name="payload_estimate")
+        body = SpatialInertia.from_mass_com_inertia(*value, name="payload_estimate")  # type: ignore[misc]  # 2 or 3 values
         return parameters_from_inertia(body.matrix)
     theta = np.asarray(value, dtype=float)
     if theta.shape != (10,) or not np.all(np.isfinite(theta)):
@@ -181,7 +188,7 @@ def _null_reference(null_space, robot):
     named = isinstance(null_space, str) and null_space in ("posture", "none")
     if null_space is None or named or isinstance(null_space, Posture):
         task = check_null_space(null_space, robot)  # binds a Posture to the robot's limits
-        return None if task is None else _PostureRate(task)
+        return None if task is None else _PostureRate(task)  # type: ignore[arg-type]  # a Posture for these
     if callable(null_space):  # (a string is not)
         return null_space
     raise ArgumentError(
@@ -401,7 +408,7 @@ class AdaptiveScrewTrackingController(TaskLaw):
 
     needs_pose = True
     law_name = "adaptive screw tracking"
-    methods = MODEL_METHODS
+    methods: tuple[str, ...] = MODEL_METHODS
 
     rate_limited_steps = _Count(ak.S_RATE, "Steps whose adaptation was scaled down to ``max_rate``.")
     projected_steps = _Count(ak.S_PROJ, "Steps whose estimate was projected back into the consistent set.")
@@ -409,14 +416,14 @@ class AdaptiveScrewTrackingController(TaskLaw):
 
     def __init__(
         self,
-        model,
-        path,
+        model: SerialRobot,
+        path: ScrewPath,
         kp: float,
         kv: float,
         adapt: str = "payload",
         gamma: float = gains.GAMMA,
         *,
-        payload_estimate=None,
+        payload_estimate: Any = None,
         max_payload: float = 10.0,
         payload_radius: float = 0.3,
         mass_factor: float = 3.0,
@@ -426,19 +433,19 @@ class AdaptiveScrewTrackingController(TaskLaw):
         coulomb_velocity: float = 0.01,
         max_rate: float | None = None,
         deadzone: float = 0.0,
-        torque_limits=None,
-        gravity=dynamics.GRAVITY,
+        torque_limits: ArrayLike | None = None,
+        gravity: ArrayLike = dynamics.GRAVITY,
         friction: bool = True,
         method: str = "compiled",
         singularity: str = "raise",
         threshold: float = SINGULAR_THRESHOLD,
         damping: float = gains.DAMPING,
         record: bool = False,
-        task=None,
+        task: str | Sequence[Any] | None = None,
         inverse: str = "pseudo",
-        null_space="posture",
-        q_rest=None,
-    ):
+        null_space: str | Posture | Callable[..., Any] = "posture",
+        q_rest: ArrayLike | None = None,
+    ) -> None:
         super().__init__(
             model, gravity=gravity, friction=friction, method=method, singularity=singularity,
             threshold=threshold, damping=damping, task=task, inverse=inverse, null_space=null_space, q_rest=q_rest,
@@ -572,8 +579,8 @@ class AdaptiveScrewTrackingController(TaskLaw):
         self._path_python = self._pack_path(law)
         self._pack_null(law, slice(o_rest, o_rest + n), slice(o_plo, o_plo + n), slice(o_phi, o_phi + n))
         self._law = law
-        self._step = None  # the compiled step, imported at the first compiled call
-        self._fast = None
+        self._step: Callable[..., int] | None = None  # the compiled step, imported at the first compiled call
+        self._fast: tuple[Callable[..., int], np.ndarray, np.ndarray, int] | None = None
         self._slots = {
             "theta": slice(o_theta, o_theta + m),
             "grad": slice(o_grad, o_grad + m),
@@ -673,7 +680,15 @@ class AdaptiveScrewTrackingController(TaskLaw):
             visc, coul = theta[self._n_inertial : self._n_inertial + n].copy(), theta[self._n_inertial + n :].copy()
         return PayloadEstimate(m, com, Ic, p, visc, coul)
 
-    def lyapunov(self, t: float, q, qd, true_model, true_theta, theta=None) -> float:
+    def lyapunov(
+        self,
+        t: float,
+        q: ArrayLike,
+        qd: ArrayLike,
+        true_model: SerialRobot,
+        true_theta: ArrayLike,
+        theta: ArrayLike | None = None,
+    ) -> float:
         """``W = s' A s / 2 + theta~' Gamma^-1 theta~ / 2`` against the true robot, J.
 
         Parameters
@@ -699,7 +714,7 @@ class AdaptiveScrewTrackingController(TaskLaw):
         A = dynamics.mass_matrix(true_model, np.asarray(q, dtype=float))
         return float(0.5 * s @ A @ s + 0.5 * err @ self._Gamma_inv @ err)
 
-    def sliding_variable(self, t: float, q, qd) -> np.ndarray:
+    def sliding_variable(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """``s = qd - q_r`` at time ``t``, shape (n,), rad/s (m/s).
 
         Parameters
@@ -905,7 +920,7 @@ class AdaptiveScrewTrackingController(TaskLaw):
         self.projected_steps += projected
         self.theta = theta
 
-    def torque(self, t: float, q, qd) -> np.ndarray:
+    def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         # Controller.torque's contract; advances the estimate to t first (see the class docstring's Notes)
         fast = self._fast
         if fast is not None:  # the common case: one compiled call
@@ -944,7 +959,7 @@ class AdaptiveScrewTrackingController(TaskLaw):
             z, dz = self._null_rate(t, q, qd)
             law[self._slots["z"]], law[self._slots["dz"]] = z, dz
         tau = np.empty(self.model.n)
-        code = self._step(law, t, q, qd, tau, self.diagnostics.counts)
+        code = self._step(law, t, q, qd, tau, self.diagnostics.counts)  # type: ignore[misc]  # set by _set_fast
         if code:
             tau = self._compiled_failure(code, t, q, qd)
         if self._posture is not None:  # the posture taken from the first q, for the user to see
@@ -1055,15 +1070,15 @@ class IntegralScrewTrackingController(ScrewTrackingController):
 
     def __init__(
         self,
-        model,
-        path,
+        model: SerialRobot,
+        path: ScrewPath,
         kp: float,
         kv: float,
         ki: float = gains.KI,
-        integral_limit=gains.INTEGRAL_LIMIT,
-        torque_limits=None,
-        **options,
-    ):
+        integral_limit: float | ArrayLike = gains.INTEGRAL_LIMIT,
+        torque_limits: ArrayLike | None = None,
+        **options: Any,
+    ) -> None:
         super().__init__(model, path, kp, kv, **options)
         if not self._full:
             raise ArgumentError(
@@ -1087,7 +1102,8 @@ class IntegralScrewTrackingController(ScrewTrackingController):
         super().reset()
         self._z = np.zeros(6)
         self._t_prev = None
-        self._e_prev = None
+        self._e_prev: np.ndarray | None = None
+
         self._frozen = False
         self._windup = 0
 
@@ -1105,13 +1121,13 @@ class IntegralScrewTrackingController(ScrewTrackingController):
             return int(self._law[self._windup_slot])
         return self._windup
 
-    def twist_rate(self, t, g, V):
-        e = self.pose_error(t, g)
+    def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
+        e = self.pose_error(t, g)  # type: ignore[arg-type]  # needs_pose: g given
         self._e_prev = e
         dV = self.path.twist_rate(t) + self.kv * (self.path.twist(t) - V) + self.kp * e
         return dV + self.ki * self._z
 
-    def compiled_law(self, law):
+    def compiled_law(self, law: np.ndarray) -> Callable[..., Any] | None:
         from .._compiled import law_kernels as lk
 
         update = super().compiled_law(law)

@@ -42,9 +42,11 @@ Singularities: ``sigma_min`` is the smallest singular value of ``J_t`` (the
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
@@ -85,7 +87,7 @@ class Controller(Protocol):
     model: SerialRobot
 
     @fill
-    def torque(self, t: float, q, qd) -> np.ndarray:
+    def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Joint torques for the measured state at time ``t``.
 
         %(params_t)s
@@ -131,7 +133,7 @@ class Diagnostics:
         Calls that used damped least squares (``singularity="damped"``).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         # (steps, sigma_min, lowest, damped steps, last sigma seen): chasles._law_kernels' D_* slots
         self.counts = np.array([0.0, np.nan, np.inf, 0.0, np.nan])
 
@@ -242,23 +244,23 @@ class TaskLaw(Controller):
     #: Named in the singularity error message.
     law_name = "twist law"
     #: The values ``method`` may take.
-    methods = METHODS
+    methods: tuple[str, ...] = METHODS
 
     def __init__(
         self,
-        model,
+        model: SerialRobot,
         *,
-        gravity=dynamics.GRAVITY,
+        gravity: ArrayLike = dynamics.GRAVITY,
         friction: bool = True,
         method: str = "compiled",
         singularity: str = "raise",
         threshold: float = SINGULAR_THRESHOLD,
         damping: float = gains.DAMPING,
-        task=None,
+        task: str | Sequence[Any] | None = None,
         inverse: str = "dynamic",
-        null_space="posture",
-        q_rest=None,
-    ):
+        null_space: str | Posture | Callable[..., Any] = "posture",
+        q_rest: ArrayLike | None = None,
+    ) -> None:
         self.model = check_model(model)
         self.gravity = dynamics._check_gravity(gravity)
         self.friction = bool(friction)
@@ -302,12 +304,12 @@ class TaskLaw(Controller):
         if getattr(self, "_law", None) is not None:
             from .._compiled import law_kernels as lk
 
-            self._law[lk.HOLD_SET] = 0.0
+            self._law[lk.HOLD_SET] = 0.0  # type: ignore[attr-defined]  # a TaskLaw's, checked above
         reset = getattr(self.null_space, "reset", None)
         if callable(reset):
             reset()
 
-    def task_map(self, g) -> np.ndarray:
+    def task_map(self, g: ArrayLike) -> np.ndarray:
         """``T`` of this law's :attr:`task_rows` at the tool pose ``g``: :func:`chasles.algorithms.task.task_map`.
 
         Parameters
@@ -323,7 +325,7 @@ class TaskLaw(Controller):
         """
         return task_map(self.task_rows, g)
 
-    def joint_velocity(self, q, V) -> np.ndarray:
+    def joint_velocity(self, q: ArrayLike, V: ArrayLike) -> np.ndarray:
         """Joint rates that give the tool the twist ``V`` in the controlled rows: ``qd = J# T V``.
 
         A start state matched to a path (``V = path.twist(0)``) begins a run
@@ -407,7 +409,7 @@ class TwistLaw(TaskLaw):
     packed at the first call after construction or :meth:`reset`.
     """
 
-    _law = None  # the compiled step's packed law, made at the first torque call
+    _law: Any = None  # the compiled step's packed law (a float array), made at the first torque call
     _convert = False  # convert q, qd before the compiled call (set when numba refused their types)
 
     def reset(self) -> None:
@@ -416,7 +418,7 @@ class TwistLaw(TaskLaw):
         self._law = None
 
     @fill
-    def twist_rate(self, t: float, g, V: np.ndarray) -> np.ndarray:
+    def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
         """The commanded ``dV*/dt`` (6,) at time ``t``, tool pose ``g``, twist ``V``.
 
         %(params_t)s
@@ -434,7 +436,7 @@ class TwistLaw(TaskLaw):
         raise NotImplementedError
 
     @fill
-    def affine_twist_rate(self, t: float):
+    def affine_twist_rate(self, t: float) -> Any:
         """``(r, k)`` with ``dV*/dt = r - k V`` if the law is affine in ``V`` alone, else ``None``.
 
         The compiled path then forms ``V`` inside the kernel, in one call.
@@ -462,7 +464,7 @@ class TwistLaw(TaskLaw):
         return x
 
     # ------------------------------------------------------------ compiled step
-    def compiled_law(self, law: np.ndarray):
+    def compiled_law(self, law: np.ndarray) -> Callable[..., Any] | None:
         """Write the law's own block of the compiled step's ``law`` array; return its per-call update.
 
         Subclasses with a closed form override this (see
@@ -564,7 +566,8 @@ class TwistLaw(TaskLaw):
             null_given = True
         update = self.compiled_law(law)
         if null_given:
-            self._rate_update = update
+            self._rate_update: Callable[..., None] = update  # type: ignore[assignment]  # not None: compiled_law gave one
+
             update = self._update_null if update is None else self._update_rate_and_null
         self._law, self._law_update = law, update
         self._links, self._home = p.links, p.home
@@ -574,7 +577,7 @@ class TwistLaw(TaskLaw):
         self._fast = (self._step, p.links, p.home, law, self.diagnostics.counts, n)
         self._hooks = update is not None or self._posture is not None
 
-    def torque(self, t: float, q, qd) -> np.ndarray:
+    def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         # ID(q, qd, qdd*) of the model; with method="compiled" one compiled call (see the class docstring)
         if self._law is not None and not self._hooks:  # the common case: one compiled call
             step, links, home, law, counts, n = self._fast
@@ -647,7 +650,15 @@ class TwistLaw(TaskLaw):
         return tau
 
     @fill
-    def torque_for_twist_rate(self, q, qd, J, dV, qdd0=None, g=None) -> np.ndarray:
+    def torque_for_twist_rate(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        J: np.ndarray,
+        dV: np.ndarray,
+        qdd0: np.ndarray | None = None,
+        g: np.ndarray | None = None,
+    ) -> np.ndarray:
         """The torque that makes ``T dV/dt = T dV`` for the model at ``(q, qd)``, by numpy.
 
         The readable reference of the ``"numpy"`` and ``"tensor"`` methods.
@@ -695,12 +706,14 @@ class TwistLaw(TaskLaw):
             else:
                 qdd = np.linalg.solve(J, rhs)
         else:
-            X = np.linalg.solve(A, Jt.T) if self.inverse == "dynamic" else Jt.T
+            X = np.linalg.solve(A, Jt.T) if self.inverse == "dynamic" else Jt.T  # type: ignore[arg-type]  # A: not square
             x0 = np.zeros(model.n) if qdd0 is None else np.asarray(qdd0, dtype=float)
             # qdd = J# rhs + (I - J# J_t) qdd0 = qdd0 + J# (rhs - J_t qdd0)
             qdd = x0 + X @ np.linalg.solve(Jt @ X + lam2 * np.eye(k), rhs - Jt @ x0)
         # the friction for the period the torque is held (0 outside a sampled run: the friction at qd)
-        held = dynamics.held_friction_torque(model, q, qd, qdd, getattr(self, "_held", (None, 0.0, 0.0))[2])
+        held: np.ndarray | float = dynamics.held_friction_torque(
+            model, q, qd, qdd, getattr(self, "_held", (None, 0.0, 0.0))[2]
+        )
         held = held if self.friction else 0.0
         if self.method == "numpy":
             return dynamics.inverse_dynamics(model, q, qd, qdd, gravity=self.gravity, friction=False) + held

@@ -14,7 +14,11 @@ which is the work the geodesic laws avoid.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
@@ -25,6 +29,10 @@ from ..algorithms.task import task_rows
 from ..errors import ArgumentError
 from ._checks import check_gain, check_law_state, check_law_time, check_model, check_path
 from .base import Controller, TwistLaw
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
 
 __all__ = ["ComputedTorqueController", "InverseDynamicsController", "TaskSpaceInverseDynamicsController"]
 
@@ -83,16 +91,16 @@ class ComputedTorqueController(Controller):
 
     def __init__(
         self,
-        model,
-        path,
-        q_guess=None,
+        model: SerialRobot,
+        path: ScrewPath,
+        q_guess: ArrayLike | None = None,
         ik_tol: float = 1e-12,
-        gravity=dynamics.GRAVITY,
+        gravity: ArrayLike = dynamics.GRAVITY,
         friction: bool = True,
         *,
-        task=None,
-        q_rest=None,
-    ):
+        task: str | Sequence[Any] | None = None,
+        q_rest: ArrayLike | None = None,
+    ) -> None:
         self.model = check_model(model)
         self.path = check_path(path)
         self.gravity = dynamics._check_gravity(gravity)
@@ -104,7 +112,7 @@ class ComputedTorqueController(Controller):
         # forget the inverse kinematics' warm start
         self._trajectory.reset()
 
-    def torque(self, t, q, qd) -> np.ndarray:
+    def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         # ID(q_d(t), qd_d(t), qdd_d(t)); q and qd only seed the first inverse kinematics
         t, (q, qd) = check_law_time(t), check_law_state(self.model, q, qd)
         q_d, qd_d, qdd_d = self._trajectory(t, q)
@@ -125,12 +133,12 @@ class InverseDynamicsController(ComputedTorqueController):
         ``q_rest`` of :class:`ComputedTorqueController`.
     """
 
-    def __init__(self, model, path, kp: float, kv: float, **options):
+    def __init__(self, model: SerialRobot, path: ScrewPath, kp: float, kv: float, **options: Any) -> None:
         super().__init__(model, path, **options)
         self.kp = check_gain(kp, "kp")
         self.kv = check_gain(kv, "kv")
 
-    def torque(self, t, q, qd) -> np.ndarray:
+    def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         # ID(q, qd, qdd*) with the PD-corrected qdd*
         t, (q, qd) = check_law_time(t), check_law_state(self.model, q, qd)
         q_d, qd_d, qdd_d = self._trajectory(t, q)
@@ -189,7 +197,7 @@ class TaskSpaceInverseDynamicsController(TwistLaw):
     needs_pose = True
     law_name = "task-space inverse dynamics (TaskSpaceInverseDynamicsController)"
 
-    def __init__(self, model, path, kp: float, kv: float, **options):
+    def __init__(self, model: SerialRobot, path: ScrewPath, kp: float, kv: float, **options: Any) -> None:
         super().__init__(model, **options)
         self.path = check_path(path)
         self.kp = check_gain(kp, "kp")
@@ -206,7 +214,7 @@ class TaskSpaceInverseDynamicsController(TwistLaw):
         dphi = np.linalg.solve(Jl, w)
         return p, phi, dp, dphi, Jl
 
-    def chart_error(self, t: float, g) -> np.ndarray:
+    def chart_error(self, t: float, g: np.ndarray) -> np.ndarray:
         """``x_d(t) - x`` for tool pose ``g``, shape (6,): (position m, rotation vector rad).
 
         Parameters
@@ -227,7 +235,7 @@ class TaskSpaceInverseDynamicsController(TwistLaw):
         pd, phid, *_ = self._chart(gd, np.zeros(6))
         return np.concatenate([pd - p, phid - phi])
 
-    def twist_rate(self, t, g, V):
+    def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
         gd, Vd, dVd = self.path.pose(t), self.path.twist(t), self.path.twist_rate(t)
         p, phi, dp, dphi, Jl = self._chart(g, V)
         pd, phid, dpd, dphid, Jld = self._chart(gd, Vd)

@@ -23,12 +23,19 @@ the law with friction it prints ``A_il`` for ``A^i_l``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from ..errors import ArgumentError
 from ._checks import check_gain
 from .base import TwistLaw
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = ["AcceleratingGeodesicController", "GeodesicController", "StabilizedGeodesicController"]
 
@@ -88,13 +95,13 @@ class GeodesicController(TwistLaw):
     True
     """
 
-    def twist_rate(self, t, g, V):
+    def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
         return np.zeros(6)
 
-    def affine_twist_rate(self, t):
+    def affine_twist_rate(self, t: float) -> Any:
         return _ZERO, 0.0
 
-    def compiled_law(self, law):
+    def compiled_law(self, law: np.ndarray) -> Callable[..., Any] | None:
         return _affine_law(law, _ZERO, _ZERO, 0.0)
 
 
@@ -132,21 +139,21 @@ class StabilizedGeodesicController(TwistLaw):
     1 rad/s lags the tool point by ``|omega| |v| / gain``.
     """
 
-    def __init__(self, model, twist, gain: float, **options):
+    def __init__(self, model: SerialRobot, twist: ArrayLike, gain: float, **options: Any) -> None:
         super().__init__(model, **options)
         self.twist = _check_twist(twist)
         self.gain = check_gain(gain, "gain", allow_zero=False)
 
-    def twist_rate(self, t, g, V):
+    def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
         dV = self.gain * (self.twist - V)
         if not self._full:  # the commanded twist as the tool sees it turns at [s_d, V] (see Notes)
             dV = dV + se3.bracket(self.twist, V)
         return dV
 
-    def affine_twist_rate(self, t):
+    def affine_twist_rate(self, t: float) -> Any:
         return (self.gain * self.twist, self.gain) if self._full else None
 
-    def compiled_law(self, law):
+    def compiled_law(self, law: np.ndarray) -> Callable[..., Any] | None:
         bracket = _ZERO if self._full else self.twist
         return _affine_law(law, self.gain * self.twist, _ZERO, self.gain, bracket)
 
@@ -176,7 +183,7 @@ class AcceleratingGeodesicController(TwistLaw):
         :class:`~chasles.control.base.TwistLaw` (arms that are not six-joint).
     """
 
-    def __init__(self, model, twist, acceleration: float, gain: float, **options):
+    def __init__(self, model: SerialRobot, twist: ArrayLike, acceleration: float, gain: float, **options: Any) -> None:
         super().__init__(model, **options)
         self.twist = _check_twist(twist)
         a = se3.as_real(acceleration, "acceleration")
@@ -185,18 +192,18 @@ class AcceleratingGeodesicController(TwistLaw):
         self.acceleration = a
         self.gain = check_gain(gain, "gain", allow_zero=False)
 
-    def twist_rate(self, t, g, V):
+    def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
         a, lam = self.acceleration, self.gain
         dV = a * self.twist + lam * (a * t * self.twist - V)
         if not self._full:  # as in the stabilised law, for the target a t s_d
             dV = dV + se3.bracket(a * t * self.twist, V)
         return dV
 
-    def affine_twist_rate(self, t):
+    def affine_twist_rate(self, t: float) -> Any:
         a, lam = self.acceleration, self.gain
         return ((a * (1.0 + lam * t)) * self.twist, lam) if self._full else None
 
-    def compiled_law(self, law):
+    def compiled_law(self, law: np.ndarray) -> Callable[..., Any] | None:
         a, lam = self.acceleration, self.gain
         bracket = _ZERO if self._full else a * self.twist
         return _affine_law(law, a * self.twist, (a * lam) * self.twist, lam, _ZERO, bracket)

@@ -9,14 +9,19 @@ the secondary task. :class:`Posture` is the default one.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._docstrings import fill
 from ..errors import ArgumentError
 from . import gains
 from ._checks import check_gain
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = ["Posture", "check_null_space"]
 
@@ -57,12 +62,12 @@ class Posture:
 
     def __init__(
         self,
-        q_rest=None,
+        q_rest: ArrayLike | None = None,
         kp: float = gains.POSTURE_KP,
         kd: float = gains.POSTURE_KD,
         limit_gain: float = 0.0,
-        limit_margin=0.1,
-    ):
+        limit_margin: float = 0.1,
+    ) -> None:
         self.q_rest0 = None if q_rest is None else np.array(q_rest, dtype=float)
         if self.q_rest0 is not None and not np.all(np.isfinite(self.q_rest0)):
             raise ArgumentError(f"q_rest must be finite, got {self.q_rest0.tolist()}")
@@ -73,10 +78,12 @@ class Posture:
             raise ArgumentError(f"limit_margin must be a fraction in (0, 0.5], got {limit_margin!r}")
         self.limit_margin = margin
         self.q_rest = None if self.q_rest0 is None else self.q_rest0.copy()
-        self._lo = self._hi = self._span = None
+        self._lo: np.ndarray | None = None
+        self._hi: np.ndarray | None = None
+        self._span: np.ndarray | None = None
 
     @fill
-    def bind(self, robot) -> Posture:
+    def bind(self, robot: SerialRobot) -> Posture:
         """Check against the robot and keep its joint limits.
 
         %(params_controller_model)s
@@ -121,7 +128,7 @@ class Posture:
         return qdd0
 
 
-def check_null_space(null_space, robot) -> Callable | None:
+def check_null_space(null_space: str | Posture | Callable[..., Any] | None, robot: SerialRobot) -> Callable | None:
     """The null-space task as a callable ``qdd0(t, q, qd)``, or ``None`` for zero.
 
     Parameters

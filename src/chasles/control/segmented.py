@@ -25,6 +25,8 @@ implies.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from .._compiled import api as fast
@@ -33,6 +35,10 @@ from ..errors import ArgumentError, ArgumentTypeError
 from . import gains
 from ._checks import check_choice, check_gain
 from .base import TwistLaw
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.programs import SequencePath
 
 __all__ = ["SEQUENCE_LAWS", "SequenceController"]
 
@@ -88,14 +94,14 @@ class SequenceController(TwistLaw):
 
     def __init__(
         self,
-        model,
-        path,
+        model: SerialRobot,
+        path: SequencePath,
         segment_law: str = "stabilized",
         gain: float = gains.GAIN,
-        kp=gains.KP,
-        kv=gains.KV,
-        **options,
-    ):
+        kp: float = gains.KP,
+        kv: float = gains.KV,
+        **options: Any,
+    ) -> None:
         super().__init__(model, **options)
         if not callable(getattr(path, "segment_progress", None)) or not hasattr(path, "segments"):
             raise ArgumentTypeError(f"path must be a chasles.paths.SequencePath, got {type(path).__name__}")
@@ -136,7 +142,7 @@ class SequenceController(TwistLaw):
             self.segment = k
 
     @fill
-    def desired(self, t: float):
+    def desired(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """``(V_d, dV_d/dt)`` at ``t``: on a segment ``sigma' s_k`` and ``sigma'' s_k``, in a blend the blend's.
 
         %(params_t)s
@@ -157,19 +163,20 @@ class SequenceController(TwistLaw):
         _, V, dV = path.state(t)
         return V, dV
 
-    def affine_twist_rate(self, t):
+    def affine_twist_rate(self, t: float) -> Any:
         if self.law == "tracking":
             return None
         Vd, dVd = self.desired(t)
         return dVd + self.gain * Vd, self.gain
 
-    def twist_rate(self, t, g, V):
+    def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
         Vd, dVd = self.desired(t)
         dV = dVd + (self.kv if self.law == "tracking" else self.gain) * (Vd - V)
         if self.law == "tracking" and self.kp:
             gd = self.path.state(t)[0]
-            Rt = g[:3, :3].T
+            Rt = g[:3, :3].T  # type: ignore[index]  # needs_pose: g given
             ginv = np.eye(4)
-            ginv[:3, :3], ginv[:3, 3] = Rt, -Rt @ g[:3, 3]
+            ginv[:3, :3], ginv[:3, 3] = Rt, -Rt @ g[:3, 3]  # type: ignore[index]  # as above
+
             dV = dV + self.kp * fast.log(gd @ ginv)
         return dV

@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
 from ._checks import check_gain, check_path
 from .base import TwistLaw
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
 
 __all__ = ["ScrewTrackingController"]
 
@@ -104,13 +112,13 @@ class ScrewTrackingController(TwistLaw):
 
     needs_pose = True
 
-    def __init__(self, model, path, kp: float, kv: float, **options):
+    def __init__(self, model: SerialRobot, path: ScrewPath, kp: float, kv: float, **options: Any) -> None:
         super().__init__(model, **options)
         self.path = check_path(path)
         self.kp = check_gain(kp, "kp")
         self.kv = check_gain(kv, "kv", allow_zero=False)
 
-    def pose_error(self, t: float, g) -> np.ndarray:
+    def pose_error(self, t: float, g: ArrayLike) -> np.ndarray:
         """``log(g_d(t) g^-1)``, shape (6,): the screw from the tool pose to the desired one.
 
         Parameters
@@ -127,7 +135,7 @@ class ScrewTrackingController(TwistLaw):
         """
         return fast.log(self.path.pose(t) @ se3.inverse(g))
 
-    def compiled_law(self, law):
+    def compiled_law(self, law: np.ndarray) -> Callable[..., Any] | None:
         if not self._full:  # the reduced law's rate is evaluated in Python (see Notes)
             return super().compiled_law(law)
         return self._update_reference if _tracking_law(law, self.path, self.kp, self.kv) else None
@@ -141,11 +149,12 @@ class ScrewTrackingController(TwistLaw):
         law[lk.VD : lk.VD + 6] = path.twist(t)
         law[lk.DVD : lk.DVD + 6] = path.twist_rate(t)
 
-    def twist_rate(self, t, g, V):
+    def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
         if self._full:
             dV = self.path.twist_rate(t) + self.kv * (self.path.twist(t) - V)
             if self.kp:
-                dV = dV + self.kp * self.pose_error(t, g)
+                dV = dV + self.kp * self.pose_error(t, g)  # type: ignore[arg-type]  # needs_pose: g given
+
             return dV
         return self._reduced_twist_rate(t, g, V)
 
