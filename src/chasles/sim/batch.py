@@ -47,8 +47,10 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._docstrings import fill
@@ -59,6 +61,10 @@ from .closed_loop import SimulationResult, _cap, _check_start, _Limits, _period,
 from .plants import RigidBodyPlant
 from .plants.rigid_body import check_substeps
 
+if TYPE_CHECKING:
+    from chasles.control.base import Controller, TwistLaw
+    from chasles.sim.verdict import Tolerance
+
 __all__ = ["KEEP", "BatchResult", "PlantStack", "batchable", "simulate_batch"]
 
 #: What :func:`simulate_batch` keeps of each run.
@@ -67,7 +73,7 @@ KEEP = ("summary", "trajectories")
 _STATUS_NAMES = ("ok", "singular", "joint_limit", "velocity_limit", "nonfinite", "nonfinite")
 
 
-def batchable(controller) -> str | None:
+def batchable(controller: Controller) -> str | None:
     """Why ``controller`` cannot run in :func:`simulate_batch`, or ``None`` if it can.
 
     Parameters
@@ -161,7 +167,16 @@ class PlantStack:
         The packed true robots (layout of :mod:`chasles._kernels`).
     """
 
-    def __init__(self, robot, *, payload_mass=None, payload_com=None, mass_scale=None, gravity=None, substeps="auto"):
+    def __init__(
+        self,
+        robot: SerialRobot,
+        *,
+        payload_mass: ArrayLike | None = None,
+        payload_com: ArrayLike | None = None,
+        mass_scale: ArrayLike | None = None,
+        gravity: ArrayLike | None = None,
+        substeps: int | str = "auto",
+    ) -> None:
         from .._compiled import api as fast
         from ..algorithms import dynamics
 
@@ -182,7 +197,7 @@ class PlantStack:
         links[:, :, k.L_IC : k.L_IC + 6] *= factor[:, :, None]
         if mass is not None:
             _add_payload(links[:, -1], k, robot.home_pose, np.broadcast_to(mass, (N,)), np.broadcast_to(com, (N, 3)))
-        substeps = check_substeps(substeps)
+        substeps = check_substeps(substeps)  # type: ignore[assignment]  # error=True: never None
         self.robot = robot
         self.links = np.ascontiguousarray(links)
         self.gravity = dynamics._check_gravity(dynamics.GRAVITY if gravity is None else gravity)
@@ -415,7 +430,7 @@ class BatchResult:
             "final_position_mm",
             "final_orientation_deg",
         )
-        out = {k: float(getattr(self, k)[i]) for k in keys}
+        out: dict[str, float | str] = {k: float(getattr(self, k)[i]) for k in keys}
         out["duration"] = float(self.t_stop[i])
         out["status"] = str(self.status[i])
         return out
@@ -450,18 +465,18 @@ class BatchResult:
             robot,
             self.t[:m].copy(),
             self.q[i, :m].copy(),
-            self.qd[i, :m].copy(),
-            self.tau[i, :m].copy(),
+            self.qd[i, :m].copy(),  # type: ignore[index]  # kept with q (checked above)
+            self.tau[i, :m].copy(),  # type: ignore[index]  # as qd
             status=str(self.status[i]),
             message=self.messages[i],
             control_period=self.control_period,
-            saturated=self.saturated[i, :m].copy(),
-            control_steps=int(np.all(np.isfinite(self.tau[i, :m]), axis=1).sum()),
+            saturated=self.saturated[i, :m].copy(),  # type: ignore[index]  # as qd
+            control_steps=int(np.all(np.isfinite(self.tau[i, :m]), axis=1).sum()),  # type: ignore[index]  # as qd
             controller=self._controller_names[i],
             plant=f"RigidBodyPlant({robot!r}, integrator='rk4')",
         )
 
-    def verdicts(self, tolerance=None) -> np.ndarray:
+    def verdicts(self, tolerance: Tolerance | None = None) -> np.ndarray:
         """Each run's :func:`chasles.verdict.judge` status, shape (N,) of str.
 
         Parameters
@@ -651,7 +666,7 @@ def _torque_max(value, robots, N: int, n: int) -> np.ndarray:
     return np.ascontiguousarray(lim)
 
 
-def _pick(items: list, i: int):
+def _pick(items: Sequence | np.ndarray, i: int):
     return items[0] if len(items) == 1 else items[i]
 
 
@@ -661,15 +676,15 @@ def _same_kinematics(links, home, model) -> bool:
 
 # --------------------------------------------------------------- simulate
 def simulate_batch(
-    plants,
-    controller,
-    q0,
-    qd0=None,
+    plants: RigidBodyPlant | SerialRobot | Sequence[Any] | PlantStack,
+    controller: TwistLaw | Sequence[TwistLaw],
+    q0: ArrayLike,
+    qd0: ArrayLike | None = None,
     duration: float = 1.0,
     *,
     control_period: float = 1e-3,
-    torque_limits=None,
-    path=None,
+    torque_limits: str | float | ArrayLike | None = None,
+    path: Any = None,
     settle: float = 0.0,
     keep: str = "summary",
     stop_at_joint_limits: bool = True,
@@ -958,7 +973,7 @@ def _run_compiled(runs: _Packed, out: _Outputs, dt, steps, settle, gd, has_path,
 
     N = len(runs.Q0)
     previous = numba.get_num_threads()
-    used = previous if threads is None else min(int(threads), numba.config.NUMBA_NUM_THREADS)
+    used = previous if threads is None else min(int(threads), numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]  # set at import
     numba.set_num_threads(used)
     # Runs are handed out in small chunks, not in one block per thread: a thread slowed by
     # another process's work then takes fewer runs instead of keeping the others waiting.

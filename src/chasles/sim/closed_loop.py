@@ -54,8 +54,10 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
@@ -70,6 +72,10 @@ from ..errors import (
 )
 from ..model.robot import SerialRobot
 from .plants import RigidBodyPlant
+
+if TYPE_CHECKING:
+    from chasles.control.base import Controller
+    from chasles.sim.plants.protocol import Plant
 
 __all__ = ["CHUNK", "MAX_SAMPLES", "MAX_STEPS", "STATUSES", "SimulationResult", "simulate"]
 
@@ -372,16 +378,16 @@ def _check_start(robot, q0, qd0, stop_at_joint_limits: bool, stop_at_velocity_li
 
 # ------------------------------------------------------------------ simulate
 def simulate(
-    plant,
-    controller,
-    q0,
-    qd0=None,
+    plant: Plant | SerialRobot,
+    controller: Controller,
+    q0: ArrayLike,
+    qd0: ArrayLike | None = None,
     duration: float = 1.0,
     *,
     control_period: float | None = 1e-3,
-    torque_limits=None,
-    noise=None,
-    rng=None,
+    torque_limits: str | ArrayLike | None = None,
+    noise: Any = None,
+    rng: np.random.Generator | int | None = None,
     sample_period: float | None = None,
     stop_at_joint_limits: bool = True,
     stop_at_velocity_limits: bool = True,
@@ -487,7 +493,7 @@ def simulate(
     return _result(out, plant, controller, control_period, step_times, started)
 
 
-def _check_protocols(plant, controller):
+def _check_protocols(plant: Plant | SerialRobot, controller: Controller) -> Plant:
     """The plant (a bare robot means ``RigidBodyPlant(robot)``), after checking both protocols."""
     if isinstance(plant, SerialRobot):
         plant = RigidBodyPlant(plant)
@@ -721,7 +727,7 @@ def _run_continuous(plant, command, q0, qd0, T, h, samples, rtol, atol, checks, 
                 pass
     buf = _Samples(len(ts) + 1, n)
     for t, x in zip(ts, xs, strict=True):
-        stop = checks.violation(x[:n], x[n:], t)
+        stop = checks.violation(x[:n], x[n:], t)  # type: ignore[misc]  # a new name: the _Stop caught above is gone
         if stop is not None:
             status, message = stop
             buf.add(t, x[:n], x[n:], _NAN)

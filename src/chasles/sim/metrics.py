@@ -15,12 +15,18 @@ Examples
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._docstrings import fill
+
+if TYPE_CHECKING:
+    from chasles.motion.paths import ScrewPath
+    from chasles.motion.programs import SequencePath
+    from chasles.sim.closed_loop import SimulationResult
 
 __all__ = [
     "axis_distance",
@@ -40,7 +46,7 @@ __all__ = [
 ]
 
 
-def rotation_angle(R) -> np.ndarray:
+def rotation_angle(R: ArrayLike) -> np.ndarray:
     """Angle of rotation matrices, rad in [0, pi]; shape (..., 3, 3) -> (...).
 
     Parameters
@@ -60,7 +66,7 @@ def rotation_angle(R) -> np.ndarray:
 
 
 @fill
-def desired_poses(result, path) -> np.ndarray:
+def desired_poses(result: SimulationResult, path: ScrewPath | SequencePath) -> np.ndarray:
     """``g_d(t)`` at the result's samples, shape (m, 4, 4).
 
     %(params_result_path)s
@@ -76,7 +82,7 @@ def desired_poses(result, path) -> np.ndarray:
 
 
 @fill
-def desired_twists(result, path) -> np.ndarray:
+def desired_twists(result: SimulationResult, path: ScrewPath | SequencePath) -> np.ndarray:
     """``V_d(t)`` at the result's samples, shape (m, 6).
 
     %(params_result_path)s
@@ -90,7 +96,7 @@ def desired_twists(result, path) -> np.ndarray:
 
 
 @fill
-def twist_error(result, path, relative: bool = False) -> np.ndarray:
+def twist_error(result: SimulationResult, path: ScrewPath | SequencePath, relative: bool = False) -> np.ndarray:
     """``|V - V_d|`` per sample, shape (m,); rad/s and m/s mixed (Euclidean norm).
 
     With ``relative=True`` divided by ``|V_d|`` (where non-zero).
@@ -114,7 +120,7 @@ def twist_error(result, path, relative: bool = False) -> np.ndarray:
 
 
 @fill
-def position_error(result, path) -> np.ndarray:
+def position_error(result: SimulationResult, path: ScrewPath | SequencePath) -> np.ndarray:
     """Distance of the tool origin from the desired one, mm; shape (m,).
 
     %(params_result_path)s
@@ -128,7 +134,7 @@ def position_error(result, path) -> np.ndarray:
 
 
 @fill
-def orientation_error(result, path) -> np.ndarray:
+def orientation_error(result: SimulationResult, path: ScrewPath | SequencePath) -> np.ndarray:
     """Angle between the tool orientation and the desired one, deg; shape (m,).
 
     %(params_result_path)s
@@ -142,7 +148,7 @@ def orientation_error(result, path) -> np.ndarray:
 
 
 @fill
-def pose_error(result, path) -> tuple[np.ndarray, np.ndarray]:
+def pose_error(result: SimulationResult, path: ScrewPath | SequencePath) -> tuple[np.ndarray, np.ndarray]:
     """``(position error mm, orientation error deg)`` per sample.
 
     %(params_result_path)s
@@ -166,7 +172,7 @@ def _orientation_error(poses, gd):
     return np.degrees(rotation_angle(poses[:, :3, :3] @ np.swapaxes(gd[:, :3, :3], -1, -2)))
 
 
-def axis_distance(result, path) -> np.ndarray:
+def axis_distance(result: SimulationResult, path: ScrewPath | SequencePath) -> np.ndarray:
     """Distance of the tool origin from the commanded screw axis, m; shape (m,).
 
     For a line (pitch inf) the axis is taken as the line the tool origin
@@ -185,8 +191,8 @@ def axis_distance(result, path) -> np.ndarray:
         Distance of each tool origin from the screw's axis, m.
     """
     if callable(getattr(path, "axis_distances", None)):  # a sequence: each segment's own axis
-        return path.axis_distances(result.t, result.poses[:, :3, 3])
-    s = np.asarray(path.screw, dtype=float)
+        return path.axis_distances(result.t, result.poses[:, :3, 3])  # type: ignore[union-attr]  # a SequencePath
+    s = np.asarray(path.screw, dtype=float)  # type: ignore[union-attr]  # a ScrewPath
     p = result.poses[:, :3, 3]
     w, v = s[:3], s[3:]
     nw = np.linalg.norm(w)
@@ -200,7 +206,7 @@ def axis_distance(result, path) -> np.ndarray:
     return np.linalg.norm(rel - np.outer(rel @ d, d), axis=-1)
 
 
-def helix_distance(result, path, window: float = np.pi) -> np.ndarray:
+def helix_distance(result: SimulationResult, path: ScrewPath, window: float = np.pi) -> np.ndarray:
     """Distance of the tool origin from the commanded curve ``exp(u s) p0``, m; shape (m,).
 
     The nearest point of the curve is sought for ``u`` within ``window``
@@ -249,7 +255,7 @@ def helix_distance(result, path, window: float = np.pi) -> np.ndarray:
 
 
 @fill
-def torque_rms(result) -> np.ndarray:
+def torque_rms(result: SimulationResult) -> np.ndarray:
     """RMS torque per joint over the run, N m; shape (n,).
 
     %(params_result_joints)s
@@ -265,7 +271,7 @@ def torque_rms(result) -> np.ndarray:
 
 
 @fill
-def torque_peak(result) -> np.ndarray:
+def torque_peak(result: SimulationResult) -> np.ndarray:
     """Peak absolute torque per joint, N m; shape (n,).
 
     %(params_result_joints)s
@@ -299,7 +305,7 @@ def _peak(x):
     return float(np.max(x)) if len(x) else float("nan")
 
 
-def summary(result, path, settle: float = 0.0) -> dict:
+def summary(result: SimulationResult, path: ScrewPath | SequencePath, settle: float = 0.0) -> dict:
     """The headline numbers of a run, as a flat dict of floats (and its status).
 
     Parameters
@@ -349,7 +355,7 @@ def summary(result, path, settle: float = 0.0) -> dict:
 __all__ += ["segment_errors"]
 
 
-def segment_errors(result, path, join_window: float = 0.01) -> dict:
+def segment_errors(result: SimulationResult, path: SequencePath, join_window: float = 0.01) -> dict:
     """Tracking errors per segment of a sequence, and the largest deviation at each join.
 
     Parameters
@@ -446,7 +452,7 @@ class TaskError(NamedTuple):
     angle_free: np.ndarray
 
 
-def task_error(result, path, task) -> TaskError:
+def task_error(result: SimulationResult, path: ScrewPath | SequencePath, task: Any) -> TaskError:
     """The tracking error in the controlled tool directions, reported apart from the free ones.
 
     Parameters

@@ -45,10 +45,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..algorithms.geometry import SINGULAR_THRESHOLD
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.sim.closed_loop import SimulationResult
 
 __all__ = ["STATUSES", "Tolerance", "Verdict", "judge"]
 
@@ -137,7 +142,7 @@ def _velocity(result, robot) -> tuple[float, str]:
     )
 
 
-def judge(result, summary: dict, robot, tolerance: Tolerance | None = None) -> Verdict:
+def judge(result: SimulationResult, summary: dict, robot: SerialRobot, tolerance: Tolerance | None = None) -> Verdict:
     """The verdict of a run.
 
     Parameters

@@ -12,6 +12,7 @@ nearest positive semi-definite ``J`` to the unconstrained solution.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...model.inertia import _INERTIA_ENTRIES
 
@@ -20,7 +21,7 @@ __all__ = ["consistent_least_squares", "parameters_from_pseudo_inertia", "pseudo
 _TRIL = np.tril_indices(4)
 
 
-def pseudo_inertia(theta) -> np.ndarray:
+def pseudo_inertia(theta: ArrayLike) -> np.ndarray:
     """The 4x4 pseudo-inertia of 10 inertial parameters.
 
     Parameters
@@ -45,7 +46,7 @@ def pseudo_inertia(theta) -> np.ndarray:
     return J
 
 
-def parameters_from_pseudo_inertia(J) -> np.ndarray:
+def parameters_from_pseudo_inertia(J: ArrayLike) -> np.ndarray:
     """The 10 inertial parameters of a pseudo-inertia (inverse of :func:`pseudo_inertia`).
 
     Parameters
@@ -80,7 +81,7 @@ def _parameters(factor) -> np.ndarray:
     return parameters_from_pseudo_inertia(L @ L.T)
 
 
-def consistent_least_squares(R, x_ls, body: slice = slice(0, 10)) -> tuple[np.ndarray, bool]:
+def consistent_least_squares(R: ArrayLike, x_ls: ArrayLike, body: slice = slice(0, 10)) -> tuple[np.ndarray, bool]:
     """Minimise ``|R (x - x_ls)|^2`` with ``x[body]`` a physically consistent body.
 
     Parameters

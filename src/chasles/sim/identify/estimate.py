@@ -14,14 +14,19 @@ to mass, centre of mass and inertia by their first-order (delta-method) Jacobian
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..._docstrings import fill
 from ...algorithms import dynamics
 from ...errors import ArgumentError, ArgumentTypeError
 from ...model.robot import SerialRobot
 from .consistent import consistent_least_squares, pseudo_inertia
+
+if TYPE_CHECKING:
+    from chasles.sim.closed_loop import SimulationResult
 
 __all__ = ["FRICTION_OPTIONS", "METHODS", "PayloadEstimate", "payload", "payload_from_parameters", "torque_fit"]
 
@@ -98,7 +103,7 @@ class PayloadEstimate:
         }
 
 
-def payload_from_parameters(theta) -> tuple[float, np.ndarray, np.ndarray]:
+def payload_from_parameters(theta: ArrayLike) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, centre of mass and inertia about it of 10 tool-frame parameters.
 
     Parameters
@@ -277,7 +282,7 @@ def _check(robot, result, friction, method, positive, still):
 
 def payload(
     robot: SerialRobot,
-    result,
+    result: SimulationResult,
     *,
     friction: str = "model",
     method: str = "consistent",
@@ -286,7 +291,7 @@ def payload(
     max_condition: float = 100.0,
     inertia_tolerance: float = 0.1,
     block: float = 0.25,
-    gravity=dynamics.GRAVITY,
+    gravity: ArrayLike = dynamics.GRAVITY,
 ) -> PayloadEstimate:
     """The payload the model ``robot`` is missing, from a run's ``q``, ``qd`` and ``tau``.
 
@@ -381,7 +386,7 @@ def _estimate(n, Aw, x, cov, residual, with_friction, thresholds, details) -> Pa
     condition = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
     base, std = _delta_std(x[:10], cov[:10, :10])
     inertia, inertia_std = base[4:].reshape(3, 3), std[4:].reshape(3, 3)
-    relative = np.linalg.norm(inertia_std) / max(np.linalg.norm(inertia), 1e-12)
+    relative = np.linalg.norm(inertia_std) / max(float(np.linalg.norm(inertia)), 1e-12)
     fitted = None
     if with_friction:
         fstd = np.sqrt(np.maximum(np.diag(cov)[10:], 0.0))
@@ -404,7 +409,9 @@ def _estimate(n, Aw, x, cov, residual, with_friction, thresholds, details) -> Pa
     )
 
 
-def torque_fit(robot: SerialRobot, result, estimate: PayloadEstimate, gravity=dynamics.GRAVITY) -> dict:
+def torque_fit(
+    robot: SerialRobot, result: SimulationResult, estimate: PayloadEstimate, gravity: ArrayLike = dynamics.GRAVITY
+) -> dict:
     """The torque the payload fit explains, against what it predicts, over the run: the fit's residuals.
 
     The run is filtered as :func:`payload` filtered it (the estimate's ``bandwidth`` and ``friction``).

@@ -11,8 +11,10 @@ velocity, acceleration and torque limits, by SLSQP (``scipy.optimize.minimize``)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ... import se3
 from ...algorithms import dynamics
@@ -72,7 +74,7 @@ class Excitation:
         """Number of harmonics per joint."""
         return self.sine.shape[1]
 
-    def state(self, t):
+    def state(self, t: float | ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint positions, velocities and accelerations at ``t``.
 
         Parameters
@@ -287,18 +289,18 @@ def _check_options(robot, q0, duration, harmonics, periods, margin, position_mar
 
 def excitation(
     robot: SerialRobot,
-    q0,
+    q0: ArrayLike,
     *,
     duration: float,
     harmonics: int = 5,
     periods: int = 1,
-    limits="robot",
+    limits: str | dict[str, Any] = "robot",
     margin: float = 0.2,
     position_margin: float = 0.1,
     amplitude: float = 1.0,
-    gravity=dynamics.GRAVITY,
+    gravity: ArrayLike = dynamics.GRAVITY,
     iterations: int = 60,
-    rng=0,
+    rng: int | np.random.Generator = 0,
 ) -> Excitation:
     """The finite Fourier series excitation that minimises the payload regressor's condition number.
 

@@ -9,6 +9,7 @@ libfranka's ``setLoad`` (``mass``, ``F_x_Cload``, ``load_inertia`` column-major,
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +44,7 @@ class Payload:
         Every key of the file.
     """
 
-    def __init__(self, record: dict):
+    def __init__(self, record: dict) -> None:
         self.record = record
         self.mass = float(record["mass"])
         self.com = np.asarray(record["com"], dtype=float)
@@ -82,7 +83,7 @@ def _record(estimate: PayloadEstimate) -> dict:
     return record
 
 
-def save(estimate: PayloadEstimate, path) -> Path:
+def save(estimate: PayloadEstimate, path: str | os.PathLike[str]) -> Path:
     """Write ``estimate`` as JSON.
 
     Parameters
@@ -104,7 +105,7 @@ def save(estimate: PayloadEstimate, path) -> Path:
     return path
 
 
-def load(path) -> Payload:
+def load(path: str | os.PathLike[str]) -> Payload:
     """Read a ``payload.json`` written by :func:`save`.
 
     Parameters

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...algorithms import dynamics
 from ...control import gains
@@ -10,6 +13,10 @@ from ...control._checks import check_gain, check_law_state, check_law_time, chec
 from ...errors import ArgumentError, ArgumentTypeError
 from ..closed_loop import SimulationResult, simulate
 from .fourier import Excitation
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.sim.plants.protocol import Plant
 
 __all__ = ["ExcitationTracker", "run_excitation"]
 
@@ -48,14 +55,14 @@ class ExcitationTracker:
 
     def __init__(
         self,
-        model,
+        model: SerialRobot,
         reference: Excitation,
         kp: float = gains.EXCITATION_KP,
         kv: float = gains.EXCITATION_KV,
         floor: float = gains.EXCITATION_FLOOR,
-        gravity=dynamics.GRAVITY,
+        gravity: ArrayLike = dynamics.GRAVITY,
         friction: bool = True,
-    ):
+    ) -> None:
         self.model = check_model(model)
         if not isinstance(reference, Excitation):
             raise ArgumentTypeError(f"reference must be an Excitation, got {type(reference).__name__}")
@@ -70,7 +77,7 @@ class ExcitationTracker:
     def reset(self) -> None:
         """Nothing is kept between calls."""
 
-    def torque(self, t, q, qd) -> np.ndarray:
+    def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Joint torques at time ``t`` for the measured state.
 
         Parameters
@@ -92,7 +99,9 @@ class ExcitationTracker:
         return tau + self.floor * qdd
 
 
-def run_excitation(plant, model, reference: Excitation, *, settle: float = 0.5, **options) -> SimulationResult:
+def run_excitation(
+    plant: Plant | SerialRobot, model: SerialRobot, reference: Excitation, *, settle: float = 0.5, **options: Any
+) -> SimulationResult:
     """Track ``reference`` on ``plant`` from rest at its ``q0``, with ``settle`` s of rest after it.
 
     Parameters

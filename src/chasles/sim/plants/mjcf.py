@@ -55,6 +55,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...algorithms import dynamics
 from ...errors import ArgumentError, ArgumentTypeError
@@ -144,7 +145,7 @@ def mjcf_from_robot(
     robot: SerialRobot,
     timestep: float,
     integrator: str = "RK4",
-    gravity=dynamics.GRAVITY,
+    gravity: ArrayLike = dynamics.GRAVITY,
     joint_limits: bool = True,
     min_inertia: float = 1e-12,
 ) -> str:
@@ -193,7 +194,7 @@ def mjcf_from_robot(
     for i in range(robot.n):
         body = ET.SubElement(parent, "body", name=f"link{i + 1}", pos="0 0 0")
         ET.SubElement(body, "joint", **_joint(robot, i, joint_limits))
-        link = SpatialInertia(robot.inertias[i])
+        link = SpatialInertia(robot.inertias[i])  # type: ignore[index]  # checked: the robot has dynamics
         Ic = _mujoco_inertia(link.rotational_inertia, min_inertia)
         full = [Ic[0, 0], Ic[1, 1], Ic[2, 2], Ic[0, 1], Ic[0, 2], Ic[1, 2]]
         ET.SubElement(body, "inertial", mass=_num(link.mass), pos=_nums(link.com), fullinertia=_nums(full))

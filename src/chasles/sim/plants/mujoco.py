@@ -31,9 +31,12 @@ Examples
 
 from __future__ import annotations
 
+import os
 import warnings
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...algorithms import dynamics
 from ...caps import PLANT_MAX_SUBSTEPS
@@ -146,9 +149,9 @@ class MujocoPlant(Plant):
         timestep: float = 1e-3,
         integrator: str = "RK4",
         substeps: int = 1,
-        gravity=dynamics.GRAVITY,
+        gravity: ArrayLike = dynamics.GRAVITY,
         joint_limits: bool = True,
-    ):
+    ) -> None:
         mujoco = _import_mujoco()
         if not isinstance(robot, SerialRobot):
             raise ArgumentTypeError(f"robot must be a SerialRobot, got {type(robot).__name__}")
@@ -184,13 +187,13 @@ class MujocoPlant(Plant):
     @classmethod
     def from_urdf(
         cls,
-        path,
+        path: str | os.PathLike[str],
         timestep: float = 1e-3,
         integrator: str = "RK4",
         substeps: int = 1,
-        gravity=dynamics.GRAVITY,
+        gravity: Any = dynamics.GRAVITY,
         joint_limits: bool = True,
-        **load_options,
+        **load_options: Any,
     ) -> MujocoPlant:
         """The robot of a URDF file, read by :func:`chasles.load_urdf`.
 
@@ -235,12 +238,12 @@ class MujocoPlant(Plant):
         return {"args": args, "q": q, "qd": qd, "time": float(self.data.time)}
 
     def __setstate__(self, state):
-        self.__init__(*state["args"])
+        self.__init__(*state["args"])  # type: ignore[misc]  # unpickling: this very class
         self.reset(state["q"], state["qd"])
         self.data.time = state["time"]
 
     # ------------------------------------------------------------ protocol
-    def reset(self, q, qd) -> None:
+    def reset(self, q: ArrayLike, qd: ArrayLike) -> None:
         q, qd = checked_state(self.robot, q, qd)
         if self.integrator == "RK4":  # MuJoCo's RK4 takes the joint damping explicitly, as chasles' does
             rate = float(dynamics.friction_rate(self.robot, q))
@@ -297,7 +300,7 @@ class MujocoPlant(Plant):
             )
         return n
 
-    def advance(self, tau, duration: float) -> None:
+    def advance(self, tau: ArrayLike, duration: float) -> None:
         tau = self.robot.check_configuration(tau, "tau")
         if tau.shape != (self.robot.n,):
             raise ArgumentError(f"tau must have shape ({self.robot.n},), got shape {tau.shape}")

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..._docstrings import fill
 from ...errors import ArgumentError
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = [
     "checked_state",
@@ -23,10 +27,10 @@ class Plant(Protocol):
     documentation written here (an override without a docstring shows it).
     """
 
-    robot: object
+    robot: SerialRobot
 
     @fill
-    def reset(self, q, qd) -> None:
+    def reset(self, q: ArrayLike, qd: ArrayLike) -> None:
         """Set the joint positions and velocities; the simulated time restarts at zero.
 
         %(params_plant_state)s
@@ -43,7 +47,7 @@ class Plant(Protocol):
         """``(q, qd)``, copies, shapes ``(n,)``: rad (m) and rad/s (m/s)."""
         ...
 
-    def advance(self, tau, duration: float) -> None:
+    def advance(self, tau: ArrayLike, duration: float) -> None:
         """Simulate ``duration`` s with ``tau`` held constant (zero-order hold).
 
         Parameters
@@ -65,7 +69,7 @@ class Plant(Protocol):
         ...
 
 
-def checked_state(robot, q, qd) -> tuple[np.ndarray, np.ndarray]:
+def checked_state(robot: SerialRobot, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """``(q, qd)`` as float arrays of shape ``(n,)``, finite (the check of every plant's ``reset``).
 
     Parameters

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..._compiled import api as fast
 from ..._docstrings import fill
@@ -88,7 +89,7 @@ def _unstable_step_message(who: str, rate: float, period: float, steps: int) -> 
     )
 
 
-def check_substeps(substeps, error: bool = True) -> int | str | None:
+def check_substeps(substeps: int | str, error: bool = True) -> int | str | None:
     """``substeps`` as a positive ``int``, or ``"auto"``; refused otherwise, naming it.
 
     Parameters
@@ -163,12 +164,12 @@ class RigidBodyPlant(Plant):
     def __init__(
         self,
         robot: SerialRobot,
-        gravity=dynamics.GRAVITY,
+        gravity: ArrayLike = dynamics.GRAVITY,
         integrator: str = "rk4",
         substeps: int | str = "auto",
         rtol: float = 1e-10,
         atol: float = 1e-12,
-    ):
+    ) -> None:
         if not isinstance(robot, SerialRobot):
             raise ArgumentTypeError(f"robot must be a SerialRobot, got {type(robot).__name__}")
         if not robot.has_dynamics:
@@ -178,7 +179,7 @@ class RigidBodyPlant(Plant):
         if not isinstance(integrator, str) or integrator.lower() not in names:
             raise ArgumentError(f"integrator must be one of {INTEGRATORS} (any case), got {integrator!r}")
         integrator = names[integrator.lower()]
-        substeps = check_substeps(substeps)
+        substeps = check_substeps(substeps)  # type: ignore[assignment]  # error=True: never None
         if not (rtol > 0 and atol > 0):
             raise ArgumentError(f"rtol and atol must be positive, got rtol={rtol!r}, atol={atol!r}")
         self.robot = robot
@@ -189,12 +190,12 @@ class RigidBodyPlant(Plant):
         self._q = np.zeros(robot.n)
         self._qd = np.zeros(robot.n)
         self._rate = float(dynamics.friction_rate(robot, self._q))
-        self._steps = (None, 0)  # (duration, RK4 steps) of the last steps_for
+        self._steps: tuple[float | None, int] = (None, 0)  # (duration, RK4 steps) of the last steps_for
 
     def __repr__(self) -> str:
         return f"RigidBodyPlant({self.robot!r}, integrator={self.integrator!r})"
 
-    def reset(self, q, qd) -> None:
+    def reset(self, q: ArrayLike, qd: ArrayLike) -> None:
         q, qd = checked_state(self.robot, q, qd)
         self._q, self._qd = q.astype(float).copy(), qd.astype(float).copy()
         self._rate = float(dynamics.friction_rate(self.robot, self._q))
@@ -224,16 +225,16 @@ class RigidBodyPlant(Plant):
         if self._steps[0] == duration:  # every control period of a run: one choice per reset
             return self._steps[1]
         automatic = rk4_substeps(self._rate, duration)
-        if self.substeps != "auto" and duration / self.substeps * self._rate > RK4_STABILITY:
-            raise ArgumentError(_unstable_step_message(repr(self.robot.name), self._rate, duration, self.substeps))
-        self._steps = (duration, automatic if self.substeps == "auto" else self.substeps)
+        if self.substeps != "auto" and duration / self.substeps * self._rate > RK4_STABILITY:  # type: ignore[operator]  # an int
+            raise ArgumentError(_unstable_step_message(repr(self.robot.name), self._rate, duration, self.substeps))  # type: ignore[arg-type]  # an int
+        self._steps = (duration, automatic if self.substeps == "auto" else self.substeps)  # type: ignore[assignment]  # an int
         return self._steps[1]
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self._q.copy(), self._qd.copy()
 
     @fill
-    def acceleration(self, q, qd, tau) -> np.ndarray:
+    def acceleration(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """Forward dynamics ``qdd(q, qd, tau)``, shape ``(n,)``.
 
         %(params_plant_state)s
@@ -248,14 +249,14 @@ class RigidBodyPlant(Plant):
         """
         return fast.forward_dynamics(self.robot, q, qd, tau, gravity=self.gravity)
 
-    def advance(self, tau, duration: float) -> None:
+    def advance(self, tau: ArrayLike, duration: float) -> None:
         tau = self.robot.check_configuration(tau, "tau")
         if not duration > 0:
             raise ArgumentError(f"duration must be positive, got {duration!r}")
         if self.integrator == "rk4" and has_dry_friction(self.robot):
             # first order: at least one step per DRY_STEP, more if asked for
             steps = max(1, math.ceil(duration / DRY_STEP - 1e-9), 0 if self.substeps == "auto" else self.substeps)
-            self._q, self._qd = dry_friction_step(self.robot, self._q, self._qd, tau, duration, steps, self.gravity)
+            self._q, self._qd = dry_friction_step(self.robot, self._q, self._qd, tau, duration, steps, self.gravity)  # type: ignore[arg-type]  # steps: an int
             return
         if self.integrator == "rk4":
             self._q, self._qd = fast.rk4_step(
@@ -301,7 +302,15 @@ def has_dry_friction(robot: SerialRobot) -> bool:
     return bool(np.any((robot.coulomb > 0) & (robot.coulomb_velocity == 0)))
 
 
-def dry_friction_step(robot: SerialRobot, q, qd, tau, duration: float, substeps: int, gravity=dynamics.GRAVITY):
+def dry_friction_step(
+    robot: SerialRobot,
+    q: np.ndarray,
+    qd: np.ndarray,
+    tau: np.ndarray,
+    duration: float,
+    substeps: int,
+    gravity: ArrayLike = dynamics.GRAVITY,
+) -> tuple[np.ndarray, ...]:
     """Advance ``A qdd + h(q, qd) + viscous qd + coulomb Sgn(qd) = tau`` over ``duration``, dry friction as stick-slip.
 
     Ideal dry friction is set-valued: a sliding joint feels ``coulomb sign(qd)``,
