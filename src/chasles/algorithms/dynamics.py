@@ -640,7 +640,6 @@ def _regressor_columns(robot, arrays, gravity, friction, armature, coulomb_veloc
         Y, Yp = rk.regressor_stack(robot, *arrays, gravity)  # type: ignore[call-arg]  # arrays: q, qd, qr, qdr
     else:
         blocks = [_regressor_blocks(robot, *state, gravity) for state in zip(*arrays, strict=True)]  # type: ignore[call-arg]  # as above
-
         Y = np.stack([b[0] for b in blocks])
         Yp = np.stack([b[1] for b in blocks])
     if payload:

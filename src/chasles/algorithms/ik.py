@@ -56,7 +56,6 @@ class InverseKinematicsError(ChaslesError):
     """
 
     def __init__(self, message: str, residual: float, q: Iterable[float]) -> None:
-
         super().__init__(message)
         self.residual = float(residual)
         self.q = tuple(float(x) for x in q)

@@ -147,11 +147,10 @@ def start_velocity(
     if B.shape[0] == B.shape[1] and weight is None:
         return np.linalg.solve(B, T @ V)
     X = B.T if weight is None else np.linalg.solve(np.asarray(weight), B.T)
-
     return X @ np.linalg.solve(B @ X, T @ V)
 
 
-def task_rows(task: str | Sequence[str] | int | None, n: int) -> tuple[int, ...]:
+def task_rows(task: str | Sequence[str | int] | None, n: int) -> tuple[int, ...]:
     """The tool-frame rows a task controls, checked against the number of joints.
 
     Parameters
@@ -190,7 +189,6 @@ def task_rows(task: str | Sequence[str] | int | None, n: int) -> tuple[int, ...]
         if task not in TASKS:
             raise ArgumentError(f"task must be one of {tuple(TASKS)} or a sequence of {TASK_COMPONENTS}, got {task!r}")
         rows: tuple[int, ...] | list[int] = TASKS[task]
-
     elif isinstance(task, Sequence):
         rows = []
         for item in task:

@@ -757,7 +757,6 @@ def parse(
     _check_moves(text, source, segments, moves, reorient)
     meta = {"source": source, "records": records, "orientation": orientation, "frame": F, "moves": len(moves)}
     limits: dict[str, Any] = {"acceleration": max_acceleration, "angular_acceleration": max_angular_acceleration}
-
     limits |= {"max_speed": max_speed, "max_angular_speed": max_angular_speed, "blend": blend}
     task = "position+axis" if orientation == "free-roll" else "pose"
     path = sequence(segments, start_pose=g0, mode=mode, ramp=ramp, task=task, meta=meta, **limits)

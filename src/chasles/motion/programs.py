@@ -803,7 +803,6 @@ class SequencePath(_Path):
         t = _finite(t, "t")
         if t == self._cache_t:
             return self._cache  # type: ignore[return-value]  # set with _cache_t
-
         if t <= 0.0:
             out = (self.start_pose.copy(), np.zeros(6), np.zeros(6))
         elif t >= self.duration:
@@ -1040,7 +1039,7 @@ def _blends(ends, c, Tc, stops, blend, acc, aacc):
 
 
 def sequence(
-    segments: Sequence[Line] | Arc | ArcTranslation | Screw | Pose | Dwell | dict[str, Any],
+    segments: Sequence[Line | Arc | ArcTranslation | Screw | Pose | Dwell | dict[str, Any]],
     *,
     start_pose: ArrayLike,
     mode: str = "stop_and_go",
@@ -1189,7 +1188,6 @@ def _motions(segments, g, vmax, wmax) -> list:
         try:
             with np.errstate(all="ignore"):  # a motion too large to measure is refused below
                 m = spec._build(g)  # type: ignore[attr-defined]  # every kind of segment defines it
-
         except TypeError as exc:  # an ArgumentTypeError is one too
             raise ArgumentTypeError(f"{what}: {exc}") from None
         except ValueError as exc:

@@ -25,13 +25,27 @@ import dataclasses
 import functools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._docstrings import fill
 from ..errors import ScenarioError
 from . import laws
+
+if TYPE_CHECKING:
+    from chasles.control.base import Controller
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
+    from chasles.motion.programs import SequencePath
+    from chasles.scenario.spec import ControllerSpec, PathSpec, PlantSpec, RobotSpec, Run, RunSpec
+    from chasles.sim.closed_loop import SimulationResult
+    from chasles.sim.plants.mujoco import MujocoPlant
+    from chasles.sim.plants.protocol import Plant
+    from chasles.sim.plants.rigid_body import RigidBodyPlant
 
 __all__ = [
     "MUJOCO_STEP",
@@ -62,7 +76,7 @@ PLANT_STEP = 1e-3
 MUJOCO_STEP = 2.5e-4
 
 
-def with_friction(robot, friction: str):
+def with_friction(robot: SerialRobot, friction: str) -> SerialRobot:
     """``robot`` keeping its full friction, only the viscous part, or none.
 
     Parameters
@@ -86,7 +100,7 @@ def with_friction(robot, friction: str):
 
 
 @fill
-def build_robot(spec):
+def build_robot(spec: RobotSpec) -> SerialRobot:
     """The controllers' model robot of a :class:`~chasles.scenario.RobotSpec` (cached per robot).
 
     %(params_robot_spec)s
@@ -113,7 +127,7 @@ def build_robot(spec):
 
 
 @fill
-def bare_robot(spec):
+def bare_robot(spec: RobotSpec) -> SerialRobot:
     """:func:`build_robot` without the ``[robot] payload``: what plants built from the model start from.
 
     %(params_robot_spec)s
@@ -146,7 +160,7 @@ def _robot(model, urdf, tip_link, base_link, friction, locked_joints, tool):
     return locked(with_friction(robot, friction), locked_joints)
 
 
-def locked(robot, joints):
+def locked(robot: SerialRobot, joints: Any) -> SerialRobot:
     """``robot`` with the ``[robot] locked_joints`` held fixed (itself when there are none).
 
     Parameters
@@ -165,7 +179,7 @@ def locked(robot, joints):
 
 
 @fill
-def build_path(spec, robot, q0):
+def build_path(spec: PathSpec, robot: SerialRobot, q0: ArrayLike) -> ScrewPath:
     """The :class:`~chasles.paths.ScrewPath` of a :class:`~chasles.scenario.PathSpec`, from the tool at ``q0``.
 
     %(params_path_spec)s
@@ -189,7 +203,7 @@ def build_path(spec, robot, q0):
     return path
 
 
-def law_path(spec, path):
+def law_path(spec: ControllerSpec, path: ScrewPath) -> ScrewPath:
     """The motion a controller is driven along and judged against (the accelerating law has its own).
 
     Parameters
@@ -207,7 +221,9 @@ def law_path(spec, path):
     return laws.LAWS[spec.law].path_for(path, spec.kwargs)
 
 
-def build_controller(spec, model, path, torque_limits=None):
+def build_controller(
+    spec: ControllerSpec, model: SerialRobot, path: ScrewPath, torque_limits: ArrayLike | None = None
+) -> Controller:
     """The controller of a :class:`~chasles.scenario.ControllerSpec`.
 
     Parameters
@@ -248,7 +264,14 @@ def substeps(period: float, step: float) -> int:
     return max(1, math.ceil(period / step - 1e-9))
 
 
-def build_plant(spec, model, period: float, friction: str = "full", locked_joints=(), q0=None):
+def build_plant(
+    spec: PlantSpec,
+    model: SerialRobot,
+    period: float,
+    friction: str = "full",
+    locked_joints: Any = (),
+    q0: ArrayLike | None = None,
+) -> tuple[RigidBodyPlant | MujocoPlant, str]:
     """The plant of a :class:`~chasles.scenario.PlantSpec` and a description that names its step.
 
     Parameters
@@ -311,7 +334,9 @@ def _task_rows(controller):
     return trajectory.rows if trajectory is not None else getattr(controller, "task_rows", None)
 
 
-def initial_velocity(model, q0, path, controller=None) -> np.ndarray:
+def initial_velocity(
+    model: SerialRobot, q0: np.ndarray, path: ScrewPath, controller: Controller | None = None
+) -> np.ndarray:
     """Joint velocity at which a run starts: on the path's twist, or at rest for a motion from rest.
 
     Parameters
@@ -350,14 +375,14 @@ def initial_velocity(model, q0, path, controller=None) -> np.ndarray:
         threshold = getattr(controller, "threshold", SINGULAR_THRESHOLD)
         return start_velocity(model, q0, V0, (0, 1, 2, 3, 4, 5), threshold, name="the run's start on the path")
     if callable(getattr(controller, "joint_velocity", None)):
-        return controller.joint_velocity(q0, V0)
+        return controller.joint_velocity(q0, V0)  # type: ignore[union-attr]  # checked above
     from ..algorithms.ik import joint_state
 
     q_rest = q0 if trajectory is not None and trajectory.redundant else None
     return joint_state(model, path, 0.0, q0, task=rows, q_rest=q_rest)[1]
 
 
-def task_summary(result, path, controller) -> dict:
+def task_summary(result: SimulationResult, path: ScrewPath | SequencePath, controller: Controller) -> dict:
     """The errors in the directions a reduced task controls and in the free ones (empty for a full task).
 
     Parameters
@@ -418,7 +443,7 @@ def _task_sigma_min(result, model, rows, samples: int = 2000) -> float:
     return float(min(np.linalg.svd(_task_jacobian(model, result.q[i], rows)[0], compute_uv=False)[-1] for i in finite))
 
 
-def program_summary(result, path) -> dict:
+def program_summary(result: SimulationResult, path: ScrewPath | SequencePath) -> dict:
     """A program's per-segment headline: the worst segment and the largest deviations at its joins.
 
     Parameters
@@ -444,7 +469,7 @@ def program_summary(result, path) -> dict:
 
     if not hasattr(path, "segments") or len(result.t) == 0:
         return {}
-    e = metrics.segment_errors(result, path)
+    e = metrics.segment_errors(result, path)  # type: ignore[arg-type]  # a SequencePath (it has segments)
     ran = [seg for seg in e["segments"] if seg["samples"]]
     worst = max(ran, key=lambda seg: seg["position_peak_mm"]) if ran else None
     joins = e["joins"]
@@ -502,12 +527,12 @@ class Prepared:
         ``time.perf_counter()`` when preparing began (the row's wall time counts from it).
     """
 
-    spec: object
-    model: object
-    path: object
-    plant: object
+    spec: RunSpec
+    model: SerialRobot
+    path: ScrewPath | SequencePath
+    plant: Plant
     description: str
-    controller: object
+    controller: Controller
     q0: np.ndarray
     qd0: np.ndarray
     options: dict
@@ -515,7 +540,7 @@ class Prepared:
 
 
 @fill
-def prepare(spec) -> Prepared:
+def prepare(spec: RunSpec) -> Prepared:
     """Build the robot, path, plant, controller and initial state of one run (no simulation).
 
     %(params_spec)s
@@ -534,7 +559,7 @@ def prepare(spec) -> Prepared:
     plant, description = build_plant(
         spec.plant, bare_robot(spec.robot), sim.control_period, spec.robot.friction, spec.robot.locked_joints, q0
     )
-    limits = None if sim.torque_limits == "none" else sim.torque_limits
+    limits: ArrayLike | None = None if sim.torque_limits == "none" else sim.torque_limits
     if isinstance(limits, str):  # "robot": the plant's effort limits, as the simulator applies them
         limits = plant.robot.effort_limits
     controller = build_controller(spec.controller, model, path, torque_limits=limits)
@@ -552,7 +577,7 @@ def prepare(spec) -> Prepared:
     return Prepared(spec, model, path, plant, description, controller, q0, qd0, options, started)
 
 
-def finish(prepared: Prepared, result, wall_time: float | None = None):
+def finish(prepared: Prepared, result: SimulationResult, wall_time: float | None = None) -> Run:
     """Measure and judge a prepared run's :class:`~chasles.simulate.SimulationResult`.
 
     Parameters
@@ -603,7 +628,7 @@ def finish(prepared: Prepared, result, wall_time: float | None = None):
 
 
 @fill
-def execute(spec, progress=None):
+def execute(spec: RunSpec, progress: Callable[..., Any] | None = None) -> Run:
     """Build, simulate, measure and judge one run: :func:`finish` of ``simulate`` of :func:`prepare`.
 
     %(params_spec)s

@@ -27,8 +27,10 @@ chasles.errors.ScenarioError: s.toml: simulation.duration = -1: expected a posit
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from ..errors import ScenarioError
 
@@ -80,13 +82,13 @@ class Invalid(ScenarioError):
         That part's value (default: the whole value).
     """
 
-    def __init__(self, expected: str = "", key: str = "", value=_NO_VALUE):
+    def __init__(self, expected: str = "", key: str = "", value: Any = _NO_VALUE) -> None:
         super().__init__(expected)
         self.key = key
         self.value = value
 
 
-def show(value, limit: int = 80) -> str:
+def show(value: Any, limit: int = 80) -> str:
     """``repr(value)``, cut to ``limit`` characters (a huge or deeply nested value stays one short line).
 
     Parameters
@@ -108,7 +110,7 @@ def show(value, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def fail(source: str, where: str, value, expected: str):
+def fail(source: str, where: str, value: Any, expected: str) -> None:
     """Raise the one-line :class:`ScenarioError` of a bad value.
 
     Parameters
@@ -155,7 +157,7 @@ class Field:
         """What the field accepts, in words."""
         return getattr(self.convert, "expected", "a valid value")
 
-    def check(self, value, where: str, source: str):
+    def check(self, value: Any, where: str, source: str) -> Any:
         """The checked, converted ``value`` of key ``where``.
 
         Parameters
@@ -344,7 +346,7 @@ def vector(length: int, nonzero: bool = False, nonnegative: bool = False, maximu
     return convert
 
 
-def choice(allowed) -> Callable:
+def choice(allowed: Sequence[str]) -> Callable:
     """One of ``allowed`` (compared exactly: a string of the list, not a number).
 
     Parameters
@@ -402,11 +404,11 @@ def file_path(what: str = "file") -> Callable:
         A converter for :class:`Field`, marked ``is_file``.
     """
     convert = _accepting(f"the name of an existing {what}", lambda v: isinstance(v, str) and bool(v))
-    convert.is_file = True
+    convert.is_file = True  # type: ignore[attr-defined]  # a function attribute
     return convert
 
 
-def resolve_files(values: dict, fields: dict, where: str, source: str, base_dir) -> dict:
+def resolve_files(values: dict, fields: dict, where: str, source: str, base_dir: str | os.PathLike[str]) -> dict:
     """``values`` with every :func:`file_path` field made absolute (against ``base_dir``), each checked to exist.
 
     Parameters
@@ -445,7 +447,7 @@ def resolve_files(values: dict, fields: dict, where: str, source: str, base_dir)
     return out
 
 
-def check_table(table, fields: dict, where: str, source: str, extra: tuple = ()) -> dict:
+def check_table(table: dict[str, Any], fields: dict, where: str, source: str, extra: tuple = ()) -> dict:
     """Every field of a table, checked, with defaults filled in; unknown keys refused.
 
     Parameters

@@ -38,8 +38,12 @@ Examples
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
+
+from numpy.typing import ArrayLike
 
 from ..caps import (
     CONTROL_MAX_GAIN,
@@ -51,6 +55,11 @@ from ..caps import (
 from ..control import gains
 from ..errors import ArgumentError
 from .fields import Field, Invalid, boolean, choice, number
+
+if TYPE_CHECKING:
+    from chasles.control.base import Controller
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
 
 __all__ = ["LAWS", "Law", "compare_laws", "law"]
 
@@ -67,10 +76,10 @@ def _task(v):
     if isinstance(v, list) and v and all(isinstance(c, str) and c in TASK_COMPONENTS for c in v):
         if len(set(v)) == len(v):
             return tuple(v)
-    raise Invalid(_task.expected)
+    raise Invalid(_task.expected)  # type: ignore[attr-defined]  # a function attribute
 
 
-_task.expected = (
+_task.expected = (  # type: ignore[attr-defined]  # a function attribute
     "'full', 'position', 'position+axis' or a list of distinct components of "
     "omega_x, omega_y, omega_z, v_x, v_y, v_z (tool frame)"
 )
@@ -133,7 +142,7 @@ class Law:
     own_path: bool = False
     path_kinds: tuple = ()
     torque_limits: bool = False
-    check: object = None
+    check: Callable[[dict], str | None] | None = None
 
     def follows_kind(self, path_kind: str, timed: bool) -> bool:
         """Whether this law can follow a ``[path]`` of kind ``path_kind``.
@@ -164,7 +173,7 @@ class Law:
         """
         return {k: f.default for k, f in self.options.items() if f.default is not None}
 
-    def controller_class(self):
+    def controller_class(self) -> Any:
         """The controller class, imported on first use.
 
         Returns
@@ -175,7 +184,7 @@ class Law:
         module, name = self.controller.split(":")
         return getattr(importlib.import_module(f"chasles.control.{module}"), name)
 
-    def path_for(self, path, options: dict):
+    def path_for(self, path: ScrewPath, options: dict) -> ScrewPath:
         """The motion this law is driven along and judged against.
 
         Parameters
@@ -196,7 +205,9 @@ class Law:
 
         return paths.accelerating(path.start_pose, path.screw, options["acceleration"])
 
-    def build(self, model, path, options: dict, torque_limits=None):
+    def build(
+        self, model: SerialRobot, path: ScrewPath, options: dict, torque_limits: ArrayLike | None = None
+    ) -> Controller:
         """The controller of this law on ``model`` following ``path``.
 
         Parameters

@@ -88,10 +88,12 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -107,6 +109,9 @@ from ..caps import (
 )
 from ..errors import ChaslesError, ScenarioError
 from ..sim.verdict import Tolerance
+
+if TYPE_CHECKING:
+    from ..model.robot import SerialRobot
 from . import laws
 from .fields import (
     REQUIRED,
@@ -275,7 +280,7 @@ def _tool(v):
     if isinstance(v, dict):
         unknown = sorted(set(v) - {"xyz", "rpy"})
         if unknown:
-            raise Invalid(_tool.expected, f".{unknown[0]}", v[unknown[0]])
+            raise Invalid(_tool.expected, f".{unknown[0]}", v[unknown[0]])  # type: ignore[attr-defined]  # a function attribute
         g = np.eye(4)
         for key in ("xyz", "rpy"):
             try:
@@ -290,13 +295,13 @@ def _tool(v):
     try:
         g = se3.check_pose(np.array(v, dtype=float), "tool")
     except (ValueError, TypeError):
-        raise Invalid(_tool.expected) from None
+        raise Invalid(_tool.expected) from None  # type: ignore[attr-defined]  # a function attribute
     if g.shape != (4, 4) or np.max(np.abs(g[:3, 3])) > SCENARIO_MAX_DISTANCE:
-        raise Invalid(_tool.expected)
+        raise Invalid(_tool.expected)  # type: ignore[attr-defined]  # a function attribute
     return tuple(np.asarray(g, dtype=float).ravel().tolist())
 
 
-_tool.expected = "{ xyz = [x, y, z], rpy = [roll, pitch, yaw] } (m, rad) or a 4x4 rigid transform"
+_tool.expected = "{ xyz = [x, y, z], rpy = [roll, pitch, yaw] } (m, rad) or a 4x4 rigid transform"  # type: ignore[attr-defined]  # a function attribute
 
 
 def _locked_joints(v):
@@ -312,7 +317,7 @@ def _locked_joints(v):
     return tuple(sorted((str(k), float(x)) for k, x in v.items()))
 
 
-_locked_joints.expected = "a table of joint name = value (rad or m)"
+_locked_joints.expected = "a table of joint name = value (rad or m)"  # type: ignore[attr-defined]  # a function attribute
 
 
 def _model_names() -> list:
@@ -338,7 +343,7 @@ def _torque_limits(n: int) -> Callable:
             raise Invalid(text)
         return lim
 
-    convert.expected = text
+    convert.expected = text  # type: ignore[attr-defined]  # a function attribute
     return convert
 
 
@@ -349,7 +354,7 @@ def _noise(v):
     return out
 
 
-_noise.expected = f"a list of 2 finite numbers: standard deviations between 0 and {SCENARIO_MAX_NOISE:g} (rad, rad/s)"
+_noise.expected = f"a list of 2 finite numbers: standard deviations between 0 and {SCENARIO_MAX_NOISE:g} (rad, rad/s)"  # type: ignore[attr-defined]  # a function attribute
 
 
 def _plant_fields(n: int) -> dict:
@@ -500,7 +505,7 @@ def _parse_toml(text: str, source: str) -> dict:
 
 
 @fill
-def load_scenario(path) -> Scenario:
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Read and validate a scenario file.
 
     Parameters
@@ -520,7 +525,7 @@ def load_scenario(path) -> Scenario:
 
 
 @fill
-def parse_scenario(text: str, source: str = "<scenario>", base_dir=None) -> Scenario:
+def parse_scenario(text: str, source: str = "<scenario>", base_dir: str | os.PathLike[str] | None = None) -> Scenario:
     """Validate a scenario given as TOML text; see :func:`load_scenario`.
 
     %(params_toml_text)s
@@ -555,7 +560,7 @@ def _read_payload(path, source: str) -> tuple:
     return (p.mass, *p.com.tolist(), *p.inertia.ravel().tolist())
 
 
-def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, object]:
+def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, SerialRobot]:
     """The ``[robot]`` table as a :class:`RobotSpec`, and the model robot it names.
 
     ``start = "auto"`` gives a provisional start (the first of :func:`chasles.precheck.start_seeds`),
@@ -665,7 +670,7 @@ def _check_time_optimal(path: PathSpec, robot: RobotSpec, model, source: str) ->
         fail(source, "path.timing", TIME_OPTIMAL, f"a timing the robot's limits allow: {exc}")
 
 
-def _parse_robot_and_path(data: dict, source: str, base_dir: Path) -> tuple[RobotSpec, object, PathSpec]:
+def _parse_robot_and_path(data: dict, source: str, base_dir: Path) -> tuple[RobotSpec, SerialRobot, PathSpec]:
     """``[robot]`` and ``[path]`` (a scenario's or a sweep's): the robot's spec, its model and the path's spec.
 
     The start is checked against each controller's task (regular there); ``start = "auto"`` is
@@ -756,7 +761,7 @@ def _auto_start(robot: RobotSpec, model, data: dict, path: PathSpec, controllers
     )
     if not choice.found:
         raise ScenarioError(f'{source}: robot.start = "auto": {choice.message}')
-    return replace(robot, q0=tuple(choice.q0.tolist()), start_note=f'robot.start = "auto": {choice.message}')
+    return replace(robot, q0=tuple(choice.q0.tolist()), start_note=f'robot.start = "auto": {choice.message}')  # type: ignore[union-attr]  # found
 
 
 def _srdf_configurations(robot: RobotSpec, model) -> dict:
@@ -884,7 +889,9 @@ def _program_of(path: PathSpec, model, robot) -> float | None:
 
 
 @fill
-def scenario_from_dict(data: dict, source: str = "<scenario>", base_dir=None, text: str = "") -> Scenario:
+def scenario_from_dict(
+    data: dict, source: str = "<scenario>", base_dir: str | os.PathLike[str] | None = None, text: str = ""
+) -> Scenario:
     """Validate a scenario given as plain data (the tables of a scenario file as dicts).
 
     Parameters

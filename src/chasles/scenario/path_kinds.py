@@ -6,8 +6,10 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._docstrings import fill
 from ..caps import (
@@ -24,6 +26,12 @@ from ..caps import (
     SCENARIO_MAX_DURATION,
 )
 from .fields import REQUIRED, Field, Invalid, boolean, choice, file_path, number, string, vector
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.optimal_timing import TimeOptimalPath
+    from chasles.motion.paths import ScrewPath
+    from chasles.scenario.spec import PathSpec
 
 __all__ = [
     "GCODE_FIELDS",
@@ -70,7 +78,7 @@ class PathKind:
     bound: Callable | None = None
 
 
-def time_optimal_path(values, robot, q0, path):
+def time_optimal_path(values: dict[str, Any], robot: SerialRobot, q0: ArrayLike, path: ScrewPath) -> TimeOptimalPath:
     """``path`` re-timed by :func:`chasles.paths.time_optimal` under the ``limits`` of ``values`` (a ``[limits]`` table).
 
     Parameters
@@ -204,12 +212,12 @@ TIME_OPTIMAL = "time-optimal"
 def _accelerations(v):
     """``[limits] acceleration``: a non-empty list of positive finite numbers (one per joint, checked with the robot)."""
     if not isinstance(v, list) or not v:
-        raise Invalid(_accelerations.expected)
+        raise Invalid(_accelerations.expected)  # type: ignore[attr-defined]  # a function attribute
     out = tuple(number(positive=True)(x) for x in v)
     return out
 
 
-_accelerations.expected = "a list of positive numbers, rad/s^2 (m/s^2), one per joint"
+_accelerations.expected = "a list of positive numbers, rad/s^2 (m/s^2), one per joint"  # type: ignore[attr-defined]  # a function attribute
 
 #: The keys of the ``[limits]`` table of a time-optimal path: factors on the robot's own limits, and
 #: joint accelerations (rad/s^2, one per joint; none by default).
@@ -237,18 +245,18 @@ def _work_frame(v):
     return tuple(out)
 
 
-_work_frame.expected = "'tool' or a table {origin = [x, y, z], rpy = [r, p, y]}"
+_work_frame.expected = "'tool' or a table {origin = [x, y, z], rpy = [r, p, y]}"  # type: ignore[attr-defined]  # a function attribute
 
 
 def _twist(v):
     """A segment's ``twist``: 6 finite numbers, the rotation within the rate cap and the translation the speed cap."""
     s = vector(6)(v)
     if math.hypot(*s[:3]) > PATH_MAX_RATE or math.hypot(*s[3:]) > PATH_MAX_SPEED:
-        raise Invalid(_twist.expected)
+        raise Invalid(_twist.expected)  # type: ignore[attr-defined]  # a function attribute
     return s
 
 
-_twist.expected = (
+_twist.expected = (  # type: ignore[attr-defined]  # a function attribute
     f"a list of 6 finite numbers (omega, v) with |omega| <= {PATH_MAX_RATE:g} rad/s and |v| <= {PATH_MAX_SPEED:g} m/s"
 )
 
@@ -260,18 +268,18 @@ def _goal(v):
 
     rows = v if isinstance(v, list) and len(v) == 4 else None
     if rows is None or not all(isinstance(r, list) for r in rows):
-        raise Invalid(_goal.expected)
+        raise Invalid(_goal.expected)  # type: ignore[attr-defined]  # a function attribute
     g = tuple(vector(4)(r) for r in rows)
     if math.hypot(g[0][3], g[1][3], g[2][3]) > SCENARIO_MAX_DISTANCE:
-        raise Invalid(_goal.expected)
+        raise Invalid(_goal.expected)  # type: ignore[attr-defined]  # a function attribute
     try:
         se3.check_pose(np.array(g), "goal")
     except ChaslesError:
-        raise Invalid(_goal.expected) from None
+        raise Invalid(_goal.expected) from None  # type: ignore[attr-defined]  # a function attribute
     return g
 
 
-_goal.expected = (
+_goal.expected = (  # type: ignore[attr-defined]  # a function attribute
     f"a pose: 4 rows of 4 finite numbers, a rotation and a translation of norm <= {SCENARIO_MAX_DISTANCE:g} m"
 )
 
@@ -348,7 +356,7 @@ def _segments(v):
     return tuple(_segment(seg, k) for k, seg in enumerate(v))
 
 
-_segments.expected = "a non-empty list of segment tables"
+_segments.expected = "a non-empty list of segment tables"  # type: ignore[attr-defined]  # a function attribute
 
 # Inline segment keys that are positions: relative to the tool's start position, as [path] point is.
 _SEGMENT_POSITIONS = ("to", "point")
@@ -360,7 +368,7 @@ def _build_program(v, g0):
 
     options = {k: v[k] for k in _PROGRAM_OPTIONS if v.get(k) is not None}
     if v.get("file") is not None:
-        frame = v.get("frame") or "tool"
+        frame: Any = v.get("frame") or "tool"
         frame = frame if frame == "tool" else dict(frame)
         if v.get("tool_lengths"):  # from the scenario's [gcode] table
             options["tool_lengths"] = dict(v["tool_lengths"])
@@ -372,7 +380,9 @@ def _build_program(v, g0):
             if seg.get(key) is not None:
                 seg[key] = g0[:3, 3] + np.asarray(seg[key], dtype=float)
         segments.append(paths.segment_from_dict(seg))
-    seq_options = {k: options[k] for k in ("mode", "ramp", "max_speed", "max_angular_speed") if k in options}
+    seq_options: dict[str, Any] = {
+        k: options[k] for k in ("mode", "ramp", "max_speed", "max_angular_speed") if k in options
+    }
     if "max_acceleration" in options:
         seq_options["acceleration"] = options["max_acceleration"]
     if "max_angular_acceleration" in options:
@@ -423,7 +433,7 @@ def _program_key(v, g0):
     return (tuple(sorted(v.items(), key=lambda kv: kv[0])), np.asarray(g0, dtype=float).tobytes(), stamp)
 
 
-def program_duration(v, g0) -> float:
+def program_duration(v: dict[str, Any], g0: np.ndarray) -> float:
     """How long a ``[path] kind = "program"`` takes, s, from its checked values ``v`` and the tool's start ``g0``.
 
     Parameters
@@ -472,7 +482,7 @@ def _tool_lengths(v):
     return tuple(sorted(out))
 
 
-_tool_lengths.expected = "a table of tool numbers to lengths in m"
+_tool_lengths.expected = "a table of tool numbers to lengths in m"  # type: ignore[attr-defined]  # a function attribute
 _MAX_TOOL_LENGTH = 10.0
 #: The keys of a scenario's ``[gcode]`` table (with ``[path] kind = "program"`` and a G-code ``file``).
 GCODE_FIELDS = {
@@ -522,7 +532,7 @@ def _span_if_time_optimal(v):
 
 
 @fill
-def is_timed(spec) -> bool:
+def is_timed(spec: PathSpec) -> bool:
     """Whether a :class:`~chasles.scenario.PathSpec` is a timed motion (rest to rest, or time-optimal).
 
     %(params_path_spec)s

@@ -34,13 +34,22 @@ joint ranges, then seeded random configurations; ``start = "auto"`` in
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._docstrings import fill
 from ..caps import PRECHECK_MAX_SAMPLES
 from ..errors import ChaslesError, PrecheckError
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
+    from chasles.scenario.load import Scenario
+    from chasles.scenario.spec import ControllerSpec, PathSpec, RobotSpec, RunSpec, SimulationSpec
 
 __all__ = [
     "COARSE_SAMPLES",
@@ -194,18 +203,18 @@ def _violation(model, t, q, qd, sigma, threshold, margins: Margins, torque=None)
 
 @fill
 def trace(
-    model,
-    path,
-    q0,
+    model: SerialRobot,
+    path: ScrewPath,
+    q0: ArrayLike,
     duration: float,
     period: float,
     *,
-    task=None,
-    q_rest=None,
+    task: tuple[int, ...] | None = None,
+    q_rest: ArrayLike | None = None,
     sigma_threshold: float | None = None,
     margins: Margins = Margins(),
     samples: int = MAX_SAMPLES,
-    torque_limits=None,
+    torque_limits: ArrayLike | None = None,
 ) -> Trace:
     """The joint motion of ``path`` from ``q0`` as the controller's task solves it, up to the first violation.
 
@@ -249,21 +258,21 @@ def trace(
         if failure:
             failed_at = t
             break
-        times.append(t), qs.append(q), qds.append(qd), sigmas.append(sigma)
+        times.append(t), qs.append(q), qds.append(qd), sigmas.append(sigma)  # type: ignore[func-returns-value]  # one line
     return _trace_of((times, qs, qds, sigmas), model.n, failure, failed_at, duration)
 
 
 @fill
 def precheck(
-    model,
-    path,
-    q0,
+    model: SerialRobot,
+    path: ScrewPath,
+    q0: ArrayLike,
     duration: float,
     period: float,
     sigma_threshold: float | None = None,
     *,
-    task=None,
-    q_rest=None,
+    task: str | Sequence[Any] | None = None,
+    q_rest: ArrayLike | None = None,
     margins: Margins = Margins(),
 ) -> int:
     """Check that ``path`` can be followed from ``q0`` for ``duration``; raise naming the first violation.
@@ -342,7 +351,7 @@ def _self_motion_trace(
 
     Jt, T = task_jacobian(q)
     qd = inverse_of(q, Jt) @ (T @ path.twist(0.0)) if moving else np.zeros(model.n)
-    out = ([], [], [], [])
+    out: tuple[list, list, list, list] = ([], [], [], [])
 
     def acceleration(tk, q, qd):
         Jt, T = task_jacobian(q)
@@ -351,7 +360,7 @@ def _self_motion_trace(
         ed = T @ Vd - Jt @ qd
         a = T @ (dVd - se3.bracket(fast.jacobian(model, q) @ qd, Vd) - fast.jacobian_rate_qd(model, q, qd))
         Jp = inverse_of(q, Jt)
-        return Jp @ (a + gains.KP * e + gains.KV * ed) + (np.eye(model.n) - Jp @ Jt) @ null(tk, q, qd)
+        return Jp @ (a + gains.KP * e + gains.KV * ed) + (np.eye(model.n) - Jp @ Jt) @ null(tk, q, qd)  # type: ignore[misc]  # given here
 
     for t in times:
         t = float(t)
@@ -385,17 +394,17 @@ def _trace_of(out, n, failure, failed_at, duration) -> Trace:
 
 
 def motion_trace(
-    model,
-    path,
-    q0,
-    duration,
-    period,
-    rows,
-    posture,
-    sigma_threshold=None,
-    margins=Margins(),
-    samples=MAX_SAMPLES,
-    torque_limits=None,
+    model: SerialRobot,
+    path: ScrewPath,
+    q0: ArrayLike,
+    duration: float,
+    period: float,
+    rows: tuple[int, ...],
+    posture: str,
+    sigma_threshold: float | None = None,
+    margins: Margins = Margins(),
+    samples: int = MAX_SAMPLES,
+    torque_limits: ArrayLike | None = None,
 ) -> Trace:
     """:func:`trace` of a controller's motion, its joints left over moved as :func:`controller_task` says.
 
@@ -459,7 +468,7 @@ def motion_trace(
 IK_LAWS = ("computed_torque", "inverse_dynamics")
 
 
-def controller_task(controller, n: int) -> tuple:
+def controller_task(controller: ControllerSpec, n: int) -> tuple:
     """The rows a controller of a scenario controls and how it moves the joints left over.
 
     Parameters
@@ -511,7 +520,7 @@ def _distinct_motions(specs):
     """One spec per distinct (robot, path, own motion), at the finest control rate that drives it."""
     from . import laws
 
-    finest = {}
+    finest: dict = {}
     for s in specs:
         own = s.controller.options if laws.LAWS[s.controller.law].own_path else None
         task = s.controller.kwargs.get("task"), s.controller.kwargs.get("null_space")
@@ -521,7 +530,7 @@ def _distinct_motions(specs):
     return finest.values()
 
 
-def run_torque_limits(simulation, model):
+def run_torque_limits(simulation: SimulationSpec, model: SerialRobot) -> np.ndarray | None:
     """The torque limits a run's simulator enforces (``[simulation] torque_limits``), N m, or None.
 
     Parameters
@@ -542,7 +551,7 @@ def run_torque_limits(simulation, model):
     return np.asarray(limits, dtype=float)
 
 
-def precheck_runs(specs, source: str = "") -> None:
+def precheck_runs(specs: Sequence[RunSpec], source: str = "") -> None:
     """:func:`precheck` every distinct motion and task of a list of runs, at the finest control rate among them.
 
     Parameters
@@ -629,7 +638,9 @@ def _box(model) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def start_seeds(model, given=None, named=None):
+def start_seeds(
+    model: SerialRobot, given: ArrayLike | None = None, named: dict[str, ArrayLike] | None = None
+) -> list[Any] | np.ndarray:
     """The candidate starts of :func:`find_start` before its random ones, in order, within the limits.
 
     Parameters
@@ -651,7 +662,7 @@ def start_seeds(model, given=None, named=None):
     configurations = {**dict(model.configurations), **(named or {})}
     seeds += [(f"named configuration {k!r}", np.asarray(v, dtype=float)) for k, v in configurations.items()]
     seeds += [("q = 0", np.clip(np.zeros(model.n), lo, hi)), ("mid-range", 0.5 * (lo + hi))]
-    out = []
+    out: list = []
     for origin, q in seeds:
         if q.shape == (model.n,) and np.all(np.isfinite(q)) and not any(np.array_equal(q, p) for _, p in out):
             out.append((origin, np.clip(q, lo, hi)))
@@ -720,19 +731,19 @@ def _chosen(q0, origin, tried, tr, margins, threshold, torque_checked) -> StartC
 
 
 def find_start(
-    model,
-    motions,
+    model: SerialRobot,
+    motions: Callable[..., Any],
     duration: float,
     period: float,
     *,
-    given=None,
-    named=None,
+    given: ArrayLike | None = None,
+    named: dict[str, ArrayLike] | None = None,
     sigma_threshold: float | None = None,
     margins: Margins = START_MARGINS,
     seed: int = 0,
     candidates: int = RANDOM_CANDIDATES,
-    admissible=None,
-    torque_limits=None,
+    admissible: Callable[..., Any] | None = None,
+    torque_limits: ArrayLike | None = None,
 ) -> StartChoice:
     """A start from which every motion of a scenario passes the precheck with ``margins``.
 
@@ -816,7 +827,7 @@ def _no_start(model, motions, best, tried, duration, rng) -> str:
     return f"no start found: none of {tried} candidate starts passes the precheck with margins{where}{size}"
 
 
-def scenario_motions(robot, path, controllers):
+def scenario_motions(robot: RobotSpec, path: PathSpec, controllers: Sequence[ControllerSpec]) -> Callable[..., Any]:
     """The ``motions`` of :func:`find_start` for a scenario's robot, path and controllers.
 
     Parameters
@@ -857,7 +868,7 @@ def scenario_motions(robot, path, controllers):
     return motions
 
 
-def path_conditioning(scenario) -> tuple[float, float]:
+def path_conditioning(scenario: Scenario) -> tuple[float, float]:
     """The smallest singular value of the controlled rows of ``J`` along a scenario's paths from its start.
 
     Parameters

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from .load import Scenario
 from .spec import Run
 
@@ -12,7 +15,12 @@ __all__ = [
 
 
 # ------------------------------------------------------------------ running
-def run_scenario(scenario: Scenario, progress=None, precheck: bool = False, time_progress=None) -> list[Run]:
+def run_scenario(
+    scenario: Scenario,
+    progress: Callable[..., Any] | None = None,
+    precheck: bool = False,
+    time_progress: Callable[..., Any] | None = None,
+) -> list[Run]:
     """Run every controller of a scenario on every plant.
 
     Parameters

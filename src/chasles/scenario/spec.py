@@ -8,9 +8,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..caps import SCENARIO_MAX_STEPS
 from ..sim.verdict import Tolerance
+
+if TYPE_CHECKING:
+    from ..model.robot import SerialRobot
+    from ..motion.paths import ScrewPath
+    from ..motion.programs import SequencePath
+    from ..sim.closed_loop import SimulationResult
 
 __all__ = [
     "FRICTION",
@@ -84,7 +91,7 @@ class RobotSpec:
     @property
     def label(self) -> str:
         """The robot's short name: the model, or the URDF file's stem."""
-        return self.model or Path(self.urdf).stem
+        return self.model or Path(self.urdf).stem  # type: ignore[arg-type]  # a URDF where no model
 
 
 @dataclass(frozen=True)
@@ -223,7 +230,7 @@ class SimulationSpec:
 
     duration: float = 4.0
     control_rate: float = 1000.0
-    torque_limits: object = "robot"
+    torque_limits: str | float | tuple = "robot"
     noise: tuple = (0.0, 0.0)
     seed: int = 0
     max_steps: int = MAX_STEPS
@@ -292,9 +299,9 @@ class Run:
     """
 
     label: str
-    result: object
-    robot: object
-    path: object
+    result: SimulationResult
+    robot: SerialRobot
+    path: ScrewPath | SequencePath
     summary: dict | None = None
     controller: str = ""
     plant: str = ""

@@ -110,9 +110,11 @@ import os
 import secrets
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .._docstrings import fill
 from ..errors import (
@@ -267,12 +269,12 @@ def _run_id(spec: RunSpec) -> str:
     identity.pop("label")
     identity["plant"].pop("label")
     if spec.robot.urdf is not None:  # the file's content, not where it lies
-        identity["robot"]["urdf"] = "sha1:" + spec.robot.urdf_sha1
+        identity["robot"]["urdf"] = "sha1:" + spec.robot.urdf_sha1  # type: ignore[operator]  # set with urdf
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
-def load_sweep(path) -> Sweep:
+def load_sweep(path: str | os.PathLike[str]) -> Sweep:
     """Read and validate a sweep file (as :func:`chasles.scenario.load_scenario` reads a scenario).
 
     Parameters
@@ -289,7 +291,7 @@ def load_sweep(path) -> Sweep:
 
 
 @fill
-def parse_sweep(text: str, source: str = "<sweep>", base_dir=None) -> Sweep:
+def parse_sweep(text: str, source: str = "<sweep>", base_dir: str | os.PathLike[str] | None = None) -> Sweep:
     """Validate a sweep given as TOML text (as :func:`chasles.scenario.parse_scenario` does a scenario).
 
     %(params_toml_text)s
@@ -303,7 +305,9 @@ def parse_sweep(text: str, source: str = "<sweep>", base_dir=None) -> Sweep:
 
 
 @fill
-def sweep_from_dict(data: dict, source: str = "<sweep>", base_dir=None, text: str = "") -> Sweep:
+def sweep_from_dict(
+    data: dict, source: str = "<sweep>", base_dir: str | os.PathLike[str] | None = None, text: str = ""
+) -> Sweep:
     """Validate a sweep given as plain data (the tables of a sweep file as dicts).
 
     Parameters
@@ -415,7 +419,7 @@ def _parameter_row(run_id: str, spec: RunSpec) -> dict:
         "control_rate": s.control_rate,
         "noise_q": s.noise[0],
         "noise_qd": s.noise[1],
-        "torque_limits": lim if isinstance(lim, str) else json.dumps(list(lim)),
+        "torque_limits": lim if isinstance(lim, str) else json.dumps(list(lim)),  # type: ignore[arg-type]  # a tuple
         "seed": s.seed,
     }
 
@@ -500,7 +504,7 @@ class _SharedPath:
         return getattr(self._path, name)
 
 
-def batch_rows(jobs, threads: int = 1) -> list[dict]:
+def batch_rows(jobs: Any, threads: int = 1) -> list[dict]:
     """The rows of several planned runs, those that can run compiled in one :func:`chasles.simulate_batch`.
 
     Parameters
@@ -524,9 +528,9 @@ def batch_rows(jobs, threads: int = 1) -> list[dict]:
     from ..sim.batch import simulate_batch
     from .build import finish, prepare
 
-    rows = [None] * len(jobs)
+    rows: list[dict | None] = [None] * len(jobs)
     own = [0.0] * len(jobs)  # each run's own building (and then judging) time, s
-    groups = {}  # stop_at_velocity_limits -> [(index, prepared)]
+    groups: dict[bool, list] = {}  # stop_at_velocity_limits -> [(index, prepared)]
     for i, job in enumerate(jobs):
         started = time.perf_counter()
         try:
@@ -559,18 +563,20 @@ def batch_rows(jobs, threads: int = 1) -> list[dict]:
                 rows[i] = _safe_run(run_row, jobs[i])
             continue
         share = out.wall_time / max(1, int(np.sum(out.samples)))
-        shared = {}  # the runs of one law on one path and robot (payloads, plants) share its values
+        shared: dict[
+            tuple, _SharedPath
+        ] = {}  # the runs of one law on one path and robot (payloads, plants) share its values
         for k, (i, p) in enumerate(group):
             started = time.perf_counter()
             try:
                 spec = p.spec
                 path = shared.setdefault((spec.robot, spec.path, spec.controller), _SharedPath(p.path))
                 run = finish(dataclasses.replace(p, path=path), out.result(k), wall_time=0.0)
-                run.summary["wall_time_s"] = own[i] + share * int(out.samples[k]) + time.perf_counter() - started
+                run.summary["wall_time_s"] = own[i] + share * int(out.samples[k]) + time.perf_counter() - started  # type: ignore[index]  # finish() sets it
                 rows[i] = _row(jobs[i], run)
             except Exception:
                 rows[i] = _safe_run(run_row, jobs[i])
-    return rows
+    return rows  # type: ignore[return-value]  # every row filled above
 
 
 def _safe_batch(jobs, threads) -> list[dict]:
@@ -601,7 +607,8 @@ def _plan_units(todo, batch: bool, concurrency: int) -> list:
                 probed[key] = None
         return probed[key]
 
-    groups, units = {}, []
+    groups: dict = {}
+    units: list = []
     for index, job in enumerate(todo):
         spec = job[1]
         sim = spec.simulation
@@ -650,7 +657,7 @@ def _line(row: dict) -> str:
 
 
 def _typed(raw: dict) -> dict:
-    row = {}
+    row: dict[str, Any] = {}
     for key in COLUMNS:
         v = raw.get(key) or ""
         if key in _INT_COLUMNS and v != "" and float(v).is_integer():
@@ -697,7 +704,7 @@ def _read_raw(path: Path) -> list[dict]:
         raise _not_a_table(path, f"not CSV: {exc}") from None
 
 
-def read_table(path) -> list[dict]:
+def read_table(path: str | os.PathLike[str]) -> list[dict]:
     """The rows of a sweep table: floats as floats (an empty cell is NaN), counts and ``seed`` as ints.
 
     Parameters
@@ -749,7 +756,7 @@ class _Lock:
 
     def __init__(self, table: Path):
         self.path = table.with_name(table.name + ".lock")
-        self.fd = None
+        self.fd: int | None = None
 
     def __enter__(self):
         try:
@@ -802,7 +809,7 @@ class _InProcess(Executor):
     """Runs each job when it is submitted, in this process."""
 
     def submit(self, fn, /, *args, **kwargs):
-        future = Future()
+        future: Future = Future()
         try:
             future.set_result(fn(*args, **kwargs))
         except BaseException as exc:
@@ -848,7 +855,14 @@ def _default_workers() -> int:
 
 
 def run_sweep(
-    sweep, out_path, workers=None, scheduler=None, progress=None, resume=True, runner=None, batch=None
+    sweep: Sweep | str | os.PathLike[str],
+    out_path: str | os.PathLike[str],
+    workers: int | None = None,
+    scheduler: Any = None,
+    progress: Callable[..., Any] | None = None,
+    resume: bool = True,
+    runner: Callable[..., Any] | None = None,
+    batch: bool | None = None,
 ) -> list[dict]:
     """Run every run of a sweep and write one row per run to a CSV table.
 
@@ -946,7 +960,8 @@ def _run_locked(sweep, out_path, workers, dask, progress, resume, runner, batch)
     units = _plan_units(todo, batch, concurrency)
     client = dask[0] if dask is not None else None
     executor, window = _executor(dask, concurrency, len(units))
-    pending, lost = {}, []
+    pending: dict = {}
+    lost: list = []
     write = _row_writer(None, done, len(jobs), progress)
     try:
         with open(out_path, "a", newline="") as write.table:
@@ -1004,14 +1019,14 @@ def _row_writer(table, done: int, total: int, progress):
     """``write(row)``: append one row to the open table (``write.table``), flush it, count it (``write.done``)."""
 
     def write(row):
-        write.table.write(_line(row))
-        write.table.flush()
-        write.done += 1
+        write.table.write(_line(row))  # type: ignore[attr-defined]  # a function attribute
+        write.table.flush()  # type: ignore[attr-defined]  # a function attribute
+        write.done += 1  # type: ignore[attr-defined]  # a function attribute
         if progress:
-            progress(write.done, total, row)
+            progress(write.done, total, row)  # type: ignore[attr-defined]  # a function attribute
 
-    write.done = done
-    write.table = table
+    write.done = done  # type: ignore[attr-defined]  # a function attribute
+    write.table = table  # type: ignore[attr-defined]  # a function attribute
     return write
 
 
