@@ -78,6 +78,7 @@ def test_left_jacobian_is_the_series_and_the_derivative_of_exp(angle):
     np.testing.assert_allclose(Jl @ de, fd, rtol=0, atol=2e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("adapt", ["payload", "all"])
 @pytest.mark.parametrize("method", ["numpy", "compiled"])
 def test_reference_acceleration_is_the_derivative_of_the_reference_rate(adapt, method):
@@ -96,6 +97,7 @@ def test_reference_acceleration_is_the_derivative_of_the_reference_rate(adapt, m
         np.testing.assert_allclose(s, qd - qr, rtol=0, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_compiled_step_equals_numpy_along_a_run():
     robot = puma()
     path, qd0 = helix_case(robot, PUMA_Q0, [1.0, 0.0, 0.0])
@@ -169,6 +171,7 @@ def lyapunov_run(dt, duration=0.6):
     return ctrl, res, W, dissipation
 
 
+@pytest.mark.slow
 def test_lyapunov_function_does_not_increase_along_a_run():
     mismatches = {}
     for dt in (1e-3, 2.5e-4):
@@ -195,6 +198,7 @@ def test_estimates_stay_physically_consistent():
 
 
 # ----------------------------------------------------------------- projection
+@pytest.mark.slow
 def test_projection_is_the_nearest_consistent_body():
     rng = np.random.default_rng(8)
     length = 0.3
@@ -351,6 +355,7 @@ def test_payload_identified_on_a_persistently_exciting_path():
     assert tracking_errors(res, path)[0] < 0.5
 
 
+@pytest.mark.slow
 def test_friction_columns_reduce_the_error_of_unmodelled_coulomb_friction():
     """PUMA on MuJoCo with its published Coulomb friction in the plant only, 1 kg payload, helix."""
     pytest.importorskip("mujoco")
@@ -370,6 +375,7 @@ def test_friction_columns_reduce_the_error_of_unmodelled_coulomb_friction():
     assert errors[True][0] < 0.3 * errors[False][0], errors
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("limited", [False, True])
 def test_adaptation_stays_bounded_under_noise_torque_limits_and_250_hz(limited):
     """UR5 on the rigid-body plant, rocking, 2 kg, 250 Hz, sensor noise, 20 s; with torque limits that bite.
@@ -412,6 +418,7 @@ def test_adaptation_stays_bounded_under_noise_torque_limits_and_250_hz(limited):
         assert tracking_errors(res, path)[0] < 1.0  # mm
 
 
+@pytest.mark.slow
 def test_adapting_every_link_also_removes_the_offset():
     """adapt="all" (60 parameters), PUMA on MuJoCo, helix, 2 kg unknown: the offset goes, estimates stay consistent.
 
@@ -496,6 +503,7 @@ def test_compiled_step_equals_numpy_with_limits_deadzone_rate_limit_and_projecti
     assert np.all(np.abs(res_f.tau) <= np.array(GUARDED_LIMITS))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("adapt", "friction"), [("payload", False), ("all", True)])
 def test_compiled_step_counts_as_numpy(adapt, friction):
     (slow, res_n), (fast, res_f) = (
@@ -516,6 +524,7 @@ def test_compiled_step_counts_as_numpy(adapt, friction):
     np.testing.assert_array_equal(fast.theta, fast._theta0)
 
 
+@pytest.mark.slow
 def test_compiled_step_with_a_path_written_from_python_and_a_posture_from_the_first_q():
     from chasles.motion import RockingPath
 
@@ -559,6 +568,7 @@ def test_compiled_step_refuses_bad_input_after_a_good_call():
     np.testing.assert_array_equal(ctrl.theta, twin.theta)
 
 
+@pytest.mark.slow
 def test_compiled_step_projection_equals_the_reference_also_warm_started():
     from chasles._compiled import adaptive_kernels as ak
     from chasles._compiled import regressor_kernels as rk

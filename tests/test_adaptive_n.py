@@ -87,6 +87,7 @@ def case(arm):
 
 
 # --------------------------------------------------- the reference rates
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["numpy", "compiled"])
 @pytest.mark.parametrize(("arm", "task"), CASES)
 def test_reference_acceleration_is_the_derivative_of_the_reference_rate(arm, task, method):
@@ -121,6 +122,7 @@ def test_compiled_terms_equal_numpy(arm, task):
             np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * max(1.0, np.abs(y).max()))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["panda", "so100"])
 def test_compiled_step_equals_numpy_along_a_run(arm):
     robot, q0 = case(arm)
@@ -150,6 +152,7 @@ def _on_path_states(robot, path, q0, rows, times):
         yield t, q
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("inverse", ["pseudo", "dynamic"])
 @pytest.mark.parametrize("task", ["full", "position+axis"])
 def test_panda_perfect_estimate_on_the_path_is_screw_tracking_with_its_null_space_acceleration(task, inverse):
@@ -229,6 +232,7 @@ def lyapunov_run(robot, q0, dq0, dt, mass, gamma, duration=0.6, task=None):
     return ctrl, W, dissipation
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["panda", "so100"])
 def test_lyapunov_function_does_not_increase_along_a_run_with_an_unknown_payload(arm):
     """``W`` along sampled runs (chasles' RK4 plant) from off the path, the payload unknown.
@@ -258,6 +262,7 @@ def test_lyapunov_function_does_not_increase_along_a_run_with_an_unknown_payload
 
 
 # ------------------------------------------------------- the sliding surface
+@pytest.mark.slow
 @pytest.mark.parametrize(("arm", "task"), [("panda", "full"), ("panda", "position"), ("so100", "position+axis")])
 def test_on_the_sliding_surface_the_task_error_decays_as_exp_minus_lam_t(arm, task):
     """Started off the path on ``s = 0`` (``qd = q_r``), exact model: ``e(t) = e(0) exp(-lam t)``.

@@ -121,6 +121,7 @@ def test_demo_shows_what_the_payload_costs(demo_dir):
 SCENARIOS = sorted(p.name for p in EXAMPLES.glob("*.toml") if "[sweep]" not in p.read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("example", SCENARIOS)
 def test_every_example_passes_the_precheck(example):
     from chasles.scenario.precheck import precheck_runs
@@ -223,6 +224,7 @@ def test_inspect_urdf(capsys):
     assert "smallest singular value" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_version_and_help():
     proc = _chasles("--version")
     assert proc.returncode == 0 and proc.stdout.startswith("chasles ")
@@ -365,6 +367,7 @@ def test_json_into_a_closed_pipe_exits_quietly(tmp_path):
     assert "Traceback" not in err and "BrokenPipe" not in err
 
 
+@pytest.mark.slow
 def test_warnings_are_one_line_each():
     # In a fresh interpreter: pytest records warnings itself. A command that warns prints one line.
     script = (

@@ -255,6 +255,7 @@ def _cases():
             )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("kind", "law", "where", "value", "key"), list(_cases()))
 def test_a_bad_scenario_value_exits_2_naming_the_key(tmp_path, capsys, kind, law, where, value, key):
     _refused(tmp_path, capsys, _set(_scenario(kind, law), where, value), key)
@@ -295,6 +296,7 @@ def _sweep_data() -> dict:
     return data
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("where", "value", "key"),
     [
@@ -320,6 +322,7 @@ DRIVE_CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("key", "value"), [pytest.param(k, v, id=f"{k}={v!r:.30}") for k, values in DRIVE_CASES for v in values]
 )
@@ -471,6 +474,7 @@ def _bound_cases():
 BOUNDS = [pytest.param(*case[1:], id=case[0]) for case in _bound_cases()]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("data", "where", "at", "beyond", "key"), BOUNDS)
 def test_a_value_at_its_cap_is_accepted_and_just_beyond_is_refused(tmp_path, capsys, data, where, at, beyond, key):
     data = json.loads(json.dumps(data))
@@ -563,6 +567,7 @@ def test_the_command_prints_one_line_and_no_warning(tmp_path, command, data, mes
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_every_example_still_parses():
     examples = Path(__file__).resolve().parents[1] / "examples"
     for path in sorted(examples.glob("*.toml")):

@@ -123,6 +123,7 @@ def assert_regular_run(res):
 
 
 # ------------------------------------------------------ the geodesic laws
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["line", "circle", "helix"])
 def test_geodesic_law_keeps_initial_twist_and_moves_on_its_screw(robot, kind):
     path = demo_paths(robot)[kind]
@@ -155,6 +156,7 @@ def test_stabilized_law_twist_error_decays_at_the_gain(robot):
     np.testing.assert_allclose(res.twists - s, np.exp(-gain * res.t)[:, None] * delta, rtol=0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_accelerating_law_from_rest_speeds_up_uniformly(robot):
     s = demo_paths(robot)["helix"].screw
     a, gain = 0.8, 3.0
@@ -266,6 +268,7 @@ def pose_errors(res, path):
     )
 
 
+@pytest.mark.slow
 def test_screw_tracking_converges_to_the_path_from_a_displaced_start(robot):
     """Pose displaced, twist matched; kv = 50, kp = 400: roots -10 and -40 of
     ``r^2 + kv r + kp`` (the linearised error, ``ad(V_d)`` being small at
@@ -290,6 +293,7 @@ def test_screw_tracking_converges_to_the_path_from_a_displaced_start(robot):
     assert metrics.twist_error(res, path)[late].max() < 1e-5
 
 
+@pytest.mark.slow
 def test_stabilized_law_after_a_displacement_settles_on_a_parallel_helix(robot):
     """What ScrewTracking fixes: twist feedback alone leaves the pose error."""
     path = demo_paths(robot)["helix"]
@@ -301,6 +305,7 @@ def test_stabilized_law_after_a_displacement_settles_on_a_parallel_helix(robot):
     assert pose_errors(res, path)[-1] > 1e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("timing", paths.TIMINGS)
 def test_tracked_pose_to_pose_ends_at_the_goal_at_rest(robot, timing):
     g0 = start_pose(robot)
@@ -516,6 +521,7 @@ def test_damped_geodesic_run_crosses_the_wrist_singularity(robot):
 
 
 # ------------------------------------------------------------------ baselines
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "make",
     [

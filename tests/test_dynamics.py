@@ -101,6 +101,7 @@ def test_tool_wrench_enters_as_J_transpose(random_robot):
     np.testing.assert_allclose(delta, -robot.jacobian(q).T @ w, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_batched_equals_single(random_robot):
     rng = np.random.default_rng(17)
     robot = random_robot(rng, kinds="RPHRHR").replace(viscous=np.full(6, 0.3), coulomb=np.full(6, 0.2))
@@ -188,6 +189,7 @@ def test_bad_inputs_name_the_value():
         robot.replace(coulomb_velocity=np.full(6, -1.0))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["numpy", "compiled"])
 def test_overflowing_rates_are_refused_naming_the_inputs(method):
     import warnings

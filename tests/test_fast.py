@@ -46,6 +46,7 @@ def _states(rng, n, batch=()):
 
 
 # ------------------------------------------------------------- kinematics
+@pytest.mark.slow
 def test_kinematics_equal_reference(robot, rng):
     q, qd, _ = _states(rng, robot.n, (7,))
     for k in range(q.shape[0]):
@@ -128,6 +129,7 @@ def test_forward_inverts_inverse_dynamics(robot, rng):
 
 
 # ------------------------------------------------------ batches and shapes
+@pytest.mark.slow
 def test_batched_equals_single_bit_for_bit(robot, rng):
     q, qd, qdd = _states(rng, robot.n, (2, 3))
     wrench = rng.normal(size=(2, 3, 6))
@@ -192,6 +194,7 @@ def _reference_twist_control(robot, q, qd, rate, damping=0.0, friction=True):
     )[-1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kinds", ["RRRRRR", "RPHRHR"])
 def test_twist_control_equals_reference(kinds, rng, random_robot):
     robot = _with_friction(random_robot(rng, kinds), rng)
@@ -316,6 +319,7 @@ def test_bad_input_raises_value_error_naming_it(rng, random_robot):
         fast.twist_control_torque(six, np.zeros(6), np.zeros(6), [np.nan] * 6)
 
 
+@pytest.mark.slow
 def test_packing_is_cached_on_the_robot_and_released(rng, random_robot):
     robot = random_robot(rng, "RR")
     q = np.array([0.2, -0.1])

@@ -58,6 +58,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_stack_equals_per_state_calls(puma, rng, threads, case):
     stacked, single = CASES[case]
@@ -69,6 +70,7 @@ def test_stack_equals_per_state_calls(puma, rng, threads, case):
             np.testing.assert_array_equal(g[b], w)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("size", [1, 2, 63, 1023, 1025, 4095, 4200])
 def test_one_and_two_threads_agree_at_every_size(puma, rng, size):
     """Serial below the threshold, parallel above: the same numbers."""

@@ -130,6 +130,7 @@ def test_a_table_that_is_not_text_is_refused_naming_it_without_echo(tmp_path, ca
     assert (out / "sweep.csv").read_bytes() == data  # left as it was
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("umask", [0o022, 0o002, 0o077])
 def test_the_rewritten_table_has_the_mode_the_umask_gives(tmp_path, umask):
     previous = os.umask(umask)
@@ -143,6 +144,7 @@ def test_the_rewritten_table_has_the_mode_the_umask_gives(tmp_path, umask):
     assert stat.S_IMODE(table.stat().st_mode) == 0o666 & ~umask == stat.S_IMODE(reference.stat().st_mode)
 
 
+@pytest.mark.slow
 def test_a_full_disk_during_a_sweep_is_bad_input_and_keeps_the_rows(tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
     grid = _grid(tmp_path)
@@ -159,6 +161,7 @@ def test_a_full_disk_during_a_sweep_is_bad_input_and_keeps_the_rows(tmp_path, ca
     assert (out / "sweep.csv").read_text() == before  # the two finished rows kept, nothing cut
 
 
+@pytest.mark.slow
 def test_a_full_disk_while_a_sweep_draws_its_plots_is_bad_input(tmp_path, capsys, monkeypatch):
     pytest.importorskip("matplotlib")
     out = tmp_path / "out"
@@ -171,6 +174,7 @@ def test_a_full_disk_while_a_sweep_draws_its_plots_is_bad_input(tmp_path, capsys
     assert len((out / "sweep.csv").read_text().splitlines()) == 3  # the table is whole
 
 
+@pytest.mark.slow
 def test_a_malformed_scheduler_address_is_bad_input(tmp_path, capsys):
     pytest.importorskip("distributed")
     out = tmp_path / "out"

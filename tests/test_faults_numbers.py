@@ -217,6 +217,7 @@ def test_twist_control_torque_refuses_an_overflow_instead_of_nan_and_sigma_inf(r
 
 
 # ------------------------------------------------ item 3 (non-G-code): a scenario's numbers, exit 2
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("example", "key", "value", "message"),
     [

@@ -123,6 +123,7 @@ def _exact_fr3():
 
 
 # ------------------------------------------------------------------ tests
+@pytest.mark.slow
 def test_dry_run_joint_move_follows_its_closed_loop():
     model = _exact_fr3()
     q1 = QR + np.array([0.2, -0.1, 0.1, 0.2, -0.2, 0.1, 0.3])
@@ -139,6 +140,7 @@ def test_dry_run_joint_move_follows_its_closed_loop():
     assert stats["p50_us"] <= stats["p99_us"] <= stats["worst_us"]
 
 
+@pytest.mark.slow
 def test_dry_run_screw_tracking_on_the_fr3_and_metrics_work():
     from chasles.control import ScrewTrackingController
 
@@ -177,6 +179,7 @@ def test_ramp_in_starts_at_rest_and_matches_finite_differences():
         franka.ramp_in(helix, 0.0)
 
 
+@pytest.mark.slow
 def test_start_up_move_then_the_law():
     model = _exact_fr3()
     start = QR + np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -224,6 +227,7 @@ def test_model_check_refuses_a_wrong_model_with_the_figures():
     assert arm._t == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("make", "limits", "status", "match"),
     [
@@ -380,6 +384,7 @@ def test_bad_arguments_are_refused_before_anything_moves():
 
 
 # -------------------------------------------------------------------- CLI
+@pytest.mark.slow
 def test_cli_drive_dry_run_writes_the_run_outputs(tmp_path, capsys):
     import json
     from pathlib import Path

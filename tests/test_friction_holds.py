@@ -42,6 +42,7 @@ def _wheel(coulomb=COULOMB, viscous=0.0) -> SerialRobot:
     )
 
 
+@pytest.mark.slow
 def test_a_wheel_under_less_torque_than_its_dry_friction_stays_at_rest():
     wheel = _wheel()
     assert has_dry_friction(wheel)

@@ -281,6 +281,7 @@ def test_a_cut_short_program_is_incomplete_with_how_much_ran(tmp_path):
     assert whole.status == "ok" and whole.summary["program_fraction"] == 1.0
 
 
+@pytest.mark.slow
 def test_a_cut_short_program_exits_1_on_the_command_line(tmp_path, capsys):
     from chasles.cli import main
 

@@ -74,6 +74,7 @@ def _pose_errors(res, path):
     return np.asarray(position), np.asarray(orientation)
 
 
+@pytest.mark.slow
 def test_unseen_armature_is_stopped_by_the_tracking_watchdog():
     # The arm has franka-sim's 0.195 kg m^2 motor armature; the law's model none (the model check compares
     # the link-side mass matrix, so it cannot see it). Before, the run went on far off the path.
@@ -93,6 +94,7 @@ def test_unseen_armature_is_stopped_by_the_tracking_watchdog():
     assert np.all(arm.writes[-1][0] == 0.0) and arm.writes[-1][1] is True
 
 
+@pytest.mark.slow
 def test_a_perfect_model_is_not_stopped_by_the_tracking_watchdog():
     arm = _Recorded(_fr3(armature=0.195))
     model = _fr3(armature=0.195)
@@ -115,6 +117,7 @@ def test_an_unreachable_helix_is_refused_before_anything_is_sent():
     assert not arm.started and arm.writes == []
 
 
+@pytest.mark.slow
 def test_a_path_faster_than_the_tool_speed_limit_is_refused():
     # the helix's tool speed at full rate, hand-computed: 5 cm * 0.5 rad/s = 25 mm/s about the axis and
     # 2 cm/rad * 0.5 rad/s = 10 mm/s along it, sqrt(25^2 + 10^2) = 26.93 mm/s
@@ -135,6 +138,7 @@ def test_a_path_faster_than_the_tool_speed_limit_is_refused():
     precheck_drive(model, path, QR, 3.0, franka.SafetyLimits(tool_speed=0.0270), None, box)  # no refusal
 
 
+@pytest.mark.slow
 def test_a_start_up_move_outside_the_workspace_box_is_refused():
     model = _fr3()
     q_away = QR + np.array([0.6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -149,6 +153,7 @@ def test_a_start_up_move_outside_the_workspace_box_is_refused():
     assert not arm.started and arm.writes == []
 
 
+@pytest.mark.slow
 def test_tiny_torque_limits_clip_every_torque_sent():
     model = _fr3(armature=0.195)
     arm = _Recorded(model)
@@ -171,6 +176,7 @@ def test_the_stricter_of_the_scenario_and_the_arm_limits_is_sent():
         franka.SafetyLimits(saturation=[0.0] * 7)
 
 
+@pytest.mark.slow
 def test_a_lost_arm_is_reported_as_such_with_the_data_up_to_the_loss():
     model = _fr3(armature=0.195)
     arm = _Recorded(model, lost_after=300)
@@ -182,6 +188,7 @@ def test_a_lost_arm_is_reported_as_such_with_the_data_up_to_the_loss():
     assert len(arm.writes) == 300
 
 
+@pytest.mark.slow
 def test_the_arms_own_error_mid_run_is_a_robot_error_with_the_data():
     model = _fr3(armature=0.195)
     arm = _Recorded(model, fault_after=150)
@@ -191,6 +198,7 @@ def test_the_arms_own_error_mid_run_is_a_robot_error_with_the_data():
     assert len(res.t) == 150 and len(arm.writes) == 150
 
 
+@pytest.mark.slow
 def test_a_late_arm_is_stopped_by_the_communication_watchdog():
     model = _fr3(armature=0.195)
     arm = _Recorded(model, late_after=200)
@@ -214,6 +222,7 @@ class _RaisesAt:
         return self.law.torque(t, q, qd)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("error", "status"),
     [(KeyboardInterrupt(), "interrupted"), (ZeroDivisionError("a bug"), "loop_error")],
@@ -246,6 +255,7 @@ def test_an_arm_in_a_reflex_is_refused_with_the_remedy():
 
 
 # ----------------------------------------------------------- the examples
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fr3_helix.toml", "fr3_helix_sim.toml"])
 def test_both_fr3_examples_dry_runs_hold_the_helix(name):
     # Before: fr3_helix.toml (armature 0, friction = false) ended 28.5 deg off the path, the rehearsal plant
@@ -351,6 +361,7 @@ def test_cli_no_connection_is_a_condition_with_the_remedy(tmp_path, capsys):
     assert "internal error" not in err and not (tmp_path / "metrics.json").exists()
 
 
+@pytest.mark.slow
 def test_cli_scenario_torque_limits_clip_the_torque_sent(tmp_path, capsys):
     # before, [simulation] torque_limits was ignored by the driver: with 0.001 N m it still sent 20 N m
     from chasles.cli import main
@@ -397,6 +408,7 @@ def _rot_z(deg):
     return g
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("rows", "offset_mm", "turn_deg", "stops"),
     [

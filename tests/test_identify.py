@@ -75,6 +75,7 @@ def fr3_excitation():
     )
 
 
+@pytest.mark.slow
 def test_the_excitation_starts_and_ends_at_rest_at_q0(fr3_excitation):
     _, ex = fr3_excitation
     for t in (0.0, ex.period, ex.duration):
@@ -108,6 +109,7 @@ def test_the_excitation_stays_inside_the_limits_with_their_margins(fr3_excitatio
     assert max(p.max() for p in peaks) > 0.95
 
 
+@pytest.mark.slow
 def test_the_optimiser_lowers_the_condition_number(fr3_excitation):
     robot, ex = fr3_excitation
     start = identify.excitation(
@@ -137,6 +139,7 @@ def _fr3_mujoco_estimate(fr3_excitation, seed):
     return identify.payload(robot, noisy(result, rng), friction="model"), (m, c, Ic)
 
 
+@pytest.mark.slow
 def test_fr3_in_mujoco_one_payload(fr3_excitation):
     estimate, truth = _fr3_mujoco_estimate(fr3_excitation, 0)
     check_accuracy(estimate, *truth)
@@ -197,6 +200,7 @@ def test_puma560_with_its_own_friction():
     _check_own_plant(estimates, robot.viscous, robot.coulomb)
 
 
+@pytest.mark.slow
 def test_a_poor_excitation_leaves_the_inertia_unidentified_and_the_estimate_consistent():
     robot = models.fr3()
     ex = identify.excitation(
@@ -230,6 +234,7 @@ def test_the_pseudo_inertia_of_point_masses():
     assert np.allclose(identify.parameters_from_pseudo_inertia(J), parameters_from_inertia(N), atol=1e-14)
 
 
+@pytest.mark.slow
 def test_the_consistent_least_squares_matches_a_constrained_solve_in_the_parameters():
     rng = np.random.default_rng(7)
     A = rng.standard_normal((60, 10)) * np.array([1, 1, 1, 1, 5, 5, 5, 5, 5, 5])
@@ -252,6 +257,7 @@ def test_the_consistent_least_squares_matches_a_constrained_solve_in_the_paramet
     assert np.allclose(x, reference.x, atol=2e-4)
 
 
+@pytest.mark.slow
 def test_payload_json_round_trip_and_with_payload(tmp_path, fr3_excitation):
     robot = models.fr3()
     rng = np.random.default_rng(11)
@@ -281,6 +287,7 @@ def test_payload_json_round_trip_and_with_payload(tmp_path, fr3_excitation):
     assert np.allclose(a.inertias, b.inertias, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_an_unidentified_inertia_is_written_as_null_and_loads_as_a_point_mass(tmp_path):
     robot = models.fr3()
     ex = identify.excitation(

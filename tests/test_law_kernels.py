@@ -84,6 +84,7 @@ def _compare(make, q0, rng, times, scale=0.15):
 KINDS = ["line", "circle", "helix", "accelerating", "quintic", "cubic", "trapezoid"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", sorted(ARMS))
 @pytest.mark.parametrize("kind", KINDS)
 def test_every_law_and_timing_equals_the_numpy_path(arm, kind):
@@ -127,6 +128,7 @@ def test_a_path_without_a_closed_form_and_a_sequence_equal_the_numpy_path():
         assert _compare(make, q0, rng, times) < 5e-14
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["position", "position+axis", ["omega_x", "omega_y", "v_x", "v_y", "v_z"]])
 def test_reduced_tasks_and_null_spaces_equal_the_numpy_path(task):
     robot, q0 = ARMS["panda"]
@@ -198,6 +200,7 @@ def test_bad_input_is_refused_with_the_name_of_the_bad_value():
     assert ctrl.diagnostics.steps == 4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "options",
     [{}, {"integral_limit": 0.5}, {"integral_limit": 5.0, "torque_limits": [60, 60, 60, 10, 10, 10]}],

@@ -38,6 +38,7 @@ def pin_q(model, robot, q):
     return qp
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("urdf", "tip"),
     [
@@ -78,6 +79,7 @@ def test_mesh_vertices_coincide_with_pinocchio_geometry_placements(urdf, tip):
             assert cKDTree(V).query(W)[0].max() < VERTEX_TOL, obj.name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("urdf", "tip"),
     [
@@ -163,6 +165,7 @@ def test_link_solids_follow_the_joint_axes(rng):
             np.testing.assert_allclose(np.cross(c, w), v, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_robot_meshes_picks_urdf_meshes_or_solids():
     pytest.importorskip("trimesh")
     path = robots_dir() / "ur_description/urdf/ur5_robot.urdf"

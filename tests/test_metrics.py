@@ -97,6 +97,7 @@ def test_axis_distance_of_a_circle_is_its_radius():
     np.testing.assert_allclose(metrics.axis_distance(result(off), line), 0.005, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_helix_distance_is_zero_on_the_helix_and_the_offset_off_it():
     hx = helix()
     ahead = np.array([hx.pose(t + 0.4) for t in T])  # on the helix, 0.4 s ahead

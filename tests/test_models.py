@@ -348,6 +348,7 @@ def test_puma560_armature_is_reflected_motor_inertia():
     assert robot.armature[1] == pytest.approx(2.324814845)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_dynamics_match_lagrangian_oracle_from_published_parameters(name):
     make, spec, to_dh, _ = CASES[name]

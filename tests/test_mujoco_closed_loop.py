@@ -80,6 +80,7 @@ def test_stabilized_geodesic_law_holds_the_commanded_twist_in_mujoco():
     assert np.linalg.norm(res.twists[0] - s_d) / np.linalg.norm(s_d) == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_screw_tracking_law_holds_the_tool_on_the_path_in_mujoco():
     robot = _robot()
     q_path = robot.configurations["qn"]

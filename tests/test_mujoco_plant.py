@@ -183,6 +183,7 @@ def _open_loop_gap(robot: SerialRobot, rng, duration=1.0, hold=1e-3, gravity=dyn
     return gap[:, :n].max(), gap[:, n:].max(), np.abs(runs[0][:, :n] - q0).max()
 
 
+@pytest.mark.slow
 def test_open_loop_random_robot_agrees_with_rigid_body_plant(random_robot):
     rng = np.random.default_rng(11)
     robot = _with_joint_dynamics(random_robot(rng, "RPRRPR"), rng)
@@ -191,6 +192,7 @@ def test_open_loop_random_robot_agrees_with_rigid_body_plant(random_robot):
     assert dq < 1e-9 and dqd < 1e-8, (dq, dqd)
 
 
+@pytest.mark.slow
 def test_open_loop_puma560_agrees_with_rigid_body_plant():
     robot = models.puma560()
     # MuJoCo's dry friction is a constraint, not coulomb * sign(qd): compare without it.
@@ -200,6 +202,7 @@ def test_open_loop_puma560_agrees_with_rigid_body_plant():
     assert dq < 1e-9 and dqd < 1e-8, (dq, dqd)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(UR5_URDF is None, reason="example-robot-data's UR5 URDF is not installed")
 def test_open_loop_ur5_urdf_agrees_with_rigid_body_plant():
     robot = urdf.load_urdf(UR5_URDF, tip_link="tool0")
@@ -235,6 +238,7 @@ class _GravityPD:
         return dynamics.gravity_torque(self.robot, q) + A * (100.0 * (self.q_d - q) - 20.0 * qd)
 
 
+@pytest.mark.slow
 def test_simulate_drives_it_like_the_rigid_body_plant():
     from chasles.sim.closed_loop import simulate
 
@@ -284,6 +288,7 @@ def test_plant_pickles_with_its_state(random_robot):
 
 
 # ------------------------------------------- documented differences from chasles
+@pytest.mark.slow
 def test_frictionloss_slips_like_coulomb_and_sticks_at_rest():
     robot = _one_link(coulomb=[1.0])  # inertia about the axis 0.27 kg m^2
     plant = MujocoPlant(robot, timestep=1e-3, substeps=10, gravity=[0, 0, 0])
@@ -330,6 +335,7 @@ def test_frictionloss_slides_at_coulomb_on_a_light_joint_too():
     assert abs(plant.state()[1][0]) < 3e-3
 
 
+@pytest.mark.slow
 def test_joint_limits_are_soft_constraints_and_can_be_switched_off():
     robot = _one_link(lower=[-0.1], upper=[0.1])
     limited = MujocoPlant(robot, timestep=1e-3, substeps=10, gravity=[0, 0, 0])

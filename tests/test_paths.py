@@ -74,6 +74,7 @@ def test_twist_and_twist_rate_are_derivatives_of_the_pose(kind):
         np.testing.assert_allclose(path.twist_rate(t), dV, atol=FD_ATOL)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(all_paths()))
 def test_pose_is_the_exponential_of_the_screw(kind):
     path = all_paths()[kind]
@@ -137,6 +138,7 @@ def test_accelerating_path_from_rest():
         np.testing.assert_allclose(path.pose(t), scipy.linalg.expm(0.25 * t * t * hat(s)) @ G0, atol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("timing", paths.TIMINGS)
 def test_pose_to_pose_reaches_the_goal_at_rest(timing):
     T = 1.7

@@ -122,6 +122,7 @@ def test_identical_lines_are_found():
     }
 
 
+@pytest.mark.slow
 def test_path_figure_draws_meshes_and_rejects_bad_options(puma_runs, tmp_path):
     buf = io.BytesIO()
     plot.path_figure(puma_runs, buf, triad_every=100)
@@ -276,6 +277,7 @@ def _gif_seconds(path):
         return im.n_frames, total / 1000.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("fps", "speed"), [(20, 1.0), (30, 1.0), (25, 2.0)])
 def test_animation_lasts_the_run_divided_by_speed(tmp_path, puma_runs, fps, speed):
     run = puma_runs[0]
@@ -300,6 +302,7 @@ def test_mp4_lasts_the_run(tmp_path, puma_runs):
     assert abs(float(probe.stdout) - duration) <= 1.0 / 25
 
 
+@pytest.mark.slow
 def test_animation_of_chosen_runs_side_by_side_and_overlaid(tmp_path, puma_runs):
     from PIL import Image
 

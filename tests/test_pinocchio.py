@@ -213,6 +213,7 @@ def random_robot(rng, n: int) -> SerialRobot:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(6))
 def test_random_robot_written_by_to_urdf_matches_pinocchio(seed, tmp_path):
     rng = np.random.default_rng(seed)
@@ -227,6 +228,7 @@ def test_random_robot_written_by_to_urdf_matches_pinocchio(seed, tmp_path):
 
 
 # ---------------------------------------------------------- built-in models
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_builtin_model_written_by_to_urdf_matches_pinocchio(name, tmp_path):
     entry = MODELS[name]

@@ -154,6 +154,7 @@ def test_simulate_refuses_an_unstable_step_before_the_law_runs():
     assert res.status == "ok", res.message
 
 
+@pytest.mark.slow
 def test_simulate_batch_takes_the_steps_simulate_takes():
     robot = xarm7()
     g0 = robot.fk(Q_XARM)

@@ -188,6 +188,7 @@ def test_as_runs_rejects_bad_input(runs):
 
 
 # ----------------------------------------------------------------- PNGs
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["path", "errors", "torques"])
 def test_each_png_decodes_with_the_expected_size(tmp_path, runs, name):
     draw = {"path": plot.path_figure, "errors": plot.errors_figure, "torques": plot.torques_figure}[name]
@@ -199,6 +200,7 @@ def test_each_png_decodes_with_the_expected_size(tmp_path, runs, name):
         assert pixel_std(im) > 10.0  # lines and text on white, not a blank canvas
 
 
+@pytest.mark.slow
 def test_pngs_go_to_file_objects_too(puma_run):
     for name, draw in (("path", plot.path_figure), ("errors", plot.errors_figure), ("torques", plot.torques_figure)):
         buf = io.BytesIO()
@@ -206,6 +208,7 @@ def test_pngs_go_to_file_objects_too(puma_run):
         assert png_size(buf.getvalue()) == expected_size(name)
 
 
+@pytest.mark.slow
 def test_torque_limits_are_drawn_where_finite(runs):
     reddish = []
     for limits in (None, [np.inf, np.inf]):
@@ -219,6 +222,7 @@ def test_torque_limits_are_drawn_where_finite(runs):
         plot.torques_figure(runs, io.BytesIO(), limits=[1.0, 2.0, 3.0])
 
 
+@pytest.mark.slow
 def test_errors_figure_draws_zero_error_runs(tmp_path):
     robot = two_link()
     path = circle_path(robot)
@@ -231,6 +235,7 @@ def test_errors_figure_draws_zero_error_runs(tmp_path):
 
 
 # ----------------------------------------------------------------- GIF
+@pytest.mark.slow
 def test_animation_gif_has_frames(tmp_path, runs):
     out = plot.animate(runs[0], tmp_path / "arm.gif", fps=20, frames=6, dpi=50)
     with PIL_Image.open(out) as im:
@@ -276,6 +281,7 @@ def report_page(tmp_path_factory, runs):
     return out, out.read_text(encoding="utf-8")
 
 
+@pytest.mark.slow
 def test_html_is_self_contained(report_page):
     _, page = report_page
     assert page.startswith("<!DOCTYPE html>")
@@ -409,6 +415,7 @@ def test_report_renders_in_headless_chromium(tmp_path, report_page):
     assert 'class="main-svg"' in dom.stdout  # plotly drew its layers into the 3D view
 
 
+@pytest.mark.slow
 def test_many_long_labelled_runs_of_one_motion_fit_each_figure(tmp_path):
     # Nine runs, each with its own copy of the path (as a scenario's laws hold them), long labels, and a run
     # that stopped on a failure (its last torque NaN): the legends once pushed the plots off the figure.
@@ -434,6 +441,7 @@ def test_many_long_labelled_runs_of_one_motion_fit_each_figure(tmp_path):
                 assert pixel_std(im) > 10.0
 
 
+@pytest.mark.slow
 def test_report_says_each_thing_once_and_no_ratio_without_velocity_limits(tmp_path):
     # Eight runs of one motion, each holding its own copy of the path (as a scenario's laws do), on an arm
     # without velocity limits (velocity_ratio NaN): the subtitle named the path eight times, the 3D legend

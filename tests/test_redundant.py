@@ -87,6 +87,7 @@ def _helix(g0, rate=0.3):
 
 
 # ------------------------------------------------ the task loop, n = 7
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["geodesic", "stabilized", "accelerating", "tracking", "task_space"])
 @pytest.mark.parametrize("null_space", ["none", "posture", "callable"])
 @pytest.mark.parametrize("inverse", ["dynamic", "pseudo"])
@@ -594,6 +595,7 @@ def test_joint_state_refuses_a_singular_configuration_with_the_twist_laws_thresh
         joint_state(robot, path, 0.0, q, q_rest=q)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["panda", "so100"])
 def test_joint_space_inverse_dynamics_baseline_tracks_on_any_n(arm):
     from chasles.control import InverseDynamicsController

@@ -64,6 +64,7 @@ def close(actual, expected, rtol=1e-12):
     assert err <= rtol * scale, f"max error {err:.3g} at scale {scale:.3g}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "build"), all_robots(), ids=[n for n, _ in all_robots()])
 @pytest.mark.parametrize("method", ["numpy", "compiled"])
 def test_regressor_times_parameters_is_inverse_dynamics(name, build, method):

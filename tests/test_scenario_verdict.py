@@ -105,6 +105,7 @@ def test_tolerances_are_the_scenarios_to_set():
     assert strict.summary["position_peak_mm"] == loose.summary["position_peak_mm"]
 
 
+@pytest.mark.slow
 def test_every_law_of_the_registry_builds_and_runs_with_its_defaults():
     for law in laws.LAWS.values():
         text = PUMA.replace('law = "stabilized"', f'law = "{law.name}"')

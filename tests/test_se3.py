@@ -69,6 +69,7 @@ def test_Ad_is_a_homomorphism(g, h):
     np.testing.assert_allclose(se3.Ad(g @ h), se3.Ad(g) @ se3.Ad(h), atol=1e-11)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(poses(), screws)
 def test_Ad_conjugates_ad(g, s):
@@ -76,6 +77,7 @@ def test_Ad_conjugates_ad(g, s):
     np.testing.assert_allclose(lhs, se3.ad(se3.Ad(g) @ s), atol=1e-10)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(poses(), screws)
 def test_Ad_moves_screws_by_conjugation(g, s):
@@ -87,6 +89,7 @@ def test_Ad_moves_screws_by_conjugation(g, s):
     np.testing.assert_allclose(se3.hat(se3.Ad(g) @ s), g @ se3.hat(s) @ np.linalg.inv(g), atol=1e-11)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(poses())
 def test_Ad_inv_is_the_inverse_of_Ad(g):
@@ -96,6 +99,7 @@ def test_Ad_inv_is_the_inverse_of_Ad(g):
     np.testing.assert_allclose(se3.inverse(g), np.linalg.inv(g), atol=1e-12)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(poses(), screws, screws)
 def test_Q0_and_QINF_are_Ad_invariant(g, s1, s2):
@@ -107,6 +111,7 @@ def test_Q0_and_QINF_are_Ad_invariant(g, s1, s2):
         np.testing.assert_allclose(A.T @ Q @ A, Q, atol=1e-12)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(screws, screws, screws)
 def test_forms_are_ad_invariant_and_QINF_is_the_Killing_form(s, a, b):
@@ -130,12 +135,14 @@ def test_forms_have_the_documented_blocks():
 
 
 # ------------------------------------------------------------------ exp / log
+@pytest.mark.slow
 @SETTINGS
 @given(screws)
 def test_exp_matches_scipy_expm(s):
     np.testing.assert_allclose(se3.exp(s), scipy.linalg.expm(se3.hat(s)), atol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("theta", [0.0, 1e-12, 1e-9, 1e-5, 5e-4, 1e-3, 2e-3, 0.5, 3.0, np.pi - 1e-9, np.pi])
 def test_exp_matches_expm_across_the_series_switch(theta, rng):
     for _ in range(5):
@@ -151,6 +158,7 @@ def test_exp_of_a_pure_translation_is_exact():
     np.testing.assert_array_equal(g, expected)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(poses())
 def test_exp_of_log_is_the_identity_on_poses(g):
@@ -159,12 +167,14 @@ def test_exp_of_log_is_the_identity_on_poses(g):
     np.testing.assert_allclose(se3.exp(s), g, atol=1e-12)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(principal_screws())
 def test_log_of_exp_is_the_identity_for_angles_below_pi(s):
     np.testing.assert_allclose(se3.log(se3.exp(s)), s, atol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("theta", [0.0, 1e-12, 1e-9, 1e-5, 1e-3, 1.0, 2.5, 3.0, np.pi - 1e-6, np.pi - 1e-9, np.pi])
 def test_exp_log_near_zero_and_near_pi(theta, rng):
     for _ in range(20):
@@ -204,6 +214,7 @@ def test_log_at_pi_warns_nothing():
     np.testing.assert_allclose(np.abs(s[:3]), [np.pi, 0, 0], atol=1e-15)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(screws)
 def test_hat_vee_round_trip(s):
@@ -218,6 +229,7 @@ def test_hat_vee_round_trip(s):
 pitches = st.floats(min_value=-5.0, max_value=5.0, allow_nan=False)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(vectors3, vectors3, pitches)
 def test_pitch_of_a_built_screw_is_its_pitch(w, r, p):
@@ -231,6 +243,7 @@ def test_pitch_of_a_built_screw_is_its_pitch(w, r, p):
     np.testing.assert_allclose(v_at_r, p * s[:3], atol=1e-12)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(vectors3, vectors3, pitches, st.floats(min_value=0.1, max_value=10.0))
 def test_a_pitch_p_screw_is_null_for_Qp(w, r, p, speed):

@@ -40,6 +40,7 @@ def _joins(path):
     return [s.t0 for s in path.segments[1:]] + [tj + e * h for _, tj, h in path.blends for e in (-1.0, 1.0)]
 
 
+@pytest.mark.slow
 def test_twist_and_rate_are_the_derivatives_of_pose_and_twist(path):
     h = 1e-6
     for t in np.linspace(0.0, path.duration, 1501)[1:-1]:
@@ -105,6 +106,7 @@ def test_blended_path_passes_through_every_corner_and_keeps_the_time_spans():
     assert all(d["position_m"] > 0 for d in devs)
 
 
+@pytest.mark.slow
 def test_blend_of_two_lines_is_the_closed_form_corner_rounding():
     # Two perpendicular lines at 0.1 m/s: translations commute, so the blended point is
     # c + u (beta v2 + (1 - beta) v1), whose largest distance from the programmed one is
@@ -125,6 +127,7 @@ def test_blend_of_two_lines_is_the_closed_form_corner_rounding():
     np.testing.assert_allclose(p, [0.1, 0, 0] + (-0.02) * (b * np.array([0, 0.1, 0]) + (1 - b) * np.array([0.1, 0, 0])))
 
 
+@pytest.mark.slow
 def test_segment_geometry_by_hand():
     g0 = np.eye(4)
     g0[:3, 3] = [0.2, 0.0, 0.0]
@@ -194,6 +197,7 @@ def test_roll_range_counts_turns_about_the_tool_axis():
     assert path.roll_range() == pytest.approx((-6 * np.pi, 0.0))
 
 
+@pytest.mark.slow
 def test_a_join_without_room_to_blend_stops():
     # 5 mm at 0.2 m/s leaves 12.5 ms of cruise; turning 90 deg at 0.5 m/s^2 needs a blend of
     # 1.875 * 0.2 * sqrt(2) / 0.5 = 1.06 s: the join stops instead (and the acceleration stays within 0.5).
@@ -268,6 +272,7 @@ def _puma_program(mode="stop_and_go", ramp="smooth"):
     return robot, q0, path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["geodesic", "stabilized"])
 def test_geodesic_claim_on_each_segment(law):
     # Perfect model, continuous control: on segment k the tool is on exp(sigma_k(t) s_k) g_k.
@@ -314,6 +319,7 @@ def _increments(res):
     return np.abs(np.diff(res.tau, axis=0)).max(axis=1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["stop_and_go", "blended"])
 def test_no_torque_jump_at_the_joins_with_smooth_timing(mode):
     # 1 kHz zero-order hold: the torque step across a join (or a blend's edge) is as small as
@@ -334,6 +340,7 @@ def test_no_torque_jump_at_the_joins_with_smooth_timing(mode):
         assert inc[k] <= 2.0 * around.max() + 1e-9, (te, inc[k], around.max())
 
 
+@pytest.mark.slow
 def test_constant_ramp_torque_jumps_by_what_the_timing_implies():
     # With constant-acceleration ramps dV*/dt jumps by Delta(sigma'') s_k where the phases
     # change; the torque jumps by A(q) J(q)^-1 times that (qd and V are continuous).
@@ -394,6 +401,7 @@ def test_roll_limits_refuse_a_sequence_up_front():
     paths.sequence([three_turns], start_pose=g0, roll_limits=(-2 * np.pi, 6 * np.pi))
 
 
+@pytest.mark.slow
 def test_segment_errors_against_a_known_offset():
     # A synthetic run: the desired poses themselves, shifted by 1 mm along z on segment 1 only.
     from chasles import metrics

@@ -64,6 +64,7 @@ def test_a_two_joint_arm_without_a_task_is_refused_at_load_naming_the_key(tmp_pa
         parse_scenario(body, base_dir=tmp_path)
 
 
+@pytest.mark.slow
 def test_a_two_joint_arm_with_a_planar_task_runs_ok(tmp_path):
     body = _two_r(tmp_path, 'law = "tracking"\ntask = ["v_x", "v_y"]')
     scenario = parse_scenario(body, base_dir=tmp_path)
@@ -72,6 +73,7 @@ def test_a_two_joint_arm_with_a_planar_task_runs_ok(tmp_path):
     assert run.summary["controlled_position_peak_mm"] < 0.1
 
 
+@pytest.mark.slow
 def test_a_five_joint_arm_with_a_position_task_is_not_refused_as_singular():
     # The Puma with its wrist pitch locked at 0: wrist_1 and wrist_3 are coaxial, so the 6x5 J has rank 4
     # (sigma = 0) and the default "position+axis" rows too; the position rows are regular.
@@ -156,6 +158,7 @@ def test_tiago_precheck_motion_is_the_runs_own():
     assert np.max(np.abs(q_run - tr.q)) < 5e-3
 
 
+@pytest.mark.slow
 def test_start_auto_finds_a_start_and_says_why(tmp_path):
     body = _two_r(tmp_path, 'law = "tracking"\ntask = ["v_x", "v_y"]', start='"auto"')
     scenario = parse_scenario(body, base_dir=tmp_path)
@@ -168,6 +171,7 @@ def test_start_auto_finds_a_start_and_says_why(tmp_path):
     assert run.status == "ok", run.message
 
 
+@pytest.mark.slow
 def test_start_auto_says_which_part_of_the_path_is_out_of_reach(tmp_path):
     body = (
         _two_r(tmp_path, 'law = "tracking"\ntask = ["v_x", "v_y"]', start='"auto"')
@@ -181,6 +185,7 @@ def test_start_auto_says_which_part_of_the_path_is_out_of_reach(tmp_path):
     assert "the path moves the tool up to 1.92 m from its start, the arm reaches about 0.7 m" in str(e.value)
 
 
+@pytest.mark.slow
 def test_find_start_prefers_the_given_start_and_the_named_configurations():
     body = """
 [robot]
@@ -241,6 +246,7 @@ def test_a_bad_tool_is_refused_naming_it(tmp_path, tool, message):
         parse_scenario(body, base_dir=tmp_path)
 
 
+@pytest.mark.slow
 def test_inspect_a_scenario_finds_a_start_and_reports_the_path_conditioning(tmp_path, capsys):
     from chasles.cli import main
 

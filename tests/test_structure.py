@@ -27,6 +27,7 @@ def graph():
     return structure.imports(structure.modules())
 
 
+@pytest.mark.slow
 def test_every_module_is_in_a_layer(graph):
     for module in graph:
         structure.layer_of(module)  # raises SystemExit naming a module in no layer
@@ -87,6 +88,7 @@ def test_a_short_name_is_the_module_of_its_layer(short, layered):
     assert module.__spec__.name == layered == module.__name__  # relative imports and pickling by the real name
 
 
+@pytest.mark.slow
 def test_a_short_name_imports_without_an_import_warning():
     code = (
         "import warnings; warnings.simplefilter('error'); from chasles.plants import MujocoPlant; import chasles.gcode"
@@ -113,6 +115,7 @@ def test_the_simulate_function_is_not_shadowed_by_its_module():
     assert callable(chasles.simulate) and chasles.simulate is chasles.sim.closed_loop.simulate
 
 
+@pytest.mark.slow
 def test_import_chasles_stays_light():
     code = (
         "import sys, chasles; print(sorted(m for m in ('numba', 'scipy', 'matplotlib', 'mujoco') if m in sys.modules))"
@@ -137,6 +140,7 @@ def _declared_all(name):
     return None if names is None else set(names)
 
 
+@pytest.mark.slow
 def test_every_public_module_lists_its_public_names_in_all():
     missing = {}
     for name, path in structure.modules().items():

@@ -116,6 +116,7 @@ def test_grid_expands_to_distinct_stable_run_ids():
     assert other[0] == ids[0] and other[1] != ids[1]
 
 
+@pytest.mark.slow
 def test_run_id_of_a_urdf_robot_does_not_depend_on_where_the_file_is(tmp_path):
     if UR5_URDF is None:
         pytest.skip("example-robot-data is not installed")
@@ -135,6 +136,7 @@ def test_run_id_of_a_urdf_robot_does_not_depend_on_where_the_file_is(tmp_path):
     assert _ids(sweep) != ids[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("rate", "engine", "steps"),
     [(1000.0, "chasles", "chasles RK4, 1 step of 1 ms"), (250.0, "mujoco", "MuJoCo RK4, 16 steps of 0.25 ms")],
@@ -189,6 +191,7 @@ def test_scheduler_without_dask_names_the_extra(tmp_path, monkeypatch):
         run_sweep(parse_sweep(GRID), tmp_path / "t.csv", scheduler="tcp://127.0.0.1:8786")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [0, -1, 1.5, True])
 def test_bad_workers(tmp_path, workers):
     with pytest.raises(ScenarioError, match="workers must be a positive integer"):
@@ -206,6 +209,7 @@ def _runner_that_fails_once(job):
     return run_row(job)
 
 
+@pytest.mark.slow
 def test_a_run_that_raises_is_a_row_and_the_rest_complete(tmp_path):
     rows = run_sweep(parse_sweep(GRID), tmp_path / "t.csv", workers=1, runner=_runner_that_fails_once)
     statuses = [(r["law"], r["payload_mass"], r["status"]) for r in rows]
@@ -221,6 +225,7 @@ def test_a_run_that_raises_is_a_row_and_the_rest_complete(tmp_path):
     assert all(np.isfinite(r["position_rms_mm"]) for r in rows[:3])
 
 
+@pytest.mark.slow
 def test_a_run_that_leaves_its_joint_limits_is_recorded(tmp_path):
     # Joint 6 starts 0.04 rad below its upper limit (4.643 rad) and the helix turns it upwards.
     near_limit = GRID.replace('start = "qn"', "start = [0.0, 0.785398, -3.141593, 0.0, 0.785398, 4.6]")
@@ -301,6 +306,7 @@ def test_a_table_of_other_columns_is_refused(tmp_path):
 
 
 # ------------------------------------------------------------ bad files
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("sweep_table", "match"),
     [
@@ -369,6 +375,7 @@ def test_a_base_controller_list_is_a_one_axis_sweep():
     assert [s.controller.law for _, s in sweep.plan()] == ["stabilized", "stabilized"]
 
 
+@pytest.mark.slow
 def test_main_sweep_exit_codes_and_outputs(tmp_path, capsys):
     assert main_sweep(tmp_path / "missing.toml", tmp_path / "out", quiet=True) == 2
     assert "no such sweep file" in capsys.readouterr().err
@@ -383,6 +390,7 @@ def test_main_sweep_exit_codes_and_outputs(tmp_path, capsys):
     assert (tmp_path / "out" / "puma560_model.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_plot_sweep_one_png_per_robot_and_parameter_set(tmp_path):
     pytest.importorskip("matplotlib")
     row = dict.fromkeys(COLUMNS, "")

@@ -88,6 +88,7 @@ def _batched(row) -> bool:
     return math.isnan(row["cost_per_step_us"])
 
 
+@pytest.mark.slow
 def test_a_batched_sweep_gives_the_rows_of_the_runs_alone(tmp_path):
     sweep = parse_sweep(GRID)
     batched = run_sweep(sweep, tmp_path / "batched.csv", workers=1)
@@ -106,6 +107,7 @@ def test_a_batched_sweep_gives_the_rows_of_the_runs_alone(tmp_path):
     _same_rows(read_table(tmp_path / "batched.csv"), read_table(tmp_path / "alone.csv"))
 
 
+@pytest.mark.slow
 def test_a_mixed_sweep_batches_the_compiled_laws_and_runs_the_others_alone(tmp_path):
     sweep = parse_sweep(MIXED)
     batched = run_sweep(sweep, tmp_path / "batched.csv", workers=1)
@@ -124,6 +126,7 @@ def test_a_mixed_sweep_batches_the_compiled_laws_and_runs_the_others_alone(tmp_p
     }
 
 
+@pytest.mark.slow
 def test_batch_rows_equal_run_row_and_a_failing_batch_falls_back(monkeypatch):
     jobs = parse_sweep(MIXED).plan()
     alone = [run_row(job) for job in jobs]
@@ -138,6 +141,7 @@ def test_batch_rows_equal_run_row_and_a_failing_batch_falls_back(monkeypatch):
     assert not any(_batched(r) for r in rows)  # every run alone
 
 
+@pytest.mark.slow
 def test_runs_that_leave_their_joint_limits_stop_in_the_batch_as_alone(tmp_path):
     # Joint 6 starts 0.04 rad below its upper limit (4.643 rad) and the helix turns it upwards.
     text = GRID.replace('start = "qn"', "start = [0.0, 0.785398, -3.141593, 0.0, 0.785398, 4.6]").replace(
@@ -150,6 +154,7 @@ def test_runs_that_leave_their_joint_limits_stop_in_the_batch_as_alone(tmp_path)
     assert all("joint 5 ('wrist_3')" in r["message"] and 0.0 < r["duration"] < 0.2 for r in batched)
 
 
+@pytest.mark.slow
 def test_the_sweep_file_and_run_sweep_turn_batching_off(tmp_path):
     sweep = parse_sweep(GRID.replace("[sweep]", "[sweep]\nbatch = false"))
     assert sweep.batch is False and parse_sweep(GRID).batch is True
@@ -174,6 +179,7 @@ def test_no_batch_on_the_command_line(tmp_path):
     _same_rows(read_table(tmp_path / "cli_batched" / "sweep.csv"), read_table(tmp_path / "cli" / "sweep.csv"))
 
 
+@pytest.mark.slow
 def test_a_custom_runner_runs_every_job_alone(tmp_path):
     seen = []
 

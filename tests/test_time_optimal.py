@@ -136,6 +136,7 @@ def _toppra_duration(robot, arm, joint, span, limits, grid):
     return inst.compute_trajectory(0, 0).duration, v, t
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", CASES)
 def test_duration_and_limits_against_toppra_and_pinocchio(name, arms):
     robot_name, path, q0, span, limits = _case(name)
@@ -177,6 +178,7 @@ def test_the_torque_limits_bind_where_they_are_tight(arms):
     assert timed.binding[len(timed.binding) // 2] == "velocity 3"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["chasles", "mujoco"])
 def test_time_optimal_helix_is_tracked_in_closed_loop(arms, engine):
     """Screw tracking on chasles' plant and on MuJoCo, the torques saturated at 40 % of the UR5's limits.
@@ -279,6 +281,7 @@ duration = 1.5
 """
 
 
+@pytest.mark.slow
 def test_a_scenario_times_its_pose_to_pose_path_under_its_limits():
     from chasles.scenario import parse_scenario, run_scenario
     from chasles.scenario.build import build_path
@@ -350,6 +353,7 @@ duration = 2.4
 """
 
 
+@pytest.mark.slow
 def test_a_scenario_times_a_helix_turn():
     """One turn (span = 2 pi s at 1 rad/s) timed under 90 % of the UR5's limits: the README's helix."""
     from chasles.scenario import parse_scenario, run_scenario
@@ -386,6 +390,7 @@ def test_a_helix_scenario_with_a_bad_timing_is_refused(timing, law, match):
         parse_scenario(HELIX_SCENARIO.format(timing=timing, law=law, gains=gains))
 
 
+@pytest.mark.slow
 def test_friction_counted_keeps_the_torque_with_friction_within_the_limits(arms):
     """PUMA 560 (viscous and Coulomb friction): Pinocchio's rnea plus the friction, written out here."""
     robot, arm = arms["puma560"]
@@ -409,6 +414,7 @@ def test_friction_counted_keeps_the_torque_with_friction_within_the_limits(arms)
     assert 0.99 <= peak <= 1.005, peak
 
 
+@pytest.mark.slow
 def test_inspect_shows_the_time_optimal_timing(tmp_path, capsys):
     from chasles.cli import main
 
