@@ -37,14 +37,19 @@ import math
 import os
 import sys
 import warnings
+from collections.abc import Sequence
 from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._version import __version__
 from .errors import ChaslesError, InterruptedSweepError, MissingExtraError
+
+if TYPE_CHECKING:
+    from .scenario.spec import Run
 
 __all__ = ["format_table", "main", "strict_json"]
 
@@ -81,7 +86,7 @@ _TASK_KEYS = ("controlled_", "free_")
 
 
 # ------------------------------------------------------------------ output
-def strict_json(obj):
+def strict_json(obj: Any) -> Any:
     """``obj`` with numpy values as Python ones and every non-finite float as ``None`` (JSON ``null``).
 
     Parameters
@@ -117,7 +122,7 @@ def _cell(fmt: str, value) -> str:
     return fmt.format(value)
 
 
-def format_table(runs) -> str:
+def format_table(runs: Sequence[Run]) -> str:
     """The metrics table of a list of runs, as aligned text; a run that is not ok has its status marked ``!``.
 
     Parameters
@@ -600,15 +605,15 @@ def _workspace(v):
     from .scenario.fields import Invalid, vector
 
     if not isinstance(v, list) or len(v) != 2:
-        raise Invalid(_workspace.expected)
+        raise Invalid(_workspace.expected)  # type: ignore[attr-defined]  # a function attribute
     corner = vector(3, maximum=SCENARIO_MAX_DISTANCE)
     lo, hi = corner(v[0]), corner(v[1])
     if not all(a < b for a, b in zip(lo, hi, strict=True)):
-        raise Invalid(_workspace.expected)
+        raise Invalid(_workspace.expected)  # type: ignore[attr-defined]  # a function attribute
     return (lo, hi)
 
 
-_workspace.expected = "[[xmin, ymin, zmin], [xmax, ymax, zmax]] with each min below its max, m"
+_workspace.expected = "[[xmin, ymin, zmin], [xmax, ymax, zmax]] with each min below its max, m"  # type: ignore[attr-defined]  # a function attribute
 
 
 def _drive_fields() -> dict:
@@ -944,7 +949,7 @@ def _one_line_warning(message, category, filename, lineno, line=None) -> str:
     return f"chasles: warning: {category.__name__}: {' '.join(str(message).split())}\n"
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``chasles`` command; returns the exit code (see the module docstring).
 
     Parameters

@@ -25,7 +25,7 @@ the argument.
 Examples
 --------
 >>> import numpy as np
->>> from chasles import SerialRobot, SpatialInertia, fast, se3
+>>> from chasles import _Robot, SpatialInertia, fast, se3
 >>> link = SpatialInertia.from_mass_com_inertia(1.0, [0.5, 0, 0], np.eye(3) * 0.01)
 >>> robot = SerialRobot.from_screws(
 ...     [se3.screw([0, 0, 1], [0, 0, 0])], home_pose=np.eye(4), inertias=[link.matrix]
@@ -37,7 +37,7 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -45,9 +45,6 @@ from numpy.typing import ArrayLike
 from .. import se3
 from ..errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
 from ..se3 import GRAVITY
-
-if TYPE_CHECKING:
-    from chasles.model.robot import SerialRobot
 
 __all__ = [
     "exp",
@@ -70,6 +67,8 @@ _kernels: Any = None
 _GRAVITY = np.array(GRAVITY)  # writable copy: numba types read-only arrays separately
 _NO_WRENCH = np.zeros(6)
 _NO_WRENCH_STACK = np.zeros((1, 6))
+#: A chasles.SerialRobot: the model layer is above this one, so the type is not imported here.
+_Robot = Any
 
 
 def _k():
@@ -127,7 +126,7 @@ def _packed(robot) -> _Packed:
 def _pack(robot) -> _Packed:
     # A SerialRobot by its fields: this layer sits below the model and never imports it.
     if not all(hasattr(robot, key) for key in _ROBOT_FIELDS):
-        raise ArgumentTypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
+        raise ArgumentTypeError(f"robot must be a chasles._Robot, got {type(robot).__name__}")
     k = _k()
     n = robot.n
     links = np.zeros((n, k.LINK_WIDTH))
@@ -233,7 +232,7 @@ def _fk_checked(robot, q) -> np.ndarray:
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         The robot (joint screws and home pose).
     q : array_like, shape (..., n)
         Joint coordinates, rad (m for prismatic joints).
@@ -265,7 +264,7 @@ def _jacobian_checked(robot, q) -> np.ndarray:
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         The robot (joint screws).
     q : array_like, shape (..., n)
         Joint coordinates, rad (m for prismatic joints).
@@ -297,7 +296,7 @@ def _jacobian_rate_qd_checked(robot, q, qd) -> np.ndarray:
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         The robot (joint screws).
     q, qd : array_like, shape (..., n)
         rad, rad/s (m, m/s).
@@ -372,7 +371,7 @@ def _inverse_dynamics_checked(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, f
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         With link inertias.
     q, qd, qdd : array_like, shape (..., n)
         Joint positions (rad, m), velocities and accelerations; broadcast.
@@ -409,7 +408,7 @@ def _forward_dynamics_checked(robot, q, qd, tau, gravity=GRAVITY, wrench=None, f
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         With link inertias.
     q, qd, tau : array_like, shape (..., n)
         rad, rad/s, N m (m, m/s, N); broadcast.
@@ -445,7 +444,7 @@ def _mass_matrix_checked(robot, q) -> np.ndarray:
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         With link inertias.
     q : array_like, shape (..., n)
         Joint coordinates, rad (m for prismatic joints).
@@ -528,7 +527,7 @@ def _twist_control_torque_checked(
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         With link inertias; 6 joints (more: see Returns).
     q, qd : array_like, shape (..., 6)
         Joint coordinates and rates: rad, rad/s (m, m/s).
@@ -600,7 +599,7 @@ def _rk4_step_checked(robot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY,
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         With link inertias.
     q, qd, tau : array_like, shape (..., n)
         rad, rad/s, N m (m, m/s, N); broadcast.
@@ -661,7 +660,7 @@ def _rk4_step_checked(robot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY,
 # types costs 0.1-0.5 ms, so a stack or a list goes straight to the checks.
 
 
-def fk(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
+def fk(robot: _Robot, q: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and type(q) is np.ndarray and q.ndim == 1:
         out = np.empty((4, 4))
@@ -673,7 +672,7 @@ def fk(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     return _fk_checked(robot, q)
 
 
-def jacobian(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
+def jacobian(robot: _Robot, q: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and type(q) is np.ndarray and q.ndim == 1:
         links = p.links
@@ -686,12 +685,12 @@ def jacobian(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     return _jacobian_checked(robot, q)
 
 
-def geodesic_rates(robot: SerialRobot, q: np.ndarray, screw: np.ndarray) -> np.ndarray | None:
+def geodesic_rates(robot: _Robot, q: np.ndarray, screw: np.ndarray) -> np.ndarray | None:
     """``q'`` of the geodesic ODE ``J(q) q' = screw`` at one configuration (least-norm beyond 6 joints).
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         Six or more joints.
     q : numpy.ndarray, shape (n,)
         Joint coordinates, rad (m), float64.
@@ -712,7 +711,7 @@ def geodesic_rates(robot: SerialRobot, q: np.ndarray, screw: np.ndarray) -> np.n
     return out
 
 
-def jacobian_rate_qd(robot: SerialRobot, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
+def jacobian_rate_qd(robot: _Robot, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and type(q) is np.ndarray and q.ndim == 1:
         out = np.empty(6)
@@ -725,7 +724,7 @@ def jacobian_rate_qd(robot: SerialRobot, q: ArrayLike, qd: ArrayLike) -> np.ndar
 
 
 def inverse_dynamics(
-    robot: SerialRobot,
+    robot: _Robot,
     q: ArrayLike,
     qd: ArrayLike,
     qdd: ArrayLike,
@@ -754,7 +753,7 @@ def inverse_dynamics(
 
 
 def forward_dynamics(
-    robot: SerialRobot,
+    robot: _Robot,
     q: ArrayLike,
     qd: ArrayLike,
     tau: ArrayLike,
@@ -782,7 +781,7 @@ def forward_dynamics(
     return _forward_dynamics_checked(robot, q, qd, tau, gravity, wrench, friction)
 
 
-def mass_matrix(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
+def mass_matrix(robot: _Robot, q: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and p.has_dynamics and type(q) is np.ndarray and q.ndim == 1:
         links = p.links
@@ -797,7 +796,7 @@ def mass_matrix(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
 
 
 def twist_control_torque(
-    robot: SerialRobot,
+    robot: _Robot,
     q: ArrayLike,
     qd: ArrayLike,
     twist_rate: ArrayLike,
@@ -829,7 +828,7 @@ def twist_control_torque(
 
 
 def twist_control_task_torque(
-    robot: SerialRobot,
+    robot: _Robot,
     q: ArrayLike,
     qd: ArrayLike,
     twist_rate: ArrayLike,
@@ -863,7 +862,7 @@ def twist_control_task_torque(
 
     Parameters
     ----------
-    robot : SerialRobot
+    robot : _Robot
         With link inertias, ``n >= k`` joints.
     q, qd : array_like, shape (n,)
         Joint coordinates and rates: rad, rad/s (m, m/s).
@@ -960,7 +959,7 @@ def _twist_control_task_torque_checked(
 
 
 def rk4_step(
-    robot: SerialRobot,
+    robot: _Robot,
     q: ArrayLike,
     qd: ArrayLike,
     tau: ArrayLike,

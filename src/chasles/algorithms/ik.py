@@ -19,7 +19,7 @@ returning the huge rates of an ill-conditioned ``J^-1``.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -29,10 +29,17 @@ from ..errors import ArgumentTypeError, ChaslesError, SingularConfigurationError
 from ..model.robot import SerialRobot
 from .geometry import SINGULAR_THRESHOLD
 
-if TYPE_CHECKING:
-    from chasles.motion.paths import ScrewPath
-
 __all__ = ["InverseKinematicsError", "inverse_kinematics", "joint_state"]
+
+
+class _Path(Protocol):
+    """What :func:`joint_state` reads of a path (a ``chasles.paths.ScrewPath``; motion is a layer above)."""
+
+    def pose(self, t: float) -> np.ndarray: ...
+
+    def twist(self, t: float) -> np.ndarray: ...
+
+    def twist_rate(self, t: float) -> np.ndarray: ...
 
 
 class InverseKinematicsError(ChaslesError):
@@ -243,7 +250,7 @@ def _check_conditioning(robot, Jt, q):
 
 def joint_state(
     robot: SerialRobot,
-    path: ScrewPath,
+    path: _Path,
     t: float,
     q_guess: ArrayLike,
     tol: float = 1e-12,

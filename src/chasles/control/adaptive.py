@@ -1103,7 +1103,6 @@ class IntegralScrewTrackingController(ScrewTrackingController):
         self._z = np.zeros(6)
         self._t_prev = None
         self._e_prev: np.ndarray | None = None
-
         self._frozen = False
         self._windup = 0
 

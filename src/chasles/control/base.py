@@ -567,7 +567,6 @@ class TwistLaw(TaskLaw):
         update = self.compiled_law(law)
         if null_given:
             self._rate_update: Callable[..., None] = update  # type: ignore[assignment]  # not None: compiled_law gave one
-
             update = self._update_null if update is None else self._update_rate_and_null
         self._law, self._law_update = law, update
         self._links, self._home = p.links, p.home

@@ -177,6 +177,5 @@ class SequenceController(TwistLaw):
             Rt = g[:3, :3].T  # type: ignore[index]  # needs_pose: g given
             ginv = np.eye(4)
             ginv[:3, :3], ginv[:3, 3] = Rt, -Rt @ g[:3, 3]  # type: ignore[index]  # as above
-
             dV = dV + self.kp * fast.log(gd @ ginv)
         return dV

@@ -154,7 +154,6 @@ class ScrewTrackingController(TwistLaw):
             dV = self.path.twist_rate(t) + self.kv * (self.path.twist(t) - V)
             if self.kp:
                 dV = dV + self.kp * self.pose_error(t, g)  # type: ignore[arg-type]  # needs_pose: g given
-
             return dV
         return self._reduced_twist_rate(t, g, V)
 

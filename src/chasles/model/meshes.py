@@ -605,7 +605,6 @@ def _read_visuals(elements: list, urdf_path, package_map, allow_absolute=None) -
         import trimesh
     except ImportError:
         trimesh = None  # type: ignore[assignment]  # the optional dependency is missing
-
     loaded, missing = [], []
     for e in elements:
         if e.geometry != "mesh":

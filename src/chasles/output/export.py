@@ -29,13 +29,20 @@ import csv
 import json
 import math
 import os
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._docstrings import fill
 from ..errors import ArgumentError
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
+    from chasles.sim.closed_loop import SimulationResult
 
 __all__ = [
     "METRICS_SCHEMA",
@@ -83,7 +90,9 @@ def _units(robot) -> tuple[list[str], list[str]]:
     return q_units, tau_units
 
 
-def trajectory_columns(result, robot, path=None) -> tuple[list[str], np.ndarray]:
+def trajectory_columns(
+    result: SimulationResult, robot: SerialRobot, path: ScrewPath | None = None
+) -> tuple[list[str], np.ndarray]:
     """The columns of ``trajectory.csv``: names with units, and the values.
 
     Parameters
@@ -149,7 +158,9 @@ def trajectory_columns(result, robot, path=None) -> tuple[list[str], np.ndarray]
 
 
 @fill
-def write_trajectory_csv(out_path, result, robot, path=None) -> Path:
+def write_trajectory_csv(
+    out_path: str | os.PathLike[str], result: SimulationResult, robot: SerialRobot, path: ScrewPath | None = None
+) -> Path:
     """Write ``trajectory.csv`` (:func:`trajectory_columns`), numbers to 17 significant digits (exact).
 
     Parameters
@@ -173,7 +184,7 @@ def write_trajectory_csv(out_path, result, robot, path=None) -> Path:
 
 
 @fill
-def write_runs_csv(out_path, runs) -> Path:
+def write_runs_csv(out_path: str | os.PathLike[str], runs: Sequence[Any]) -> Path:
     """Write several runs into one ``trajectory.csv``: a first column ``run`` (the label), then
     :func:`trajectory_columns` of each run, its rows one after the other.
 
@@ -212,7 +223,7 @@ def write_runs_csv(out_path, runs) -> Path:
     return out
 
 
-def read_trajectory_csv(path) -> dict:
+def read_trajectory_csv(path: str | os.PathLike[str]) -> dict:
     """Read a ``trajectory.csv`` back.
 
     Parameters
@@ -260,7 +271,7 @@ def read_trajectory_csv(path) -> dict:
     return out
 
 
-def joint_trajectory(result, robot, frame_id: str = "base_link", every: int = 1) -> dict:
+def joint_trajectory(result: SimulationResult, robot: SerialRobot, frame_id: str = "base_link", every: int = 1) -> dict:
     """The executed joint motion as a ROS ``trajectory_msgs/JointTrajectory``-shaped dict.
 
     Parameters
@@ -310,7 +321,9 @@ def joint_trajectory(result, robot, frame_id: str = "base_link", every: int = 1)
 
 
 @fill
-def write_joint_trajectory_json(out_path, result, robot, **options) -> Path:
+def write_joint_trajectory_json(
+    out_path: str | os.PathLike[str], result: SimulationResult, robot: SerialRobot, **options: Any
+) -> Path:
     """Write :func:`joint_trajectory` as JSON.
 
     Parameters
@@ -343,7 +356,7 @@ def _finite_or_null(x):
     return str(x)
 
 
-def metrics_document(runs, title: str, start=None) -> dict:
+def metrics_document(runs: Sequence[Any], title: str, start: dict[str, Any] | None = None) -> dict:
     """The content of ``metrics.json`` for scenario runs.
 
     Parameters
@@ -395,7 +408,7 @@ def metrics_schema() -> dict:
     return json.loads(resources.files("chasles").joinpath(METRICS_SCHEMA).read_text(encoding="utf-8"))
 
 
-def validate_metrics(document) -> None:
+def validate_metrics(document: dict[str, Any]) -> None:
     """Check a ``metrics.json`` document against its schema.
 
     Parameters
@@ -421,7 +434,7 @@ def validate_metrics(document) -> None:
 
 
 @fill
-def write_metrics_json(out_path, runs, title: str) -> Path:
+def write_metrics_json(out_path: str | os.PathLike[str], runs: Sequence[Any], title: str) -> Path:
     """Write ``metrics.json`` (:func:`metrics_document`), strict JSON (no NaN).
 
     Parameters

@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from .plot import _figure, _save
 
+if TYPE_CHECKING:
+    from chasles.sim.closed_loop import SimulationResult
+    from chasles.sim.identify.fourier import Excitation
+
 __all__ = ["identification_figure"]
 
 
-def identification_figure(excitation, result, fit: dict, out_path):
+def identification_figure(excitation: Excitation, result: SimulationResult, fit: dict, out_path: Any) -> Any:
     """Three panels: the joint motion, the explained torque of the two most loaded joints, the residuals.
 
     Parameters

@@ -37,14 +37,22 @@ from __future__ import annotations
 import os
 import re
 import textwrap
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._docstrings import fill
 from ..errors import ArgumentError, ArgumentTypeError, MissingExtraError
 from ..scenario.spec import Run
 from ..sim import metrics
+
+if TYPE_CHECKING:
+    from chasles.model.meshes import RobotMeshes
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
 
 __all__ = [
     "ANIMATION_BUDGET",
@@ -80,7 +88,7 @@ _ARM = "#4d4d4d"
 _LIMIT = "#c0392b"
 
 
-def as_runs(runs) -> list[Run]:
+def as_runs(runs: Sequence[Any] | dict[str, Any]) -> list[Run]:
     """Check ``runs`` and return them as :class:`Run` objects.
 
     Parameters
@@ -134,7 +142,7 @@ def _home_joint_points(robot) -> np.ndarray:
     return home_joint_points(robot)
 
 
-def arm_points(robot, q) -> np.ndarray:
+def arm_points(robot: SerialRobot, q: ArrayLike) -> np.ndarray:
     """The stick figure of the arm: base origin, a point on each joint axis, tool origin.
 
     The point of joint ``i`` lies on its home axis (the one nearest the
@@ -164,7 +172,7 @@ def arm_points(robot, q) -> np.ndarray:
     return np.concatenate([base, joints, tool[..., None, :]], axis=-2)
 
 
-def commanded_positions(path, t0: float, t1: float, num: int = 400) -> np.ndarray:
+def commanded_positions(path: ScrewPath, t0: float, t1: float, num: int = 400) -> np.ndarray:
     """Positions of the commanded tool origin ``g_d(t)[:3, 3]`` at ``num`` times in ``[t0, t1]``; (num, 3), m.
 
     Parameters
@@ -187,7 +195,7 @@ def commanded_positions(path, t0: float, t1: float, num: int = 400) -> np.ndarra
     return path.poses(times)[:, :3, 3]
 
 
-def screw_axis_segment(path, points, margin: float = 0.15) -> np.ndarray:
+def screw_axis_segment(path: ScrewPath, points: ArrayLike, margin: float = 0.15) -> np.ndarray:
     """The part of the path's screw axis beside ``points``: endpoints, shape (2, 3), m.
 
     For a rotation or helix the axis is the line along ``omega`` through
@@ -331,7 +339,7 @@ def _triad_length(points) -> float:
     return 0.07 * max(float(np.max(np.ptp(pts, axis=0))), 0.05)
 
 
-def triad_segments(poses, length: float) -> np.ndarray:
+def triad_segments(poses: ArrayLike, length: float) -> np.ndarray:
     """The three axes of each frame as line segments: shape (3, k, 2, 3), axis x, y, z first, m.
 
     Parameters
@@ -522,7 +530,14 @@ def _near_and_far(runs, commanded) -> tuple[tuple[np.ndarray, np.ndarray], dict]
     return box, notes
 
 
-def path_figure(runs, out_path, instants: int = 2, *, meshes=None, triad_every=None):
+def path_figure(
+    runs: Sequence[Any],
+    out_path: Any,
+    instants: int = 2,
+    *,
+    meshes: bool | RobotMeshes | None = None,
+    triad_every: int | bool | None = None,
+) -> Any:
     """Write ``path.png``: the robot, the tool path of each run, the commanded screw motion.
 
     Left: the whole scene with the robot of the first run (its URDF meshes,
@@ -646,7 +661,7 @@ def _figure_legend(fig, handles, labels, figure: str, most: int, fontsize: float
     return min(base + per_row * int(np.ceil(lines / ncol)), _LEGEND_MOST)
 
 
-def identical_to(series, labels, rtol: float = 0.0, atol: float = 0.0) -> dict:
+def identical_to(series: Any, labels: Sequence[str], rtol: float = 0.0, atol: float = 0.0) -> dict:
     """Which lines would be drawn on top of an earlier one: ``{label: (earlier label, exactly)}``.
 
     Parameters
@@ -725,7 +740,7 @@ def _log_limits(values, decades: float = 6.0) -> tuple[float, float]:
 
 
 @fill
-def errors_figure(runs, out_path):
+def errors_figure(runs: Sequence[Any], out_path: Any) -> Any:
     """Write ``errors.png``: twist, position and orientation error against time, log scale.
 
     Twist error ``|V - V_d|`` (Euclidean norm of the 6-vector, rad/s and m/s
@@ -786,7 +801,7 @@ def _grid(n: int) -> tuple[int, int]:
 
 
 @fill
-def torques_figure(runs, out_path, limits=None):
+def torques_figure(runs: Sequence[Any], out_path: Any, limits: ArrayLike | None = None) -> Any:
     """Write ``torques.png``: each joint's torque against time, one panel per joint, one line per run.
 
     %(params_runs)s
@@ -923,19 +938,19 @@ def gif_durations(frames: int, fps: float) -> list[int]:
 
 
 def animate(
-    runs,
-    out_path,
+    runs: Any,
+    out_path: str | os.PathLike[str],
     fps: int = 25,
     frames: int | None = None,
     dpi: int = 80,
     *,
     speed: float = 1.0,
-    select=None,
+    select: str | int | Sequence[Any] | None = None,
     layout: str = "side",
-    size=None,
-    meshes=None,
+    size: Any = None,
+    meshes: bool | RobotMeshes | None = None,
     triads: bool = True,
-):
+) -> os.PathLike[str]:
     """Write an animation of the robot following the path: GIF (Pillow) or MP4 (needs ffmpeg).
 
     Each frame shows the robot (its URDF meshes or link solids,
@@ -1088,7 +1103,9 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(text)).strip("_")
 
 
-def plot_sweep(rows, out_dir, metric: str = "position_rms_mm") -> list[Path]:
+def plot_sweep(
+    rows: list[dict[str, Any]], out_dir: str | os.PathLike[str], metric: str = "position_rms_mm"
+) -> list[Path]:
     """Error against payload per controller: one PNG per robot, parameter set (and engine).
 
     One panel per control rate; one line per controller through the median of

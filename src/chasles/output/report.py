@@ -33,15 +33,23 @@ import html
 import io
 import json
 import math
+import os
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._docstrings import fill
 from ..errors import ArgumentError, ArgumentTypeError
 from ..sim import metrics
 from . import plot
 from .export import _output_file
+
+if TYPE_CHECKING:
+    from chasles.model.meshes import RobotMeshes
+    from chasles.scenario.spec import Run
 
 __all__ = ["METRIC_LABELS", "REPORT_BUDGET", "path3d_figure", "robot_motion", "run_is_ok", "write_html"]
 
@@ -202,7 +210,7 @@ def _summaries(runs) -> list[dict]:
     return [dict(r.summary) if r.summary is not None else metrics.summary(r.result, r.path) for r in runs]
 
 
-def run_is_ok(run, summary) -> bool:
+def run_is_ok(run: Run, summary: dict[str, Any]) -> bool:
     """Whether a run competes for the table's best values: its verdict (or status) is ``"ok"``.
 
     Parameters
@@ -295,7 +303,14 @@ def _add_triads(fig, go, poses, length, name, opacity=1.0, width=5, group=None, 
 REPORT_BUDGET = 12000
 
 
-def path3d_figure(runs, instants: int = 4, max_points: int = 800, *, meshes=None, triad_every=None):
+def path3d_figure(
+    runs: Sequence[Any] | dict[str, Any],
+    instants: int = 4,
+    max_points: int = 800,
+    *,
+    meshes: bool | RobotMeshes | None = None,
+    triad_every: int | bool | None = None,
+) -> Any:
     """The interactive 3D scene of :func:`write_html` as a ``plotly.graph_objects.Figure``.
 
     Traces, in order: the tool path of each run (hover shows the time),
@@ -491,7 +506,7 @@ def _scene_layout(fig) -> None:
     )
 
 
-def robot_motion(run, max_frames: int = 150, reference_q=None) -> dict:
+def robot_motion(run: Any, max_frames: int = 150, reference_q: ArrayLike | None = None) -> dict:
     """What the page's time slider plays for one run: its link motions and tool frames at thinned samples.
 
     Parameters
@@ -650,7 +665,15 @@ def _render_images(runs, images, torque_limits) -> dict[str, bytes]:
 # ----------------------------------------------------------------- the page
 @fill
 def write_html(
-    out_path, runs, scenario_text: str, title: str, images=None, torque_limits=None, *, meshes=None, triad_every=None
+    out_path: str | os.PathLike[str],
+    runs: Sequence[Any],
+    scenario_text: str,
+    title: str,
+    images: dict[str, Any] | None = None,
+    torque_limits: ArrayLike | None = None,
+    *,
+    meshes: bool | RobotMeshes | None = None,
+    triad_every: int | bool | None = None,
 ) -> Path:
     """Write ``report.html``: one self-contained page for ``runs``.
 

@@ -33,9 +33,15 @@ import os
 import re
 import secrets
 import shutil
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ..errors import OutputError
+
+if TYPE_CHECKING:
+    from chasles.scenario.load import Scenario
+    from chasles.scenario.spec import Run
 
 __all__ = [
     "RUN_FILES",
@@ -91,7 +97,7 @@ class RunOutputs:
         If the folder cannot be created or written.
     """
 
-    def __init__(self, out):
+    def __init__(self, out: str | os.PathLike[str]) -> None:
         self.out = Path(os.fspath(out))
         self.stage: Path | None = None
         self.names: list[str] = []
@@ -120,7 +126,7 @@ class RunOutputs:
             if d.is_dir() and pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
                 shutil.rmtree(d, ignore_errors=True)
 
-    def write(self, name: str, writer) -> Path:
+    def write(self, name: str, writer: Callable[..., Any]) -> Path:
         """Write one file into the staging folder.
 
         Parameters
@@ -206,7 +212,14 @@ class RunOutputs:
         return [self.out / n for n in names]
 
 
-def write_run_outputs(out, scenario, runs, metrics: dict, pictures: bool = True, ros: bool = False) -> list[Path]:
+def write_run_outputs(
+    out: str | os.PathLike[str],
+    scenario: Scenario,
+    runs: list[Run],
+    metrics: dict,
+    pictures: bool = True,
+    ros: bool = False,
+) -> list[Path]:
     """Write a scenario's outputs into ``out`` through :class:`RunOutputs`: whole, or the earlier ones unchanged.
 
     Parameters

@@ -48,7 +48,6 @@ from ..errors import ChaslesError, PrecheckError
 if TYPE_CHECKING:
     from chasles.model.robot import SerialRobot
     from chasles.motion.paths import ScrewPath
-    from chasles.scenario.load import Scenario
     from chasles.scenario.spec import ControllerSpec, PathSpec, RobotSpec, RunSpec, SimulationSpec
 
 __all__ = [
@@ -868,7 +867,7 @@ def scenario_motions(robot: RobotSpec, path: PathSpec, controllers: Sequence[Con
     return motions
 
 
-def path_conditioning(scenario: Scenario) -> tuple[float, float]:
+def path_conditioning(scenario: Any) -> tuple[float, float]:  # a Scenario (load imports this module)
     """The smallest singular value of the controlled rows of ``J`` along a scenario's paths from its start.
 
     Parameters

@@ -67,8 +67,10 @@ release) and :mod:`.result`; :mod:`.ramp` re-times a path to start at rest.
 from __future__ import annotations
 
 from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...errors import ArgumentError, ArgumentTypeError, ArmConditionError
 from ...model.robot import SerialRobot
@@ -82,6 +84,9 @@ from .rehearsal import _PlantArm
 from .result import FRANKA_STATUSES, FrankaResult
 from .session import run_session
 from .startup import JointMove, StartupError, check_start, plan_move
+
+if TYPE_CHECKING:
+    from chasles.control.base import Controller
 
 __all__ = [
     "CYCLE",
@@ -100,11 +105,11 @@ __all__ = [
 
 
 def drive(
-    controller,
+    controller: Controller,
     host: str | None = None,
     *,
     duration: float | None = None,
-    q_start=None,
+    q_start: ArrayLike | None = None,
     limits: SafetyLimits | None = None,
     startup: str = "move",
     start_tolerance: float = 0.02,
@@ -113,7 +118,7 @@ def drive(
     realtime: bool = True,
     dry_run: bool = False,
     pace: bool = True,
-    arm=None,
+    arm: Any = None,
 ) -> FrankaResult:
     """Run ``controller`` on a Franka arm at ``host`` for ``duration`` s, or until its path ends.
 

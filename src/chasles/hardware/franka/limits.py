@@ -6,6 +6,7 @@ The values are checked here, once; :mod:`.monitors` applies them every cycle.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -183,7 +184,7 @@ class SafetyLimits:
             )
         return np.minimum(tau, self.saturation)
 
-    def workspace_box(self, model: SerialRobot, path, move, duration: float) -> np.ndarray:
+    def workspace_box(self, model: SerialRobot, path: Any, move: Any, duration: float) -> np.ndarray:
         """The workspace box of a run: ``workspace``, or the box around the path and the start-up move.
 
         Parameters

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -112,7 +113,7 @@ class Clock:
         ``duration`` and ``final_error`` of the start-up move.
     """
 
-    def __init__(self, plan: Plan):
+    def __init__(self, plan: Plan) -> None:
         self.move_time = plan.move.duration + 0.3 if plan.move is not None else 0.0
         self.q_start, self.duration = plan.q_start, plan.duration
         self.arm, self.law, self.lost = 0.0, plan.move is None, 0
@@ -124,7 +125,7 @@ class Clock:
         """Time since the law started, s (the arm's time during the start-up move)."""
         return self.arm - self.law_start
 
-    def advance(self, period: float, wall: float, q) -> bool:
+    def advance(self, period: float, wall: float, q: np.ndarray) -> bool:
         """Advance by the arm's ``period``; whether the run goes on.
 
         Parameters
@@ -200,7 +201,7 @@ class ControlLoop:
     recording : Recording
     """
 
-    def __init__(self, arm, plan: Plan):
+    def __init__(self, arm: Any, plan: Plan) -> None:
         self.arm, self.plan = arm, plan
         self.clock = Clock(plan)
         rows = getattr(plan.controller, "task_rows", (0, 1, 2, 3, 4, 5))

@@ -9,9 +9,12 @@ in franka-sim). A disagreement refuses the run (:class:`ModelMismatchError`).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ... import se3
 from ..._compiled import api as fast
@@ -96,7 +99,7 @@ class ModelCheck:
             f"O_T_EE ({self.frame}); tolerance {self.rtol:.2%}"
         )
 
-    def pairs(self):
+    def pairs(self) -> list[tuple[float, ...]]:
         """``(error, scale)`` of the mass matrix, Coriolis and gravity.
 
         Returns
@@ -127,16 +130,16 @@ class ModelMismatchError(ChaslesError):
         The figures.
     """
 
-    def __init__(self, message: str, check: ModelCheck):
+    def __init__(self, message: str, check: ModelCheck) -> None:
         super().__init__(message)
         self.check = check
 
 
 def check_model(
     model: SerialRobot,
-    state,
-    arm_model,
-    gravity=(0.0, 0.0, -9.81),
+    state: Any,
+    arm_model: Any,
+    gravity: ArrayLike = (0.0, 0.0, -9.81),
     rtol: float = 0.02,
     pose_tolerance: float = 1e-3,
     angle_tolerance: float = np.radians(0.1),
@@ -232,7 +235,7 @@ def _arm_terms(state, arm_model, gravity, probe):
     return (mass_arm, coriolis_arm, gravity_arm), g, reported
 
 
-def pose_from_column_major(values) -> np.ndarray:
+def pose_from_column_major(values: Sequence[float]) -> np.ndarray:
     """A pose from the arm's 16 column-major numbers (``O_T_EE``, ``F_T_EE``).
 
     Parameters
@@ -247,7 +250,7 @@ def pose_from_column_major(values) -> np.ndarray:
     return np.array(values, dtype=float).reshape(4, 4).T
 
 
-def reported_offsets(state) -> dict:
+def reported_offsets(state: Any) -> dict:
     """Tool (flange) pose = reported ``O_T_EE`` @ offset, for each frame the arm may report.
 
     Parameters

@@ -20,7 +20,8 @@ The first stop ends the run (the loop stamps its text with the time and the phas
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -80,14 +81,14 @@ class Cycle:
 
     __slots__ = ("elapsed", "lag", "law", "law_phase", "period", "q", "qd", "t", "tool")
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.law_phase = False
         self.t = self.period = 0.0
         self.q = self.qd = self.tool = self.law = None
         self.lag = self.elapsed = 0.0
 
 
-def first_stop(monitors, cycle: Cycle) -> Stop | None:
+def first_stop(monitors: Sequence[Any], cycle: Cycle) -> Stop | None:
     """The first stop any of ``monitors`` asks for in ``cycle``, or ``None``.
 
     Parameters
@@ -152,7 +153,7 @@ class Communication(Monitor):
         The arm's control period, s.
     """
 
-    def __init__(self, max_missing: int, cycle: float):
+    def __init__(self, max_missing: int, cycle: float) -> None:
         self.max_missing, self.cycle = max_missing, cycle
 
     def check(self, c: Cycle) -> Stop | None:
@@ -181,7 +182,7 @@ class Tracking(Monitor):
         rad.
     """
 
-    def __init__(self, path, position: float, angle: float):
+    def __init__(self, path: Any, position: float, angle: float) -> None:
         self.path, self.position, self.angle = path, position, angle
         self.cos_limit = float(np.cos(angle)) if angle < np.pi else -np.inf  # pi: orientation free
 
@@ -221,7 +222,7 @@ class JointPosition(Monitor):
         rad.
     """
 
-    def __init__(self, model: SerialRobot, margin: float):
+    def __init__(self, model: SerialRobot, margin: float) -> None:
         self.lower, self.upper, self.margin = model.lower, model.upper, margin
         self.lo, self.hi = model.lower + margin, model.upper - margin
 
@@ -250,7 +251,7 @@ class JointVelocity(Monitor):
         rad/s.
     """
 
-    def __init__(self, vmax: np.ndarray):
+    def __init__(self, vmax: np.ndarray) -> None:
         self.vmax = vmax
 
     def check(self, c: Cycle) -> Stop | None:
@@ -268,7 +269,7 @@ class Workspace(Monitor):
         ``[lower corner, upper corner]``, m, base frame.
     """
 
-    def __init__(self, box: np.ndarray):
+    def __init__(self, box: np.ndarray) -> None:
         self.box = box
 
     def check(self, c: Cycle) -> Stop | None:
@@ -293,7 +294,7 @@ class ToolSpeed(Monitor):
         m/s.
     """
 
-    def __init__(self, model: SerialRobot, limit: float):
+    def __init__(self, model: SerialRobot, limit: float) -> None:
         self.model, self.limit = model, limit
 
     def check(self, c: Cycle) -> Stop | None:
@@ -313,7 +314,7 @@ class FiniteCommand(Monitor):
         The number of joints.
     """
 
-    def __init__(self, n: int):
+    def __init__(self, n: int) -> None:
         self.n = n
 
     def check(self, c: Cycle) -> Stop | None:
@@ -331,7 +332,7 @@ class TorqueLimit(Monitor):
         N m.
     """
 
-    def __init__(self, limits: np.ndarray):
+    def __init__(self, limits: np.ndarray) -> None:
         self.limits = limits
 
     def check(self, c: Cycle) -> Stop | None:
@@ -351,7 +352,7 @@ class TorqueRate(Monitor):
         N m.
     """
 
-    def __init__(self, torque_rate: float, rate_lag: float):
+    def __init__(self, torque_rate: float, rate_lag: float) -> None:
         self.torque_rate, self.rate_lag = torque_rate, rate_lag
 
     def check(self, c: Cycle) -> Stop | None:
@@ -380,7 +381,7 @@ class Deadline(Monitor):
         Cycles over the deadline so far.
     """
 
-    def __init__(self, deadline: float, max_consecutive: int):
+    def __init__(self, deadline: float, max_consecutive: int) -> None:
         self.deadline, self.max_consecutive = deadline, max_consecutive
         self.misses = self.consecutive = 0
 
@@ -415,8 +416,8 @@ class Monitors(NamedTuple):
         limits: SafetyLimits,
         torque_limits: np.ndarray,
         box: np.ndarray,
-        path=None,
-        task_rows=(0, 1, 2, 3, 4, 5),
+        path: Any = None,
+        task_rows: Sequence[int] = (0, 1, 2, 3, 4, 5),
     ) -> Monitors:
         """Every monitor of a run of ``model`` within ``limits``.
 

@@ -17,6 +17,8 @@ naming the time, the joint and the limit (nothing is sent to the arm):
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..._compiled import api as fast
@@ -33,7 +35,13 @@ _MOVE_SAMPLES = 200
 
 
 def precheck_drive(
-    model: SerialRobot, path, q_start, duration: float, limits: SafetyLimits, move: JointMove | None, box
+    model: SerialRobot,
+    path: Any,
+    q_start: np.ndarray,
+    duration: float,
+    limits: SafetyLimits,
+    move: JointMove | None,
+    box: np.ndarray,
 ) -> None:
     """Refuse a run the arm cannot do within ``limits``, before it moves.
 

@@ -8,6 +8,7 @@ motion starts with zero desired velocity and acceleration.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -73,7 +74,7 @@ class _RampedPath:
         return dds * self.path.twist(s) + ds * ds * self.path.twist_rate(s)
 
 
-def ramp_in(path, ramp: float):
+def ramp_in(path: Any, ramp: float) -> Any:
     """``path`` re-timed to start at rest and reach its own speed after ``ramp`` seconds.
 
     ``g_d(t) = path.pose(s(t))`` with ``s'(t)`` rising from 0 to 1 by a

@@ -10,6 +10,8 @@ violation. The same limit ramps the torque in at the start and out at the end
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .limits import CYCLE, RATE_MARGIN
@@ -35,11 +37,11 @@ class RateLimiter:
         The last command written to the arm (zero before the first), N m.
     """
 
-    def __init__(self, torque_rate: float, n: int):
+    def __init__(self, torque_rate: float, n: int) -> None:
         self.step = RATE_MARGIN * torque_rate * CYCLE
         self.sent = np.zeros(n)
 
-    def limit(self, wanted: np.ndarray):
+    def limit(self, wanted: np.ndarray) -> tuple[np.ndarray, float]:
         """The command nearest ``wanted`` one step from the last, and how far it lags ``wanted``.
 
         Parameters
@@ -67,7 +69,7 @@ class RateLimiter:
         """
         self.sent = sent
 
-    def ramp_to_zero(self, arm) -> None:
+    def ramp_to_zero(self, arm: Any) -> None:
         """Ramp the command from the last one written to zero, then end the motion with a zero command.
 
         Parameters

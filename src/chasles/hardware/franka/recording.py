@@ -8,6 +8,8 @@ them to the cycles recorded and adds the model's tool at the reported states.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ...model.robot import SerialRobot
@@ -37,7 +39,7 @@ class Recording:
         Rows recorded.
     """
 
-    def __init__(self, model: SerialRobot, duration: float, offset: np.ndarray):
+    def __init__(self, model: SerialRobot, duration: float, offset: np.ndarray) -> None:
         n = model.n
         self.model, self.offset = model, offset
         self.rows = int(np.ceil(duration / CYCLE)) + 2
@@ -49,7 +51,17 @@ class Recording:
         self.limited = np.zeros(self.rows, dtype=bool)
         self.k = 0
 
-    def record(self, t: float, state, q, qd, sent, grav, elapsed: float, limited: bool) -> None:
+    def record(
+        self,
+        t: float,
+        state: Any,
+        q: np.ndarray,
+        qd: np.ndarray,
+        sent: np.ndarray,
+        grav: np.ndarray,
+        elapsed: float,
+        limited: bool,
+    ) -> None:
         """One cycle of the law (ignored past the rows allocated).
 
         Parameters
@@ -87,7 +99,7 @@ class Recording:
         self.limited[k] = limited
         self.k = k + 1
 
-    def result(self, wall: float, **fields) -> FrankaResult:
+    def result(self, wall: float, **fields: Any) -> FrankaResult:
         """The run, from the rows recorded.
 
         Parameters

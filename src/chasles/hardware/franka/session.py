@@ -24,6 +24,7 @@ import gc
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 from .loop import FINISHED, ControlLoop
 from .result import FrankaResult
@@ -46,7 +47,7 @@ class _End:
     wall: float = 0.0
 
 
-def run_session(arm, loop: ControlLoop) -> FrankaResult:
+def run_session(arm: Any, loop: ControlLoop) -> FrankaResult:
     """Run ``loop`` on ``arm`` until it stops; the result of the run.
 
     Parameters

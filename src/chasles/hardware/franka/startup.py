@@ -10,7 +10,10 @@ refused without moving (:func:`plan_move`). A refusal is a
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..._compiled import api as fast
 from ...errors import ArgumentError, ArgumentTypeError, ChaslesError
@@ -50,8 +53,15 @@ class JointMove:
     """
 
     def __init__(
-        self, model: SerialRobot, q0, q1, duration: float, kp: float = 400.0, kv: float = 40.0, gravity=(0, 0, -9.81)
-    ):
+        self,
+        model: SerialRobot,
+        q0: ArrayLike,
+        q1: ArrayLike,
+        duration: float,
+        kp: float = 400.0,
+        kv: float = 40.0,
+        gravity: ArrayLike = (0, 0, -9.81),
+    ) -> None:
         if not isinstance(model, SerialRobot):
             raise ArgumentTypeError("model must be a SerialRobot with inertias")
         if not model.has_dynamics:
@@ -67,7 +77,7 @@ class JointMove:
         self.kp, self.kv = float(kp), float(kv)
         self.gravity = np.array(gravity, dtype=float)
 
-    def reference(self, t: float):
+    def reference(self, t: float) -> Any:
         """``(q_d, qd_d, qdd_d)`` at ``t``.
 
         Parameters
@@ -91,7 +101,7 @@ class JointMove:
     def reset(self) -> None:
         """Nothing to forget."""
 
-    def torque(self, t: float, q, qd) -> np.ndarray:
+    def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Computed torque of the move at ``t`` for the measured state.
 
         Parameters
@@ -113,7 +123,7 @@ class JointMove:
         return fast.inverse_dynamics(self.model, q, qd, qdd, gravity=self.gravity)
 
     @staticmethod
-    def duration_for(q0, q1, speed: float) -> float:
+    def duration_for(q0: ArrayLike, q1: ArrayLike, speed: float) -> float:
         """The quintic's duration whose peak joint speed is ``speed``.
 
         Parameters
@@ -145,7 +155,7 @@ def _tool_distance(model: SerialRobot, qa, qb):
     return dist, float(np.arccos(np.clip((np.trace(ga[:3, :3].T @ gb[:3, :3]) - 1) / 2, -1, 1)))
 
 
-def check_start(model: SerialRobot, path, limits: SafetyLimits, q_start, q_now) -> None:
+def check_start(model: SerialRobot, path: Any, limits: SafetyLimits, q_start: np.ndarray, q_now: np.ndarray) -> None:
     """Refuse a start the law cannot take: the tool off the path's start, or a joint outside its limits.
 
     Parameters
@@ -195,7 +205,13 @@ def check_start(model: SerialRobot, path, limits: SafetyLimits, q_start, q_now) 
 
 
 def plan_move(
-    model: SerialRobot, q_now, q_start, startup: str, start_tolerance: float, startup_speed: float, gravity
+    model: SerialRobot,
+    q_now: np.ndarray,
+    q_start: np.ndarray,
+    startup: str,
+    start_tolerance: float,
+    startup_speed: float,
+    gravity: ArrayLike,
 ) -> JointMove | None:
     """The start-up move from ``q_now`` to ``q_start``, ``None`` if the arm is there, or a refusal.
 
