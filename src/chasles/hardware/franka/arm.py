@@ -59,8 +59,8 @@ class _PylibfrankaArm:
         self._pf = pylibfranka
         config = pylibfranka.RealtimeConfig.kEnforce if realtime else pylibfranka.RealtimeConfig.kIgnore
         try:
-            self.robot = pylibfranka.Robot(host, config)
-            self.model = self.robot.load_model()
+            self.robot: pylibfranka.Robot | None = pylibfranka.Robot(host, config)
+            self.model: pylibfranka.Model | None = self.robot.load_model()
         except pylibfranka.RealtimeException as exc:
             raise ArmConditionError(f"{_REALTIME_REMEDY} ({_text(exc)})") from None
         except pylibfranka.NetworkException as exc:
@@ -68,7 +68,7 @@ class _PylibfrankaArm:
                 f"no connection to the arm at {host!r} ({_text(exc)}): check that it is on, that FCI is active "
                 "in Desk, the address and the cable, and that no other client holds it"
             ) from None
-        self.control = None
+        self.control: pylibfranka.ActiveControlBase | None = None
         self.host = host
 
     def not_ready(self, state):
@@ -78,11 +78,11 @@ class _PylibfrankaArm:
         return f"the arm at {self.host!r} is in mode {mode}, not Idle: {_MODE_REMEDY.get(mode, 'bring it to Idle')}"
 
     def read_state(self):
-        return self.robot.read_once()
+        return self.robot.read_once()  # type: ignore[union-attr]  # open until close()
 
     def start(self):
         try:
-            self.control = self.robot.start_torque_control()
+            self.control = self.robot.start_torque_control()  # type: ignore[union-attr]  # open until close()
         except self.errors() as exc:
             raise ArmConditionError(
                 f"the arm at {self.host!r} refused to start torque control ({_text(exc)}): bring it to Idle with "
@@ -90,7 +90,7 @@ class _PylibfrankaArm:
             ) from None
 
     def read_once(self):
-        state, period = self.control.readOnce()
+        state, period = self.control.readOnce()  # type: ignore[union-attr]  # started
         return state, period.to_sec()
 
     def command(self, tau):
@@ -98,7 +98,7 @@ class _PylibfrankaArm:
 
     def write(self, command, finished: bool = False):
         command.motion_finished = finished
-        self.control.writeOnce(command)
+        self.control.writeOnce(command)  # type: ignore[union-attr]  # started
 
     def errors(self):
         # libfranka's own exceptions that end a session: the arm's reflexes, the link, a refused command

@@ -213,7 +213,7 @@ class SafetyLimits:
         if path is None:
             raise ArgumentError("a controller without a path needs an explicit SafetyLimits(workspace=...)")
         times = np.linspace(0.0, duration, max(2, int(duration / 0.01) + 1))
-        points = [path.pose(t)[:3, 3] for t in times]
+        points: Any = [path.pose(t)[:3, 3] for t in times]  # then their array
         if move is not None:
             for t in np.linspace(0.0, move.duration, 50):
                 points.append(fast.fk(model, np.ascontiguousarray(move.reference(t)[0]))[:3, 3])

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from .monitors import Cycle, Monitors, Stop, first_stop
 from .rate import RateLimiter
 from .recording import Recording
 from .startup import JointMove
+
+if TYPE_CHECKING:
+    from ...control.base import Controller
 
 __all__ = ["FINISHED", "Clock", "ControlLoop", "Plan", "law_failure"]
 
@@ -74,9 +77,9 @@ class Plan:
         Reported ``O_T_EE`` @ offset = the model's tool frame.
     """
 
-    controller: object
+    controller: Controller
     model: SerialRobot
-    path: object
+    path: Any
     duration: float
     gravity: np.ndarray
     limits: SafetyLimits
@@ -117,7 +120,8 @@ class Clock:
         self.move_time = plan.move.duration + 0.3 if plan.move is not None else 0.0
         self.q_start, self.duration = plan.q_start, plan.duration
         self.arm, self.law, self.lost = 0.0, plan.move is None, 0
-        self.law_start, self.law_start_wall = 0.0, None
+        self.law_start = 0.0
+        self.law_start_wall: float | None = None
         self.startup = {"duration": 0.0}
 
     @property
@@ -255,7 +259,7 @@ class ControlLoop:
             if clock.law:
                 law = self.plan.controller.torque(clock.t, c.q, c.qd)
             else:
-                law = self.plan.move.torque(clock.arm, c.q, c.qd)
+                law = self.plan.move.torque(clock.arm, c.q, c.qd)  # type: ignore[union-attr]  # the start-up move
         except ChaslesError as exc:
             return law_failure(exc)
         c.law = np.asarray(law, dtype=float)

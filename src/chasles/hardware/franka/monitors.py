@@ -56,6 +56,10 @@ class Stop(NamedTuple):
     text: str
 
 
+#: A Cycle field before the loop fills it in: None, typed Any so that the field keeps its array type.
+_UNFILLED: Any = None
+
+
 class Cycle:
     """What the monitors read in one cycle; the loop fills it in, stage by stage.
 
@@ -84,7 +88,11 @@ class Cycle:
     def __init__(self) -> None:
         self.law_phase = False
         self.t = self.period = 0.0
-        self.q = self.qd = self.tool = self.law = None
+        # the loop fills these in before a monitor reads them (None until then)
+        self.q: np.ndarray = _UNFILLED
+        self.qd: np.ndarray = _UNFILLED
+        self.tool: np.ndarray = _UNFILLED
+        self.law: np.ndarray = _UNFILLED
         self.lag = self.elapsed = 0.0
 
 
@@ -444,7 +452,7 @@ class Monitors(NamedTuple):
         Monitors
         """
         vmax = limits.velocity_fraction * model.velocity_limits
-        tool = (Workspace(box), ToolSpeed(model, limits.tool_speed))
+        tool: tuple[Any, ...] = (Workspace(box), ToolSpeed(model, limits.tool_speed))
         rows = set(task_rows)
         position = limits.tracking_mm * 1e-3 if {3, 4, 5} <= rows else np.inf
         angle = np.radians(limits.tracking_deg) if {0, 1, 2} <= rows else np.pi

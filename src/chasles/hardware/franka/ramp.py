@@ -21,7 +21,7 @@ __all__ = ["ramp_in"]
 class _RampedPath:
     """``path`` re-timed so that it starts at rest: ``g_d(t) = path.pose(s(t))``."""
 
-    path: object
+    path: Any
     ramp: float
 
     def _timing(self, t):

@@ -85,7 +85,7 @@ class _PlantArm:
         self.pace = pace
         self.host = "dry-run"
         self._t = 0.0
-        self._next = None
+        self._next: float | None = None
         self._last = np.zeros(robot.n)
 
     def read_state(self):
@@ -98,7 +98,7 @@ class _PlantArm:
 
     def read_once(self):
         if self.pace:
-            self._next += CYCLE
+            self._next += CYCLE  # type: ignore[operator]  # set by start()
             while time.perf_counter() < self._next:
                 pass
         period = 0.0 if self._first else CYCLE

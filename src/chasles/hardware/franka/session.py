@@ -73,7 +73,7 @@ def run_session(arm: Any, loop: ControlLoop) -> FrankaResult:
     end = _session(arm, loop)
     result = _result(arm, loop, end)
     if end.exc is not None:
-        end.exc.drive_result = result
+        end.exc.drive_result = result  # type: ignore[attr-defined]  # attached for the caller
         raise end.exc
     return result
 
