@@ -414,7 +414,8 @@ def _inspect_scenario(args):
         if not choice.found:
             raise ChaslesError(f"{args.robot}: --find-start: {choice.message}")
         scenario = dataclasses.replace(
-            scenario, robot=dataclasses.replace(scenario.robot, q0=tuple(choice.q0.tolist()))
+            scenario,
+            robot=dataclasses.replace(scenario.robot, q0=tuple(choice.q0.tolist())),  # type: ignore[union-attr]  # found
         )
         note = choice.message
     sigma, t = path_conditioning(scenario)
@@ -432,13 +433,13 @@ def _timing_info(scenario, robot) -> dict:
     if dict(scenario.path.values).get("timing") != TIME_OPTIMAL:
         return {}
     path = build_path(scenario.path, robot, scenario.robot.q0)
-    share = Counter(path.binding)
+    share: Counter = Counter(path.binding)  # type: ignore[attr-defined]  # a time-optimal path
     return {
         "timing": {
             "kind": TIME_OPTIMAL,
             "duration": path.duration,
-            "peaks": path.peaks,
-            "binding": {k: v / len(path.binding) for k, v in share.most_common()},
+            "peaks": path.peaks,  # type: ignore[attr-defined]  # as above
+            "binding": {k: v / len(path.binding) for k, v in share.most_common()},  # type: ignore[attr-defined]
         }
     }
 
@@ -695,7 +696,7 @@ def cmd_drive(args) -> int:
         return 2
     except BaseException as exc:
         # Ctrl-C, SIGTERM or an error in the loop, the arm stopped: keep the data, then exit as main decides
-        result = getattr(exc, "drive_result", None)
+        result = getattr(exc, "drive_result", None)  # type: ignore[assignment]  # or None: checked below
         if result is not None:
             _drive_report(args, out, scenario, spec, model, path, result)
         raise
@@ -726,7 +727,7 @@ def _drive_setup(source: Path, dry_run: bool):
         path = franka.ramp_in(path, options["ramp"])
     controller = build.build_controller(spec.controller, model, path)
     if options["friction"] is not None:
-        controller.friction = options["friction"]
+        controller.friction = options["friction"]  # type: ignore[attr-defined]  # every law of drive has it
     limits = {k: options[k] for k in _DRIVE_LIMITS if options[k] is not None}
     if "workspace" in limits:
         limits["workspace"] = np.array(limits["workspace"])

@@ -391,7 +391,7 @@ def metrics_document(runs: Sequence[Any], title: str, start: dict[str, Any] | No
         entry["engine_status"] = str(getattr(r.result, "status", "ok"))
         entry.update(_finite_or_null(dict(r.summary)))
         out.append(entry)
-    doc = {"title": str(title), "chasles_version": __version__}
+    doc: dict[str, Any] = {"title": str(title), "chasles_version": __version__}
     if start is not None:
         doc["start"] = {"q0": [float(x) for x in start["q0"]], "note": str(start.get("note", ""))}
     return {**doc, "runs": out}

@@ -112,7 +112,7 @@ def as_runs(runs: Sequence[Any] | dict[str, Any]) -> list[Run]:
         runs = [runs]
     out = []
     for k, run in enumerate(runs):
-        values = {}
+        values: dict[str, Any] = {}
         if isinstance(run, Run):
             out.append(run)
             continue
@@ -238,7 +238,7 @@ def _time_span(runs, path) -> tuple[float, float]:
 
 
 def _unique_paths(runs) -> list:
-    seen = []
+    seen: list = []
     for r in runs:
         if not any(r.path is p for p in seen):
             seen.append(r.path)
@@ -647,7 +647,7 @@ def _figure_legend(fig, handles, labels, figure: str, most: int, fontsize: float
     most ``most``. Returns the fraction of the figure's height to keep free
     below the plots: ``base + per_row * rows``, at most :data:`_LEGEND_MOST`.
     """
-    unique = {}
+    unique: dict = {}
     for handle, label in zip(handles, labels, strict=True):
         unique.setdefault(str(label), handle)  # the same line drawn for every run (a shared path) is one entry
     labels, handles = list(unique), list(unique.values())
@@ -765,7 +765,8 @@ def errors_figure(runs: Sequence[Any], out_path: Any) -> Any:
         ("Orientation error", "rotation angle (deg)", lambda r: metrics.orientation_error(r.result, r.path)),
     ]
     for ax, (title, ylabel, value) in zip(axes, rows, strict=True):
-        values, series = [], []
+        values: Any = []  # the finite values of each run, then all of them in one array
+        series: list = []
         for run in runs:
             series.append((run.result.t, _positive_or_nan(value(run))))
         same = identical_to(series, [r.label for r in runs], rtol=0.02)  # 2 % is invisible on a log axis
@@ -1092,7 +1093,9 @@ def _write_gif(fig, draw, frames: int, out: Path, fps, dpi) -> None:
     for k in range(frames):
         draw(k)
         canvas.draw()
-        images.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]).quantize(colors=255, dither=0))
+        images.append(
+            Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3]).quantize(colors=255, dither=Image.Dither.NONE)
+        )
     images[0].save(
         out, save_all=True, append_images=images[1:], duration=gif_durations(len(images), fps), loop=0, optimize=False
     )
@@ -1136,7 +1139,7 @@ def plot_sweep(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     engines = sorted({r["engine"] for r in rows})
-    groups = {}
+    groups: dict = {}
     for r in rows:
         groups.setdefault((r["robot"], r["parameters"], r["engine"]), []).append(r)
     written = []

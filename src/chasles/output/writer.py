@@ -200,10 +200,10 @@ class RunOutputs:
             for p in self._stale():
                 p.unlink(missing_ok=True)
             for name in names[1:]:
-                os.replace(self.stage / name, self.out / name)
-            os.replace(self.stage / _MARKER, self.out / _MARKER)  # the marker: last
+                os.replace(self.stage / name, self.out / name)  # type: ignore[operator]  # staged: set on entry
+            os.replace(self.stage / _MARKER, self.out / _MARKER)  # type: ignore[operator]  # the marker: last
             self.committed = True
-            shutil.rmtree(self.stage, ignore_errors=True)
+            shutil.rmtree(self.stage, ignore_errors=True)  # type: ignore[arg-type]  # as above
         except OSError as exc:
             raise OutputError(
                 f"--out {self.out}: cannot move the outputs into place: {_reason(exc)}; the folder holds no "
@@ -278,7 +278,7 @@ def write_run_outputs(
             staged.write("errors.png", lambda p: plot.errors_figure(runs, p))
             staged.write("torques.png", lambda p: plot.torques_figure(runs, p, limits=limits))
             # The page embeds the path and error figures just drawn (not drawn twice); its torque figure is its own.
-            drawn = {"path": staged.stage / "path.png", "errors": staged.stage / "errors.png"}
+            drawn = {"path": staged.stage / "path.png", "errors": staged.stage / "errors.png"}  # type: ignore[operator]  # entered
             staged.write("report.html", lambda p: report.write_html(p, runs, scenario.text, scenario.title, drawn))
         return staged.commit(metrics)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -11,6 +12,9 @@ from ..errors import ScenarioError
 from ..sim import identify
 from .build import bare_robot, build_plant
 from .load import Scenario
+
+if TYPE_CHECKING:
+    from ..sim.closed_loop import SimulationResult
 
 __all__ = ["Identification", "identify_scenario"]
 
@@ -34,8 +38,8 @@ class Identification:
     """
 
     excitation: identify.Excitation
-    result: object
-    measured: object
+    result: SimulationResult
+    measured: SimulationResult
     estimate: identify.PayloadEstimate
     plant: str
 

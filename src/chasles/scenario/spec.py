@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..caps import SCENARIO_MAX_STEPS
 from ..sim.verdict import Tolerance
@@ -264,6 +264,10 @@ class RunSpec:
     simulation: SimulationSpec
 
 
+#: The default summary of a Run: None, typed Any so that the field keeps its dict type.
+_NO_SUMMARY: Any = None
+
+
 @dataclass(frozen=True)
 class Run:
     """One finished run: the result, what it was measured against, and its verdict.
@@ -302,7 +306,7 @@ class Run:
     result: SimulationResult
     robot: SerialRobot
     path: ScrewPath | SequencePath
-    summary: dict | None = None
+    summary: dict[str, Any] = _NO_SUMMARY  # None until the run is measured (scenario.build.finish)
     controller: str = ""
     plant: str = ""
     message: str = ""

@@ -572,7 +572,7 @@ def batch_rows(jobs: Any, threads: int = 1) -> list[dict]:
                 spec = p.spec
                 path = shared.setdefault((spec.robot, spec.path, spec.controller), _SharedPath(p.path))
                 run = finish(dataclasses.replace(p, path=path), out.result(k), wall_time=0.0)
-                run.summary["wall_time_s"] = own[i] + share * int(out.samples[k]) + time.perf_counter() - started  # type: ignore[index]  # finish() sets it
+                run.summary["wall_time_s"] = own[i] + share * int(out.samples[k]) + time.perf_counter() - started
                 rows[i] = _row(jobs[i], run)
             except Exception:
                 rows[i] = _safe_run(run_row, jobs[i])
