@@ -45,3 +45,24 @@ def test_the_lint_catches_an_undocumented_argument(monkeypatch):
     monkeypatch.setattr(lint, "_public_callables", lambda: iter(fake * 200))
     found = lint.problems()
     assert "chasles.se3.exp: undocumented argument(s) ['scale']" in found
+
+
+def test_the_lint_lists_each_missing_annotation():
+    def bare(self, q, dt: float = 0.1):
+        return q
+
+    def annotated(q: float, *args: int, **options: str) -> float:
+        return q
+
+    class Body:
+        def __init__(self, mass: float):
+            self.mass = mass
+
+    assert lint.unannotated(bare) == ["q", "return"]
+    assert lint.unannotated(annotated) == []
+    assert lint.unannotated(Body.__init__) == []  # a constructor with an annotated argument: checked, None
+    assert lint.unannotated(lambda: None) == ["return"]
+
+
+def test_every_public_signature_is_annotated():
+    assert lint.annotation_problems() == []

@@ -11,6 +11,10 @@ docstring (protocols, which cannot be instantiated, have none). Every public cal
 ``**options`` may be written with or without their stars. The constructor of a dataclass takes its fields, so
 there an 'Attributes' section, the numpydoc place for fields, documents them too; fields named ``_x`` are
 private and need no entry.
+
+Every public callable's signature is annotated too (the type checker, ``mypy src``, reads the annotations):
+each argument besides ``self``/``cls``, and the return (a constructor's ``-> None`` only when it takes
+nothing else); see :func:`unannotated`.
 """
 
 from __future__ import annotations
@@ -145,6 +149,36 @@ def _public_callables():
                 yield f"{modname}.{name}", obj, obj.__doc__ or ""
 
 
+def unannotated(fn) -> list[str]:
+    """The arguments of ``fn`` without an annotation, and ``"return"`` if its return is not annotated.
+
+    ``self``/``cls`` need none; a constructor needs no return annotation when one of its arguments has
+    one (the type checker then checks it, returning ``None``).
+    """
+    fn = getattr(fn, "py_func", fn)  # a numba dispatcher: the Python function it compiles
+    sig = inspect.signature(fn)
+    params = [p for name, p in sig.parameters.items() if name not in ("self", "cls")]
+    missing = [p.name for p in params if p.annotation is inspect.Parameter.empty]
+    constructor_checked = fn.__name__ == "__init__" and len(missing) < len(params)
+    if sig.return_annotation is inspect.Signature.empty and not constructor_checked:
+        missing.append("return")
+    return missing
+
+
+def annotation_problems() -> list[str]:
+    """One line per public callable whose signature lacks an annotation (empty when all are annotated)."""
+    out = []
+    seen = 0
+    for qual, fn, _doc in _public_callables():
+        seen += 1
+        missing = unannotated(fn)
+        if missing:
+            out.append(f"{qual}: not annotated: {missing}")
+    if seen < 700:  # the check must see the API: a broken import would make it vacuous
+        out.append(f"only {seen} public callables found, expected >= 700")
+    return out
+
+
 def problems() -> list[str]:
     """Every broken rule, one line each (empty when the public API is documented)."""
     cases = [(qual, fn, doc) for qual, fn, doc in _public_callables() if _arguments(fn)]
@@ -175,7 +209,7 @@ def problems() -> list[str]:
     for qual, _fn, raw in returning:
         if not {"Returns", "Yields"} & set(_sections(inspect.cleandoc(raw))):
             out.append(f"{qual} returns a value but has no 'Returns' section")
-    return out
+    return out + annotation_problems()
 
 
 def main() -> int:
