@@ -25,7 +25,7 @@ the argument.
 Examples
 --------
 >>> import numpy as np
->>> from chasles import _Robot, SpatialInertia, fast, se3
+>>> from chasles import SerialRobot, SpatialInertia, fast, se3
 >>> link = SpatialInertia.from_mass_com_inertia(1.0, [0.5, 0, 0], np.eye(3) * 0.01)
 >>> robot = SerialRobot.from_screws(
 ...     [se3.screw([0, 0, 1], [0, 0, 0])], home_pose=np.eye(4), inertias=[link.matrix]
@@ -126,7 +126,7 @@ def _packed(robot) -> _Packed:
 def _pack(robot) -> _Packed:
     # A SerialRobot by its fields: this layer sits below the model and never imports it.
     if not all(hasattr(robot, key) for key in _ROBOT_FIELDS):
-        raise ArgumentTypeError(f"robot must be a chasles._Robot, got {type(robot).__name__}")
+        raise ArgumentTypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
     k = _k()
     n = robot.n
     links = np.zeros((n, k.LINK_WIDTH))
@@ -232,7 +232,7 @@ def _fk_checked(robot, q) -> np.ndarray:
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         The robot (joint screws and home pose).
     q : array_like, shape (..., n)
         Joint coordinates, rad (m for prismatic joints).
@@ -264,7 +264,7 @@ def _jacobian_checked(robot, q) -> np.ndarray:
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         The robot (joint screws).
     q : array_like, shape (..., n)
         Joint coordinates, rad (m for prismatic joints).
@@ -296,7 +296,7 @@ def _jacobian_rate_qd_checked(robot, q, qd) -> np.ndarray:
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         The robot (joint screws).
     q, qd : array_like, shape (..., n)
         rad, rad/s (m, m/s).
@@ -371,7 +371,7 @@ def _inverse_dynamics_checked(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, f
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         With link inertias.
     q, qd, qdd : array_like, shape (..., n)
         Joint positions (rad, m), velocities and accelerations; broadcast.
@@ -408,7 +408,7 @@ def _forward_dynamics_checked(robot, q, qd, tau, gravity=GRAVITY, wrench=None, f
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         With link inertias.
     q, qd, tau : array_like, shape (..., n)
         rad, rad/s, N m (m, m/s, N); broadcast.
@@ -444,7 +444,7 @@ def _mass_matrix_checked(robot, q) -> np.ndarray:
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         With link inertias.
     q : array_like, shape (..., n)
         Joint coordinates, rad (m for prismatic joints).
@@ -527,7 +527,7 @@ def _twist_control_torque_checked(
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         With link inertias; 6 joints (more: see Returns).
     q, qd : array_like, shape (..., 6)
         Joint coordinates and rates: rad, rad/s (m, m/s).
@@ -599,7 +599,7 @@ def _rk4_step_checked(robot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY,
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         With link inertias.
     q, qd, tau : array_like, shape (..., n)
         rad, rad/s, N m (m, m/s, N); broadcast.
@@ -690,7 +690,7 @@ def geodesic_rates(robot: _Robot, q: np.ndarray, screw: np.ndarray) -> np.ndarra
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         Six or more joints.
     q : numpy.ndarray, shape (n,)
         Joint coordinates, rad (m), float64.
@@ -862,7 +862,7 @@ def twist_control_task_torque(
 
     Parameters
     ----------
-    robot : _Robot
+    robot : SerialRobot
         With link inertias, ``n >= k`` joints.
     q, qd : array_like, shape (n,)
         Joint coordinates and rates: rad, rad/s (m, m/s).
