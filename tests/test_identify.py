@@ -85,6 +85,7 @@ def test_the_excitation_starts_and_ends_at_rest_at_q0(fr3_excitation):
     assert np.array_equal(q, ex.q0) and not np.any(qd) and not np.any(qdd)
 
 
+@pytest.mark.slow  # the module's fr3_excitation fixture takes seconds to build
 def test_the_excitation_derivatives_match_finite_differences(fr3_excitation):
     _, ex = fr3_excitation
     t = np.linspace(0.3, ex.duration - 0.3, 50)
@@ -96,6 +97,7 @@ def test_the_excitation_derivatives_match_finite_differences(fr3_excitation):
     assert np.allclose((qd_p - qd_m) / (2 * h), qdd, atol=1e-6)
 
 
+@pytest.mark.slow  # the module's fr3_excitation fixture takes seconds to build
 def test_the_excitation_stays_inside_the_limits_with_their_margins(fr3_excitation):
     robot, ex = fr3_excitation
     q, qd, qdd = ex.state(np.linspace(0.0, ex.duration, 30001))
@@ -309,6 +311,7 @@ def test_an_unidentified_inertia_is_written_as_null_and_loads_as_a_point_mass(tm
 
 
 # ------------------------------------------------------------------- refusals
+@pytest.mark.slow  # the module's fr3_excitation fixture takes seconds to build
 def test_bad_input_is_refused_naming_it(tmp_path, fr3_excitation):
     robot, ex = fr3_excitation
     q0 = robot.configurations["qr"]
