@@ -38,14 +38,19 @@ import os
 import sys
 import time
 import warnings
+from collections.abc import Sequence
 from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._version import __version__
 from .errors import ChaslesError, InterruptedSweepError, MissingExtraError
+
+if TYPE_CHECKING:
+    from .scenario.spec import Run
 
 __all__ = ["format_table", "main", "strict_json"]
 
@@ -83,7 +88,7 @@ _TASK_KEYS = ("controlled_", "free_")
 
 
 # ------------------------------------------------------------------ output
-def strict_json(obj):
+def strict_json(obj: Any) -> Any:
     """``obj`` with numpy values as Python ones and every non-finite float as ``None`` (JSON ``null``).
 
     Parameters
@@ -119,7 +124,7 @@ def _cell(fmt: str, value) -> str:
     return fmt.format(value)
 
 
-def format_table(runs) -> str:
+def format_table(runs: Sequence[Run]) -> str:
     """The metrics table of a list of runs, as aligned text; a run that is not ok has its status marked ``!``.
 
     Parameters
@@ -504,7 +509,8 @@ def _inspect_scenario(args):
         if not choice.found:
             raise ChaslesError(f"{args.robot}: --find-start: {choice.message}")
         scenario = dataclasses.replace(
-            scenario, robot=dataclasses.replace(scenario.robot, q0=tuple(choice.q0.tolist()))
+            scenario,
+            robot=dataclasses.replace(scenario.robot, q0=tuple(choice.q0.tolist())),  # type: ignore[union-attr]  # found
         )
         note = choice.message
     sigma, t = path_conditioning(scenario)
@@ -522,13 +528,13 @@ def _timing_info(scenario, robot) -> dict:
     if dict(scenario.path.values).get("timing") != TIME_OPTIMAL:
         return {}
     path = build_path(scenario.path, robot, scenario.robot.q0)
-    share = Counter(path.binding)
+    share: Counter = Counter(path.binding)  # type: ignore[attr-defined]  # a time-optimal path
     return {
         "timing": {
             "kind": TIME_OPTIMAL,
             "duration": path.duration,
-            "peaks": path.peaks,
-            "binding": {k: v / len(path.binding) for k, v in share.most_common()},
+            "peaks": path.peaks,  # type: ignore[attr-defined]  # as above
+            "binding": {k: v / len(path.binding) for k, v in share.most_common()},  # type: ignore[attr-defined]
         }
     }
 
@@ -695,15 +701,15 @@ def _workspace(v):
     from .scenario.fields import Invalid, vector
 
     if not isinstance(v, list) or len(v) != 2:
-        raise Invalid(_workspace.expected)
+        raise Invalid(_workspace.expected)  # type: ignore[attr-defined]  # a function attribute
     corner = vector(3, maximum=SCENARIO_MAX_DISTANCE)
     lo, hi = corner(v[0]), corner(v[1])
     if not all(a < b for a, b in zip(lo, hi, strict=True)):
-        raise Invalid(_workspace.expected)
+        raise Invalid(_workspace.expected)  # type: ignore[attr-defined]  # a function attribute
     return (lo, hi)
 
 
-_workspace.expected = "[[xmin, ymin, zmin], [xmax, ymax, zmax]] with each min below its max, m"
+_workspace.expected = "[[xmin, ymin, zmin], [xmax, ymax, zmax]] with each min below its max, m"  # type: ignore[attr-defined]  # a function attribute
 
 
 def _drive_fields() -> dict:
@@ -788,7 +794,7 @@ def cmd_drive(args) -> int:
         return 2
     except BaseException as exc:
         # Ctrl-C, SIGTERM or an error in the loop, the arm stopped: keep the data, then exit as main decides
-        result = getattr(exc, "drive_result", None)
+        result = getattr(exc, "drive_result", None)  # type: ignore[assignment]  # or None: checked below
         if result is not None:
             _drive_report(args, out, scenario, spec, model, path, result, load)
         raise
@@ -819,7 +825,7 @@ def _drive_setup(source: Path, dry_run: bool):
         path = franka.ramp_in(path, options["ramp"])
     controller = build.build_controller(spec.controller, model, path)
     if options["friction"] is not None:
-        controller.friction = options["friction"]
+        controller.friction = options["friction"]  # type: ignore[attr-defined]  # every law of drive has it
     return scenario, spec, model, path, controller, _drive_limits(options, spec.simulation), options
 
 
@@ -1086,7 +1092,7 @@ def _one_line_warning(message, category, filename, lineno, line=None) -> str:
     return f"chasles: warning: {category.__name__}: {' '.join(str(message).split())}\n"
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``chasles`` command; returns the exit code (see the module docstring).
 
     Parameters

@@ -37,9 +37,10 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from ..errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
@@ -61,10 +62,13 @@ __all__ = [
 ]
 
 _F64 = np.dtype(np.float64)
-_kernels = None  # chasles._kernels, imported (with numba) on first use
+# chasles._kernels, imported (with numba) on first use; Any: its numba dispatchers carry no static types
+_kernels: Any = None
 _GRAVITY = np.array(GRAVITY)  # writable copy: numba types read-only arrays separately
 _NO_WRENCH = np.zeros(6)
 _NO_WRENCH_STACK = np.zeros((1, 6))
+#: A chasles.SerialRobot: the model layer is above this one, so the type is not imported here.
+_Robot = Any
 
 
 def _k():
@@ -658,7 +662,7 @@ def _rk4_step_checked(robot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY,
 # types costs 0.1-0.5 ms, so a stack or a list goes straight to the checks.
 
 
-def fk(robot, q) -> np.ndarray:
+def fk(robot: _Robot, q: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and type(q) is np.ndarray and q.ndim == 1:
         out = np.empty((4, 4))
@@ -670,7 +674,7 @@ def fk(robot, q) -> np.ndarray:
     return _fk_checked(robot, q)
 
 
-def jacobian(robot, q) -> np.ndarray:
+def jacobian(robot: _Robot, q: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and type(q) is np.ndarray and q.ndim == 1:
         links = p.links
@@ -683,7 +687,7 @@ def jacobian(robot, q) -> np.ndarray:
     return _jacobian_checked(robot, q)
 
 
-def geodesic_rates(robot, q, screw) -> np.ndarray | None:
+def geodesic_rates(robot: _Robot, q: np.ndarray, screw: np.ndarray) -> np.ndarray | None:
     """``q'`` of the geodesic ODE ``J(q) q' = screw`` at one configuration (least-norm beyond 6 joints).
 
     Parameters
@@ -709,7 +713,7 @@ def geodesic_rates(robot, q, screw) -> np.ndarray | None:
     return out
 
 
-def jacobian_rate_qd(robot, q, qd) -> np.ndarray:
+def jacobian_rate_qd(robot: _Robot, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and type(q) is np.ndarray and q.ndim == 1:
         out = np.empty(6)
@@ -721,7 +725,15 @@ def jacobian_rate_qd(robot, q, qd) -> np.ndarray:
     return _jacobian_rate_qd_checked(robot, q, qd)
 
 
-def inverse_dynamics(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
+def inverse_dynamics(
+    robot: _Robot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qdd: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    wrench: ArrayLike | None = None,
+    friction: bool = True,
+) -> np.ndarray:
     p = _cached(robot)
     if (
         p is not None
@@ -742,7 +754,15 @@ def inverse_dynamics(robot, q, qd, qdd, gravity=GRAVITY, wrench=None, friction: 
     return _inverse_dynamics_checked(robot, q, qd, qdd, gravity, wrench, friction)
 
 
-def forward_dynamics(robot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: bool = True) -> np.ndarray:
+def forward_dynamics(
+    robot: _Robot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    wrench: ArrayLike | None = None,
+    friction: bool = True,
+) -> np.ndarray:
     p = _cached(robot)
     if (
         p is not None
@@ -763,7 +783,7 @@ def forward_dynamics(robot, q, qd, tau, gravity=GRAVITY, wrench=None, friction: 
     return _forward_dynamics_checked(robot, q, qd, tau, gravity, wrench, friction)
 
 
-def mass_matrix(robot, q) -> np.ndarray:
+def mass_matrix(robot: _Robot, q: ArrayLike) -> np.ndarray:
     p = _cached(robot)
     if p is not None and p.has_dynamics and type(q) is np.ndarray and q.ndim == 1:
         links = p.links
@@ -778,15 +798,15 @@ def mass_matrix(robot, q) -> np.ndarray:
 
 
 def twist_control_torque(
-    robot,
-    q,
-    qd,
-    twist_rate,
-    gravity=GRAVITY,
+    robot: _Robot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    twist_rate: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
     friction: bool = True,
     damping: float = 0.0,
     twist_gain: float = 0.0,
-):
+) -> tuple[np.ndarray, np.ndarray]:
     p = _cached(robot)
     if (
         p is not None
@@ -810,20 +830,20 @@ def twist_control_torque(
 
 
 def twist_control_task_torque(
-    robot,
-    q,
-    qd,
-    twist_rate,
-    rows,
+    robot: _Robot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    twist_rate: ArrayLike,
+    rows: ArrayLike,
     *,
     tool_frame: bool = False,
     weighted: bool = True,
-    qdd0=None,
-    gravity=GRAVITY,
+    qdd0: ArrayLike | None = None,
+    gravity: ArrayLike = GRAVITY,
     friction: bool = True,
     damping: float = 0.0,
     twist_gain: float = 0.0,
-):
+) -> tuple[np.ndarray, float]:
     """Torque that holds chosen rows of the tool's twist rate, for any number of joints.
 
     With ``T`` the task map (``rows``, k x 6, applied to the spatial twist, or
@@ -940,7 +960,16 @@ def _twist_control_task_torque_checked(
     return tau, float(sigma[0])
 
 
-def rk4_step(robot, q, qd, tau, dt, substeps: int = 1, gravity=GRAVITY, friction: bool = True):
+def rk4_step(
+    robot: _Robot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    dt: float,
+    substeps: int = 1,
+    gravity: ArrayLike = GRAVITY,
+    friction: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
     p = _cached(robot)
     if (
         p is not None
@@ -977,7 +1006,7 @@ del _public, _checked
 
 
 # ------------------------------------------------------------- SE(3) maps
-def exp(s) -> np.ndarray:
+def exp(s: ArrayLike) -> np.ndarray:
     """``chasles.se3.exp`` of one screw, compiled: shape (6,) -> (4, 4).
 
     Other shapes, and non-finite values, go to :func:`chasles.se3.exp`
@@ -1009,7 +1038,7 @@ def exp(s) -> np.ndarray:
     return se3.exp(s)
 
 
-def log(g) -> np.ndarray:
+def log(g: ArrayLike) -> np.ndarray:
     """``chasles.se3.log`` of one pose, compiled: shape (4, 4) -> (6,).
 
     The kernel checks the shape and that ``g`` is a rigid motion (as

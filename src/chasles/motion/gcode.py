@@ -86,8 +86,10 @@ import os
 import re
 from array import array
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import program_layout as _pl
@@ -106,6 +108,10 @@ from .programs import (
     _spec_motion,
     _table_path,
 )
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.programs import SequencePath
 
 __all__ = [
     "MAX_PROGRAM_BYTES",
@@ -210,7 +216,7 @@ class GCodeError(ChaslesError):
     word : str or None
     """
 
-    def __init__(self, message: str, source: str, line: int, word: str | None = None):
+    def __init__(self, message: str, source: str, line: int, word: str | None = None) -> None:
         super().__init__(f"{source}:{line}: {message}")
         self.source, self.line, self.word = source, int(line), word
 
@@ -408,7 +414,7 @@ def _apply_g_words(st, gs, source, lineno):
     it has G80, whether it has G4, and its G43/G49 or None.
     """
     motion = tlo = None
-    groups = {}
+    groups: dict[str, str] = {}
     for g, word in gs:
         group = _g_group(st, g, word, source, lineno)
         if group in groups:
@@ -604,7 +610,7 @@ def _frame(frame, start_pose):
     return np.array(se3.check_single_pose(frame, "frame"), dtype=float)
 
 
-def work_frame(tool_pose, origin=None) -> np.ndarray:
+def work_frame(tool_pose: ArrayLike, origin: ArrayLike | None = None) -> np.ndarray:
     """The work frame that puts the program's origin at the tool and its ``-Z`` along the tool's approach axis.
 
     Parameters
@@ -628,7 +634,7 @@ def work_frame(tool_pose, origin=None) -> np.ndarray:
     return f
 
 
-def wrist_roll_limits(robot, q0, tool_axis=(0.0, 0.0, 1.0)) -> tuple[float, float]:
+def wrist_roll_limits(robot: SerialRobot, q0: ArrayLike, tool_axis: ArrayLike = (0.0, 0.0, 1.0)) -> tuple[float, float]:
     """How far the tool can roll about its own axis on the last joint, from ``q0``: ``(low, high)`` rad.
 
     Parameters
@@ -671,9 +677,9 @@ def wrist_roll_limits(robot, q0, tool_axis=(0.0, 0.0, 1.0)) -> tuple[float, floa
 def parse(
     text: str,
     *,
-    frame=None,
-    start_pose=None,
-    tool_orientation=None,
+    frame: ArrayLike | str | dict[str, Any] | None = None,
+    start_pose: ArrayLike | None = None,
+    tool_orientation: ArrayLike | None = None,
     orientation: str = "fixed",
     mode: str = "blended",
     ramp: str = "smooth",
@@ -684,13 +690,13 @@ def parse(
     max_acceleration: float = 0.5,
     max_angular_speed: float = math.inf,
     max_angular_acceleration: float = 5.0,
-    blend="auto",
+    blend: str | float = "auto",
     arc_tolerance: float = 5e-6,
     arc_relative_tolerance: float = 1e-3,
-    roll_limits=None,
-    tool_lengths=None,
+    roll_limits: Any = None,
+    tool_lengths: dict[int, float] | None = None,
     source: str = "<string>",
-):
+) -> SequencePath:
     """A G-code program as a :class:`~chasles.paths.SequencePath` (see the module docstring).
 
     Parameters
@@ -1134,7 +1140,7 @@ def _check_path(path):
         raise ArgumentTypeError(f"path must be a str or os.PathLike (a G-code file), got {path!r}") from None
 
 
-def load(path, **options):
+def load(path: str | os.PathLike[str], **options: Any) -> SequencePath:
     """Read a G-code file into a :class:`~chasles.paths.SequencePath` (see :func:`parse`).
 
     Parameters

@@ -60,8 +60,10 @@ a margin with ``scale``, or time the path along the joint path the law took (``j
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
@@ -70,6 +72,9 @@ from ..caps import TIME_OPTIMAL_REFINE_ROUNDS, TIME_OPTIMAL_REPAIR_ROUNDS
 from ..errors import ArgumentError, ArgumentTypeError, InfeasibleTimingError, SingularConfigurationError
 from .paths import ScrewPath
 from .program_timing import _is_program, _tabulated_progress
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = ["TimeOptimalPath", "time_optimal"]
 
@@ -138,7 +143,7 @@ class TimeOptimalPath(ScrewPath):
     peaks: dict = field(default_factory=dict)
     binding: tuple = ()
 
-    def progress(self, t):
+    def progress(self, t: float) -> tuple[float, float, float]:
         """``(sigma, dsigma/dt, d2sigma/dt2)`` at time ``t``.
 
         Parameters
@@ -664,19 +669,19 @@ def _time_program(path, robot, q0, lim, g, x_ends, grid, span):
 
 # ---------------------------------------------------------------------------------- the function
 def time_optimal(
-    path,
-    robot,
-    q0,
+    path: ScrewPath,
+    robot: SerialRobot,
+    q0: ArrayLike,
     *,
-    velocity="robot",
-    acceleration=None,
-    torque="robot",
+    velocity: str | ArrayLike | float | None = "robot",
+    acceleration: str | ArrayLike | float | None = None,
+    torque: str | ArrayLike | float | None = "robot",
     scale: float = 1.0,
-    grid=None,
+    grid: int | ArrayLike | None = None,
     start_rate: float = 0.0,
     end_rate: float = 0.0,
-    span=None,
-    gravity=se3.GRAVITY,
+    span: float | None = None,
+    gravity: ArrayLike = se3.GRAVITY,
     friction: bool = False,
     joint_path=None,
 ) -> TimeOptimalPath:

@@ -33,9 +33,15 @@ import os
 import re
 import secrets
 import shutil
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ..errors import OutputError
+
+if TYPE_CHECKING:
+    from chasles.scenario.load import Scenario
+    from chasles.scenario.spec import Run
 
 __all__ = [
     "IDENTIFY_FILES",
@@ -98,7 +104,7 @@ class RunOutputs:
         If the folder cannot be created or written.
     """
 
-    def __init__(self, out, known: tuple = RUN_FILES):
+    def __init__(self, out: str | os.PathLike[str], known: tuple[str, ...] = RUN_FILES) -> None:
         self.out = Path(os.fspath(out))
         self.known = tuple(known)
         self.stage: Path | None = None
@@ -128,7 +134,7 @@ class RunOutputs:
             if d.is_dir() and pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
                 shutil.rmtree(d, ignore_errors=True)
 
-    def write(self, name: str, writer) -> Path:
+    def write(self, name: str, writer: Callable[..., Any]) -> Path:
         """Write one file into the staging folder.
 
         Parameters
@@ -202,10 +208,10 @@ class RunOutputs:
             for p in self._stale():
                 p.unlink(missing_ok=True)
             for name in names[1:]:
-                os.replace(self.stage / name, self.out / name)
-            os.replace(self.stage / _MARKER, self.out / _MARKER)  # the marker: last
+                os.replace(self.stage / name, self.out / name)  # type: ignore[operator]  # staged: set on entry
+            os.replace(self.stage / _MARKER, self.out / _MARKER)  # type: ignore[operator]  # the marker: last
             self.committed = True
-            shutil.rmtree(self.stage, ignore_errors=True)
+            shutil.rmtree(self.stage, ignore_errors=True)  # type: ignore[arg-type]  # as above
         except OSError as exc:
             raise OutputError(
                 f"--out {self.out}: cannot move the outputs into place: {_reason(exc)}; the folder holds no "
@@ -214,7 +220,14 @@ class RunOutputs:
         return [self.out / n for n in names]
 
 
-def write_run_outputs(out, scenario, runs, metrics: dict, pictures: bool = True, ros: bool = False) -> list[Path]:
+def write_run_outputs(
+    out: str | os.PathLike[str],
+    scenario: Scenario,
+    runs: list[Run],
+    metrics: dict,
+    pictures: bool = True,
+    ros: bool = False,
+) -> list[Path]:
     """Write a scenario's outputs into ``out`` through :class:`RunOutputs`: whole, or the earlier ones unchanged.
 
     Parameters
@@ -273,7 +286,7 @@ def write_run_outputs(out, scenario, runs, metrics: dict, pictures: bool = True,
             staged.write("errors.png", lambda p: plot.errors_figure(runs, p))
             staged.write("torques.png", lambda p: plot.torques_figure(runs, p, limits=limits))
             # The page embeds the path and error figures just drawn (not drawn twice); its torque figure is its own.
-            drawn = {"path": staged.stage / "path.png", "errors": staged.stage / "errors.png"}
+            drawn = {"path": staged.stage / "path.png", "errors": staged.stage / "errors.png"}  # type: ignore[operator]  # entered
             staged.write("report.html", lambda p: report.write_html(p, runs, scenario.text, scenario.title, drawn))
         return staged.commit(metrics)
 

@@ -8,9 +8,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ..caps import SCENARIO_MAX_STEPS
 from ..sim.verdict import Tolerance
+
+if TYPE_CHECKING:
+    from ..model.robot import SerialRobot
+    from ..motion.paths import ScrewPath
+    from ..motion.programs import SequencePath
+    from ..sim.closed_loop import SimulationResult
 
 __all__ = [
     "FRICTION",
@@ -84,7 +91,7 @@ class RobotSpec:
     @property
     def label(self) -> str:
         """The robot's short name: the model, or the URDF file's stem."""
-        return self.model or Path(self.urdf).stem
+        return self.model or Path(self.urdf).stem  # type: ignore[arg-type]  # a URDF where no model
 
 
 @dataclass(frozen=True)
@@ -230,7 +237,7 @@ class SimulationSpec:
 
     duration: float = 4.0
     control_rate: float = 1000.0
-    torque_limits: object = "robot"
+    torque_limits: str | float | tuple = "robot"
     noise: tuple = (0.0, 0.0)
     seed: int = 0
     max_steps: int = MAX_STEPS
@@ -262,6 +269,10 @@ class RunSpec:
     controller: ControllerSpec
     plant: PlantSpec
     simulation: SimulationSpec
+
+
+#: The default summary of a Run: None, typed Any so that the field keeps its dict type.
+_NO_SUMMARY: Any = None
 
 
 @dataclass(frozen=True)
@@ -299,10 +310,10 @@ class Run:
     """
 
     label: str
-    result: object
-    robot: object
-    path: object
-    summary: dict | None = None
+    result: SimulationResult
+    robot: SerialRobot
+    path: ScrewPath | SequencePath
+    summary: dict[str, Any] = _NO_SUMMARY  # None until the run is measured (scenario.build.finish)
     controller: str = ""
     plant: str = ""
     message: str = ""

@@ -6,6 +6,7 @@ The values are checked here, once; :mod:`.monitors` applies them every cycle.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -183,7 +184,7 @@ class SafetyLimits:
             )
         return np.minimum(tau, self.saturation)
 
-    def workspace_box(self, model: SerialRobot, path, move, duration: float) -> np.ndarray:
+    def workspace_box(self, model: SerialRobot, path: Any, move: Any, duration: float) -> np.ndarray:
         """The workspace box of a run: ``workspace``, or the box around the path and the start-up move.
 
         Parameters
@@ -212,7 +213,7 @@ class SafetyLimits:
         if path is None:
             raise ArgumentError("a controller without a path needs an explicit SafetyLimits(workspace=...)")
         times = np.linspace(0.0, duration, max(2, int(duration / 0.01) + 1))
-        points = [path.pose(t)[:3, 3] for t in times]
+        points: Any = [path.pose(t)[:3, 3] for t in times]  # then their array
         if move is not None:
             for t in np.linspace(0.0, move.duration, 50):
                 points.append(fast.fk(model, np.ascontiguousarray(move.reference(t)[0]))[:3, 3])

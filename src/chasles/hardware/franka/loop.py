@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +35,9 @@ from .monitors import Cycle, Monitors, Stop, first_stop
 from .rate import RateLimiter
 from .recording import Recording
 from .startup import JointMove
+
+if TYPE_CHECKING:
+    from ...control.base import Controller
 
 __all__ = ["FINISHED", "Clock", "ControlLoop", "Plan", "law_failure"]
 
@@ -79,9 +83,9 @@ class Plan:
         Reported ``O_T_EE`` @ offset = the model's tool frame.
     """
 
-    controller: object
+    controller: Controller
     model: SerialRobot
-    path: object
+    path: Any
     duration: float
     gravity: np.ndarray
     limits: SafetyLimits
@@ -119,11 +123,12 @@ class Clock:
         ``duration`` and ``final_error`` of the start-up move.
     """
 
-    def __init__(self, plan: Plan):
+    def __init__(self, plan: Plan) -> None:
         self.move_time = plan.move.duration + 0.3 if plan.move is not None else 0.0
         self.q_start, self.duration = plan.q_start, plan.duration
         self.arm, self.law, self.lost = 0.0, plan.move is None, 0
-        self.law_start, self.law_start_wall = 0.0, None
+        self.law_start = 0.0
+        self.law_start_wall: float | None = None
         self.startup = {"duration": 0.0}
 
     @property
@@ -131,7 +136,7 @@ class Clock:
         """Time since the law started, s (the arm's time during the start-up move)."""
         return self.arm - self.law_start
 
-    def advance(self, elapsed: float, period: float, wall: float, q) -> bool:
+    def advance(self, elapsed: float, period: float, wall: float, q: np.ndarray) -> bool:
         """Advance by the time the arm's physics advanced; whether the run goes on.
 
         Parameters
@@ -212,7 +217,7 @@ class ControlLoop:
         The cycles of the arm's physics between its states (the law's time).
     """
 
-    def __init__(self, arm, plan: Plan):
+    def __init__(self, arm: Any, plan: Plan) -> None:
         self.arm, self.plan = arm, plan
         self.clock = Clock(plan)
         rows = getattr(plan.controller, "task_rows", (0, 1, 2, 3, 4, 5))
@@ -274,7 +279,7 @@ class ControlLoop:
             if clock.law:
                 law = self.plan.controller.torque(clock.t, c.q, c.qd)
             else:
-                law = self.plan.move.torque(clock.arm, c.q, c.qd)
+                law = self.plan.move.torque(clock.arm, c.q, c.qd)  # type: ignore[union-attr]  # the start-up move
         except ChaslesError as exc:
             return law_failure(exc)
         c.law = np.asarray(law, dtype=float)

@@ -20,7 +20,8 @@ The first stop ends the run (the loop stamps its text with the time and the phas
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -55,6 +56,10 @@ class Stop(NamedTuple):
     text: str
 
 
+#: A Cycle field before the loop fills it in: None, typed Any so that the field keeps its array type.
+_UNFILLED: Any = None
+
+
 class Cycle:
     """What the monitors read in one cycle; the loop fills it in, stage by stage.
 
@@ -82,15 +87,19 @@ class Cycle:
 
     __slots__ = ("elapsed", "lag", "law", "law_phase", "period", "q", "qd", "repeated", "t", "tool")
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.law_phase = False
         self.t = self.period = 0.0
         self.repeated = False
-        self.q = self.qd = self.tool = self.law = None
+        # the loop fills these in before a monitor reads them (None until then)
+        self.q: np.ndarray = _UNFILLED
+        self.qd: np.ndarray = _UNFILLED
+        self.tool: np.ndarray = _UNFILLED
+        self.law: np.ndarray = _UNFILLED
         self.lag = self.elapsed = 0.0
 
 
-def first_stop(monitors, cycle: Cycle) -> Stop | None:
+def first_stop(monitors: Sequence[Any], cycle: Cycle) -> Stop | None:
     """The first stop any of ``monitors`` asks for in ``cycle``, or ``None``.
 
     Parameters
@@ -156,7 +165,7 @@ class Communication(Monitor):
         The arm's control period, s.
     """
 
-    def __init__(self, max_missing: int, cycle: float):
+    def __init__(self, max_missing: int, cycle: float) -> None:
         self.max_missing, self.cycle = max_missing, cycle
 
     def check(self, c: Cycle) -> Stop | None:
@@ -187,7 +196,7 @@ class Tracking(Monitor):
         rad.
     """
 
-    def __init__(self, path, position: float, angle: float):
+    def __init__(self, path: Any, position: float, angle: float) -> None:
         self.path, self.position, self.angle = path, position, angle
         self.cos_limit = float(np.cos(angle)) if angle < np.pi else -np.inf  # pi: orientation free
 
@@ -227,7 +236,7 @@ class JointPosition(Monitor):
         rad.
     """
 
-    def __init__(self, model: SerialRobot, margin: float):
+    def __init__(self, model: SerialRobot, margin: float) -> None:
         self.lower, self.upper, self.margin = model.lower, model.upper, margin
         self.lo, self.hi = model.lower + margin, model.upper - margin
 
@@ -256,7 +265,7 @@ class JointVelocity(Monitor):
         rad/s.
     """
 
-    def __init__(self, vmax: np.ndarray):
+    def __init__(self, vmax: np.ndarray) -> None:
         self.vmax = vmax
 
     def check(self, c: Cycle) -> Stop | None:
@@ -274,7 +283,7 @@ class Workspace(Monitor):
         ``[lower corner, upper corner]``, m, base frame.
     """
 
-    def __init__(self, box: np.ndarray):
+    def __init__(self, box: np.ndarray) -> None:
         self.box = box
 
     def check(self, c: Cycle) -> Stop | None:
@@ -299,7 +308,7 @@ class ToolSpeed(Monitor):
         m/s.
     """
 
-    def __init__(self, model: SerialRobot, limit: float):
+    def __init__(self, model: SerialRobot, limit: float) -> None:
         self.model, self.limit = model, limit
 
     def check(self, c: Cycle) -> Stop | None:
@@ -319,7 +328,7 @@ class FiniteCommand(Monitor):
         The number of joints.
     """
 
-    def __init__(self, n: int):
+    def __init__(self, n: int) -> None:
         self.n = n
 
     def check(self, c: Cycle) -> Stop | None:
@@ -337,7 +346,7 @@ class TorqueLimit(Monitor):
         N m.
     """
 
-    def __init__(self, limits: np.ndarray):
+    def __init__(self, limits: np.ndarray) -> None:
         self.limits = limits
 
     def check(self, c: Cycle) -> Stop | None:
@@ -357,7 +366,7 @@ class TorqueRate(Monitor):
         N m.
     """
 
-    def __init__(self, torque_rate: float, rate_lag: float):
+    def __init__(self, torque_rate: float, rate_lag: float) -> None:
         self.torque_rate, self.rate_lag = torque_rate, rate_lag
 
     def check(self, c: Cycle) -> Stop | None:
@@ -386,7 +395,7 @@ class Deadline(Monitor):
         Cycles over the deadline so far.
     """
 
-    def __init__(self, deadline: float, max_consecutive: int):
+    def __init__(self, deadline: float, max_consecutive: int) -> None:
         self.deadline, self.max_consecutive = deadline, max_consecutive
         self.misses = self.consecutive = 0
 
@@ -421,8 +430,8 @@ class Monitors(NamedTuple):
         limits: SafetyLimits,
         torque_limits: np.ndarray,
         box: np.ndarray,
-        path=None,
-        task_rows=(0, 1, 2, 3, 4, 5),
+        path: Any = None,
+        task_rows: Sequence[int] = (0, 1, 2, 3, 4, 5),
     ) -> Monitors:
         """Every monitor of a run of ``model`` within ``limits``.
 
@@ -449,7 +458,7 @@ class Monitors(NamedTuple):
         Monitors
         """
         vmax = limits.velocity_fraction * model.velocity_limits
-        tool = (Workspace(box), ToolSpeed(model, limits.tool_speed))
+        tool: tuple[Any, ...] = (Workspace(box), ToolSpeed(model, limits.tool_speed))
         rows = set(task_rows)
         position = limits.tracking_mm * 1e-3 if {3, 4, 5} <= rows else np.inf
         angle = np.radians(limits.tracking_deg) if {0, 1, 2} <= rows else np.pi
