@@ -1299,9 +1299,8 @@ def sequence(
     mode : {"stop_and_go", "blended"}
         How segments are joined (see the module docstring).
     ramp : {"smooth", "constant"}
-        Shape of the acceleration ramps: ``"smooth"`` (the acceleration rises from zero and
-        falls back, twist rate continuous) or ``"constant"`` (the paper's accelerating law:
-        constant acceleration, which jumps at the phase changes).
+        Shape of the acceleration ramps: ``"smooth"`` (the acceleration rises from zero and falls back, twist rate
+        continuous) or ``"constant"`` (the paper's accelerating law: a constant acceleration, jumping at phases).
     acceleration : float
         Largest tangential acceleration of the tool point on the ramps, m/s^2.
     angular_acceleration : float
@@ -1311,20 +1310,18 @@ def sequence(
     max_angular_speed : float
         Cap on every segment's turning rate, rad/s.
     blend : "auto" or float
-        Half-width of the blends of ``mode="blended"``, s. ``"auto"``: ``1.875 |Delta v| /
-        acceleration`` (and the same for the angular velocity), which keeps the blend of two
-        lines exactly at the acceleration limit (its peak, at the corner, is ``1.875 |Delta v| /
-        h``), at least 5 ms where only the acceleration changes (a tangent join); a join whose
-        blend does not fit in half the cruise of the two segments becomes a stop (both ramp, as
-        in stop and go). A number is used as given, limited to half the two segments' cruise.
+        Half-width of the blends of ``mode="blended"``, s. ``"auto"``: ``1.875 |Delta v| / acceleration`` (and the
+        same for the angular velocity), which keeps the blend of two lines exactly at the acceleration limit (its
+        peak, at the corner, is ``1.875 |Delta v| / h``), at least 5 ms where only the acceleration changes (a
+        tangent join); a join whose blend does not fit in half the cruise of the two segments becomes a stop (both
+        ramp, as in stop and go). A number is used as given, limited to half the two segments' cruise.
     task : {"pose", "position+axis"}
         What a controller should hold: the whole pose, or the tool point and axis (the roll about ``tool_axis`` free).
     tool_axis : array_like, shape (3,)
         The tool's axis in the tool frame (default z, the approach axis).
     roll_limits : (float, float), optional
-        Lowest and highest roll of the tool about ``tool_axis`` the wrist allows, rad from the
-        start (e.g. :func:`chasles.gcode.wrist_roll_limits`); a sequence whose accumulated roll
-        (:meth:`SequencePath.roll_range`) leaves them is refused before anything runs.
+        Lowest and highest roll of the tool about ``tool_axis`` the wrist allows, rad from the start (e.g.
+        :func:`chasles.gcode.wrist_roll_limits`); a sequence whose roll leaves them is refused before it runs.
     meta : dict, optional
         Stored as :attr:`SequencePath.meta` (e.g. the program's source).
 
@@ -1334,8 +1331,8 @@ def sequence(
 
     Raises
     ------
-    ValueError
-        For an empty sequence, a segment without a usable speed, or a bad option (naming the segment, index and label).
+    ArgumentError, ArgumentTypeError
+        An empty sequence, a segment without a usable speed, a bad option (naming the segment, index and label).
     """
     acc, aacc, vmax, wmax, blend = _sequence_options(
         mode, ramp, task, acceleration, angular_acceleration, max_speed, max_angular_speed, blend

@@ -128,16 +128,15 @@ def drive(
     Parameters
     ----------
     controller : Controller
-        Any chasles controller (``torque(t, q, qd)``, ``model``; ``gravity``
-        and ``path`` when it has them) whose model has the arm's joints.
+        Any chasles controller (``torque(t, q, qd)``, ``model``; ``gravity`` and ``path`` when it has them)
+        whose model has the arm's joints.
     host : str, optional
         The arm's (or franka-sim's) address; not needed with ``dry_run``.
     duration : float, optional
         s; default: the controller's ``path.duration`` (which must be finite).
     q_start : array_like, shape (n,), optional
-        The configuration at which the law starts: its tool pose must be the
-        path's ``pose(0)`` (within 1 mm / 0.1 deg). Default: the arm's current
-        configuration (then the arm must already be at the path's start).
+        The configuration at which the law starts: its tool pose must be the path's ``pose(0)`` (within
+        1 mm / 0.1 deg). Default: the arm's current configuration (then it must be at the path's start).
     limits : SafetyLimits, optional
         Default ``SafetyLimits()``.
     startup : {"move", "refuse"}
@@ -167,18 +166,17 @@ def drive(
     Raises
     ------
     ModelMismatchError, StartupError, PrecheckError
-        Refusals before anything is sent: the model disagrees with the arm's;
-        the arm is not at the start and ``startup="refuse"``, or the start is
-        outside the limits; the path, the start-up move or the workspace box
-        cannot be done within the limits.
+        Refusals before anything is sent: the model disagrees with the arm's; the arm is not at the start
+        and ``startup="refuse"``, or the start is outside the limits; the path, the start-up move or the
+        workspace box cannot be done within the limits.
     ArmConditionError
-        No real-time kernel, no connection, the arm not ``Idle`` (a reflex,
-        the brakes, the user stop): the message names the remedy.
+        No real-time kernel, no connection, the arm not ``Idle`` (a reflex, the brakes, the user stop): the
+        message names the remedy.
     ArgumentError, ArgumentTypeError
         Bad arguments, before anything is sent.
     KeyboardInterrupt, Exception
-        Ctrl-C, SIGTERM or an error in the loop, after the arm is stopped;
-        the result so far is the exception's ``drive_result``.
+        Ctrl-C, SIGTERM or an error in the loop, after the arm is stopped; the result so far is the
+        exception's ``drive_result``.
     """
     limits, duration = _checked(controller, startup, limits, duration)
     if arm is None:
