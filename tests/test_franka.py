@@ -205,7 +205,9 @@ class _Slow:
         return self.base.torque(t, q, qd)
 
 
-_LOOSE_DEADLINE = {"deadline": 0.05, "max_consecutive_misses": 100}
+# franka-sim on a loaded 2-core host misses its 1 ms pace and stalls its state stream (measured up to 29 ms):
+# deadlines and the communication watchdog loose enough for that (a real arm keeps the defaults).
+_LOOSE_DEADLINE = {"deadline": 0.05, "max_consecutive_misses": 100, "max_missing_states": 100}
 
 
 @pytest.mark.parametrize(
