@@ -118,7 +118,17 @@ BATCH_MAX_BYTES = 2 * 1024**3
 TIME_OPTIMAL_REFINE_ROUNDS = 4
 #: Then, rounds at most of tightening the limits locally where one is still exceeded.
 TIME_OPTIMAL_REPAIR_ROUNDS = 8
+#: Largest magnitude of an entry of a mass-like or parameter array a public function takes (inertias, inertial
+#: parameters, a regression's unknowns, a twist for a joint velocity): its squares and products with a few others
+#: stay finite (1e308 entries gave inf/NaN results, or a LinAlgError in an eigen-solver); 1e100 is beyond any
+#: physical value in SI units.
+ARRAY_MAX_MAGNITUDE = 1e100
+#: Longest step (s) of a plant's integrator (MuJoCo's ``timestep``): a robot's dynamics change within
+#: milliseconds; a step of 1e200 s passed and was then refused for its friction, naming the control period.
+PLANT_MAX_TIMESTEP = 1.0
 __all__ += [
+    "ARRAY_MAX_MAGNITUDE",
+    "PLANT_MAX_TIMESTEP",
     "BATCH_MAX_BYTES",
     "CONTROL_MAX_TIME",
     "JOINT_MAX_COORDINATE",

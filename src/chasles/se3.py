@@ -42,6 +42,7 @@ __all__ = [
     "as_real",
     "as_real_array",
     "bracket",
+    "check_finite",
     "check_pose",
     "check_screw",
     "check_single_pose",
@@ -259,6 +260,43 @@ def check_vector3(x, name: str = "x") -> np.ndarray:
         raise ArgumentError(f"{name} must have shape (..., 3), got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ArgumentError(f"{name} must be finite, got {a.tolist()}")
+    return a
+
+
+def check_finite(x, name: str, shape: tuple | None = None, bound: float | None = None) -> np.ndarray:
+    """Return ``x`` as a float array, finite (and within ``+-bound``), or raise naming ``name``.
+
+    The one check of an array of numbers a public function takes (issue 29: a NaN or a 1e308 that
+    overflowed later gave a non-finite result with no error).
+
+    Parameters
+    ----------
+    x : array_like
+        Numbers (see :func:`as_real_array` for the types refused).
+    name : str
+        The argument's name, for the message.
+    shape : tuple of int, optional
+        The shape ``x`` must have.
+    bound : float, optional
+        Largest ``|x|`` accepted (a bound that keeps the products the function forms finite).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``x`` as float64, of its own shape.
+
+    Raises
+    ------
+    ArgumentError
+        For another shape, a non-finite entry or one beyond ``bound``.
+    """
+    a = _as_array(x, name)
+    if shape is not None and a.shape != tuple(shape):
+        raise ArgumentError(f"{name} must have shape {tuple(shape)}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ArgumentError(f"{name} must be finite, got {a.tolist()}")
+    if bound is not None and not np.all(np.abs(a) <= bound):
+        raise ArgumentError(f"{name} must be within +-{bound:g}, got {a.tolist()}")
     return a
 
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import se3
+from .. import caps, se3
 from .._docstrings import fill
 from ..errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
 from ..model.robot import METHODS, SerialRobot, check_method
@@ -831,8 +831,8 @@ def held_friction_torque(robot: SerialRobot, q, qd, qdd, period: float) -> np.nd
         Friction torque to add to ``ID(q, qd, qdd)`` without friction, N m (N).
     """
     _check_robot(robot)
-    qd = robot.check_configuration(qd, "qd")
-    qdd = robot.check_configuration(qdd, "qdd")
+    qd = robot.check_configuration(qd, "qd", bound=caps.JOINT_MAX_RATE)
+    qdd = robot.check_configuration(qdd, "qdd", bound=caps.ARRAY_MAX_MAGNITUDE)
     if not (period >= 0 and np.isfinite(period)):
         raise ArgumentError(f"period must be a finite number >= 0 s, got {period!r}")
     v = qd + period * qdd

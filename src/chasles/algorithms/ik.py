@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import se3
-from ..errors import ArgumentTypeError, ChaslesError, SingularConfigurationError
+from .. import caps, se3
+from ..errors import ArgumentError, ArgumentTypeError, ChaslesError, SingularConfigurationError
 from ..model.robot import SerialRobot
 from .geometry import SINGULAR_THRESHOLD
 
@@ -121,6 +121,8 @@ def _check_iteration(tol, damping, max_iter) -> tuple[float, float, int]:
     """``(tol, damping^2, max_iter)`` of :func:`inverse_kinematics` as numbers, or an ArgumentTypeError."""
     if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer):
         raise ArgumentTypeError(f"max_iter must be a whole number of Newton steps, got {max_iter!r}")
+    if max_iter < 0:
+        raise ArgumentError(f"max_iter must be a number of Newton steps >= 0, got {max_iter!r}")
     damping = se3.as_float(damping, "damping")
     return se3.as_float(tol, "tol"), damping * damping, int(max_iter)
 
@@ -197,7 +199,7 @@ def inverse_kinematics(
     from .._compiled import api as fast
 
     g = se3.check_pose(target, "target")
-    q = robot.check_configuration(q0, "q0").astype(float).copy()
+    q = robot.check_configuration(q0, "q0", bound=caps.JOINT_MAX_COORDINATE).astype(float).copy()
     rows = _rows(robot, task)
     rest = None if q_rest is None or len(rows) == robot.n else robot.check_configuration(q_rest, "q_rest")
     tol, lam2, max_iter = _check_iteration(tol, damping, max_iter)
@@ -279,6 +281,7 @@ def joint_state(robot: SerialRobot, path, t: float, q_guess, tol: float = 1e-12,
     """
     from .._compiled import api as fast
 
+    q_guess = robot.check_configuration(q_guess, "q_guess", bound=caps.JOINT_MAX_COORDINATE)
     q = inverse_kinematics(robot, path.pose(t), q_guess, tol=tol, task=task, q_rest=q_rest)
     rows = _rows(robot, task)
     Jt, T = _task_jacobian(robot, q, rows)

@@ -37,7 +37,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .. import se3
+from .. import caps, se3
 from ..errors import ArgumentError
 
 __all__ = ["INVERSES", "TASKS", "TASK_COMPONENTS", "start_velocity", "task_map", "task_rows"]
@@ -114,8 +114,11 @@ def start_velocity(model, q, V, rows, threshold: float, weight=None, name: str =
     """
     from ..errors import SingularConfigurationError
 
-    q = model.check_configuration(q)
-    V = se3.check_screw(V, "V")
+    q = model.check_configuration(q, bound=caps.JOINT_MAX_COORDINATE)
+    V = se3.check_finite(se3.check_screw(V, "V"), "V", bound=caps.ARRAY_MAX_MAGNITUDE)
+    threshold = se3.as_real(threshold, "threshold")
+    if not 0.0 < threshold < np.inf:
+        raise ArgumentError(f"threshold must be a positive finite singular value, got {threshold!r}")
     if V.shape != (6,) or q.shape != (model.n,):
         raise ArgumentError(f"q must have shape ({model.n},) and V shape (6,), got {q.shape} and {V.shape}")
     J = model.jacobian(q)

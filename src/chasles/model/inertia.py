@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import se3
+from .. import caps, se3
 from ..errors import ArgumentError, NonfiniteResultError
 
 __all__ = [
@@ -70,8 +70,11 @@ def check_rotational_inertia(inertia, name=None, _scale: float = 0.0) -> np.ndar
         principal moments break the triangle inequality ``I1 + I2 >= I3``.
     """
     Ic = se3.as_real_array(inertia, f"rotational inertia{_label(name)}")
-    if Ic.shape != (3, 3) or not np.all(np.isfinite(Ic)):
-        raise ArgumentError(f"rotational inertia{_label(name)} must be a finite 3x3 matrix, got {Ic.tolist()}")
+    if Ic.shape != (3, 3) or not np.all(np.abs(Ic) <= caps.ARRAY_MAX_MAGNITUDE):
+        raise ArgumentError(
+            f"rotational inertia{_label(name)} must be a finite 3x3 matrix, entries within "
+            f"+-{caps.ARRAY_MAX_MAGNITUDE:g} kg m^2, got {Ic.tolist()}"
+        )
     # _scale: the size of the spatial inertia this block came from, whose
     # rounding (m |c|^2 - m |c|^2 for a point mass) sets the tolerance.
     scale = max(float(np.max(np.abs(Ic))), _scale, 1e-300)
@@ -294,7 +297,7 @@ def parameters_from_inertia(matrix) -> np.ndarray:
         rotational inertia about the frame's origin (see
         :data:`PARAMETER_NAMES`).
     """
-    N = np.asarray(matrix, dtype=float)
+    N = se3.check_finite(matrix, "matrix", bound=caps.ARRAY_MAX_MAGNITUDE)
     if N.shape[-2:] != (6, 6):
         raise ArgumentError(f"a spatial inertia must have shape (..., 6, 6), got {N.shape}")
     mC = N[..., :3, 3:]
@@ -319,7 +322,7 @@ def inertia_from_parameters(theta) -> np.ndarray:
     numpy.ndarray, shape (..., 6, 6)
         ``[[Io, m C], [-m C, m I]]``; not checked for physical consistency.
     """
-    p = np.asarray(theta, dtype=float)
+    p = se3.check_finite(theta, "theta", bound=caps.ARRAY_MAX_MAGNITUDE)
     if p.shape[-1:] != (10,):
         raise ArgumentError(f"inertial parameters must have shape (..., 10), got {p.shape}")
     N = np.zeros(p.shape[:-1] + (6, 6))

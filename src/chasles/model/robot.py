@@ -410,7 +410,7 @@ class SerialRobot:
 
     # ------------------------------------------------------------- validation
     @fill
-    def check_configuration(self, q, name: str = "q") -> np.ndarray:
+    def check_configuration(self, q, name: str = "q", bound: float | None = None) -> np.ndarray:
         """Return ``q`` as a float array of shape ``(..., n)`` or raise ``ValueError``.
 
         Parameters
@@ -418,6 +418,9 @@ class SerialRobot:
         q : array_like, shape (..., n)
             Joint coordinates (or rates, torques: any per-joint array), rad or m.
         %(name)s
+        bound : float, optional
+            Largest ``|q_i|`` accepted (e.g. :data:`chasles.caps.JOINT_MAX_COORDINATE` for a joint
+            coordinate an algorithm iterates from: beyond, ``fk`` overflows).
 
         Returns
         -------
@@ -438,6 +441,8 @@ class SerialRobot:
             )
         if not np.all(np.isfinite(a)):
             raise ArgumentError(f"{name} must be finite, got {a.tolist()}")
+        if bound is not None and not np.all(np.abs(a) <= bound):
+            raise ArgumentError(f"{name} must be within +-{bound:g} (rad or m), got {a.tolist()}")
         return a
 
     def _check_pair(self, q, qd):

@@ -92,7 +92,7 @@ def rpy_to_rotation(rpy) -> np.ndarray:
     -------
     numpy.ndarray, shape (3, 3)
     """
-    r, p, y = (float(a) for a in np.asarray(rpy, dtype=float).reshape(3))
+    r, p, y = (float(a) for a in se3.check_finite(rpy, "rpy", shape=(3,)))
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
     return np.array(
         [
@@ -118,7 +118,7 @@ def rotation_to_rpy(R) -> np.ndarray:
         (pitch ``+-pi/2``) roll is chosen so that the angles still reproduce
         ``R`` to round-off.
     """
-    R = np.asarray(R, dtype=float)
+    R = se3.check_finite(R, "R", shape=(3, 3))
     # Roll from the last row; then Rz(y) Ry(p) = R Rx(r)', whose entries give
     # yaw and pitch to full precision even near gimbal lock.
     roll = math.atan2(R[2, 1], R[2, 2]) if math.hypot(R[2, 1], R[2, 2]) > 1e-300 else 0.0

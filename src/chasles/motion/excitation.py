@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import se3
+from .. import caps, se3
 from .._compiled import api as fast
 from ..errors import ArgumentError
-from .paths import _Path
+from .paths import _check_time, _Path
 
 __all__ = ["RockingPath"]
 
@@ -54,6 +54,9 @@ class RockingPath(_Path):
             )
         if np.any(self.omega <= 0) or not np.all(np.isfinite(self.omega)):
             raise ArgumentError(f"frequency must be two positive numbers (Hz), got {frequency!r}")
+        # Bounded as a program's turn and a path's rate (caps): beyond, a w^2 in twist_rate overflows.
+        se3.check_finite(amplitude, "amplitude", bound=caps.PATH_MAX_ANGLE)
+        se3.check_finite(frequency, "frequency", bound=caps.PATH_MAX_RATE)
 
     def _x(self, t):
         a, w = self.amplitude, self.omega
@@ -61,18 +64,18 @@ class RockingPath(_Path):
         return a * sn, a * w * co, -a * w * w * sn
 
     def pose(self, t) -> np.ndarray:
-        x, _, _ = self._x(float(t))
+        x, _, _ = self._x(_check_time(t))
         return fast.exp(x[0] * self.screws[0]) @ fast.exp(x[1] * self.screws[1]) @ self.start_pose
 
     def poses(self, times) -> np.ndarray:
         return np.array([self.pose(t) for t in np.asarray(times, dtype=float)])
 
     def twist(self, t) -> np.ndarray:
-        x, xd, _ = self._x(float(t))
+        x, xd, _ = self._x(_check_time(t))
         return xd[0] * self.screws[0] + xd[1] * (se3._Ad(fast.exp(x[0] * self.screws[0])) @ self.screws[1])
 
     def twist_rate(self, t) -> np.ndarray:
-        x, xd, xdd = self._x(float(t))
+        x, xd, xdd = self._x(_check_time(t))
         s1, s2 = self.screws
         moved = se3._Ad(fast.exp(x[0] * s1)) @ s2  # d/dt moved = xd1 [s1, moved]
         return xdd[0] * s1 + xdd[1] * moved + xd[1] * xd[0] * se3.bracket(s1, moved)

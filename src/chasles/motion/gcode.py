@@ -88,7 +88,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import se3
+from .. import caps, se3
 from ..errors import ArgumentError, ArgumentTypeError, ChaslesError
 from .programs import Arc, ArcTranslation, Dwell, Line, Pose, _roll_excess, sequence
 
@@ -620,7 +620,7 @@ def wrist_roll_limits(robot, q0, tool_axis=(0.0, 0.0, 1.0)) -> tuple[float, floa
     ValueError
         If the last joint does not turn the tool about the tool axis.
     """
-    q0 = robot.check_configuration(q0, "q0")
+    q0 = robot.check_configuration(q0, "q0", bound=caps.JOINT_MAX_COORDINATE)
     J = robot.jacobian(q0)
     g = robot.fk(q0)
     a = g[:3, :3] @ np.asarray(tool_axis, dtype=float)

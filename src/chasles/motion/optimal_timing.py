@@ -56,7 +56,7 @@ import numpy as np
 from .. import se3
 from .._compiled import api as fast
 from ..algorithms import dynamics
-from ..caps import TIME_OPTIMAL_REFINE_ROUNDS, TIME_OPTIMAL_REPAIR_ROUNDS
+from ..caps import JOINT_MAX_COORDINATE, TIME_OPTIMAL_REFINE_ROUNDS, TIME_OPTIMAL_REPAIR_ROUNDS
 from ..errors import ArgumentError, ArgumentTypeError, InfeasibleTimingError, SingularConfigurationError
 from .paths import ScrewPath, _check_time
 
@@ -410,7 +410,7 @@ def _span(path, span):
 
 
 def _check_start(robot, path, q0):
-    q0 = robot.check_configuration(q0, "q0")
+    q0 = robot.check_configuration(q0, "q0", bound=JOINT_MAX_COORDINATE)
     if q0.shape != (robot.n,):
         raise ArgumentError(f"q0 must have shape ({robot.n},), got {q0.shape}")
     if robot.n < 6:
@@ -430,16 +430,16 @@ def _inputs(path, robot, q0, velocity, acceleration, torque, scale, start_rate, 
     q0 = _check_start(robot, path, q0)
     if not isinstance(friction, bool | np.bool_):
         raise ArgumentTypeError(f"friction must be True or False, got {friction!r}")
-    lim = _limits(robot, velocity, acceleration, torque, scale, bool(friction))
-    g = np.asarray(gravity, float)
-    if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise ArgumentError(f"gravity must be a finite (3,) vector, m/s^2, got {np.asarray(gravity).tolist()}")
-    x_ends = []
+    x_ends = []  # the arguments first, then the limits they meet (a limit's error would hide a bad rate)
     for name, rate in (("start_rate", start_rate), ("end_rate", end_rate)):
         r = se3.as_real(rate, name)
         if not (np.isfinite(r) and r >= 0):
             raise ArgumentError(f"{name} must be a finite dsigma/dt >= 0, 1/s, got {rate!r}")
         x_ends.append(r * r)
+    g = np.asarray(gravity, float)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise ArgumentError(f"gravity must be a finite (3,) vector, m/s^2, got {np.asarray(gravity).tolist()}")
+    lim = _limits(robot, velocity, acceleration, torque, scale, bool(friction))
     return q0, lim, g, x_ends
 
 

@@ -77,7 +77,7 @@ import numpy as np
 from .. import se3
 from .._compiled import api as fast
 from .._docstrings import fill
-from ..caps import PATH_MAX_RATE, PATH_MAX_SPEED
+from ..caps import PATH_MAX_ANGLE, PATH_MAX_RATE, PATH_MAX_SPEED
 from ..errors import ArgumentError, ArgumentTypeError
 from .paths import _Path
 
@@ -310,9 +310,17 @@ def _arc_geometry(spec):
     return (
         _unit(spec.axis, "axis"),
         _vec3(spec.point, "point"),
-        _finite(spec.angle, "angle"),
+        _angle(spec.angle),
         _finite(spec.pitch, "pitch"),
     )
+
+
+def _angle(angle) -> float:
+    """An arc's turn, rad, within ``+-caps.PATH_MAX_ANGLE`` (at -1e308 its square overflowed: an OverflowError)."""
+    theta = _finite(angle, "angle")
+    if not abs(theta) <= PATH_MAX_ANGLE:
+        raise ArgumentError(f"angle must be within +-{PATH_MAX_ANGLE:g} rad, got {angle!r}")
+    return theta
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .. import se3
+from .. import caps, se3
 from .._docstrings import fill
+from ..errors import ArgumentError, ArgumentTypeError
 
 __all__ = [
     "axis_distance",
@@ -53,7 +54,9 @@ def rotation_angle(R) -> np.ndarray:
     numpy.ndarray, shape (...)
         The rotation angle, rad, in [0, pi]; accurate near 0 and near pi.
     """
-    R = np.asarray(R, dtype=float)
+    R = se3.check_finite(R, "R", bound=caps.ARRAY_MAX_MAGNITUDE)
+    if R.ndim < 2 or R.shape[-2:] != (3, 3):
+        raise ArgumentError(f"R must have shape (..., 3, 3), got shape {R.shape}")
     s = 0.5 * np.linalg.norm(se3.unskew(R) * 2.0, axis=-1)
     c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
     return np.arctan2(s, c)
@@ -225,6 +228,9 @@ def helix_distance(result, path, window: float = np.pi) -> np.ndarray:
     """
     from scipy.optimize import minimize_scalar
 
+    window = se3.as_real(window, "window")
+    if not 0.0 < window <= caps.PATH_MAX_ANGLE:
+        raise ArgumentError(f"window must be a positive angle, at most {caps.PATH_MAX_ANGLE:g} rad, got {window!r}")
     s = np.asarray(path.screw, dtype=float)
     p0 = np.append(path.start_pose[:3, 3], 1.0)
     omega = np.linalg.norm(s[:3])
@@ -379,6 +385,11 @@ def segment_errors(result, path, join_window: float = 0.01) -> dict:
         programmed segments, sampled at 17 points, 0 without a blend);
         ``"position_peak_mm"``: the largest over the run.
     """
+    if not hasattr(path, "segments"):
+        raise ArgumentTypeError(f"path must be a program (chasles.paths.sequence), got {type(path).__name__}")
+    join_window = se3.as_real(join_window, "join_window")
+    if not 0.0 <= join_window < np.inf:
+        raise ArgumentError(f"join_window must be a finite time >= 0, s, got {join_window!r}")
     pos, ori = pose_error(result, path)
     tw = twist_error(result, path)
     t = np.asarray(result.t, dtype=float)

@@ -49,6 +49,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..algorithms.geometry import SINGULAR_THRESHOLD
+from ..errors import ArgumentError
+from ..se3 import as_real
 
 __all__ = ["STATUSES", "Tolerance", "Verdict", "judge"]
 
@@ -88,6 +90,15 @@ class Tolerance:
     orientation_deg: float = 5.0
     saturation_fraction: float = 0.01
     sigma_min: float = SINGULAR_THRESHOLD
+
+    def __post_init__(self):
+        # Each a finite number >= 0: a NaN bound would judge every run ok (every comparison with it is False).
+        for name in ("position_mm", "orientation_deg", "saturation_fraction", "sigma_min"):
+            value = getattr(self, name)
+            x = as_real(value, name)
+            if not 0.0 <= x < math.inf:
+                raise ArgumentError(f"{name} must be a finite number >= 0, got {value!r}")
+            object.__setattr__(self, name, x)
 
 
 @dataclass(frozen=True)

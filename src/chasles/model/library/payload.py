@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ... import caps
 from ...errors import ArgumentError
 from ..inertia import SpatialInertia
 from ..robot import SerialRobot
@@ -63,13 +64,15 @@ def with_payload(robot: SerialRobot, mass, com=None, inertia=None) -> SerialRobo
         m = float(mass)
     except (TypeError, ValueError):
         raise ArgumentError(f"payload mass must be a number in kg, got {mass!r}") from None
-    if not np.isfinite(m) or m < 0:
-        raise ArgumentError(f"payload mass must be finite and >= 0 kg, got {mass!r}")
+    if not 0 <= m <= caps.ARRAY_MAX_MAGNITUDE:  # a finite 1e308 kg overflowed the inertia's m c^2 to inf
+        raise ArgumentError(
+            f"payload mass must be finite and >= 0 kg, at most {caps.ARRAY_MAX_MAGNITUDE:g}, got {mass!r}"
+        )
     try:
         c = np.asarray(com, dtype=float)
     except (TypeError, ValueError):
         c = np.full(1, np.nan)  # refused below, naming com
-    if c.shape != (3,) or not np.all(np.isfinite(c)):
+    if c.shape != (3,) or not np.all(np.abs(c) <= caps.ARRAY_MAX_MAGNITUDE):
         raise ArgumentError(f"payload com must be 3 finite numbers (m, tool frame), got {np.asarray(com).tolist()!r}")
     if m == 0.0:
         if inertia is not None and np.any(np.asarray(inertia, dtype=float) != 0):

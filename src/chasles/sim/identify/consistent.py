@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ... import caps, se3
+from ...errors import ArgumentError
 from ...model.inertia import _INERTIA_ENTRIES
 
 __all__ = ["consistent_least_squares", "parameters_from_pseudo_inertia", "pseudo_inertia"]
@@ -34,7 +36,7 @@ def pseudo_inertia(theta) -> np.ndarray:
     numpy.ndarray, shape (4, 4)
         ``[[tr(I)/2 1 - I, m c], [m c', m]]``, kg m^2, kg m, kg.
     """
-    p = np.asarray(theta, dtype=float)
+    p = se3.check_finite(theta, "theta", shape=(10,), bound=caps.ARRAY_MAX_MAGNITUDE)
     inertia = np.zeros((3, 3))
     for k, (i, j) in enumerate(_INERTIA_ENTRIES):
         inertia[i, j] = inertia[j, i] = p[4 + k]
@@ -58,7 +60,7 @@ def parameters_from_pseudo_inertia(J) -> np.ndarray:
     numpy.ndarray, shape (10,)
         ``(m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)``.
     """
-    J = np.asarray(J, dtype=float)
+    J = se3.check_finite(J, "J", shape=(4, 4), bound=caps.ARRAY_MAX_MAGNITUDE)
     sigma = 0.5 * (J[:3, :3] + J[:3, :3].T)
     inertia = np.trace(sigma) * np.eye(3) - sigma
     rows, cols = zip(*_INERTIA_ENTRIES, strict=True)
@@ -102,8 +104,10 @@ def consistent_least_squares(R, x_ls, body: slice = slice(0, 10)) -> tuple[np.nd
     """
     from scipy.optimize import least_squares
 
-    R = np.asarray(R, dtype=float)
-    x_ls = np.asarray(x_ls, dtype=float)
+    R = se3.check_finite(R, "R", bound=caps.ARRAY_MAX_MAGNITUDE)
+    x_ls = se3.check_finite(x_ls, "x_ls", bound=caps.ARRAY_MAX_MAGNITUDE)
+    if x_ls.ndim != 1 or R.shape != (len(x_ls), len(x_ls)):
+        raise ArgumentError(f"R must have shape (p, p) and x_ls shape (p,), got {R.shape} and {x_ls.shape}")
     if np.linalg.eigvalsh(pseudo_inertia(x_ls[body])).min() >= 0:
         return x_ls.copy(), False
     others = np.setdiff1d(np.arange(len(x_ls)), np.arange(len(x_ls))[body])

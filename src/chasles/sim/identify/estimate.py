@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ... import caps, se3
 from ..._docstrings import fill
 from ...algorithms import dynamics
 from ...errors import ArgumentError, ArgumentTypeError
@@ -116,7 +117,7 @@ def payload_from_parameters(theta) -> tuple[float, np.ndarray, np.ndarray]:
     inertia : numpy.ndarray, shape (3, 3)
         About the centre of mass, kg m^2.
     """
-    p = np.asarray(theta, dtype=float)
+    p = se3.check_finite(theta, "theta", shape=(10,), bound=caps.ARRAY_MAX_MAGNITUDE)
     m, h = float(p[0]), p[1:4]
     J = pseudo_inertia(p)
     origin = np.trace(J[:3, :3]) * np.eye(3) - J[:3, :3]

@@ -36,7 +36,7 @@ import warnings
 import numpy as np
 
 from ...algorithms import dynamics
-from ...caps import PLANT_MAX_SUBSTEPS
+from ...caps import PLANT_MAX_SUBSTEPS, PLANT_MAX_TIMESTEP
 from ...errors import ArgumentError, ArgumentTypeError, MissingExtraError
 from ...model.robot import SerialRobot
 from .mjcf import canonical_integrator, mjcf_from_robot
@@ -152,8 +152,10 @@ class MujocoPlant(Plant):
         mujoco = _import_mujoco()
         if not isinstance(robot, SerialRobot):
             raise ArgumentTypeError(f"robot must be a SerialRobot, got {type(robot).__name__}")
-        if not (_is_number(timestep) and np.isfinite(timestep) and timestep > 0):
-            raise ArgumentError(f"timestep must be a positive number of seconds, got {timestep!r}")
+        if not (_is_number(timestep) and 0 < timestep <= PLANT_MAX_TIMESTEP):
+            raise ArgumentError(
+                f"timestep must be a positive number of seconds, at most {PLANT_MAX_TIMESTEP:g} s, got {timestep!r}"
+            )
         if isinstance(substeps, str) or check_substeps(substeps, error=False) is None:  # "auto" is RigidBodyPlant's
             raise ArgumentError(
                 f"substeps must be a positive integer, got {substeps!r} "
