@@ -105,8 +105,8 @@ def check_invertible(robot: SerialRobot, J: np.ndarray, q, tol: float = SINGULAR
             "exists only for 6 joints (see chasles.geometry, 'Robots with other than 6 joints')"
         )
     tol = se3.as_float(tol, "tol")
-    if not 0.0 < tol < np.inf:  # tol = 0 or below would let an exactly singular J through to inf
-        raise ArgumentError(f"tol must be a positive finite number, got {tol!r}")
+    if not 0.0 <= tol < np.inf:  # a negative or NaN tol let a singular J through to a NaN result
+        raise ArgumentError(f"tol must be a finite number >= 0, got {tol!r}")
     J = se3.check_finite(J, "J")
     sigma = np.linalg.svd(J, compute_uv=False)
     if sigma[-1] < tol:

@@ -42,11 +42,19 @@ def check_path(path):
 
 
 def check_gain(value, name: str, allow_zero: bool = True) -> float:
-    """A finite, non-negative (or positive) gain as a float."""
+    """A finite, non-negative (or positive) gain as a float, at most ``caps.CONTROL_MAX_GAIN``.
+
+    The bound is where a law's numbers enter, for the Python step and the compiled one
+    (:func:`chasles.simulate_batch` packs them unchecked): a gain of 1e308 made the torque overflow.
+    """
     x = se3.as_real(value, name)  # refuses None, strings, complex and bools, naming the gain
     if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
         expected = "non-negative" if allow_zero else "positive"
         raise ArgumentError(f"{name} must be a finite {expected} number, got {value!r}")
+    if x > caps.CONTROL_MAX_GAIN:
+        raise ArgumentError(
+            f"{name} must be at most {caps.CONTROL_MAX_GAIN:g} (chasles.caps.CONTROL_MAX_GAIN), got {value!r}"
+        )
     return x
 
 

@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import se3
+from .. import caps, se3
 from .._docstrings import fill
 from ..caps import BATCH_MAX_BYTES, SIMULATION_MAX_SAMPLES, SIMULATION_MAX_STEPS
 from ..errors import ArgumentError, ArgumentTypeError
@@ -239,12 +239,19 @@ def _variants(payload_mass, payload_com, mass_scale, n: int):
     sizes = {}
     mass = None if payload_mass is None else se3.as_real_array(payload_mass, "payload_mass")
     if mass is not None:
-        if mass.ndim != 1 or not np.all(np.isfinite(mass)) or np.any(mass < 0):
-            raise ArgumentError(f"payload_mass must be N finite masses >= 0 (kg), got shape {mass.shape}")
+        if mass.ndim != 1 or not np.all((mass >= 0) & (mass <= caps.ARRAY_MAX_MAGNITUDE)):
+            raise ArgumentError(
+                f"payload_mass must be N finite masses >= 0 (kg), at most {caps.ARRAY_MAX_MAGNITUDE:g}, "
+                f"got {mass.tolist()[:8] if mass.ndim == 1 else mass.shape}"
+            )
         sizes["payload_mass"] = len(mass)
     com = np.zeros(3) if payload_com is None else se3.as_real_array(payload_com, "payload_com")
-    if com.shape[-1:] != (3,) or com.ndim > 2 or not np.all(np.isfinite(com)):
-        raise ArgumentError(f"payload_com must be (3,) or (N, 3) finite positions (m, tool frame), got {com.shape}")
+    # |com| within caps.SCENARIO_MAX_DISTANCE: with a mass, m |c|^2 stays finite (1e200 m overflowed the inertia).
+    if com.shape[-1:] != (3,) or com.ndim > 2 or not np.all(np.abs(com) <= caps.SCENARIO_MAX_DISTANCE):
+        raise ArgumentError(
+            f"payload_com must be (3,) or (N, 3) finite positions (m, tool frame) within "
+            f"+-{caps.SCENARIO_MAX_DISTANCE:g} m, got {com.tolist() if com.size <= 24 else com.shape}"
+        )
     if com.ndim == 2:
         sizes["payload_com"] = len(com)
     scale = np.ones(n) if mass_scale is None else se3.as_real_array(mass_scale, "mass_scale")
@@ -252,8 +259,11 @@ def _variants(payload_mass, payload_com, mass_scale, n: int):
         scale = scale[:, None] * np.ones(n)
     if scale.ndim == 2 and mass_scale is not None:
         sizes["mass_scale"] = len(scale)
-    if scale.shape[-1] != n or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
-        raise ArgumentError(f"mass_scale must be (N,) or (N, {n}) positive factors, got shape {scale.shape}")
+    if scale.shape[-1] != n or not np.all((scale > 0) & (scale <= caps.ARRAY_MAX_MAGNITUDE)):
+        raise ArgumentError(
+            f"mass_scale must be (N,) or (N, {n}) positive factors, at most {caps.ARRAY_MAX_MAGNITUDE:g}, "
+            f"got {scale.tolist() if scale.size <= 24 else scale.shape}"
+        )
     N = _broadcast(sizes) if sizes else 1
     if N < 1:
         raise ArgumentError(
@@ -618,6 +628,11 @@ def _states(value, name: str, n: int, default_zero: bool) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(a), axis=1))[0])
         raise ArgumentError(f"{name}[{bad}] must be finite, got {a[bad].tolist()}")
+    # The compiled law's own bounds (caps; law_kernels._check_call), checked here where the states enter.
+    bound, unit = (caps.JOINT_MAX_RATE, "rad/s or m/s") if name == "qd0" else (caps.JOINT_MAX_COORDINATE, "rad or m")
+    if not np.all(np.abs(a) <= bound):
+        bad = int(np.flatnonzero(~np.all(np.abs(a) <= bound, axis=1))[0])
+        raise ArgumentError(f"{name}[{bad}] must be within +-{bound:g} ({unit}), got {a[bad].tolist()}")
     return np.ascontiguousarray(a, dtype=float)
 
 
