@@ -60,3 +60,13 @@ def test_a_gain_beyond_the_cap_is_refused_where_the_law_is_built(setup, gain):
     gains = {"kp": 100.0, "kv": 20.0, gain: 1e300}
     with pytest.raises(ArgumentError, match=rf"{gain} must be at most 1e\+09 \(chasles.caps.CONTROL_MAX_GAIN\)"):
         control.ScrewTrackingController(robot, ctrl.path, **gains)
+
+
+def test_a_run_whose_state_leaves_the_laws_bounds_ends_named_not_with_a_nan_torque(setup):
+    """The compiled loop checks the law's bounds before each step (a code, named by Python), as the laws do."""
+    robot, q0, ctrl = setup
+    wild = control.ScrewTrackingController(robot, ctrl.path, kp=1e9, kv=1e9)  # unstable at 1 kHz: qd ~1e12 in a step
+    result = simulate_batch(robot, wild, q0, None, 0.2, stop_at_joint_limits=False, stop_at_velocity_limits=False)
+    assert result.status.tolist() == ["nonfinite"]
+    assert "left the control law's bounds (|q| <= 1e+06, |qd| <= 1e+06" in result.messages[0]
+    assert np.all(np.isfinite(result.q_last)) and np.all(np.isfinite(result.qd_last))

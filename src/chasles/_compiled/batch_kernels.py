@@ -13,7 +13,9 @@ Per sample ``k`` (``t = k dt``): a non-finite state ends the run
 (:data:`NONFINITE`, no sample); a joint outside ``[lower, upper]``
 (:data:`JOINT_LIMIT`) or faster than ``speed`` (:data:`VELOCITY_LIMIT`) ends it
 with the state kept and no torque; the law's step may end it
-(:data:`SINGULAR`), as may a non-finite torque (:data:`NONFINITE_TORQUE`); else the
+(:data:`SINGULAR`), as may a non-finite torque (:data:`NONFINITE_TORQUE`) or a state beyond the
+law's bounds (:data:`STATE_BOUND`: ``|q| <= JOINT_MAX_COORDINATE``, ``|qd| <= JOINT_MAX_RATE``, as the
+Python laws refuse; the law is not evaluated there, so no NaN torque comes from it); else the
 torque is clipped to ``[-torque_max, torque_max]`` and the plant advances.
 
 The running summary of a run (``summary`` row, the ``S_*`` columns) holds sums
@@ -50,7 +52,7 @@ from .kernels import (
     clip_torque,
     new_work,
 )
-from .law_kernels import D_SIGMA, law_step, new_law_scratch
+from .law_kernels import _MAX_Q, _MAX_QD, D_SIGMA, _all_within, law_step, new_law_scratch
 from .layout import Layout
 
 
@@ -61,7 +63,7 @@ def _anchor():
 _jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _law_kernels, _se3_kernels, _law_layout, _layout))
 
 # ------------------------------------------------------------ status codes
-OK, SINGULAR, JOINT_LIMIT, VELOCITY_LIMIT, NONFINITE, NONFINITE_TORQUE = 0, 1, 2, 3, 4, 5
+OK, SINGULAR, JOINT_LIMIT, VELOCITY_LIMIT, NONFINITE, NONFINITE_TORQUE, STATE_BOUND = 0, 1, 2, 3, 4, 5, 6
 
 # ------------------------------------------------------- summary columns
 SUMMARY = Layout("summary row")
@@ -205,7 +207,9 @@ def run_one(
             status = NONFINITE
             break
         stop = _stop(q, qd, lower, upper, speed_stop)
-        if stop == OK:
+        if stop == OK and not (_all_within(q, _MAX_Q) and _all_within(qd, _MAX_QD)):
+            stop = STATE_BOUND
+        elif stop == OK:
             code = law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch, tau, diag)
             if code != 0:
                 stop = SINGULAR

@@ -64,7 +64,7 @@ __all__ = ["KEEP", "BatchResult", "PlantStack", "batchable", "simulate_batch"]
 #: What :func:`simulate_batch` keeps of each run.
 KEEP = ("summary", "trajectories")
 
-_STATUS_NAMES = ("ok", "singular", "joint_limit", "velocity_limit", "nonfinite", "nonfinite")
+_STATUS_NAMES = ("ok", "singular", "joint_limit", "velocity_limit", "nonfinite", "nonfinite", "nonfinite")
 
 
 def batchable(controller) -> str | None:
@@ -1021,6 +1021,11 @@ def _messages(out: _Outputs, dt, n, per_run, ctrl_list, diags, limits) -> list[s
                 messages.append(f"t = {tk:.4f} s: {exc}")
         elif code == bk.NONFINITE_TORQUE:
             messages.append(f"t = {tk:.4f} s: the controller returned a non-finite torque")
+        elif code == bk.STATE_BOUND:
+            messages.append(
+                f"t = {tk:.4f} s: the state left the control law's bounds (|q| <= {caps.JOINT_MAX_COORDINATE:g}, "
+                f"|qd| <= {caps.JOINT_MAX_RATE:g}; chasles.caps): q = {q_i.tolist()}, qd = {qd_i.tolist()}"
+            )
         else:
             messages.append(f"t = {tk:.4f} s: the plant state is not finite")
     return messages
