@@ -42,6 +42,7 @@ from hypothesis import strategies as st
 
 import chasles
 from chasles.errors import ChaslesError, SingularConfigurationError
+from chasles.ik import InverseKinematicsError
 
 EXAMPLES = int(os.environ.get("CHASLES_FUZZ_API_EXAMPLES", "8"))
 
@@ -274,8 +275,9 @@ _TOLERANCE_OF = {"atol": ("g",)}
 #: Fields of a returned record that are inf by definition: a path that runs for ever, a joint with no limit.
 _MAY_BE_INFINITE_FIELDS = {"duration", "velocity_limits", "effort_limits", "lower", "upper"}
 
-#: Errors that name the configuration rather than an argument (they carry it).
-_STATE_ERRORS = (SingularConfigurationError,)
+#: Errors that name the configuration rather than an argument (they carry it): a singular Jacobian, and an
+#: inverse kinematics that does not converge (an unreachable target: it says so, with the residual).
+_STATE_ERRORS = (SingularConfigurationError, InverseKinematicsError)
 
 
 def _names_argument(message: str, names) -> bool:
@@ -296,6 +298,18 @@ def check(what: str, call, kwargs: dict, changed: tuple, finite: bool = True):
         assert not changed or _names_argument(message, changed), (
             f"{what}({_short(kwargs)}) raised {type(exc).__name__} naming none of {changed}: {message}"
         )
+        return None
+    except ValueError as exc:
+        # A law with memory (the integral law) called at a t before its last refuses on purpose with a plain
+        # ValueError naming t, so that simulate does not take a misuse for bad input (control/adaptive.py).
+        if not (what.endswith(".torque") and "non-decreasing t" in str(exc)):
+            raise AssertionError(f"{what}({_short(kwargs)}) raised {type(exc).__name__}: {exc}") from exc
+        return None
+    except RuntimeError as exc:
+        # A plant whose integration diverges raises RuntimeError, as the Plant protocol documents
+        # (simulate ends the run with status integrator_failed); nothing else may.
+        if not (what.endswith(".advance") and "diverged" in str(exc)):
+            raise AssertionError(f"{what}({_short(kwargs)}) raised RuntimeError (not a ChaslesError): {exc}") from exc
         return None
     except Exception as exc:
         raise AssertionError(

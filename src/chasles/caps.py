@@ -126,7 +126,11 @@ ARRAY_MAX_MAGNITUDE = 1e100
 #: Longest step (s) of a plant's integrator (MuJoCo's ``timestep``): a robot's dynamics change within
 #: milliseconds; a step of 1e200 s passed and was then refused for its friction, naming the control period.
 PLANT_MAX_TIMESTEP = 1.0
+#: Most Newton steps of one inverse kinematics (``max_iter``): about 2 s on a 6-joint arm; it converges in
+#: tens, and ``max_iter = 10**18`` at a target it cannot reach within the joint bound ran for ever.
+IK_MAX_ITERATIONS = 100_000
 __all__ += [
+    "IK_MAX_ITERATIONS",
     "ARRAY_MAX_MAGNITUDE",
     "PLANT_MAX_TIMESTEP",
     "BATCH_MAX_BYTES",

@@ -833,8 +833,10 @@ def held_friction_torque(robot: SerialRobot, q, qd, qdd, period: float) -> np.nd
     _check_robot(robot)
     qd = robot.check_configuration(qd, "qd", bound=caps.JOINT_MAX_RATE)
     qdd = robot.check_configuration(qdd, "qdd", bound=caps.ARRAY_MAX_MAGNITUDE)
-    if not (period >= 0 and np.isfinite(period)):
-        raise ArgumentError(f"period must be a finite number >= 0 s, got {period!r}")
+    if not 0 <= period <= caps.SCENARIO_MAX_DURATION:  # a period of 1e308 s overflowed to inf
+        raise ArgumentError(
+            f"period must be a finite number >= 0 s, at most {caps.SCENARIO_MAX_DURATION:g}, got {period!r}"
+        )
     v = qd + period * qdd
     f, c = _friction_shape_slope(robot, v)
     if period == 0:

@@ -121,8 +121,11 @@ def _check_iteration(tol, damping, max_iter) -> tuple[float, float, int]:
     """``(tol, damping^2, max_iter)`` of :func:`inverse_kinematics` as numbers, or an ArgumentTypeError."""
     if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer):
         raise ArgumentTypeError(f"max_iter must be a whole number of Newton steps, got {max_iter!r}")
-    if max_iter < 0:
-        raise ArgumentError(f"max_iter must be a number of Newton steps >= 0, got {max_iter!r}")
+    if not 0 <= max_iter <= caps.IK_MAX_ITERATIONS:  # 10**18 steps that never converge would run for ever
+        raise ArgumentError(
+            f"max_iter must be a number of Newton steps from 0 to {caps.IK_MAX_ITERATIONS} "
+            f"(chasles.caps.IK_MAX_ITERATIONS), got {max_iter!r}"
+        )
     damping = se3.as_float(damping, "damping")
     return se3.as_float(tol, "tol"), damping * damping, int(max_iter)
 
@@ -134,13 +137,17 @@ def _norm(e) -> float:
 
 
 def _newton_step(J, e, lam2, q, step):
-    """``q + J' (J J' + lam2 I)^-1 e + step``, or None when that is not finite or the system is singular."""
+    """``q + J' (J J' + lam2 I)^-1 e + step``, or None when that leaves the joint bound or the system is singular.
+
+    The bound is :data:`chasles.caps.JOINT_MAX_COORDINATE`: a target 1e200 m away made the iterate 1e200 and
+    ``fk`` overflow there; beyond the bound the target is out of reach (the caller says so).
+    """
     with np.errstate(all="ignore"):  # a diverging iterate is reported by the caller
         try:
             q_next = q + J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(len(e)), e) + step
         except np.linalg.LinAlgError:
             return None
-    return q_next if np.all(np.isfinite(q_next)) else None
+    return q_next if np.all(np.abs(q_next) <= caps.JOINT_MAX_COORDINATE) else None
 
 
 def inverse_kinematics(

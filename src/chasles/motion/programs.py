@@ -77,7 +77,7 @@ import numpy as np
 from .. import se3
 from .._compiled import api as fast
 from .._docstrings import fill
-from ..caps import PATH_MAX_ANGLE, PATH_MAX_RATE, PATH_MAX_SPEED
+from ..caps import PATH_MAX_ANGLE, PATH_MAX_RATE, PATH_MAX_SPEED, PATH_MIN_SPEED
 from ..errors import ArgumentError, ArgumentTypeError
 from .paths import _Path
 
@@ -154,8 +154,9 @@ def _optional_positive(x, name):
     if x is None:
         return None
     v = _finite(x, name)
-    if v <= 0.0:
-        raise ArgumentError(f"{name} must be positive, got {x!r}")
+    # At least the paths' floor (caps.PATH_MIN_SPEED = PATH_MIN_RATE): a duration of 5e-324 s divided by zero.
+    if not v >= PATH_MIN_SPEED:
+        raise ArgumentError(f"{name} must be positive, at least {PATH_MIN_SPEED:g}, got {x!r}")
     return v
 
 
