@@ -154,9 +154,12 @@ def _optional_positive(x, name):
     if x is None:
         return None
     v = _finite(x, name)
-    # At least the paths' floor (caps.PATH_MIN_SPEED = PATH_MIN_RATE): a duration of 5e-324 s divided by zero.
-    if not v >= PATH_MIN_SPEED:
-        raise ArgumentError(f"{name} must be positive, at least {PATH_MIN_SPEED:g}, got {x!r}")
+    if v <= 0.0:
+        raise ArgumentError(f"{name} must be positive, got {x!r}")
+    # A speed or rate at least the paths' floor (caps.PATH_MIN_SPEED = PATH_MIN_RATE): 5e-324 divided by zero.
+    # (A tiny duration is refused by the speed it makes, naming PATH_MAX_SPEED.)
+    if name in ("speed", "rate") and v < PATH_MIN_SPEED:
+        raise ArgumentError(f"{name} must be at least {PATH_MIN_SPEED:g}, got {x!r}")
     return v
 
 
