@@ -285,8 +285,11 @@ def _names_argument(message: str, names) -> bool:
     return any(re.search(rf"(?<![A-Za-z0-9_]){re.escape(n)}(?![A-Za-z0-9_(])", message) for n in names)
 
 
-def check(what: str, call, kwargs: dict, changed: tuple, finite: bool = True):
-    """``call(**kwargs)``: a finite result, or a ChaslesError naming one of ``changed``; returns the result."""
+def check(what: str, call, kwargs: dict, changed: tuple, finite: bool = True, returns: bool = False):
+    """``call(**kwargs)``: a finite result, or a ChaslesError naming one of ``changed``; returns the result.
+
+    With ``returns``, True when the call returned (its result may be None), False when it raised.
+    """
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -318,7 +321,7 @@ def check(what: str, call, kwargs: dict, changed: tuple, finite: bool = True):
     if finite and what not in _MAY_BE_INFINITE and type(out).__name__ not in _SEGMENTS:
         for a in _floats(out):
             assert np.all(np.isfinite(a)), f"{what}({_short(kwargs)}) returned a non-finite value {a!r:.300}"
-    return out
+    return True if returns else out
 
 
 def _short(kwargs):
@@ -350,8 +353,9 @@ def _follow(d, what, out, table):
         args, changed = _mutate(d, {"q": table["q"](), "qd": table["qd"]()}, n_max=1)
         if check(f"{what}.reset", out.reset, args, changed) is None and not changed:
             tau, changed = _mutate(d, {"tau": table["tau"](), "duration": 1e-3}, n_max=1)
-            check(f"{what}.advance", out.advance, tau, changed)
-            check(f"{what}.state", out.state, {}, ())
+            advanced = check(f"{what}.advance", out.advance, tau, changed, finite=False, returns=True)
+            if advanced:  # the state after an advance that did not fail
+                check(f"{what}.state", out.state, {}, ())
 
 
 def _mutate(d, kwargs, n_max=2):

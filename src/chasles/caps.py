@@ -129,7 +129,10 @@ PLANT_MAX_TIMESTEP = 1.0
 #: Most Newton steps of one inverse kinematics (``max_iter``): about 2 s on a 6-joint arm; it converges in
 #: tens, and ``max_iter = 10**18`` at a target it cannot reach within the joint bound ran for ever.
 IK_MAX_ITERATIONS = 100_000
+#: Shortest duration (s) of a timed path (``pose_to_pose``): 5e-324 s made its average speed NaN.
+PATH_MIN_DURATION = 1e-9
 __all__ += [
+    "PATH_MIN_DURATION",
     "IK_MAX_ITERATIONS",
     "ARRAY_MAX_MAGNITUDE",
     "PLANT_MAX_TIMESTEP",

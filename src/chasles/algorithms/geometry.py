@@ -155,7 +155,16 @@ def christoffel(robot: SerialRobot, q, tol: float = SINGULAR_TOL) -> np.ndarray:
     pair = se3._bracket(s[:, None, :], s[None, :, :])  # (n, n, 6), [s_j, s_k]
     pair = np.where(upper[..., None], pair, np.swapaxes(pair, 0, 1))
     pair[np.arange(n), np.arange(n)] = 0.0
-    S = np.linalg.solve(J, pair.reshape(-1, 6).T)  # (n, n*n): rows S^i
+    with np.errstate(all="ignore"):
+        S = np.linalg.solve(J, pair.reshape(-1, 6).T)  # (n, n*n): rows S^i
+    if not np.all(np.isfinite(S)):  # J passed a tiny tol but is singular to round-off: J^-1 does not exist
+        sigma = float(np.linalg.svd(J, compute_uv=False)[-1])
+        raise SingularConfigurationError(
+            f"the Jacobian of {robot.name!r} is singular to round-off at q = {np.round(q, 6).tolist()} "
+            f"(smallest singular value {sigma:.3g}; tol = {tol!r} let it through)",
+            sigma_min=sigma,
+            q=q,
+        )
     return 0.5 * S.reshape(n, n, n)
 
 

@@ -31,7 +31,7 @@ from .. import se3
 from .._compiled import api as fast
 from .._compiled import timing
 from .._compiled.timing import TIMING_CODES
-from ..caps import CONTROL_MAX_TIME, PATH_MAX_ACCELERATION, PATH_MAX_RATE, PATH_MAX_SPEED
+from ..caps import CONTROL_MAX_TIME, PATH_MAX_ACCELERATION, PATH_MAX_RATE, PATH_MAX_SPEED, PATH_MIN_DURATION
 from ..errors import ArgumentError
 
 __all__ = [
@@ -433,8 +433,11 @@ def pose_to_pose(g0, g1, duration: float, timing: str = "quintic") -> ScrewPath:
     g0 = _pose(g0, "g0")
     g1 = _pose(g1, "g1")
     T = se3.as_real(duration, "duration")
-    if not np.isfinite(T) or T <= 0:
-        raise ArgumentError(f"duration must be positive and finite, got {duration!r}")
+    if not PATH_MIN_DURATION <= T <= CONTROL_MAX_TIME:  # 1e308 s overflowed T**2 in the timing
+        raise ArgumentError(
+            f"duration must be positive and finite, from {PATH_MIN_DURATION:g} to {CONTROL_MAX_TIME:g} s "
+            f"(chasles.caps), got {duration!r}"
+        )
     if not isinstance(timing, str) or timing not in TIMINGS:
         raise ArgumentError(f"timing must be one of {TIMINGS}, got {timing!r}")
     s = se3.log(g1 @ se3.inverse(g0))
