@@ -80,7 +80,8 @@ def _check_gravity(gravity) -> np.ndarray:
     g = se3.check_vector3(gravity, "gravity")
     if g.shape != (3,):
         raise ArgumentError(f"gravity must have shape (3,), got {g.shape}")
-    return g
+    # Bounded as the other mass-like arrays (caps.ARRAY_MAX_MAGNITUDE): a gravity of 1e308 made the torques inf.
+    return se3.check_finite(g, "gravity", bound=caps.ARRAY_MAX_MAGNITUDE)
 
 
 def _check_wrench(wrench, batch: tuple) -> np.ndarray | None:

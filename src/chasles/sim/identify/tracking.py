@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...algorithms import dynamics
+from ...caps import ARRAY_MAX_MAGNITUDE
 from ...control import gains
 from ...control._checks import check_gain, check_law_state, check_law_time, check_model
 from ...errors import ArgumentError, ArgumentTypeError
@@ -61,8 +62,10 @@ class ExcitationTracker:
             raise ArgumentTypeError(f"reference must be an Excitation, got {type(reference).__name__}")
         self.reference = reference
         self.kp, self.kv = check_gain(kp, "kp"), check_gain(kv, "kv")
-        if not (isinstance(floor, int | float) and np.isfinite(floor) and floor >= 0):
-            raise ArgumentError(f"floor must be an inertia >= 0 in kg m^2, got {floor!r}")
+        if not (isinstance(floor, int | float) and 0 <= floor <= ARRAY_MAX_MAGNITUDE):  # 1e308: inf torques
+            raise ArgumentError(
+                f"floor must be an inertia >= 0 in kg m^2, at most {ARRAY_MAX_MAGNITUDE:g}, got {floor!r}"
+            )
         self.floor = float(floor)
         self.gravity = dynamics._check_gravity(gravity)
         self.friction = bool(friction)
