@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import se3
+from .. import caps, se3
 from .._docstrings import fill
 from ..errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
 from ..model.robot import METHODS, SerialRobot, check_method
@@ -83,7 +83,8 @@ def _check_gravity(gravity) -> np.ndarray:
     g = se3.check_vector3(gravity, "gravity")
     if g.shape != (3,):
         raise ArgumentError(f"gravity must have shape (3,), got {g.shape}")
-    return g
+    # Bounded as the other mass-like arrays (caps.ARRAY_MAX_MAGNITUDE): a gravity of 1e308 made the torques inf.
+    return se3.check_finite(g, "gravity", bound=caps.ARRAY_MAX_MAGNITUDE)
 
 
 def _check_wrench(wrench, batch: tuple) -> np.ndarray | None:
@@ -864,10 +865,12 @@ def held_friction_torque(
         Friction torque to add to ``ID(q, qd, qdd)`` without friction, N m (N).
     """
     _check_robot(robot)
-    qd = robot.check_configuration(qd, "qd")
-    qdd = robot.check_configuration(qdd, "qdd")
-    if not (period >= 0 and np.isfinite(period)):
-        raise ArgumentError(f"period must be a finite number >= 0 s, got {period!r}")
+    qd = robot.check_configuration(qd, "qd", bound=caps.JOINT_MAX_RATE)
+    qdd = robot.check_configuration(qdd, "qdd", bound=caps.ARRAY_MAX_MAGNITUDE)
+    if not 0 <= period <= caps.SCENARIO_MAX_DURATION:  # a period of 1e308 s overflowed to inf
+        raise ArgumentError(
+            f"period must be a finite number >= 0 s, at most {caps.SCENARIO_MAX_DURATION:g}, got {period!r}"
+        )
     v = qd + period * qdd
     f, c = _friction_shape_slope(robot, v)
     if joint_inertia is not None:

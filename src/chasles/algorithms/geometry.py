@@ -106,6 +106,9 @@ def check_invertible(robot: SerialRobot, J: np.ndarray, q: np.ndarray, tol: floa
             "exists only for 6 joints (see chasles.geometry, 'Robots with other than 6 joints')"
         )
     tol = se3.as_float(tol, "tol")
+    if not 0.0 <= tol < np.inf:  # a negative or NaN tol let a singular J through to a NaN result
+        raise ArgumentError(f"tol must be a finite number >= 0, got {tol!r}")
+    J = se3.check_finite(J, "J")
     sigma = np.linalg.svd(J, compute_uv=False)
     if sigma[-1] < tol:
         raise SingularConfigurationError(
@@ -153,7 +156,16 @@ def christoffel(robot: SerialRobot, q: ArrayLike, tol: float = SINGULAR_TOL) -> 
     pair = se3._bracket(s[:, None, :], s[None, :, :])  # (n, n, 6), [s_j, s_k]
     pair = np.where(upper[..., None], pair, np.swapaxes(pair, 0, 1))
     pair[np.arange(n), np.arange(n)] = 0.0
-    S = np.linalg.solve(J, pair.reshape(-1, 6).T)  # (n, n*n): rows S^i
+    with np.errstate(all="ignore"):
+        S = np.linalg.solve(J, pair.reshape(-1, 6).T)  # (n, n*n): rows S^i
+    if not np.all(np.isfinite(S)):  # J passed a tiny tol but is singular to round-off: J^-1 does not exist
+        sigma = float(np.linalg.svd(J, compute_uv=False)[-1])
+        raise SingularConfigurationError(
+            f"the Jacobian of {robot.name!r} is singular to round-off at q = {np.round(q, 6).tolist()} "
+            f"(smallest singular value {sigma:.3g}; tol = {tol!r} let it through)",
+            sigma_min=sigma,
+            q=q,
+        )
     return 0.5 * S.reshape(n, n, n)
 
 

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import se3
+from .. import caps, se3
 from ..errors import ArgumentError
 
 if TYPE_CHECKING:
@@ -127,8 +127,11 @@ def start_velocity(
     """
     from ..errors import SingularConfigurationError
 
-    q = model.check_configuration(q)
-    V = se3.check_screw(V, "V")
+    q = model.check_configuration(q, bound=caps.JOINT_MAX_COORDINATE)
+    V = se3.check_finite(se3.check_screw(V, "V"), "V", bound=caps.ARRAY_MAX_MAGNITUDE)
+    threshold = se3.as_real(threshold, "threshold")
+    if not 0.0 < threshold < np.inf:
+        raise ArgumentError(f"threshold must be a positive finite singular value, got {threshold!r}")
     if V.shape != (6,) or q.shape != (model.n,):
         raise ArgumentError(f"q must have shape ({model.n},) and V shape (6,), got {q.shape} and {V.shape}")
     J = model.jacobian(q)

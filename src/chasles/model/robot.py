@@ -420,7 +420,7 @@ class SerialRobot:
 
     # ------------------------------------------------------------- validation
     @fill
-    def check_configuration(self, q: ArrayLike, name: str = "q") -> np.ndarray:
+    def check_configuration(self, q: ArrayLike, name: str = "q", bound: float | None = None) -> np.ndarray:
         """Return ``q`` as a float array of shape ``(..., n)`` or raise ``ValueError``.
 
         Parameters
@@ -428,6 +428,9 @@ class SerialRobot:
         q : array_like, shape (..., n)
             Joint coordinates (or rates, torques: any per-joint array), rad or m.
         %(name)s
+        bound : float, optional
+            Largest ``|q_i|`` accepted (e.g. :data:`chasles.caps.JOINT_MAX_COORDINATE` for a joint
+            coordinate an algorithm iterates from: beyond, ``fk`` overflows).
 
         Returns
         -------
@@ -448,6 +451,8 @@ class SerialRobot:
             )
         if not np.all(np.isfinite(a)):
             raise ArgumentError(f"{name} must be finite, got {a.tolist()}")
+        if bound is not None and not np.all(np.abs(a) <= bound):
+            raise ArgumentError(f"{name} must be within +-{bound:g} (rad or m), got {a.tolist()}")
         return a
 
     def _check_pair(self, q: ArrayLike, qd: ArrayLike) -> tuple[np.ndarray, np.ndarray]:

@@ -91,7 +91,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import se3
+from .. import caps, se3
 from .._compiled import program_layout as _pl
 from ..errors import ArgumentError, ArgumentTypeError, ChaslesError
 from .programs import (
@@ -657,7 +657,7 @@ def wrist_roll_limits(robot: SerialRobot, q0: ArrayLike, tool_axis: ArrayLike = 
     ValueError
         If the last joint does not turn the tool about the tool axis.
     """
-    q0 = robot.check_configuration(q0, "q0")
+    q0 = robot.check_configuration(q0, "q0", bound=caps.JOINT_MAX_COORDINATE)
     J = robot.jacobian(q0)
     g = robot.fk(q0)
     a = g[:3, :3] @ np.asarray(tool_axis, dtype=float)

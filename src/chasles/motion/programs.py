@@ -80,7 +80,7 @@ from .. import se3
 from .._compiled import api as fast
 from .._compiled import program_layout as _pl
 from .._docstrings import fill
-from ..caps import PATH_MAX_RATE, PATH_MAX_SPEED
+from ..caps import PATH_MAX_ANGLE, PATH_MAX_RATE, PATH_MAX_SPEED, PATH_MIN_SPEED
 from ..errors import ArgumentError, ArgumentTypeError
 from .paths import _Path
 
@@ -160,6 +160,10 @@ def _optional_positive(x: float | None, name: str) -> float | None:
     v = _finite(x, name)
     if v <= 0.0:
         raise ArgumentError(f"{name} must be positive, got {x!r}")
+    # A speed or rate at least the paths' floor (caps.PATH_MIN_SPEED = PATH_MIN_RATE): 5e-324 divided by zero.
+    # (A tiny duration is refused by the speed it makes, naming PATH_MAX_SPEED.)
+    if name in ("speed", "rate") and v < PATH_MIN_SPEED:
+        raise ArgumentError(f"{name} must be at least {PATH_MIN_SPEED:g}, got {x!r}")
     return v
 
 
@@ -314,9 +318,17 @@ def _arc_geometry(spec):
     return (
         _unit(spec.axis, "axis"),
         _vec3(spec.point, "point"),
-        _finite(spec.angle, "angle"),
+        _angle(spec.angle),
         _finite(spec.pitch, "pitch"),
     )
+
+
+def _angle(angle) -> float:
+    """An arc's turn, rad, within ``+-caps.PATH_MAX_ANGLE`` (at -1e308 its square overflowed: an OverflowError)."""
+    theta = _finite(angle, "angle")
+    if not abs(theta) <= PATH_MAX_ANGLE:
+        raise ArgumentError(f"angle must be within +-{PATH_MAX_ANGLE:g} rad, got {angle!r}")
+    return theta
 
 
 @dataclass(frozen=True)

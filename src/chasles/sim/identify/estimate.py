@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ... import caps, se3
 from ..._docstrings import fill
 from ...algorithms import dynamics
 from ...errors import ArgumentError, ArgumentTypeError
@@ -121,7 +122,7 @@ def payload_from_parameters(theta: ArrayLike) -> tuple[float, np.ndarray, np.nda
     inertia : numpy.ndarray, shape (3, 3)
         About the centre of mass, kg m^2.
     """
-    p = np.asarray(theta, dtype=float)
+    p = se3.check_finite(theta, "theta", shape=(10,), bound=caps.ARRAY_MAX_MAGNITUDE)
     m, h = float(p[0]), p[1:4]
     J = pseudo_inertia(p)
     origin = np.trace(J[:3, :3]) * np.eye(3) - J[:3, :3]
