@@ -53,7 +53,7 @@ SKIP = {
     # Records of results: what chasles computed, built by chasles (their fields are outputs, not inputs).
     "SimulationResult", "BatchResult", "PayloadEstimate", "Excitation", "SegmentSpan", "TaskError",
     "DeviationSpectrum", "Verdict", "VisualElement", "MeshPart", "RobotMeshes", "Diagnostics",
-    "ScrewPath", "TimeOptimalPath", "SequencePath",  # built by the path functions, which are fuzzed
+    "ScrewPath", "TimeOptimalPath", "SequencePath", "RetimedProgram",  # built by the path functions (fuzzed)
     # Protocols (no body to call).
     "Controller", "Plant",
     # Files and names only: a path on disk, a text name, a string method.
