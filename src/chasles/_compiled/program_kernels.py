@@ -13,6 +13,7 @@ scalar code; its tests compare the two at many times.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from numba import njit
 
@@ -20,7 +21,7 @@ from . import program_layout as _pl
 from .kernels import _compose34
 from .se3_kernels import _exp_into
 
-_OPTS = {"cache": True, "error_model": "numpy"}
+_OPTS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
 
 _T0, _RATE, _UP, _DOWN = _pl.T0, _pl.RATE, _pl.RAMP_UP, _pl.RAMP_DOWN
 _MOTION, _THETA, _ADVANCE, _BLEND = _pl.MOTION, _pl.THETA, _pl.ADVANCE, _pl.BLEND
