@@ -84,7 +84,7 @@ class _PylibfrankaArm:
 
     def set_load(self, mass, F_x_Cload, load_inertia):
         try:
-            self.robot.set_load(mass, F_x_Cload, load_inertia)
+            self.robot.set_load(mass, F_x_Cload, load_inertia)  # type: ignore[union-attr]  # open until close()
         except self.errors() as exc:
             raise ArmConditionError(f"the arm at {self.host!r} refused its load (setLoad): {_text(exc)}") from None
 

@@ -13,14 +13,19 @@ the controller's model, which carries the same payload.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from ...errors import ArgumentError, ArmConditionError
 
+if TYPE_CHECKING:
+    from ...sim.identify.payload_file import Payload
+
 __all__ = ["arm_load", "set_load"]
 
 
-def arm_load(payload) -> dict:
+def arm_load(payload: Payload | dict[str, Any]) -> dict[str, Any]:
     """The three arguments of ``setLoad`` for ``payload``, checked.
 
     Parameters
@@ -43,9 +48,9 @@ def arm_load(payload) -> dict:
         inertia that is not 3x3 (9 numbers) finite and symmetric.
     """
     if isinstance(payload, dict):
-        mass = payload.get("mass")
-        com = payload.get("F_x_Cload")
-        inertia = np.asarray(payload.get("load_inertia", np.zeros(9)), dtype=float).reshape(-1)
+        mass: Any = payload.get("mass")
+        com: Any = payload.get("F_x_Cload")
+        inertia: np.ndarray = np.asarray(payload.get("load_inertia", np.zeros(9)), dtype=float).reshape(-1)
         if inertia.size == 9:
             inertia = inertia.reshape(3, 3, order="F")
     else:
@@ -69,7 +74,7 @@ def arm_load(payload) -> dict:
     }
 
 
-def set_load(arm, payload) -> dict:
+def set_load(arm: Any, payload: Payload | dict[str, Any]) -> dict[str, Any]:
     """Tell the arm its load (``Robot::setLoad``), before the session starts.
 
     Parameters
