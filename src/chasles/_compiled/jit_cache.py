@@ -215,8 +215,8 @@ def lazy_kernel(signature, options: dict, namespace: dict, what: str, seconds: f
         stand_in.__qualname__ = py_func.__qualname__
         stand_in.__doc__ = py_func.__doc__
         stand_in.__module__ = py_func.__module__
-        stand_in.py_func = py_func
-        stand_in.chasles_build = build
+        stand_in.py_func = py_func  # type: ignore[attr-defined]  # as a numba Dispatcher has it
+        stand_in.chasles_build = build  # type: ignore[attr-defined]  # read by compiled() and warmup
         return stand_in
 
     return wrap

@@ -1106,7 +1106,7 @@ def _batch_driver(sig_name, per_chunk, stack=2, per_state=None):
     """
 
     def lazy(py_func):
-        compiled = {}
+        compiled: dict[bool, Any] = {}
         # its own name, so that numba caches the serial build apart from the parallel one
         serial_func = FunctionType(py_func.__code__, py_func.__globals__, py_func.__name__ + "_serial")
         serial_func.__qualname__ = py_func.__qualname__ + "_serial"
@@ -1133,8 +1133,8 @@ def _batch_driver(sig_name, per_chunk, stack=2, per_state=None):
         driver.__name__ = driver.__qualname__ = py_func.__name__
         driver.__doc__ = py_func.__doc__
         driver.py_func = py_func  # type: ignore[attr-defined]  # as a numba Dispatcher has it
-        driver.chasles_build = kernel
-        driver.chasles_builds = compiled  # parallel (bool) -> the dispatcher built
+        driver.chasles_build = kernel  # type: ignore[attr-defined]  # read by compiled() and warmup
+        driver.chasles_builds = compiled  # type: ignore[attr-defined]  # parallel (bool) -> the dispatcher built
         BATCH_DRIVERS.append(py_func.__name__)
         return driver
 
