@@ -617,8 +617,9 @@ def _motion_row(row, m, g) -> None:
         row[_pl.BINORMAL : _pl.BINORMAL + 3] = m.binormal
 
 
-def _motion_of_row(row, kind: int):
+def _motion_of_row(row, kind: int) -> _ScrewMotion | _ArcTranslation:
     """The motion object (``state(sigma)``, ``axis()``, ...) of a table row, as its builder made it."""
+    m: _ScrewMotion | _ArcTranslation
     g = _pose34(row, _pl.START)
     if row[_pl.MOTION] == _pl.CIRCULAR_TRANSLATION:
         m = _ArcTranslation.__new__(_ArcTranslation)
@@ -685,7 +686,7 @@ class _Rows(Sequence):
             return list(self) == list(other)
         return NotImplemented
 
-    __hash__ = None
+    __hash__ = None  # type: ignore[assignment]  # equal to lists, so unhashable as they are
 
     def __add__(self, other):
         return list(self) + list(other)
