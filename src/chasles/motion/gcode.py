@@ -523,6 +523,7 @@ def _line_move(st, vals, source, lineno):
         raise GCodeError(f"I/J/K/R words on a G{st.motion} line (arcs only)", source, lineno)
     if not (axes or (st.motion in (2, 3) and has_arc_words)):
         return None
+    target: list[float] | tuple[float, ...]  # the list written, then its tuple
     target = list(st.pos)
     for k, v in axes:
         i = _AXIS[k]
@@ -776,7 +777,7 @@ def parse(
     override = _check_speeds(speed_override, rapid_speed, reorient_rate)
     tols = _arc_tolerances(arc_tolerance, arc_relative_tolerance)
     g0 = _start_pose(start_pose, R_tool, F)
-    records = []
+    records: list[tuple[int, str]] = []
     moves = _read(text, source, F[:3, :3].T @ (g0[:3, 3] - F[:3, 3]), records, R_prog[:, 2], lengths)
     reorient = float(np.linalg.norm(se3.log(np.block([[g0[:3, :3].T @ R_tool, np.zeros((3, 1))], [0, 0, 0, 1]]))))
     speeds = (rapid_speed * override, override, reorient_rate)
@@ -956,6 +957,7 @@ def _segment(first, mv, F, R_tool, reorient, speeds, tols, orientation, source):
 
 
 # The row of a segment whose motion columns the builder writes: every column of program_layout in order.
+_ROW_ORDER: tuple[str, ...]
 _ROW_ORDER = ("T0", "RATE", "RAMP_UP", "RAMP_DOWN", "MOTION", "THETA", "ADVANCE", "BLEND", "SCREW", "START")
 _ROW_ORDER += ("AXIS", "RADIAL", "BINORMAL", "LENGTH", "ANGLE")
 if [f.name for f in _pl.ROW.fields] != list(_ROW_ORDER):  # pragma: no cover - a layout change must change _Build
@@ -982,6 +984,7 @@ class _Build:
         chunks, chunk, kinds, c0 = [], [], array("b"), array("d")
         lines, blocks, words = array("i"), array("d"), array("b")
         R, p = tuple(g0[:3, :3].ravel().tolist()), tuple(g0[:3, 3].tolist())
+        mv: Any  # a move tuple (None before the first)
         first, mv, self.moves, self.still = True, None, 0, True
         try:
             with np.errstate(over="raise", divide="raise"):
@@ -1048,7 +1051,7 @@ class _Build:
             if T is None:
                 return None
             length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            row = (*_NO_TIMING, _pl.SCREW_MOTION, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d0, d1, d2, *start)
+            row: tuple[float, ...] = (*_NO_TIMING, _pl.SCREW_MOTION, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d0, d1, d2, *start)
             row += (0.0,) * 9 + (length, 0.0)
             return row, _LINE, T, R, (p[0] + d0, p[1] + d1, p[2] + d2)
         _, axis, point, theta, pitch, speed, label = seg
