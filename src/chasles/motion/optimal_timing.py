@@ -453,7 +453,19 @@ def _check_start(robot, path, q0, joints_free=False):
 
 
 def _inputs(
-    path, robot, q0, velocity, acceleration, torque, scale, start_rate, end_rate, gravity, friction, joints_free=False
+    path,
+    robot,
+    q0,
+    velocity,
+    acceleration,
+    torque,
+    scale,
+    start_rate,
+    end_rate,
+    gravity,
+    friction,
+    *,
+    joints_free=False,
 ):
     """The checked ``q0``, limits, gravity and squared end rates of :func:`time_optimal` (``joints_free``: any ``n``)."""
     if not isinstance(path, ScrewPath) and not _is_program(path):
@@ -546,7 +558,7 @@ def _refined(s, states, new, more):
     return np.concatenate([s, new])[order], out
 
 
-_COLD_CHECKED = []
+_COLD_CHECKED: list[bool] = []
 
 
 def _announce(tk):
@@ -683,7 +695,7 @@ def time_optimal(
     span: float | None = None,
     gravity: ArrayLike = se3.GRAVITY,
     friction: bool = False,
-    joint_path=None,
+    joint_path: tuple[ArrayLike, ArrayLike] | None = None,
 ) -> TimeOptimalPath:
     """The fastest timing of a screw path under joint velocity, acceleration and torque limits.
 
