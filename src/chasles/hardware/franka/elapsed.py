@@ -49,8 +49,9 @@ class ElapsedCycles:
         between included): what the communication watchdog judges.
     """
 
-    def __init__(self):
-        self.q = self.qd = None
+    def __init__(self) -> None:
+        self.q: np.ndarray | None = None  # the previous new state's (n,) rad, None before the first
+        self.qd: np.ndarray | None = None  # rad/s
         self.repeated = self.unreported = 0
         self.gap = self._repeats = 0.0
 
@@ -88,7 +89,7 @@ class ElapsedCycles:
         speed2 = float(np.dot(mean, mean))
         if speed2 * CYCLE**2 < RESOLVABLE**2:
             return reported
-        if np.array_equal(q, self.q) and np.array_equal(qd, self.qd):
+        if np.array_equal(q, self.q) and np.array_equal(qd, self.qd):  # type: ignore[arg-type]  # set: after the first state
             return 0
         cycles = float(np.dot(q - self.q, mean)) / (CYCLE * speed2)
         whole = round(cycles)

@@ -95,7 +95,7 @@ class _PlantArm:
         self._last = np.zeros(robot.n)
         #: The ``(mass, F_x_Cload, load_inertia)`` of the last ``set_load``, as sent (the plant is the model's,
         #: which carries the payload already).
-        self.load = None
+        self.load: tuple[float, list[float], list[float]] | None = None
 
     def set_load(self, mass, F_x_Cload, load_inertia):
         self.load = (float(mass), list(F_x_Cload), list(load_inertia))
