@@ -42,7 +42,7 @@ from collections.abc import Sequence
 from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -50,6 +50,7 @@ from ._version import __version__
 from .errors import ChaslesError, InterruptedSweepError, MissingExtraError
 
 if TYPE_CHECKING:
+    from .hardware.franka.identification import StoppedExcitation
     from .scenario.spec import Run
 
 __all__ = ["format_table", "main", "strict_json"]
@@ -389,11 +390,13 @@ def _identify_on_franka(args, scenario, model, options, out: Path):
             )
     except BaseException as exc:
         if getattr(exc, "measured", None) is not None:
+            stopped = cast("StoppedExcitation", exc)  # what excite() attached
             try:
-                found = fitted(exc.drive_result, exc.measured, exc.weighed)
+                found = fitted(stopped.drive_result, stopped.measured, stopped.weighed)
             except ChaslesError as why:  # too few samples to fit: nothing to write
                 print(
-                    f"chasles: the {len(exc.drive_result.t)} samples recorded cannot be fitted: {why}", file=sys.stderr
+                    f"chasles: the {len(stopped.drive_result.t)} samples recorded cannot be fitted: {why}",
+                    file=sys.stderr,
                 )
             else:
                 _identify_report(args, out, scenario, found, model)

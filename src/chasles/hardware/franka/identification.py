@@ -20,6 +20,7 @@ gravity (``[identify] torque_gravity = false``). The rehearsal arm (``dry_run``)
 from __future__ import annotations
 
 import dataclasses
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -34,6 +35,7 @@ from .limits import CYCLE, SafetyLimits
 from .loop import ControlLoop, Plan
 from .precheck import _in_box, _tool_speed
 from .recording import Recording
+from .result import FrankaResult
 from .session import run_session
 from .startup import plan_move
 
@@ -43,6 +45,24 @@ __all__ = ["NO_LOAD", "ExcitationPath", "MeasuredRecording", "excite", "measured
 NO_LOAD = {"mass": 0.0, "F_x_Cload": [0.0, 0.0, 0.0], "load_inertia": [0.0] * 9}
 #: Samples per second of the precheck of the excitation.
 _CHECK_RATE = 200.0
+
+
+class StoppedExcitation(Protocol):
+    """What an exception :func:`excite` lets through after the arm stopped carries: the run so far.
+
+    Attributes
+    ----------
+    drive_result : FrankaResult
+        The samples recorded (status ``"interrupted"`` or ``"loop_error"``).
+    measured : numpy.ndarray, shape (m, n)
+        Their ``tau_J``, N m.
+    weighed : bool
+        As :func:`excite` returns it.
+    """
+
+    drive_result: FrankaResult
+    measured: np.ndarray
+    weighed: bool
 
 
 class ExcitationPath:
@@ -113,7 +133,7 @@ class MeasuredRecording(Recording):
         super().__init__(model, duration, offset)
         self.measured = np.full((self.rows, model.n), np.nan)
 
-    def record(self, t: float, state, *row) -> None:
+    def record(self, t: float, state: Any, *row: Any) -> None:
         """:meth:`Recording.record` of one cycle, and the state's ``tau_J`` (NaN where the state has none).
 
         Parameters
@@ -133,7 +153,9 @@ class MeasuredRecording(Recording):
                 self.measured[k] = measured
 
 
-def precheck_excitation(model: SerialRobot, excitation: Excitation, duration: float, limits: SafetyLimits, box):
+def precheck_excitation(
+    model: SerialRobot, excitation: Excitation, duration: float, limits: SafetyLimits, box: np.ndarray
+) -> None:
     """Refuse an excitation the arm cannot follow within ``limits``, before it moves.
 
     Parameters
@@ -176,7 +198,15 @@ def precheck_excitation(model: SerialRobot, excitation: Excitation, duration: fl
     _tool_speed(path, times, limits.tool_speed)
 
 
-def excite(model: SerialRobot, excitation: Excitation, host: str | None = None, *, settle=0.5, friction=False, **drive):
+def excite(
+    model: SerialRobot,
+    excitation: Excitation,
+    host: str | None = None,
+    *,
+    settle: float = 0.5,
+    friction: bool = False,
+    **drive: Any,
+) -> tuple[FrankaResult, np.ndarray, bool]:
     """Run ``excitation`` on a Franka arm (or its rehearsal) as a drive, keeping the measured joint torques.
 
     Parameters
@@ -244,7 +274,7 @@ def excite(model: SerialRobot, excitation: Excitation, host: str | None = None, 
     except BaseException as exc:  # Ctrl-C, SIGTERM, a loop error: the arm stopped, the samples so far kept
         recorded = getattr(exc, "drive_result", None)
         if recorded is not None:
-            exc.measured, exc.weighed = loop.recording.measured[: len(recorded.t)].copy(), weighed
+            exc.measured, exc.weighed = loop.recording.measured[: len(recorded.t)].copy(), weighed  # type: ignore[attr-defined]  # attached for the caller
         raise
     return result, loop.recording.measured[: len(result.t)].copy(), weighed
 
@@ -276,7 +306,7 @@ def _plan(arm, tracker, limits: SafetyLimits, duration: float, startup_speed: fl
     return dataclasses.replace(plan, path=path)
 
 
-def measured_run(result, measured) -> SimulationResult:
+def measured_run(result: FrankaResult, measured: np.ndarray) -> SimulationResult:
     """The run the estimate is made from: the arm's ``q``, ``dq`` and measured ``tau_J``, every millisecond.
 
     ``result.t`` is the time of the arm's physics (the loop's clock, :mod:`.elapsed`: on franka-sim under load
