@@ -26,6 +26,7 @@ implies.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -172,7 +173,7 @@ class SequenceController(TwistLaw):
             return self.path._compiled_form()
         return super().compiled_law_tail()
 
-    def compiled_law(self, law):
+    def compiled_law(self, law: np.ndarray) -> Callable[..., Any] | None:
         if not self._full:
             return super().compiled_law(law)
         from .._compiled import law_kernels as lk
@@ -192,7 +193,7 @@ class SequenceController(TwistLaw):
             k = self.path.segment_index(t)
         self._note(k)
 
-    def affine_twist_rate(self, t):
+    def affine_twist_rate(self, t: float) -> Any:
         if self.law == "tracking":
             return None
         Vd, dVd = self.desired(t)
