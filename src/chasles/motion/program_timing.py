@@ -25,13 +25,18 @@ are used (``pose``, ``twist``, ``twist_rate``, ``duration``, and ``spans``, ``bl
 from __future__ import annotations
 
 import itertools
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
 from ..errors import SingularConfigurationError
 from .paths import _check_time, _Path
+
+if TYPE_CHECKING:
+    from .programs import SequencePath
 
 __all__ = ["RetimedProgram"]
 
@@ -88,7 +93,17 @@ class RetimedProgram(_Path):
     is_constant_twist = False
     timing = "time-optimal"
 
-    def __init__(self, source, knots, knot_times, knot_rates, interval_accelerations, joint_knots, peaks, binding):
+    def __init__(
+        self,
+        source: SequencePath,
+        knots: np.ndarray,
+        knot_times: np.ndarray,
+        knot_rates: np.ndarray,
+        interval_accelerations: np.ndarray,
+        joint_knots: np.ndarray,
+        peaks: dict[str, float],
+        binding: tuple[str, ...],
+    ) -> None:
         self.source = source
         self.knots, self.knot_times, self.knot_rates = knots, knot_times, knot_rates
         self.interval_accelerations, self.joint_knots = interval_accelerations, joint_knots
@@ -105,7 +120,7 @@ class RetimedProgram(_Path):
     def __repr__(self):
         return f"RetimedProgram({self.source!r} in {self.duration:.4g} s)"
 
-    def progress(self, t):
+    def progress(self, t: float) -> tuple[float, float, float]:
         """``(sigma, dsigma/dt, d2sigma/dt2)`` at time ``t``: the program's time and its rates.
 
         Parameters
@@ -124,7 +139,7 @@ class RetimedProgram(_Path):
         """
         return _tabulated_progress(self, t)
 
-    def axis_distances(self, times, points) -> np.ndarray:
+    def axis_distances(self, times: ArrayLike, points: ArrayLike) -> np.ndarray:
         """Distance of each point from the axis of the program's segment active at its time, m; shape (m,).
 
         Parameters
@@ -142,18 +157,18 @@ class RetimedProgram(_Path):
         sigma = [self.progress(t)[0] for t in np.atleast_1d(np.asarray(times, dtype=float))]
         return self.source.axis_distances(sigma, points)
 
-    def pose(self, t) -> np.ndarray:
+    def pose(self, t: float) -> np.ndarray:
         return self.source.pose(self.progress(t)[0])
 
-    def poses(self, times) -> np.ndarray:
+    def poses(self, times: ArrayLike) -> np.ndarray:
         sigma = [self.progress(t)[0] for t in np.atleast_1d(np.asarray(times, dtype=float))]
         return self.source.poses(np.asarray(sigma))
 
-    def twist(self, t) -> np.ndarray:
+    def twist(self, t: float) -> np.ndarray:
         s, ds, _ = self.progress(t)
         return self.source.twist(s) * ds
 
-    def twist_rate(self, t) -> np.ndarray:
+    def twist_rate(self, t: float) -> np.ndarray:
         s, ds, dds = self.progress(t)
         return self.source.twist_rate(s) * ds * ds + self.source.twist(s) * dds
 
