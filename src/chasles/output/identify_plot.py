@@ -9,6 +9,7 @@ import numpy as np
 from .plot import _LIMIT, _figure, _save
 
 if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
     from chasles.sim.closed_loop import SimulationResult
     from chasles.sim.identify.fourier import Excitation
 
@@ -72,7 +73,7 @@ def _normalised(x, lower, upper):
     return np.where(finite, out, np.nan)
 
 
-def excitation_limits_figure(result, robot, limits: dict, out_path):
+def excitation_limits_figure(result: SimulationResult, robot: SerialRobot, limits: dict, out_path: Any) -> Any:
     """The run's joint positions, velocities and torques, each against its limits (scaled so that they are +-1).
 
     Parameters

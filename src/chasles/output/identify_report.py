@@ -20,10 +20,18 @@ import base64
 import html
 import io
 import json
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import ArgumentTypeError
 from .export import _output_file
 from .report import _CSS, _json_for_script
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.sim.closed_loop import SimulationResult
+    from chasles.sim.identify.fourier import Excitation
 
 __all__ = ["write_identification_html"]
 
@@ -90,8 +98,16 @@ def _head(title: str, version: str) -> str:
 
 
 def write_identification_html(
-    out_path, record: dict, excitation, result, fit: dict, robot, limits: dict, scenario_text: str, title: str
-):
+    out_path: str | os.PathLike[str],
+    record: dict,
+    excitation: Excitation,
+    result: SimulationResult,
+    fit: dict,
+    robot: SerialRobot,
+    limits: dict,
+    scenario_text: str,
+    title: str,
+) -> Path:
     """Write the identification's page.
 
     Parameters
