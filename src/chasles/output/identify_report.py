@@ -98,16 +98,9 @@ def _head(title: str, version: str) -> str:
 
 
 def write_identification_html(
-    out_path: str | os.PathLike[str],
-    record: dict,
-    excitation: Excitation,
-    result: SimulationResult,
-    fit: dict,
-    robot: SerialRobot,
-    limits: dict,
-    scenario_text: str,
-    title: str,
-) -> Path:
+    out_path: str | os.PathLike[str], record: dict, excitation: Excitation, result: SimulationResult, fit: dict,
+    robot: SerialRobot, limits: dict, scenario_text: str, title: str,
+) -> Path:  # fmt: skip
     """Write the identification's page.
 
     Parameters

@@ -40,6 +40,8 @@ from typing import TYPE_CHECKING, Any
 from ..errors import OutputError
 
 if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.scenario.identification import Identification
     from chasles.scenario.load import Scenario
     from chasles.scenario.spec import Run
 
@@ -291,7 +293,14 @@ def write_run_outputs(
         return staged.commit(metrics)
 
 
-def write_identification_outputs(out, scenario, found, model, limits: dict, pictures: bool = True) -> list[Path]:
+def write_identification_outputs(
+    out: str | os.PathLike[str],
+    scenario: Scenario,
+    found: Identification,
+    model: SerialRobot,
+    limits: dict,
+    pictures: bool = True,
+) -> list[Path]:
     """Write ``chasles identify``'s outputs into ``out`` through :class:`RunOutputs`: whole, or the earlier ones unchanged.
 
     ``payload.json`` and (with ``pictures``) ``identify.png`` and ``report.html`` are staged, then

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ScenarioError
 from ..sim import identify
@@ -14,6 +15,7 @@ from .build import bare_robot, build_plant
 from .load import Scenario
 
 if TYPE_CHECKING:
+    from ..model.robot import SerialRobot
     from ..sim.closed_loop import SimulationResult
 
 __all__ = ["Identification", "design_excitation", "identify_scenario"]
@@ -91,7 +93,7 @@ def identify_scenario(scenario: Scenario) -> Identification:
     return Identification(motion, result, measured, estimate, description, shown)
 
 
-def design_excitation(scenario: Scenario, model, velocity=None) -> tuple:
+def design_excitation(scenario: Scenario, model: SerialRobot, velocity: ArrayLike | None = None) -> tuple:
     """The ``[identify]`` excitation of ``scenario`` for ``model``, at rest at ``robot.start``.
 
     Parameters
