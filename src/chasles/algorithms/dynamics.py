@@ -818,7 +818,13 @@ def _friction_shape_slope(robot: SerialRobot, v):
 
 
 def held_friction_torque(
-    robot: SerialRobot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, period: float, *, joint_inertia: ArrayLike | None = None
+    robot: SerialRobot,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qdd: ArrayLike,
+    period: float,
+    *,
+    joint_inertia: ArrayLike | None = None,
 ) -> np.ndarray:
     """The friction a torque held for ``period`` must carry for the joints to reach ``qd + period qdd``; N m.
 
