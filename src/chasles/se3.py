@@ -264,7 +264,7 @@ def check_vector3(x: ArrayLike, name: str = "x") -> np.ndarray:
     return a
 
 
-def check_finite(x, name: str, shape: tuple | None = None, bound: float | None = None) -> np.ndarray:
+def check_finite(x: ArrayLike, name: str, shape: tuple | None = None, bound: float | None = None) -> np.ndarray:
     """Return ``x`` as a float array, finite (and within ``+-bound``), or raise naming ``name``.
 
     The one check of an array of numbers a public function takes (issue 29: a NaN or a 1e308 that
