@@ -106,7 +106,9 @@ def test_held_friction_makes_a_stiff_viscous_joint_reach_the_commanded_rate():
 
 
 def test_held_friction_refuses_a_negative_period():
-    with pytest.raises(chasles.ChaslesError, match=r"period must be a finite number >= 0 s, got -0\.001"):
+    with pytest.raises(
+        chasles.ChaslesError, match=r"period must be a finite number >= 0 s, at most 10000, got -0\.001"
+    ):
         dynamics.held_friction_torque(_wheel(), [0.0], [0.0], [0.0], -1e-3)
 
 

@@ -461,7 +461,7 @@ def test_payload_rotational_inertia_in_tool_axes():
 
 def test_payload_errors():
     robot = puma560()
-    with pytest.raises(ValueError, match=r"payload mass must be finite and >= 0 kg, got -1"):
+    with pytest.raises(ValueError, match=r"payload mass must be finite and >= 0 kg, at most 1e\+100, got -1"):
         with_payload(robot, -1.0, [0, 0, 0])
     with pytest.raises(ValueError, match=r"payload mass must be finite"):
         with_payload(robot, float("nan"), [0, 0, 0])

@@ -25,7 +25,7 @@ import numpy as np
 
 from .limits import CYCLE
 
-__all__ = ["ElapsedCycles"]
+__all__ = ["RESOLVABLE", "WHOLE", "ElapsedCycles"]
 
 #: rad: the joints' mean motion over one cycle must be at least this for it to tell the time: eighty
 #: times what the arm's float32 angles resolve at 2 rad (2.4e-7 rad), so that a real arm's sensor noise

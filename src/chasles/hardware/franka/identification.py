@@ -39,7 +39,15 @@ from .result import FrankaResult
 from .session import run_session
 from .startup import plan_move
 
-__all__ = ["NO_LOAD", "ExcitationPath", "MeasuredRecording", "excite", "measured_run", "precheck_excitation"]
+__all__ = [
+    "NO_LOAD",
+    "ExcitationPath",
+    "MeasuredRecording",
+    "StoppedExcitation",
+    "excite",
+    "measured_run",
+    "precheck_excitation",
+]
 
 #: The load set on the arm before an identification: none (the payload is what is measured).
 NO_LOAD = {"mass": 0.0, "F_x_Cload": [0.0, 0.0, 0.0], "load_inertia": [0.0] * 9}
