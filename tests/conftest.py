@@ -1,4 +1,4 @@
-"""Shared fixtures: a PUMA-like 6R arm built from screws and a random-robot factory.
+"""Shared fixtures: a PUMA-like 6R arm built from screws, a random-robot factory, a running franka-sim.
 
 The PUMA-like arm (home configuration, base frame, metres)::
 
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import os
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -174,3 +175,33 @@ def random_robot():
 settings.register_profile("ci", derandomize=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
+
+
+# ------------------------------------------------------------------ franka-sim
+FRANKA_SIM_SCRIPT = Path(__file__).resolve().parents[1] / "tools" / "franka_sim.sh"
+
+
+def franka_sim_command(command: str) -> subprocess.CompletedProcess:
+    """``tools/franka_sim.sh COMMAND`` (install, start, status, stop), its output captured."""
+    return subprocess.run(["bash", str(FRANKA_SIM_SCRIPT), command], capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def franka_sim():
+    """A running franka-sim on 127.0.0.1 (its server log's path); stopped afterwards if this fixture started it."""
+    pytest.importorskip("pylibfranka", reason='pylibfranka is missing: pip install "chasles[franka]"')
+    home = Path(os.environ.get("FRANKA_SIM_HOME", FRANKA_SIM_SCRIPT.parents[1] / ".franka-sim"))
+    if not (home / "venv" / "bin" / "python").exists() or not (home / "fr3.xml").exists():
+        out = franka_sim_command("install")
+        if out.returncode != 0:
+            pytest.skip(
+                f"franka-sim could not be installed ({out.stderr.strip()[-300:]}): run tools/franka_sim.sh install"
+            )
+    already = franka_sim_command("status").returncode == 0
+    if not already:
+        out = franka_sim_command("start")
+        if out.returncode != 0:
+            pytest.fail(f"franka-sim did not start: {out.stdout}{out.stderr}")
+    yield home / "server.log"
+    if not already:
+        franka_sim_command("stop")

@@ -28,26 +28,6 @@ def _sim(command: str) -> subprocess.CompletedProcess:
     return subprocess.run(["bash", str(SCRIPT), command], capture_output=True, text=True, timeout=600)
 
 
-@pytest.fixture(scope="module")
-def franka_sim():
-    """A running franka-sim on 127.0.0.1; stopped afterwards if this fixture started it."""
-    home = Path(os.environ.get("FRANKA_SIM_HOME", ROOT / ".franka-sim"))
-    if not (home / "venv" / "bin" / "python").exists() or not (home / "fr3.xml").exists():
-        out = _sim("install")
-        if out.returncode != 0:
-            pytest.skip(
-                f"franka-sim could not be installed ({out.stderr.strip()[-300:]}): run tools/franka_sim.sh install"
-            )
-    already = _sim("status").returncode == 0
-    if not already:
-        out = _sim("start")
-        if out.returncode != 0:
-            pytest.fail(f"franka-sim did not start: {out.stdout}{out.stderr}")
-    yield home / "server.log"
-    if not already:
-        _sim("stop")
-
-
 def test_arm_sits_still_when_idle(franka_sim):
     # With no controller running, franka-sim holds the arm with its own
     # position servo; the armature of the offline model is what keeps that

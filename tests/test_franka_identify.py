@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -192,35 +190,7 @@ def test_cli_identify_on_the_rehearsal_arm_writes_the_payload_of_the_unloaded_ar
 
 
 # ------------------------------------------------------------------ franka-sim
-HOST = "127.0.0.1"
-
-
-SCRIPT = ROOT / "tools" / "franka_sim.sh"
-
-
-def _sim(command: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["bash", str(SCRIPT), command], capture_output=True, text=True, timeout=600)
-
-
-@pytest.fixture(scope="module")
-def franka_sim():
-    """A running franka-sim on 127.0.0.1 (stopped afterwards if started here), as in tests/test_franka.py."""
-    pytest.importorskip("pylibfranka", reason='pylibfranka is missing: pip install "chasles[franka]"')
-    home = Path(os.environ.get("FRANKA_SIM_HOME", ROOT / ".franka-sim"))
-    if not (home / "venv" / "bin" / "python").exists() or not (home / "fr3.xml").exists():
-        out = _sim("install")
-        if out.returncode != 0:
-            pytest.skip(
-                f"franka-sim could not be installed ({out.stderr.strip()[-300:]}): run tools/franka_sim.sh install"
-            )
-    already = _sim("status").returncode == 0
-    if not already:
-        out = _sim("start")
-        if out.returncode != 0:
-            pytest.fail(f"franka-sim did not start: {out.stdout}{out.stderr}")
-    yield home / "server.log"
-    if not already:
-        _sim("stop")
+HOST = "127.0.0.1"  # franka-sim (the franka_sim fixture of conftest.py)
 
 
 @pytest.mark.slow
