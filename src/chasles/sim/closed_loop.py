@@ -139,6 +139,11 @@ class SimulationResult:
         The controller's class name.
     plant : str
         The plant's description.
+    wrench : numpy.ndarray, shape (m, 6), or None
+        The external wrench the plant measured at the tool at each sample
+        (``plant.external_wrench()``): ``(moment about the base origin,
+        force)``, base frame, N m and N; ``None`` for a plant that cannot
+        measure one, or under continuous control.
     """
 
     t: np.ndarray
@@ -158,6 +163,7 @@ class SimulationResult:
     wall_time: float = 0.0
     controller: str = ""
     plant: str = ""
+    wrench: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -304,13 +310,22 @@ class _Limits:
 class _Samples:
     """The result arrays, allocated once at their final size and filled in order."""
 
-    def __init__(self, m: int, n: int):
+    def __init__(self, m: int, n: int, wrench: bool = False):
         self.t = np.empty(m)
         self.q = np.empty((m, n))
         self.qd = np.empty((m, n))
         self.tau = np.empty((m, n))
         self.saturated = np.zeros(m, bool)
+        self.wrench = np.full((m, 6), np.nan) if wrench else None
         self.count = 0
+
+    def add_wrench(self, w) -> None:
+        """The measured wrench of the sample :meth:`add` stores next."""
+        self.wrench[self.count] = w  # type: ignore[index]  # only called when measured
+
+    def wrenches(self):
+        """The measured wrenches, trimmed to the samples stored (``None`` if none are measured)."""
+        return None if self.wrench is None else self.wrench[: self.count].copy()
 
     def add(self, t, q, qd, tau, clipped=False) -> None:
         k = self.count
@@ -455,7 +470,10 @@ def simulate(
     Returns
     -------
     SimulationResult
-        Its ``status`` is one of :data:`STATUSES`.
+        Its ``status`` is one of :data:`STATUSES`. A plant with
+        ``external_wrench()`` (a measured contact wrench) fills
+        ``result.wrench``; a controller with ``observe_wrench(w)`` is given
+        that wrench before each ``torque`` call of a sampled loop.
 
     Raises
     ------
@@ -487,9 +505,15 @@ def simulate(
         command = _reporting(command, progress, T)
     started = time.perf_counter()
     if control_period is None:
+        if all(_wrench_feed(plant, controller)):
+            raise ArgumentError(
+                "control_period=None: a law that observes the measured wrench (observe_wrench) needs a sampled loop; "
+                "give a control period"
+            )
         out = _run_continuous(plant, command, q0, qd0, T, period, count, rtol, atol, checks, max_steps)
     else:
-        out = _run_sampled(plant, command, q0, qd0, T, period, count, sigma_q, sigma_qd, rng, checks)
+        feed = _wrench_feed(plant, controller)
+        out = _run_sampled(plant, command, q0, qd0, T, period, count, sigma_q, sigma_qd, rng, checks, feed)
     return _result(out, plant, controller, control_period, step_times, started)
 
 
@@ -603,7 +627,6 @@ def _result(out, plant, controller, control_period, step_times, started) -> Simu
     """The :class:`SimulationResult` of a finished run: samples trimmed, tool quantities added."""
     buffer, status, message = out
     ts, q_arr, qd_arr, taus, sat = buffer.trimmed()
-    del buffer
     step_array = np.frombuffer(step_times, dtype=float).copy()
     return _recorded_result(
         SimulationResult,
@@ -622,17 +645,30 @@ def _result(out, plant, controller, control_period, step_times, started) -> Simu
         wall_time=time.perf_counter() - started,
         controller=type(controller).__name__,
         plant=repr(plant),
+        wrench=buffer.wrenches(),
     )
 
 
 _NAN = float("nan")
 
 
-def _run_sampled(plant, command, q0, qd0, T, dt, steps, sigma_q, sigma_qd, rng, checks):
+def _wrench_feed(plant, controller):
+    """``(measure, observe)``: the plant's ``external_wrench`` and the law's ``observe_wrench``, each or ``None``.
+
+    A plant measures a wrench when it has ``external_wrench()`` and its ``measures_wrench`` is not false
+    (a :class:`RigidBodyPlant` given no ``external_wrench`` measures nothing).
+    """
+    measure = getattr(plant, "external_wrench", None) if getattr(plant, "measures_wrench", True) else None
+    observe = getattr(controller, "observe_wrench", None)
+    return (measure if callable(measure) else None), (observe if callable(observe) else None)
+
+
+def _run_sampled(plant, command, q0, qd0, T, dt, steps, sigma_q, sigma_qd, rng, checks, feed=(None, None)):
     robot = plant.robot
     n = robot.n
     plant.reset(q0, qd0)
-    buf = _Samples(steps + 1, n)
+    measure, observe = feed
+    buf = _Samples(steps + 1, n, wrench=measure is not None)
     status, message = "ok", ""
     for k in range(steps + 1):
         t = k * dt
@@ -640,6 +676,9 @@ def _run_sampled(plant, command, q0, qd0, T, dt, steps, sigma_q, sigma_qd, rng, 
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             status, message = "nonfinite", f"t = {t:.4f} s: the plant state is not finite"
             break
+        if measure is not None:
+            w = np.asarray(measure(), dtype=float)
+            buf.add_wrench(w)
         stop = checks.violation(q, qd, t)
         if stop is not None:
             status, message = stop
@@ -647,6 +686,8 @@ def _run_sampled(plant, command, q0, qd0, T, dt, steps, sigma_q, sigma_qd, rng, 
             break
         q_meas = q + sigma_q * rng.standard_normal(n) if sigma_q else q
         qd_meas = qd + sigma_qd * rng.standard_normal(n) if sigma_qd else qd
+        if observe is not None and measure is not None:
+            observe(w)  # the law sees the wrench measured with the state it acts on
         try:
             tau, clipped = command(t, q_meas, qd_meas)
         except _TorqueShapeError:

@@ -53,7 +53,7 @@ class FrankaResult(SimulationResult):
     t, q, qd, tau, poses, twists, sigma_min, status, message, control_period, saturated : see SimulationResult
         The fields of :class:`~chasles.SimulationResult`; ``status`` is one of
         :data:`FRANKA_STATUSES`.
-    control_time, control_steps, step_times, wall_time, controller, plant : see SimulationResult
+    control_time, control_steps, step_times, wall_time, controller, plant, wrench : see SimulationResult
         The fields of :class:`~chasles.SimulationResult`.
 
     Attributes

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -147,6 +148,14 @@ class RigidBodyPlant(Plant):
         :meth:`advance`, naming the number needed.
     rtol, atol : float
         Tolerances of the ``solve_ivp`` integrators.
+    external_wrench : callable or array_like, shape (6,), optional
+        The wrench the environment applies at the tool, ``w(q, qd) -> (6,)``
+        or a constant: ``(moment about the base origin, force)``, base frame,
+        N m and N (a contact or a push the controller does not model). It
+        acts on the joints as ``J(q)^T w`` (``J`` the spatial Jacobian), at
+        every integrator stage; :meth:`external_wrench` reports it (a sensor
+        without noise). With dry friction it is held over each ``advance``
+        at its value at the start.
 
     Notes
     -----
@@ -169,6 +178,7 @@ class RigidBodyPlant(Plant):
         substeps: int | str = "auto",
         rtol: float = 1e-10,
         atol: float = 1e-12,
+        external_wrench: Callable[[np.ndarray, np.ndarray], ArrayLike] | ArrayLike | None = None,
     ) -> None:
         if not isinstance(robot, SerialRobot):
             raise ArgumentTypeError(f"robot must be a SerialRobot, got {type(robot).__name__}")
@@ -187,13 +197,46 @@ class RigidBodyPlant(Plant):
         self.integrator = integrator
         self.substeps = substeps
         self.rtol, self.atol = float(rtol), float(atol)
+        self._wrench = _check_wrench_source(external_wrench)
         self._q = np.zeros(robot.n)
         self._qd = np.zeros(robot.n)
         self._rate = float(dynamics.friction_rate(robot, self._q))
         self._steps: tuple[float | None, int] = (None, 0)  # (duration, RK4 steps) of the last steps_for
 
     def __repr__(self) -> str:
-        return f"RigidBodyPlant({self.robot!r}, integrator={self.integrator!r})"
+        pushed = "" if self._wrench is None else ", external_wrench=..."
+        return f"RigidBodyPlant({self.robot!r}, integrator={self.integrator!r}{pushed})"
+
+    @property
+    def measures_wrench(self) -> bool:
+        """Whether the plant was given an ``external_wrench`` (:func:`chasles.simulate` records it only then)."""
+        return self._wrench is not None
+
+    def external_wrench(self) -> np.ndarray:
+        """The wrench the environment applies at the tool in the current state, shape ``(6,)``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            ``(moment about the base origin, force)``, base frame, N m and N;
+            zero for a plant without ``external_wrench``.
+        """
+        if self._wrench is None:
+            return np.zeros(6)
+        return self._wrench_at(self._q, self._qd)
+
+    def _wrench_at(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        source = self._wrench
+        w = np.asarray(source(q.copy(), qd.copy()) if callable(source) else source, dtype=float)
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise ArgumentError(f"external_wrench(q, qd) must return 6 finite numbers, got {w.tolist()!r}")
+        return w
+
+    def _joint_torque(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``tau`` plus the joint torques of the external wrench, ``J(q)^T w(q, qd)``."""
+        if self._wrench is None:
+            return tau
+        return tau + self.robot.jacobian(q).T @ self._wrench_at(q, qd)
 
     def reset(self, q: ArrayLike, qd: ArrayLike) -> None:
         q, qd = checked_state(self.robot, q, qd)
@@ -247,6 +290,8 @@ class RigidBodyPlant(Plant):
             Joint accelerations of the plant's robot, with its friction and the
             plant's gravity, rad/s^2 (m/s^2).
         """
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        tau = self._joint_torque(q, qd, np.asarray(tau, dtype=float))
         return fast.forward_dynamics(self.robot, q, qd, tau, gravity=self.gravity)
 
     def advance(self, tau: ArrayLike, duration: float) -> None:
@@ -256,7 +301,11 @@ class RigidBodyPlant(Plant):
         if self.integrator == "rk4" and has_dry_friction(self.robot):
             # first order: at least one step per DRY_STEP, more if asked for
             steps = max(1, math.ceil(duration / DRY_STEP - 1e-9), 0 if self.substeps == "auto" else self.substeps)
+            tau = self._joint_torque(self._q, self._qd, tau)  # held over the call
             self._q, self._qd = dry_friction_step(self.robot, self._q, self._qd, tau, duration, steps, self.gravity)  # type: ignore[arg-type]  # steps: an int
+            return
+        if self.integrator == "rk4" and self._wrench is not None:
+            self._q, self._qd = self._rk4_pushed(tau, duration, self.steps_for(duration))
             return
         if self.integrator == "rk4":
             self._q, self._qd = fast.rk4_step(
@@ -281,6 +330,40 @@ class RigidBodyPlant(Plant):
         if not sol.success:
             raise RuntimeError(f"the plant's integrator failed: {sol.message}")
         self._q, self._qd = sol.y[:n, -1].copy(), sol.y[n:, -1].copy()
+
+    def _rk4_pushed(self, tau: np.ndarray, duration: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """Classical RK4 with the external wrench evaluated at every stage (in Python: it may be any callable)."""
+        q, qd = self._q.copy(), self._qd.copy()
+        h = duration / steps
+        for _ in range(steps):
+            k1q, k1v = qd, self.acceleration(q, qd, tau)
+            k2q, k2v = qd + h / 2 * k1v, self.acceleration(q + h / 2 * k1q, qd + h / 2 * k1v, tau)
+            k3q, k3v = qd + h / 2 * k2v, self.acceleration(q + h / 2 * k2q, qd + h / 2 * k2v, tau)
+            k4q, k4v = qd + h * k3v, self.acceleration(q + h * k3q, qd + h * k3v, tau)
+            q = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+            qd = qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise NonfiniteResultError(
+                f"the plant's state became non-finite under the external wrench from q = {self._q}"
+            )
+        return q, qd
+
+
+def _check_wrench_source(value):
+    """``external_wrench`` as given: ``None``, a callable, or a constant finite ``(6,)`` array."""
+    if value is None or callable(value):
+        return value
+    try:
+        w = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ArgumentTypeError(
+            f"external_wrench must be a callable w(q, qd) or 6 numbers, got {type(value).__name__}"
+        ) from None
+    if w.shape != (6,) or not np.all(np.isfinite(w)):
+        raise ArgumentError(
+            f"external_wrench must be 6 finite numbers (moment, force), got {np.asarray(value).tolist()!r}"
+        )
+    return w
 
 
 #: Longest step of :func:`dry_friction_step` in :meth:`RigidBodyPlant.advance`, s: 0.1 ms (ten steps a 1 kHz
