@@ -482,7 +482,7 @@ def simulate(
         (a ``ValueError``; the second also a ``TypeError``); the first also if
         the controller returns a torque of the wrong shape.
     """
-    plant = _check_protocols(plant, controller)
+    plant = _check_protocols(plant, controller, control_period)
     robot = plant.robot
     q0, qd0, T = _check_state(robot, q0, qd0, duration)
     stop_at_joint_limits = _flag(stop_at_joint_limits, "stop_at_joint_limits")
@@ -505,11 +505,6 @@ def simulate(
         command = _reporting(command, progress, T)
     started = time.perf_counter()
     if control_period is None:
-        if all(_wrench_feed(plant, controller)):
-            raise ArgumentError(
-                "control_period=None: a law that observes the measured wrench (observe_wrench) needs a sampled loop; "
-                "give a control period"
-            )
         out = _run_continuous(plant, command, q0, qd0, T, period, count, rtol, atol, checks, max_steps)
     else:
         feed = _wrench_feed(plant, controller)
@@ -517,8 +512,9 @@ def simulate(
     return _result(out, plant, controller, control_period, step_times, started)
 
 
-def _check_protocols(plant: Plant | SerialRobot, controller: Controller) -> Plant:
-    """The plant (a bare robot means ``RigidBodyPlant(robot)``), after checking both protocols."""
+def _check_protocols(plant: Plant | SerialRobot, controller: Controller, control_period: float | None) -> Plant:
+    """The plant (a bare robot means ``RigidBodyPlant(robot)``), after checking both protocols (and that a law fed
+    the measured wrench runs sampled)."""
     if isinstance(plant, SerialRobot):
         plant = RigidBodyPlant(plant)
     for attr in ("reset", "state", "advance"):
@@ -526,6 +522,11 @@ def _check_protocols(plant: Plant | SerialRobot, controller: Controller) -> Plan
             raise ArgumentTypeError(f"plant must follow the plant protocol (reset, state, advance); it has no {attr}")
     if not callable(getattr(controller, "torque", None)):
         raise ArgumentTypeError(f"controller must have torque(t, q, qd); got {type(controller).__name__}")
+    if control_period is None and all(_wrench_feed(plant, controller)):
+        raise ArgumentError(
+            "control_period=None: a law that observes the measured wrench (observe_wrench) needs a sampled loop; "
+            "give a control period"
+        )
     return plant
 
 
