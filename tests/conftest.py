@@ -186,6 +186,13 @@ def franka_sim_command(command: str) -> subprocess.CompletedProcess:
     return subprocess.run(["bash", str(FRANKA_SIM_SCRIPT), command], capture_output=True, text=True, timeout=600)
 
 
+def pytest_collection_modifyitems(config, items):
+    """Every test on franka-sim runs on one pytest-xdist worker (``--dist loadgroup``): there is one server."""
+    for item in items:
+        if "franka_sim" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("franka-sim"))
+
+
 @pytest.fixture(scope="module")
 def franka_sim():
     """A running franka-sim on 127.0.0.1 (its server log's path); stopped afterwards if this fixture started it."""
