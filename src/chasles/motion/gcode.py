@@ -1009,6 +1009,8 @@ class _Build:
                     blocks.append(float(tag[1:]) if tag else math.nan)
                     words.append(int(word[1:]))
         except (ArithmeticError, FloatingPointError) as exc:
+            if mv is None:  # the interpreter failed before it gave a move
+                raise GCodeError(f"cannot read the program before its first move ({exc})", self.source, 1) from None
             raise GCodeError(f"{mv[2]}: cannot compute the move ({exc})", self.source, mv[1], mv[2]) from None
         end = np.eye(4)
         end[:3, :3], end[:3, 3] = np.reshape(R, (3, 3)), p
