@@ -332,12 +332,41 @@ def interpolate(steps, rows, s, q):  # pragma: no cover - compiled
 
 
 @njit(**_OPTS)
-def grid_states(links, S, q, gravity, torque, qp, qpp, sigma_min, a, bc, c):  # pragma: no cover - compiled
+def _above(G, shift):  # pragma: no cover - compiled
+    """True if ``G - shift I`` (6, 6, symmetric) has a Cholesky factor with pivots above 1e-9 of ``G``'s trace.
+
+    Then every eigenvalue of ``G`` exceeds ``shift`` (the margin covers rounding); ``G`` is left as it was.
+    """
+    L = np.empty((6, 6))
+    tol = 0.0
+    for r in range(6):
+        tol += G[r, r]
+    tol *= 1e-9
+    for j in range(6):
+        d = G[j, j] - shift
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if d <= tol:
+            return False
+        L[j, j] = math.sqrt(d)
+        for r in range(j + 1, 6):
+            t = G[r, j]
+            for k in range(j):
+                t -= L[r, k] * L[j, k]
+            L[r, j] = t / L[j, j]
+    return True
+
+
+@njit(**_OPTS)
+def grid_states(links, S, q, gravity, torque, floor, qp, qpp, sigma_min, a, bc, c):  # pragma: no cover - compiled
     """At the joint path's points ``q`` (m, n): ``q', q''`` (m, n) and ``sigma_min`` (m,) of ``J``.
 
-    With ``torque``, also ``a, bc, c`` (m, n): the coefficients of ``tau = a sigma_ddot + bc
-    sigma_dot^2 + c`` (rigid body, no friction; ``c`` under ``gravity``). Returns ``(status, index)``:
-    ``OK`` and -1, or ``SINGULAR`` and the point where a solve failed.
+    ``sigma_min`` is the smallest singular value of ``J`` where it is below ``floor`` (or near it:
+    within rounding), and ``inf`` where a Cholesky factorisation of ``J J^T - floor^2 I`` proves it
+    above (the eigenvalue costs as much as the rest of a point). With ``torque``, also ``a, bc, c``
+    (m, n): the coefficients of ``tau = a sigma_ddot + bc sigma_dot^2 + c`` (rigid body, no friction;
+    ``c`` under ``gravity``). Returns ``(status, index)``: ``OK`` and -1, or ``SINGULAR`` and the point
+    where a solve failed.
     """
     n = links.shape[0]
     work, pose, J, Jd, W = _scratch(n)
@@ -354,8 +383,11 @@ def grid_states(links, S, q, gravity, torque, qp, qpp, sigma_min, a, bc, c):  # 
         if _solve_rates(work, S, J, W, b, y, qp[i]):
             return SINGULAR, i
         _gram(J, G)
-        lam, _ = _smallest_eigenvalue_spd(G, v, p)
-        sigma_min[i] = math.sqrt(max(lam, 0.0))
+        if _above(G, floor * floor):
+            sigma_min[i] = math.inf
+        else:
+            lam, _ = _smallest_eigenvalue_spd(G, v, p)
+            sigma_min[i] = math.sqrt(max(lam, 0.0))
         if _curvature(work, qp[i], J, Jd, W, b, y, qpp[i]):
             return SINGULAR, i
         if torque:

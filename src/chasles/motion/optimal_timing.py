@@ -92,6 +92,9 @@ _REFINE_EXCESS = 1e-3
 #: (the excess falls with the square of the spacing), and into at most _MAX_PARTS.
 _SPLIT_EXCESS = 2.5e-4
 _MAX_PARTS = 16
+#: A new point of a split interval has its limits tightened at once by this multiple of the excess the
+#: split is expected to leave (so that the next check passes, without a round to tighten them).
+_SPLIT_SAFETY = 2.0
 #: The joint path's integrator takes steps of at most 1/_STEP_COUNT of the path, and at most _MAX_STEPS.
 _STEP_COUNT = 64
 _MAX_STEPS = 20_000
@@ -529,7 +532,7 @@ def _states(robot, S, steps, s, gravity, torque):
     tk.interpolate(steps, len(steps), s, q)
     a, b, c = (np.empty((m, n)) for _ in range(3)) if torque else (q, q, q)
     links = fast._packed(robot).links
-    status, i = tk.grid_states(links, S, q, np.asarray(gravity, float), torque, qp, qpp, sv, a, b, c)
+    status, i = tk.grid_states(links, S, q, np.asarray(gravity, float), torque, _SINGULAR_FLOOR, qp, qpp, sv, a, b, c)
     if status != tk.OK or np.min(sv) < _SINGULAR_FLOOR:
         i = i if status != tk.OK else int(np.argmin(sv))
         raise SingularConfigurationError(
@@ -546,16 +549,41 @@ def _capped(rows, x_cap):
 
 
 def _splits(s, wide, worst):
-    """The points that split each interval ``wide`` into ``k`` equal parts, ``k`` from its excess ``worst - 1``."""
+    """The points that split each interval ``wide`` into ``k`` equal parts, ``k`` from its excess ``worst - 1``.
+
+    Also the excess each part is expected to have, ``(worst - 1) / k^2`` times :data:`_SPLIT_SAFETY`
+    (the excess falls with the square of the spacing): one per interval of ``wide`` and one per new point.
+    """
     k = np.clip(np.ceil(np.sqrt((worst - 1.0) / _SPLIT_EXCESS)), 2, _MAX_PARTS).astype(int)
-    return np.concatenate([s[i] + (s[i + 1] - s[i]) * np.arange(1, m) / m for i, m in zip(wide, k, strict=True)])
+    part = _SPLIT_SAFETY * (worst - 1.0) / k**2
+    new = [s[i] + (s[i + 1] - s[i]) * np.arange(1, m) / m for i, m in zip(wide, k, strict=True)]
+    return np.concatenate(new), part, np.repeat(part, k - 1)
 
 
 def _refined(s, states, new, more):
-    """The grid ``s`` with the points ``new`` and their ``more`` states merged in, in order."""
+    """The grid ``s`` with the points ``new`` and their ``more`` states merged in, in order, and ``order``.
+
+    ``order[j]`` is the index in ``concatenate([s, new])`` of the refined grid's point ``j``.
+    """
     order = np.argsort(np.concatenate([s, new]), kind="stable")
     out = [None if x is None else np.concatenate([x, y])[order] for x, y in zip(states, more, strict=True)]
-    return np.concatenate([s, new])[order], out
+    return np.concatenate([s, new])[order], out, order
+
+
+def _carried(memo, order, old_count):
+    """The check's memo of the grid before a refinement, carried to the refined grid (``order``: :func:`_refined`).
+
+    An interval of the refined grid between two old points that were neighbours is an old interval,
+    unsplit: its rates and acceleration are the memo's, so an unchanged timing there is not checked
+    again; the others (the parts of a split interval) get a NaN acceleration, which never compares equal.
+    """
+    px, pu, worst, code, peak = memo
+    a, b = order[:-1], order[1:]
+    kept = (b < old_count) & (b == a + 1)
+    old = np.where(kept, a, 0)
+    x = np.where(order < old_count, px[np.minimum(order, old_count - 1)], np.nan)
+    u = np.where(kept, pu[old], np.nan)
+    return x, u, worst[old], code[old], peak[old]
 
 
 _COLD_CHECKED: list[bool] = []
@@ -610,12 +638,15 @@ def _solve_on(robot, states_at, s, lim, g, x_ends, x_cap=np.inf):
         div = np.ones(len(s))
         div[tight] *= worst[tight]
         div[tight + 1] *= worst[tight]
-        shrink = shrink / div
         if refine:  # split the intervals where it is not: the excess falls with the square of the spacing
-            new = _splits(s, wide, worst[wide])
-            more = [*states_at(new), np.full(len(new), 1.0 - _MARGIN)]
-            s, merged = _refined(s, [*states, shrink], new, more)
-            states, shrink, memo = merged[:-1], merged[-1], None
+            new, part, excess = _splits(s, wide, worst[wide])
+            div[wide] *= 1.0 + part  # and tighten the parts at once by the excess they are expected to keep
+            div[wide + 1] *= 1.0 + part
+        shrink = shrink / div
+        if refine:
+            more = [*states_at(new), (1.0 - _MARGIN) / (1.0 + excess)]
+            s, merged, order = _refined(s, [*states, shrink], new, more)
+            states, shrink, memo = merged[:-1], merged[-1], _carried(memo, order, len(order) - len(new))
     q.setflags(write=False)
     return s, q, x, u, peaks, binding
 
