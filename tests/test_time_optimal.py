@@ -369,6 +369,51 @@ kv = 40.0
     assert run.summary["position_peak_mm"] < 0.2
 
 
+def test_a_retimed_program_lists_its_segments_at_their_retimed_times(tmp_path):
+    """segments.csv of a time-optimal program: one row a segment, t0/t1 the instants the re-timed timing
+    reaches the segment's ends (found by a root finder on ``progress``), tiling the re-timed duration."""
+    import csv
+
+    from scipy.optimize import brentq
+
+    from chasles.output.writer import write_run_outputs
+    from chasles.scenario import parse_scenario, run_scenario
+
+    text = """
+[robot]
+model = "ur5"
+start = [0.2, -1.0, 1.4, -1.9, -1.6, 0.3]
+[path]
+kind = "program"
+segments = [{ kind = "line", to = [0.1, 0.0, 0.0], speed = 0.5 }, { kind = "line", to = [0.1, 0.1, 0.0], speed = 0.5 }]
+max_acceleration = 5.0
+timing = "time-optimal"
+[limits]
+velocity_scale = 0.2
+[[controller]]
+law = "tracking"
+kp = 400.0
+kv = 40.0
+"""
+    sc = parse_scenario(text)
+    runs = run_scenario(sc)
+    write_run_outputs(tmp_path / "o", sc, runs, {}, pictures=False)
+    rows = list(csv.DictReader((tmp_path / "o" / "segments.csv").open()))
+    timed = runs[0].path
+    assert [r["kind"] for r in rows] == ["line", "line"]
+    for r, (s0, s1) in zip(rows, timed.source.spans, strict=True):
+        for key, sigma in (("t0", s0), ("t1", s1)):
+
+            def reached(t, sigma=sigma):
+                return timed.progress(t)[0] - sigma
+
+            expected = 0.0 if sigma == 0.0 else brentq(reached, 0.0, timed.duration, xtol=1e-12)
+            assert float(r[key]) == pytest.approx(expected, abs=1e-9)
+        assert int(r["samples"]) > 0 and float(r["position_peak_mm"]) < 0.2
+    assert float(rows[1]["t0"]) == float(rows[0]["t1"]) and float(rows[1]["t1"]) == pytest.approx(timed.duration)
+    assert timed.segment_index(0.5 * (float(rows[1]["t0"]) + timed.duration)) == 1
+
+
 def test_end_rate_and_start_rate_are_met():
     _, path, q0, span, limits = _case("ur5-helix")
     robot = models.ur5()

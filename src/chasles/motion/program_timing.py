@@ -24,7 +24,9 @@ are used (``pose``, ``twist``, ``twist_rate``, ``duration``, and ``spans``, ``bl
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -120,6 +122,99 @@ class RetimedProgram(_Path):
     def __repr__(self):
         return f"RetimedProgram({self.source!r} in {self.duration:.4g} s)"
 
+    def time_of(self, sigma: ArrayLike) -> np.ndarray:
+        """The re-timed time at which the program's own time ``sigma`` is reached, s; the shape of ``sigma``.
+
+        The inverse of ``progress(t)[0]`` (``sigma`` clipped to the program's span); where the timing
+        rests (a stop), the first instant.
+
+        Parameters
+        ----------
+        sigma : array_like
+            The program's times, s.
+
+        Returns
+        -------
+        numpy.ndarray
+            Times on the re-timed program, s.
+        """
+        sig = np.clip(np.asarray(sigma, dtype=float), 0.0, float(self.knots[-1]))
+        k = self.knots
+        i = np.clip(np.searchsorted(k, sig, side="right") - 1, 0, len(k) - 2)
+        d, v, u = sig - k[i], self.knot_rates[i], self.interval_accelerations[i]
+        root = np.sqrt(np.maximum(v * v + 2.0 * u * d, 0.0))  # sigma = k_i + v tau + u tau^2 / 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = np.where(d > 0.0, 2.0 * d / (v + root), 0.0)
+        return np.minimum(self.knot_times[i] + tau, self.duration)
+
+    @property
+    def spans(self) -> np.ndarray:
+        """The segments' re-timed time spans ``(t0, t1)``, shape (n, 2), s."""
+        return self.time_of(self.source.spans)
+
+    @property
+    def segments(self) -> Sequence:
+        """The program's segments (:class:`~chasles.paths.SegmentSpan`) with their re-timed ``t0, t1``, s (read-only)."""
+        return _RetimedSegments(self)
+
+    @property
+    def blends(self) -> list[tuple[int, float, float]]:
+        """``(join, t, half_width)`` of each blend, re-timed: the join's time and the larger half of its window, s."""
+        out = []
+        for j, tj, h in self.source.blends:
+            a, m, b = self.time_of([tj - h, tj, tj + h])
+            out.append((int(j), float(m), float(max(m - a, b - m))))
+        return out
+
+    def blend_deviations(self, samples: int = 65) -> list[dict]:
+        """The blends' largest deviations from the programmed corners: the program's, with re-timed ``t``, ``half_width``.
+
+        Parameters
+        ----------
+        samples : int
+            How many points of each blend window the program samples (3 or more).
+
+        Returns
+        -------
+        list of dict
+            :meth:`~chasles.paths.SequencePath.blend_deviations` of the program (the same geometry, m and
+            rad), its ``t`` and ``half_width`` replaced by those of :attr:`blends`, s.
+        """
+        out = self.source.blend_deviations(samples)
+        for d, (_, tj, h) in zip(out, self.blends, strict=True):
+            d.update(t=tj, half_width=h)
+        return out
+
+    def programmed_pose(self, t: float) -> np.ndarray:
+        """The segments' own pose (no blend) at the re-timed ``t``: the program's ``programmed_pose(sigma(t))``.
+
+        Parameters
+        ----------
+        t : float
+            Re-timed time, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (4, 4)
+            Base frame, m.
+        """
+        return self.source.programmed_pose(self.progress(t)[0])
+
+    def segment_index(self, t: float) -> int:
+        """Which segment holds the re-timed instant ``t``: the program's at ``sigma(t)`` (0 before, the last after).
+
+        Parameters
+        ----------
+        t : float
+            An instant of the re-timed program, s.
+
+        Returns
+        -------
+        int
+            The segment's index.
+        """
+        return int(self.source.segment_index(self.progress(t)[0]))
+
     def progress(self, t: float) -> tuple[float, float, float]:
         """``(sigma, dsigma/dt, d2sigma/dt2)`` at time ``t``: the program's time and its rates.
 
@@ -171,6 +266,24 @@ class RetimedProgram(_Path):
     def twist_rate(self, t: float) -> np.ndarray:
         s, ds, dds = self.progress(t)
         return self.source.twist_rate(s) * ds * ds + self.source.twist(s) * dds
+
+
+class _RetimedSegments(Sequence):
+    """The segments of a :class:`RetimedProgram`: the program's, made on access with their re-timed ``t0, t1``."""
+
+    def __init__(self, path):
+        self._path = path
+        self._spans = path.spans
+
+    def __len__(self):
+        return len(self._spans)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return tuple(self[i] for i in range(*k.indices(len(self))))
+        seg = self._path.source.segments[k]
+        t0, t1 = self._spans[seg.index]
+        return dataclasses.replace(seg, t0=float(t0), t1=float(t1))
 
 
 def _tabulated_progress(path, t):
