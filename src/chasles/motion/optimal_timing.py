@@ -306,26 +306,26 @@ def _constraints(lim, qp, qpp, torque, shrink):
 
     ``torque`` is :func:`_torque_rows` (or None: no torque limit).
     """
-    G, F, H = [], [], []
     v = lim["velocity"]
     with np.errstate(divide="ignore"):
         xv = np.min(np.where(np.isfinite(v), (shrink[:, None] * v / np.abs(qp)) ** 2, np.inf), axis=1)
-    G.append(np.zeros_like(xv))
-    F.append(np.ones_like(xv))
-    H.append(xv)
-    zero = 0.0 * qp
-    rows = [(qp, qpp, qpp, zero, zero, lim["acceleration"])]
+    G, F, H = [np.zeros((len(xv), 1))], [np.ones((len(xv), 1))], [xv[:, None]]
+    rows = [] if not np.any(np.isfinite(lim["acceleration"])) else [(qp, qpp, qpp, 0.0, 0.0, lim["acceleration"])]
     if torque is not None:
         rows.append((*torque, lim["torque"]))
-    for g, f_hi, f_lo, c_hi, c_lo, bound in rows:
-        keep = np.isfinite(bound)
+    for g, f_hi, f_lo, c_hi, c_lo, bound in rows:  # columns (N+1, k) each, stacked side by side
+        keep = np.flatnonzero(np.isfinite(bound))
+        if len(keep) == len(bound):
+            keep = slice(None)
         top = shrink[:, None] * bound[keep]
         g = g[:, keep]
-        G += [g.T, -g.T]
-        F += [f_hi[:, keep].T, -f_lo[:, keep].T]
-        H += [(top - c_hi[:, keep]).T, (top + c_lo[:, keep]).T]
-    stack = [np.vstack([np.atleast_2d(r) for r in rows_]).T for rows_ in (G, F, H)]
-    return [np.ascontiguousarray(a) for a in stack]
+        G += [g, -g]
+        F += [f_hi[:, keep], -f_lo[:, keep]]
+        H += [
+            top - (c_hi if np.isscalar(c_hi) else c_hi[:, keep]),
+            top + (c_lo if np.isscalar(c_lo) else c_lo[:, keep]),
+        ]
+    return [np.ascontiguousarray(np.concatenate(cols, axis=1)) for cols in (G, F, H)]
 
 
 # ------------------------------------------------------------------------------- the algorithm
