@@ -67,6 +67,7 @@ __all__ = [
     "sim",
     "simulate",
     "simulate_batch",
+    "time_optimal_closed_loop",
     "to_urdf",
     "urdf",
     "with_payload",
@@ -129,6 +130,7 @@ _LAZY = {
     "to_urdf": ("model.urdf", "to_urdf"),
     "with_payload": ("model.library", "with_payload"),
     "simulate_batch": ("sim.batch", "simulate_batch"),
+    "time_optimal_closed_loop": ("sim.law_timing", "time_optimal_closed_loop"),
 }
 
 
