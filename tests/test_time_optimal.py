@@ -279,6 +279,73 @@ def test_a_redundant_arm_is_timed_on_its_law_joint_path():
         paths.time_optimal(h, panda, q0, span=span, joint_path=(np.array([0.0, 1.0]), np.zeros((2, 7))))
 
 
+def _law_case(name):
+    """(robot, q0, helix, span, law options, extra limits) of the closed-loop re-timing cases."""
+    if name == "so100":  # five joints, tool point and approach axis (the roll is free)
+        import warnings
+        from pathlib import Path
+
+        from chasles import load_urdf
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            urdf = Path(__file__).resolve().parents[1] / "examples" / "urdf" / "so100.urdf"
+            robot = load_urdf(urdf).locked({"gripper": 0.0})
+        q0 = np.array([-1.114, 1.556, -0.844, -1.053, 1.571])
+        g0 = robot.fk(q0)
+        h = paths.helix(g0, point=g0[:3, 3] + [0.02, 0, 0], axis=[0, 0, 1], pitch=0.003, rate=0.5)
+        # The URDF's 35 N m on links of grams leaves the acceleration free: a bound keeps the ramps
+        # within the law's bandwidth (without it the plan reaches full speed in 20 ms, and the closed
+        # loop lags by 5 mm and overshoots the joint speeds 3.3x).
+        return robot, q0, h, 2 * np.pi, {"task": "position+axis"}, {"acceleration": 10.0}
+    robot = models.panda()
+    q0 = robot.configurations["qr"]
+    g0 = robot.fk(q0)
+    h = paths.helix(g0, axis=[0, 0, 1], point=g0[:3, 3] + [0.05, 0, 0], pitch=0.02, rate=1.0)
+    return robot, q0, h, np.pi, {}, {}
+
+
+@pytest.mark.parametrize("name", ["panda", "so100"])
+def test_the_closed_loop_follows_the_timing_planned_on_its_law_joint_path(name, tmp_path):
+    """time_optimal_closed_loop: screw tracking on a 7-joint arm (posture in the null space) and on a
+    5-joint one (reduced task) follows the planned joint path, its joint speeds, accelerations and
+    Pinocchio's inverse-dynamics torques within the planned limits (0.9 of the robot's).
+
+    Measured: Panda 5 rounds (1.3361 -> 1.3357 s; the joint path moves 5.6e-5 rad in the last), peak
+    joint speed 0.9030 of the limits, Pinocchio's torque 0.725, joint path 1.7e-4 rad from the plan (0.83
+    rad from the least-norm plan, on which the loop reaches 1.266 of a speed limit); SO-100 3 rounds,
+    0.9020 of the speeds, acceleration 9.096 rad/s^2 against 9.0 planned, 3.8e-5 rad from the plan; both
+    within 0.03 mm of the path.
+    """
+    from chasles import time_optimal_closed_loop
+
+    robot, q0, h, span, options, extra = _law_case(name)
+    arm = PinArm(robot, tmp_path)
+
+    def law(p):
+        return ScrewTrackingController(robot, p, kp=400.0, kv=40.0, **options)
+
+    plan, report = time_optimal_closed_loop(h, robot, q0, law, span=span, scale=0.9, rounds=6, **extra)
+    assert report[-1]["joint_path_change"] < 1e-4 and len(report) <= 5
+    run = simulate(
+        robot, law(plan), q0, np.zeros(robot.n), plan.duration, torque_limits="robot", stop_at_velocity_limits=False
+    )
+    assert run.status == "ok"
+    qdd = np.gradient(run.qd, run.t, axis=0)[1:-1]
+    tau = np.array([arm.rnea(q, qd, a) for q, qd, a in zip(run.q[1:-1], run.qd[1:-1], qdd, strict=True)])
+    speed = np.max(np.abs(run.qd) / robot.velocity_limits)
+    assert 0.89 <= speed <= 0.9 * 1.005, speed  # a speed limit binds, as planned
+    assert np.max(np.abs(tau) / robot.effort_limits) <= 0.9
+    if "acceleration" in extra:
+        assert np.max(np.abs(qdd)) <= 0.9 * extra["acceleration"] * 1.02
+    at_knots = np.array([np.interp(plan.knot_times, run.t, run.q[:, j]) for j in range(robot.n)]).T
+    assert np.max(np.abs(at_knots - plan.joint_knots)) < 1e-3
+    err = np.linalg.norm(run.poses[:, :3, 3] - plan.poses(run.t)[:, :3, 3], axis=1)
+    assert np.max(err) < 1e-4
+    with pytest.raises(ArgumentError, match="rounds must be"):
+        time_optimal_closed_loop(h, robot, q0, law, span=span, rounds=0)
+
+
 PROGRAM = """G21 G90 G17
 G1 X40 F6000
 G3 X40 Y0 I-10 J0 Z-10 P2
