@@ -66,7 +66,7 @@ SKIP = {
 }  # fmt: skip
 
 #: Work bounded per example: the slow calls get fewer examples (the total stays within ~60 s).
-SLOW = {"simulate": 4, "simulate_batch": 3, "time_optimal": 3, "excitation": 2, "run_excitation": 2, "payload": 2,
+SLOW = {"simulate": 4, "simulate_batch": 3, "time_optimal": 3, "time_optimal_closed_loop": 1, "excitation": 2, "run_excitation": 2, "payload": 2,
         "torque_fit": 1, "parse": 4, "PlantStack": 4, "sequence": 4, "judge": 3, "summary": 3}  # fmt: skip
 
 _EXTREMES = [1e308, -1e308, 1e200, -1e200, np.nan, np.inf, -np.inf, 0.0, 5e-324]
@@ -82,6 +82,7 @@ def _valid_table():
 
     robot = models.puma560()
     q0 = np.array([0.2, 0.7, -2.5, 0.3, 0.9, 0.2])
+    ur5, uq = models.ur5(), np.array([0.2, -1.0, 1.4, -1.9, -1.6, 0.3])  # limits of its own (time_optimal_closed_loop)
     pose = robot.fk(q0)
     helix = paths.helix(pose, point=pose[:3, 3] + [-0.1, 0.05, 0.0], axis=[0, 0, 1], pitch=0.02, rate=0.5)
     line = paths.line(pose, direction=[0, 1.0, 0], speed=0.05)
@@ -130,7 +131,11 @@ def _valid_table():
         "consistent_least_squares.R": lambda: np.eye(10), "pullback_metric.p": lambda: 0.3,
         "parameters_from_pseudo_inertia.J": lambda: identify.pseudo_inertia(theta),
         "check_invertible.J": lambda: J.copy(), "joint_state.path": lambda: line,
-        "time_optimal.path": lambda: line, "time_optimal.velocity": lambda: np.full(n, 2.0), "simulate_batch.path": lambda: helix,
+        "time_optimal.path": lambda: line, "time_optimal_closed_loop.path": lambda: paths.pose_to_pose(
+            ur5.fk(uq), ur5.fk(uq) @ paths.line(np.eye(4), direction=[1.0, 0, 0], speed=0.05).pose(1.0), 0.5),
+        "time_optimal_closed_loop.law": lambda: lambda p: control.ScrewTrackingController(ur5, p, kp=100.0, kv=20.0),
+        "time_optimal_closed_loop.rounds": lambda: 1, "time_optimal_closed_loop.robot": lambda: ur5,
+        "time_optimal_closed_loop.q0": lambda: uq.copy(), "time_optimal.velocity": lambda: np.full(n, 2.0), "simulate_batch.path": lambda: helix,
         "SequenceController.path": lambda: seq, "to_urdf.path": lambda: None,
         "PlantStack.robot": lambda: robot, "RockingPath.amplitude": lambda: np.array([0.5, 0.5]),
         "RockingPath.frequency": lambda: np.array([0.3, 0.47]), "with_payload.inertia": lambda: np.eye(3) * 1e-3,

@@ -128,7 +128,7 @@ def time_optimal_closed_loop(
         The timing of the last round, along the joint path of the round before.
     report : list of dict
         One per round from round 1: ``duration`` (s), ``joint_path_change`` (the largest change of the
-        joint path from the round before, rad or m; ``nan`` for round 1), and the closed loop on that
+        joint path from the round before, rad or m; None for round 1), and the closed loop on that
         round's timing: ``status``, ``velocity_peak`` and ``torque_peak`` (the largest ``|qd|`` and
         ``|tau|`` over the robot's limits, 1 on them) and ``position_peak_mm``.
 
@@ -144,7 +144,7 @@ def time_optimal_closed_loop(
     _check_arguments(law, rounds, tolerance)
     options = {"torque_limits": "robot", "stop_at_velocity_limits": False, **(simulate_options or {})}
     end = ot._span(path, span)
-    q0 = robot.check_configuration(q0, "q0")
+    q0 = ot._check_start(robot, path, q0, joints_free=True)  # the tool at the path's start
     first = law(path)
     qd0 = first.joint_velocity(q0, path.twist(0.0))
     run = simulate(robot, first, q0, qd0, (end if not np.isfinite(path.duration) else path.duration) + 0.05, **options)
@@ -155,10 +155,10 @@ def time_optimal_closed_loop(
         plan = ot.time_optimal(path, robot, q0, span=span, joint_path=joint, **limits)
         run = simulate(robot, law(plan), q0, np.zeros(robot.n), plan.duration + 0.05, **options)
         at_knots = np.array([np.interp(probe, joint[0], joint[1][:, j]) for j in range(robot.n)]).T
-        change = float("nan") if previous is None else float(np.max(np.abs(at_knots - previous)))
+        change = None if previous is None else float(np.max(np.abs(at_knots - previous)))
         report.append({**_round_figures(robot, plan, run), "joint_path_change": change})
         previous = at_knots
-        if change < tolerance:
+        if change is not None and change < tolerance:
             break
         joint = _run_joint_path(plan, run, end)
     return plan, report
