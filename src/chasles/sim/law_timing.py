@@ -137,10 +137,13 @@ def time_optimal_closed_loop(
     ArgumentError
         For ``rounds`` or ``tolerance`` out of range, or a closed loop that does not reach the path's end.
     ArgumentTypeError
-        If ``law`` is not callable.
+        If ``path`` is not a screw path or ``law`` is not callable.
     """
     from ..motion import optimal_timing as ot
+    from ..motion.paths import ScrewPath
 
+    if not isinstance(path, ScrewPath):
+        raise ArgumentTypeError(f"path must be a chasles.paths.ScrewPath (not a program), got {type(path).__name__}")
     _check_arguments(law, rounds, tolerance)
     options = {"torque_limits": "robot", "stop_at_velocity_limits": False, **(simulate_options or {})}
     end = ot._span(path, span)
