@@ -74,7 +74,11 @@ def _round_figures(robot, plan, run: SimulationResult) -> dict[str, Any]:
     }
 
 
-def _check_arguments(law, rounds, tolerance):
+def _check_arguments(path, law, rounds, tolerance):
+    from ..motion.paths import ScrewPath
+
+    if not isinstance(path, ScrewPath):
+        raise ArgumentTypeError(f"path must be a chasles.paths.ScrewPath (not a program), got {type(path).__name__}")
     if not callable(law):
         raise ArgumentTypeError(f"law must be a callable timed_path -> Controller, got {type(law).__name__}")
     if not (isinstance(rounds, int | np.integer) and 1 <= rounds <= 20):
@@ -140,11 +144,8 @@ def time_optimal_closed_loop(
         If ``path`` is not a screw path or ``law`` is not callable.
     """
     from ..motion import optimal_timing as ot
-    from ..motion.paths import ScrewPath
 
-    if not isinstance(path, ScrewPath):
-        raise ArgumentTypeError(f"path must be a chasles.paths.ScrewPath (not a program), got {type(path).__name__}")
-    _check_arguments(law, rounds, tolerance)
+    _check_arguments(path, law, rounds, tolerance)
     options = {"torque_limits": "robot", "stop_at_velocity_limits": False, **(simulate_options or {})}
     end = ot._span(path, span)
     q0 = ot._check_start(robot, path, q0, joints_free=True)  # the tool at the path's start
