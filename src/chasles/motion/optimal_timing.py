@@ -446,7 +446,10 @@ def _check_start(robot, path, q0, joints_free=False):
     if q0.shape != (robot.n,):
         raise ArgumentError(f"q0 must have shape ({robot.n},), got {q0.shape}")
     if robot.n < 6 and not joints_free:
-        raise ArgumentError(f"{robot.name!r} has {robot.n} joints: the joint path J(q) q' = S needs 6 or more")
+        raise ArgumentError(
+            f"{robot.name!r} has {robot.n} joints: the joint path J(q) q' = S needs 6 or more; time the path along "
+            "the joint path a law takes (chasles.time_optimal_closed_loop, or joint_path=)"
+        )
     gap = np.max(np.abs(robot.fk(q0) - (path.start_pose if isinstance(path, ScrewPath) else path.pose(0.0))))
     if gap > 1e-6:
         raise ArgumentError(
