@@ -36,6 +36,7 @@ LAYERS = (
     ("_compiled",),
     ("model",),
     ("algorithms",),
+    ("estimate",),
     ("motion",),
     ("control",),
     ("sim",),
