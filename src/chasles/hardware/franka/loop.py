@@ -35,6 +35,7 @@ from .monitors import Cycle, Monitors, Stop, first_stop
 from .rate import RateLimiter
 from .recording import Recording
 from .startup import JointMove
+from .wrench import state_wrench
 
 if TYPE_CHECKING:
     from ...control.base import Controller
@@ -227,6 +228,9 @@ class ControlLoop:
         self.cycle = Cycle()
         self.elapsed = ElapsedCycles()
         self.zeros = np.zeros(plan.model.n)
+        observe = getattr(plan.controller, "observe_wrench", None)
+        #: The law's ``observe_wrench``, fed the arm's ``O_F_ext_hat_K`` in chasles' convention each cycle.
+        self.observe = observe if callable(observe) else None
 
     def warm_up(self) -> None:
         """Call the law, the move and the loop's kernels before the session, then reset the law.
@@ -275,8 +279,11 @@ class ControlLoop:
         c.tool = fast.fk(model, c.q)
         if (stop := first_stop(m.tool, c)) is not None:
             return stop
+        wrench = state_wrench(state)
         try:
             if clock.law:
+                if self.observe is not None:
+                    self.observe(wrench)  # the arm's own estimate, with the state the law acts on
                 law = self.plan.controller.torque(clock.t, c.q, c.qd)
             else:
                 law = self.plan.move.torque(clock.arm, c.q, c.qd)  # type: ignore[union-attr]  # the start-up move
@@ -299,5 +306,5 @@ class ControlLoop:
         self.rate.written(sent)
         if clock.law:
             limited = c.lag > 0.0 or bool(np.any(clipped != wanted))
-            self.recording.record(clock.t, state, c.q, c.qd, sent, grav, c.elapsed, limited)
+            self.recording.record(clock.t, state, c.q, c.qd, sent, grav, c.elapsed, limited, wrench)
         return None

@@ -49,6 +49,7 @@ class Recording:
         self.commanded = np.zeros((self.rows, n))
         self.step = np.zeros(self.rows)
         self.limited = np.zeros(self.rows, dtype=bool)
+        self.wrench = np.zeros((self.rows, 6))
         self.k = 0
 
     def record(
@@ -61,6 +62,7 @@ class Recording:
         grav: np.ndarray,
         elapsed: float,
         limited: bool,
+        wrench: np.ndarray | None = None,
     ) -> None:
         """One cycle of the law (ignored past the rows allocated).
 
@@ -82,6 +84,9 @@ class Recording:
             Compute time of the cycle, s.
         limited : bool
             Whether the rate limit changed the command.
+        wrench : numpy.ndarray, shape (6,), optional
+            The arm's external wrench estimate in chasles' convention (:func:`.wrench.state_wrench`),
+            N m and N; NaN if not given.
         """
         k = self.k
         if k >= self.rows:
@@ -97,6 +102,7 @@ class Recording:
         self.commanded[k] = np.nan if commanded is None else commanded
         self.step[k] = elapsed
         self.limited[k] = limited
+        self.wrench[k] = np.nan if wrench is None else wrench
         self.k = k + 1
 
     def result(self, wall: float, **fields: Any) -> FrankaResult:
@@ -134,6 +140,7 @@ class Recording:
             tau_gravity=self.grav[:k].copy(),
             tau_reported=self.commanded[:k].copy(),
             reported_poses=self.reported[:k].copy(),
+            wrench=self.wrench[:k].copy(),
             arm_time=float(arm_time),
             realtime_factor=float(arm_time / wall) if wall > 0 else float("nan"),
             **fields,

@@ -28,7 +28,7 @@ class ArmFault(RuntimeError):
 class _PlantState:
     """The fields of a pylibfranka RobotState that :func:`drive` reads."""
 
-    __slots__ = ("F_T_EE", "O_T_EE", "O_ddP_O", "dq", "q", "tau_J", "tau_J_d", "time")
+    __slots__ = ("EE_T_K", "F_T_EE", "O_F_ext_hat_K", "O_T_EE", "O_ddP_O", "dq", "q", "tau_J", "tau_J_d", "time")
 
     def __init__(self, robot, q, dq, t, tau_J_d):
         self.q, self.dq, self.time, self.tau_J_d = list(q), list(dq), t, list(tau_J_d)
@@ -41,6 +41,9 @@ class _PlantState:
         self.O_T_EE = list(fast.fk(robot, np.array(q, dtype=float)).T.ravel())
         self.F_T_EE = list(np.eye(4).ravel())
         self.O_ddP_O = [0.0, 0.0, -9.81]
+        # The arm's estimate of the external wrench: zero, the rehearsal arm touches nothing (K = EE).
+        self.O_F_ext_hat_K = [0.0] * 6
+        self.EE_T_K = list(np.eye(4).ravel())
 
 
 class _PlantModel:
