@@ -113,7 +113,8 @@ def test_franka_sim_sends_o_f_ext_hat_k_and_the_drive_feeds_it_each_cycle(franka
     model = models.fr3()
     q_now = np.array(state.q)
     law = _Feels(model, q_now, 0.5)
-    res = franka.drive(law, "127.0.0.1", duration=0.5, q_start=q_now, realtime=False)
+    limits = franka.SafetyLimits(workspace=BOX)
+    res = franka.drive(law, "127.0.0.1", duration=0.5, q_start=q_now, realtime=False, limits=limits)
     if res.status == "deadline":
         pytest.skip(f"this machine missed the 1 ms loop's deadlines: {res.message}")
     assert res.status == "ok", res.message
