@@ -183,6 +183,75 @@ def test_mujoco_compliant_wall_against_the_observer():
     print(f"observer vs truth: RMS {rms:.4g} N, peak {peak:.4g} N, ratio {rms / peak:.4f}")
 
 
+def _box_plant(robot, top, centre, radius=0.02):
+    """A MujocoPlant with contacts on, a sphere at the tool site and a box whose top is at z = top (m).
+
+    ``external_wrench()`` is MuJoCo's contact wrench on the tip from ``mj_contactForce`` (the contact frame
+    turned to the world; MuJoCo's force acts on geom2), moment about the base origin at each contact point.
+    """
+    import mujoco
+
+    from chasles.plants import MujocoPlant
+
+    class _Box(MujocoPlant):
+        measures_wrench = True
+
+        def __init__(self):
+            super().__init__(robot, timestep=1e-3, substeps=4, joint_limits=False)
+            xml = self.xml.replace('<flag contact="disable" autoreset="disable" />', '<flag autoreset="disable" />')
+            assert xml != self.xml
+            i = xml.index('<site name="tool"')
+            pos = xml[i:].split('pos="')[1].split('"')[0]
+            tip = (
+                f'<geom name="tip" type="sphere" size="{radius}" pos="{pos}" mass="0" contype="1" '
+                'conaffinity="1" condim="3" friction="0.5 0.005 0.0001"/>\n'
+            )
+            box = (
+                f'<geom name="box" type="box" size="0.2 0.2 0.05" pos="{centre[0]} {centre[1]} {top - 0.05}" '
+                'contype="1" conaffinity="1" condim="3"/>'
+            )
+            self.xml = (xml[:i] + tip + xml[i:]).replace("<worldbody>", "<worldbody>\n" + box, 1)
+            self.model = mujoco.MjModel.from_xml_string(self.xml)
+            self.data = mujoco.MjData(self.model)
+            self.tip = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "tip")
+
+        def external_wrench(self):
+            mujoco.mj_forward(self.model, self.data)
+            w, f6 = np.zeros(6), np.zeros(6)
+            for i in range(self.data.ncon):
+                c = self.data.contact[i]
+                if self.tip not in (c.geom1, c.geom2):
+                    continue
+                mujoco.mj_contactForce(self.model, self.data, i, f6)
+                f = c.frame.reshape(3, 3).T @ f6[:3]  # on geom2, world frame
+                f = -f if c.geom1 == self.tip else f
+                w += np.concatenate([np.cross(c.pos, f), f])
+            return w
+
+    return _Box()
+
+
+def test_mujoco_contact_on_a_box_against_mj_contact_force():
+    """The issue's check: the tool tip pressed on a box in MuJoCo (impact, then a steady push with friction);
+    the observer's force against MuJoCo's contact force is within 5 % of the peak force, RMS over the run."""
+    pytest.importorskip("mujoco")
+    robot = models.puma560().replace(coulomb=np.zeros(6))
+    tool = robot.fk(Q0)[:3, 3]
+    plant = _box_plant(robot, top=tool[2] - 0.03, centre=tool)  # the tip's sphere (2 cm) 1 cm above the box
+    law = _Press(robot, Q0 + np.array([0.0, -0.3, 0.0, 0.0, 0.0, 0.0]))
+    observer = MomentumObserver(robot, gain=500.0)  # a 2 ms time constant: the impact lasts a few ms
+    result = chasles.simulate(plant, observed(law, observer), Q0, duration=1.0, control_period=1e-3)
+    assert result.ok, result.message
+    seen, true = np.array(law.seen), result.wrench[: len(law.seen)]
+    touching = np.linalg.norm(true[:, 3:], axis=1) > 0
+    assert 0.05 < result.t[np.argmax(touching)] < 0.3 and true[-1, 5] > 10.0  # it lands, then pushes down
+    peak = np.linalg.norm(true[:, 3:], axis=1).max()
+    rms = np.sqrt(np.mean(np.sum((seen[:, 3:] - true[:, 3:]) ** 2, axis=1)))
+    print(f"observer vs mj_contactForce: RMS {rms:.4g} N, peak {peak:.4g} N, ratio {rms / peak:.4f}")
+    assert rms < 0.05 * peak, (rms, peak)  # measured 2.9 %: the impact's peak, seen through the 2 ms lag
+    np.testing.assert_allclose(seen[-1], true[-1], atol=1e-4 * peak)  # steady push: measured 9e-6 of the peak
+
+
 def test_a_redundant_arm_gets_the_least_squares_wrench_and_a_singular_one_is_reported():
     """Panda (7 joints): a residual J^T w gives back w; the PUMA at its wrist singularity is reported."""
     robot = models.panda()
