@@ -12,6 +12,7 @@ import chasles
 from chasles import models
 from chasles.errors import ArgumentError, ArgumentTypeError, SingularConfigurationError
 from chasles.estimate import MomentumObserver, observed
+from chasles.estimate.momentum import coriolis_transpose_rate
 from chasles.plants import RigidBodyPlant
 
 Q0 = np.array([0.1, -0.4, 0.3, 0.2, 0.5, -0.1])
@@ -57,7 +58,9 @@ def test_coriolis_matrix_is_pinocchios_and_its_sum_with_its_transpose_is_the_mas
     for _ in range(4):
         q, qd = rng.uniform(-1.5, 1.5, 6), rng.uniform(-2, 2, 6)
         C = chasles.dynamics.coriolis_matrix(robot, q, qd)
-        np.testing.assert_allclose(C, pin.computeCoriolisMatrix(model, data, q, qd), rtol=0, atol=1e-12)
+        C_pin = pin.computeCoriolisMatrix(model, data, q, qd)
+        np.testing.assert_allclose(C, C_pin, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(coriolis_transpose_rate(robot, q, qd), C_pin.T @ qd, rtol=0, atol=1e-12)
         e = 1e-6
         A_rate = (chasles.dynamics.mass_matrix(robot, q + e * qd) - chasles.dynamics.mass_matrix(robot, q - e * qd)) / (
             2 * e

@@ -9,6 +9,6 @@ This layer sits between ``algorithms`` (the dynamics it needs) and ``motion``/``
 but knows no law and no plant.
 """
 
-from .momentum import SINGULAR_THRESHOLD, MomentumObserver, ObservedLaw, observed
+from .momentum import SINGULAR_THRESHOLD, MomentumObserver, ObservedLaw, coriolis_transpose_rate, observed
 
-__all__ = ["SINGULAR_THRESHOLD", "MomentumObserver", "ObservedLaw", "observed"]
+__all__ = ["SINGULAR_THRESHOLD", "MomentumObserver", "ObservedLaw", "coriolis_transpose_rate", "observed"]

@@ -18,12 +18,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import se3
 from ..algorithms import dynamics
 from ..errors import ArgumentError, ArgumentTypeError, SingularConfigurationError
 from ..model.robot import SerialRobot
 from ..se3 import GRAVITY
 
-__all__ = ["SINGULAR_THRESHOLD", "MomentumObserver", "ObservedLaw", "observed"]
+__all__ = ["SINGULAR_THRESHOLD", "MomentumObserver", "ObservedLaw", "coriolis_transpose_rate", "observed"]
 
 #: Below this smallest singular value of ``J(q)`` (mixed units of 1 and m) the wrench is solved by
 #: damped least squares with this damping, and :attr:`MomentumObserver.singular` is set.
@@ -48,6 +49,36 @@ def _check_period(period) -> float | None:
     if not (math.isfinite(period) and period > 0):
         raise ArgumentError(f"period must be None or a positive number of seconds, got {period!r}")
     return float(period)
+
+
+def coriolis_transpose_rate(robot: SerialRobot, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """``C(q, qd)^T qd`` in O(n), without the Coriolis tensor; shape (n,), N m.
+
+    It is ``dT/dq`` (``T`` the kinetic energy): from ``T = 1/2 sum_i V_i' N_i V_i`` with
+    ``dV_i/dq_j = [s_j, V_i - V_j]`` and ``dN_i/dq_j = -ad(s_j)' N_i - N_i ad(s_j)`` (``j <= i``),
+
+        (C^T qd)_j = -h_j . [s_j, V_j],    h_j = sum_{i >= j} N_i V_i
+
+    with ``s_j`` the joint screws (the columns of the spatial Jacobian), ``V_j`` the link twists and ``N_i``
+    the links' spatial inertias in the base frame. The armature is constant and adds nothing.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        With inertias.
+    q, qd : numpy.ndarray, shape (n,)
+        Joint coordinates (rad or m) and rates (rad/s or m/s), checked.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        Equal to ``dynamics.coriolis_matrix(robot, q, qd).T @ qd`` to round-off.
+    """
+    screws = robot.jacobian(q).T  # (n, 6): the joint screws in the base frame
+    twists = np.cumsum(screws * qd[:, None], axis=0)
+    momenta = np.einsum("iab,ib->ia", dynamics.link_inertias(robot, q), twists)
+    outboard = np.cumsum(momenta[::-1], axis=0)[::-1]
+    return -np.einsum("ia,ia->i", outboard, se3._bracket(screws, twists))
 
 
 class MomentumObserver:
@@ -155,7 +186,7 @@ class MomentumObserver:
     def _terms(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(p, s)``: the momentum ``A qd`` and the state's part of ``dp/dt``, ``C^T qd - g - f``."""
         p = dynamics.mass_matrix(self.robot, q) @ qd
-        s = dynamics.coriolis_matrix(self.robot, q, qd).T @ qd - dynamics.gravity_torque(self.robot, q, self.gravity)
+        s = coriolis_transpose_rate(self.robot, q, qd) - dynamics.gravity_torque(self.robot, q, self.gravity)
         if self.friction:
             s = s - dynamics.friction_torque(self.robot, qd)
         return p, s
