@@ -303,3 +303,13 @@ def test_bad_updates_are_refused():
         MomentumObserver("puma", gain=1.0)
     with pytest.raises(ArgumentTypeError, match="observe_wrench"):
         observed(object(), observer)
+
+
+def test_the_observed_law_shows_the_laws_attributes_but_not_its_observe_wrench():
+    robot = models.puma560()
+    law = _Press(robot, Q0)
+    wrapped = observed(law, MomentumObserver(robot, gain=10.0))
+    assert wrapped.q_goal is law.q_goal and wrapped.model is robot
+    assert not hasattr(wrapped, "observe_wrench")  # simulate feeds it no sensor
+    with pytest.raises(AttributeError):
+        wrapped.no_such_attribute  # noqa: B018

@@ -306,6 +306,12 @@ class ObservedLaw:
         self.model = getattr(law, "model", observer.robot)
         self._tau = None
 
+    def __getattr__(self, name: str) -> Any:
+        """The law's other attributes (``path``, ``gravity``, ``task_rows`` ...), but not ``observe_wrench``."""
+        if name == "observe_wrench" or name.startswith("__") or name in ("law", "observer"):
+            raise AttributeError(name)
+        return getattr(self.law, name)
+
     def reset(self) -> None:
         """Reset the law (if it can be) and the observer, before a new run."""
         if callable(getattr(self.law, "reset", None)):
@@ -343,7 +349,8 @@ def observed(law: Any, observer: MomentumObserver) -> ObservedLaw:
     Each ``torque(t, q, qd)`` call updates the observer with the state and the torque returned by the
     previous call (held over the period in between, as a sampled loop applies it), gives the law
     ``observe_wrench(observer.wrench())``, then returns the law's torque. The result has no
-    ``observe_wrench`` of its own, so :func:`chasles.simulate` does not feed it a plant's sensor. Torque
+    ``observe_wrench`` of its own, so :func:`chasles.simulate` and the Franka drive do not feed it a plant's
+    sensor or the arm's estimate; its other attributes are the law's (``path``, ``gravity`` ...). Torque
     clipping by the simulation's ``torque_limits`` is not seen by the observer: run it unclipped, or
     expect the clipped part in the estimate.
 
