@@ -46,7 +46,9 @@ class FrankaResult(SimulationResult):
     the controller model's tool at them; ``tau`` the torque *sent to the arm*
     (gravity excluded: the arm adds its own compensation; rate-limited and
     clipped to the run's limits), which is what a drive run's trajectory files
-    record; ``step_times`` the compute time of each cycle (read to write).
+    record; ``step_times`` the compute time of each cycle (read to write); ``wrench`` the arm's own
+    external-wrench estimate ``O_F_ext_hat_K`` at each state, converted to the wrench the environment applies
+    to the arm, ``(moment about the base origin, force)``, base frame (:mod:`.wrench`; zero in a dry run).
 
     Other Parameters
     ----------------
