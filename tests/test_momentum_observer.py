@@ -297,6 +297,10 @@ def test_bad_updates_are_refused():
     observer.update(0.0, Q0, np.zeros(6), np.zeros(6))
     with pytest.raises(ArgumentError, match="t must increase"):
         observer.update(0.0, Q0, np.zeros(6), np.zeros(6))
+    observer.update(1e-3, Q0, np.zeros(6), np.ones(6))
+    assert np.any(observer.joint_torque() != 0)
+    observer.update(0.0, Q0, np.zeros(6), np.ones(6))  # the clock went back: a new run, from rest
+    np.testing.assert_array_equal(observer.joint_torque(), 0.0)
     with pytest.raises(ArgumentError, match="tau must be 6 finite"):
         observer.update(1e-3, Q0, np.zeros(6), [np.nan] * 6)
     with pytest.raises(ArgumentTypeError, match="robot must be"):

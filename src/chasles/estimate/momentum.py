@@ -119,7 +119,8 @@ class MomentumObserver:
       ``dr/dt = K (tau_ext - r)`` for ``tau_ext`` constant over the interval. A constant external
       torque from ``t = 0`` on a still arm is seen as ``(1 - exp(-K t)) tau_ext`` to round-off.
 
-    The first :meth:`update` (or :meth:`reset`) only records the state, with ``r = 0``.
+    The first :meth:`update` (or :meth:`reset`) only records the state, with ``r = 0``; so does an update
+    at a time earlier than the last one (a run that starts again, e.g. a law reset without its observer).
     """
 
     def __init__(
@@ -201,7 +202,8 @@ class MomentumObserver:
         Parameters
         ----------
         t : float
-            Time of the state, s; later than the previous update's.
+            Time of the state, s; later than the previous update's (an earlier one starts the observer
+            again, the same one is refused).
         q : array_like, shape (n,)
             Joint coordinates at ``t``, rad or m.
         qd : array_like, shape (n,)
@@ -218,18 +220,20 @@ class MomentumObserver:
         Raises
         ------
         chasles.errors.ArgumentError
-            For a state or torque of the wrong shape or not finite, or a ``t`` that does not increase.
+            For a state or torque of the wrong shape or not finite, or the previous update's ``t`` again.
         """
         t = self._check_time(t)
         q, qd = self._check_state(q, qd)
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (self.robot.n,) or not np.all(np.isfinite(tau)):
             raise ArgumentError(f"tau must be {self.robot.n} finite torques (N m), got {tau.tolist()!r}")
+        if self._t is not None and t < self._t:  # a clock that restarts: a new run (a law reset without us)
+            self.reset()
         if self._t is None:
             self._start(t, q, qd)
             return self.joint_torque()
-        if not t > self._t:
-            raise ArgumentError(f"t must increase from one update to the next: {t!r} s after {self._t!r} s")
+        if t == self._t:
+            raise ArgumentError(f"t must increase from one update to the next: {t!r} s again")
         h = self.period if self.period is not None else t - self._t
         p, s = self._terms(q, qd)
         y = p - self._p - tau * h - 0.5 * h * (s + self._s)  # the integral of tau_ext over the interval
