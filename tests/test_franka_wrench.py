@@ -121,3 +121,18 @@ def test_franka_sim_sends_o_f_ext_hat_k_and_the_drive_feeds_it_each_cycle(franka
     assert res.wrench.shape == (len(res.t), 6) and np.all(np.isfinite(res.wrench))
     assert len(law.seen) >= len(res.t)
     np.testing.assert_allclose(res.wrench, np.broadcast_to(expected, res.wrench.shape), atol=1e-9)
+
+
+def test_the_drive_runs_a_law_fed_by_a_momentum_observer_instead_of_the_arms_estimate():
+    """observed(law, observer) in the drive: the warm-up and reset pass, the law is fed the observer's wrench
+    every cycle (zero here: the rehearsal arm, held still, touches nothing), never the arm's."""
+    from chasles.estimate import MomentumObserver, observed
+
+    model = models.fr3()
+    law = _Feels(model, QR, 0.2)
+    observer = MomentumObserver(model, gain=100.0, friction=False)  # the rehearsal arm has no friction
+    limits = franka.SafetyLimits(workspace=BOX, deadline=0.05, max_consecutive_misses=100)
+    res = franka.drive(observed(law, observer), dry_run=True, pace=False, q_start=QR, duration=0.2, limits=limits)
+    assert res.status == "ok", res.message
+    assert len(law.seen) == len(res.t)
+    np.testing.assert_allclose(np.array(law.seen), 0.0, atol=1e-9)
