@@ -3,7 +3,7 @@
 The driver is small pieces, each a module with one job: :mod:`.limits`,
 :mod:`.model_check`, :mod:`.startup`, :mod:`.ramp`, :mod:`.arm`,
 :mod:`.rehearsal`, :mod:`.monitors`, :mod:`.rate`, :mod:`.loop`, :mod:`.elapsed`,
-:mod:`.recording`, :mod:`.session`, :mod:`.result`; :mod:`.driver` composes them; :mod:`.load`
+:mod:`.recording`, :mod:`.session`, :mod:`.result`, :mod:`.wrench` (the arm's ``O_F_ext_hat_K``); :mod:`.driver` composes them; :mod:`.load`
 sets the payload on the arm and :mod:`.identification` runs an identification excitation as a drive.
 """
 
