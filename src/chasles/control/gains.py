@@ -14,6 +14,9 @@ is linear in its error, and these values place its poles:
 - ``KI``, ``INTEGRAL_LIMIT``: the integral law (stable for ``KI < KP KV``);
 - ``POSTURE_KP``, ``POSTURE_KD``: the null-space posture spring, a
   critically damped 5 rad/s mode, slow beside the task's 10-20 rad/s;
+- ``IMPEDANCE_STIFFNESS``, ``IMPEDANCE_DAMPING``, ``FORCE_KP``, ``FORCE_KI``,
+  ``FORCE_INTEGRAL_LIMIT``: the contact laws (:mod:`chasles.control.impedance`,
+  :mod:`chasles.control.hybrid`), in N, m, rad and s;
 - ``DAMPING``: the largest damping of the damped least squares near a
   singular Jacobian.
 """
@@ -28,6 +31,11 @@ __all__ = [
     "INTEGRAL_LIMIT",
     "KI",
     "EXCITATION_FLOOR",
+    "FORCE_INTEGRAL_LIMIT",
+    "FORCE_KI",
+    "FORCE_KP",
+    "IMPEDANCE_DAMPING",
+    "IMPEDANCE_STIFFNESS",
     "EXCITATION_KP",
     "EXCITATION_KV",
     "KP",
@@ -62,3 +70,13 @@ DAMPING = 0.05
 EXCITATION_KP = 1600.0
 EXCITATION_KV = 25.0
 EXCITATION_FLOOR = 0.01
+#: Stiffness of the impedance and hybrid laws in the screw frame: rotation, N m/rad, and translation, N/m.
+IMPEDANCE_STIFFNESS = (50.0, 2000.0)
+#: Damping of the impedance and hybrid laws in the screw frame: rotation, N m s/rad, and translation, N s/m.
+IMPEDANCE_DAMPING = (5.0, 200.0)
+#: Proportional gain of the hybrid law on the force error (dimensionless: N per N).
+FORCE_KP = 0.0
+#: Integral gain of the hybrid law on the force error, 1/s (N per N s).
+FORCE_KI = 10.0
+#: Anti-windup bound of the hybrid law on each ``|ki z_j|``, N (or N m).
+FORCE_INTEGRAL_LIMIT = 20.0

@@ -1,0 +1,347 @@
+"""Geometric impedance along a screw path: a spring and a damper on the SE(3) error of the path.
+
+The law makes the tool behave, about the moving pose ``g_d(t)`` of the path,
+like a body of inertia ``M`` held by a spring ``K`` and a damper ``D``; the
+wrench the environment applies (``w_ext``) deflects it, and the wrench the arm
+applies at the tool when held off the path is ``K`` times the deflection.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .. import se3
+from .._compiled import api as fast
+from ..algorithms import dynamics
+from ..errors import ArgumentError, ArgumentTypeError
+from . import gains
+from ._checks import check_choice, check_path
+from .base import TwistLaw
+from .tank import EnergyTank
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
+
+__all__ = ["ScrewImpedanceController", "screw_frame_matrix"]
+
+
+def screw_frame_matrix(value: Any, name: str, positive: bool = True) -> np.ndarray:
+    """A 6 x 6 symmetric matrix on the screw frame's ``(rotation, translation)`` coordinates.
+
+    Parameters
+    ----------
+    value : float, pair, sequence of 6 or array_like (6, 6)
+        One number for all six directions; a pair ``(rotation, translation)``
+        (e.g. N m/rad and N/m); six diagonal entries; or a symmetric 6 x 6 matrix.
+    name : str
+        The option's name, for the error message.
+    positive : bool
+        Whether the matrix must be positive definite (else positive semi-definite).
+
+    Returns
+    -------
+    numpy.ndarray, shape (6, 6)
+        The matrix.
+
+    Raises
+    ------
+    ArgumentError
+        If ``value`` has another shape, is not finite, not symmetric or not
+        positive (semi-)definite.
+    """
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ArgumentTypeError(f"{name} must be numbers, got {value!r}") from None
+    if a.ndim == 0:
+        a = np.full(6, float(a))
+    elif a.shape == (2,):
+        a = np.repeat(a, 3)
+    if a.shape == (6,):
+        a = np.diag(a)
+    if a.shape != (6, 6) or not np.isfinite(a).all():
+        raise ArgumentError(
+            f"{name} must be a number, a pair (rotation, translation), 6 diagonal entries "
+            f"or a 6 x 6 matrix of finite numbers, got {value!r}"
+        )
+    if not np.allclose(a, a.T, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(a).max())):
+        raise ArgumentError(f"{name} must be symmetric, got {value!r}")
+    smallest = float(np.linalg.eigvalsh(a)[0])
+    if smallest < 0 or (positive and smallest <= 0):
+        kind = "positive definite" if positive else "positive semi-definite"
+        raise ArgumentError(f"{name} must be {kind} (smallest eigenvalue {smallest:g}), got {value!r}")
+    return a
+
+
+def check_wrench(w: ArrayLike, name: str = "wrench") -> np.ndarray:
+    """A wrench ``(moment about the base origin, force)``, 6 finite numbers, as a float array.
+
+    Parameters
+    ----------
+    w : array_like, shape (6,)
+        N m and N.
+    name : str
+        Named in the error.
+
+    Returns
+    -------
+    numpy.ndarray, shape (6,)
+
+    Raises
+    ------
+    ArgumentError
+        If ``w`` is not 6 finite numbers.
+    """
+    a = np.array(se3.as_real_array(w, name), dtype=float)
+    if a.shape != (6,) or not np.isfinite(a).all():
+        raise ArgumentError(f"{name} must be 6 finite numbers (moment N m, force N), got {w!r}")
+    return a
+
+
+class ScrewImpedanceController(TwistLaw):
+    """Geometric impedance about a screw path: ``M (dV - dV_d) + D (V - V_d) + K x = w_ext``.
+
+    The error is the path's left-invariant pose error of screw tracking, read
+    as the tool's displacement from the path: ``x = log(g g_d^-1)`` (spatial,
+    ``-log(g_d g^-1)``), with ``u = V - V_d`` the tool's twist relative to the
+    path's. ``K``, ``D`` and ``M`` are given in the *screw frame*, the frame of
+    the path's pose ``g_d(t)`` (origin at the path's tool point, axes those of
+    the desired tool frame; coordinates ``(rotation, translation)``), and act in
+    spatial coordinates as ``K_s = Ad(g_d)^-T K Ad(g_d)^-1`` (the same for
+    ``D``, ``M``): so a translational stiffness ``k`` holds the tool point with
+    ``k`` N/m along each of the path frame's axes, and a rotational one holds its
+    attitude, whatever the pose in the base.
+
+    Two forms (``inertia``):
+
+    - ``inertia=None`` (default): the arm keeps its own task inertia, no force
+      feedback. ``tau = ID(q, qd, qdd_ff) + J' w_c`` with ``qdd_ff`` the joint
+      acceleration that realises the path's ``dV_d`` (the feedforward of the
+      twist laws, any joint count, null-space posture) and
+      ``w_c = -K_s x - D_s u``. With a perfect model the closed loop is exactly
+      ``Lambda(q) (dV - dV_d) + D_s u + K_s x = w_ext``, ``Lambda = (J A^-1
+      J')^-1`` the spatial task inertia (the inertia-weighted inverse makes the
+      null-space motion exert no wrench at the tool).
+    - ``inertia=M``: the inertia is shaped to ``M_s``, which needs the measured
+      wrench (:meth:`observe_wrench` or ``wrench_source``):
+      ``w_c = Lambda M_s^-1 (-K_s x - D_s u + w_ext) - w_ext``, so that
+      ``M_s (dV - dV_d) + D_s u + K_s x = w_ext``.
+
+    The commanded wrench ``w_c`` (spatial: moment about the base origin, force)
+    is what the arm applies at the tool when it is held off the path; at rest
+    on a still path its screw-frame form is ``-K eps``, ``eps = log(g_d^-1 g)``,
+    and under a constant external wrench the tool settles at ``eps = K^-1 F``,
+    ``F = Ad(g_d)' w_ext`` the external wrench in the screw frame.
+
+    Passivity (regulation, ``g_d`` still, ``inertia`` constant in the screw
+    frame): with the storage ``E = 1/2 u' M_s u + 1/2 x' K_s x``,
+    ``dE/dt = -u' D_s u + u' w_ext + r``, where ``r = (K_s x)' (dexp^-1(x) - I)
+    u`` is of order ``|x|^2 |u|`` (the exponential coordinates of SE(3) are not
+    flat); so near the path the map ``w_ext -> u`` is passive and with no
+    contact ``E`` decreases (Lyapunov), the tool converging to the path. With
+    ``inertia=None``, ``Lambda(q)`` varies and ``1/2 u' dLambda/dt u`` enters
+    the balance as well; a moving path adds the spring's work on ``V_d``. Those
+    terms are the non-passive part that the optional ``tank``
+    (:class:`~chasles.control.tank.EnergyTank`) pays for in the shaped form:
+    there the part ``w_c - (-K_s x - D_s u)`` is scaled down when the tank runs
+    low. See the theory page *Contact laws*.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        The controller's model, six or more joints, with inertias.
+    path : chasles.paths.ScrewPath
+        ``pose(t)``, ``twist(t)``, ``twist_rate(t)`` of the desired motion.
+    stiffness : float, pair, sequence of 6 or array_like (6, 6)
+        ``K`` in the screw frame: a pair ``(N m/rad, N/m)`` (default
+        :data:`chasles.control.gains.IMPEDANCE_STIFFNESS`), six diagonal
+        entries, or a symmetric positive semi-definite 6 x 6 matrix.
+    damping : float, pair, sequence of 6 or array_like (6, 6)
+        ``D`` in the screw frame, ``(N m s/rad, N s/m)``, positive definite
+        (default :data:`chasles.control.gains.IMPEDANCE_DAMPING`).
+    inertia : float, pair, sequence of 6 or array_like (6, 6), optional
+        ``M`` in the screw frame, ``(kg m^2, kg)``, positive definite; ``None``
+        (default) keeps the arm's own task inertia.
+    tank : EnergyTank or bool, optional
+        The passivity guard of the non-passive part; ``True`` for
+        ``EnergyTank()``.
+    wrench_source : object, optional
+        An estimator with ``update(t, q, qd, tau)`` and ``wrench() -> (6,)``
+        (e.g. a momentum observer): at each call it is updated with the state
+        and the torque held since the previous call, then read; without it the
+        law uses the last :meth:`observe_wrench`.
+    ls_damping : float
+        The largest damping of the damped least squares near a singular
+        Jacobian (``damping`` of :class:`~chasles.control.base.TaskLaw`).
+    **options
+        ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
+        ``null_space``, ``q_rest`` of
+        :class:`~chasles.control.base.TwistLaw`; the task is the full one
+        (``task="full"``) and the inverse the inertia-weighted one.
+
+    Attributes
+    ----------
+    last : dict
+        The last call's ``x``, ``u`` (spatial, (6,)), the commanded wrench
+        ``wrench`` (6,), the measured ``measured`` (6,) or None, and ``scale``
+        (the tank's factor, 1 without a tank).
+    """
+
+    needs_pose = True
+    law_name = "the impedance law"
+    #: Whether the law always needs the measured wrench.
+    needs_wrench = False
+
+    def __init__(
+        self,
+        model: SerialRobot,
+        path: ScrewPath,
+        stiffness: Any = gains.IMPEDANCE_STIFFNESS,
+        damping: Any = gains.IMPEDANCE_DAMPING,
+        *,
+        inertia: Any = None,
+        tank: EnergyTank | bool | None = None,
+        wrench_source: Any = None,
+        ls_damping: float = gains.DAMPING,
+        **options: Any,
+    ) -> None:
+        task = options.pop("task", None)
+        if task not in (None, "full"):
+            raise ArgumentError(
+                f"task must be 'full' for {self.law_name} (reduced tasks are not done yet), got {task!r}"
+            )
+        n = getattr(model, "n", 6)
+        if n < 6:
+            raise ArgumentError(f"{self.law_name} needs six or more joints (the full task), got {n}")
+        super().__init__(model, damping=ls_damping, task="full", **options)
+        self.path = check_path(path)
+        self.stiffness = screw_frame_matrix(stiffness, "stiffness", positive=False)
+        self.damping_matrix = screw_frame_matrix(damping, "damping")
+        self.inertia = None if inertia is None else screw_frame_matrix(inertia, "inertia")
+        if tank is True:
+            tank = EnergyTank()
+        if tank is not None and tank is not False and not isinstance(tank, EnergyTank):
+            raise ArgumentTypeError(f"tank must be an EnergyTank, True or None, got {tank!r}")
+        self.tank = tank or None
+        if wrench_source is not None and not (
+            callable(getattr(wrench_source, "update", None)) and callable(getattr(wrench_source, "wrench", None))
+        ):
+            raise ArgumentTypeError(
+                f"wrench_source must have update(t, q, qd, tau) and wrench(), got {wrench_source!r}"
+            )
+        self.wrench_source = wrench_source
+        self._measured: np.ndarray | None = None
+        self._tau_held = np.zeros(model.n)
+        self.last: dict = {}
+
+    def _check_inverse(self, inverse) -> str:
+        return check_choice(inverse, ("dynamic",), "inverse")
+
+    def reset(self) -> None:
+        """Forget the diagnostics, the measured wrench and the tank's account, before a new run."""
+        super().reset()
+        self._measured = None
+        self._tau_held = np.zeros(self.model.n)
+        self.last = {}
+        if self.tank is not None:
+            self.tank.reset()
+
+    def observe_wrench(self, w: ArrayLike) -> None:
+        """Take the measured external wrench for the next :meth:`torque` call.
+
+        Parameters
+        ----------
+        w : array_like, shape (6,)
+            The wrench the environment applies at the tool: moment about the
+            base origin, N m, and force, N, base frame.
+        """
+        self._measured = check_wrench(w, "the measured wrench")
+
+    # the feedforward dV_d of the path: the twist-law machinery turns it into qdd_ff and ID(q, qd, qdd_ff)
+    def affine_twist_rate(self, t: float) -> Any:
+        return self.path.twist_rate(t), 0.0
+
+    def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
+        return self.path.twist_rate(t)
+
+    def _measured_wrench(self, t, q, qd) -> np.ndarray | None:
+        if self.wrench_source is not None:
+            self.wrench_source.update(t, q, qd, self._tau_held)
+            return check_wrench(self.wrench_source.wrench(), "the wrench_source's wrench")
+        return self._measured
+
+    def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
+        t = self._time(t)
+        q, qd = self._state(q, qd)
+        g = fast.fk(self.model, q)
+        J = fast.jacobian(self.model, q)
+        V = J @ qd
+        measured = self._measured_wrench(t, q, qd)
+        if measured is None and (self.needs_wrench or self.inertia is not None):
+            raise ArgumentError(
+                f"{self.law_name} needs the measured external wrench: a plant with external_wrench() in a sampled "
+                "loop (observe_wrench), or a wrench_source"
+            )
+        w = self.command_wrench(t, q, g, J, V, measured)
+        tau = super().torque(t, q, qd) + J.T @ w
+        self._tau_held = tau
+        return tau
+
+    def _path_error(self, t, g, V):
+        """``(gd, x, u, Ai)``: the path's pose, the spatial displacement and relative twist, ``Ad(g_d)^-1``."""
+        gd = self.path.pose(t)
+        x = fast.log(g @ se3.inverse(gd))
+        return gd, x, V - self.path.twist(t), se3.Ad_inv(gd)
+
+    def command_wrench(
+        self,
+        t: float,
+        q: np.ndarray,
+        g: np.ndarray,
+        J: np.ndarray,
+        V: np.ndarray,
+        measured: np.ndarray | None,
+    ) -> np.ndarray:
+        """The wrench ``w_c`` the arm applies at the tool (class docstring), and the tank's step.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        q : numpy.ndarray, shape (n,)
+            Joint coordinates, rad or m.
+        g : numpy.ndarray, shape (4, 4)
+            Tool pose of the model at ``q``.
+        J : numpy.ndarray, shape (6, n)
+            Spatial Jacobian at ``q``.
+        V : numpy.ndarray, shape (6,)
+            Tool spatial twist, rad/s and m/s.
+        measured : numpy.ndarray, shape (6,), or None
+            The measured external wrench (N m about the base origin, N).
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            ``w_c``: moment about the base origin, N m, and force, N.
+        """
+        _gd, x, u, Ai = self._path_error(t, g, V)
+        K_s = Ai.T @ self.stiffness @ Ai
+        D_s = Ai.T @ self.damping_matrix @ Ai
+        w_pd = -K_s @ x - D_s @ u
+        w_np = np.zeros(6)
+        if self.inertia is not None:
+            M_s = Ai.T @ self.inertia @ Ai
+            A = dynamics.mass_matrix(self.model, q)
+            inv_lambda = J @ np.linalg.solve(A, J.T)
+            w_ext = measured if measured is not None else np.zeros(6)
+            w_np = np.linalg.solve(inv_lambda, np.linalg.solve(M_s, w_pd + w_ext)) - w_ext - w_pd
+        scale = 1.0
+        if self.tank is not None:
+            scale = self.tank.step(t, float(u @ D_s @ u), float(w_np @ V))
+        w = w_pd + scale * w_np
+        self.last = {"x": x, "u": u, "wrench": w, "measured": measured, "scale": scale}
+        return w
