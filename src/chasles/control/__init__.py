@@ -23,6 +23,11 @@ on every twist law; ``task=`` and ``q_rest=`` on the joint-space baselines.
 Default gains, written once for every law and its callers: :mod:`chasles.control.gains`
 (``KP``, ``KV``, ``GAIN``, ``GAMMA``, ``KI``, ...).
 
+Contact laws (a wrench measured or estimated, :mod:`chasles.control.impedance`):
+:class:`ScrewImpedanceController` (stiffness and damping on the path's SE(3) error),
+:class:`HybridScrewController` (force along chosen screw-frame directions, motion along the
+others) and their passivity guard :class:`EnergyTank`.
+
 Baselines of the paper's section 4 (Spong & Vidyasagar):
 :class:`ComputedTorqueController`, :class:`InverseDynamicsController`,
 :class:`TaskSpaceInverseDynamicsController`.
@@ -35,12 +40,19 @@ from .adaptive import AdaptiveScrewTrackingController, IntegralScrewTrackingCont
 from .base import SINGULAR_THRESHOLD, Controller, Diagnostics
 from .baselines import ComputedTorqueController, InverseDynamicsController, TaskSpaceInverseDynamicsController
 from .geodesic import AcceleratingGeodesicController, GeodesicController, StabilizedGeodesicController
+from .hybrid import WRENCH_DIRECTIONS, HybridScrewController
+from .impedance import ScrewImpedanceController
 from .posture import Posture
 from .segmented import SEQUENCE_LAWS, SequenceController
+from .tank import EnergyTank
 from .tracking import ScrewTrackingController
 
 __all__ = [
     "SEQUENCE_LAWS",
+    "WRENCH_DIRECTIONS",
+    "EnergyTank",
+    "HybridScrewController",
+    "ScrewImpedanceController",
     "AdaptiveScrewTrackingController",
     "IntegralScrewTrackingController",
     "SequenceController",

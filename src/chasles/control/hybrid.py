@@ -1,0 +1,209 @@
+"""The hybrid force/motion screw law: force along chosen directions of the screw frame, motion along the others."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .. import se3
+from ..errors import ArgumentError
+from . import gains
+from ._checks import check_gain
+from .impedance import ScrewImpedanceController
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+    from chasles.motion.paths import ScrewPath
+
+__all__ = ["WRENCH_DIRECTIONS", "HybridScrewController"]
+
+#: The directions of the screw frame a hybrid law may regulate in force, in wrench order
+#: ``(moment, force)``: moments about the path's tool point and forces along the path frame's axes.
+WRENCH_DIRECTIONS = ("moment_x", "moment_y", "moment_z", "force_x", "force_y", "force_z")
+
+
+def _directions(value) -> tuple[int, ...]:
+    names = (value,) if isinstance(value, str) else tuple(value) if isinstance(value, Sequence) else None
+    if not names or any(n not in WRENCH_DIRECTIONS for n in names) or len(set(names)) != len(names):
+        raise ArgumentError(
+            f"force_directions must be one or more distinct names of {', '.join(WRENCH_DIRECTIONS)}, got {value!r}"
+        )
+    return tuple(WRENCH_DIRECTIONS.index(n) for n in names)
+
+
+class HybridScrewController(ScrewImpedanceController):
+    """Force along chosen screw-frame directions, impedance motion along the path in the others.
+
+    The screw frame is the path's pose ``g_d(t)`` (see
+    :class:`~chasles.control.impedance.ScrewImpedanceController`). In the
+    directions ``S`` of ``force_directions`` (e.g. ``"force_z"``, the tool axis
+    of a nut or a tap, the surface normal for polishing; ``"moment_z"``, the
+    moment about it) the law regulates the wrench the tool applies to the
+    environment, ``F_app = -Ad(g_d)' w_ext`` (screw-frame components), to the
+    set values ``force``; in the others it is the impedance law (spring ``K``
+    and damper ``D`` on the path's pose error), so the rotation about the axis
+    and the tangential motion follow the path. In screw-frame coordinates
+    (``eps = Ad(g_d)^-1 x``, ``u_b = Ad(g_d)^-1 u``), the commanded wrench is::
+
+        F_c = -P K P eps - D u_b + P (F_d + kf e + ki z),   e = F_d - F_app,
+        dz/dt = e   (rows of S; |ki z_j| <= integral_limit: clamped, anti-windup)
+
+    ``P`` the selection of ``S`` (its complement ``P'`` keeps the stiffness
+    rows and columns of the motion directions), and ``tau = ID(q, qd, qdd_ff) +
+    J' Ad(g_d)^-T F_c`` with the path's feedforward as the impedance law's.
+
+    At rest in contact the arm's wrench balances the environment's, ``F_c =
+    F_app``, and in the rows of ``S`` the integral makes ``e = 0``: the force
+    converges to ``F_d`` (rate about ``ki / (1 + kf)``; with the arm's task
+    inertia ``Lambda``, contact stiffness ``k_c`` and damping ``d`` on the axis
+    the loop ``Lambda p'' + d p' + (1 + kf) k_c p = (1 + kf) F_d + ki z`` is
+    stable for ``ki < d (1 + kf) / Lambda``, a Routh bound). Out of contact
+    ``F_app = 0`` and the set force drives the tool along ``S`` at about
+    ``F_d (1 + kf) / d`` until it touches; the integral is clamped.
+
+    The force part ``P (F_d + kf e + ki z)`` is the non-passive part: with a
+    ``tank`` it is scaled by the tank's factor (and the integral holds while
+    the factor is below 1), so a stiff contact cannot be pumped with energy the
+    damper has not dissipated.
+
+    Parameters
+    ----------
+    model : SerialRobot
+        The controller's model, six or more joints, with inertias.
+    path : chasles.paths.ScrewPath
+        The desired motion (its pose sets the screw frame).
+    force_directions : str or sequence of str
+        Names of :data:`WRENCH_DIRECTIONS` regulated in force (default ``"force_z"``).
+    force : float or sequence of float
+        The set wrench the tool applies in those directions, N (or N m), one
+        value or one per direction (default 10 N).
+    stiffness : float, pair, sequence of 6 or array_like (6, 6)
+        ``K`` in the screw frame, ``(N m/rad, N/m)``; its rows and columns of
+        ``S`` are not used.
+    damping : float, pair, sequence of 6 or array_like (6, 6)
+        ``D`` in the screw frame, ``(N m s/rad, N s/m)``, positive definite:
+        it damps the force directions too.
+    kf : float
+        Proportional gain on the force error, dimensionless (default
+        :data:`chasles.control.gains.FORCE_KP`).
+    ki : float
+        Integral gain, 1/s (default :data:`chasles.control.gains.FORCE_KI`).
+    integral_limit : float
+        The clamp on each ``|ki z_j|``, N or N m (default
+        :data:`chasles.control.gains.FORCE_INTEGRAL_LIMIT`).
+    **options
+        ``tank``, ``wrench_source``, ``ls_damping`` and the twist-law options of
+        :class:`~chasles.control.impedance.ScrewImpedanceController` (no
+        ``inertia``: the arm keeps its own task inertia).
+
+    Attributes
+    ----------
+    integral : numpy.ndarray, shape (len(S),)
+        ``z``, N s (N m s).
+    last : dict
+        As the impedance law's, plus ``applied`` (``F_app`` in ``S``, N) and
+        ``error`` (``e``, N).
+    """
+
+    law_name = "the hybrid screw law"
+    needs_wrench = True
+
+    def __init__(
+        self,
+        model: SerialRobot,
+        path: ScrewPath,
+        force_directions: str | Sequence[str] = "force_z",
+        force: float | ArrayLike = 10.0,
+        stiffness: Any = gains.IMPEDANCE_STIFFNESS,
+        damping: Any = gains.IMPEDANCE_DAMPING,
+        *,
+        kf: float = gains.FORCE_KP,
+        ki: float = gains.FORCE_KI,
+        integral_limit: float = gains.FORCE_INTEGRAL_LIMIT,
+        **options: Any,
+    ) -> None:
+        if options.get("inertia") is not None:
+            raise ArgumentError(f"{self.law_name} keeps the arm's own task inertia: inertia must be None")
+        options.pop("inertia", None)
+        super().__init__(model, path, stiffness, damping, **options)
+        self.rows = _directions(force_directions)
+        self.force_directions = tuple(WRENCH_DIRECTIONS[i] for i in self.rows)
+        f = np.array(se3.as_real_array(force, "force"), dtype=float).ravel()
+        if f.size == 1:
+            f = np.repeat(f, len(self.rows))
+        if f.shape != (len(self.rows),) or not np.isfinite(f).all():
+            raise ArgumentError(f"force must be finite numbers, one or one per direction, got {force!r}")
+        self.force = f.copy()
+        self.kf = check_gain(kf, "kf")
+        self.ki = check_gain(ki, "ki")
+        self.integral_limit = check_gain(integral_limit, "integral_limit")
+        motion = np.ones(6)
+        motion[list(self.rows)] = 0.0
+        self._motion_stiffness = self.stiffness * np.outer(motion, motion)
+        self.integral = np.zeros(len(self.rows))
+        self._t_previous: float | None = None
+
+    def reset(self) -> None:
+        """Forget the integral, the measured wrench and the tank's account, before a new run."""
+        super().reset()
+        self.integral = np.zeros(len(self.rows))
+        self._t_previous = None
+
+    def command_wrench(
+        self,
+        t: float,
+        q: np.ndarray,
+        g: np.ndarray,
+        J: np.ndarray,
+        V: np.ndarray,
+        measured: np.ndarray | None,
+    ) -> np.ndarray:
+        """The wrench the arm applies at the tool, spatial (class docstring), and the tank's and integral's step.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        q : numpy.ndarray, shape (n,)
+            Joint coordinates, rad or m.
+        g : numpy.ndarray, shape (4, 4)
+            Tool pose of the model at ``q``.
+        J : numpy.ndarray, shape (6, n)
+            Spatial Jacobian at ``q``.
+        V : numpy.ndarray, shape (6,)
+            Tool spatial twist, rad/s and m/s.
+        measured : numpy.ndarray, shape (6,)
+            The measured external wrench (N m about the base origin, N).
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            Moment about the base origin, N m, and force, N.
+        """
+        gd, x, u, Ai = self._path_error(t, g, V)
+        eps, ub = Ai @ x, Ai @ u
+        rows = list(self.rows)
+        applied = -(se3.Ad(gd).T @ measured)[rows]  # type: ignore[operator]  # needs_wrench: given
+        error = self.force - applied
+        dt = 0.0 if self._t_previous is None or not t > self._t_previous else t - self._t_previous
+        if self._t_previous is None or t > self._t_previous:
+            self._t_previous = t
+        F_pd = -self._motion_stiffness @ eps - self.damping_matrix @ ub
+        F_np = np.zeros(6)
+        F_np[rows] = self.force + self.kf * error + self.ki * self.integral
+        scale = 1.0
+        if self.tank is not None:
+            scale = self.tank.step(t, float(ub @ self.damping_matrix @ ub), float((Ai.T @ F_np) @ V))
+        if dt > 0 and scale == 1.0:  # conditional integration: hold while the tank scales the force part
+            z = self.integral + dt * error
+            if self.ki > 0:
+                bound = self.integral_limit / self.ki
+                z = np.clip(z, -bound, bound)
+            self.integral = z
+        w = Ai.T @ (F_pd + scale * F_np)
+        self.last = {"x": x, "u": u, "wrench": w, "measured": measured, "scale": scale, "applied": applied}
+        self.last["error"] = error
+        return w

@@ -1,0 +1,259 @@
+"""The contact laws: screw impedance, the hybrid force/motion law and the energy tank (issue 24).
+
+Oracles: Pinocchio's forward dynamics (ABA), Jacobian, its time variation, mass matrix and SE(3)
+log for the closed-loop equation; the spring wall's own force law and the plane's geometry for the
+hybrid and tank runs (the law never sees the wall's position or stiffness).
+"""
+
+import numpy as np
+import pytest
+
+import chasles
+from chasles import models, paths
+from chasles.control import EnergyTank, HybridScrewController, ScrewImpedanceController
+from chasles.errors import ArgumentError, ArgumentTypeError
+from chasles.plants import RigidBodyPlant
+
+Q0 = np.array([0.1, -0.4, 0.3, 0.2, 0.5, -0.1])
+#: Torque limits of the Puma 560 (N m; Corke's values), for the saturation check of the stiff wall.
+PUMA_LIMITS = np.array([97.6, 186.4, 89.4, 24.2, 20.1, 21.3])
+
+
+def _frictionless(robot):
+    return robot.replace(viscous=np.zeros(robot.n), coulomb=np.zeros(robot.n))
+
+
+class _Still:
+    """A path that stays at one pose (the screw paths refuse a zero twist)."""
+
+    def __init__(self, g):
+        self.g = np.array(g, float)
+
+    def pose(self, t):
+        return self.g.copy()
+
+    def twist(self, t):
+        return np.zeros(6)
+
+    def twist_rate(self, t):
+        return np.zeros(6)
+
+
+def _pin_model(robot, tmp_path):
+    pin = pytest.importorskip("pinocchio")
+    urdf = tmp_path / "arm.urdf"
+    chasles.urdf.to_urdf(robot, urdf)
+    model = pin.buildModelFromUrdf(str(urdf))
+    model.armature[:] = robot.armature
+    return pin, model, model.createData(), model.getFrameId("tool")
+
+
+def _swap(a):
+    """Pinocchio's (linear, angular) rows <-> chasles' (angular, linear)."""
+    return np.concatenate([a[3:], a[:3]])
+
+
+@pytest.mark.parametrize(("arm", "shaped"), [("puma560", False), ("puma560", True), ("panda", False), ("panda", True)])
+def test_impedance_closed_loop_obeys_its_equation(arm, shaped, tmp_path):
+    """Lambda or M (dV - dV_d) + D_s u + K_s x = w_ext, with dV from Pinocchio's ABA of tau + J' w_ext."""
+    robot = _frictionless(getattr(models, arm)())
+    pin, model, data, fid = _pin_model(robot, tmp_path)
+    rng = np.random.default_rng(24)
+    n = robot.n
+    q_start = rng.uniform(-0.5, 0.5, n) + (Q0 if n == 6 else 0.0)
+    g0 = robot.fk(q_start)
+    path = paths.pose_to_pose(g0, g0 @ chasles.se3.exp([0.2, -0.1, 0.3, 0.05, 0.02, -0.04]), 2.0)
+    K = np.diag([40.0, 60.0, 50.0, 1500.0, 2500.0, 2000.0])
+    D = np.diag([4.0, 5.0, 6.0, 150.0, 200.0, 250.0])
+    M = (0.2, 3.0) if shaped else None
+    law = ScrewImpedanceController(robot, path, K, D, inertia=M, null_space="none")
+    for _ in range(4):
+        t = rng.uniform(0.2, 1.8)
+        q, qd, w = q_start + rng.uniform(-0.05, 0.05, n), rng.uniform(-0.5, 0.5, n), rng.uniform(-5, 5, 6)
+        law.observe_wrench(w)
+        tau = law.torque(t, q, qd)
+        pin.computeJointJacobians(model, data, q)
+        pin.framesForwardKinematics(model, data, q)
+        J = _swap(pin.getFrameJacobian(model, data, fid, pin.WORLD))
+        qdd = pin.aba(model, data, q, qd, tau + J.T @ w)
+        pin.computeJointJacobiansTimeVariation(model, data, q, qd)
+        dJ = _swap(pin.getFrameJacobianTimeVariation(model, data, fid, pin.WORLD))
+        dV, V = J @ qdd + dJ @ qd, J @ qd
+        g = data.oMf[fid].homogeneous
+        gd = path.pose(t)
+        x = _swap(pin.log6(g @ np.linalg.inv(gd)).vector)
+        Ai = np.linalg.inv(chasles.se3.Ad(gd))
+        inertia = Ai.T @ np.diag([0.2] * 3 + [3.0] * 3) @ Ai if shaped else None
+        if not shaped:
+            A = pin.crba(model, data, q)
+            inertia = np.linalg.inv(J @ np.linalg.solve(np.triu(A) + np.triu(A, 1).T, J.T))
+        u = V - path.twist(t)
+        lhs = inertia @ (dV - path.twist_rate(t)) + Ai.T @ D @ Ai @ u + Ai.T @ K @ Ai @ x
+        np.testing.assert_allclose(lhs, w, rtol=0, atol=1e-8 * (1 + np.abs(w).max()))
+
+
+@pytest.mark.parametrize("shaped", [False, True])
+def test_a_constant_wrench_deflects_the_tool_by_k_inverse_w(shaped):
+    """At rest under a constant w_ext: log(g_d^-1 g) = K^-1 Ad(g_d)' w_ext (the plant equal to the model)."""
+    robot = models.puma560()
+    g0 = robot.fk(Q0)
+    force = np.array([3.0, -2.0, 5.0])
+    w = np.concatenate([np.cross(g0[:3, 3] + [0.0, 0.0, 0.05], force), force])
+    law = ScrewImpedanceController(robot, _Still(g0), inertia=(0.05, 5.0) if shaped else None)
+    result = chasles.simulate(RigidBodyPlant(robot, external_wrench=w), law, Q0, duration=3.0 if not shaped else 2.0)
+    assert result.ok, result.message
+    eps = chasles.se3.log(np.linalg.inv(g0) @ robot.fk(result.q[-1]))
+    expected = np.linalg.solve(law.stiffness, chasles.se3.Ad(g0).T @ w)
+    # shaped: exact to the integrator's round-off. The arm's own inertia (task inertia up to 25 kg and
+    # 1.5 kg m^2 here, against the default dampers) has slow modes: 2.6e-5 rad or m left after 3 s
+    np.testing.assert_allclose(eps, expected, rtol=0, atol=1e-9 if shaped else 5e-5)
+    np.testing.assert_allclose(law.last["wrench"], -w, rtol=0, atol=1e-7 if shaped else 5e-2)
+
+
+def test_with_no_contact_the_impedance_law_tracks_the_path():
+    """Started 2 mm and 0.01 rad off a circle, without contact, the tool converges onto it."""
+    robot = models.puma560()
+    g0 = robot.fk(Q0)
+    path = paths.circle(g0, axis=g0[:3, 2], centre=g0[:3, 3] + [0.03, 0.0, 0.0], rate=1.0)
+    law = ScrewImpedanceController(robot, path, (100.0, 4000.0), (8.0, 250.0), inertia=(0.05, 4.0))
+    q_off = Q0 + np.array([0.002, -0.003, 0.002, 0.01, -0.01, 0.01])
+    result = chasles.simulate(
+        RigidBodyPlant(robot, external_wrench=np.zeros(6)), law, q_off, law.joint_velocity(q_off, path.twist(0)), 2.0
+    )
+    assert result.ok, result.message
+    error = [
+        np.linalg.norm(chasles.se3.log(path.pose(t) @ np.linalg.inv(g)))
+        for t, g in zip(result.t, result.poses, strict=True)
+    ]
+    assert error[0] > 1e-3
+    assert error[-1] < 1e-6  # 1.2e-7 measured: what the 1 ms hold of the torque leaves on a moving path
+
+
+def _plane(robot, stiffness, gap):
+    """A spring wall ``gap`` m beyond the start pose along its tool z, pushing back along -z."""
+    g0 = robot.fk(Q0)
+    normal, p0 = g0[:3, 2], g0[:3, 3]
+    surface = p0 + gap * normal
+
+    def wall(q, qd):
+        p = robot.fk(q)[:3, 3]
+        force = -stiffness * max((p - surface) @ normal, 0.0) * normal
+        return np.concatenate([np.cross(p, force), force])  # moment about the base origin
+
+    side = np.cross(normal, [1.0, 0.0, 0.0])
+    path = paths.circle(g0, axis=normal, centre=p0 + 0.03 * side / np.linalg.norm(side), rate=1.0)
+    return wall, path, surface, normal
+
+
+def test_the_hybrid_law_presses_at_the_set_force_and_tracks_the_path_tangentially():
+    """A plane 2 mm beyond the path: the normal force reaches 10 N; the tangential motion follows the circle."""
+    robot = models.puma560()
+    wall, path, surface, normal = _plane(robot, 1e4, 0.002)
+    law = HybridScrewController(robot, path, "force_z", 10.0)
+    result = chasles.simulate(
+        RigidBodyPlant(robot, external_wrench=wall), law, Q0, law.joint_velocity(Q0, path.twist(0)), 2.0
+    )
+    assert result.ok, result.message
+    # the wall's force along the normal, from the recorded wrench (the wall's own law)
+    pressed = -result.wrench[:, 3:] @ normal
+    after = result.t > 1.0
+    assert np.sqrt(np.mean((pressed[after] - 10.0) ** 2)) < 0.02  # 0.004 N measured
+    offsets = np.array([p[:3, 3] - path.pose(t)[:3, 3] for t, p in zip(result.t, result.poses, strict=True)])
+    tangential = offsets - np.outer(offsets @ normal, normal)
+    assert np.abs(tangential[after]).max() < 2e-5  # 2.6e-6 m measured
+    depth = (result.poses[-1][:3, 3] - surface) @ normal
+    assert depth == pytest.approx(10.0 / 1e4, rel=1e-3)  # the wall's spring: 10 N at 1 mm
+
+
+def test_the_tank_on_a_stiff_wall_approached_at_speed():
+    """A 1e5 N/m wall 5 mm away, hit at 0.3 m/s: tank >= 0, at most 3 contact losses, no saturation."""
+    robot = models.puma560()
+    wall, path, surface, normal = _plane(robot, 1e5, 0.005)
+    tank = EnergyTank(energy=0.05, capacity=0.5, low=0.02)
+    law = HybridScrewController(robot, path, "force_z", 20.0, tank=tank)
+    V0 = path.twist(0) + np.concatenate([np.zeros(3), 0.3 * normal])
+    result = chasles.simulate(
+        RigidBodyPlant(robot, external_wrench=wall),
+        law,
+        Q0,
+        law.joint_velocity(Q0, V0),
+        1.0,
+        torque_limits=PUMA_LIMITS,
+    )
+    assert result.ok, result.message
+    log = tank.log()
+    assert len(log["energy"]) == len(result.t) and log["energy"].min() >= 0.0
+    assert ((log["scale"] >= 0) & (log["scale"] <= 1)).all()
+    in_contact = np.array([(g[:3, 3] - surface) @ normal > 0 for g in result.poses])
+    losses = int(np.sum(in_contact[:-1] & ~in_contact[1:]))
+    assert 1 <= losses <= 3  # 2 measured: the first impact bounces once
+    assert not result.saturated.any()
+    assert -result.wrench[-1, 3:] @ normal == pytest.approx(20.0, abs=0.1)
+
+
+def test_the_tank_scales_the_force_part_when_empty():
+    """An empty tank pays nothing: the scale is 0 and the energy stays 0, never negative."""
+    tank = EnergyTank(energy=0.0, capacity=1.0, low=0.1)
+    assert tank.step(0.0, 0.0, 5.0) == 0.0
+    assert tank.step(0.001, 0.0, 5.0) == 0.0 and tank.energy == 0.0
+    # 1 W dissipated for 1 ms funds at most 1 mJ: the scale so that 5 W draws no more
+    s = tank.step(0.002, 1.0, 5.0)
+    assert s == pytest.approx(0.0, abs=1e-12)  # below low, the ramp E / low = 0 governs
+    tank = EnergyTank(energy=1.0, capacity=1.0, low=0.1)
+    tank.step(0.0, 0.0, 0.0)
+    assert tank.step(0.1, 0.0, 100.0) == pytest.approx(0.1)  # 1 J over 0.1 s pays 10 W of 100
+    assert tank.energy == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("build", "error", "match"),
+    [
+        (lambda r, p: ScrewImpedanceController(r, p, stiffness=[1.0, 2.0, 3.0]), ArgumentError, "stiffness must be"),
+        (lambda r, p: ScrewImpedanceController(r, p, damping=0.0), ArgumentError, "damping must be positive definite"),
+        (lambda r, p: ScrewImpedanceController(r, p, stiffness=-1.0), ArgumentError, "semi-definite"),
+        (lambda r, p: ScrewImpedanceController(r, p, tank="yes"), ArgumentTypeError, "tank must be"),
+        (lambda r, p: ScrewImpedanceController(r, p, wrench_source=3), ArgumentTypeError, "wrench_source"),
+        (lambda r, p: ScrewImpedanceController(r, p, task="position"), ArgumentError, "task must be 'full'"),
+        (lambda r, p: HybridScrewController(r, p, "force_w"), ArgumentError, "force_directions must be"),
+        (lambda r, p: HybridScrewController(r, p, "force_z", [1.0, 2.0]), ArgumentError, "force must be"),
+        (lambda r, p: HybridScrewController(r, p, ki=-1.0), ArgumentError, "ki must be"),
+        (lambda r, p: HybridScrewController(r, p, inertia=1.0), ArgumentError, "inertia must be None"),
+        (lambda r, p: EnergyTank(energy=2.0, capacity=1.0), ArgumentError, "at most its capacity"),
+    ],
+)
+def test_bad_options_are_refused(build, error, match):
+    robot = models.puma560()
+    with pytest.raises(error, match=match):
+        build(robot, _Still(robot.fk(Q0)))
+
+
+def test_the_hybrid_law_refuses_to_run_without_a_wrench():
+    robot = models.puma560()
+    law = HybridScrewController(robot, _Still(robot.fk(Q0)))
+    with pytest.raises(ArgumentError, match="needs the measured external wrench"):
+        law.torque(0.0, Q0, np.zeros(6))
+
+
+class _Source:
+    """A wrench estimate with the observer's interface: records what it is given."""
+
+    def __init__(self, w):
+        self.w, self.calls = np.asarray(w, float), []
+
+    def update(self, t, q, qd, tau):
+        self.calls.append((t, np.array(tau)))
+
+    def wrench(self):
+        return self.w
+
+
+def test_a_wrench_source_is_updated_with_the_held_torque_and_read():
+    robot = models.puma560()
+    source = _Source([0, 0, 0, 0, 0, -5.0])
+    law = HybridScrewController(robot, _Still(robot.fk(Q0)), wrench_source=source)
+    tau0 = law.torque(0.0, Q0, np.zeros(6))
+    law.torque(0.001, Q0, np.zeros(6))
+    assert [c[0] for c in source.calls] == [0.0, 0.001]
+    np.testing.assert_array_equal(source.calls[0][1], np.zeros(6))
+    np.testing.assert_array_equal(source.calls[1][1], tau0)
+    assert law.last["applied"] == pytest.approx([5.0 * robot.fk(Q0)[2, 2]])
