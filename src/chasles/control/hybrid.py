@@ -152,38 +152,8 @@ class HybridScrewController(ScrewImpedanceController):
         self.integral = np.zeros(len(self.rows))
         self._t_previous = None
 
-    def command_wrench(
-        self,
-        t: float,
-        q: np.ndarray,
-        g: np.ndarray,
-        J: np.ndarray,
-        V: np.ndarray,
-        measured: np.ndarray | None,
-    ) -> np.ndarray:
-        """The wrench the arm applies at the tool, spatial (class docstring), and the tank's and integral's step.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        q : numpy.ndarray, shape (n,)
-            Joint coordinates, rad or m.
-        g : numpy.ndarray, shape (4, 4)
-            Tool pose of the model at ``q``.
-        J : numpy.ndarray, shape (6, n)
-            Spatial Jacobian at ``q``.
-        V : numpy.ndarray, shape (6,)
-            Tool spatial twist, rad/s and m/s.
-        measured : numpy.ndarray, shape (6,)
-            The measured external wrench (N m about the base origin, N).
-
-        Returns
-        -------
-        numpy.ndarray, shape (6,)
-            Moment about the base origin, N m, and force, N.
-        """
-        gd, x, u, Ai = self._path_error(t, g, V)
+    def _command(self, t, q, J, V, measured, gd, x, u, Ai):
+        """The commanded wrench of the class docstring (spatial), with the tank's and the integral's step."""
         eps, ub = Ai @ x, Ai @ u
         rows = list(self.rows)
         applied = -(se3.Ad(gd).T @ measured)[rows]  # type: ignore[operator]  # needs_wrench: given

@@ -328,7 +328,11 @@ class ScrewImpedanceController(TwistLaw):
         numpy.ndarray, shape (6,)
             ``w_c``: moment about the base origin, N m, and force, N.
         """
-        _gd, x, u, Ai = self._path_error(t, g, V)
+        gd, x, u, Ai = self._path_error(t, g, V)
+        return self._command(t, q, J, V, measured, gd, x, u, Ai)
+
+    def _command(self, t, q, J, V, measured, gd, x, u, Ai):
+        """:meth:`command_wrench` given the path's error (the hybrid law overrides this)."""
         K_s = Ai.T @ self.stiffness @ Ai
         D_s = Ai.T @ self.damping_matrix @ Ai
         w_pd = -K_s @ x - D_s @ u
