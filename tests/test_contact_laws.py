@@ -257,3 +257,66 @@ def test_a_wrench_source_is_updated_with_the_held_torque_and_read():
     np.testing.assert_array_equal(source.calls[0][1], np.zeros(6))
     np.testing.assert_array_equal(source.calls[1][1], tau0)
     assert law.last["applied"] == pytest.approx([5.0 * robot.fk(Q0)[2, 2]])
+
+
+# --------------------------------------------------------------- scenario keys
+_SCENARIO = """
+[robot]
+model = "puma560"
+start = "qn"
+
+[path]
+kind = "circle"
+centre = [0.0, 0.03, 0.0]
+axis = [0.0, 0.0, 1.0]
+rate = 1.0
+
+[simulation]
+duration = 0.05
+control_rate = 1000.0
+"""
+
+
+def _with_controller(table):
+    from chasles.scenario import parse_scenario
+
+    return parse_scenario(_SCENARIO + "\n[[controller]]\n" + table)
+
+
+def test_the_scenario_keys_build_the_contact_laws():
+    from chasles.scenario import run_scenario
+    from chasles.scenario.laws import LAWS, compare_laws
+
+    scenario = _with_controller(
+        'law = "hybrid"\nforce_directions = ["force_z", "moment_z"]\nforce = [8.0, 0.0]\nki = 5.0\n'
+        "stiffness = [40.0, 1500.0]\ntank = true\n"
+    )
+    (spec,) = scenario.controllers
+    assert spec.law == "hybrid" and spec.kwargs["force"] == (8.0, 0.0) and spec.kwargs["tank"] is True
+    assert _with_controller('law = "hybrid"\nforce = [8.0]\n').controllers[0].kwargs["force"] == (8.0,)
+    assert "hybrid" not in [x.name for x in compare_laws("circle", False)]
+    robot = models.puma560()
+    g0 = robot.fk(Q0)
+    law = LAWS["hybrid"].build(robot, _Still(g0), {"force_directions": ("force_z",), "force": 8.0, "tank": True})
+    assert isinstance(law, HybridScrewController) and law.force.tolist() == [8.0] and law.tank is not None
+    (run,) = run_scenario(_with_controller('law = "impedance"\nstiffness = 500.0\ndamping = [5.0, 100.0]\n'))
+    assert run.status == "ok", run.message
+
+
+@pytest.mark.parametrize(
+    ("table", "key"),
+    [
+        ('law = "impedance"\nstiffness = [1.0, 2.0, 3.0]\n', "stiffness"),
+        ('law = "impedance"\ndamping = 0.0\n', "damping"),
+        ('law = "impedance"\ninertia = -1.0\n', "inertia"),
+        ('law = "hybrid"\nforce_directions = "force_w"\n', "force_directions"),
+        ('law = "hybrid"\nforce = "ten"\n', "force"),
+        ('law = "hybrid"\nforce_directions = ["force_z"]\nforce = [1.0, 2.0]\n', "force"),
+        ('law = "hybrid"\ntank = 1\n', "tank"),
+    ],
+)
+def test_bad_scenario_keys_are_named(table, key):
+    from chasles.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=rf"controller.*{key}"):
+        _with_controller(table)

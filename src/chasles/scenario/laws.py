@@ -21,7 +21,9 @@ benchmarks and the list of laws in the command-line guide all read :data:`LAWS`.
   (``torque_limits=``), so that the law stops adapting or integrating on
   a clipped step;
 - ``path_kinds``: the ``[path]`` kinds the law can follow (empty: any the
-  other rules allow), e.g. the segment-wise laws follow only programs.
+  other rules allow), e.g. the segment-wise laws follow only programs;
+- ``contact``: a contact law (impedance, hybrid force/motion), meant for a
+  plant that measures the external wrench; ``chasles compare`` leaves it out.
 
 Adding a law is one entry here (its class takes ``model`` first, then what
 ``follows`` names, then the option keywords).
@@ -32,7 +34,7 @@ Examples
 >>> LAWS["tracking"].defaults
 {'kp': 100.0, 'kv': 20.0, 'singularity': 'raise'}
 >>> [law.name for law in LAWS.values() if not law.constant_twist]
-['tracking', 'adaptive', 'integral', 'segmented', 'computed_torque', 'inverse_dynamics', 'task_space']
+['tracking', 'adaptive', 'integral', 'segmented', 'computed_torque', 'inverse_dynamics', 'task_space', 'impedance', 'hybrid']
 """
 
 from __future__ import annotations
@@ -100,6 +102,76 @@ def _gain(default: float, doc: str, positive: bool = True) -> Field:
     return Field(bounds, default=default, doc=doc)
 
 
+def _screw_frame_gains(unit: str, positive: bool) -> Callable:
+    """``stiffness``, ``damping``, ``inertia``: one number, ``[rotation, translation]`` or 6 diagonal entries."""
+    sign = "> 0" if positive else ">= 0"
+    text = (
+        f"a number, a list [rotation, translation] or 6 numbers, each {sign} and at most "
+        f"{CONTROL_MAX_GAIN:g} ({unit}, screw frame)"
+    )
+
+    def convert(v):
+        values = [v] if not isinstance(v, list) else v
+        ok = len(values) in (1, 2, 6) and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and x == x and x <= CONTROL_MAX_GAIN for x in values
+        )
+        if not ok or any((x <= 0 if positive else x < 0) for x in values):
+            raise Invalid(text)
+        return float(values[0]) if len(values) == 1 else tuple(float(x) for x in values)
+
+    convert.expected = text  # type: ignore[attr-defined]  # a function attribute
+    return convert
+
+
+def _force_directions(v):
+    """``force_directions``: a name or a list of distinct names of the screw frame's wrench directions."""
+    from ..control.hybrid import WRENCH_DIRECTIONS
+
+    names = [v] if isinstance(v, str) else v
+    if isinstance(names, list) and names and all(isinstance(n, str) and n in WRENCH_DIRECTIONS for n in names):
+        if len(set(names)) == len(names):
+            return tuple(names)
+    raise Invalid(_force_directions.expected)  # type: ignore[attr-defined]  # a function attribute
+
+
+_force_directions.expected = (  # type: ignore[attr-defined]  # a function attribute
+    "a name or a list of distinct names of moment_x, moment_y, moment_z, force_x, force_y, force_z (screw frame)"
+)
+
+
+def _set_force(v):
+    """``force``: the set wrench, one number or one per direction, N or N m."""
+    values = [v] if not isinstance(v, list) else v
+    if values and all(isinstance(x, int | float) and not isinstance(x, bool) and abs(x) <= 1e4 for x in values):
+        return float(values[0]) if not isinstance(v, list) else tuple(float(x) for x in values)
+    raise Invalid(_set_force.expected)  # type: ignore[attr-defined]  # a function attribute
+
+
+_set_force.expected = "a number or a list of numbers within +-1e4 (N or N m), one per force direction"  # type: ignore[attr-defined]
+
+
+def _one_force_per_direction(v):
+    """The hybrid law's ``force`` list has one value per ``force_directions`` name."""
+    force, directions = v.get("force"), v.get("force_directions") or ("force_z",)
+    directions = (directions,) if isinstance(directions, str) else directions
+    if isinstance(force, tuple) and len(force) != len(directions):
+        return "force", f"one value per force direction ({len(directions)}: {', '.join(directions)})"
+    return None
+
+
+_IMPEDANCE = {
+    "stiffness": Field(
+        _screw_frame_gains("N m/rad, N/m", positive=False), default=gains.IMPEDANCE_STIFFNESS, doc="K, screw frame"
+    ),
+    "damping": Field(
+        _screw_frame_gains("N m s/rad, N s/m", positive=True), default=gains.IMPEDANCE_DAMPING, doc="D, screw frame"
+    ),
+    "tank": Field(boolean(), default=None, doc="an energy tank guards the non-passive part"),
+    "singularity": _SINGULARITY,
+    "null_space": _REDUNDANT["null_space"],
+}
+
+
 def _real_poles(v):
     """The adaptive law's ``kv^2 >= 4 kp`` (its constructor refuses complex poles)."""
     if v["kv"] ** 2 < 4 * v["kp"]:
@@ -131,6 +203,8 @@ class Law:
     check : callable, optional
         ``check(options) -> (key, expected) or None``: a check across the
         checked options (the constructor's own, made at parse time).
+    contact : bool
+        A contact law (left out of ``chasles compare``).
     """
 
     name: str
@@ -143,6 +217,7 @@ class Law:
     path_kinds: tuple = ()
     torque_limits: bool = False
     check: Callable[[dict], str | None] | None = None
+    contact: bool = False
 
     def follows_kind(self, path_kind: str, timed: bool) -> bool:
         """Whether this law can follow a ``[path]`` of kind ``path_kind``.
@@ -393,6 +468,39 @@ LAWS = MappingProxyType(
                     **_REDUNDANT,
                 },
             ),
+            Law(
+                "impedance",
+                "screw impedance",
+                "impedance:ScrewImpedanceController",
+                "path",
+                False,
+                {
+                    **_IMPEDANCE,
+                    "inertia": Field(
+                        _screw_frame_gains("kg m^2, kg", positive=True),
+                        default=None,
+                        doc="shaped inertia M, screw frame (needs the measured wrench); unset: the arm's own",
+                    ),
+                },
+                contact=True,
+            ),
+            Law(
+                "hybrid",
+                "hybrid force/motion",
+                "hybrid:HybridScrewController",
+                "path",
+                False,
+                {
+                    "force_directions": Field(_force_directions, default="force_z", doc="regulated in force"),
+                    "force": Field(_set_force, default=10.0, doc="set wrench the tool applies, N or N m"),
+                    "kf": _gain(gains.FORCE_KP, "proportional gain on the force error", positive=False),
+                    "ki": _gain(gains.FORCE_KI, "integral gain on the force error, 1/s", positive=False),
+                    "integral_limit": _gain(gains.FORCE_INTEGRAL_LIMIT, "anti-windup bound on ki z, N or N m"),
+                    **_IMPEDANCE,
+                },
+                check=_one_force_per_direction,
+                contact=True,
+            ),
         )
     }
 )
@@ -435,6 +543,6 @@ def compare_laws(path_kind: str, timed: bool) -> list[Law]:
     Returns
     -------
     list of Law
-        In registry order; laws with a motion of their own are left out.
+        In registry order; laws with a motion of their own and the contact laws are left out.
     """
-    return [x for x in LAWS.values() if not x.own_path and x.follows_kind(path_kind, timed)]
+    return [x for x in LAWS.values() if not x.own_path and not x.contact and x.follows_kind(path_kind, timed)]
