@@ -127,11 +127,11 @@ def _force_directions(v):
     """``force_directions``: a name or a list of distinct names of the screw frame's wrench directions."""
     from ..control.hybrid import WRENCH_DIRECTIONS
 
-    names = [v] if isinstance(v, str) else v
-    if isinstance(names, list) and names and all(isinstance(n, str) and n in WRENCH_DIRECTIONS for n in names):
-        if len(set(names)) == len(names):
-            return tuple(names)
-    raise Invalid(_force_directions.expected)  # type: ignore[attr-defined]  # a function attribute
+    names = (v,) if isinstance(v, str) else tuple(v) if isinstance(v, list) else ()
+    strings = all(isinstance(n, str) for n in names)
+    if not names or not strings or len(set(names)) < len(names) or not set(names) <= set(WRENCH_DIRECTIONS):
+        raise Invalid(_force_directions.expected)  # type: ignore[attr-defined]  # a function attribute
+    return names
 
 
 _force_directions.expected = (  # type: ignore[attr-defined]  # a function attribute
