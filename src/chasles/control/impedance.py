@@ -294,8 +294,14 @@ class ScrewImpedanceController(TwistLaw):
     def _path_error(self, t, g, V):
         """``(gd, x, u, Ai)``: the path's pose, the spatial displacement and relative twist, ``Ad(g_d)^-1``."""
         gd = self.path.pose(t)
-        x = fast.log(g @ se3.inverse(gd))
-        return gd, x, V - self.path.twist(t), se3.Ad_inv(gd)
+        Rt = gd[:3, :3].T
+        inverse = np.eye(4)
+        inverse[:3, :3], inverse[:3, 3] = Rt, -Rt @ gd[:3, 3]
+        x = fast.log(g @ inverse)
+        Ai = np.zeros((6, 6))  # Ad(g_d^-1) = [[R', 0], [-R' [p], R']], written out (the path's pose is checked)
+        Ai[:3, :3] = Ai[3:, 3:] = Rt
+        Ai[3:, :3] = -Rt @ se3.skew(gd[:3, 3])
+        return gd, x, V - self.path.twist(t), Ai
 
     def command_wrench(
         self,
