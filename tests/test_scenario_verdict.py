@@ -135,7 +135,8 @@ def test_compare_uses_the_registry(tmp_path, capsys):
 
     labels = [r["label"] for r in json.loads(capsys.readouterr().out)["runs"]]
     assert labels == [x.title for x in laws.compare_laws("helix", timed=False)]
-    anywhere = [x for x in laws.LAWS.values() if not x.path_kinds]  # not the program-only laws
+    # not the program-only laws, not the contact laws (they want a plant that measures the wrench)
+    anywhere = [x for x in laws.LAWS.values() if not x.path_kinds and not x.contact]
     assert "accelerating" not in labels and len(labels) == len(anywhere) - 1
 
 
