@@ -320,3 +320,20 @@ def test_bad_scenario_keys_are_named(table, key):
 
     with pytest.raises(ScenarioError, match=rf"controller.*{key}"):
         _with_controller(table)
+
+
+def test_an_empty_tank_turns_the_shaped_impedance_into_the_arm_s_own():
+    """Scale 0: the shaping part is dropped, the wrench is the spring and damper alone (-K_s x - D_s u)."""
+    robot = models.puma560()
+    g0 = robot.fk(Q0)
+    rng = np.random.default_rng(7)
+    shaped = ScrewImpedanceController(robot, _Still(g0), inertia=(0.05, 2.0), tank=EnergyTank(0.0, 1.0, 0.1))
+    plain = ScrewImpedanceController(robot, _Still(g0))
+    q, qd, w = Q0 + rng.uniform(-0.01, 0.01, 6), rng.uniform(-0.2, 0.2, 6), rng.uniform(-3, 3, 6)
+    for law in (shaped, plain):
+        law.observe_wrench(w)
+    np.testing.assert_allclose(shaped.torque(0.0, q, qd), plain.torque(0.0, q, qd), rtol=1e-12, atol=1e-12)
+    assert shaped.last["scale"] == 0.0 and shaped.tank.energy == 0.0
+    full = ScrewImpedanceController(robot, _Still(g0), inertia=(0.05, 2.0), tank=True)
+    full.observe_wrench(w)
+    assert full.last == {} and not np.allclose(full.torque(0.0, q, qd), plain.torque(0.0, q, qd))
