@@ -89,7 +89,7 @@ def test_impedance_closed_loop_obeys_its_equation(arm, shaped, tmp_path):
             inertia = np.linalg.inv(J @ np.linalg.solve(np.triu(A) + np.triu(A, 1).T, J.T))
         u = V - path.twist(t)
         lhs = inertia @ (dV - path.twist_rate(t)) + Ai.T @ D @ Ai @ u + Ai.T @ K @ Ai @ x
-        np.testing.assert_allclose(lhs, w, rtol=0, atol=1e-8 * (1 + np.abs(w).max()))
+        np.testing.assert_allclose(lhs, w, rtol=0, atol=2e-11)  # 3e-12 measured
 
 
 @pytest.mark.parametrize("shaped", [False, True])
@@ -162,7 +162,7 @@ def test_the_hybrid_law_presses_at_the_set_force_and_tracks_the_path_tangentiall
     tangential = offsets - np.outer(offsets @ normal, normal)
     assert np.abs(tangential[after]).max() < 2e-5  # 2.6e-6 m measured
     depth = (result.poses[-1][:3, 3] - surface) @ normal
-    assert depth == pytest.approx(10.0 / 1e4, rel=1e-3)  # the wall's spring: 10 N at 1 mm
+    assert depth == pytest.approx(10.0 / 1e4, rel=2e-5)  # the wall's spring: 10 N at 1 mm (2.2e-6 measured)
 
 
 def test_the_tank_on_a_stiff_wall_approached_at_speed():
