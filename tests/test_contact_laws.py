@@ -104,10 +104,10 @@ def test_a_constant_wrench_deflects_the_tool_by_k_inverse_w(shaped):
     assert result.ok, result.message
     eps = chasles.se3.log(np.linalg.inv(g0) @ robot.fk(result.q[-1]))
     expected = np.linalg.solve(law.stiffness, chasles.se3.Ad(g0).T @ w)
-    # shaped: exact to the integrator's round-off. The arm's own inertia (task inertia up to 25 kg and
+    # shaped: exact to the integrator's round-off (3e-13 measured). The arm's own inertia (task inertia up to 25 kg and
     # 1.5 kg m^2 here, against the default dampers) has slow modes: 2.6e-5 rad or m left after 3 s
-    np.testing.assert_allclose(eps, expected, rtol=0, atol=1e-9 if shaped else 5e-5)
-    np.testing.assert_allclose(law.last["wrench"], -w, rtol=0, atol=1e-7 if shaped else 5e-2)
+    np.testing.assert_allclose(eps, expected, rtol=0, atol=3e-12 if shaped else 5e-5)
+    np.testing.assert_allclose(law.last["wrench"], -w, rtol=0, atol=5e-10 if shaped else 3e-2)
 
 
 def test_with_no_contact_the_impedance_law_tracks_the_path():
@@ -188,7 +188,7 @@ def test_the_tank_on_a_stiff_wall_approached_at_speed():
     losses = int(np.sum(in_contact[:-1] & ~in_contact[1:]))
     assert 1 <= losses <= 3  # 2 measured: the first impact bounces once
     assert not result.saturated.any()
-    assert -result.wrench[-1, 3:] @ normal == pytest.approx(20.0, abs=0.1)
+    assert -result.wrench[-1, 3:] @ normal == pytest.approx(20.0, abs=0.05)  # 0.009 N off after 1 s
 
 
 def test_the_tank_scales_the_force_part_when_empty():
