@@ -169,7 +169,7 @@ def test_the_tank_on_a_stiff_wall_approached_at_speed():
     """A 1e5 N/m wall 5 mm away, hit at 0.3 m/s: tank >= 0, at most 3 contact losses, no saturation."""
     robot = models.puma560()
     wall, path, surface, normal = _plane(robot, 1e5, 0.005)
-    tank = EnergyTank(energy=0.05, capacity=0.5, low=0.02)
+    tank = EnergyTank(energy=0.05, capacity=0.5)
     law = HybridScrewController(robot, path, "force_z", 20.0, tank=tank)
     V0 = path.twist(0) + np.concatenate([np.zeros(3), 0.3 * normal])
     result = chasles.simulate(
@@ -191,18 +191,41 @@ def test_the_tank_on_a_stiff_wall_approached_at_speed():
     assert -result.wrench[-1, 3:] @ normal == pytest.approx(20.0, abs=0.05)  # 0.009 N off after 1 s
 
 
-def test_the_tank_scales_the_force_part_when_empty():
-    """An empty tank pays nothing: the scale is 0 and the energy stays 0, never negative."""
-    tank = EnergyTank(energy=0.0, capacity=1.0, low=0.1)
-    assert tank.step(0.0, 0.0, 5.0) == 0.0
-    assert tank.step(0.001, 0.0, 5.0) == 0.0 and tank.energy == 0.0
-    # 1 W dissipated for 1 ms funds at most 1 mJ: the scale so that 5 W draws no more
-    s = tank.step(0.002, 1.0, 5.0)
-    assert s == pytest.approx(0.0, abs=1e-12)  # below low, the ramp E / low = 0 governs
-    tank = EnergyTank(energy=1.0, capacity=1.0, low=0.1)
+def test_the_tank_keeps_the_set_force_from_slamming_the_tool_into_a_stiff_wall():
+    """From rest 5 mm off a 1e5 N/m wall, the set force alone carries the tool: the tank removes the bounce."""
+    robot = models.puma560()
+    wall, path, surface, normal = _plane(robot, 1e5, 0.005)
+    runs = {}
+    for name, tank in (("none", None), ("tank", EnergyTank(energy=0.01, capacity=0.5))):
+        law = HybridScrewController(robot, path, "force_z", 20.0, tank=tank)
+        result = chasles.simulate(
+            RigidBodyPlant(robot, external_wrench=wall), law, Q0, law.joint_velocity(Q0, path.twist(0)), 1.0
+        )
+        assert result.ok, result.message
+        in_contact = np.array([(g[:3, 3] - surface) @ normal > 0 for g in result.poses])
+        pressed = -result.wrench[:, 3:] @ normal
+        runs[name] = (int(np.sum(in_contact[:-1] & ~in_contact[1:])), pressed.max(), pressed[-1])
+    assert runs["none"][0] == 1 and runs["none"][1] > 100.0  # 1 loss, 113.5 N peak measured
+    assert runs["tank"][0] == 0 and runs["tank"][1] < 40.0  # 0 losses, 33.4 N peak measured
+    assert runs["tank"][2] == pytest.approx(20.0, abs=0.05)  # 0.007 N off after 1 s
+    assert min(law.tank.energies) >= 0.0 and min(law.tank.scales) < 0.5  # it did scale (0.28 measured)
+
+
+def test_the_tank_lends_its_energy_at_a_bounded_rate_and_never_goes_negative():
+    """The non-passive part draws at most P_in + E / tau; nothing drawn: scale 1 even when empty."""
+    tank = EnergyTank(energy=0.0, capacity=1.0, time_constant=0.05)
+    assert tank.step(0.0, 0.0, 5.0) == 0.0  # empty, nothing dissipated: nothing lent
+    assert tank.step(0.001, 0.0, 0.0) == 1.0  # no work asked (a force held at rest): not scaled
+    assert tank.step(0.002, 1.0, 5.0) == pytest.approx(0.2)  # 1 W dissipated pays 1 W of the 5
+    assert tank.energy == pytest.approx(0.0, abs=1e-15)
+    tank = EnergyTank(energy=1.0, capacity=1.0, time_constant=0.05)
     tank.step(0.0, 0.0, 0.0)
-    assert tank.step(0.1, 0.0, 100.0) == pytest.approx(0.1)  # 1 J over 0.1 s pays 10 W of 100
-    assert tank.energy == pytest.approx(0.0, abs=1e-12)
+    assert tank.step(0.001, 0.0, 100.0) == pytest.approx(0.2)  # 1 J / 0.05 s = 20 W of the 100
+    assert tank.energy == pytest.approx(0.98)
+    assert tank.step(1.001, 0.0, 100.0) == pytest.approx(0.98 / 100.0)  # a period past tau: E / dt
+    assert tank.energy == pytest.approx(0.0, abs=1e-12) and min(tank.energies) >= 0.0
+    tank.step(1.002, 3000.0, -50.0)  # dissipation and braking refill it, up to its capacity
+    assert tank.energy == 1.0
 
 
 @pytest.mark.parametrize(
@@ -219,6 +242,7 @@ def test_the_tank_scales_the_force_part_when_empty():
         (lambda r, p: HybridScrewController(r, p, ki=-1.0), ArgumentError, "ki must be"),
         (lambda r, p: HybridScrewController(r, p, inertia=1.0), ArgumentError, "inertia must be None"),
         (lambda r, p: EnergyTank(energy=2.0, capacity=1.0), ArgumentError, "at most its capacity"),
+        (lambda r, p: EnergyTank(time_constant=0.0), ArgumentError, "time_constant must be"),
     ],
 )
 def test_bad_options_are_refused(build, error, match):
@@ -322,18 +346,22 @@ def test_bad_scenario_keys_are_named(table, key):
         _with_controller(table)
 
 
-def test_an_empty_tank_turns_the_shaped_impedance_into_the_arm_s_own():
-    """Scale 0: the shaping part is dropped, the wrench is the spring and damper alone (-K_s x - D_s u)."""
+def test_the_tank_scales_the_shaping_part_of_the_impedance_law():
+    """w_c = w_pd + s w_np: between the arm's own inertia (s = 0) and the shaped one (s = 1)."""
     robot = models.puma560()
     g0 = robot.fk(Q0)
-    rng = np.random.default_rng(7)
-    shaped = ScrewImpedanceController(robot, _Still(g0), inertia=(0.05, 2.0), tank=EnergyTank(0.0, 1.0, 0.1))
+    rng = np.random.default_rng(13)  # a state where the shaping part would draw more than the damper gives
+    tank = EnergyTank(0.0, 1.0)
+    scaled = ScrewImpedanceController(robot, _Still(g0), inertia=(0.05, 2.0), tank=tank)
+    shaped = ScrewImpedanceController(robot, _Still(g0), inertia=(0.05, 2.0))
     plain = ScrewImpedanceController(robot, _Still(g0))
-    q, qd, w = Q0 + rng.uniform(-0.01, 0.01, 6), rng.uniform(-0.2, 0.2, 6), rng.uniform(-3, 3, 6)
-    for law in (shaped, plain):
+    q, qd, w = Q0 + rng.uniform(-0.01, 0.01, 6), rng.uniform(-0.2, 0.2, 6), rng.uniform(-30, 30, 6)
+    torques = []
+    for law in (scaled, shaped, plain):
         law.observe_wrench(w)
-    np.testing.assert_allclose(shaped.torque(0.0, q, qd), plain.torque(0.0, q, qd), rtol=1e-12, atol=1e-12)
-    assert shaped.last["scale"] == 0.0 and shaped.tank.energy == 0.0
-    full = ScrewImpedanceController(robot, _Still(g0), inertia=(0.05, 2.0), tank=True)
-    full.observe_wrench(w)
-    assert full.last == {} and not np.allclose(full.torque(0.0, q, qd), plain.torque(0.0, q, qd))
+        torques.append(law.torque(0.0, q, qd))
+    s = scaled.last["scale"]
+    assert 0.0 < s < 1.0 and tank.energy == 0.0  # the empty tank lent what the damper dissipated, no more
+    w_pd, w_np = plain.last["wrench"], shaped.last["wrench"] - plain.last["wrench"]
+    np.testing.assert_allclose(scaled.last["wrench"], w_pd + s * w_np, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(torques[0], torques[2] + s * (torques[1] - torques[2]), rtol=1e-10, atol=1e-10)

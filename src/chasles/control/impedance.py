@@ -147,8 +147,8 @@ class ScrewImpedanceController(TwistLaw):
     the balance as well; a moving path adds the spring's work on ``V_d``. Those
     terms are the non-passive part that the optional ``tank``
     (:class:`~chasles.control.tank.EnergyTank`) pays for in the shaped form:
-    there the part ``w_c - (-K_s x - D_s u)`` is scaled down when the tank runs
-    low. See the theory page *Contact laws*.
+    there the part ``w_c - (-K_s x - D_s u)`` is scaled down when it would
+    draw more than the tank lends. See the theory page *Contact laws*.
 
     Parameters
     ----------

@@ -11,10 +11,14 @@ which can inject energy the controller never stored. The tank keeps the books:
 - it pays for the power the non-passive wrench delivers to the arm,
   ``P_out = w_np . V`` (W, a wrench paired with the tool's spatial twist);
   a negative ``P_out`` (the non-passive part brakes the arm) refills it;
-- when its energy falls below ``low`` the non-passive part is scaled by
-  ``s = E / low`` (and further, to ``s = (E + dt P_in) / (dt P_out)``, when even
-  that would draw it below zero), so the energy never goes negative and the law
-  never injects energy it has not stored;
+- it lends that energy at a bounded rate: the non-passive part may draw at most
+  ``P_max = P_in + E / tau`` (``tau`` the tank's ``time_constant``, at least
+  the control period), so when it would draw more it is scaled by
+  ``s = P_max / P_out``. The energy then never goes negative (each period it
+  falls at most by the fraction ``dt / tau``), the law never injects energy it
+  has not stored, and ``s`` is continuous: 1 whenever ``P_out <= P_max``, in
+  particular when the non-passive part does no work (a set force held at
+  rest), however little energy is left;
 - it holds at most ``capacity`` (what is dissipated beyond is lost, as in a
   real damper: a full tank cannot fund a long burst later).
 
@@ -23,7 +27,9 @@ time ``t`` the interval ``dt`` since the previous call is charged with the
 powers at the current state and command (forward Euler, ``dt = 0`` on the
 first call and whenever time does not advance). It is an account of the
 controller's energy over its control period, not the physics' energy: its
-guarantee is the one above (``E >= 0`` and ``s`` in ``[0, 1]`` at every call).
+guarantee is the one above (``E >= 0`` and ``s`` in ``[0, 1]`` at every call). An empty tank lends
+nothing: a law whose non-passive part must start the motion (a set force carrying the tool onto a
+surface from rest) needs some initial energy.
 """
 
 from __future__ import annotations
@@ -45,9 +51,9 @@ class EnergyTank:
         Initial energy, J, non-negative (default 1 J).
     capacity : float
         Largest energy, J, at least ``energy`` (default 5 J).
-    low : float
-        Below this energy, J, the non-passive part is scaled by ``E / low``
-        (default 0.1 J; positive, at most ``capacity``).
+    time_constant : float
+        ``tau``, s: the non-passive part draws at most ``P_in + E / tau``
+        (default 0.05 s; positive).
 
     Attributes
     ----------
@@ -59,18 +65,16 @@ class EnergyTank:
         Each call's time (s), energy after it (J) and scale, since :meth:`reset`.
     """
 
-    def __init__(self, energy: float = 1.0, capacity: float = 5.0, low: float = 0.1) -> None:
+    def __init__(self, energy: float = 1.0, capacity: float = 5.0, time_constant: float = 0.05) -> None:
         self.initial = check_gain(energy, "tank energy")
         self.capacity = check_gain(capacity, "tank capacity", allow_zero=False)
-        self.low = check_gain(low, "tank low", allow_zero=False)
+        self.time_constant = check_gain(time_constant, "tank time_constant", allow_zero=False)
         if self.initial > self.capacity:
             raise ArgumentError(f"tank energy must be at most its capacity {self.capacity:g} J, got {energy!r}")
-        if self.low > self.capacity:
-            raise ArgumentError(f"tank low must be at most its capacity {self.capacity:g} J, got {low!r}")
         self.reset()
 
     def __repr__(self) -> str:
-        return f"EnergyTank(energy={self.energy:g}, capacity={self.capacity:g}, low={self.low:g})"
+        return f"EnergyTank(energy={self.energy:g}, capacity={self.capacity:g}, time_constant={self.time_constant:g})"
 
     def reset(self) -> None:
         """Refill to the initial energy and forget the log, before a new run."""
@@ -103,11 +107,11 @@ class EnergyTank:
             self._t = float(t)
         p_in = max(float(dissipated), 0.0)
         p_out = float(delivered)
-        s = 1.0 if self.energy >= self.low else self.energy / self.low
-        if p_out > 0.0 and dt > 0.0:
-            budget = self.energy + dt * p_in  # what the tank can pay over dt
-            s = min(s, budget / (dt * p_out))
-        s = min(max(s, 0.0), 1.0)
+        s = 1.0
+        if p_out > 0.0:
+            # at most E / tau (E / dt when the period is longer than tau): E falls by at most E dt / tau
+            allowed = p_in + self.energy / max(self.time_constant, dt)
+            s = min(1.0, allowed / p_out)
         self.energy = min(max(self.energy + dt * (p_in - s * p_out), 0.0), self.capacity)
         self.scale = s
         self.times.append(float(t))
