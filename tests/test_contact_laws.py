@@ -129,9 +129,9 @@ def test_with_no_contact_the_impedance_law_tracks_the_path():
     assert error[-1] < 1e-6  # 1.2e-7 measured: what the 1 ms hold of the torque leaves on a moving path
 
 
-def _plane(robot, stiffness, gap):
+def _plane(robot, stiffness, gap, q0=Q0):
     """A spring wall ``gap`` m beyond the start pose along its tool z, pushing back along -z."""
-    g0 = robot.fk(Q0)
+    g0 = robot.fk(q0)
     normal, p0 = g0[:3, 2], g0[:3, 3]
     surface = p0 + gap * normal
 
@@ -145,22 +145,26 @@ def _plane(robot, stiffness, gap):
     return wall, path, surface, normal
 
 
-def test_the_hybrid_law_presses_at_the_set_force_and_tracks_the_path_tangentially():
+@pytest.mark.parametrize(
+    ("arm", "q0"), [("puma560", Q0), ("panda", np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]))]
+)
+def test_the_hybrid_law_presses_at_the_set_force_and_tracks_the_path_tangentially(arm, q0):
     """A plane 2 mm beyond the path: the normal force reaches 10 N; the tangential motion follows the circle."""
-    robot = models.puma560()
-    wall, path, surface, normal = _plane(robot, 1e4, 0.002)
-    law = HybridScrewController(robot, path, "force_z", 10.0)
+    robot = getattr(models, arm)()
+    wall, path, surface, normal = _plane(robot, 1e4, 0.002, q0)
+    law = HybridScrewController(robot, path, "force_z", 10.0)  # the Panda: posture in the null space
     result = chasles.simulate(
-        RigidBodyPlant(robot, external_wrench=wall), law, Q0, law.joint_velocity(Q0, path.twist(0)), 2.0
+        RigidBodyPlant(robot, external_wrench=wall), law, q0, law.joint_velocity(q0, path.twist(0)), 2.0
     )
     assert result.ok, result.message
     # the wall's force along the normal, from the recorded wrench (the wall's own law)
     pressed = -result.wrench[:, 3:] @ normal
     after = result.t > 1.0
-    assert np.sqrt(np.mean((pressed[after] - 10.0) ** 2)) < 0.02  # 0.004 N measured
+    rms = np.sqrt(np.mean((pressed[after] - 10.0) ** 2))
+    assert rms < {"puma560": 0.02, "panda": 0.004}[arm]  # 0.004 N (PUMA), 0.0005 N (Panda) measured
     offsets = np.array([p[:3, 3] - path.pose(t)[:3, 3] for t, p in zip(result.t, result.poses, strict=True)])
     tangential = offsets - np.outer(offsets @ normal, normal)
-    assert np.abs(tangential[after]).max() < 2e-5  # 2.6e-6 m measured
+    assert np.abs(tangential[after]).max() < 2e-5  # 2.6e-6 m (PUMA), 2.7e-6 m (Panda) measured
     depth = (result.poses[-1][:3, 3] - surface) @ normal
     assert depth == pytest.approx(10.0 / 1e4, rel=2e-5)  # the wall's spring: 10 N at 1 mm (2.2e-6 measured)
 
