@@ -369,3 +369,20 @@ def test_the_tank_scales_the_shaping_part_of_the_impedance_law():
     w_pd, w_np = plain.last["wrench"], shaped.last["wrench"] - plain.last["wrench"]
     np.testing.assert_allclose(scaled.last["wrench"], w_pd + s * w_np, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(torques[0], torques[2] + s * (torques[1] - torques[2]), rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.parametrize("method", ["numpy", "tensor"])
+def test_the_contact_laws_agree_across_methods(method):
+    """The feedforward step by the compiled kernels, by numpy and in the paper's tensor form: the same torque."""
+    robot = models.puma560()
+    g0 = robot.fk(Q0)
+    path = paths.circle(g0, axis=g0[:3, 2], centre=g0[:3, 3] + [0.03, 0.0, 0.0], rate=1.0)
+    rng = np.random.default_rng(5)
+    q, qd, w = Q0 + rng.uniform(-0.01, 0.01, 6), rng.uniform(-0.2, 0.2, 6), rng.uniform(-3, 3, 6)
+    for cls in (ScrewImpedanceController, HybridScrewController):
+        torques = []
+        for m in ("compiled", method):
+            law = cls(robot, path, method=m)
+            law.observe_wrench(w)
+            torques.append(law.torque(0.3, q, qd))
+        np.testing.assert_allclose(torques[1], torques[0], rtol=0, atol=1e-13)  # 1.4e-14 N m measured
