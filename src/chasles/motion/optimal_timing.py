@@ -314,16 +314,16 @@ def _constraints(lim, qp, qpp, torque, shrink):
     if torque is not None:
         rows.append((*torque, lim["torque"]))
     for g, f_hi, f_lo, c_hi, c_lo, bound in rows:  # columns (N+1, k) each, stacked side by side
-        keep = np.flatnonzero(np.isfinite(bound))
-        if len(keep) == len(bound):
+        keep: np.ndarray | slice = np.flatnonzero(np.isfinite(bound))
+        if len(keep) == len(bound):  # type: ignore[arg-type]  # an index array here
             keep = slice(None)
         top = shrink[:, None] * bound[keep]
         g = g[:, keep]
         G += [g, -g]
         F += [f_hi[:, keep], -f_lo[:, keep]]
         H += [
-            top - (c_hi if np.isscalar(c_hi) else c_hi[:, keep]),
-            top + (c_lo if np.isscalar(c_lo) else c_lo[:, keep]),
+            top - (c_hi if np.isscalar(c_hi) else c_hi[:, keep]),  # type: ignore[index]  # an array when not a scalar
+            top + (c_lo if np.isscalar(c_lo) else c_lo[:, keep]),  # type: ignore[index]
         ]
     return [np.ascontiguousarray(np.concatenate(cols, axis=1)) for cols in (G, F, H)]
 

@@ -150,7 +150,7 @@ def time_optimal_closed_loop(
     end = ot._span(path, span)
     q0 = ot._check_start(robot, path, q0, joints_free=True)  # the tool at the path's start
     first = law(path)
-    qd0 = first.joint_velocity(q0, path.twist(0.0))
+    qd0 = first.joint_velocity(q0, path.twist(0.0))  # type: ignore[attr-defined]  # a twist law
     run = simulate(robot, first, q0, qd0, (end if not np.isfinite(path.duration) else path.duration) + 0.05, **options)
     joint = _run_joint_path(_OwnTiming(path), run, end)
     report: list[dict[str, Any]] = []
