@@ -30,6 +30,7 @@ Baselines of the paper's section 4 (Spong & Vidyasagar):
 
 from __future__ import annotations
 
+from ..algorithms.obstacles import Plane, Sphere
 from ..algorithms.task import TASK_COMPONENTS, TASKS
 from .adaptive import AdaptiveScrewTrackingController, IntegralScrewTrackingController
 from .base import SINGULAR_THRESHOLD, Controller, Diagnostics
@@ -48,6 +49,8 @@ __all__ = [
     "TASKS",
     "TASK_COMPONENTS",
     "Posture",
+    "Plane",
+    "Sphere",
     "AcceleratingGeodesicController",
     "ComputedTorqueController",
     "Controller",

@@ -1,0 +1,438 @@
+"""Obstacles for the links of a serial robot: planes and spheres, and the clearance rows of each.
+
+What a link is, geometrically
+-----------------------------
+A :class:`~chasles.model.robot.SerialRobot` is joint screws and a tool pose: it has no link frames. Each
+joint ``i`` is given a *joint origin* ``o_i`` on its axis, at home (``q = 0``), base frame
+(:func:`joint_origins`):
+
+- ``o_0`` is the point of joint 0's axis nearest the base origin;
+- ``o_i`` (``i >= 1``) is the point of joint ``i``'s axis nearest joint ``i - 1``'s axis (where two axes
+  meet, the meeting point; where they are parallel, the foot of ``o_{i-1}`` on axis ``i``);
+- a prismatic joint has no axis position: its origin is ``o_{i-1}`` (the base origin for joint 0), and
+  a prismatic joint before it gives no axis either, so ``o_i`` is then the foot of ``o_{i-1}``;
+- ``o_n`` is the tool point of the home pose ``M``.
+
+Link ``i`` (the body moved by joint ``i`` and no later joint) is the **capsule** of the segment
+``o_i -> o_{i+1}``, both points carried by link ``i`` (``P_i(q) o``, with ``P_i = e^{q_1 s_1} ...
+e^{q_i s_i}``), with a radius; a segment shorter than 1e-9 m is a point. This is the robot's kinematic
+skeleton: for an arm whose consecutive axes meet or whose common normals are short (the Panda, the PUMA),
+it runs along the arm; an offset link is the straight line between its two joint origins, so give the
+capsule a radius that covers the real link.
+
+A link is named in ``links`` by its joint's name, by the joint's 0-based index, or ``"tool"`` (the tool
+point, a point). A **point on a link** is a pair ``(link, point)``: ``point`` (3,) is where the point is
+at home (``q = 0``), base frame, m; it moves with that link (``("tool", M @ p)`` for a point ``p`` of the
+tool frame, e.g. a finger tip).
+
+Clearance rows
+--------------
+:func:`clearance_rows` gives, for each (link geometry, obstacle) pair, rows ``d`` (m; positive on the
+allowed side, the radii subtracted), ``J`` (k, n) with ``d' = J qd`` and ``dJ_qd`` (k,) with
+``d'' = J qdd + dJ_qd``:
+
+- capsule vs plane: two rows, one per endpoint (the closest point of a segment to a plane is an
+  endpoint, so the smaller row is the exact clearance and both rows are smooth); a point: one row;
+- capsule vs sphere: one row, the closest point of the segment to the centre (``t*`` clamped to
+  ``[0, 1]``). ``d`` is continuous and once differentiable in ``q``; ``dJ_qd`` jumps where ``t*``
+  reaches an end of the segment (piecewise smooth) and is undefined where the centre lies on the segment.
+
+Rows come obstacle by obstacle, and within an obstacle link by link in the order of its ``links``;
+:func:`clearance_labels` names each row.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .. import se3
+from ..errors import ArgumentError, ArgumentTypeError
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+
+__all__ = [
+    "OBSTACLE_KINDS",
+    "PARALLEL",
+    "POINT_LENGTH",
+    "Plane",
+    "Sphere",
+    "clearance_labels",
+    "clearance_rows",
+    "joint_origins",
+    "link_geometry",
+]
+
+#: The obstacle kinds, as written in a scenario's ``[[obstacle]] kind``.
+OBSTACLE_KINDS = ("plane", "sphere")
+#: Segments shorter than this (m) are points.
+POINT_LENGTH = 1e-9
+#: Axes whose directions' cross product is below this are parallel (for the joint origins).
+PARALLEL = 1e-9
+
+
+def _check_radius(x: Any, name: str) -> float:
+    r = float(se3.check_finite(x, name, shape=()))
+    if r < 0:
+        raise ArgumentError(f"{name} must be >= 0 m, got {r!r}")
+    return r
+
+
+def _check_link(entry: Any, name: str) -> Any:
+    """One entry of ``links``: a name, an index, or ``(link, point)``; returned hashable."""
+    if isinstance(entry, str):
+        return entry
+    if isinstance(entry, int | np.integer) and not isinstance(entry, bool):
+        if entry < 0:
+            raise ArgumentError(f"{name} is a joint index, which must be >= 0, got {entry!r}")
+        return int(entry)
+    if isinstance(entry, Sequence) and len(entry) == 2:
+        link = _check_link(entry[0], f"{name}[0]")
+        if isinstance(link, tuple):
+            raise ArgumentError(f"{name}[0] must be a joint name, index or 'tool', got {entry[0]!r}")
+        point = se3.check_finite(entry[1], f"{name}[1] (the point at home, base frame, m)", shape=(3,))
+        return (link, tuple(float(x) for x in point))
+    raise ArgumentTypeError(
+        f"{name} must be a joint name, a joint index, 'tool' or a pair (link, point (3,)), got {entry!r}"
+    )
+
+
+def _check_links(links: Any, owner: str) -> tuple:
+    if isinstance(links, str) or not isinstance(links, Sequence) or isinstance(links, bytes):
+        raise ArgumentTypeError(
+            f"{owner}.links must be a list of links (joint names, indices or 'tool'), got {links!r}"
+        )
+    if len(links) == 0:
+        raise ArgumentError(f"{owner}.links is empty: name at least one link (a joint name, an index or 'tool')")
+    return tuple(_check_link(x, f"{owner}.links[{i}]") for i, x in enumerate(links))
+
+
+def _readonly3(x: ArrayLike, name: str) -> np.ndarray:
+    a = np.array(se3.check_finite(x, name, shape=(3,)), dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Plane:
+    """A plane the links must stay on one side of: the half-space ``normal . (x - point) >= radius``.
+
+    Parameters
+    ----------
+    point : array_like, shape (3,)
+        A point of the plane, base frame, m.
+    normal : array_like, shape (3,)
+        Points to the side the links must stay on; normalised on construction (a zero normal is refused).
+    links : sequence
+        The links kept on that side: joint names, 0-based joint indices, ``"tool"``, or pairs
+        ``(link, point)`` for a point on a link (see the module's notes).
+    radius : float, optional
+        Radius of each link's capsule (or of each point), m; default 0.
+
+    Raises
+    ------
+    ArgumentError, ArgumentTypeError
+        For a non-finite or badly shaped point or normal, a zero normal, a negative radius, or empty or
+        malformed ``links``. A link name unknown to the robot is refused when the plane is used with it.
+    """
+
+    #: The scenario file's ``kind``.
+    kind: ClassVar[str] = "plane"
+    point: np.ndarray
+    normal: np.ndarray
+    links: tuple
+    radius: float = 0.0
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("point", _readonly3(self.point, "Plane.point"))
+        normal = np.array(se3.check_finite(self.normal, "Plane.normal", shape=(3,)), dtype=float)
+        length = float(np.linalg.norm(normal))
+        if not length > 1e-12:
+            raise ArgumentError(f"Plane.normal must be a nonzero vector (it is normalised), got {normal.tolist()}")
+        set_("normal", _readonly3(normal / length, "Plane.normal"))
+        set_("links", _check_links(self.links, "Plane"))
+        set_("radius", _check_radius(self.radius, "Plane.radius"))
+
+    def __repr__(self) -> str:
+        return f"Plane(point={self.point.tolist()}, normal={self.normal.tolist()}, links={list(self.links)}, radius={self.radius})"
+
+
+@dataclass(frozen=True, eq=False)
+class Sphere:
+    """A ball the links must stay out of: ``|x - center| >= radius + link_radius``.
+
+    Parameters
+    ----------
+    center : array_like, shape (3,)
+        Centre, base frame, m.
+    radius : float
+        Radius of the ball, m (>= 0).
+    links : sequence
+        The links kept out: joint names, 0-based joint indices, ``"tool"``, or pairs ``(link, point)``
+        (see the module's notes).
+    link_radius : float, optional
+        Radius of each link's capsule (or of each point), m; default 0.
+
+    Raises
+    ------
+    ArgumentError, ArgumentTypeError
+        For a non-finite or badly shaped centre, a negative radius, or empty or malformed ``links``.
+    """
+
+    #: The scenario file's ``kind``.
+    kind: ClassVar[str] = "sphere"
+    center: np.ndarray
+    radius: float
+    links: tuple
+    link_radius: float = 0.0
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("center", _readonly3(self.center, "Sphere.center"))
+        set_("radius", _check_radius(self.radius, "Sphere.radius"))
+        set_("links", _check_links(self.links, "Sphere"))
+        set_("link_radius", _check_radius(self.link_radius, "Sphere.link_radius"))
+
+    def __repr__(self) -> str:
+        return (
+            f"Sphere(center={self.center.tolist()}, radius={self.radius}, links={list(self.links)}, "
+            f"link_radius={self.link_radius})"
+        )
+
+
+# ------------------------------------------------------------------ geometry of the links
+def _nearest_on_line(p: np.ndarray, w: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The point of the line ``p + t w`` (``w`` unit) nearest ``target``."""
+    return p + np.dot(target - p, w) * w
+
+
+def joint_origins(robot: SerialRobot) -> np.ndarray:
+    """The joint origins ``o_0 .. o_{n-1}`` and the tool point ``o_n`` at home, base frame.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n + 1, 3)
+        m; the rules are in the module's notes.
+    """
+    points = np.zeros((robot.n + 1, 3))
+    prev_axis = None  # (point, unit direction) of the previous joint's axis, None after a prismatic one
+    prev = np.zeros(3)
+    for i, (s, kind) in enumerate(zip(robot.screws, robot.joint_types, strict=True)):
+        if kind == "prismatic":
+            points[i] = prev
+            prev_axis = None
+            continue
+        w = s[:3] / np.linalg.norm(s[:3])
+        p = np.cross(w, s[3:]) / np.dot(s[:3], s[:3]) * np.linalg.norm(s[:3])  # foot of the axis nearest 0
+        p = p - np.dot(p, w) * w
+        if prev_axis is None:
+            o = _nearest_on_line(p, w, prev)
+        else:
+            q0, u = prev_axis
+            c = np.dot(w, u)
+            if np.linalg.norm(np.cross(w, u)) < PARALLEL:
+                o = _nearest_on_line(p, w, prev)
+            else:  # the foot on this axis of the common normal with the previous one
+                r = q0 - p
+                t = (np.dot(r, w) - c * np.dot(r, u)) / (1.0 - c * c)
+                o = p + t * w
+        points[i] = o
+        prev, prev_axis = o, (o, w)
+    points[-1] = robot.home_pose[:3, 3]
+    return points
+
+
+def _link_index(robot: SerialRobot, link: Any, where: str) -> int:
+    """0-based index of the link named by ``link`` (the tool is link ``n``)."""
+    if isinstance(link, str):
+        if link == "tool":
+            return robot.n
+        if link not in robot.joint_names:
+            raise ArgumentError(
+                f"{where}: no link {link!r} in {robot.name!r}; a link is one of its joints "
+                f"{robot.joint_names}, an index 0-{robot.n - 1}, or 'tool'"
+            )
+        return robot.joint_names.index(link)
+    if not 0 <= link < robot.n:
+        raise ArgumentError(f"{where}: link index {link!r} is out of range for {robot.name!r} (0-{robot.n - 1})")
+    return int(link)
+
+
+def _obstacles(obstacles: Any) -> tuple:
+    if isinstance(obstacles, Plane | Sphere):
+        return (obstacles,)
+    items = tuple(obstacles)
+    for i, ob in enumerate(items):
+        if not isinstance(ob, Plane | Sphere):
+            raise ArgumentTypeError(f"obstacles[{i}] must be a Plane or a Sphere, got {ob!r}")
+    return items
+
+
+def link_geometry(robot: SerialRobot, obstacles: Any) -> list:
+    """The geometry of every (obstacle, link) pair, bound to ``robot``, in row order.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot the links belong to.
+    obstacles : Plane, Sphere or sequence of them
+        The obstacles.
+
+    Returns
+    -------
+    list of tuple
+        ``(obstacle index, body, a, b, label)`` per pair: ``body`` the 0-based link that carries the
+        geometry (``n - 1`` for the tool), ``a`` and ``b`` (3,) the segment's ends at home, base frame, m
+        (``b is None`` for a point), ``label`` the link as written.
+
+    Raises
+    ------
+    ArgumentError
+        For a link unknown to ``robot``.
+    """
+    origins = joint_origins(robot)
+    out = []
+    for k, ob in enumerate(_obstacles(obstacles)):
+        for j, entry in enumerate(ob.links):
+            where = f"obstacles[{k}].links[{j}]"
+            link, point = (entry, None) if not isinstance(entry, tuple) else entry
+            i = _link_index(robot, link, where)
+            body = min(i, robot.n - 1)
+            if point is not None:
+                out.append((k, body, np.array(point), None, entry))
+            elif i == robot.n:
+                out.append((k, body, origins[-1].copy(), None, entry))
+            else:
+                a, b = origins[i], origins[i + 1]
+                out.append((k, body, a.copy(), None if np.linalg.norm(b - a) < POINT_LENGTH else b.copy(), entry))
+    return out
+
+
+def _point_motion(x: np.ndarray, V: np.ndarray, A: np.ndarray) -> tuple:
+    """Velocity and bias acceleration of a point carried by a body of spatial twist ``V``, bias rate ``A``."""
+    xd = V[3:] + np.cross(V[:3], x)
+    xdd = A[3:] + np.cross(A[:3], x) + np.cross(V[:3], xd)
+    return xd, xdd
+
+
+def _point_jacobian(x: np.ndarray, Jb: np.ndarray) -> np.ndarray:
+    """(3, n) map from ``qd`` to the velocity of a point ``x`` of a body whose twist is ``Jb qd``."""
+    return Jb[3:] - np.cross(x, Jb[:3].T).T
+
+
+def clearance_rows(robot: SerialRobot, q: ArrayLike, qd: ArrayLike, obstacles: Any) -> tuple:
+    """Signed clearances of the named links to the obstacles, and their first and second rates.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    q, qd : array_like, shape (n,)
+        Joint coordinates (rad or m) and rates (rad/s or m/s).
+    obstacles : Plane, Sphere or sequence of them
+        The obstacles (rows in the order of the module's notes).
+
+    Returns
+    -------
+    d : numpy.ndarray, shape (k,)
+        Clearance, m: positive on the allowed side, minus the radii.
+    J : numpy.ndarray, shape (k, n)
+        ``d' = J qd``, m/rad (or m/m).
+    dJ_qd : numpy.ndarray, shape (k,)
+        ``d'' = J qdd + dJ_qd``, m/s^2.
+
+    Raises
+    ------
+    ArgumentError
+        For a bad ``q`` or ``qd`` or a link unknown to ``robot``.
+    """
+    q, qd = robot._check_pair(q, qd)
+    if q.ndim != 1:
+        raise ArgumentError(f"q must have shape ({robot.n},), got shape {q.shape}")
+    obstacles = _obstacles(obstacles)
+    pairs = link_geometry(robot, obstacles)
+    P = robot.link_poses(q)  # (n, 4, 4)
+    S = robot.joint_screws(q)  # (6, n)
+    Sd = robot.jacobian_rate(q, qd)  # (6, n)
+    n = robot.n
+    d, J, b = [], [], []
+    for k, body, a, e, _ in pairs:
+        ob = obstacles[k]
+        Jb = np.zeros((6, n))
+        Jb[:, : body + 1] = S[:, : body + 1]
+        V = Jb @ qd
+        A = Sd[:, : body + 1] @ qd[: body + 1]
+        ends = [P[body, :3, :3] @ a + P[body, :3, 3]]
+        if e is not None:
+            ends.append(P[body, :3, :3] @ e + P[body, :3, 3])
+        if isinstance(ob, Plane):
+            for x in ends:
+                xd, xdd = _point_motion(x, V, A)
+                d.append(float(ob.normal @ (x - ob.point)) - ob.radius)
+                J.append(ob.normal @ _point_jacobian(x, Jb))
+                b.append(float(ob.normal @ xdd))
+            continue
+        x, tau_rate = ends[0], 0.0
+        xd, _ = _point_motion(x, V, A)
+        if len(ends) == 2:
+            seg = ends[1] - ends[0]
+            L2 = float(seg @ seg)
+            tau = float((ob.center - ends[0]) @ seg) / L2
+            if 0.0 < tau < 1.0:
+                xd0, _ = _point_motion(ends[0], V, A)
+                tau_rate = float(-xd0 @ seg + (ob.center - ends[0]) @ np.cross(V[:3], seg)) / L2
+            tau = min(max(tau, 0.0), 1.0)
+            x = ends[0] + tau * seg
+            xd, _ = _point_motion(x, V, A)  # the velocity of the body's point at x
+            full = xd + tau_rate * seg
+        else:
+            full = xd
+        r = x - ob.center
+        dist = float(np.linalg.norm(r))
+        if dist < POINT_LENGTH:  # the centre on the link: any direction is a normal; take the base x axis
+            r, dist = np.array([POINT_LENGTH, 0.0, 0.0]), POINT_LENGTH
+        u = r / dist
+        bias = A[3:] + np.cross(A[:3], x) + np.cross(V[:3], full)
+        d.append(dist - ob.radius - ob.link_radius)
+        J.append(u @ _point_jacobian(x, Jb))
+        b.append(float(u @ bias + (full - u * (u @ full)) @ xd / dist))
+    if not d:
+        return np.zeros(0), np.zeros((0, n)), np.zeros(0)
+    return np.array(d), np.array(J), np.array(b)
+
+
+def clearance_labels(robot: SerialRobot, obstacles: Any) -> list:
+    """What each row of :func:`clearance_rows` is: ``(obstacle index, link as written, end)``.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    obstacles : Plane, Sphere or sequence of them
+        The obstacles.
+
+    Returns
+    -------
+    list of tuple
+        One per row: ``end`` is ``0`` or ``1`` for the two ends of a capsule against a plane, ``None``
+        for a point or a capsule against a sphere.
+    """
+    obstacles = _obstacles(obstacles)
+    out = []
+    for k, _, _, e, label in link_geometry(robot, obstacles):
+        if isinstance(obstacles[k], Plane) and e is not None:
+            out += [(k, label, 0), (k, label, 1)]
+        else:
+            out.append((k, label, None))
+    return out
