@@ -7,6 +7,8 @@
   (``scipy.optimize.lsq_linear``);
 - rates: ``J`` and ``dJ_qd`` against central finite differences of ``d`` along
   ``q(t) = q + qd t + qdd t^2 / 2`` (``d'(0) = J qd``, ``d''(0) = J qdd + dJ_qd``);
+- the compiled rows (``method="compiled"``, the kernel on :func:`pack_obstacles`' table) against these
+  Python rows to 1e-12, and the batched :func:`clearances` against them;
 - seeded random states on the PUMA 560 and the 7-joint Panda.
 """
 
@@ -21,8 +23,10 @@ from chasles.algorithms.obstacles import (
     Sphere,
     clearance_labels,
     clearance_rows,
+    clearances,
     joint_origins,
     link_geometry,
+    pack_obstacles,
 )
 from chasles.errors import ArgumentError, ArgumentTypeError
 from chasles.models import MODELS
@@ -149,3 +153,23 @@ def test_bad_obstacles_are_refused():
         clearance_rows(robot, np.zeros(6), np.zeros(6), [Plane([0, 0, 0], [0, 0, 1], ["elbw"])])
     with pytest.raises(ArgumentError, match=r"link index 6 is out of range"):
         clearance_rows(robot, np.zeros(6), np.zeros(6), [Sphere([0, 0, 0], 0.1, [6])])
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_compiled_rows_equal_the_python_rows(name):
+    robot = MODELS[name]()
+    rng = np.random.default_rng(3)
+    obstacles = obstacles_for(robot, rng)
+    table = pack_obstacles(robot, obstacles)
+    assert table.shape[0] == len(clearance_labels(robot, obstacles))
+    qs = []
+    for _ in range(20):
+        q, qd, _ = random_state(robot, rng)
+        qs.append(q)
+        expected = clearance_rows(robot, q, qd, obstacles)
+        actual = clearance_rows(robot, q, qd, obstacles, method="compiled")
+        for a, e, what in zip(actual, expected, ("d", "J", "dJ_qd"), strict=True):
+            np.testing.assert_allclose(a, e, rtol=0, atol=1e-12, err_msg=what)
+    stacked = clearances(robot, np.array(qs), obstacles)
+    rows = np.array([clearance_rows(robot, q, np.zeros(robot.n), obstacles)[0] for q in qs])
+    np.testing.assert_allclose(stacked, rows, rtol=0, atol=1e-12)

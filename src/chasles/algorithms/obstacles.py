@@ -51,7 +51,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import se3
-from ..errors import ArgumentError, ArgumentTypeError
+from ..errors import ArgumentError, ArgumentTypeError, NonfiniteResultError
+from ..model.robot import check_method
 
 if TYPE_CHECKING:
     from chasles.model.robot import SerialRobot
@@ -64,8 +65,10 @@ __all__ = [
     "Sphere",
     "clearance_labels",
     "clearance_rows",
+    "clearances",
     "joint_origins",
     "link_geometry",
+    "pack_obstacles",
 ]
 
 #: The obstacle kinds, as written in a scenario's ``[[obstacle]] kind``.
@@ -331,7 +334,35 @@ def _point_jacobian(x: np.ndarray, Jb: np.ndarray) -> np.ndarray:
     return Jb[3:] - np.cross(x, Jb[:3].T).T
 
 
-def clearance_rows(robot: SerialRobot, q: ArrayLike, qd: ArrayLike, obstacles: Any) -> tuple:
+def _sphere_row(ob: Sphere, ends: list, V: np.ndarray, A: np.ndarray, Jb: np.ndarray) -> tuple:
+    """``(d, J row, dJ_qd)`` of a point (one end) or a segment (two) carried by a body against a sphere."""
+    x, tau_rate = ends[0], 0.0
+    xd, _ = _point_motion(x, V, A)
+    full = xd  # the velocity of the closest point itself (it slides along a segment)
+    if len(ends) == 2:
+        seg = ends[1] - ends[0]
+        L2 = float(seg @ seg)
+        tau = float((ob.center - ends[0]) @ seg) / L2
+        if 0.0 < tau < 1.0:
+            tau_rate = float(-xd @ seg + (ob.center - ends[0]) @ np.cross(V[:3], seg)) / L2
+        tau = min(max(tau, 0.0), 1.0)
+        x = ends[0] + tau * seg
+        xd, _ = _point_motion(x, V, A)  # the velocity of the body's point at x
+        full = xd + tau_rate * seg
+    r = x - ob.center
+    dist = float(np.linalg.norm(r))
+    if dist < POINT_LENGTH:  # the centre on the link: any direction is a normal; take the base x axis
+        r, dist = np.array([POINT_LENGTH, 0.0, 0.0]), POINT_LENGTH
+    u = r / dist
+    bias = A[3:] + np.cross(A[:3], x) + np.cross(V[:3], full)
+    return (
+        dist - ob.radius - ob.link_radius,
+        u @ _point_jacobian(x, Jb),
+        float(u @ bias + (full - u * (u @ full)) @ xd / dist),
+    )
+
+
+def clearance_rows(robot: SerialRobot, q: ArrayLike, qd: ArrayLike, obstacles: Any, method: str = "numpy") -> tuple:
     """Signed clearances of the named links to the obstacles, and their first and second rates.
 
     Parameters
@@ -342,6 +373,10 @@ def clearance_rows(robot: SerialRobot, q: ArrayLike, qd: ArrayLike, obstacles: A
         Joint coordinates (rad or m) and rates (rad/s or m/s).
     obstacles : Plane, Sphere or sequence of them
         The obstacles (rows in the order of the module's notes).
+    method : str, optional
+        ``"numpy"`` (default, this module's reference) or ``"compiled"`` (the kernel
+        :func:`chasles._compiled.obstacle_kernels.clearance_rows_one` on :func:`pack_obstacles`' table,
+        which a compiled control step calls; compiled on first use).
 
     Returns
     -------
@@ -361,6 +396,8 @@ def clearance_rows(robot: SerialRobot, q: ArrayLike, qd: ArrayLike, obstacles: A
     if q.ndim != 1:
         raise ArgumentError(f"q must have shape ({robot.n},), got shape {q.shape}")
     obstacles = _obstacles(obstacles)
+    if check_method(method) == "compiled":
+        return _compiled_rows(robot, q, qd, obstacles)
     pairs = link_geometry(robot, obstacles)
     P = robot.link_poses(q)  # (n, 4, 4)
     S = robot.joint_screws(q)  # (6, n)
@@ -378,38 +415,33 @@ def clearance_rows(robot: SerialRobot, q: ArrayLike, qd: ArrayLike, obstacles: A
             ends.append(P[body, :3, :3] @ e + P[body, :3, 3])
         if isinstance(ob, Plane):
             for x in ends:
-                xd, xdd = _point_motion(x, V, A)
+                _, xdd = _point_motion(x, V, A)
                 d.append(float(ob.normal @ (x - ob.point)) - ob.radius)
                 J.append(ob.normal @ _point_jacobian(x, Jb))
                 b.append(float(ob.normal @ xdd))
             continue
-        x, tau_rate = ends[0], 0.0
-        xd, _ = _point_motion(x, V, A)
-        if len(ends) == 2:
-            seg = ends[1] - ends[0]
-            L2 = float(seg @ seg)
-            tau = float((ob.center - ends[0]) @ seg) / L2
-            if 0.0 < tau < 1.0:
-                xd0, _ = _point_motion(ends[0], V, A)
-                tau_rate = float(-xd0 @ seg + (ob.center - ends[0]) @ np.cross(V[:3], seg)) / L2
-            tau = min(max(tau, 0.0), 1.0)
-            x = ends[0] + tau * seg
-            xd, _ = _point_motion(x, V, A)  # the velocity of the body's point at x
-            full = xd + tau_rate * seg
-        else:
-            full = xd
-        r = x - ob.center
-        dist = float(np.linalg.norm(r))
-        if dist < POINT_LENGTH:  # the centre on the link: any direction is a normal; take the base x axis
-            r, dist = np.array([POINT_LENGTH, 0.0, 0.0]), POINT_LENGTH
-        u = r / dist
-        bias = A[3:] + np.cross(A[:3], x) + np.cross(V[:3], full)
-        d.append(dist - ob.radius - ob.link_radius)
-        J.append(u @ _point_jacobian(x, Jb))
-        b.append(float(u @ bias + (full - u * (u @ full)) @ xd / dist))
+        row = _sphere_row(ob, ends, V, A, Jb)
+        d.append(row[0])
+        J.append(row[1])
+        b.append(row[2])
     if not d:
         return np.zeros(0), np.zeros((0, n)), np.zeros(0)
     return np.array(d), np.array(J), np.array(b)
+
+
+def _compiled_rows(robot: SerialRobot, q: np.ndarray, qd: np.ndarray, obstacles: tuple) -> tuple:
+    from .._compiled import api as fast
+    from .._compiled import obstacle_kernels as ok
+    from .._compiled import obstacle_layout as ol
+
+    table = pack_obstacles(robot, obstacles)
+    k, n = table.shape[0], robot.n
+    d, J, bias = np.zeros(k), np.zeros((k, n)), np.zeros(k)
+    scratch = np.zeros((n, ol.SCRATCH_WIDTH))
+    q, qd = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(qd, dtype=float)
+    if ok.clearance_rows_one(fast._packed(robot).links, table, q, qd, scratch, d, J, bias):
+        raise NonfiniteResultError(f"the clearance rows are not finite at q = {q.tolist()}, qd = {qd.tolist()}")
+    return d, J, bias
 
 
 def clearance_labels(robot: SerialRobot, obstacles: Any) -> list:
@@ -436,3 +468,96 @@ def clearance_labels(robot: SerialRobot, obstacles: Any) -> list:
         else:
             out.append((k, label, None))
     return out
+
+
+def clearances(robot: SerialRobot, q: ArrayLike, obstacles: Any) -> np.ndarray:
+    """The clearances ``d`` of :func:`clearance_rows` for a stack of configurations (no rates).
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    q : array_like, shape (..., n)
+        Joint coordinates, rad or m (e.g. the samples of a run).
+    obstacles : Plane, Sphere or sequence of them
+        The obstacles.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., k)
+        Clearance of each row, m (positive on the allowed side, minus the radii).
+
+    Raises
+    ------
+    ArgumentError
+        For a bad ``q`` or a link unknown to ``robot``.
+    """
+    q = robot.check_configuration(q)
+    obstacles = _obstacles(obstacles)
+    P = robot.link_poses(q)  # (..., n, 4, 4)
+    out = []
+    for k, body, a, e, _ in link_geometry(robot, obstacles):
+        ob = obstacles[k]
+        R, p = P[..., body, :3, :3], P[..., body, :3, 3]
+        ends = [R @ a + p] + ([] if e is None else [R @ e + p])
+        if isinstance(ob, Plane):
+            out += [(x - ob.point) @ ob.normal - ob.radius for x in ends]
+            continue
+        x = ends[0]
+        if len(ends) == 2:
+            seg = ends[1] - ends[0]
+            tau = np.clip(np.sum((ob.center - ends[0]) * seg, axis=-1) / np.sum(seg * seg, axis=-1), 0.0, 1.0)
+            x = ends[0] + tau[..., None] * seg
+        out.append(np.linalg.norm(x - ob.center, axis=-1) - ob.radius - ob.link_radius)
+    if not out:
+        return np.zeros(q.shape[:-1] + (0,))
+    return np.stack(out, axis=-1)
+
+
+def pack_obstacles(robot: SerialRobot, obstacles: Any) -> np.ndarray:
+    """The obstacle table the compiled rows read, one row per clearance row.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot whose links the obstacles name (names are resolved here).
+    obstacles : Plane, Sphere or sequence of them
+        What to pack, in row order.
+
+    Returns
+    -------
+    numpy.ndarray, shape (k, ROW_WIDTH)
+        The layout of :mod:`chasles._compiled.obstacle_layout` (kind, carrying link, home points, the
+        plane's point and normal or the sphere's centre, the radii), rows in the order of
+        :func:`clearance_rows`. :func:`clearance_rows` with ``method="compiled"`` evaluates it.
+
+    Raises
+    ------
+    ArgumentError
+        When a link name or index is not one of ``robot``'s.
+    """
+    from .._compiled import obstacle_layout as ol
+
+    obstacles = _obstacles(obstacles)
+    rows = []
+    for k, body, a, e, _ in link_geometry(robot, obstacles):
+        ob = obstacles[k]
+        if isinstance(ob, Plane):
+            for x in [a] + ([] if e is None else [e]):
+                row = np.zeros(ol.ROW_WIDTH)
+                row[ol.KIND], row[ol.BODY], row[ol.OFFSET] = ol.PLANE_POINT, body, ob.radius
+                row[ol.A : ol.A + 3], row[ol.SITE : ol.SITE + 3], row[ol.NORMAL : ol.NORMAL + 3] = (
+                    x,
+                    ob.point,
+                    ob.normal,
+                )
+                rows.append(row)
+            continue
+        row = np.zeros(ol.ROW_WIDTH)
+        row[ol.KIND] = ol.SPHERE_POINT if e is None else ol.SPHERE_SEGMENT
+        row[ol.BODY], row[ol.OFFSET] = body, ob.radius + ob.link_radius
+        row[ol.A : ol.A + 3], row[ol.SITE : ol.SITE + 3] = a, ob.center
+        if e is not None:
+            row[ol.B : ol.B + 3] = e
+        rows.append(row)
+    return np.array(rows).reshape(len(rows), ol.ROW_WIDTH)
