@@ -4,13 +4,11 @@ What a link is, geometrically
 -----------------------------
 A :class:`~chasles.model.robot.SerialRobot` is joint screws and a tool pose: it has no link frames. Each
 joint ``i`` is given a *joint origin* ``o_i`` on its axis, at home (``q = 0``), base frame
-(:func:`joint_origins`):
+(:func:`joint_origins`), the points of the stick figure the path figure draws:
 
-- ``o_0`` is the point of joint 0's axis nearest the base origin;
-- ``o_i`` (``i >= 1``) is the point of joint ``i``'s axis nearest joint ``i - 1``'s axis (where two axes
-  meet, the meeting point; where they are parallel, the foot of ``o_{i-1}`` on axis ``i``);
-- a prismatic joint has no axis position: its origin is ``o_{i-1}`` (the base origin for joint 0), and
-  a prismatic joint before it gives no axis either, so ``o_i`` is then the foot of ``o_{i-1}``;
+- ``o_i`` is the point of joint ``i``'s axis nearest ``o_{i-1}`` (the base origin before joint 0): where
+  consecutive axes meet, the meeting point;
+- a prismatic joint has no axis position: its origin is ``o_{i-1}`` (the base origin for joint 0);
 - ``o_n`` is the tool point of the home pose ``M``.
 
 Link ``i`` (the body moved by joint ``i`` and no later joint) is the **capsule** of the segment
@@ -59,7 +57,6 @@ if TYPE_CHECKING:
 
 __all__ = [
     "OBSTACLE_KINDS",
-    "PARALLEL",
     "POINT_LENGTH",
     "Plane",
     "Sphere",
@@ -75,8 +72,6 @@ __all__ = [
 OBSTACLE_KINDS = ("plane", "sphere")
 #: Segments shorter than this (m) are points.
 POINT_LENGTH = 1e-9
-#: Axes whose directions' cross product is below this are parallel (for the joint origins).
-PARALLEL = 1e-9
 
 
 def _check_radius(x: Any, name: str) -> float:
@@ -210,13 +205,12 @@ class Sphere:
 
 
 # ------------------------------------------------------------------ geometry of the links
-def _nearest_on_line(p: np.ndarray, w: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The point of the line ``p + t w`` (``w`` unit) nearest ``target``."""
-    return p + np.dot(target - p, w) * w
-
-
 def joint_origins(robot: SerialRobot) -> np.ndarray:
     """The joint origins ``o_0 .. o_{n-1}`` and the tool point ``o_n`` at home, base frame.
+
+    The joint points are those of the path figure's stick figure (:func:`chasles.meshes.home_joint_points`):
+    each on its joint's axis, the one nearest the previous point (the base origin before joint 0); a
+    prismatic joint repeats the previous point.
 
     Parameters
     ----------
@@ -226,34 +220,11 @@ def joint_origins(robot: SerialRobot) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (n + 1, 3)
-        m; the rules are in the module's notes.
+        m.
     """
-    points = np.zeros((robot.n + 1, 3))
-    prev_axis = None  # (point, unit direction) of the previous joint's axis, None after a prismatic one
-    prev = np.zeros(3)
-    for i, (s, kind) in enumerate(zip(robot.screws, robot.joint_types, strict=True)):
-        if kind == "prismatic":
-            points[i] = prev
-            prev_axis = None
-            continue
-        w = s[:3] / np.linalg.norm(s[:3])
-        p = np.cross(w, s[3:]) / np.dot(s[:3], s[:3]) * np.linalg.norm(s[:3])  # foot of the axis nearest 0
-        p = p - np.dot(p, w) * w
-        if prev_axis is None:
-            o = _nearest_on_line(p, w, prev)
-        else:
-            q0, u = prev_axis
-            c = np.dot(w, u)
-            if np.linalg.norm(np.cross(w, u)) < PARALLEL:
-                o = _nearest_on_line(p, w, prev)
-            else:  # the foot on this axis of the common normal with the previous one
-                r = q0 - p
-                t = (np.dot(r, w) - c * np.dot(r, u)) / (1.0 - c * c)
-                o = p + t * w
-        points[i] = o
-        prev, prev_axis = o, (o, w)
-    points[-1] = robot.home_pose[:3, 3]
-    return points
+    from ..model.meshes import home_joint_points
+
+    return np.concatenate([home_joint_points(robot), robot.home_pose[None, :3, 3]])
 
 
 def _link_index(robot: SerialRobot, link: Any, where: str) -> int:
