@@ -66,6 +66,7 @@ __all__ = [
     "joint_origins",
     "link_geometry",
     "pack_obstacles",
+    "smallest_clearances",
 ]
 
 #: The obstacle kinds, as written in a scenario's ``[[obstacle]] kind``.
@@ -532,3 +533,34 @@ def pack_obstacles(robot: SerialRobot, obstacles: Any) -> np.ndarray:
             row[ol.B : ol.B + 3] = e
         rows.append(row)
     return np.array(rows).reshape(len(rows), ol.ROW_WIDTH)
+
+
+def smallest_clearances(robot: SerialRobot, q: ArrayLike, obstacles: Any) -> np.ndarray:
+    """The smallest clearance of each obstacle's named links over a run's samples.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The robot.
+    q : array_like, shape (m, n)
+        The joint coordinates of the samples, rad or m; samples with a non-finite entry are skipped.
+    obstacles : Plane, Sphere or sequence of them
+        The obstacles.
+
+    Returns
+    -------
+    numpy.ndarray, shape (len(obstacles),)
+        m, per obstacle, the minimum over its rows and the samples (negative where a link crossed it;
+        NaN when no sample is finite).
+    """
+    obstacles = _obstacles(obstacles)
+    q = np.asarray(q, dtype=float).reshape(-1, robot.n)
+    q = q[np.all(np.isfinite(q), axis=1)]
+    out = np.full(len(obstacles), np.nan)
+    if len(q) == 0 or not obstacles:
+        return out
+    d = clearances(robot, q, obstacles)  # (m, k)
+    owner = np.array([k for k, _, _ in clearance_labels(robot, obstacles)])
+    for k in range(len(obstacles)):
+        out[k] = float(np.min(d[:, owner == k]))
+    return out

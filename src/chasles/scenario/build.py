@@ -222,7 +222,11 @@ def law_path(spec: ControllerSpec, path: ScrewPath) -> ScrewPath:
 
 
 def build_controller(
-    spec: ControllerSpec, model: SerialRobot, path: ScrewPath, torque_limits: ArrayLike | None = None
+    spec: ControllerSpec,
+    model: SerialRobot,
+    path: ScrewPath,
+    torque_limits: ArrayLike | None = None,
+    obstacles: tuple = (),
 ) -> Controller:
     """The controller of a :class:`~chasles.scenario.ControllerSpec`.
 
@@ -237,12 +241,17 @@ def build_controller(
     torque_limits : array_like, shape (n,), optional
         The limits the simulator enforces, N m, passed to a law that takes
         them (:attr:`chasles.laws.Law.torque_limits`).
+    obstacles : tuple of Plane or Sphere
+        The scenario's ``[[obstacle]]`` tables (``RunSpec.obstacles``): the one place where they
+        reach a law, for the limits it holds inside its step. Not used yet: no law of this version
+        takes them, so a run is only measured against them (``min_clearance_m``).
 
     Returns
     -------
     Controller
         A new controller.
     """
+    del obstacles  # the limits inside the law take them here
     return laws.LAWS[spec.law].build(model, path, spec.kwargs, torque_limits=torque_limits)
 
 
@@ -562,7 +571,7 @@ def prepare(spec: RunSpec) -> Prepared:
     limits: ArrayLike | None = None if sim.torque_limits == "none" else sim.torque_limits
     if isinstance(limits, str):  # "robot": the plant's effort limits, as the simulator applies them
         limits = plant.robot.effort_limits
-    controller = build_controller(spec.controller, model, path, torque_limits=limits)
+    controller = build_controller(spec.controller, model, path, torque_limits=limits, obstacles=spec.obstacles)
     qd0 = initial_velocity(model, q0, path, controller)
     options = dict(
         duration=sim.duration,
@@ -604,6 +613,10 @@ def finish(prepared: Prepared, result: SimulationResult, wall_time: float | None
     summary = metrics.summary(result, path)
     summary.update(task_summary(result, path, controller))
     summary.update(program_summary(result, path))
+    if spec.obstacles:
+        from ..algorithms.obstacles import smallest_clearances
+
+        summary["min_clearance_m"] = smallest_clearances(prepared.model, result.q, spec.obstacles).tolist()
     verdict = judge(result, summary, plant.robot, spec.simulation.tolerance)
     diagnostics = getattr(controller, "diagnostics", None)
     summary.update(

@@ -128,6 +128,7 @@ from .fields import (
     string,
     vector,
 )
+from .obstacle_tables import parse_obstacles
 from .path_kinds import (
     GCODE_FIELDS,
     LIMIT_FIELDS,
@@ -178,7 +179,18 @@ TOLERANCE_FIELDS = {
     ),
 }
 
-_TOP_KEYS = ("title", "robot", "path", "gcode", "limits", "controller", "plant", "simulation", "identify")
+_TOP_KEYS = (
+    "title",
+    "robot",
+    "path",
+    "gcode",
+    "limits",
+    "controller",
+    "plant",
+    "simulation",
+    "identify",
+    "obstacle",
+)
 
 
 @dataclass(frozen=True)
@@ -201,6 +213,8 @@ class Scenario:
         The TOML text the scenario was parsed from.
     identify : IdentifySpec
         The ``[identify]`` table (defaults where absent), for ``chasles identify``.
+    obstacles : tuple of Plane or Sphere
+        The ``[[obstacle]]`` tables (:mod:`chasles.scenario.obstacle_tables`), in the file's order.
     """
 
     title: str
@@ -213,6 +227,7 @@ class Scenario:
     base_dir: Path = Path(".")
     text: str = ""
     identify: IdentifySpec = field(default_factory=IdentifySpec)
+    obstacles: tuple = ()
 
     def with_controllers(self, tables: list) -> Scenario:
         """This scenario with other controllers, checked as ``[[controller]]`` tables would be.
@@ -241,7 +256,15 @@ class Scenario:
         """
         several = len(self.plants) > 1
         return [
-            RunSpec(f"{c.label} / {p.label}" if several else c.label, self.robot, self.path, c, p, self.simulation)
+            RunSpec(
+                f"{c.label} / {p.label}" if several else c.label,
+                self.robot,
+                self.path,
+                c,
+                p,
+                self.simulation,
+                obstacles=self.obstacles,
+            )
             for c in self.controllers
             for p in self.plants
         ]
@@ -930,7 +953,8 @@ def scenario_from_dict(
     simulation = _parse_simulation(data.get("simulation", {}), source, model.n, _program_of(path, model, robot))
     title = _parse_title(data, source, f"{model.name}: {path.kind}")
     identify = _parse_identify(data.get("identify", {}), source, model.n)
-    return Scenario(title, robot, path, controllers, plants, simulation, source, base_dir, text, identify)
+    obstacles = parse_obstacles(data.get("obstacle"), source, model)
+    return Scenario(title, robot, path, controllers, plants, simulation, source, base_dir, text, identify, obstacles)
 
 
 def _identify_fields(n: int) -> dict:

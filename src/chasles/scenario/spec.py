@@ -261,6 +261,8 @@ class RunSpec:
     controller : ControllerSpec
     plant : PlantSpec
     simulation : SimulationSpec
+    obstacles : tuple of Plane or Sphere
+        The scenario's ``[[obstacle]]`` tables (:mod:`chasles.algorithms.obstacles`); empty for none.
     """
 
     label: str
@@ -269,6 +271,7 @@ class RunSpec:
     controller: ControllerSpec
     plant: PlantSpec
     simulation: SimulationSpec
+    obstacles: tuple = ()
 
 
 #: The default summary of a Run: None, typed Any so that the field keeps its dict type.

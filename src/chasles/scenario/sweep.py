@@ -259,7 +259,7 @@ class Sweep:
             controller = values["controllers"]
             plant = PlantSpec("sweep", **{k: values[k] for k in _PLANT_AXES})
             sim = dataclasses.replace(base.simulation, **{k: values[k] for k in _SIM_AXES})
-            spec = RunSpec(controller.label, base.robot, base.path, controller, plant, sim)
+            spec = RunSpec(controller.label, base.robot, base.path, controller, plant, sim, obstacles=base.obstacles)
             out.append((_run_id(spec), spec))
         return out
 
@@ -267,6 +267,8 @@ class Sweep:
 def _run_id(spec: RunSpec) -> str:
     identity = dataclasses.asdict(spec)
     identity.pop("label")
+    if not spec.obstacles:  # the ids of the runs without obstacles stay those they had before obstacles existed
+        identity.pop("obstacles")
     identity["plant"].pop("label")
     if spec.robot.urdf is not None:  # the file's content, not where it lies
         identity["robot"]["urdf"] = "sha1:" + spec.robot.urdf_sha1  # type: ignore[operator]  # set with urdf

@@ -1,0 +1,110 @@
+"""``[[obstacle]]`` tables of a scenario file: parsed into Plane and Sphere objects, refused naming the key,
+measured by ``min_clearance_m`` against the tool positions the plant recorded, shown by ``chasles inspect``
+and drawn in the path figure."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from chasles.algorithms.obstacles import Plane, Sphere
+from chasles.errors import ScenarioError
+from chasles.output import export
+from chasles.scenario import parse_scenario, run_scenario
+
+PUMA = """
+[robot]
+model = "puma560"
+start = "qn"
+[path]
+kind = "line"
+direction = [0.0, 1.0, 0.0]
+speed = 0.1
+[[controller]]
+law = "stabilized"
+[simulation]
+duration = 0.3
+"""
+
+OBSTACLES = """
+[[obstacle]]
+kind = "plane"
+point = [0.0, 0.0, 0.1]
+normal = [0.0, 0.0, 2.0]
+links = ["tool", "elbow", {link = "wrist_3", point = [0.1, 0.0, 0.0]}]
+radius = 0.02
+
+[[obstacle]]
+kind = "sphere"
+center = [0.3, -0.5, 0.2]
+radius = 0.1
+links = ["tool", 4]
+"""
+
+
+def test_obstacle_tables_become_planes_and_spheres():
+    scenario = parse_scenario(PUMA + OBSTACLES)
+    plane, sphere = scenario.obstacles
+    assert isinstance(plane, Plane) and isinstance(sphere, Sphere)
+    np.testing.assert_array_equal(plane.normal, [0, 0, 1])  # normalised
+    assert plane.links == ("tool", "elbow", ("wrist_3", (0.1, 0.0, 0.0)))
+    assert plane.radius == 0.02 and sphere.radius == 0.1 and sphere.link_radius == 0.0
+    assert sphere.links == ("tool", 4)
+    assert all(run.obstacles == scenario.obstacles for run in scenario.runs())
+    assert parse_scenario(PUMA).obstacles == ()
+
+
+@pytest.mark.parametrize(
+    "table, message",
+    [
+        ('kind = "cube"', r"obstacle\[0\].kind = 'cube': expected one of 'plane', 'sphere'"),
+        ('kind = "plane"\nnormal = [0.0, 0.0, 1.0]\nlinks = ["tool"]', r"obstacle\[0\].point is missing"),
+        (
+            'kind = "plane"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 0.0]\nlinks = ["tool"]',
+            r"obstacle\[0\].normal = \[0.0, 0.0, 0.0\]: expected a non-zero vector",
+        ),
+        (
+            'kind = "sphere"\ncenter = [0.0, 0.0, 0.0]\nradius = -1.0\nlinks = ["tool"]',
+            r"obstacle\[0\].radius = -1.0: expected a number >= 0",
+        ),
+        (
+            'kind = "sphere"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.1\nlinks = []',
+            r"obstacle\[0\].links = \[\]: expected a non-empty list of links",
+        ),
+        (
+            'kind = "sphere"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.1\nlinks = ["tool", "elbw"]',
+            r"obstacle\[0\].links\[1\] = 'elbw': expected a link of 'Puma 560': one of 'waist'",
+        ),
+        (
+            'kind = "sphere"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.1\nlinks = [6]',
+            r"obstacle\[0\].links\[0\] = 6: expected a link of 'Puma 560'.* an index 0-5",
+        ),
+        (
+            'kind = "sphere"\ncenter = [0.0, 0.0, 0.0]\nradius = 0.1\nlinks = [{link = "tool"}]',
+            r"obstacle\[0\].links\[0\] = \{'link': 'tool'\}: expected a joint name",
+        ),
+        (
+            'kind = "plane"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\nlinks = ["tool"]\ncenter = [1.0, 2.0, 3.0]',
+            r"unknown key obstacle\[0\].center",
+        ),
+    ],
+)
+def test_bad_obstacle_tables_are_refused_naming_the_key(table, message):
+    with pytest.raises(ScenarioError, match=message):
+        parse_scenario(PUMA + "[[obstacle]]\n" + table + "\n")
+
+
+def test_min_clearance_is_the_smallest_tool_height_above_a_plane():
+    """The tool point against a plane: its clearance is the height of the tool the plant recorded."""
+    text = PUMA + '[[obstacle]]\nkind = "plane"\npoint = [0.0, 0.0, 0.25]\nnormal = [0.0, 0.0, 1.0]\n'
+    text += 'links = ["tool"]\nradius = 0.01\n'
+    text += '[[obstacle]]\nkind = "sphere"\ncenter = [0.5, 0.0, 0.2]\nradius = 0.05\nlinks = ["tool"]\n'
+    (run,) = run_scenario(parse_scenario(text))
+    tool = run.result.poses[:, :3, 3]  # the plant's own forward kinematics at each sample
+    expected = [np.min(tool[:, 2] - 0.25) - 0.01, np.min(np.linalg.norm(tool - [0.5, 0, 0.2], axis=1)) - 0.05]
+    np.testing.assert_allclose(run.summary["min_clearance_m"], expected, rtol=0, atol=1e-12)
+    document = export.metrics_document([run], "obstacles")
+    export.validate_metrics(json.loads(json.dumps(document)))
+    assert "min_clearance_m" not in run_scenario(parse_scenario(PUMA))[0].summary
