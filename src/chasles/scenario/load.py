@@ -179,18 +179,8 @@ TOLERANCE_FIELDS = {
     ),
 }
 
-_TOP_KEYS = (
-    "title",
-    "robot",
-    "path",
-    "gcode",
-    "limits",
-    "controller",
-    "plant",
-    "simulation",
-    "identify",
-    "obstacle",
-)
+_TOP_KEYS = ("title", "robot", "path", "gcode", "limits", "controller", "plant", "simulation", "identify")
+_TOP_KEYS += ("obstacle",)  # [[obstacle]] tables (scenario.obstacle_tables)
 
 
 @dataclass(frozen=True)

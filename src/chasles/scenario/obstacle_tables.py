@@ -25,8 +25,13 @@ not have is refused naming its key (``obstacle[1].links[0]``).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..algorithms.obstacles import OBSTACLE_KINDS, Plane, Sphere
 from .fields import REQUIRED, Field, Invalid, _expects, check_table, choice, fail, number, vector
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
 
 __all__ = ["OBSTACLE_FIELDS", "parse_obstacles"]
 
@@ -87,7 +92,7 @@ def _parse_one(table, where: str, source: str):
     return Plane(**v) if kind == "plane" else Sphere(**v)
 
 
-def parse_obstacles(tables, source: str, model) -> tuple:
+def parse_obstacles(tables: list | dict | None, source: str, model: SerialRobot) -> tuple:
     """The ``[[obstacle]]`` tables as :class:`~chasles.algorithms.obstacles.Plane` and ``Sphere`` objects.
 
     Parameters
