@@ -108,3 +108,26 @@ def test_min_clearance_is_the_smallest_tool_height_above_a_plane():
     document = export.metrics_document([run], "obstacles")
     export.validate_metrics(json.loads(json.dumps(document)))
     assert "min_clearance_m" not in run_scenario(parse_scenario(PUMA))[0].summary
+
+
+def test_inspect_shows_the_obstacles_and_their_clearance_at_the_start(tmp_path, capsys):
+    from chasles.cli import main
+
+    path = tmp_path / "obstacles.toml"
+    path.write_text(PUMA + OBSTACLES)
+    assert main(["inspect", str(path), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    plane, sphere = info["obstacles"]
+    assert plane["kind"] == "plane" and plane["normal"] == [0.0, 0.0, 1.0]
+    assert plane["links"] == ["tool", "elbow", ["wrist_3", [0.1, 0.0, 0.0]]]
+    assert sphere["kind"] == "sphere" and sphere["links"] == ["tool", 4]
+    # the tool point at the start, from the robot's forward kinematics, bounds each clearance from above
+    scenario = parse_scenario(PUMA + OBSTACLES)
+    from chasles.scenario.build import build_robot
+
+    tool = build_robot(scenario.robot).fk(np.array(scenario.robot.q0))[:3, 3]
+    assert plane["clearance_at_start_m"] <= tool[2] - 0.1 - 0.02 + 1e-12
+    assert sphere["clearance_at_start_m"] <= np.linalg.norm(tool - [0.3, -0.5, 0.2]) - 0.1 + 1e-12
+    assert main(["inspect", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "obstacle[0]: plane through [0.0, 0.0, 0.1]" in out and "obstacle[1]: sphere at" in out

@@ -518,7 +518,35 @@ def _inspect_scenario(args):
         note = choice.message
     sigma, t = path_conditioning(scenario)
     extra = {"start": list(scenario.robot.q0), "start_note": note, "sigma_min_path": sigma, "sigma_min_path_t": t}
-    return robot, {**extra, **_timing_info(scenario, robot)}
+    return robot, {**extra, **_timing_info(scenario, robot), **_obstacle_info(scenario, robot)}
+
+
+def _obstacle_info(scenario, robot) -> dict:
+    """``{"obstacles": [...]}``: each ``[[obstacle]]`` table as checked, with its clearance at the start, m."""
+    from .algorithms.obstacles import smallest_clearances
+
+    if not scenario.obstacles:
+        return {}
+    at_start = smallest_clearances(robot, np.asarray(scenario.robot.q0, dtype=float), scenario.obstacles)
+    out = []
+    for ob, d in zip(scenario.obstacles, at_start, strict=True):
+        if ob.kind == "plane":
+            entry = {"kind": "plane", "point": ob.point.tolist(), "normal": ob.normal.tolist(), "radius": ob.radius}
+        else:
+            entry = {"kind": "sphere", "center": ob.center.tolist(), "radius": ob.radius, "link_radius": ob.link_radius}
+        links = [[x[0], list(x[1])] if isinstance(x, tuple) else x for x in ob.links]
+        out.append({**entry, "links": links, "clearance_at_start_m": float(d)})
+    return {"obstacles": out}
+
+
+def _print_obstacles(info) -> None:
+    for k, ob in enumerate(info.get("obstacles", ())):
+        where = (
+            f"plane through {ob['point']} normal {np.round(ob['normal'], 4).tolist()}, link radius {ob['radius']:g} m"
+            if ob["kind"] == "plane"
+            else f"sphere at {ob['center']} radius {ob['radius']:g} m, link radius {ob['link_radius']:g} m"
+        )
+        print(f"obstacle[{k}]: {where}; links {ob['links']}; clearance at the start {ob['clearance_at_start_m']:.4g} m")
 
 
 def _timing_info(scenario, robot) -> dict:
@@ -634,6 +662,7 @@ def cmd_inspect(args) -> int:
             f"{extra['sigma_min_path']:.4g} at t = {extra['sigma_min_path_t']:.4g} s"
         )
         _print_timing(extra)
+        _print_obstacles(extra)
     return 0
 
 
