@@ -131,3 +131,31 @@ def test_inspect_shows_the_obstacles_and_their_clearance_at_the_start(tmp_path, 
     assert main(["inspect", str(path)]) == 0
     out = capsys.readouterr().out
     assert "obstacle[0]: plane through [0.0, 0.0, 0.1]" in out and "obstacle[1]: sphere at" in out
+
+
+def test_the_path_figure_draws_the_planes_and_spheres(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from chasles.output import plot
+    from chasles.output.obstacle_plot import draw_obstacles
+
+    plane = Plane([0.1, 0.2, 0.3], [1.0, 1.0, 1.0], ["tool"])
+    sphere = Sphere([0.4, -0.1, 0.5], 0.2, ["tool"])
+    fig = plt.figure()
+    ax = fig.add_subplot(projection="3d")
+    scene = np.random.default_rng(0).uniform(-0.5, 0.5, size=(50, 3))
+    corners, ball = draw_obstacles(ax, [plane, sphere], scene, [0.01, None])
+    np.testing.assert_allclose((corners - plane.point) @ plane.normal, 0, atol=1e-12)  # on the plane
+    sides = np.linalg.norm(np.diff(np.vstack([corners, corners[:1]]), axis=0), axis=1)
+    np.testing.assert_allclose(sides, np.ptp(scene, axis=0).max(), rtol=1e-12)  # a square the scene's size
+    np.testing.assert_allclose(np.linalg.norm(ball - sphere.center, axis=1), 0.2, rtol=1e-12)  # on the sphere
+    labels = ax.get_legend_handles_labels()[1]
+    assert labels == ["obstacle[0]: plane, smallest clearance 10 mm", "obstacle[1]: sphere"]
+    plt.close(fig)
+    (run,) = run_scenario(parse_scenario(PUMA + OBSTACLES))
+    assert len(run.obstacles) == 2 and len(run.summary["min_clearance_m"]) == 2
+    out = plot.path_figure([run], tmp_path / "path.png", meshes=False)
+    assert out.stat().st_size > 10_000

@@ -95,7 +95,7 @@ def as_runs(runs: Sequence[Any] | dict[str, Any]) -> list[Run]:
     ----------
     runs : sequence of object or dict
         Each with ``label``, ``result``, ``robot``, ``path`` and optionally
-        ``summary`` (attributes or keys).
+        ``summary`` and ``obstacles`` (attributes or keys).
 
     Returns
     -------
@@ -116,11 +116,13 @@ def as_runs(runs: Sequence[Any] | dict[str, Any]) -> list[Run]:
         if isinstance(run, Run):
             out.append(run)
             continue
-        for name in ("label", "result", "robot", "path", "summary"):
+        for name in ("label", "result", "robot", "path", "summary", "obstacles"):
             if isinstance(run, dict):
                 value = run.get(name)
             else:
                 value = getattr(run, name, None)
+            if name == "obstacles":
+                value = tuple(value or ())
             if value is None and name != "summary":
                 raise ArgumentError(f"runs[{k}] has no {name!r}; each run needs label, result, robot and path")
             values[name] = value
@@ -585,7 +587,7 @@ def path_figure(
     length = _triad_length(np.concatenate([poses[:, :3, 3] for _, _, poses in commanded]))
     drawn = _draw_tool_paths(whole, runs, colours, triad_every=triad_every, length=length, notes=notes)
     drawn += _draw_reference(whole, runs, triad_every=False)
-    _equal_limits(whole, np.concatenate([*drawn, *robot_pts, tool_pts]))
+    _draw_obstacles(whole, runs[0], np.concatenate([*drawn, *robot_pts, tool_pts]))
     _label_3d(whole, "Robot and tool path")
 
     near = [r.result.poses[:, :3, 3] for r in runs if "diverged" not in notes.get(r.label, "")]
@@ -599,6 +601,16 @@ def path_figure(
 
     _path_legend_and_title(fig, whole, runs)
     return _save(fig, out_path)
+
+
+def _draw_obstacles(ax, run, scene: np.ndarray) -> None:
+    """The run's obstacles (:mod:`chasles.output.obstacle_plot`) and the panel's equal limits around the scene."""
+    from .obstacle_plot import draw_obstacles, obstacle_points
+
+    obstacles = tuple(getattr(run, "obstacles", ()) or ())
+    _equal_limits(ax, np.concatenate([scene, obstacle_points(obstacles)]))
+    if obstacles:
+        draw_obstacles(ax, obstacles, scene, (run.summary or {}).get("min_clearance_m"))
 
 
 def _draw_snapshots(ax, run, meshes, instants: int) -> list[np.ndarray]:

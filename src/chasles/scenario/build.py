@@ -637,6 +637,7 @@ def finish(prepared: Prepared, result: SimulationResult, wall_time: float | None
         plant=spec.plant.label,
         message=verdict.message,
         plant_description=prepared.description,
+        obstacles=spec.obstacles,
     )
 
 

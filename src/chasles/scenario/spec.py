@@ -310,6 +310,8 @@ class Run:
         The verdict's message (empty when ``ok``).
     plant_description : str
         The plant as built, with its integrator step.
+    obstacles : tuple of Plane or Sphere
+        The scenario's obstacles (drawn by :func:`chasles.plot.path_figure`); empty for none.
     """
 
     label: str
@@ -321,6 +323,7 @@ class Run:
     plant: str = ""
     message: str = ""
     plant_description: str = ""
+    obstacles: tuple = ()
 
     @property
     def status(self) -> str:
