@@ -42,7 +42,7 @@ _PLANE_POINT, _SPHERE_SEGMENT = _ol.PLANE_POINT, _ol.SPHERE_SEGMENT
 _POINT_LENGTH = 1e-9
 
 
-@njit(inline="always", **_OPTS)
+@njit(**_OPTS)
 def _previous(scratch, i, r, c):  # pragma: no cover - compiled
     """Entry ``(r, c)`` of ``P_{i-1}`` (the identity before the first link)."""
     if i == 0:
@@ -50,7 +50,7 @@ def _previous(scratch, i, r, c):  # pragma: no cover - compiled
     return scratch[i - 1, _POSE + 4 * r + c]
 
 
-@njit(inline="always", **_OPTS)
+@njit(**_OPTS)
 def _rotate_row(scratch, i, r, x0, x1, x2):  # pragma: no cover - compiled
     """Row ``r`` of ``P_{i-1}``'s rotation times ``x``."""
     return _previous(scratch, i, r, 0) * x0 + _previous(scratch, i, r, 1) * x1 + _previous(scratch, i, r, 2) * x2
@@ -100,7 +100,7 @@ def link_motion_into(links, q, qd, scratch):  # pragma: no cover - compiled
             row[_POSE + 4 * r + 3] = _previous(scratch, i, r, 3) + _rotate_row(scratch, i, r, e[9], e[10], e[11])
 
 
-@njit(inline="always", **_OPTS)
+@njit(**_OPTS)
 def _carried(row, off, x0, x1, x2):  # pragma: no cover - compiled
     """The home point ``x`` moved by the pose stored at ``row[off:off + 12]``."""
     return (
@@ -110,14 +110,14 @@ def _carried(row, off, x0, x1, x2):  # pragma: no cover - compiled
     )
 
 
-@njit(inline="always", **_OPTS)
+@njit(**_OPTS)
 def _velocity(row, x0, x1, x2):  # pragma: no cover - compiled
     """``v + w x x`` of the point ``x`` carried by the link whose twist is ``row[_TWIST:]``."""
     c0, c1, c2 = _cross(row[_TWIST], row[_TWIST + 1], row[_TWIST + 2], x0, x1, x2)
     return row[_TWIST + 3] + c0, row[_TWIST + 4] + c1, row[_TWIST + 5] + c2
 
 
-@njit(inline="always", **_OPTS)
+@njit(**_OPTS)
 def _jacobian_row(scratch, body, u0, u1, u2, x0, x1, x2, J, k):  # pragma: no cover - compiled
     """``J[k, j] = u . (s_j,v + s_j,w x x)`` for the joints ``j <= body``, 0 after."""
     n = scratch.shape[0]
