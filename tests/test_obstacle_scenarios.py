@@ -151,7 +151,7 @@ def test_the_path_figure_draws_the_planes_and_spheres(tmp_path):
     np.testing.assert_allclose((corners - plane.point) @ plane.normal, 0, atol=1e-12)  # on the plane
     sides = np.linalg.norm(np.diff(np.vstack([corners, corners[:1]]), axis=0), axis=1)
     np.testing.assert_allclose(sides, np.ptp(scene, axis=0).max(), rtol=1e-12)  # a square the scene's size
-    np.testing.assert_allclose(np.linalg.norm(ball - sphere.center, axis=1), 0.2, rtol=1e-12)  # on the sphere
+    np.testing.assert_allclose(np.linalg.norm(ball - sphere.center, axis=-1), 0.2, rtol=1e-12)  # on the sphere
     labels = ax.get_legend_handles_labels()[1]
     assert labels == ["obstacle[0]: plane, smallest clearance 10 mm", "obstacle[1]: sphere"]
     plt.close(fig)
@@ -159,3 +159,23 @@ def test_the_path_figure_draws_the_planes_and_spheres(tmp_path):
     assert len(run.obstacles) == 2 and len(run.summary["min_clearance_m"]) == 2
     out = plot.path_figure([run], tmp_path / "path.png", meshes=False)
     assert out.stat().st_size > 10_000
+
+
+def test_the_report_draws_the_obstacles_and_lists_their_clearance(tmp_path):
+    pytest.importorskip("plotly")
+    from chasles.output import report
+
+    (run,) = run_scenario(parse_scenario(PUMA + OBSTACLES))
+    fig = report.path3d_figure([run], meshes=False)
+    shapes = [t for t in fig.data if t.name and t.name.startswith("obstacle[")]
+    assert [t.name.split(",")[0] for t in shapes] == ["obstacle[0]: plane", "obstacle[1]: sphere"]
+    plane, sphere = run.obstacles
+    corners = np.stack([shapes[0].x, shapes[0].y, shapes[0].z], axis=1)
+    np.testing.assert_allclose((corners - plane.point) @ plane.normal, 0, atol=2e-6)  # rounded to 1 um
+    ball = np.stack([shapes[1].x, shapes[1].y, shapes[1].z], axis=1)
+    np.testing.assert_allclose(np.linalg.norm(ball - sphere.center, axis=1), sphere.radius, atol=2e-6)
+    page = report.write_html(tmp_path / "report.html", [run], PUMA + OBSTACLES, "obstacles", meshes=False)
+    text = page.read_text(encoding="utf-8")
+    assert "Smallest clearance of the links, per obstacle" in text
+    first, second = run.summary["min_clearance_m"]
+    assert f"{first:.4g}, {second:.4g}" in text

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["OBSTACLE_COLOUR", "draw_obstacles", "obstacle_points"]
+__all__ = ["OBSTACLE_COLOUR", "draw_obstacles", "legend_label", "obstacle_points", "obstacle_shapes"]
 
 #: Face colour of the obstacles (a muted sage green, apart from the runs' colours).
 OBSTACLE_COLOUR = "#7f9f7f"
@@ -54,10 +54,64 @@ def _plane_square(point: np.ndarray, normal: np.ndarray, centre: np.ndarray, hal
     return np.array([foot + half * (a * u + b * w) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
 
 
+def obstacle_shapes(obstacles: Sequence[Any], scene: np.ndarray) -> list[np.ndarray]:
+    """The points that draw each obstacle: a plane's square, a sphere's grid.
+
+    Parameters
+    ----------
+    obstacles : sequence of Plane or Sphere
+        The run's obstacles.
+    scene : numpy.ndarray, shape (m, 3)
+        The points drawn with them, m: a plane's square is centred on the foot of their centre and as
+        wide as they span.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        Per obstacle, m: a plane's square corners (4, 3), in order around it; a sphere's grid (12, 24, 3)
+        (polar angle by azimuth).
+    """
+    pts = np.asarray(scene, dtype=float).reshape(-1, 3)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    lo, hi = (pts.min(axis=0), pts.max(axis=0)) if len(pts) else (-np.ones(3), np.ones(3))
+    centre, half = 0.5 * (lo + hi), 0.5 * max(float(np.max(hi - lo)), 1e-3)
+    out = []
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
+    ball = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1)
+    for ob in obstacles:
+        if ob.kind == "plane":
+            out.append(_plane_square(ob.point, ob.normal, centre, half))
+        else:
+            out.append(ob.center + ob.radius * ball)
+    return out
+
+
+def legend_label(k: int, obstacle: Any, clearance: Sequence | None) -> str:
+    """``"obstacle[k]: plane"``, with the smallest clearance (mm) when ``clearance[k]`` is known.
+
+    Parameters
+    ----------
+    k : int
+        The obstacle's index in the scenario.
+    obstacle : Plane or Sphere
+        The obstacle.
+    clearance : sequence of float or None
+        The run's ``min_clearance_m`` (m), or None.
+
+    Returns
+    -------
+    str
+    """
+    label = f"obstacle[{k}]: {obstacle.kind}"
+    if clearance is not None and k < len(clearance) and clearance[k] is not None:
+        label += f", smallest clearance {1e3 * clearance[k]:.3g} mm"
+    return label
+
+
 def draw_obstacles(
     ax: Any, obstacles: Sequence[Any], scene: np.ndarray, clearance: Sequence | None = None
 ) -> list[np.ndarray]:
-    """Draw each obstacle on a 3-D axes.
+    """Draw each obstacle on a 3-D axes (translucent), a plane with its normal as an arrow.
 
     Parameters
     ----------
@@ -66,7 +120,7 @@ def draw_obstacles(
     obstacles : sequence of Plane or Sphere
         The run's obstacles.
     scene : numpy.ndarray, shape (m, 3)
-        The points drawn on the panel, m: a plane's patch is centred on them and as wide as they span.
+        The points drawn on the panel, m (see :func:`obstacle_shapes`).
     clearance : sequence of float, optional
         The smallest clearance of each obstacle over the run, m, for the legend (``None`` entries are
         left out).
@@ -74,32 +128,20 @@ def draw_obstacles(
     Returns
     -------
     list of numpy.ndarray
-        The points drawn for each obstacle, m: a plane's square (4, 3), a sphere's grid (288, 3).
+        :func:`obstacle_shapes`: the points drawn for each obstacle, m.
     """
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    pts = np.asarray(scene, dtype=float).reshape(-1, 3)
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
-    lo, hi = (pts.min(axis=0), pts.max(axis=0)) if len(pts) else (-np.ones(3), np.ones(3))
-    centre, half = 0.5 * (lo + hi), 0.5 * max(float(np.max(hi - lo)), 1e-3)
-    drawn = []
-    for k, ob in enumerate(obstacles):
-        label = f"obstacle[{k}]: {ob.kind}"
-        if clearance is not None and k < len(clearance) and clearance[k] is not None:
-            label += f", smallest clearance {1e3 * clearance[k]:.3g} mm"
+    shapes = obstacle_shapes(obstacles, scene)
+    for k, (ob, pts) in enumerate(zip(obstacles, shapes, strict=True)):
+        label = legend_label(k, ob, clearance)
         if ob.kind == "plane":
-            square = _plane_square(ob.point, ob.normal, centre, half)
-            patch = Poly3DCollection([square], alpha=0.25, facecolor=OBSTACLE_COLOUR, edgecolor=OBSTACLE_COLOUR)
+            patch = Poly3DCollection([pts], alpha=0.25, facecolor=OBSTACLE_COLOUR, edgecolor=OBSTACLE_COLOUR)
             patch.set_label(label)
             ax.add_collection3d(patch)
-            foot = square.mean(axis=0)
-            ax.quiver(*foot, *(0.25 * half * ob.normal), color=OBSTACLE_COLOUR, lw=1.2)
-            drawn.append(square)
-            continue
-        u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
-        x = ob.center[0] + ob.radius * np.cos(u) * np.sin(v)
-        y = ob.center[1] + ob.radius * np.sin(u) * np.sin(v)
-        z = ob.center[2] + ob.radius * np.cos(v)
-        ax.plot_surface(x, y, z, color=OBSTACLE_COLOUR, alpha=0.35, linewidth=0, label=label)
-        drawn.append(np.stack([x, y, z], axis=-1).reshape(-1, 3))
-    return drawn
+            side = float(np.linalg.norm(pts[1] - pts[0]))
+            ax.quiver(*pts.mean(axis=0), *(0.125 * side * ob.normal), color=OBSTACLE_COLOUR, lw=1.2)
+        else:
+            x, y, z = np.moveaxis(pts, -1, 0)
+            ax.plot_surface(x, y, z, color=OBSTACLE_COLOUR, alpha=0.35, linewidth=0, label=label)
+    return shapes

@@ -72,6 +72,7 @@ METRIC_LABELS = {
     "cost_per_step_us": ("Controller cost per control step", "\u00b5s", True),
     "final_position_mm": ("Final position error", "mm", True),
     "final_orientation_deg": ("Final orientation error", "deg", True),
+    "min_clearance_m": ("Smallest clearance of the links, per obstacle", "m", False),
     "duration": ("Duration reached", "s", False),
     "status": ("Verdict", "", False),
     "wall_time_s": ("Wall time of the run", "s", True),
@@ -192,6 +193,8 @@ def _json_for_script(obj_json: str) -> str:
 def _format(value) -> str:
     if isinstance(value, str):
         return value
+    if isinstance(value, (list, tuple)):  # one number per obstacle (min_clearance_m)
+        return ", ".join(_format(x) for x in value)
     if value is None:
         return "\u2014"
     x = float(value)
@@ -363,6 +366,7 @@ def path3d_figure(
         _add_sticks(fig, go, first, instants)
     else:
         _add_meshes(fig, go, first, parts)
+    _add_obstacles(fig, go, first)
     # Tool-frame triads along each run and the commanded path, and the moving tool frame of the slider.
     length = plot._triad_length(np.concatenate([r.result.poses[:, :3, 3] for r in runs]))
     for k, run in enumerate(runs):
@@ -377,6 +381,26 @@ def path3d_figure(
     _add_triads(fig, go, first.result.poses[:1], 1.6 * length, "tool now", opacity=1.0, width=8)
     _scene_layout(fig)
     return fig
+
+
+def _add_obstacles(fig, go, run) -> None:
+    """Each obstacle of the run (:mod:`chasles.output.obstacle_plot`): a plane's square, a sphere, translucent."""
+    from .obstacle_plot import OBSTACLE_COLOUR, legend_label, obstacle_shapes
+
+    obstacles = tuple(getattr(run, "obstacles", ()) or ())
+    if not obstacles:
+        return
+    scene = np.concatenate([run.result.poses[:, :3, 3], plot.arm_points(run.robot, run.result.q[0])])
+    clearance = (run.summary or {}).get("min_clearance_m")
+    for k, (ob, pts) in enumerate(zip(obstacles, obstacle_shapes(obstacles, scene), strict=True)):
+        x, y, z = np.round(pts.reshape(-1, 3), 6).T
+        # a plane's square as two triangles; a sphere as the convex hull of its grid
+        shape = dict(i=[0, 0], j=[1, 2], k=[2, 3]) if ob.kind == "plane" else dict(alphahull=0)
+        opacity = 0.3 if ob.kind == "plane" else 0.35
+        name = legend_label(k, ob, clearance)
+        fig.add_trace(
+            go.Mesh3d(x=x, y=y, z=z, color=OBSTACLE_COLOUR, opacity=opacity, name=name, showlegend=True, **shape)
+        )
 
 
 def _add_tool_paths(fig, go, runs, max_points: int) -> None:
