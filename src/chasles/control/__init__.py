@@ -35,6 +35,7 @@ Baselines of the paper's section 4 (Spong & Vidyasagar):
 
 from __future__ import annotations
 
+from ..algorithms.obstacles import Plane, Sphere
 from ..algorithms.task import TASK_COMPONENTS, TASKS
 from .adaptive import AdaptiveScrewTrackingController, IntegralScrewTrackingController
 from .base import SINGULAR_THRESHOLD, Controller, Diagnostics
@@ -60,6 +61,8 @@ __all__ = [
     "TASKS",
     "TASK_COMPONENTS",
     "Posture",
+    "Plane",
+    "Sphere",
     "AcceleratingGeodesicController",
     "ComputedTorqueController",
     "Controller",
