@@ -437,7 +437,7 @@ def clearance_labels(robot: SerialRobot, obstacles: Any) -> list:
         for a point or a capsule against a sphere.
     """
     obstacles = _obstacles(obstacles)
-    out = []
+    out: list[tuple[int, Any, int | None]] = []
     for k, _, _, e, label in link_geometry(robot, obstacles):
         if isinstance(obstacles[k], Plane) and e is not None:
             out += [(k, label, 0), (k, label, 1)]

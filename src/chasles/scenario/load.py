@@ -179,8 +179,8 @@ TOLERANCE_FIELDS = {
     ),
 }
 
-_TOP_KEYS = ("title", "robot", "path", "gcode", "limits", "controller", "plant", "simulation", "identify")
-_TOP_KEYS += ("obstacle",)  # [[obstacle]] tables (scenario.obstacle_tables)
+#: The top-level keys of a scenario file; ``obstacle``: the [[obstacle]] tables (scenario.obstacle_tables).
+_TOP_KEYS = ("title", "robot", "path", "gcode", "limits", "controller", "plant", "simulation", "identify", "obstacle")
 
 
 @dataclass(frozen=True)
