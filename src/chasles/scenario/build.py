@@ -319,8 +319,14 @@ def build_plant(
         from ..sim.plants import MujocoPlant
 
         k = max(stiff, substeps(period, MUJOCO_STEP))
-        plant = MujocoPlant(robot, timestep=period, integrator="RK4", substeps=k, joint_limits=False)
-        engine = "MuJoCo RK4"
+        scene = spec.scene
+        if scene is not None:
+            from .scene_table import placed_scene
+
+            start = np.zeros(model.n) if q0 is None else np.asarray(q0, dtype=float)
+            scene = placed_scene(scene, model.fk(start)[:3, 3])
+        plant = MujocoPlant(robot, timestep=period, integrator="RK4", substeps=k, joint_limits=False, scene=scene)
+        engine = "MuJoCo RK4" if scene is None else f"MuJoCo RK4 with a {scene.kind}"
     else:
         k = max(stiff, substeps(period, PLANT_STEP))
         plant = RigidBodyPlant(robot, substeps=k)

@@ -137,6 +137,7 @@ from .path_kinds import (
     program_duration,
     time_optimal_path,
 )
+from .scene_table import parse_scene
 from .spec import (
     FRICTION,
     MAX_STEPS,
@@ -178,7 +179,7 @@ TOLERANCE_FIELDS = {
     ),
 }
 
-_TOP_KEYS = ("title", "robot", "path", "gcode", "limits", "controller", "plant", "simulation", "identify")
+_TOP_KEYS = ("title", "robot", "path", "gcode", "limits", "controller", "plant", "simulation", "identify", "scene")
 
 
 @dataclass(frozen=True)
@@ -927,10 +928,21 @@ def scenario_from_dict(
     if not isinstance(plants_raw, list) or not plants_raw:
         fail(source, "plant", plants_raw, "one or more [[plant]] tables")
     plants = tuple(_parse_plant(p, f"plant[{i}]", source, model.n) for i, p in enumerate(plants_raw))
+    plants = _with_scene(plants, parse_scene(data.get("scene"), source), source)
     simulation = _parse_simulation(data.get("simulation", {}), source, model.n, _program_of(path, model, robot))
     title = _parse_title(data, source, f"{model.name}: {path.kind}")
     identify = _parse_identify(data.get("identify", {}), source, model.n)
     return Scenario(title, robot, path, controllers, plants, simulation, source, base_dir, text, identify)
+
+
+def _with_scene(plants: tuple, scene, source: str) -> tuple:
+    """The plants with the scenario's ``[scene]``; every one must be a MuJoCo plant."""
+    if scene is None:
+        return plants
+    for i, p in enumerate(plants):
+        if p.engine != "mujoco":
+            fail(source, f"plant[{i}].engine", p.engine, '"mujoco": a [scene] is simulated by MuJoCo only')
+    return tuple(replace(p, scene=scene) for p in plants)
 
 
 def _identify_fields(n: int) -> dict:

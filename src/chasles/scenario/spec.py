@@ -153,6 +153,9 @@ class PlantSpec:
         Plant friction = model friction * scale.
     engine : str
         ``"chasles"`` or ``"mujoco"``.
+    scene : BoltScene or PlaneScene or None
+        The scenario's ``[scene]`` (MuJoCo only), its ``point`` relative to
+        the tool's start (:mod:`chasles.scenario.scene_table`).
     """
 
     label: str = "exact model"
@@ -161,6 +164,7 @@ class PlantSpec:
     payload_com: tuple = (0.0, 0.0, 0.0)
     friction_scale: float = 1.0
     engine: str = "chasles"
+    scene: Any = None
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,8 @@ from ...model.robot import SerialRobot
 from .mjcf import canonical_integrator, mjcf_from_robot
 from .protocol import Plant, checked_state
 from .rigid_body import RK4_STABILITY, _unstable_step_message, check_substeps
+from .scene_physics import Thread, add_scene, contact_wrench
+from .scenes import BoltScene, PlaneScene
 
 __all__ = ["MujocoPlant"]
 
@@ -106,6 +108,10 @@ class MujocoPlant(Plant):
         Let MuJoCo enforce the robot's finite joint limits (as soft
         constraints). ``False`` leaves every joint free, as chasles' own
         plant does.
+    scene : BoltScene or PlaneScene, optional
+        What the tool touches (:mod:`chasles.plants.scenes`): a threaded
+        bolt whose nut the tool holds, or a plane the tool's tip sphere
+        presses on. Without one the robot touches nothing.
 
     Attributes
     ----------
@@ -141,6 +147,13 @@ class MujocoPlant(Plant):
     (``robot.coulomb_velocity > 0``) is applied there too, re-evaluated at
     every MuJoCo step (first order in ``h``: use a few ``substeps``); an ideal
     one is MuJoCo's ``frictionloss`` constraint.
+
+    With a ``scene``, :attr:`measures_wrench` is True and
+    :meth:`external_wrench` reports the contact wrench on the tool (the
+    thread's penalty wrench, applied through ``xfrc_applied`` at every MuJoCo
+    step, or the sum of MuJoCo's contact forces on the tip): the wrench of a
+    force-torque sensor at the flange compensated for the tool's weight and
+    inertia.
     """
 
     def __init__(
@@ -151,8 +164,11 @@ class MujocoPlant(Plant):
         substeps: int = 1,
         gravity: ArrayLike = dynamics.GRAVITY,
         joint_limits: bool = True,
+        scene: BoltScene | PlaneScene | None = None,
     ) -> None:
         mujoco = _import_mujoco()
+        if scene is not None and not isinstance(scene, BoltScene | PlaneScene):
+            raise ArgumentTypeError(f"scene must be a BoltScene or a PlaneScene, got {type(scene).__name__}")
         if not isinstance(robot, SerialRobot):
             raise ArgumentTypeError(f"robot must be a SerialRobot, got {type(robot).__name__}")
         if not (_is_number(timestep) and 0 < timestep <= PLANT_MAX_TIMESTEP):
@@ -174,6 +190,10 @@ class MujocoPlant(Plant):
         self.xml = mjcf_from_robot(
             robot, self.step, integrator=self.integrator, gravity=self.gravity, joint_limits=self.joint_limits
         )
+        self.scene = scene
+        if scene is not None:
+            self.xml = add_scene(self.xml, scene, robot.home_pose)
+        self._thread = Thread(scene) if isinstance(scene, BoltScene) else None
         self._mujoco = mujoco
         smooth = (robot.coulomb > 0) & (robot.coulomb_velocity > 0)
         self._smooth = None
@@ -184,6 +204,8 @@ class MujocoPlant(Plant):
         self.data = mujoco.MjData(self.model)
         if self.model.nv != robot.n:  # a guard on the writer, not on user input
             raise RuntimeError(f"the MuJoCo model has {self.model.nv} degrees of freedom, the robot {robot.n}")
+        self._site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "tool")
+        self._body = int(self.model.site_bodyid[self._site])
         self.reset(np.zeros(robot.n), np.zeros(robot.n))
 
     @classmethod
@@ -236,7 +258,8 @@ class MujocoPlant(Plant):
         # MjModel/MjData are rebuilt from the robot: the plant can be sent to
         # another process (a sweep's worker) with its state.
         q, qd = self.state()
-        args = (self.robot, self.timestep, self.integrator, self.substeps, self.gravity, self.joint_limits)
+        # (a bolt's thread restarts disengaged: its turn since engagement is not kept)
+        args = (self.robot, self.timestep, self.integrator, self.substeps, self.gravity, self.joint_limits, self.scene)
         return {"args": args, "q": q, "qd": qd, "time": float(self.data.time)}
 
     def __setstate__(self, state):
@@ -256,6 +279,9 @@ class MujocoPlant(Plant):
         self.data.qpos[:] = q
         self.data.qvel[:] = qd
         self._mujoco.mj_forward(self.model, self.data)
+        if self._thread is not None:
+            self._thread.reset()
+            self._thread_step()
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.data.qpos.copy(), self.data.qvel.copy()
@@ -307,21 +333,72 @@ class MujocoPlant(Plant):
         if tau.shape != (self.robot.n,):
             raise ArgumentError(f"tau must have shape ({self.robot.n},), got shape {tau.shape}")
         n = self.steps_in(duration)
-        if self._smooth is None:
+        if self._smooth is None and self._thread is None:
             self.data.qfrc_applied[:] = tau
             self._mujoco.mj_step(self.model, self.data, n)
         else:
-            # Regularised Coulomb friction: a force law, updated every MuJoCo step
+            # Regularised Coulomb friction and the thread: force laws, updated every MuJoCo step
             # (held within the step, so first order in h: use a few substeps).
-            coulomb, v = self._smooth
+            self.data.qfrc_applied[:] = tau
             for _ in range(n):
-                self.data.qfrc_applied[:] = tau - coulomb * np.tanh(self.data.qvel / v)
+                if self._smooth is not None:
+                    coulomb, v = self._smooth
+                    self.data.qfrc_applied[:] = tau - coulomb * np.tanh(self.data.qvel / v)
+                if self._thread is not None:
+                    self._mujoco.mj_forward(self.model, self.data)
+                    self._thread_step()
                 self._mujoco.mj_step(self.model, self.data)
         if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
             raise RuntimeError(
                 f"MuJoCo's simulation diverged at t = {self.data.time:.6g} s (non-finite state); "
                 f"a smaller step than h = {self.step:g} s or a smaller torque may help"
             )
+
+    # ------------------------------------------------------------ the scene
+    @property
+    def measures_wrench(self) -> bool:
+        """Whether the plant has a scene, whose contact wrench :meth:`external_wrench` reports."""
+        return self.scene is not None
+
+    def _tool_motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The tool point (m), orientation, velocity (m/s) and angular velocity (rad/s), base frame, as last computed."""
+        x = self.data.site_xpos[self._site].copy()
+        R = self.data.site_xmat[self._site].reshape(3, 3).copy()
+        rate = np.zeros(6)
+        self._mujoco.mj_objectVelocity(self.model, self.data, self._mujoco.mjtObj.mjOBJ_SITE, self._site, rate, 0)
+        return x, R, rate[3:], rate[:3]
+
+    def _thread_step(self) -> np.ndarray:
+        """Follow the nut, and hold the thread's wrench in ``xfrc_applied`` for the next step; the wrench (6,)."""
+        x, R, v, w = self._tool_motion()
+        self._thread.update(x, R)  # type: ignore[union-attr]  # called with a thread only
+        force, couple = self._thread.wrench(x, R, v, w)  # type: ignore[union-attr]
+        com = self.data.xipos[self._body]
+        self.data.xfrc_applied[self._body, :3] = force
+        self.data.xfrc_applied[self._body, 3:] = couple + np.cross(x - com, force)
+        return np.concatenate([couple + np.cross(x, force), force])
+
+    def external_wrench(self) -> np.ndarray:
+        """The contact wrench the scene applies on the tool at the current state, shape ``(6,)``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            ``(moment about the base origin, force)``, base frame, N m and N:
+            the thread's wrench on the nut, or the sum of MuJoCo's contact
+            forces on the tip (``mj_contactForce``); zero without a scene.
+        """
+        if self.scene is None:
+            return np.zeros(6)
+        self._mujoco.mj_forward(self.model, self.data)
+        if self._thread is not None:
+            return self._thread_step()
+        return contact_wrench(self._mujoco, self.model, self.data)
+
+    @property
+    def thread(self) -> Thread | None:
+        """The bolt's thread and its state (engaged, turn), or None without a bolt."""
+        return self._thread
 
     # ---------------------------------------------- dynamics at the state
     def mass_matrix(self) -> np.ndarray:

@@ -1,0 +1,237 @@
+"""Contact scenes for :class:`~chasles.plants.MujocoPlant`: a threaded bolt, a plane.
+
+A scene is what the tool touches. Its *nominal* placement (``point``,
+``axis`` or ``normal``) is where the path and the controller believe it is;
+``offset`` (m, base frame) and ``tilt_deg`` move the *true* one, which alone
+the plant simulates. The tilt turns the axis (normal) by ``tilt_deg`` about
+the base axis most perpendicular to it (:func:`tilted`), about ``point``.
+
+:class:`BoltScene`
+    A bolt fixed in the world; the nut is the tool itself (its centre the
+    tool point, its axis the tool's z axis; its mass, if any, a payload of
+    the plant). MuJoCo has no screw joint between free bodies, so the thread
+    is a stiff penalty law evaluated at every MuJoCo step and applied to the
+    last link as ``xfrc_applied`` (a force and couple at its centre of mass):
+
+    - engagement: when the nut centre, within ``radius`` of the axis, reaches
+      the bolt's start (``s = a . (x - p) >= 0``, ``p`` the start, ``a`` the
+      axis), the thread's phase taken where it arrives; it lets go when the
+      nut backs off the start by 2 mm; a 1 mm lead-in (chamfer) raises the
+      radial and alignment stiffness from 0;
+    - radial stiffness ``radial_stiffness`` (N/m, damping
+      ``radial_damping``) holds the nut centre on the axis;
+    - alignment stiffness ``tilt_stiffness`` (N m/rad, damping
+      ``tilt_damping``) turns the nut's axis onto the bolt's;
+    - the thread flank: ``g = s - pitch * theta`` (``theta`` the nut's turn
+      about ``a`` since engagement) is held at 0 by ``f = -k g - c g'``
+      (``thread_stiffness``, ``thread_damping``), which acts as an axial force
+      ``f a`` and a torque ``-pitch f a``: the ideal screw pair (it does no
+      work on a motion that keeps ``g = 0``);
+    - thread friction: a torque against the turn, ``friction * radius * |f|``
+      (regularised by ``tanh(omega / 0.05 rad/s)``): it grows with the axial
+      load;
+    - the shoulder at ``s = length``: a one-sided stiff stop
+      (``shoulder_stiffness``) with face friction ``friction *
+      shoulder_radius * N``: once the nut seats, turning it on loads the
+      thread against the stop and the torque rises, as a nutrunner sees.
+
+:class:`PlaneScene`
+    A rigid box whose top face passes through the true ``point`` with the
+    true ``normal``, with Coulomb ``friction`` (a MuJoCo geom, soft contact
+    ``solref = (contact_timeconst, 1)``), touched by a sphere of ``tip_radius``
+    on the last link whose far point along the tool's z axis is the tool
+    point. Contacts are enabled for these two geoms only.
+
+The wrench :meth:`MujocoPlant.external_wrench` reports is the contact wrench
+itself (the penalty wrench of the thread, or the sum of MuJoCo's contact
+forces on the tip, ``mj_contactForce``), not what a force-torque sensor at the
+flange would read: the tool's weight and inertia are not in it (a sensor's
+reading compensated for them).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import ArgumentError
+
+__all__ = ["BoltScene", "PlaneScene", "SCENE_KINDS", "tilted"]
+
+#: The scene kinds of a scenario's ``[scene] kind``.
+SCENE_KINDS = ("bolt", "plane")
+
+# The thread friction torque is regularised by tanh(omega / _TURN_RATE): rad/s.
+_TURN_RATE = 0.05
+
+
+def _unit(v, name: str) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    norm = float(np.linalg.norm(v)) if v.shape == (3,) else 0.0
+    if not (np.all(np.isfinite(v)) and norm > 0):
+        raise ArgumentError(f"{name} must be 3 finite numbers, not all zero, got {np.asarray(v).tolist()!r}")
+    return v / norm
+
+
+def tilted(axis, tilt_deg: float) -> np.ndarray:
+    """``axis`` turned by ``tilt_deg`` about the base axis most perpendicular to it.
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        A direction, base frame (normalised here).
+    tilt_deg : float
+        deg.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        The unit axis turned (``axis`` itself for a zero tilt).
+    """
+    a = _unit(axis, "axis")
+    e = np.eye(3)[int(np.argmin(np.abs(a)))]
+    k = np.cross(a, e)
+    k /= np.linalg.norm(k)
+    t = math.radians(tilt_deg)
+    return a * math.cos(t) + np.cross(k, a) * math.sin(t)
+
+
+def _check_real(value, name: str, minimum: float = 0.0, positive: bool = False) -> float:
+    x = float(value)
+    if not (math.isfinite(x) and (x > minimum if positive else x >= minimum)):
+        raise ArgumentError(f"{name} must be a finite number {'>' if positive else '>='} {minimum:g}, got {value!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class BoltScene:
+    """A threaded bolt fixed in the world; the tool holds the nut (see the module's notes).
+
+    Parameters
+    ----------
+    point : tuple of float
+        The bolt's start (where the thread begins), nominal, m, base frame.
+    axis : tuple of float
+        The direction the nut advances as it is run on, nominal, base frame.
+    pitch : float
+        m/rad of turn about ``axis`` (right-handed; negative for a left-hand thread).
+    length : float
+        m of thread from ``point`` to the shoulder.
+    offset : tuple of float
+        m, base frame: the true bolt is moved by it (unknown to the controller).
+    tilt_deg : float
+        deg: the true axis is tilted by it (:func:`tilted`).
+    radial_stiffness, radial_damping : float
+        N/m and N s/m of the nut's centre off the axis.
+    tilt_stiffness, tilt_damping : float
+        N m/rad and N m s/rad of the nut's axis off the bolt's.
+    thread_stiffness, thread_damping : float
+        N/m and N s/m of the flank, on ``g = s - pitch * theta``.
+    shoulder_stiffness : float
+        N/m of the stop at ``s = length``.
+    friction : float
+        Coefficient of thread and shoulder friction.
+    radius, shoulder_radius : float
+        m: the thread's mean radius and the shoulder face's.
+    """
+
+    point: tuple = (0.0, 0.0, 0.0)
+    axis: tuple = (0.0, 0.0, -1.0)
+    pitch: float = 1.25e-3 / (2 * math.pi)
+    length: float = 0.01
+    offset: tuple = (0.0, 0.0, 0.0)
+    tilt_deg: float = 0.0
+    radial_stiffness: float = 2e5
+    radial_damping: float = 300.0
+    tilt_stiffness: float = 200.0
+    tilt_damping: float = 0.5
+    thread_stiffness: float = 2e5
+    thread_damping: float = 300.0
+    shoulder_stiffness: float = 5e5
+    friction: float = 0.15
+    radius: float = 0.004
+    shoulder_radius: float = 0.006
+
+    kind = "bolt"
+
+    def __post_init__(self):
+        _unit(self.axis, "scene.axis")
+        p = float(self.pitch)
+        if not (math.isfinite(p) and p != 0):
+            raise ArgumentError(f"scene.pitch must be a finite nonzero number of m/rad, got {self.pitch!r}")
+        _check_real(self.length, "scene.length", positive=True)
+        for name in ("radial_stiffness", "tilt_stiffness", "thread_stiffness", "shoulder_stiffness"):
+            _check_real(getattr(self, name), f"scene.{name}", positive=True)
+        for name in ("radial_damping", "tilt_damping", "thread_damping", "friction", "radius", "shoulder_radius"):
+            _check_real(getattr(self, name), f"scene.{name}")
+
+    @property
+    def true_point(self) -> np.ndarray:
+        """The bolt's true start, m, base frame, shape (3,)."""
+        return np.asarray(self.point, dtype=float) + np.asarray(self.offset, dtype=float)
+
+    @property
+    def true_axis(self) -> np.ndarray:
+        """The bolt's true unit axis, base frame, shape (3,)."""
+        return tilted(self.axis, self.tilt_deg)
+
+    @property
+    def turns_to_seat(self) -> float:
+        """Turns of the nut from the thread's start to the shoulder: ``length / (2 pi |pitch|)``."""
+        return self.length / (2 * math.pi * abs(self.pitch))
+
+
+@dataclass(frozen=True)
+class PlaneScene:
+    """A rigid plane with friction, touched by a sphere at the tool point (see the module's notes).
+
+    Parameters
+    ----------
+    point : tuple of float
+        A point of the surface, nominal, m, base frame.
+    normal : tuple of float
+        The surface's outward normal, nominal, base frame.
+    offset : tuple of float
+        m, base frame: the true surface is moved by it (unknown to the controller).
+    tilt_deg : float
+        deg: the true normal is tilted by it (:func:`tilted`).
+    friction : float
+        Coulomb friction coefficient of tip on surface.
+    tip_radius : float
+        m, the sphere on the tool.
+    size : float
+        m, half the side of the surface (a box ``size x size x 0.01``).
+    contact_timeconst : float
+        s, MuJoCo's contact ``solref`` time constant (stiffer when smaller;
+        at least two MuJoCo steps).
+    """
+
+    point: tuple = (0.0, 0.0, 0.0)
+    normal: tuple = (0.0, 0.0, 1.0)
+    offset: tuple = (0.0, 0.0, 0.0)
+    tilt_deg: float = 0.0
+    friction: float = 0.3
+    tip_radius: float = 0.005
+    size: float = 0.5
+    contact_timeconst: float = 0.002
+
+    kind = "plane"
+
+    def __post_init__(self):
+        _unit(self.normal, "scene.normal")
+        _check_real(self.friction, "scene.friction")
+        _check_real(self.tip_radius, "scene.tip_radius", positive=True)
+        _check_real(self.size, "scene.size", positive=True)
+        _check_real(self.contact_timeconst, "scene.contact_timeconst", positive=True)
+
+    @property
+    def true_point(self) -> np.ndarray:
+        """A point of the true surface, m, base frame, shape (3,)."""
+        return np.asarray(self.point, dtype=float) + np.asarray(self.offset, dtype=float)
+
+    @property
+    def true_normal(self) -> np.ndarray:
+        """The true surface's unit normal, base frame, shape (3,)."""
+        return tilted(self.normal, self.tilt_deg)
