@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..caps import SCENARIO_MAX_DISTANCE
 from ..sim.plants.scenes import SCENE_KINDS, BoltScene, PlaneScene
@@ -69,7 +71,7 @@ SCENE_FIELDS = {
 }
 
 
-def parse_scene(table, source: str) -> BoltScene | PlaneScene | None:
+def parse_scene(table: Any, source: str) -> BoltScene | PlaneScene | None:
     """The ``[scene]`` table as a scene whose ``point`` is relative to the tool's start; None when absent.
 
     Parameters
@@ -105,7 +107,7 @@ def parse_scene(table, source: str) -> BoltScene | PlaneScene | None:
     return (BoltScene if kind == "bolt" else PlaneScene)(**given)
 
 
-def placed_scene(scene: BoltScene | PlaneScene, start_position) -> BoltScene | PlaneScene:
+def placed_scene(scene: BoltScene | PlaneScene, start_position: ArrayLike) -> BoltScene | PlaneScene:
     """The scene with ``point`` made absolute from the tool's start position.
 
     Parameters

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from typing import Any
 
 import numpy as np
 
@@ -103,7 +104,7 @@ def add_scene(xml: str, scene: BoltScene | PlaneScene, tool_pose: np.ndarray) ->
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def contact_wrench(mujoco, model, data) -> np.ndarray:
+def contact_wrench(mujoco: Any, model: Any, data: Any) -> np.ndarray:
     """The sum of MuJoCo's contact forces on the tip geom, as a wrench, at the state ``data`` was last computed at.
 
     Parameters

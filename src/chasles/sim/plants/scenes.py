@@ -53,8 +53,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...errors import ArgumentError
 
@@ -75,7 +77,7 @@ def _unit(v, name: str) -> np.ndarray:
     return v / norm
 
 
-def tilted(axis, tilt_deg: float) -> np.ndarray:
+def tilted(axis: ArrayLike, tilt_deg: float) -> np.ndarray:
     """``axis`` turned by ``tilt_deg`` about the base axis most perpendicular to it.
 
     Parameters
@@ -106,23 +108,43 @@ def _check_real(value, name: str, minimum: float = 0.0, positive: bool = False) 
 
 
 @dataclass(frozen=True)
-class BoltScene:
+class _Placed:
+    """A scene's nominal ``point`` and the ``offset`` and ``tilt_deg`` of its true placement."""
+
+    point: tuple = (0.0, 0.0, 0.0)
+    offset: tuple = (0.0, 0.0, 0.0)
+    tilt_deg: float = 0.0
+
+    @property
+    def true_point(self) -> np.ndarray:
+        """The true ``point``: nominal plus ``offset``, m, base frame, shape (3,)."""
+        return np.asarray(self.point, dtype=float) + np.asarray(self.offset, dtype=float)
+
+    def _check(self, direction: str, positive: tuple, nonnegative: tuple) -> None:
+        _unit(getattr(self, direction), f"scene.{direction}")
+        for names, strict in ((positive, True), (nonnegative, False)):
+            for name in names:
+                _check_real(getattr(self, name), f"scene.{name}", positive=strict)
+
+
+@dataclass(frozen=True)
+class BoltScene(_Placed):
     """A threaded bolt fixed in the world; the tool holds the nut (see the module's notes).
 
     Parameters
     ----------
     point : tuple of float
         The bolt's start (where the thread begins), nominal, m, base frame.
+    offset : tuple of float
+        m, base frame: the true bolt is moved by it (unknown to the controller).
+    tilt_deg : float
+        deg: the true axis is tilted by it (:func:`tilted`).
     axis : tuple of float
         The direction the nut advances as it is run on, nominal, base frame.
     pitch : float
         m/rad of turn about ``axis`` (right-handed; negative for a left-hand thread).
     length : float
         m of thread from ``point`` to the shoulder.
-    offset : tuple of float
-        m, base frame: the true bolt is moved by it (unknown to the controller).
-    tilt_deg : float
-        deg: the true axis is tilted by it (:func:`tilted`).
     radial_stiffness, radial_damping : float
         N/m and N s/m of the nut's centre off the axis.
     tilt_stiffness, tilt_damping : float
@@ -134,43 +156,32 @@ class BoltScene:
     friction : float
         Coefficient of thread and shoulder friction.
     radius, shoulder_radius : float
-        m: the thread's mean radius and the shoulder face's.
+        m: the thread's mean radius (also the capture radius at the start) and the shoulder face's.
     """
 
-    point: tuple = (0.0, 0.0, 0.0)
+    kind: ClassVar[str] = "bolt"
     axis: tuple = (0.0, 0.0, -1.0)
     pitch: float = 1.25e-3 / (2 * math.pi)
     length: float = 0.01
-    offset: tuple = (0.0, 0.0, 0.0)
-    tilt_deg: float = 0.0
+    # the penalty law's stiffness (N/m, N m/rad) and damping (N s/m, N m s/rad)
     radial_stiffness: float = 2e5
-    radial_damping: float = 300.0
     tilt_stiffness: float = 200.0
-    tilt_damping: float = 0.5
     thread_stiffness: float = 2e5
-    thread_damping: float = 300.0
     shoulder_stiffness: float = 5e5
+    radial_damping: float = 300.0
+    tilt_damping: float = 0.5
+    thread_damping: float = 300.0
+    # friction
     friction: float = 0.15
     radius: float = 0.004
     shoulder_radius: float = 0.006
 
-    kind = "bolt"
-
     def __post_init__(self):
-        _unit(self.axis, "scene.axis")
         p = float(self.pitch)
         if not (math.isfinite(p) and p != 0):
             raise ArgumentError(f"scene.pitch must be a finite nonzero number of m/rad, got {self.pitch!r}")
-        _check_real(self.length, "scene.length", positive=True)
-        for name in ("radial_stiffness", "tilt_stiffness", "thread_stiffness", "shoulder_stiffness"):
-            _check_real(getattr(self, name), f"scene.{name}", positive=True)
-        for name in ("radial_damping", "tilt_damping", "thread_damping", "friction", "radius", "shoulder_radius"):
-            _check_real(getattr(self, name), f"scene.{name}")
-
-    @property
-    def true_point(self) -> np.ndarray:
-        """The bolt's true start, m, base frame, shape (3,)."""
-        return np.asarray(self.point, dtype=float) + np.asarray(self.offset, dtype=float)
+        stiff = ("length", "radial_stiffness", "tilt_stiffness", "thread_stiffness", "shoulder_stiffness", "radius")
+        self._check("axis", stiff, ("radial_damping", "tilt_damping", "thread_damping", "friction", "shoulder_radius"))
 
     @property
     def true_axis(self) -> np.ndarray:
@@ -184,19 +195,19 @@ class BoltScene:
 
 
 @dataclass(frozen=True)
-class PlaneScene:
+class PlaneScene(_Placed):
     """A rigid plane with friction, touched by a sphere at the tool point (see the module's notes).
 
     Parameters
     ----------
     point : tuple of float
         A point of the surface, nominal, m, base frame.
-    normal : tuple of float
-        The surface's outward normal, nominal, base frame.
     offset : tuple of float
         m, base frame: the true surface is moved by it (unknown to the controller).
     tilt_deg : float
         deg: the true normal is tilted by it (:func:`tilted`).
+    normal : tuple of float
+        The surface's outward normal, nominal, base frame.
     friction : float
         Coulomb friction coefficient of tip on surface.
     tip_radius : float
@@ -208,30 +219,17 @@ class PlaneScene:
         at least two MuJoCo steps).
     """
 
-    point: tuple = (0.0, 0.0, 0.0)
+    kind: ClassVar[str] = "plane"
     normal: tuple = (0.0, 0.0, 1.0)
-    offset: tuple = (0.0, 0.0, 0.0)
-    tilt_deg: float = 0.0
     friction: float = 0.3
     tip_radius: float = 0.005
     size: float = 0.5
     contact_timeconst: float = 0.002
 
-    kind = "plane"
-
-    def __post_init__(self):
-        _unit(self.normal, "scene.normal")
-        _check_real(self.friction, "scene.friction")
-        _check_real(self.tip_radius, "scene.tip_radius", positive=True)
-        _check_real(self.size, "scene.size", positive=True)
-        _check_real(self.contact_timeconst, "scene.contact_timeconst", positive=True)
-
-    @property
-    def true_point(self) -> np.ndarray:
-        """A point of the true surface, m, base frame, shape (3,)."""
-        return np.asarray(self.point, dtype=float) + np.asarray(self.offset, dtype=float)
-
     @property
     def true_normal(self) -> np.ndarray:
         """The true surface's unit normal, base frame, shape (3,)."""
         return tilted(self.normal, self.tilt_deg)
+
+    def __post_init__(self):
+        self._check("normal", ("tip_radius", "size", "contact_timeconst"), ("friction",))
