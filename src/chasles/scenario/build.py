@@ -449,6 +449,36 @@ def _task_sigma_min(result, model, rows, samples: int = 2000) -> float:
     return float(min(np.linalg.svd(_task_jacobian(model, result.q[i], rows)[0], compute_uv=False)[-1] for i in finite))
 
 
+#: The attribute a force law keeps its set force in (N); a law without it is judged against 0 N.
+FORCE_SETPOINT = "force_setpoint"
+
+
+def scene_summary(result: SimulationResult, plant: Plant, controller: Controller) -> dict:
+    """The contact metrics of a run in a MuJoCo scene (:func:`chasles.sim.contact_metrics.contact_summary`).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run, with ``wrench``.
+    plant : Plant
+        The plant; its ``scene`` (if any) gives the true placement.
+    controller : Controller
+        The law; its ``force_setpoint`` (N), if it has one, is the set force.
+
+    Returns
+    -------
+    dict
+        Empty without a scene.
+    """
+    scene = getattr(plant, "scene", None)
+    if scene is None or result.wrench is None:
+        return {}
+    from ..sim.contact_metrics import contact_summary
+
+    setpoint = getattr(controller, FORCE_SETPOINT, None)
+    return contact_summary(result, scene, None if setpoint is None else float(np.max(np.abs(setpoint))))
+
+
 def program_summary(result: SimulationResult, path: ScrewPath | SequencePath) -> dict:
     """A program's per-segment headline: the worst segment and the largest deviations at its joins.
 
@@ -610,6 +640,7 @@ def finish(prepared: Prepared, result: SimulationResult, wall_time: float | None
     summary = metrics.summary(result, path)
     summary.update(task_summary(result, path, controller))
     summary.update(program_summary(result, path))
+    summary.update(scene_summary(result, plant, controller))
     verdict = judge(result, summary, plant.robot, spec.simulation.tolerance)
     diagnostics = getattr(controller, "diagnostics", None)
     summary.update(

@@ -177,6 +177,12 @@ TOLERANCE_FIELDS = {
         default=Tolerance.sigma_min,
         doc="smallest allowed singular value of J along the run (default the twist laws' threshold)",
     ),
+    "contact_force_max_N": Field(
+        number(positive=True), default=math.inf, doc="largest contact force on the tool in a [scene], N"
+    ),
+    "contact_torque_max_Nm": Field(
+        number(positive=True), default=math.inf, doc="largest contact torque about the tool point in a [scene], N m"
+    ),
 }
 
 _TOP_KEYS = ("title", "robot", "path", "gcode", "limits", "controller", "plant", "simulation", "identify", "scene")

@@ -24,6 +24,12 @@ status                meaning
                       sample (the engine may also stop on it)
 ``nonfinite``         the engine stopped: a non-finite state or torque
 ``integrator_failed`` the engine stopped: the plant's integrator failed
+``jammed``            a bolt: the contact force or torque on the tool exceeded
+                      ``tolerance.contact_force_max_N`` or
+                      ``tolerance.contact_torque_max_Nm`` before the nut
+                      seated (the message gives the time and the values)
+``overloaded``        a scene's contact force or torque exceeded those limits
+                      (a plane; a bolt after it seated: over-tightened)
 ``saturated``         more than ``tolerance.saturation_fraction`` of the
                       samples had a joint torque clipped at its limit
 ``off_path``          the peak position error exceeded ``tolerance.position_mm``
@@ -68,6 +74,8 @@ STATUSES = (
     "velocity_limit",
     "nonfinite",
     "integrator_failed",
+    "jammed",
+    "overloaded",
     "saturated",
     "off_path",
     "incomplete",
@@ -89,19 +97,27 @@ class Tolerance:
         Largest fraction of samples with a torque clipped at its limit.
     sigma_min : float
         Smallest allowed singular value of the plant's Jacobian along the run.
+    contact_force_max_N : float
+        Largest contact force on the tool in a scene, N (default no limit).
+    contact_torque_max_Nm : float
+        Largest contact torque about the tool point in a scene, N m (default no limit).
     """
 
     position_mm: float = 10.0
     orientation_deg: float = 5.0
     saturation_fraction: float = 0.01
     sigma_min: float = SINGULAR_THRESHOLD
+    contact_force_max_N: float = math.inf
+    contact_torque_max_Nm: float = math.inf
 
     def __post_init__(self):
-        # Each a finite number >= 0: a NaN bound would judge every run ok (every comparison with it is False).
-        for name in ("position_mm", "orientation_deg", "saturation_fraction", "sigma_min"):
+        # Each a number >= 0: a NaN bound would judge every run ok (every comparison with it is False).
+        # The wrench limits may be infinite (no limit), the others are finite.
+        for name in self.__dataclass_fields__:
             value = getattr(self, name)
             x = as_real(value, name)
-            if not 0.0 <= x < math.inf:
+            unbounded = name.startswith("contact_")
+            if not (0.0 <= x < math.inf or (unbounded and x == math.inf)):
                 raise ArgumentError(f"{name} must be a finite number >= 0, got {value!r}")
             object.__setattr__(self, name, x)
 
@@ -153,6 +169,36 @@ def _velocity(result, robot) -> tuple[float, str]:
     )
 
 
+def _overload(result, summary: dict, tol: Tolerance) -> tuple[str, str] | None:
+    """``("jammed" | "overloaded", message)`` when the contact wrench passed a limit; None otherwise."""
+    wrench = getattr(result, "wrench", None)
+    if wrench is None or not (math.isfinite(tol.contact_force_max_N) or math.isfinite(tol.contact_torque_max_Nm)):
+        return None
+    from .contact_metrics import contact_torques, first_over
+
+    w = np.asarray(wrench, dtype=float)
+    force = np.linalg.norm(w[:, 3:], axis=1)
+    torque = np.linalg.norm(contact_torques(w, np.asarray(result.poses, dtype=float)), axis=1)
+    hits = [
+        (k, f"contact force {force[k]:.4g} N > {tol.contact_force_max_N:g} N")
+        for k in [first_over(force, tol.contact_force_max_N)]
+        if k is not None
+    ]
+    hits += [
+        (k, f"contact torque {torque[k]:.4g} N m > {tol.contact_torque_max_Nm:g} N m")
+        for k in [first_over(torque, tol.contact_torque_max_Nm)]
+        if k is not None
+    ]
+    if not hits:
+        return None
+    k, what = min(hits)
+    t = float(result.t[k])
+    seated = summary.get("seated_time_s", math.nan)
+    if "seated" in summary and not (math.isfinite(seated) and seated <= t):
+        return "jammed", f"the part jammed at t = {t:.4f} s: {what}, before the nut seated"
+    return "overloaded", f"t = {t:.4f} s: {what}"
+
+
 def judge(result: SimulationResult, summary: dict, robot: SerialRobot, tolerance: Tolerance | None = None) -> Verdict:
     """The verdict of a run.
 
@@ -196,6 +242,9 @@ def judge(result: SimulationResult, summary: dict, robot: SerialRobot, tolerance
         off.append(f"peak orientation error {ori:.4g} deg > {tol.orientation_deg:g} deg")
     if off:
         found["off_path"] = "; ".join(off)
+    overload = _overload(result, summary, tol)
+    if overload:
+        found[overload[0]] = overload[1]
     fraction = summary.get("program_fraction", 1.0)
     if math.isfinite(fraction) and fraction < 1.0:
         found["incomplete"] = (
@@ -206,7 +255,7 @@ def judge(result: SimulationResult, summary: dict, robot: SerialRobot, tolerance
     if not found:
         return Verdict("ok", "", ratio)
     order = [s for s in _ENGINE_ORDER if s in found] + [s for s in found if s not in STATUSES]
-    order += [s for s in ("saturated", "off_path", "incomplete") if s in found]
+    order += [s for s in ("jammed", "overloaded", "saturated", "off_path", "incomplete") if s in found]
     status = order[0]
     message = "; ".join(found[s] if s == status else f"{s}: {found[s]}" for s in order)
     return Verdict(status, message, ratio)
