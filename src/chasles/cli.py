@@ -80,12 +80,20 @@ _TABLE = [
     ("twist rms", "twist_rms", "{:.3g}"),
     ("tau rms N m", "torque_rms", "{:.3g}"),
     ("tau peak N m", "torque_peak", "{:.3g}"),
+    # A [scene]: the contact load (lateral force, torque about the tool point) and the bolt's turns.
+    ("lateral N", "lateral_force_peak_N", "{:.3g}"),
+    ("contact N m", "contact_torque_peak_Nm", "{:.3g}"),
+    ("axial err N", "axial_force_rms_error_N", "{:.3g}"),
+    ("normal err N", "normal_force_rms_error_N", "{:.3g}"),
+    ("turns", "turns", "{:.3g}"),
     ("sat", "saturated_samples", "{:d}"),
     ("damped", "damped_steps", "{:d}"),
     ("us/step", "cost_per_step_us", "{:.0f}"),
 ]
 
 _TASK_KEYS = ("controlled_", "free_")
+#: Columns shown only when some run has them (a reduced task, a scene).
+_OPTIONAL_KEYS = (*_TASK_KEYS, "lateral_", "contact_", "axial_", "normal_", "turns")
 
 
 # ------------------------------------------------------------------ output
@@ -139,7 +147,7 @@ def format_table(runs: Sequence[Run]) -> str:
         Header, rule and one line per run.
     """
     # The reduced-task columns only when some run has a reduced task.
-    table = [c for c in _TABLE if not c[1].startswith(_TASK_KEYS) or any(c[1] in r.summary for r in runs)]
+    table = [c for c in _TABLE if not c[1].startswith(_OPTIONAL_KEYS) or any(c[1] in r.summary for r in runs)]
     rows = [[h for h, _, _ in table]]
     for run in runs:
         row = []

@@ -111,9 +111,12 @@ def trajectory_columns(
         ``"t [s]"``, ``"q_<joint> [rad]"`` (``[m]`` prismatic) for each
         joint, then ``qd_<joint> [rad/s]``, ``tau_<joint> [N m]`` (``[N]``),
         ``tool_x [m]``, ``tool_y``, ``tool_z``, ``tool_qx [1]``, ``tool_qy``,
-        ``tool_qz``, ``tool_qw``, ``sigma_min [1]`` and with ``path``
+        ``tool_qz``, ``tool_qw``, ``sigma_min [1]``, with ``path``
         ``position_error [mm]``, ``orientation_error [deg]``,
-        ``twist_error [rad/s, m/s]``.
+        ``twist_error [rad/s, m/s]``, and when the plant measured a wrench
+        (``result.wrench``) ``moment_x [N m]``, ``moment_y``, ``moment_z``
+        (about the base origin), ``force_x [N]``, ``force_y``, ``force_z``:
+        the external wrench on the tool, base frame.
     values : numpy.ndarray, shape (m, len(names))
         One row per sample.
 
@@ -154,6 +157,10 @@ def trajectory_columns(
             metrics.orientation_error(result, path)[:, None],
             metrics.twist_error(result, path)[:, None],
         ]
+    wrench = getattr(result, "wrench", None)
+    if wrench is not None:
+        columns += [f"moment_{a} [N m]" for a in "xyz"] + [f"force_{a} [N]" for a in "xyz"]
+        parts.append(np.asarray(wrench, dtype=float).reshape(-1, 6))
     return columns, np.concatenate(parts, axis=1)
 
 

@@ -266,6 +266,8 @@ def write_run_outputs(
         for i, r in enumerate(runs):
             for key in ("t", "q", "qd", "tau", "poses", "twists", "sigma_min"):
                 arrays[f"run{i}_{key}"] = getattr(r.result, key)
+            if getattr(r.result, "wrench", None) is not None:  # (moment about the base origin, force), N m and N
+                arrays[f"run{i}_wrench"] = r.result.wrench
         recorded = [r.summary.get("tau_recorded") for r in runs if r.summary and r.summary.get("tau_recorded")]
         if recorded:  # a drive run says what its tau is (the torque sent to the arm)
             arrays["tau_recorded"] = np.array(recorded[0])
