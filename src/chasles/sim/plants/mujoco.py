@@ -279,6 +279,7 @@ class MujocoPlant(Plant):
         self.data.qpos[:] = q
         self.data.qvel[:] = qd
         self._mujoco.mj_forward(self.model, self.data)
+        self._mean_wrench: np.ndarray | None = None  # the scene's wrench over the last advance
         if self._thread is not None:
             self._thread.reset()
             self._thread_step()
@@ -333,21 +334,26 @@ class MujocoPlant(Plant):
         if tau.shape != (self.robot.n,):
             raise ArgumentError(f"tau must have shape ({self.robot.n},), got shape {tau.shape}")
         n = self.steps_in(duration)
-        if self._smooth is None and self._thread is None:
+        if self._smooth is None and self.scene is None:
             self.data.qfrc_applied[:] = tau
             self._mujoco.mj_step(self.model, self.data, n)
         else:
             # Regularised Coulomb friction and the thread: force laws, updated every MuJoCo step
-            # (held within the step, so first order in h: use a few substeps).
+            # (held within the step, so first order in h: use a few substeps). The scene's wrench
+            # is averaged over the steps (the impulse the tool received over the call / duration).
             self.data.qfrc_applied[:] = tau
+            total = np.zeros(6)
             for _ in range(n):
                 if self._smooth is not None:
                     coulomb, v = self._smooth
                     self.data.qfrc_applied[:] = tau - coulomb * np.tanh(self.data.qvel / v)
                 if self._thread is not None:
                     self._mujoco.mj_forward(self.model, self.data)
-                    self._thread_step()
+                    total += self._thread_step()
                 self._mujoco.mj_step(self.model, self.data)
+                if self.scene is not None and self._thread is None:
+                    total += contact_wrench(self._mujoco, self.model, self.data)
+            self._mean_wrench = total / n if self.scene is not None else None
         if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
             raise RuntimeError(
                 f"MuJoCo's simulation diverged at t = {self.data.time:.6g} s (non-finite state); "
@@ -387,9 +393,16 @@ class MujocoPlant(Plant):
             ``(moment about the base origin, force)``, base frame, N m and N:
             the thread's wrench on the nut, or the sum of MuJoCo's contact
             forces on the tip (``mj_contactForce``); zero without a scene.
+            After an :meth:`advance`, its mean over the MuJoCo steps of that
+            call (the impulse the tool received, over the duration: what a
+            sensor read at the control rate through an anti-alias filter
+            gives; a stiff contact can touch and leave within one control
+            period); after a :meth:`reset`, its value at that state.
         """
         if self.scene is None:
             return np.zeros(6)
+        if self._mean_wrench is not None:
+            return self._mean_wrench.copy()
         self._mujoco.mj_forward(self.model, self.data)
         if self._thread is not None:
             return self._thread_step()
