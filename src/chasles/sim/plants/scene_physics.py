@@ -154,9 +154,9 @@ def twist_angle(R_from: np.ndarray, R_to: np.ndarray, axis: np.ndarray) -> float
     Q = R_to @ R_from.T
     w = math.sqrt(max(0.0, 1.0 + Q[0, 0] + Q[1, 1] + Q[2, 2])) / 2
     v = np.array([Q[2, 1] - Q[1, 2], Q[0, 2] - Q[2, 0], Q[1, 0] - Q[0, 1]])
-    # v = 4 w sin(angle/2) u: its component along the axis over 4 w gives the twist's half-angle sine
+    # the quaternion (w, v / (4 w)); its twist about the axis is 2 atan2(v . axis / (4 w), w)
     along = float(v @ axis)
-    return 2.0 * math.atan2(along / 4.0, w) if w > 1e-9 else math.copysign(math.pi, along)
+    return 2.0 * math.atan2(along / (4.0 * w), w) if w > 1e-9 else math.copysign(math.pi, along)
 
 
 class Thread:
