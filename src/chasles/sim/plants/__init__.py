@@ -11,6 +11,8 @@ A plant is anything with this protocol (see :class:`Plant`):
 
 :class:`RigidBodyPlant` integrates chasles' own dynamics;
 :class:`MujocoPlant` (needs the ``mujoco`` extra) is an independent engine.
+:class:`BoltScene` and :class:`PlaneScene` are what a :class:`MujocoPlant`'s
+tool touches (``MujocoPlant(robot, scene=...)``, :mod:`chasles.plants.scenes`).
 A plant that also offers ``acceleration(q, qd, tau)`` can be simulated under
 continuous control (``chasles.simulate(..., control_period=None)``).
 """
@@ -19,8 +21,9 @@ from __future__ import annotations
 
 from .protocol import Plant
 from .rigid_body import RigidBodyPlant
+from .scenes import BoltScene, PlaneScene
 
-__all__ = ["MujocoPlant", "Plant", "RigidBodyPlant"]
+__all__ = ["BoltScene", "MujocoPlant", "PlaneScene", "Plant", "RigidBodyPlant"]
 
 
 def __getattr__(name):
