@@ -217,3 +217,30 @@ def test_wrench_columns_in_trajectory_csv(bolt_run, tmp_path):
         .endswith("moment_z [N m],force_x [N],force_y [N],force_z [N]")
     )
     np.testing.assert_array_equal(np.asarray(table["force_z"], dtype=float), result.wrench[:, 5])
+
+
+def test_screw_tracking_presses_on_a_plane_it_misplaces_within_the_friction_cone():
+    """The helix onto a plane 2 mm from where the law thinks: the contact begins when the tool reaches the
+    true surface (0.5 mm down at 1 mm/s), and the friction MuJoCo applies stays inside Coulomb's cone."""
+    from chasles.scenario import build
+    from chasles.scenario.load import load_scenario
+    from chasles.sim.closed_loop import simulate
+
+    p = build.prepare(load_scenario(EXAMPLES / "plane.toml").runs()[0])
+    result = simulate(p.plant, p.controller, p.q0, p.qd0, **p.options)
+    s = build.finish(p, result).summary
+    assert s["first_contact_s"] == pytest.approx(0.5, abs=0.02)
+    f = result.wrench[:, 3:]
+    normal, lateral = f[:, 2], np.linalg.norm(f[:, :2], axis=1)
+    touching = normal > 1.0
+    assert touching.sum() > 500 and s["normal_force_mean_N"] > 5.0  # measured 9.3 N: pressed by the tracking law
+    assert np.all(lateral[touching] <= p.plant.scene.friction * normal[touching] * (1 + 1e-6))
+
+
+def test_a_plant_with_a_scene_pickles():
+    import pickle
+
+    plant, bolt = _engaged_bolt()
+    copy = pickle.loads(pickle.dumps(plant))
+    assert copy.scene == bolt and copy.measures_wrench
+    np.testing.assert_array_equal(copy.state()[0], plant.state()[0])
