@@ -58,6 +58,11 @@ The format (every key, with its default)::
     # friction_scale = 1.0              # plant friction = model friction * scale
     # engine = "chasles"                # or "mujoco"
 
+    # [scene]                           # optional, MuJoCo plants only (chasles.scenario.scene_table)
+    # kind = "bolt"                     # bolt | plane: a threaded bolt, a surface
+    # point = [0.0, 0.0, -0.0005]       # m from the tool start; axis / normal, pitch, length, friction ...
+    # offset = [0.0005, 0.0, 0.0]       # m and tilt_deg: the true scene, unknown to the controller
+
     [simulation]
     duration = 4.0                      # s (a program's own duration for kind = "program")
     control_rate = 1000.0               # Hz
@@ -66,6 +71,7 @@ The format (every key, with its default)::
     seed = 0
     max_steps = 1000000                 # cap on duration * control_rate (memory: ~0.4 kB a step)
     tolerance = {position_mm = 10.0, orientation_deg = 5.0, saturation_fraction = 0.01, sigma_min = 1e-3}
+    # with a [scene]: contact_force_max_N, contact_torque_max_Nm (default no limit): jammed / overloaded
 
 The tolerances decide a run's verdict (:mod:`chasles.verdict`).
 
