@@ -244,3 +244,15 @@ def test_a_plant_with_a_scene_pickles():
     copy = pickle.loads(pickle.dumps(plant))
     assert copy.scene == bolt and copy.measures_wrench
     np.testing.assert_array_equal(copy.state()[0], plant.state()[0])
+
+
+def test_contact_metrics_validate_against_the_schema(bolt_run):
+    jsonschema = pytest.importorskip("jsonschema")
+    from chasles.output import export
+
+    _, _, run = bolt_run
+    document = export.metrics_document([run], "bolt")
+    jsonschema.Draft202012Validator(export.metrics_schema()).validate(document)
+    properties = export.metrics_schema()["$defs"]["run"]["properties"]
+    contact = [k for k in document["runs"][0] if k.endswith(("_N", "_Nm")) or k in ("turns", "seated")]
+    assert contact and all(k in properties for k in contact)
