@@ -187,6 +187,9 @@ def test_screw_tracking_on_a_bolt_off_by_half_a_millimetre_loads_the_part(bolt_r
     assert 3.0 < s["lateral_force_peak_N"] < 8.0  # measured 4.96 N
     assert 1.0 < s["contact_torque_peak_Nm"] < 4.0  # measured 2.03 N m
     assert 8.0 < s["axial_force_rms_error_N"] < 16.0  # against 0 N: screw tracking sets no force (12.1 N)
+    # the arm gave way to the bolt: its nut ended near the true axis, not on the nominal path
+    assert s["axis_offset_peak_mm"] == pytest.approx(0.5, abs=0.01)  # it arrives where the path is
+    assert s["axis_offset_final_mm"] < 0.1 and s["position_peak_mm"] > 0.4
     assert result.wrench.shape == (len(result.t), 6)
 
 
@@ -235,6 +238,7 @@ def test_screw_tracking_presses_on_a_plane_it_misplaces_within_the_friction_cone
     touching = normal > 1.0
     assert touching.sum() > 500 and s["normal_force_mean_N"] > 5.0  # measured 9.3 N: pressed by the tracking law
     assert np.all(lateral[touching] <= p.plant.scene.friction * normal[touching] * (1 + 1e-6))
+    assert 0 < s["tangential_error_peak_mm"] < 5.0 and s["tangential_error_rms_mm"] <= s["tangential_error_peak_mm"]
 
 
 def test_a_plant_with_a_scene_pickles():

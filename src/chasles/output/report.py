@@ -87,6 +87,10 @@ METRIC_LABELS = {
     "seated": ("Nut seated", "", False),
     "seated_time_s": ("Nut seated at", "s", False),
     "engaged_time_s": ("Nut engaged at", "s", False),
+    "axis_offset_peak_mm": ("Nut off the true axis after engagement, peak", "mm", True),
+    "axis_offset_final_mm": ("Nut off the true axis at the end", "mm", True),
+    "tangential_error_rms_mm": ("Path error across the surface normal after contact, RMS", "mm", True),
+    "tangential_error_peak_mm": ("Path error across the surface normal after contact, peak", "mm", True),
     "status": ("Verdict", "", False),
     "wall_time_s": ("Wall time of the run", "s", True),
 }

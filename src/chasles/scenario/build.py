@@ -453,7 +453,9 @@ def _task_sigma_min(result, model, rows, samples: int = 2000) -> float:
 FORCE_SETPOINT = "force_setpoint"
 
 
-def scene_summary(result: SimulationResult, plant: Plant, controller: Controller) -> dict:
+def scene_summary(
+    result: SimulationResult, plant: Plant, controller: Controller, path: ScrewPath | SequencePath | None = None
+) -> dict:
     """The contact metrics of a run in a MuJoCo scene (:func:`chasles.sim.contact_metrics.contact_summary`).
 
     Parameters
@@ -464,6 +466,8 @@ def scene_summary(result: SimulationResult, plant: Plant, controller: Controller
         The plant; its ``scene`` (if any) gives the true placement.
     controller : Controller
         The law; its ``force_setpoint`` (N), if it has one, is the set force.
+    path : chasles.paths.ScrewPath, optional
+        The commanded motion (a plane's tangential error).
 
     Returns
     -------
@@ -476,7 +480,8 @@ def scene_summary(result: SimulationResult, plant: Plant, controller: Controller
     from ..sim.contact_metrics import contact_summary
 
     setpoint = getattr(controller, FORCE_SETPOINT, None)
-    return contact_summary(result, scene, None if setpoint is None else float(np.max(np.abs(setpoint))))
+    force = None if setpoint is None else float(np.max(np.abs(setpoint)))
+    return contact_summary(result, scene, force, path)
 
 
 def program_summary(result: SimulationResult, path: ScrewPath | SequencePath) -> dict:
@@ -640,7 +645,7 @@ def finish(prepared: Prepared, result: SimulationResult, wall_time: float | None
     summary = metrics.summary(result, path)
     summary.update(task_summary(result, path, controller))
     summary.update(program_summary(result, path))
-    summary.update(scene_summary(result, plant, controller))
+    summary.update(scene_summary(result, plant, controller, path))
     verdict = judge(result, summary, plant.robot, spec.simulation.tolerance)
     diagnostics = getattr(controller, "diagnostics", None)
     summary.update(

@@ -92,7 +92,9 @@ def _bolt_progress(scene: BoltScene, t: np.ndarray, poses: np.ndarray) -> dict:
     }
 
 
-def contact_summary(result: Any, scene: BoltScene | PlaneScene, force_setpoint: float | None = None) -> dict:
+def contact_summary(
+    result: Any, scene: BoltScene | PlaneScene, force_setpoint: float | None = None, path: Any = None
+) -> dict:
     """The contact metrics of a run in ``scene`` (see the module's notes).
 
     Parameters
@@ -103,6 +105,10 @@ def contact_summary(result: Any, scene: BoltScene | PlaneScene, force_setpoint: 
         The scene as the plant simulated it (absolute ``point``).
     force_setpoint : float, optional
         N: the law's set axial (normal) force; None for a law without one (0 N).
+    path : chasles.paths.ScrewPath, optional
+        The commanded motion: with it, a plane's ``tangential_error_rms_mm`` and
+        ``tangential_error_peak_mm`` (the tool point's distance from the path across
+        the true normal, after first contact).
 
     Returns
     -------
@@ -113,7 +119,9 @@ def contact_summary(result: Any, scene: BoltScene | PlaneScene, force_setpoint: 
         ``normal_force_rms_error_N`` with ``normal_force_mean_N`` (plane),
         ``force_setpoint_N``; for a bolt also ``turns``, ``turns_to_seat``,
         ``engaged_time_s``, ``seated`` and ``seated_time_s``. ``nan`` where
-        there is no contact or no sample.
+        there is no contact or no sample. A bolt also has ``axis_offset_peak_mm``, the nut
+        centre's largest distance from the true axis after engagement, and
+        ``axis_offset_final_mm`` its distance at the end.
     """
     t = np.asarray(result.t, dtype=float)
     poses = np.asarray(result.poses, dtype=float)
@@ -146,4 +154,18 @@ def contact_summary(result: Any, scene: BoltScene | PlaneScene, force_setpoint: 
     }
     if bolt:
         out.update(_bolt_progress(scene, t, poses))  # type: ignore[arg-type]  # a bolt
+        r = poses[:, :3, 3] - scene.true_point
+        off = 1e3 * np.linalg.norm(r - (r @ a)[:, None] * a, axis=1)
+        start = out["engaged_time_s"]
+        after = off[t >= start] if math.isfinite(start) else off[:0]
+        out["axis_offset_peak_mm"] = peak(after)
+        out["axis_offset_final_mm"] = float(after[-1]) if len(after) else math.nan
+    elif path is not None:
+        from .metrics import desired_poses
+
+        d = poses[:, :3, 3] - desired_poses(result, path)[:, :3, 3]
+        across = 1e3 * np.linalg.norm(d - (d @ a)[:, None] * a, axis=1)
+        after = across[first:] if first is not None else across[:0]
+        out["tangential_error_rms_mm"] = float(np.sqrt(np.mean(after**2))) if len(after) else math.nan
+        out["tangential_error_peak_mm"] = peak(after)
     return out
