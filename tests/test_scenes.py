@@ -260,3 +260,11 @@ def test_contact_metrics_validate_against_the_schema(bolt_run):
     properties = export.metrics_schema()["$defs"]["run"]["properties"]
     contact = [k for k in document["runs"][0] if k.endswith(("_N", "_Nm")) or k in ("turns", "seated")]
     assert contact and all(k in properties for k in contact)
+
+
+def test_wrench_figure_is_drawn(bolt_run, tmp_path):
+    from chasles.output.contact_plot import wrench_figure
+
+    _, _, run = bolt_run
+    out = wrench_figure([run], tmp_path / "wrench.png")
+    assert Path(out).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

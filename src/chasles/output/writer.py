@@ -62,6 +62,7 @@ RUN_FILES = (
     "path.png",
     "errors.png",
     "torques.png",
+    "wrench.png",
     "report.html",
 )
 #: The files ``chasles identify`` may write into ``--out`` (with ``metrics.json``, ``report.html``).
@@ -289,6 +290,10 @@ def write_run_outputs(
             staged.write("path.png", lambda p: plot.path_figure(runs, p))
             staged.write("errors.png", lambda p: plot.errors_figure(runs, p))
             staged.write("torques.png", lambda p: plot.torques_figure(runs, p, limits=limits))
+            if any(getattr(r.result, "wrench", None) is not None for r in runs):  # a contact scene
+                from .contact_plot import wrench_figure
+
+                staged.write("wrench.png", lambda p: wrench_figure(runs, p))
             # The page embeds the path and error figures just drawn (not drawn twice); its torque figure is its own.
             drawn = {"path": staged.stage / "path.png", "errors": staged.stage / "errors.png"}  # type: ignore[operator]  # entered
             staged.write("report.html", lambda p: report.write_html(p, runs, scenario.text, scenario.title, drawn))
