@@ -268,3 +268,9 @@ def test_wrench_figure_is_drawn(bolt_run, tmp_path):
     _, _, run = bolt_run
     out = wrench_figure([run], tmp_path / "wrench.png")
     assert Path(out).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_tilt_turns_a_vertical_axis_toward_x():
+    """1 deg on the axis (0, 0, -1): toward +x, by 1 deg (the angle and direction by hand)."""
+    a = tilted([0, 0, -1], 1.0)
+    np.testing.assert_allclose(a, [math.sin(math.radians(1.0)), 0.0, -math.cos(math.radians(1.0))], atol=1e-15)

@@ -3,7 +3,7 @@
 A scene is what the tool touches. Its *nominal* placement (``point``,
 ``axis`` or ``normal``) is where the path and the controller believe it is;
 ``offset`` (m, base frame) and ``tilt_deg`` move the *true* one, which alone
-the plant simulates. The tilt turns the axis (normal) by ``tilt_deg`` about
+the plant simulates. The tilt turns the axis (normal) by ``tilt_deg`` toward
 the base axis most perpendicular to it (:func:`tilted`), about ``point``.
 
 :class:`BoltScene`
@@ -78,7 +78,10 @@ def _unit(v, name: str) -> np.ndarray:
 
 
 def tilted(axis: ArrayLike, tilt_deg: float) -> np.ndarray:
-    """``axis`` turned by ``tilt_deg`` about the base axis most perpendicular to it.
+    """``axis`` turned by ``tilt_deg`` toward the base axis most perpendicular to it.
+
+    That base axis ``e`` is the first of x, y, z with the smallest component of
+    ``axis`` (x for a vertical axis); the turn is about ``axis x e``.
 
     Parameters
     ----------
