@@ -274,3 +274,32 @@ def test_tilt_turns_a_vertical_axis_toward_x():
     """1 deg on the axis (0, 0, -1): toward +x, by 1 deg (the angle and direction by hand)."""
     a = tilted([0, 0, -1], 1.0)
     np.testing.assert_allclose(a, [math.sin(math.radians(1.0)), 0.0, -math.cos(math.radians(1.0))], atol=1e-15)
+
+
+class _PressDown:
+    """Gravity compensated from MuJoCo's bias, 20 N down at the tool point, joint damping; records the wrenches."""
+
+    def __init__(self, plant, x):
+        self.plant, self.seen = plant, []
+        self.push = np.concatenate([np.cross(x, [0, 0, -20.0]), [0, 0, -20.0]])
+
+    def observe_wrench(self, w):
+        self.seen.append(np.array(w))
+
+    def torque(self, t, q, qd):
+        damping = 0.2 * np.diag(self.plant.mass_matrix()) / 1e-3
+        return self.plant.bias_torque() + self.plant.robot.jacobian(q).T @ self.push - damping * qd
+
+
+def test_simulate_records_the_scene_wrench_and_feeds_it_to_the_law():
+    """The contract of chasles.simulate with a MuJoCo scene: result.wrench and observe_wrench see the same
+    wrench, which settles on the 20 N the law presses with."""
+    import chasles
+
+    plant, g0 = _pressing_ur5(depth=1e-4)
+    law = _PressDown(plant, g0[:3, 3])
+    result = chasles.simulate(plant, law, UR5_DOWN, duration=0.3)
+    assert result.ok, result.message
+    assert len(law.seen) == len(result.t) and result.wrench.shape == (len(result.t), 6)
+    np.testing.assert_array_equal(np.array(law.seen), result.wrench)
+    np.testing.assert_allclose(result.wrench[-1, 3:], [0.0, 0.0, 20.0], atol=2e-3)  # measured 3e-4 N
