@@ -303,3 +303,12 @@ def test_simulate_records_the_scene_wrench_and_feeds_it_to_the_law():
     assert len(law.seen) == len(result.t) and result.wrench.shape == (len(result.t), 6)
     np.testing.assert_array_equal(np.array(law.seen), result.wrench)
     np.testing.assert_allclose(result.wrench[-1, 3:], [0.0, 0.0, 20.0], atol=2e-3)  # measured 3e-4 N
+
+
+def test_sweep_run_ids_are_those_before_scenes_existed():
+    """A sweep's table resumes by run id: without a scene or wrench limits the ids are those chasles gave
+    before the scene and the wrench tolerances were added (eb1bbec5d8b82468 ... 0c384ab0d993ece4)."""
+    from chasles.scenario.sweep import load_sweep
+
+    plan = load_sweep(EXAMPLES / "sweep_small.toml").plan()
+    assert (plan[0][0], plan[-1][0]) == ("eb1bbec5d8b82468", "0c384ab0d993ece4")

@@ -268,6 +268,13 @@ def _run_id(spec: RunSpec) -> str:
     identity = dataclasses.asdict(spec)
     identity.pop("label")
     identity["plant"].pop("label")
+    # Runs without a scene or wrench limits keep the ids of earlier versions (a sweep's table resumes).
+    if identity["plant"].get("scene") is None:
+        identity["plant"].pop("scene", None)
+    tolerance = identity["simulation"]["tolerance"]
+    for key in ("contact_force_max_N", "contact_torque_max_Nm"):
+        if tolerance.get(key) == math.inf:
+            tolerance.pop(key)
     if spec.robot.urdf is not None:  # the file's content, not where it lies
         identity["robot"]["urdf"] = "sha1:" + spec.robot.urdf_sha1  # type: ignore[operator]  # set with urdf
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
