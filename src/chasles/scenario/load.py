@@ -193,7 +193,19 @@ TOLERANCE_FIELDS = {
 }
 
 #: The top-level keys of a scenario file ([[obstacle]]: scenario.obstacle_tables; [scene]: scenario.scene_table).
-_TOP_KEYS = ("title", "robot", "path", "gcode", "limits", "controller", "plant", "simulation", "identify", "obstacle", "scene")
+_TOP_KEYS = (
+    "title",
+    "robot",
+    "path",
+    "gcode",
+    "limits",
+    "controller",
+    "plant",
+    "simulation",
+    "identify",
+    "obstacle",
+    "scene",
+)
 
 
 @dataclass(frozen=True)

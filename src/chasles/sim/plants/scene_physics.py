@@ -68,6 +68,7 @@ def add_scene(xml: str, scene: BoltScene | PlaneScene, tool_pose: np.ndarray) ->
     root = ET.fromstring(xml)
     root.find("option/flag").set("contact", "enable")  # type: ignore[union-attr]  # written by mjcf_from_robot
     world = root.find("worldbody")
+    assert world is not None  # written by mjcf_from_robot
     bodies = root.findall(".//body")
     last = bodies[-1] if bodies else world
     thickness = 0.01
