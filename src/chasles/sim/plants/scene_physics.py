@@ -77,7 +77,7 @@ def add_scene(xml: str, scene: BoltScene | PlaneScene, tool_pose: np.ndarray) ->
     solref = f"{scene.contact_timeconst!r} 1"
     friction = f"{scene.friction!r} 0.005 0.0001"
     ET.SubElement(
-        world,  # type: ignore[arg-type]  # written by mjcf_from_robot
+        world,
         "geom",
         name=SURFACE_GEOM,
         type="box",
