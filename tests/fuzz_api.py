@@ -150,6 +150,9 @@ def _valid_table():
         "excitation.iterations": lambda: 2, "helix_distance.window": lambda: 1.0,
         "held_friction_torque.period": lambda: 1e-3, "SerialRobot.inertias": lambda: robot.inertias.copy(),
         "mass_matrix_derivatives.q": lambda: q0.copy(), "segment_errors.path": lambda: seq,
+        "normal": lambda: np.array([0, 0, 1.0]), "center": lambda: pose[:3, 3] + [0.0, 0.0, 0.3],
+        "links": lambda: ("tool",), "ScrewImpedanceController.inertia": lambda: np.full(6, 2.0),
+        "HybridScrewController.inertia": lambda: np.full(6, 2.0),
     }  # fmt: skip
     estimate = identify.payload(
         robot, identify.run_excitation(chasles.with_payload(robot, 0.5, [0, 0, 0.05]), robot, ref)
@@ -278,7 +281,10 @@ ALIASES = {
 _TOLERANCE_OF = {"atol": ("g",)}
 
 #: Fields of a returned record that are inf by definition: a path that runs for ever, a joint with no limit.
-_MAY_BE_INFINITE_FIELDS = {"duration", "velocity_limits", "effort_limits", "lower", "upper"}
+_MAY_BE_INFINITE_FIELDS = {
+    "duration", "velocity_limits", "effort_limits", "lower", "upper",
+    "contact_force_max_N", "contact_torque_max_Nm",  # a tolerance with no limit on the contact wrench
+}  # fmt: skip
 
 #: Errors that name the configuration rather than an argument (they carry it): a singular Jacobian, and an
 #: inverse kinematics that does not converge (an unreachable target: it says so, with the residual).

@@ -18,7 +18,7 @@ from .._compiled import api as fast
 from ..algorithms import dynamics
 from ..errors import ArgumentError, ArgumentTypeError
 from . import gains
-from ._checks import check_choice, check_path
+from ._checks import check_choice, check_gain, check_path
 from .base import TwistLaw
 from .tank import EnergyTank
 
@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from chasles.model.robot import SerialRobot
     from chasles.motion.paths import ScrewPath
 
-__all__ = ["ScrewImpedanceController", "screw_frame_matrix"]
+__all__ = ["ScrewImpedanceController", "check_wrench", "screw_frame_matrix"]
 
 
 def screw_frame_matrix(value: Any, name: str, positive: bool = True) -> np.ndarray:
@@ -217,6 +217,7 @@ class ScrewImpedanceController(TwistLaw):
         n = getattr(model, "n", 6)
         if n < 6:
             raise ArgumentError(f"{self.law_name} needs six or more joints (the full task), got {n}")
+        check_gain(ls_damping, "ls_damping", allow_zero=False)  # named as here (the base class calls it damping)
         super().__init__(model, damping=ls_damping, task="full", **options)
         self.path = check_path(path)
         self.stiffness = screw_frame_matrix(stiffness, "stiffness", positive=False)

@@ -48,6 +48,7 @@ if TYPE_CHECKING:
     from chasles.sim.plants.rigid_body import RigidBodyPlant
 
 __all__ = [
+    "FORCE_SETPOINT",
     "MUJOCO_STEP",
     "PLANT_STEP",
     "bare_robot",
@@ -66,6 +67,7 @@ __all__ = [
     "substeps",
     "task_summary",
     "with_friction",
+    "scene_summary",
 ]
 
 #: The chasles plant's largest integration (RK4) step, s.

@@ -17,7 +17,7 @@ import numpy as np
 
 from .scenes import _TURN_RATE, BoltScene, PlaneScene
 
-__all__ = ["CHAMFER", "SEATED_GAP", "Thread", "add_scene", "contact_wrench", "twist_angle"]
+__all__ = ["CHAMFER", "SEATED_GAP", "SURFACE_GEOM", "TIP_GEOM", "Thread", "add_scene", "contact_wrench", "twist_angle"]
 
 #: m: the lead-in of the bolt, over which the radial and alignment stiffness rise from 0 to theirs.
 CHAMFER = 1e-3

@@ -60,7 +60,15 @@ from numpy.typing import ArrayLike
 
 from ...errors import ArgumentError
 
-__all__ = ["BoltScene", "PlaneScene", "SCENE_KINDS", "tilted"]
+__all__ = [
+    "BoltScene",
+    "PlaneScene",
+    "SCENE_KINDS",
+    "SCENE_MAX_LENGTH",
+    "SCENE_MAX_TILT_DEG",
+    "SCENE_MAX_VALUE",
+    "tilted",
+]
 
 #: The scene kinds of a scenario's ``[scene] kind``.
 SCENE_KINDS = ("bolt", "plane")
@@ -103,11 +111,30 @@ def tilted(axis: ArrayLike, tilt_deg: float) -> np.ndarray:
     return a * math.cos(t) + np.cross(k, a) * math.sin(t)
 
 
-def _check_real(value, name: str, minimum: float = 0.0, positive: bool = False) -> float:
+#: The largest value a scene's number may take: a length or distance (m), a tilt (deg), and the rest
+#: (stiffness, damping, friction, time constant): bounds far beyond any part, that keep the scene's
+#: arithmetic finite.
+SCENE_MAX_LENGTH = 100.0
+SCENE_MAX_TILT_DEG = 90.0
+SCENE_MAX_VALUE = 1e12
+_LENGTHS = ("length", "radius", "shoulder_radius", "tip_radius", "size")
+
+
+def _check_real(
+    value, name: str, minimum: float = 0.0, positive: bool = False, maximum: float = SCENE_MAX_VALUE
+) -> float:
     x = float(value)
-    if not (math.isfinite(x) and (x > minimum if positive else x >= minimum)):
-        raise ArgumentError(f"{name} must be a finite number {'>' if positive else '>='} {minimum:g}, got {value!r}")
+    if not (math.isfinite(x) and (x > minimum if positive else x >= minimum) and x <= maximum):
+        raise ArgumentError(
+            f"{name} must be a finite number {'>' if positive else '>='} {minimum:g} and <= {maximum:g}, got {value!r}"
+        )
     return x
+
+
+def _check_point(value, name: str) -> None:
+    x = np.asarray(value, dtype=float)
+    if x.shape != (3,) or not np.all(np.isfinite(x)) or np.linalg.norm(x) > SCENE_MAX_LENGTH:
+        raise ArgumentError(f"{name} must be 3 finite numbers (m) within {SCENE_MAX_LENGTH:g} m, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -125,9 +152,17 @@ class _Placed:
 
     def _check(self, direction: str, positive: tuple, nonnegative: tuple) -> None:
         _unit(getattr(self, direction), f"scene.{direction}")
+        _check_point(self.point, "scene.point")
+        _check_point(self.offset, "scene.offset")
+        tilt = float(self.tilt_deg)
+        if not (math.isfinite(tilt) and abs(tilt) <= SCENE_MAX_TILT_DEG):
+            raise ArgumentError(
+                f"scene.tilt_deg must be a finite angle within +-{SCENE_MAX_TILT_DEG:g} deg, got {self.tilt_deg!r}"
+            )
         for names, strict in ((positive, True), (nonnegative, False)):
             for name in names:
-                _check_real(getattr(self, name), f"scene.{name}", positive=strict)
+                top = SCENE_MAX_LENGTH if name in _LENGTHS else SCENE_MAX_VALUE
+                _check_real(getattr(self, name), f"scene.{name}", positive=strict, maximum=top)
 
 
 @dataclass(frozen=True)
