@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import se3
+from .._compiled import observer as _observer
 from ..algorithms import dynamics
 from ..errors import ArgumentError, ArgumentTypeError, SingularConfigurationError
 from ..model.robot import SerialRobot
@@ -106,6 +107,10 @@ class MomentumObserver:
         estimate (for an arm whose torque ``tau`` is measured after its friction).
     gravity : array_like, shape (3,)
         Gravitational acceleration in the base frame, m/s^2.
+    compiled : bool
+        Run each update as one compiled kernel (default; a few microseconds on a seven-joint arm, fit for
+        a 1 kHz loop; numba compiles it on the first update, seconds once, then loads it from its cache).
+        ``False`` runs the Python reference, which gives the same numbers to round-off.
 
     Notes
     -----
@@ -131,6 +136,7 @@ class MomentumObserver:
         friction: bool = True,
         *,
         gravity: ArrayLike = GRAVITY,
+        compiled: bool = True,
     ) -> None:
         if not isinstance(robot, SerialRobot):
             raise ArgumentTypeError(f"robot must be a chasles.SerialRobot, got {type(robot).__name__}")
@@ -138,14 +144,18 @@ class MomentumObserver:
             raise ArgumentError(f"{robot.name!r} has no link inertias; the momentum observer needs its dynamics")
         if not isinstance(friction, bool | np.bool_):
             raise ArgumentTypeError(f"friction must be True or False, got {friction!r}")
+        if not isinstance(compiled, bool | np.bool_):
+            raise ArgumentTypeError(f"compiled must be True or False, got {compiled!r}")
         self.robot = robot
+        self.compiled = bool(compiled)
         self.gain = _check_gain(gain, robot.n)
         self.period = _check_period(period)
         self.friction = bool(friction)
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ArgumentError(f"gravity must be 3 finite numbers (m/s^2), got {np.asarray(gravity).tolist()!r}")
-        self.gravity = g
+        self.gravity = np.array(g)  # a writable copy: the compiled step takes C-contiguous writable arrays
+        self._links = _observer.packed_links(robot) if self.compiled else None
         self.singular = False
         self.smallest_singular_value = math.nan
         self.reset()
@@ -164,7 +174,10 @@ class MomentumObserver:
             Joint coordinates (rad or m) and rates (rad/s or m/s). Without them the next
             :meth:`update` starts the observer.
         """
-        self._r = np.zeros(self.robot.n)
+        n = self.robot.n
+        self._r = np.zeros(n)
+        self._p = np.zeros(n)
+        self._s = np.zeros(n)
         self._t = None
         self._q = None
         if t is not None and q is not None and qd is not None:
@@ -172,6 +185,8 @@ class MomentumObserver:
             self._start(self._check_time(t), q, qd)
 
     def _check_time(self, t) -> float:
+        if type(t) is float and t - t == 0.0:  # the common case, fast (finite: inf - inf and nan - nan are nan)
+            return t
         if isinstance(t, bool) or not isinstance(t, int | float | np.integer | np.floating) or not math.isfinite(t):
             raise ArgumentError(f"t must be a finite number of seconds, got {t!r}")
         return float(t)
@@ -184,6 +199,12 @@ class MomentumObserver:
             raise ArgumentError(f"q and qd must have shape ({n},), got {q.shape} and {qd.shape}")
         return q, qd
 
+    def _check_tau(self, tau) -> np.ndarray:
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (self.robot.n,) or not np.all(np.isfinite(tau)):
+            raise ArgumentError(f"tau must be {self.robot.n} finite torques (N m), got {tau.tolist()!r}")
+        return tau
+
     def _terms(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(p, s)``: the momentum ``A qd`` and the state's part of ``dp/dt``, ``C^T qd - g - f``."""
         p = dynamics.mass_matrix(self.robot, q) @ qd
@@ -193,8 +214,25 @@ class MomentumObserver:
         return p, s
 
     def _start(self, t: float, q: np.ndarray, qd: np.ndarray) -> None:
+        if self.compiled:
+            q, qd = (np.array(a, dtype=np.float64, order="C") for a in (q, qd))  # writable, as the kernel takes
+            self._step(q, qd, np.zeros(self.robot.n), 0.0, True)
+        else:
+            self._p, self._s = self._terms(q, qd)
         self._t, self._q = t, q
-        self._p, self._s = self._terms(q, qd)
+
+    def _step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, h: float, start: bool) -> None:
+        """The compiled update of ``p, s`` (and unless ``start``, ``r``) in place; raises for a non-finite input."""
+        code = _observer.observer_step(
+            self._links, q, qd, tau, self.gravity, self.gain, h, self.friction, start, self._p, self._s, self._r
+        )
+        if code < 0:  # a wrong shape: named by the Python checks
+            self._check_state(q, qd)
+            self._check_tau(tau)
+        if code:
+            if code > 3:  # an overflow, written into the state: start again (a bad input changed nothing)
+                self.reset()
+            _observer.raise_code(code, ("q", "qd", "tau"), (q, qd, tau))
 
     def update(self, t: float, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> np.ndarray:
         """Advance to the state ``(q, qd)`` at time ``t``, reached under the torque ``tau``.
@@ -223,17 +261,17 @@ class MomentumObserver:
             For a state or torque of the wrong shape or not finite, or the previous update's ``t`` again.
         """
         t = self._check_time(t)
+        if self.compiled:
+            return self._update_compiled(t, q, qd, tau)
         q, qd = self._check_state(q, qd)
-        tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.robot.n,) or not np.all(np.isfinite(tau)):
-            raise ArgumentError(f"tau must be {self.robot.n} finite torques (N m), got {tau.tolist()!r}")
-        if self._t is not None and t < self._t:  # a clock that restarts: a new run (a law reset without us)
+        tau = self._check_tau(tau)
+        restart = self._t is None or t < self._t  # an earlier t: a clock that restarts, a new run (a law reset)
+        if not restart and t == self._t:
+            raise ArgumentError(f"t must increase from one update to the next: {t!r} s again")
+        if restart:
             self.reset()
-        if self._t is None:
             self._start(t, q, qd)
             return self.joint_torque()
-        if t == self._t:
-            raise ArgumentError(f"t must increase from one update to the next: {t!r} s again")
         h = self.period if self.period is not None else t - self._t
         p, s = self._terms(q, qd)
         y = p - self._p - tau * h - 0.5 * h * (s + self._s)  # the integral of tau_ext over the interval
@@ -241,6 +279,29 @@ class MomentumObserver:
         self._r = decay * self._r + (1.0 - decay) * (y / h)
         self._t, self._q, self._p, self._s = t, q, p, s
         return self.joint_torque()
+
+    def _update_compiled(self, t: float, q, qd, tau) -> np.ndarray:
+        """:meth:`update` by the compiled step; the inputs are checked by the kernel (finite) and, when they
+        are not C-contiguous writable float64 arrays of shape (n,), converted and checked in Python first."""
+        restart = self._t is None or t < self._t
+        if not restart and t == self._t:
+            raise ArgumentError(f"t must increase from one update to the next: {t!r} s again")
+        h = 0.0 if restart else (self.period if self.period is not None else t - self._t)
+        done = False
+        if type(q) is np.ndarray and type(qd) is np.ndarray and type(tau) is np.ndarray:
+            try:
+                self._step(q, qd, tau, h, restart)
+                done = True
+            except TypeError:  # not arrays the kernel takes (int, read-only, not contiguous)
+                pass
+        if not done:  # check and convert them, then again
+            q, qd = self._check_state(q, qd)
+            q, qd, tau = (np.array(a, dtype=np.float64, order="C") for a in (q, qd, self._check_tau(tau)))
+            self._step(q, qd, tau, h, restart)
+        if restart:
+            self._r[:] = 0.0
+        self._t, self._q = t, q.copy()
+        return self._r.copy()
 
     def joint_torque(self) -> np.ndarray:
         """The residual ``r``: the estimated external joint torque; shape (n,), N m (N)."""
