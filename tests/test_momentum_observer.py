@@ -317,3 +317,113 @@ def test_the_observed_law_shows_the_laws_attributes_but_not_its_observe_wrench()
     assert not hasattr(wrapped, "observe_wrench")  # simulate feeds it no sensor
     with pytest.raises(AttributeError):
         wrapped.no_such_attribute  # noqa: B018
+
+
+# ------------------------------------------------------------ the compiled step
+def _fr3_pinocchio(robot, tmp_path):
+    pin = pytest.importorskip("pinocchio")
+    path = tmp_path / "arm.urdf"
+    chasles.urdf.to_urdf(robot, path)
+    model = pin.buildModelFromUrdf(str(path))
+    model.armature[:] = robot.armature
+    return pin, model, model.createData()
+
+
+def test_the_compiled_coriolis_transpose_rate_is_the_references_and_pinocchios(tmp_path):
+    from chasles._compiled.observer import coriolis_transpose_rate as compiled_rate
+
+    robot = models.fr3()
+    pin, model, data = _fr3_pinocchio(robot, tmp_path)
+    rng = np.random.default_rng(2433)
+    for _ in range(5):
+        q, qd = rng.uniform(-1.5, 1.5, robot.n), rng.uniform(-2, 2, robot.n)
+        fast = compiled_rate(robot, q, qd)
+        reference = coriolis_transpose_rate(robot, q, qd)
+        scale = np.abs(reference).max()
+        np.testing.assert_allclose(fast, reference, rtol=0, atol=1e-14 * scale)  # measured: 1.4e-15 relative
+        pinocchio = pin.computeCoriolisMatrix(model, data, q, qd).T @ qd
+        np.testing.assert_allclose(fast, pinocchio, rtol=0, atol=2e-14 * scale)  # measured: 2.8e-15 relative
+    with pytest.raises(ArgumentError, match="qd must be finite"):
+        compiled_rate(robot, q, [np.inf] + [0.0] * 6)
+
+
+def _run(observer, qs, qds, taus, times):
+    return np.array([observer.update(t, q, qd, tau) for t, q, qd, tau in zip(times, qs, qds, taus, strict=True)])
+
+
+@pytest.mark.parametrize("name", ["puma560", "fr3"])
+@pytest.mark.parametrize(("period", "friction"), [(1e-3, True), (None, False)])
+def test_the_compiled_update_is_the_python_reference(name, period, friction):
+    """A wandering trajectory with arbitrary torques, an irregular clock and a restart: 1e-12 relative."""
+    robot = models.puma560() if name == "puma560" else models.fr3()
+    rng = np.random.default_rng(24)
+    m = 60
+    times = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, m))
+    times[40:] -= times[39]  # the clock starts again: a new run
+    qs = np.cumsum(rng.normal(0, 0.02, (m, robot.n)), axis=0)
+    qds, taus = rng.normal(0, 1.0, (m, robot.n)), rng.normal(0, 20.0, (m, robot.n))
+    fast = MomentumObserver(robot, gain=[50.0 + 10 * i for i in range(robot.n)], period=period, friction=friction)
+    reference = MomentumObserver(robot, gain=fast.gain, period=period, friction=friction, compiled=False)
+    r_fast, r_reference = _run(fast, qs, qds, taus, times), _run(reference, qs, qds, taus, times)
+    assert np.abs(r_reference).max() > 1.0  # the torques are far from the model's: a large residual
+    np.testing.assert_allclose(r_fast, r_reference, rtol=0, atol=1e-12 * np.abs(r_reference).max())
+    np.testing.assert_array_equal(r_fast[40], 0.0)
+    np.testing.assert_allclose(fast.wrench(), reference.wrench(), rtol=0, atol=1e-12 * np.abs(reference.wrench()).max())
+    for observer in (fast, reference):  # start from a given state
+        observer.reset(0.0, qs[0], qds[0])
+    np.testing.assert_allclose(
+        fast.update(1e-3, qs[1], qds[1], taus[1]), reference.update(1e-3, qs[1], qds[1], taus[1]), rtol=1e-12
+    )
+
+
+def test_the_compiled_update_takes_lists_and_read_only_arrays_and_refuses_what_is_not_finite():
+    robot = models.puma560()
+    rng = np.random.default_rng(5)
+    q, qd, tau = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6), rng.uniform(-5, 5, 6)
+    reference = MomentumObserver(robot, gain=20.0, compiled=False)
+    reference.update(0.0, Q0, np.zeros(6), tau)
+    expected = reference.update(1e-3, q, qd, tau)
+    frozen = q.copy()
+    frozen.flags.writeable = False
+    for q_in, qd_in, tau_in in ((list(q), list(qd), list(tau)), (frozen, qd[None, :][0], tau.astype(np.float32))):
+        observer = MomentumObserver(robot, gain=20.0)
+        observer.update(0, list(Q0), [0] * 6, [0] * 6)  # an int time and int lists
+        np.testing.assert_allclose(observer.update(1e-3, q_in, qd_in, tau_in), expected, rtol=1e-6)  # float32 tau
+    observer = MomentumObserver(robot, gain=20.0)
+    observer.update(0.0, Q0, np.zeros(6), tau)
+    for bad, match in (((np.full(6, np.nan), qd, tau), "q must be finite"), ((q, qd, np.full(6, np.inf)), "tau")):
+        with pytest.raises(ArgumentError, match=match):
+            observer.update(1e-3, *bad)
+    with pytest.raises(ArgumentError, match="shape"):
+        observer.update(1e-3, q[:5], qd, tau)
+    np.testing.assert_allclose(observer.update(1e-3, q, qd, tau), expected, rtol=1e-12)  # the refusals changed nothing
+    with pytest.raises(ArgumentTypeError, match="compiled must be True or False"):
+        MomentumObserver(robot, gain=1.0, compiled=1)
+
+
+def test_a_force_laws_reset_resets_its_wrench_source():
+    from chasles.control import ScrewImpedanceController
+
+    robot = models.puma560()
+
+    class Still:
+        def __init__(self, g):
+            self.g = g
+
+        def pose(self, t):
+            return self.g.copy()
+
+        def twist(self, t):
+            return np.zeros(6)
+
+        def twist_rate(self, t):
+            return np.zeros(6)
+
+    observer = MomentumObserver(robot, gain=50.0)
+    law = ScrewImpedanceController(robot, Still(robot.fk(Q0)), wrench_source=observer)
+    law.torque(0.0, Q0, np.zeros(6))
+    law.torque(1e-3, Q0 + 0.01, np.ones(6))
+    assert np.any(observer.joint_torque() != 0)
+    law.reset()
+    np.testing.assert_array_equal(observer.joint_torque(), 0.0)
+    np.testing.assert_array_equal(observer.wrench(), 0.0)  # no state: the next update starts it

@@ -242,13 +242,16 @@ class ScrewImpedanceController(TwistLaw):
         return check_choice(inverse, ("dynamic",), "inverse")
 
     def reset(self) -> None:
-        """Forget the diagnostics, the measured wrench and the tank's account, before a new run."""
+        """Forget the diagnostics, the measured wrench and the tank's account, before a new run; reset the
+        ``wrench_source`` too when it has a ``reset()`` (a momentum observer forgets its residual)."""
         super().reset()
         self._measured = None
         self._tau_held = np.zeros(self.model.n)
         self.last = {}
         if self.tank is not None:
             self.tank.reset()
+        if callable(getattr(self.wrench_source, "reset", None)):
+            self.wrench_source.reset()
 
     def observe_wrench(self, w: ArrayLike) -> None:
         """Take the measured external wrench for the next :meth:`torque` call.
