@@ -63,7 +63,7 @@ def coriolis_transpose_rate(robot, q, qd) -> np.ndarray:
     out = np.empty(n)
     code = _k().coriolis_transpose_rate_one(links, q, qd, out)
     if code:
-        raise_code(code, ("q", "qd"), (q, qd), offset=2)
+        raise_code(code, ("q", "qd"), (q, qd))
     return out
 
 

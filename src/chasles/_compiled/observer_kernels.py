@@ -46,7 +46,7 @@ def _anchor():
 _jit_cache.drop_if_dependencies_changed(_anchor, (_kernels, _layout))
 
 #: Cold compile time of each kernel on the 2-core development machine, s (benchmarks/RESULTS.md).
-OBSERVER_SECONDS = 4
+OBSERVER_SECONDS = 6
 
 _A1 = float64[::1]
 _A2 = float64[:, ::1]
@@ -90,27 +90,40 @@ def _coriolis_transpose(work, qd, twists, out):  # pragma: no cover - compiled
         out[j] = -(h0 * b0 + h1 * b1 + h2 * b2 + h3 * (c0 + e0) + h4 * (c1 + e1) + h5 * (c2 + e2))
 
 
+@njit(**_OPTS)
+def _first_nonfinite(a, b, c):  # pragma: no cover - compiled
+    """1, 2 or 3: the first of ``a, b, c`` with a non-finite entry; 0 when all are finite."""
+    if not _all_finite(a):
+        return 1
+    if not _all_finite(b):
+        return 2
+    return 0 if _all_finite(c) else 3
+
+
+@njit(**_OPTS)
+def _kinematics_and_coriolis(links, q, qd, c):  # pragma: no cover - compiled
+    """The workspace of ``_kinematics(..., bodies=True)`` at ``q``, and ``C(q, qd)^T qd`` into ``c``."""
+    n = links.shape[0]
+    work = np.empty((n, WORK_WIDTH))
+    _kinematics(links, q, work, True, np.empty((3, 4)))
+    _coriolis_transpose(work, qd, np.empty((n, 6)), c)
+    return work
+
+
 @_jit_cache.lazy_kernel(
     int64(_A2, _A1, _A1, _A1), _OPTS, globals(), "the momentum observer's kernels", OBSERVER_SECONDS, group="observer"
 )
 def coriolis_transpose_rate_one(links, q, qd, out):  # pragma: no cover - compiled
-    """``C(q, qd)^T qd`` into ``out``; 0, -1 on a wrong shape, 2 or 3 for a non-finite ``q`` or ``qd``, or
+    """``C(q, qd)^T qd`` into ``out``; 0, -1 on a wrong shape, 1 or 2 for a non-finite ``q`` or ``qd``, or
     :data:`OVERFLOW`."""
     n = links.shape[0]
     if q.shape[0] != n or qd.shape[0] != n or out.shape[0] != n:
         return -1
-    if not _all_finite(q):
-        return 2
-    if not _all_finite(qd):
-        return 3
-    work = np.empty((n, WORK_WIDTH))
-    pose = np.empty((3, 4))
-    twists = np.empty((n, 6))
-    _kinematics(links, q, work, True, pose)
-    _coriolis_transpose(work, qd, twists, out)
-    if not _all_finite(out):
-        return OVERFLOW
-    return 0
+    bad = _first_nonfinite(q, qd, qd)
+    if bad:
+        return bad
+    _kinematics_and_coriolis(links, q, qd, out)
+    return 0 if _all_finite(out) else OVERFLOW
 
 
 @_jit_cache.lazy_kernel(
@@ -134,24 +147,16 @@ def observer_step_one(links, q, qd, tau, gravity, gain, h, friction, start, p, s
         return -1
     if p.shape[0] != n or s.shape[0] != n or r.shape[0] != n:
         return -1
-    if not _all_finite(q):
-        return 1
-    if not _all_finite(qd):
-        return 2
-    if not _all_finite(tau):
-        return 3
-    work = np.empty((n, WORK_WIDTH))
-    pose = np.empty((3, 4))
-    twists = np.empty((n, 6))
-    A = np.empty((n, n))
-    zero = np.zeros(n)
-    no_wrench = np.zeros(6)
-    g = np.empty(n)
+    bad = _first_nonfinite(q, qd, tau)
+    if bad:
+        return bad
     c = np.empty(n)
-    _kinematics(links, q, work, True, pose)
+    work = _kinematics_and_coriolis(links, q, qd, c)
+    A = np.empty((n, n))
     _mass_matrix(links, work, A)
-    _coriolis_transpose(work, qd, twists, c)
-    _rnea(links, work, zero, zero, gravity, no_wrench, False, False, g)
+    zero = np.zeros(n)
+    g = np.empty(n)
+    _rnea(links, work, zero, zero, gravity, np.zeros(6), False, False, g)
     for i in range(n):
         x = 0.0
         for k in range(n):

@@ -49,6 +49,13 @@ def _adaptive() -> None:
     importlib.import_module("chasles._compiled.adaptive_kernels")
 
 
+def _observer() -> None:
+    from . import observer_kernels
+
+    for name in ("observer_step_one", "coriolis_transpose_rate_one"):
+        _jit_cache.compiled(observer_kernels, name)
+
+
 def _multicore() -> None:
     from . import kernels
 
@@ -62,6 +69,7 @@ UNITS = {
     "law": ("chasles._compiled.law_kernels", _law),
     "adaptive": ("chasles._compiled.adaptive_kernels", _adaptive),
     "multicore": ("chasles._compiled.kernels", _multicore),
+    "observer": ("chasles._compiled.observer_kernels", _observer),
 }
 
 _children: dict[str, subprocess.Popen] = {}  # module -> the process compiling it
