@@ -178,8 +178,8 @@ class MomentumObserver:
         self._r = np.zeros(n)
         self._p = np.zeros(n)
         self._s = np.zeros(n)
-        self._t = None
-        self._q = None
+        self._t: float | None = None
+        self._q: np.ndarray | None = None
         if t is not None and q is not None and qd is not None:
             q, qd = self._check_state(q, qd)
             self._start(self._check_time(t), q, qd)
@@ -265,14 +265,11 @@ class MomentumObserver:
             return self._update_compiled(t, q, qd, tau)
         q, qd = self._check_state(q, qd)
         tau = self._check_tau(tau)
-        restart = self._t is None or t < self._t  # an earlier t: a clock that restarts, a new run (a law reset)
-        if not restart and t == self._t:
-            raise ArgumentError(f"t must increase from one update to the next: {t!r} s again")
-        if restart:
+        h = self._step_length(t)
+        if h is None:
             self.reset()
             self._start(t, q, qd)
             return self.joint_torque()
-        h = self.period if self.period is not None else t - self._t
         p, s = self._terms(q, qd)
         y = p - self._p - tau * h - 0.5 * h * (s + self._s)  # the integral of tau_ext over the interval
         decay = np.exp(-self.gain * h)
@@ -280,13 +277,22 @@ class MomentumObserver:
         self._t, self._q, self._p, self._s = t, q, p, s
         return self.joint_torque()
 
+    def _step_length(self, t: float) -> float | None:
+        """The step to ``t``, s; ``None`` when ``t`` starts the observer: the first update, or one earlier than
+        the last (a clock that restarts: a new run, e.g. a law reset without its observer)."""
+        last = self._t
+        if last is None or t < last:
+            return None
+        if t == last:
+            raise ArgumentError(f"t must increase from one update to the next: {t!r} s again")
+        return self.period if self.period is not None else t - last
+
     def _update_compiled(self, t: float, q, qd, tau) -> np.ndarray:
         """:meth:`update` by the compiled step; the inputs are checked by the kernel (finite) and, when they
         are not C-contiguous writable float64 arrays of shape (n,), converted and checked in Python first."""
-        restart = self._t is None or t < self._t
-        if not restart and t == self._t:
-            raise ArgumentError(f"t must increase from one update to the next: {t!r} s again")
-        h = 0.0 if restart else (self.period if self.period is not None else t - self._t)
+        step = self._step_length(t)
+        restart = step is None
+        h = 0.0 if step is None else step
         done = False
         if type(q) is np.ndarray and type(qd) is np.ndarray and type(tau) is np.ndarray:
             try:
@@ -369,7 +375,7 @@ class ObservedLaw:
             raise ArgumentTypeError(f"observer must be a MomentumObserver, got {type(observer).__name__}")
         self.law, self.observer = law, observer
         self.model = getattr(law, "model", observer.robot)
-        self._tau = None
+        self._tau: np.ndarray | None = None
 
     def __getattr__(self, name: str) -> Any:
         """The law's other attributes (``path``, ``gravity``, ``task_rows`` ...), but not ``observe_wrench``."""
