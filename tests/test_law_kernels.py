@@ -258,3 +258,45 @@ def test_a_copied_or_unpickled_controller_keeps_its_own_state():
             np.testing.assert_array_equal(twin.torque(0.05, q0 + 0.01, np.full(7, 0.2)), want)
             assert twin._law is not ctrl._law and twin.diagnostics.steps == 4
         assert ctrl.diagnostics.steps == 4  # the twins' calls did not count here
+
+
+def test_a_six_joint_full_task_law_uses_the_square_step_which_refuses_any_other_law():
+    """The six-joint full-task step (it does not compile the reduced task's solve) serves the puma's law, not
+    the panda's or a reduced task's, and refuses a law packed for another case (-1, not a wrong torque)."""
+    from chasles._compiled import law_kernels as lk
+
+    puma, q0 = ARMS["puma560"]
+    panda, p0 = ARMS["panda"]
+    screw = np.array([0, 0, 0.3, 0.1, 0, 0])
+    square = StabilizedGeodesicController(puma, screw, 5.0)
+    square.torque(0.0, q0, np.zeros(6))
+    assert square._step is lk.law_step_square_one
+    for other, q in (
+        (StabilizedGeodesicController(panda, screw, 5.0), p0),
+        (GeodesicController(puma, task="position"), q0),
+    ):
+        other.torque(0.0, q, np.zeros(q.shape[0]))
+        assert other._step is lk.law_step_one
+        code = lk.law_step_square_one(other._links, other._home, other._law, 0.0, q, np.zeros(q.shape[0]),
+                                      np.empty(q.shape[0]), np.zeros(lk.DIAG_WIDTH))  # fmt: skip
+        assert code == -1
+
+
+@pytest.mark.slow
+def test_the_square_step_compiles_without_the_reduced_task_solve(tmp_path):
+    """In a fresh numba cache, compiling the six-joint full-task step leaves ``_task_step`` uncompiled."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = (
+        "from chasles._compiled import jit_cache, kernels, law_kernels\n"
+        "jit_cache.compiled(law_kernels, 'law_step_square_one')\n"
+        "print(len(kernels._task_step.signatures), len(kernels._square_step.signatures))\n"
+    )
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=src, CHASLES_QUIET="1")
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["0", "1"]

@@ -80,12 +80,13 @@ def _k():
     return _kernels
 
 
-def _k_law():
-    """chasles._law_kernels (the compiled control step of a twist law), imported on first use."""
+def _k_law(square: bool = False):
+    """chasles._law_kernels (the compiled control step of a twist law), imported on first use, with the step
+    a law uses compiled (``law_step_square_one`` for six joints and the full task when ``square``)."""
     from . import jit_cache as _jit_cache
     from . import law_kernels as _law_kernels
 
-    _jit_cache.compiled(_law_kernels, "law_step_one")  # before a caller keeps a reference to it
+    _jit_cache.compiled(_law_kernels, _law_kernels.step_kernel_name(square))  # before a caller keeps a reference
     return _law_kernels
 
 

@@ -256,6 +256,28 @@ def law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch,
     state (``g_d`` of a SCREW_PATH law, a rest posture taken from the first
     ``q``). Inputs are not checked here.
     """
+    return _law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch, tau, diag, False)
+
+
+@njit(inline="always", **_OPTS)
+def _solve_step(square_only, square_case, links, home, qd, rate, gravity, friction, lam, rows, tool_frame, weighted,
+                qdd0, work, square, vecs, pose, svd, task, tau):  # fmt: skip
+    """The solve and Newton-Euler after ``dV*/dt``: ``_square_step`` for six joints and the full task, else
+    ``_task_step``; ``sigma_min``. With the constant ``square_only`` the branch to ``_task_step`` is pruned
+    before typing (numba's dead-branch pruning after inlining), so the step does not compile it."""
+    if square_only:
+        return _square_step(links, qd, rate, 0.0, gravity, friction, lam, work, vecs, svd, tau)
+    if square_case:
+        return _square_step(links, qd, rate, 0.0, gravity, friction, lam, work, vecs, svd, tau)
+    return _task_step(
+        links, home, qd, rate, 0.0, gravity, friction, lam, rows, tool_frame, weighted, qdd0,
+        work, square, vecs, pose, task, tau,
+    )  # fmt: skip
+
+
+@njit(inline="always", **_OPTS)
+def _law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch, tau, diag, square_only):
+    """:func:`law_step`; with the constant ``square_only`` True, for six joints and the full task only."""
     n = links.shape[0]
     _kinematics(links, q, work, True, pose)
     rate = scratch[LS_RATE]
@@ -267,18 +289,16 @@ def law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch,
     square_case = law[SQUARE] != 0.0
     qdd0 = scratch[LS_QDD0, :n]
     rows = scratch[LS_ROWS : LS_ROWS + int(law[N_ROWS]), 0:6]
-    if not square_case:
-        _null_and_rows(law, q, qd, qdd0, rows)
+    if not square_only:
+        if not square_case:
+            _null_and_rows(law, q, qd, qdd0, rows)
     tool_frame = law[TOOL_FRAME] != 0.0
     weighted = law[WEIGHTED] != 0.0
     task = scratch[LS_TASK:]
-    if square_case:
-        sigma = _square_step(links, qd, rate, 0.0, gravity, friction, 0.0, work, vecs, svd, tau)
-    else:
-        sigma = _task_step(
-            links, home, qd, rate, 0.0, gravity, friction, 0.0, rows, tool_frame, weighted, qdd0,
-            work, square, vecs, pose, task, tau,
-        )  # fmt: skip
+    sigma = _solve_step(
+        square_only, square_case, links, home, qd, rate, gravity, friction, 0.0, rows, tool_frame, weighted,
+        qdd0, work, square, vecs, pose, svd, task, tau,
+    )  # fmt: skip
     threshold = law[THRESHOLD]
     damped = sigma < threshold
     if damped:
@@ -286,13 +306,10 @@ def law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch,
             diag[D_LAST] = sigma
             return SINGULAR
         lam = law[DAMPING] * math.sqrt(1.0 - (sigma / threshold) ** 2)
-        if square_case:
-            _square_step(links, qd, rate, 0.0, gravity, friction, lam, work, vecs, svd, tau)
-        else:
-            _task_step(
-                links, home, qd, rate, 0.0, gravity, friction, lam, rows, tool_frame, weighted, qdd0,
-                work, square, vecs, pose, task, tau,
-            )  # fmt: skip
+        _solve_step(
+            square_only, square_case, links, home, qd, rate, gravity, friction, lam, rows, tool_frame, weighted,
+            qdd0, work, square, vecs, pose, svd, task, tau,
+        )  # fmt: skip
     if held:
         _held_friction(links, law, t, qd, vecs[V_QDD], work, tau)
     if law[KI] > 0.0:
@@ -487,20 +504,22 @@ def _check_call(n, t, q, qd, tau, diag):
     return 0
 
 
-@_jit_cache.lazy_kernel(
-    int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1),
-    _OPTS,
-    globals(),
-    "the control step of the twist laws",
-    LAW_SECONDS,
-)
-def law_step_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - compiled
-    """:func:`law_step` on one state with fresh scratch; 0, :data:`SINGULAR`, :data:`OVERFLOW` (a
-    non-finite torque), the 1-based position of a ``q`` (1) or ``qd`` (2) out of bounds (:func:`_check_call`),
-    or -1 on a wrong shape or a ``t`` out of bounds."""
+# The compiled steps called from Python (each compiled on its first call, announced once per process).
+_law_kernel = _jit_cache.lazy_kernel(
+    int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1), _OPTS, globals(), "the control step of the twist laws",
+    LAW_SECONDS, group="law",
+)  # fmt: skip
+
+
+@njit(inline="always", **_OPTS)
+def _step_one(links, home, law, t, q, qd, tau, diag, square_only):
+    """:func:`law_step_one` (``square_only`` False) or :func:`law_step_square_one` (True)."""
     n = links.shape[0]
     if law.shape[0] < _at(LAW_WIDTH, n) or home.shape[0] != 4 or home.shape[1] != 4:
         return -1
+    if square_only:
+        if law[SQUARE] == 0.0:
+            return -1
     bad = _check_call(n, t, q, qd, tau, diag)
     if bad:
         return bad
@@ -508,7 +527,39 @@ def law_step_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - c
     pose = np.empty((3, 4))
     svd = np.empty((SVD_ROWS, 6))
     scratch = new_law_scratch(n)
-    code = law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch, tau, diag)
+    code = _law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch, tau, diag, square_only)
     if code == 0 and not _all_finite(tau):
         return OVERFLOW
     return code
+
+
+@_law_kernel
+def law_step_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - compiled
+    """:func:`law_step` on one state with fresh scratch; 0, :data:`SINGULAR`, :data:`OVERFLOW` (a
+    non-finite torque), the 1-based position of a ``q`` (1) or ``qd`` (2) out of bounds (:func:`_check_call`),
+    or -1 on a wrong shape or a ``t`` out of bounds."""
+    return _step_one(links, home, law, t, q, qd, tau, diag, False)
+
+
+@_law_kernel
+def law_step_square_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - compiled
+    """:func:`law_step_one` for a law of six joints and the full task (``law[SQUARE]`` set; -1 otherwise):
+    it does not compile the reduced task's solve, so its cold compile is shorter."""
+    return _step_one(links, home, law, t, q, qd, tau, diag, True)
+
+
+def step_kernel_name(square: bool) -> str:
+    """The name of the compiled step for a law: :func:`law_step_square_one` if ``square`` else
+    :func:`law_step_one`.
+
+    Parameters
+    ----------
+    square : bool
+        Whether the law has six joints and the full task (``law[SQUARE]``).
+
+    Returns
+    -------
+    str
+        The kernel's name in this module.
+    """
+    return "law_step_square_one" if square else "law_step_one"

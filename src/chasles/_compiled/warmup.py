@@ -41,7 +41,8 @@ def _kernels() -> None:
 def _law() -> None:
     from . import law_kernels
 
-    _jit_cache.compiled(law_kernels, "law_step_one")
+    for square in (True, False):
+        _jit_cache.compiled(law_kernels, law_kernels.step_kernel_name(square))
 
 
 def _adaptive() -> None:

@@ -539,8 +539,14 @@ class TwistLaw(TaskLaw):
     def __setstate__(self, state):
         self.__dict__.update(state)
         if self.__dict__.get("_law") is not None:
-            self._step = fast._k_law().law_step_one
+            self._step = self._step_kernel()
             self._fast = (self._step, self._links, self._home, self._law, self.diagnostics.counts, self._n)
+
+    def _step_kernel(self):
+        """The compiled step of this law: the six-joint full-task one (which does not compile the reduced
+        task's solve) when it applies."""
+        kernels = fast._k_law(self._square)
+        return getattr(kernels, kernels.step_kernel_name(self._square))
 
     def _compile(self) -> None:
         """Pack the law for :func:`chasles._law_kernels.law_step_one` (at the first ``torque`` call)."""
@@ -585,7 +591,7 @@ class TwistLaw(TaskLaw):
         self._law, self._law_update = law, update
         self._links, self._home = p.links, p.home
         self._rest_slice = slice(lk.JOINTS, lk.JOINTS + n)
-        self._step = fast._k_law().law_step_one
+        self._step = self._step_kernel()
         # What the common case needs, in one tuple (attribute reads cost ~40 ns each here).
         self._fast = (self._step, p.links, p.home, law, self.diagnostics.counts, n)
         self._hooks = update is not None or self._posture is not None
