@@ -469,7 +469,8 @@ def new_law_scratch(n):
 _A1 = float64[::1]
 _A2 = float64[:, ::1]
 
-# law_step_one compiles (or loads from the disk cache) on its first call or chasles._compiled.api._k_law(), not
+# law_step_one and law_step_square_one compile (or load from the disk cache) on their first call or
+# chasles._compiled.api._k_law(), not
 # as this module is imported (chasles._compiled.adaptive_kernels imports it for its cores), said when the cache is cold.
 
 
