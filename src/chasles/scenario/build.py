@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike
 from .._docstrings import fill
 from ..errors import ScenarioError
 from . import laws
+from .law_timing import controller_path
 
 if TYPE_CHECKING:
     from chasles.control.base import Controller
@@ -555,7 +556,7 @@ def prepare(spec: RunSpec) -> Prepared:
     sim = spec.simulation
     model = build_robot(spec.robot)
     q0 = np.asarray(spec.robot.q0, dtype=float)
-    path = law_path(spec.controller, build_path(spec.path, model, q0))
+    path = controller_path(spec.controller, spec.path, model, q0)
     plant, description = build_plant(
         spec.plant, bare_robot(spec.robot), sim.control_period, spec.robot.friction, spec.robot.locked_joints, q0
     )

@@ -656,8 +656,14 @@ def _parse_path(table, source: str, base_dir: Path, g0, gcode=None, limits=None)
     return PathSpec(kind, tuple(values.items()))
 
 
-def _check_time_optimal(path: PathSpec, robot: RobotSpec, model, source: str) -> None:
-    """A time-optimal path is timed here once (its limits against the robot, a timing that exists), before any run."""
+def _check_time_optimal(path: PathSpec, robot: RobotSpec, model, source: str, controllers=()) -> None:
+    """A time-optimal path is timed here once (its limits against the robot, a timing that exists), before any run.
+
+    A controller whose law takes its own joint path (not six joints, or a reduced task) has its path
+    timed along it (:func:`chasles.scenario.law_timing.controller_path`, kept for the run).
+    """
+    from .law_timing import controller_path, law_timed
+
     values = dict(path.values)
     if values.get("timing") != TIME_OPTIMAL:
         return
@@ -665,6 +671,14 @@ def _check_time_optimal(path: PathSpec, robot: RobotSpec, model, source: str) ->
     if acc is not None and len(acc) != model.n:
         fail(source, "limits.acceleration", list(acc), f"{model.n} positive numbers, one per joint of {model.name!r}")
     q0 = np.asarray(robot.q0, dtype=float)
+    own = [c for c in controllers if law_timed(c, path, model.n)]
+    for c in own:
+        try:
+            controller_path(c, path, model, q0)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{source}: {exc}") from None
+    if own and len(own) == len(controllers):
+        return
     try:
         time_optimal_path(values, model, q0, PATH_KINDS[path.kind].build(values, model.fk(q0)))
     except ChaslesError as exc:
@@ -687,7 +701,7 @@ def _parse_robot_and_path(data: dict, source: str, base_dir: Path) -> tuple[Robo
         g0 = model.fk(np.asarray(robot.q0, dtype=float))
         path = _parse_path(data.get("path"), source, base_dir, g0, data.get("gcode"), data.get("limits"))
     _check_start_sigma(robot, model, controllers, source)
-    _check_time_optimal(path, robot, model, source)
+    _check_time_optimal(path, robot, model, source, controllers)
     return robot, model, path
 
 

@@ -518,12 +518,15 @@ def controller_task(controller: ControllerSpec, n: int) -> tuple:
 def _distinct_motions(specs):
     """One spec per distinct (robot, path, own motion), at the finest control rate that drives it."""
     from . import laws
+    from .law_timing import law_timed
 
     finest: dict = {}
     for s in specs:
         own = s.controller.options if laws.LAWS[s.controller.law].own_path else None
         task = s.controller.kwargs.get("task"), s.controller.kwargs.get("null_space")
         key = (s.robot, s.path, own, task)
+        if law_timed(s.controller, s.path, len(s.robot.q0)):  # each law its own timed path
+            key = (*key, s.controller)
         if key not in finest or s.simulation.control_period < finest[key].simulation.control_period:
             finest[key] = s
     return finest.values()
@@ -566,13 +569,14 @@ def precheck_runs(specs: Sequence[RunSpec], source: str = "") -> None:
         Naming the file, the law whose motion fails, the time, the joint and
         the limit; and how to run anyway.
     """
-    from .build import build_path, build_robot, law_path
+    from .build import build_robot
+    from .law_timing import controller_path
 
     prefix = f"{source}: " if source else ""
     for s in _distinct_motions(specs):
         model = build_robot(s.robot)
         q0 = np.asarray(s.robot.q0, dtype=float)
-        path = law_path(s.controller, build_path(s.path, model, q0))
+        path = controller_path(s.controller, s.path, model, q0)
         sim = s.simulation
         try:
             rows, posture = controller_task(s.controller, model.n)
@@ -850,18 +854,25 @@ def scenario_motions(robot: RobotSpec, path: PathSpec, controllers: Sequence[Con
     """
     from . import laws
     from .build import build_path, build_robot, law_path
+    from .law_timing import controller_path, law_timed
 
     model = build_robot(robot)
     tasks = [(c, *controller_task(c, model.n)) for c in controllers]
 
     def motions(q0):
-        scenario_path = build_path(path, model, q0)
+        scenario_path = None
         out, seen = [], set()
         for c, rows, posture in tasks:
-            key = (c.options if laws.LAWS[c.law].own_path else None, rows, posture)
-            if key not in seen:
-                seen.add(key)
-                out.append((law_path(c, scenario_path), rows, posture))
+            timed_here = law_timed(c, path, model.n)  # each such law's own timing
+            key = (c if timed_here else None, c.options if laws.LAWS[c.law].own_path else None, rows, posture)
+            if key in seen:
+                continue
+            seen.add(key)
+            if timed_here:
+                out.append((controller_path(c, path, model, q0), rows, posture))
+                continue
+            scenario_path = build_path(path, model, q0) if scenario_path is None else scenario_path
+            out.append((law_path(c, scenario_path), rows, posture))
         return out
 
     return motions
