@@ -37,11 +37,11 @@ def law_timed(controller: ControllerSpec, path: PathSpec, n: int) -> bool:
     Parameters
     ----------
     controller : ControllerSpec
-        The controller.
+        The validated controller table (its law and ``task``).
     path : PathSpec
-        The scenario's path.
+        The validated ``[path]`` table (its ``timing``).
     n : int
-        The robot's number of joints.
+        How many joints the robot moves.
 
     Returns
     -------
