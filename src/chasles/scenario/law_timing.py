@@ -27,6 +27,9 @@ if TYPE_CHECKING:
 
 __all__ = ["controller_path", "law_timed", "law_timing"]
 
+#: Most re-timing rounds (a posture's null-space dynamics on a 7-joint arm takes about five to settle).
+ROUNDS = 8
+
 #: Timings already found, by (controller, path, model, start): each is a few closed-loop runs.
 _TIMED: dict = {}
 
@@ -89,6 +92,7 @@ def _timed(controller, path, robot, q0):
             q0,
             lambda p: law.build(robot, p, controller.kwargs, torque_limits=robot.effort_limits),
             span=values.get("span"),
+            rounds=ROUNDS,
             velocity=robot.velocity_limits * lim["velocity_scale"],
             acceleration=None if lim["acceleration"] is None else np.asarray(lim["acceleration"], float),
             torque=robot.effort_limits * lim["torque_scale"] if robot.has_dynamics else None,
