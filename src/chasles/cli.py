@@ -283,6 +283,8 @@ def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -
                     f"(blends deviate {r.summary['blend_deviation_peak_mm']:.3g} mm from the corners); "
                     "per segment: segments.csv"
                 )
+            if hasattr(r.path, "binding"):  # a time-optimal path: its duration and the limit that binds
+                print(f"{r.label}: timing {_timing_line(_timing_figures(r.path))}")
         if not args.quiet:
             print(f"\nwrote {', '.join(p.name for p in written)} to {out}/")
     failed = [r for r in runs if not r.ok]
@@ -522,31 +524,54 @@ def _inspect_scenario(args):
 
 
 def _timing_info(scenario, robot) -> dict:
-    """``{"timing": ...}`` of a time-optimal path: its duration, peaks and the share of the path each limit binds."""
-    from collections import Counter
+    """``{"timing": ...}`` of a time-optimal path: its duration, peaks and the share of the path each limit binds.
 
+    A controller whose law takes its own joint path (not six joints, or a reduced task) has its own timing,
+    under ``"timing_by_controller"`` (label -> the same figures, and the re-timing ``rounds``).
+    """
     from .scenario.build import build_path
+    from .scenario.law_timing import law_timed, law_timing
     from .scenario.path_kinds import TIME_OPTIMAL
 
     if dict(scenario.path.values).get("timing") != TIME_OPTIMAL:
         return {}
-    path = build_path(scenario.path, robot, scenario.robot.q0)
-    share: Counter = Counter(path.binding)  # type: ignore[attr-defined]  # a time-optimal path
+    own = [c for c in scenario.controllers if law_timed(c, scenario.path, robot.n)]
+    out: dict = {}
+    if len(own) < len(scenario.controllers) or not scenario.controllers:
+        out["timing"] = _timing_figures(build_path(scenario.path, robot, scenario.robot.q0))
+    if own:
+        out["timing_by_controller"] = {}
+        for c in own:
+            path, rounds = law_timing(c, scenario.path, robot, scenario.robot.q0)
+            out["timing_by_controller"][c.label] = {**_timing_figures(path), "rounds": len(rounds)}
+    return out
+
+
+def _timing_figures(path) -> dict:
+    """A time-optimal path's kind, duration, peaks and the share of its intervals each limit binds."""
+    from collections import Counter
+
+    from .scenario.path_kinds import TIME_OPTIMAL
+
+    share: Counter = Counter(path.binding)
     return {
-        "timing": {
-            "kind": TIME_OPTIMAL,
-            "duration": path.duration,
-            "peaks": path.peaks,  # type: ignore[attr-defined]  # as above
-            "binding": {k: v / len(path.binding) for k, v in share.most_common()},  # type: ignore[attr-defined]
-        }
+        "kind": TIME_OPTIMAL,
+        "duration": path.duration,
+        "peaks": path.peaks,
+        "binding": {k: v / len(path.binding) for k, v in share.most_common()},
     }
+
+
+def _timing_line(tm: dict) -> str:
+    binds = ", ".join(f"{k} {100 * v:.0f} %" for k, v in tm["binding"].items())
+    return f"time-optimal, {tm['duration']:.4g} s; the limit that binds, share of the intervals: {binds}"
 
 
 def _print_timing(info) -> None:
     if "timing" in info:
-        tm = info["timing"]
-        binds = ", ".join(f"{k} {100 * v:.0f} %" for k, v in tm["binding"].items())
-        print(f"timing: time-optimal, {tm['duration']:.4g} s; the limit that binds, share of the intervals: {binds}")
+        print(f"timing: {_timing_line(info['timing'])}")
+    for label, tm in info.get("timing_by_controller", {}).items():
+        print(f"timing of {label!r} (along its law's joint path, {tm['rounds']} rounds): {_timing_line(tm)}")
 
 
 def _joint_rows(robot) -> list[dict]:
