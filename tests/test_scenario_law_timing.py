@@ -109,3 +109,49 @@ def test_rounds_that_do_not_settle_are_refused_naming_the_key(monkeypatch):
     monkeypatch.setattr(law_timing, "_TIMED", {})
     with pytest.raises(ScenarioError, match=r"path\.timing = 'time-optimal' for controller 'tracking'.*did not settle"):
         _load(_scenario("panda"))
+
+
+SO100_FILE = """title = "SO-100 time-optimal"
+[robot]
+urdf = "{urdf}"
+locked_joints = {{ gripper = 0.0 }}
+start = [-1.114, 1.556, -0.844, -1.053, 1.571]
+friction = "none"
+[path]
+kind = "helix"
+point = [0.02, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+pitch = 0.003
+rate = 0.5
+timing = "time-optimal"
+span = 6.283185307179586
+[limits]
+velocity_scale = 0.9
+torque_scale = 0.9
+acceleration = [10.0, 10.0, 10.0, 10.0, 10.0]
+[[controller]]
+law = "tracking"
+task = "position+axis"
+kp = 400.0
+kv = 40.0
+[simulation]
+duration = 3.0
+"""
+
+
+@pytest.mark.slow
+def test_inspect_and_run_show_the_law_timing(tmp_path, capsys):
+    """``chasles inspect`` and ``chasles run`` print the controller's own timing: duration and binding limit."""
+    from chasles.cli import main
+
+    f = tmp_path / "so100.toml"
+    f.write_text(SO100_FILE.format(urdf=(EXAMPLES / "urdf" / "so100.urdf").as_posix()))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        assert main(["inspect", str(f)]) == 0
+        inspected = capsys.readouterr().out
+        assert main(["run", str(f), "--out", str(tmp_path / "out")]) == 0
+        ran = capsys.readouterr().out
+    assert "timing of 'tracking' (along its law's joint path, " in inspected
+    assert "the limit that binds, share of the intervals: velocity" in inspected
+    assert "tracking: timing time-optimal, " in ran and " ok " in ran
