@@ -5,7 +5,8 @@
 - :mod:`.path_kinds`: the kinds of ``[path]``; :mod:`.load`: parse a file;
 - :mod:`.build`: a :class:`RunSpec` to plant, controller, path and a judged run;
 - :mod:`.precheck`: the path through inverse kinematics before anything runs;
-- :mod:`.run`: :func:`run_scenario`; :mod:`.sweep`: grids of runs.
+- :mod:`.run`: :func:`run_scenario`; :mod:`.sweep`: grids of runs;
+- :mod:`.law_timing`: a time-optimal path timed along each law's own joint path (not six joints, reduced tasks).
 """
 
 from __future__ import annotations

@@ -35,6 +35,7 @@ The format (every key, with its default)::
     # timing = "time-optimal"           # pose_to_pose, program: the fastest under [limits] (chasles.paths.time_optimal;
     #                                   # a program never faster than its feeds)
     # timing = "time-optimal", span = 6.28   # line, circle, helix: the first span s of the path, fastest
+    #                                   # (not six joints, or a reduced task: along each law's own joint path)
 
     [limits]                            # only with timing = "time-optimal"; the robot's own limits times:
     velocity_scale = 1.0                # factor on its velocity_limits
