@@ -843,12 +843,13 @@ def _drive_setup(source: Path, dry_run: bool):
     """The drive scenario's parts: scenario, first run, model, path, controller, SafetyLimits keywords, options."""
     from .hardware.franka import driver as franka
     from .scenario import build
+    from .scenario.law_timing import controller_path
 
     scenario, options = _drive_scenario(source)
     spec = scenario.runs()[0]
     model = _franka_model(build.build_robot(spec.robot), options, source, dry_run)
     q0 = np.asarray(spec.robot.q0, dtype=float)
-    path = build.law_path(spec.controller, build.build_path(spec.path, model, q0))
+    path = controller_path(spec.controller, spec.path, model, q0)  # a time-optimal one along the law's joint path
     if options["ramp"] > 0 and path.is_constant_twist:
         path = franka.ramp_in(path, options["ramp"])
     controller = build.build_controller(spec.controller, model, path)
