@@ -80,12 +80,20 @@ _TABLE = [
     ("twist rms", "twist_rms", "{:.3g}"),
     ("tau rms N m", "torque_rms", "{:.3g}"),
     ("tau peak N m", "torque_peak", "{:.3g}"),
+    # A [scene]: the contact load (lateral force, torque about the tool point) and the bolt's turns.
+    ("lateral N", "lateral_force_peak_N", "{:.3g}"),
+    ("contact N m", "contact_torque_peak_Nm", "{:.3g}"),
+    ("axial err N", "axial_force_rms_error_N", "{:.3g}"),
+    ("normal err N", "normal_force_rms_error_N", "{:.3g}"),
+    ("turns", "turns", "{:.3g}"),
     ("sat", "saturated_samples", "{:d}"),
     ("damped", "damped_steps", "{:d}"),
     ("us/step", "cost_per_step_us", "{:.0f}"),
 ]
 
 _TASK_KEYS = ("controlled_", "free_")
+#: Columns shown only when some run has them (a reduced task, a scene).
+_OPTIONAL_KEYS = (*_TASK_KEYS, "lateral_", "contact_", "axial_", "normal_", "turns")
 
 
 # ------------------------------------------------------------------ output
@@ -139,7 +147,7 @@ def format_table(runs: Sequence[Run]) -> str:
         Header, rule and one line per run.
     """
     # The reduced-task columns only when some run has a reduced task.
-    table = [c for c in _TABLE if not c[1].startswith(_TASK_KEYS) or any(c[1] in r.summary for r in runs)]
+    table = [c for c in _TABLE if not c[1].startswith(_OPTIONAL_KEYS) or any(c[1] in r.summary for r in runs)]
     rows = [[h for h, _, _ in table]]
     for run in runs:
         row = []
@@ -520,7 +528,35 @@ def _inspect_scenario(args):
         note = choice.message
     sigma, t = path_conditioning(scenario)
     extra = {"start": list(scenario.robot.q0), "start_note": note, "sigma_min_path": sigma, "sigma_min_path_t": t}
-    return robot, {**extra, **_timing_info(scenario, robot)}
+    return robot, {**extra, **_timing_info(scenario, robot), **_obstacle_info(scenario, robot)}
+
+
+def _obstacle_info(scenario, robot) -> dict:
+    """``{"obstacles": [...]}``: each ``[[obstacle]]`` table as checked, with its clearance at the start, m."""
+    from .algorithms.obstacles import smallest_clearances
+
+    if not scenario.obstacles:
+        return {}
+    at_start = smallest_clearances(robot, np.asarray(scenario.robot.q0, dtype=float), scenario.obstacles)
+    out = []
+    for ob, d in zip(scenario.obstacles, at_start, strict=True):
+        if ob.kind == "plane":
+            entry = {"kind": "plane", "point": ob.point.tolist(), "normal": ob.normal.tolist(), "radius": ob.radius}
+        else:
+            entry = {"kind": "sphere", "center": ob.center.tolist(), "radius": ob.radius, "link_radius": ob.link_radius}
+        links = [[x[0], list(x[1])] if isinstance(x, tuple) else x for x in ob.links]
+        out.append({**entry, "links": links, "clearance_at_start_m": float(d)})
+    return {"obstacles": out}
+
+
+def _print_obstacles(info) -> None:
+    for k, ob in enumerate(info.get("obstacles", ())):
+        where = (
+            f"plane through {ob['point']} normal {np.round(ob['normal'], 4).tolist()}, link radius {ob['radius']:g} m"
+            if ob["kind"] == "plane"
+            else f"sphere at {ob['center']} radius {ob['radius']:g} m, link radius {ob['link_radius']:g} m"
+        )
+        print(f"obstacle[{k}]: {where}; links {ob['links']}; clearance at the start {ob['clearance_at_start_m']:.4g} m")
 
 
 def _timing_info(scenario, robot) -> dict:
@@ -659,6 +695,7 @@ def cmd_inspect(args) -> int:
             f"{extra['sigma_min_path']:.4g} at t = {extra['sigma_min_path_t']:.4g} s"
         )
         _print_timing(extra)
+        _print_obstacles(extra)
     return 0
 
 

@@ -62,6 +62,7 @@ RUN_FILES = (
     "path.png",
     "errors.png",
     "torques.png",
+    "wrench.png",
     "report.html",
 )
 #: The files ``chasles identify`` may write into ``--out`` (with ``metrics.json``, ``report.html``).
@@ -266,6 +267,8 @@ def write_run_outputs(
         for i, r in enumerate(runs):
             for key in ("t", "q", "qd", "tau", "poses", "twists", "sigma_min"):
                 arrays[f"run{i}_{key}"] = getattr(r.result, key)
+            if getattr(r.result, "wrench", None) is not None:  # (moment about the base origin, force), N m and N
+                arrays[f"run{i}_wrench"] = r.result.wrench
         recorded = [r.summary.get("tau_recorded") for r in runs if r.summary and r.summary.get("tau_recorded")]
         if recorded:  # a drive run says what its tau is (the torque sent to the arm)
             arrays["tau_recorded"] = np.array(recorded[0])
@@ -287,6 +290,10 @@ def write_run_outputs(
             staged.write("path.png", lambda p: plot.path_figure(runs, p))
             staged.write("errors.png", lambda p: plot.errors_figure(runs, p))
             staged.write("torques.png", lambda p: plot.torques_figure(runs, p, limits=limits))
+            if any(getattr(r.result, "wrench", None) is not None for r in runs):  # a contact scene
+                from .contact_plot import wrench_figure
+
+                staged.write("wrench.png", lambda p: wrench_figure(runs, p))
             # The page embeds the path and error figures just drawn (not drawn twice); its torque figure is its own.
             drawn = {"path": staged.stage / "path.png", "errors": staged.stage / "errors.png"}  # type: ignore[operator]  # entered
             staged.write("report.html", lambda p: report.write_html(p, runs, scenario.text, scenario.title, drawn))

@@ -223,7 +223,11 @@ def law_path(spec: ControllerSpec, path: ScrewPath) -> ScrewPath:
 
 
 def build_controller(
-    spec: ControllerSpec, model: SerialRobot, path: ScrewPath, torque_limits: ArrayLike | None = None
+    spec: ControllerSpec,
+    model: SerialRobot,
+    path: ScrewPath,
+    torque_limits: ArrayLike | None = None,
+    obstacles: tuple = (),
 ) -> Controller:
     """The controller of a :class:`~chasles.scenario.ControllerSpec`.
 
@@ -238,12 +242,17 @@ def build_controller(
     torque_limits : array_like, shape (n,), optional
         The limits the simulator enforces, N m, passed to a law that takes
         them (:attr:`chasles.laws.Law.torque_limits`).
+    obstacles : tuple of Plane or Sphere
+        The scenario's ``[[obstacle]]`` tables (``RunSpec.obstacles``): the one place where they
+        reach a law, for the limits it holds inside its step. Not used yet: no law of this version
+        takes them, so a run is only measured against them (``min_clearance_m``).
 
     Returns
     -------
     Controller
         A new controller.
     """
+    del obstacles  # the limits inside the law take them here
     return laws.LAWS[spec.law].build(model, path, spec.kwargs, torque_limits=torque_limits)
 
 
@@ -320,8 +329,14 @@ def build_plant(
         from ..sim.plants import MujocoPlant
 
         k = max(stiff, substeps(period, MUJOCO_STEP))
-        plant = MujocoPlant(robot, timestep=period, integrator="RK4", substeps=k, joint_limits=False)
-        engine = "MuJoCo RK4"
+        scene = spec.scene
+        if scene is not None:
+            from .scene_table import placed_scene
+
+            start = np.zeros(model.n) if q0 is None else np.asarray(q0, dtype=float)
+            scene = placed_scene(scene, model.fk(start)[:3, 3])
+        plant = MujocoPlant(robot, timestep=period, integrator="RK4", substeps=k, joint_limits=False, scene=scene)
+        engine = "MuJoCo RK4" if scene is None else f"MuJoCo RK4 with a {scene.kind}"
     else:
         k = max(stiff, substeps(period, PLANT_STEP))
         plant = RigidBodyPlant(robot, substeps=k)
@@ -444,6 +459,41 @@ def _task_sigma_min(result, model, rows, samples: int = 2000) -> float:
     return float(min(np.linalg.svd(_task_jacobian(model, result.q[i], rows)[0], compute_uv=False)[-1] for i in finite))
 
 
+#: The attribute a force law keeps its set force in (N); a law without it is judged against 0 N.
+FORCE_SETPOINT = "force_setpoint"
+
+
+def scene_summary(
+    result: SimulationResult, plant: Plant, controller: Controller, path: ScrewPath | SequencePath | None = None
+) -> dict:
+    """The contact metrics of a run in a MuJoCo scene (:func:`chasles.sim.contact_metrics.contact_summary`).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run, with ``wrench``.
+    plant : Plant
+        The plant; its ``scene`` (if any) gives the true placement.
+    controller : Controller
+        The law; its ``force_setpoint`` (N), if it has one, is the set force.
+    path : chasles.paths.ScrewPath, optional
+        The commanded motion (a plane's tangential error).
+
+    Returns
+    -------
+    dict
+        Empty without a scene.
+    """
+    scene = getattr(plant, "scene", None)
+    if scene is None or result.wrench is None:
+        return {}
+    from ..sim.contact_metrics import contact_summary
+
+    setpoint = getattr(controller, FORCE_SETPOINT, None)
+    force = None if setpoint is None else float(np.max(np.abs(setpoint)))
+    return contact_summary(result, scene, force, path)
+
+
 def program_summary(result: SimulationResult, path: ScrewPath | SequencePath) -> dict:
     """A program's per-segment headline: the worst segment and the largest deviations at its joins.
 
@@ -563,7 +613,7 @@ def prepare(spec: RunSpec) -> Prepared:
     limits: ArrayLike | None = None if sim.torque_limits == "none" else sim.torque_limits
     if isinstance(limits, str):  # "robot": the plant's effort limits, as the simulator applies them
         limits = plant.robot.effort_limits
-    controller = build_controller(spec.controller, model, path, torque_limits=limits)
+    controller = build_controller(spec.controller, model, path, torque_limits=limits, obstacles=spec.obstacles)
     qd0 = initial_velocity(model, q0, path, controller)
     options = dict(
         duration=sim.duration,
@@ -605,6 +655,11 @@ def finish(prepared: Prepared, result: SimulationResult, wall_time: float | None
     summary = metrics.summary(result, path)
     summary.update(task_summary(result, path, controller))
     summary.update(program_summary(result, path))
+    if spec.obstacles:
+        from ..algorithms.obstacles import smallest_clearances
+
+        summary["min_clearance_m"] = smallest_clearances(prepared.model, result.q, spec.obstacles).tolist()
+    summary.update(scene_summary(result, plant, controller, path))
     verdict = judge(result, summary, plant.robot, spec.simulation.tolerance)
     diagnostics = getattr(controller, "diagnostics", None)
     summary.update(
@@ -625,6 +680,7 @@ def finish(prepared: Prepared, result: SimulationResult, wall_time: float | None
         plant=spec.plant.label,
         message=verdict.message,
         plant_description=prepared.description,
+        obstacles=spec.obstacles,
     )
 
 

@@ -59,6 +59,11 @@ The format (every key, with its default)::
     # friction_scale = 1.0              # plant friction = model friction * scale
     # engine = "chasles"                # or "mujoco"
 
+    # [scene]                           # optional, MuJoCo plants only (chasles.scenario.scene_table)
+    # kind = "bolt"                     # bolt | plane: a threaded bolt, a surface
+    # point = [0.0, 0.0, -0.0005]       # m from the tool start; axis / normal, pitch, length, friction ...
+    # offset = [0.0005, 0.0, 0.0]       # m and tilt_deg: the true scene, unknown to the controller
+
     [simulation]
     duration = 4.0                      # s (a program's own duration for kind = "program")
     control_rate = 1000.0               # Hz
@@ -67,6 +72,7 @@ The format (every key, with its default)::
     seed = 0
     max_steps = 1000000                 # cap on duration * control_rate (memory: ~0.4 kB a step)
     tolerance = {position_mm = 10.0, orientation_deg = 5.0, saturation_fraction = 0.01, sigma_min = 1e-3}
+    # with a [scene]: contact_force_max_N, contact_torque_max_Nm (default no limit): jammed / overloaded
 
 The tolerances decide a run's verdict (:mod:`chasles.verdict`).
 
@@ -129,6 +135,7 @@ from .fields import (
     string,
     vector,
 )
+from .obstacle_tables import parse_obstacles
 from .path_kinds import (
     GCODE_FIELDS,
     LIMIT_FIELDS,
@@ -138,6 +145,7 @@ from .path_kinds import (
     program_duration,
     time_optimal_path,
 )
+from .scene_table import parse_scene
 from .spec import (
     FRICTION,
     MAX_STEPS,
@@ -177,9 +185,28 @@ TOLERANCE_FIELDS = {
         default=Tolerance.sigma_min,
         doc="smallest allowed singular value of J along the run (default the twist laws' threshold)",
     ),
+    "contact_force_max_N": Field(
+        number(positive=True), default=math.inf, doc="largest contact force on the tool in a [scene], N"
+    ),
+    "contact_torque_max_Nm": Field(
+        number(positive=True), default=math.inf, doc="largest contact torque about the tool point in a [scene], N m"
+    ),
 }
 
-_TOP_KEYS = ("title", "robot", "path", "gcode", "limits", "controller", "plant", "simulation", "identify")
+#: The top-level keys of a scenario file ([[obstacle]]: scenario.obstacle_tables; [scene]: scenario.scene_table).
+_TOP_KEYS = (
+    "title",
+    "robot",
+    "path",
+    "gcode",
+    "limits",
+    "controller",
+    "plant",
+    "simulation",
+    "identify",
+    "obstacle",
+    "scene",
+)
 
 
 @dataclass(frozen=True)
@@ -202,6 +229,8 @@ class Scenario:
         The TOML text the scenario was parsed from.
     identify : IdentifySpec
         The ``[identify]`` table (defaults where absent), for ``chasles identify``.
+    obstacles : tuple of Plane or Sphere
+        The ``[[obstacle]]`` tables (:mod:`chasles.scenario.obstacle_tables`), in the file's order.
     """
 
     title: str
@@ -214,6 +243,7 @@ class Scenario:
     base_dir: Path = Path(".")
     text: str = ""
     identify: IdentifySpec = field(default_factory=IdentifySpec)
+    obstacles: tuple = ()
 
     def with_controllers(self, tables: list) -> Scenario:
         """This scenario with other controllers, checked as ``[[controller]]`` tables would be.
@@ -242,7 +272,15 @@ class Scenario:
         """
         several = len(self.plants) > 1
         return [
-            RunSpec(f"{c.label} / {p.label}" if several else c.label, self.robot, self.path, c, p, self.simulation)
+            RunSpec(
+                f"{c.label} / {p.label}" if several else c.label,
+                self.robot,
+                self.path,
+                c,
+                p,
+                self.simulation,
+                obstacles=self.obstacles,
+            )
             for c in self.controllers
             for p in self.plants
         ]
@@ -942,10 +980,22 @@ def scenario_from_dict(
     if not isinstance(plants_raw, list) or not plants_raw:
         fail(source, "plant", plants_raw, "one or more [[plant]] tables")
     plants = tuple(_parse_plant(p, f"plant[{i}]", source, model.n) for i, p in enumerate(plants_raw))
+    plants = _with_scene(plants, parse_scene(data.get("scene"), source), source)
     simulation = _parse_simulation(data.get("simulation", {}), source, model.n, _program_of(path, model, robot))
     title = _parse_title(data, source, f"{model.name}: {path.kind}")
     identify = _parse_identify(data.get("identify", {}), source, model.n)
-    return Scenario(title, robot, path, controllers, plants, simulation, source, base_dir, text, identify)
+    obstacles = parse_obstacles(data.get("obstacle"), source, model)
+    return Scenario(title, robot, path, controllers, plants, simulation, source, base_dir, text, identify, obstacles)
+
+
+def _with_scene(plants: tuple, scene, source: str) -> tuple:
+    """The plants with the scenario's ``[scene]``; every one must be a MuJoCo plant."""
+    if scene is None:
+        return plants
+    for i, p in enumerate(plants):
+        if p.engine != "mujoco":
+            fail(source, f"plant[{i}].engine", p.engine, '"mujoco": a [scene] is simulated by MuJoCo only')
+    return tuple(replace(p, scene=scene) for p in plants)
 
 
 def _identify_fields(n: int) -> dict:

@@ -153,6 +153,9 @@ class PlantSpec:
         Plant friction = model friction * scale.
     engine : str
         ``"chasles"`` or ``"mujoco"``.
+    scene : BoltScene or PlaneScene or None
+        The scenario's ``[scene]`` (MuJoCo only), its ``point`` relative to
+        the tool's start (:mod:`chasles.scenario.scene_table`).
     """
 
     label: str = "exact model"
@@ -161,6 +164,7 @@ class PlantSpec:
     payload_com: tuple = (0.0, 0.0, 0.0)
     friction_scale: float = 1.0
     engine: str = "chasles"
+    scene: Any = None
 
 
 @dataclass(frozen=True)
@@ -261,6 +265,8 @@ class RunSpec:
     controller : ControllerSpec
     plant : PlantSpec
     simulation : SimulationSpec
+    obstacles : tuple of Plane or Sphere
+        The scenario's ``[[obstacle]]`` tables (:mod:`chasles.algorithms.obstacles`); empty for none.
     """
 
     label: str
@@ -269,6 +275,7 @@ class RunSpec:
     controller: ControllerSpec
     plant: PlantSpec
     simulation: SimulationSpec
+    obstacles: tuple = ()
 
 
 #: The default summary of a Run: None, typed Any so that the field keeps its dict type.
@@ -307,6 +314,8 @@ class Run:
         The verdict's message (empty when ``ok``).
     plant_description : str
         The plant as built, with its integrator step.
+    obstacles : tuple of Plane or Sphere
+        The scenario's obstacles (drawn by :func:`chasles.plot.path_figure`); empty for none.
     """
 
     label: str
@@ -318,6 +327,7 @@ class Run:
     plant: str = ""
     message: str = ""
     plant_description: str = ""
+    obstacles: tuple = ()
 
     @property
     def status(self) -> str:
