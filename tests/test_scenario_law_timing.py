@@ -79,7 +79,12 @@ def _load(data):
 @pytest.mark.parametrize("name", ["panda", "so100"])
 def test_each_law_runs_within_the_limits_on_the_path_timed_along_its_joint_path(name, tmp_path):
     """The run is ok, faster than the path's own rate, and its joint speeds and Pinocchio's torques stay
-    within 100.5 % of the scaled limits, a speed limit reached (>= 99 %)."""
+    within 100.5 % of the scaled limits, a speed limit reached (>= 99 %).
+
+    Measured: Panda 1.3357 s, joint speeds 1.0033 of the scaled limits, Pinocchio's torques 0.806, 0.048 mm;
+    SO-100 0.6059 s, 1.0029, 0.015 (its 35 N m leave the torques free), acceleration 1.002 of its bound,
+    0.030 mm.
+    """
     scenario = _load(_scenario(name))
     (run,) = run_scenario(scenario, precheck=True)
     assert run.summary["status"] == "ok", run.message
