@@ -372,6 +372,25 @@ def test_both_fr3_examples_dry_runs_hold_the_helix(name):
     assert np.max(position[keep]) < 2e-3 and np.max(orientation[keep]) < 2e-3
 
 
+@pytest.mark.slow
+def test_a_drive_stopped_before_its_first_cycle_writes_its_data_and_says_why(tmp_path, capsys):
+    """No ramp: the helix's first torque jumps beyond the arm's 1000 N m/s, the drive stops at t = 0 with no
+    sample. Before: the pictures of zero samples raised IndexError out of the command (exit 1, "internal error")."""
+    from chasles.cli import main
+
+    text = (ROOT / "examples" / "drive" / "fr3_helix.toml").read_text()
+    scenario = tmp_path / "no_ramp.toml"
+    scenario.write_text(text.replace("ramp = 0.3 ", "ramp = 0.0 ", 1))
+    out = tmp_path / "out"
+    code = main(["drive", "franka", str(scenario), "--dry-run", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err, err
+    assert "torque_rate" in err and "1000 N m/s" in err, err
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["runs"][0]["status"] == "torque_rate"
+    assert (out / "trajectory.csv").exists() and not (out / "path.png").exists()
+
+
 # -------------------------------------------------------------------- CLI
 def _default_sigint():
     """In the child: SIGINT as a terminal delivers it, even where the tests run in a background job (which

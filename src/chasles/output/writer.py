@@ -244,7 +244,8 @@ def write_run_outputs(
     metrics : dict
         The metrics document (JSON-ready), written as ``metrics.json``.
     pictures : bool
-        Also draw path.png, errors.png, torques.png and report.html.
+        Also draw path.png, errors.png, torques.png and report.html, of the runs with samples (none
+        when no run has one: a drive stopped before its first cycle).
     ros : bool
         Also write ``ros_trajectory_<k>.json`` for each run.
 
@@ -283,10 +284,13 @@ def write_run_outputs(
                 staged.write(
                     f"ros_trajectory_{k}.json", lambda p, r=r: write_joint_trajectory_json(p, r.result, r.robot)
                 )
-        if pictures:
+        # A run that stopped before its first sample (a drive refused at t = 0) has nothing to draw.
+        runs_drawn = [r for r in runs if len(r.result.t)]
+        if pictures and runs_drawn:
             from . import plot, report
 
-            limits = runs[0].robot.effort_limits if runs else None
+            runs = runs_drawn
+            limits = runs[0].robot.effort_limits
             staged.write("path.png", lambda p: plot.path_figure(runs, p))
             staged.write("errors.png", lambda p: plot.errors_figure(runs, p))
             staged.write("torques.png", lambda p: plot.torques_figure(runs, p, limits=limits))

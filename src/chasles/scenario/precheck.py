@@ -524,7 +524,7 @@ def _distinct_motions(specs):
     for s in specs:
         own = s.controller.options if laws.LAWS[s.controller.law].own_path else None
         task = s.controller.kwargs.get("task"), s.controller.kwargs.get("null_space")
-        key = (s.robot, s.path, own, task)
+        key: tuple = (s.robot, s.path, own, task)
         if law_timed(s.controller, s.path, len(s.robot.q0)):  # each law its own timed path
             key = (*key, s.controller)
         if key not in finest or s.simulation.control_period < finest[key].simulation.control_period:
