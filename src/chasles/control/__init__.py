@@ -35,6 +35,7 @@ from .adaptive import AdaptiveScrewTrackingController, IntegralScrewTrackingCont
 from .base import SINGULAR_THRESHOLD, Controller, Diagnostics
 from .baselines import ComputedTorqueController, InverseDynamicsController, TaskSpaceInverseDynamicsController
 from .geodesic import AcceleratingGeodesicController, GeodesicController, StabilizedGeodesicController
+from .limits import Limits
 from .posture import Posture
 from .segmented import SEQUENCE_LAWS, SequenceController
 from .tracking import ScrewTrackingController
@@ -54,6 +55,7 @@ __all__ = [
     "Diagnostics",
     "GeodesicController",
     "InverseDynamicsController",
+    "Limits",
     "ScrewTrackingController",
     "StabilizedGeodesicController",
     "TaskSpaceInverseDynamicsController",

@@ -60,6 +60,7 @@ from ..model.robot import METHODS as MODEL_METHODS
 from ..model.robot import SerialRobot
 from . import gains
 from ._checks import check_choice, check_gain, check_law_state, check_law_time, check_model, refuse_nonfinite_torque
+from .limits import DEFAULT_PERIOD, LimitsLog, check_limits, constrained_step
 from .posture import Posture, check_null_space
 
 __all__ = [
@@ -225,6 +226,10 @@ class TaskLaw(Controller):
     q_rest : array_like, shape (n,), optional
         The posture of ``null_space="posture"`` (default: the configuration
         at the first ``torque`` call after ``reset``).
+    limits : None, "robot" or Limits
+        Limits kept inside each control step (:mod:`chasles.control.limits`): ``None`` (default,
+        the unconstrained step), ``"robot"`` (the robot's position, velocity and torque limits with
+        the default margins) or a :class:`~chasles.control.Limits`. Needs ``method="compiled"``.
 
     Attributes
     ----------
@@ -237,6 +242,8 @@ class TaskLaw(Controller):
         ``n - k``: joint directions left to the null-space task.
     diagnostics : Diagnostics
         What the law saw since the last :meth:`reset`.
+    limits_log : LimitsLog
+        What the limits did since the last :meth:`reset` (``None`` without limits).
     """
 
     #: Whether the law needs the tool pose ``g``.
@@ -260,6 +267,7 @@ class TaskLaw(Controller):
         inverse: str = "dynamic",
         null_space: str | Posture | Callable[..., Any] = "posture",
         q_rest: ArrayLike | None = None,
+        limits: Any = None,
     ) -> None:
         self.model = check_model(model)
         self.gravity = dynamics._check_gravity(gravity)
@@ -287,6 +295,11 @@ class TaskLaw(Controller):
         self._zero = np.zeros(n)
         self._n = n
         self.diagnostics = Diagnostics()
+        self.limits = check_limits(limits, self.model)
+        if self.limits is not None and self.method != "compiled":
+            raise ArgumentError(f"limits need method='compiled', got method={self.method!r}")
+        self.limits_log = None if self.limits is None else LimitsLog()
+        self._limit_t = None  # the previous limited step's time (the measured control period)
 
     def _check_inverse(self, inverse) -> str:
         """The ``inverse`` option, checked (a law that offers fewer inverses overrides this)."""
@@ -299,6 +312,8 @@ class TaskLaw(Controller):
     def reset(self) -> None:
         """Forget the diagnostics and a measured rest posture, before a new run."""
         self.diagnostics = Diagnostics()
+        self.limits_log = None if getattr(self, "limits", None) is None else LimitsLog()
+        self._limit_t, self._limit_h = None, 0.0
         # the previous call's time, the interval before it and the held period (for the friction)
         self._held = (None, 0.0, 0.0)
         if getattr(self, "_law", None) is not None:
@@ -534,6 +549,7 @@ class TwistLaw(TaskLaw):
         state = self.__dict__.copy()
         state.pop("_fast", None)
         state.pop("_step", None)
+        state.pop("_step_qdd", None)
         return state
 
     def __setstate__(self, state):
@@ -541,6 +557,10 @@ class TwistLaw(TaskLaw):
         if self.__dict__.get("_law") is not None:
             self._step = fast._k_law().law_step_one
             self._fast = (self._step, self._links, self._home, self._law, self.diagnostics.counts, self._n)
+            if self.__dict__.get("limits") is not None:
+                from .._compiled import jit_cache, limit_kernels
+
+                self._step_qdd = jit_cache.compiled(limit_kernels, "law_step_qdd")
 
     def _compile(self) -> None:
         """Pack the law for :func:`chasles._law_kernels.law_step_one` (at the first ``torque`` call)."""
@@ -588,7 +608,11 @@ class TwistLaw(TaskLaw):
         self._step = fast._k_law().law_step_one
         # What the common case needs, in one tuple (attribute reads cost ~40 ns each here).
         self._fast = (self._step, p.links, p.home, law, self.diagnostics.counts, n)
-        self._hooks = update is not None or self._posture is not None
+        self._hooks = update is not None or self._posture is not None or self.limits is not None
+        if self.limits is not None:
+            from .._compiled import jit_cache, limit_kernels
+
+            self._step_qdd = jit_cache.compiled(limit_kernels, "law_step_qdd")
 
     def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         # ID(q, qd, qdd*) of the model; with method="compiled" one compiled call (see the class docstring)
@@ -620,6 +644,8 @@ class TwistLaw(TaskLaw):
         if self._law_update is not None:
             self._law_update(t, q, qd)
         tau = np.empty(n)
+        if self.limits is not None:
+            return self._torque_limited(t, q, qd, tau)
         try:
             code = step(links, home, law, t, q, qd, tau, counts)
         except TypeError:  # not float64 arrays (or read-only ones): convert, check, and call again
@@ -633,6 +659,26 @@ class TwistLaw(TaskLaw):
             self._posture = None
             self._hooks = self._law_update is not None or self._convert
         return tau
+
+    def _torque_limited(self, t, q, qd, tau):
+        """The step with :attr:`limits`: the law's own torque and acceleration, then the constrained step."""
+        _, links, home, law, counts, n = self._fast
+        t = se3.as_real(t, "t")
+        q, qd = self._state(q, qd)
+        qdd = np.empty(n)
+        code = self._step_qdd(links, home, law, t, q, qd, tau, counts, qdd)
+        if code:
+            self._compiled_failure(code, t, q, qd)
+        if self._posture is not None:
+            self._posture.q_rest = law[self._rest_slice].copy()
+            self._posture = None
+        h = self.limits.limits.period
+        previous = self._limit_t
+        if h is None:
+            h = t - previous if previous is not None and t > previous else getattr(self, "_limit_h", 0.0)
+            h = h if h > 0.0 else DEFAULT_PERIOD
+        self._limit_t, self._limit_h = t, h
+        return constrained_step(self, t, q, qd, tau, qdd, h)
 
     def _compiled_failure(self, code, t, q, qd):
         """Raise the error that says why the compiled step returned ``code``."""

@@ -1,0 +1,566 @@
+"""Limits inside the law: joint position, velocity, acceleration and torque bounds as constraints of each step.
+
+A twist law given ``limits=`` (``"robot"`` or a :class:`Limits`) chooses, at every control step, the
+joint acceleration closest to its own ``qdd*`` that keeps the limits (the theory and the proof that a
+position limit cannot be crossed: the guide ``docs/guides/limits.md``):
+
+- **task first**: the controlled rows of the tool's acceleration are equalities, ``E qdd = E qdd*``
+  (``E`` the controlled rows of ``Ad(g^-1) J``, the tool-frame rows), so while the limits leave room
+  the task loop is exactly the law's;
+- **posture second**: among those accelerations, the closest to ``qdd*`` in the inertia metric
+  ``(qdd - qdd*)' A (qdd - qdd*)`` (the null-space motion gives way);
+- **the limits**, rows ``C qdd <= d``: the position limits minus a margin in the form of a discrete
+  velocity damper over the control period ``h`` (:func:`position_rows`), the velocity bounds over one
+  period, acceleration bounds, and the torque bounds ``tau_min <= A qdd + b <= tau_max``
+  (``b = tau* - A qdd*``, the law's own torque);
+- **relaxation**: when no acceleration meets the task and the limits, the task rows are made soft in
+  the documented order (:data:`RELAX_ORDER`: the free roll about the tool's z axis, then the whole
+  orientation, then the position) or by the user's weights, and the step says so
+  (:class:`LimitsLog`).
+
+The step first checks the law's own ``qdd*``: when it keeps every row, the law's torque is returned
+unchanged (the numbers of the unconstrained law, to the bit).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .. import se3
+from .._compiled import api as fast
+from ..algorithms.qp import solve_qp
+from ..errors import ArgumentError
+
+if TYPE_CHECKING:
+    from chasles.model.robot import SerialRobot
+
+__all__ = [
+    "DAMPER_RATE",
+    "DEFAULT_PERIOD",
+    "POSITION_MARGIN",
+    "RELAX_GROUPS",
+    "RELAX_ORDER",
+    "TORQUE_FRACTION",
+    "VELOCITY_FRACTION",
+    "BoundLimits",
+    "Limits",
+    "LimitsLog",
+    "check_limits",
+    "constrained_step",
+    "inequality_rows",
+    "position_rows",
+]
+
+#: ``position_margin="robot"``: the margin kept inside each joint's position limits, rad (m for a prismatic joint).
+POSITION_MARGIN = 0.05
+#: ``velocity="robot"``: the fraction of the robot's ``velocity_limits`` allowed.
+VELOCITY_FRACTION = 0.9
+#: ``torque="robot"``: the fraction of the robot's ``effort_limits`` allowed.
+TORQUE_FRACTION = 0.95
+#: Rate of the velocity damper, 1/s: near a limit the joint approaches it no faster than ``rate * distance``.
+DAMPER_RATE = 10.0
+#: The control period assumed before two calls have measured it (and no ``period`` was given), s.
+DEFAULT_PERIOD = 1e-3
+#: The order in which an infeasible task is relaxed.
+RELAX_ORDER = ("roll", "orientation", "position")
+#: The tool-frame rows (indices into :data:`chasles.control.TASK_COMPONENTS`) each relaxation frees.
+RELAX_GROUPS = {"roll": (2,), "orientation": (0, 1, 2), "position": (3, 4, 5)}
+
+
+def _per_joint(value, n: int, name: str, *, allow_zero: bool = False) -> np.ndarray:
+    x = np.array(value, dtype=float) if not isinstance(value, str) else None
+    if x is None or x.ndim > 1 or (x.ndim == 1 and x.shape != (n,)):
+        raise ArgumentError(f"{name} must be a number, {n} numbers, 'robot' or None, got {value!r}")
+    x = np.broadcast_to(x, (n,)).copy()
+    low_ok = x >= 0.0 if allow_zero else x > 0.0
+    if np.any(np.isnan(x)) or not np.all(low_ok):
+        raise ArgumentError(f"{name} must be {'>= 0' if allow_zero else '> 0'} (inf for none), got {x.tolist()}")
+    return x
+
+
+def _check_field(value, name: str) -> Any:
+    """A field of :class:`Limits` as given: None, 'robot', or numbers (checked for shape when bound)."""
+    if value is None or (isinstance(value, str) and value == "robot"):
+        return value
+    if isinstance(value, str):
+        raise ArgumentError(f"{name} must be a number, one a joint, 'robot' or None, got {value!r}")
+    try:
+        x = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ArgumentError(f"{name} must be a number, one a joint, 'robot' or None, got {value!r}") from None
+    if x.ndim > 2 or np.any(np.isnan(x)):
+        raise ArgumentError(f"{name} must be finite numbers or inf, got {value!r}")
+    if name != "torque" and np.any(x < 0.0):
+        raise ArgumentError(f"{name} must be >= 0, got {value!r}")
+    return tuple(x.ravel().tolist()) if x.ndim else float(x)
+
+
+def _check_relax(relax) -> tuple:
+    if isinstance(relax, str):
+        relax = (relax,)
+    items = tuple(relax)
+    if items and all(isinstance(r, str) for r in items):
+        bad = [r for r in items if r not in RELAX_GROUPS]
+        if bad or len(set(items)) != len(items):
+            raise ArgumentError(f"relax must name each of {RELAX_ORDER} at most once, or give 6 weights, got {relax!r}")
+        return items
+    try:
+        w = np.array(items, dtype=float)
+    except (TypeError, ValueError):
+        raise ArgumentError(f"relax must be names of {RELAX_ORDER} or 6 weights, got {relax!r}") from None
+    if w.shape != (6,) or not np.all(np.isfinite(w)) or np.any(w <= 0.0):
+        raise ArgumentError(f"relax weights must be 6 finite numbers > 0, one per tool-frame row, got {relax!r}")
+    return tuple(w.tolist())
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The limits a twist law keeps inside its control step (``limits=`` of every twist law).
+
+    Each field is ``None`` (no such limit), ``"robot"`` (the robot's own, with the default margin or
+    fraction), a number (every joint) or one number a joint.
+
+    Parameters
+    ----------
+    position_margin : float, array_like (n,), "robot" or None
+        Kept inside each joint's position limits (``lower``, ``upper``), rad or m; ``"robot"``:
+        :data:`POSITION_MARGIN`. Joints without finite limits are free.
+    velocity : float, array_like (n,), "robot" or None
+        Largest ``|qd_i|``, rad/s or m/s; ``"robot"``: :data:`VELOCITY_FRACTION` of ``velocity_limits``.
+    acceleration : float, array_like (n,) or None
+        Largest ``|qdd_i|``, rad/s^2 or m/s^2.
+    torque : float, array_like (n,) or (2, n), "robot" or None
+        ``|tau_i| <= torque_i``, or rows ``(tau_min, tau_max)``, N m or N; ``"robot"``:
+        :data:`TORQUE_FRACTION` of ``effort_limits``.
+    obstacles : sequence
+        Obstacles the named links must keep clear of (``chasles.algorithms.obstacles``), each with
+        ``rows(robot, q, qd) -> (clearance (k,), J (k, n), dJ_qd (k,))``; default none.
+    relax : sequence of str, or 6 weights
+        The order in which the task is relaxed when the limits leave no acceleration that meets it:
+        names of :data:`RELAX_GROUPS` (default :data:`RELAX_ORDER`), or one positive weight per
+        tool-frame row (:data:`chasles.control.TASK_COMPONENTS`): all task rows soft at once, the
+        heavier held the closer.
+    damper_rate : float
+        The velocity damper's rate ``lambda``, 1/s (default :data:`DAMPER_RATE`); ``lambda h < 2``.
+    period : float, optional
+        The control period ``h``, s; default: the interval between the law's last two calls
+        (:data:`DEFAULT_PERIOD` before there are two).
+
+    Raises
+    ------
+    ArgumentError
+        For a field that is not one of the forms above (named, with its value).
+    """
+
+    position_margin: Any = None
+    velocity: Any = None
+    acceleration: Any = None
+    torque: Any = None
+    obstacles: tuple = ()
+    relax: Any = RELAX_ORDER
+    damper_rate: float = DAMPER_RATE
+    period: float | None = None
+
+    def __post_init__(self):
+        for name in ("position_margin", "velocity", "acceleration", "torque"):
+            object.__setattr__(self, name, _check_field(getattr(self, name), name))
+        if self.acceleration == "robot":
+            raise ArgumentError("acceleration='robot': a robot model has no acceleration limits; give numbers")
+        object.__setattr__(self, "relax", _check_relax(self.relax))
+        rate = se3.as_real(self.damper_rate, "damper_rate")
+        if not 0.0 < rate < math.inf:
+            raise ArgumentError(f"damper_rate must be a finite number > 0, 1/s, got {self.damper_rate!r}")
+        object.__setattr__(self, "damper_rate", rate)
+        if self.period is not None:
+            h = se3.as_real(self.period, "period")
+            if not 0.0 < h < 2.0 / rate:
+                raise ArgumentError(f"period must be in (0, 2 / damper_rate = {2.0 / rate:g}) s, got {self.period!r}")
+            object.__setattr__(self, "period", h)
+        obstacles = tuple(self.obstacles)
+        for ob in obstacles:
+            if not callable(getattr(ob, "rows", None)):
+                raise ArgumentError(f"an obstacle must have rows(robot, q, qd), got {ob!r}")
+        object.__setattr__(self, "obstacles", obstacles)
+
+    @classmethod
+    def robot(cls) -> Limits:
+        """The robot's own limits: ``Limits(position_margin="robot", velocity="robot", torque="robot")``.
+
+        Returns
+        -------
+        Limits
+            What ``limits="robot"`` means.
+        """
+        return cls(position_margin="robot", velocity="robot", torque="robot")
+
+    def bind(self, robot: SerialRobot) -> BoundLimits:
+        """The limits as arrays for ``robot``.
+
+        Parameters
+        ----------
+        robot : SerialRobot
+            The law's model (its ``lower``, ``upper``, ``velocity_limits``, ``effort_limits``).
+
+        Returns
+        -------
+        BoundLimits
+            The bounds, one a joint.
+
+        Raises
+        ------
+        ArgumentError
+            For a field with the wrong number of joints, or a margin that leaves no room.
+        """
+        n = robot.n
+        inf = np.full(n, np.inf)
+        lower, upper = np.array(robot.lower, dtype=float), np.array(robot.upper, dtype=float)
+        if self.position_margin is None:
+            lo, hi = -inf, inf.copy()
+        else:
+            m = POSITION_MARGIN if self.position_margin == "robot" else self.position_margin
+            margin = _per_joint(m, n, "position_margin", allow_zero=True)
+            lo, hi = lower + margin, upper - margin
+            tight = np.isfinite(lo) & np.isfinite(hi) & (lo >= hi)
+            if np.any(tight):
+                j = int(np.flatnonzero(tight)[0])
+                raise ArgumentError(
+                    f"position_margin {margin[j]:g} leaves joint {j} no room inside [{lower[j]:g}, {upper[j]:g}]"
+                )
+        velocity = self.velocity
+        if velocity == "robot":
+            vmax = VELOCITY_FRACTION * np.array(robot.velocity_limits, dtype=float)
+        else:
+            vmax = inf.copy() if velocity is None else _per_joint(velocity, n, "velocity")
+        amax = inf.copy() if self.acceleration is None else _per_joint(self.acceleration, n, "acceleration")
+        tau_lo, tau_hi = self._torque(robot)
+        return BoundLimits(self, lo, hi, vmax, amax, tau_lo, tau_hi)
+
+    def _torque(self, robot):
+        n = robot.n
+        torque = self.torque
+        if torque is None:
+            return np.full(n, -np.inf), np.full(n, np.inf)
+        if torque == "robot":
+            top = TORQUE_FRACTION * np.array(robot.effort_limits, dtype=float)
+            return -top, top
+        x = np.array(torque, dtype=float)
+        if (x.size == 2 * n and x.ndim == 1 and n != 2) or x.shape == (2, n):
+            x = x.reshape(2, n)
+            if np.any(x[0] >= x[1]):
+                raise ArgumentError(f"torque rows (tau_min, tau_max) need tau_min < tau_max, got {x.tolist()}")
+            return x[0].copy(), x[1].copy()
+        top = _per_joint(torque, n, "torque")
+        return -top, top
+
+
+@dataclass
+class BoundLimits:
+    """:class:`Limits` bound to a robot: one bound a joint (``inf`` for none).
+
+    Attributes
+    ----------
+    limits : Limits
+        What was given.
+    lower, upper : numpy.ndarray, shape (n,)
+        The position limits minus the margin, rad or m.
+    velocity, acceleration : numpy.ndarray, shape (n,)
+        Largest ``|qd_i|`` and ``|qdd_i|``.
+    tau_min, tau_max : numpy.ndarray, shape (n,)
+        Torque bounds, N m or N.
+    """
+
+    limits: Limits
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    tau_min: np.ndarray
+    tau_max: np.ndarray
+
+
+def position_rows(
+    q: np.ndarray, qd: np.ndarray, lower: np.ndarray, upper: np.ndarray, rate: float, h: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The velocity damper's bounds on the joint acceleration held over the next period.
+
+    With the acceleration ``a`` held over ``h``, the next sample has ``qd+ = qd + h a`` and
+    ``d+ = d - h qd - h^2 a / 2`` (``d = upper - q``); the damper asks ``qd+ <= rate d+``, that is
+    ``a <= (rate d - (1 + rate h) qd) / (h (1 + rate h / 2))`` (and the mirror image at ``lower``).
+
+    Parameters
+    ----------
+    q, qd : numpy.ndarray, shape (n,)
+        Joint coordinates and rates.
+    lower, upper : numpy.ndarray, shape (n,)
+        The bounds kept (limits minus margin); ``-inf``/``inf`` for none.
+    rate : float
+        The damper's rate, 1/s.
+    h : float
+        The control period, s.
+
+    Returns
+    -------
+    tuple of numpy.ndarray, shape (n,)
+        ``(a_min, a_max)``, rad/s^2 (``-inf``/``inf`` where there is no limit).
+    """
+    k = h * (1.0 + 0.5 * rate * h)
+    with np.errstate(invalid="ignore"):
+        a_max = np.where(np.isfinite(upper), (rate * (upper - q) - (1.0 + rate * h) * qd) / k, np.inf)
+        a_min = np.where(np.isfinite(lower), (-rate * (q - lower) - (1.0 + rate * h) * qd) / k, -np.inf)
+    return a_min, a_max
+
+
+@dataclass
+class LimitsLog:
+    """What the limits did during a run (``law.limits_log``, reset with the law).
+
+    Attributes
+    ----------
+    steps : int
+        Steps taken.
+    active_steps : int
+        Steps whose acceleration the limits changed (task held).
+    relaxed_steps : int
+        Steps on which the task was relaxed.
+    conflict_steps : int
+        Steps on which the limits contradicted one another (the torque bounds were then clipped).
+    first_active, first_relaxed : float
+        Time of the first such step, s (``nan``: none).
+    constraints : dict
+        Name of each constraint that was active -> the number of steps it was.
+    relaxed : dict
+        Relaxed group (``"roll"``, ...) -> the largest task-acceleration residual, rad/s^2 or m/s^2.
+    """
+
+    steps: int = 0
+    active_steps: int = 0
+    relaxed_steps: int = 0
+    conflict_steps: int = 0
+    first_active: float = math.nan
+    first_relaxed: float = math.nan
+    constraints: dict = field(default_factory=dict)
+    relaxed: dict = field(default_factory=dict)
+
+    def message(self) -> str:
+        """One sentence on what the limits did ('' when they never changed a step).
+
+        Returns
+        -------
+        str
+            When the limits first acted, which constraints, and how far the task was relaxed.
+        """
+        if not self.active_steps and not self.relaxed_steps:
+            return ""
+        top = sorted(self.constraints.items(), key=lambda kv: -kv[1])[:3]
+        names = ", ".join(f"{k} ({v} steps)" for k, v in top)
+        text = f"limits active on {self.active_steps + self.relaxed_steps} of {self.steps} steps from t = "
+        text += f"{min(self.first_active, self.first_relaxed, key=lambda x: x if x == x else math.inf):.4f} s: {names}"
+        if self.relaxed_steps:
+            how = ", ".join(f"{g} by up to {r:.3g}" for g, r in self.relaxed.items())
+            text += f"; the task was relaxed on {self.relaxed_steps} steps from t = {self.first_relaxed:.4f} s ({how})"
+        if self.conflict_steps:
+            text += f"; the limits contradicted one another on {self.conflict_steps} steps (torque clipped)"
+        return text
+
+
+def check_limits(limits: Any, robot: SerialRobot) -> BoundLimits | None:
+    """The ``limits=`` option of a law: ``None``, ``"robot"`` or a :class:`Limits`, bound to ``robot``.
+
+    Parameters
+    ----------
+    limits : None, "robot" or Limits
+        What the law was given.
+    robot : SerialRobot
+        The law's model.
+
+    Returns
+    -------
+    BoundLimits or None
+        ``None`` for no limits.
+
+    Raises
+    ------
+    ArgumentError
+        For anything else.
+    """
+    if limits is None:
+        return None
+    if isinstance(limits, str) and limits == "robot":
+        limits = Limits.robot()
+    if not isinstance(limits, Limits):
+        raise ArgumentError(f"limits must be None, 'robot' or a chasles.control.Limits, got {limits!r}")
+    return limits.bind(robot)
+
+
+def inequality_rows(
+    bound: BoundLimits,
+    robot: SerialRobot,
+    q: np.ndarray,
+    qd: np.ndarray,
+    h: float,
+    A: np.ndarray,
+    tau: np.ndarray,
+    qdd: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """The rows ``C qdd <= d`` of every finite limit, and their names.
+
+    Parameters
+    ----------
+    bound : BoundLimits
+        The limits.
+    robot : SerialRobot
+        The law's model (for the obstacles' rows).
+    q, qd : numpy.ndarray, shape (n,)
+        The state.
+    h : float
+        The control period, s.
+    A : numpy.ndarray, shape (n, n)
+        The mass matrix at ``q``.
+    tau, qdd : numpy.ndarray, shape (n,)
+        The law's torque and acceleration (``tau = A qdd + b``).
+
+    Returns
+    -------
+    tuple
+        ``C`` (m, n), ``d`` (m,) and the ``m`` names.
+    """
+    n = q.shape[0]
+    rate = bound.limits.damper_rate
+    a_min, a_max = position_rows(q, qd, bound.lower, bound.upper, rate, h)
+    eye = np.eye(n)
+    blocks = [
+        (eye, a_max, "position (upper)"),
+        (-eye, -a_min, "position (lower)"),
+        (eye, (bound.velocity - qd) / h, "velocity (upper)"),
+        (-eye, (bound.velocity + qd) / h, "velocity (lower)"),
+        (eye, bound.acceleration, "acceleration (upper)"),
+        (-eye, bound.acceleration, "acceleration (lower)"),
+        (A, bound.tau_max - tau + A @ qdd, "torque (upper)"),
+        (-A, tau - A @ qdd - bound.tau_min, "torque (lower)"),
+    ]
+    C, d, names = [], [], []
+    for M, b, kind in blocks:
+        keep = np.isfinite(b)
+        C.append(M[keep])
+        d.append(b[keep])
+        names += [f"joint {i} {kind}" for i in np.flatnonzero(keep)]
+    k = h * (1.0 + 0.5 * rate * h)
+    for j, ob in enumerate(bound.limits.obstacles):
+        dist, J, bias = ob.rows(robot, q, qd)
+        # the clearance as a position limit: -(J qdd + bias) <= (rate d + (1 + rate h) d') / k
+        C.append(-np.atleast_2d(J))
+        d.append(bias + (rate * dist + (1.0 + rate * h) * (J @ qd)) / k)
+        names += [f"obstacle {j} row {i}" for i in range(len(dist))]
+    return np.vstack(C), np.concatenate(d), names
+
+
+def _tool_rows(robot, q) -> np.ndarray:
+    """``Ad(g^-1) J``: the tool-frame rows of the tool's twist, (6, n)."""
+    g = fast.fk(robot, q)
+    return se3.Ad(se3.inverse(g)) @ fast.jacobian(robot, q)
+
+
+def _levels(relax, rows):
+    """The relaxation levels: (name, rows kept as equalities, soft rows and their weights)."""
+    rows = tuple(rows)
+    levels = [("", rows, ())]
+    if all(isinstance(r, str) for r in relax):
+        freed: list[int] = []
+        for name in relax:
+            freed += [r for r in RELAX_GROUPS[name] if r in rows and r not in freed]
+            levels.append((name, tuple(r for r in rows if r not in freed), tuple((r, 1.0) for r in freed)))
+    else:
+        levels.append(("weights", (), tuple((r, relax[r]) for r in rows)))
+    return levels
+
+
+def constrained_step(
+    law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, qdd: np.ndarray, h: float
+) -> np.ndarray:
+    """The limited torque of one step of ``law`` (its :attr:`limits`), given its own ``tau`` and ``qdd``.
+
+    Parameters
+    ----------
+    law : TaskLaw
+        The law (its ``limits``, ``model``, ``task_rows`` and ``limits_log``).
+    t : float
+        Time, s.
+    q, qd : numpy.ndarray, shape (n,)
+        The state.
+    tau, qdd : numpy.ndarray, shape (n,)
+        The law's own torque and joint acceleration.
+    h : float
+        The control period, s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        ``tau`` itself when the law's step keeps every limit, else ``tau + A (qdd' - qdd)`` with
+        ``qdd'`` the constrained acceleration.
+    """
+    log, bound, robot = law.limits_log, law.limits, law.model
+    log.steps += 1
+    A = fast.mass_matrix(robot, q)
+    C, d, names = inequality_rows(bound, robot, q, qd, h, A, tau, qdd)
+    slack = 1e-9 * (1.0 + np.abs(d))
+    if C.shape[0] == 0 or np.all(C @ qdd <= d + slack):
+        return tau
+    T = _tool_rows(robot, q)
+    found = _solve_levels(bound, A, T, law.task_rows, qdd, C, d)
+    if found is None:
+        res, level, name = _conflict(bound, A, T, law.task_rows, qdd, C, d, names, log)
+    else:
+        res, level, name = found
+    x = res.x
+    for i in res.active:
+        log.constraints[names[i]] = log.constraints.get(names[i], 0) + 1
+    if level == 0:
+        log.active_steps += 1
+        log.first_active = t if math.isnan(log.first_active) else log.first_active
+    else:
+        log.relaxed_steps += 1
+        log.first_relaxed = t if math.isnan(log.first_relaxed) else log.first_relaxed
+        miss = T @ (x - qdd)
+        for group in RELAX_GROUPS if name == "weights" else [g for g in bound.limits.relax][:level]:
+            rows = [r for r in RELAX_GROUPS[group] if r in law.task_rows]
+            if rows:
+                log.relaxed[group] = max(log.relaxed.get(group, 0.0), float(np.linalg.norm(miss[rows])))
+    out = tau + A @ (x - qdd)
+    return np.clip(out, bound.tau_min, bound.tau_max)
+
+
+def _solve_levels(bound, A, T, task_rows, qdd, C, d):
+    """The first relaxation level whose problem is feasible: ``(result, level, name)``, or None."""
+    scale = np.trace(A) / A.shape[0]
+    for level, (name, kept, soft) in enumerate(_levels(bound.limits.relax, task_rows)):
+        E = T[list(kept)]
+        H = A.copy()
+        for r, w in soft:
+            H += (1e6 * w * scale / max(float(T[r] @ T[r]), 1e-12)) * np.outer(T[r], T[r])
+        res = solve_qp(H, -H @ qdd, E, E @ qdd, C, d)
+        if res.feasible:
+            return res, level, name
+    return None
+
+
+def _conflict(bound, A, T, task_rows, qdd, C, d, names, log):
+    """The limits contradict one another: every task row soft, the torque rows dropped (and clipped after)."""
+    log.conflict_steps += 1
+    keep = [i for i, nm in enumerate(names) if "torque" not in nm]
+    H = A.copy()
+    scale = np.trace(A) / A.shape[0]
+    for r in task_rows:
+        H += (1e6 * scale / max(float(T[r] @ T[r]), 1e-12)) * np.outer(T[r], T[r])
+    E = np.zeros((0, A.shape[0]))
+    res = solve_qp(H, -H @ qdd, E, np.zeros(0), C[keep], d[keep])
+    x = res.x
+    if not res.feasible:  # only the box rows remain that cannot hold: clip into them
+        x = np.clip(x, -bound.acceleration, bound.acceleration)
+    active = np.array([keep[i] for i in res.active], dtype=np.int64)
+    levels = len(RELAX_GROUPS) if all(isinstance(r, str) for r in bound.limits.relax) else 1
+    name = "weights" if levels == 1 else bound.limits.relax[-1]
+    return res._replace(x=x, active=active), len(bound.limits.relax) if levels > 1 else 1, name
