@@ -8,6 +8,8 @@ numbers of the unconstrained law, unchanged).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import float64, int64
 
@@ -75,3 +77,44 @@ def law_step_qdd(links, home, law, t, q, qd, tau, diag, qdd):  # pragma: no cove
         if bad == 0 and not (_all_finite(tau) and _all_finite(qdd)):
             bad = OVERFLOW
     return bad
+
+
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A1, _A1, _A1, _A1, float64, float64),
+    _OPTS,
+    globals(),
+    "the check of the limits",
+    2,
+)
+def limits_hold(bounds, q, qd, qdd, tau, rate, h):  # pragma: no cover - compiled
+    """1 if the law's own step ``(qdd, tau)`` keeps every joint row of ``bounds``, else 0.
+
+    ``bounds`` (6, n): the rows lower, upper (limits minus margin), velocity, acceleration, tau_min,
+    tau_max (``inf`` for none); the rows are those of :func:`chasles.control.limits.inequality_rows`
+    (the position limits as the velocity damper of rate ``rate`` over the period ``h``).
+    """
+    n = q.shape[0]
+    k = h * (1.0 + 0.5 * rate * h)
+    for i in range(n):
+        a, v = qdd[i], qd[i]
+        tol = 1e-9
+        if not (
+            tau[i] <= bounds[5, i] + tol * (1.0 + abs(bounds[5, i]))
+            and tau[i] >= bounds[4, i] - tol * (1.0 + abs(bounds[4, i]))
+        ):
+            return 0
+        if abs(a) > bounds[3, i] * (1.0 + tol) + tol:
+            return 0
+        vmax = bounds[2, i]
+        if vmax < math.inf and (v + h * a > vmax + tol * (1.0 + vmax) or v + h * a < -vmax - tol * (1.0 + vmax)):
+            return 0
+        up, lo = bounds[1, i], bounds[0, i]
+        if up < math.inf:
+            top = (rate * (up - q[i]) - (1.0 + rate * h) * v) / k
+            if a > top + tol * (1.0 + abs(top)):
+                return 0
+        if lo > -math.inf:
+            bottom = (-rate * (q[i] - lo) - (1.0 + rate * h) * v) / k
+            if a < bottom - tol * (1.0 + abs(bottom)):
+                return 0
+    return 1

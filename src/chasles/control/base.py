@@ -550,6 +550,7 @@ class TwistLaw(TaskLaw):
         state.pop("_fast", None)
         state.pop("_step", None)
         state.pop("_step_qdd", None)
+        state.pop("_limits_hold", None)
         return state
 
     def __setstate__(self, state):
@@ -561,6 +562,7 @@ class TwistLaw(TaskLaw):
                 from .._compiled import jit_cache, limit_kernels
 
                 self._step_qdd = jit_cache.compiled(limit_kernels, "law_step_qdd")
+                self._limits_hold = jit_cache.compiled(limit_kernels, "limits_hold")
 
     def _compile(self) -> None:
         """Pack the law for :func:`chasles._law_kernels.law_step_one` (at the first ``torque`` call)."""
@@ -614,6 +616,8 @@ class TwistLaw(TaskLaw):
 
             self._step_qdd = jit_cache.compiled(limit_kernels, "law_step_qdd")
 
+            self._limits_hold = jit_cache.compiled(limit_kernels, "limits_hold")
+
     def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         # ID(q, qd, qdd*) of the model; with method="compiled" one compiled call (see the class docstring)
         if self._law is not None and not self._hooks:  # the common case: one compiled call
@@ -663,10 +667,13 @@ class TwistLaw(TaskLaw):
     def _torque_limited(self, t, q, qd, tau):
         """The step with :attr:`limits`: the law's own torque and acceleration, then the constrained step."""
         _, links, home, law, counts, n = self._fast
-        t = se3.as_real(t, "t")
-        q, qd = self._state(q, qd)
         qdd = np.empty(n)
-        code = self._step_qdd(links, home, law, t, q, qd, tau, counts, qdd)
+        try:
+            code = self._step_qdd(links, home, law, t, q, qd, tau, counts, qdd)
+        except TypeError:  # not float64 arrays (or read-only ones): convert, check, and call again
+            t = se3.as_real(t, "t")
+            q, qd = self._state(q, qd)
+            code = self._step_qdd(links, home, law, t, q, qd, tau, counts, qdd)
         if code:
             self._compiled_failure(code, t, q, qd)
         if self._posture is not None:

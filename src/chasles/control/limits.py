@@ -281,6 +281,12 @@ class BoundLimits:
     tau_min: np.ndarray
     tau_max: np.ndarray
 
+    def __post_init__(self):
+        # the rows of the compiled check (chasles._compiled.limit_kernels.limits_hold)
+        self.table = np.ascontiguousarray(
+            np.vstack([self.lower, self.upper, self.velocity, self.acceleration, self.tau_min, self.tau_max])
+        )
+
 
 def position_rows(
     q: np.ndarray, qd: np.ndarray, lower: np.ndarray, upper: np.ndarray, rate: float, h: float
@@ -504,6 +510,9 @@ def constrained_step(
     """
     log, bound, robot = law.limits_log, law.limits, law.model
     log.steps += 1
+    rate = bound.limits.damper_rate
+    if law._limits_hold(bound.table, q, qd, qdd, tau, rate, h) and not bound.limits.obstacles:
+        return tau
     A = fast.mass_matrix(robot, q)
     C, d, names = inequality_rows(bound, robot, q, qd, h, A, tau, qdd)
     slack = 1e-9 * (1.0 + np.abs(d))
