@@ -94,8 +94,10 @@ def _check_field(value, name: str) -> Any:
         raise ArgumentError(f"{name} must be a number, one a joint, 'robot' or None, got {value!r}") from None
     if x.ndim > 2 or np.any(np.isnan(x)):
         raise ArgumentError(f"{name} must be finite numbers or inf, got {value!r}")
-    if name != "torque" and np.any(x < 0.0):
+    if name == "position_margin" and np.any(x < 0.0):
         raise ArgumentError(f"{name} must be >= 0, got {value!r}")
+    if name in ("velocity", "acceleration") and np.any(x <= 0.0):
+        raise ArgumentError(f"{name} must be > 0 (inf for none), got {value!r}")
     return tuple(x.ravel().tolist()) if x.ndim else float(x)
 
 

@@ -26,6 +26,9 @@ status                meaning
 ``integrator_failed`` the engine stopped: the plant's integrator failed
 ``saturated``         more than ``tolerance.saturation_fraction`` of the
                       samples had a joint torque clipped at its limit
+``constrained``       a law with limits (:class:`chasles.control.Limits`)
+                      relaxed its task to keep them: the message says when,
+                      which constraint and by how much
 ``off_path``          the peak position error exceeded ``tolerance.position_mm``
                       or the peak orientation error ``tolerance.orientation_deg``
 ``incomplete``        a program (a G-code file, a sequence) did not run whole:
@@ -69,6 +72,7 @@ STATUSES = (
     "nonfinite",
     "integrator_failed",
     "saturated",
+    "constrained",
     "off_path",
     "incomplete",
 )
@@ -161,7 +165,8 @@ def judge(result: SimulationResult, summary: dict, robot: SerialRobot, tolerance
     result : SimulationResult
         The run (its ``status`` and ``message`` are the engine's).
     summary : dict
-        :func:`chasles.metrics.summary` of the run.
+        :func:`chasles.metrics.summary` of the run (with ``"constrained"``, the message of a law's
+        :class:`~chasles.control.limits.LimitsLog`, when it has limits).
     robot : SerialRobot
         The plant's robot (its ``velocity_limits``).
     tolerance : Tolerance, optional
@@ -186,6 +191,9 @@ def judge(result: SimulationResult, summary: dict, robot: SerialRobot, tolerance
     sat = summary.get("saturated_fraction", 0.0)
     if sat > tol.saturation_fraction:
         found["saturated"] = f"{100 * sat:.3g} % of samples saturated > {100 * tol.saturation_fraction:g} %"
+    constrained = summary.get("constrained", "")
+    if constrained and "relaxed" in constrained:
+        found["constrained"] = constrained
     off = []
     # A reduced task (an arm of fewer joints) is judged on the directions it controls; the free ones are reported.
     pos = summary.get("controlled_position_peak_mm", summary.get("position_peak_mm", math.nan))
@@ -206,7 +214,7 @@ def judge(result: SimulationResult, summary: dict, robot: SerialRobot, tolerance
     if not found:
         return Verdict("ok", "", ratio)
     order = [s for s in _ENGINE_ORDER if s in found] + [s for s in found if s not in STATUSES]
-    order += [s for s in ("saturated", "off_path", "incomplete") if s in found]
+    order += [s for s in ("saturated", "constrained", "off_path", "incomplete") if s in found]
     status = order[0]
     message = "; ".join(found[s] if s == status else f"{s}: {found[s]}" for s in order)
     return Verdict(status, message, ratio)

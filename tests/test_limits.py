@@ -1,0 +1,197 @@
+"""Limits inside the twist laws (issue 25): joint position, velocity and torque bounds in the control step.
+
+Oracles: the limits themselves (every sample of the run checked against them), MuJoCo as the plant,
+Pinocchio's forward dynamics (``aba``) for what the torque does, and the unconstrained law (its
+torques, bit for bit, when the limits are inactive).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from chasles import load_urdf, metrics, paths, se3, simulate
+from chasles._compiled import api as fast
+from chasles.control import Limits, ScrewTrackingController, StabilizedGeodesicController
+from chasles.control.limits import POSITION_MARGIN
+from chasles.errors import ArgumentError
+from chasles.model.library import panda
+from chasles.sim.plants import MujocoPlant
+
+from .conftest import robots_dir
+
+QR = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+HALF = POSITION_MARGIN / 2
+
+
+def _near_limit(robot, joint=2, inside_deg=8.0, rest_deg=3.0):
+    """A Panda start with ``joint`` 8 deg inside its upper limit, a rest posture 3 deg inside it."""
+    q0 = QR.copy()
+    q0[joint] = robot.upper[joint] - np.radians(inside_deg)
+    q_rest = q0.copy()
+    q_rest[joint] = robot.upper[joint] - np.radians(rest_deg)
+    return q0, q_rest
+
+
+def _helix(robot, q0, rate=0.3):
+    g0 = robot.fk(q0)
+    return paths.helix(g0, axis=[0, 0, 1], point=g0[:3, 3] + [0.05, 0, 0], pitch=0.02, rate=rate)
+
+
+def test_limits_checked_on_construction():
+    with pytest.raises(ArgumentError, match="velocity must be > 0"):
+        Limits(velocity=-1.0)
+    with pytest.raises(ArgumentError, match="relax must name each of"):
+        Limits(relax=("roll", "yaw"))
+    with pytest.raises(ArgumentError, match="relax weights must be 6 finite numbers > 0"):
+        Limits(relax=(1.0, 2.0))
+    with pytest.raises(ArgumentError, match="damper_rate must be a finite number > 0"):
+        Limits(damper_rate=0.0)
+    with pytest.raises(ArgumentError, match="acceleration='robot'"):
+        Limits(acceleration="robot")
+    with pytest.raises(ArgumentError, match="an obstacle must have rows"):
+        Limits(obstacles=[object()])
+    robot = panda()
+    with pytest.raises(ArgumentError, match="position_margin must be a number, 7 numbers"):
+        Limits(position_margin=[0.1, 0.1]).bind(robot)
+    with pytest.raises(ArgumentError, match=r"position_margin 2 leaves joint 1 no room inside \[-1.7628, 1.7628\]"):
+        Limits(position_margin=2.0).bind(robot)
+    with pytest.raises(ArgumentError, match="limits must be None, 'robot' or a chasles.control.Limits"):
+        ScrewTrackingController(robot, _helix(robot, QR), 100.0, 20.0, limits="tight")
+    with pytest.raises(ArgumentError, match="limits need method='compiled'"):
+        ScrewTrackingController(robot, _helix(robot, QR), 100.0, 20.0, limits="robot", method="numpy")
+    bound = Limits.robot().bind(robot)
+    np.testing.assert_allclose(bound.upper, robot.upper - POSITION_MARGIN)
+    np.testing.assert_allclose(bound.tau_max, 0.95 * robot.effort_limits)
+
+
+def test_inactive_limits_leave_the_torque_unchanged():
+    """Far from every limit, the limited law's torques are the unconstrained law's, bit for bit."""
+    robot = panda()
+    path = _helix(robot, QR)
+    rng = np.random.default_rng(7)
+    for make in (
+        lambda **kw: ScrewTrackingController(robot, path, 100.0, 20.0, **kw),
+        lambda **kw: StabilizedGeodesicController(robot, path.screw, gain=5.0, **kw),
+    ):
+        free, limited = make(), make(limits="robot")
+        for k in range(20):
+            q = QR + 0.05 * rng.standard_normal(7)
+            qd = 0.1 * rng.standard_normal(7)
+            t = 1e-3 * k
+            np.testing.assert_array_equal(limited.torque(t, q, qd), free.torque(t, q, qd))
+        assert limited.limits_log.steps == 20 and limited.limits_log.active_steps == 0
+
+
+def _pin_panda():
+    pin = pytest.importorskip("pinocchio")
+    path = str(robots_dir() / "panda_description/urdf/panda.urdf")
+    full = pin.buildModelFromUrdf(path)
+    ids = [full.getJointId(n) for n in ("panda_finger_joint1", "panda_finger_joint2")]
+    model = pin.buildReducedModel(full, ids, pin.neutral(full))
+    return pin, model, model.createData()
+
+
+def test_active_limit_holds_the_task_rows_exactly():
+    """A joint at its bound: Pinocchio's acceleration of the torque keeps the task rows of the law's own
+    acceleration to round-off, and the joint's row at the damper's bound; the posture gives way."""
+    pin, pmodel, pdata = _pin_panda()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        robot = load_urdf(robots_dir() / "panda_description/urdf/panda.urdf", tip_link="panda_link8")
+    q0, q_rest = _near_limit(robot)
+    path = _helix(robot, q0)
+    free = ScrewTrackingController(robot, path, 100.0, 20.0, q_rest=q_rest, friction=False)
+    limited = ScrewTrackingController(
+        robot, path, 100.0, 20.0, q_rest=q_rest, friction=False, limits=Limits(position_margin=0.2, period=1e-3)
+    )
+    q = q0.copy()
+    qd = free.joint_velocity(q, path.twist(0.0))
+    qd[2] += 0.3  # toward the upper limit of joint 2: the damper's bound is below the law's acceleration
+    tau_free, tau = free.torque(0.0, q, qd), limited.torque(0.0, q, qd)
+    assert limited.limits_log.active_steps == 1
+    qdd_free = pin.aba(pmodel, pdata, q, qd, tau_free)
+    qdd = pin.aba(pmodel, pdata, q, qd, tau)
+    T = se3.Ad(se3.inverse(fast.fk(robot, q))) @ fast.jacobian(robot, q)
+    np.testing.assert_allclose(T @ qdd, T @ qdd_free, rtol=0, atol=1e-9 * np.abs(T @ qdd_free).max())
+    rate, h, top = 10.0, 1e-3, robot.upper[2] - 0.2
+    bound = (rate * (top - q[2]) - (1 + rate * h) * qd[2]) / (h * (1 + rate * h / 2))
+    assert qdd_free[2] > bound + 1.0  # the law alone would break it
+    assert qdd[2] == pytest.approx(bound, abs=1e-6 * abs(bound))
+    assert np.abs(qdd - qdd_free).max() > 1.0  # the posture gave way
+
+
+def _mujoco(robot):
+    return MujocoPlant(robot, timestep=1e-3, integrator="RK4", substeps=4, joint_limits=False)
+
+
+@pytest.mark.slow
+def test_panda_in_mujoco_keeps_its_limits_and_the_path():
+    """10 s of a helix, rest posture 3 deg inside joint 2's limit: joint_limit without limits; with them
+    no joint within half the margin of its limit at any sample, the tool on the path as the law alone."""
+    robot = panda()
+    q0, q_rest = _near_limit(robot)
+    path = _helix(robot, q0)
+    runs = {}
+    for limits in (None, "robot"):
+        law = ScrewTrackingController(robot, path, 100.0, 20.0, q_rest=q_rest, limits=limits)
+        qd0 = law.joint_velocity(q0, path.twist(0.0))
+        runs[limits] = (simulate(_mujoco(robot), law, q0, qd0, duration=10.0, control_period=1e-3), law)
+    free, _ = runs[None]
+    assert free.status == "joint_limit"
+    result, law = runs["robot"]
+    assert result.status == "ok" and result.t[-1] == pytest.approx(10.0)
+    assert np.all(result.q <= robot.upper - HALF) and np.all(result.q >= robot.lower + HALF)
+    assert law.limits_log.active_steps > 1000 and law.limits_log.relaxed_steps == 0
+    pos, ori = metrics.pose_error(result, path)
+    pos_free, ori_free = metrics.pose_error(free, path)
+    # the law's own sampled-loop error (the free run before it left its limits), not more
+    assert pos.max() <= 1.5 * pos_free.max() and ori.max() <= 1.5 * ori_free.max()
+    assert pos.max() < 0.01 and ori.max() < 0.005  # mm, deg
+
+
+def _six_joint():
+    return panda().locked({"panda_joint3": 0.0})
+
+
+def test_infeasible_six_joint_path_is_relaxed_and_said():
+    """A six-joint arm whose path runs into the elbow's limit: no limit crossed, the task relaxed, the log
+    and the verdict say when and how much."""
+    from chasles.sim.verdict import judge
+
+    robot = _six_joint()
+    q0 = np.delete(QR, 2)
+    q0[2] = robot.upper[2] - np.radians(8)  # the elbow
+    path = _helix(robot, q0, rate=-0.3)
+    law = ScrewTrackingController(robot, path, 100.0, 20.0, limits="robot")
+    qd0 = law.joint_velocity(q0, path.twist(0.0))
+    result = simulate(robot, law, q0, qd0, duration=2.0, control_period=1e-3)
+    assert result.status == "ok"
+    assert np.all(result.q <= robot.upper - HALF) and np.all(result.q >= robot.lower + HALF)
+    log = law.limits_log
+    assert log.relaxed_steps > 100 and 0.0 < log.first_relaxed < 2.0
+    assert set(log.relaxed) <= {"roll", "orientation", "position"} and log.relaxed
+    message = log.message()
+    assert "the task was relaxed" in message and "joint 2 position (upper)" in message
+    summary = metrics.summary(result, path)
+    summary["constrained"] = message
+    verdict = judge(result, summary, robot)
+    assert verdict.status == "constrained" and "relaxed" in verdict.message
+
+
+def test_tight_velocity_and_torque_bounds_are_kept():
+    """Bounds tighter than the path needs: kept at every sample, the loss of tracking reported, no NaN."""
+    robot = panda()
+    path = paths.helix(robot.fk(QR), axis=[0, 0, 1], point=robot.fk(QR)[:3, 3] + [0.1, 0, 0], pitch=0.05, rate=2.0)
+    tight = Limits(velocity=0.15, torque=[40.0, 40.0, 40.0, 40.0, 8.0, 8.0, 8.0])
+    law = ScrewTrackingController(robot, path, 100.0, 20.0, limits=tight)
+    result = simulate(robot, law, QR, np.zeros(7), duration=1.0, control_period=1e-3)
+    assert result.status == "ok" and np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau))
+    # the bound is on the held acceleration; the held torque's acceleration drifts by O(h^2): 4.4e-4 measured
+    assert np.abs(result.qd).max() <= 0.15 * (1 + 1e-3)
+    bound = np.array([40.0] * 4 + [8.0] * 3)
+    assert np.all(np.abs(result.tau) <= bound * (1 + 1e-9))
+    assert law.limits_log.relaxed_steps > 0 and "relaxed" in law.limits_log.message()
+    assert metrics.summary(result, path)["position_peak_mm"] > 1.0  # the path is not kept, and it says so
