@@ -58,7 +58,7 @@ def test_limits_checked_on_construction():
         Limits(position_margin=[0.1, 0.1]).bind(robot)
     with pytest.raises(ArgumentError, match=r"position_margin 2 leaves joint 1 no room inside \[-1.7628, 1.7628\]"):
         Limits(position_margin=2.0).bind(robot)
-    with pytest.raises(ArgumentError, match="limits must be None, 'robot' or a chasles.control.Limits"):
+    with pytest.raises(ArgumentError, match=r"limits must be None, 'robot' or a chasles\.control\.Limits"):
         ScrewTrackingController(robot, _helix(robot, QR), 100.0, 20.0, limits="tight")
     with pytest.raises(ArgumentError, match="limits need method='compiled'"):
         ScrewTrackingController(robot, _helix(robot, QR), 100.0, 20.0, limits="robot", method="numpy")
@@ -133,7 +133,7 @@ def test_panda_in_mujoco_keeps_its_limits_and_the_path():
     no joint within half the margin of its limit at any sample, the tool on the path as the law alone."""
     robot = panda()
     q0, q_rest = _near_limit(robot)
-    path = _helix(robot, q0)
+    path = _helix(robot, q0, rate=0.1)
     runs = {}
     for limits in (None, "robot"):
         law = ScrewTrackingController(robot, path, 100.0, 20.0, q_rest=q_rest, limits=limits)

@@ -604,6 +604,9 @@ def finish(prepared: Prepared, result: SimulationResult, wall_time: float | None
     summary = metrics.summary(result, path)
     summary.update(task_summary(result, path, controller))
     summary.update(program_summary(result, path))
+    limits_log = getattr(controller, "limits_log", None)
+    if limits_log is not None:  # a law with limits: what they did (the verdict says constrained if it relaxed)
+        summary["constrained"] = limits_log.message()
     verdict = judge(result, summary, plant.robot, spec.simulation.tolerance)
     diagnostics = getattr(controller, "diagnostics", None)
     summary.update(

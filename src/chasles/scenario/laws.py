@@ -94,6 +94,32 @@ _REDUNDANT = {
 }
 
 
+def _limits(v):
+    """``limits``: ``"robot"``, ``"none"``, or a table of :class:`chasles.control.Limits`' fields."""
+    from ..control.limits import Limits
+    from ..errors import ChaslesError
+
+    if isinstance(v, str) and v in ("robot", "none"):
+        return None if v == "none" else "robot"
+    keys = ("position_margin", "velocity", "acceleration", "torque", "relax", "damper_rate")
+    if isinstance(v, dict) and v and set(v) <= set(keys):
+        try:
+            return Limits(**v)
+        except ChaslesError as error:
+            raise Invalid(f"{_limits.expected} ({error})") from None
+    raise Invalid(_limits.expected)  # type: ignore[attr-defined]  # a function attribute
+
+
+_limits.expected = (  # type: ignore[attr-defined]  # a function attribute
+    "'robot', 'none' or a table of position_margin, velocity, acceleration, torque, relax, damper_rate"
+)
+#: The twist laws' options: those of the arms that are not six-joint, and the limits inside the law.
+_TWIST_LAW = {
+    **_REDUNDANT,
+    "limits": Field(_limits, default=None, doc="limits kept inside each step: 'robot', 'none' or a table"),
+}
+
+
 def _gain(default: float, doc: str, positive: bool = True) -> Field:
     minimum = CONTROL_MIN_GAIN if positive else None
     bounds = number(positive=positive, nonnegative=True, minimum=minimum, maximum=CONTROL_MAX_GAIN)
@@ -255,7 +281,7 @@ LAWS = MappingProxyType(
                 "geodesic:GeodesicController",
                 "none",
                 True,
-                {"singularity": _SINGULARITY, **_REDUNDANT},
+                {"singularity": _SINGULARITY, **_TWIST_LAW},
             ),
             Law(
                 "stabilized",
@@ -263,7 +289,7 @@ LAWS = MappingProxyType(
                 "geodesic:StabilizedGeodesicController",
                 "twist",
                 True,
-                {"gain": _gain(gains.GAIN, "twist feedback gain, 1/s"), "singularity": _SINGULARITY, **_REDUNDANT},
+                {"gain": _gain(gains.GAIN, "twist feedback gain, 1/s"), "singularity": _SINGULARITY, **_TWIST_LAW},
             ),
             Law(
                 "accelerating",
@@ -279,7 +305,7 @@ LAWS = MappingProxyType(
                     ),
                     "gain": _gain(gains.GAIN, "twist feedback gain, 1/s"),
                     "singularity": _SINGULARITY,
-                    **_REDUNDANT,
+                    **_TWIST_LAW,
                 },
                 own_path=True,
             ),
@@ -293,7 +319,7 @@ LAWS = MappingProxyType(
                     "kp": _gain(gains.KP, "pose gain, 1/s^2", positive=False),
                     "kv": _gain(gains.KV, "twist gain, 1/s"),
                     "singularity": _SINGULARITY,
-                    **_REDUNDANT,
+                    **_TWIST_LAW,
                 },
             ),
             Law(
@@ -334,7 +360,7 @@ LAWS = MappingProxyType(
                     "ki": _gain(gains.KI, "integral gain, 1/s^3 (ki < kp kv)", positive=False),
                     "integral_limit": _gain(gains.INTEGRAL_LIMIT, "anti-windup bound on ki times the integral, 1/s^2"),
                     "singularity": _SINGULARITY,
-                    **_REDUNDANT,
+                    **_TWIST_LAW,
                 },
                 torque_limits=True,
                 check=_integral_stable,
