@@ -195,3 +195,45 @@ def test_tight_velocity_and_torque_bounds_are_kept():
     assert np.all(np.abs(result.tau) <= bound * (1 + 1e-9))
     assert law.limits_log.relaxed_steps > 0 and "relaxed" in law.limits_log.message()
     assert metrics.summary(result, path)["position_peak_mm"] > 1.0  # the path is not kept, and it says so
+
+
+SCENARIO = """
+[robot]
+model = "panda"
+start = {start}
+[path]
+kind = "helix"
+point = [0.05, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+pitch = 0.02
+rate = 0.3
+[[controller]]
+law = "tracking"
+{limits}
+[simulation]
+duration = 2.0
+"""
+
+
+def test_scenario_limits_key_and_precheck():
+    """``limits = "robot"`` in a controller table; the precheck says the task needs them (and refuses
+    the same path without them); the run keeps them."""
+    from chasles.scenario import ScenarioError, parse_scenario, run_scenario
+    from chasles.scenario.precheck import precheck_runs
+
+    robot = panda()
+    start = np.round(_near_limit(robot)[0], 4).tolist()
+    plain = parse_scenario(SCENARIO.format(start=start, limits=""))
+    with pytest.raises(Exception, match=r"joint 2 \('panda_joint3'\) at [0-9.]+ is outside its limits"):
+        precheck_runs(plain.runs())
+    with pytest.raises(ScenarioError, match="limits"):
+        parse_scenario(SCENARIO.format(start=start, limits='limits = "tight"'))
+    table = parse_scenario(SCENARIO.format(start=start, limits="limits = {velocity = 1.0, position_margin = 0.1}"))
+    assert table.runs()[0].controller.kwargs["limits"] == Limits(velocity=1.0, position_margin=0.1)
+    scenario = parse_scenario(SCENARIO.format(start=start, limits='limits = "robot"'))
+    (note,) = precheck_runs(scenario.runs())
+    assert "needs the limits to hold the task" in note
+    (run,) = run_scenario(scenario, precheck=False)
+    assert run.summary["status"] == "ok", run.message
+    assert np.all(run.result.q <= robot.upper - HALF)
+    assert "joint 2 position (upper)" in run.summary["constrained"]

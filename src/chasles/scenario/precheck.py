@@ -550,7 +550,7 @@ def run_torque_limits(simulation: SimulationSpec, model: SerialRobot) -> np.ndar
     return np.asarray(limits, dtype=float)
 
 
-def precheck_runs(specs: Sequence[RunSpec], source: str = "") -> None:
+def precheck_runs(specs: Sequence[RunSpec], source: str = "") -> list[str]:
     """:func:`precheck` every distinct motion and task of a list of runs, at the finest control rate among them.
 
     Parameters
@@ -560,15 +560,23 @@ def precheck_runs(specs: Sequence[RunSpec], source: str = "") -> None:
     source : str
         The scenario file, for the message.
 
+    Returns
+    -------
+    list of str
+        Notes on the laws with limits (``limits =``) whose own motion breaks a joint limit that
+        their limits keep: they *need the limits to hold the task* (empty otherwise).
+
     Raises
     ------
     PrecheckError
         Naming the file, the law whose motion fails, the time, the joint and
-        the limit; and how to run anyway.
+        the limit; and how to run anyway. For a law with limits, a position or velocity limit
+        that no motion of the task keeps: the path *cannot be done* within them.
     """
     from .build import build_path, build_robot, law_path
 
     prefix = f"{source}: " if source else ""
+    notes: list[str] = []
     for s in _distinct_motions(specs):
         model = build_robot(s.robot)
         q0 = np.asarray(s.robot.q0, dtype=float)
@@ -588,6 +596,11 @@ def precheck_runs(specs: Sequence[RunSpec], source: str = "") -> None:
                 sim.tolerance.sigma_min,
                 torque_limits=limits,
             )
+            if not tr.ok and s.controller.kwargs.get("limits") is not None:
+                note = _with_limits(s, tr)
+                if note:
+                    notes.append(f"{prefix}{s.controller.label!r}: {note}")
+                    continue
             if not tr.ok:
                 raise PrecheckError(tr.failure)
         except PrecheckError as exc:
@@ -595,6 +608,39 @@ def precheck_runs(specs: Sequence[RunSpec], source: str = "") -> None:
                 f"{prefix}precheck of the {path.kind} path of {s.controller.label!r}: {exc} "
                 "(--no-precheck to run anyway)"
             ) from None
+    return notes
+
+
+#: What a trace's failure says when it breaks a joint's position or velocity limit (the limits a law can keep).
+_LIMIT_FAILURES = ("is outside its limits", "beyond its velocity limit")
+
+
+def _with_limits(spec, tr) -> str:
+    """A law with limits whose own motion breaks a joint limit: the note if the task can be held inside them.
+
+    The law runs with its limits on its own model (the plant equal to the model, from the run's start):
+    if it keeps its task exactly the path *needs the limits to hold the task* (returns the note); if it
+    has to relax the task the path *cannot be done* within the limits, and this raises.
+    """
+    from ..sim.closed_loop import simulate
+    from .build import prepare
+
+    if not any(f in tr.failure for f in _LIMIT_FAILURES):
+        return ""
+    p = prepare(spec)
+    sim = spec.simulation
+    result = simulate(p.model, p.controller, p.q0, p.qd0, duration=sim.duration, control_period=sim.control_period)
+    log = p.controller.limits_log
+    if result.status == "ok" and log is not None and log.relaxed_steps == 0:
+        return (
+            f"needs the limits to hold the task: the law's own motion breaks a limit ({tr.failure}); "
+            f"with its limits on its model it holds the task ({log.message()})"
+        )
+    said = log.message() if log is not None else ""
+    raise PrecheckError(
+        f"cannot be done within the limits: {tr.failure}; with its limits on its model the run ends "
+        f"{result.status}{': ' + said if said else ''} (its verdict would be constrained)"
+    )
 
 
 # ------------------------------------------------------------------ the start search
