@@ -306,6 +306,52 @@ def speed_targets(arms, number, repeat):
             )
 
 
+def limits_cost(number, repeat, obstacles=()):
+    """Issue 25: the step with limits inside the law beside the unconstrained one (7-joint Panda)."""
+    panda = models.panda()
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    q[2] = panda.upper[2] - np.radians(8.0)
+    path = paths.helix(panda.fk(q), axis=[0, 0, 1], point=panda.fk(q)[:3, 3] + [0.05, 0, 0], pitch=0.02, rate=0.3)
+    free = control.ScrewTrackingController(panda, path, 100.0, 20.0)
+    qd = free.joint_velocity(q, path.twist(0.0))
+    robot_limits = control.Limits(position_margin="robot", velocity="robot", torque="robot", obstacles=obstacles)
+    # an active state: 2 s into the helix, joint 2 held at its bound by the limits (the null space gives way)
+    run = control.ScrewTrackingController(panda, path, 100.0, 20.0, limits=robot_limits)
+    rest = q.copy()
+    rest[2] = panda.upper[2] - np.radians(3.0)
+    run = control.ScrewTrackingController(panda, path, 100.0, 20.0, q_rest=rest, limits=robot_limits)
+    result = chasles.simulate(panda, run, q, qd, duration=2.0, control_period=1e-3)
+    q_on, qd_on = result.q[-1], result.qd[-1]
+    law_on = control.ScrewTrackingController(panda, path, 100.0, 20.0, q_rest=rest, limits=robot_limits)
+    law_on.torque(2.0, q_on, qd_on)
+    cases = [
+        ("limits='robot', inactive (joint 8 deg inside)", control.ScrewTrackingController(panda, path, 100.0, 20.0, limits=robot_limits), q, qd),
+        ("joint 2 at its bound (active, task held)", law_on, q_on, qd_on),
+    ]  # fmt: skip
+    extra = f", {len(obstacles)} obstacles" if obstacles else ""
+    print(f"\n### Limits inside the law (issue 25): Panda, screw tracking, joint limits{extra}\n")
+    print("Target: at most 3x the unconstrained law's `torque()`.\n")
+    print("| case | with limits us | unconstrained us | ratio | target | |")
+    print("|---|---:|---:|---:|---:|---|")
+    for name, law, x, v in cases:
+        k = itertools.count()
+        law.torque(0.0, x, v)
+        free.torque(0.0, x, v)
+        a, b, r = _alternating(
+            lambda law=law, x=x, v=v: law.torque(1e-3 * next(k), x, v),
+            lambda x=x, v=v: free.torque(0.0, x, v),
+            number,
+            repeat,
+        )
+        print(f"| {name} | {a:.1f} | {b:.1f} | {r:.2f} | 3 | {_verdict(r, 3.0)} |")
+        if law is law_on:
+            log = law.limits_log
+            print(
+                f"\n(active case: {log.active_steps} of {log.steps} timed steps changed by the limits, "
+                f"{log.relaxed_steps} relaxed)"
+            )
+
+
 def batched(robot, batch, repeat):
     rng = np.random.default_rng(3)
     Q = np.array(robot.configurations["qn"]) + rng.uniform(-0.3, 0.3, (batch, 6))
@@ -376,6 +422,7 @@ def main(argv=None):
         controller_costs(robot, q_arm, number // 5, repeat)
     panda = models.panda()
     speed_targets(arms + [("Panda", panda, np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]))], number, repeat)
+    limits_cost(number // 5, repeat)
     batched(puma, batch, repeat)
     closed_loop(puma, duration)
 

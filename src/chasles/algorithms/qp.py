@@ -50,7 +50,10 @@ def _kkt(H, f, A, b):
     K[:n, n:] = A.T
     K[n:, :n] = A
     rhs = np.concatenate([-f, b])
-    sol = np.linalg.lstsq(K, rhs, rcond=1e-13)[0]
+    try:
+        sol = np.linalg.solve(K, rhs)
+    except np.linalg.LinAlgError:  # dependent rows: the least-squares solution (inconsistent rows show in A x - b)
+        sol = np.linalg.lstsq(K, rhs, rcond=1e-13)[0]
     return sol[:n], sol[n:]
 
 
@@ -90,16 +93,14 @@ def solve_qp(
         A = np.vstack([E, C[work]]) if work else E
         b = np.concatenate([e, d[work]]) if work else e
         x, mu = _kkt(H, f, A, b)
+        if np.any(np.abs(A @ x - b) > np.concatenate([scale_e, scale_c[work] * 1e3])):
+            break  # the equalities and the working set cannot hold together: infeasible
         if work:
             mult = mu[k:]
             worst = int(np.argmin(mult))
             if mult[worst] < -1e-10 * (1.0 + np.max(np.abs(mult))):
                 work.pop(worst)
                 continue
-        if k and np.any(np.abs(E @ x - e) > scale_e):
-            break  # the equalities and the working set cannot hold together
-        if work and np.any(np.abs(C[work] @ x - d[work]) > scale_c[work] * 1e3):
-            break
         excess = C @ x - d - scale_c if C.shape[0] else np.zeros(0)
         if work:
             excess[work] = -np.inf
