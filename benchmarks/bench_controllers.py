@@ -338,7 +338,7 @@ def limits_cost(number, repeat, obstacles=()):
         law.torque(0.0, x, v)
         free.torque(0.0, x, v)
         a, b, r = _alternating(
-            lambda law=law, x=x, v=v: law.torque(1e-3 * next(k), x, v),
+            lambda law=law, x=x, v=v, k=k: law.torque(1e-3 * next(k), x, v),
             lambda x=x, v=v: free.torque(0.0, x, v),
             number,
             repeat,
