@@ -5,8 +5,9 @@ variables (the joint accelerations) and a few dozen inequality rows. It is an ac
 the dual kind (Goldfarb & Idnani's idea, without their step length): start from the minimiser of the
 equality-constrained problem; while a row is violated, add the most violated row to the working set
 and solve the equality-constrained problem again (one KKT solve); drop a row whose multiplier came out
-negative. Each KKT solve is exact (a dense least-squares solve), so rows held as equalities (the task)
-hold to round-off. Infeasibility shows as a working set whose equalities cannot all hold.
+negative. Each KKT solve is exact (Gaussian elimination with partial pivoting), so rows held as
+equalities (the task) hold to round-off. Infeasibility shows as a working set whose equalities
+cannot all hold (a singular KKT matrix). Compiled: :func:`chasles._compiled.limit_kernels.qp_solve`.
 """
 
 from __future__ import annotations
@@ -16,9 +17,6 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["QPResult", "solve_qp"]
-
-#: Largest number of working-set changes before the solver gives up (far above what a control step needs).
-MAX_ITERATIONS = 100
 
 
 class QPResult(NamedTuple):
@@ -42,25 +40,10 @@ class QPResult(NamedTuple):
     violation: float
 
 
-def _kkt(H, f, A, b):
-    """The minimiser of ``1/2 x' H x + f' x`` with ``A x = b``, and the multipliers of ``A``'s rows."""
-    n, m = H.shape[0], A.shape[0]
-    K = np.zeros((n + m, n + m))
-    K[:n, :n] = H
-    K[:n, n:] = A.T
-    K[n:, :n] = A
-    rhs = np.concatenate([-f, b])
-    try:
-        sol = np.linalg.solve(K, rhs)
-    except np.linalg.LinAlgError:  # dependent rows: the least-squares solution (inconsistent rows show in A x - b)
-        sol = np.linalg.lstsq(K, rhs, rcond=1e-13)[0]
-    return sol[:n], sol[n:]
-
-
 def solve_qp(
     H: np.ndarray, f: np.ndarray, E: np.ndarray, e: np.ndarray, C: np.ndarray, d: np.ndarray, tol: float = 1e-9
 ) -> QPResult:
-    """Solve ``min 1/2 x' H x + f' x`` subject to ``E x = e`` and ``C x <= d``.
+    """Solve ``min 1/2 x' H x + f' x`` subject to ``E x = e`` and ``C x <= d`` (compiled).
 
     Parameters
     ----------
@@ -84,28 +67,21 @@ def solve_qp(
     QPResult
         The minimiser, whether it is feasible, the active rows and the violation left.
     """
-    k = E.shape[0]
-    work: list[int] = []
-    scale_c = tol * (1.0 + np.abs(d))
-    scale_e = tol * (1.0 + np.abs(e)) * 1e3
-    x = np.zeros(H.shape[0])
-    for _ in range(MAX_ITERATIONS):
-        A = np.vstack([E, C[work]]) if work else E
-        b = np.concatenate([e, d[work]]) if work else e
-        x, mu = _kkt(H, f, A, b)
-        if np.any(np.abs(A @ x - b) > np.concatenate([scale_e, scale_c[work] * 1e3])):
-            break  # the equalities and the working set cannot hold together: infeasible
-        if work:
-            mult = mu[k:]
-            worst = int(np.argmin(mult))
-            if mult[worst] < -1e-10 * (1.0 + np.max(np.abs(mult))):
-                work.pop(worst)
-                continue
-        excess = C @ x - d - scale_c if C.shape[0] else np.zeros(0)
-        if work:
-            excess[work] = -np.inf
-        if not excess.size or np.max(excess) <= 0.0:
-            return QPResult(x, True, np.array(sorted(work), dtype=np.int64), 0.0)
-        work.append(int(np.argmax(excess)))
-    violation = float(max(np.max(C @ x - d, initial=0.0), np.max(np.abs(E @ x - e), initial=0.0)))
-    return QPResult(x, False, np.array(sorted(work), dtype=np.int64), violation)
+    from .._compiled import jit_cache, limit_kernels
+
+    kernel = jit_cache.compiled(limit_kernels, "qp_solve")
+    n = H.shape[0]
+    x = np.zeros(n)
+    active = np.zeros(C.shape[0], dtype=np.int64)
+    f64 = np.ascontiguousarray
+    E2 = f64(np.asarray(E, dtype=float).reshape(-1, n))
+    C2 = f64(np.asarray(C, dtype=float).reshape(-1, n))
+    feasible = bool(
+        kernel(
+            f64(H, dtype=float), f64(f, dtype=float), E2, f64(e, dtype=float), C2, f64(d, dtype=float), tol, x, active
+        )
+    )
+    violation = (
+        0.0 if feasible else float(max(np.max(C2 @ x - d, initial=0.0), np.max(np.abs(E2 @ x - e), initial=0.0)))
+    )
+    return QPResult(x, feasible, np.flatnonzero(active).astype(np.int64), violation)

@@ -50,6 +50,7 @@ __all__ = [
     "Limits",
     "LimitsLog",
     "check_limits",
+    "row_name",
     "constrained_step",
     "inequality_rows",
     "position_rows",
@@ -285,6 +286,7 @@ class BoundLimits:
 
     def __post_init__(self):
         # the rows of the compiled check (chasles._compiled.limit_kernels.limits_hold)
+        self.levels: dict = {}  # task rows -> the relaxation levels (_levels), made at the first relaxed step
         self.table = np.ascontiguousarray(
             np.vstack([self.lower, self.upper, self.velocity, self.acceleration, self.tau_min, self.tau_max])
         )
@@ -413,7 +415,7 @@ def inequality_rows(
     A: np.ndarray,
     tau: np.ndarray,
     qdd: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, list[str]]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The rows ``C qdd <= d`` of every finite limit, and their names.
 
     Parameters
@@ -434,55 +436,75 @@ def inequality_rows(
     Returns
     -------
     tuple
-        ``C`` (m, n), ``d`` (m,) and the ``m`` names.
+        ``C`` (m, n), ``d`` (m,) and the rows' codes (m,) (:func:`row_name`).
     """
+    from .._compiled import jit_cache, limit_kernels
+
     n = q.shape[0]
     rate = bound.limits.damper_rate
-    a_min, a_max = position_rows(q, qd, bound.lower, bound.upper, rate, h)
-    eye = np.eye(n)
-    blocks = [
-        (eye, a_max, "position (upper)"),
-        (-eye, -a_min, "position (lower)"),
-        (eye, (bound.velocity - qd) / h, "velocity (upper)"),
-        (-eye, (bound.velocity + qd) / h, "velocity (lower)"),
-        (eye, bound.acceleration, "acceleration (upper)"),
-        (-eye, bound.acceleration, "acceleration (lower)"),
-        (A, bound.tau_max - tau + A @ qdd, "torque (upper)"),
-        (-A, tau - A @ qdd - bound.tau_min, "torque (lower)"),
-    ]
-    C, d, names = [], [], []
-    for M, b, kind in blocks:
-        keep = np.isfinite(b)
-        C.append(M[keep])
-        d.append(b[keep])
-        names += [f"joint {i} {kind}" for i in np.flatnonzero(keep)]
+    C0, d0, code = np.empty((8 * n, n)), np.empty(8 * n), np.empty(8 * n, dtype=np.int64)
+    m = jit_cache.compiled(limit_kernels, "limit_rows")(bound.table, q, qd, A, tau, qdd, rate, h, C0, d0, code)
+    if not bound.limits.obstacles:
+        return C0[:m], d0[:m], code[:m]
+    C, d, codes = [C0[:m]], [d0[:m]], [code[:m]]
     k = h * (1.0 + 0.5 * rate * h)
     for j, ob in enumerate(bound.limits.obstacles):
         dist, J, bias = ob.rows(robot, q, qd)
         # the clearance as a position limit: -(J qdd + bias) <= (rate d + (1 + rate h) d') / k
         C.append(-np.atleast_2d(J))
         d.append(bias + (rate * dist + (1.0 + rate * h) * (J @ qd)) / k)
-        names += [f"obstacle {j} row {i}" for i in range(len(dist))]
-    return np.vstack(C), np.concatenate(d), names
+        codes.append(np.full(len(dist), -1 - j, dtype=np.int64))
+    return np.vstack(C), np.concatenate(d), np.concatenate(codes)
+
+
+def row_name(code: int) -> str:
+    """The name of a row of :func:`inequality_rows` by its code (``"joint 2 position (upper)"``, ``"obstacle 0"``).
+
+    Parameters
+    ----------
+    code : int
+        ``8 joint + block`` for a joint's row, ``-1 - j`` for a row of obstacle ``j``.
+
+    Returns
+    -------
+    str
+        The name.
+    """
+    code = int(code)
+    return f"obstacle {-1 - code}" if code < 0 else _ROW_NAMES[code % 8].format(code // 8)
+
+
+#: The names of the rows of :func:`chasles._compiled.limit_kernels.limit_rows`, by block.
+_ROW_NAMES = tuple(
+    f"joint {{}} {kind} ({side})"
+    for kind in ("position", "velocity", "acceleration", "torque")
+    for side in ("upper", "lower")
+)
 
 
 def _tool_rows(robot, q) -> np.ndarray:
     """``Ad(g^-1) J``: the tool-frame rows of the tool's twist, (6, n)."""
     g = fast.fk(robot, q)
-    return se3.Ad(se3.inverse(g)) @ fast.jacobian(robot, q)
+    J = fast.jacobian(robot, q)
+    Rt, p = g[:3, :3].T, g[:3, 3]
+    w, v = Rt @ J[:3], J[3:]
+    # Ad(g^-1) (omega, v) = (R' omega, R' (v - p x omega)) = (R' omega, R' v + R' (omega x p))
+    W = J[:3]
+    wxp = np.array([W[1] * p[2] - W[2] * p[1], W[2] * p[0] - W[0] * p[2], W[0] * p[1] - W[1] * p[0]])
+    return np.vstack([w, Rt @ (v + wxp)])
 
 
 def _levels(relax, rows):
     """The relaxation levels: (name, rows kept as equalities, soft rows and their weights)."""
     rows = tuple(rows)
-    levels = [("", rows, ())]
+    levels = [("", list(rows), ())]
     if all(isinstance(r, str) for r in relax):
         freed: list[int] = []
         for name in relax:
             freed += [r for r in RELAX_GROUPS[name] if r in rows and r not in freed]
-            levels.append((name, tuple(r for r in rows if r not in freed), tuple((r, 1.0) for r in freed)))
+            levels.append((name, [r for r in rows if r not in freed], tuple((r, 1.0) for r in freed)))
     else:
-        levels.append(("weights", (), tuple((r, relax[r]) for r in rows)))
+        levels.append(("weights", [], tuple((r, relax[r]) for r in rows)))
     return levels
 
 
@@ -516,19 +538,19 @@ def constrained_step(
     if law._limits_hold(bound.table, q, qd, qdd, tau, rate, h) and not bound.limits.obstacles:
         return tau
     A = fast.mass_matrix(robot, q)
-    C, d, names = inequality_rows(bound, robot, q, qd, h, A, tau, qdd)
-    slack = 1e-9 * (1.0 + np.abs(d))
-    if C.shape[0] == 0 or np.all(C @ qdd <= d + slack):
+    C, d, codes = inequality_rows(bound, robot, q, qd, h, A, tau, qdd)
+    if bound.limits.obstacles and np.all(C @ qdd <= d + 1e-9 * (1.0 + np.abs(d))):
         return tau
     T = _tool_rows(robot, q)
     found = _solve_levels(bound, A, T, law.task_rows, qdd, C, d)
     if found is None:
-        res, level, name = _conflict(bound, A, T, law.task_rows, qdd, C, d, names, log)
+        res, level, name = _conflict(bound, A, T, law.task_rows, qdd, C, d, codes, log)
     else:
         res, level, name = found
     x = res.x
     for i in res.active:
-        log.constraints[names[i]] = log.constraints.get(names[i], 0) + 1
+        key = row_name(codes[i])
+        log.constraints[key] = log.constraints.get(key, 0) + 1
     if level == 0:
         log.active_steps += 1
         log.first_active = t if math.isnan(log.first_active) else log.first_active
@@ -547,8 +569,11 @@ def constrained_step(
 def _solve_levels(bound, A, T, task_rows, qdd, C, d):
     """The first relaxation level whose problem is feasible: ``(result, level, name)``, or None."""
     scale = np.trace(A) / A.shape[0]
-    for level, (name, kept, soft) in enumerate(_levels(bound.limits.relax, task_rows)):
-        E = T[list(kept)]
+    levels = bound.levels.get(task_rows)
+    if levels is None:
+        levels = bound.levels[task_rows] = _levels(bound.limits.relax, task_rows)
+    for level, (name, kept, soft) in enumerate(levels):
+        E = T[kept]
         H = A.copy()
         for r, w in soft:
             H += (1e6 * w * scale / max(float(T[r] @ T[r]), 1e-12)) * np.outer(T[r], T[r])
@@ -558,10 +583,10 @@ def _solve_levels(bound, A, T, task_rows, qdd, C, d):
     return None
 
 
-def _conflict(bound, A, T, task_rows, qdd, C, d, names, log):
+def _conflict(bound, A, T, task_rows, qdd, C, d, codes, log):
     """The limits contradict one another: every task row soft, the torque rows dropped (and clipped after)."""
     log.conflict_steps += 1
-    keep = [i for i, nm in enumerate(names) if "torque" not in nm]
+    keep = [i for i, c in enumerate(codes) if c < 0 or c % 8 < 6]
     H = A.copy()
     scale = np.trace(A) / A.shape[0]
     for r in task_rows:
