@@ -237,3 +237,44 @@ def test_scenario_limits_key_and_precheck():
     assert run.summary["status"] == "ok", run.message
     assert np.all(run.result.q <= robot.upper - HALF)
     assert "joint 2 position (upper)" in run.summary["constrained"]
+
+
+def _slsqp(H, f, E, e, C, d, x0):
+    from scipy.optimize import minimize
+
+    return minimize(
+        lambda x: 0.5 * x @ H @ x + f @ x,
+        x0,
+        jac=lambda x: H @ x + f,
+        constraints=[
+            {"type": "eq", "fun": lambda x: E @ x - e, "jac": lambda x: E},
+            {"type": "ineq", "fun": lambda x: d - C @ x, "jac": lambda x: -C},
+        ],
+        method="SLSQP",
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
+
+
+def test_qp_matches_scipy():
+    """The compiled QP against scipy's SLSQP on seeded random problems (equalities and active inequalities)."""
+    from chasles.algorithms.qp import solve_qp
+
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        n, k, m = 7, 3, 12
+        L = rng.standard_normal((n, n))
+        H = L @ L.T + n * np.eye(n)
+        f = rng.standard_normal(n)
+        E, e = rng.standard_normal((k, n)), rng.standard_normal(k)
+        C = rng.standard_normal((m, n))
+        x0 = np.linalg.lstsq(E, e, rcond=None)[0]
+        d = C @ x0 + rng.uniform(0.01, 0.5, m)  # x0 strictly feasible: a feasible problem
+        res = solve_qp(H, f, E, e, C, d)
+        ref = _slsqp(H, f, E, e, C, d, x0)
+        assert res.feasible and ref.success
+        np.testing.assert_allclose(res.x, ref.x, atol=1e-6)
+        np.testing.assert_allclose(E @ res.x, e, atol=1e-12)
+        assert np.all(C @ res.x <= d + 1e-9)
+    # infeasible: x_0 <= -1 and x_0 >= 1
+    bad = solve_qp(np.eye(2), np.zeros(2), np.zeros((0, 2)), np.zeros(0), np.array([[1.0, 0], [-1.0, 0]]), -np.ones(2))
+    assert not bad.feasible and bad.violation > 0.5

@@ -125,36 +125,49 @@ QP_ITERATIONS = 100
 
 
 @njit(**_OPTS)
-def _solve_dense(K, rhs, out):
-    """``out = K^-1 rhs`` by Gaussian elimination with partial pivoting; False for a (near-)singular ``K``."""
-    m = K.shape[0]
-    scale = 0.0
-    for r in range(m):
-        for c in range(m):
-            scale = max(scale, abs(K[r, c]))
-    for c in range(m):
-        p = c
-        for r in range(c + 1, m):
-            if abs(K[r, c]) > abs(K[p, c]):
-                p = r
-        if not abs(K[p, c]) > 1e-13 * scale:
-            return False
-        if p != c:
-            for j in range(m):
-                K[c, j], K[p, j] = K[p, j], K[c, j]
-            rhs[c], rhs[p] = rhs[p], rhs[c]
-        for r in range(c + 1, m):
-            g = K[r, c] / K[c, c]
-            if g != 0.0:
-                for j in range(c, m):
-                    K[r, j] -= g * K[c, j]
-                rhs[r] -= g * rhs[c]
-    for r in range(m - 1, -1, -1):
-        s = rhs[r]
-        for j in range(r + 1, m):
-            s -= K[r, j] * out[j]
-        out[r] = s / K[r, r]
-    return True
+def _add_row(Hinv, x, nvec, b, is_eq, N, bs, eq, idx, u, q, row):
+    """Goldfarb & Idnani's step: bring the row ``nvec' x >= b`` into the active set (dropping rows as needed).
+
+    ``N`` (n, cap) holds the active normals in its first ``q`` columns, ``u`` their multipliers; returns
+    the new count, or -1 when the row cannot be met with those that must stay (infeasible).
+    """
+    n = x.shape[0]
+    up = 0.0
+    for _ in range(4 * n + 8):
+        z = Hinv @ nvec
+        r = np.zeros(q)
+        if q:
+            Nq = N[:, :q]
+            HN = Hinv @ Nq
+            r = np.linalg.solve(Nq.T @ HN, HN.T @ nvec)
+            z = z - HN @ r
+        s = nvec @ x - b
+        t1, k = math.inf, -1
+        for j in range(q):
+            if not eq[j] and r[j] > 0.0 and u[j] / r[j] < t1:
+                t1, k = u[j] / r[j], j
+        zn = z @ nvec
+        # z = 0 (to round-off, relative to the row's own H^-1 norm): the row depends on the active ones
+        t2 = -s / zn if zn > 1e-10 * (nvec @ (Hinv @ nvec)) else math.inf
+        t = min(t1, t2)
+        if t == math.inf:
+            return -1
+        if t2 < math.inf:
+            for c in range(n):
+                x[c] += t * z[c]
+        for j in range(q):
+            u[j] -= t * r[j]
+        up += t
+        if t2 <= t1:
+            N[:, q] = nvec
+            bs[q], eq[q], idx[q], u[q] = b, is_eq, row, up
+            return q + 1
+        # drop row k (a partial step: its multiplier reached zero)
+        for j in range(k, q - 1):
+            N[:, j] = N[:, j + 1]
+            bs[j], eq[j], idx[j], u[j] = bs[j + 1], eq[j + 1], idx[j + 1], u[j + 1]
+        q -= 1
+    return -1
 
 
 @_jit_cache.lazy_kernel(
@@ -167,68 +180,59 @@ def _solve_dense(K, rhs, out):
 def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
     """``min 1/2 x' H x + f' x`` s.t. ``E x = e``, ``C x <= d`` (:func:`chasles.algorithms.qp.solve_qp`).
 
-    Writes the minimiser into ``x`` (n,) and 1 into ``active`` (m,) for the rows held as equalities;
-    returns 1 (feasible), 0 (no feasible point found: the working set could not hold) .
+    Goldfarb & Idnani's dual active-set method (1983): from the unconstrained minimiser, add the
+    equalities, then the most violated row while one is, each by a step that keeps the active rows
+    independent and their multipliers >= 0. Writes the minimiser into ``x`` (n,) and 1 into ``active``
+    (m,) for the inequality rows held; returns 1 (feasible) or 0 (infeasible).
     """
     n, k, m = H.shape[0], E.shape[0], C.shape[0]
-    work = np.empty(m + 1, np.int64)
-    nw = 0
-    sol = np.empty(n + k + m + 1)
-    for _ in range(QP_ITERATIONS):
-        size = n + k + nw
-        K = np.zeros((size, size))
-        rhs = np.zeros(size)
-        for r in range(n):
-            rhs[r] = -f[r]
-            for c in range(n):
-                K[r, c] = H[r, c]
-        for j in range(k + nw):
-            row = E[j] if j < k else C[work[j - k]]
-            rhs[n + j] = e[j] if j < k else d[work[j - k]]
-            for c in range(n):
-                K[n + j, c] = row[c]
-                K[c, n + j] = row[c]
-        if not _solve_dense(K, rhs, sol[:size]):
+    Hinv = np.linalg.inv(H)
+    xs = -(Hinv @ f)
+    cap = n + 1
+    N = np.zeros((n, cap))
+    bs, u = np.zeros(cap), np.zeros(cap)
+    eq, idx = np.zeros(cap, np.bool_), np.zeros(cap, np.int64)
+    q = 0
+    ok = 1
+    for i in range(k):
+        nvec, b = E[i].copy(), e[i]
+        if nvec @ xs - b > 0.0:
+            nvec, b = -nvec, -b
+        q = _add_row(Hinv, xs, nvec, b, True, N, bs, eq, idx, u, q, -1)
+        if q < 0:
+            ok, q = 0, 0
             break
-        for r in range(n):
-            x[r] = sol[r]
-        worst, low, top = -1, 0.0, 0.0
-        for j in range(nw):
-            mu = sol[n + k + j]
-            top = max(top, abs(mu))
-            if mu < low:
-                worst, low = j, mu
-        if worst >= 0 and low < -1e-10 * (1.0 + top):
-            for j in range(worst, nw - 1):
-                work[j] = work[j + 1]
-            nw -= 1
-            continue
+    converged = ok == 0
+    for _ in range(QP_ITERATIONS if ok else 0):
         best, excess = -1, 0.0
         for i in range(m):
             held = False
-            for j in range(nw):
-                if work[j] == i:
+            for j in range(q):
+                if idx[j] == i:
                     held = True
             if held:
                 continue
-            s = -d[i] - tol * (1.0 + abs(d[i]))
-            for c in range(n):
-                s += C[i, c] * x[c]
-            if s > excess:
-                best, excess = i, s
+            v = C[i] @ xs - d[i] - tol * (1.0 + abs(d[i]))
+            if v > excess:
+                best, excess = i, v
         if best < 0:
-            for i in range(m):
-                active[i] = 0
-            for j in range(nw):
-                active[work[j]] = 1
-            return 1
-        work[nw] = best
-        nw += 1
+            converged = True
+            break
+        q2 = _add_row(Hinv, xs, -C[best], -d[best], False, N, bs, eq, idx, u, q, best)
+        if q2 < 0:
+            ok = 0
+            break
+        q = q2
+    if not converged:
+        ok = 0
+    for c in range(n):
+        x[c] = xs[c]
     for i in range(m):
         active[i] = 0
-    for j in range(nw):
-        active[work[j]] = 1
-    return 0
+    for j in range(q):
+        if idx[j] >= 0:
+            active[idx[j]] = 1
+    return ok
 
 
 @_jit_cache.lazy_kernel(

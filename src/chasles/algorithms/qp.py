@@ -76,11 +76,13 @@ def solve_qp(
     f64 = np.ascontiguousarray
     E2 = f64(np.asarray(E, dtype=float).reshape(-1, n))
     C2 = f64(np.asarray(C, dtype=float).reshape(-1, n))
-    feasible = bool(
-        kernel(
+    try:
+        code = kernel(
             f64(H, dtype=float), f64(f, dtype=float), E2, f64(e, dtype=float), C2, f64(d, dtype=float), tol, x, active
         )
-    )
+    except np.linalg.LinAlgError:  # a working set that lost its independence to round-off: no answer here
+        return QPResult(np.full(n, np.nan), False, np.zeros(0, dtype=np.int64), np.inf)
+    feasible = bool(code)
     violation = (
         0.0 if feasible else float(max(np.max(C2 @ x - d, initial=0.0), np.max(np.abs(E2 @ x - e), initial=0.0)))
     )

@@ -548,6 +548,9 @@ def constrained_step(
     else:
         res, level, name = found
     x = res.x
+    if not np.all(np.isfinite(x)):  # never a NaN: the law's own acceleration, its torque clipped below
+        log.conflict_steps += 1
+        x = qdd
     for i in res.active:
         key = row_name(codes[i])
         log.constraints[key] = log.constraints.get(key, 0) + 1
