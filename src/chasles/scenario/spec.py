@@ -261,6 +261,8 @@ class RunSpec:
     controller : ControllerSpec
     plant : PlantSpec
     simulation : SimulationSpec
+    obstacles : tuple of Plane or Sphere
+        The scenario's ``[[obstacle]]`` tables (:mod:`chasles.algorithms.obstacles`); empty for none.
     """
 
     label: str
@@ -269,6 +271,7 @@ class RunSpec:
     controller: ControllerSpec
     plant: PlantSpec
     simulation: SimulationSpec
+    obstacles: tuple = ()
 
 
 #: The default summary of a Run: None, typed Any so that the field keeps its dict type.
@@ -307,6 +310,8 @@ class Run:
         The verdict's message (empty when ``ok``).
     plant_description : str
         The plant as built, with its integrator step.
+    obstacles : tuple of Plane or Sphere
+        The scenario's obstacles (drawn by :func:`chasles.plot.path_figure`); empty for none.
     """
 
     label: str
@@ -318,6 +323,7 @@ class Run:
     plant: str = ""
     message: str = ""
     plant_description: str = ""
+    obstacles: tuple = ()
 
     @property
     def status(self) -> str:
