@@ -278,3 +278,33 @@ def test_qp_matches_scipy():
     # infeasible: x_0 <= -1 and x_0 >= 1
     bad = solve_qp(np.eye(2), np.zeros(2), np.zeros((0, 2)), np.zeros(0), np.array([[1.0, 0], [-1.0, 0]]), -np.ones(2))
     assert not bad.feasible and bad.violation > 0.5
+
+
+def test_plane_above_the_elbow_is_not_crossed_and_the_task_held():
+    """A plane 6 mm above the Panda's elbow link, which the unconstrained run crosses (by 6 mm): with the
+    plane in the limits no sample's link crosses it (clearances by the obstacles module's numpy
+    reference), the task held as by the law alone."""
+    from chasles.algorithms.obstacles import Plane, clearances
+
+    robot = panda()
+    path = _helix(robot, QR)
+    plane = Plane([0.0, 0.0, 0.703], [0.0, 0.0, -1.0], ["panda_joint4"])
+    runs = {}
+    for limits in (None, Limits(obstacles=[plane])):
+        law = ScrewTrackingController(robot, path, 100.0, 20.0, limits=limits)
+        qd0 = law.joint_velocity(QR, path.twist(0.0))
+        runs[limits is None] = (simulate(robot, law, QR, qd0, duration=3.0, control_period=1e-3), law)
+    free, limited = runs[True][0], runs[False][0]
+    gap_free = np.array([clearances(robot, q, [plane]) for q in free.q]).min()
+    gap = np.array([clearances(robot, q, [plane]) for q in limited.q]).min()
+    assert gap_free < -0.005  # the law alone crosses it
+    assert gap >= -1e-7 and limited.status == "ok"  # m: the held torque's O(h^2) drift, not a crossing
+    log = runs[False][1].limits_log
+    assert log.active_steps > 100 and log.relaxed_steps == 0
+    assert any("obstacle 0 clearance" in k for k in log.constraints)
+    pos, ori = metrics.pose_error(limited, path)
+    pos_free, ori_free = metrics.pose_error(free, path)
+    # the task rows are exact for the held acceleration; the held torque's drift from it grows with the
+    # jerk of the self-motion the plane forces: 0.0018 mm against the law's own 0.0007 mm (measured)
+    assert pos.max() <= 3.0 * pos_free.max() and ori.max() <= 3.0 * ori_free.max()
+    assert pos.max() < 0.005  # mm

@@ -139,9 +139,10 @@ class Limits:
     torque : float, array_like (n,) or (2, n), "robot" or None
         ``|tau_i| <= torque_i``, or rows ``(tau_min, tau_max)``, N m or N; ``"robot"``:
         :data:`TORQUE_FRACTION` of ``effort_limits``.
-    obstacles : sequence
-        Obstacles the named links must keep clear of (``chasles.algorithms.obstacles``), each with
-        ``rows(robot, q, qd) -> (clearance (k,), J (k, n), dJ_qd (k,))``; default none.
+    obstacles : Plane, Sphere or sequence of them
+        Obstacles the named links must keep clear of (:mod:`chasles.algorithms.obstacles`): their
+        clearance rows (:func:`~chasles.algorithms.obstacles.clearance_rows`) are kept positive by the
+        same velocity damper as the joint positions; default none.
     relax : sequence of str, or 6 weights
         The order in which the task is relaxed when the limits leave no acceleration that meets it:
         names of :data:`RELAX_GROUPS` (default :data:`RELAX_ORDER`), or one positive weight per
@@ -183,10 +184,12 @@ class Limits:
             if not 0.0 < h < 2.0 / rate:
                 raise ArgumentError(f"period must be in (0, 2 / damper_rate = {2.0 / rate:g}) s, got {self.period!r}")
             object.__setattr__(self, "period", h)
-        obstacles = tuple(self.obstacles)
+        from ..algorithms.obstacles import Plane, Sphere
+
+        obstacles = (self.obstacles,) if isinstance(self.obstacles, (Plane, Sphere)) else tuple(self.obstacles)
         for ob in obstacles:
-            if not callable(getattr(ob, "rows", None)):
-                raise ArgumentError(f"an obstacle must have rows(robot, q, qd), got {ob!r}")
+            if not isinstance(ob, (Plane, Sphere)):
+                raise ArgumentError(f"an obstacle must be a chasles.algorithms.obstacles Plane or Sphere, got {ob!r}")
         object.__setattr__(self, "obstacles", obstacles)
 
     @classmethod
@@ -240,7 +243,15 @@ class Limits:
             vmax = inf.copy() if velocity is None else _per_joint(velocity, n, "velocity")
         amax = inf.copy() if self.acceleration is None else _per_joint(self.acceleration, n, "acceleration")
         tau_lo, tau_hi = self._torque(robot)
-        return BoundLimits(self, lo, hi, vmax, amax, tau_lo, tau_hi)
+        bound = BoundLimits(self, lo, hi, vmax, amax, tau_lo, tau_hi)
+        if self.obstacles:
+            from .._compiled import api as fast_api
+            from ..algorithms.obstacles import clearance_labels, pack_obstacles
+
+            bound.obstacle_table = pack_obstacles(robot, self.obstacles)  # raises naming a link unknown to robot
+            bound.obstacle_labels = clearance_labels(robot, self.obstacles)
+            bound.links = fast_api._packed(robot).links
+        return bound
 
     def _torque(self, robot):
         n = robot.n
@@ -287,6 +298,9 @@ class BoundLimits:
     def __post_init__(self):
         # the rows of the compiled check (chasles._compiled.limit_kernels.limits_hold)
         self.levels: dict = {}  # task rows -> the relaxation levels (_levels), made at the first relaxed step
+        self.obstacle_table: np.ndarray | None = None  # pack_obstacles' table, when there are obstacles
+        self.obstacle_labels: list = []  # clearance_labels: (obstacle, link, end) of each row
+        self.links: np.ndarray | None = None
         self.table = np.ascontiguousarray(
             np.vstack([self.lower, self.upper, self.velocity, self.acceleration, self.tau_min, self.tau_max])
         )
@@ -415,6 +429,7 @@ def inequality_rows(
     A: np.ndarray,
     tau: np.ndarray,
     qdd: np.ndarray,
+    obstacles: tuple | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The rows ``C qdd <= d`` of every finite limit, and their names.
 
@@ -432,6 +447,8 @@ def inequality_rows(
         The mass matrix at ``q``.
     tau, qdd : numpy.ndarray, shape (n,)
         The law's torque and acceleration (``tau = A qdd + b``).
+    obstacles : tuple, optional
+        :func:`obstacle_rows` at this state, if already computed.
 
     Returns
     -------
@@ -446,24 +463,56 @@ def inequality_rows(
     m = jit_cache.compiled(limit_kernels, "limit_rows")(bound.table, q, qd, A, tau, qdd, rate, h, C0, d0, code)
     if not bound.limits.obstacles:
         return C0[:m], d0[:m], code[:m]
-    C, d, codes = [C0[:m]], [d0[:m]], [code[:m]]
-    k = h * (1.0 + 0.5 * rate * h)
-    for j, ob in enumerate(bound.limits.obstacles):
-        dist, J, bias = ob.rows(robot, q, qd)
-        # the clearance as a position limit: -(J qdd + bias) <= (rate d + (1 + rate h) d') / k
-        C.append(-np.atleast_2d(J))
-        d.append(bias + (rate * dist + (1.0 + rate * h) * (J @ qd)) / k)
-        codes.append(np.full(len(dist), -1 - j, dtype=np.int64))
+    Co, do, co = obstacle_rows(bound, q, qd, h) if obstacles is None else obstacles
+    C, d, codes = [C0[:m], Co], [d0[:m], do], [code[:m], co]
     return np.vstack(C), np.concatenate(d), np.concatenate(codes)
 
 
-def row_name(code: int) -> str:
-    """The name of a row of :func:`inequality_rows` by its code (``"joint 2 position (upper)"``, ``"obstacle 0"``).
+def obstacle_rows(bound: BoundLimits, q: np.ndarray, qd: np.ndarray, h: float) -> tuple:
+    """The obstacles' rows ``C qdd <= d``: each clearance kept positive by the velocity damper.
+
+    With the clearance ``c``, its rate ``c' = J qd`` and ``c'' = J qdd + bias``
+    (:func:`~chasles.algorithms.obstacles.clearance_rows`), the approach speed ``-c'`` is a joint's
+    rate toward its limit: ``-(J qdd + bias) <= (rate c + (1 + rate h) c') / (h (1 + rate h / 2))``.
+
+    Parameters
+    ----------
+    bound : BoundLimits
+        The limits, with obstacles.
+    q, qd : numpy.ndarray, shape (n,)
+        The state.
+    h : float
+        The control period, s.
+
+    Returns
+    -------
+    tuple
+        ``C`` (k, n), ``d`` (k,) and the rows' codes ``-1 - r`` (:func:`row_name`).
+    """
+    from .._compiled import obstacle_kernels, obstacle_layout
+
+    n = q.shape[0]
+    rate = bound.limits.damper_rate
+    k = h * (1.0 + 0.5 * rate * h)
+    table = bound.obstacle_table
+    rows = table.shape[0]  # type: ignore[union-attr]  # set by bind with obstacles
+    dist, J, bias = np.zeros(rows), np.zeros((rows, n)), np.zeros(rows)
+    scratch = np.zeros((n, obstacle_layout.SCRATCH_WIDTH))
+    if obstacle_kernels.clearance_rows_one(bound.links, table, q, qd, scratch, dist, J, bias):
+        dist[:] = np.nan  # not finite: the step falls back to the law's acceleration (never a NaN)
+    d = bias + (rate * dist + (1.0 + rate * h) * (J @ qd)) / k
+    return -J, d, -1 - np.arange(rows, dtype=np.int64)
+
+
+def row_name(code: int, labels: list = ()) -> str:  # type: ignore[assignment]  # an empty default
+    """The name of a row of :func:`inequality_rows` by its code (``"joint 2 position (upper)"``, ``"obstacle 0 ..."``).
 
     Parameters
     ----------
     code : int
-        ``8 joint + block`` for a joint's row, ``-1 - j`` for a row of obstacle ``j``.
+        ``8 joint + block`` for a joint's row, ``-1 - r`` for clearance row ``r``.
+    labels : list
+        :func:`~chasles.algorithms.obstacles.clearance_labels` of the obstacles (for their rows).
 
     Returns
     -------
@@ -471,7 +520,13 @@ def row_name(code: int) -> str:
         The name.
     """
     code = int(code)
-    return f"obstacle {-1 - code}" if code < 0 else _ROW_NAMES[code % 8].format(code // 8)
+    if code >= 0:
+        return _ROW_NAMES[code % 8].format(code // 8)
+    r = -1 - code
+    if r < len(labels):
+        k, link, end = labels[r]
+        return f"obstacle {k} clearance of {link!r}" + ("" if end is None else f" (end {end})")
+    return f"obstacle row {r}"
 
 
 #: The names of the rows of :func:`chasles._compiled.limit_kernels.limit_rows`, by block.
@@ -535,12 +590,16 @@ def constrained_step(
     log, bound, robot = law.limits_log, law.limits, law.model
     log.steps += 1
     rate = bound.limits.damper_rate
-    if law._limits_hold(bound.table, q, qd, qdd, tau, rate, h) and not bound.limits.obstacles:
+    joints = law._limits_hold(bound.table, q, qd, qdd, tau, rate, h)
+    near = None
+    if bound.limits.obstacles:
+        near = obstacle_rows(bound, q, qd, h)
+        if joints and np.all(near[0] @ qdd <= near[1] + 1e-9 * (1.0 + np.abs(near[1]))):
+            return tau
+    elif joints:
         return tau
     A = fast.mass_matrix(robot, q)
-    C, d, codes = inequality_rows(bound, robot, q, qd, h, A, tau, qdd)
-    if bound.limits.obstacles and np.all(C @ qdd <= d + 1e-9 * (1.0 + np.abs(d))):
-        return tau
+    C, d, codes = inequality_rows(bound, robot, q, qd, h, A, tau, qdd, near)
     T = _tool_rows(robot, q)
     found = _solve_levels(bound, A, T, law.task_rows, qdd, C, d)
     if found is None:
@@ -552,7 +611,7 @@ def constrained_step(
         log.conflict_steps += 1
         x = qdd
     for i in res.active:
-        key = row_name(codes[i])
+        key = row_name(codes[i], bound.obstacle_labels)
         log.constraints[key] = log.constraints.get(key, 0) + 1
     if level == 0:
         log.active_steps += 1
