@@ -423,6 +423,13 @@ def main(argv=None):
     panda = models.panda()
     speed_targets(arms + [("Panda", panda, np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]))], number, repeat)
     limits_cost(number // 5, repeat)
+    from chasles.algorithms.obstacles import Plane, Sphere
+
+    two = (
+        Plane([0.0, 0.0, 0.75], [0.0, 0.0, -1.0], ["panda_joint4"]),
+        Sphere([0.6, 0.0, 0.3], 0.05, ["panda_joint6", "tool"], link_radius=0.04),
+    )
+    limits_cost(number // 5, repeat, obstacles=two)
     batched(puma, batch, repeat)
     closed_loop(puma, duration)
 

@@ -51,7 +51,7 @@ def test_limits_checked_on_construction():
         Limits(damper_rate=0.0)
     with pytest.raises(ArgumentError, match="acceleration='robot'"):
         Limits(acceleration="robot")
-    with pytest.raises(ArgumentError, match="an obstacle must have rows"):
+    with pytest.raises(ArgumentError, match=r"an obstacle must be a chasles\.algorithms\.obstacles Plane or Sphere"):
         Limits(obstacles=[object()])
     robot = panda()
     with pytest.raises(ArgumentError, match="position_margin must be a number, 7 numbers"):
