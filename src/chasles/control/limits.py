@@ -53,6 +53,7 @@ __all__ = [
     "row_name",
     "constrained_step",
     "inequality_rows",
+    "obstacle_rows",
     "position_rows",
 ]
 

@@ -243,16 +243,25 @@ def build_controller(
         them (:attr:`chasles.laws.Law.torque_limits`).
     obstacles : tuple of Plane or Sphere
         The scenario's ``[[obstacle]]`` tables (``RunSpec.obstacles``): the one place where they
-        reach a law, for the limits it holds inside its step. Not used yet: no law of this version
-        takes them, so a run is only measured against them (``min_clearance_m``).
+        reach a law. A law with ``limits`` (:class:`chasles.control.Limits`) holds them inside its
+        step, with the limits of its table; a law without is only measured against them
+        (``min_clearance_m``).
 
     Returns
     -------
     Controller
         A new controller.
     """
-    del obstacles  # the limits inside the law take them here
-    return laws.LAWS[spec.law].build(model, path, spec.kwargs, torque_limits=torque_limits)
+    options = spec.kwargs
+    limits = options.get("limits")
+    if obstacles and limits is not None:  # the limits inside the law hold the scenario's obstacles too
+        import dataclasses
+
+        from ..control.limits import Limits
+
+        limits = Limits.robot() if isinstance(limits, str) else limits
+        options = {**options, "limits": dataclasses.replace(limits, obstacles=tuple(obstacles))}
+    return laws.LAWS[spec.law].build(model, path, options, torque_limits=torque_limits)
 
 
 def substeps(period: float, step: float) -> int:
