@@ -308,3 +308,20 @@ def test_plane_above_the_elbow_is_not_crossed_and_the_task_held():
     # jerk of the self-motion the plane forces: 0.0018 mm against the law's own 0.0007 mm (measured)
     assert pos.max() <= 3.0 * pos_free.max() and ori.max() <= 3.0 * ori_free.max()
     assert pos.max() < 0.005  # mm
+
+
+def test_scenario_obstacles_reach_the_limits():
+    """A ``[[obstacle]]`` table reaches a law with ``limits``, not one without."""
+    from chasles.scenario import parse_scenario
+    from chasles.scenario.build import build_controller, build_robot
+
+    text = SCENARIO.format(start=QR.tolist(), limits='limits = "robot"')
+    text += (
+        '[[obstacle]]\nkind = "plane"\npoint = [0.0, 0.0, 0.703]\nnormal = [0.0, 0.0, -1.0]\nlinks = ["panda_joint4"]\n'
+    )
+    (spec,) = parse_scenario(text).runs()
+    model = build_robot(spec.robot)
+    path = _helix(model, QR)
+    law = build_controller(spec.controller, model, path, obstacles=spec.obstacles)
+    assert law.limits.limits.obstacles == spec.obstacles and law.limits.limits.velocity == "robot"
+    assert build_controller(spec.controller, model, path).limits.limits.obstacles == ()
