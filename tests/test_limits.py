@@ -176,6 +176,9 @@ def test_infeasible_six_joint_path_is_relaxed_and_said():
     message = log.message()
     assert "the task was relaxed" in message and "joint 2 position (upper)" in message
     summary = metrics.summary(result, path)
+    # relaxing the orientation was enough: the position is held, the error is in the orientation only
+    assert "position" not in log.relaxed and log.relaxed["orientation"] > 1.0
+    assert summary["position_peak_mm"] < 0.05 and summary["orientation_peak_deg"] > 1.0
     summary["constrained"] = message
     verdict = judge(result, summary, robot)
     assert verdict.status == "constrained" and "relaxed" in verdict.message
