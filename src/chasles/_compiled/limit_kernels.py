@@ -170,40 +170,18 @@ def _add_row(Hinv, x, nvec, b, is_eq, N, bs, eq, idx, u, q, row):
     return -1
 
 
-@_jit_cache.lazy_kernel(
-    int64(_A2, _A1, _A2, _A1, _A2, _A1, float64, _A1, int64[::1]),
-    _OPTS,
-    globals(),
-    "the quadratic program of the limits",
-    3,
-)
-def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
-    """``min 1/2 x' H x + f' x`` s.t. ``E x = e``, ``C x <= d`` (:func:`chasles.algorithms.qp.solve_qp`).
-
-    Goldfarb & Idnani's dual active-set method (1983): from the unconstrained minimiser, add the
-    equalities, then the most violated row while one is, each by a step that keeps the active rows
-    independent and their multipliers >= 0. Writes the minimiser into ``x`` (n,) and 1 into ``active``
-    (m,) for the inequality rows held; returns 1 (feasible) or 0 (infeasible).
-    """
-    n, k, m = H.shape[0], E.shape[0], C.shape[0]
+@njit(**_OPTS)
+def _dual_active_set(H, f, C, d, tol, x, active):
+    """Goldfarb & Idnani on ``min 1/2 x' H x + f' x``, ``C x <= d`` (no equalities): 1 feasible, 0 not."""
+    n, m = H.shape[0], C.shape[0]
     Hinv = np.linalg.inv(H)
     xs = -(Hinv @ f)
     cap = n + 1
     N = np.zeros((n, cap))
     bs, u = np.zeros(cap), np.zeros(cap)
     eq, idx = np.zeros(cap, np.bool_), np.zeros(cap, np.int64)
-    q = 0
-    ok = 1
-    for i in range(k):
-        nvec, b = E[i].copy(), e[i]
-        if nvec @ xs - b > 0.0:
-            nvec, b = -nvec, -b
-        q = _add_row(Hinv, xs, nvec, b, True, N, bs, eq, idx, u, q, -1)
-        if q < 0:
-            ok, q = 0, 0
-            break
-    converged = ok == 0
-    for _ in range(QP_ITERATIONS if ok else 0):
+    q, ok, converged = 0, 1, False
+    for _ in range(QP_ITERATIONS):
         best, excess = -1, 0.0
         for i in range(m):
             held = False
@@ -218,20 +196,68 @@ def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
         if best < 0:
             converged = True
             break
-        q2 = _add_row(Hinv, xs, -C[best], -d[best], False, N, bs, eq, idx, u, q, best)
-        if q2 < 0:
-            ok = 0
+        q = _add_row(Hinv, xs, -C[best], -d[best], False, N, bs, eq, idx, u, q, best)
+        if q < 0:
+            ok, q = 0, 0
             break
-        q = q2
-    if not converged:
-        ok = 0
-    for c in range(n):
-        x[c] = xs[c]
-    for i in range(m):
-        active[i] = 0
+    x[:] = xs
+    active[:] = 0
     for j in range(q):
-        if idx[j] >= 0:
-            active[idx[j]] = 1
+        active[idx[j]] = 1
+    return ok if converged else 0
+
+
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A1, _A2, _A1, _A2, _A1, float64, _A1, int64[::1]),
+    _OPTS,
+    globals(),
+    "the quadratic program of the limits",
+    3,
+)
+def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
+    """``min 1/2 x' H x + f' x`` s.t. ``E x = e``, ``C x <= d`` (:func:`chasles.algorithms.qp.solve_qp`).
+
+    The equalities are eliminated first: ``x = x_p + Z y`` with ``E x_p = e`` and ``Z`` a basis of
+    the null space of ``E`` (from the SVD of ``E``), so they hold to round-off whatever ``y`` is; then
+    Goldfarb & Idnani's dual active-set method (1983) on ``y``: from the unconstrained minimiser, add
+    the most violated row while one is, each by a step that keeps the active rows independent and their
+    multipliers >= 0. Writes the minimiser into ``x`` (n,) and 1 into ``active`` (m,) for the rows
+    held; returns 1 (feasible) or 0 (infeasible).
+    """
+    n, k, m = H.shape[0], E.shape[0], C.shape[0]
+    xp = np.zeros(n)
+    Z = np.eye(n)
+    if k:
+        U, S, Vt = np.linalg.svd(E)  # E (k, n) = U S Vt[:k]
+        r = 0
+        for i in range(S.shape[0]):
+            if S[i] > 1e-12 * S[0]:
+                r += 1
+        for i in range(r):
+            c = (U[:, i] @ e) / S[i]
+            for j in range(n):
+                xp[j] += c * Vt[i, j]
+        for i in range(k):
+            if abs(E[i] @ xp - e[i]) > 1e-9 * (1.0 + abs(e[i])):
+                x[:] = xp
+                active[:] = 0
+                return 0  # the equalities contradict one another
+        Z = np.ascontiguousarray(Vt[r:].T)
+    p = Z.shape[1]
+    if p == 0:
+        x[:] = xp
+        active[:] = 0
+        for i in range(m):
+            if C[i] @ xp > d[i] + tol * (1.0 + abs(d[i])):
+                return 0
+        return 1
+    Hy = np.ascontiguousarray(Z.T @ H @ Z)
+    fy = Z.T @ (H @ xp + f)
+    Cy = np.ascontiguousarray(C @ Z)
+    dy = d - C @ xp
+    y = np.zeros(p)
+    ok = _dual_active_set(Hy, fy, Cy, dy, tol, y, active)
+    x[:] = xp + Z @ y
     return ok
 
 
