@@ -1,13 +1,13 @@
 """A small dense quadratic program: ``min 1/2 x' H x + f' x`` subject to ``E x = e`` and ``C x <= d``.
 
 The solver of the limits inside a control step (:class:`chasles.control.Limits`): a handful of
-variables (the joint accelerations) and a few dozen inequality rows. It is an active-set method of
-the dual kind (Goldfarb & Idnani's idea, without their step length): start from the minimiser of the
-equality-constrained problem; while a row is violated, add the most violated row to the working set
-and solve the equality-constrained problem again (one KKT solve); drop a row whose multiplier came out
-negative. Each KKT solve is exact (Gaussian elimination with partial pivoting), so rows held as
-equalities (the task) hold to round-off. Infeasibility shows as a working set whose equalities
-cannot all hold (a singular KKT matrix). Compiled: :func:`chasles._compiled.limit_kernels.qp_solve`.
+variables (the joint accelerations) and a few dozen inequality rows. The equalities (the task rows)
+are eliminated first, ``x = x_p + Z y`` with ``Z`` a basis of the null space of ``E`` (an SVD), so they
+hold to round-off whatever the rest does; the inequalities are then solved in ``y`` by Goldfarb and
+Idnani's dual active-set method (1983): from the unconstrained minimiser, add the most violated row
+while one is, each by a step that keeps the active rows independent and their multipliers >= 0.
+Infeasibility shows as a row that cannot be met with the active ones. Compiled:
+:func:`chasles._compiled.limit_kernels.qp_solve`.
 """
 
 from __future__ import annotations
