@@ -137,9 +137,9 @@ def _add_row(Hinv, x, nvec, b, is_eq, N, bs, eq, idx, u, q, row):
         z = Hinv @ nvec
         r = np.zeros(q)
         if q:
-            Nq = N[:, :q]
+            Nq = np.ascontiguousarray(N[:, :q])
             HN = Hinv @ Nq
-            r = np.linalg.solve(Nq.T @ HN, HN.T @ nvec)
+            r = np.linalg.solve(np.ascontiguousarray(Nq.T) @ HN, np.ascontiguousarray(HN.T) @ nvec)
             z = z - HN @ r
         s = nvec @ x - b
         t1, k = math.inf, -1
@@ -242,7 +242,7 @@ def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
                 x[:] = xp
                 active[:] = 0
                 return 0  # the equalities contradict one another
-        Z = np.ascontiguousarray(Vt[r:].T)
+        Z = np.ascontiguousarray(np.ascontiguousarray(Vt[r:]).T)
     p = Z.shape[1]
     if p == 0:
         x[:] = xp
@@ -251,8 +251,9 @@ def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
             if C[i] @ xp > d[i] + tol * (1.0 + abs(d[i])):
                 return 0
         return 1
-    Hy = np.ascontiguousarray(Z.T @ H @ Z)
-    fy = Z.T @ (H @ xp + f)
+    Zt = np.ascontiguousarray(Z.T)
+    Hy = np.ascontiguousarray(Zt @ H @ Z)
+    fy = Zt @ (H @ xp + f)
     Cy = np.ascontiguousarray(C @ Z)
     dy = d - C @ xp
     y = np.zeros(p)
