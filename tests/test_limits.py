@@ -328,3 +328,19 @@ def test_scenario_obstacles_reach_the_limits():
     law = build_controller(spec.controller, model, path, obstacles=spec.obstacles)
     assert law.limits.limits.obstacles == spec.obstacles and law.limits.limits.velocity == "robot"
     assert build_controller(spec.controller, model, path).limits.limits.obstacles == ()
+
+
+def test_relaxation_by_weights():
+    """``relax`` as six weights: all task rows soft at once, the position (weighted 1e3 x) held closer."""
+    robot = _six_joint()
+    q0 = np.delete(QR, 2)
+    q0[2] = robot.upper[2] - np.radians(8)
+    path = _helix(robot, q0, rate=-0.3)
+    limits = Limits(position_margin="robot", relax=(1.0, 1.0, 1.0, 1e3, 1e3, 1e3))
+    law = ScrewTrackingController(robot, path, 100.0, 20.0, limits=limits)
+    result = simulate(robot, law, q0, law.joint_velocity(q0, path.twist(0.0)), duration=2.0, control_period=1e-3)
+    assert result.status == "ok" and np.all(result.q <= robot.upper - HALF)
+    log = law.limits_log
+    assert log.relaxed_steps > 100 and log.relaxed["orientation"] > 100 * log.relaxed["position"]
+    summary = metrics.summary(result, path)
+    assert summary["position_peak_mm"] < 0.1 and summary["orientation_peak_deg"] > 1.0
