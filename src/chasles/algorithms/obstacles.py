@@ -119,7 +119,7 @@ def _readonly3(x: ArrayLike, name: str) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Plane:
-    """A plane the links must stay on one side of: the half-space ``normal . (x - point) >= radius``.
+    """A plane the links must stay on one side of: the half-space ``dot(normal, x - point) >= radius``.
 
     Parameters
     ----------
@@ -207,7 +207,7 @@ class Sphere:
 
 # ------------------------------------------------------------------ geometry of the links
 def joint_origins(robot: SerialRobot) -> np.ndarray:
-    """The joint origins ``o_0 .. o_{n-1}`` and the tool point ``o_n`` at home, base frame.
+    """The joint origins ``o_0, ..., o_{n-1}`` and the tool point ``o_n`` at home, base frame.
 
     The joint points are those of the path figure's stick figure (:func:`chasles.meshes.home_joint_points`):
     each on its joint's axis, the one nearest the previous point (the base origin before joint 0); a
