@@ -82,7 +82,12 @@ def solve_qp(
         )
     except np.linalg.LinAlgError:  # a working set that lost its independence to round-off: no answer here
         return QPResult(np.full(n, np.nan), False, np.zeros(0, dtype=np.int64), np.inf)
-    feasible = bool(code)
+    # the kernel's answer checked in the original rows (an ill-conditioned H can fool its active set)
+    feasible = bool(code) and bool(np.all(np.isfinite(x)))
+    if feasible and C2.shape[0]:
+        feasible = bool(np.all(C2 @ x <= d + 1e3 * tol * (1.0 + np.abs(d))))
+    if feasible and E2.shape[0]:
+        feasible = bool(np.all(np.abs(E2 @ x - e) <= 1e3 * tol * (1.0 + np.abs(e))))
     violation = (
         0.0 if feasible else float(max(np.max(C2 @ x - d, initial=0.0), np.max(np.abs(E2 @ x - e), initial=0.0)))
     )

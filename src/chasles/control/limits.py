@@ -44,6 +44,7 @@ __all__ = [
     "POSITION_MARGIN",
     "RELAX_GROUPS",
     "RELAX_ORDER",
+    "SOFT_WEIGHT",
     "TORQUE_FRACTION",
     "VELOCITY_FRACTION",
     "BoundLimits",
@@ -67,6 +68,9 @@ TORQUE_FRACTION = 0.95
 DAMPER_RATE = 10.0
 #: The control period assumed before two calls have measured it (and no ``period`` was given), s.
 DEFAULT_PERIOD = 1e-3
+#: Weight of a relaxed task row against the posture (scaled by the mean of the mass matrix's diagonal and the
+#: row's norm): large enough that the relaxed rows come first, small enough for a well-conditioned QP.
+SOFT_WEIGHT = 1e4
 #: The order in which an infeasible task is relaxed.
 RELAX_ORDER = ("roll", "orientation", "position")
 #: The tool-frame rows (indices into :data:`chasles.control.TASK_COMPONENTS`) each relaxation frees.
@@ -639,7 +643,7 @@ def _solve_levels(bound, A, T, task_rows, qdd, C, d):
         E = T[kept]
         H = A.copy()
         for r, w in soft:
-            H += (1e6 * w * scale / max(float(T[r] @ T[r]), 1e-12)) * np.outer(T[r], T[r])
+            H += (SOFT_WEIGHT * w * scale / max(float(T[r] @ T[r]), 1e-12)) * np.outer(T[r], T[r])
         res = solve_qp(H, -H @ qdd, E, E @ qdd, C, d)
         if res.feasible:
             return res, level, name
@@ -653,7 +657,7 @@ def _conflict(bound, A, T, task_rows, qdd, C, d, codes, log):
     H = A.copy()
     scale = np.trace(A) / A.shape[0]
     for r in task_rows:
-        H += (1e6 * scale / max(float(T[r] @ T[r]), 1e-12)) * np.outer(T[r], T[r])
+        H += (SOFT_WEIGHT * scale / max(float(T[r] @ T[r]), 1e-12)) * np.outer(T[r], T[r])
     E = np.zeros((0, A.shape[0]))
     res = solve_qp(H, -H @ qdd, E, np.zeros(0), C[keep], d[keep])
     x = res.x
