@@ -43,6 +43,7 @@ from .baselines import ComputedTorqueController, InverseDynamicsController, Task
 from .geodesic import AcceleratingGeodesicController, GeodesicController, StabilizedGeodesicController
 from .hybrid import WRENCH_DIRECTIONS, HybridScrewController
 from .impedance import ScrewImpedanceController
+from .limits import Limits
 from .posture import Posture
 from .segmented import SEQUENCE_LAWS, SequenceController
 from .tank import EnergyTank
@@ -69,6 +70,7 @@ __all__ = [
     "Diagnostics",
     "GeodesicController",
     "InverseDynamicsController",
+    "Limits",
     "ScrewTrackingController",
     "StabilizedGeodesicController",
     "TaskSpaceInverseDynamicsController",

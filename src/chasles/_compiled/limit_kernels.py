@@ -1,0 +1,310 @@
+"""Numba-compiled control step of a twist law that also returns its joint acceleration (private).
+
+The limits of a law (:class:`chasles.control.Limits`) choose a joint acceleration close to the law's own
+``qdd*``; :func:`law_step_qdd` is :func:`chasles._compiled.law_kernels.law_step_one` that writes
+``qdd*`` too, so that the unconstrained torque and acceleration come from one compiled call (the
+numbers of the unconstrained law, unchanged).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import float64, int64, njit
+
+from . import jit_cache as _jit_cache
+from . import kernels as _kernels
+from . import law_kernels as _law_kernels
+from . import law_layout as _law_layout
+from . import layout as _layout
+from . import program_kernels as _program_kernels
+from . import program_layout as _program_layout
+from . import se3_kernels as _se3_kernels
+from . import timing as _timing
+from .kernels import _OPTS, SVD_ROWS, V_QDD, _all_finite, _at, new_work
+from .law_layout import LAW_WIDTH, OVERFLOW
+
+
+def _anchor():
+    """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
+
+
+_jit_cache.drop_if_dependencies_changed(
+    _anchor,
+    (_law_kernels, _kernels, _se3_kernels, _law_layout, _layout, _timing, _program_kernels, _program_layout),
+)
+
+_A1 = float64[::1]
+_A2 = float64[:, ::1]
+_law_step = _law_kernels.law_step
+_check_call = _law_kernels._check_call
+_new_law_scratch = _law_kernels.new_law_scratch
+
+
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1, _A1),
+    _OPTS,
+    globals(),
+    "the control step of the twist laws with limits",
+    _law_kernels.LAW_SECONDS,
+)
+def law_step_qdd(links, home, law, t, q, qd, tau, diag, qdd):  # pragma: no cover - compiled
+    """:func:`chasles._compiled.law_kernels.law_step_one` that also writes the law's joint acceleration ``qdd`` (n,)."""
+    n = links.shape[0]
+    short = law.shape[0] < _at(LAW_WIDTH, n) or qdd.shape[0] != n or home.shape[0] != 4 or home.shape[1] != 4
+    bad = -1 if short else _check_call(n, t, q, qd, tau, diag)
+    if bad == 0:
+        work, square, vecs = new_work(n)
+        scratch = _new_law_scratch(n)
+        bad = _law_step(
+            links,
+            home,
+            law,
+            t,
+            q,
+            qd,
+            work,
+            square,
+            vecs,
+            np.empty((3, 4)),
+            np.empty((SVD_ROWS, 6)),
+            scratch,
+            tau,
+            diag,
+        )
+        qdd[:] = vecs[V_QDD, :n]
+        if bad == 0 and not (_all_finite(tau) and _all_finite(qdd)):
+            bad = OVERFLOW
+    return bad
+
+
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A1, _A1, _A1, _A1, float64, float64),
+    _OPTS,
+    globals(),
+    "the check of the limits",
+    2,
+)
+def limits_hold(bounds, q, qd, qdd, tau, rate, h):  # pragma: no cover - compiled
+    """1 if the law's own step ``(qdd, tau)`` keeps every joint row of ``bounds``, else 0.
+
+    ``bounds`` (6, n): the rows lower, upper (limits minus margin), velocity, acceleration, tau_min,
+    tau_max (``inf`` for none); the rows are those of :func:`chasles.control.limits.inequality_rows`
+    (the position limits as the velocity damper of rate ``rate`` over the period ``h``).
+    """
+    n = q.shape[0]
+    k = h * (1.0 + 0.5 * rate * h)
+    for i in range(n):
+        a, v = qdd[i], qd[i]
+        tol = 1e-9
+        if not (
+            tau[i] <= bounds[5, i] + tol * (1.0 + abs(bounds[5, i]))
+            and tau[i] >= bounds[4, i] - tol * (1.0 + abs(bounds[4, i]))
+        ):
+            return 0
+        if abs(a) > bounds[3, i] * (1.0 + tol) + tol:
+            return 0
+        vmax = bounds[2, i]
+        if vmax < math.inf and (v + h * a > vmax + tol * (1.0 + vmax) or v + h * a < -vmax - tol * (1.0 + vmax)):
+            return 0
+        up, lo = bounds[1, i], bounds[0, i]
+        if up < math.inf:
+            top = (rate * (up - q[i]) - (1.0 + rate * h) * v) / k
+            if a > top + tol * (1.0 + abs(top)):
+                return 0
+        if lo > -math.inf:
+            bottom = (-rate * (q[i] - lo) - (1.0 + rate * h) * v) / k
+            if a < bottom - tol * (1.0 + abs(bottom)):
+                return 0
+    return 1
+
+
+#: Largest number of working-set changes of :func:`qp_solve` (far above what a control step needs).
+QP_ITERATIONS = 100
+
+
+@njit(**_OPTS)
+def _add_row(Hinv, x, nvec, b, is_eq, N, bs, eq, idx, u, q, row):
+    """Goldfarb & Idnani's step: bring the row ``nvec' x >= b`` into the active set (dropping rows as needed).
+
+    ``N`` (n, cap) holds the active normals in its first ``q`` columns, ``u`` their multipliers; returns
+    the new count, or -1 when the row cannot be met with those that must stay (infeasible).
+    """
+    n = x.shape[0]
+    up = 0.0
+    for _ in range(4 * n + 8):
+        z = Hinv @ nvec
+        r = np.zeros(q)
+        if q:
+            Nq = np.ascontiguousarray(N[:, :q])
+            HN = Hinv @ Nq
+            r = np.linalg.solve(np.ascontiguousarray(Nq.T) @ HN, np.ascontiguousarray(HN.T) @ nvec)
+            z = z - HN @ r
+        s = nvec @ x - b
+        t1, k = math.inf, -1
+        for j in range(q):
+            if not eq[j] and r[j] > 0.0 and u[j] / r[j] < t1:
+                t1, k = u[j] / r[j], j
+        zn = z @ nvec
+        # z = 0 (to round-off, relative to the row's own H^-1 norm): the row depends on the active ones
+        t2 = -s / zn if zn > 1e-10 * (nvec @ (Hinv @ nvec)) else math.inf
+        t = min(t1, t2)
+        if t == math.inf:
+            return -1
+        if t2 < math.inf:
+            for c in range(n):
+                x[c] += t * z[c]
+        for j in range(q):
+            u[j] -= t * r[j]
+        up += t
+        if t2 <= t1:
+            N[:, q] = nvec
+            bs[q], eq[q], idx[q], u[q] = b, is_eq, row, up
+            return q + 1
+        # drop row k (a partial step: its multiplier reached zero)
+        for j in range(k, q - 1):
+            N[:, j] = N[:, j + 1]
+            bs[j], eq[j], idx[j], u[j] = bs[j + 1], eq[j + 1], idx[j + 1], u[j + 1]
+        q -= 1
+    return -1
+
+
+@njit(**_OPTS)
+def _dual_active_set(H, f, C, d, tol, x, active):
+    """Goldfarb & Idnani on ``min 1/2 x' H x + f' x``, ``C x <= d`` (no equalities): 1 feasible, 0 not."""
+    n, m = H.shape[0], C.shape[0]
+    Hinv = np.linalg.inv(H)
+    xs = -(Hinv @ f)
+    cap = n + 1
+    N = np.zeros((n, cap))
+    bs, u = np.zeros(cap), np.zeros(cap)
+    eq, idx = np.zeros(cap, np.bool_), np.zeros(cap, np.int64)
+    q, ok, converged = 0, 1, False
+    for _ in range(QP_ITERATIONS):
+        best, excess = -1, 0.0
+        for i in range(m):
+            held = False
+            for j in range(q):
+                if idx[j] == i:
+                    held = True
+            if held:
+                continue
+            v = C[i] @ xs - d[i] - tol * (1.0 + abs(d[i]))
+            if v > excess:
+                best, excess = i, v
+        if best < 0:
+            converged = True
+            break
+        q = _add_row(Hinv, xs, -C[best], -d[best], False, N, bs, eq, idx, u, q, best)
+        if q < 0:
+            ok, q = 0, 0
+            break
+    x[:] = xs
+    active[:] = 0
+    for j in range(q):
+        active[idx[j]] = 1
+    return ok if converged else 0
+
+
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A1, _A2, _A1, _A2, _A1, float64, _A1, int64[::1]),
+    _OPTS,
+    globals(),
+    "the quadratic program of the limits",
+    3,
+)
+def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
+    """``min 1/2 x' H x + f' x`` s.t. ``E x = e``, ``C x <= d`` (:func:`chasles.algorithms.qp.solve_qp`).
+
+    The equalities are eliminated first: ``x = x_p + Z y`` with ``E x_p = e`` and ``Z`` a basis of
+    the null space of ``E`` (from the SVD of ``E``), so they hold to round-off whatever ``y`` is; then
+    Goldfarb & Idnani's dual active-set method (1983) on ``y``: from the unconstrained minimiser, add
+    the most violated row while one is, each by a step that keeps the active rows independent and their
+    multipliers >= 0. Writes the minimiser into ``x`` (n,) and 1 into ``active`` (m,) for the rows
+    held; returns 1 (feasible) or 0 (infeasible).
+    """
+    n, k, m = H.shape[0], E.shape[0], C.shape[0]
+    xp = np.zeros(n)
+    Z = np.eye(n)
+    if k:
+        U, S, Vt = np.linalg.svd(E)  # E (k, n) = U S Vt[:k]
+        r = 0
+        for i in range(S.shape[0]):
+            if S[i] > 1e-12 * S[0]:
+                r += 1
+        for i in range(r):
+            c = (U[:, i] @ e) / S[i]
+            for j in range(n):
+                xp[j] += c * Vt[i, j]
+        for i in range(k):
+            if abs(E[i] @ xp - e[i]) > 1e-9 * (1.0 + abs(e[i])):
+                x[:] = xp
+                active[:] = 0
+                return 0  # the equalities contradict one another
+        Z = np.ascontiguousarray(np.ascontiguousarray(Vt[r:]).T)
+    p = Z.shape[1]
+    if p == 0:
+        x[:] = xp
+        active[:] = 0
+        for i in range(m):
+            if C[i] @ xp > d[i] + tol * (1.0 + abs(d[i])):
+                return 0
+        return 1
+    Zt = np.ascontiguousarray(Z.T)
+    Hy = np.ascontiguousarray(Zt @ H @ Z)
+    fy = Zt @ (H @ xp + f)
+    Cy = np.ascontiguousarray(C @ Z)
+    dy = d - C @ xp
+    y = np.zeros(p)
+    ok = _dual_active_set(Hy, fy, Cy, dy, tol, y, active)
+    x[:] = xp + Z @ y
+    return ok
+
+
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A1, _A1, _A2, _A1, _A1, float64, float64, _A2, _A1, int64[::1]),
+    _OPTS,
+    globals(),
+    "the rows of the limits",
+    2,
+)
+def limit_rows(bounds, q, qd, A, tau, qdd, rate, h, C, d, code):  # pragma: no cover - compiled
+    """The finite rows ``C qdd <= d`` of the joint limits in ``bounds`` (see :func:`limits_hold`); their count.
+
+    ``C`` (8 n, n) and ``d`` (8 n,) are filled from the top; ``code[r] = 8 joint + block`` names row
+    ``r`` by its block: 0/1 position upper/lower (the velocity damper), 2/3 velocity upper/lower,
+    4/5 acceleration upper/lower, 6/7 torque upper/lower (``tau = tau* + A (qdd - qdd*)``).
+    """
+    n = q.shape[0]
+    k = h * (1.0 + 0.5 * rate * h)
+    m = 0
+    for i in range(n):
+        Aqdd = 0.0
+        for c in range(n):
+            Aqdd += A[i, c] * qdd[c]
+        up, lo, v, acc = bounds[1, i], bounds[0, i], bounds[2, i], bounds[3, i]
+        rhs = np.empty(8)
+        rhs[0] = (rate * (up - q[i]) - (1.0 + rate * h) * qd[i]) / k if up < math.inf else math.inf
+        rhs[1] = (rate * (q[i] - lo) + (1.0 + rate * h) * qd[i]) / k if lo > -math.inf else math.inf
+        rhs[2] = (v - qd[i]) / h
+        rhs[3] = (v + qd[i]) / h
+        rhs[4] = acc
+        rhs[5] = acc
+        rhs[6] = bounds[5, i] - tau[i] + Aqdd
+        rhs[7] = tau[i] - Aqdd - bounds[4, i]
+        for b in range(8):
+            if not rhs[b] < math.inf:
+                continue
+            sign = 1.0 if b % 2 == 0 else -1.0
+            for c in range(n):
+                C[m, c] = 0.0
+            if b < 6:
+                C[m, i] = sign
+            else:
+                for c in range(n):
+                    C[m, c] = sign * A[i, c]
+            d[m] = rhs[b]
+            code[m] = 8 * i + b
+            m += 1
+    return m
