@@ -685,7 +685,7 @@ class TwistLaw(TaskLaw):
         if self._posture is not None:
             self._posture.q_rest = law[self._rest_slice].copy()
             self._posture = None
-        h = self.limits.limits.period
+        h = self.limits.limits.period  # type: ignore[union-attr]  # only called with limits bound
         previous = self._limit_t
         if h is None:
             h = t - previous if previous is not None and t > previous else getattr(self, "_limit_h", 0.0)

@@ -557,7 +557,7 @@ def _tool_rows(robot, q) -> np.ndarray:
 def _levels(relax, rows):
     """The relaxation levels: (name, rows kept as equalities, soft rows and their weights)."""
     rows = tuple(rows)
-    levels = [("", list(rows), ())]
+    levels: list[tuple[str, list, tuple]] = [("", list(rows), ())]
     if all(isinstance(r, str) for r in relax):
         freed: list[int] = []
         for name in relax:

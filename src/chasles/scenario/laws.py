@@ -108,7 +108,7 @@ def _limits(v):
         try:
             return Limits(**v)
         except ChaslesError as error:
-            raise Invalid(f"{_limits.expected} ({error})") from None
+            raise Invalid(f"{_limits.expected} ({error})") from None  # type: ignore[attr-defined]  # a function attribute
     raise Invalid(_limits.expected)  # type: ignore[attr-defined]  # a function attribute
 
 

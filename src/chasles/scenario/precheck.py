@@ -634,7 +634,7 @@ def _with_limits(spec, tr) -> str:
     p = prepare(spec)
     sim = spec.simulation
     result = simulate(p.model, p.controller, p.q0, p.qd0, duration=sim.duration, control_period=sim.control_period)
-    log = p.controller.limits_log
+    log = p.controller.limits_log  # type: ignore[attr-defined]  # a twist law with limits
     if result.status == "ok" and log is not None and log.relaxed_steps == 0:
         return (
             f"needs the limits to hold the task: the law's own motion breaks a limit ({tr.failure}); "
