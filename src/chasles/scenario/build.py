@@ -319,8 +319,14 @@ def build_plant(
         from ..sim.plants import MujocoPlant
 
         k = max(stiff, substeps(period, MUJOCO_STEP))
-        plant = MujocoPlant(robot, timestep=period, integrator="RK4", substeps=k, joint_limits=False)
-        engine = "MuJoCo RK4"
+        scene = spec.scene
+        if scene is not None:
+            from .scene_table import placed_scene
+
+            start = np.zeros(model.n) if q0 is None else np.asarray(q0, dtype=float)
+            scene = placed_scene(scene, model.fk(start)[:3, 3])
+        plant = MujocoPlant(robot, timestep=period, integrator="RK4", substeps=k, joint_limits=False, scene=scene)
+        engine = "MuJoCo RK4" if scene is None else f"MuJoCo RK4 with a {scene.kind}"
     else:
         k = max(stiff, substeps(period, PLANT_STEP))
         plant = RigidBodyPlant(robot, substeps=k)
@@ -441,6 +447,41 @@ def _task_sigma_min(result, model, rows, samples: int = 2000) -> float:
     if not finite:
         return math.nan
     return float(min(np.linalg.svd(_task_jacobian(model, result.q[i], rows)[0], compute_uv=False)[-1] for i in finite))
+
+
+#: The attribute a force law keeps its set force in (N); a law without it is judged against 0 N.
+FORCE_SETPOINT = "force_setpoint"
+
+
+def scene_summary(
+    result: SimulationResult, plant: Plant, controller: Controller, path: ScrewPath | SequencePath | None = None
+) -> dict:
+    """The contact metrics of a run in a MuJoCo scene (:func:`chasles.sim.contact_metrics.contact_summary`).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run, with ``wrench``.
+    plant : Plant
+        The plant; its ``scene`` (if any) gives the true placement.
+    controller : Controller
+        The law; its ``force_setpoint`` (N), if it has one, is the set force.
+    path : chasles.paths.ScrewPath, optional
+        The commanded motion (a plane's tangential error).
+
+    Returns
+    -------
+    dict
+        Empty without a scene.
+    """
+    scene = getattr(plant, "scene", None)
+    if scene is None or result.wrench is None:
+        return {}
+    from ..sim.contact_metrics import contact_summary
+
+    setpoint = getattr(controller, FORCE_SETPOINT, None)
+    force = None if setpoint is None else float(np.max(np.abs(setpoint)))
+    return contact_summary(result, scene, force, path)
 
 
 def program_summary(result: SimulationResult, path: ScrewPath | SequencePath) -> dict:
@@ -604,6 +645,7 @@ def finish(prepared: Prepared, result: SimulationResult, wall_time: float | None
     summary = metrics.summary(result, path)
     summary.update(task_summary(result, path, controller))
     summary.update(program_summary(result, path))
+    summary.update(scene_summary(result, plant, controller, path))
     verdict = judge(result, summary, plant.robot, spec.simulation.tolerance)
     diagnostics = getattr(controller, "diagnostics", None)
     summary.update(
