@@ -146,6 +146,17 @@ class HybridScrewController(ScrewImpedanceController):
         self.integral = np.zeros(len(self.rows))
         self._t_previous: float | None = None
 
+    @property
+    def force_setpoint(self) -> float | None:
+        """The set force along the screw frame's z axis (``"force_z"``), N; None if not regulated.
+
+        The contact metrics read it (``force_setpoint_N``): the axial (or
+        normal) force error of a run is taken against it.
+        """
+        if "force_z" not in self.force_directions:
+            return None
+        return float(self.force[self.force_directions.index("force_z")])
+
     def reset(self) -> None:
         """Forget the integral, the measured wrench and the tank's account, before a new run."""
         super().reset()
