@@ -163,13 +163,18 @@ def test_scene_table_errors_name_the_key(scene, engine, match):
 
 
 # ------------------------------------------------------------------ screw tracking on the bolt
+def _tracking_run(scenario):
+    """The example's screw-tracking run (the baseline; the hybrid law is the example's first controller)."""
+    return next(spec for spec in scenario.runs() if spec.controller.label == "screw tracking")
+
+
 @pytest.fixture(scope="module")
 def bolt_run():
     from chasles.scenario import build
     from chasles.scenario.load import load_scenario
     from chasles.sim.closed_loop import simulate
 
-    spec = load_scenario(EXAMPLES / "bolt.toml").runs()[0]
+    spec = _tracking_run(load_scenario(EXAMPLES / "bolt.toml"))
     prepared = build.prepare(spec)
     result = simulate(prepared.plant, prepared.controller, prepared.q0, prepared.qd0, **prepared.options)
     return prepared, result, build.finish(prepared, result)
@@ -182,7 +187,7 @@ def test_screw_tracking_on_a_bolt_off_by_half_a_millimetre_loads_the_part(bolt_r
     s = run.summary
     assert prepared.plant.scene.offset == (0.0005, 0.0, 0.0) and prepared.plant.scene.tilt_deg == 1.0
     assert run.status == "ok", run.message
-    assert s["seated"] and 2.4 < s["seated_time_s"] < 2.9
+    assert s["seated"] and 3.6 < s["seated_time_s"] < 4.1  # measured 3.86 s (2 rad/s)
     assert s["turns"] >= s["turns_to_seat"] == pytest.approx(1.0)
     assert 3.0 < s["lateral_force_peak_N"] < 8.0  # measured 4.96 N
     assert 1.0 < s["contact_torque_peak_Nm"] < 4.0  # measured 2.03 N m
@@ -229,7 +234,7 @@ def test_screw_tracking_presses_on_a_plane_it_misplaces_within_the_friction_cone
     from chasles.scenario.load import load_scenario
     from chasles.sim.closed_loop import simulate
 
-    p = build.prepare(load_scenario(EXAMPLES / "plane.toml").runs()[0])
+    p = build.prepare(_tracking_run(load_scenario(EXAMPLES / "plane.toml")))
     result = simulate(p.plant, p.controller, p.q0, p.qd0, **p.options)
     s = build.finish(p, result).summary
     assert s["first_contact_s"] == pytest.approx(0.5, abs=0.02)
