@@ -167,7 +167,7 @@ class HybridScrewController(ScrewImpedanceController):
         """The commanded wrench of the class docstring (spatial), with the tank's and the integral's step."""
         eps, ub = Ai @ x, Ai @ u
         rows = list(self.rows)
-        applied = -np.linalg.solve(Ai.T, measured)[rows]  # Ad(g_d)' w: the wrench in the screw frame  # type: ignore[operator]  # needs_wrench: given
+        applied = -np.linalg.solve(Ai.T, measured)[rows]  # Ad(g_d)' w: the wrench in the screw frame
         error = self.force - applied
         dt = 0.0 if self._t_previous is None or not t > self._t_previous else t - self._t_previous
         if self._t_previous is None or t > self._t_previous:

@@ -286,7 +286,7 @@ class ScrewImpedanceController(TwistLaw):
                 f"{self.law_name} needs the measured external wrench: a plant with external_wrench() in a sampled "
                 "loop (observe_wrench), or a wrench_source"
             )
-        w = self.command_wrench(t, q, g, J, V, measured)
+        w = self.command_wrench(t, np.asarray(q), g, J, V, measured)
         tau = super().torque(t, q, qd) + J.T @ w
         self._tau_held = tau
         return tau
