@@ -58,8 +58,8 @@ def test_hybrid_law_loads_the_bolt_less_than_screw_tracking(bolt):
     """Against screw tracking on the same scene: less lateral force and 5x less contact torque.
 
     The issue asks for a lateral force peak 10x lower; this does not meet it (3.2 N against 4.9 N, see
-    docs/guides/contact.md): the peak comes when the nut is drawn onto the true axis by the thread's lead-in,
-    through the scene's own radial damper, and no compliance of the arm removes it."""
+    docs/guides/contact.md): the peak comes while the thread's lead-in draws the nut onto the true axis, 60 ms
+    after engagement; a tenth of the scene's radial damping leaves it at 3.3 N."""
     _, _, hybrid = bolt["hybrid"]
     _, _, tracking = bolt["screw tracking"]
     h, t = hybrid.summary, tracking.summary
