@@ -28,7 +28,11 @@ from chasles.sim.closed_loop import simulate
 from chasles.urdf import load_urdf
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-SCENARIOS = sorted(p.name for p in EXAMPLES.glob("*.toml") if "[sweep]" not in p.read_text())
+# A [scene] example runs in MuJoCo, which this rebuild (a rigid-body plant) is not: tests/test_scenes.py and
+# tests/test_contact_scenes.py check those.
+SCENARIOS = sorted(
+    p.name for p in EXAMPLES.glob("*.toml") if "[sweep]" not in p.read_text() and "[scene]" not in p.read_text()
+)
 KEYS = ("position_rms_mm", "position_peak_mm", "orientation_rms_deg", "twist_rms", "torque_rms", "torque_peak")
 
 
