@@ -146,6 +146,17 @@ class HybridScrewController(ScrewImpedanceController):
         self.integral = np.zeros(len(self.rows))
         self._t_previous: float | None = None
 
+    @property
+    def force_setpoint(self) -> float | None:
+        """The set force along the screw frame's z axis (``"force_z"``), N; None if not regulated.
+
+        The contact metrics read it (``force_setpoint_N``): the axial (or
+        normal) force error of a run is taken against it.
+        """
+        if "force_z" not in self.force_directions:
+            return None
+        return float(self.force[self.force_directions.index("force_z")])
+
     def reset(self) -> None:
         """Forget the integral, the measured wrench and the tank's account, before a new run."""
         super().reset()
@@ -156,9 +167,7 @@ class HybridScrewController(ScrewImpedanceController):
         """The commanded wrench of the class docstring (spatial), with the tank's and the integral's step."""
         eps, ub = Ai @ x, Ai @ u
         rows = list(self.rows)
-        applied = -np.linalg.solve(Ai.T, measured)[
-            rows
-        ]  # Ad(g_d)' w: the wrench in the screw frame  # needs_wrench: given
+        applied = -np.linalg.solve(Ai.T, measured)[rows]  # Ad(g_d)' w: the wrench in the screw frame
         error = self.force - applied
         dt = 0.0 if self._t_previous is None or not t > self._t_previous else t - self._t_previous
         if self._t_previous is None or t > self._t_previous:
