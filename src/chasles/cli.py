@@ -785,6 +785,8 @@ def _drive_fields() -> dict:
         "tracking_mm": Field(number(positive=True), default=None, doc="mm; default: tolerance.position_mm"),
         "tracking_deg": Field(number(positive=True, maximum=180.0), default=None, doc="deg; tolerance.orientation_deg"),
         "max_missing_states": Field(integer(minimum=1), default=None, doc="cycles without a state: arm lost"),
+        "contact_force_max_N": Field(number(positive=True), default=None, doc="N; the arm's force estimate: stop"),
+        "contact_torque_max_Nm": Field(number(positive=True), default=None, doc="N m about the tool point: stop"),
         "set_load": Field(boolean(), default=True, doc="set [robot] payload on the arm (setLoad) before moving"),
     }
 
@@ -793,6 +795,8 @@ _DRIVE_LIMITS = (
     "tracking_mm",
     "tracking_deg",
     "max_missing_states",
+    "contact_force_max_N",
+    "contact_torque_max_Nm",
     "torque_rate",
     "rate_lag",
     "velocity_fraction",
@@ -897,6 +901,9 @@ def _drive_limits(options, simulation) -> dict:
     limits.setdefault("tracking_mm", tol.position_mm)
     limits.setdefault("tracking_deg", tol.orientation_deg)
     limits.setdefault("sigma_min", tol.sigma_min)
+    for key in ("contact_force_max_N", "contact_torque_max_Nm"):  # the contact watchdog: a finite tolerance
+        if np.isfinite(getattr(tol, key)):
+            limits.setdefault(key, getattr(tol, key))
     if not isinstance(torque_limits, str):
         limits["saturation"] = np.asarray(torque_limits, dtype=float)
     return limits

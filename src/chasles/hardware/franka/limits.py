@@ -33,6 +33,8 @@ _POSITIVE = (
     "tracking_mm",
     "tracking_deg",
 )
+#: The contact-wrench watchdog's limits (positive finite numbers too).
+_CONTACT = ("contact_force_max_N", "contact_torque_max_Nm")
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,14 @@ class SafetyLimits:
         arm's next state comes more than this many cycles late (its period
         over ``max_missing_states`` ms), or not at all (libfranka's own
         receive timeout).
+    contact_force_max_N, contact_torque_max_Nm : float
+        The contact-wrench watchdog: stop with status ``"contact_force"`` or
+        ``"contact_torque"`` when the arm's own estimate of the external
+        wrench (``O_F_ext_hat_K``, :mod:`.wrench`) has a force larger than
+        this (N), or a moment about the tool point larger than this (N m),
+        in the start-up move or the law. Defaults 30 N and 10 N m: above
+        the estimate's error on a freely moving arm (a few N), below what
+        hurts a fixture or a hand.
     sigma_min : float, optional
         Smallest singular value of ``J`` the precheck accepts along the path
         (default :data:`chasles.control.SINGULAR_THRESHOLD`).
@@ -103,10 +113,12 @@ class SafetyLimits:
     tracking_mm: float = 10.0
     tracking_deg: float = 5.0
     max_missing_states: int = 20
+    contact_force_max_N: float = 30.0
+    contact_torque_max_Nm: float = 10.0
     sigma_min: float | None = None
 
     def __post_init__(self):
-        for name in _POSITIVE:
+        for name in _POSITIVE + _CONTACT:
             value = float(getattr(self, name))
             if not np.isfinite(value) or value <= 0:
                 raise ArgumentError(

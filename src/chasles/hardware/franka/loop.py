@@ -279,7 +279,9 @@ class ControlLoop:
         c.tool = fast.fk(model, c.q)
         if (stop := first_stop(m.tool, c)) is not None:
             return stop
-        wrench = state_wrench(state)
+        c.wrench = wrench = state_wrench(state)
+        if (stop := first_stop(m.contact, c)) is not None:
+            return stop
         try:
             if clock.law:
                 if self.observe is not None:

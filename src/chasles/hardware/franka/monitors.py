@@ -10,9 +10,10 @@ asks them in stages, as the cycle's figures become known (:class:`Monitors`):
    :class:`JointVelocity`);
 2. ``tool``: the tool of the model at that state (:class:`Workspace`,
    :class:`ToolSpeed`, :class:`Tracking`);
-3. ``command``: the law's torque (:class:`FiniteCommand`, :class:`TorqueLimit`);
-4. ``rate``: the rate-limited command (:class:`TorqueRate`);
-5. ``timing``: the compute time of the cycle (:class:`Deadline`).
+3. ``contact``: the arm's estimate of the external wrench (:class:`ContactWrench`);
+4. ``command``: the law's torque (:class:`FiniteCommand`, :class:`TorqueLimit`);
+5. ``rate``: the rate-limited command (:class:`TorqueRate`);
+6. ``timing``: the compute time of the cycle (:class:`Deadline`).
 
 The first stop ends the run (the loop stamps its text with the time and the phase).
 """
@@ -31,6 +32,7 @@ from .limits import CYCLE, SafetyLimits
 
 __all__ = [
     "Communication",
+    "ContactWrench",
     "Cycle",
     "Deadline",
     "FiniteCommand",
@@ -79,13 +81,29 @@ class Cycle:
         The model's tool pose at ``q``.
     law : numpy.ndarray
         The torque the law (or the start-up move) asks for, N m, gravity included.
+    wrench : numpy.ndarray, shape (6,)
+        The arm's estimate of the external wrench, ``(moment about the base
+        origin, force)``, base frame, N m and N (:func:`.wrench.state_wrench`;
+        NaN when the state has none).
     lag : float
         ``max |wanted - sent|`` of the rate-limited command, N m.
     elapsed : float
         Compute time from reading the state to having the command, s.
     """
 
-    __slots__ = ("elapsed", "lag", "law", "law_phase", "period", "q", "qd", "repeated", "t", "tool")
+    __slots__ = (
+        "elapsed",
+        "lag",
+        "law",
+        "law_phase",
+        "period",
+        "q",
+        "qd",
+        "repeated",
+        "t",
+        "tool",
+        "wrench",
+    )
 
     def __init__(self) -> None:
         self.law_phase = False
@@ -96,6 +114,7 @@ class Cycle:
         self.qd: np.ndarray = _UNFILLED
         self.tool: np.ndarray = _UNFILLED
         self.law: np.ndarray = _UNFILLED
+        self.wrench: np.ndarray = _UNFILLED
         self.lag = self.elapsed = 0.0
 
 
@@ -319,6 +338,45 @@ class ToolSpeed(Monitor):
         return None
 
 
+class ContactWrench(Monitor):
+    """Stops (``"contact_force"``, ``"contact_torque"``) when the arm's wrench estimate exceeds a limit.
+
+    The force is ``|f|``; the moment is the one about the tool point,
+    ``|m - p x f|`` (``p`` the model's tool origin at the reported joints),
+    so that a force far from the base origin is not counted as a moment.
+    Asked in the start-up move and the law; a state without an estimate
+    (NaN) passes.
+
+    Parameters
+    ----------
+    force_max : float
+        N.
+    torque_max : float
+        N m, about the tool point.
+    """
+
+    def __init__(self, force_max: float, torque_max: float) -> None:
+        self.force_max, self.torque_max = force_max, torque_max
+
+    def check(self, c: Cycle) -> Stop | None:
+        w = c.wrench
+        force = float(np.linalg.norm(w[3:]))
+        if force > self.force_max:
+            return Stop(
+                "contact_force",
+                f"the arm's external force estimate {force:.3f} N exceeds the contact_force_max_N limit "
+                f"{self.force_max:g} N (force {np.round(w[3:], 3).tolist()} N, base frame)",
+            )
+        torque = float(np.linalg.norm(w[:3] - np.cross(c.tool[:3, 3], w[3:])))
+        if torque > self.torque_max:
+            return Stop(
+                "contact_torque",
+                f"the arm's external moment estimate about the tool point {torque:.3f} N m exceeds the "
+                f"contact_torque_max_Nm limit {self.torque_max:g} N m",
+            )
+        return None
+
+
 class FiniteCommand(Monitor):
     """Stops (``"nonfinite"``) when the law's torque is not ``n`` finite numbers.
 
@@ -419,6 +477,7 @@ class Monitors(NamedTuple):
 
     joint: tuple
     tool: tuple
+    contact: tuple
     command: tuple
     rate: tuple
     timing: tuple
@@ -472,6 +531,7 @@ class Monitors(NamedTuple):
                 JointVelocity(vmax),
             ),
             tool=tool,
+            contact=(ContactWrench(limits.contact_force_max_N, limits.contact_torque_max_Nm),),
             command=(FiniteCommand(model.n), TorqueLimit(torque_limits)),
             rate=(TorqueRate(limits.torque_rate, limits.rate_lag),),
             timing=(Deadline(limits.deadline, limits.max_consecutive_misses),),

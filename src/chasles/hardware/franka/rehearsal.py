@@ -17,6 +17,7 @@ import numpy as np
 from ..._compiled import api as fast
 from ...model.robot import SerialRobot
 from .limits import CYCLE
+from .wrench import franka_wrench
 
 __all__ = ["ArmFault"]
 
@@ -30,7 +31,7 @@ class _PlantState:
 
     __slots__ = ("EE_T_K", "F_T_EE", "O_F_ext_hat_K", "O_T_EE", "O_ddP_O", "dq", "q", "tau_J", "tau_J_d", "time")
 
-    def __init__(self, robot, q, dq, t, tau_J_d):
+    def __init__(self, robot, q, dq, t, tau_J_d, wrench=None):
         self.q, self.dq, self.time, self.tau_J_d = list(q), list(dq), t, list(tau_J_d)
         # The joint torque sensors of a real arm: the torque sent plus the weight the arm compensates.
         z = np.zeros(robot.n)
@@ -41,9 +42,13 @@ class _PlantState:
         self.O_T_EE = list(fast.fk(robot, np.array(q, dtype=float)).T.ravel())
         self.F_T_EE = list(np.eye(4).ravel())
         self.O_ddP_O = [0.0, 0.0, -9.81]
-        # The arm's estimate of the external wrench: zero, the rehearsal arm touches nothing (K = EE).
-        self.O_F_ext_hat_K = [0.0] * 6
+        # The arm's estimate of the external wrench (K = EE): zero, the rehearsal arm touches nothing, unless a
+        # test injects one (chasles' convention, reported in libfranka's).
         self.EE_T_K = list(np.eye(4).ravel())
+        if wrench is None:
+            self.O_F_ext_hat_K = [0.0] * 6
+        else:
+            self.O_F_ext_hat_K = list(franka_wrench(wrench, fast.fk(robot, np.array(q, dtype=float))))
 
 
 class _PlantModel:
@@ -81,9 +86,15 @@ class _PlantArm:
     light wrist chattered and the helix of ``examples/drive/fr3_helix.toml``
     ended 28.5 deg off the path.) Its inertia is ``robot``'s, armature
     included.
+
+    ``external_wrench`` (a test's hook) is the external wrench estimate the
+    arm reports: ``None`` (zero), a constant shape (6,) or ``callable(t) ->
+    (6,)`` of the arm's time, s, in chasles' convention ``(moment about the
+    base origin, force)``, base frame, N m and N. It is reported only (as
+    ``O_F_ext_hat_K``); the plant does not feel it.
     """
 
-    def __init__(self, robot: SerialRobot, q0, pace: bool = True):
+    def __init__(self, robot: SerialRobot, q0, pace: bool = True, external_wrench=None):
         from ...sim.plants import RigidBodyPlant
 
         self.robot = robot
@@ -92,6 +103,7 @@ class _PlantArm:
         self.plant.reset(np.array(q0, dtype=float), np.zeros(robot.n))
         self.model = _PlantModel(robot)
         self.pace = pace
+        self.external_wrench = external_wrench
         self.host = "dry-run"
         self._t = 0.0
         self._next: float | None = None
@@ -105,7 +117,10 @@ class _PlantArm:
 
     def read_state(self):
         q, dq = self.plant.state()
-        return _PlantState(self.robot, q, dq, self._t, self._last)
+        w = self.external_wrench
+        if callable(w):
+            w = w(self._t)
+        return _PlantState(self.robot, q, dq, self._t, self._last, w)
 
     def start(self):
         self._next = time.perf_counter()

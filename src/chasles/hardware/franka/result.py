@@ -28,6 +28,8 @@ FRANKA_STATUSES = (
     "tool_speed",
     "deadline",
     "tracking",
+    "contact_force",
+    "contact_torque",
     "arm_lost",
     "nonfinite",
     "singular",
