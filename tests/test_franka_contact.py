@@ -1,0 +1,153 @@
+"""The force laws on the Franka drive: the contact-wrench watchdog, and the laws fed the arm's wrench estimate.
+
+The rehearsal arm reports an injected external wrench (its ``external_wrench`` hook) as a Franka arm does,
+``O_F_ext_hat_K`` in libfranka's convention; the drive converts it back (:mod:`chasles.hardware.franka.wrench`),
+feeds it to the law, records it and stops on the watchdog. The oracle is the injected wrench itself and
+the geometry of the tool point (the model's forward kinematics), not a run of the watchdog.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chasles import models
+from chasles.cli import main
+from chasles.errors import ArgumentError
+from chasles.hardware.franka import driver as franka
+from chasles.hardware.franka.rehearsal import _PlantArm
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "drive" / "fr3_impedance_sim.toml"
+QR = np.array(models.fr3().configurations["qr"])
+BOX = [[-1.0, -1.0, -0.2], [1.0, 1.0, 1.5]]
+_LOOSE = {"workspace": BOX, "deadline": 0.05, "max_consecutive_misses": 1000}
+
+
+class _Hold:
+    """Holds the arm still (a JointMove from q to q) and records the wrenches it is fed."""
+
+    def __init__(self, model, q, duration):
+        self.model, self.base, self.seen = model, franka.JointMove(model, q, q, duration), []
+
+    @property
+    def path(self):
+        return self.base.path
+
+    def reset(self):
+        self.seen = []
+        self.base.reset()
+
+    def observe_wrench(self, w):
+        self.seen.append(np.array(w))
+
+    def torque(self, t, q, qd):
+        return self.base.torque(t, q, qd)
+
+
+def _tool_point(model):
+    from chasles._compiled import api as fast
+
+    return fast.fk(model, QR.copy())[:3, 3]
+
+
+def _run(wrench_at, duration=0.3, **limits):
+    model = models.fr3()
+    arm = _PlantArm(model, QR, pace=False, external_wrench=wrench_at)
+    law = _Hold(model, QR, duration)
+    res = franka.drive(law, arm=arm, duration=duration, q_start=QR, limits=franka.SafetyLimits(**_LOOSE, **limits))
+    return res, law
+
+
+def test_an_external_force_over_the_limit_stops_the_drive_with_the_limit_the_time_and_the_value():
+    force = np.array([0.0, 15.0, -20.0])  # |f| = 25 N
+    p = _tool_point(models.fr3())
+    w = np.concatenate([np.cross(p, force), force])  # a force at the tool point
+
+    res, law = _run(lambda t: w if t >= 0.1 else np.zeros(6), contact_force_max_N=20.0)
+    assert res.status == "contact_force", res.message
+    assert "25.000 N exceeds the contact_force_max_N limit 20 N" in res.message
+    t_stop = float(res.message.split("t = ")[1].split(" s")[0])
+    assert 0.1 <= t_stop <= 0.102 and "(law)" in res.message  # the first cycle of the force (the arm held still)
+    # the data up to the stop is kept, with the wrench the law was fed: the injected one, back from libfranka's form
+    assert 0.098 <= res.t[-1] < 0.1
+    np.testing.assert_array_equal(res.wrench, 0.0)
+    # the watchdog stops before the law of that cycle: it was fed the zero wrench of every recorded cycle
+    assert len(law.seen) == len(res.t)
+    np.testing.assert_array_equal(np.array(law.seen), 0.0)
+
+
+def test_a_moment_about_the_tool_point_over_the_limit_stops_the_drive():
+    res, _ = _run(np.array([0.0, 0.0, 6.0, 0.0, 0.0, 0.0]), contact_torque_max_Nm=5.0)
+    assert res.status == "contact_torque", res.message
+    assert "6.000 N m exceeds the contact_torque_max_Nm limit 5 N m" in res.message
+
+
+def test_a_force_at_the_tool_point_is_no_moment_there_however_far_from_the_base():
+    # 15 N at the tool point: 15 N x |p| (about 7.7 N m) about the base origin, zero about the tool point
+    force = np.array([15.0, 0.0, 0.0])
+    p = _tool_point(models.fr3())
+    w = np.concatenate([np.cross(p, force), force])
+    assert np.linalg.norm(w[:3]) > 5.0
+    res, law = _run(w, duration=0.1, contact_force_max_N=20.0, contact_torque_max_Nm=5.0)
+    assert res.status == "ok", res.message
+    np.testing.assert_allclose(res.wrench, np.broadcast_to(w, res.wrench.shape), atol=1e-12)
+    np.testing.assert_allclose(np.array(law.seen), np.broadcast_to(w, (len(law.seen), 6)), atol=1e-12)
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+@pytest.mark.parametrize("name", ["contact_force_max_N", "contact_torque_max_Nm"])
+def test_bad_contact_limits_are_refused(name, value):
+    with pytest.raises(ArgumentError, match=f"SafetyLimits.{name} must be a positive finite number"):
+        franka.SafetyLimits(**{name: value})
+
+
+def test_the_cli_refuses_a_bad_contact_limit_before_moving(tmp_path, capsys):
+    scenario = tmp_path / "bad.toml"
+    scenario.write_text(EXAMPLE.read_text().replace("contact_force_max_N = 20.0", "contact_force_max_N = -5.0"))
+    code = main(["drive", "franka", str(scenario), "--dry-run", "--out", str(tmp_path / "out"), "--no-pictures"])
+    assert code == 2
+    assert "contact_force_max_N" in capsys.readouterr().err
+    assert not (tmp_path / "out" / "trajectory.csv").exists()
+
+
+def _short_example(tmp_path, duration=0.5):
+    text = EXAMPLE.read_text().replace("duration = 3.0 ", f"duration = {duration} ")
+    text += "deadline = 0.05\nmax_consecutive_misses = 1000\n"  # a loaded test machine: the loop's pace is not judged
+    scenario = tmp_path / "impedance.toml"
+    scenario.write_text(text)
+    return scenario
+
+
+@pytest.fixture
+def fed(monkeypatch):
+    """Every wrench the impedance law is fed (its ``observe_wrench``), in order."""
+    from chasles.control.impedance import ScrewImpedanceController
+
+    seen: list[np.ndarray] = []
+    original = ScrewImpedanceController.observe_wrench
+
+    def observe(self, w):
+        seen.append(np.array(w, dtype=float))
+        return original(self, w)
+
+    monkeypatch.setattr(ScrewImpedanceController, "observe_wrench", observe)
+    return seen
+
+
+def test_cli_dry_run_of_the_impedance_example_feeds_the_law_every_cycle_and_writes_the_wrench(tmp_path, fed):
+    out = tmp_path / "out"
+    code = main(["drive", "franka", str(_short_example(tmp_path)), "--dry-run", "--out", str(out), "--no-pictures"])
+    assert code == 0
+    data = np.load(out / "trajectory.npz")
+    t, wrench = data["run0_t"], data["run0_wrench"]
+    assert len(t) >= 500 and wrench.shape == (len(t), 6)
+    # the warm-up calls come before the session and reset the law; then one wrench per recorded cycle
+    assert len(fed) >= len(t)
+    np.testing.assert_array_equal(np.array(fed[-len(t) :]), 0.0)  # the rehearsal arm touches nothing
+    np.testing.assert_array_equal(wrench, 0.0)
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    for column in ("moment_x [N m]", "moment_y [N m]", "moment_z [N m]", "force_x [N]", "force_y [N]", "force_z [N]"):
+        assert column in header
