@@ -151,3 +151,24 @@ def test_cli_dry_run_of_the_impedance_example_feeds_the_law_every_cycle_and_writ
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
     for column in ("moment_x [N m]", "moment_y [N m]", "moment_z [N m]", "force_x [N]", "force_y [N]", "force_z [N]"):
         assert column in header
+
+
+@pytest.mark.slow
+def test_franka_sim_runs_the_impedance_example_fed_its_o_f_ext_hat_k(tmp_path, fed, franka_sim, capsys):
+    """On franka-sim (which reports O_F_ext_hat_K as zeros: it estimates no contact) the impedance law runs the
+    helix, is fed the converted estimate every cycle, and the files carry it."""
+    pytest.importorskip("pylibfranka")
+    out = tmp_path / "out"
+    scenario = _short_example(tmp_path, duration=1.0)
+    code = main(["drive", "franka", "--host", "127.0.0.1", str(scenario), "--out", str(out), "--no-pictures"])
+    captured = capsys.readouterr()
+    if code != 0 and "deadline" in captured.err + captured.out:
+        pytest.skip(f"this machine missed the 1 ms loop's deadlines: {captured.err[-300:]}")
+    assert code == 0, captured.err + captured.out
+    data = np.load(out / "trajectory.npz")
+    t, wrench = data["run0_t"], data["run0_wrench"]
+    assert len(t) > 100 and wrench.shape == (len(t), 6)
+    assert np.all(np.isfinite(wrench))  # a state without O_F_ext_hat_K would record NaN
+    assert len(fed) >= len(t)
+    np.testing.assert_allclose(np.array(fed[-len(t) :]), wrench, atol=1e-12)
+    np.testing.assert_allclose(wrench, 0.0, atol=1e-9)  # franka-sim's zeros, converted
