@@ -172,3 +172,43 @@ def test_franka_sim_runs_the_impedance_example_fed_its_o_f_ext_hat_k(tmp_path, f
     assert len(fed) >= len(t)
     np.testing.assert_allclose(np.array(fed[-len(t) :]), wrench, atol=1e-12)
     np.testing.assert_allclose(wrench, 0.0, atol=1e-9)  # franka-sim's zeros, converted
+
+
+def _hybrid_drive(tmp_path, wrench_at):
+    """The example's helix with the hybrid law, 1 N along the tool axis (ki 10 /s, |ki z| <= 2 N), unpaced."""
+    from chasles.cli import _drive_setup
+
+    law_keys = 'law = "hybrid"\nforce_directions = "force_z"\nforce = 1.0\nkf = 0.0\nki = 10.0\nintegral_limit = 2.0'
+    scenario = tmp_path / "hybrid.toml"
+    scenario.write_text(EXAMPLE.read_text().replace('law = "impedance"', law_keys))
+    _, spec, model, path, law, limits, _ = _drive_setup(scenario, True)
+    limits.update(deadline=0.05, max_consecutive_misses=1000)
+    arm = _PlantArm(model, spec.robot.q0, pace=False, external_wrench=wrench_at and (lambda t: wrench_at(path, t)))
+    res = franka.drive(law, arm=arm, duration=1.5, q_start=spec.robot.q0, limits=franka.SafetyLimits(**limits))
+    # the tool's offset from the path's pose, in the path's frame (the screw frame), m
+    offset = np.array(
+        [path.pose(t)[:3, :3].T @ (g[:3, 3] - path.pose(t)[:3, 3]) for t, g in zip(res.t, res.poses, strict=True)]
+    )
+    late = res.t >= 0.5
+    speed = np.polyfit(res.t[late], offset[late, 2], 1)[0]
+    return res, speed
+
+
+def _reaction(path, t):
+    """The environment's reaction to the tool pressing 1 N along its axis: -1 N on that axis at the tool point."""
+    g = path.pose(t)
+    f = -g[:3, 2]
+    return np.concatenate([np.cross(g[:3, 3], f), f])
+
+
+def test_the_hybrid_law_on_the_drive_pushes_out_of_contact_and_uses_the_arms_wrench(tmp_path):
+    # Out of contact (the rehearsal arm's zero estimate) the damper balances the law's force along the axis:
+    # the tool moves along it at F / d, F = 1 N + |ki z| (the integral saturates at 2 N), d = 300 N s/m.
+    res, speed = _hybrid_drive(tmp_path, None)
+    assert speed == pytest.approx(3.0 / 300.0, rel=1e-3)  # measured: 1.8e-4
+    # ... until the tracking watchdog (which judges a hybrid law's whole pose) stops it 10 mm off the path
+    assert res.status == "tracking" and "10.0" in res.message
+    # Fed the arm's estimate of the reaction to 1 N, the force error is zero: no integral, F = 1 N
+    res, speed = _hybrid_drive(tmp_path, _reaction)
+    assert res.status == "ok", res.message
+    assert speed == pytest.approx(1.0 / 300.0, rel=5e-4)  # measured: 4.7e-5
