@@ -17,7 +17,17 @@ import numpy as np
 
 from .scenes import _TURN_RATE, BoltScene, PlaneScene
 
-__all__ = ["CHAMFER", "SEATED_GAP", "SURFACE_GEOM", "TIP_GEOM", "Thread", "add_scene", "contact_wrench", "twist_angle"]
+__all__ = [
+    "CHAMFER",
+    "FRICTION_TIMECONST",
+    "SEATED_GAP",
+    "SURFACE_GEOM",
+    "TIP_GEOM",
+    "Thread",
+    "add_scene",
+    "contact_wrench",
+    "twist_angle",
+]
 
 #: m: the lead-in of the bolt, over which the radial and alignment stiffness rise from 0 to theirs.
 CHAMFER = 1e-3
@@ -25,6 +35,16 @@ CHAMFER = 1e-3
 SEATED_GAP = 1e-4
 #: m: the nut leaves the thread when it backs off the start by more than this.
 _RELEASE = 2e-3
+
+#: s: the time constant of the plane's friction rows (MuJoCo's ``solreffriction``; the normal row keeps the
+#: scene's ``contact_timeconst``). MuJoCo drives each friction row to the reference acceleration ``-2 v_t /
+#: timeconst``: with the contact's 2 ms it asks a 40 mm/s slide to stop within about a millisecond, and
+#: inside the friction cone the solver meets that in part with normal force, which threw the tip off the
+#: surface at every 0.25 ms step (0.2 um of penetration, 21 to 29 N, then no contact: a 6.3 N RMS press
+#: about its mean). Coulomb's law has no such coupling: a sliding contact's friction is ``friction *
+#: normal force`` whatever the slip rate. At 50 ms the sliding force stays on the cone (the slip is
+#: tens of mm/s, far above the creep of a 50 ms friction constraint) and the coupling is gone.
+FRICTION_TIMECONST = 0.05
 
 TIP_GEOM = "tool_tip"
 SURFACE_GEOM = "scene_surface"
@@ -67,6 +87,9 @@ def add_scene(xml: str, scene: BoltScene | PlaneScene, tool_pose: np.ndarray) ->
         return xml
     root = ET.fromstring(xml)
     root.find("option/flag").set("contact", "enable")  # type: ignore[union-attr]  # written by mjcf_from_robot
+    # the elliptic cone: the pyramidal one puts the friction along its edges (measured: along the base x
+    # axis while the tip slid along (37, 15) mm/s), not against the slip
+    root.find("option").set("cone", "elliptic")  # type: ignore[union-attr]  # written by mjcf_from_robot
     world = root.find("worldbody")
     assert world is not None  # written by mjcf_from_robot
     bodies = root.findall(".//body")
@@ -100,6 +123,22 @@ def add_scene(xml: str, scene: BoltScene | PlaneScene, tool_pose: np.ndarray) ->
         solref=solref,
         condim="3",
         mass="0",
+        contype="0",  # its only contact is the pair below (explicit pairs ignore contype/conaffinity)
+        conaffinity="0",
+    )
+    contact = root.find("contact")
+    if contact is None:
+        contact = ET.SubElement(root, "contact")
+    mu = repr(float(scene.friction))
+    ET.SubElement(
+        contact,
+        "pair",
+        geom1=TIP_GEOM,
+        geom2=SURFACE_GEOM,
+        condim="3",
+        friction=f"{mu} {mu} 0.005 0.0001 0.0001",
+        solref=solref,
+        solreffriction=f"{FRICTION_TIMECONST!r} 1",
     )
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
