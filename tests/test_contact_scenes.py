@@ -90,17 +90,63 @@ def test_hybrid_law_draws_the_helix_at_ten_newtons_on_a_plane_it_misplaces(plane
     assert prepared.plant.scene.offset == (0.0, 0.0, 0.002)
     assert run.status == "ok", run.message
     assert s["force_setpoint_N"] == 10.0
-    assert abs(s["normal_force_mean_N"] - 10.0) < 0.5  # measured 10.16 N
-    assert s["tangential_error_peak_mm"] <= 0.1  # measured 0.049 mm
+    assert abs(s["normal_force_mean_N"] - 10.0) < 0.5  # measured 10.17 N
+    assert s["tangential_error_peak_mm"] <= 0.1  # measured 0.034 mm
     tracking = plane["screw tracking"][2].summary
     assert tracking["tangential_error_peak_mm"] > 10 * s["tangential_error_peak_mm"]
     assert result.wrench is not None and np.all(np.isfinite(result.wrench))
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 24 asks for 0.5 N RMS; measured 6.3 N RMS about a 10.2 N mean", strict=True)
+@pytest.mark.xfail(
+    reason="issue 24 asks for 0.5 N RMS; measured 1.36 N RMS from first contact: the 46 N impact (the set "
+    "10 N drives the tool onto the surface at about 33 mm/s), 0.17 N RMS from 50 ms after it",
+    strict=True,
+)
 def test_hybrid_law_holds_the_press_within_half_a_newton_rms(plane):
     assert plane["hybrid"][2].summary["normal_force_rms_error_N"] <= 0.5
+
+
+def _plane_contact(plane):
+    """The hybrid run's samples from 50 ms after first contact: normal force, friction force and slip velocity."""
+    prepared, result, _ = plane["hybrid"]
+    n = prepared.plant.scene.true_normal
+    f = result.wrench[:, 3:]
+    fn = f @ n
+    first = int(np.flatnonzero(np.linalg.norm(f, axis=1) > 0.1)[0])
+    x = result.poses[:, :3, 3]
+    v = np.gradient(x, result.t, axis=0)
+    after = result.t >= result.t[first] + 0.05
+    tangential = lambda a: a - np.outer(a @ n, n)  # noqa: E731
+    return first, fn, after, tangential(f)[after], tangential(v)[after]
+
+
+@pytest.mark.slow
+def test_hybrid_law_press_stays_on_the_plane_and_is_held_after_the_impact(plane):
+    """The tip never leaves the plane after first contact (before the scene's friction time constant it lost
+    contact within a control period: 6.3 N RMS), and from 50 ms after the impact the press is within 0.5 N RMS
+    of the set 10 N (the issue's target, once the impact is over)."""
+    first, fn, after, _, _ = _plane_contact(plane)
+    assert np.all(fn[first + 1 :] > 5.0)  # measured: at least 10.0 N
+    rms = float(np.sqrt(np.mean((fn[after] - 10.0) ** 2)))
+    assert rms <= 0.5  # measured 0.17 N
+
+
+@pytest.mark.slow
+def test_plane_friction_is_coulomb_against_the_slip(plane):
+    """Coulomb's law as the oracle: the tip slides (tens of mm/s), so the friction force is the scene's 0.3
+    times the normal force and points against the slip velocity (the pyramidal cone put it along its edges)."""
+    _, fn, after, ft, vt = _plane_contact(plane)
+    sliding = np.linalg.norm(vt, axis=1) > 0.01  # m/s
+    assert sliding.mean() > 0.9
+    ratio = np.linalg.norm(ft[sliding], axis=1) / fn[after][sliding]
+    np.testing.assert_allclose(ratio, 0.3, atol=1e-7)  # measured: within 1.6e-8
+    cos = (
+        np.sum(ft[sliding] * vt[sliding], axis=1)
+        / np.linalg.norm(ft[sliding], axis=1)
+        / np.linalg.norm(vt[sliding], axis=1)
+    )
+    assert np.all(cos < -0.99)  # measured: below -0.9988
 
 
 @pytest.mark.slow
