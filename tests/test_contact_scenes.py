@@ -186,7 +186,7 @@ def test_stiff_wall_hit_at_speed_with_the_tank_does_not_chatter():
     assert touching.any() and 0.02 < r.t[first] < 0.06  # 5 mm at 0.2 m/s: 25 ms (measured 48 ms)
     losses = int(np.sum(touching[first:-1] & ~touching[first + 1 :]))
     assert losses == 0  # measured 0
-    assert force.max() < 400.0  # the impact, measured 226 N
+    assert force.max() < 400.0  # the impact, measured 206 N
     assert min(law.tank.energies) >= 0.0  # measured 0.1 J (it never lends)
     assert np.max(np.abs(r.tau) / robot.effort_limits) < 1.0  # measured 0.24
-    assert abs(force[-100:].mean() - 20.0) < 3.0  # measured 21.9 N
+    assert abs(force[-100:].mean() - 20.0) < 3.0  # measured 20.5 N

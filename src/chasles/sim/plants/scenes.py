@@ -38,9 +38,11 @@ the base axis most perpendicular to it (:func:`tilted`), about ``point``.
 :class:`PlaneScene`
     A rigid box whose top face passes through the true ``point`` with the
     true ``normal``, with Coulomb ``friction`` (a MuJoCo geom, soft contact
-    ``solref = (contact_timeconst, 1)``), touched by a sphere of ``tip_radius``
-    on the last link whose far point along the tool's z axis is the tool
-    point. Contacts are enabled for these two geoms only.
+    ``solref = (contact_timeconst, 1)`` on the normal, the friction rows'
+    time constant :data:`~chasles.plants.scene_physics.FRICTION_TIMECONST`,
+    elliptic cone), touched by a sphere of ``tip_radius`` on the last link
+    whose far point along the tool's z axis is the tool point. Contacts are
+    enabled for these two geoms only (one explicit contact pair).
 
 The wrench :meth:`MujocoPlant.external_wrench` reports is the contact wrench
 itself (the penalty wrench of the thread, or the sum of MuJoCo's contact
