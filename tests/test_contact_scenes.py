@@ -90,21 +90,20 @@ def test_hybrid_law_draws_the_helix_at_ten_newtons_on_a_plane_it_misplaces(plane
     assert prepared.plant.scene.offset == (0.0, 0.0, 0.002)
     assert run.status == "ok", run.message
     assert s["force_setpoint_N"] == 10.0
-    assert abs(s["normal_force_mean_N"] - 10.0) < 0.5  # measured 10.17 N
-    assert s["tangential_error_peak_mm"] <= 0.1  # measured 0.034 mm
+    assert abs(s["normal_force_mean_N"] - 10.0) < 0.5  # measured 10.07 N
+    assert s["tangential_error_peak_mm"] <= 0.1  # measured 0.032 mm
     tracking = plane["screw tracking"][2].summary
     assert tracking["tangential_error_peak_mm"] > 10 * s["tangential_error_peak_mm"]
     assert result.wrench is not None and np.all(np.isfinite(result.wrench))
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="issue 24 asks for 0.5 N RMS; measured 1.36 N RMS from first contact: the 46 N impact (the set "
-    "10 N drives the tool onto the surface at about 33 mm/s), 0.17 N RMS from 50 ms after it",
-    strict=True,
-)
 def test_hybrid_law_holds_the_press_within_half_a_newton_rms(plane):
-    assert plane["hybrid"][2].summary["normal_force_rms_error_N"] <= 0.5
+    """Issue 24's target, the impact included: 0.5 N RMS from first contact (the normal damper brings the tool
+    in at 10 mm/s, 17.5 N at impact; the integral holds until contact, so it does not overshoot after it)."""
+    s = plane["hybrid"][2].summary
+    assert s["normal_force_rms_error_N"] <= 0.5  # measured 0.35 N
+    assert s["contact_force_peak_N"] < 35.0  # measured 17.5 N
 
 
 def _plane_contact(plane):
@@ -129,7 +128,7 @@ def test_hybrid_law_press_stays_on_the_plane_and_is_held_after_the_impact(plane)
     first, fn, after, _, _ = _plane_contact(plane)
     assert np.all(fn[first + 1 :] > 5.0)  # measured: at least 10.0 N
     rms = float(np.sqrt(np.mean((fn[after] - 10.0) ** 2)))
-    assert rms <= 0.5  # measured 0.17 N
+    assert rms <= 0.5  # measured 0.09 N
 
 
 @pytest.mark.slow

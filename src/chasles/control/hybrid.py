@@ -18,11 +18,15 @@ if TYPE_CHECKING:
     from chasles.model.robot import SerialRobot
     from chasles.motion.paths import ScrewPath
 
-__all__ = ["WRENCH_DIRECTIONS", "HybridScrewController"]
+__all__ = ["OUT_OF_CONTACT", "WRENCH_DIRECTIONS", "HybridScrewController"]
 
 #: The directions of the screw frame a hybrid law may regulate in force, in wrench order
 #: ``(moment, force)``: moments about the path's tool point and forces along the path frame's axes.
 WRENCH_DIRECTIONS = ("moment_x", "moment_y", "moment_z", "force_x", "force_y", "force_z")
+
+#: N (N m): the law is out of contact while every measured ``|F_app_j|`` in ``S`` is below this; the
+#: integral then holds (it would wind up over the approach and overshoot the set force after the impact).
+OUT_OF_CONTACT = 0.1
 
 
 def _directions(value) -> tuple[int, ...]:
@@ -62,7 +66,8 @@ class HybridScrewController(ScrewImpedanceController):
     the loop ``Lambda p'' + d p' + (1 + kf) k_c p = (1 + kf) F_d + ki z`` is
     stable for ``ki < d (1 + kf) / Lambda``, a Routh bound). Out of contact
     ``F_app = 0`` and the set force drives the tool along ``S`` at about
-    ``F_d (1 + kf) / d`` until it touches; the integral is clamped.
+    ``F_d (1 + kf) / d`` until it touches; the integral holds while every
+    ``|F_app_j|`` is below :data:`OUT_OF_CONTACT` (and is clamped).
 
     The force part ``P (F_d + kf e + ki z)`` is the non-passive part: with a
     ``tank`` it is scaled by the tank's factor (and the integral holds while
@@ -178,7 +183,8 @@ class HybridScrewController(ScrewImpedanceController):
         scale = 1.0
         if self.tank is not None:
             scale = self.tank.step(t, float(ub @ self.damping_matrix @ ub), float((Ai.T @ F_np) @ V))
-        if dt > 0 and scale == 1.0:  # conditional integration: hold while the tank scales the force part
+        touching = bool(np.any(np.abs(applied) >= OUT_OF_CONTACT))
+        if dt > 0 and scale == 1.0 and touching:  # conditional: hold while the tank scales, or out of contact
             z = self.integral + dt * error
             if self.ki > 0:
                 bound = self.integral_limit / self.ki
