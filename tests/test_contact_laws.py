@@ -209,10 +209,11 @@ def test_the_tank_keeps_the_set_force_from_slamming_the_tool_into_a_stiff_wall()
         in_contact = np.array([(g[:3, 3] - surface) @ normal > 0 for g in result.poses])
         pressed = -result.wrench[:, 3:] @ normal
         runs[name] = (int(np.sum(in_contact[:-1] & ~in_contact[1:])), pressed.max(), pressed[-1])
-    assert runs["none"][0] == 1 and runs["none"][1] > 100.0  # 1 loss, 113.5 N peak measured
-    assert runs["tank"][0] == 0 and runs["tank"][1] < 40.0  # 0 losses, 33.4 N peak measured
+    # 1 loss, 73.5 N peak measured (113.5 N while the integral wound up over the approach)
+    assert runs["none"][0] == 1 and runs["none"][1] > 60.0
+    assert runs["tank"][0] == 0 and runs["tank"][1] < 40.0  # 0 losses, 33.3 N peak measured
     assert runs["tank"][2] == pytest.approx(20.0, abs=0.05)  # 0.007 N off after 1 s
-    assert min(law.tank.energies) >= 0.0 and min(law.tank.scales) < 0.5  # it did scale (0.28 measured)
+    assert min(law.tank.energies) >= 0.0 and min(law.tank.scales) < 0.5  # it did scale (0.29 measured)
 
 
 def test_the_tank_lends_its_energy_at_a_bounded_rate_and_never_goes_negative():
