@@ -203,11 +203,11 @@ def _reaction(path, t):
 
 def test_the_hybrid_law_on_the_drive_pushes_out_of_contact_and_uses_the_arms_wrench(tmp_path):
     # Out of contact (the rehearsal arm's zero estimate) the damper balances the law's force along the axis:
-    # the tool moves along it at F / d, F = 1 N + |ki z| (the integral saturates at 2 N), d = 300 N s/m.
+    # the tool moves along it at F / d, F = 1 N (the integral holds out of contact), d = 300 N s/m.
     res, speed = _hybrid_drive(tmp_path, None)
-    assert speed == pytest.approx(3.0 / 300.0, rel=1e-3)  # measured: 1.8e-4
-    # ... until the tracking watchdog (which judges a hybrid law's whole pose) stops it 10 mm off the path
-    assert res.status == "tracking" and "10.0" in res.message
+    assert speed == pytest.approx(1.0 / 300.0, rel=5e-4)  # measured: 5e-5
+    # 5 mm in the 1.5 s: within the tracking watchdog's 10 mm (it judges a hybrid law's whole pose)
+    assert res.status == "ok", res.message
     # Fed the arm's estimate of the reaction to 1 N, the force error is zero: no integral, F = 1 N
     res, speed = _hybrid_drive(tmp_path, _reaction)
     assert res.status == "ok", res.message
