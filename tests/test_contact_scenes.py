@@ -48,8 +48,8 @@ def test_hybrid_law_runs_the_nut_home_on_a_bolt_it_misplaces(bolt):
     rate = tomllib.loads((EXAMPLES / "bolt.toml").read_text())["path"]["rate"]  # rad/s
     turns_at_seat = rate * (s["seated_time_s"] - s["engaged_time_s"]) / (2 * np.pi)
     assert turns_at_seat == pytest.approx(s["turns_to_seat"], abs=0.1)
-    assert s["axial_force_rms_error_N"] <= 1.0  # measured 0.51 N
-    assert abs(s["axial_force_mean_N"] - 5.0) < 0.3  # measured 5.13 N
+    assert s["axial_force_rms_error_N"] <= 1.0  # measured 0.31 N
+    assert abs(s["axial_force_mean_N"] - 5.0) < 0.1  # measured 5.013 N
     assert s["axis_offset_final_mm"] < 0.05  # the nut ends on the true axis
 
 
@@ -57,20 +57,20 @@ def test_hybrid_law_runs_the_nut_home_on_a_bolt_it_misplaces(bolt):
 def test_hybrid_law_loads_the_bolt_less_than_screw_tracking(bolt):
     """Against screw tracking on the same scene: less lateral force and 5x less contact torque.
 
-    The issue asks for a lateral force peak 10x lower; this does not meet it (3.2 N against 4.9 N, see
+    The issue asks for a lateral force peak 10x lower; this does not meet it (2.9 N against 4.9 N, see
     docs/guides/contact.md): the peak comes while the thread's lead-in draws the nut onto the true axis, 60 ms
     after engagement; a tenth of the scene's radial damping leaves it at 3.3 N."""
     _, _, hybrid = bolt["hybrid"]
     _, _, tracking = bolt["screw tracking"]
     h, t = hybrid.summary, tracking.summary
     assert h["lateral_force_peak_N"] < t["lateral_force_peak_N"]
-    assert h["contact_torque_peak_Nm"] < t["contact_torque_peak_Nm"] / 5  # measured 0.25 against 1.97 N m
+    assert h["contact_torque_peak_Nm"] < t["contact_torque_peak_Nm"] / 5  # measured 0.24 against 2.03 N m
     # screw tracking loads the part: an axial push nobody asked for, twice the hybrid law's set 5 N
     assert t["axial_force_mean_N"] > 2 * h["axial_force_mean_N"]
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 24 asks for 10x; measured 1.5x (3.2 N against 4.9 N)", strict=True)
+@pytest.mark.xfail(reason="issue 24 asks for 10x; measured 1.7x (2.9 N against 4.9 N)", strict=True)
 def test_hybrid_law_lateral_force_peak_ten_times_lower_than_screw_tracking(bolt):
     h, t = bolt["hybrid"][2].summary, bolt["screw tracking"][2].summary
     assert h["lateral_force_peak_N"] <= t["lateral_force_peak_N"] / 10
@@ -185,7 +185,7 @@ def test_stiff_wall_hit_at_speed_with_the_tank_does_not_chatter():
     assert touching.any() and 0.02 < r.t[first] < 0.06  # 5 mm at 0.2 m/s: 25 ms (measured 48 ms)
     losses = int(np.sum(touching[first:-1] & ~touching[first + 1 :]))
     assert losses == 0  # measured 0
-    assert force.max() < 400.0  # the impact, measured 206 N
+    assert force.max() < 400.0  # the impact, measured 139 N
     assert min(law.tank.energies) >= 0.0  # measured 0.1 J (it never lends)
     assert np.max(np.abs(r.tau) / robot.effort_limits) < 1.0  # measured 0.24
-    assert abs(force[-100:].mean() - 20.0) < 3.0  # measured 20.5 N
+    assert abs(force[-100:].mean() - 20.0) < 3.0  # measured 20.4 N
