@@ -273,6 +273,8 @@ def _run_id(spec: RunSpec) -> str:
     # Runs without a scene or wrench limits keep the ids of earlier versions (a sweep's table resumes).
     if identity["plant"].get("scene") is None:
         identity["plant"].pop("scene", None)
+    options = identity["controller"]["options"]  # a law without limits: the options it had before limits existed
+    identity["controller"]["options"] = type(options)(kv for kv in options if tuple(kv) != ("limits", None))
     tolerance = identity["simulation"]["tolerance"]
     for key in ("contact_force_max_N", "contact_torque_max_Nm"):
         if tolerance.get(key) == math.inf:
