@@ -22,7 +22,18 @@ from . import program_kernels as _program_kernels
 from . import program_layout as _program_layout
 from . import se3_kernels as _se3_kernels
 from . import timing as _timing
-from .kernels import _OPTS, SVD_ROWS, V_QDD, _all_finite, _at, new_work
+from .kernels import (
+    _OPTS,
+    SVD_ROWS,
+    V_QDD,
+    WORK_WIDTH,
+    _all_finite,
+    _at,
+    _compose_home,
+    _kinematics,
+    _mass_matrix,
+    new_work,
+)
 from .law_layout import LAW_WIDTH, OVERFLOW
 
 
@@ -224,6 +235,12 @@ def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
     multipliers >= 0. Writes the minimiser into ``x`` (n,) and 1 into ``active`` (m,) for the rows
     held; returns 1 (feasible) or 0 (infeasible).
     """
+    return _qp_into(H, f, E, e, C, d, tol, x, active)
+
+
+@njit(**_OPTS)
+def _qp_into(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
+    """The body of :func:`qp_solve` (callable from other kernels)."""
     n, k, m = H.shape[0], E.shape[0], C.shape[0]
     xp = np.zeros(n)
     Z = np.eye(n)
@@ -276,6 +293,12 @@ def limit_rows(bounds, q, qd, A, tau, qdd, rate, h, C, d, code):  # pragma: no c
     ``r`` by its block: 0/1 position upper/lower (the velocity damper), 2/3 velocity upper/lower,
     4/5 acceleration upper/lower, 6/7 torque upper/lower (``tau = tau* + A (qdd - qdd*)``).
     """
+    return _limit_rows_into(bounds, q, qd, A, tau, qdd, rate, h, C, d, code)
+
+
+@njit(**_OPTS)
+def _limit_rows_into(bounds, q, qd, A, tau, qdd, rate, h, C, d, code):  # pragma: no cover - compiled
+    """The body of :func:`limit_rows` (callable from other kernels)."""
     n = q.shape[0]
     k = h * (1.0 + 0.5 * rate * h)
     m = 0
@@ -308,3 +331,120 @@ def limit_rows(bounds, q, qd, A, tau, qdd, rate, h, C, d, code):  # pragma: no c
             code[m] = 8 * i + b
             m += 1
     return m
+
+
+#: The weight of a relaxed task row (:data:`chasles.control.limits.SOFT_WEIGHT`, kept equal by a test).
+SOFT_WEIGHT = 1e4
+#: The QP's relative tolerance (that of :func:`chasles.algorithms.qp.solve_qp`).
+QP_TOL = 1e-9
+
+
+@njit(**_OPTS)
+def _tool_rows_into(links, home, q, work, T):  # pragma: no cover - compiled
+    """``T`` (6, n) = ``Ad(g^-1) J``, the tool-frame rows (:func:`chasles.control.limits._tool_rows`)."""
+    n = links.shape[0]
+    pose, g = np.empty((3, 4)), np.empty((4, 4))
+    _kinematics(links, q, work, False, pose)
+    _compose_home(pose, home, g)
+    p0, p1, p2 = g[0, 3], g[1, 3], g[2, 3]
+    for c in range(n):
+        w0, w1, w2, v0, v1, v2 = work[c, 0], work[c, 1], work[c, 2], work[c, 3], work[c, 4], work[c, 5]
+        u0, u1, u2 = v0 + (w1 * p2 - w2 * p1), v1 + (w2 * p0 - w0 * p2), v2 + (w0 * p1 - w1 * p0)
+        for r in range(3):
+            T[r, c] = g[0, r] * w0 + g[1, r] * w1 + g[2, r] * w2
+            T[3 + r, c] = g[0, r] * u0 + g[1, r] * u1 + g[2, r] * u2
+
+
+@njit(**_OPTS)
+def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # pragma: no cover - compiled
+    """One relaxation level's QP (the task rows ``kept`` as equalities, ``soft`` weighted): 1 if feasible."""
+    n = A.shape[0]
+    H = A.copy()
+    for j in range(soft.shape[0]):
+        r = soft[j]
+        if r < 0:
+            continue
+        c = SOFT_WEIGHT * weight[j] * scale / max(T[r] @ T[r], 1e-12)
+        for a in range(n):
+            for b in range(n):
+                H[a, b] += c * T[r, a] * T[r, b]
+    k = 0
+    for j in range(kept.shape[0]):
+        k += 1 if kept[j] >= 0 else 0
+    E, k = np.empty((k, n)), 0
+    for j in range(kept.shape[0]):
+        if kept[j] >= 0:
+            E[k] = T[kept[j]]
+            k += 1
+    e = E @ qdd
+    ok = _qp_into(H, -(H @ qdd), E, e, C, d, QP_TOL, x, active)
+    # the answer checked in the original rows, as solve_qp does
+    if not (ok and _all_finite(x)):
+        return 0
+    slack = 1e3 * QP_TOL
+    for i in range(C.shape[0]):
+        if not C[i] @ x <= d[i] + slack * (1.0 + abs(d[i])):
+            return 0
+    for i in range(k):
+        if not abs(E[i] @ x - e[i]) <= slack * (1.0 + abs(e[i])):
+            return 0
+    return 1
+
+
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A2, _A2, _A2, _A1, _A1, _A1, _A1, _A1, float64, float64, int64[:, ::1], int64[:, ::1], _A2,
+          _A2, _A1, int64[::1], _A1, int64[::1], _A1, _A1),
+    _OPTS,
+    globals(),
+    "the active step of the limits",
+    4,
+)  # fmt: skip
+def active_step(
+    links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss
+):  # pragma: no cover - compiled
+    """The step of :func:`chasles.control.limits.constrained_step` once the law's own step breaks a row, in one call.
+
+    The mass matrix, the joint rows (:func:`limit_rows`) then the obstacles' rows ``Co``, ``do`` into
+    ``C``, ``d``, ``code`` (capacity ``8 n + len(do)``), the tool-frame rows, and the relaxation levels
+    (row ``l`` of ``kept``: the task rows held as equalities, ``-1`` padded; of ``soft``/``weight``: the
+    soft rows and their weights) tried in order, each a QP (:func:`qp_solve`). Writes the acceleration
+    ``x``, the active rows ``active`` (1 each, first ``m``), the clipped torque ``out`` and the task
+    residual ``miss = T (x - qdd)`` (6,); the unused tail of ``code`` is set to ``-2**40``. Returns the
+    first feasible level, or ``-1`` when none is (the caller then takes its conflict path).
+    """
+    n = links.shape[0]
+    work = np.empty((n, WORK_WIDTH))
+    pose = np.empty((3, 4))
+    A = np.empty((n, n))
+    _kinematics(links, q, work, True, pose)
+    _mass_matrix(links, work, A)
+    m = _limit_rows_into(bounds, q, qd, A, tau, qdd, rate, h, C, d, code)
+    for r in range(do.shape[0]):
+        C[m] = Co[r]
+        d[m] = do[r]
+        code[m] = -1 - r
+        m += 1
+    for r in range(m, code.shape[0]):
+        code[r] = -(1 << 40)
+    T = np.empty((6, n))
+    _tool_rows_into(links, home, q, work, T)
+    scale = 0.0
+    for i in range(n):
+        scale += A[i, i]
+    scale /= n
+    Cm, dm = np.ascontiguousarray(C[:m]), d[:m].copy()
+    act = np.zeros(m, np.int64)
+    for level in range(kept.shape[0]):
+        if _level_holds(A, T, qdd, scale, kept[level], soft[level], weight[level], Cm, dm, x, act):
+            active[:] = 0
+            active[:m] = act
+            dx = x - qdd
+            for i in range(n):
+                acc = 0.0
+                for c in range(n):
+                    acc += A[i, c] * dx[c]
+                out[i] = min(max(tau[i] + acc, bounds[4, i]), bounds[5, i])
+            for r in range(6):
+                miss[r] = T[r] @ dx
+            return level
+    return -1

@@ -56,6 +56,7 @@ __all__ = [
     "inequality_rows",
     "obstacle_rows",
     "position_rows",
+    "python_active_step",
 ]
 
 #: ``position_margin="robot"``: the margin kept inside each joint's position limits, rad (m for a prismatic joint).
@@ -303,6 +304,7 @@ class BoundLimits:
     def __post_init__(self):
         # the rows of the compiled check (chasles._compiled.limit_kernels.limits_hold)
         self.levels: dict = {}  # task rows -> the relaxation levels (_levels), made at the first relaxed step
+        self.level_tables: dict = {}  # task rows -> the levels as the compiled step's arrays (_level_table)
         self.obstacle_table: np.ndarray | None = None  # pack_obstacles' table, when there are obstacles
         self.obstacle_labels: list = []  # clearance_labels: (obstacle, link, end) of each row
         self.links: np.ndarray | None = None
@@ -603,6 +605,41 @@ def constrained_step(
             return tau
     elif joints:
         return tau
+    fast_step = _compiled_active_step(bound, robot, law.task_rows, q, qd, tau, qdd, h, near)
+    if fast_step is not None:
+        _, active, codes, level, name, miss, out = fast_step
+        _log_step(log, bound, law.task_rows, t, active, codes, level, name, lambda: miss)
+        return out
+    return python_active_step(law, t, q, qd, tau, qdd, h, near)
+
+
+def python_active_step(
+    law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, qdd: np.ndarray, h: float, near: Any = None
+) -> np.ndarray:
+    """The step of :func:`constrained_step` once the law's own step breaks a row, assembled in Python.
+
+    The reference of the compiled active step (:func:`chasles._compiled.limit_kernels.active_step`),
+    and the path of the steps it leaves (no feasible level: the limits contradict one another).
+
+    Parameters
+    ----------
+    law : TaskLaw
+        The law with limits, as for :func:`constrained_step`.
+    t, q, qd : float, numpy.ndarray (n,), numpy.ndarray (n,)
+        The time (s) and the state (rad, rad/s).
+    tau, qdd : numpy.ndarray, shape (n,)
+        The law's torque (N m) and acceleration (rad/s^2), its step breaking a limit.
+    h : float
+        The period, s.
+    near : tuple, optional
+        :func:`obstacle_rows` at this state, if already computed.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        ``tau + A (qdd' - qdd)`` clipped to the torque bounds, ``qdd'`` the constrained acceleration.
+    """
+    log, bound, robot = law.limits_log, law.limits, law.model
     A = fast.mass_matrix(robot, q)
     C, d, codes = inequality_rows(bound, robot, q, qd, h, A, tau, qdd, near)
     T = _tool_rows(robot, q)
@@ -615,7 +652,14 @@ def constrained_step(
     if not np.all(np.isfinite(x)):  # never a NaN: the law's own acceleration, its torque clipped below
         log.conflict_steps += 1
         x = qdd
-    for i in res.active:
+    _log_step(log, bound, law.task_rows, t, res.active, codes, level, name, lambda: T @ (x - qdd))
+    out = tau + A @ (x - qdd)
+    return np.clip(out, bound.tau_min, bound.tau_max)
+
+
+def _log_step(log, bound, task_rows, t, active, codes, level, name, miss):
+    """Record a changed step in ``log``: its active rows, and its relaxation (``miss()``: ``T (x - qdd)``)."""
+    for i in active:
         key = row_name(codes[i], bound.obstacle_labels)
         log.constraints[key] = log.constraints.get(key, 0) + 1
     if level == 0:
@@ -624,13 +668,63 @@ def constrained_step(
     else:
         log.relaxed_steps += 1
         log.first_relaxed = t if math.isnan(log.first_relaxed) else log.first_relaxed
-        miss = T @ (x - qdd)
+        miss = miss()
         for group in RELAX_GROUPS if name == "weights" else [g for g in bound.limits.relax][:level]:
-            rows = [r for r in RELAX_GROUPS[group] if r in law.task_rows]
+            rows = [r for r in RELAX_GROUPS[group] if r in task_rows]
             if rows:
                 log.relaxed[group] = max(log.relaxed.get(group, 0.0), float(np.linalg.norm(miss[rows])))
-    out = tau + A @ (x - qdd)
-    return np.clip(out, bound.tau_min, bound.tau_max)
+
+
+def _level_table(bound, task_rows):
+    """The relaxation levels of ``task_rows`` as the compiled step's arrays (cached on ``bound``)."""
+    table = bound.level_tables.get(task_rows)
+    if table is None:
+        levels = bound.levels.get(task_rows)
+        if levels is None:
+            levels = bound.levels[task_rows] = _levels(bound.limits.relax, task_rows)
+        count = len(levels)
+        kept, soft = np.full((count, 6), -1, dtype=np.int64), np.full((count, 6), -1, dtype=np.int64)
+        weight = np.zeros((count, 6))
+        for k, (_, rows, pairs) in enumerate(levels):
+            kept[k, : len(rows)] = rows
+            for j, (r, w) in enumerate(pairs):
+                soft[k, j], weight[k, j] = r, w
+        table = bound.level_tables[task_rows] = (kept, soft, weight, [name for name, _, _ in levels])
+    return table
+
+
+_NO_ROWS = (np.zeros((0, 0)), np.zeros(0))
+
+
+def _compiled_active_step(bound, robot, task_rows, q, qd, tau, qdd, h, near):
+    """:func:`python_active_step` in one compiled call, or None when it must take the Python path.
+
+    Returns ``(x, active rows, codes, level, level name, T (x - qdd), torque)``.
+    """
+    from .._compiled import jit_cache, limit_kernels
+
+    kernel = jit_cache.compiled(limit_kernels, "active_step")
+    packed = fast._cached(robot)
+    if packed is None or q.dtype != np.float64 or qd.dtype != np.float64:
+        return None
+    kept, soft, weight, names = _level_table(bound, task_rows)
+    n = q.shape[0]
+    Co, do = (np.ascontiguousarray(near[0]), np.ascontiguousarray(near[1])) if near is not None else _NO_ROWS
+    if Co.shape[0] == 0:
+        Co = np.zeros((0, n))
+    rows = 8 * n + do.shape[0]
+    C, d, code = np.empty((rows, n)), np.empty(rows), np.empty(rows, dtype=np.int64)
+    x, active, out, miss = np.empty(n), np.zeros(rows, dtype=np.int64), np.empty(n), np.empty(6)
+    try:
+        level = kernel(
+            packed.links, packed.home, bound.table, Co, do, q, qd, tau, qdd,
+            bound.limits.damper_rate, h, kept, soft, weight, C, d, code, x, active, out, miss,
+        )  # fmt: skip
+    except (np.linalg.LinAlgError, TypeError, ValueError):  # the Python path decides (as it always did)
+        return None
+    if level < 0:
+        return None
+    return x, np.flatnonzero(active), code, int(level), names[level], miss, out
 
 
 def _solve_levels(bound, A, T, task_rows, qdd, C, d):
