@@ -393,14 +393,14 @@ def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # prag
 
 @_jit_cache.lazy_kernel(
     int64(_A2, _A2, _A2, _A2, _A1, _A1, _A1, _A1, _A1, float64, float64, int64[:, ::1], int64[:, ::1], _A2,
-          _A2, _A1, int64[::1], _A1, int64[::1], _A1, _A1),
+          _A2, _A1, int64[::1], _A1, int64[::1], _A1, _A1, int64[::1]),
     _OPTS,
     globals(),
     "the active step of the limits",
     4,
 )  # fmt: skip
 def active_step(
-    links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss
+    links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
 ):  # pragma: no cover - compiled
     """The step of :func:`chasles.control.limits.constrained_step` once the law's own step breaks a row, in one call.
 
@@ -408,8 +408,8 @@ def active_step(
     ``C``, ``d``, ``code`` (capacity ``8 n + len(do)``), the tool-frame rows, and the relaxation levels
     (row ``l`` of ``kept``: the task rows held as equalities, ``-1`` padded; of ``soft``/``weight``: the
     soft rows and their weights) tried in order, each a QP (:func:`qp_solve`). Writes the acceleration
-    ``x``, the active rows ``active`` (1 each, first ``m``), the clipped torque ``out`` and the task
-    residual ``miss = T (x - qdd)`` (6,); the unused tail of ``code`` is set to ``-2**40``. Returns the
+    ``x``, the indices of the active rows into ``active`` (the first ``info[1]``), the clipped torque
+    ``out``, the task residual ``miss = T (x - qdd)`` (6,) and the row count ``info[0]``. Returns the
     first feasible level, or ``-1`` when none is (the caller then takes its conflict path).
     """
     n = links.shape[0]
@@ -424,8 +424,7 @@ def active_step(
         d[m] = do[r]
         code[m] = -1 - r
         m += 1
-    for r in range(m, code.shape[0]):
-        code[r] = -(1 << 40)
+    info[0] = m
     T = np.empty((6, n))
     _tool_rows_into(links, home, q, work, T)
     scale = 0.0
@@ -436,8 +435,12 @@ def active_step(
     act = np.zeros(m, np.int64)
     for level in range(kept.shape[0]):
         if _level_holds(A, T, qdd, scale, kept[level], soft[level], weight[level], Cm, dm, x, act):
-            active[:] = 0
-            active[:m] = act
+            held = 0
+            for i in range(m):
+                if act[i]:
+                    active[held] = i
+                    held += 1
+            info[1] = held
             dx = x - qdd
             for i in range(n):
                 acc = 0.0

@@ -305,6 +305,8 @@ class BoundLimits:
         # the rows of the compiled check (chasles._compiled.limit_kernels.limits_hold)
         self.levels: dict = {}  # task rows -> the relaxation levels (_levels), made at the first relaxed step
         self.level_tables: dict = {}  # task rows -> the levels as the compiled step's arrays (_level_table)
+        self.step_buffers: dict = {}  # row count -> the compiled step's arrays (_step_buffers)
+        self.row_names: dict = {}  # row code -> row_name (for the log)
         self.obstacle_table: np.ndarray | None = None  # pack_obstacles' table, when there are obstacles
         self.obstacle_labels: list = []  # clearance_labels: (obstacle, link, end) of each row
         self.links: np.ndarray | None = None
@@ -659,8 +661,12 @@ def python_active_step(
 
 def _log_step(log, bound, task_rows, t, active, codes, level, name, miss):
     """Record a changed step in ``log``: its active rows, and its relaxation (``miss()``: ``T (x - qdd)``)."""
+    names = bound.row_names
     for i in active:
-        key = row_name(codes[i], bound.obstacle_labels)
+        code = codes[i]
+        key = names.get(code)
+        if key is None:
+            key = names[code] = row_name(code, bound.obstacle_labels)
         log.constraints[key] = log.constraints.get(key, 0) + 1
     if level == 0:
         log.active_steps += 1
@@ -693,7 +699,18 @@ def _level_table(bound, task_rows):
     return table
 
 
-_NO_ROWS = (np.zeros((0, 0)), np.zeros(0))
+def _step_buffers(bound, n, rows):
+    """The compiled step's arrays for ``rows`` inequality rows, made once per bound and size."""
+    buffers = bound.step_buffers.get(rows)
+    if buffers is None:
+        from .._compiled import jit_cache, limit_kernels
+
+        kernel = jit_cache.compiled(limit_kernels, "active_step")
+        buffers = bound.step_buffers[rows] = (
+            kernel, np.empty((rows, n)), np.empty(rows), np.empty(rows, dtype=np.int64), np.empty(n),
+            np.empty(rows, dtype=np.int64), np.empty(n), np.empty(6), np.zeros(2, dtype=np.int64), (np.zeros((0, n)), np.zeros(0)),
+        )  # fmt: skip
+    return buffers
 
 
 def _compiled_active_step(bound, robot, task_rows, q, qd, tau, qdd, h, near):
@@ -701,30 +718,24 @@ def _compiled_active_step(bound, robot, task_rows, q, qd, tau, qdd, h, near):
 
     Returns ``(x, active rows, codes, level, level name, T (x - qdd), torque)``.
     """
-    from .._compiled import jit_cache, limit_kernels
-
-    kernel = jit_cache.compiled(limit_kernels, "active_step")
     packed = fast._cached(robot)
     if packed is None or q.dtype != np.float64 or qd.dtype != np.float64:
         return None
     kept, soft, weight, names = _level_table(bound, task_rows)
     n = q.shape[0]
-    Co, do = (np.ascontiguousarray(near[0]), np.ascontiguousarray(near[1])) if near is not None else _NO_ROWS
-    if Co.shape[0] == 0:
-        Co = np.zeros((0, n))
-    rows = 8 * n + do.shape[0]
-    C, d, code = np.empty((rows, n)), np.empty(rows), np.empty(rows, dtype=np.int64)
-    x, active, out, miss = np.empty(n), np.zeros(rows, dtype=np.int64), np.empty(n), np.empty(6)
+    count = 0 if near is None else near[1].shape[0]
+    kernel, C, d, code, x, active, out, miss, info, no_rows = _step_buffers(bound, n, 8 * n + count)
+    Co, do = no_rows if near is None else (np.ascontiguousarray(near[0]), near[1])
     try:
         level = kernel(
             packed.links, packed.home, bound.table, Co, do, q, qd, tau, qdd,
-            bound.limits.damper_rate, h, kept, soft, weight, C, d, code, x, active, out, miss,
+            bound.limits.damper_rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info,
         )  # fmt: skip
     except (np.linalg.LinAlgError, TypeError, ValueError):  # the Python path decides (as it always did)
         return None
     if level < 0:
         return None
-    return x, np.flatnonzero(active), code, int(level), names[level], miss, out
+    return x.copy(), active[: info[1]], code, int(level), names[level], miss.copy(), out.copy()
 
 
 def _solve_levels(bound, A, T, task_rows, qdd, C, d):
