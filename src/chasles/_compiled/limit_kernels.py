@@ -18,6 +18,8 @@ from . import kernels as _kernels
 from . import law_kernels as _law_kernels
 from . import law_layout as _law_layout
 from . import layout as _layout
+from . import obstacle_kernels as _obstacle_kernels
+from . import obstacle_layout as _obstacle_layout
 from . import program_kernels as _program_kernels
 from . import program_layout as _program_layout
 from . import se3_kernels as _se3_kernels
@@ -43,7 +45,18 @@ def _anchor():
 
 _jit_cache.drop_if_dependencies_changed(
     _anchor,
-    (_law_kernels, _kernels, _se3_kernels, _law_layout, _layout, _timing, _program_kernels, _program_layout),
+    (
+        _law_kernels,
+        _kernels,
+        _se3_kernels,
+        _law_layout,
+        _layout,
+        _timing,
+        _program_kernels,
+        _program_layout,
+        _obstacle_kernels,
+        _obstacle_layout,
+    ),
 )
 
 _A1 = float64[::1]
@@ -451,3 +464,40 @@ def active_step(
                 miss[r] = T[r] @ dx
             return level
     return -1
+
+
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A2, _A1, _A1, _A1, float64, float64, _A2, _A1, _A2, _A1, _A2, _A1),
+    _OPTS,
+    globals(),
+    "the check of the obstacles",
+    2,
+)
+def obstacles_hold(links, table, q, qd, qdd, rate, h, scratch, dist, J, bias, C, d):  # pragma: no cover - compiled
+    """The obstacles' rows ``C qdd <= d`` (:func:`chasles.control.limits.obstacle_rows`) into ``C``, ``d``; 1 if ``qdd`` keeps them.
+
+    ``table`` from :func:`chasles.algorithms.obstacles.pack_obstacles` (k rows); ``scratch`` (n,
+    ``SCRATCH_WIDTH``), ``dist``, ``J`` (k, n), ``bias`` its work arrays. A clearance that is not
+    finite makes ``d`` NaN (the step then falls back to the law's acceleration, never a NaN).
+    """
+    n, rows = q.shape[0], table.shape[0]
+    k = h * (1.0 + 0.5 * rate * h)
+    for r in range(rows):
+        dist[r] = 0.0
+        bias[r] = 0.0
+        for c in range(n):
+            J[r, c] = 0.0
+    if _obstacle_kernels.clearance_rows_one(links, table, q, qd, scratch, dist, J, bias):
+        for r in range(rows):
+            dist[r] = math.nan
+    holds = 1
+    for r in range(rows):
+        rate_r, push = 0.0, 0.0
+        for c in range(n):
+            rate_r += J[r, c] * qd[c]
+            C[r, c] = -J[r, c]
+            push -= J[r, c] * qdd[c]
+        d[r] = bias[r] + (rate * dist[r] + (1.0 + rate * h) * rate_r) / k
+        if not push <= d[r] + 1e-9 * (1.0 + abs(d[r])):
+            holds = 0
+    return holds

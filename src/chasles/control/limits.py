@@ -307,6 +307,7 @@ class BoundLimits:
         self.level_tables: dict = {}  # task rows -> the levels as the compiled step's arrays (_level_table)
         self.step_buffers: dict = {}  # row count -> the compiled step's arrays (_step_buffers)
         self.row_names: dict = {}  # row code -> row_name (for the log)
+        self.obstacle_buffers: tuple | None = None  # the compiled obstacle check's arrays (_obstacles_hold)
         self.obstacle_table: np.ndarray | None = None  # pack_obstacles' table, when there are obstacles
         self.obstacle_labels: list = []  # clearance_labels: (obstacle, link, end) of each row
         self.links: np.ndarray | None = None
@@ -513,6 +514,29 @@ def obstacle_rows(bound: BoundLimits, q: np.ndarray, qd: np.ndarray, h: float) -
     return -J, d, -1 - np.arange(rows, dtype=np.int64)
 
 
+def _obstacles_hold(bound, q, qd, qdd, h):
+    """Whether ``qdd`` keeps the obstacles' rows, and the rows (:func:`obstacle_rows`), in one compiled call."""
+    buffers = bound.obstacle_buffers
+    if buffers is None:
+        from .._compiled import jit_cache, limit_kernels, obstacle_layout
+
+        n, rows = q.shape[0], bound.obstacle_table.shape[0]
+        buffers = bound.obstacle_buffers = (
+            jit_cache.compiled(limit_kernels, "obstacles_hold"), np.zeros((n, obstacle_layout.SCRATCH_WIDTH)),
+            np.zeros(rows), np.zeros((rows, n)), np.zeros(rows), -1 - np.arange(rows, dtype=np.int64),
+        )  # fmt: skip
+    kernel, scratch, dist, J, bias, codes = buffers
+    C, d = np.empty_like(J), np.empty_like(dist)
+    try:
+        holds = kernel(
+            bound.links, bound.obstacle_table, q, qd, qdd, bound.limits.damper_rate, h, scratch, dist, J, bias, C, d
+        )
+    except (TypeError, ValueError):  # not float64 arrays: the numpy assembly
+        C, d, codes = obstacle_rows(bound, q, qd, h)
+        return bool(np.all(C @ qdd <= d + 1e-9 * (1.0 + np.abs(d)))), (C, d, codes)
+    return bool(holds), (C, d, codes)
+
+
 def row_name(code: int, labels: list = ()) -> str:  # type: ignore[assignment]  # an empty default
     """The name of a row of :func:`inequality_rows` by its code (``"joint 2 position (upper)"``, ``"obstacle 0 ..."``).
 
@@ -602,8 +626,8 @@ def constrained_step(
     joints = law._limits_hold(bound.table, q, qd, qdd, tau, rate, h)
     near = None
     if bound.limits.obstacles:
-        near = obstacle_rows(bound, q, qd, h)
-        if joints and np.all(near[0] @ qdd <= near[1] + 1e-9 * (1.0 + np.abs(near[1]))):
+        holds, near = _obstacles_hold(bound, q, qd, qdd, h)
+        if joints and holds:
             return tau
     elif joints:
         return tau
