@@ -252,12 +252,79 @@ def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
 
 
 @njit(**_OPTS)
-def _qp_into(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
-    """The body of :func:`qp_solve` (callable from other kernels)."""
+def _null_space_gs(E, e):  # pragma: no cover - compiled
+    """``(x_p, Z)``: the least-norm ``E x_p = e`` and an orthonormal basis ``Z`` (n, n - r) of E's null space.
+
+    Gram-Schmidt with row pivoting (each vector orthogonalised twice), a fraction of the LAPACK SVD's
+    cost for the few rows of a task; rows whose remainder is below ``1e-12`` of the largest row's norm
+    count as dependent (the SVD's rank test, to round-off).
+    """
+    k, n = E.shape
+    Q = np.zeros((n, n))  # rows: the orthonormal basis, the row space's first
+    R = E.copy()
+    used = np.zeros(k, np.bool_)
+    L = np.zeros((k, k))
+    order = np.zeros(k, np.int64)
+    r, top = 0, 0.0
+    for _ in range(k):
+        best, size = -1, -1.0
+        for i in range(k):
+            if not used[i]:
+                s = math.sqrt(R[i] @ R[i])
+                if s > size:
+                    best, size = i, s
+        if r == 0:
+            top = size
+        if best < 0 or not size > 1e-12 * top:
+            break
+        v = R[best] / size
+        for j in range(r):  # the second pass of classical Gram-Schmidt
+            v -= (Q[j] @ v) * Q[j]
+        v /= math.sqrt(v @ v)
+        Q[r] = v
+        used[best] = True
+        order[r] = best
+        for i in range(k):
+            if not used[i]:
+                R[i] -= (R[i] @ v) * v
+        r += 1
+    for a in range(r):  # E[order[a]] = sum_b L[a, b] Q[b], L lower triangular: L c = e[order]
+        for b in range(a + 1):
+            L[a, b] = E[order[a]] @ Q[b]
+    c = np.zeros(r)
+    for a in range(r):
+        acc = e[order[a]]
+        for b in range(a):
+            acc -= L[a, b] * c[b]
+        c[a] = acc / L[a, a]
+    xp = np.zeros(n)
+    for a in range(r):
+        xp += c[a] * Q[a]
+    m = r
+    for col in range(n):  # complete the basis with the unit vectors that keep the most
+        if m == n:
+            break
+        v = np.zeros(n)
+        v[col] = 1.0
+        for _ in range(2):
+            for j in range(m):
+                v -= (Q[j] @ v) * Q[j]
+        s = math.sqrt(v @ v)
+        if s > 0.5 / math.sqrt(n):
+            Q[m] = v / s
+            m += 1
+    return xp, np.ascontiguousarray(Q[r:m].T)
+
+
+@njit(**_OPTS)
+def _qp_into(H, f, E, e, C, d, tol, x, active, svd=True):  # pragma: no cover - compiled
+    """The body of :func:`qp_solve` (callable from other kernels); ``svd=False``: the null space by :func:`_null_space_gs`."""
     n, k, m = H.shape[0], E.shape[0], C.shape[0]
     xp = np.zeros(n)
     Z = np.eye(n)
-    if k:
+    if k and not svd:
+        xp, Z = _null_space_gs(E, e)
+    elif k:
         U, S, Vt = np.linalg.svd(E)  # E (k, n) = U S Vt[:k]
         r = 0
         for i in range(S.shape[0]):
@@ -267,12 +334,13 @@ def _qp_into(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
             c = (U[:, i] @ e) / S[i]
             for j in range(n):
                 xp[j] += c * Vt[i, j]
+        Z = np.ascontiguousarray(np.ascontiguousarray(Vt[r:]).T)
+    if k:
         for i in range(k):
             if abs(E[i] @ xp - e[i]) > 1e-9 * (1.0 + abs(e[i])):
                 x[:] = xp
                 active[:] = 0
                 return 0  # the equalities contradict one another
-        Z = np.ascontiguousarray(np.ascontiguousarray(Vt[r:]).T)
     p = Z.shape[1]
     if p == 0:
         x[:] = xp
@@ -390,7 +458,7 @@ def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # prag
             E[k] = T[kept[j]]
             k += 1
     e = E @ qdd
-    ok = _qp_into(H, -(H @ qdd), E, e, C, d, QP_TOL, x, active)
+    ok = _qp_into(H, -(H @ qdd), E, e, C, d, QP_TOL, x, active, False)
     # the answer checked in the original rows, as solve_qp does
     if not (ok and _all_finite(x)):
         return 0
