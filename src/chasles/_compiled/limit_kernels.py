@@ -421,11 +421,10 @@ QP_TOL = 1e-9
 
 
 @njit(**_OPTS)
-def _tool_rows_into(links, home, q, work, T):  # pragma: no cover - compiled
-    """``T`` (6, n) = ``Ad(g^-1) J``, the tool-frame rows (:func:`chasles.control.limits._tool_rows`)."""
+def _tool_rows_into(links, home, pose, work, T):  # pragma: no cover - compiled
+    """``T`` (6, n) = ``Ad(g^-1) J``, the tool-frame rows (:func:`chasles.control.limits._tool_rows`), from :func:`_kinematics`' ``pose`` and ``work``."""
     n = links.shape[0]
-    pose, g = np.empty((3, 4)), np.empty((4, 4))
-    _kinematics(links, q, work, False, pose)
+    g = np.empty((4, 4))
     _compose_home(pose, home, g)
     p0, p1, p2 = g[0, 3], g[1, 3], g[2, 3]
     for c in range(n):
@@ -507,7 +506,7 @@ def active_step(
         m += 1
     info[0] = m
     T = np.empty((6, n))
-    _tool_rows_into(links, home, q, work, T)
+    _tool_rows_into(links, home, pose, work, T)  # the screws work[:, :6] and the pose of the mass matrix's pass
     scale = 0.0
     for i in range(n):
         scale += A[i, i]
