@@ -148,6 +148,24 @@ def limits_hold(bounds, q, qd, qdd, tau, rate, h):  # pragma: no cover - compile
 QP_ITERATIONS = 100
 
 
+@njit(inline="always", **_OPTS)
+def _dot(a, b):  # pragma: no cover - compiled
+    """``a @ b`` of two vectors as a loop (a BLAS call costs more than a handful of products)."""
+    acc = 0.0
+    for c in range(a.shape[0]):
+        acc += a[c] * b[c]
+    return acc
+
+
+@njit(inline="always", **_OPTS)
+def _row_dot(M, i, x):  # pragma: no cover - compiled
+    """``M[i] @ x`` as a loop (no BLAS call for a handful of numbers)."""
+    acc = 0.0
+    for c in range(x.shape[0]):
+        acc += M[i, c] * x[c]
+    return acc
+
+
 @njit(**_OPTS)
 def _add_row(Hinv, x, nvec, b, is_eq, N, bs, eq, idx, u, q, row):
     """Goldfarb & Idnani's step: bring the row ``nvec' x >= b`` into the active set (dropping rows as needed).
@@ -214,7 +232,7 @@ def _dual_active_set(H, f, C, d, tol, x, active):
                     held = True
             if held:
                 continue
-            v = C[i] @ xs - d[i] - tol * (1.0 + abs(d[i]))
+            v = _row_dot(C, i, xs) - d[i] - tol * (1.0 + abs(d[i]))
             if v > excess:
                 best, excess = i, v
         if best < 0:
@@ -270,7 +288,7 @@ def _null_space_gs(E, e):  # pragma: no cover - compiled
         best, size = -1, -1.0
         for i in range(k):
             if not used[i]:
-                s = math.sqrt(R[i] @ R[i])
+                s = math.sqrt(_dot(R[i], R[i]))
                 if s > size:
                     best, size = i, s
         if r == 0:
@@ -279,18 +297,18 @@ def _null_space_gs(E, e):  # pragma: no cover - compiled
             break
         v = R[best] / size
         for j in range(r):  # the second pass of classical Gram-Schmidt
-            v -= (Q[j] @ v) * Q[j]
-        v /= math.sqrt(v @ v)
+            v -= (_dot(Q[j], v)) * Q[j]
+        v /= math.sqrt(_dot(v, v))
         Q[r] = v
         used[best] = True
         order[r] = best
         for i in range(k):
             if not used[i]:
-                R[i] -= (R[i] @ v) * v
+                R[i] -= (_dot(R[i], v)) * v
         r += 1
     for a in range(r):  # E[order[a]] = sum_b L[a, b] Q[b], L lower triangular: L c = e[order]
         for b in range(a + 1):
-            L[a, b] = E[order[a]] @ Q[b]
+            L[a, b] = _dot(E[order[a]], Q[b])
     c = np.zeros(r)
     for a in range(r):
         acc = e[order[a]]
@@ -308,8 +326,8 @@ def _null_space_gs(E, e):  # pragma: no cover - compiled
         v[col] = 1.0
         for _ in range(2):
             for j in range(m):
-                v -= (Q[j] @ v) * Q[j]
-        s = math.sqrt(v @ v)
+                v -= (_dot(Q[j], v)) * Q[j]
+        s = math.sqrt(_dot(v, v))
         if s > 0.5 / math.sqrt(n):
             Q[m] = v / s
             m += 1
@@ -463,10 +481,10 @@ def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # prag
         return 0
     slack = 1e3 * QP_TOL
     for i in range(C.shape[0]):
-        if not C[i] @ x <= d[i] + slack * (1.0 + abs(d[i])):
+        if not _row_dot(C, i, x) <= d[i] + slack * (1.0 + abs(d[i])):
             return 0
     for i in range(k):
-        if not abs(E[i] @ x - e[i]) <= slack * (1.0 + abs(e[i])):
+        if not abs(_row_dot(E, i, x) - e[i]) <= slack * (1.0 + abs(e[i])):
             return 0
     return 1
 
