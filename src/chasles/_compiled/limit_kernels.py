@@ -288,50 +288,64 @@ def _null_space_gs(E, e):  # pragma: no cover - compiled
         best, size = -1, -1.0
         for i in range(k):
             if not used[i]:
-                s = math.sqrt(_dot(R[i], R[i]))
+                s = math.sqrt(_row_dot(R, i, R[i]))
                 if s > size:
                     best, size = i, s
         if r == 0:
             top = size
         if best < 0 or not size > 1e-12 * top:
             break
-        v = R[best] / size
-        for j in range(r):  # the second pass of classical Gram-Schmidt
-            v -= (_dot(Q[j], v)) * Q[j]
-        v /= math.sqrt(_dot(v, v))
-        Q[r] = v
+        for c in range(n):
+            Q[r, c] = R[best, c] / size
+        _orthogonalise(Q, r, r)  # the second pass of classical Gram-Schmidt
+        s = math.sqrt(_row_dot(Q, r, Q[r]))
+        for c in range(n):
+            Q[r, c] /= s
         used[best] = True
         order[r] = best
         for i in range(k):
             if not used[i]:
-                R[i] -= (_dot(R[i], v)) * v
+                a = _row_dot(R, i, Q[r])
+                for c in range(n):
+                    R[i, c] -= a * Q[r, c]
         r += 1
     for a in range(r):  # E[order[a]] = sum_b L[a, b] Q[b], L lower triangular: L c = e[order]
         for b in range(a + 1):
-            L[a, b] = _dot(E[order[a]], Q[b])
-    c = np.zeros(r)
+            L[a, b] = _row_dot(Q, b, E[order[a]])
+    coef = np.zeros(r)
+    xp = np.zeros(n)
     for a in range(r):
         acc = e[order[a]]
         for b in range(a):
-            acc -= L[a, b] * c[b]
-        c[a] = acc / L[a, a]
-    xp = np.zeros(n)
-    for a in range(r):
-        xp += c[a] * Q[a]
+            acc -= L[a, b] * coef[b]
+        coef[a] = acc / L[a, a]
+        for c in range(n):
+            xp[c] += coef[a] * Q[a, c]
     m = r
     for col in range(n):  # complete the basis with the unit vectors that keep the most
         if m == n:
             break
-        v = np.zeros(n)
-        v[col] = 1.0
-        for _ in range(2):
-            for j in range(m):
-                v -= (_dot(Q[j], v)) * Q[j]
-        s = math.sqrt(_dot(v, v))
+        for c in range(n):
+            Q[m, c] = 0.0
+        Q[m, col] = 1.0
+        _orthogonalise(Q, m, m)
+        _orthogonalise(Q, m, m)
+        s = math.sqrt(_row_dot(Q, m, Q[m]))
         if s > 0.5 / math.sqrt(n):
-            Q[m] = v / s
+            for c in range(n):
+                Q[m, c] /= s
             m += 1
     return xp, np.ascontiguousarray(Q[r:m].T)
+
+
+@njit(**_OPTS)
+def _orthogonalise(Q, row, count):  # pragma: no cover - compiled
+    """``Q[row]`` minus its components along the orthonormal rows ``Q[:count]``, in place."""
+    n = Q.shape[1]
+    for j in range(count):
+        a = _row_dot(Q, j, Q[row])
+        for c in range(n):
+            Q[row, c] -= a * Q[j, c]
 
 
 @njit(**_OPTS)
