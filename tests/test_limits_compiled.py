@@ -94,3 +94,35 @@ def test_soft_weight_matches_the_limits_module():
     from chasles._compiled import limit_kernels
 
     assert limit_kernels.SOFT_WEIGHT == limits_module.SOFT_WEIGHT
+
+
+SCENARIO = """
+[robot]
+model = "panda"
+start = {start}
+[path]
+kind = "helix"
+point = [0.05, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+pitch = 0.02
+rate = 0.3
+[[controller]]
+law = "tracking"
+limits = "robot"
+[simulation]
+duration = 2.0
+"""
+
+
+@pytest.mark.slow
+def test_chasles_run_prints_the_precheck_note(tmp_path, capsys):
+    """``chasles run`` says on stderr when the precheck finds that the task needs the limits."""
+    from chasles import cli
+
+    robot = panda()
+    start = QR.copy()
+    start[2] = robot.upper[2] - np.radians(8.0)
+    scenario = tmp_path / "limits.toml"
+    scenario.write_text(SCENARIO.format(start=np.round(start, 4).tolist()))
+    assert cli.main(["run", str(scenario), "--out", str(tmp_path / "out")]) == 0
+    assert "needs the limits to hold the task" in capsys.readouterr().err

@@ -276,7 +276,13 @@ def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -
         def time_progress(seconds):
             bar.update(seconds - bar.n)
 
-        runs = run_scenario(scenario, progress=progress, precheck=not args.no_precheck, time_progress=time_progress)
+        runs = run_scenario(
+            scenario,
+            progress=progress,
+            precheck=not args.no_precheck,
+            time_progress=time_progress,
+            notes=None if args.quiet else _print_note,
+        )
     written = write_outputs(out, scenario, runs, pictures=pictures, ros=args.ros)
     if args.json:
         print(_dumps(_metrics_json(scenario, runs)))
@@ -1156,6 +1162,11 @@ _CANNOT_WRITE = frozenset(
 
 def _one_line_warning(message, category, filename, lineno, line=None) -> str:
     return f"chasles: warning: {category.__name__}: {' '.join(str(message).split())}\n"
+
+
+def _print_note(note: str) -> None:
+    """A note of the precheck, on stderr (``chasles run``)."""
+    print(f"chasles: {note}", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

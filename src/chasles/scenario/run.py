@@ -20,6 +20,7 @@ def run_scenario(
     progress: Callable[..., Any] | None = None,
     precheck: bool = False,
     time_progress: Callable[..., Any] | None = None,
+    notes: Callable[[str], Any] | None = None,
 ) -> list[Run]:
     """Run every controller of a scenario on every plant.
 
@@ -37,6 +38,9 @@ def run_scenario(
         Called as ``time_progress(seconds)`` during the runs with the
         simulated time done so far, s, summed over the runs (their total is
         :func:`scenario_seconds`): a progress bar within long runs.
+    notes : callable, optional
+        Called as ``notes(text)`` with each note of the precheck (a law whose task needs its limits:
+        :func:`chasles.scenario.precheck.precheck_runs`), before the runs.
 
     Returns
     -------
@@ -49,7 +53,9 @@ def run_scenario(
     if precheck:
         from .precheck import precheck_runs
 
-        precheck_runs(specs, scenario.source)
+        for note in precheck_runs(specs, scenario.source):
+            if notes is not None:
+                notes(note)
     runs, done = [], 0.0
     for spec in specs:
         within = None if time_progress is None else (lambda t, done=done: time_progress(done + t))
