@@ -509,7 +509,7 @@ def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # prag
     _OPTS,
     globals(),
     "the active step of the limits",
-    4,
+    25,  # measured 29 s cold (nothing cached) at load 4
 )  # fmt: skip
 def active_step(
     links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
@@ -570,7 +570,7 @@ def active_step(
     _OPTS,
     globals(),
     "the check of the obstacles",
-    2,
+    4,
 )
 def obstacles_hold(links, table, q, qd, qdd, rate, h, scratch, dist, J, bias, C, d):  # pragma: no cover - compiled
     """The obstacles' rows ``C qdd <= d`` (:func:`chasles.control.limits.obstacle_rows`) into ``C``, ``d``; 1 if ``qdd`` keeps them.
