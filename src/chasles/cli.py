@@ -890,7 +890,7 @@ def _drive_setup(source: Path, dry_run: bool):
     """The drive scenario's parts: scenario, first run, model, path, controller, SafetyLimits keywords, options."""
     from .hardware.franka import driver as franka
     from .scenario import build
-    from .scenario.law_timing import controller_path
+    from .scenario.build import controller_path
 
     scenario, options = _drive_scenario(source)
     spec = scenario.runs()[0]

@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike
 from .._docstrings import fill
 from ..errors import ScenarioError
 from . import laws
-from .law_timing import controller_path
+from .law_timing import law_timed, law_timing
 
 if TYPE_CHECKING:
     from chasles.control.base import Controller
@@ -54,6 +54,7 @@ __all__ = [
     "PLANT_STEP",
     "bare_robot",
     "build_controller",
+    "controller_path",
     "build_path",
     "build_plant",
     "build_robot",
@@ -222,6 +223,39 @@ def law_path(spec: ControllerSpec, path: ScrewPath) -> ScrewPath:
         The law's motion.
     """
     return laws.LAWS[spec.law].path_for(path, spec.kwargs)
+
+
+def controller_path(controller: ControllerSpec, path: PathSpec, robot: SerialRobot, q0: ArrayLike) -> ScrewPath:
+    """The motion a controller is driven along: the scenario's path, timed along the law's own joint path if need be.
+
+    Parameters
+    ----------
+    controller : ControllerSpec
+        The controller.
+    path : PathSpec
+        The scenario's path.
+    robot : SerialRobot
+        The controllers' model (the closed loop's plant when the path is timed here).
+    q0 : array_like, shape (n,)
+        The start configuration, rad (m).
+
+    Returns
+    -------
+    chasles.paths.ScrewPath
+        :func:`law_path` of :func:`build_path` when
+        :func:`~chasles.scenario.law_timing.law_timed` is False (bit for bit what it was); otherwise the
+        :class:`~chasles.paths.TimeOptimalPath` of the law's closed loop
+        (:func:`~chasles.scenario.law_timing.law_timing`).
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``path.timing`` and the controller, when no timing exists along the law's joint path or
+        the re-timing rounds do not settle.
+    """
+    if not law_timed(controller, path, robot.n):
+        return law_path(controller, build_path(path, robot, q0))
+    return law_timing(controller, path, robot, np.asarray(q0, dtype=float))[0]
 
 
 def build_controller(

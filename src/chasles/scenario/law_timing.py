@@ -1,4 +1,4 @@
-"""A scenario's time-optimal path timed along each controller's own joint path: :func:`controller_path`.
+"""A scenario's time-optimal path timed along each controller's own joint path (:func:`law_timing`).
 
 For six joints under the full task, ``[path] timing = "time-optimal"`` plans along ``J(q) q' = S`` once
 (:func:`~chasles.scenario.build.build_path`) and every controller follows that one timing. A law on a
@@ -22,16 +22,17 @@ from . import laws
 
 if TYPE_CHECKING:
     from chasles.model.robot import SerialRobot
-    from chasles.motion.paths import ScrewPath
     from chasles.scenario.spec import ControllerSpec, PathSpec
 
-__all__ = ["controller_path", "law_timed", "law_timing"]
+__all__ = ["KEPT", "ROUNDS", "law_timed", "law_timing"]
 
 #: Most re-timing rounds (a posture's null-space dynamics on a 7-joint arm takes about five to settle).
 ROUNDS = 8
 
-#: Timings already found, by (controller, path, model, start): each is a few closed-loop runs.
+#: Timings already found, by (controller, path, model, start): each is a few closed-loop runs, so the
+#: load check, the precheck and the run time each once; the oldest is dropped beyond :data:`KEPT`.
 _TIMED: dict = {}
+KEPT = 16
 
 
 def law_timed(controller: ControllerSpec, path: PathSpec, n: int) -> bool:
@@ -110,45 +111,6 @@ def _timed(controller, path, robot, q0):
     return timed, report
 
 
-def controller_path(controller: ControllerSpec, path: PathSpec, robot: SerialRobot, q0: ArrayLike) -> ScrewPath:
-    """The motion a controller is driven along: the scenario's path, timed along the law's own joint path if need be.
-
-    Parameters
-    ----------
-    controller : ControllerSpec
-        The controller.
-    path : PathSpec
-        The scenario's path.
-    robot : SerialRobot
-        The controllers' model (the closed loop's plant when the path is timed here).
-    q0 : array_like, shape (n,)
-        The start configuration, rad (m).
-
-    Returns
-    -------
-    chasles.paths.ScrewPath
-        :func:`~chasles.scenario.build.law_path` of :func:`~chasles.scenario.build.build_path` when
-        :func:`law_timed` is False (bit for bit what it was); otherwise the
-        :class:`~chasles.paths.TimeOptimalPath` of the law's closed loop (:func:`law_timing`).
-
-    Raises
-    ------
-    ScenarioError
-        Naming ``path.timing`` and the controller, when no timing exists along the law's joint path or
-        the re-timing rounds do not settle.
-    """
-    from .path_kinds import PATH_KINDS, TIME_OPTIMAL, time_optimal_path
-
-    q0 = np.asarray(q0, dtype=float)
-    if not law_timed(controller, path, robot.n):  # as build_path, then law_path
-        values = dict(path.values)
-        planned = PATH_KINDS[path.kind].build(values, robot.fk(q0))
-        if values.get("timing") == TIME_OPTIMAL:
-            planned = time_optimal_path(values, robot, q0, planned)
-        return laws.LAWS[controller.law].path_for(planned, controller.kwargs)
-    return law_timing(controller, path, robot, q0)[0]
-
-
 def law_timing(controller: ControllerSpec, path: PathSpec, robot: SerialRobot, q0: ArrayLike) -> tuple:
     """The timing of a controller whose law takes its own joint path (:func:`law_timed`), and its rounds.
 
@@ -173,10 +135,13 @@ def law_timing(controller: ControllerSpec, path: PathSpec, robot: SerialRobot, q
     Raises
     ------
     ScenarioError
-        As :func:`controller_path`.
+        Naming ``path.timing`` and the controller, when no timing exists along the law's joint path or
+        the re-timing rounds do not settle.
     """
     q0 = np.asarray(q0, dtype=float)
     key = _key(controller, path, robot, q0)
     if key not in _TIMED:
+        if len(_TIMED) >= KEPT:
+            del _TIMED[next(iter(_TIMED))]
         _TIMED[key] = _timed(controller, path, robot, q0)
     return _TIMED[key]

@@ -699,9 +699,10 @@ def _check_time_optimal(path: PathSpec, robot: RobotSpec, model, source: str, co
     """A time-optimal path is timed here once (its limits against the robot, a timing that exists), before any run.
 
     A controller whose law takes its own joint path (not six joints, or a reduced task) has its path
-    timed along it (:func:`chasles.scenario.law_timing.controller_path`, kept for the run).
+    timed along it (:func:`chasles.scenario.build.controller_path`, kept for the run).
     """
-    from .law_timing import controller_path, law_timed
+    from .build import controller_path
+    from .law_timing import law_timed
 
     values = dict(path.values)
     if values.get("timing") != TIME_OPTIMAL:

@@ -576,8 +576,7 @@ def precheck_runs(specs: Sequence[RunSpec], source: str = "") -> list[str]:
         the limit; and how to run anyway. For a law with limits, a position or velocity limit
         that no motion of the task keeps: the path *cannot be done* within them.
     """
-    from .build import build_robot
-    from .law_timing import controller_path
+    from .build import build_robot, controller_path
 
     prefix = f"{source}: " if source else ""
     notes: list[str] = []
@@ -899,8 +898,8 @@ def scenario_motions(robot: RobotSpec, path: PathSpec, controllers: Sequence[Con
         If a controller's task does not fit the arm (:func:`controller_task`).
     """
     from . import laws
-    from .build import build_path, build_robot, law_path
-    from .law_timing import controller_path, law_timed
+    from .build import build_path, build_robot, controller_path, law_path
+    from .law_timing import law_timed
 
     model = build_robot(robot)
     tasks = [(c, *controller_task(c, model.n)) for c in controllers]
