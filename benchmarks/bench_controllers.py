@@ -134,6 +134,8 @@ def controller_costs(robot, q, number, repeat):
     q_t = ik.inverse_kinematics(robot, path.pose(t), q_prev)
     costs = {}
     for name, ctrl in laws:
+        if callable(getattr(ctrl, "observe_wrench", None)):  # a contact law: a measured wrench (here none)
+            ctrl.observe_wrench(np.zeros(6))
         ctrl.torque(0.0, q, qd)
         us = median_us(lambda ctrl=ctrl: ctrl.torque(t, q_t, qd), number, repeat)
         if "Adaptive" in name or "Integral" in name:
