@@ -16,7 +16,7 @@ from chasles import load_urdf, metrics, paths, se3, simulate
 from chasles._compiled import api as fast
 from chasles.control import Limits, ScrewTrackingController, StabilizedGeodesicController
 from chasles.control.limits import POSITION_MARGIN
-from chasles.errors import ArgumentError
+from chasles.errors import ArgumentError, ArgumentTypeError
 from chasles.model.library import panda
 from chasles.sim.plants import MujocoPlant
 
@@ -51,8 +51,12 @@ def test_limits_checked_on_construction():
         Limits(damper_rate=0.0)
     with pytest.raises(ArgumentError, match="acceleration='robot'"):
         Limits(acceleration="robot")
-    with pytest.raises(ArgumentError, match=r"an obstacle must be a chasles\.algorithms\.obstacles Plane or Sphere"):
+    with pytest.raises(
+        ArgumentTypeError, match=r"an obstacle must be a chasles\.algorithms\.obstacles Plane or Sphere"
+    ):
         Limits(obstacles=[object()])
+    with pytest.raises(ArgumentTypeError, match=r"obstacles must be a Plane, a Sphere or a sequence of them, got bool"):
+        Limits(obstacles=True)  # was a bare TypeError from tuple(True)
     robot = panda()
     with pytest.raises(ArgumentError, match="position_margin must be a number, 7 numbers"):
         Limits(position_margin=[0.1, 0.1]).bind(robot)

@@ -33,7 +33,7 @@ import numpy as np
 from .. import se3
 from .._compiled import api as fast
 from ..algorithms.qp import solve_qp
-from ..errors import ArgumentError
+from ..errors import ArgumentError, ArgumentTypeError
 
 if TYPE_CHECKING:
     from chasles.model.robot import SerialRobot
@@ -192,10 +192,20 @@ class Limits:
             object.__setattr__(self, "period", h)
         from ..algorithms.obstacles import Plane, Sphere
 
-        obstacles = (self.obstacles,) if isinstance(self.obstacles, (Plane, Sphere)) else tuple(self.obstacles)
+        if isinstance(self.obstacles, (Plane, Sphere)):
+            obstacles: tuple = (self.obstacles,)
+        elif isinstance(self.obstacles, (list, tuple)):
+            obstacles = tuple(self.obstacles)
+        else:
+            raise ArgumentTypeError(
+                f"obstacles must be a Plane, a Sphere or a sequence of them, got {type(self.obstacles).__name__} "
+                f"{self.obstacles!r}"
+            )
         for ob in obstacles:
             if not isinstance(ob, (Plane, Sphere)):
-                raise ArgumentError(f"an obstacle must be a chasles.algorithms.obstacles Plane or Sphere, got {ob!r}")
+                raise ArgumentTypeError(
+                    f"obstacles: an obstacle must be a chasles.algorithms.obstacles Plane or Sphere, got {ob!r}"
+                )
         object.__setattr__(self, "obstacles", obstacles)
 
     @classmethod
