@@ -92,6 +92,7 @@ def test_impedance_closed_loop_obeys_its_equation(arm, shaped, tmp_path):
         np.testing.assert_allclose(lhs, w, rtol=0, atol=2e-11)  # 3e-12 measured
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("shaped", [False, True])
 def test_a_constant_wrench_deflects_the_tool_by_k_inverse_w(shaped):
     """At rest under a constant w_ext: log(g_d^-1 g) = K^-1 Ad(g_d)' w_ext (the plant equal to the model)."""
@@ -110,6 +111,7 @@ def test_a_constant_wrench_deflects_the_tool_by_k_inverse_w(shaped):
     np.testing.assert_allclose(law.last["wrench"], -w, rtol=0, atol=5e-10 if shaped else 3e-2)
 
 
+@pytest.mark.slow
 def test_with_no_contact_the_impedance_law_tracks_the_path():
     """Started 2 mm and 0.01 rad off a circle, without contact, the tool converges onto it."""
     robot = models.puma560()
@@ -145,6 +147,7 @@ def _plane(robot, stiffness, gap, q0=Q0):
     return wall, path, surface, normal
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("arm", "q0"), [("puma560", Q0), ("panda", np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]))]
 )
@@ -195,6 +198,7 @@ def test_the_tank_on_a_stiff_wall_approached_at_speed():
     assert -result.wrench[-1, 3:] @ normal == pytest.approx(20.0, abs=0.05)  # 0.009 N off after 1 s
 
 
+@pytest.mark.slow
 def test_the_tank_keeps_the_set_force_from_slamming_the_tool_into_a_stiff_wall():
     """From rest 5 mm off a 1e5 N/m wall, the set force alone carries the tool: the tank removes the bounce."""
     robot = models.puma560()

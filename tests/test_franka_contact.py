@@ -137,6 +137,7 @@ def fed(monkeypatch):
     return seen
 
 
+@pytest.mark.slow
 def test_cli_dry_run_of_the_impedance_example_feeds_the_law_every_cycle_and_writes_the_wrench(tmp_path, fed):
     out = tmp_path / "out"
     code = main(["drive", "franka", str(_short_example(tmp_path)), "--dry-run", "--out", str(out), "--no-pictures"])
@@ -201,6 +202,7 @@ def _reaction(path, t):
     return np.concatenate([np.cross(g[:3, 3], f), f])
 
 
+@pytest.mark.slow
 def test_the_hybrid_law_on_the_drive_pushes_out_of_contact_and_uses_the_arms_wrench(tmp_path):
     # Out of contact (the rehearsal arm's zero estimate) the damper balances the law's force along the axis:
     # the tool moves along it at F / d, F = 1 N (the integral holds out of contact), d = 300 N s/m.

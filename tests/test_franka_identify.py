@@ -160,6 +160,7 @@ def test_a_state_stream_out_of_step_with_the_physics_identifies_the_payload_as_i
         assert abs(dm) <= 0.01 * m and dc <= 2e-3 and abs(dm) <= 3 * std, (name, dm, dc, std)
 
 
+@pytest.mark.slow
 def test_an_excitation_beyond_the_drive_limits_is_refused_before_the_arm_moves():
     model = _model()
     arm = _LoadedArm(model, (0.5, np.zeros(3), np.zeros((3, 3))), model.configurations["qr"])

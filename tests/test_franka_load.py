@@ -35,6 +35,7 @@ def _column_major(matrix) -> list:
     return [float(matrix[i, j]) for j in range(3) for i in range(3)]  # i fastest: down each column
 
 
+@pytest.mark.slow
 def test_drive_dry_run_sets_the_payload_on_the_arm_before_moving(tmp_path, monkeypatch, capsys):
     from chasles.cli import main
 

@@ -247,6 +247,7 @@ class _OutOfStep(_PlantArm):
         self._command = np.array(command, dtype=float)
 
 
+@pytest.mark.slow
 def test_a_state_stream_out_of_step_with_the_physics_keeps_the_law_on_the_physics_time():
     # franka-sim under load: states stamped 1 ms apart while its physics did 0 to 4 steps between them.
     # The law's time must be the physics' time (the arm's own clock here), and the helix held as in lockstep.
@@ -295,6 +296,7 @@ def test_an_arm_in_step_gets_its_period_at_rest_and_through_sensor_noise():
     assert set(counts) == {1} and noisy.unreported == 0 and noisy.repeated == 0
 
 
+@pytest.mark.slow
 def test_an_arm_repeating_its_state_is_stopped_by_the_communication_watchdog():
     model = _fr3(armature=0.195)
     arm = _OutOfStep(model, [1], frozen_after=500)

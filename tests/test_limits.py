@@ -222,6 +222,7 @@ duration = 2.0
 """
 
 
+@pytest.mark.slow
 def test_scenario_limits_key_and_precheck():
     """``limits = "robot"`` in a controller table; the precheck says the task needs them (and refuses
     the same path without them); the run keeps them."""
@@ -287,6 +288,7 @@ def test_qp_matches_scipy():
     assert not bad.feasible and bad.violation > 0.5
 
 
+@pytest.mark.slow
 def test_plane_above_the_elbow_is_not_crossed_and_the_task_held():
     """A plane 6 mm above the Panda's elbow link, which the unconstrained run crosses (by 6 mm): with the
     plane in the limits no sample's link crosses it (clearances by the obstacles module's numpy

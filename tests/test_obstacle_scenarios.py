@@ -133,6 +133,7 @@ def test_inspect_shows_the_obstacles_and_their_clearance_at_the_start(tmp_path, 
     assert "obstacle[0]: plane through [0.0, 0.0, 0.1]" in out and "obstacle[1]: sphere at" in out
 
 
+@pytest.mark.slow
 def test_the_path_figure_draws_the_planes_and_spheres(tmp_path):
     import matplotlib
 
@@ -161,6 +162,7 @@ def test_the_path_figure_draws_the_planes_and_spheres(tmp_path):
     assert out.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_the_report_draws_the_obstacles_and_lists_their_clearance(tmp_path):
     pytest.importorskip("plotly")
     from chasles.output import report

@@ -92,6 +92,7 @@ def clearance_along(robot, obstacles, q, qd, qdd, t):
     return clearance_rows(robot, q + qd * t + qdd * t * t / 2, qd + qdd * t, obstacles)[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ROBOTS)
 def test_rates_match_finite_differences(name):
     robot = MODELS[name]()

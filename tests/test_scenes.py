@@ -182,6 +182,7 @@ def bolt_run():
     return prepared, result, build.finish(prepared, result)
 
 
+@pytest.mark.slow
 def test_screw_tracking_on_a_bolt_off_by_half_a_millimetre_loads_the_part(bolt_run):
     """The baseline: stiff screw tracking of the nominal helix runs the nut home on a bolt 0.5 mm and 1 deg
     away, and loads it: about 5 N across the axis, 2 N m of contact torque, 12 N of axial push."""

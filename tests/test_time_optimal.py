@@ -305,6 +305,7 @@ def _law_case(name):
     return robot, q0, h, np.pi, {}, {}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["panda", "so100"])
 def test_the_closed_loop_follows_the_timing_planned_on_its_law_joint_path(name, tmp_path):
     """time_optimal_closed_loop: screw tracking on a 7-joint arm (posture in the null space) and on a
@@ -354,6 +355,7 @@ G1 X0 Y0
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["blended", "stop_and_go"])
 def test_a_gcode_program_is_timed_under_its_feeds_and_the_joint_limits(arms, mode):
     """A program re-timed: within the joint limits by Pinocchio at 1 kHz, never faster than its feeds.
