@@ -276,6 +276,9 @@ def test_bad_inertias_raise_naming_the_link(puma_like):
     asym[0, 1] = 0.5
     with pytest.raises(ValueError, match=r"of link 0 \('joint1'\) in inertias is not of the form"):
         SerialRobot.from_screws(screws, M, inertias=[asym, ok, ok, ok, ok, ok])
+    # a 0-d array (the API fuzz): refused naming inertias, not "iteration over a 0-d array"
+    with pytest.raises(TypeError, match=r"inertias must be a sequence of 6 spatial inertias, got array\(nan\)"):
+        SerialRobot.from_screws(screws, M, inertias=np.array(np.nan))
 
 
 def test_refusals_are_chasles_argument_errors(puma_like):

@@ -290,7 +290,11 @@ class SerialRobot:
             _check_joint(i, names[i], s, kind)
         set_("joint_types", kinds)
         if self.inertias is not None:
-            if isinstance(self.inertias, str) or not hasattr(self.inertias, "__len__"):
+            if (
+                isinstance(self.inertias, str)
+                or not hasattr(self.inertias, "__len__")
+                or getattr(self.inertias, "ndim", 1) == 0
+            ):
                 raise ArgumentTypeError(f"inertias must be a sequence of {n} spatial inertias, got {self.inertias!r}")
             items = list(self.inertias)
             if len(items) != n:
