@@ -212,3 +212,27 @@ def franka_sim():
     yield home / "server.log"
     if not already:
         franka_sim_command("stop")
+
+
+# ------------------------------------------------------------------ a law fed the wrench
+class HoldRecordingWrench:
+    """Holds the arm still (a JointMove from q to q) and records the wrenches it is fed."""
+
+    def __init__(self, model, q, duration):
+        from chasles.hardware.franka.driver import JointMove
+
+        self.model, self.base, self.seen = model, JointMove(model, q, q, duration), []
+
+    @property
+    def path(self):
+        return self.base.path
+
+    def reset(self):
+        self.seen = []
+        self.base.reset()
+
+    def observe_wrench(self, w):
+        self.seen.append(np.array(w))
+
+    def torque(self, t, q, qd):
+        return self.base.torque(t, q, qd)

@@ -19,32 +19,13 @@ from chasles.errors import ArgumentError
 from chasles.hardware.franka import driver as franka
 from chasles.hardware.franka.rehearsal import _PlantArm
 
+from .conftest import HoldRecordingWrench
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "drive" / "fr3_impedance_sim.toml"
 QR = np.array(models.fr3().configurations["qr"])
 BOX = [[-1.0, -1.0, -0.2], [1.0, 1.0, 1.5]]
 _LOOSE = {"workspace": BOX, "deadline": 0.05, "max_consecutive_misses": 1000}
-
-
-class _Hold:
-    """Holds the arm still (a JointMove from q to q) and records the wrenches it is fed."""
-
-    def __init__(self, model, q, duration):
-        self.model, self.base, self.seen = model, franka.JointMove(model, q, q, duration), []
-
-    @property
-    def path(self):
-        return self.base.path
-
-    def reset(self):
-        self.seen = []
-        self.base.reset()
-
-    def observe_wrench(self, w):
-        self.seen.append(np.array(w))
-
-    def torque(self, t, q, qd):
-        return self.base.torque(t, q, qd)
 
 
 def _tool_point(model):
@@ -56,7 +37,7 @@ def _tool_point(model):
 def _run(wrench_at, duration=0.3, **limits):
     model = models.fr3()
     arm = _PlantArm(model, QR, pace=False, external_wrench=wrench_at)
-    law = _Hold(model, QR, duration)
+    law = HoldRecordingWrench(model, QR, duration)
     res = franka.drive(law, arm=arm, duration=duration, q_start=QR, limits=franka.SafetyLimits(**_LOOSE, **limits))
     return res, law
 

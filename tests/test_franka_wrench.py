@@ -18,6 +18,8 @@ from chasles.errors import ArgumentError
 from chasles.hardware.franka import driver as franka
 from chasles.hardware.franka.wrench import franka_wrench, from_franka_wrench, state_wrench
 
+from .conftest import HoldRecordingWrench
+
 QR = np.array(models.fr3().configurations["qr"])
 BOX = [[-1.0, -1.0, -0.2], [1.0, 1.0, 1.5]]
 
@@ -68,30 +70,9 @@ def test_a_state_places_k_by_ee_t_k():
         from_franka_wrench([1.0, 2.0], np.eye(4))
 
 
-class _Feels:
-    """Holds the arm still (a JointMove from q to q) and records the wrenches it is fed."""
-
-    def __init__(self, model, q, duration):
-        self.model, self.base, self.seen = model, franka.JointMove(model, q, q, duration), []
-
-    @property
-    def path(self):
-        return self.base.path
-
-    def reset(self):
-        self.seen = []
-        self.base.reset()
-
-    def observe_wrench(self, w):
-        self.seen.append(np.array(w))
-
-    def torque(self, t, q, qd):
-        return self.base.torque(t, q, qd)
-
-
 def test_the_dry_run_feeds_and_records_the_rehearsal_arms_zero_wrench():
     model = models.fr3()
-    law = _Feels(model, QR, 0.2)
+    law = HoldRecordingWrench(model, QR, 0.2)
     limits = franka.SafetyLimits(workspace=BOX, deadline=0.05, max_consecutive_misses=100)
     res = franka.drive(law, dry_run=True, pace=False, q_start=QR, duration=0.2, limits=limits)
     assert res.status == "ok", res.message
@@ -112,7 +93,7 @@ def test_franka_sim_sends_o_f_ext_hat_k_and_the_drive_feeds_it_each_cycle(franka
     assert np.all(np.isfinite(expected))
     model = models.fr3()
     q_now = np.array(state.q)
-    law = _Feels(model, q_now, 0.5)
+    law = HoldRecordingWrench(model, q_now, 0.5)
     limits = franka.SafetyLimits(workspace=BOX)
     res = franka.drive(law, "127.0.0.1", duration=0.5, q_start=q_now, realtime=False, limits=limits)
     if res.status == "deadline":
@@ -129,7 +110,7 @@ def test_the_drive_runs_a_law_fed_by_a_momentum_observer_instead_of_the_arms_est
     from chasles.estimate import MomentumObserver, observed
 
     model = models.fr3()
-    law = _Feels(model, QR, 0.2)
+    law = HoldRecordingWrench(model, QR, 0.2)
     observer = MomentumObserver(model, gain=100.0, friction=False)  # the rehearsal arm has no friction
     limits = franka.SafetyLimits(workspace=BOX, deadline=0.05, max_consecutive_misses=100)
     res = franka.drive(observed(law, observer), dry_run=True, pace=False, q_start=QR, duration=0.2, limits=limits)
