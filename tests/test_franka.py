@@ -246,7 +246,8 @@ def test_cli_drive_franka_on_the_simulator(franka_sim, tmp_path, capsys):
     assert "real time: " in printed.out and "model check: mass matrix max error" in printed.out
     run = json.loads((tmp_path / "metrics.json").read_text())["runs"][0]
     assert {"cycle_p50_us", "cycle_p99_us", "cycle_worst_us", "cycle_deadline_misses"} <= set(run)
-    if run["cycle_realtime_factor"] >= REAL_TIME and run["status"] != "deadline":  # else: see the helix test
+    factor = run["cycle_realtime_factor"]  # None: the law never started (the run stopped in its start-up move)
+    if factor is not None and factor >= REAL_TIME and run["status"] != "deadline":  # else: see the helix test
         # Below real time franka-sim applies late commands in bursts, two in one of its steps, and then
         # logs twice the (limited) rate of each: the simulator's log is judged at real time only.
         assert not _violations(_log_since(franka_sim, offset))
@@ -254,7 +255,9 @@ def test_cli_drive_franka_on_the_simulator(franka_sim, tmp_path, capsys):
         # 3 s of the simulator's physics time, the last state within a gap between states of it (up to 15 ms)
         assert run["status"] == "ok" and run["duration"] == pytest.approx(3.0, abs=0.02)
     else:
-        assert code in (0, 1) and (code == 0) == (run["status"] == "ok"), printed.err
+        why = (run["status"], run.get("message"), printed.err)
+        assert code in (0, 1) and (code == 0) == (run["status"] == "ok"), why
+        assert factor is not None or run["status"] != "ok", why
 
 
 # ------------------------------------------- issue 28: the faults, on franka-sim
