@@ -339,6 +339,13 @@ class AdaptiveScrewTrackingController(TaskLaw):
     q_rest : array_like, shape (n,), optional
         The posture of ``null_space="posture"`` (default: the configuration at
         the first ``torque`` call after ``reset``).
+    limits : None, "robot" or Limits
+        Limits kept inside each control step, as for the twist laws
+        (:mod:`chasles.control.limits`; needs ``method="compiled"``): the
+        law's torque, the acceleration the current estimate says it gives,
+        then the same constrained step with the estimate's mass matrix
+        (:mod:`chasles.control._adaptive_limits`). The estimate keeps adapting
+        on the changed steps. ``limits_log`` says what they did.
 
     Attributes
     ----------
@@ -451,11 +458,14 @@ class AdaptiveScrewTrackingController(TaskLaw):
         inverse: str = "pseudo",
         null_space: str | Posture | Callable[..., Any] = "posture",
         q_rest: ArrayLike | None = None,
+        limits: Any = None,
     ) -> None:
         super().__init__(
             model, gravity=gravity, friction=friction, method=method, singularity=singularity,
             threshold=threshold, damping=damping, task=task, inverse=inverse, null_space=null_space, q_rest=q_rest,
+            limits=limits,
         )  # fmt: skip
+        self._estimated = None  # the estimate as a packed model, made at the first limited step
         self.path = check_path(path)
         self.kp, self.kv, self.lam, self.k = _sliding_gains(kp, kv)
         self.adapt = check_choice(adapt, ADAPT_MODES, "adapt")
@@ -633,6 +643,7 @@ class AdaptiveScrewTrackingController(TaskLaw):
 
         self._step = adaptive_kernels.adaptive_law_one
         hooks = self._path_python or self._null_given or self._posture is not None or self.record
+        hooks = hooks or self.limits is not None
         if not hooks:
             self._fast = (self._step, self._law, self.diagnostics.counts, self.model.n)
 
@@ -947,6 +958,10 @@ class AdaptiveScrewTrackingController(TaskLaw):
         q, qd = self._state(q, qd)
         if self.method == "compiled":
             tau = self._tick_compiled(t, q, qd)
+            if self.limits is not None:
+                from ._adaptive_limits import limited_torque
+
+                tau = limited_torque(self, t, q, qd, tau)
         else:
             self._update(t)
             tau = self._finish(t, *self._law_numpy(t, q, qd))

@@ -419,6 +419,7 @@ LAWS = MappingProxyType(
                     "singularity": _SINGULARITY,
                     "task": _TASK,
                     "null_space": _REDUNDANT["null_space"],
+                    "limits": _TWIST_LAW["limits"],
                 },
                 torque_limits=True,
                 check=_real_poles,

@@ -1,0 +1,137 @@
+"""``limits=`` on the adaptive law: its torque, then the constrained step of the twist laws.
+
+The adaptive law's torque ``tau = Ya theta_hat + ...`` is the estimated model's inverse dynamics at
+the acceleration it produces, ``qdd = FD_hat(q, qd, tau)`` (the estimate: the links and the payload
+as the law currently holds them, its friction when adapted). That pair ``(tau, qdd)`` goes to
+:func:`chasles.control.limits.constrained_step` with the estimated model in place of the law's
+model, so the constrained acceleration is the one closest to the law's in the estimate's inertia
+metric (task rows first, posture second) and the torque change ``A_hat (qdd' - qdd)`` realises it
+for the plant the law believes in: with a converged estimate, for the plant itself.
+"""
+
+from __future__ import annotations
+
+import copy
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+from .. import se3
+from .._compiled import api as fast
+from .limits import DEFAULT_PERIOD, constrained_step
+
+
+class EstimatedModel:
+    """The adaptive law's model with its current estimate, packed for the compiled kernels.
+
+    A copy of the law's model whose packed arrays (what :mod:`chasles._compiled.api` computes with)
+    are rewritten from the estimate before each limited step; its ``inertias`` field stays the
+    model's (only the packed arrays are read by the constrained step).
+
+    Parameters
+    ----------
+    law : AdaptiveScrewTrackingController
+        The law whose estimate is packed.
+    """
+
+    def __init__(self, law: Any) -> None:
+        model = law.model
+        self.robot = copy.copy(model)
+        self.packed = fast._pack(self.robot)  # its own arrays, cached on the copy
+        k = fast._k()
+        self._slots = (k.L_MASS, k.L_COM, k.L_IC, k.L_VISC, k.L_COUL, k.L_CVEL)
+        self._tool = se3.Ad_inv(np.asarray(model.home_pose, dtype=float))
+
+    def update(self, law: Any) -> None:
+        """Write the estimate of ``law`` into the packed arrays.
+
+        Parameters
+        ----------
+        law : AdaptiveScrewTrackingController
+            The law (its ``theta``, ``adapt``, ``adapt_friction``).
+        """
+        from ..model.inertia import inertia_from_parameters, parameters_from_inertia
+
+        theta, n = law.theta, law.model.n
+        if fast._cached(self.robot) is not self.packed:  # a copy or an unpickled law: pack its own again
+            self.packed = fast._pack(self.robot)
+        if law.adapt == "payload":  # the payload (tool frame) joined to the last link (home base frame)
+            A = self._tool
+            last = law._links[-10:] + parameters_from_inertia(A.T @ inertia_from_parameters(theta[:10]) @ A)
+            self._write(last[None, :], n - 1)
+        else:
+            self._write(theta[: law._n_inertial].reshape(n, 10), 0)
+        if law.adapt_friction:
+            visc, coul, cvel = self._slots[3:]
+            links, ni = self.packed.links, law._n_inertial
+            links[:, visc] = theta[ni : ni + n]
+            links[:, coul] = theta[ni + n : ni + 2 * n]
+            links[:, cvel] = law._cvel
+
+    def _write(self, params: np.ndarray, first: int) -> None:
+        """Links ``first, first + 1, ...`` from their 10 parameters (mass, centre of mass, inertia at it)."""
+        mass, com, inertia = self._slots[:3]
+        links = self.packed.links
+        m = params[:, 0]
+        c = params[:, 1:4] / m[:, None]
+        xx, xy, yy, xz, yz, zz = params[:, 4:10].T
+        cx, cy, cz = c.T
+        # Ic = Io - m (|c|^2 I - c c')
+        ic = np.stack(
+            [
+                xx - m * (cy * cy + cz * cz),
+                yy - m * (cx * cx + cz * cz),
+                zz - m * (cx * cx + cy * cy),
+                xy + m * cx * cy,
+                xz + m * cx * cz,
+                yz + m * cy * cz,
+            ],
+            axis=-1,
+        )
+        rows = slice(first, first + params.shape[0])
+        links[rows, mass] = m
+        links[rows, com : com + 3] = c
+        links[rows, inertia : inertia + 6] = ic
+
+
+def limited_torque(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """The adaptive law's torque with its :attr:`limits` kept (the constrained step on the estimate).
+
+    Parameters
+    ----------
+    law : AdaptiveScrewTrackingController
+        The law, with ``limits``; its step at ``t`` already taken (``tau``, the estimate advanced to ``t``).
+    t : float
+        Time, s.
+    q, qd : numpy.ndarray, shape (n,)
+        The measured state, rad and rad/s (float64).
+    tau : numpy.ndarray, shape (n,)
+        The law's own torque, N m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        ``tau`` itself when the estimated model's acceleration of it keeps every limit, else the
+        constrained step's torque (:func:`chasles.control.limits.constrained_step`).
+    """
+    estimated = law._estimated
+    if estimated is None:
+        from .._compiled import jit_cache, limit_kernels
+
+        estimated = law._estimated = EstimatedModel(law)
+        law._limits_hold = jit_cache.compiled(limit_kernels, "limits_hold")
+    estimated.update(law)
+    robot = estimated.robot
+    qdd = fast.forward_dynamics(robot, q, qd, tau, gravity=law.gravity, friction=law.friction or law.adapt_friction)
+    h = law.limits.limits.period
+    previous = law._limit_t
+    if h is None:
+        h = t - previous if previous is not None and t > previous else law._limit_h
+        h = h if h > 0.0 else DEFAULT_PERIOD
+    law._limit_t, law._limit_h = t, h
+    view = SimpleNamespace(
+        limits_log=law.limits_log, limits=law.limits, model=robot, task_rows=law.task_rows,
+        _limits_hold=law._limits_hold,
+    )  # fmt: skip
+    return constrained_step(view, t, q, qd, tau, qdd, h)
