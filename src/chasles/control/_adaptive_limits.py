@@ -7,6 +7,11 @@ as the law currently holds them, its friction when adapted). That pair ``(tau, q
 model, so the constrained acceleration is the one closest to the law's in the estimate's inertia
 metric (task rows first, posture second) and the torque change ``A_hat (qdd' - qdd)`` realises it
 for the plant the law believes in: with a converged estimate, for the plant itself.
+
+Held at a limit, the self-motion cannot follow the law's null-space reference, so the sliding variable
+keeps a null-space part that the Slotine-Li torque couples into the task (``C s_n``, ``dB s_n``): on a
+step the limits change, that coupling is taken out first, so the task rows kept are those of the law
+with ``s_n = 0`` (the free law's loop). The estimate adapts with the law's own gradient on every step.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import numpy as np
 
 from .. import se3
 from .._compiled import api as fast
-from .limits import DEFAULT_PERIOD, constrained_step
+from .limits import DEFAULT_PERIOD, _obstacles_hold, constrained_step
 
 
 class EstimatedModel:
@@ -95,6 +100,42 @@ class EstimatedModel:
         links[rows, inertia : inertia + 6] = ic
 
 
+def _task_map(law, q, qd):
+    """``(B, dB)``: the controlled rows of the reference (``J`` and ``Jdot`` for the full task, else the
+    tool-frame rows ``T J`` and their rate ``T (Jdot - ad(V) J)``), as the adaptive law's reference rates."""
+    robot = law.model
+    J = fast.jacobian(robot, q)
+    Jdot = robot.jacobian_rate(q, qd)
+    if law._full:
+        return J, Jdot
+    T = se3.Ad(se3.inverse(fast.fk(robot, q)))[law._rows]
+    return T @ J, T @ (Jdot - se3.ad(J @ qd) @ J)
+
+
+def _without_null_sliding(law, estimated, t, q, qd, tau, qdd):
+    """The law's ``(tau, qdd)`` with the part of its task acceleration that the null-space sliding
+    variable drives taken out.
+
+    Held at a limit, the self-motion cannot follow the law's null-space reference, so ``s`` keeps a
+    null-space part ``s_n`` (growing with the posture error) that the Slotine-Li step couples into the
+    task through ``C s_n`` and ``dB s_n``; the free law has ``s -> 0`` and no such term. Adding
+    ``c = A^-1 C s_n - B# dB s_n`` gives the task rows of the law with ``s_n = 0``.
+    """
+    s = law.sliding_variable(t, q, qd)
+    B, dB = _task_map(law, q, qd)
+    s_null = s - B.T @ np.linalg.solve(B @ B.T, B @ s)
+    robot = estimated.robot
+    zero, still = np.zeros(3), np.zeros(q.shape[0])
+
+    def h(v):
+        return fast.inverse_dynamics(robot, q, v, still, gravity=zero, friction=False)
+
+    coriolis = 0.5 * (h(qd + s_null) - h(qd) - h(s_null))  # C(q, qd) s_n, C by the Christoffel symbols
+    A = fast.mass_matrix(robot, q)
+    c = np.linalg.solve(A, coriolis) - B.T @ np.linalg.solve(B @ B.T, dB @ s_null)
+    return tau + A @ c, qdd + c
+
+
 def limited_torque(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """The adaptive law's torque with its :attr:`limits` kept (the constrained step on the estimate).
 
@@ -113,7 +154,8 @@ def limited_torque(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.nd
     -------
     numpy.ndarray, shape (n,)
         ``tau`` itself when the estimated model's acceleration of it keeps every limit, else the
-        constrained step's torque (:func:`chasles.control.limits.constrained_step`).
+        constrained step's torque (:func:`chasles.control.limits.constrained_step`) for the law's
+        pair with its null-space sliding coupling taken out (:func:`_without_null_sliding`).
     """
     estimated = law._estimated
     if estimated is None:
@@ -130,6 +172,15 @@ def limited_torque(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.nd
         h = t - previous if previous is not None and t > previous else law._limit_h
         h = h if h > 0.0 else DEFAULT_PERIOD
     law._limit_t, law._limit_h = t, h
+    bound = law.limits
+    rate = bound.limits.damper_rate
+    holds = law._limits_hold(bound.table, q, qd, qdd, tau, rate, h)
+    if holds and bound.limits.obstacles:
+        holds = _obstacles_hold(bound, q, qd, qdd, h)[0]
+    if holds:  # the law's own step keeps every limit: its torque, unchanged
+        law.limits_log.steps += 1
+        return tau
+    tau, qdd = _without_null_sliding(law, estimated, t, q, qd, tau, qdd)
     view = SimpleNamespace(
         limits_log=law.limits_log, limits=law.limits, model=robot, task_rows=law.task_rows,
         _limits_hold=law._limits_hold,

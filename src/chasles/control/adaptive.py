@@ -344,8 +344,9 @@ class AdaptiveScrewTrackingController(TaskLaw):
         (:mod:`chasles.control.limits`; needs ``method="compiled"``): the
         law's torque, the acceleration the current estimate says it gives,
         then the same constrained step with the estimate's mass matrix
-        (:mod:`chasles.control._adaptive_limits`). The estimate keeps adapting
-        on the changed steps. ``limits_log`` says what they did.
+        (:mod:`chasles.control._adaptive_limits`; on a step the limits change,
+        the null-space sliding variable's coupling into the task is taken out
+        first). The estimate keeps adapting. ``limits_log`` says what they did.
 
     Attributes
     ----------
