@@ -131,16 +131,21 @@ def _mujoco(robot):
     return MujocoPlant(robot, timestep=1e-3, integrator="RK4", substeps=4, joint_limits=False)
 
 
+#: Gains for a Panda at 1 kHz: kv = 2 sqrt(kp), a 50 rad/s (8 Hz) critically damped loop, kp h^2 = 0.0025.
+KP_1KHZ, KV_1KHZ = 2500.0, 100.0
+
+
 @pytest.mark.slow
 def test_panda_in_mujoco_keeps_its_limits_and_the_path():
     """10 s of a helix, rest posture 3 deg inside joint 2's limit: joint_limit without limits; with them
-    no joint within half the margin of its limit at any sample, the tool on the path as the law alone."""
+    no joint within half the margin of its limit at any sample, the tool within 0.001 mm / 0.001 deg of the
+    path (the law's sampled-loop error at kp = 2500: test_tool_error_is_the_sampled_loop)."""
     robot = panda()
     q0, q_rest = _near_limit(robot)
     path = _helix(robot, q0, rate=0.1)
     runs = {}
     for limits in (None, "robot"):
-        law = ScrewTrackingController(robot, path, 100.0, 20.0, q_rest=q_rest, limits=limits)
+        law = ScrewTrackingController(robot, path, KP_1KHZ, KV_1KHZ, q_rest=q_rest, limits=limits)
         qd0 = law.joint_velocity(q0, path.twist(0.0))
         runs[limits] = (simulate(_mujoco(robot), law, q0, qd0, duration=10.0, control_period=1e-3), law)
     free, _ = runs[None]
@@ -153,7 +158,32 @@ def test_panda_in_mujoco_keeps_its_limits_and_the_path():
     pos_free, ori_free = metrics.pose_error(free, path)
     # the law's own sampled-loop error (the free run before it left its limits), not more
     assert pos.max() <= 1.5 * pos_free.max() and ori.max() <= 1.5 * ori_free.max()
-    assert pos.max() < 0.01 and ori.max() < 0.005  # mm, deg
+    assert pos.max() < 0.001 and ori.max() < 0.001  # mm, deg: the issue's bound
+    assert pos.max() < 2e-4 and ori.max() < 1e-4  # measured 1.08e-4 mm, 4.9e-5 deg
+
+
+@pytest.mark.slow
+def test_tool_error_is_the_sampled_loop():
+    """Why the tool leaves the path by micrometres: the torque held over each 1 ms period. MuJoCo's plant
+    gives the RigidBodyPlant's error to 1e-6 (the models agree: no armature or damping mismatch), the law
+    evaluated inside the integrator (no sampling) errs 1e-10 mm, and the sampled error falls as 1/kp
+    (measured 2.666e-3 mm at kp = 100, 1.066e-4 mm at kp = 2500)."""
+    robot = panda()
+    q0, q_rest = _near_limit(robot)
+    path = _helix(robot, q0, rate=0.1)
+
+    def peak(kp, kv, plant, period=1e-3):
+        law = ScrewTrackingController(robot, path, kp, kv, q_rest=q_rest)
+        result = simulate(plant, law, q0, law.joint_velocity(q0, path.twist(0.0)), duration=2.0, control_period=period)
+        assert result.status == "ok"
+        pos, ori = metrics.pose_error(result, path)
+        return pos.max(), ori.max()
+
+    slow, fast_gains = peak(100.0, 20.0, robot), peak(KP_1KHZ, KV_1KHZ, robot)
+    np.testing.assert_allclose(peak(100.0, 20.0, _mujoco(robot)), slow, rtol=1e-6)
+    np.testing.assert_allclose(peak(KP_1KHZ, KV_1KHZ, _mujoco(robot)), fast_gains, rtol=1e-6)
+    assert max(peak(100.0, 20.0, robot, period=None)) < 1e-8  # mm, deg: continuous control
+    np.testing.assert_allclose(np.array(slow) / np.array(fast_gains), 25.0, rtol=0.02)  # 1/kp
 
 
 def _six_joint():
@@ -300,7 +330,7 @@ def test_plane_above_the_elbow_is_not_crossed_and_the_task_held():
     plane = Plane([0.0, 0.0, 0.703], [0.0, 0.0, -1.0], ["panda_joint4"])
     runs = {}
     for limits in (None, Limits(obstacles=[plane])):
-        law = ScrewTrackingController(robot, path, 100.0, 20.0, limits=limits)
+        law = ScrewTrackingController(robot, path, KP_1KHZ, KV_1KHZ, limits=limits)
         qd0 = law.joint_velocity(QR, path.twist(0.0))
         runs[limits is None] = (simulate(robot, law, QR, qd0, duration=3.0, control_period=1e-3), law)
     free, limited = runs[True][0], runs[False][0]
@@ -314,9 +344,11 @@ def test_plane_above_the_elbow_is_not_crossed_and_the_task_held():
     pos, ori = metrics.pose_error(limited, path)
     pos_free, ori_free = metrics.pose_error(free, path)
     # the task rows are exact for the held acceleration; the held torque's drift from it grows with the
-    # jerk of the self-motion the plane forces: 0.0018 mm against the law's own 0.0007 mm (measured)
+    # jerk of the self-motion the plane forces: 8.7e-5 mm / 6.3e-5 deg against the law's own 3.0e-5 mm /
+    # 2.6e-5 deg (measured; at kp = 100: 0.0018 mm / 0.0013 deg against 0.0007 mm / 0.0006 deg)
     assert pos.max() <= 3.0 * pos_free.max() and ori.max() <= 3.0 * ori_free.max()
-    assert pos.max() < 0.005  # mm
+    assert pos.max() < 0.001 and ori.max() < 0.001  # mm, deg
+    assert pos.max() < 2e-4 and ori.max() < 1.5e-4  # measured 8.7e-5 mm, 6.3e-5 deg
 
 
 def test_scenario_obstacles_reach_the_limits():
