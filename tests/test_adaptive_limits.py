@@ -129,6 +129,36 @@ def test_adaptive_limits_keep_the_task_of_the_free_law_with_the_exact_payload():
     assert pos.max() < 0.006 and ori.max() < 0.001  # mm, deg
 
 
+@pytest.mark.slow
+def test_adaptive_infeasible_six_joint_path_is_relaxed_and_said():
+    """A six-joint arm whose path runs into the elbow's limit, a 1 kg payload unknown: no limit crossed, the
+    orientation relaxed, the verdict ``constrained``; the relaxed steps do not adapt (their ``s`` carries the
+    refused task: adapting on it took the estimate to 0.80 kg and the position 15 mm off, measured)."""
+    from chasles.sim.verdict import judge
+
+    robot = models.panda().locked({"panda_joint3": 0.0})
+    q0 = np.delete(QR, 2)
+    q0[2] = robot.upper[2] - np.radians(8)  # the elbow
+    g0 = robot.fk(q0)
+    path = paths.helix(g0, axis=[0, 0, 1], point=g0[:3, 3] + [0.05, 0, 0], pitch=0.02, rate=-0.3)
+    law = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, gamma=10.0, limits="robot")
+    plant = RigidBodyPlant(models.with_payload(robot, 1.0, COM))
+    result = simulate(plant, law, q0, law.joint_velocity(q0, path.twist(0.0)), duration=2.0, control_period=1e-3)
+    assert result.status == "ok"
+    assert np.all(result.q <= robot.upper - HALF) and np.all(result.q >= robot.lower + HALF)
+    log = law.limits_log
+    assert log.relaxed_steps > 1000 and 0.0 < log.first_relaxed < 1.0 and log.relaxed["orientation"] > 1.0
+    pos, ori = metrics.pose_error(result, path)
+    late = result.t >= 1.0
+    # measured: 0.38 mm (the estimate as learned before the limit, 1.020 kg) and 4.8 deg relaxed
+    assert pos[late].max() < 0.6 and ori[late].max() > 1.0
+    assert law.estimate.mass == pytest.approx(1.0, abs=0.05)
+    summary = metrics.summary(result, path)
+    summary["constrained"] = log.message()
+    verdict = judge(result, summary, robot)
+    assert verdict.status == "constrained" and "relaxed" in verdict.message
+
+
 SCENARIO = """
 [robot]
 model = "panda"

@@ -11,7 +11,9 @@ for the plant the law believes in: with a converged estimate, for the plant itse
 Held at a limit, the self-motion cannot follow the law's null-space reference, so the sliding variable
 keeps a null-space part that the Slotine-Li torque couples into the task (``C s_n``, ``dB s_n``): on a
 step the limits change, that coupling is taken out first, so the task rows kept are those of the law
-with ``s_n = 0`` (the free law's loop). The estimate adapts with the law's own gradient on every step.
+with ``s_n = 0`` (the free law's loop). The estimate adapts with the law's own gradient, except on a
+step whose task the limits relax: ``s`` then carries the refused task, which says nothing about the
+estimate's error (as a step clipped to ``torque_limits``, it does not adapt).
 """
 
 from __future__ import annotations
@@ -185,4 +187,10 @@ def limited_torque(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.nd
         limits_log=law.limits_log, limits=law.limits, model=robot, task_rows=law.task_rows,
         _limits_hold=law._limits_hold,
     )  # fmt: skip
-    return constrained_step(view, t, q, qd, tau, qdd, h)
+    relaxed = law.limits_log.relaxed_steps
+    out = constrained_step(view, t, q, qd, tau, qdd, h)
+    if law.limits_log.relaxed_steps > relaxed:
+        # The task relaxed: s then carries the part of the task the limits refuse, which says nothing
+        # about theta~ (adapting on it drifts the estimate). As a clipped step: no adaptation.
+        law._pending = None
+    return out

@@ -346,7 +346,8 @@ class AdaptiveScrewTrackingController(TaskLaw):
         then the same constrained step with the estimate's mass matrix
         (:mod:`chasles.control._adaptive_limits`; on a step the limits change,
         the null-space sliding variable's coupling into the task is taken out
-        first). The estimate keeps adapting. ``limits_log`` says what they did.
+        first). The estimate keeps adapting, but not on a step whose task the
+        limits relax (as a clipped step). ``limits_log`` says what they did.
 
     Attributes
     ----------
