@@ -48,7 +48,11 @@ class EstimatedModel:
         self.packed = fast._pack(self.robot)  # its own arrays, cached on the copy
         k = fast._k()
         self._slots = (k.L_MASS, k.L_COM, k.L_IC, k.L_VISC, k.L_COUL, k.L_CVEL)
-        self._tool = se3.Ad_inv(np.asarray(model.home_pose, dtype=float))
+        # the payload's 10 parameters (tool frame) to the last link's (home base frame): a linear map
+        from ..model.inertia import inertia_from_parameters, parameters_from_inertia
+
+        A = se3.Ad_inv(np.asarray(model.home_pose, dtype=float))
+        self._to_link = np.stack([parameters_from_inertia(A.T @ inertia_from_parameters(e) @ A) for e in np.eye(10)], 1)
 
     def update(self, law: Any) -> None:
         """Write the estimate of ``law`` into the packed arrays.
@@ -58,14 +62,11 @@ class EstimatedModel:
         law : AdaptiveScrewTrackingController
             The law (its ``theta``, ``adapt``, ``adapt_friction``).
         """
-        from ..model.inertia import inertia_from_parameters, parameters_from_inertia
-
         theta, n = law.theta, law.model.n
         if fast._cached(self.robot) is not self.packed:  # a copy or an unpickled law: pack its own again
             self.packed = fast._pack(self.robot)
         if law.adapt == "payload":  # the payload (tool frame) joined to the last link (home base frame)
-            A = self._tool
-            last = law._links[-10:] + parameters_from_inertia(A.T @ inertia_from_parameters(theta[:10]) @ A)
+            last = law._links[-10:] + self._to_link @ theta[:10]
             self._write(last[None, :], n - 1)
         else:
             self._write(theta[: law._n_inertial].reshape(n, 10), 0)
@@ -102,12 +103,20 @@ class EstimatedModel:
         links[rows, inertia : inertia + 6] = ic
 
 
+def _cross(a, b):
+    """Column-wise cross products of two (3, n) arrays (numpy's cross costs 40 us here)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _task_map(law, q, qd):
     """``(B, dB)``: the controlled rows of the reference (``J`` and ``Jdot`` for the full task, else the
     tool-frame rows ``T J`` and their rate ``T (Jdot - ad(V) J)``), as the adaptive law's reference rates."""
     robot = law.model
     J = fast.jacobian(robot, q)
-    Jdot = robot.jacobian_rate(q, qd)
+    # dJ_j/dt = [V_(j-1), J_j] (the spatial Jacobian: V_(j-1) the twist of the links before joint j)
+    before = np.cumsum(J * qd, axis=1) - J * qd
+    w, v = before[:3], before[3:]
+    Jdot = np.vstack([_cross(w, J[:3]), _cross(w, J[3:]) + _cross(v, J[:3])])
     if law._full:
         return J, Jdot
     T = se3.Ad(se3.inverse(fast.fk(robot, q)))[law._rows]
@@ -123,7 +132,7 @@ def _without_null_sliding(law, estimated, t, q, qd, tau, qdd):
     task through ``C s_n`` and ``dB s_n``; the free law has ``s -> 0`` and no such term. Adding
     ``c = A^-1 C s_n - B# dB s_n`` gives the task rows of the law with ``s_n = 0``.
     """
-    s = law.sliding_variable(t, q, qd)
+    s = law._terms_compiled(float(t), q, qd)[0]  # the state is checked: sliding_variable without the checks
     B, dB = _task_map(law, q, qd)
     s_null = s - B.T @ np.linalg.solve(B @ B.T, B @ s)
     robot = estimated.robot
