@@ -55,6 +55,26 @@ def test_estimated_model_is_the_model_with_the_payload(adapt):
         np.testing.assert_allclose(fast.forward_dynamics(estimated.robot, q, qd, tau), qdd, rtol=0, atol=1e-10)
 
 
+@pytest.mark.parametrize("task", ["full", "position"])
+def test_task_rows_and_their_rate(task):
+    """The reference's rows ``B`` and ``dB`` of the changed step: ``J``, ``jacobian_rate`` (numpy) for the
+    full task, ``T J`` and ``T (Jdot - ad(V) J)`` for the tool-frame rows."""
+    from chasles import se3
+    from chasles.control._adaptive_limits import _task_map
+
+    robot = models.panda()
+    _, _, path = _near_limit(robot)
+    law = AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, task=task)
+    rng = np.random.default_rng(2)
+    q, qd = QR + 0.3 * rng.standard_normal(7), rng.standard_normal(7)
+    B, dB = _task_map(law, q, qd)
+    J, Jdot = robot.jacobian(q), robot.jacobian_rate(q, qd)
+    T = np.eye(6) if task == "full" else se3.Ad(se3.inverse(robot.fk(q)))[3:]
+    np.testing.assert_allclose(B, T @ J, rtol=0, atol=1e-14)
+    expected = Jdot if task == "full" else T @ (Jdot - se3.ad(J @ qd) @ J)
+    np.testing.assert_allclose(dB, expected, rtol=0, atol=1e-14)
+
+
 def test_inactive_limits_leave_the_adaptive_torque_unchanged():
     """Far from every limit, the limited adaptive law's torques and estimate are the free law's, bit for bit."""
     robot = models.panda()
