@@ -81,26 +81,21 @@ class EstimatedModel:
         """Links ``first, first + 1, ...`` from their 10 parameters (mass, centre of mass, inertia at it)."""
         mass, com, inertia = self._slots[:3]
         links = self.packed.links
-        m = params[:, 0]
-        c = params[:, 1:4] / m[:, None]
-        xx, xy, yy, xz, yz, zz = params[:, 4:10].T
-        cx, cy, cz = c.T
-        # Ic = Io - m (|c|^2 I - c c')
-        ic = np.stack(
-            [
+        for i, row in enumerate(params.tolist()):  # floats: a few us a link, where numpy takes tens
+            m, mx, my, mz, xx, xy, yy, xz, yz, zz = row
+            cx, cy, cz = mx / m, my / m, mz / m
+            link = links[first + i]
+            link[mass] = m
+            link[com : com + 3] = (cx, cy, cz)
+            # Ic = Io - m (|c|^2 I - c c')
+            link[inertia : inertia + 6] = (
                 xx - m * (cy * cy + cz * cz),
                 yy - m * (cx * cx + cz * cz),
                 zz - m * (cx * cx + cy * cy),
                 xy + m * cx * cy,
                 xz + m * cx * cz,
                 yz + m * cy * cz,
-            ],
-            axis=-1,
-        )
-        rows = slice(first, first + params.shape[0])
-        links[rows, mass] = m
-        links[rows, com : com + 3] = c
-        links[rows, inertia : inertia + 6] = ic
+            )
 
 
 def _cross(a, b):
