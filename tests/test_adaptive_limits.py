@@ -201,9 +201,11 @@ duration = 2.0
 
 @pytest.mark.slow
 def test_scenario_limits_key_reaches_the_adaptive_law():
-    """``[[controller]] law = "adaptive"`` with ``limits = "robot"``: the law keeps them, the run says so."""
+    """``[[controller]] law = "adaptive"`` with ``limits = "robot"``: the precheck says the task needs them (and
+    refuses the same path without them), the law keeps them, the run says so."""
     from chasles.scenario import ScenarioError, parse_scenario, run_scenario
     from chasles.scenario.build import build_controller, build_robot
+    from chasles.scenario.precheck import precheck_runs
 
     robot = models.panda()
     q0, _, _ = _near_limit(robot)
@@ -212,7 +214,11 @@ def test_scenario_limits_key_reaches_the_adaptive_law():
         parse_scenario(SCENARIO.format(start=start, limits='limits = "tight"'))
     table = parse_scenario(SCENARIO.format(start=start, limits="limits = {velocity = 1.0, position_margin = 0.1}"))
     assert table.runs()[0].controller.kwargs["limits"] == Limits(velocity=1.0, position_margin=0.1)
+    with pytest.raises(Exception, match=r"joint 2 \('panda_joint3'\) at [0-9.]+ is outside its limits"):
+        precheck_runs(parse_scenario(SCENARIO.format(start=start, limits="")).runs())
     scenario = parse_scenario(SCENARIO.format(start=start, limits='limits = "robot"'))
+    (note,) = precheck_runs(scenario.runs())
+    assert "needs the limits to hold the task" in note
     (spec,) = scenario.runs()
     model = build_robot(spec.robot)
     _, _, path = _near_limit(model)
