@@ -16,6 +16,7 @@ from chasles._compiled import api as fast
 from chasles.control import AdaptiveScrewTrackingController, Limits
 from chasles.control._adaptive_limits import EstimatedModel
 from chasles.control.limits import POSITION_MARGIN
+from chasles.errors import ArgumentError
 from chasles.sim.plants import RigidBodyPlant
 
 QR = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
@@ -91,6 +92,10 @@ def test_inactive_limits_leave_the_adaptive_torque_unchanged():
     np.testing.assert_array_equal(limited.theta, free.theta)
     assert limited.limits_log.steps == 20 and limited.limits_log.active_steps == 0
     assert free.limits_log is None
+    with pytest.raises(ArgumentError, match="limits need method='compiled'"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, limits="robot", method="numpy")
+    with pytest.raises(ArgumentError, match=r"limits must be None, 'robot' or a chasles\.control\.Limits"):
+        AdaptiveScrewTrackingController(robot, path, 100.0, 20.0, limits="tight")
 
 
 def _run(robot, truth, limits, **kw):
