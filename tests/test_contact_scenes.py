@@ -48,31 +48,31 @@ def test_hybrid_law_runs_the_nut_home_on_a_bolt_it_misplaces(bolt):
     rate = tomllib.loads((EXAMPLES / "bolt.toml").read_text())["path"]["rate"]  # rad/s
     turns_at_seat = rate * (s["seated_time_s"] - s["engaged_time_s"]) / (2 * np.pi)
     assert turns_at_seat == pytest.approx(s["turns_to_seat"], abs=0.1)
-    assert s["axial_force_rms_error_N"] <= 1.0  # measured 0.31 N
+    assert s["axial_force_rms_error_N"] <= 1.0  # measured 0.145 N
     assert abs(s["axial_force_mean_N"] - 5.0) < 0.1  # measured 5.013 N
     assert s["axis_offset_final_mm"] < 0.05  # the nut ends on the true axis
 
 
 @pytest.mark.slow
 def test_hybrid_law_loads_the_bolt_less_than_screw_tracking(bolt):
-    """Against screw tracking on the same scene: less lateral force and 5x less contact torque.
-
-    The issue asks for a lateral force peak 10x lower; this does not meet it (2.9 N against 4.9 N, see
-    docs/guides/contact.md): the peak comes while the thread's lead-in draws the nut onto the true axis, 60 ms
-    after engagement; a tenth of the scene's radial damping leaves it at 3.3 N."""
+    """Against screw tracking on the same scene: 10x less contact torque, and screw tracking loads the part."""
     _, _, hybrid = bolt["hybrid"]
     _, _, tracking = bolt["screw tracking"]
     h, t = hybrid.summary, tracking.summary
-    assert h["lateral_force_peak_N"] < t["lateral_force_peak_N"]
-    assert h["contact_torque_peak_Nm"] < t["contact_torque_peak_Nm"] / 5  # measured 0.24 against 2.03 N m
+    assert h["contact_torque_peak_Nm"] < t["contact_torque_peak_Nm"] / 10  # measured 0.152 against 2.01 N m
     # screw tracking loads the part: an axial push nobody asked for, twice the hybrid law's set 5 N
-    assert t["axial_force_mean_N"] > 2 * h["axial_force_mean_N"]
+    assert t["axial_force_mean_N"] > 2 * h["axial_force_mean_N"]  # measured 11.2 N against 5.01 N
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 24 asks for 10x; measured 1.7x (2.9 N against 4.9 N)", strict=True)
 def test_hybrid_law_lateral_force_peak_ten_times_lower_than_screw_tracking(bolt):
+    """Issue 24's 10x: the stiff screw tracking (kp 1e4 1/s^2) holds the nut on the nominal axis, 0.5 mm from
+    the true one, and the lead-in's wall pushes it over with 4.0 N (measured 3.99 N); the hybrid law, compliant
+    across the axis (200 N/m, 200 N s/m), lets the wall slide the nut over: 0.38 N, when the wall first meets
+    it (10.5x)."""
     h, t = bolt["hybrid"][2].summary, bolt["screw tracking"][2].summary
+    assert t["lateral_force_peak_N"] > 3.0  # measured 3.99 N
+    assert h["lateral_force_peak_N"] < 0.5  # measured 0.380 N
     assert h["lateral_force_peak_N"] <= t["lateral_force_peak_N"] / 10
 
 

@@ -108,15 +108,29 @@ def test_thread_wrench_maps_to_mujocos_jacobian_of_the_applied_force():
     np.testing.assert_allclose(plant.robot.jacobian(UR5_DOWN).T @ w, expected, atol=4e-15 * np.abs(expected).max())
 
 
-def test_thread_radial_force_at_rest_is_the_stiffness_times_the_offset():
-    """At rest, 0.5 mm into the thread (half the lead-in) and 0.3 mm off the axis: the radial force is
-    k_r * s / chamfer * 0.3 mm, by hand."""
-    plant, bolt = _engaged_bolt(offset=(3e-4, 0.0, 0.0), tilt=0.0)
+def test_thread_radial_force_at_rest_is_the_stiffness_times_the_depth_into_the_lead_in():
+    """At rest 0.5 mm into the thread, the 45 degree lead-in leaves clearance + 0.5 mm of room across the axis:
+    0.8 mm off the axis the radial force is k_r (0.8 mm - room), by hand; 0.3 mm off (inside the room) it is 0."""
+    plant, bolt = _engaged_bolt(offset=(8e-4, 0.0, 0.0), tilt=0.0)
     plant.reset(UR5_DOWN, np.zeros(6))
     w = plant.external_wrench()
-    expected_x = bolt.radial_stiffness * 0.5 * 3e-4  # pulls the nut toward the axis (+x)
-    np.testing.assert_allclose(w[3], expected_x, rtol=1e-11)  # measured 9e-13
+    assert bolt.radial_room(5e-4) == pytest.approx(bolt.clearance + 5e-4, abs=1e-15)
+    expected_x = bolt.radial_stiffness * (8e-4 - bolt.clearance - 5e-4)  # pushes the nut toward the axis (+x)
+    np.testing.assert_allclose(w[3], expected_x, rtol=1e-9)
     assert abs(w[5]) < 1e-6 * expected_x  # no axial load at the phase where it engaged
+    inside, _ = _engaged_bolt(offset=(3e-4, 0.0, 0.0), tilt=0.0)
+    inside.reset(UR5_DOWN, np.zeros(6))
+    assert inside.thread.engaged
+    np.testing.assert_allclose(inside.external_wrench()[3:5], 0.0, atol=1e-9)
+
+
+def test_bolt_engages_only_within_the_lead_ins_mouth():
+    """The nut centre 1.2 mm off the axis (beyond clearance + 1 mm, where the lead-in begins) does not engage."""
+    plant, bolt = _engaged_bolt(offset=(1.2e-3, 0.0, 0.0), tilt=0.0)
+    assert bolt.capture_radius == pytest.approx(1e-3 + bolt.clearance)
+    plant.reset(UR5_DOWN, np.zeros(6))
+    assert not plant.thread.engaged
+    np.testing.assert_allclose(plant.external_wrench(), 0.0)
 
 
 def test_twist_angle_is_the_turn_about_the_axis():

@@ -59,6 +59,7 @@ SCENE_FIELDS = {
         "friction": _nonnegative("thread and shoulder friction coefficient", 10.0),
         "radius": _positive("m, mean thread radius", 1.0),
         "shoulder_radius": _nonnegative("m, shoulder face radius", 1.0),
+        "clearance": _nonnegative("m, radial play of the thread", 1.0),
     },
     "plane": {
         **_common(),

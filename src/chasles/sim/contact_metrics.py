@@ -77,7 +77,7 @@ def _bolt_progress(scene: BoltScene, t: np.ndarray, poses: np.ndarray) -> dict:
     r = poses[:, :3, 3] - p
     s = r @ a
     off = np.linalg.norm(r - s[:, None] * a, axis=1)
-    start = first_over(((s >= 0) & (s <= scene.length) & (off <= scene.radius)).astype(float), 0.5)
+    start = first_over(((s >= 0) & (s <= scene.length) & (off <= scene.capture_radius)).astype(float), 0.5)
     seated_at = first_over(s, scene.length - SEATED_GAP)
     turn = 0.0
     if start is not None:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenes import _TURN_RATE, BoltScene, PlaneScene
+from .scenes import _TURN_RATE, CHAMFER, BoltScene, PlaneScene
 
 __all__ = [
     "CHAMFER",
@@ -29,8 +29,6 @@ __all__ = [
     "twist_angle",
 ]
 
-#: m: the lead-in of the bolt, over which the radial and alignment stiffness rise from 0 to theirs.
-CHAMFER = 1e-3
 #: m: the nut is seated when its axial coordinate is within this of the shoulder (or past it).
 SEATED_GAP = 1e-4
 #: m: the nut leaves the thread when it backs off the start by more than this.
@@ -240,7 +238,7 @@ class Thread:
         s = float(self.a @ (x - self.p))
         if not self.engaged:
             off_axis = float(np.linalg.norm(x - self.p - s * self.a))
-            if 0.0 <= s <= self.scene.length and off_axis <= self.scene.radius:  # over the bolt's end
+            if 0.0 <= s <= self.scene.length and off_axis <= self.scene.capture_radius:  # in the lead-in
                 self.engaged, self.turn, self.s_start, self._R = True, 0.0, s, R.copy()
             return
         if s < -_RELEASE:
@@ -276,8 +274,13 @@ class Thread:
         s = float(a @ r)
         ramp = min(1.0, max(0.0, s / CHAMFER))
         radial = r - s * a
-        v_radial = v - (a @ v) * a
-        force = -ramp * (sc.radial_stiffness * radial + sc.radial_damping * v_radial)
+        off = float(np.linalg.norm(radial))
+        force = np.zeros(3)
+        depth = off - sc.radial_room(s)
+        if depth > 0.0:  # on the wall of the lead-in or of the thread's play: one-sided, toward the axis
+            out = radial / off
+            normal = max(0.0, sc.radial_stiffness * depth + sc.radial_damping * float(out @ v))
+            force = -normal * out
         z = R[:, 2]
         w_perp = w - (a @ w) * a
         couple = ramp * (sc.tilt_stiffness * np.cross(z, a) - sc.tilt_damping * w_perp)

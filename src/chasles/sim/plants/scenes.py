@@ -13,13 +13,19 @@ the base axis most perpendicular to it (:func:`tilted`), about ``point``.
     is a stiff penalty law evaluated at every MuJoCo step and applied to the
     last link as ``xfrc_applied`` (a force and couple at its centre of mass):
 
-    - engagement: when the nut centre, within ``radius`` of the axis, reaches
-      the bolt's start (``s = a . (x - p) >= 0``, ``p`` the start, ``a`` the
-      axis), the thread's phase taken where it arrives; it lets go when the
-      nut backs off the start by 2 mm; a 1 mm lead-in (chamfer) raises the
-      radial and alignment stiffness from 0;
-    - radial stiffness ``radial_stiffness`` (N/m, damping
-      ``radial_damping``) holds the nut centre on the axis;
+    - engagement: when the nut centre, within :attr:`BoltScene.capture_radius`
+      of the axis (the mouth of the lead-in), reaches the bolt's start
+      (``s = a . (x - p) >= 0``, ``p`` the start, ``a`` the axis), the
+      thread's phase taken where it arrives; it lets go when the nut backs off
+      the start by 2 mm; a 1 mm lead-in (chamfer) raises the alignment
+      stiffness from 0;
+    - the radial wall: a thread has radial play (``clearance``: an M8 x 1.25
+      nut and bolt of the 6H/6g fit have at least 14 um), and the 45 degree
+      lead-in narrows the room from ``clearance + 1 mm`` at the start to
+      ``clearance`` 1 mm in. The nut centre meets a one-sided stiff wall
+      (``radial_stiffness``, N/m, damping ``radial_damping``) only beyond that
+      room: ``N = max(0, k (r - r_room(s)) + c r')`` toward the axis, nothing
+      inside it;
     - alignment stiffness ``tilt_stiffness`` (N m/rad, damping
       ``tilt_damping``) turns the nut's axis onto the bolt's;
     - the thread flank: ``g = s - pitch * theta`` (``theta`` the nut's turn
@@ -63,6 +69,7 @@ from numpy.typing import ArrayLike
 from ...errors import ArgumentError
 
 __all__ = [
+    "CHAMFER",
     "BoltScene",
     "PlaneScene",
     "SCENE_KINDS",
@@ -71,6 +78,10 @@ __all__ = [
     "SCENE_MAX_VALUE",
     "tilted",
 ]
+
+#: m: the bolt's lead-in (a 45 degree chamfer): the room across the axis narrows by 1 m per m over it, and the
+#: alignment stiffness rises from 0 to the scene's.
+CHAMFER = 1e-3
 
 #: The scene kinds of a scenario's ``[scene] kind``.
 SCENE_KINDS = ("bolt", "plane")
@@ -119,7 +130,7 @@ def tilted(axis: ArrayLike, tilt_deg: float) -> np.ndarray:
 SCENE_MAX_LENGTH = 100.0
 SCENE_MAX_TILT_DEG = 90.0
 SCENE_MAX_VALUE = 1e12
-_LENGTHS = ("length", "radius", "shoulder_radius", "tip_radius", "size")
+_LENGTHS = ("length", "radius", "shoulder_radius", "tip_radius", "size", "clearance")
 
 
 def _check_real(
@@ -196,7 +207,10 @@ class BoltScene(_Placed):
     friction : float
         Coefficient of thread and shoulder friction.
     radius, shoulder_radius : float
-        m: the thread's mean radius (also the capture radius at the start) and the shoulder face's.
+        m: the thread's mean radius and the shoulder face's.
+    clearance : float
+        m: the thread's radial play (default 14 um, the least of an M8 x 1.25 6H/6g fit): no radial
+        force while the nut centre is within it of the axis (past the lead-in).
     """
 
     kind: ClassVar[str] = "bolt"
@@ -215,13 +229,35 @@ class BoltScene(_Placed):
     friction: float = 0.15
     radius: float = 0.004
     shoulder_radius: float = 0.006
+    clearance: float = 1.4e-5
 
     def __post_init__(self):
         p = float(self.pitch)
         if not (math.isfinite(p) and p != 0):
             raise ArgumentError(f"scene.pitch must be a finite nonzero number of m/rad, got {self.pitch!r}")
         stiff = ("length", "radial_stiffness", "tilt_stiffness", "thread_stiffness", "shoulder_stiffness", "radius")
-        self._check("axis", stiff, ("radial_damping", "tilt_damping", "thread_damping", "friction", "shoulder_radius"))
+        others = ("radial_damping", "tilt_damping", "thread_damping", "friction", "shoulder_radius", "clearance")
+        self._check("axis", stiff, others)
+
+    def radial_room(self, s: float) -> float:
+        """How far the nut centre may be from the true axis without radial force, at ``s`` m into the thread.
+
+        Parameters
+        ----------
+        s : float
+            m along the true axis from the start.
+
+        Returns
+        -------
+        float
+            ``clearance + max(0, CHAMFER - s)``, m.
+        """
+        return self.clearance + max(0.0, CHAMFER - s)
+
+    @property
+    def capture_radius(self) -> float:
+        """m: the nut engages only with its centre this close to the axis, the lead-in's mouth (and ``radius``)."""
+        return min(self.radius, self.radial_room(0.0))
 
     @property
     def true_axis(self) -> np.ndarray:
