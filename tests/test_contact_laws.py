@@ -391,3 +391,77 @@ def test_the_contact_laws_agree_across_methods(method):
             law.observe_wrench(w)
             torques.append(law.torque(0.3, q, qd))
         np.testing.assert_allclose(torques[1], torques[0], rtol=0, atol=1e-13)  # 1.4e-14 N m measured
+
+
+def _contact_law_twins(kind, robot, path):
+    """Two copies of one contact law: the compiled wrench step and the Python reference (``_command``); the
+    tanks' laws lightly damped, so that they dissipate little and the tank scales."""
+    laws = []
+    for compiled in (True, False):
+        if kind == "impedance":
+            law = ScrewImpedanceController(robot, path, stiffness=(30.0, 3000.0), damping=(3.0, 150.0))
+        elif kind == "shaped":
+            tank = EnergyTank(energy=1e-3, capacity=2e-3, time_constant=0.01)  # small: it scales often
+            law = ScrewImpedanceController(robot, path, damping=(0.01, 1.0), inertia=(0.05, 3.0), tank=tank)
+        else:
+            tank = EnergyTank(energy=1e-3, capacity=2e-3, time_constant=0.01)
+            law = HybridScrewController(
+                robot, path, ["force_x", "force_z", "moment_z"], [0.0, 30.0, 1.0], damping=(0.01, 1.0), kf=0.5,
+                ki=20.0, integral_limit=0.3, tank=tank,
+            )  # fmt: skip
+        law._wrench_kernel = compiled
+        laws.append(law)
+    return laws
+
+
+@pytest.mark.parametrize("kind", ["impedance", "shaped", "hybrid"])
+def test_the_compiled_wrench_step_matches_the_python_one(kind):
+    """The contact laws' compiled wrench step against their Python one (the reference) over 200 seeded calls:
+    the same torques, diagnostics, tank account and log, and integral, to round-off. The tank scales and the
+    integral clamps along the way, so both branches are compared."""
+    robot = models.by_name("ur5")
+    q0 = np.array([0.0, -1.2, 1.4, -1.7, -1.5, 0.3])
+    g0 = robot.fk(q0)
+    path = paths.helix(g0, point=g0[:3, 3] + [0.01, 0.0, 0.0], axis=[0.0, 0.0, -1.0], pitch=2e-4, rate=2.0)
+    fast_law, reference = _contact_law_twins(kind, robot, path)
+    rng = np.random.default_rng(11)
+    worst = 0.0
+    for k in range(200):
+        q, qd, w = q0 + rng.normal(0, 0.03, 6), rng.normal(0, 0.3, 6), rng.normal(0, 3.0, 6)
+        t = 1e-3 * (k - k % 7)  # some calls repeat the time: the integral and the tank take dt = 0 then
+        torques = []
+        for law in (fast_law, reference):
+            law.observe_wrench(w)
+            torques.append(law.torque(t, q, qd))
+        worst = max(worst, float(np.max(np.abs(torques[0] - torques[1])) / np.max(np.abs(torques[1]))))
+        for key in ("x", "u", "wrench", "scale") + (("applied", "error") if kind == "hybrid" else ()):
+            np.testing.assert_allclose(fast_law.last[key], reference.last[key], rtol=1e-11, atol=1e-12)
+    # measured 1.4e-14 (impedance), 2.8e-13 (shaped: two 6 x 6 solves), 8.5e-15 (hybrid), relative
+    assert worst < {"impedance": 1e-13, "shaped": 2e-12, "hybrid": 1e-13}[kind]
+    if kind != "impedance":
+        a, b = fast_law.tank.log(), reference.tank.log()
+        assert 0.0 < a["scale"].min() < 1.0  # the tank scaled
+        for key in ("t", "energy", "scale"):
+            np.testing.assert_allclose(a[key], b[key], rtol=1e-10, atol=1e-15)
+    if kind == "hybrid":
+        assert np.max(np.abs(reference.integral)) == pytest.approx(0.3 / 20.0)  # the clamp was reached
+        np.testing.assert_allclose(fast_law.integral, reference.integral, rtol=1e-12, atol=1e-15)
+
+
+def test_a_copied_contact_law_finds_its_compiled_step_again():
+    """copy.deepcopy (as a sweep or a pickle does) drops the compiled step; the copy packs it again."""
+    import copy
+
+    robot = models.puma560()
+    g0 = robot.fk(Q0)
+    path = paths.circle(g0, axis=g0[:3, 2], centre=g0[:3, 3] + [0.03, 0.0, 0.0], rate=1.0)
+    law = HybridScrewController(robot, path, tank=True)
+    law.observe_wrench(np.ones(6))
+    tau = law.torque(0.1, Q0, np.zeros(6))
+    twin = copy.deepcopy(law)
+    twin.reset()
+    law.reset()
+    for c in (law, twin):
+        c.observe_wrench(np.ones(6))
+    np.testing.assert_array_equal(twin.torque(0.1, Q0, np.zeros(6)), law.torque(0.1, Q0, np.zeros(6)))
+    assert np.all(np.isfinite(tau))

@@ -168,6 +168,37 @@ class HybridScrewController(ScrewImpedanceController):
         self.integral = np.zeros(len(self.rows))
         self._t_previous = None
 
+    def _contact_params(self) -> np.ndarray:
+        from .._compiled import contact_layout as cl
+
+        p = super()._contact_params()
+        p[cl.STIFFNESS : cl.STIFFNESS + 36] = self._motion_stiffness.ravel()
+        p[cl.HYBRID], p[cl.KF], p[cl.KI] = 1.0, self.kf, self.ki
+        p[cl.INTEGRAL_BOUND] = self.integral_limit / self.ki if self.ki > 0 else np.inf
+        for row, value in zip(self.rows, self.force, strict=True):
+            p[cl.SELECT + row], p[cl.FORCE + row] = 1.0, value
+        return p
+
+    def _contact_state_in(self, state: np.ndarray) -> None:
+        from .._compiled import contact_layout as cl
+
+        super()._contact_state_in(state)
+        state[cl.Z : cl.Z + 6] = 0.0
+        state[[cl.Z + r for r in self.rows]] = self.integral
+        state[cl.T_HAS] = float(self._t_previous is not None)
+        state[cl.T_PREV] = 0.0 if self._t_previous is None else self._t_previous
+
+    def _contact_state_out(self, t: float, state: np.ndarray, diag: np.ndarray, w, measured) -> float:
+        from .._compiled import contact_layout as cl
+
+        scale = super()._contact_state_out(t, state, diag, w, measured)
+        rows = list(self.rows)
+        self.integral = state[[cl.Z + r for r in rows]]
+        self._t_previous = float(state[cl.T_PREV]) if state[cl.T_HAS] else None
+        self.last["applied"] = diag[12:18][rows]
+        self.last["error"] = diag[18:24][rows]
+        return scale
+
     def _command(self, t, q, J, V, measured, gd, x, u, Ai):
         """The commanded wrench of the class docstring (spatial), with the tank's and the integral's step."""
         eps, ub = Ai @ x, Ai @ u

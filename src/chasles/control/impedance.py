@@ -28,6 +28,9 @@ if TYPE_CHECKING:
 
 __all__ = ["ScrewImpedanceController", "check_wrench", "screw_frame_matrix"]
 
+_NO_INERTIA = np.zeros((6, 6))  # the kernel's inv_lambda when there is no inertia to shape (not read)
+_NO_WRENCH = np.zeros(6)
+
 
 def screw_frame_matrix(value: Any, name: str, positive: bool = True) -> np.ndarray:
     """A 6 x 6 symmetric matrix on the screw frame's ``(rotation, translation)`` coordinates.
@@ -238,6 +241,9 @@ class ScrewImpedanceController(TwistLaw):
         self._measured: np.ndarray | None = None
         self._tau_held = np.zeros(model.n)
         self.last: dict = {}
+        # the compiled wrench step (method "compiled"): (kernel, params, state, diag), packed at the first call
+        self._wrench_kernel = self.method == "compiled"
+        self._contact: tuple | None = None
 
     def _check_inverse(self, inverse) -> str:
         return check_choice(inverse, ("dynamic",), "inverse")
@@ -249,6 +255,7 @@ class ScrewImpedanceController(TwistLaw):
         self._measured = None
         self._tau_held = np.zeros(self.model.n)
         self.last = {}
+        self._contact = None
         if self.tank is not None:
             self.tank.reset()
         if callable(getattr(self.wrench_source, "reset", None)):
@@ -338,8 +345,78 @@ class ScrewImpedanceController(TwistLaw):
         numpy.ndarray, shape (6,)
             ``w_c``: moment about the base origin, N m, and force, N.
         """
+        if self._wrench_kernel:
+            return self._command_compiled(t, q, g, J, V, measured)
         gd, x, u, Ai = self._path_error(t, g, V)
         return self._command(t, q, J, V, measured, gd, x, u, Ai)
+
+    def __getstate__(self):
+        state = super().__getstate__()
+        state["_contact"] = None  # the compiled kernel is found again at the next call
+        return state
+
+    def _contact_params(self) -> np.ndarray:
+        """The packed ``params`` of :func:`chasles._compiled.contact_kernels.contact_wrench_one`."""
+        from .._compiled import contact_layout as cl
+
+        p = np.zeros(cl.PARAMS_WIDTH)
+        p[cl.STIFFNESS : cl.STIFFNESS + 36] = self.stiffness.ravel()
+        p[cl.DAMPING : cl.DAMPING + 36] = self.damping_matrix.ravel()
+        if self.inertia is not None:
+            p[cl.INERTIA : cl.INERTIA + 36] = self.inertia.ravel()
+            p[cl.HAS_INERTIA] = 1.0
+        if self.tank is not None:
+            p[cl.HAS_TANK] = 1.0
+            p[cl.TANK_CAPACITY], p[cl.TANK_TAU] = self.tank.capacity, self.tank.time_constant
+        return p
+
+    def _contact_state_in(self, state: np.ndarray) -> None:
+        """Write the tank's account into the kernel's ``state`` (the tank may have been reset or replaced)."""
+        from .._compiled import contact_layout as cl
+
+        tank = self.tank
+        if tank is not None:
+            state[cl.TANK_E] = tank.energy
+            state[cl.TANK_HAS_T] = float(tank._t is not None)
+            state[cl.TANK_T] = 0.0 if tank._t is None else tank._t
+
+    def _contact_state_out(self, t: float, state: np.ndarray, diag: np.ndarray, w, measured) -> float:
+        """Read the kernel's ``state`` back into the tank (its log too) and set :attr:`last`; the tank's scale."""
+        from .._compiled import contact_layout as cl
+
+        scale = 1.0
+        tank = self.tank
+        if tank is not None:
+            scale = float(state[cl.TANK_SCALE])
+            tank.energy, tank.scale = float(state[cl.TANK_E]), scale
+            tank._t = float(state[cl.TANK_T])
+            tank.times.append(float(t))
+            tank.energies.append(tank.energy)
+            tank.scales.append(scale)
+        self.last = {"x": diag[:6].copy(), "u": diag[6:12].copy(), "wrench": w, "measured": measured, "scale": scale}
+        return scale
+
+    def _command_compiled(self, t, q, g, J, V, measured):
+        """:meth:`command_wrench` by the compiled kernel (the same numbers as :meth:`_command`, to round-off)."""
+        if self._contact is None:
+            from .._compiled import contact_kernels, contact_layout, jit_cache
+
+            kernel = jit_cache.compiled(contact_kernels, "contact_wrench_one")
+            state = np.zeros(contact_layout.STATE_WIDTH)
+            self._contact = (kernel, self._contact_params(), state, np.empty(24))
+        kernel, params, state, diag = self._contact
+        self._contact_state_in(state)
+        inv_lambda = _NO_INERTIA
+        if self.inertia is not None:
+            A = fast.mass_matrix(self.model, q)
+            inv_lambda = np.ascontiguousarray(J @ np.linalg.solve(A, J.T))
+        gd = np.ascontiguousarray(self.path.pose(t), dtype=float)
+        Vd = np.ascontiguousarray(self.path.twist(t), dtype=float)
+        has = measured is not None
+        w = np.empty(6)
+        kernel(gd, Vd, g, V, measured if has else _NO_WRENCH, has, inv_lambda, float(t), params, state, w, diag)
+        self._contact_state_out(t, state, diag, w, measured)
+        return w
 
     def _command(self, t, q, J, V, measured, gd, x, u, Ai):
         """:meth:`command_wrench` given the path's error (the hybrid law overrides this)."""
