@@ -20,6 +20,10 @@ qd)``, input checks included:
   1.3x), the adaptive law against screw tracking (at most 2x, issue 11; estimating
   the payload, every link's parameters reported), the 7-joint Panda's law against the six-joint arms' (at most 1.5x)
   and against a quoted C++ operational-space step (7.2 us);
+- the contact laws (impedance, inertia shaping with a tank, hybrid with a
+  tank): ``torque()`` with the compiled wrench step against the same law with
+  its Python wrench step (the reference), and against screw tracking
+  (``--contact-only`` runs this table alone);
 - the law over a stack of 10^4 states in one call;
 - a whole closed loop: ``chasles.simulate`` of 10 s at 1 kHz with chasles'
   own plant.
@@ -30,6 +34,7 @@ Nothing is asserted: the figures are printed (and recorded in RESULTS.md).
 from __future__ import annotations
 
 import argparse
+import functools
 import itertools
 import statistics
 import sys
@@ -168,6 +173,57 @@ def controller_costs(robot, q, number, repeat):
             )
             ratios.append(law / base)
         print(f"{name} / ScrewTrackingController (alternating runs): {statistics.median(ratios):.2f}x", flush=True)
+
+
+def _contact_call(law, q, qd, w):
+    """One control tick of a contact law: the measured wrench, then torque() at a new time."""
+    clock = itertools.count(1)
+    law.observe_wrench(w)
+    law.torque(0.0, q, qd)
+
+    def call():
+        law.observe_wrench(w)
+        return law.torque(1e-6 * next(clock), q, qd)
+
+    return call
+
+
+def contact_costs(arms, number, repeat):
+    """The contact laws' torque() with the compiled wrench step, with the Python one, and screw tracking's."""
+    print("\n### Contact laws: torque() with the compiled wrench step (alternating runs, medians)\n")
+    print(
+        "| arm | law | compiled us | Python wrench step us | Python / compiled | screw tracking us | compiled / tracking |"
+    )
+    print("|---|---|---:|---:|---:|---:|---:|")
+    w = np.array([0.01, -0.02, 0.03, 1.0, -2.0, 5.0])
+    for arm, robot, q in arms:
+        path = helix_for(robot, q)
+        qd = np.linspace(-0.3, 0.3, robot.n)
+        tracking = control.ScrewTrackingController(robot, path, 100.0, 20.0)
+        tracking.torque(0.0, q, qd)
+        options = {
+            "ScrewImpedanceController": (control.ScrewImpedanceController, {}),
+            "ScrewImpedanceController (inertia, tank)": (
+                control.ScrewImpedanceController,
+                {"inertia": (0.1, 2.0), "tank": True},
+            ),
+            "HybridScrewController (tank)": (control.HybridScrewController, {"tank": True}),
+        }
+        for name, (cls, kwargs) in options.items():
+            calls = []
+            for compiled in (True, False):
+                law = cls(robot, path, **kwargs)
+                law._wrench_kernel = compiled
+                calls.append(_contact_call(law, q, qd, w))
+            python_us, _, speedup = _alternating(calls[1], calls[0], number, repeat)
+            compiled_us, tracking_us, versus = _alternating(
+                calls[0], functools.partial(tracking.torque, 0.0, q, qd), number, repeat
+            )
+            print(
+                f"| {arm} | {name} | {compiled_us:.1f} | {python_us:.1f} | {speedup:.1f}x | {tracking_us:.1f} "
+                f"| {versus:.2f}x |",
+                flush=True,
+            )
 
 
 def _alternating(a, b, number, repeat):
@@ -395,6 +451,7 @@ def closed_loop(robot, duration):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="a few repetitions, to check the script runs (CI)")
+    parser.add_argument("--contact-only", action="store_true", help="only the contact laws' table")
     args = parser.parse_args(argv)
     number, repeat, mr_number, batch, duration = (20, 3, 1, 200, 0.2) if args.quick else (5000, 7, 5, 10_000, 10.0)
     print(f"command: python {' '.join(sys.argv)}")
@@ -409,6 +466,9 @@ def main(argv=None):
     if urdf is not None:
         ur5 = chasles.load_urdf(urdf, tip_link="ee_link")
         arms.append(("UR5 URDF", ur5, np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])))
+    if args.contact_only:
+        contact_costs(arms, number // 5, repeat)
+        return
     table = bk.Table(number, repeat, mr_number)
     bk.header()
     for arm, robot, q_arm in arms:
@@ -424,6 +484,7 @@ def main(argv=None):
         controller_costs(robot, q_arm, number // 5, repeat)
     panda = models.panda()
     speed_targets(arms + [("Panda", panda, np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]))], number, repeat)
+    contact_costs(arms, number // 5, repeat)
     limits_cost(number // 5, repeat)
     from chasles.algorithms.obstacles import Plane, Sphere
 

@@ -34,5 +34,5 @@ TANK_HAS_T = 10
 TANK_SCALE = 11
 STATE_WIDTH = 12
 
-#: N (N m): as :data:`chasles.control.hybrid.OUT_OF_CONTACT` (the hybrid law checks they agree).
+#: N (N m): the hybrid law's :data:`chasles.control.hybrid.OUT_OF_CONTACT` (defined here, for the kernel).
 OUT_OF_CONTACT = 0.1

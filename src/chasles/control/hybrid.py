@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import se3
+from .._compiled import contact_layout as cl
 from ..errors import ArgumentError
 from . import gains
 from ._checks import check_gain
@@ -26,7 +27,7 @@ WRENCH_DIRECTIONS = ("moment_x", "moment_y", "moment_z", "force_x", "force_y", "
 
 #: N (N m): the law is out of contact while every measured ``|F_app_j|`` in ``S`` is below this; the
 #: integral then holds (it would wind up over the approach and overshoot the set force after the impact).
-OUT_OF_CONTACT = 0.1
+OUT_OF_CONTACT = cl.OUT_OF_CONTACT
 
 
 def _directions(value) -> tuple[int, ...]:
@@ -169,8 +170,6 @@ class HybridScrewController(ScrewImpedanceController):
         self._t_previous = None
 
     def _contact_params(self) -> np.ndarray:
-        from .._compiled import contact_layout as cl
-
         p = super()._contact_params()
         p[cl.STIFFNESS : cl.STIFFNESS + 36] = self._motion_stiffness.ravel()
         p[cl.HYBRID], p[cl.KF], p[cl.KI] = 1.0, self.kf, self.ki
@@ -180,8 +179,6 @@ class HybridScrewController(ScrewImpedanceController):
         return p
 
     def _contact_state_in(self, state: np.ndarray) -> None:
-        from .._compiled import contact_layout as cl
-
         super()._contact_state_in(state)
         state[cl.Z : cl.Z + 6] = 0.0
         state[[cl.Z + r for r in self.rows]] = self.integral
@@ -189,8 +186,6 @@ class HybridScrewController(ScrewImpedanceController):
         state[cl.T_PREV] = 0.0 if self._t_previous is None else self._t_previous
 
     def _contact_state_out(self, t: float, state: np.ndarray, diag: np.ndarray, w, measured) -> float:
-        from .._compiled import contact_layout as cl
-
         scale = super()._contact_state_out(t, state, diag, w, measured)
         rows = list(self.rows)
         self.integral = state[[cl.Z + r for r in rows]]

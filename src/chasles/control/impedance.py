@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike
 
 from .. import se3
 from .._compiled import api as fast
+from .._compiled import contact_layout as cl
 from ..algorithms import dynamics
 from ..errors import ArgumentError, ArgumentTypeError
 from . import gains
@@ -357,8 +358,6 @@ class ScrewImpedanceController(TwistLaw):
 
     def _contact_params(self) -> np.ndarray:
         """The packed ``params`` of :func:`chasles._compiled.contact_kernels.contact_wrench_one`."""
-        from .._compiled import contact_layout as cl
-
         p = np.zeros(cl.PARAMS_WIDTH)
         p[cl.STIFFNESS : cl.STIFFNESS + 36] = self.stiffness.ravel()
         p[cl.DAMPING : cl.DAMPING + 36] = self.damping_matrix.ravel()
@@ -372,8 +371,6 @@ class ScrewImpedanceController(TwistLaw):
 
     def _contact_state_in(self, state: np.ndarray) -> None:
         """Write the tank's account into the kernel's ``state`` (the tank may have been reset or replaced)."""
-        from .._compiled import contact_layout as cl
-
         tank = self.tank
         if tank is not None:
             state[cl.TANK_E] = tank.energy
@@ -382,8 +379,6 @@ class ScrewImpedanceController(TwistLaw):
 
     def _contact_state_out(self, t: float, state: np.ndarray, diag: np.ndarray, w, measured) -> float:
         """Read the kernel's ``state`` back into the tank (its log too) and set :attr:`last`; the tank's scale."""
-        from .._compiled import contact_layout as cl
-
         scale = 1.0
         tank = self.tank
         if tank is not None:
@@ -399,10 +394,10 @@ class ScrewImpedanceController(TwistLaw):
     def _command_compiled(self, t, q, g, J, V, measured):
         """:meth:`command_wrench` by the compiled kernel (the same numbers as :meth:`_command`, to round-off)."""
         if self._contact is None:
-            from .._compiled import contact_kernels, contact_layout, jit_cache
+            from .._compiled import contact_kernels, jit_cache
 
             kernel = jit_cache.compiled(contact_kernels, "contact_wrench_one")
-            state = np.zeros(contact_layout.STATE_WIDTH)
+            state = np.zeros(cl.STATE_WIDTH)
             self._contact = (kernel, self._contact_params(), state, np.empty(24))
         kernel, params, state, diag = self._contact
         self._contact_state_in(state)
