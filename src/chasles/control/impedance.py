@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import se3
+from .. import caps, se3
 from .._compiled import api as fast
 from .._compiled import contact_layout as cl
 from ..algorithms import dynamics
@@ -245,6 +245,23 @@ class ScrewImpedanceController(TwistLaw):
         # the compiled wrench step (method "compiled"): (kernel, params, state, diag), packed at the first call
         self._wrench_kernel = self.method == "compiled"
         self._contact: tuple | None = None
+
+    def _state(self, q, qd):
+        # The common case in a few checks (the general one costs ~10 us a call): float64 vectors of the
+        # model's length within the caps (a NaN fails the comparison and goes to the general check, which names it).
+        n = self.model.n
+        if (
+            type(q) is np.ndarray
+            and type(qd) is np.ndarray
+            and q.dtype == np.float64
+            and qd.dtype == np.float64
+            and q.shape == (n,)
+            and qd.shape == (n,)
+            and np.abs(q).max() <= caps.JOINT_MAX_COORDINATE
+            and np.abs(qd).max() <= caps.JOINT_MAX_RATE
+        ):
+            return q.copy(), qd.copy()
+        return super()._state(q, qd)
 
     def _check_inverse(self, inverse) -> str:
         return check_choice(inverse, ("dynamic",), "inverse")
