@@ -1,8 +1,9 @@
 """The contact laws' torque call beside compiled screw tracking, side by side (issue 24).
 
-The impedance and hybrid laws run their wrench part (spring, damper, force loop, tank) in Python on top
-of the compiled feedforward step; this prints microseconds per ``torque`` call and the ratio to screw
-tracking on the same arm and path, medians of alternating runs.
+The impedance and hybrid laws run their wrench part (spring, damper, force loop, tank) as a compiled
+kernel beside the compiled feedforward step; this prints microseconds per ``torque`` call and the ratio
+to screw tracking on the same arm and path, medians of alternating runs (``bench_controllers.py
+--contact-only`` also times their Python wrench step, the reference).
 
     python benchmarks/bench_contact_laws.py
 """

@@ -1131,7 +1131,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_commands(add, prechecked)
     add("models", "list the built-in robots and their sources", cmd_models)
     p = add("warmup", "compile the numerical kernels into numba's cache now (for an image or a CI cache)", cmd_warmup)
-    p.add_argument("unit", nargs="*", help="kernels, law, adaptive, multicore, observer (default: all)")
+    p.add_argument("unit", nargs="*", help="kernels, law, adaptive, multicore, observer, contact (default: all)")
     p.add_argument("--jobs", type=int, default=None, help="processes at once (default: all cores)")
     p = add("inspect", "print a robot's joint screws, home pose, masses and limits", cmd_inspect)
     p.add_argument("robot", help="a built-in model name, a .urdf file or a scenario (.toml)")

@@ -19,7 +19,9 @@ import math
 import numpy as np
 from numba import boolean, float64, int64, njit
 
+from . import contact_layout as _contact_layout
 from . import jit_cache as _jit_cache
+from . import layout as _layout
 from . import se3_kernels as _se3_kernels
 from .contact_layout import (
     DAMPING,
@@ -52,10 +54,10 @@ def _anchor():
     """Locates this module's numba cache (see :func:`chasles._jit_cache.drop_if_dependencies_changed`)."""
 
 
-_jit_cache.drop_if_dependencies_changed(_anchor, (_se3_kernels,))
+_jit_cache.drop_if_dependencies_changed(_anchor, (_se3_kernels, _contact_layout, _layout))
 
 #: Cold compile time of the kernel on the 2-core development machine, s (benchmarks/RESULTS.md).
-CONTACT_SECONDS = 4
+CONTACT_SECONDS = 7
 
 _A1 = float64[::1]
 _A2 = float64[:, ::1]

@@ -10,29 +10,35 @@ tank's energy, last time and scale.
 
 from __future__ import annotations
 
-STIFFNESS = 0  # 36
-DAMPING = 36  # 36
-INERTIA = 72  # 36
-HAS_INERTIA = 108
-HYBRID = 109
-HAS_TANK = 110
-KF = 111
-KI = 112
-INTEGRAL_BOUND = 113  # integral_limit / ki (N s), used when ki > 0
-SELECT = 114  # 6
-FORCE = 120  # 6
-TANK_CAPACITY = 126
-TANK_TAU = 127
-PARAMS_WIDTH = 128
+from .layout import Layout
 
-Z = 0  # 6
-T_PREV = 6
-T_HAS = 7
-TANK_E = 8
-TANK_T = 9
-TANK_HAS_T = 10
-TANK_SCALE = 11
-STATE_WIDTH = 12
+PARAMS = Layout("contact law params")
+STIFFNESS = PARAMS.field("STIFFNESS", 36)  # K, screw frame, row-major (the hybrid law's motion stiffness)
+DAMPING = PARAMS.field("DAMPING", 36)  # D
+INERTIA = PARAMS.field("INERTIA", 36)  # M (read when HAS_INERTIA)
+HAS_INERTIA = PARAMS.field("HAS_INERTIA")
+HYBRID = PARAMS.field("HYBRID")
+HAS_TANK = PARAMS.field("HAS_TANK")
+KF = PARAMS.field("KF")
+KI = PARAMS.field("KI")
+INTEGRAL_BOUND = PARAMS.field("INTEGRAL_BOUND")  # integral_limit / ki (N s), used when ki > 0
+SELECT = PARAMS.field("SELECT", 6)  # 1.0 in the rows of S
+FORCE = PARAMS.field("FORCE", 6)  # the set wrench in the rows of S, 0 elsewhere
+TANK_CAPACITY = PARAMS.field("TANK_CAPACITY")
+TANK_TAU = PARAMS.field("TANK_TAU")
+PARAMS_WIDTH = PARAMS.close()
+PARAMS.check(globals())
+
+STATE = Layout("contact law state")
+Z = STATE.field("Z", 6)  # the integral, all six rows
+T_PREV = STATE.field("T_PREV")
+T_HAS = STATE.field("T_HAS")
+TANK_E = STATE.field("TANK_E")
+TANK_T = STATE.field("TANK_T")
+TANK_HAS_T = STATE.field("TANK_HAS_T")
+TANK_SCALE = STATE.field("TANK_SCALE")
+STATE_WIDTH = STATE.close()
+STATE.check(globals())
 
 #: N (N m): the hybrid law's :data:`chasles.control.hybrid.OUT_OF_CONTACT` (defined here, for the kernel).
 OUT_OF_CONTACT = 0.1

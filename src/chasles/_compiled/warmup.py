@@ -57,6 +57,12 @@ def _observer() -> None:
         _jit_cache.compiled(observer_kernels, name)
 
 
+def _contact() -> None:
+    from . import contact_kernels
+
+    _jit_cache.compiled(contact_kernels, "contact_wrench_one")
+
+
 def _multicore() -> None:
     from . import kernels
 
@@ -71,6 +77,7 @@ UNITS = {
     "adaptive": ("chasles._compiled.adaptive_kernels", _adaptive),
     "multicore": ("chasles._compiled.kernels", _multicore),
     "observer": ("chasles._compiled.observer_kernels", _observer),
+    "contact": ("chasles._compiled.contact_kernels", _contact),
 }
 
 _children: dict[str, subprocess.Popen] = {}  # module -> the process compiling it
