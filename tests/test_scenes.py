@@ -336,3 +336,15 @@ def test_sweep_run_ids_are_those_before_scenes_existed():
 
     plan = load_sweep(EXAMPLES / "sweep_small.toml").plan()
     assert (plan[0][0], plan[-1][0]) == ("eb1bbec5d8b82468", "0c384ab0d993ece4")
+
+
+def test_scene_table_takes_the_threads_clearance():
+    """``clearance`` (m) reaches the bolt; a negative one is refused, naming the key."""
+    from chasles.errors import ScenarioError
+    from chasles.scenario.scene_table import parse_scene
+
+    table = {"kind": "bolt", "pitch": 2e-4, "length": 1e-3, "clearance": 5e-5}
+    bolt = parse_scene(table, "test.toml")
+    assert bolt.clearance == 5e-5 and bolt.radial_room(2e-3) == 5e-5 and bolt.radial_room(0.0) == 1e-3 + 5e-5
+    with pytest.raises(ScenarioError, match=r"scene\.clearance"):
+        parse_scene({**table, "clearance": -1e-5}, "test.toml")
