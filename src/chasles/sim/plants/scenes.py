@@ -197,7 +197,7 @@ class BoltScene(_Placed):
     length : float
         m of thread from ``point`` to the shoulder.
     radial_stiffness, radial_damping : float
-        N/m and N s/m of the nut's centre off the axis.
+        N/m and N s/m of the radial wall: the nut's centre beyond the room the lead-in and the clearance leave.
     tilt_stiffness, tilt_damping : float
         N m/rad and N m s/rad of the nut's axis off the bolt's.
     thread_stiffness, thread_damping : float
