@@ -12,6 +12,7 @@ import chasles
 from chasles import models, paths
 from chasles.control import EnergyTank, HybridScrewController, ScrewImpedanceController
 from chasles.errors import ArgumentError, ArgumentTypeError
+from chasles.estimate import MomentumObserver, observed
 from chasles.plants import RigidBodyPlant
 
 Q0 = np.array([0.1, -0.4, 0.3, 0.2, 0.5, -0.1])
@@ -244,7 +245,6 @@ def test_the_tank_lends_its_energy_at_a_bounded_rate_and_never_goes_negative():
         (lambda r, p: ScrewImpedanceController(r, p, damping=0.0), ArgumentError, "damping must be positive definite"),
         (lambda r, p: ScrewImpedanceController(r, p, stiffness=-1.0), ArgumentError, "semi-definite"),
         (lambda r, p: ScrewImpedanceController(r, p, tank="yes"), ArgumentTypeError, "tank must be"),
-        (lambda r, p: ScrewImpedanceController(r, p, wrench_source=3), ArgumentTypeError, "wrench_source"),
         (lambda r, p: ScrewImpedanceController(r, p, task="position"), ArgumentError, "task must be 'full'"),
         (lambda r, p: HybridScrewController(r, p, "force_w"), ArgumentError, "force_directions must be"),
         (lambda r, p: HybridScrewController(r, p, "force_z", [1.0, 2.0]), ArgumentError, "force must be"),
@@ -267,23 +267,25 @@ def test_the_hybrid_law_refuses_to_run_without_a_wrench():
         law.torque(0.0, Q0, np.zeros(6))
 
 
-class _Source:
-    """A wrench estimate with the observer's interface: records what it is given."""
+class _Recording(MomentumObserver):
+    """An observer that records what it is given and reads a fixed wrench."""
 
-    def __init__(self, w):
+    def __init__(self, robot, w):
+        super().__init__(robot, gain=1.0)
         self.w, self.calls = np.asarray(w, float), []
 
     def update(self, t, q, qd, tau):
         self.calls.append((t, np.array(tau)))
+        return np.zeros(self.robot.n)
 
-    def wrench(self):
+    def wrench(self, strict=False):
         return self.w
 
 
-def test_a_wrench_source_is_updated_with_the_held_torque_and_read():
+def test_an_observed_law_updates_its_observer_with_the_held_torque_and_reads_it():
     robot = models.puma560()
-    source = _Source([0, 0, 0, 0, 0, -5.0])
-    law = HybridScrewController(robot, _Still(robot.fk(Q0)), wrench_source=source)
+    source = _Recording(robot, [0, 0, 0, 0, 0, -5.0])
+    law = observed(HybridScrewController(robot, _Still(robot.fk(Q0))), source)
     tau0 = law.torque(0.0, Q0, np.zeros(6))
     law.torque(0.001, Q0, np.zeros(6))
     assert [c[0] for c in source.calls] == [0.0, 0.001]

@@ -401,7 +401,7 @@ def test_the_compiled_update_takes_lists_and_read_only_arrays_and_refuses_what_i
         MomentumObserver(robot, gain=1.0, compiled=1)
 
 
-def test_a_force_laws_reset_resets_its_wrench_source():
+def test_an_observed_force_laws_reset_resets_its_observer():
     from chasles.control import ScrewImpedanceController
 
     robot = models.puma560()
@@ -420,7 +420,7 @@ def test_a_force_laws_reset_resets_its_wrench_source():
             return np.zeros(6)
 
     observer = MomentumObserver(robot, gain=50.0)
-    law = ScrewImpedanceController(robot, Still(robot.fk(Q0)), wrench_source=observer)
+    law = observed(ScrewImpedanceController(robot, Still(robot.fk(Q0))), observer)
     law.torque(0.0, Q0, np.zeros(6))
     law.torque(1e-3, Q0 + 0.01, np.ones(6))
     assert np.any(observer.joint_torque() != 0)

@@ -101,7 +101,7 @@ class HybridScrewController(ScrewImpedanceController):
         The clamp on each ``|ki z_j|``, N or N m (default
         :data:`chasles.control.gains.FORCE_INTEGRAL_LIMIT`).
     **options
-        ``tank``, ``wrench_source``, ``ls_damping`` and the twist-law options of
+        ``tank``, ``ls_damping`` and the twist-law options of
         :class:`~chasles.control.impedance.ScrewImpedanceController` (no
         ``inertia``: the arm keeps its own task inertia).
 

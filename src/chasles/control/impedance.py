@@ -131,7 +131,8 @@ class ScrewImpedanceController(TwistLaw):
       J')^-1`` the spatial task inertia (the inertia-weighted inverse makes the
       null-space motion exert no wrench at the tool).
     - ``inertia=M``: the inertia is shaped to ``M_s``, which needs the measured
-      wrench (:meth:`observe_wrench` or ``wrench_source``):
+      wrench (:meth:`observe_wrench`; an estimate through
+      :func:`chasles.estimate.observed`):
       ``w_c = Lambda M_s^-1 (-K_s x - D_s u + w_ext) - w_ext``, so that
       ``M_s (dV - dV_d) + D_s u + K_s x = w_ext``.
 
@@ -173,11 +174,6 @@ class ScrewImpedanceController(TwistLaw):
     tank : EnergyTank or bool, optional
         The passivity guard of the non-passive part; ``True`` for
         ``EnergyTank()``.
-    wrench_source : object, optional
-        An estimator with ``update(t, q, qd, tau)`` and ``wrench() -> (6,)``
-        (e.g. a momentum observer): at each call it is updated with the state
-        and the torque held since the previous call, then read; without it the
-        law uses the last :meth:`observe_wrench`.
     ls_damping : float
         The largest damping of the damped least squares near a singular
         Jacobian (``damping`` of :class:`~chasles.control.base.TaskLaw`).
@@ -209,7 +205,6 @@ class ScrewImpedanceController(TwistLaw):
         *,
         inertia: Any = None,
         tank: EnergyTank | bool | None = None,
-        wrench_source: Any = None,
         ls_damping: float = gains.DAMPING,
         **options: Any,
     ) -> None:
@@ -232,15 +227,7 @@ class ScrewImpedanceController(TwistLaw):
         if tank is not None and tank is not False and not isinstance(tank, EnergyTank):
             raise ArgumentTypeError(f"tank must be an EnergyTank, True or None, got {tank!r}")
         self.tank = tank or None
-        if wrench_source is not None and not (
-            callable(getattr(wrench_source, "update", None)) and callable(getattr(wrench_source, "wrench", None))
-        ):
-            raise ArgumentTypeError(
-                f"wrench_source must have update(t, q, qd, tau) and wrench(), got {wrench_source!r}"
-            )
-        self.wrench_source = wrench_source
         self._measured: np.ndarray | None = None
-        self._tau_held = np.zeros(model.n)
         self.last: dict = {}
         # the compiled wrench step (method "compiled"): (kernel, params, state, diag), packed at the first call
         self._wrench_kernel = self.method == "compiled"
@@ -267,17 +254,13 @@ class ScrewImpedanceController(TwistLaw):
         return check_choice(inverse, ("dynamic",), "inverse")
 
     def reset(self) -> None:
-        """Forget the diagnostics, the measured wrench and the tank's account, before a new run; reset the
-        ``wrench_source`` too when it has a ``reset()`` (a momentum observer forgets its residual)."""
+        """Forget the diagnostics, the measured wrench and the tank's account, before a new run."""
         super().reset()
         self._measured = None
-        self._tau_held = np.zeros(self.model.n)
         self.last = {}
         self._contact = None
         if self.tank is not None:
             self.tank.reset()
-        if callable(getattr(self.wrench_source, "reset", None)):
-            self.wrench_source.reset()
 
     def observe_wrench(self, w: ArrayLike) -> None:
         """Take the measured external wrench for the next :meth:`torque` call.
@@ -297,27 +280,20 @@ class ScrewImpedanceController(TwistLaw):
     def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
         return self.path.twist_rate(t)
 
-    def _measured_wrench(self, t, q, qd) -> np.ndarray | None:
-        if self.wrench_source is not None:
-            self.wrench_source.update(t, q, qd, self._tau_held)
-            return check_wrench(self.wrench_source.wrench(), "the wrench_source's wrench")
-        return self._measured
-
     def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         t = self._time(t)
         q, qd = self._state(q, qd)
         g = fast.fk(self.model, q)
         J = fast.jacobian(self.model, q)
         V = J @ qd
-        measured = self._measured_wrench(t, q, qd)
+        measured = self._measured
         if measured is None and (self.needs_wrench or self.inertia is not None):
             raise ArgumentError(
                 f"{self.law_name} needs the measured external wrench: a plant with external_wrench() in a sampled "
-                "loop (observe_wrench), or a wrench_source"
+                "loop (observe_wrench), or an estimate (chasles.estimate.observed)"
             )
         w = self.command_wrench(t, np.asarray(q), g, J, V, measured)
         tau = super().torque(t, q, qd) + J.T @ w
-        self._tau_held = tau
         return tau
 
     def _path_error(self, t, g, V):
