@@ -126,3 +126,26 @@ def test_chasles_run_prints_the_precheck_note(tmp_path, capsys):
     scenario.write_text(SCENARIO.format(start=np.round(start, 4).tolist()))
     assert cli.main(["run", str(scenario), "--out", str(tmp_path / "out")]) == 0
     assert "needs the limits to hold the task" in capsys.readouterr().err
+
+
+def test_null_space_matches_scipy():
+    """The compiled step's null space (Gram-Schmidt in loops) against scipy's SVD and numpy's least squares."""
+    import scipy.linalg
+
+    from chasles._compiled import small_qp
+
+    rng = np.random.default_rng(34)
+    for k in (0, 1, 3, 5, 6):
+        E = rng.standard_normal((k, 7))
+        if k == 5:
+            E[4] = E[0] - 2.0 * E[2]  # a dependent row: rank 4
+        e = E @ rng.standard_normal(7)
+        xp, Z = small_qp.null_space(E, e)
+        basis = scipy.linalg.null_space(E) if k else np.eye(7)
+        assert Z.shape == basis.shape
+        np.testing.assert_allclose(Z.T @ Z, np.eye(Z.shape[1]), atol=1e-14)
+        np.testing.assert_allclose(E @ Z, 0.0, atol=1e-14)
+        # the same space: the projector onto it is scipy's
+        np.testing.assert_allclose(Z @ Z.T, basis @ basis.T, atol=1e-14)
+        ref = np.linalg.lstsq(E, e, rcond=None)[0] if k else np.zeros(7)  # the least-norm solution
+        np.testing.assert_allclose(xp, ref, atol=1e-14 * (1.0 + np.abs(ref).max()))

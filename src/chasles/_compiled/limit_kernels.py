@@ -23,6 +23,7 @@ from . import obstacle_layout as _obstacle_layout
 from . import program_kernels as _program_kernels
 from . import program_layout as _program_layout
 from . import se3_kernels as _se3_kernels
+from . import small_qp as _small_qp
 from . import timing as _timing
 from .kernels import (
     _OPTS,
@@ -37,6 +38,7 @@ from .kernels import (
     new_work,
 )
 from .law_layout import LAW_WIDTH, OVERFLOW
+from .small_qp import _row_dot
 
 
 def _anchor():
@@ -56,6 +58,7 @@ _jit_cache.drop_if_dependencies_changed(
         _program_layout,
         _obstacle_kernels,
         _obstacle_layout,
+        _small_qp,
     ),
 )
 
@@ -144,111 +147,6 @@ def limits_hold(bounds, q, qd, qdd, tau, rate, h):  # pragma: no cover - compile
     return 1
 
 
-#: Largest number of working-set changes of :func:`qp_solve` (far above what a control step needs).
-QP_ITERATIONS = 100
-
-
-@njit(inline="always", **_OPTS)
-def _dot(a, b):  # pragma: no cover - compiled
-    """``a @ b`` of two vectors as a loop (a BLAS call costs more than a handful of products)."""
-    acc = 0.0
-    for c in range(a.shape[0]):
-        acc += a[c] * b[c]
-    return acc
-
-
-@njit(inline="always", **_OPTS)
-def _row_dot(M, i, x):  # pragma: no cover - compiled
-    """``M[i] @ x`` as a loop (no BLAS call for a handful of numbers)."""
-    acc = 0.0
-    for c in range(x.shape[0]):
-        acc += M[i, c] * x[c]
-    return acc
-
-
-@njit(**_OPTS)
-def _add_row(Hinv, x, nvec, b, is_eq, N, bs, eq, idx, u, q, row):
-    """Goldfarb & Idnani's step: bring the row ``nvec' x >= b`` into the active set (dropping rows as needed).
-
-    ``N`` (n, cap) holds the active normals in its first ``q`` columns, ``u`` their multipliers; returns
-    the new count, or -1 when the row cannot be met with those that must stay (infeasible).
-    """
-    n = x.shape[0]
-    up = 0.0
-    for _ in range(4 * n + 8):
-        z = Hinv @ nvec
-        r = np.zeros(q)
-        if q:
-            Nq = np.ascontiguousarray(N[:, :q])
-            HN = Hinv @ Nq
-            r = np.linalg.solve(np.ascontiguousarray(Nq.T) @ HN, np.ascontiguousarray(HN.T) @ nvec)
-            z = z - HN @ r
-        s = nvec @ x - b
-        t1, k = math.inf, -1
-        for j in range(q):
-            if not eq[j] and r[j] > 0.0 and u[j] / r[j] < t1:
-                t1, k = u[j] / r[j], j
-        zn = z @ nvec
-        # z = 0 (to round-off, relative to the row's own H^-1 norm): the row depends on the active ones
-        t2 = -s / zn if zn > 1e-10 * (nvec @ (Hinv @ nvec)) else math.inf
-        t = min(t1, t2)
-        if t == math.inf:
-            return -1
-        if t2 < math.inf:
-            for c in range(n):
-                x[c] += t * z[c]
-        for j in range(q):
-            u[j] -= t * r[j]
-        up += t
-        if t2 <= t1:
-            N[:, q] = nvec
-            bs[q], eq[q], idx[q], u[q] = b, is_eq, row, up
-            return q + 1
-        # drop row k (a partial step: its multiplier reached zero)
-        for j in range(k, q - 1):
-            N[:, j] = N[:, j + 1]
-            bs[j], eq[j], idx[j], u[j] = bs[j + 1], eq[j + 1], idx[j + 1], u[j + 1]
-        q -= 1
-    return -1
-
-
-@njit(**_OPTS)
-def _dual_active_set(H, f, C, d, tol, x, active):
-    """Goldfarb & Idnani on ``min 1/2 x' H x + f' x``, ``C x <= d`` (no equalities): 1 feasible, 0 not."""
-    n, m = H.shape[0], C.shape[0]
-    Hinv = np.linalg.inv(H)
-    xs = -(Hinv @ f)
-    cap = n + 1
-    N = np.zeros((n, cap))
-    bs, u = np.zeros(cap), np.zeros(cap)
-    eq, idx = np.zeros(cap, np.bool_), np.zeros(cap, np.int64)
-    q, ok, converged = 0, 1, False
-    for _ in range(QP_ITERATIONS):
-        best, excess = -1, 0.0
-        for i in range(m):
-            held = False
-            for j in range(q):
-                if idx[j] == i:
-                    held = True
-            if held:
-                continue
-            v = _row_dot(C, i, xs) - d[i] - tol * (1.0 + abs(d[i]))
-            if v > excess:
-                best, excess = i, v
-        if best < 0:
-            converged = True
-            break
-        q = _add_row(Hinv, xs, -C[best], -d[best], False, N, bs, eq, idx, u, q, best)
-        if q < 0:
-            ok, q = 0, 0
-            break
-    x[:] = xs
-    active[:] = 0
-    for j in range(q):
-        active[idx[j]] = 1
-    return ok if converged else 0
-
-
 @_jit_cache.lazy_kernel(
     int64(_A2, _A1, _A2, _A1, _A2, _A1, float64, _A1, int64[::1]),
     _OPTS,
@@ -263,100 +161,20 @@ def qp_solve(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
     the null space of ``E`` (from the SVD of ``E``), so they hold to round-off whatever ``y`` is; then
     Goldfarb & Idnani's dual active-set method (1983) on ``y``: from the unconstrained minimiser, add
     the most violated row while one is, each by a step that keeps the active rows independent and their
-    multipliers >= 0. Writes the minimiser into ``x`` (n,) and 1 into ``active`` (m,) for the rows
-    held; returns 1 (feasible) or 0 (infeasible).
+    multipliers >= 0 (:func:`chasles._compiled.small_qp.dual_active_set`). Writes the minimiser into
+    ``x`` (n,) and 1 into ``active`` (m,) for the rows held; returns 1 (feasible), 0 (infeasible) or
+    :data:`~chasles._compiled.small_qp.BREAKDOWN` (a working set singular to round-off).
     """
     return _qp_into(H, f, E, e, C, d, tol, x, active)
 
 
 @njit(**_OPTS)
-def _null_space_gs(E, e):  # pragma: no cover - compiled
-    """``(x_p, Z)``: the least-norm ``E x_p = e`` and an orthonormal basis ``Z`` (n, n - r) of E's null space.
-
-    Gram-Schmidt with row pivoting (each vector orthogonalised twice), a fraction of the LAPACK SVD's
-    cost for the few rows of a task; rows whose remainder is below ``1e-12`` of the largest row's norm
-    count as dependent (the SVD's rank test, to round-off).
-    """
-    k, n = E.shape
-    Q = np.zeros((n, n))  # rows: the orthonormal basis, the row space's first
-    R = E.copy()
-    used = np.zeros(k, np.bool_)
-    L = np.zeros((k, k))
-    order = np.zeros(k, np.int64)
-    r, top = 0, 0.0
-    for _ in range(k):
-        best, size = -1, -1.0
-        for i in range(k):
-            if not used[i]:
-                s = math.sqrt(_row_dot(R, i, R[i]))
-                if s > size:
-                    best, size = i, s
-        if r == 0:
-            top = size
-        if best < 0 or not size > 1e-12 * top:
-            break
-        for c in range(n):
-            Q[r, c] = R[best, c] / size
-        _orthogonalise(Q, r, r)  # the second pass of classical Gram-Schmidt
-        s = math.sqrt(_row_dot(Q, r, Q[r]))
-        for c in range(n):
-            Q[r, c] /= s
-        used[best] = True
-        order[r] = best
-        for i in range(k):
-            if not used[i]:
-                a = _row_dot(R, i, Q[r])
-                for c in range(n):
-                    R[i, c] -= a * Q[r, c]
-        r += 1
-    for a in range(r):  # E[order[a]] = sum_b L[a, b] Q[b], L lower triangular: L c = e[order]
-        for b in range(a + 1):
-            L[a, b] = _row_dot(Q, b, E[order[a]])
-    coef = np.zeros(r)
-    xp = np.zeros(n)
-    for a in range(r):
-        acc = e[order[a]]
-        for b in range(a):
-            acc -= L[a, b] * coef[b]
-        coef[a] = acc / L[a, a]
-        for c in range(n):
-            xp[c] += coef[a] * Q[a, c]
-    m = r
-    for col in range(n):  # complete the basis with the unit vectors that keep the most
-        if m == n:
-            break
-        for c in range(n):
-            Q[m, c] = 0.0
-        Q[m, col] = 1.0
-        _orthogonalise(Q, m, m)
-        _orthogonalise(Q, m, m)
-        s = math.sqrt(_row_dot(Q, m, Q[m]))
-        if s > 0.5 / math.sqrt(n):
-            for c in range(n):
-                Q[m, c] /= s
-            m += 1
-    return xp, np.ascontiguousarray(Q[r:m].T)
-
-
-@njit(**_OPTS)
-def _orthogonalise(Q, row, count):  # pragma: no cover - compiled
-    """``Q[row]`` minus its components along the orthonormal rows ``Q[:count]``, in place."""
-    n = Q.shape[1]
-    for j in range(count):
-        a = _row_dot(Q, j, Q[row])
-        for c in range(n):
-            Q[row, c] -= a * Q[j, c]
-
-
-@njit(**_OPTS)
-def _qp_into(H, f, E, e, C, d, tol, x, active, svd=True):  # pragma: no cover - compiled
-    """The body of :func:`qp_solve` (callable from other kernels); ``svd=False``: the null space by :func:`_null_space_gs`."""
+def _qp_into(H, f, E, e, C, d, tol, x, active):  # pragma: no cover - compiled
+    """The body of :func:`qp_solve` (the null space by LAPACK's SVD; the active step's is :func:`_level_holds`)."""
     n, k, m = H.shape[0], E.shape[0], C.shape[0]
     xp = np.zeros(n)
     Z = np.eye(n)
-    if k and not svd:
-        xp, Z = _null_space_gs(E, e)
-    elif k:
+    if k:
         U, S, Vt = np.linalg.svd(E)  # E (k, n) = U S Vt[:k]
         r = 0
         for i in range(S.shape[0]):
@@ -367,7 +185,6 @@ def _qp_into(H, f, E, e, C, d, tol, x, active, svd=True):  # pragma: no cover - 
             for j in range(n):
                 xp[j] += c * Vt[i, j]
         Z = np.ascontiguousarray(np.ascontiguousarray(Vt[r:]).T)
-    if k:
         for i in range(k):
             if abs(E[i] @ xp - e[i]) > 1e-9 * (1.0 + abs(e[i])):
                 x[:] = xp
@@ -387,7 +204,7 @@ def _qp_into(H, f, E, e, C, d, tol, x, active, svd=True):  # pragma: no cover - 
     Cy = np.ascontiguousarray(C @ Z)
     dy = d - C @ xp
     y = np.zeros(p)
-    ok = _dual_active_set(Hy, fy, Cy, dy, tol, y, active)
+    ok = _small_qp.dual_active_set(Hy, fy, Cy, dy, tol, y, active)
     x[:] = xp + Z @ y
     return ok
 
@@ -469,27 +286,41 @@ def _tool_rows_into(links, home, pose, work, T):  # pragma: no cover - compiled
 
 @njit(**_OPTS)
 def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # pragma: no cover - compiled
-    """One relaxation level's QP (the task rows ``kept`` as equalities, ``soft`` weighted): 1 if feasible."""
+    """One relaxation level's QP (the task rows ``kept`` as equalities, ``soft`` weighted): 1 if feasible.
+
+    The null space of the equalities by :func:`chasles._compiled.small_qp.null_space`, the rest by
+    :func:`chasles._compiled.small_qp.qp_small` (loops, no LAPACK); returns
+    :data:`~chasles._compiled.small_qp.BREAKDOWN` where :func:`qp_solve` would raise.
+    """
     n = A.shape[0]
     H = A.copy()
     for j in range(soft.shape[0]):
         r = soft[j]
         if r < 0:
             continue
-        c = SOFT_WEIGHT * weight[j] * scale / max(T[r] @ T[r], 1e-12)
+        c = SOFT_WEIGHT * weight[j] * scale / max(_row_dot(T, r, T[r]), 1e-12)
         for a in range(n):
             for b in range(n):
                 H[a, b] += c * T[r, a] * T[r, b]
     k = 0
     for j in range(kept.shape[0]):
         k += 1 if kept[j] >= 0 else 0
-    E, k = np.empty((k, n)), 0
+    E, e, k = np.empty((k, n)), np.empty(k), 0
     for j in range(kept.shape[0]):
         if kept[j] >= 0:
             E[k] = T[kept[j]]
+            e[k] = _row_dot(T, kept[j], qdd)
             k += 1
-    e = E @ qdd
-    ok = _qp_into(H, -(H @ qdd), E, e, C, d, QP_TOL, x, active, False)
+    f = np.empty(n)
+    for a in range(n):
+        f[a] = -_row_dot(H, a, qdd)
+    xp, Z = _small_qp.null_space(E, e)
+    for i in range(k):
+        if abs(_row_dot(E, i, xp) - e[i]) > 1e-9 * (1.0 + abs(e[i])):
+            return 0  # the equalities contradict one another
+    ok = _small_qp.qp_small(H, f, xp, Z, C, d, QP_TOL, x, active)
+    if ok == _small_qp.BREAKDOWN:
+        return ok
     # the answer checked in the original rows, as solve_qp does
     if not (ok and _all_finite(x)):
         return 0
@@ -522,7 +353,8 @@ def active_step(
     soft rows and their weights) tried in order, each a QP (:func:`qp_solve`). Writes the acceleration
     ``x``, the indices of the active rows into ``active`` (the first ``info[1]``), the clipped torque
     ``out``, the task residual ``miss = T (x - qdd)`` (6,) and the row count ``info[0]``. Returns the
-    first feasible level, or ``-1`` when none is (the caller then takes its conflict path).
+    first feasible level, ``-1`` when none is (the caller then takes its conflict path), or ``-2`` for a
+    working set singular to round-off (where :func:`qp_solve` raises: the caller takes the Python path).
     """
     n = links.shape[0]
     work = np.empty((n, WORK_WIDTH))
@@ -546,7 +378,10 @@ def active_step(
     Cm, dm = np.ascontiguousarray(C[:m]), d[:m].copy()
     act = np.zeros(m, np.int64)
     for level in range(kept.shape[0]):
-        if _level_holds(A, T, qdd, scale, kept[level], soft[level], weight[level], Cm, dm, x, act):
+        ok = _level_holds(A, T, qdd, scale, kept[level], soft[level], weight[level], Cm, dm, x, act)
+        if ok == _small_qp.BREAKDOWN:
+            return -2  # a singular working set: the Python path decides (solve_qp's LinAlgError)
+        if ok:
             held = 0
             for i in range(m):
                 if act[i]:
@@ -560,7 +395,7 @@ def active_step(
                     acc += A[i, c] * dx[c]
                 out[i] = min(max(tau[i] + acc, bounds[4, i]), bounds[5, i])
             for r in range(6):
-                miss[r] = T[r] @ dx
+                miss[r] = _row_dot(T, r, dx)
             return level
     return -1
 

@@ -68,6 +68,7 @@ def solve_qp(
         The minimiser, whether it is feasible, the active rows and the violation left.
     """
     from .._compiled import jit_cache, limit_kernels
+    from .._compiled.small_qp import BREAKDOWN
 
     kernel = jit_cache.compiled(limit_kernels, "qp_solve")
     n = H.shape[0]
@@ -80,7 +81,9 @@ def solve_qp(
         code = kernel(
             f64(H, dtype=float), f64(f, dtype=float), E2, f64(e, dtype=float), C2, f64(d, dtype=float), tol, x, active
         )
-    except np.linalg.LinAlgError:  # a working set that lost its independence to round-off: no answer here
+    except np.linalg.LinAlgError:  # the SVD of E did not converge: no answer here
+        code = BREAKDOWN
+    if code == BREAKDOWN:  # a working set that lost its independence to round-off: no answer here
         return QPResult(np.full(n, np.nan), False, np.zeros(0, dtype=np.int64), np.inf)
     # the kernel's answer checked in the original rows (an ill-conditioned H can fool its active set)
     feasible = bool(code) and bool(np.all(np.isfinite(x)))
