@@ -61,16 +61,17 @@ def test_compiled_active_step_matches_the_python_one(kind, monkeypatch):
         for i in picks
     ]  # fmt: skip
     taken = []
-    compiled_step = limits_module._compiled_active_step
+    compiled_step = limits_module._compiled_step
 
-    def counted(*args):
-        out = compiled_step(*args)
-        taken.append(out is not None)
+    def counted(law, bound, t, q, qd, tau, qdd, h):
+        out = compiled_step(law, bound, t, q, qd, tau, qdd, h)
+        taken.append(out is not None and out is not tau)  # the compiled call changed the step
         return out
 
-    monkeypatch.setattr(limits_module, "_compiled_active_step", counted)
+    monkeypatch.setattr(limits_module, "_compiled_step", counted)
     fast_law = make()
     fast = _replay(fast_law, states)
+    monkeypatch.setattr(limits_module, "_compiled_step", lambda *args: None)
     monkeypatch.setattr(limits_module, "_compiled_active_step", lambda *args: None)
     slow_law = make()
     slow = _replay(slow_law, states)

@@ -120,6 +120,12 @@ def limits_hold(bounds, q, qd, qdd, tau, rate, h):  # pragma: no cover - compile
     tau_max (``inf`` for none); the rows are those of :func:`chasles.control.limits.inequality_rows`
     (the position limits as the velocity damper of rate ``rate`` over the period ``h``).
     """
+    return _limits_hold_into(bounds, q, qd, qdd, tau, rate, h)
+
+
+@njit(**_OPTS)
+def _limits_hold_into(bounds, q, qd, qdd, tau, rate, h):  # pragma: no cover - compiled
+    """The body of :func:`limits_hold` (callable from other kernels)."""
     n = q.shape[0]
     k = h * (1.0 + 0.5 * rate * h)
     for i in range(n):
@@ -356,6 +362,37 @@ def active_step(
     first feasible level, ``-1`` when none is (the caller then takes its conflict path), or ``-2`` for a
     working set singular to round-off (where :func:`qp_solve` raises: the caller takes the Python path).
     """
+    return _active_into(
+        links,
+        home,
+        bounds,
+        Co,
+        do,
+        q,
+        qd,
+        tau,
+        qdd,
+        rate,
+        h,
+        kept,
+        soft,
+        weight,
+        C,
+        d,
+        code,
+        x,
+        active,
+        out,
+        miss,
+        info,
+    )
+
+
+@njit(**_OPTS)
+def _active_into(
+    links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
+):  # pragma: no cover - compiled
+    """The body of :func:`active_step` (callable from other kernels)."""
     n = links.shape[0]
     work = np.empty((n, WORK_WIDTH))
     pose = np.empty((3, 4))
@@ -414,6 +451,14 @@ def obstacles_hold(links, table, q, qd, qdd, rate, h, scratch, dist, J, bias, C,
     ``SCRATCH_WIDTH``), ``dist``, ``J`` (k, n), ``bias`` its work arrays. A clearance that is not
     finite makes ``d`` NaN (the step then falls back to the law's acceleration, never a NaN).
     """
+    return _obstacles_hold_into(links, table, q, qd, qdd, rate, h, scratch, dist, J, bias, C, d)
+
+
+@njit(**_OPTS)
+def _obstacles_hold_into(
+    links, table, q, qd, qdd, rate, h, scratch, dist, J, bias, C, d
+):  # pragma: no cover - compiled
+    """The body of :func:`obstacles_hold` (callable from other kernels)."""
     n, rows = q.shape[0], table.shape[0]
     k = h * (1.0 + 0.5 * rate * h)
     for r in range(rows):
@@ -435,3 +480,82 @@ def obstacles_hold(links, table, q, qd, qdd, rate, h, scratch, dist, J, bias, C,
         if not push <= d[r] + 1e-9 * (1.0 + abs(d[r])):
             holds = 0
     return holds
+
+
+#: :func:`limited_step`'s answer when the law's own step keeps every row (its torque stands).
+HOLDS = -3
+
+
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A2, _A2, _A2, _A1, _A1, _A1, _A1, float64, float64, int64[:, ::1], int64[:, ::1], _A2, _A2, _A1,
+          _A2, _A1, _A2, _A1, _A2, _A1, int64[::1], _A1, int64[::1], _A1, _A1, int64[::1]),
+    _OPTS,
+    globals(),
+    "the control step of the limits",
+    25,
+)  # fmt: skip
+def limited_step(
+    links,
+    home,
+    bounds,
+    table,
+    q,
+    qd,
+    tau,
+    qdd,
+    rate,
+    h,
+    kept,
+    soft,
+    weight,
+    scratch,
+    dist,
+    J,
+    bias,
+    Co,
+    do,
+    C,
+    d,
+    code,
+    x,
+    active,
+    out,
+    miss,
+    info,
+):  # pragma: no cover - compiled
+    """The whole step of :func:`chasles.control.limits.constrained_step` after the law's, in one call.
+
+    :func:`limits_hold`, then (``table`` with rows) :func:`obstacles_hold` into ``Co``, ``do`` (its work
+    arrays ``scratch``, ``dist``, ``J``, ``bias``); :data:`HOLDS` when the law's step ``(tau, qdd)``
+    keeps every row, else :func:`active_step` on the same arrays and its answer (the level, ``-1`` or
+    ``-2``).
+    """
+    holds = _limits_hold_into(bounds, q, qd, qdd, tau, rate, h)
+    if table.shape[0]:
+        holds = _obstacles_hold_into(links, table, q, qd, qdd, rate, h, scratch, dist, J, bias, Co, do) and holds
+    if holds:
+        return HOLDS
+    return _active_into(
+        links,
+        home,
+        bounds,
+        Co,
+        do,
+        q,
+        qd,
+        tau,
+        qdd,
+        rate,
+        h,
+        kept,
+        soft,
+        weight,
+        C,
+        d,
+        code,
+        x,
+        active,
+        out,
+        miss,
+        info,
+    )

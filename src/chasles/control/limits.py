@@ -316,6 +316,7 @@ class BoundLimits:
         self.levels: dict = {}  # task rows -> the relaxation levels (_levels), made at the first relaxed step
         self.level_tables: dict = {}  # task rows -> the levels as the compiled step's arrays (_level_table)
         self.step_buffers: dict = {}  # row count -> the compiled step's arrays (_step_buffers)
+        self.step_plans: dict = {}  # task rows -> the arrays of the step in one compiled call (_step_plan)
         self.row_names: dict = {}  # row code -> row_name (for the log)
         self.obstacle_buffers: tuple | None = None  # the compiled obstacle check's arrays (_obstacles_hold)
         self.obstacle_table: np.ndarray | None = None  # pack_obstacles' table, when there are obstacles
@@ -632,6 +633,9 @@ def constrained_step(
     """
     log, bound, robot = law.limits_log, law.limits, law.model
     log.steps += 1
+    fast_out = _compiled_step(law, bound, t, q, qd, tau, qdd, h)
+    if fast_out is not None:
+        return fast_out
     rate = bound.limits.damper_rate
     joints = law._limits_hold(bound.table, q, qd, qdd, tau, rate, h)
     near = None
@@ -745,6 +749,60 @@ def _step_buffers(bound, n, rows):
             np.empty(rows, dtype=np.int64), np.empty(n), np.empty(6), np.zeros(2, dtype=np.int64), (np.zeros((0, n)), np.zeros(0)),
         )  # fmt: skip
     return buffers
+
+
+def _step_plan(bound, robot, task_rows):
+    """The arrays of :func:`chasles._compiled.limit_kernels.limited_step` for ``task_rows`` (made once per bound).
+
+    ``None`` when the robot is not packed (the law then takes the step in parts).
+    """
+    plan = bound.step_plans.get(task_rows)
+    if plan is None:
+        packed = fast._cached(robot)
+        if packed is None:
+            return None
+        from .._compiled import jit_cache, limit_kernels, obstacle_layout
+
+        n = robot.n
+        kept, soft, weight, names = _level_table(bound, task_rows)
+        table = bound.obstacle_table if bound.obstacle_table is not None else np.zeros((0, obstacle_layout.ROW_WIDTH))
+        k = table.shape[0]
+        rows = 8 * n + k
+        arrays = (
+            np.zeros((n, obstacle_layout.SCRATCH_WIDTH)), np.zeros(k), np.zeros((k, n)), np.zeros(k),
+            np.empty((k, n)), np.empty(k), np.empty((rows, n)), np.empty(rows), np.empty(rows, dtype=np.int64),
+            np.empty(n), np.empty(rows, dtype=np.int64), np.empty(n), np.empty(6), np.zeros(2, dtype=np.int64),
+        )  # fmt: skip
+        kernel = jit_cache.compiled(limit_kernels, "limited_step")
+        plan = bound.step_plans[task_rows] = (kernel, packed.links, packed.home, bound.table, table, kept, soft, weight,
+                                              names, arrays, limit_kernels.HOLDS)  # fmt: skip
+    return plan
+
+
+def _compiled_step(law, bound, t, q, qd, tau, qdd, h):
+    """The step of :func:`constrained_step` in one compiled call (the checks, the rows, the QPs), its torque.
+
+    ``None`` when the Python path must take it (a robot not packed, arrays that are not float64, no
+    feasible level or a singular working set); the log is written here otherwise.
+    """
+    plan = bound.step_plans.get(law.task_rows) or _step_plan(bound, law.model, law.task_rows)
+    if plan is None:
+        return None
+    kernel, links, home, table, obstacles, kept, soft, weight, names, arrays, holds = plan
+    scratch, dist, J, bias, Co, do, C, d, code, x, active, out, miss, info = arrays
+    try:
+        level = kernel(
+            links, home, table, obstacles, q, qd, tau, qdd, bound.limits.damper_rate, h, kept, soft, weight,
+            scratch, dist, J, bias, Co, do, C, d, code, x, active, out, miss, info,
+        )  # fmt: skip
+    except (TypeError, ValueError):  # not float64 arrays: the step in parts decides
+        return None
+    if level == holds:
+        return tau
+    if level < 0:
+        return None
+    _log_step(law.limits_log, bound, law.task_rows, t, active[: info[1]].tolist(), code, level, names[level], miss.copy)
+    return out.copy()
 
 
 def _compiled_active_step(bound, robot, task_rows, q, qd, tau, qdd, h, near):
