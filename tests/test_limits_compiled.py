@@ -72,7 +72,6 @@ def test_compiled_active_step_matches_the_python_one(kind, monkeypatch):
     fast_law = make()
     fast = _replay(fast_law, states)
     monkeypatch.setattr(limits_module, "_compiled_step", lambda *args: None)
-    monkeypatch.setattr(limits_module, "_compiled_active_step", lambda *args: None)
     slow_law = make()
     slow = _replay(slow_law, states)
     assert sum(taken) >= 20  # the compiled step did the work on most states

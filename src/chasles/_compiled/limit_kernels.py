@@ -340,15 +340,8 @@ def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # prag
     return 1
 
 
-@_jit_cache.lazy_kernel(
-    int64(_A2, _A2, _A2, _A2, _A1, _A1, _A1, _A1, _A1, float64, float64, int64[:, ::1], int64[:, ::1], _A2,
-          _A2, _A1, int64[::1], _A1, int64[::1], _A1, _A1, int64[::1]),
-    _OPTS,
-    globals(),
-    "the active step of the limits",
-    25,  # measured 29 s cold (nothing cached) at load 4
-)  # fmt: skip
-def active_step(
+@njit(**_OPTS)
+def _active_into(
     links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
 ):  # pragma: no cover - compiled
     """The step of :func:`chasles.control.limits.constrained_step` once the law's own step breaks a row, in one call.
@@ -362,37 +355,6 @@ def active_step(
     first feasible level, ``-1`` when none is (the caller then takes its conflict path), or ``-2`` for a
     working set singular to round-off (where :func:`qp_solve` raises: the caller takes the Python path).
     """
-    return _active_into(
-        links,
-        home,
-        bounds,
-        Co,
-        do,
-        q,
-        qd,
-        tau,
-        qdd,
-        rate,
-        h,
-        kept,
-        soft,
-        weight,
-        C,
-        d,
-        code,
-        x,
-        active,
-        out,
-        miss,
-        info,
-    )
-
-
-@njit(**_OPTS)
-def _active_into(
-    links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
-):  # pragma: no cover - compiled
-    """The body of :func:`active_step` (callable from other kernels)."""
     n = links.shape[0]
     work = np.empty((n, WORK_WIDTH))
     pose = np.empty((3, 4))
@@ -527,7 +489,7 @@ def limited_step(
 
     :func:`limits_hold`, then (``table`` with rows) :func:`obstacles_hold` into ``Co``, ``do`` (its work
     arrays ``scratch``, ``dist``, ``J``, ``bias``); :data:`HOLDS` when the law's step ``(tau, qdd)``
-    keeps every row, else :func:`active_step` on the same arrays and its answer (the level, ``-1`` or
+    keeps every row, else :func:`_active_into` on the same arrays and its answer (the level, ``-1`` or
     ``-2``).
     """
     holds = _limits_hold_into(bounds, q, qd, qdd, tau, rate, h)
@@ -536,26 +498,5 @@ def limited_step(
     if holds:
         return HOLDS
     return _active_into(
-        links,
-        home,
-        bounds,
-        Co,
-        do,
-        q,
-        qd,
-        tau,
-        qdd,
-        rate,
-        h,
-        kept,
-        soft,
-        weight,
-        C,
-        d,
-        code,
-        x,
-        active,
-        out,
-        miss,
-        info,
-    )
+        links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
+    )  # fmt: skip

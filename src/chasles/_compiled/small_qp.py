@@ -6,7 +6,7 @@ control step: every product, the inverse of the reduced Hessian (by its Cholesky
 each working set's normal matrix (LU with partial pivoting, :mod:`chasles._compiled.kernels`' own) are
 loops over the numbers, no LAPACK or BLAS call and no array view, so that a step costs microseconds and
 the kernel that calls it compiles faster. :func:`null_space` and :func:`qp_small` are the bodies called by
-:func:`chasles._compiled.limit_kernels.active_step`; :func:`qp_small` returns :data:`BREAKDOWN` where
+:func:`chasles._compiled.limit_kernels.limited_step`; :func:`qp_small` returns :data:`BREAKDOWN` where
 LAPACK would have raised (a singular working set), so that the caller can take the Python path.
 """
 
