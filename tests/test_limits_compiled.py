@@ -60,18 +60,20 @@ def test_compiled_active_step_matches_the_python_one(kind, monkeypatch):
         (float(result.t[i]), result.q[i] + rng.normal(0.0, 1e-3, robot.n), result.qd[i] + rng.normal(0.0, 1e-2, robot.n))
         for i in picks
     ]  # fmt: skip
-    taken = []
-    compiled_step = limits_module._compiled_step
+    from chasles.control import base
 
-    def counted(law, bound, t, q, qd, tau, qdd, h):
-        out = compiled_step(law, bound, t, q, qd, tau, qdd, h)
+    taken = []
+    compiled_step = limits_module.compiled_step
+
+    def counted(law, t, q, qd, tau, qdd, h):
+        out = compiled_step(law, t, q, qd, tau, qdd, h)
         taken.append(out is not None and out is not tau)  # the compiled call changed the step
         return out
 
-    monkeypatch.setattr(limits_module, "_compiled_step", counted)
+    monkeypatch.setattr(base, "compiled_step", counted)
     fast_law = make()
     fast = _replay(fast_law, states)
-    monkeypatch.setattr(limits_module, "_compiled_step", lambda *args: None)
+    monkeypatch.setattr(base, "compiled_step", lambda *args: None)  # the law's step, then the Python one
     slow_law = make()
     slow = _replay(slow_law, states)
     assert sum(taken) >= 20  # the compiled step did the work on most states

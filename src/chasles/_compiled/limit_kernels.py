@@ -78,6 +78,12 @@ _new_law_scratch = _law_kernels.new_law_scratch
 )
 def law_step_qdd(links, home, law, t, q, qd, tau, diag, qdd):  # pragma: no cover - compiled
     """:func:`chasles._compiled.law_kernels.law_step_one` that also writes the law's joint acceleration ``qdd`` (n,)."""
+    return _law_step_qdd_into(links, home, law, t, q, qd, tau, diag, qdd)
+
+
+@njit(**_OPTS)
+def _law_step_qdd_into(links, home, law, t, q, qd, tau, diag, qdd):  # pragma: no cover - compiled
+    """The body of :func:`law_step_qdd` (callable from other kernels)."""
     n = links.shape[0]
     short = law.shape[0] < _at(LAW_WIDTH, n) or qdd.shape[0] != n or home.shape[0] != 4 or home.shape[1] != 4
     bad = -1 if short else _check_call(n, t, q, qd, tau, diag)
@@ -446,57 +452,52 @@ def _obstacles_hold_into(
 
 #: :func:`limited_step`'s answer when the law's own step keeps every row (its torque stands).
 HOLDS = -3
+#: :func:`limited_step`'s answer when the law's step failed (its code in ``index[-1]``).
+LAW_FAILED = -4
 
 
 @_jit_cache.lazy_kernel(
-    int64(_A2, _A2, _A2, _A2, _A1, _A1, _A1, _A1, float64, float64, int64[:, ::1], int64[:, ::1], _A2, _A2, _A1,
-          _A2, _A1, _A2, _A1, _A2, _A1, int64[::1], _A1, int64[::1], _A1, _A1, int64[::1]),
+    int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1, _A1, _A2, _A2, float64, float64, int64[:, ::1], _A2, _A2, _A2,
+          _A1, _A1, int64[::1]),
     _OPTS,
     globals(),
-    "the control step of the limits",
+    "the control step of the twist laws with limits",
     25,
 )  # fmt: skip
 def limited_step(
-    links,
-    home,
-    bounds,
-    table,
-    q,
-    qd,
-    tau,
-    qdd,
-    rate,
-    h,
-    kept,
-    soft,
-    weight,
-    scratch,
-    dist,
-    J,
-    bias,
-    Co,
-    do,
-    C,
-    d,
-    code,
-    x,
-    active,
-    out,
-    miss,
-    info,
+    links, home, law, t, q, qd, tau, diag, qdd, bounds, table, rate, h, levels, weight, scratch, J, rows, result, index
 ):  # pragma: no cover - compiled
-    """The whole step of :func:`chasles.control.limits.constrained_step` after the law's, in one call.
+    """One control step of a twist law with limits (:func:`chasles.control.limits.constrained_step`) in one call.
 
-    :func:`limits_hold`, then (``table`` with rows) :func:`obstacles_hold` into ``Co``, ``do`` (its work
-    arrays ``scratch``, ``dist``, ``J``, ``bias``); :data:`HOLDS` when the law's step ``(tau, qdd)``
-    keeps every row, else :func:`_active_into` on the same arrays and its answer (the level, ``-1`` or
-    ``-2``).
+    The law's step (:func:`law_step_qdd`: ``tau``, ``qdd``, ``diag``), :func:`limits_hold`, then
+    (``table`` with rows) :func:`obstacles_hold`, and when the law's step breaks a row, the active step
+    (:func:`_active_into`). The arrays are packed to keep the call short: ``levels`` (2 L, 6) the
+    relaxation levels' ``kept`` rows over their ``soft`` rows, ``weight`` (L, 6); ``scratch`` (n,
+    ``SCRATCH_WIDTH``) and ``J`` (2 k, n) the obstacles' Jacobians over their rows ``Co``; ``rows``
+    (2 k + 8 n + k, ...) flat: the clearances, their bias terms, ``do``, then ``d``; ``result`` (2 n +
+    6 + (8 n + k) n): ``x``, the clipped torque ``out``, ``miss``, then ``C``; ``index`` (2 (8 n + k)
+    + 3): ``code``, ``active``, ``info`` (2) and the law's code. Returns :data:`HOLDS` when the law's
+    step keeps every row, the level, ``-1`` or ``-2`` (:func:`_active_into`), or :data:`LAW_FAILED`.
     """
+    n, k = links.shape[0], table.shape[0]
+    m = 8 * n + k
+    bad = _law_step_qdd_into(links, home, law, t, q, qd, tau, diag, qdd)
+    index[2 * m + 2] = bad
+    if bad != 0:
+        return LAW_FAILED
     holds = _limits_hold_into(bounds, q, qd, qdd, tau, rate, h)
-    if table.shape[0]:
-        holds = _obstacles_hold_into(links, table, q, qd, qdd, rate, h, scratch, dist, J, bias, Co, do) and holds
+    Co = J[k:]
+    do = rows[2 * k : 3 * k]
+    if k:
+        dist, bias = rows[:k], rows[k : 2 * k]
+        holds = _obstacles_hold_into(links, table, q, qd, qdd, rate, h, scratch, dist, J[:k], bias, Co, do) and holds
     if holds:
         return HOLDS
+    L = levels.shape[0] // 2
+    x, out, miss = result[:n], result[n : 2 * n], result[2 * n : 2 * n + 6]
+    C = result[2 * n + 6 : 2 * n + 6 + m * n].reshape((m, n))
+    code, active, info = index[:m], index[m : 2 * m], index[2 * m : 2 * m + 2]
     return _active_into(
-        links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
+        links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, levels[:L], levels[L:], weight, C, rows[3 * k :],
+        code, x, active, out, miss, info,
     )  # fmt: skip

@@ -60,7 +60,7 @@ from ..model.robot import METHODS as MODEL_METHODS
 from ..model.robot import SerialRobot
 from . import gains
 from ._checks import check_choice, check_gain, check_law_state, check_law_time, check_model, refuse_nonfinite_torque
-from .limits import DEFAULT_PERIOD, LimitsLog, check_limits, constrained_step
+from .limits import DEFAULT_PERIOD, LimitsLog, check_limits, compiled_step, constrained_step
 from .posture import Posture, check_null_space
 
 __all__ = [
@@ -559,10 +559,10 @@ class TwistLaw(TaskLaw):
             self._step = self._step_kernel()
             self._fast = (self._step, self._links, self._home, self._law, self.diagnostics.counts, self._n)
             if self.__dict__.get("limits") is not None:
-                from .._compiled import jit_cache, limit_kernels
+                from .._compiled import limit_kernels
 
-                self._step_qdd = jit_cache.compiled(limit_kernels, "law_step_qdd")
-                self._limits_hold = jit_cache.compiled(limit_kernels, "limits_hold")
+                # the step in parts, for arrays limited_step refuses: compiled on first use
+                self._step_qdd, self._limits_hold = limit_kernels.law_step_qdd, limit_kernels.limits_hold
 
     def _step_kernel(self):
         """The compiled step of this law: the six-joint full-task one (which does not compile the reduced
@@ -618,11 +618,10 @@ class TwistLaw(TaskLaw):
         self._fast = (self._step, p.links, p.home, law, self.diagnostics.counts, n)
         self._hooks = update is not None or self._posture is not None or self.limits is not None
         if self.limits is not None:
-            from .._compiled import jit_cache, limit_kernels
+            from .._compiled import limit_kernels
 
-            self._step_qdd = jit_cache.compiled(limit_kernels, "law_step_qdd")
-
-            self._limits_hold = jit_cache.compiled(limit_kernels, "limits_hold")
+            # the step in parts, for arrays limited_step refuses: compiled on first use
+            self._step_qdd, self._limits_hold = limit_kernels.law_step_qdd, limit_kernels.limits_hold
 
     def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         # ID(q, qd, qdd*) of the model; with method="compiled" one compiled call (see the class docstring)
@@ -673,7 +672,19 @@ class TwistLaw(TaskLaw):
     def _torque_limited(self, t, q, qd, tau):
         """The step with :attr:`limits`: the law's own torque and acceleration, then the constrained step."""
         _, links, home, law, counts, n = self._fast
+        h = self.limits.limits.period  # type: ignore[union-attr]  # only called with limits bound
+        previous = self._limit_t
+        if h is None:
+            h = t - previous if previous is not None and t > previous else getattr(self, "_limit_h", 0.0)
+            h = h if h > 0.0 else DEFAULT_PERIOD
+        self._limit_t, self._limit_h = t, h
         qdd = np.empty(n)
+        out = compiled_step(self, t, q, qd, tau, qdd, h)  # the whole step in one compiled call
+        if out is not None:
+            if self._posture is not None:
+                self._posture.q_rest = law[self._rest_slice].copy()
+                self._posture = None
+            return out
         try:
             code = self._step_qdd(links, home, law, t, q, qd, tau, counts, qdd)
         except TypeError:  # not float64 arrays (or read-only ones): convert, check, and call again
@@ -685,12 +696,6 @@ class TwistLaw(TaskLaw):
         if self._posture is not None:
             self._posture.q_rest = law[self._rest_slice].copy()
             self._posture = None
-        h = self.limits.limits.period  # type: ignore[union-attr]  # only called with limits bound
-        previous = self._limit_t
-        if h is None:
-            h = t - previous if previous is not None and t > previous else getattr(self, "_limit_h", 0.0)
-            h = h if h > 0.0 else DEFAULT_PERIOD
-        self._limit_t, self._limit_h = t, h
         return constrained_step(self, t, q, qd, tau, qdd, h)
 
     def _compiled_failure(self, code, t, q, qd):

@@ -51,6 +51,7 @@ __all__ = [
     "Limits",
     "LimitsLog",
     "check_limits",
+    "compiled_step",
     "row_name",
     "constrained_step",
     "inequality_rows",
@@ -632,9 +633,6 @@ def constrained_step(
     """
     log, bound = law.limits_log, law.limits
     log.steps += 1
-    fast_out = _compiled_step(law, bound, t, q, qd, tau, qdd, h)
-    if fast_out is not None:
-        return fast_out
     rate = bound.limits.damper_rate
     joints = law._limits_hold(bound.table, q, qd, qdd, tau, rate, h)
     near = None
@@ -738,8 +736,7 @@ def _step_plan(bound, robot, task_rows):
     """
     plan = bound.step_plans.get(task_rows)
     if plan is None:
-        packed = fast._cached(robot)
-        if packed is None:
+        if fast._cached(robot) is None:
             return None
         from .._compiled import jit_cache, limit_kernels, obstacle_layout
 
@@ -747,42 +744,68 @@ def _step_plan(bound, robot, task_rows):
         kept, soft, weight, names = _level_table(bound, task_rows)
         table = bound.obstacle_table if bound.obstacle_table is not None else np.zeros((0, obstacle_layout.ROW_WIDTH))
         k = table.shape[0]
-        rows = 8 * n + k
+        m = 8 * n + k
         arrays = (
-            np.zeros((n, obstacle_layout.SCRATCH_WIDTH)), np.zeros(k), np.zeros((k, n)), np.zeros(k),
-            np.empty((k, n)), np.empty(k), np.empty((rows, n)), np.empty(rows), np.empty(rows, dtype=np.int64),
-            np.empty(n), np.empty(rows, dtype=np.int64), np.empty(n), np.empty(6), np.zeros(2, dtype=np.int64),
+            np.zeros((n, obstacle_layout.SCRATCH_WIDTH)), np.zeros((2 * k, n)), np.zeros(3 * k + m),
+            np.zeros(2 * n + 6 + m * n), np.zeros(2 * m + 3, dtype=np.int64),
         )  # fmt: skip
         kernel = jit_cache.compiled(limit_kernels, "limited_step")
-        plan = bound.step_plans[task_rows] = (kernel, packed.links, packed.home, bound.table, table, kept, soft, weight,
-                                              names, arrays, limit_kernels.HOLDS)  # fmt: skip
+        codes = (limit_kernels.HOLDS, limit_kernels.LAW_FAILED, m)
+        plan = bound.step_plans[task_rows] = (
+            kernel, bound.table, table, np.ascontiguousarray(np.vstack([kept, soft])), weight, names, arrays, codes
+        )  # fmt: skip
     return plan
 
 
-def _compiled_step(law, bound, t, q, qd, tau, qdd, h):
-    """The step of :func:`constrained_step` in one compiled call (the checks, the rows, the QPs), its torque.
+def compiled_step(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, qdd: np.ndarray, h: float) -> Any:
+    """The step of ``law`` with its limits in one compiled call: the law's, the checks, the rows, the QPs.
 
-    ``None`` when the Python path must take it (a robot not packed, arrays that are not float64, no
-    feasible level or a singular working set); the log is written here otherwise.
+    :func:`chasles._compiled.limit_kernels.limited_step`; the numbers of the law's own step followed by
+    :func:`constrained_step`, with the log written as it does.
+
+    Parameters
+    ----------
+    law : TaskLaw
+        The law with limits (its compiled arrays, ``limits``, ``model``, ``task_rows``, ``limits_log``).
+    t, q, qd : float, numpy.ndarray (n,), numpy.ndarray (n,)
+        The time (s) and the state (rad, rad/s).
+    tau, qdd : numpy.ndarray, shape (n,)
+        Written: the law's own torque (N m) and acceleration (rad/s^2).
+    h : float
+        The control period, s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,) or None
+        The limited torque; ``None`` when the law must take the step in parts (a robot not packed, or
+        arrays that are not float64), nothing having been done.
     """
+    bound = law.limits
     plan = bound.step_plans.get(law.task_rows) or _step_plan(bound, law.model, law.task_rows)
     if plan is None:
         return None
-    kernel, links, home, table, obstacles, kept, soft, weight, names, arrays, holds = plan
-    scratch, dist, J, bias, Co, do, C, d, code, x, active, out, miss, info = arrays
+    kernel, table, obstacles, levels, weight, names, arrays, (holds, failed, m) = plan
+    scratch, J, rows, result, index = arrays
+    _, links, home, params, counts, n = law._fast
     try:
         level = kernel(
-            links, home, table, obstacles, q, qd, tau, qdd, bound.limits.damper_rate, h, kept, soft, weight,
-            scratch, dist, J, bias, Co, do, C, d, code, x, active, out, miss, info,
+            links, home, params, t, q, qd, tau, counts, qdd, table, obstacles, bound.limits.damper_rate, h,
+            levels, weight, scratch, J, rows, result, index,
         )  # fmt: skip
     except (TypeError, ValueError):  # not float64 arrays: the step in parts decides
         return None
+    if level == failed:
+        law._compiled_failure(int(index[2 * m + 2]), t, q, qd)  # raises, saying why
+    log = law.limits_log
+    log.steps += 1
     if level == holds:
         return tau
-    if level < 0:
-        return None
-    _log_step(law.limits_log, bound, law.task_rows, t, active[: info[1]].tolist(), code, level, names[level], miss.copy)
-    return out.copy()
+    if level < 0:  # no feasible level, or a working set singular to round-off: the Python path
+        return python_active_step(law, t, q, qd, tau, qdd, h)
+    active = index[m : m + index[2 * m + 1]].tolist()
+    miss = result[2 * n : 2 * n + 6]
+    _log_step(log, bound, law.task_rows, t, active, index, level, names[level], miss.copy)
+    return result[n : 2 * n].copy()
 
 
 def _solve_levels(bound, A, T, task_rows, qdd, C, d):
