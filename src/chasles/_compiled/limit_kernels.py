@@ -244,12 +244,12 @@ def _limit_rows_into(bounds, q, qd, A, tau, qdd, rate, h, C, d, code):  # pragma
     n = q.shape[0]
     k = h * (1.0 + 0.5 * rate * h)
     m = 0
+    rhs = np.empty(8)
     for i in range(n):
         Aqdd = 0.0
         for c in range(n):
             Aqdd += A[i, c] * qdd[c]
         up, lo, v, acc = bounds[1, i], bounds[0, i], bounds[2, i], bounds[3, i]
-        rhs = np.empty(8)
         rhs[0] = (rate * (up - q[i]) - (1.0 + rate * h) * qd[i]) / k if up < math.inf else math.inf
         rhs[1] = (rate * (q[i] - lo) + (1.0 + rate * h) * qd[i]) / k if lo > -math.inf else math.inf
         rhs[2] = (v - qd[i]) / h

@@ -89,11 +89,11 @@ def _gram_into(A, B, cols, out):  # pragma: no cover - compiled
 
 
 @njit(**_OPTS)
-def _add_row(Hinv, x, nvec, b, N, bs, idx, u, q, row, z, HN, r):  # pragma: no cover - compiled
+def _add_row(Hinv, x, nvec, b, N, bs, idx, u, q, row, z, HN, r, Mw, rw):  # pragma: no cover - compiled
     """Goldfarb & Idnani's step: bring ``nvec' x >= b`` into the active set (dropping rows as needed).
 
     ``N`` (p, cap) holds the active normals in its first ``q`` columns, ``u`` their multipliers; ``z``,
-    ``HN``, ``r`` work arrays. Returns the new count, ``-1`` when the row cannot be met with those that
+    ``HN``, ``r``, ``Mw`` (cap, cap), ``rw`` (cap) work arrays. Returns the new count, ``-1`` when the row cannot be met with those that
     must stay (infeasible), or :data:`BREAKDOWN`.
     """
     p = x.shape[0]
@@ -103,7 +103,7 @@ def _add_row(Hinv, x, nvec, b, N, bs, idx, u, q, row, z, HN, r):  # pragma: no c
             z[a] = _row_dot(Hinv, a, nvec)
         if q:
             _product_into(Hinv, N, q, HN)
-            M, rhs = np.empty((q, q)), np.empty(q)
+            M, rhs = Mw[:q, :q], rw[:q]
             _gram_into(N, HN, q, M)  # N' H^-1 N
             for i in range(q):
                 s = 0.0
@@ -168,6 +168,7 @@ def dual_active_set(H, f, C, d, tol, x, active):  # pragma: no cover - compiled
     N = np.zeros((p, cap))
     bs, u, idx = np.zeros(cap), np.zeros(cap), np.zeros(cap, np.int64)
     z, HN, r, nvec = np.empty(p), np.empty((p, cap)), np.zeros(cap), np.empty(p)
+    Mw, rw = np.empty((cap, cap)), np.empty(cap)
     held = np.zeros(m, np.bool_)
     q, ok, converged = 0, 1, False
     for _ in range(QP_ITERATIONS):
@@ -183,7 +184,7 @@ def dual_active_set(H, f, C, d, tol, x, active):  # pragma: no cover - compiled
             break
         for a in range(p):
             nvec[a] = -C[best, a]
-        q = _add_row(Hinv, x, nvec, -d[best], N, bs, idx, u, q, best, z, HN, r)
+        q = _add_row(Hinv, x, nvec, -d[best], N, bs, idx, u, q, best, z, HN, r, Mw, rw)
         if q == BREAKDOWN:
             return BREAKDOWN
         if q < 0:
