@@ -704,11 +704,12 @@ def _log_step(log, bound, task_rows, t, active, codes, level, name, miss):
     else:
         log.relaxed_steps += 1
         log.first_relaxed = t if math.isnan(log.first_relaxed) else log.first_relaxed
-        miss = miss()
-        for group in RELAX_GROUPS if name == "weights" else [g for g in bound.limits.relax][:level]:
+        miss = miss().tolist()  # plain floats: a handful of them, cheaper than numpy's calls
+        for group in RELAX_GROUPS if name == "weights" else bound.limits.relax[:level]:
             rows = [r for r in RELAX_GROUPS[group] if r in task_rows]
             if rows:
-                log.relaxed[group] = max(log.relaxed.get(group, 0.0), float(np.linalg.norm(miss[rows])))
+                size = math.sqrt(sum(miss[r] * miss[r] for r in rows))
+                log.relaxed[group] = max(log.relaxed.get(group, 0.0), size)
 
 
 def _level_table(bound, task_rows):
