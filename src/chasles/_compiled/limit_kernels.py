@@ -476,7 +476,7 @@ def limited_step(
     ``SCRATCH_WIDTH``) and ``J`` (2 k, n) the obstacles' Jacobians over their rows ``Co``; ``rows``
     (2 k + 8 n + k, ...) flat: the clearances, their bias terms, ``do``, then ``d``; ``result`` (2 n +
     6 + (8 n + k) n): ``x``, the clipped torque ``out``, ``miss``, then ``C``; ``index`` (2 (8 n + k)
-    + 3): ``code``, ``active``, ``info`` (2) and the law's code. Returns :data:`HOLDS` when the law's
+    + 3): ``code``, ``active`` (here the codes of the active rows), ``info`` (2) and the law's code. Returns :data:`HOLDS` when the law's
     step keeps every row, the level, ``-1`` or ``-2`` (:func:`_active_into`), or :data:`LAW_FAILED`.
     """
     n, k = links.shape[0], table.shape[0]
@@ -497,7 +497,11 @@ def limited_step(
     x, out, miss = result[:n], result[n : 2 * n], result[2 * n : 2 * n + 6]
     C = result[2 * n + 6 : 2 * n + 6 + m * n].reshape((m, n))
     code, active, info = index[:m], index[m : 2 * m], index[2 * m : 2 * m + 2]
-    return _active_into(
+    level = _active_into(
         links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, levels[:L], levels[L:], weight, C, rows[3 * k :],
         code, x, active, out, miss, info,
     )  # fmt: skip
+    if level >= 0:
+        for j in range(info[1]):  # the active rows by their codes, for the log
+            active[j] = code[active[j]]
+    return level

@@ -751,9 +751,12 @@ def _step_plan(bound, robot, task_rows):
             np.zeros(2 * n + 6 + m * n), np.zeros(2 * m + 3, dtype=np.int64),
         )  # fmt: skip
         kernel = jit_cache.compiled(limit_kernels, "limited_step")
-        codes = (limit_kernels.HOLDS, limit_kernels.LAW_FAILED, m)
+        result, index = arrays[3], arrays[4]
+        # the answers' views: the law's code, the active rows' count and codes, the torque, the task residual
+        views = (limit_kernels.HOLDS, limit_kernels.LAW_FAILED, 2 * m + 2, 2 * m + 1, index[m : 2 * m],
+                 result[n : 2 * n], result[2 * n : 2 * n + 6])  # fmt: skip
         plan = bound.step_plans[task_rows] = (
-            kernel, bound.table, table, np.ascontiguousarray(np.vstack([kept, soft])), weight, names, arrays, codes
+            kernel, bound.table, table, np.ascontiguousarray(np.vstack([kept, soft])), weight, names, arrays, views
         )  # fmt: skip
     return plan
 
@@ -785,9 +788,10 @@ def compiled_step(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.nda
     plan = bound.step_plans.get(law.task_rows) or _step_plan(bound, law.model, law.task_rows)
     if plan is None:
         return None
-    kernel, table, obstacles, levels, weight, names, arrays, (holds, failed, m) = plan
+    kernel, table, obstacles, levels, weight, names, arrays, views = plan
+    holds, failed, at_code, at_count, active, out, miss = views
     scratch, J, rows, result, index = arrays
-    _, links, home, params, counts, n = law._fast
+    _, links, home, params, counts, _ = law._fast
     try:
         level = kernel(
             links, home, params, t, q, qd, tau, counts, qdd, table, obstacles, bound.limits.damper_rate, h,
@@ -796,17 +800,16 @@ def compiled_step(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.nda
     except (TypeError, ValueError):  # not float64 arrays: the step in parts decides
         return None
     if level == failed:
-        law._compiled_failure(int(index[2 * m + 2]), t, q, qd)  # raises, saying why
+        law._compiled_failure(int(index[at_code]), t, q, qd)  # raises, saying why
     log = law.limits_log
     log.steps += 1
     if level == holds:
         return tau
     if level < 0:  # no feasible level, or a working set singular to round-off: the Python path
         return python_active_step(law, t, q, qd, tau, qdd, h)
-    active = index[m : m + index[2 * m + 1]].tolist()
-    miss = result[2 * n : 2 * n + 6]
-    _log_step(log, bound, law.task_rows, t, active, index, level, names[level], miss.copy)
-    return result[n : 2 * n].copy()
+    codes = active[: index[at_count]].tolist()  # the active rows' codes
+    _log_step(log, bound, law.task_rows, t, range(len(codes)), codes, level, names[level], miss.copy)
+    return out.copy()
 
 
 def _solve_levels(bound, A, T, task_rows, qdd, C, d):
