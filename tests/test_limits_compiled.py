@@ -151,3 +151,23 @@ def test_null_space_matches_scipy():
         np.testing.assert_allclose(Z @ Z.T, basis @ basis.T, atol=1e-14)
         ref = np.linalg.lstsq(E, e, rcond=None)[0] if k else np.zeros(7)  # the least-norm solution
         np.testing.assert_allclose(xp, ref, atol=1e-14 * (1.0 + np.abs(ref).max()))
+
+
+def test_limited_step_takes_lists_copies_and_refuses_a_bad_time():
+    """The one-call step with limits: lists and an int time give the float arrays' torque (the step in
+    parts converts them), a copied law the same torque, and a time that is not a number a ChaslesError."""
+    import copy
+
+    from chasles.errors import ChaslesError
+
+    _, make, q0, path = _case("panda obstacles")
+    law = make()
+    qd0 = law.joint_velocity(q0, path.twist(0.0))
+    first = law.torque(0, q0, qd0)
+    again = make()
+    np.testing.assert_array_equal(again.torque(0.0, list(q0), list(qd0)), first)
+    np.testing.assert_array_equal(again.torque(1e-3, q0, qd0), law.torque(1e-3, q0, qd0))
+    twin = copy.deepcopy(law)
+    np.testing.assert_array_equal(twin.torque(2e-3, q0, qd0), law.torque(2e-3, q0, qd0))
+    with pytest.raises(ChaslesError, match="t must be a real number"):
+        law.torque("soon", q0, qd0)

@@ -426,11 +426,12 @@ class TwistLaw(TaskLaw):
 
     _law: Any = None  # the compiled step's packed law (a float array), made at the first torque call
     _convert = False  # convert q, qd before the compiled call (set when numba refused their types)
+    _limits_only = False  # limits and no other per-call hook: torque() goes straight to their step
 
     def reset(self) -> None:
         """Forget the diagnostics and a measured rest posture; repack the law at the next call."""
         super().reset()
-        self._law = None
+        self._law, self._limits_only = None, False
 
     @fill
     def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
@@ -617,6 +618,7 @@ class TwistLaw(TaskLaw):
         # What the common case needs, in one tuple (attribute reads cost ~40 ns each here).
         self._fast = (self._step, p.links, p.home, law, self.diagnostics.counts, n)
         self._hooks = update is not None or self._posture is not None or self.limits is not None
+        self._limits_only = self.limits is not None and update is None
         if self.limits is not None:
             from .._compiled import limit_kernels
 
@@ -638,6 +640,8 @@ class TwistLaw(TaskLaw):
             if code:
                 self._compiled_failure(code, t, q, qd)
             return tau
+        if self._limits_only and not self._convert:  # the step with limits, in one compiled call
+            return self._torque_limited(t, q, qd, np.empty(self._n))
         return self._torque_general(t, q, qd)
 
     def _torque_general(self, t, q, qd):
@@ -672,6 +676,8 @@ class TwistLaw(TaskLaw):
     def _torque_limited(self, t, q, qd, tau):
         """The step with :attr:`limits`: the law's own torque and acceleration, then the constrained step."""
         _, links, home, law, counts, n = self._fast
+        if type(t) is not float:
+            t = se3.as_real(t, "t")  # raises naming a t that is not a real number
         h = self.limits.limits.period  # type: ignore[union-attr]  # only called with limits bound
         previous = self._limit_t
         if h is None:
@@ -688,7 +694,7 @@ class TwistLaw(TaskLaw):
         try:
             code = self._step_qdd(links, home, law, t, q, qd, tau, counts, qdd)
         except TypeError:  # not float64 arrays (or read-only ones): convert, check, and call again
-            t = se3.as_real(t, "t")
+            self._convert = True  # and convert first from now on (torque() then takes the general path)
             q, qd = self._state(q, qd)
             code = self._step_qdd(links, home, law, t, q, qd, tau, counts, qdd)
         if code:
