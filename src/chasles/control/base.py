@@ -676,7 +676,7 @@ class TwistLaw(TaskLaw):
     def _torque_limited(self, t, q, qd, tau):
         """The step with :attr:`limits`: the law's own torque and acceleration, then the constrained step."""
         _, links, home, law, counts, n = self._fast
-        if type(t) is not float:
+        if not isinstance(t, float):  # (numpy's float64 is one)
             t = se3.as_real(t, "t")  # raises naming a t that is not a real number
         h = self.limits.limits.period  # type: ignore[union-attr]  # only called with limits bound
         previous = self._limit_t
