@@ -752,11 +752,13 @@ def _step_plan(bound, robot, task_rows):
         )  # fmt: skip
         kernel = jit_cache.compiled(limit_kernels, "limited_step")
         result, index = arrays[3], arrays[4]
-        # the answers' views: the law's code, the active rows' count and codes, the torque, the task residual
-        views = (limit_kernels.HOLDS, limit_kernels.LAW_FAILED, 2 * m + 2, 2 * m + 1, index[m : 2 * m],
-                 result[n : 2 * n], result[2 * n : 2 * n + 6])  # fmt: skip
+        # one flat tuple (one unpacking a step): the kernel's constant arguments and work arrays, then what reads
+        # its answers: the level names, the codes, the law's code's and the active count's places, the views
+        # of the active rows' codes, the torque and the task residual
         plan = bound.step_plans[task_rows] = (
-            kernel, bound.table, table, np.ascontiguousarray(np.vstack([kept, soft])), weight, names, arrays, views
+            kernel, bound.table, table, bound.limits.damper_rate, np.ascontiguousarray(np.vstack([kept, soft])),
+            weight, *arrays, names, limit_kernels.HOLDS, limit_kernels.LAW_FAILED, 2 * m + 2, 2 * m + 1,
+            index[m : 2 * m], result[n : 2 * n], result[2 * n : 2 * n + 6],
         )  # fmt: skip
     return plan
 
@@ -788,14 +790,13 @@ def compiled_step(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.nda
     plan = bound.step_plans.get(law.task_rows) or _step_plan(bound, law.model, law.task_rows)
     if plan is None:
         return None
-    kernel, table, obstacles, levels, weight, names, arrays, views = plan
-    holds, failed, at_code, at_count, active, out, miss = views
-    scratch, J, rows, result, index = arrays
+    (kernel, table, obstacles, rate, levels, weight, scratch, J, rows, result, index, names, holds, failed, at_code,
+     at_count, active, out, miss) = plan  # fmt: skip
     _, links, home, params, counts, _ = law._fast
     try:
         level = kernel(
-            links, home, params, t, q, qd, tau, counts, qdd, table, obstacles, bound.limits.damper_rate, h,
-            levels, weight, scratch, J, rows, result, index,
+            links, home, params, t, q, qd, tau, counts, qdd, table, obstacles, rate, h, levels, weight, scratch, J,
+            rows, result, index,
         )  # fmt: skip
     except (TypeError, ValueError):  # not float64 arrays: the step in parts decides
         return None
