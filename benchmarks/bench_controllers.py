@@ -308,8 +308,8 @@ def speed_targets(arms, number, repeat):
             )
 
 
-def limits_cost(number, repeat, obstacles=()):
-    """Issue 25: the step with limits inside the law beside the unconstrained one (7-joint Panda)."""
+def _limits_cases(obstacles=()):
+    """The unconstrained law and the two cases of :func:`limits_cost`: ``(free, [(name, law, q, qd)], law_on)``."""
     panda = models.panda()
     q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     q[2] = panda.upper[2] - np.radians(8.0)
@@ -330,6 +330,12 @@ def limits_cost(number, repeat, obstacles=()):
         ("limits='robot', inactive (joint 8 deg inside)", control.ScrewTrackingController(panda, path, 100.0, 20.0, limits=robot_limits), q, qd),
         ("joint 2 at its bound (active, task held)", law_on, q_on, qd_on),
     ]  # fmt: skip
+    return free, cases, law_on
+
+
+def limits_cost(number, repeat, obstacles=()):
+    """Issue 25: the step with limits inside the law beside the unconstrained one (7-joint Panda)."""
+    free, cases, law_on = _limits_cases(obstacles)
     extra = f", {len(obstacles)} obstacles" if obstacles else ""
     print(f"\n### Limits inside the law (issue 25): Panda, screw tracking, joint limits{extra}\n")
     print("Target: at most 3x the unconstrained law's `torque()`.\n")
@@ -352,6 +358,33 @@ def limits_cost(number, repeat, obstacles=()):
                 f"\n(active case: {log.active_steps} of {log.steps} timed steps changed by the limits, "
                 f"{log.relaxed_steps} relaxed)"
             )
+
+
+def limits_cost_runs(runs, obstacles=()):
+    """:func:`limits_cost`'s cases as whole runs: each run the 7000 timed calls of one ``limits_cost(1000, 7)``
+    row (``t`` = 0 to 7 s, the same mix of steps), alternating with 7000 calls of the unconstrained law; the
+    fastest run of each (the least disturbed by other work on a shared machine) and their ratio."""
+    free, cases, _ = _limits_cases(obstacles)
+    extra = f", {len(obstacles)} obstacles" if obstacles else ""
+    print(f"\n### Limits inside the law, fastest of {runs} whole runs: Panda, screw tracking, joint limits{extra}\n")
+    print("| case | with limits us | unconstrained us | ratio | target | |")
+    print("|---|---:|---:|---:|---:|---|")
+    times = 1e-3 * np.arange(7000)
+    for name, law, x, v in cases:
+        law.torque(0.0, x, v)
+        free.torque(0.0, x, v)
+        limited, unconstrained = [], []
+        for _ in range(runs):
+            start = time.perf_counter()
+            for t in times:
+                law.torque(t, x, v)
+            limited.append((time.perf_counter() - start) / times.size * 1e6)
+            start = time.perf_counter()
+            for _t in times:
+                free.torque(0.0, x, v)
+            unconstrained.append((time.perf_counter() - start) / times.size * 1e6)
+        a, b = min(limited), min(unconstrained)
+        print(f"| {name} | {a:.2f} | {b:.2f} | {a / b:.2f} | 3 | {_verdict(a / b, 3.0)} |")
 
 
 def batched(robot, batch, repeat):
@@ -432,6 +465,8 @@ def main(argv=None):
         Sphere([0.6, 0.0, 0.3], 0.05, ["panda_joint6", "tool"], link_radius=0.04),
     )
     limits_cost(number // 5, repeat, obstacles=two)
+    limits_cost_runs(15)
+    limits_cost_runs(15, obstacles=two)
     batched(puma, batch, repeat)
     closed_loop(puma, duration)
 
