@@ -158,17 +158,19 @@ def _add_row(Hinv, x, nvec, b, N, bs, idx, u, q, row, z, HN, r, Mw, rw):  # prag
 def dual_active_set(H, f, C, d, tol, x, active):  # pragma: no cover - compiled
     """Goldfarb & Idnani on ``min 1/2 x' H x + f' x``, ``C x <= d``: 1 feasible, 0 not, or :data:`BREAKDOWN`."""
     p, m = H.shape[0], C.shape[0]
-    Hinv = np.empty((p, p))
+    cap = p + 1
+    # one allocation for the matrices (H^-1, the active normals N, H^-1 N, the working set's normal matrix)
+    # and one for the vectors: a handful of numbers each, where an allocation costs as much as their work
+    mats = np.zeros((3 * p + cap, cap))
+    Hinv, N, HN, Mw = mats[:p, :p], mats[p : 2 * p], mats[2 * p : 3 * p], mats[3 * p :]
+    vecs = np.zeros((6, cap))
+    bs, u, r, rw, z, nvec = vecs[0], vecs[1], vecs[2], vecs[3], vecs[4, :p], vecs[5, :p]
     active[:] = 0
     if not spd_inverse(H, Hinv):
         return BREAKDOWN
     for a in range(p):
         x[a] = -_row_dot(Hinv, a, f)
-    cap = p + 1
-    N = np.zeros((p, cap))
-    bs, u, idx = np.zeros(cap), np.zeros(cap), np.zeros(cap, np.int64)
-    z, HN, r, nvec = np.empty(p), np.empty((p, cap)), np.zeros(cap), np.empty(p)
-    Mw, rw = np.empty((cap, cap)), np.empty(cap)
+    idx = np.zeros(cap, np.int64)
     held = np.zeros(m, np.bool_)
     q, ok, converged = 0, 1, False
     for _ in range(QP_ITERATIONS):
@@ -215,10 +217,13 @@ def qp_small(H, f, xp, Z, C, d, tol, x, active):  # pragma: no cover - compiled
             if _row_dot(C, i, xp) > d[i] + tol * (1.0 + abs(d[i])):
                 return 0
         return 1
-    HZ = np.empty((n, p))  # H Z, then the reduced problem: Z' H Z, Z' (H xp + f), C Z, d - C xp
+    # H Z, then the reduced problem: Z' H Z, Z' (H xp + f), C Z, d - C xp (one allocation for the matrices,
+    # one for the vectors)
+    mats = np.empty((n + p + m, p))
+    HZ, Hy, Cy = mats[:n], mats[n : n + p], mats[n + p :]
+    vecs = np.zeros(2 * p + n + m)
+    fy, y, g, dy = vecs[:p], vecs[p : 2 * p], vecs[2 * p : 2 * p + n], vecs[2 * p + n :]
     _product_into(H, Z, p, HZ)
-    Hy, fy = np.empty((p, p)), np.empty(p)
-    g = np.empty(n)
     for a in range(n):
         g[a] = _row_dot(H, a, xp) + f[a]
     _gram_into(Z, HZ, p, Hy)
@@ -227,11 +232,9 @@ def qp_small(H, f, xp, Z, C, d, tol, x, active):  # pragma: no cover - compiled
         for a in range(n):
             s += Z[a, i] * g[a]
         fy[i] = s
-    Cy, dy = np.empty((m, p)), np.empty(m)
     _product_into(C, Z, p, Cy)
     for i in range(m):
         dy[i] = d[i] - _row_dot(C, i, xp)
-    y = np.zeros(p)
     ok = dual_active_set(Hy, fy, Cy, dy, tol, y, active)
     for a in range(n):
         x[a] += _row_dot(Z, a, y)
@@ -330,8 +333,4 @@ def null_space(E, e):  # pragma: no cover - compiled
             for c in range(n):
                 Q[m, c] /= s
             m += 1
-    Z = np.empty((n, m - r))
-    for j in range(m - r):
-        for c in range(n):
-            Z[c, j] = Q[r + j, c]
-    return xp, Z
+    return xp, Q[r:m].T  # the basis as columns: a view, no copy
