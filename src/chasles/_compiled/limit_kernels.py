@@ -305,7 +305,14 @@ def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # prag
     :data:`~chasles._compiled.small_qp.BREAKDOWN` where :func:`qp_solve` would raise.
     """
     n = A.shape[0]
-    H = A.copy()
+    k = 0
+    for j in range(kept.shape[0]):
+        k += 1 if kept[j] >= 0 else 0
+    mats, vecs = np.empty((n + k, n)), np.empty(k + n)  # H over E; e then f (two allocations, not four)
+    H, E, e, f = mats[:n], mats[n:], vecs[:k], vecs[k:]
+    for a in range(n):
+        for b in range(n):
+            H[a, b] = A[a, b]
     for j in range(soft.shape[0]):
         r = soft[j]
         if r < 0:
@@ -316,14 +323,10 @@ def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # prag
                 H[a, b] += c * T[r, a] * T[r, b]
     k = 0
     for j in range(kept.shape[0]):
-        k += 1 if kept[j] >= 0 else 0
-    E, e, k = np.empty((k, n)), np.empty(k), 0
-    for j in range(kept.shape[0]):
         if kept[j] >= 0:
             E[k] = T[kept[j]]
             e[k] = _row_dot(T, kept[j], qdd)
             k += 1
-    f = np.empty(n)
     for a in range(n):
         f[a] = -_row_dot(H, a, qdd)
     xp, Z = _small_qp.null_space(E, e)
@@ -380,7 +383,7 @@ def _active_into(
     for i in range(n):
         scale += A[i, i]
     scale /= n
-    Cm, dm = np.ascontiguousarray(C[:m]), d[:m].copy()
+    Cm, dm = C[:m], d[:m]
     act = np.zeros(m, np.int64)
     for level in range(kept.shape[0]):
         ok = _level_holds(A, T, qdd, scale, kept[level], soft[level], weight[level], Cm, dm, x, act)

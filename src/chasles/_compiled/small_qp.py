@@ -271,8 +271,11 @@ def null_space(E, e):  # pragma: no cover - compiled
     largest row's norm count as dependent; the basis completed by the unit vectors that keep the most.
     """
     k, n = E.shape
-    Q = np.zeros((n, n))  # rows: the orthonormal basis, the row space's first
-    R = E.copy()
+    rows = np.zeros((n + k, n))  # Q (rows: the orthonormal basis, the row space's first), then R (E's remainders)
+    Q, R = rows[:n], rows[n:]
+    for i in range(k):
+        for c in range(n):
+            R[i, c] = E[i, c]
     used = np.zeros(k, np.bool_)
     order = np.zeros(k, np.int64)
     r, top = 0, 0.0
@@ -303,8 +306,8 @@ def null_space(E, e):  # pragma: no cover - compiled
                 for c in range(n):
                     R[i, c] -= a * Q[r, c]
         r += 1
-    coef = np.zeros(r)  # E[order[a]] = sum_b L[a, b] Q[b], L lower triangular: L coef = e[order]
-    xp = np.zeros(n)
+    vec = np.zeros(n + r)  # E[order[a]] = sum_b L[a, b] Q[b], L lower triangular: L coef = e[order]
+    xp, coef = vec[:n], vec[n:]
     for a in range(r):
         acc = e[order[a]]
         diag = 0.0
