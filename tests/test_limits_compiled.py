@@ -73,13 +73,18 @@ def test_compiled_active_step_matches_the_python_one(kind, monkeypatch):
     monkeypatch.setattr(base, "compiled_step", counted)
     fast_law = make()
     fast = _replay(fast_law, states)
-    monkeypatch.setattr(base, "compiled_step", lambda *args: None)  # the law's step, then the Python one
+    monkeypatch.setattr(base, "compiled_step", lambda *args: None)  # the law's step, then constrained_step
+    parts_law = make()
+    parts = _replay(parts_law, states)  # its compiled active step (active_step)
+    monkeypatch.setattr(limits_module, "_compiled_active_step", lambda *args: None)  # and now the Python one
     slow_law = make()
     slow = _replay(slow_law, states)
     assert sum(taken) >= 20  # the compiled step did the work on most states
     scale = np.abs(slow).max()
     print(kind, sum(taken), len(taken), np.abs(fast - slow).max() / scale)
     np.testing.assert_allclose(fast, slow, rtol=0.0, atol=1e-12 * scale)
+    np.testing.assert_allclose(parts, slow, rtol=0.0, atol=1e-12 * scale)
+    assert parts_law.limits_log.constraints == slow_law.limits_log.constraints
     a, b = fast_law.limits_log, slow_law.limits_log
     assert (a.steps, a.active_steps, a.relaxed_steps, a.conflict_steps) == (
         b.steps, b.active_steps, b.relaxed_steps, b.conflict_steps

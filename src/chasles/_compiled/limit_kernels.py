@@ -349,6 +349,24 @@ def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # prag
     return 1
 
 
+@_jit_cache.lazy_kernel(
+    int64(_A2, _A2, _A2, _A2, _A1, _A1, _A1, _A1, _A1, float64, float64, int64[:, ::1], int64[:, ::1], _A2,
+          _A2, _A1, int64[::1], _A1, int64[::1], _A1, _A1, int64[::1]),
+    _OPTS,
+    globals(),
+    "the active step of the limits",
+    15,
+)  # fmt: skip
+def active_step(
+    links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
+):  # pragma: no cover - compiled
+    """:func:`_active_into` alone, given the law's step (for a caller with its own law step, through
+    :func:`chasles.control.limits.constrained_step`; the twist laws take :func:`limited_step`)."""
+    return _active_into(
+        links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
+    )  # fmt: skip
+
+
 @njit(**_OPTS)
 def _active_into(
     links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info

@@ -316,6 +316,7 @@ class BoundLimits:
         # the rows of the compiled check (chasles._compiled.limit_kernels.limits_hold)
         self.levels: dict = {}  # task rows -> the relaxation levels (_levels), made at the first relaxed step
         self.level_tables: dict = {}  # task rows -> the levels as the compiled step's arrays (_level_table)
+        self.step_buffers: dict = {}  # row count -> the compiled active step's arrays (_step_buffers)
         self.step_plans: dict = {}  # task rows -> the arrays of the step in one compiled call (_step_plan)
         self.row_names: dict = {}  # row code -> row_name (for the log)
         self.obstacle_buffers: tuple | None = None  # the compiled obstacle check's arrays (_obstacles_hold)
@@ -642,6 +643,11 @@ def constrained_step(
             return tau
     elif joints:
         return tau
+    fast_step = _compiled_active_step(bound, law.model, law.task_rows, q, qd, tau, qdd, h, near)
+    if fast_step is not None:
+        _, active, codes, level, name, miss, out = fast_step
+        _log_step(log, bound, law.task_rows, t, active, codes, level, name, lambda: miss)
+        return out
     return python_active_step(law, t, q, qd, tau, qdd, h, near)
 
 
@@ -730,6 +736,20 @@ def _level_table(bound, task_rows):
     return table
 
 
+def _step_buffers(bound, n, rows):
+    """The compiled step's arrays for ``rows`` inequality rows, made once per bound and size."""
+    buffers = bound.step_buffers.get(rows)
+    if buffers is None:
+        from .._compiled import jit_cache, limit_kernels
+
+        kernel = jit_cache.compiled(limit_kernels, "active_step")
+        buffers = bound.step_buffers[rows] = (
+            kernel, np.empty((rows, n)), np.empty(rows), np.empty(rows, dtype=np.int64), np.empty(n),
+            np.empty(rows, dtype=np.int64), np.empty(n), np.empty(6), np.zeros(2, dtype=np.int64), (np.zeros((0, n)), np.zeros(0)),
+        )  # fmt: skip
+    return buffers
+
+
 def _step_plan(bound, robot, task_rows):
     """The arrays of :func:`chasles._compiled.limit_kernels.limited_step` for ``task_rows`` (made once per bound).
 
@@ -811,6 +831,31 @@ def compiled_step(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.nda
     codes = active[: index[at_count]].tolist()  # the active rows' codes
     _log_step(log, bound, law.task_rows, t, range(len(codes)), codes, level, names[level], miss.copy)
     return out.copy()
+
+
+def _compiled_active_step(bound, robot, task_rows, q, qd, tau, qdd, h, near):
+    """:func:`python_active_step` in one compiled call, or None when it must take the Python path.
+
+    Returns ``(x, active rows, codes, level, level name, T (x - qdd), torque)``.
+    """
+    packed = fast._cached(robot)
+    if packed is None or q.dtype != np.float64 or qd.dtype != np.float64:
+        return None
+    kept, soft, weight, names = _level_table(bound, task_rows)
+    n = q.shape[0]
+    count = 0 if near is None else near[1].shape[0]
+    kernel, C, d, code, x, active, out, miss, info, no_rows = _step_buffers(bound, n, 8 * n + count)
+    Co, do = no_rows if near is None else (np.ascontiguousarray(near[0]), near[1])
+    try:
+        level = kernel(
+            packed.links, packed.home, bound.table, Co, do, q, qd, tau, qdd,
+            bound.limits.damper_rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info,
+        )  # fmt: skip
+    except (np.linalg.LinAlgError, TypeError, ValueError):  # the Python path decides (as it always did)
+        return None
+    if level < 0:
+        return None
+    return x.copy(), active[: info[1]], code, int(level), names[level], miss.copy(), out.copy()
 
 
 def _solve_levels(bound, A, T, task_rows, qdd, C, d):
