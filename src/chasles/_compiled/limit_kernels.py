@@ -355,7 +355,7 @@ def _level_holds(A, T, qdd, scale, kept, soft, weight, C, d, x, active):  # prag
     _OPTS,
     globals(),
     "the active step of the limits",
-    15,
+    15,  # measured 14.6 CPU s after law_step_qdd (before the QP in loops)
 )  # fmt: skip
 def active_step(
     links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss, info
@@ -483,7 +483,7 @@ LAW_FAILED = -4
     _OPTS,
     globals(),
     "the control step of the twist laws with limits",
-    25,
+    35,  # measured 36 CPU s cold (nothing cached) at load 2-4
 )  # fmt: skip
 def limited_step(
     links, home, law, t, q, qd, tau, diag, qdd, bounds, table, rate, h, levels, weight, scratch, J, rows, result, index
