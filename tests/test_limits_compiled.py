@@ -60,24 +60,31 @@ def test_compiled_active_step_matches_the_python_one(kind, monkeypatch):
         (float(result.t[i]), result.q[i] + rng.normal(0.0, 1e-3, robot.n), result.qd[i] + rng.normal(0.0, 1e-2, robot.n))
         for i in picks
     ]  # fmt: skip
-    taken = []
-    compiled_step = limits_module._compiled_active_step
+    from chasles.control import base
 
-    def counted(*args):
-        out = compiled_step(*args)
-        taken.append(out is not None)
+    taken = []
+    compiled_step = limits_module.compiled_step
+
+    def counted(law, t, q, qd, tau, qdd, h):
+        out = compiled_step(law, t, q, qd, tau, qdd, h)
+        taken.append(out is not None and out is not tau)  # the compiled call changed the step
         return out
 
-    monkeypatch.setattr(limits_module, "_compiled_active_step", counted)
+    monkeypatch.setattr(base, "compiled_step", counted)
     fast_law = make()
     fast = _replay(fast_law, states)
-    monkeypatch.setattr(limits_module, "_compiled_active_step", lambda *args: None)
+    monkeypatch.setattr(base, "compiled_step", lambda *args: None)  # the law's step, then constrained_step
+    parts_law = make()
+    parts = _replay(parts_law, states)  # its compiled active step (active_step)
+    monkeypatch.setattr(limits_module, "_compiled_active_step", lambda *args: None)  # and now the Python one
     slow_law = make()
     slow = _replay(slow_law, states)
     assert sum(taken) >= 20  # the compiled step did the work on most states
     scale = np.abs(slow).max()
     print(kind, sum(taken), len(taken), np.abs(fast - slow).max() / scale)
     np.testing.assert_allclose(fast, slow, rtol=0.0, atol=1e-12 * scale)
+    np.testing.assert_allclose(parts, slow, rtol=0.0, atol=1e-12 * scale)
+    assert parts_law.limits_log.constraints == slow_law.limits_log.constraints
     a, b = fast_law.limits_log, slow_law.limits_log
     assert (a.steps, a.active_steps, a.relaxed_steps, a.conflict_steps) == (
         b.steps, b.active_steps, b.relaxed_steps, b.conflict_steps
@@ -126,3 +133,46 @@ def test_chasles_run_prints_the_precheck_note(tmp_path, capsys):
     scenario.write_text(SCENARIO.format(start=np.round(start, 4).tolist()))
     assert cli.main(["run", str(scenario), "--out", str(tmp_path / "out")]) == 0
     assert "needs the limits to hold the task" in capsys.readouterr().err
+
+
+def test_null_space_matches_scipy():
+    """The compiled step's null space (Gram-Schmidt in loops) against scipy's SVD and numpy's least squares."""
+    import scipy.linalg
+
+    from chasles._compiled import small_qp
+
+    rng = np.random.default_rng(34)
+    for k in (0, 1, 3, 5, 6):
+        E = rng.standard_normal((k, 7))
+        if k == 5:
+            E[4] = E[0] - 2.0 * E[2]  # a dependent row: rank 4
+        e = E @ rng.standard_normal(7)
+        xp, Z = small_qp.null_space(E, e)
+        basis = scipy.linalg.null_space(E) if k else np.eye(7)
+        assert Z.shape == basis.shape
+        np.testing.assert_allclose(Z.T @ Z, np.eye(Z.shape[1]), atol=1e-14)
+        np.testing.assert_allclose(E @ Z, 0.0, atol=1e-14)
+        # the same space: the projector onto it is scipy's
+        np.testing.assert_allclose(Z @ Z.T, basis @ basis.T, atol=1e-14)
+        ref = np.linalg.lstsq(E, e, rcond=None)[0] if k else np.zeros(7)  # the least-norm solution
+        np.testing.assert_allclose(xp, ref, atol=1e-14 * (1.0 + np.abs(ref).max()))
+
+
+def test_limited_step_takes_lists_copies_and_refuses_a_bad_time():
+    """The one-call step with limits: lists and an int time give the float arrays' torque (the step in
+    parts converts them), a copied law the same torque, and a time that is not a number a ChaslesError."""
+    import copy
+
+    from chasles.errors import ChaslesError
+
+    _, make, q0, path = _case("panda obstacles")
+    law = make()
+    qd0 = law.joint_velocity(q0, path.twist(0.0))
+    first = law.torque(0, q0, qd0)
+    again = make()
+    np.testing.assert_array_equal(again.torque(0.0, list(q0), list(qd0)), first)
+    np.testing.assert_array_equal(again.torque(1e-3, q0, qd0), law.torque(1e-3, q0, qd0))
+    twin = copy.deepcopy(law)
+    np.testing.assert_array_equal(twin.torque(2e-3, q0, qd0), law.torque(2e-3, q0, qd0))
+    with pytest.raises(ChaslesError, match="t must be a real number"):
+        law.torque("soon", q0, qd0)

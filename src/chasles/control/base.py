@@ -60,7 +60,7 @@ from ..model.robot import METHODS as MODEL_METHODS
 from ..model.robot import SerialRobot
 from . import gains
 from ._checks import check_choice, check_gain, check_law_state, check_law_time, check_model, refuse_nonfinite_torque
-from .limits import DEFAULT_PERIOD, LimitsLog, check_limits, constrained_step
+from .limits import DEFAULT_PERIOD, LimitsLog, check_limits, compiled_step, constrained_step
 from .posture import Posture, check_null_space
 
 __all__ = [
@@ -426,11 +426,12 @@ class TwistLaw(TaskLaw):
 
     _law: Any = None  # the compiled step's packed law (a float array), made at the first torque call
     _convert = False  # convert q, qd before the compiled call (set when numba refused their types)
+    _limits_only = False  # limits and no other per-call hook: torque() goes straight to their step
 
     def reset(self) -> None:
         """Forget the diagnostics and a measured rest posture; repack the law at the next call."""
         super().reset()
-        self._law = None
+        self._law, self._limits_only = None, False
 
     @fill
     def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
@@ -559,10 +560,10 @@ class TwistLaw(TaskLaw):
             self._step = self._step_kernel()
             self._fast = (self._step, self._links, self._home, self._law, self.diagnostics.counts, self._n)
             if self.__dict__.get("limits") is not None:
-                from .._compiled import jit_cache, limit_kernels
+                from .._compiled import limit_kernels
 
-                self._step_qdd = jit_cache.compiled(limit_kernels, "law_step_qdd")
-                self._limits_hold = jit_cache.compiled(limit_kernels, "limits_hold")
+                # the step in parts, for arrays limited_step refuses: compiled on first use
+                self._step_qdd, self._limits_hold = limit_kernels.law_step_qdd, limit_kernels.limits_hold
 
     def _step_kernel(self):
         """The compiled step of this law: the six-joint full-task one (which does not compile the reduced
@@ -617,12 +618,12 @@ class TwistLaw(TaskLaw):
         # What the common case needs, in one tuple (attribute reads cost ~40 ns each here).
         self._fast = (self._step, p.links, p.home, law, self.diagnostics.counts, n)
         self._hooks = update is not None or self._posture is not None or self.limits is not None
+        self._limits_only = self.limits is not None and update is None
         if self.limits is not None:
-            from .._compiled import jit_cache, limit_kernels
+            from .._compiled import limit_kernels
 
-            self._step_qdd = jit_cache.compiled(limit_kernels, "law_step_qdd")
-
-            self._limits_hold = jit_cache.compiled(limit_kernels, "limits_hold")
+            # the step in parts, for arrays limited_step refuses: compiled on first use
+            self._step_qdd, self._limits_hold = limit_kernels.law_step_qdd, limit_kernels.limits_hold
 
     def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         # ID(q, qd, qdd*) of the model; with method="compiled" one compiled call (see the class docstring)
@@ -639,6 +640,8 @@ class TwistLaw(TaskLaw):
             if code:
                 self._compiled_failure(code, t, q, qd)
             return tau
+        if self._limits_only and not self._convert:  # the step with limits, in one compiled call
+            return self._torque_limited(t, q, qd, np.empty(self._n))
         return self._torque_general(t, q, qd)
 
     def _torque_general(self, t, q, qd):
@@ -673,11 +676,25 @@ class TwistLaw(TaskLaw):
     def _torque_limited(self, t, q, qd, tau):
         """The step with :attr:`limits`: the law's own torque and acceleration, then the constrained step."""
         _, links, home, law, counts, n = self._fast
+        if not isinstance(t, float):  # (numpy's float64 is one)
+            t = se3.as_real(t, "t")  # raises naming a t that is not a real number
+        h = self.limits.limits.period  # type: ignore[union-attr]  # only called with limits bound
+        previous = self._limit_t
+        if h is None:
+            h = t - previous if previous is not None and t > previous else getattr(self, "_limit_h", 0.0)
+            h = h if h > 0.0 else DEFAULT_PERIOD
+        self._limit_t, self._limit_h = t, h
         qdd = np.empty(n)
+        out = compiled_step(self, t, q, qd, tau, qdd, h)  # the whole step in one compiled call
+        if out is not None:
+            if self._posture is not None:
+                self._posture.q_rest = law[self._rest_slice].copy()
+                self._posture = None
+            return out
         try:
             code = self._step_qdd(links, home, law, t, q, qd, tau, counts, qdd)
         except TypeError:  # not float64 arrays (or read-only ones): convert, check, and call again
-            t = se3.as_real(t, "t")
+            self._convert = True  # and convert first from now on (torque() then takes the general path)
             q, qd = self._state(q, qd)
             code = self._step_qdd(links, home, law, t, q, qd, tau, counts, qdd)
         if code:
@@ -685,12 +702,6 @@ class TwistLaw(TaskLaw):
         if self._posture is not None:
             self._posture.q_rest = law[self._rest_slice].copy()
             self._posture = None
-        h = self.limits.limits.period  # type: ignore[union-attr]  # only called with limits bound
-        previous = self._limit_t
-        if h is None:
-            h = t - previous if previous is not None and t > previous else getattr(self, "_limit_h", 0.0)
-            h = h if h > 0.0 else DEFAULT_PERIOD
-        self._limit_t, self._limit_h = t, h
         return constrained_step(self, t, q, qd, tau, qdd, h)
 
     def _compiled_failure(self, code, t, q, qd):

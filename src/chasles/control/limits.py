@@ -51,6 +51,7 @@ __all__ = [
     "Limits",
     "LimitsLog",
     "check_limits",
+    "compiled_step",
     "row_name",
     "constrained_step",
     "inequality_rows",
@@ -315,7 +316,8 @@ class BoundLimits:
         # the rows of the compiled check (chasles._compiled.limit_kernels.limits_hold)
         self.levels: dict = {}  # task rows -> the relaxation levels (_levels), made at the first relaxed step
         self.level_tables: dict = {}  # task rows -> the levels as the compiled step's arrays (_level_table)
-        self.step_buffers: dict = {}  # row count -> the compiled step's arrays (_step_buffers)
+        self.step_buffers: dict = {}  # row count -> the compiled active step's arrays (_step_buffers)
+        self.step_plans: dict = {}  # task rows -> the arrays of the step in one compiled call (_step_plan)
         self.row_names: dict = {}  # row code -> row_name (for the log)
         self.obstacle_buffers: tuple | None = None  # the compiled obstacle check's arrays (_obstacles_hold)
         self.obstacle_table: np.ndarray | None = None  # pack_obstacles' table, when there are obstacles
@@ -630,7 +632,7 @@ def constrained_step(
         ``tau`` itself when the law's step keeps every limit, else ``tau + A (qdd' - qdd)`` with
         ``qdd'`` the constrained acceleration.
     """
-    log, bound, robot = law.limits_log, law.limits, law.model
+    log, bound = law.limits_log, law.limits
     log.steps += 1
     rate = bound.limits.damper_rate
     joints = law._limits_hold(bound.table, q, qd, qdd, tau, rate, h)
@@ -641,7 +643,7 @@ def constrained_step(
             return tau
     elif joints:
         return tau
-    fast_step = _compiled_active_step(bound, robot, law.task_rows, q, qd, tau, qdd, h, near)
+    fast_step = _compiled_active_step(bound, law.model, law.task_rows, q, qd, tau, qdd, h, near)
     if fast_step is not None:
         _, active, codes, level, name, miss, out = fast_step
         _log_step(log, bound, law.task_rows, t, active, codes, level, name, lambda: miss)
@@ -654,8 +656,8 @@ def python_active_step(
 ) -> np.ndarray:
     """The step of :func:`constrained_step` once the law's own step breaks a row, assembled in Python.
 
-    The reference of the compiled active step (:func:`chasles._compiled.limit_kernels.active_step`),
-    and the path of the steps it leaves (no feasible level: the limits contradict one another).
+    The reference of the compiled step (:func:`chasles._compiled.limit_kernels.limited_step`), and the
+    path of the steps it leaves (no feasible level: the limits contradict one another).
 
     Parameters
     ----------
@@ -708,11 +710,12 @@ def _log_step(log, bound, task_rows, t, active, codes, level, name, miss):
     else:
         log.relaxed_steps += 1
         log.first_relaxed = t if math.isnan(log.first_relaxed) else log.first_relaxed
-        miss = miss()
-        for group in RELAX_GROUPS if name == "weights" else [g for g in bound.limits.relax][:level]:
+        miss = miss().tolist()  # plain floats: a handful of them, cheaper than numpy's calls
+        for group in RELAX_GROUPS if name == "weights" else bound.limits.relax[:level]:
             rows = [r for r in RELAX_GROUPS[group] if r in task_rows]
             if rows:
-                log.relaxed[group] = max(log.relaxed.get(group, 0.0), float(np.linalg.norm(miss[rows])))
+                size = math.sqrt(sum(miss[r] * miss[r] for r in rows))
+                log.relaxed[group] = max(log.relaxed.get(group, 0.0), size)
 
 
 def _level_table(bound, task_rows):
@@ -745,6 +748,89 @@ def _step_buffers(bound, n, rows):
             np.empty(rows, dtype=np.int64), np.empty(n), np.empty(6), np.zeros(2, dtype=np.int64), (np.zeros((0, n)), np.zeros(0)),
         )  # fmt: skip
     return buffers
+
+
+def _step_plan(bound, robot, task_rows):
+    """The arrays of :func:`chasles._compiled.limit_kernels.limited_step` for ``task_rows`` (made once per bound).
+
+    ``None`` when the robot is not packed (the law then takes the step in parts).
+    """
+    plan = bound.step_plans.get(task_rows)
+    if plan is None:
+        if fast._cached(robot) is None:
+            return None
+        from .._compiled import jit_cache, limit_kernels, obstacle_layout
+
+        n = robot.n
+        kept, soft, weight, names = _level_table(bound, task_rows)
+        table = bound.obstacle_table if bound.obstacle_table is not None else np.zeros((0, obstacle_layout.ROW_WIDTH))
+        k = table.shape[0]
+        m = 8 * n + k
+        arrays = (
+            np.zeros((n, obstacle_layout.SCRATCH_WIDTH)), np.zeros((2 * k, n)), np.zeros(3 * k + m),
+            np.zeros(2 * n + 6 + m * n), np.zeros(2 * m + 3, dtype=np.int64),
+        )  # fmt: skip
+        kernel = jit_cache.compiled(limit_kernels, "limited_step")
+        result, index = arrays[3], arrays[4]
+        # one flat tuple (one unpacking a step): the kernel's constant arguments and work arrays, then what reads
+        # its answers: the level names, the codes, the law's code's and the active count's places, the views
+        # of the active rows' codes, the torque and the task residual
+        plan = bound.step_plans[task_rows] = (
+            kernel, bound.table, table, bound.limits.damper_rate, np.ascontiguousarray(np.vstack([kept, soft])),
+            weight, *arrays, names, limit_kernels.HOLDS, limit_kernels.LAW_FAILED, 2 * m + 2, 2 * m + 1,
+            index[m : 2 * m], result[n : 2 * n], result[2 * n : 2 * n + 6],
+        )  # fmt: skip
+    return plan
+
+
+def compiled_step(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, qdd: np.ndarray, h: float) -> Any:
+    """The step of ``law`` with its limits in one compiled call: the law's, the checks, the rows, the QPs.
+
+    :func:`chasles._compiled.limit_kernels.limited_step`; the numbers of the law's own step followed by
+    :func:`constrained_step`, with the log written as it does.
+
+    Parameters
+    ----------
+    law : TaskLaw
+        The law with limits (its compiled arrays, ``limits``, ``model``, ``task_rows``, ``limits_log``).
+    t, q, qd : float, numpy.ndarray (n,), numpy.ndarray (n,)
+        The time (s) and the state (rad, rad/s).
+    tau, qdd : numpy.ndarray, shape (n,)
+        Written: the law's own torque (N m) and acceleration (rad/s^2).
+    h : float
+        The control period, s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,) or None
+        The limited torque; ``None`` when the law must take the step in parts (a robot not packed, or
+        arrays that are not float64), nothing having been done.
+    """
+    bound = law.limits
+    plan = bound.step_plans.get(law.task_rows) or _step_plan(bound, law.model, law.task_rows)
+    if plan is None:
+        return None
+    (kernel, table, obstacles, rate, levels, weight, scratch, J, rows, result, index, names, holds, failed, at_code,
+     at_count, active, out, miss) = plan  # fmt: skip
+    _, links, home, params, counts, _ = law._fast
+    try:
+        level = kernel(
+            links, home, params, t, q, qd, tau, counts, qdd, table, obstacles, rate, h, levels, weight, scratch, J,
+            rows, result, index,
+        )  # fmt: skip
+    except (TypeError, ValueError):  # not float64 arrays: the step in parts decides
+        return None
+    if level == failed:
+        law._compiled_failure(int(index[at_code]), t, q, qd)  # raises, saying why
+    log = law.limits_log
+    log.steps += 1
+    if level == holds:
+        return tau
+    if level < 0:  # no feasible level, or a working set singular to round-off: the Python path
+        return python_active_step(law, t, q, qd, tau, qdd, h)
+    codes = active[: index[at_count]].tolist()  # the active rows' codes
+    _log_step(log, bound, law.task_rows, t, range(len(codes)), codes, level, names[level], miss.copy)
+    return out.copy()
 
 
 def _compiled_active_step(bound, robot, task_rows, q, qd, tau, qdd, h, near):
