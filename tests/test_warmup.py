@@ -78,7 +78,11 @@ def test_the_demo_starts_the_adaptive_compile_ahead_and_a_scenario_without_it_do
     demo = parse_scenario(resources.files("chasles").joinpath("scenario/data/demo.toml").read_text(), source="demo")
     assert "adaptive" in [c.law for c in demo.controllers]
     cli._compile_ahead(demo)
-    assert started == ["adaptive"]
+    assert started == ["adaptive_square"]  # the PUMA's six joints, the full task: the square step only
+    started.clear()
+    reduced = [{"law": "adaptive", "label": "adaptive, position", "kp": 100.0, "kv": 20.0, "task": "position"}]
+    cli._compile_ahead(demo.with_controllers(reduced))
+    assert started == ["adaptive"]  # a reduced task: the general step
     started.clear()
     cli._compile_ahead(demo.with_controllers([{"law": "tracking", "label": "screw tracking"}]))
     assert started == []
@@ -90,3 +94,35 @@ def test_no_background_compile_of_a_module_already_imported_and_wait_without_one
 
     assert not warmup.start_background("kernels")
     warmup.wait("chasles._compiled.adaptive_kernels")  # no child: returns at once
+
+
+@pytest.mark.slow
+def test_the_cold_probe_of_a_lazy_step_names_its_cache_files_without_importing_it(tmp_path):
+    """``_is_cold`` of a one-kernel unit finds the kernel's first line from the source as its code object has
+    it: cold in an empty cache, warm once that kernel (only) is in the cache, in a process that never imported
+    the module."""
+    cache = tmp_path / "cache"
+    probe = """
+        import sys
+        from chasles._compiled import warmup
+        print(warmup._is_cold("adaptive_square"), warmup._is_cold("adaptive"))
+        assert "chasles._compiled.adaptive_kernels" not in sys.modules
+        """
+    before = _run(probe, cache)
+    assert before.returncode == 0, before.stderr
+    assert before.stdout.split() == ["True", "True"]
+    from chasles._compiled import adaptive_kernels, warmup
+
+    line = adaptive_kernels.adaptive_law_square_one.py_func.__code__.co_firstlineno
+    assert warmup._first_line(adaptive_kernels.__file__, "adaptive_law_square_one") == line
+    built = _run(
+        """
+        from chasles._compiled import adaptive_kernels, jit_cache
+        jit_cache.compiled(adaptive_kernels, "adaptive_law_square_one")
+        """,
+        cache,
+    )
+    assert built.returncode == 0, built.stderr
+    after = _run(probe, cache)
+    assert after.returncode == 0, after.stderr
+    assert after.stdout.split() == ["False", "True"]

@@ -255,8 +255,22 @@ def _compile_ahead(scenario) -> None:
     from ._compiled import warmup
     from .scenario.laws import LAWS
 
-    if any(LAWS[c.law].controller == "adaptive:AdaptiveScrewTrackingController" for c in scenario.controllers):
-        warmup.start_background("adaptive")
+    adaptive = [c for c in scenario.controllers if LAWS[c.law].controller == "adaptive:AdaptiveScrewTrackingController"]
+    if adaptive:
+        # the step of the case the runs use (six joints and the full task: the shorter square one)
+        square = all(_is_square(scenario, c) for c in adaptive)
+        warmup.start_background("adaptive_square" if square else "adaptive")
+
+
+def _is_square(scenario, controller) -> bool:
+    """Does an adaptive controller of ``scenario`` have six joints and the full task (its square step)?"""
+    from .algorithms.task import task_rows
+
+    n = len(scenario.robot.q0)
+    try:
+        return n == 6 and len(task_rows(controller.kwargs.get("task"), n)) == 6
+    except (ChaslesError, ValueError, TypeError):
+        return False
 
 
 def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -> int:
@@ -1131,7 +1145,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_commands(add, prechecked)
     add("models", "list the built-in robots and their sources", cmd_models)
     p = add("warmup", "compile the numerical kernels into numba's cache now (for an image or a CI cache)", cmd_warmup)
-    p.add_argument("unit", nargs="*", help="kernels, law, adaptive, multicore, observer (default: all)")
+    p.add_argument(
+        "unit", nargs="*", help="kernels, law, adaptive, adaptive_square, multicore, observer (default: all)"
+    )
     p.add_argument("--jobs", type=int, default=None, help="processes at once (default: all cores)")
     p = add("inspect", "print a robot's joint screws, home pose, masses and limits", cmd_inspect)
     p.add_argument("robot", help="a built-in model name, a .urdf file or a scenario (.toml)")

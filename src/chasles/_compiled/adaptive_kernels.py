@@ -560,10 +560,12 @@ def _lin(offset, n, m, nb):
     return offset[0] + offset[1] * n + offset[2] * m + offset[3] * nb
 
 
-@njit(inline="always", **_OPTS)  # one call site: no level of its own to compile
-def adaptive_law(law, t, q, qd, tau, diag, w):
+@njit(inline="always", **_OPTS)  # one call site per step kernel: no level of its own to compile
+def adaptive_law(law, t, q, qd, tau, diag, w, square_only):
     """One control step (see the module's docstring); ``w`` is scratch of :func:`scratch_rows`. Returns 0,
-    :data:`SINGULAR` or :data:`NOT_MONOTONIC`."""
+    :data:`SINGULAR` or :data:`NOT_MONOTONIC`. With the constant ``square_only`` True (six joints, the full
+    task) numba's dead-branch pruning drops the branch to :func:`_task_reference` before typing, so the step
+    does not compile the reduced task's reference."""
     n = q.shape[0]
     m = int(law[A_M])
     nb = int(law[A_NB])
@@ -587,12 +589,16 @@ def adaptive_law(law, t, q, qd, tau, diag, w):
     g = w[frames + 3 * n : frames + 3 * n + 3, 0:4]
     qr = w[W_QR, 0:n]
     acc = w[W_ACC, 0:n]
-    if int(law[A_NROWS]) == 6 or int(law[A_ANGULAR]) == 1:
+    if square_only:
         _se3_reference(law, g, w)
-    if law[A_SQUARE] != 0.0:
         sigma = _square_reference(law, w, qr, acc)
     else:
-        sigma = _task_reference(law, w, g, q, qd, qr, acc)
+        if int(law[A_NROWS]) == 6 or int(law[A_ANGULAR]) == 1:
+            _se3_reference(law, g, w)
+        if law[A_SQUARE] != 0.0:
+            sigma = _square_reference(law, w, qr, acc)
+        else:
+            sigma = _task_reference(law, w, g, q, qd, qr, acc)
     if sigma < law[A_THRESHOLD]:
         diag[lk.D_LAST] = sigma
         return SINGULAR
@@ -1117,23 +1123,52 @@ def scratch_rows(n):
 
 _A1 = float64[::1]
 
-# adaptive_law_one compiles (or loads from the disk cache) as this module is imported: say so when the cache is cold.
-# A command may have started its compile in a background process (chasles._compiled.warmup): wait for it instead.
-_warmup.wait(__name__)
-_jit_cache.announce_if_cold(_lin.py_func, "the control step of the adaptive law", LAW_SECONDS, whole_module=True)
+
+def _wait_for_background() -> None:
+    """A command may have started the step's compile in a background process (chasles._compiled.warmup):
+    wait for it instead of compiling the same step here."""
+    _warmup.wait(__name__)
 
 
-@njit(int64(_A1, float64, _A1, _A1, _A1, _A1), **_OPTS)
-def adaptive_law_one(law, t, q, qd, tau, diag):  # pragma: no cover - compiled
-    """:func:`adaptive_law` with fresh scratch; 0, :data:`SINGULAR`, :data:`NOT_MONOTONIC`, ``OVERFLOW`` (a
-    non-finite torque), the 1-based position of a ``q`` (1) or ``qd`` (2) out of bounds, or -1 on a wrong shape
-    or a ``t`` out of bounds (:func:`chasles._compiled.law_kernels._check_call`)."""
+# The compiled steps called from Python: each compiles (or loads from the disk cache) on its first call, said
+# once per process when the cache is cold, after waiting for a background compile of it.
+_step_kernel = _jit_cache.lazy_kernel(
+    int64(_A1, float64, _A1, _A1, _A1, _A1), _OPTS, globals(), "the control step of the adaptive law",
+    LAW_SECONDS, group="adaptive", before=_wait_for_background,
+)  # fmt: skip
+
+
+@njit(inline="always", **_OPTS)
+def _step_one(law, t, q, qd, tau, diag, square_only):
+    """:func:`adaptive_law_one` (``square_only`` False) or :func:`adaptive_law_square_one` (True)."""
     n = int(law[A_N])
+    if square_only:
+        if law[A_SQUARE] == 0.0:
+            return -1
     bad = lk._check_call(n, t, q, qd, tau, diag)
     if bad:
         return bad
     w = np.empty((scratch_rows(n), max(n, 12)))
-    code = adaptive_law(law, t, q, qd, tau, diag, w)
+    code = adaptive_law(law, t, q, qd, tau, diag, w, square_only)
     if code == 0 and not _all_finite(tau):
         return OVERFLOW
     return code
+
+
+@_step_kernel
+def adaptive_law_one(law, t, q, qd, tau, diag):  # pragma: no cover - compiled
+    """:func:`adaptive_law` with fresh scratch; 0, :data:`SINGULAR`, :data:`NOT_MONOTONIC`, ``OVERFLOW`` (a
+    non-finite torque), the 1-based position of a ``q`` (1) or ``qd`` (2) out of bounds, or -1 on a wrong shape
+    or a ``t`` out of bounds (:func:`chasles._compiled.law_kernels._check_call`)."""
+    return _step_one(law, t, q, qd, tau, diag, False)
+
+
+@_step_kernel
+def adaptive_law_square_one(law, t, q, qd, tau, diag):  # pragma: no cover - compiled
+    """:func:`adaptive_law_one` for a law of six joints and the full task (``law[A_SQUARE]`` set; -1 otherwise):
+    it does not compile the reduced task's reference, so its cold compile is shorter."""
+    return _step_one(law, t, q, qd, tau, diag, True)
+
+
+#: The compiled step of a law by ``law[A_SQUARE]`` (six joints and the full task): its name in this module.
+STEP_KERNEL = {True: "adaptive_law_square_one", False: "adaptive_law_one"}

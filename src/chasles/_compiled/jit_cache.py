@@ -157,7 +157,9 @@ def drop_if_dependencies_changed(anchor, dependencies) -> None:
 _announced_groups: set[str] = set()
 
 
-def lazy_kernel(signature, options: dict, namespace: dict, what: str, seconds: float, group: str | None = None):
+def lazy_kernel(
+    signature, options: dict, namespace: dict, what: str, seconds: float, group: str | None = None, before=None
+):
     """Decorator: compile a kernel with its explicit ``signature`` on its first call, not at import.
 
     An explicit signature compiles (or loads from the disk cache) as the
@@ -184,6 +186,10 @@ def lazy_kernel(signature, options: dict, namespace: dict, what: str, seconds: f
         Its cold compile time on the 2-core development machine, s.
     group : str, optional
         Kernels announced together: only the first cold compile of the group says so.
+    before : callable, optional
+        Called with no argument before the first compile (and before the
+        cache is probed): e.g. to wait for a background process compiling
+        the same kernel into the cache.
 
     Returns
     -------
@@ -198,6 +204,8 @@ def lazy_kernel(signature, options: dict, namespace: dict, what: str, seconds: f
             current = namespace[name]
             if current is not stand_in:
                 return current
+            if before is not None:
+                before()
             if group is None or group not in _announced_groups:
                 if not quiet() and is_cold(py_func):
                     announce(what, seconds)

@@ -45,9 +45,10 @@ def _law() -> None:
         _jit_cache.compiled(law_kernels, law_kernels.step_kernel_name(square))
 
 
-def _adaptive() -> None:
-    # its step compiles as it is imported (by name: it imports this module to wait for a background compile)
-    importlib.import_module("chasles._compiled.adaptive_kernels")
+def _adaptive(square: bool) -> None:
+    # by name: the module imports this one to wait for a background compile
+    adaptive_kernels = importlib.import_module("chasles._compiled.adaptive_kernels")
+    _jit_cache.compiled(adaptive_kernels, adaptive_kernels.STEP_KERNEL[square])
 
 
 def _observer() -> None:
@@ -64,14 +65,20 @@ def _multicore() -> None:
         getattr(kernels, name).chasles_build(parallel=True)
 
 
-#: name -> (the module whose compile it is, the function that compiles it in this process).
+#: name -> (the module whose compile it is, the function that compiles it in this process). ``adaptive`` is the
+#: adaptive law's step for any joint count and task, ``adaptive_square`` the one for six joints and the full task.
 UNITS = {
     "kernels": ("chasles._compiled.kernels", _kernels),
     "law": ("chasles._compiled.law_kernels", _law),
-    "adaptive": ("chasles._compiled.adaptive_kernels", _adaptive),
+    "adaptive": ("chasles._compiled.adaptive_kernels", lambda: _adaptive(False)),
+    "adaptive_square": ("chasles._compiled.adaptive_kernels", lambda: _adaptive(True)),
     "multicore": ("chasles._compiled.kernels", _multicore),
     "observer": ("chasles._compiled.observer_kernels", _observer),
 }
+
+#: Units that compile one kernel (its name) on its first call rather than a module as it is imported: such a
+#: unit is cold when that kernel's cache is.
+_KERNEL_OF = {"adaptive": "adaptive_law_one", "adaptive_square": "adaptive_law_square_one"}
 
 _children: dict[str, subprocess.Popen] = {}  # module -> the process compiling it
 
@@ -101,7 +108,9 @@ def start_background(unit: str) -> bool:
         Whether a child was started.
     """
     module, _ = UNITS[unit]
-    if module in _children or module in sys.modules or (os.cpu_count() or 1) < 2:
+    if module in _children or (os.cpu_count() or 1) < 2:
+        return False
+    if module in sys.modules and (unit not in _KERNEL_OF or _is_built(module, _KERNEL_OF[unit])):
         return False
     if not _is_cold(unit):
         return False
@@ -111,9 +120,15 @@ def start_background(unit: str) -> bool:
     return True
 
 
+def _is_built(module: str, kernel: str) -> bool:
+    """Is ``kernel`` of the imported ``module`` a dispatcher already (its lazy stand-in was called)?"""
+    return not hasattr(getattr(sys.modules[module], kernel, None), "chasles_build")
+
+
 def _is_cold(unit: str) -> bool:
-    """Will compiling ``unit`` miss numba's cache? Read from the index files of its module, without importing
-    it (importing :mod:`chasles._compiled.adaptive_kernels` compiles its step)."""
+    """Will compiling ``unit`` miss numba's cache? Read from the index files of its module (or of its one kernel),
+    without importing it: the command that starts the child goes on at once, and importing a kernel module
+    imports (and may compile) the modules it calls."""
     module, _ = UNITS[unit]
     spec = importlib.util.find_spec(module)
     if spec is None or not spec.origin:
@@ -122,9 +137,33 @@ def _is_cold(unit: str) -> bool:
     def probe():
         """Stands for a function of ``module``: where its cache is."""
 
-    probe.__code__ = probe.__code__.replace(co_filename=spec.origin)
+    code = probe.__code__.replace(co_filename=spec.origin)
+    kernel = _KERNEL_OF.get(unit)
+    if kernel is not None:
+        line = _first_line(spec.origin, kernel)
+        if line is None:
+            return False
+        code = code.replace(co_firstlineno=line, co_name=kernel)
+        probe.__name__ = probe.__qualname__ = kernel
+    probe.__code__ = code
     probe.__module__ = module
-    return _jit_cache.is_cold(probe, whole_module=True)
+    return _jit_cache.is_cold(probe, whole_module=kernel is None)
+
+
+def _first_line(path: str, name: str) -> int | None:
+    """The line of the top-level function ``name`` in the source ``path`` as its code object has it (its first
+    decorator's), which names its numba cache files; None if absent."""
+    import ast
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            tree = ast.parse(f.read())
+    except (OSError, SyntaxError):
+        return None
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name == name:
+            return min([node.lineno] + [d.lineno for d in node.decorator_list])
+    return None
 
 
 def wait(module: str) -> None:

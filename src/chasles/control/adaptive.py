@@ -629,9 +629,10 @@ class AdaptiveScrewTrackingController(TaskLaw):
         self._fast = None
         if self.method != "compiled":
             return
-        from .._compiled import adaptive_kernels
+        from .._compiled import adaptive_kernels, jit_cache
 
-        self._step = adaptive_kernels.adaptive_law_one
+        # six joints and the full task: the step without the reduced task's reference (a shorter cold compile)
+        self._step = jit_cache.compiled(adaptive_kernels, adaptive_kernels.STEP_KERNEL[self._square])
         hooks = self._path_python or self._null_given or self._posture is not None or self.record
         if not hooks:
             self._fast = (self._step, self._law, self.diagnostics.counts, self.model.n)
