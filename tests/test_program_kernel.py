@@ -134,6 +134,13 @@ def test_the_torque_on_a_program_equals_the_numpy_law(cls):
         q, qd = Q + rng.normal(0, 0.05, 6), rng.normal(0, 0.2, 6)
         a, b = compiled.torque(t, q, qd), numpy_law.torque(t, q, qd)
         np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-9)
+    # six joints and the full task, but a program: the general step (the square one prunes the programs'
+    # kernels and refuses a program law rather than tracking nothing)
+    assert compiled._step is lk.law_step_one
+    n = robot.n
+    code = lk.law_step_square_one(compiled._links, compiled._home, compiled._law, 0.0, Q, np.zeros(n), np.empty(n),
+                                  np.zeros(lk.DIAG_WIDTH))  # fmt: skip
+    assert code == -1
 
 
 def test_a_batch_runs_programs_of_different_lengths_as_simulate_does():

@@ -281,7 +281,7 @@ def _law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch
     n = links.shape[0]
     _kinematics(links, q, work, True, pose)
     rate = scratch[LS_RATE]
-    if not _commanded_rate(law, t, links, home, qd, work, pose, scratch, rate):
+    if not _commanded_rate(law, t, links, home, qd, work, pose, scratch, rate, square_only):
         return NOT_MONOTONIC
     gravity = law[GRAVITY : GRAVITY + 3]
     held = law[FRICTION] != 0.0  # the friction is added after the step, for the period the torque is held
@@ -321,8 +321,9 @@ def _law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch
 
 
 @njit(inline="always", **_OPTS)
-def _commanded_rate(law, t, links, home, qd, work, pose, scratch, rate):
-    """The law's ``dV*/dt`` into ``rate`` (after the kinematics); False if ``t`` is before the previous step's."""
+def _commanded_rate(law, t, links, home, qd, work, pose, scratch, rate, square_only):
+    """The law's ``dV*/dt`` into ``rate`` (after the kinematics); False if ``t`` is before the previous step's.
+    With the constant ``square_only`` True the program branch is pruned (the square step refuses a program)."""
     n = links.shape[0]
     V = scratch[LS_V]
     for c in range(6):
@@ -351,8 +352,11 @@ def _commanded_rate(law, t, links, home, qd, work, pose, scratch, rate):
     if kind == SCREW_PATH:
         _desired_pose(law, t, scratch)
     elif kind == PROGRAM:
-        P = scratch[LS_PROG : LS_PROG + _program_kernels.SCRATCH_ROWS]
-        _program_kernels.desired_program(law, _at(LAW_WIDTH, n), t, P, GD, VD, DVD)
+        if square_only:
+            pass  # refused by law_step_square_one: pruned, so that it does not compile the programs' kernels
+        else:
+            P = scratch[LS_PROG : LS_PROG + _program_kernels.SCRATCH_ROWS]
+            _program_kernels.desired_program(law, _at(LAW_WIDTH, n), t, P, GD, VD, DVD)
     _tracking_rate(law, links, home, pose, V, scratch, rate)
     return True
 
@@ -519,7 +523,7 @@ def _step_one(links, home, law, t, q, qd, tau, diag, square_only):
     if law.shape[0] < _at(LAW_WIDTH, n) or home.shape[0] != 4 or home.shape[1] != 4:
         return -1
     if square_only:
-        if law[SQUARE] == 0.0:
+        if law[SQUARE] == 0.0 or int(law[KIND]) == PROGRAM:
             return -1
     bad = _check_call(n, t, q, qd, tau, diag)
     if bad:
@@ -544,8 +548,9 @@ def law_step_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - c
 
 @_law_kernel
 def law_step_square_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - compiled
-    """:func:`law_step_one` for a law of six joints and the full task (``law[SQUARE]`` set; -1 otherwise):
-    it does not compile the reduced task's solve, so its cold compile is shorter."""
+    """:func:`law_step_one` for a law of six joints and the full task (``law[SQUARE]`` set) along anything but
+    a program (-1 otherwise): it does not compile the reduced task's solve nor the programs' kernels, so its
+    cold compile is shorter."""
     return _step_one(links, home, law, t, q, qd, tau, diag, True)
 
 
@@ -556,7 +561,8 @@ def step_kernel_name(square: bool) -> str:
     Parameters
     ----------
     square : bool
-        Whether the law has six joints and the full task (``law[SQUARE]``).
+        Whether the law has six joints and the full task (``law[SQUARE]``) and follows no program
+        (``law[KIND]`` is not ``PROGRAM``).
 
     Returns
     -------

@@ -566,9 +566,12 @@ class TwistLaw(TaskLaw):
 
     def _step_kernel(self):
         """The compiled step of this law: the six-joint full-task one (which does not compile the reduced
-        task's solve) when it applies."""
-        kernels = fast._k_law(self._square)
-        return getattr(kernels, kernels.step_kernel_name(self._square))
+        task's solve nor the programs' kernels) when it applies."""
+        from .._compiled import law_layout
+
+        square = self._square and int(self._law[law_layout.KIND]) != law_layout.PROGRAM
+        kernels = fast._k_law(square)
+        return getattr(kernels, kernels.step_kernel_name(square))
 
     def _compile(self) -> None:
         """Pack the law for :func:`chasles._law_kernels.law_step_one` (at the first ``torque`` call)."""
