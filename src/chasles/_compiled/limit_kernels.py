@@ -29,13 +29,13 @@ from .kernels import (
     _OPTS,
     SVD_ROWS,
     V_QDD,
+    VEC_ROWS,
     WORK_WIDTH,
     _all_finite,
     _at,
     _compose_home,
     _kinematics,
     _mass_matrix,
-    new_work,
 )
 from .law_layout import LAW_WIDTH, OVERFLOW
 from .small_qp import _row_dot
@@ -84,28 +84,25 @@ def law_step_qdd(links, home, law, t, q, qd, tau, diag, qdd):  # pragma: no cove
 @njit(**_OPTS)
 def _law_step_qdd_into(links, home, law, t, q, qd, tau, diag, qdd):  # pragma: no cover - compiled
     """The body of :func:`law_step_qdd` (callable from other kernels)."""
+    return _law_step_qdd_kept(
+        links, home, law, t, q, qd, tau, diag, qdd, np.zeros((links.shape[0], WORK_WIDTH)), np.empty((3, 4))
+    )
+
+
+@njit(**_OPTS)
+def _law_step_qdd_kept(links, home, law, t, q, qd, tau, diag, qdd, work, pose):  # pragma: no cover - compiled
+    """:func:`_law_step_qdd_into` that keeps its kinematics: ``work`` (n, WORK_WIDTH) the joint screws and the
+    links' inertias at ``q`` (``W_S``, ``W_BODY``: the law's step writes no other of their columns), ``pose``
+    (3, 4) the product of exponentials, for the active step to reuse (:func:`_active_kept`)."""
     n = links.shape[0]
     short = law.shape[0] < _at(LAW_WIDTH, n) or qdd.shape[0] != n or home.shape[0] != 4 or home.shape[1] != 4
     bad = -1 if short else _check_call(n, t, q, qd, tau, diag)
     if bad == 0:
-        work, square, vecs = new_work(n)
+        square, vecs = np.zeros((n, n)), np.zeros((VEC_ROWS, n))
         scratch = _new_law_scratch(n)
         bad = _law_step(
-            links,
-            home,
-            law,
-            t,
-            q,
-            qd,
-            work,
-            square,
-            vecs,
-            np.empty((3, 4)),
-            np.empty((SVD_ROWS, 6)),
-            scratch,
-            tau,
-            diag,
-        )
+            links, home, law, t, q, qd, work, square, vecs, pose, np.empty((SVD_ROWS, 6)), scratch, tau, diag
+        )  # fmt: skip
         qdd[:] = vecs[V_QDD, :n]
         if bad == 0 and not (_all_finite(tau) and _all_finite(qdd)):
             bad = OVERFLOW
@@ -382,11 +379,45 @@ def _active_into(
     first feasible level, ``-1`` when none is (the caller then takes its conflict path), or ``-2`` for a
     working set singular to round-off (where :func:`qp_solve` raises: the caller takes the Python path).
     """
-    n = links.shape[0]
-    work = np.empty((n, WORK_WIDTH))
+    work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))
-    A = np.empty((n, n))
     _kinematics(links, q, work, True, pose)
+    return _active_kept(
+        links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, kept, soft, weight, C, d, code, x, active, out, miss,
+        info, work, pose,
+    )  # fmt: skip
+
+
+@njit(**_OPTS)
+def _active_kept(
+    links,
+    home,
+    bounds,
+    Co,
+    do,
+    q,
+    qd,
+    tau,
+    qdd,
+    rate,
+    h,
+    kept,
+    soft,
+    weight,
+    C,
+    d,
+    code,
+    x,
+    active,
+    out,
+    miss,
+    info,
+    work,
+    pose,
+):  # pragma: no cover - compiled
+    """:func:`_active_into` given the kinematics at ``q`` (``work``'s screws and inertias, ``pose``)."""
+    n = links.shape[0]
+    A = np.empty((n, n))
     _mass_matrix(links, work, A)
     m = _limit_rows_into(bounds, q, qd, A, tau, qdd, rate, h, C, d, code)
     for r in range(do.shape[0]):
@@ -478,35 +509,45 @@ LAW_FAILED = -4
 
 
 @_jit_cache.lazy_kernel(
-    int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1, _A1, _A2, _A2, float64, float64, int64[:, ::1], _A2, _A2, _A2,
-          _A1, _A1, int64[::1]),
+    int64(_A2, _A2, _A1, float64, _A1, _A1, _A1, _A1, _A1, _A2, _A2, float64, float64, int64[:, ::1], _A1, int64[::1]),
     _OPTS,
     globals(),
     "the control step of the twist laws with limits",
     35,  # measured 36 CPU s cold (nothing cached) at load 2-4
 )  # fmt: skip
 def limited_step(
-    links, home, law, t, q, qd, tau, diag, qdd, bounds, table, rate, h, levels, weight, scratch, J, rows, result, index
+    links, home, law, t, q, qd, tau, diag, qdd, bounds, table, rate, h, levels, buffer, index
 ):  # pragma: no cover - compiled
     """One control step of a twist law with limits (:func:`chasles.control.limits.constrained_step`) in one call.
 
     The law's step (:func:`law_step_qdd`: ``tau``, ``qdd``, ``diag``), :func:`limits_hold`, then
     (``table`` with rows) :func:`obstacles_hold`, and when the law's step breaks a row, the active step
-    (:func:`_active_into`). The arrays are packed to keep the call short: ``levels`` (2 L, 6) the
-    relaxation levels' ``kept`` rows over their ``soft`` rows, ``weight`` (L, 6); ``scratch`` (n,
-    ``SCRATCH_WIDTH``) and ``J`` (2 k, n) the obstacles' Jacobians over their rows ``Co``; ``rows``
-    (2 k + 8 n + k, ...) flat: the clearances, their bias terms, ``do``, then ``d``; ``result`` (2 n +
-    6 + (8 n + k) n): ``x``, the clipped torque ``out``, ``miss``, then ``C``; ``index`` (2 (8 n + k)
-    + 3): ``code``, ``active`` (here the codes of the active rows), ``info`` (2) and the law's code. Returns :data:`HOLDS` when the law's
-    step keeps every row, the level, ``-1`` or ``-2`` (:func:`_active_into`), or :data:`LAW_FAILED`.
+    (:func:`_active_into`, on the law's step's kinematics). The arrays are packed to keep the call short
+    (each argument costs numba's dispatch some 50 ns): ``levels`` (2 L, 6) the relaxation levels' ``kept``
+    rows over their ``soft`` rows; ``buffer`` flat (:func:`step_buffer_size`): ``weight`` (L, 6), the
+    obstacles' ``scratch`` (n, ``SCRATCH_WIDTH``), ``J`` (2 k, n) their Jacobians over their rows ``Co``,
+    then the clearances, their bias terms, ``do``, ``d`` (8 n + k), then ``x``, the clipped torque ``out``,
+    ``miss``, then ``C`` (8 n + k, n); ``index`` (2 (8 n + k) + 3): ``code``, ``active`` (here the codes of
+    the active rows), ``info`` (2) and the law's code. Returns :data:`HOLDS` when the law's step keeps every
+    row, the level, ``-1`` or ``-2`` (:func:`_active_into`), or :data:`LAW_FAILED`.
     """
     n, k = links.shape[0], table.shape[0]
     m = 8 * n + k
-    bad = _law_step_qdd_into(links, home, law, t, q, qd, tau, diag, qdd)
+    L = levels.shape[0] // 2
+    work, pose = np.zeros((n, WORK_WIDTH)), np.empty((3, 4))
+    bad = _law_step_qdd_kept(links, home, law, t, q, qd, tau, diag, qdd, work, pose)
     index[2 * m + 2] = bad
     if bad != 0:
         return LAW_FAILED
     holds = _limits_hold_into(bounds, q, qd, qdd, tau, rate, h)
+    at = 6 * L
+    weight = buffer[:at].reshape((L, 6))
+    scratch = buffer[at : at + n * _obstacle_layout.SCRATCH_WIDTH].reshape((n, _obstacle_layout.SCRATCH_WIDTH))
+    at += n * _obstacle_layout.SCRATCH_WIDTH
+    J = buffer[at : at + 2 * k * n].reshape((2 * k, n))
+    at += 2 * k * n
+    rows = buffer[at : at + 3 * k + m]
+    at += 3 * k + m
     Co = J[k:]
     do = rows[2 * k : 3 * k]
     if k:
@@ -514,15 +555,22 @@ def limited_step(
         holds = _obstacles_hold_into(links, table, q, qd, qdd, rate, h, scratch, dist, J[:k], bias, Co, do) and holds
     if holds:
         return HOLDS
-    L = levels.shape[0] // 2
-    x, out, miss = result[:n], result[n : 2 * n], result[2 * n : 2 * n + 6]
-    C = result[2 * n + 6 : 2 * n + 6 + m * n].reshape((m, n))
+    x, out, miss = buffer[at : at + n], buffer[at + n : at + 2 * n], buffer[at + 2 * n : at + 2 * n + 6]
+    C = buffer[at + 2 * n + 6 : at + 2 * n + 6 + m * n].reshape((m, n))
     code, active, info = index[:m], index[m : 2 * m], index[2 * m : 2 * m + 2]
-    level = _active_into(
+    level = _active_kept(
         links, home, bounds, Co, do, q, qd, tau, qdd, rate, h, levels[:L], levels[L:], weight, C, rows[3 * k :],
-        code, x, active, out, miss, info,
+        code, x, active, out, miss, info, work, pose,
     )  # fmt: skip
     if level >= 0:
         for j in range(info[1]):  # the active rows by their codes, for the log
             active[j] = code[active[j]]
     return level
+
+
+def step_buffer_size(n: int, k: int, levels: int) -> tuple[int, int]:
+    """The length of :func:`limited_step`'s ``buffer`` for ``n`` joints, ``k`` obstacle rows and ``levels``
+    relaxation levels, and where its ``x`` starts (``out`` at ``+ n``, ``miss`` at ``+ 2 n``)."""
+    m = 8 * n + k
+    start = 6 * levels + n * _obstacle_layout.SCRATCH_WIDTH + 2 * k * n + 3 * k + m
+    return start + 2 * n + 6 + m * n, start

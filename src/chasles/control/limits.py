@@ -319,6 +319,7 @@ class BoundLimits:
         self.step_buffers: dict = {}  # row count -> the compiled active step's arrays (_step_buffers)
         self.step_plans: dict = {}  # task rows -> the arrays of the step in one compiled call (_step_plan)
         self.row_names: dict = {}  # row code -> row_name (for the log)
+        self.relaxed_rows: dict = {}  # (task rows, level, name) -> the groups relaxed and their task rows (the log)
         self.obstacle_buffers: tuple | None = None  # the compiled obstacle check's arrays (_obstacles_hold)
         self.obstacle_table: np.ndarray | None = None  # pack_obstacles' table, when there are obstacles
         self.obstacle_labels: list = []  # clearance_labels: (obstacle, link, end) of each row
@@ -711,11 +712,14 @@ def _log_step(log, bound, task_rows, t, active, codes, level, name, miss):
         log.relaxed_steps += 1
         log.first_relaxed = t if math.isnan(log.first_relaxed) else log.first_relaxed
         miss = miss().tolist()  # plain floats: a handful of them, cheaper than numpy's calls
-        for group in RELAX_GROUPS if name == "weights" else bound.limits.relax[:level]:
-            rows = [r for r in RELAX_GROUPS[group] if r in task_rows]
-            if rows:
-                size = math.sqrt(sum(miss[r] * miss[r] for r in rows))
-                log.relaxed[group] = max(log.relaxed.get(group, 0.0), size)
+        groups = bound.relaxed_rows.get((task_rows, level, name))
+        if groups is None:
+            relaxed = RELAX_GROUPS if name == "weights" else bound.limits.relax[:level]
+            groups = [(g, rows) for g in relaxed if (rows := [r for r in RELAX_GROUPS[g] if r in task_rows])]
+            bound.relaxed_rows[(task_rows, level, name)] = groups
+        for group, rows in groups:
+            size = math.sqrt(sum(miss[r] * miss[r] for r in rows))
+            log.relaxed[group] = max(log.relaxed.get(group, 0.0), size)
 
 
 def _level_table(bound, task_rows):
@@ -766,19 +770,18 @@ def _step_plan(bound, robot, task_rows):
         table = bound.obstacle_table if bound.obstacle_table is not None else np.zeros((0, obstacle_layout.ROW_WIDTH))
         k = table.shape[0]
         m = 8 * n + k
-        arrays = (
-            np.zeros((n, obstacle_layout.SCRATCH_WIDTH)), np.zeros((2 * k, n)), np.zeros(3 * k + m),
-            np.zeros(2 * n + 6 + m * n), np.zeros(2 * m + 3, dtype=np.int64),
-        )  # fmt: skip
+        size, at = limit_kernels.step_buffer_size(n, k, weight.shape[0])
+        buffer = np.zeros(size)  # weight, the work arrays and the answers (see limited_step)
+        buffer[: weight.size] = weight.ravel()
+        index = np.zeros(2 * m + 3, dtype=np.int64)
         kernel = jit_cache.compiled(limit_kernels, "limited_step")
-        result, index = arrays[3], arrays[4]
         # one flat tuple (one unpacking a step): the kernel's constant arguments and work arrays, then what reads
         # its answers: the level names, the codes, the law's code's and the active count's places, the views
         # of the active rows' codes, the torque and the task residual
         plan = bound.step_plans[task_rows] = (
             kernel, bound.table, table, bound.limits.damper_rate, np.ascontiguousarray(np.vstack([kept, soft])),
-            weight, *arrays, names, limit_kernels.HOLDS, limit_kernels.LAW_FAILED, 2 * m + 2, 2 * m + 1,
-            index[m : 2 * m], result[n : 2 * n], result[2 * n : 2 * n + 6],
+            buffer, index, names, limit_kernels.HOLDS, limit_kernels.LAW_FAILED, 2 * m + 2, 2 * m + 1,
+            index[m : 2 * m], buffer[at + n : at + 2 * n], buffer[at + 2 * n : at + 2 * n + 6],
         )  # fmt: skip
     return plan
 
@@ -810,14 +813,13 @@ def compiled_step(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.nda
     plan = bound.step_plans.get(law.task_rows) or _step_plan(bound, law.model, law.task_rows)
     if plan is None:
         return None
-    (kernel, table, obstacles, rate, levels, weight, scratch, J, rows, result, index, names, holds, failed, at_code,
-     at_count, active, out, miss) = plan  # fmt: skip
+    (kernel, table, obstacles, rate, levels, buffer, index, names, holds, failed, at_code, at_count, active, out,
+     miss) = plan  # fmt: skip
     _, links, home, params, counts, _ = law._fast
     try:
         level = kernel(
-            links, home, params, t, q, qd, tau, counts, qdd, table, obstacles, rate, h, levels, weight, scratch, J,
-            rows, result, index,
-        )  # fmt: skip
+            links, home, params, t, q, qd, tau, counts, qdd, table, obstacles, rate, h, levels, buffer, index
+        )
     except (TypeError, ValueError):  # not float64 arrays: the step in parts decides
         return None
     if level == failed:
@@ -829,7 +831,19 @@ def compiled_step(law: Any, t: float, q: np.ndarray, qd: np.ndarray, tau: np.nda
     if level < 0:  # no feasible level, or a working set singular to round-off: the Python path
         return python_active_step(law, t, q, qd, tau, qdd, h)
     codes = active[: index[at_count]].tolist()  # the active rows' codes
-    _log_step(log, bound, law.task_rows, t, range(len(codes)), codes, level, names[level], miss.copy)
+    if level:
+        _log_step(log, bound, law.task_rows, t, range(len(codes)), codes, level, names[level], miss.copy)
+        return out.copy()
+    # the common case, _log_step's level 0 inline (a Python call and its loop cost a tenth of the step)
+    row_names, constraints = bound.row_names, log.constraints
+    for code in codes:
+        key = row_names.get(code)
+        if key is None:
+            key = row_names[code] = row_name(code, bound.obstacle_labels)
+        constraints[key] = constraints.get(key, 0) + 1
+    log.active_steps += 1
+    if log.first_active != log.first_active:  # NaN: the first active step
+        log.first_active = t
     return out.copy()
 
 
