@@ -245,7 +245,7 @@ def test_the_tank_lends_its_energy_at_a_bounded_rate_and_never_goes_negative():
         (lambda r, p: ScrewImpedanceController(r, p, damping=0.0), ArgumentError, "damping must be positive definite"),
         (lambda r, p: ScrewImpedanceController(r, p, stiffness=-1.0), ArgumentError, "semi-definite"),
         (lambda r, p: ScrewImpedanceController(r, p, tank="yes"), ArgumentTypeError, "tank must be"),
-        (lambda r, p: ScrewImpedanceController(r, p, task="position"), ArgumentError, "task must be 'full'"),
+        (lambda r, p: ScrewImpedanceController(r, p, task="sideways"), ArgumentError, "task must be one of"),
         (lambda r, p: HybridScrewController(r, p, "force_w"), ArgumentError, "force_directions must be"),
         (lambda r, p: HybridScrewController(r, p, "force_z", [1.0, 2.0]), ArgumentError, "force must be"),
         (lambda r, p: HybridScrewController(r, p, ki=-1.0), ArgumentError, "ki must be"),

@@ -136,6 +136,12 @@ class HybridScrewController(ScrewImpedanceController):
         options.pop("inertia", None)
         super().__init__(model, path, stiffness, damping, **options)
         self.rows = _directions(force_directions)
+        outside = [WRENCH_DIRECTIONS[r] for r in self.rows if r not in self.task_rows]
+        if outside:
+            raise ArgumentError(
+                f"force_directions {outside} are not in the task {self.controlled_directions} of {self.law_name}: "
+                "a free direction exerts no wrench"
+            )
         self.force_directions = tuple(WRENCH_DIRECTIONS[i] for i in self.rows)
         f = np.array(se3.as_real_array(force, "force"), dtype=float).ravel()
         if f.size == 1:
@@ -194,28 +200,53 @@ class HybridScrewController(ScrewImpedanceController):
         self.last["error"] = diag[18:24][rows]
         return scale
 
+    def _step_time(self, t: float) -> float:
+        """The time since the last call, s (0 at the first call or when ``t`` does not advance)."""
+        dt = 0.0 if self._t_previous is None or not t > self._t_previous else t - self._t_previous
+        if self._t_previous is None or t > self._t_previous:
+            self._t_previous = t
+        return dt
+
+    def _integrate(self, dt: float, applied: np.ndarray, error: np.ndarray, scale: float) -> None:
+        """The integral's step: held while the tank scales or out of contact, clamped to ``integral_limit``."""
+        touching = bool(np.any(np.abs(applied) >= OUT_OF_CONTACT))
+        if dt > 0 and scale == 1.0 and touching:
+            z = self.integral + dt * error
+            if self.ki > 0:
+                bound = self.integral_limit / self.ki
+                z = np.clip(z, -bound, bound)
+            self.integral = z
+
+    def _task_wrench(self, t, q, g, J, T, VT, measured, xT, uT, rows):
+        """``F_c`` on a reduced task's rows (class docstring, in the tool frame), with the tank's and integral's step."""
+        applied = -(se3.Ad(g).T @ measured)[list(self.rows)]  # the tool-frame wrench the tool applies, in S
+        error = self.force - applied
+        dt = self._step_time(t)
+        K, D = self._motion_stiffness[np.ix_(rows, rows)], self.damping_matrix[np.ix_(rows, rows)]
+        f_pd = -K @ xT - D @ uT
+        f_np = np.zeros(len(rows))
+        f_np[[rows.index(r) for r in self.rows]] = self.force + self.kf * error + self.ki * self.integral
+        scale = 1.0
+        if self.tank is not None:
+            scale = self.tank.step(t, float(uT @ D @ uT), float(f_np @ VT))
+        self._integrate(dt, applied, error, scale)
+        self.last = {"scale": scale, "applied": applied, "error": error}
+        return f_pd + scale * f_np
+
     def _command(self, t, q, J, V, measured, gd, x, u, Ai):
         """The commanded wrench of the class docstring (spatial), with the tank's and the integral's step."""
         eps, ub = Ai @ x, Ai @ u
         rows = list(self.rows)
         applied = -np.linalg.solve(Ai.T, measured)[rows]  # Ad(g_d)' w: the wrench in the screw frame
         error = self.force - applied
-        dt = 0.0 if self._t_previous is None or not t > self._t_previous else t - self._t_previous
-        if self._t_previous is None or t > self._t_previous:
-            self._t_previous = t
+        dt = self._step_time(t)
         F_pd = -self._motion_stiffness @ eps - self.damping_matrix @ ub
         F_np = np.zeros(6)
         F_np[rows] = self.force + self.kf * error + self.ki * self.integral
         scale = 1.0
         if self.tank is not None:
             scale = self.tank.step(t, float(ub @ self.damping_matrix @ ub), float((Ai.T @ F_np) @ V))
-        touching = bool(np.any(np.abs(applied) >= OUT_OF_CONTACT))
-        if dt > 0 and scale == 1.0 and touching:  # conditional: hold while the tank scales, or out of contact
-            z = self.integral + dt * error
-            if self.ki > 0:
-                bound = self.integral_limit / self.ki
-                z = np.clip(z, -bound, bound)
-            self.integral = z
+        self._integrate(dt, applied, error, scale)
         w = Ai.T @ (F_pd + scale * F_np)
         self.last = {"x": x, "u": u, "wrench": w, "measured": measured, "scale": scale, "applied": applied}
         self.last["error"] = error

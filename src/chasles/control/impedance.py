@@ -208,16 +208,8 @@ class ScrewImpedanceController(TwistLaw):
         ls_damping: float = gains.DAMPING,
         **options: Any,
     ) -> None:
-        task = options.pop("task", None)
-        if task not in (None, "full"):
-            raise ArgumentError(
-                f"task must be 'full' for {self.law_name} (reduced tasks are not done yet), got {task!r}"
-            )
-        n = getattr(model, "n", 6)
-        if n < 6:
-            raise ArgumentError(f"{self.law_name} needs six or more joints (the full task), got {n}")
         check_gain(ls_damping, "ls_damping", allow_zero=False)  # named as here (the base class calls it damping)
-        super().__init__(model, damping=ls_damping, task="full", **options)
+        super().__init__(model, damping=ls_damping, **options)
         self.path = check_path(path)
         self.stiffness = screw_frame_matrix(stiffness, "stiffness", positive=False)
         self.damping_matrix = screw_frame_matrix(damping, "damping")
@@ -230,7 +222,8 @@ class ScrewImpedanceController(TwistLaw):
         self._measured: np.ndarray | None = None
         self.last: dict = {}
         # the compiled wrench step (method "compiled"): (kernel, params, state, diag), packed at the first call
-        self._wrench_kernel = self.method == "compiled"
+        # (the full task only: a reduced task's wrench is the Python reference, _command_task)
+        self._wrench_kernel = self.method == "compiled" and self._full
         self._contact: tuple | None = None
 
     def _state(self, q, qd):
@@ -341,6 +334,8 @@ class ScrewImpedanceController(TwistLaw):
         """
         if self._wrench_kernel:
             return self._command_compiled(t, q, g, J, V, measured)
+        if not self._full:
+            return self._command_task(t, q, g, J, V, measured)
         gd, x, u, Ai = self._path_error(t, g, V)
         return self._command(t, q, J, V, measured, gd, x, u, Ai)
 
@@ -424,3 +419,37 @@ class ScrewImpedanceController(TwistLaw):
         w = w_pd + scale * w_np
         self.last = {"x": x, "u": u, "wrench": w, "measured": measured, "scale": scale}
         return w
+
+    def _command_task(self, t, q, g, J, V, measured):
+        """:meth:`command_wrench` of a reduced task: ``w_c = T' f_c`` on the task rows (class docstring)."""
+        _, x, u, _ = self._path_error(t, g, V)
+        T = self.task_map(g)  # the rows of Ad(g^-1): tool frame at the tool point
+        rows = list(self.task_rows)
+        f = self._task_wrench(t, q, g, J, T, T @ V, measured, T @ x, T @ u, rows)
+        w = T.T @ f
+        self.last.update({"x": x, "u": u, "wrench": w, "measured": measured})
+        return w
+
+    def _task_inertia_inverse(self, q, J, T):
+        """``Lambda_T^-1 = J_T A^-1 J_T'`` (k, k) and ``J_T A^-1 J'`` (k, 6), ``J_T = T J``."""
+        A = dynamics.mass_matrix(self.model, q)
+        AiJ = np.linalg.solve(A, J.T)
+        Jt = T @ J
+        return Jt @ AiJ @ T.T, Jt @ AiJ
+
+    def _task_wrench(self, t, q, g, J, T, VT, measured, xT, uT, rows):
+        """``f_c`` (k,), the task rows' wrench: ``-K_T x_T - D_T u_T`` (+ the shaping part), with the tank's step."""
+        K, D = self.stiffness[np.ix_(rows, rows)], self.damping_matrix[np.ix_(rows, rows)]
+        f_pd = -K @ xT - D @ uT
+        f_np = np.zeros(len(rows))
+        if self.inertia is not None:
+            inv_lambda, coupling = self._task_inertia_inverse(q, J, T)
+            w_ext = measured if measured is not None else np.zeros(6)
+            f_ext = np.linalg.solve(inv_lambda, coupling @ w_ext)  # w_ext,T = J#' J' w_ext
+            M = self.inertia[np.ix_(rows, rows)]
+            f_np = np.linalg.solve(inv_lambda, np.linalg.solve(M, f_pd + f_ext)) - f_ext - f_pd
+        scale = 1.0
+        if self.tank is not None:
+            scale = self.tank.step(t, float(uT @ D @ uT), float(f_np @ VT))
+        self.last = {"scale": scale}
+        return f_pd + scale * f_np

@@ -194,6 +194,7 @@ _IMPEDANCE = {
     ),
     "tank": Field(boolean(), default=None, doc="an energy tank guards the non-passive part"),
     "singularity": _SINGULARITY,
+    "task": _TASK,
     "null_space": _REDUNDANT["null_space"],
 }
 

@@ -1,0 +1,169 @@
+"""The contact laws on reduced tasks and arms with fewer than six joints (issue 24, item 1).
+
+Oracle: Pinocchio's forward dynamics (ABA), frame Jacobian, its time variation, mass matrix (CRBA),
+frame placement and SE(3) log; the closed loop in the task rows
+``Lambda_T T (dV - dV_d) + D_T T u + K_T T x = w_ext,T`` is formed from those alone.
+"""
+
+import numpy as np
+import pytest
+
+import chasles
+from chasles import models, paths
+from chasles.control import HybridScrewController, ScrewImpedanceController
+from chasles.errors import ArgumentError
+
+Q0 = np.array([0.1, -0.4, 0.3, 0.2, 0.5, -0.1])
+K = np.diag([40.0, 60.0, 50.0, 1500.0, 2500.0, 2000.0])
+D = np.diag([4.0, 5.0, 6.0, 150.0, 200.0, 250.0])
+ROWS = {"position": [3, 4, 5], "position+axis": [0, 1, 3, 4, 5]}
+
+
+def _arm(joints):
+    """A frictionless Puma 560 (6 joints) or the same arm with its last joint locked (5 joints)."""
+    robot = models.puma560()
+    robot = robot.replace(viscous=np.zeros(robot.n), coulomb=np.zeros(robot.n))
+    return robot if joints == 6 else robot.locked({5: Q0[5]})
+
+
+def _swap(a):
+    """Pinocchio's (linear, angular) rows <-> chasles' (angular, linear)."""
+    return np.concatenate([a[3:], a[:3]])
+
+
+def _pinocchio_step(robot, tmp_path, law, samples, rng):
+    """Yield (t, w, law.last, the Pinocchio quantities) at random states, dV from ABA of tau + J' w."""
+    pin = pytest.importorskip("pinocchio")
+    urdf = tmp_path / "arm.urdf"
+    chasles.urdf.to_urdf(robot, urdf)
+    model = pin.buildModelFromUrdf(str(urdf))
+    model.armature[:] = robot.armature
+    data, fid = model.createData(), model.getFrameId("tool")
+    q_start = Q0[: robot.n]
+    for _ in range(samples):
+        t = rng.uniform(0.2, 1.8)
+        q, qd, w = q_start + rng.uniform(-0.05, 0.05, robot.n), rng.uniform(-0.5, 0.5, robot.n), rng.uniform(-5, 5, 6)
+        law.reset()
+        law.observe_wrench(w)
+        tau = law.torque(t, q, qd)
+        pin.computeJointJacobians(model, data, q)
+        pin.framesForwardKinematics(model, data, q)
+        J = _swap(pin.getFrameJacobian(model, data, fid, pin.WORLD))
+        qdd = pin.aba(model, data, q, qd, tau + J.T @ w)
+        pin.computeJointJacobiansTimeVariation(model, data, q, qd)
+        dJ = _swap(pin.getFrameJacobianTimeVariation(model, data, fid, pin.WORLD))
+        A = pin.crba(model, data, q)
+        A = np.triu(A) + np.triu(A, 1).T
+        g = data.oMf[fid].homogeneous
+        yield t, w, law.last, {"J": J, "dV": J @ qdd + dJ @ qd, "V": J @ qd, "A": A, "g": g}
+
+
+def _task_terms(path, t, w, pin_terms, rows):
+    """``Lambda_T^-1``, ``T (dV - dV_d)``, ``T x``, ``T u`` and ``w_ext,T = Lambda_T J_T A^-1 J' w``."""
+    J, A, g = pin_terms["J"], pin_terms["A"], pin_terms["g"]
+    T = np.linalg.inv(chasles.se3.Ad(g))[rows]  # the tool-frame rows at the tool point
+    Jt = T @ J
+    inv_lambda = Jt @ np.linalg.solve(A, Jt.T)
+    f_ext = np.linalg.solve(inv_lambda, Jt @ np.linalg.solve(A, J.T @ w))
+    gd = path.pose(t)
+    x = _swap(pin_log(g @ np.linalg.inv(gd)))
+    u = pin_terms["V"] - path.twist(t)
+    return inv_lambda, T @ (pin_terms["dV"] - path.twist_rate(t)), T @ x, T @ u, f_ext
+
+
+def pin_log(m):
+    """Pinocchio's SE(3) log, (linear, angular)."""
+    pin = pytest.importorskip("pinocchio")
+    return pin.log6(m).vector
+
+
+def _path(robot):
+    g0 = robot.fk(Q0[: robot.n])
+    return paths.pose_to_pose(g0, g0 @ chasles.se3.exp([0.2, -0.1, 0.3, 0.05, 0.02, -0.04]), 2.0)
+
+
+@pytest.mark.parametrize(
+    ("joints", "task", "shaped"),
+    [(6, "position", False), (6, "position", True), (5, "position+axis", False), (5, "position+axis", True)],
+)
+def test_impedance_on_a_reduced_task_obeys_its_task_equation(joints, task, shaped, tmp_path):
+    """Lambda_T or M_T (T dV - T dV_d) + D_T u_T + K_T x_T = w_ext,T; the free rows of the wrench are zero."""
+    robot = _arm(joints)
+    path = _path(robot)
+    M = np.diag([0.2] * 3 + [3.0] * 3)
+    law = ScrewImpedanceController(robot, path, K, D, inertia=M if shaped else None, task=task)  # null space: posture
+    rows = ROWS[task]
+    free = [i for i in range(6) if i not in rows]
+    rng = np.random.default_rng(241)
+    for t, w, last, terms in _pinocchio_step(robot, tmp_path, law, 4, rng):
+        inv_lambda, dVT, xT, uT, f_ext = _task_terms(path, t, w, terms, rows)
+        inertia = M[np.ix_(rows, rows)] if shaped else np.linalg.inv(inv_lambda)
+        lhs = inertia @ dVT + D[np.ix_(rows, rows)] @ uT + K[np.ix_(rows, rows)] @ xT
+        np.testing.assert_allclose(lhs, f_ext, rtol=0, atol=1e-11)  # 1.3e-12 measured
+        body = chasles.se3.Ad(terms["g"]).T @ last["wrench"]  # the commanded wrench in the tool frame
+        np.testing.assert_allclose(body[free], 0.0, rtol=0, atol=1e-12)  # 1.1e-13 measured
+
+
+@pytest.mark.parametrize(("joints", "task"), [(6, "position"), (5, "position+axis")])
+def test_hybrid_on_a_reduced_task_obeys_its_task_equation(joints, task, tmp_path):
+    """Lambda_T (T dV - T dV_d) = F_c + w_ext,T, F_c = -P'K P' x_T - D_T u_T + P (F_d + kf e) at the first call."""
+    robot = _arm(joints)
+    path = _path(robot)
+    law = HybridScrewController(robot, path, ["force_z", "force_x"], [10.0, -3.0], K, D, kf=0.5, task=task)
+    rows = ROWS[task]
+    force_rows = [rows.index(5), rows.index(3)]
+    motion = [i for i in range(len(rows)) if i not in force_rows]
+    Kt, Dt = K[np.ix_(rows, rows)], D[np.ix_(rows, rows)]
+    rng = np.random.default_rng(242)
+    for t, w, _, terms in _pinocchio_step(robot, tmp_path, law, 3, rng):
+        inv_lambda, dVT, xT, uT, f_ext = _task_terms(path, t, w, terms, rows)
+        applied = -(chasles.se3.Ad(terms["g"]).T @ w)[[5, 3]]
+        F = -Dt @ uT
+        F[motion] -= Kt[np.ix_(motion, motion)] @ xT[motion]
+        F[force_rows] += np.array([10.0, -3.0]) + 0.5 * (np.array([10.0, -3.0]) - applied)
+        np.testing.assert_allclose(np.linalg.solve(inv_lambda, dVT), F + f_ext, rtol=0, atol=5e-12)  # 6.1e-13 measured
+
+
+def test_a_force_direction_outside_the_task_is_refused():
+    robot = _arm(5)
+    with pytest.raises(ArgumentError, match=r"force_directions \['moment_z'\] are not in the task"):
+        HybridScrewController(robot, _path(robot), ["force_z", "moment_z"], task="position+axis")
+
+
+def test_a_five_joint_arm_refuses_the_full_task():
+    robot = _arm(5)
+    with pytest.raises(ArgumentError, match=r"task 'full' controls 6 directions.*only 5 joints"):
+        ScrewImpedanceController(robot, _path(robot), task="full")
+
+
+_SCENARIO = """
+[robot]
+model = "puma560"
+start = "qn"
+
+[path]
+kind = "circle"
+centre = [0.0, 0.03, 0.0]
+axis = [0.0, 0.0, 1.0]
+rate = 1.0
+
+[simulation]
+duration = 0.05
+control_rate = 1000.0
+
+[[controller]]
+"""
+
+
+def test_the_scenario_keys_build_the_contact_laws_on_the_position_task():
+    """``task = "position"`` reaches both laws; an impedance run on it is ok (the hybrid needs a measured wrench)."""
+    from chasles.scenario import parse_scenario, run_scenario
+    from chasles.scenario.laws import LAWS
+
+    (spec,) = parse_scenario(_SCENARIO + 'law = "hybrid"\ntask = "position"\nforce = [5.0]\n').controllers
+    assert spec.kwargs["task"] == "position"
+    robot = models.puma560()
+    law = LAWS["hybrid"].build(robot, _path(robot), {"task": "position", "force": 5.0})
+    assert isinstance(law, HybridScrewController) and law.task_rows == (3, 4, 5)
+    (run,) = run_scenario(parse_scenario(_SCENARIO + 'law = "impedance"\ntask = "position"\n'))
+    assert run.status == "ok", run.message
