@@ -155,6 +155,8 @@ class HybridScrewController(ScrewImpedanceController):
         motion = np.ones(6)
         motion[list(self.rows)] = 0.0
         self._motion_stiffness = self.stiffness * np.outer(motion, motion)
+        self._task_gains = self._gains_on_rows(self._motion_stiffness)
+        self._force_in_task = [self.task_rows.index(r) for r in self.rows]
         self.integral = np.zeros(len(self.rows))
         self._t_previous: float | None = None
 
@@ -217,15 +219,15 @@ class HybridScrewController(ScrewImpedanceController):
                 z = np.clip(z, -bound, bound)
             self.integral = z
 
-    def _task_wrench(self, t, q, g, J, T, VT, measured, xT, uT, rows):
+    def _task_wrench(self, t, q, Ag, J, T, VT, measured, xT, uT):
         """``F_c`` on a reduced task's rows (class docstring, in the tool frame), with the tank's and integral's step."""
-        applied = -(se3.Ad(g).T @ measured)[list(self.rows)]  # the tool-frame wrench the tool applies, in S
+        applied = -np.linalg.solve(Ag.T, measured)[list(self.rows)]  # Ad(g)' w: the tool-frame wrench, in S
         error = self.force - applied
         dt = self._step_time(t)
-        K, D = self._motion_stiffness[np.ix_(rows, rows)], self.damping_matrix[np.ix_(rows, rows)]
+        K, D, _ = self._task_gains
         f_pd = -K @ xT - D @ uT
-        f_np = np.zeros(len(rows))
-        f_np[[rows.index(r) for r in self.rows]] = self.force + self.kf * error + self.ki * self.integral
+        f_np = np.zeros(len(xT))
+        f_np[self._force_in_task] = self.force + self.kf * error + self.ki * self.integral
         scale = 1.0
         if self.tank is not None:
             scale = self.tank.step(t, float(uT @ D @ uT), float(f_np @ VT))

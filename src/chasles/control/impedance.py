@@ -106,6 +106,15 @@ def check_wrench(w: ArrayLike, name: str = "wrench") -> np.ndarray:
     return a
 
 
+def _adjoint_of_inverse(g: np.ndarray) -> np.ndarray:
+    """``Ad(g^-1) = [[R', 0], [-R' [p], R']]`` (6, 6), written out (``g`` a checked pose or the model's)."""
+    Rt = g[:3, :3].T
+    Ai = np.zeros((6, 6))
+    Ai[:3, :3] = Ai[3:, 3:] = Rt
+    Ai[3:, :3] = -Rt @ se3.skew(g[:3, 3])
+    return Ai
+
+
 class ScrewImpedanceController(TwistLaw):
     """Geometric impedance about a screw path: ``M (dV - dV_d) + D (V - V_d) + K x = w_ext``.
 
@@ -214,6 +223,7 @@ class ScrewImpedanceController(TwistLaw):
         self.stiffness = screw_frame_matrix(stiffness, "stiffness", positive=False)
         self.damping_matrix = screw_frame_matrix(damping, "damping")
         self.inertia = None if inertia is None else screw_frame_matrix(inertia, "inertia")
+        self._task_gains = self._gains_on_rows(self.stiffness)
         if tank is True:
             tank = EnergyTank()
         if tank is not None and tank is not False and not isinstance(tank, EnergyTank):
@@ -296,10 +306,7 @@ class ScrewImpedanceController(TwistLaw):
         inverse = np.eye(4)
         inverse[:3, :3], inverse[:3, 3] = Rt, -Rt @ gd[:3, 3]
         x = fast.log(g @ inverse)
-        Ai = np.zeros((6, 6))  # Ad(g_d^-1) = [[R', 0], [-R' [p], R']], written out (the path's pose is checked)
-        Ai[:3, :3] = Ai[3:, 3:] = Rt
-        Ai[3:, :3] = -Rt @ se3.skew(gd[:3, 3])
-        return gd, x, V - self.path.twist(t), Ai
+        return gd, x, V - self.path.twist(t), _adjoint_of_inverse(gd)
 
     def command_wrench(
         self,
@@ -420,12 +427,18 @@ class ScrewImpedanceController(TwistLaw):
         self.last = {"x": x, "u": u, "wrench": w, "measured": measured, "scale": scale}
         return w
 
+    def _gains_on_rows(self, stiffness: np.ndarray) -> tuple:
+        """``K_T``, ``D_T``, ``M_T`` (or None): the task rows and columns of the screw-frame matrices."""
+        rows = np.ix_(self.task_rows, self.task_rows)
+        M = None if self.inertia is None else self.inertia[rows]
+        return stiffness[rows], self.damping_matrix[rows], M
+
     def _command_task(self, t, q, g, J, V, measured):
         """:meth:`command_wrench` of a reduced task: ``w_c = T' f_c`` on the task rows (class docstring)."""
         _, x, u, _ = self._path_error(t, g, V)
-        T = self.task_map(g)  # the rows of Ad(g^-1): tool frame at the tool point
-        rows = list(self.task_rows)
-        f = self._task_wrench(t, q, g, J, T, T @ V, measured, T @ x, T @ u, rows)
+        Ag = _adjoint_of_inverse(g)
+        T = Ag[list(self.task_rows)]  # the task's rows of Ad(g^-1): tool frame at the tool point
+        f = self._task_wrench(t, q, Ag, J, T, T @ V, measured, T @ x, T @ u)
         w = T.T @ f
         self.last.update({"x": x, "u": u, "wrench": w, "measured": measured})
         return w
@@ -437,16 +450,15 @@ class ScrewImpedanceController(TwistLaw):
         Jt = T @ J
         return Jt @ AiJ @ T.T, Jt @ AiJ
 
-    def _task_wrench(self, t, q, g, J, T, VT, measured, xT, uT, rows):
+    def _task_wrench(self, t, q, Ag, J, T, VT, measured, xT, uT):
         """``f_c`` (k,), the task rows' wrench: ``-K_T x_T - D_T u_T`` (+ the shaping part), with the tank's step."""
-        K, D = self.stiffness[np.ix_(rows, rows)], self.damping_matrix[np.ix_(rows, rows)]
+        K, D, M = self._task_gains
         f_pd = -K @ xT - D @ uT
-        f_np = np.zeros(len(rows))
-        if self.inertia is not None:
+        f_np = np.zeros(len(xT))
+        if M is not None:
             inv_lambda, coupling = self._task_inertia_inverse(q, J, T)
             w_ext = measured if measured is not None else np.zeros(6)
             f_ext = np.linalg.solve(inv_lambda, coupling @ w_ext)  # w_ext,T = J#' J' w_ext
-            M = self.inertia[np.ix_(rows, rows)]
             f_np = np.linalg.solve(inv_lambda, np.linalg.solve(M, f_pd + f_ext)) - f_ext - f_pd
         scale = 1.0
         if self.tank is not None:
