@@ -70,6 +70,14 @@ class HybridScrewController(ScrewImpedanceController):
     ``F_d (1 + kf) / d`` until it touches; the integral holds while every
     ``|F_app_j|`` is below :data:`OUT_OF_CONTACT` (and is clamped).
 
+    Reduced tasks (``task=``, as the impedance law's): the same law on the
+    task's rows of the tool frame at the tool point (``T`` the rows of
+    ``Ad(g^-1)``): ``f_c = -P'K_T P' x_T - D_T u_T + P (F_d + kf e + ki z)``,
+    ``w_c = T' f_c``, ``F_app = -(Ad(g)' w_ext)_S``; the closed loop in the
+    task rows is ``Lambda_T (T dV - T dV_d) = f_c + w_ext,T``. Every
+    direction of ``S`` must be in the task (a free direction exerts no
+    wrench); its measured wrench is not fed back.
+
     The force part ``P (F_d + kf e + ki z)`` is the non-passive part: with a
     ``tank`` it is scaled by the tank's factor (and the integral holds while
     the factor is below 1), so a stiff contact cannot be pumped with energy the
@@ -78,11 +86,14 @@ class HybridScrewController(ScrewImpedanceController):
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, six or more joints, with inertias.
+        The controller's model, with inertias: at least as many joints as the
+        task has rows.
     path : chasles.paths.ScrewPath
         The desired motion (its pose sets the screw frame).
     force_directions : str or sequence of str
-        Names of :data:`WRENCH_DIRECTIONS` regulated in force (default ``"force_z"``).
+        Names of :data:`WRENCH_DIRECTIONS` regulated in force (default
+        ``"force_z"``), each in the task's rows (``"force_z"`` is
+        ``"v_z"``'s dual, ``"moment_z"`` ``"omega_z"``'s).
     force : float or sequence of float
         The set wrench the tool applies in those directions, N (or N m), one
         value or one per direction (default 10 N).

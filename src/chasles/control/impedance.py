@@ -151,6 +151,23 @@ class ScrewImpedanceController(TwistLaw):
     and under a constant external wrench the tool settles at ``eps = K^-1 F``,
     ``F = Ad(g_d)' w_ext`` the external wrench in the screw frame.
 
+    Reduced tasks (``task="position"``, ``"position+axis"``, ...; any joint
+    count the task allows): the law acts on the task's rows of the tool-frame
+    twist, ``V_T = T V`` with ``T`` those rows of ``Ad(g^-1)``, ``J_T = T J``.
+    The commanded wrench is ``w_c = T' f_c`` (no component in the free
+    directions), with ``x_T = T x`` (the rows of ``log(g_d^-1 g)``),
+    ``u_T = T u`` and ``K_T``, ``D_T``, ``M_T`` the task's rows and columns of
+    ``K``, ``D``, ``M``: ``f_c = -K_T x_T - D_T u_T`` (own inertia), or
+    ``f_c = Lambda_T M_T^-1 (-K_T x_T - D_T u_T + w_ext,T) - w_ext,T``
+    (shaped). With a perfect model the closed loop in the task rows is::
+
+        Lambda_T (T dV - T dV_d) + D_T u_T + K_T x_T = w_ext,T    (M_T for Lambda_T: shaped)
+        Lambda_T = (J_T A^-1 J_T')^-1,   w_ext,T = Lambda_T J_T A^-1 J' w_ext
+
+    (``w_ext,T`` is the task rows of the tool-frame wrench when ``w_ext`` has
+    none in the free directions). A reduced task's wrench step is the Python
+    one; the full task's is compiled with ``method="compiled"``.
+
     Passivity (regulation, ``g_d`` still, ``inertia`` constant in the screw
     frame): with the storage ``E = 1/2 u' M_s u + 1/2 x' K_s x``,
     ``dE/dt = -u' D_s u + u' w_ext + r``, where ``r = (K_s x)' (dexp^-1(x) - I)
@@ -167,7 +184,8 @@ class ScrewImpedanceController(TwistLaw):
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, six or more joints, with inertias.
+        The controller's model, with inertias: at least as many joints as the
+        task has rows (six for the full task).
     path : chasles.paths.ScrewPath
         ``pose(t)``, ``twist(t)``, ``twist_rate(t)`` of the desired motion.
     stiffness : float, pair, sequence of 6 or array_like (6, 6)
@@ -187,10 +205,11 @@ class ScrewImpedanceController(TwistLaw):
         The largest damping of the damped least squares near a singular
         Jacobian (``damping`` of :class:`~chasles.control.base.TaskLaw`).
     **options
-        ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
-        ``null_space``, ``q_rest`` of
-        :class:`~chasles.control.base.TwistLaw`; the task is the full one
-        (``task="full"``) and the inverse the inertia-weighted one.
+        ``task``, ``gravity``, ``friction``, ``method``, ``singularity``,
+        ``threshold``, ``null_space``, ``q_rest`` of
+        :class:`~chasles.control.base.TwistLaw` (``task`` default by joint
+        count: ``"full"`` for six or more); the inverse is the
+        inertia-weighted one.
 
     Attributes
     ----------
