@@ -59,22 +59,18 @@ def _pinocchio_step(robot, tmp_path, law, samples, rng):
 
 
 def _task_terms(path, t, w, pin_terms, rows):
-    """``Lambda_T^-1``, ``T (dV - dV_d)``, ``T x``, ``T u`` and ``w_ext,T = Lambda_T J_T A^-1 J' w``."""
+    """``Lambda_T^-1``, ``T (dV - dV_d)``, ``x_T`` (the approach axis' tilt ``R' (a_d x a)`` and the tool point's
+    offset ``R' (p - p_d)``, tool axes, on the task's rows), ``T u`` and ``w_ext,T = Lambda_T J_T A^-1 J' w``."""
     J, A, g = pin_terms["J"], pin_terms["A"], pin_terms["g"]
     T = np.linalg.inv(chasles.se3.Ad(g))[rows]  # the tool-frame rows at the tool point
     Jt = T @ J
     inv_lambda = Jt @ np.linalg.solve(A, Jt.T)
     f_ext = np.linalg.solve(inv_lambda, Jt @ np.linalg.solve(A, J.T @ w))
     gd = path.pose(t)
-    x = _swap(pin_log(g @ np.linalg.inv(gd)))
+    R = g[:3, :3]
+    error = np.concatenate([R.T @ np.cross(gd[:3, 2], g[:3, 2]), R.T @ (g[:3, 3] - gd[:3, 3])])  # axis z, point
     u = pin_terms["V"] - path.twist(t)
-    return inv_lambda, T @ (pin_terms["dV"] - path.twist_rate(t)), T @ x, T @ u, f_ext
-
-
-def pin_log(m):
-    """Pinocchio's SE(3) log, (linear, angular)."""
-    pin = pytest.importorskip("pinocchio")
-    return pin.log6(m).vector
+    return inv_lambda, T @ (pin_terms["dV"] - path.twist_rate(t)), error[rows], T @ u, f_ext
 
 
 def _path(robot):

@@ -155,8 +155,13 @@ class ScrewImpedanceController(TwistLaw):
     count the task allows): the law acts on the task's rows of the tool-frame
     twist, ``V_T = T V`` with ``T`` those rows of ``Ad(g^-1)``, ``J_T = T J``.
     The commanded wrench is ``w_c = T' f_c`` (no component in the free
-    directions), with ``x_T = T x`` (the rows of ``log(g_d^-1 g)``),
-    ``u_T = T u`` and ``K_T``, ``D_T``, ``M_T`` the task's rows and columns of
+    directions), with ``x_T`` the error of the controlled quantities in tool
+    axes, as screw tracking's reduced task takes them (the free directions
+    do not follow ``g_d`` and must not enter it): ``R' (p - p_d)`` for the
+    tool point's rows and, for two angular rows (an axis ``a = R e_k``, ``k``
+    the free one), ``R' (a_d x a)`` (``sin`` of the tilt; first order equal
+    to the rows of ``log(g_d^-1 g)``); other angular selections take the rows
+    of ``log(g_d^-1 g)``. ``u_T = T u`` and ``K_T``, ``D_T``, ``M_T`` the task's rows and columns of
     ``K``, ``D``, ``M``: ``f_c = -K_T x_T - D_T u_T`` (own inertia), or
     ``f_c = Lambda_T M_T^-1 (-K_T x_T - D_T u_T + w_ext,T) - w_ext,T``
     (shaped). With a perfect model the closed loop in the task rows is::
@@ -454,13 +459,28 @@ class ScrewImpedanceController(TwistLaw):
 
     def _command_task(self, t, q, g, J, V, measured):
         """:meth:`command_wrench` of a reduced task: ``w_c = T' f_c`` on the task rows (class docstring)."""
-        _, x, u, _ = self._path_error(t, g, V)
+        gd, x, u, _ = self._path_error(t, g, V)
         Ag = _adjoint_of_inverse(g)
         T = Ag[list(self.task_rows)]  # the task's rows of Ad(g^-1): tool frame at the tool point
-        f = self._task_wrench(t, q, Ag, J, T, T @ V, measured, T @ x, T @ u)
+        f = self._task_wrench(t, q, Ag, J, T, T @ V, measured, self._task_error(g, gd, T @ x), T @ u)
         w = T.T @ f
         self.last.update({"x": x, "u": u, "wrench": w, "measured": measured})
         return w
+
+    def _task_error(self, g: np.ndarray, gd: np.ndarray, eps_rows: np.ndarray) -> np.ndarray:
+        """``x_T`` (k,): the controlled quantities' error in tool axes (class docstring), not the free ones'."""
+        rows, R = self.task_rows, g[:3, :3]
+        e = eps_rows.copy()
+        offset = R.T @ (g[:3, 3] - gd[:3, 3])  # the tool point's offset from the path's, tool axes
+        angular = [i for i, r in enumerate(rows) if r < 3]
+        for i, r in enumerate(rows):
+            if r >= 3:
+                e[i] = offset[r - 3]
+        if len(angular) == 2:  # an axis: R' (a_d x a), whose row about the free axis k is 0
+            k = next(j for j in range(3) if j not in rows)
+            tilt = R.T @ np.cross(gd[:3, k], g[:3, k])
+            e[angular] = tilt[[rows[i] for i in angular]]
+        return e
 
     def _task_inertia_inverse(self, q, J, T):
         """``Lambda_T^-1 = J_T A^-1 J_T'`` (k, k) and ``J_T A^-1 J'`` (k, 6), ``J_T = T J``."""
