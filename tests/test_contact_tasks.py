@@ -59,18 +59,27 @@ def _pinocchio_step(robot, tmp_path, law, samples, rng):
 
 
 def _task_terms(path, t, w, pin_terms, rows):
-    """``Lambda_T^-1``, ``T (dV - dV_d)``, ``x_T`` (the approach axis' tilt ``R' (a_d x a)`` and the tool point's
-    offset ``R' (p - p_d)``, tool axes, on the task's rows), ``T u`` and ``w_ext,T = Lambda_T J_T A^-1 J' w``."""
+    """``Lambda_T^-1`` and, on the task's rows (tool axes), the error's acceleration, the error and its rate, and
+    ``w_ext,T = Lambda_T J_T A^-1 J' w``. The error: the approach axis' tilt ``R' (a_d x a)`` (its rate
+    ``R' (a x (da - da_d))``, acceleration ``R' (a x (dda - dda_d))``) and the tool point's offset ``R' (p - p_d)``
+    (``R' (dp - dp_d)``, ``R' (ddp - ddp_d)``)."""
     J, A, g = pin_terms["J"], pin_terms["A"], pin_terms["g"]
     T = np.linalg.inv(chasles.se3.Ad(g))[rows]  # the tool-frame rows at the tool point
     Jt = T @ J
     inv_lambda = Jt @ np.linalg.solve(A, Jt.T)
     f_ext = np.linalg.solve(inv_lambda, Jt @ np.linalg.solve(A, J.T @ w))
     gd = path.pose(t)
-    R = g[:3, :3]
-    error = np.concatenate([R.T @ np.cross(gd[:3, 2], g[:3, 2]), R.T @ (g[:3, 3] - gd[:3, 3])])  # axis z, point
-    u = pin_terms["V"] - path.twist(t)
-    return inv_lambda, T @ (pin_terms["dV"] - path.twist_rate(t)), error[rows], T @ u, f_ext
+    R, p, a, pd, ad = g[:3, :3], g[:3, 3], g[:3, 2], gd[:3, 3], gd[:3, 2]
+    (w, v), (dw, dv) = np.split(pin_terms["V"], 2), np.split(pin_terms["dV"], 2)
+    (wd, vd), (dwd, dvd) = np.split(path.twist(t), 2), np.split(path.twist_rate(t), 2)
+    # the tool point and the approach axis (tool z), their rates and accelerations, from the twists
+    dp, dpd, da, dad = v + np.cross(w, p), vd + np.cross(wd, pd), np.cross(w, a), np.cross(wd, ad)
+    ddp, ddpd = dv + np.cross(dw, p) + np.cross(w, dp), dvd + np.cross(dwd, pd) + np.cross(wd, dpd)
+    dda, ddad = np.cross(dw, a) + np.cross(w, da), np.cross(dwd, ad) + np.cross(wd, dad)
+    error = np.concatenate([R.T @ np.cross(ad, a), R.T @ (p - pd)])
+    rate = np.concatenate([R.T @ np.cross(a, da - dad), R.T @ (dp - dpd)])
+    acceleration = np.concatenate([R.T @ np.cross(a, dda - ddad), R.T @ (ddp - ddpd)])
+    return inv_lambda, acceleration[rows], error[rows], rate[rows], f_ext
 
 
 def _path(robot):

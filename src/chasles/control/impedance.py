@@ -115,6 +115,25 @@ def _adjoint_of_inverse(g: np.ndarray) -> np.ndarray:
     return Ai
 
 
+def _task_feedforward(path: Any, t: float, g: np.ndarray, V: np.ndarray, rows: tuple) -> np.ndarray:
+    """``dV*`` (6,) whose task rows give the controlled quantities the path's acceleration (screw tracking's
+    reduced feedforward): the tool point ``pdd = pdd_d`` and, for two angular rows, the axis ``add = add_d``,
+    with the measured ``omega``; other angular selections take the path's ``dV_d`` rows."""
+    gd, Vd, dVd = path.pose(t), path.twist(t), path.twist_rate(t)
+    w, v, p, R = V[:3], V[3:], g[:3, 3], g[:3, :3]
+    wd, vd, dwd, dvd, pd = Vd[:3], Vd[3:], dVd[:3], dVd[3:], gd[:3, 3]
+    angular = [r for r in rows if r < 3]
+    dw = dVd[:3]
+    if len(angular) == 2:
+        k = next(j for j in range(3) if j not in rows)  # the free tool axis
+        a, ad = R[:, k], gd[:3, k]
+        dad = np.cross(wd, ad)
+        dw = np.cross(a, np.cross(dwd, ad) + np.cross(wd, dad) - np.cross(w, np.cross(w, a)))
+    dp, dpd = v + np.cross(w, p), vd + np.cross(wd, pd)
+    ddpd = dvd + np.cross(dwd, pd) + np.cross(wd, dpd)  # pdd = dv + dw x p + w x pd
+    return np.concatenate([dw, ddpd - np.cross(w, dp) - np.cross(dw, p)])
+
+
 class ScrewImpedanceController(TwistLaw):
     """Geometric impedance about a screw path: ``M (dV - dV_d) + D (V - V_d) + K x = w_ext``.
 
@@ -302,10 +321,12 @@ class ScrewImpedanceController(TwistLaw):
 
     # the feedforward dV_d of the path: the twist-law machinery turns it into qdd_ff and ID(q, qd, qdd_ff)
     def affine_twist_rate(self, t: float) -> Any:
-        return self.path.twist_rate(t), 0.0
+        return (self.path.twist_rate(t), 0.0) if self._full else None
 
     def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
-        return self.path.twist_rate(t)
+        if self._full:
+            return self.path.twist_rate(t)
+        return _task_feedforward(self.path, t, g, V, self.task_rows)  # type: ignore[arg-type]  # g: needs_pose
 
     def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         t = self._time(t)
@@ -462,25 +483,30 @@ class ScrewImpedanceController(TwistLaw):
         gd, x, u, _ = self._path_error(t, g, V)
         Ag = _adjoint_of_inverse(g)
         T = Ag[list(self.task_rows)]  # the task's rows of Ad(g^-1): tool frame at the tool point
-        f = self._task_wrench(t, q, Ag, J, T, T @ V, measured, self._task_error(g, gd, T @ x), T @ u)
+        xT, uT = self._task_error(t, g, gd, T @ x, V, T @ u)
+        f = self._task_wrench(t, q, Ag, J, T, T @ V, measured, xT, uT)
         w = T.T @ f
         self.last.update({"x": x, "u": u, "wrench": w, "measured": measured})
         return w
 
-    def _task_error(self, g: np.ndarray, gd: np.ndarray, eps_rows: np.ndarray) -> np.ndarray:
-        """``x_T`` (k,): the controlled quantities' error in tool axes (class docstring), not the free ones'."""
+    def _task_error(self, t, g, gd, eps_rows, V, u_rows):
+        """``(x_T, u_T)`` (k,) each: the controlled quantities' error and its rate in tool axes (class docstring)."""
         rows, R = self.task_rows, g[:3, :3]
-        e = eps_rows.copy()
-        offset = R.T @ (g[:3, 3] - gd[:3, 3])  # the tool point's offset from the path's, tool axes
+        Vd = self.path.twist(t)
+        e, de = eps_rows.copy(), u_rows.copy()
+        p, pd, w, wd = g[:3, 3], gd[:3, 3], V[:3], Vd[:3]
+        offset = R.T @ (p - pd)  # the tool point's offset from the path's, and its rate, tool axes
+        rate = R.T @ (V[3:] + np.cross(w, p) - Vd[3:] - np.cross(wd, pd))
         angular = [i for i, r in enumerate(rows) if r < 3]
         for i, r in enumerate(rows):
             if r >= 3:
-                e[i] = offset[r - 3]
-        if len(angular) == 2:  # an axis: R' (a_d x a), whose row about the free axis k is 0
+                e[i], de[i] = offset[r - 3], rate[r - 3]
+        if len(angular) == 2:  # an axis: R' (a_d x a) and R' (a x (ad - ad_d)), 0 about the free axis k
             k = next(j for j in range(3) if j not in rows)
-            tilt = R.T @ np.cross(gd[:3, k], g[:3, k])
-            e[angular] = tilt[[rows[i] for i in angular]]
-        return e
+            a, ad = g[:3, k], gd[:3, k]
+            tilt, turn = R.T @ np.cross(ad, a), R.T @ np.cross(a, np.cross(w, a) - np.cross(wd, ad))
+            e[angular], de[angular] = tilt[[rows[i] for i in angular]], turn[[rows[i] for i in angular]]
+        return e, de
 
     def _task_inertia_inverse(self, q, J, T):
         """``Lambda_T^-1 = J_T A^-1 J_T'`` (k, k) and ``J_T A^-1 J'`` (k, 6), ``J_T = T J``."""
