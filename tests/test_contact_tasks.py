@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import chasles
+import chasles.plants
 from chasles import models, paths
 from chasles.control import HybridScrewController, ScrewImpedanceController
 from chasles.errors import ArgumentError
@@ -127,6 +128,38 @@ def test_hybrid_on_a_reduced_task_obeys_its_task_equation(joints, task, tmp_path
         F[motion] -= Kt[np.ix_(motion, motion)] @ xT[motion]
         F[force_rows] += np.array([10.0, -3.0]) + 0.5 * (np.array([10.0, -3.0]) - applied)
         np.testing.assert_allclose(np.linalg.solve(inv_lambda, dVT), F + f_ext, rtol=0, atol=5e-12)  # 6.1e-13 measured
+
+
+def test_a_five_joint_hybrid_law_presses_at_the_set_force_and_tracks_the_circle():
+    """A spring wall 2 mm beyond a circle's plane, position+axis on five joints: 10 N, the tangential motion followed.
+
+    Oracle: the wall's own force law (the law never sees the wall) and the path's geometry.
+    """
+    robot = models.puma560().locked({5: Q0[5]})
+    q0 = Q0[:5]
+    g0 = robot.fk(q0)
+    normal, p0 = g0[:3, 2], g0[:3, 3]
+    surface = p0 + 0.002 * normal
+
+    def wall(q, qd):
+        p = robot.fk(q)[:3, 3]
+        force = -1e4 * max((p - surface) @ normal, 0.0) * normal
+        return np.concatenate([np.cross(p, force), force])
+
+    side = np.cross(normal, [1.0, 0.0, 0.0])
+    path = paths.circle(g0, axis=normal, centre=p0 + 0.03 * side / np.linalg.norm(side), rate=1.0)
+    law = HybridScrewController(robot, path, "force_z", 10.0, task="position+axis")
+    plant = chasles.plants.RigidBodyPlant(robot, external_wrench=wall)
+    result = chasles.simulate(plant, law, q0, law.joint_velocity(q0, path.twist(0)), 2.0)
+    assert result.ok, result.message
+    after = result.t > 1.0
+    pressed = -result.wrench[after, 3:] @ normal
+    assert np.sqrt(np.mean((pressed - 10.0) ** 2)) < 0.02  # 0.0028 N measured
+    offsets = np.array([g[:3, 3] - path.pose(t)[:3, 3] for t, g in zip(result.t, result.poses, strict=True)])[after]
+    assert np.abs(offsets - np.outer(offsets @ normal, normal)).max() < 5e-6  # 8.3e-7 m measured
+    tilt = [np.arccos(min(1.0, g[:3, 2] @ path.pose(t)[:3, 2])) for t, g in zip(result.t, result.poses, strict=True)]
+    assert max(np.array(tilt)[after]) < 2e-4  # 3.5e-5 rad measured
+    assert (result.poses[-1][:3, 3] - surface) @ normal == pytest.approx(1e-3, rel=2e-4)  # 10 N / 1e4 N/m; 1.5e-5
 
 
 def test_a_force_direction_outside_the_task_is_refused():
