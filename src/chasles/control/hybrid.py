@@ -72,9 +72,10 @@ class HybridScrewController(ScrewImpedanceController):
 
     Reduced tasks (``task=``, as the impedance law's): the same law on the
     task's rows of the tool frame at the tool point (``T`` the rows of
-    ``Ad(g^-1)``): ``f_c = -P'K_T P' x_T - D_T u_T + P (F_d + kf e + ki z)``,
+    ``Ad(g^-1)``; ``x_T``, ``u_T``, ``a_T`` the impedance law's):
+    ``f_c = -P'K_T P' x_T - D_T u_T + P (F_d + kf e + ki z)``,
     ``w_c = T' f_c``, ``F_app = -(Ad(g)' w_ext)_S``; the closed loop in the
-    task rows is ``Lambda_T (T dV - T dV_d) = f_c + w_ext,T``. Every
+    task rows is ``Lambda_T a_T = f_c + w_ext,T``. Every
     direction of ``S`` must be in the task (a free direction exerts no
     wrench); its measured wrench is not fed back.
 

@@ -172,20 +172,22 @@ class ScrewImpedanceController(TwistLaw):
 
     Reduced tasks (``task="position"``, ``"position+axis"``, ...; any joint
     count the task allows): the law acts on the task's rows of the tool-frame
-    twist, ``V_T = T V`` with ``T`` those rows of ``Ad(g^-1)``, ``J_T = T J``.
-    The commanded wrench is ``w_c = T' f_c`` (no component in the free
-    directions), with ``x_T`` the error of the controlled quantities in tool
-    axes, as screw tracking's reduced task takes them (the free directions
-    do not follow ``g_d`` and must not enter it): ``R' (p - p_d)`` for the
-    tool point's rows and, for two angular rows (an axis ``a = R e_k``, ``k``
-    the free one), ``R' (a_d x a)`` (``sin`` of the tilt; first order equal
-    to the rows of ``log(g_d^-1 g)``); other angular selections take the rows
-    of ``log(g_d^-1 g)``. ``u_T = T u`` and ``K_T``, ``D_T``, ``M_T`` the task's rows and columns of
+    twist, ``V_T = T V`` with ``T`` those rows of ``Ad(g^-1)``, ``J_T = T J``,
+    on the controlled quantities as screw tracking's reduced task does (the
+    free directions do not follow ``g_d``): the tool point ``p`` and, for two
+    angular rows, the axis ``a = R e_k`` (``k`` the free tool axis), in tool
+    axes ``x_T = (R' (a_d x a), R' (p - p_d))``, ``u_T = (R' (a x (da -
+    da_d)), R' (dp - dp_d))`` on the task's rows (other angular selections:
+    the rows of ``log(g_d^-1 g)`` and ``T u``). The feedforward gives them
+    the path's acceleration with the measured ``omega``; ``a_T`` is their
+    error's acceleration ``(R' (a x (dda - dda_d)), R' (ddp - ddp_d))``. The
+    commanded wrench is ``w_c = T' f_c`` (no component in the free
+    directions), ``K_T``, ``D_T``, ``M_T`` the task's rows and columns of
     ``K``, ``D``, ``M``: ``f_c = -K_T x_T - D_T u_T`` (own inertia), or
     ``f_c = Lambda_T M_T^-1 (-K_T x_T - D_T u_T + w_ext,T) - w_ext,T``
     (shaped). With a perfect model the closed loop in the task rows is::
 
-        Lambda_T (T dV - T dV_d) + D_T u_T + K_T x_T = w_ext,T    (M_T for Lambda_T: shaped)
+        Lambda_T a_T + D_T u_T + K_T x_T = w_ext,T    (M_T for Lambda_T: shaped)
         Lambda_T = (J_T A^-1 J_T')^-1,   w_ext,T = Lambda_T J_T A^-1 J' w_ext
 
     (``w_ext,T`` is the task rows of the tool-frame wrench when ``w_ext`` has
