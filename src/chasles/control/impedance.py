@@ -115,6 +115,11 @@ def _adjoint_of_inverse(g: np.ndarray) -> np.ndarray:
     return Ai
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two 3-vectors, written out (``numpy.cross`` costs ~10x more on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _task_feedforward(path: Any, t: float, g: np.ndarray, V: np.ndarray, rows: tuple) -> np.ndarray:
     """``dV*`` (6,) whose task rows give the controlled quantities the path's acceleration (screw tracking's
     reduced feedforward): the tool point ``pdd = pdd_d`` and, for two angular rows, the axis ``add = add_d``,
@@ -127,11 +132,11 @@ def _task_feedforward(path: Any, t: float, g: np.ndarray, V: np.ndarray, rows: t
     if len(angular) == 2:
         k = next(j for j in range(3) if j not in rows)  # the free tool axis
         a, ad = R[:, k], gd[:3, k]
-        dad = np.cross(wd, ad)
-        dw = np.cross(a, np.cross(dwd, ad) + np.cross(wd, dad) - np.cross(w, np.cross(w, a)))
-    dp, dpd = v + np.cross(w, p), vd + np.cross(wd, pd)
-    ddpd = dvd + np.cross(dwd, pd) + np.cross(wd, dpd)  # pdd = dv + dw x p + w x pd
-    return np.concatenate([dw, ddpd - np.cross(w, dp) - np.cross(dw, p)])
+        dad = _cross(wd, ad)
+        dw = _cross(a, _cross(dwd, ad) + _cross(wd, dad) - _cross(w, _cross(w, a)))
+    dp, dpd = v + _cross(w, p), vd + _cross(wd, pd)
+    ddpd = dvd + _cross(dwd, pd) + _cross(wd, dpd)  # pdd = dv + dw x p + w x pd
+    return np.concatenate([dw, ddpd - _cross(w, dp) - _cross(dw, p)])
 
 
 class ScrewImpedanceController(TwistLaw):
@@ -498,7 +503,7 @@ class ScrewImpedanceController(TwistLaw):
         e, de = eps_rows.copy(), u_rows.copy()
         p, pd, w, wd = g[:3, 3], gd[:3, 3], V[:3], Vd[:3]
         offset = R.T @ (p - pd)  # the tool point's offset from the path's, and its rate, tool axes
-        rate = R.T @ (V[3:] + np.cross(w, p) - Vd[3:] - np.cross(wd, pd))
+        rate = R.T @ (V[3:] + _cross(w, p) - Vd[3:] - _cross(wd, pd))
         angular = [i for i, r in enumerate(rows) if r < 3]
         for i, r in enumerate(rows):
             if r >= 3:
@@ -506,7 +511,7 @@ class ScrewImpedanceController(TwistLaw):
         if len(angular) == 2:  # an axis: R' (a_d x a) and R' (a x (ad - ad_d)), 0 about the free axis k
             k = next(j for j in range(3) if j not in rows)
             a, ad = g[:3, k], gd[:3, k]
-            tilt, turn = R.T @ np.cross(ad, a), R.T @ np.cross(a, np.cross(w, a) - np.cross(wd, ad))
+            tilt, turn = R.T @ _cross(ad, a), R.T @ _cross(a, _cross(w, a) - _cross(wd, ad))
             e[angular], de[angular] = tilt[[rows[i] for i in angular]], turn[[rows[i] for i in angular]]
         return e, de
 
