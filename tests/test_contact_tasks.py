@@ -162,6 +162,29 @@ def test_a_five_joint_hybrid_law_presses_at_the_set_force_and_tracks_the_circle(
     assert (result.poses[-1][:3, 3] - surface) @ normal == pytest.approx(1e-3, rel=2e-4)  # 10 N / 1e4 N/m; 1.5e-5
 
 
+@pytest.mark.parametrize(
+    ("cls", "options"),
+    [
+        (ScrewImpedanceController, {}),
+        (ScrewImpedanceController, {"inertia": (0.05, 5.0), "tank": True}),
+        (HybridScrewController, {"tank": True}),
+    ],
+)
+def test_a_reduced_task_gives_the_same_torque_by_every_method(cls, options):
+    """The compiled twist step, numpy's and the tensor form agree on a reduced task (the Pinocchio tests hold each)."""
+    robot = models.puma560()
+    path = _path(robot)
+    rng = np.random.default_rng(243)
+    qd, w = rng.uniform(-0.5, 0.5, 6), rng.uniform(-5, 5, 6)
+    torques = []
+    for method in ("compiled", "numpy", "tensor"):
+        law = cls(robot, path, task="position+axis", method=method, **options)
+        law.observe_wrench(w)
+        torques.append(law.torque(0.5, Q0, qd))
+    np.testing.assert_allclose(torques[1], torques[0], rtol=0, atol=2e-13)  # 7.1e-15 N m measured
+    np.testing.assert_allclose(torques[2], torques[0], rtol=0, atol=2e-13)  # 1.4e-14 N m measured
+
+
 def test_a_force_direction_outside_the_task_is_refused():
     robot = _arm(5)
     with pytest.raises(ArgumentError, match=r"force_directions \['moment_z'\] are not in the task"):
