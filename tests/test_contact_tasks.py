@@ -181,8 +181,8 @@ def test_a_reduced_task_gives_the_same_torque_by_every_method(cls, options):
         law = cls(robot, path, task="position+axis", method=method, **options)
         law.observe_wrench(w)
         torques.append(law.torque(0.5, Q0, qd))
-    np.testing.assert_allclose(torques[1], torques[0], rtol=0, atol=2e-13)  # 7.1e-15 N m measured
-    np.testing.assert_allclose(torques[2], torques[0], rtol=0, atol=2e-13)  # 1.4e-14 N m measured
+    np.testing.assert_allclose(torques[1], torques[0], rtol=0, atol=1e-13)  # 1.4e-14 N m measured
+    np.testing.assert_allclose(torques[2], torques[0], rtol=0, atol=1e-13)  # 1.4e-14 N m measured
 
 
 def test_a_force_direction_outside_the_task_is_refused():
