@@ -70,6 +70,15 @@ class HybridScrewController(ScrewImpedanceController):
     ``F_d (1 + kf) / d`` until it touches; the integral holds while every
     ``|F_app_j|`` is below :data:`OUT_OF_CONTACT` (and is clamped).
 
+    Reduced tasks (``task=``, as the impedance law's): the same law on the
+    task's rows of the tool frame at the tool point (``T`` the rows of
+    ``Ad(g^-1)``; ``x_T``, ``u_T``, ``a_T`` the impedance law's):
+    ``f_c = -P'K_T P' x_T - D_T u_T + P (F_d + kf e + ki z)``,
+    ``w_c = T' f_c``, ``F_app = -(Ad(g)' w_ext)_S``; the closed loop in the
+    task rows is ``Lambda_T a_T = f_c + w_ext,T``. Every
+    direction of ``S`` must be in the task (a free direction exerts no
+    wrench); its measured wrench is not fed back.
+
     The force part ``P (F_d + kf e + ki z)`` is the non-passive part: with a
     ``tank`` it is scaled by the tank's factor (and the integral holds while
     the factor is below 1), so a stiff contact cannot be pumped with energy the
@@ -78,11 +87,14 @@ class HybridScrewController(ScrewImpedanceController):
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, six or more joints, with inertias.
+        The controller's model, with inertias: at least as many joints as the
+        task has rows.
     path : chasles.paths.ScrewPath
         The desired motion (its pose sets the screw frame).
     force_directions : str or sequence of str
-        Names of :data:`WRENCH_DIRECTIONS` regulated in force (default ``"force_z"``).
+        Names of :data:`WRENCH_DIRECTIONS` regulated in force (default
+        ``"force_z"``), each in the task's rows (``"force_z"`` is
+        ``"v_z"``'s dual, ``"moment_z"`` ``"omega_z"``'s).
     force : float or sequence of float
         The set wrench the tool applies in those directions, N (or N m), one
         value or one per direction (default 10 N).
@@ -136,6 +148,12 @@ class HybridScrewController(ScrewImpedanceController):
         options.pop("inertia", None)
         super().__init__(model, path, stiffness, damping, **options)
         self.rows = _directions(force_directions)
+        outside = [WRENCH_DIRECTIONS[r] for r in self.rows if r not in self.task_rows]
+        if outside:
+            raise ArgumentError(
+                f"force_directions {outside} are not in the task {self.controlled_directions} of {self.law_name}: "
+                "a free direction exerts no wrench"
+            )
         self.force_directions = tuple(WRENCH_DIRECTIONS[i] for i in self.rows)
         f = np.array(se3.as_real_array(force, "force"), dtype=float).ravel()
         if f.size == 1:
@@ -149,6 +167,8 @@ class HybridScrewController(ScrewImpedanceController):
         motion = np.ones(6)
         motion[list(self.rows)] = 0.0
         self._motion_stiffness = self.stiffness * np.outer(motion, motion)
+        self._task_gains = self._gains_on_rows(self._motion_stiffness)
+        self._force_in_task = [self.task_rows.index(r) for r in self.rows]
         self.integral = np.zeros(len(self.rows))
         self._t_previous: float | None = None
 
@@ -194,28 +214,53 @@ class HybridScrewController(ScrewImpedanceController):
         self.last["error"] = diag[18:24][rows]
         return scale
 
+    def _step_time(self, t: float) -> float:
+        """The time since the last call, s (0 at the first call or when ``t`` does not advance)."""
+        dt = 0.0 if self._t_previous is None or not t > self._t_previous else t - self._t_previous
+        if self._t_previous is None or t > self._t_previous:
+            self._t_previous = t
+        return dt
+
+    def _integrate(self, dt: float, applied: np.ndarray, error: np.ndarray, scale: float) -> None:
+        """The integral's step: held while the tank scales or out of contact, clamped to ``integral_limit``."""
+        touching = bool(np.any(np.abs(applied) >= OUT_OF_CONTACT))
+        if dt > 0 and scale == 1.0 and touching:
+            z = self.integral + dt * error
+            if self.ki > 0:
+                bound = self.integral_limit / self.ki
+                z = np.clip(z, -bound, bound)
+            self.integral = z
+
+    def _task_wrench(self, t, q, Ag, J, T, VT, measured, xT, uT):
+        """``F_c`` on a reduced task's rows (class docstring, in the tool frame), with the tank's and integral's step."""
+        applied = -np.linalg.solve(Ag.T, measured)[list(self.rows)]  # Ad(g)' w: the tool-frame wrench, in S
+        error = self.force - applied
+        dt = self._step_time(t)
+        K, D, _ = self._task_gains
+        f_pd = -K @ xT - D @ uT
+        f_np = np.zeros(len(xT))
+        f_np[self._force_in_task] = self.force + self.kf * error + self.ki * self.integral
+        scale = 1.0
+        if self.tank is not None:
+            scale = self.tank.step(t, float(uT @ D @ uT), float(f_np @ VT))
+        self._integrate(dt, applied, error, scale)
+        self.last = {"scale": scale, "applied": applied, "error": error}
+        return f_pd + scale * f_np
+
     def _command(self, t, q, J, V, measured, gd, x, u, Ai):
         """The commanded wrench of the class docstring (spatial), with the tank's and the integral's step."""
         eps, ub = Ai @ x, Ai @ u
         rows = list(self.rows)
         applied = -np.linalg.solve(Ai.T, measured)[rows]  # Ad(g_d)' w: the wrench in the screw frame
         error = self.force - applied
-        dt = 0.0 if self._t_previous is None or not t > self._t_previous else t - self._t_previous
-        if self._t_previous is None or t > self._t_previous:
-            self._t_previous = t
+        dt = self._step_time(t)
         F_pd = -self._motion_stiffness @ eps - self.damping_matrix @ ub
         F_np = np.zeros(6)
         F_np[rows] = self.force + self.kf * error + self.ki * self.integral
         scale = 1.0
         if self.tank is not None:
             scale = self.tank.step(t, float(ub @ self.damping_matrix @ ub), float((Ai.T @ F_np) @ V))
-        touching = bool(np.any(np.abs(applied) >= OUT_OF_CONTACT))
-        if dt > 0 and scale == 1.0 and touching:  # conditional: hold while the tank scales, or out of contact
-            z = self.integral + dt * error
-            if self.ki > 0:
-                bound = self.integral_limit / self.ki
-                z = np.clip(z, -bound, bound)
-            self.integral = z
+        self._integrate(dt, applied, error, scale)
         w = Ai.T @ (F_pd + scale * F_np)
         self.last = {"x": x, "u": u, "wrench": w, "measured": measured, "scale": scale, "applied": applied}
         self.last["error"] = error

@@ -106,6 +106,39 @@ def check_wrench(w: ArrayLike, name: str = "wrench") -> np.ndarray:
     return a
 
 
+def _adjoint_of_inverse(g: np.ndarray) -> np.ndarray:
+    """``Ad(g^-1) = [[R', 0], [-R' [p], R']]`` (6, 6), written out (``g`` a checked pose or the model's)."""
+    Rt = g[:3, :3].T
+    Ai = np.zeros((6, 6))
+    Ai[:3, :3] = Ai[3:, 3:] = Rt
+    Ai[3:, :3] = -Rt @ se3.skew(g[:3, 3])
+    return Ai
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two 3-vectors, written out (``numpy.cross`` costs ~10x more on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _task_feedforward(path: Any, t: float, g: np.ndarray, V: np.ndarray, rows: tuple) -> np.ndarray:
+    """``dV*`` (6,) whose task rows give the controlled quantities the path's acceleration (screw tracking's
+    reduced feedforward): the tool point ``pdd = pdd_d`` and, for two angular rows, the axis ``add = add_d``,
+    with the measured ``omega``; other angular selections take the path's ``dV_d`` rows."""
+    gd, Vd, dVd = path.pose(t), path.twist(t), path.twist_rate(t)
+    w, v, p, R = V[:3], V[3:], g[:3, 3], g[:3, :3]
+    wd, vd, dwd, dvd, pd = Vd[:3], Vd[3:], dVd[:3], dVd[3:], gd[:3, 3]
+    angular = [r for r in rows if r < 3]
+    dw = dVd[:3]
+    if len(angular) == 2:
+        k = next(j for j in range(3) if j not in rows)  # the free tool axis
+        a, ad = R[:, k], gd[:3, k]
+        dad = _cross(wd, ad)
+        dw = _cross(a, _cross(dwd, ad) + _cross(wd, dad) - _cross(w, _cross(w, a)))
+    dp, dpd = v + _cross(w, p), vd + _cross(wd, pd)
+    ddpd = dvd + _cross(dwd, pd) + _cross(wd, dpd)  # pdd = dv + dw x p + w x pd
+    return np.concatenate([dw, ddpd - _cross(w, dp) - _cross(dw, p)])
+
+
 class ScrewImpedanceController(TwistLaw):
     """Geometric impedance about a screw path: ``M (dV - dV_d) + D (V - V_d) + K x = w_ext``.
 
@@ -142,6 +175,30 @@ class ScrewImpedanceController(TwistLaw):
     and under a constant external wrench the tool settles at ``eps = K^-1 F``,
     ``F = Ad(g_d)' w_ext`` the external wrench in the screw frame.
 
+    Reduced tasks (``task="position"``, ``"position+axis"``, ...; any joint
+    count the task allows): the law acts on the task's rows of the tool-frame
+    twist, ``V_T = T V`` with ``T`` those rows of ``Ad(g^-1)``, ``J_T = T J``,
+    on the controlled quantities as screw tracking's reduced task does (the
+    free directions do not follow ``g_d``): the tool point ``p`` and, for two
+    angular rows, the axis ``a = R e_k`` (``k`` the free tool axis), in tool
+    axes ``x_T = (R' (a_d x a), R' (p - p_d))``, ``u_T = (R' (a x (da -
+    da_d)), R' (dp - dp_d))`` on the task's rows (other angular selections:
+    the rows of ``log(g_d^-1 g)`` and ``T u``). The feedforward gives them
+    the path's acceleration with the measured ``omega``; ``a_T`` is their
+    error's acceleration ``(R' (a x (dda - dda_d)), R' (ddp - ddp_d))``. The
+    commanded wrench is ``w_c = T' f_c`` (no component in the free
+    directions), ``K_T``, ``D_T``, ``M_T`` the task's rows and columns of
+    ``K``, ``D``, ``M``: ``f_c = -K_T x_T - D_T u_T`` (own inertia), or
+    ``f_c = Lambda_T M_T^-1 (-K_T x_T - D_T u_T + w_ext,T) - w_ext,T``
+    (shaped). With a perfect model the closed loop in the task rows is::
+
+        Lambda_T a_T + D_T u_T + K_T x_T = w_ext,T    (M_T for Lambda_T: shaped)
+        Lambda_T = (J_T A^-1 J_T')^-1,   w_ext,T = Lambda_T J_T A^-1 J' w_ext
+
+    (``w_ext,T`` is the task rows of the tool-frame wrench when ``w_ext`` has
+    none in the free directions). A reduced task's wrench step is the Python
+    one; the full task's is compiled with ``method="compiled"``.
+
     Passivity (regulation, ``g_d`` still, ``inertia`` constant in the screw
     frame): with the storage ``E = 1/2 u' M_s u + 1/2 x' K_s x``,
     ``dE/dt = -u' D_s u + u' w_ext + r``, where ``r = (K_s x)' (dexp^-1(x) - I)
@@ -158,7 +215,8 @@ class ScrewImpedanceController(TwistLaw):
     Parameters
     ----------
     model : SerialRobot
-        The controller's model, six or more joints, with inertias.
+        The controller's model, with inertias: at least as many joints as the
+        task has rows (six for the full task).
     path : chasles.paths.ScrewPath
         ``pose(t)``, ``twist(t)``, ``twist_rate(t)`` of the desired motion.
     stiffness : float, pair, sequence of 6 or array_like (6, 6)
@@ -178,10 +236,11 @@ class ScrewImpedanceController(TwistLaw):
         The largest damping of the damped least squares near a singular
         Jacobian (``damping`` of :class:`~chasles.control.base.TaskLaw`).
     **options
-        ``gravity``, ``friction``, ``method``, ``singularity``, ``threshold``,
-        ``null_space``, ``q_rest`` of
-        :class:`~chasles.control.base.TwistLaw`; the task is the full one
-        (``task="full"``) and the inverse the inertia-weighted one.
+        ``task``, ``gravity``, ``friction``, ``method``, ``singularity``,
+        ``threshold``, ``null_space``, ``q_rest`` of
+        :class:`~chasles.control.base.TwistLaw` (``task`` default by joint
+        count: ``"full"`` for six or more); the inverse is the
+        inertia-weighted one.
 
     Attributes
     ----------
@@ -208,20 +267,13 @@ class ScrewImpedanceController(TwistLaw):
         ls_damping: float = gains.DAMPING,
         **options: Any,
     ) -> None:
-        task = options.pop("task", None)
-        if task not in (None, "full"):
-            raise ArgumentError(
-                f"task must be 'full' for {self.law_name} (reduced tasks are not done yet), got {task!r}"
-            )
-        n = getattr(model, "n", 6)
-        if n < 6:
-            raise ArgumentError(f"{self.law_name} needs six or more joints (the full task), got {n}")
         check_gain(ls_damping, "ls_damping", allow_zero=False)  # named as here (the base class calls it damping)
-        super().__init__(model, damping=ls_damping, task="full", **options)
+        super().__init__(model, damping=ls_damping, **options)
         self.path = check_path(path)
         self.stiffness = screw_frame_matrix(stiffness, "stiffness", positive=False)
         self.damping_matrix = screw_frame_matrix(damping, "damping")
         self.inertia = None if inertia is None else screw_frame_matrix(inertia, "inertia")
+        self._task_gains = self._gains_on_rows(self.stiffness)
         if tank is True:
             tank = EnergyTank()
         if tank is not None and tank is not False and not isinstance(tank, EnergyTank):
@@ -230,7 +282,8 @@ class ScrewImpedanceController(TwistLaw):
         self._measured: np.ndarray | None = None
         self.last: dict = {}
         # the compiled wrench step (method "compiled"): (kernel, params, state, diag), packed at the first call
-        self._wrench_kernel = self.method == "compiled"
+        # (the full task only: a reduced task's wrench is the Python reference, _command_task)
+        self._wrench_kernel = self.method == "compiled" and self._full
         self._contact: tuple | None = None
 
     def _state(self, q, qd):
@@ -275,10 +328,12 @@ class ScrewImpedanceController(TwistLaw):
 
     # the feedforward dV_d of the path: the twist-law machinery turns it into qdd_ff and ID(q, qd, qdd_ff)
     def affine_twist_rate(self, t: float) -> Any:
-        return self.path.twist_rate(t), 0.0
+        return (self.path.twist_rate(t), 0.0) if self._full else None
 
     def twist_rate(self, t: float, g: np.ndarray | None, V: np.ndarray) -> np.ndarray:
-        return self.path.twist_rate(t)
+        if self._full:
+            return self.path.twist_rate(t)
+        return _task_feedforward(self.path, t, g, V, self.task_rows)  # type: ignore[arg-type]  # g: needs_pose
 
     def torque(self, t: float, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         t = self._time(t)
@@ -303,10 +358,7 @@ class ScrewImpedanceController(TwistLaw):
         inverse = np.eye(4)
         inverse[:3, :3], inverse[:3, 3] = Rt, -Rt @ gd[:3, 3]
         x = fast.log(g @ inverse)
-        Ai = np.zeros((6, 6))  # Ad(g_d^-1) = [[R', 0], [-R' [p], R']], written out (the path's pose is checked)
-        Ai[:3, :3] = Ai[3:, 3:] = Rt
-        Ai[3:, :3] = -Rt @ se3.skew(gd[:3, 3])
-        return gd, x, V - self.path.twist(t), Ai
+        return gd, x, V - self.path.twist(t), _adjoint_of_inverse(gd)
 
     def command_wrench(
         self,
@@ -341,6 +393,8 @@ class ScrewImpedanceController(TwistLaw):
         """
         if self._wrench_kernel:
             return self._command_compiled(t, q, g, J, V, measured)
+        if not self._full:
+            return self._command_task(t, q, g, J, V, measured)
         gd, x, u, Ai = self._path_error(t, g, V)
         return self._command(t, q, J, V, measured, gd, x, u, Ai)
 
@@ -424,3 +478,62 @@ class ScrewImpedanceController(TwistLaw):
         w = w_pd + scale * w_np
         self.last = {"x": x, "u": u, "wrench": w, "measured": measured, "scale": scale}
         return w
+
+    def _gains_on_rows(self, stiffness: np.ndarray) -> tuple:
+        """``K_T``, ``D_T``, ``M_T`` (or None): the task rows and columns of the screw-frame matrices."""
+        rows = np.ix_(self.task_rows, self.task_rows)
+        M = None if self.inertia is None else self.inertia[rows]
+        return stiffness[rows], self.damping_matrix[rows], M
+
+    def _command_task(self, t, q, g, J, V, measured):
+        """:meth:`command_wrench` of a reduced task: ``w_c = T' f_c`` on the task rows (class docstring)."""
+        gd, x, u, _ = self._path_error(t, g, V)
+        Ag = _adjoint_of_inverse(g)
+        T = Ag[list(self.task_rows)]  # the task's rows of Ad(g^-1): tool frame at the tool point
+        xT, uT = self._task_error(t, g, gd, T @ x, V, T @ u)
+        f = self._task_wrench(t, q, Ag, J, T, T @ V, measured, xT, uT)
+        w = T.T @ f
+        self.last.update({"x": x, "u": u, "wrench": w, "measured": measured})
+        return w
+
+    def _task_error(self, t, g, gd, eps_rows, V, u_rows):
+        """``(x_T, u_T)`` (k,) each: the controlled quantities' error and its rate in tool axes (class docstring)."""
+        rows, R = self.task_rows, g[:3, :3]
+        Vd = self.path.twist(t)
+        e, de = eps_rows.copy(), u_rows.copy()
+        p, pd, w, wd = g[:3, 3], gd[:3, 3], V[:3], Vd[:3]
+        offset = R.T @ (p - pd)  # the tool point's offset from the path's, and its rate, tool axes
+        rate = R.T @ (V[3:] + _cross(w, p) - Vd[3:] - _cross(wd, pd))
+        angular = [i for i, r in enumerate(rows) if r < 3]
+        for i, r in enumerate(rows):
+            if r >= 3:
+                e[i], de[i] = offset[r - 3], rate[r - 3]
+        if len(angular) == 2:  # an axis: R' (a_d x a) and R' (a x (ad - ad_d)), 0 about the free axis k
+            k = next(j for j in range(3) if j not in rows)
+            a, ad = g[:3, k], gd[:3, k]
+            tilt, turn = R.T @ _cross(ad, a), R.T @ _cross(a, _cross(w, a) - _cross(wd, ad))
+            e[angular], de[angular] = tilt[[rows[i] for i in angular]], turn[[rows[i] for i in angular]]
+        return e, de
+
+    def _task_inertia_inverse(self, q, J, T):
+        """``Lambda_T^-1 = J_T A^-1 J_T'`` (k, k) and ``J_T A^-1 J'`` (k, 6), ``J_T = T J``."""
+        A = dynamics.mass_matrix(self.model, q)
+        AiJ = np.linalg.solve(A, J.T)
+        Jt = T @ J
+        return Jt @ AiJ @ T.T, Jt @ AiJ
+
+    def _task_wrench(self, t, q, Ag, J, T, VT, measured, xT, uT):
+        """``f_c`` (k,), the task rows' wrench: ``-K_T x_T - D_T u_T`` (+ the shaping part), with the tank's step."""
+        K, D, M = self._task_gains
+        f_pd = -K @ xT - D @ uT
+        f_np = np.zeros(len(xT))
+        if M is not None:
+            inv_lambda, coupling = self._task_inertia_inverse(q, J, T)
+            w_ext = measured if measured is not None else np.zeros(6)
+            f_ext = np.linalg.solve(inv_lambda, coupling @ w_ext)  # w_ext,T = J#' J' w_ext
+            f_np = np.linalg.solve(inv_lambda, np.linalg.solve(M, f_pd + f_ext)) - f_ext - f_pd
+        scale = 1.0
+        if self.tank is not None:
+            scale = self.tank.step(t, float(uT @ D @ uT), float(f_np @ VT))
+        self.last = {"scale": scale}
+        return f_pd + scale * f_np
