@@ -236,3 +236,39 @@ class HoldRecordingWrench:
 
     def torque(self, t, q, qd):
         return self.base.torque(t, q, qd)
+
+
+# ------------------------------------------------------------------ scenario texts shared by tests
+#: A Panda helix from ``{start}`` with one ``[[controller]]`` table ``{controller}`` (the limits tests).
+PANDA_HELIX_SCENARIO = """
+[robot]
+model = "panda"
+start = {start}
+[path]
+kind = "helix"
+point = [0.05, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+pitch = 0.02
+rate = 0.3
+[[controller]]
+{controller}
+[simulation]
+duration = 2.0
+"""
+
+#: A Puma 560 circle of 0.05 s at 1 kHz, its controller tables to be appended (the contact laws' tests).
+PUMA_CIRCLE_SCENARIO = """
+[robot]
+model = "puma560"
+start = "qn"
+
+[path]
+kind = "circle"
+centre = [0.0, 0.03, 0.0]
+axis = [0.0, 0.0, 1.0]
+rate = 1.0
+
+[simulation]
+duration = 0.05
+control_rate = 1000.0
+"""

@@ -19,6 +19,8 @@ from chasles.control.limits import POSITION_MARGIN
 from chasles.errors import ArgumentError
 from chasles.sim.plants import RigidBodyPlant
 
+from .conftest import PANDA_HELIX_SCENARIO
+
 QR = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 HALF = POSITION_MARGIN / 2
 COM = [0.0, 0.0, 0.05]  # the payload's centre of mass, tool frame, m
@@ -184,24 +186,7 @@ def test_adaptive_infeasible_six_joint_path_is_relaxed_and_said():
     assert verdict.status == "constrained" and "relaxed" in verdict.message
 
 
-SCENARIO = """
-[robot]
-model = "panda"
-start = {start}
-[path]
-kind = "helix"
-point = [0.05, 0.0, 0.0]
-axis = [0.0, 0.0, 1.0]
-pitch = 0.02
-rate = 0.3
-[[controller]]
-law = "adaptive"
-kp = 100.0
-kv = 20.0
-{limits}
-[simulation]
-duration = 2.0
-"""
+SCENARIO = PANDA_HELIX_SCENARIO.replace("{controller}", 'law = "adaptive"\nkp = 100.0\nkv = 20.0\n{limits}')
 
 
 @pytest.mark.slow

@@ -15,6 +15,8 @@ from chasles.errors import ArgumentError, ArgumentTypeError
 from chasles.estimate import MomentumObserver, observed
 from chasles.plants import RigidBodyPlant
 
+from .conftest import PUMA_CIRCLE_SCENARIO
+
 Q0 = np.array([0.1, -0.4, 0.3, 0.2, 0.5, -0.1])
 #: Torque limits of the Puma 560 (N m; Corke's values), for the saturation check of the stiff wall.
 PUMA_LIMITS = np.array([97.6, 186.4, 89.4, 24.2, 20.1, 21.3])
@@ -295,21 +297,7 @@ def test_an_observed_law_updates_its_observer_with_the_held_torque_and_reads_it(
 
 
 # --------------------------------------------------------------- scenario keys
-_SCENARIO = """
-[robot]
-model = "puma560"
-start = "qn"
-
-[path]
-kind = "circle"
-centre = [0.0, 0.03, 0.0]
-axis = [0.0, 0.0, 1.0]
-rate = 1.0
-
-[simulation]
-duration = 0.05
-control_rate = 1000.0
-"""
+_SCENARIO = PUMA_CIRCLE_SCENARIO
 
 
 def _with_controller(table):

@@ -14,6 +14,8 @@ from chasles import models, paths
 from chasles.control import HybridScrewController, ScrewImpedanceController
 from chasles.errors import ArgumentError
 
+from .conftest import PUMA_CIRCLE_SCENARIO
+
 Q0 = np.array([0.1, -0.4, 0.3, 0.2, 0.5, -0.1])
 K = np.diag([40.0, 60.0, 50.0, 1500.0, 2500.0, 2000.0])
 D = np.diag([4.0, 5.0, 6.0, 150.0, 200.0, 250.0])
@@ -197,23 +199,7 @@ def test_a_five_joint_arm_refuses_the_full_task():
         ScrewImpedanceController(robot, _path(robot), task="full")
 
 
-_SCENARIO = """
-[robot]
-model = "puma560"
-start = "qn"
-
-[path]
-kind = "circle"
-centre = [0.0, 0.03, 0.0]
-axis = [0.0, 0.0, 1.0]
-rate = 1.0
-
-[simulation]
-duration = 0.05
-control_rate = 1000.0
-
-[[controller]]
-"""
+_SCENARIO = PUMA_CIRCLE_SCENARIO + "\n[[controller]]\n"
 
 
 def test_the_scenario_keys_build_the_contact_laws_on_the_position_task():

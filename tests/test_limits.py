@@ -20,7 +20,7 @@ from chasles.errors import ArgumentError, ArgumentTypeError
 from chasles.model.library import panda
 from chasles.sim.plants import MujocoPlant
 
-from .conftest import robots_dir
+from .conftest import PANDA_HELIX_SCENARIO, robots_dir
 
 QR = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 HALF = POSITION_MARGIN / 2
@@ -234,22 +234,7 @@ def test_tight_velocity_and_torque_bounds_are_kept():
     assert metrics.summary(result, path)["position_peak_mm"] > 1.0  # the path is not kept, and it says so
 
 
-SCENARIO = """
-[robot]
-model = "panda"
-start = {start}
-[path]
-kind = "helix"
-point = [0.05, 0.0, 0.0]
-axis = [0.0, 0.0, 1.0]
-pitch = 0.02
-rate = 0.3
-[[controller]]
-law = "tracking"
-{limits}
-[simulation]
-duration = 2.0
-"""
+SCENARIO = PANDA_HELIX_SCENARIO.replace("{controller}", 'law = "tracking"\n{limits}')
 
 
 @pytest.mark.slow

@@ -16,6 +16,8 @@ from chasles.control import Limits, ScrewTrackingController
 from chasles.control import limits as limits_module
 from chasles.model.library import panda
 
+from .conftest import PANDA_HELIX_SCENARIO
+
 QR = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 OBSTACLES = (
     Plane([0.0, 0.0, 0.75], [0.0, 0.0, -1.0], ["panda_joint4"]),
@@ -103,22 +105,7 @@ def test_soft_weight_matches_the_limits_module():
     assert limit_kernels.SOFT_WEIGHT == limits_module.SOFT_WEIGHT
 
 
-SCENARIO = """
-[robot]
-model = "panda"
-start = {start}
-[path]
-kind = "helix"
-point = [0.05, 0.0, 0.0]
-axis = [0.0, 0.0, 1.0]
-pitch = 0.02
-rate = 0.3
-[[controller]]
-law = "tracking"
-limits = "robot"
-[simulation]
-duration = 2.0
-"""
+SCENARIO = PANDA_HELIX_SCENARIO.replace("{controller}", 'law = "tracking"\nlimits = "robot"')
 
 
 @pytest.mark.slow
