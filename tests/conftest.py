@@ -272,3 +272,40 @@ rate = 1.0
 duration = 0.05
 control_rate = 1000.0
 """
+
+
+# ------------------------------------------------------------------ Pinocchio as the contact laws' oracle
+def swap_rows(a):
+    """Pinocchio's (linear, angular) rows <-> chasles' (angular, linear)."""
+    return np.concatenate([a[3:], a[:3]])
+
+
+def pinocchio_contact_samples(robot, tmp_path, law, q_start, samples, rng):
+    """Yield ``(t, w, law.last, terms)`` at ``samples`` random states near ``q_start``: the law (reset, fed a random
+    external wrench ``w``) gives ``tau``, and ``terms`` holds Pinocchio's ``J`` (spatial, chasles' row order),
+    ``V = J qd``, ``dV = J qdd + dJ qd`` with ``qdd`` the ABA of ``tau + J' w``, the mass matrix ``A`` and the tool
+    pose ``g``."""
+    pin = pytest.importorskip("pinocchio")
+    import chasles
+
+    urdf = tmp_path / "arm.urdf"
+    chasles.urdf.to_urdf(robot, urdf)
+    model = pin.buildModelFromUrdf(str(urdf))
+    model.armature[:] = robot.armature
+    data, fid = model.createData(), model.getFrameId("tool")
+    for _ in range(samples):
+        t = rng.uniform(0.2, 1.8)
+        q, qd, w = q_start + rng.uniform(-0.05, 0.05, robot.n), rng.uniform(-0.5, 0.5, robot.n), rng.uniform(-5, 5, 6)
+        law.reset()
+        law.observe_wrench(w)
+        tau = law.torque(t, q, qd)
+        pin.computeJointJacobians(model, data, q)
+        pin.framesForwardKinematics(model, data, q)
+        J = swap_rows(pin.getFrameJacobian(model, data, fid, pin.WORLD))
+        qdd = pin.aba(model, data, q, qd, tau + J.T @ w)
+        pin.computeJointJacobiansTimeVariation(model, data, q, qd)
+        dJ = swap_rows(pin.getFrameJacobianTimeVariation(model, data, fid, pin.WORLD))
+        A = pin.crba(model, data, q)
+        A = np.triu(A) + np.triu(A, 1).T
+        g = data.oMf[fid].homogeneous
+        yield t, w, law.last, {"J": J, "dV": J @ qdd + dJ @ qd, "V": J @ qd, "A": A, "g": g}

@@ -15,7 +15,7 @@ from chasles.errors import ArgumentError, ArgumentTypeError
 from chasles.estimate import MomentumObserver, observed
 from chasles.plants import RigidBodyPlant
 
-from .conftest import PUMA_CIRCLE_SCENARIO
+from .conftest import PUMA_CIRCLE_SCENARIO, pinocchio_contact_samples, swap_rows
 
 Q0 = np.array([0.1, -0.4, 0.3, 0.2, 0.5, -0.1])
 #: Torque limits of the Puma 560 (N m; Corke's values), for the saturation check of the stiff wall.
@@ -42,25 +42,11 @@ class _Still:
         return np.zeros(6)
 
 
-def _pin_model(robot, tmp_path):
-    pin = pytest.importorskip("pinocchio")
-    urdf = tmp_path / "arm.urdf"
-    chasles.urdf.to_urdf(robot, urdf)
-    model = pin.buildModelFromUrdf(str(urdf))
-    model.armature[:] = robot.armature
-    return pin, model, model.createData(), model.getFrameId("tool")
-
-
-def _swap(a):
-    """Pinocchio's (linear, angular) rows <-> chasles' (angular, linear)."""
-    return np.concatenate([a[3:], a[:3]])
-
-
 @pytest.mark.parametrize(("arm", "shaped"), [("puma560", False), ("puma560", True), ("panda", False), ("panda", True)])
 def test_impedance_closed_loop_obeys_its_equation(arm, shaped, tmp_path):
     """Lambda or M (dV - dV_d) + D_s u + K_s x = w_ext, with dV from Pinocchio's ABA of tau + J' w_ext."""
     robot = _frictionless(getattr(models, arm)())
-    pin, model, data, fid = _pin_model(robot, tmp_path)
+    pin = pytest.importorskip("pinocchio")
     rng = np.random.default_rng(24)
     n = robot.n
     q_start = rng.uniform(-0.5, 0.5, n) + (Q0 if n == 6 else 0.0)
@@ -70,26 +56,14 @@ def test_impedance_closed_loop_obeys_its_equation(arm, shaped, tmp_path):
     D = np.diag([4.0, 5.0, 6.0, 150.0, 200.0, 250.0])
     M = (0.2, 3.0) if shaped else None
     law = ScrewImpedanceController(robot, path, K, D, inertia=M, null_space="none")
-    for _ in range(4):
-        t = rng.uniform(0.2, 1.8)
-        q, qd, w = q_start + rng.uniform(-0.05, 0.05, n), rng.uniform(-0.5, 0.5, n), rng.uniform(-5, 5, 6)
-        law.observe_wrench(w)
-        tau = law.torque(t, q, qd)
-        pin.computeJointJacobians(model, data, q)
-        pin.framesForwardKinematics(model, data, q)
-        J = _swap(pin.getFrameJacobian(model, data, fid, pin.WORLD))
-        qdd = pin.aba(model, data, q, qd, tau + J.T @ w)
-        pin.computeJointJacobiansTimeVariation(model, data, q, qd)
-        dJ = _swap(pin.getFrameJacobianTimeVariation(model, data, fid, pin.WORLD))
-        dV, V = J @ qdd + dJ @ qd, J @ qd
-        g = data.oMf[fid].homogeneous
+    for t, w, _, terms in pinocchio_contact_samples(robot, tmp_path, law, q_start, 4, rng):
+        J, V, dV, g = terms["J"], terms["V"], terms["dV"], terms["g"]
         gd = path.pose(t)
-        x = _swap(pin.log6(g @ np.linalg.inv(gd)).vector)
+        x = swap_rows(pin.log6(g @ np.linalg.inv(gd)).vector)
         Ai = np.linalg.inv(chasles.se3.Ad(gd))
         inertia = Ai.T @ np.diag([0.2] * 3 + [3.0] * 3) @ Ai if shaped else None
         if not shaped:
-            A = pin.crba(model, data, q)
-            inertia = np.linalg.inv(J @ np.linalg.solve(np.triu(A) + np.triu(A, 1).T, J.T))
+            inertia = np.linalg.inv(J @ np.linalg.solve(terms["A"], J.T))
         u = V - path.twist(t)
         lhs = inertia @ (dV - path.twist_rate(t)) + Ai.T @ D @ Ai @ u + Ai.T @ K @ Ai @ x
         np.testing.assert_allclose(lhs, w, rtol=0, atol=2e-11)  # 3e-12 measured

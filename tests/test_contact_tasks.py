@@ -14,7 +14,7 @@ from chasles import models, paths
 from chasles.control import HybridScrewController, ScrewImpedanceController
 from chasles.errors import ArgumentError
 
-from .conftest import PUMA_CIRCLE_SCENARIO
+from .conftest import PUMA_CIRCLE_SCENARIO, pinocchio_contact_samples
 
 Q0 = np.array([0.1, -0.4, 0.3, 0.2, 0.5, -0.1])
 K = np.diag([40.0, 60.0, 50.0, 1500.0, 2500.0, 2000.0])
@@ -27,38 +27,6 @@ def _arm(joints):
     robot = models.puma560()
     robot = robot.replace(viscous=np.zeros(robot.n), coulomb=np.zeros(robot.n))
     return robot if joints == 6 else robot.locked({5: Q0[5]})
-
-
-def _swap(a):
-    """Pinocchio's (linear, angular) rows <-> chasles' (angular, linear)."""
-    return np.concatenate([a[3:], a[:3]])
-
-
-def _pinocchio_step(robot, tmp_path, law, samples, rng):
-    """Yield (t, w, law.last, the Pinocchio quantities) at random states, dV from ABA of tau + J' w."""
-    pin = pytest.importorskip("pinocchio")
-    urdf = tmp_path / "arm.urdf"
-    chasles.urdf.to_urdf(robot, urdf)
-    model = pin.buildModelFromUrdf(str(urdf))
-    model.armature[:] = robot.armature
-    data, fid = model.createData(), model.getFrameId("tool")
-    q_start = Q0[: robot.n]
-    for _ in range(samples):
-        t = rng.uniform(0.2, 1.8)
-        q, qd, w = q_start + rng.uniform(-0.05, 0.05, robot.n), rng.uniform(-0.5, 0.5, robot.n), rng.uniform(-5, 5, 6)
-        law.reset()
-        law.observe_wrench(w)
-        tau = law.torque(t, q, qd)
-        pin.computeJointJacobians(model, data, q)
-        pin.framesForwardKinematics(model, data, q)
-        J = _swap(pin.getFrameJacobian(model, data, fid, pin.WORLD))
-        qdd = pin.aba(model, data, q, qd, tau + J.T @ w)
-        pin.computeJointJacobiansTimeVariation(model, data, q, qd)
-        dJ = _swap(pin.getFrameJacobianTimeVariation(model, data, fid, pin.WORLD))
-        A = pin.crba(model, data, q)
-        A = np.triu(A) + np.triu(A, 1).T
-        g = data.oMf[fid].homogeneous
-        yield t, w, law.last, {"J": J, "dV": J @ qdd + dJ @ qd, "V": J @ qd, "A": A, "g": g}
 
 
 def _task_terms(path, t, w, pin_terms, rows):
@@ -103,7 +71,7 @@ def test_impedance_on_a_reduced_task_obeys_its_task_equation(joints, task, shape
     rows = ROWS[task]
     free = [i for i in range(6) if i not in rows]
     rng = np.random.default_rng(241)
-    for t, w, last, terms in _pinocchio_step(robot, tmp_path, law, 4, rng):
+    for t, w, last, terms in pinocchio_contact_samples(robot, tmp_path, law, Q0[: robot.n], 4, rng):
         inv_lambda, dVT, xT, uT, f_ext = _task_terms(path, t, w, terms, rows)
         inertia = M[np.ix_(rows, rows)] if shaped else np.linalg.inv(inv_lambda)
         lhs = inertia @ dVT + D[np.ix_(rows, rows)] @ uT + K[np.ix_(rows, rows)] @ xT
@@ -123,7 +91,7 @@ def test_hybrid_on_a_reduced_task_obeys_its_task_equation(joints, task, tmp_path
     motion = [i for i in range(len(rows)) if i not in force_rows]
     Kt, Dt = K[np.ix_(rows, rows)], D[np.ix_(rows, rows)]
     rng = np.random.default_rng(242)
-    for t, w, _, terms in _pinocchio_step(robot, tmp_path, law, 3, rng):
+    for t, w, _, terms in pinocchio_contact_samples(robot, tmp_path, law, Q0[: robot.n], 3, rng):
         inv_lambda, dVT, xT, uT, f_ext = _task_terms(path, t, w, terms, rows)
         applied = -(chasles.se3.Ad(terms["g"]).T @ w)[[5, 3]]
         F = -Dt @ uT
