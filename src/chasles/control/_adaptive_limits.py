@@ -26,6 +26,7 @@ import numpy as np
 
 from .. import se3
 from .._compiled import api as fast
+from ..se3 import _cross  # a x b without numpy.cross (tens of us on small vectors)
 from .limits import DEFAULT_PERIOD, _obstacles_hold, constrained_step
 
 
@@ -98,11 +99,6 @@ class EstimatedModel:
             )
 
 
-def _cross(a, b):
-    """Column-wise cross products of two (3, n) arrays (numpy's cross costs 40 us here)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def _task_map(law, q, qd):
     """``(B, dB)``: the controlled rows of the reference (``J`` and ``Jdot`` for the full task, else the
     tool-frame rows ``T J`` and their rate ``T (Jdot - ad(V) J)``), as the adaptive law's reference rates."""
@@ -111,7 +107,7 @@ def _task_map(law, q, qd):
     # dJ_j/dt = [V_(j-1), J_j] (the spatial Jacobian: V_(j-1) the twist of the links before joint j)
     before = np.cumsum(J * qd, axis=1) - J * qd
     w, v = before[:3], before[3:]
-    Jdot = np.vstack([_cross(w, J[:3]), _cross(w, J[3:]) + _cross(v, J[:3])])
+    Jdot = np.hstack([_cross(w.T, J[:3].T), _cross(w.T, J[3:].T) + _cross(v.T, J[:3].T)]).T  # by rows of (n, 3)
     if law._full:
         return J, Jdot
     T = se3.Ad(se3.inverse(fast.fk(robot, q)))[law._rows]

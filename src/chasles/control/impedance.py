@@ -18,6 +18,7 @@ from .._compiled import api as fast
 from .._compiled import contact_layout as cl
 from ..algorithms import dynamics
 from ..errors import ArgumentError, ArgumentTypeError
+from ..se3 import _cross  # a x b without numpy.cross (tens of us on small vectors)
 from . import gains
 from ._checks import check_choice, check_gain, check_path
 from .base import TwistLaw
@@ -113,11 +114,6 @@ def _adjoint_of_inverse(g: np.ndarray) -> np.ndarray:
     Ai[:3, :3] = Ai[3:, 3:] = Rt
     Ai[3:, :3] = -Rt @ se3.skew(g[:3, 3])
     return Ai
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a x b`` of two 3-vectors, written out (``numpy.cross`` costs ~10x more on one pair)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _task_feedforward(path: Any, t: float, g: np.ndarray, V: np.ndarray, rows: tuple) -> np.ndarray:
