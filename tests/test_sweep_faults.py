@@ -189,10 +189,27 @@ def test_a_lost_dask_scheduler_stops_with_the_rows_kept(tmp_path):
 
     try:
         with pytest.raises(InterruptedSweepError, match=r"lost the Dask scheduler.*finished rows are in .*resume"):
-            run_sweep(sweep, table, scheduler=cluster.scheduler_address, progress=kill_scheduler)
+            # One run per unit: 16 units, at most 8 submitted at once, so runs are left when the
+            # scheduler goes (a batched grid is two units, which may both be done by the second row).
+            run_sweep(sweep, table, scheduler=cluster.scheduler_address, progress=kill_scheduler, batch=False)
     finally:
         cluster.close()
     kept = [r["run_id"] for r in read_table(table)]
     assert seen[:2] == kept[:2] and len(kept) >= 2
     rows = run_sweep(sweep, table, workers=1)  # resume in this process
     assert sorted(r["run_id"] for r in rows) == sorted(i for i, _ in sweep.plan())
+
+
+def test_an_error_of_a_reconnecting_dask_client_is_a_lost_scheduler():
+    # dask.distributed can raise its own errors (a ValueError from unpacking a cancelled result was
+    # seen) while its client reconnects after the scheduler has gone: the sweep must report that
+    # as a lost scheduler, not as runs that failed on their worker.
+    from types import SimpleNamespace
+
+    from chasles.scenario.sweep import _scheduler_lost
+
+    error = ValueError("too many values to unpack (expected 3)")
+    assert _scheduler_lost(error, SimpleNamespace(status="connecting"))
+    assert _scheduler_lost(error, SimpleNamespace(status="closed"))
+    assert not _scheduler_lost(error, SimpleNamespace(status="running"))  # a worker lost, the cluster up
+    assert _scheduler_lost(OSError("connection refused"), SimpleNamespace(status="running"))

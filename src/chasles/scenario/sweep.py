@@ -1059,7 +1059,7 @@ def _drain(executor, window: int, queue, pending: dict, runner, client, lost: li
             try:
                 rows = fut.result()
             except Exception as exc:  # the worker itself died: no row, so a rerun retries it
-                if client is not None and _scheduler_lost(exc):
+                if client is not None and _scheduler_lost(exc, client):
                     raise InterruptedSweepError(f"lost the Dask scheduler: {type(exc).__name__}: {exc}") from None
                 lost.extend(f"{job[0]}: {type(exc).__name__}: {exc}" for job in lost_with)
                 continue
@@ -1076,7 +1076,16 @@ def _rewrite_in_grid_order(out_path: Path, jobs) -> list[dict]:
     return [_typed(raw[i]) for i in order]
 
 
-def _scheduler_lost(exc: BaseException) -> bool:
+def _scheduler_lost(exc: BaseException, client) -> bool:
+    """Whether a unit's exception means the Dask scheduler is gone (not that one worker died).
+
+    The units catch every error of a run themselves, so what reaches here is
+    the cluster's own: a cancelled or unreachable future, a closed comm, or
+    whatever dask.distributed raises while its client reconnects (a client not
+    ``"running"`` has lost its scheduler, whatever the exception says).
+    """
     from concurrent.futures import CancelledError
 
-    return isinstance(exc, CancelledError | OSError | TimeoutError) or "CommClosed" in type(exc).__name__
+    if isinstance(exc, CancelledError | OSError | TimeoutError) or "CommClosed" in type(exc).__name__:
+        return True
+    return client.status != "running"
