@@ -156,6 +156,28 @@ _ROUND_ROBIN = (0, 1, 2, 3, 4, 5, 0, 2, 1, 4, 3, 5, 0, 3, 1, 5, 2, 4, 0, 4, 1, 3
 
 _OPTS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
 
+# The per-state cores that every run calls take their one signature here.
+# Called from other kernels with constant flags (``_kinematics(..., True,
+# pose)``) or row offsets, numba would compile one version per literal value
+# (``Literal[bool](True)``, ``Literal[int](0)``), each a full compile: three of
+# ``_rnea`` and two of ``_kinematics`` in one cold ``chasles demo``, 2 CPU s
+# more. With the signature given they compile once, at import (or load from
+# the cache), and the callers' constants convert to it; the branches become
+# run-time tests, the same cost per step.
+# Inputs are typed read-only (``_In*``): a writable array converts to it, and
+# the batch kernels pass read-only ones.
+_C1, _C2, _C3 = float64[::1], float64[:, ::1], float64[:, :, ::1]
+_In1, _In2 = (types.Array(float64, ndim, "C", readonly=True) for ndim in (1, 2))
+_KINEMATICS_SIGNATURE = types.void(_In2, _In1, _C2, boolean, _C2)
+_RNEA_SIGNATURE = types.void(_In2, _C2, _In1, _In1, _In1, _In1, boolean, boolean, _C1)
+_INERTIA_SIGNATURE = types.UniTuple(float64, 6)(
+    _In2, int64, int64, float64, float64, float64, float64, float64, float64
+)
+_ROWS_SIGNATURE = {
+    "fk": types.void(_In2, _In2, _In2, _C3, int64, int64),
+    "jacobian": types.void(_In2, _In2, _C3, int64, int64),
+}
+
 # Returned by a driver whose finite inputs gave a non-finite result (e.g.
 # q = 1e308 rad: theta^2 overflows), so chasles.fast can raise instead of
 # returning NaN. (rk4 is not checked: a state that blows up within a step is
@@ -191,13 +213,18 @@ def _coulomb_shape(x, v):
     return _sign(x)
 
 
-@njit(**_OPTS)
-def _all_finite(a):
-    flat = a.reshape(-1)
+@njit(boolean(_In1), **_OPTS)
+def _all_finite_flat(flat):
     for k in range(flat.size):
         if not math.isfinite(flat[k]):
             return False
     return True
+
+
+@njit(inline="always", **_OPTS)
+def _all_finite(a):
+    """Whether every entry of the C-contiguous array ``a`` is finite: one compiled loop for every ndim."""
+    return _all_finite_flat(a.reshape(-1))
 
 
 @njit(inline="always", **_OPTS)
@@ -303,7 +330,7 @@ def _body_into(links, i, r00, r01, r02, r10, r11, r12, r20, r21, r22, p0, p1, p2
     work[i, b + 9] = t10 * r20 + t11 * r21 + t12 * r22 - m * cc1 * cc2
 
 
-@njit(**_OPTS)
+@njit(_KINEMATICS_SIGNATURE, **_OPTS)
 def _kinematics(links, q, work, bodies, pose):
     """Joint screws ``s_i(q)`` (and link inertias if ``bodies``) into ``work``.
 
@@ -357,7 +384,7 @@ def _kinematics(links, q, work, bodies, pose):
     pose[2, 0], pose[2, 1], pose[2, 2], pose[2, 3] = r20, r21, r22, p2
 
 
-@njit(**_OPTS)
+@njit(_INERTIA_SIGNATURE, **_OPTS)
 def _inertia_times(work, i, off, w0, w1, w2, v0, v1, v2):
     """Spatial inertia packed in ``work[i, off:off+10]`` (``m, h, Io``) times a twist: ``(Io w + h x v, m v + w x h)``."""
     m, h0, h1, h2 = work[i, off], work[i, off + 1], work[i, off + 2], work[i, off + 3]
@@ -404,7 +431,7 @@ def _jdot_qd(work, qd, out):
 
 
 # ---------------------------------------------------------------- dynamics
-@njit(**_OPTS)
+@njit(_RNEA_SIGNATURE, **_OPTS)
 def _rnea(links, work, qd, qdd, gravity, wrench, has_wrench, friction, tau):
     """Recursive Newton-Euler in the base frame; needs ``_kinematics(..., bodies=True)``."""
     n = links.shape[0]
@@ -1212,7 +1239,7 @@ def fk_one(links, home, q, out):
     return 0
 
 
-@njit(**_OPTS)
+@njit(_ROWS_SIGNATURE["fk"], **_OPTS)
 def _fk_rows(links, home, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))
@@ -1260,7 +1287,7 @@ def jacobian_one(links, q, out):
     return 0
 
 
-@njit(**_OPTS)
+@njit(_ROWS_SIGNATURE["jacobian"], **_OPTS)
 def _jacobian_rows(links, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))
