@@ -126,3 +126,35 @@ def test_the_cold_probe_of_a_lazy_step_names_its_cache_files_without_importing_i
     after = _run(probe, cache)
     assert after.returncode == 0, after.stderr
     assert after.stdout.split() == ["False", "True"]
+
+
+def test_a_core_with_one_signature_compiles_once_for_constant_flags_and_both_layouts():
+    # numba types a constant flag as a literal and a strided view by its layout: one version of the core
+    # per call here. With one signature every call converts to it, and each branch still runs.
+    from numba import boolean, float64, njit, types
+
+    from chasles._compiled import jit_cache
+
+    read_only = types.Array(float64, 1, "A", readonly=True)
+
+    @jit_cache.one_signature(float64(read_only, boolean), {"cache": False})
+    def first_or_minus_first(a, flag):
+        return a[0] if flag else -a[0]
+
+    @njit(cache=False)
+    def caller(a, b):
+        return first_or_minus_first(a, True) + 10.0 * first_or_minus_first(b[1::2], False)
+
+    assert caller(np.array([2.0, 0.0]), np.array([0.0, 3.0, 0.0])) == 2.0 - 30.0
+    assert list(first_or_minus_first.overloads) == [(read_only, boolean)]
+
+    plain = njit(cache=False)(first_or_minus_first.py_func)  # the premise: without it, a version per call
+
+    @njit(cache=False)
+    def plain_caller(a, b):
+        return plain(a, True) + 10.0 * plain(b[1::2], False)
+
+    assert plain_caller(np.array([2.0, 0.0]), np.array([0.0, 3.0, 0.0])) == 2.0 - 30.0
+    assert len(plain.overloads) == 2  # Literal[bool](True) with a C array, Literal[bool](False) with an A view
+    with pytest.raises(RuntimeError, match="compilation disabled"):
+        first_or_minus_first.compile((types.Array(float64, 2, "C"), boolean))

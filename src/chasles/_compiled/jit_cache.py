@@ -230,6 +230,47 @@ def lazy_kernel(
     return wrap
 
 
+def one_signature(signature, options: dict):
+    """Decorator: a core called from other kernels, compiled for ``signature`` only, on its first use.
+
+    A compiled caller types a constant argument as a literal
+    (``Literal[bool](True)``) and a view by its layout, and numba compiles the
+    callee once for each: three full compiles of a Newton-Euler core in one
+    run. An explicit ``njit(signature)`` compiles once but at import, whether
+    the run needs it or not, and before the announcement of the compile. The
+    dispatcher returned compiles ``signature`` (or loads it from the cache)
+    the first time anything asks it to compile, then refuses further versions,
+    so every caller's types convert to that one (as with an eager signature).
+
+    Parameters
+    ----------
+    signature : numba signature
+        The one signature; inputs typed read-only accept writable arrays too.
+    options : dict
+        ``numba.njit``'s options.
+
+    Returns
+    -------
+    callable
+        The decorator.
+    """
+    from numba import njit
+
+    def wrap(py_func):
+        dispatcher = njit(**options)(py_func)
+        general = dispatcher.compile
+
+        def compile_declared(sig):
+            entry = general(signature)
+            dispatcher.disable_compile()  # from now on numba converts every caller's types to this one
+            return entry
+
+        dispatcher.compile = compile_declared
+        return dispatcher
+
+    return wrap
+
+
 def compiled(module, name: str):
     """The numba dispatcher of ``module.name``, compiling a :func:`lazy_kernel` stand-in first.
 

@@ -156,16 +156,14 @@ _ROUND_ROBIN = (0, 1, 2, 3, 4, 5, 0, 2, 1, 4, 3, 5, 0, 3, 1, 5, 2, 4, 0, 4, 1, 3
 
 _OPTS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
 
-# The per-state cores that every run calls take their one signature here.
-# Called from other kernels with constant flags (``_kinematics(..., True,
-# pose)``) or row offsets, numba would compile one version per literal value
-# (``Literal[bool](True)``, ``Literal[int](0)``), each a full compile: three of
-# ``_rnea`` and two of ``_kinematics`` in one cold ``chasles demo``, 2 CPU s
-# more. With the signature given they compile once, at import (or load from
-# the cache), and the callers' constants convert to it; the branches become
-# run-time tests, the same cost per step.
-# Inputs are typed read-only (``_In*``): a writable array converts to it, and
-# the batch kernels pass read-only ones.
+# The per-state cores that every run calls take their one signature here
+# (jit_cache.one_signature). Called from other kernels with constant flags
+# (``_kinematics(..., True, pose)``) or row offsets, numba would compile one
+# version per literal value, each a full compile: three of ``_rnea`` and two of
+# ``_kinematics`` in one cold ``chasles demo``. With one signature the callers'
+# constants convert to it and the branches become run-time tests, at the same
+# cost per step. Inputs are typed read-only (``_In*``): a writable array
+# converts to it, and the batch kernels pass read-only ones.
 _C1, _C2, _C3 = float64[::1], float64[:, ::1], float64[:, :, ::1]
 _In1, _In2 = (types.Array(float64, ndim, "C", readonly=True) for ndim in (1, 2))
 _KINEMATICS_SIGNATURE = types.void(_In2, _In1, _C2, boolean, _C2)
@@ -213,7 +211,7 @@ def _coulomb_shape(x, v):
     return _sign(x)
 
 
-@njit(boolean(_In1), **_OPTS)
+@_jit_cache.one_signature(boolean(_In1), _OPTS)
 def _all_finite_flat(flat):
     for k in range(flat.size):
         if not math.isfinite(flat[k]):
@@ -330,7 +328,7 @@ def _body_into(links, i, r00, r01, r02, r10, r11, r12, r20, r21, r22, p0, p1, p2
     work[i, b + 9] = t10 * r20 + t11 * r21 + t12 * r22 - m * cc1 * cc2
 
 
-@njit(_KINEMATICS_SIGNATURE, **_OPTS)
+@_jit_cache.one_signature(_KINEMATICS_SIGNATURE, _OPTS)
 def _kinematics(links, q, work, bodies, pose):
     """Joint screws ``s_i(q)`` (and link inertias if ``bodies``) into ``work``.
 
@@ -384,7 +382,7 @@ def _kinematics(links, q, work, bodies, pose):
     pose[2, 0], pose[2, 1], pose[2, 2], pose[2, 3] = r20, r21, r22, p2
 
 
-@njit(_INERTIA_SIGNATURE, **_OPTS)
+@_jit_cache.one_signature(_INERTIA_SIGNATURE, _OPTS)
 def _inertia_times(work, i, off, w0, w1, w2, v0, v1, v2):
     """Spatial inertia packed in ``work[i, off:off+10]`` (``m, h, Io``) times a twist: ``(Io w + h x v, m v + w x h)``."""
     m, h0, h1, h2 = work[i, off], work[i, off + 1], work[i, off + 2], work[i, off + 3]
@@ -431,7 +429,7 @@ def _jdot_qd(work, qd, out):
 
 
 # ---------------------------------------------------------------- dynamics
-@njit(_RNEA_SIGNATURE, **_OPTS)
+@_jit_cache.one_signature(_RNEA_SIGNATURE, _OPTS)
 def _rnea(links, work, qd, qdd, gravity, wrench, has_wrench, friction, tau):
     """Recursive Newton-Euler in the base frame; needs ``_kinematics(..., bodies=True)``."""
     n = links.shape[0]
@@ -1215,7 +1213,7 @@ def _compose34(a, b, out):
             out[r, c] = x
 
 
-@njit(**_OPTS)
+@_jit_cache.one_signature(types.void(_In2, _In2, _C2), _OPTS)
 def _compose_home(pose, home, out):
     _compose34(pose, home, out)
     out[3, 0] = 0.0
@@ -1239,7 +1237,7 @@ def fk_one(links, home, q, out):
     return 0
 
 
-@njit(_ROWS_SIGNATURE["fk"], **_OPTS)
+@_jit_cache.one_signature(_ROWS_SIGNATURE["fk"], _OPTS)
 def _fk_rows(links, home, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))
@@ -1287,7 +1285,7 @@ def jacobian_one(links, q, out):
     return 0
 
 
-@njit(_ROWS_SIGNATURE["jacobian"], **_OPTS)
+@_jit_cache.one_signature(_ROWS_SIGNATURE["jacobian"], _OPTS)
 def _jacobian_rows(links, q, out, lo, hi):
     work = np.empty((links.shape[0], WORK_WIDTH))
     pose = np.empty((3, 4))

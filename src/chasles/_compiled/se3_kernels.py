@@ -12,17 +12,19 @@ from typing import Any
 
 from numba import float64, int64, njit, types, void
 
+from . import jit_cache as _jit_cache
+
 _SMALL = 1e-3
 _LOG_SERIES = 0.1  # see chasles.se3._LOG_SERIES_ANGLE
 _NEAR_PI = 2.5
 _POSE_TOL = 1e-6  # as chasles.se3.check_pose's atol
 _OPTS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
-# The cores' one signature (any layout; inputs read-only, to which writable arrays convert): called from other
-# kernels with views and arrays of both layouts, they would otherwise compile once per layout.
+# The cores' one signature (jit_cache.one_signature; any layout, inputs read-only, to which writable arrays
+# convert): called from other kernels with views and arrays of both layouts, they would compile once per layout.
 _IN1, _IN2 = (types.Array(float64, ndim, "A", readonly=True) for ndim in (1, 2))
 
 
-@njit(void(_IN1, float64[:, :]), **_OPTS)  # one version for (3, 4) views and (4, 4) arrays
+@_jit_cache.one_signature(void(_IN1, float64[:, :]), _OPTS)  # (3, 4) views and (4, 4) arrays
 def _exp_into(s, out):  # pragma: no cover - compiled
     """``out = exp(s)``, no checks: the core of :func:`exp_one` (``out`` may be (3, 4) or (4, 4))."""
     w0, w1, w2, v0, v1, v2 = s[0], s[1], s[2], s[3], s[4], s[5]
@@ -55,7 +57,7 @@ def _exp_into(s, out):  # pragma: no cover - compiled
         out[3, 3] = 1.0
 
 
-@njit(void(_IN2, float64[:]), **_OPTS)  # one version for (3, 4) views and (4, 4) arrays
+@_jit_cache.one_signature(void(_IN2, float64[:]), _OPTS)  # (3, 4) views and (4, 4) arrays
 def _log_into(g, out):  # pragma: no cover - compiled
     """``out = log(g)`` of a rigid motion, no checks: the core of :func:`log_one` (``g`` (3, 4) or (4, 4))."""
     a0 = g[2, 1] - g[1, 2]
