@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -58,17 +57,24 @@ class GravityOnly:
 
 
 # ------------------------------------------------------------------ item 1: substeps bounded
-def test_a_stiff_friction_is_refused_before_the_run_instead_of_taking_days(robot):
+def test_a_stiff_friction_is_refused_before_the_run_instead_of_taking_days(robot, monkeypatch):
     """friction x 1e9 asked for ~3.5e6 RK4 substeps per 1 ms period (the issue's friction_scale = 1e9)."""
     stiff = robot.replace(viscous=robot.viscous * 1e9)
     plant = RigidBodyPlant(stiff)
     plant.reset(Q0, np.zeros(6))
     with pytest.raises(ArgumentError, match=r"would need 3\.50\de\+06 substeps per 1 ms"):
         plant.steps_for(1e-3)  # on main: 3.5e6, and the run below took days
-    start = time.perf_counter()
+    # Refused before the run: the law is never asked for a torque and the plant never advances (counted,
+    # not timed: a wall-clock bound also fails a refusal that is immediate on a loaded machine).
+    law, work = GravityOnly(stiff), []
+    real_torque, real_advance = law.torque, RigidBodyPlant.advance
+    law.torque = lambda t, q, qd: work.append(("torque", t)) or real_torque(t, q, qd)
+    monkeypatch.setattr(
+        RigidBodyPlant, "advance", lambda self, *a: work.append(("advance", a[1])) or real_advance(self, *a)
+    )
     with pytest.raises(ArgumentError, match=r"PLANT_MAX_SUBSTEPS = 10000.*friction"):
-        simulate(stiff, GravityOnly(stiff), Q0, duration=0.2)
-    assert time.perf_counter() - start < 5.0
+        simulate(stiff, law, Q0, duration=0.2)
+    assert work == []
 
 
 def test_the_substeps_needed_are_those_of_the_stability_bound(robot):
