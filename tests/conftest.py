@@ -19,6 +19,8 @@ from __future__ import annotations
 import importlib.metadata
 import os
 import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -212,6 +214,68 @@ def franka_sim():
     yield home / "server.log"
     if not already:
         franka_sim_command("stop")
+
+
+# ------------------------------------------------------------------ a drive under way
+#: ``python -c`` this with ``MARKER AFTER ARGS...``: ``chasles ARGS`` (as ``python -m chasles`` runs it), its
+#: controller writing the law's time to the file MARKER at the first call at or past AFTER s of the law (the
+#: loop's law phase: the start-up move and the warm-up calls, t < 0.02 s, come before it).
+_LAW_UNDER_WAY = """
+import sys
+from pathlib import Path
+
+from chasles.cli import main
+from chasles.scenario import build
+
+marker, after, args = Path(sys.argv[1]), float(sys.argv[2]), sys.argv[3:]
+built = build.build_controller
+
+
+def build_controller(*a, **k):
+    law = built(*a, **k)
+    torque, told = law.torque, []
+
+    def marked(t, q, qd):
+        if t >= after and not told:
+            told.append(t)
+            marker.write_text(repr(t))
+        return torque(t, q, qd)
+
+    law.torque = marked
+    return law
+
+
+build.build_controller = build_controller
+sys.exit(main(args))
+"""
+
+
+@pytest.fixture
+def drive_under_way(tmp_path):
+    """Factory ``start(args, after=5.0, **popen) -> Popen``: ``chasles ARGS`` in a child, returned once its law
+    has run ``after`` s (its time; not a wall-clock wait, which a loaded machine's start-up outlasts: the
+    precheck, the kernels' compilation and the start-up move took over 40 s there). Fails, with the child's
+    stderr, if it exits before that or if 900 s pass; kills a child still running at teardown."""
+    started = []
+
+    def start(args, after=5.0, **popen):
+        marker = tmp_path / f"law-under-way-{len(started)}.txt"
+        proc = subprocess.Popen([sys.executable, "-c", _LAW_UNDER_WAY, str(marker), str(after), *args], **popen)
+        started.append(proc)
+        end = time.monotonic() + 900.0  # a hang, not a pace: the law's time is what is waited for
+        while not marker.exists():
+            if proc.poll() is not None or time.monotonic() > end:
+                proc.kill()
+                err = proc.communicate()[1]
+                pytest.fail(f"chasles {' '.join(args)}: exit {proc.returncode} before its law reached {after} s: {err}")
+            time.sleep(0.1)
+        return proc
+
+    yield start
+    for proc in started:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 # ------------------------------------------------------------------ a law fed the wrench

@@ -11,8 +11,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -400,30 +398,30 @@ def _default_sigint():
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _cli(args, **kw):
+def _cli_options() -> dict:
+    """The ``subprocess.Popen`` keywords of a ``chasles`` child: its output piped, quiet, SIGINT as a terminal's."""
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), CHASLES_QUIET="1")
-    return subprocess.Popen(
-        [sys.executable, "-m", "chasles", *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        preexec_fn=_default_sigint,
-        **kw,
-    )
+    return {
+        "stdout": subprocess.PIPE,
+        "stderr": subprocess.PIPE,
+        "text": True,
+        "env": env,
+        "preexec_fn": _default_sigint,
+    }
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_cli_dry_run_interrupted_mid_motion_writes_the_data_and_exits_130(tmp_path, sig):
+def test_cli_dry_run_interrupted_mid_motion_writes_the_data_and_exits_130(tmp_path, sig, drive_under_way):
     text = (ROOT / "examples" / "drive" / "fr3_helix_sim.toml").read_text()
     text = text.replace("duration = 3.0 ", "duration = 90.0 ").replace("rate = 0.5 ", "rate = 0.02 ")
     text += "deadline = 0.05\nmax_consecutive_misses = 1000\n"
     scenario = tmp_path / "long.toml"
     scenario.write_text(text)
     out = tmp_path / "out"
-    proc = _cli(["drive", "franka", str(scenario), "--dry-run", "--out", str(out), "--no-pictures"])
-    time.sleep(40.0)  # the precheck and the kernels' compilation take a few seconds; then the law runs
+    # the signal once the law has run 5 s of its 90 (a fixed 40 s sleep ended in the start-up on a loaded machine)
+    args = ["drive", "franka", str(scenario), "--dry-run", "--out", str(out), "--no-pictures"]
+    proc = drive_under_way(args, after=5.0, **_cli_options())
     proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
