@@ -367,10 +367,9 @@ def test_realtime_on_this_kernel_is_a_condition_with_the_remedy(franka_sim, tmp_
     assert "no real-time capabilities" in err and "PREEMPT_RT" in err and "internal error" not in err
 
 
-def test_cli_sigint_mid_motion_on_the_simulator_writes_the_data_and_exits_130(franka_sim, tmp_path):
+def test_cli_sigint_mid_motion_on_the_simulator_writes_the_data_and_exits_130(franka_sim, tmp_path, drive_under_way):
     import json
     import signal
-    import sys
 
     text = (ROOT / "examples" / "drive" / "fr3_helix_sim.toml").read_text()
     text = text.replace("duration = 3.0 ", "duration = 90.0 ").replace("rate = 0.5 ", "rate = 0.02 ")
@@ -380,9 +379,11 @@ def test_cli_sigint_mid_motion_on_the_simulator_writes_the_data_and_exits_130(fr
     out = tmp_path / "out"
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), CHASLES_QUIET="1")
     offset = franka_sim.stat().st_size
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "chasles", "drive", "franka", "--host", HOST, str(scenario), "--out", str(out)]
-        + ["--no-pictures"],
+    # SIGINT once the law has run 5 s of the simulator's time (a fixed 40 s sleep can end in the start-up move on
+    # a loaded machine: the precheck, the kernels' compilation and the move outlast it)
+    proc = drive_under_way(
+        ["drive", "franka", "--host", HOST, str(scenario), "--out", str(out), "--no-pictures"],
+        after=5.0,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
