@@ -67,7 +67,7 @@ def _read_state():
     return np.array(state.q), np.array(state.dq)
 
 
-def _settled_state(timeout: float = 10.0):
+def _settled_state(timeout: float = 60.0):
     """``(q, dq)`` once the simulator's hold servo has brought the arm to rest (after an earlier test)."""
     end = time.monotonic() + timeout
     q, dq = _read_state()
@@ -81,6 +81,28 @@ def _log_since(log: Path, offset: int) -> str:
     with open(log, encoding="utf-8", errors="replace") as f:
         f.seek(offset)
         return f.read()
+
+
+def _log_once(log: Path, offset: int, line: str, timeout: float = 60.0) -> str:
+    """The simulator's log since ``offset`` once it holds ``line`` (or after ``timeout`` s, a hang): the server
+    logs in its own process, later than a fixed sleep on a loaded machine."""
+    end = time.monotonic() + timeout
+    text = _log_since(log, offset)
+    while line not in text and time.monotonic() < end:
+        time.sleep(0.1)
+        text = _log_since(log, offset)
+    return text
+
+
+def _at_rest(speed: float, timeout: float = 60.0) -> float:
+    """The arm's largest joint speed, rad/s, once below ``speed`` (or after ``timeout`` s): the hold servo's
+    settling takes the simulator's physics time, which a loaded machine stretches in wall time."""
+    end = time.monotonic() + timeout
+    dq = _read_state()[1]
+    while np.max(np.abs(dq)) >= speed and time.monotonic() < end:
+        time.sleep(0.1)
+        dq = _read_state()[1]
+    return float(np.max(np.abs(dq)))
 
 
 def _violations(text: str) -> list[str]:
@@ -225,13 +247,12 @@ def test_each_limit_stops_the_arm_cleanly(franka_sim, make, limits, status):
     assert res.t[-1] < 2.0
     # clean: the simulator saw the motion end normally and logged no violation;
     # afterwards the arm is held still
-    time.sleep(1.0)
-    log = _log_since(franka_sim, offset)
+    log = _log_once(franka_sim, offset, "Motion finished")
     assert not _violations(log), _violations(log)
     assert "Motion finished" in log
     # the simulator's hold servo brings a moving arm to rest (a few 1e-4 rad/s
-    # left after 0.5 s, from 0.26 rad/s)
-    assert np.max(np.abs(_read_state()[1])) < 1e-3
+    # left after 0.5 s of its physics, from 0.26 rad/s)
+    assert _at_rest(1e-3) < 1e-3
 
 
 def test_cli_drive_franka_on_the_simulator(franka_sim, tmp_path, capsys):
@@ -282,8 +303,7 @@ def test_unseen_armature_is_stopped_by_the_tracking_watchdog_on_the_simulator(fr
     assert res.status == "tracking", res.message
     position, orientation = metrics.pose_error(res, path)
     assert len(res.t) > 100 and np.max(position) <= 10.0 and np.max(orientation) <= 5.0 and res.t[-1] < 3.0
-    time.sleep(0.5)
-    log = _log_since(franka_sim, offset)
+    log = _log_once(franka_sim, offset, "Motion finished")
     assert "Motion finished" in log and not _violations(log), _violations(log)
 
 
@@ -391,13 +411,11 @@ def test_cli_sigint_mid_motion_on_the_simulator_writes_the_data_and_exits_130(fr
         # SIGINT as a terminal delivers it, also where the tests run in a background job (SIGINT ignored)
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    time.sleep(40.0)  # the precheck, the kernels, the start-up move; then the law runs
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     run = json.loads((out / "metrics.json").read_text())["runs"][0]
     assert run["status"] == "interrupted" and "interrupted by SIGINT" in run["message"], run
     assert len(np.load(out / "trajectory.npz")["run0_t"]) > 1000
-    time.sleep(0.5)
-    log = _log_since(franka_sim, offset)
+    log = _log_once(franka_sim, offset, "Motion finished")
     assert "Motion finished" in log and not _violations(log)
