@@ -293,8 +293,12 @@ def test_unseen_armature_is_stopped_by_the_tracking_watchdog_on_the_simulator(fr
     # franka-sim's joints carry 0.195 kg m^2 of motor armature; a law without it ran 3 s at 45.8 deg off the path.
     # First the arm is parked at qr with the right model (a start-up move with the wrong one ends 0.1 rad off,
     # and the watchdog then stops the law at its first cycle, with no sample to look at).
+    # The parking drive's pace is not what is tested: the loose deadline and stream watchdog of the other runs
+    # here (with the defaults, a loaded machine stopped it with "deadline" before the law under test ran).
     park = franka.JointMove(models.fr3(armature=SIM_ARMATURE), _settled_state()[0], QR, 1.0)
-    parked = franka.drive(park, HOST, duration=2.0, realtime=False, limits=franka.SafetyLimits(workspace=BOX))
+    parked = franka.drive(
+        park, HOST, duration=2.0, realtime=False, limits=franka.SafetyLimits(workspace=BOX, **_LOOSE_DEADLINE)
+    )
     assert parked.status == "ok", parked.message
     law, path = _helix_law(models.fr3())
     offset = franka_sim.stat().st_size

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -29,8 +30,15 @@ ROOT = Path(__file__).resolve().parents[1]
 ARMATURE = 0.195
 FR3_ACCELERATION = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
 TORQUE_NOISE = 0.05  # N m RMS on the measured joint torques
-#: This machine's scheduling is not a real-time kernel's: the deadline watchdog is loosened in the rehearsal.
-LOOSE = {"deadline": 0.05, "max_consecutive_misses": 10**6, "tool_speed": 1.5, "tracking_mm": 20.0}
+#: This machine's scheduling is not a real-time kernel's: the deadline watchdog is loosened in the rehearsal, and
+#: the state-stream watchdog on franka-sim (its stream stalls up to ~30 ms on a loaded host, over the default 20).
+LOOSE = {
+    "deadline": 0.05,
+    "max_consecutive_misses": 10**6,
+    "max_missing_states": 100,
+    "tool_speed": 1.5,
+    "tracking_mm": 20.0,
+}
 
 
 def _model():
@@ -248,10 +256,11 @@ def test_franka_sim_accepts_the_load_and_reports_it(franka_sim):
     arm = _PylibfrankaArm(HOST, realtime=False)
     try:
         sent = set_load(arm, {"mass": 0.05, "F_x_Cload": [0.0, 0.01, 0.04], "load_inertia": inertia.flatten(order="F")})
-        for _ in range(200):  # the states streamed after the command carry the load
+        end = time.monotonic() + 30.0  # the states streamed after the command carry the load (a hang: 30 s)
+        state = arm.read_state()
+        while state.m_load <= 0 and time.monotonic() < end:  # not a count of states: the simulator takes
+            # the command in its own thread, which a loaded host may run late
             state = arm.read_state()
-            if state.m_load > 0:
-                break
     finally:
         arm.close()
     assert state.m_load == pytest.approx(0.05)

@@ -94,10 +94,10 @@ def test_franka_sim_sends_o_f_ext_hat_k_and_the_drive_feeds_it_each_cycle(franka
     model = models.fr3()
     q_now = np.array(state.q)
     law = HoldRecordingWrench(model, q_now, 0.5)
-    limits = franka.SafetyLimits(workspace=BOX)
+    # The loop's pace is not what is tested: a compute deadline and a state-stream watchdog loose enough for a
+    # loaded machine (franka-sim stalls its stream up to ~30 ms there, over the default 20 cycles: "arm_lost")
+    limits = franka.SafetyLimits(workspace=BOX, deadline=0.05, max_consecutive_misses=100, max_missing_states=100)
     res = franka.drive(law, "127.0.0.1", duration=0.5, q_start=q_now, realtime=False, limits=limits)
-    if res.status == "deadline":
-        pytest.skip(f"this machine missed the 1 ms loop's deadlines: {res.message}")
     assert res.status == "ok", res.message
     assert res.wrench.shape == (len(res.t), 6) and np.all(np.isfinite(res.wrench))
     assert len(law.seen) >= len(res.t)
