@@ -290,11 +290,33 @@ def test_kill_9_while_a_run_writes_leaves_a_whole_or_unmarked_folder(tmp_path, c
 
 # ------------------------------------------------------------- library loggers
 #: A Dask scheduler and one worker in a child process (its own logs go to /dev/null): prints the address.
+#: The worker runs two runs of a sweep, then holds each further run until this process is gone (its parent:
+#: the kill -9), so that the sweep cannot finish before the kill, however the machine's load paces the test.
 _CLUSTER = """
-import time, distributed
+import os, time, distributed
+
+
+class TwoRunsThenHold(distributed.WorkerPlugin):
+    def setup(self, worker):
+        from chasles.scenario import sweep
+
+        real, runs, parent = sweep.run_row, [], os.getppid()
+
+        def run_row(job):  # the sweep's runner, looked up by name when the worker unpickles a task
+            runs.append(job[0])
+            while len(runs) > 2:
+                if os.getppid() != parent:  # the cluster is gone: so is its worker, with no row
+                    os._exit(0)
+                time.sleep(0.05)
+            return real(job)
+
+        sweep.run_row = run_row
+
+
 if __name__ == "__main__":
     cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
                                        host="127.0.0.1")
+    distributed.Client(cluster).register_plugin(TwoRunsThenHold())
     print(cluster.scheduler_address, flush=True)
     time.sleep(600)
 """
