@@ -135,11 +135,14 @@ def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
         stats["status"] = res.status
         runs.append(stats)
         print("franka-sim helix:", res.status, stats)
-        # a run stopped by missed deadlines was stopped by the machine's scheduling, not by the law
-        if res.status != "deadline":
+        # a run stopped by missed deadlines, or by a late state (franka-sim's stream stalls ~30 ms on a loaded
+        # host, over the arm's 20 cycles), was stopped by the machine's scheduling, not by the law
+        late = res.status == "arm_lost" and "the arm or the link is late" in res.message  # the stream watchdog
+        stats["message"] = res.message
+        if res.status != "deadline" and not late:
             break
     else:
-        pytest.skip(f"this machine missed the 1 ms loop's deadlines in three runs: {runs}")
+        pytest.skip(f"this machine missed the 1 ms loop's deadlines or stalled its state stream in three runs: {runs}")
     assert res.status == "ok", res.message
     # the law ran its 3 s of the simulator's physics time, the last state within one gap between states of it
     assert 3.0 - np.max(np.diff(res.t)) - 1e-9 <= res.t[-1] <= 3.0 + 0.5e-3, (res.t[-1], np.max(np.diff(res.t)))
