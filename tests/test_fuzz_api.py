@@ -22,13 +22,33 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import fuzz_api  # noqa: E402
 
+#: The fuzz's budget, CPU seconds (a hang spins; SIGXCPU ends it): CPU time, not wall time, which a machine
+#: shared with other jobs stretches (794 s of wall time measured on a loaded 2-core host, against the 900 s
+#: wall-clock timeout this replaced). The wall-clock timeout is only for a process that hangs without spinning.
+CPU_BUDGET_S = 900
+
+
+def _cpu_budget():
+    """In the child: SIGXCPU after :data:`CPU_BUDGET_S` of CPU time."""
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_CPU, (CPU_BUDGET_S, resource.RLIM_INFINITY))
+
 
 @pytest.mark.slow
 def test_every_public_function_refuses_extremes_naming_them_or_returns_finite():
     env = dict(os.environ, CHASLES_QUIET="1")
     proc = subprocess.run(
-        [sys.executable, str(HERE / "fuzz_api.py")], capture_output=True, text=True, timeout=900, env=env, check=False
+        [sys.executable, str(HERE / "fuzz_api.py")],
+        capture_output=True,
+        text=True,
+        timeout=2 * CPU_BUDGET_S,
+        env=env,
+        check=False,
+        preexec_fn=_cpu_budget if sys.platform.startswith("linux") else None,
     )
+    if proc.returncode == -signal.SIGXCPU:
+        pytest.fail(f"the API fuzz ran over its {CPU_BUDGET_S} s of CPU time (a hang?):\n{proc.stdout[-3000:]}")
     if proc.returncode < 0:
         pytest.fail(f"the API fuzz crashed the interpreter ({signal.Signals(-proc.returncode).name}):\n{proc.stderr}")
     failures = [line for line in proc.stdout.splitlines() if line.startswith("FAIL")]
