@@ -23,8 +23,9 @@ sys.path.insert(0, str(HERE))
 import fuzz_api  # noqa: E402
 
 #: The fuzz's budget, CPU seconds (a hang spins; SIGXCPU ends it): CPU time, not wall time, which a machine
-#: shared with other jobs stretches (794 s of wall time measured on a loaded 2-core host, against the 900 s
-#: wall-clock timeout this replaced). The wall-clock timeout is only for a process that hangs without spinning.
+#: shared with other jobs stretches (on a loaded 2-core host, load average 13-18: 578 s and 794 s of wall time
+#: for 9 s of CPU time with a warm numba cache, against the 900 s wall-clock timeout this replaced; a cold cache
+#: adds the kernels' compilation). The wall-clock timeout is only for a process that hangs without spinning.
 CPU_BUDGET_S = 900
 
 
