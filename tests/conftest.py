@@ -250,24 +250,42 @@ sys.exit(main(args))
 """
 
 
+def _cpu_seconds(pid: int) -> float:
+    """CPU time process ``pid`` has used, s (user + system, from /proc; 0 where there is none)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+#: A drive child that used this much CPU time, s, without its law reaching the wanted time hangs (a cold start:
+#: tens of seconds of the kernels' compilation); the wall-clock bound is for a child that hangs without spinning.
+DRIVE_CPU_GUARD_S, DRIVE_WALL_GUARD_S = 600.0, 1800.0
+
+
 @pytest.fixture
 def drive_under_way(tmp_path):
     """Factory ``start(args, after=5.0, **popen) -> Popen``: ``chasles ARGS`` in a child, returned once its law
     has run ``after`` s (its time; not a wall-clock wait, which a loaded machine's start-up outlasts: the
-    precheck, the kernels' compilation and the start-up move took over 40 s there). Fails, with the child's
-    stderr, if it exits before that or if 900 s pass; kills a child still running at teardown."""
+    precheck, the kernels' compilation and the start-up move took over 40 s there, and over 900 s with a cold
+    cache at load average 18). Fails, with the child's stderr, if it exits before that or hangs (more than
+    :data:`DRIVE_CPU_GUARD_S` of CPU or :data:`DRIVE_WALL_GUARD_S` of wall time); kills a child still running at
+    teardown."""
     started = []
 
     def start(args, after=5.0, **popen):
         marker = tmp_path / f"law-under-way-{len(started)}.txt"
         proc = subprocess.Popen([sys.executable, "-c", _LAW_UNDER_WAY, str(marker), str(after), *args], **popen)
         started.append(proc)
-        end = time.monotonic() + 900.0  # a hang, not a pace: the law's time is what is waited for
+        end = time.monotonic() + DRIVE_WALL_GUARD_S
         while not marker.exists():
-            if proc.poll() is not None or time.monotonic() > end:
+            hung = _cpu_seconds(proc.pid) > DRIVE_CPU_GUARD_S or time.monotonic() > end
+            if proc.poll() is not None or hung:
                 proc.kill()
                 err = proc.communicate()[1]
-                pytest.fail(f"chasles {' '.join(args)}: exit {proc.returncode} before its law reached {after} s: {err}")
+                why = "hung" if hung else f"exit {proc.returncode}"
+                pytest.fail(f"chasles {' '.join(args)}: {why} before its law reached {after} s: {err}")
             time.sleep(0.1)
         return proc
 
