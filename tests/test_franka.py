@@ -67,7 +67,7 @@ def _read_state():
     return np.array(state.q), np.array(state.dq)
 
 
-def _settled_state(timeout: float = 10.0):
+def _settled_state(timeout: float = 60.0):
     """``(q, dq)`` once the simulator's hold servo has brought the arm to rest (after an earlier test)."""
     end = time.monotonic() + timeout
     q, dq = _read_state()
@@ -81,6 +81,28 @@ def _log_since(log: Path, offset: int) -> str:
     with open(log, encoding="utf-8", errors="replace") as f:
         f.seek(offset)
         return f.read()
+
+
+def _log_once(log: Path, offset: int, line: str, timeout: float = 60.0) -> str:
+    """The simulator's log since ``offset`` once it holds ``line`` (or after ``timeout`` s, a hang): the server
+    logs in its own process, later than a fixed sleep on a loaded machine."""
+    end = time.monotonic() + timeout
+    text = _log_since(log, offset)
+    while line not in text and time.monotonic() < end:
+        time.sleep(0.1)
+        text = _log_since(log, offset)
+    return text
+
+
+def _at_rest(speed: float, timeout: float = 60.0) -> float:
+    """The arm's largest joint speed, rad/s, once below ``speed`` (or after ``timeout`` s): the hold servo's
+    settling takes the simulator's physics time, which a loaded machine stretches in wall time."""
+    end = time.monotonic() + timeout
+    dq = _read_state()[1]
+    while np.max(np.abs(dq)) >= speed and time.monotonic() < end:
+        time.sleep(0.1)
+        dq = _read_state()[1]
+    return float(np.max(np.abs(dq)))
 
 
 def _violations(text: str) -> list[str]:
@@ -113,11 +135,14 @@ def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
         stats["status"] = res.status
         runs.append(stats)
         print("franka-sim helix:", res.status, stats)
-        # a run stopped by missed deadlines was stopped by the machine's scheduling, not by the law
-        if res.status != "deadline":
+        # a run stopped by missed deadlines, or by a late state (franka-sim's stream stalls ~30 ms on a loaded
+        # host, over the arm's 20 cycles), was stopped by the machine's scheduling, not by the law
+        late = res.status == "arm_lost" and "the arm or the link is late" in res.message  # the stream watchdog
+        stats["message"] = res.message
+        if res.status != "deadline" and not late:
             break
     else:
-        pytest.skip(f"this machine missed the 1 ms loop's deadlines in three runs: {runs}")
+        pytest.skip(f"this machine missed the 1 ms loop's deadlines or stalled its state stream in three runs: {runs}")
     assert res.status == "ok", res.message
     # the law ran its 3 s of the simulator's physics time, the last state within one gap between states of it
     assert 3.0 - np.max(np.diff(res.t)) - 1e-9 <= res.t[-1] <= 3.0 + 0.5e-3, (res.t[-1], np.max(np.diff(res.t)))
@@ -225,13 +250,12 @@ def test_each_limit_stops_the_arm_cleanly(franka_sim, make, limits, status):
     assert res.t[-1] < 2.0
     # clean: the simulator saw the motion end normally and logged no violation;
     # afterwards the arm is held still
-    time.sleep(1.0)
-    log = _log_since(franka_sim, offset)
+    log = _log_once(franka_sim, offset, "Motion finished")
     assert not _violations(log), _violations(log)
     assert "Motion finished" in log
     # the simulator's hold servo brings a moving arm to rest (a few 1e-4 rad/s
-    # left after 0.5 s, from 0.26 rad/s)
-    assert np.max(np.abs(_read_state()[1])) < 1e-3
+    # left after 0.5 s of its physics, from 0.26 rad/s)
+    assert _at_rest(1e-3) < 1e-3
 
 
 def test_cli_drive_franka_on_the_simulator(franka_sim, tmp_path, capsys):
@@ -272,8 +296,12 @@ def test_unseen_armature_is_stopped_by_the_tracking_watchdog_on_the_simulator(fr
     # franka-sim's joints carry 0.195 kg m^2 of motor armature; a law without it ran 3 s at 45.8 deg off the path.
     # First the arm is parked at qr with the right model (a start-up move with the wrong one ends 0.1 rad off,
     # and the watchdog then stops the law at its first cycle, with no sample to look at).
+    # The parking drive's pace is not what is tested: the loose deadline and stream watchdog of the other runs
+    # here (with the defaults, a loaded machine stopped it with "deadline" before the law under test ran).
     park = franka.JointMove(models.fr3(armature=SIM_ARMATURE), _settled_state()[0], QR, 1.0)
-    parked = franka.drive(park, HOST, duration=2.0, realtime=False, limits=franka.SafetyLimits(workspace=BOX))
+    parked = franka.drive(
+        park, HOST, duration=2.0, realtime=False, limits=franka.SafetyLimits(workspace=BOX, **_LOOSE_DEADLINE)
+    )
     assert parked.status == "ok", parked.message
     law, path = _helix_law(models.fr3())
     offset = franka_sim.stat().st_size
@@ -282,8 +310,7 @@ def test_unseen_armature_is_stopped_by_the_tracking_watchdog_on_the_simulator(fr
     assert res.status == "tracking", res.message
     position, orientation = metrics.pose_error(res, path)
     assert len(res.t) > 100 and np.max(position) <= 10.0 and np.max(orientation) <= 5.0 and res.t[-1] < 3.0
-    time.sleep(0.5)
-    log = _log_since(franka_sim, offset)
+    log = _log_once(franka_sim, offset, "Motion finished")
     assert "Motion finished" in log and not _violations(log), _violations(log)
 
 
@@ -367,10 +394,9 @@ def test_realtime_on_this_kernel_is_a_condition_with_the_remedy(franka_sim, tmp_
     assert "no real-time capabilities" in err and "PREEMPT_RT" in err and "internal error" not in err
 
 
-def test_cli_sigint_mid_motion_on_the_simulator_writes_the_data_and_exits_130(franka_sim, tmp_path):
+def test_cli_sigint_mid_motion_on_the_simulator_writes_the_data_and_exits_130(franka_sim, tmp_path, drive_under_way):
     import json
     import signal
-    import sys
 
     text = (ROOT / "examples" / "drive" / "fr3_helix_sim.toml").read_text()
     text = text.replace("duration = 3.0 ", "duration = 90.0 ").replace("rate = 0.5 ", "rate = 0.02 ")
@@ -380,9 +406,11 @@ def test_cli_sigint_mid_motion_on_the_simulator_writes_the_data_and_exits_130(fr
     out = tmp_path / "out"
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), CHASLES_QUIET="1")
     offset = franka_sim.stat().st_size
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "chasles", "drive", "franka", "--host", HOST, str(scenario), "--out", str(out)]
-        + ["--no-pictures"],
+    # SIGINT once the law has run 5 s of the simulator's time (a fixed 40 s sleep can end in the start-up move on
+    # a loaded machine: the precheck, the kernels' compilation and the move outlast it)
+    proc = drive_under_way(
+        ["drive", "franka", "--host", HOST, str(scenario), "--out", str(out), "--no-pictures"],
+        after=5.0,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -390,13 +418,11 @@ def test_cli_sigint_mid_motion_on_the_simulator_writes_the_data_and_exits_130(fr
         # SIGINT as a terminal delivers it, also where the tests run in a background job (SIGINT ignored)
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    time.sleep(40.0)  # the precheck, the kernels, the start-up move; then the law runs
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     run = json.loads((out / "metrics.json").read_text())["runs"][0]
     assert run["status"] == "interrupted" and "interrupted by SIGINT" in run["message"], run
     assert len(np.load(out / "trajectory.npz")["run0_t"]) > 1000
-    time.sleep(0.5)
-    log = _log_since(franka_sim, offset)
+    log = _log_once(franka_sim, offset, "Motion finished")
     assert "Motion finished" in log and not _violations(log)
