@@ -59,7 +59,7 @@ def _child(record: str, argv: list[str]) -> int:
 
     def timed(self, sig):
         module = getattr(self.py_func, "__module__", "?") or "?"
-        known = tuple(sig.args) if hasattr(sig, "args") else None
+        known = tuple(sig.args) if hasattr(sig, "args") else tuple(sig) if isinstance(sig, (tuple, list)) else None
         fresh = known is None or known not in self.overloads
         stack.append(0.0)
         start = time.thread_time()  # CPU seconds of this thread: numba compiles in the calling thread

@@ -66,26 +66,76 @@ def test_warmup_fills_the_cache_a_later_process_loads(tmp_path):
     assert "chasles: compiling" not in later.stderr, later.stderr
 
 
-def test_the_demo_starts_the_adaptive_compile_ahead_and_a_scenario_without_it_does_not(monkeypatch):
+def _demo_text() -> str:
     from importlib import resources
 
-    from chasles import cli
+    return resources.files("chasles").joinpath("scenario/data/demo.toml").read_text()
+
+
+def test_the_demo_compiles_the_adaptive_step_ahead_and_a_scenario_without_it_the_simulation(monkeypatch):
     from chasles._compiled import warmup
     from chasles.scenario.load import parse_scenario
+    from chasles.scenario.run import compile_ahead
 
     started = []
     monkeypatch.setattr(warmup, "start_background", started.append)
-    demo = parse_scenario(resources.files("chasles").joinpath("scenario/data/demo.toml").read_text(), source="demo")
+    demo = parse_scenario(_demo_text(), source="demo")
     assert "adaptive" in [c.law for c in demo.controllers]
-    cli._compile_ahead(demo)
+    compile_ahead(demo)
     assert started == ["adaptive_square"]  # the PUMA's six joints, the full task: the square step only
     started.clear()
     reduced = [{"law": "adaptive", "label": "adaptive, position", "kp": 100.0, "kv": 20.0, "task": "position"}]
-    cli._compile_ahead(demo.with_controllers(reduced))
+    compile_ahead(demo.with_controllers(reduced))
     assert started == ["adaptive"]  # a reduced task: the general step
     started.clear()
-    cli._compile_ahead(demo.with_controllers([{"law": "tracking", "label": "screw tracking"}]))
+    compile_ahead(demo.with_controllers([{"law": "tracking", "label": "screw tracking"}]))
+    assert started == ["simulation"]  # no adaptive law: the plant's and the metrics' kernels
+
+
+def test_the_adaptive_compile_starts_from_the_text_before_the_validation_and_only_when_cold(monkeypatch):
+    from chasles._compiled import warmup
+    from chasles.scenario.run import compile_ahead_of_text
+
+    started = []
+    monkeypatch.setattr(warmup, "start_background", started.append)
+    monkeypatch.setattr(warmup, "is_cold", lambda unit: True)
+    text = _demo_text()
+    compile_ahead_of_text(text, "demo")
+    assert started == ["adaptive_square"]
+    started.clear()
+    # what the validation refuses starts nothing here (and raises nothing: the validation reports it)
+    compile_ahead_of_text(text.replace('law = "adaptive"', 'law = "adaptiv"'), "demo")
+    compile_ahead_of_text(text.replace('model = "puma560"', 'model = "puma561"'), "demo")
+    compile_ahead_of_text("[robot\n", "demo")
     assert started == []
+    monkeypatch.setattr(warmup, "is_cold", lambda unit: False)
+    compile_ahead_of_text(text, "demo")
+    assert started == []  # a warm cache: not even the robot is read
+
+
+def test_runs_whose_step_compiles_in_the_background_go_last_and_come_back_in_order(monkeypatch):
+    """While the adaptive step compiles in a background process the other runs go first; the list returned is
+    in the scenario's order (controllers x plants) whatever the order they ran in."""
+    from chasles.scenario import build, run
+    from chasles.scenario.load import parse_scenario
+
+    demo = parse_scenario(_demo_text(), source="demo")
+    ran = []
+
+    def execute(spec, progress=None):
+        ran.append(spec.label)
+        return spec.label
+
+    monkeypatch.setattr(build, "execute", execute)
+    labels = [spec.label for spec in demo.runs()]
+    monkeypatch.setattr(run, "_compiling_in_background", lambda c: c.law == "adaptive")
+    assert run.run_scenario(demo) == labels
+    adaptive = [label for label in labels if label.startswith("adaptive")]
+    assert len(adaptive) == 2 and ran[-2:] == adaptive
+    assert ran[:-2] == [label for label in labels if label not in adaptive]
+    ran.clear()
+    monkeypatch.setattr(run, "_compiling_in_background", lambda c: False)
+    assert run.run_scenario(demo) == labels and ran == labels  # nothing compiling: the scenario's order
 
 
 def test_no_background_compile_of_a_module_already_imported_and_wait_without_one_returns():
@@ -98,14 +148,14 @@ def test_no_background_compile_of_a_module_already_imported_and_wait_without_one
 
 @pytest.mark.slow
 def test_the_cold_probe_of_a_lazy_step_names_its_cache_files_without_importing_it(tmp_path):
-    """``_is_cold`` of a one-kernel unit finds the kernel's first line from the source as its code object has
+    """``is_cold`` of a one-kernel unit finds the kernel's first line from the source as its code object has
     it: cold in an empty cache, warm once that kernel (only) is in the cache, in a process that never imported
     the module."""
     cache = tmp_path / "cache"
     probe = """
         import sys
         from chasles._compiled import warmup
-        print(warmup._is_cold("adaptive_square"), warmup._is_cold("adaptive"))
+        print(warmup.is_cold("adaptive_square"), warmup.is_cold("adaptive"))
         assert "chasles._compiled.adaptive_kernels" not in sys.modules
         """
     before = _run(probe, cache)

@@ -39,7 +39,7 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -246,40 +246,13 @@ def _bar(total: float, enabled: bool, initial: int = 0, **options):
 _SECONDS_BAR = "{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}{postfix}]"
 
 
-def _compile_ahead(scenario) -> None:
-    """Start compiling the adaptive law's step in a background process if a run needs it and the cache is cold.
-
-    It is the longest compile and no other kernel module calls into it: on two cores the twist laws' step and
-    the first runs go on meanwhile (:mod:`chasles._compiled.warmup`).
-    """
-    from ._compiled import warmup
-    from .scenario.laws import LAWS
-
-    adaptive = [c for c in scenario.controllers if LAWS[c.law].controller == "adaptive:AdaptiveScrewTrackingController"]
-    if adaptive:
-        # the step of the case the runs use (six joints and the full task: the shorter square one)
-        square = all(_is_square(scenario, c) for c in adaptive)
-        warmup.start_background("adaptive_square" if square else "adaptive")
-
-
-def _is_square(scenario, controller) -> bool:
-    """Does an adaptive controller of ``scenario`` have six joints and the full task (its square step)?"""
-    from .algorithms.task import task_rows
-
-    n = len(scenario.robot.q0)
-    try:
-        return n == 6 and len(task_rows(controller.kwargs.get("task"), n)) == 6
-    except (ChaslesError, ValueError, TypeError):
-        return False
-
-
 def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -> int:
-    from .scenario.run import run_scenario, scenario_seconds
+    from .scenario.run import compile_ahead, run_scenario, scenario_seconds
 
     out = _check_out(Path(args.out))
     if pictures:
         _need_pictures()
-    _compile_ahead(scenario)
+    compile_ahead(scenario)
     if scenario.robot.start_note and not args.quiet:
         print(f"chasles: {scenario.robot.start_note}", file=sys.stderr)
     with _bar(scenario_seconds(scenario), not args.quiet, bar_format=_SECONDS_BAR) as bar:
@@ -324,15 +297,21 @@ def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -
 # ---------------------------------------------------------------- commands
 def cmd_demo(args) -> int:
     from .scenario.load import parse_scenario
+    from .scenario.run import compile_ahead_of_text
 
     text = resources.files("chasles").joinpath("scenario/data/demo.toml").read_text()
+    compile_ahead_of_text(text, "<built-in demo>")
     return _run_and_report(args, parse_scenario(text, source="<built-in demo>"), demo=True)
 
 
 def cmd_run(args) -> int:
     from .scenario.load import load_scenario
+    from .scenario.run import compile_ahead_of_text
 
-    return _run_and_report(args, load_scenario(args.scenario))
+    path = Path(args.scenario)
+    with suppress(OSError, UnicodeDecodeError):  # the load reports an unreadable file
+        compile_ahead_of_text(path.read_text(encoding="utf-8"), str(path), path.parent)
+    return _run_and_report(args, load_scenario(path))
 
 
 def cmd_identify(args) -> int:
@@ -1146,7 +1125,9 @@ def build_parser() -> argparse.ArgumentParser:
     add("models", "list the built-in robots and their sources", cmd_models)
     p = add("warmup", "compile the numerical kernels into numba's cache now (for an image or a CI cache)", cmd_warmup)
     p.add_argument(
-        "unit", nargs="*", help="kernels, law, adaptive, adaptive_square, multicore, observer, contact (default: all)"
+        "unit",
+        nargs="*",
+        help="kernels, law, adaptive, adaptive_square, multicore, observer, contact, simulation (default: all; simulation is a part of kernels)",
     )
     p.add_argument("--jobs", type=int, default=None, help="processes at once (default: all cores)")
     p = add("inspect", "print a robot's joint screws, home pose, masses and limits", cmd_inspect)

@@ -165,6 +165,9 @@ _OPTS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
 # cost per step. Inputs are typed read-only (``_In*``): a writable array
 # converts to it, and the batch kernels pass read-only ones.
 _C1, _C2, _C3 = float64[::1], float64[:, ::1], float64[:, :, ::1]
+# The small dense solvers (LU, Cholesky, the smallest eigenvalue and singular value) take any layout: the
+# twist laws pass whole matrices, the adaptive law views of its scratch, and one version serves both.
+_View1, _View2 = float64[:], float64[:, :]
 _In1, _In2 = (types.Array(float64, ndim, "C", readonly=True) for ndim in (1, 2))
 _KINEMATICS_SIGNATURE = types.void(_In2, _In1, _C2, boolean, _C2)
 _RNEA_SIGNATURE = types.void(_In2, _C2, _In1, _In1, _In1, _In1, boolean, boolean, _C1)
@@ -520,7 +523,7 @@ def _mass_matrix(links, work, A):
         A[j, j] += links[j, L_ARM]
 
 
-@njit(**_OPTS)
+@_jit_cache.one_signature(types.void(_View2), _OPTS)
 def _cholesky_factor(A):
     """Lower Cholesky factor of a symmetric positive-definite ``A``, in place (lower triangle)."""
     n = A.shape[0]
@@ -537,7 +540,7 @@ def _cholesky_factor(A):
             A[i, j] = s / d
 
 
-@njit(**_OPTS)
+@_jit_cache.one_signature(types.void(_View2, _View1), _OPTS)
 def _cholesky_apply(L, b):
     """Solve ``L L' x = b`` in place for a factor from :func:`_cholesky_factor`."""
     n = L.shape[0]
@@ -614,7 +617,7 @@ def _rk4(links, q, qd, tau, dt, substeps, gravity, friction, work, square, vecs,
             qd_out[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(**_OPTS)
+@_jit_cache.one_signature(types.Tuple((float64, int64))(_View2, float64), _OPTS)
 def _jacobi_sigma_min6(Bt, tol):
     """Smallest singular value of a 6x6 ``J`` by one-sided (Hestenes) Jacobi; ``Bt = J'`` is overwritten.
 
@@ -664,7 +667,7 @@ def _jacobi_sigma_min6(Bt, tol):
     return math.sqrt(smallest), sweeps
 
 
-@njit(**_OPTS)
+@_jit_cache.one_signature(types.UniTuple(float64, 2)(_View2, _View1, _View1), _OPTS)
 def _smallest_eigenvalue_spd(G, v, p):
     """Smallest eigenvalue of an m x m symmetric positive semi-definite ``G`` (overwritten).
 
@@ -738,7 +741,7 @@ def _smallest_eigenvalue_spd(G, v, p):
     return x * scale, scale
 
 
-@njit(**_OPTS)
+@_jit_cache.one_signature(types.void(_View2, _View1), _OPTS)
 def _lu_solve(A, b):
     """Solve ``A x = b`` in place by LU with partial pivoting (``A`` overwritten, ``b`` becomes ``x``)."""
     n = A.shape[0]

@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import float64, int64, njit
+from numba import float64, int64, njit, types
 
 from .. import caps as _caps
 from . import jit_cache as _jit_cache
@@ -172,7 +172,7 @@ LAW_SECONDS = 11
 _progress = njit(**_OPTS)(_timing.progress)
 
 
-@njit(**_OPTS)
+@_jit_cache.one_signature(types.void(float64[::1], float64, float64[:, :]), _OPTS)
 def _desired_pose(law, t, scratch):
     """``g_d(t)``, ``V_d``, ``dV_d`` of a SCREW_PATH law into ``law[GD]``, ``law[VD]``, ``law[DVD]``."""
     sig, ds, dds = _progress(int(law[TIMING]), law[DURATION], law[ACCELERATION], t)

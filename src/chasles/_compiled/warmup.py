@@ -36,6 +36,28 @@ def _kernels() -> None:
 
     for name in kernels.SINGLE_DRIVERS:
         _jit_cache.compiled(kernels, name)
+    _serial_stacks()
+
+
+def _simulation() -> None:
+    from . import kernels
+
+    for name in SIMULATION_DRIVERS:
+        _jit_cache.compiled(kernels, name)
+    _serial_stacks()
+
+
+def _serial_stacks() -> None:
+    from . import kernels
+
+    for name in ("fk_batch", "jacobian_batch"):  # a run's recorded samples: their serial build
+        getattr(kernels, name).chasles_build(False)
+
+
+#: The single-state drivers a simulation calls after its law's step: the plant's integrator and the inverse
+#: dynamics (computed torque, the torques' checks). With the serial stacks of its metrics' kinematics, unit
+#: ``simulation``: a part of unit ``kernels``, which is all the single-state drivers.
+SIMULATION_DRIVERS = ("rk4_one", "inverse_dynamics_one")
 
 
 def _law() -> None:
@@ -72,9 +94,11 @@ def _multicore() -> None:
 
 
 #: name -> (the module whose compile it is, the function that compiles it in this process). ``adaptive`` is the
-#: adaptive law's step for any joint count and task, ``adaptive_square`` the one for six joints and the full task.
+#: adaptive law's step for any joint count and task, ``adaptive_square`` the one for six joints and the full task;
+#: ``simulation`` the kernels a simulation calls besides its law's step and the kinematics of its validation.
 UNITS = {
     "kernels": ("chasles._compiled.kernels", _kernels),
+    "simulation": ("chasles._compiled.kernels", _simulation),
     "law": ("chasles._compiled.law_kernels", _law),
     "adaptive": ("chasles._compiled.adaptive_kernels", lambda: _adaptive(False)),
     "adaptive_square": ("chasles._compiled.adaptive_kernels", lambda: _adaptive(True)),
@@ -85,7 +109,11 @@ UNITS = {
 
 #: Units that compile one kernel (its name) on its first call rather than a module as it is imported: such a
 #: unit is cold when that kernel's cache is.
-_KERNEL_OF = {"adaptive": "adaptive_law_one", "adaptive_square": "adaptive_law_square_one"}
+_KERNEL_OF = {
+    "adaptive": "adaptive_law_one",
+    "adaptive_square": "adaptive_law_square_one",
+    "simulation": SIMULATION_DRIVERS[0],
+}
 
 _children: dict[str, subprocess.Popen] = {}  # module -> the process compiling it
 
@@ -104,6 +132,9 @@ def _child_env() -> dict:
 def start_background(unit: str) -> bool:
     """Start compiling ``unit`` in a child process, if its cache is cold and numba compiles at all.
 
+    Nothing starts on a single core, for a unit whose module has a child already, or for one this process has
+    compiled (or loaded) already.
+
     Parameters
     ----------
     unit : str
@@ -119,7 +150,7 @@ def start_background(unit: str) -> bool:
         return False
     if module in sys.modules and (unit not in _KERNEL_OF or _is_built(module, _KERNEL_OF[unit])):
         return False
-    if not _is_cold(unit):
+    if not is_cold(unit):
         return False
     _children[module] = subprocess.Popen(
         _command(unit), env=_child_env(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
@@ -132,10 +163,23 @@ def _is_built(module: str, kernel: str) -> bool:
     return not hasattr(getattr(sys.modules[module], kernel, None), "chasles_build")
 
 
-def _is_cold(unit: str) -> bool:
-    """Will compiling ``unit`` miss numba's cache? Read from the index files of its module (or of its one kernel),
-    without importing it: the command that starts the child goes on at once, and importing a kernel module
-    imports (and may compile) the modules it calls."""
+def is_cold(unit: str) -> bool:
+    """Will compiling ``unit`` miss numba's cache?
+
+    Read from the index files of its module (or of its one kernel), without importing it: the command that
+    starts the child goes on at once, and importing a kernel module imports (and may compile) the modules it
+    calls.
+
+    Parameters
+    ----------
+    unit : str
+        A key of :data:`UNITS`.
+
+    Returns
+    -------
+    bool
+        True if its compile would miss the cache.
+    """
     module, _ = UNITS[unit]
     spec = importlib.util.find_spec(module)
     if spec is None or not spec.origin:
@@ -173,6 +217,23 @@ def _first_line(path: str, name: str) -> int | None:
     return None
 
 
+def compiling(module: str) -> bool:
+    """Is a background process compiling ``module`` (a module name) now?
+
+    Parameters
+    ----------
+    module : str
+        The kernel module's name, e.g. ``"chasles._compiled.adaptive_kernels"``.
+
+    Returns
+    -------
+    bool
+        Whether a child started by :func:`start_background` for it is still running.
+    """
+    child = _children.get(module)
+    return child is not None and child.poll() is None
+
+
 def wait(module: str) -> None:
     """Block until the background compile of ``module`` (a module name) ends, if one is running.
 
@@ -200,12 +261,12 @@ def _stop_children() -> None:
 
 
 def warm_all(units=None, jobs: int | None = None, report=None) -> dict[str, float]:
-    """Compile ``units`` (default: all of :data:`UNITS`) into numba's cache, ``jobs`` processes at a time.
+    """Compile ``units`` into numba's cache, ``jobs`` processes at a time.
 
     Parameters
     ----------
     units : sequence of str, optional
-        Keys of :data:`UNITS`.
+        Keys of :data:`UNITS` (default: all but ``simulation``, a part of ``kernels``).
     jobs : int, optional
         Processes at once (default: the number of cores).
     report : callable, optional
@@ -218,7 +279,7 @@ def warm_all(units=None, jobs: int | None = None, report=None) -> dict[str, floa
     """
     from ..errors import ArgumentError
 
-    units = list(UNITS) if units is None else list(units)
+    units = [u for u in UNITS if u != "simulation"] if units is None else list(units)
     unknown = [u for u in units if u not in UNITS]
     if unknown:
         raise ArgumentError(f"unknown warmup unit {unknown[0]!r}: expected one of {', '.join(UNITS)}")

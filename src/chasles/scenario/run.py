@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import os
+import tomllib
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
+from ..errors import ChaslesError
+from .laws import LAWS
 from .load import Scenario
 from .spec import Run
 
 __all__ = [
+    "compile_ahead",
+    "compile_ahead_of_text",
     "run_scenario",
     "scenario_seconds",
 ]
@@ -56,16 +63,111 @@ def run_scenario(
         for note in precheck_runs(specs, scenario.source):
             if notes is not None:
                 notes(note)
-    runs, done = [], 0.0
-    for spec in specs:
+    runs: list[Run | None] = [None] * len(specs)
+    done = 0.0
+    # Runs whose law's step a background process is compiling go last: the others run meanwhile.
+    for i in sorted(range(len(specs)), key=lambda i: _compiling_in_background(specs[i].controller)):
+        spec = specs[i]
         within = None if time_progress is None else (lambda t, done=done: time_progress(done + t))
-        runs.append(execute(spec, progress=within))
+        runs[i] = run = execute(spec, progress=within)
         done += spec.simulation.duration
         if time_progress is not None:
             time_progress(done)
         if progress is not None:
-            progress(runs[-1])
-    return runs
+            progress(run)
+    return runs  # type: ignore[return-value]  # every slot filled
+
+
+# ------------------------------------------------------- background compile
+# With a cold cache a command compiles, in this order, the kinematics its validation calls, its laws' step, then
+# the plant's integrator and the metrics' kernels. One background process (chasles._compiled.warmup) compiles
+# into numba's cache, on a second core, what this process needs last. With an adaptive law, its step: the
+# longest compile, which no other kernel module calls into, while this process compiles and runs the other laws
+# (the adaptive law's runs go last). Without one, the simulation's kernels (the plant's integrator, the inverse
+# dynamics, the batch kinematics of the metrics), which this process then loads after the laws' step. Not both:
+# on the two cores of a small machine this process has about as much left to compile as the adaptive step alone
+# (with the simulation's kernels too, the background process of a cold demo ended 8 s after this one had
+# compiled its own, benchmarks/RESULTS.md).
+_ADAPTIVE = "adaptive:AdaptiveScrewTrackingController"
+
+
+def compile_ahead(scenario: Scenario) -> None:
+    """Start compiling, in a background process, kernels the runs need later, if the cache is cold.
+
+    The adaptive law's step if a run has that law (:func:`run_scenario` then runs those runs after the others),
+    else the simulation's kernels (the integrator of the plant, the inverse dynamics, the batch kinematics of the
+    metrics) if a run is simulated by chasles.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A validated scenario.
+    """
+    tasks = [c.kwargs.get("task") for c in scenario.controllers if LAWS[c.law].controller == _ADAPTIVE]
+    _start(any(p.engine == "chasles" for p in scenario.plants), len(scenario.robot.q0), tasks)
+
+
+def compile_ahead_of_text(
+    text: str, source: str = "<scenario>", base_dir: str | os.PathLike[str] | None = None
+) -> None:
+    """:func:`compile_ahead` of a scenario with an adaptive law from its text, before it is validated.
+
+    The validation computes the robot's kinematics, which compiles (cold) for a few seconds; from the text the
+    longest compile starts that much earlier (:func:`compile_ahead` after the validation then starts nothing
+    more). Only the ``[robot]`` table is read, and only when the cache is cold. A text that does not parse starts
+    nothing: its validation says what is wrong.
+
+    Parameters
+    ----------
+    text : str
+        A scenario file's text.
+    source : str
+        Its name in messages.
+    base_dir : path, optional
+        The directory its file names are relative to (default: the current one).
+    """
+    from .._compiled import warmup
+    from .load import model_of_robot_table
+
+    try:
+        data = tomllib.loads(text)
+        tables = data.get("controller") or []
+        tasks = [t.get("task") for t in tables if LAWS[t.get("law")].controller == _ADAPTIVE]
+        if not tasks or not (warmup.is_cold("adaptive_square") or warmup.is_cold("adaptive")):
+            return
+        n = model_of_robot_table(data.get("robot"), source, Path.cwd() if base_dir is None else Path(base_dir)).n
+    except Exception:  # a head start only: whatever is wrong, the validation that follows says it
+        return
+    _start(False, n, tasks)
+
+
+def _start(simulation: bool, n: int, tasks: list) -> None:
+    """Start the background compile: the adaptive step that laws of these ``tasks`` on ``n`` joints use, or with
+    no task the simulation's kernels if ``simulation``."""
+    from .._compiled import warmup
+
+    if tasks:
+        # six joints and the full task: the shorter square step; anything else, the general one
+        warmup.start_background("adaptive_square" if all(_is_square(n, task) for task in tasks) else "adaptive")
+    elif simulation:
+        warmup.start_background("simulation")
+
+
+def _is_square(n: int, task) -> bool:
+    """Does an adaptive law of ``task`` on ``n`` joints have six joints and the full task (its square step)?"""
+    from ..algorithms.task import task_rows
+
+    try:
+        return n == 6 and len(task_rows(task, n)) == 6
+    except (ChaslesError, ValueError, TypeError):
+        return False
+
+
+def _compiling_in_background(controller) -> bool:
+    """Is a background process compiling the step of ``controller``'s law now?"""
+    from .._compiled import warmup
+
+    return LAWS[controller.law].controller == _ADAPTIVE and warmup.compiling(warmup.UNITS["adaptive"][0])
 
 
 def scenario_seconds(scenario: Scenario) -> float:
