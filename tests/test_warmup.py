@@ -92,27 +92,6 @@ def test_the_demo_compiles_the_adaptive_step_ahead_and_a_scenario_without_it_the
     assert started == ["simulation"]  # no adaptive law: the plant's and the metrics' kernels
 
 
-def test_the_adaptive_compile_starts_from_the_text_before_the_validation_and_only_when_cold(monkeypatch):
-    from chasles._compiled import warmup
-    from chasles.scenario.run import compile_ahead_of_text
-
-    started = []
-    monkeypatch.setattr(warmup, "start_background", started.append)
-    monkeypatch.setattr(warmup, "is_cold", lambda unit: True)
-    text = _demo_text()
-    compile_ahead_of_text(text, "demo")
-    assert started == ["adaptive_square"]
-    started.clear()
-    # what the validation refuses starts nothing here (and raises nothing: the validation reports it)
-    compile_ahead_of_text(text.replace('law = "adaptive"', 'law = "adaptiv"'), "demo")
-    compile_ahead_of_text(text.replace('model = "puma560"', 'model = "puma561"'), "demo")
-    compile_ahead_of_text("[robot\n", "demo")
-    assert started == []
-    monkeypatch.setattr(warmup, "is_cold", lambda unit: False)
-    compile_ahead_of_text(text, "demo")
-    assert started == []  # a warm cache: not even the robot is read
-
-
 def test_runs_whose_step_compiles_in_the_background_go_last_and_come_back_in_order(monkeypatch):
     """While the adaptive step compiles in a background process the other runs go first; the list returned is
     in the scenario's order (controllers x plants) whatever the order they ran in."""
@@ -148,14 +127,14 @@ def test_no_background_compile_of_a_module_already_imported_and_wait_without_one
 
 @pytest.mark.slow
 def test_the_cold_probe_of_a_lazy_step_names_its_cache_files_without_importing_it(tmp_path):
-    """``is_cold`` of a one-kernel unit finds the kernel's first line from the source as its code object has
+    """``_is_cold`` of a one-kernel unit finds the kernel's first line from the source as its code object has
     it: cold in an empty cache, warm once that kernel (only) is in the cache, in a process that never imported
     the module."""
     cache = tmp_path / "cache"
     probe = """
         import sys
         from chasles._compiled import warmup
-        print(warmup.is_cold("adaptive_square"), warmup.is_cold("adaptive"))
+        print(warmup._is_cold("adaptive_square"), warmup._is_cold("adaptive"))
         assert "chasles._compiled.adaptive_kernels" not in sys.modules
         """
     before = _run(probe, cache)

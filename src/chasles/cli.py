@@ -39,7 +39,7 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -297,21 +297,15 @@ def _run_and_report(args, scenario, pictures: bool = True, demo: bool = False) -
 # ---------------------------------------------------------------- commands
 def cmd_demo(args) -> int:
     from .scenario.load import parse_scenario
-    from .scenario.run import compile_ahead_of_text
 
     text = resources.files("chasles").joinpath("scenario/data/demo.toml").read_text()
-    compile_ahead_of_text(text, "<built-in demo>")
     return _run_and_report(args, parse_scenario(text, source="<built-in demo>"), demo=True)
 
 
 def cmd_run(args) -> int:
     from .scenario.load import load_scenario
-    from .scenario.run import compile_ahead_of_text
 
-    path = Path(args.scenario)
-    with suppress(OSError, UnicodeDecodeError):  # the load reports an unreadable file
-        compile_ahead_of_text(path.read_text(encoding="utf-8"), str(path), path.parent)
-    return _run_and_report(args, load_scenario(path))
+    return _run_and_report(args, load_scenario(args.scenario))
 
 
 def cmd_identify(args) -> int:

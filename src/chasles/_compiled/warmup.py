@@ -150,7 +150,7 @@ def start_background(unit: str) -> bool:
         return False
     if module in sys.modules and (unit not in _KERNEL_OF or _is_built(module, _KERNEL_OF[unit])):
         return False
-    if not is_cold(unit):
+    if not _is_cold(unit):
         return False
     _children[module] = subprocess.Popen(
         _command(unit), env=_child_env(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
@@ -163,23 +163,10 @@ def _is_built(module: str, kernel: str) -> bool:
     return not hasattr(getattr(sys.modules[module], kernel, None), "chasles_build")
 
 
-def is_cold(unit: str) -> bool:
-    """Will compiling ``unit`` miss numba's cache?
-
-    Read from the index files of its module (or of its one kernel), without importing it: the command that
-    starts the child goes on at once, and importing a kernel module imports (and may compile) the modules it
-    calls.
-
-    Parameters
-    ----------
-    unit : str
-        A key of :data:`UNITS`.
-
-    Returns
-    -------
-    bool
-        True if its compile would miss the cache.
-    """
+def _is_cold(unit: str) -> bool:
+    """Will compiling ``unit`` miss numba's cache? Read from the index files of its module (or of its one kernel),
+    without importing it: the command that starts the child goes on at once, and importing a kernel module
+    imports (and may compile) the modules it calls."""
     module, _ = UNITS[unit]
     spec = importlib.util.find_spec(module)
     if spec is None or not spec.origin:

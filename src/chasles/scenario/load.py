@@ -165,7 +165,6 @@ __all__ = [
     "ScenarioError",
     "check_file_kinds",
     "load_scenario",
-    "model_of_robot_table",
     "parse_scenario",
     "scenario_from_dict",
 ]
@@ -599,30 +598,6 @@ def _read_payload(path, source: str) -> tuple:
     if not p.mass > 0:
         fail(source, "robot.payload", str(path), f"a payload of positive mass, got {p.mass!r} kg")
     return (p.mass, *p.com.tolist(), *p.inertia.ravel().tolist())
-
-
-def model_of_robot_table(table: dict | None, source: str, base_dir: Path) -> SerialRobot:
-    """The model robot that a scenario's ``[robot]`` table names, without the rest of the scenario.
-
-    Parameters
-    ----------
-    table : dict
-        The ``[robot]`` table.
-    source : str
-        The scenario's name in messages.
-    base_dir : Path
-        The directory its file names are relative to.
-
-    Returns
-    -------
-    SerialRobot
-
-    Raises
-    ------
-    ScenarioError
-        On an unknown key or bad value of the table.
-    """
-    return _parse_robot(table, source, base_dir)[1]
 
 
 def _parse_robot(table, source: str, base_dir: Path) -> tuple[RobotSpec, SerialRobot]:

@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import os
-import tomllib
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 from ..errors import ChaslesError
@@ -15,7 +12,6 @@ from .spec import Run
 
 __all__ = [
     "compile_ahead",
-    "compile_ahead_of_text",
     "run_scenario",
     "scenario_seconds",
 ]
@@ -103,53 +99,14 @@ def compile_ahead(scenario: Scenario) -> None:
     scenario : Scenario
         A validated scenario.
     """
+    from .._compiled import warmup
+
     tasks = [c.kwargs.get("task") for c in scenario.controllers if LAWS[c.law].controller == _ADAPTIVE]
-    _start(any(p.engine == "chasles" for p in scenario.plants), len(scenario.robot.q0), tasks)
-
-
-def compile_ahead_of_text(
-    text: str, source: str = "<scenario>", base_dir: str | os.PathLike[str] | None = None
-) -> None:
-    """:func:`compile_ahead` of a scenario with an adaptive law from its text, before it is validated.
-
-    The validation computes the robot's kinematics, which compiles (cold) for a few seconds; from the text the
-    longest compile starts that much earlier (:func:`compile_ahead` after the validation then starts nothing
-    more). Only the ``[robot]`` table is read, and only when the cache is cold. A text that does not parse starts
-    nothing: its validation says what is wrong.
-
-    Parameters
-    ----------
-    text : str
-        A scenario file's text.
-    source : str
-        Its name in messages.
-    base_dir : path, optional
-        The directory its file names are relative to (default: the current one).
-    """
-    from .._compiled import warmup
-    from .load import model_of_robot_table
-
-    try:
-        data = tomllib.loads(text)
-        tables = data.get("controller") or []
-        tasks = [t.get("task") for t in tables if LAWS[t.get("law")].controller == _ADAPTIVE]
-        if not tasks or not (warmup.is_cold("adaptive_square") or warmup.is_cold("adaptive")):
-            return
-        n = model_of_robot_table(data.get("robot"), source, Path.cwd() if base_dir is None else Path(base_dir)).n
-    except Exception:  # a head start only: whatever is wrong, the validation that follows says it
-        return
-    _start(False, n, tasks)
-
-
-def _start(simulation: bool, n: int, tasks: list) -> None:
-    """Start the background compile: the adaptive step that laws of these ``tasks`` on ``n`` joints use, or with
-    no task the simulation's kernels if ``simulation``."""
-    from .._compiled import warmup
-
     if tasks:
         # six joints and the full task: the shorter square step; anything else, the general one
+        n = len(scenario.robot.q0)
         warmup.start_background("adaptive_square" if all(_is_square(n, task) for task in tasks) else "adaptive")
-    elif simulation:
+    elif any(p.engine == "chasles" for p in scenario.plants):
         warmup.start_background("simulation")
 
 
