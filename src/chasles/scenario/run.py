@@ -101,7 +101,7 @@ def compile_ahead(scenario: Scenario) -> None:
     """
     from .._compiled import warmup
 
-    tasks = [c.kwargs.get("task") for c in scenario.controllers if LAWS[c.law].controller == _ADAPTIVE]
+    tasks = [c.kwargs.get("task") for c in scenario.controllers if _is_adaptive(c)]
     if tasks:
         # six joints and the full task: the shorter square step; anything else, the general one
         n = len(scenario.robot.q0)
@@ -124,7 +124,12 @@ def _compiling_in_background(controller) -> bool:
     """Is a background process compiling the step of ``controller``'s law now?"""
     from .._compiled import warmup
 
-    return LAWS[controller.law].controller == _ADAPTIVE and warmup.compiling(warmup.UNITS["adaptive"][0])
+    return _is_adaptive(controller) and warmup.compiling(warmup.UNITS["adaptive"][0])
+
+
+def _is_adaptive(controller) -> bool:
+    """Does ``controller`` run the adaptive law (whose step the background process compiles)?"""
+    return LAWS[controller.law].controller == _ADAPTIVE
 
 
 def scenario_seconds(scenario: Scenario) -> float:
