@@ -187,3 +187,35 @@ def test_a_core_with_one_signature_compiles_once_for_constant_flags_and_both_lay
     assert len(plain.overloads) == 2  # Literal[bool](True) with a C array, Literal[bool](False) with an A view
     with pytest.raises(RuntimeError, match="compilation disabled"):
         first_or_minus_first.compile((types.Array(float64, 2, "C"), boolean))
+
+
+def test_a_first_call_from_python_with_other_types_is_refused_or_converted_as_later_calls():
+    # The first call compiles the one signature; the arguments it was called with are then converted to it or
+    # refused, as on every later call. A strided view given to a contiguous signature is refused: before, the
+    # first call ran the contiguous machine code on it, which read the view's base as if contiguous (3.0 here).
+    from numba import float64, int64, types
+
+    from chasles._compiled import jit_cache
+
+    @jit_cache.one_signature(float64(float64[::1]), {"cache": False})
+    def total(a):
+        x = 0.0
+        for k in range(a.shape[0]):
+            x += a[k]
+        return x
+
+    values = np.arange(6.0)
+    with pytest.raises(TypeError, match="No matching definition"):
+        total(values[::2])
+    assert total(values) == 15.0
+    with pytest.raises(TypeError, match="No matching definition"):
+        total(values[::2])
+
+    read_only = types.Array(float64, 1, "A", readonly=True)
+
+    @jit_cache.one_signature(int64(read_only), {"cache": False})
+    def second(a):
+        return int(a[1])
+
+    assert second(values[::2]) == 2  # a writable strided view converts to the read-only one: the right element
+    assert list(second.overloads) == [(read_only,)]

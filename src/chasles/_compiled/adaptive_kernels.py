@@ -766,9 +766,11 @@ def _torque_and_gradient(law, qd, qr, acc, s, g, w, tau):
     Vy = w[W_VY, 0:6]
     dV = w[W_DV, 0:6]
     Wacc = w[W_WACC, 0:6]
-    Fb = w[W_FB, 0:6]
+    Fb = w[W_FB]
     Fsum = w[W_FSUM, 0:6]
-    tmp = w[W_TMP : W_TMP + 5, 0:6]
+    # whole rows of w (C-contiguous, as the six-vectors above; a column slice would be a strided view): with
+    # one layout, numba compiles one version of the helpers each body calls
+    tmp = w[W_TMP : W_TMP + 5]
     all_links = law[A_ALL] != 0.0
     for c in range(6):
         Vx[c] = 0.0
@@ -777,7 +779,7 @@ def _torque_and_gradient(law, qd, qr, acc, s, g, w, tau):
         Wacc[c] = 0.0
     dV[3], dV[4], dV[5] = -law[A_GRAVITY], -law[A_GRAVITY + 1], -law[A_GRAVITY + 2]
     linkf = _at(W_LINKF, n)
-    Fl = w[linkf : linkf + n, 0:6]  # each link's wrench, base frame
+    Fl = w[linkf : linkf + n]  # each link's wrench, base frame (columns 0:6)
     dry = int(law[A_FMODE]) == 1
     o_coul = _lin(O_COULOMB, n, m, nb)
     o_smooth = _lin(O_SMOOTH, n, m, nb)
@@ -789,14 +791,14 @@ def _torque_and_gradient(law, qd, qr, acc, s, g, w, tau):
         for c in range(6):
             Wacc[c] += Si[c] * si
         Pi = w[frames + 3 * i : frames + 3 * i + 3, 0:4]
-        if all_links:
-            _body_terms(Pi, Vx, Vy, dV, Wacc, law, o_theta + 10 * i, tmp, Fl[i], law, o_grad + 10 * i, True)
-        else:
-            _body_terms(Pi, Vx, Vy, dV, Wacc, law, o_links + 10 * i, tmp, Fl[i], law, o_grad, False)
+        # the links' parameters are the estimate's (with a gradient) or the model's: a flag known at run time,
+        # so that numba compiles one version of _body_terms, not one per constant
+        o_body = o_theta + 10 * i if all_links else o_links + 10 * i
+        _body_terms(Pi, Vx, Vy, dV, Wacc, law, o_body, tmp, Fl[i], law, o_grad + 10 * i, all_links)
     for c in range(6):
         Fsum[c] = 0.0
-    if not all_links:  # the payload, at the tool frame
-        _body_terms(g, Vx, Vy, dV, Wacc, law, o_theta, tmp, Fb, law, o_grad, True)
+    if not all_links:  # the payload, at the tool frame: its parameters are the estimate
+        _body_terms(g, Vx, Vy, dV, Wacc, law, o_theta, tmp, Fb, law, o_grad, not all_links)
         for c in range(6):
             Fsum[c] = Fb[c]
     for i in range(n - 1, -1, -1):

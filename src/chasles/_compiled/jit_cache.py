@@ -263,7 +263,12 @@ def one_signature(signature, options: dict):
         def compile_declared(sig):
             entry = general(signature)
             dispatcher.disable_compile()  # from now on numba converts every caller's types to this one
-            return entry
+            if tuple(sig) == tuple(signature.args):
+                return entry
+            # A call from Python runs what this returns on its own arguments: the dispatcher, which converts
+            # them to the signature or raises numba's TypeError, as it does on every later call (the declared
+            # machine code itself would read a strided array as a contiguous one).
+            return dispatcher
 
         dispatcher.compile = compile_declared
         return dispatcher

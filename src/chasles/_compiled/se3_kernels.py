@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from numba import float64, int64, njit, types, void
+from numba import float64, int64, types, void
 
 from . import jit_cache as _jit_cache
 
@@ -105,7 +105,9 @@ def _log_into(g, out):  # pragma: no cover - compiled
     out[5] = p2 - 0.5 * (w0 * p1 - w1 * p0) + d * (w2 * wp - th2 * p2)
 
 
-@njit(int64(float64[::1], float64[:, ::1]), **_OPTS)
+# Compiled on first use, not at import: a process that imports this module for its cores (a background compile of
+# the adaptive law's step) does not compile these too.
+@_jit_cache.one_signature(int64(float64[::1], float64[:, ::1]), _OPTS)
 def exp_one(s, out):  # pragma: no cover - compiled
     """``out = exp(s)`` for a (6,) screw; returns 1 if ``s`` is not finite, -1 on a wrong shape."""
     # The shapes are checked here, at the boundary: the loops below index
@@ -123,7 +125,7 @@ def exp_one(s, out):  # pragma: no cover - compiled
     return 0
 
 
-@njit(int64(float64[:, ::1], float64[::1]), **_OPTS)
+@_jit_cache.one_signature(int64(float64[:, ::1], float64[::1]), _OPTS)
 def log_one(g, out):  # pragma: no cover - compiled
     """``out = log(g)`` for a (4, 4) pose, rotation angle in [0, pi]; 1 if not finite, -1 on a wrong shape."""
     if g.shape[0] != 4 or g.shape[1] != 4 or out.shape[0] != 6:
