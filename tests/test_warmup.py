@@ -66,6 +66,27 @@ def test_warmup_fills_the_cache_a_later_process_loads(tmp_path):
     assert "chasles: compiling" not in later.stderr, later.stderr
 
 
+def test_importing_the_kernel_modules_compiles_nothing(tmp_path):
+    """A background compile imports the adaptive law's module and, through it, every module of the cores it
+    calls: in a fresh cache that import compiles nothing (no dispatcher of the modules has a version yet)."""
+    done = _run(
+        """
+        import importlib, pkgutil
+        from numba.core.registry import CPUDispatcher
+        import chasles._compiled as package
+        names = [m.name for m in pkgutil.iter_modules(package.__path__) if m.name.endswith("kernels")]
+        modules = [importlib.import_module("chasles._compiled." + name) for name in names]
+        built = [f"{m.__name__}.{k}" for m in modules for k, v in vars(m).items()
+                 if isinstance(v, CPUDispatcher) and v.overloads]
+        print(len(modules), built)
+        """,
+        tmp_path / "cache",
+    )
+    assert done.returncode == 0, done.stderr
+    count, built = done.stdout.split(" ", 1)
+    assert int(count) >= 10 and built.strip() == "[]"
+
+
 def _demo_text() -> str:
     from importlib import resources
 
