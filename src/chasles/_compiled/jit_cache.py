@@ -241,6 +241,8 @@ def one_signature(signature, options: dict):
     dispatcher returned compiles ``signature`` (or loads it from the cache)
     the first time anything asks it to compile, then refuses further versions,
     so every caller's types convert to that one (as with an eager signature).
+    Called from Python, the first call as every later one converts its
+    arguments to the signature or raises numba's ``TypeError``.
 
     Parameters
     ----------
