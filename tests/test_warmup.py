@@ -66,6 +66,7 @@ def test_warmup_fills_the_cache_a_later_process_loads(tmp_path):
     assert "chasles: compiling" not in later.stderr, later.stderr
 
 
+@pytest.mark.slow
 def test_importing_the_kernel_modules_compiles_nothing(tmp_path):
     """A background compile imports the adaptive law's module and, through it, every module of the cores it
     calls: in a fresh cache that import compiles nothing (no dispatcher of the modules has a version yet)."""

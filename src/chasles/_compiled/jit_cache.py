@@ -257,6 +257,7 @@ def one_signature(signature, options: dict):
         The decorator.
     """
     from numba import njit
+    from numba.core import sigutils
 
     def wrap(py_func):
         dispatcher = njit(**options)(py_func)
@@ -265,7 +266,7 @@ def one_signature(signature, options: dict):
         def compile_declared(sig):
             entry = general(signature)
             dispatcher.disable_compile()  # from now on numba converts every caller's types to this one
-            if tuple(sig) == tuple(signature.args):
+            if tuple(sigutils.normalize_signature(sig)[0]) == tuple(signature.args):
                 return entry
             # A call from Python runs what this returns on its own arguments: the dispatcher, which converts
             # them to the signature or raises numba's TypeError, as it does on every later call (the declared
