@@ -517,33 +517,44 @@ _law_kernel = _jit_cache.lazy_kernel(
 
 
 @njit(inline="always", **_OPTS)
-def _step_one(links, home, law, t, q, qd, tau, diag, square_only):
-    """:func:`law_step_one` (``square_only`` False) or :func:`law_step_square_one` (True)."""
+def _refused(links, home, law, t, q, qd, tau, diag, square_only):
+    """The checks of :func:`law_step_one` (``square_only`` False) or :func:`law_step_square_one` (True) before
+    any work: -1 on a wrong shape (or, for the square step, a law it does not take), else
+    :func:`_check_call`'s code."""
     n = links.shape[0]
     if law.shape[0] < _at(LAW_WIDTH, n) or home.shape[0] != 4 or home.shape[1] != 4:
         return -1
     if square_only:
         if law[SQUARE] == 0.0 or int(law[KIND]) == PROGRAM:
             return -1
-    bad = _check_call(n, t, q, qd, tau, diag)
-    if bad:
-        return bad
+    return _check_call(n, t, q, qd, tau, diag)
+
+
+@njit(inline="always", **_OPTS)
+def _fresh_scratch(n):
+    """``work, square, vecs, pose, svd, scratch`` for one step of ``n`` joints."""
     work, square, vecs = new_work(n)
-    pose = np.empty((3, 4))
-    svd = np.empty((SVD_ROWS, 6))
-    scratch = new_law_scratch(n)
-    code = _law_step(links, home, law, t, q, qd, work, square, vecs, pose, svd, scratch, tau, diag, square_only)
-    if code == 0 and not _all_finite(tau):
-        return OVERFLOW
-    return code
+    return work, square, vecs, np.empty((3, 4)), np.empty((SVD_ROWS, 6)), new_law_scratch(n)
 
 
+@njit(inline="always", **_OPTS)
+def _overflowed(code, tau):
+    """A step's ``code``, or :data:`OVERFLOW` where it returned 0 with a non-finite torque."""
+    return OVERFLOW if code == 0 and not _all_finite(tau) else code
+
+
+# Each step calls _law_step itself rather than through a shared inlined wrapper: numba copies an inlined
+# function's whole IR, its own inlined callees' included, at each level: 0.7 of the six-joint step's 5 CPU s.
 @_law_kernel
 def law_step_one(links, home, law, t, q, qd, tau, diag):  # pragma: no cover - compiled
     """:func:`law_step` on one state with fresh scratch; 0, :data:`SINGULAR`, :data:`OVERFLOW` (a
     non-finite torque), the 1-based position of a ``q`` (1) or ``qd`` (2) out of bounds (:func:`_check_call`),
     or -1 on a wrong shape or a ``t`` out of bounds."""
-    return _step_one(links, home, law, t, q, qd, tau, diag, False)
+    bad = _refused(links, home, law, t, q, qd, tau, diag, False)
+    if bad:
+        return bad
+    w = _fresh_scratch(links.shape[0])  # work, square, vecs, pose, svd, scratch
+    return _overflowed(_law_step(links, home, law, t, q, qd, w[0], w[1], w[2], w[3], w[4], w[5], tau, diag, False), tau)
 
 
 @_law_kernel
@@ -551,7 +562,11 @@ def law_step_square_one(links, home, law, t, q, qd, tau, diag):  # pragma: no co
     """:func:`law_step_one` for a law of six joints and the full task (``law[SQUARE]`` set) along anything but
     a program (-1 otherwise): it does not compile the reduced task's solve nor the programs' kernels, so its
     cold compile is shorter."""
-    return _step_one(links, home, law, t, q, qd, tau, diag, True)
+    bad = _refused(links, home, law, t, q, qd, tau, diag, True)
+    if bad:
+        return bad
+    w = _fresh_scratch(links.shape[0])  # work, square, vecs, pose, svd, scratch
+    return _overflowed(_law_step(links, home, law, t, q, qd, w[0], w[1], w[2], w[3], w[4], w[5], tau, diag, True), tau)
 
 
 def step_kernel_name(square: bool) -> str:
