@@ -67,11 +67,15 @@ def _read_state():
     return np.array(state.q), np.array(state.dq)
 
 
+#: The joint speed, rad/s, below which :func:`_settled_state` takes the arm as at rest.
+SETTLED_SPEED = 1e-6
+
+
 def _settled_state(timeout: float = 60.0):
     """``(q, dq)`` once the simulator's hold servo has brought the arm to rest (after an earlier test)."""
     end = time.monotonic() + timeout
     q, dq = _read_state()
-    while np.max(np.abs(dq)) > 1e-6 and time.monotonic() < end:
+    while np.max(np.abs(dq)) > SETTLED_SPEED and time.monotonic() < end:
         time.sleep(0.2)
         q, dq = _read_state()
     return q, dq
@@ -165,6 +169,7 @@ def test_helix_with_screw_tracking_on_the_fr3(franka_sim):
 def test_model_check_refuses_a_wrong_model_and_the_arm_stays_still(franka_sim):
     wrong = models.with_payload(models.fr3(armature=SIM_ARMATURE), 1.0, [0.0, 0.0, 0.05])
     before, _ = _settled_state()
+    settled_at = time.monotonic()
     law = franka.JointMove(wrong, before, before, 1.0)
     offset = franka_sim.stat().st_size
     with pytest.raises(franka.ModelMismatchError, match=r"gravity .* N m \(\d+\.\d+%\)") as info:
@@ -174,12 +179,14 @@ def test_model_check_refuses_a_wrong_model_and_the_arm_stays_still(franka_sim):
     log = _log_since(franka_sim, offset)
     assert "Received Move command" not in log, log
     # ... and the arm is as still as that hold keeps it. The state arrives in float32, so an angle may tick
-    # by a float32 step (3e-8 rad at 0.47 rad) while the hold settles after an earlier run (it moved a joint
-    # at 4e-4 rad by 2e-10 rad, seven steps there): the bound is two steps plus the 1e-9 rad of
-    # test_arm_sits_still_when_idle. A torque from a model 1 kg off moves the arm by far more.
+    # by a float32 step (3e-8 rad at 0.47 rad) while the hold settles after an earlier run: two steps, the
+    # 1e-9 rad of test_arm_sits_still_when_idle, and what the hold may still move it at the speed taken as
+    # settled (a loaded CI machine: 8e-9 rad on joints near 0 over the refused drive's 2 s). A torque from a
+    # model 1 kg off moves the arm by about 1e-3 rad in 0.1 s (0.3 N m on about 0.5 kg m^2).
     after = _read_state()[0]
-    bound = 2 * np.spacing(np.abs(before).astype(np.float32)) + 1e-9
-    assert np.all(np.abs(after - before) <= bound), after - before
+    elapsed = time.monotonic() - settled_at
+    bound = 2 * np.spacing(np.abs(before).astype(np.float32)) + 1e-9 + SETTLED_SPEED * elapsed
+    assert np.all(np.abs(after - before) <= bound), (after - before, elapsed)
 
 
 class _Step:
@@ -235,17 +242,25 @@ _LOOSE_DEADLINE = {"deadline": 0.05, "max_consecutive_misses": 100, "max_missing
 )
 def test_each_limit_stops_the_arm_cleanly(franka_sim, make, limits, status):
     model = models.fr3(armature=SIM_ARMATURE)
-    offset = franka_sim.stat().st_size
-    res = franka.drive(
-        make(model),
-        HOST,
-        duration=2.0,
-        q_start=QR,
-        realtime=False,
-        # Each limit alone: the others' compute deadline is generous so that a loaded machine cannot trip it
-        # first (the deadline case keeps the default 0.8 ms, 3 in a row).
-        limits=franka.SafetyLimits(**{"workspace": BOX, **_LOOSE_DEADLINE, **limits}),
-    )
+    for _ in range(3):
+        offset = franka_sim.stat().st_size
+        res = franka.drive(
+            make(model),
+            HOST,
+            duration=2.0,
+            q_start=QR,
+            realtime=False,
+            # Each limit alone: the others' compute deadline is generous so that a loaded machine cannot trip it
+            # first (the deadline case keeps the default 0.8 ms, 3 in a row).
+            limits=franka.SafetyLimits(**{"workspace": BOX, **_LOOSE_DEADLINE, **limits}),
+        )
+        # The deadline case's 0.8 ms holds for the start-up move too, where a loaded machine can miss it before
+        # the law's slow calls begin: that stop is the machine's scheduling, not the law's (as in the helix test).
+        if not (res.status == "deadline" and "(start-up move)" in res.message):
+            break
+        _log_once(franka_sim, offset, "Motion finished")
+    else:
+        pytest.skip(f"this machine missed the 0.8 ms deadline in the start-up move in three runs: {res.message}")
     assert res.status == status, res.message
     assert res.t[-1] < 2.0
     # clean: the simulator saw the motion end normally and logged no violation;
