@@ -181,7 +181,7 @@ def test_model_check_refuses_a_wrong_model_and_the_arm_stays_still(franka_sim):
     # ... and the arm is as still as that hold keeps it. The state arrives in float32, so an angle may tick
     # by a float32 step (3e-8 rad at 0.47 rad) while the hold settles after an earlier run: two steps, the
     # 1e-9 rad of test_arm_sits_still_when_idle, and what the hold may still move it at the speed taken as
-    # settled (a loaded CI machine: 8e-9 rad on joints near 0 over the refused drive's 2 s). A torque from a
+    # settled (a loaded CI machine: 8e-9 rad on joints near 0 during the refused drive). A torque from a
     # model 1 kg off moves the arm by about 1e-3 rad in 0.1 s (0.3 N m on about 0.5 kg m^2).
     after = _read_state()[0]
     elapsed = time.monotonic() - settled_at
